@@ -1,0 +1,107 @@
+// The octree texture: per-voxel lists of normal clusters stored on an OpenVDB tree.
+//
+// Pipeline position: scene -> voxels -> photons -> **cache** -> image. The voxelizer creates the
+// clusters, the photon pass (splat) fills their irradiance, the renderer queries them.
+//
+// Layout (the paper's `Voxel{irrad, normal, weight, next}`):
+//  * `index` is an openvdb::Int32Grid whose tree (root -> 32^3 -> 16^3 -> 8^3 leaves) is the
+//    octree. Each active voxel holds the index of its first Cluster in `clusters`; inactive
+//    voxels hold -1. A 4-byte value keeps a leaf at 2 KiB, so a lookup touches few cache lines,
+//    and the accessor's cached path makes coherent queries (neighbouring gather hits) cheap.
+//  * `clusters` is one flat array, the "extra list channel": a voxel's further clusters follow
+//    through `next`. Clusters of one voxel are always contiguous (next == i + 1), so walking the
+//    list reads adjacent memory.
+//  * Clusters are **unoriented**: a normal and its negation fall in the same cluster (thin
+//    two-sided walls land in one voxel with opposite normals). Each cluster therefore keeps two
+//    sides: side 0 ("front") is the half-space `normal` points into, side 1 the other, so the
+//    irradiance on the two faces of a wall never mixes.
+//
+// The cluster order in `clusters` is canonical: voxels in OpenVDB's ValueOn iteration order,
+// clusters of a voxel in creation order. Two caches with the same contents compare equal.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <openvdb/openvdb.h>
+
+namespace vdb_bake {
+
+enum Side : int { kFront = 0, kBack = 1 };
+
+struct Cluster {
+    openvdb::Vec3f normal{0.f};        ///< unit, world space; the front side is where it points
+    openvdb::Vec3f irradiance[2] = {openvdb::Vec3f(0.f), openvdb::Vec3f(0.f)};  ///< W/m^2, per side
+    float weight[2] = {0.f, 0.f};      ///< accumulated splat kernel weight, per side
+    int32_t next = -1;                 ///< index of this voxel's next cluster; -1 ends the list
+
+    bool operator==(const Cluster& o) const {
+        return normal == o.normal && irradiance[0] == o.irradiance[0] &&
+               irradiance[1] == o.irradiance[1] && weight[0] == o.weight[0] &&
+               weight[1] == o.weight[1] && next == o.next;
+    }
+};
+
+/// What a cache describes; stored as VDB file metadata.
+struct CacheInfo {
+    double voxelSize = 0.0;     ///< world units
+    int resolution = 0;         ///< voxels along the longest scene-bbox axis
+    std::string sceneFile;      ///< path the scene was loaded from
+    uint64_t sceneHash = 0;     ///< Scene::contentHash() of that scene
+    double metersPerUnit = 1.0; ///< size of one world unit in metres
+    std::string version;        ///< vdb_bake version that wrote it
+
+    bool operator==(const CacheInfo& o) const {
+        return voxelSize == o.voxelSize && resolution == o.resolution &&
+               sceneFile == o.sceneFile && sceneHash == o.sceneHash &&
+               metersPerUnit == o.metersPerUnit && version == o.version;
+    }
+};
+
+class OctreeCache {
+public:
+    using IndexGrid = openvdb::Int32Grid;
+    static constexpr int32_t kNoCluster = -1;
+
+    /// An empty cache on the grid with @p voxelSize (world units) whose voxel (0,0,0) is
+    /// centred at @p origin (world space).
+    OctreeCache(double voxelSize, const openvdb::Vec3d& origin);
+
+    /// Builds the cache from voxels given in any order. @p voxels are index-space coordinates
+    /// (unique); voxel v owns clusters[offsets[v] .. offsets[v+1]). `next` fields are ignored
+    /// and rebuilt; the stored order is made canonical.
+    void assign(const std::vector<openvdb::Coord>& voxels, const std::vector<size_t>& offsets,
+                const std::vector<Cluster>& clusters);
+
+    const openvdb::math::Transform& transform() const { return mIndex->transform(); }
+    double voxelSize() const { return mIndex->voxelSize()[0]; }
+    const IndexGrid& indexGrid() const { return *mIndex; }
+    IndexGrid::Ptr indexGridPtr() const { return mIndex; }
+    const std::vector<Cluster>& clusters() const { return mClusters; }
+    std::vector<Cluster>& clusters() { return mClusters; }
+
+    size_t voxelCount() const { return mIndex->activeVoxelCount(); }
+    size_t clusterCount() const { return mClusters.size(); }
+    /// Number of clusters in the voxel at index-space @p ijk (0 when inactive).
+    int clusterCountAt(const openvdb::Coord& ijk) const;
+    /// Largest number of clusters any voxel holds.
+    int maxClustersPerVoxel() const;
+    /// Bytes used by the tree and the cluster array.
+    size_t memoryBytes() const;
+
+    CacheInfo info;
+
+private:
+    IndexGrid::Ptr mIndex;
+    std::vector<Cluster> mClusters;
+};
+
+/// Same transform, same active voxels, same cluster lists and same info.
+bool operator==(const OctreeCache& a, const OctreeCache& b);
+inline bool operator!=(const OctreeCache& a, const OctreeCache& b) { return !(a == b); }
+
+/// Calls openvdb::initialize() once.
+void initOpenVdb();
+
+}  // namespace vdb_bake

@@ -1,0 +1,253 @@
+#include "vdb_bake/cache/cache_io.h"
+
+#include <cinttypes>
+#include <cstdio>
+#include <filesystem>
+
+#include <openvdb/io/File.h>
+
+#include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/error.h"
+
+namespace vdb_bake {
+
+namespace {
+
+std::string layerSuffix(int k) { return k == 0 ? std::string() : "_" + std::to_string(k); }
+
+std::string coordStr(const openvdb::Coord& c) {
+    return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " + std::to_string(c.z()) + ")";
+}
+
+std::string hashHex(uint64_t h) {
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016" PRIx64, h);
+    return buf;
+}
+
+struct Layer {
+    openvdb::Vec3fGrid::Ptr irr[2], normal;
+    openvdb::FloatGrid::Ptr weight[2];
+};
+
+openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers) {
+    openvdb::MetaMap m;
+    const CacheInfo& in = cache.info;
+    m.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
+    m.insertMeta("voxel_size", openvdb::DoubleMetadata(in.voxelSize));
+    m.insertMeta("resolution", openvdb::Int32Metadata(in.resolution));
+    m.insertMeta("scene_file", openvdb::StringMetadata(in.sceneFile));
+    m.insertMeta("scene_hash", openvdb::StringMetadata(hashHex(in.sceneHash)));
+    m.insertMeta("meters_per_unit", openvdb::DoubleMetadata(in.metersPerUnit));
+    m.insertMeta("units", openvdb::StringMetadata(
+                              "irradiance W/m^2; positions and voxel_size in world units "
+                              "(meters_per_unit metres each)"));
+    m.insertMeta("cluster_layers", openvdb::Int32Metadata(layers));
+    m.insertMeta("clustering", openvdb::StringMetadata(
+                                   "unoriented normals, 45 deg; two sides per cluster "
+                                   "(irradiance = front, along normal; irradiance_back = back)"));
+    return m;
+}
+
+template <typename GridT>
+typename GridT::Ptr makeGrid(const std::string& name, const openvdb::math::Transform& xf,
+                             const openvdb::MetaMap& meta) {
+    auto g = GridT::create(typename GridT::ValueType(0));
+    g->setName(name);
+    g->setTransform(xf.copy());
+    g->setGridClass(openvdb::GRID_UNKNOWN);
+    for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it) g->insertMeta(it->first, *it->second);
+    return g;
+}
+
+}  // namespace
+
+void saveCache(const OctreeCache& cache, const std::string& path) {
+    const int layers = cache.maxClustersPerVoxel();
+    const openvdb::MetaMap meta = fileMetadata(cache, layers);
+    const auto& xf = cache.transform();
+
+    auto count = makeGrid<openvdb::Int32Grid>("cluster_count", xf, meta);
+    std::vector<Layer> L(size_t(std::max(layers, 0)));
+    openvdb::GridPtrVec grids{count};
+    for (int k = 0; k < layers; ++k) {
+        const std::string s = layerSuffix(k);
+        Layer& l = L[size_t(k)];
+        l.irr[0] = makeGrid<openvdb::Vec3fGrid>("irradiance" + s, xf, meta);
+        l.irr[1] = makeGrid<openvdb::Vec3fGrid>("irradiance_back" + s, xf, meta);
+        l.normal = makeGrid<openvdb::Vec3fGrid>("normal" + s, xf, meta);
+        l.weight[0] = makeGrid<openvdb::FloatGrid>("weight" + s, xf, meta);
+        l.weight[1] = makeGrid<openvdb::FloatGrid>("weight_back" + s, xf, meta);
+        l.irr[0]->setVectorType(openvdb::VEC_INVARIANT);
+        l.irr[1]->setVectorType(openvdb::VEC_INVARIANT);
+        l.normal->setVectorType(openvdb::VEC_COVARIANT_NORMALIZE);
+        grids.insert(grids.end(), {l.irr[0], l.irr[1], l.normal, l.weight[0], l.weight[1]});
+    }
+
+    {
+        auto countAcc = count->getAccessor();
+        using V3Acc = openvdb::Vec3fGrid::Accessor;
+        using FAcc = openvdb::FloatGrid::Accessor;
+        std::vector<V3Acc> irr0, irr1, nrm;
+        std::vector<FAcc> w0, w1;
+        for (auto& l : L) {
+            irr0.push_back(l.irr[0]->getAccessor());
+            irr1.push_back(l.irr[1]->getAccessor());
+            nrm.push_back(l.normal->getAccessor());
+            w0.push_back(l.weight[0]->getAccessor());
+            w1.push_back(l.weight[1]->getAccessor());
+        }
+        const auto& cl = cache.clusters();
+        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+            const openvdb::Coord ijk = it.getCoord();
+            int k = 0;
+            for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cl[size_t(i)].next, ++k) {
+                const Cluster& c = cl[size_t(i)];
+                irr0[size_t(k)].setValueOn(ijk, c.irradiance[0]);
+                irr1[size_t(k)].setValueOn(ijk, c.irradiance[1]);
+                nrm[size_t(k)].setValueOn(ijk, c.normal);
+                w0[size_t(k)].setValueOn(ijk, c.weight[0]);
+                w1[size_t(k)].setValueOn(ijk, c.weight[1]);
+            }
+            countAcc.setValueOn(ijk, k);
+        }
+    }
+
+    AtomicOutput out(path);
+    try {
+        openvdb::io::File file(out.tempPath());
+        file.write(grids, meta);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw InputError(path + ": cannot write VDB: " + e.what());
+    }
+    out.commit();
+}
+
+namespace {
+
+template <typename GridT>
+typename GridT::Ptr requireGrid(const std::string& path, const openvdb::GridPtrVec& grids,
+                                const std::string& name, const char* typeName) {
+    for (const auto& g : grids)
+        if (g->getName() == name) {
+            auto typed = openvdb::gridPtrCast<GridT>(g);
+            if (!typed)
+                throw InputError(path + ": grid '" + name + "' has type " + g->valueType() +
+                                 ", expected " + typeName);
+            return typed;
+        }
+    throw InputError(path + ": grid '" + name + "' is missing");
+}
+
+template <typename T>
+T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key) {
+    auto m = meta[key];
+    if (!m) throw InputError(path + ": metadata '" + key + "' is missing");
+    using MetaT = const openvdb::TypedMetadata<T>;
+    auto typed = openvdb::DynamicPtrCast<MetaT>(m);
+    if (!typed) throw InputError(path + ": metadata '" + key + "' has type " + m->typeName());
+    return typed->value();
+}
+
+}  // namespace
+
+OctreeCache loadCache(const std::string& path) {
+    initOpenVdb();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
+    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
+
+    openvdb::GridPtrVecPtr grids;
+    openvdb::MetaMap::Ptr meta;
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        meta = file.getMetadata();
+        grids = file.getGrids();
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+    } catch (const std::exception& e) {
+        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+    }
+    if (!(*meta)["vdb_bake_version"])
+        throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
+
+    CacheInfo info;
+    info.version = requireMeta<std::string>(path, *meta, "vdb_bake_version");
+    info.voxelSize = requireMeta<double>(path, *meta, "voxel_size");
+    info.resolution = requireMeta<int32_t>(path, *meta, "resolution");
+    info.sceneFile = requireMeta<std::string>(path, *meta, "scene_file");
+    info.metersPerUnit = requireMeta<double>(path, *meta, "meters_per_unit");
+    const std::string hash = requireMeta<std::string>(path, *meta, "scene_hash");
+    char* end = nullptr;
+    info.sceneHash = std::strtoull(hash.c_str(), &end, 16);
+    if (hash.size() != 16 || *end != '\0')
+        throw InputError(path + ": metadata 'scene_hash' is not a 16-digit hex number");
+    const int layers = requireMeta<int32_t>(path, *meta, "cluster_layers");
+    if (layers < 0 || layers > 1024)
+        throw InputError(path + ": metadata 'cluster_layers' = " + std::to_string(layers) +
+                         " is out of range");
+    if (!(info.voxelSize > 0.0)) throw InputError(path + ": metadata 'voxel_size' must be > 0");
+
+    auto count = requireGrid<openvdb::Int32Grid>(path, *grids, "cluster_count", "int32");
+    const auto& xf = count->transform();
+    if (!xf.isLinear() || !xf.hasUniformScale())
+        throw InputError(path + ": grid 'cluster_count' does not have a uniform linear transform");
+    if (std::abs(xf.voxelSize()[0] - info.voxelSize) > 1e-12 * info.voxelSize)
+        throw InputError(path + ": grid voxel size differs from metadata 'voxel_size'");
+
+    std::vector<Layer> L{size_t(layers)};
+    for (int k = 0; k < layers; ++k) {
+        const std::string s = layerSuffix(k);
+        Layer& l = L[size_t(k)];
+        l.irr[0] = requireGrid<openvdb::Vec3fGrid>(path, *grids, "irradiance" + s, "vec3s");
+        l.irr[1] = requireGrid<openvdb::Vec3fGrid>(path, *grids, "irradiance_back" + s, "vec3s");
+        l.normal = requireGrid<openvdb::Vec3fGrid>(path, *grids, "normal" + s, "vec3s");
+        l.weight[0] = requireGrid<openvdb::FloatGrid>(path, *grids, "weight" + s, "float");
+        l.weight[1] = requireGrid<openvdb::FloatGrid>(path, *grids, "weight_back" + s, "float");
+        for (const openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(l.irr[0].get()),
+                                          static_cast<openvdb::GridBase*>(l.irr[1].get()),
+                                          static_cast<openvdb::GridBase*>(l.normal.get()),
+                                          static_cast<openvdb::GridBase*>(l.weight[0].get()),
+                                          static_cast<openvdb::GridBase*>(l.weight[1].get())})
+            if (g->transform() != xf)
+                throw InputError(path + ": grid '" + g->getName() +
+                                 "' has a different transform from 'cluster_count'");
+    }
+
+    std::vector<openvdb::Coord> voxels;
+    std::vector<size_t> offsets{0};
+    std::vector<Cluster> clusters;
+    for (auto it = count->tree().cbeginValueOn(); it; ++it) {
+        const openvdb::Coord ijk = it.getCoord();
+        const int n = it.getValue();
+        if (n < 1 || n > layers)
+            throw InputError(path + ": voxel " + coordStr(ijk) + " has cluster_count " +
+                             std::to_string(n) + " outside [1, " + std::to_string(layers) + "]");
+        for (int k = 0; k < n; ++k) {
+            const Layer& l = L[size_t(k)];
+            Cluster c;
+            bool ok = l.normal->tree().probeValue(ijk, c.normal) &&
+                      l.irr[0]->tree().probeValue(ijk, c.irradiance[0]) &&
+                      l.irr[1]->tree().probeValue(ijk, c.irradiance[1]) &&
+                      l.weight[0]->tree().probeValue(ijk, c.weight[0]) &&
+                      l.weight[1]->tree().probeValue(ijk, c.weight[1]);
+            if (!ok)
+                throw InputError(path + ": voxel " + coordStr(ijk) + " lacks cluster " +
+                                 std::to_string(k) + " in the layer-" + std::to_string(k) +
+                                 " grids");
+            clusters.push_back(c);
+        }
+        voxels.push_back(ijk);
+        offsets.push_back(clusters.size());
+    }
+
+    OctreeCache cache(info.voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
+    cache.assign(voxels, offsets, clusters);
+    cache.info = info;
+    return cache;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,145 @@
+#include "vdb_bake/cache/inspect.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <openvdb/io/File.h>
+
+#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/util/error.h"
+
+namespace vdb_bake {
+
+namespace {
+std::string humanBytes(uint64_t b) {
+    char buf[64];
+    if (b < 1024)
+        std::snprintf(buf, sizeof buf, "%llu B", (unsigned long long)b);
+    else if (b < (1ull << 20))
+        std::snprintf(buf, sizeof buf, "%.1f KiB", b / 1024.0);
+    else if (b < (1ull << 30))
+        std::snprintf(buf, sizeof buf, "%.1f MiB", b / double(1ull << 20));
+    else
+        std::snprintf(buf, sizeof buf, "%.2f GiB", b / double(1ull << 30));
+    return buf;
+}
+}  // namespace
+
+FileReport inspectFile(const std::string& path) {
+    initOpenVdb();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
+    FileReport r;
+    r.path = path;
+    openvdb::GridPtrVecPtr grids;
+    openvdb::MetaMap::Ptr meta;
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        meta = file.getMetadata();
+        grids = file.getGrids();
+        file.close();
+    } catch (const std::exception& e) {
+        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+    }
+    for (auto it = meta->beginMeta(); it != meta->endMeta(); ++it)
+        r.metadata[it->first] = it->second->str();
+    bool hasCount = false;
+    for (const auto& g : *grids) {
+        GridReport gr;
+        gr.name = g->getName();
+        gr.valueType = g->valueType();
+        gr.gridClass = openvdb::GridBase::gridClassToString(g->getGridClass());
+        gr.activeVoxels = g->activeVoxelCount();
+        gr.memoryBytes = g->memUsage();
+        const openvdb::CoordBBox bb = g->evalActiveVoxelBoundingBox();
+        for (int a = 0; a < 3; ++a) {
+            gr.bboxMin[a] = bb.min()[a];
+            gr.bboxMax[a] = bb.max()[a];
+        }
+        gr.voxelSize = g->voxelSize()[0];
+        if (gr.name == "cluster_count") hasCount = true;
+        r.grids.push_back(gr);
+    }
+    if (hasCount && r.metadata.count("vdb_bake_version")) {
+        OctreeCache cache = loadCache(path);  // validates the whole layout
+        r.isCache = true;
+        r.voxels = cache.voxelCount();
+        r.clusters = cache.clusterCount();
+        r.cacheMemoryBytes = cache.memoryBytes();
+        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it)
+            ++r.clusterHistogram[cache.clusterCountAt(it.getCoord())];
+    }
+    return r;
+}
+
+std::string formatReportText(const FileReport& r) {
+    std::ostringstream o;
+    o << "file: " << r.path << "\n";
+    o << "metadata:\n";
+    for (const auto& [k, v] : r.metadata) o << "  " << k << ": " << v << "\n";
+    o << "grids (" << r.grids.size() << "):\n";
+    char line[256];
+    std::snprintf(line, sizeof line, "  %-22s %-8s %-10s %14s %12s  %s\n", "name", "type", "class",
+                  "active voxels", "memory", "index bbox");
+    o << line;
+    for (const auto& g : r.grids) {
+        std::snprintf(line, sizeof line, "  %-22s %-8s %-10s %14llu %12s  [%d,%d,%d]..[%d,%d,%d]\n",
+                      g.name.c_str(), g.valueType.c_str(), g.gridClass.c_str(),
+                      (unsigned long long)g.activeVoxels, humanBytes(g.memoryBytes).c_str(),
+                      g.bboxMin[0], g.bboxMin[1], g.bboxMin[2], g.bboxMax[0], g.bboxMax[1],
+                      g.bboxMax[2]);
+        o << line;
+    }
+    if (r.isCache) {
+        o << "vdb_bake cache:\n";
+        o << "  voxels: " << r.voxels << "\n";
+        std::snprintf(line, sizeof line, "  clusters: %llu (%.3f per voxel)\n",
+                      (unsigned long long)r.clusters, r.voxels ? double(r.clusters) / r.voxels : 0.0);
+        o << line;
+        o << "  clusters per voxel (histogram):\n";
+        for (const auto& [n, count] : r.clusterHistogram) {
+            std::snprintf(line, sizeof line, "    %2d: %12llu voxels (%5.2f%%)\n", n,
+                          (unsigned long long)count, r.voxels ? 100.0 * count / r.voxels : 0.0);
+            o << line;
+        }
+        o << "  memory (loaded cache: index tree + cluster array): "
+          << humanBytes(r.cacheMemoryBytes) << "\n";
+    }
+    return o.str();
+}
+
+std::string formatReportJson(const FileReport& r) {
+    nlohmann::ordered_json j;
+    j["file"] = r.path;
+    j["metadata"] = r.metadata;
+    j["grids"] = nlohmann::ordered_json::array();
+    for (const auto& g : r.grids) {
+        nlohmann::ordered_json gj;
+        gj["name"] = g.name;
+        gj["type"] = g.valueType;
+        gj["class"] = g.gridClass;
+        gj["active_voxels"] = g.activeVoxels;
+        gj["memory_bytes"] = g.memoryBytes;
+        gj["voxel_size"] = g.voxelSize;
+        gj["index_bbox"] = {{g.bboxMin[0], g.bboxMin[1], g.bboxMin[2]},
+                            {g.bboxMax[0], g.bboxMax[1], g.bboxMax[2]}};
+        j["grids"].push_back(gj);
+    }
+    j["is_vdb_bake_cache"] = r.isCache;
+    if (r.isCache) {
+        nlohmann::ordered_json c;
+        c["voxels"] = r.voxels;
+        c["clusters"] = r.clusters;
+        nlohmann::ordered_json h = nlohmann::ordered_json::object();
+        for (const auto& [n, count] : r.clusterHistogram) h[std::to_string(n)] = count;
+        c["cluster_histogram"] = h;
+        c["memory_bytes"] = r.cacheMemoryBytes;
+        j["cache"] = c;
+    }
+    return j.dump(2) + "\n";
+}
+
+}  // namespace vdb_bake

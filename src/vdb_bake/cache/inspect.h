@@ -1,0 +1,37 @@
+// `vdb_bake inspect`: a report on any .vdb file, with extra figures for vdb_bake caches.
+//
+// Reads every grid of the file (not only vdb_bake's), so it also describes a file that is not a
+// cache. Output is plain text or JSON with the same content.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace vdb_bake {
+
+struct GridReport {
+    std::string name, valueType, gridClass;
+    uint64_t activeVoxels = 0;
+    uint64_t memoryBytes = 0;
+    int bboxMin[3] = {0, 0, 0}, bboxMax[3] = {0, 0, 0};  ///< index space, active voxels
+    double voxelSize = 0.0;                              ///< world units
+};
+
+struct FileReport {
+    std::string path;
+    std::map<std::string, std::string> metadata;  ///< file metadata, values as strings
+    std::vector<GridReport> grids;
+    bool isCache = false;  ///< has vdb_bake metadata and a cluster_count grid
+    uint64_t voxels = 0, clusters = 0;
+    std::map<int, uint64_t> clusterHistogram;  ///< clusters per voxel -> number of voxels
+    uint64_t cacheMemoryBytes = 0;             ///< in-memory OctreeCache size after loading
+};
+
+/// Throws InputError when the file cannot be read as VDB.
+FileReport inspectFile(const std::string& path);
+std::string formatReportText(const FileReport& r);
+std::string formatReportJson(const FileReport& r);
+
+}  // namespace vdb_bake

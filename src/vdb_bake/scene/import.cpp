@@ -1,0 +1,167 @@
+#include "vdb_bake/scene/import.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <assimp/Importer.hpp>
+#include <assimp/material.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <glm/geometric.hpp>
+
+#include "vdb_bake/util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace vdb_bake {
+
+namespace {
+
+// Coordinates beyond this are rejected: products of two of them must stay finite in float
+// and the voxel index of any point must fit in int32 at any sane voxel size.
+constexpr double kMaxCoordinate = 1e15;
+
+std::string lowerExtension(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext;
+}
+
+void checkReadable(const std::string& path) {
+    std::error_code ec;
+    if (!fs::exists(path, ec)) throw InputError(path + ": no such file");
+    if (fs::is_directory(path, ec)) throw InputError(path + ": is a directory, not a scene file");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path + ": cannot open for reading");
+    if (fs::file_size(path, ec) == 0) throw InputError(path + ": file is empty");
+}
+
+Material convertMaterial(const aiMaterial* am, bool isGltf) {
+    Material m;
+    aiString name;
+    if (am->Get(AI_MATKEY_NAME, name) == AI_SUCCESS) m.name = name.C_Str();
+    aiColor4D c;
+    bool haveAlbedo = false;
+    if (isGltf && am->Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS) {
+        m.albedo = glm::vec3(c.r, c.g, c.b);
+        haveAlbedo = true;
+    }
+    if (!haveAlbedo && am->Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS)
+        m.albedo = glm::vec3(c.r, c.g, c.b);
+    if (am->Get(AI_MATKEY_COLOR_EMISSIVE, c) == AI_SUCCESS) {
+        m.emission = glm::vec3(c.r, c.g, c.b);
+        float strength = 1.f;
+        if (am->Get(AI_MATKEY_EMISSIVE_INTENSITY, strength) == AI_SUCCESS) m.emission *= strength;
+    }
+    return m;
+}
+
+void validateMaterial(const std::string& path, const Material& m) {
+    for (int k = 0; k < 3; ++k) {
+        if (!std::isfinite(m.albedo[k]) || m.albedo[k] < 0.f || m.albedo[k] > 1.f)
+            throw InputError(path + ": material '" + m.name + "' has albedo outside [0, 1]");
+        if (!std::isfinite(m.emission[k]) || m.emission[k] < 0.f)
+            throw InputError(path + ": material '" + m.name +
+                             "' has negative or non-finite emission");
+    }
+}
+
+}  // namespace
+
+bool isMeshExtension(const std::string& path) {
+    std::string ext = lowerExtension(path);
+    return ext == ".obj" || ext == ".ply" || ext == ".gltf" || ext == ".glb";
+}
+
+Scene importMesh(const std::string& path, const glm::dmat4& transform) {
+    checkReadable(path);
+    if (!isMeshExtension(path))
+        throw InputError(path + ": unsupported format '" + lowerExtension(path) +
+                         "' (supported: .obj, .ply, .gltf, .glb, .json)");
+    const bool isGltf = lowerExtension(path) == ".gltf" || lowerExtension(path) == ".glb";
+
+    Assimp::Importer importer;
+    // Keep points and lines out of the mesh list; we only want triangles.
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
+                           aiProcess_SortByPType | aiProcess_ValidateDataStructure;
+    const aiScene* as = importer.ReadFile(path, flags);
+    if (!as) {
+        std::string why = importer.GetErrorString();
+        if (why.empty()) why = "unknown import error";
+        throw InputError(path + ": cannot import: " + why);
+    }
+    if (as->mFlags & AI_SCENE_FLAGS_INCOMPLETE)
+        throw InputError(path + ": file is incomplete or malformed");
+
+    Scene scene;
+    scene.sourcePath = path;
+    for (unsigned i = 0; i < as->mNumMaterials; ++i) {
+        scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
+        validateMaterial(path, scene.materials.back());
+    }
+    if (scene.materials.empty()) scene.materials.push_back(Material{"default"});
+
+    size_t vertexCounter = 0;
+    for (unsigned mi = 0; mi < as->mNumMeshes; ++mi) {
+        const aiMesh* mesh = as->mMeshes[mi];
+        if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+        const uint32_t base = static_cast<uint32_t>(scene.positions.size());
+        for (unsigned v = 0; v < mesh->mNumVertices; ++v, ++vertexCounter) {
+            glm::dvec4 p(mesh->mVertices[v].x, mesh->mVertices[v].y, mesh->mVertices[v].z, 1.0);
+            glm::dvec4 w = transform * p;
+            for (int k = 0; k < 3; ++k) {
+                if (!std::isfinite(p[k]) || !std::isfinite(w[k]))
+                    throw InputError(path + ": vertex " + std::to_string(vertexCounter + 1) +
+                                     " has a non-finite coordinate");
+                if (std::abs(w[k]) > kMaxCoordinate)
+                    throw InputError(path + ": vertex " + std::to_string(vertexCounter + 1) +
+                                     " has a coordinate beyond 1e15");
+            }
+            scene.positions.emplace_back(float(w.x), float(w.y), float(w.z));
+        }
+        uint32_t mat = mesh->mMaterialIndex < scene.materials.size() ? mesh->mMaterialIndex : 0;
+        for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+            const aiFace& face = mesh->mFaces[f];
+            if (face.mNumIndices != 3) continue;
+            std::array<uint32_t, 3> t{};
+            for (int k = 0; k < 3; ++k) {
+                if (face.mIndices[k] >= mesh->mNumVertices)
+                    throw InputError(path + ": face " + std::to_string(f + 1) +
+                                     " references vertex " + std::to_string(face.mIndices[k] + 1) +
+                                     " of " + std::to_string(mesh->mNumVertices));
+                t[k] = base + face.mIndices[k];
+            }
+            glm::dvec3 a(scene.positions[t[0]]), b(scene.positions[t[1]]), c(scene.positions[t[2]]);
+            if (glm::length(glm::cross(b - a, c - a)) == 0.0) {
+                ++scene.skippedDegenerate;
+                continue;
+            }
+            scene.triangles.push_back(t);
+            scene.triangleMaterial.push_back(mat);
+        }
+    }
+    return scene;
+}
+
+Scene loadScene(const std::string& path) {
+    checkReadable(path);
+    Scene scene;
+    if (lowerExtension(path) == ".json")
+        scene = loadSceneJson(path);
+    else
+        scene = importMesh(path);
+    scene.sourcePath = path;
+    if (scene.triangles.empty()) {
+        std::string why = scene.skippedDegenerate
+                              ? " (all " + std::to_string(scene.skippedDegenerate) +
+                                    " triangles are degenerate)"
+                              : "";
+        throw InputError(path + ": scene has no triangles" + why);
+    }
+    return scene;
+}
+
+}  // namespace vdb_bake

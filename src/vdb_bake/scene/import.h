@@ -1,0 +1,31 @@
+// Scene import: triangle meshes through Assimp (OBJ+MTL, PLY, glTF 2.0) and vdb_bake's JSON
+// scene files (meshes with transforms and material overrides, point lights, cameras).
+//
+// First stage of the pipeline. Materials are diffuse: OBJ `Kd` / glTF `baseColorFactor` is the
+// albedo; OBJ `Ke` / glTF `emissiveFactor` (x KHR_materials_emissive_strength) is emitted
+// radiance. Every imported vertex is checked (finite, bounded) and zero-area triangles are
+// dropped and counted in Scene::skippedDegenerate. Errors are InputError naming the file.
+#pragma once
+
+#include <string>
+
+#include <glm/mat4x4.hpp>
+
+#include "vdb_bake/scene/scene.h"
+
+namespace vdb_bake {
+
+/// Imports one mesh file; positions are transformed by @p transform (world = M * local).
+Scene importMesh(const std::string& path, const glm::dmat4& transform = glm::dmat4(1.0));
+
+/// Loads a scene: a `.json` scene file, or a single mesh file used as the whole scene.
+/// Throws InputError when the result has no triangles.
+Scene loadScene(const std::string& path);
+
+/// Loads a JSON scene file (see docs/SCENE_FORMAT.md). Unknown keys are errors.
+Scene loadSceneJson(const std::string& path);
+
+/// True when @p path has an extension importMesh understands.
+bool isMeshExtension(const std::string& path);
+
+}  // namespace vdb_bake

@@ -1,0 +1,79 @@
+// The scene: world-space triangles with diffuse materials, point lights and named cameras.
+//
+// First stage of the pipeline (scene -> voxels -> photons -> cache -> image). Everything
+// downstream reads this struct; nothing here knows about voxels or photons.
+//
+// Units: positions are in the scene's world units; `metersPerUnit` converts them to metres
+// (the bundled Cornell box is in millimetres, metersPerUnit = 0.001). Emission is radiance in
+// W/(sr m^2); point-light power is in W.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+namespace vdb_bake {
+
+/// A diffuse material. Every surface is two-sided for shading; an emissive triangle emits only
+/// from its front face (counter-clockwise winding, normal (v1-v0)x(v2-v0)).
+struct Material {
+    std::string name;
+    glm::vec3 albedo{0.8f};    ///< diffuse reflectance per channel, in [0, 1]
+    glm::vec3 emission{0.0f};  ///< emitted radiance, W/(sr m^2)
+
+    bool isEmissive() const { return emission.x > 0.f || emission.y > 0.f || emission.z > 0.f; }
+    bool operator==(const Material& o) const {
+        return name == o.name && albedo == o.albedo && emission == o.emission;
+    }
+};
+
+/// An isotropic point light.
+struct PointLight {
+    glm::vec3 position{0.0f};  ///< world space
+    glm::vec3 power{0.0f};     ///< emitted power per channel, W
+};
+
+/// A pinhole camera (glm::lookAt convention).
+struct Camera {
+    std::string name;
+    glm::vec3 eye{0.0f}, target{0.0f, 0.0f, -1.0f}, up{0.0f, 1.0f, 0.0f};
+    float fovDegrees = 40.0f;  ///< field of view along the shorter image axis
+};
+
+/// Axis-aligned bounding box, world space.
+struct Bounds {
+    glm::dvec3 lo{1e300}, hi{-1e300};
+    bool empty() const { return lo.x > hi.x; }
+    void extend(const glm::dvec3& p);
+    glm::dvec3 extent() const { return empty() ? glm::dvec3(0.0) : hi - lo; }
+};
+
+struct Scene {
+    std::vector<glm::vec3> positions;            ///< world space
+    std::vector<std::array<uint32_t, 3>> triangles;  ///< indices into positions, CCW = front
+    std::vector<uint32_t> triangleMaterial;      ///< index into materials, one per triangle
+    std::vector<Material> materials;
+    std::vector<PointLight> pointLights;
+    std::vector<Camera> cameras;
+    double metersPerUnit = 1.0;  ///< size of one world unit in metres
+    std::string sourcePath;      ///< the file the scene was loaded from
+    size_t skippedDegenerate = 0;  ///< zero-area triangles dropped at import
+
+    size_t triangleCount() const { return triangles.size(); }
+    glm::vec3 vertex(size_t tri, int corner) const { return positions[triangles[tri][corner]]; }
+    /// Unnormalised geometric normal (v1-v0)x(v2-v0); its length is twice the area.
+    glm::dvec3 geometricNormal(size_t tri) const;
+    Bounds bounds() const;
+    const Camera* findCamera(const std::string& name) const;
+    /// 64-bit hash (FNV-1a) of geometry, materials and lights: two scenes that light the same
+    /// way hash the same. Cameras and the source path are not included.
+    uint64_t contentHash() const;
+};
+
+/// Appends @p other to @p scene (materials re-indexed).
+void appendScene(Scene& scene, const Scene& other);
+
+}  // namespace vdb_bake

@@ -1,0 +1,203 @@
+// JSON scene files (format: docs/SCENE_FORMAT.md). Unknown keys are errors, as a misspelt key
+// silently ignored would bake the wrong scene.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <nlohmann/json.hpp>
+
+#include "vdb_bake/scene/import.h"
+#include "vdb_bake/util/error.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace vdb_bake {
+
+namespace {
+
+struct Ctx {
+    std::string file;
+    [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+        throw InputError(file + ": " + where + ": " + what);
+    }
+    void allowOnly(const json& obj, const std::string& where,
+                   std::initializer_list<const char*> keys) const {
+        if (!obj.is_object()) fail(where, "expected an object");
+        std::set<std::string> ok(keys.begin(), keys.end());
+        for (auto it = obj.begin(); it != obj.end(); ++it)
+            if (!ok.count(it.key())) fail(where, "unknown key '" + it.key() + "'");
+    }
+    double number(const json& j, const std::string& where) const {
+        if (!j.is_number()) fail(where, "expected a number");
+        double v = j.get<double>();
+        if (!std::isfinite(v)) fail(where, "is not finite");
+        return v;
+    }
+    glm::dvec3 vec3(const json& j, const std::string& where) const {
+        if (!j.is_array() || j.size() != 3) fail(where, "expected an array of 3 numbers");
+        return {number(j[0], where), number(j[1], where), number(j[2], where)};
+    }
+    /// A colour given as one number (grey) or three.
+    glm::dvec3 colour(const json& j, const std::string& where) const {
+        if (j.is_number()) {
+            double v = number(j, where);
+            return glm::dvec3(v);
+        }
+        return vec3(j, where);
+    }
+};
+
+glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where) {
+    if (j.contains("matrix")) {
+        c.allowOnly(j, where, {"matrix"});
+        const json& m = j["matrix"];
+        if (!m.is_array() || m.size() != 16) c.fail(where + ".matrix", "expected 16 numbers (row-major)");
+        glm::dmat4 M(1.0);
+        for (int r = 0; r < 4; ++r)
+            for (int col = 0; col < 4; ++col) M[col][r] = c.number(m[r * 4 + col], where + ".matrix");
+        return M;
+    }
+    c.allowOnly(j, where, {"translate", "rotate_deg", "scale"});
+    glm::dmat4 M(1.0);
+    // world = T * Rz * Ry * Rx * S * local
+    if (j.contains("translate")) M = glm::translate(M, c.vec3(j["translate"], where + ".translate"));
+    if (j.contains("rotate_deg")) {
+        glm::dvec3 r = glm::radians(c.vec3(j["rotate_deg"], where + ".rotate_deg"));
+        M = glm::rotate(M, r.z, glm::dvec3(0, 0, 1));
+        M = glm::rotate(M, r.y, glm::dvec3(0, 1, 0));
+        M = glm::rotate(M, r.x, glm::dvec3(1, 0, 0));
+    }
+    if (j.contains("scale")) {
+        glm::dvec3 s = j["scale"].is_number() ? glm::dvec3(c.number(j["scale"], where + ".scale"))
+                                              : c.vec3(j["scale"], where + ".scale");
+        if (s.x == 0 || s.y == 0 || s.z == 0) c.fail(where + ".scale", "must be non-zero");
+        M = glm::scale(M, s);
+    }
+    return M;
+}
+
+void applyOverride(const Ctx& c, const json& j, const std::string& where, Material& m) {
+    c.allowOnly(j, where, {"albedo", "emission"});
+    if (j.contains("albedo")) {
+        glm::dvec3 a = c.colour(j["albedo"], where + ".albedo");
+        for (int k = 0; k < 3; ++k)
+            if (a[k] < 0 || a[k] > 1) c.fail(where + ".albedo", "must be in [0, 1]");
+        m.albedo = glm::vec3(a);
+    }
+    if (j.contains("emission")) {
+        glm::dvec3 e = c.colour(j["emission"], where + ".emission");
+        for (int k = 0; k < 3; ++k)
+            if (e[k] < 0) c.fail(where + ".emission", "must be >= 0");
+        m.emission = glm::vec3(e);
+    }
+}
+
+}  // namespace
+
+Scene loadSceneJson(const std::string& path) {
+    Ctx c{path};
+    json root;
+    {
+        std::ifstream in(path);
+        if (!in) throw InputError(path + ": cannot open for reading");
+        try {
+            root = json::parse(in);
+        } catch (const json::parse_error& e) {
+            // nlohmann's message starts with "[json.exception.parse_error.101] "; keep the rest.
+            std::string what = e.what();
+            auto pos = what.find("] ");
+            throw InputError(path + ": invalid JSON: " +
+                             (pos == std::string::npos ? what : what.substr(pos + 2)));
+        }
+    }
+    c.allowOnly(root, "top level", {"meshes", "point_lights", "cameras", "meters_per_unit"});
+    const fs::path dir = fs::path(path).parent_path();
+
+    Scene scene;
+    if (root.contains("meters_per_unit")) {
+        scene.metersPerUnit = c.number(root["meters_per_unit"], "meters_per_unit");
+        if (scene.metersPerUnit <= 0) c.fail("meters_per_unit", "must be > 0");
+    }
+    if (!root.contains("meshes")) c.fail("top level", "missing key 'meshes'");
+    const json& meshes = root["meshes"];
+    if (!meshes.is_array()) c.fail("meshes", "expected an array");
+    for (size_t i = 0; i < meshes.size(); ++i) {
+        const std::string where = "meshes[" + std::to_string(i) + "]";
+        const json& mj = meshes[i];
+        c.allowOnly(mj, where, {"file", "transform", "material", "materials"});
+        if (!mj.contains("file") || !mj["file"].is_string()) c.fail(where, "missing string 'file'");
+        fs::path file = mj["file"].get<std::string>();
+        if (file.is_relative()) file = dir / file;
+        glm::dmat4 M(1.0);
+        if (mj.contains("transform")) M = parseTransform(c, mj["transform"], where + ".transform");
+        Scene part = importMesh(file.string(), M);
+        if (mj.contains("material"))
+            for (auto& m : part.materials) applyOverride(c, mj["material"], where + ".material", m);
+        if (mj.contains("materials")) {
+            const json& byName = mj["materials"];
+            if (!byName.is_object()) c.fail(where + ".materials", "expected an object");
+            for (auto it = byName.begin(); it != byName.end(); ++it) {
+                bool found = false;
+                for (auto& m : part.materials)
+                    if (m.name == it.key()) {
+                        applyOverride(c, it.value(), where + ".materials." + it.key(), m);
+                        found = true;
+                    }
+                if (!found)
+                    c.fail(where + ".materials", "no material named '" + it.key() + "' in " +
+                                                     file.string());
+            }
+        }
+        appendScene(scene, part);
+    }
+
+    if (root.contains("point_lights")) {
+        const json& lights = root["point_lights"];
+        if (!lights.is_array()) c.fail("point_lights", "expected an array");
+        for (size_t i = 0; i < lights.size(); ++i) {
+            const std::string where = "point_lights[" + std::to_string(i) + "]";
+            c.allowOnly(lights[i], where, {"position", "power"});
+            if (!lights[i].contains("position") || !lights[i].contains("power"))
+                c.fail(where, "needs 'position' and 'power'");
+            PointLight l;
+            l.position = glm::vec3(c.vec3(lights[i]["position"], where + ".position"));
+            glm::dvec3 p = c.colour(lights[i]["power"], where + ".power");
+            for (int k = 0; k < 3; ++k)
+                if (p[k] < 0) c.fail(where + ".power", "must be >= 0");
+            l.power = glm::vec3(p);
+            scene.pointLights.push_back(l);
+        }
+    }
+
+    if (root.contains("cameras")) {
+        const json& cams = root["cameras"];
+        if (!cams.is_array()) c.fail("cameras", "expected an array");
+        for (size_t i = 0; i < cams.size(); ++i) {
+            const std::string where = "cameras[" + std::to_string(i) + "]";
+            c.allowOnly(cams[i], where, {"name", "eye", "target", "up", "fov"});
+            if (!cams[i].contains("name") || !cams[i]["name"].is_string())
+                c.fail(where, "missing string 'name'");
+            Camera cam;
+            cam.name = cams[i]["name"].get<std::string>();
+            if (scene.findCamera(cam.name)) c.fail(where, "duplicate camera name '" + cam.name + "'");
+            if (!cams[i].contains("eye") || !cams[i].contains("target"))
+                c.fail(where, "needs 'eye' and 'target'");
+            cam.eye = glm::vec3(c.vec3(cams[i]["eye"], where + ".eye"));
+            cam.target = glm::vec3(c.vec3(cams[i]["target"], where + ".target"));
+            if (cams[i].contains("up")) cam.up = glm::vec3(c.vec3(cams[i]["up"], where + ".up"));
+            if (cams[i].contains("fov")) {
+                cam.fovDegrees = float(c.number(cams[i]["fov"], where + ".fov"));
+                if (cam.fovDegrees <= 0 || cam.fovDegrees >= 180)
+                    c.fail(where + ".fov", "must be in (0, 180) degrees");
+            }
+            if (cam.eye == cam.target) c.fail(where, "eye and target coincide");
+            scene.cameras.push_back(cam);
+        }
+    }
+    return scene;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,50 @@
+#include "vdb_bake/util/atomic_file.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "vdb_bake/util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace vdb_bake {
+
+void checkWritable(const std::string& path) {
+    if (path.empty()) throw UsageError("output path is empty");
+    fs::path p(path);
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) throw InputError(path + ": is a directory");
+    fs::path dir = p.parent_path();
+    if (dir.empty()) dir = ".";
+    if (!fs::is_directory(dir, ec))
+        throw InputError(path + ": directory '" + dir.string() + "' does not exist");
+    if (::access(dir.c_str(), W_OK) != 0)
+        throw InputError(path + ": directory '" + dir.string() + "' is not writable");
+}
+
+AtomicOutput::AtomicOutput(std::string finalPath) : mFinalPath(std::move(finalPath)) {
+    checkWritable(mFinalPath);
+    fs::path p(mFinalPath);
+    fs::path dir = p.parent_path();
+    std::string name = "." + p.filename().string() + ".tmp." + std::to_string(::getpid());
+    mTempPath = (dir.empty() ? fs::path(name) : dir / name).string();
+}
+
+AtomicOutput::~AtomicOutput() {
+    if (!mCommitted) std::remove(mTempPath.c_str());
+}
+
+void AtomicOutput::commit() {
+    if (std::rename(mTempPath.c_str(), mFinalPath.c_str()) != 0) {
+        int err = errno;
+        std::remove(mTempPath.c_str());
+        throw InputError(mFinalPath + ": cannot write: " + std::strerror(err));
+    }
+    mCommitted = true;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,37 @@
+// Atomic output files.
+//
+// Every output vdb_bake writes goes first to a temporary file in the target directory and is
+// renamed into place only when complete, so a failed or interrupted run never leaves a partial
+// file under the requested name.
+#pragma once
+
+#include <string>
+
+namespace vdb_bake {
+
+class AtomicOutput {
+public:
+    /// Prepares to write @p finalPath. Throws InputError when its directory does not exist or
+    /// is not writable, so the caller can fail before doing any work.
+    explicit AtomicOutput(std::string finalPath);
+    ~AtomicOutput();  ///< Removes the temporary file unless commit() succeeded.
+    AtomicOutput(const AtomicOutput&) = delete;
+    AtomicOutput& operator=(const AtomicOutput&) = delete;
+
+    /// The path to write the contents to.
+    const std::string& tempPath() const { return mTempPath; }
+    const std::string& finalPath() const { return mFinalPath; }
+    /// Renames the temporary file onto the final path.
+    void commit();
+
+private:
+    std::string mFinalPath;
+    std::string mTempPath;
+    bool mCommitted = false;
+};
+
+/// Throws InputError naming @p path when it cannot be created (missing directory, no
+/// permission, or it names a directory).
+void checkWritable(const std::string& path);
+
+}  // namespace vdb_bake

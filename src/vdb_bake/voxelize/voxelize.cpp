@@ -1,0 +1,293 @@
+#include "vdb_bake/voxelize/voxelize.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/version.h"
+#include "vdb_bake/voxelize/tri_box.h"
+
+namespace vdb_bake {
+
+namespace {
+
+// Slack (index-space units) added to the analytically computed candidate range of a column, so
+// that rounding in the plane evaluation never drops a voxel; the exact test decides.
+constexpr double kCandidateSlack = 1e-6;
+
+// A triangle touching a voxel only along an edge or at a corner has zero area inside it; it
+// still votes for a normal, with this tiny weight relative to the voxel face area.
+constexpr double kMinWeightFraction = 1e-9;
+
+struct Touch {
+    openvdb::Coord ijk;
+    uint32_t tri;
+    float area;
+};
+
+bool touchLess(const Touch& a, const Touch& b) {
+    if (a.ijk != b.ijk) return a.ijk < b.ijk;
+    return a.tri < b.tri;
+}
+
+// Calls f(ijk) for every voxel the triangle touches; returns the number of exact tests run.
+template <typename F>
+size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f) {
+    const double inv = 1.0 / grid.voxelSize;
+    glm::dvec3 p[3];  // index space (voxel centres at integers)
+    for (int k = 0; k < 3; ++k) p[k] = (tri[k] - grid.origin) * inv;
+    glm::dvec3 lo = glm::min(p[0], glm::min(p[1], p[2]));
+    glm::dvec3 hi = glm::max(p[0], glm::max(p[1], p[2]));
+    const glm::dvec3 n = glm::cross(p[1] - p[0], p[2] - p[0]);
+    // Dominant axis d: walk columns along the two other axes (u, v).
+    int d = 0;
+    if (std::abs(n.y) > std::abs(n[d])) d = 1;
+    if (std::abs(n.z) > std::abs(n[d])) d = 2;
+    const int u = (d + 1) % 3, v = (d + 2) % 3;
+    // Closed voxels: coordinate x lies in voxel i when i-0.5 <= x <= i+0.5.
+    auto first = [](double x) { return int(std::ceil(x - 0.5 - kCandidateSlack)); };
+    auto last = [](double x) { return int(std::floor(x + 0.5 + kCandidateSlack)); };
+    const double planeD = glm::dot(n, p[0]);
+    double tw[3][3];
+    for (int k = 0; k < 3; ++k)
+        for (int a = 0; a < 3; ++a) tw[k][a] = tri[k][a];
+    size_t tests = 0;
+    openvdb::Coord ijk;
+    for (int iu = first(lo[u]); iu <= last(hi[u]); ++iu) {
+        const double u0 = std::max(lo[u], iu - 0.5), u1 = std::min(hi[u], iu + 0.5);
+        for (int iv = first(lo[v]); iv <= last(hi[v]); ++iv) {
+            const double v0 = std::max(lo[v], iv - 0.5), v1 = std::min(hi[v], iv + 0.5);
+            // Range of the plane's d-coordinate over the column's footprint (a linear function
+            // is extreme at the rectangle's corners), clamped to the triangle's extent.
+            double dmin = hi[d], dmax = lo[d];
+            for (double uu : {u0, u1})
+                for (double vv : {v0, v1}) {
+                    double x = (planeD - n[u] * uu - n[v] * vv) / n[d];
+                    dmin = std::min(dmin, x);
+                    dmax = std::max(dmax, x);
+                }
+            dmin = std::max(dmin, lo[d]);
+            dmax = std::min(dmax, hi[d]);
+            for (int id = first(dmin); id <= last(dmax); ++id) {
+                ijk[u] = iu;
+                ijk[v] = iv;
+                ijk[d] = id;
+                double blo[3], bhi[3];
+                grid.voxelBox(ijk, blo, bhi);
+                ++tests;
+                if (triangleIntersectsBox(tw, blo, bhi)) f(ijk);
+            }
+        }
+    }
+    return tests;
+}
+
+}  // namespace
+
+void GridSpec::voxelBox(const openvdb::Coord& ijk, double lo[3], double hi[3]) const {
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = origin[a] + (ijk[a] - 0.5) * voxelSize;
+        hi[a] = origin[a] + (ijk[a] + 0.5) * voxelSize;
+    }
+}
+
+GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options) {
+    GridSpec g;
+    if (bounds.empty()) throw InputError("scene has no geometry to voxelize");
+    const glm::dvec3 ext = bounds.extent();
+    const double longest = std::max(ext.x, std::max(ext.y, ext.z));
+    g.origin = bounds.lo;
+    if (options.voxelSize != 0.0) {
+        if (!(options.voxelSize > 0.0) || !std::isfinite(options.voxelSize))
+            throw UsageError("--voxel-size: must be a positive finite number");
+        g.voxelSize = options.voxelSize;
+        const double n = std::floor(longest / g.voxelSize) + 1.0;
+        if (n > kMaxResolution)
+            throw UsageError("--voxel-size " + std::to_string(options.voxelSize) + " gives " +
+                             std::to_string(n) + " voxels along the longest axis (max " +
+                             std::to_string(kMaxResolution) + ")");
+        g.resolution = int(n);
+    } else {
+        if (options.resolution < kMinResolution || options.resolution > kMaxResolution)
+            throw UsageError("--resolution: must be in [" + std::to_string(kMinResolution) + ", " +
+                             std::to_string(kMaxResolution) + "], got " +
+                             std::to_string(options.resolution));
+        if (!(longest > 0.0)) throw InputError("scene bounding box has zero extent");
+        g.resolution = options.resolution;
+        g.voxelSize = longest / double(options.resolution - 1);
+    }
+    return g;
+}
+
+std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid) {
+    std::vector<openvdb::Coord> out;
+    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c) { out.push_back(c); });
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const double hi[3]) {
+    // Sutherland-Hodgman against the six slabs; a triangle clipped by 6 planes has <= 9 vertices.
+    glm::dvec3 a[12], b[12];
+    int n = 3;
+    for (int k = 0; k < 3; ++k) a[k] = tri[k];
+    glm::dvec3* in = a;
+    glm::dvec3* out = b;
+    for (int axis = 0; axis < 3 && n > 0; ++axis)
+        for (int s = 0; s < 2 && n > 0; ++s) {
+            const double bound = s ? hi[axis] : lo[axis];
+            auto inside = [&](const glm::dvec3& q) { return s ? q[axis] <= bound : q[axis] >= bound; };
+            int m = 0;
+            for (int i = 0; i < n; ++i) {
+                const glm::dvec3& P = in[i];
+                const glm::dvec3& Q = in[(i + 1) % n];
+                const bool pin = inside(P), qin = inside(Q);
+                if (pin) out[m++] = P;
+                if (pin != qin) {
+                    const double t = (bound - P[axis]) / (Q[axis] - P[axis]);
+                    glm::dvec3 X = P + t * (Q - P);
+                    X[axis] = bound;
+                    out[m++] = X;
+                }
+            }
+            n = m;
+            std::swap(in, out);
+        }
+    if (n < 3) return 0.0;
+    glm::dvec3 sum(0.0);
+    for (int i = 1; i + 1 < n; ++i) sum += glm::cross(in[i] - in[0], in[i + 1] - in[0]);
+    return 0.5 * glm::length(sum);
+}
+
+std::vector<glm::dvec3> clusterNormals(const std::vector<WeightedNormal>& normals) {
+    std::vector<glm::dvec3> sums;  // weighted sums, oriented like the cluster's first normal
+    for (const auto& wn : normals) {
+        int best = -1;
+        double bestCos = kClusterCosine;
+        for (size_t c = 0; c < sums.size(); ++c) {
+            const double cosAngle = glm::dot(wn.normal, glm::normalize(sums[c]));
+            if (std::abs(cosAngle) >= bestCos) {
+                bestCos = std::abs(cosAngle);
+                best = int(c);
+            }
+        }
+        if (best < 0) {
+            sums.push_back(wn.normal * wn.weight);
+        } else {
+            const double sign = glm::dot(wn.normal, sums[size_t(best)]) < 0.0 ? -1.0 : 1.0;
+            sums[size_t(best)] += sign * wn.weight * wn.normal;
+        }
+    }
+    for (auto& s : sums) s = glm::normalize(s);
+    return sums;
+}
+
+OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const GridSpec grid = chooseGrid(scene.bounds(), options);
+    const size_t nt = scene.triangleCount();
+
+    // Pass 1, parallel over fixed chunks of triangles: (voxel, triangle, area) touches.
+    constexpr size_t kChunk = 1024;
+    const size_t nChunks = (nt + kChunk - 1) / kChunk;
+    std::vector<std::vector<Touch>> chunkTouches(nChunks);
+    std::vector<size_t> chunkTests(nChunks, 0), chunkDegenerate(nChunks, 0);
+    tbb::parallel_for(size_t(0), nChunks, [&](size_t c) {
+        auto& out = chunkTouches[c];
+        for (size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
+            glm::dvec3 tri[3] = {glm::dvec3(scene.vertex(t, 0)), glm::dvec3(scene.vertex(t, 1)),
+                                 glm::dvec3(scene.vertex(t, 2))};
+            double tw[3][3];
+            for (int k = 0; k < 3; ++k)
+                for (int a = 0; a < 3; ++a) tw[k][a] = tri[k][a];
+            if (triangleIsDegenerate(tw)) {
+                ++chunkDegenerate[c];
+                continue;
+            }
+            chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk) {
+                double lo[3], hi[3];
+                grid.voxelBox(ijk, lo, hi);
+                out.push_back({ijk, uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
+            });
+        }
+    });
+
+    size_t total = 0;
+    for (auto& v : chunkTouches) total += v.size();
+    std::vector<Touch> touches;
+    touches.reserve(total);
+    for (auto& v : chunkTouches) {
+        touches.insert(touches.end(), v.begin(), v.end());
+        std::vector<Touch>().swap(v);
+    }
+    // Keys (voxel, triangle) are unique, so even an unstable parallel sort is deterministic.
+    tbb::parallel_sort(touches.begin(), touches.end(), touchLess);
+
+    // Group by voxel.
+    std::vector<size_t> groupStart;
+    for (size_t i = 0; i < touches.size(); ++i)
+        if (i == 0 || touches[i].ijk != touches[i - 1].ijk) groupStart.push_back(i);
+    const size_t nv = groupStart.size();
+    groupStart.push_back(touches.size());
+
+    // Pass 2, parallel over voxels: cluster normals.
+    std::vector<std::vector<glm::dvec3>> voxelClusters(nv);
+    const double minWeight = kMinWeightFraction * grid.voxelSize * grid.voxelSize;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
+        std::vector<WeightedNormal> normals;
+        for (size_t g = r.begin(); g != r.end(); ++g) {
+            normals.clear();
+            for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
+                const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));
+                normals.push_back({n, std::max(double(touches[i].area), minWeight)});
+            }
+            voxelClusters[g] = clusterNormals(normals);
+        }
+    });
+
+    std::vector<openvdb::Coord> voxels(nv);
+    std::vector<size_t> offsets(nv + 1, 0);
+    std::vector<Cluster> clusters;
+    for (size_t g = 0; g < nv; ++g) {
+        voxels[g] = touches[groupStart[g]].ijk;
+        for (const auto& n : voxelClusters[g]) {
+            Cluster c;
+            c.normal = openvdb::Vec3f(float(n.x), float(n.y), float(n.z));
+            clusters.push_back(c);
+        }
+        offsets[g + 1] = clusters.size();
+    }
+
+    OctreeCache cache(grid.voxelSize, openvdb::Vec3d(grid.origin.x, grid.origin.y, grid.origin.z));
+    cache.assign(voxels, offsets, clusters);
+    cache.info.voxelSize = grid.voxelSize;
+    cache.info.resolution = grid.resolution;
+    cache.info.sceneFile = scene.sourcePath;
+    cache.info.sceneHash = scene.contentHash();
+    cache.info.metersPerUnit = scene.metersPerUnit;
+    cache.info.version = kVersion;
+
+    if (stats) {
+        stats->skippedDegenerate = 0;
+        stats->candidates = 0;
+        for (size_t c = 0; c < nChunks; ++c) {
+            stats->skippedDegenerate += chunkDegenerate[c];
+            stats->candidates += chunkTests[c];
+        }
+        stats->triangles = nt - stats->skippedDegenerate;
+        stats->touches = touches.size();
+        stats->voxels = cache.voxelCount();
+        stats->clusters = cache.clusterCount();
+        stats->seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+    return cache;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,87 @@
+// Exact voxelization of a scene's triangles and per-voxel normal clustering.
+//
+// Pipeline position: scene -> **voxels** -> photons -> cache -> image. Produces the
+// OctreeCache's topology and cluster normals; irradiance stays zero until the photon pass.
+//
+// Grid placement: voxel (0,0,0) is centred on the scene bbox minimum (OpenVDB's cell-centred
+// convention: index-space voxel i spans [i-0.5, i+0.5]). With `--resolution N` the voxel size is
+// extent/(N-1), so N voxel centres run from bbox min to bbox max along the longest axis and the
+// outer walls of a box-shaped scene lie on voxel centres, not on voxel faces.
+//
+// Tie rule: voxels are closed boxes. A triangle that touches a voxel only at a face, an edge or
+// a corner belongs to it (the exact CGAL predicate decides). So a triangle lying exactly in a
+// voxel face plane lands in the voxels on both sides of that face.
+//
+// Clustering: the triangles touching a voxel are visited in triangle order; each unit normal,
+// weighted by the triangle's area inside the voxel, joins the cluster whose mean normal is
+// within 45 degrees (|cos| >= cos 45, normals unoriented, the closest cluster if several), or
+// starts a new one. The result is identical at any thread count.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include <glm/vec3.hpp>
+#include <openvdb/openvdb.h>
+
+#include "vdb_bake/cache/cache.h"
+#include "vdb_bake/scene/scene.h"
+
+namespace vdb_bake {
+
+struct VoxelizeOptions {
+    double voxelSize = 0.0;  ///< world units; 0 = derive from resolution
+    int resolution = 256;    ///< voxels along the longest bbox axis (used when voxelSize == 0)
+};
+
+/// Placement of the voxel grid in world space.
+struct GridSpec {
+    double voxelSize = 1.0;       ///< world units
+    glm::dvec3 origin{0.0};       ///< world-space centre of index-space voxel (0,0,0)
+    int resolution = 0;           ///< voxels along the longest bbox axis
+
+    /// World-space closed box of index-space voxel @p ijk.
+    void voxelBox(const openvdb::Coord& ijk, double lo[3], double hi[3]) const;
+};
+
+/// Limits on the grid so that index coordinates and memory stay sane.
+constexpr int kMinResolution = 2;
+constexpr int kMaxResolution = 32768;
+
+/// Throws UsageError for a non-positive/non-finite voxel size or a resolution out of range.
+GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options);
+
+/// Cosine of the clustering threshold (45 degrees).
+inline constexpr double kClusterCosine = 0.70710678118654752440;
+
+struct VoxelizeStats {
+    size_t triangles = 0;          ///< triangles voxelized
+    size_t skippedDegenerate = 0;  ///< exactly collinear triangles skipped here
+    size_t candidates = 0;         ///< exact triangle-box tests run
+    size_t touches = 0;            ///< (voxel, triangle) pairs found
+    size_t voxels = 0;
+    size_t clusters = 0;
+    double seconds = 0.0;
+};
+
+/// Index-space voxels the triangle (world-space vertices) touches, sorted by coordinate.
+std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid);
+
+/// Area of the triangle (world space) inside the closed box, world units^2.
+double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const double hi[3]);
+
+/// One unit normal with its weight (area in the voxel), as fed to clustering.
+struct WeightedNormal {
+    glm::dvec3 normal;
+    double weight;
+};
+
+/// Clusters normals in the given order (see the header comment). Returns cluster normals.
+std::vector<glm::dvec3> clusterNormals(const std::vector<WeightedNormal>& normals);
+
+/// Voxelizes every triangle of @p scene and clusters normals per voxel. Uses the TBB arena of
+/// the caller (limit threads with tbb::global_control); the result does not depend on it.
+OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options,
+                     VoxelizeStats* stats = nullptr);
+
+}  // namespace vdb_bake
