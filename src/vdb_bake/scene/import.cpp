@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -10,6 +11,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 
 #include "vdb_bake/util/error.h"
 
@@ -52,8 +54,6 @@ Material convertMaterial(const aiMaterial* am, bool isGltf) {
         m.albedo = glm::vec3(c.r, c.g, c.b);
     if (am->Get(AI_MATKEY_COLOR_EMISSIVE, c) == AI_SUCCESS) {
         m.emission = glm::vec3(c.r, c.g, c.b);
-        float strength = 1.f;
-        if (am->Get(AI_MATKEY_EMISSIVE_INTENSITY, strength) == AI_SUCCESS) m.emission *= strength;
     }
     return m;
 }
@@ -66,6 +66,41 @@ void validateMaterial(const std::string& path, const Material& m) {
             throw InputError(path + ": material '" + m.name +
                              "' has negative or non-finite emission");
     }
+}
+
+// Assimp 5.2 does not read KHR_materials_emissive_strength, so it is taken from the glTF JSON
+// (the .gltf file itself or the JSON chunk of a .glb). Index i is glTF material i, which is also
+// Assimp's material i. Returns an empty vector when the file has no such extension.
+std::vector<float> gltfEmissiveStrengths(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::string text;
+    if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0) {
+        uint32_t chunkLength = 0, chunkType = 0;
+        std::memcpy(&chunkLength, bytes.data() + 12, 4);
+        std::memcpy(&chunkType, bytes.data() + 16, 4);
+        if (chunkType != 0x4E4F534Au || 20ull + chunkLength > bytes.size())
+            throw InputError(path + ": malformed glb (first chunk is not JSON)");
+        text = bytes.substr(20, chunkLength);
+    } else {
+        text = std::move(bytes);
+    }
+    const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+    std::vector<float> out;
+    if (!j.is_object() || !j.contains("materials") || !j["materials"].is_array()) return out;
+    for (const auto& m : j["materials"]) {
+        float s = 1.f;
+        if (m.is_object() && m.contains("extensions")) {
+            const auto& ext = m["extensions"];
+            if (ext.is_object() && ext.contains("KHR_materials_emissive_strength")) {
+                const auto& e = ext["KHR_materials_emissive_strength"];
+                if (e.is_object() && e.contains("emissiveStrength") && e["emissiveStrength"].is_number())
+                    s = e["emissiveStrength"].get<float>();
+            }
+        }
+        out.push_back(s);
+    }
+    return out;
 }
 
 }  // namespace
@@ -101,6 +136,15 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
         validateMaterial(path, scene.materials.back());
+    }
+    if (isGltf) {
+        const std::vector<float> strength = gltfEmissiveStrengths(path);
+        for (size_t i = 0; i < strength.size() && i < scene.materials.size(); ++i) {
+            if (!std::isfinite(strength[i]) || strength[i] < 0.f)
+                throw InputError(path + ": material " + std::to_string(i) +
+                                 ": emissiveStrength must be a finite number >= 0");
+            scene.materials[i].emission *= strength[i];
+        }
     }
     if (scene.materials.empty()) scene.materials.push_back(Material{"default"});
 

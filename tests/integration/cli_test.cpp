@@ -1,0 +1,130 @@
+// End-to-end tests of the vdb_bake executable: exit codes, one-line messages, no partial output.
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+namespace vdb_bake {
+namespace {
+
+struct CmdResult {
+    int code = -1;
+    std::string out, err;
+};
+
+CmdResult run(const std::string& args, const test::TempDir& dir) {
+    const std::string errFile = dir.path("stderr.txt");
+    const std::string cmd = std::string(VDB_BAKE_EXE) + " " + args + " 2>" + errFile;
+    CmdResult r;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    std::array<char, 4096> buf{};
+    size_t n;
+    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+    int status = ::pclose(p);
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::ifstream in(errFile);
+    r.err.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    std::filesystem::remove(errFile);
+    return r;
+}
+
+size_t lineCount(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
+
+TEST(Cli, VoxelizeCornellThenInspect) {
+    test::TempDir dir;
+    CmdResult v = run("voxelize " + test::cornellScenePath() + " -o " + dir.path("c.vdb") + " --resolution 64", dir);
+    ASSERT_EQ(v.code, 0) << v.err;
+    EXPECT_NE(v.out.find("wrote " + dir.path("c.vdb")), std::string::npos);
+    CmdResult i = run("inspect " + dir.path("c.vdb"), dir);
+    ASSERT_EQ(i.code, 0) << i.err;
+    EXPECT_NE(i.out.find("vdb_bake cache:"), std::string::npos);
+    EXPECT_NE(i.out.find("clusters per voxel (histogram):"), std::string::npos);
+    CmdResult j = run("inspect --json " + dir.path("c.vdb"), dir);
+    ASSERT_EQ(j.code, 0) << j.err;
+    auto doc = nlohmann::json::parse(j.out);
+    EXPECT_TRUE(doc["is_vdb_bake_cache"].get<bool>());
+    EXPECT_EQ(doc["metadata"]["resolution"], "64");
+    EXPECT_GT(doc["cache"]["voxels"].get<uint64_t>(), 1000u);
+}
+
+TEST(Cli, QuietPrintsNothing) {
+    test::TempDir dir;
+    CmdResult v = run("voxelize " + test::cornellScenePath() + " -o " + dir.path("c.vdb") + " --resolution 16 --quiet", dir);
+    EXPECT_EQ(v.code, 0);
+    EXPECT_EQ(v.out, "");
+    EXPECT_EQ(v.err, "");
+}
+
+// Runs a failing command; checks the exit code, the single stderr line and that no file (nor a
+// temporary) was left in the directory.
+void expectFailure(const std::string& args, int code, const std::string& message) {
+    test::TempDir dir;
+    std::string a = args;
+    for (size_t pos; (pos = a.find("@")) != std::string::npos;) a.replace(pos, 1, dir.path(""));
+    std::string m = message;
+    for (size_t pos; (pos = m.find("@")) != std::string::npos;) m.replace(pos, 1, dir.path(""));
+    // Inputs the case needs.
+    dir.write("garbage.obj", "this is\nnot an obj\nf a b c\n");
+    dir.write("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
+    dir.write("degenerate.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+    dir.write("tri.stl", "solid x\nendsolid x\n");
+    dir.write("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    dir.write("text.vdb", "not a vdb\n");
+    CmdResult r = run(a, dir);
+    EXPECT_EQ(r.code, code) << args << "\n" << r.err;
+    EXPECT_EQ(lineCount(r.err), 1u) << r.err;
+    EXPECT_NE(r.err.find(m), std::string::npos) << "stderr: " << r.err << "\nexpected: " << m;
+    EXPECT_FALSE(test::fileExists(dir.path("out.vdb"))) << args;
+    size_t files = 0;
+    for (auto& e : std::filesystem::directory_iterator(dir.path("")))
+        if (e.path().filename().string()[0] == '.') ++files;
+    EXPECT_EQ(files, 0u) << "temporary file left behind";
+}
+
+TEST(CliErrors, MissingScene) {
+    expectFailure("voxelize @missing.obj -o @out.vdb", 1, "vdb_bake: error: @missing.obj: no such file");
+}
+TEST(CliErrors, UnsupportedFormat) {
+    expectFailure("voxelize @tri.stl -o @out.vdb", 1, "@tri.stl: unsupported format '.stl'");
+}
+TEST(CliErrors, MalformedObj) {
+    expectFailure("voxelize @garbage.obj -o @out.vdb", 1, "@garbage.obj: cannot import: ");
+}
+TEST(CliErrors, NanVertex) {
+    expectFailure("voxelize @nan.obj -o @out.vdb", 1, "@nan.obj: vertex 2 has a non-finite coordinate");
+}
+TEST(CliErrors, ZeroTriangles) {
+    expectFailure("voxelize @degenerate.obj -o @out.vdb", 1, "@degenerate.obj: scene has no triangles");
+}
+TEST(CliErrors, OutputDirectoryMissing) {
+    expectFailure("voxelize @tri.obj -o @nodir/out.vdb", 1, "@nodir/out.vdb: directory '@nodir' does not exist");
+}
+TEST(CliErrors, UnknownFlag) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolutoin 8", 2, "vdb_bake: error: ");
+}
+TEST(CliErrors, ConflictingFlags) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 8 --voxel-size 0.1", 2, "--voxel-size excludes --resolution");
+}
+TEST(CliErrors, ResolutionOutOfRange) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 1", 2, "--resolution: must be in [2, 32768], got 1");
+}
+TEST(CliErrors, NegativeVoxelSize) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size -2", 2, "--voxel-size: must be > 0");
+}
+TEST(CliErrors, BadThreads) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --threads -1", 2, "--threads: must be >= 0");
+}
+TEST(CliErrors, NoSubcommand) {
+    expectFailure("", 2, "vdb_bake: error: ");
+}
+TEST(CliErrors, InspectNotVdb) {
+    expectFailure("inspect @text.vdb", 1, "@text.vdb: not a readable VDB file");
+}
+
+}  // namespace
+}  // namespace vdb_bake

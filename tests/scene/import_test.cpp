@@ -1,0 +1,218 @@
+#include "vdb_bake/scene/import.h"
+
+#include <cmath>
+#include <cstring>
+
+#include <glm/geometric.hpp>
+#include <gtest/gtest.h>
+
+#include "test_util.h"
+#include "vdb_bake/util/error.h"
+
+namespace vdb_bake {
+namespace {
+
+std::string loadError(const std::string& path) {
+    try {
+        loadScene(path);
+    } catch (const InputError& e) {
+        return e.what();
+    }
+    ADD_FAILURE() << "loadScene(" << path << ") did not throw InputError";
+    return "";
+}
+
+const char* kTriObj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+
+TEST(Import, ObjWithMtlMaterials) {
+    test::TempDir dir;
+    dir.write("m.mtl", "newmtl wall\nKd 0.5 0.25 0.125\nnewmtl lamp\nKd 0.1 0.1 0.1\nKe 10 20 30\n");
+    std::string p = dir.write("s.obj",
+                              "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n"
+                              "usemtl wall\nf 1 2 3\nusemtl lamp\nf 2 4 3\n");
+    Scene s = loadScene(p);
+    ASSERT_EQ(s.triangleCount(), 2u);
+    const Material& wall = s.materials[s.triangleMaterial[0]];
+    const Material& lamp = s.materials[s.triangleMaterial[1]];
+    EXPECT_EQ(wall.albedo, glm::vec3(0.5f, 0.25f, 0.125f));
+    EXPECT_FALSE(wall.isEmissive());
+    EXPECT_EQ(lamp.emission, glm::vec3(10, 20, 30));
+    // Winding is kept: counter-clockwise seen from +z => normal +z.
+    EXPECT_GT(s.geometricNormal(0).z, 0.0);
+    EXPECT_GT(s.geometricNormal(1).z, 0.0);
+}
+
+TEST(Import, AsciiPly) {
+    test::TempDir dir;
+    std::string p = dir.write("s.ply",
+                              "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n"
+                              "property float y\nproperty float z\nelement face 1\n"
+                              "property list uchar int vertex_indices\nend_header\n"
+                              "0 0 0\n2 0 0\n2 2 0\n0 2 0\n4 0 1 2 3\n");
+    Scene s = loadScene(p);
+    EXPECT_EQ(s.triangleCount(), 2u);  // the quad is triangulated
+    Bounds b = s.bounds();
+    EXPECT_EQ(b.hi, glm::dvec3(2, 2, 0));
+}
+
+std::string base64(const void* data, size_t n) {
+    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    auto* b = static_cast<const unsigned char*>(data);
+    std::string out;
+    for (size_t i = 0; i < n; i += 3) {
+        unsigned v = b[i] << 16 | (i + 1 < n ? b[i + 1] << 8 : 0) | (i + 2 < n ? b[i + 2] : 0);
+        out += k[(v >> 18) & 63];
+        out += k[(v >> 12) & 63];
+        out += i + 1 < n ? k[(v >> 6) & 63] : '=';
+        out += i + 2 < n ? k[v & 63] : '=';
+    }
+    return out;
+}
+
+TEST(Import, GltfBaseColorAndEmissiveStrength) {
+    test::TempDir dir;
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    std::string gltf = R"({
+      "asset": {"version": "2.0"},
+      "extensionsUsed": ["KHR_materials_emissive_strength"],
+      "scene": 0, "scenes": [{"nodes": [0]}],
+      "nodes": [{"mesh": 0, "translation": [0, 0, 5]}],
+      "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+      "materials": [{"name": "glow",
+        "pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.4, 0.6, 1.0]},
+        "emissiveFactor": [1.0, 0.5, 0.25],
+        "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0}}}],
+      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                     "min": [0, 0, 0], "max": [1, 1, 0]}],
+      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
+      "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,)" +
+                       base64(pos, sizeof pos) + R"("}]
+    })";
+    Scene s = loadScene(dir.write("s.gltf", gltf));
+    ASSERT_EQ(s.triangleCount(), 1u);
+    const Material& m = s.materials[s.triangleMaterial[0]];
+    EXPECT_NEAR(m.albedo.x, 0.2f, 1e-6f);
+    EXPECT_NEAR(m.albedo.z, 0.6f, 1e-6f);
+    EXPECT_NEAR(m.emission.x, 4.0f, 1e-6f);
+    EXPECT_NEAR(m.emission.z, 1.0f, 1e-6f);
+    EXPECT_FLOAT_EQ(s.vertex(0, 0).z, 5.f);  // node transform applied
+}
+
+TEST(Import, JsonSceneTransformsOverridesLightsCameras) {
+    test::TempDir dir;
+    dir.write("m.mtl", "newmtl a\nKd 0.5 0.5 0.5\n");
+    dir.write("t.obj", std::string("mtllib m.mtl\nusemtl a\n") + kTriObj);
+    std::string p = dir.write("s.json", R"({
+      "meters_per_unit": 0.01,
+      "meshes": [
+        {"file": "t.obj", "transform": {"translate": [10, 0, 0], "scale": 2}},
+        {"file": "t.obj", "materials": {"a": {"albedo": [0.1, 0.2, 0.3], "emission": 5}}}
+      ],
+      "point_lights": [{"position": [0, 3, 0], "power": [100, 50, 25]}],
+      "cameras": [{"name": "front", "eye": [0, 0, 10], "target": [0, 0, 0], "fov": 30}]
+    })");
+    Scene s = loadScene(p);
+    ASSERT_EQ(s.triangleCount(), 2u);
+    EXPECT_EQ(s.vertex(0, 1), glm::vec3(12, 0, 0));  // (1,0,0) scaled by 2 then moved by 10
+    EXPECT_EQ(s.materials[s.triangleMaterial[0]].albedo, glm::vec3(0.5f));
+    EXPECT_EQ(s.materials[s.triangleMaterial[1]].albedo, glm::vec3(0.1f, 0.2f, 0.3f));
+    EXPECT_EQ(s.materials[s.triangleMaterial[1]].emission, glm::vec3(5.f));
+    ASSERT_EQ(s.pointLights.size(), 1u);
+    EXPECT_EQ(s.pointLights[0].power, glm::vec3(100, 50, 25));
+    ASSERT_NE(s.findCamera("front"), nullptr);
+    EXPECT_EQ(s.findCamera("front")->fovDegrees, 30.f);
+    EXPECT_DOUBLE_EQ(s.metersPerUnit, 0.01);
+}
+
+TEST(Import, CornellBoxIsTheMeasuredBox) {
+    Scene s = loadScene(test::cornellScenePath());
+    EXPECT_EQ(s.triangleCount(), 32u);  // 6 quads + 2 blocks of 5 quads, as triangles
+    Bounds b = s.bounds();
+    EXPECT_DOUBLE_EQ(b.hi.x, 556.0);
+    EXPECT_DOUBLE_EQ(b.hi.y, 548.8f);
+    EXPECT_DOUBLE_EQ(b.hi.z, 559.2f);
+    int emissive = 0;
+    for (size_t t = 0; t < s.triangleCount(); ++t)
+        if (s.materials[s.triangleMaterial[t]].isEmissive()) {
+            ++emissive;
+            EXPECT_LT(s.geometricNormal(t).y, 0.0) << "the light must face down";
+        }
+    EXPECT_EQ(emissive, 2);
+    ASSERT_NE(s.findCamera("main"), nullptr);
+}
+
+TEST(ImportErrors, MissingFile) {
+    EXPECT_EQ(loadError("/no/such/scene.obj"), "/no/such/scene.obj: no such file");
+}
+
+TEST(ImportErrors, UnsupportedFormat) {
+    test::TempDir dir;
+    std::string p = dir.write("s.stl", "solid x\nendsolid x\n");
+    EXPECT_EQ(loadError(p), p + ": unsupported format '.stl' (supported: .obj, .ply, .gltf, .glb, .json)");
+}
+
+TEST(ImportErrors, EmptyFile) {
+    test::TempDir dir;
+    std::string p = dir.write("s.obj", "");
+    EXPECT_EQ(loadError(p), p + ": file is empty");
+}
+
+TEST(ImportErrors, MalformedObj) {
+    test::TempDir dir;
+    std::string garbage = dir.write("g.obj", "this is\nnot an obj\nf a b c\n");
+    EXPECT_NE(loadError(garbage).find("g.obj: cannot import: "), std::string::npos);
+    std::string badIndex = dir.write("i.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    EXPECT_EQ(loadError(badIndex), badIndex + ": cannot import: OBJ: vertex index out of range");
+}
+
+TEST(ImportErrors, NanVertex) {
+    test::TempDir dir;
+    std::string p = dir.write("n.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
+    EXPECT_EQ(loadError(p), p + ": vertex 2 has a non-finite coordinate");
+}
+
+TEST(ImportErrors, HugeVertex) {
+    test::TempDir dir;
+    std::string p = dir.write("h.obj", "v 0 0 0\nv 1e20 0 0\nv 0 1 0\nf 1 2 3\n");
+    EXPECT_EQ(loadError(p), p + ": vertex 2 has a coordinate beyond 1e15");
+}
+
+TEST(ImportErrors, ZeroTriangles) {
+    test::TempDir dir;
+    std::string degenerate = dir.write("d.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+    EXPECT_EQ(loadError(degenerate), degenerate + ": scene has no triangles (all 1 triangles are degenerate)");
+    std::string json = dir.write("e.json", R"({"meshes": []})");
+    EXPECT_EQ(loadError(json), json + ": scene has no triangles");
+}
+
+TEST(ImportErrors, DegenerateTrianglesAreSkippedAndCounted) {
+    test::TempDir dir;
+    std::string p = dir.write("d.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n");
+    Scene s = loadScene(p);
+    EXPECT_EQ(s.triangleCount(), 1u);
+    EXPECT_EQ(s.skippedDegenerate, 1u);
+}
+
+TEST(ImportErrors, JsonProblems) {
+    test::TempDir dir;
+    dir.write("t.obj", kTriObj);
+    auto err = [&](const std::string& body) { return loadError(dir.write("s.json", body)); };
+    const std::string p = dir.path("s.json");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "mehses": 1})"), p + ": top level: unknown key 'mehses'");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj", "transfrom": {}}]})"), p + ": meshes[0]: unknown key 'transfrom'");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "missing.obj"}]})"), dir.path("missing.obj") + ": no such file");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj", "material": {"albedo": 2}}]})"),
+              p + ": meshes[0].material.albedo: must be in [0, 1]");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj", "materials": {"nope": {}}}]})"),
+              p + ": meshes[0].materials: no material named 'nope' in " + dir.path("t.obj"));
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "point_lights": [{"position": [0, 0]}]})"),
+              p + ": point_lights[0]: needs 'position' and 'power'");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,0], "fov": 190}]})"),
+              p + ": cameras[0].fov: must be in (0, 180) degrees");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "meters_per_unit": -1})"), p + ": meters_per_unit: must be > 0");
+    EXPECT_NE(err(R"({"meshes": [)").find(p + ": invalid JSON: "), std::string::npos);
+    EXPECT_EQ(err(R"([1, 2])"), p + ": top level: expected an object");
+}
+
+}  // namespace
+}  // namespace vdb_bake
