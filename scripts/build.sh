@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Configures and builds vdb_bake. Usage: scripts/build.sh [BUILD_DIR] [BUILD_TYPE]
+# Defaults: build/ and RelWithDebInfo. Extra CMake arguments may be given in CMAKE_ARGS.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${1:-build}
+BUILD_TYPE=${2:-RelWithDebInfo}
+# shellcheck disable=SC2086
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE="$BUILD_TYPE" ${CMAKE_ARGS:-}
+cmake --build "$BUILD_DIR" --parallel "$(nproc)"

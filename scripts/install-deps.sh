@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Installs vdb_bake's build and test dependencies from Debian packages. Idempotent: when every
+# package is already installed it does nothing (no apt-get update).
+set -euo pipefail
+
+PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-openvdb
+  libembree-dev libopenimageio-dev openimageio-tools libcgal-dev libglm-dev libtbb-dev
+  libgtest-dev libbenchmark-dev libboost-iostreams-dev libassimp-dev nlohmann-json3-dev
+  libcli11-dev libnanoflann-dev libspdlog-dev)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "install-deps: installing ${missing[*]}"
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
