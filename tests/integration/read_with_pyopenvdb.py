@@ -21,7 +21,7 @@ for k in range(layers):
     suffix = "" if k == 0 else f"_{k}"
     for name, cls in (("irradiance", vdb.Vec3SGrid), ("irradiance_back", vdb.Vec3SGrid),
                       ("normal", vdb.Vec3SGrid), ("weight", vdb.FloatGrid),
-                      ("weight_back", vdb.FloatGrid)):
+                      ("weight_back", vdb.FloatGrid), ("area", vdb.FloatGrid)):
         g = vdb.read(path, name + suffix)
         assert isinstance(g, cls), (name + suffix, type(g))
         assert g.activeVoxelCount() > 0, name + suffix

@@ -140,6 +140,10 @@ TEST(Voxelize, CubeCornerVoxelHasThreeClusters) {
             if (std::abs(std::abs(n[a]) - 1.f) < 1e-6f) axes.insert(a);
     }
     EXPECT_EQ(axes, (std::set<int>{0, 1, 2}));
+    // Cluster areas add up to the cube's surface area (clipped areas partition each face).
+    double area = 0.0;
+    for (const auto& c : cache.clusters()) area += c.area;
+    EXPECT_NEAR(area, 6.0, 1e-5);
     // Outer faces: 6 faces * 25 voxels minus shared edges/corners; every voxel is on the shell.
     EXPECT_EQ(cache.voxelCount(), size_t(5 * 5 * 5 - 3 * 3 * 3));
 }
@@ -166,8 +170,9 @@ TEST(Clustering, MeanIsAreaWeightedAndOrientedByFirstNormal) {
     ASSERT_EQ(c.size(), 1u);
     // Second normal flipped to (sin30, 0, cos30) before averaging with weight 1 against 3.
     const glm::dvec3 expect = glm::normalize(3.0 * glm::dvec3(0, 0, 1) + rotatedZ(30.0));
-    EXPECT_NEAR(c[0].x, expect.x, 1e-12);
-    EXPECT_NEAR(c[0].z, expect.z, 1e-12);
+    EXPECT_NEAR(c[0].normal.x, expect.x, 1e-12);
+    EXPECT_NEAR(c[0].normal.z, expect.z, 1e-12);
+    EXPECT_DOUBLE_EQ(c[0].weight, 4.0);
 }
 
 TEST(Clustering, VoxelizedTrianglesAt44And46Degrees) {

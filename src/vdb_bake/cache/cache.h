@@ -34,10 +34,11 @@ struct Cluster {
     openvdb::Vec3f normal{0.f};        ///< unit, world space; the front side is where it points
     openvdb::Vec3f irradiance[2] = {openvdb::Vec3f(0.f), openvdb::Vec3f(0.f)};  ///< W/m^2, per side
     float weight[2] = {0.f, 0.f};      ///< accumulated splat kernel weight, per side
+    float area = 0.f;  ///< area of the cluster's triangles inside the voxel, world units^2
     int32_t next = -1;                 ///< index of this voxel's next cluster; -1 ends the list
 
     bool operator==(const Cluster& o) const {
-        return normal == o.normal && irradiance[0] == o.irradiance[0] &&
+        return normal == o.normal && area == o.area && irradiance[0] == o.irradiance[0] &&
                irradiance[1] == o.irradiance[1] && weight[0] == o.weight[0] &&
                weight[1] == o.weight[1] && next == o.next;
     }
@@ -51,11 +52,18 @@ struct CacheInfo {
     uint64_t sceneHash = 0;     ///< Scene::contentHash() of that scene
     double metersPerUnit = 1.0; ///< size of one world unit in metres
     std::string version;        ///< vdb_bake version that wrote it
+    // Photon pass (zero for an unlit cache from `voxelize`).
+    uint64_t photons = 0;       ///< photons emitted
+    double radius = 0.0;        ///< photon footprint radius, world units
+    uint64_t seed = 0;
+    int maxDepth = 0;           ///< bounce cap
 
     bool operator==(const CacheInfo& o) const {
         return voxelSize == o.voxelSize && resolution == o.resolution &&
                sceneFile == o.sceneFile && sceneHash == o.sceneHash &&
-               metersPerUnit == o.metersPerUnit && version == o.version;
+               metersPerUnit == o.metersPerUnit && version == o.version &&
+               photons == o.photons && radius == o.radius && seed == o.seed &&
+               maxDepth == o.maxDepth;
     }
 };
 

@@ -27,7 +27,7 @@ std::string hashHex(uint64_t h) {
 
 struct Layer {
     openvdb::Vec3fGrid::Ptr irr[2], normal;
-    openvdb::FloatGrid::Ptr weight[2];
+    openvdb::FloatGrid::Ptr weight[2], area;
 };
 
 openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers) {
@@ -43,6 +43,15 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers) {
                               "irradiance W/m^2; positions and voxel_size in world units "
                               "(meters_per_unit metres each)"));
     m.insertMeta("cluster_layers", openvdb::Int32Metadata(layers));
+    m.insertMeta("photons", openvdb::Int64Metadata(int64_t(in.photons)));
+    m.insertMeta("radius", openvdb::DoubleMetadata(in.radius));
+    m.insertMeta("kernel_h", openvdb::DoubleMetadata(in.radius + 0.5 * in.voxelSize));
+    m.insertMeta("seed", openvdb::Int64Metadata(int64_t(in.seed)));
+    m.insertMeta("max_depth", openvdb::Int32Metadata(in.maxDepth));
+    m.insertMeta("kernel", openvdb::StringMetadata(
+                               "w = 3/(pi h^2) (1 - d^2/h^2)^2, d in the cluster plane, "
+                               "h = radius + voxel_size/2; each photon's weights normalised over "
+                               "the receiving clusters' area"));
     m.insertMeta("clustering", openvdb::StringMetadata(
                                    "unoriented normals, 45 deg; two sides per cluster "
                                    "(irradiance = front, along normal; irradiance_back = back)"));
@@ -78,10 +87,11 @@ void saveCache(const OctreeCache& cache, const std::string& path) {
         l.normal = makeGrid<openvdb::Vec3fGrid>("normal" + s, xf, meta);
         l.weight[0] = makeGrid<openvdb::FloatGrid>("weight" + s, xf, meta);
         l.weight[1] = makeGrid<openvdb::FloatGrid>("weight_back" + s, xf, meta);
+        l.area = makeGrid<openvdb::FloatGrid>("area" + s, xf, meta);
         l.irr[0]->setVectorType(openvdb::VEC_INVARIANT);
         l.irr[1]->setVectorType(openvdb::VEC_INVARIANT);
         l.normal->setVectorType(openvdb::VEC_COVARIANT_NORMALIZE);
-        grids.insert(grids.end(), {l.irr[0], l.irr[1], l.normal, l.weight[0], l.weight[1]});
+        grids.insert(grids.end(), {l.irr[0], l.irr[1], l.normal, l.weight[0], l.weight[1], l.area});
     }
 
     {
@@ -89,13 +99,14 @@ void saveCache(const OctreeCache& cache, const std::string& path) {
         using V3Acc = openvdb::Vec3fGrid::Accessor;
         using FAcc = openvdb::FloatGrid::Accessor;
         std::vector<V3Acc> irr0, irr1, nrm;
-        std::vector<FAcc> w0, w1;
+        std::vector<FAcc> w0, w1, ar;
         for (auto& l : L) {
             irr0.push_back(l.irr[0]->getAccessor());
             irr1.push_back(l.irr[1]->getAccessor());
             nrm.push_back(l.normal->getAccessor());
             w0.push_back(l.weight[0]->getAccessor());
             w1.push_back(l.weight[1]->getAccessor());
+            ar.push_back(l.area->getAccessor());
         }
         const auto& cl = cache.clusters();
         for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
@@ -108,6 +119,7 @@ void saveCache(const OctreeCache& cache, const std::string& path) {
                 nrm[size_t(k)].setValueOn(ijk, c.normal);
                 w0[size_t(k)].setValueOn(ijk, c.weight[0]);
                 w1[size_t(k)].setValueOn(ijk, c.weight[1]);
+                ar[size_t(k)].setValueOn(ijk, c.area);
             }
             countAcc.setValueOn(ijk, k);
         }
@@ -186,6 +198,10 @@ OctreeCache loadCache(const std::string& path) {
     if (hash.size() != 16 || *end != '\0')
         throw InputError(path + ": metadata 'scene_hash' is not a 16-digit hex number");
     const int layers = requireMeta<int32_t>(path, *meta, "cluster_layers");
+    info.photons = uint64_t(requireMeta<int64_t>(path, *meta, "photons"));
+    info.radius = requireMeta<double>(path, *meta, "radius");
+    info.seed = uint64_t(requireMeta<int64_t>(path, *meta, "seed"));
+    info.maxDepth = requireMeta<int32_t>(path, *meta, "max_depth");
     if (layers < 0 || layers > 1024)
         throw InputError(path + ": metadata 'cluster_layers' = " + std::to_string(layers) +
                          " is out of range");
@@ -207,11 +223,13 @@ OctreeCache loadCache(const std::string& path) {
         l.normal = requireGrid<openvdb::Vec3fGrid>(path, *grids, "normal" + s, "vec3s");
         l.weight[0] = requireGrid<openvdb::FloatGrid>(path, *grids, "weight" + s, "float");
         l.weight[1] = requireGrid<openvdb::FloatGrid>(path, *grids, "weight_back" + s, "float");
+        l.area = requireGrid<openvdb::FloatGrid>(path, *grids, "area" + s, "float");
         for (const openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(l.irr[0].get()),
                                           static_cast<openvdb::GridBase*>(l.irr[1].get()),
                                           static_cast<openvdb::GridBase*>(l.normal.get()),
                                           static_cast<openvdb::GridBase*>(l.weight[0].get()),
-                                          static_cast<openvdb::GridBase*>(l.weight[1].get())})
+                                          static_cast<openvdb::GridBase*>(l.weight[1].get()),
+                                          static_cast<openvdb::GridBase*>(l.area.get())})
             if (g->transform() != xf)
                 throw InputError(path + ": grid '" + g->getName() +
                                  "' has a different transform from 'cluster_count'");
@@ -233,7 +251,8 @@ OctreeCache loadCache(const std::string& path) {
                       l.irr[0]->tree().probeValue(ijk, c.irradiance[0]) &&
                       l.irr[1]->tree().probeValue(ijk, c.irradiance[1]) &&
                       l.weight[0]->tree().probeValue(ijk, c.weight[0]) &&
-                      l.weight[1]->tree().probeValue(ijk, c.weight[1]);
+                      l.weight[1]->tree().probeValue(ijk, c.weight[1]) &&
+                      l.area->tree().probeValue(ijk, c.area);
             if (!ok)
                 throw InputError(path + ": voxel " + coordStr(ijk) + " lacks cluster " +
                                  std::to_string(k) + " in the layer-" + std::to_string(k) +

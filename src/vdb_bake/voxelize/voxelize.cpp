@@ -21,10 +21,6 @@ namespace {
 // that rounding in the plane evaluation never drops a voxel; the exact test decides.
 constexpr double kCandidateSlack = 1e-6;
 
-// A triangle touching a voxel only along an edge or at a corner has zero area inside it; it
-// still votes for a normal, with this tiny weight relative to the voxel face area.
-constexpr double kMinWeightFraction = 1e-9;
-
 struct Touch {
     openvdb::Coord ijk;
     uint32_t tri;
@@ -165,8 +161,13 @@ double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const do
     return 0.5 * glm::length(sum);
 }
 
-std::vector<glm::dvec3> clusterNormals(const std::vector<WeightedNormal>& normals) {
+// A triangle touching a voxel only along an edge or at a corner has zero area inside it; it still
+// votes for a direction, with a weight so small it never moves a mean of real area.
+constexpr double kMinDirectionWeight = 1e-100;
+
+std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals) {
     std::vector<glm::dvec3> sums;  // weighted sums, oriented like the cluster's first normal
+    std::vector<double> weights;
     for (const auto& wn : normals) {
         int best = -1;
         double bestCos = kClusterCosine;
@@ -178,14 +179,17 @@ std::vector<glm::dvec3> clusterNormals(const std::vector<WeightedNormal>& normal
             }
         }
         if (best < 0) {
-            sums.push_back(wn.normal * wn.weight);
+            sums.push_back(wn.normal * std::max(wn.weight, kMinDirectionWeight));
+            weights.push_back(wn.weight);
         } else {
             const double sign = glm::dot(wn.normal, sums[size_t(best)]) < 0.0 ? -1.0 : 1.0;
-            sums[size_t(best)] += sign * wn.weight * wn.normal;
+            sums[size_t(best)] += sign * std::max(wn.weight, kMinDirectionWeight) * wn.normal;
+            weights[size_t(best)] += wn.weight;
         }
     }
-    for (auto& s : sums) s = glm::normalize(s);
-    return sums;
+    std::vector<NormalCluster> out;
+    for (size_t c = 0; c < sums.size(); ++c) out.push_back({glm::normalize(sums[c]), weights[c]});
+    return out;
 }
 
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats) {
@@ -237,15 +241,14 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     groupStart.push_back(touches.size());
 
     // Pass 2, parallel over voxels: cluster normals.
-    std::vector<std::vector<glm::dvec3>> voxelClusters(nv);
-    const double minWeight = kMinWeightFraction * grid.voxelSize * grid.voxelSize;
+    std::vector<std::vector<NormalCluster>> voxelClusters(nv);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
         std::vector<WeightedNormal> normals;
         for (size_t g = r.begin(); g != r.end(); ++g) {
             normals.clear();
             for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
                 const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));
-                normals.push_back({n, std::max(double(touches[i].area), minWeight)});
+                normals.push_back({n, double(touches[i].area)});
             }
             voxelClusters[g] = clusterNormals(normals);
         }
@@ -256,9 +259,11 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     std::vector<Cluster> clusters;
     for (size_t g = 0; g < nv; ++g) {
         voxels[g] = touches[groupStart[g]].ijk;
-        for (const auto& n : voxelClusters[g]) {
+        for (const auto& nc : voxelClusters[g]) {
             Cluster c;
+            const glm::dvec3& n = nc.normal;
             c.normal = openvdb::Vec3f(float(n.x), float(n.y), float(n.z));
+            c.area = float(nc.weight);
             clusters.push_back(c);
         }
         offsets[g + 1] = clusters.size();

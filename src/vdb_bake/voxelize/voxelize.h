@@ -76,8 +76,13 @@ struct WeightedNormal {
     double weight;
 };
 
-/// Clusters normals in the given order (see the header comment). Returns cluster normals.
-std::vector<glm::dvec3> clusterNormals(const std::vector<WeightedNormal>& normals);
+struct NormalCluster {
+    glm::dvec3 normal;  ///< unit mean normal, oriented like the cluster's first member
+    double weight;      ///< sum of member weights
+};
+
+/// Clusters normals in the given order (see the header comment).
+std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals);
 
 /// Voxelizes every triangle of @p scene and clusters normals per voxel. Uses the TBB arena of
 /// the caller (limit threads with tbb::global_control); the result does not depend on it.
