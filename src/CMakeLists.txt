@@ -1,6 +1,7 @@
 # The vdb_bake static library: the whole pipeline. CGAL is confined to tri_box.cpp.
 add_library(vdb_bake_lib STATIC
     vdb_bake/util/atomic_file.cpp
+    vdb_bake/util/progress.cpp
     vdb_bake/scene/scene.cpp
     vdb_bake/scene/import.cpp
     vdb_bake/scene/scene_json.cpp
@@ -9,9 +10,14 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/cache/cache.cpp
     vdb_bake/cache/cache_io.cpp
     vdb_bake/cache/inspect.cpp
+    vdb_bake/cache/splat.cpp
+    vdb_bake/cache/query.cpp
+    vdb_bake/scene/embree_scene.cpp
+    vdb_bake/scene/lights.cpp
+    vdb_bake/photons/photon_tracer.cpp
 )
 target_include_directories(vdb_bake_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vdb_bake_lib
-    PUBLIC OpenVDB::openvdb TBB::tbb
+    PUBLIC OpenVDB::openvdb TBB::tbb embree
     PRIVATE vdb_bake_warnings assimp::assimp nlohmann_json::nlohmann_json CGAL::CGAL)
 set_target_properties(vdb_bake_lib PROPERTIES OUTPUT_NAME vdb_bake)

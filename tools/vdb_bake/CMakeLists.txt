@@ -1,2 +1,2 @@
 add_executable(vdb_bake main.cpp)
-target_link_libraries(vdb_bake PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11)
+target_link_libraries(vdb_bake PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 
 #include "vdb_bake/util/error.h"
 
@@ -45,6 +46,17 @@ void AtomicOutput::commit() {
         throw InputError(mFinalPath + ": cannot write: " + std::strerror(err));
     }
     mCommitted = true;
+}
+
+void writeFileAtomic(const std::string& path, const std::string& contents) {
+    AtomicOutput out(path);
+    {
+        std::ofstream f(out.tempPath(), std::ios::binary);
+        f << contents;
+        f.close();
+        if (!f) throw InputError(path + ": cannot write");
+    }
+    out.commit();
 }
 
 }  // namespace vdb_bake

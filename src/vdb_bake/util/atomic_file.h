@@ -30,6 +30,9 @@ private:
     bool mCommitted = false;
 };
 
+/// Writes @p contents to @p path atomically. Throws InputError on failure.
+void writeFileAtomic(const std::string& path, const std::string& contents);
+
 /// Throws InputError naming @p path when it cannot be created (missing directory, no
 /// permission, or it names a directory).
 void checkWritable(const std::string& path);

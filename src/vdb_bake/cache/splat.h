@@ -1,0 +1,99 @@
+// Splatting photon hits straight into the octree texture (the paper's central idea: no photon
+// map), and the fixed-point accumulator that makes it deterministic.
+//
+// Pipeline position: photons -> **cache**. Each hit deposits its power into every cluster whose
+// voxel lies in the filter volume around the hit, with the paper's kernel
+//     w = 3/(pi h^2) (1 - d^2/h^2)^2,   h = footprint radius + voxel side / 2.
+// The filter volume is the disc of radius h in the hit's tangent plane: a voxel is in it when
+// that plane passes through the voxel and its centre's distance d from the hit, measured in the
+// plane, is below h (measuring in the plane removes the bias of voxel centres that sit off the
+// surface). A cluster of such a voxel receives when its normal is within ~45 degrees of the hit
+// surface's normal (|cos| > 0.7, the query's criterion), so light on a floor does not bleed
+// into the wall beside it. The side that faces the incoming photon gets the power.
+//
+// Energy: each photon's weights are normalised by sum(w * cluster area), so a photon deposits
+// exactly its power (sum of E * area over receivers == power). In flat interior regions the
+// sum is ~1 and this is the paper's estimator; near edges and on small objects it removes the
+// classic photon-mapping darkening where part of the kernel falls off the surface.
+//
+// Determinism: contributions are quantised to 64-bit fixed point and added with integer atomics.
+// Integer addition is associative, so the result is bit-identical whatever the thread count or
+// schedule, and accumulators of disjoint photon ranges merge exactly.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "vdb_bake/cache/cache.h"
+
+namespace vdb_bake {
+
+class PhotonAccumulator {
+public:
+    /// @param irradianceQuantum  W/m^2 per fixed-point unit
+    /// @param weightQuantum      kernel weight (1/world unit^2) per fixed-point unit
+    PhotonAccumulator(size_t clusters, double irradianceQuantum, double weightQuantum);
+
+    /// Quanta derived from the scene only (never from the photon count), so every bake of the
+    /// same scene and options uses the same ones and any two can be merged: 2^-32 of the mean
+    /// irradiance (total power / cache surface area) and 2^-32 of 1/voxel area.
+    static PhotonAccumulator forCache(const OctreeCache& cache, double totalPowerWatts);
+
+    /// @param irradiance  W/m^2 per channel    @param weight  kernel weight, 1/world unit^2
+    void add(uint32_t cluster, int side, const glm::dvec3& irradiance, double weight);
+    /// Adds @p other's sums (same size and quanta required).
+    void merge(const PhotonAccumulator& other);
+    /// Writes irradiance and weight of every cluster (other fields untouched).
+    void writeTo(OctreeCache& cache) const;
+
+    size_t clusters() const { return mClusters; }
+    double irradianceQuantum() const { return mQE; }
+    double weightQuantum() const { return mQW; }
+    bool operator==(const PhotonAccumulator& o) const;
+    size_t memoryBytes() const { return mClusters * kSlots * sizeof(int64_t); }
+
+private:
+    static constexpr int kSlots = 8;  // irradiance front rgb, back rgb, weight front, back
+    size_t mClusters;
+    double mQE, mQW;
+    std::unique_ptr<std::atomic<int64_t>[]> mAcc;
+};
+
+class Splatter {
+public:
+    /// @param h  kernel radius, world units (footprint radius + voxel side / 2)
+    Splatter(const OctreeCache& cache, double h, double metersPerUnit);
+
+    /// Splats one photon hit.
+    /// @param x         hit point, world space
+    /// @param ng        unit geometric normal of the hit triangle (either orientation)
+    /// @param travel    the photon's direction of travel
+    /// @param power     photon power per channel, W
+    /// @return number of clusters that received power (0: the photon's power was lost)
+    int splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& travel,
+              const glm::vec3& power, PhotonAccumulator& acc);
+
+    double h() const { return mH; }
+
+private:
+    struct Receiver {
+        uint32_t cluster;
+        int side;
+        double w;
+    };
+    const OctreeCache& mCache;
+    OctreeCache::IndexGrid::ConstAccessor mAcc;
+    double mH, mInvS, mS, mInvM2;
+    openvdb::Vec3d mOrigin;
+    std::vector<Receiver> mReceivers;
+};
+
+/// Cosine threshold shared by splat and query: a cluster serves a surface normal when
+/// |dot(cluster normal, surface normal)| > this.
+inline constexpr float kNormalMatchCosine = 0.7f;
+
+}  // namespace vdb_bake

@@ -1,0 +1,122 @@
+#include "vdb_bake/photons/photon_tracer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/util/random.h"
+
+namespace vdb_bake {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}
+
+double automaticRadius(const OctreeCache& cache, uint64_t photons) {
+    double area = 0.0;
+    for (const auto& c : cache.clusters()) area += c.area;
+    const double s = cache.voxelSize();
+    const double h = std::sqrt(kPhotonsPerKernel * area / (kPi * double(std::max<uint64_t>(photons, 1))));
+    return std::max(h - 0.5 * s, 0.5 * s);
+}
+
+void validate(const PhotonOptions& o) {
+    if (o.photons < 1) throw UsageError("--photons: must be >= 1");
+    if (o.photons > kMaxPhotons) throw UsageError("--photons: at most 2^40 photons per bake");
+    if (!std::isfinite(o.radius) || o.radius < 0.0)
+        throw UsageError("--radius: must be a positive number of world units (0 = automatic)");
+    if (o.maxDepth < 1) throw UsageError("--max-depth: must be >= 1");
+    const uint64_t last = o.last ? o.last : o.photons;
+    if (o.first >= last || last > o.photons)
+        throw UsageError("photon range [" + std::to_string(o.first) + ", " + std::to_string(last) +
+                         ") is empty or beyond --photons " + std::to_string(o.photons));
+}
+
+PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
+                               const OctreeCache& cache, const PhotonOptions& options,
+                               PhotonStats* stats, const ProgressFn& progress) {
+    validate(options);
+    const auto t0 = std::chrono::steady_clock::now();
+    const Scene& scene = rt.scene();
+    const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
+    const double h = radius + 0.5 * cache.voxelSize();
+    const glm::dvec3 total = lights.totalPower();
+    PhotonAccumulator acc = PhotonAccumulator::forCache(cache, total.x + total.y + total.z);
+
+    const uint64_t first = options.first, last = options.last ? options.last : options.photons;
+    const float invN = float(1.0 / double(options.photons));
+    const float eps = rt.epsilon();
+    tbb::enumerable_thread_specific<Splatter> splatters(
+        [&] { return Splatter(cache, h, scene.metersPerUnit); });
+    std::atomic<uint64_t> hits{0}, lost{0}, receivers{0}, done{0};
+
+    const uint64_t firstBatch = first / kBatchSize, lastBatch = (last + kBatchSize - 1) / kBatchSize;
+    tbb::parallel_for(firstBatch, lastBatch, [&](uint64_t batch) {
+        Splatter& splatter = splatters.local();
+        uint64_t bHits = 0, bLost = 0, bRecv = 0;
+        const uint64_t p0 = std::max(first, batch * kBatchSize);
+        const uint64_t p1 = std::min(last, (batch + 1) * kBatchSize);
+        for (uint64_t p = p0; p < p1; ++p) {
+            Rng rng(options.seed, p);
+            LightSet::Emission e = lights.emit(rng);
+            glm::vec3 power = e.power * invN;
+            glm::vec3 org = e.origin, dir = e.direction;
+            for (int depth = 0; depth < options.maxDepth; ++depth) {
+                const Hit hit = rt.intersect(org, dir);
+                if (!hit.valid()) break;
+                const glm::vec3 x = org + hit.t * dir;
+                const glm::vec3& ng = rt.normal(hit.triangle);
+                const int r = splatter.splat(x, ng, dir, power, acc);
+                ++bHits;
+                bRecv += uint64_t(r);
+                if (r == 0) ++bLost;
+                // Russian roulette on the albedo; surviving power is rescaled (unbiased).
+                const glm::vec3& albedo = scene.materials[scene.triangleMaterial[hit.triangle]].albedo;
+                const float q = std::max(albedo.x, std::max(albedo.y, albedo.z));
+                if (q <= 0.f || rng.uniform() >= q) break;
+                power *= albedo / q;
+                const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;  // side it arrived on
+                dir = sampleCosineHemisphere(side, rng.uniform(), rng.uniform());
+                org = x + eps * side;
+            }
+        }
+        hits += bHits;
+        lost += bLost;
+        receivers += bRecv;
+        const uint64_t d = done += (p1 - p0);
+        if (progress) progress(d, last - first);
+    });
+
+    if (stats) {
+        stats->emitted = last - first;
+        stats->hits = hits;
+        stats->lostHits = lost;
+        stats->receivers = receivers;
+        stats->radius = radius;
+        stats->kernelRadius = h;
+        stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+    return acc;
+}
+
+void bakePhotons(const Scene& scene, OctreeCache& cache, const PhotonOptions& options,
+                 PhotonStats* stats, const ProgressFn& progress) {
+    validate(options);
+    LightSet lights(scene);
+    EmbreeScene rt(scene);
+    PhotonStats local;
+    PhotonAccumulator acc = tracePhotons(rt, lights, cache, options, &local, progress);
+    acc.writeTo(cache);
+    cache.info.photons = options.photons;
+    cache.info.radius = local.radius;
+    cache.info.seed = options.seed;
+    cache.info.maxDepth = options.maxDepth;
+    if (stats) *stats = local;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,68 @@
+// The photon pass: photons leave the lights, bounce diffusely through the scene under Russian
+// roulette, and every surface hit is splatted into the octree texture at once. Photons are never
+// stored, so memory does not depend on the photon count.
+//
+// Pipeline position: scene -> voxels -> **photons** -> cache.
+//
+// Determinism: photon i draws all its random numbers from Rng(seed, i); photons run in fixed
+// batches of kBatchSize by index, and splats accumulate in fixed point (see cache/splat.h). The
+// result is bit-identical at any thread count, and bakes of disjoint photon ranges
+// [first, last) of the same total merge exactly (PhotonAccumulator::merge).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+
+#include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/splat.h"
+#include "vdb_bake/scene/embree_scene.h"
+#include "vdb_bake/scene/lights.h"
+
+namespace vdb_bake {
+
+struct PhotonOptions {
+    uint64_t photons = 1000000;  ///< photons emitted in the whole bake (sets each photon's power)
+    double radius = 0.0;         ///< photon footprint radius, world units; 0 = automatic
+    int maxDepth = 100;          ///< cap on surface hits per photon; Russian roulette ends most
+    uint64_t seed = 1;
+    /// Photon index range traced by this call; last == 0 means `photons`.
+    uint64_t first = 0, last = 0;
+};
+
+/// Photons a kernel should expect to collect when the radius is automatic.
+inline constexpr double kPhotonsPerKernel = 50.0;
+inline constexpr uint64_t kBatchSize = 1024;
+inline constexpr uint64_t kMaxPhotons = uint64_t(1) << 40;
+
+/// Automatic footprint radius (world units): the kernel radius h is chosen so that a disc of
+/// radius h holds kPhotonsPerKernel photons when the emitted photons land evenly over the
+/// scene's surface area A, h = sqrt(kPhotonsPerKernel * A / (pi * photons)); the footprint
+/// radius is h - voxel/2, and at least voxel/2 (so h >= one voxel).
+double automaticRadius(const OctreeCache& cache, uint64_t photons);
+
+/// Throws UsageError for out-of-range options, naming the flag.
+void validate(const PhotonOptions& o);
+
+struct PhotonStats {
+    uint64_t emitted = 0;
+    uint64_t hits = 0;         ///< photon-surface hits splatted
+    uint64_t lostHits = 0;     ///< hits that found no receiving cluster (power lost)
+    uint64_t receivers = 0;    ///< cluster updates
+    double radius = 0.0;       ///< footprint radius used, world units
+    double kernelRadius = 0.0; ///< h, world units
+    double seconds = 0.0;
+};
+
+using ProgressFn = std::function<void(uint64_t done, uint64_t total)>;
+
+/// Traces photons [first, last) and returns their accumulated splats.
+PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
+                               const OctreeCache& cache, const PhotonOptions& options,
+                               PhotonStats* stats = nullptr, const ProgressFn& progress = {});
+
+/// Full photon pass into @p cache: traces, writes irradiance and weights, records the photon
+/// metadata in cache.info.
+void bakePhotons(const Scene& scene, OctreeCache& cache, const PhotonOptions& options,
+                 PhotonStats* stats = nullptr, const ProgressFn& progress = {});
+
+}  // namespace vdb_bake
