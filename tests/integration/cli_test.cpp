@@ -86,6 +86,55 @@ void expectFailure(const std::string& args, int code, const std::string& message
     EXPECT_EQ(files, 0u) << "temporary file left behind";
 }
 
+TEST(Cli, BakeCornellWritesCacheAndStats) {
+    test::TempDir dir;
+    CmdResult b = run("bake " + test::cornellScenePath() + " -o " + dir.path("b.vdb") +
+                          " --resolution 48 --photons 1e5 --seed 3 --stats " + dir.path("s.json"),
+                      dir);
+    ASSERT_EQ(b.code, 0) << b.err;
+    EXPECT_NE(b.out.find("radius "), std::string::npos) << b.out;
+    EXPECT_NE(b.out.find("(automatic)"), std::string::npos) << b.out;
+    std::ifstream in(dir.path("s.json"));
+    auto st = nlohmann::json::parse(in);
+    EXPECT_EQ(st["photons_emitted"].get<uint64_t>(), 100000u);
+    EXPECT_GT(st["hits_splatted"].get<uint64_t>(), 100000u);
+    EXPECT_GT(st["photons_per_second"].get<double>(), 0.0);
+    EXPECT_GT(st["peak_rss_bytes"].get<uint64_t>(), 0u);
+    for (const char* k : {"load", "voxelize", "bvh", "trace_splat", "write", "total"})
+        EXPECT_TRUE(st["seconds"].contains(k)) << k;
+    CmdResult i = run("inspect --json " + dir.path("b.vdb"), dir);
+    ASSERT_EQ(i.code, 0) << i.err;
+    auto doc = nlohmann::json::parse(i.out);
+    EXPECT_EQ(doc["metadata"]["photons"], "100000");
+    EXPECT_EQ(doc["metadata"]["seed"], "3");
+    EXPECT_EQ(doc["metadata"]["max_depth"], "100");
+    EXPECT_TRUE(doc["metadata"].contains("scene_hash"));
+    EXPECT_TRUE(doc["metadata"].contains("kernel"));
+}
+
+TEST(CliErrors, BakeSceneWithoutLights) {
+    expectFailure("bake @tri.obj -o @out.vdb", 1,
+                  "@tri.obj: scene has no lights (no emissive material and no point light with power > 0)");
+}
+TEST(CliErrors, BakeZeroPhotons) {
+    expectFailure("bake @tri.obj -o @out.vdb --photons 0", 2, "--photons: must be a whole number >= 1");
+}
+TEST(CliErrors, BakeFractionalPhotons) {
+    expectFailure("bake @tri.obj -o @out.vdb --photons 2.5", 2, "--photons: must be a whole number >= 1");
+}
+TEST(CliErrors, BakeNegativeRadius) {
+    expectFailure("bake @tri.obj -o @out.vdb --radius -1", 2, "--radius: must be > 0");
+}
+TEST(CliErrors, BakeBadMaxDepth) {
+    expectFailure("bake @tri.obj -o @out.vdb --max-depth 0", 2, "--max-depth: must be >= 1");
+}
+TEST(CliErrors, BakeUnknownFlag) {
+    expectFailure("bake @tri.obj -o @out.vdb --photon 10", 2, "vdb_bake: error: ");
+}
+TEST(CliErrors, BakeStatsDirectoryMissing) {
+    expectFailure("bake @tri.obj -o @out.vdb --stats @nodir/s.json", 1, "@nodir/s.json: directory '@nodir' does not exist");
+}
+
 TEST(CliErrors, MissingScene) {
     expectFailure("voxelize @missing.obj -o @out.vdb", 1, "vdb_bake: error: @missing.obj: no such file");
 }
