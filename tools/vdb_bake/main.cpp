@@ -13,6 +13,7 @@
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/render/render.h"
 #include "vdb_bake/util/progress.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/atomic_file.h"
@@ -89,12 +90,7 @@ struct BakeArgs {
     std::string statsPath;
 };
 
-int runBake(const BakeArgs& a) {
-    using clock = std::chrono::steady_clock;
-    const auto t0 = clock::now();
-    checkWritable(a.vox.output);
-    if (!a.statsPath.empty()) checkWritable(a.statsPath);
-    const VoxelizeOptions vopt = voxelizeOptions(a.vox);
+PhotonOptions photonOptions(const BakeArgs& a) {
     PhotonOptions popt;
     if (!(a.photons >= 1.0) || a.photons != std::floor(a.photons))
         throw UsageError("--photons: must be a whole number >= 1");
@@ -105,23 +101,23 @@ int runBake(const BakeArgs& a) {
     popt.maxDepth = a.maxDepth;
     popt.seed = a.seed;
     validate(popt);
-    auto control = limitThreads(a.vox.common.threads);
+    return popt;
+}
+
+struct BakeTimes {
+    double voxelize = 0, trace = 0;
+};
+
+// Voxelizes and bakes @p scene (rt built over it) into a new cache.
+OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& rt,
+                      const LightSet& lights, PhotonStats& pst, BakeTimes& times) {
+    using clock = std::chrono::steady_clock;
     const bool quiet = a.vox.common.quiet;
-
+    PhotonOptions popt = photonOptions(a);
     auto t = clock::now();
-    Scene scene = loadScene(a.vox.scene);
-    LightSet lights(scene);  // fails early on a scene without lights
-    const double tLoad = secondsSince(t);
-
-    t = clock::now();
     VoxelizeStats vst;
-    OctreeCache cache = voxelize(scene, vopt, &vst);
-    const double tVoxelize = secondsSince(t);
-
-    t = clock::now();
-    EmbreeScene rt(scene);
-    const double tBvh = secondsSince(t);
-
+    OctreeCache cache = voxelize(scene, voxelizeOptions(a.vox), &vst);
+    times.voxelize = secondsSince(t);
     const double radius = popt.radius > 0 ? popt.radius : automaticRadius(cache, popt.photons);
     if (!quiet)
         std::printf("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %llu photons, "
@@ -131,7 +127,6 @@ int runBake(const BakeArgs& a) {
                     radius, popt.radius > 0 ? "" : " (automatic)", radius + 0.5 * cache.voxelSize());
     std::fflush(stdout);
     t = clock::now();
-    PhotonStats pst;
     {
         Progress progress("photons", popt.photons, quiet);
         popt.radius = radius;
@@ -144,7 +139,32 @@ int runBake(const BakeArgs& a) {
         cache.info.seed = popt.seed;
         cache.info.maxDepth = popt.maxDepth;
     }
-    const double tTrace = secondsSince(t);
+    times.trace = secondsSince(t);
+    return cache;
+}
+
+int runBake(const BakeArgs& a) {
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    checkWritable(a.vox.output);
+    if (!a.statsPath.empty()) checkWritable(a.statsPath);
+    voxelizeOptions(a.vox);
+    const PhotonOptions popt = photonOptions(a);
+    auto control = limitThreads(a.vox.common.threads);
+    const bool quiet = a.vox.common.quiet;
+
+    auto t = clock::now();
+    Scene scene = loadScene(a.vox.scene);
+    LightSet lights(scene);  // fails early on a scene without lights
+    const double tLoad = secondsSince(t);
+    t = clock::now();
+    EmbreeScene rt(scene);
+    const double tBvh = secondsSince(t);
+    PhotonStats pst;
+    BakeTimes bt;
+    OctreeCache cache = bakeCache(a, scene, rt, lights, pst, bt);
+    const double tVoxelize = bt.voxelize, tTrace = bt.trace;
+    const double radius = cache.info.radius;
 
     t = clock::now();
     saveCache(cache, a.vox.output);
@@ -186,6 +206,155 @@ int runBake(const BakeArgs& a) {
     return 0;
 }
 
+struct RenderArgs {
+    BakeArgs bake;  // scene, threads, quiet, and the bake flags used without --cache
+    std::string cachePath;
+    std::vector<std::string> outputs;
+    std::string mode = "gather", cameraName, statsPath;
+    std::vector<double> eye, target, up;
+    double fov = 0.0;
+    RenderOptions opt;
+    bool half = false;
+};
+
+glm::vec3 vec3Flag(const std::vector<double>& v, const char* flag) {
+    if (v.size() != 3) throw UsageError(std::string(flag) + ": expected x,y,z");
+    return glm::vec3(float(v[0]), float(v[1]), float(v[2]));
+}
+
+Camera chooseCamera(const RenderArgs& a, const Scene& scene) {
+    Camera cam;
+    if (!a.eye.empty() || !a.target.empty()) {
+        if (!a.cameraName.empty()) throw UsageError("--camera cannot be combined with --eye/--target");
+        if (a.eye.empty() || a.target.empty()) throw UsageError("--eye and --target must be given together");
+        cam.name = "command line";
+        cam.eye = vec3Flag(a.eye, "--eye");
+        cam.target = vec3Flag(a.target, "--target");
+        if (!a.up.empty()) cam.up = vec3Flag(a.up, "--up");
+    } else if (!a.cameraName.empty()) {
+        const Camera* c = scene.findCamera(a.cameraName);
+        if (!c) {
+            std::string names;
+            for (const auto& k : scene.cameras) names += (names.empty() ? "" : ", ") + k.name;
+            throw UsageError("--camera: no camera named '" + a.cameraName + "' in " + scene.sourcePath +
+                             (names.empty() ? " (it has none)" : " (it has: " + names + ")"));
+        }
+        cam = *c;
+    } else if (!scene.cameras.empty()) {
+        cam = scene.cameras.front();
+    } else {
+        throw UsageError("no camera: " + scene.sourcePath + " defines none; give --eye and --target");
+    }
+    if (a.fov != 0.0) cam.fovDegrees = float(a.fov);
+    return cam;
+}
+
+int runRender(RenderArgs& a) {
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    if (a.outputs.empty()) throw UsageError("-o: at least one output image is required");
+    for (const auto& o : a.outputs) {
+        checkWritable(o);
+        checkImageExtension(o);
+    }
+    if (!a.statsPath.empty()) checkWritable(a.statsPath);
+    a.opt.mode = parseRenderMode(a.mode);
+    validate(a.opt);
+    if (a.fov != 0.0 && !(a.fov > 0.0 && a.fov < 180.0)) throw UsageError("--fov: must be in (0, 180) degrees");
+    if (a.cachePath.empty() && a.opt.mode != RenderMode::Path) {
+        voxelizeOptions(a.bake.vox);
+        photonOptions(a.bake);
+    }
+    auto control = limitThreads(a.bake.vox.common.threads);
+    const bool quiet = a.bake.vox.common.quiet;
+
+    auto t = clock::now();
+    Scene scene = loadScene(a.bake.vox.scene);
+    const Camera cam = chooseCamera(a, scene);
+    PinholeCamera camera(cam, a.opt.width, a.opt.height);
+    LightSet lights(scene);
+    EmbreeScene rt(scene);
+    const double tLoad = secondsSince(t);
+
+    std::unique_ptr<OctreeCache> cache;
+    double tCache = 0.0;
+    if (a.opt.mode != RenderMode::Path) {
+        t = clock::now();
+        if (!a.cachePath.empty()) {
+            cache = std::make_unique<OctreeCache>(loadCache(a.cachePath));
+            if (cache->info.sceneHash != scene.contentHash()) {
+                char buf[160];
+                std::snprintf(buf, sizeof buf, " (cache scene hash %016llx, %s has %016llx)",
+                              (unsigned long long)cache->info.sceneHash, scene.sourcePath.c_str(),
+                              (unsigned long long)scene.contentHash());
+                throw InputError(a.cachePath + ": cache was baked from a different scene" +
+                                 std::string(buf) + "; re-bake it");
+            }
+        } else {
+            PhotonStats pst;
+            BakeTimes bt;
+            cache = std::make_unique<OctreeCache>(bakeCache(a.bake, scene, rt, lights, pst, bt));
+        }
+        tCache = secondsSince(t);
+    }
+
+    if (!quiet) {
+        std::printf("rendering %s: %s, camera '%s', %dx%d, %d spp", a.bake.vox.scene.c_str(),
+                    renderModeName(a.opt.mode), cam.name.c_str(), a.opt.width, a.opt.height, a.opt.spp);
+        if (a.opt.mode == RenderMode::Gather) std::printf(", %d gather rays", a.opt.gatherRays);
+        std::printf("\n");
+        std::fflush(stdout);
+    }
+    t = clock::now();
+    RenderStats rs;
+    Image img;
+    {
+        Progress progress("render", uint64_t(a.opt.height), quiet);
+        img = renderImage(rt, lights, cache.get(), camera, a.opt, &rs,
+                          [&](uint64_t d, uint64_t) { progress.update(d); });
+        progress.finish();
+    }
+    const double tRender = secondsSince(t);
+    t = clock::now();
+    for (const auto& o : a.outputs) writeImage(img, o, a.half);
+    const double tWrite = secondsSince(t);
+
+    nlohmann::ordered_json st;
+    st["scene"] = a.bake.vox.scene;
+    st["mode"] = renderModeName(a.opt.mode);
+    st["camera"] = cam.name;
+    st["width"] = a.opt.width;
+    st["height"] = a.opt.height;
+    st["spp"] = a.opt.spp;
+    st["gather_rays"] = a.opt.gatherRays;
+    st["rays"] = {{"primary", rs.primaryRays}, {"shadow", rs.shadowRays}, {"gather", rs.gatherRays},
+                  {"path", rs.pathRays}, {"total", rs.rays()}};
+    st["rays_per_second"] = rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0;
+    st["cache_queries"] = rs.cacheQueries;
+    st["cache_query_seconds"] = rs.cacheQuerySeconds;  // summed over threads
+    const unsigned threads = unsigned(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+    st["threads"] = threads;
+    st["cache_query_share"] = rs.seconds > 0 ? rs.cacheQuerySeconds / (rs.seconds * threads) : 0.0;
+    st["peak_rss_bytes"] = peakRssBytes();
+    st["seconds"] = {{"load", tLoad}, {"cache", tCache}, {"render", tRender}, {"write", tWrite},
+                     {"total", secondsSince(t0)}};
+    if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
+    if (!quiet) {
+        std::printf("  rays: %llu primary, %llu shadow, %llu gather, %llu path; %.3g rays/s\n",
+                    (unsigned long long)rs.primaryRays, (unsigned long long)rs.shadowRays,
+                    (unsigned long long)rs.gatherRays, (unsigned long long)rs.pathRays,
+                    st["rays_per_second"].get<double>());
+        if (rs.cacheQueries)
+            std::printf("  cache queries: %llu, %.3fs summed over threads (%.1f%% of render time)\n",
+                        (unsigned long long)rs.cacheQueries, rs.cacheQuerySeconds,
+                        100.0 * st["cache_query_share"].get<double>());
+        std::printf("  time: load %.2fs, cache %.2fs, render %.2fs, write %.2fs, total %.2fs\n",
+                    tLoad, tCache, tRender, tWrite, secondsSince(t0));
+        for (const auto& o : a.outputs) std::printf("  wrote %s\n", o.c_str());
+    }
+    return 0;
+}
+
 void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_option("scene", v.scene, "Scene file (.json, .obj, .ply, .gltf, .glb)")->required();
     c->add_option("-o,--output", v.output, "Output .vdb")->required();
@@ -217,6 +386,34 @@ int main(int argc, char** argv) {
     cBake->add_option("--seed", bake.seed, "Random seed (default 1)");
     cBake->add_option("--stats", bake.statsPath, "Write statistics as JSON to this file");
 
+    RenderArgs render;
+    auto* cRender = app.add_subcommand("render", "Render an image from a cache (or bake one first)");
+    cRender->add_option("scene", render.bake.vox.scene, "Scene file (.json, .obj, .ply, .gltf, .glb)")->required();
+    cRender->add_option("-o,--output", render.outputs, "Output image(s): .png (sRGB 8-bit), .exr (linear); repeatable")->required();
+    cRender->add_option("--cache", render.cachePath, "Cache .vdb from `bake` (default: bake in memory)");
+    cRender->add_option("--mode", render.mode, "direct | gather (default) | path");
+    cRender->add_option("--camera", render.cameraName, "Named camera of the scene (default: its first)");
+    cRender->add_option("--eye", render.eye, "Camera position x,y,z")->delimiter(',')->expected(3);
+    cRender->add_option("--target", render.target, "Point looked at x,y,z")->delimiter(',')->expected(3);
+    cRender->add_option("--up", render.up, "Up vector x,y,z (default 0,1,0)")->delimiter(',')->expected(3);
+    cRender->add_option("--fov", render.fov, "Field of view along the shorter image axis, degrees");
+    cRender->add_option("--width", render.opt.width, "Image width (default 512)");
+    cRender->add_option("--height", render.opt.height, "Image height (default 512)");
+    cRender->add_option("--spp", render.opt.spp, "Stratified samples per pixel (default 4)");
+    cRender->add_option("--gather-rays", render.opt.gatherRays, "Gather rays per primary hit (default 64)");
+    cRender->add_option("--light-samples", render.opt.lightSamples, "Shadow rays per primary hit in gather mode (default 4)");
+    cRender->add_option("--path-depth", render.opt.maxDepth, "Path mode bounce cap (default 64)");
+    cRender->add_flag("--half", render.half, "Store .exr as half float");
+    cRender->add_option("--stats", render.statsPath, "Write statistics as JSON to this file");
+    cRender->add_option("--threads", render.bake.vox.common.threads, "Worker threads (0 = all cores)");
+    cRender->add_flag("--quiet", render.bake.vox.common.quiet, "Print nothing on success");
+    cRender->add_option("--seed", render.bake.seed, "Random seed for the bake and the render (default 1)");
+    auto* rVs = cRender->add_option("--voxel-size", render.bake.vox.voxelSize, "In-memory bake: voxel side, world units");
+    cRender->add_option("--resolution", render.bake.vox.resolution, "In-memory bake: voxels along the longest axis (default 256)")->excludes(rVs);
+    cRender->add_option("--photons", render.bake.photons, "In-memory bake: photons (default 1e6)");
+    cRender->add_option("--radius", render.bake.radius, "In-memory bake: footprint radius, world units");
+    cRender->add_option("--max-depth", render.bake.maxDepth, "In-memory bake: photon bounce cap (default 100)");
+
     std::string inspectPath;
     bool inspectJson = false;
     auto* cIns = app.add_subcommand("inspect", "Describe a .vdb file: grids, clusters, metadata");
@@ -239,6 +436,10 @@ int main(int argc, char** argv) {
     try {
         if (*cVox) return runVoxelize(vox);
         if (*cBake) return runBake(bake);
+        if (*cRender) {
+            render.opt.seed = render.bake.seed;
+            return runRender(render);
+        }
         if (*cIns) {
             FileReport r = inspectFile(inspectPath);
             std::fputs((inspectJson ? formatReportJson(r) : formatReportText(r)).c_str(), stdout);

@@ -1,6 +1,11 @@
 #include "vdb_bake/cache/cache.h"
 
+#include <algorithm>
+#include <cmath>
 #include <mutex>
+
+#include <sys/mman.h>
+#include <cstdlib>
 
 #include "vdb_bake/util/error.h"
 
@@ -35,6 +40,7 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
     }
     VDB_BAKE_CHECK(mIndex->activeVoxelCount() == voxels.size(), "duplicate voxel coordinates");
     // Re-number clusters in the tree's iteration order so the layout is canonical.
+    mQueryDirty = true;
     mClusters.clear();
     mClusters.reserve(clusters.size());
     for (auto it = mIndex->tree().beginValueOn(); it; ++it) {
@@ -47,6 +53,35 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
         }
         it.setValue(first);
     }
+}
+
+void OctreeCache::FreeDeleter::operator()(QueryRecord* p) const { std::free(p); }
+
+const QueryRecord* OctreeCache::queryTable() const {
+    std::lock_guard<std::mutex> lock(*mQueryMutex);
+    if (mQueryDirty) {
+        // 2 MiB-aligned and advised for transparent huge pages: random queries then miss the
+        // TLB far less often (the table of a 256^3 bake is ~14 MiB).
+        constexpr size_t kHuge = size_t(2) << 20;
+        const size_t bytes = std::max<size_t>(1, (mClusters.size() * sizeof(QueryRecord) + kHuge - 1) / kHuge) * kHuge;
+        void* mem = nullptr;
+        if (::posix_memalign(&mem, kHuge, bytes) != 0) throw std::bad_alloc();
+        ::madvise(mem, bytes, MADV_HUGEPAGE);
+        mQueryTable.reset(static_cast<QueryRecord*>(mem));
+        mQueryTableSize = mClusters.size();
+        for (size_t i = 0; i < mClusters.size(); ++i) {
+            const Cluster& c = mClusters[i];
+            QueryRecord& r = mQueryTable[i];
+            for (int k = 0; k < 3; ++k) {
+                r.normal[k] = int16_t(std::lround(std::clamp(c.normal[k], -1.f, 1.f) * 32767.f));
+                r.irradiance[0][k] = c.irradiance[0][k];
+                r.irradiance[1][k] = c.irradiance[1][k];
+            }
+            r.last = c.next == kNoCluster ? 1 : 0;
+        }
+        mQueryDirty = false;
+    }
+    return mQueryTable.get();
 }
 
 int OctreeCache::clusterCountAt(const openvdb::Coord& ijk) const {
@@ -67,7 +102,8 @@ int OctreeCache::maxClustersPerVoxel() const {
 }
 
 size_t OctreeCache::memoryBytes() const {
-    return size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster);
+    return size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
+           mQueryTableSize * sizeof(QueryRecord);
 }
 
 bool operator==(const OctreeCache& a, const OctreeCache& b) {

@@ -16,11 +16,18 @@
 //    sides: side 0 ("front") is the half-space `normal` points into, side 1 the other, so the
 //    irradiance on the two faces of a wall never mixes.
 //
+//  * For queries the clusters are also kept in a compact table of 32-byte QueryRecords
+//    (quantised normal, last-in-voxel flag, both sides' irradiance), aligned so that a voxel
+//    with one cluster costs one cache line after the tree descent. Random gather hits miss the
+//    cache at both steps, so the bytes touched per query decide the speed.
+//
 // The cluster order in `clusters` is canonical: voxels in OpenVDB's ValueOn iteration order,
 // clusters of a voxel in creation order. Two caches with the same contents compare equal.
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -43,6 +50,14 @@ struct Cluster {
                weight[1] == o.weight[1] && next == o.next;
     }
 };
+
+/// Query-side copy of a Cluster (see the layout notes above).
+struct alignas(32) QueryRecord {
+    int16_t normal[3];  ///< unit normal * 32767
+    uint16_t last;      ///< 1 on the voxel's last cluster
+    float irradiance[2][3];  ///< W/m^2, front and back
+};
+static_assert(sizeof(QueryRecord) == 32, "QueryRecord must stay one half cache line");
 
 /// What a cache describes; stored as VDB file metadata.
 struct CacheInfo {
@@ -87,7 +102,14 @@ public:
     const IndexGrid& indexGrid() const { return *mIndex; }
     IndexGrid::Ptr indexGridPtr() const { return mIndex; }
     const std::vector<Cluster>& clusters() const { return mClusters; }
-    std::vector<Cluster>& clusters() { return mClusters; }
+    /// Mutable access; the query table is rebuilt on the next queryTable() call.
+    std::vector<Cluster>& clusters() {
+        mQueryDirty = true;
+        return mClusters;
+    }
+    /// Compact per-cluster table for queries, same indices as clusters(). Thread-safe; rebuilt
+    /// lazily after the clusters changed.
+    const QueryRecord* queryTable() const;
 
     size_t voxelCount() const { return mIndex->activeVoxelCount(); }
     size_t clusterCount() const { return mClusters.size(); }
@@ -95,7 +117,7 @@ public:
     int clusterCountAt(const openvdb::Coord& ijk) const;
     /// Largest number of clusters any voxel holds.
     int maxClustersPerVoxel() const;
-    /// Bytes used by the tree and the cluster array.
+    /// Bytes used by the tree, the cluster array and the query table.
     size_t memoryBytes() const;
 
     CacheInfo info;
@@ -103,6 +125,13 @@ public:
 private:
     IndexGrid::Ptr mIndex;
     std::vector<Cluster> mClusters;
+    struct FreeDeleter {
+        void operator()(QueryRecord* p) const;
+    };
+    mutable std::unique_ptr<QueryRecord[], FreeDeleter> mQueryTable;
+    mutable size_t mQueryTableSize = 0;
+    mutable bool mQueryDirty = true;
+    mutable std::unique_ptr<std::mutex> mQueryMutex = std::make_unique<std::mutex>();
 };
 
 /// Same transform, same active voxels, same cluster lists and same info.

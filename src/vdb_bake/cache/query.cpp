@@ -3,7 +3,7 @@
 namespace vdb_bake {
 
 CacheQuery::CacheQuery(const OctreeCache& cache)
-    : mClusters(cache.clusters().data()), mAcc(cache.indexGrid().getConstAccessor()),
+    : mTable(cache.queryTable()), mAcc(cache.indexGrid().getConstAccessor()),
       mOrigin(cache.transform().indexToWorld(openvdb::Vec3d(0.0))),
       mInvS(float(1.0 / cache.voxelSize())) {}
 

@@ -5,6 +5,7 @@
 // cluster list and takes the cluster whose normal best matches the query normal with
 // |cos| > 0.7; the sign picks the side (front when the query normal agrees with the cluster
 // normal). With no match the answer is black. One CacheQuery per thread (it owns an accessor).
+// Reads the cache's compact QueryRecord table (cache.h), never the full Cluster records.
 #pragma once
 
 #include <openvdb/openvdb.h>
@@ -26,23 +27,27 @@ public:
                                  int(std::floor((p.z() - mOrigin.z()) * mInvS + 0.5f)));
         int32_t i;
         if (!mAcc.probeValue(ijk, i)) return openvdb::Vec3f(0.f);
-        const Cluster* best = nullptr;
-        float bestCos = kNormalMatchCosine;
+        // Normals are stored * 32767; compare against the threshold scaled the same way.
+        const float qx = n.x(), qy = n.y(), qz = n.z();
+        const QueryRecord* best = nullptr;
+        float bestCos = kNormalMatchCosine * 32767.f;
         int side = kFront;
-        for (; i != OctreeCache::kNoCluster; i = mClusters[i].next) {
-            const Cluster& c = mClusters[i];
-            const float cosine = c.normal.dot(n);
+        for (const QueryRecord* r = mTable + i;; ++r) {
+            const float cosine = r->normal[0] * qx + r->normal[1] * qy + r->normal[2] * qz;
             if (std::abs(cosine) > bestCos) {
                 bestCos = std::abs(cosine);
-                best = &c;
+                best = r;
                 side = cosine > 0.f ? kFront : kBack;
             }
+            if (r->last) break;
         }
-        return best ? best->irradiance[side] : openvdb::Vec3f(0.f);
+        if (!best) return openvdb::Vec3f(0.f);
+        const float* e = best->irradiance[side];
+        return openvdb::Vec3f(e[0], e[1], e[2]);
     }
 
 private:
-    const Cluster* mClusters;
+    const QueryRecord* mTable;
     OctreeCache::IndexGrid::ConstAccessor mAcc;
     openvdb::Vec3f mOrigin;
     float mInvS;

@@ -31,7 +31,9 @@ AtomicOutput::AtomicOutput(std::string finalPath) : mFinalPath(std::move(finalPa
     checkWritable(mFinalPath);
     fs::path p(mFinalPath);
     fs::path dir = p.parent_path();
-    std::string name = "." + p.filename().string() + ".tmp." + std::to_string(::getpid());
+    // Keep the extension last: image writers pick the format from it.
+    std::string name = "." + p.stem().string() + ".tmp" + std::to_string(::getpid()) +
+                       p.extension().string();
     mTempPath = (dir.empty() ? fs::path(name) : dir / name).string();
 }
 

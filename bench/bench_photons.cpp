@@ -1,0 +1,29 @@
+// Photon pass throughput (trace + splat) on the Cornell box at resolution 256.
+#include <benchmark/benchmark.h>
+
+#include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/scene/import.h"
+#include "vdb_bake/voxelize/voxelize.h"
+
+using namespace vdb_bake;
+
+static void BM_TraceSplatCornell(benchmark::State& state) {
+    static Scene scene = loadScene(std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json");
+    VoxelizeOptions vo;
+    vo.resolution = 256;
+    static OctreeCache cache = voxelize(scene, vo);
+    static LightSet lights(scene);
+    static EmbreeScene rt(scene);
+    PhotonOptions po;
+    po.photons = uint64_t(state.range(0));
+    PhotonStats st;
+    for (auto _ : state) {
+        PhotonAccumulator acc = tracePhotons(rt, lights, cache, po, &st);
+        benchmark::DoNotOptimize(acc.clusters());
+    }
+    state.counters["photons_per_s"] = benchmark::Counter(double(po.photons) * state.iterations(),
+                                                         benchmark::Counter::kIsRate);
+    state.counters["hits_per_photon"] = double(st.hits) / double(st.emitted);
+}
+BENCHMARK(BM_TraceSplatCornell)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_MAIN();

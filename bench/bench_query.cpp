@@ -1,0 +1,130 @@
+// Cache query cost on the Cornell box (resolution 256, 1e6 photons, the bake defaults), over
+// points from real ray hits: primary hits of the main camera and hits of cosine-distributed
+// gather rays from those points. Not a grid sweep.
+#include <algorithm>
+#include <random>
+
+#include <benchmark/benchmark.h>
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+
+#include "vdb_bake/cache/query.h"
+#include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/scene/import.h"
+#include "vdb_bake/util/random.h"
+#include "vdb_bake/voxelize/voxelize.h"
+
+using namespace vdb_bake;
+
+namespace {
+
+struct QueryPoint {
+    openvdb::Vec3f p, n;
+};
+
+struct Fixture {
+    Scene scene;
+    std::unique_ptr<OctreeCache> cache;
+    std::vector<QueryPoint> primary, gather;
+    Fixture() {
+        scene = loadScene(std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json");
+        VoxelizeOptions vo;
+        vo.resolution = 256;
+        cache = std::make_unique<OctreeCache>(voxelize(scene, vo));
+        PhotonOptions po;
+        po.photons = 1000000;
+        bakePhotons(scene, *cache, po);
+        EmbreeScene rt(scene);
+        const Camera& cam = *scene.findCamera("main");
+        const glm::vec3 f = glm::normalize(cam.target - cam.eye);
+        const glm::vec3 r = glm::normalize(glm::cross(f, cam.up)), u = glm::cross(r, f);
+        const float t = std::tan(glm::radians(cam.fovDegrees) * 0.5f);
+        const int W = 256;
+        Rng rng(5, 0);
+        auto facing = [&](uint32_t tri, const glm::vec3& d) {
+            glm::vec3 n = rt.normal(tri);
+            return glm::dot(n, d) < 0 ? n : -n;
+        };
+        for (int y = 0; y < W; ++y)
+            for (int x = 0; x < W; ++x) {
+                const glm::vec3 d = glm::normalize(f + (2 * (x + 0.5f) / W - 1) * t * r +
+                                                   (1 - 2 * (y + 0.5f) / W) * t * u);
+                Hit h = rt.intersect(cam.eye, d);
+                if (!h.valid()) continue;
+                const glm::vec3 p = cam.eye + h.t * d, n = facing(h.triangle, d);
+                primary.push_back({openvdb::Vec3f(p.x, p.y, p.z), openvdb::Vec3f(n.x, n.y, n.z)});
+                for (int g = 0; g < 4; ++g) {
+                    const glm::vec3 gd = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
+                    Hit gh = rt.intersect(p + rt.epsilon() * n, gd);
+                    if (!gh.valid()) continue;
+                    const glm::vec3 gp = p + rt.epsilon() * n + gh.t * gd, gn = facing(gh.triangle, gd);
+                    gather.push_back({openvdb::Vec3f(gp.x, gp.y, gp.z), openvdb::Vec3f(gn.x, gn.y, gn.z)});
+                }
+            }
+    }
+};
+
+Fixture& fixture() {
+    static Fixture f;
+    return f;
+}
+
+void runQueries(benchmark::State& state, const std::vector<QueryPoint>& pts) {
+    CacheQuery q(*fixture().cache);
+    size_t i = 0, black = 0;
+    openvdb::Vec3f sum(0.f);
+    for (auto _ : state) {
+        const QueryPoint& qp = pts[i];
+        const openvdb::Vec3f e = q.lookup(qp.p, qp.n);
+        sum += e;
+        black += (e[0] + e[1] + e[2] == 0.f);
+        if (++i == pts.size()) i = 0;
+    }
+    benchmark::DoNotOptimize(sum);
+    state.counters["points"] = double(pts.size());
+    state.counters["black_fraction"] = double(black) / double(state.iterations());
+}
+
+void BM_QueryPrimaryHits(benchmark::State& state) { runQueries(state, fixture().primary); }
+
+void BM_QueryGatherHits(benchmark::State& state) { runQueries(state, fixture().gather); }
+
+void BM_QueryGatherHitsShuffled(benchmark::State& state) {
+    static std::vector<QueryPoint> shuffled = [] {
+        auto v = fixture().gather;
+        std::shuffle(v.begin(), v.end(), std::mt19937(3));
+        return v;
+    }();
+    runQueries(state, shuffled);
+}
+
+// Breakdown: only the tree descent (accessor probe of the index grid), no cluster access.
+void BM_ProbeOnlyGatherHitsShuffled(benchmark::State& state) {
+    static std::vector<QueryPoint> shuffled = [] {
+        auto v = fixture().gather;
+        std::shuffle(v.begin(), v.end(), std::mt19937(3));
+        return v;
+    }();
+    const OctreeCache& c = *fixture().cache;
+    auto acc = c.indexGrid().getConstAccessor();
+    const openvdb::math::Transform& xf = c.transform();
+    std::vector<openvdb::Coord> coords;
+    for (const auto& qp : shuffled) coords.push_back(xf.worldToIndexCellCentered(openvdb::Vec3d(qp.p)));
+    size_t i = 0;
+    int64_t sum = 0;
+    for (auto _ : state) {
+        int32_t v;
+        acc.probeValue(coords[i], v);
+        sum += v;
+        if (++i == coords.size()) i = 0;
+    }
+    benchmark::DoNotOptimize(sum);
+}
+
+}  // namespace
+
+BENCHMARK(BM_ProbeOnlyGatherHitsShuffled);
+BENCHMARK(BM_QueryPrimaryHits);
+BENCHMARK(BM_QueryGatherHits);
+BENCHMARK(BM_QueryGatherHitsShuffled);
+BENCHMARK_MAIN();

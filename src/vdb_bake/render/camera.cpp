@@ -1,0 +1,39 @@
+#include "vdb_bake/render/camera.h"
+
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+
+#include "vdb_bake/util/error.h"
+
+namespace vdb_bake {
+
+PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
+    : mEye(c.eye), mWidth(width), mHeight(height) {
+    if (width <= 0 || height <= 0)
+        throw UsageError("--width/--height: image size must be positive, got " +
+                         std::to_string(width) + "x" + std::to_string(height));
+    if (!(c.fovDegrees > 0.f && c.fovDegrees < 180.f))
+        throw UsageError("--fov: must be in (0, 180) degrees");
+    const glm::vec3 f = c.target - c.eye;
+    if (glm::length(f) == 0.f) throw UsageError("camera: eye and target coincide");
+    mForward = glm::normalize(f);
+    const glm::vec3 r = glm::cross(mForward, c.up);
+    if (glm::length(r) < 1e-6f * glm::length(c.up) || glm::length(c.up) == 0.f)
+        throw UsageError("camera: up vector is zero or parallel to the view direction");
+    mRight = glm::normalize(r);
+    mUp = glm::cross(mRight, mForward);
+    const float t = std::tan(glm::radians(c.fovDegrees) * 0.5f);
+    const float aspect = float(width) / float(height);
+    mTanX = aspect >= 1.f ? t * aspect : t;
+    mTanY = aspect >= 1.f ? t : t / aspect;
+}
+
+glm::vec3 PinholeCamera::direction(float px, float py) const {
+    const float sx = (2.f * px / float(mWidth) - 1.f) * mTanX;
+    const float sy = (1.f - 2.f * py / float(mHeight)) * mTanY;
+    return glm::normalize(mForward + sx * mRight + sy * mUp);
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,32 @@
+// Pinhole camera (glm::lookAt convention): forward = normalize(target - eye),
+// right = forward x up, so with +y up and the camera looking down +z, +x is on the left (the
+// bundled Cornell box shows its red wall, at large x, on the left). The field of view spans the
+// shorter image axis.
+//
+// Pipeline position: cache -> **image**.
+#pragma once
+
+#include <glm/vec3.hpp>
+
+#include "vdb_bake/scene/scene.h"
+
+namespace vdb_bake {
+
+class PinholeCamera {
+public:
+    /// Throws UsageError when eye == target, up is parallel to the view direction, the fov is
+    /// outside (0, 180) or the image size is not positive.
+    PinholeCamera(const Camera& c, int width, int height);
+
+    /// Unit world-space direction through film position (px, py) in pixels; (0,0) is the top-left
+    /// corner of the image, x to the right, y down.
+    glm::vec3 direction(float px, float py) const;
+    const glm::vec3& eye() const { return mEye; }
+
+private:
+    glm::vec3 mEye, mForward, mRight, mUp;
+    float mTanX, mTanY;
+    int mWidth, mHeight;
+};
+
+}  // namespace vdb_bake

@@ -1,0 +1,249 @@
+#include "vdb_bake/render/render.h"
+
+#include <atomic>
+#include <chrono>
+#include <optional>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
+
+#include "vdb_bake/cache/query.h"
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/util/random.h"
+
+namespace vdb_bake {
+
+RenderMode parseRenderMode(const std::string& s) {
+    if (s == "direct") return RenderMode::Direct;
+    if (s == "gather") return RenderMode::Gather;
+    if (s == "path") return RenderMode::Path;
+    throw UsageError("--mode: unknown mode '" + s + "' (use direct, gather or path)");
+}
+
+const char* renderModeName(RenderMode m) {
+    switch (m) {
+        case RenderMode::Direct: return "direct";
+        case RenderMode::Gather: return "gather";
+        case RenderMode::Path: return "path";
+    }
+    return "?";
+}
+
+void validate(const RenderOptions& o) {
+    if (o.width <= 0 || o.height <= 0 || o.width > 65536 || o.height > 65536)
+        throw UsageError("--width/--height: must be in [1, 65536], got " + std::to_string(o.width) +
+                         "x" + std::to_string(o.height));
+    if (o.spp < 1 || o.spp > 1 << 20) throw UsageError("--spp: must be in [1, 1048576]");
+    if (o.gatherRays < 1 || o.gatherRays > 1 << 16) throw UsageError("--gather-rays: must be in [1, 65536]");
+    if (o.lightSamples < 1 || o.lightSamples > 1024) throw UsageError("--light-samples: must be in [1, 1024]");
+    if (o.maxDepth < 1) throw UsageError("--max-depth: must be >= 1");
+}
+
+namespace {
+
+constexpr float kInvPi = 0.318309886183790671538f;
+constexpr double kFourPi = 12.5663706143591729539;
+
+struct Counters {
+    uint64_t primary = 0, shadow = 0, gather = 0, path = 0, queries = 0;
+    double querySeconds = 0.0;
+};
+
+class Shader {
+public:
+    Shader(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
+           const RenderOptions& o, Counters& c)
+        : mRt(rt), mScene(rt.scene()), mLights(lights), mOpt(o), mC(c),
+          mM2(float(rt.scene().metersPerUnit * rt.scene().metersPerUnit)) {
+        if (cache) mQuery.emplace(*cache);
+        mGatherHits.reserve(size_t(o.gatherRays));
+    }
+
+    glm::vec3 radiance(const glm::vec3& org, const glm::vec3& dir, Rng& rng) {
+        ++mC.primary;
+        const Hit h = mRt.intersect(org, dir);
+        if (!h.valid()) return glm::vec3(0.f);
+        const Material& m = material(h.triangle);
+        const glm::vec3 ng = mRt.normal(h.triangle);
+        const bool front = glm::dot(ng, dir) < 0.f;
+        const glm::vec3 n = front ? ng : -ng;  // normal on the viewer's side
+        const glm::vec3 x = org + h.t * dir;
+        glm::vec3 L = front ? m.emission : glm::vec3(0.f);
+        switch (mOpt.mode) {
+            case RenderMode::Direct: {
+                L += m.albedo * kInvPi * query(x, n);
+                break;
+            }
+            case RenderMode::Gather: {
+                glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamples);
+                E += gatherIrradiance(x, n, rng);
+                L += m.albedo * kInvPi * E;
+                break;
+            }
+            case RenderMode::Path: {
+                L += pathFrom(x, n, m.albedo, rng);
+                break;
+            }
+        }
+        return L;
+    }
+
+private:
+    const Material& material(uint32_t tri) const {
+        return mScene.materials[mScene.triangleMaterial[tri]];
+    }
+
+    glm::vec3 query(const glm::vec3& x, const glm::vec3& n) {
+        ++mC.queries;
+        const openvdb::Vec3f e = mQuery->lookup(openvdb::Vec3f(x.x, x.y, x.z), openvdb::Vec3f(n.x, n.y, n.z));
+        return {e.x(), e.y(), e.z()};
+    }
+
+    // Irradiance (W/m^2) at x on side n from the lights, `samples` shadow rays.
+    glm::vec3 directIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng, int samples) {
+        glm::vec3 E(0.f);
+        const glm::vec3 o = x + mRt.epsilon() * n;
+        for (int s = 0; s < samples; ++s) {
+            const size_t li = mLights.choose(rng.uniform());
+            const LightSet::Light& l = mLights.lights()[li];
+            const float pl = float(mLights.probability(li));
+            glm::vec3 y, contrib;
+            if (l.isPoint) {
+                y = l.position;
+                const glm::vec3 d = y - o;
+                const float d2 = glm::dot(d, d);
+                const float cosx = glm::dot(n, d) / std::sqrt(d2);
+                if (cosx <= 0.f) continue;
+                contrib = l.power * float(1.0 / kFourPi) * cosx / (d2 * mM2);
+            } else {
+                const glm::vec3 b = sampleTriangleBarycentric(rng.uniform(), rng.uniform());
+                const auto& t = mScene.triangles[l.triangle];
+                y = b.x * mScene.positions[t[0]] + b.y * mScene.positions[t[1]] + b.z * mScene.positions[t[2]];
+                const glm::vec3 d = y - o;
+                const float d2 = glm::dot(d, d);
+                const float dist = std::sqrt(d2);
+                const float cosx = glm::dot(n, d) / dist;
+                const float cosl = -glm::dot(mRt.normal(l.triangle), d) / dist;  // emits from the front
+                if (cosx <= 0.f || cosl <= 0.f) continue;
+                // Le cos cos / d^2 / pdf_area, pdf_area = 1/A (world units cancel).
+                contrib = material(l.triangle).emission * (cosx * cosl * l.area / d2);
+            }
+            ++mC.shadow;
+            const glm::vec3 d = y - o;
+            const float dist = glm::length(d);
+            if (mRt.occluded(o, d / dist, 0.f, dist * (1.f - 1e-4f) - mRt.epsilon())) continue;
+            E += contrib / pl;
+        }
+        return E / float(samples);
+    }
+
+    // Indirect irradiance at x from gather rays answered by the cache: mean of albedo(y) E(y)
+    // (cosine sampling cancels the cosine and pi). Traces all rays first, then queries in one
+    // timed loop, so the query share of the frame can be reported.
+    glm::vec3 gatherIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng) {
+        const glm::vec3 o = x + mRt.epsilon() * n;
+        mGatherHits.clear();
+        for (int g = 0; g < mOpt.gatherRays; ++g) {
+            const glm::vec3 d = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
+            ++mC.gather;
+            const Hit h = mRt.intersect(o, d);
+            if (!h.valid()) continue;
+            const glm::vec3 ng = mRt.normal(h.triangle);
+            const glm::vec3 y = o + h.t * d;
+            mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng, material(h.triangle).albedo});
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        glm::vec3 sum(0.f);
+        for (const auto& gh : mGatherHits) sum += gh.albedo * query(gh.p, gh.n);
+        mC.querySeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return sum / float(mOpt.gatherRays);
+    }
+
+    // Reflected radiance at x (albedo a, normal n) by path tracing with NEE; emission reached by
+    // bounce rays is not added (light sampling accounts for it).
+    glm::vec3 pathFrom(glm::vec3 x, glm::vec3 n, glm::vec3 a, Rng& rng) {
+        glm::vec3 L(0.f), T(1.f);
+        for (int depth = 0; depth < mOpt.maxDepth; ++depth) {
+            L += T * a * kInvPi * directIrradiance(x, n, rng, 1);
+            const float q = std::max(a.x, std::max(a.y, a.z));
+            if (q <= 0.f || rng.uniform() >= q) break;
+            T *= a / q;
+            const glm::vec3 o = x + mRt.epsilon() * n;
+            const glm::vec3 d = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
+            ++mC.path;
+            const Hit h = mRt.intersect(o, d);
+            if (!h.valid()) break;
+            const glm::vec3 ng = mRt.normal(h.triangle);
+            x = o + h.t * d;
+            n = glm::dot(ng, d) < 0.f ? ng : -ng;
+            a = material(h.triangle).albedo;
+        }
+        return L;
+    }
+
+    struct GatherHit {
+        glm::vec3 p, n, albedo;
+    };
+    const EmbreeScene& mRt;
+    const Scene& mScene;
+    const LightSet& mLights;
+    const RenderOptions& mOpt;
+    Counters& mC;
+    float mM2;
+    std::optional<CacheQuery> mQuery;
+    std::vector<GatherHit> mGatherHits;
+};
+
+}  // namespace
+
+Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
+                  const PinholeCamera& camera, const RenderOptions& o, RenderStats* stats,
+                  const RenderProgressFn& progress) {
+    validate(o);
+    if (!cache && o.mode != RenderMode::Path)
+        throw InternalError("renderImage: a cache is required in direct and gather modes");
+    const auto t0 = std::chrono::steady_clock::now();
+    Image img;
+    img.width = o.width;
+    img.height = o.height;
+    img.rgb.assign(size_t(o.width) * o.height * 3, 0.f);
+    const int sx = int(std::ceil(std::sqrt(double(o.spp))));
+    const int sy = (o.spp + sx - 1) / sx;
+    std::vector<Counters> rowCounters(size_t(o.height));
+    std::atomic<uint64_t> rowsDone{0};
+    tbb::parallel_for(0, o.height, [&](int y) {
+        Counters& c = rowCounters[size_t(y)];
+        Shader shader(rt, lights, cache, o, c);
+        for (int x = 0; x < o.width; ++x) {
+            const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);
+            Rng rng(o.seed, pixel);
+            glm::vec3 sum(0.f);
+            for (int s = 0; s < o.spp; ++s) {
+                const float jx = (float(s % sx) + rng.uniform()) / float(sx);
+                const float jy = (float(s / sx) + rng.uniform()) / float(sy);
+                sum += shader.radiance(camera.eye(), camera.direction(x + jx, y + jy), rng);
+            }
+            sum /= float(o.spp);
+            for (int k = 0; k < 3; ++k) img.rgb[pixel * 3 + size_t(k)] = sum[k];
+        }
+        const uint64_t d = ++rowsDone;
+        if (progress) progress(d, uint64_t(o.height));
+    });
+    if (stats) {
+        RenderStats st;
+        for (const auto& c : rowCounters) {
+            st.primaryRays += c.primary;
+            st.shadowRays += c.shadow;
+            st.gatherRays += c.gather;
+            st.pathRays += c.path;
+            st.cacheQueries += c.queries;
+            st.cacheQuerySeconds += c.querySeconds;
+        }
+        st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        *stats = st;
+    }
+    return img;
+}
+
+}  // namespace vdb_bake

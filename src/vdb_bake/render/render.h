@@ -1,0 +1,62 @@
+// Rendering from the cache: the paper's direct visualization, final gather, and a path-traced
+// reference that does not use the cache.
+//
+// Pipeline position: cache -> **image**. All modes shade diffuse surfaces, two-sided; emission
+// is seen only from an emitter's front face. Radiance is in W/(sr m^2).
+//  * direct: L = Le + albedo/pi * E_cache(x)                        (one cache query per sample)
+//  * gather: L = Le + albedo/pi * (E_direct(x) + mean_j albedo(y_j) * E_cache(y_j)), where
+//            E_direct comes from light sampling with shadow rays and y_j are the hits of
+//            cosine-distributed gather rays (E_cache(y) already holds all light reaching y, so
+//            neither emission nor direct light is counted twice)
+//  * path:   unidirectional path tracing with next-event estimation and Russian roulette
+// Determinism: pixel p's samples draw from Rng(seed, p); the image is identical at any thread
+// count.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "vdb_bake/cache/cache.h"
+#include "vdb_bake/render/camera.h"
+#include "vdb_bake/render/image_io.h"
+#include "vdb_bake/scene/embree_scene.h"
+#include "vdb_bake/scene/lights.h"
+
+namespace vdb_bake {
+
+enum class RenderMode { Direct, Gather, Path };
+
+/// Parses "direct", "gather" or "path"; throws UsageError naming --mode otherwise.
+RenderMode parseRenderMode(const std::string& s);
+const char* renderModeName(RenderMode m);
+
+struct RenderOptions {
+    RenderMode mode = RenderMode::Gather;
+    int width = 512, height = 512;
+    int spp = 4;            ///< stratified samples per pixel (box filter)
+    int gatherRays = 64;    ///< gather mode: cosine-distributed rays per primary hit
+    int lightSamples = 4;   ///< gather mode: shadow rays per primary hit (path mode: 1 per vertex)
+    int maxDepth = 64;      ///< path mode: bounce cap (Russian roulette ends most paths)
+    uint64_t seed = 1;
+};
+
+/// Throws UsageError naming the flag for out-of-range values.
+void validate(const RenderOptions& o);
+
+struct RenderStats {
+    uint64_t primaryRays = 0, shadowRays = 0, gatherRays = 0, pathRays = 0;
+    uint64_t cacheQueries = 0;
+    double cacheQuerySeconds = 0.0;  ///< summed over threads
+    double seconds = 0.0;            ///< wall time
+    uint64_t rays() const { return primaryRays + shadowRays + gatherRays + pathRays; }
+};
+
+using RenderProgressFn = std::function<void(uint64_t rowsDone, uint64_t rows)>;
+
+/// Renders one image. @p cache may be null only in path mode.
+Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
+                  const PinholeCamera& camera, const RenderOptions& options,
+                  RenderStats* stats = nullptr, const RenderProgressFn& progress = {});
+
+}  // namespace vdb_bake
