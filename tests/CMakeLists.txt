@@ -6,6 +6,7 @@ add_executable(vdb_bake_tests
     voxelize/voxelize_test.cpp
     cache/cache_io_test.cpp
     photons/photon_physics_test.cpp
+    render/render_test.cpp
     integration/cli_test.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

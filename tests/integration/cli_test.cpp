@@ -80,6 +80,7 @@ void expectFailure(const std::string& args, int code, const std::string& message
     EXPECT_EQ(lineCount(r.err), 1u) << r.err;
     EXPECT_NE(r.err.find(m), std::string::npos) << "stderr: " << r.err << "\nexpected: " << m;
     EXPECT_FALSE(test::fileExists(dir.path("out.vdb"))) << args;
+    EXPECT_FALSE(test::fileExists(dir.path("out.png"))) << args;
     size_t files = 0;
     for (auto& e : std::filesystem::directory_iterator(dir.path("")))
         if (e.path().filename().string()[0] == '.') ++files;
@@ -110,6 +111,72 @@ TEST(Cli, BakeCornellWritesCacheAndStats) {
     EXPECT_EQ(doc["metadata"]["max_depth"], "100");
     EXPECT_TRUE(doc["metadata"].contains("scene_hash"));
     EXPECT_TRUE(doc["metadata"].contains("kernel"));
+}
+
+TEST(Cli, BakeOnceRenderManyCameras) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    ASSERT_EQ(run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 48 --photons 5e4 --quiet", dir).code, 0);
+    CmdResult r = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("a.png") +
+                          " -o " + dir.path("a.exr") + " --width 40 --height 30 --spp 1 --gather-rays 8 --stats " +
+                          dir.path("r.json"),
+                      dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(test::fileExists(dir.path("a.png")));
+    EXPECT_TRUE(test::fileExists(dir.path("a.exr")));
+    std::ifstream in(dir.path("r.json"));
+    auto st = nlohmann::json::parse(in);
+    EXPECT_EQ(st["rays"]["primary"].get<uint64_t>(), 40u * 30u);
+    // 8 gather rays per primary hit; primary rays that leave the open box get none.
+    EXPECT_LE(st["rays"]["gather"].get<uint64_t>(), 40u * 30u * 8u);
+    EXPECT_GT(st["rays"]["gather"].get<uint64_t>(), 40u * 30u * 8u / 2);
+    EXPECT_EQ(st["rays"]["gather"].get<uint64_t>() % 8, 0u);
+    EXPECT_GT(st["cache_queries"].get<uint64_t>(), 0u);
+    EXPECT_EQ(st["camera"], "main");
+    // A second camera from the same bake, in direct mode.
+    CmdResult r2 = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("b.png") +
+                           " --mode direct --eye 278,273,-400 --target 278,100,300 --fov 60 --width 32 --height 32 --quiet",
+                       dir);
+    EXPECT_EQ(r2.code, 0) << r2.err;
+    EXPECT_TRUE(test::fileExists(dir.path("b.png")));
+}
+
+TEST(Cli, RenderRefusesACacheOfAnotherScene) {
+    test::TempDir dir;
+    dir.write("m.mtl", "newmtl l\nKd 0.5 0.5 0.5\nKe 1 1 1\n");
+    dir.write("lit.obj", "mtllib m.mtl\nusemtl l\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    ASSERT_EQ(run("bake " + dir.path("lit.obj") + " -o " + dir.path("b.vdb") + " --resolution 8 --photons 1000 --quiet", dir).code, 0);
+    CmdResult r = run("render " + test::cornellScenePath() + " --cache " + dir.path("b.vdb") + " -o " + dir.path("x.png"), dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find(dir.path("b.vdb") + ": cache was baked from a different scene"), std::string::npos) << r.err;
+    EXPECT_FALSE(test::fileExists(dir.path("x.png")));
+}
+
+TEST(CliErrors, RenderUnknownMode) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode photon", 2,
+                  "--mode: unknown mode 'photon' (use direct, gather or path)");
+}
+TEST(CliErrors, RenderZeroSize) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --width 0", 2,
+                  "--width/--height: must be in [1, 65536], got 0x512");
+}
+TEST(CliErrors, RenderUnwritableOutput) {
+    expectFailure("render " + test::cornellScenePath() + " -o @nodir/out.png", 1,
+                  "@nodir/out.png: directory '@nodir' does not exist");
+}
+TEST(CliErrors, RenderUnknownImageFormat) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.xyz", 2, "@out.xyz: no image writer for '.xyz'");
+}
+TEST(CliErrors, RenderUnknownCamera) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera top --mode path", 2,
+                  "--camera: no camera named 'top' in " + test::cornellScenePath() + " (it has: main)");
+}
+TEST(CliErrors, RenderMissingCache) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache @none.vdb", 1, "@none.vdb: no such file");
+}
+TEST(CliErrors, RenderEyeWithoutTarget) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0", 2,
+                  "--eye and --target must be given together");
 }
 
 TEST(CliErrors, BakeSceneWithoutLights) {

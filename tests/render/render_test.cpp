@@ -1,0 +1,182 @@
+// Renderer physics and conventions: furnace, camera handedness, image I/O, gather vs path.
+#include "vdb_bake/render/render.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include "test_util.h"
+#include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/scene/import.h"
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/voxelize/voxelize.h"
+
+namespace vdb_bake {
+namespace {
+
+void addQuad(Scene& s, glm::vec3 a, glm::vec3 b, glm::vec3 c, glm::vec3 d, uint32_t mat) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (auto p : {a, b, c, d}) s.positions.push_back(p);
+    s.triangles.push_back({base, base + 1, base + 2});
+    s.triangles.push_back({base, base + 2, base + 3});
+    s.triangleMaterial.push_back(mat);
+    s.triangleMaterial.push_back(mat);
+}
+
+// Closed box [0,1]^3 whose walls face inward, all of albedo a and emitted radiance Le.
+Scene furnace(float a, float le) {
+    Scene s;
+    s.materials.push_back(Material{"wall", glm::vec3(a), glm::vec3(le)});
+    const glm::vec3 p[8] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                            {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+    // Outward-CCW quads of the cube, reversed so the front faces point into the box.
+    const int q[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                         {2, 3, 7, 6}, {0, 4, 7, 3}, {1, 2, 6, 5}};
+    for (const auto& f : q) addQuad(s, p[f[3]], p[f[2]], p[f[1]], p[f[0]], 0);
+    s.sourcePath = "furnace";
+    return s;
+}
+
+OctreeCache bakeScene(const Scene& s, int resolution, uint64_t photons) {
+    VoxelizeOptions vo;
+    vo.resolution = resolution;
+    OctreeCache cache = voxelize(s, vo);
+    PhotonOptions po;
+    po.photons = photons;
+    po.seed = 11;
+    bakePhotons(s, cache, po);
+    return cache;
+}
+
+double meanChannel(const Image& img, int c, int x0 = 0, int x1 = -1) {
+    if (x1 < 0) x1 = img.width;
+    double sum = 0.0;
+    for (int y = 0; y < img.height; ++y)
+        for (int x = x0; x < x1; ++x) sum += img.rgb[(size_t(y) * img.width + x) * 3 + c];
+    return sum / (double(img.height) * (x1 - x0));
+}
+
+double meanLuminance(const Image& img) {
+    return 0.2126 * meanChannel(img, 0) + 0.7152 * meanChannel(img, 1) + 0.0722 * meanChannel(img, 2);
+}
+
+TEST(Render, FurnaceRadianceIsLeOverOneMinusAlbedoInEveryMode) {
+    // Inside a closed box of uniform emission Le and albedo a every ray sees Le / (1 - a).
+    // Mean over a 48x48 image; tolerance 2% (the photon cache holds ~50 photons per kernel and
+    // a direct view averages over ~1000 voxels; path and gather average >10^4 samples).
+    const float a = 0.5f, le = 1.f, expected = le / (1 - a);
+    Scene s = furnace(a, le);
+    OctreeCache cache = bakeScene(s, 64, 1000000);
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    Camera cam;
+    cam.eye = glm::vec3(0.5f, 0.45f, 0.55f);
+    cam.target = glm::vec3(0.9f, 0.3f, 0.1f);
+    cam.fovDegrees = 100.f;
+    PinholeCamera camera(cam, 48, 48);
+    for (RenderMode mode : {RenderMode::Path, RenderMode::Direct, RenderMode::Gather}) {
+        RenderOptions o;
+        o.mode = mode;
+        o.width = o.height = 48;
+        o.spp = mode == RenderMode::Path ? 32 : 4;
+        o.gatherRays = 16;
+        Image img = renderImage(rt, lights, &cache, camera, o);
+        std::printf("furnace %s: mean %.4f, expected %.4f\n", renderModeName(mode), meanChannel(img, 0), double(expected));
+        for (int c = 0; c < 3; ++c)
+            EXPECT_NEAR(meanChannel(img, c), expected, 0.02 * expected) << renderModeName(mode);
+    }
+}
+
+Image renderCornell(RenderMode mode, int size, int spp, const OctreeCache* cache, const Scene& s) {
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    PinholeCamera camera(*s.findCamera("main"), size, size);
+    RenderOptions o;
+    o.mode = mode;
+    o.width = o.height = size;
+    o.spp = spp;
+    o.gatherRays = 32;
+    return renderImage(rt, lights, cache, camera, o);
+}
+
+TEST(Render, CornellRedWallIsOnTheLeft) {
+    Scene s = loadScene(test::cornellScenePath());
+    OctreeCache cache = bakeScene(s, 64, 100000);
+    Image img = renderCornell(RenderMode::Direct, 64, 1, &cache, s);
+    auto redness = [&](int x0, int x1) { return meanChannel(img, 0, x0, x1) - meanChannel(img, 1, x0, x1); };
+    EXPECT_GT(redness(0, 8), 0.05);    // leftmost columns: the red wall
+    EXPECT_LT(redness(56, 64), -0.02);  // rightmost columns: the green wall
+}
+
+TEST(Render, GatherMeanLuminanceMatchesPathTracing) {
+    // Integration test: 96x96 Cornell box; path tracing at 256 spp is the reference, gather with
+    // the default bake (1e6 photons, resolution 256). Tolerance 5%.
+    Scene s = loadScene(test::cornellScenePath());
+    OctreeCache cache = bakeScene(s, 256, 1000000);
+    const double path = meanLuminance(renderCornell(RenderMode::Path, 96, 256, nullptr, s));
+    const double gather = meanLuminance(renderCornell(RenderMode::Gather, 96, 4, &cache, s));
+    std::printf("mean luminance: path %.5f, gather %.5f (%.2f%%)\n", path, gather, 100 * (gather / path - 1));
+    EXPECT_NEAR(gather, path, 0.05 * path);
+}
+
+TEST(Render, SameImageAtOneAndTwoThreads) {
+    Scene s = loadScene(test::cornellScenePath());
+    OctreeCache cache = bakeScene(s, 48, 50000);
+    auto run = [&](int threads) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, size_t(threads));
+        return renderCornell(RenderMode::Gather, 32, 2, &cache, s).rgb;
+    };
+    EXPECT_EQ(run(1), run(2));
+}
+
+TEST(ImageIo, ExrAndPngRoundTrip) {
+    test::TempDir dir;
+    Image img;
+    img.width = 7;
+    img.height = 5;
+    for (int i = 0; i < 7 * 5 * 3; ++i) img.rgb.push_back(float(i) / 104.f * 1.5f);
+    writeImage(img, dir.path("a.exr"));
+    Image exr = readImage(dir.path("a.exr"));
+    EXPECT_EQ(exr.width, 7);
+    EXPECT_EQ(exr.height, 5);
+    EXPECT_EQ(exr.rgb, img.rgb);  // float EXR is exact
+    writeImage(img, dir.path("h.exr"), /*half=*/true);
+    Image half = readImage(dir.path("h.exr"));
+    for (size_t i = 0; i < img.rgb.size(); ++i) EXPECT_NEAR(half.rgb[i], img.rgb[i], 1e-3f * (1 + img.rgb[i]));
+    writeImage(img, dir.path("a.png"));
+    Image png = readImage(dir.path("a.png"));
+    ASSERT_EQ(png.rgb.size(), img.rgb.size());
+    for (size_t i = 0; i < img.rgb.size(); ++i) {
+        const float clamped = std::min(img.rgb[i], 1.f);
+        EXPECT_NEAR(png.rgb[i], clamped, 0.01f + 0.02f * clamped) << i;  // 8-bit sRGB
+    }
+    EXPECT_EQ(linearToSrgb8(0.f), 0);
+    EXPECT_EQ(linearToSrgb8(1.f), 255);
+    EXPECT_EQ(linearToSrgb8(0.5f), 188);  // sRGB(0.5) = 0.7354
+}
+
+TEST(RenderOptionsTest, BadValues) {
+    auto msg = [](RenderOptions o) {
+        try {
+            validate(o);
+        } catch (const UsageError& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    RenderOptions o;
+    o.width = 0;
+    EXPECT_EQ(msg(o), "--width/--height: must be in [1, 65536], got 0x512");
+    o = RenderOptions();
+    o.spp = 0;
+    EXPECT_EQ(msg(o), "--spp: must be in [1, 1048576]");
+    o = RenderOptions();
+    o.gatherRays = 0;
+    EXPECT_EQ(msg(o), "--gather-rays: must be in [1, 65536]");
+    EXPECT_THROW(parseRenderMode("photon"), UsageError);
+    EXPECT_EQ(parseRenderMode("path"), RenderMode::Path);
+}
+
+}  // namespace
+}  // namespace vdb_bake
