@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # README command 1: install dependencies, build (Release), and run the main job on the bundled
-# Cornell box: voxelize it into out/cornell.vdb and describe the result.
+# Cornell box: bake it (voxelize + photons) into out/cornell.vdb, describe the cache, and render
+# it with final gather to out/cornell.png and out/cornell.exr.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh build-release Release
 mkdir -p out
-./build-release/tools/vdb_bake/vdb_bake voxelize data/cornell/cornell.json -o out/cornell.vdb
-./build-release/tools/vdb_bake/vdb_bake inspect out/cornell.vdb
+bin=./build-release/tools/vdb_bake/vdb_bake
+$bin bake data/cornell/cornell.json -o out/cornell.vdb --stats out/cornell_bake.json
+$bin inspect out/cornell.vdb
+$bin render data/cornell/cornell.json --cache out/cornell.vdb -o out/cornell.png -o out/cornell.exr \
+  --stats out/cornell_render.json
