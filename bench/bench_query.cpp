@@ -98,6 +98,37 @@ void BM_QueryGatherHitsShuffled(benchmark::State& state) {
     runQueries(state, shuffled);
 }
 
+// Batched lookups of 64 consecutive points (one final-gather's worth), the way the renderer
+// asks; time per point.
+void runBatched(benchmark::State& state, const std::vector<QueryPoint>& pts) {
+    CacheQuery q(*fixture().cache);
+    constexpr size_t kBatch = 64;
+    std::vector<openvdb::Vec3f> P, N, out(kBatch);
+    for (const auto& qp : pts) P.push_back(qp.p), N.push_back(qp.n);
+    size_t i = 0;
+    openvdb::Vec3f sum(0.f);
+    for (auto _ : state) {
+        if (i + kBatch > pts.size()) i = 0;
+        q.lookupBatch(P.data() + i, N.data() + i, out.data(), kBatch);
+        for (const auto& e : out) sum += e;
+        i += kBatch;
+    }
+    benchmark::DoNotOptimize(sum);
+    state.SetItemsProcessed(int64_t(state.iterations() * kBatch));
+    state.counters["ns_per_query"] = benchmark::Counter(double(state.iterations() * kBatch),
+                                                        benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void BM_QueryBatch64GatherHits(benchmark::State& state) { runBatched(state, fixture().gather); }
+void BM_QueryBatch64GatherHitsShuffled(benchmark::State& state) {
+    static std::vector<QueryPoint> shuffled = [] {
+        auto v = fixture().gather;
+        std::shuffle(v.begin(), v.end(), std::mt19937(3));
+        return v;
+    }();
+    runBatched(state, shuffled);
+}
+
 // Breakdown: only the tree descent (accessor probe of the index grid), no cluster access.
 void BM_ProbeOnlyGatherHitsShuffled(benchmark::State& state) {
     static std::vector<QueryPoint> shuffled = [] {
@@ -127,4 +158,6 @@ BENCHMARK(BM_ProbeOnlyGatherHitsShuffled);
 BENCHMARK(BM_QueryPrimaryHits);
 BENCHMARK(BM_QueryGatherHits);
 BENCHMARK(BM_QueryGatherHitsShuffled);
+BENCHMARK(BM_QueryBatch64GatherHits);
+BENCHMARK(BM_QueryBatch64GatherHitsShuffled);
 BENCHMARK_MAIN();

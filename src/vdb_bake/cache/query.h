@@ -8,6 +8,8 @@
 // Reads the cache's compact QueryRecord table (cache.h), never the full Cluster records.
 #pragma once
 
+#include <vector>
+
 #include <openvdb/openvdb.h>
 
 #include "vdb_bake/cache/cache.h"
@@ -22,11 +24,26 @@ public:
     /// Irradiance in W/m^2 at world-space @p p on the side of the surface that unit @p n
     /// (world space) points to; black when no cluster matches.
     openvdb::Vec3f lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
-        const openvdb::Coord ijk(int(std::floor((p.x() - mOrigin.x()) * mInvS + 0.5f)),
-                                 int(std::floor((p.y() - mOrigin.y()) * mInvS + 0.5f)),
-                                 int(std::floor((p.z() - mOrigin.z()) * mInvS + 0.5f)));
         int32_t i;
-        if (!mAcc.probeValue(ijk, i)) return openvdb::Vec3f(0.f);
+        if (!mAcc.probeValue(voxelOf(p), i)) return openvdb::Vec3f(0.f);
+        return evaluate(i, n);
+    }
+
+    /// The same as lookup() for @p count points at once (world-space positions and unit
+    /// normals), writing irradiance to @p out. Faster per point than single lookups: all tree
+    /// descents are issued first and the cluster records prefetched, so the cache misses of
+    /// independent points overlap instead of following one another.
+    void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
+                     size_t count);
+
+private:
+    openvdb::Coord voxelOf(const openvdb::Vec3f& p) const {
+        return openvdb::Coord(int(std::floor((p.x() - mOrigin.x()) * mInvS + 0.5f)),
+                              int(std::floor((p.y() - mOrigin.y()) * mInvS + 0.5f)),
+                              int(std::floor((p.z() - mOrigin.z()) * mInvS + 0.5f)));
+    }
+
+    openvdb::Vec3f evaluate(int32_t i, const openvdb::Vec3f& n) const {
         // Normals are stored * 32767; compare against the threshold scaled the same way.
         const float qx = n.x(), qy = n.y(), qz = n.z();
         const QueryRecord* best = nullptr;
@@ -46,8 +63,8 @@ public:
         return openvdb::Vec3f(e[0], e[1], e[2]);
     }
 
-private:
     const QueryRecord* mTable;
+    std::vector<int32_t> mBatchIndex;
     OctreeCache::IndexGrid::ConstAccessor mAcc;
     openvdb::Vec3f mOrigin;
     float mInvS;

@@ -153,10 +153,22 @@ private:
             const glm::vec3 y = o + h.t * d;
             mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng, material(h.triangle).albedo});
         }
+        const size_t count = mGatherHits.size();
+        mP.resize(count);
+        mN.resize(count);
+        mE.resize(count);
+        for (size_t k = 0; k < count; ++k) {
+            const GatherHit& gh = mGatherHits[k];
+            mP[k] = openvdb::Vec3f(gh.p.x, gh.p.y, gh.p.z);
+            mN[k] = openvdb::Vec3f(gh.n.x, gh.n.y, gh.n.z);
+        }
         const auto t0 = std::chrono::steady_clock::now();
-        glm::vec3 sum(0.f);
-        for (const auto& gh : mGatherHits) sum += gh.albedo * query(gh.p, gh.n);
+        mQuery->lookupBatch(mP.data(), mN.data(), mE.data(), count);
         mC.querySeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        mC.queries += count;
+        glm::vec3 sum(0.f);
+        for (size_t k = 0; k < count; ++k)
+            sum += mGatherHits[k].albedo * glm::vec3(mE[k].x(), mE[k].y(), mE[k].z());
         return sum / float(mOpt.gatherRays);
     }
 
@@ -193,6 +205,7 @@ private:
     float mM2;
     std::optional<CacheQuery> mQuery;
     std::vector<GatherHit> mGatherHits;
+    std::vector<openvdb::Vec3f> mP, mN, mE;  // gather-hit batch for the cache
 };
 
 }  // namespace
