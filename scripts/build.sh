@@ -5,6 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${1:-build}
 BUILD_TYPE=${2:-RelWithDebInfo}
+# Let ccache share results between clones in different directories (CI builds a fresh clone).
+export CCACHE_BASEDIR="$PWD"
+export CCACHE_NOHASHDIR=true
 # shellcheck disable=SC2086
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE="$BUILD_TYPE" ${CMAKE_ARGS:-}
 cmake --build "$BUILD_DIR" --parallel "$(nproc)"

@@ -84,7 +84,10 @@ struct CacheInfo {
 
 class OctreeCache {
 public:
-    using IndexGrid = openvdb::Int32Grid;
+    /// Two-level tree (root -> 32^3 internal -> 8^3 leaves, 256^3 voxels per internal node):
+    /// one level fewer than the default 5-4-3 tree, so a random descent misses the cache once
+    /// less. Only kept in memory; files store standard grids.
+    using IndexGrid = openvdb::Grid<openvdb::tree::Tree3<int32_t, 5, 3>::Type>;
     static constexpr int32_t kNoCluster = -1;
 
     /// An empty cache on the grid with @p voxelSize (world units) whose voxel (0,0,0) is

@@ -37,10 +37,15 @@ public:
                      size_t count);
 
 private:
+    // floor() without a libm call (baseline x86-64 has no SSE4.1 round instruction).
+    static int fastFloor(float x) {
+        const int i = int(x);
+        return i - (x < float(i));
+    }
     openvdb::Coord voxelOf(const openvdb::Vec3f& p) const {
-        return openvdb::Coord(int(std::floor((p.x() - mOrigin.x()) * mInvS + 0.5f)),
-                              int(std::floor((p.y() - mOrigin.y()) * mInvS + 0.5f)),
-                              int(std::floor((p.z() - mOrigin.z()) * mInvS + 0.5f)));
+        return openvdb::Coord(fastFloor((p.x() - mOrigin.x()) * mInvS + 0.5f),
+                              fastFloor((p.y() - mOrigin.y()) * mInvS + 0.5f),
+                              fastFloor((p.z() - mOrigin.z()) * mInvS + 0.5f));
     }
 
     openvdb::Vec3f evaluate(int32_t i, const openvdb::Vec3f& n) const {
