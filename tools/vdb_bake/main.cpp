@@ -344,10 +344,13 @@ int runRender(RenderArgs& a) {
                     (unsigned long long)rs.primaryRays, (unsigned long long)rs.shadowRays,
                     (unsigned long long)rs.gatherRays, (unsigned long long)rs.pathRays,
                     st["rays_per_second"].get<double>());
-        if (rs.cacheQueries)
+        if (rs.cacheQueries && a.opt.mode == RenderMode::Gather)
             std::printf("  cache queries: %llu, %.3fs summed over threads (%.1f%% of render time)\n",
                         (unsigned long long)rs.cacheQueries, rs.cacheQuerySeconds,
                         100.0 * st["cache_query_share"].get<double>());
+        else if (rs.cacheQueries)
+            std::printf("  cache queries: %llu (timed in gather mode only)\n",
+                        (unsigned long long)rs.cacheQueries);
         std::printf("  time: load %.2fs, cache %.2fs, render %.2fs, write %.2fs, total %.2fs\n",
                     tLoad, tCache, tRender, tWrite, secondsSince(t0));
         for (const auto& o : a.outputs) std::printf("  wrote %s\n", o.c_str());
