@@ -15,6 +15,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/scene/embree_scene.cpp
     vdb_bake/scene/lights.cpp
     vdb_bake/photons/photon_tracer.cpp
+    vdb_bake/baseline/photon_map.cpp
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp
@@ -22,5 +23,5 @@ add_library(vdb_bake_lib STATIC
 target_include_directories(vdb_bake_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vdb_bake_lib
     PUBLIC OpenVDB::openvdb TBB::tbb embree
-    PRIVATE vdb_bake_warnings OpenImageIO::OpenImageIO assimp::assimp nlohmann_json::nlohmann_json CGAL::CGAL)
+    PRIVATE vdb_bake_warnings nanoflann::nanoflann OpenImageIO::OpenImageIO assimp::assimp nlohmann_json::nlohmann_json CGAL::CGAL)
 set_target_properties(vdb_bake_lib PROPERTIES OUTPUT_NAME vdb_bake)

@@ -8,6 +8,7 @@ add_executable(vdb_bake_tests
     cache/query_test.cpp
     photons/photon_physics_test.cpp
     render/render_test.cpp
+    baseline/photon_map_test.cpp
     integration/cli_test.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

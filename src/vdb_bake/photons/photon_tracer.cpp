@@ -42,17 +42,14 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                PhotonStats* stats, const ProgressFn& progress) {
     validate(options);
     const auto t0 = std::chrono::steady_clock::now();
-    const Scene& scene = rt.scene();
     const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
     const double h = radius + 0.5 * cache.voxelSize();
     const glm::dvec3 total = lights.totalPower();
     PhotonAccumulator acc = PhotonAccumulator::forCache(cache, total.x + total.y + total.z);
 
     const uint64_t first = options.first, last = options.last ? options.last : options.photons;
-    const float invN = float(1.0 / double(options.photons));
-    const float eps = rt.epsilon();
     tbb::enumerable_thread_specific<Splatter> splatters(
-        [&] { return Splatter(cache, h, scene.metersPerUnit); });
+        [&] { return Splatter(cache, h, rt.scene().metersPerUnit); });
     std::atomic<uint64_t> hits{0}, lost{0}, receivers{0}, done{0};
 
     const uint64_t firstBatch = first / kBatchSize, lastBatch = (last + kBatchSize - 1) / kBatchSize;
@@ -61,30 +58,15 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         uint64_t bHits = 0, bLost = 0, bRecv = 0;
         const uint64_t p0 = std::max(first, batch * kBatchSize);
         const uint64_t p1 = std::min(last, (batch + 1) * kBatchSize);
-        for (uint64_t p = p0; p < p1; ++p) {
-            Rng rng(options.seed, p);
-            LightSet::Emission e = lights.emit(rng);
-            glm::vec3 power = e.power * invN;
-            glm::vec3 org = e.origin, dir = e.direction;
-            for (int depth = 0; depth < options.maxDepth; ++depth) {
-                const Hit hit = rt.intersect(org, dir);
-                if (!hit.valid()) break;
-                const glm::vec3 x = org + hit.t * dir;
-                const glm::vec3& ng = rt.normal(hit.triangle);
-                const int r = splatter.splat(x, ng, dir, power, acc);
-                ++bHits;
-                bRecv += uint64_t(r);
-                if (r == 0) ++bLost;
-                // Russian roulette on the albedo; surviving power is rescaled (unbiased).
-                const glm::vec3& albedo = scene.materials[scene.triangleMaterial[hit.triangle]].albedo;
-                const float q = std::max(albedo.x, std::max(albedo.y, albedo.z));
-                if (q <= 0.f || rng.uniform() >= q) break;
-                power *= albedo / q;
-                const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;  // side it arrived on
-                dir = sampleCosineHemisphere(side, rng.uniform(), rng.uniform());
-                org = x + eps * side;
-            }
-        }
+        for (uint64_t p = p0; p < p1; ++p)
+            tracePhotonPath(rt, lights, options, p,
+                            [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
+                                const glm::vec3& power) {
+                                const int r = splatter.splat(x, ng, dir, power, acc);
+                                ++bHits;
+                                bRecv += uint64_t(r);
+                                if (r == 0) ++bLost;
+                            });
         hits += bHits;
         lost += bLost;
         receivers += bRecv;

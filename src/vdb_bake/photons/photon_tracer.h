@@ -17,6 +17,11 @@
 #include "vdb_bake/cache/splat.h"
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
+#include "vdb_bake/util/random.h"
+
+#include <algorithm>
+
+#include <glm/geometric.hpp>
 
 namespace vdb_bake {
 
@@ -54,6 +59,35 @@ struct PhotonStats {
 };
 
 using ProgressFn = std::function<void(uint64_t done, uint64_t total)>;
+
+/// Follows photon @p index from its light through the scene and calls
+/// onHit(x, ng, travel, power) at every surface hit (world-space point, unit geometric normal,
+/// direction of travel, power in W). The one photon path shared by the octree bake and the
+/// kd-tree baseline, so both see exactly the same photons.
+template <typename OnHit>
+void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const PhotonOptions& options,
+                     uint64_t index, OnHit&& onHit) {
+    const Scene& scene = rt.scene();
+    Rng rng(options.seed, index);
+    LightSet::Emission e = lights.emit(rng);
+    glm::vec3 power = e.power * float(1.0 / double(options.photons));
+    glm::vec3 org = e.origin, dir = e.direction;
+    for (int depth = 0; depth < options.maxDepth; ++depth) {
+        const Hit hit = rt.intersect(org, dir);
+        if (!hit.valid()) break;
+        const glm::vec3 x = org + hit.t * dir;
+        const glm::vec3& ng = rt.normal(hit.triangle);
+        onHit(x, ng, dir, power);
+        // Russian roulette on the albedo; surviving power is rescaled (unbiased).
+        const glm::vec3& albedo = scene.materials[scene.triangleMaterial[hit.triangle]].albedo;
+        const float q = std::max(albedo.x, std::max(albedo.y, albedo.z));
+        if (q <= 0.f || rng.uniform() >= q) break;
+        power *= albedo / q;
+        const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;  // side it arrived on
+        dir = sampleCosineHemisphere(side, rng.uniform(), rng.uniform());
+        org = x + rt.epsilon() * side;
+    }
+}
 
 /// Traces photons [first, last) and returns their accumulated splats.
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,

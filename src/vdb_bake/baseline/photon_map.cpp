@@ -1,0 +1,140 @@
+#include "vdb_bake/baseline/photon_map.h"
+
+#include <tbb/parallel_for.h>
+
+#include <nanoflann.hpp>
+
+#include "vdb_bake/cache/splat.h"
+
+namespace vdb_bake {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+// nanoflann dataset adaptor over StoredPhoton positions.
+struct PhotonCloud {
+    const std::vector<StoredPhoton>* pts;
+    size_t kdtree_get_point_count() const { return pts->size(); }
+    float kdtree_get_pt(size_t i, size_t dim) const { return (*pts)[i].position[int(dim)]; }
+    template <class BBox>
+    bool kdtree_get_bbox(BBox&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PhotonCloud>,
+                                                   PhotonCloud, 3, uint32_t>;
+}  // namespace
+
+struct KnnPhotonMap::Index {
+    PhotonCloud cloud;
+    KdTree tree;
+    explicit Index(const std::vector<StoredPhoton>& p)
+        : cloud{&p}, tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
+        tree.buildIndex();
+    }
+};
+
+struct PrecomputedIrradianceMap::Index {
+    PhotonCloud cloud;
+    KdTree tree;
+    explicit Index(const std::vector<StoredPhoton>& p)
+        : cloud{&p}, tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
+        tree.buildIndex();
+    }
+};
+
+std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& lights,
+                                         const PhotonOptions& options) {
+    validate(options);
+    const uint64_t first = options.first, last = options.last ? options.last : options.photons;
+    const uint64_t firstBatch = first / kBatchSize, lastBatch = (last + kBatchSize - 1) / kBatchSize;
+    std::vector<std::vector<StoredPhoton>> batches(size_t(lastBatch - firstBatch));
+    tbb::parallel_for(firstBatch, lastBatch, [&](uint64_t batch) {
+        auto& out = batches[size_t(batch - firstBatch)];
+        const uint64_t p0 = std::max(first, batch * kBatchSize);
+        const uint64_t p1 = std::min(last, (batch + 1) * kBatchSize);
+        for (uint64_t p = p0; p < p1; ++p)
+            tracePhotonPath(rt, lights, options, p,
+                            [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
+                                const glm::vec3& power) {
+                                const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;
+                                out.push_back({openvdb::Vec3f(x.x, x.y, x.z),
+                                               openvdb::Vec3f(side.x, side.y, side.z),
+                                               openvdb::Vec3f(power.x, power.y, power.z)});
+                            });
+    });
+    size_t total = 0;
+    for (const auto& b : batches) total += b.size();
+    std::vector<StoredPhoton> all;
+    all.reserve(total);
+    for (auto& b : batches) {
+        all.insert(all.end(), b.begin(), b.end());
+        std::vector<StoredPhoton>().swap(b);
+    }
+    return all;
+}
+
+KnnPhotonMap::KnnPhotonMap(std::vector<StoredPhoton> photons, int k, double maxRadius,
+                           double metersPerUnit)
+    : mPhotons(std::move(photons)), mK(k), mMaxRadius2(float(maxRadius * maxRadius)),
+      mInvM2(1.0 / (metersPerUnit * metersPerUnit)) {
+    mIndex = std::make_unique<Index>(mPhotons);
+}
+
+KnnPhotonMap::~KnnPhotonMap() = default;
+
+openvdb::Vec3f KnnPhotonMap::irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const {
+    if (mPhotons.empty()) return openvdb::Vec3f(0.f);
+    thread_local std::vector<uint32_t> idx;
+    thread_local std::vector<float> d2;
+    idx.resize(size_t(mK));
+    d2.resize(size_t(mK));
+    const float q[3] = {p.x(), p.y(), p.z()};
+    const size_t found = mIndex->tree.knnSearch(q, size_t(mK), idx.data(), d2.data());
+    if (found == 0) return openvdb::Vec3f(0.f);
+    // Results are sorted by distance; keep those within the cap.
+    size_t used = found;
+    while (used > 0 && d2[used - 1] > mMaxRadius2) --used;
+    if (used == 0) return openvdb::Vec3f(0.f);
+    const float r2 = used == found ? d2[used - 1] : mMaxRadius2;
+    openvdb::Vec3d sum(0.0);
+    for (size_t i = 0; i < used; ++i) {
+        const StoredPhoton& ph = mPhotons[idx[i]];
+        if (ph.normal.dot(n) > kNormalMatchCosine) sum += openvdb::Vec3d(ph.power);
+    }
+    if (!(r2 > 0.f)) return openvdb::Vec3f(0.f);
+    return openvdb::Vec3f(sum * (mInvM2 / (kPi * double(r2))));
+}
+
+size_t KnnPhotonMap::memoryBytes() const {
+    return mPhotons.capacity() * sizeof(StoredPhoton) + mIndex->tree.usedMemory(mIndex->tree);
+}
+
+PrecomputedIrradianceMap::PrecomputedIrradianceMap(const KnnPhotonMap& map, int stride) {
+    const auto& ph = map.photons();
+    const size_t n = (ph.size() + size_t(stride) - 1) / size_t(stride);
+    mPoints.resize(n);
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+        const StoredPhoton& src = ph[i * size_t(stride)];
+        mPoints[i] = {src.position, src.normal, map.irradiance(src.position, src.normal)};
+    });
+    mIndex = std::make_unique<Index>(mPoints);
+}
+
+PrecomputedIrradianceMap::~PrecomputedIrradianceMap() = default;
+
+openvdb::Vec3f PrecomputedIrradianceMap::irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const {
+    if (mPoints.empty()) return openvdb::Vec3f(0.f);
+    constexpr size_t kCandidates = 8;
+    uint32_t idx[kCandidates];
+    float d2[kCandidates];
+    const float q[3] = {p.x(), p.y(), p.z()};
+    const size_t found = mIndex->tree.knnSearch(q, kCandidates, idx, d2);
+    for (size_t i = 0; i < found; ++i)
+        if (mPoints[idx[i]].normal.dot(n) > kNormalMatchCosine) return mPoints[idx[i]].power;
+    return openvdb::Vec3f(0.f);
+}
+
+size_t PrecomputedIrradianceMap::memoryBytes() const {
+    return mPoints.capacity() * sizeof(StoredPhoton) + mIndex->tree.usedMemory(mIndex->tree);
+}
+
+}  // namespace vdb_bake
