@@ -8,6 +8,7 @@
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
+#include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/scene/import.h"
@@ -26,6 +27,8 @@ struct Fixture {
     Scene scene;
     std::unique_ptr<OctreeCache> cache;
     std::vector<QueryPoint> primary, gather;
+    std::unique_ptr<KnnPhotonMap> knn;
+    std::unique_ptr<PrecomputedIrradianceMap> nn;
     Fixture() {
         scene = loadScene(std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json");
         VoxelizeOptions vo;
@@ -35,6 +38,14 @@ struct Fixture {
         po.photons = 1000000;
         bakePhotons(scene, *cache, po);
         EmbreeScene rt(scene);
+        {
+            // The kd-tree baselines over the same photons (k = 50, radius cap 4x the octree's h).
+            LightSet lights(scene);
+            knn = std::make_unique<KnnPhotonMap>(collectPhotons(rt, lights, po), 50,
+                                                 4.0 * (cache->info.radius + 0.5 * cache->voxelSize()),
+                                                 scene.metersPerUnit);
+            nn = std::make_unique<PrecomputedIrradianceMap>(*knn);
+        }
         const Camera& cam = *scene.findCamera("main");
         const glm::vec3 f = glm::normalize(cam.target - cam.eye);
         const glm::vec3 r = glm::normalize(glm::cross(f, cam.up)), u = glm::cross(r, f);
@@ -129,6 +140,26 @@ void BM_QueryBatch64GatherHitsShuffled(benchmark::State& state) {
     runBatched(state, shuffled);
 }
 
+// The kd-tree baselines on the same shuffled gather hits.
+template <typename Map>
+void runMap(benchmark::State& state, const Map& map) {
+    static std::vector<QueryPoint> shuffled = [] {
+        auto v = fixture().gather;
+        std::shuffle(v.begin(), v.end(), std::mt19937(3));
+        return v;
+    }();
+    size_t i = 0;
+    openvdb::Vec3f sum(0.f);
+    for (auto _ : state) {
+        sum += map.irradiance(shuffled[i].p, shuffled[i].n);
+        if (++i == shuffled.size()) i = 0;
+    }
+    benchmark::DoNotOptimize(sum);
+    state.counters["photons"] = double(fixture().knn->photons().size());
+}
+void BM_KdTree1nnGatherHitsShuffled(benchmark::State& state) { runMap(state, *fixture().nn); }
+void BM_KdTreeKnn50GatherHitsShuffled(benchmark::State& state) { runMap(state, *fixture().knn); }
+
 // Breakdown: only the tree descent (accessor probe of the index grid), no cluster access.
 void BM_ProbeOnlyGatherHitsShuffled(benchmark::State& state) {
     static std::vector<QueryPoint> shuffled = [] {
@@ -160,4 +191,6 @@ BENCHMARK(BM_QueryGatherHits);
 BENCHMARK(BM_QueryGatherHitsShuffled);
 BENCHMARK(BM_QueryBatch64GatherHits);
 BENCHMARK(BM_QueryBatch64GatherHitsShuffled);
+BENCHMARK(BM_KdTree1nnGatherHitsShuffled);
+BENCHMARK(BM_KdTreeKnn50GatherHitsShuffled);
 BENCHMARK_MAIN();

@@ -127,6 +127,10 @@ openvdb::Vec3f PrecomputedIrradianceMap::irradiance(const openvdb::Vec3f& p, con
     uint32_t idx[kCandidates];
     float d2[kCandidates];
     const float q[3] = {p.x(), p.y(), p.z()};
+    // A true 1-NN search first; only when the nearest point is on another surface (normal
+    // mismatch, e.g. near a corner) look at the next candidates.
+    if (mIndex->tree.knnSearch(q, 1, idx, d2) == 1 && mPoints[idx[0]].normal.dot(n) > kNormalMatchCosine)
+        return mPoints[idx[0]].power;
     const size_t found = mIndex->tree.knnSearch(q, kCandidates, idx, d2);
     for (size_t i = 0; i < found; ++i)
         if (mPoints[idx[i]].normal.dot(n) > kNormalMatchCosine) return mPoints[idx[i]].power;

@@ -54,8 +54,8 @@ public:
     /// Precomputes irradiance at every @p stride-th photon of @p map (in parallel).
     explicit PrecomputedIrradianceMap(const KnnPhotonMap& map, int stride = 4);
     ~PrecomputedIrradianceMap();
-    /// Irradiance of the nearest precomputed point whose normal matches @p n (cos > 0.7),
-    /// among its 8 nearest; black when none matches.
+    /// Irradiance of the nearest precomputed point whose normal matches @p n (cos > 0.7): a 1-NN
+    /// search, widened to the 8 nearest only on a normal mismatch; black when none matches.
     openvdb::Vec3f irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const;
     size_t size() const { return mPoints.size(); }
     size_t memoryBytes() const;
