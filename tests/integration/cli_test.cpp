@@ -152,6 +152,31 @@ TEST(Cli, RenderRefusesACacheOfAnotherScene) {
     EXPECT_FALSE(test::fileExists(dir.path("x.png")));
 }
 
+TEST(Cli, RenderWithKdTreeBackends) {
+    test::TempDir dir;
+    for (const char* b : {"kdtree-knn", "kdtree-1nn"}) {
+        CmdResult r = run("render " + test::cornellScenePath() + " --cache-backend " + b + " -o " +
+                              dir.path("k.png") + " --photons 2e4 --width 24 --height 24 --spp 1 --gather-rays 4 --knn 20 --stats " +
+                              dir.path("k.json"),
+                          dir);
+        ASSERT_EQ(r.code, 0) << b << ": " << r.err;
+        EXPECT_NE(r.out.find(std::string("built ") + b), std::string::npos) << r.out;
+        std::ifstream in(dir.path("k.json"));
+        auto st = nlohmann::json::parse(in);
+        EXPECT_EQ(st["cache_backend"], b);
+        EXPECT_GT(st["cache_queries"].get<uint64_t>(), 0u);
+    }
+}
+
+TEST(CliErrors, RenderUnknownBackend) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend bvh", 2,
+                  "--cache-backend: unknown backend 'bvh' (use octree, kdtree-knn or kdtree-1nn)");
+}
+TEST(CliErrors, RenderKdTreeBackendWithCacheFile) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend kdtree-1nn --cache @x.vdb", 2,
+                  "--cache-backend kdtree-1nn: kd-tree photon maps are built in memory");
+}
+
 TEST(CliErrors, RenderUnknownMode) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode photon", 2,
                   "--mode: unknown mode 'photon' (use direct, gather or path)");

@@ -7,9 +7,11 @@
 #include <string>
 
 #include <CLI/CLI.hpp>
+#include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
+#include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/photons/photon_tracer.h"
@@ -210,7 +212,8 @@ struct RenderArgs {
     BakeArgs bake;  // scene, threads, quiet, and the bake flags used without --cache
     std::string cachePath;
     std::vector<std::string> outputs;
-    std::string mode = "gather", cameraName, statsPath;
+    std::string mode = "gather", cameraName, statsPath, backend = "octree";
+    int knn = 50;
     std::vector<double> eye, target, up;
     double fov = 0.0;
     RenderOptions opt;
@@ -260,6 +263,13 @@ int runRender(RenderArgs& a) {
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
     a.opt.mode = parseRenderMode(a.mode);
     validate(a.opt);
+    if (a.backend != "octree" && a.backend != "kdtree-knn" && a.backend != "kdtree-1nn")
+        throw UsageError("--cache-backend: unknown backend '" + a.backend +
+                         "' (use octree, kdtree-knn or kdtree-1nn)");
+    if (a.backend != "octree" && !a.cachePath.empty())
+        throw UsageError("--cache-backend " + a.backend +
+                         ": kd-tree photon maps are built in memory; --cache files hold octree bakes");
+    if (a.knn < 1 || a.knn > 100000) throw UsageError("--knn: must be in [1, 100000]");
     if (a.fov != 0.0 && !(a.fov > 0.0 && a.fov < 180.0)) throw UsageError("--fov: must be in (0, 180) degrees");
     if (a.cachePath.empty() && a.opt.mode != RenderMode::Path) {
         voxelizeOptions(a.bake.vox);
@@ -277,8 +287,31 @@ int runRender(RenderArgs& a) {
     const double tLoad = secondsSince(t);
 
     std::unique_ptr<OctreeCache> cache;
+    std::unique_ptr<KnnPhotonMap> knnMap;
+    std::unique_ptr<PrecomputedIrradianceMap> nnMap;
+    std::unique_ptr<IrradianceSource> source;
     double tCache = 0.0;
-    if (a.opt.mode != RenderMode::Path) {
+    if (a.opt.mode != RenderMode::Path && a.backend != "octree") {
+        // Same tracer and photons as the octree bake; only the cache differs.
+        t = clock::now();
+        const PhotonOptions popt = photonOptions(a.bake);
+        double area = 0.0;
+        for (size_t i = 0; i < scene.triangleCount(); ++i) area += 0.5 * glm::length(scene.geometricNormal(i));
+        const double h = std::sqrt(kPhotonsPerKernel * area / (3.14159265358979 * double(popt.photons)));
+        const double maxRadius = 4.0 * (popt.radius > 0 ? popt.radius : h);
+        knnMap = std::make_unique<KnnPhotonMap>(collectPhotons(rt, lights, popt), a.knn, maxRadius,
+                                                scene.metersPerUnit);
+        if (a.backend == "kdtree-1nn") {
+            nnMap = std::make_unique<PrecomputedIrradianceMap>(*knnMap);
+            source = std::make_unique<PhotonMapSource<PrecomputedIrradianceMap>>(*nnMap, "kdtree-1nn");
+        } else {
+            source = std::make_unique<PhotonMapSource<KnnPhotonMap>>(*knnMap, "kdtree-knn");
+        }
+        tCache = secondsSince(t);
+        if (!quiet)
+            std::printf("built %s over %zu photon hits (k = %d, radius cap %.4g) in %.2fs\n",
+                        a.backend.c_str(), knnMap->photons().size(), a.knn, maxRadius, tCache);
+    } else if (a.opt.mode != RenderMode::Path) {
         t = clock::now();
         if (!a.cachePath.empty()) {
             cache = std::make_unique<OctreeCache>(loadCache(a.cachePath));
@@ -295,6 +328,7 @@ int runRender(RenderArgs& a) {
             BakeTimes bt;
             cache = std::make_unique<OctreeCache>(bakeCache(a.bake, scene, rt, lights, pst, bt));
         }
+        source = std::make_unique<OctreeSource>(*cache);
         tCache = secondsSince(t);
     }
 
@@ -310,7 +344,7 @@ int runRender(RenderArgs& a) {
     Image img;
     {
         Progress progress("render", uint64_t(a.opt.height), quiet);
-        img = renderImage(rt, lights, cache.get(), camera, a.opt, &rs,
+        img = renderImage(rt, lights, source.get(), camera, a.opt, &rs,
                           [&](uint64_t d, uint64_t) { progress.update(d); });
         progress.finish();
     }
@@ -322,6 +356,7 @@ int runRender(RenderArgs& a) {
     nlohmann::ordered_json st;
     st["scene"] = a.bake.vox.scene;
     st["mode"] = renderModeName(a.opt.mode);
+    st["cache_backend"] = a.backend;
     st["camera"] = cam.name;
     st["width"] = a.opt.width;
     st["height"] = a.opt.height;
@@ -395,6 +430,9 @@ int main(int argc, char** argv) {
     cRender->add_option("-o,--output", render.outputs, "Output image(s): .png (sRGB 8-bit), .exr (linear); repeatable")->required();
     cRender->add_option("--cache", render.cachePath, "Cache .vdb from `bake` (default: bake in memory)");
     cRender->add_option("--mode", render.mode, "direct | gather (default) | path");
+    cRender->add_option("--cache-backend", render.backend,
+                        "octree (default) | kdtree-knn | kdtree-1nn (baselines, built in memory)");
+    cRender->add_option("--knn", render.knn, "kd-tree backends: photons per k-NN estimate (default 50)");
     cRender->add_option("--camera", render.cameraName, "Named camera of the scene (default: its first)");
     cRender->add_option("--eye", render.eye, "Camera position x,y,z")->delimiter(',')->expected(3);
     cRender->add_option("--target", render.target, "Point looked at x,y,z")->delimiter(',')->expected(3);

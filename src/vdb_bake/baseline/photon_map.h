@@ -15,6 +15,7 @@
 
 #include <openvdb/openvdb.h>
 
+#include "vdb_bake/cache/irradiance_source.h"
 #include "vdb_bake/photons/photon_tracer.h"
 
 namespace vdb_bake {
@@ -64,6 +65,29 @@ private:
     struct Index;
     std::vector<StoredPhoton> mPoints;  // power holds the precomputed irradiance
     std::unique_ptr<Index> mIndex;
+};
+
+/// Render-side adapter: any map with `irradiance(p, n)`.
+template <typename Map>
+class PhotonMapSource : public IrradianceSource {
+public:
+    PhotonMapSource(const Map& map, const char* name) : mMap(map), mName(name) {}
+    std::unique_ptr<IrradianceLookup> makeLookup() const override {
+        struct L : IrradianceLookup {
+            explicit L(const Map& m) : map(m) {}
+            void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
+                             size_t count) override {
+                for (size_t i = 0; i < count; ++i) out[i] = map.irradiance(p[i], n[i]);
+            }
+            const Map& map;
+        };
+        return std::make_unique<L>(mMap);
+    }
+    const char* name() const override { return mName; }
+
+private:
+    const Map& mMap;
+    const char* mName;
 };
 
 }  // namespace vdb_bake

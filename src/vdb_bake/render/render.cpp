@@ -52,11 +52,11 @@ struct Counters {
 
 class Shader {
 public:
-    Shader(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
+    Shader(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,
            const RenderOptions& o, Counters& c)
         : mRt(rt), mScene(rt.scene()), mLights(lights), mOpt(o), mC(c),
           mM2(float(rt.scene().metersPerUnit * rt.scene().metersPerUnit)) {
-        if (cache) mQuery.emplace(*cache);
+        if (source) mQuery = source->makeLookup();
         mGatherHits.reserve(size_t(o.gatherRays));
     }
 
@@ -96,7 +96,9 @@ private:
 
     glm::vec3 query(const glm::vec3& x, const glm::vec3& n) {
         ++mC.queries;
-        const openvdb::Vec3f e = mQuery->lookup(openvdb::Vec3f(x.x, x.y, x.z), openvdb::Vec3f(n.x, n.y, n.z));
+        const openvdb::Vec3f p(x.x, x.y, x.z), nn(n.x, n.y, n.z);
+        openvdb::Vec3f e;
+        mQuery->lookupBatch(&p, &nn, &e, 1);
         return {e.x(), e.y(), e.z()};
     }
 
@@ -203,7 +205,7 @@ private:
     const RenderOptions& mOpt;
     Counters& mC;
     float mM2;
-    std::optional<CacheQuery> mQuery;
+    std::unique_ptr<IrradianceLookup> mQuery;
     std::vector<GatherHit> mGatherHits;
     std::vector<openvdb::Vec3f> mP, mN, mE;  // gather-hit batch for the cache
 };
@@ -211,6 +213,14 @@ private:
 }  // namespace
 
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
+                  const PinholeCamera& camera, const RenderOptions& o, RenderStats* stats,
+                  const RenderProgressFn& progress) {
+    if (!cache) return renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o, stats, progress);
+    OctreeSource source(*cache);
+    return renderImage(rt, lights, &source, camera, o, stats, progress);
+}
+
+Image renderImage(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* cache,
                   const PinholeCamera& camera, const RenderOptions& o, RenderStats* stats,
                   const RenderProgressFn& progress) {
     validate(o);

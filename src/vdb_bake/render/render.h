@@ -18,6 +18,7 @@
 #include <string>
 
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/irradiance_source.h"
 #include "vdb_bake/render/camera.h"
 #include "vdb_bake/render/image_io.h"
 #include "vdb_bake/scene/embree_scene.h"
@@ -54,7 +55,11 @@ struct RenderStats {
 
 using RenderProgressFn = std::function<void(uint64_t rowsDone, uint64_t rows)>;
 
-/// Renders one image. @p cache may be null only in path mode.
+/// Renders one image. @p source may be null only in path mode.
+Image renderImage(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,
+                  const PinholeCamera& camera, const RenderOptions& options,
+                  RenderStats* stats = nullptr, const RenderProgressFn& progress = {});
+/// The same with the octree cache (null only in path mode).
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
                   const PinholeCamera& camera, const RenderOptions& options,
                   RenderStats* stats = nullptr, const RenderProgressFn& progress = {});
