@@ -80,6 +80,16 @@ Fixture& fixture() {
     return f;
 }
 
+// Gather hits in a fixed random order: no coherence between consecutive queries.
+const std::vector<QueryPoint>& shuffledGather() {
+    static const std::vector<QueryPoint> v = [] {
+        auto g = fixture().gather;
+        std::shuffle(g.begin(), g.end(), std::mt19937(3));
+        return g;
+    }();
+    return v;
+}
+
 void runQueries(benchmark::State& state, const std::vector<QueryPoint>& pts) {
     CacheQuery q(*fixture().cache);
     size_t i = 0, black = 0;
@@ -101,11 +111,7 @@ void BM_QueryPrimaryHits(benchmark::State& state) { runQueries(state, fixture().
 void BM_QueryGatherHits(benchmark::State& state) { runQueries(state, fixture().gather); }
 
 void BM_QueryGatherHitsShuffled(benchmark::State& state) {
-    static std::vector<QueryPoint> shuffled = [] {
-        auto v = fixture().gather;
-        std::shuffle(v.begin(), v.end(), std::mt19937(3));
-        return v;
-    }();
+    const std::vector<QueryPoint>& shuffled = shuffledGather();
     runQueries(state, shuffled);
 }
 
@@ -132,22 +138,14 @@ void runBatched(benchmark::State& state, const std::vector<QueryPoint>& pts) {
 
 void BM_QueryBatch64GatherHits(benchmark::State& state) { runBatched(state, fixture().gather); }
 void BM_QueryBatch64GatherHitsShuffled(benchmark::State& state) {
-    static std::vector<QueryPoint> shuffled = [] {
-        auto v = fixture().gather;
-        std::shuffle(v.begin(), v.end(), std::mt19937(3));
-        return v;
-    }();
+    const std::vector<QueryPoint>& shuffled = shuffledGather();
     runBatched(state, shuffled);
 }
 
 // The kd-tree baselines on the same shuffled gather hits.
 template <typename Map>
 void runMap(benchmark::State& state, const Map& map) {
-    static std::vector<QueryPoint> shuffled = [] {
-        auto v = fixture().gather;
-        std::shuffle(v.begin(), v.end(), std::mt19937(3));
-        return v;
-    }();
+    const std::vector<QueryPoint>& shuffled = shuffledGather();
     size_t i = 0;
     openvdb::Vec3f sum(0.f);
     for (auto _ : state) {
@@ -162,11 +160,7 @@ void BM_KdTreeKnn50GatherHitsShuffled(benchmark::State& state) { runMap(state, *
 
 // Breakdown: only the tree descent (accessor probe of the index grid), no cluster access.
 void BM_ProbeOnlyGatherHitsShuffled(benchmark::State& state) {
-    static std::vector<QueryPoint> shuffled = [] {
-        auto v = fixture().gather;
-        std::shuffle(v.begin(), v.end(), std::mt19937(3));
-        return v;
-    }();
+    const std::vector<QueryPoint>& shuffled = shuffledGather();
     const OctreeCache& c = *fixture().cache;
     auto acc = c.indexGrid().getConstAccessor();
     const openvdb::math::Transform& xf = c.transform();

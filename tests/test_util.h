@@ -53,6 +53,16 @@ inline Scene makeScene(const std::vector<std::array<glm::vec3, 3>>& tris) {
     return s;
 }
 
+/// Appends the quad a-b-c-d (two triangles a-b-c, a-c-d; front face counter-clockwise).
+inline void addQuad(Scene& s, glm::vec3 a, glm::vec3 b, glm::vec3 c, glm::vec3 d, uint32_t mat) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (auto p : {a, b, c, d}) s.positions.push_back(p);
+    s.triangles.push_back({base, base + 1, base + 2});
+    s.triangles.push_back({base, base + 2, base + 3});
+    s.triangleMaterial.push_back(mat);
+    s.triangleMaterial.push_back(mat);
+}
+
 /// The bundled Cornell box scene file (source tree path baked in at configure time).
 inline std::string cornellScenePath() { return std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json"; }
 

@@ -18,14 +18,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-void addQuad(Scene& s, glm::vec3 a, glm::vec3 b, glm::vec3 c, glm::vec3 d, uint32_t mat) {
-    const uint32_t base = uint32_t(s.positions.size());
-    for (auto p : {a, b, c, d}) s.positions.push_back(p);
-    s.triangles.push_back({base, base + 1, base + 2});
-    s.triangles.push_back({base, base + 2, base + 3});
-    s.triangleMaterial.push_back(mat);
-    s.triangleMaterial.push_back(mat);
-}
+using test::addQuad;
 
 // Square plane z = 0, [-L, L]^2, black, CCW seen from +z; point light at height r.
 Scene blackPlaneWithPointLight(float L, float r, float watts) {

@@ -15,14 +15,7 @@
 namespace vdb_bake {
 namespace {
 
-void addQuad(Scene& s, glm::vec3 a, glm::vec3 b, glm::vec3 c, glm::vec3 d, uint32_t mat) {
-    const uint32_t base = uint32_t(s.positions.size());
-    for (auto p : {a, b, c, d}) s.positions.push_back(p);
-    s.triangles.push_back({base, base + 1, base + 2});
-    s.triangles.push_back({base, base + 2, base + 3});
-    s.triangleMaterial.push_back(mat);
-    s.triangleMaterial.push_back(mat);
-}
+using test::addQuad;
 
 // Closed box [0,1]^3 whose walls face inward, all of albedo a and emitted radiance Le.
 Scene furnace(float a, float le) {

@@ -23,22 +23,21 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
                                                    PhotonCloud, 3, uint32_t>;
 }  // namespace
 
-struct KnnPhotonMap::Index {
+// A kd-tree over the positions of a StoredPhoton array (which must outlive it).
+struct CloudIndex {
     PhotonCloud cloud;
     KdTree tree;
-    explicit Index(const std::vector<StoredPhoton>& p)
+    explicit CloudIndex(const std::vector<StoredPhoton>& p)
         : cloud{&p}, tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
         tree.buildIndex();
     }
 };
 
-struct PrecomputedIrradianceMap::Index {
-    PhotonCloud cloud;
-    KdTree tree;
-    explicit Index(const std::vector<StoredPhoton>& p)
-        : cloud{&p}, tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
-        tree.buildIndex();
-    }
+struct KnnPhotonMap::Index : CloudIndex {
+    using CloudIndex::CloudIndex;
+};
+struct PrecomputedIrradianceMap::Index : CloudIndex {
+    using CloudIndex::CloudIndex;
 };
 
 std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& lights,
