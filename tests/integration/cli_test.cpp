@@ -177,6 +177,29 @@ TEST(CliErrors, RenderKdTreeBackendWithCacheFile) {
                   "--cache-backend kdtree-1nn: kd-tree photon maps are built in memory");
 }
 
+TEST(CliErrors, RenderBadKnn) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend kdtree-knn --knn 0", 2,
+                  "--knn: must be in [1, 100000]");
+}
+TEST(CliErrors, RenderBadFov) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 200", 2, "--fov: must be in (0, 180) degrees");
+}
+TEST(CliErrors, RenderBadSpp) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --spp 0", 2, "--spp: must be in [1, 1048576]");
+}
+TEST(CliErrors, RenderBadLightSamples) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --light-samples 0", 2,
+                  "--light-samples: must be in [1, 1024]");
+}
+TEST(CliErrors, RenderBadPathDepth) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --path-depth 0", 2,
+                  "--path-depth: must be >= 1");
+}
+TEST(CliErrors, RenderBadGatherRays) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --gather-rays 0", 2,
+                  "--gather-rays: must be in [1, 65536]");
+}
+
 TEST(CliErrors, RenderUnknownMode) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode photon", 2,
                   "--mode: unknown mode 'photon' (use direct, gather or path)");

@@ -43,13 +43,9 @@ struct PrecomputedIrradianceMap::Index : CloudIndex {
 std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& lights,
                                          const PhotonOptions& options) {
     validate(options);
-    const uint64_t first = options.first, last = options.last ? options.last : options.photons;
-    const uint64_t firstBatch = first / kBatchSize, lastBatch = (last + kBatchSize - 1) / kBatchSize;
-    std::vector<std::vector<StoredPhoton>> batches(size_t(lastBatch - firstBatch));
-    tbb::parallel_for(firstBatch, lastBatch, [&](uint64_t batch) {
-        auto& out = batches[size_t(batch - firstBatch)];
-        const uint64_t p0 = std::max(first, batch * kBatchSize);
-        const uint64_t p1 = std::min(last, (batch + 1) * kBatchSize);
+    std::vector<std::vector<StoredPhoton>> batches(photonBatchCount(options));
+    forEachPhotonBatch(options, [&](size_t slot, uint64_t p0, uint64_t p1) {
+        auto& out = batches[slot];
         for (uint64_t p = p0; p < p1; ++p)
             tracePhotonPath(rt, lights, options, p,
                             [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,

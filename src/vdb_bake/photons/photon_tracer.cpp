@@ -52,12 +52,9 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         [&] { return Splatter(cache, h, rt.scene().metersPerUnit); });
     std::atomic<uint64_t> hits{0}, lost{0}, receivers{0}, done{0};
 
-    const uint64_t firstBatch = first / kBatchSize, lastBatch = (last + kBatchSize - 1) / kBatchSize;
-    tbb::parallel_for(firstBatch, lastBatch, [&](uint64_t batch) {
+    forEachPhotonBatch(options, [&](size_t, uint64_t p0, uint64_t p1) {
         Splatter& splatter = splatters.local();
         uint64_t bHits = 0, bLost = 0, bRecv = 0;
-        const uint64_t p0 = std::max(first, batch * kBatchSize);
-        const uint64_t p1 = std::min(last, (batch + 1) * kBatchSize);
         for (uint64_t p = p0; p < p1; ++p)
             tracePhotonPath(rt, lights, options, p,
                             [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,

@@ -22,6 +22,7 @@
 #include <algorithm>
 
 #include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
 
 namespace vdb_bake {
 
@@ -87,6 +88,23 @@ void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const Photon
         dir = sampleCosineHemisphere(side, rng.uniform(), rng.uniform());
         org = x + rt.epsilon() * side;
     }
+}
+
+/// Number of fixed photon batches the range [first, last) of @p o spans.
+inline size_t photonBatchCount(const PhotonOptions& o) {
+    const uint64_t first = o.first, last = o.last ? o.last : o.photons;
+    return size_t((last + kBatchSize - 1) / kBatchSize - first / kBatchSize);
+}
+
+/// Calls fn(slot, p0, p1) in parallel for each fixed batch of photon indices [p0, p1) in the
+/// range of @p o; slot numbers the batches from 0 (for per-batch outputs kept in order).
+template <typename Fn>
+void forEachPhotonBatch(const PhotonOptions& o, Fn&& fn) {
+    const uint64_t first = o.first, last = o.last ? o.last : o.photons;
+    const uint64_t b0 = first / kBatchSize, b1 = (last + kBatchSize - 1) / kBatchSize;
+    tbb::parallel_for(b0, b1, [&](uint64_t b) {
+        fn(size_t(b - b0), std::max(first, b * kBatchSize), std::min(last, (b + 1) * kBatchSize));
+    });
 }
 
 /// Traces photons [first, last) and returns their accumulated splats.

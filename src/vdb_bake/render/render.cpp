@@ -37,7 +37,7 @@ void validate(const RenderOptions& o) {
     if (o.spp < 1 || o.spp > 1 << 20) throw UsageError("--spp: must be in [1, 1048576]");
     if (o.gatherRays < 1 || o.gatherRays > 1 << 16) throw UsageError("--gather-rays: must be in [1, 65536]");
     if (o.lightSamples < 1 || o.lightSamples > 1024) throw UsageError("--light-samples: must be in [1, 1024]");
-    if (o.maxDepth < 1) throw UsageError("--max-depth: must be >= 1");
+    if (o.maxDepth < 1) throw UsageError("--path-depth: must be >= 1");
 }
 
 namespace {
