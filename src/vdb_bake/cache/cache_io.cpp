@@ -49,7 +49,7 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers) {
     m.insertMeta("seed", openvdb::Int64Metadata(int64_t(in.seed)));
     m.insertMeta("max_depth", openvdb::Int32Metadata(in.maxDepth));
     m.insertMeta("kernel", openvdb::StringMetadata(
-                               "w = 3/(pi h^2) (1 - d^2/h^2)^2, d in the cluster plane, "
+                               "w = 3/(pi h^2) (1 - d^2/h^2)^2, d in the hit's tangent plane, "
                                "h = radius + voxel_size/2; each photon's weights normalised over "
                                "the receiving clusters' area"));
     m.insertMeta("clustering", openvdb::StringMetadata(
