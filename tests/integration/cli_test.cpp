@@ -200,6 +200,15 @@ TEST(CliErrors, RenderBadGatherRays) {
                   "--gather-rays: must be in [1, 65536]");
 }
 
+TEST(CliErrors, RenderUpParallelToView) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0 --target 0,0,1 --up 0,0,2", 2,
+                  "camera: up vector is zero or parallel to the view direction");
+}
+TEST(CliErrors, RenderCameraAndEyeTogether) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera main --eye 0,0,0 --target 0,0,1", 2,
+                  "--camera cannot be combined with --eye/--target");
+}
+
 TEST(CliErrors, RenderUnknownMode) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode photon", 2,
                   "--mode: unknown mode 'photon' (use direct, gather or path)");

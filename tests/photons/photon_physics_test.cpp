@@ -175,8 +175,10 @@ TEST(PhotonDeterminism, BitIdenticalAtOneAndTwoThreads) {
         return std::make_unique<OctreeCache>(bake(s, 64, 150000, 0.0));
     };
     auto one = run(1), two = run(2);
-    EXPECT_GT(one->clusters()[one->clusterCount() / 3].weight[0] +
-                  one->clusters()[one->clusterCount() / 2].weight[0], -1.f);
+    // The caches compared are lit (equal empty caches would prove nothing).
+    size_t lit = 0;
+    for (const auto& c : one->clusters()) lit += (c.irradiance[0][0] + c.irradiance[1][0]) > 0.f;
+    EXPECT_GT(lit, one->clusterCount() / 2);
     EXPECT_TRUE(*one == *two);
     // A different seed gives a different cache, so the comparison has teeth.
     VoxelizeOptions vo;
