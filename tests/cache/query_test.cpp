@@ -68,5 +68,78 @@ TEST(Query, BatchEqualsSingleLookups) {
     EXPECT_GT(lit, P.size() / 4);  // the inside of the box is lit
 }
 
+// The flattened descent (LeafTable) against an accessor probe of the OpenVDB tree, at random
+// points in and well beyond the scene box (negative coordinates included), single and batched.
+TEST(Query, LeafTableDescentEqualsTreeDescent) {
+    Scene s = loadScene(test::cornellScenePath());
+    VoxelizeOptions vo;
+    vo.resolution = 70;  // not a multiple of 8: partial blocks at the box's far side
+    OctreeCache cache = voxelize(s, vo);
+    for (size_t i = 0; i < cache.clusters().size(); ++i)
+        cache.clusters()[i].irradiance[kFront] = openvdb::Vec3f(float(i + 1), 0.f, 0.f);
+    ASSERT_TRUE(cache.leafTable().valid);
+    CacheQuery q(cache);
+    Rng rng(11, 0);
+    std::vector<openvdb::Vec3f> P, N, out;
+    size_t hits = 0;
+    for (int k = 0; k < 20000; ++k) {
+        // Scene box is about [0,556]^3 (mm); sample [-100, 660]^3.
+        const openvdb::Vec3f p(-100.f + 760.f * rng.uniform(), -100.f + 760.f * rng.uniform(),
+                               -100.f + 760.f * rng.uniform());
+        const glm::vec3 d = sampleUniformSphere(rng.uniform(), rng.uniform());
+        const openvdb::Vec3f n(d.x, d.y, d.z);
+        const openvdb::Vec3f e = q.lookupViaTree(p, n);
+        EXPECT_EQ(q.lookup(p, n), e) << p;
+        hits += e[0] > 0.f;
+        P.push_back(p);
+        N.push_back(n);
+    }
+    // Points on the surfaces too, where nearly every lookup finds a cluster.
+    for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+        const openvdb::Vec3f p(cache.transform().indexToWorld(it.getCoord()));
+        const openvdb::Vec3f n = cache.clusters()[size_t(it.getValue())].normal;
+        EXPECT_EQ(q.lookup(p, n), q.lookupViaTree(p, n));
+        P.push_back(p);
+        N.push_back(n);
+    }
+    out.resize(P.size());
+    q.lookupBatch(P.data(), N.data(), out.data(), P.size());
+    size_t lit = 0;
+    for (size_t k = 0; k < P.size(); ++k) {
+        EXPECT_EQ(out[k], q.lookupViaTree(P[k], N[k])) << k;
+        lit += out[k][0] > 0.f;
+    }
+    EXPECT_GT(hits, 0u);
+    EXPECT_GT(lit, cache.voxelCount() / 2);
+}
+
+// Above the table's size budget the query falls back to the tree; answers are the same.
+TEST(Query, FallsBackToTheTreeWhenTheLeafTableIsOverBudget) {
+    Scene s = loadScene(test::cornellScenePath());
+    VoxelizeOptions vo;
+    vo.resolution = 40;
+    const size_t saved = LeafTable::maxEntries;
+    LeafTable::maxEntries = 10;
+    OctreeCache cache = voxelize(s, vo);
+    LeafTable::maxEntries = saved;
+    for (size_t i = 0; i < cache.clusters().size(); ++i)
+        cache.clusters()[i].irradiance[kFront] = openvdb::Vec3f(float(i + 1), 0.f, 0.f);
+    EXPECT_FALSE(cache.leafTable().valid);
+    CacheQuery q(cache);
+    std::vector<openvdb::Vec3f> P, N;
+    for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+        P.emplace_back(cache.transform().indexToWorld(it.getCoord()));
+        N.push_back(cache.clusters()[size_t(it.getValue())].normal);
+    }
+    std::vector<openvdb::Vec3f> out(P.size());
+    q.lookupBatch(P.data(), N.data(), out.data(), P.size());
+    for (size_t k = 0; k < P.size(); ++k) {
+        EXPECT_EQ(out[k], cache.clusters()[size_t(cache.indexGrid().tree().getValue(
+                                               cache.transform().worldToIndexCellCentered(P[k])))]
+                              .irradiance[kFront]);
+        EXPECT_GT(out[k][0], 0.f);
+    }
+}
+
 }  // namespace
 }  // namespace vdb_bake

@@ -1,11 +1,13 @@
 #include "vdb_bake/cache/cache.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <mutex>
 
 #include <sys/mman.h>
 #include <cstdlib>
+#include <cstring>
 
 #include "vdb_bake/util/error.h"
 
@@ -53,6 +55,64 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
         }
         it.setValue(first);
     }
+    buildLeafTable();
+}
+
+size_t LeafTable::maxEntries = size_t(1) << 24;  // 128 MiB of pointers
+
+const int32_t* LeafTable::emptyBlock() {
+    alignas(64) static const std::array<int32_t, 512> empty = [] {
+        std::array<int32_t, 512> a;
+        a.fill(OctreeCache::kNoCluster);
+        return a;
+    }();
+    return empty.data();
+}
+
+namespace {
+
+// Zero-initialised memory on 2 MiB boundaries, advised for transparent huge pages: random
+// queries then miss the TLB far less often. Free with std::free.
+void* allocHugePages(size_t bytes) {
+    constexpr size_t kHuge = size_t(2) << 20;
+    bytes = std::max<size_t>(1, (bytes + kHuge - 1) / kHuge) * kHuge;
+    void* mem = nullptr;
+    if (::posix_memalign(&mem, kHuge, bytes) != 0) throw std::bad_alloc();
+    ::madvise(mem, bytes, MADV_HUGEPAGE);
+    std::memset(mem, 0, bytes);
+    return mem;
+}
+
+}  // namespace
+
+void OctreeCache::buildLeafTable() {
+    using LeafT = IndexGrid::TreeType::LeafNodeType;
+    static_assert(LeafT::DIM == 8, "the leaf table assumes 8^3 leaves");
+    mLeafTable = LeafTable();
+    openvdb::CoordBBox bb;  // in blocks
+    for (auto it = mIndex->tree().cbeginLeaf(); it; ++it) bb.expand(it->origin() >> 3);
+    if (bb.empty()) return;
+    const openvdb::Coord d = bb.dim();
+    const size_t entries = size_t(d.x()) * size_t(d.y()) * size_t(d.z());
+    if (entries > LeafTable::maxEntries) return;
+    mLeafTable.blockMin = bb.min();
+    for (int k = 0; k < 3; ++k) mLeafTable.dim[k] = uint32_t(d[k]);
+    mLeafTable.blocks.assign(entries, LeafTable::emptyBlock());
+    const size_t leaves = mIndex->tree().leafCount();
+    int32_t* arena = static_cast<int32_t*>(allocHugePages(leaves * LeafT::SIZE * sizeof(int32_t)));
+    mLeafTable.arena = std::shared_ptr<const int32_t>(arena, [](const int32_t* p) {
+        std::free(const_cast<int32_t*>(p));
+    });
+    size_t l = 0;
+    for (auto it = mIndex->tree().cbeginLeaf(); it; ++it, ++l) {
+        // Inactive voxels of a leaf hold the background (kNoCluster): assign() only ever sets
+        // active values, so a leaf's buffer can be copied without its value mask.
+        int32_t* copy = arena + l * LeafT::SIZE;
+        std::memcpy(copy, it->buffer().data(), LeafT::SIZE * sizeof(int32_t));
+        const openvdb::Coord b = (it->origin() >> 3) - bb.min();
+        mLeafTable.blocks[(size_t(b.x()) * d.y() + size_t(b.y())) * d.z() + size_t(b.z())] = copy;
+    }
+    mLeafTable.valid = true;
 }
 
 void OctreeCache::FreeDeleter::operator()(QueryRecord* p) const { std::free(p); }
@@ -60,14 +120,9 @@ void OctreeCache::FreeDeleter::operator()(QueryRecord* p) const { std::free(p); 
 const QueryRecord* OctreeCache::queryTable() const {
     std::lock_guard<std::mutex> lock(*mQueryMutex);
     if (mQueryDirty) {
-        // 2 MiB-aligned and advised for transparent huge pages: random queries then miss the
-        // TLB far less often (the table of a 256^3 bake is ~14 MiB).
-        constexpr size_t kHuge = size_t(2) << 20;
-        const size_t bytes = std::max<size_t>(1, (mClusters.size() * sizeof(QueryRecord) + kHuge - 1) / kHuge) * kHuge;
-        void* mem = nullptr;
-        if (::posix_memalign(&mem, kHuge, bytes) != 0) throw std::bad_alloc();
-        ::madvise(mem, bytes, MADV_HUGEPAGE);
-        mQueryTable.reset(static_cast<QueryRecord*>(mem));
+        // On huge pages (the table of a 256^3 bake is ~14 MiB).
+        mQueryTable.reset(static_cast<QueryRecord*>(
+            allocHugePages(mClusters.size() * sizeof(QueryRecord))));
         mQueryTableSize = mClusters.size();
         for (size_t i = 0; i < mClusters.size(); ++i) {
             const Cluster& c = mClusters[i];
@@ -103,7 +158,9 @@ int OctreeCache::maxClustersPerVoxel() const {
 
 size_t OctreeCache::memoryBytes() const {
     return size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
-           mQueryTableSize * sizeof(QueryRecord);
+           mQueryTableSize * sizeof(QueryRecord) +
+           mLeafTable.blocks.capacity() * sizeof(const int32_t*) +
+           (mLeafTable.valid ? mIndex->tree().leafCount() * 512 * sizeof(int32_t) : 0);
 }
 
 bool operator==(const OctreeCache& a, const OctreeCache& b) {

@@ -20,6 +20,12 @@
 //    (quantised normal, last-in-voxel flag, both sides' irradiance), aligned so that a voxel
 //    with one cluster costs one cache line after the tree descent. Random gather hits miss the
 //    cache at both steps, so the bytes touched per query decide the speed.
+//  * The tree's upper levels are also flattened into a LeafTable: a dense array over the
+//    bounding box of the leaf nodes holding, per 8^3 block, a pointer to a copy of that OpenVDB
+//    leaf's value buffer; the copies sit together in one arena on huge pages, so random
+//    descents do not also miss the TLB (OpenVDB allocates each leaf separately). A descent is then one address computation and two loads (table,
+//    leaf) instead of the root's std::map and an internal node, and it has no data-dependent
+//    branches, so a batch of queries can be software-pipelined (query.cpp).
 //
 // The cluster order in `clusters` is canonical: voxels in OpenVDB's ValueOn iteration order,
 // clusters of a voxel in creation order. Two caches with the same contents compare equal.
@@ -58,6 +64,23 @@ struct alignas(32) QueryRecord {
     float irradiance[2][3];  ///< W/m^2, front and back
 };
 static_assert(sizeof(QueryRecord) == 32, "QueryRecord must stay one half cache line");
+
+/// The index tree's upper levels as a dense table of leaf-buffer pointers (see the layout notes).
+/// Index space throughout. Empty blocks point to a shared buffer of kNoCluster values, so a
+/// descent inside the table's box never branches on the tree's shape.
+struct LeafTable {
+    openvdb::Coord blockMin{0};  ///< block coordinate (voxel >> 3) of entry (0,0,0)
+    uint32_t dim[3] = {0, 0, 0}; ///< blocks per axis
+    std::vector<const int32_t*> blocks;  ///< x-major: (bx * dim[1] + by) * dim[2] + bz
+    std::shared_ptr<const int32_t> arena;  ///< the leaf buffers' copies, 512 values each
+    /// false when the table would exceed its memory budget (a very sparse, very large grid);
+    /// queries then descend the OpenVDB tree with an accessor.
+    bool valid = false;
+    /// Largest table, in entries, built (8 bytes each). Tests lower it to exercise the fallback.
+    static size_t maxEntries;
+    /// A leaf buffer of kNoCluster values.
+    static const int32_t* emptyBlock();
+};
 
 /// What a cache describes; stored as VDB file metadata.
 struct CacheInfo {
@@ -113,6 +136,9 @@ public:
     /// Compact per-cluster table for queries, same indices as clusters(). Thread-safe; rebuilt
     /// lazily after the clusters changed.
     const QueryRecord* queryTable() const;
+    /// Flattened upper levels of the index tree, rebuilt by assign(). Its pointers stay valid
+    /// while the cache lives (moves included); the index tree must not be modified directly.
+    const LeafTable& leafTable() const { return mLeafTable; }
 
     size_t voxelCount() const { return mIndex->activeVoxelCount(); }
     size_t clusterCount() const { return mClusters.size(); }
@@ -126,8 +152,11 @@ public:
     CacheInfo info;
 
 private:
+    void buildLeafTable();
+
     IndexGrid::Ptr mIndex;
     std::vector<Cluster> mClusters;
+    LeafTable mLeafTable;
     struct FreeDeleter {
         void operator()(QueryRecord* p) const;
     };

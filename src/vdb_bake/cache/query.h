@@ -1,7 +1,8 @@
 // Irradiance lookup in the octree texture: the query the renderer asks at every gather hit.
 //
-// Pipeline position: cache -> image. Descends the OpenVDB tree to the voxel containing the
-// point (one accessor probe: cached nodes make coherent queries cheap), walks that voxel's
+// Pipeline position: cache -> image. Descends to the voxel containing the point through the
+// cache's LeafTable (the tree's upper levels flattened; an accessor probe of the OpenVDB tree
+// when the cache is too sparse for the table), walks that voxel's
 // cluster list and takes the cluster whose normal best matches the query normal with
 // |cos| > 0.7; the sign picks the side (front when the query normal agrees with the cluster
 // normal). With no match the answer is black. One CacheQuery per thread (it owns an accessor).
@@ -24,9 +25,15 @@ public:
     /// Irradiance in W/m^2 at world-space @p p on the side of the surface that unit @p n
     /// (world space) points to; black when no cluster matches.
     openvdb::Vec3f lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
-        int32_t i;
-        if (!mAcc.probeValue(voxelOf(p), i)) return openvdb::Vec3f(0.f);
-        return evaluate(i, n);
+        const int32_t i = mFlat ? *voxelSlot(voxelOf(p)) : probeTree(voxelOf(p));
+        return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluate(i, n);
+    }
+
+    /// lookup() through an accessor probe of the OpenVDB tree, never the LeafTable: the
+    /// reference the flattened descent is tested against.
+    openvdb::Vec3f lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
+        const int32_t i = probeTree(voxelOf(p));
+        return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluate(i, n);
     }
 
     /// The same as lookup() for @p count points at once (world-space positions and unit
@@ -37,6 +44,39 @@ public:
                      size_t count);
 
 private:
+    int32_t probeTree(const openvdb::Coord& c) {
+        int32_t i;
+        return mAcc.probeValue(c, i) ? i : OctreeCache::kNoCluster;
+    }
+    // Where voxel c's first-cluster index lives: in its leaf's buffer, in the shared empty
+    // block, or (outside the table's box) in a kNoCluster constant.
+    const int32_t* voxelSlot(const openvdb::Coord& c) const {
+        const uint32_t bx = uint32_t((c.x() >> 3) - mBlockMin.x());
+        const uint32_t by = uint32_t((c.y() >> 3) - mBlockMin.y());
+        const uint32_t bz = uint32_t((c.z() >> 3) - mBlockMin.z());
+        // Unsigned compare also rejects coordinates below the box.
+        if (bx >= mDim[0] || by >= mDim[1] || bz >= mDim[2]) return &kOutside;
+        const int32_t* leaf = mBlocks[(size_t(bx) * mDim[1] + by) * mDim[2] + bz];
+        return leaf + (((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
+    }
+    static constexpr int32_t kOutside = OctreeCache::kNoCluster;
+    static const int32_t* const kOutsideBlock[1];
+
+    // voxelSlot() split in two for the batch pipeline: the table entry holding c's leaf
+    // pointer, and c's offset in that leaf. Outside the box: an entry pointing at kOutside
+    // with offset 0.
+    const int32_t* const* blockEntry(const openvdb::Coord& c, uint32_t& offset) const {
+        const uint32_t bx = uint32_t((c.x() >> 3) - mBlockMin.x());
+        const uint32_t by = uint32_t((c.y() >> 3) - mBlockMin.y());
+        const uint32_t bz = uint32_t((c.z() >> 3) - mBlockMin.z());
+        if (bx >= mDim[0] || by >= mDim[1] || bz >= mDim[2]) {
+            offset = 0;
+            return kOutsideBlock;
+        }
+        offset = uint32_t(((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
+        return mBlocks + (size_t(bx) * mDim[1] + by) * mDim[2] + bz;
+    }
+
     // floor() without a libm call (baseline x86-64 has no SSE4.1 round instruction).
     static int fastFloor(float x) {
         const int i = int(x);
@@ -69,6 +109,13 @@ private:
     }
 
     const QueryRecord* mTable;
+    bool mFlat;
+    const int32_t* const* mBlocks;
+    openvdb::Coord mBlockMin;
+    uint32_t mDim[3];
+    std::vector<const int32_t* const*> mBatchEntry;
+    std::vector<uint32_t> mBatchOffset;
+    std::vector<const int32_t*> mBatchSlot;
     std::vector<int32_t> mBatchIndex;
     OctreeCache::IndexGrid::ConstAccessor mAcc;
     openvdb::Vec3f mOrigin;
