@@ -4,3 +4,16 @@ foreach(b bench_voxelize bench_query bench_photons bench_gather)
     target_link_libraries(${b} PRIVATE vdb_bake_lib benchmark::benchmark)
     target_compile_definitions(${b} PRIVATE VDB_BAKE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+
+# bench/compare: the side-by-side comparison (not a Google Benchmark program). Built with the
+# benchmarks; a --quick smoke run is part of the test suite so it keeps working.
+add_executable(vdb_bake_compare compare.cpp)
+target_link_libraries(vdb_bake_compare PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11
+    nlohmann_json::nlohmann_json)
+target_compile_definitions(vdb_bake_compare PRIVATE VDB_BAKE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(VDB_BAKE_BUILD_TESTS)
+    add_test(NAME bench.compare_quick
+        COMMAND vdb_bake_compare --quick --json ${CMAKE_CURRENT_BINARY_DIR}/compare_quick.json)
+    set_tests_properties(bench.compare_quick PROPERTIES
+        PASS_REGULAR_EXPRESSION "final gather.*peak RSS of a bake.*relative RMSE.*targets \\(issue #5\\)")
+endif()

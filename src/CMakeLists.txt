@@ -16,6 +16,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/scene/lights.cpp
     vdb_bake/photons/photon_tracer.cpp
     vdb_bake/baseline/photon_map.cpp
+    vdb_bake/baseline/photon_map_io.cpp
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp

@@ -9,6 +9,7 @@ add_executable(vdb_bake_tests
     photons/photon_physics_test.cpp
     render/render_test.cpp
     baseline/photon_map_test.cpp
+    baseline/photon_map_io_test.cpp
     integration/cli_test.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

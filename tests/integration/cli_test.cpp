@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "test_util.h"
+#include "vdb_bake/render/image_io.h"
 
 namespace vdb_bake {
 namespace {
@@ -160,7 +161,7 @@ TEST(Cli, RenderWithKdTreeBackends) {
                               dir.path("k.json"),
                           dir);
         ASSERT_EQ(r.code, 0) << b << ": " << r.err;
-        EXPECT_NE(r.out.find(std::string("built ") + b), std::string::npos) << r.out;
+        EXPECT_NE(r.out.find(std::string("into a ") + b + " photon map"), std::string::npos) << r.out;
         std::ifstream in(dir.path("k.json"));
         auto st = nlohmann::json::parse(in);
         EXPECT_EQ(st["cache_backend"], b);
@@ -172,9 +173,68 @@ TEST(CliErrors, RenderUnknownBackend) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend bvh", 2,
                   "--cache-backend: unknown backend 'bvh' (use octree, kdtree-knn or kdtree-1nn)");
 }
-TEST(CliErrors, RenderKdTreeBackendWithCacheFile) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend kdtree-1nn --cache @x.vdb", 2,
-                  "--cache-backend kdtree-1nn: kd-tree photon maps are built in memory");
+// bake --cache-backend writes the photon map as points; render --cache reads the backend from
+// the file and gives the same image as the in-memory photon map of the same photons.
+TEST(Cli, BakeKdTreeBackendsThenRenderFromTheFile) {
+    test::TempDir dir;
+    const std::string common = " --photons 2e4 --knn 20 --seed 3 --quiet";
+    const std::string view = " --width 24 --height 24 --spp 1 --gather-rays 4";
+    for (const std::string b : {"kdtree-knn", "kdtree-1nn"}) {
+        CmdResult r = run("bake " + test::cornellScenePath() + " -o " + dir.path(b + ".vdb") +
+                              " --cache-backend " + b + common + " --stats " + dir.path("s.json"), dir);
+        ASSERT_EQ(r.code, 0) << b << ": " << r.err;
+        std::ifstream in(dir.path("s.json"));
+        auto st = nlohmann::json::parse(in);
+        EXPECT_EQ(st["cache_backend"], b);
+        EXPECT_GT(st["photons_stored"].get<uint64_t>(), 20000u);  // ~1.9 hits per photon
+        EXPECT_GT(st["peak_rss_bytes"].get<uint64_t>(), 0u);
+        r = run("render " + test::cornellScenePath() + " --cache " + dir.path(b + ".vdb") + " -o " +
+                    dir.path("file.exr") + view + " --knn 20 --seed 3 --quiet --stats " + dir.path("r.json"), dir);
+        ASSERT_EQ(r.code, 0) << b << ": " << r.err;
+        std::ifstream rin(dir.path("r.json"));
+        EXPECT_EQ(nlohmann::json::parse(rin)["cache_backend"], b);
+        r = run("render " + test::cornellScenePath() + " --cache-backend " + b + " -o " +
+                    dir.path("mem.exr") + view + common, dir);
+        ASSERT_EQ(r.code, 0) << b << ": " << r.err;
+        const Image a = readImage(dir.path("file.exr")), m = readImage(dir.path("mem.exr"));
+        ASSERT_EQ(a.rgb.size(), m.rgb.size());
+        // Positions are stored as float offsets in point voxels: equal up to float rounding,
+        // which can only flip exact distance ties between neighbours.
+        double sumA = 0, sumM = 0, diff = 0;
+        for (size_t i = 0; i < a.rgb.size(); ++i) {
+            sumA += a.rgb[i];
+            sumM += m.rgb[i];
+            diff += std::abs(a.rgb[i] - m.rgb[i]);
+        }
+        EXPECT_GT(sumA, 0.0) << b;
+        EXPECT_LT(diff / sumM, 1e-3) << b;
+    }
+    // vdb_print sees the point grid and its attributes.
+    CmdResult r = run("inspect " + dir.path("kdtree-knn.vdb"), dir);
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("photons"), std::string::npos) << r.out;
+}
+
+TEST(CliErrors, RenderBackendDisagreesWithCacheFile) {
+    test::TempDir dir;
+    ASSERT_EQ(run("bake " + test::cornellScenePath() + " -o " + dir.path("k.vdb") +
+                      " --cache-backend kdtree-knn --photons 2000 --quiet", dir).code, 0);
+    CmdResult r = run("render " + test::cornellScenePath() + " --cache " + dir.path("k.vdb") +
+                          " --cache-backend octree -o " + dir.path("x.png"), dir);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_NE(r.err.find("--cache-backend octree: " + dir.path("k.vdb") + " is a kdtree-knn bake"),
+              std::string::npos) << r.err;
+    EXPECT_EQ(lineCount(r.err), 1u) << r.err;
+    EXPECT_FALSE(test::fileExists(dir.path("x.png")));
+}
+
+TEST(CliErrors, BakeKdTreeBackendWithResolution) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-1nn --resolution 64", 2,
+                  "--cache-backend kdtree-1nn: --voxel-size/--resolution apply to the octree backend only");
+}
+TEST(CliErrors, BakeUnknownBackend) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend grid", 2,
+                  "--cache-backend: unknown backend 'grid' (use octree, kdtree-knn or kdtree-1nn)");
 }
 
 TEST(CliErrors, RenderBadKnn) {

@@ -12,6 +12,7 @@
 #include <tbb/global_control.h>
 
 #include "vdb_bake/baseline/photon_map.h"
+#include "vdb_bake/baseline/photon_map_io.h"
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/photons/photon_tracer.h"
@@ -90,6 +91,8 @@ struct BakeArgs {
     int maxDepth = 100;
     uint64_t seed = 1;
     std::string statsPath;
+    std::string backend;  ///< empty: octree (bake) or the --cache file's backend (render)
+    int knn = 50;
 };
 
 PhotonOptions photonOptions(const BakeArgs& a) {
@@ -145,11 +148,103 @@ OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
     return cache;
 }
 
+// Traces photons into a kd-tree photon map (@p a.backend) over @p scene.
+PhotonMapBake bakeMap(const BakeArgs& a, const Scene& scene, const EmbreeScene& rt,
+                      const LightSet& lights) {
+    const PhotonOptions popt = photonOptions(a);
+    const bool quiet = a.vox.common.quiet;
+    if (!quiet) {
+        std::printf("baking %s into a %s photon map: %zu triangles, %llu photons, k = %d\n",
+                    a.vox.scene.c_str(), a.backend.c_str(), scene.triangleCount(),
+                    (unsigned long long)popt.photons, a.knn);
+        std::fflush(stdout);
+    }
+    Progress progress("photons", popt.photons, quiet);
+    PhotonMapBake b = bakePhotonMap(rt, lights, popt, a.backend, a.knn, 0.0,
+                                    [&](uint64_t d, uint64_t) { progress.update(d); });
+    progress.finish();
+    if (!quiet) {
+        std::printf("  %zu photon hits stored; trace %.2fs, kd-tree build %.2fs", b.storedPhotons,
+                    b.traceSeconds, b.buildSeconds);
+        if (b.nn) std::printf(", precompute %.2fs (%zu points)", b.precomputeSeconds, b.nn->size());
+        std::printf("; radius cap %.4g world units\n", b.maxRadius);
+    }
+    return b;
+}
+
+int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0) {
+    using clock = std::chrono::steady_clock;
+    validatePhotonMapBackend(a.backend);
+    if (a.knn < 1 || a.knn > 100000) throw UsageError("--knn: must be in [1, 100000]");
+    if (a.vox.voxelSize != 0.0 || a.vox.resolution != 0)
+        throw UsageError("--cache-backend " + a.backend +
+                         ": --voxel-size/--resolution apply to the octree backend only");
+    const PhotonOptions popt = photonOptions(a);
+    auto control = limitThreads(a.vox.common.threads);
+    const bool quiet = a.vox.common.quiet;
+    auto t = clock::now();
+    Scene scene = loadScene(a.vox.scene);
+    LightSet lights(scene);
+    const double tLoad = secondsSince(t);
+    t = clock::now();
+    EmbreeScene rt(scene);
+    const double tBvh = secondsSince(t);
+    PhotonMapBake b = bakeMap(a, scene, rt, lights);
+
+    PhotonMapFile file;
+    file.info.backend = a.backend;
+    file.info.sceneFile = scene.sourcePath;
+    file.info.sceneHash = scene.contentHash();
+    file.info.metersPerUnit = scene.metersPerUnit;
+    file.info.photons = popt.photons;
+    file.info.knn = a.knn;
+    file.info.maxRadius = b.maxRadius;
+    file.info.seed = popt.seed;
+    file.info.maxDepth = popt.maxDepth;
+    file.info.version = kVersion;
+    file.points = b.nn ? b.nn->points() : b.knn->photons();
+    t = clock::now();
+    savePhotonMap(file, a.vox.output);
+    const double tWrite = secondsSince(t);
+    const double tTotal = secondsSince(t0);
+
+    nlohmann::ordered_json st;
+    st["scene"] = a.vox.scene;
+    st["output"] = a.vox.output;
+    st["cache_backend"] = a.backend;
+    st["photons_emitted"] = popt.photons;
+    st["photons_stored"] = b.storedPhotons;
+    st["points_written"] = file.points.size();
+    st["photons_per_second"] = b.traceSeconds > 0 ? double(popt.photons) / b.traceSeconds : 0.0;
+    st["knn"] = a.knn;
+    st["max_radius"] = b.maxRadius;
+    st["seed"] = popt.seed;
+    st["max_depth"] = popt.maxDepth;
+    st["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+    st["map_memory_bytes"] = b.peakMapBytes;
+    st["peak_rss_bytes"] = peakRssBytes();
+    st["seconds"] = {{"load", tLoad},          {"bvh", tBvh},
+                     {"trace", b.traceSeconds}, {"build", b.buildSeconds},
+                     {"precompute", b.precomputeSeconds}, {"write", tWrite},
+                     {"total", tTotal}};
+    if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
+    if (!quiet) {
+        std::printf("  time: load %.2fs, bvh %.2fs, trace %.2fs, build %.2fs, precompute %.2fs, "
+                    "write %.2fs, total %.2fs\n", tLoad, tBvh, b.traceSeconds, b.buildSeconds,
+                    b.precomputeSeconds, tWrite, tTotal);
+        std::printf("  photon map %.1f MiB, peak RSS %.1f MiB\n", b.peakMapBytes / 1048576.0,
+                    peakRssBytes() / 1048576.0);
+        std::printf("  wrote %s\n", a.vox.output.c_str());
+    }
+    return 0;
+}
+
 int runBake(const BakeArgs& a) {
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
     checkWritable(a.vox.output);
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
+    if (!a.backend.empty() && a.backend != "octree") return runBakePhotonMap(a, t0);
     voxelizeOptions(a.vox);
     const PhotonOptions popt = photonOptions(a);
     auto control = limitThreads(a.vox.common.threads);
@@ -189,6 +284,7 @@ int runBake(const BakeArgs& a) {
     st["kernel_h"] = pst.kernelRadius;
     st["seed"] = popt.seed;
     st["max_depth"] = popt.maxDepth;
+    st["cache_backend"] = "octree";
     st["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
     st["cache_memory_bytes"] = cache.memoryBytes();
     st["peak_rss_bytes"] = peakRssBytes();
@@ -212,8 +308,7 @@ struct RenderArgs {
     BakeArgs bake;  // scene, threads, quiet, and the bake flags used without --cache
     std::string cachePath;
     std::vector<std::string> outputs;
-    std::string mode = "gather", cameraName, statsPath, backend = "octree";
-    int knn = 50;
+    std::string mode = "gather", cameraName, statsPath;
     std::vector<double> eye, target, up;
     double fov = 0.0;
     RenderOptions opt;
@@ -263,13 +358,18 @@ int runRender(RenderArgs& a) {
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
     a.opt.mode = parseRenderMode(a.mode);
     validate(a.opt);
-    if (a.backend != "octree" && a.backend != "kdtree-knn" && a.backend != "kdtree-1nn")
-        throw UsageError("--cache-backend: unknown backend '" + a.backend +
-                         "' (use octree, kdtree-knn or kdtree-1nn)");
-    if (a.backend != "octree" && !a.cachePath.empty())
-        throw UsageError("--cache-backend " + a.backend +
-                         ": kd-tree photon maps are built in memory; --cache files hold octree bakes");
-    if (a.knn < 1 || a.knn > 100000) throw UsageError("--knn: must be in [1, 100000]");
+    std::string& backend = a.bake.backend;
+    if (!backend.empty() && backend != "octree") validatePhotonMapBackend(backend);
+    if (a.bake.knn < 1 || a.bake.knn > 100000) throw UsageError("--knn: must be in [1, 100000]");
+    if (!a.cachePath.empty() && a.opt.mode != RenderMode::Path) {
+        // The file says which backend baked it; an explicit --cache-backend must agree.
+        const std::string fileBackend = cacheBackendOfFile(a.cachePath);
+        if (!backend.empty() && backend != fileBackend)
+            throw UsageError("--cache-backend " + backend + ": " + a.cachePath + " is a " +
+                             fileBackend + " bake");
+        backend = fileBackend;
+    }
+    if (backend.empty()) backend = "octree";
     if (a.fov != 0.0 && !(a.fov > 0.0 && a.fov < 180.0)) throw UsageError("--fov: must be in (0, 180) degrees");
     if (a.cachePath.empty() && a.opt.mode != RenderMode::Path) {
         voxelizeOptions(a.bake.vox);
@@ -287,42 +387,47 @@ int runRender(RenderArgs& a) {
     const double tLoad = secondsSince(t);
 
     std::unique_ptr<OctreeCache> cache;
-    std::unique_ptr<KnnPhotonMap> knnMap;
-    std::unique_ptr<PrecomputedIrradianceMap> nnMap;
+    PhotonMapBake map;
     std::unique_ptr<IrradianceSource> source;
     double tCache = 0.0;
-    if (a.opt.mode != RenderMode::Path && a.backend != "octree") {
-        // Same tracer and photons as the octree bake; only the cache differs.
+    auto checkSceneHash = [&](uint64_t fileHash) {
+        if (fileHash == scene.contentHash()) return;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, " (cache scene hash %016llx, %s has %016llx)",
+                      (unsigned long long)fileHash, scene.sourcePath.c_str(),
+                      (unsigned long long)scene.contentHash());
+        throw InputError(a.cachePath + ": cache was baked from a different scene" +
+                         std::string(buf) + "; re-bake it");
+    };
+    if (a.opt.mode != RenderMode::Path && backend != "octree" && !a.cachePath.empty()) {
+        // A saved photon-map bake: the kd-tree is rebuilt from its points.
         t = clock::now();
-        const PhotonOptions popt = photonOptions(a.bake);
-        double area = 0.0;
-        for (size_t i = 0; i < scene.triangleCount(); ++i) area += 0.5 * glm::length(scene.geometricNormal(i));
-        const double h = std::sqrt(kPhotonsPerKernel * area / (3.14159265358979 * double(popt.photons)));
-        const double maxRadius = 4.0 * (popt.radius > 0 ? popt.radius : h);
-        knnMap = std::make_unique<KnnPhotonMap>(collectPhotons(rt, lights, popt), a.knn, maxRadius,
-                                                scene.metersPerUnit);
-        if (a.backend == "kdtree-1nn") {
-            nnMap = std::make_unique<PrecomputedIrradianceMap>(*knnMap);
-            source = std::make_unique<PhotonMapSource<PrecomputedIrradianceMap>>(*nnMap, "kdtree-1nn");
-        } else {
-            source = std::make_unique<PhotonMapSource<KnnPhotonMap>>(*knnMap, "kdtree-knn");
-        }
+        PhotonMapFile file = loadPhotonMap(a.cachePath);
+        checkSceneHash(file.info.sceneHash);
+        map.backend = backend;
+        map.maxRadius = file.info.maxRadius;
+        map.storedPhotons = file.points.size();
+        if (backend == "kdtree-1nn")
+            map.nn = std::make_unique<PrecomputedIrradianceMap>(std::move(file.points));
+        else
+            map.knn = std::make_unique<KnnPhotonMap>(std::move(file.points), a.bake.knn,
+                                                     file.info.maxRadius, scene.metersPerUnit);
+        source = map.source();
         tCache = secondsSince(t);
         if (!quiet)
-            std::printf("built %s over %zu photon hits (k = %d, radius cap %.4g) in %.2fs\n",
-                        a.backend.c_str(), knnMap->photons().size(), a.knn, maxRadius, tCache);
+            std::printf("loaded %s: %s over %zu points, kd-tree built in %.2fs\n",
+                        a.cachePath.c_str(), backend.c_str(), map.storedPhotons, tCache);
+    } else if (a.opt.mode != RenderMode::Path && backend != "octree") {
+        // Same tracer and photons as the octree bake; only the cache differs.
+        t = clock::now();
+        map = bakeMap(a.bake, scene, rt, lights);
+        source = map.source();
+        tCache = secondsSince(t);
     } else if (a.opt.mode != RenderMode::Path) {
         t = clock::now();
         if (!a.cachePath.empty()) {
             cache = std::make_unique<OctreeCache>(loadCache(a.cachePath));
-            if (cache->info.sceneHash != scene.contentHash()) {
-                char buf[160];
-                std::snprintf(buf, sizeof buf, " (cache scene hash %016llx, %s has %016llx)",
-                              (unsigned long long)cache->info.sceneHash, scene.sourcePath.c_str(),
-                              (unsigned long long)scene.contentHash());
-                throw InputError(a.cachePath + ": cache was baked from a different scene" +
-                                 std::string(buf) + "; re-bake it");
-            }
+            checkSceneHash(cache->info.sceneHash);
         } else {
             PhotonStats pst;
             BakeTimes bt;
@@ -356,7 +461,7 @@ int runRender(RenderArgs& a) {
     nlohmann::ordered_json st;
     st["scene"] = a.bake.vox.scene;
     st["mode"] = renderModeName(a.opt.mode);
-    st["cache_backend"] = a.backend;
+    st["cache_backend"] = backend;
     st["camera"] = cam.name;
     st["width"] = a.opt.width;
     st["height"] = a.opt.height;
@@ -423,6 +528,9 @@ int main(int argc, char** argv) {
     cBake->add_option("--max-depth", bake.maxDepth, "Cap on bounces per photon (default 100)");
     cBake->add_option("--seed", bake.seed, "Random seed (default 1)");
     cBake->add_option("--stats", bake.statsPath, "Write statistics as JSON to this file");
+    cBake->add_option("--cache-backend", bake.backend,
+                      "octree (default) | kdtree-knn | kdtree-1nn (baselines: photons as points)");
+    cBake->add_option("--knn", bake.knn, "kd-tree backends: photons per k-NN estimate (default 50)");
 
     RenderArgs render;
     auto* cRender = app.add_subcommand("render", "Render an image from a cache (or bake one first)");
@@ -430,9 +538,9 @@ int main(int argc, char** argv) {
     cRender->add_option("-o,--output", render.outputs, "Output image(s): .png (sRGB 8-bit), .exr (linear); repeatable")->required();
     cRender->add_option("--cache", render.cachePath, "Cache .vdb from `bake` (default: bake in memory)");
     cRender->add_option("--mode", render.mode, "direct | gather (default) | path");
-    cRender->add_option("--cache-backend", render.backend,
-                        "octree (default) | kdtree-knn | kdtree-1nn (baselines, built in memory)");
-    cRender->add_option("--knn", render.knn, "kd-tree backends: photons per k-NN estimate (default 50)");
+    cRender->add_option("--cache-backend", render.bake.backend,
+                        "octree | kdtree-knn | kdtree-1nn (default: the --cache file's, else octree)");
+    cRender->add_option("--knn", render.bake.knn, "kd-tree backends: photons per k-NN estimate (default 50)");
     cRender->add_option("--camera", render.cameraName, "Named camera of the scene (default: its first)");
     cRender->add_option("--eye", render.eye, "Camera position x,y,z")->delimiter(',')->expected(3);
     cRender->add_option("--target", render.target, "Point looked at x,y,z")->delimiter(',')->expected(3);

@@ -1,10 +1,16 @@
 #include "vdb_bake/baseline/photon_map.h"
 
+#include <atomic>
+#include <chrono>
+#include <cmath>
+
+#include <glm/geometric.hpp>
 #include <tbb/parallel_for.h>
 
 #include <nanoflann.hpp>
 
 #include "vdb_bake/cache/splat.h"
+#include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
 
@@ -41,9 +47,11 @@ struct PrecomputedIrradianceMap::Index : CloudIndex {
 };
 
 std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& lights,
-                                         const PhotonOptions& options) {
+                                         const PhotonOptions& options, const ProgressFn& progress) {
     validate(options);
     std::vector<std::vector<StoredPhoton>> batches(photonBatchCount(options));
+    const uint64_t total = (options.last ? options.last : options.photons) - options.first;
+    std::atomic<uint64_t> done{0};
     forEachPhotonBatch(options, [&](size_t slot, uint64_t p0, uint64_t p1) {
         auto& out = batches[slot];
         for (uint64_t p = p0; p < p1; ++p)
@@ -55,11 +63,13 @@ std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& 
                                                openvdb::Vec3f(side.x, side.y, side.z),
                                                openvdb::Vec3f(power.x, power.y, power.z)});
                             });
+        const uint64_t d = done += (p1 - p0);
+        if (progress) progress(d, total);
     });
-    size_t total = 0;
-    for (const auto& b : batches) total += b.size();
+    size_t stored = 0;
+    for (const auto& b : batches) stored += b.size();
     std::vector<StoredPhoton> all;
-    all.reserve(total);
+    all.reserve(stored);
     for (auto& b : batches) {
         all.insert(all.end(), b.begin(), b.end());
         std::vector<StoredPhoton>().swap(b);
@@ -114,7 +124,60 @@ PrecomputedIrradianceMap::PrecomputedIrradianceMap(const KnnPhotonMap& map, int 
     mIndex = std::make_unique<Index>(mPoints);
 }
 
+PrecomputedIrradianceMap::PrecomputedIrradianceMap(std::vector<StoredPhoton> points)
+    : mPoints(std::move(points)) {
+    mIndex = std::make_unique<Index>(mPoints);
+}
+
 PrecomputedIrradianceMap::~PrecomputedIrradianceMap() = default;
+
+void validatePhotonMapBackend(const std::string& backend) {
+    if (backend != "kdtree-knn" && backend != "kdtree-1nn")
+        throw UsageError("--cache-backend: unknown backend '" + backend +
+                         "' (use octree, kdtree-knn or kdtree-1nn)");
+}
+
+PhotonMapBake bakePhotonMap(const EmbreeScene& rt, const LightSet& lights,
+                            const PhotonOptions& options, const std::string& backend, int k,
+                            double maxRadius, const ProgressFn& progress) {
+    validatePhotonMapBackend(backend);
+    if (k < 1 || k > 100000) throw UsageError("--knn: must be in [1, 100000]");
+    using clock = std::chrono::steady_clock;
+    PhotonMapBake b;
+    b.backend = backend;
+    b.maxRadius = maxRadius > 0.0 ? maxRadius : defaultMaxRadius(rt.scene(), options);
+    auto t = clock::now();
+    std::vector<StoredPhoton> photons = collectPhotons(rt, lights, options, progress);
+    b.traceSeconds = std::chrono::duration<double>(clock::now() - t).count();
+    b.storedPhotons = photons.size();
+    t = clock::now();
+    b.knn = std::make_unique<KnnPhotonMap>(std::move(photons), k, b.maxRadius,
+                                           rt.scene().metersPerUnit);
+    b.buildSeconds = std::chrono::duration<double>(clock::now() - t).count();
+    b.peakMapBytes = b.knn->memoryBytes();
+    if (backend == "kdtree-1nn") {
+        t = clock::now();
+        b.nn = std::make_unique<PrecomputedIrradianceMap>(*b.knn);
+        b.precomputeSeconds = std::chrono::duration<double>(clock::now() - t).count();
+        b.peakMapBytes += b.nn->memoryBytes();
+        b.knn.reset();  // Christensen's lookups only need the precomputed points
+    }
+    return b;
+}
+
+std::unique_ptr<IrradianceSource> PhotonMapBake::source() const {
+    if (nn) return std::make_unique<PhotonMapSource<PrecomputedIrradianceMap>>(*nn, "kdtree-1nn");
+    VDB_BAKE_CHECK(knn != nullptr, "photon map bake without a map");
+    return std::make_unique<PhotonMapSource<KnnPhotonMap>>(*knn, "kdtree-knn");
+}
+
+double defaultMaxRadius(const Scene& scene, const PhotonOptions& options) {
+    if (options.radius > 0.0) return 4.0 * options.radius;
+    double area = 0.0;
+    for (size_t i = 0; i < scene.triangleCount(); ++i)
+        area += 0.5 * double(glm::length(scene.geometricNormal(i)));
+    return 4.0 * std::sqrt(kPhotonsPerKernel * area / (kPi * double(options.photons)));
+}
 
 openvdb::Vec3f PrecomputedIrradianceMap::irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const {
     if (mPoints.empty()) return openvdb::Vec3f(0.f);

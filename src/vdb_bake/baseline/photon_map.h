@@ -11,6 +11,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <openvdb/openvdb.h>
@@ -29,7 +30,13 @@ struct StoredPhoton {
 /// Traces photons [first, last) exactly like tracePhotons() and stores every hit, in photon
 /// order (deterministic at any thread count).
 std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& lights,
-                                         const PhotonOptions& options);
+                                         const PhotonOptions& options,
+                                         const ProgressFn& progress = {});
+
+/// The k-NN search radius cap used unless one is given: 4x the footprint radius the octree
+/// bake would use for the same photons (options.radius, else the automatic rule's h), world
+/// units.
+double defaultMaxRadius(const Scene& scene, const PhotonOptions& options);
 
 class KnnPhotonMap {
 public:
@@ -39,6 +46,7 @@ public:
     /// Irradiance (W/m^2) at world-space @p p on the side unit @p n points to.
     openvdb::Vec3f irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const;
     const std::vector<StoredPhoton>& photons() const { return mPhotons; }
+    int k() const { return mK; }
     size_t memoryBytes() const;
 
 private:
@@ -54,11 +62,14 @@ class PrecomputedIrradianceMap {
 public:
     /// Precomputes irradiance at every @p stride-th photon of @p map (in parallel).
     explicit PrecomputedIrradianceMap(const KnnPhotonMap& map, int stride = 4);
+    /// From already computed points (a saved bake): `power` holds irradiance in W/m^2.
+    explicit PrecomputedIrradianceMap(std::vector<StoredPhoton> points);
     ~PrecomputedIrradianceMap();
     /// Irradiance of the nearest precomputed point whose normal matches @p n (cos > 0.7): a 1-NN
     /// search, widened to the 8 nearest only on a normal mismatch; black when none matches.
     openvdb::Vec3f irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const;
     size_t size() const { return mPoints.size(); }
+    const std::vector<StoredPhoton>& points() const { return mPoints; }
     size_t memoryBytes() const;
 
 private:
@@ -66,6 +77,30 @@ private:
     std::vector<StoredPhoton> mPoints;  // power holds the precomputed irradiance
     std::unique_ptr<Index> mIndex;
 };
+
+/// A kd-tree photon-map bake in memory: `bake --cache-backend kdtree-knn|kdtree-1nn`, and the
+/// baseline of bench/compare. The paper's photon pass for a kd-tree map: trace and store the
+/// photons, build the tree, and (kdtree-1nn) precompute irradiance at every 4th photon.
+struct PhotonMapBake {
+    std::string backend;  ///< "kdtree-knn" or "kdtree-1nn"
+    std::unique_ptr<KnnPhotonMap> knn;            ///< kdtree-knn (freed after a 1nn precompute)
+    std::unique_ptr<PrecomputedIrradianceMap> nn; ///< kdtree-1nn
+    size_t storedPhotons = 0;
+    double maxRadius = 0.0;                       ///< k-NN radius cap, world units
+    double traceSeconds = 0.0, buildSeconds = 0.0, precomputeSeconds = 0.0;
+    size_t peakMapBytes = 0;  ///< photons + tree (+ precomputed points) at their largest
+
+    /// The map the renderer queries; the bake must outlive it.
+    std::unique_ptr<IrradianceSource> source() const;
+};
+
+/// Throws UsageError unless @p backend is kdtree-knn or kdtree-1nn.
+void validatePhotonMapBackend(const std::string& backend);
+
+/// @param maxRadius  k-NN radius cap, world units; 0 = defaultMaxRadius()
+PhotonMapBake bakePhotonMap(const EmbreeScene& rt, const LightSet& lights,
+                            const PhotonOptions& options, const std::string& backend, int k,
+                            double maxRadius = 0.0, const ProgressFn& progress = {});
 
 /// Render-side adapter: any map with `irradiance(p, n)`.
 template <typename Map>

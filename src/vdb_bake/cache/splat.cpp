@@ -16,18 +16,12 @@ constexpr double kFixedScale = 4294967296.0;  // 2^32 units per reference value
 // (area -> 0) must not turn one photon into an unbounded irradiance.
 constexpr double kMinAreaFraction = 1e-3;
 
-int64_t quantize(double v, double q) {
-    const double u = std::nearbyint(v / q);
-    constexpr double kMax = 9.0e18;
-    return int64_t(std::min(u, kMax));
-}
 }  // namespace
 
 PhotonAccumulator::PhotonAccumulator(size_t clusters, double irradianceQuantum, double weightQuantum)
-    : mClusters(clusters), mQE(irradianceQuantum), mQW(weightQuantum),
-      mAcc(new std::atomic<int64_t>[clusters * kSlots]) {
+    : mClusters(clusters), mQE(irradianceQuantum), mQW(weightQuantum), mInvQE(1.0 / mQE),
+      mInvQW(1.0 / mQW), mAcc(new int64_t[clusters * kSlots]()) {
     VDB_BAKE_CHECK(mQE > 0 && mQW > 0, "quanta must be positive");
-    for (size_t i = 0; i < clusters * kSlots; ++i) mAcc[i].store(0, std::memory_order_relaxed);
 }
 
 PhotonAccumulator PhotonAccumulator::forCache(const OctreeCache& cache, double totalPowerWatts) {
@@ -40,29 +34,21 @@ PhotonAccumulator PhotonAccumulator::forCache(const OctreeCache& cache, double t
                              1.0 / (s * s) / kFixedScale);
 }
 
-void PhotonAccumulator::add(uint32_t cluster, int side, const glm::dvec3& irradiance, double weight) {
-    std::atomic<int64_t>* a = &mAcc[size_t(cluster) * kSlots];
-    for (int k = 0; k < 3; ++k)
-        a[3 * side + k].fetch_add(quantize(irradiance[k], mQE), std::memory_order_relaxed);
-    a[6 + side].fetch_add(quantize(weight, mQW), std::memory_order_relaxed);
-}
-
 void PhotonAccumulator::merge(const PhotonAccumulator& other) {
     VDB_BAKE_CHECK(other.mClusters == mClusters && other.mQE == mQE && other.mQW == mQW,
                    "merging accumulators of different caches");
-    for (size_t i = 0; i < mClusters * kSlots; ++i)
-        mAcc[i].fetch_add(other.mAcc[i].load(std::memory_order_relaxed), std::memory_order_relaxed);
+    for (size_t i = 0; i < mClusters * kSlots; ++i) mAcc[i] += other.mAcc[i];
 }
 
 void PhotonAccumulator::writeTo(OctreeCache& cache) const {
     VDB_BAKE_CHECK(cache.clusterCount() == mClusters, "accumulator size");
     auto& cl = cache.clusters();
     for (size_t c = 0; c < mClusters; ++c) {
-        const std::atomic<int64_t>* a = &mAcc[c * kSlots];
+        const int64_t* a = &mAcc[c * kSlots];
         for (int side = 0; side < 2; ++side) {
             for (int k = 0; k < 3; ++k)
-                cl[c].irradiance[side][k] = float(double(a[3 * side + k].load()) * mQE);
-            cl[c].weight[side] = float(double(a[6 + side].load()) * mQW);
+                cl[c].irradiance[side][k] = float(double(a[3 * side + k]) * mQE);
+            cl[c].weight[side] = float(double(a[6 + side]) * mQW);
         }
     }
 }
@@ -70,12 +56,23 @@ void PhotonAccumulator::writeTo(OctreeCache& cache) const {
 bool PhotonAccumulator::operator==(const PhotonAccumulator& o) const {
     if (mClusters != o.mClusters || mQE != o.mQE || mQW != o.mQW) return false;
     for (size_t i = 0; i < mClusters * kSlots; ++i)
-        if (mAcc[i].load() != o.mAcc[i].load()) return false;
+        if (mAcc[i] != o.mAcc[i]) return false;
     return true;
 }
 
-Splatter::Splatter(const OctreeCache& cache, double h, double metersPerUnit)
-    : mCache(cache), mAcc(cache.indexGrid().getConstAccessor()), mH(h),
+std::vector<SplatRecord> makeSplatTable(const OctreeCache& cache) {
+    const auto& cl = cache.clusters();
+    std::vector<SplatRecord> t(cl.size());
+    for (size_t i = 0; i < cl.size(); ++i) {
+        for (int k = 0; k < 3; ++k) t[i].normal[k] = cl[i].normal[k];
+        t[i].signedArea = cl[i].next == OctreeCache::kNoCluster ? -std::abs(cl[i].area) : std::abs(cl[i].area);
+        if (cl[i].next == OctreeCache::kNoCluster && cl[i].area == 0.f) t[i].signedArea = -0.f;
+    }
+    return t;
+}
+
+Splatter::Splatter(const OctreeCache& cache, const SplatRecord* table, double h, double metersPerUnit)
+    : mTable(table), mAcc(cache.indexGrid().getConstAccessor()), mH(h),
       mInvS(1.0 / cache.voxelSize()), mS(cache.voxelSize()),
       mInvM2(1.0 / (metersPerUnit * metersPerUnit)),
       mOrigin(cache.transform().indexToWorld(openvdb::Vec3d(0.0))) {
@@ -96,7 +93,6 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
     const int R = int(std::ceil(hIdx)) + 1;
     const int c0[3] = {int(std::floor(xi[0] + 0.5)), int(std::floor(xi[1] + 0.5)),
                        int(std::floor(xi[2] + 0.5))};
-    const auto& clusters = mCache.clusters();
     const double kernelNorm = 3.0 / (kPi * mH * mH);  // 1/world^2
     mReceivers.clear();
     double norm = 0.0;  // sum of w * area, dimensionless
@@ -136,14 +132,17 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                 ijk[d] = id;
                 int32_t first;
                 if (!mAcc.probeValue(ijk, first)) continue;
-                for (int32_t ci = first; ci != OctreeCache::kNoCluster; ci = clusters[size_t(ci)].next) {
-                    const Cluster& c = clusters[size_t(ci)];
-                    const double nx = c.normal.x(), ny = c.normal.y(), nz = c.normal.z();
+                // A voxel's clusters are contiguous; the last has its area's sign bit set.
+                for (int32_t ci = first;; ++ci) {
+                    const SplatRecord& c = mTable[size_t(ci)];
+                    const double nx = c.normal[0], ny = c.normal[1], nz = c.normal[2];
                     const double align = nx * n.x + ny * n.y + nz * n.z;
-                    if (std::abs(align) <= kNormalMatchCosine) continue;
-                    const double facing = -(nx * travel.x + ny * travel.y + nz * travel.z);
-                    mReceivers.push_back({uint32_t(ci), facing >= 0.0 ? kFront : kBack, w});
-                    norm += w * std::max(double(c.area), minArea);
+                    if (std::abs(align) > kNormalMatchCosine) {
+                        const double facing = -(nx * travel.x + ny * travel.y + nz * travel.z);
+                        mReceivers.push_back({uint32_t(ci), facing >= 0.0 ? kFront : kBack, w});
+                        norm += w * std::max(double(std::abs(c.signedArea)), minArea);
+                    }
+                    if (std::signbit(c.signedArea)) break;
                 }
             }
         }

@@ -16,12 +16,17 @@
 // sum is ~1 and this is the paper's estimator; near edges and on small objects it removes the
 // classic photon-mapping darkening where part of the kernel falls off the surface.
 //
-// Determinism: contributions are quantised to 64-bit fixed point and added with integer atomics.
-// Integer addition is associative, so the result is bit-identical whatever the thread count or
-// schedule, and accumulators of disjoint photon ranges merge exactly.
+// Determinism: contributions are quantised to 64-bit fixed point. Each worker thread adds into
+// its own accumulator with plain integer adds, and the thread accumulators are merged at the
+// end. Integer addition is associative and commutative, so the result is bit-identical whatever
+// the thread count or schedule, and accumulators of disjoint photon ranges merge exactly.
+// (Shared atomics gave the same bits but cost a quarter of the bake: a locked add also stops
+// the loads around it from overlapping.) Memory is one accumulator per thread, 64 bytes per
+// cluster each, independent of the photon count.
 #pragma once
 
-#include <atomic>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -43,8 +48,13 @@ public:
     /// irradiance (total power / cache surface area) and 2^-32 of 1/voxel area.
     static PhotonAccumulator forCache(const OctreeCache& cache, double totalPowerWatts);
 
+    /// Not thread-safe: one accumulator per thread, then merge().
     /// @param irradiance  W/m^2 per channel    @param weight  kernel weight, 1/world unit^2
-    void add(uint32_t cluster, int side, const glm::dvec3& irradiance, double weight);
+    void add(uint32_t cluster, int side, const glm::dvec3& irradiance, double weight) {
+        int64_t* a = &mAcc[size_t(cluster) * kSlots];
+        for (int k = 0; k < 3; ++k) a[3 * side + k] += quantize(irradiance[k] * mInvQE);
+        a[6 + side] += quantize(weight * mInvQW);
+    }
     /// Adds @p other's sums (same size and quanta required).
     void merge(const PhotonAccumulator& other);
     /// Writes irradiance and weight of every cluster (other fields untouched).
@@ -58,15 +68,31 @@ public:
 
 private:
     static constexpr int kSlots = 8;  // irradiance front rgb, back rgb, weight front, back
+    static int64_t quantize(double units) {
+        constexpr double kMax = 9.0e18;  // saturate instead of overflowing
+        return int64_t(std::min(std::nearbyint(units), kMax));
+    }
     size_t mClusters;
-    double mQE, mQW;
-    std::unique_ptr<std::atomic<int64_t>[]> mAcc;
+    double mQE, mQW, mInvQE, mInvQW;
+    std::unique_ptr<int64_t[]> mAcc;
 };
+
+/// Splat-side copy of a Cluster: only what the receiver test reads, 16 bytes (a third of a
+/// Cluster), so the clusters of a kernel's voxels stay in few cache lines.
+struct SplatRecord {
+    float normal[3];  ///< unit, world space
+    /// The cluster's area in its voxel (world units^2), negated (sign bit set, also for 0) on
+    /// the voxel's last cluster.
+    float signedArea;
+};
+/// The SplatRecords of @p cache, same indices as its clusters.
+std::vector<SplatRecord> makeSplatTable(const OctreeCache& cache);
 
 class Splatter {
 public:
     /// @param h  kernel radius, world units (footprint radius + voxel side / 2)
-    Splatter(const OctreeCache& cache, double h, double metersPerUnit);
+    /// @param table  makeSplatTable(cache), shared by all splatters of a bake
+    Splatter(const OctreeCache& cache, const SplatRecord* table, double h, double metersPerUnit);
 
     /// Splats one photon hit.
     /// @param x         hit point, world space
@@ -85,7 +111,7 @@ private:
         int side;
         double w;
     };
-    const OctreeCache& mCache;
+    const SplatRecord* mTable;
     OctreeCache::IndexGrid::ConstAccessor mAcc;
     double mH, mInvS, mS, mInvM2;
     openvdb::Vec3d mOrigin;

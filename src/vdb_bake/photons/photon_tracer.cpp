@@ -45,15 +45,25 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
     const double h = radius + 0.5 * cache.voxelSize();
     const glm::dvec3 total = lights.totalPower();
-    PhotonAccumulator acc = PhotonAccumulator::forCache(cache, total.x + total.y + total.z);
+    const double totalWatts = total.x + total.y + total.z;
+    const std::vector<SplatRecord> table = makeSplatTable(cache);
 
     const uint64_t first = options.first, last = options.last ? options.last : options.photons;
-    tbb::enumerable_thread_specific<Splatter> splatters(
-        [&] { return Splatter(cache, h, rt.scene().metersPerUnit); });
+    // Per thread: a splatter and an accumulator (see splat.h on why not shared atomics).
+    struct Worker {
+        Splatter splatter;
+        PhotonAccumulator acc;
+    };
+    tbb::enumerable_thread_specific<Worker> workers([&] {
+        return Worker{Splatter(cache, table.data(), h, rt.scene().metersPerUnit),
+                      PhotonAccumulator::forCache(cache, totalWatts)};
+    });
     std::atomic<uint64_t> hits{0}, lost{0}, receivers{0}, done{0};
 
     forEachPhotonBatch(options, [&](size_t, uint64_t p0, uint64_t p1) {
-        Splatter& splatter = splatters.local();
+        Worker& worker = workers.local();
+        Splatter& splatter = worker.splatter;
+        PhotonAccumulator& acc = worker.acc;
         uint64_t bHits = 0, bLost = 0, bRecv = 0;
         for (uint64_t p = p0; p < p1; ++p)
             tracePhotonPath(rt, lights, options, p,
@@ -70,6 +80,10 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         const uint64_t d = done += (p1 - p0);
         if (progress) progress(d, last - first);
     });
+
+    // Integer sums: the merge order does not change a bit.
+    PhotonAccumulator acc = PhotonAccumulator::forCache(cache, totalWatts);
+    for (const Worker& w : workers) acc.merge(w.acc);
 
     if (stats) {
         stats->emitted = last - first;

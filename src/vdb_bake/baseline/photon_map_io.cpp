@@ -1,0 +1,207 @@
+#include "vdb_bake/baseline/photon_map_io.h"
+
+#include <cstdio>
+#include <filesystem>
+
+#include <openvdb/openvdb.h>
+#include <openvdb/points/PointConversion.h>
+#include <openvdb/points/PointCount.h>
+#include <openvdb/points/PointDataGrid.h>
+
+#include "vdb_bake/cache/cache.h"
+#include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/version.h"
+
+namespace vdb_bake {
+
+namespace {
+
+namespace pts = openvdb::points;
+
+const char* pointGridName(const std::string& backend) {
+    return backend == "kdtree-1nn" ? "irradiance_points" : "photons";
+}
+const char* valueAttrName(const std::string& backend) {
+    return backend == "kdtree-1nn" ? "irradiance" : "power";
+}
+
+std::string hashHex(uint64_t h) {
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", (unsigned long long)h);
+    return buf;
+}
+
+template <typename T>
+T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key) {
+    auto m = meta[key];
+    if (!m) throw InputError(path + ": metadata '" + key + "' is missing");
+    auto typed = openvdb::DynamicPtrCast<const openvdb::TypedMetadata<T>>(m);
+    if (!typed) throw InputError(path + ": metadata '" + key + "' has type " + m->typeName());
+    return typed->value();
+}
+
+struct OpenedFile {
+    openvdb::MetaMap::Ptr meta;
+    openvdb::GridPtrVecPtr grids;
+};
+
+OpenedFile openVdb(const std::string& path, bool readGrids) {
+    initOpenVdb();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
+    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
+    OpenedFile f;
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        f.meta = file.getMetadata();
+        if (readGrids) f.grids = file.getGrids();
+        file.close();
+    } catch (const std::exception& e) {
+        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+    }
+    return f;
+}
+
+}  // namespace
+
+std::string cacheBackendOfFile(const std::string& path) {
+    const OpenedFile f = openVdb(path, false);
+    if (!(*f.meta)["vdb_bake_version"])
+        throw InputError(path + ": not a vdb_bake file (no 'vdb_bake_version' metadata)");
+    if (!(*f.meta)["cache_backend"]) return "octree";
+    return requireMeta<std::string>(path, *f.meta, "cache_backend");
+}
+
+void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
+    initOpenVdb();
+    const PhotonMapInfo& in = file.info;
+    VDB_BAKE_CHECK(in.backend == "kdtree-knn" || in.backend == "kdtree-1nn", "photon map backend");
+    std::vector<openvdb::Vec3f> P, N, V;
+    P.reserve(file.points.size());
+    N.reserve(file.points.size());
+    V.reserve(file.points.size());
+    for (const StoredPhoton& s : file.points) {
+        P.push_back(s.position);
+        N.push_back(s.normal);
+        V.push_back(s.power);
+    }
+    const pts::PointAttributeVector<openvdb::Vec3f> wP(P), wN(N), wV(V);
+    // About 8 points per voxel keeps leaves full without making voxels huge; any size works
+    // for reading, positions are stored as offsets inside their voxel.
+    const float voxelSize = P.empty() ? 1.f : pts::computeVoxelSize(wP, 8);
+    auto xf = openvdb::math::Transform::createLinearTransform(voxelSize);
+    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wP, *xf);
+    auto grid = pts::createPointDataGrid<pts::NullCodec, pts::PointDataGrid>(*index, wP, *xf);
+    pts::appendAttribute<openvdb::Vec3f>(grid->tree(), "N");
+    pts::populateAttribute(grid->tree(), index->tree(), "N", wN);
+    const char* valueName = valueAttrName(in.backend);
+    pts::appendAttribute<openvdb::Vec3f>(grid->tree(), valueName);
+    pts::populateAttribute(grid->tree(), index->tree(), valueName, wV);
+    grid->setName(pointGridName(in.backend));
+
+    openvdb::MetaMap meta;
+    meta.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
+    meta.insertMeta("cache_backend", openvdb::StringMetadata(in.backend));
+    meta.insertMeta("scene_file", openvdb::StringMetadata(in.sceneFile));
+    meta.insertMeta("scene_hash", openvdb::StringMetadata(hashHex(in.sceneHash)));
+    meta.insertMeta("meters_per_unit", openvdb::DoubleMetadata(in.metersPerUnit));
+    meta.insertMeta("photons", openvdb::Int64Metadata(int64_t(in.photons)));
+    meta.insertMeta("stored_points", openvdb::Int64Metadata(int64_t(file.points.size())));
+    meta.insertMeta("knn", openvdb::Int32Metadata(in.knn));
+    meta.insertMeta("max_radius", openvdb::DoubleMetadata(in.maxRadius));
+    meta.insertMeta("precompute_stride", openvdb::Int32Metadata(in.precomputeStride));
+    meta.insertMeta("seed", openvdb::Int64Metadata(int64_t(in.seed)));
+    meta.insertMeta("max_depth", openvdb::Int32Metadata(in.maxDepth));
+    meta.insertMeta("units", openvdb::StringMetadata(
+                                 in.backend == "kdtree-1nn"
+                                     ? "P: world units; irradiance: W/m^2"
+                                     : "P: world units; power: W per stored photon hit"));
+
+    AtomicOutput out(path);
+    try {
+        openvdb::io::File f(out.tempPath());
+        f.write(openvdb::GridCPtrVec{grid}, meta);
+        f.close();
+    } catch (const openvdb::Exception& e) {
+        throw InputError(path + ": cannot write VDB: " + e.what());
+    }
+    out.commit();
+}
+
+PhotonMapFile loadPhotonMap(const std::string& path) {
+    const OpenedFile f = openVdb(path, true);
+    if (!(*f.meta)["vdb_bake_version"])
+        throw InputError(path + ": not a vdb_bake file (no 'vdb_bake_version' metadata)");
+    if (!(*f.meta)["cache_backend"])
+        throw InputError(path + ": not a photon-map bake (no 'cache_backend' metadata; an octree cache?)");
+    PhotonMapFile out;
+    PhotonMapInfo& info = out.info;
+    info.version = requireMeta<std::string>(path, *f.meta, "vdb_bake_version");
+    info.backend = requireMeta<std::string>(path, *f.meta, "cache_backend");
+    if (info.backend != "kdtree-knn" && info.backend != "kdtree-1nn")
+        throw InputError(path + ": metadata 'cache_backend' = '" + info.backend +
+                         "' is not a photon-map backend");
+    info.sceneFile = requireMeta<std::string>(path, *f.meta, "scene_file");
+    const std::string hash = requireMeta<std::string>(path, *f.meta, "scene_hash");
+    char* end = nullptr;
+    info.sceneHash = std::strtoull(hash.c_str(), &end, 16);
+    if (hash.size() != 16 || *end != '\0')
+        throw InputError(path + ": metadata 'scene_hash' is not a 16-digit hex number");
+    info.metersPerUnit = requireMeta<double>(path, *f.meta, "meters_per_unit");
+    info.photons = uint64_t(requireMeta<int64_t>(path, *f.meta, "photons"));
+    info.knn = requireMeta<int32_t>(path, *f.meta, "knn");
+    info.maxRadius = requireMeta<double>(path, *f.meta, "max_radius");
+    info.precomputeStride = requireMeta<int32_t>(path, *f.meta, "precompute_stride");
+    info.seed = uint64_t(requireMeta<int64_t>(path, *f.meta, "seed"));
+    info.maxDepth = requireMeta<int32_t>(path, *f.meta, "max_depth");
+    const int64_t stored = requireMeta<int64_t>(path, *f.meta, "stored_points");
+    if (!(info.metersPerUnit > 0.0) || !(info.maxRadius > 0.0) || info.knn < 1 || stored < 0)
+        throw InputError(path + ": metadata out of range (meters_per_unit, max_radius, knn or stored_points)");
+
+    const std::string gridName = pointGridName(info.backend);
+    pts::PointDataGrid::Ptr grid;
+    for (const auto& g : *f.grids)
+        if (g->getName() == gridName) {
+            grid = openvdb::gridPtrCast<pts::PointDataGrid>(g);
+            if (!grid)
+                throw InputError(path + ": grid '" + gridName + "' has type " + g->type() +
+                                 ", expected a PointDataGrid");
+        }
+    if (!grid) throw InputError(path + ": grid '" + gridName + "' is missing");
+    const std::string valueName = valueAttrName(info.backend);
+    const auto& xf = grid->transform();
+    out.points.reserve(size_t(stored));
+    try {
+        for (auto leaf = grid->tree().cbeginLeaf(); leaf; ++leaf) {
+            for (const std::string& name : {std::string("P"), std::string("N"), valueName})
+                if (leaf->attributeSet().find(name) == pts::AttributeSet::INVALID_POS)
+                    throw InputError(path + ": grid '" + gridName + "' has no attribute '" + name + "'");
+            pts::AttributeHandle<openvdb::Vec3f> hP(leaf->constAttributeArray("P"));
+            pts::AttributeHandle<openvdb::Vec3f> hN(leaf->constAttributeArray("N"));
+            pts::AttributeHandle<openvdb::Vec3f> hV(leaf->constAttributeArray(valueName));
+            for (auto idx = leaf->beginIndexOn(); idx; ++idx) {
+                const openvdb::Vec3d ijk = idx.getCoord().asVec3d() + openvdb::Vec3d(hP.get(*idx));
+                StoredPhoton s;
+                s.position = openvdb::Vec3f(xf.indexToWorld(ijk));
+                s.normal = hN.get(*idx);
+                s.power = hV.get(*idx);
+                if (!std::isfinite(s.position.x()) || !std::isfinite(s.position.y()) ||
+                    !std::isfinite(s.position.z()) || !std::isfinite(s.power.x()) ||
+                    !std::isfinite(s.power.y()) || !std::isfinite(s.power.z()))
+                    throw InputError(path + ": point with a non-finite position or value");
+                out.points.push_back(s);
+            }
+        }
+    } catch (const openvdb::Exception& e) {
+        throw InputError(path + ": attribute of grid '" + gridName + "' has the wrong type (" +
+                         e.what() + ")");
+    }
+    if (int64_t(out.points.size()) != stored)
+        throw InputError(path + ": grid '" + gridName + "' holds " + std::to_string(out.points.size()) +
+                         " points, metadata 'stored_points' says " + std::to_string(stored));
+    return out;
+}
+
+}  // namespace vdb_bake

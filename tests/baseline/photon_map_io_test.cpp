@@ -1,0 +1,132 @@
+// Saving and loading photon-map bakes (PointDataGrids).
+#include "vdb_bake/baseline/photon_map_io.h"
+
+#include <gtest/gtest.h>
+#include <openvdb/points/PointDataGrid.h>
+
+#include "test_util.h"
+#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/scene/import.h"
+#include "vdb_bake/voxelize/voxelize.h"
+
+namespace vdb_bake {
+namespace {
+
+PhotonMapFile smallFile(const std::string& backend) {
+    Scene s = loadScene(test::cornellScenePath());
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    PhotonOptions po;
+    po.photons = 3000;
+    PhotonMapFile f;
+    f.info.backend = backend;
+    f.info.sceneFile = s.sourcePath;
+    f.info.sceneHash = s.contentHash();
+    f.info.metersPerUnit = s.metersPerUnit;
+    f.info.photons = po.photons;
+    f.info.knn = 17;
+    f.info.maxRadius = 12.5;
+    f.info.seed = po.seed;
+    f.info.maxDepth = po.maxDepth;
+    f.info.version = "test";
+    f.points = collectPhotons(rt, lights, po);
+    return f;
+}
+
+// Every point comes back with its normal and value exact and its position to float rounding
+// of a voxel-local offset; the metadata exactly.
+TEST(PhotonMapIo, RoundTripKeepsEveryPointAndTheMetadata) {
+    for (const std::string backend : {"kdtree-knn", "kdtree-1nn"}) {
+        test::TempDir dir;
+        const PhotonMapFile f = smallFile(backend);
+        ASSERT_GT(f.points.size(), 3000u);
+        savePhotonMap(f, dir.path("p.vdb"));
+        EXPECT_EQ(cacheBackendOfFile(dir.path("p.vdb")), backend);
+        const PhotonMapFile g = loadPhotonMap(dir.path("p.vdb"));
+        EXPECT_EQ(g.info.backend, backend);
+        EXPECT_EQ(g.info.sceneHash, f.info.sceneHash);
+        EXPECT_EQ(g.info.knn, 17);
+        EXPECT_EQ(g.info.maxRadius, 12.5);
+        EXPECT_EQ(g.info.photons, 3000u);
+        EXPECT_EQ(g.info.version, "test");
+        ASSERT_EQ(g.points.size(), f.points.size());
+        // The file groups points by voxel: sort both by the exact fields (and whole-unit
+        // positions), then compare positions with a tolerance.
+        std::vector<StoredPhoton> a = f.points, b = g.points;
+        auto exactKey = [](const StoredPhoton& p) {
+            return std::make_tuple(p.power.x(), p.power.y(), p.power.z(), p.normal.x(), p.normal.y(),
+                                   p.normal.z(), std::round(p.position.x()), std::round(p.position.y()),
+                                   std::round(p.position.z()));
+        };
+        auto byExact = [&](const StoredPhoton& x, const StoredPhoton& y) { return exactKey(x) < exactKey(y); };
+        std::sort(a.begin(), a.end(), byExact);
+        std::sort(b.begin(), b.end(), byExact);
+        size_t close = 0;
+        for (size_t i = 0; i < a.size(); ++i) {
+            EXPECT_EQ(a[i].power, b[i].power);
+            EXPECT_EQ(a[i].normal, b[i].normal);
+            close += (a[i].position - b[i].position).length() < 1e-3f;  // mm scene: 1 micron
+        }
+        // Rounding positions to whole mm for the sort can split a tie; nearly all match in place.
+        EXPECT_GT(close, a.size() * 99 / 100);
+    }
+}
+
+TEST(PhotonMapIo, OctreeCacheIsNotAPhotonMap) {
+    test::TempDir dir;
+    Scene s = loadScene(test::cornellScenePath());
+    VoxelizeOptions vo;
+    vo.resolution = 16;
+    saveCache(voxelize(s, vo), dir.path("c.vdb"));
+    EXPECT_EQ(cacheBackendOfFile(dir.path("c.vdb")), "octree");
+    try {
+        loadPhotonMap(dir.path("c.vdb"));
+        FAIL() << "no exception";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(dir.path("c.vdb") + ": not a photon-map bake"), std::string::npos)
+            << e.what();
+    }
+}
+
+TEST(PhotonMapIo, MissingPointGridAndForeignFilesAreNamed) {
+    test::TempDir dir;
+    initOpenVdb();
+    // A vdb_bake photon-map header over a float grid named like the point grid.
+    openvdb::MetaMap meta;
+    meta.insertMeta("vdb_bake_version", openvdb::StringMetadata("x"));
+    meta.insertMeta("cache_backend", openvdb::StringMetadata("kdtree-knn"));
+    meta.insertMeta("scene_file", openvdb::StringMetadata("s"));
+    meta.insertMeta("scene_hash", openvdb::StringMetadata("0123456789abcdef"));
+    meta.insertMeta("meters_per_unit", openvdb::DoubleMetadata(1.0));
+    meta.insertMeta("photons", openvdb::Int64Metadata(10));
+    meta.insertMeta("stored_points", openvdb::Int64Metadata(0));
+    meta.insertMeta("knn", openvdb::Int32Metadata(5));
+    meta.insertMeta("max_radius", openvdb::DoubleMetadata(1.0));
+    meta.insertMeta("precompute_stride", openvdb::Int32Metadata(4));
+    meta.insertMeta("seed", openvdb::Int64Metadata(1));
+    meta.insertMeta("max_depth", openvdb::Int32Metadata(5));
+    auto g = openvdb::FloatGrid::create();
+    g->setName("photons");
+    openvdb::io::File(dir.path("wrong.vdb")).write(openvdb::GridCPtrVec{g}, meta);
+    auto expectMessage = [&](const std::string& file, const std::string& msg) {
+        try {
+            loadPhotonMap(file);
+            FAIL() << "no exception for " << file;
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find(msg), std::string::npos) << e.what();
+        }
+    };
+    expectMessage(dir.path("wrong.vdb"), dir.path("wrong.vdb") + ": grid 'photons' has type Tree_float_5_4_3, expected a PointDataGrid");
+    g->setName("other");
+    openvdb::io::File(dir.path("none.vdb")).write(openvdb::GridCPtrVec{g}, meta);
+    expectMessage(dir.path("none.vdb"), dir.path("none.vdb") + ": grid 'photons' is missing");
+    openvdb::io::File(dir.path("foreign.vdb")).write(openvdb::GridCPtrVec{g});
+    expectMessage(dir.path("foreign.vdb"), dir.path("foreign.vdb") + ": not a vdb_bake file");
+    dir.write("text.vdb", "hello\n");
+    expectMessage(dir.path("text.vdb"), dir.path("text.vdb") + ": not a readable VDB file");
+    expectMessage(dir.path("absent.vdb"), dir.path("absent.vdb") + ": no such file");
+}
+
+}  // namespace
+}  // namespace vdb_bake
