@@ -94,14 +94,21 @@ TEST(Query, LeafTableDescentEqualsTreeDescent) {
         P.push_back(p);
         N.push_back(n);
     }
-    // Points on the surfaces too, where nearly every lookup finds a cluster.
+    // Every cluster of every voxel, both sides: where nearly every lookup finds a cluster, and
+    // where voxels with several clusters (edges, corners) use the overflow records.
+    size_t multi = 0;
     for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
         const openvdb::Vec3f p(cache.transform().indexToWorld(it.getCoord()));
-        const openvdb::Vec3f n = cache.clusters()[size_t(it.getValue())].normal;
-        EXPECT_EQ(q.lookup(p, n), q.lookupViaTree(p, n));
-        P.push_back(p);
-        N.push_back(n);
+        multi += cache.clusters()[size_t(it.getValue())].next != OctreeCache::kNoCluster;
+        for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cache.clusters()[size_t(i)].next)
+            for (float sign : {1.f, -1.f}) {
+                const openvdb::Vec3f n = sign * cache.clusters()[size_t(i)].normal;
+                EXPECT_EQ(q.lookup(p, n), q.lookupViaTree(p, n));
+                P.push_back(p);
+                N.push_back(n);
+            }
     }
+    EXPECT_GT(multi, 100u);
     out.resize(P.size());
     q.lookupBatch(P.data(), N.data(), out.data(), P.size());
     size_t lit = 0;

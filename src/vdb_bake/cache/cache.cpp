@@ -60,13 +60,9 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
 
 size_t LeafTable::maxEntries = size_t(1) << 24;  // 128 MiB of pointers
 
-const int32_t* LeafTable::emptyBlock() {
-    alignas(64) static const std::array<int32_t, 512> empty = [] {
-        std::array<int32_t, 512> a;
-        a.fill(OctreeCache::kNoCluster);
-        return a;
-    }();
-    return empty.data();
+const QueryLeaf* LeafTable::emptyLeaf() {
+    static const QueryLeaf empty{};
+    return &empty;
 }
 
 namespace {
@@ -87,7 +83,7 @@ void* allocHugePages(size_t bytes) {
 
 void OctreeCache::buildLeafTable() {
     using LeafT = IndexGrid::TreeType::LeafNodeType;
-    static_assert(LeafT::DIM == 8, "the leaf table assumes 8^3 leaves");
+    static_assert(LeafT::DIM == 8 && LeafT::SIZE == 512, "the leaf table assumes 8^3 leaves");
     mLeafTable = LeafTable();
     openvdb::CoordBBox bb;  // in blocks
     for (auto it = mIndex->tree().cbeginLeaf(); it; ++it) bb.expand(it->origin() >> 3);
@@ -95,23 +91,47 @@ void OctreeCache::buildLeafTable() {
     const openvdb::Coord d = bb.dim();
     const size_t entries = size_t(d.x()) * size_t(d.y()) * size_t(d.z());
     if (entries > LeafTable::maxEntries) return;
+    const size_t leafCount = mIndex->tree().leafCount();
+    QueryLeaf* leaves = static_cast<QueryLeaf*>(allocHugePages(leafCount * sizeof(QueryLeaf)));
+    mLeafTable.leaves = std::shared_ptr<const QueryLeaf>(
+        leaves, [](const QueryLeaf* p) { std::free(const_cast<QueryLeaf*>(p)); });
+    mLeafTable.leafCount = leafCount;
     mLeafTable.blockMin = bb.min();
     for (int k = 0; k < 3; ++k) mLeafTable.dim[k] = uint32_t(d[k]);
-    mLeafTable.blocks.assign(entries, LeafTable::emptyBlock());
-    const size_t leaves = mIndex->tree().leafCount();
-    int32_t* arena = static_cast<int32_t*>(allocHugePages(leaves * LeafT::SIZE * sizeof(int32_t)));
-    mLeafTable.arena = std::shared_ptr<const int32_t>(arena, [](const int32_t* p) {
-        std::free(const_cast<int32_t*>(p));
-    });
+    mLeafTable.blocks.assign(entries, LeafTable::emptyLeaf());
+    // Records: first clusters of all voxels in tree order, then each leaf's overflow.
+    int32_t voxel = 0;
+    int32_t overflow = int32_t(mIndex->activeVoxelCount());
     size_t l = 0;
     for (auto it = mIndex->tree().cbeginLeaf(); it; ++it, ++l) {
-        // Inactive voxels of a leaf hold the background (kNoCluster): assign() only ever sets
-        // active values, so a leaf's buffer can be copied without its value mask.
-        int32_t* copy = arena + l * LeafT::SIZE;
-        std::memcpy(copy, it->buffer().data(), LeafT::SIZE * sizeof(int32_t));
+        QueryLeaf& q = leaves[l];
+        q.base = voxel;
+        q.overflowBase = overflow;
+        const auto& mask = it->getValueMask();
+        int count = 0;
+        for (int w = 0; w < 8; ++w) {
+            q.prefix[w] = uint16_t(count);
+            uint64_t bits = 0;
+            for (int b = 0; b < 64; ++b)
+                if (mask.isOn(openvdb::Index(w * 64 + b))) bits |= uint64_t(1) << b;
+            q.mask[w] = bits;
+            count += __builtin_popcountll(bits);
+        }
+        int32_t leafOverflow = 0;
+        for (auto v = it->cbeginValueOn(); v; ++v)
+            for (int32_t c = mClusters[size_t(v.getValue())].next; c != kNoCluster;
+                 c = mClusters[size_t(c)].next)
+                ++leafOverflow;
+        if (leafOverflow > 65534) {  // a link is 16 bits
+            mLeafTable = LeafTable();
+            return;
+        }
+        voxel += count;
+        overflow += leafOverflow;
         const openvdb::Coord b = (it->origin() >> 3) - bb.min();
-        mLeafTable.blocks[(size_t(b.x()) * d.y() + size_t(b.y())) * d.z() + size_t(b.z())] = copy;
+        mLeafTable.blocks[(size_t(b.x()) * d.y() + size_t(b.y())) * d.z() + size_t(b.z())] = &q;
     }
+    VDB_BAKE_CHECK(size_t(overflow) == mClusters.size(), "leaf table record count");
     mLeafTable.valid = true;
 }
 
@@ -124,15 +144,31 @@ const QueryRecord* OctreeCache::queryTable() const {
         mQueryTable.reset(static_cast<QueryRecord*>(
             allocHugePages(mClusters.size() * sizeof(QueryRecord))));
         mQueryTableSize = mClusters.size();
-        for (size_t i = 0; i < mClusters.size(); ++i) {
-            const Cluster& c = mClusters[i];
-            QueryRecord& r = mQueryTable[i];
+        auto fill = [&](QueryRecord& r, const Cluster& c, uint16_t link) {
+            quantizeNormal(c.normal, r.normal);
             for (int k = 0; k < 3; ++k) {
-                r.normal[k] = int16_t(std::lround(std::clamp(c.normal[k], -1.f, 1.f) * 32767.f));
                 r.irradiance[0][k] = c.irradiance[0][k];
                 r.irradiance[1][k] = c.irradiance[1][k];
             }
-            r.last = c.next == kNoCluster ? 1 : 0;
+            r.link = link;
+        };
+        if (mLeafTable.valid) {
+            size_t l = 0, voxel = 0;
+            for (auto it = mIndex->tree().cbeginLeaf(); it; ++it, ++l) {
+                const QueryLeaf& q = mLeafTable.leaves.get()[l];
+                size_t overflow = size_t(q.overflowBase);
+                for (auto v = it->cbeginValueOn(); v; ++v, ++voxel) {
+                    const Cluster& first = mClusters[size_t(v.getValue())];
+                    fill(mQueryTable[voxel], first,
+                         first.next == kNoCluster ? 0 : uint16_t(overflow - size_t(q.overflowBase) + 1));
+                    for (int32_t c = first.next; c != kNoCluster; c = mClusters[size_t(c)].next)
+                        fill(mQueryTable[overflow++], mClusters[size_t(c)],
+                             mClusters[size_t(c)].next == kNoCluster ? 0 : 1);
+                }
+            }
+        } else {
+            for (size_t i = 0; i < mClusters.size(); ++i)
+                fill(mQueryTable[i], mClusters[i], mClusters[i].next == kNoCluster ? 0 : 1);
         }
         mQueryDirty = false;
     }
@@ -159,8 +195,8 @@ int OctreeCache::maxClustersPerVoxel() const {
 size_t OctreeCache::memoryBytes() const {
     return size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
            mQueryTableSize * sizeof(QueryRecord) +
-           mLeafTable.blocks.capacity() * sizeof(const int32_t*) +
-           (mLeafTable.valid ? mIndex->tree().leafCount() * 512 * sizeof(int32_t) : 0);
+           mLeafTable.blocks.capacity() * sizeof(const QueryLeaf*) +
+           mLeafTable.leafCount * sizeof(QueryLeaf);
 }
 
 bool operator==(const OctreeCache& a, const OctreeCache& b) {

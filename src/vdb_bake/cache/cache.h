@@ -17,20 +17,27 @@
 //    irradiance on the two faces of a wall never mixes.
 //
 //  * For queries the clusters are also kept in a compact table of 32-byte QueryRecords
-//    (quantised normal, last-in-voxel flag, both sides' irradiance), aligned so that a voxel
-//    with one cluster costs one cache line after the tree descent. Random gather hits miss the
-//    cache at both steps, so the bytes touched per query decide the speed.
-//  * The tree's upper levels are also flattened into a LeafTable: a dense array over the
-//    bounding box of the leaf nodes holding, per 8^3 block, a pointer to a copy of that OpenVDB
-//    leaf's value buffer; the copies sit together in one arena on huge pages, so random
-//    descents do not also miss the TLB (OpenVDB allocates each leaf separately). A descent is then one address computation and two loads (table,
-//    leaf) instead of the root's std::map and an internal node, and it has no data-dependent
-//    branches, so a batch of queries can be software-pipelined (query.cpp).
-//
+//    (quantised normal, a link to the voxel's other clusters, both sides' irradiance), so a
+//    voxel with one cluster costs one cache line. Random gather hits miss the cache at every
+//    step of a descent, so the bytes touched per query decide the speed.
+//  * The descent itself does not go through OpenVDB's root std::map and internal nodes: the
+//    tree's upper levels are flattened into a LeafTable, a dense array over the bounding box of
+//    the leaf nodes holding, per 8^3 block, a pointer to a 96-byte QueryLeaf made from that
+//    OpenVDB leaf: its value mask and popcount prefixes. A voxel's record is then found by
+//    rank in its leaf — the leaves of a 256^3 Cornell bake take ~0.5 MiB, so they stay in L2
+//    and a random query misses the last-level cache only at its record. Every step is an
+//    address computation without data-dependent branches, so a batch of queries is software-
+//    pipelined (query.cpp). Leaves and records sit on huge pages (fewer TLB misses).
+//    In that layout the table holds voxels' first clusters at [0, voxels) in tree order, and
+//    the further clusters after them ("overflow", per leaf). A grid too sparse and large for
+//    a dense LeafTable falls back to accessor probes of the OpenVDB tree and a table in
+//    cluster order.
 // The cluster order in `clusters` is canonical: voxels in OpenVDB's ValueOn iteration order,
 // clusters of a voxel in creation order. Two caches with the same contents compare equal.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -59,27 +66,47 @@ struct Cluster {
 
 /// Query-side copy of a Cluster (see the layout notes above).
 struct alignas(32) QueryRecord {
-    int16_t normal[3];  ///< unit normal * 32767
-    uint16_t last;      ///< 1 on the voxel's last cluster
+    int16_t normal[3];  ///< unit normal * 32767 (quantizeNormal)
+    /// Leaf-table layout, a voxel's first record: 0 when it has one cluster, else 1 + the
+    /// offset of its other clusters from its leaf's overflowBase. Overflow records, and every
+    /// record of the fallback (cluster-order) layout: 1 when the voxel's next cluster follows
+    /// at the next index, 0 on its last.
+    uint16_t link;
     float irradiance[2][3];  ///< W/m^2, front and back
 };
 static_assert(sizeof(QueryRecord) == 32, "QueryRecord must stay one half cache line");
 
-/// The index tree's upper levels as a dense table of leaf-buffer pointers (see the layout notes).
-/// Index space throughout. Empty blocks point to a shared buffer of kNoCluster values, so a
-/// descent inside the table's box never branches on the tree's shape.
+/// The quantised normal a QueryRecord stores.
+inline void quantizeNormal(const openvdb::Vec3f& n, int16_t out[3]) {
+    for (int k = 0; k < 3; ++k)
+        out[k] = int16_t(std::lround(std::clamp(n[k], -1.f, 1.f) * 32767.f));
+}
+
+/// One OpenVDB index leaf, as the query reads it (see the layout notes above).
+struct alignas(32) QueryLeaf {
+    uint64_t mask[8];    ///< active voxels; bit (o & 63) of word (o >> 6), o = leaf offset
+    int32_t base;        ///< record index of the leaf's first active voxel
+    int32_t overflowBase;///< record index of the leaf's first overflow record
+    uint16_t prefix[8];  ///< active voxels in the mask words before word w
+};
+static_assert(sizeof(QueryLeaf) == 96, "QueryLeaf layout");
+
+/// The index tree's upper levels as a dense table of QueryLeaf pointers. Index space
+/// throughout. Empty blocks point to a shared QueryLeaf without active voxels, so a descent
+/// inside the table's box never branches on the tree's shape.
 struct LeafTable {
     openvdb::Coord blockMin{0};  ///< block coordinate (voxel >> 3) of entry (0,0,0)
     uint32_t dim[3] = {0, 0, 0}; ///< blocks per axis
-    std::vector<const int32_t*> blocks;  ///< x-major: (bx * dim[1] + by) * dim[2] + bz
-    std::shared_ptr<const int32_t> arena;  ///< the leaf buffers' copies, 512 values each
-    /// false when the table would exceed its memory budget (a very sparse, very large grid);
-    /// queries then descend the OpenVDB tree with an accessor.
+    std::vector<const QueryLeaf*> blocks;  ///< x-major: (bx * dim[1] + by) * dim[2] + bz
+    std::shared_ptr<const QueryLeaf> leaves;  ///< the QueryLeafs, in tree order, on huge pages
+    size_t leafCount = 0;
+    /// false when the table would exceed its memory budget (a very sparse, very large grid)
+    /// or a leaf has more than 65534 overflow clusters; queries then probe the OpenVDB tree.
     bool valid = false;
     /// Largest table, in entries, built (8 bytes each). Tests lower it to exercise the fallback.
     static size_t maxEntries;
-    /// A leaf buffer of kNoCluster values.
-    static const int32_t* emptyBlock();
+    /// A QueryLeaf without active voxels.
+    static const QueryLeaf* emptyLeaf();
 };
 
 /// What a cache describes; stored as VDB file metadata.
@@ -133,8 +160,9 @@ public:
         mQueryDirty = true;
         return mClusters;
     }
-    /// Compact per-cluster table for queries, same indices as clusters(). Thread-safe; rebuilt
-    /// lazily after the clusters changed.
+    /// Compact per-cluster table for queries, in the leaf-table layout when leafTable().valid,
+    /// else in cluster order (same indices as clusters()). Thread-safe; rebuilt lazily after
+    /// the clusters changed.
     const QueryRecord* queryTable() const;
     /// Flattened upper levels of the index tree, rebuilt by assign(). Its pointers stay valid
     /// while the cache lives (moves included); the index tree must not be modified directly.

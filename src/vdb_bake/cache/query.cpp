@@ -2,12 +2,10 @@
 
 namespace vdb_bake {
 
-const int32_t* const CacheQuery::kOutsideBlock[1] = {&CacheQuery::kOutside};
-
 CacheQuery::CacheQuery(const OctreeCache& cache)
-    : mTable(cache.queryTable()), mFlat(cache.leafTable().valid),
-      mBlocks(cache.leafTable().blocks.data()), mBlockMin(cache.leafTable().blockMin),
-      mAcc(cache.indexGrid().getConstAccessor()),
+    : mCache(cache), mTable(cache.queryTable()), mFlat(cache.leafTable().valid),
+      mBlocks(cache.leafTable().blocks.data()), mEmpty(LeafTable::emptyLeaf()),
+      mBlockMin(cache.leafTable().blockMin), mAcc(cache.indexGrid().getConstAccessor()),
       mOrigin(cache.transform().indexToWorld(openvdb::Vec3d(0.0))),
       mInvS(float(1.0 / cache.voxelSize())) {
     for (int k = 0; k < 3; ++k) mDim[k] = cache.leafTable().dim[k];
@@ -22,30 +20,53 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
             if (i != OctreeCache::kNoCluster) __builtin_prefetch(mTable + i);
             mBatchIndex[k] = i;
         }
-    } else {
-        // Software pipeline over the batch: every stage issues the loads of all points before
-        // any of them is used, so the cache misses of independent points overlap (a random
-        // gather hit can miss three times: table entry, leaf, cluster record).
-        mBatchEntry.resize(count);
-        mBatchOffset.resize(count);
-        mBatchSlot.resize(count);
-        for (size_t k = 0; k < count; ++k) {
-            mBatchEntry[k] = blockEntry(voxelOf(p[k]), mBatchOffset[k]);
-            __builtin_prefetch(mBatchEntry[k]);
-        }
-        for (size_t k = 0; k < count; ++k) {
-            mBatchSlot[k] = *mBatchEntry[k] + mBatchOffset[k];
-            __builtin_prefetch(mBatchSlot[k]);
-        }
-        for (size_t k = 0; k < count; ++k) {
-            const int32_t i = *mBatchSlot[k];
-            if (i != OctreeCache::kNoCluster) __builtin_prefetch(mTable + i);
-            mBatchIndex[k] = i;
-        }
+        for (size_t k = 0; k < count; ++k)
+            out[k] = mBatchIndex[k] == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f)
+                                                               : evaluateChain(mTable + mBatchIndex[k], n[k]);
+        return;
+    }
+    // Software pipeline over the batch: every stage issues the loads of all points before any
+    // of them is used, so the misses of independent points overlap. Stages: table entry ->
+    // QueryLeaf (mask word and prefixes) -> record.
+    mBatchEntry.resize(count);
+    mBatchOffset.resize(count);
+    mBatchLeaf.resize(count);
+    for (size_t k = 0; k < count; ++k) {
+        mBatchEntry[k] = blockEntry(voxelOf(p[k]), mBatchOffset[k]);
+        __builtin_prefetch(mBatchEntry[k]);
+    }
+    for (size_t k = 0; k < count; ++k) {
+        const QueryLeaf* leaf = *mBatchEntry[k];
+        mBatchLeaf[k] = leaf;
+        __builtin_prefetch(&leaf->mask[mBatchOffset[k] >> 6]);
+        __builtin_prefetch(&leaf->base);
+    }
+    for (size_t k = 0; k < count; ++k) {
+        const int32_t r = recordOf(mBatchLeaf[k], mBatchOffset[k]);
+        if (r >= 0) __builtin_prefetch(mTable + r);
+        mBatchIndex[k] = r;
     }
     for (size_t k = 0; k < count; ++k)
-        out[k] = mBatchIndex[k] == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f)
-                                                           : evaluate(mBatchIndex[k], n[k]);
+        out[k] = mBatchIndex[k] < 0 ? openvdb::Vec3f(0.f)
+                                    : evaluateFlat(mBatchIndex[k], mBatchLeaf[k], n[k]);
+}
+
+openvdb::Vec3f CacheQuery::lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
+    const int32_t first = probeTree(voxelOf(p));
+    const auto& clusters = mCache.clusters();
+    Match m;
+    std::vector<QueryRecord> copies;
+    for (int32_t i = first; i != OctreeCache::kNoCluster; i = clusters[size_t(i)].next) {
+        QueryRecord q{};
+        quantizeNormal(clusters[size_t(i)].normal, q.normal);
+        for (int k = 0; k < 3; ++k) {
+            q.irradiance[0][k] = clusters[size_t(i)].irradiance[0][k];
+            q.irradiance[1][k] = clusters[size_t(i)].irradiance[1][k];
+        }
+        copies.push_back(q);
+    }
+    for (const QueryRecord& q : copies) m.consider(&q, n.x(), n.y(), n.z());
+    return m.result();
 }
 
 }  // namespace vdb_bake

@@ -1,8 +1,8 @@
 // Irradiance lookup in the octree texture: the query the renderer asks at every gather hit.
 //
 // Pipeline position: cache -> image. Descends to the voxel containing the point through the
-// cache's LeafTable (the tree's upper levels flattened; an accessor probe of the OpenVDB tree
-// when the cache is too sparse for the table), walks that voxel's
+// cache's LeafTable (the tree's levels flattened, see cache.h; an accessor probe of the OpenVDB
+// tree when the cache is too sparse for the table), walks that voxel's
 // cluster list and takes the cluster whose normal best matches the query normal with
 // |cos| > 0.7; the sign picks the side (front when the query normal agrees with the cluster
 // normal). With no match the answer is black. One CacheQuery per thread (it owns an accessor).
@@ -25,56 +25,50 @@ public:
     /// Irradiance in W/m^2 at world-space @p p on the side of the surface that unit @p n
     /// (world space) points to; black when no cluster matches.
     openvdb::Vec3f lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
-        const int32_t i = mFlat ? *voxelSlot(voxelOf(p)) : probeTree(voxelOf(p));
-        return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluate(i, n);
-    }
-
-    /// lookup() through an accessor probe of the OpenVDB tree, never the LeafTable: the
-    /// reference the flattened descent is tested against.
-    openvdb::Vec3f lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
-        const int32_t i = probeTree(voxelOf(p));
-        return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluate(i, n);
+        const openvdb::Coord c = voxelOf(p);
+        if (!mFlat) {
+            const int32_t i = probeTree(c);
+            return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluateChain(mTable + i, n);
+        }
+        uint32_t offset;
+        const QueryLeaf* leaf = *blockEntry(c, offset);
+        const int32_t r = recordOf(leaf, offset);
+        return r < 0 ? openvdb::Vec3f(0.f) : evaluateFlat(r, leaf, n);
     }
 
     /// The same as lookup() for @p count points at once (world-space positions and unit
-    /// normals), writing irradiance to @p out. Faster per point than single lookups: all tree
-    /// descents are issued first and the cluster records prefetched, so the cache misses of
+    /// normals), writing irradiance to @p out. Faster per point than single lookups: each step
+    /// of the descent is issued for all points before any is used, so the cache misses of
     /// independent points overlap instead of following one another.
     void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
                      size_t count);
+
+    /// lookup() answered from the OpenVDB tree and the cache's Cluster array (with the same
+    /// quantised normals), never the query tables: the reference they are tested against.
+    openvdb::Vec3f lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n);
 
 private:
     int32_t probeTree(const openvdb::Coord& c) {
         int32_t i;
         return mAcc.probeValue(c, i) ? i : OctreeCache::kNoCluster;
     }
-    // Where voxel c's first-cluster index lives: in its leaf's buffer, in the shared empty
-    // block, or (outside the table's box) in a kNoCluster constant.
-    const int32_t* voxelSlot(const openvdb::Coord& c) const {
+    // The table entry holding voxel c's QueryLeaf pointer, and c's offset in that leaf (outside
+    // the table's box: an entry pointing at the empty leaf).
+    const QueryLeaf* const* blockEntry(const openvdb::Coord& c, uint32_t& offset) const {
         const uint32_t bx = uint32_t((c.x() >> 3) - mBlockMin.x());
         const uint32_t by = uint32_t((c.y() >> 3) - mBlockMin.y());
         const uint32_t bz = uint32_t((c.z() >> 3) - mBlockMin.z());
-        // Unsigned compare also rejects coordinates below the box.
-        if (bx >= mDim[0] || by >= mDim[1] || bz >= mDim[2]) return &kOutside;
-        const int32_t* leaf = mBlocks[(size_t(bx) * mDim[1] + by) * mDim[2] + bz];
-        return leaf + (((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
-    }
-    static constexpr int32_t kOutside = OctreeCache::kNoCluster;
-    static const int32_t* const kOutsideBlock[1];
-
-    // voxelSlot() split in two for the batch pipeline: the table entry holding c's leaf
-    // pointer, and c's offset in that leaf. Outside the box: an entry pointing at kOutside
-    // with offset 0.
-    const int32_t* const* blockEntry(const openvdb::Coord& c, uint32_t& offset) const {
-        const uint32_t bx = uint32_t((c.x() >> 3) - mBlockMin.x());
-        const uint32_t by = uint32_t((c.y() >> 3) - mBlockMin.y());
-        const uint32_t bz = uint32_t((c.z() >> 3) - mBlockMin.z());
-        if (bx >= mDim[0] || by >= mDim[1] || bz >= mDim[2]) {
-            offset = 0;
-            return kOutsideBlock;
-        }
         offset = uint32_t(((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
+        // Unsigned compare also rejects coordinates below the box.
+        if (bx >= mDim[0] || by >= mDim[1] || bz >= mDim[2]) return &mEmpty;
         return mBlocks + (size_t(bx) * mDim[1] + by) * mDim[2] + bz;
+    }
+    // Record index of the voxel at @p offset in @p leaf; -1 when it is inactive.
+    static int32_t recordOf(const QueryLeaf* leaf, uint32_t offset) {
+        const uint64_t word = leaf->mask[offset >> 6];
+        const uint64_t bit = uint64_t(1) << (offset & 63);
+        if (!(word & bit)) return -1;
+        return leaf->base + leaf->prefix[offset >> 6] + __builtin_popcountll(word & (bit - 1));
     }
 
     // floor() without a libm call (baseline x86-64 has no SSE4.1 round instruction).
@@ -88,34 +82,61 @@ private:
                               fastFloor((p.z() - mOrigin.z()) * mInvS + 0.5f));
     }
 
-    openvdb::Vec3f evaluate(int32_t i, const openvdb::Vec3f& n) const {
-        // Normals are stored * 32767; compare against the threshold scaled the same way.
-        const float qx = n.x(), qy = n.y(), qz = n.z();
+    // The best-matching record so far (see the header comment for the rule).
+    struct Match {
         const QueryRecord* best = nullptr;
-        float bestCos = kNormalMatchCosine * 32767.f;
+        float cos = kNormalMatchCosine * 32767.f;  // normals are stored * 32767
         int side = kFront;
-        for (const QueryRecord* r = mTable + i;; ++r) {
+        void consider(const QueryRecord* r, float qx, float qy, float qz) {
             const float cosine = r->normal[0] * qx + r->normal[1] * qy + r->normal[2] * qz;
-            if (std::abs(cosine) > bestCos) {
-                bestCos = std::abs(cosine);
+            if (std::abs(cosine) > cos) {
+                cos = std::abs(cosine);
                 best = r;
                 side = cosine > 0.f ? kFront : kBack;
             }
-            if (r->last) break;
         }
-        if (!best) return openvdb::Vec3f(0.f);
-        const float* e = best->irradiance[side];
-        return openvdb::Vec3f(e[0], e[1], e[2]);
+        openvdb::Vec3f result() const {
+            if (!best) return openvdb::Vec3f(0.f);
+            const float* e = best->irradiance[side];
+            return openvdb::Vec3f(e[0], e[1], e[2]);
+        }
+    };
+    // Records from @p r on while `link` says another follows.
+    static openvdb::Vec3f evaluateChain(const QueryRecord* r, const openvdb::Vec3f& n) {
+        Match m;
+        for (;; ++r) {
+            m.consider(r, n.x(), n.y(), n.z());
+            if (!r->link) break;
+        }
+        return m.result();
+    }
+    // A voxel's first record @p r (leaf-table layout) and its overflow records.
+    openvdb::Vec3f evaluateFlat(int32_t r, const QueryLeaf* leaf, const openvdb::Vec3f& n) const {
+        const QueryRecord* first = mTable + r;
+        if (!first->link) {
+            Match m;
+            m.consider(first, n.x(), n.y(), n.z());
+            return m.result();
+        }
+        Match m;
+        m.consider(first, n.x(), n.y(), n.z());
+        for (const QueryRecord* o = mTable + leaf->overflowBase + (first->link - 1);; ++o) {
+            m.consider(o, n.x(), n.y(), n.z());
+            if (!o->link) break;
+        }
+        return m.result();
     }
 
+    const OctreeCache& mCache;
     const QueryRecord* mTable;
     bool mFlat;
-    const int32_t* const* mBlocks;
+    const QueryLeaf* const* mBlocks;
+    const QueryLeaf* mEmpty;
     openvdb::Coord mBlockMin;
     uint32_t mDim[3];
-    std::vector<const int32_t* const*> mBatchEntry;
+    std::vector<const QueryLeaf* const*> mBatchEntry;
     std::vector<uint32_t> mBatchOffset;
-    std::vector<const int32_t*> mBatchSlot;
+    std::vector<const QueryLeaf*> mBatchLeaf;
     std::vector<int32_t> mBatchIndex;
     OctreeCache::IndexGrid::ConstAccessor mAcc;
     openvdb::Vec3f mOrigin;
