@@ -49,37 +49,75 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     const std::vector<SplatRecord> table = makeSplatTable(cache);
 
     const uint64_t first = options.first, last = options.last ? options.last : options.photons;
-    // Per thread: a splatter and an accumulator (see splat.h on why not shared atomics).
+    // Per thread: a splatter, an accumulator (see splat.h on why not shared atomics) and a
+    // buffer of pending hits. Hits land all over the scene, so splatting them as they come
+    // touches cold cache lines for every receiver; a buffer sorted along a Morton curve before
+    // it is splatted makes consecutive kernels overlap and reuse those lines. The buffer has a
+    // fixed size, so memory stays independent of the photon count, and the integer sums make
+    // the order irrelevant to the result.
+    struct PendingHit {
+        uint64_t key;
+        glm::vec3 x, ng, dir, power;
+    };
     struct Worker {
         Splatter splatter;
         PhotonAccumulator acc;
+        std::vector<PendingHit> pending;
+        uint64_t hits = 0, lost = 0, receivers = 0;
+    };
+    constexpr size_t kPendingHits = size_t(1) << 16;
+    const openvdb::Vec3d origin = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
+    const double invS = 1.0 / cache.voxelSize();
+    // Morton key of the hit's voxel pair (2x2x2 voxels share a key), 21 bits per axis.
+    auto mortonKey = [&](const glm::vec3& x) {
+        uint64_t key = 0;
+        for (int a = 0; a < 3; ++a) {
+            const double v = (double(x[a]) - origin[a]) * invS * 0.5 + double(1 << 20);
+            uint64_t c = uint64_t(std::clamp(v, 0.0, double((1 << 21) - 1)));
+            for (int b = 0; b < 21; ++b) key |= ((c >> b) & 1u) << (3 * b + a);
+        }
+        return key;
+    };
+    auto flush = [](Worker& w) {
+        std::sort(w.pending.begin(), w.pending.end(),
+                  [](const PendingHit& a, const PendingHit& b) { return a.key < b.key; });
+        for (const PendingHit& ph : w.pending) {
+            const int r = w.splatter.splat(ph.x, ph.ng, ph.dir, ph.power, w.acc);
+            ++w.hits;
+            w.receivers += uint64_t(r);
+            if (r == 0) ++w.lost;
+        }
+        w.pending.clear();
     };
     tbb::enumerable_thread_specific<Worker> workers([&] {
-        return Worker{Splatter(cache, table.data(), h, rt.scene().metersPerUnit),
-                      PhotonAccumulator::forCache(cache, totalWatts)};
+        Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit),
+                 PhotonAccumulator::forCache(cache, totalWatts), {}};
+        w.pending.reserve(kPendingHits + 256);
+        return w;
     });
-    std::atomic<uint64_t> hits{0}, lost{0}, receivers{0}, done{0};
+    std::atomic<uint64_t> done{0};
 
     forEachPhotonBatch(options, [&](size_t, uint64_t p0, uint64_t p1) {
         Worker& worker = workers.local();
-        Splatter& splatter = worker.splatter;
-        PhotonAccumulator& acc = worker.acc;
-        uint64_t bHits = 0, bLost = 0, bRecv = 0;
         for (uint64_t p = p0; p < p1; ++p)
             tracePhotonPath(rt, lights, options, p,
                             [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
                                 const glm::vec3& power) {
-                                const int r = splatter.splat(x, ng, dir, power, acc);
-                                ++bHits;
-                                bRecv += uint64_t(r);
-                                if (r == 0) ++bLost;
+                                worker.pending.push_back({mortonKey(x), x, ng, dir, power});
                             });
-        hits += bHits;
-        lost += bLost;
-        receivers += bRecv;
+        if (worker.pending.size() >= kPendingHits) flush(worker);
         const uint64_t d = done += (p1 - p0);
         if (progress) progress(d, last - first);
     });
+    std::vector<Worker*> all;
+    for (Worker& w : workers) all.push_back(&w);
+    tbb::parallel_for(size_t(0), all.size(), [&](size_t i) { flush(*all[i]); });
+    uint64_t hits = 0, lost = 0, receivers = 0;
+    for (Worker& w : workers) {
+        hits += w.hits;
+        lost += w.lost;
+        receivers += w.receivers;
+    }
 
     // Integer sums: the merge order does not change a bit.
     PhotonAccumulator acc = PhotonAccumulator::forCache(cache, totalWatts);
