@@ -1,6 +1,7 @@
 # The vdb_bake static library: the whole pipeline. CGAL is confined to tri_box.cpp.
 add_library(vdb_bake_lib STATIC
     vdb_bake/util/atomic_file.cpp
+    vdb_bake/util/interrupt.cpp
     vdb_bake/util/progress.cpp
     vdb_bake/scene/scene.cpp
     vdb_bake/scene/import.cpp

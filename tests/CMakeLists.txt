@@ -9,7 +9,9 @@ add_executable(vdb_bake_tests
     photons/photon_physics_test.cpp
     render/render_test.cpp
     baseline/photon_map_test.cpp
+    util/interrupt_test.cpp
     integration/cli_test.cpp
+    integration/interrupt_test.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(vdb_bake_tests PRIVATE

@@ -20,6 +20,7 @@
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/version.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -474,6 +475,7 @@ int main(int argc, char** argv) {
         return 2;
     }
 
+    installInterruptHandlers();
     try {
         if (*cVox) return runVoxelize(vox);
         if (*cBake) return runBake(bake);
@@ -486,6 +488,10 @@ int main(int argc, char** argv) {
             std::fputs((inspectJson ? formatReportJson(r) : formatReportText(r)).c_str(), stdout);
             return 0;
         }
+    } catch (const Interrupted& e) {
+        // Temporary files are gone (AtomicOutput destructors ran during unwinding).
+        std::fprintf(stderr, "vdb_bake: %s\n", e.what());
+        return e.exitCode();
     } catch (const UsageError& e) {
         std::fprintf(stderr, "vdb_bake: error: %s\n", e.what());
         return 2;

@@ -17,6 +17,7 @@
 #include "vdb_bake/cache/splat.h"
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
+#include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/random.h"
 
 #include <algorithm>
@@ -98,11 +99,13 @@ inline size_t photonBatchCount(const PhotonOptions& o) {
 
 /// Calls fn(slot, p0, p1) in parallel for each fixed batch of photon indices [p0, p1) in the
 /// range of @p o; slot numbers the batches from 0 (for per-batch outputs kept in order).
+/// Throws Interrupted between batches after SIGINT/SIGTERM.
 template <typename Fn>
 void forEachPhotonBatch(const PhotonOptions& o, Fn&& fn) {
     const uint64_t first = o.first, last = o.last ? o.last : o.photons;
     const uint64_t b0 = first / kBatchSize, b1 = (last + kBatchSize - 1) / kBatchSize;
     tbb::parallel_for(b0, b1, [&](uint64_t b) {
+        throwIfInterrupted();
         fn(size_t(b - b0), std::max(first, b * kBatchSize), std::min(last, (b + 1) * kBatchSize));
     });
 }

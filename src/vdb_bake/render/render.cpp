@@ -10,6 +10,7 @@
 
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/random.h"
 
 namespace vdb_bake {
@@ -239,6 +240,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
         Counters& c = rowCounters[size_t(y)];
         Shader shader(rt, lights, cache, o, c);
         for (int x = 0; x < o.width; ++x) {
+            throwIfInterrupted();
             const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);
             Rng rng(o.seed, pixel);
             glm::vec3 sum(0.f);

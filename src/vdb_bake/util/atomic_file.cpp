@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/interrupt.h"
 
 namespace fs = std::filesystem;
 
@@ -42,6 +43,9 @@ AtomicOutput::~AtomicOutput() {
 }
 
 void AtomicOutput::commit() {
+    // A signal that arrived while the file was written (a stage that does not poll) still
+    // leaves no output: the destructor removes the temporary file.
+    throwIfInterrupted();
     if (std::rename(mTempPath.c_str(), mFinalPath.c_str()) != 0) {
         int err = errno;
         std::remove(mTempPath.c_str());

@@ -21,7 +21,8 @@ public:
     /// The path to write the contents to.
     const std::string& tempPath() const { return mTempPath; }
     const std::string& finalPath() const { return mFinalPath; }
-    /// Renames the temporary file onto the final path.
+    /// Renames the temporary file onto the final path. Throws Interrupted (and keeps the final
+    /// path untouched) when SIGINT/SIGTERM arrived (util/interrupt.h).
     void commit();
 
 private:

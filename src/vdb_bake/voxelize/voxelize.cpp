@@ -10,6 +10,7 @@
 #include <tbb/parallel_sort.h>
 
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/version.h"
 #include "vdb_bake/voxelize/tri_box.h"
 
@@ -215,6 +216,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 continue;
             }
             chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk) {
+                throwIfInterrupted();  // per voxel: one wall can touch millions of them
                 double lo[3], hi[3];
                 grid.voxelBox(ijk, lo, hi);
                 out.push_back({ijk, uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
@@ -245,6 +247,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
         std::vector<WeightedNormal> normals;
         for (size_t g = r.begin(); g != r.end(); ++g) {
+            throwIfInterrupted();
             normals.clear();
             for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
                 const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));

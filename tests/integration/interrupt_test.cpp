@@ -1,0 +1,164 @@
+// SIGINT/SIGTERM sent to a running vdb_bake: it must stop within the deadline, exit 128 + signal
+// and leave nothing (neither the output nor a temporary file) in the output directory.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "test_util.h"
+
+extern char** environ;
+
+namespace vdb_bake {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Stages that do not poll (scene load, BVH build) are short for the Cornell box; the bound is
+// generous because a loaded CI machine runs tests in parallel.
+constexpr auto kStartTimeout = std::chrono::seconds(120);
+// The issue asks for a stop within a second; allow two for process exit and a loaded machine.
+constexpr auto kStopDeadline = std::chrono::seconds(2);
+
+class Child {
+public:
+    /// Starts VDB_BAKE_EXE with @p args; stdout is a pipe read by waitForLine, stderr goes to
+    /// @p errFile.
+    Child(const std::vector<std::string>& args, const std::string& errFile) {
+        int fds[2];
+        if (::pipe(fds) != 0) throw std::runtime_error("pipe failed");
+        posix_spawn_file_actions_t fa;
+        posix_spawn_file_actions_init(&fa);
+        posix_spawn_file_actions_adddup2(&fa, fds[1], STDOUT_FILENO);
+        posix_spawn_file_actions_addclose(&fa, fds[0]);
+        posix_spawn_file_actions_addclose(&fa, fds[1]);
+        posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, errFile.c_str(),
+                                         O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        std::vector<std::string> argv{VDB_BAKE_EXE};
+        argv.insert(argv.end(), args.begin(), args.end());
+        std::vector<char*> cargv;
+        for (auto& a : argv) cargv.push_back(a.data());
+        cargv.push_back(nullptr);
+        const int rc = ::posix_spawn(&mPid, VDB_BAKE_EXE, &fa, nullptr, cargv.data(), environ);
+        posix_spawn_file_actions_destroy(&fa);
+        ::close(fds[1]);
+        mOut = fds[0];
+        if (rc != 0) throw std::runtime_error("posix_spawn failed");
+    }
+    ~Child() {
+        if (mPid > 0) {  // the test failed before the child exited: do not leave it running
+            ::kill(mPid, SIGKILL);
+            int st;
+            ::waitpid(mPid, &st, 0);
+        }
+        ::close(mOut);
+    }
+
+    /// Reads stdout until a line starting with @p prefix arrives; false on EOF or timeout.
+    bool waitForLine(const std::string& prefix, Clock::duration timeout) {
+        const auto end = Clock::now() + timeout;
+        while (Clock::now() < end) {
+            for (size_t nl; (nl = mBuf.find('\n')) != std::string::npos;) {
+                const std::string line = mBuf.substr(0, nl);
+                mBuf.erase(0, nl + 1);
+                if (line.rfind(prefix, 0) == 0) return true;
+            }
+            pollfd p{mOut, POLLIN, 0};
+            const int ms = int(std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count());
+            if (::poll(&p, 1, std::max(ms, 1)) <= 0) continue;
+            char buf[4096];
+            const ssize_t n = ::read(mOut, buf, sizeof buf);
+            if (n <= 0) return false;
+            mBuf.append(buf, size_t(n));
+        }
+        return false;
+    }
+
+    void signal(int sig) { ASSERT_EQ(::kill(mPid, sig), 0); }
+
+    /// Waits for exit; returns the wait status, or -1 when the child is still running at the
+    /// deadline.
+    int waitUntil(Clock::time_point deadline) {
+        while (true) {
+            int st = 0;
+            const pid_t r = ::waitpid(mPid, &st, WNOHANG);
+            if (r == mPid) {
+                mPid = -1;
+                return st;
+            }
+            if (Clock::now() >= deadline) return -1;
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));  // polling, not a delay
+        }
+    }
+
+private:
+    pid_t mPid = -1;
+    int mOut = -1;
+    std::string mBuf;
+};
+
+std::string readFile(const std::string& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+// Runs @p args, waits for the stdout line starting with @p startedLine (printed just before the
+// long stage), sends @p sig and checks the exit, the message and the empty output directory.
+void expectCleanInterrupt(const std::vector<std::string>& args, const std::string& startedLine,
+                          int sig, const std::string& signame, const test::TempDir& outDir) {
+    test::TempDir logDir;
+    const std::string errFile = logDir.path("stderr.txt");
+    Child child(args, errFile);
+    ASSERT_TRUE(child.waitForLine(startedLine, kStartTimeout))
+        << "no '" << startedLine << "' line; stderr: " << readFile(errFile);
+    child.signal(sig);
+    const auto sent = Clock::now();
+    const int st = child.waitUntil(sent + kStopDeadline);
+    ASSERT_NE(st, -1) << "still running " << kStopDeadline.count() << " s after " << signame;
+    ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+    EXPECT_EQ(WEXITSTATUS(st), 128 + sig);
+    const std::string err = readFile(errFile);
+    EXPECT_NE(err.find("vdb_bake: interrupted by " + signame + "\n"), std::string::npos) << err;
+    std::vector<std::string> left;
+    for (const auto& e : std::filesystem::directory_iterator(outDir.path("")))
+        left.push_back(e.path().filename().string());
+    EXPECT_TRUE(left.empty()) << "left in the output directory: " << left.front();
+}
+
+TEST(CliInterrupt, SigintDuringBakeExits130AndLeavesNoFile) {
+    test::TempDir dir;
+    // 1e9 photons take minutes: the run can only end this fast by being interrupted.
+    expectCleanInterrupt({"bake", test::cornellScenePath(), "-o", dir.path("out.vdb"), "--resolution",
+                          "48", "--photons", "1e9", "--stats", dir.path("s.json")},
+                         "baking ", SIGINT, "SIGINT", dir);
+}
+
+TEST(CliInterrupt, SigtermDuringRenderExits143AndLeavesNoFile) {
+    test::TempDir dir;
+    expectCleanInterrupt({"render", test::cornellScenePath(), "--mode", "path", "-o", dir.path("out.exr"),
+                          "-o", dir.path("out.png"), "--width", "2048", "--height", "2048", "--spp",
+                          "256", "--stats", dir.path("s.json")},
+                         "rendering ", SIGTERM, "SIGTERM", dir);
+}
+
+TEST(CliInterrupt, SigtermDuringInMemoryBakeOfRender) {
+    test::TempDir dir;
+    expectCleanInterrupt({"render", test::cornellScenePath(), "-o", dir.path("out.exr"), "--resolution",
+                          "48", "--photons", "1e9"},
+                         "baking ", SIGTERM, "SIGTERM", dir);
+}
+
+}  // namespace
+}  // namespace vdb_bake
