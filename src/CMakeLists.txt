@@ -2,6 +2,7 @@
 add_library(vdb_bake_lib STATIC
     vdb_bake/util/atomic_file.cpp
     vdb_bake/util/interrupt.cpp
+    vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
     vdb_bake/scene/scene.cpp
     vdb_bake/scene/import.cpp
@@ -11,6 +12,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/cache/cache.cpp
     vdb_bake/cache/cache_io.cpp
     vdb_bake/cache/inspect.cpp
+    vdb_bake/cache/memory_estimate.cpp
     vdb_bake/cache/splat.cpp
     vdb_bake/cache/query.cpp
     vdb_bake/scene/embree_scene.cpp

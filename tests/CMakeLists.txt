@@ -10,6 +10,8 @@ add_executable(vdb_bake_tests
     render/render_test.cpp
     baseline/photon_map_test.cpp
     util/interrupt_test.cpp
+    util/memory_budget_test.cpp
+    cache/memory_estimate_test.cpp
     integration/cli_test.cpp
     integration/interrupt_test.cpp
 )

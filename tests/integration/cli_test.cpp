@@ -90,7 +90,7 @@ void expectFailure(const std::string& args, int code, const std::string& message
 TEST(Cli, BakeCornellWritesCacheAndStats) {
     test::TempDir dir;
     CmdResult b = run("bake " + test::cornellScenePath() + " -o " + dir.path("b.vdb") +
-                          " --resolution 48 --photons 1e5 --seed 3 --stats " + dir.path("s.json"),
+                          " --resolution 48 --photons 1e5 --seed 3 --memory-limit 16G --stats " + dir.path("s.json"),
                       dir);
     ASSERT_EQ(b.code, 0) << b.err;
     EXPECT_NE(b.out.find("radius "), std::string::npos) << b.out;
@@ -101,6 +101,9 @@ TEST(Cli, BakeCornellWritesCacheAndStats) {
     EXPECT_GT(st["hits_splatted"].get<uint64_t>(), 100000u);
     EXPECT_GT(st["photons_per_second"].get<double>(), 0.0);
     EXPECT_GT(st["peak_rss_bytes"].get<uint64_t>(), 0u);
+    EXPECT_GT(st["memory_estimate_bytes"].get<uint64_t>(), 0u);
+    EXPECT_EQ(st["memory_limit_bytes"].get<uint64_t>(), 16ull << 30);
+    EXPECT_NE(b.out.find("peak RSS "), std::string::npos) << b.out;
     for (const char* k : {"load", "voxelize", "bvh", "trace_splat", "write", "total"})
         EXPECT_TRUE(st["seconds"].contains(k)) << k;
     CmdResult i = run("inspect --json " + dir.path("b.vdb"), dir);
@@ -257,6 +260,32 @@ TEST(CliErrors, BakeUnknownFlag) {
 }
 TEST(CliErrors, BakeStatsDirectoryMissing) {
     expectFailure("bake @tri.obj -o @out.vdb --stats @nodir/s.json", 1, "@nodir/s.json: directory '@nodir' does not exist");
+}
+
+TEST(CliErrors, BakeOverMemoryLimit) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G", 1,
+                  "vdb_bake: error: --memory-limit: estimated peak memory ");
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G", 1,
+                  "M voxels, ~");
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G", 1,
+                  " exceeds the limit of 1.50 GiB; nothing was done");
+}
+TEST(CliErrors, VoxelizeOverMemoryLimit) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 1M", 1, "exceeds the limit of 1.00 MiB");
+}
+TEST(CliErrors, RenderImageOverMemoryLimit) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --width 65536 --height 65536 --memory-limit 8G",
+                  1, "(image 108 GiB) exceeds the limit of 8.00 GiB");
+}
+TEST(CliErrors, RenderCacheOverMemoryLimit) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --resolution 4096 --memory-limit 2G", 1,
+                  "(image 6.75 MiB, in-memory bake ~");
+}
+TEST(CliErrors, BadMemoryLimit) {
+    expectFailure("bake @tri.obj -o @out.vdb --memory-limit 4X", 2,
+                  "vdb_bake: error: --memory-limit: unknown unit 'X', got '4X' (expected a size like 512M, 4G or 1.5G)");
+    expectFailure("render @tri.obj -o @out.png --memory-limit -1G", 2, "--memory-limit: must be > 0, got '-1G'");
+    expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 0", 2, "--memory-limit: must be at least 1 byte, got '0'");
 }
 
 TEST(CliErrors, MissingScene) {

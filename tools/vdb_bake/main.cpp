@@ -14,6 +14,7 @@
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/cache/inspect.h"
+#include "vdb_bake/cache/memory_estimate.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
 #include "vdb_bake/util/progress.h"
@@ -21,6 +22,7 @@
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
+#include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/version.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -31,7 +33,20 @@ namespace {
 struct Common {
     int threads = 0;
     bool quiet = false;
+    std::string memoryLimit;  ///< --memory-limit text; empty = no limit
 };
+
+uint64_t memoryLimit(const Common& c) {
+    return c.memoryLimit.empty() ? 0 : parseByteSize(c.memoryLimit, "--memory-limit");
+}
+
+// The process's memory now (libraries, scene) plus what the coming stages are estimated to add;
+// refused before they allocate when over --memory-limit.
+uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {
+    const uint64_t total = currentRssBytes() + stageBytes;
+    checkMemoryBudget(total, limit, what);
+    return total;
+}
 
 std::unique_ptr<tbb::global_control> limitThreads(int threads) {
     if (threads < 0) throw UsageError("--threads: must be >= 0 (0 = all cores)");
@@ -66,8 +81,11 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
 int runVoxelize(const VoxelizeArgs& a) {
     checkWritable(a.output);
     const VoxelizeOptions opt = voxelizeOptions(a);
+    const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
     Scene scene = loadScene(a.scene);
+    const MemoryEstimate est = estimateBakeMemory(scene, opt);
+    checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     VoxelizeStats st;
     OctreeCache cache = voxelize(scene, opt, &st);
     saveCache(cache, a.output);
@@ -77,8 +95,8 @@ int runVoxelize(const VoxelizeArgs& a) {
             std::printf(" (%zu degenerate skipped)", scene.skippedDegenerate + st.skippedDegenerate);
         std::printf("\n  voxel size %.6g world units, resolution %d\n", cache.info.voxelSize,
                     cache.info.resolution);
-        std::printf("  %zu voxels, %zu clusters, %zu exact tests, %.3f s\n", st.voxels,
-                    st.clusters, st.candidates, st.seconds);
+        std::printf("  %zu voxels, %zu clusters, %zu exact tests, %.3f s, peak RSS %.1f MiB\n",
+                    st.voxels, st.clusters, st.candidates, st.seconds, peakRssBytes() / 1048576.0);
         std::printf("  wrote %s\n", a.output.c_str());
     }
     return 0;
@@ -151,14 +169,17 @@ int runBake(const BakeArgs& a) {
     const auto t0 = clock::now();
     checkWritable(a.vox.output);
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
-    voxelizeOptions(a.vox);
+    const VoxelizeOptions vopt = voxelizeOptions(a.vox);
     const PhotonOptions popt = photonOptions(a);
+    const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
 
     auto t = clock::now();
     Scene scene = loadScene(a.vox.scene);
     LightSet lights(scene);  // fails early on a scene without lights
+    const MemoryEstimate est = estimateBakeMemory(scene, vopt);
+    const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     const double tLoad = secondsSince(t);
     t = clock::now();
     EmbreeScene rt(scene);
@@ -193,6 +214,8 @@ int runBake(const BakeArgs& a) {
     st["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
     st["cache_memory_bytes"] = cache.memoryBytes();
     st["peak_rss_bytes"] = peakRssBytes();
+    st["memory_estimate_bytes"] = estimate;
+    st["memory_limit_bytes"] = limit;
     st["seconds"] = {{"load", tLoad}, {"voxelize", tVoxelize}, {"bvh", tBvh},
                      {"trace_splat", tTrace}, {"write", tWrite}, {"total", tTotal}};
     if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
@@ -202,8 +225,9 @@ int runBake(const BakeArgs& a) {
                     (unsigned long long)pst.lostHits, st["photons_per_second"].get<double>());
         std::printf("  time: load %.2fs, voxelize %.2fs, bvh %.2fs, trace+splat %.2fs, write %.2fs, "
                     "total %.2fs\n", tLoad, tVoxelize, tBvh, tTrace, tWrite, tTotal);
-        std::printf("  cache %.1f MiB, peak RSS %.1f MiB\n", cache.memoryBytes() / 1048576.0,
-                    peakRssBytes() / 1048576.0);
+        std::printf("  cache %.1f MiB, peak RSS %.1f MiB (estimated %.1f MiB)\n",
+                    cache.memoryBytes() / 1048576.0, peakRssBytes() / 1048576.0,
+                    estimate / 1048576.0);
         std::printf("  wrote %s\n", a.vox.output.c_str());
     }
     return 0;
@@ -253,6 +277,48 @@ Camera chooseCamera(const RenderArgs& a, const Scene& scene) {
     return cam;
 }
 
+// Image: the float film, an 8-bit copy per PNG and OIIO's scanline buffers.
+uint64_t imageBytes(const RenderArgs& a) {
+    const uint64_t px = uint64_t(a.opt.width) * uint64_t(a.opt.height);
+    return px * 3 * (sizeof(float) + sizeof(float) + 1);
+}
+
+// Mean number of surface hits per photon under Russian roulette on the (area-weighted) albedo.
+double meanPhotonHits(const Scene& scene, int maxDepth) {
+    double area = 0.0, q = 0.0;
+    for (size_t i = 0; i < scene.triangleCount(); ++i) {
+        const double ai = 0.5 * glm::length(scene.geometricNormal(i));
+        const glm::vec3& al = scene.materials[scene.triangleMaterial[i]].albedo;
+        area += ai;
+        q += ai * double(std::max(al.x, std::max(al.y, al.z)));
+    }
+    const double mean = area > 0 ? q / area : 0.0;
+    return std::min(double(maxDepth), 1.0 / std::max(1.0 - mean, 1e-3));
+}
+
+uint64_t cacheStageBytes(const RenderArgs& a, const Scene& scene, MemoryEstimate* est) {
+    if (a.opt.mode == RenderMode::Path) return 0;
+    if (a.backend != "octree") {
+        // Stored hits plus the kd-tree index and, for 1-NN, a precomputed irradiance per hit.
+        const double hits = double(photonOptions(a.bake).photons) * meanPhotonHits(scene, a.bake.maxDepth);
+        return uint64_t(hits * double(sizeof(StoredPhoton) * 2 + 16));
+    }
+    *est = a.cachePath.empty() ? estimateBakeMemory(scene, voxelizeOptions(a.bake.vox))
+                               : estimateCacheLoadMemory(a.cachePath);
+    return est->bytes;
+}
+
+// Estimated bytes the render adds (cache or photon map, BVH, image), and what they are.
+std::pair<uint64_t, std::string> renderMemoryEstimate(const RenderArgs& a, const Scene& scene) {
+    MemoryEstimate est;
+    const uint64_t cacheBytes = cacheStageBytes(a, scene, &est);
+    const uint64_t bytes = cacheBytes + imageBytes(a) + scene.triangleCount() * kBytesPerTriangle;
+    std::string what = "image " + formatBytes(imageBytes(a));
+    if (a.opt.mode == RenderMode::Path) return {bytes, what};
+    if (a.backend != "octree") return {bytes, what + ", " + a.backend + " photon map " + formatBytes(cacheBytes)};
+    return {bytes, what + ", " + (a.cachePath.empty() ? "in-memory bake " : a.cachePath + " ") + est.describe()};
+}
+
 int runRender(RenderArgs& a) {
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
@@ -276,6 +342,7 @@ int runRender(RenderArgs& a) {
         voxelizeOptions(a.bake.vox);
         photonOptions(a.bake);
     }
+    const uint64_t limit = memoryLimit(a.bake.vox.common);
     auto control = limitThreads(a.bake.vox.common.threads);
     const bool quiet = a.bake.vox.common.quiet;
 
@@ -284,6 +351,8 @@ int runRender(RenderArgs& a) {
     const Camera cam = chooseCamera(a, scene);
     PinholeCamera camera(cam, a.opt.width, a.opt.height);
     LightSet lights(scene);
+    const auto [stageBytes, what] = renderMemoryEstimate(a, scene);
+    const uint64_t estimate = checkBudget(limit, stageBytes, what);
     EmbreeScene rt(scene);
     const double tLoad = secondsSince(t);
 
@@ -372,6 +441,8 @@ int runRender(RenderArgs& a) {
     st["threads"] = threads;
     st["cache_query_share"] = rs.seconds > 0 ? rs.cacheQuerySeconds / (rs.seconds * threads) : 0.0;
     st["peak_rss_bytes"] = peakRssBytes();
+    st["memory_estimate_bytes"] = estimate;
+    st["memory_limit_bytes"] = limit;
     st["seconds"] = {{"load", tLoad}, {"cache", tCache}, {"render", tRender}, {"write", tWrite},
                      {"total", secondsSince(t0)}};
     if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
@@ -389,6 +460,8 @@ int runRender(RenderArgs& a) {
                         (unsigned long long)rs.cacheQueries);
         std::printf("  time: load %.2fs, cache %.2fs, render %.2fs, write %.2fs, total %.2fs\n",
                     tLoad, tCache, tRender, tWrite, secondsSince(t0));
+        std::printf("  peak RSS %.1f MiB (estimated %.1f MiB)\n", peakRssBytes() / 1048576.0,
+                    estimate / 1048576.0);
         for (const auto& o : a.outputs) std::printf("  wrote %s\n", o.c_str());
     }
     return 0;
@@ -401,6 +474,8 @@ void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_option("--resolution", v.resolution, "Voxels along the longest bbox axis (default 256)")
         ->excludes(optVs);
     c->add_option("--threads", v.common.threads, "Worker threads (0 = all cores)");
+    c->add_option("--memory-limit", v.common.memoryLimit,
+                  "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
     c->add_flag("--quiet", v.common.quiet, "Print nothing on success");
 }
 
@@ -448,6 +523,8 @@ int main(int argc, char** argv) {
     cRender->add_flag("--half", render.half, "Store .exr as half float");
     cRender->add_option("--stats", render.statsPath, "Write statistics as JSON to this file");
     cRender->add_option("--threads", render.bake.vox.common.threads, "Worker threads (0 = all cores)");
+    cRender->add_option("--memory-limit", render.bake.vox.common.memoryLimit,
+                        "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
     cRender->add_flag("--quiet", render.bake.vox.common.quiet, "Print nothing on success");
     cRender->add_option("--seed", render.bake.seed, "Random seed for the bake and the render (default 1)");
     auto* rVs = cRender->add_option("--voxel-size", render.bake.vox.voxelSize, "In-memory bake: voxel side, world units");

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <fstream>
 
 namespace vdb_bake {
 
@@ -67,6 +68,13 @@ uint64_t peakRssBytes() {
     struct rusage ru {};
     ::getrusage(RUSAGE_SELF, &ru);
     return uint64_t(ru.ru_maxrss) * 1024u;
+}
+
+uint64_t currentRssBytes() {
+    std::ifstream statm("/proc/self/statm");
+    uint64_t sizePages = 0, residentPages = 0;
+    if (!(statm >> sizePages >> residentPages)) return 0;
+    return residentPages * uint64_t(::sysconf(_SC_PAGESIZE));
 }
 
 }  // namespace vdb_bake

@@ -29,5 +29,7 @@ private:
 
 /// Peak resident set size of this process, bytes.
 uint64_t peakRssBytes();
+/// Current resident set size of this process, bytes (0 if /proc is unavailable).
+uint64_t currentRssBytes();
 
 }  // namespace vdb_bake

@@ -1,0 +1,92 @@
+#include "vdb_bake/cache/memory_estimate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include <glm/geometric.hpp>
+#include <openvdb/io/File.h>
+
+#include "vdb_bake/cache/cache.h"
+#include "vdb_bake/util/memory_budget.h"
+
+namespace vdb_bake {
+
+namespace {
+
+std::string count(uint64_t n) {
+    char buf[32];
+    if (n >= 1000000) std::snprintf(buf, sizeof buf, "%.1fM", double(n) / 1e6);
+    else if (n >= 1000) std::snprintf(buf, sizeof buf, "%.0fk", double(n) / 1e3);
+    else std::snprintf(buf, sizeof buf, "%llu", (unsigned long long)n);
+    return buf;
+}
+
+// In-memory cache built by loadCache: index tree + cluster + query record.
+constexpr uint64_t kCacheBytesPerVoxel = 40;
+constexpr uint64_t kCacheBytesPerCluster = sizeof(Cluster) + sizeof(QueryRecord);
+// Measured: the compressed Cornell cache file expands ~16x when its grids are read.
+constexpr uint64_t kFileExpansion = 16;
+
+}  // namespace
+
+std::string MemoryEstimate::describe() const {
+    return "~" + count(voxels) + " voxels, ~" + count(clusters) + " clusters: " + formatBytes(bytes);
+}
+
+MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options) {
+    const Bounds b = scene.bounds();
+    const GridSpec grid = chooseGrid(b, options);
+    const double s = grid.voxelSize;
+    double crossings = 0.0;
+    for (size_t t = 0; t < scene.triangleCount(); ++t) {
+        const glm::dvec3 n2 = scene.geometricNormal(t);  // length = 2 * area
+        crossings += 0.5 * (std::abs(n2.x) + std::abs(n2.y) + std::abs(n2.z)) / (s * s) + 1.0;
+    }
+    const glm::dvec3 e = b.extent();
+    const double boxVoxels = (std::floor(e.x / s) + 2) * (std::floor(e.y / s) + 2) * (std::floor(e.z / s) + 2);
+    MemoryEstimate m;
+    const double v = std::min(crossings, boxVoxels);
+    m.voxels = v > 1e18 ? uint64_t(1e18) : uint64_t(std::ceil(v));
+    m.clusters = m.voxels + m.voxels / 20;  // a few voxels on edges and corners hold two or more
+    const double bytes = double(m.voxels) * kPeakBytesPerVoxel + double(m.clusters) * kPeakBytesPerCluster +
+                         double(scene.triangleCount()) * kBytesPerTriangle;
+    m.bytes = bytes > 1e18 ? uint64_t(1e18) : uint64_t(bytes);
+    return m;
+}
+
+MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
+    initOpenVdb();
+    MemoryEstimate m;
+    std::error_code ec;
+    const auto fileSize = std::filesystem::file_size(path, ec);
+    if (ec) return m;
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        openvdb::GridPtrVecPtr grids = file.readAllGridMetadata();
+        file.close();
+        uint64_t gridBytes = 0;
+        bool complete = true;
+        for (const auto& g : *grids) {
+            auto mem = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
+            auto vox = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
+            if (!mem || !vox) {
+                complete = false;
+                continue;
+            }
+            gridBytes += uint64_t(std::max<int64_t>(mem->value(), 0));
+            const std::string& name = g->getName();
+            if (name == "cluster_count") m.voxels = uint64_t(std::max<int64_t>(vox->value(), 0));
+            if (name.rfind("normal", 0) == 0) m.clusters += uint64_t(std::max<int64_t>(vox->value(), 0));
+        }
+        if (!complete) gridBytes = std::max<uint64_t>(gridBytes, uint64_t(fileSize) * kFileExpansion);
+        m.bytes = gridBytes + m.voxels * kCacheBytesPerVoxel + m.clusters * kCacheBytesPerCluster;
+    } catch (const std::exception&) {
+        m.bytes = 0;  // not a readable VDB: loadCache reports it
+    }
+    return m;
+}
+
+}  // namespace vdb_bake
