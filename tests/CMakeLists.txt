@@ -14,6 +14,7 @@ add_executable(vdb_bake_tests
     cache/memory_estimate_test.cpp
     integration/cli_test.cpp
     integration/interrupt_test.cpp
+    integration/determinism_test.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(vdb_bake_tests PRIVATE
