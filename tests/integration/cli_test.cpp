@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <openvdb/io/File.h>
+#include <openvdb/openvdb.h>
 
 #include "test_util.h"
 
@@ -60,6 +62,66 @@ TEST(Cli, QuietPrintsNothing) {
     EXPECT_EQ(v.err, "");
 }
 
+std::string readAll(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// A valid little bake (tests/fuzz/corpus) and files made from it or by plain OpenVDB code.
+std::string seedCache() { return std::string(VDB_BAKE_SOURCE_DIR) + "/tests/fuzz/corpus/cache_load/bake4.vdb"; }
+
+void writeVdb(const std::string& path, openvdb::GridPtrVec grids, const openvdb::MetaMap& meta) {
+    openvdb::io::File f(path);
+    f.write(grids, meta);
+    f.close();
+}
+
+// Inputs of the bad-input cases (the list), written into every case's directory.
+void writeBadInputs(const test::TempDir& dir) {
+    openvdb::initialize();
+    dir.write("empty.obj", "");
+    dir.write("empty.json", "");
+    dir.write("cutface.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2");
+    dir.write("cut.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                         "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+                         "end_header\n0 0 0\n1 0 0\n");
+    const std::string gltf = readAll(std::string(VDB_BAKE_SOURCE_DIR) + "/tests/fuzz/corpus/mesh_import/tri.gltf");
+    dir.write("cut.gltf", gltf.substr(1, 300));  // the corpus' first byte selects the format
+    dir.write("cut.json", "{\"meshes\": [{\"file\": \"tri.obj\"");
+    dir.write("inf.obj", "v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n");
+    dir.write("huge.obj", "v 0 0 0\nv 1e20 0 0\nv 0 1 0\nf 1 2 3\n");
+    dir.write("oob.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    dir.write("oob.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                         "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                         "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
+    dir.write("points.obj", "v 0 0 0\nv 1 0 0\np 1\nl 1 2\n");
+    dir.write("nogeo.json", "{\"meshes\": []}\n");
+    dir.write("nanpos.json", "{\"meshes\": [{\"file\": \"tri.obj\", \"transform\": {\"scale\": 1e300}}]}\n");
+    dir.write("badidx.json", "{\"meshes\": [{\"file\": \"tri.obj\"}], \"cameras\": [{\"name\": 3}]}\n");
+    const std::string cache = readAll(seedCache());
+    dir.write("cut.vdb", cache.substr(0, 5000));
+    dir.write("empty.vdb", "");
+    openvdb::FloatGrid::Ptr density = openvdb::FloatGrid::create();
+    density->setName("density");
+    density->tree().setValueOn(openvdb::Coord(1, 2, 3), 0.5f);
+    writeVdb(dir.path("plain.vdb"), {density}, openvdb::MetaMap());  // another tool's VDB
+    // vdb_bake's metadata and grids, except cluster_count is missing or a float grid.
+    openvdb::io::File f(seedCache());
+    f.open();
+    openvdb::GridPtrVecPtr grids = f.getGrids();
+    openvdb::MetaMap::Ptr meta = f.getMetadata();
+    f.close();
+    openvdb::GridPtrVec noCount, floatCount;
+    for (const auto& g : *grids)
+        if (g->getName() != "cluster_count") noCount.push_back(g);
+    floatCount = noCount;
+    openvdb::FloatGrid::Ptr fc = openvdb::FloatGrid::create();
+    fc->setName("cluster_count");
+    floatCount.push_back(fc);
+    writeVdb(dir.path("nocount.vdb"), noCount, *meta);
+    writeVdb(dir.path("floatcount.vdb"), floatCount, *meta);
+}
+
 // Runs a failing command; checks the exit code, the single stderr line and that no file (nor a
 // temporary) was left in the directory.
 void expectFailure(const std::string& args, int code, const std::string& message) {
@@ -75,9 +137,11 @@ void expectFailure(const std::string& args, int code, const std::string& message
     dir.write("tri.stl", "solid x\nendsolid x\n");
     dir.write("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     dir.write("text.vdb", "not a vdb\n");
+    writeBadInputs(dir);
     CmdResult r = run(a, dir);
     EXPECT_EQ(r.code, code) << args << "\n" << r.err;
     EXPECT_EQ(lineCount(r.err), 1u) << r.err;
+    EXPECT_LT(r.err.size(), 400u) << "error line too long: " << r.err.substr(0, 400);
     EXPECT_NE(r.err.find(m), std::string::npos) << "stderr: " << r.err << "\nexpected: " << m;
     EXPECT_FALSE(test::fileExists(dir.path("out.vdb"))) << args;
     EXPECT_FALSE(test::fileExists(dir.path("out.png"))) << args;
@@ -286,6 +350,96 @@ TEST(CliErrors, BadMemoryLimit) {
                   "vdb_bake: error: --memory-limit: unknown unit 'X', got '4X' (expected a size like 512M, 4G or 1.5G)");
     expectFailure("render @tri.obj -o @out.png --memory-limit -1G", 2, "--memory-limit: must be > 0, got '-1G'");
     expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 0", 2, "--memory-limit: must be at least 1 byte, got '0'");
+}
+
+// The bad-input list, every subcommand that reads the input.
+TEST(CliErrors, EmptyMeshFile) {
+    expectFailure("voxelize @empty.obj -o @out.vdb", 1, "vdb_bake: error: @empty.obj: file is empty");
+}
+TEST(CliErrors, EmptySceneFile) {
+    expectFailure("bake @empty.json -o @out.vdb", 1, "vdb_bake: error: @empty.json: file is empty");
+}
+TEST(CliErrors, TruncatedObj) {
+    expectFailure("voxelize @cutface.obj -o @out.vdb", 1, "@cutface.obj: cannot import: ");
+}
+TEST(CliErrors, TruncatedPly) {
+    expectFailure("bake @cut.ply -o @out.vdb", 1, "@cut.ply: cannot import: ");
+}
+TEST(CliErrors, TruncatedGltf) {
+    expectFailure("render @cut.gltf -o @out.png --eye 0,0,-3 --target 0,0,0", 1, "@cut.gltf: cannot import: ");
+}
+TEST(CliErrors, TruncatedJson) {
+    expectFailure("voxelize @cut.json -o @out.vdb", 1,
+                  "@cut.json: invalid JSON: parse error at line 1, column 31: syntax error while parsing object");
+}
+TEST(CliErrors, InfiniteVertex) {
+    expectFailure("bake @inf.obj -o @out.vdb", 1, "@inf.obj: vertex 3 has a non-finite coordinate");
+}
+TEST(CliErrors, HugeVertex) {
+    expectFailure("voxelize @huge.obj -o @out.vdb", 1, "@huge.obj: vertex 2 has a coordinate beyond 1e15");
+}
+TEST(CliErrors, TransformMakesHugeVertex) {
+    expectFailure("voxelize @nanpos.json -o @out.vdb", 1, "@tri.obj: vertex 2 has a coordinate beyond 1e15");
+}
+TEST(CliErrors, ObjIndexOutOfRange) {
+    expectFailure("voxelize @oob.obj -o @out.vdb", 1, "@oob.obj: cannot import: OBJ: vertex index out of range");
+}
+TEST(CliErrors, PlyIndexOutOfRange) {
+    expectFailure("voxelize @oob.ply -o @out.vdb", 1, "@oob.ply: cannot import: Validation failed: aiMesh::mFaces[0]::mIndices[2] is out of range");
+}
+TEST(CliErrors, OnlyPointsAndLines) {
+    expectFailure("voxelize @points.obj -o @out.vdb", 1, "@points.obj: cannot import: No meshes remaining");
+}
+TEST(CliErrors, SceneWithoutGeometry) {
+    expectFailure("bake @nogeo.json -o @out.vdb", 1, "@nogeo.json: scene has no triangles");
+    expectFailure("render @nogeo.json -o @out.png --mode path", 1, "@nogeo.json: scene has no triangles");
+}
+TEST(CliErrors, JsonWrongType) {
+    expectFailure("voxelize @badidx.json -o @out.vdb", 1, "@badidx.json: cameras[0]: missing string 'name'");
+}
+TEST(CliErrors, SceneIsADirectory) {
+    expectFailure("voxelize @ -o @out.vdb", 1, "is a directory, not a scene file");
+}
+TEST(CliErrors, TruncatedCache) {
+    // OpenVDB's message quotes a string read with a garbage length; it must stay one short line.
+    expectFailure("render " + test::cornellScenePath() + " --cache @cut.vdb -o @out.png", 1, "@cut.vdb: not a readable VDB file (");
+    expectFailure("inspect @cut.vdb", 1, "@cut.vdb: not a readable VDB file (");
+}
+TEST(CliErrors, EmptyCache) {
+    expectFailure("render " + test::cornellScenePath() + " --cache @empty.vdb -o @out.png", 1, "@empty.vdb: not a readable VDB file");
+}
+TEST(CliErrors, CacheFromAnotherTool) {
+    expectFailure("render " + test::cornellScenePath() + " --cache @plain.vdb -o @out.png", 1,
+                  "@plain.vdb: not a vdb_bake cache (no 'vdb_bake_version' metadata)");
+}
+TEST(CliErrors, CacheMissingGrid) {
+    expectFailure("render " + test::cornellScenePath() + " --cache @nocount.vdb -o @out.png", 1,
+                  "@nocount.vdb: grid 'cluster_count' is missing");
+}
+TEST(CliErrors, CacheMistypedGrid) {
+    expectFailure("render " + test::cornellScenePath() + " --cache @floatcount.vdb -o @out.png", 1,
+                  "@floatcount.vdb: grid 'cluster_count' has type float, expected int32");
+}
+TEST(CliErrors, DuplicateFlag) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 8 --resolution 16", 2,
+                  "vdb_bake: error: --resolution: At Most 1 required but received 2");
+    expectFailure("bake @tri.obj -o @out.vdb -o @out2.vdb", 2, "--output: At Most 1 required but received 2");
+}
+TEST(CliErrors, TooManyPhotons) {
+    expectFailure("bake @tri.obj -o @out.vdb --photons 1e13", 2, "--photons: at most 2^40 photons per bake");
+}
+
+TEST(Cli, DegenerateTrianglesAreSkippedWithAWarningCount) {
+    test::TempDir dir;
+    dir.write("m.mtl", "newmtl l\nKd 0.5 0.5 0.5\nKe 1 1 1\n");
+    dir.write("d.obj", "mtllib m.mtl\nusemtl l\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 3 3 1\n");
+    CmdResult v = run("voxelize " + dir.path("d.obj") + " -o " + dir.path("v.vdb") + " --resolution 8", dir);
+    EXPECT_EQ(v.code, 0) << v.err;
+    EXPECT_EQ(v.err, "vdb_bake: warning: " + dir.path("d.obj") + ": 2 degenerate (zero-area) triangles skipped\n");
+    CmdResult b = run("bake " + dir.path("d.obj") + " -o " + dir.path("b.vdb") + " --resolution 8 --photons 100", dir);
+    EXPECT_EQ(b.code, 0) << b.err;
+    EXPECT_NE(b.err.find("vdb_bake: warning: " + dir.path("d.obj") + ": 2 degenerate"), std::string::npos) << b.err;
+    EXPECT_TRUE(test::fileExists(dir.path("b.vdb")));
 }
 
 TEST(CliErrors, MissingScene) {

@@ -74,6 +74,14 @@ VoxelizeOptions voxelizeOptions(const VoxelizeArgs& a) {
     return opt;
 }
 
+// Degenerate (zero-area) triangles are dropped at import, not fatal; say how many.
+void warnDegenerate(const Scene& scene, bool quiet) {
+    if (!quiet && scene.skippedDegenerate)
+        std::fprintf(stderr, "vdb_bake: warning: %s: %zu degenerate (zero-area) triangle%s skipped\n",
+                     scene.sourcePath.c_str(), scene.skippedDegenerate,
+                     scene.skippedDegenerate == 1 ? "" : "s");
+}
+
 double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -84,6 +92,7 @@ int runVoxelize(const VoxelizeArgs& a) {
     const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
     Scene scene = loadScene(a.scene);
+    warnDegenerate(scene, a.common.quiet);
     const MemoryEstimate est = estimateBakeMemory(scene, opt);
     checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     VoxelizeStats st;
@@ -177,6 +186,7 @@ int runBake(const BakeArgs& a) {
 
     auto t = clock::now();
     Scene scene = loadScene(a.vox.scene);
+    warnDegenerate(scene, quiet);
     LightSet lights(scene);  // fails early on a scene without lights
     const MemoryEstimate est = estimateBakeMemory(scene, vopt);
     const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
@@ -348,6 +358,7 @@ int runRender(RenderArgs& a) {
 
     auto t = clock::now();
     Scene scene = loadScene(a.bake.vox.scene);
+    warnDegenerate(scene, quiet);
     const Camera cam = chooseCamera(a, scene);
     PinholeCamera camera(cam, a.opt.width, a.opt.height);
     LightSet lights(scene);
@@ -579,7 +590,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "vdb_bake: error: out of memory\n");
         return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "vdb_bake: error: %s\n", e.what());
+        std::fprintf(stderr, "vdb_bake: error: %s\n", conciseMessage(e.what()).c_str());
         return 1;
     }
     return 0;

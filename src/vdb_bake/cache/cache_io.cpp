@@ -179,9 +179,9 @@ OctreeCache loadCache(const std::string& path) {
         grids = file.getGrids();
         file.close();
     } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
     } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
     }
     if (!(*meta)["vdb_bake_version"])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");

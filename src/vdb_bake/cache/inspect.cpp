@@ -42,7 +42,7 @@ FileReport inspectFile(const std::string& path) {
         grids = file.getGrids();
         file.close();
     } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
     }
     for (auto it = meta->beginMeta(); it != meta->endMeta(); ++it)
         r.metadata[it->first] = it->second->str();

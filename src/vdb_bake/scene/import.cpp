@@ -125,6 +125,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     const aiScene* as = importer.ReadFile(path, flags);
     if (!as) {
         std::string why = importer.GetErrorString();
+        why = conciseMessage(why);
         if (why.empty()) why = "unknown import error";
         throw InputError(path + ": cannot import: " + why);
     }

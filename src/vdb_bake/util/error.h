@@ -34,6 +34,27 @@ public:
     using Error::Error;
 };
 
+/// A third-party exception message made fit for one error line: control characters and runs of
+/// blanks collapse to one space and the text is cut at @p maxChars. OpenVDB quotes strings read
+/// from a corrupt file in its messages (a garbage length once made one 500 MB long).
+inline std::string conciseMessage(const std::string& what, size_t maxChars = 160) {
+    std::string out;
+    for (unsigned char c : what) {
+        const bool blank = c < 0x20 || c == 0x7f || c == ' ';
+        if (blank) {
+            if (!out.empty() && out.back() != ' ') out += ' ';
+        } else {
+            out += char(c);
+        }
+        if (out.size() > maxChars) {
+            out.resize(maxChars);
+            return out + "...";
+        }
+    }
+    while (!out.empty() && out.back() == ' ') out.pop_back();
+    return out;
+}
+
 }  // namespace vdb_bake
 
 /// Cheap invariant check that stays on in release builds.
