@@ -11,10 +11,37 @@ endif()
 
 option(VDB_BAKE_BUILD_TESTS "Build the gtest suite" ON)
 option(VDB_BAKE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+set(VDB_BAKE_SANITIZE "" CACHE STRING
+    "Sanitizers for vdb_bake's own code: address,undefined | thread | empty (none)")
+option(VDB_BAKE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+
+# Sanitizers instrument vdb_bake's code (library, CLI, tests); the Debian libraries are not
+# instrumented. scripts/sanitize.sh builds and runs them.
+if(VDB_BAKE_SANITIZE)
+    if(NOT VDB_BAKE_SANITIZE MATCHES "^(address,undefined|undefined,address|address|undefined|thread)$")
+        message(FATAL_ERROR "VDB_BAKE_SANITIZE: use address,undefined or thread, got '${VDB_BAKE_SANITIZE}'")
+    endif()
+    add_compile_options(-fsanitize=${VDB_BAKE_SANITIZE} -fno-omit-frame-pointer)
+    if(VDB_BAKE_SANITIZE MATCHES "undefined")
+        add_compile_options(-fno-sanitize-recover=undefined)  # a UBSan finding fails the test
+    endif()
+    add_link_options(-fsanitize=${VDB_BAKE_SANITIZE})
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
     set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# libFuzzer targets (scripts/fuzz.sh): everything is instrumented for coverage and built with
+# ASan+UBSan, so a parser bug shows up as a crash with a stack trace.
+if(VDB_BAKE_FUZZ)
+    if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+        message(FATAL_ERROR "VDB_BAKE_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++), got ${CMAKE_CXX_COMPILER_ID}")
+    endif()
+    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+        -fno-sanitize-recover=undefined)
+    add_link_options(-fsanitize=address,undefined)
 endif()
 
 # OpenVDB ships its FindOpenVDB module here on Debian (it is not a config package).
@@ -42,6 +69,10 @@ target_compile_options(vdb_bake_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
 
 add_subdirectory(src)
 add_subdirectory(tools/vdb_bake)
+
+if(VDB_BAKE_FUZZ)
+    add_subdirectory(tests/fuzz)
+endif()
 
 if(VDB_BAKE_BUILD_TESTS)
     enable_testing()

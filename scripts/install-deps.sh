@@ -6,7 +6,8 @@ set -euo pipefail
 PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-openvdb
   libembree-dev libopenimageio-dev openimageio-tools libcgal-dev libglm-dev libtbb-dev
   libgtest-dev libbenchmark-dev libboost-iostreams-dev libassimp-dev nlohmann-json3-dev
-  libcli11-dev libnanoflann-dev libspdlog-dev)
+  libcli11-dev libnanoflann-dev libspdlog-dev
+  clang libclang-rt-14-dev)  # clang + libFuzzer runtime for scripts/fuzz.sh
 
 missing=()
 for p in "${PACKAGES[@]}"; do

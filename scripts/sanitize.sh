@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Builds vdb_bake under sanitizers (-O1 -g, only the CLI and the test binary) and runs tests:
+#   asan: the whole gtest suite (unit and CLI tests; the CLI is instrumented too) under
+#         AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan/
+#   tsan: the multi-threaded bake/render/voxelize tests and the determinism tests under
+#         ThreadSanitizer, in build-tsan/ (small sizes; TBB itself is not instrumented, see
+#         tests/sanitize/tsan.supp)
+# Usage: scripts/sanitize.sh [asan|tsan|all]   (default all). Exit status non-zero on a finding.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+WHICH=${1:-all}
+export CCACHE_BASEDIR="$PWD"
+export CCACHE_NOHASHDIR=true
+JOBS=$(nproc)
+
+configure_and_build() {  # dir sanitizer
+  cmake -S . -B "$1" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DVDB_BAKE_SANITIZE="$2" \
+    -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
+  cmake --build "$1" --parallel "$JOBS" --target vdb_bake vdb_bake_tests
+}
+
+run_asan() {
+  configure_and_build build-asan address,undefined
+  # detect_leaks stays on: the suite is leak-clean with Debian's OpenVDB/TBB/Embree.
+  export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:exitcode=86"
+  export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+  export LSAN_OPTIONS="suppressions=$PWD/tests/sanitize/lsan.supp"
+  (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy)
+}
+
+run_tsan() {
+  configure_and_build build-tsan thread
+  export TSAN_OPTIONS="halt_on_error=1:exitcode=66:second_deadlock_stack=1:suppressions=$PWD/tests/sanitize/tsan.supp"
+  # Multi-threaded paths: voxelization, the photon pass, rendering and their determinism tests,
+  # the kd-tree baselines, and the CLI bake/render runs (the CLI binary is instrumented too).
+  build-tsan/tests/vdb_bake_tests \
+    --gtest_filter='Voxelize*:*Determinism*:Photon*:Render*:PhotonMap*:Cli.Bake*:CliDeterminism*:CliInterrupt*'
+}
+
+case "$WHICH" in
+  asan) run_asan ;;
+  tsan) run_tsan ;;
+  all) run_asan; run_tsan ;;
+  *) echo "usage: scripts/sanitize.sh [asan|tsan|all]" >&2; exit 2 ;;
+esac
