@@ -10,7 +10,12 @@ add_executable(vdb_bake_tests
     render/render_test.cpp
     baseline/photon_map_test.cpp
     baseline/photon_map_io_test.cpp
+    util/interrupt_test.cpp
+    util/memory_budget_test.cpp
+    cache/memory_estimate_test.cpp
     integration/cli_test.cpp
+    integration/interrupt_test.cpp
+    integration/determinism_test.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(vdb_bake_tests PRIVATE

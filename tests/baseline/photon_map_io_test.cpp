@@ -122,7 +122,7 @@ TEST(PhotonMapIo, MissingPointGridAndForeignFilesAreNamed) {
     openvdb::io::File(dir.path("none.vdb")).write(openvdb::GridCPtrVec{g}, meta);
     expectMessage(dir.path("none.vdb"), dir.path("none.vdb") + ": grid 'photons' is missing");
     openvdb::io::File(dir.path("foreign.vdb")).write(openvdb::GridCPtrVec{g});
-    expectMessage(dir.path("foreign.vdb"), dir.path("foreign.vdb") + ": not a vdb_bake file");
+    expectMessage(dir.path("foreign.vdb"), dir.path("foreign.vdb") + ": not a vdb_bake cache");
     dir.write("text.vdb", "hello\n");
     expectMessage(dir.path("text.vdb"), dir.path("text.vdb") + ": not a readable VDB file");
     expectMessage(dir.path("absent.vdb"), dir.path("absent.vdb") + ": no such file");

@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -15,12 +16,15 @@
 #include "vdb_bake/baseline/photon_map_io.h"
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/cache/inspect.h"
+#include "vdb_bake/cache/memory_estimate.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
 #include "vdb_bake/util/progress.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/interrupt.h"
+#include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/version.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -31,7 +35,20 @@ namespace {
 struct Common {
     int threads = 0;
     bool quiet = false;
+    std::string memoryLimit;  ///< --memory-limit text; empty = no limit
 };
+
+uint64_t memoryLimit(const Common& c) {
+    return c.memoryLimit.empty() ? 0 : parseByteSize(c.memoryLimit, "--memory-limit");
+}
+
+// The process's memory now (libraries, scene) plus what the coming stages are estimated to add;
+// refused before they allocate when over --memory-limit.
+uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {
+    const uint64_t total = currentRssBytes() + stageBytes;
+    checkMemoryBudget(total, limit, what);
+    return total;
+}
 
 std::unique_ptr<tbb::global_control> limitThreads(int threads) {
     if (threads < 0) throw UsageError("--threads: must be >= 0 (0 = all cores)");
@@ -59,6 +76,14 @@ VoxelizeOptions voxelizeOptions(const VoxelizeArgs& a) {
     return opt;
 }
 
+// Degenerate (zero-area) triangles are dropped at import, not fatal; say how many.
+void warnDegenerate(const Scene& scene, bool quiet) {
+    if (!quiet && scene.skippedDegenerate)
+        std::fprintf(stderr, "vdb_bake: warning: %s: %zu degenerate (zero-area) triangle%s skipped\n",
+                     scene.sourcePath.c_str(), scene.skippedDegenerate,
+                     scene.skippedDegenerate == 1 ? "" : "s");
+}
+
 double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -66,8 +91,12 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
 int runVoxelize(const VoxelizeArgs& a) {
     checkWritable(a.output);
     const VoxelizeOptions opt = voxelizeOptions(a);
+    const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
     Scene scene = loadScene(a.scene);
+    warnDegenerate(scene, a.common.quiet);
+    const MemoryEstimate est = estimateBakeMemory(scene, opt);
+    checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     VoxelizeStats st;
     OctreeCache cache = voxelize(scene, opt, &st);
     saveCache(cache, a.output);
@@ -77,8 +106,8 @@ int runVoxelize(const VoxelizeArgs& a) {
             std::printf(" (%zu degenerate skipped)", scene.skippedDegenerate + st.skippedDegenerate);
         std::printf("\n  voxel size %.6g world units, resolution %d\n", cache.info.voxelSize,
                     cache.info.resolution);
-        std::printf("  %zu voxels, %zu clusters, %zu exact tests, %.3f s\n", st.voxels,
-                    st.clusters, st.candidates, st.seconds);
+        std::printf("  %zu voxels, %zu clusters, %zu exact tests, %.3f s, peak RSS %.1f MiB\n",
+                    st.voxels, st.clusters, st.candidates, st.seconds, peakRssBytes() / 1048576.0);
         std::printf("  wrote %s\n", a.output.c_str());
     }
     return 0;
@@ -148,6 +177,19 @@ OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
     return cache;
 }
 
+// Mean number of surface hits per photon under Russian roulette on the (area-weighted) albedo.
+double meanPhotonHits(const Scene& scene, int maxDepth) {
+    double area = 0.0, q = 0.0;
+    for (size_t i = 0; i < scene.triangleCount(); ++i) {
+        const double ai = 0.5 * glm::length(scene.geometricNormal(i));
+        const glm::vec3& al = scene.materials[scene.triangleMaterial[i]].albedo;
+        area += ai;
+        q += ai * double(std::max(al.x, std::max(al.y, al.z)));
+    }
+    const double mean = area > 0 ? q / area : 0.0;
+    return std::min(double(maxDepth), 1.0 / std::max(1.0 - mean, 1e-3));
+}
+
 // Traces photons into a kd-tree photon map (@p a.backend) over @p scene.
 PhotonMapBake bakeMap(const BakeArgs& a, const Scene& scene, const EmbreeScene& rt,
                       const LightSet& lights) {
@@ -180,11 +222,19 @@ int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0
         throw UsageError("--cache-backend " + a.backend +
                          ": --voxel-size/--resolution apply to the octree backend only");
     const PhotonOptions popt = photonOptions(a);
+    const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
     auto t = clock::now();
     Scene scene = loadScene(a.vox.scene);
+    warnDegenerate(scene, quiet);
     LightSet lights(scene);
+    // Stored hits in the per-batch buffers and the merged array, the kd-tree index, the
+    // 1-NN points, and the point arrays of the file writer.
+    const double hits = double(popt.photons) * meanPhotonHits(scene, popt.maxDepth);
+    const uint64_t estimate = checkBudget(
+        limit, uint64_t(hits * double(sizeof(StoredPhoton) * 4 + 16)) + scene.triangleCount() * kBytesPerTriangle,
+        a.backend + " photon map of ~" + std::to_string(uint64_t(hits)) + " photon hits");
     const double tLoad = secondsSince(t);
     t = clock::now();
     EmbreeScene rt(scene);
@@ -222,6 +272,7 @@ int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0
     st["max_depth"] = popt.maxDepth;
     st["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
     st["map_memory_bytes"] = b.peakMapBytes;
+    st["memory_estimate_bytes"] = estimate;
     st["peak_rss_bytes"] = peakRssBytes();
     st["seconds"] = {{"load", tLoad},          {"bvh", tBvh},
                      {"trace", b.traceSeconds}, {"build", b.buildSeconds},
@@ -245,14 +296,18 @@ int runBake(const BakeArgs& a) {
     checkWritable(a.vox.output);
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
     if (!a.backend.empty() && a.backend != "octree") return runBakePhotonMap(a, t0);
-    voxelizeOptions(a.vox);
+    const VoxelizeOptions vopt = voxelizeOptions(a.vox);
     const PhotonOptions popt = photonOptions(a);
+    const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
 
     auto t = clock::now();
     Scene scene = loadScene(a.vox.scene);
+    warnDegenerate(scene, quiet);
     LightSet lights(scene);  // fails early on a scene without lights
+    const MemoryEstimate est = estimateBakeMemory(scene, vopt);
+    const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     const double tLoad = secondsSince(t);
     t = clock::now();
     EmbreeScene rt(scene);
@@ -288,6 +343,8 @@ int runBake(const BakeArgs& a) {
     st["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
     st["cache_memory_bytes"] = cache.memoryBytes();
     st["peak_rss_bytes"] = peakRssBytes();
+    st["memory_estimate_bytes"] = estimate;
+    st["memory_limit_bytes"] = limit;
     st["seconds"] = {{"load", tLoad}, {"voxelize", tVoxelize}, {"bvh", tBvh},
                      {"trace_splat", tTrace}, {"write", tWrite}, {"total", tTotal}};
     if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
@@ -297,8 +354,9 @@ int runBake(const BakeArgs& a) {
                     (unsigned long long)pst.lostHits, st["photons_per_second"].get<double>());
         std::printf("  time: load %.2fs, voxelize %.2fs, bvh %.2fs, trace+splat %.2fs, write %.2fs, "
                     "total %.2fs\n", tLoad, tVoxelize, tBvh, tTrace, tWrite, tTotal);
-        std::printf("  cache %.1f MiB, peak RSS %.1f MiB\n", cache.memoryBytes() / 1048576.0,
-                    peakRssBytes() / 1048576.0);
+        std::printf("  cache %.1f MiB, peak RSS %.1f MiB (estimated %.1f MiB)\n",
+                    cache.memoryBytes() / 1048576.0, peakRssBytes() / 1048576.0,
+                    estimate / 1048576.0);
         std::printf("  wrote %s\n", a.vox.output.c_str());
     }
     return 0;
@@ -347,6 +405,43 @@ Camera chooseCamera(const RenderArgs& a, const Scene& scene) {
     return cam;
 }
 
+// Image: the float film, an 8-bit copy per PNG and OIIO's scanline buffers.
+uint64_t imageBytes(const RenderArgs& a) {
+    const uint64_t px = uint64_t(a.opt.width) * uint64_t(a.opt.height);
+    return px * 3 * (sizeof(float) + sizeof(float) + 1);
+}
+
+
+uint64_t cacheStageBytes(const RenderArgs& a, const Scene& scene, MemoryEstimate* est) {
+    if (a.opt.mode == RenderMode::Path) return 0;
+    if (a.bake.backend != "octree" && !a.cachePath.empty()) {
+        // A saved photon map: its points (the file's size, roughly) plus their kd-tree index.
+        std::error_code ec;
+        const auto size = std::filesystem::file_size(a.cachePath, ec);
+        return ec ? 0 : uint64_t(size) * 2;
+    }
+    if (a.bake.backend != "octree") {
+        // Stored hits plus the kd-tree index and, for 1-NN, a precomputed irradiance per hit.
+        const double hits = double(photonOptions(a.bake).photons) * meanPhotonHits(scene, a.bake.maxDepth);
+        return uint64_t(hits * double(sizeof(StoredPhoton) * 2 + 16));
+    }
+    *est = a.cachePath.empty() ? estimateBakeMemory(scene, voxelizeOptions(a.bake.vox))
+                               : estimateCacheLoadMemory(a.cachePath);
+    return est->bytes;
+}
+
+// Estimated bytes the render adds (cache or photon map, BVH, image), and what they are.
+std::pair<uint64_t, std::string> renderMemoryEstimate(const RenderArgs& a, const Scene& scene) {
+    MemoryEstimate est;
+    const uint64_t cacheBytes = cacheStageBytes(a, scene, &est);
+    const uint64_t bytes = cacheBytes + imageBytes(a) + scene.triangleCount() * kBytesPerTriangle;
+    std::string what = "image " + formatBytes(imageBytes(a));
+    if (a.opt.mode == RenderMode::Path) return {bytes, what};
+    if (a.bake.backend != "octree")
+        return {bytes, what + ", " + a.bake.backend + " photon map " + formatBytes(cacheBytes)};
+    return {bytes, what + ", " + (a.cachePath.empty() ? "in-memory bake " : a.cachePath + " ") + est.describe()};
+}
+
 int runRender(RenderArgs& a) {
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
@@ -375,14 +470,18 @@ int runRender(RenderArgs& a) {
         voxelizeOptions(a.bake.vox);
         photonOptions(a.bake);
     }
+    const uint64_t limit = memoryLimit(a.bake.vox.common);
     auto control = limitThreads(a.bake.vox.common.threads);
     const bool quiet = a.bake.vox.common.quiet;
 
     auto t = clock::now();
     Scene scene = loadScene(a.bake.vox.scene);
+    warnDegenerate(scene, quiet);
     const Camera cam = chooseCamera(a, scene);
     PinholeCamera camera(cam, a.opt.width, a.opt.height);
     LightSet lights(scene);
+    const auto [stageBytes, what] = renderMemoryEstimate(a, scene);
+    const uint64_t estimate = checkBudget(limit, stageBytes, what);
     EmbreeScene rt(scene);
     const double tLoad = secondsSince(t);
 
@@ -476,6 +575,8 @@ int runRender(RenderArgs& a) {
     st["threads"] = threads;
     st["cache_query_share"] = rs.seconds > 0 ? rs.cacheQuerySeconds / (rs.seconds * threads) : 0.0;
     st["peak_rss_bytes"] = peakRssBytes();
+    st["memory_estimate_bytes"] = estimate;
+    st["memory_limit_bytes"] = limit;
     st["seconds"] = {{"load", tLoad}, {"cache", tCache}, {"render", tRender}, {"write", tWrite},
                      {"total", secondsSince(t0)}};
     if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
@@ -493,6 +594,8 @@ int runRender(RenderArgs& a) {
                         (unsigned long long)rs.cacheQueries);
         std::printf("  time: load %.2fs, cache %.2fs, render %.2fs, write %.2fs, total %.2fs\n",
                     tLoad, tCache, tRender, tWrite, secondsSince(t0));
+        std::printf("  peak RSS %.1f MiB (estimated %.1f MiB)\n", peakRssBytes() / 1048576.0,
+                    estimate / 1048576.0);
         for (const auto& o : a.outputs) std::printf("  wrote %s\n", o.c_str());
     }
     return 0;
@@ -505,6 +608,8 @@ void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_option("--resolution", v.resolution, "Voxels along the longest bbox axis (default 256)")
         ->excludes(optVs);
     c->add_option("--threads", v.common.threads, "Worker threads (0 = all cores)");
+    c->add_option("--memory-limit", v.common.memoryLimit,
+                  "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
     c->add_flag("--quiet", v.common.quiet, "Print nothing on success");
 }
 
@@ -555,6 +660,8 @@ int main(int argc, char** argv) {
     cRender->add_flag("--half", render.half, "Store .exr as half float");
     cRender->add_option("--stats", render.statsPath, "Write statistics as JSON to this file");
     cRender->add_option("--threads", render.bake.vox.common.threads, "Worker threads (0 = all cores)");
+    cRender->add_option("--memory-limit", render.bake.vox.common.memoryLimit,
+                        "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
     cRender->add_flag("--quiet", render.bake.vox.common.quiet, "Print nothing on success");
     cRender->add_option("--seed", render.bake.seed, "Random seed for the bake and the render (default 1)");
     auto* rVs = cRender->add_option("--voxel-size", render.bake.vox.voxelSize, "In-memory bake: voxel side, world units");
@@ -582,6 +689,7 @@ int main(int argc, char** argv) {
         return 2;
     }
 
+    installInterruptHandlers();
     try {
         if (*cVox) return runVoxelize(vox);
         if (*cBake) return runBake(bake);
@@ -594,6 +702,10 @@ int main(int argc, char** argv) {
             std::fputs((inspectJson ? formatReportJson(r) : formatReportText(r)).c_str(), stdout);
             return 0;
         }
+    } catch (const Interrupted& e) {
+        // Temporary files are gone (AtomicOutput destructors ran during unwinding).
+        std::fprintf(stderr, "vdb_bake: %s\n", e.what());
+        return e.exitCode();
     } catch (const UsageError& e) {
         std::fprintf(stderr, "vdb_bake: error: %s\n", e.what());
         return 2;
@@ -604,7 +716,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "vdb_bake: error: out of memory\n");
         return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "vdb_bake: error: %s\n", e.what());
+        std::fprintf(stderr, "vdb_bake: error: %s\n", conciseMessage(e.what()).c_str());
         return 1;
     }
     return 0;

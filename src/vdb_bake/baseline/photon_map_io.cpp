@@ -59,7 +59,7 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
         if (readGrids) f.grids = file.getGrids();
         file.close();
     } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + std::string(e.what()) + ")");
+        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
     }
     return f;
 }
@@ -69,7 +69,7 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
 std::string cacheBackendOfFile(const std::string& path) {
     const OpenedFile f = openVdb(path, false);
     if (!(*f.meta)["vdb_bake_version"])
-        throw InputError(path + ": not a vdb_bake file (no 'vdb_bake_version' metadata)");
+        throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
     if (!(*f.meta)["cache_backend"]) return "octree";
     return requireMeta<std::string>(path, *f.meta, "cache_backend");
 }
@@ -125,7 +125,7 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
         f.write(openvdb::GridCPtrVec{grid}, meta);
         f.close();
     } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": cannot write VDB: " + e.what());
+        throw InputError(path + ": cannot write VDB: " + conciseMessage(e.what()));
     }
     out.commit();
 }
@@ -133,7 +133,7 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
 PhotonMapFile loadPhotonMap(const std::string& path) {
     const OpenedFile f = openVdb(path, true);
     if (!(*f.meta)["vdb_bake_version"])
-        throw InputError(path + ": not a vdb_bake file (no 'vdb_bake_version' metadata)");
+        throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
     if (!(*f.meta)["cache_backend"])
         throw InputError(path + ": not a photon-map bake (no 'cache_backend' metadata; an octree cache?)");
     PhotonMapFile out;
@@ -196,7 +196,7 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
         }
     } catch (const openvdb::Exception& e) {
         throw InputError(path + ": attribute of grid '" + gridName + "' has the wrong type (" +
-                         e.what() + ")");
+                         conciseMessage(e.what()) + ")");
     }
     if (int64_t(out.points.size()) != stored)
         throw InputError(path + ": grid '" + gridName + "' holds " + std::to_string(out.points.size()) +
