@@ -84,6 +84,7 @@ void BM_GatherRaysWithCacheLookups(benchmark::State& state) {
                 if (glm::dot(nn, f.dir[g]) > 0) nn = -nn;
                 P[n] = openvdb::Vec3f(x.x, x.y, x.z);
                 N[n] = openvdb::Vec3f(nn.x, nn.y, nn.z);
+                q.prefetch(P[n]);  // as the renderer does
                 ++n;
             }
             q.lookupBatch(P.data(), N.data(), E.data(), n);

@@ -67,6 +67,7 @@ struct Args {
     int refSize = 96, refSpp = 2048, qualitySpp = 4;
     std::string jsonPath;
     bool quick = false;
+    bool rssOnly = false;
 };
 
 void log(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -272,7 +273,8 @@ double relativeRmse(const Image& x, const Image& ref, const std::vector<bool>& m
 }
 
 // Raw rtcIntersect1 on recorded gather rays vs the same rays with the octree's batched lookups
-// (what a final gather does per primary hit), single thread. Returns rays/s of both.
+// (what a final gather does per primary hit: prefetch at each hit, one batch per primary hit),
+// single thread. Returns rays/s of both.
 std::pair<double, double> rawVsGatherThroughput(const EmbreeScene& rt, const PinholeCamera& cam,
                                                 const OctreeCache& cache, int size, int perHit) {
     std::vector<glm::vec3> org, dir;
@@ -312,6 +314,7 @@ std::pair<double, double> rawVsGatherThroughput(const EmbreeScene& rt, const Pin
                     if (glm::dot(nn, dir[g]) > 0) nn = -nn;
                     P[n] = openvdb::Vec3f(x.x, x.y, x.z);
                     N[n] = openvdb::Vec3f(nn.x, nn.y, nn.z);
+                    q.prefetch(P[n]);  // as the renderer does
                     ++n;
                 }
                 q.lookupBatch(P.data(), N.data(), E.data(), n);
@@ -375,6 +378,7 @@ int main(int argc, char** argv) {
     app.add_option("--ref-spp", a.refSpp, "Quality test: path reference spp (default 2048)");
     app.add_option("--quality-spp", a.qualitySpp, "Quality test: octree gather spp that sets the time budget (default 4)");
     app.add_option("--json", a.jsonPath, "Also write the figures as JSON to this file");
+    app.add_flag("--rss-only", a.rssOnly, "Only the peak-RSS sweep (e.g. with --rss-photons 1e6,1e8)");
     app.add_flag("--quick", a.quick, "Tiny sizes: checks that everything runs, measures nothing");
     CLI11_PARSE(app, argc, argv);
     try {
@@ -422,6 +426,15 @@ int main(int argc, char** argv) {
                                {"peak_rss_bytes", r.peakRssBytes}, {"seconds", r.seconds}});
             }
         out["rss"] = rss;
+        if (a.rssOnly) {
+            for (const auto& r : rss)
+                std::printf("%-11s %10.3g photons  peak RSS %9.1f MiB  %7.1f s%s\n",
+                            r["backend"].get<std::string>().c_str(), r["photons"].get<double>(),
+                            double(r["peak_rss_bytes"].get<uint64_t>()) / 1048576.0,
+                            r["seconds"].get<double>(), r["ok"].get<bool>() ? "" : "  (failed)");
+            if (!a.jsonPath.empty()) writeFileAtomic(a.jsonPath, out.dump(2) + "\n");
+            return 0;
+        }
 
         Scene scene = loadScene(a.scene);
         EmbreeScene rt(scene);

@@ -19,6 +19,10 @@ public:
     /// Irradiance (W/m^2) at world-space points p[i] on the side unit n[i] points to.
     virtual void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
                              size_t count) = 0;
+    /// A hint that world-space @p p will be looked up soon: the final gather calls it as each
+    /// gather ray hits, so the cache can start loading while the next rays are traced. The
+    /// default does nothing.
+    virtual void prefetch(const openvdb::Vec3f& p) { (void)p; }
 };
 
 /// A shared, read-only cache; makeLookup() gives each thread its own query object.
@@ -39,6 +43,7 @@ public:
                              size_t count) override {
                 q.lookupBatch(p, n, out, count);
             }
+            void prefetch(const openvdb::Vec3f& p) override { q.prefetch(p); }
             CacheQuery q;
         };
         return std::make_unique<L>(mCache);

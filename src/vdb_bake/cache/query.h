@@ -43,6 +43,17 @@ public:
     void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
                      size_t count);
 
+    /// Starts loading the record of the voxel containing world-space @p p (a descent through
+    /// the leaf table, whose levels are L2-resident, and a prefetch of the record, the one
+    /// likely miss), so a lookup soon after finds it in cache. No effect in the fallback layout.
+    void prefetch(const openvdb::Vec3f& p) const {
+        if (!mFlat) return;
+        uint32_t offset;
+        const QueryLeaf* leaf = *blockEntry(voxelOf(p), offset);
+        const int32_t r = recordOf(leaf, offset);
+        if (r >= 0) __builtin_prefetch(mTable + r);
+    }
+
     /// lookup() answered from the OpenVDB tree and the cache's Cluster array (with the same
     /// quantised normals), never the query tables: the reference they are tested against.
     openvdb::Vec3f lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n);

@@ -25,6 +25,8 @@
 // cluster each, independent of the photon count.
 #pragma once
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -68,9 +70,11 @@ public:
 
 private:
     static constexpr int kSlots = 8;  // irradiance front rgb, back rgb, weight front, back
+    // Round to nearest (ties to even: the default SSE rounding mode, what std::nearbyint does)
+    // with one cvtsd2si instead of a libm call; saturates instead of overflowing.
     static int64_t quantize(double units) {
-        constexpr double kMax = 9.0e18;  // saturate instead of overflowing
-        return int64_t(std::min(std::nearbyint(units), kMax));
+        constexpr double kMax = 9.0e18;
+        return _mm_cvtsd_si64(_mm_set_sd(std::min(units, kMax)));
     }
     size_t mClusters;
     double mQE, mQW, mInvQE, mInvQW;
