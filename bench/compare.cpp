@@ -68,6 +68,7 @@ struct Args {
     std::string jsonPath;
     bool quick = false;
     bool rssOnly = false;
+    std::string rssBackend = "both";
 };
 
 void log(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -239,7 +240,7 @@ Frame render(const EmbreeScene& rt, const LightSet& lights, const IrradianceSour
     return f;
 }
 
-// Pixels any of whose 4x4 sub-pixel rays sees an emitter: their radiance is the light's own
+// Pixels any of whose 4x4 sub-pixel rays sees an emitter, and their neighbours: their radiance is the light's own
 // (hundreds of times the walls') and differs between renders only by anti-aliasing, which
 // would swamp the error of the illumination being compared.
 std::vector<bool> emitterPixels(const EmbreeScene& rt, const PinholeCamera& cam, int size) {
@@ -253,7 +254,18 @@ std::vector<bool> emitterPixels(const EmbreeScene& rt, const PinholeCamera& cam,
                 if (h.valid() && glm::length(s.materials[s.triangleMaterial[h.triangle]].emission) > 0.f)
                     mask[size_t(y) * size + x] = true;
             }
-    return mask;
+    // Grown by one pixel: a light edge can clip a pixel between its 4x4 probe points, and the
+    // pixel across that edge is then fully covered.
+    std::vector<bool> grown = mask;
+    for (int y = 0; y < size; ++y)
+        for (int x = 0; x < size; ++x)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int u = x + dx, v = y + dy;
+                    if (u >= 0 && v >= 0 && u < size && v < size && mask[size_t(v) * size + u])
+                        grown[size_t(y) * size + x] = true;
+                }
+    return grown;
 }
 
 // sqrt(mean (x - ref)^2) / mean(ref) over the RGB values of the unmasked pixels.
@@ -378,6 +390,8 @@ int main(int argc, char** argv) {
     app.add_option("--ref-spp", a.refSpp, "Quality test: path reference spp (default 2048)");
     app.add_option("--quality-spp", a.qualitySpp, "Quality test: octree gather spp that sets the time budget (default 4)");
     app.add_option("--json", a.jsonPath, "Also write the figures as JSON to this file");
+    app.add_option("--rss-backend", a.rssBackend, "RSS sweep: octree, kdtree-knn or both (default)")
+        ->check(CLI::IsMember({"octree", "kdtree-knn", "both"}));
     app.add_flag("--rss-only", a.rssOnly, "Only the peak-RSS sweep (e.g. with --rss-photons 1e6,1e8)");
     app.add_flag("--quick", a.quick, "Tiny sizes: checks that everything runs, measures nothing");
     CLI11_PARSE(app, argc, argv);
@@ -420,6 +434,7 @@ int main(int argc, char** argv) {
         json rss = json::array();
         for (const std::string b : {"octree", "kdtree-knn"})
             for (double n : a.rssPhotons) {
+                if (a.rssBackend != "both" && a.rssBackend != b) continue;
                 log("rss: %s bake of %.3g photons ...\n", b.c_str(), n);
                 const RssResult r = rssOfBake(a, b, n);
                 rss.push_back({{"backend", b}, {"photons", n}, {"ok", r.ok},
@@ -689,7 +704,7 @@ int main(int argc, char** argv) {
                     "octree gather %.2fx\n",
                     hw, oneSplat / tSplat, oneKd / one.bake, oneGather / oct.gather);
         std::printf("\nquality at equal time (%dx%d, budget %.3g s = octree gather at %d spp), "
-                    "relative RMSE vs path at %d spp\n(pixels showing the light excluded):\n",
+                    "relative RMSE vs path at %d spp\n(pixels showing the light, and their neighbours, excluded):\n",
                     a.refSize, a.refSize, quality["budget_seconds"].get<double>(), a.qualitySpp, a.refSpp);
         for (const char* key : {"octree", "kdtree-1nn", "kdtree-knn", "path"}) {
             const json& qk = quality[key];
@@ -699,8 +714,10 @@ int main(int argc, char** argv) {
         }
 
         // Targets of issue #5.
-        const double rssLow = rss.size() >= 2 ? double(rss[0]["peak_rss_bytes"].get<uint64_t>()) : 0;
-        const double rssHigh = rss.size() >= 2 ? double(rss[a.rssPhotons.size() - 1]["peak_rss_bytes"].get<uint64_t>()) : 0;
+        const bool octreeSwept = a.rssBackend != "kdtree-knn";
+        const double rssLow = octreeSwept ? double(rss[0]["peak_rss_bytes"].get<uint64_t>()) : 0;
+        const double rssHigh =
+            octreeSwept ? double(rss[a.rssPhotons.size() - 1]["peak_rss_bytes"].get<uint64_t>()) : 0;
         json targets = json::array();
         auto target = [&](const char* name, double value, const char* op, double goal) {
             const bool met = std::string(op) == ">=" ? value >= goal : value <= goal;

@@ -330,6 +330,7 @@ int runBake(const BakeArgs& a) {
     st["hits_splatted"] = pst.hits;
     st["hits_without_receiver"] = pst.lostHits;
     st["cluster_updates"] = pst.receivers;
+    st["splat_threads"] = pst.splatThreads;
     st["photons_per_second"] = pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0;
     st["triangles"] = scene.triangleCount();
     st["voxels"] = cache.voxelCount();

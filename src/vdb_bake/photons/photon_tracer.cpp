@@ -65,7 +65,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         std::vector<PendingHit> pending;
         uint64_t hits = 0, lost = 0, receivers = 0;
     };
-    constexpr size_t kPendingHits = size_t(1) << 16;
+    constexpr size_t kPendingHits = size_t(1) << 18;
     const openvdb::Vec3d origin = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
     const double invS = 1.0 / cache.voxelSize();
     // Morton key of the hit's voxel pair (2x2x2 voxels share a key), 21 bits per axis.
@@ -92,7 +92,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     tbb::enumerable_thread_specific<Worker> workers([&] {
         Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit),
                  PhotonAccumulator::forCache(cache, totalWatts), {}};
-        w.pending.reserve(kPendingHits + 256);
+        w.pending.reserve(kPendingHits);
         return w;
     });
     std::atomic<uint64_t> done{0};
@@ -103,9 +103,10 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
             tracePhotonPath(rt, lights, options, p,
                             [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
                                 const glm::vec3& power) {
+                                // Flush when full, even mid-batch, so the buffer never grows.
+                                if (worker.pending.size() == kPendingHits) flush(worker);
                                 worker.pending.push_back({mortonKey(x), x, ng, dir, power});
                             });
-        if (worker.pending.size() >= kPendingHits) flush(worker);
         const uint64_t d = done += (p1 - p0);
         if (progress) progress(d, last - first);
     });
@@ -130,6 +131,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         stats->receivers = receivers;
         stats->radius = radius;
         stats->kernelRadius = h;
+        stats->splatThreads = all.size();
         stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     return acc;

@@ -57,6 +57,7 @@ struct PhotonStats {
     uint64_t receivers = 0;    ///< cluster updates
     double radius = 0.0;       ///< footprint radius used, world units
     double kernelRadius = 0.0; ///< h, world units
+    size_t splatThreads = 0;   ///< threads that splatted (each holds an accumulator + hit buffer)
     double seconds = 0.0;
 };
 
