@@ -16,4 +16,11 @@ if(VDB_BAKE_BUILD_TESTS)
         COMMAND vdb_bake_compare --quick --json ${CMAKE_CURRENT_BINARY_DIR}/compare_quick.json)
     set_tests_properties(bench.compare_quick PROPERTIES
         PASS_REGULAR_EXPRESSION "final gather.*peak RSS of a bake.*relative RMSE.*targets \\(issue #5\\)")
+    # Bad flags: one line naming the flag (the regex replaces the exit-status check).
+    add_test(NAME bench.compare_bad_rss_photons COMMAND vdb_bake_compare --rss-photons 1e6,0.5)
+    set_tests_properties(bench.compare_bad_rss_photons PROPERTIES PASS_REGULAR_EXPRESSION
+        "vdb_bake_compare: error: --rss-photons: photon counts must be whole numbers in \\[1, 1e10\\]")
+    add_test(NAME bench.compare_bad_json COMMAND vdb_bake_compare --json /nonexistent_dir/x.json)
+    set_tests_properties(bench.compare_bad_json PROPERTIES PASS_REGULAR_EXPRESSION
+        "vdb_bake_compare: error: /nonexistent_dir/x.json: directory '/nonexistent_dir' does not exist")
 endif()

@@ -369,11 +369,6 @@ struct Backend {
 
 int main(int argc, char** argv) {
     Args a;
-    // --json is checked before the run, not after minutes of work.
-    auto checkJson = [](const std::string& p) {
-        checkWritable(p);
-        return std::string();
-    };
     CLI::App app{"vdb_bake_compare: octree texture vs kd-tree photon maps, side by side"};
     app.add_option("--scene", a.scene, "Scene (default: the bundled Cornell box)");
     app.add_option("--resolution", a.resolution, "Octree resolution (default 256)");
@@ -396,7 +391,7 @@ int main(int argc, char** argv) {
     app.add_flag("--quick", a.quick, "Tiny sizes: checks that everything runs, measures nothing");
     CLI11_PARSE(app, argc, argv);
     try {
-        if (!a.jsonPath.empty()) checkJson(a.jsonPath);
+        if (!a.jsonPath.empty()) checkWritable(a.jsonPath);  // before minutes of work, not after
         for (double n : a.rssPhotons)
             if (!(n >= 1.0) || n != std::floor(n) || n > 1e10)
                 throw UsageError("--rss-photons: photon counts must be whole numbers in [1, 1e10]");

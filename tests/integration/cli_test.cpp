@@ -299,6 +299,10 @@ TEST(CliErrors, BakeKdTreeBackendWithResolution) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-1nn --resolution 64", 2,
                   "--cache-backend kdtree-1nn: --voxel-size/--resolution apply to the octree backend only");
 }
+TEST(CliErrors, BakeBadKnn) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --knn 0", 2,
+                  "--knn: must be in [1, 100000]");
+}
 TEST(CliErrors, BakeUnknownBackend) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend grid", 2,
                   "--cache-backend: unknown backend 'grid' (use octree, kdtree-knn or kdtree-1nn)");
