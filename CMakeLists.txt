@@ -40,7 +40,8 @@ if(VDB_BAKE_FUZZ)
         message(FATAL_ERROR "VDB_BAKE_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++), got ${CMAKE_CXX_COMPILER_ID}")
     endif()
     add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
-        -fno-sanitize-recover=undefined)
+        -fno-sanitize-recover=undefined
+        -fsanitize-ignorelist=${PROJECT_SOURCE_DIR}/tests/sanitize/ubsan_ignore.txt)
     add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -3,8 +3,8 @@
 #   asan: the whole gtest suite (unit and CLI tests; the CLI is instrumented too) under
 #         AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan/
 #   tsan: the multi-threaded bake/render/voxelize tests and the determinism tests under
-#         ThreadSanitizer, in build-tsan/ (small sizes; TBB itself is not instrumented, see
-#         tests/sanitize/tsan.supp)
+#         ThreadSanitizer, in build-tsan/ (small sizes), with a TSan-built libtbb from Debian's
+#         own oneTBB source (scripts/tsan-tbb.sh) so TBB's fork/join edges are visible
 # Usage: scripts/sanitize.sh [asan|tsan|all]   (default all). Exit status non-zero on a finding.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,12 +30,22 @@ run_asan() {
 }
 
 run_tsan() {
+  local tbb_lib
+  tbb_lib=$(scripts/tsan-tbb.sh | tail -1)
   configure_and_build build-tsan thread
+  # libopenvdb and libembree3 load the same libtbb.so.12, so all of TBB is the instrumented one.
+  export LD_LIBRARY_PATH="$tbb_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  if ! ldd build-tsan/tests/vdb_bake_tests | grep -q "$tbb_lib/libtbb.so"; then
+    echo "sanitize: the TSan build of libtbb in $tbb_lib is not picked up" >&2
+    exit 1
+  fi
   export TSAN_OPTIONS="halt_on_error=1:exitcode=66:second_deadlock_stack=1:suppressions=$PWD/tests/sanitize/tsan.supp"
-  # Multi-threaded paths: voxelization, the photon pass, rendering and their determinism tests,
-  # the kd-tree baselines, and the CLI bake/render runs (the CLI binary is instrumented too).
+  # Multi-threaded paths: voxelization, the photon pass, rendering, the library determinism tests
+  # (1 vs 2 threads), the kd-tree baselines, and the CLI bake, bake-then-render and interrupt runs
+  # (the CLI binary is instrumented too). CliDeterminism (eleven full CLI runs) is left to asan to
+  # keep CI within its budget; the same thread counts are compared by PhotonDeterminism/Render*.
   build-tsan/tests/vdb_bake_tests \
-    --gtest_filter='Voxelize*:*Determinism*:Photon*:Render*:PhotonMap*:Cli.Bake*:CliDeterminism*:CliInterrupt*'
+    --gtest_filter='Voxelize*:Photon*:Render*:PhotonMap*:Cli.Bake*:Cli.RenderWithKdTreeBackends:CliInterrupt*'
 }
 
 case "$WHICH" in

@@ -11,6 +11,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/voxelize/voxelize.cpp
     vdb_bake/cache/cache.cpp
     vdb_bake/cache/cache_io.cpp
+    vdb_bake/cache/vdb_file_check.cpp
     vdb_bake/cache/inspect.cpp
     vdb_bake/cache/memory_estimate.cpp
     vdb_bake/cache/splat.cpp

@@ -5,6 +5,7 @@ add_executable(vdb_bake_tests
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
     cache/cache_io_test.cpp
+    cache/vdb_file_check_test.cpp
     cache/query_test.cpp
     photons/photon_physics_test.cpp
     render/render_test.cpp

@@ -4,6 +4,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -158,6 +159,36 @@ TEST(CliInterrupt, SigtermDuringInMemoryBakeOfRender) {
     expectCleanInterrupt({"render", test::cornellScenePath(), "-o", dir.path("out.exr"), "--resolution",
                           "48", "--photons", "1e9"},
                          "baking ", SIGTERM, "SIGTERM", dir);
+}
+
+// A stage that cannot poll: the scene is a FIFO whose writer stays silent, so the JSON reader
+// blocks in read(2) (as on a stalled network file system). The watchdog must still end the run
+// within the deadline, with the usual message and exit status and no file left.
+TEST(CliInterrupt, SigtermWhileBlockedInANonPollingStage) {
+    test::TempDir dir;
+    test::TempDir in;
+    const std::string fifo = in.path("scene.json");
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    test::TempDir logDir;
+    const std::string errFile = logDir.path("stderr.txt");
+    Child child({"bake", fifo, "-o", dir.path("out.vdb"), "--resolution", "32"}, errFile);
+    // Opening the write end succeeds only once the child has the FIFO open for reading.
+    int writer = -1;
+    const auto end = Clock::now() + kStartTimeout;
+    while (writer < 0 && Clock::now() < end) {
+        writer = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);
+        if (writer < 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ASSERT_GE(writer, 0) << "the child never opened the scene; stderr: " << readFile(errFile);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // let it block in read(2)
+    child.signal(SIGTERM);
+    const int st = child.waitUntil(Clock::now() + kStopDeadline);
+    ::close(writer);
+    ASSERT_NE(st, -1) << "still running " << kStopDeadline.count() << " s after SIGTERM";
+    ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+    EXPECT_EQ(WEXITSTATUS(st), 143);
+    EXPECT_EQ(readFile(errFile), "vdb_bake: interrupted by SIGTERM\n");
+    EXPECT_TRUE(std::filesystem::is_empty(dir.path("")));
 }
 
 }  // namespace

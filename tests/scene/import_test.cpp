@@ -165,6 +165,47 @@ TEST(ImportErrors, MalformedObj) {
     EXPECT_EQ(loadError(badIndex), badIndex + ": cannot import: OBJ: vertex index out of range");
 }
 
+// Fuzzing regression (mesh_import): this 232-byte PLY, a header whose lines hold NULs and whose
+// end_header is broken, made Assimp 5.2's PLY reader loop forever. It must be refused quickly.
+TEST(ImportErrors, FuzzFoundPlyHeaderThatHungAssimp) {
+    test::TempDir dir;
+    std::string bytes = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\npe";
+    bytes += std::string(3, '\0') + "roperty float y\ne" + std::string(3, '\0');
+    bytes += "erty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_h";
+    bytes += std::string(32, '\xe7') + "eader\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n4 13 2  0\n";
+    const std::string p = dir.write("hang.ply", bytes);
+    EXPECT_EQ(loadError(p), p + ": malformed PLY header: line 5: control character");
+}
+
+TEST(ImportErrors, PlyHeaderGrammar) {
+    test::TempDir dir;
+    auto err = [&](const std::string& body) { return loadError(dir.write("h.ply", body)); };
+    const std::string p = dir.path("h.ply");
+    const std::string tri = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                            "element face 1\nproperty list uchar int vertex_indices\n";
+    const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    EXPECT_EQ(err("PLY\nformat ascii 1.0\n" + tri + "end_header\n" + body),
+              p + ": malformed PLY header: line 1: the file must start with a 'ply' line");
+    EXPECT_EQ(err("ply\nformat ascii 2.0\n" + tri + "end_header\n" + body),
+              p + ": malformed PLY header: line 2: unsupported PLY version '2.0'");
+    EXPECT_EQ(err("ply\nformat text 1.0\n" + tri + "end_header\n" + body),
+              p + ": malformed PLY header: line 2: unknown format 'text'");
+    EXPECT_EQ(err("ply\n" + tri + "end_header\n" + body),
+              p + ": malformed PLY header: line 8: end_header before the format line");
+    EXPECT_EQ(err("ply\nformat ascii 1.0\nvertices 3\n" + tri + "end_header\n" + body),
+              p + ": malformed PLY header: line 3: unknown keyword 'vertices'");
+    EXPECT_EQ(err("ply\nformat ascii 1.0\n" + tri + body),
+              p + ": malformed PLY header: line 9: unknown keyword '0'");  // data without end_header
+    EXPECT_EQ(err("ply\nformat ascii 1.0\n" + tri),
+              p + ": malformed PLY header: no end_header line in the first 64 KiB");
+    EXPECT_EQ(err("ply\nformat ascii 1.0\ncomment " + std::string(70000, 'x') + "\n" + tri + "end_header\n"),
+              p + ": malformed PLY header: no end_header line in the first 64 KiB");
+    // CRLF line ends and UTF-8 comments are valid PLY.
+    const std::string crlf = "ply\r\nformat ascii 1.0\r\ncomment auteur: Jos\xc3\xa9\r\n" + tri +
+                             "end_header\r\n" + body;
+    EXPECT_EQ(loadScene(dir.write("ok.ply", crlf)).triangleCount(), 1u);
+}
+
 TEST(ImportErrors, NanVertex) {
     test::TempDir dir;
     std::string p = dir.write("n.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");

@@ -5,6 +5,8 @@
 #include <signal.h>
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -84,6 +86,20 @@ TEST_F(InterruptTest, PhotonBatchLoopRunsNoBatchAfterSignal) {
     ASSERT_EQ(::raise(SIGINT), 0);
     EXPECT_THROW(forEachPhotonBatch(o, [&](size_t, uint64_t, uint64_t) { ++batches; }), Interrupted);
     EXPECT_EQ(batches.load(), 0);
+}
+
+// The watchdog exits without unwinding, so it deletes the temporary files itself.
+TEST(AtomicOutputPending, RemovePendingTempFilesDeletesOnlyLiveUncommittedOnes) {
+    test::TempDir dir;
+    AtomicOutput committed(dir.path("done.txt"));
+    std::ofstream(committed.tempPath()) << "complete";
+    committed.commit();
+    AtomicOutput live(dir.path("live.vdb"));
+    std::ofstream(live.tempPath()) << "partial";
+    ASSERT_TRUE(std::filesystem::exists(live.tempPath()));
+    removePendingTempFiles();
+    EXPECT_FALSE(std::filesystem::exists(live.tempPath()));
+    EXPECT_TRUE(std::filesystem::exists(dir.path("done.txt")));  // a finished output stays
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
+#include <unistd.h>
 
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/baseline/photon_map_io.h"
@@ -691,6 +692,8 @@ int main(int argc, char** argv) {
     }
 
     installInterruptHandlers();
+    // Stages that cannot poll the signal flag still stop within a second (util/interrupt.h).
+    startInterruptWatchdog(0.8, removePendingTempFiles);
     try {
         if (*cVox) return runVoxelize(vox);
         if (*cBake) return runBake(bake);
@@ -705,6 +708,7 @@ int main(int argc, char** argv) {
         }
     } catch (const Interrupted& e) {
         // Temporary files are gone (AtomicOutput destructors ran during unwinding).
+        if (!claimInterruptExit()) for (;;) ::pause();  // the watchdog is exiting already
         std::fprintf(stderr, "vdb_bake: %s\n", e.what());
         return e.exitCode();
     } catch (const UsageError& e) {

@@ -1,4 +1,5 @@
 #include "vdb_bake/baseline/photon_map_io.h"
+#include "vdb_bake/cache/vdb_file_check.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -52,6 +53,7 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
     if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
     OpenedFile f;
+    checkVdbFileStructure(path);
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);

@@ -1,4 +1,5 @@
 #include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/cache/vdb_file_check.h"
 
 #include <cinttypes>
 #include <cstdio>
@@ -172,6 +173,7 @@ OctreeCache loadCache(const std::string& path) {
 
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
+    checkVdbFileStructure(path);
     try {
         openvdb::io::File file(path);
         file.open();

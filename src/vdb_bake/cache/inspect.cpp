@@ -1,4 +1,5 @@
 #include "vdb_bake/cache/inspect.h"
+#include "vdb_bake/cache/vdb_file_check.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -35,6 +36,8 @@ FileReport inspectFile(const std::string& path) {
     r.path = path;
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
+    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
+    checkVdbFileStructure(path);
     try {
         openvdb::io::File file(path);
         file.open();

@@ -1,4 +1,5 @@
 #include "vdb_bake/cache/memory_estimate.h"
+#include "vdb_bake/cache/vdb_file_check.h"
 
 #include <algorithm>
 #include <cmath>
@@ -63,6 +64,7 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
     const auto fileSize = std::filesystem::file_size(path, ec);
     if (ec) return m;
     try {
+        checkVdbFileStructure(path);
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);
         openvdb::GridPtrVecPtr grids = file.readAllGridMetadata();

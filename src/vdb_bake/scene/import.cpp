@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
@@ -103,6 +104,56 @@ std::vector<float> gltfEmissiveStrengths(const std::string& path) {
     return out;
 }
 
+// Assimp 5.2's PLY reader loops forever on some malformed headers (found by fuzzing: a header
+// whose end_header line is broken). Every PLY header is therefore checked here first, against
+// the PLY grammar: "ply", one format line, then element/property/comment/obj_info lines, then
+// end_header, all within the first 64 KiB.
+void checkPlyHeader(const std::string& path) {
+    constexpr size_t kMaxHeader = 64 * 1024;
+    std::ifstream in(path, std::ios::binary);
+    std::string head(kMaxHeader, '\0');
+    in.read(head.data(), std::streamsize(head.size()));
+    head.resize(size_t(in.gcount()));
+    auto bad = [&](int line, const std::string& why) {
+        throw InputError(path + ": malformed PLY header: line " + std::to_string(line) + ": " + why);
+    };
+    size_t pos = 0;
+    bool haveFormat = false;
+    for (int line = 1;; ++line) {
+        const size_t nl = head.find('\n', pos);
+        if (nl == std::string::npos)
+            throw InputError(path + ": malformed PLY header: no end_header line in the first 64 KiB");
+        std::string text = head.substr(pos, nl - pos);
+        pos = nl + 1;
+        if (!text.empty() && text.back() == '\r') text.pop_back();
+        std::istringstream words(text);
+        std::string key;
+        words >> key;
+        const bool freeText = key == "comment" || key == "obj_info";  // may hold UTF-8
+        for (unsigned char ch : text)
+            if ((ch < 0x20 && ch != '\t') || ch == 0x7f) bad(line, "control character");
+            else if (ch > 0x7f && !freeText) bad(line, "non-ASCII byte");
+        if (line == 1) {
+            if (text != "ply") bad(1, "the file must start with a 'ply' line");
+            continue;
+        }
+        if (key == "end_header") {
+            if (!haveFormat) bad(line, "end_header before the format line");
+            return;
+        }
+        if (key == "format") {
+            std::string kind, version;
+            words >> kind >> version;
+            if (kind != "ascii" && kind != "binary_little_endian" && kind != "binary_big_endian")
+                bad(line, "unknown format '" + kind + "'");
+            if (version != "1.0") bad(line, "unsupported PLY version '" + version + "'");
+            haveFormat = true;
+        } else if (key != "element" && key != "property" && key != "comment" && key != "obj_info") {
+            bad(line, "unknown keyword '" + key.substr(0, 40) + "'");
+        }
+    }
+}
+
 }  // namespace
 
 bool isMeshExtension(const std::string& path) {
@@ -116,6 +167,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         throw InputError(path + ": unsupported format '" + lowerExtension(path) +
                          "' (supported: .obj, .ply, .gltf, .glb, .json)");
     const bool isGltf = lowerExtension(path) == ".gltf" || lowerExtension(path) == ".glb";
+    if (lowerExtension(path) == ".ply") checkPlyHeader(path);
 
     Assimp::Importer importer;
     // Keep points and lines out of the mesh list; we only want triangles.

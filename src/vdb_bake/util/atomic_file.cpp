@@ -7,6 +7,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <set>
 
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
@@ -14,6 +16,28 @@
 namespace fs = std::filesystem;
 
 namespace vdb_bake {
+
+namespace {
+// Temporary files of live AtomicOutputs, for removePendingTempFiles().
+std::mutex gPendingMutex;
+std::set<std::string>& pending() {
+    static std::set<std::string>* s = new std::set<std::string>;  // never destroyed: the
+    return *s;  // watchdog may run while static destructors do
+}
+void setPending(const std::string& path, bool on) {
+    std::lock_guard<std::mutex> lock(gPendingMutex);
+    if (on)
+        pending().insert(path);
+    else
+        pending().erase(path);
+}
+}  // namespace
+
+void removePendingTempFiles() {
+    std::lock_guard<std::mutex> lock(gPendingMutex);
+    for (const std::string& p : pending()) std::remove(p.c_str());
+    pending().clear();
+}
 
 void checkWritable(const std::string& path) {
     if (path.empty()) throw UsageError("output path is empty");
@@ -36,10 +60,12 @@ AtomicOutput::AtomicOutput(std::string finalPath) : mFinalPath(std::move(finalPa
     std::string name = "." + p.stem().string() + ".tmp" + std::to_string(::getpid()) +
                        p.extension().string();
     mTempPath = (dir.empty() ? fs::path(name) : dir / name).string();
+    setPending(mTempPath, true);
 }
 
 AtomicOutput::~AtomicOutput() {
     if (!mCommitted) std::remove(mTempPath.c_str());
+    setPending(mTempPath, false);
 }
 
 void AtomicOutput::commit() {
@@ -52,6 +78,7 @@ void AtomicOutput::commit() {
         throw InputError(mFinalPath + ": cannot write: " + std::strerror(err));
     }
     mCommitted = true;
+    setPending(mTempPath, false);
 }
 
 void writeFileAtomic(const std::string& path, const std::string& contents) {

@@ -31,6 +31,10 @@ private:
     bool mCommitted = false;
 };
 
+/// Deletes the temporary file of every AtomicOutput that is neither committed nor destroyed. For
+/// the interrupt watchdog (util/interrupt.h), which exits without unwinding.
+void removePendingTempFiles();
+
 /// Writes @p contents to @p path atomically. Throws InputError on failure.
 void writeFileAtomic(const std::string& path, const std::string& contents);
 

@@ -7,8 +7,14 @@
 // once a signal arrived, so an interrupted run never leaves an output file. The CLI exits with
 // 128 + signal number (130 for SIGINT, 143 for SIGTERM), as a shell reports a killed command.
 //
+// Stages that cannot poll (scene import, the Embree BVH build, an OpenVDB or OIIO write, a read
+// blocked on a slow file system) are covered by a watchdog thread (startInterruptWatchdog): when
+// the run has not ended within the grace period after the signal, it deletes every temporary
+// output file still registered (util/atomic_file.h), prints the same message and exits with
+// 128 + signal itself. So a run always stops within the grace period and leaves no file.
+//
 // The handler is installed with SA_RESETHAND: a second identical signal takes the default action
-// (immediate termination), the escape hatch if a stage that does not poll runs long.
+// (immediate termination).
 #pragma once
 
 #include "vdb_bake/util/error.h"
@@ -29,6 +35,15 @@ private:
 
 /// Installs the SIGINT and SIGTERM handlers (idempotent).
 void installInterruptHandlers();
+
+/// Starts the watchdog thread described above (idempotent; the CLI calls it, tests of the library
+/// do not). @p cleanup runs on the watchdog thread before the forced exit.
+void startInterruptWatchdog(double graceSeconds, void (*cleanup)());
+
+/// Decides who reports an interrupt and exits: the main thread (after unwinding) or the
+/// watchdog. Returns true exactly once per process; a caller that gets false must not exit on its
+/// own because the watchdog is already doing so.
+bool claimInterruptExit();
 
 /// Signal number received since installation, 0 if none.
 int interruptSignal();
