@@ -4,6 +4,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/util/interrupt.cpp
     vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
+    vdb_bake/util/point_file.cpp
     vdb_bake/scene/scene.cpp
     vdb_bake/scene/import.cpp
     vdb_bake/scene/scene_json.cpp
@@ -11,6 +12,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/voxelize/voxelize.cpp
     vdb_bake/cache/cache.cpp
     vdb_bake/cache/cache_io.cpp
+    vdb_bake/cache/display_grids.cpp
     vdb_bake/cache/inspect.cpp
     vdb_bake/cache/memory_estimate.cpp
     vdb_bake/cache/splat.cpp
@@ -18,6 +20,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/scene/embree_scene.cpp
     vdb_bake/scene/lights.cpp
     vdb_bake/photons/photon_tracer.cpp
+    vdb_bake/photons/photon_dump.cpp
     vdb_bake/baseline/photon_map.cpp
     vdb_bake/baseline/photon_map_io.cpp
     vdb_bake/render/camera.cpp

@@ -5,8 +5,10 @@ add_executable(vdb_bake_tests
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
     cache/cache_io_test.cpp
+    cache/display_grids_test.cpp
     cache/query_test.cpp
     photons/photon_physics_test.cpp
+    photons/photon_dump_test.cpp
     render/render_test.cpp
     baseline/photon_map_test.cpp
     baseline/photon_map_io_test.cpp

@@ -15,8 +15,10 @@
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/baseline/photon_map_io.h"
 #include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/cache/display_grids.h"
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/cache/memory_estimate.h"
+#include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
 #include "vdb_bake/util/progress.h"
@@ -31,6 +33,18 @@
 using namespace vdb_bake;
 
 namespace {
+
+// The command line as typed (shell-quoted where needed), recorded in every file's metadata.
+std::string gCommandLine;
+
+std::string quoteArg(const std::string& a) {
+    if (!a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                          "0123456789-_=+,./:@%") == std::string::npos)
+        return a;
+    std::string q = "'";
+    for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+}
 
 struct Common {
     int threads = 0;
@@ -62,7 +76,19 @@ struct VoxelizeArgs {
     double voxelSize = 0.0;
     int resolution = 0;
     Common common;
+    std::string gridStyle;  ///< --grid-style; empty = blender
+    bool half = false;      ///< --half: float grids stored as half
 };
+
+// Options of the written cache file; @p albedo per cluster from voxelize().
+CacheWriteOptions writeOptions(const VoxelizeArgs& a, const std::vector<openvdb::Vec3f>* albedo) {
+    CacheWriteOptions w;
+    w.gridStyle = parseGridStyle(a.gridStyle.empty() ? "blender" : a.gridStyle);
+    w.half = a.half;
+    w.clusterAlbedo = albedo;
+    w.commandLine = gCommandLine;
+    return w;
+}
 
 VoxelizeOptions voxelizeOptions(const VoxelizeArgs& a) {
     VoxelizeOptions opt;
@@ -91,6 +117,7 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
 int runVoxelize(const VoxelizeArgs& a) {
     checkWritable(a.output);
     const VoxelizeOptions opt = voxelizeOptions(a);
+    writeOptions(a, nullptr);  // flag errors before the work
     const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
     Scene scene = loadScene(a.scene);
@@ -98,8 +125,9 @@ int runVoxelize(const VoxelizeArgs& a) {
     const MemoryEstimate est = estimateBakeMemory(scene, opt);
     checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     VoxelizeStats st;
-    OctreeCache cache = voxelize(scene, opt, &st);
-    saveCache(cache, a.output);
+    std::vector<openvdb::Vec3f> albedo;
+    OctreeCache cache = voxelize(scene, opt, &st, &albedo);
+    saveCache(cache, a.output, writeOptions(a, &albedo));
     if (!a.common.quiet) {
         std::printf("voxelized %s: %zu triangles", a.scene.c_str(), st.triangles);
         if (scene.skippedDegenerate + st.skippedDegenerate)
@@ -122,7 +150,23 @@ struct BakeArgs {
     std::string statsPath;
     std::string backend;  ///< empty: octree (bake) or the --cache file's backend (render)
     int knn = 50;
+    std::string dumpPath;     ///< --dump-photons
+    double dumpLimit = 0.0;   ///< --dump-limit, when dumpLimitGiven
+    bool dumpLimitGiven = false;
 };
+
+// --dump-limit: hits kept in the photon dump.
+uint64_t dumpLimit(const BakeArgs& a) {
+    if (!a.dumpLimitGiven) return kDefaultDumpLimit;
+    if (a.dumpPath.empty()) throw UsageError("--dump-limit: only with --dump-photons");
+    if (!(a.dumpLimit >= 1.0) || a.dumpLimit != std::floor(a.dumpLimit) || a.dumpLimit > 1e9)
+        throw UsageError("--dump-limit: must be a whole number in [1, 1e9]");
+    return uint64_t(a.dumpLimit);
+}
+
+// Bytes a dump of @p limit hits can hold at its peak: the kept hits, their sorted copy, the
+// attribute arrays and the point grid (measured ~40 bytes per point).
+uint64_t dumpBytes(uint64_t limit) { return limit * (2 * sizeof(DumpedHit) + 40 + 40); }
 
 PhotonOptions photonOptions(const BakeArgs& a) {
     PhotonOptions popt;
@@ -142,15 +186,17 @@ struct BakeTimes {
     double voxelize = 0, trace = 0;
 };
 
-// Voxelizes and bakes @p scene (rt built over it) into a new cache.
+// Voxelizes and bakes @p scene (rt built over it) into a new cache; @p albedo receives the
+// clusters' albedo (for the display grids), @p dump a sample of the photon hits.
 OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& rt,
-                      const LightSet& lights, PhotonStats& pst, BakeTimes& times) {
+                      const LightSet& lights, PhotonStats& pst, BakeTimes& times,
+                      std::vector<openvdb::Vec3f>* albedo = nullptr, PhotonDump* dump = nullptr) {
     using clock = std::chrono::steady_clock;
     const bool quiet = a.vox.common.quiet;
     PhotonOptions popt = photonOptions(a);
     auto t = clock::now();
     VoxelizeStats vst;
-    OctreeCache cache = voxelize(scene, voxelizeOptions(a.vox), &vst);
+    OctreeCache cache = voxelize(scene, voxelizeOptions(a.vox), &vst, albedo);
     times.voxelize = secondsSince(t);
     const double radius = popt.radius > 0 ? popt.radius : automaticRadius(cache, popt.photons);
     if (!quiet)
@@ -165,7 +211,7 @@ OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
         Progress progress("photons", popt.photons, quiet);
         popt.radius = radius;
         PhotonAccumulator acc = tracePhotons(rt, lights, cache, popt, &pst,
-                                             [&](uint64_t d, uint64_t) { progress.update(d); });
+                                             [&](uint64_t d, uint64_t) { progress.update(d); }, dump);
         progress.finish();
         acc.writeTo(cache);
         cache.info.photons = popt.photons;
@@ -217,6 +263,12 @@ PhotonMapBake bakeMap(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
 int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0) {
     using clock = std::chrono::steady_clock;
     validatePhotonMapBackend(a.backend);
+    if (!a.dumpPath.empty())
+        throw UsageError("--dump-photons: only with the octree backend (a " + a.backend +
+                         " bake writes its photons as points to -o already)");
+    if (!a.vox.gridStyle.empty() || a.vox.half)
+        throw UsageError("--cache-backend " + a.backend +
+                         ": --grid-style/--half apply to the octree backend only");
     if (a.knn < 1 || a.knn > 100000) throw UsageError("--knn: must be in [1, 100000]");
     if (a.vox.voxelSize != 0.0 || a.vox.resolution != 0)
         throw UsageError("--cache-backend " + a.backend +
@@ -295,9 +347,16 @@ int runBake(const BakeArgs& a) {
     const auto t0 = clock::now();
     checkWritable(a.vox.output);
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
+    const uint64_t limitDump = dumpLimit(a);
+    if (!a.dumpPath.empty()) {
+        checkWritable(a.dumpPath);
+        if (std::filesystem::weakly_canonical(a.dumpPath) == std::filesystem::weakly_canonical(a.vox.output))
+            throw UsageError("--dump-photons: " + a.dumpPath + " is also the -o output");
+    }
     if (!a.backend.empty() && a.backend != "octree") return runBakePhotonMap(a, t0);
     const VoxelizeOptions vopt = voxelizeOptions(a.vox);
     const PhotonOptions popt = photonOptions(a);
+    writeOptions(a.vox, nullptr);  // flag errors before the work
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
@@ -307,19 +366,40 @@ int runBake(const BakeArgs& a) {
     warnDegenerate(scene, quiet);
     LightSet lights(scene);  // fails early on a scene without lights
     const MemoryEstimate est = estimateBakeMemory(scene, vopt);
-    const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
+    const uint64_t stageBytes = est.bytes + (a.dumpPath.empty() ? 0 : dumpBytes(limitDump));
+    const uint64_t estimate = checkBudget(
+        limit, stageBytes,
+        "voxel cache " + est.describe() +
+            (a.dumpPath.empty() ? "" : ", photon dump of <= " + std::to_string(limitDump) +
+                                           " hits " + formatBytes(dumpBytes(limitDump))));
     const double tLoad = secondsSince(t);
     t = clock::now();
     EmbreeScene rt(scene);
     const double tBvh = secondsSince(t);
     PhotonStats pst;
     BakeTimes bt;
-    OctreeCache cache = bakeCache(a, scene, rt, lights, pst, bt);
+    std::vector<openvdb::Vec3f> albedo;
+    std::unique_ptr<PhotonDump> dump;
+    if (!a.dumpPath.empty()) dump = std::make_unique<PhotonDump>(limitDump);
+    OctreeCache cache = bakeCache(a, scene, rt, lights, pst, bt, &albedo, dump.get());
     const double tVoxelize = bt.voxelize, tTrace = bt.trace;
     const double radius = cache.info.radius;
 
     t = clock::now();
-    saveCache(cache, a.vox.output);
+    saveCache(cache, a.vox.output, writeOptions(a.vox, &albedo));
+    if (dump) {
+        PhotonDumpInfo di;
+        di.sceneFile = scene.sourcePath;
+        di.sceneHash = scene.contentHash();
+        di.metersPerUnit = scene.metersPerUnit;
+        di.photons = popt.photons;
+        di.seed = popt.seed;
+        di.maxDepth = popt.maxDepth;
+        di.radius = radius;
+        di.kernelH = pst.kernelRadius;
+        di.commandLine = gCommandLine;
+        savePhotonDump(*dump, di, a.dumpPath);
+    }
     const double tWrite = secondsSince(t);
     const double tTotal = secondsSince(t0);
 
@@ -348,6 +428,13 @@ int runBake(const BakeArgs& a) {
     st["memory_limit_bytes"] = limit;
     st["seconds"] = {{"load", tLoad}, {"voxelize", tVoxelize}, {"bvh", tBvh},
                      {"trace_splat", tTrace}, {"write", tWrite}, {"total", tTotal}};
+    if (dump) {
+        const uint64_t kept = dump->sorted().size();
+        st["photon_dump"] = {{"file", a.dumpPath},      {"limit", dump->limit()},
+                             {"points", kept},          {"total_hits", dump->totalHits()},
+                             {"dropped", dump->totalHits() - kept},
+                             {"stride", dump->stride()}, {"truncated", dump->truncated()}};
+    }
     if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
     if (!quiet) {
         std::printf("  %llu photons, %llu hits splatted (%llu without receiver), %.3g photons/s\n",
@@ -359,6 +446,12 @@ int runBake(const BakeArgs& a) {
                     cache.memoryBytes() / 1048576.0, peakRssBytes() / 1048576.0,
                     estimate / 1048576.0);
         std::printf("  wrote %s\n", a.vox.output.c_str());
+        if (dump)
+            std::printf("  wrote %s: %llu of %llu photon hits (every %llu%s photon)%s\n",
+                        a.dumpPath.c_str(), (unsigned long long)st["photon_dump"]["points"].get<uint64_t>(),
+                        (unsigned long long)dump->totalHits(), (unsigned long long)dump->stride(),
+                        dump->stride() == 1 ? "st" : "th",
+                        dump->truncated() ? "; truncated: one photon path exceeds --dump-limit" : "");
     }
     return 0;
 }
@@ -614,6 +707,12 @@ void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_flag("--quiet", v.common.quiet, "Print nothing on success");
 }
 
+void addCacheWriteOptions(CLI::App* c, VoxelizeArgs& v) {
+    c->add_option("--grid-style", v.gridStyle,
+                  "Display colour grid name: blender (`color`, default) | houdini (`Cd`)");
+    c->add_flag("--half", v.half, "Store float and vec3 grids as half (except the weights)");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -624,10 +723,12 @@ int main(int argc, char** argv) {
     VoxelizeArgs vox;
     auto* cVox = app.add_subcommand("voxelize", "Voxelize a scene into an (unlit) cache .vdb");
     addGridOptions(cVox, vox);
+    addCacheWriteOptions(cVox, vox);
 
     BakeArgs bake;
     auto* cBake = app.add_subcommand("bake", "Trace photons and splat them into the cache .vdb");
     addGridOptions(cBake, bake.vox);
+    addCacheWriteOptions(cBake, bake.vox);
     cBake->add_option("--photons", bake.photons, "Photons to emit (default 1e6)");
     cBake->add_option("--radius", bake.radius,
                       "Photon footprint radius, world units (default: automatic, ~50 photons per kernel)");
@@ -637,6 +738,10 @@ int main(int argc, char** argv) {
     cBake->add_option("--cache-backend", bake.backend,
                       "octree (default) | kdtree-knn | kdtree-1nn (baselines: photons as points)");
     cBake->add_option("--knn", bake.knn, "kd-tree backends: photons per k-NN estimate (default 50)");
+    cBake->add_option("--dump-photons", bake.dumpPath,
+                      "Also write a sample of the photon hits as a PointDataGrid .vdb (P, N, power, bounce)");
+    auto* optDumpLimit = cBake->add_option(
+        "--dump-limit", bake.dumpLimit, "Most photon hits in the dump (default 1e6; unbiased sample)");
 
     RenderArgs render;
     auto* cRender = app.add_subcommand("render", "Render an image from a cache (or bake one first)");
@@ -677,8 +782,11 @@ int main(int argc, char** argv) {
     cIns->add_option("file", inspectPath, "A .vdb file")->required();
     cIns->add_flag("--json", inspectJson, "Print JSON instead of text");
 
+    for (int i = 0; i < argc; ++i)
+        gCommandLine += (i ? " " : "") + quoteArg(i == 0 ? std::string("vdb_bake") : std::string(argv[i]));
     try {
         app.parse(argc, argv);
+        bake.dumpLimitGiven = optDumpLimit->count() > 0;
     } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {

@@ -11,6 +11,7 @@
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/point_file.h"
 #include "vdb_bake/version.h"
 
 namespace vdb_bake {
@@ -87,19 +88,7 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
         N.push_back(s.normal);
         V.push_back(s.power);
     }
-    const pts::PointAttributeVector<openvdb::Vec3f> wP(P), wN(N), wV(V);
-    // About 8 points per voxel keeps leaves full without making voxels huge; any size works
-    // for reading, positions are stored as offsets inside their voxel.
-    const float voxelSize = P.empty() ? 1.f : pts::computeVoxelSize(wP, 8);
-    auto xf = openvdb::math::Transform::createLinearTransform(voxelSize);
-    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wP, *xf);
-    auto grid = pts::createPointDataGrid<pts::NullCodec, pts::PointDataGrid>(*index, wP, *xf);
-    pts::appendAttribute<openvdb::Vec3f>(grid->tree(), "N");
-    pts::populateAttribute(grid->tree(), index->tree(), "N", wN);
     const char* valueName = valueAttrName(in.backend);
-    pts::appendAttribute<openvdb::Vec3f>(grid->tree(), valueName);
-    pts::populateAttribute(grid->tree(), index->tree(), valueName, wV);
-    grid->setName(pointGridName(in.backend));
 
     openvdb::MetaMap meta;
     meta.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
@@ -119,15 +108,9 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
                                      ? "P: world units; irradiance: W/m^2"
                                      : "P: world units; power: W per stored photon hit"));
 
-    AtomicOutput out(path);
-    try {
-        openvdb::io::File f(out.tempPath());
-        f.write(openvdb::GridCPtrVec{grid}, meta);
-        f.close();
-    } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": cannot write VDB: " + conciseMessage(e.what()));
-    }
-    out.commit();
+    PointAttributes attrs;
+    attrs.vec3 = {{"N", &N}, {valueName, &V}};
+    writePointFile(path, pointGridName(in.backend), P, attrs, meta);
 }
 
 PhotonMapFile loadPhotonMap(const std::string& path) {

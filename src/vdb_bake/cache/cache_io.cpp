@@ -30,7 +30,7 @@ struct Layer {
     openvdb::FloatGrid::Ptr weight[2], area;
 };
 
-openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers) {
+openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheWriteOptions& opt) {
     openvdb::MetaMap m;
     const CacheInfo& in = cache.info;
     m.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
@@ -42,6 +42,9 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers) {
     m.insertMeta("units", openvdb::StringMetadata(
                               "irradiance W/m^2; positions and voxel_size in world units "
                               "(meters_per_unit metres each)"));
+    m.insertMeta("irradiance_units", openvdb::StringMetadata("W/m^2"));
+    m.insertMeta("radiance_units", openvdb::StringMetadata("W/(sr m^2)"));
+    m.insertMeta("length_units", openvdb::StringMetadata("world units"));
     m.insertMeta("cluster_layers", openvdb::Int32Metadata(layers));
     m.insertMeta("photons", openvdb::Int64Metadata(int64_t(in.photons)));
     m.insertMeta("radius", openvdb::DoubleMetadata(in.radius));
@@ -55,6 +58,17 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers) {
     m.insertMeta("clustering", openvdb::StringMetadata(
                                    "unoriented normals, 45 deg; two sides per cluster "
                                    "(irradiance = front, along normal; irradiance_back = back)"));
+    m.insertMeta("grid_style", openvdb::StringMetadata(gridStyleName(opt.gridStyle)));
+    m.insertMeta("color_grid", openvdb::StringMetadata(opt.clusterAlbedo ? colorGridName(opt.gridStyle) : ""));
+    m.insertMeta("density_value", openvdb::FloatMetadata(shellDensity(in.voxelSize)));
+    m.insertMeta("display_grids", openvdb::StringMetadata(
+                                      "density: fog volume, density_value (world units^-1, optical "
+                                      "depth 3 per voxel) on surface voxels; color_grid: outgoing "
+                                      "radiance albedo/pi * E of the brighter side, W/(sr m^2), "
+                                      "linear RGB, area-averaged over the voxel's clusters; "
+                                      "albedo: diffuse albedo, area-averaged"));
+    m.insertMeta("half_float", openvdb::BoolMetadata(opt.half));
+    m.insertMeta("command_line", openvdb::StringMetadata(opt.commandLine));
     return m;
 }
 
@@ -69,11 +83,39 @@ typename GridT::Ptr makeGrid(const std::string& name, const openvdb::math::Trans
     return g;
 }
 
+// Largest |component| of a float or vec3 grid's active values.
+float maxAbs(const openvdb::GridBase& g) {
+    float m = 0.f;
+    if (const auto* f = dynamic_cast<const openvdb::FloatGrid*>(&g)) {
+        for (auto it = f->cbeginValueOn(); it; ++it) m = std::max(m, std::abs(*it));
+    } else if (const auto* v = dynamic_cast<const openvdb::Vec3fGrid*>(&g)) {
+        for (auto it = v->cbeginValueOn(); it; ++it)
+            for (int k = 0; k < 3; ++k) m = std::max(m, std::abs((*it)[k]));
+    }
+    return m;
+}
+
+// Marks the grids stored as half, after checking every value fits.
+void applyHalf(const openvdb::GridPtrVec& grids, const std::string& path) {
+    for (const auto& g : grids) {
+        if (g->getName().rfind("weight", 0) == 0) continue;  // see CacheWriteOptions::half
+        if (!g->isType<openvdb::FloatGrid>() && !g->isType<openvdb::Vec3fGrid>()) continue;
+        const float m = maxAbs(*g);
+        if (!(m <= kHalfMax)) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.4g", double(m));
+            throw InputError(path + ": --half: grid '" + g->getName() + "' holds " + buf +
+                             ", beyond half precision's 65504; write it without --half");
+        }
+        g->setSaveFloatAsHalf(true);
+    }
+}
+
 }  // namespace
 
-void saveCache(const OctreeCache& cache, const std::string& path) {
+void saveCache(const OctreeCache& cache, const std::string& path, const CacheWriteOptions& opt) {
     const int layers = cache.maxClustersPerVoxel();
-    const openvdb::MetaMap meta = fileMetadata(cache, layers);
+    const openvdb::MetaMap meta = fileMetadata(cache, layers, opt);
     const auto& xf = cache.transform();
 
     auto count = makeGrid<openvdb::Int32Grid>("cluster_count", xf, meta);
@@ -124,6 +166,19 @@ void saveCache(const OctreeCache& cache, const std::string& path) {
             countAcc.setValueOn(ijk, k);
         }
     }
+    {
+        static const std::vector<openvdb::Vec3f> kNoAlbedo;
+        DisplayGrids d = makeDisplayGrids(cache, opt.clusterAlbedo ? *opt.clusterAlbedo : kNoAlbedo,
+                                          opt.gridStyle);
+        for (const openvdb::GridBase::Ptr& g :
+             {openvdb::GridBase::Ptr(d.density), openvdb::GridBase::Ptr(d.color),
+              openvdb::GridBase::Ptr(d.albedo)}) {
+            if (!g) continue;
+            for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it) g->insertMeta(it->first, *it->second);
+            grids.push_back(g);
+        }
+    }
+    if (opt.half) applyHalf(grids, path);
 
     AtomicOutput out(path);
     try {

@@ -7,21 +7,42 @@
 //    `area` (float, world units^2 of the cluster's surface inside the voxel).
 //  * Cluster k >= 1 ("extra list channel"): the same six grids with suffix `_k`
 //    (`irradiance_1`, `normal_1`, ...), active only in voxels with more than k clusters.
+//  * Display grids for Blender and Houdini (cache/display_grids.h): `density` (fog volume),
+//    `color` or `Cd` (outgoing radiance) and `albedo`; loadCache ignores them.
 //  * All grids share one linear transform (voxel size in world units, voxel (0,0,0) centred on
 //    the scene bbox minimum) and carry the file metadata: vdb_bake_version, voxel_size,
-//    resolution, scene_file, scene_hash, meters_per_unit, units, cluster_layers, clustering,
-//    photons, radius, kernel_h, seed, max_depth, kernel.
-// Values are stored at full float precision, so load(save(x)) == x exactly.
+//    resolution, scene_file, scene_hash, meters_per_unit, units, irradiance_units,
+//    radiance_units, length_units, cluster_layers, clustering, photons, radius, kernel_h, seed,
+//    max_depth, kernel, grid_style, color_grid, density_value, half_float, command_line.
+// Values are stored at full float precision, so load(save(x)) == x exactly; with
+// CacheWriteOptions::half every float and vec3 grid except the weights is stored as half.
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/display_grids.h"
 
 namespace vdb_bake {
 
-/// Writes @p cache to @p path atomically (temp file + rename). Throws InputError on failure.
-void saveCache(const OctreeCache& cache, const std::string& path);
+/// Largest finite half-float value; a grid stored as half must stay below it.
+inline constexpr float kHalfMax = 65504.f;
+
+struct CacheWriteOptions {
+    GridStyle gridStyle = GridStyle::Blender;  ///< name of the colour grid
+    /// Store float and vec3 grids as 16-bit half (OpenVDB saveFloatAsHalf), except `weight*`:
+    /// accumulated kernel weights (world units^-2) overflow half in metre-scale scenes.
+    bool half = false;
+    /// Albedo per cluster in cache order (voxelize()); null: no `color`/`albedo` grids.
+    const std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr;
+    std::string commandLine;  ///< recorded as metadata `command_line`
+};
+
+/// Writes @p cache to @p path atomically (temp file + rename). Throws InputError on failure,
+/// and when a grid to be stored as half holds a value beyond kHalfMax (naming grid and value).
+void saveCache(const OctreeCache& cache, const std::string& path,
+               const CacheWriteOptions& options = {});
 
 /// Reads a cache written by saveCache. Throws InputError naming the file when it is missing,
 /// not a VDB file, not a vdb_bake cache, or has missing or mistyped grids.

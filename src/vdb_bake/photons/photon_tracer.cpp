@@ -8,6 +8,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/random.h"
 
@@ -39,7 +40,8 @@ void validate(const PhotonOptions& o) {
 
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                const OctreeCache& cache, const PhotonOptions& options,
-                               PhotonStats* stats, const ProgressFn& progress) {
+                               PhotonStats* stats, const ProgressFn& progress,
+                               PhotonDump* dump) {
     validate(options);
     const auto t0 = std::chrono::steady_clock::now();
     const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
@@ -99,14 +101,31 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
 
     forEachPhotonBatch(options, [&](size_t, uint64_t p0, uint64_t p1) {
         Worker& worker = workers.local();
-        for (uint64_t p = p0; p < p1; ++p)
+        std::vector<DumpedHit> dumped;  // this batch's hits for the dump
+        uint64_t batchHits = 0;
+        for (uint64_t p = p0; p < p1; ++p) {
+            const bool keep = dump && dump->wants(p);
+            int32_t bounce = 0;
             tracePhotonPath(rt, lights, options, p,
                             [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
                                 const glm::vec3& power) {
                                 // Flush when full, even mid-batch, so the buffer never grows.
                                 if (worker.pending.size() == kPendingHits) flush(worker);
                                 worker.pending.push_back({mortonKey(x), x, ng, dir, power});
+                                ++batchHits;
+                                if (keep) {
+                                    const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;
+                                    dumped.push_back({p, bounce, openvdb::Vec3f(x.x, x.y, x.z),
+                                                      openvdb::Vec3f(side.x, side.y, side.z),
+                                                      openvdb::Vec3f(power.x, power.y, power.z)});
+                                }
+                                ++bounce;
                             });
+        }
+        if (dump) {
+            dump->countHits(batchHits);
+            dump->add(dumped);
+        }
         const uint64_t d = done += (p1 - p0);
         if (progress) progress(d, last - first);
     });

@@ -111,10 +111,14 @@ void forEachPhotonBatch(const PhotonOptions& o, Fn&& fn) {
     });
 }
 
-/// Traces photons [first, last) and returns their accumulated splats.
+class PhotonDump;
+
+/// Traces photons [first, last) and returns their accumulated splats. With @p dump, every hit
+/// is also offered to it (`bake --dump-photons`, photons/photon_dump.h).
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                const OctreeCache& cache, const PhotonOptions& options,
-                               PhotonStats* stats = nullptr, const ProgressFn& progress = {});
+                               PhotonStats* stats = nullptr, const ProgressFn& progress = {},
+                               PhotonDump* dump = nullptr);
 
 /// Full photon pass into @p cache: traces, writes irradiance and weights, records the photon
 /// metadata in cache.info.

@@ -166,9 +166,11 @@ double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const do
 // votes for a direction, with a weight so small it never moves a mean of real area.
 constexpr double kMinDirectionWeight = 1e-100;
 
-std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals) {
+std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals,
+                                          std::vector<uint32_t>* member) {
     std::vector<glm::dvec3> sums;  // weighted sums, oriented like the cluster's first normal
     std::vector<double> weights;
+    if (member) member->clear();
     for (const auto& wn : normals) {
         int best = -1;
         double bestCos = kClusterCosine;
@@ -179,6 +181,7 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
                 best = int(c);
             }
         }
+        if (member) member->push_back(best < 0 ? uint32_t(sums.size()) : uint32_t(best));
         if (best < 0) {
             sums.push_back(wn.normal * std::max(wn.weight, kMinDirectionWeight));
             weights.push_back(wn.weight);
@@ -193,7 +196,8 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
     return out;
 }
 
-OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats) {
+OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats,
+                     std::vector<openvdb::Vec3f>* clusterAlbedo) {
     const auto t0 = std::chrono::steady_clock::now();
     const GridSpec grid = chooseGrid(scene.bounds(), options);
     const size_t nt = scene.triangleCount();
@@ -242,10 +246,15 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     const size_t nv = groupStart.size();
     groupStart.push_back(touches.size());
 
-    // Pass 2, parallel over voxels: cluster normals.
+    // Pass 2, parallel over voxels: cluster normals (and, on request, average the albedo of
+    // each cluster's triangles by their area in the voxel).
     std::vector<std::vector<NormalCluster>> voxelClusters(nv);
+    std::vector<std::vector<openvdb::Vec3f>> voxelAlbedo(clusterAlbedo ? nv : 0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
         std::vector<WeightedNormal> normals;
+        std::vector<uint32_t> member;
+        std::vector<glm::dvec3> sum;
+        std::vector<double> weight;
         for (size_t g = r.begin(); g != r.end(); ++g) {
             throwIfInterrupted();
             normals.clear();
@@ -253,7 +262,24 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));
                 normals.push_back({n, double(touches[i].area)});
             }
-            voxelClusters[g] = clusterNormals(normals);
+            voxelClusters[g] = clusterNormals(normals, clusterAlbedo ? &member : nullptr);
+            if (!clusterAlbedo) continue;
+            const size_t nc = voxelClusters[g].size();
+            sum.assign(nc, glm::dvec3(0.0));
+            weight.assign(nc, 0.0);
+            for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
+                const Touch& t = touches[i];
+                // Edge-only touches (zero area) count only when the cluster has no area at all.
+                const double w = std::max(double(t.area), kMinDirectionWeight);
+                const uint32_t c = member[i - groupStart[g]];
+                sum[c] += w * glm::dvec3(scene.materials[scene.triangleMaterial[t.tri]].albedo);
+                weight[c] += w;
+            }
+            voxelAlbedo[g].resize(nc);
+            for (size_t c = 0; c < nc; ++c) {
+                const glm::dvec3 a = sum[c] / weight[c];
+                voxelAlbedo[g][c] = openvdb::Vec3f(float(a.x), float(a.y), float(a.z));
+            }
         }
     });
 
@@ -274,6 +300,18 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
 
     OctreeCache cache(grid.voxelSize, openvdb::Vec3d(grid.origin.x, grid.origin.y, grid.origin.z));
     cache.assign(voxels, offsets, clusters);
+    if (clusterAlbedo) {
+        // assign() renumbers clusters in tree order; voxels[] is sorted, so find each voxel's
+        // group by binary search and copy its clusters' albedo to their new place.
+        clusterAlbedo->assign(cache.clusterCount(), openvdb::Vec3f(0.f));
+        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+            const size_t g = size_t(std::lower_bound(voxels.begin(), voxels.end(), it.getCoord()) -
+                                    voxels.begin());
+            VDB_BAKE_CHECK(g < nv && voxels[g] == it.getCoord(), "voxel lost by assign");
+            std::copy(voxelAlbedo[g].begin(), voxelAlbedo[g].end(),
+                      clusterAlbedo->begin() + it.getValue());
+        }
+    }
     cache.info.voxelSize = grid.voxelSize;
     cache.info.resolution = grid.resolution;
     cache.info.sceneFile = scene.sourcePath;

@@ -81,12 +81,18 @@ struct NormalCluster {
     double weight;      ///< sum of member weights
 };
 
-/// Clusters normals in the given order (see the header comment).
-std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals);
+/// Clusters normals in the given order (see the header comment). When @p member is given, it
+/// receives for each input normal the index of the cluster it joined.
+std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals,
+                                          std::vector<uint32_t>* member = nullptr);
 
 /// Voxelizes every triangle of @p scene and clusters normals per voxel. Uses the TBB arena of
 /// the caller (limit threads with tbb::global_control); the result does not depend on it.
+/// When @p clusterAlbedo is given it receives, per cluster in the cache's cluster order, the
+/// diffuse albedo of the cluster's triangles averaged by their area inside the voxel (the
+/// display grids' `color` and `albedo`, cache/display_grids.h; the cache itself stores none).
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options,
-                     VoxelizeStats* stats = nullptr);
+                     VoxelizeStats* stats = nullptr,
+                     std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr);
 
 }  // namespace vdb_bake

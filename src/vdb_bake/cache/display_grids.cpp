@@ -1,0 +1,76 @@
+#include "vdb_bake/cache/display_grids.h"
+
+#include "vdb_bake/util/error.h"
+
+namespace vdb_bake {
+
+namespace {
+constexpr float kInvPi = 0.318309886183790671538f;
+
+// Rec. 709 luminance: which side of a cluster is the brighter one.
+float luminance(const openvdb::Vec3f& c) { return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2]; }
+}  // namespace
+
+GridStyle parseGridStyle(const std::string& name) {
+    if (name == "blender") return GridStyle::Blender;
+    if (name == "houdini") return GridStyle::Houdini;
+    throw UsageError("--grid-style: unknown style '" + name + "' (use blender or houdini)");
+}
+
+const char* gridStyleName(GridStyle style) { return style == GridStyle::Houdini ? "houdini" : "blender"; }
+
+const char* colorGridName(GridStyle style) { return style == GridStyle::Houdini ? "Cd" : "color"; }
+
+openvdb::Vec3f clusterRadiance(const Cluster& c, const openvdb::Vec3f& albedo) {
+    const openvdb::Vec3f& e =
+        luminance(c.irradiance[kBack]) > luminance(c.irradiance[kFront]) ? c.irradiance[kBack]
+                                                                         : c.irradiance[kFront];
+    return openvdb::Vec3f(albedo[0] * e[0], albedo[1] * e[1], albedo[2] * e[2]) * kInvPi;
+}
+
+DisplayGrids makeDisplayGrids(const OctreeCache& cache,
+                              const std::vector<openvdb::Vec3f>& clusterAlbedo, GridStyle style) {
+    const auto& cl = cache.clusters();
+    const bool withColor = !clusterAlbedo.empty();
+    VDB_BAKE_CHECK(!withColor || clusterAlbedo.size() == cl.size(), "one albedo per cluster");
+    DisplayGrids d;
+    d.density = openvdb::FloatGrid::create(0.f);
+    d.density->setName("density");
+    d.density->setGridClass(openvdb::GRID_FOG_VOLUME);
+    d.density->setTransform(cache.transform().copy());
+    d.color = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.f));
+    d.color->setName(colorGridName(style));
+    d.albedo = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.f));
+    d.albedo->setName("albedo");
+    for (auto& g : {d.color, d.albedo}) {
+        g->setGridClass(openvdb::GRID_UNKNOWN);
+        // Colours are not directions: a transform of the grid must not rotate them.
+        g->setVectorType(openvdb::VEC_INVARIANT);
+        g->setTransform(cache.transform().copy());
+    }
+    const float density = shellDensity(cache.voxelSize());
+    auto dAcc = d.density->getAccessor();
+    auto cAcc = d.color->getAccessor();
+    auto aAcc = d.albedo->getAccessor();
+    for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+        const openvdb::Coord ijk = it.getCoord();
+        dAcc.setValueOn(ijk, density);
+        if (!withColor) continue;
+        double area = 0.0;
+        openvdb::Vec3d radiance(0.0), albedo(0.0);
+        for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cl[size_t(i)].next) {
+            const Cluster& c = cl[size_t(i)];
+            // Zero-area clusters (edge-only touches) count only when the voxel has no area.
+            const double w = std::max(double(c.area), 1e-30);
+            radiance += w * openvdb::Vec3d(clusterRadiance(c, clusterAlbedo[size_t(i)]));
+            albedo += w * openvdb::Vec3d(clusterAlbedo[size_t(i)]);
+            area += w;
+        }
+        cAcc.setValueOn(ijk, openvdb::Vec3f(radiance / area));
+        aAcc.setValueOn(ijk, openvdb::Vec3f(albedo / area));
+    }
+    if (!withColor) d.color = d.albedo = nullptr;
+    return d;
+}
+
+}  // namespace vdb_bake
