@@ -2,9 +2,11 @@
 # Installs Blender as a Python module (PyPI `bpy`) into a venv, for the test that imports a
 # vdb_bake .vdb into Blender (tests/integration/blender_import.py). Called by
 # scripts/install-deps.sh; idempotent (a stamp file records the installed version, so a second
-# run does nothing). The wheel (~350 MB) lands in pip's own cache and is reused on reinstall.
+# run does nothing). The wheels (bpy ~350 MB and its few dependencies) are kept in a wheelhouse
+# beside the venv, so a reinstall (a new bpy version, a deleted venv) needs no download.
 #
 #   VDB_BAKE_BPY_VENV     venv directory (default ~/.cache/vdb_bake/bpy-venv)
+#   VDB_BAKE_WHEELS       wheelhouse (default ~/.cache/vdb_bake/wheels)
 #   VDB_BAKE_BPY_VERSION  bpy version (default below; bpy 4.5 LTS wheels are for CPython 3.11)
 #   VDB_BAKE_SKIP_BPY=1   do nothing (the Blender test then fails and says how to install)
 #
@@ -14,6 +16,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BPY_VERSION=${VDB_BAKE_BPY_VERSION:-4.5.15}
 VENV=${VDB_BAKE_BPY_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/vdb_bake/bpy-venv}
+WHEELS=${VDB_BAKE_WHEELS:-${XDG_CACHE_HOME:-$HOME/.cache}/vdb_bake/wheels}
 STAMP="$VENV/.vdb_bake-bpy-$BPY_VERSION"
 UNAVAILABLE="$VENV.unavailable"
 # bpy's wheel is built for CPython 3.11; Debian 12's python3 is 3.11.
@@ -52,13 +55,18 @@ rm -f "$UNAVAILABLE"
 if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
 fi
-echo "install-bpy: pip install bpy==$BPY_VERSION into $VENV (pip's wheel cache is reused)"
+mkdir -p "$WHEELS"
 log="$VENV/pip-install.log"
-if ! "$VENV/bin/python" -m pip install --disable-pip-version-check -q "bpy==$BPY_VERSION" >"$log" 2>&1; then
-  reason=$(grep -E "ERROR" "$log" | head -1)
-  echo "pip install bpy==$BPY_VERSION failed with $("$PYTHON" --version 2>&1): ${reason:-see $log}" >"$UNAVAILABLE"
-  echo "install-bpy: $(cat "$UNAVAILABLE")" >&2
-  exit 0
+pip=("$VENV/bin/python" -m pip --disable-pip-version-check)
+echo "install-bpy: bpy==$BPY_VERSION into $VENV (wheels kept in $WHEELS)"
+if ! "${pip[@]}" install -q --no-index --find-links "$WHEELS" "bpy==$BPY_VERSION" >"$log" 2>&1; then
+  if ! { "${pip[@]}" download -q -d "$WHEELS" "bpy==$BPY_VERSION" &&
+         "${pip[@]}" install -q --no-index --find-links "$WHEELS" "bpy==$BPY_VERSION"; } >>"$log" 2>&1; then
+    reason=$(grep -E "ERROR" "$log" | tail -1)
+    echo "pip install bpy==$BPY_VERSION failed with $("$PYTHON" --version 2>&1): ${reason:-see $log}" >"$UNAVAILABLE"
+    echo "install-bpy: $(cat "$UNAVAILABLE")" >&2
+    exit 0
+  fi
 fi
 # The import must work (shared libraries present), not only the install.
 if ! "$VENV/bin/python" -c "import bpy; print('install-bpy: Blender', bpy.app.version_string)" >>"$log" 2>&1; then

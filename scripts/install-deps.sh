@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs vdb_bake's build and test dependencies from Debian packages. Idempotent: when every
-# package is already installed it does nothing (no apt-get update).
+# Installs vdb_bake's build and test dependencies from Debian packages, and Blender's bpy module
+# into a venv (scripts/install-bpy.sh). Idempotent: when everything is installed it does
+# nothing (no apt-get update, no download).
 set -euo pipefail
 
 PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-openvdb
@@ -17,11 +18,13 @@ for p in "${PACKAGES[@]}"; do
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#PACKAGES[@]} packages present"
-  exit 0
+else
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  echo "install-deps: installing ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
-echo "install-deps: installing ${missing[*]}"
-$SUDO apt-get update -qq
-DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# Blender as a python module for the Blender import test (a venv under ~/.cache; idempotent).
+"$(dirname "$0")/install-bpy.sh"

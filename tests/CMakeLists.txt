@@ -52,3 +52,58 @@ if(SYSTEM_PYTHON3)
                 ${_cornell_vdb})
     set_tests_properties(clients.pyopenvdb PROPERTIES FIXTURES_REQUIRED cornell_vdb)
 endif()
+
+# A lit bake (Blender-style display grids, with a photon dump) and a Houdini-style --half bake,
+# read by pyopenvdb, vdb_print and Blender.
+set(_cornell_json ${PROJECT_SOURCE_DIR}/data/cornell/cornell.json)
+set(_cornell_mtl ${PROJECT_SOURCE_DIR}/data/cornell/cornell_box.mtl)
+set(_cornell_obj ${PROJECT_SOURCE_DIR}/data/cornell/cornell_box.obj)
+set(_bake_vdb ${CMAKE_CURRENT_BINARY_DIR}/cornell_clients_bake.vdb)
+set(_houdini_vdb ${CMAKE_CURRENT_BINARY_DIR}/cornell_clients_houdini.vdb)
+set(_dump_vdb ${CMAKE_CURRENT_BINARY_DIR}/cornell_clients_photons.vdb)
+add_test(NAME clients.bake_cornell
+    COMMAND vdb_bake bake ${_cornell_json} -o ${_bake_vdb} --resolution 48 --photons 5e4 --seed 2
+            --dump-photons ${_dump_vdb} --dump-limit 20000 --quiet)
+set_tests_properties(clients.bake_cornell PROPERTIES FIXTURES_SETUP cornell_bake)
+add_test(NAME clients.bake_cornell_houdini
+    COMMAND vdb_bake bake ${_cornell_json} -o ${_houdini_vdb} --resolution 48 --photons 5e4 --seed 2
+            --grid-style houdini --half --quiet)
+set_tests_properties(clients.bake_cornell_houdini PROPERTIES FIXTURES_SETUP cornell_houdini)
+
+if(VDB_PRINT)
+    add_test(NAME clients.vdb_print_bake COMMAND ${VDB_PRINT} -l -m ${_bake_vdb})
+    set_tests_properties(clients.vdb_print_bake PROPERTIES FIXTURES_REQUIRED cornell_bake
+        PASS_REGULAR_EXPRESSION "color_grid: color.*command_line: vdb_bake bake .*Name: albedo.*Name: color.*Name: density.*class: fog volume")
+    add_test(NAME clients.vdb_print_photon_dump COMMAND ${VDB_PRINT} -l -m ${_dump_vdb})
+    set_tests_properties(clients.vdb_print_photon_dump PROPERTIES FIXTURES_REQUIRED cornell_bake
+        PASS_REGULAR_EXPRESSION "dump_stride: [0-9]+.*dump_total_hits: [0-9]+.*Name: photons.*Tree_ptdataidx32")
+endif()
+
+if(SYSTEM_PYTHON3)
+    add_test(NAME clients.pyopenvdb_bake
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_with_pyopenvdb.py
+                ${_bake_vdb} --lit ${_cornell_mtl})
+    set_tests_properties(clients.pyopenvdb_bake PROPERTIES FIXTURES_REQUIRED cornell_bake)
+    add_test(NAME clients.pyopenvdb_houdini_half
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_with_pyopenvdb.py
+                ${_houdini_vdb} --lit ${_cornell_mtl} --color-grid Cd --half)
+    set_tests_properties(clients.pyopenvdb_houdini_half PROPERTIES FIXTURES_REQUIRED cornell_houdini)
+endif()
+
+# Blender as a python module (scripts/install-bpy.sh): imports both files with
+# bpy.ops.object.volume_import. Skipped (exit 77) only when bpy could not be installed.
+foreach(_style blender houdini)
+    if(_style STREQUAL "blender")
+        set(_file ${_bake_vdb})
+        set(_color color)
+        set(_fixture cornell_bake)
+    else()
+        set(_file ${_houdini_vdb})
+        set(_color Cd)
+        set(_fixture cornell_houdini)
+    endif()
+    add_test(NAME clients.blender_${_style}
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_import.sh ${_file} ${_cornell_obj} ${_color})
+    set_tests_properties(clients.blender_${_style} PROPERTIES FIXTURES_REQUIRED ${_fixture}
+        SKIP_RETURN_CODE 77 TIMEOUT 120)
+endforeach()

@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
+#include <openvdb/points/PointCount.h>
+#include <openvdb/points/PointDataGrid.h>
 
 #include "test_util.h"
 #include "vdb_bake/render/image_io.h"
@@ -544,6 +546,119 @@ TEST(CliErrors, NoSubcommand) {
 }
 TEST(CliErrors, InspectNotVdb) {
     expectFailure("inspect @text.vdb", 1, "@text.vdb: not a readable VDB file");
+}
+
+}  // namespace
+}  // namespace vdb_bake
+
+namespace vdb_bake {
+namespace {
+
+openvdb::GridPtrVecPtr readVdb(const std::string& path, openvdb::MetaMap::Ptr* meta) {
+    openvdb::initialize();
+    openvdb::io::File f(path);
+    f.open();
+    auto grids = f.getGrids();
+    *meta = f.getMetadata();
+    f.close();
+    return grids;
+}
+
+openvdb::GridBase::Ptr gridNamed(const openvdb::GridPtrVec& grids, const std::string& name) {
+    for (const auto& g : grids)
+        if (g->getName() == name) return g;
+    return nullptr;
+}
+
+// Issue #7: display grids for Blender/Houdini, file metadata, and the photon dump.
+TEST(Cli, BakeWritesDisplayGridsMetadataAndAPhotonDump) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    CmdResult b = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 32 --photons 2e4 --seed 4" +
+                          " --dump-photons " + dir.path("p.vdb") + " --dump-limit 10000 --stats " + dir.path("s.json"),
+                      dir);
+    ASSERT_EQ(b.code, 0) << b.err;
+    EXPECT_NE(b.out.find("wrote " + dir.path("p.vdb") + ": "), std::string::npos) << b.out;
+    openvdb::MetaMap::Ptr meta;
+    auto grids = readVdb(dir.path("b.vdb"), &meta);
+    ASSERT_GE(grids->size(), 3u);
+    auto density = openvdb::gridPtrCast<openvdb::FloatGrid>(gridNamed(*grids, "density"));
+    auto color = openvdb::gridPtrCast<openvdb::Vec3fGrid>(gridNamed(*grids, "color"));
+    ASSERT_TRUE(density && color);
+    EXPECT_EQ(density->getGridClass(), openvdb::GRID_FOG_VOLUME);
+    EXPECT_EQ(color->getVectorType(), openvdb::VEC_INVARIANT);
+    EXPECT_EQ(gridNamed(*grids, "Cd"), nullptr);
+    EXPECT_EQ(color->activeVoxelCount(), gridNamed(*grids, "cluster_count")->activeVoxelCount());
+    EXPECT_EQ(meta->metaValue<std::string>("command_line").rfind("vdb_bake bake " + scene + " -o ", 0), 0u)
+        << meta->metaValue<std::string>("command_line");
+    EXPECT_EQ(meta->metaValue<int64_t>("photons"), 20000);
+    EXPECT_EQ(meta->metaValue<int64_t>("seed"), 4);
+
+    openvdb::MetaMap::Ptr dm;
+    auto points = readVdb(dir.path("p.vdb"), &dm);
+    ASSERT_EQ(points->size(), 1u);
+    auto pg = openvdb::gridPtrCast<openvdb::points::PointDataGrid>((*points)[0]);
+    ASSERT_TRUE(pg);
+    EXPECT_EQ(pg->getName(), "photons");
+    const int64_t kept = dm->metaValue<int64_t>("dump_points");
+    EXPECT_EQ(int64_t(openvdb::points::pointCount(pg->tree())), kept);
+    EXPECT_LE(kept, 10000);
+    EXPECT_GT(kept, 10000 / 2);  // the smallest power-of-two stride that fits
+    const auto desc = pg->tree().cbeginLeaf()->attributeSet().descriptor();
+    for (const char* a : {"P", "N", "power", "bounce"}) EXPECT_NE(desc.find(a), openvdb::points::AttributeSet::INVALID_POS) << a;
+    std::ifstream in(dir.path("s.json"));
+    auto st = nlohmann::json::parse(in);
+    EXPECT_EQ(st["photon_dump"]["points"].get<int64_t>(), kept);
+    EXPECT_EQ(st["photon_dump"]["total_hits"].get<uint64_t>(), st["hits_splatted"].get<uint64_t>());
+    EXPECT_EQ(dm->metaValue<int64_t>("dump_total_hits"), st["hits_splatted"].get<int64_t>());
+    EXPECT_EQ(dm->metaValue<int64_t>("dump_dropped"), st["hits_splatted"].get<int64_t>() - kept);
+    EXPECT_EQ(dm->metaValue<double>("dump_power_scale"), double(dm->metaValue<int64_t>("dump_stride")));
+
+    // Houdini naming and half floats; the result still renders from --cache.
+    CmdResult h = run("bake " + scene + " -o " + dir.path("h.vdb") + " --resolution 32 --photons 2e4 --seed 4" +
+                          " --grid-style houdini --half --quiet", dir);
+    ASSERT_EQ(h.code, 0) << h.err;
+    auto hg = readVdb(dir.path("h.vdb"), &meta);
+    EXPECT_NE(gridNamed(*hg, "Cd"), nullptr);
+    EXPECT_EQ(gridNamed(*hg, "color"), nullptr);
+    EXPECT_EQ(meta->metaValue<std::string>("grid_style"), "houdini");
+    EXPECT_TRUE(meta->metaValue<bool>("half_float"));
+    EXPECT_LT(std::filesystem::file_size(dir.path("h.vdb")), std::filesystem::file_size(dir.path("b.vdb")));
+    CmdResult r = run("render " + scene + " --cache " + dir.path("h.vdb") +
+                          " -o " + dir.path("h.png") + " --mode direct --width 16 --height 16 --spp 1 --quiet", dir);
+    EXPECT_EQ(r.code, 0) << r.err;
+}
+
+TEST(CliErrors, BadGridStyle) {
+    expectFailure("bake @tri.obj -o @out.vdb --grid-style maya", 2,
+                  "vdb_bake: error: --grid-style: unknown style 'maya' (use blender or houdini)");
+    expectFailure("voxelize @tri.obj -o @out.vdb --grid-style Houdini", 2,
+                  "--grid-style: unknown style 'Houdini' (use blender or houdini)");
+}
+TEST(CliErrors, BadDumpLimit) {
+    for (const char* v : {"0", "-5", "2.5", "1e10"})
+        expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @p.vdb --dump-limit " + v, 2,
+                      "vdb_bake: error: --dump-limit: must be a whole number in [1, 1e9]");
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-limit 100", 2,
+                  "--dump-limit: only with --dump-photons");
+}
+TEST(CliErrors, DumpPathUnwritable) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @nodir/p.vdb", 1,
+                  "@nodir/p.vdb: directory '@nodir' does not exist");
+}
+TEST(CliErrors, DumpPathIsTheOutput) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @out.vdb", 2,
+                  "--dump-photons: @out.vdb is also the -o output");
+}
+TEST(CliErrors, DumpWithKdTreeBackend) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --dump-photons @p.vdb", 2,
+                  "--dump-photons: only with the octree backend (a kdtree-knn bake writes its photons as points to -o already)");
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-1nn --half", 2,
+                  "--cache-backend kdtree-1nn: --grid-style/--half apply to the octree backend only");
+}
+TEST(CliErrors, DumpOverMemoryLimit) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @p.vdb --dump-limit 1e9 --memory-limit 2G", 1,
+                  "photon dump of <= 1000000000 hits ");
 }
 
 }  // namespace
