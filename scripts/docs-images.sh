@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# Regenerates the pictures of docs/USER_GUIDE.md: bakes the bundled Cornell box once with the
+# built vdb_bake and renders it three ways from the same camera (the scene's "main"):
+#   cornell_gather.png          final gather from the bake (what `vdb_bake render` does by default)
+#   cornell_direct_vs_gather.png direct visualization of the cache | final gather, labelled
+#   cornell_blender.png         Blender (Cycles, CPU) rendering the .vdb's display grids with
+#                               scripts/blender_render.py (the shader recipe of the guide)
+#   cornell_blender_vs_direct.png vdb_bake direct | Blender, labelled (the recipe's check)
+# Usage: scripts/docs-images.sh [OUT_DIR]   (default docs/images)
+#   VDB_BAKE_BIN        vdb_bake to use (default build-release/, else build/; run
+#                       scripts/build.sh build-release Release first)
+#   VDB_BAKE_BPY_VENV   bpy venv (default ~/.cache/vdb_bake/bpy-venv; scripts/install-bpy.sh)
+#   VDB_BAKE_DOCS_WORK  where the bake and intermediate images go (default out/docs-images)
+# Idempotent: every run rebakes and overwrites the same files (fixed seeds, so the vdb_bake
+# pictures are identical run to run). Needs oiiotool (Debian openimageio-tools) and the DejaVu
+# Sans font (fonts-dejavu-core) for the labels.
+# Runtime: about 2 minutes of wall time on the 2-core dev machine while it was shared with other
+# builds (bake ~15 s, two vdb_bake renders ~30 s, Blender ~40 s at 384x384, 8 samples); roughly
+# half of that on an idle machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${1:-docs/images}
+WORK=${VDB_BAKE_DOCS_WORK:-out/docs-images}
+VENV=${VDB_BAKE_BPY_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/vdb_bake/bpy-venv}
+SCENE=data/cornell/cornell.json
+SIZE=384
+
+die() { echo "docs-images: error: $*" >&2; exit 1; }
+
+BIN=${VDB_BAKE_BIN:-}
+if [ -z "$BIN" ]; then
+  for b in build-release/tools/vdb_bake/vdb_bake build/tools/vdb_bake/vdb_bake; do
+    if [ -x "$b" ]; then BIN=$b; break; fi
+  done
+fi
+[ -n "$BIN" ] && [ -x "$BIN" ] ||
+  die "no vdb_bake executable (${BIN:-build-release/ or build/}); run scripts/build.sh build-release Release"
+[ -x "$VENV/bin/python" ] || die "no bpy venv at $VENV; run scripts/install-bpy.sh"
+command -v oiiotool >/dev/null || die "oiiotool not found; install Debian's openimageio-tools"
+FONT=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
+if [ ! -f "$FONT" ] && command -v fc-match >/dev/null; then
+  FONT=$(fc-match -f '%{file}' 'DejaVu Sans:style=Book' 2>/dev/null || true)
+fi
+[ -n "$FONT" ] && [ -f "$FONT" ] || die "no DejaVu Sans font for the labels; install fonts-dejavu-core"
+
+mkdir -p "$OUT" "$WORK"
+start=$SECONDS
+step() { echo "docs-images: [$((SECONDS - start))s] $*"; }
+
+# 1. One bake: the README's settings except a coarser grid (128 voxels along the box), so the
+#    Blender volume renders quickly; 1e6 photons, seed 1.
+step "bake $SCENE -> $WORK/cornell.vdb"
+"$BIN" bake "$SCENE" -o "$WORK/cornell.vdb" --resolution 128 --photons 1e6 --seed 1 \
+  --stats "$WORK/cornell_bake.json" --quiet
+
+# 2. Two renders from the bake, same camera and size.
+step "render --mode gather"
+"$BIN" render "$SCENE" --cache "$WORK/cornell.vdb" --mode gather --width $SIZE --height $SIZE \
+  --spp 4 --gather-rays 64 -o "$WORK/gather.png" --stats "$WORK/cornell_gather.json" --quiet
+step "render --mode direct"
+"$BIN" render "$SCENE" --cache "$WORK/cornell.vdb" --mode direct --width $SIZE --height $SIZE \
+  --spp 4 -o "$WORK/direct.png" --quiet
+
+# 3. Blender renders the display grids of the same file (log kept: Cycles prints per sample).
+step "Blender (Cycles CPU) via scripts/blender_render.py"
+if ! "$VENV/bin/python" scripts/blender_render.py "$WORK/cornell.vdb" "$SCENE" "$WORK/blender.png" \
+     --width $SIZE --height $SIZE --samples 8 --blend "$WORK/cornell_blender.blend" \
+     >"$WORK/blender.log" 2>&1; then
+  tail -5 "$WORK/blender.log" >&2
+  die "Blender render failed; full log in $WORK/blender.log"
+fi
+grep '^blender_render:' "$WORK/blender.log" || true
+
+# 4. Labelled side-by-side pictures: a label strip above each panel, panels 8 px apart.
+side_by_side() {  # side_by_side OUT LEFT LEFT_LABEL RIGHT RIGHT_LABEL
+  local text="--text:x=8:y=20:size=17:color=1,1,1:font=$FONT"
+  oiiotool --create "${SIZE}x28" 3 "$text" "$3" "$2" --mosaic 1x2 \
+    --create "${SIZE}x28" 3 "$text" "$5" "$4" --mosaic 1x2 \
+    --mosaic:pad=8 2x1 -d uint8 -o "$1"
+}
+step "compose $OUT"
+cp "$WORK/gather.png" "$OUT/cornell_gather.png"
+cp "$WORK/blender.png" "$OUT/cornell_blender.png"
+side_by_side "$OUT/cornell_direct_vs_gather.png" \
+  "$WORK/direct.png" "direct visualization (--mode direct)" \
+  "$WORK/gather.png" "final gather (--mode gather)"
+side_by_side "$OUT/cornell_blender_vs_direct.png" \
+  "$WORK/direct.png" "vdb_bake render --mode direct" \
+  "$WORK/blender.png" "Blender 4.5 Cycles, display grids"
+
+# 5. Placeholder: a slice of the cache's irradiance, once `inspect --slice` lands on main (it is
+#    being written on branch issue7-tools; the syntax below is the one planned there, unchecked).
+# "$BIN" inspect "$WORK/cornell.vdb" --slice z=280 --grid irradiance --log -o "$OUT/cornell_slice_z280.png"
+
+# How close Blender comes to vdb_bake's direct view (the light itself differs: the bake stores
+# reflected light only), and a size check: these files are committed.
+oiiotool "$WORK/blender.png" "$WORK/direct.png" --diff 2>/dev/null | grep -E 'Mean error|RMS error' |
+  sed 's/^ */docs-images: blender vs direct: /' || true
+for f in cornell_gather cornell_direct_vs_gather cornell_blender cornell_blender_vs_direct; do
+  bytes=$(stat -c %s "$OUT/$f.png")
+  echo "docs-images: $OUT/$f.png $((bytes / 1024)) KiB"
+  [ "$bytes" -le 320000 ] || echo "docs-images: warning: $OUT/$f.png is over 300 KB" >&2
+done
+step "done"
