@@ -6,6 +6,7 @@
 #   cornell_blender.png         Blender (Cycles, CPU) rendering the .vdb's display grids with
 #                               scripts/blender_render.py (the shader recipe of the guide)
 #   cornell_blender_vs_direct.png vdb_bake direct | Blender, labelled (the recipe's check)
+#   cornell_photons.png         direct visualization of bakes with 2.5e5, 1e6 and 4e6 photons
 # Usage: scripts/docs-images.sh [OUT_DIR]   (default docs/images)
 #   VDB_BAKE_BIN        vdb_bake to use (default build-release/, else build/; run
 #                       scripts/build.sh build-release Release first)
@@ -71,24 +72,50 @@ if ! "$VENV/bin/python" scripts/blender_render.py "$WORK/cornell.vdb" "$SCENE" "
 fi
 grep '^blender_render:' "$WORK/blender.log" || true
 
-# 4. Labelled side-by-side pictures: a label strip above each panel, panels 8 px apart.
-side_by_side() {  # side_by_side OUT LEFT LEFT_LABEL RIGHT RIGHT_LABEL
-  local text="--text:x=8:y=20:size=17:color=1,1,1:font=$FONT"
-  oiiotool --create "${SIZE}x28" 3 "$text" "$3" "$2" --mosaic 1x2 \
-    --create "${SIZE}x28" 3 "$text" "$5" "$4" --mosaic 1x2 \
-    --mosaic:pad=8 2x1 -d uint8 -o "$1"
+# 4. Photon count: two more bakes of the same grid, seen with --mode direct (the cache as stored).
+for n in 2.5e5 4e6; do
+  step "bake --photons $n (photon-count figure)"
+  "$BIN" bake "$SCENE" -o "$WORK/cornell_$n.vdb" --resolution 128 --photons "$n" --seed 1 \
+    --stats "$WORK/cornell_bake_$n.json" --quiet
+  "$BIN" render "$SCENE" --cache "$WORK/cornell_$n.vdb" --mode direct --width $SIZE --height $SIZE \
+    --spp 4 -o "$WORK/direct_$n.png" --quiet
+  rm -f "$WORK/cornell_$n.vdb"
+done
+
+# 5. Labelled panels in a row: a label strip above each, 8 px apart.
+panels() {  # panels OUT PANEL_PX IMAGE LABEL [IMAGE LABEL ...]
+  local out=$1 px=$2 strip=28 gap=8 font="font=$FONT"
+  shift 2
+  local n=$(($# / 2)) imgs=() texts=() i=0
+  while [ $# -gt 0 ]; do
+    imgs=("$1" --resize "${px}x${px}" "${imgs[@]}")  # reversed: see --paste below
+    texts+=(--text:x=$((i * (px + gap) + 6)):y=20:size=16:color=1,1,1:"$font" "$2")
+    i=$((i + 1))
+    shift 2
+  done
+  local pastes=()
+  for ((i = 0; i < n; i++)); do pastes+=(--paste "+$((i * (px + gap)))+$strip"); done
+  # oiiotool 2.4's --paste takes the foreground below the background on its stack, so the
+  # panels are pushed last-first and the canvas last.
+  oiiotool "${imgs[@]}" --create "$((n * px + (n - 1) * gap))x$((px + strip))" 3 "${pastes[@]}" \
+    "${texts[@]}" -d uint8 -o "$out"
 }
 step "compose $OUT"
 cp "$WORK/gather.png" "$OUT/cornell_gather.png"
 cp "$WORK/blender.png" "$OUT/cornell_blender.png"
-side_by_side "$OUT/cornell_direct_vs_gather.png" \
+# Panels of 320 px: two noisy 384 px panels make a PNG over 300 KB.
+panels "$OUT/cornell_direct_vs_gather.png" 320 \
   "$WORK/direct.png" "direct visualization (--mode direct)" \
   "$WORK/gather.png" "final gather (--mode gather)"
-side_by_side "$OUT/cornell_blender_vs_direct.png" \
+panels "$OUT/cornell_blender_vs_direct.png" 320 \
   "$WORK/direct.png" "vdb_bake render --mode direct" \
   "$WORK/blender.png" "Blender 4.5 Cycles, display grids"
+panels "$OUT/cornell_photons.png" 256 \
+  "$WORK/direct_2.5e5.png" "2.5e5 photons" \
+  "$WORK/direct.png" "1e6 photons (default)" \
+  "$WORK/direct_4e6.png" "4e6 photons"
 
-# 5. Placeholder: a slice of the cache's irradiance, once `inspect --slice` lands on main (it is
+# 6. Placeholder: a slice of the cache's irradiance, once `inspect --slice` lands on main (it is
 #    being written on branch issue7-tools; the syntax below is the one planned there, unchecked).
 # "$BIN" inspect "$WORK/cornell.vdb" --slice z=280 --grid irradiance --log -o "$OUT/cornell_slice_z280.png"
 
@@ -96,7 +123,8 @@ side_by_side "$OUT/cornell_blender_vs_direct.png" \
 # reflected light only), and a size check: these files are committed.
 oiiotool "$WORK/blender.png" "$WORK/direct.png" --diff 2>/dev/null | grep -E 'Mean error|RMS error' |
   sed 's/^ */docs-images: blender vs direct: /' || true
-for f in cornell_gather cornell_direct_vs_gather cornell_blender cornell_blender_vs_direct; do
+for f in cornell_gather cornell_direct_vs_gather cornell_blender cornell_blender_vs_direct \
+  cornell_photons; do
   bytes=$(stat -c %s "$OUT/$f.png")
   echo "docs-images: $OUT/$f.png $((bytes / 1024)) KiB"
   [ "$bytes" -le 320000 ] || echo "docs-images: warning: $OUT/$f.png is over 300 KB" >&2
