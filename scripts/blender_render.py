@@ -23,6 +23,10 @@ The shader (a Principled Volume on the volume object):
     would be per metre and would need dividing by meters_per_unit.
   * The object is rotated +90 degrees about X (the scene is Y-up, Blender is Z-up), as Blender's
     glTF importer does.
+--shader emit-only instead renders the shell as emission without absorption (Density 0, Emission
+Strength 1/voxel_size): the radiance then grows with the path length through the shell (grazing
+walls brighten, overlapping shells add) and nothing occludes anything; docs/USER_GUIDE.md shows
+it next to the recipe as what not to do.
 No lights, black world: everything in the picture is the bake. View transform Standard, so the
 PNG is sRGB of the linear radiance, like vdb_bake render's PNGs.
 """
@@ -51,6 +55,8 @@ ap.add_argument("--height", type=int, default=384)
 ap.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
 ap.add_argument("--density-scale", type=float, default=2.0,
                 help="k: shell optical depth per voxel is 3k (default 2: 99.8%% opaque)")
+ap.add_argument("--shader", choices=("recipe", "emit-only"), default="recipe",
+                help="recipe (default): absorbing shell emitting colour; emit-only: see above")
 ap.add_argument("--step-rate", type=float, default=0.5,
                 help="Cycles volume step rate (steps per voxel = 1/rate)")
 ap.add_argument("--threads", type=int, default=0, help="render threads (0 = all cores)")
@@ -111,10 +117,11 @@ attr.attribute_name = color_name
 attr.location = (-300, 0)
 out.location = (300, 0)
 pv.inputs["Density Attribute"].default_value = "density"
-pv.inputs["Density"].default_value = k
+pv.inputs["Density"].default_value = k if args.shader == "recipe" else 0.0
 pv.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
 pv.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
-pv.inputs["Emission Strength"].default_value = k * density_value
+pv.inputs["Emission Strength"].default_value = (k * density_value if args.shader == "recipe"
+                                               else 1.0 / voxel_size)
 links.new(attr.outputs["Color"], pv.inputs["Emission Color"])
 links.new(pv.outputs["Volume"], out.inputs["Volume"])
 mat.cycles.volume_interpolation = "LINEAR"
@@ -184,6 +191,7 @@ scene.render.filepath = os.path.abspath(args.output)
 if args.blend:
     bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.blend))
 bpy.ops.render.render(write_still=True)
-print(f"blender_render: {args.output} ({args.width}x{args.height}, {args.samples} spp, Blender "
+print(f"blender_render: {args.output} ({args.shader}, {args.width}x{args.height}, "
+      f"{args.samples} spp, Blender "
       f"{bpy.app.version_string}; voxel {voxel_size:.4g} scene units, density {density_value:.4g}"
       f"/unit, {meters_per_unit:g} m/unit, colour grid {color_name})")

@@ -7,6 +7,7 @@
 #                               scripts/blender_render.py (the shader recipe of the guide)
 #   cornell_blender_vs_direct.png vdb_bake direct | Blender, labelled (the recipe's check)
 #   cornell_photons.png         direct visualization of bakes with 2.5e5, 1e6 and 4e6 photons
+#   cornell_blender_shaders.png Blender: emission without absorption | the recipe
 # Usage: scripts/docs-images.sh [OUT_DIR]   (default docs/images)
 #   VDB_BAKE_BIN        vdb_bake to use (default build-release/, else build/; run
 #                       scripts/build.sh build-release Release first)
@@ -35,14 +36,14 @@ if [ -z "$BIN" ]; then
   done
 fi
 [ -n "$BIN" ] && [ -x "$BIN" ] ||
-  die "no vdb_bake executable (${BIN:-build-release/ or build/}); run scripts/build.sh build-release Release"
+  die "no vdb_bake in ${BIN:-build-release/ or build/}; run scripts/build.sh build-release Release"
 [ -x "$VENV/bin/python" ] || die "no bpy venv at $VENV; run scripts/install-bpy.sh"
 command -v oiiotool >/dev/null || die "oiiotool not found; install Debian's openimageio-tools"
 FONT=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 if [ ! -f "$FONT" ] && command -v fc-match >/dev/null; then
   FONT=$(fc-match -f '%{file}' 'DejaVu Sans:style=Book' 2>/dev/null || true)
 fi
-[ -n "$FONT" ] && [ -f "$FONT" ] || die "no DejaVu Sans font for the labels; install fonts-dejavu-core"
+[ -n "$FONT" ] && [ -f "$FONT" ] || die "no DejaVu Sans font (labels); install fonts-dejavu-core"
 
 mkdir -p "$OUT" "$WORK"
 start=$SECONDS
@@ -62,15 +63,24 @@ step "render --mode direct"
 "$BIN" render "$SCENE" --cache "$WORK/cornell.vdb" --mode direct --width $SIZE --height $SIZE \
   --spp 4 -o "$WORK/direct.png" --quiet
 
-# 3. Blender renders the display grids of the same file (log kept: Cycles prints per sample).
+# 3. Blender renders the display grids of the same file: the guide's recipe, and for contrast
+#    emission without absorption (logs kept: Cycles prints a line per sample).
+blender() {  # blender OUT.png LOG [blender_render.py options]
+  local out=$1 log=$2
+  shift 2
+  if ! "$VENV/bin/python" scripts/blender_render.py "$WORK/cornell.vdb" "$SCENE" "$out" "$@" \
+       >"$log" 2>&1; then
+    tail -5 "$log" >&2
+    die "Blender render failed; full log in $log"
+  fi
+  grep '^blender_render:' "$log" || true
+}
 step "Blender (Cycles CPU) via scripts/blender_render.py"
-if ! "$VENV/bin/python" scripts/blender_render.py "$WORK/cornell.vdb" "$SCENE" "$WORK/blender.png" \
-     --width $SIZE --height $SIZE --samples 8 --blend "$WORK/cornell_blender.blend" \
-     >"$WORK/blender.log" 2>&1; then
-  tail -5 "$WORK/blender.log" >&2
-  die "Blender render failed; full log in $WORK/blender.log"
-fi
-grep '^blender_render:' "$WORK/blender.log" || true
+blender "$WORK/blender.png" "$WORK/blender.log" --width $SIZE --height $SIZE --samples 8 \
+  --blend "$WORK/cornell_blender.blend"
+step "Blender, --shader emit-only (for contrast)"
+blender "$WORK/blender_emit_only.png" "$WORK/blender_emit_only.log" --shader emit-only \
+  --width 256 --height 256 --samples 8
 
 # 4. Photon count: two more bakes of the same grid, seen with --mode direct (the cache as stored).
 for n in 2.5e5 4e6; do
@@ -114,17 +124,21 @@ panels "$OUT/cornell_photons.png" 256 \
   "$WORK/direct_2.5e5.png" "2.5e5 photons" \
   "$WORK/direct.png" "1e6 photons (default)" \
   "$WORK/direct_4e6.png" "4e6 photons"
+panels "$OUT/cornell_blender_shaders.png" 256 \
+  "$WORK/blender_emit_only.png" "emission only (Density 0)" \
+  "$WORK/blender.png" "recipe: absorbing shell"
 
 # 6. Placeholder: a slice of the cache's irradiance, once `inspect --slice` lands on main (it is
 #    being written on branch issue7-tools; the syntax below is the one planned there, unchecked).
-# "$BIN" inspect "$WORK/cornell.vdb" --slice z=280 --grid irradiance --log -o "$OUT/cornell_slice_z280.png"
+# "$BIN" inspect "$WORK/cornell.vdb" --slice z=280 --grid irradiance --log \
+#   -o "$OUT/cornell_slice_z280.png"
 
 # How close Blender comes to vdb_bake's direct view (the light itself differs: the bake stores
 # reflected light only), and a size check: these files are committed.
 oiiotool "$WORK/blender.png" "$WORK/direct.png" --diff 2>/dev/null | grep -E 'Mean error|RMS error' |
   sed 's/^ */docs-images: blender vs direct: /' || true
 for f in cornell_gather cornell_direct_vs_gather cornell_blender cornell_blender_vs_direct \
-  cornell_photons; do
+  cornell_photons cornell_blender_shaders; do
   bytes=$(stat -c %s "$OUT/$f.png")
   echo "docs-images: $OUT/$f.png $((bytes / 1024)) KiB"
   [ "$bytes" -le 320000 ] || echo "docs-images: warning: $OUT/$f.png is over 300 KB" >&2
