@@ -5,7 +5,9 @@ recipe to copy into your own Blender scenes.
 
 Run it with the Python of the bpy venv (scripts/install-bpy.sh):
     ~/.cache/vdb_bake/bpy-venv/bin/python scripts/blender_render.py BAKE.vdb SCENE.json OUT.png \
-        [--camera NAME] [--width 384] [--height 384] [--samples 16] [--blend OUT.blend]
+        [--camera NAME | --eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]
+        [--width 384] [--height 384] [--samples 16] [--blend OUT.blend]
+Cameras are given as for `vdb_bake render` (scene units, Y-up, fov along the shorter image side).
 
 The shader (a Principled Volume on the volume object):
   * Density Attribute `density` (the bake's shell: density_value = 3/voxel_size on surface
@@ -22,7 +24,8 @@ The shader (a Principled Volume on the volume object):
     (the object is scaled by meters_per_unit to put the scene in metres). With Space World they
     would be per metre and would need dividing by meters_per_unit.
   * The object is rotated +90 degrees about X (the scene is Y-up, Blender is Z-up), as Blender's
-    glTF importer does.
+    glTF importer does, and moved by half a voxel along each scene axis, -voxel_size/2: Cycles
+    draws each voxel's value half a voxel off the position OpenVDB (and the bake) gives it.
 --shader emit-only instead renders the shell as emission without absorption (Density 0, Emission
 Strength 1/voxel_size): the radiance then grows with the path length through the shell (grazing
 walls brighten, overlapping shells add) and nothing occludes anything; docs/USER_GUIDE.md shows
@@ -50,6 +53,10 @@ ap.add_argument("vdb", help="a vdb_bake bake (.vdb)")
 ap.add_argument("scene", help="the scene file it was baked from (.json): camera and units")
 ap.add_argument("output", help="output image (.png)")
 ap.add_argument("--camera", help="camera name in the scene file (default: its first)")
+ap.add_argument("--eye", help="camera position x,y,z, scene units (instead of --camera)")
+ap.add_argument("--target", help="point looked at, x,y,z, scene units (with --eye)")
+ap.add_argument("--up", default="0,1,0", help="up vector (with --eye; default 0,1,0)")
+ap.add_argument("--fov", type=float, default=45.0, help="degrees (with --eye; default 45)")
 ap.add_argument("--width", type=int, default=384)
 ap.add_argument("--height", type=int, default=384)
 ap.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
@@ -71,14 +78,32 @@ try:
 except (OSError, ValueError) as e:
     fail(f"{args.scene}: {e}")
 meters_per_unit = float(scene_json.get("meters_per_unit", 1.0))
-cameras = scene_json.get("cameras", [])
-if not cameras:
-    fail(f"{args.scene}: no cameras")
-if args.camera:
-    cameras = [c for c in cameras if c.get("name") == args.camera]
+
+
+def vec3(flag, text):
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 3:
+        fail(f"{flag}: expected x,y,z, got '{text}'")
+    return v
+
+
+if args.eye or args.target:
+    if not (args.eye and args.target) or args.camera:
+        fail("--eye and --target go together, and exclude --camera")
+    cam_json = {"eye": vec3("--eye", args.eye), "target": vec3("--target", args.target),
+                "up": vec3("--up", args.up), "fov": args.fov}
+else:
+    cameras = scene_json.get("cameras", [])
     if not cameras:
-        fail(f"{args.scene}: no camera named '{args.camera}'")
-cam_json = cameras[0]
+        fail(f"{args.scene}: no cameras; give --eye and --target")
+    if args.camera:
+        cameras = [c for c in cameras if c.get("name") == args.camera]
+        if not cameras:
+            fail(f"{args.scene}: no camera named '{args.camera}'")
+    cam_json = cameras[0]
 
 bpy.ops.wm.read_factory_settings(use_empty=True)
 scene = bpy.context.scene
@@ -100,8 +125,16 @@ if "density" not in grids or color_name is None:
 voxel_size = grids["density"].matrix_object[0][0]
 density_value = 3.0 / voxel_size
 
-obj.rotation_euler = (math.radians(90.0), 0.0, 0.0)  # scene Y-up -> Blender Z-up
-obj.scale = (meters_per_unit,) * 3                    # scene units -> metres
+# Scene (Y-up, scene units) -> Blender (Z-up, metres): rotate +90 degrees about X, scale by
+# meters_per_unit; a scene point (x, y, z) lands at meters_per_unit * (x, -z, y).
+to_blender = Matrix.Rotation(math.radians(90.0), 4, "X") @ Matrix.Scale(meters_per_unit, 4)
+obj.rotation_euler = (math.radians(90.0), 0.0, 0.0)
+obj.scale = (meters_per_unit,) * 3
+# Cycles (Blender 4.5) draws voxel (i, j, k)'s value at index position (i, j, k) + 0.5, half a
+# voxel off OpenVDB's convention (value at the voxel centre, index (i, j, k)) that the bake's
+# transform follows: measured with a one-voxel grid, and on the Cornell box, where the shift
+# registers Blender's picture with vdb_bake's. Move the object back by half a voxel per axis.
+obj.location = to_blender @ Vector((-0.5 * voxel_size,) * 3)
 # Object space: density and emission per scene unit, like the grid (not per metre of the world).
 volume.render.space = "OBJECT"
 k = args.density_scale
@@ -128,9 +161,6 @@ mat.cycles.volume_interpolation = "LINEAR"
 volume.materials.append(mat)
 
 # --- camera: the scene file's, through the same Y-up -> Z-up rotation --------------------------
-to_blender = Matrix.Rotation(math.radians(90.0), 4, "X") @ Matrix.Scale(meters_per_unit, 4)
-
-
 def point(p):
     return to_blender @ Vector(p)
 

@@ -13,8 +13,8 @@
 #                       scripts/build.sh build-release Release first)
 #   VDB_BAKE_BPY_VENV   bpy venv (default ~/.cache/vdb_bake/bpy-venv; scripts/install-bpy.sh)
 #   VDB_BAKE_DOCS_WORK  where the bake and intermediate images go (default out/docs-images)
-# Idempotent: every run rebakes and overwrites the same files (fixed seeds, so the vdb_bake
-# pictures are identical run to run). Needs oiiotool (Debian openimageio-tools) and the DejaVu
+# Idempotent: every run rebakes and overwrites the same files; with fixed seeds and no metadata
+# the PNGs come out byte-identical run to run (checked twice on one machine, Blender included). Needs oiiotool (Debian openimageio-tools) and the DejaVu
 # Sans font (fonts-dejavu-core) for the labels.
 # Runtime: about 2 minutes of wall time on the 2-core dev machine while it was shared with other
 # builds (bake ~15 s, two vdb_bake renders ~30 s, Blender ~40 s at 384x384, 8 samples); roughly
@@ -108,11 +108,14 @@ panels() {  # panels OUT PANEL_PX IMAGE LABEL [IMAGE LABEL ...]
   # oiiotool 2.4's --paste takes the foreground below the background on its stack, so the
   # panels are pushed last-first and the canvas last.
   oiiotool "${imgs[@]}" --create "$((n * px + (n - 1) * gap))x$((px + strip))" 3 "${pastes[@]}" \
-    "${texts[@]}" -d uint8 -o "$out"
+    "${texts[@]}" "${STRIP[@]}" -d uint8 -o "$out"
 }
+# No metadata in the committed files (Blender stamps render times and paths, oiiotool its command
+# line), so a rerun gives byte-identical PNGs.
+STRIP=(--nosoftwareattrib --eraseattrib ".*")
 step "compose $OUT"
 cp "$WORK/gather.png" "$OUT/cornell_gather.png"
-cp "$WORK/blender.png" "$OUT/cornell_blender.png"
+oiiotool "$WORK/blender.png" "${STRIP[@]}" -o "$OUT/cornell_blender.png"
 # Panels of 320 px: two noisy 384 px panels make a PNG over 300 KB.
 panels "$OUT/cornell_direct_vs_gather.png" 320 \
   "$WORK/direct.png" "direct visualization (--mode direct)" \

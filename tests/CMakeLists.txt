@@ -108,3 +108,17 @@ foreach(_style blender houdini)
     set_tests_properties(clients.blender_${_style} PROPERTIES FIXTURES_REQUIRED ${_fixture}
         SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
+
+# Heavy tests (label "heavy": not in CI; scripts/test.sh runs them with VDB_BAKE_HEAVY=1).
+#  docs.images: scripts/docs-images.sh end to end into a scratch directory (bake, renders,
+#    Blender; ~2 min on 2 shared cores).
+#  clients.blender_voxel_offset: where Cycles draws a voxel, the assumption behind the
+#    half-voxel shift in scripts/blender_render.py (a few seconds, but needs Blender).
+add_test(NAME docs.images
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/docs-images.sh ${CMAKE_CURRENT_BINARY_DIR}/docs-images)
+set_tests_properties(docs.images PROPERTIES LABELS heavy TIMEOUT 900
+    ENVIRONMENT "VDB_BAKE_BIN=$<TARGET_FILE:vdb_bake>;VDB_BAKE_DOCS_WORK=${CMAKE_CURRENT_BINARY_DIR}/docs-images/work")
+add_test(NAME clients.blender_voxel_offset
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_voxel_offset.sh
+            ${CMAKE_CURRENT_BINARY_DIR}/blender_voxel_offset)
+set_tests_properties(clients.blender_voxel_offset PROPERTIES LABELS heavy TIMEOUT 120)
