@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates the pictures of docs/USER_GUIDE.md: bakes the bundled Cornell box once with the
-# built vdb_bake and renders it three ways from the same camera (the scene's "main"):
+# built vdb_bake and renders it from the same camera (the scene's "main") with vdb_bake and
+# with Blender, into:
 #   cornell_gather.png          final gather from the bake (what `vdb_bake render` does by default)
 #   cornell_direct_vs_gather.png direct visualization of the cache | final gather, labelled
 #   cornell_blender.png         Blender (Cycles, CPU) rendering the .vdb's display grids with
@@ -14,11 +15,13 @@
 #   VDB_BAKE_BPY_VENV   bpy venv (default ~/.cache/vdb_bake/bpy-venv; scripts/install-bpy.sh)
 #   VDB_BAKE_DOCS_WORK  where the bake and intermediate images go (default out/docs-images)
 # Idempotent: every run rebakes and overwrites the same files; with fixed seeds and no metadata
-# the PNGs come out byte-identical run to run (checked twice on one machine, Blender included). Needs oiiotool (Debian openimageio-tools) and the DejaVu
-# Sans font (fonts-dejavu-core) for the labels.
-# Runtime: about 2 minutes of wall time on the 2-core dev machine while it was shared with other
-# builds (bake ~15 s, two vdb_bake renders ~30 s, Blender ~40 s at 384x384, 8 samples); roughly
-# half of that on an idle machine.
+# the PNGs come out byte-identical run to run (checked: two runs, different directories, Blender
+# included). Needs oiiotool (Debian openimageio-tools) and the DejaVu Sans font
+# (fonts-dejavu-core) for the labels.
+# Runtime: 1 min 50 s wall (about 55 s CPU) on the 2-core dev machine while other builds ran on
+# it (load average ~8): bake 7 s, gather render 20 s, Blender 384x384 at 8 samples 40 s,
+# Blender emit-only 256x256 16 s, the two photon-count bakes 5 s and 15 s, composing 5 s.
+# Not measured on an idle machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-docs/images}
