@@ -16,7 +16,7 @@ The shader (a Principled Volume on the volume object):
   * Emission Color = Attribute `color` (or `Cd`), Emission Strength = k*density_value.
     Emission proportional to absorption makes the radiance leaving the shell
         L = (emission / extinction) * (1 - exp(-tau)) = color * (1 - exp(-tau)),
-    i.e. the baked radiance (1 - exp(-3k) = 99.8 % of it for k = 2), face-on and grazing alike.
+    i.e. the baked radiance (1 - exp(-3k) = 99.75 % of it for k = 2), face-on and grazing alike.
     A constant strength (not the density attribute) is used because Cycles interpolates both
     grids trilinearly; color*density_value then tracks density exactly across the shell.
   * The volume's Render > Space stays Object (Blender's default): density and emission are then
@@ -61,7 +61,7 @@ ap.add_argument("--width", type=int, default=384)
 ap.add_argument("--height", type=int, default=384)
 ap.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
 ap.add_argument("--density-scale", type=float, default=2.0,
-                help="k: shell optical depth per voxel is 3k (default 2: 99.8%% opaque)")
+                help="k: shell optical depth per voxel is 3k (default 2: 99.75%% opaque)")
 ap.add_argument("--shader", choices=("recipe", "emit-only"), default="recipe",
                 help="recipe (default): absorbing shell emitting colour; emit-only: see above")
 ap.add_argument("--step-rate", type=float, default=0.5,
@@ -159,6 +159,8 @@ links.new(attr.outputs["Color"], pv.inputs["Emission Color"])
 links.new(pv.outputs["Volume"], out.inputs["Volume"])
 mat.cycles.volume_interpolation = "LINEAR"
 volume.materials.append(mat)
+
+
 
 # --- camera: the scene file's, through the same Y-up -> Z-up rotation --------------------------
 def point(p):
