@@ -1,5 +1,6 @@
 // Physics of the photon pass against analytic answers. Statistical checks use fixed seeds; each
 // states its tolerance and the photon count it relies on.
+#include <algorithm>
 #include <cmath>
 
 #include <glm/geometric.hpp>
@@ -212,6 +213,34 @@ TEST(PhotonDeterminism, DisjointRangesMergeExactlyIntoOneBake) {
         a.merge(b);
         EXPECT_TRUE(a == full) << "split at " << split;
     }
+}
+
+// Progress counts a photon once its hits are splatted (most of the pass), so the last report
+// is the total and comes after the last splat; reporting changes nothing in the result.
+TEST(PhotonProgress, ReachesTheTotalOnlyWhenEverythingIsSplatted) {
+    Scene s = loadScene(test::cornellScenePath());
+    VoxelizeOptions vo;
+    vo.resolution = 32;
+    OctreeCache cache = voxelize(s, vo);
+    LightSet lights(s);
+    EmbreeScene rt(s);
+    PhotonOptions po;
+    po.photons = 40000;  // all hits fit one splat buffer: splatting happens only at the end
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    std::vector<uint64_t> reports;
+    PhotonStats st;
+    PhotonAccumulator withProgress = tracePhotons(rt, lights, cache, po, &st, [&](uint64_t d, uint64_t total) {
+        EXPECT_EQ(total, po.photons);
+        reports.push_back(d);
+    });
+    ASSERT_FALSE(reports.empty());
+    EXPECT_TRUE(std::is_sorted(reports.begin(), reports.end()));
+    EXPECT_EQ(reports.back(), po.photons);
+    // Once every photon is traced (nothing splatted yet) the bar shows the trace share only.
+    const size_t batches = (po.photons + 1023) / 1024;
+    ASSERT_GT(reports.size(), batches);
+    EXPECT_LE(reports[batches - 1], po.photons / 4);
+    EXPECT_TRUE(withProgress == tracePhotons(rt, lights, cache, po));
 }
 
 TEST(PhotonOptionsTest, BadValuesAreUsageErrors) {

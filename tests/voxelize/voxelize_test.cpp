@@ -1,5 +1,6 @@
 #include "vdb_bake/voxelize/voxelize.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -238,6 +239,28 @@ TEST(Voxelize, ResolutionRuleAndOptionErrors) {
     } catch (const UsageError& e) {
         EXPECT_NE(std::string(e.what()).find("--voxel-size"), std::string::npos) << e.what();
     }
+}
+
+// The progress callback ends at its total, never goes back at one thread, moves during the
+// triangle pass even for a scene of few big triangles, and does not change the result.
+TEST(Voxelize, ProgressIsMonotoneAndEndsAtTheTotal) {
+    Scene s = loadScene(test::cornellScenePath());  // 32 large triangles
+    VoxelizeOptions opt;
+    opt.resolution = 96;
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    std::vector<uint64_t> reports;
+    uint64_t total = 0;
+    OctreeCache withProgress = voxelize(s, opt, nullptr, [&](uint64_t d, uint64_t t) {
+        reports.push_back(d);
+        total = t;
+    });
+    ASSERT_GT(reports.size(), 10u);
+    EXPECT_TRUE(std::is_sorted(reports.begin(), reports.end()));
+    EXPECT_EQ(reports.back(), total);
+    size_t inTrianglePass = 0;
+    for (uint64_t d : reports) inTrianglePass += d > 0 && d < total * 8 / 10;
+    EXPECT_GT(inTrianglePass, 5u);
+    EXPECT_TRUE(withProgress == voxelize(s, opt));
 }
 
 }  // namespace

@@ -64,6 +64,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         PhotonAccumulator acc;
         std::vector<PendingHit> pending;
         uint64_t hits = 0, lost = 0, receivers = 0;
+        uint64_t photonsPending = 0;  // traced photons whose hits wait in `pending` (progress)
     };
     constexpr size_t kPendingHits = size_t(1) << 18;
     const openvdb::Vec3d origin = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
@@ -78,16 +79,42 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         }
         return key;
     };
-    auto flush = [](Worker& w) {
+    // Progress counts a photon as done once its hits are splatted: splatting the buffers takes
+    // most of the pass (~80% on the Cornell box), and a bar counting traced photons sat at 100%
+    // while the last buffers were splatted. Tracing a photon counts kTraceShare of it, its
+    // splat the rest, in 1/1024 photon units, advanced every kSplatStep hits during a flush.
+    constexpr double kTraceShare = 0.2;
+    constexpr size_t kSplatStep = 8192;
+    const uint64_t totalPhotons = last - first;
+    std::atomic<uint64_t> traced{0}, splattedFx{0};
+    auto report = [&] {
+        if (!progress) return;
+        const double done = kTraceShare * double(traced.load()) +
+                            (1.0 - kTraceShare) * double(splattedFx.load()) / 1024.0;
+        progress(std::min(uint64_t(done), totalPhotons), totalPhotons);
+    };
+    auto flush = [&](Worker& w) {
         std::sort(w.pending.begin(), w.pending.end(),
                   [](const PendingHit& a, const PendingHit& b) { return a.key < b.key; });
-        for (const PendingHit& ph : w.pending) {
+        const uint64_t photonsFx = w.photonsPending * 1024, n = w.pending.size();
+        uint64_t credited = 0;
+        for (size_t i = 0; i < w.pending.size(); ++i) {
+            const PendingHit& ph = w.pending[i];
             const int r = w.splatter.splat(ph.x, ph.ng, ph.dir, ph.power, w.acc);
             ++w.hits;
             w.receivers += uint64_t(r);
             if (r == 0) ++w.lost;
+            if (progress && (i + 1) % kSplatStep == 0) {
+                const uint64_t due = photonsFx * (i + 1) / n;
+                splattedFx += due - credited;
+                credited = due;
+                report();
+            }
         }
+        splattedFx += photonsFx - credited;
+        w.photonsPending = 0;
         w.pending.clear();
+        report();
     };
     tbb::enumerable_thread_specific<Worker> workers([&] {
         Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit),
@@ -95,8 +122,6 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         w.pending.reserve(kPendingHits);
         return w;
     });
-    std::atomic<uint64_t> done{0};
-
     forEachPhotonBatch(options, [&](size_t, uint64_t p0, uint64_t p1) {
         Worker& worker = workers.local();
         for (uint64_t p = p0; p < p1; ++p)
@@ -107,8 +132,9 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                 if (worker.pending.size() == kPendingHits) flush(worker);
                                 worker.pending.push_back({mortonKey(x), x, ng, dir, power});
                             });
-        const uint64_t d = done += (p1 - p0);
-        if (progress) progress(d, last - first);
+        worker.photonsPending += p1 - p0;
+        traced += p1 - p0;
+        report();
     });
     std::vector<Worker*> all;
     for (Worker& w : workers) all.push_back(&w);

@@ -1,6 +1,7 @@
 #include "vdb_bake/voxelize/voxelize.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 
@@ -193,10 +194,32 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
     return out;
 }
 
-OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats) {
+OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats,
+                     const ProgressFn& progress) {
     const auto t0 = std::chrono::steady_clock::now();
     const GridSpec grid = chooseGrid(scene.bounds(), options);
     const size_t nt = scene.triangleCount();
+
+    // Progress: the triangle pass counts touched voxels against the surface-area estimate
+    // A (|nx| + |ny| + |nz|) / s^2 + 1 per triangle (cache/memory_estimate.h), reported every
+    // kProgressStep touches, so one huge wall still moves the bar; clustering counts voxels.
+    constexpr uint64_t kUnits = 1000000;
+    constexpr double kTrianglePassShare = 0.8;
+    constexpr size_t kProgressStep = 4096;
+    double expectedTouches = 0.0;
+    if (progress) {
+        for (size_t t = 0; t < nt; ++t) {
+            const glm::dvec3 n = glm::dvec3(scene.geometricNormal(t));  // |n| = 2 * area
+            expectedTouches += 0.5 * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)) /
+                                   (grid.voxelSize * grid.voxelSize) + 1.0;
+        }
+    }
+    std::atomic<uint64_t> touchedSoFar{0};
+    auto reportTouches = [&](size_t count) {
+        if (!progress) return;
+        const double f = std::min(double(touchedSoFar += count) / std::max(expectedTouches, 1.0), 0.99);
+        progress(uint64_t(kTrianglePassShare * f * kUnits), kUnits);
+    };
 
     // Pass 1, parallel over fixed chunks of triangles: (voxel, triangle, area) touches.
     constexpr size_t kChunk = 1024;
@@ -205,6 +228,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     std::vector<size_t> chunkTests(nChunks, 0), chunkDegenerate(nChunks, 0);
     tbb::parallel_for(size_t(0), nChunks, [&](size_t c) {
         auto& out = chunkTouches[c];
+        size_t unreported = 0;
         for (size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
             glm::dvec3 tri[3] = {glm::dvec3(scene.vertex(t, 0)), glm::dvec3(scene.vertex(t, 1)),
                                  glm::dvec3(scene.vertex(t, 2))};
@@ -220,8 +244,13 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 double lo[3], hi[3];
                 grid.voxelBox(ijk, lo, hi);
                 out.push_back({ijk, uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
+                if (++unreported == kProgressStep) {
+                    reportTouches(unreported);
+                    unreported = 0;
+                }
             });
         }
+        reportTouches(unreported);
     });
 
     size_t total = 0;
@@ -243,6 +272,13 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     groupStart.push_back(touches.size());
 
     // Pass 2, parallel over voxels: cluster normals.
+    std::atomic<uint64_t> clustered{0};
+    auto reportClustered = [&](size_t count) {
+        if (!progress) return;
+        const double f = double(clustered += count) / double(std::max<size_t>(nv, 1));
+        progress(uint64_t((kTrianglePassShare + (1.0 - kTrianglePassShare) * 0.9 * f) * kUnits), kUnits);
+    };
+    reportClustered(0);
     std::vector<std::vector<NormalCluster>> voxelClusters(nv);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
         std::vector<WeightedNormal> normals;
@@ -255,6 +291,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
             }
             voxelClusters[g] = clusterNormals(normals);
         }
+        reportClustered(r.size());
     });
 
     std::vector<openvdb::Coord> voxels(nv);
@@ -280,6 +317,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     cache.info.sceneHash = scene.contentHash();
     cache.info.metersPerUnit = scene.metersPerUnit;
     cache.info.version = kVersion;
+    if (progress) progress(kUnits, kUnits);
 
     if (stats) {
         stats->skippedDegenerate = 0;

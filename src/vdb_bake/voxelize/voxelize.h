@@ -26,6 +26,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/scene/scene.h"
+#include "vdb_bake/util/progress.h"
 
 namespace vdb_bake {
 
@@ -86,7 +87,9 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
 
 /// Voxelizes every triangle of @p scene and clusters normals per voxel. Uses the TBB arena of
 /// the caller (limit threads with tbb::global_control); the result does not depend on it.
+/// @p progress (any thread) gets done/total in fixed units: the triangle pass counts touched
+/// voxels against the surface-area estimate, the clustering pass counts voxels.
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options,
-                     VoxelizeStats* stats = nullptr);
+                     VoxelizeStats* stats = nullptr, const ProgressFn& progress = {});
 
 }  // namespace vdb_bake
