@@ -1,5 +1,6 @@
 // vdb_bake command-line tool: argument parsing only; the work is in the library.
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -17,6 +18,8 @@
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/cache/memory_estimate.h"
+#include "vdb_bake/inspect/slice.h"
+#include "vdb_bake/inspect/slice_image.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
 #include "vdb_bake/util/progress.h"
@@ -25,6 +28,7 @@
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/run_log.h"
 #include "vdb_bake/version.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -35,8 +39,27 @@ namespace {
 struct Common {
     int threads = 0;
     bool quiet = false;
+    bool verbose = false;
     std::string memoryLimit;  ///< --memory-limit text; empty = no limit
 };
+
+RunLog runLog(const Common& c) {
+    return RunLog(c.verbose ? Verbosity::Verbose : c.quiet ? Verbosity::Quiet : Verbosity::Normal);
+}
+
+size_t activeThreads() {
+    return tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+}
+
+void logThreads(const RunLog& log, const Common& c) {
+    log.detail("threads: %zu (%s)", activeThreads(), c.threads ? "--threads" : "all cores");
+}
+
+void logMemory(const RunLog& log, uint64_t estimate, uint64_t limit, const std::string& what) {
+    log.detail("memory estimate: %s peak (%s)%s%s", formatBytes(estimate).c_str(), what.c_str(),
+               limit ? ", --memory-limit " : ", no --memory-limit",
+               limit ? formatBytes(limit).c_str() : "");
+}
 
 uint64_t memoryLimit(const Common& c) {
     return c.memoryLimit.empty() ? 0 : parseByteSize(c.memoryLimit, "--memory-limit");
@@ -88,18 +111,80 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Scene import cannot report progress: a terminal shows the elapsed time instead.
+Scene loadSceneLogged(const std::string& path, RunLog& log) {
+    const auto t = std::chrono::steady_clock::now();
+    Activity activity("load", log.quiet());
+    Scene scene = loadScene(path);
+    activity.finish();
+    log.stage("load", secondsSince(t));
+    const Bounds b = scene.bounds();
+    size_t emissive = 0;
+    for (const auto& m : scene.materials) emissive += m.isEmissive();
+    log.detail("scene %s: %zu triangles, %zu materials (%zu emissive), %zu point lights, %zu cameras, "
+               "bbox (%.6g, %.6g, %.6g)..(%.6g, %.6g, %.6g), %.6g m per unit",
+               path.c_str(), scene.triangleCount(), scene.materials.size(), emissive,
+               scene.pointLights.size(), scene.cameras.size(), b.lo.x, b.lo.y, b.lo.z, b.hi.x,
+               b.hi.y, b.hi.z, scene.metersPerUnit);
+    return scene;
+}
+
+OctreeCache voxelizeLogged(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,
+                           RunLog& log) {
+    Progress progress("voxelize", 1000, log.quiet());
+    OctreeCache cache = voxelize(scene, opt, &st, [&](uint64_t d, uint64_t total) {
+        progress.update(d * 1000 / std::max<uint64_t>(total, 1));
+    });
+    progress.finish();
+    log.stage("voxelize", st.seconds);
+    const openvdb::CoordBBox bb = cache.indexGrid().evalActiveVoxelBoundingBox();
+    const openvdb::Vec3d o = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
+    log.detail("grid: voxel size %.6g world units (%s), resolution %d, voxel (0,0,0) centred at "
+               "(%.6g, %.6g, %.6g), index bbox [%d,%d,%d]..[%d,%d,%d]",
+               cache.voxelSize(), opt.voxelSize > 0 ? "--voxel-size" : "from --resolution",
+               cache.info.resolution, o.x(), o.y(), o.z(), bb.min().x(), bb.min().y(),
+               bb.min().z(), bb.max().x(), bb.max().y(), bb.max().z());
+    log.detail("voxelize: %zu triangles, %zu exact triangle-box tests, %zu voxel touches, "
+               "%zu voxels, %zu clusters (%.3f per voxel), cache %s",
+               st.triangles, st.candidates, st.touches, st.voxels, st.clusters,
+               st.voxels ? double(st.clusters) / double(st.voxels) : 0.0,
+               formatBytes(cache.memoryBytes()).c_str());
+    return cache;
+}
+
+// OpenVDB writes the file in one call, without progress: a terminal shows the elapsed time.
+template <typename Write>
+double writeLogged(const std::string& path, RunLog& log, Write&& write) {
+    const auto t = std::chrono::steady_clock::now();
+    Activity activity("write", log.quiet());
+    write();
+    activity.finish();
+    const double seconds = secondsSince(t);
+    log.stage("write", seconds);
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    if (!ec) log.detail("wrote %s: %s", path.c_str(), formatBytes(uint64_t(size)).c_str());
+    return seconds;
+}
+
 int runVoxelize(const VoxelizeArgs& a) {
+    const auto t0 = std::chrono::steady_clock::now();
     checkWritable(a.output);
     const VoxelizeOptions opt = voxelizeOptions(a);
     const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
-    Scene scene = loadScene(a.scene);
+    RunLog log = runLog(a.common);
+    logThreads(log, a.common);
+    Scene scene = loadSceneLogged(a.scene, log);
     warnDegenerate(scene, a.common.quiet);
     const MemoryEstimate est = estimateBakeMemory(scene, opt);
-    checkBudget(limit, est.bytes, "voxel cache " + est.describe());
+    const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
+    logMemory(log, estimate, limit, "RSS now + voxel cache " + est.describe());
     VoxelizeStats st;
-    OctreeCache cache = voxelize(scene, opt, &st);
-    saveCache(cache, a.output);
+    OctreeCache cache = voxelizeLogged(scene, opt, st, log);
+    writeLogged(a.output, log, [&] { saveCache(cache, a.output); });
+    log.stage("total", secondsSince(t0));
+    log.detail("peak RSS %s", formatBytes(peakRssBytes()).c_str());
     if (!a.common.quiet) {
         std::printf("voxelized %s: %zu triangles", a.scene.c_str(), st.triangles);
         if (scene.skippedDegenerate + st.skippedDegenerate)
@@ -144,15 +229,31 @@ struct BakeTimes {
 
 // Voxelizes and bakes @p scene (rt built over it) into a new cache.
 OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& rt,
-                      const LightSet& lights, PhotonStats& pst, BakeTimes& times) {
+                      const LightSet& lights, PhotonStats& pst, BakeTimes& times, RunLog& log) {
     using clock = std::chrono::steady_clock;
     const bool quiet = a.vox.common.quiet;
     PhotonOptions popt = photonOptions(a);
     auto t = clock::now();
     VoxelizeStats vst;
-    OctreeCache cache = voxelize(scene, voxelizeOptions(a.vox), &vst);
+    OctreeCache cache = voxelizeLogged(scene, voxelizeOptions(a.vox), vst, log);
     times.voxelize = secondsSince(t);
     const double radius = popt.radius > 0 ? popt.radius : automaticRadius(cache, popt.photons);
+    if (log.verbose()) {
+        double area = 0.0;
+        for (const auto& c : cache.clusters()) area += c.area;
+        if (popt.radius > 0)
+            log.detail("radius: %.6g world units (--radius), kernel h = radius + voxel/2 = %.6g",
+                       radius, radius + 0.5 * cache.voxelSize());
+        else
+            log.detail("radius: %.6g world units, automatic: h = sqrt(%g * A / (pi * N)) = %.6g with "
+                       "surface area A = %.6g units^2 and N = %llu photons, radius = max(h - voxel/2, "
+                       "voxel/2); kernel h %.6g",
+                       radius, kPhotonsPerKernel,
+                       std::sqrt(kPhotonsPerKernel * area / (M_PI * double(popt.photons))), area,
+                       (unsigned long long)popt.photons, radius + 0.5 * cache.voxelSize());
+        log.detail("photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
+                   (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
+    }
     if (!quiet)
         std::printf("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %llu photons, "
                     "radius %.4g%s (kernel h %.4g) world units\n",
@@ -174,6 +275,12 @@ OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
         cache.info.maxDepth = popt.maxDepth;
     }
     times.trace = secondsSince(t);
+    log.stage("trace+splat", times.trace);
+    log.detail("photon pass: %llu hits splatted (%llu without receiver), %llu cluster updates, "
+               "%zu splat threads, %.3g photons/s",
+               (unsigned long long)pst.hits, (unsigned long long)pst.lostHits,
+               (unsigned long long)pst.receivers, size_t(pst.splatThreads),
+               pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0);
     return cache;
 }
 
@@ -192,7 +299,7 @@ double meanPhotonHits(const Scene& scene, int maxDepth) {
 
 // Traces photons into a kd-tree photon map (@p a.backend) over @p scene.
 PhotonMapBake bakeMap(const BakeArgs& a, const Scene& scene, const EmbreeScene& rt,
-                      const LightSet& lights) {
+                      const LightSet& lights, RunLog& log) {
     const PhotonOptions popt = photonOptions(a);
     const bool quiet = a.vox.common.quiet;
     if (!quiet) {
@@ -205,6 +312,14 @@ PhotonMapBake bakeMap(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
     PhotonMapBake b = bakePhotonMap(rt, lights, popt, a.backend, a.knn, 0.0,
                                     [&](uint64_t d, uint64_t) { progress.update(d); });
     progress.finish();
+    log.stage("trace", b.traceSeconds);
+    log.stage("kd-tree build", b.buildSeconds);
+    if (b.nn) log.stage("precompute", b.precomputeSeconds);
+    log.detail("photon map: %s, %zu photons, max depth %d, seed %llu, k = %d, radius cap %.6g "
+               "world units, %zu hits stored, %s",
+               a.backend.c_str(), size_t(popt.photons), popt.maxDepth,
+               (unsigned long long)popt.seed, a.knn, b.maxRadius, b.storedPhotons,
+               formatBytes(b.peakMapBytes).c_str());
     if (!quiet) {
         std::printf("  %zu photon hits stored; trace %.2fs, kd-tree build %.2fs", b.storedPhotons,
                     b.traceSeconds, b.buildSeconds);
@@ -225,8 +340,10 @@ int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
+    RunLog log = runLog(a.vox.common);
+    logThreads(log, a.vox.common);
     auto t = clock::now();
-    Scene scene = loadScene(a.vox.scene);
+    Scene scene = loadSceneLogged(a.vox.scene, log);
     warnDegenerate(scene, quiet);
     LightSet lights(scene);
     // Stored hits in the per-batch buffers and the merged array, the kd-tree index, the
@@ -235,11 +352,14 @@ int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0
     const uint64_t estimate = checkBudget(
         limit, uint64_t(hits * double(sizeof(StoredPhoton) * 4 + 16)) + scene.triangleCount() * kBytesPerTriangle,
         a.backend + " photon map of ~" + std::to_string(uint64_t(hits)) + " photon hits");
+    logMemory(log, estimate, limit,
+              "RSS now + " + a.backend + " photon map of ~" + std::to_string(uint64_t(hits)) + " photon hits");
     const double tLoad = secondsSince(t);
     t = clock::now();
     EmbreeScene rt(scene);
     const double tBvh = secondsSince(t);
-    PhotonMapBake b = bakeMap(a, scene, rt, lights);
+    log.stage("bvh", tBvh);
+    PhotonMapBake b = bakeMap(a, scene, rt, lights, log);
 
     PhotonMapFile file;
     file.info.backend = a.backend;
@@ -253,10 +373,9 @@ int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0
     file.info.maxDepth = popt.maxDepth;
     file.info.version = kVersion;
     file.points = b.nn ? b.nn->points() : b.knn->photons();
-    t = clock::now();
-    savePhotonMap(file, a.vox.output);
-    const double tWrite = secondsSince(t);
+    const double tWrite = writeLogged(a.vox.output, log, [&] { savePhotonMap(file, a.vox.output); });
     const double tTotal = secondsSince(t0);
+    log.stage("total", tTotal);
 
     nlohmann::ordered_json st;
     st["scene"] = a.vox.scene;
@@ -301,27 +420,32 @@ int runBake(const BakeArgs& a) {
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
+    RunLog log = runLog(a.vox.common);
+    logThreads(log, a.vox.common);
 
     auto t = clock::now();
-    Scene scene = loadScene(a.vox.scene);
+    Scene scene = loadSceneLogged(a.vox.scene, log);
     warnDegenerate(scene, quiet);
     LightSet lights(scene);  // fails early on a scene without lights
     const MemoryEstimate est = estimateBakeMemory(scene, vopt);
     const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
+    logMemory(log, estimate, limit, "RSS now + voxel cache " + est.describe());
     const double tLoad = secondsSince(t);
     t = clock::now();
     EmbreeScene rt(scene);
     const double tBvh = secondsSince(t);
+    log.stage("bvh", tBvh);
     PhotonStats pst;
     BakeTimes bt;
-    OctreeCache cache = bakeCache(a, scene, rt, lights, pst, bt);
+    OctreeCache cache = bakeCache(a, scene, rt, lights, pst, bt, log);
     const double tVoxelize = bt.voxelize, tTrace = bt.trace;
     const double radius = cache.info.radius;
 
-    t = clock::now();
-    saveCache(cache, a.vox.output);
-    const double tWrite = secondsSince(t);
+    const double tWrite = writeLogged(a.vox.output, log, [&] { saveCache(cache, a.vox.output); });
     const double tTotal = secondsSince(t0);
+    log.stage("total", tTotal);
+    log.detail("peak RSS %s (estimated %s)", formatBytes(peakRssBytes()).c_str(),
+               formatBytes(estimate).c_str());
 
     nlohmann::ordered_json st;
     st["scene"] = a.vox.scene;
@@ -474,17 +598,33 @@ int runRender(RenderArgs& a) {
     const uint64_t limit = memoryLimit(a.bake.vox.common);
     auto control = limitThreads(a.bake.vox.common.threads);
     const bool quiet = a.bake.vox.common.quiet;
+    RunLog log = runLog(a.bake.vox.common);
+    logThreads(log, a.bake.vox.common);
 
     auto t = clock::now();
-    Scene scene = loadScene(a.bake.vox.scene);
+    Scene scene = loadSceneLogged(a.bake.vox.scene, log);
     warnDegenerate(scene, quiet);
     const Camera cam = chooseCamera(a, scene);
     PinholeCamera camera(cam, a.opt.width, a.opt.height);
     LightSet lights(scene);
     const auto [stageBytes, what] = renderMemoryEstimate(a, scene);
     const uint64_t estimate = checkBudget(limit, stageBytes, what);
+    logMemory(log, estimate, limit, "RSS now + " + what);
+    const auto tBvh = clock::now();
     EmbreeScene rt(scene);
+    log.stage("bvh", secondsSince(tBvh));
     const double tLoad = secondsSince(t);
+    log.detail("camera '%s': eye (%.6g, %.6g, %.6g), target (%.6g, %.6g, %.6g), up (%.6g, %.6g, %.6g), "
+               "fov %.4g degrees", cam.name.c_str(), cam.eye.x, cam.eye.y, cam.eye.z, cam.target.x,
+               cam.target.y, cam.target.z, cam.up.x, cam.up.y, cam.up.z, cam.fovDegrees);
+    log.detail("render: mode %s, %dx%d, %d spp, %d gather rays, %d light samples, path depth %d, "
+               "seed %llu, cache %s (%s)",
+               renderModeName(a.opt.mode), a.opt.width, a.opt.height, a.opt.spp, a.opt.gatherRays,
+               a.opt.lightSamples, a.opt.maxDepth, (unsigned long long)a.opt.seed,
+               a.opt.mode == RenderMode::Path ? "none (path mode)"
+               : a.cachePath.empty()          ? "baked in memory"
+                                              : a.cachePath.c_str(),
+               backend.c_str());
 
     std::unique_ptr<OctreeCache> cache;
     PhotonMapBake map;
@@ -502,7 +642,10 @@ int runRender(RenderArgs& a) {
     if (a.opt.mode != RenderMode::Path && backend != "octree" && !a.cachePath.empty()) {
         // A saved photon-map bake: the kd-tree is rebuilt from its points.
         t = clock::now();
+        Activity reading("read", quiet);
         PhotonMapFile file = loadPhotonMap(a.cachePath);
+        reading.finish();
+        log.stage("read", secondsSince(t));
         checkSceneHash(file.info.sceneHash);
         map.backend = backend;
         map.maxRadius = file.info.maxRadius;
@@ -520,22 +663,30 @@ int runRender(RenderArgs& a) {
     } else if (a.opt.mode != RenderMode::Path && backend != "octree") {
         // Same tracer and photons as the octree bake; only the cache differs.
         t = clock::now();
-        map = bakeMap(a.bake, scene, rt, lights);
+        map = bakeMap(a.bake, scene, rt, lights, log);
         source = map.source();
         tCache = secondsSince(t);
     } else if (a.opt.mode != RenderMode::Path) {
         t = clock::now();
         if (!a.cachePath.empty()) {
+            Activity reading("read", quiet);
             cache = std::make_unique<OctreeCache>(loadCache(a.cachePath));
+            reading.finish();
             checkSceneHash(cache->info.sceneHash);
+            log.detail("cache %s: %zu voxels, %zu clusters, voxel %.6g world units, %llu photons, "
+                       "radius %.6g, %s in memory", a.cachePath.c_str(), cache->voxelCount(),
+                       cache->clusterCount(), cache->voxelSize(),
+                       (unsigned long long)cache->info.photons, cache->info.radius,
+                       formatBytes(cache->memoryBytes()).c_str());
         } else {
             PhotonStats pst;
             BakeTimes bt;
-            cache = std::make_unique<OctreeCache>(bakeCache(a.bake, scene, rt, lights, pst, bt));
+            cache = std::make_unique<OctreeCache>(bakeCache(a.bake, scene, rt, lights, pst, bt, log));
         }
         source = std::make_unique<OctreeSource>(*cache);
         tCache = secondsSince(t);
     }
+    if (a.opt.mode != RenderMode::Path) log.stage("cache", tCache);
 
     if (!quiet) {
         std::printf("rendering %s: %s, camera '%s', %dx%d, %d spp", a.bake.vox.scene.c_str(),
@@ -554,9 +705,19 @@ int runRender(RenderArgs& a) {
         progress.finish();
     }
     const double tRender = secondsSince(t);
+    log.stage("render", tRender);
+    log.detail("rays: %llu primary, %llu shadow, %llu gather, %llu path; %.3g rays/s; %llu cache queries",
+               (unsigned long long)rs.primaryRays, (unsigned long long)rs.shadowRays,
+               (unsigned long long)rs.gatherRays, (unsigned long long)rs.pathRays,
+               rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0,
+               (unsigned long long)rs.cacheQueries);
     t = clock::now();
     for (const auto& o : a.outputs) writeImage(img, o, a.half);
     const double tWrite = secondsSince(t);
+    log.stage("write", tWrite);
+    log.stage("total", secondsSince(t0));
+    log.detail("peak RSS %s (estimated %s)", formatBytes(peakRssBytes()).c_str(),
+               formatBytes(estimate).c_str());
 
     nlohmann::ordered_json st;
     st["scene"] = a.bake.vox.scene;
@@ -602,6 +763,13 @@ int runRender(RenderArgs& a) {
     return 0;
 }
 
+void addVerbosityFlags(CLI::App* c, Common& common) {
+    auto* q = c->add_flag("--quiet", common.quiet, "Print nothing on success");
+    c->add_flag("--verbose", common.verbose,
+                "Also print (to stderr) resolved settings, threads, memory estimate and stage times")
+        ->excludes(q);
+}
+
 void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_option("scene", v.scene, "Scene file (.json, .obj, .ply, .gltf, .glb)")->required();
     c->add_option("-o,--output", v.output, "Output .vdb")->required();
@@ -611,7 +779,163 @@ void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_option("--threads", v.common.threads, "Worker threads (0 = all cores)");
     c->add_option("--memory-limit", v.common.memoryLimit,
                   "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
-    c->add_flag("--quiet", v.common.quiet, "Print nothing on success");
+    addVerbosityFlags(c, v.common);
+}
+
+struct InspectArgs {
+    std::string path;
+    bool json = false;
+    Common common;
+    std::string slice, output, grid = "irradiance", component = "auto", colormap = "viridis";
+    std::vector<double> range;
+    bool log = false, raw = false, noLegend = false;
+    static constexpr int kUnset = INT_MIN;
+    int pixelsPerVoxel = kUnset, width = kUnset;
+};
+
+std::string sliceSummaryText(const Slice& s, const SliceStyle& style, const SliceScale& scale,
+                             const SliceLayout& l, const InspectArgs& a) {
+    const char* u = axisName(s.uAxis);
+    const char* v = axisName(s.vAxis);
+    const char* ax = axisName(s.axis);
+    const size_t empty = size_t(s.width) * size_t(s.height) - s.activeCount - s.invalidCount;
+    const std::string unit = s.unit.empty() ? "" : " " + s.unit;
+    char buf[1024];
+    std::string o;
+    std::snprintf(buf, sizeof buf, "slice %s of %s: grid '%s' (%s%s%s), voxels %s=@%d (world %s = %.6g)\n",
+                  a.slice.c_str(), s.file.c_str(), s.grid.c_str(), s.valueType.c_str(),
+                  s.channels == 3 || s.valueType.rfind("vec3", 0) == 0 ? ", " : "",
+                  s.valueType.rfind("vec3", 0) == 0 ? sliceComponentName(s.component) : "", ax,
+                  s.index, ax, s.world);
+    o += buf;
+    std::snprintf(buf, sizeof buf, "  frame: %s @%d..@%d (right), %s @%d..@%d (up), %dx%d voxels: %zu active, "
+                  "%zu NaN/Inf, %zu empty\n", u, s.uMin, s.uMin + s.width - 1, v, s.vMin,
+                  s.vMin + s.height - 1, s.width, s.height, s.activeCount, s.invalidCount, empty);
+    o += buf;
+    if (a.raw) {
+        std::snprintf(buf, sizeof buf, "  values: min %.6g, max %.6g%s; raw values, one pixel per voxel (%dx%d)\n",
+                      s.minValue, s.maxValue, unit.c_str(), s.width, s.height);
+        o += buf;
+    } else {
+        std::snprintf(buf, sizeof buf, "  values: min %.6g, max %.6g%s; shown %s %.6g .. %.6g, %s\n",
+                      s.minValue, s.maxValue, unit.c_str(), scale.log ? "log" : "linear", scale.lo,
+                      scale.hi, s.channels == 3 ? "true colour" : colorMapName(style.map));
+        o += buf;
+        std::snprintf(buf, sizeof buf, "  image: %dx%d px (slice %dx%d px%s)\n", l.imageWidth,
+                      l.imageHeight, l.sliceWidth, l.sliceHeight, style.legend ? ", legend below" : "");
+        o += buf;
+    }
+    return o + "  wrote " + a.output + "\n";
+}
+
+int runInspect(const InspectArgs& a) {
+    const auto t0 = std::chrono::steady_clock::now();
+    RunLog log = runLog(a.common);
+    if (a.slice.empty()) {
+        if (!a.output.empty()) throw UsageError("-o: inspect writes an image only with --slice");
+        Activity reading("read", a.common.quiet);
+        FileReport r = inspectFile(a.path);
+        reading.finish();
+        log.stage("read", secondsSince(t0));
+        if (!a.common.quiet)
+            std::fputs((a.json ? formatReportJson(r) : formatReportText(r)).c_str(), stdout);
+        return 0;
+    }
+    if (a.output.empty()) throw UsageError("--slice: needs -o FILE (.png or .exr)");
+    checkSliceOutput(a.output, a.raw);
+    checkWritable(a.output);
+    SliceRequest req;
+    req.plane = parseSlicePlane(a.slice);
+    req.grid = a.grid;
+    req.component = parseSliceComponent(a.component);
+    SliceStyle style;
+    style.map = parseColorMap(a.colormap);
+    style.log = a.log;
+    style.legend = !a.noLegend;
+    const bool ppvGiven = a.pixelsPerVoxel != InspectArgs::kUnset;
+    const bool widthGiven = a.width != InspectArgs::kUnset;
+    if (ppvGiven && (a.pixelsPerVoxel < 1 || a.pixelsPerVoxel > 1024))
+        throw UsageError("--pixels-per-voxel: must be in [1, 1024]");
+    if (widthGiven && (a.width < 1 || a.width > kMaxSliceImageSide))
+        throw UsageError("--width: must be in [1, " + std::to_string(kMaxSliceImageSide) + "]");
+    style.pixelsPerVoxel = ppvGiven ? a.pixelsPerVoxel : 0;
+    style.width = widthGiven ? a.width : 0;
+    if (!a.range.empty()) {
+        if (a.range.size() != 2) throw UsageError("--range: expected MIN,MAX");
+        style.haveRange = true;
+        style.rangeMin = a.range[0];
+        style.rangeMax = a.range[1];
+    }
+    if (a.raw && (a.log || !a.range.empty() || a.noLegend || ppvGiven || widthGiven ||
+                  a.colormap != "viridis"))
+        throw UsageError("--raw: writes the values themselves; --log, --range, --colormap, "
+                         "--no-legend, --width and --pixels-per-voxel do not apply");
+
+    auto t = std::chrono::steady_clock::now();
+    Activity reading("read", a.common.quiet);
+    const Slice slice = sampleSlice(a.path, req);
+    reading.finish();
+    log.stage("read", secondsSince(t));
+    log.detail("slice: grid '%s' (%s), plane %s=@%d, frame %dx%d voxels from (%s=@%d, %s=@%d), "
+               "voxel size %.6g x %.6g x %.6g world units", slice.grid.c_str(),
+               slice.valueType.c_str(), axisName(slice.axis), slice.index, slice.width,
+               slice.height, axisName(slice.uAxis), slice.uMin, axisName(slice.vAxis), slice.vMin,
+               slice.voxelSize[0], slice.voxelSize[1], slice.voxelSize[2]);
+
+    t = std::chrono::steady_clock::now();
+    SliceScale scale;
+    SliceLayout layout;
+    if (a.raw) {
+        writeSliceValues(slice, a.output);
+    } else {
+        scale = chooseScale(slice, style);
+        layout = layoutSlice(slice, style);
+        const Canvas canvas = renderSliceImage(slice, style);
+        char desc[512];
+        std::snprintf(desc, sizeof desc, "vdb_bake slice of %s: grid %s (%s), %s=%.6g (@%d), %s %.6g..%.6g, %s",
+                      a.path.c_str(), slice.grid.c_str(), sliceComponentName(slice.component),
+                      axisName(slice.axis), slice.world, slice.index, scale.log ? "log" : "linear",
+                      scale.lo, scale.hi, slice.channels == 3 ? "rgb" : colorMapName(style.map));
+        writeSliceImage(canvas, a.output, desc);
+    }
+    log.stage("write", secondsSince(t));
+    log.stage("total", secondsSince(t0));
+    if (a.common.quiet) return 0;
+    if (!a.json) {
+        std::fputs(sliceSummaryText(slice, style, scale, layout, a).c_str(), stdout);
+        return 0;
+    }
+    nlohmann::ordered_json j;
+    j["file"] = a.path;
+    j["grid"] = slice.grid;
+    j["type"] = slice.valueType;
+    j["component"] = sliceComponentName(slice.component);
+    j["unit"] = slice.unit;
+    j["axis"] = axisName(slice.axis);
+    j["index"] = slice.index;
+    j["world"] = slice.world;
+    j["u_axis"] = axisName(slice.uAxis);
+    j["v_axis"] = axisName(slice.vAxis);
+    j["u_min"] = slice.uMin;
+    j["v_min"] = slice.vMin;
+    j["width_voxels"] = slice.width;
+    j["height_voxels"] = slice.height;
+    j["active_voxels"] = slice.activeCount;
+    j["invalid_voxels"] = slice.invalidCount;
+    j["min"] = slice.minValue;
+    j["max"] = slice.maxValue;
+    if (!a.raw) {
+        j["scale"] = scale.log ? "log" : "linear";
+        j["range"] = {scale.lo, scale.hi};
+        j["colormap"] = slice.channels == 3 ? "rgb" : colorMapName(style.map);
+        j["image_size"] = {layout.imageWidth, layout.imageHeight};
+        j["slice_size"] = {layout.sliceWidth, layout.sliceHeight};
+        j["legend"] = style.legend;
+    }
+    j["raw"] = a.raw;
+    j["output"] = a.output;
+    std::fputs((j.dump(2) + "\n").c_str(), stdout);
+    return 0;
 }
 
 }  // namespace
@@ -663,7 +987,7 @@ int main(int argc, char** argv) {
     cRender->add_option("--threads", render.bake.vox.common.threads, "Worker threads (0 = all cores)");
     cRender->add_option("--memory-limit", render.bake.vox.common.memoryLimit,
                         "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
-    cRender->add_flag("--quiet", render.bake.vox.common.quiet, "Print nothing on success");
+    addVerbosityFlags(cRender, render.bake.vox.common);
     cRender->add_option("--seed", render.bake.seed, "Random seed for the bake and the render (default 1)");
     auto* rVs = cRender->add_option("--voxel-size", render.bake.vox.voxelSize, "In-memory bake: voxel side, world units");
     cRender->add_option("--resolution", render.bake.vox.resolution, "In-memory bake: voxels along the longest axis (default 256)")->excludes(rVs);
@@ -671,11 +995,29 @@ int main(int argc, char** argv) {
     cRender->add_option("--radius", render.bake.radius, "In-memory bake: footprint radius, world units");
     cRender->add_option("--max-depth", render.bake.maxDepth, "In-memory bake: photon bounce cap (default 100)");
 
-    std::string inspectPath;
-    bool inspectJson = false;
-    auto* cIns = app.add_subcommand("inspect", "Describe a .vdb file: grids, clusters, metadata");
-    cIns->add_option("file", inspectPath, "A .vdb file")->required();
-    cIns->add_flag("--json", inspectJson, "Print JSON instead of text");
+    InspectArgs ins;
+    auto* cIns = app.add_subcommand("inspect", "Describe a .vdb file (grids, clusters, metadata), or draw a slice of a grid");
+    cIns->add_option("file", ins.path, "A .vdb file")->required();
+    cIns->add_flag("--json", ins.json, "Print JSON instead of text");
+    addVerbosityFlags(cIns, ins.common);
+    auto* sl = cIns->add_option("--slice", ins.slice,
+                                "Draw the grid slice x|y|z=VALUE (world units) or x|y|z=@INDEX (voxel index)");
+    cIns->add_option("-o,--output", ins.output, "--slice: output image, .png (8-bit sRGB RGBA) or .exr (linear float)");
+    cIns->add_option("--grid", ins.grid, "--slice: grid to show (default irradiance)")->needs(sl);
+    cIns->add_option("--component", ins.component,
+                     "--slice: auto (luminance of vectors) | luminance | x|r | y|g | z|b | length | rgb (true colour)")
+        ->needs(sl);
+    cIns->add_option("--colormap", ins.colormap, "--slice: viridis (default) | inferno | gray")->needs(sl);
+    cIns->add_flag("--log", ins.log, "--slice: logarithmic scale")->needs(sl);
+    cIns->add_option("--range", ins.range, "--slice: MIN,MAX mapped to the colour map ends (default: the slice's)")
+        ->delimiter(',')->expected(2)->needs(sl);
+    auto* ppv = cIns->add_option("--pixels-per-voxel", ins.pixelsPerVoxel,
+                                 "--slice: integer scale (default: longer side >= 512 px)")->needs(sl);
+    cIns->add_option("--width", ins.width, "--slice: slice width in pixels (nearest voxel)")
+        ->needs(sl)->excludes(ppv);
+    cIns->add_flag("--no-legend", ins.noLegend, "--slice: image of the slice only")->needs(sl);
+    cIns->add_flag("--raw", ins.raw, "--slice: write the values (.exr, one pixel per voxel) instead of colours")
+        ->needs(sl);
 
     try {
         app.parse(argc, argv);
@@ -698,11 +1040,7 @@ int main(int argc, char** argv) {
             render.opt.seed = render.bake.seed;
             return runRender(render);
         }
-        if (*cIns) {
-            FileReport r = inspectFile(inspectPath);
-            std::fputs((inspectJson ? formatReportJson(r) : formatReportText(r)).c_str(), stdout);
-            return 0;
-        }
+        if (*cIns) return runInspect(ins);
     } catch (const Interrupted& e) {
         // Temporary files are gone (AtomicOutput destructors ran during unwinding).
         std::fprintf(stderr, "vdb_bake: %s\n", e.what());
