@@ -46,6 +46,7 @@ endif()
 
 # OpenVDB ships its FindOpenVDB module here on Debian (it is not a config package).
 list(APPEND CMAKE_MODULE_PATH "/usr/lib/x86_64-linux-gnu/cmake/OpenVDB")
+include(GNUInstallDirs)
 
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
@@ -69,6 +70,24 @@ target_compile_options(vdb_bake_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
 
 add_subdirectory(src)
 add_subdirectory(tools/vdb_bake)
+
+# Installed CMake package: find_package(vdb_bake) -> vdb_bake::vdb_bake (README "Using the
+# library"). The config finds the dependencies again, OpenVDB through the module directory
+# recorded here.
+include(CMakePackageConfigHelpers)
+find_path(VDB_BAKE_OPENVDB_MODULE_DIR FindOpenVDB.cmake PATHS ${CMAKE_MODULE_PATH} NO_DEFAULT_PATH)
+set(VDB_BAKE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/vdb_bake)
+install(EXPORT vdb_bake-targets NAMESPACE vdb_bake:: DESTINATION ${VDB_BAKE_CMAKE_DIR})
+configure_package_config_file(cmake/vdb_bake-config.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/vdb_bake-config.cmake
+    INSTALL_DESTINATION ${VDB_BAKE_CMAKE_DIR}
+    PATH_VARS CMAKE_INSTALL_INCLUDEDIR CMAKE_INSTALL_BINDIR)
+# 0.x: a minor release may change the API, so only the same major.minor is compatible.
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vdb_bake-config-version.cmake
+    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vdb_bake-config.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/vdb_bake-config-version.cmake
+        DESTINATION ${VDB_BAKE_CMAKE_DIR})
 
 if(VDB_BAKE_FUZZ)
     add_subdirectory(tests/fuzz)

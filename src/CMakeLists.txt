@@ -4,6 +4,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/util/interrupt.cpp
     vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
+    vdb_bake/util/run_log.cpp
     vdb_bake/scene/scene.cpp
     vdb_bake/scene/import.cpp
     vdb_bake/scene/scene_json.cpp
@@ -23,9 +24,31 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp
+    vdb_bake/inspect/bitmap_font.cpp
+    vdb_bake/inspect/colormap.cpp
+    vdb_bake/inspect/slice.cpp
+    vdb_bake/inspect/slice_image.cpp
 )
-target_include_directories(vdb_bake_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(vdb_bake_lib PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Header-only private dependencies and the warning flags are needed only to build the library,
+# so they stay out of the installed package (BUILD_INTERFACE); the others are linked by users
+# of the static library and found again by vdb_bake-config.cmake.
 target_link_libraries(vdb_bake_lib
     PUBLIC OpenVDB::openvdb TBB::tbb embree
-    PRIVATE vdb_bake_warnings nanoflann::nanoflann OpenImageIO::OpenImageIO assimp::assimp nlohmann_json::nlohmann_json CGAL::CGAL)
-set_target_properties(vdb_bake_lib PROPERTIES OUTPUT_NAME vdb_bake)
+    PRIVATE $<BUILD_INTERFACE:vdb_bake_warnings> $<BUILD_INTERFACE:nanoflann::nanoflann>
+            OpenImageIO::OpenImageIO assimp::assimp
+            $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> CGAL::CGAL)
+set_target_properties(vdb_bake_lib PROPERTIES OUTPUT_NAME vdb_bake EXPORT_NAME vdb_bake)
+# A sanitizer build's library needs the sanitizer runtime wherever it is linked.
+if(VDB_BAKE_SANITIZE)
+    target_link_options(vdb_bake_lib INTERFACE -fsanitize=${VDB_BAKE_SANITIZE})
+endif()
+
+# `cmake --install`: the library, every public header (same tree as src/, under
+# include/vdb_bake/), and the exported target vdb_bake::vdb_bake (see the top-level file).
+install(TARGETS vdb_bake_lib EXPORT vdb_bake-targets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY vdb_bake DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")

@@ -16,6 +16,11 @@ add_executable(vdb_bake_tests
     integration/cli_test.cpp
     integration/interrupt_test.cpp
     integration/determinism_test.cpp
+    inspect/bitmap_font_test.cpp
+    inspect/colormap_test.cpp
+    inspect/slice_test.cpp
+    util/progress_test.cpp
+    integration/cli_tools_test.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(vdb_bake_tests PRIVATE
@@ -50,3 +55,16 @@ if(SYSTEM_PYTHON3)
                 ${_cornell_vdb})
     set_tests_properties(clients.pyopenvdb PROPERTIES FIXTURES_REQUIRED cornell_vdb)
 endif()
+
+# `cmake --install` into a scratch prefix and a downstream project using find_package(vdb_bake)
+# (tests/downstream). Reuses the compiler launcher (ccache) and a fixed scratch path, so a rerun
+# compiles nothing.
+add_test(NAME install.find_package
+    COMMAND ${CMAKE_COMMAND}
+            -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream
+            -DCACHE_FILE=${PROJECT_SOURCE_DIR}/tests/fuzz/corpus/cache_load/bake4.vdb
+            -DBUILD_TYPE=${CMAKE_BUILD_TYPE} -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+            -DGENERATOR=${CMAKE_GENERATOR} -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run.cmake)
+set_tests_properties(install.find_package PROPERTIES TIMEOUT 600)
