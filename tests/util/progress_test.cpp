@@ -85,7 +85,7 @@ TEST(Progress, QuietPrintsNothing) {
 TEST(Activity, TerminalShowsElapsedTimeAndLogFileNothing) {
     Capture tty, log;
     {
-        Activity a("write", false, tty.file(), true);
+        Activity a("write", false, tty.file(), true, 0.0);
         Activity b("write", false, log.file(), false);
         a.finish();
         b.finish();
@@ -93,6 +93,14 @@ TEST(Activity, TerminalShowsElapsedTimeAndLogFileNothing) {
     EXPECT_NE(tty.text().find("\rwrite ... "), std::string::npos) << tty.text();
     EXPECT_NE(tty.text().find("\rwrite done in "), std::string::npos) << tty.text();
     EXPECT_EQ(log.text(), "");
+    // A quick stage's line is erased.
+    Capture quick;
+    {
+        Activity q("bvh", false, quick.file(), true, 60.0);
+        q.finish();
+    }
+    EXPECT_EQ(quick.text().find("done"), std::string::npos) << quick.text();
+    EXPECT_NE(quick.text().find("\r\033[K"), std::string::npos);
     // Unfinished (an exception unwinding): the line is erased, nothing claims success.
     Capture err;
     { Activity c("load", false, err.file(), true); }

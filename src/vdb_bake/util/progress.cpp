@@ -82,8 +82,8 @@ void Progress::print(uint64_t done, bool final) {
 Activity::Activity(std::string label, bool quiet)
     : Activity(std::move(label), quiet, stderr, ::isatty(STDERR_FILENO) == 1) {}
 
-Activity::Activity(std::string label, bool quiet, std::FILE* out, bool tty)
-    : mLabel(std::move(label)), mActive(tty && !quiet), mOut(out),
+Activity::Activity(std::string label, bool quiet, std::FILE* out, bool tty, double keepSeconds)
+    : mLabel(std::move(label)), mActive(tty && !quiet), mOut(out), mKeepSeconds(keepSeconds),
       mStart(std::chrono::steady_clock::now()) {
     if (!mActive) return;
     auto draw = [this] {
@@ -112,7 +112,7 @@ void Activity::stop(bool done) {
     mWake.notify_all();
     mThread.join();
     mActive = false;
-    if (done)
+    if (done && secondsSince(mStart) >= mKeepSeconds)
         std::fprintf(mOut, "\r%s done in %.1fs\033[K\n", mLabel.c_str(), secondsSince(mStart));
     else
         std::fprintf(mOut, "\r\033[K");

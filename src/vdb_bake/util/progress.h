@@ -13,16 +13,13 @@
 #include <condition_variable>
 #include <cstdint>
 #include <cstdio>
-#include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
 
-namespace vdb_bake {
+#include "vdb_bake/util/progress_fn.h"
 
-/// Progress callback of long library calls: @p done of @p total work units so far. May be
-/// called from any thread.
-using ProgressFn = std::function<void(uint64_t done, uint64_t total)>;
+namespace vdb_bake {
 
 class Progress {
 public:
@@ -53,12 +50,14 @@ class Activity {
 public:
     /// Shows "@p label <elapsed>" on a terminal (stderr) until finish() or destruction.
     Activity(std::string label, bool quiet);
-    /// Reports to @p out as if it were a terminal when @p tty (for tests).
-    Activity(std::string label, bool quiet, std::FILE* out, bool tty);
+    /// Reports to @p out as if it were a terminal when @p tty; the final line stays only for
+    /// stages of at least @p keepSeconds (for tests).
+    Activity(std::string label, bool quiet, std::FILE* out, bool tty, double keepSeconds = 0.5);
     ~Activity();  ///< Without finish() (an exception), erases the line.
     Activity(const Activity&) = delete;
     Activity& operator=(const Activity&) = delete;
-    /// Prints "label done in X s" on a terminal and stops the redraws.
+    /// Stops the redraws; on a terminal leaves "label done in X s" when the stage took at least
+    /// half a second, else erases the line (a quick stage need not take a line of the screen).
     void finish();
 
 private:
@@ -66,6 +65,7 @@ private:
     std::string mLabel;
     bool mActive;
     std::FILE* mOut;
+    double mKeepSeconds;
     std::chrono::steady_clock::time_point mStart;
     std::mutex mMutex;
     std::condition_variable mWake;

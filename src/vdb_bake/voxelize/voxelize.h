@@ -26,7 +26,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/scene/scene.h"
-#include "vdb_bake/util/progress.h"
+#include "vdb_bake/util/progress_fn.h"
 
 namespace vdb_bake {
 
