@@ -224,6 +224,10 @@ TEST(CliSlice, OtherGridsAndOptions) {
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_NE(r.out.find("grid 'cluster_count' (int32)"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("values: min 1, max "), std::string::npos) << r.out;
+    // The display grids Blender and Houdini read are grids like any other.
+    r = run("inspect " + bake + " --slice z=@20 --grid color --component rgb -o " + dir.path("d.png"), dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("grid 'color' (vec3s, rgb)"), std::string::npos) << r.out;
     r = run("inspect " + bake + " --slice z=@20 --grid weight --log --colormap inferno --width 300 -o " +
                 dir.path("w.exr") + " --json", dir);
     ASSERT_EQ(r.code, 0) << r.err;
@@ -261,8 +265,8 @@ TEST(CliSliceErrors, OutOfBoundsMissingGridAndBadFlags) {
                      "--slice y=@-3: outside grid 'irradiance' (y from ");
     expectSliceError("inspect " + bake + " --slice w=1 -o @OUT", 2,
                      "--slice: expected x|y|z=VALUE (world units) or x|y|z=@INDEX, got 'w=1'");
-    expectSliceError("inspect " + bake + " --slice z=@3 --grid density -o @OUT", 2,
-                     "--grid density: " + bake + " has no grid 'density' (it has: area, ");
+    expectSliceError("inspect " + bake + " --slice z=@3 --grid nosuch -o @OUT", 2,
+                     "--grid nosuch: " + bake + " has no grid 'nosuch' (it has: ");
     expectSliceError("inspect " + bake + " --slice z=@3 --grid weight --component rgb -o @OUT", 2,
                      "--component rgb: grid 'weight' is a scalar (float) grid");
     expectSliceError("inspect " + bake + " --slice z=@3 --colormap jet -o @OUT", 2,
@@ -280,6 +284,14 @@ TEST(CliSliceErrors, OutOfBoundsMissingGridAndBadFlags) {
     expectSliceError("inspect " + bake + " --slice z=@3 --pixels-per-voxel 600 -o @OUT", 2,
                      "slice image would be ");
     expectSliceError("inspect /nonexistent/c.vdb --slice z=@3 -o @OUT", 1, "/nonexistent/c.vdb: no such file");
+    {
+        test::TempDir dir;
+        std::ifstream in(bake, std::ios::binary);
+        const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        const std::string cut = dir.write("cut.vdb", bytes.substr(0, 5000));
+        expectSliceError("inspect " + cut + " --slice z=@3 -o @OUT", 1,
+                         cut + ": not a readable VDB file (truncated");
+    }
     expectSliceError("inspect " + bake + " --slice z=@3 -o /nonexistent/s.png", 1,
                      "/nonexistent/s.png: directory '/nonexistent' does not exist");
 }

@@ -250,7 +250,7 @@ TEST(Voxelize, ProgressIsMonotoneAndEndsAtTheTotal) {
     tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
     std::vector<uint64_t> reports;
     uint64_t total = 0;
-    OctreeCache withProgress = voxelize(s, opt, nullptr, [&](uint64_t d, uint64_t t) {
+    OctreeCache withProgress = voxelize(s, opt, nullptr, nullptr, [&](uint64_t d, uint64_t t) {
         reports.push_back(d);
         total = t;
     });

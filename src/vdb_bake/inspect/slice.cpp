@@ -12,6 +12,7 @@
 #include <openvdb/openvdb.h>
 
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/vdb_file_check.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -213,6 +214,7 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
+    checkVdbFileStructure(path);  // a truncated file would make OpenVDB allocate gigabytes
 
     openvdb::io::File file(path);
     openvdb::GridPtrVecPtr headers;
