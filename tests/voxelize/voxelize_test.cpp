@@ -258,7 +258,7 @@ TEST(Voxelize, ProgressIsMonotoneAndEndsAtTheTotal) {
     EXPECT_TRUE(std::is_sorted(reports.begin(), reports.end()));
     EXPECT_EQ(reports.back(), total);
     size_t inTrianglePass = 0;
-    for (uint64_t d : reports) inTrianglePass += d > 0 && d < total * 8 / 10;
+    for (uint64_t d : reports) inTrianglePass += d > 0 && d < total * 45 / 100;  // pass 1 is the first half
     EXPECT_GT(inTrianglePass, 5u);
     EXPECT_TRUE(withProgress == voxelize(s, opt));
 }

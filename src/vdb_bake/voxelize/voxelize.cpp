@@ -206,8 +206,11 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     // Progress: the triangle pass counts touched voxels against the surface-area estimate
     // A (|nx| + |ny| + |nz|) / s^2 + 1 per triangle (cache/memory_estimate.h), reported every
     // kProgressStep touches, so one huge wall still moves the bar; clustering counts voxels.
+    // Shares of the whole, from two runs on the Cornell box at resolution 768 (14-18 s on a
+    // loaded 2-core machine): triangle pass ~50%, sort ~10%, clustering ~12%, building the
+    // cache (assign, no progress of its own) 22-36%.
     constexpr uint64_t kUnits = 1000000;
-    constexpr double kTrianglePassShare = 0.8;
+    constexpr double kTrianglePassShare = 0.5, kSortedAt = 0.6, kClusteredAt = 0.72;
     constexpr size_t kProgressStep = 4096;
     double expectedTouches = 0.0;
     if (progress) {
@@ -256,6 +259,8 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         reportTouches(unreported);
     });
 
+    if (progress) progress(uint64_t(kTrianglePassShare * kUnits), kUnits);
+
     size_t total = 0;
     for (auto& v : chunkTouches) total += v.size();
     std::vector<Touch> touches;
@@ -280,7 +285,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     auto reportClustered = [&](size_t count) {
         if (!progress) return;
         const double f = double(clustered += count) / double(std::max<size_t>(nv, 1));
-        progress(uint64_t((kTrianglePassShare + (1.0 - kTrianglePassShare) * 0.9 * f) * kUnits), kUnits);
+        progress(uint64_t((kSortedAt + (kClusteredAt - kSortedAt) * f) * kUnits), kUnits);
     };
     reportClustered(0);
     std::vector<std::vector<NormalCluster>> voxelClusters(nv);
