@@ -1,6 +1,7 @@
 #include "vdb_bake/voxelize/voxelize.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 
@@ -197,10 +198,34 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
 }
 
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats,
-                     std::vector<openvdb::Vec3f>* clusterAlbedo) {
+                     std::vector<openvdb::Vec3f>* clusterAlbedo, const ProgressFn& progress) {
     const auto t0 = std::chrono::steady_clock::now();
     const GridSpec grid = chooseGrid(scene.bounds(), options);
     const size_t nt = scene.triangleCount();
+
+    // Progress: the triangle pass counts touched voxels against the surface-area estimate
+    // A (|nx| + |ny| + |nz|) / s^2 + 1 per triangle (cache/memory_estimate.h), reported every
+    // kProgressStep touches, so one huge wall still moves the bar; clustering counts voxels.
+    // Shares of the whole, from two runs on the Cornell box at resolution 768 (14-18 s on a
+    // loaded 2-core machine): triangle pass ~50%, sort ~10%, clustering ~12%, building the
+    // cache (assign, no progress of its own) 22-36%.
+    constexpr uint64_t kUnits = 1000000;
+    constexpr double kTrianglePassShare = 0.5, kSortedAt = 0.6, kClusteredAt = 0.72;
+    constexpr size_t kProgressStep = 4096;
+    double expectedTouches = 0.0;
+    if (progress) {
+        for (size_t t = 0; t < nt; ++t) {
+            const glm::dvec3 n = glm::dvec3(scene.geometricNormal(t));  // |n| = 2 * area
+            expectedTouches += 0.5 * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)) /
+                                   (grid.voxelSize * grid.voxelSize) + 1.0;
+        }
+    }
+    std::atomic<uint64_t> touchedSoFar{0};
+    auto reportTouches = [&](size_t count) {
+        if (!progress) return;
+        const double f = std::min(double(touchedSoFar += count) / std::max(expectedTouches, 1.0), 0.99);
+        progress(uint64_t(kTrianglePassShare * f * kUnits), kUnits);
+    };
 
     // Pass 1, parallel over fixed chunks of triangles: (voxel, triangle, area) touches.
     constexpr size_t kChunk = 1024;
@@ -209,6 +234,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     std::vector<size_t> chunkTests(nChunks, 0), chunkDegenerate(nChunks, 0);
     tbb::parallel_for(size_t(0), nChunks, [&](size_t c) {
         auto& out = chunkTouches[c];
+        size_t unreported = 0;
         for (size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
             glm::dvec3 tri[3] = {glm::dvec3(scene.vertex(t, 0)), glm::dvec3(scene.vertex(t, 1)),
                                  glm::dvec3(scene.vertex(t, 2))};
@@ -224,9 +250,16 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 double lo[3], hi[3];
                 grid.voxelBox(ijk, lo, hi);
                 out.push_back({ijk, uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
+                if (++unreported == kProgressStep) {
+                    reportTouches(unreported);
+                    unreported = 0;
+                }
             });
         }
+        reportTouches(unreported);
     });
+
+    if (progress) progress(uint64_t(kTrianglePassShare * kUnits), kUnits);
 
     size_t total = 0;
     for (auto& v : chunkTouches) total += v.size();
@@ -248,6 +281,13 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
 
     // Pass 2, parallel over voxels: cluster normals (and, on request, average the albedo of
     // each cluster's triangles by their area in the voxel).
+    std::atomic<uint64_t> clustered{0};
+    auto reportClustered = [&](size_t count) {
+        if (!progress) return;
+        const double f = double(clustered += count) / double(std::max<size_t>(nv, 1));
+        progress(uint64_t((kSortedAt + (kClusteredAt - kSortedAt) * f) * kUnits), kUnits);
+    };
+    reportClustered(0);
     std::vector<std::vector<NormalCluster>> voxelClusters(nv);
     std::vector<std::vector<openvdb::Vec3f>> voxelAlbedo(clusterAlbedo ? nv : 0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
@@ -281,6 +321,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 voxelAlbedo[g][c] = openvdb::Vec3f(float(a.x), float(a.y), float(a.z));
             }
         }
+        reportClustered(r.size());
     });
 
     std::vector<openvdb::Coord> voxels(nv);
@@ -318,6 +359,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     cache.info.sceneHash = scene.contentHash();
     cache.info.metersPerUnit = scene.metersPerUnit;
     cache.info.version = kVersion;
+    if (progress) progress(kUnits, kUnits);
 
     if (stats) {
         stats->skippedDegenerate = 0;

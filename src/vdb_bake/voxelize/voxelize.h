@@ -26,6 +26,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/scene/scene.h"
+#include "vdb_bake/util/progress_fn.h"
 
 namespace vdb_bake {
 
@@ -91,8 +92,11 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
 /// When @p clusterAlbedo is given it receives, per cluster in the cache's cluster order, the
 /// diffuse albedo of the cluster's triangles averaged by their area inside the voxel (the
 /// display grids' `color` and `albedo`, cache/display_grids.h; the cache itself stores none).
+/// @p progress (any thread) gets done/total in fixed units: the triangle pass counts touched
+/// voxels against the surface-area estimate, the clustering pass counts voxels.
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options,
                      VoxelizeStats* stats = nullptr,
-                     std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr);
+                     std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr,
+                     const ProgressFn& progress = {});
 
 }  // namespace vdb_bake
