@@ -15,6 +15,8 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/cache/memory_estimate.cpp
     vdb_bake/cache/splat.cpp
     vdb_bake/cache/query.cpp
+    vdb_bake/cache/mip.cpp
+    vdb_bake/cache/filtered_query.cpp
     vdb_bake/scene/embree_scene.cpp
     vdb_bake/scene/lights.cpp
     vdb_bake/photons/photon_tracer.cpp

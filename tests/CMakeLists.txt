@@ -6,6 +6,7 @@ add_executable(vdb_bake_tests
     voxelize/voxelize_test.cpp
     cache/cache_io_test.cpp
     cache/query_test.cpp
+    cache/mip_test.cpp
     photons/photon_physics_test.cpp
     render/render_test.cpp
     baseline/photon_map_test.cpp

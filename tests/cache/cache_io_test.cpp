@@ -1,5 +1,6 @@
 #include "vdb_bake/cache/cache_io.h"
 
+#include <functional>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -7,6 +8,7 @@
 
 #include "test_util.h"
 #include "vdb_bake/cache/inspect.h"
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/voxelize/voxelize.h"
@@ -140,6 +142,126 @@ TEST(CacheIo, MistypedGrid) {
     wrong->setName("irradiance");
     std::string p = rewriteWith(dir, "irradiance", wrong);
     EXPECT_EQ(expectInputError(p), p + ": grid 'irradiance' has type float, expected vec3s");
+}
+
+TEST(CacheIo, RoundTripWithMipLevelsIsExact) {
+    test::TempDir dir;
+    OctreeCache a = cornellWithRandomValues(64);
+    buildMipLevels(a, 4);
+    ASSERT_GE(a.mipLevels()[1].maxClustersPerVoxel(), 3);  // extra-cluster grids at a MIP level
+    saveCache(a, dir.path("a.vdb"));
+    EXPECT_EQ(cacheFileMipLevels(dir.path("a.vdb")), 4);
+    OctreeCache b = loadCache(dir.path("a.vdb"));
+    ASSERT_EQ(b.mipLevelCount(), 4);
+    EXPECT_TRUE(a == b);
+    for (int l = 0; l < 4; ++l) {
+        EXPECT_TRUE(a.mipLevels()[size_t(l)] == b.mipLevels()[size_t(l)]) << l;
+        EXPECT_EQ(b.mipLevels()[size_t(l)].info.voxelSize, a.info.voxelSize * double(2 << l));
+    }
+    // The comparison sees the levels: one changed value in level 3 is noticed.
+    b.mipLevels()[2].clusters()[5].irradiance[0][1] += 1e-3f;
+    EXPECT_FALSE(a == b);
+    // A cache without levels says so, and loads with none.
+    OctreeCache c = cornellWithRandomValues(16);
+    saveCache(c, dir.path("c.vdb"));
+    EXPECT_EQ(cacheFileMipLevels(dir.path("c.vdb")), 0);
+    EXPECT_EQ(loadCache(dir.path("c.vdb")).mipLevelCount(), 0);
+}
+
+TEST(CacheIo, MipLevelGridsAndMetadata) {
+    test::TempDir dir;
+    OctreeCache a = cornellWithRandomValues(32);
+    buildMipLevels(a, 3);
+    saveCache(a, dir.path("a.vdb"));
+    FileReport r = inspectFile(dir.path("a.vdb"));
+    std::map<std::string, std::string> types;
+    for (const auto& g : r.grids) types[g.name] = g.valueType;
+    for (const char* l : {"_mip1", "_mip2", "_mip3"}) {
+        EXPECT_EQ(types[std::string("cluster_count") + l], "int32") << l;
+        EXPECT_EQ(types[std::string("irradiance") + l], "vec3s") << l;
+        EXPECT_EQ(types[std::string("irradiance_back") + l], "vec3s") << l;
+        EXPECT_EQ(types[std::string("normal") + l], "vec3s") << l;
+        EXPECT_EQ(types[std::string("area") + l], "float") << l;
+        EXPECT_EQ(types[std::string("weight_back") + l], "float") << l;
+    }
+    EXPECT_EQ(types["irradiance_1_mip1"], "vec3s");  // the extra cluster layer at level 1
+    EXPECT_EQ(r.metadata["mip_levels"], "3");
+    EXPECT_EQ(std::stod(r.metadata["mip2_voxel_size"]), std::stod(r.metadata["voxel_size"]) * 4);
+    EXPECT_EQ(r.metadata["mip1_cluster_layers"], std::to_string(a.mipLevels()[0].maxClustersPerVoxel()));
+    // Each level's grids: its own transform and per-grid voxel_size / mip_level.
+    openvdb::io::File f(dir.path("a.vdb"));
+    f.open();
+    auto g = f.readGrid("irradiance_mip2");
+    f.close();
+    EXPECT_DOUBLE_EQ(g->voxelSize()[0], 4 * a.voxelSize());
+    EXPECT_NEAR((g->transform().indexToWorld(openvdb::Vec3d(0.0)) - mipOrigin(a, 2)).length(), 0.0, 1e-9);
+    EXPECT_EQ(g->metaValue<int32_t>("mip_level"), 2);
+    EXPECT_DOUBLE_EQ(g->metaValue<double>("voxel_size"), 4 * a.voxelSize());
+    // The level-0 report is unchanged by the levels.
+    EXPECT_EQ(r.voxels, a.voxelCount());
+}
+
+// Rewrites a cache with MIP levels with grids dropped or replaced and metadata changed.
+std::string rewriteMips(const test::TempDir& dir, const std::string& drop, openvdb::GridBase::Ptr replacement,
+                        const std::function<void(openvdb::MetaMap&)>& editMeta = {}) {
+    OctreeCache a = cornellWithRandomValues(32);
+    buildMipLevels(a, 2);
+    saveCache(a, dir.path("m.vdb"));
+    openvdb::io::File in(dir.path("m.vdb"));
+    in.open();
+    auto meta = in.getMetadata();
+    auto grids = in.getGrids();
+    in.close();
+    openvdb::GridPtrVec kept;
+    for (auto& g : *grids)
+        if (g->getName() != drop) kept.push_back(g);
+    if (replacement) kept.push_back(replacement);
+    if (editMeta) editMeta(*meta);
+    openvdb::io::File(dir.path("bad.vdb")).write(kept, *meta);
+    return dir.path("bad.vdb");
+}
+
+TEST(CacheIo, MipLevelErrors) {
+    test::TempDir dir;
+    std::string p = rewriteMips(dir, "irradiance_back_mip2", nullptr);
+    EXPECT_EQ(expectInputError(p), p + ": grid 'irradiance_back_mip2' is missing");
+    // A level grid on the wrong transform (shifted by a fine voxel: not aligned with level 0).
+    {
+        openvdb::io::File in(dir.path("m.vdb"));
+        in.open();
+        openvdb::GridBase::Ptr count = in.readGrid("cluster_count_mip1")->deepCopyGrid();
+        in.close();
+        count->transform().postTranslate(openvdb::Vec3d(count->voxelSize()[0] * 0.5, 0, 0));
+        p = rewriteMips(dir, "cluster_count_mip1", count);
+    }
+    EXPECT_EQ(expectInputError(p), p + ": grid 'irradiance_mip1' has a different transform from 'cluster_count_mip1'");
+    p = rewriteMips(dir, "", nullptr, [](openvdb::MetaMap& m) {
+        m.removeMeta("mip2_voxel_size");
+        m.insertMeta("mip2_voxel_size", openvdb::DoubleMetadata(1.0));
+    });
+    EXPECT_EQ(expectInputError(p), p + ": metadata 'mip2_voxel_size' is not 2^2 x 'voxel_size'");
+    p = rewriteMips(dir, "", nullptr, [](openvdb::MetaMap& m) { m.removeMeta("mip1_cluster_layers"); });
+    EXPECT_EQ(expectInputError(p), p + ": metadata 'mip1_cluster_layers' is missing");
+    p = rewriteMips(dir, "", nullptr, [](openvdb::MetaMap& m) {
+        m.removeMeta("mip_levels");
+        m.insertMeta("mip_levels", openvdb::Int32Metadata(-2));
+    });
+    EXPECT_EQ(expectInputError(p), p + ": metadata 'mip_levels' = -2 is out of range");
+    // Every grid of level 1 moved together, off the level-0 lattice.
+    {
+        openvdb::io::File in(dir.path("m.vdb"));
+        in.open();
+        auto meta = in.getMetadata();
+        auto grids = in.getGrids();
+        in.close();
+        for (auto& g : *grids)
+            if (g->getName().find("_mip1") != std::string::npos)
+                g->transform().postTranslate(openvdb::Vec3d(0, g->voxelSize()[0] * 0.25, 0));
+        openvdb::io::File(dir.path("shifted.vdb")).write(*grids, *meta);
+    }
+    p = dir.path("shifted.vdb");
+    EXPECT_EQ(expectInputError(p), p + ": grid 'cluster_count_mip1' is not aligned with level 0 (its voxels "
+                                       "must cover 2^1 level-0 voxels each)");
 }
 
 TEST(CacheIo, UnwritableOutput) {

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdio>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -544,6 +545,127 @@ TEST(CliErrors, NoSubcommand) {
 }
 TEST(CliErrors, InspectNotVdb) {
     expectFailure("inspect @text.vdb", 1, "@text.vdb: not a readable VDB file");
+}
+
+// MIP levels (issue #7 part B): bake writes them, render --filter mip reads them.
+TEST(Cli, BakeWithMipLevelsThenRenderFiltered) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    CmdResult b = run("bake " + scene + " -o " + dir.path("b.vdb") +
+                          " --resolution 32 --photons 2e4 --mip-levels 3 --stats " + dir.path("s.json"), dir);
+    ASSERT_EQ(b.code, 0) << b.err;
+    EXPECT_NE(b.out.find("3 MIP levels (voxel "), std::string::npos) << b.out;
+    std::ifstream sin(dir.path("s.json"));
+    auto st = nlohmann::json::parse(sin);
+    EXPECT_EQ(st["mip_levels"], 3);
+    EXPECT_TRUE(st["seconds"].contains("mip"));
+    CmdResult i = run("inspect --json " + dir.path("b.vdb"), dir);
+    ASSERT_EQ(i.code, 0) << i.err;
+    auto doc = nlohmann::json::parse(i.out);
+    EXPECT_EQ(doc["metadata"]["mip_levels"], "3");
+    std::set<std::string> names;
+    for (const auto& g : doc["grids"]) names.insert(g["name"].get<std::string>());
+    for (const char* g : {"cluster_count_mip1", "irradiance_mip1", "irradiance_back_mip2", "normal_mip3", "area_mip3"})
+        EXPECT_TRUE(names.count(g)) << g;
+    for (const std::string f : {"mip", "trilinear"}) {
+        CmdResult r = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path(f + ".exr") +
+                              " --filter " + f + " --width 24 --height 24 --spp 1 --gather-rays 8 --stats " +
+                              dir.path("r.json"), dir);
+        ASSERT_EQ(r.code, 0) << f << ": " << r.err;
+        EXPECT_NE(r.out.find(", " + f + " filter"), std::string::npos) << r.out;
+        std::ifstream rin(dir.path("r.json"));
+        auto rs = nlohmann::json::parse(rin);
+        EXPECT_EQ(rs["filter"], f);
+        EXPECT_EQ(rs["mip_levels"], 3);
+        EXPECT_GT(rs["cache_queries"].get<uint64_t>(), 0u);
+    }
+    EXPECT_NE(readAll(dir.path("mip.exr")), readAll(dir.path("trilinear.exr")));
+    // A bias and the direct view; an in-memory bake builds its own levels.
+    EXPECT_EQ(run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("d.png") +
+                      " --mode direct --filter mip --mip-bias -0.5 --width 16 --height 16 --quiet", dir).code, 0);
+    CmdResult m = run("render " + scene + " -o " + dir.path("m.png") + " --filter mip --resolution 16 --photons 5000"
+                      " --width 16 --height 16 --spp 1 --gather-rays 4", dir);
+    ASSERT_EQ(m.code, 0) << m.err;
+    EXPECT_NE(m.out.find("3 MIP levels"), std::string::npos) << m.out;  // resolution 16: at most 3
+    EXPECT_NE(m.out.find("mip filter (3 levels, bias 0)"), std::string::npos) << m.out;
+    // voxelize writes levels too (unlit).
+    ASSERT_EQ(run("voxelize " + scene + " -o " + dir.path("v.vdb") + " --resolution 16 --mip-levels 2 --quiet", dir).code, 0);
+    CmdResult vi = run("inspect " + dir.path("v.vdb"), dir);
+    EXPECT_NE(vi.out.find("cluster_count_mip2"), std::string::npos) << vi.out;
+    EXPECT_EQ(vi.out.find("cluster_count_mip3"), std::string::npos) << vi.out;
+}
+
+TEST(CliErrors, MipLevelsNegative) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --mip-levels -1", 2,
+                  "vdb_bake: error: --mip-levels: must be >= 0, got -1");
+    expectFailure("voxelize @tri.obj -o @out.vdb --mip-levels -3", 2, "--mip-levels: must be >= 0, got -3");
+}
+TEST(CliErrors, MipLevelsTooManyForTheGrid) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 16 --mip-levels 4", 2,
+                  "vdb_bake: error: --mip-levels: at most 3 for a grid of resolution 16 (a level-L voxel is 2^L "
+                  "voxels wide and the coarsest level must keep 2 across the scene), got 4");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0.25 --mip-levels 3", 2,
+                  "--mip-levels: at most 2 for a grid of resolution 5");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --resolution 16 --mip-levels 4", 2,
+                  "--mip-levels: at most 3 for a grid of resolution 16");
+}
+TEST(CliErrors, MipLevelsWithAKdTreeBackend) {
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --mip-levels 2", 2,
+                  "--cache-backend kdtree-knn: --mip-levels applies to the octree backend only");
+}
+TEST(CliErrors, RenderMipFilterOnACacheWithoutLevels) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --cache " + seedCache(), 2,
+                  "vdb_bake: error: --filter mip: " + seedCache() + " has no MIP levels (bake it with --mip-levels K)");
+}
+TEST(CliErrors, RenderUnknownFilter) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter box", 2,
+                  "--filter: unknown filter 'box' (use nearest, trilinear or mip)");
+}
+TEST(CliErrors, RenderFilterInPathMode) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --filter trilinear", 2,
+                  "--filter trilinear: path mode does not read the cache");
+}
+TEST(CliErrors, RenderFilterWithAKdTreeBackend) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend kdtree-1nn --filter mip", 2,
+                  "--filter mip: applies to the octree backend only, not kdtree-1nn");
+}
+TEST(CliErrors, RenderMipBiasWithoutMip) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mip-bias 1", 2,
+                  "--mip-bias: applies to --filter mip only");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias 17", 2,
+                  "--mip-bias: must be in [-16, 16] levels");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias nan", 2,
+                  "--mip-bias");
+}
+TEST(CliErrors, RenderMipLevelsMisused) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mip-levels 2", 2,
+                  "--mip-levels: only used with --filter mip");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-levels 2 --cache " + seedCache(), 2,
+                  "--mip-levels: applies to the in-memory bake; " + seedCache() + " brings its own MIP levels");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-levels -1", 2,
+                  "--mip-levels: must be >= 0, got -1");
+}
+// A cache whose MIP level lost a grid: one line naming file and grid, exit 1, no image.
+TEST(CliErrors, RenderCacheWithABrokenMipLevel) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    ASSERT_EQ(run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --mip-levels 2 --quiet",
+                  dir).code, 0);
+    openvdb::initialize();
+    openvdb::io::File f(dir.path("b.vdb"));
+    f.open();
+    openvdb::GridPtrVecPtr grids = f.getGrids();
+    openvdb::MetaMap::Ptr meta = f.getMetadata();
+    f.close();
+    openvdb::GridPtrVec kept;
+    for (const auto& g : *grids)
+        if (g->getName() != "normal_mip2") kept.push_back(g);
+    writeVdb(dir.path("broken.vdb"), kept, *meta);
+    CmdResult r = run("render " + scene + " --cache " + dir.path("broken.vdb") + " -o " + dir.path("x.png") +
+                          " --filter mip --width 8 --height 8", dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.err, "vdb_bake: error: " + dir.path("broken.vdb") + ": grid 'normal_mip2' is missing\n");
+    EXPECT_FALSE(test::fileExists(dir.path("x.png")));
 }
 
 }  // namespace

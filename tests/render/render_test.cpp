@@ -7,6 +7,7 @@
 #include <tbb/global_control.h>
 
 #include "test_util.h"
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/error.h"
@@ -121,6 +122,101 @@ TEST(Render, SameImageAtOneAndTwoThreads) {
         return renderCornell(RenderMode::Gather, 32, 2, &cache, s).rgb;
     };
     EXPECT_EQ(run(1), run(2));
+}
+
+// Filtered cache lookups (--filter trilinear / mip) in the furnace: irradiance is the same
+// everywhere, so every filter and every MIP level must give the analytic Le / (1 - a). Smaller
+// than the test above (resolution 32, 2e5 photons, 32x32); tolerance 3% (the mean over ~1000
+// pixels of a cache holding ~50 photons per kernel).
+TEST(Render, FurnaceIsAnalyticWithTrilinearAndMipFilters) {
+    const float a = 0.5f, le = 1.f, expected = le / (1 - a);
+    Scene s = furnace(a, le);
+    OctreeCache cache = bakeScene(s, 32, 200000);
+    buildMipLevels(cache, maxMipLevels(32));
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    Camera cam;
+    cam.eye = glm::vec3(0.5f, 0.45f, 0.55f);
+    cam.target = glm::vec3(0.9f, 0.3f, 0.1f);
+    cam.fovDegrees = 100.f;
+    PinholeCamera camera(cam, 32, 32);
+    for (CacheFilter f : {CacheFilter::Trilinear, CacheFilter::Mip})
+        for (RenderMode mode : {RenderMode::Direct, RenderMode::Gather}) {
+            RenderOptions o;
+            o.mode = mode;
+            o.width = o.height = 32;
+            o.spp = 2;
+            o.gatherRays = 16;
+            OctreeSource source(cache, f);
+            Image img = renderImage(rt, lights, &source, camera, o);
+            std::printf("furnace %s %s: mean %.4f, expected %.4f\n", renderModeName(mode), cacheFilterName(f),
+                        meanChannel(img, 0), double(expected));
+            for (int c = 0; c < 3; ++c)
+                EXPECT_NEAR(meanChannel(img, c), expected, 0.03 * expected) << renderModeName(mode) << cacheFilterName(f);
+        }
+    // A bias pushing every lookup to the coarsest level still sees the same irradiance.
+    RenderOptions o;
+    o.width = o.height = 32;
+    o.spp = 1;
+    o.gatherRays = 16;
+    OctreeSource coarse(cache, CacheFilter::Mip, kMaxMipBias);
+    EXPECT_NEAR(meanChannel(renderImage(rt, lights, &coarse, camera, o), 0), expected, 0.03 * expected);
+}
+
+// The same gather rays (same seed) answered by the nearest voxel, trilinear and MIP lookups:
+// filtering changes where irradiance is read, not how much light there is, so the frame means
+// agree. The measured differences are ~0.5% (trilinear) and ~2% (mip, the blur of parallel
+// surfaces at coarse levels); tolerance 4%.
+TEST(Render, FilteredGatherKeepsTheMeanOfTheNearestLookup) {
+    Scene s = loadScene(test::cornellScenePath());
+    OctreeCache cache = bakeScene(s, 64, 200000);
+    buildMipLevels(cache, maxMipLevels(64));
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    PinholeCamera camera(*s.findCamera("main"), 48, 48);
+    RenderOptions o;
+    o.width = o.height = 48;
+    o.spp = 2;
+    o.gatherRays = 16;
+    auto render = [&](CacheFilter f) {
+        OctreeSource source(cache, f);
+        return meanLuminance(renderImage(rt, lights, &source, camera, o));
+    };
+    const double nearest = render(CacheFilter::Nearest), tri = render(CacheFilter::Trilinear), mip = render(CacheFilter::Mip);
+    std::printf("Cornell gather mean luminance: nearest %.5f, trilinear %.5f (%+.2f%%), mip %.5f (%+.2f%%)\n",
+                nearest, tri, 100 * (tri / nearest - 1), mip, 100 * (mip / nearest - 1));
+    EXPECT_NEAR(tri, nearest, 0.04 * nearest);
+    EXPECT_NEAR(mip, nearest, 0.04 * nearest);
+    EXPECT_NE(mip, nearest);  // the MIP levels were read
+}
+
+TEST(Render, MipImageIdenticalAtOneAndTwoThreads) {
+    Scene s = loadScene(test::cornellScenePath());
+    OctreeCache cache = bakeScene(s, 48, 50000);
+    buildMipLevels(cache, 3);
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    PinholeCamera camera(*s.findCamera("main"), 32, 32);
+    RenderOptions o;
+    o.width = o.height = 32;
+    o.spp = 1;
+    o.gatherRays = 8;
+    auto run = [&](int threads) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, size_t(threads));
+        OctreeSource source(cache, CacheFilter::Mip);
+        return renderImage(rt, lights, &source, camera, o).rgb;
+    };
+    EXPECT_EQ(run(1), run(2));
+}
+
+TEST(Camera, PixelAngle) {
+    Camera cam;
+    cam.eye = glm::vec3(0.f);
+    cam.target = glm::vec3(0.f, 0.f, 1.f);
+    cam.fovDegrees = 90.f;
+    // tan(45 deg) = 1: the shorter axis (height 100) spans 2 units at distance 1.
+    EXPECT_NEAR(PinholeCamera(cam, 200, 100).pixelAngle(), 2.f / 100.f, 1e-6f);
+    EXPECT_NEAR(PinholeCamera(cam, 100, 400).pixelAngle(), 2.f / 100.f, 1e-6f);
 }
 
 TEST(ImageIo, ExrAndPngRoundTrip) {

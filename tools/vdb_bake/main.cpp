@@ -15,8 +15,10 @@
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/baseline/photon_map_io.h"
 #include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/cache/memory_estimate.h"
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
 #include "vdb_bake/util/progress.h"
@@ -61,6 +63,7 @@ struct VoxelizeArgs {
     std::string scene, output;
     double voxelSize = 0.0;
     int resolution = 0;
+    int mipLevels = 0;  ///< --mip-levels: MIP levels built after the bake (mip.h)
     Common common;
 };
 
@@ -88,17 +91,42 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// --mip-levels against the grid @p scene gets with the grid options (usage error when too many).
+void checkMipLevels(const VoxelizeArgs& a, const Scene& scene) {
+    if (a.mipLevels == 0) return;
+    validateMipLevels(a.mipLevels, chooseGrid(scene.bounds(), voxelizeOptions(a)).resolution);
+}
+
+// Builds @p levels MIP levels of @p cache and says so; returns the seconds taken.
+double buildMips(OctreeCache& cache, int levels, bool quiet) {
+    if (levels == 0) return 0.0;
+    const auto t = std::chrono::steady_clock::now();
+    buildMipLevels(cache, levels);
+    const double seconds = secondsSince(t);
+    if (!quiet) {
+        size_t voxels = 0, clusters = 0;
+        for (const auto& m : cache.mipLevels()) voxels += m.voxelCount(), clusters += m.clusterCount();
+        std::printf("  %d MIP levels (voxel %.4g ... %.4g world units): %zu voxels, %zu clusters, %.2fs\n",
+                    levels, cache.mipLevels().front().voxelSize(), cache.mipLevels().back().voxelSize(),
+                    voxels, clusters, seconds);
+    }
+    return seconds;
+}
+
 int runVoxelize(const VoxelizeArgs& a) {
     checkWritable(a.output);
     const VoxelizeOptions opt = voxelizeOptions(a);
+    validateMipLevels(a.mipLevels, kMaxResolution);
     const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
     Scene scene = loadScene(a.scene);
     warnDegenerate(scene, a.common.quiet);
-    const MemoryEstimate est = estimateBakeMemory(scene, opt);
+    checkMipLevels(a, scene);
+    const MemoryEstimate est = estimateBakeMemory(scene, opt, a.mipLevels);
     checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     VoxelizeStats st;
     OctreeCache cache = voxelize(scene, opt, &st);
+    buildMips(cache, a.mipLevels, true);
     saveCache(cache, a.output);
     if (!a.common.quiet) {
         std::printf("voxelized %s: %zu triangles", a.scene.c_str(), st.triangles);
@@ -108,6 +136,9 @@ int runVoxelize(const VoxelizeArgs& a) {
                     cache.info.resolution);
         std::printf("  %zu voxels, %zu clusters, %zu exact tests, %.3f s, peak RSS %.1f MiB\n",
                     st.voxels, st.clusters, st.candidates, st.seconds, peakRssBytes() / 1048576.0);
+        if (cache.mipLevelCount())
+            std::printf("  %d MIP levels (voxel %.4g ... %.4g world units)\n", cache.mipLevelCount(),
+                        cache.mipLevels().front().voxelSize(), cache.mipLevels().back().voxelSize());
         std::printf("  wrote %s\n", a.output.c_str());
     }
     return 0;
@@ -139,7 +170,7 @@ PhotonOptions photonOptions(const BakeArgs& a) {
 }
 
 struct BakeTimes {
-    double voxelize = 0, trace = 0;
+    double voxelize = 0, trace = 0, mip = 0;
 };
 
 // Voxelizes and bakes @p scene (rt built over it) into a new cache.
@@ -174,6 +205,7 @@ OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
         cache.info.maxDepth = popt.maxDepth;
     }
     times.trace = secondsSince(t);
+    times.mip = buildMips(cache, a.vox.mipLevels, quiet);
     return cache;
 }
 
@@ -221,6 +253,8 @@ int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0
     if (a.vox.voxelSize != 0.0 || a.vox.resolution != 0)
         throw UsageError("--cache-backend " + a.backend +
                          ": --voxel-size/--resolution apply to the octree backend only");
+    if (a.vox.mipLevels != 0)
+        throw UsageError("--cache-backend " + a.backend + ": --mip-levels applies to the octree backend only");
     const PhotonOptions popt = photonOptions(a);
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
@@ -298,6 +332,7 @@ int runBake(const BakeArgs& a) {
     if (!a.backend.empty() && a.backend != "octree") return runBakePhotonMap(a, t0);
     const VoxelizeOptions vopt = voxelizeOptions(a.vox);
     const PhotonOptions popt = photonOptions(a);
+    validateMipLevels(a.vox.mipLevels, kMaxResolution);
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
@@ -306,7 +341,8 @@ int runBake(const BakeArgs& a) {
     Scene scene = loadScene(a.vox.scene);
     warnDegenerate(scene, quiet);
     LightSet lights(scene);  // fails early on a scene without lights
-    const MemoryEstimate est = estimateBakeMemory(scene, vopt);
+    checkMipLevels(a.vox, scene);
+    const MemoryEstimate est = estimateBakeMemory(scene, vopt, a.vox.mipLevels);
     const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     const double tLoad = secondsSince(t);
     t = clock::now();
@@ -341,13 +377,14 @@ int runBake(const BakeArgs& a) {
     st["seed"] = popt.seed;
     st["max_depth"] = popt.maxDepth;
     st["cache_backend"] = "octree";
+    st["mip_levels"] = cache.mipLevelCount();
     st["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
     st["cache_memory_bytes"] = cache.memoryBytes();
     st["peak_rss_bytes"] = peakRssBytes();
     st["memory_estimate_bytes"] = estimate;
     st["memory_limit_bytes"] = limit;
     st["seconds"] = {{"load", tLoad}, {"voxelize", tVoxelize}, {"bvh", tBvh},
-                     {"trace_splat", tTrace}, {"write", tWrite}, {"total", tTotal}};
+                     {"trace_splat", tTrace}, {"mip", bt.mip}, {"write", tWrite}, {"total", tTotal}};
     if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, st.dump(2) + "\n");
     if (!quiet) {
         std::printf("  %llu photons, %llu hits splatted (%llu without receiver), %.3g photons/s\n",
@@ -372,6 +409,9 @@ struct RenderArgs {
     double fov = 0.0;
     RenderOptions opt;
     bool half = false;
+    std::string filter = "nearest";  ///< --filter: nearest | trilinear | mip
+    double mipBias = 0.0;            ///< --mip-bias, levels
+    bool mipBiasGiven = false, mipLevelsGiven = false;
 };
 
 glm::vec3 vec3Flag(const std::vector<double>& v, const char* flag) {
@@ -426,7 +466,7 @@ uint64_t cacheStageBytes(const RenderArgs& a, const Scene& scene, MemoryEstimate
         const double hits = double(photonOptions(a.bake).photons) * meanPhotonHits(scene, a.bake.maxDepth);
         return uint64_t(hits * double(sizeof(StoredPhoton) * 2 + 16));
     }
-    *est = a.cachePath.empty() ? estimateBakeMemory(scene, voxelizeOptions(a.bake.vox))
+    *est = a.cachePath.empty() ? estimateBakeMemory(scene, voxelizeOptions(a.bake.vox), a.bake.vox.mipLevels)
                                : estimateCacheLoadMemory(a.cachePath);
     return est->bytes;
 }
@@ -466,6 +506,25 @@ int runRender(RenderArgs& a) {
         backend = fileBackend;
     }
     if (backend.empty()) backend = "octree";
+    // Cache filtering (filtered_query.h): octree caches only, and mip needs levels.
+    const CacheFilter filter = parseCacheFilter(a.filter);
+    if (filter != CacheFilter::Nearest && a.opt.mode == RenderMode::Path)
+        throw UsageError("--filter " + a.filter + ": path mode does not read the cache");
+    if (filter != CacheFilter::Nearest && backend != "octree")
+        throw UsageError("--filter " + a.filter + ": applies to the octree backend only, not " + backend);
+    if (a.mipBiasGiven && filter != CacheFilter::Mip)
+        throw UsageError("--mip-bias: applies to --filter mip only");
+    if (!(std::abs(a.mipBias) <= double(kMaxMipBias)))
+        throw UsageError("--mip-bias: must be in [-16, 16] levels");
+    if (a.mipLevelsGiven) {
+        if (!a.cachePath.empty())
+            throw UsageError("--mip-levels: applies to the in-memory bake; " + a.cachePath +
+                             " brings its own MIP levels");
+        if (filter != CacheFilter::Mip) throw UsageError("--mip-levels: only used with --filter mip");
+        validateMipLevels(a.bake.vox.mipLevels, kMaxResolution);
+    }
+    if (filter == CacheFilter::Mip && !a.cachePath.empty() && cacheFileMipLevels(a.cachePath) == 0)
+        throw UsageError("--filter mip: " + a.cachePath + " has no MIP levels (bake it with --mip-levels K)");
     if (a.fov != 0.0 && !(a.fov > 0.0 && a.fov < 180.0)) throw UsageError("--fov: must be in (0, 180) degrees");
     if (a.cachePath.empty() && a.opt.mode != RenderMode::Path) {
         voxelizeOptions(a.bake.vox);
@@ -478,6 +537,11 @@ int runRender(RenderArgs& a) {
     auto t = clock::now();
     Scene scene = loadScene(a.bake.vox.scene);
     warnDegenerate(scene, quiet);
+    if (filter == CacheFilter::Mip && a.cachePath.empty()) {
+        // In-memory bake: the levels asked for, else as many as the grid allows.
+        if (a.mipLevelsGiven) checkMipLevels(a.bake.vox, scene);
+        else a.bake.vox.mipLevels = maxMipLevels(chooseGrid(scene.bounds(), voxelizeOptions(a.bake.vox)).resolution);
+    }
     const Camera cam = chooseCamera(a, scene);
     PinholeCamera camera(cam, a.opt.width, a.opt.height);
     LightSet lights(scene);
@@ -533,7 +597,7 @@ int runRender(RenderArgs& a) {
             BakeTimes bt;
             cache = std::make_unique<OctreeCache>(bakeCache(a.bake, scene, rt, lights, pst, bt));
         }
-        source = std::make_unique<OctreeSource>(*cache);
+        source = std::make_unique<OctreeSource>(*cache, filter, float(a.mipBias));
         tCache = secondsSince(t);
     }
 
@@ -541,6 +605,9 @@ int runRender(RenderArgs& a) {
         std::printf("rendering %s: %s, camera '%s', %dx%d, %d spp", a.bake.vox.scene.c_str(),
                     renderModeName(a.opt.mode), cam.name.c_str(), a.opt.width, a.opt.height, a.opt.spp);
         if (a.opt.mode == RenderMode::Gather) std::printf(", %d gather rays", a.opt.gatherRays);
+        if (filter != CacheFilter::Nearest) std::printf(", %s filter", cacheFilterName(filter));
+        if (filter == CacheFilter::Mip)
+            std::printf(" (%d levels, bias %g)", cache->mipLevelCount(), a.mipBias);
         std::printf("\n");
         std::fflush(stdout);
     }
@@ -567,6 +634,9 @@ int runRender(RenderArgs& a) {
     st["height"] = a.opt.height;
     st["spp"] = a.opt.spp;
     st["gather_rays"] = a.opt.gatherRays;
+    st["filter"] = cacheFilterName(filter);
+    st["mip_levels"] = cache ? cache->mipLevelCount() : 0;
+    st["mip_bias"] = a.mipBias;
     st["rays"] = {{"primary", rs.primaryRays}, {"shadow", rs.shadowRays}, {"gather", rs.gatherRays},
                   {"path", rs.pathRays}, {"total", rs.rays()}};
     st["rays_per_second"] = rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0;
@@ -612,6 +682,8 @@ void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_option("--memory-limit", v.common.memoryLimit,
                   "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
     c->add_flag("--quiet", v.common.quiet, "Print nothing on success");
+    c->add_option("--mip-levels", v.mipLevels,
+                  "Also write K coarser MIP levels (voxels 2^1 ... 2^K wide) for render --filter mip (default 0)");
 }
 
 }  // namespace
@@ -670,6 +742,12 @@ int main(int argc, char** argv) {
     cRender->add_option("--photons", render.bake.photons, "In-memory bake: photons (default 1e6)");
     cRender->add_option("--radius", render.bake.radius, "In-memory bake: footprint radius, world units");
     cRender->add_option("--max-depth", render.bake.maxDepth, "In-memory bake: photon bounce cap (default 100)");
+    cRender->add_option("--filter", render.filter,
+                        "Cache lookups: nearest (default, the voxel hit) | trilinear | mip (by ray footprint, needs MIP levels)");
+    auto* rBias = cRender->add_option("--mip-bias", render.mipBias,
+                                      "--filter mip: levels added to the footprint's level (default 0; < 0 sharper)");
+    auto* rMips = cRender->add_option("--mip-levels", render.bake.vox.mipLevels,
+                                      "--filter mip, in-memory bake: MIP levels (default: as many as the grid allows)");
 
     std::string inspectPath;
     bool inspectJson = false;
@@ -696,6 +774,8 @@ int main(int argc, char** argv) {
         if (*cBake) return runBake(bake);
         if (*cRender) {
             render.opt.seed = render.bake.seed;
+            render.mipBiasGiven = rBias->count() > 0;
+            render.mipLevelsGiven = rMips->count() > 0;
             return runRender(render);
         }
         if (*cIns) {

@@ -193,7 +193,9 @@ int OctreeCache::maxClustersPerVoxel() const {
 }
 
 size_t OctreeCache::memoryBytes() const {
-    return size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
+    size_t mips = 0;
+    for (const OctreeCache& m : mMips) mips += m.memoryBytes();
+    return mips + size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
            mQueryTableSize * sizeof(QueryRecord) +
            mLeafTable.blocks.capacity() * sizeof(const QueryLeaf*) +
            mLeafTable.leafCount * sizeof(QueryLeaf);
@@ -204,6 +206,9 @@ bool operator==(const OctreeCache& a, const OctreeCache& b) {
     if (a.transform() != b.transform()) return false;
     if (a.clusters() != b.clusters()) return false;
     if (a.voxelCount() != b.voxelCount()) return false;
+    if (a.mipLevelCount() != b.mipLevelCount()) return false;
+    for (int l = 0; l < a.mipLevelCount(); ++l)
+        if (!(a.mipLevels()[size_t(l)] == b.mipLevels()[size_t(l)])) return false;
     // Same active topology and values, checked both ways.
     auto check = [](const OctreeCache& x, const OctreeCache& y) {
         auto acc = y.indexGrid().getConstAccessor();

@@ -32,6 +32,8 @@
 //    the further clusters after them ("overflow", per leaf). A grid too sparse and large for
 //    a dense LeafTable falls back to accessor probes of the OpenVDB tree and a table in
 //    cluster order.
+//  * Coarser MIP levels (mip.h), when built, are OctreeCaches of their own kept in mipLevels():
+//    same layout, voxels 2^l times as wide.
 // The cluster order in `clusters` is canonical: voxels in OpenVDB's ValueOn iteration order,
 // clusters of a voxel in creation order. Two caches with the same contents compare equal.
 #pragma once
@@ -174,8 +176,16 @@ public:
     int clusterCountAt(const openvdb::Coord& ijk) const;
     /// Largest number of clusters any voxel holds.
     int maxClustersPerVoxel() const;
-    /// Bytes used by the tree, the cluster array and the query table.
+    /// Bytes used by the tree, the cluster array and the query table, MIP levels included.
     size_t memoryBytes() const;
+
+    /// Coarser MIP levels (mip.h): mipLevels()[l - 1] is level l, voxels 2^l times as wide as
+    /// this cache's. Empty unless built by buildMipLevels or loaded with the cache; not updated
+    /// when the clusters change (build them again).
+    const std::vector<OctreeCache>& mipLevels() const { return mMips; }
+    std::vector<OctreeCache>& mipLevels() { return mMips; }
+    int mipLevelCount() const { return int(mMips.size()); }
+    void setMipLevels(std::vector<OctreeCache> levels) { mMips = std::move(levels); }
 
     CacheInfo info;
 
@@ -192,9 +202,11 @@ private:
     mutable size_t mQueryTableSize = 0;
     mutable bool mQueryDirty = true;
     mutable std::unique_ptr<std::mutex> mQueryMutex = std::make_unique<std::mutex>();
+    std::vector<OctreeCache> mMips;
 };
 
-/// Same transform, same active voxels, same cluster lists and same info.
+/// Same transform, same active voxels, same cluster lists and same info, and the same MIP
+/// levels.
 bool operator==(const OctreeCache& a, const OctreeCache& b);
 inline bool operator!=(const OctreeCache& a, const OctreeCache& b) { return !(a == b); }
 

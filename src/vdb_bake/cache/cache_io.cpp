@@ -6,6 +6,7 @@
 
 #include <openvdb/io/File.h>
 
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 
@@ -69,18 +70,31 @@ typename GridT::Ptr makeGrid(const std::string& name, const openvdb::math::Trans
     return g;
 }
 
-}  // namespace
+std::string mipSuffix(int level) { return level == 0 ? std::string() : "_mip" + std::to_string(level); }
 
-void saveCache(const OctreeCache& cache, const std::string& path) {
+// MIP levels (mip.h): their number, and per level its voxel size and cluster layers.
+void addMipMetadata(openvdb::MetaMap& m, const OctreeCache& cache) {
+    m.insertMeta("mip_levels", openvdb::Int32Metadata(cache.mipLevelCount()));
+    for (int l = 1; l <= cache.mipLevelCount(); ++l) {
+        const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
+        m.insertMeta("mip" + std::to_string(l) + "_voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
+        m.insertMeta("mip" + std::to_string(l) + "_cluster_layers",
+                     openvdb::Int32Metadata(level.maxClustersPerVoxel()));
+    }
+}
+
+// Appends the grids of one level of the cache to @p grids: names end in @p level ("" for level
+// 0, "_mipL" for MIP level L), values and transform from @p cache (that level).
+void appendLevelGrids(const OctreeCache& cache, const std::string& level, const openvdb::MetaMap& meta,
+                      openvdb::GridPtrVec& grids) {
     const int layers = cache.maxClustersPerVoxel();
-    const openvdb::MetaMap meta = fileMetadata(cache, layers);
     const auto& xf = cache.transform();
 
-    auto count = makeGrid<openvdb::Int32Grid>("cluster_count", xf, meta);
+    auto count = makeGrid<openvdb::Int32Grid>("cluster_count" + level, xf, meta);
     std::vector<Layer> L(size_t(std::max(layers, 0)));
-    openvdb::GridPtrVec grids{count};
+    grids.push_back(count);
     for (int k = 0; k < layers; ++k) {
-        const std::string s = layerSuffix(k);
+        const std::string s = layerSuffix(k) + level;
         Layer& l = L[size_t(k)];
         l.irr[0] = makeGrid<openvdb::Vec3fGrid>("irradiance" + s, xf, meta);
         l.irr[1] = makeGrid<openvdb::Vec3fGrid>("irradiance_back" + s, xf, meta);
@@ -124,6 +138,24 @@ void saveCache(const OctreeCache& cache, const std::string& path) {
             countAcc.setValueOn(ijk, k);
         }
     }
+}
+
+}  // namespace
+
+void saveCache(const OctreeCache& cache, const std::string& path) {
+    openvdb::MetaMap meta = fileMetadata(cache, cache.maxClustersPerVoxel());
+    addMipMetadata(meta, cache);
+    openvdb::GridPtrVec grids;
+    appendLevelGrids(cache, "", meta, grids);
+    for (int l = 1; l <= cache.mipLevelCount(); ++l) {
+        // A level's grids say which level they are and carry its own voxel size and layers.
+        const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
+        openvdb::MetaMap levelMeta = meta;
+        levelMeta.insertMeta("voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
+        levelMeta.insertMeta("cluster_layers", openvdb::Int32Metadata(level.maxClustersPerVoxel()));
+        levelMeta.insertMeta("mip_level", openvdb::Int32Metadata(l));
+        appendLevelGrids(level, mipSuffix(l), levelMeta, grids);
+    }
 
     AtomicOutput out(path);
     try {
@@ -160,6 +192,73 @@ T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::
     auto typed = openvdb::DynamicPtrCast<MetaT>(m);
     if (!typed) throw InputError(path + ": metadata '" + key + "' has type " + m->typeName());
     return typed->value();
+}
+
+// One level of a cache file (grid names ending in @p level: "" for level 0, "_mipL" for MIP
+// level L) with @p layers cluster layers and voxel size @p voxelSize (metadata @p sizeKey).
+OctreeCache readLevel(const std::string& path, const openvdb::GridPtrVec& grids, const std::string& level,
+                      int layers, double voxelSize, const std::string& sizeKey) {
+    const std::string countName = "cluster_count" + level;
+    auto count = requireGrid<openvdb::Int32Grid>(path, grids, countName, "int32");
+    const auto& xf = count->transform();
+    if (!xf.isLinear() || !xf.hasUniformScale())
+        throw InputError(path + ": grid '" + countName + "' does not have a uniform linear transform");
+    if (std::abs(xf.voxelSize()[0] - voxelSize) > 1e-12 * voxelSize)
+        throw InputError(path + ": grid " + (level.empty() ? "" : "'" + countName + "' ") +
+                         "voxel size differs from metadata '" + sizeKey + "'");
+
+    std::vector<Layer> L{size_t(layers)};
+    for (int k = 0; k < layers; ++k) {
+        const std::string s = layerSuffix(k) + level;
+        Layer& l = L[size_t(k)];
+        l.irr[0] = requireGrid<openvdb::Vec3fGrid>(path, grids, "irradiance" + s, "vec3s");
+        l.irr[1] = requireGrid<openvdb::Vec3fGrid>(path, grids, "irradiance_back" + s, "vec3s");
+        l.normal = requireGrid<openvdb::Vec3fGrid>(path, grids, "normal" + s, "vec3s");
+        l.weight[0] = requireGrid<openvdb::FloatGrid>(path, grids, "weight" + s, "float");
+        l.weight[1] = requireGrid<openvdb::FloatGrid>(path, grids, "weight_back" + s, "float");
+        l.area = requireGrid<openvdb::FloatGrid>(path, grids, "area" + s, "float");
+        for (const openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(l.irr[0].get()),
+                                          static_cast<openvdb::GridBase*>(l.irr[1].get()),
+                                          static_cast<openvdb::GridBase*>(l.normal.get()),
+                                          static_cast<openvdb::GridBase*>(l.weight[0].get()),
+                                          static_cast<openvdb::GridBase*>(l.weight[1].get()),
+                                          static_cast<openvdb::GridBase*>(l.area.get())})
+            if (g->transform() != xf)
+                throw InputError(path + ": grid '" + g->getName() +
+                                 "' has a different transform from '" + countName + "'");
+    }
+
+    std::vector<openvdb::Coord> voxels;
+    std::vector<size_t> offsets{0};
+    std::vector<Cluster> clusters;
+    for (auto it = count->tree().cbeginValueOn(); it; ++it) {
+        const openvdb::Coord ijk = it.getCoord();
+        const int n = it.getValue();
+        if (n < 1 || n > layers)
+            throw InputError(path + ": voxel " + coordStr(ijk) + " has " + countName + " " +
+                             std::to_string(n) + " outside [1, " + std::to_string(layers) + "]");
+        for (int k = 0; k < n; ++k) {
+            const Layer& l = L[size_t(k)];
+            Cluster c;
+            bool ok = l.normal->tree().probeValue(ijk, c.normal) &&
+                      l.irr[0]->tree().probeValue(ijk, c.irradiance[0]) &&
+                      l.irr[1]->tree().probeValue(ijk, c.irradiance[1]) &&
+                      l.weight[0]->tree().probeValue(ijk, c.weight[0]) &&
+                      l.weight[1]->tree().probeValue(ijk, c.weight[1]) &&
+                      l.area->tree().probeValue(ijk, c.area);
+            if (!ok)
+                throw InputError(path + ": voxel " + coordStr(ijk) + " lacks cluster " +
+                                 std::to_string(k) + " in the layer-" + std::to_string(k) +
+                                 (level.empty() ? "" : " " + level.substr(1)) + " grids");
+            clusters.push_back(c);
+        }
+        voxels.push_back(ijk);
+        offsets.push_back(clusters.size());
+    }
+
+    OctreeCache cache(voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
+    cache.assign(voxels, offsets, clusters);
+    return cache;
 }
 
 }  // namespace
@@ -207,66 +306,57 @@ OctreeCache loadCache(const std::string& path) {
                          " is out of range");
     if (!(info.voxelSize > 0.0)) throw InputError(path + ": metadata 'voxel_size' must be > 0");
 
-    auto count = requireGrid<openvdb::Int32Grid>(path, *grids, "cluster_count", "int32");
-    const auto& xf = count->transform();
-    if (!xf.isLinear() || !xf.hasUniformScale())
-        throw InputError(path + ": grid 'cluster_count' does not have a uniform linear transform");
-    if (std::abs(xf.voxelSize()[0] - info.voxelSize) > 1e-12 * info.voxelSize)
-        throw InputError(path + ": grid voxel size differs from metadata 'voxel_size'");
-
-    std::vector<Layer> L{size_t(layers)};
-    for (int k = 0; k < layers; ++k) {
-        const std::string s = layerSuffix(k);
-        Layer& l = L[size_t(k)];
-        l.irr[0] = requireGrid<openvdb::Vec3fGrid>(path, *grids, "irradiance" + s, "vec3s");
-        l.irr[1] = requireGrid<openvdb::Vec3fGrid>(path, *grids, "irradiance_back" + s, "vec3s");
-        l.normal = requireGrid<openvdb::Vec3fGrid>(path, *grids, "normal" + s, "vec3s");
-        l.weight[0] = requireGrid<openvdb::FloatGrid>(path, *grids, "weight" + s, "float");
-        l.weight[1] = requireGrid<openvdb::FloatGrid>(path, *grids, "weight_back" + s, "float");
-        l.area = requireGrid<openvdb::FloatGrid>(path, *grids, "area" + s, "float");
-        for (const openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(l.irr[0].get()),
-                                          static_cast<openvdb::GridBase*>(l.irr[1].get()),
-                                          static_cast<openvdb::GridBase*>(l.normal.get()),
-                                          static_cast<openvdb::GridBase*>(l.weight[0].get()),
-                                          static_cast<openvdb::GridBase*>(l.weight[1].get()),
-                                          static_cast<openvdb::GridBase*>(l.area.get())})
-            if (g->transform() != xf)
-                throw InputError(path + ": grid '" + g->getName() +
-                                 "' has a different transform from 'cluster_count'");
-    }
-
-    std::vector<openvdb::Coord> voxels;
-    std::vector<size_t> offsets{0};
-    std::vector<Cluster> clusters;
-    for (auto it = count->tree().cbeginValueOn(); it; ++it) {
-        const openvdb::Coord ijk = it.getCoord();
-        const int n = it.getValue();
-        if (n < 1 || n > layers)
-            throw InputError(path + ": voxel " + coordStr(ijk) + " has cluster_count " +
-                             std::to_string(n) + " outside [1, " + std::to_string(layers) + "]");
-        for (int k = 0; k < n; ++k) {
-            const Layer& l = L[size_t(k)];
-            Cluster c;
-            bool ok = l.normal->tree().probeValue(ijk, c.normal) &&
-                      l.irr[0]->tree().probeValue(ijk, c.irradiance[0]) &&
-                      l.irr[1]->tree().probeValue(ijk, c.irradiance[1]) &&
-                      l.weight[0]->tree().probeValue(ijk, c.weight[0]) &&
-                      l.weight[1]->tree().probeValue(ijk, c.weight[1]) &&
-                      l.area->tree().probeValue(ijk, c.area);
-            if (!ok)
-                throw InputError(path + ": voxel " + coordStr(ijk) + " lacks cluster " +
-                                 std::to_string(k) + " in the layer-" + std::to_string(k) +
-                                 " grids");
-            clusters.push_back(c);
-        }
-        voxels.push_back(ijk);
-        offsets.push_back(clusters.size());
-    }
-
-    OctreeCache cache(info.voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
-    cache.assign(voxels, offsets, clusters);
+    OctreeCache cache = readLevel(path, *grids, "", layers, info.voxelSize, "voxel_size");
     cache.info = info;
+
+    // MIP levels (files written before them have no 'mip_levels': none).
+    const int mips = (*meta)["mip_levels"] ? requireMeta<int32_t>(path, *meta, "mip_levels") : 0;
+    if (mips < 0 || mips > 30)
+        throw InputError(path + ": metadata 'mip_levels' = " + std::to_string(mips) + " is out of range");
+    std::vector<OctreeCache> levels;
+    levels.reserve(size_t(mips));
+    for (int l = 1; l <= mips; ++l) {
+        const std::string key = "mip" + std::to_string(l);
+        const double size = requireMeta<double>(path, *meta, key + "_voxel_size");
+        const double expected = info.voxelSize * double(int64_t(1) << l);
+        if (!(std::abs(size - expected) <= 1e-12 * expected))
+            throw InputError(path + ": metadata '" + key + "_voxel_size' is not 2^" + std::to_string(l) +
+                             " x 'voxel_size'");
+        const int levelLayers = requireMeta<int32_t>(path, *meta, key + "_cluster_layers");
+        if (levelLayers < 0 || levelLayers > 1024)
+            throw InputError(path + ": metadata '" + key + "_cluster_layers' = " +
+                             std::to_string(levelLayers) + " is out of range");
+        OctreeCache m = readLevel(path, *grids, "_" + key, levelLayers, expected, key + "_voxel_size");
+        const openvdb::Vec3d origin = m.transform().indexToWorld(openvdb::Vec3d(0.0));
+        if (!((origin - mipOrigin(cache, l)).length() <= 1e-9 * expected))
+            throw InputError(path + ": grid 'cluster_count_" + key +
+                             "' is not aligned with level 0 (its voxels must cover 2^" + std::to_string(l) +
+                             " level-0 voxels each)");
+        m.info = info;
+        m.info.voxelSize = expected;
+        for (int k = 1; k <= l; ++k) m.info.resolution = m.info.resolution > 0 ? (m.info.resolution - 1) / 2 + 1 : 0;
+        levels.push_back(std::move(m));
+    }
+    cache.setMipLevels(std::move(levels));
     return cache;
+}
+
+int cacheFileMipLevels(const std::string& path) {
+    initOpenVdb();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
+    openvdb::MetaMap::Ptr meta;
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        meta = file.getMetadata();
+        file.close();
+    } catch (const std::exception& e) {
+        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
+    }
+    if (!(*meta)["vdb_bake_version"])
+        throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
+    return (*meta)["mip_levels"] ? requireMeta<int32_t>(path, *meta, "mip_levels") : 0;
 }
 
 }  // namespace vdb_bake

@@ -7,7 +7,13 @@
 //    `area` (float, world units^2 of the cluster's surface inside the voxel).
 //  * Cluster k >= 1 ("extra list channel"): the same six grids with suffix `_k`
 //    (`irradiance_1`, `normal_1`, ...), active only in voxels with more than k clusters.
-//  * All grids share one linear transform (voxel size in world units, voxel (0,0,0) centred on
+//  * MIP levels (mip.h), when built: the same grids for level L with suffix `_mipL` after any
+//    layer suffix (`cluster_count_mip1`, `irradiance_mip1`, `irradiance_1_mip1`, ...), each on
+//    its level's transform (voxel size 2^L voxel_size, voxel (0,0,0) centred at
+//    origin + voxel_size (2^L - 1)/2). File metadata `mip_levels` (0 when none),
+//    `mipL_voxel_size`, `mipL_cluster_layers`; a level's grids also carry `mip_level` = L and
+//    their own `voxel_size` and `cluster_layers`.
+//  * Level-0 grids share one linear transform (voxel size in world units, voxel (0,0,0) centred on
 //    the scene bbox minimum) and carry the file metadata: vdb_bake_version, voxel_size,
 //    resolution, scene_file, scene_hash, meters_per_unit, units, cluster_layers, clustering,
 //    photons, radius, kernel_h, seed, max_depth, kernel.
@@ -23,8 +29,12 @@ namespace vdb_bake {
 /// Writes @p cache to @p path atomically (temp file + rename). Throws InputError on failure.
 void saveCache(const OctreeCache& cache, const std::string& path);
 
-/// Reads a cache written by saveCache. Throws InputError naming the file when it is missing,
-/// not a VDB file, not a vdb_bake cache, or has missing or mistyped grids.
+/// Reads a cache written by saveCache, with its MIP levels. Throws InputError naming the file
+/// when it is missing, not a VDB file, not a vdb_bake cache, or has missing or mistyped grids.
 OctreeCache loadCache(const std::string& path);
+
+/// The number of MIP levels in the cache file at @p path ('mip_levels'; 0 for files without),
+/// reading only its metadata. Throws InputError like loadCache for missing or unreadable files.
+int cacheFileMipLevels(const std::string& path);
 
 }  // namespace vdb_bake

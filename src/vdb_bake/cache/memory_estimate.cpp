@@ -26,6 +26,8 @@ std::string count(uint64_t n) {
 // In-memory cache built by loadCache: index tree + cluster + query record.
 constexpr uint64_t kCacheBytesPerVoxel = 40;
 constexpr uint64_t kCacheBytesPerCluster = sizeof(Cluster) + sizeof(QueryRecord);
+// Extra clusters per voxel per MIP level (TODO measured value below).
+constexpr double kMipClustersPerLevel = 0.1;
 // Measured: the compressed Cornell cache file expands ~16x when its grids are read.
 constexpr uint64_t kFileExpansion = 16;
 
@@ -35,7 +37,7 @@ std::string MemoryEstimate::describe() const {
     return "~" + count(voxels) + " voxels, ~" + count(clusters) + " clusters: " + formatBytes(bytes);
 }
 
-MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options) {
+MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels) {
     const Bounds b = scene.bounds();
     const GridSpec grid = chooseGrid(b, options);
     const double s = grid.voxelSize;
@@ -50,8 +52,19 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
     const double v = std::min(crossings, boxVoxels);
     m.voxels = v > 1e18 ? uint64_t(1e18) : uint64_t(std::ceil(v));
     m.clusters = m.voxels + m.voxels / 20;  // a few voxels on edges and corners hold two or more
+    // MIP levels: a surface crosses ~1/4 as many voxels per level up, and coarse voxels hold
+    // more clusters (walls meet in more of them); their file grids cost what level 0's do. Each
+    // level also takes at least two 2 MiB huge-page blocks (query leaves and records).
+    double mipVoxels = 0.0, mipClusters = 0.0;
+    for (int l = 1; l <= mipLevels; ++l) {
+        const double vl = std::max(1.0, v / std::pow(4.0, l));
+        mipVoxels += vl;
+        mipClusters += vl * (1.05 + kMipClustersPerLevel * l);
+    }
+    m.voxels += uint64_t(mipVoxels);
+    m.clusters += uint64_t(mipClusters);
     const double bytes = double(m.voxels) * kPeakBytesPerVoxel + double(m.clusters) * kPeakBytesPerCluster +
-                         double(scene.triangleCount()) * kBytesPerTriangle;
+                         double(scene.triangleCount()) * kBytesPerTriangle + double(mipLevels) * (4 << 20);
     m.bytes = bytes > 1e18 ? uint64_t(1e18) : uint64_t(bytes);
     return m;
 }
@@ -78,7 +91,8 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
             }
             gridBytes += uint64_t(std::max<int64_t>(mem->value(), 0));
             const std::string& name = g->getName();
-            if (name == "cluster_count") m.voxels = uint64_t(std::max<int64_t>(vox->value(), 0));
+            if (name.rfind("cluster_count", 0) == 0)  // level 0 and the MIP levels
+                m.voxels += uint64_t(std::max<int64_t>(vox->value(), 0));
             if (name.rfind("normal", 0) == 0) m.clusters += uint64_t(std::max<int64_t>(vox->value(), 0));
         }
         if (!complete) gridBytes = std::max<uint64_t>(gridBytes, uint64_t(fileSize) * kFileExpansion);

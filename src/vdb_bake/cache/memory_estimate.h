@@ -37,8 +37,9 @@ inline constexpr uint64_t kPeakBytesPerCluster = 450;
 inline constexpr uint64_t kBytesPerTriangle = 300;
 
 /// Estimated counts and peak bytes of voxelizing (and baking and saving) @p scene with
-/// @p options. Throws UsageError for invalid options, like voxelize().
-MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options);
+/// @p options, and building @p mipLevels MIP levels (mip.h). Throws UsageError for invalid
+/// options, like voxelize().
+MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels = 0);
 
 /// Estimated peak bytes of loadCache(@p path), from the grid statistics OpenVDB stores in the
 /// file header (nothing else is read). Files without them are estimated from the file size; a

@@ -54,6 +54,38 @@ public:
         if (r >= 0) __builtin_prefetch(mTable + r);
     }
 
+    /// The irradiance of the cluster matching unit @p n (world space) in the voxel at
+    /// index-space @p c, by lookup()'s rule, in @p out; false (and @p out untouched) when the
+    /// voxel is inactive or no cluster matches. The building block of filtered lookups
+    /// (filtered_query.h), which must tell "no surface here" from "black surface".
+    bool lookupVoxel(const openvdb::Coord& c, const openvdb::Vec3f& n, openvdb::Vec3f& out) {
+        Match m;
+        const QueryRecord* r;
+        if (!mFlat) {
+            const int32_t i = probeTree(c);
+            if (i == OctreeCache::kNoCluster) return false;
+            for (r = mTable + i;; ++r) {
+                m.consider(r, n.x(), n.y(), n.z());
+                if (!r->link) break;
+            }
+        } else {
+            uint32_t offset;
+            const QueryLeaf* leaf = *blockEntry(c, offset);
+            const int32_t k = recordOf(leaf, offset);
+            if (k < 0) return false;
+            r = mTable + k;
+            m.consider(r, n.x(), n.y(), n.z());
+            if (r->link)
+                for (r = mTable + leaf->overflowBase + (r->link - 1);; ++r) {
+                    m.consider(r, n.x(), n.y(), n.z());
+                    if (!r->link) break;
+                }
+        }
+        if (!m.best) return false;
+        out = m.result();
+        return true;
+    }
+
     /// lookup() answered from the OpenVDB tree and the cache's Cluster array (with the same
     /// quantised normals), never the query tables: the reference they are tested against.
     openvdb::Vec3f lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n);

@@ -22,6 +22,9 @@ public:
     /// corner of the image, x to the right, y down.
     glm::vec3 direction(float px, float py) const;
     const glm::vec3& eye() const { return mEye; }
+    /// Angle one pixel subtends at the image centre, radians (square pixels): the width of a
+    /// primary ray's footprint per unit distance, for MIP lookups.
+    float pixelAngle() const { return 2.f * mTanY / float(mHeight); }
 
 private:
     glm::vec3 mEye, mForward, mRight, mUp;

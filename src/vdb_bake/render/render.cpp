@@ -31,6 +31,11 @@ const char* renderModeName(RenderMode m) {
     return "?";
 }
 
+float gatherFootprint(float distance, float cosTheta, int gatherRays) {
+    const float c = std::max(cosTheta, kMinFootprintCosine);
+    return distance * std::sqrt(3.14159265358979f / (float(gatherRays) * c));
+}
+
 void validate(const RenderOptions& o) {
     if (o.width <= 0 || o.height <= 0 || o.width > 65536 || o.height > 65536)
         throw UsageError("--width/--height: must be in [1, 65536], got " + std::to_string(o.width) +
@@ -54,9 +59,10 @@ struct Counters {
 class Shader {
 public:
     Shader(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,
-           const RenderOptions& o, Counters& c)
+           const RenderOptions& o, float pixelAngle, Counters& c)
         : mRt(rt), mScene(rt.scene()), mLights(lights), mOpt(o), mC(c),
-          mM2(float(rt.scene().metersPerUnit * rt.scene().metersPerUnit)) {
+          mM2(float(rt.scene().metersPerUnit * rt.scene().metersPerUnit)),
+          mFootprints(source && source->usesFootprint()), mPixelAngle(pixelAngle) {
         if (source) mQuery = source->makeLookup();
         mGatherHits.reserve(size_t(o.gatherRays));
     }
@@ -73,7 +79,7 @@ public:
         glm::vec3 L = front ? m.emission : glm::vec3(0.f);
         switch (mOpt.mode) {
             case RenderMode::Direct: {
-                L += m.albedo * kInvPi * query(x, n);
+                L += m.albedo * kInvPi * query(x, n, h.t * mPixelAngle);
                 break;
             }
             case RenderMode::Gather: {
@@ -95,11 +101,13 @@ private:
         return mScene.materials[mScene.triangleMaterial[tri]];
     }
 
-    glm::vec3 query(const glm::vec3& x, const glm::vec3& n) {
+    // @p footprint: world-space width of the primary ray's pixel cone at x.
+    glm::vec3 query(const glm::vec3& x, const glm::vec3& n, float footprint) {
         ++mC.queries;
         const openvdb::Vec3f p(x.x, x.y, x.z), nn(n.x, n.y, n.z);
         openvdb::Vec3f e;
-        mQuery->lookupBatch(&p, &nn, &e, 1);
+        if (mFootprints) mQuery->lookupFiltered(&p, &nn, &footprint, &e, 1);
+        else mQuery->lookupBatch(&p, &nn, &e, 1);
         return {e.x(), e.y(), e.z()};
     }
 
@@ -149,6 +157,7 @@ private:
     glm::vec3 gatherIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng) {
         const glm::vec3 o = x + mRt.epsilon() * n;
         mGatherHits.clear();
+        mW.clear();
         for (int g = 0; g < mOpt.gatherRays; ++g) {
             const glm::vec3 d = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
             ++mC.gather;
@@ -158,6 +167,7 @@ private:
             const glm::vec3 y = o + h.t * d;
             mQuery->prefetch(openvdb::Vec3f(y.x, y.y, y.z));  // overlaps the next ray
             mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng, material(h.triangle).albedo});
+            if (mFootprints) mW.push_back(gatherFootprint(h.t, glm::dot(d, n), mOpt.gatherRays));
         }
         const size_t count = mGatherHits.size();
         mP.resize(count);
@@ -169,7 +179,8 @@ private:
             mN[k] = openvdb::Vec3f(gh.n.x, gh.n.y, gh.n.z);
         }
         const auto t0 = std::chrono::steady_clock::now();
-        mQuery->lookupBatch(mP.data(), mN.data(), mE.data(), count);
+        if (mFootprints) mQuery->lookupFiltered(mP.data(), mN.data(), mW.data(), mE.data(), count);
+        else mQuery->lookupBatch(mP.data(), mN.data(), mE.data(), count);
         mC.querySeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         mC.queries += count;
         glm::vec3 sum(0.f);
@@ -209,9 +220,12 @@ private:
     const RenderOptions& mOpt;
     Counters& mC;
     float mM2;
+    bool mFootprints;   // the source filters by ray footprint: compute and pass them
+    float mPixelAngle;  // radians per pixel of the camera (primary-ray footprint per unit distance)
     std::unique_ptr<IrradianceLookup> mQuery;
     std::vector<GatherHit> mGatherHits;
     std::vector<openvdb::Vec3f> mP, mN, mE;  // gather-hit batch for the cache
+    std::vector<float> mW;                   // its footprints, world units (mFootprints only)
 };
 
 }  // namespace
@@ -241,7 +255,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
     std::atomic<uint64_t> rowsDone{0};
     tbb::parallel_for(0, o.height, [&](int y) {
         Counters& c = rowCounters[size_t(y)];
-        Shader shader(rt, lights, cache, o, c);
+        Shader shader(rt, lights, cache, o, camera.pixelAngle(), c);
         for (int x = 0; x < o.width; ++x) {
             throwIfInterrupted();
             const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);

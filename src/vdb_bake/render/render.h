@@ -45,6 +45,16 @@ struct RenderOptions {
 /// Throws UsageError naming the flag for out-of-range values.
 void validate(const RenderOptions& o);
 
+/// Smallest cosine used for gather footprints (near the horizon the estimate diverges).
+inline constexpr float kMinFootprintCosine = 1.f / 16.f;
+
+/// Footprint of a gather ray for MIP lookups: world-space width, at @p distance (world units)
+/// along the ray, of the cone it stands for. One of @p gatherRays cosine-distributed rays at
+/// cosine @p cosTheta to the normal represents the solid angle 1 / (N pdf) = pi / (N cos theta)
+/// (2 pi / N on average); its cross-section is d sqrt(pi / (N cos theta)) wide, with cos theta
+/// clamped to >= kMinFootprintCosine. Primary rays use the pixel cone (camera pixelAngle()).
+float gatherFootprint(float distance, float cosTheta, int gatherRays);
+
 struct RenderStats {
     uint64_t primaryRays = 0, shadowRays = 0, gatherRays = 0, pathRays = 0;
     uint64_t cacheQueries = 0;

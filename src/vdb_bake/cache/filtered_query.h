@@ -1,0 +1,85 @@
+// Filtered irradiance lookups: trilinear within one level of the cache and quadrilinear across
+// its MIP levels (mip.h), the level chosen from the footprint of the ray that found the point.
+//
+// Pipeline position: cache -> image. A separate path from CacheQuery::lookup / lookupBatch,
+// which stay the renderer's default (one voxel, no filtering); this one is built on
+// CacheQuery::lookupVoxel, the same per-voxel cluster match.
+//
+// Trilinear at level l: the 8 level-l voxel centres around p (index space) get the usual
+// trilinear weights; each contributes the irradiance of its cluster matching the query normal
+// (best |cos| > 0.7; the sign picks the side). Voxels without a matching cluster — empty, or
+// holding only surfaces of another orientation — are left out and the weights renormalised
+// over the others, so a surface does not darken where it ends and a wall does not bleed into
+// the floor beside it. The voxel containing p is one of the 8 and always weighs >= 1/8, so the
+// answer is black only where the nearest lookup is too. A linear irradiance over a plane is
+// reproduced exactly between voxel centres.
+//
+// Level selection: a footprint of width w (world units) maps to the continuous level
+//     lod = clamp(log2(w / voxel_size_0) + bias, 0, K),
+// so a footprint one level-l voxel wide reads level l. The answer blends the two nearest
+// levels linearly (floor(lod) and the next, weights 1 - frac, frac; renormalised if one of them
+// has no matching cluster). Footprints of gather rays: render.h (gatherFootprint).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <openvdb/openvdb.h>
+
+#include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/query.h"
+
+namespace vdb_bake {
+
+/// How the renderer reads the octree cache (`render --filter`).
+enum class CacheFilter {
+    Nearest,    ///< the voxel containing the point (CacheQuery; the default)
+    Trilinear,  ///< trilinear over level 0
+    Mip         ///< quadrilinear over the MIP levels, by ray footprint
+};
+
+/// Parses "nearest", "trilinear" or "mip"; throws UsageError naming --filter otherwise.
+CacheFilter parseCacheFilter(const std::string& s);
+const char* cacheFilterName(CacheFilter f);
+
+/// Largest |--mip-bias|, in levels.
+inline constexpr float kMaxMipBias = 16.f;
+
+class FilteredQuery {
+public:
+    /// Reads @p cache (level 0) and its MIP levels. @p bias (levels, may be negative) is added
+    /// to every level chosen from a footprint. One FilteredQuery per thread.
+    explicit FilteredQuery(const OctreeCache& cache, float bias = 0.f);
+
+    /// Number of MIP levels above level 0 (K).
+    int levels() const { return int(mLevels.size()) - 1; }
+
+    /// Continuous level for a footprint of width @p footprint, world units (see above). Zero for
+    /// non-positive or NaN footprints.
+    float levelOf(float footprint) const;
+
+    /// Trilinear irradiance (W/m^2) at level @p level (0 ... levels()) at world-space @p p on
+    /// the side unit @p n points to. Writes @p out and returns true when one of the 8 voxels
+    /// has a matching cluster; returns false with @p out black otherwise.
+    bool trilinear(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n, openvdb::Vec3f& out);
+
+    /// Quadrilinear irradiance at world-space @p p, side @p n, for a ray footprint of
+    /// @p footprint world units; black where no level has a matching cluster.
+    openvdb::Vec3f lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n, float footprint);
+
+    /// lookup() for @p count points; @p footprint may be null (level 0, trilinear).
+    void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
+                     openvdb::Vec3f* out, size_t count);
+
+private:
+    struct Level {
+        std::unique_ptr<CacheQuery> query;
+        openvdb::Vec3f origin;  ///< world-space centre of the level's voxel (0,0,0)
+        float invVoxel;         ///< 1 / voxel size, 1/world units
+    };
+    std::vector<Level> mLevels;
+    float mInvVoxel0, mBias;
+};
+
+}  // namespace vdb_bake
