@@ -1,6 +1,7 @@
 // Cache query cost on the Cornell box (resolution 256, 1e6 photons, the bake defaults), over
 // points from real ray hits: primary hits of the main camera and hits of cosine-distributed
-// gather rays from those points. Not a grid sweep.
+// gather rays from those points. Not a grid sweep. The filtered lookups (filtered_query.h,
+// render --filter trilinear|mip) are measured on the same points, MIP levels 1-7 built once.
 #include <algorithm>
 #include <random>
 
@@ -9,7 +10,10 @@
 #include <glm/trigonometric.hpp>
 
 #include "vdb_bake/baseline/photon_map.h"
+#include "vdb_bake/cache/filtered_query.h"
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/cache/query.h"
+#include "vdb_bake/render/render.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/random.h"
@@ -21,6 +25,7 @@ namespace {
 
 struct QueryPoint {
     openvdb::Vec3f p, n;
+    float footprint = 0.f;  ///< gather hits: gatherFootprint at 64 gather rays, world units
 };
 
 struct Fixture {
@@ -69,7 +74,8 @@ struct Fixture {
                     Hit gh = rt.intersect(p + rt.epsilon() * n, gd);
                     if (!gh.valid()) continue;
                     const glm::vec3 gp = p + rt.epsilon() * n + gh.t * gd, gn = facing(gh.triangle, gd);
-                    gather.push_back({openvdb::Vec3f(gp.x, gp.y, gp.z), openvdb::Vec3f(gn.x, gn.y, gn.z)});
+                    gather.push_back({openvdb::Vec3f(gp.x, gp.y, gp.z), openvdb::Vec3f(gn.x, gn.y, gn.z),
+                                      gatherFootprint(gh.t, glm::dot(gd, n), 64)});
                 }
             }
     }
@@ -177,6 +183,52 @@ void BM_ProbeOnlyGatherHitsShuffled(benchmark::State& state) {
     benchmark::DoNotOptimize(sum);
 }
 
+// Filtered lookups. The levels are built on first use (they do not change the level-0 path).
+const OctreeCache& mipCache() {
+    static const OctreeCache& c = [] () -> const OctreeCache& {
+        buildMipLevels(*fixture().cache, maxMipLevels(256));
+        return *fixture().cache;
+    }();
+    return c;
+}
+
+// @p mip: quadrilinear by each hit's footprint; else trilinear at level 0. Time per lookup.
+void runFiltered(benchmark::State& state, const std::vector<QueryPoint>& pts, bool mip) {
+    FilteredQuery q(mipCache());
+    size_t i = 0, black = 0;
+    openvdb::Vec3f sum(0.f);
+    for (auto _ : state) {
+        const QueryPoint& qp = pts[i];
+        openvdb::Vec3f e;
+        if (mip) e = q.lookup(qp.p, qp.n, qp.footprint);
+        else q.trilinear(0, qp.p, qp.n, e);
+        sum += e;
+        black += (e[0] + e[1] + e[2] == 0.f);
+        if (++i == pts.size()) i = 0;
+    }
+    benchmark::DoNotOptimize(sum);
+    state.counters["black_fraction"] = double(black) / double(state.iterations());
+    if (mip) state.counters["mean_level"] = q.levelSum() / double(std::max<uint64_t>(q.levelLookups(), 1));
+}
+
+void BM_FilteredTrilinearGatherHits(benchmark::State& state) { runFiltered(state, fixture().gather, false); }
+void BM_FilteredTrilinearGatherHitsShuffled(benchmark::State& state) {
+    runFiltered(state, shuffledGather(), false);
+}
+void BM_FilteredMipGatherHits(benchmark::State& state) { runFiltered(state, fixture().gather, true); }
+void BM_FilteredMipGatherHitsShuffled(benchmark::State& state) { runFiltered(state, shuffledGather(), true); }
+
+// Building the 7 MIP levels of the 256^3 Cornell bake (what bake --mip-levels 7 adds).
+void BM_BuildMipLevels(benchmark::State& state) {
+    const OctreeCache& c = *fixture().cache;
+    for (auto _ : state) {
+        OctreeCache level = downsample(c);
+        for (int l = 2; l <= 7; ++l) level = downsample(level);
+        benchmark::DoNotOptimize(level.voxelCount());
+    }
+    state.counters["level0_voxels"] = double(c.voxelCount());
+}
+
 }  // namespace
 
 BENCHMARK(BM_ProbeOnlyGatherHitsShuffled);
@@ -187,4 +239,9 @@ BENCHMARK(BM_QueryBatch64GatherHits);
 BENCHMARK(BM_QueryBatch64GatherHitsShuffled);
 BENCHMARK(BM_KdTree1nnGatherHitsShuffled);
 BENCHMARK(BM_KdTreeKnn50GatherHitsShuffled);
+BENCHMARK(BM_FilteredTrilinearGatherHits);
+BENCHMARK(BM_FilteredTrilinearGatherHitsShuffled);
+BENCHMARK(BM_FilteredMipGatherHits);
+BENCHMARK(BM_FilteredMipGatherHitsShuffled);
+BENCHMARK(BM_BuildMipLevels)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -43,6 +43,18 @@ if(VDB_PRINT)
         PASS_REGULAR_EXPRESSION "vdb_bake_version: ${PROJECT_VERSION}.*Name: normal_1")
 endif()
 
+# The same clients on a cache with MIP levels (bake --mip-levels, issue #7 part B).
+set(_cornell_mip_vdb ${CMAKE_CURRENT_BINARY_DIR}/cornell_clients_mip.vdb)
+add_test(NAME clients.bake_cornell_mip
+    COMMAND vdb_bake bake ${PROJECT_SOURCE_DIR}/data/cornell/cornell.json
+            -o ${_cornell_mip_vdb} --resolution 32 --photons 2e4 --mip-levels 3 --quiet)
+set_tests_properties(clients.bake_cornell_mip PROPERTIES FIXTURES_SETUP cornell_mip_vdb)
+if(VDB_PRINT)
+    add_test(NAME clients.vdb_print_mip COMMAND ${VDB_PRINT} -l -m ${_cornell_mip_vdb})
+    set_tests_properties(clients.vdb_print_mip PROPERTIES FIXTURES_REQUIRED cornell_mip_vdb
+        PASS_REGULAR_EXPRESSION "mip_levels: 3.*Name: cluster_count_mip3.*Name: irradiance_mip3")
+endif()
+
 # Debian's python3-openvdb is built for the system interpreter, not for pyenv or a venv.
 find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(SYSTEM_PYTHON3)
@@ -50,4 +62,8 @@ if(SYSTEM_PYTHON3)
         COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_with_pyopenvdb.py
                 ${_cornell_vdb})
     set_tests_properties(clients.pyopenvdb PROPERTIES FIXTURES_REQUIRED cornell_vdb)
+    add_test(NAME clients.pyopenvdb_mip
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_mips_with_pyopenvdb.py
+                ${_cornell_mip_vdb})
+    set_tests_properties(clients.pyopenvdb_mip PROPERTIES FIXTURES_REQUIRED cornell_mip_vdb)
 endif()

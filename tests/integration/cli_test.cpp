@@ -578,6 +578,13 @@ TEST(Cli, BakeWithMipLevelsThenRenderFiltered) {
         EXPECT_EQ(rs["filter"], f);
         EXPECT_EQ(rs["mip_levels"], 3);
         EXPECT_GT(rs["cache_queries"].get<uint64_t>(), 0u);
+        if (f == "mip") {  // gather footprints at resolution 32 reach the coarse levels
+            EXPECT_GT(rs["mip_level_mean"].get<double>(), 0.5);
+            EXPECT_LE(rs["mip_level_mean"].get<double>(), 3.0);
+            EXPECT_NE(r.out.find("MIP lookups: "), std::string::npos) << r.out;
+        } else {
+            EXPECT_EQ(rs["mip_level_mean"].get<double>(), 0.0);
+        }
     }
     EXPECT_NE(readAll(dir.path("mip.exr")), readAll(dir.path("trilinear.exr")));
     // A bias and the direct view; an in-memory bake builds its own levels.

@@ -637,6 +637,7 @@ int runRender(RenderArgs& a) {
     st["filter"] = cacheFilterName(filter);
     st["mip_levels"] = cache ? cache->mipLevelCount() : 0;
     st["mip_bias"] = a.mipBias;
+    st["mip_level_mean"] = rs.mipLevelMean();  // mean level read by --filter mip lookups (0 otherwise)
     st["rays"] = {{"primary", rs.primaryRays}, {"shadow", rs.shadowRays}, {"gather", rs.gatherRays},
                   {"path", rs.pathRays}, {"total", rs.rays()}};
     st["rays_per_second"] = rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0;
@@ -663,6 +664,9 @@ int runRender(RenderArgs& a) {
         else if (rs.cacheQueries)
             std::printf("  cache queries: %llu (timed in gather mode only)\n",
                         (unsigned long long)rs.cacheQueries);
+        if (rs.mipLookups)
+            std::printf("  MIP lookups: %llu, mean level %.2f of %d (--mip-bias shifts it)\n",
+                        (unsigned long long)rs.mipLookups, rs.mipLevelMean(), cache->mipLevelCount());
         std::printf("  time: load %.2fs, cache %.2fs, render %.2fs, write %.2fs, total %.2fs\n",
                     tLoad, tCache, tRender, tWrite, secondsSince(t0));
         std::printf("  peak RSS %.1f MiB (estimated %.1f MiB)\n", peakRssBytes() / 1048576.0,

@@ -80,6 +80,8 @@ bool FilteredQuery::trilinear(int level, const openvdb::Vec3f& p, const openvdb:
 
 openvdb::Vec3f FilteredQuery::lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n, float footprint) {
     const float lod = levelOf(footprint);
+    mLevelSum += lod;
+    ++mLevelLookups;
     const int l0 = std::min(int(lod), levels());
     const float t = lod - float(l0);
     openvdb::Vec3f e0, e1;

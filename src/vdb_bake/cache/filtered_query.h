@@ -72,6 +72,11 @@ public:
     void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
                      openvdb::Vec3f* out, size_t count);
 
+    /// Sum of the levels lookup() chose (levelOf) and the number of such lookups so far: their
+    /// ratio is the mean level a render read, for tuning --mip-bias.
+    double levelSum() const { return mLevelSum; }
+    uint64_t levelLookups() const { return mLevelLookups; }
+
 private:
     struct Level {
         std::unique_ptr<CacheQuery> query;
@@ -80,6 +85,8 @@ private:
     };
     std::vector<Level> mLevels;
     float mInvVoxel0, mBias;
+    double mLevelSum = 0.0;
+    uint64_t mLevelLookups = 0;
 };
 
 }  // namespace vdb_bake

@@ -32,6 +32,9 @@ public:
         (void)footprint;
         lookupBatch(p, n, out, count);
     }
+    /// Adds the sum of the MIP levels read by lookupFiltered() so far, and their number, to
+    /// @p levelSum and @p lookups (nothing for sources without levels).
+    virtual void addMipLevelStats(double& levelSum, uint64_t& lookups) const { (void)levelSum, (void)lookups; }
 };
 
 /// A shared, read-only cache; makeLookup() gives each thread its own query object.
@@ -65,6 +68,10 @@ public:
                     q.lookupBatch(p, n, footprint, out, count);
                 }
                 void prefetch(const openvdb::Vec3f& p) override { nearest.prefetch(p); }
+                void addMipLevelStats(double& levelSum, uint64_t& lookups) const override {
+                    levelSum += q.levelSum();
+                    lookups += q.levelLookups();
+                }
                 FilteredQuery q;
                 CacheQuery nearest;  // level 0's records, for prefetching
             };

@@ -54,6 +54,8 @@ constexpr double kFourPi = 12.5663706143591729539;
 struct Counters {
     uint64_t primary = 0, shadow = 0, gather = 0, path = 0, queries = 0;
     double querySeconds = 0.0;
+    uint64_t mipLookups = 0;
+    double mipLevelSum = 0.0;
 };
 
 class Shader {
@@ -65,6 +67,11 @@ public:
           mFootprints(source && source->usesFootprint()), mPixelAngle(pixelAngle) {
         if (source) mQuery = source->makeLookup();
         mGatherHits.reserve(size_t(o.gatherRays));
+    }
+
+    // Adds what the lookup object counted (MIP levels read) to the counters; call once, at the end.
+    void finish() {
+        if (mQuery) mQuery->addMipLevelStats(mC.mipLevelSum, mC.mipLookups);
     }
 
     glm::vec3 radiance(const glm::vec3& org, const glm::vec3& dir, Rng& rng) {
@@ -269,6 +276,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
             sum /= float(o.spp);
             for (int k = 0; k < 3; ++k) img.rgb[pixel * 3 + size_t(k)] = sum[k];
         }
+        shader.finish();
         const uint64_t d = ++rowsDone;
         if (progress) progress(d, uint64_t(o.height));
     });
@@ -281,6 +289,8 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
             st.pathRays += c.path;
             st.cacheQueries += c.queries;
             st.cacheQuerySeconds += c.querySeconds;
+            st.mipLookups += c.mipLookups;
+            st.mipLevelSum += c.mipLevelSum;
         }
         st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         *stats = st;

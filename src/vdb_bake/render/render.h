@@ -59,6 +59,10 @@ struct RenderStats {
     uint64_t primaryRays = 0, shadowRays = 0, gatherRays = 0, pathRays = 0;
     uint64_t cacheQueries = 0;
     double cacheQuerySeconds = 0.0;  ///< summed over threads
+    /// MIP lookups (sources that use footprints) and the sum of the levels they read.
+    uint64_t mipLookups = 0;
+    double mipLevelSum = 0.0;
+    double mipLevelMean() const { return mipLookups ? mipLevelSum / double(mipLookups) : 0.0; }
     double seconds = 0.0;            ///< wall time
     uint64_t rays() const { return primaryRays + shadowRays + gatherRays + pathRays; }
 };
