@@ -218,6 +218,32 @@ void BM_FilteredTrilinearGatherHitsShuffled(benchmark::State& state) {
 void BM_FilteredMipGatherHits(benchmark::State& state) { runFiltered(state, fixture().gather, true); }
 void BM_FilteredMipGatherHitsShuffled(benchmark::State& state) { runFiltered(state, shuffledGather(), true); }
 
+// Batches of 64 consecutive points, as the renderer asks (lookupFiltered); time per point.
+void runFilteredBatched(benchmark::State& state, const std::vector<QueryPoint>& pts, bool mip) {
+    FilteredQuery q(mipCache());
+    constexpr size_t kBatch = 64;
+    std::vector<openvdb::Vec3f> P, N, out(kBatch);
+    std::vector<float> W;
+    for (const auto& qp : pts) P.push_back(qp.p), N.push_back(qp.n), W.push_back(qp.footprint);
+    size_t i = 0;
+    openvdb::Vec3f sum(0.f);
+    for (auto _ : state) {
+        if (i + kBatch > pts.size()) i = 0;
+        q.lookupBatch(P.data() + i, N.data() + i, mip ? W.data() + i : nullptr, out.data(), kBatch);
+        for (const auto& e : out) sum += e;
+        i += kBatch;
+    }
+    benchmark::DoNotOptimize(sum);
+    state.counters["ns_per_query"] = benchmark::Counter(double(state.iterations() * kBatch),
+                                                        benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+void BM_FilteredTrilinearBatch64GatherHitsShuffled(benchmark::State& state) {
+    runFilteredBatched(state, shuffledGather(), false);
+}
+void BM_FilteredMipBatch64GatherHitsShuffled(benchmark::State& state) {
+    runFilteredBatched(state, shuffledGather(), true);
+}
+
 // Building the 7 MIP levels of the 256^3 Cornell bake (what bake --mip-levels 7 adds).
 void BM_BuildMipLevels(benchmark::State& state) {
     const OctreeCache& c = *fixture().cache;
@@ -243,5 +269,7 @@ BENCHMARK(BM_FilteredTrilinearGatherHits);
 BENCHMARK(BM_FilteredTrilinearGatherHitsShuffled);
 BENCHMARK(BM_FilteredMipGatherHits);
 BENCHMARK(BM_FilteredMipGatherHitsShuffled);
+BENCHMARK(BM_FilteredTrilinearBatch64GatherHitsShuffled);
+BENCHMARK(BM_FilteredMipBatch64GatherHitsShuffled);
 BENCHMARK(BM_BuildMipLevels)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -6,6 +6,7 @@
 
 #include "test_util.h"
 #include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/scene/import.h"
 
 namespace vdb_bake {
@@ -52,6 +53,26 @@ TEST(MemoryEstimate, CacheFileCountsFromGridStatistics) {
     EXPECT_GT(e.bytes, c.memoryBytes());
     // Not a VDB: no estimate, loadCache reports the file.
     EXPECT_EQ(estimateCacheLoadMemory(dir.write("t.vdb", "text")).bytes, 0u);
+}
+
+// MIP levels (bake --mip-levels): the voxels and clusters they add, predicted and read back.
+TEST(MemoryEstimate, MipLevelsWithin25Percent) {
+    const Scene s = loadScene(test::cornellScenePath());
+    VoxelizeOptions o;
+    o.resolution = 128;
+    const MemoryEstimate without = estimateBakeMemory(s, o), with = estimateBakeMemory(s, o, 6);
+    OctreeCache c = voxelize(s, o);
+    buildMipLevels(c, 6);
+    size_t voxels = 0, clusters = 0;
+    for (const OctreeCache& m : c.mipLevels()) voxels += m.voxelCount(), clusters += m.clusterCount();
+    EXPECT_NEAR(double(with.voxels - without.voxels), double(voxels), 0.25 * double(voxels));
+    EXPECT_NEAR(double(with.clusters - without.clusters), double(clusters), 0.25 * double(clusters));
+    EXPECT_GT(with.bytes, without.bytes);
+    test::TempDir dir;
+    saveCache(c, dir.path("m.vdb"));
+    const MemoryEstimate load = estimateCacheLoadMemory(dir.path("m.vdb"));
+    EXPECT_EQ(load.voxels, c.voxelCount() + voxels);
+    EXPECT_EQ(load.clusters, c.clusterCount() + clusters);
 }
 
 }  // namespace

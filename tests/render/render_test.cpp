@@ -165,8 +165,9 @@ TEST(Render, FurnaceIsAnalyticWithTrilinearAndMipFilters) {
 
 // The same gather rays (same seed) answered by the nearest voxel, trilinear and MIP lookups:
 // filtering changes where irradiance is read, not how much light there is, so the frame means
-// agree. The measured differences are ~0.5% (trilinear) and ~2% (mip, the blur of parallel
-// surfaces at coarse levels); tolerance 4%.
+// agree. Measured: -0.01% (trilinear) and -2.5% (mip: 16 gather rays have wide footprints that
+// read levels 3-4 of this resolution-64 bake, where nearby parallel surfaces blend); the runs are
+// deterministic, tolerance 4%.
 TEST(Render, FilteredGatherKeepsTheMeanOfTheNearestLookup) {
     Scene s = loadScene(test::cornellScenePath());
     OctreeCache cache = bakeScene(s, 64, 200000);

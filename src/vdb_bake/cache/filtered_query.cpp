@@ -42,34 +42,52 @@ float FilteredQuery::levelOf(float footprint) const {
     return std::clamp(lod, 0.f, float(levels()));
 }
 
-bool FilteredQuery::trilinear(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n,
-                              openvdb::Vec3f& out) {
-    Level& L = mLevels[size_t(level)];
-    int base[3];
-    float frac[3];
+namespace {
+// floor() without a libm call (baseline x86-64 has no SSE4.1 round instruction).
+inline int fastFloor(float x) {
+    const int i = int(x);
+    return i - (x < float(i));
+}
+}  // namespace
+
+void FilteredQuery::stencil(int level, const openvdb::Vec3f& p, int base[3], float frac[3]) const {
+    const Level& L = mLevels[size_t(level)];
     for (int k = 0; k < 3; ++k) {
         const float u = (p[k] - L.origin[k]) * L.invVoxel;  // level index space, centres at integers
-        const float b = std::floor(u);
-        base[k] = int(b);
-        frac[k] = u - b;
+        base[k] = fastFloor(u);
+        frac[k] = u - float(base[k]);
     }
+}
+
+void FilteredQuery::prefetchStencil(int level, const openvdb::Vec3f& p) const {
+    int base[3];
+    float frac[3];
+    stencil(level, p, base, frac);
+    // Every corner: a wall is active in only half of them, and those rows of the leaf are
+    // different cache lines.
+    const CacheQuery& q = *mLevels[size_t(level)].query;
+    for (int corner = 0; corner < 8; ++corner)
+        q.prefetchVoxel(openvdb::Coord(base[0] + (corner >> 2), base[1] + ((corner >> 1) & 1), base[2] + (corner & 1)));
+}
+
+bool FilteredQuery::trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
+                                openvdb::Vec3f& out) {
+    // Corner i = (dx << 2) | (dy << 1) | dz. A zero weight (the point on a centre plane) skips
+    // that side of the stencil.
+    float w[8];
+    for (int corner = 0; corner < 8; ++corner)
+        w[corner] = ((corner & 4) ? frac[0] : 1.f - frac[0]) * ((corner & 2) ? frac[1] : 1.f - frac[1]) *
+                    ((corner & 1) ? frac[2] : 1.f - frac[2]);
+    openvdb::Vec3f e[8];
+    const int found = mLevels[size_t(level)].query->lookupStencil(
+        openvdb::Coord(base[0], base[1], base[2]), w, n, e);
     openvdb::Vec3f sum(0.f);
     float weightSum = 0.f;
-    for (int corner = 0; corner < 8; ++corner) {
-        float w = 1.f;
-        int ijk[3];
-        for (int k = 0; k < 3; ++k) {
-            const bool up = (corner >> (2 - k)) & 1;
-            w *= up ? frac[k] : 1.f - frac[k];
-            ijk[k] = base[k] + int(up);
+    for (int corner = 0; corner < 8; ++corner)
+        if (found & (1 << corner)) {
+            sum += w[corner] * e[corner];
+            weightSum += w[corner];
         }
-        if (w <= 0.f) continue;  // on a centre plane: that side of the stencil does not count
-        openvdb::Vec3f e;
-        if (L.query->lookupVoxel(openvdb::Coord(ijk[0], ijk[1], ijk[2]), n, e)) {
-            sum += w * e;
-            weightSum += w;
-        }
-    }
     if (!(weightSum > 0.f)) {
         out = openvdb::Vec3f(0.f);
         return false;
@@ -78,8 +96,15 @@ bool FilteredQuery::trilinear(int level, const openvdb::Vec3f& p, const openvdb:
     return true;
 }
 
-openvdb::Vec3f FilteredQuery::lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n, float footprint) {
-    const float lod = levelOf(footprint);
+bool FilteredQuery::trilinear(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n,
+                              openvdb::Vec3f& out) {
+    int base[3];
+    float frac[3];
+    stencil(level, p, base, frac);
+    return trilinearAt(level, base, frac, n, out);
+}
+
+openvdb::Vec3f FilteredQuery::blend(float lod, const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
     mLevelSum += lod;
     ++mLevelLookups;
     const int l0 = std::min(int(lod), levels());
@@ -92,15 +117,27 @@ openvdb::Vec3f FilteredQuery::lookup(const openvdb::Vec3f& p, const openvdb::Vec
     return has0 ? e0 : e1;  // renormalised over the level that has the surface
 }
 
+openvdb::Vec3f FilteredQuery::lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n, float footprint) {
+    return blend(levelOf(footprint), p, n);
+}
+
 void FilteredQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
                                 openvdb::Vec3f* out, size_t count) {
-    for (size_t k = 0; k < count; ++k) {
-        if (footprint) {
-            out[k] = lookup(p[k], n[k], footprint[k]);
-        } else {
-            trilinear(0, p[k], n[k], out[k]);
-        }
+    if (!footprint) {
+        for (size_t k = 0; k < count; ++k) prefetchStencil(0, p[k]);
+        for (size_t k = 0; k < count; ++k) trilinear(0, p[k], n[k], out[k]);
+        return;
     }
+    mBatchLod.resize(count);
+    for (size_t k = 0; k < count; ++k) {
+        const float lod = levelOf(footprint[k]);
+        mBatchLod[k] = lod;
+        // Levels >= 2 hold 1/16 of level 0's records or fewer and mostly stay in cache.
+        const int l0 = std::min(int(lod), levels());
+        if (l0 < 2) prefetchStencil(l0, p[k]);
+        if (l0 < 1 && lod > 0.f && levels() > 0) prefetchStencil(1, p[k]);
+    }
+    for (size_t k = 0; k < count; ++k) out[k] = blend(mBatchLod[k], p[k], n[k]);
 }
 
 }  // namespace vdb_bake

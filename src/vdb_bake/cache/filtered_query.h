@@ -68,7 +68,9 @@ public:
     /// @p footprint world units; black where no level has a matching cluster.
     openvdb::Vec3f lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n, float footprint);
 
-    /// lookup() for @p count points; @p footprint may be null (level 0, trilinear).
+    /// lookup() for @p count points; @p footprint may be null (level 0, trilinear). Faster per
+    /// point than single lookups: the stencils' records of all points are prefetched first, so
+    /// their cache misses overlap.
     void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
                      openvdb::Vec3f* out, size_t count);
 
@@ -78,12 +80,20 @@ public:
     uint64_t levelLookups() const { return mLevelLookups; }
 
 private:
+    // Level-@p level index space: the stencil's lower corner and the trilinear fractions.
+    void stencil(int level, const openvdb::Vec3f& p, int base[3], float frac[3]) const;
+    void prefetchStencil(int level, const openvdb::Vec3f& p) const;
+    bool trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
+                     openvdb::Vec3f& out);
+    openvdb::Vec3f blend(float lod, const openvdb::Vec3f& p, const openvdb::Vec3f& n);
+
     struct Level {
         std::unique_ptr<CacheQuery> query;
         openvdb::Vec3f origin;  ///< world-space centre of the level's voxel (0,0,0)
         float invVoxel;         ///< 1 / voxel size, 1/world units
     };
     std::vector<Level> mLevels;
+    std::vector<float> mBatchLod;
     float mInvVoxel0, mBias;
     double mLevelSum = 0.0;
     uint64_t mLevelLookups = 0;

@@ -26,8 +26,12 @@ std::string count(uint64_t n) {
 // In-memory cache built by loadCache: index tree + cluster + query record.
 constexpr uint64_t kCacheBytesPerVoxel = 40;
 constexpr uint64_t kCacheBytesPerCluster = sizeof(Cluster) + sizeof(QueryRecord);
-// Extra clusters per voxel per MIP level (TODO measured value below).
-constexpr double kMipClustersPerLevel = 0.1;
+// MIP levels, measured on the Cornell box at resolution 256 with 7 levels: 137,663 level voxels
+// (the 1/4-per-level count predicts 138,963) with 1.03 clusters each, and +145 MiB peak RSS
+// (~1.1 KB per level voxel, twice level 0's rate: sparser leaves in every level's trees and
+// file grids).
+constexpr double kMipClustersPerVoxel = 1.05;
+constexpr double kMipByteFactor = 2.0;
 // Measured: the compressed Cornell cache file expands ~16x when its grids are read.
 constexpr uint64_t kFileExpansion = 16;
 
@@ -52,19 +56,16 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
     const double v = std::min(crossings, boxVoxels);
     m.voxels = v > 1e18 ? uint64_t(1e18) : uint64_t(std::ceil(v));
     m.clusters = m.voxels + m.voxels / 20;  // a few voxels on edges and corners hold two or more
-    // MIP levels: a surface crosses ~1/4 as many voxels per level up, and coarse voxels hold
-    // more clusters (walls meet in more of them); their file grids cost what level 0's do. Each
-    // level also takes at least two 2 MiB huge-page blocks (query leaves and records).
-    double mipVoxels = 0.0, mipClusters = 0.0;
-    for (int l = 1; l <= mipLevels; ++l) {
-        const double vl = std::max(1.0, v / std::pow(4.0, l));
-        mipVoxels += vl;
-        mipClusters += vl * (1.05 + kMipClustersPerLevel * l);
-    }
+    // MIP levels: a surface crosses ~1/4 as many voxels per level up (~1/3 of level 0 for all
+    // levels), with about as many clusters per voxel.
+    double mipVoxels = 0.0;
+    for (int l = 1; l <= mipLevels; ++l) mipVoxels += std::max(1.0, v / std::pow(4.0, l));
+    const double mipClusters = mipVoxels * kMipClustersPerVoxel;
+    const double bytes = double(m.voxels) * kPeakBytesPerVoxel + double(m.clusters) * kPeakBytesPerCluster +
+                         kMipByteFactor * (mipVoxels * kPeakBytesPerVoxel + mipClusters * kPeakBytesPerCluster) +
+                         double(scene.triangleCount()) * kBytesPerTriangle;
     m.voxels += uint64_t(mipVoxels);
     m.clusters += uint64_t(mipClusters);
-    const double bytes = double(m.voxels) * kPeakBytesPerVoxel + double(m.clusters) * kPeakBytesPerCluster +
-                         double(scene.triangleCount()) * kBytesPerTriangle + double(mipLevels) * (4 << 20);
     m.bytes = bytes > 1e18 ? uint64_t(1e18) : uint64_t(bytes);
     return m;
 }

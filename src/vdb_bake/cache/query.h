@@ -54,11 +54,21 @@ public:
         if (r >= 0) __builtin_prefetch(mTable + r);
     }
 
+    /// prefetch() for the voxel at index-space @p c.
+    void prefetchVoxel(const openvdb::Coord& c) const {
+        if (!mFlat) return;
+        uint32_t offset;
+        const QueryLeaf* leaf = *blockEntry(c, offset);
+        const int32_t r = recordOf(leaf, offset);
+        if (r >= 0) __builtin_prefetch(mTable + r);
+    }
+
     /// The irradiance of the cluster matching unit @p n (world space) in the voxel at
     /// index-space @p c, by lookup()'s rule, in @p out; false (and @p out untouched) when the
     /// voxel is inactive or no cluster matches. The building block of filtered lookups
     /// (filtered_query.h), which must tell "no surface here" from "black surface".
-    bool lookupVoxel(const openvdb::Coord& c, const openvdb::Vec3f& n, openvdb::Vec3f& out) {
+    __attribute__((always_inline)) bool lookupVoxel(const openvdb::Coord& c, const openvdb::Vec3f& n,
+                                                    openvdb::Vec3f& out) {
         Match m;
         const QueryRecord* r;
         if (!mFlat) {
@@ -84,6 +94,42 @@ public:
         if (!m.best) return false;
         out = m.result();
         return true;
+    }
+
+    /// lookupVoxel() for the 2x2x2 voxels from index-space @p base (a trilinear stencil):
+    /// corner i = (dx << 2) | (dy << 1) | dz is looked up when weight[i] > 0, and its result
+    /// written to out[i]. Returns the mask of corners that found a cluster (bit i). Inside one
+    /// 8^3 leaf — most stencils — the leaf is found once for all 8.
+    int lookupStencil(const openvdb::Coord& base, const float weight[8], const openvdb::Vec3f& n,
+                      openvdb::Vec3f out[8]) {
+        int found = 0;
+        if (mFlat && (base.x() & 7) != 7 && (base.y() & 7) != 7 && (base.z() & 7) != 7) {
+            uint32_t offset;
+            const QueryLeaf* leaf = *blockEntry(base, offset);
+            for (int i = 0; i < 8; ++i) {
+                if (!(weight[i] > 0.f)) continue;
+                const uint32_t o = offset + uint32_t(((i >> 2) << 6) | (((i >> 1) & 1) << 3) | (i & 1));
+                const int32_t k = recordOf(leaf, o);
+                if (k < 0) continue;
+                Match m;
+                const QueryRecord* r = mTable + k;
+                m.consider(r, n.x(), n.y(), n.z());
+                if (r->link)
+                    for (r = mTable + leaf->overflowBase + (r->link - 1);; ++r) {
+                        m.consider(r, n.x(), n.y(), n.z());
+                        if (!r->link) break;
+                    }
+                if (!m.best) continue;
+                out[i] = m.result();
+                found |= 1 << i;
+            }
+            return found;
+        }
+        for (int i = 0; i < 8; ++i)
+            if (weight[i] > 0.f &&
+                lookupVoxel(base.offsetBy(i >> 2, (i >> 1) & 1, i & 1), n, out[i]))
+                found |= 1 << i;
+        return found;
     }
 
     /// lookup() answered from the OpenVDB tree and the cache's Cluster array (with the same
