@@ -26,12 +26,13 @@ std::string count(uint64_t n) {
 // In-memory cache built by loadCache: index tree + cluster + query record.
 constexpr uint64_t kCacheBytesPerVoxel = 40;
 constexpr uint64_t kCacheBytesPerCluster = sizeof(Cluster) + sizeof(QueryRecord);
-// MIP levels, measured on the Cornell box at resolution 256 with 7 levels: 137,663 level voxels
-// (the 1/4-per-level count predicts 138,963) with 1.03 clusters each, and +145 MiB peak RSS
-// (~1.1 KB per level voxel, twice level 0's rate: sparser leaves in every level's trees and
-// file grids).
+// MIP levels, fitted to the Cornell box (1e6 photons): resolution 256 with 7 levels adds
+// 137,663 voxels (the 1/4-per-level count predicts 138,963) with 1.03 clusters each and 145 MiB
+// of peak RSS; resolution 128 with 6 levels adds 33,718 voxels and 81 MiB. Level voxels cost
+// level 0's rate; each level adds ~10 MiB on its own (its huge-page tables, the trees and file
+// grids of its saveCache pass, allocator arenas of the parallel merge).
 constexpr double kMipClustersPerVoxel = 1.05;
-constexpr double kMipByteFactor = 2.0;
+constexpr double kMipBytesPerLevel = 10.0 * 1048576.0;
 // Measured: the compressed Cornell cache file expands ~16x when its grids are read.
 constexpr uint64_t kFileExpansion = 16;
 
@@ -62,7 +63,8 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
     for (int l = 1; l <= mipLevels; ++l) mipVoxels += std::max(1.0, v / std::pow(4.0, l));
     const double mipClusters = mipVoxels * kMipClustersPerVoxel;
     const double bytes = double(m.voxels) * kPeakBytesPerVoxel + double(m.clusters) * kPeakBytesPerCluster +
-                         kMipByteFactor * (mipVoxels * kPeakBytesPerVoxel + mipClusters * kPeakBytesPerCluster) +
+                         mipVoxels * kPeakBytesPerVoxel + mipClusters * kPeakBytesPerCluster +
+                         double(mipLevels) * kMipBytesPerLevel +
                          double(scene.triangleCount()) * kBytesPerTriangle;
     m.voxels += uint64_t(mipVoxels);
     m.clusters += uint64_t(mipClusters);
