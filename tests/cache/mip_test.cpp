@@ -122,6 +122,43 @@ TEST(Mip, ConstantPlaneStaysConstantAtEveryLevel) {
     }
 }
 
+// A plane whose two triangles wind opposite ways: fine clusters point up or down, and merging must
+// hand a downward member's back to an upward cluster's front. Up-facing light A, down-facing B.
+TEST(Mip, OppositeNormalsMergeWithTheirSidesSwapped) {
+    Scene s = test::makeScene({{glm::vec3(0, 0, 0), glm::vec3(10, 0, 0), glm::vec3(10, 10, 0)},     // +z
+                               {glm::vec3(0, 0, 0), glm::vec3(0, 10, 0), glm::vec3(10, 10, 0)}});   // -z
+    OctreeCache cache = voxelizeAt(s, 64);
+    const Vec3f A(4.f, 2.f, 1.f), B(0.5f, 3.f, 7.f);
+    size_t up = 0, down = 0;
+    for (Cluster& c : cache.clusters()) {
+        const bool faceUp = c.normal.z() > 0.f;
+        c.irradiance[kFront] = faceUp ? A : B;
+        c.irradiance[kBack] = faceUp ? B : A;
+        (faceUp ? up : down)++;
+    }
+    ASSERT_GT(up, 100u);
+    ASSERT_GT(down, 100u);
+    buildMipLevels(cache, 5);
+    for (int l = 1; l <= 5; ++l)
+        for (const Cluster& c : cache.mipLevels()[size_t(l - 1)].clusters()) {
+            const bool faceUp = c.normal.z() > 0.f;
+            ASSERT_NEAR(std::abs(c.normal.z()), 1.f, 1e-6f);
+            for (int k = 0; k < 3; ++k) {
+                EXPECT_NEAR(c.irradiance[kFront][k], (faceUp ? A : B)[k], 1e-5f) << l;
+                EXPECT_NEAR(c.irradiance[kBack][k], (faceUp ? B : A)[k], 1e-5f) << l;
+            }
+        }
+    FilteredQuery q(cache);
+    for (const Vec3f& p : pointsOnPlane(10.f, 0.f, 200, 0.f, 3))
+        for (float footprint : {0.f, 0.4f, 1.f, 3.f}) {
+            const Vec3f ea = q.lookup(p, Vec3f(0, 0, 1), footprint), eb = q.lookup(p, Vec3f(0, 0, -1), footprint);
+            for (int k = 0; k < 3; ++k) {
+                EXPECT_NEAR(ea[k], A[k], 1e-5f) << p;
+                EXPECT_NEAR(eb[k], B[k], 1e-5f) << p;
+            }
+        }
+}
+
 // The Cornell box at resolution 64 with random irradiance and weights per cluster and side.
 OctreeCache cornellWithRandomValues(int resolution, uint32_t seed) {
     Scene s = loadScene(test::cornellScenePath());
