@@ -611,6 +611,8 @@ TEST(CliErrors, MipLevelsTooManyForTheGrid) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 16 --mip-levels 4", 2,
                   "vdb_bake: error: --mip-levels: at most 3 for a grid of resolution 16 (a level-L voxel is 2^L "
                   "voxels wide and the coarsest level must keep 2 across the scene), got 4");
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --mip-levels 40", 2,
+                  "--mip-levels: at most 7 for a grid of resolution 256 (");  // the default grid
     expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0.25 --mip-levels 3", 2,
                   "--mip-levels: at most 2 for a grid of resolution 5");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --resolution 16 --mip-levels 4", 2,

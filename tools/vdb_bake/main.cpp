@@ -91,6 +91,11 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// --mip-levels before anything is loaded: a negative count (the grid decides the most).
+void checkMipLevelsSign(int levels) {
+    if (levels < 0) validateMipLevels(levels, kMaxResolution);
+}
+
 // --mip-levels against the grid @p scene gets with the grid options (usage error when too many).
 void checkMipLevels(const VoxelizeArgs& a, const Scene& scene) {
     if (a.mipLevels == 0) return;
@@ -116,7 +121,7 @@ double buildMips(OctreeCache& cache, int levels, bool quiet) {
 int runVoxelize(const VoxelizeArgs& a) {
     checkWritable(a.output);
     const VoxelizeOptions opt = voxelizeOptions(a);
-    validateMipLevels(a.mipLevels, kMaxResolution);
+    checkMipLevelsSign(a.mipLevels);
     const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
     Scene scene = loadScene(a.scene);
@@ -332,7 +337,7 @@ int runBake(const BakeArgs& a) {
     if (!a.backend.empty() && a.backend != "octree") return runBakePhotonMap(a, t0);
     const VoxelizeOptions vopt = voxelizeOptions(a.vox);
     const PhotonOptions popt = photonOptions(a);
-    validateMipLevels(a.vox.mipLevels, kMaxResolution);
+    checkMipLevelsSign(a.vox.mipLevels);
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
@@ -521,7 +526,7 @@ int runRender(RenderArgs& a) {
             throw UsageError("--mip-levels: applies to the in-memory bake; " + a.cachePath +
                              " brings its own MIP levels");
         if (filter != CacheFilter::Mip) throw UsageError("--mip-levels: only used with --filter mip");
-        validateMipLevels(a.bake.vox.mipLevels, kMaxResolution);
+        checkMipLevelsSign(a.bake.vox.mipLevels);
     }
     if (filter == CacheFilter::Mip && !a.cachePath.empty() && cacheFileMipLevels(a.cachePath) == 0)
         throw UsageError("--filter mip: " + a.cachePath + " has no MIP levels (bake it with --mip-levels K)");
