@@ -18,8 +18,10 @@
 #include "vdb_bake/baseline/photon_map_io.h"
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/cache/display_grids.h"
+#include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/cache/memory_estimate.h"
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/inspect/slice.h"
 #include "vdb_bake/inspect/slice_image.h"
 #include "vdb_bake/photons/photon_dump.h"
@@ -99,6 +101,7 @@ struct VoxelizeArgs {
     std::string scene, output;
     double voxelSize = 0.0;
     int resolution = 0;
+    int mipLevels = 0;  ///< --mip-levels: MIP levels built after the bake (mip.h)
     Common common;
     std::string gridStyle;  ///< --grid-style; empty = blender
     bool half = false;      ///< --half: float grids stored as half
@@ -194,23 +197,53 @@ double writeLogged(const std::string& path, RunLog& log, Write&& write) {
     return seconds;
 }
 
+// --mip-levels before anything is loaded: a negative count (the grid decides the most).
+void checkMipLevelsSign(int levels) {
+    if (levels < 0) validateMipLevels(levels, kMaxResolution);
+}
+
+// --mip-levels against the grid @p scene gets with the grid options (usage error when too many).
+void checkMipLevels(const VoxelizeArgs& a, const Scene& scene) {
+    if (a.mipLevels == 0) return;
+    validateMipLevels(a.mipLevels, chooseGrid(scene.bounds(), voxelizeOptions(a)).resolution);
+}
+
+// Builds @p levels MIP levels of @p cache and says so; returns the seconds taken.
+double buildMips(OctreeCache& cache, int levels, bool quiet) {
+    if (levels == 0) return 0.0;
+    const auto t = std::chrono::steady_clock::now();
+    buildMipLevels(cache, levels);
+    const double seconds = secondsSince(t);
+    if (!quiet) {
+        size_t voxels = 0, clusters = 0;
+        for (const auto& m : cache.mipLevels()) voxels += m.voxelCount(), clusters += m.clusterCount();
+        std::printf("  %d MIP levels (voxel %.4g ... %.4g world units): %zu voxels, %zu clusters, %.2fs\n",
+                    levels, cache.mipLevels().front().voxelSize(), cache.mipLevels().back().voxelSize(),
+                    voxels, clusters, seconds);
+    }
+    return seconds;
+}
+
 int runVoxelize(const VoxelizeArgs& a) {
     const auto t0 = std::chrono::steady_clock::now();
     checkWritable(a.output);
     const VoxelizeOptions opt = voxelizeOptions(a);
     writeOptions(a, nullptr);  // flag errors before the work
+    checkMipLevelsSign(a.mipLevels);
     const uint64_t limit = memoryLimit(a.common);
     auto control = limitThreads(a.common.threads);
     RunLog log = runLog(a.common);
     logThreads(log, a.common);
     Scene scene = loadSceneLogged(a.scene, log);
     warnDegenerate(scene, a.common.quiet);
-    const MemoryEstimate est = estimateBakeMemory(scene, opt);
+    checkMipLevels(a, scene);
+    const MemoryEstimate est = estimateBakeMemory(scene, opt, a.mipLevels);
     const uint64_t estimate = checkBudget(limit, est.bytes, "voxel cache " + est.describe());
     logMemory(log, estimate, limit, "RSS now + voxel cache " + est.describe());
     VoxelizeStats st;
     std::vector<openvdb::Vec3f> albedo;
     OctreeCache cache = voxelizeLogged(scene, opt, st, log, &albedo);
+    buildMips(cache, a.mipLevels, true);
     writeLogged(a.output, log, [&] { saveCache(cache, a.output, writeOptions(a, &albedo)); });
     log.stage("total", secondsSince(t0));
     log.detail("peak RSS %s", formatBytes(peakRssBytes()).c_str());
@@ -222,6 +255,9 @@ int runVoxelize(const VoxelizeArgs& a) {
                     cache.info.resolution);
         std::printf("  %zu voxels, %zu clusters, %zu exact tests, %.3f s, peak RSS %.1f MiB\n",
                     st.voxels, st.clusters, st.candidates, st.seconds, peakRssBytes() / 1048576.0);
+        if (cache.mipLevelCount())
+            std::printf("  %d MIP levels (voxel %.4g ... %.4g world units)\n", cache.mipLevelCount(),
+                        cache.mipLevels().front().voxelSize(), cache.mipLevels().back().voxelSize());
         std::printf("  wrote %s\n", a.output.c_str());
     }
     return 0;
@@ -269,7 +305,7 @@ PhotonOptions photonOptions(const BakeArgs& a) {
 }
 
 struct BakeTimes {
-    double voxelize = 0, trace = 0;
+    double voxelize = 0, trace = 0, mip = 0;
 };
 
 // Voxelizes and bakes @p scene (rt built over it) into a new cache; @p albedo receives the
@@ -328,6 +364,7 @@ OctreeCache bakeCache(const BakeArgs& a, const Scene& scene, const EmbreeScene& 
                (unsigned long long)pst.hits, (unsigned long long)pst.lostHits,
                (unsigned long long)pst.receivers, size_t(pst.splatThreads),
                pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0);
+    times.mip = buildMips(cache, a.vox.mipLevels, quiet);
     return cache;
 }
 
@@ -389,6 +426,8 @@ int runBakePhotonMap(const BakeArgs& a, std::chrono::steady_clock::time_point t0
     if (a.vox.voxelSize != 0.0 || a.vox.resolution != 0)
         throw UsageError("--cache-backend " + a.backend +
                          ": --voxel-size/--resolution apply to the octree backend only");
+    if (a.vox.mipLevels != 0)
+        throw UsageError("--cache-backend " + a.backend + ": --mip-levels applies to the octree backend only");
     const PhotonOptions popt = photonOptions(a);
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
@@ -477,6 +516,7 @@ int runBake(const BakeArgs& a) {
     const VoxelizeOptions vopt = voxelizeOptions(a.vox);
     const PhotonOptions popt = photonOptions(a);
     writeOptions(a.vox, nullptr);  // flag errors before the work
+    checkMipLevelsSign(a.vox.mipLevels);
     const uint64_t limit = memoryLimit(a.vox.common);
     auto control = limitThreads(a.vox.common.threads);
     const bool quiet = a.vox.common.quiet;
@@ -487,7 +527,8 @@ int runBake(const BakeArgs& a) {
     Scene scene = loadSceneLogged(a.vox.scene, log);
     warnDegenerate(scene, quiet);
     LightSet lights(scene);  // fails early on a scene without lights
-    const MemoryEstimate est = estimateBakeMemory(scene, vopt);
+    checkMipLevels(a.vox, scene);
+    const MemoryEstimate est = estimateBakeMemory(scene, vopt, a.vox.mipLevels);
     const uint64_t stageBytes = est.bytes + (a.dumpPath.empty() ? 0 : dumpBytes(limitDump));
     const uint64_t estimate = checkBudget(
         limit, stageBytes,
@@ -552,13 +593,14 @@ int runBake(const BakeArgs& a) {
     st["seed"] = popt.seed;
     st["max_depth"] = popt.maxDepth;
     st["cache_backend"] = "octree";
+    st["mip_levels"] = cache.mipLevelCount();
     st["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
     st["cache_memory_bytes"] = cache.memoryBytes();
     st["peak_rss_bytes"] = peakRssBytes();
     st["memory_estimate_bytes"] = estimate;
     st["memory_limit_bytes"] = limit;
     st["seconds"] = {{"load", tLoad}, {"voxelize", tVoxelize}, {"bvh", tBvh},
-                     {"trace_splat", tTrace}, {"write", tWrite}, {"total", tTotal}};
+                     {"trace_splat", tTrace}, {"mip", bt.mip}, {"write", tWrite}, {"total", tTotal}};
     if (dump) {
         const uint64_t kept = dump->sorted().size();
         st["photon_dump"] = {{"file", a.dumpPath},      {"limit", dump->limit()},
@@ -596,6 +638,9 @@ struct RenderArgs {
     double fov = 0.0;
     RenderOptions opt;
     bool half = false;
+    std::string filter = "nearest";  ///< --filter: nearest | trilinear | mip
+    double mipBias = 0.0;            ///< --mip-bias, levels
+    bool mipBiasGiven = false, mipLevelsGiven = false;
 };
 
 glm::vec3 vec3Flag(const std::vector<double>& v, const char* flag) {
@@ -650,7 +695,7 @@ uint64_t cacheStageBytes(const RenderArgs& a, const Scene& scene, MemoryEstimate
         const double hits = double(photonOptions(a.bake).photons) * meanPhotonHits(scene, a.bake.maxDepth);
         return uint64_t(hits * double(sizeof(StoredPhoton) * 2 + 16));
     }
-    *est = a.cachePath.empty() ? estimateBakeMemory(scene, voxelizeOptions(a.bake.vox))
+    *est = a.cachePath.empty() ? estimateBakeMemory(scene, voxelizeOptions(a.bake.vox), a.bake.vox.mipLevels)
                                : estimateCacheLoadMemory(a.cachePath);
     return est->bytes;
 }
@@ -690,6 +735,25 @@ int runRender(RenderArgs& a) {
         backend = fileBackend;
     }
     if (backend.empty()) backend = "octree";
+    // Cache filtering (filtered_query.h): octree caches only, and mip needs levels.
+    const CacheFilter filter = parseCacheFilter(a.filter);
+    if (filter != CacheFilter::Nearest && a.opt.mode == RenderMode::Path)
+        throw UsageError("--filter " + a.filter + ": path mode does not read the cache");
+    if (filter != CacheFilter::Nearest && backend != "octree")
+        throw UsageError("--filter " + a.filter + ": applies to the octree backend only, not " + backend);
+    if (a.mipBiasGiven && filter != CacheFilter::Mip)
+        throw UsageError("--mip-bias: applies to --filter mip only");
+    if (!(std::abs(a.mipBias) <= double(kMaxMipBias)))
+        throw UsageError("--mip-bias: must be in [-16, 16] levels");
+    if (a.mipLevelsGiven) {
+        if (!a.cachePath.empty())
+            throw UsageError("--mip-levels: applies to the in-memory bake; " + a.cachePath +
+                             " brings its own MIP levels");
+        if (filter != CacheFilter::Mip) throw UsageError("--mip-levels: only used with --filter mip");
+        checkMipLevelsSign(a.bake.vox.mipLevels);
+    }
+    if (filter == CacheFilter::Mip && !a.cachePath.empty() && cacheFileMipLevels(a.cachePath) == 0)
+        throw UsageError("--filter mip: " + a.cachePath + " has no MIP levels (bake it with --mip-levels K)");
     if (a.fov != 0.0 && !(a.fov > 0.0 && a.fov < 180.0)) throw UsageError("--fov: must be in (0, 180) degrees");
     if (a.cachePath.empty() && a.opt.mode != RenderMode::Path) {
         voxelizeOptions(a.bake.vox);
@@ -704,6 +768,11 @@ int runRender(RenderArgs& a) {
     auto t = clock::now();
     Scene scene = loadSceneLogged(a.bake.vox.scene, log);
     warnDegenerate(scene, quiet);
+    if (filter == CacheFilter::Mip && a.cachePath.empty()) {
+        // In-memory bake: the levels asked for, else as many as the grid allows.
+        if (a.mipLevelsGiven) checkMipLevels(a.bake.vox, scene);
+        else a.bake.vox.mipLevels = maxMipLevels(chooseGrid(scene.bounds(), voxelizeOptions(a.bake.vox)).resolution);
+    }
     const Camera cam = chooseCamera(a, scene);
     PinholeCamera camera(cam, a.opt.width, a.opt.height);
     LightSet lights(scene);
@@ -783,7 +852,7 @@ int runRender(RenderArgs& a) {
             BakeTimes bt;
             cache = std::make_unique<OctreeCache>(bakeCache(a.bake, scene, rt, lights, pst, bt, log));
         }
-        source = std::make_unique<OctreeSource>(*cache);
+        source = std::make_unique<OctreeSource>(*cache, filter, float(a.mipBias));
         tCache = secondsSince(t);
     }
     if (a.opt.mode != RenderMode::Path) log.stage("cache", tCache);
@@ -792,6 +861,9 @@ int runRender(RenderArgs& a) {
         std::printf("rendering %s: %s, camera '%s', %dx%d, %d spp", a.bake.vox.scene.c_str(),
                     renderModeName(a.opt.mode), cam.name.c_str(), a.opt.width, a.opt.height, a.opt.spp);
         if (a.opt.mode == RenderMode::Gather) std::printf(", %d gather rays", a.opt.gatherRays);
+        if (filter != CacheFilter::Nearest) std::printf(", %s filter", cacheFilterName(filter));
+        if (filter == CacheFilter::Mip)
+            std::printf(" (%d levels, bias %g)", cache->mipLevelCount(), a.mipBias);
         std::printf("\n");
         std::fflush(stdout);
     }
@@ -828,6 +900,10 @@ int runRender(RenderArgs& a) {
     st["height"] = a.opt.height;
     st["spp"] = a.opt.spp;
     st["gather_rays"] = a.opt.gatherRays;
+    st["filter"] = cacheFilterName(filter);
+    st["mip_levels"] = cache ? cache->mipLevelCount() : 0;
+    st["mip_bias"] = a.mipBias;
+    st["mip_level_mean"] = rs.mipLevelMean();  // mean level read by --filter mip lookups (0 otherwise)
     st["rays"] = {{"primary", rs.primaryRays}, {"shadow", rs.shadowRays}, {"gather", rs.gatherRays},
                   {"path", rs.pathRays}, {"total", rs.rays()}};
     st["rays_per_second"] = rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0;
@@ -854,6 +930,9 @@ int runRender(RenderArgs& a) {
         else if (rs.cacheQueries)
             std::printf("  cache queries: %llu (timed in gather mode only)\n",
                         (unsigned long long)rs.cacheQueries);
+        if (rs.mipLookups)
+            std::printf("  MIP lookups: %llu, mean level %.2f of %d (--mip-bias shifts it)\n",
+                        (unsigned long long)rs.mipLookups, rs.mipLevelMean(), cache->mipLevelCount());
         std::printf("  time: load %.2fs, cache %.2fs, render %.2fs, write %.2fs, total %.2fs\n",
                     tLoad, tCache, tRender, tWrite, secondsSince(t0));
         std::printf("  peak RSS %.1f MiB (estimated %.1f MiB)\n", peakRssBytes() / 1048576.0,
@@ -880,6 +959,8 @@ void addGridOptions(CLI::App* c, VoxelizeArgs& v) {
     c->add_option("--memory-limit", v.common.memoryLimit,
                   "Refuse to start when the estimated peak memory exceeds SIZE (e.g. 512M, 4G)");
     addVerbosityFlags(c, v.common);
+    c->add_option("--mip-levels", v.mipLevels,
+                  "Also write K coarser MIP levels (voxels 2^1 ... 2^K wide) for render --filter mip (default 0)");
 }
 
 struct InspectArgs {
@@ -1106,6 +1187,12 @@ int main(int argc, char** argv) {
     cRender->add_option("--photons", render.bake.photons, "In-memory bake: photons (default 1e6)");
     cRender->add_option("--radius", render.bake.radius, "In-memory bake: footprint radius, world units");
     cRender->add_option("--max-depth", render.bake.maxDepth, "In-memory bake: photon bounce cap (default 100)");
+    cRender->add_option("--filter", render.filter,
+                        "Cache lookups: nearest (default, the voxel hit) | trilinear | mip (by ray footprint, needs MIP levels)");
+    auto* rBias = cRender->add_option("--mip-bias", render.mipBias,
+                                      "--filter mip: levels added to the footprint's level (default 0; < 0 sharper)");
+    auto* rMips = cRender->add_option("--mip-levels", render.bake.vox.mipLevels,
+                                      "--filter mip, in-memory bake: MIP levels (default: as many as the grid allows)");
 
     InspectArgs ins;
     auto* cIns = app.add_subcommand("inspect", "Describe a .vdb file (grids, clusters, metadata), or draw a slice of a grid");
@@ -1155,6 +1242,8 @@ int main(int argc, char** argv) {
         if (*cBake) return runBake(bake);
         if (*cRender) {
             render.opt.seed = render.bake.seed;
+            render.mipBiasGiven = rBias->count() > 0;
+            render.mipLevelsGiven = rMips->count() > 0;
             return runRender(render);
         }
         if (*cIns) return runInspect(ins);

@@ -27,6 +27,13 @@ std::string count(uint64_t n) {
 // In-memory cache built by loadCache: index tree + cluster + query record.
 constexpr uint64_t kCacheBytesPerVoxel = 40;
 constexpr uint64_t kCacheBytesPerCluster = sizeof(Cluster) + sizeof(QueryRecord);
+// MIP levels, fitted to the Cornell box (1e6 photons): resolution 256 with 7 levels adds
+// 137,663 voxels (the 1/4-per-level count predicts 138,963) with 1.03 clusters each and 145 MiB
+// of peak RSS; resolution 128 with 6 levels adds 33,718 voxels and 81 MiB. Level voxels cost
+// level 0's rate; each level adds ~10 MiB on its own (its huge-page tables, the trees and file
+// grids of its saveCache pass, allocator arenas of the parallel merge).
+constexpr double kMipClustersPerVoxel = 1.05;
+constexpr double kMipBytesPerLevel = 10.0 * 1048576.0;
 // Measured: the compressed Cornell cache file expands ~16x when its grids are read.
 constexpr uint64_t kFileExpansion = 16;
 
@@ -36,7 +43,7 @@ std::string MemoryEstimate::describe() const {
     return "~" + count(voxels) + " voxels, ~" + count(clusters) + " clusters: " + formatBytes(bytes);
 }
 
-MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options) {
+MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels) {
     const Bounds b = scene.bounds();
     const GridSpec grid = chooseGrid(b, options);
     const double s = grid.voxelSize;
@@ -51,8 +58,17 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
     const double v = std::min(crossings, boxVoxels);
     m.voxels = v > 1e18 ? uint64_t(1e18) : uint64_t(std::ceil(v));
     m.clusters = m.voxels + m.voxels / 20;  // a few voxels on edges and corners hold two or more
+    // MIP levels: a surface crosses ~1/4 as many voxels per level up (~1/3 of level 0 for all
+    // levels), with about as many clusters per voxel.
+    double mipVoxels = 0.0;
+    for (int l = 1; l <= mipLevels; ++l) mipVoxels += std::max(1.0, v / std::pow(4.0, l));
+    const double mipClusters = mipVoxels * kMipClustersPerVoxel;
     const double bytes = double(m.voxels) * kPeakBytesPerVoxel + double(m.clusters) * kPeakBytesPerCluster +
+                         mipVoxels * kPeakBytesPerVoxel + mipClusters * kPeakBytesPerCluster +
+                         double(mipLevels) * kMipBytesPerLevel +
                          double(scene.triangleCount()) * kBytesPerTriangle;
+    m.voxels += uint64_t(mipVoxels);
+    m.clusters += uint64_t(mipClusters);
     m.bytes = bytes > 1e18 ? uint64_t(1e18) : uint64_t(bytes);
     return m;
 }
@@ -80,7 +96,8 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
             }
             gridBytes += uint64_t(std::max<int64_t>(mem->value(), 0));
             const std::string& name = g->getName();
-            if (name == "cluster_count") m.voxels = uint64_t(std::max<int64_t>(vox->value(), 0));
+            if (name.rfind("cluster_count", 0) == 0)  // level 0 and the MIP levels
+                m.voxels += uint64_t(std::max<int64_t>(vox->value(), 0));
             if (name.rfind("normal", 0) == 0) m.clusters += uint64_t(std::max<int64_t>(vox->value(), 0));
         }
         if (!complete) gridBytes = std::max<uint64_t>(gridBytes, uint64_t(fileSize) * kFileExpansion);
