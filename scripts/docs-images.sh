@@ -9,6 +9,7 @@
 #   cornell_blender_vs_direct.png vdb_bake direct | Blender, labelled (the recipe's check)
 #   cornell_photons.png         direct visualization of bakes with 2.5e5, 1e6 and 4e6 photons
 #   cornell_blender_shaders.png Blender: emission without absorption | the recipe
+#   cornell_slice_floor.png     inspect --slice y=0: the floor's irradiance in false colour
 # Usage: scripts/docs-images.sh [OUT_DIR]   (default docs/images)
 #   VDB_BAKE_BIN        vdb_bake to use (default build-release/, else build/; run
 #                       scripts/build.sh build-release Release first)
@@ -18,10 +19,8 @@
 # the PNGs come out byte-identical run to run (checked: two runs, different directories, Blender
 # included). Needs oiiotool (Debian openimageio-tools) and the DejaVu Sans font
 # (fonts-dejavu-core) for the labels.
-# Runtime: 1 min 50 s wall (about 55 s CPU) on the 2-core dev machine while other builds ran on
-# it (load average ~8): bake 7 s, gather render 20 s, Blender 384x384 at 8 samples 40 s,
-# Blender emit-only 256x256 16 s, the two photon-count bakes 5 s and 15 s, composing 5 s.
-# Not measured on an idle machine.
+# Runtime on the 2-core dev machine: 31 s wall (50 s CPU) idle (session 4, Release build);
+# 1 min 50 s while other builds ran on it (load average ~8). The Blender renders are most of it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-docs/images}
@@ -134,17 +133,19 @@ panels "$OUT/cornell_blender_shaders.png" 256 \
   "$WORK/blender_emit_only.png" "emission only (Density 0)" \
   "$WORK/blender.png" "recipe: absorbing shell"
 
-# 6. Placeholder: a slice of the cache's irradiance, once `inspect --slice` lands on main (it is
-#    being written on branch issue7-tools; the syntax below is the one planned there, unchecked).
-# "$BIN" inspect "$WORK/cornell.vdb" --slice z=280 --grid irradiance --log \
-#   -o "$OUT/cornell_slice_z280.png"
+# 6. A slice of the cache: the floor plane (y = 0, voxel layer @0) of the irradiance grid, false
+#    colour with its legend (vdb_bake inspect --slice). Its ImageDescription names the work
+#    directory, so it is stripped like the others.
+step "inspect --slice y=0 (floor irradiance)"
+"$BIN" inspect "$WORK/cornell.vdb" --slice y=0 --grid irradiance --quiet -o "$WORK/slice_floor.png"
+oiiotool "$WORK/slice_floor.png" "${STRIP[@]}" -o "$OUT/cornell_slice_floor.png"
 
 # How close Blender comes to vdb_bake's direct view (the light itself differs: the bake stores
 # reflected light only), and a size check: these files are committed.
 oiiotool "$WORK/blender.png" "$WORK/direct.png" --diff 2>/dev/null | grep -E 'Mean error|RMS error' |
   sed 's/^ */docs-images: blender vs direct: /' || true
 for f in cornell_gather cornell_direct_vs_gather cornell_blender cornell_blender_vs_direct \
-  cornell_photons cornell_blender_shaders; do
+  cornell_photons cornell_blender_shaders cornell_slice_floor; do
   bytes=$(stat -c %s "$OUT/$f.png")
   echo "docs-images: $OUT/$f.png $((bytes / 1024)) KiB"
   [ "$bytes" -le 320000 ] || echo "docs-images: warning: $OUT/$f.png is over 300 KB" >&2
