@@ -208,7 +208,7 @@ std::string rewriteMips(const test::TempDir& dir, const std::string& drop, openv
     buildMipLevels(a, 2);
     saveCache(a, dir.path("m.vdb"));
     openvdb::io::File in(dir.path("m.vdb"));
-    in.open();
+    in.open(/*delayLoad=*/false);  // grids outlive the file (and m.vdb is rewritten)
     auto meta = in.getMetadata();
     auto grids = in.getGrids();
     in.close();
@@ -228,7 +228,7 @@ TEST(CacheIo, MipLevelErrors) {
     // A level grid on the wrong transform (shifted by a fine voxel: not aligned with level 0).
     {
         openvdb::io::File in(dir.path("m.vdb"));
-        in.open();
+        in.open(/*delayLoad=*/false);  // a delay-loaded copy would point into the freed source tree
         openvdb::GridBase::Ptr count = in.readGrid("cluster_count_mip1")->deepCopyGrid();
         in.close();
         count->transform().postTranslate(openvdb::Vec3d(count->voxelSize()[0] * 0.5, 0, 0));
@@ -250,7 +250,7 @@ TEST(CacheIo, MipLevelErrors) {
     // Every grid of level 1 moved together, off the level-0 lattice.
     {
         openvdb::io::File in(dir.path("m.vdb"));
-        in.open();
+        in.open(/*delayLoad=*/false);
         auto meta = in.getMetadata();
         auto grids = in.getGrids();
         in.close();
