@@ -8,7 +8,8 @@ PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-o
   libembree-dev libopenimageio-dev openimageio-tools libcgal-dev libglm-dev libtbb-dev
   libgtest-dev libbenchmark-dev libboost-iostreams-dev libassimp-dev nlohmann-json3-dev
   libcli11-dev libnanoflann-dev libspdlog-dev
-  clang libclang-rt-14-dev)  # clang + libFuzzer runtime for scripts/fuzz.sh
+  clang libclang-rt-14-dev  # clang + libFuzzer runtime for scripts/fuzz.sh
+  curl xz-utils patch)  # scripts/tsan-tbb.sh fetches and patches Debian's oneTBB source
 
 missing=()
 for p in "${PACKAGES[@]}"; do

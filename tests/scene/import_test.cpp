@@ -177,6 +177,20 @@ TEST(ImportErrors, FuzzFoundPlyHeaderThatHungAssimp) {
     EXPECT_EQ(loadError(p), p + ": malformed PLY header: line 5: control character");
 }
 
+// Fuzz-found (session 4): a PLY file named .glb. No importer claims it by extension, Assimp then
+// tries its PLY reader on the content, and the broken header hung it as above.
+TEST(ImportErrors, FuzzFoundPlyNamedGlbThatHungAssimp) {
+    test::TempDir dir;
+    std::string bytes = "ply\nformat ascii 1.0 4\nproperti" + std::string(20, '\xff');
+    bytes += "ces\nend_header\xefleperty list\xf5" "end_heade2:\n0 0 0\n1 0 0\n0 1 0\n1e";
+    bytes += "rtex_indices4 1 3 2 0\n";
+    const std::string p = dir.write("hang.glb", bytes);
+    EXPECT_EQ(loadError(p), p + ": not a binary glTF file (it does not start with the 'glTF' magic)");
+    // The same bytes under another mesh extension reach the PLY header check.
+    const std::string q = dir.write("hang.obj", bytes);
+    EXPECT_EQ(loadError(q), q + ": malformed PLY header: line 3: non-ASCII byte");
+}
+
 TEST(ImportErrors, PlyHeaderGrammar) {
     test::TempDir dir;
     auto err = [&](const std::string& body) { return loadError(dir.write("h.ply", body)); };
@@ -252,6 +266,9 @@ TEST(ImportErrors, JsonProblems) {
               p + ": cameras[0].fov: must be in (0, 180) degrees");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "meters_per_unit": -1})"), p + ": meters_per_unit: must be > 0");
     EXPECT_NE(err(R"({"meshes": [)").find(p + ": invalid JSON: "), std::string::npos);
+    // Fuzz-found (session 4): a number beyond double is nlohmann's out_of_range, not a parse_error;
+    // it escaped as a non-vdb_bake exception.
+    EXPECT_EQ(err(R"({"meters_per_unit": 2e444})"), p + ": invalid JSON: number overflow parsing '2e444'");
     EXPECT_EQ(err(R"([1, 2])"), p + ": top level: expected an object");
 }
 

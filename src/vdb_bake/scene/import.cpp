@@ -1,6 +1,7 @@
 #include "vdb_bake/scene/import.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -154,6 +155,30 @@ void checkPlyHeader(const std::string& path) {
     }
 }
 
+// The first bytes of @p path (up to @p n).
+std::string fileHead(const std::string& path, size_t n) {
+    std::ifstream in(path, std::ios::binary);
+    std::string head(n, '\0');
+    in.read(head.data(), std::streamsize(n));
+    head.resize(size_t(in.gcount()));
+    return head;
+}
+
+// When no importer claims a file by its extension (a .glb without the binary glTF magic, a .gltf
+// that is not JSON), Assimp 5.2 tries every importer on the content, so a PLY header reaches the
+// PLY reader whatever the file is called (found by fuzzing: a PLY named .glb hung it like the
+// header below). So: a .glb must start with the 'glTF' magic, and any file that starts like a PLY
+// file ("ply", as Assimp's PLY reader requires) gets the PLY header check.
+void checkFormatMatchesExtension(const std::string& path) {
+    const std::string ext = lowerExtension(path);
+    const std::string head = fileHead(path, 4);
+    if (ext == ".glb" && head != "glTF")
+        throw InputError(path + ": not a binary glTF file (it does not start with the 'glTF' magic)");
+    std::string magic = head.substr(0, 3);
+    for (char& ch : magic) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    if (ext == ".ply" || magic == "ply") checkPlyHeader(path);
+}
+
 }  // namespace
 
 bool isMeshExtension(const std::string& path) {
@@ -167,7 +192,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         throw InputError(path + ": unsupported format '" + lowerExtension(path) +
                          "' (supported: .obj, .ply, .gltf, .glb, .json)");
     const bool isGltf = lowerExtension(path) == ".gltf" || lowerExtension(path) == ".glb";
-    if (lowerExtension(path) == ".ply") checkPlyHeader(path);
+    checkFormatMatchesExtension(path);
 
     Assimp::Importer importer;
     // Keep points and lines out of the mesh list; we only want triangles.

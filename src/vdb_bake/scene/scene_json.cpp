@@ -105,7 +105,8 @@ Scene loadSceneJson(const std::string& path) {
         if (!in) throw InputError(path + ": cannot open for reading");
         try {
             root = json::parse(in);
-        } catch (const json::parse_error& e) {
+        } catch (const json::exception& e) {
+            // parse_error, and out_of_range for a number beyond double (found by fuzzing: '2e444').
             // nlohmann's message starts with "[json.exception.parse_error.101] "; keep the rest.
             std::string what = e.what();
             auto pos = what.find("] ");
