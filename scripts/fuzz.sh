@@ -3,6 +3,8 @@
 # Usage: scripts/fuzz.sh [TARGET...]   (default: scene_json mesh_import cache_load)
 #   FUZZ_SECONDS=60   seconds per target (run longer for a real campaign: FUZZ_SECONDS=3600)
 #   FUZZ_JOBS=1       parallel fuzzing processes per target (libFuzzer -fork)
+#   FUZZ_RUNS=N       stop after N inputs instead (with FUZZ_SEED: the same inputs every run;
+#   FUZZ_SEED=S       .ci/run uses this so CI does not turn red at random)
 # Seeds come from tests/fuzz/corpus/<target>/ (read-only); inputs found while fuzzing are kept in
 # build-fuzz/corpus/<target>/ and crashes in build-fuzz/artifacts/. Exit status non-zero when a
 # target crashed; a crash must become a regression test in the gtest suite (see
@@ -26,18 +28,22 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 mkdir -p build-fuzz/artifacts
 FORK_ARGS=()
 [ "$JOBS" -gt 1 ] && FORK_ARGS=(-fork="$JOBS")
+LIMIT_ARGS=(-max_total_time="$SECONDS_PER_TARGET")
+[ -n "${FUZZ_RUNS:-}" ] && LIMIT_ARGS=(-runs="$FUZZ_RUNS")
+[ -n "${FUZZ_SEED:-}" ] && LIMIT_ARGS+=(-seed="$FUZZ_SEED")
 status=0
 for t in "${TARGETS[@]}"; do
   mkdir -p "build-fuzz/corpus/$t"
   log="build-fuzz/fuzz_$t.log"
-  echo "fuzz: $t for ${SECONDS_PER_TARGET}s"
+  if [ -n "${FUZZ_RUNS:-}" ]; then echo "fuzz: $t for $FUZZ_RUNS inputs"; else echo "fuzz: $t for ${SECONDS_PER_TARGET}s"; fi
+  t0=$SECONDS
   if build-fuzz/tests/fuzz/fuzz_"$t" "build-fuzz/corpus/$t" "tests/fuzz/corpus/$t" \
-       -max_total_time="$SECONDS_PER_TARGET" -timeout=20 -rss_limit_mb=2048 -max_len=262144 \
+       "${LIMIT_ARGS[@]}" -timeout=20 -rss_limit_mb=2048 -max_len=262144 \
        -print_final_stats=1 "${FORK_ARGS[@]}" \
        -artifact_prefix="build-fuzz/artifacts/$t-" >"$log" 2>&1; then
     runs=$(grep -Eo 'stat::number_executed_units: *[0-9]+' "$log" | grep -Eo '[0-9]+$' | tail -1 || true)
     [ -z "$runs" ] && runs=$(grep -Eo '#[0-9]+' "$log" | tail -1 | tr -d '#')
-    echo "fuzz: $t: ${runs:-?} inputs run, no crash"
+    echo "fuzz: $t: ${runs:-?} inputs run in $((SECONDS - t0))s, no crash"
   else
     status=1
     echo "fuzz: $t: CRASH (see $log and build-fuzz/artifacts/$t-*)"

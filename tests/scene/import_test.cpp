@@ -191,6 +191,50 @@ TEST(ImportErrors, FuzzFoundPlyNamedGlbThatHungAssimp) {
     EXPECT_EQ(loadError(q), q + ": malformed PLY header: line 3: non-ASCII byte");
 }
 
+// Fuzz-found (session 4): a header with a mangled face property and a second 'face' element made
+// Assimp's triangulation hit an ai_assert, which aborts the whole process in Debian's build.
+TEST(ImportErrors, FuzzFoundPlyThatAbortedAssimpTriangulation) {
+    test::TempDir dir;
+    const std::string xyz = "property float x\nproperty float y\nproperty float z\n";
+    const std::string body = "0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n4 1 3 2 0\n";
+    const std::string p = dir.write("abort.ply",
+        "ply\nformat ascii 1.0\nelement vertex 4\n" + xyz + "element face 2\n"
+        "property list uchar int vertefloat y\nproperty float z\nelement face 2\n"
+        "property list uchar int vertex_indices\nend_header\n" + body + "x_indices\nend_header\n" + body);
+    EXPECT_EQ(loadError(p), p + ": malformed PLY header: line 8: expected 'property list COUNT_TYPE ITEM_TYPE NAME'");
+    const std::string q = dir.write("twice.ply",
+        "ply\nformat ascii 1.0\nelement vertex 4\n" + xyz + "element face 2\n"
+        "property list uchar int vertex_indices\nelement face 2\nproperty list uchar int vertex_indices\n"
+        "end_header\n" + body + body);
+    EXPECT_EQ(loadError(q), q + ": malformed PLY header: line 9: element 'face' appears twice");
+    EXPECT_EQ(loadError(dir.write("e.ply", "ply\nformat ascii 1.0\nelement vertex\n" + xyz + "end_header\n")),
+              dir.path("e.ply") + ": malformed PLY header: line 3: expected 'element NAME COUNT'");
+    EXPECT_EQ(loadError(dir.write("t.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty real x\nend_header\n0\n")),
+              dir.path("t.ply") + ": malformed PLY header: line 4: expected 'property TYPE NAME'");
+    EXPECT_EQ(loadError(dir.write("d.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float x\nend_header\n0 0\n")),
+              dir.path("d.ply") + ": malformed PLY header: line 5: property 'x' appears twice");
+    EXPECT_EQ(loadError(dir.write("b.ply", "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n")),
+              dir.path("b.ply") + ": malformed PLY header: line 3: property before any element");
+}
+
+// Fuzz-found (session 4): a valid header over a face list of control bytes; Assimp read faces that
+// failed an ai_assert in its triangulation (an abort of the whole process in Debian's build).
+TEST(ImportErrors, FuzzFoundPlyBodyThatAbortedAssimpTriangulation) {
+    test::TempDir dir;
+    std::string bytes = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                        "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+                        "end_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n|";
+    bytes += std::string(1, '\0') + "3 0 1 2\n4" + std::string(7, '\x1a') + "\xff\xff~\xff\xac-\xc5\x14";
+    bytes += std::string(40, '\x1a') + " 0 3 2 0\n";
+    const std::string p = dir.write("abort.ply", bytes);
+    EXPECT_EQ(loadError(p), p + ": malformed PLY data: line 14: byte 0x7c in an ASCII PLY file (numbers only)");
+    // Numbers, nan and inf pass this check (non-finite coordinates are refused later, by name).
+    const std::string q = dir.write("nan.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n");
+    EXPECT_EQ(loadError(q), q + ": vertex 2 has a non-finite coordinate");
+}
+
 TEST(ImportErrors, PlyHeaderGrammar) {
     test::TempDir dir;
     auto err = [&](const std::string& body) { return loadError(dir.write("h.ply", body)); };

@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <vector>
 
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
@@ -108,7 +111,42 @@ std::vector<float> gltfEmissiveStrengths(const std::string& path) {
 // Assimp 5.2's PLY reader loops forever on some malformed headers (found by fuzzing: a header
 // whose end_header line is broken). Every PLY header is therefore checked here first, against
 // the PLY grammar: "ply", one format line, then element/property/comment/obj_info lines, then
-// end_header, all within the first 64 KiB.
+// end_header, all within the first 64 KiB; element and property lines have their exact shape
+// and unique names (a second 'face' element made Assimp's triangulation abort the process).
+// The data of an ASCII PLY file holds numbers only (Assimp reads nan and inf too): any other byte
+// is refused here, before Assimp's reader turns it into faces that fail an ai_assert in its
+// triangulation and abort the process (found by fuzzing: control bytes in a face list).
+void checkPlyAsciiBody(const std::string& path, size_t offset, int firstLine) {
+    std::ifstream in(path, std::ios::binary);
+    in.seekg(std::streamoff(offset));
+    static const std::string kAllowed = "0123456789+-.eEnNaAiIfF \t\r\n";
+    bool ok[256] = {};
+    for (unsigned char ch : kAllowed) ok[ch] = true;
+    std::vector<char> buf(1 << 16);
+    int line = firstLine;
+    while (in) {
+        in.read(buf.data(), std::streamsize(buf.size()));
+        const size_t n = size_t(in.gcount());
+        for (size_t i = 0; i < n; ++i) {
+            const unsigned char ch = static_cast<unsigned char>(buf[i]);
+            if (ch == '\n') ++line;
+            if (!ok[ch]) {
+                char hex[8];
+                std::snprintf(hex, sizeof hex, "0x%02x", unsigned(ch));
+                throw InputError(path + ": malformed PLY data: line " + std::to_string(line) +
+                                 ": byte " + hex + " in an ASCII PLY file (numbers only)");
+            }
+        }
+    }
+}
+
+bool isPlyType(const std::string& t) {
+    static const std::set<std::string> kTypes = {
+        "char", "uchar", "short", "ushort", "int", "uint", "float", "double", "int8", "uint8",
+        "int16", "uint16", "int32", "uint32", "float32", "float64"};
+    return kTypes.count(t) > 0;
+}
+
 void checkPlyHeader(const std::string& path) {
     constexpr size_t kMaxHeader = 64 * 1024;
     std::ifstream in(path, std::ios::binary);
@@ -119,7 +157,8 @@ void checkPlyHeader(const std::string& path) {
         throw InputError(path + ": malformed PLY header: line " + std::to_string(line) + ": " + why);
     };
     size_t pos = 0;
-    bool haveFormat = false;
+    bool haveFormat = false, ascii = false;
+    std::set<std::string> elements, properties;  // names so far; properties of the current element
     for (int line = 1;; ++line) {
         const size_t nl = head.find('\n', pos);
         if (nl == std::string::npos)
@@ -140,6 +179,7 @@ void checkPlyHeader(const std::string& path) {
         }
         if (key == "end_header") {
             if (!haveFormat) bad(line, "end_header before the format line");
+            if (ascii) checkPlyAsciiBody(path, pos, line + 1);
             return;
         }
         if (key == "format") {
@@ -149,7 +189,30 @@ void checkPlyHeader(const std::string& path) {
                 bad(line, "unknown format '" + kind + "'");
             if (version != "1.0") bad(line, "unsupported PLY version '" + version + "'");
             haveFormat = true;
-        } else if (key != "element" && key != "property" && key != "comment" && key != "obj_info") {
+            ascii = kind == "ascii";
+        } else if (key == "element") {
+            std::string name, count, extra;
+            words >> name >> count >> extra;
+            if (name.empty() || count.empty() || !extra.empty() ||
+                count.find_first_not_of("0123456789") != std::string::npos || count.size() > 12)
+                bad(line, "expected 'element NAME COUNT'");
+            if (!elements.insert(name).second) bad(line, "element '" + name.substr(0, 40) + "' appears twice");
+            properties.clear();
+        } else if (key == "property") {
+            std::string type, name, extra;
+            words >> type;
+            if (elements.empty()) bad(line, "property before any element");
+            if (type == "list") {
+                std::string countType, itemType;
+                words >> countType >> itemType >> name >> extra;
+                if (!isPlyType(countType) || !isPlyType(itemType) || name.empty() || !extra.empty())
+                    bad(line, "expected 'property list COUNT_TYPE ITEM_TYPE NAME'");
+            } else {
+                words >> name >> extra;
+                if (!isPlyType(type) || name.empty() || !extra.empty()) bad(line, "expected 'property TYPE NAME'");
+            }
+            if (!properties.insert(name).second) bad(line, "property '" + name.substr(0, 40) + "' appears twice");
+        } else if (key != "comment" && key != "obj_info") {
             bad(line, "unknown keyword '" + key.substr(0, 40) + "'");
         }
     }
