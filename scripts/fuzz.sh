@@ -4,7 +4,7 @@
 #   FUZZ_SECONDS=60   seconds per target (run longer for a real campaign: FUZZ_SECONDS=3600)
 #   FUZZ_JOBS=1       parallel fuzzing processes per target (libFuzzer -fork)
 #   FUZZ_RUNS=N       stop after N inputs instead (with FUZZ_SEED, a fixed seed: nearly the same
-#   FUZZ_SEED=S       inputs each run; scratch paths differ, so not exactly; .ci/run uses both)
+#   FUZZ_SEED=S       inputs each run, not exactly (see .ci/run); .ci/run uses both)
 # Seeds come from tests/fuzz/corpus/<target>/ (read-only); inputs found while fuzzing are kept in
 # build-fuzz/corpus/<target>/ and crashes in build-fuzz/artifacts/. Exit status non-zero when a
 # target crashed; a crash must become a regression test in the gtest suite (see
