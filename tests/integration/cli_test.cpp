@@ -430,7 +430,7 @@ TEST(CliErrors, TruncatedObj) {
     expectFailure("voxelize @cutface.obj -o @out.vdb", 1, "@cutface.obj: cannot import: ");
 }
 TEST(CliErrors, TruncatedPly) {
-    expectFailure("bake @cut.ply -o @out.vdb", 1, "@cut.ply: cannot import: ");
+    expectFailure("bake @cut.ply -o @out.vdb", 1, "@cut.ply: malformed PLY data: the header announces ");
 }
 TEST(CliErrors, TruncatedGltf) {
     expectFailure("render @cut.gltf -o @out.png --eye 0,0,-3 --target 0,0,0", 1, "@cut.gltf: cannot import: ");

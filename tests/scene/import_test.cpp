@@ -235,6 +235,23 @@ TEST(ImportErrors, FuzzFoundPlyBodyThatAbortedAssimpTriangulation) {
     EXPECT_EQ(loadError(q), q + ": vertex 2 has a non-finite coordinate");
 }
 
+// Fuzz-found (session 4, second checkout): 'element vertex 2' over 4 vertex lines; Assimp then
+// read faces past its vertices and failed an ai_assert in its triangulation (a process abort).
+TEST(ImportErrors, FuzzFoundPlyCountMismatchThatAbortedAssimp) {
+    test::TempDir dir;
+    const std::string p = dir.write("count.ply",
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n4 1 3 2 0\n");
+    EXPECT_EQ(loadError(p), p + ": malformed PLY data: the header announces 4 element lines, the file has 6");
+    // Blank lines (a trailing newline, CRLF) do not count.
+    const std::string q = dir.write("ok.ply",
+        "ply\r\nformat ascii 1.0\r\nelement vertex 3\r\nproperty float x\r\nproperty float y\r\nproperty float z\r\n"
+        "element face 1\r\nproperty list uchar int vertex_indices\r\nend_header\r\n"
+        "0 0 0\r\n1 0 0\r\n0 1 0\r\n3 0 1 2\r\n\r\n\n");
+    EXPECT_EQ(loadScene(q).triangleCount(), 1u);
+}
+
 TEST(ImportErrors, PlyHeaderGrammar) {
     test::TempDir dir;
     auto err = [&](const std::string& body) { return loadError(dir.write("h.ply", body)); };

@@ -116,7 +116,7 @@ std::vector<float> gltfEmissiveStrengths(const std::string& path) {
 // The data of an ASCII PLY file holds numbers only (Assimp reads nan and inf too): any other byte
 // is refused here, before Assimp's reader turns it into faces that fail an ai_assert in its
 // triangulation and abort the process (found by fuzzing: control bytes in a face list).
-void checkPlyAsciiBody(const std::string& path, size_t offset, int firstLine) {
+void checkPlyAsciiBody(const std::string& path, size_t offset, int firstLine, uint64_t expectedLines) {
     std::ifstream in(path, std::ios::binary);
     in.seekg(std::streamoff(offset));
     static const std::string kAllowed = "0123456789+-.eEnNaAiIfF \t\r\n";
@@ -124,12 +124,20 @@ void checkPlyAsciiBody(const std::string& path, size_t offset, int firstLine) {
     for (unsigned char ch : kAllowed) ok[ch] = true;
     std::vector<char> buf(1 << 16);
     int line = firstLine;
+    uint64_t dataLines = 0;  // lines holding a number
+    bool content = false;
     while (in) {
         in.read(buf.data(), std::streamsize(buf.size()));
         const size_t n = size_t(in.gcount());
         for (size_t i = 0; i < n; ++i) {
             const unsigned char ch = static_cast<unsigned char>(buf[i]);
-            if (ch == '\n') ++line;
+            if (ch == '\n') {
+                ++line;
+                dataLines += content;
+                content = false;
+            } else if (ch != ' ' && ch != '\t' && ch != '\r') {
+                content = true;
+            }
             if (!ok[ch]) {
                 char hex[8];
                 std::snprintf(hex, sizeof hex, "0x%02x", unsigned(ch));
@@ -138,6 +146,14 @@ void checkPlyAsciiBody(const std::string& path, size_t offset, int firstLine) {
             }
         }
     }
+    dataLines += content;
+    // One line per element instance, as every exporter writes them: a count that does not match
+    // the data made Assimp's reader build faces past its vertices (fuzzing: an abort in its
+    // triangulation, SIGBUS in other steps).
+    if (dataLines != expectedLines)
+        throw InputError(path + ": malformed PLY data: the header announces " +
+                         std::to_string(expectedLines) + " element lines, the file has " +
+                         std::to_string(dataLines));
 }
 
 bool isPlyType(const std::string& t) {
@@ -158,6 +174,7 @@ void checkPlyHeader(const std::string& path) {
     };
     size_t pos = 0;
     bool haveFormat = false, ascii = false;
+    uint64_t elementLines = 0;  // sum of the element counts
     std::set<std::string> elements, properties;  // names so far; properties of the current element
     for (int line = 1;; ++line) {
         const size_t nl = head.find('\n', pos);
@@ -179,7 +196,7 @@ void checkPlyHeader(const std::string& path) {
         }
         if (key == "end_header") {
             if (!haveFormat) bad(line, "end_header before the format line");
-            if (ascii) checkPlyAsciiBody(path, pos, line + 1);
+            if (ascii) checkPlyAsciiBody(path, pos, line + 1, elementLines);
             return;
         }
         if (key == "format") {
@@ -197,6 +214,7 @@ void checkPlyHeader(const std::string& path) {
                 count.find_first_not_of("0123456789") != std::string::npos || count.size() > 12)
                 bad(line, "expected 'element NAME COUNT'");
             if (!elements.insert(name).second) bad(line, "element '" + name.substr(0, 40) + "' appears twice");
+            elementLines += std::stoull(count);
             properties.clear();
         } else if (key == "property") {
             std::string type, name, extra;
