@@ -12,32 +12,15 @@
 #include <openvdb/points/PointCount.h>
 #include <openvdb/points/PointDataGrid.h>
 
+#include "cli_run.h"
 #include "test_util.h"
 #include "vdb_bake/render/image_io.h"
 
 namespace vdb_bake {
 namespace {
 
-struct CmdResult {
-    int code = -1;
-    std::string out, err;
-};
-
-CmdResult run(const std::string& args, const test::TempDir& dir) {
-    const std::string errFile = dir.path("stderr.txt");
-    const std::string cmd = std::string(VDB_BAKE_EXE) + " " + args + " 2>" + errFile;
-    CmdResult r;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    std::array<char, 4096> buf{};
-    size_t n;
-    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-    int status = ::pclose(p);
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream in(errFile);
-    r.err.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    std::filesystem::remove(errFile);
-    return r;
-}
+using test::CmdResult;
+using test::run;
 
 size_t lineCount(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
 
