@@ -54,7 +54,10 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
     if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
     OpenedFile f;
-    checkVdbFileStructure(path);
+    for (const VdbGridEntry& g : checkVdbFileStructure(path))
+        if (readGrids && g.tree == VdbTreeCheck::NotWalked)
+            throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " +
+                             conciseMessage(g.type, 60) + ", which a vdb_bake photon map does not hold");
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);

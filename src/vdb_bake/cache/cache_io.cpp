@@ -327,10 +327,13 @@ OctreeCache loadCache(const std::string& path) {
 
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
-    checkVdbFileStructure(path);
+    for (const VdbGridEntry& g : checkVdbFileStructure(path))
+        if (g.tree != VdbTreeCheck::Walked && g.tree != VdbTreeCheck::Instance)
+            throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " + conciseMessage(g.type, 60) +
+                             ", which a vdb_bake cache does not hold");
     try {
         openvdb::io::File file(path);
-        file.open();
+        file.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
         meta = file.getMetadata();
         grids = file.getGrids();
         file.close();
@@ -403,9 +406,10 @@ int cacheFileMipLevels(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
     openvdb::MetaMap::Ptr meta;
+    checkVdbFileStructure(path);
     try {
         openvdb::io::File file(path);
-        file.open();
+        file.open(/*delayLoad=*/false);
         meta = file.getMetadata();
         file.close();
     } catch (const std::exception& e) {

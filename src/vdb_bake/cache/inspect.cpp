@@ -1,12 +1,15 @@
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/cache/vdb_file_check.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 #include <openvdb/io/File.h>
+#include <openvdb/io/GridDescriptor.h>
 
 #include "vdb_bake/cache/cache_io.h"
 #include "vdb_bake/util/error.h"
@@ -37,12 +40,20 @@ FileReport inspectFile(const std::string& path) {
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
-    checkVdbFileStructure(path);
+    const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
+    std::set<std::string> metadataOnly;  // grid names whose trees are not read
+    for (const VdbGridEntry& e : entries)
+        if (e.tree == VdbTreeCheck::NotWalked) metadataOnly.insert(openvdb::io::GridDescriptor::stripSuffix(e.name));
     try {
         openvdb::io::File file(path);
-        file.open();
+        file.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
         meta = file.getMetadata();
-        grids = file.getGrids();
+        // Point grids are read whole: their buffers are not walked by the check (a known gap,
+        // docs/RELIABILITY.md); trees of other unwalked types are not read at all.
+        grids = metadataOnly.empty() ? file.getGrids() : file.readAllGridMetadata();
+        if (!metadataOnly.empty())
+            for (auto& g : *grids)
+                if (!metadataOnly.count(g->getName())) g = file.readGrid(g->getName());
         file.close();
     } catch (const std::exception& e) {
         throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
@@ -55,9 +66,21 @@ FileReport inspectFile(const std::string& path) {
         gr.name = g->getName();
         gr.valueType = g->valueType();
         gr.gridClass = openvdb::GridBase::gridClassToString(g->getGridClass());
-        gr.activeVoxels = g->activeVoxelCount();
-        gr.memoryBytes = g->memUsage();
-        const openvdb::CoordBBox bb = g->evalActiveVoxelBoundingBox();
+        openvdb::CoordBBox bb;
+        if (metadataOnly.count(gr.name)) {
+            gr.treeRead = false;
+            auto count = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
+            auto mem = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
+            auto lo = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
+            auto hi = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
+            gr.activeVoxels = count ? uint64_t(std::max<int64_t>(count->value(), 0)) : 0;
+            gr.memoryBytes = mem ? uint64_t(std::max<int64_t>(mem->value(), 0)) : 0;
+            if (lo && hi) bb = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
+        } else {
+            gr.activeVoxels = g->activeVoxelCount();
+            gr.memoryBytes = g->memUsage();
+            bb = g->evalActiveVoxelBoundingBox();
+        }
         for (int a = 0; a < 3; ++a) {
             gr.bboxMin[a] = bb.min()[a];
             gr.bboxMax[a] = bb.max()[a];
@@ -95,6 +118,9 @@ std::string formatReportText(const FileReport& r) {
                       g.bboxMin[0], g.bboxMin[1], g.bboxMin[2], g.bboxMax[0], g.bboxMax[1],
                       g.bboxMax[2]);
         o << line;
+        if (!g.treeRead)
+            o << "    (" << g.name << ": a " << g.valueType
+              << " tree vdb_bake does not read; numbers from the file's grid statistics)\n";
     }
     if (r.isCache) {
         o << "vdb_bake cache:\n";
@@ -127,6 +153,7 @@ std::string formatReportJson(const FileReport& r) {
         gj["active_voxels"] = g.activeVoxels;
         gj["memory_bytes"] = g.memoryBytes;
         gj["voxel_size"] = g.voxelSize;
+        gj["tree_read"] = g.treeRead;
         gj["index_bbox"] = {{g.bboxMin[0], g.bboxMin[1], g.bboxMin[2]},
                             {g.bboxMax[0], g.bboxMax[1], g.bboxMax[2]}};
         j["grids"].push_back(gj);

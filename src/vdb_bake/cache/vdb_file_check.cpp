@@ -1,9 +1,16 @@
 #include "vdb_bake/cache/vdb_file_check.h"
 
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
-#include <vector>
+#include <limits>
+#include <set>
+
+#include <openvdb/Metadata.h>
+#include <openvdb/io/GridDescriptor.h>
+#include <openvdb/openvdb.h>
 
 #include "vdb_bake/util/error.h"
 
@@ -11,63 +18,74 @@ namespace vdb_bake {
 
 namespace {
 
-// OpenVDB 10 file layout (io/Archive.cc, io/File.cc, io/GridDescriptor.cc, MetaMap.cc).
+// OpenVDB 10 file layout (io/Archive.cc, io/File.cc, io/GridDescriptor.cc, MetaMap.cc,
+// math/Transform.cc, math/Maps.h, tree/{Tree,RootNode,InternalNode,LeafNode}.h,
+// io/Compression.{h,cc}, io/DelayedLoadMetadata.cc).
 constexpr int64_t kMagic = 0x56444220;
-constexpr uint32_t kFirstKnownVersion = 211;  // library version numbers stored from here on
-constexpr uint32_t kLastKnownVersion = 224;   // OPENVDB_FILE_VERSION_MULTIPASS_IO
-constexpr uint32_t kGridOffsetsFlag = 212;
-constexpr uint32_t kGridInstancing = 216;
-constexpr uint32_t kAsciiUuid = 218;
-constexpr uint32_t kSelectiveCompression = 220;
-constexpr uint32_t kNodeMaskCompression = 222;
+constexpr uint32_t kFirstVersion = 222;  // OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION (OpenVDB 3.0)
+constexpr uint32_t kLastVersion = 224;   // OPENVDB_FILE_VERSION_MULTIPASS_IO (OpenVDB 10)
+constexpr uint32_t kCompressZip = 0x1, kCompressActiveMask = 0x2, kCompressBlosc = 0x4;
+constexpr int8_t kNoMaskAndAllVals = 6;  // io::NO_MASK_AND_ALL_VALS; 0..5 are the other flags
+constexpr uint32_t kBloscHeaderBytes = 16;
+constexpr char kHalfSuffix[] = "_HalfFloat";
 
+/// Reads a file with every read bounded by a byte limit (the file, or the current grid's range).
 class Reader {
 public:
-    Reader(const std::string& path) : mPath(path), mIn(path, std::ios::binary | std::ios::ate) {
+    explicit Reader(const std::string& path)
+        : mPath(path), mIn(path, std::ios::binary | std::ios::ate) {
         if (!mIn) fail("cannot open for reading");
         mSize = uint64_t(mIn.tellg());
+        mLimit = mSize;
         mIn.seekg(0);
     }
     uint64_t size() const { return mSize; }
     uint64_t pos() const { return mPos; }
+    uint64_t left() const { return mLimit - mPos; }
+    uint64_t limit() const { return mLimit; }
+    void setLimit(uint64_t l) { mLimit = l; }
 
     [[noreturn]] void fail(const std::string& why) const {
         throw InputError(mPath + ": not a readable VDB file (" + why + ")");
     }
-    void need(uint64_t n, const char* what) {
-        if (n > mSize - mPos)
-            fail(std::string("truncated: ") + what + " at byte " + std::to_string(mPos) +
-                 " needs " + std::to_string(n) + " bytes, the file has " +
-                 std::to_string(mSize - mPos) + " left");
+    void need(uint64_t n, const std::string& what) {
+        if (n > left()) {
+            if (mLimit == mSize)
+                fail("truncated: " + what + " at byte " + std::to_string(mPos) + " needs " +
+                     std::to_string(n) + " bytes, the file has " + std::to_string(left()) + " left");
+            fail("corrupt: " + what + " at byte " + std::to_string(mPos) + " needs " + std::to_string(n) +
+                 " bytes, " + std::to_string(left()) + " are left before byte " + std::to_string(mLimit));
+        }
+    }
+    void bytes(void* dst, uint64_t n, const std::string& what) {
+        need(n, what);
+        mIn.read(static_cast<char*>(dst), std::streamsize(n));
+        if (!mIn) fail("read error in " + what);
+        mPos += n;
     }
     template <typename T>
-    T read(const char* what) {
-        need(sizeof(T), what);
+    T read(const std::string& what) {
         T v;
-        mIn.read(reinterpret_cast<char*>(&v), sizeof v);
-        if (!mIn) fail(std::string("read error in ") + what);
-        mPos += sizeof v;
+        bytes(&v, sizeof v, what);
         return v;
     }
-    void skip(uint64_t n, const char* what) {
+    void skip(uint64_t n, const std::string& what) {
         need(n, what);
         mPos += n;
         mIn.seekg(std::streamoff(mPos));
     }
     /// A length-prefixed string (uint32 size, then the bytes), as io::readString reads it.
-    std::string readString(const char* what) {
+    std::string readString(const std::string& what) {
         const uint32_t n = read<uint32_t>(what);
         need(n, what);
         std::string s(n, '\0');
-        mIn.read(s.data(), std::streamsize(n));
-        if (!mIn) fail(std::string("read error in ") + what);
-        mPos += n;
+        bytes(s.data(), n, what);
         return s;
     }
-    void seek(uint64_t p, const char* what) {
+    void seek(uint64_t p, const std::string& what) {
         if (p > mSize)
-            fail(std::string("truncated: ") + what + " at byte " + std::to_string(p) +
-                 ", the file has " + std::to_string(mSize) + " bytes");
+            fail("truncated: " + what + " at byte " + std::to_string(p) + ", the file has " +
+                 std::to_string(mSize) + " bytes");
         mPos = p;
         mIn.seekg(std::streamoff(p));
     }
@@ -75,56 +93,386 @@ public:
 private:
     std::string mPath;
     std::ifstream mIn;
-    uint64_t mSize = 0;
-    uint64_t mPos = 0;
+    uint64_t mSize = 0, mLimit = 0, mPos = 0;
 };
+
+/// The value types of the volume trees the check walks: bytes per value as stored, and as stored
+/// by a grid saved with saveFloatAsHalf (0: not a real type, stored at full size anyway).
+/// Bool and mask trees keep their leaf values as bit masks (LeafNodeBool.h, LeafNodeMask.h).
+enum class LeafKind { Values, Bool, Mask };
+struct ValueType {
+    const char* tree;
+    uint32_t bytes;
+    uint32_t halfBytes;
+    LeafKind leaf;
+};
+constexpr std::array<ValueType, 9> kValueTypes{{
+    {"Tree_float_5_4_3", 4, 2, LeafKind::Values},
+    {"Tree_double_5_4_3", 8, 2, LeafKind::Values},
+    {"Tree_int32_5_4_3", 4, 0, LeafKind::Values},
+    {"Tree_int64_5_4_3", 8, 0, LeafKind::Values},
+    {"Tree_vec3i_5_4_3", 12, 0, LeafKind::Values},
+    {"Tree_vec3s_5_4_3", 12, 6, LeafKind::Values},
+    {"Tree_vec3d_5_4_3", 24, 6, LeafKind::Values},
+    {"Tree_bool_5_4_3", 1, 0, LeafKind::Bool},
+    {"Tree_mask_5_4_3", 1, 0, LeafKind::Mask},
+}};
+
+// Node layout of the standard 5-4-3 tree.
+constexpr uint32_t kLog2[3] = {5, 4, 3};        // internal (upper), internal (lower), leaf
+constexpr uint32_t kTotal[3] = {12, 7, 3};      // log2 of each node's width in voxels
+uint32_t nodeValues(int level) { return 1u << (3 * kLog2[level]); }
+uint32_t maskBytes(int level) { return nodeValues(level) / 8; }
+
+using Mask = std::vector<uint64_t>;
+using Coord = std::array<int32_t, 3>;
+struct Leaf {
+    Mask mask;
+    Coord origin;
+};
+
+uint32_t countOn(const Mask& m) {
+    uint32_t n = 0;
+    for (uint64_t w : m) n += uint32_t(__builtin_popcountll(w));
+    return n;
+}
+
+/// A Blosc chunk's header (blosc.h: version, versionlz, flags, typesize, nbytes, blocksize,
+/// cbytes). OpenVDB gives Blosc no input length, Blosc trusts cbytes: it must be the chunk's size.
+void bloscHeader(Reader& r, const std::string& where, uint64_t chunkBytes, uint64_t expectBytes) {
+    if (chunkBytes < kBloscHeaderBytes)
+        r.fail("corrupt: " + where + " is a " + std::to_string(chunkBytes) +
+               "-byte Blosc chunk, shorter than a Blosc header");
+    uint8_t h[kBloscHeaderBytes];
+    r.bytes(h, sizeof h, where + " Blosc header");
+    uint32_t nbytes, cbytes;
+    std::memcpy(&nbytes, h + 4, 4);
+    std::memcpy(&cbytes, h + 12, 4);
+    if (nbytes != expectBytes || cbytes != chunkBytes)
+        r.fail("corrupt: " + where + " is a Blosc chunk of " + std::to_string(chunkBytes) +
+               " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
+               ", " + std::to_string(expectBytes) + " are expected");
+}
+
+/// Walks one grid from its compression flags to its end, as Archive::readGrid reads it.
+class GridWalker {
+public:
+    GridWalker(Reader& reader, std::string grid, const ValueType* vt, bool saveAsHalf)
+        : r(reader), mGrid(std::move(grid)), mType(vt), mHalf(saveAsHalf) {}
+
+    void compressionFlags() { mCompression = r.read<uint32_t>(where("compression flags")); }
+
+    void transform() {
+        const std::string type = r.readString(where("transform type"));
+        mapData(type, 0);
+    }
+
+    void tree() {
+        r.read<int32_t>(where("tree buffer count"));  // OpenVDB only warns when it is not 1
+        const uint32_t vb = mType->bytes;
+        value("background value");
+        const uint32_t numTiles = r.read<uint32_t>(where("root tile count"));
+        const uint32_t numChildren = r.read<uint32_t>(where("root child count"));
+        if (uint64_t(numTiles) * (12 + vb + 1) > r.left())
+            r.fail("corrupt: grid '" + mGrid + "' has " + std::to_string(numTiles) +
+                   " root tiles, more than its bytes can hold");
+        std::set<Coord> keys;
+        auto rootKey = [&](const char* what) {
+            Coord c;
+            r.bytes(c.data(), sizeof c, where(what));
+            const int32_t align = int32_t(1u << kTotal[0]) - 1;
+            if ((c[0] & align) || (c[1] & align) || (c[2] & align))
+                r.fail("corrupt: grid '" + mGrid + "' has a " + what + " at (" + std::to_string(c[0]) +
+                       "," + std::to_string(c[1]) + "," + std::to_string(c[2]) + "), not on a root-node boundary");
+            if (!keys.insert(c).second)
+                r.fail("corrupt: grid '" + mGrid + "' has two root entries at (" + std::to_string(c[0]) +
+                       "," + std::to_string(c[1]) + "," + std::to_string(c[2]) + ")");
+            return c;
+        };
+        for (uint32_t i = 0; i < numTiles; ++i) {
+            rootKey("root tile");
+            value("root tile value");
+            const uint8_t active = r.read<uint8_t>(where("root tile state"));
+            if (active > 1) r.fail("corrupt: grid '" + mGrid + "' has a root tile whose active flag is " + std::to_string(active));
+        }
+        // RootNode keeps its children in a std::map: buffers are read in coordinate order.
+        std::vector<std::pair<Coord, std::vector<Leaf>>> children;
+        for (uint32_t i = 0; i < numChildren; ++i) {
+            const Coord origin = rootKey("root child");
+            std::vector<Leaf> leaves;
+            internalTopology(0, origin, leaves);
+            children.emplace_back(origin, std::move(leaves));
+        }
+        std::sort(children.begin(), children.end(),
+                  [](const auto& a, const auto& b) { return a.first < b.first; });
+        mTopologyEnd = r.pos();
+        for (const auto& child : children)
+            for (const Leaf& leaf : child.second) leafBuffer(leaf);
+    }
+
+    uint64_t topologyEnd() const { return mTopologyEnd; }
+
+private:
+    std::string where(const std::string& what) const { return "grid '" + mGrid + "' " + what; }
+
+    /// A value stored raw (RootNode reads them with sizeof(ValueType), half or not). A bool is
+    /// read into a C++ bool, where anything but 0 or 1 is undefined behaviour.
+    void value(const char* what) {
+        if (mType->leaf == LeafKind::Values) return r.skip(mType->bytes, where(what));
+        const uint8_t b = r.read<uint8_t>(where(what));
+        if (b > 1) r.fail("corrupt: grid '" + mGrid + "' has a bool " + what + " of " + std::to_string(b));
+    }
+
+    void mapData(const std::string& type, int depth) {
+        // Bytes each math::Map's read() takes (Maps.h): Mat4d; five or six Vec3d.
+        if (type == "AffineMap" || type == "UnitaryMap") return r.skip(128, where("transform"));
+        if (type == "ScaleMap" || type == "UniformScaleMap") return r.skip(120, where("transform"));
+        if (type == "ScaleTranslateMap" || type == "UniformScaleTranslateMap")
+            return r.skip(144, where("transform"));
+        if (type == "TranslationMap") return r.skip(24, where("transform"));
+        if (type == "NonlinearFrustumMap" && depth == 0) {
+            r.skip(48 + 16, where("frustum transform"));  // BBoxd, taper, depth
+            return mapData(r.readString(where("frustum transform's second map type")), depth + 1);
+        }
+        r.fail("grid '" + mGrid + "' has a transform of unknown type '" + conciseMessage(type, 60) + "'");
+    }
+
+    Mask readMask(int level, const char* what) {
+        Mask m(maskBytes(level) / 8);
+        r.bytes(m.data(), maskBytes(level), where(what));
+        return m;
+    }
+
+    void internalTopology(int level, const Coord& origin, std::vector<Leaf>& leaves) {
+        const Mask childMask = readMask(level, "node child mask");
+        const Mask valueMask = readMask(level, "node value mask");
+        for (size_t w = 0; w < childMask.size(); ++w)
+            if (childMask[w] & valueMask[w])
+                r.fail("corrupt: grid '" + mGrid + "' has a node whose child and value masks overlap");
+        compressedValues(nodeValues(level), valueMask, "node values");
+        const uint32_t children = countOn(childMask);
+        // Each child needs at least its masks: refuse an impossible count before recursing.
+        const uint64_t minChild = level == 1 ? maskBytes(2) : 2ull * maskBytes(level + 1);
+        if (uint64_t(children) * minChild > r.left())
+            r.fail("corrupt: grid '" + mGrid + "' has a node with " + std::to_string(children) +
+                   " children, more than its bytes can hold");
+        const uint32_t log2 = kLog2[level], childTotal = kTotal[level + 1];
+        for (uint32_t i = 0; i < nodeValues(level); ++i) {
+            if (!(childMask[i / 64] >> (i % 64) & 1)) continue;
+            // InternalNode::offsetToLocalCoord, scaled to the child's width.
+            const Coord c{origin[0] + int32_t((i >> (2 * log2)) << childTotal),
+                          origin[1] + int32_t(((i >> log2) & ((1u << log2) - 1)) << childTotal),
+                          origin[2] + int32_t((i & ((1u << log2) - 1)) << childTotal)};
+            if (level == 1)
+                leaves.push_back({readMask(2, "leaf value mask"), c});
+            else
+                internalTopology(level + 1, c, leaves);
+        }
+    }
+
+    void leafBuffer(const Leaf& leaf) {
+        // LeafNode::readBuffers: the value mask again (seeked over or reloaded, depending on the
+        // stream; OpenVDB writes the same mask twice, a file where they differ is refused so
+        // whichever one OpenVDB uses is the one counted below), then the values. Bool and mask
+        // leaves store their origin too (read into the node: it must be where the node is), and
+        // bool leaves their values as one more bit mask.
+        if (readMask(2, "leaf buffer mask") != leaf.mask)
+            r.fail("corrupt: grid '" + mGrid + "' has a leaf whose buffer mask differs from its topology mask");
+        if (mType->leaf == LeafKind::Values) return compressedValues(nodeValues(2), leaf.mask, "leaf values");
+        Coord origin;
+        r.bytes(origin.data(), sizeof origin, where("leaf origin"));
+        if (origin != leaf.origin)
+            r.fail("corrupt: grid '" + mGrid + "' has a leaf stored with origin (" + std::to_string(origin[0]) + "," +
+                   std::to_string(origin[1]) + "," + std::to_string(origin[2]) + ") at (" +
+                   std::to_string(leaf.origin[0]) + "," + std::to_string(leaf.origin[1]) + "," +
+                   std::to_string(leaf.origin[2]) + ")");
+        if (mType->leaf == LeafKind::Bool) r.skip(maskBytes(2), where("leaf values"));
+    }
+
+    /// io::readCompressedValues.
+    void compressedValues(uint32_t count, const Mask& valueMask, const char* what) {
+        const int8_t flag = r.read<int8_t>(where(std::string(what) + " compression flag"));
+        if (flag < 0 || flag > kNoMaskAndAllVals)
+            r.fail("corrupt: grid '" + mGrid + "' has " + what + " with the unknown compression flag " +
+                   std::to_string(flag));
+        const uint32_t vb = mType->bytes;
+        if (flag == 2 || flag == 4 || flag == 5) value("inactive value");
+        if (flag == 5) value("second inactive value");
+        if (flag == 3 || flag == 4 || flag == 5) r.skip(count / 8, where("selection mask"));
+        uint32_t n = count;
+        if ((mCompression & kCompressActiveMask) && flag != kNoMaskAndAllVals) n = countOn(valueMask);
+        const bool asHalf = mHalf && mType->halfBytes != 0;
+        if (asHalf && n < 1) return;  // HalfReader reads nothing for no values
+        data(uint64_t(n) * (asHalf ? mType->halfBytes : vb), what);
+    }
+
+    /// io::readData: a Blosc or zip chunk, or raw bytes.
+    void data(uint64_t bytes, const char* what) {
+        if (!(mCompression & (kCompressBlosc | kCompressZip))) return r.skip(bytes, where(what));
+        const bool blosc = mCompression & kCompressBlosc;
+        const int64_t n = r.read<int64_t>(where(std::string(what) + " chunk size"));
+        if (n <= 0) {
+            if (n == std::numeric_limits<int64_t>::min() || uint64_t(-n) != bytes)
+                r.fail("corrupt: grid '" + mGrid + "' has an uncompressed chunk of " + std::to_string(n) +
+                       " bytes where " + std::to_string(bytes) + " are expected");
+            return r.skip(bytes, where(what));
+        }
+        r.need(uint64_t(n), where(std::string(what) + " compressed chunk"));
+        if (blosc) bloscHeader(r, where(what), uint64_t(n), bytes);
+        r.skip(uint64_t(n) - (blosc ? kBloscHeaderBytes : 0), where(what));
+    }
+
+private:
+    Reader& r;
+    std::string mGrid;
+    const ValueType* mType;
+    bool mHalf;
+    uint32_t mCompression = 0;
+    uint64_t mTopologyEnd = 0;
+};
+
+/// DelayedLoadMetadata::readValue: a leaf count, the per-leaf mask flags (a Blosc chunk or raw)
+/// and optionally the per-leaf compressed sizes (likewise), exactly @p numBytes in all.
+void delayedLoadMetadata(Reader& r, const std::string& where, uint32_t numBytes) {
+    if (numBytes == 0) return;
+    const uint64_t end = r.pos() + numBytes;
+    const uint64_t outer = r.limit();
+    r.setLimit(end);
+    const uint32_t count = r.read<uint32_t>(where + " leaf count");
+    auto array = [&](uint32_t chunk, uint64_t bytes, const char* what) {
+        if (chunk > 0) {
+            r.need(chunk, where + " " + what);
+            // compression::bloscCompress (points/StreamCompression.cc) pads arrays shorter than
+            // BLOSC_PAD_BYTES (128) to that size; shorter than 48 bytes it stores them raw.
+            bloscHeader(r, where + " " + what, chunk, std::max<uint64_t>(bytes, 128));
+            r.skip(chunk - kBloscHeaderBytes, where + " " + what);
+        } else {
+            r.skip(bytes, where + " " + what);
+        }
+    };
+    array(r.read<uint32_t>(where + " mask size"), count, "masks");
+    const uint32_t sizes = r.read<uint32_t>(where + " compressed-size size");
+    if (sizes != std::numeric_limits<uint32_t>::max()) array(sizes, uint64_t(count) * 8, "compressed sizes");
+    if (r.pos() != end)
+        r.fail("corrupt: " + where + " uses " + std::to_string(r.pos() + numBytes - end) +
+               " of the " + std::to_string(numBytes) + " bytes its size says");
+    r.setLimit(outer);
+}
+
+/// MetaMap::readMeta: a count, then per entry name, type name and a sized value. OpenVDB reads a
+/// registered fixed-size type's value with its own size whatever the stored size says, so the
+/// two must agree or the rest of the stream is misread.
+void metaMap(Reader& r, const std::string& owner) {
+    const uint32_t count = r.read<uint32_t>(owner + " metadata count");
+    if (uint64_t(count) * 12 > r.left())
+        r.fail("truncated or corrupt: " + std::to_string(count) + " " + owner + " metadata entries need " +
+               std::to_string(uint64_t(count) * 12) + "+ bytes, the file has " + std::to_string(r.left()) + " left");
+    for (uint32_t i = 0; i < count; ++i) {
+        const std::string name = r.readString(owner + " metadata name");
+        const std::string type = r.readString(owner + " metadata type");
+        const std::string where = owner + " metadata '" + conciseMessage(name, 60) + "'";
+        const uint32_t numBytes = r.read<uint32_t>(where + " size");
+        r.need(numBytes, where + " value");
+        if (!openvdb::Metadata::isRegisteredType(type) || type == "string") {
+            r.skip(numBytes, where + " value");  // UnknownMetadata / StringMetadata read numBytes
+            continue;
+        }
+        if (type == openvdb::io::DelayedLoadMetadata::staticTypeName()) {
+            delayedLoadMetadata(r, where, numBytes);
+            continue;
+        }
+        const uint32_t expect = openvdb::Metadata::createMetadata(type)->size();
+        if (numBytes != expect)
+            r.fail("corrupt: " + where + " of type " + type + " has " + std::to_string(numBytes) +
+                   " bytes, the type has " + std::to_string(expect));
+        if (type == "bool") {
+            if (r.read<uint8_t>(where + " value") > 1) r.fail("corrupt: " + where + " is a bool that is neither 0 nor 1");
+        } else {
+            r.skip(numBytes, where + " value");
+        }
+    }
+}
 
 }  // namespace
 
-void checkVdbFileStructure(const std::string& path) {
+std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
+    openvdb::initialize();  // the metadata type registry
     Reader r(path);
     if (r.size() < sizeof(int64_t)) r.fail(r.size() == 0 ? "file is empty" : "too short to be a VDB file");
     if (r.read<int64_t>("magic number") != kMagic) r.fail("no VDB magic number");
     const uint32_t version = r.read<uint32_t>("file format version");
-    if (version < kFirstKnownVersion || version > kLastKnownVersion) return;  // OpenVDB decides
+    if (version < kFirstVersion || version > kLastVersion)
+        r.fail("file format version " + std::to_string(version) + "; vdb_bake reads " +
+               std::to_string(kFirstVersion) + "-" + std::to_string(kLastVersion) +
+               " (OpenVDB 3.0 to 10); re-save the file with a current OpenVDB");
     r.skip(2 * sizeof(uint32_t), "library version");
-    bool hasGridOffsets = true;
-    if (version >= kGridOffsetsFlag) hasGridOffsets = r.read<char>("header flags") != 0;
-    if (version >= kSelectiveCompression && version < kNodeMaskCompression) r.skip(1, "header flags");
-    r.skip(version >= kAsciiUuid ? 36 : 16, "file UUID");
-
-    // File metadata: count, then (name, type name, uint32 byte count + value) per entry.
-    const uint32_t metaCount = r.read<uint32_t>("file metadata count");
-    if (metaCount > (r.size() - r.pos()) / 12)
-        r.fail("truncated or corrupt: " + std::to_string(metaCount) + " file metadata entries need " +
-               std::to_string(uint64_t(metaCount) * 12) + "+ bytes, the file has " +
-               std::to_string(r.size() - r.pos()) + " left");
-    for (uint32_t i = 0; i < metaCount; ++i) {
-        r.readString("file metadata name");
-        r.readString("file metadata type");
-        r.skip(r.read<uint32_t>("file metadata size"), "file metadata value");
-    }
-    if (!hasGridOffsets) return;  // a stream-written file: grids follow inline, OpenVDB reads them
+    if (r.read<char>("header flags") == 0)
+        r.fail("written as a stream, without grid offsets; vdb_bake reads only .vdb files written with io::File");
+    r.skip(36, "file UUID");
+    metaMap(r, "file");
 
     const int32_t gridCount = r.read<int32_t>("grid count");
-    if (gridCount < 0 || uint64_t(gridCount) > (r.size() - r.pos()) / 32)
+    if (gridCount < 0 || uint64_t(gridCount) > r.left() / 32)
         r.fail("truncated or corrupt: grid count " + std::to_string(gridCount) + ", the file has " +
-               std::to_string(r.size() - r.pos()) + " bytes left");
+               std::to_string(r.left()) + " bytes left");
+    std::vector<VdbGridEntry> grids;
     for (int32_t i = 0; i < gridCount; ++i) {
-        const std::string name = r.readString("grid name");
-        const std::string type = r.readString("grid type");
-        if (type.empty()) r.fail("grid '" + name + "' has an empty type name");
-        if (version >= kGridInstancing) r.readString("grid instance parent");
+        VdbGridEntry g;
+        g.name = r.readString("grid name");
+        g.type = r.readString("grid type");
+        const std::string name = conciseMessage(openvdb::io::GridDescriptor::stripSuffix(g.name), 60);
+        if (g.type.empty()) r.fail("grid '" + name + "' has an empty type name");
+        bool asHalf = false;
+        const size_t suffix = sizeof(kHalfSuffix) - 1;
+        if (g.type.size() > suffix && g.type.compare(g.type.size() - suffix, suffix, kHalfSuffix) == 0) {
+            g.type.resize(g.type.size() - suffix);
+            asHalf = true;
+        }
+        const bool instance = !r.readString("grid instance parent").empty();
         const int64_t gridPos = r.read<int64_t>("grid offsets");
         const int64_t blockPos = r.read<int64_t>("grid offsets");
         const int64_t endPos = r.read<int64_t>("grid offsets");
-        if (gridPos < int64_t(r.pos()) || blockPos < gridPos || endPos < blockPos)
+        const uint64_t next = r.pos();
+        if (gridPos != int64_t(next) || endPos < gridPos || (!instance && (blockPos < gridPos || endPos < blockPos)))
             r.fail("grid '" + name + "' has inconsistent byte offsets");
         if (uint64_t(endPos) > r.size())
-            r.fail("truncated: grid '" + name + "' ends at byte " + std::to_string(endPos) +
-                   ", the file has " + std::to_string(r.size()) + " bytes");
+            r.fail("truncated: grid '" + name + "' ends at byte " + std::to_string(endPos) + ", the file has " +
+                   std::to_string(r.size()) + " bytes");
+
+        const ValueType* vt = nullptr;
+        for (const ValueType& t : kValueTypes)
+            if (g.type == t.tree) vt = &t;
+        const bool points = g.type.find("ptdataidx") != std::string::npos || g.type.find("ptidx") != std::string::npos;
+        g.tree = instance ? VdbTreeCheck::Instance
+                          : vt ? VdbTreeCheck::Walked : points ? VdbTreeCheck::Points : VdbTreeCheck::NotWalked;
+
+        r.setLimit(uint64_t(endPos));
+        GridWalker w(r, name, vt, asHalf);
+        w.compressionFlags();
+        metaMap(r, "grid '" + name + "'");
+        w.transform();
+        if (g.tree == VdbTreeCheck::Walked) {
+            w.tree();
+            if (w.topologyEnd() != uint64_t(blockPos))
+                r.fail("corrupt: grid '" + name + "' topology ends at byte " + std::to_string(w.topologyEnd()) +
+                       ", its descriptor says " + std::to_string(blockPos));
+        }
+        if ((g.tree == VdbTreeCheck::Walked || g.tree == VdbTreeCheck::Instance) && r.pos() != uint64_t(endPos))
+            r.fail("corrupt: grid '" + name + "' ends at byte " + std::to_string(r.pos()) +
+                   ", its descriptor says " + std::to_string(endPos));
+        r.setLimit(r.size());
         r.seek(uint64_t(endPos), "next grid descriptor");
+        grids.push_back(std::move(g));
     }
+    return grids;
+}
+
+const VdbGridEntry* findVdbGrid(const std::vector<VdbGridEntry>& grids, const std::string& name) {
+    for (const VdbGridEntry& g : grids)
+        if (g.name == name) return &g;
+    for (const VdbGridEntry& g : grids)
+        if (openvdb::io::GridDescriptor::stripSuffix(g.name) == name) return &g;
+    return nullptr;
 }
 
 }  // namespace vdb_bake

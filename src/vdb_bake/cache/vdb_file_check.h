@@ -1,20 +1,47 @@
 // Structural check of a .vdb file before OpenVDB reads it.
 //
-// OpenVDB's reader trusts every length and offset in a file. On a truncated file a read past the
-// end leaves a length variable uninitialised, so the next std::string or buffer is allocated with
-// whatever was on the stack: runs were seen allocating (and touching) 12-15 GB and being OOM-killed
-// on a 5 kB truncated cache, depending on the stack contents. This check walks the parts
-// io::File::open reads (header, file metadata, grid descriptors with their byte ranges) with
-// every length bounded by the bytes that remain, and throws a one-line InputError instead.
+// OpenVDB's reader trusts every length, count and offset in a file. On a truncated file a read
+// past the end leaves a length variable uninitialised, so the next std::string or buffer is
+// allocated with whatever was on the stack: runs were seen allocating (and touching) 12-15 GB and
+// being OOM-killed on a 5 kB truncated cache. Inside a grid, a corrupt compressed-chunk length is
+// passed straight to `new char[n]` (io::bloscFromStream), and a corrupt Blosc header makes Blosc
+// read past its input. This check walks everything io::File reads for a volume grid -- header,
+// file metadata, grid descriptors, and per grid its metadata, transform, tree topology and every
+// node's value chunk -- the way OpenVDB 10 reads it (file format 222-224), with every length
+// bounded by the bytes that remain in the grid's byte range, and throws a one-line InputError.
+//
+// Point grids (PointDataGrid, PointIndexGrid) are not walked below their transform: their leaf
+// buffers are attribute sets, a format of their own. Only the photon-map reader and `inspect`
+// read them (see docs/RELIABILITY.md, "What the VDB check covers").
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace vdb_bake {
 
+/// How far the check got into one grid.
+enum class VdbTreeCheck {
+    Walked,     ///< a volume tree of a type the check knows, walked to its last byte
+    Instance,   ///< an instance of another grid: no tree of its own
+    Points,     ///< a point grid: header, metadata and transform walked, the tree not
+    NotWalked,  ///< another tree type (bool, mask, ...): header, metadata and transform only
+};
+
+struct VdbGridEntry {
+    std::string name;  ///< the unique name stored in the file
+    std::string type;  ///< the tree type name, without the "_HalfFloat" suffix
+    VdbTreeCheck tree = VdbTreeCheck::NotWalked;
+};
+
 /// Throws InputError "PATH: not a readable VDB file (WHY)" when the file is not a VDB file, is
-/// truncated, or holds a length or grid byte range beyond its end. Files of an unknown (newer)
-/// format version are left to OpenVDB.
-void checkVdbFileStructure(const std::string& path);
+/// truncated, is of a format version other than 222-224, was written as a stream (no grid
+/// offsets), or holds a length, offset, count or compressed chunk inconsistent with its bytes.
+/// Returns the grids in file order with how far each was checked; a caller that reads a grid's
+/// tree must read only Walked (or Instance) grids, or say why it reads another kind.
+std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path);
+
+/// The entry for grid @p name (a grid's name or its unique name in the file), or nullptr.
+const VdbGridEntry* findVdbGrid(const std::vector<VdbGridEntry>& grids, const std::string& name);
 
 }  // namespace vdb_bake

@@ -214,13 +214,13 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
-    checkVdbFileStructure(path);  // a truncated file would make OpenVDB allocate gigabytes
+    const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
 
     openvdb::io::File file(path);
     openvdb::GridPtrVecPtr headers;
     openvdb::MetaMap::Ptr meta;
     try {
-        file.open();
+        file.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
         meta = file.getMetadata();
         headers = file.readAllGridMetadata();
     } catch (const std::exception& e) {
@@ -242,6 +242,10 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     if (isPointGrid(*header))
         throw InputError(path + ": grid '" + request.grid +
                          "' holds points, not voxels; --slice needs a voxel grid");
+    if (const VdbGridEntry* e = findVdbGrid(entries, request.grid);
+        !e || (e->tree != VdbTreeCheck::Walked && e->tree != VdbTreeCheck::Instance))
+        throw InputError(path + ": grid '" + request.grid + "' has a tree of type " + (e ? e->type : "?") +
+                         ", which --slice cannot read");
 
     Slice s;
     s.file = path;
@@ -273,27 +277,16 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
         }
     }
     openvdb::GridBase::Ptr grid;
-    auto readClipped = [&](const openvdb::CoordBBox& box) {
-        try {
-            // OpenVDB turns the world box back into voxels with rounding that can lose a
-            // plane lying exactly on the box faces; 0.4 voxel of margin keeps the plane in.
-            const openvdb::Vec3d lo = box.min().asVec3d() - openvdb::Vec3d(0.4);
-            const openvdb::Vec3d hi = box.max().asVec3d() + openvdb::Vec3d(0.4);
-            const openvdb::BBoxd world(xf.indexToWorld(lo), xf.indexToWorld(hi));
-            grid = file.readGrid(request.grid, world);
-        } catch (const std::exception& e) {
-            throw InputError(path + ": cannot read grid '" + request.grid + "' (" +
-                             conciseMessage(e.what()) + ")");
-        }
-    };
+    // The whole grid is read, not only the plane: OpenVDB's clipped read seeks over leaves with
+    // the per-leaf sizes in the grid's delayed-load metadata, which the VDB check does not
+    // compare with the leaves themselves.
+    try {
+        grid = file.readGrid(request.grid);
+    } catch (const std::exception& e) {
+        throw InputError(path + ": cannot read grid '" + request.grid + "' (" + conciseMessage(e.what()) + ")");
+    }
     if (!haveOwn) {
-        // No statistics in the file (or an empty grid): read the grid to find its extent.
-        try {
-            grid = file.readGrid(request.grid);
-        } catch (const std::exception& e) {
-            throw InputError(path + ": cannot read grid '" + request.grid + "' (" +
-                             conciseMessage(e.what()) + ")");
-        }
+        // No statistics in the file (or an empty grid): the grid's own extent.
         frame = grid->evalActiveVoxelBoundingBox();
         if (grid->activeVoxelCount() == 0 || frame.empty())
             throw InputError(path + ": grid '" + request.grid + "' has no active voxels");
@@ -338,11 +331,6 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     s.width = int(w);
     s.height = int(h);
 
-    if (!grid) {
-        openvdb::CoordBBox plane = frame;
-        plane.min()[s.axis] = plane.max()[s.axis] = s.index;
-        readClipped(plane);
-    }
     file.close();
 
     if (s.valueType == "float") sampleTyped<openvdb::FloatGrid>(*grid, s);
