@@ -8,6 +8,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/util/point_file.cpp
     vdb_bake/scene/scene.cpp
     vdb_bake/scene/import.cpp
+    vdb_bake/scene/ply.cpp
     vdb_bake/scene/scene_json.cpp
     vdb_bake/voxelize/tri_box.cpp
     vdb_bake/voxelize/voxelize.cpp

@@ -2,6 +2,7 @@
 # clients of its files (vdb_print, pyopenvdb).
 add_executable(vdb_bake_tests
     scene/import_test.cpp
+    scene/ply_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
     cache/cache_io_test.cpp

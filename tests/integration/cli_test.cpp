@@ -435,7 +435,7 @@ TEST(CliErrors, ObjIndexOutOfRange) {
     expectFailure("voxelize @oob.obj -o @out.vdb", 1, "@oob.obj: cannot import: OBJ: vertex index out of range");
 }
 TEST(CliErrors, PlyIndexOutOfRange) {
-    expectFailure("voxelize @oob.ply -o @out.vdb", 1, "@oob.ply: cannot import: Validation failed: aiMesh::mFaces[0]::mIndices[2] is out of range");
+    expectFailure("voxelize @oob.ply -o @out.vdb", 1, "@oob.ply: face 1 references vertex 8 of 3");
 }
 TEST(CliErrors, OnlyPointsAndLines) {
     expectFailure("voxelize @points.obj -o @out.vdb", 1, "@points.obj: cannot import: No meshes remaining");
