@@ -32,8 +32,11 @@ constexpr char kHalfSuffix[] = "_HalfFloat";
 /// Reads a file with every read bounded by a byte limit (the file, or the current grid's range).
 class Reader {
 public:
-    explicit Reader(const std::string& path)
-        : mPath(path), mIn(path, std::ios::binary | std::ios::ate) {
+    explicit Reader(const std::string& path) : mPath(path), mBuffer(1 << 20) {
+        // A large stream buffer, and skips within it read through rather than seek (a seek drops
+        // the buffer): a cache is mostly small chunks, walked one header at a time.
+        mIn.rdbuf()->pubsetbuf(mBuffer.data(), std::streamsize(mBuffer.size()));
+        mIn.open(path, std::ios::binary | std::ios::ate);
         if (!mIn) fail("cannot open for reading");
         mSize = uint64_t(mIn.tellg());
         mLimit = mSize;
@@ -48,50 +51,58 @@ public:
     [[noreturn]] void fail(const std::string& why) const {
         throw InputError(mPath + ": not a readable VDB file (" + why + ")");
     }
-    void need(uint64_t n, const std::string& what) {
+    /// Names the part being read in every message ("grid 'density' "), until reset.
+    void setContext(std::string c) { mContext = std::move(c); }
+    const std::string& context() const { return mContext; }
+    void need(uint64_t n, const char* what) {
         if (n > left()) {
             if (mLimit == mSize)
-                fail("truncated: " + what + " at byte " + std::to_string(mPos) + " needs " +
+                fail("truncated: " + mContext + what + " at byte " + std::to_string(mPos) + " needs " +
                      std::to_string(n) + " bytes, the file has " + std::to_string(left()) + " left");
-            fail("corrupt: " + what + " at byte " + std::to_string(mPos) + " needs " + std::to_string(n) +
+            fail("corrupt: " + mContext + what + " at byte " + std::to_string(mPos) + " needs " + std::to_string(n) +
                  " bytes, " + std::to_string(left()) + " are left before byte " + std::to_string(mLimit));
         }
     }
-    void bytes(void* dst, uint64_t n, const std::string& what) {
+    void bytes(void* dst, uint64_t n, const char* what) {
         need(n, what);
         mIn.read(static_cast<char*>(dst), std::streamsize(n));
-        if (!mIn) fail("read error in " + what);
+        if (!mIn) fail("read error in " + mContext + what);
         mPos += n;
     }
     template <typename T>
-    T read(const std::string& what) {
+    T read(const char* what) {
         T v;
         bytes(&v, sizeof v, what);
         return v;
     }
-    void skip(uint64_t n, const std::string& what) {
+    void skip(uint64_t n, const char* what) {
         need(n, what);
         mPos += n;
-        mIn.seekg(std::streamoff(mPos));
+        if (n <= 64 * 1024)
+            mIn.ignore(std::streamsize(n));
+        else
+            mIn.seekg(std::streamoff(mPos));
+        if (!mIn) fail("read error in " + mContext + what);
     }
     /// A length-prefixed string (uint32 size, then the bytes), as io::readString reads it.
-    std::string readString(const std::string& what) {
+    std::string readString(const char* what) {
         const uint32_t n = read<uint32_t>(what);
         need(n, what);
         std::string s(n, '\0');
         bytes(s.data(), n, what);
         return s;
     }
-    void seek(uint64_t p, const std::string& what) {
+    void seek(uint64_t p, const char* what) {
         if (p > mSize)
-            fail("truncated: " + what + " at byte " + std::to_string(p) + ", the file has " +
+            fail("truncated: " + mContext + what + " at byte " + std::to_string(p) + ", the file has " +
                  std::to_string(mSize) + " bytes");
         mPos = p;
         mIn.seekg(std::streamoff(p));
     }
 
 private:
-    std::string mPath;
+    std::string mPath, mContext;
+    std::vector<char> mBuffer;
     std::ifstream mIn;
     uint64_t mSize = 0, mLimit = 0, mPos = 0;
 };
@@ -141,15 +152,15 @@ uint32_t countOn(const Mask& m) {
 /// cbytes). OpenVDB gives Blosc no input length, Blosc trusts cbytes: it must be the chunk's size.
 void bloscHeader(Reader& r, const std::string& where, uint64_t chunkBytes, uint64_t expectBytes) {
     if (chunkBytes < kBloscHeaderBytes)
-        r.fail("corrupt: " + where + " is a " + std::to_string(chunkBytes) +
+        r.fail("corrupt: " + r.context() + where + " is a " + std::to_string(chunkBytes) +
                "-byte Blosc chunk, shorter than a Blosc header");
     uint8_t h[kBloscHeaderBytes];
-    r.bytes(h, sizeof h, where + " Blosc header");
+    r.bytes(h, sizeof h, "Blosc chunk header");
     uint32_t nbytes, cbytes;
     std::memcpy(&nbytes, h + 4, 4);
     std::memcpy(&cbytes, h + 12, 4);
     if (nbytes != expectBytes || cbytes != chunkBytes)
-        r.fail("corrupt: " + where + " is a Blosc chunk of " + std::to_string(chunkBytes) +
+        r.fail("corrupt: " + r.context() + where + " is a Blosc chunk of " + std::to_string(chunkBytes) +
                " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
                ", " + std::to_string(expectBytes) + " are expected");
 }
@@ -160,26 +171,26 @@ public:
     GridWalker(Reader& reader, std::string grid, const ValueType* vt, bool saveAsHalf)
         : r(reader), mGrid(std::move(grid)), mType(vt), mHalf(saveAsHalf) {}
 
-    void compressionFlags() { mCompression = r.read<uint32_t>(where("compression flags")); }
+    void compressionFlags() { mCompression = r.read<uint32_t>("compression flags"); }
 
     void transform() {
-        const std::string type = r.readString(where("transform type"));
+        const std::string type = r.readString("transform type");
         mapData(type, 0);
     }
 
     void tree() {
-        r.read<int32_t>(where("tree buffer count"));  // OpenVDB only warns when it is not 1
+        r.read<int32_t>("tree buffer count");  // OpenVDB only warns when it is not 1
         const uint32_t vb = mType->bytes;
         value("background value");
-        const uint32_t numTiles = r.read<uint32_t>(where("root tile count"));
-        const uint32_t numChildren = r.read<uint32_t>(where("root child count"));
+        const uint32_t numTiles = r.read<uint32_t>("root tile count");
+        const uint32_t numChildren = r.read<uint32_t>("root child count");
         if (uint64_t(numTiles) * (12 + vb + 1) > r.left())
             r.fail("corrupt: grid '" + mGrid + "' has " + std::to_string(numTiles) +
                    " root tiles, more than its bytes can hold");
         std::set<Coord> keys;
         auto rootKey = [&](const char* what) {
             Coord c;
-            r.bytes(c.data(), sizeof c, where(what));
+            r.bytes(c.data(), sizeof c, what);
             const int32_t align = int32_t(1u << kTotal[0]) - 1;
             if ((c[0] & align) || (c[1] & align) || (c[2] & align))
                 r.fail("corrupt: grid '" + mGrid + "' has a " + what + " at (" + std::to_string(c[0]) +
@@ -192,7 +203,7 @@ public:
         for (uint32_t i = 0; i < numTiles; ++i) {
             rootKey("root tile");
             value("root tile value");
-            const uint8_t active = r.read<uint8_t>(where("root tile state"));
+            const uint8_t active = r.read<uint8_t>("root tile state");
             if (active > 1) r.fail("corrupt: grid '" + mGrid + "' has a root tile whose active flag is " + std::to_string(active));
         }
         // RootNode keeps its children in a std::map: buffers are read in coordinate order.
@@ -213,33 +224,32 @@ public:
     uint64_t topologyEnd() const { return mTopologyEnd; }
 
 private:
-    std::string where(const std::string& what) const { return "grid '" + mGrid + "' " + what; }
 
     /// A value stored raw (RootNode reads them with sizeof(ValueType), half or not). A bool is
     /// read into a C++ bool, where anything but 0 or 1 is undefined behaviour.
     void value(const char* what) {
-        if (mType->leaf == LeafKind::Values) return r.skip(mType->bytes, where(what));
-        const uint8_t b = r.read<uint8_t>(where(what));
+        if (mType->leaf == LeafKind::Values) return r.skip(mType->bytes, what);
+        const uint8_t b = r.read<uint8_t>(what);
         if (b > 1) r.fail("corrupt: grid '" + mGrid + "' has a bool " + what + " of " + std::to_string(b));
     }
 
     void mapData(const std::string& type, int depth) {
         // Bytes each math::Map's read() takes (Maps.h): Mat4d; five or six Vec3d.
-        if (type == "AffineMap" || type == "UnitaryMap") return r.skip(128, where("transform"));
-        if (type == "ScaleMap" || type == "UniformScaleMap") return r.skip(120, where("transform"));
+        if (type == "AffineMap" || type == "UnitaryMap") return r.skip(128, "transform");
+        if (type == "ScaleMap" || type == "UniformScaleMap") return r.skip(120, "transform");
         if (type == "ScaleTranslateMap" || type == "UniformScaleTranslateMap")
-            return r.skip(144, where("transform"));
-        if (type == "TranslationMap") return r.skip(24, where("transform"));
+            return r.skip(144, "transform");
+        if (type == "TranslationMap") return r.skip(24, "transform");
         if (type == "NonlinearFrustumMap" && depth == 0) {
-            r.skip(48 + 16, where("frustum transform"));  // BBoxd, taper, depth
-            return mapData(r.readString(where("frustum transform's second map type")), depth + 1);
+            r.skip(48 + 16, "frustum transform");  // BBoxd, taper, depth
+            return mapData(r.readString("frustum transform's second map type"), depth + 1);
         }
         r.fail("grid '" + mGrid + "' has a transform of unknown type '" + conciseMessage(type, 60) + "'");
     }
 
     Mask readMask(int level, const char* what) {
         Mask m(maskBytes(level) / 8);
-        r.bytes(m.data(), maskBytes(level), where(what));
+        r.bytes(m.data(), maskBytes(level), what);
         return m;
     }
 
@@ -249,7 +259,7 @@ private:
         for (size_t w = 0; w < childMask.size(); ++w)
             if (childMask[w] & valueMask[w])
                 r.fail("corrupt: grid '" + mGrid + "' has a node whose child and value masks overlap");
-        compressedValues(nodeValues(level), valueMask, "node values");
+        compressedValues(nodeValues(level), valueMask, false);
         const uint32_t children = countOn(childMask);
         // Each child needs at least its masks: refuse an impossible count before recursing.
         const uint64_t minChild = level == 1 ? maskBytes(2) : 2ull * maskBytes(level + 1);
@@ -278,48 +288,50 @@ private:
         // bool leaves their values as one more bit mask.
         if (readMask(2, "leaf buffer mask") != leaf.mask)
             r.fail("corrupt: grid '" + mGrid + "' has a leaf whose buffer mask differs from its topology mask");
-        if (mType->leaf == LeafKind::Values) return compressedValues(nodeValues(2), leaf.mask, "leaf values");
+        if (mType->leaf == LeafKind::Values) return compressedValues(nodeValues(2), leaf.mask, true);
         Coord origin;
-        r.bytes(origin.data(), sizeof origin, where("leaf origin"));
+        r.bytes(origin.data(), sizeof origin, "leaf origin");
         if (origin != leaf.origin)
             r.fail("corrupt: grid '" + mGrid + "' has a leaf stored with origin (" + std::to_string(origin[0]) + "," +
                    std::to_string(origin[1]) + "," + std::to_string(origin[2]) + ") at (" +
                    std::to_string(leaf.origin[0]) + "," + std::to_string(leaf.origin[1]) + "," +
                    std::to_string(leaf.origin[2]) + ")");
-        if (mType->leaf == LeafKind::Bool) r.skip(maskBytes(2), where("leaf values"));
+        if (mType->leaf == LeafKind::Bool) r.skip(maskBytes(2), "leaf values");
     }
 
     /// io::readCompressedValues.
-    void compressedValues(uint32_t count, const Mask& valueMask, const char* what) {
-        const int8_t flag = r.read<int8_t>(where(std::string(what) + " compression flag"));
+    void compressedValues(uint32_t count, const Mask& valueMask, bool leaf) {
+        const char* what = leaf ? "leaf values" : "node values";
+        const int8_t flag = r.read<int8_t>(leaf ? "leaf values compression flag" : "node values compression flag");
         if (flag < 0 || flag > kNoMaskAndAllVals)
             r.fail("corrupt: grid '" + mGrid + "' has " + what + " with the unknown compression flag " +
                    std::to_string(flag));
         const uint32_t vb = mType->bytes;
         if (flag == 2 || flag == 4 || flag == 5) value("inactive value");
         if (flag == 5) value("second inactive value");
-        if (flag == 3 || flag == 4 || flag == 5) r.skip(count / 8, where("selection mask"));
+        if (flag == 3 || flag == 4 || flag == 5) r.skip(count / 8, "selection mask");
         uint32_t n = count;
         if ((mCompression & kCompressActiveMask) && flag != kNoMaskAndAllVals) n = countOn(valueMask);
         const bool asHalf = mHalf && mType->halfBytes != 0;
         if (asHalf && n < 1) return;  // HalfReader reads nothing for no values
-        data(uint64_t(n) * (asHalf ? mType->halfBytes : vb), what);
+        data(uint64_t(n) * (asHalf ? mType->halfBytes : vb), leaf);
     }
 
     /// io::readData: a Blosc or zip chunk, or raw bytes.
-    void data(uint64_t bytes, const char* what) {
-        if (!(mCompression & (kCompressBlosc | kCompressZip))) return r.skip(bytes, where(what));
+    void data(uint64_t bytes, bool leaf) {
+        const char* what = leaf ? "leaf values" : "node values";
+        if (!(mCompression & (kCompressBlosc | kCompressZip))) return r.skip(bytes, what);
         const bool blosc = mCompression & kCompressBlosc;
-        const int64_t n = r.read<int64_t>(where(std::string(what) + " chunk size"));
+        const int64_t n = r.read<int64_t>(leaf ? "leaf values chunk size" : "node values chunk size");
         if (n <= 0) {
             if (n == std::numeric_limits<int64_t>::min() || uint64_t(-n) != bytes)
                 r.fail("corrupt: grid '" + mGrid + "' has an uncompressed chunk of " + std::to_string(n) +
                        " bytes where " + std::to_string(bytes) + " are expected");
-            return r.skip(bytes, where(what));
+            return r.skip(bytes, what);
         }
-        r.need(uint64_t(n), where(std::string(what) + " compressed chunk"));
-        if (blosc) bloscHeader(r, where(what), uint64_t(n), bytes);
-        r.skip(uint64_t(n) - (blosc ? kBloscHeaderBytes : 0), where(what));
+        r.need(uint64_t(n), leaf ? "leaf values compressed chunk" : "node values compressed chunk");
+        if (blosc) bloscHeader(r, what, uint64_t(n), bytes);
+        r.skip(uint64_t(n) - (blosc ? kBloscHeaderBytes : 0), what);
     }
 
 private:
@@ -338,20 +350,20 @@ void delayedLoadMetadata(Reader& r, const std::string& where, uint32_t numBytes)
     const uint64_t end = r.pos() + numBytes;
     const uint64_t outer = r.limit();
     r.setLimit(end);
-    const uint32_t count = r.read<uint32_t>(where + " leaf count");
+    const uint32_t count = r.read<uint32_t>((where + " leaf count").c_str());
     auto array = [&](uint32_t chunk, uint64_t bytes, const char* what) {
         if (chunk > 0) {
-            r.need(chunk, where + " " + what);
+            r.need(chunk, (where + " " + what).c_str());
             // compression::bloscCompress (points/StreamCompression.cc) pads arrays shorter than
             // BLOSC_PAD_BYTES (128) to that size; shorter than 48 bytes it stores them raw.
             bloscHeader(r, where + " " + what, chunk, std::max<uint64_t>(bytes, 128));
-            r.skip(chunk - kBloscHeaderBytes, where + " " + what);
+            r.skip(chunk - kBloscHeaderBytes, (where + " " + what).c_str());
         } else {
-            r.skip(bytes, where + " " + what);
+            r.skip(bytes, (where + " " + what).c_str());
         }
     };
-    array(r.read<uint32_t>(where + " mask size"), count, "masks");
-    const uint32_t sizes = r.read<uint32_t>(where + " compressed-size size");
+    array(r.read<uint32_t>((where + " mask size").c_str()), count, "masks");
+    const uint32_t sizes = r.read<uint32_t>((where + " compressed-size size").c_str());
     if (sizes != std::numeric_limits<uint32_t>::max()) array(sizes, uint64_t(count) * 8, "compressed sizes");
     if (r.pos() != end)
         r.fail("corrupt: " + where + " uses " + std::to_string(r.pos() + numBytes - end) +
@@ -363,18 +375,18 @@ void delayedLoadMetadata(Reader& r, const std::string& where, uint32_t numBytes)
 /// registered fixed-size type's value with its own size whatever the stored size says, so the
 /// two must agree or the rest of the stream is misread.
 void metaMap(Reader& r, const std::string& owner) {
-    const uint32_t count = r.read<uint32_t>(owner + " metadata count");
+    const uint32_t count = r.read<uint32_t>((owner + " metadata count").c_str());
     if (uint64_t(count) * 12 > r.left())
         r.fail("truncated or corrupt: " + std::to_string(count) + " " + owner + " metadata entries need " +
                std::to_string(uint64_t(count) * 12) + "+ bytes, the file has " + std::to_string(r.left()) + " left");
     for (uint32_t i = 0; i < count; ++i) {
-        const std::string name = r.readString(owner + " metadata name");
-        const std::string type = r.readString(owner + " metadata type");
+        const std::string name = r.readString((owner + " metadata name").c_str());
+        const std::string type = r.readString((owner + " metadata type").c_str());
         const std::string where = owner + " metadata '" + conciseMessage(name, 60) + "'";
-        const uint32_t numBytes = r.read<uint32_t>(where + " size");
-        r.need(numBytes, where + " value");
+        const uint32_t numBytes = r.read<uint32_t>((where + " size").c_str());
+        r.need(numBytes, (where + " value").c_str());
         if (!openvdb::Metadata::isRegisteredType(type) || type == "string") {
-            r.skip(numBytes, where + " value");  // UnknownMetadata / StringMetadata read numBytes
+            r.skip(numBytes, (where + " value").c_str());  // UnknownMetadata / StringMetadata read numBytes
             continue;
         }
         if (type == openvdb::io::DelayedLoadMetadata::staticTypeName()) {
@@ -386,9 +398,9 @@ void metaMap(Reader& r, const std::string& owner) {
             r.fail("corrupt: " + where + " of type " + type + " has " + std::to_string(numBytes) +
                    " bytes, the type has " + std::to_string(expect));
         if (type == "bool") {
-            if (r.read<uint8_t>(where + " value") > 1) r.fail("corrupt: " + where + " is a bool that is neither 0 nor 1");
+            if (r.read<uint8_t>((where + " value").c_str()) > 1) r.fail("corrupt: " + where + " is a bool that is neither 0 nor 1");
         } else {
-            r.skip(numBytes, where + " value");
+            r.skip(numBytes, (where + " value").c_str());
         }
     }
 }
@@ -448,8 +460,12 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
 
         r.setLimit(uint64_t(endPos));
         GridWalker w(r, name, vt, asHalf);
+        const std::string context = "grid '" + name + "' ";
+        r.setContext(context);
         w.compressionFlags();
+        r.setContext("");
         metaMap(r, "grid '" + name + "'");
+        r.setContext(context);
         w.transform();
         if (g.tree == VdbTreeCheck::Walked) {
             w.tree();
@@ -460,6 +476,7 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
         if ((g.tree == VdbTreeCheck::Walked || g.tree == VdbTreeCheck::Instance) && r.pos() != uint64_t(endPos))
             r.fail("corrupt: grid '" + name + "' ends at byte " + std::to_string(r.pos()) +
                    ", its descriptor says " + std::to_string(endPos));
+        r.setContext("");
         r.setLimit(r.size());
         r.seek(uint64_t(endPos), "next grid descriptor");
         grids.push_back(std::move(g));
