@@ -1,11 +1,17 @@
 // Saving and loading photon-map bakes (PointDataGrids).
 #include "vdb_bake/baseline/photon_map_io.h"
 
+#include <fstream>
+#include <iterator>
+
 #include <gtest/gtest.h>
+#include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>
 
 #include "test_util.h"
 #include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/cache/inspect.h"
+#include "vdb_bake/cache/vdb_file_check.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/voxelize/voxelize.h"
@@ -126,6 +132,59 @@ TEST(PhotonMapIo, MissingPointGridAndForeignFilesAreNamed) {
     dir.write("text.vdb", "hello\n");
     expectMessage(dir.path("text.vdb"), dir.path("text.vdb") + ": not a readable VDB file");
     expectMessage(dir.path("absent.vdb"), dir.path("absent.vdb") + ": no such file");
+}
+
+// Point grids are not walked by the VDB check; vdb_bake reads the ones it wrote, vouched for by
+// the checksum of their bytes in the file metadata, and no others.
+TEST(PhotonMapIo, PointGridsAreReadOnlyWhenTheirChecksumMatches) {
+    test::TempDir dir;
+    const std::string p = dir.path("p.vdb");
+    savePhotonMap(smallFile("kdtree-knn"), p);
+    std::vector<VdbGridEntry> grids = checkVdbFileStructure(p);
+    ASSERT_EQ(grids.size(), 1u);
+    EXPECT_EQ(int(grids[0].tree), int(VdbTreeCheck::Points));
+    std::string bytes;
+    {
+        std::ifstream in(p, std::ios::binary);
+        bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    ASSERT_EQ(grids[0].end, bytes.size());
+    // One changed byte in the middle of the point data.
+    std::string bad = bytes;
+    bad[size_t((grids[0].begin + grids[0].end) / 2)] ^= 0x40;
+    std::ofstream(dir.path("bad.vdb"), std::ios::binary) << bad;
+    try {
+        loadPhotonMap(dir.path("bad.vdb"));
+        FAIL() << "no exception";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), dir.path("bad.vdb") +
+                  ": point grid 'photons' does not match its checksum: the file is corrupt or was modified");
+    }
+    // inspect still lists it, from the metadata only.
+    const FileReport r = inspectFile(dir.path("bad.vdb"));
+    ASSERT_EQ(r.grids.size(), 1u);
+    EXPECT_FALSE(r.grids[0].treeRead);
+    EXPECT_GT(r.grids[0].activeVoxels, 0u);  // from the grid statistics
+    EXPECT_TRUE(inspectFile(p).grids[0].treeRead);
+
+    // Another tool's point file (no checksum).
+    initOpenVdb();
+    const std::vector<openvdb::Vec3f> pos{{0.f, 0.f, 0.f}, {1.f, 2.f, 3.f}};
+    const openvdb::points::PointAttributeVector<openvdb::Vec3f> wrap(pos);
+    auto xf = openvdb::math::Transform::createLinearTransform(0.5);
+    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wrap, *xf);
+    auto points = openvdb::points::createPointDataGrid<openvdb::points::NullCodec, openvdb::points::PointDataGrid>(
+        *index, wrap, *xf);
+    points->setName("photons");
+    openvdb::io::File(dir.path("foreign.vdb")).write(openvdb::GridCPtrVec{points});
+    try {
+        loadPhotonMap(dir.path("foreign.vdb"));
+        FAIL() << "no exception";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), dir.path("foreign.vdb") +
+                  ": point grid 'photons' has no vdb_bake checksum (another tool's or an older vdb_bake's "
+                  "file), and vdb_bake reads only the point grids it wrote");
+    }
 }
 
 }  // namespace

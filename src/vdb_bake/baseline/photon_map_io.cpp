@@ -54,7 +54,8 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
     if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
     OpenedFile f;
-    for (const VdbGridEntry& g : checkVdbFileStructure(path))
+    const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
+    for (const VdbGridEntry& g : entries)
         if (readGrids && g.tree == VdbTreeCheck::NotWalked)
             throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " +
                              conciseMessage(g.type, 60) + ", which a vdb_bake photon map does not hold");
@@ -62,8 +63,15 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);
         f.meta = file.getMetadata();
-        if (readGrids) f.grids = file.getGrids();
+        if (readGrids) {
+            const auto stored = f.meta->getMetadata<openvdb::StringMetadata>(kPointsChecksumMeta);
+            const std::string why = pointGridsUnvouched(path, entries, stored ? stored->value() : "");
+            if (!why.empty()) throw InputError(path + ": " + why);
+            f.grids = file.getGrids();
+        }
         file.close();
+    } catch (const InputError&) {
+        throw;
     } catch (const std::exception& e) {
         throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
     }

@@ -42,14 +42,17 @@ FileReport inspectFile(const std::string& path) {
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
     const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
     std::set<std::string> metadataOnly;  // grid names whose trees are not read
-    for (const VdbGridEntry& e : entries)
-        if (e.tree == VdbTreeCheck::NotWalked) metadataOnly.insert(openvdb::io::GridDescriptor::stripSuffix(e.name));
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
         meta = file.getMetadata();
-        // Point grids are read whole: their buffers are not walked by the check (a known gap,
-        // docs/RELIABILITY.md); trees of other unwalked types are not read at all.
+        // Trees the check did not walk are not read: other tree types, and point grids unless
+        // vdb_bake's checksum vouches for their bytes (docs/RELIABILITY.md).
+        const auto stored = meta->getMetadata<openvdb::StringMetadata>(kPointsChecksumMeta);
+        const bool pointsVouched = pointGridsUnvouched(path, entries, stored ? stored->value() : "").empty();
+        for (const VdbGridEntry& e : entries)
+            if (e.tree == VdbTreeCheck::NotWalked || (e.tree == VdbTreeCheck::Points && !pointsVouched))
+                metadataOnly.insert(openvdb::io::GridDescriptor::stripSuffix(e.name));
         grids = metadataOnly.empty() ? file.getGrids() : file.readAllGridMetadata();
         if (!metadataOnly.empty())
             for (auto& g : *grids)
@@ -119,8 +122,8 @@ std::string formatReportText(const FileReport& r) {
                       g.bboxMax[2]);
         o << line;
         if (!g.treeRead)
-            o << "    (" << g.name << ": a " << g.valueType
-              << " tree vdb_bake does not read; numbers from the file's grid statistics)\n";
+            o << "    (" << g.name << ": tree not read, numbers from the file's grid statistics;"
+              << " see docs/RELIABILITY.md, \"What the VDB check covers\")\n";
     }
     if (r.isCache) {
         o << "vdb_bake cache:\n";

@@ -17,9 +17,10 @@ struct GridReport {
     uint64_t memoryBytes = 0;
     int bboxMin[3] = {0, 0, 0}, bboxMax[3] = {0, 0, 0};  ///< index space, active voxels
     double voxelSize = 0.0;                              ///< world units
-    /// False for a tree type the VDB check does not walk (see vdb_file_check.h): its metadata
-    /// and transform were read, its tree not; voxels, memory and bbox come from the grid's
-    /// statistics metadata (zero when the file has none).
+    /// False for a tree the VDB check does not walk (see vdb_file_check.h: another tree type,
+    /// or a point grid without a matching vdb_bake checksum): its metadata and transform were
+    /// read, its tree not; voxels, memory and bbox come from the grid's statistics metadata
+    /// (zero when the file has none).
     bool treeRead = true;
 };
 

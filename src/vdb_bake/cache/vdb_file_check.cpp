@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -445,6 +446,8 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
         const int64_t blockPos = r.read<int64_t>("grid offsets");
         const int64_t endPos = r.read<int64_t>("grid offsets");
         const uint64_t next = r.pos();
+        g.begin = uint64_t(gridPos);
+        g.end = uint64_t(endPos);
         if (gridPos != int64_t(next) || endPos < gridPos || (!instance && (blockPos < gridPos || endPos < blockPos)))
             r.fail("grid '" + name + "' has inconsistent byte offsets");
         if (uint64_t(endPos) > r.size())
@@ -482,6 +485,72 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
         grids.push_back(std::move(g));
     }
     return grids;
+}
+
+uint64_t pointGridsChecksum(const std::string& path, const std::vector<VdbGridEntry>& grids) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path + ": cannot open for reading");
+    uint64_t h = 0xcbf29ce484222325ull;
+    std::vector<char> buf(1 << 16);
+    for (const VdbGridEntry& g : grids) {
+        if (g.tree != VdbTreeCheck::Points) continue;
+        in.seekg(std::streamoff(g.begin));
+        for (uint64_t left = g.end - g.begin; left > 0;) {
+            const size_t n = size_t(std::min<uint64_t>(left, buf.size()));
+            if (!in.read(buf.data(), std::streamsize(n))) throw InputError(path + ": read error");
+            for (size_t i = 0; i < n; ++i) h = (h ^ uint8_t(buf[i])) * 0x100000001b3ull;
+            left -= n;
+        }
+    }
+    return h;
+}
+
+namespace {
+std::string hex16(uint64_t v) {
+    char b[17];
+    std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(v));
+    return b;
+}
+}  // namespace
+
+std::string pointGridsUnvouched(const std::string& path, const std::vector<VdbGridEntry>& grids,
+                                const std::string& storedHex) {
+    std::string names;
+    for (const VdbGridEntry& g : grids)
+        if (g.tree == VdbTreeCheck::Points)
+            names += (names.empty() ? "'" : ", '") + conciseMessage(openvdb::io::GridDescriptor::stripSuffix(g.name), 60) + "'";
+    if (names.empty()) return "";
+    if (storedHex.empty())
+        return "point grid " + names + " has no vdb_bake checksum (another tool's or an older vdb_bake's file), "
+               "and vdb_bake reads only the point grids it wrote";
+    if (storedHex != hex16(pointGridsChecksum(path, grids)))
+        return "point grid " + names + " does not match its checksum: the file is corrupt or was modified";
+    return "";
+}
+
+void stampPointGridsChecksum(const std::string& path) {
+    const std::vector<VdbGridEntry> grids = checkVdbFileStructure(path);
+    const std::string hex = hex16(pointGridsChecksum(path, grids));
+    // The metadata entry as MetaMap::writeMeta lays it out: name, type "string", size 16, value.
+    std::string needle;
+    auto u32 = [&](uint32_t v) { needle.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(uint32_t(std::strlen(kPointsChecksumMeta)));
+    needle += kPointsChecksumMeta;
+    u32(6);
+    needle += "string";
+    u32(16);
+    const uint64_t headEnd = grids.empty() ? 0 : grids.front().begin;
+    std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+    std::string head(size_t(headEnd), '\0');
+    if (!f || !f.read(head.data(), std::streamsize(head.size())))
+        throw InputError(path + ": cannot read back the file to stamp its checksum");
+    const size_t at = head.find(needle);
+    VDB_BAKE_CHECK(at != std::string::npos && head.find(needle, at + 1) == std::string::npos,
+                   "point file checksum placeholder");
+    f.seekp(std::streamoff(at + needle.size()));
+    f.write(hex.data(), 16);
+    f.close();
+    if (!f) throw InputError(path + ": cannot write the checksum into the file");
 }
 
 const VdbGridEntry* findVdbGrid(const std::vector<VdbGridEntry>& grids, const std::string& name) {

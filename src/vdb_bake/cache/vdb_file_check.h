@@ -11,8 +11,9 @@
 // bounded by the bytes that remain in the grid's byte range, and throws a one-line InputError.
 //
 // Point grids (PointDataGrid, PointIndexGrid) are not walked below their transform: their leaf
-// buffers are attribute sets, a format of their own. Only the photon-map reader and `inspect`
-// read them (see docs/RELIABILITY.md, "What the VDB check covers").
+// buffers are attribute sets, a format of their own. vdb_bake's own point files (photon maps,
+// photon dumps) carry a checksum of their point grids' bytes instead, and vdb_bake reads a
+// point grid only when that checksum matches (docs/RELIABILITY.md, "What the VDB check covers").
 #pragma once
 
 #include <string>
@@ -32,6 +33,7 @@ struct VdbGridEntry {
     std::string name;  ///< the unique name stored in the file
     std::string type;  ///< the tree type name, without the "_HalfFloat" suffix
     VdbTreeCheck tree = VdbTreeCheck::NotWalked;
+    uint64_t begin = 0, end = 0;  ///< the grid's bytes in the file (from its descriptor)
 };
 
 /// Throws InputError "PATH: not a readable VDB file (WHY)" when the file is not a VDB file, is
@@ -40,6 +42,22 @@ struct VdbGridEntry {
 /// Returns the grids in file order with how far each was checked; a caller that reads a grid's
 /// tree must read only Walked (or Instance) grids, or say why it reads another kind.
 std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path);
+
+/// File metadata (a string of 16 hex digits) in which vdb_bake's point files carry the
+/// 64-bit FNV-1a hash of their point grids' bytes (pointGridsChecksum).
+inline constexpr const char kPointsChecksumMeta[] = "vdb_bake_points_fnv1a";
+
+/// FNV-1a (64-bit) over the bytes of every Points grid in @p grids, in file order.
+uint64_t pointGridsChecksum(const std::string& path, const std::vector<VdbGridEntry>& grids);
+
+/// Empty when @p grids holds no point grid or @p storedHex (the kPointsChecksumMeta value, empty
+/// when the file has none) matches their bytes; else why the point grids must not be read.
+std::string pointGridsUnvouched(const std::string& path, const std::vector<VdbGridEntry>& grids,
+                                const std::string& storedHex);
+
+/// Writes the checksum of @p path's point grids into its kPointsChecksumMeta metadata, which
+/// must hold 16 placeholder characters (the file keeps its size and layout).
+void stampPointGridsChecksum(const std::string& path);
 
 /// The entry for grid @p name (a grid's name or its unique name in the file), or nullptr.
 const VdbGridEntry* findVdbGrid(const std::vector<VdbGridEntry>& grids, const std::string& name);

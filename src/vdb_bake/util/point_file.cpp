@@ -4,6 +4,7 @@
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>
 
+#include "vdb_bake/cache/vdb_file_check.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 
@@ -35,14 +36,19 @@ void writePointFile(const std::string& path, const std::string& gridName,
     }
     grid->setName(gridName);
 
+    // A checksum of the point grid's bytes, stamped in after the write: vdb_bake reads point
+    // grids only when it matches (their attribute buffers are not walked by the VDB check).
+    openvdb::MetaMap fileMeta(meta);
+    fileMeta.insertMeta(kPointsChecksumMeta, openvdb::StringMetadata(std::string(16, '0')));
     AtomicOutput out(path);
     try {
         openvdb::io::File f(out.tempPath());
-        f.write(openvdb::GridCPtrVec{grid}, meta);
+        f.write(openvdb::GridCPtrVec{grid}, fileMeta);
         f.close();
     } catch (const openvdb::Exception& e) {
         throw InputError(path + ": cannot write VDB: " + conciseMessage(e.what()));
     }
+    stampPointGridsChecksum(out.tempPath());
     out.commit();
 }
 
