@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
-scripts/build.sh build-release Release
+BUILD_TARGETS=vdb_bake scripts/build.sh build-release Release  # the tool only: no tests, no benchmarks
 mkdir -p out
 bin=./build-release/tools/vdb_bake/vdb_bake
 $bin bake data/cornell/cornell.json -o out/cornell.vdb --stats out/cornell_bake.json
