@@ -1,16 +1,18 @@
 # Google Benchmark programs. Never run in CI; see docs/BENCHMARKS.md for commands and results.
+# The source tree path goes into bench_paths.cpp alone (a definition of every file would differ
+# per clone and defeat ccache).
+add_library(vdb_bake_bench_paths OBJECT bench_paths.cpp)
+target_compile_definitions(vdb_bake_bench_paths PRIVATE VDB_BAKE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 foreach(b bench_voxelize bench_query bench_photons bench_gather)
-    add_executable(${b} ${b}.cpp)
+    add_executable(${b} ${b}.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
     target_link_libraries(${b} PRIVATE vdb_bake_lib benchmark::benchmark)
-    target_compile_definitions(${b} PRIVATE VDB_BAKE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 
 # bench/compare: the side-by-side comparison (not a Google Benchmark program). Built with the
 # benchmarks; a --quick smoke run is part of the test suite so it keeps working.
-add_executable(vdb_bake_compare compare.cpp)
+add_executable(vdb_bake_compare compare.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
 target_link_libraries(vdb_bake_compare PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11
     nlohmann_json::nlohmann_json)
-target_compile_definitions(vdb_bake_compare PRIVATE VDB_BAKE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(VDB_BAKE_BUILD_TESTS)
     add_test(NAME bench.compare_quick
         COMMAND vdb_bake_compare --quick --json ${CMAKE_CURRENT_BINARY_DIR}/compare_quick.json)

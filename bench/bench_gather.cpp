@@ -5,6 +5,7 @@
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
+#include "bench_paths.h"
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/scene/import.h"
@@ -23,7 +24,7 @@ struct Fixture {
     std::unique_ptr<EmbreeScene> rt;
     std::vector<glm::vec3> org, dir;  // kGatherRays consecutive rays share a primary hit
     Fixture() {
-        scene = loadScene(std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json");
+        scene = loadScene(benchCornellScenePath());
         VoxelizeOptions vo;
         vo.resolution = 256;
         cache = std::make_unique<OctreeCache>(voxelize(scene, vo));

@@ -1,6 +1,7 @@
 // Photon pass throughput (trace + splat) on the Cornell box at resolution 256.
 #include <benchmark/benchmark.h>
 
+#include "bench_paths.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/voxelize/voxelize.h"
@@ -8,7 +9,7 @@
 using namespace vdb_bake;
 
 static void BM_TraceSplatCornell(benchmark::State& state) {
-    static Scene scene = loadScene(std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json");
+    static Scene scene = loadScene(benchCornellScenePath());
     VoxelizeOptions vo;
     vo.resolution = 256;
     static OctreeCache cache = voxelize(scene, vo);

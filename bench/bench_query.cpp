@@ -9,6 +9,7 @@
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
+#include "bench_paths.h"
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/cache/mip.h"
@@ -35,7 +36,7 @@ struct Fixture {
     std::unique_ptr<KnnPhotonMap> knn;
     std::unique_ptr<PrecomputedIrradianceMap> nn;
     Fixture() {
-        scene = loadScene(std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json");
+        scene = loadScene(benchCornellScenePath());
         VoxelizeOptions vo;
         vo.resolution = 256;
         cache = std::make_unique<OctreeCache>(voxelize(scene, vo));

@@ -30,6 +30,7 @@
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
+#include "bench_paths.h"
 #include "procedural.h"
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/query.h"
@@ -58,7 +59,7 @@ double timed(F&& f) {
 }
 
 struct Args {
-    std::string scene = std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json";
+    std::string scene = benchCornellScenePath();
     int resolution = 256;
     double photons = 1e6;
     int width = 256, height = 256, spp = 2, gatherRays = 64, knn = 50;

@@ -19,7 +19,7 @@ export CCACHE_BASEDIR="$PWD"
 export CCACHE_NOHASHDIR=true
 
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DVDB_BAKE_FUZZ=ON -DVDB_BAKE_BUILD_TESTS=OFF \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_FUZZ=ON -DVDB_BAKE_BUILD_TESTS=OFF \
   -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
 cmake --build build-fuzz --parallel "$(nproc)" --target "${TARGETS[@]/#/fuzz_}"
 

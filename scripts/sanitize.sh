@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds vdb_bake under sanitizers (-O1 -g, only the CLI and the test binary) and runs tests:
+# Builds vdb_bake under sanitizers (-O1 -g1: line tables for the stack traces, no variable info,
+# which cut the build by a quarter; only the CLI and the test binary) and runs tests:
 #   asan: the whole gtest suite (unit and CLI tests; the CLI is instrumented too) under
 #         AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan/
 #   tsan: the multi-threaded bake/render/voxelize tests and the determinism tests under
@@ -15,7 +16,7 @@ JOBS=$(nproc)
 
 configure_and_build() {  # dir sanitizer
   cmake -S . -B "$1" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DVDB_BAKE_SANITIZE="$2" \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_SANITIZE="$2" \
     -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
   cmake --build "$1" --parallel "$JOBS" --target vdb_bake vdb_bake_tests
 }

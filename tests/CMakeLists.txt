@@ -26,11 +26,13 @@ add_executable(vdb_bake_tests
     inspect/slice_test.cpp
     util/progress_test.cpp
     integration/cli_tools_test.cpp
+    test_paths.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(vdb_bake_tests PRIVATE
-    VDB_BAKE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    VDB_BAKE_EXE="$<TARGET_FILE:vdb_bake>")
+# The paths go into test_paths.cpp alone: as definitions of every test file they would differ per
+# clone and defeat ccache on each fresh CI checkout.
+set_source_files_properties(test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
+    "VDB_BAKE_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";VDB_BAKE_EXE=\"$<TARGET_FILE:vdb_bake>\"")
 target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_lib vdb_bake_warnings GTest::gtest_main
     nlohmann_json::nlohmann_json)
 add_dependencies(vdb_bake_tests vdb_bake)

@@ -63,7 +63,13 @@ inline void addQuad(Scene& s, glm::vec3 a, glm::vec3 b, glm::vec3 c, glm::vec3 d
     s.triangleMaterial.push_back(mat);
 }
 
-/// The bundled Cornell box scene file (source tree path baked in at configure time).
-inline std::string cornellScenePath() { return std::string(VDB_BAKE_SOURCE_DIR) + "/data/cornell/cornell.json"; }
+/// The source tree and the vdb_bake executable under test. Configured into tests/test_paths.cpp
+/// only: an absolute path compiled into every test file would make each fresh clone (CI) miss
+/// ccache for all of them.
+const std::string& sourceDir();
+const std::string& vdbBakeExe();
+
+/// The bundled Cornell box scene file.
+inline std::string cornellScenePath() { return sourceDir() + "/data/cornell/cornell.json"; }
 
 }  // namespace vdb_bake::test

@@ -54,7 +54,7 @@ std::string* VdbFileCheck::sBytes = nullptr;
 
 TEST_F(VdbFileCheck, CompleteFileAndForeignFilesPass) {
     EXPECT_EQ(checkError(sDir->path("full.vdb")), "");
-    EXPECT_EQ(checkError(std::string(VDB_BAKE_SOURCE_DIR) + "/tests/fuzz/corpus/cache_load/other_tool.vdb"), "");
+    EXPECT_EQ(checkError(test::sourceDir() + "/tests/fuzz/corpus/cache_load/other_tool.vdb"), "");
 }
 
 // Every cut through the header, the metadata and the grid descriptors, and a sweep of cuts

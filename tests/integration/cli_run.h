@@ -1,4 +1,4 @@
-// Runs the vdb_bake CLI (VDB_BAKE_EXE, a compile definition of the test binary) for the CLI
+// Runs the vdb_bake CLI (test::vdbBakeExe()) for the CLI
 // tests, with stdout and stderr captured (neither is a terminal).
 #pragma once
 
@@ -23,7 +23,7 @@ struct CmdResult {
 /// Runs `vdb_bake ARGS` through the shell; stderr goes through a file in @p dir (removed after).
 inline CmdResult run(const std::string& args, const TempDir& dir) {
     const std::string errFile = dir.path("stderr.txt");
-    const std::string cmd = std::string(VDB_BAKE_EXE) + " " + args + " 2>" + errFile;
+    const std::string cmd = test::vdbBakeExe() + " " + args + " 2>" + errFile;
     CmdResult r;
     FILE* p = ::popen(cmd.c_str(), "r");
     std::array<char, 4096> buf{};

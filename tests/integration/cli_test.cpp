@@ -55,7 +55,7 @@ std::string readAll(const std::string& path) {
 }
 
 // A valid little bake (tests/fuzz/corpus) and files made from it or by plain OpenVDB code.
-std::string seedCache() { return std::string(VDB_BAKE_SOURCE_DIR) + "/tests/fuzz/corpus/cache_load/bake4.vdb"; }
+std::string seedCache() { return test::sourceDir() + "/tests/fuzz/corpus/cache_load/bake4.vdb"; }
 
 void writeVdb(const std::string& path, openvdb::GridPtrVec grids, const openvdb::MetaMap& meta) {
     openvdb::io::File f(path);
@@ -72,7 +72,7 @@ void writeBadInputs(const test::TempDir& dir) {
     dir.write("cut.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
                          "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
                          "end_header\n0 0 0\n1 0 0\n");
-    const std::string gltf = readAll(std::string(VDB_BAKE_SOURCE_DIR) + "/tests/fuzz/corpus/mesh_import/tri.gltf");
+    const std::string gltf = readAll(test::sourceDir() + "/tests/fuzz/corpus/mesh_import/tri.gltf");
     dir.write("cut.gltf", gltf.substr(1, 300));  // the corpus' first byte selects the format
     dir.write("cut.json", "{\"meshes\": [{\"file\": \"tri.obj\"");
     dir.write("inf.obj", "v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n");

@@ -75,7 +75,7 @@ uint64_t fnv1a(const std::string& s) {
 }
 
 void runOk(const std::string& args) {
-    const std::string cmd = std::string(VDB_BAKE_EXE) + " " + args + " --quiet";
+    const std::string cmd = test::vdbBakeExe() + " " + args + " --quiet";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
 }
 

@@ -33,7 +33,7 @@ constexpr auto kStopDeadline = std::chrono::seconds(2);
 
 class Child {
 public:
-    /// Starts VDB_BAKE_EXE with @p args; stdout is a pipe read by waitForLine, stderr goes to
+    /// Starts test::vdbBakeExe() with @p args; stdout is a pipe read by waitForLine, stderr goes to
     /// @p errFile.
     Child(const std::vector<std::string>& args, const std::string& errFile) {
         int fds[2];
@@ -45,12 +45,12 @@ public:
         posix_spawn_file_actions_addclose(&fa, fds[1]);
         posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, errFile.c_str(),
                                          O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        std::vector<std::string> argv{VDB_BAKE_EXE};
+        std::vector<std::string> argv{test::vdbBakeExe()};
         argv.insert(argv.end(), args.begin(), args.end());
         std::vector<char*> cargv;
         for (auto& a : argv) cargv.push_back(a.data());
         cargv.push_back(nullptr);
-        const int rc = ::posix_spawn(&mPid, VDB_BAKE_EXE, &fa, nullptr, cargv.data(), environ);
+        const int rc = ::posix_spawn(&mPid, test::vdbBakeExe().c_str(), &fa, nullptr, cargv.data(), environ);
         posix_spawn_file_actions_destroy(&fa);
         ::close(fds[1]);
         mOut = fds[0];
