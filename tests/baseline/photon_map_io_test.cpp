@@ -1,8 +1,10 @@
 // Saving and loading photon-map bakes (PointDataGrids).
 #include "vdb_bake/baseline/photon_map_io.h"
 
+#include <cstring>
 #include <fstream>
 #include <iterator>
+#include <random>
 
 #include <gtest/gtest.h>
 #include <openvdb/points/PointConversion.h>
@@ -13,6 +15,7 @@
 #include "vdb_bake/cache/inspect.h"
 #include "vdb_bake/cache/vdb_file_check.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/point_file.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -134,8 +137,8 @@ TEST(PhotonMapIo, MissingPointGridAndForeignFilesAreNamed) {
     expectMessage(dir.path("absent.vdb"), dir.path("absent.vdb") + ": no such file");
 }
 
-// Point grids are not walked by the VDB check; vdb_bake reads the ones it wrote, vouched for by
-// the checksum of their bytes in the file metadata, and no others.
+// vdb_bake reads the point grids it wrote, vouched for by the checksum of their bytes in the file
+// metadata, and no others; point layouts the VDB check does not walk are named.
 TEST(PhotonMapIo, PointGridsAreReadOnlyWhenTheirChecksumMatches) {
     test::TempDir dir;
     const std::string p = dir.path("p.vdb");
@@ -176,14 +179,144 @@ TEST(PhotonMapIo, PointGridsAreReadOnlyWhenTheirChecksumMatches) {
     auto points = openvdb::points::createPointDataGrid<openvdb::points::NullCodec, openvdb::points::PointDataGrid>(
         *index, wrap, *xf);
     points->setName("photons");
-    openvdb::io::File(dir.path("foreign.vdb")).write(openvdb::GridCPtrVec{points});
+    auto loadError = [](const std::string& path) -> std::string {
+        try {
+            loadPhotonMap(path);
+        } catch (const InputError& e) {
+            return e.what();
+        }
+        return "";
+    };
+    // Written the way vdb_bake writes point files, but without the checksum.
+    {
+        openvdb::io::File f(dir.path("foreign.vdb"));
+        f.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK);
+        f.write(openvdb::GridCPtrVec{points});
+    }
+    EXPECT_EQ(int(checkVdbFileStructure(dir.path("foreign.vdb"))[0].tree), int(VdbTreeCheck::Points));
+    EXPECT_EQ(loadError(dir.path("foreign.vdb")), dir.path("foreign.vdb") +
+              ": point grid 'photons' has no vdb_bake checksum (another tool's or an older vdb_bake's "
+              "file), and vdb_bake reads only the point grids it wrote");
+    // OpenVDB's default (Blosc) stores attribute arrays in pages shared between leaves, a layout
+    // the check does not follow: named, not read.
+    openvdb::io::File(dir.path("paged.vdb")).write(openvdb::GridCPtrVec{points});
+    const std::vector<VdbGridEntry> paged = checkVdbFileStructure(dir.path("paged.vdb"));
+    EXPECT_EQ(int(paged[0].tree), int(VdbTreeCheck::NotWalked));
+    EXPECT_EQ(paged[0].unchecked, "Blosc-paged attribute arrays");
+    EXPECT_EQ(loadError(dir.path("paged.vdb")), dir.path("paged.vdb") +
+              ": point grid 'photons' holds Blosc-paged attribute arrays, which vdb_bake does not read "
+              "(it reads the point files it writes)");
+    EXPECT_FALSE(inspectFile(dir.path("paged.vdb")).grids[0].treeRead);
+    // A PointIndexGrid: not a point data tree.
+    openvdb::io::File(dir.path("index.vdb")).write(openvdb::GridCPtrVec{index});
+    const std::vector<VdbGridEntry> idx = checkVdbFileStructure(dir.path("index.vdb"));
+    EXPECT_EQ(int(idx[0].tree), int(VdbTreeCheck::NotWalked));
+    EXPECT_EQ(idx[0].unchecked, "a tree of type " + index->tree().type());
+}
+
+std::string readFile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+std::string checkError(const std::string& path) {
     try {
-        loadPhotonMap(dir.path("foreign.vdb"));
+        checkVdbFileStructure(path);
+    } catch (const InputError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+// Two points in one leaf with one attribute besides P: a file small enough to cut everywhere.
+std::string twoPointFile(const test::TempDir& dir) {
+    const std::vector<openvdb::Vec3f> pos{{0.1f, 0.2f, 0.3f}, {0.4f, 0.2f, 0.1f}};
+    const std::vector<openvdb::Vec3f> n{{0.f, 0.f, 1.f}, {0.f, 1.f, 0.f}};
+    PointAttributes attrs;
+    attrs.vec3 = {{"N", &n}};
+    const std::string p = dir.path("two.vdb");
+    writePointFile(p, "pts", pos, attrs, openvdb::MetaMap());
+    return p;
+}
+
+// The point walk (cache/vdb_file_check): a point file cut anywhere is refused, and an attribute
+// array longer than its leaf's voxel offsets say (OpenVDB would index it past its points) too.
+TEST(PointFileCheck, EveryCutAndAnArrayLongerThanItsLeafAreRefused) {
+    test::TempDir dir;
+    const std::string p = twoPointFile(dir);
+    const std::vector<VdbGridEntry> grids = checkVdbFileStructure(p);
+    ASSERT_EQ(grids.size(), 1u);
+    EXPECT_EQ(int(grids[0].tree), int(VdbTreeCheck::Points));
+    const std::string bytes = readFile(p);
+    // Cuts through the header and metadata are VdbFileCheck.EveryTruncationIsRefused's part; the
+    // node masks (8 kB of topology) are sampled, the point buffers (the last 1.5 kB) cut everywhere.
+    const size_t buffers = bytes.size() - 1500;
+    for (size_t cut = size_t(grids[0].begin); cut < bytes.size(); cut += cut < buffers ? 61 : 1) {
+        const std::string c = dir.write("cut.vdb", bytes.substr(0, cut));
+        EXPECT_NE(checkError(c), "") << "cut at " << cut << " of " << bytes.size();
+    }
+    // P's array metadata: size 6 + 2 * 12 bytes, flags, serialization flags, length 2.
+    std::string meta(8, '\0');
+    const uint64_t arrayBytes = 6 + 2 * 12;
+    std::memcpy(meta.data(), &arrayBytes, 8);
+    const size_t at = bytes.find(meta, size_t(grids[0].begin));
+    ASSERT_NE(at, std::string::npos);
+    uint32_t length = 0;
+    std::memcpy(&length, bytes.data() + at + 10, 4);
+    ASSERT_EQ(length, 2u);
+    std::string longer = bytes;
+    length = 3;
+    std::memcpy(longer.data() + at + 10, &length, 4);
+    const std::string bad = dir.write("longer.vdb", longer);
+    EXPECT_EQ(checkError(bad), bad + ": not a readable VDB file (corrupt: point grid 'pts' has a leaf of 2 points "
+                                     "with an attribute array of 3)");
+}
+
+// What libFuzzer did in session 5: corrupt a photon map's point grid and forge its checksum.
+// Here the checksum is re-stamped after each corruption, so only the point walk stands between
+// the bytes and OpenVDB: each file is refused with one line or read without harm (run under
+// ASan+UBSan in CI).
+TEST(PointFileCheck, CorruptPointBytesWithARestampedChecksumAreRefusedOrReadSafely) {
+    test::TempDir dir;
+    const std::string p = dir.path("p.vdb");
+    PhotonMapFile small = smallFile("kdtree-1nn");
+    small.points.resize(200);
+    savePhotonMap(small, p);
+    const std::vector<VdbGridEntry> grids = checkVdbFileStructure(p);
+    const std::string bytes = readFile(p);
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<uint64_t> where(grids[0].begin, grids[0].end - 1);
+    int refused = 0, read = 0;
+    for (int i = 0; i < 600; ++i) {
+        std::string bad = bytes;
+        for (int k = 0; k < 1 + i % 3; ++k) bad[size_t(where(rng))] = char(rng());
+        const std::string f = dir.write("bad.vdb", bad);
+        try {
+            stampPointGridsChecksum(f);
+            loadPhotonMap(f);
+            ++read;
+        } catch (const InputError& e) {
+            EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+            ++refused;
+        }
+    }
+    RecordProperty("refused", refused);
+    RecordProperty("read", read);
+    EXPECT_GT(refused, 100);  // most corruptions break the structure
+    EXPECT_GT(read, 10);      // some only change values (positions, normals, powers)
+}
+
+// Fuzzing regression (cache_load, session 5): a photon map whose point grid libFuzzer corrupted
+// and whose checksum it forged; OpenVDB then read a root tile's active flag of 2 into a bool
+// (UBSan). The point walk refuses it.
+TEST(PointFileCheck, FuzzFoundForgedChecksumOverCorruptTopologyIsRefused) {
+    const std::string f = test::sourceDir() + "/tests/data/fuzz_forged_point_checksum.vdb";
+    try {
+        loadPhotonMap(f);
         FAIL() << "no exception";
     } catch (const InputError& e) {
-        EXPECT_EQ(std::string(e.what()), dir.path("foreign.vdb") +
-                  ": point grid 'photons' has no vdb_bake checksum (another tool's or an older vdb_bake's "
-                  "file), and vdb_bake reads only the point grids it wrote");
+        EXPECT_EQ(std::string(e.what()), f + ": not a readable VDB file (corrupt: grid 'irradiance_points' has "
+                                             "16777216 root tiles, more than its bytes can hold)");
     }
 }
 

@@ -56,9 +56,13 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
     OpenedFile f;
     const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
     for (const VdbGridEntry& g : entries)
-        if (readGrids && g.tree == VdbTreeCheck::NotWalked)
+        if (readGrids && g.tree == VdbTreeCheck::NotWalked) {
+            if (g.type.find("ptdataidx") != std::string::npos)
+                throw InputError(path + ": point grid '" + conciseMessage(g.name, 60) + "' holds " + g.unchecked +
+                                 ", which vdb_bake does not read (it reads the point files it writes)");
             throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " +
                              conciseMessage(g.type, 60) + ", which a vdb_bake photon map does not hold");
+        }
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);

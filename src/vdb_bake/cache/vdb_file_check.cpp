@@ -12,6 +12,7 @@
 #include <openvdb/Metadata.h>
 #include <openvdb/io/GridDescriptor.h>
 #include <openvdb/openvdb.h>
+#include <openvdb/points/StreamCompression.h>
 
 #include "vdb_bake/util/error.h"
 
@@ -21,7 +22,8 @@ namespace {
 
 // OpenVDB 10 file layout (io/Archive.cc, io/File.cc, io/GridDescriptor.cc, MetaMap.cc,
 // math/Transform.cc, math/Maps.h, tree/{Tree,RootNode,InternalNode,LeafNode}.h,
-// io/Compression.{h,cc}, io/DelayedLoadMetadata.cc).
+// io/Compression.{h,cc}, io/DelayedLoadMetadata.cc; for point grids Grid.h (multi-pass buffers),
+// points/PointDataGrid.h, points/AttributeSet.{h,cc}, points/AttributeArray.h).
 constexpr int64_t kMagic = 0x56444220;
 constexpr uint32_t kFirstVersion = 222;  // OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION (OpenVDB 3.0)
 constexpr uint32_t kLastVersion = 224;   // OPENVDB_FILE_VERSION_MULTIPASS_IO (OpenVDB 10)
@@ -29,6 +31,7 @@ constexpr uint32_t kCompressZip = 0x1, kCompressActiveMask = 0x2, kCompressBlosc
 constexpr int8_t kNoMaskAndAllVals = 6;  // io::NO_MASK_AND_ALL_VALS; 0..5 are the other flags
 constexpr uint32_t kBloscHeaderBytes = 16;
 constexpr char kHalfSuffix[] = "_HalfFloat";
+constexpr char kPointDataTree[] = "Tree_ptdataidx32_5_4_3";
 
 /// Reads a file with every read bounded by a byte limit (the file, or the current grid's range).
 class Reader {
@@ -118,7 +121,7 @@ struct ValueType {
     uint32_t halfBytes;
     LeafKind leaf;
 };
-constexpr std::array<ValueType, 9> kValueTypes{{
+constexpr std::array<ValueType, 10> kValueTypes{{
     {"Tree_float_5_4_3", 4, 2, LeafKind::Values},
     {"Tree_double_5_4_3", 8, 2, LeafKind::Values},
     {"Tree_int32_5_4_3", 4, 0, LeafKind::Values},
@@ -128,7 +131,30 @@ constexpr std::array<ValueType, 9> kValueTypes{{
     {"Tree_vec3d_5_4_3", 24, 6, LeafKind::Values},
     {"Tree_bool_5_4_3", 1, 0, LeafKind::Bool},
     {"Tree_mask_5_4_3", 1, 0, LeafKind::Mask},
+    // PointDataGrid: internal nodes and the root store PointDataIndex32 values like a volume
+    // tree; its leaves are walked by GridWalker::pointBuffers.
+    {kPointDataTree, 4, 0, LeafKind::Values},
 }};
+
+/// Attribute array types (value type, codec) the point walk knows, and bytes per stored value.
+struct AttributeType {
+    const char* type;
+    const char* codec;
+    uint32_t bytes;
+};
+constexpr std::array<AttributeType, 7> kAttributeTypes{{
+    {"vec3s", "null", 12}, {"float", "null", 4}, {"int32", "null", 4}, {"int64", "null", 8},
+    {"double", "null", 8}, {"vec3d", "null", 24}, {"vec3i", "null", 12},
+}};
+constexpr uint8_t kAttrConstantStride = 0x8;                   // AttributeArray::CONSTANTSTRIDE
+constexpr uint8_t kWriteStrided = 0x1, kWriteUniform = 0x2, kWritePaged = 0x8;  // SerializationFlag
+constexpr uint32_t kLeafVoxels = 512;
+
+/// Thrown inside a point grid's walk at a layout the check does not follow (Blosc-paged
+/// attributes, an unknown attribute type, ...): the grid is then reported NotWalked.
+struct NotFollowed {
+    std::string why;
+};
 
 // Node layout of the standard 5-4-3 tree.
 constexpr uint32_t kLog2[3] = {5, 4, 3};        // internal (upper), internal (lower), leaf
@@ -165,6 +191,8 @@ void bloscHeader(Reader& r, const std::string& where, uint64_t chunkBytes, uint6
                " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
                ", " + std::to_string(expectBytes) + " are expected");
 }
+
+void metaMap(Reader& r, const std::string& owner);
 
 /// Walks one grid from its compression flags to its end, as Archive::readGrid reads it.
 class GridWalker {
@@ -218,8 +246,11 @@ public:
         std::sort(children.begin(), children.end(),
                   [](const auto& a, const auto& b) { return a.first < b.first; });
         mTopologyEnd = r.pos();
-        for (const auto& child : children)
-            for (const Leaf& leaf : child.second) leafBuffer(leaf);
+        std::vector<Leaf> leaves;  // in the order their buffers are stored
+        for (auto& child : children)
+            for (Leaf& leaf : child.second) leaves.push_back(std::move(leaf));
+        if (mType->tree == std::string(kPointDataTree)) return pointBuffers(leaves);
+        for (const Leaf& leaf : leaves) leafBuffer(leaf);
     }
 
     uint64_t topologyEnd() const { return mTopologyEnd; }
@@ -298,6 +329,181 @@ private:
                    std::to_string(leaf.origin[0]) + "," + std::to_string(leaf.origin[1]) + "," +
                    std::to_string(leaf.origin[2]) + ")");
         if (mType->leaf == LeafKind::Bool) r.skip(maskBytes(2), "leaf values");
+    }
+
+    /// One attribute array of one leaf, as AttributeArray::readMetadata leaves it.
+    struct Array {
+        uint32_t bytesPerValue;
+        bool uniform;
+        uint64_t storedBytes;  // the bytes its buffer pass reads
+        uint64_t dataBytes;    // the bytes OpenVDB uses (and Blosc must produce)
+        uint32_t size;         // points in the array
+    };
+
+    /// Grid::readBuffers for a multi-pass (point) tree and PointDataLeafNode::readBuffers: a
+    /// pass count, then pass by pass every leaf's part: 0 the voxel-buffer size, 1 the attribute
+    /// descriptor (once when shared) and each array's metadata, 2..n+1 page sizes (none unless
+    /// paged), n+2 the voxel offsets, n+3..2n+2 each attribute's values, then cleanup passes.
+    /// Each leaf's voxel offsets must rise to the size of every one of its arrays: OpenVDB
+    /// indexes the arrays by those offsets unchecked.
+    void pointBuffers(const std::vector<Leaf>& leaves) {
+        const uint32_t passes = r.read<uint16_t>("point buffer pass count");
+        if (passes < 4 || passes % 2)
+            r.fail("corrupt: point grid '" + mGrid + "' has " + std::to_string(passes) +
+                   " buffer passes, a point grid has 4 plus 2 per attribute");
+        const uint32_t attributes = (passes - 4) / 2;
+        for (size_t i = 0; i < leaves.size(); ++i) r.skip(2, "point voxel buffer size");
+
+        std::vector<std::vector<Array>> arrays(leaves.size());
+        std::vector<uint32_t> shared;  // bytes per value of the shared descriptor's attributes
+        bool haveShared = false;
+        for (size_t i = 0; i < leaves.size(); ++i) {
+            std::vector<uint32_t> types = shared;
+            if (!haveShared) {
+                const uint8_t header = r.read<uint8_t>("point leaf header");
+                types = descriptor(attributes);
+                if (header & 2) r.skip(r.read<uint64_t>("point leaf skip size"), "point leaf skipped bytes");
+                if (header > 3)
+                    r.fail("corrupt: point grid '" + mGrid + "' has a leaf header with unknown flags " +
+                           std::to_string(header));
+                if (header & 1) {
+                    shared = types;
+                    haveShared = true;
+                }
+            }
+            for (uint32_t bytes : types) arrays[i].push_back(arrayMetadata(bytes));
+        }
+
+        std::vector<uint32_t> points(leaves.size());
+        for (size_t i = 0; i < leaves.size(); ++i) points[i] = voxelOffsets(leaves[i]);
+        for (size_t i = 0; i < leaves.size(); ++i)
+            for (const Array& a : arrays[i])
+                if (a.size != points[i])
+                    r.fail("corrupt: point grid '" + mGrid + "' has a leaf of " + std::to_string(points[i]) +
+                           " points with an attribute array of " + std::to_string(a.size));
+        for (uint32_t attr = 0; attr < attributes; ++attr)
+            for (size_t i = 0; i < leaves.size(); ++i) arrayValues(arrays[i][attr]);
+    }
+
+    /// AttributeSet::Descriptor::read: types and codecs, names and positions, groups, metadata.
+    /// Returns bytes per value of each attribute, in position order.
+    std::vector<uint32_t> descriptor(uint32_t attributes) {
+        const uint64_t count = r.read<uint64_t>("point attribute count");
+        if (count != attributes)
+            r.fail("corrupt: point grid '" + mGrid + "' has " + std::to_string(count) +
+                   " attributes where its pass count says " + std::to_string(attributes));
+        std::vector<uint32_t> bytes;
+        for (uint64_t i = 0; i < count; ++i) {
+            const std::string type = r.readString("point attribute type");
+            const std::string codec = r.readString("point attribute codec");
+            uint32_t b = 0;
+            for (const AttributeType& t : kAttributeTypes)
+                if (type == t.type && codec == t.codec) b = t.bytes;
+            if (b == 0)
+                throw NotFollowed{"an attribute of type " + conciseMessage(type, 30) + " with codec " +
+                                  conciseMessage(codec, 30)};
+            bytes.push_back(b);
+        }
+        std::set<std::string> names;
+        std::set<uint64_t> positions;
+        for (uint64_t i = 0; i < count; ++i) {
+            const std::string name = r.readString("point attribute name");
+            const uint64_t pos = r.read<uint64_t>("point attribute position");
+            if (pos >= count || !positions.insert(pos).second || !names.insert(name).second)
+                r.fail("corrupt: point grid '" + mGrid + "' has attribute names and positions that do not "
+                       "match its " + std::to_string(count) + " attributes");
+        }
+        const uint64_t groups = r.read<uint64_t>("point group count");
+        if (groups > r.left() / 12)
+            r.fail("corrupt: point grid '" + mGrid + "' has " + std::to_string(groups) +
+                   " point groups, more than its bytes can hold");
+        for (uint64_t i = 0; i < groups; ++i) {
+            r.readString("point group name");
+            r.skip(8, "point group offset");
+        }
+        metaMap(r, "grid '" + mGrid + "' point attribute");
+        return bytes;
+    }
+
+    /// TypedAttributeArray::readMetadata.
+    Array arrayMetadata(uint32_t bytesPerValue) {
+        const uint64_t bytes = r.read<uint64_t>("point attribute size");
+        const uint8_t flags = r.read<uint8_t>("point attribute flags");
+        const uint8_t serialization = r.read<uint8_t>("point attribute serialization flags");
+        const uint32_t size = r.read<uint32_t>("point attribute length");
+        if (serialization >= 0x10)
+            r.fail("corrupt: point grid '" + mGrid + "' has an attribute with unknown serialization flags " +
+                   std::to_string(serialization));
+        if (serialization & kWritePaged) throw NotFollowed{"Blosc-paged attribute arrays"};
+        if ((serialization & kWriteStrided) || !(flags & kAttrConstantStride))
+            throw NotFollowed{"strided attribute arrays"};
+        if (bytes < 6)
+            r.fail("corrupt: point grid '" + mGrid + "' has an attribute of " + std::to_string(bytes) +
+                   " bytes, fewer than its header");
+        Array a;
+        a.bytesPerValue = bytesPerValue;
+        a.uniform = serialization & kWriteUniform;
+        a.storedBytes = bytes - 6;
+        a.dataBytes = uint64_t(a.uniform ? 1 : size) * bytesPerValue;
+        a.size = size;
+        return a;
+    }
+
+    /// Pass n+2 of a point leaf: LeafNode::readBuffers with io::readCompressedValues specialised
+    /// for PointDataIndex32 (a 16-bit chunk size, 0xffff for raw values). Returns the points.
+    uint32_t voxelOffsets(const Leaf& leaf) {
+        if (readMask(2, "point leaf buffer mask") != leaf.mask)
+            r.fail("corrupt: grid '" + mGrid + "' has a leaf whose buffer mask differs from its topology mask");
+        constexpr uint32_t raw = kLeafVoxels * 4;
+        const uint16_t chunk = r.read<uint16_t>("point voxel offsets size");
+        std::vector<uint32_t> offsets(kLeafVoxels);
+        if (chunk == std::numeric_limits<uint16_t>::max()) {
+            r.bytes(offsets.data(), raw, "point voxel offsets");
+        } else {
+            std::vector<char> blosc(chunk);
+            r.bytes(blosc.data(), chunk, "point voxel offsets chunk");
+            checkBloscHeader(blosc, "point voxel offsets", raw);
+            try {
+                const auto values = openvdb::compression::bloscDecompress(blosc.data(), raw, false);
+                std::memcpy(offsets.data(), values.get(), raw);
+            } catch (const std::exception& e) {
+                r.fail("corrupt: point grid '" + mGrid + "' has voxel offsets Blosc cannot decompress (" +
+                       conciseMessage(e.what(), 80) + ")");
+            }
+        }
+        for (uint32_t v = 1; v < kLeafVoxels; ++v)
+            if (offsets[v] < offsets[v - 1])
+                r.fail("corrupt: point grid '" + mGrid + "' has voxel offsets that decrease");
+        return offsets.back();
+    }
+
+    /// TypedAttributeArray::readBuffers (not paged): a Blosc flag unless uniform, then the bytes.
+    void arrayValues(const Array& a) {
+        const uint8_t blosc = a.uniform ? 0 : r.read<uint8_t>("point attribute compression flag");
+        if (blosc > 1)
+            r.fail("corrupt: point grid '" + mGrid + "' has an attribute compression flag of " + std::to_string(blosc));
+        r.need(a.storedBytes, "point attribute values");
+        if (blosc) {
+            bloscHeader(r, "point attribute values", a.storedBytes, a.dataBytes);
+            return r.skip(a.storedBytes - kBloscHeaderBytes, "point attribute values");
+        }
+        if (a.storedBytes != a.dataBytes)
+            r.fail("corrupt: point grid '" + mGrid + "' has " + std::to_string(a.storedBytes) +
+                   " bytes of attribute values where " + std::to_string(a.dataBytes) + " are expected");
+        r.skip(a.storedBytes, "point attribute values");
+    }
+
+    /// bloscHeader for a chunk already in memory.
+    void checkBloscHeader(const std::vector<char>& chunk, const char* where, uint64_t expectBytes) {
+        uint32_t nbytes = 0, cbytes = 0;
+        if (chunk.size() >= kBloscHeaderBytes) {
+            std::memcpy(&nbytes, chunk.data() + 4, 4);
+            std::memcpy(&cbytes, chunk.data() + 12, 4);
+        }
+        if (chunk.size() < kBloscHeaderBytes || nbytes != expectBytes || cbytes != chunk.size())
+            r.fail("corrupt: " + r.context() + where + " is a Blosc chunk of " + std::to_string(chunk.size()) +
+                   " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
+                   ", " + std::to_string(expectBytes) + " are expected");
     }
 
     /// io::readCompressedValues.
@@ -457,9 +663,15 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
         const ValueType* vt = nullptr;
         for (const ValueType& t : kValueTypes)
             if (g.type == t.tree) vt = &t;
-        const bool points = g.type.find("ptdataidx") != std::string::npos || g.type.find("ptidx") != std::string::npos;
+        const bool pointData = g.type == kPointDataTree;
         g.tree = instance ? VdbTreeCheck::Instance
-                          : vt ? VdbTreeCheck::Walked : points ? VdbTreeCheck::Points : VdbTreeCheck::NotWalked;
+                          : !vt ? VdbTreeCheck::NotWalked : pointData ? VdbTreeCheck::Points : VdbTreeCheck::Walked;
+        if (!vt && !instance) g.unchecked = "a tree of type " + conciseMessage(g.type, 60);
+        // Before format 224 point leaves were stored in one pass (not walked).
+        if (pointData && !instance && version < kLastVersion) {
+            g.tree = VdbTreeCheck::NotWalked;
+            g.unchecked = "point data in file format " + std::to_string(version);
+        }
 
         r.setLimit(uint64_t(endPos));
         GridWalker w(r, name, vt, asHalf);
@@ -470,13 +682,18 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
         metaMap(r, "grid '" + name + "'");
         r.setContext(context);
         w.transform();
-        if (g.tree == VdbTreeCheck::Walked) {
-            w.tree();
-            if (w.topologyEnd() != uint64_t(blockPos))
-                r.fail("corrupt: grid '" + name + "' topology ends at byte " + std::to_string(w.topologyEnd()) +
-                       ", its descriptor says " + std::to_string(blockPos));
+        if (g.tree == VdbTreeCheck::Walked || g.tree == VdbTreeCheck::Points) {
+            try {
+                w.tree();
+            } catch (const NotFollowed& n) {
+                g.tree = VdbTreeCheck::NotWalked;
+                g.unchecked = n.why;
+            }
         }
-        if ((g.tree == VdbTreeCheck::Walked || g.tree == VdbTreeCheck::Instance) && r.pos() != uint64_t(endPos))
+        if ((g.tree == VdbTreeCheck::Walked || g.tree == VdbTreeCheck::Points) && w.topologyEnd() != uint64_t(blockPos))
+            r.fail("corrupt: grid '" + name + "' topology ends at byte " + std::to_string(w.topologyEnd()) +
+                   ", its descriptor says " + std::to_string(blockPos));
+        if (g.tree != VdbTreeCheck::NotWalked && r.pos() != uint64_t(endPos))
             r.fail("corrupt: grid '" + name + "' ends at byte " + std::to_string(r.pos()) +
                    ", its descriptor says " + std::to_string(endPos));
         r.setContext("");

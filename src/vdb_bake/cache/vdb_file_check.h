@@ -10,10 +10,14 @@
 // node's value chunk -- the way OpenVDB 10 reads it (file format 222-224), with every length
 // bounded by the bytes that remain in the grid's byte range, and throws a one-line InputError.
 //
-// Point grids (PointDataGrid, PointIndexGrid) are not walked below their transform: their leaf
-// buffers are attribute sets, a format of their own. vdb_bake's own point files (photon maps,
-// photon dumps) carry a checksum of their point grids' bytes instead, and vdb_bake reads a
-// point grid only when that checksum matches (docs/RELIABILITY.md, "What the VDB check covers").
+// Point data grids are walked too, in the layout vdb_bake writes them (format 224, attribute
+// arrays not Blosc-paged, of plain value types): topology, the attribute descriptor, every
+// array's metadata and values, and each leaf's voxel offsets, which must rise to every array's
+// length. Other point layouts (Houdini's paged Blosc arrays, codecs, strides, older formats) and
+// other tree types are reported NotWalked, with what was not followed; readers then read their
+// metadata only. vdb_bake's own point files also carry a checksum of their point grids' bytes,
+// and vdb_bake reads a point grid only when it matches (docs/RELIABILITY.md, "What the VDB
+// check covers").
 #pragma once
 
 #include <string>
@@ -25,8 +29,8 @@ namespace vdb_bake {
 enum class VdbTreeCheck {
     Walked,     ///< a volume tree of a type the check knows, walked to its last byte
     Instance,   ///< an instance of another grid: no tree of its own
-    Points,     ///< a point grid: header, metadata and transform walked, the tree not
-    NotWalked,  ///< another tree type (bool, mask, ...): header, metadata and transform only
+    Points,     ///< a point data grid, walked to its last byte (its attribute arrays too)
+    NotWalked,  ///< another tree type or point layout: header, metadata and transform only
 };
 
 struct VdbGridEntry {
@@ -34,6 +38,7 @@ struct VdbGridEntry {
     std::string type;  ///< the tree type name, without the "_HalfFloat" suffix
     VdbTreeCheck tree = VdbTreeCheck::NotWalked;
     uint64_t begin = 0, end = 0;  ///< the grid's bytes in the file (from its descriptor)
+    std::string unchecked;        ///< for NotWalked: what the check does not follow
 };
 
 /// Throws InputError "PATH: not a readable VDB file (WHY)" when the file is not a VDB file, is

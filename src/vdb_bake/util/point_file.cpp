@@ -37,12 +37,16 @@ void writePointFile(const std::string& path, const std::string& gridName,
     grid->setName(gridName);
 
     // A checksum of the point grid's bytes, stamped in after the write: vdb_bake reads point
-    // grids only when it matches (their attribute buffers are not walked by the VDB check).
+    // grids only when it matches.
     openvdb::MetaMap fileMeta(meta);
     fileMeta.insertMeta(kPointsChecksumMeta, openvdb::StringMetadata(std::string(16, '0')));
     AtomicOutput out(path);
     try {
         openvdb::io::File f(out.tempPath());
+        // Without Blosc the attribute arrays are stored whole per leaf rather than in Blosc pages
+        // shared between leaves, the layout the VDB check walks (cache/vdb_file_check.h). The
+        // float attributes barely compress anyway; voxel offsets are still Blosc-compressed.
+        f.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK);
         f.write(openvdb::GridCPtrVec{grid}, fileMeta);
         f.close();
     } catch (const openvdb::Exception& e) {
