@@ -187,26 +187,34 @@ TEST(PhotonMapIo, PointGridsAreReadOnlyWhenTheirChecksumMatches) {
         }
         return "";
     };
-    // Written the way vdb_bake writes point files, but without the checksum.
+    // Another tool's point file (no checksum), with OpenVDB's default compression (Blosc:
+    // attribute arrays in pages shared by consecutive leaves) and without (arrays per leaf).
+    openvdb::io::File(dir.path("paged.vdb")).write(openvdb::GridCPtrVec{points});
     {
         openvdb::io::File f(dir.path("foreign.vdb"));
         f.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK);
         f.write(openvdb::GridCPtrVec{points});
     }
-    EXPECT_EQ(int(checkVdbFileStructure(dir.path("foreign.vdb"))[0].tree), int(VdbTreeCheck::Points));
-    EXPECT_EQ(loadError(dir.path("foreign.vdb")), dir.path("foreign.vdb") +
-              ": point grid 'photons' has no vdb_bake checksum (another tool's or an older vdb_bake's "
-              "file), and vdb_bake reads only the point grids it wrote");
-    // OpenVDB's default (Blosc) stores attribute arrays in pages shared between leaves, a layout
-    // the check does not follow: named, not read.
-    openvdb::io::File(dir.path("paged.vdb")).write(openvdb::GridCPtrVec{points});
-    const std::vector<VdbGridEntry> paged = checkVdbFileStructure(dir.path("paged.vdb"));
-    EXPECT_EQ(int(paged[0].tree), int(VdbTreeCheck::NotWalked));
-    EXPECT_EQ(paged[0].unchecked, "Blosc-paged attribute arrays");
-    EXPECT_EQ(loadError(dir.path("paged.vdb")), dir.path("paged.vdb") +
-              ": point grid 'photons' holds Blosc-paged attribute arrays, which vdb_bake does not read "
-              "(it reads the point files it writes)");
-    EXPECT_FALSE(inspectFile(dir.path("paged.vdb")).grids[0].treeRead);
+    for (const char* name : {"paged.vdb", "foreign.vdb"}) {
+        EXPECT_EQ(int(checkVdbFileStructure(dir.path(name))[0].tree), int(VdbTreeCheck::Points)) << name;
+        EXPECT_EQ(loadError(dir.path(name)), dir.path(name) +
+                  ": point grid 'photons' has no vdb_bake checksum (another tool's or an older vdb_bake's "
+                  "file), and vdb_bake reads only the point grids it wrote");
+        EXPECT_FALSE(inspectFile(dir.path(name)).grids[0].treeRead);
+    }
+    // Positions in a fixed-point codec: a layout the check does not follow, named, not read.
+    auto fixed = openvdb::points::createPointDataGrid<openvdb::points::FixedPointCodec<false>,
+                                                      openvdb::points::PointDataGrid>(*index, wrap, *xf);
+    fixed->setName("photons");
+    openvdb::io::File(dir.path("fixed.vdb")).write(openvdb::GridCPtrVec{fixed});
+    const openvdb::NamePair pType = fixed->tree().cbeginLeaf()->attributeSet().descriptor().type(0);
+    const std::string notFollowed = "an attribute of type " + pType.first + " with codec " + pType.second;
+    const std::vector<VdbGridEntry> fx = checkVdbFileStructure(dir.path("fixed.vdb"));
+    EXPECT_EQ(int(fx[0].tree), int(VdbTreeCheck::NotWalked));
+    EXPECT_EQ(fx[0].unchecked, notFollowed);
+    EXPECT_EQ(loadError(dir.path("fixed.vdb")), dir.path("fixed.vdb") + ": point grid 'photons' holds " +
+              notFollowed + ", which vdb_bake does not read (it reads the point files it writes)");
+    EXPECT_FALSE(inspectFile(dir.path("fixed.vdb")).grids[0].treeRead);
     // A PointIndexGrid: not a point data tree.
     openvdb::io::File(dir.path("index.vdb")).write(openvdb::GridCPtrVec{index});
     const std::vector<VdbGridEntry> idx = checkVdbFileStructure(dir.path("index.vdb"));
@@ -228,7 +236,8 @@ std::string checkError(const std::string& path) {
     return "";
 }
 
-// Two points in one leaf with one attribute besides P: a file small enough to cut everywhere.
+// Two points in one leaf with one attribute besides P (vdb_bake's writer: Blosc, so arrays in
+// pages): a file small enough to cut everywhere.
 std::string twoPointFile(const test::TempDir& dir) {
     const std::vector<openvdb::Vec3f> pos{{0.1f, 0.2f, 0.3f}, {0.4f, 0.2f, 0.1f}};
     const std::vector<openvdb::Vec3f> n{{0.f, 0.f, 1.f}, {0.f, 1.f, 0.f}};
@@ -239,9 +248,25 @@ std::string twoPointFile(const test::TempDir& dir) {
     return p;
 }
 
-// The point walk (cache/vdb_file_check): a point file cut anywhere is refused, and an attribute
-// array longer than its leaf's voxel offsets say (OpenVDB would index it past its points) too.
-TEST(PointFileCheck, EveryCutAndAnArrayLongerThanItsLeafAreRefused) {
+/// @p bytes with the first @p from (an int32 or uint64) after byte @p after set to @p to; empty
+/// when there is none.
+template <typename T>
+std::string replaced(const std::string& bytes, size_t after, T from, T to) {
+    std::string f(sizeof(T), '\0'), t(sizeof(T), '\0');
+    std::memcpy(f.data(), &from, sizeof(T));
+    std::memcpy(t.data(), &to, sizeof(T));
+    const size_t at = bytes.find(f, after);
+    if (at == std::string::npos) return "";
+    std::string out = bytes;
+    out.replace(at, sizeof(T), t);
+    return out;
+}
+
+// The point walk (cache/vdb_file_check): a point file cut anywhere is refused; so are an
+// attribute page larger than its arrays (OpenVDB would never read it and copy the arrays from
+// nothing) and an array longer than its leaf's voxel offsets say (OpenVDB would index it past
+// its points).
+TEST(PointFileCheck, EveryCutABadPageAndAnArrayLongerThanItsLeafAreRefused) {
     test::TempDir dir;
     const std::string p = twoPointFile(dir);
     const std::vector<VdbGridEntry> grids = checkVdbFileStructure(p);
@@ -255,18 +280,37 @@ TEST(PointFileCheck, EveryCutAndAnArrayLongerThanItsLeafAreRefused) {
         const std::string c = dir.write("cut.vdb", bytes.substr(0, cut));
         EXPECT_NE(checkError(c), "") << "cut at " << cut << " of " << bytes.size();
     }
-    // P's array metadata: size 6 + 2 * 12 bytes, flags, serialization flags, length 2.
-    std::string meta(8, '\0');
-    const uint64_t arrayBytes = 6 + 2 * 12;
-    std::memcpy(meta.data(), &arrayBytes, 8);
-    const size_t at = bytes.find(meta, size_t(grids[0].begin));
-    ASSERT_NE(at, std::string::npos);
+    // P's page header: 24 bytes stored raw (too few for Blosc), written as -24.
+    const std::string bigPage = dir.write("page.vdb", replaced<int32_t>(bytes, size_t(grids[0].begin), -24, -28));
+    EXPECT_EQ(checkError(bigPage), bigPage + ": not a readable VDB file (corrupt: point grid 'pts' has an "
+                                             "attribute page larger than its arrays)");
+
+    // The same points without Blosc (arrays stored per leaf), P's array metadata: size 6 + 2 * 12
+    // bytes, then flags, serialization flags, length 2 -> 3 (and its size to match).
+    initOpenVdb();
+    const std::vector<openvdb::Vec3f> pos{{0.1f, 0.2f, 0.3f}, {0.4f, 0.2f, 0.1f}};
+    const openvdb::points::PointAttributeVector<openvdb::Vec3f> wrap(pos);
+    auto xf = openvdb::math::Transform::createLinearTransform(1.0);
+    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wrap, *xf);
+    auto grid = openvdb::points::createPointDataGrid<openvdb::points::NullCodec, openvdb::points::PointDataGrid>(
+        *index, wrap, *xf);
+    grid->setName("pts");
+    {
+        openvdb::io::File f(dir.path("unpaged.vdb"));
+        f.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK);
+        f.write(openvdb::GridCPtrVec{grid});
+    }
+    const std::string unpaged = readFile(dir.path("unpaged.vdb"));
+    const size_t begin = size_t(checkVdbFileStructure(dir.path("unpaged.vdb"))[0].begin);
+    std::string longer = replaced<uint64_t>(unpaged, begin, 6 + 2 * 12, 6 + 3 * 12);
+    ASSERT_FALSE(longer.empty());
+    const size_t meta = longer.find(std::string("\x2a\0\0\0\0\0\0\0", 8), begin);
+    ASSERT_NE(meta, std::string::npos);
     uint32_t length = 0;
-    std::memcpy(&length, bytes.data() + at + 10, 4);
+    std::memcpy(&length, longer.data() + meta + 10, 4);
     ASSERT_EQ(length, 2u);
-    std::string longer = bytes;
     length = 3;
-    std::memcpy(longer.data() + at + 10, &length, 4);
+    std::memcpy(longer.data() + meta + 10, &length, 4);
     const std::string bad = dir.write("longer.vdb", longer);
     EXPECT_EQ(checkError(bad), bad + ": not a readable VDB file (corrupt: point grid 'pts' has a leaf of 2 points "
                                      "with an attribute array of 3)");

@@ -335,10 +335,62 @@ private:
     struct Array {
         uint32_t bytesPerValue;
         bool uniform;
-        uint64_t storedBytes;  // the bytes its buffer pass reads
+        bool paged;
+        uint64_t storedBytes;  // the bytes its buffer pass reads (or takes from its page)
         uint64_t dataBytes;    // the bytes OpenVDB uses (and Blosc must produce)
         uint32_t size;         // points in the array
     };
+
+    /// compression::PagedInputStream of one attribute: Blosc pages shared by consecutive leaves'
+    /// arrays. Page headers come in the attribute's size pass, page data in its values pass.
+    struct Page {
+        int32_t compressed;     // > 0 a Blosc chunk of that many bytes, else -(raw bytes)
+        uint32_t uncompressed;  // bytes the page holds
+    };
+    struct PageStream {
+        std::vector<Page> pages;
+        uint64_t index = 0, uncompressed = 0;  // PagedInputStream's mByteIndex, mUncompressedBytes
+    };
+
+    /// PagedInputStream::createHandle (size pass): a new page header whenever the current page
+    /// is used up; the array must fit in its page (PageHandle::read copies it out unchecked).
+    void pageHandle(PageStream& s, const Array& a) {
+        if (s.index == s.uncompressed) {
+            const int32_t c = r.read<int32_t>("attribute page size");
+            int64_t u = c > 0 ? r.read<int32_t>("attribute page uncompressed size") : -int64_t(c);
+            if (u <= 0 || u > std::numeric_limits<int32_t>::max())
+                r.fail("corrupt: point grid '" + mGrid + "' has an attribute page of " + std::to_string(u) + " bytes");
+            s.pages.push_back({c, uint32_t(u)});
+            s.index = 0;
+            s.uncompressed = uint64_t(u);
+        }
+        if (s.index + a.storedBytes > s.uncompressed)
+            r.fail("corrupt: point grid '" + mGrid + "' has an attribute array of " + std::to_string(a.storedBytes) +
+                   " bytes beyond the end of its " + std::to_string(s.uncompressed) + "-byte page");
+        s.index += a.storedBytes;
+    }
+
+    /// PagedInputStream::read (values pass): each page's data when its first array comes, a raw
+    /// block or a Blosc chunk (Page::decompress sizes its buffer by the chunk's own header).
+    void pageRead(PageStream& s, size_t& nextPage, const Array& a) {
+        if (s.index == s.uncompressed) {
+            if (nextPage >= s.pages.size())
+                r.fail("corrupt: point grid '" + mGrid + "' reads more attribute pages than it has");
+            const Page& page = s.pages[nextPage++];
+            if (page.compressed > 0) {
+                // bloscCompress pads blocks of 48-127 bytes to 128 (BLOSC_PAD_BYTES).
+                const uint64_t padded = page.uncompressed < 128 ? 128 : page.uncompressed;
+                r.need(uint64_t(page.compressed), "attribute page");
+                bloscHeader(r, "attribute page", uint64_t(page.compressed), padded);
+                r.skip(uint64_t(page.compressed) - kBloscHeaderBytes, "attribute page");
+            } else {
+                r.skip(page.uncompressed, "attribute page");
+            }
+            s.uncompressed = page.uncompressed;
+            s.index = 0;
+        }
+        s.index += a.storedBytes;
+    }
 
     /// Grid::readBuffers for a multi-pass (point) tree and PointDataLeafNode::readBuffers: a
     /// pass count, then pass by pass every leaf's part: 0 the voxel-buffer size, 1 the attribute
@@ -374,6 +426,16 @@ private:
             for (uint32_t bytes : types) arrays[i].push_back(arrayMetadata(bytes));
         }
 
+        // Size passes: the page headers of each attribute's paged arrays.
+        std::vector<PageStream> streams(attributes);
+        for (uint32_t attr = 0; attr < attributes; ++attr) {
+            for (size_t i = 0; i < leaves.size(); ++i)
+                if (arrays[i][attr].paged) pageHandle(streams[attr], arrays[i][attr]);
+            // The values pass starts where this one ends: a last page not filled to its end
+            // would never be read, and its arrays copied from nothing.
+            if (streams[attr].index != streams[attr].uncompressed)
+                r.fail("corrupt: point grid '" + mGrid + "' has an attribute page larger than its arrays");
+        }
         std::vector<uint32_t> points(leaves.size());
         for (size_t i = 0; i < leaves.size(); ++i) points[i] = voxelOffsets(leaves[i]);
         for (size_t i = 0; i < leaves.size(); ++i)
@@ -381,8 +443,16 @@ private:
                 if (a.size != points[i])
                     r.fail("corrupt: point grid '" + mGrid + "' has a leaf of " + std::to_string(points[i]) +
                            " points with an attribute array of " + std::to_string(a.size));
-        for (uint32_t attr = 0; attr < attributes; ++attr)
-            for (size_t i = 0; i < leaves.size(); ++i) arrayValues(arrays[i][attr]);
+        for (uint32_t attr = 0; attr < attributes; ++attr) {
+            size_t nextPage = 0;
+            for (size_t i = 0; i < leaves.size(); ++i) {
+                const Array& a = arrays[i][attr];
+                if (a.paged)
+                    pageRead(streams[attr], nextPage, a);
+                else
+                    arrayValues(a);
+            }
+        }
     }
 
     /// AttributeSet::Descriptor::read: types and codecs, names and positions, groups, metadata.
@@ -434,7 +504,6 @@ private:
         if (serialization >= 0x10)
             r.fail("corrupt: point grid '" + mGrid + "' has an attribute with unknown serialization flags " +
                    std::to_string(serialization));
-        if (serialization & kWritePaged) throw NotFollowed{"Blosc-paged attribute arrays"};
         if ((serialization & kWriteStrided) || !(flags & kAttrConstantStride))
             throw NotFollowed{"strided attribute arrays"};
         if (bytes < 6)
@@ -443,9 +512,14 @@ private:
         Array a;
         a.bytesPerValue = bytesPerValue;
         a.uniform = serialization & kWriteUniform;
+        a.paged = serialization & kWritePaged;
         a.storedBytes = bytes - 6;
         a.dataBytes = uint64_t(a.uniform ? 1 : size) * bytesPerValue;
         a.size = size;
+        // A paged array is copied out of its page whole (PageHandle::read, an int size).
+        if (a.paged && a.storedBytes != a.dataBytes)
+            r.fail("corrupt: point grid '" + mGrid + "' has a paged attribute array of " +
+                   std::to_string(a.storedBytes) + " bytes where " + std::to_string(a.dataBytes) + " are expected");
         return a;
     }
 

@@ -10,12 +10,12 @@
 // node's value chunk -- the way OpenVDB 10 reads it (file format 222-224), with every length
 // bounded by the bytes that remain in the grid's byte range, and throws a one-line InputError.
 //
-// Point data grids are walked too, in the layout vdb_bake writes them (format 224, attribute
-// arrays not Blosc-paged, of plain value types): topology, the attribute descriptor, every
-// array's metadata and values, and each leaf's voxel offsets, which must rise to every array's
-// length. Other point layouts (Houdini's paged Blosc arrays, codecs, strides, older formats) and
-// other tree types are reported NotWalked, with what was not followed; readers then read their
-// metadata only. vdb_bake's own point files also carry a checksum of their point grids' bytes,
+// Point data grids are walked too (format 224, attributes of plain value types with the null
+// codec, constant stride, in Blosc pages or per leaf): topology, the attribute descriptor, every
+// array's metadata, the page headers and pages, every array's values, and each leaf's voxel
+// offsets, which must rise to every array's length. Other point layouts (codecs such as
+// fixed-point positions, strided arrays, older formats) and other tree types are reported
+// NotWalked, with what was not followed; readers then read their metadata only. vdb_bake's own point files also carry a checksum of their point grids' bytes,
 // and vdb_bake reads a point grid only when it matches (docs/RELIABILITY.md, "What the VDB
 // check covers").
 #pragma once

@@ -43,10 +43,6 @@ void writePointFile(const std::string& path, const std::string& gridName,
     AtomicOutput out(path);
     try {
         openvdb::io::File f(out.tempPath());
-        // Without Blosc the attribute arrays are stored whole per leaf rather than in Blosc pages
-        // shared between leaves, the layout the VDB check walks (cache/vdb_file_check.h). The
-        // float attributes barely compress anyway; voxel offsets are still Blosc-compressed.
-        f.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK);
         f.write(openvdb::GridCPtrVec{grid}, fileMeta);
         f.close();
     } catch (const openvdb::Exception& e) {
