@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <set>
 
 #include <openvdb/Metadata.h>
@@ -149,6 +150,10 @@ constexpr std::array<AttributeType, 7> kAttributeTypes{{
 constexpr uint8_t kAttrConstantStride = 0x8;                   // AttributeArray::CONSTANTSTRIDE
 constexpr uint8_t kWriteStrided = 0x1, kWriteUniform = 0x2, kWritePaged = 0x8;  // SerializationFlag
 constexpr uint32_t kLeafVoxels = 512;
+// OpenVDB allocates a Blosc chunk's decompressed size as its header says (twice over for pages):
+// pages above this (OpenVDB writes 1 MiB pages, larger only for one leaf's array of more than
+// ~87k points) are not followed, so a crafted header cannot make a read allocate gigabytes.
+constexpr uint64_t kMaxBloscBytes = 256ull << 20;
 
 /// Thrown inside a point grid's walk at a layout the check does not follow (Blosc-paged
 /// attributes, an unknown attribute type, ...): the grid is then reported NotWalked.
@@ -380,9 +385,7 @@ private:
             if (page.compressed > 0) {
                 // bloscCompress pads blocks of 48-127 bytes to 128 (BLOSC_PAD_BYTES).
                 const uint64_t padded = page.uncompressed < 128 ? 128 : page.uncompressed;
-                r.need(uint64_t(page.compressed), "attribute page");
-                bloscHeader(r, "attribute page", uint64_t(page.compressed), padded);
-                r.skip(uint64_t(page.compressed) - kBloscHeaderBytes, "attribute page");
+                bloscChunk(uint64_t(page.compressed), "attribute page", padded);
             } else {
                 r.skip(page.uncompressed, "attribute page");
             }
@@ -534,16 +537,7 @@ private:
         if (chunk == std::numeric_limits<uint16_t>::max()) {
             r.bytes(offsets.data(), raw, "point voxel offsets");
         } else {
-            std::vector<char> blosc(chunk);
-            r.bytes(blosc.data(), chunk, "point voxel offsets chunk");
-            checkBloscHeader(blosc, "point voxel offsets", raw);
-            try {
-                const auto values = openvdb::compression::bloscDecompress(blosc.data(), raw, false);
-                std::memcpy(offsets.data(), values.get(), raw);
-            } catch (const std::exception& e) {
-                r.fail("corrupt: point grid '" + mGrid + "' has voxel offsets Blosc cannot decompress (" +
-                       conciseMessage(e.what(), 80) + ")");
-            }
+            std::memcpy(offsets.data(), bloscChunk(chunk, "point voxel offsets", raw).get(), raw);
         }
         for (uint32_t v = 1; v < kLeafVoxels; ++v)
             if (offsets[v] < offsets[v - 1])
@@ -556,15 +550,33 @@ private:
         const uint8_t blosc = a.uniform ? 0 : r.read<uint8_t>("point attribute compression flag");
         if (blosc > 1)
             r.fail("corrupt: point grid '" + mGrid + "' has an attribute compression flag of " + std::to_string(blosc));
-        r.need(a.storedBytes, "point attribute values");
         if (blosc) {
-            bloscHeader(r, "point attribute values", a.storedBytes, a.dataBytes);
-            return r.skip(a.storedBytes - kBloscHeaderBytes, "point attribute values");
+            bloscChunk(a.storedBytes, "point attribute values", a.dataBytes);
+            return;
         }
         if (a.storedBytes != a.dataBytes)
             r.fail("corrupt: point grid '" + mGrid + "' has " + std::to_string(a.storedBytes) +
                    " bytes of attribute values where " + std::to_string(a.dataBytes) + " are expected");
         r.skip(a.storedBytes, "point attribute values");
+    }
+
+    /// A Blosc chunk of @p bytes that must decompress to @p expectBytes: the header checked, then
+    /// decompressed, so a corrupt chunk is refused here rather than failing inside OpenVDB's
+    /// reader (which then leaks the page handles of the arrays it has not read yet).
+    std::unique_ptr<char[]> bloscChunk(uint64_t bytes, const char* where, uint64_t expectBytes) {
+        if (expectBytes > kMaxBloscBytes)
+            throw NotFollowed{"a Blosc block of " + std::to_string(expectBytes >> 20) + " MiB (more than " +
+                              std::to_string(kMaxBloscBytes >> 20) + " MiB)"};
+        r.need(bytes, where);
+        std::vector<char> chunk(bytes);
+        r.bytes(chunk.data(), bytes, where);
+        checkBloscHeader(chunk, where, expectBytes);
+        try {
+            return openvdb::compression::bloscDecompress(chunk.data(), expectBytes, false);
+        } catch (const std::exception& e) {
+            r.fail("corrupt: point grid '" + mGrid + "' has " + where + " Blosc cannot decompress (" +
+                   conciseMessage(e.what(), 80) + ")");
+        }
     }
 
     /// bloscHeader for a chunk already in memory.
