@@ -39,9 +39,12 @@ if(VDB_BAKE_FUZZ)
     if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
         message(FATAL_ERROR "VDB_BAKE_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++), got ${CMAKE_CXX_COMPILER_ID}")
     endif()
+    # The ignore list by a path relative to the build directory (where Ninja runs the compiler):
+    # an absolute path differs per clone and made every fresh clone miss ccache for the whole
+    # fuzz build. scripts/fuzz.sh hashes the list's contents into ccache (CCACHE_EXTRAFILES).
+    file(RELATIVE_PATH _ubsan_ignore ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/tests/sanitize/ubsan_ignore.txt)
     add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
-        -fno-sanitize-recover=undefined
-        -fsanitize-ignorelist=${PROJECT_SOURCE_DIR}/tests/sanitize/ubsan_ignore.txt)
+        -fno-sanitize-recover=undefined -fsanitize-ignorelist=${_ubsan_ignore})
     add_link_options(-fsanitize=address,undefined)
 endif()
 

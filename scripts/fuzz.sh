@@ -17,6 +17,8 @@ TARGETS=("$@")
 [ ${#TARGETS[@]} -eq 0 ] && TARGETS=(scene_json mesh_import cache_load)
 export CCACHE_BASEDIR="$PWD"
 export CCACHE_NOHASHDIR=true
+# The UBSan ignore list is passed by a relative path ccache does not read: hash its contents.
+export CCACHE_EXTRAFILES="$PWD/tests/sanitize/ubsan_ignore.txt"
 
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_FUZZ=ON -DVDB_BAKE_BUILD_TESTS=OFF \

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
@@ -163,6 +165,33 @@ TEST(ImportErrors, MalformedObj) {
     EXPECT_NE(loadError(garbage).find("g.obj: cannot import: "), std::string::npos);
     std::string badIndex = dir.write("i.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
     EXPECT_EQ(loadError(badIndex), badIndex + ": cannot import: OBJ: vertex index out of range");
+}
+
+// Fuzzing regression (mesh_import, session 6): the corpus triangle .glb with its JSON chunk's
+// length set to 0x6503031c (1.7 GB) made Assimp allocate 2 GB and take 8 s. A binary glTF's header
+// and chunk lengths are now checked against the file before Assimp reads it.
+TEST(ImportErrors, FuzzFoundGlbChunkLongerThanTheFile) {
+    test::TempDir dir;
+    std::ifstream in(test::sourceDir() + "/tests/fuzz/corpus/mesh_import/tri.glb", std::ios::binary);
+    std::string glb((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    glb.erase(0, 1);  // the fuzz target's format-selector byte
+    const std::string ok = dir.write("ok.glb", glb);
+    EXPECT_EQ(loadScene(ok).triangles.size(), 1u);
+    auto patched = [&](const char* name, size_t at, uint32_t value) {
+        std::string b = glb;
+        std::memcpy(b.data() + at, &value, 4);
+        return dir.write(name, b);
+    };
+    const std::string huge = patched("huge.glb", 12, 0x6503031cu);
+    EXPECT_EQ(loadError(huge), huge + ": malformed glb: chunk 0 says 1694696220 bytes, " +
+                                   std::to_string(glb.size() - 20) + " are left in the file");
+    const std::string len = patched("len.glb", 8, 12);
+    EXPECT_EQ(loadError(len), len + ": malformed glb: the header says 12 bytes, the file has " +
+                                  std::to_string(glb.size()));
+    const std::string v1 = patched("v1.glb", 4, 1);
+    EXPECT_EQ(loadError(v1), v1 + ": malformed glb: version 1, vdb_bake reads glTF 2.0");
+    const std::string bin = patched("bin.glb", 16, 0x004E4942u);
+    EXPECT_EQ(loadError(bin), bin + ": malformed glb: the first chunk is not JSON");
 }
 
 // Fuzzing regression (mesh_import): this 232-byte PLY, a header whose lines hold NULs and whose

@@ -183,6 +183,36 @@ bool isMeshExtension(const std::string& path) {
     return ext == ".obj" || ext == ".ply" || ext == ".gltf" || ext == ".glb";
 }
 
+// A binary glTF's container (12-byte header, then chunks of length, type, data) checked against the
+// file before Assimp reads it: Assimp 5.2 allocates a chunk's length as the file states it (found
+// by fuzzing: an 869-byte .glb whose JSON chunk claimed 1.7 GB took 2 GB of memory and 8 s).
+void checkGlbContainer(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    auto u32 = [&](size_t at) {
+        uint32_t v = 0;
+        std::memcpy(&v, bytes.data() + at, 4);
+        return v;
+    };
+    const std::string where = path + ": malformed glb: ";
+    if (bytes.size() < 12) throw InputError(where + "the file is shorter than the 12-byte header");
+    if (u32(4) != 2) throw InputError(where + "version " + std::to_string(u32(4)) + ", vdb_bake reads glTF 2.0");
+    if (u32(8) != bytes.size())
+        throw InputError(where + "the header says " + std::to_string(u32(8)) + " bytes, the file has " +
+                         std::to_string(bytes.size()));
+    size_t at = 12;
+    for (int chunk = 0; at < bytes.size(); ++chunk) {
+        if (bytes.size() - at < 8)
+            throw InputError(where + "chunk " + std::to_string(chunk) + " is cut off in its 8-byte header");
+        const uint64_t length = u32(at);
+        if (length > bytes.size() - at - 8)
+            throw InputError(where + "chunk " + std::to_string(chunk) + " says " + std::to_string(length) +
+                             " bytes, " + std::to_string(bytes.size() - at - 8) + " are left in the file");
+        if (chunk == 0 && u32(at + 4) != 0x4E4F534Au) throw InputError(where + "the first chunk is not JSON");
+        at += 8 + size_t(length);
+    }
+}
+
 Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     checkReadable(path);
     if (!isMeshExtension(path))
@@ -201,6 +231,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         return scene;
     }
 
+    if (fileHead(path, 4) == "glTF") checkGlbContainer(path);
     Assimp::Importer importer;
     keepOnlyObjAndGltf(importer);
     // Keep points and lines out of the mesh list; we only want triangles.
