@@ -182,19 +182,27 @@ uint32_t countOn(const Mask& m) {
 
 /// A Blosc chunk's header (blosc.h: version, versionlz, flags, typesize, nbytes, blocksize,
 /// cbytes). OpenVDB gives Blosc no input length, Blosc trusts cbytes: it must be the chunk's size.
+/// The sizes Blosc header @p h (nullptr: none) states, against the chunk's and the expected size.
+void bloscSizes(const Reader& r, const std::string& where, const uint8_t* h, uint64_t chunkBytes,
+                uint64_t expectBytes) {
+    uint32_t nbytes = 0, cbytes = 0;
+    if (h) {
+        std::memcpy(&nbytes, h + 4, 4);
+        std::memcpy(&cbytes, h + 12, 4);
+    }
+    if (!h || nbytes != expectBytes || cbytes != chunkBytes)
+        r.fail("corrupt: " + r.context() + where + " is a Blosc chunk of " + std::to_string(chunkBytes) +
+               " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
+               ", " + std::to_string(expectBytes) + " are expected");
+}
+
 void bloscHeader(Reader& r, const std::string& where, uint64_t chunkBytes, uint64_t expectBytes) {
     if (chunkBytes < kBloscHeaderBytes)
         r.fail("corrupt: " + r.context() + where + " is a " + std::to_string(chunkBytes) +
                "-byte Blosc chunk, shorter than a Blosc header");
     uint8_t h[kBloscHeaderBytes];
     r.bytes(h, sizeof h, "Blosc chunk header");
-    uint32_t nbytes, cbytes;
-    std::memcpy(&nbytes, h + 4, 4);
-    std::memcpy(&cbytes, h + 12, 4);
-    if (nbytes != expectBytes || cbytes != chunkBytes)
-        r.fail("corrupt: " + r.context() + where + " is a Blosc chunk of " + std::to_string(chunkBytes) +
-               " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
-               ", " + std::to_string(expectBytes) + " are expected");
+    bloscSizes(r, where, h, chunkBytes, expectBytes);
 }
 
 void metaMap(Reader& r, const std::string& owner);
@@ -570,26 +578,14 @@ private:
         r.need(bytes, where);
         std::vector<char> chunk(bytes);
         r.bytes(chunk.data(), bytes, where);
-        checkBloscHeader(chunk, where, expectBytes);
+        const bool hasHeader = chunk.size() >= kBloscHeaderBytes;
+        bloscSizes(r, where, hasHeader ? reinterpret_cast<const uint8_t*>(chunk.data()) : nullptr, bytes, expectBytes);
         try {
             return openvdb::compression::bloscDecompress(chunk.data(), expectBytes, false);
         } catch (const std::exception& e) {
             r.fail("corrupt: point grid '" + mGrid + "' has " + where + " Blosc cannot decompress (" +
                    conciseMessage(e.what(), 80) + ")");
         }
-    }
-
-    /// bloscHeader for a chunk already in memory.
-    void checkBloscHeader(const std::vector<char>& chunk, const char* where, uint64_t expectBytes) {
-        uint32_t nbytes = 0, cbytes = 0;
-        if (chunk.size() >= kBloscHeaderBytes) {
-            std::memcpy(&nbytes, chunk.data() + 4, 4);
-            std::memcpy(&cbytes, chunk.data() + 12, 4);
-        }
-        if (chunk.size() < kBloscHeaderBytes || nbytes != expectBytes || cbytes != chunk.size())
-            r.fail("corrupt: " + r.context() + where + " is a Blosc chunk of " + std::to_string(chunk.size()) +
-                   " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
-                   ", " + std::to_string(expectBytes) + " are expected");
     }
 
     /// io::readCompressedValues.
