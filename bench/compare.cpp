@@ -33,6 +33,7 @@
 #include "bench_paths.h"
 #include "procedural.h"
 #include "vdb_bake/baseline/photon_map.h"
+#include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
@@ -102,22 +103,14 @@ RssResult rssOfBake(const Args& a, const std::string& backend, double photons) {
     if (pid == 0) {
         int code = 0;
         try {
-            Scene scene = loadScene(a.scene);
-            EmbreeScene rt(scene);
-            LightSet lights(scene);
-            PhotonOptions po;
-            po.photons = uint64_t(photons);
-            if (backend == "octree") {
-                VoxelizeOptions vo;
-                vo.resolution = a.resolution;
-                OctreeCache cache = voxelize(scene, vo);
-                PhotonAccumulator acc = tracePhotons(rt, lights, cache, po);
-                acc.writeTo(cache);
-                (void)CacheQuery(cache);  // the query tables a render would build
-            } else {
-                PhotonMapBake b = bakePhotonMap(rt, lights, po, backend, a.knn);
-                (void)b;
-            }
+            // The bake job the CLI runs, without writing a file.
+            BakeJobOptions o;
+            o.backend = parseCacheBackend(backend);
+            o.voxelize.grid.resolution = a.resolution;
+            o.photons.photons = uint64_t(photons);
+            o.knn = a.knn;
+            BakeJobResult b = bakeJob(a.scene, o);
+            if (b.cache) (void)CacheQuery(*b.cache);  // the query tables a render would build
         } catch (const std::exception& e) {
             std::fprintf(stderr, "rss child (%s, %g photons): %s\n", backend.c_str(), photons, e.what());
             code = 1;
@@ -485,7 +478,7 @@ int main(int argc, char** argv) {
             acc.reset();
         });
         log("bake: kd-tree k-NN and precomputed 1-NN ...\n");
-        PhotonMapBake knn = bakePhotonMap(rt, lights, po, "kdtree-knn", a.knn);
+        PhotonMapBake knn = bakePhotonMap(rt, lights, po, CacheBackend::KdTreeKnn, a.knn);
         std::unique_ptr<PrecomputedIrradianceMap> nn;
         const double tPre = timed([&] { nn = std::make_unique<PrecomputedIrradianceMap>(*knn.knn); });
         OctreeSource octSrc(*cache);
@@ -532,7 +525,7 @@ int main(int argc, char** argv) {
             bvo.resolution = a.resolution;
             OctreeCache bcache = voxelize(big, bvo);
             tracePhotons(brt, blights, bcache, po).writeTo(bcache);
-            PhotonMapBake bknn = bakePhotonMap(brt, blights, po, "kdtree-knn", a.knn);
+            PhotonMapBake bknn = bakePhotonMap(brt, blights, po, CacheBackend::KdTreeKnn, a.knn);
             PrecomputedIrradianceMap bnn(*bknn.knn);
             Camera bc;
             bc.eye = glm::vec3(5.f, 5.f, -9.f);
@@ -581,7 +574,7 @@ int main(int argc, char** argv) {
             tbb::global_control one1(tbb::global_control::max_allowed_parallelism, 1);
             oneSplat = timed([&] { tracePhotons(rt, lights, *cache, po); });
             oneKd = timed([&] {
-                PhotonMapBake b = bakePhotonMap(rt, lights, po, "kdtree-1nn", a.knn);
+                PhotonMapBake b = bakePhotonMap(rt, lights, po, CacheBackend::KdTree1nn, a.knn);
             });
             ro.mode = RenderMode::Gather;
             oneGather = render(rt, lights, &octSrc, cam, ro).seconds;

@@ -17,7 +17,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/cache/vdb_file_check.cpp
     vdb_bake/cache/display_grids.cpp
     vdb_bake/cache/inspect.cpp
-    vdb_bake/cache/memory_estimate.cpp
+    vdb_bake/cache/backend.cpp
     vdb_bake/cache/splat.cpp
     vdb_bake/cache/query.cpp
     vdb_bake/cache/mip.cpp
@@ -35,6 +35,16 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/inspect/colormap.cpp
     vdb_bake/inspect/slice.cpp
     vdb_bake/inspect/slice_image.cpp
+    vdb_bake/pipeline/job_support.cpp
+    vdb_bake/pipeline/console_observer.cpp
+    vdb_bake/pipeline/memory_estimate.cpp
+    vdb_bake/pipeline/scene_job.cpp
+    vdb_bake/pipeline/voxelize_job.cpp
+    vdb_bake/pipeline/bake_job.cpp
+    vdb_bake/pipeline/load_bake_job.cpp
+    vdb_bake/pipeline/render_job.cpp
+    vdb_bake/pipeline/slice_job.cpp
+    vdb_bake/pipeline/stats_json.cpp
 )
 target_include_directories(vdb_bake_lib PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>

@@ -17,7 +17,7 @@ add_executable(vdb_bake_tests
     baseline/photon_map_io_test.cpp
     util/interrupt_test.cpp
     util/memory_budget_test.cpp
-    cache/memory_estimate_test.cpp
+    pipeline/memory_estimate_test.cpp
     integration/cli_test.cpp
     integration/interrupt_test.cpp
     integration/determinism_test.cpp
@@ -33,7 +33,7 @@ target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # clone and defeat ccache on each fresh CI checkout.
 set_source_files_properties(test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
     "VDB_BAKE_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";VDB_BAKE_EXE=\"$<TARGET_FILE:vdb_bake>\"")
-target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_lib vdb_bake_warnings GTest::gtest_main
+target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_cli vdb_bake_lib vdb_bake_warnings GTest::gtest_main
     nlohmann_json::nlohmann_json)
 add_dependencies(vdb_bake_tests vdb_bake)
 

@@ -22,7 +22,7 @@
 namespace vdb_bake {
 namespace {
 
-PhotonMapFile smallFile(const std::string& backend) {
+PhotonMapFile smallFile(CacheBackend backend) {
     Scene s = loadScene(test::cornellScenePath());
     EmbreeScene rt(s);
     LightSet lights(s);
@@ -46,7 +46,7 @@ PhotonMapFile smallFile(const std::string& backend) {
 // Every point comes back with its normal and value exact and its position to float rounding
 // of a voxel-local offset; the metadata exactly.
 TEST(PhotonMapIo, RoundTripKeepsEveryPointAndTheMetadata) {
-    for (const std::string backend : {"kdtree-knn", "kdtree-1nn"}) {
+    for (const CacheBackend backend : {CacheBackend::KdTreeKnn, CacheBackend::KdTree1nn}) {
         test::TempDir dir;
         const PhotonMapFile f = smallFile(backend);
         ASSERT_GT(f.points.size(), 3000u);
@@ -88,7 +88,7 @@ TEST(PhotonMapIo, OctreeCacheIsNotAPhotonMap) {
     VoxelizeOptions vo;
     vo.resolution = 16;
     saveCache(voxelize(s, vo), dir.path("c.vdb"));
-    EXPECT_EQ(cacheBackendOfFile(dir.path("c.vdb")), "octree");
+    EXPECT_EQ(cacheBackendOfFile(dir.path("c.vdb")), CacheBackend::Octree);
     try {
         loadPhotonMap(dir.path("c.vdb"));
         FAIL() << "no exception";
@@ -142,7 +142,7 @@ TEST(PhotonMapIo, MissingPointGridAndForeignFilesAreNamed) {
 TEST(PhotonMapIo, PointGridsAreReadOnlyWhenTheirChecksumMatches) {
     test::TempDir dir;
     const std::string p = dir.path("p.vdb");
-    savePhotonMap(smallFile("kdtree-knn"), p);
+    savePhotonMap(smallFile(CacheBackend::KdTreeKnn), p);
     std::vector<VdbGridEntry> grids = checkVdbFileStructure(p);
     ASSERT_EQ(grids.size(), 1u);
     EXPECT_EQ(int(grids[0].tree), int(VdbTreeCheck::Points));
@@ -323,7 +323,7 @@ TEST(PointFileCheck, EveryCutABadPageAndAnArrayLongerThanItsLeafAreRefused) {
 TEST(PointFileCheck, CorruptPointBytesWithARestampedChecksumAreRefusedOrReadSafely) {
     test::TempDir dir;
     const std::string p = dir.path("p.vdb");
-    PhotonMapFile small = smallFile("kdtree-1nn");
+    PhotonMapFile small = smallFile(CacheBackend::KdTree1nn);
     small.points.resize(200);
     savePhotonMap(small, p);
     const std::vector<VdbGridEntry> grids = checkVdbFileStructure(p);

@@ -8,7 +8,7 @@
 #include "fuzz_input.h"
 #include "vdb_bake/baseline/photon_map_io.h"
 #include "vdb_bake/cache/cache_io.h"
-#include "vdb_bake/cache/memory_estimate.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string path = vdb_bake::fuzz::writeInput("cache.vdb", data, size);

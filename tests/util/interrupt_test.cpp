@@ -1,5 +1,6 @@
-// SIGINT/SIGTERM handling: the flag, the typed exception, and the guarantees built on it
-// (no committed output, polling loops stop before doing any more work).
+// Cancelling jobs: the Interrupter object, the typed exception, and the guarantees built on it
+// (no committed output, polling loops stop before doing any more work); and the CLI's signal
+// handlers, which only fire an Interrupter (tools/vdb_bake/signals.h).
 #include "vdb_bake/util/interrupt.h"
 
 #include <signal.h>
@@ -10,47 +11,44 @@
 
 #include <gtest/gtest.h>
 
+#include "signals.h"
 #include "test_util.h"
 #include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/util/atomic_file.h"
 
 namespace vdb_bake {
 namespace {
 
-class InterruptTest : public ::testing::Test {
-protected:
-    void SetUp() override { resetInterruptForTesting(); }
-    void TearDown() override {
-        resetInterruptForTesting();
-        ::signal(SIGINT, SIG_DFL);
-        ::signal(SIGTERM, SIG_DFL);
-    }
-};
-
-TEST_F(InterruptTest, NoSignalNoThrow) {
-    EXPECT_EQ(interruptSignal(), 0);
-    EXPECT_NO_THROW(throwIfInterrupted());
+TEST(Interrupter, NotInterruptedDoesNotThrow) {
+    Interrupter i;
+    EXPECT_FALSE(i.interrupted());
+    EXPECT_EQ(i.signalNumber(), 0);
+    EXPECT_NO_THROW(i.check());
+    EXPECT_NO_THROW(checkInterrupt(nullptr));
 }
 
-TEST_F(InterruptTest, SigintThrowsWithSignalNumberAndExitCode130) {
-    ASSERT_EQ(::raise(SIGINT), 0);  // handled: the test process survives
-    EXPECT_EQ(interruptSignal(), SIGINT);
+TEST(Interrupter, InterruptThrowsWithTheReasonAndExitCode) {
+    Interrupter i;
+    i.interrupt();  // a library caller's cancel: SIGINT's status
     try {
-        throwIfInterrupted();
+        checkInterrupt(&i);
         FAIL() << "expected Interrupted";
     } catch (const Interrupted& e) {
         EXPECT_EQ(e.signalNumber(), SIGINT);
         EXPECT_EQ(e.exitCode(), 130);
         EXPECT_STREQ(e.what(), "interrupted by SIGINT");
     }
+    i.reset();
+    EXPECT_NO_THROW(i.check());
 }
 
-TEST_F(InterruptTest, SigtermExitCode143AndFirstSignalWins) {
-    ASSERT_EQ(::raise(SIGTERM), 0);
-    installInterruptHandlers();  // SA_RESETHAND removed the SIGTERM handler; keep the process alive
-    ASSERT_EQ(::raise(SIGINT), 0);
+TEST(Interrupter, FirstReasonWins) {
+    Interrupter i;
+    i.interrupt(SIGTERM);
+    i.interrupt(SIGINT);
     try {
-        throwIfInterrupted();
+        i.check();
         FAIL() << "expected Interrupted";
     } catch (const Interrupted& e) {
         EXPECT_EQ(e.exitCode(), 143);
@@ -58,34 +56,70 @@ TEST_F(InterruptTest, SigtermExitCode143AndFirstSignalWins) {
     }
 }
 
-TEST_F(InterruptTest, CommitAfterSignalLeavesNoFile) {
+TEST(Interrupter, CommitAfterInterruptLeavesNoFile) {
     test::TempDir dir;
     const std::string path = dir.path("out.json");
+    Interrupter i;
     std::string temp;
     {
-        AtomicOutput out(path);
+        AtomicOutput out(path, &i);
         temp = out.tempPath();
         std::ofstream(temp) << "{}\n";
         ASSERT_TRUE(test::fileExists(temp));
-        ASSERT_EQ(::raise(SIGTERM), 0);
+        i.interrupt(SIGTERM);
         EXPECT_THROW(out.commit(), Interrupted);
         EXPECT_FALSE(test::fileExists(path));
     }
     EXPECT_FALSE(test::fileExists(temp)) << "temporary file left behind";
-    EXPECT_THROW(writeFileAtomic(path, "{}\n"), Interrupted);
+    EXPECT_THROW(writeFileAtomic(path, "{}\n", &i), Interrupted);
     EXPECT_FALSE(test::fileExists(path));
+    EXPECT_NO_THROW(writeFileAtomic(path, "{}\n"));  // another writer's output is not affected
+    EXPECT_TRUE(test::fileExists(path));
 }
 
-TEST_F(InterruptTest, PhotonBatchLoopRunsNoBatchAfterSignal) {
+TEST(Interrupter, PhotonBatchLoopRunsNoBatchAfterInterrupt) {
     PhotonOptions o;
     o.photons = 100 * kBatchSize;
+    Interrupter i;
     std::atomic<int> batches{0};
-    forEachPhotonBatch(o, [&](size_t, uint64_t, uint64_t) { ++batches; });
+    forEachPhotonBatch(o, [&](size_t, uint64_t, uint64_t) { ++batches; }, &i);
     EXPECT_EQ(batches.load(), 100);
     batches = 0;
-    ASSERT_EQ(::raise(SIGINT), 0);
-    EXPECT_THROW(forEachPhotonBatch(o, [&](size_t, uint64_t, uint64_t) { ++batches; }), Interrupted);
+    i.interrupt();
+    EXPECT_THROW(forEachPhotonBatch(o, [&](size_t, uint64_t, uint64_t) { ++batches; }, &i), Interrupted);
     EXPECT_EQ(batches.load(), 0);
+}
+
+// A job cancelled through its context stops and writes nothing: no signal involved.
+TEST(Interrupter, CancelledBakeJobWritesNoFile) {
+    test::TempDir dir;
+    BakeJobOptions o;
+    o.voxelize.grid.resolution = 16;
+    o.photons.photons = 20000;
+    o.voxelize.output = dir.path("b.vdb");
+    o.statsPath = dir.path("b.json");
+    Interrupter i;
+    i.interrupt();
+    JobContext c;
+    c.interrupter = &i;
+    EXPECT_THROW(bakeJob(test::cornellScenePath(), o, c), Interrupted);
+    EXPECT_FALSE(test::fileExists(dir.path("b.vdb")));
+    EXPECT_FALSE(test::fileExists(dir.path("b.json")));
+    EXPECT_TRUE(std::filesystem::is_empty(dir.path("")));
+}
+
+// The CLI's handlers: SIGINT/SIGTERM fire the interrupter they were given, the first wins.
+TEST(CliSignals, SignalsFireTheInterrupter) {
+    Interrupter i;
+    cli::installInterruptHandlers(i);
+    ASSERT_EQ(::raise(SIGTERM), 0);  // handled: the test process survives
+    EXPECT_EQ(i.signalNumber(), SIGTERM);
+    cli::installInterruptHandlers(i);  // SA_RESETHAND removed the handler; keep the process alive
+    ASSERT_EQ(::raise(SIGINT), 0);
+    EXPECT_EQ(i.signalNumber(), SIGTERM);
+    EXPECT_THROW(i.check(), Interrupted);
+    ::signal(SIGINT, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
 }
 
 // The watchdog exits without unwinding, so it deletes the temporary files itself.

@@ -47,7 +47,8 @@ struct PrecomputedIrradianceMap::Index : CloudIndex {
 };
 
 std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& lights,
-                                         const PhotonOptions& options, const ProgressFn& progress) {
+                                         const PhotonOptions& options, const ProgressFn& progress,
+                                         const Interrupter* interrupter) {
     validate(options);
     std::vector<std::vector<StoredPhoton>> batches(photonBatchCount(options));
     const uint64_t total = (options.last ? options.last : options.photons) - options.first;
@@ -65,7 +66,7 @@ std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& 
                             });
         const uint64_t d = done += (p1 - p0);
         if (progress) progress(d, total);
-    });
+    }, interrupter);
     size_t stored = 0;
     for (const auto& b : batches) stored += b.size();
     std::vector<StoredPhoton> all;
@@ -131,23 +132,23 @@ PrecomputedIrradianceMap::PrecomputedIrradianceMap(std::vector<StoredPhoton> poi
 
 PrecomputedIrradianceMap::~PrecomputedIrradianceMap() = default;
 
-void validatePhotonMapBackend(const std::string& backend) {
-    if (backend != "kdtree-knn" && backend != "kdtree-1nn")
-        throw UsageError("--cache-backend: unknown backend '" + backend +
-                         "' (use octree, kdtree-knn or kdtree-1nn)");
+void validateKnn(int k) {
+    if (k < 1 || k > kMaxKnn) throw UsageError("--knn: must be in [1, 100000]");
 }
 
 PhotonMapBake bakePhotonMap(const EmbreeScene& rt, const LightSet& lights,
-                            const PhotonOptions& options, const std::string& backend, int k,
-                            double maxRadius, const ProgressFn& progress) {
-    validatePhotonMapBackend(backend);
-    if (k < 1 || k > 100000) throw UsageError("--knn: must be in [1, 100000]");
+                            const PhotonOptions& options, CacheBackend backend, int k,
+                            double maxRadius, const ProgressFn& progress,
+                            const Interrupter* interrupter) {
+    if (!isPhotonMap(backend))
+        throw UsageError("bakePhotonMap: the octree backend is not a photon map");
+    validateKnn(k);
     using clock = std::chrono::steady_clock;
     PhotonMapBake b;
     b.backend = backend;
     b.maxRadius = maxRadius > 0.0 ? maxRadius : defaultMaxRadius(rt.scene(), options);
     auto t = clock::now();
-    std::vector<StoredPhoton> photons = collectPhotons(rt, lights, options, progress);
+    std::vector<StoredPhoton> photons = collectPhotons(rt, lights, options, progress, interrupter);
     b.traceSeconds = std::chrono::duration<double>(clock::now() - t).count();
     b.storedPhotons = photons.size();
     t = clock::now();
@@ -155,7 +156,7 @@ PhotonMapBake bakePhotonMap(const EmbreeScene& rt, const LightSet& lights,
                                            rt.scene().metersPerUnit);
     b.buildSeconds = std::chrono::duration<double>(clock::now() - t).count();
     b.peakMapBytes = b.knn->memoryBytes();
-    if (backend == "kdtree-1nn") {
+    if (backend == CacheBackend::KdTree1nn) {
         t = clock::now();
         b.nn = std::make_unique<PrecomputedIrradianceMap>(*b.knn);
         b.precomputeSeconds = std::chrono::duration<double>(clock::now() - t).count();

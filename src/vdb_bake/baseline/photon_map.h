@@ -16,6 +16,7 @@
 
 #include <openvdb/openvdb.h>
 
+#include "vdb_bake/cache/backend.h"
 #include "vdb_bake/cache/irradiance_source.h"
 #include "vdb_bake/photons/photon_tracer.h"
 
@@ -31,7 +32,8 @@ struct StoredPhoton {
 /// order (deterministic at any thread count).
 std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& lights,
                                          const PhotonOptions& options,
-                                         const ProgressFn& progress = {});
+                                         const ProgressFn& progress = {},
+                                         const Interrupter* interrupter = nullptr);
 
 /// The k-NN search radius cap used unless one is given: 4x the footprint radius the octree
 /// bake would use for the same photons (options.radius, else the automatic rule's h), world
@@ -82,7 +84,7 @@ private:
 /// baseline of bench/compare. The paper's photon pass for a kd-tree map: trace and store the
 /// photons, build the tree, and (kdtree-1nn) precompute irradiance at every 4th photon.
 struct PhotonMapBake {
-    std::string backend;  ///< "kdtree-knn" or "kdtree-1nn"
+    CacheBackend backend = CacheBackend::KdTreeKnn;  ///< a photon-map backend
     std::unique_ptr<KnnPhotonMap> knn;            ///< kdtree-knn (freed after a 1nn precompute)
     std::unique_ptr<PrecomputedIrradianceMap> nn; ///< kdtree-1nn
     size_t storedPhotons = 0;
@@ -94,13 +96,15 @@ struct PhotonMapBake {
     std::unique_ptr<IrradianceSource> source() const;
 };
 
-/// Throws UsageError unless @p backend is kdtree-knn or kdtree-1nn.
-void validatePhotonMapBackend(const std::string& backend);
+/// Throws UsageError naming --knn unless 1 <= @p k <= kMaxKnn.
+inline constexpr int kMaxKnn = 100000;
+void validateKnn(int k);
 
 /// @param maxRadius  k-NN radius cap, world units; 0 = defaultMaxRadius()
 PhotonMapBake bakePhotonMap(const EmbreeScene& rt, const LightSet& lights,
-                            const PhotonOptions& options, const std::string& backend, int k,
-                            double maxRadius = 0.0, const ProgressFn& progress = {});
+                            const PhotonOptions& options, CacheBackend backend, int k,
+                            double maxRadius = 0.0, const ProgressFn& progress = {},
+                            const Interrupter* interrupter = nullptr);
 
 /// Render-side adapter: any map with `irradiance(p, n)`.
 template <typename Map>

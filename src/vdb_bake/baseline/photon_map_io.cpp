@@ -1,6 +1,6 @@
 #include "vdb_bake/baseline/photon_map_io.h"
-#include "vdb_bake/cache/vdb_file_check.h"
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 
@@ -10,6 +10,7 @@
 #include <openvdb/points/PointDataGrid.h>
 
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/vdb_file_check.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/point_file.h"
@@ -21,11 +22,11 @@ namespace {
 
 namespace pts = openvdb::points;
 
-const char* pointGridName(const std::string& backend) {
-    return backend == "kdtree-1nn" ? "irradiance_points" : "photons";
+const char* pointGridName(CacheBackend backend) {
+    return backend == CacheBackend::KdTree1nn ? "irradiance_points" : "photons";
 }
-const char* valueAttrName(const std::string& backend) {
-    return backend == "kdtree-1nn" ? "irradiance" : "power";
+const char* valueAttrName(CacheBackend backend) {
+    return backend == CacheBackend::KdTree1nn ? "irradiance" : "power";
 }
 
 std::string hashHex(uint64_t h) {
@@ -84,18 +85,31 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
 
 }  // namespace
 
-std::string cacheBackendOfFile(const std::string& path) {
+namespace {
+
+// The file's `cache_backend` metadata as a backend; InputError naming the file for others.
+CacheBackend backendMeta(const std::string& path, const openvdb::MetaMap& meta) {
+    const std::string name = requireMeta<std::string>(path, meta, "cache_backend");
+    for (CacheBackend b : kCacheBackends)
+        if (name == cacheBackendName(b)) return b;
+    throw InputError(path + ": metadata 'cache_backend' = '" + name + "' is not a known backend");
+}
+
+}  // namespace
+
+CacheBackend cacheBackendOfFile(const std::string& path) {
     const OpenedFile f = openVdb(path, false);
     if (!(*f.meta)["vdb_bake_version"])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
-    if (!(*f.meta)["cache_backend"]) return "octree";
-    return requireMeta<std::string>(path, *f.meta, "cache_backend");
+    if (!(*f.meta)["cache_backend"]) return CacheBackend::Octree;
+    return backendMeta(path, *f.meta);
 }
 
-void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
+void savePhotonMap(const PhotonMapFile& file, const std::string& path,
+                   const Interrupter* interrupter) {
     initOpenVdb();
     const PhotonMapInfo& in = file.info;
-    VDB_BAKE_CHECK(in.backend == "kdtree-knn" || in.backend == "kdtree-1nn", "photon map backend");
+    VDB_BAKE_CHECK(isPhotonMap(in.backend), "photon map backend");
     std::vector<openvdb::Vec3f> P, N, V;
     P.reserve(file.points.size());
     N.reserve(file.points.size());
@@ -109,7 +123,7 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
 
     openvdb::MetaMap meta;
     meta.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
-    meta.insertMeta("cache_backend", openvdb::StringMetadata(in.backend));
+    meta.insertMeta("cache_backend", openvdb::StringMetadata(cacheBackendName(in.backend)));
     meta.insertMeta("scene_file", openvdb::StringMetadata(in.sceneFile));
     meta.insertMeta("scene_hash", openvdb::StringMetadata(hashHex(in.sceneHash)));
     meta.insertMeta("meters_per_unit", openvdb::DoubleMetadata(in.metersPerUnit));
@@ -121,13 +135,13 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path) {
     meta.insertMeta("seed", openvdb::Int64Metadata(int64_t(in.seed)));
     meta.insertMeta("max_depth", openvdb::Int32Metadata(in.maxDepth));
     meta.insertMeta("units", openvdb::StringMetadata(
-                                 in.backend == "kdtree-1nn"
+                                 in.backend == CacheBackend::KdTree1nn
                                      ? "P: world units; irradiance: W/m^2"
                                      : "P: world units; power: W per stored photon hit"));
 
     PointAttributes attrs;
     attrs.vec3 = {{"N", &N}, {valueName, &V}};
-    writePointFile(path, pointGridName(in.backend), P, attrs, meta);
+    writePointFile(path, pointGridName(in.backend), P, attrs, meta, interrupter);
 }
 
 PhotonMapFile loadPhotonMap(const std::string& path) {
@@ -139,10 +153,10 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
     PhotonMapFile out;
     PhotonMapInfo& info = out.info;
     info.version = requireMeta<std::string>(path, *f.meta, "vdb_bake_version");
-    info.backend = requireMeta<std::string>(path, *f.meta, "cache_backend");
-    if (info.backend != "kdtree-knn" && info.backend != "kdtree-1nn")
-        throw InputError(path + ": metadata 'cache_backend' = '" + info.backend +
-                         "' is not a photon-map backend");
+    info.backend = backendMeta(path, *f.meta);
+    if (!isPhotonMap(info.backend))
+        throw InputError(path + ": metadata 'cache_backend' = '" +
+                         cacheBackendName(info.backend) + "' is not a photon-map backend");
     info.sceneFile = requireMeta<std::string>(path, *f.meta, "scene_file");
     const std::string hash = requireMeta<std::string>(path, *f.meta, "scene_hash");
     char* end = nullptr;
@@ -202,6 +216,25 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
         throw InputError(path + ": grid '" + gridName + "' holds " + std::to_string(out.points.size()) +
                          " points, metadata 'stored_points' says " + std::to_string(stored));
     return out;
+}
+
+PhotonMapBake photonMapFromFile(PhotonMapFile file, int k, double metersPerUnit) {
+    validateKnn(k);
+    const auto t = std::chrono::steady_clock::now();
+    PhotonMapBake map;
+    map.backend = file.info.backend;
+    map.maxRadius = file.info.maxRadius;
+    map.storedPhotons = file.points.size();
+    if (map.backend == CacheBackend::KdTree1nn) {
+        map.nn = std::make_unique<PrecomputedIrradianceMap>(std::move(file.points));
+        map.peakMapBytes = map.nn->memoryBytes();
+    } else {
+        map.knn = std::make_unique<KnnPhotonMap>(std::move(file.points), k, file.info.maxRadius,
+                                                 metersPerUnit);
+        map.peakMapBytes = map.knn->memoryBytes();
+    }
+    map.buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    return map;
 }
 
 }  // namespace vdb_bake

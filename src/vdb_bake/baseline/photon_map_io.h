@@ -22,7 +22,7 @@
 namespace vdb_bake {
 
 struct PhotonMapInfo {
-    std::string backend;        ///< "kdtree-knn" or "kdtree-1nn"
+    CacheBackend backend = CacheBackend::KdTreeKnn;  ///< a photon-map backend
     std::string sceneFile;
     uint64_t sceneHash = 0;
     double metersPerUnit = 1.0;
@@ -43,15 +43,21 @@ struct PhotonMapFile {
 };
 
 /// Writes @p file to @p path atomically. Throws InputError on failure.
-void savePhotonMap(const PhotonMapFile& file, const std::string& path);
+void savePhotonMap(const PhotonMapFile& file, const std::string& path,
+                   const Interrupter* interrupter = nullptr);
 
 /// Reads a file written by savePhotonMap. Throws InputError naming the file when it is missing,
 /// unreadable, not a photon-map bake, or has missing or mistyped grids or attributes.
 PhotonMapFile loadPhotonMap(const std::string& path);
 
-/// The `cache_backend` a vdb_bake file was baked with: "octree" for voxel caches (files
-/// without that metadata), else the photon-map backend. Throws InputError when @p path is
-/// missing or not a readable VDB file.
-std::string cacheBackendOfFile(const std::string& path);
+/// The `cache_backend` a vdb_bake file was baked with: Octree for voxel caches (files without
+/// that metadata), else the photon-map backend. Throws InputError when @p path is missing, not
+/// a readable VDB file, or names an unknown backend.
+CacheBackend cacheBackendOfFile(const std::string& path);
+
+/// The kd-tree photon map of a saved bake, its tree rebuilt from the file's points (kdtree-knn
+/// with @p k photons per estimate and the file's radius cap; kdtree-1nn from the precomputed
+/// points). The returned bake's trace times are zero; buildSeconds is the rebuild.
+PhotonMapBake photonMapFromFile(PhotonMapFile file, int k, double metersPerUnit);
 
 }  // namespace vdb_bake

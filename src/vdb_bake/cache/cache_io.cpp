@@ -213,7 +213,7 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
     }
     if (opt.half) applyHalf(grids, path);
 
-    AtomicOutput out(path);
+    AtomicOutput out(path, opt.interrupter);
     try {
         openvdb::io::File file(out.tempPath());
         file.write(grids, meta);

@@ -29,6 +29,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/display_grids.h"
+#include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
 
@@ -43,6 +44,8 @@ struct CacheWriteOptions {
     /// Albedo per cluster in cache order (voxelize()); null: no `color`/`albedo` grids.
     const std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr;
     std::string commandLine;  ///< recorded as metadata `command_line`
+    /// The write is not committed once this fired (util/interrupt.h); optional.
+    const Interrupter* interrupter = nullptr;
 };
 
 /// Writes @p cache to @p path atomically (temp file + rename). Throws InputError on failure,

@@ -220,8 +220,8 @@ void checkSliceOutput(const std::string& path, bool raw) {
 namespace {
 
 void writeOiio(const std::string& path, const OIIO::ImageSpec& specIn, OIIO::TypeDesc data,
-               const void* pixels) {
-    AtomicOutput tmp(path);
+               const void* pixels, const Interrupter* interrupter) {
+    AtomicOutput tmp(path, interrupter);
     auto out = OIIO::ImageOutput::create(tmp.tempPath());
     if (!out) throw InputError(path + ": cannot create image writer");
     OIIO::ImageSpec spec = specIn;
@@ -234,13 +234,14 @@ void writeOiio(const std::string& path, const OIIO::ImageSpec& specIn, OIIO::Typ
 
 }  // namespace
 
-void writeSliceImage(const Canvas& canvas, const std::string& path, const std::string& description) {
+void writeSliceImage(const Canvas& canvas, const std::string& path, const std::string& description,
+                     const Interrupter* interrupter) {
     checkSliceOutput(path, false);
     if (lowerExtension(path) == ".png") {
         OIIO::ImageSpec spec(canvas.width, canvas.height, 4, OIIO::TypeDesc::UINT8);
         spec.attribute("oiio:ColorSpace", "sRGB");
         spec.attribute("ImageDescription", description);
-        writeOiio(path, spec, OIIO::TypeDesc::UINT8, canvas.rgba.data());
+        writeOiio(path, spec, OIIO::TypeDesc::UINT8, canvas.rgba.data(), interrupter);
         return;
     }
     OIIO::ImageSpec spec(canvas.width, canvas.height, 4, OIIO::TypeDesc::FLOAT);
@@ -251,10 +252,10 @@ void writeSliceImage(const Canvas& canvas, const std::string& path, const std::s
         for (size_t k = 0; k < 3; ++k) px[i + k] = srgbDecode(canvas.rgba[i + k] / 255.f);
         px[i + 3] = canvas.rgba[i + 3] / 255.f;
     }
-    writeOiio(path, spec, OIIO::TypeDesc::FLOAT, px.data());
+    writeOiio(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
 }
 
-void writeSliceValues(const Slice& slice, const std::string& path) {
+void writeSliceValues(const Slice& slice, const std::string& path, const Interrupter* interrupter) {
     checkSliceOutput(path, true);
     const int nc = slice.channels + 1;
     OIIO::ImageSpec spec(slice.width, slice.height, nc, OIIO::TypeDesc::FLOAT);
@@ -282,7 +283,7 @@ void writeSliceValues(const Slice& slice, const std::string& path) {
             px[p * size_t(nc) + size_t(k)] = slice.values[p * size_t(slice.channels) + size_t(k)];
         px[p * size_t(nc) + size_t(nc - 1)] = 1.f;
     }
-    writeOiio(path, spec, OIIO::TypeDesc::FLOAT, px.data());
+    writeOiio(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
 }
 
 }  // namespace vdb_bake

@@ -29,6 +29,7 @@
 #include "vdb_bake/inspect/bitmap_font.h"
 #include "vdb_bake/inspect/colormap.h"
 #include "vdb_bake/inspect/slice.h"
+#include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
 
@@ -88,9 +89,11 @@ void checkSliceOutput(const std::string& path, bool raw);
 
 /// Writes @p canvas as .png (8-bit sRGB) or .exr (linear float), atomically; @p description
 /// goes into the ImageDescription attribute. Throws InputError on failure.
-void writeSliceImage(const Canvas& canvas, const std::string& path, const std::string& description);
+void writeSliceImage(const Canvas& canvas, const std::string& path, const std::string& description,
+                     const Interrupter* interrupter = nullptr);
 
 /// Writes the sampled values of @p slice to an .exr (see the notes above), atomically.
-void writeSliceValues(const Slice& slice, const std::string& path);
+void writeSliceValues(const Slice& slice, const std::string& path,
+                      const Interrupter* interrupter = nullptr);
 
 }  // namespace vdb_bake

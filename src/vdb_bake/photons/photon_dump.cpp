@@ -54,7 +54,8 @@ std::vector<DumpedHit> PhotonDump::sorted() const {
     return out;
 }
 
-void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const std::string& path) {
+void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const std::string& path,
+                    const Interrupter* interrupter) {
     const std::vector<DumpedHit> hits = dump.sorted();
     const uint64_t stride = dump.stride();
     const float scale = float(stride);
@@ -104,7 +105,7 @@ void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const st
     PointAttributes attrs;
     attrs.vec3 = {{"N", &N}, {"power", &power}};
     attrs.int32 = {{"bounce", &bounce}};
-    writePointFile(path, "photons", P, attrs, meta);
+    writePointFile(path, "photons", P, attrs, meta, interrupter);
 }
 
 }  // namespace vdb_bake

@@ -25,6 +25,8 @@
 
 #include <openvdb/openvdb.h>
 
+#include "vdb_bake/util/interrupt.h"
+
 namespace vdb_bake {
 
 /// One photon-surface hit as dumped.
@@ -43,6 +45,8 @@ struct DumpedHit {
 
 /// Default --dump-limit.
 inline constexpr uint64_t kDefaultDumpLimit = 1000000;
+/// Largest --dump-limit.
+inline constexpr uint64_t kMaxDumpLimit = 1000000000;
 
 class PhotonDump {
 public:
@@ -89,6 +93,7 @@ struct PhotonDumpInfo {
 
 /// Writes the dump as PointDataGrid `photons` (attributes P, N, power scaled by the stride,
 /// bounce) with the sampling recorded in metadata, atomically. Throws InputError on failure.
-void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const std::string& path);
+void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const std::string& path,
+                    const Interrupter* interrupter = nullptr);
 
 }  // namespace vdb_bake

@@ -41,7 +41,7 @@ void validate(const PhotonOptions& o) {
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                const OctreeCache& cache, const PhotonOptions& options,
                                PhotonStats* stats, const ProgressFn& progress,
-                               PhotonDump* dump) {
+                               PhotonDump* dump, const Interrupter* interrupter) {
     validate(options);
     const auto t0 = std::chrono::steady_clock::now();
     const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
@@ -154,7 +154,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         worker.photonsPending += p1 - p0;
         traced += p1 - p0;
         report();
-    });
+    }, interrupter);
     std::vector<Worker*> all;
     for (Worker& w : workers) all.push_back(&w);
     tbb::parallel_for(size_t(0), all.size(), [&](size_t i) { flush(*all[i]); });
@@ -182,19 +182,26 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     return acc;
 }
 
-void bakePhotons(const Scene& scene, OctreeCache& cache, const PhotonOptions& options,
-                 PhotonStats* stats, const ProgressFn& progress) {
-    validate(options);
-    LightSet lights(scene);
-    EmbreeScene rt(scene);
+void bakePhotons(const EmbreeScene& rt, const LightSet& lights, OctreeCache& cache,
+                 const PhotonOptions& options, PhotonStats* stats, const ProgressFn& progress,
+                 PhotonDump* dump, const Interrupter* interrupter) {
     PhotonStats local;
-    PhotonAccumulator acc = tracePhotons(rt, lights, cache, options, &local, progress);
+    PhotonAccumulator acc = tracePhotons(rt, lights, cache, options, &local, progress, dump,
+                                         interrupter);
     acc.writeTo(cache);
     cache.info.photons = options.photons;
     cache.info.radius = local.radius;
     cache.info.seed = options.seed;
     cache.info.maxDepth = options.maxDepth;
     if (stats) *stats = local;
+}
+
+void bakePhotons(const Scene& scene, OctreeCache& cache, const PhotonOptions& options,
+                 PhotonStats* stats, const ProgressFn& progress) {
+    validate(options);
+    LightSet lights(scene);
+    EmbreeScene rt(scene);
+    bakePhotons(rt, lights, cache, options, stats, progress);
 }
 
 }  // namespace vdb_bake

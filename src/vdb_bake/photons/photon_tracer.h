@@ -18,6 +18,7 @@
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
 #include "vdb_bake/util/interrupt.h"
+#include "vdb_bake/util/progress_fn.h"
 #include "vdb_bake/util/random.h"
 
 #include <algorithm>
@@ -61,8 +62,6 @@ struct PhotonStats {
     double seconds = 0.0;
 };
 
-using ProgressFn = std::function<void(uint64_t done, uint64_t total)>;
-
 /// Follows photon @p index from its light through the scene and calls
 /// onHit(x, ng, travel, power) at every surface hit (world-space point, unit geometric normal,
 /// direction of travel, power in W). The one photon path shared by the octree bake and the
@@ -100,13 +99,13 @@ inline size_t photonBatchCount(const PhotonOptions& o) {
 
 /// Calls fn(slot, p0, p1) in parallel for each fixed batch of photon indices [p0, p1) in the
 /// range of @p o; slot numbers the batches from 0 (for per-batch outputs kept in order).
-/// Throws Interrupted between batches after SIGINT/SIGTERM.
+/// Throws Interrupted between batches once @p interrupter (optional) fired.
 template <typename Fn>
-void forEachPhotonBatch(const PhotonOptions& o, Fn&& fn) {
+void forEachPhotonBatch(const PhotonOptions& o, Fn&& fn, const Interrupter* interrupter = nullptr) {
     const uint64_t first = o.first, last = o.last ? o.last : o.photons;
     const uint64_t b0 = first / kBatchSize, b1 = (last + kBatchSize - 1) / kBatchSize;
     tbb::parallel_for(b0, b1, [&](uint64_t b) {
-        throwIfInterrupted();
+        checkInterrupt(interrupter);
         fn(size_t(b - b0), std::max(first, b * kBatchSize), std::min(last, (b + 1) * kBatchSize));
     });
 }
@@ -118,10 +117,18 @@ class PhotonDump;
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                const OctreeCache& cache, const PhotonOptions& options,
                                PhotonStats* stats = nullptr, const ProgressFn& progress = {},
-                               PhotonDump* dump = nullptr);
+                               PhotonDump* dump = nullptr,
+                               const Interrupter* interrupter = nullptr);
 
-/// Full photon pass into @p cache: traces, writes irradiance and weights, records the photon
-/// metadata in cache.info.
+/// Full photon pass into @p cache (the one the bake job and every test run): traces, writes
+/// irradiance and weights, records the photon metadata in cache.info. With @p dump every hit is
+/// also offered to it; @p interrupter (optional) stops the pass between photon batches.
+void bakePhotons(const EmbreeScene& rt, const LightSet& lights, OctreeCache& cache,
+                 const PhotonOptions& options, PhotonStats* stats = nullptr,
+                 const ProgressFn& progress = {}, PhotonDump* dump = nullptr,
+                 const Interrupter* interrupter = nullptr);
+
+/// The same, building the lights and the Embree scene of @p scene first.
 void bakePhotons(const Scene& scene, OctreeCache& cache, const PhotonOptions& options,
                  PhotonStats* stats = nullptr, const ProgressFn& progress = {});
 

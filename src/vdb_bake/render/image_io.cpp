@@ -32,9 +32,10 @@ void checkImageExtension(const std::string& path) {
     if (!out) throw UsageError(path + ": no image writer for '" + ext + "' (use .exr or .png)");
 }
 
-void writeImage(const Image& image, const std::string& path, bool half) {
+void writeImage(const Image& image, const std::string& path, bool half,
+                const Interrupter* interrupter) {
     checkImageExtension(path);
-    AtomicOutput tmp(path);
+    AtomicOutput tmp(path, interrupter);
     auto out = OIIO::ImageOutput::create(tmp.tempPath());
     if (!out) throw InputError(path + ": cannot create image writer");
     const bool exr = isExr(path);

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "vdb_bake/util/interrupt.h"
+
 namespace vdb_bake {
 
 struct Image {
@@ -14,7 +16,8 @@ struct Image {
 };
 
 /// Throws InputError when the extension has no OIIO writer or the file cannot be written.
-void writeImage(const Image& image, const std::string& path, bool half = false);
+void writeImage(const Image& image, const std::string& path, bool half = false,
+                const Interrupter* interrupter = nullptr);
 /// Reads any OIIO image as float RGB (linearised when it is sRGB 8-bit). Throws InputError.
 Image readImage(const std::string& path);
 /// Throws UsageError when OIIO has no writer for the path's extension.

@@ -247,7 +247,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCac
 
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* cache,
                   const PinholeCamera& camera, const RenderOptions& o, RenderStats* stats,
-                  const RenderProgressFn& progress) {
+                  const RenderProgressFn& progress, const Interrupter* interrupter) {
     validate(o);
     if (!cache && o.mode != RenderMode::Path)
         throw InternalError("renderImage: a cache is required in direct and gather modes");
@@ -264,7 +264,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
         Counters& c = rowCounters[size_t(y)];
         Shader shader(rt, lights, cache, o, camera.pixelAngle(), c);
         for (int x = 0; x < o.width; ++x) {
-            throwIfInterrupted();
+            checkInterrupt(interrupter);
             const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);
             Rng rng(o.seed, pixel);
             glm::vec3 sum(0.f);

@@ -23,6 +23,7 @@
 #include "vdb_bake/render/image_io.h"
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
+#include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
 
@@ -72,7 +73,8 @@ using RenderProgressFn = std::function<void(uint64_t rowsDone, uint64_t rows)>;
 /// Renders one image. @p source may be null only in path mode.
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,
                   const PinholeCamera& camera, const RenderOptions& options,
-                  RenderStats* stats = nullptr, const RenderProgressFn& progress = {});
+                  RenderStats* stats = nullptr, const RenderProgressFn& progress = {},
+                  const Interrupter* interrupter = nullptr);
 /// The same with the octree cache (null only in path mode).
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
                   const PinholeCamera& camera, const RenderOptions& options,

@@ -52,7 +52,8 @@ void checkWritable(const std::string& path) {
         throw InputError(path + ": directory '" + dir.string() + "' is not writable");
 }
 
-AtomicOutput::AtomicOutput(std::string finalPath) : mFinalPath(std::move(finalPath)) {
+AtomicOutput::AtomicOutput(std::string finalPath, const Interrupter* interrupter)
+    : mFinalPath(std::move(finalPath)), mInterrupter(interrupter) {
     checkWritable(mFinalPath);
     fs::path p(mFinalPath);
     fs::path dir = p.parent_path();
@@ -71,7 +72,7 @@ AtomicOutput::~AtomicOutput() {
 void AtomicOutput::commit() {
     // A signal that arrived while the file was written (a stage that does not poll) still
     // leaves no output: the destructor removes the temporary file.
-    throwIfInterrupted();
+    checkInterrupt(mInterrupter);
     if (std::rename(mTempPath.c_str(), mFinalPath.c_str()) != 0) {
         int err = errno;
         std::remove(mTempPath.c_str());
@@ -81,8 +82,9 @@ void AtomicOutput::commit() {
     setPending(mTempPath, false);
 }
 
-void writeFileAtomic(const std::string& path, const std::string& contents) {
-    AtomicOutput out(path);
+void writeFileAtomic(const std::string& path, const std::string& contents,
+                     const Interrupter* interrupter) {
+    AtomicOutput out(path, interrupter);
     {
         std::ofstream f(out.tempPath(), std::ios::binary);
         f << contents;

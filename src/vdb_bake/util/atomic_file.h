@@ -7,13 +7,16 @@
 
 #include <string>
 
+#include "vdb_bake/util/interrupt.h"
+
 namespace vdb_bake {
 
 class AtomicOutput {
 public:
     /// Prepares to write @p finalPath. Throws InputError when its directory does not exist or
     /// is not writable, so the caller can fail before doing any work.
-    explicit AtomicOutput(std::string finalPath);
+    /// commit() refuses to rename once @p interrupter (optional) fired.
+    explicit AtomicOutput(std::string finalPath, const Interrupter* interrupter = nullptr);
     ~AtomicOutput();  ///< Removes the temporary file unless commit() succeeded.
     AtomicOutput(const AtomicOutput&) = delete;
     AtomicOutput& operator=(const AtomicOutput&) = delete;
@@ -22,21 +25,23 @@ public:
     const std::string& tempPath() const { return mTempPath; }
     const std::string& finalPath() const { return mFinalPath; }
     /// Renames the temporary file onto the final path. Throws Interrupted (and keeps the final
-    /// path untouched) when SIGINT/SIGTERM arrived (util/interrupt.h).
+    /// path untouched) when the interrupter given to the constructor fired (util/interrupt.h).
     void commit();
 
 private:
     std::string mFinalPath;
     std::string mTempPath;
+    const Interrupter* mInterrupter;
     bool mCommitted = false;
 };
 
 /// Deletes the temporary file of every AtomicOutput that is neither committed nor destroyed. For
-/// the interrupt watchdog (util/interrupt.h), which exits without unwinding.
+/// the CLI's interrupt watchdog (tools/vdb_bake/signals.h), which exits without unwinding.
 void removePendingTempFiles();
 
 /// Writes @p contents to @p path atomically. Throws InputError on failure.
-void writeFileAtomic(const std::string& path, const std::string& contents);
+void writeFileAtomic(const std::string& path, const std::string& contents,
+                     const Interrupter* interrupter = nullptr);
 
 /// Throws InputError naming @p path when it cannot be created (missing directory, no
 /// permission, or it names a directory).

@@ -1,29 +1,29 @@
-// Clean interruption by SIGINT/SIGTERM.
+// Cancelling a running job: an Interrupter object passed into the library's long loops.
 //
-// A farm scheduler or a user stops a run with SIGTERM or Ctrl-C. The handler only records the
-// signal (async-signal-safe: one lock-free atomic store); long loops poll it through
-// throwIfInterrupted(), which throws Interrupted. The exception unwinds like any other error, so
-// AtomicOutput destructors delete temporary files, and AtomicOutput::commit() refuses to rename
-// once a signal arrived, so an interrupted run never leaves an output file. The CLI exits with
-// 128 + signal number (130 for SIGINT, 143 for SIGTERM), as a shell reports a killed command.
+// Like OpenVDB's interrupter, the library never reads a signal or a global flag: a caller that
+// wants to stop a job (a GUI's cancel button, a Python KeyboardInterrupt, a farm shard's
+// SIGTERM) calls interrupt() on the Interrupter it handed to the job, from any thread or from a
+// signal handler (interrupt() is one lock-free atomic compare-exchange, async-signal-safe). The
+// job's loops poll it (checkInterrupt(): one relaxed load per photon batch, pixel or voxel) and
+// throw Interrupted, which unwinds like any other error: AtomicOutput destructors delete the
+// temporary files, and AtomicOutput::commit() refuses to rename once its Interrupter fired, so an
+// interrupted job never leaves an output file.
 //
-// Stages that cannot poll (scene import, the Embree BVH build, an OpenVDB or OIIO write, a read
-// blocked on a slow file system) are covered by a watchdog thread (startInterruptWatchdog): when
-// the run has not ended within the grace period after the signal, it deletes every temporary
-// output file still registered (util/atomic_file.h), prints the same message and exits with
-// 128 + signal itself. So a run always stops within the grace period and leaves no file.
-//
-// The handler is installed with SA_RESETHAND: a second identical signal takes the default action
-// (immediate termination).
+// The CLI's SIGINT/SIGTERM handlers and its watchdog (for stages that cannot poll) are in
+// tools/vdb_bake/signals.h; the library installs no handler.
 #pragma once
+
+#include <atomic>
+#include <csignal>
 
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
 
-/// Thrown by throwIfInterrupted() after SIGINT or SIGTERM.
+/// Thrown by a job whose Interrupter fired.
 class Interrupted : public Error {
 public:
+    /// @p signalNumber is the reason given to Interrupter::interrupt() (SIGINT by default).
     explicit Interrupted(int signalNumber);
     int signalNumber() const { return mSignal; }
     /// Conventional exit status of a command stopped by the signal: 128 + signal number.
@@ -33,35 +33,35 @@ private:
     int mSignal;
 };
 
-/// Installs the SIGINT and SIGTERM handlers (idempotent).
-void installInterruptHandlers();
+class Interrupter {
+public:
+    /// Asks every job holding this object to stop; @p signalNumber is what Interrupted reports
+    /// ("interrupted by SIGTERM", exit code 143). The first call wins. Async-signal-safe.
+    void interrupt(int signalNumber = SIGINT) noexcept {
+        int none = 0;
+        mSignal.compare_exchange_strong(none, signalNumber > 0 ? signalNumber : SIGINT,
+                                        std::memory_order_relaxed);
+    }
+    bool interrupted() const noexcept { return mSignal.load(std::memory_order_relaxed) != 0; }
+    /// The reason given to interrupt(), 0 if none.
+    int signalNumber() const noexcept { return mSignal.load(std::memory_order_relaxed); }
+    /// Throws Interrupted when interrupt() was called.
+    void check() const {
+        if (interrupted()) throwInterrupted();
+    }
+    /// Forgets an interrupt, so the object can serve the next job.
+    void reset() noexcept { mSignal.store(0, std::memory_order_relaxed); }
 
-/// Starts the watchdog thread described above (idempotent; the CLI calls it, tests of the library
-/// do not). @p cleanup runs on the watchdog thread before the forced exit.
-void startInterruptWatchdog(double graceSeconds, void (*cleanup)());
+private:
+    [[noreturn]] void throwInterrupted() const;
+    std::atomic<int> mSignal{0};
+    static_assert(std::atomic<int>::is_always_lock_free, "interrupt() must be signal-safe");
+};
 
-/// Decides who reports an interrupt and exits: the main thread (after unwinding) or the
-/// watchdog. Returns true exactly once per process; a caller that gets false must not exit on its
-/// own because the watchdog is already doing so.
-bool claimInterruptExit();
-
-/// Signal number received since installation, 0 if none.
-int interruptSignal();
-
-/// Throws Interrupted if a signal arrived. Cheap (one relaxed atomic load): poll it per photon
-/// batch, pixel or triangle chunk.
-inline void throwIfInterrupted();
-
-/// Forgets a received signal and reinstalls the handlers. For tests.
-void resetInterruptForTesting();
-
-namespace detail {
-[[noreturn]] void throwInterrupted(int signalNumber);
-bool interruptPending();
-}  // namespace detail
-
-inline void throwIfInterrupted() {
-    if (detail::interruptPending()) detail::throwInterrupted(interruptSignal());
+/// Throws Interrupted when @p interrupter is given and fired. Cheap: poll it per photon batch,
+/// pixel or voxel.
+inline void checkInterrupt(const Interrupter* interrupter) {
+    if (interrupter) interrupter->check();
 }
 
 }  // namespace vdb_bake

@@ -1,7 +1,7 @@
 // The `--memory-limit` budget: parsing sizes such as 512M, 4G or 1.5G, printing byte counts,
 // and refusing a run whose estimated peak memory exceeds the limit before it allocates.
 //
-// The estimate itself is made by the stage that knows the data (cache/memory_estimate.h); this
+// The estimate itself is made by the stage that knows the data (pipeline/memory_estimate.h); this
 // file only knows bytes. Units are binary: K = 2^10, M = 2^20, G = 2^30, T = 2^40 bytes.
 #pragma once
 

@@ -12,7 +12,7 @@ namespace vdb_bake {
 
 void writePointFile(const std::string& path, const std::string& gridName,
                     const std::vector<openvdb::Vec3f>& positions, const PointAttributes& attrs,
-                    const openvdb::MetaMap& meta) {
+                    const openvdb::MetaMap& meta, const Interrupter* interrupter) {
     namespace pts = openvdb::points;
     openvdb::initialize();
     for (const auto& a : attrs.vec3) VDB_BAKE_CHECK(a.second->size() == positions.size(), "attribute size");
@@ -40,7 +40,7 @@ void writePointFile(const std::string& path, const std::string& gridName,
     // grids only when it matches.
     openvdb::MetaMap fileMeta(meta);
     fileMeta.insertMeta(kPointsChecksumMeta, openvdb::StringMetadata(std::string(16, '0')));
-    AtomicOutput out(path);
+    AtomicOutput out(path, interrupter);
     try {
         openvdb::io::File f(out.tempPath());
         f.write(openvdb::GridCPtrVec{grid}, fileMeta);

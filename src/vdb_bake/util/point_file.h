@@ -10,6 +10,8 @@
 
 #include <openvdb/openvdb.h>
 
+#include "vdb_bake/util/interrupt.h"
+
 namespace vdb_bake {
 
 /// The attributes of a point file besides `P`; each array holds one value per point.
@@ -24,6 +26,6 @@ struct PointAttributes {
 /// the input order. Throws InputError naming @p path on failure.
 void writePointFile(const std::string& path, const std::string& gridName,
                     const std::vector<openvdb::Vec3f>& positions, const PointAttributes& attrs,
-                    const openvdb::MetaMap& meta);
+                    const openvdb::MetaMap& meta, const Interrupter* interrupter = nullptr);
 
 }  // namespace vdb_bake

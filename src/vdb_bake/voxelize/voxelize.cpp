@@ -95,15 +95,25 @@ void GridSpec::voxelBox(const openvdb::Coord& ijk, double lo[3], double hi[3]) c
     }
 }
 
+void validate(const VoxelizeOptions& options) {
+    if (options.voxelSize != 0.0) {
+        if (!(options.voxelSize > 0.0) || !std::isfinite(options.voxelSize))
+            throw UsageError("--voxel-size: must be a positive finite number");
+    } else if (options.resolution < kMinResolution || options.resolution > kMaxResolution) {
+        throw UsageError("--resolution: must be in [" + std::to_string(kMinResolution) + ", " +
+                         std::to_string(kMaxResolution) + "], got " +
+                         std::to_string(options.resolution));
+    }
+}
+
 GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options) {
     GridSpec g;
     if (bounds.empty()) throw InputError("scene has no geometry to voxelize");
     const glm::dvec3 ext = bounds.extent();
     const double longest = std::max(ext.x, std::max(ext.y, ext.z));
     g.origin = bounds.lo;
+    validate(options);
     if (options.voxelSize != 0.0) {
-        if (!(options.voxelSize > 0.0) || !std::isfinite(options.voxelSize))
-            throw UsageError("--voxel-size: must be a positive finite number");
         g.voxelSize = options.voxelSize;
         const double n = std::floor(longest / g.voxelSize) + 1.0;
         if (n > kMaxResolution)
@@ -112,10 +122,6 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options) {
                              std::to_string(kMaxResolution) + ")");
         g.resolution = int(n);
     } else {
-        if (options.resolution < kMinResolution || options.resolution > kMaxResolution)
-            throw UsageError("--resolution: must be in [" + std::to_string(kMinResolution) + ", " +
-                             std::to_string(kMaxResolution) + "], got " +
-                             std::to_string(options.resolution));
         if (!(longest > 0.0)) throw InputError("scene bounding box has zero extent");
         g.resolution = options.resolution;
         g.voxelSize = longest / double(options.resolution - 1);
@@ -198,13 +204,14 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
 }
 
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats,
-                     std::vector<openvdb::Vec3f>* clusterAlbedo, const ProgressFn& progress) {
+                     std::vector<openvdb::Vec3f>* clusterAlbedo, const ProgressFn& progress,
+                     const Interrupter* interrupter) {
     const auto t0 = std::chrono::steady_clock::now();
     const GridSpec grid = chooseGrid(scene.bounds(), options);
     const size_t nt = scene.triangleCount();
 
     // Progress: the triangle pass counts touched voxels against the surface-area estimate
-    // A (|nx| + |ny| + |nz|) / s^2 + 1 per triangle (cache/memory_estimate.h), reported every
+    // A (|nx| + |ny| + |nz|) / s^2 + 1 per triangle (pipeline/memory_estimate.h), reported every
     // kProgressStep touches, so one huge wall still moves the bar; clustering counts voxels.
     // Shares of the whole, from two runs on the Cornell box at resolution 768 (14-18 s on a
     // loaded 2-core machine): triangle pass ~50%, sort ~10%, clustering ~12%, building the
@@ -246,7 +253,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 continue;
             }
             chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk) {
-                throwIfInterrupted();  // per voxel: one wall can touch millions of them
+                checkInterrupt(interrupter);  // per voxel: one wall can touch millions of them
                 double lo[3], hi[3];
                 grid.voxelBox(ijk, lo, hi);
                 out.push_back({ijk, uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
@@ -296,7 +303,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         std::vector<glm::dvec3> sum;
         std::vector<double> weight;
         for (size_t g = r.begin(); g != r.end(); ++g) {
-            throwIfInterrupted();
+            checkInterrupt(interrupter);
             normals.clear();
             for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
                 const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));

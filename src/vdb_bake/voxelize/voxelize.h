@@ -26,6 +26,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/scene/scene.h"
+#include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/progress_fn.h"
 
 namespace vdb_bake {
@@ -49,7 +50,11 @@ struct GridSpec {
 constexpr int kMinResolution = 2;
 constexpr int kMaxResolution = 32768;
 
-/// Throws UsageError for a non-positive/non-finite voxel size or a resolution out of range.
+/// Throws UsageError naming the flag for a non-positive/non-finite voxel size or, without a
+/// voxel size, a resolution out of [kMinResolution, kMaxResolution].
+void validate(const VoxelizeOptions& options);
+
+/// Throws like validate(), and when the voxel size gives more than kMaxResolution voxels.
 GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options);
 
 /// Cosine of the clustering threshold (45 degrees).
@@ -93,10 +98,12 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
 /// diffuse albedo of the cluster's triangles averaged by their area inside the voxel (the
 /// display grids' `color` and `albedo`, cache/display_grids.h; the cache itself stores none).
 /// @p progress (any thread) gets done/total in fixed units: the triangle pass counts touched
-/// voxels against the surface-area estimate, the clustering pass counts voxels.
+/// voxels against the surface-area estimate, the clustering pass counts voxels. @p interrupter
+/// (optional) stops it within one voxel's work.
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options,
                      VoxelizeStats* stats = nullptr,
                      std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr,
-                     const ProgressFn& progress = {});
+                     const ProgressFn& progress = {},
+                     const Interrupter* interrupter = nullptr);
 
 }  // namespace vdb_bake

@@ -1,7 +1,9 @@
-// Peak-memory estimates made before any large allocation, for `--memory-limit`.
+// Peak-memory estimates made before any large allocation, for `--memory-limit`: one place for
+// every backend and stage (octree bake, kd-tree photon maps, photon dump, cache load, image).
 //
-// Pipeline position: uses the scene and the voxel grid choice (voxelize) and the cache file
-// format; called by the CLI between loading the scene and voxelizing it.
+// Pipeline position: uses the scene, the voxel grid choice (voxelize), the photon pass's mean
+// path length and the cache file format; called by the jobs between loading the scene and the
+// first large allocation.
 //
 // The voxel count is estimated from the surface area: a plane of area A with unit normal n
 // crosses about A (|nx| + |ny| + |nz|) / s^2 voxels of side s; each triangle adds one voxel for
@@ -45,5 +47,29 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
 /// file header (nothing else is read). Files without them are estimated from the file size; a
 /// file that cannot be read gets estimate 0 and is reported by loadCache.
 MemoryEstimate estimateCacheLoadMemory(const std::string& path);
+
+/// Mean number of surface hits per photon under Russian roulette on the (area-weighted) albedo
+/// of @p scene, capped by @p maxDepth.
+double meanPhotonHits(const Scene& scene, int maxDepth);
+
+/// Photon hits a bake of @p photons photons is expected to store (meanPhotonHits each).
+double expectedPhotonHits(const Scene& scene, uint64_t photons, int maxDepth);
+
+/// Peak bytes a kd-tree photon-map bake adds: the stored hits in the per-batch buffers and the
+/// merged array, the kd-tree index, the 1-NN points and the file writer's point arrays.
+uint64_t photonMapBakeBytes(double hits);
+/// Peak bytes of a kd-tree photon map built in memory for a render (hits, index, 1-NN points).
+uint64_t photonMapRenderBytes(double hits);
+/// Peak bytes of a saved photon map loaded for a render: its points (the file's size, roughly)
+/// plus their kd-tree index; 0 when the file cannot be read (the load reports it).
+uint64_t photonMapLoadBytes(const std::string& path);
+
+/// Bytes a photon dump of @p limit hits can hold at its peak: the kept hits, their sorted copy,
+/// the attribute arrays and the point grid (measured ~40 bytes per point).
+uint64_t photonDumpBytes(uint64_t limit);
+
+/// Bytes of a rendered image of @p width x @p height: the float film, an 8-bit copy per PNG and
+/// OIIO's scanline buffers.
+uint64_t imageBytes(int width, int height);
 
 }  // namespace vdb_bake

@@ -1,6 +1,6 @@
 // Memory estimates: the voxel count predicted from the surface area matches voxelization, and
 // the cache-file estimate reads the counts stored by saveCache.
-#include "vdb_bake/cache/memory_estimate.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,4 @@
-#include "vdb_bake/cache/memory_estimate.h"
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +8,10 @@
 #include <glm/geometric.hpp>
 #include <openvdb/io/File.h>
 
+#include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/util/memory_budget.h"
 
 namespace vdb_bake {
@@ -106,6 +108,43 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
         m.bytes = 0;  // not a readable VDB: loadCache reports it
     }
     return m;
+}
+
+double meanPhotonHits(const Scene& scene, int maxDepth) {
+    double area = 0.0, q = 0.0;
+    for (size_t i = 0; i < scene.triangleCount(); ++i) {
+        const double ai = 0.5 * glm::length(scene.geometricNormal(i));
+        const glm::vec3& al = scene.materials[scene.triangleMaterial[i]].albedo;
+        area += ai;
+        q += ai * double(std::max(al.x, std::max(al.y, al.z)));
+    }
+    const double mean = area > 0 ? q / area : 0.0;
+    return std::min(double(maxDepth), 1.0 / std::max(1.0 - mean, 1e-3));
+}
+
+double expectedPhotonHits(const Scene& scene, uint64_t photons, int maxDepth) {
+    return double(photons) * meanPhotonHits(scene, maxDepth);
+}
+
+uint64_t photonMapBakeBytes(double hits) {
+    return uint64_t(hits * double(sizeof(StoredPhoton) * 4 + 16));
+}
+
+uint64_t photonMapRenderBytes(double hits) {
+    return uint64_t(hits * double(sizeof(StoredPhoton) * 2 + 16));
+}
+
+uint64_t photonMapLoadBytes(const std::string& path) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    return ec ? 0 : uint64_t(size) * 2;
+}
+
+uint64_t photonDumpBytes(uint64_t limit) { return limit * (2 * sizeof(DumpedHit) + 40 + 40); }
+
+uint64_t imageBytes(int width, int height) {
+    const uint64_t px = uint64_t(width) * uint64_t(height);
+    return px * 3 * (sizeof(float) + sizeof(float) + 1);
 }
 
 }  // namespace vdb_bake

@@ -1,0 +1,43 @@
+// The bake job's stages, shared by bakeJob() and the render job's in-memory bake
+// (pipeline/render_job.cpp). Internal to the pipeline.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "vdb_bake/pipeline/bake_job.h"
+#include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/scene/embree_scene.h"
+#include "vdb_bake/scene/lights.h"
+
+namespace vdb_bake::detail {
+
+void checkOutputs(const VoxelizeJobOptions& o);
+void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene);
+OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,
+                             const JobReport& report, const JobContext& context,
+                             std::vector<openvdb::Vec3f>* albedo);
+/// Builds @p levels MIP levels as the `mip` stage; returns its seconds.
+double buildMipsReported(OctreeCache& cache, int levels, const JobReport& report);
+/// Runs @p write as the `write` stage and reports the size of @p path.
+double writeReported(const std::string& path, const JobReport& report,
+                     const std::function<void()>& write, uint64_t* fileBytes = nullptr);
+CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& context,
+                              const std::vector<openvdb::Vec3f>* albedo);
+
+/// Voxelizes and bakes @p scene (@p rt built over it) into a new octree cache, filling the
+/// octree fields and voxelize/trace/mip times of @p st. @p albedo receives the clusters' albedo
+/// (for the display grids), @p dump a sample of the photon hits.
+OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
+                       const BakeJobOptions& o, const JobContext& context,
+                       const JobReport& report, BakeJobStats& st,
+                       std::vector<openvdb::Vec3f>* albedo = nullptr, PhotonDump* dump = nullptr);
+
+/// Traces photons into a kd-tree photon map (@p o.backend), filling the kd-tree fields and
+/// trace/build/precompute times of @p st.
+PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
+                      const BakeJobOptions& o, const JobContext& context,
+                      const JobReport& report, BakeJobStats& st);
+
+}  // namespace vdb_bake::detail

@@ -1,0 +1,329 @@
+#include "vdb_bake/pipeline/bake_job.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include "vdb_bake/baseline/photon_map_io.h"
+#include "vdb_bake/pipeline/bake_internal.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
+#include "vdb_bake/pipeline/scene_job.h"
+#include "vdb_bake/pipeline/stats_json.h"
+#include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/progress.h"
+#include "vdb_bake/version.h"
+
+namespace vdb_bake {
+
+double BakeJobStats::photonsPerSecond() const {
+    if (isPhotonMap(backend))
+        return seconds.trace > 0 ? double(photonsEmitted) / seconds.trace : 0.0;
+    return photons.seconds > 0 ? double(photons.emitted) / photons.seconds : 0.0;
+}
+
+void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
+    const std::string name = cacheBackendName(o.backend);
+    if (given.dumpLimit && o.dumpPath.empty())
+        throw UsageError("--dump-limit: only with --dump-photons");
+    if (o.dumpLimit < 1 || o.dumpLimit > kMaxDumpLimit)
+        throw UsageError("--dump-limit: must be a whole number in [1, 1e9]");
+    if (isPhotonMap(o.backend)) {
+        if (!o.dumpPath.empty())
+            throw UsageError("--dump-photons: only with the octree backend (a " + name +
+                             " bake writes its photons as points to -o already)");
+        if (given.fileStyle)
+            throw UsageError("--cache-backend " + name +
+                             ": --grid-style/--half apply to the octree backend only");
+        validateKnn(o.knn);
+        if (given.grid)
+            throw UsageError("--cache-backend " + name +
+                             ": --voxel-size/--resolution apply to the octree backend only");
+        if (given.mipLevels)
+            throw UsageError("--cache-backend " + name +
+                             ": --mip-levels applies to the octree backend only");
+    } else {
+        validate(o.voxelize);
+    }
+    validate(o.photons);
+}
+
+namespace detail {
+
+OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
+                       const BakeJobOptions& o, const JobContext& context,
+                       const JobReport& report, BakeJobStats& st,
+                       std::vector<openvdb::Vec3f>* albedo, PhotonDump* dump) {
+    PhotonOptions popt = o.photons;
+    auto t = std::chrono::steady_clock::now();
+    VoxelizeStats vst;
+    OctreeCache cache = voxelizeReported(scene, o.voxelize.grid, vst, report, context, albedo);
+    st.seconds.voxelize = secondsSince(t);
+    const double radius = popt.radius > 0 ? popt.radius : automaticRadius(cache, popt.photons);
+    if (report.details()) {
+        double area = 0.0;
+        for (const auto& c : cache.clusters()) area += c.area;
+        if (popt.radius > 0)
+            report.detail("radius: %.6g world units (--radius), kernel h = radius + voxel/2 = %.6g",
+                          radius, radius + 0.5 * cache.voxelSize());
+        else
+            report.detail("radius: %.6g world units, automatic: h = sqrt(%g * A / (pi * N)) = %.6g "
+                          "with surface area A = %.6g units^2 and N = %llu photons, radius = "
+                          "max(h - voxel/2, voxel/2); kernel h %.6g",
+                          radius, kPhotonsPerKernel,
+                          std::sqrt(kPhotonsPerKernel * area / (M_PI * double(popt.photons))),
+                          area, (unsigned long long)popt.photons, radius + 0.5 * cache.voxelSize());
+        report.detail("photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
+                      (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
+    }
+    report.notice("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %llu photons, "
+                  "radius %.4g%s (kernel h %.4g) world units",
+                  scene.sourcePath.c_str(), scene.triangleCount(), cache.voxelCount(),
+                  cache.voxelSize(), cache.clusterCount(), (unsigned long long)popt.photons, radius,
+                  popt.radius > 0 ? "" : " (automatic)", radius + 0.5 * cache.voxelSize());
+    t = std::chrono::steady_clock::now();
+    {
+        ProgressScope progress(report, "photons", popt.photons);
+        popt.radius = radius;
+        bakePhotons(rt, lights, cache, popt, &st.photons, progress.fn(), dump, context.interrupter);
+        progress.finish();
+    }
+    st.seconds.trace = secondsSince(t);
+    report.stage("trace+splat", st.seconds.trace);
+    const PhotonStats& pst = st.photons;
+    report.detail("photon pass: %llu hits splatted (%llu without receiver), %llu cluster updates, "
+                  "%zu splat threads, %.3g photons/s",
+                  (unsigned long long)pst.hits, (unsigned long long)pst.lostHits,
+                  (unsigned long long)pst.receivers, size_t(pst.splatThreads),
+                  pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0);
+    st.seconds.mip = buildMipsReported(cache, o.voxelize.mipLevels, report);
+    st.triangles = scene.triangleCount();
+    st.photonsEmitted = pst.emitted;
+    st.voxels = cache.voxelCount();
+    st.clusters = cache.clusterCount();
+    st.voxelSize = cache.voxelSize();
+    st.radius = cache.info.radius;
+    st.radiusAutomatic = !(o.photons.radius > 0);
+    st.kernelH = pst.kernelRadius;
+    st.mipLevels = cache.mipLevelCount();
+    if (st.mipLevels) {
+        st.mipVoxelMin = cache.mipLevels().front().voxelSize();
+        st.mipVoxelMax = cache.mipLevels().back().voxelSize();
+        for (const auto& m : cache.mipLevels()) st.mipVoxels += m.voxelCount(), st.mipClusters += m.clusterCount();
+        report.notice("  %d MIP levels (voxel %.4g ... %.4g world units): %zu voxels, %zu clusters, %.2fs",
+                      st.mipLevels, st.mipVoxelMin, st.mipVoxelMax, st.mipVoxels, st.mipClusters,
+                      st.seconds.mip);
+    }
+    st.cacheMemoryBytes = cache.memoryBytes();
+    st.seed = popt.seed;
+    st.maxDepth = popt.maxDepth;
+    return cache;
+}
+
+PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
+                      const BakeJobOptions& o, const JobContext& context,
+                      const JobReport& report, BakeJobStats& st) {
+    const PhotonOptions& popt = o.photons;
+    const char* name = cacheBackendName(o.backend);
+    report.notice("baking %s into a %s photon map: %zu triangles, %llu photons, k = %d",
+                  scene.sourcePath.c_str(), name, scene.triangleCount(),
+                  (unsigned long long)popt.photons, o.knn);
+    ProgressScope progress(report, "photons", popt.photons);
+    PhotonMapBake b = bakePhotonMap(rt, lights, popt, o.backend, o.knn, 0.0, progress.fn(),
+                                    context.interrupter);
+    progress.finish();
+    report.stage("trace", b.traceSeconds);
+    report.stage("kd-tree build", b.buildSeconds);
+    if (b.nn) report.stage("precompute", b.precomputeSeconds);
+    report.detail("photon map: %s, %zu photons, max depth %d, seed %llu, k = %d, radius cap %.6g "
+                  "world units, %zu hits stored, %s",
+                  name, size_t(popt.photons), popt.maxDepth, (unsigned long long)popt.seed, o.knn,
+                  b.maxRadius, b.storedPhotons, formatBytes(b.peakMapBytes).c_str());
+    char extra[96] = "";
+    if (b.nn)
+        std::snprintf(extra, sizeof extra, ", precompute %.2fs (%zu points)", b.precomputeSeconds,
+                      b.nn->size());
+    report.notice("  %zu photon hits stored; trace %.2fs, kd-tree build %.2fs%s; radius cap %.4g "
+                  "world units",
+                  b.storedPhotons, b.traceSeconds, b.buildSeconds, extra, b.maxRadius);
+    st.triangles = scene.triangleCount();
+    st.photonsEmitted = popt.photons;
+    st.photonsStored = b.storedPhotons;
+    st.precomputedPoints = b.nn ? b.nn->size() : 0;
+    st.knn = o.knn;
+    st.maxRadius = b.maxRadius;
+    st.mapMemoryBytes = b.peakMapBytes;
+    st.seed = popt.seed;
+    st.maxDepth = popt.maxDepth;
+    st.seconds.trace = b.traceSeconds;
+    st.seconds.build = b.buildSeconds;
+    st.seconds.precompute = b.precomputeSeconds;
+    return b;
+}
+
+namespace {
+
+void checkBakeOutputs(const BakeJobOptions& o) {
+    if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output);
+    if (!o.statsPath.empty()) checkWritable(o.statsPath);
+    if (!o.dumpPath.empty()) {
+        checkWritable(o.dumpPath);
+        if (!o.voxelize.output.empty() &&
+            std::filesystem::weakly_canonical(o.dumpPath) ==
+                std::filesystem::weakly_canonical(o.voxelize.output))
+            throw UsageError("--dump-photons: " + o.dumpPath + " is also the -o output");
+    }
+}
+
+// The bake after the scene is loaded; @p t0 is the job's start, @p tLoad0 the start of the
+// load stage (the `load` seconds of the stats run from it to the BVH build).
+BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobContext& context,
+                         const JobReport& report, std::chrono::steady_clock::time_point t0,
+                         std::chrono::steady_clock::time_point tLoad0) {
+    BakeJobResult r;
+    r.backend = o.backend;
+    BakeJobStats& st = r.stats;
+    st.backend = o.backend;
+    st.scene = scene.sourcePath;
+    st.output = o.voxelize.output;
+    st.memoryLimitBytes = context.memoryLimit;
+    const std::string name = cacheBackendName(o.backend);
+    const LightSet lights(scene);  // fails early on a scene without lights
+    if (isPhotonMap(o.backend)) {
+        const double hits = expectedPhotonHits(scene, o.photons.photons, o.photons.maxDepth);
+        const std::string what =
+            name + " photon map of ~" + std::to_string(uint64_t(hits)) + " photon hits";
+        st.memoryEstimateBytes =
+            checkBudget(context.memoryLimit,
+                        photonMapBakeBytes(hits) + scene.triangleCount() * kBytesPerTriangle, what);
+        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
+    } else {
+        checkMipLevels(o.voxelize, scene);
+        const MemoryEstimate est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels);
+        std::string what = "voxel cache " + est.describe();
+        uint64_t bytes = est.bytes;
+        if (!o.dumpPath.empty()) {
+            bytes += photonDumpBytes(o.dumpLimit);
+            what += ", photon dump of <= " + std::to_string(o.dumpLimit) + " hits " +
+                    formatBytes(photonDumpBytes(o.dumpLimit));
+        }
+        st.memoryEstimateBytes = checkBudget(context.memoryLimit, bytes, what);
+        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
+    }
+    st.seconds.load = secondsSince(tLoad0);
+    auto t = std::chrono::steady_clock::now();
+    const EmbreeScene rt(scene);
+    st.seconds.bvh = secondsSince(t);
+    report.stage("bvh", st.seconds.bvh);
+
+    const std::string& output = o.voxelize.output;
+    if (isPhotonMap(o.backend)) {
+        r.map = bakeMap(scene, rt, lights, o, context, report, st);
+        if (!output.empty()) {
+            PhotonMapFile file;
+            file.info.backend = o.backend;
+            file.info.sceneFile = scene.sourcePath;
+            file.info.sceneHash = scene.contentHash();
+            file.info.metersPerUnit = scene.metersPerUnit;
+            file.info.photons = o.photons.photons;
+            file.info.knn = o.knn;
+            file.info.maxRadius = r.map.maxRadius;
+            file.info.seed = o.photons.seed;
+            file.info.maxDepth = o.photons.maxDepth;
+            file.info.version = kVersion;
+            file.points = r.map.nn ? r.map.nn->points() : r.map.knn->photons();
+            st.pointsWritten = file.points.size();
+            st.seconds.write = writeReported(output, report, [&] {
+                savePhotonMap(file, output, context.interrupter);
+            });
+        }
+    } else {
+        std::vector<openvdb::Vec3f> albedo;
+        std::unique_ptr<PhotonDump> dump;
+        if (!o.dumpPath.empty()) dump = std::make_unique<PhotonDump>(o.dumpLimit);
+        r.cache = std::make_unique<OctreeCache>(bakeOctree(
+            scene, rt, lights, o, context, report, st, output.empty() ? nullptr : &albedo,
+            dump.get()));
+        if (!output.empty() || dump)
+            st.seconds.write = writeReported(output.empty() ? o.dumpPath : output, report, [&] {
+                if (!output.empty())
+                    saveCache(*r.cache, output, fileOptions(o.voxelize, context, &albedo));
+                if (dump) {
+                    PhotonDumpInfo di;
+                    di.sceneFile = scene.sourcePath;
+                    di.sceneHash = scene.contentHash();
+                    di.metersPerUnit = scene.metersPerUnit;
+                    di.photons = o.photons.photons;
+                    di.seed = o.photons.seed;
+                    di.maxDepth = o.photons.maxDepth;
+                    di.radius = r.cache->info.radius;
+                    di.kernelH = st.photons.kernelRadius;
+                    di.commandLine = context.commandLine;
+                    savePhotonDump(*dump, di, o.dumpPath, context.interrupter);
+                }
+            });
+        if (dump) {
+            report.detail("photon dump %s", o.dumpPath.c_str());
+            st.dumped = true;
+            st.dump.file = o.dumpPath;
+            st.dump.limit = dump->limit();
+            st.dump.points = dump->sorted().size();
+            st.dump.totalHits = dump->totalHits();
+            st.dump.stride = dump->stride();
+            st.dump.truncated = dump->truncated();
+        }
+    }
+    st.threads = arenaThreads();
+    st.seconds.total = secondsSince(t0);
+    report.stage("total", st.seconds.total);
+    st.peakRssBytes = peakRssBytes();
+    if (!isPhotonMap(o.backend))
+        report.detail("peak RSS %s (estimated %s)", formatBytes(st.peakRssBytes).c_str(),
+                      formatBytes(st.memoryEstimateBytes).c_str());
+    if (!o.statsPath.empty()) writeFileAtomic(o.statsPath, statsJson(st), context.interrupter);
+    return r;
+}
+
+}  // namespace
+}  // namespace detail
+
+std::unique_ptr<IrradianceSource> BakeJobResult::source(CacheFilter filter, float mipBias) const {
+    if (isPhotonMap(backend)) return map.source();
+    VDB_BAKE_CHECK(cache != nullptr, "octree bake without a cache");
+    return std::make_unique<OctreeSource>(*cache, filter, mipBias);
+}
+
+openvdb::Vec3f BakeJobResult::irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const {
+    openvdb::Vec3f e(0.f);
+    source()->makeLookup()->lookupBatch(&p, &n, &e, 1);
+    return e;
+}
+
+BakeJobResult bakeJob(const Scene& scene, const BakeJobOptions& options, const JobContext& context) {
+    using namespace detail;
+    validate(context);
+    validate(options);
+    checkBakeOutputs(options);
+    return inArena(context.threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        return bakeLoaded(scene, options, context, JobReport(context), t0, t0);
+    });
+}
+
+BakeJobResult bakeJob(const std::string& scenePath, const BakeJobOptions& options,
+                      const JobContext& context) {
+    using namespace detail;
+    validate(context);
+    validate(options);
+    checkBakeOutputs(options);
+    return inArena(context.threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        const JobReport report(context);
+        report.detail("threads: %d (%s)", arenaThreads(), context.threads ? "--threads" : "all cores");
+        const Scene scene = loadSceneJob(scenePath, context);
+        BakeJobResult r = bakeLoaded(scene, options, context, report, t0, t0);
+        r.stats.scene = scenePath;
+        return r;
+    });
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,106 @@
+// The bake job (`vdb_bake bake`, and the in-memory bake of `render` without --cache): voxelize,
+// trace photons and splat them into the octree cache, or build a kd-tree photon-map baseline
+// from the same photons; optionally write the result and a photon dump.
+//
+// Pipeline position: scene -> voxelize -> **photons + splat** -> cache. Options in, the cache
+// (or photon map) and its stats out (pipeline/job.h for the context).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "vdb_bake/baseline/photon_map.h"
+#include "vdb_bake/cache/backend.h"
+#include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/filtered_query.h"
+#include "vdb_bake/cache/irradiance_source.h"
+#include "vdb_bake/photons/photon_dump.h"
+#include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/pipeline/voxelize_job.h"
+
+namespace vdb_bake {
+
+struct BakeJobOptions {
+    CacheBackend backend = CacheBackend::Octree;
+    /// Octree backend: the voxel grid, MIP levels and file options (as voxelizeJob).
+    VoxelizeJobOptions voxelize;
+    PhotonOptions photons;
+    int knn = 50;                        ///< kd-tree backends: photons per k-NN estimate
+    std::string dumpPath;                ///< octree: also write a photon dump here (empty: none)
+    uint64_t dumpLimit = kDefaultDumpLimit;  ///< most hits in the dump
+    std::string statsPath;               ///< also write the stats JSON here (empty: none)
+};
+
+/// Throws UsageError naming the flag: out-of-range values and options that do not apply to
+/// the backend (the grid, MIP levels, grid style and dump are the octree's).
+/// @param optionsGiven  which backend-specific options the caller set (for the "applies only
+/// to" messages); see BakeOptionsGiven.
+struct BakeOptionsGiven {
+    bool grid = false, mipLevels = false, fileStyle = false, dumpLimit = false;
+};
+void validate(const BakeJobOptions& options, const BakeOptionsGiven& given = {});
+
+struct BakeJobStats {
+    std::string scene, output;
+    CacheBackend backend = CacheBackend::Octree;
+    size_t triangles = 0;
+    PhotonStats photons;            ///< octree: the photon pass
+    uint64_t photonsEmitted = 0;
+    // octree
+    size_t voxels = 0, clusters = 0;
+    double voxelSize = 0.0, radius = 0.0, kernelH = 0.0;
+    bool radiusAutomatic = false;
+    int mipLevels = 0;
+    double mipVoxelMin = 0.0, mipVoxelMax = 0.0;
+    size_t mipVoxels = 0, mipClusters = 0;
+    uint64_t cacheMemoryBytes = 0;
+    // kd-tree
+    size_t photonsStored = 0, pointsWritten = 0, precomputedPoints = 0;
+    int knn = 0;
+    double maxRadius = 0.0;
+    uint64_t mapMemoryBytes = 0;
+    // both
+    uint64_t seed = 0;
+    int maxDepth = 0;
+    int threads = 0;
+    uint64_t peakRssBytes = 0, memoryEstimateBytes = 0, memoryLimitBytes = 0;
+    struct Dump {
+        std::string file;
+        uint64_t limit = 0, points = 0, totalHits = 0, stride = 0;
+        bool truncated = false;
+    };
+    bool dumped = false;
+    Dump dump;
+    struct Seconds {
+        double load = 0, voxelize = 0, bvh = 0, trace = 0, build = 0, precompute = 0, mip = 0,
+               write = 0, total = 0;
+    } seconds;
+    double photonsPerSecond() const;
+};
+
+/// A finished bake: the octree cache or the kd-tree photon map, and what it cost.
+struct BakeJobResult {
+    CacheBackend backend = CacheBackend::Octree;
+    std::unique_ptr<OctreeCache> cache;  ///< octree backend
+    PhotonMapBake map;                   ///< kd-tree backends
+    BakeJobStats stats;
+
+    /// The irradiance source the renderer queries (the bake must outlive it). @p filter and
+    /// @p mipBias apply to the octree cache only.
+    std::unique_ptr<IrradianceSource> source(CacheFilter filter = CacheFilter::Nearest,
+                                             float mipBias = 0.f) const;
+    /// Irradiance (W/m^2) at world-space @p p on the side unit @p n faces, as a render's
+    /// nearest lookup sees it (black where no cluster matches). For scripts and tests: it builds
+    /// a lookup per call, so batch real work through source().
+    openvdb::Vec3f irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const;
+};
+
+/// Bakes @p scene (already loaded).
+BakeJobResult bakeJob(const Scene& scene, const BakeJobOptions& options,
+                      const JobContext& context = {});
+/// Loads the scene at @p scenePath (pipeline/scene_job.h) and bakes it.
+BakeJobResult bakeJob(const std::string& scenePath, const BakeJobOptions& options,
+                      const JobContext& context = {});
+
+}  // namespace vdb_bake

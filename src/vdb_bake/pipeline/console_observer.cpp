@@ -1,0 +1,48 @@
+#include "vdb_bake/pipeline/console_observer.h"
+
+#include <cstdio>
+
+namespace vdb_bake {
+
+ConsoleObserver::ConsoleObserver(Verbosity verbosity) : mLog(verbosity) {}
+
+ConsoleObserver::~ConsoleObserver() = default;
+
+void ConsoleObserver::detail(const std::string& line) { mLog.detail("%s", line.c_str()); }
+
+void ConsoleObserver::notice(const std::string& line) {
+    if (mLog.quiet()) return;
+    std::printf("%s\n", line.c_str());
+    std::fflush(stdout);
+}
+
+void ConsoleObserver::warning(const std::string& line) {
+    if (mLog.quiet()) return;
+    std::fprintf(stderr, "vdb_bake: warning: %s\n", line.c_str());
+}
+
+void ConsoleObserver::stage(const std::string& name, double seconds) { mLog.stage(name, seconds); }
+
+void ConsoleObserver::beginProgress(const std::string& label, uint64_t total) {
+    Bar b;
+    if (total) b.progress = std::make_unique<Progress>(label, total, mLog.quiet());
+    else b.activity = std::make_unique<Activity>(label, mLog.quiet());
+    mBars.push_back(std::move(b));
+}
+
+void ConsoleObserver::progress(uint64_t done) {
+    // Only the bar begun last is updated; its pointer does not change while it runs.
+    if (!mBars.empty() && mBars.back().progress) mBars.back().progress->update(done);
+}
+
+void ConsoleObserver::endProgress(bool completed) {
+    if (mBars.empty()) return;
+    Bar& b = mBars.back();
+    if (completed) {
+        if (b.progress) b.progress->finish();
+        if (b.activity) b.activity->finish();
+    }
+    mBars.pop_back();  // an unfinished Activity erases its line
+}
+
+}  // namespace vdb_bake

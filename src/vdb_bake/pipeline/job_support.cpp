@@ -1,0 +1,92 @@
+#include "vdb_bake/pipeline/job_support.h"
+
+#include <cstdarg>
+#include <cstdio>
+
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/progress.h"
+
+namespace vdb_bake {
+
+void validate(const JobContext& c) {
+    if (c.threads < 0) throw UsageError("--threads: must be >= 0 (0 = all cores)");
+}
+
+namespace detail {
+
+namespace {
+
+std::string vformat(const char* format, va_list args) {
+    char buf[2048];
+    std::vsnprintf(buf, sizeof buf, format, args);
+    return buf;
+}
+
+}  // namespace
+
+JobReport::JobReport(const JobContext& context) : mObserver(context.observer) {}
+
+void JobReport::detail(const char* format, ...) const {
+    if (!details()) return;
+    va_list args;
+    va_start(args, format);
+    const std::string line = vformat(format, args);
+    va_end(args);
+    mObserver->detail(line);
+}
+
+void JobReport::notice(const char* format, ...) const {
+    if (!mObserver) return;
+    va_list args;
+    va_start(args, format);
+    const std::string line = vformat(format, args);
+    va_end(args);
+    mObserver->notice(line);
+}
+
+void JobReport::warning(const std::string& line) const {
+    if (mObserver) mObserver->warning(line);
+}
+
+void JobReport::stage(const std::string& name, double seconds) const {
+    if (mObserver) mObserver->stage(name, seconds);
+}
+
+ProgressScope::ProgressScope(const JobReport& report, const std::string& label, uint64_t total)
+    : mObserver(report.observer()) {
+    if (mObserver) mObserver->beginProgress(label, total);
+}
+
+ProgressScope::~ProgressScope() {
+    if (mOpen && mObserver) mObserver->endProgress(false);
+}
+
+ProgressFn ProgressScope::fn() const {
+    if (!mObserver) return {};
+    JobObserver* o = mObserver;
+    return [o](uint64_t done, uint64_t) { o->progress(done); };
+}
+
+void ProgressScope::finish() {
+    if (mOpen && mObserver) mObserver->endProgress(true);
+    mOpen = false;
+}
+
+int arenaThreads() { return tbb::this_task_arena::max_concurrency(); }
+
+uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {
+    const uint64_t total = currentRssBytes() + stageBytes;
+    checkMemoryBudget(total, limit, what);
+    return total;
+}
+
+void reportMemory(const JobReport& report, uint64_t estimate, uint64_t limit,
+                  const std::string& what) {
+    report.detail("memory estimate: %s peak (%s)%s%s", formatBytes(estimate).c_str(), what.c_str(),
+                  limit ? ", --memory-limit " : ", no --memory-limit",
+                  limit ? formatBytes(limit).c_str() : "");
+}
+
+}  // namespace detail
+}  // namespace vdb_bake

@@ -1,0 +1,71 @@
+// Helpers the jobs share (pipeline/*.cpp): formatted observer lines, progress scopes, stage
+// timers and the job's thread arena. Not needed by callers of the jobs.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+#include <tbb/task_arena.h>
+
+#include "vdb_bake/pipeline/job.h"
+#include "vdb_bake/util/progress_fn.h"
+
+namespace vdb_bake::detail {
+
+/// The observer of a JobContext, or a silent one.
+class JobReport {
+public:
+    explicit JobReport(const JobContext& context);
+    bool details() const { return mObserver && mObserver->wantsDetails(); }
+    /// printf-style detail line (formatted only when details() is true).
+    void detail(const char* format, ...) const __attribute__((format(printf, 2, 3)));
+    void notice(const char* format, ...) const __attribute__((format(printf, 2, 3)));
+    void warning(const std::string& line) const;
+    void stage(const std::string& name, double seconds) const;
+    JobObserver* observer() const { return mObserver; }
+
+private:
+    JobObserver* mObserver;
+};
+
+/// beginProgress() on construction, endProgress() on finish() or destruction (then as not
+/// completed).
+class ProgressScope {
+public:
+    ProgressScope(const JobReport& report, const std::string& label, uint64_t total);
+    ~ProgressScope();
+    ProgressScope(const ProgressScope&) = delete;
+    ProgressScope& operator=(const ProgressScope&) = delete;
+    /// The callback for library calls (voxelize, photons, render): forwards `done`.
+    ProgressFn fn() const;
+    void finish();
+
+private:
+    JobObserver* mObserver;
+    bool mOpen = true;
+};
+
+inline double secondsSince(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// Runs @p fn in a TBB arena of @p threads threads (0 = all cores).
+template <typename Fn>
+auto inArena(int threads, Fn&& fn) {
+    tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+    return arena.execute(std::forward<Fn>(fn));
+}
+
+/// Threads the current arena runs (what a job inside inArena() uses).
+int arenaThreads();
+
+/// The process's memory now plus @p stageBytes the coming stages are estimated to add; throws
+/// BudgetError naming --memory-limit and @p what when over @p limit (0 = no limit).
+uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what);
+
+/// "memory estimate: 473 MiB peak (WHAT), no --memory-limit" as a detail line.
+void reportMemory(const JobReport& report, uint64_t estimate, uint64_t limit,
+                  const std::string& what);
+
+}  // namespace vdb_bake::detail

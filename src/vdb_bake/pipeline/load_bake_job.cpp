@@ -1,0 +1,75 @@
+#include "vdb_bake/pipeline/load_bake_job.h"
+
+#include <cstdio>
+
+#include "vdb_bake/baseline/photon_map_io.h"
+#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/util/memory_budget.h"
+
+namespace vdb_bake {
+
+void checkBakeMatchesScene(const std::string& bakePath, uint64_t fileHash, const Scene& scene) {
+    if (fileHash == scene.contentHash()) return;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " (cache scene hash %016llx, %s has %016llx)",
+                  (unsigned long long)fileHash, scene.sourcePath.c_str(),
+                  (unsigned long long)scene.contentHash());
+    throw InputError(bakePath + ": cache was baked from a different scene" + std::string(buf) +
+                     "; re-bake it");
+}
+
+BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
+                          const JobContext& context) {
+    using namespace detail;
+    const JobReport report(context);
+    const auto t0 = std::chrono::steady_clock::now();
+    BakeJobResult r;
+    r.backend = cacheBackendOfFile(path);
+    BakeJobStats& st = r.stats;
+    st.backend = r.backend;
+    st.scene = scene.sourcePath;
+    st.output = path;
+    st.triangles = scene.triangleCount();
+    if (isPhotonMap(r.backend)) {
+        validateKnn(knn);
+        const auto t = std::chrono::steady_clock::now();
+        ProgressScope reading(report, "read", 0);
+        PhotonMapFile file = loadPhotonMap(path);
+        reading.finish();
+        report.stage("read", secondsSince(t));
+        checkBakeMatchesScene(path, file.info.sceneHash, scene);
+        st.photonsEmitted = file.info.photons;
+        st.seed = file.info.seed;
+        st.maxDepth = file.info.maxDepth;
+        st.knn = knn;
+        r.map = photonMapFromFile(std::move(file), knn, scene.metersPerUnit);
+        st.photonsStored = r.map.storedPhotons;
+        st.maxRadius = r.map.maxRadius;
+        st.mapMemoryBytes = r.map.peakMapBytes;
+        st.seconds.build = r.map.buildSeconds;
+    } else {
+        ProgressScope reading(report, "read", 0);
+        r.cache = std::make_unique<OctreeCache>(loadCache(path));
+        reading.finish();
+        const OctreeCache& c = *r.cache;
+        checkBakeMatchesScene(path, c.info.sceneHash, scene);
+        report.detail("cache %s: %zu voxels, %zu clusters, voxel %.6g world units, %llu photons, "
+                      "radius %.6g, %s in memory", path.c_str(), c.voxelCount(), c.clusterCount(),
+                      c.voxelSize(), (unsigned long long)c.info.photons, c.info.radius,
+                      formatBytes(c.memoryBytes()).c_str());
+        st.photonsEmitted = c.info.photons;
+        st.seed = c.info.seed;
+        st.maxDepth = c.info.maxDepth;
+        st.voxels = c.voxelCount();
+        st.clusters = c.clusterCount();
+        st.voxelSize = c.voxelSize();
+        st.radius = c.info.radius;
+        st.mipLevels = c.mipLevelCount();
+        st.cacheMemoryBytes = c.memoryBytes();
+    }
+    st.seconds.total = secondsSince(t0);
+    return r;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,342 @@
+#include "vdb_bake/pipeline/render_job.h"
+
+#include <cmath>
+
+#include "vdb_bake/baseline/photon_map_io.h"
+#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/cache/mip.h"
+#include "vdb_bake/pipeline/bake_internal.h"
+#include "vdb_bake/pipeline/load_bake_job.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
+#include "vdb_bake/pipeline/scene_job.h"
+#include "vdb_bake/pipeline/stats_json.h"
+#include "vdb_bake/render/camera.h"
+#include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/progress.h"
+
+namespace vdb_bake {
+
+double RenderJobStats::raysPerSecond() const {
+    return render.seconds > 0 ? double(render.rays()) / render.seconds : 0.0;
+}
+
+double RenderJobStats::cacheQueryShare() const {
+    return render.seconds > 0 && threads > 0
+               ? render.cacheQuerySeconds / (render.seconds * double(threads))
+               : 0.0;
+}
+
+Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
+    Camera cam;
+    if (a.eye || a.target) {
+        if (!a.name.empty()) throw UsageError("--camera cannot be combined with --eye/--target");
+        if (!a.eye || !a.target) throw UsageError("--eye and --target must be given together");
+        cam.name = "command line";
+        cam.eye = *a.eye;
+        cam.target = *a.target;
+        if (a.up) cam.up = *a.up;
+    } else if (!a.name.empty()) {
+        const Camera* c = scene.findCamera(a.name);
+        if (!c) {
+            std::string names;
+            for (const auto& k : scene.cameras) names += (names.empty() ? "" : ", ") + k.name;
+            throw UsageError("--camera: no camera named '" + a.name + "' in " + scene.sourcePath +
+                             (names.empty() ? " (it has none)" : " (it has: " + names + ")"));
+        }
+        cam = *c;
+    } else if (!scene.cameras.empty()) {
+        cam = scene.cameras.front();
+    } else {
+        throw UsageError("no camera: " + scene.sourcePath + " defines none; give --eye and --target");
+    }
+    if (a.fovDegrees) cam.fovDegrees = float(*a.fovDegrees);
+    return cam;
+}
+
+void validate(const RenderJobOptions& a) {
+    for (const auto& o : a.outputs) checkImageExtension(o);
+    validate(a.render);
+    const bool path = a.render.mode == RenderMode::Path;
+    if (a.filter != CacheFilter::Nearest && path)
+        throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
+                         ": path mode does not read the cache");
+    if (a.filter != CacheFilter::Nearest && a.backend && isPhotonMap(*a.backend))
+        throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
+                         ": applies to the octree backend only, not " + cacheBackendName(*a.backend));
+    if (a.mipBias && a.filter != CacheFilter::Mip)
+        throw UsageError("--mip-bias: applies to --filter mip only");
+    if (a.mipBias && !(std::abs(*a.mipBias) <= double(kMaxMipBias)))
+        throw UsageError("--mip-bias: must be in [-16, 16] levels");
+    if (a.mipLevels) {
+        if (!a.cachePath.empty())
+            throw UsageError("--mip-levels: applies to the in-memory bake; " + a.cachePath +
+                             " brings its own MIP levels");
+        if (a.filter != CacheFilter::Mip) throw UsageError("--mip-levels: only used with --filter mip");
+        if (*a.mipLevels < 0) validateMipLevels(*a.mipLevels, kMaxResolution);
+    }
+    if (a.camera.fovDegrees && !(*a.camera.fovDegrees > 0.0 && *a.camera.fovDegrees < 180.0))
+        throw UsageError("--fov: must be in (0, 180) degrees");
+    if (a.backend && isPhotonMap(*a.backend)) validateKnn(a.bake.knn);
+    if (a.cachePath.empty() && !path) {
+        validate(a.bake.voxelize);
+        validate(a.bake.photons);
+    }
+}
+
+namespace {
+
+using namespace detail;
+
+// Checks that only need the files the options name: outputs writable, the cache file's backend
+// and MIP levels. Returns the backend the render uses.
+CacheBackend checkFiles(const RenderJobOptions& a) {
+    for (const auto& o : a.outputs) checkWritable(o);
+    if (!a.statsPath.empty()) checkWritable(a.statsPath);
+    CacheBackend backend = a.backend.value_or(CacheBackend::Octree);
+    if (!a.cachePath.empty() && a.render.mode != RenderMode::Path) {
+        // The file says which backend baked it; an explicit --cache-backend must agree.
+        const CacheBackend fileBackend = cacheBackendOfFile(a.cachePath);
+        if (a.backend && *a.backend != fileBackend)
+            throw UsageError(std::string("--cache-backend ") + cacheBackendName(*a.backend) + ": " +
+                             a.cachePath + " is a " + cacheBackendName(fileBackend) + " bake");
+        backend = fileBackend;
+        if (a.filter != CacheFilter::Nearest && isPhotonMap(backend))
+            throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
+                             ": applies to the octree backend only, not " + cacheBackendName(backend));
+    }
+    if (a.filter == CacheFilter::Mip && !a.cachePath.empty() && cacheFileMipLevels(a.cachePath) == 0)
+        throw UsageError("--filter mip: " + a.cachePath +
+                         " has no MIP levels (bake it with --mip-levels K)");
+    return backend;
+}
+
+// Estimated bytes the render adds (cache or photon map, BVH, image), and what they are.
+std::pair<uint64_t, std::string> renderMemory(const RenderJobOptions& a, CacheBackend backend,
+                                              const BakeJobOptions& bake, const Scene& scene) {
+    const uint64_t image = imageBytes(a.render.width, a.render.height);
+    const uint64_t bvh = scene.triangleCount() * kBytesPerTriangle;
+    std::string what = "image " + formatBytes(image);
+    if (a.render.mode == RenderMode::Path) return {image + bvh, what};
+    if (isPhotonMap(backend)) {
+        const uint64_t map =
+            a.cachePath.empty()
+                ? photonMapRenderBytes(expectedPhotonHits(scene, bake.photons.photons, bake.photons.maxDepth))
+                : photonMapLoadBytes(a.cachePath);
+        return {map + image + bvh, what + ", " + cacheBackendName(backend) + " photon map " + formatBytes(map)};
+    }
+    const MemoryEstimate est =
+        a.cachePath.empty() ? estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels)
+                            : estimateCacheLoadMemory(a.cachePath);
+    return {est.bytes + image + bvh,
+            what + ", " + (a.cachePath.empty() ? "in-memory bake " : a.cachePath + " ") + est.describe()};
+}
+
+// Renders with @p bake (null only in path mode) and writes the outputs; fills the render part of
+// @p st.
+Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
+                 const PinholeCamera& camera, const Camera& cam, const BakeJobResult* bake,
+                 const RenderJobOptions& a, const JobContext& context, const JobReport& report,
+                 RenderJobStats& st) {
+    std::unique_ptr<IrradianceSource> source;
+    if (bake) source = bake->source(a.filter, float(a.mipBias.value_or(0.0)));
+    const int mipLevels = bake && bake->cache ? bake->cache->mipLevelCount() : 0;
+    std::string line = std::string("rendering ") + scene.sourcePath + ": " +
+                       renderModeName(a.render.mode) + ", camera '" + cam.name + "', " +
+                       std::to_string(a.render.width) + "x" + std::to_string(a.render.height) +
+                       ", " + std::to_string(a.render.spp) + " spp";
+    if (a.render.mode == RenderMode::Gather)
+        line += ", " + std::to_string(a.render.gatherRays) + " gather rays";
+    if (a.filter != CacheFilter::Nearest) line += std::string(", ") + cacheFilterName(a.filter) + " filter";
+    if (a.filter == CacheFilter::Mip) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, " (%d levels, bias %g)", mipLevels, a.mipBias.value_or(0.0));
+        line += buf;
+    }
+    report.notice("%s", line.c_str());
+    auto t = std::chrono::steady_clock::now();
+    Image img;
+    {
+        ProgressScope progress(report, "render", uint64_t(a.render.height));
+        img = renderImage(rt, lights, source.get(), camera, a.render, &st.render, progress.fn(),
+                          context.interrupter);
+        progress.finish();
+    }
+    st.seconds.render = secondsSince(t);
+    report.stage("render", st.seconds.render);
+    const RenderStats& rs = st.render;
+    report.detail("rays: %llu primary, %llu shadow, %llu gather, %llu path; %.3g rays/s; %llu cache queries",
+                  (unsigned long long)rs.primaryRays, (unsigned long long)rs.shadowRays,
+                  (unsigned long long)rs.gatherRays, (unsigned long long)rs.pathRays,
+                  rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0,
+                  (unsigned long long)rs.cacheQueries);
+    t = std::chrono::steady_clock::now();
+    for (const auto& o : a.outputs) writeImage(img, o, a.half, context.interrupter);
+    st.seconds.write = secondsSince(t);
+    report.stage("write", st.seconds.write);
+    st.scene = scene.sourcePath;
+    st.mode = a.render.mode;
+    st.camera = cam.name;
+    st.width = a.render.width;
+    st.height = a.render.height;
+    st.spp = a.render.spp;
+    st.gatherRays = a.render.gatherRays;
+    st.filter = a.filter;
+    st.mipLevels = mipLevels;
+    st.mipBias = a.mipBias.value_or(0.0);
+    st.threads = arenaThreads();
+    st.outputs = a.outputs;
+    return img;
+}
+
+void reportCamera(const JobReport& report, const Camera& cam) {
+    report.detail("camera '%s': eye (%.6g, %.6g, %.6g), target (%.6g, %.6g, %.6g), up (%.6g, %.6g, "
+                  "%.6g), fov %.4g degrees", cam.name.c_str(), cam.eye.x, cam.eye.y, cam.eye.z,
+                  cam.target.x, cam.target.y, cam.target.z, cam.up.x, cam.up.y, cam.up.z,
+                  cam.fovDegrees);
+}
+
+void finish(RenderJobResult& r, const RenderJobOptions& a, const JobContext& context,
+            const JobReport& report, std::chrono::steady_clock::time_point t0) {
+    r.stats.seconds.total = secondsSince(t0);
+    report.stage("total", r.stats.seconds.total);
+    r.stats.peakRssBytes = peakRssBytes();
+    report.detail("peak RSS %s (estimated %s)", formatBytes(r.stats.peakRssBytes).c_str(),
+                  formatBytes(r.stats.memoryEstimateBytes).c_str());
+    if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, statsJson(r.stats), context.interrupter);
+}
+
+RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options,
+                             CacheBackend backend, const JobContext& context,
+                             const JobReport& report, std::chrono::steady_clock::time_point t0,
+                             std::chrono::steady_clock::time_point tLoad0) {
+    const RenderJobOptions& a = options;
+    const bool path = a.render.mode == RenderMode::Path;
+    BakeJobOptions bakeOptions = a.bake;
+    bakeOptions.backend = backend;
+    bakeOptions.voxelize.output.clear();
+    bakeOptions.dumpPath.clear();
+    bakeOptions.statsPath.clear();
+    if (a.filter == CacheFilter::Mip && a.cachePath.empty()) {
+        // In-memory bake: the levels asked for, else as many as the grid allows.
+        const int resolution = chooseGrid(scene.bounds(), bakeOptions.voxelize.grid).resolution;
+        if (a.mipLevels) validateMipLevels(*a.mipLevels, resolution);
+        bakeOptions.voxelize.mipLevels = a.mipLevels.value_or(maxMipLevels(resolution));
+    }
+    RenderJobResult r;
+    r.camera = chooseCamera(a.camera, scene);
+    const PinholeCamera camera(r.camera, a.render.width, a.render.height);
+    const LightSet lights(scene);
+    RenderJobStats& st = r.stats;
+    st.backend = backend;
+    st.cacheFile = path ? "" : a.cachePath;
+    st.memoryLimitBytes = context.memoryLimit;
+    const auto [stageBytes, what] = renderMemory(a, backend, bakeOptions, scene);
+    st.memoryEstimateBytes = checkBudget(context.memoryLimit, stageBytes, what);
+    reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
+    const auto tBvh = std::chrono::steady_clock::now();
+    const EmbreeScene rt(scene);
+    report.stage("bvh", secondsSince(tBvh));
+    st.seconds.load = secondsSince(tLoad0);
+    reportCamera(report, r.camera);
+    report.detail("render: mode %s, %dx%d, %d spp, %d gather rays, %d light samples, path depth %d, "
+                  "seed %llu, cache %s (%s)",
+                  renderModeName(a.render.mode), a.render.width, a.render.height, a.render.spp,
+                  a.render.gatherRays, a.render.lightSamples, a.render.maxDepth,
+                  (unsigned long long)a.render.seed,
+                  path                  ? "none (path mode)"
+                  : a.cachePath.empty() ? "baked in memory"
+                                        : a.cachePath.c_str(),
+                  cacheBackendName(backend));
+    BakeJobResult bake;
+    if (!path) {
+        const auto t = std::chrono::steady_clock::now();
+        if (!a.cachePath.empty()) {
+            bake = loadBakeJob(a.cachePath, scene, a.bake.knn, context);
+            st.cachePoints = bake.map.storedPhotons;
+        } else {
+            bake.backend = backend;
+            if (isPhotonMap(backend))
+                bake.map = bakeMap(scene, rt, lights, bakeOptions, context, report, bake.stats);
+            else
+                bake.cache = std::make_unique<OctreeCache>(
+                    bakeOctree(scene, rt, lights, bakeOptions, context, report, bake.stats));
+        }
+        st.seconds.cache = secondsSince(t);
+        report.stage("cache", st.seconds.cache);
+        if (!a.cachePath.empty() && isPhotonMap(backend))
+            report.notice("loaded %s: %s over %zu points, kd-tree built in %.2fs", a.cachePath.c_str(),
+                          cacheBackendName(backend), bake.map.storedPhotons, st.seconds.cache);
+    }
+    r.image = renderWith(scene, rt, lights, camera, r.camera, path ? nullptr : &bake, a, context,
+                         report, st);
+    finish(r, a, context, report, t0);
+    return r;
+}
+
+}  // namespace
+
+RenderJobResult renderJob(const Scene& scene, const RenderJobOptions& options,
+                          const JobContext& context) {
+    validate(context);
+    validate(options);
+    const CacheBackend backend = checkFiles(options);
+    return inArena(context.threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        return renderLoaded(scene, options, backend, context, JobReport(context), t0, t0);
+    });
+}
+
+RenderJobResult renderJob(const std::string& scenePath, const RenderJobOptions& options,
+                          const JobContext& context) {
+    validate(context);
+    validate(options);
+    const CacheBackend backend = checkFiles(options);
+    return inArena(context.threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        const JobReport report(context);
+        report.detail("threads: %d (%s)", arenaThreads(), context.threads ? "--threads" : "all cores");
+        const Scene scene = loadSceneJob(scenePath, context);
+        RenderJobResult r = renderLoaded(scene, options, backend, context, report, t0, t0);
+        return r;
+    });
+}
+
+RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
+                          const RenderJobOptions& options, const JobContext& context) {
+    validate(context);
+    validate(options);
+    for (const auto& o : options.outputs) checkWritable(o);
+    if (!options.statsPath.empty()) checkWritable(options.statsPath);
+    if (options.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
+        throw UsageError(std::string("--filter ") + cacheFilterName(options.filter) +
+                         ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
+    if (options.filter == CacheFilter::Mip && bake.cache && bake.cache->mipLevelCount() == 0)
+        throw UsageError("--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
+    return inArena(context.threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        const JobReport report(context);
+        RenderJobResult r;
+        r.camera = chooseCamera(options.camera, scene);
+        const PinholeCamera camera(r.camera, options.render.width, options.render.height);
+        const LightSet lights(scene);
+        r.stats.backend = bake.backend;
+        r.stats.memoryLimitBytes = context.memoryLimit;
+        const uint64_t bytes = imageBytes(options.render.width, options.render.height) +
+                               scene.triangleCount() * kBytesPerTriangle;
+        r.stats.memoryEstimateBytes = checkBudget(context.memoryLimit, bytes,
+                                                  "image and BVH " + formatBytes(bytes));
+        const auto tBvh = std::chrono::steady_clock::now();
+        const EmbreeScene rt(scene);
+        report.stage("bvh", secondsSince(tBvh));
+        r.stats.seconds.load = secondsSince(t0);
+        reportCamera(report, r.camera);
+        const bool path = options.render.mode == RenderMode::Path;
+        r.image = renderWith(scene, rt, lights, camera, r.camera, path ? nullptr : &bake, options,
+                             context, report, r.stats);
+        finish(r, options, context, report, t0);
+        return r;
+    });
+}
+
+}  // namespace vdb_bake

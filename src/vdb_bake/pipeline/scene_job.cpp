@@ -1,0 +1,31 @@
+#include "vdb_bake/pipeline/scene_job.h"
+
+#include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/scene/import.h"
+
+namespace vdb_bake {
+
+Scene loadSceneJob(const std::string& path, const JobContext& context) {
+    const detail::JobReport report(context);
+    const auto t = std::chrono::steady_clock::now();
+    detail::ProgressScope activity(report, "load", 0);
+    Scene scene = loadScene(path);
+    activity.finish();
+    report.stage("load", detail::secondsSince(t));
+    const Bounds b = scene.bounds();
+    size_t emissive = 0;
+    for (const auto& m : scene.materials) emissive += m.isEmissive();
+    report.detail("scene %s: %zu triangles, %zu materials (%zu emissive), %zu point lights, "
+                  "%zu cameras, bbox (%.6g, %.6g, %.6g)..(%.6g, %.6g, %.6g), %.6g m per unit",
+                  path.c_str(), scene.triangleCount(), scene.materials.size(), emissive,
+                  scene.pointLights.size(), scene.cameras.size(), b.lo.x, b.lo.y, b.lo.z, b.hi.x,
+                  b.hi.y, b.hi.z, scene.metersPerUnit);
+    // Degenerate (zero-area) triangles are dropped at import, not fatal; say how many.
+    if (scene.skippedDegenerate)
+        report.warning(scene.sourcePath + ": " + std::to_string(scene.skippedDegenerate) +
+                       " degenerate (zero-area) triangle" +
+                       (scene.skippedDegenerate == 1 ? "" : "s") + " skipped");
+    return scene;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,125 @@
+#include "vdb_bake/pipeline/stats_json.h"
+
+#include <nlohmann/json.hpp>
+
+namespace vdb_bake {
+
+namespace {
+
+std::string dump(const nlohmann::ordered_json& j) { return j.dump(2) + "\n"; }
+
+}  // namespace
+
+std::string statsJson(const VoxelizeJobStats& s) {
+    nlohmann::ordered_json st;
+    st["scene"] = s.scene;
+    st["output"] = s.output;
+    st["triangles"] = s.triangles;
+    st["degenerate_skipped"] = s.degenerateSkipped;
+    st["exact_tests"] = s.voxelize.candidates;
+    st["voxel_touches"] = s.voxelize.touches;
+    st["voxels"] = s.voxelize.voxels;
+    st["clusters"] = s.voxelize.clusters;
+    st["voxel_size"] = s.voxelSize;
+    st["resolution"] = s.resolution;
+    st["mip_levels"] = s.mipLevels;
+    st["threads"] = s.threads;
+    st["cache_memory_bytes"] = s.cacheMemoryBytes;
+    st["file_bytes"] = s.fileBytes;
+    st["peak_rss_bytes"] = s.peakRssBytes;
+    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
+    st["memory_limit_bytes"] = s.memoryLimitBytes;
+    st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
+                     {"mip", s.seconds.mip}, {"write", s.seconds.write}, {"total", s.seconds.total}};
+    return dump(st);
+}
+
+std::string statsJson(const BakeJobStats& s) {
+    nlohmann::ordered_json st;
+    st["scene"] = s.scene;
+    st["output"] = s.output;
+    if (isPhotonMap(s.backend)) {
+        st["cache_backend"] = cacheBackendName(s.backend);
+        st["photons_emitted"] = s.photonsEmitted;
+        st["photons_stored"] = s.photonsStored;
+        st["points_written"] = s.pointsWritten;
+        st["photons_per_second"] = s.photonsPerSecond();
+        st["knn"] = s.knn;
+        st["max_radius"] = s.maxRadius;
+        st["seed"] = s.seed;
+        st["max_depth"] = s.maxDepth;
+        st["threads"] = s.threads;
+        st["map_memory_bytes"] = s.mapMemoryBytes;
+        st["memory_estimate_bytes"] = s.memoryEstimateBytes;
+        st["peak_rss_bytes"] = s.peakRssBytes;
+        st["seconds"] = {{"load", s.seconds.load},          {"bvh", s.seconds.bvh},
+                         {"trace", s.seconds.trace},        {"build", s.seconds.build},
+                         {"precompute", s.seconds.precompute}, {"write", s.seconds.write},
+                         {"total", s.seconds.total}};
+        return dump(st);
+    }
+    st["photons_emitted"] = s.photons.emitted;
+    st["hits_splatted"] = s.photons.hits;
+    st["hits_without_receiver"] = s.photons.lostHits;
+    st["cluster_updates"] = s.photons.receivers;
+    st["splat_threads"] = s.photons.splatThreads;
+    st["photons_per_second"] = s.photonsPerSecond();
+    st["triangles"] = s.triangles;
+    st["voxels"] = s.voxels;
+    st["clusters"] = s.clusters;
+    st["voxel_size"] = s.voxelSize;
+    st["radius"] = s.radius;
+    st["kernel_h"] = s.kernelH;
+    st["seed"] = s.seed;
+    st["max_depth"] = s.maxDepth;
+    st["cache_backend"] = "octree";
+    st["mip_levels"] = s.mipLevels;
+    st["threads"] = s.threads;
+    st["cache_memory_bytes"] = s.cacheMemoryBytes;
+    st["peak_rss_bytes"] = s.peakRssBytes;
+    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
+    st["memory_limit_bytes"] = s.memoryLimitBytes;
+    st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
+                     {"bvh", s.seconds.bvh},   {"trace_splat", s.seconds.trace},
+                     {"mip", s.seconds.mip},   {"write", s.seconds.write},
+                     {"total", s.seconds.total}};
+    if (s.dumped)
+        st["photon_dump"] = {{"file", s.dump.file},           {"limit", s.dump.limit},
+                             {"points", s.dump.points},       {"total_hits", s.dump.totalHits},
+                             {"dropped", s.dump.totalHits - s.dump.points},
+                             {"stride", s.dump.stride},       {"truncated", s.dump.truncated}};
+    return dump(st);
+}
+
+std::string statsJson(const RenderJobStats& s) {
+    const RenderStats& rs = s.render;
+    nlohmann::ordered_json st;
+    st["scene"] = s.scene;
+    st["mode"] = renderModeName(s.mode);
+    st["cache_backend"] = cacheBackendName(s.backend);
+    st["camera"] = s.camera;
+    st["width"] = s.width;
+    st["height"] = s.height;
+    st["spp"] = s.spp;
+    st["gather_rays"] = s.gatherRays;
+    st["filter"] = cacheFilterName(s.filter);
+    st["mip_levels"] = s.mipLevels;
+    st["mip_bias"] = s.mipBias;
+    st["mip_level_mean"] = rs.mipLevelMean();  // mean level read by --filter mip lookups (0 otherwise)
+    st["rays"] = {{"primary", rs.primaryRays}, {"shadow", rs.shadowRays}, {"gather", rs.gatherRays},
+                  {"path", rs.pathRays}, {"total", rs.rays()}};
+    st["rays_per_second"] = s.raysPerSecond();
+    st["cache_queries"] = rs.cacheQueries;
+    st["cache_query_seconds"] = rs.cacheQuerySeconds;  // summed over threads
+    st["threads"] = s.threads;
+    st["cache_query_share"] = s.cacheQueryShare();
+    st["peak_rss_bytes"] = s.peakRssBytes;
+    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
+    st["memory_limit_bytes"] = s.memoryLimitBytes;
+    st["seconds"] = {{"load", s.seconds.load}, {"cache", s.seconds.cache},
+                     {"render", s.seconds.render}, {"write", s.seconds.write},
+                     {"total", s.seconds.total}};
+    return dump(st);
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,167 @@
+#include "vdb_bake/pipeline/voxelize_job.h"
+
+#include <filesystem>
+
+#include "vdb_bake/cache/mip.h"
+#include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
+#include "vdb_bake/pipeline/scene_job.h"
+#include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/progress.h"
+
+namespace vdb_bake {
+
+namespace detail {
+
+void checkOutputs(const VoxelizeJobOptions& o) {
+    if (!o.output.empty()) checkWritable(o.output);
+}
+
+void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene) {
+    if (o.mipLevels == 0) return;
+    validateMipLevels(o.mipLevels, chooseGrid(scene.bounds(), o.grid).resolution);
+}
+
+OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,
+                             const JobReport& report, const JobContext& context,
+                             std::vector<openvdb::Vec3f>* albedo) {
+    constexpr uint64_t kUnits = 1000;  // the bar counts per mille of voxelize()'s fixed units
+    ProgressScope progress(report, "voxelize", kUnits);
+    JobObserver* observer = report.observer();
+    OctreeCache cache = voxelize(scene, opt, &st, albedo,
+                                 observer ? ProgressFn([observer](uint64_t d, uint64_t total) {
+                                     observer->progress(d * kUnits / std::max<uint64_t>(total, 1));
+                                 })
+                                          : ProgressFn(),
+                                 context.interrupter);
+    progress.finish();
+    report.stage("voxelize", st.seconds);
+    const openvdb::CoordBBox bb = cache.indexGrid().evalActiveVoxelBoundingBox();
+    const openvdb::Vec3d o = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
+    report.detail("grid: voxel size %.6g world units (%s), resolution %d, voxel (0,0,0) centred "
+                  "at (%.6g, %.6g, %.6g), index bbox [%d,%d,%d]..[%d,%d,%d]",
+                  cache.voxelSize(), opt.voxelSize > 0 ? "--voxel-size" : "from --resolution",
+                  cache.info.resolution, o.x(), o.y(), o.z(), bb.min().x(), bb.min().y(),
+                  bb.min().z(), bb.max().x(), bb.max().y(), bb.max().z());
+    report.detail("voxelize: %zu triangles, %zu exact triangle-box tests, %zu voxel touches, "
+                  "%zu voxels, %zu clusters (%.3f per voxel), cache %s",
+                  st.triangles, st.candidates, st.touches, st.voxels, st.clusters,
+                  st.voxels ? double(st.clusters) / double(st.voxels) : 0.0,
+                  formatBytes(cache.memoryBytes()).c_str());
+    return cache;
+}
+
+double buildMipsReported(OctreeCache& cache, int levels, const JobReport& report) {
+    if (levels == 0) return 0.0;
+    const auto t = std::chrono::steady_clock::now();
+    buildMipLevels(cache, levels);
+    const double seconds = secondsSince(t);
+    report.stage("mip", seconds);
+    return seconds;
+}
+
+double writeReported(const std::string& path, const JobReport& report,
+                     const std::function<void()>& write, uint64_t* fileBytes) {
+    const auto t = std::chrono::steady_clock::now();
+    ProgressScope activity(report, "write", 0);
+    write();
+    activity.finish();
+    const double seconds = secondsSince(t);
+    report.stage("write", seconds);
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    if (!ec) {
+        report.detail("wrote %s: %s", path.c_str(), formatBytes(uint64_t(size)).c_str());
+        if (fileBytes) *fileBytes = uint64_t(size);
+    }
+    return seconds;
+}
+
+CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& context,
+                              const std::vector<openvdb::Vec3f>* albedo) {
+    CacheWriteOptions w = o.file;
+    w.clusterAlbedo = albedo;
+    w.commandLine = context.commandLine;
+    w.interrupter = context.interrupter;
+    return w;
+}
+
+}  // namespace detail
+
+void validate(const VoxelizeJobOptions& o) {
+    // A negative count fails before anything is loaded; the grid decides the most.
+    if (o.mipLevels < 0) validateMipLevels(o.mipLevels, kMaxResolution);
+    validate(o.grid);
+}
+
+VoxelizeJobResult voxelizeJob(const Scene& scene, const VoxelizeJobOptions& options,
+                              const JobContext& context) {
+    using namespace detail;
+    validate(context);
+    validate(options);
+    checkOutputs(options);
+    return inArena(context.threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        const JobReport report(context);
+        checkMipLevels(options, scene);
+        const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels);
+        VoxelizeJobStats st;
+        st.memoryLimitBytes = context.memoryLimit;
+        st.memoryEstimateBytes =
+            checkBudget(context.memoryLimit, est.bytes, "voxel cache " + est.describe());
+        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit,
+                     "RSS now + voxel cache " + est.describe());
+        std::vector<openvdb::Vec3f> albedo;
+        VoxelizeJobResult r{voxelizeReported(scene, options.grid, st.voxelize, report, context,
+                                             options.output.empty() ? nullptr : &albedo),
+                            {}};
+        st.seconds.mip = buildMipsReported(r.cache, options.mipLevels, report);
+        if (!options.output.empty())
+            st.seconds.write = writeReported(options.output, report, [&] {
+                saveCache(r.cache, options.output, fileOptions(options, context, &albedo));
+            }, &st.fileBytes);
+        st.scene = scene.sourcePath;
+        st.output = options.output;
+        st.triangles = st.voxelize.triangles;
+        st.degenerateSkipped = scene.skippedDegenerate + st.voxelize.skippedDegenerate;
+        st.voxelSize = r.cache.info.voxelSize;
+        st.resolution = r.cache.info.resolution;
+        st.mipLevels = r.cache.mipLevelCount();
+        if (st.mipLevels) {
+            st.mipVoxelMin = r.cache.mipLevels().front().voxelSize();
+            st.mipVoxelMax = r.cache.mipLevels().back().voxelSize();
+        }
+        st.cacheMemoryBytes = r.cache.memoryBytes();
+        st.threads = arenaThreads();
+        st.seconds.voxelize = st.voxelize.seconds;
+        st.seconds.total = secondsSince(t0);
+        r.stats = std::move(st);
+        return r;
+    });
+}
+
+VoxelizeJobResult voxelizeJob(const std::string& scenePath, const VoxelizeJobOptions& options,
+                              const JobContext& context) {
+    using namespace detail;
+    validate(context);
+    validate(options);
+    checkOutputs(options);
+    return inArena(context.threads, [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        const JobReport report(context);
+        report.detail("threads: %d (%s)", arenaThreads(), context.threads ? "--threads" : "all cores");
+        const Scene scene = loadSceneJob(scenePath, context);
+        const double load = secondsSince(t0);
+        VoxelizeJobResult r = voxelizeJob(scene, options, context);
+        r.stats.scene = scenePath;
+        r.stats.seconds.load = load;
+        r.stats.seconds.total = secondsSince(t0);
+        report.stage("total", r.stats.seconds.total);
+        r.stats.peakRssBytes = peakRssBytes();
+        report.detail("peak RSS %s", formatBytes(r.stats.peakRssBytes).c_str());
+        return r;
+    });
+}
+
+}  // namespace vdb_bake
