@@ -775,5 +775,84 @@ TEST(CliErrors, DumpOverMemoryLimit) {
                   "photon dump of <= 1000000000 hits ");
 }
 
+// Issue #15: a flag's "unset" value given on purpose is out of range, never the default.
+TEST(CliErrors, UnsetSentinelValuesGivenExplicitlyAreErrors) {
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0", 2, "--resolution: must be in [2, 32768], got 0");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0", 2, "--voxel-size: must be > 0");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size nan", 2, "--voxel-size: must be > 0");
+    expectFailure("bake @tri.obj -o @out.vdb --radius 0", 2, "--radius: must be > 0");
+    expectFailure("bake @tri.obj -o @out.vdb --radius inf", 2, "--radius: must be > 0");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 0", 2, "--fov: must be in (0, 180) degrees");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov nan", 2, "--fov: must be in (0, 180) degrees");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias nan", 2,
+                  "--mip-bias: must be in [-16, 16] levels");
+    expectFailure("bake @tri.obj -o @out.vdb --dump-photons @p.vdb --dump-limit 0", 2,
+                  "--dump-limit: must be a whole number in [1, 1e9]");
+    expectFailure("inspect @text.vdb --slice z=@0 -o @out.png --width 0", 2, "--width: must be in [1, 16384]");
+}
+TEST(CliErrors, NegativeOrHugeCountsAreErrors) {
+    expectFailure("bake @tri.obj -o @out.vdb --seed -1", 2, "--seed: must be a whole number >= 0");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --seed -3", 2, "--seed: must be a whole number >= 0");
+    expectFailure("voxelize @tri.obj -o @out.vdb --threads 100000", 2, "--threads: at most 65536, got 100000");
+    expectFailure("bake @tri.obj -o @out.vdb --photons 1e300", 2, "--photons: must be a whole number >= 1");
+    expectFailure("bake @tri.obj -o @out.vdb --photons nan", 2, "--photons: must be a whole number >= 1");
+}
+// A camera far outside float range or NaN used to reach Embree, whose assertion aborted.
+TEST(CliErrors, NonFiniteCameraIsAnError) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye nan,0,0 --target 0,0,0", 2,
+                  "camera 'command line': eye, target and up must be finite coordinates within 1e15 world units");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 1e300,0,0 --target 0,0,0 --mode path", 2,
+                  "camera 'command line': eye, target and up must be finite coordinates within 1e15 world units");
+}
+// The in-memory bake's flags do nothing with --cache or in path mode.
+TEST(CliErrors, InMemoryBakeFlagsWithACacheOrInPathMode) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache " + seedCache() + " --photons 5", 2,
+                  "--photons: applies to the in-memory bake; " + seedCache() + " is baked already");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache " + seedCache() + " --resolution 32", 2,
+                  "--resolution: applies to the in-memory bake; ");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --radius 3", 2,
+                  "--radius: path mode bakes nothing");
+}
+
+// An output path equal to an input would destroy the input (bake s.obj -o s.obj used to overwrite
+// the scene): refused before any work, the input untouched.
+TEST(CliErrors, OutputOverAnInputIsRefused) {
+    test::TempDir dir;
+    const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    dir.write("tri.obj", tri);
+    dir.write("s.json", "{\"meshes\": [{\"file\": \"tri.obj\"}]}\n");
+    const std::string seed = readAll(seedCache());
+    dir.write("c.vdb", seed);
+    struct Case {
+        std::string args, message;
+    };
+    const std::vector<Case> cases = {
+        {"voxelize @tri.obj -o @tri.obj", "-o: @tri.obj is also the scene file"},
+        {"bake @s.json -o @s.json", "-o: @s.json is also the scene file"},
+        {"bake @s.json -o @tri.obj", "-o: @tri.obj is also a mesh file of the scene"},
+        {"bake @s.json -o @b.vdb --stats @tri.obj", "--stats: @tri.obj is also a mesh file of the scene"},
+        {"bake @s.json -o @b.vdb --stats @b.vdb", "--stats: @b.vdb is also the -o output"},
+        {"render " + test::cornellScenePath() + " --cache @c.vdb -o @o.png --stats @c.vdb",
+         "--stats: @c.vdb is also the --cache input"},
+        {"render @s.json --eye 0,0,3 --target 0,0,0 --mode path -o @o.exr --stats @o.exr", "--stats: @o.exr is also the -o output"},
+    };
+    for (const auto& c : cases) {
+        std::string a = c.args, m = c.message;
+        for (size_t pos; (pos = a.find("@")) != std::string::npos;) a.replace(pos, 1, dir.path(""));
+        for (size_t pos; (pos = m.find("@")) != std::string::npos;) m.replace(pos, 1, dir.path(""));
+        CmdResult r = run(a, dir);
+        EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
+        EXPECT_NE(r.err.find(m), std::string::npos) << a << "\nstderr: " << r.err << "\nexpected: " << m;
+        EXPECT_EQ(readAll(dir.path("tri.obj")), tri) << a;
+        EXPECT_EQ(readAll(dir.path("c.vdb")), seed) << a;
+        EXPECT_FALSE(test::fileExists(dir.path("b.vdb"))) << a;
+    }
+    // A slice written over the file it shows.
+    dir.write("c.exr", "not read");
+    CmdResult r = run("inspect " + dir.path("c.exr") + " --slice z=@0 --raw -o " + dir.path("c.exr"), dir);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_NE(r.err.find("-o: " + dir.path("c.exr") + " is also the inspected file"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace vdb_bake

@@ -367,5 +367,22 @@ TEST(CliVerbosity, VerbosePrintsSettingsAndStageLines) {
     EXPECT_FALSE(test::fileExists(dir.path("x.vdb")));
 }
 
+// Issue #15: every stage of a run gets its line, so the stage lines add up to the total (the MIP
+// build had none, and its time showed up nowhere).
+TEST(CliVerbosity, MipBuildIsAStage) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    for (const std::string cmd : {"voxelize", "bake"}) {
+        const CmdResult r = run(cmd + " " + scene + " -o " + dir.path("m.vdb") +
+                                    " --resolution 16 --mip-levels 2 --verbose" +
+                                    (cmd == "bake" ? " --photons 2000" : ""),
+                                dir);
+        ASSERT_EQ(r.code, 0) << r.err;
+        const size_t mip = r.err.find("vdb_bake: stage mip: ");
+        EXPECT_NE(mip, std::string::npos) << cmd << "\n" << r.err;
+        EXPECT_LT(mip, r.err.find("vdb_bake: stage write: ")) << cmd << "\n" << r.err;
+    }
+}
+
 }  // namespace
 }  // namespace vdb_bake

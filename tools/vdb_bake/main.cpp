@@ -86,6 +86,15 @@ CLI::Validator intRange(int lo, int hi) {
         "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
 }
 
+// An unsigned flag: CLI11 would wrap "-1" around to 2^64 - 1.
+CLI::Validator notNegative() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            return s.find('-') == std::string::npos ? "" : "must be a whole number >= 0";
+        },
+        ">= 0");
+}
+
 // A count given as a number, so 1e7 notation works: whole, >= 1, at most @p max.
 uint64_t wholeCount(double v, double max, const std::string& rangeMessage) {
     if (!(v >= 1.0) || v != std::floor(v) || v > max) throw UsageError(rangeMessage);
@@ -207,13 +216,14 @@ struct BakeCommand {
     CLI::Option* dumpLimitFlag = nullptr;
 };
 
-void addPhotonOptions(CLI::App* c, BakeJobOptions& o, double& photons, const char* prefix = "") {
+std::vector<CLI::Option*> addPhotonOptions(CLI::App* c, BakeJobOptions& o, double& photons,
+                                           const char* prefix = "") {
     const std::string p = prefix;
-    c->add_option("--photons", photons, p + "Photons to emit (1e7 notation accepted)")->capture_default_str();
-    c->add_option("--radius", o.photons.radius,
-                  p + "Photon footprint radius, world units (default: automatic, ~50 photons per kernel)")
-        ->check(positive());
-    c->add_option("--max-depth", o.photons.maxDepth, p + "Cap on bounces per photon")->capture_default_str();
+    return {c->add_option("--photons", photons, p + "Photons to emit (1e7 notation accepted)")->capture_default_str(),
+            c->add_option("--radius", o.photons.radius,
+                          p + "Photon footprint radius, world units (default: automatic, ~50 photons per kernel)")
+                ->check(positive()),
+            c->add_option("--max-depth", o.photons.maxDepth, p + "Cap on bounces per photon")->capture_default_str()};
 }
 
 // Options checked after parsing: counts given as numbers, and the rules of the job.
@@ -279,6 +289,7 @@ struct RenderCommand {
     int mipLevels = 0;
     CLI::Option *fovFlag = nullptr, *mipBiasFlag = nullptr, *mipLevelsFlag = nullptr,
                 *backendFlag = nullptr;
+    std::vector<CLI::Option*> bakeFlags;  ///< the in-memory bake's flags
     std::string backend;
 };
 
@@ -292,6 +303,13 @@ int runRender(RenderCommand& cmd, const std::string& commandLine) {
     if (cmd.mipLevelsFlag->count()) o.mipLevels = cmd.mipLevels;
     if (cmd.backendFlag->count()) o.backend = parseCacheBackend(cmd.backend);
     o.render.seed = o.bake.photons.seed;
+    // The in-memory bake's flags do nothing with --cache or in path mode: say so.
+    for (const CLI::Option* f : cmd.bakeFlags)
+        if (f->count() && (!o.cachePath.empty() || o.render.mode == RenderMode::Path))
+            throw UsageError(f->get_name() + ": " +
+                             (o.render.mode == RenderMode::Path
+                                  ? std::string("path mode bakes nothing")
+                                  : "applies to the in-memory bake; " + o.cachePath + " is baked already"));
     if (o.cachePath.empty() && o.render.mode != RenderMode::Path)
         finishBakeOptions(o.bake, cmd.photons, {});
     ConsoleObserver console(cmd.flags.verbosity());
@@ -401,7 +419,7 @@ int main(int argc, char** argv) {
     addMipOption(cBake, bo.voxelize, bake.grid);
     addCacheWriteOptions(cBake, bo.voxelize, bake.grid);
     addPhotonOptions(cBake, bo, bake.photons);
-    cBake->add_option("--seed", bo.photons.seed, "Random seed")->capture_default_str();
+    cBake->add_option("--seed", bo.photons.seed, "Random seed")->capture_default_str()->check(notNegative());
     cBake->add_option("--stats", bo.statsPath, "Write statistics as JSON to this file");
     cBake->add_option_function<std::string>(
              "--cache-backend", [&bo](const std::string& s) { bo.backend = parseCacheBackend(s); },
@@ -442,9 +460,13 @@ int main(int argc, char** argv) {
     cRender->add_flag("--half", ro.half, "Store .exr as half float");
     cRender->add_option("--stats", ro.statsPath, "Write statistics as JSON to this file");
     addRunFlags(cRender, ren.flags);
-    cRender->add_option("--seed", ro.bake.photons.seed, "Random seed for the bake and the render")->capture_default_str();
+    cRender->add_option("--seed", ro.bake.photons.seed, "Random seed for the bake and the render")
+        ->capture_default_str()
+        ->check(notNegative());
     ren.grid = addGridOptions(cRender, ro.bake.voxelize, "In-memory bake: ");
-    addPhotonOptions(cRender, ro.bake, ren.photons, "In-memory bake: ");
+    ren.bakeFlags = addPhotonOptions(cRender, ro.bake, ren.photons, "In-memory bake: ");
+    ren.bakeFlags.push_back(ren.grid.voxelSize);
+    ren.bakeFlags.push_back(ren.grid.resolution);
     cRender->add_option_function<std::string>(
                "--filter", [&ro](const std::string& s) { ro.filter = parseCacheFilter(s); },
                "Cache lookups: nearest (default, the voxel hit) | trilinear | mip (by ray footprint, needs MIP levels)")

@@ -162,16 +162,19 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
 
 namespace {
 
+std::vector<OutputFile> bakeOutputs(const BakeJobOptions& o) {
+    std::vector<OutputFile> out;
+    if (!o.voxelize.output.empty()) out.push_back({o.voxelize.output, "-o"});
+    if (!o.dumpPath.empty()) out.push_back({o.dumpPath, "--dump-photons"});
+    if (!o.statsPath.empty()) out.push_back({o.statsPath, "--stats"});
+    return out;
+}
+
 void checkBakeOutputs(const BakeJobOptions& o) {
     if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output);
     if (!o.statsPath.empty()) checkWritable(o.statsPath);
-    if (!o.dumpPath.empty()) {
-        checkWritable(o.dumpPath);
-        if (!o.voxelize.output.empty() &&
-            std::filesystem::weakly_canonical(o.dumpPath) ==
-                std::filesystem::weakly_canonical(o.voxelize.output))
-            throw UsageError("--dump-photons: " + o.dumpPath + " is also the -o output");
-    }
+    if (!o.dumpPath.empty()) checkWritable(o.dumpPath);
+    checkDistinctOutputs(bakeOutputs(o));
 }
 
 // The bake after the scene is loaded; @p t0 is the job's start, @p tLoad0 the start of the
@@ -187,6 +190,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
     st.output = o.voxelize.output;
     st.memoryLimitBytes = context.memoryLimit;
     const std::string name = cacheBackendName(o.backend);
+    checkOutputsAgainstScene(bakeOutputs(o), scene);
     const LightSet lights(scene);  // fails early on a scene without lights
     if (isPhotonMap(o.backend)) {
         const double hits = expectedPhotonHits(scene, o.photons.photons, o.photons.maxDepth);
@@ -272,7 +276,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
             st.dump.truncated = dump->truncated();
         }
     }
-    st.threads = arenaThreads();
+    st.threads = jobThreads();
     st.seconds.total = secondsSince(t0);
     report.stage("total", st.seconds.total);
     st.peakRssBytes = peakRssBytes();
@@ -303,7 +307,7 @@ BakeJobResult bakeJob(const Scene& scene, const BakeJobOptions& options, const J
     validate(context);
     validate(options);
     checkBakeOutputs(options);
-    return inArena(context.threads, [&] {
+    return withThreadLimit(context.threads, [&] {
         const auto t0 = std::chrono::steady_clock::now();
         return bakeLoaded(scene, options, context, JobReport(context), t0, t0);
     });
@@ -315,10 +319,10 @@ BakeJobResult bakeJob(const std::string& scenePath, const BakeJobOptions& option
     validate(context);
     validate(options);
     checkBakeOutputs(options);
-    return inArena(context.threads, [&] {
+    return withThreadLimit(context.threads, [&] {
         const auto t0 = std::chrono::steady_clock::now();
         const JobReport report(context);
-        report.detail("threads: %d (%s)", arenaThreads(), context.threads ? "--threads" : "all cores");
+        report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
         const Scene scene = loadSceneJob(scenePath, context);
         BakeJobResult r = bakeLoaded(scene, options, context, report, t0, t0);
         r.stats.scene = scenePath;

@@ -48,7 +48,10 @@ struct JobContext {
     std::string commandLine;                  ///< recorded in written files (`command_line`)
 };
 
-/// Throws UsageError naming --threads for a negative count.
+/// Largest thread count a job accepts.
+inline constexpr int kMaxThreads = 65536;
+
+/// Throws UsageError naming --threads for a count outside [0, kMaxThreads].
 void validate(const JobContext& context);
 
 }  // namespace vdb_bake

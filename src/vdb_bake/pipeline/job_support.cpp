@@ -3,6 +3,7 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/util/progress.h"
@@ -11,6 +12,9 @@ namespace vdb_bake {
 
 void validate(const JobContext& c) {
     if (c.threads < 0) throw UsageError("--threads: must be >= 0 (0 = all cores)");
+    if (c.threads > kMaxThreads)
+        throw UsageError("--threads: at most " + std::to_string(kMaxThreads) + ", got " +
+                         std::to_string(c.threads));
 }
 
 namespace detail {
@@ -73,7 +77,24 @@ void ProgressScope::finish() {
     mOpen = false;
 }
 
-int arenaThreads() { return tbb::this_task_arena::max_concurrency(); }
+int jobThreads() {
+    return int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+}
+
+void checkDistinctOutputs(const std::vector<OutputFile>& outputs) {
+    for (size_t i = 0; i < outputs.size(); ++i)
+        for (size_t j = 0; j < i; ++j)
+            if (outputs[i].flag != outputs[j].flag)
+                checkNotOverwriting(outputs[i].path, outputs[i].flag, outputs[j].path,
+                                    "the " + outputs[j].flag + " output");
+}
+
+void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scene& scene) {
+    for (const auto& o : outputs)
+        for (const auto& in : scene.inputFiles)
+            checkNotOverwriting(o.path, o.flag, in,
+                                in == scene.sourcePath ? "the scene file" : "a mesh file of the scene");
+}
 
 uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {
     const uint64_t total = currentRssBytes() + stageBytes;

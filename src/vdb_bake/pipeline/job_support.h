@@ -5,10 +5,14 @@
 #include <chrono>
 #include <cstdint>
 #include <string>
+#include <vector>
 
-#include <tbb/task_arena.h>
+#include <memory>
+
+#include <tbb/global_control.h>
 
 #include "vdb_bake/pipeline/job.h"
+#include "vdb_bake/scene/scene.h"
 #include "vdb_bake/util/progress_fn.h"
 
 namespace vdb_bake::detail {
@@ -50,15 +54,31 @@ inline double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-/// Runs @p fn in a TBB arena of @p threads threads (0 = all cores).
+/// Runs @p fn with TBB's parallelism limited to @p threads (0 = all cores). The limit is
+/// tbb::global_control's, so it holds for the whole process while the job runs (a second job
+/// running at the same time shares it).
 template <typename Fn>
-auto inArena(int threads, Fn&& fn) {
-    tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
-    return arena.execute(std::forward<Fn>(fn));
+auto withThreadLimit(int threads, Fn&& fn) {
+    std::unique_ptr<tbb::global_control> limit;
+    if (threads > 0)
+        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                      size_t(threads));
+    return fn();
 }
 
-/// Threads the current arena runs (what a job inside inArena() uses).
-int arenaThreads();
+/// The thread count jobs run with now (what a job inside withThreadLimit() uses).
+int jobThreads();
+
+/// An output file of a job and the flag that named it.
+struct OutputFile {
+    std::string path, flag;
+};
+
+/// Throws UsageError when an output is one of the files @p scene was read from, or two outputs
+/// are the same file (an output path equal to an input would destroy the input).
+void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scene& scene);
+/// Throws UsageError when two of @p outputs name the same file.
+void checkDistinctOutputs(const std::vector<OutputFile>& outputs);
 
 /// The process's memory now plus @p stageBytes the coming stages are estimated to add; throws
 /// BudgetError naming --memory-limit and @p what when over @p limit (0 = no limit).

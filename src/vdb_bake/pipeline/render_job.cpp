@@ -90,9 +90,19 @@ using namespace detail;
 
 // Checks that only need the files the options name: outputs writable, the cache file's backend
 // and MIP levels. Returns the backend the render uses.
+std::vector<OutputFile> renderOutputs(const RenderJobOptions& a) {
+    std::vector<OutputFile> out;
+    for (const auto& o : a.outputs) out.push_back({o, "-o"});
+    if (!a.statsPath.empty()) out.push_back({a.statsPath, "--stats"});
+    return out;
+}
+
 CacheBackend checkFiles(const RenderJobOptions& a) {
     for (const auto& o : a.outputs) checkWritable(o);
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
+    checkDistinctOutputs(renderOutputs(a));
+    for (const auto& o : renderOutputs(a))
+        checkNotOverwriting(o.path, o.flag, a.cachePath, "the --cache input");
     CacheBackend backend = a.backend.value_or(CacheBackend::Octree);
     if (!a.cachePath.empty() && a.render.mode != RenderMode::Path) {
         // The file says which backend baked it; an explicit --cache-backend must agree.
@@ -184,7 +194,7 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
     st.filter = a.filter;
     st.mipLevels = mipLevels;
     st.mipBias = a.mipBias.value_or(0.0);
-    st.threads = arenaThreads();
+    st.threads = jobThreads();
     st.outputs = a.outputs;
     return img;
 }
@@ -223,6 +233,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
         if (a.mipLevels) validateMipLevels(*a.mipLevels, resolution);
         bakeOptions.voxelize.mipLevels = a.mipLevels.value_or(maxMipLevels(resolution));
     }
+    checkOutputsAgainstScene(renderOutputs(a), scene);
     RenderJobResult r;
     r.camera = chooseCamera(a.camera, scene);
     const PinholeCamera camera(r.camera, a.render.width, a.render.height);
@@ -281,7 +292,7 @@ RenderJobResult renderJob(const Scene& scene, const RenderJobOptions& options,
     validate(context);
     validate(options);
     const CacheBackend backend = checkFiles(options);
-    return inArena(context.threads, [&] {
+    return withThreadLimit(context.threads, [&] {
         const auto t0 = std::chrono::steady_clock::now();
         return renderLoaded(scene, options, backend, context, JobReport(context), t0, t0);
     });
@@ -292,10 +303,10 @@ RenderJobResult renderJob(const std::string& scenePath, const RenderJobOptions& 
     validate(context);
     validate(options);
     const CacheBackend backend = checkFiles(options);
-    return inArena(context.threads, [&] {
+    return withThreadLimit(context.threads, [&] {
         const auto t0 = std::chrono::steady_clock::now();
         const JobReport report(context);
-        report.detail("threads: %d (%s)", arenaThreads(), context.threads ? "--threads" : "all cores");
+        report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
         const Scene scene = loadSceneJob(scenePath, context);
         RenderJobResult r = renderLoaded(scene, options, backend, context, report, t0, t0);
         return r;
@@ -308,12 +319,14 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
     validate(options);
     for (const auto& o : options.outputs) checkWritable(o);
     if (!options.statsPath.empty()) checkWritable(options.statsPath);
+    checkDistinctOutputs(renderOutputs(options));
+    checkOutputsAgainstScene(renderOutputs(options), scene);
     if (options.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
         throw UsageError(std::string("--filter ") + cacheFilterName(options.filter) +
                          ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
     if (options.filter == CacheFilter::Mip && bake.cache && bake.cache->mipLevelCount() == 0)
         throw UsageError("--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
-    return inArena(context.threads, [&] {
+    return withThreadLimit(context.threads, [&] {
         const auto t0 = std::chrono::steady_clock::now();
         const JobReport report(context);
         RenderJobResult r;

@@ -25,6 +25,7 @@ SliceJobResult sliceJob(const std::string& path, const SliceJobOptions& o, const
     using namespace detail;
     validate(o);
     checkWritable(o.output);
+    checkNotOverwriting(o.output, "-o", path, "the inspected file");
     const JobReport report(context);
     SliceJobResult r;
     auto t = std::chrono::steady_clock::now();

@@ -101,9 +101,10 @@ VoxelizeJobResult voxelizeJob(const Scene& scene, const VoxelizeJobOptions& opti
     validate(context);
     validate(options);
     checkOutputs(options);
-    return inArena(context.threads, [&] {
+    return withThreadLimit(context.threads, [&] {
         const auto t0 = std::chrono::steady_clock::now();
         const JobReport report(context);
+        checkOutputsAgainstScene({{options.output, "-o"}}, scene);
         checkMipLevels(options, scene);
         const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels);
         VoxelizeJobStats st;
@@ -133,7 +134,7 @@ VoxelizeJobResult voxelizeJob(const Scene& scene, const VoxelizeJobOptions& opti
             st.mipVoxelMax = r.cache.mipLevels().back().voxelSize();
         }
         st.cacheMemoryBytes = r.cache.memoryBytes();
-        st.threads = arenaThreads();
+        st.threads = jobThreads();
         st.seconds.voxelize = st.voxelize.seconds;
         st.seconds.total = secondsSince(t0);
         r.stats = std::move(st);
@@ -147,10 +148,10 @@ VoxelizeJobResult voxelizeJob(const std::string& scenePath, const VoxelizeJobOpt
     validate(context);
     validate(options);
     checkOutputs(options);
-    return inArena(context.threads, [&] {
+    return withThreadLimit(context.threads, [&] {
         const auto t0 = std::chrono::steady_clock::now();
         const JobReport report(context);
-        report.detail("threads: %d (%s)", arenaThreads(), context.threads ? "--threads" : "all cores");
+        report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
         const Scene scene = loadSceneJob(scenePath, context);
         const double load = secondsSince(t0);
         VoxelizeJobResult r = voxelizeJob(scene, options, context);

@@ -225,6 +225,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         PlyMesh ply = readPly(path);
         Scene scene;
         scene.sourcePath = path;
+        scene.inputFiles.push_back(path);
         scene.materials.push_back(Material{"DefaultMaterial", glm::vec3(0.6f), glm::vec3(0.f)});
         scene.skippedDegenerate = ply.skippedFaces;
         appendMesh(scene, path, ply.positions, ply.triangles, 0, transform, vertexCounter);
@@ -250,6 +251,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
 
     Scene scene;
     scene.sourcePath = path;
+    scene.inputFiles.push_back(path);
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
         validateMaterial(path, scene.materials.back());
@@ -295,6 +297,7 @@ Scene loadScene(const std::string& path) {
     else
         scene = importMesh(path);
     scene.sourcePath = path;
+    if (lowerExtension(path) == ".json") scene.inputFiles.insert(scene.inputFiles.begin(), path);
     if (scene.triangles.empty()) {
         std::string why = scene.skippedDegenerate
                               ? " (all " + std::to_string(scene.skippedDegenerate) +

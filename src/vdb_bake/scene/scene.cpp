@@ -73,6 +73,7 @@ void appendScene(Scene& scene, const Scene& other) {
                              other.pointLights.end());
     scene.cameras.insert(scene.cameras.end(), other.cameras.begin(), other.cameras.end());
     scene.skippedDegenerate += other.skippedDegenerate;
+    scene.inputFiles.insert(scene.inputFiles.end(), other.inputFiles.begin(), other.inputFiles.end());
 }
 
 }  // namespace vdb_bake

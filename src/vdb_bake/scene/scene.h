@@ -60,6 +60,9 @@ struct Scene {
     std::vector<Camera> cameras;
     double metersPerUnit = 1.0;  ///< size of one world unit in metres
     std::string sourcePath;      ///< the file the scene was loaded from
+    /// Every file read to build the scene (the scene file and the meshes it references), so a
+    /// job can refuse to write over one of them.
+    std::vector<std::string> inputFiles;
     size_t skippedDegenerate = 0;  ///< zero-area triangles dropped at import
 
     size_t triangleCount() const { return triangles.size(); }

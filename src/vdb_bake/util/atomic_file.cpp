@@ -52,6 +52,18 @@ void checkWritable(const std::string& path) {
         throw InputError(path + ": directory '" + dir.string() + "' is not writable");
 }
 
+bool samePath(const std::string& a, const std::string& b) {
+    std::error_code ec;
+    if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+    return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec) && !ec;
+}
+
+void checkNotOverwriting(const std::string& output, const std::string& flag,
+                         const std::string& input, const std::string& what) {
+    if (!output.empty() && !input.empty() && samePath(output, input))
+        throw UsageError(flag + ": " + output + " is also " + what);
+}
+
 AtomicOutput::AtomicOutput(std::string finalPath, const Interrupter* interrupter)
     : mFinalPath(std::move(finalPath)), mInterrupter(interrupter) {
     checkWritable(mFinalPath);

@@ -47,4 +47,13 @@ void writeFileAtomic(const std::string& path, const std::string& contents,
 /// permission, or it names a directory).
 void checkWritable(const std::string& path);
 
+/// True when @p a and @p b name the same file (the same inode if both exist, else the same
+/// canonical path), so an output would overwrite an input.
+bool samePath(const std::string& a, const std::string& b);
+
+/// Throws UsageError "@p flag: @p output is also @p what" when @p output names the same file as
+/// @p input (empty paths are ignored).
+void checkNotOverwriting(const std::string& output, const std::string& flag,
+                         const std::string& input, const std::string& what);
+
 }  // namespace vdb_bake
