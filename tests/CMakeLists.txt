@@ -155,7 +155,7 @@ add_test(NAME install.find_package
     COMMAND ${CMAKE_COMMAND}
             -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
             -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream
-            -DCACHE_FILE=${PROJECT_SOURCE_DIR}/tests/fuzz/corpus/cache_load/bake4.vdb
+            -DSCENE_FILE=${PROJECT_SOURCE_DIR}/data/cornell/cornell.json
             -DBUILD_TYPE=${CMAKE_BUILD_TYPE} -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
             -DGENERATOR=${CMAKE_GENERATOR} -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run.cmake)

@@ -1,6 +1,6 @@
 # ctest `install.find_package`: `cmake --install` the build tree into a scratch prefix, then
 # configure, build and run tests/downstream against it (find_package(vdb_bake)).
-# Variables (-D): BUILD_DIR, SOURCE_DIR, WORK_DIR, CACHE_FILE, BUILD_TYPE, CXX_COMPILER,
+# Variables (-D): BUILD_DIR, SOURCE_DIR, WORK_DIR, SCENE_FILE, BUILD_TYPE, CXX_COMPILER,
 # GENERATOR, LAUNCHER (compiler launcher, may be empty).
 cmake_minimum_required(VERSION 3.20)
 
@@ -18,7 +18,7 @@ file(REMOVE_RECURSE "${prefix}" "${build}")
 
 run_step("cmake --install" ${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${prefix}")
 foreach(f bin/vdb_bake include/vdb_bake/cache/cache.h include/vdb_bake/inspect/slice.h
-          include/vdb_bake/util/error.h)
+          include/vdb_bake/util/error.h include/vdb_bake/pipeline/bake_job.h)
     if(NOT EXISTS "${prefix}/${f}")
         message(FATAL_ERROR "cmake --install did not install ${f}")
     endif()
@@ -51,7 +51,8 @@ if(NOT STEP_OUTPUT MATCHES "vdb_bake [0-9.]+: ${prefix}/lib[^ ]*/cmake/vdb_bake"
     message(FATAL_ERROR "downstream did not find the installed package:\n${STEP_OUTPUT}")
 endif()
 run_step("building tests/downstream" ${CMAKE_COMMAND} --build "${build}")
-run_step("running downstream" "${build}/downstream" "${CACHE_FILE}")
+file(MAKE_DIRECTORY "${WORK_DIR}/out")
+run_step("running downstream" "${build}/downstream" "${SCENE_FILE}" "${WORK_DIR}/out")
 message("${STEP_OUTPUT}")
 if(NOT STEP_OUTPUT MATCHES "downstream: ok")
     message(FATAL_ERROR "downstream did not report ok")
