@@ -1,36 +1,40 @@
-# The vdb_bake static library: the whole pipeline. CGAL is confined to tri_box.cpp.
+# The vdb_bake static library: the whole pipeline, its folders in data-flow order
+# (docs/ARCHITECTURE.md). CGAL is confined to tri_box.cpp.
 add_library(vdb_bake_lib STATIC
     vdb_bake/util/atomic_file.cpp
     vdb_bake/util/interrupt.cpp
     vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
     vdb_bake/util/run_log.cpp
-    vdb_bake/util/point_file.cpp
     vdb_bake/scene/scene.cpp
     vdb_bake/scene/import.cpp
     vdb_bake/scene/ply.cpp
     vdb_bake/scene/scene_json.cpp
-    vdb_bake/voxelize/tri_box.cpp
-    vdb_bake/voxelize/voxelize.cpp
+    vdb_bake/scene/embree_scene.cpp
+    vdb_bake/scene/lights.cpp
     vdb_bake/cache/cache.cpp
-    vdb_bake/cache/cache_io.cpp
-    vdb_bake/cache/vdb_file_check.cpp
+    vdb_bake/cache/normal_cluster.cpp
     vdb_bake/cache/display_grids.cpp
-    vdb_bake/cache/inspect.cpp
     vdb_bake/cache/backend.cpp
     vdb_bake/cache/splat.cpp
     vdb_bake/cache/query.cpp
     vdb_bake/cache/mip.cpp
     vdb_bake/cache/filtered_query.cpp
-    vdb_bake/scene/embree_scene.cpp
-    vdb_bake/scene/lights.cpp
+    vdb_bake/voxelize/tri_box.cpp
+    vdb_bake/voxelize/voxelize.cpp
     vdb_bake/photons/photon_tracer.cpp
     vdb_bake/photons/photon_dump.cpp
     vdb_bake/baseline/photon_map.cpp
-    vdb_bake/baseline/photon_map_io.cpp
+    vdb_bake/vdbio/point_file.cpp
+    vdb_bake/vdbio/cache_io.cpp
+    vdb_bake/vdbio/vdb_file_check.cpp
+    vdb_bake/vdbio/vdb_file.cpp
+    vdb_bake/vdbio/photon_dump_io.cpp
+    vdb_bake/vdbio/photon_map_io.cpp
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp
+    vdb_bake/inspect/file_report.cpp
     vdb_bake/inspect/bitmap_font.cpp
     vdb_bake/inspect/colormap.cpp
     vdb_bake/inspect/slice.cpp

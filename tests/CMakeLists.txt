@@ -5,8 +5,8 @@ add_executable(vdb_bake_tests
     scene/ply_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
-    cache/cache_io_test.cpp
-    cache/vdb_file_check_test.cpp
+    vdbio/cache_io_test.cpp
+    vdbio/vdb_file_check_test.cpp
     cache/display_grids_test.cpp
     cache/query_test.cpp
     cache/mip_test.cpp
@@ -14,7 +14,7 @@ add_executable(vdb_bake_tests
     photons/photon_dump_test.cpp
     render/render_test.cpp
     baseline/photon_map_test.cpp
-    baseline/photon_map_io_test.cpp
+    vdbio/photon_map_io_test.cpp
     util/interrupt_test.cpp
     util/memory_budget_test.cpp
     pipeline/memory_estimate_test.cpp
@@ -160,3 +160,8 @@ add_test(NAME install.find_package
             -DGENERATOR=${CMAKE_GENERATOR} -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run.cmake)
 set_tests_properties(install.find_package PROPERTIES TIMEOUT 600)
+
+# The folder layout of docs/ARCHITECTURE.md: folders include only the ones before them.
+find_program(LAYOUT_PYTHON3 python3 REQUIRED)
+add_test(NAME layout.folder_includes
+    COMMAND ${LAYOUT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.py ${PROJECT_SOURCE_DIR})

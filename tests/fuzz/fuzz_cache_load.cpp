@@ -6,8 +6,8 @@
 // and forges (session 5); the point walk, not the checksum, is what keeps OpenVDB's point reader
 // safe, so forged inputs are fine here.
 #include "fuzz_input.h"
-#include "vdb_bake/baseline/photon_map_io.h"
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/photon_map_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/pipeline/memory_estimate.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -2,6 +2,7 @@
 // (checked against the tracer's own photon paths), the same at any thread count, within the
 // limit, and unbiased.
 #include "vdb_bake/photons/photon_dump.h"
+#include "vdb_bake/vdbio/photon_dump_io.h"
 
 #include <cmath>
 

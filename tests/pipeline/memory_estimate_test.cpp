@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "test_util.h"
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/scene/import.h"
 

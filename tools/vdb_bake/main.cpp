@@ -10,7 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "signals.h"
-#include "vdb_bake/cache/inspect.h"
+#include "vdb_bake/inspect/file_report.h"
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/pipeline/console_observer.h"
 #include "vdb_bake/pipeline/render_job.h"

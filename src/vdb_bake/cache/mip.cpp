@@ -7,7 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include "vdb_bake/util/error.h"
-#include "vdb_bake/voxelize/voxelize.h"
+#include "vdb_bake/cache/normal_cluster.h"
 
 namespace vdb_bake {
 
@@ -37,9 +37,6 @@ namespace {
 // floor(v / 2) for negative coordinates too.
 int floorHalf(int v) { return v >= 0 ? v / 2 : -((1 - v) / 2); }
 
-// Same tie-breaking weight as the voxelizer: a zero-area member still has a direction.
-constexpr double kMinDirectionWeight = 1e-100;
-
 struct Member {
     const Cluster* c;
 };
@@ -63,16 +60,7 @@ void mergeMembers(std::vector<Member>& members, std::vector<Merged>& work, std::
     work.clear();
     for (const Member& m : members) {
         const openvdb::Vec3d n(m.c->normal);
-        int best = -1;
-        double bestCos = kClusterCosine;
-        for (size_t k = 0; k < work.size(); ++k) {
-            const openvdb::Vec3d mean = work[k].normalSum.unitSafe();
-            const double cosAngle = std::abs(n.dot(mean));
-            if (cosAngle >= bestCos) {
-                bestCos = cosAngle;
-                best = int(k);
-            }
-        }
+        int best = matchCluster(work.size(), [&](size_t k) { return n.dot(work[k].normalSum.unitSafe()); });
         if (best < 0) {
             work.emplace_back();
             best = int(work.size() - 1);

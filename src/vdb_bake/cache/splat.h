@@ -36,6 +36,7 @@
 #include <glm/vec3.hpp>
 
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/normal_cluster.h"
 
 namespace vdb_bake {
 
@@ -121,9 +122,5 @@ private:
     openvdb::Vec3d mOrigin;
     std::vector<Receiver> mReceivers;
 };
-
-/// Cosine threshold shared by splat and query: a cluster serves a surface normal when
-/// |dot(cluster normal, surface normal)| > this.
-inline constexpr float kNormalMatchCosine = 0.7f;
 
 }  // namespace vdb_bake

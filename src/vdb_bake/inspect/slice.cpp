@@ -12,7 +12,7 @@
 #include <openvdb/openvdb.h>
 
 #include "vdb_bake/cache/cache.h"
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/vdb_file.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -210,22 +210,10 @@ SliceComponent parseSliceComponent(const std::string& name) {
 }
 
 Slice sampleSlice(const std::string& path, const SliceRequest& request) {
-    initOpenVdb();
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
-    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
-    const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
-
-    openvdb::io::File file(path);
-    openvdb::GridPtrVecPtr headers;
-    openvdb::MetaMap::Ptr meta;
-    try {
-        file.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
-        meta = file.getMetadata();
-        headers = file.readAllGridMetadata();
-    } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
-    }
+    CheckedVdbFile file(path);
+    const std::vector<VdbGridEntry>& entries = file.entries();
+    const openvdb::MetaMap::Ptr meta = file.metadataPtr();
+    const openvdb::GridPtrVecPtr headers = file.gridMetadata();
 
     openvdb::GridBase::Ptr header;
     std::string names;
@@ -276,15 +264,10 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
             if (haveOwn) frame.expand(bb);
         }
     }
-    openvdb::GridBase::Ptr grid;
     // The whole grid is read, not only the plane: OpenVDB's clipped read seeks over leaves with
     // the per-leaf sizes in the grid's delayed-load metadata, which the VDB check does not
     // compare with the leaves themselves.
-    try {
-        grid = file.readGrid(request.grid);
-    } catch (const std::exception& e) {
-        throw InputError(path + ": cannot read grid '" + request.grid + "' (" + conciseMessage(e.what()) + ")");
-    }
+    const openvdb::GridBase::Ptr grid = file.grid(request.grid);
     if (!haveOwn) {
         // No statistics in the file (or an empty grid): the grid's own extent.
         frame = grid->evalActiveVoxelBoundingBox();
@@ -331,7 +314,6 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     s.width = int(w);
     s.height = int(h);
 
-    file.close();
 
     if (s.valueType == "float") sampleTyped<openvdb::FloatGrid>(*grid, s);
     else if (s.valueType == "double") sampleTyped<openvdb::DoubleGrid>(*grid, s);

@@ -3,11 +3,12 @@
 #include <cmath>
 #include <filesystem>
 
-#include "vdb_bake/baseline/photon_map_io.h"
+#include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/pipeline/bake_internal.h"
 #include "vdb_bake/pipeline/memory_estimate.h"
 #include "vdb_bake/pipeline/scene_job.h"
 #include "vdb_bake/pipeline/stats_json.h"
+#include "vdb_bake/vdbio/photon_dump_io.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/util/progress.h"

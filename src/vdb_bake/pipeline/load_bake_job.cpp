@@ -2,8 +2,8 @@
 
 #include <cstdio>
 
-#include "vdb_bake/baseline/photon_map_io.h"
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/photon_map_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/pipeline/job_support.h"
 #include "vdb_bake/util/memory_budget.h"
 

@@ -1,5 +1,5 @@
-// Reading a saved bake for rendering or queries: an octree cache (cache/cache_io.h) or a kd-tree
-// photon map (baseline/photon_map_io.h), whichever the file's `cache_backend` says.
+// Reading a saved bake for rendering or queries: an octree cache (vdbio/cache_io.h) or a kd-tree
+// photon map (vdbio/photon_map_io.h), whichever the file's `cache_backend` says.
 //
 // Pipeline position: cache file -> **bake in memory** -> render (pipeline/render_job.h) or
 // irradiance queries (BakeJobResult::irradiance).

@@ -10,7 +10,7 @@
 
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/cache.h"
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/vdb_file.h"
 #include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/util/memory_budget.h"
 
@@ -82,11 +82,8 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
     const auto fileSize = std::filesystem::file_size(path, ec);
     if (ec) return m;
     try {
-        checkVdbFileStructure(path);
-        openvdb::io::File file(path);
-        file.open(/*delayLoad=*/false);
-        openvdb::GridPtrVecPtr grids = file.readAllGridMetadata();
-        file.close();
+        CheckedVdbFile file(path);
+        const openvdb::GridPtrVecPtr grids = file.gridMetadata();
         uint64_t gridBytes = 0;
         bool complete = true;
         for (const auto& g : *grids) {

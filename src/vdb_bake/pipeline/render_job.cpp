@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "vdb_bake/baseline/photon_map_io.h"
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/photon_map_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/pipeline/bake_internal.h"
 #include "vdb_bake/pipeline/load_bake_job.h"

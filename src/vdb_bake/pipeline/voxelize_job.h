@@ -9,7 +9,7 @@
 #include <string>
 
 #include "vdb_bake/cache/cache.h"
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/pipeline/job.h"
 #include "vdb_bake/scene/scene.h"
 #include "vdb_bake/voxelize/voxelize.h"

@@ -169,40 +169,6 @@ double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const do
     return 0.5 * glm::length(sum);
 }
 
-// A triangle touching a voxel only along an edge or at a corner has zero area inside it; it still
-// votes for a direction, with a weight so small it never moves a mean of real area.
-constexpr double kMinDirectionWeight = 1e-100;
-
-std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals,
-                                          std::vector<uint32_t>* member) {
-    std::vector<glm::dvec3> sums;  // weighted sums, oriented like the cluster's first normal
-    std::vector<double> weights;
-    if (member) member->clear();
-    for (const auto& wn : normals) {
-        int best = -1;
-        double bestCos = kClusterCosine;
-        for (size_t c = 0; c < sums.size(); ++c) {
-            const double cosAngle = glm::dot(wn.normal, glm::normalize(sums[c]));
-            if (std::abs(cosAngle) >= bestCos) {
-                bestCos = std::abs(cosAngle);
-                best = int(c);
-            }
-        }
-        if (member) member->push_back(best < 0 ? uint32_t(sums.size()) : uint32_t(best));
-        if (best < 0) {
-            sums.push_back(wn.normal * std::max(wn.weight, kMinDirectionWeight));
-            weights.push_back(wn.weight);
-        } else {
-            const double sign = glm::dot(wn.normal, sums[size_t(best)]) < 0.0 ? -1.0 : 1.0;
-            sums[size_t(best)] += sign * std::max(wn.weight, kMinDirectionWeight) * wn.normal;
-            weights[size_t(best)] += wn.weight;
-        }
-    }
-    std::vector<NormalCluster> out;
-    for (size_t c = 0; c < sums.size(); ++c) out.push_back({glm::normalize(sums[c]), weights[c]});
-    return out;
-}
-
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats,
                      std::vector<openvdb::Vec3f>* clusterAlbedo, const ProgressFn& progress,
                      const Interrupter* interrupter) {

@@ -12,10 +12,10 @@
 // a corner belongs to it (the exact CGAL predicate decides). So a triangle lying exactly in a
 // voxel face plane lands in the voxels on both sides of that face.
 //
-// Clustering: the triangles touching a voxel are visited in triangle order; each unit normal,
-// weighted by the triangle's area inside the voxel, joins the cluster whose mean normal is
-// within 45 degrees (|cos| >= cos 45, normals unoriented, the closest cluster if several), or
-// starts a new one. The result is identical at any thread count.
+// Clustering (cache/normal_cluster.h): the triangles touching a voxel are visited in triangle
+// order; each unit normal, weighted by the triangle's area inside the voxel, joins the cluster
+// whose mean normal is within 45 degrees, or starts a new one. The result is identical at any
+// thread count.
 #pragma once
 
 #include <cstddef>
@@ -25,6 +25,7 @@
 #include <openvdb/openvdb.h>
 
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/cache/normal_cluster.h"
 #include "vdb_bake/scene/scene.h"
 #include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/progress_fn.h"
@@ -57,9 +58,6 @@ void validate(const VoxelizeOptions& options);
 /// Throws like validate(), and when the voxel size gives more than kMaxResolution voxels.
 GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options);
 
-/// Cosine of the clustering threshold (45 degrees).
-inline constexpr double kClusterCosine = 0.70710678118654752440;
-
 struct VoxelizeStats {
     size_t triangles = 0;          ///< triangles voxelized
     size_t skippedDegenerate = 0;  ///< exactly collinear triangles skipped here
@@ -75,22 +73,6 @@ std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], con
 
 /// Area of the triangle (world space) inside the closed box, world units^2.
 double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const double hi[3]);
-
-/// One unit normal with its weight (area in the voxel), as fed to clustering.
-struct WeightedNormal {
-    glm::dvec3 normal;
-    double weight;
-};
-
-struct NormalCluster {
-    glm::dvec3 normal;  ///< unit mean normal, oriented like the cluster's first member
-    double weight;      ///< sum of member weights
-};
-
-/// Clusters normals in the given order (see the header comment). When @p member is given, it
-/// receives for each input normal the index of the cluster it joined.
-std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& normals,
-                                          std::vector<uint32_t>* member = nullptr);
 
 /// Voxelizes every triangle of @p scene and clusters normals per voxel. Uses the TBB arena of
 /// the caller (limit threads with tbb::global_control); the result does not depend on it.

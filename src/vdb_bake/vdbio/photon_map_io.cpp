@@ -1,4 +1,4 @@
-#include "vdb_bake/baseline/photon_map_io.h"
+#include "vdb_bake/vdbio/photon_map_io.h"
 
 #include <chrono>
 #include <cstdio>
@@ -10,10 +10,10 @@
 #include <openvdb/points/PointDataGrid.h>
 
 #include "vdb_bake/cache/cache.h"
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/vdb_file.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
-#include "vdb_bake/util/point_file.h"
+#include "vdb_bake/vdbio/point_file.h"
 #include "vdb_bake/version.h"
 
 namespace vdb_bake {
@@ -29,33 +29,15 @@ const char* valueAttrName(CacheBackend backend) {
     return backend == CacheBackend::KdTree1nn ? "irradiance" : "power";
 }
 
-std::string hashHex(uint64_t h) {
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016llx", (unsigned long long)h);
-    return buf;
-}
-
-template <typename T>
-T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key) {
-    auto m = meta[key];
-    if (!m) throw InputError(path + ": metadata '" + key + "' is missing");
-    auto typed = openvdb::DynamicPtrCast<const openvdb::TypedMetadata<T>>(m);
-    if (!typed) throw InputError(path + ": metadata '" + key + "' has type " + m->typeName());
-    return typed->value();
-}
-
 struct OpenedFile {
     openvdb::MetaMap::Ptr meta;
     openvdb::GridPtrVecPtr grids;
 };
 
 OpenedFile openVdb(const std::string& path, bool readGrids) {
-    initOpenVdb();
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
-    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
+    CheckedVdbFile file(path);
     OpenedFile f;
-    const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
+    const std::vector<VdbGridEntry>& entries = file.entries();
     for (const VdbGridEntry& g : entries)
         if (readGrids && g.tree == VdbTreeCheck::NotWalked) {
             if (g.type.find("ptdataidx") != std::string::npos)
@@ -64,21 +46,12 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
             throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " +
                              conciseMessage(g.type, 60) + ", which a vdb_bake photon map does not hold");
         }
-    try {
-        openvdb::io::File file(path);
-        file.open(/*delayLoad=*/false);
-        f.meta = file.getMetadata();
-        if (readGrids) {
-            const auto stored = f.meta->getMetadata<openvdb::StringMetadata>(kPointsChecksumMeta);
-            const std::string why = pointGridsUnvouched(path, entries, stored ? stored->value() : "");
-            if (!why.empty()) throw InputError(path + ": " + why);
-            f.grids = file.getGrids();
-        }
-        file.close();
-    } catch (const InputError&) {
-        throw;
-    } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
+    f.meta = file.metadataPtr();
+    if (readGrids) {
+        const auto stored = f.meta->getMetadata<openvdb::StringMetadata>(kPointsChecksumMeta);
+        const std::string why = pointGridsUnvouched(path, entries, stored ? stored->value() : "");
+        if (!why.empty()) throw InputError(path + ": " + why);
+        f.grids = file.grids();
     }
     return f;
 }
@@ -158,11 +131,7 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
         throw InputError(path + ": metadata 'cache_backend' = '" +
                          cacheBackendName(info.backend) + "' is not a photon-map backend");
     info.sceneFile = requireMeta<std::string>(path, *f.meta, "scene_file");
-    const std::string hash = requireMeta<std::string>(path, *f.meta, "scene_hash");
-    char* end = nullptr;
-    info.sceneHash = std::strtoull(hash.c_str(), &end, 16);
-    if (hash.size() != 16 || *end != '\0')
-        throw InputError(path + ": metadata 'scene_hash' is not a 16-digit hex number");
+    info.sceneHash = requireHashMeta(path, *f.meta, "scene_hash");
     info.metersPerUnit = requireMeta<double>(path, *f.meta, "meters_per_unit");
     info.photons = uint64_t(requireMeta<int64_t>(path, *f.meta, "photons"));
     info.knn = requireMeta<int32_t>(path, *f.meta, "knn");

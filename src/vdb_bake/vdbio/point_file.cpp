@@ -1,10 +1,10 @@
-#include "vdb_bake/util/point_file.h"
+#include "vdb_bake/vdbio/point_file.h"
 
 #include <openvdb/io/File.h>
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>
 
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/vdb_file_check.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 

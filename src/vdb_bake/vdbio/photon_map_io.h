@@ -10,7 +10,7 @@
 // File metadata: vdb_bake_version, cache_backend, scene_file, scene_hash, meters_per_unit,
 // photons (emitted), stored_points, knn, max_radius (world units), precompute_stride, seed,
 // max_depth, units, and vdb_bake_points_fnv1a (a checksum of the point grid's bytes: a point
-// grid is read back only when it matches; cache/vdb_file_check.h). The kd-tree itself is rebuilt when the file is loaded (nanoflann has no
+// grid is read back only when it matches; vdbio/vdb_file_check.h). The kd-tree itself is rebuilt when the file is loaded (nanoflann has no
 // portable on-disk form); that build time is what `render --stats` reports as "cache".
 #pragma once
 

@@ -1,4 +1,4 @@
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 
 #include <functional>
 #include <random>
@@ -7,7 +7,7 @@
 #include <openvdb/io/File.h>
 
 #include "test_util.h"
-#include "vdb_bake/cache/inspect.h"
+#include "vdb_bake/inspect/file_report.h"
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/error.h"

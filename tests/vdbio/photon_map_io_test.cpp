@@ -1,5 +1,5 @@
 // Saving and loading photon-map bakes (PointDataGrids).
-#include "vdb_bake/baseline/photon_map_io.h"
+#include "vdb_bake/vdbio/photon_map_io.h"
 
 #include <cstring>
 #include <fstream>
@@ -11,11 +11,11 @@
 #include <openvdb/points/PointDataGrid.h>
 
 #include "test_util.h"
-#include "vdb_bake/cache/cache_io.h"
-#include "vdb_bake/cache/inspect.h"
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/cache_io.h"
+#include "vdb_bake/inspect/file_report.h"
+#include "vdb_bake/vdbio/vdb_file_check.h"
 #include "vdb_bake/util/error.h"
-#include "vdb_bake/util/point_file.h"
+#include "vdb_bake/vdbio/point_file.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -262,7 +262,7 @@ std::string replaced(const std::string& bytes, size_t after, T from, T to) {
     return out;
 }
 
-// The point walk (cache/vdb_file_check): a point file cut anywhere is refused; so are an
+// The point walk (vdbio/vdb_file_check): a point file cut anywhere is refused; so are an
 // attribute page larger than its arrays (OpenVDB would never read it and copy the arrays from
 // nothing) and an array longer than its leaf's voxel offsets say (OpenVDB would index it past
 // its points).

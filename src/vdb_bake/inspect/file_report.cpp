@@ -1,5 +1,5 @@
-#include "vdb_bake/cache/inspect.h"
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/inspect/file_report.h"
+#include "vdb_bake/vdbio/vdb_file.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -11,7 +11,7 @@
 #include <openvdb/io/File.h>
 #include <openvdb/io/GridDescriptor.h>
 
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -32,35 +32,22 @@ std::string humanBytes(uint64_t b) {
 }  // namespace
 
 FileReport inspectFile(const std::string& path) {
-    initOpenVdb();
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
+    CheckedVdbFile file(path);
     FileReport r;
     r.path = path;
-    openvdb::GridPtrVecPtr grids;
-    openvdb::MetaMap::Ptr meta;
-    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
-    const std::vector<VdbGridEntry> entries = checkVdbFileStructure(path);
+    const openvdb::MetaMap::Ptr meta = file.metadataPtr();
+    // Trees the check did not walk are not read: other tree types, and point grids unless
+    // vdb_bake's checksum vouches for their bytes (docs/RELIABILITY.md).
     std::set<std::string> metadataOnly;  // grid names whose trees are not read
-    try {
-        openvdb::io::File file(path);
-        file.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
-        meta = file.getMetadata();
-        // Trees the check did not walk are not read: other tree types, and point grids unless
-        // vdb_bake's checksum vouches for their bytes (docs/RELIABILITY.md).
-        const auto stored = meta->getMetadata<openvdb::StringMetadata>(kPointsChecksumMeta);
-        const bool pointsVouched = pointGridsUnvouched(path, entries, stored ? stored->value() : "").empty();
-        for (const VdbGridEntry& e : entries)
-            if (e.tree == VdbTreeCheck::NotWalked || (e.tree == VdbTreeCheck::Points && !pointsVouched))
-                metadataOnly.insert(openvdb::io::GridDescriptor::stripSuffix(e.name));
-        grids = metadataOnly.empty() ? file.getGrids() : file.readAllGridMetadata();
-        if (!metadataOnly.empty())
-            for (auto& g : *grids)
-                if (!metadataOnly.count(g->getName())) g = file.readGrid(g->getName());
-        file.close();
-    } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
-    }
+    const auto stored = meta->getMetadata<openvdb::StringMetadata>(kPointsChecksumMeta);
+    const bool pointsVouched = pointGridsUnvouched(path, file.entries(), stored ? stored->value() : "").empty();
+    for (const VdbGridEntry& e : file.entries())
+        if (e.tree == VdbTreeCheck::NotWalked || (e.tree == VdbTreeCheck::Points && !pointsVouched))
+            metadataOnly.insert(openvdb::io::GridDescriptor::stripSuffix(e.name));
+    openvdb::GridPtrVecPtr grids = metadataOnly.empty() ? file.grids() : file.gridMetadata();
+    if (!metadataOnly.empty())
+        for (auto& g : *grids)
+            if (!metadataOnly.count(g->getName())) g = file.grid(g->getName());
     for (auto it = meta->beginMeta(); it != meta->endMeta(); ++it)
         r.metadata[it->first] = it->second->str();
     bool hasCount = false;

@@ -1,4 +1,4 @@
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/vdb_file_check.h"
 
 #include <algorithm>
 #include <array>

@@ -1,5 +1,5 @@
 // Writing points as one OpenVDB PointDataGrid in a .vdb file: the form Houdini reads as a point
-// cloud and vdb_print lists. Shared by the kd-tree photon-map bakes (baseline/photon_map_io)
+// cloud and vdb_print lists. Shared by the kd-tree photon-map bakes (vdbio/photon_map_io)
 // and the photon dump (photons/photon_dump).
 #pragma once
 

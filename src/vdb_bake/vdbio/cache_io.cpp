@@ -1,5 +1,5 @@
-#include "vdb_bake/cache/cache_io.h"
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/cache_io.h"
+#include "vdb_bake/vdbio/vdb_file.h"
 
 #include <cinttypes>
 #include <cstdio>
@@ -19,12 +19,6 @@ std::string layerSuffix(int k) { return k == 0 ? std::string() : "_" + std::to_s
 
 std::string coordStr(const openvdb::Coord& c) {
     return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " + std::to_string(c.z()) + ")";
-}
-
-std::string hashHex(uint64_t h) {
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016" PRIx64, h);
-    return buf;
 }
 
 struct Layer {
@@ -240,16 +234,6 @@ typename GridT::Ptr requireGrid(const std::string& path, const openvdb::GridPtrV
     throw InputError(path + ": grid '" + name + "' is missing");
 }
 
-template <typename T>
-T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key) {
-    auto m = meta[key];
-    if (!m) throw InputError(path + ": metadata '" + key + "' is missing");
-    using MetaT = const openvdb::TypedMetadata<T>;
-    auto typed = openvdb::DynamicPtrCast<MetaT>(m);
-    if (!typed) throw InputError(path + ": metadata '" + key + "' has type " + m->typeName());
-    return typed->value();
-}
-
 // One level of a cache file (grid names ending in @p level: "" for level 0, "_mipL" for MIP
 // level L) with @p layers cluster layers and voxel size @p voxelSize (metadata @p sizeKey).
 OctreeCache readLevel(const std::string& path, const openvdb::GridPtrVec& grids, const std::string& level,
@@ -320,28 +304,13 @@ OctreeCache readLevel(const std::string& path, const openvdb::GridPtrVec& grids,
 }  // namespace
 
 OctreeCache loadCache(const std::string& path) {
-    initOpenVdb();
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
-    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
-
-    openvdb::GridPtrVecPtr grids;
-    openvdb::MetaMap::Ptr meta;
-    for (const VdbGridEntry& g : checkVdbFileStructure(path))
+    CheckedVdbFile file(path);
+    for (const VdbGridEntry& g : file.entries())
         if (g.tree != VdbTreeCheck::Walked && g.tree != VdbTreeCheck::Instance)
             throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " + conciseMessage(g.type, 60) +
                              ", which a vdb_bake cache does not hold");
-    try {
-        openvdb::io::File file(path);
-        file.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
-        meta = file.getMetadata();
-        grids = file.getGrids();
-        file.close();
-    } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
-    } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
-    }
+    const openvdb::MetaMap::Ptr meta = file.metadataPtr();
+    const openvdb::GridPtrVecPtr grids = file.grids();
     if (!(*meta)["vdb_bake_version"])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
 
@@ -351,11 +320,7 @@ OctreeCache loadCache(const std::string& path) {
     info.resolution = requireMeta<int32_t>(path, *meta, "resolution");
     info.sceneFile = requireMeta<std::string>(path, *meta, "scene_file");
     info.metersPerUnit = requireMeta<double>(path, *meta, "meters_per_unit");
-    const std::string hash = requireMeta<std::string>(path, *meta, "scene_hash");
-    char* end = nullptr;
-    info.sceneHash = std::strtoull(hash.c_str(), &end, 16);
-    if (hash.size() != 16 || *end != '\0')
-        throw InputError(path + ": metadata 'scene_hash' is not a 16-digit hex number");
+    info.sceneHash = requireHashMeta(path, *meta, "scene_hash");
     const int layers = requireMeta<int32_t>(path, *meta, "cluster_layers");
     info.photons = uint64_t(requireMeta<int64_t>(path, *meta, "photons"));
     info.radius = requireMeta<double>(path, *meta, "radius");
@@ -402,19 +367,8 @@ OctreeCache loadCache(const std::string& path) {
 }
 
 int cacheFileMipLevels(const std::string& path) {
-    initOpenVdb();
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
-    openvdb::MetaMap::Ptr meta;
-    checkVdbFileStructure(path);
-    try {
-        openvdb::io::File file(path);
-        file.open(/*delayLoad=*/false);
-        meta = file.getMetadata();
-        file.close();
-    } catch (const std::exception& e) {
-        throw InputError(path + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
-    }
+    const CheckedVdbFile file(path);
+    const openvdb::MetaMap::Ptr meta = file.metadataPtr();
     if (!(*meta)["vdb_bake_version"])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
     return (*meta)["mip_levels"] ? requireMeta<int32_t>(path, *meta, "mip_levels") : 0;

@@ -1,6 +1,6 @@
 // checkVdbFileStructure: a truncated or corrupt .vdb is refused before OpenVDB reads it (OpenVDB
 // reads lengths left uninitialised by a failed read and allocates gigabytes; see the header).
-#include "vdb_bake/cache/vdb_file_check.h"
+#include "vdb_bake/vdbio/vdb_file_check.h"
 
 #include <cstring>
 #include <fstream>
@@ -11,7 +11,7 @@
 #include <openvdb/openvdb.h>
 
 #include "test_util.h"
-#include "vdb_bake/cache/cache_io.h"
+#include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/voxelize/voxelize.h"

@@ -1,0 +1,74 @@
+#include "vdb_bake/vdbio/vdb_file.h"
+
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "vdb_bake/cache/cache.h"
+
+namespace vdb_bake {
+
+template <typename Fn>
+auto CheckedVdbFile::guarded(Fn&& fn) {
+    try {
+        return fn();
+    } catch (const InputError&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw InputError(mPath + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
+    }
+}
+
+CheckedVdbFile::CheckedVdbFile(const std::string& path) : mPath(path), mFile(path) {
+    initOpenVdb();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
+    if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
+    mEntries = checkVdbFileStructure(path);
+    guarded([&] {
+        mFile.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
+        mMeta = mFile.getMetadata();
+        return 0;
+    });
+}
+
+CheckedVdbFile::~CheckedVdbFile() {
+    try {
+        if (mFile.isOpen()) mFile.close();
+    } catch (...) {  // closing a file that was only read cannot lose data
+    }
+}
+
+openvdb::GridPtrVecPtr CheckedVdbFile::grids() {
+    return guarded([&] { return mFile.getGrids(); });
+}
+
+openvdb::GridPtrVecPtr CheckedVdbFile::gridMetadata() {
+    return guarded([&] { return mFile.readAllGridMetadata(); });
+}
+
+openvdb::GridBase::Ptr CheckedVdbFile::grid(const std::string& name) {
+    try {
+        return mFile.readGrid(name);
+    } catch (const std::exception& e) {
+        throw InputError(mPath + ": cannot read grid '" + name + "' (" + conciseMessage(e.what()) + ")");
+    }
+}
+
+std::string hashHex(uint64_t h) {
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016" PRIx64, h);
+    return buf;
+}
+
+uint64_t requireHashMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key) {
+    const std::string hash = requireMeta<std::string>(path, meta, key);
+    char* end = nullptr;
+    const uint64_t h = std::strtoull(hash.c_str(), &end, 16);
+    if (hash.size() != 16 || *end != '\0')
+        throw InputError(path + ": metadata '" + key + "' is not a 16-digit hex number");
+    return h;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,69 @@
+// Opening a VDB file safely, and reading vdb_bake's metadata from it: the one sequence every
+// reader uses (exists -> not a directory -> structure check -> OpenVDB open without delayed
+// loading -> every OpenVDB error as one InputError naming the file).
+//
+// Pipeline position: the bottom of vdbio/; cache_io, photon_map_io, the cache-load memory
+// estimate, inspect's file report and slices read files through it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <openvdb/io/File.h>
+#include <openvdb/openvdb.h>
+
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/vdbio/vdb_file_check.h"
+
+namespace vdb_bake {
+
+/// A VDB file whose bytes checkVdbFileStructure() walked, open for reading. Every failure is an
+/// InputError naming the file: "no such file", "is a directory", the structure check's message,
+/// "not a readable VDB file (OpenVDB's reason)".
+class CheckedVdbFile {
+public:
+    explicit CheckedVdbFile(const std::string& path);
+    ~CheckedVdbFile();
+    CheckedVdbFile(const CheckedVdbFile&) = delete;
+    CheckedVdbFile& operator=(const CheckedVdbFile&) = delete;
+
+    const std::string& path() const { return mPath; }
+    /// The structure check's entry for every grid, in file order.
+    const std::vector<VdbGridEntry>& entries() const { return mEntries; }
+    /// The file-level metadata (read when the file was opened).
+    const openvdb::MetaMap& metadata() const { return *mMeta; }
+    openvdb::MetaMap::Ptr metadataPtr() const { return mMeta; }
+    /// Every grid with its tree.
+    openvdb::GridPtrVecPtr grids();
+    /// Every grid's header and metadata, no trees.
+    openvdb::GridPtrVecPtr gridMetadata();
+    /// One grid with its tree; InputError "cannot read grid 'NAME' (reason)".
+    openvdb::GridBase::Ptr grid(const std::string& name);
+
+private:
+    template <typename Fn>
+    auto guarded(Fn&& fn);
+    std::string mPath;
+    std::vector<VdbGridEntry> mEntries;
+    openvdb::io::File mFile;
+    openvdb::MetaMap::Ptr mMeta;
+};
+
+/// Metadata @p key of type T; InputError naming @p path and the key when it is missing or has
+/// another type.
+template <typename T>
+T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key) {
+    auto m = meta[key];
+    if (!m) throw InputError(path + ": metadata '" + key + "' is missing");
+    auto typed = openvdb::DynamicPtrCast<const openvdb::TypedMetadata<T>>(m);
+    if (!typed) throw InputError(path + ": metadata '" + key + "' has type " + m->typeName());
+    return typed->value();
+}
+
+/// A scene hash as metadata: 16 lower-case hex digits.
+std::string hashHex(uint64_t hash);
+/// Metadata @p key holding a scene hash written by hashHex(); InputError naming @p path otherwise.
+uint64_t requireHashMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key);
+
+}  // namespace vdb_bake

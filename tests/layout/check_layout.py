@@ -1,0 +1,46 @@
+#!/usr/bin/env python3
+"""Checks the library's folder layout (docs/ARCHITECTURE.md): a folder of src/vdb_bake/ includes
+only folders before it in the data-flow order, so no folder includes one that includes it back;
+the library never includes the CLI; every folder on disk is in the order. Usage: check_layout.py
+SOURCE_DIR. Prints each violation and exits 1 when there is one."""
+import pathlib
+import re
+import sys
+
+# Data-flow order: each folder may include the ones before it (and itself).
+ORDER = ["util", "scene", "cache", "voxelize", "photons", "baseline", "vdbio", "render",
+         "inspect", "pipeline"]
+INCLUDE = re.compile(r'^\s*#\s*include\s+[<"]vdb_bake/([a-z_]+)/', re.M)
+
+
+def main(root: pathlib.Path) -> int:
+    lib = root / "src" / "vdb_bake"
+    problems = []
+    folders = sorted(p.name for p in lib.iterdir() if p.is_dir())
+    for f in folders:
+        if f not in ORDER:
+            problems.append(f"src/vdb_bake/{f}/ is not in the layout order {ORDER} "
+                            "(add it to docs/ARCHITECTURE.md and tests/layout/check_layout.py)")
+    for path in sorted(lib.rglob("*")):
+        if path.suffix not in (".h", ".cpp") or path.parent == lib:
+            continue
+        folder = path.relative_to(lib).parts[0]
+        if folder not in ORDER:
+            continue
+        text = path.read_text(encoding="utf-8")
+        if re.search(r'#\s*include\s+"(\.\./)*tools/|#\s*include\s+"signals\.h"', text):
+            problems.append(f"{path.relative_to(root)} includes the CLI (tools/)")
+        for target in sorted(set(INCLUDE.findall(text))):
+            if target not in ORDER:
+                problems.append(f"{path.relative_to(root)} includes unknown folder {target}/")
+            elif ORDER.index(target) > ORDER.index(folder):
+                problems.append(f"{path.relative_to(root)}: {folder}/ includes {target}/, which comes "
+                                f"after it in the data flow")
+    for p in problems:
+        print("layout:", p)
+    print(f"layout: {len(folders)} folders checked, {len(problems)} problem(s)")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(pathlib.Path(sys.argv[1])))
