@@ -37,6 +37,7 @@
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
+#include "vdb_bake/cache/octree_source.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"

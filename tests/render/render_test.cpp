@@ -1,5 +1,6 @@
 // Renderer physics and conventions: furnace, camera handedness, image I/O, gather vs path.
 #include "vdb_bake/render/render.h"
+#include "vdb_bake/cache/octree_source.h"
 
 #include <cmath>
 

@@ -1,4 +1,5 @@
 #include "vdb_bake/baseline/photon_map.h"
+#include "vdb_bake/util/constants.h"
 
 #include <atomic>
 #include <chrono>
@@ -15,7 +16,6 @@
 namespace vdb_bake {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 // nanoflann dataset adaptor over StoredPhoton positions.
 struct PhotonCloud {

@@ -1,11 +1,11 @@
 #include "vdb_bake/cache/display_grids.h"
+#include "vdb_bake/util/constants.h"
 
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
 
 namespace {
-constexpr float kInvPi = 0.318309886183790671538f;
 
 // Rec. 709 luminance: which side of a cluster is the brighter one.
 float luminance(const openvdb::Vec3f& c) { return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2]; }
@@ -25,7 +25,7 @@ openvdb::Vec3f clusterRadiance(const Cluster& c, const openvdb::Vec3f& albedo) {
     const openvdb::Vec3f& e =
         luminance(c.irradiance[kBack]) > luminance(c.irradiance[kFront]) ? c.irradiance[kBack]
                                                                          : c.irradiance[kFront];
-    return openvdb::Vec3f(albedo[0] * e[0], albedo[1] * e[1], albedo[2] * e[2]) * kInvPi;
+    return openvdb::Vec3f(albedo[0] * e[0], albedo[1] * e[1], albedo[2] * e[2]) * kInvPiF;
 }
 
 DisplayGrids makeDisplayGrids(const OctreeCache& cache,

@@ -1,4 +1,5 @@
 #include "vdb_bake/cache/splat.h"
+#include "vdb_bake/util/constants.h"
 
 #include <cmath>
 #include <limits>
@@ -10,7 +11,6 @@
 namespace vdb_bake {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kFixedScale = 4294967296.0;  // 2^32 units per reference value
 // Floor on the area used to normalise a photon's weights: a cluster that only grazes its voxel
 // (area -> 0) must not turn one photon into an unbounded irradiance.

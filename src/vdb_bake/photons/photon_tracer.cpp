@@ -1,4 +1,5 @@
 #include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/util/constants.h"
 
 #include <algorithm>
 #include <chrono>
@@ -13,10 +14,6 @@
 #include "vdb_bake/util/random.h"
 
 namespace vdb_bake {
-
-namespace {
-constexpr double kPi = 3.14159265358979323846;
-}
 
 double automaticRadius(const OctreeCache& cache, uint64_t photons) {
     double area = 0.0;

@@ -1,8 +1,10 @@
 #include "vdb_bake/pipeline/bake_job.h"
+#include "vdb_bake/util/constants.h"
 
 #include <cmath>
 #include <filesystem>
 
+#include "vdb_bake/cache/octree_source.h"
 #include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/pipeline/bake_internal.h"
 #include "vdb_bake/pipeline/memory_estimate.h"
@@ -71,7 +73,7 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                           "with surface area A = %.6g units^2 and N = %llu photons, radius = "
                           "max(h - voxel/2, voxel/2); kernel h %.6g",
                           radius, kPhotonsPerKernel,
-                          std::sqrt(kPhotonsPerKernel * area / (M_PI * double(popt.photons))),
+                          std::sqrt(kPhotonsPerKernel * area / (kPi * double(popt.photons))),
                           area, (unsigned long long)popt.photons, radius + 0.5 * cache.voxelSize());
         report.detail("photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
                       (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);

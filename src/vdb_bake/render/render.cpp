@@ -1,4 +1,6 @@
 #include "vdb_bake/render/render.h"
+#include "vdb_bake/cache/octree_source.h"
+#include "vdb_bake/util/constants.h"
 
 #include <atomic>
 #include <chrono>
@@ -33,7 +35,7 @@ const char* renderModeName(RenderMode m) {
 
 float gatherFootprint(float distance, float cosTheta, int gatherRays) {
     const float c = std::max(cosTheta, kMinFootprintCosine);
-    return distance * std::sqrt(3.14159265358979f / (float(gatherRays) * c));
+    return distance * std::sqrt(float(kPi) / (float(gatherRays) * c));
 }
 
 void validate(const RenderOptions& o) {
@@ -48,8 +50,6 @@ void validate(const RenderOptions& o) {
 
 namespace {
 
-constexpr float kInvPi = 0.318309886183790671538f;
-constexpr double kFourPi = 12.5663706143591729539;
 
 struct Counters {
     uint64_t primary = 0, shadow = 0, gather = 0, path = 0, queries = 0;
@@ -86,13 +86,13 @@ public:
         glm::vec3 L = front ? m.emission : glm::vec3(0.f);
         switch (mOpt.mode) {
             case RenderMode::Direct: {
-                L += m.albedo * kInvPi * query(x, n, h.t * mPixelAngle);
+                L += m.albedo * kInvPiF * query(x, n, h.t * mPixelAngle);
                 break;
             }
             case RenderMode::Gather: {
                 glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamples);
                 E += gatherIrradiance(x, n, rng);
-                L += m.albedo * kInvPi * E;
+                L += m.albedo * kInvPiF * E;
                 break;
             }
             case RenderMode::Path: {
@@ -201,7 +201,7 @@ private:
     glm::vec3 pathFrom(glm::vec3 x, glm::vec3 n, glm::vec3 a, Rng& rng) {
         glm::vec3 L(0.f), T(1.f);
         for (int depth = 0; depth < mOpt.maxDepth; ++depth) {
-            L += T * a * kInvPi * directIrradiance(x, n, rng, 1);
+            L += T * a * kInvPiF * directIrradiance(x, n, rng, 1);
             const float q = std::max(a.x, std::max(a.y, a.z));
             if (q <= 0.f || rng.uniform() >= q) break;
             T *= a / q;
@@ -239,7 +239,7 @@ private:
 
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
                   const PinholeCamera& camera, const RenderOptions& o, RenderStats* stats,
-                  const RenderProgressFn& progress) {
+                  const ProgressFn& progress) {
     if (!cache) return renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o, stats, progress);
     OctreeSource source(*cache);
     return renderImage(rt, lights, &source, camera, o, stats, progress);
@@ -247,7 +247,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCac
 
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* cache,
                   const PinholeCamera& camera, const RenderOptions& o, RenderStats* stats,
-                  const RenderProgressFn& progress, const Interrupter* interrupter) {
+                  const ProgressFn& progress, const Interrupter* interrupter) {
     validate(o);
     if (!cache && o.mode != RenderMode::Path)
         throw InternalError("renderImage: a cache is required in direct and gather modes");

@@ -24,6 +24,7 @@
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
 #include "vdb_bake/util/interrupt.h"
+#include "vdb_bake/util/progress_fn.h"
 
 namespace vdb_bake {
 
@@ -68,16 +69,15 @@ struct RenderStats {
     uint64_t rays() const { return primaryRays + shadowRays + gatherRays + pathRays; }
 };
 
-using RenderProgressFn = std::function<void(uint64_t rowsDone, uint64_t rows)>;
 
-/// Renders one image. @p source may be null only in path mode.
+/// Renders one image. @p source may be null only in path mode; @p progress counts image rows.
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,
                   const PinholeCamera& camera, const RenderOptions& options,
-                  RenderStats* stats = nullptr, const RenderProgressFn& progress = {},
+                  RenderStats* stats = nullptr, const ProgressFn& progress = {},
                   const Interrupter* interrupter = nullptr);
 /// The same with the octree cache (null only in path mode).
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
                   const PinholeCamera& camera, const RenderOptions& options,
-                  RenderStats* stats = nullptr, const RenderProgressFn& progress = {});
+                  RenderStats* stats = nullptr, const ProgressFn& progress = {});
 
 }  // namespace vdb_bake

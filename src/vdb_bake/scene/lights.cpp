@@ -1,4 +1,5 @@
 #include "vdb_bake/scene/lights.h"
+#include "vdb_bake/util/constants.h"
 
 #include <algorithm>
 
@@ -10,7 +11,6 @@ namespace vdb_bake {
 
 LightSet::LightSet(const Scene& scene) : mScene(scene) {
     const double m2PerUnit2 = scene.metersPerUnit * scene.metersPerUnit;
-    constexpr double kPi = 3.14159265358979323846;
     for (size_t t = 0; t < scene.triangleCount(); ++t) {
         const Material& m = scene.materials[scene.triangleMaterial[t]];
         if (!m.isEmissive()) continue;

@@ -1,0 +1,11 @@
+// Mathematical constants, defined once for the whole library.
+#pragma once
+
+namespace vdb_bake {
+
+inline constexpr double kPi = 3.14159265358979323846;
+inline constexpr double kFourPi = 4.0 * kPi;  // exact: a power-of-two multiple
+/// 1/pi in float, for the diffuse BRDF albedo/pi on the render's float path.
+inline constexpr float kInvPiF = 0.318309886183790671538f;
+
+}  // namespace vdb_bake
