@@ -173,18 +173,20 @@ std::vector<OutputFile> bakeOutputs(const BakeJobOptions& o) {
     return out;
 }
 
-void checkBakeOutputs(const BakeJobOptions& o) {
+using Clock = std::chrono::steady_clock;
+
+void checkBeforeLoading(const BakeJobOptions& o) {
+    validate(o);
     if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output);
     if (!o.statsPath.empty()) checkWritable(o.statsPath);
     if (!o.dumpPath.empty()) checkWritable(o.dumpPath);
     checkDistinctOutputs(bakeOutputs(o));
 }
 
-// The bake after the scene is loaded; @p t0 is the job's start, @p tLoad0 the start of the
-// load stage (the `load` seconds of the stats run from it to the BVH build).
+// The bake after the scene is loaded; @p t0 is the job's start (the `load` seconds of the stats
+// run from it to the BVH build).
 BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobContext& context,
-                         const JobReport& report, std::chrono::steady_clock::time_point t0,
-                         std::chrono::steady_clock::time_point tLoad0) {
+                         const JobReport& report, Clock::time_point t0) {
     BakeJobResult r;
     r.backend = o.backend;
     BakeJobStats& st = r.stats;
@@ -216,7 +218,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
         st.memoryEstimateBytes = checkBudget(context.memoryLimit, bytes, what);
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
     }
-    st.seconds.load = secondsSince(tLoad0);
+    st.seconds.load = secondsSince(t0);
     auto t = std::chrono::steady_clock::now();
     const EmbreeScene rt(scene);
     st.seconds.bvh = secondsSince(t);
@@ -307,30 +309,20 @@ openvdb::Vec3f BakeJobResult::irradiance(const openvdb::Vec3f& p, const openvdb:
 
 BakeJobResult bakeJob(const Scene& scene, const BakeJobOptions& options, const JobContext& context) {
     using namespace detail;
-    validate(context);
-    validate(options);
-    checkBakeOutputs(options);
-    return withThreadLimit(context.threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
-        return bakeLoaded(scene, options, context, JobReport(context), t0, t0);
-    });
+    return runJob(context, [&] { checkBeforeLoading(options); },
+                  [&](Clock::time_point t0, const JobReport& report) {
+                      return bakeLoaded(scene, options, context, report, t0);
+                  });
 }
 
 BakeJobResult bakeJob(const std::string& scenePath, const BakeJobOptions& options,
                       const JobContext& context) {
     using namespace detail;
-    validate(context);
-    validate(options);
-    checkBakeOutputs(options);
-    return withThreadLimit(context.threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
-        const JobReport report(context);
-        report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
-        const Scene scene = loadSceneJob(scenePath, context);
-        BakeJobResult r = bakeLoaded(scene, options, context, report, t0, t0);
-        r.stats.scene = scenePath;
-        return r;
-    });
+    return runJob(context, [&] { checkBeforeLoading(options); },
+                  [&](Clock::time_point t0, const JobReport& report) {
+                      const Scene scene = loadJobScene(scenePath, context, report);
+                      return bakeLoaded(scene, options, context, report, t0);
+                  });
 }
 
 }  // namespace vdb_bake

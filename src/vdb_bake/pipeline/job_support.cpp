@@ -3,6 +3,7 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "vdb_bake/pipeline/scene_job.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/memory_budget.h"
@@ -75,6 +76,11 @@ ProgressFn ProgressScope::fn() const {
 void ProgressScope::finish() {
     if (mOpen && mObserver) mObserver->endProgress(true);
     mOpen = false;
+}
+
+Scene loadJobScene(const std::string& path, const JobContext& context, const JobReport& report) {
+    report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
+    return loadSceneJob(path, context);
 }
 
 int jobThreads() {

@@ -66,6 +66,21 @@ auto withThreadLimit(int threads, Fn&& fn) {
     return fn();
 }
 
+/// Runs a job: checks @p context, runs @p checks (what can be refused before anything is loaded),
+/// then returns body(t0, report) under the job's thread limit, t0 being the job's start.
+template <typename Checks, typename Body>
+auto runJob(const JobContext& context, Checks&& checks, Body&& body) {
+    validate(context);
+    checks();
+    return withThreadLimit(context.threads, [&] {
+        return body(std::chrono::steady_clock::now(), JobReport(context));
+    });
+}
+
+/// The start of a job that loads its scene: the thread count as a detail line, then the scene
+/// (pipeline/scene_job.h).
+Scene loadJobScene(const std::string& path, const JobContext& context, const JobReport& report);
+
 /// The thread count jobs run with now (what a job inside withThreadLimit() uses).
 int jobThreads();
 

@@ -97,7 +97,10 @@ std::vector<OutputFile> renderOutputs(const RenderJobOptions& a) {
     return out;
 }
 
-CacheBackend checkFiles(const RenderJobOptions& a) {
+using Clock = std::chrono::steady_clock;
+
+CacheBackend checkBeforeLoading(const RenderJobOptions& a) {
+    validate(a);
     for (const auto& o : a.outputs) checkWritable(o);
     if (!a.statsPath.empty()) checkWritable(a.statsPath);
     checkDistinctOutputs(renderOutputs(a));
@@ -218,8 +221,7 @@ void finish(RenderJobResult& r, const RenderJobOptions& a, const JobContext& con
 
 RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options,
                              CacheBackend backend, const JobContext& context,
-                             const JobReport& report, std::chrono::steady_clock::time_point t0,
-                             std::chrono::steady_clock::time_point tLoad0) {
+                             const JobReport& report, Clock::time_point t0) {
     const RenderJobOptions& a = options;
     const bool path = a.render.mode == RenderMode::Path;
     BakeJobOptions bakeOptions = a.bake;
@@ -248,7 +250,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     const auto tBvh = std::chrono::steady_clock::now();
     const EmbreeScene rt(scene);
     report.stage("bvh", secondsSince(tBvh));
-    st.seconds.load = secondsSince(tLoad0);
+    st.seconds.load = secondsSince(t0);
     reportCamera(report, r.camera);
     report.detail("render: mode %s, %dx%d, %d spp, %d gather rays, %d light samples, path depth %d, "
                   "seed %llu, cache %s (%s)",
@@ -289,46 +291,38 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
 
 RenderJobResult renderJob(const Scene& scene, const RenderJobOptions& options,
                           const JobContext& context) {
-    validate(context);
-    validate(options);
-    const CacheBackend backend = checkFiles(options);
-    return withThreadLimit(context.threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
-        return renderLoaded(scene, options, backend, context, JobReport(context), t0, t0);
-    });
+    CacheBackend backend = CacheBackend::Octree;
+    return runJob(context, [&] { backend = checkBeforeLoading(options); },
+                  [&](Clock::time_point t0, const JobReport& report) {
+                      return renderLoaded(scene, options, backend, context, report, t0);
+                  });
 }
 
 RenderJobResult renderJob(const std::string& scenePath, const RenderJobOptions& options,
                           const JobContext& context) {
-    validate(context);
-    validate(options);
-    const CacheBackend backend = checkFiles(options);
-    return withThreadLimit(context.threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
-        const JobReport report(context);
-        report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
-        const Scene scene = loadSceneJob(scenePath, context);
-        RenderJobResult r = renderLoaded(scene, options, backend, context, report, t0, t0);
-        return r;
-    });
+    CacheBackend backend = CacheBackend::Octree;
+    return runJob(context, [&] { backend = checkBeforeLoading(options); },
+                  [&](Clock::time_point t0, const JobReport& report) {
+                      const Scene scene = loadJobScene(scenePath, context, report);
+                      return renderLoaded(scene, options, backend, context, report, t0);
+                  });
 }
 
 RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
                           const RenderJobOptions& options, const JobContext& context) {
-    validate(context);
-    validate(options);
-    for (const auto& o : options.outputs) checkWritable(o);
-    if (!options.statsPath.empty()) checkWritable(options.statsPath);
-    checkDistinctOutputs(renderOutputs(options));
-    checkOutputsAgainstScene(renderOutputs(options), scene);
-    if (options.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
-        throw UsageError(std::string("--filter ") + cacheFilterName(options.filter) +
-                         ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
-    if (options.filter == CacheFilter::Mip && bake.cache && bake.cache->mipLevelCount() == 0)
-        throw UsageError("--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
-    return withThreadLimit(context.threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
-        const JobReport report(context);
+    auto checks = [&] {
+        validate(options);
+        for (const auto& o : options.outputs) checkWritable(o);
+        if (!options.statsPath.empty()) checkWritable(options.statsPath);
+        checkDistinctOutputs(renderOutputs(options));
+        checkOutputsAgainstScene(renderOutputs(options), scene);
+        if (options.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
+            throw UsageError(std::string("--filter ") + cacheFilterName(options.filter) +
+                             ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
+        if (options.filter == CacheFilter::Mip && bake.cache && bake.cache->mipLevelCount() == 0)
+            throw UsageError("--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
+    };
+    return runJob(context, checks, [&](Clock::time_point t0, const JobReport& report) {
         RenderJobResult r;
         r.camera = chooseCamera(options.camera, scene);
         const PinholeCamera camera(r.camera, options.render.width, options.render.height);

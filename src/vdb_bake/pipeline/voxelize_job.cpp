@@ -95,74 +95,78 @@ void validate(const VoxelizeJobOptions& o) {
     validate(o.grid);
 }
 
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+void checkBeforeLoading(const VoxelizeJobOptions& options) {
+    validate(options);
+    detail::checkOutputs(options);
+}
+
+VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& options,
+                                 const JobContext& context, const detail::JobReport& report,
+                                 Clock::time_point t0, double loadSeconds) {
+    using namespace detail;
+    checkOutputsAgainstScene({{options.output, "-o"}}, scene);
+    checkMipLevels(options, scene);
+    const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels);
+    VoxelizeJobStats st;
+    st.memoryLimitBytes = context.memoryLimit;
+    st.memoryEstimateBytes =
+        checkBudget(context.memoryLimit, est.bytes, "voxel cache " + est.describe());
+    reportMemory(report, st.memoryEstimateBytes, context.memoryLimit,
+                 "RSS now + voxel cache " + est.describe());
+    std::vector<openvdb::Vec3f> albedo;
+    VoxelizeJobResult r{voxelizeReported(scene, options.grid, st.voxelize, report, context,
+                                         options.output.empty() ? nullptr : &albedo),
+                        {}};
+    st.seconds.mip = buildMipsReported(r.cache, options.mipLevels, report);
+    if (!options.output.empty())
+        st.seconds.write = writeReported(options.output, report, [&] {
+            saveCache(r.cache, options.output, fileOptions(options, context, &albedo));
+        }, &st.fileBytes);
+    st.scene = scene.sourcePath;
+    st.output = options.output;
+    st.triangles = st.voxelize.triangles;
+    st.degenerateSkipped = scene.skippedDegenerate + st.voxelize.skippedDegenerate;
+    st.voxelSize = r.cache.info.voxelSize;
+    st.resolution = r.cache.info.resolution;
+    st.mipLevels = r.cache.mipLevelCount();
+    if (st.mipLevels) {
+        st.mipVoxelMin = r.cache.mipLevels().front().voxelSize();
+        st.mipVoxelMax = r.cache.mipLevels().back().voxelSize();
+    }
+    st.cacheMemoryBytes = r.cache.memoryBytes();
+    st.threads = jobThreads();
+    st.seconds.load = loadSeconds;
+    st.seconds.voxelize = st.voxelize.seconds;
+    st.seconds.total = secondsSince(t0);
+    report.stage("total", st.seconds.total);
+    st.peakRssBytes = peakRssBytes();
+    report.detail("peak RSS %s", formatBytes(st.peakRssBytes).c_str());
+    r.stats = std::move(st);
+    return r;
+}
+
+}  // namespace
+
 VoxelizeJobResult voxelizeJob(const Scene& scene, const VoxelizeJobOptions& options,
                               const JobContext& context) {
-    using namespace detail;
-    validate(context);
-    validate(options);
-    checkOutputs(options);
-    return withThreadLimit(context.threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
-        const JobReport report(context);
-        checkOutputsAgainstScene({{options.output, "-o"}}, scene);
-        checkMipLevels(options, scene);
-        const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels);
-        VoxelizeJobStats st;
-        st.memoryLimitBytes = context.memoryLimit;
-        st.memoryEstimateBytes =
-            checkBudget(context.memoryLimit, est.bytes, "voxel cache " + est.describe());
-        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit,
-                     "RSS now + voxel cache " + est.describe());
-        std::vector<openvdb::Vec3f> albedo;
-        VoxelizeJobResult r{voxelizeReported(scene, options.grid, st.voxelize, report, context,
-                                             options.output.empty() ? nullptr : &albedo),
-                            {}};
-        st.seconds.mip = buildMipsReported(r.cache, options.mipLevels, report);
-        if (!options.output.empty())
-            st.seconds.write = writeReported(options.output, report, [&] {
-                saveCache(r.cache, options.output, fileOptions(options, context, &albedo));
-            }, &st.fileBytes);
-        st.scene = scene.sourcePath;
-        st.output = options.output;
-        st.triangles = st.voxelize.triangles;
-        st.degenerateSkipped = scene.skippedDegenerate + st.voxelize.skippedDegenerate;
-        st.voxelSize = r.cache.info.voxelSize;
-        st.resolution = r.cache.info.resolution;
-        st.mipLevels = r.cache.mipLevelCount();
-        if (st.mipLevels) {
-            st.mipVoxelMin = r.cache.mipLevels().front().voxelSize();
-            st.mipVoxelMax = r.cache.mipLevels().back().voxelSize();
-        }
-        st.cacheMemoryBytes = r.cache.memoryBytes();
-        st.threads = jobThreads();
-        st.seconds.voxelize = st.voxelize.seconds;
-        st.seconds.total = secondsSince(t0);
-        r.stats = std::move(st);
-        return r;
-    });
+    return detail::runJob(context, [&] { checkBeforeLoading(options); },
+                          [&](Clock::time_point t0, const detail::JobReport& report) {
+                              return voxelizeLoaded(scene, options, context, report, t0, 0.0);
+                          });
 }
 
 VoxelizeJobResult voxelizeJob(const std::string& scenePath, const VoxelizeJobOptions& options,
                               const JobContext& context) {
-    using namespace detail;
-    validate(context);
-    validate(options);
-    checkOutputs(options);
-    return withThreadLimit(context.threads, [&] {
-        const auto t0 = std::chrono::steady_clock::now();
-        const JobReport report(context);
-        report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
-        const Scene scene = loadSceneJob(scenePath, context);
-        const double load = secondsSince(t0);
-        VoxelizeJobResult r = voxelizeJob(scene, options, context);
-        r.stats.scene = scenePath;
-        r.stats.seconds.load = load;
-        r.stats.seconds.total = secondsSince(t0);
-        report.stage("total", r.stats.seconds.total);
-        r.stats.peakRssBytes = peakRssBytes();
-        report.detail("peak RSS %s", formatBytes(r.stats.peakRssBytes).c_str());
-        return r;
-    });
+    return detail::runJob(context, [&] { checkBeforeLoading(options); },
+                          [&](Clock::time_point t0, const detail::JobReport& report) {
+                              const Scene scene = detail::loadJobScene(scenePath, context, report);
+                              return voxelizeLoaded(scene, options, context, report, t0,
+                                                    detail::secondsSince(t0));
+                          });
 }
 
 }  // namespace vdb_bake
