@@ -173,8 +173,9 @@ void addMipOption(CLI::App* c, VoxelizeJobOptions& v, GridFlags& g) {
 void addCacheWriteOptions(CLI::App* c, VoxelizeJobOptions& v, GridFlags& g) {
     g.gridStyle = c->add_option_function<std::string>(
                        "--grid-style", [&v](const std::string& s) { v.file.gridStyle = parseGridStyle(s); },
-                       "Display colour grid name: blender (`color`, default) | houdini (`Cd`)")
-                      ->check(choice({"blender", "houdini"}, [](const std::string& s) { parseGridStyle(s); }));
+                       "Display colour grid name: blender (`color`) | houdini (`Cd`)")
+                      ->check(choice({"blender", "houdini"}, [](const std::string& s) { parseGridStyle(s); }))
+                      ->default_str(gridStyleName(v.file.gridStyle));
     g.half = c->add_flag("--half", v.file.half, "Store float and vec3 grids as half (except the weights)");
 }
 
@@ -423,8 +424,9 @@ int main(int argc, char** argv) {
     cBake->add_option("--stats", bo.statsPath, "Write statistics as JSON to this file");
     cBake->add_option_function<std::string>(
              "--cache-backend", [&bo](const std::string& s) { bo.backend = parseCacheBackend(s); },
-             "Cache to bake: octree (default) or a kd-tree baseline (photons as points)")
-        ->check(checkBackend);
+             "Cache to bake: the octree or a kd-tree baseline (photons as points)")
+        ->check(checkBackend)
+        ->default_str(cacheBackendName(bo.backend));
     cBake->add_option("--knn", bo.knn, "kd-tree backends: photons per k-NN estimate")->capture_default_str();
     cBake->add_option("--dump-photons", bo.dumpPath,
                       "Also write a sample of the photon hits as a PointDataGrid .vdb (P, N, power, bounce)");
@@ -440,8 +442,9 @@ int main(int argc, char** argv) {
     cRender->add_option("--cache", ro.cachePath, "Cache .vdb from `bake` (default: bake in memory)");
     cRender->add_option_function<std::string>(
                "--mode", [&ro](const std::string& s) { ro.render.mode = parseRenderMode(s); },
-               "direct | gather (default) | path")
-        ->check(choice({"direct", "gather", "path"}, [](const std::string& s) { parseRenderMode(s); }));
+               "Direct view of the cache, final gather, or the path-traced reference")
+        ->check(choice({"direct", "gather", "path"}, [](const std::string& s) { parseRenderMode(s); }))
+        ->default_str(renderModeName(ro.render.mode));
     ren.backendFlag = cRender->add_option("--cache-backend", ren.backend,
                                           "Cache to read (default: the --cache file's, else octree)")
                           ->check(checkBackend);
@@ -469,8 +472,9 @@ int main(int argc, char** argv) {
     ren.bakeFlags.push_back(ren.grid.resolution);
     cRender->add_option_function<std::string>(
                "--filter", [&ro](const std::string& s) { ro.filter = parseCacheFilter(s); },
-               "Cache lookups: nearest (default, the voxel hit) | trilinear | mip (by ray footprint, needs MIP levels)")
-        ->check(choice({"nearest", "trilinear", "mip"}, [](const std::string& s) { parseCacheFilter(s); }));
+               "Cache lookups: nearest (the voxel hit) | trilinear | mip (by ray footprint, needs MIP levels)")
+        ->check(choice({"nearest", "trilinear", "mip"}, [](const std::string& s) { parseCacheFilter(s); }))
+        ->default_str(cacheFilterName(ro.filter));
     ren.mipBiasFlag = cRender->add_option("--mip-bias", ren.mipBias,
                                           "--filter mip: levels added to the footprint's level (default 0; < 0 sharper)");
     ren.mipLevelsFlag = cRender->add_option("--mip-levels", ren.mipLevels,
@@ -488,11 +492,15 @@ int main(int argc, char** argv) {
     cIns->add_option("--grid", so.request.grid, "--slice: grid to show")->capture_default_str()->needs(sl);
     cIns->add_option("--component", ins.component,
                      "--slice: auto (luminance of vectors) | luminance | x|r | y|g | z|b | length | rgb (true colour)")
+        ->check(choice({"auto", "luminance", "x", "r", "y", "g", "z", "b", "length", "rgb"},
+                       [](const std::string& s) { parseSliceComponent(s); }))
+        ->capture_default_str()
         ->needs(sl);
     ins.colormapFlag = cIns->add_option_function<std::string>(
                                "--colormap", [&so](const std::string& s) { so.style.map = parseColorMap(s); },
-                               "--slice: colour map (default viridis)")
+                               "--slice: colour map")
                            ->check(choice({"viridis", "inferno", "gray"}, [](const std::string& s) { parseColorMap(s); }))
+                           ->default_str(colorMapName(so.style.map))
                            ->needs(sl);
     cIns->add_flag("--log", so.style.log, "--slice: logarithmic scale")->needs(sl);
     cIns->add_option("--range", ins.range, "--slice: MIN,MAX mapped to the colour map ends (default: the slice's)")
