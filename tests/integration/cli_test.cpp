@@ -2,6 +2,7 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <filesystem>
 #include <cstdio>
 #include <set>
 
@@ -852,6 +853,27 @@ TEST(CliErrors, OutputOverAnInputIsRefused) {
     CmdResult r = run("inspect " + dir.path("c.exr") + " --slice z=@0 --raw -o " + dir.path("c.exr"), dir);
     EXPECT_EQ(r.code, 2);
     EXPECT_NE(r.err.find("-o: " + dir.path("c.exr") + " is also the inspected file"), std::string::npos) << r.err;
+}
+
+// voxelize --stats: the same writer as bake and render; the counts match the printed summary.
+TEST(Cli, VoxelizeWritesStats) {
+    test::TempDir dir;
+    CmdResult v = run("voxelize " + test::cornellScenePath() + " -o " + dir.path("v.vdb") +
+                          " --resolution 24 --mip-levels 2 --stats " + dir.path("v.json"),
+                      dir);
+    ASSERT_EQ(v.code, 0) << v.err;
+    std::ifstream in(dir.path("v.json"));
+    const auto st = nlohmann::json::parse(in);
+    EXPECT_EQ(st["triangles"], 32);
+    EXPECT_EQ(st["resolution"], 24);
+    EXPECT_EQ(st["mip_levels"], 2);
+    EXPECT_EQ(st["file_bytes"].get<uint64_t>(), uint64_t(std::filesystem::file_size(dir.path("v.vdb"))));
+    EXPECT_NE(v.out.find("  " + std::to_string(st["voxels"].get<uint64_t>()) + " voxels, " +
+                         std::to_string(st["clusters"].get<uint64_t>()) + " clusters"),
+              std::string::npos)
+        << v.out;
+    EXPECT_GT(st["seconds"]["total"].get<double>(), 0.0);
+    expectFailure("voxelize @tri.obj -o @out.vdb --stats @out.vdb", 2, "--stats: @out.vdb is also the -o output");
 }
 
 }  // namespace

@@ -405,6 +405,7 @@ int main(int argc, char** argv) {
     auto* cVox = app.add_subcommand("voxelize", "Voxelize a scene into an (unlit) cache .vdb");
     cVox->add_option("scene", vox.scene, "Scene file (.json, .obj, .ply, .gltf, .glb)")->required();
     cVox->add_option("-o,--output", vox.options.output, "Output .vdb")->required();
+    cVox->add_option("--stats", vox.options.statsPath, "Write statistics as JSON to this file");
     GridFlags voxGrid = addGridOptions(cVox, vox.options);
     addRunFlags(cVox, vox.flags);
     addMipOption(cVox, vox.options, voxGrid);

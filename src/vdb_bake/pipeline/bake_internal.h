@@ -13,6 +13,7 @@
 
 namespace vdb_bake::detail {
 
+std::vector<OutputFile> voxelizeOutputs(const VoxelizeJobOptions& o);
 void checkOutputs(const VoxelizeJobOptions& o);
 void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene);
 OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,

@@ -6,6 +6,7 @@
 #include "vdb_bake/pipeline/job_support.h"
 #include "vdb_bake/pipeline/memory_estimate.h"
 #include "vdb_bake/pipeline/scene_job.h"
+#include "vdb_bake/pipeline/stats_json.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/util/progress.h"
@@ -14,8 +15,16 @@ namespace vdb_bake {
 
 namespace detail {
 
+std::vector<OutputFile> voxelizeOutputs(const VoxelizeJobOptions& o) {
+    std::vector<OutputFile> out;
+    if (!o.output.empty()) out.push_back({o.output, "-o"});
+    if (!o.statsPath.empty()) out.push_back({o.statsPath, "--stats"});
+    return out;
+}
+
 void checkOutputs(const VoxelizeJobOptions& o) {
-    if (!o.output.empty()) checkWritable(o.output);
+    for (const OutputFile& f : voxelizeOutputs(o)) checkWritable(f.path);
+    checkDistinctOutputs(voxelizeOutputs(o));
 }
 
 void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene) {
@@ -108,7 +117,7 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
                                  const JobContext& context, const detail::JobReport& report,
                                  Clock::time_point t0, double loadSeconds) {
     using namespace detail;
-    checkOutputsAgainstScene({{options.output, "-o"}}, scene);
+    checkOutputsAgainstScene(voxelizeOutputs(options), scene);
     checkMipLevels(options, scene);
     const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels);
     VoxelizeJobStats st;
@@ -145,6 +154,8 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     report.stage("total", st.seconds.total);
     st.peakRssBytes = peakRssBytes();
     report.detail("peak RSS %s", formatBytes(st.peakRssBytes).c_str());
+    if (!options.statsPath.empty())
+        writeFileAtomic(options.statsPath, statsJson(st), context.interrupter);
     r.stats = std::move(st);
     return r;
 }

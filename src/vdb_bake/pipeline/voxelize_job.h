@@ -23,6 +23,7 @@ struct VoxelizeJobOptions {
     /// command line and the interrupter.
     CacheWriteOptions file;
     std::string output;  ///< .vdb written atomically; empty = the cache stays in memory only
+    std::string statsPath;  ///< also write the stats JSON here (empty: none)
 };
 
 /// Throws UsageError naming the flag for options that are invalid whatever the scene.
