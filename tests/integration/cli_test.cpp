@@ -782,7 +782,7 @@ TEST(CliErrors, UnsetSentinelValuesGivenExplicitlyAreErrors) {
     expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0", 2, "--voxel-size: must be > 0");
     expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size nan", 2, "--voxel-size: must be > 0");
     expectFailure("bake @tri.obj -o @out.vdb --radius 0", 2, "--radius: must be > 0");
-    expectFailure("bake @tri.obj -o @out.vdb --radius inf", 2, "--radius: must be > 0");
+    expectFailure("bake @tri.obj -o @out.vdb --radius inf", 2, "--radius: must be a positive finite number");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 0", 2, "--fov: must be in (0, 180) degrees");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov nan", 2, "--fov: must be in (0, 180) degrees");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias nan", 2,
@@ -795,7 +795,10 @@ TEST(CliErrors, NegativeOrHugeCountsAreErrors) {
     expectFailure("bake @tri.obj -o @out.vdb --seed -1", 2, "--seed: must be a whole number >= 0");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --seed -3", 2, "--seed: must be a whole number >= 0");
     expectFailure("voxelize @tri.obj -o @out.vdb --threads 100000", 2, "--threads: at most 65536, got 100000");
-    expectFailure("bake @tri.obj -o @out.vdb --photons 1e300", 2, "--photons: must be a whole number >= 1");
+    expectFailure("bake @tri.obj -o @out.vdb --photons 1e300", 2, "--photons: at most 2^40 photons per bake");
+    expectFailure("bake @tri.obj -o @out.vdb --photons inf", 2, "--photons: must be a whole number >= 1");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size inf", 2, "--voxel-size: must be a positive finite number");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --knn 0", 2, "--knn: must be in [1, 100000]");
     expectFailure("bake @tri.obj -o @out.vdb --photons nan", 2, "--photons: must be a whole number >= 1");
 }
 // A camera far outside float range or NaN used to reach Embree, whose assertion aborted.

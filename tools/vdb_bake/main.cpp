@@ -8,9 +8,9 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include "signals.h"
-#include "vdb_bake/inspect/file_report.h"
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/pipeline/console_observer.h"
 #include "vdb_bake/pipeline/render_job.h"
@@ -70,7 +70,8 @@ CLI::Validator positive() {
     return CLI::Validator(
         [](std::string& s) -> std::string {
             double v = 0.0;
-            return CLI::detail::lexical_cast(s, v) && v > 0.0 && std::isfinite(v) ? "" : "must be > 0";
+            if (!CLI::detail::lexical_cast(s, v) || !(v > 0.0)) return "must be > 0";
+            return std::isfinite(v) ? "" : "must be a positive finite number";
         },
         "> 0");
 }
@@ -229,8 +230,9 @@ std::vector<CLI::Option*> addPhotonOptions(CLI::App* c, BakeJobOptions& o, doubl
 
 // Options checked after parsing: counts given as numbers, and the rules of the job.
 void finishBakeOptions(BakeJobOptions& o, double photons, const BakeOptionsGiven& given) {
-    o.photons.photons = wholeCount(photons, double(kMaxPhotons) * 1e3, "--photons: must be a whole number >= 1");
-    if (photons > double(kMaxPhotons)) throw UsageError("--photons: at most 2^40 photons per bake");
+    if (photons > double(kMaxPhotons) && std::isfinite(photons))
+        throw UsageError("--photons: at most 2^40 photons per bake");
+    o.photons.photons = wholeCount(photons, double(kMaxPhotons), "--photons: must be a whole number >= 1");
     validate(o, given);
 }
 
@@ -363,13 +365,7 @@ int runInspect(InspectCommand& cmd) {
     };
     if (cmd.slice.empty()) {
         if (!cmd.options.output.empty()) throw UsageError("-o: inspect writes an image only with --slice");
-        FileReport r;
-        {
-            Activity reading("read", console.quiet());
-            r = inspectFile(cmd.path);
-            reading.finish();
-        }
-        console.stage("read", seconds());
+        const FileReport r = inspectJob(cmd.path, context);
         if (!console.quiet())
             std::fputs((cmd.json ? formatReportJson(r) : formatReportText(r)).c_str(), stdout);
         return 0;
@@ -526,6 +522,10 @@ int main(int argc, char** argv) {
         return app.exit(e);
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
+    } catch (const CLI::ValidationError& e) {
+        // The flag checks above: the library's own message, as the library would give it.
+        std::fprintf(stderr, "vdb_bake: error: %s\n", e.what());
+        return 2;
     } catch (const CLI::ParseError& e) {
         std::fprintf(stderr, "vdb_bake: error: %s (see --help)\n", e.what());
         return 2;

@@ -35,6 +35,10 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                        const JobReport& report, BakeJobStats& st,
                        std::vector<openvdb::Vec3f>* albedo = nullptr, PhotonDump* dump = nullptr);
 
+/// loadBakeJob() for a file whose backend the caller has read already.
+BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene& scene, int knn,
+                       const JobReport& report);
+
 /// Traces photons into a kd-tree photon map (@p o.backend), filling the kd-tree fields and
 /// trace/build/precompute times of @p st.
 PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,

@@ -27,22 +27,28 @@ void ConsoleObserver::beginProgress(const std::string& label, uint64_t total) {
     Bar b;
     if (total) b.progress = std::make_unique<Progress>(label, total, mLog.quiet());
     else b.activity = std::make_unique<Activity>(label, mLog.quiet());
+    std::lock_guard<std::mutex> lock(mMutex);
     mBars.push_back(std::move(b));
 }
 
 void ConsoleObserver::progress(uint64_t done) {
-    // Only the bar begun last is updated; its pointer does not change while it runs.
+    // Only the bar begun last is updated.
+    std::lock_guard<std::mutex> lock(mMutex);
     if (!mBars.empty() && mBars.back().progress) mBars.back().progress->update(done);
 }
 
 void ConsoleObserver::endProgress(bool completed) {
-    if (mBars.empty()) return;
-    Bar& b = mBars.back();
+    Bar b;
+    {
+        std::lock_guard<std::mutex> lock(mMutex);
+        if (mBars.empty()) return;
+        b = std::move(mBars.back());
+        mBars.pop_back();
+    }
     if (completed) {
         if (b.progress) b.progress->finish();
         if (b.activity) b.activity->finish();
-    }
-    mBars.pop_back();  // an unfinished Activity erases its line
+    }  // b's destructor: an unfinished Activity erases its line
 }
 
 }  // namespace vdb_bake

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,7 @@ private:
         std::unique_ptr<Activity> activity;
     };
     RunLog mLog;
+    std::mutex mMutex;  // guards mBars: progress() may run on any thread
     std::vector<Bar> mBars;
 };
 

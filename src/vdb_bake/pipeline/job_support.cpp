@@ -23,9 +23,13 @@ namespace detail {
 namespace {
 
 std::string vformat(const char* format, va_list args) {
-    char buf[2048];
-    std::vsnprintf(buf, sizeof buf, format, args);
-    return buf;
+    va_list again;
+    va_copy(again, args);
+    const int n = std::vsnprintf(nullptr, 0, format, args);
+    std::string line(n > 0 ? size_t(n) : 0, '\0');
+    if (n > 0) std::vsnprintf(line.data(), line.size() + 1, format, again);
+    va_end(again);
+    return line;
 }
 
 }  // namespace

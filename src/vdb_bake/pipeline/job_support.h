@@ -70,11 +70,10 @@ auto withThreadLimit(int threads, Fn&& fn) {
 /// then returns body(t0, report) under the job's thread limit, t0 being the job's start.
 template <typename Checks, typename Body>
 auto runJob(const JobContext& context, Checks&& checks, Body&& body) {
+    const auto t0 = std::chrono::steady_clock::now();
     validate(context);
     checks();
-    return withThreadLimit(context.threads, [&] {
-        return body(std::chrono::steady_clock::now(), JobReport(context));
-    });
+    return withThreadLimit(context.threads, [&] { return body(t0, JobReport(context)); });
 }
 
 /// The start of a job that loads its scene: the thread count as a detail line, then the scene

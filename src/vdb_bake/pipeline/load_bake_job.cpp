@@ -4,7 +4,7 @@
 
 #include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/vdbio/cache_io.h"
-#include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/pipeline/bake_internal.h"
 #include "vdb_bake/util/memory_budget.h"
 
 namespace vdb_bake {
@@ -19,13 +19,13 @@ void checkBakeMatchesScene(const std::string& bakePath, uint64_t fileHash, const
                      "; re-bake it");
 }
 
-BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
-                          const JobContext& context) {
-    using namespace detail;
-    const JobReport report(context);
+namespace detail {
+
+BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene& scene, int knn,
+                       const JobReport& report) {
     const auto t0 = std::chrono::steady_clock::now();
     BakeJobResult r;
-    r.backend = cacheBackendOfFile(path);
+    r.backend = backend;
     BakeJobStats& st = r.stats;
     st.backend = r.backend;
     st.scene = scene.sourcePath;
@@ -70,6 +70,17 @@ BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
     }
     st.seconds.total = secondsSince(t0);
     return r;
+}
+
+}  // namespace detail
+
+BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
+                          const JobContext& context) {
+    using namespace detail;
+    return runJob(context, [&] { validateKnn(knn); },
+                  [&](std::chrono::steady_clock::time_point, const JobReport& report) {
+                      return loadBake(path, cacheBackendOfFile(path), scene, knn, report);
+                  });
 }
 
 }  // namespace vdb_bake

@@ -77,7 +77,14 @@ void validate(const RenderJobOptions& a) {
     }
     if (a.camera.fovDegrees && !(*a.camera.fovDegrees > 0.0 && *a.camera.fovDegrees < 180.0))
         throw UsageError("--fov: must be in (0, 180) degrees");
-    if (a.backend && isPhotonMap(*a.backend)) validateKnn(a.bake.knn);
+    validateKnn(a.bake.knn);
+    // Flag cameras are checked before the scene is loaded (scene cameras by PinholeCamera).
+    for (const auto* v : {&a.camera.eye, &a.camera.target, &a.camera.up})
+        if (*v)
+            for (int k = 0; k < 3; ++k)
+                if (!std::isfinite((**v)[k]) || std::abs((**v)[k]) > 1e15f)
+                    throw UsageError("camera 'command line': eye, target and up must be finite "
+                                     "coordinates within 1e15 world units");
     if (a.cachePath.empty() && !path) {
         validate(a.bake.voxelize);
         validate(a.bake.photons);
@@ -265,7 +272,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     if (!path) {
         const auto t = std::chrono::steady_clock::now();
         if (!a.cachePath.empty()) {
-            bake = loadBakeJob(a.cachePath, scene, a.bake.knn, context);
+            bake = loadBake(a.cachePath, backend, scene, a.bake.knn, report);
             st.cachePoints = bake.map.storedPhotons;
         } else {
             bake.backend = backend;

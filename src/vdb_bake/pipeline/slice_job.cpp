@@ -21,12 +21,11 @@ void validate(const SliceJobOptions& o, bool colormapGiven) {
                          "--no-legend, --width and --pixels-per-voxel do not apply");
 }
 
-SliceJobResult sliceJob(const std::string& path, const SliceJobOptions& o, const JobContext& context) {
+namespace {
+
+SliceJobResult sliceLoaded(const std::string& path, const SliceJobOptions& o,
+                           const JobContext& context, const detail::JobReport& report) {
     using namespace detail;
-    validate(o);
-    checkWritable(o.output);
-    checkNotOverwriting(o.output, "-o", path, "the inspected file");
-    const JobReport report(context);
     SliceJobResult r;
     auto t = std::chrono::steady_clock::now();
     {
@@ -58,6 +57,30 @@ SliceJobResult sliceJob(const std::string& path, const SliceJobOptions& o, const
     r.writeSeconds = secondsSince(t);
     report.stage("write", r.writeSeconds);
     return r;
+}
+
+}  // namespace
+
+SliceJobResult sliceJob(const std::string& path, const SliceJobOptions& o, const JobContext& context) {
+    using namespace detail;
+    return runJob(context, [&] {
+        validate(o);
+        checkWritable(o.output);
+        checkNotOverwriting(o.output, "-o", path, "the inspected file");
+    }, [&](std::chrono::steady_clock::time_point, const JobReport& report) {
+        return sliceLoaded(path, o, context, report);
+    });
+}
+
+FileReport inspectJob(const std::string& path, const JobContext& context) {
+    using namespace detail;
+    return runJob(context, [] {}, [&](std::chrono::steady_clock::time_point t0, const JobReport& report) {
+        ProgressScope reading(report, "read", 0);
+        FileReport r = inspectFile(path);
+        reading.finish();
+        report.stage("read", secondsSince(t0));
+        return r;
+    });
 }
 
 std::string sliceSummaryText(const SliceJobResult& r, const SliceJobOptions& a) {

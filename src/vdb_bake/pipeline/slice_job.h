@@ -1,5 +1,6 @@
-// The slice job (`vdb_bake inspect --slice`): one axis-aligned plane of a grid of any VDB file
-// drawn as a false-colour image with a legend, or written as raw values (.exr).
+// The inspect jobs: the file report (`vdb_bake inspect`) and the slice job (`vdb_bake inspect
+// --slice`), one axis-aligned plane of a grid of any VDB file drawn as a false-colour image with
+// a legend, or written as raw values (.exr).
 //
 // Pipeline position: cache file -> **inspect** -> image file. Options in, the slice, its scale
 // and layout out, with the summary as text or JSON (pipeline/job.h for the context).
@@ -7,6 +8,7 @@
 
 #include <string>
 
+#include "vdb_bake/inspect/file_report.h"
 #include "vdb_bake/inspect/slice.h"
 #include "vdb_bake/inspect/slice_image.h"
 #include "vdb_bake/pipeline/job.h"
@@ -30,6 +32,10 @@ struct SliceJobResult {
     SliceLayout layout;  ///< not used with raw
     double readSeconds = 0.0, writeSeconds = 0.0;
 };
+
+/// The report `vdb_bake inspect` prints of any VDB file (inspect/file_report.h), as a job: the
+/// `read` stage reported through @p context.
+FileReport inspectJob(const std::string& path, const JobContext& context = {});
 
 /// Samples the slice of the VDB file at @p path and writes options.output.
 SliceJobResult sliceJob(const std::string& path, const SliceJobOptions& options,
