@@ -18,6 +18,7 @@ add_executable(vdb_bake_tests
     util/interrupt_test.cpp
     util/memory_budget_test.cpp
     pipeline/memory_estimate_test.cpp
+    pipeline/jobs_test.cpp
     integration/cli_test.cpp
     integration/interrupt_test.cpp
     integration/determinism_test.cpp
