@@ -879,5 +879,31 @@ TEST(Cli, VoxelizeWritesStats) {
     expectFailure("voxelize @tri.obj -o @out.vdb --stats @out.vdb", 2, "--stats: @out.vdb is also the -o output");
 }
 
+// Issue #16 (the flag class): numbers are decimal whatever their type (CLI11 read 010 as octal
+// for integers and as 10 for floats, 0x10 as hex, and clamped an unsigned overflow), and an
+// empty value is an error, never "unset".
+TEST(CliErrors, NumbersAreDecimalAndValuesAreNeverEmpty) {
+    const std::string scene = test::cornellScenePath();
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0x10", 2, "--resolution: expected a whole decimal number, got '0x10'");
+    expectFailure("voxelize @tri.obj -o @out.vdb --threads 1.5", 2, "--threads: expected a whole decimal number, got '1.5'");
+    expectFailure("bake @tri.obj -o @out.vdb --seed 18446744073709551616", 2, "--seed: '18446744073709551616' is out of range");
+    expectFailure("bake @tri.obj -o @out.vdb --seed ''", 2, "--seed: must not be empty");
+    expectFailure("bake @tri.obj -o @out.vdb --memory-limit ''", 2, "--memory-limit: must not be empty");
+    expectFailure("bake @tri.obj -o @out.vdb --stats ''", 2, "--stats: must not be empty");
+    expectFailure("render " + scene + " -o @out.png --cache ''", 2, "--cache: must not be empty");
+    expectFailure("render " + scene + " -o @out.png --camera ''", 2, "--camera: must not be empty");
+    expectFailure("render " + scene + " -o @out.png --fov ''", 2, "--fov: must not be empty");
+    expectFailure("render " + scene + " -o @out.png --fov 0x1p3", 2, "--fov: expected a decimal number, got '0x1p3'");
+    expectFailure("render " + scene + " -o @out.png --eye 1,2,x --target 0,0,0", 2, "--eye: expected a decimal number, got 'x'");
+    // A leading zero is decimal for integers too, as it always was for floats.
+    test::TempDir dir;
+    CmdResult v = run("voxelize " + scene + " -o " + dir.path("v.vdb") + " --resolution 010 --threads 01 --stats " +
+                          dir.path("v.json"),
+                      dir);
+    ASSERT_EQ(v.code, 0) << v.err;
+    std::ifstream in(dir.path("v.json"));
+    EXPECT_EQ(nlohmann::json::parse(in)["resolution"], 10);
+}
+
 }  // namespace
 }  // namespace vdb_bake

@@ -1,9 +1,12 @@
 // vdb_bake command-line tool: binds flags onto the library's option structs, runs one job of
 // src/vdb_bake/pipeline/ and prints its summary. No job logic lives here.
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <functional>
 #include <optional>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -94,6 +97,39 @@ CLI::Validator notNegative() {
             return s.find('-') == std::string::npos ? "" : "must be a whole number >= 0";
         },
         ">= 0");
+}
+
+// Every value flag of every subcommand: numbers are decimal (CLI11 reads 010 as octal and 0x10
+// as hex, and clamps an unsigned overflow), and no flag takes an empty value as "unset".
+void makeValuesStrict(CLI::App& app) {
+    static const std::regex kInt("[+-]?[0-9]+");
+    static const std::regex kFloat("[+-]?([0-9]+[.]?[0-9]*|[.][0-9]+)([eE][+-]?[0-9]+)?|[+-]?(inf|infinity|nan)",
+                                   std::regex::icase);
+    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+        for (CLI::Option* opt : sub->get_options()) {
+            if (opt->get_type_size() == 0) continue;  // a switch such as --quiet
+            std::string type = opt->get_type_name();
+            type = type.substr(0, type.find_first_of(": "));
+            opt->transform(CLI::Validator(
+                [type](std::string& s) -> std::string {
+                    if (s.empty()) return "must not be empty";
+                    if (type == "INT" || type == "UINT") {
+                        if (!std::regex_match(s, kInt))
+                            return "expected a whole decimal number, got '" + s + "'";
+                        if (type == "UINT" && s[0] == '-') return "must be a whole number >= 0";
+                        const size_t digits = s[0] == '+' || s[0] == '-' ? 1 : 0;
+                        while (s.size() > digits + 1 && s[digits] == '0') s.erase(digits, 1);
+                        errno = 0;
+                        if (type == "UINT") (void)std::strtoull(s.c_str(), nullptr, 10);
+                        else (void)std::strtoll(s.c_str(), nullptr, 10);
+                        if (errno == ERANGE) return "'" + s + "' is out of range";
+                    } else if (type == "FLOAT" && !std::regex_match(s, kFloat)) {
+                        return "expected a decimal number, got '" + s + "'";
+                    }
+                    return {};
+                },
+                ""));
+        }
 }
 
 // A count given as a number, so 1e7 notation works: whole, >= 1, at most @p max.
@@ -511,6 +547,7 @@ int main(int argc, char** argv) {
     cIns->add_flag("--raw", so.raw, "--slice: write the values (.exr, one pixel per voxel) instead of colours")
         ->needs(sl);
 
+    makeValuesStrict(app);
     std::string commandLine;
     for (int i = 0; i < argc; ++i)
         commandLine += (i ? " " : "") + quoteArg(i == 0 ? std::string("vdb_bake") : std::string(argv[i]));
