@@ -1,0 +1,128 @@
+#include "flags.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <regex>
+
+#include "vdb_bake/cache/backend.h"
+#include "vdb_bake/util/error.h"
+
+namespace vdb_bake::cli {
+
+// The command line as typed (shell-quoted where needed), recorded in every file's metadata.
+std::string quoteArg(const std::string& a) {
+    if (!a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                          "0123456789-_=+,./:@%") == std::string::npos)
+        return a;
+    std::string q = "'";
+    for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+}
+
+// The message of a UsageError without its leading "--flag: " (CLI11 puts the flag name first).
+std::string withoutFlag(const std::string& message) {
+    const size_t colon = message.find(": ");
+    return message.rfind("--", 0) == 0 && colon != std::string::npos ? message.substr(colon + 2)
+                                                                     : message;
+}
+
+// A choice flag: --help lists @p names, a value is checked by @p parse.
+CLI::Validator choice(const std::vector<std::string>& names,
+                      const std::function<void(const std::string&)>& parse) {
+    std::string desc;
+    for (const auto& n : names) desc += (desc.empty() ? "{" : ",") + n;
+    return CLI::Validator(
+        [parse](std::string& s) -> std::string {
+            try {
+                parse(s);
+                return {};
+            } catch (const UsageError& e) {
+                return withoutFlag(e.what());
+            }
+        },
+        desc + "}");
+}
+
+// A flag whose value, when given, must be > 0 (its field uses 0 for "automatic").
+CLI::Validator positive() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            double v = 0.0;
+            if (!CLI::detail::lexical_cast(s, v) || !(v > 0.0)) return "must be > 0";
+            return std::isfinite(v) ? "" : "must be a positive finite number";
+        },
+        "> 0");
+}
+
+// A flag whose value, when given, must be in [lo, hi] (its field uses 0 for "automatic").
+CLI::Validator intRange(int lo, int hi) {
+    const std::string msg = "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    return CLI::Validator(
+        [lo, hi, msg](std::string& s) -> std::string {
+            int v = 0;
+            return CLI::detail::lexical_cast(s, v) && v >= lo && v <= hi ? "" : msg;
+        },
+        "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+
+// An unsigned flag: CLI11 would wrap "-1" around to 2^64 - 1.
+CLI::Validator notNegative() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            return s.find('-') == std::string::npos ? "" : "must be a whole number >= 0";
+        },
+        ">= 0");
+}
+
+// Every value flag of every subcommand: numbers are decimal (CLI11 reads 010 as octal and 0x10
+// as hex, and clamps an unsigned overflow), and no flag takes an empty value as "unset".
+void makeValuesStrict(CLI::App& app) {
+    static const std::regex kInt("[+-]?[0-9]+");
+    static const std::regex kFloat("[+-]?([0-9]+[.]?[0-9]*|[.][0-9]+)([eE][+-]?[0-9]+)?|[+-]?(inf|infinity|nan)",
+                                   std::regex::icase);
+    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+        for (CLI::Option* opt : sub->get_options()) {
+            if (opt->get_type_size() == 0) continue;  // a switch such as --quiet
+            std::string type = opt->get_type_name();
+            type = type.substr(0, type.find_first_of(": "));
+            opt->transform(CLI::Validator(
+                [type](std::string& s) -> std::string {
+                    if (s.empty()) return "must not be empty";
+                    if (type == "INT" || type == "UINT") {
+                        if (!std::regex_match(s, kInt))
+                            return "expected a whole decimal number, got '" + s + "'";
+                        if (type == "UINT" && s[0] == '-') return "must be a whole number >= 0";
+                        const size_t digits = s[0] == '+' || s[0] == '-' ? 1 : 0;
+                        while (s.size() > digits + 1 && s[digits] == '0') s.erase(digits, 1);
+                        errno = 0;
+                        if (type == "UINT") (void)std::strtoull(s.c_str(), nullptr, 10);
+                        else (void)std::strtoll(s.c_str(), nullptr, 10);
+                        if (errno == ERANGE) return "'" + s + "' is out of range";
+                    } else if (type == "FLOAT" && !std::regex_match(s, kFloat)) {
+                        return "expected a decimal number, got '" + s + "'";
+                    }
+                    return {};
+                },
+                ""));
+        }
+}
+
+// A count given as a number, so 1e7 notation works: whole, >= 1, at most @p max.
+uint64_t wholeCount(double v, double max, const std::string& rangeMessage) {
+    if (!(v >= 1.0) || v != std::floor(v) || v > max) throw UsageError(rangeMessage);
+    return uint64_t(v);
+}
+
+glm::vec3 vec3Flag(const std::vector<double>& v, const char* flag) {
+    if (v.size() != 3) throw UsageError(std::string(flag) + ": expected x,y,z");
+    return glm::vec3(float(v[0]), float(v[1]), float(v[2]));
+}
+
+std::vector<std::string> backendNames() {
+    std::vector<std::string> n;
+    for (CacheBackend b : kCacheBackends) n.push_back(cacheBackendName(b));
+    return n;
+}
+
+}  // namespace vdb_bake::cli

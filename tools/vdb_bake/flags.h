@@ -1,0 +1,48 @@
+// The CLI's flag helpers: each turns a library parse or rule into a CLI11 check, so a bad value
+// is refused while the command line is parsed, with the library's message ("--flag: ...").
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <glm/vec3.hpp>
+
+namespace vdb_bake::cli {
+
+/// @p a shell-quoted where needed (the command line recorded in every file's metadata).
+std::string quoteArg(const std::string& a);
+
+/// The message of a UsageError without its leading "--flag: " (CLI11 puts the flag name first).
+std::string withoutFlag(const std::string& message);
+
+/// A choice flag: --help lists @p names, a value is checked by @p parse (which throws UsageError).
+CLI::Validator choice(const std::vector<std::string>& names,
+                      const std::function<void(const std::string&)>& parse);
+
+/// A flag whose value, when given, must be > 0 and finite (its field uses 0 for "automatic").
+CLI::Validator positive();
+
+/// A flag whose value, when given, must be in [lo, hi] (its field uses 0 for "automatic").
+CLI::Validator intRange(int lo, int hi);
+
+/// An unsigned flag: CLI11 would wrap "-1" around to 2^64 - 1.
+CLI::Validator notNegative();
+
+/// Every value flag of every subcommand of @p app: numbers are decimal (CLI11 reads 010 as octal
+/// and 0x10 as hex, and clamps an unsigned overflow), and no flag takes an empty value.
+void makeValuesStrict(CLI::App& app);
+
+/// A count given as a number, so 1e7 notation works: whole, >= 1, at most @p max; else
+/// UsageError(@p rangeMessage).
+uint64_t wholeCount(double v, double max, const std::string& rangeMessage);
+
+/// --eye/--target/--up: exactly x,y,z.
+glm::vec3 vec3Flag(const std::vector<double>& v, const char* flag);
+
+/// The --cache-backend choices in --help order.
+std::vector<std::string> backendNames();
+
+}  // namespace vdb_bake::cli
