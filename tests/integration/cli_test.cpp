@@ -905,5 +905,24 @@ TEST(CliErrors, NumbersAreDecimalAndValuesAreNeverEmpty) {
     EXPECT_EQ(nlohmann::json::parse(in)["resolution"], 10);
 }
 
+// Issue #16: a render that would silently ignore its cache, or render black from one.
+TEST(CliErrors, RenderRefusesCachesItCannotUse) {
+    const std::string scene = test::cornellScenePath();
+    expectFailure("render " + scene + " -o @out.png --mode path --cache @missing.vdb", 2,
+                  "--cache: path mode does not read a cache");
+    test::TempDir dir;
+    CmdResult v = run("voxelize " + scene + " -o " + dir.path("unlit.vdb") + " --resolution 16 --quiet", dir);
+    ASSERT_EQ(v.code, 0) << v.err;
+    CmdResult r = run("render " + scene + " --cache " + dir.path("unlit.vdb") + " -o " + dir.path("r.png") +
+                          " --width 8 --height 8 --spp 1 --gather-rays 2",
+                      dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find(dir.path("unlit.vdb") + ": an unlit cache (voxelized, no photons traced); bake it with "
+                         "`vdb_bake bake`"),
+              std::string::npos)
+        << r.err;
+    EXPECT_FALSE(test::fileExists(dir.path("r.png")));
+}
+
 }  // namespace
 }  // namespace vdb_bake

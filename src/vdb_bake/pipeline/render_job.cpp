@@ -58,6 +58,7 @@ void validate(const RenderJobOptions& a) {
     for (const auto& o : a.outputs) checkImageExtension(o);
     validate(a.render);
     const bool path = a.render.mode == RenderMode::Path;
+    if (path && !a.cachePath.empty()) throw UsageError("--cache: path mode does not read a cache");
     if (a.filter != CacheFilter::Nearest && path)
         throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
                          ": path mode does not read the cache");
@@ -273,6 +274,10 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
         const auto t = std::chrono::steady_clock::now();
         if (!a.cachePath.empty()) {
             bake = loadBake(a.cachePath, backend, scene, a.bake.knn, report);
+            // A voxelize output has clusters but no light: it would render black.
+            if (bake.cache && bake.cache->info.photons == 0)
+                throw InputError(a.cachePath + ": an unlit cache (voxelized, no photons traced); "
+                                 "bake it with `vdb_bake bake`");
             st.cachePoints = bake.map.storedPhotons;
         } else {
             bake.backend = backend;
