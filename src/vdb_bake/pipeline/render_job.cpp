@@ -81,11 +81,7 @@ void validate(const RenderJobOptions& a) {
     validateKnn(a.bake.knn);
     // Flag cameras are checked before the scene is loaded (scene cameras by PinholeCamera).
     for (const auto* v : {&a.camera.eye, &a.camera.target, &a.camera.up})
-        if (*v)
-            for (int k = 0; k < 3; ++k)
-                if (!std::isfinite((**v)[k]) || std::abs((**v)[k]) > 1e15f)
-                    throw UsageError("camera 'command line': eye, target and up must be finite "
-                                     "coordinates within 1e15 world units");
+        if (*v) checkCameraVector(**v, "command line");
     if (a.cachePath.empty() && !path) {
         validate(a.bake.voxelize);
         validate(a.bake.photons);

@@ -9,6 +9,13 @@
 
 namespace vdb_bake {
 
+void checkCameraVector(const glm::vec3& v, const std::string& name) {
+    for (int k = 0; k < 3; ++k)
+        if (!std::isfinite(v[k]) || std::abs(v[k]) > 1e15f)
+            throw UsageError("camera '" + name + "': eye, target and up must be finite "
+                             "coordinates within 1e15 world units");
+}
+
 PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
     : mEye(c.eye), mWidth(width), mHeight(height) {
     if (width <= 0 || height <= 0)
@@ -16,13 +23,7 @@ PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
                          std::to_string(width) + "x" + std::to_string(height));
     if (!(c.fovDegrees > 0.f && c.fovDegrees < 180.f))
         throw UsageError("--fov: must be in (0, 180) degrees");
-    // Beyond the scene's coordinate limit (scene/import.h: 1e15) a ray's origin is no longer a
-    // valid Embree ray.
-    for (const glm::vec3* v : {&c.eye, &c.target, &c.up})
-        for (int k = 0; k < 3; ++k)
-            if (!std::isfinite((*v)[k]) || std::abs((*v)[k]) > 1e15f)
-                throw UsageError("camera '" + c.name + "': eye, target and up must be finite "
-                                 "coordinates within 1e15 world units");
+    for (const glm::vec3* v : {&c.eye, &c.target, &c.up}) checkCameraVector(*v, c.name);
     const glm::vec3 f = c.target - c.eye;
     if (glm::length(f) == 0.f) throw UsageError("camera: eye and target coincide");
     mForward = glm::normalize(f);

@@ -12,6 +12,11 @@
 
 namespace vdb_bake {
 
+/// Throws UsageError naming camera @p name unless @p v (eye, target or up, world space) is
+/// finite and within 1e15 world units (the scene's coordinate limit, scene/import.h), beyond
+/// which a ray's origin is no longer a valid Embree ray.
+void checkCameraVector(const glm::vec3& v, const std::string& name);
+
 class PinholeCamera {
 public:
     /// Throws UsageError when eye == target, up is parallel to the view direction, the fov is
