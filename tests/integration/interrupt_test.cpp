@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -86,6 +87,7 @@ public:
     }
 
     void signal(int sig) { ASSERT_EQ(::kill(mPid, sig), 0); }
+    pid_t pid() const { return mPid; }
 
     /// Waits for exit; returns the wait status, or -1 when the child is still running at the
     /// deadline.
@@ -189,6 +191,74 @@ TEST(CliInterrupt, SigtermWhileBlockedInANonPollingStage) {
     EXPECT_EQ(WEXITSTATUS(st), 143);
     EXPECT_EQ(readFile(errFile), "vdb_bake: interrupted by SIGTERM\n");
     EXPECT_TRUE(std::filesystem::is_empty(dir.path("")));
+}
+
+// True when /proc/PID/status lists @p sig among the caught signals (a handler is installed).
+bool catches(pid_t pid, int sig) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    for (std::string line; std::getline(in, line);)
+        if (line.rfind("SigCgt:", 0) == 0) return (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1;
+    return false;
+}
+
+std::vector<std::string> entries(const test::TempDir& dir) {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(dir.path("")))
+        names.push_back(e.path().filename().string());
+    return names;
+}
+
+// A second Ctrl-C while the cache is being written (a stage that does not poll: the first signal
+// waits for the watchdog) stops the run at once, and still takes the temporary file along.
+TEST(CliInterrupt, SecondSignalDuringTheWriteLeavesNoTemporaryFile) {
+    test::TempDir dir;
+    test::TempDir logDir;
+    const std::string errFile = logDir.path("stderr.txt");
+    // Resolution 400: a write of ~0.5 s on this machine, few photons so the bake before it is short.
+    Child child({"bake", test::cornellScenePath(), "-o", dir.path("out.vdb"), "--resolution", "400",
+                 "--photons", "1e4"},
+                errFile);
+    const auto end = Clock::now() + kStartTimeout;
+    while (entries(dir).empty() && Clock::now() < end)
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    const std::vector<std::string> seen = entries(dir);
+    ASSERT_EQ(seen.size(), 1u) << "no temporary file appeared; stderr: " << readFile(errFile);
+    EXPECT_EQ(seen.front().rfind(".out.tmp", 0), 0u) << seen.front();
+    child.signal(SIGINT);
+    // Apart, so the two are not merged into one pending signal.
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    child.signal(SIGINT);
+    const int st = child.waitUntil(Clock::now() + kStopDeadline);
+    ASSERT_NE(st, -1) << "still running after the second SIGINT";
+    ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+    EXPECT_EQ(WEXITSTATUS(st), 130);
+    EXPECT_NE(readFile(errFile).find("vdb_bake: interrupted by SIGINT\n"), std::string::npos)
+        << readFile(errFile);
+    const std::vector<std::string> left = entries(dir);
+    EXPECT_TRUE(left.empty()) << "left in the output directory: " << left.front();
+}
+
+// A signal that arrives as soon as the handlers exist (installed from .preinit_array, before the
+// libraries' initialisers and the flag parsing) ends the run like one during the job.
+TEST(CliInterrupt, SignalDuringStartupEndsLikeOneDuringTheJob) {
+    for (int attempt = 0; attempt < 3; ++attempt) {
+        test::TempDir dir;
+        test::TempDir logDir;
+        const std::string errFile = logDir.path("stderr.txt");
+        Child child({"render", test::cornellScenePath(), "--mode", "path", "-o", dir.path("out.exr"),
+                     "--width", "2048", "--height", "2048", "--spp", "256"},
+                    errFile);
+        const auto end = Clock::now() + kStartTimeout;
+        while (!catches(child.pid(), SIGTERM) && Clock::now() < end) std::this_thread::yield();
+        ASSERT_TRUE(catches(child.pid(), SIGTERM)) << "the handlers never appeared";
+        child.signal(SIGTERM);
+        const int st = child.waitUntil(Clock::now() + kStopDeadline);
+        ASSERT_NE(st, -1) << "still running after SIGTERM at startup";
+        ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+        EXPECT_EQ(WEXITSTATUS(st), 143);
+        EXPECT_EQ(readFile(errFile), "vdb_bake: interrupted by SIGTERM\n");
+        EXPECT_TRUE(entries(dir).empty());
+    }
 }
 
 }  // namespace

@@ -3,6 +3,9 @@
 // handlers, which only fire an Interrupter (tools/vdb_bake/signals.h).
 #include "vdb_bake/util/interrupt.h"
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <signal.h>
 
 #include <atomic>
@@ -110,16 +113,48 @@ TEST(Interrupter, CancelledBakeJobWritesNoFile) {
 
 // The CLI's handlers: SIGINT/SIGTERM fire the interrupter they were given, the first wins.
 TEST(CliSignals, SignalsFireTheInterrupter) {
-    Interrupter i;
-    cli::installInterruptHandlers(i);
-    ASSERT_EQ(::raise(SIGTERM), 0);  // handled: the test process survives
-    EXPECT_EQ(i.signalNumber(), SIGTERM);
-    cli::installInterruptHandlers(i);  // SA_RESETHAND removed the handler; keep the process alive
-    ASSERT_EQ(::raise(SIGINT), 0);
-    EXPECT_EQ(i.signalNumber(), SIGTERM);
-    EXPECT_THROW(i.check(), Interrupted);
-    ::signal(SIGINT, SIG_DFL);
-    ::signal(SIGTERM, SIG_DFL);
+    // In a child: the second signal ends the process (the test below), and the handler's count
+    // of signals is per process.
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        Interrupter i;
+        cli::installInterruptHandlers(i);
+        ::raise(SIGTERM);  // handled: the process survives
+        ::_exit(i.signalNumber() == SIGTERM && i.interrupted() ? 0 : 1);
+    }
+    int st = 0;
+    ASSERT_EQ(::waitpid(pid, &st, 0), pid);
+    ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << WTERMSIG(st);
+    EXPECT_EQ(WEXITSTATUS(st), 0);
+}
+
+// A second signal exits at once with 128 + signal, deleting the pending temporary files first.
+TEST(CliSignals, ASecondSignalExitsAtOnceAndRemovesTemporaryFiles) {
+    test::TempDir dir;
+    const std::string marker = dir.path("temp_name.txt");
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        Interrupter i;
+        cli::installInterruptHandlers(i);
+        AtomicOutput out(dir.path("out.vdb"));
+        std::ofstream(out.tempPath()) << "partial";
+        std::ofstream(marker) << out.tempPath();
+        ::raise(SIGINT);
+        ::raise(SIGINT);  // does not return
+        ::_exit(3);
+    }
+    int st = 0;
+    ASSERT_EQ(::waitpid(pid, &st, 0), pid);
+    ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << WTERMSIG(st);
+    EXPECT_EQ(WEXITSTATUS(st), 130);
+    std::ifstream in(marker);
+    std::string temp;
+    std::getline(in, temp);
+    ASSERT_FALSE(temp.empty());
+    EXPECT_FALSE(std::filesystem::exists(temp));
+    EXPECT_FALSE(std::filesystem::exists(dir.path("out.vdb")));
 }
 
 // The watchdog exits without unwinding, so it deletes the temporary files itself.

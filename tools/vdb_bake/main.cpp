@@ -27,7 +27,16 @@ using namespace vdb_bake::cli;
 
 namespace {
 
-Interrupter gInterrupt;  // fired by SIGINT/SIGTERM (signals.h)
+Interrupter gInterrupt;  // fired by SIGINT/SIGTERM (signals.h); constant-initialised
+
+// The handlers go in before main() and before the libraries' static initialisers: from
+// .preinit_array, the first code of the executable the dynamic loader runs. So a signal at any
+// moment of the run ends it the same way (exit 128 + signal, the message, no file); only one
+// during the loader's mapping of the shared libraries, before any of our code, takes the default
+// action, and nothing can have been written then.
+void installEarlyInterruptHandlers(int, char**, char**) { cli::installInterruptHandlers(gInterrupt); }
+__attribute__((section(".preinit_array"), used)) void (*const kEarlyHandlers)(int, char**, char**) =
+    &installEarlyInterruptHandlers;
 
 // ---- the flags shared by the subcommands ----
 
@@ -307,6 +316,8 @@ int runInspect(InspectCommand& cmd) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // Stages that cannot poll the interrupter still stop within a second (signals.h).
+    cli::startInterruptWatchdog(0.8, removePendingTempFiles);
     CLI::App app{"vdb_bake: diffuse global illumination baked into sparse OpenVDB octree textures"};
     app.set_version_flag("--version", std::string("vdb_bake ") + kVersion);
     app.require_subcommand(1);
@@ -448,10 +459,8 @@ int main(int argc, char** argv) {
         return 2;
     }
 
-    cli::installInterruptHandlers(gInterrupt);
-    // Stages that cannot poll the interrupter still stop within a second (signals.h).
-    cli::startInterruptWatchdog(0.8, removePendingTempFiles);
     try {
+        checkInterrupt(&gInterrupt);  // a signal during parsing
         if (*cVox) return runVoxelize(vox, commandLine);
         if (*cBake) return runBake(bake, commandLine);
         if (*cRender) return runRender(ren, commandLine);

@@ -1,5 +1,7 @@
 #include "signals.h"
 
+#include "vdb_bake/util/atomic_file.h"
+
 #include <semaphore.h>
 #include <signal.h>
 #include <unistd.h>
@@ -24,7 +26,24 @@ sem_t gWatchdogWake;
 std::atomic<bool> gWatchdogStarted{false};
 std::atomic<bool> gExitClaimed{false};
 
+// Signals received so far (SIGINT and SIGTERM together).
+std::atomic<int> gSignals{0};
+
+// The line for a second signal, written with write(2) only (no allocation in a handler).
+void writeInterruptedLine(int sig) {
+    const char* line = sig == SIGTERM ? "vdb_bake: interrupted by SIGTERM\n"
+                                      : "vdb_bake: interrupted by SIGINT\n";
+    [[maybe_unused]] ssize_t n = ::write(STDERR_FILENO, line, std::strlen(line));
+}
+
 extern "C" void onInterruptSignal(int sig) {
+    if (gSignals.fetch_add(1, std::memory_order_relaxed) > 0) {
+        // A second signal: the user does not want to wait for the unwinding. Stop at once, but
+        // take the temporary files along (the registry is async-signal-safe).
+        removePendingTempFiles();
+        if (claimInterruptExit()) writeInterruptedLine(sig);
+        ::_exit(128 + sig);
+    }
     if (Interrupter* t = gTarget.load(std::memory_order_relaxed)) t->interrupt(sig);
     if (gWatchdogStarted.load(std::memory_order_relaxed)) ::sem_post(&gWatchdogWake);
 }
@@ -34,7 +53,7 @@ void install(int sig) {
     std::memset(&sa, 0, sizeof sa);
     sa.sa_handler = onInterruptSignal;
     sigemptyset(&sa.sa_mask);
-    sa.sa_flags = SA_RESTART | SA_RESETHAND;
+    sa.sa_flags = SA_RESTART;
     ::sigaction(sig, &sa, nullptr);
 }
 

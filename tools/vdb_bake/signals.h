@@ -11,8 +11,11 @@
 // output file still registered (util/atomic_file.h), prints the same message and exits with
 // 128 + signal itself. So a run always stops within the grace period and leaves no file.
 //
-// The handlers are installed with SA_RESETHAND: a second identical signal takes the default
-// action (immediate termination).
+// A second signal (SIGINT or SIGTERM) does not wait: the handler deletes the temporary output
+// files (util/atomic_file.h, async-signal-safe) and exits with 128 + signal at once.
+//
+// The CLI installs the handlers before main() (a constructor in main.cpp), so a signal that
+// arrives while the flags are parsed ends the same way as one during the job.
 #pragma once
 
 #include "vdb_bake/util/interrupt.h"

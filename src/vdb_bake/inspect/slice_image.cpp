@@ -7,6 +7,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "vdb_bake/render/image_io.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 
@@ -217,22 +218,6 @@ void checkSliceOutput(const std::string& path, bool raw) {
         throw UsageError(path + ": slice images are .png or .exr, not '" + ext + "'");
 }
 
-namespace {
-
-void writeOiio(const std::string& path, const OIIO::ImageSpec& specIn, OIIO::TypeDesc data,
-               const void* pixels, const Interrupter* interrupter) {
-    AtomicOutput tmp(path, interrupter);
-    auto out = OIIO::ImageOutput::create(tmp.tempPath());
-    if (!out) throw InputError(path + ": cannot create image writer");
-    OIIO::ImageSpec spec = specIn;
-    bool ok = out->open(tmp.tempPath(), spec);
-    if (ok) ok = out->write_image(data, pixels);
-    ok = out->close() && ok;
-    if (!ok) throw InputError(path + ": cannot write image: " + out->geterror());
-    tmp.commit();
-}
-
-}  // namespace
 
 void writeSliceImage(const Canvas& canvas, const std::string& path, const std::string& description,
                      const Interrupter* interrupter) {
@@ -241,7 +226,7 @@ void writeSliceImage(const Canvas& canvas, const std::string& path, const std::s
         OIIO::ImageSpec spec(canvas.width, canvas.height, 4, OIIO::TypeDesc::UINT8);
         spec.attribute("oiio:ColorSpace", "sRGB");
         spec.attribute("ImageDescription", description);
-        writeOiio(path, spec, OIIO::TypeDesc::UINT8, canvas.rgba.data(), interrupter);
+        writeOiioImage(path, spec, OIIO::TypeDesc::UINT8, canvas.rgba.data(), interrupter);
         return;
     }
     OIIO::ImageSpec spec(canvas.width, canvas.height, 4, OIIO::TypeDesc::FLOAT);
@@ -252,7 +237,7 @@ void writeSliceImage(const Canvas& canvas, const std::string& path, const std::s
         for (size_t k = 0; k < 3; ++k) px[i + k] = srgbDecode(canvas.rgba[i + k] / 255.f);
         px[i + 3] = canvas.rgba[i + 3] / 255.f;
     }
-    writeOiio(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
+    writeOiioImage(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
 }
 
 void writeSliceValues(const Slice& slice, const std::string& path, const Interrupter* interrupter) {
@@ -283,7 +268,7 @@ void writeSliceValues(const Slice& slice, const std::string& path, const Interru
             px[p * size_t(nc) + size_t(k)] = slice.values[p * size_t(slice.channels) + size_t(k)];
         px[p * size_t(nc) + size_t(nc - 1)] = 1.f;
     }
-    writeOiio(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
+    writeOiioImage(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
 }
 
 }  // namespace vdb_bake

@@ -22,10 +22,12 @@ OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, Vox
 /// Builds @p levels MIP levels as the `mip` stage; returns its seconds.
 double buildMipsReported(OctreeCache& cache, int levels, const JobReport& report);
 /// Runs @p write as the `write` stage and reports the size of @p path.
+/// Times @p write (which adds @p path to @p outputs) and reports the size it wrote.
 double writeReported(const std::string& path, const JobReport& report,
-                     const std::function<void()>& write, uint64_t* fileBytes = nullptr);
+                     const std::function<void()>& write, const OutputGroup& outputs,
+                     uint64_t* fileBytes = nullptr);
 CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& context,
-                              const std::vector<openvdb::Vec3f>* albedo);
+                              const std::vector<openvdb::Vec3f>* albedo, OutputGroup& outputs);
 
 /// Voxelizes and bakes @p scene (@p rt built over it) into a new octree cache, filling the
 /// octree fields and voxelize/trace/mip times of @p st. @p albedo receives the clusters' albedo

@@ -225,6 +225,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
     report.stage("bvh", st.seconds.bvh);
 
     const std::string& output = o.voxelize.output;
+    OutputGroup outputs(context.interrupter);
     if (isPhotonMap(o.backend)) {
         r.map = bakeMap(scene, rt, lights, o, context, report, st);
         if (!output.empty()) {
@@ -242,8 +243,8 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
             file.points = r.map.nn ? r.map.nn->points() : r.map.knn->photons();
             st.pointsWritten = file.points.size();
             st.seconds.write = writeReported(output, report, [&] {
-                savePhotonMap(file, output, context.interrupter);
-            });
+                savePhotonMap(file, output, context.interrupter, &outputs);
+            }, outputs);
         }
     } else {
         std::vector<openvdb::Vec3f> albedo;
@@ -255,7 +256,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
         if (!output.empty() || dump)
             st.seconds.write = writeReported(output.empty() ? o.dumpPath : output, report, [&] {
                 if (!output.empty())
-                    saveCache(*r.cache, output, fileOptions(o.voxelize, context, &albedo));
+                    saveCache(*r.cache, output, fileOptions(o.voxelize, context, &albedo, outputs));
                 if (dump) {
                     PhotonDumpInfo di;
                     di.sceneFile = scene.sourcePath;
@@ -267,9 +268,9 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
                     di.radius = r.cache->info.radius;
                     di.kernelH = st.photons.kernelRadius;
                     di.commandLine = context.commandLine;
-                    savePhotonDump(*dump, di, o.dumpPath, context.interrupter);
+                    savePhotonDump(*dump, di, o.dumpPath, context.interrupter, &outputs);
                 }
-            });
+            }, outputs);
         if (dump) {
             report.detail("photon dump %s", o.dumpPath.c_str());
             st.dumped = true;
@@ -288,7 +289,9 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
     if (!isPhotonMap(o.backend))
         report.detail("peak RSS %s (estimated %s)", formatBytes(st.peakRssBytes).c_str(),
                       formatBytes(st.memoryEstimateBytes).c_str());
-    if (!o.statsPath.empty()) writeFileAtomic(o.statsPath, statsJson(st), context.interrupter);
+    if (!o.statsPath.empty())
+        writeFileAtomic(o.statsPath, statsJson(st), context.interrupter, &outputs);
+    outputs.commit();
     return r;
 }
 

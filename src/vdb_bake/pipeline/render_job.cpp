@@ -154,7 +154,7 @@ std::pair<uint64_t, std::string> renderMemory(const RenderJobOptions& a, CacheBa
 Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
                  const PinholeCamera& camera, const Camera& cam, const BakeJobResult* bake,
                  const RenderJobOptions& a, const JobContext& context, const JobReport& report,
-                 RenderJobStats& st) {
+                 RenderJobStats& st, OutputGroup& outputs) {
     std::unique_ptr<IrradianceSource> source;
     if (bake) source = bake->source(a.filter, float(a.mipBias.value_or(0.0)));
     const int mipLevels = bake && bake->cache ? bake->cache->mipLevelCount() : 0;
@@ -188,7 +188,7 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
                   rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0,
                   (unsigned long long)rs.cacheQueries);
     t = std::chrono::steady_clock::now();
-    for (const auto& o : a.outputs) writeImage(img, o, a.half, context.interrupter);
+    for (const auto& o : a.outputs) writeImage(img, o, a.half, context.interrupter, &outputs);
     st.seconds.write = secondsSince(t);
     report.stage("write", st.seconds.write);
     st.scene = scene.sourcePath;
@@ -213,14 +213,18 @@ void reportCamera(const JobReport& report, const Camera& cam) {
                   cam.fovDegrees);
 }
 
+// Writes the stats file and commits every output together (util/atomic_file.h).
 void finish(RenderJobResult& r, const RenderJobOptions& a, const JobContext& context,
-            const JobReport& report, std::chrono::steady_clock::time_point t0) {
+            const JobReport& report, std::chrono::steady_clock::time_point t0,
+            OutputGroup& outputs) {
     r.stats.seconds.total = secondsSince(t0);
     report.stage("total", r.stats.seconds.total);
     r.stats.peakRssBytes = peakRssBytes();
     report.detail("peak RSS %s (estimated %s)", formatBytes(r.stats.peakRssBytes).c_str(),
                   formatBytes(r.stats.memoryEstimateBytes).c_str());
-    if (!a.statsPath.empty()) writeFileAtomic(a.statsPath, statsJson(r.stats), context.interrupter);
+    if (!a.statsPath.empty())
+        writeFileAtomic(a.statsPath, statsJson(r.stats), context.interrupter, &outputs);
+    outputs.commit();
 }
 
 RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options,
@@ -289,9 +293,10 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
             report.notice("loaded %s: %s over %zu points, kd-tree built in %.2fs", a.cachePath.c_str(),
                           cacheBackendName(backend), bake.map.storedPhotons, st.seconds.cache);
     }
+    OutputGroup outputs(context.interrupter);
     r.image = renderWith(scene, rt, lights, camera, r.camera, path ? nullptr : &bake, a, context,
-                         report, st);
-    finish(r, a, context, report, t0);
+                         report, st, outputs);
+    finish(r, a, context, report, t0, outputs);
     return r;
 }
 
@@ -347,9 +352,10 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
         r.stats.seconds.load = secondsSince(t0);
         reportCamera(report, r.camera);
         const bool path = options.render.mode == RenderMode::Path;
+        OutputGroup outputs(context.interrupter);
         r.image = renderWith(scene, rt, lights, camera, r.camera, path ? nullptr : &bake, options,
-                             context, report, r.stats);
-        finish(r, options, context, report, t0);
+                             context, report, r.stats, outputs);
+        finish(r, options, context, report, t0, outputs);
         return r;
     });
 }

@@ -71,28 +71,28 @@ double buildMipsReported(OctreeCache& cache, int levels, const JobReport& report
 }
 
 double writeReported(const std::string& path, const JobReport& report,
-                     const std::function<void()>& write, uint64_t* fileBytes) {
+                     const std::function<void()>& write, const OutputGroup& outputs,
+                     uint64_t* fileBytes) {
     const auto t = std::chrono::steady_clock::now();
     ProgressScope activity(report, "write", 0);
     write();
     activity.finish();
     const double seconds = secondsSince(t);
     report.stage("write", seconds);
-    std::error_code ec;
-    const auto size = std::filesystem::file_size(path, ec);
-    if (!ec) {
-        report.detail("wrote %s: %s", path.c_str(), formatBytes(uint64_t(size)).c_str());
-        if (fileBytes) *fileBytes = uint64_t(size);
+    if (const AtomicOutput* out = outputs.find(path)) {
+        report.detail("wrote %s: %s", path.c_str(), formatBytes(out->bytes()).c_str());
+        if (fileBytes) *fileBytes = out->bytes();
     }
     return seconds;
 }
 
 CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& context,
-                              const std::vector<openvdb::Vec3f>* albedo) {
+                              const std::vector<openvdb::Vec3f>* albedo, OutputGroup& outputs) {
     CacheWriteOptions w = o.file;
     w.clusterAlbedo = albedo;
     w.commandLine = context.commandLine;
     w.interrupter = context.interrupter;
+    w.group = &outputs;
     return w;
 }
 
@@ -131,10 +131,11 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
                                          options.output.empty() ? nullptr : &albedo),
                         {}};
     st.seconds.mip = buildMipsReported(r.cache, options.mipLevels, report);
+    OutputGroup outputs(context.interrupter);
     if (!options.output.empty())
         st.seconds.write = writeReported(options.output, report, [&] {
-            saveCache(r.cache, options.output, fileOptions(options, context, &albedo));
-        }, &st.fileBytes);
+            saveCache(r.cache, options.output, fileOptions(options, context, &albedo, outputs));
+        }, outputs, &st.fileBytes);
     st.scene = scene.sourcePath;
     st.output = options.output;
     st.triangles = st.voxelize.triangles;
@@ -155,7 +156,8 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     st.peakRssBytes = peakRssBytes();
     report.detail("peak RSS %s", formatBytes(st.peakRssBytes).c_str());
     if (!options.statsPath.empty())
-        writeFileAtomic(options.statsPath, statsJson(st), context.interrupter);
+        writeFileAtomic(options.statsPath, statsJson(st), context.interrupter, &outputs);
+    outputs.commit();
     r.stats = std::move(st);
     return r;
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include "vdb_bake/util/atomic_file.h"
@@ -32,30 +33,37 @@ void checkImageExtension(const std::string& path) {
     if (!out) throw UsageError(path + ": no image writer for '" + ext + "' (use .exr or .png)");
 }
 
+void writeOiioImage(const std::string& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc pixelType,
+                    const void* pixels, const Interrupter* interrupter, OutputGroup* group) {
+    std::vector<unsigned char> bytes;
+    {
+        OIIO::Filesystem::IOVecOutput proxy(bytes);
+        auto out = OIIO::ImageOutput::create(path, &proxy);
+        if (!out) throw InputError(path + ": cannot create image writer");
+        if (!out->supports("ioproxy"))
+            throw InputError(path + ": the image writer for this format cannot write to memory");
+        bool ok = out->open(path, spec) && out->write_image(pixelType, pixels);
+        ok = out->close() && ok;
+        if (!ok) throw InputError(path + ": cannot write image: " + out->geterror());
+    }
+    writeFileAtomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
+                    interrupter, group);
+}
+
 void writeImage(const Image& image, const std::string& path, bool half,
-                const Interrupter* interrupter) {
+                const Interrupter* interrupter, OutputGroup* group) {
     checkImageExtension(path);
-    AtomicOutput tmp(path, interrupter);
-    auto out = OIIO::ImageOutput::create(tmp.tempPath());
-    if (!out) throw InputError(path + ": cannot create image writer");
     const bool exr = isExr(path);
     OIIO::ImageSpec spec(image.width, image.height, 3,
                          exr ? (half ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::FLOAT)
                              : OIIO::TypeDesc::UINT8);
-    bool ok = out->open(tmp.tempPath(), spec);
-    if (ok) {
-        if (exr) {
-            ok = out->write_image(OIIO::TypeDesc::FLOAT, image.rgb.data());
-        } else {
-            spec.attribute("oiio:ColorSpace", "sRGB");
-            std::vector<unsigned char> px(image.rgb.size());
-            for (size_t i = 0; i < px.size(); ++i) px[i] = linearToSrgb8(image.rgb[i]);
-            ok = out->write_image(OIIO::TypeDesc::UINT8, px.data());
-        }
-        ok = out->close() && ok;
+    if (exr) {
+        writeOiioImage(path, spec, OIIO::TypeDesc::FLOAT, image.rgb.data(), interrupter, group);
+        return;
     }
-    if (!ok) throw InputError(path + ": cannot write image: " + out->geterror());
-    tmp.commit();
+    std::vector<unsigned char> px(image.rgb.size());
+    for (size_t i = 0; i < px.size(); ++i) px[i] = linearToSrgb8(image.rgb[i]);
+    writeOiioImage(path, spec, OIIO::TypeDesc::UINT8, px.data(), interrupter, group);
 }
 
 Image readImage(const std::string& path) {

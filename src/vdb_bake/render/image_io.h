@@ -1,11 +1,16 @@
 // Writing and reading images through OpenImageIO. The format follows the extension: `.exr`
 // stores linear float (or half) RGB, `.png` 8-bit sRGB; other OIIO formats get 8-bit sRGB too.
-// Writes are atomic (temporary file + rename).
+// Writes are atomic (temporary file + rename): OIIO encodes into memory (an IOProxy) and the
+// bytes are written with every write checked, because OIIO's own file writers do not report a
+// full disk for every format (a PNG came out as an empty file, with success).
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include <OpenImageIO/imageio.h>
+
+#include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
@@ -17,7 +22,12 @@ struct Image {
 
 /// Throws InputError when the extension has no OIIO writer or the file cannot be written.
 void writeImage(const Image& image, const std::string& path, bool half = false,
-                const Interrupter* interrupter = nullptr);
+                const Interrupter* interrupter = nullptr, OutputGroup* group = nullptr);
+/// Encodes @p pixels (of type @p pixelType, laid out as @p spec says) in the format of
+/// @p path's extension and writes the file atomically (see the top of this file). InputError.
+void writeOiioImage(const std::string& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc pixelType,
+                    const void* pixels, const Interrupter* interrupter = nullptr,
+                    OutputGroup* group = nullptr);
 /// Reads any OIIO image as float RGB (linearised when it is sRGB 8-bit). Throws InputError.
 Image readImage(const std::string& path);
 /// Throws UsageError when OIIO has no writer for the path's extension.

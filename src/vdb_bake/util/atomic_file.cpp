@@ -1,14 +1,15 @@
 #include "vdb_bake/util/atomic_file.h"
 
+#include <fcntl.h>
+#include <limits.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <mutex>
-#include <set>
 
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
@@ -18,25 +19,61 @@ namespace fs = std::filesystem;
 namespace vdb_bake {
 
 namespace {
-// Temporary files of live AtomicOutputs, for removePendingTempFiles().
-std::mutex gPendingMutex;
-std::set<std::string>& pending() {
-    static std::set<std::string>* s = new std::set<std::string>;  // never destroyed: the
-    return *s;  // watchdog may run while static destructors do
+
+// Temporary files of live AtomicOutputs, for removePendingTempFiles(), which a signal handler
+// calls: a fixed array of slots (static storage, trivially destructible, so it outlives static
+// destructors), each claimed with a compare-exchange, never a lock or an allocation.
+constexpr int kMaxPending = 64;
+struct PendingSlot {
+    std::atomic<int> state;  // 0 free, 1 being filled, 2 pending (path valid)
+    char path[PATH_MAX];
+};
+PendingSlot gPending[kMaxPending];
+static_assert(std::atomic<int>::is_always_lock_free, "the registry is read from signal handlers");
+
+int registerPending(const std::string& path) {
+    if (path.size() >= PATH_MAX) return -1;  // cannot be created anyway (ENAMETOOLONG)
+    for (int i = 0; i < kMaxPending; ++i) {
+        int expected = 0;
+        if (gPending[i].state.compare_exchange_strong(expected, 1, std::memory_order_acquire)) {
+            std::memcpy(gPending[i].path, path.c_str(), path.size() + 1);
+            gPending[i].state.store(2, std::memory_order_release);
+            return i;
+        }
+    }
+    throw Error("more than " + std::to_string(kMaxPending) + " output files open at once");
 }
-void setPending(const std::string& path, bool on) {
-    std::lock_guard<std::mutex> lock(gPendingMutex);
-    if (on)
-        pending().insert(path);
-    else
-        pending().erase(path);
+
+void unregisterPending(int slot) {
+    if (slot >= 0) gPending[slot].state.store(0, std::memory_order_release);
 }
+
+std::string errnoText(int err) { return std::strerror(err); }
+
+// Longest file name the directory takes (NAME_MAX, 255 on Linux file systems).
+size_t maxNameLength(const fs::path& dir) {
+    const long n = ::pathconf(dir.empty() ? "." : dir.c_str(), _PC_NAME_MAX);
+    return n > 0 ? size_t(n) : 255;
+}
+
+std::atomic<unsigned> gTempCounter{0};
+
 }  // namespace
 
-void removePendingTempFiles() {
-    std::lock_guard<std::mutex> lock(gPendingMutex);
-    for (const std::string& p : pending()) std::remove(p.c_str());
-    pending().clear();
+void removePendingTempFiles() noexcept {
+    for (PendingSlot& s : gPending)
+        if (s.state.load(std::memory_order_acquire) == 2) ::unlink(s.path);
+}
+
+void writeAll(int fd, const void* bytes, size_t size, const std::string& name) {
+    const char* p = static_cast<const char*>(bytes);
+    while (size > 0) {
+        const ssize_t n = ::write(fd, p, size);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) throw InputError(name + ": cannot write: " + errnoText(n < 0 ? errno : ENOSPC));
+        p += n;
+        size -= size_t(n);
+    }
 }
 
 void checkWritable(const std::string& path) {
@@ -44,6 +81,10 @@ void checkWritable(const std::string& path) {
     fs::path p(path);
     std::error_code ec;
     if (fs::is_directory(p, ec)) throw InputError(path + ": is a directory");
+    struct stat st;
+    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+        throw InputError(path + ": exists and is not a regular file (a device, FIFO or socket); "
+                                "vdb_bake replaces only regular files");
     fs::path dir = p.parent_path();
     if (dir.empty()) dir = ".";
     if (!fs::is_directory(dir, ec))
@@ -67,43 +108,114 @@ void checkNotOverwriting(const std::string& output, const std::string& flag,
 AtomicOutput::AtomicOutput(std::string finalPath, const Interrupter* interrupter)
     : mFinalPath(std::move(finalPath)), mInterrupter(interrupter) {
     checkWritable(mFinalPath);
-    fs::path p(mFinalPath);
-    fs::path dir = p.parent_path();
-    // Keep the extension last: image writers pick the format from it.
-    std::string name = "." + p.stem().string() + ".tmp" + std::to_string(::getpid()) +
-                       p.extension().string();
-    mTempPath = (dir.empty() ? fs::path(name) : dir / name).string();
-    setPending(mTempPath, true);
+    const fs::path p(mFinalPath);
+    const fs::path dir = p.parent_path();
+    // ".NAME.tmpPID-N.EXT": hidden, unique within the process, extension last (image writers
+    // pick the format from it). NAME is shortened so a legal final name of NAME_MAX bytes
+    // still gets a legal temporary name.
+    const std::string tag = ".tmp" + std::to_string(::getpid()) + "-" +
+                            std::to_string(gTempCounter.fetch_add(1)) + p.extension().string();
+    std::string stem = p.stem().string();
+    const size_t limit = maxNameLength(dir);
+    if (1 + stem.size() + tag.size() > limit)
+        stem.resize(limit > 1 + tag.size() ? limit - 1 - tag.size() : 0);
+    mTempPath = (dir / ("." + stem + tag)).string();
+    mSlot = registerPending(mTempPath);
+    // Created here, exclusively (never through a stale file or a planted symlink), so the
+    // writers only reopen it.
+    int fd = ::open(mTempPath.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0 && errno == EEXIST) {  // left by a killed run that had our process id
+        ::unlink(mTempPath.c_str());
+        fd = ::open(mTempPath.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    }
+    if (fd < 0) {
+        const int err = errno;
+        unregisterPending(mSlot);
+        throw InputError(mFinalPath + ": cannot write: " + errnoText(err));
+    }
+    ::close(fd);
 }
 
 AtomicOutput::~AtomicOutput() {
-    if (!mCommitted) std::remove(mTempPath.c_str());
-    setPending(mTempPath, false);
+    if (!mCommitted) ::unlink(mTempPath.c_str());
+    unregisterPending(mSlot);
+}
+
+void AtomicOutput::finish(std::optional<uint64_t> writtenBytes) {
+    if (mFinished) return;
+    const int fd = ::open(mTempPath.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw InputError(mFinalPath + ": cannot write: " + errnoText(errno));
+    struct stat st;
+    int err = ::fstat(fd, &st) == 0 ? 0 : errno;
+    // fsync reports the write-back errors (ENOSPC, EIO) a buffered writer never saw.
+    if (!err && ::fsync(fd) != 0 && errno != EINVAL) err = errno;
+    ::close(fd);
+    if (err) throw InputError(mFinalPath + ": cannot write: " + errnoText(err));
+    const uint64_t size = uint64_t(st.st_size);
+    if (size == 0) throw InputError(mFinalPath + ": cannot write: the file came out empty (disk full?)");
+    if (writtenBytes && size != *writtenBytes)
+        throw InputError(mFinalPath + ": cannot write: " + std::to_string(size) + " bytes on disk of " +
+                         std::to_string(*writtenBytes) + " written (disk full?)");
+    mBytes = size;
+    mFinished = true;
 }
 
 void AtomicOutput::commit() {
     // A signal that arrived while the file was written (a stage that does not poll) still
     // leaves no output: the destructor removes the temporary file.
     checkInterrupt(mInterrupter);
+    finish();
+    // The target is checked again: it may have become a device or a directory meanwhile.
+    checkWritable(mFinalPath);
     if (std::rename(mTempPath.c_str(), mFinalPath.c_str()) != 0) {
-        int err = errno;
-        std::remove(mTempPath.c_str());
-        throw InputError(mFinalPath + ": cannot write: " + std::strerror(err));
+        const int err = errno;
+        ::unlink(mTempPath.c_str());
+        throw InputError(mFinalPath + ": cannot write: " + errnoText(err));
     }
     mCommitted = true;
-    setPending(mTempPath, false);
+    unregisterPending(mSlot);
+    mSlot = -1;
+    // The rename is durable only once the directory is on disk.
+    fs::path dir = fs::path(mFinalPath).parent_path();
+    if (dir.empty()) dir = ".";
+    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);  // the file is in place; a failure here cannot be undone or reported usefully
+        ::close(dfd);
+    }
 }
 
-void writeFileAtomic(const std::string& path, const std::string& contents,
-                     const Interrupter* interrupter) {
-    AtomicOutput out(path, interrupter);
-    {
-        std::ofstream f(out.tempPath(), std::ios::binary);
-        f << contents;
-        f.close();
-        if (!f) throw InputError(path + ": cannot write");
-    }
-    out.commit();
+AtomicOutput& OutputGroup::add(const std::string& path) {
+    mOutputs.push_back(std::make_unique<AtomicOutput>(path, mInterrupter));
+    return *mOutputs.back();
+}
+
+const AtomicOutput* OutputGroup::find(const std::string& finalPath) const {
+    for (const auto& o : mOutputs)
+        if (o->finalPath() == finalPath) return o.get();
+    return nullptr;
+}
+
+void OutputGroup::commit() {
+    checkInterrupt(mInterrupter);
+    for (auto& o : mOutputs) o->finish();
+    for (auto& o : mOutputs) o->commit();
+}
+
+void writeFileAtomic(const std::string& path, std::string_view contents,
+                     const Interrupter* interrupter, OutputGroup* group) {
+    writeOutput(path, interrupter, group, [&](AtomicOutput& out) {
+        const int fd = ::open(out.tempPath().c_str(), O_WRONLY | O_TRUNC | O_CLOEXEC);
+        if (fd < 0) throw InputError(path + ": cannot write: " + errnoText(errno));
+        try {
+            writeAll(fd, contents.data(), contents.size(), path);
+        } catch (...) {
+            ::close(fd);
+            throw;
+        }
+        if (::close(fd) != 0) throw InputError(path + ": cannot write: " + errnoText(errno));
+        out.finish(contents.size());
+    });
 }
 
 }  // namespace vdb_bake

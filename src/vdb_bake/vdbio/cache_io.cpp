@@ -207,15 +207,9 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
     }
     if (opt.half) applyHalf(grids, path);
 
-    AtomicOutput out(path, opt.interrupter);
-    try {
-        openvdb::io::File file(out.tempPath());
-        file.write(grids, meta);
-        file.close();
-    } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": cannot write VDB: " + e.what());
-    }
-    out.commit();
+    writeOutput(path, opt.interrupter, opt.group, [&](AtomicOutput& out) {
+        out.finish(writeVdbFile(out, openvdb::GridCPtrVec(grids.begin(), grids.end()), meta));
+    });
 }
 
 namespace {

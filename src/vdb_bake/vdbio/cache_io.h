@@ -29,6 +29,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/display_grids.h"
+#include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
@@ -46,6 +47,8 @@ struct CacheWriteOptions {
     std::string commandLine;  ///< recorded as metadata `command_line`
     /// The write is not committed once this fired (util/interrupt.h); optional.
     const Interrupter* interrupter = nullptr;
+    /// When given, the file is left to this group's commit (util/atomic_file.h); optional.
+    OutputGroup* group = nullptr;
 };
 
 /// Writes @p cache to @p path atomically (temp file + rename). Throws InputError on failure,

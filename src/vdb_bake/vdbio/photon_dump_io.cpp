@@ -10,7 +10,7 @@
 namespace vdb_bake {
 
 void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const std::string& path,
-                    const Interrupter* interrupter) {
+                    const Interrupter* interrupter, OutputGroup* group) {
     const std::vector<DumpedHit> hits = dump.sorted();
     const uint64_t stride = dump.stride();
     const float scale = float(stride);
@@ -60,7 +60,7 @@ void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const st
     PointAttributes attrs;
     attrs.vec3 = {{"N", &N}, {"power", &power}};
     attrs.int32 = {{"bounce", &bounce}};
-    writePointFile(path, "photons", P, attrs, meta, interrupter);
+    writePointFile(path, "photons", P, attrs, meta, interrupter, group);
 }
 
 }  // namespace vdb_bake

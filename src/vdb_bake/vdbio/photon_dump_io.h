@@ -8,6 +8,7 @@
 #include <string>
 
 #include "vdb_bake/photons/photon_dump.h"
+#include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
@@ -28,6 +29,6 @@ struct PhotonDumpInfo {
 /// Writes the dump as PointDataGrid `photons` (attributes P, N, power scaled by the stride,
 /// bounce) with the sampling recorded in metadata, atomically. Throws InputError on failure.
 void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const std::string& path,
-                    const Interrupter* interrupter = nullptr);
+                    const Interrupter* interrupter = nullptr, OutputGroup* group = nullptr);
 
 }  // namespace vdb_bake

@@ -79,7 +79,7 @@ CacheBackend cacheBackendOfFile(const std::string& path) {
 }
 
 void savePhotonMap(const PhotonMapFile& file, const std::string& path,
-                   const Interrupter* interrupter) {
+                   const Interrupter* interrupter, OutputGroup* group) {
     initOpenVdb();
     const PhotonMapInfo& in = file.info;
     VDB_BAKE_CHECK(isPhotonMap(in.backend), "photon map backend");
@@ -114,7 +114,7 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path,
 
     PointAttributes attrs;
     attrs.vec3 = {{"N", &N}, {valueName, &V}};
-    writePointFile(path, pointGridName(in.backend), P, attrs, meta, interrupter);
+    writePointFile(path, pointGridName(in.backend), P, attrs, meta, interrupter, group);
 }
 
 PhotonMapFile loadPhotonMap(const std::string& path) {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "vdb_bake/baseline/photon_map.h"
+#include "vdb_bake/util/atomic_file.h"
 
 namespace vdb_bake {
 
@@ -44,7 +45,7 @@ struct PhotonMapFile {
 
 /// Writes @p file to @p path atomically. Throws InputError on failure.
 void savePhotonMap(const PhotonMapFile& file, const std::string& path,
-                   const Interrupter* interrupter = nullptr);
+                   const Interrupter* interrupter = nullptr, OutputGroup* group = nullptr);
 
 /// Reads a file written by savePhotonMap. Throws InputError naming the file when it is missing,
 /// unreadable, not a photon-map bake, or has missing or mistyped grids or attributes.

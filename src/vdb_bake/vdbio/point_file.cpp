@@ -4,6 +4,7 @@
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>
 
+#include "vdb_bake/vdbio/vdb_file.h"
 #include "vdb_bake/vdbio/vdb_file_check.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
@@ -12,7 +13,8 @@ namespace vdb_bake {
 
 void writePointFile(const std::string& path, const std::string& gridName,
                     const std::vector<openvdb::Vec3f>& positions, const PointAttributes& attrs,
-                    const openvdb::MetaMap& meta, const Interrupter* interrupter) {
+                    const openvdb::MetaMap& meta, const Interrupter* interrupter,
+                    OutputGroup* group) {
     namespace pts = openvdb::points;
     openvdb::initialize();
     for (const auto& a : attrs.vec3) VDB_BAKE_CHECK(a.second->size() == positions.size(), "attribute size");
@@ -40,16 +42,11 @@ void writePointFile(const std::string& path, const std::string& gridName,
     // grids only when it matches.
     openvdb::MetaMap fileMeta(meta);
     fileMeta.insertMeta(kPointsChecksumMeta, openvdb::StringMetadata(std::string(16, '0')));
-    AtomicOutput out(path, interrupter);
-    try {
-        openvdb::io::File f(out.tempPath());
-        f.write(openvdb::GridCPtrVec{grid}, fileMeta);
-        f.close();
-    } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": cannot write VDB: " + conciseMessage(e.what()));
-    }
-    stampPointGridsChecksum(out.tempPath());
-    out.commit();
+    writeOutput(path, interrupter, group, [&](AtomicOutput& out) {
+        const uint64_t bytes = writeVdbFile(out, openvdb::GridCPtrVec{grid}, fileMeta);
+        stampPointGridsChecksum(out.tempPath(), path);
+        out.finish(bytes);
+    });
 }
 
 }  // namespace vdb_bake

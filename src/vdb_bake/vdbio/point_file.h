@@ -10,6 +10,7 @@
 
 #include <openvdb/openvdb.h>
 
+#include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
@@ -26,6 +27,7 @@ struct PointAttributes {
 /// the input order. Throws InputError naming @p path on failure.
 void writePointFile(const std::string& path, const std::string& gridName,
                     const std::vector<openvdb::Vec3f>& positions, const PointAttributes& attrs,
-                    const openvdb::MetaMap& meta, const Interrupter* interrupter = nullptr);
+                    const openvdb::MetaMap& meta, const Interrupter* interrupter = nullptr,
+                    OutputGroup* group = nullptr);
 
 }  // namespace vdb_bake

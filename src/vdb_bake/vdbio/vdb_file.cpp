@@ -1,13 +1,49 @@
 #include "vdb_bake/vdbio/vdb_file.h"
 
+#include <cerrno>
 #include <cinttypes>
+#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include "vdb_bake/cache/cache.h"
 
 namespace vdb_bake {
+
+namespace {
+// io::File's writer with our own stream: Archive::write is what File::write calls, protected.
+class CheckedVdbWriter : public openvdb::io::File {
+public:
+    explicit CheckedVdbWriter(const std::string& path) : openvdb::io::File(path) {}
+    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) const {
+        openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
+    }
+};
+}  // namespace
+
+uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) {
+    const std::string& name = out.finalPath();
+    std::ofstream os(out.tempPath(), std::ios::out | std::ios::binary | std::ios::trunc);
+    if (!os) throw InputError(name + ": cannot write: cannot open " + out.tempPath());
+    errno = 0;
+    try {
+        CheckedVdbWriter(out.tempPath()).writeTo(os, grids, meta);
+    } catch (const std::exception& e) {
+        throw InputError(name + ": cannot write VDB: " + conciseMessage(e.what()));
+    }
+    os.seekp(0, std::ios::end);
+    const std::streamoff end = os.tellp();
+    os.close();
+    if (os.fail() || end <= 0) {
+        // The stream keeps no reason; errno still holds the failed write's (ENOSPC, EIO...).
+        const int err = errno;
+        throw InputError(name + ": cannot write: " +
+                         (err ? std::string(std::strerror(err)) : "the write failed (disk full or I/O error)"));
+    }
+    return uint64_t(end);
+}
 
 template <typename Fn>
 auto CheckedVdbFile::guarded(Fn&& fn) {

@@ -13,6 +13,7 @@
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
 
+#include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/vdbio/vdb_file_check.h"
 
@@ -60,6 +61,12 @@ T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::
     if (!typed) throw InputError(path + ": metadata '" + key + "' has type " + m->typeName());
     return typed->value();
 }
+
+/// Writes @p grids and the file metadata @p meta to @p out's temporary file, byte for byte as
+/// openvdb::io::File::write() does, but through a stream whose errors are checked: io::File
+/// ignores a failed write or close, so on a full disk it "succeeded" with a truncated file.
+/// Returns the bytes written, for AtomicOutput::finish(). InputError naming out.finalPath().
+uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta);
 
 /// A scene hash as metadata: 16 lower-case hex digits.
 std::string hashHex(uint64_t hash);

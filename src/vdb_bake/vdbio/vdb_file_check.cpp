@@ -827,7 +827,8 @@ std::string pointGridsUnvouched(const std::string& path, const std::vector<VdbGr
     return "";
 }
 
-void stampPointGridsChecksum(const std::string& path) {
+void stampPointGridsChecksum(const std::string& path, const std::string& displayName) {
+    const std::string& name = displayName.empty() ? path : displayName;
     const std::vector<VdbGridEntry> grids = checkVdbFileStructure(path);
     const std::string hex = hex16(pointGridsChecksum(path, grids));
     // The metadata entry as MetaMap::writeMeta lays it out: name, type "string", size 16, value.
@@ -842,14 +843,14 @@ void stampPointGridsChecksum(const std::string& path) {
     std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
     std::string head(size_t(headEnd), '\0');
     if (!f || !f.read(head.data(), std::streamsize(head.size())))
-        throw InputError(path + ": cannot read back the file to stamp its checksum");
+        throw InputError(name + ": cannot read back the file to stamp its checksum");
     const size_t at = head.find(needle);
     VDB_BAKE_CHECK(at != std::string::npos && head.find(needle, at + 1) == std::string::npos,
                    "point file checksum placeholder");
     f.seekp(std::streamoff(at + needle.size()));
     f.write(hex.data(), 16);
     f.close();
-    if (!f) throw InputError(path + ": cannot write the checksum into the file");
+    if (!f) throw InputError(name + ": cannot write the checksum into the file");
 }
 
 const VdbGridEntry* findVdbGrid(const std::vector<VdbGridEntry>& grids, const std::string& name) {

@@ -61,8 +61,9 @@ std::string pointGridsUnvouched(const std::string& path, const std::vector<VdbGr
                                 const std::string& storedHex);
 
 /// Writes the checksum of @p path's point grids into its kPointsChecksumMeta metadata, which
-/// must hold 16 placeholder characters (the file keeps its size and layout).
-void stampPointGridsChecksum(const std::string& path);
+/// must hold 16 placeholder characters (the file keeps its size and layout). Errors name
+/// @p displayName (default: @p path), e.g. the final name of a temporary file.
+void stampPointGridsChecksum(const std::string& path, const std::string& displayName = "");
 
 /// The entry for grid @p name (a grid's name or its unique name in the file), or nullptr.
 const VdbGridEntry* findVdbGrid(const std::vector<VdbGridEntry>& grids, const std::string& name);
