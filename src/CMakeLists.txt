@@ -2,6 +2,7 @@
 # (docs/ARCHITECTURE.md). CGAL is confined to tri_box.cpp.
 add_library(vdb_bake_lib STATIC
     vdb_bake/util/atomic_file.cpp
+    vdb_bake/util/decimal.cpp
     vdb_bake/util/interrupt.cpp
     vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
@@ -35,6 +36,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp
     vdb_bake/inspect/file_report.cpp
+    vdb_bake/inspect/json_text.cpp
     vdb_bake/inspect/bitmap_font.cpp
     vdb_bake/inspect/colormap.cpp
     vdb_bake/inspect/slice.cpp

@@ -22,6 +22,7 @@ add_executable(vdb_bake_tests
     integration/cli_test.cpp
     integration/interrupt_test.cpp
     integration/data_loss_test.cpp
+    integration/limits_test.cpp
     integration/determinism_test.cpp
     inspect/bitmap_font_test.cpp
     inspect/colormap_test.cpp

@@ -389,8 +389,9 @@ TEST(CliErrors, VoxelizeOverMemoryLimit) {
     expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 1M", 1, "exceeds the limit of 1.00 MiB");
 }
 TEST(CliErrors, RenderImageOverMemoryLimit) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --width 65536 --height 65536 --memory-limit 8G",
-                  1, "(image 108 GiB) exceeds the limit of 8.00 GiB");
+    // (An image larger than the machine is refused without a limit: Limits.AnImageLargerThanTheMachine*.)
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --width 8192 --height 8192 --memory-limit 1G",
+                  1, "(image 1.69 GiB) exceeds the limit of 1.00 GiB");
 }
 TEST(CliErrors, RenderCacheOverMemoryLimit) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --resolution 4096 --memory-limit 2G", 1,
@@ -427,10 +428,10 @@ TEST(CliErrors, InfiniteVertex) {
     expectFailure("bake @inf.obj -o @out.vdb", 1, "@inf.obj: vertex 3 has a non-finite coordinate");
 }
 TEST(CliErrors, HugeVertex) {
-    expectFailure("voxelize @huge.obj -o @out.vdb", 1, "@huge.obj: vertex 2 has a coordinate beyond 1e15");
+    expectFailure("voxelize @huge.obj -o @out.vdb", 1, "@huge.obj: vertex 2 has a coordinate beyond 1e11");
 }
 TEST(CliErrors, TransformMakesHugeVertex) {
-    expectFailure("voxelize @nanpos.json -o @out.vdb", 1, "@tri.obj: vertex 2 has a coordinate beyond 1e15");
+    expectFailure("voxelize @nanpos.json -o @out.vdb", 1, "@tri.obj: vertex 2 has a coordinate beyond 1e11");
 }
 TEST(CliErrors, ObjIndexOutOfRange) {
     expectFailure("voxelize @oob.obj -o @out.vdb", 1, "@oob.obj: cannot import: OBJ: vertex index out of range");
@@ -804,9 +805,16 @@ TEST(CliErrors, NegativeOrHugeCountsAreErrors) {
 // A camera far outside float range or NaN used to reach Embree, whose assertion aborted.
 TEST(CliErrors, NonFiniteCameraIsAnError) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye nan,0,0 --target 0,0,0", 2,
-                  "camera 'command line': eye, target and up must be finite coordinates within 1e15 world units");
+                  "--eye: expected x,y,z (3 finite decimal numbers), got 'nan,0,0'");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 1e300,0,0 --target 0,0,0 --mode path", 2,
-                  "camera 'command line': eye, target and up must be finite coordinates within 1e15 world units");
+                  "--eye: coordinates must be within 1e11 world units, got '1e300,0,0'");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,-800 --target 0,0,0 --up 0,1,1e12", 2,
+                  "--up: coordinates must be within 1e11 world units, got '0,1,1e12'");
+    // Every component given, nothing after the last.
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 5,,0,1 --target 0,0,0", 2,
+                  "--eye: expected x,y,z (3 finite decimal numbers), got '5,,0,1'");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,-800, --target 0,0,0", 2,
+                  "--eye: expected x,y,z (3 finite decimal numbers), got '0,0,-800,'");
 }
 // The in-memory bake's flags do nothing with --cache or in path mode.
 TEST(CliErrors, InMemoryBakeFlagsWithACacheOrInPathMode) {
@@ -894,7 +902,7 @@ TEST(CliErrors, NumbersAreDecimalAndValuesAreNeverEmpty) {
     expectFailure("render " + scene + " -o @out.png --camera ''", 2, "--camera: must not be empty");
     expectFailure("render " + scene + " -o @out.png --fov ''", 2, "--fov: must not be empty");
     expectFailure("render " + scene + " -o @out.png --fov 0x1p3", 2, "--fov: expected a decimal number, got '0x1p3'");
-    expectFailure("render " + scene + " -o @out.png --eye 1,2,x --target 0,0,0", 2, "--eye: expected a decimal number, got 'x'");
+    expectFailure("render " + scene + " -o @out.png --eye 1,2,x --target 0,0,0", 2, "--eye: expected x,y,z (3 finite decimal numbers), got '1,2,x'");
     // A leading zero is decimal for integers too, as it always was for floats.
     test::TempDir dir;
     CmdResult v = run("voxelize " + scene + " -o " + dir.path("v.vdb") + " --resolution 010 --threads 01 --stats " +

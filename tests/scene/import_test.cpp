@@ -100,6 +100,33 @@ TEST(Import, GltfBaseColorAndEmissiveStrength) {
     EXPECT_FLOAT_EQ(s.vertex(0, 0).z, 5.f);  // node transform applied
 }
 
+// emissiveFactor x emissiveStrength beyond the radiance limit, and beyond float (inf).
+TEST(ImportErrors, GltfEmissionBeyondTheLimit) {
+    test::TempDir dir;
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    for (const char* strength : {"1e31", "1e38"}) {
+        const std::string gltf = std::string(R"({
+          "asset": {"version": "2.0"},
+          "extensionsUsed": ["KHR_materials_emissive_strength"],
+          "scene": 0, "scenes": [{"nodes": [0]}],
+          "nodes": [{"mesh": 0}],
+          "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+          "materials": [{"name": "sun", "emissiveFactor": [1.0, 100.0, 1.0],
+            "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": )") + strength + R"(}}}],
+          "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                         "min": [0, 0, 0], "max": [1, 1, 0]}],
+          "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
+          "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,)" +
+                                base64(pos, sizeof pos) + R"("}]
+        })";
+        const std::string p = dir.write("s.gltf", gltf);
+        EXPECT_EQ(loadError(p), p + ": material 'sun': emission " +
+                                    (std::string(strength) == "1e31" ? "1e+31" : "1e+38") +
+                                    " is not a radiance in [0, 1e+30] W/(sr m^2)")
+            << strength;
+    }
+}
+
 TEST(Import, JsonSceneTransformsOverridesLightsCameras) {
     test::TempDir dir;
     dir.write("m.mtl", "newmtl a\nKd 0.5 0.5 0.5\n");
@@ -319,7 +346,7 @@ TEST(ImportErrors, NanVertex) {
 TEST(ImportErrors, HugeVertex) {
     test::TempDir dir;
     std::string p = dir.write("h.obj", "v 0 0 0\nv 1e20 0 0\nv 0 1 0\nf 1 2 3\n");
-    EXPECT_EQ(loadError(p), p + ": vertex 2 has a coordinate beyond 1e15");
+    EXPECT_EQ(loadError(p), p + ": vertex 2 has a coordinate beyond 1e11");
 }
 
 TEST(ImportErrors, ZeroTriangles) {
@@ -354,7 +381,7 @@ TEST(ImportErrors, JsonProblems) {
               p + ": point_lights[0]: needs 'position' and 'power'");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,0], "fov": 190}]})"),
               p + ": cameras[0].fov: must be in (0, 180) degrees");
-    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "meters_per_unit": -1})"), p + ": meters_per_unit: must be > 0");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "meters_per_unit": -1})"), p + ": meters_per_unit: must be in [1e-06, 1e+06] (micrometre to 1000 km units)");
     EXPECT_NE(err(R"({"meshes": [)").find(p + ": invalid JSON: "), std::string::npos);
     // Fuzz-found (session 4): a number beyond double is nlohmann's out_of_range, not a parse_error;
     // it escaped as a non-vdb_bake exception.

@@ -1,5 +1,8 @@
 #include "flags.h"
 
+#include "vdb_bake/scene/scene.h"
+#include "vdb_bake/util/decimal.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -114,8 +117,12 @@ uint64_t wholeCount(double v, double max, const std::string& rangeMessage) {
     return uint64_t(v);
 }
 
-glm::vec3 vec3Flag(const std::vector<double>& v, const char* flag) {
-    if (v.size() != 3) throw UsageError(std::string(flag) + ": expected x,y,z");
+glm::vec3 vec3Flag(const std::string& text, const char* flag) {
+    const std::vector<double> v = parseDecimalList(text, 3, flag, "x,y,z");
+    for (double c : v)
+        if (std::abs(c) > kMaxWorldCoordinate)
+            throw UsageError(std::string(flag) + ": coordinates must be within " + kMaxWorldCoordinateText +
+                             " world units, got '" + text + "'");
     return glm::vec3(float(v[0]), float(v[1]), float(v[2]));
 }
 

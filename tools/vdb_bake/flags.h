@@ -39,8 +39,8 @@ void makeValuesStrict(CLI::App& app);
 /// UsageError(@p rangeMessage).
 uint64_t wholeCount(double v, double max, const std::string& rangeMessage);
 
-/// --eye/--target/--up: exactly x,y,z.
-glm::vec3 vec3Flag(const std::vector<double>& v, const char* flag);
+/// --eye/--target/--up: exactly x,y,z, three decimal numbers (util/decimal.h).
+glm::vec3 vec3Flag(const std::string& text, const char* flag);
 
 /// The --cache-backend choices in --help order.
 std::vector<std::string> backendNames();

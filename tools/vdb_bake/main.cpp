@@ -17,6 +17,7 @@
 #include "vdb_bake/pipeline/slice_job.h"
 #include "vdb_bake/pipeline/voxelize_job.h"
 #include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/decimal.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/util/progress.h"
@@ -141,6 +142,7 @@ struct BakeCommand {
     double photons = double(PhotonOptions{}.photons);  ///< --photons as typed (1e7 notation)
     double dumpLimit = double(kDefaultDumpLimit);
     CLI::Option* dumpLimitFlag = nullptr;
+    CLI::Option* knnFlag = nullptr;
 };
 
 std::vector<CLI::Option*> addPhotonOptions(CLI::App* c, BakeJobOptions& o, double& photons,
@@ -171,6 +173,7 @@ int runBake(BakeCommand& cmd, const std::string& commandLine) {
     given.mipLevels = cmd.grid.mipLevels->count() > 0;
     given.fileStyle = cmd.grid.gridStyle->count() || cmd.grid.half->count();
     given.dumpLimit = cmd.dumpLimitFlag->count() > 0;
+    given.knn = cmd.knnFlag->count() > 0;
     finishBakeOptions(o, cmd.photons, given);
     ConsoleObserver console(cmd.flags.verbosity());
     const BakeJobResult r = bakeJob(cmd.scene, o, runContext(cmd.flags, console, commandLine));
@@ -212,11 +215,11 @@ struct RenderCommand {
     CommonFlags flags;
     GridFlags grid;
     double photons = double(PhotonOptions{}.photons);
-    std::vector<double> eye, target, up;
+    std::string eye, target, up;
     double fov = 0.0, mipBias = 0.0;
-    int mipLevels = 0;
+    int mipLevels = 0, knn = 0;
     CLI::Option *fovFlag = nullptr, *mipBiasFlag = nullptr, *mipLevelsFlag = nullptr,
-                *backendFlag = nullptr;
+                *backendFlag = nullptr, *knnFlag = nullptr;
     std::vector<CLI::Option*> bakeFlags;  ///< the in-memory bake's flags
     std::string backend;
 };
@@ -230,6 +233,7 @@ int runRender(RenderCommand& cmd, const std::string& commandLine) {
     if (cmd.mipBiasFlag->count()) o.mipBias = cmd.mipBias;
     if (cmd.mipLevelsFlag->count()) o.mipLevels = cmd.mipLevels;
     if (cmd.backendFlag->count()) o.backend = parseCacheBackend(cmd.backend);
+    if (cmd.knnFlag->count()) o.knn = cmd.knn;
     o.render.seed = o.bake.photons.seed;
     // The in-memory bake's flags do nothing with --cache or in path mode: say so.
     for (const CLI::Option* f : cmd.bakeFlags)
@@ -238,8 +242,13 @@ int runRender(RenderCommand& cmd, const std::string& commandLine) {
                              (o.render.mode == RenderMode::Path
                                   ? std::string("path mode bakes nothing")
                                   : "applies to the in-memory bake; " + o.cachePath + " is baked already"));
-    if (o.cachePath.empty() && o.render.mode != RenderMode::Path)
-        finishBakeOptions(o.bake, cmd.photons, {});
+    if (o.cachePath.empty() && o.render.mode != RenderMode::Path) {
+        // The in-memory bake follows bake's rules, for the backend the render bakes.
+        BakeOptionsGiven given;
+        given.grid = cmd.grid.voxelSize->count() || cmd.grid.resolution->count();
+        o.bake.backend = o.backend.value_or(o.bake.backend);
+        finishBakeOptions(o.bake, cmd.photons, given);
+    }
     ConsoleObserver console(cmd.flags.verbosity());
     const RenderJobResult r = renderJob(cmd.scene, o, runContext(cmd.flags, console, commandLine));
     if (console.quiet()) return 0;
@@ -275,7 +284,7 @@ struct InspectCommand {
     std::string slice;
     SliceJobOptions options;
     std::string component = "auto";
-    std::vector<double> range;
+    std::string range;
     CLI::Option* colormapFlag = nullptr;
 };
 
@@ -300,10 +309,10 @@ int runInspect(InspectCommand& cmd) {
     o.request.plane = parseSlicePlane(cmd.slice);
     o.request.component = parseSliceComponent(cmd.component);
     if (!cmd.range.empty()) {
-        if (cmd.range.size() != 2) throw UsageError("--range: expected MIN,MAX");
+        const std::vector<double> r = parseDecimalList(cmd.range, 2, "--range", "MIN,MAX");
         o.style.haveRange = true;
-        o.style.rangeMin = cmd.range[0];
-        o.style.rangeMax = cmd.range[1];
+        o.style.rangeMin = r[0];
+        o.style.rangeMax = r[1];
     }
     validate(o, cmd.colormapFlag->count() > 0);
     const SliceJobResult r = sliceJob(cmd.path, o, context);
@@ -351,7 +360,7 @@ int main(int argc, char** argv) {
              "Cache to bake: the octree or a kd-tree baseline (photons as points)")
         ->check(checkBackend)
         ->default_str(cacheBackendName(bo.backend));
-    cBake->add_option("--knn", bo.knn, "kd-tree backends: photons per k-NN estimate")->capture_default_str();
+    bake.knnFlag = cBake->add_option("--knn", bo.knn, "kd-tree backends: photons per k-NN estimate")->capture_default_str();
     cBake->add_option("--dump-photons", bo.dumpPath,
                       "Also write a sample of the photon hits as a PointDataGrid .vdb (P, N, power, bounce)");
     bake.dumpLimitFlag = cBake->add_option("--dump-limit", bake.dumpLimit,
@@ -372,11 +381,12 @@ int main(int argc, char** argv) {
     ren.backendFlag = cRender->add_option("--cache-backend", ren.backend,
                                           "Cache to read (default: the --cache file's, else octree)")
                           ->check(checkBackend);
-    cRender->add_option("--knn", ro.bake.knn, "kd-tree backends: photons per k-NN estimate")->capture_default_str();
+    ren.knnFlag = cRender->add_option("--knn", ren.knn, "kd-tree backends: photons per k-NN estimate")
+                      ->default_str(std::to_string(ro.bake.knn));
     cRender->add_option("--camera", ro.camera.name, "Named camera of the scene (default: its first)");
-    cRender->add_option("--eye", ren.eye, "Camera position x,y,z")->delimiter(',')->expected(3);
-    cRender->add_option("--target", ren.target, "Point looked at x,y,z")->delimiter(',')->expected(3);
-    cRender->add_option("--up", ren.up, "Up vector x,y,z (default 0,1,0)")->delimiter(',')->expected(3);
+    cRender->add_option("--eye", ren.eye, "Camera position x,y,z");
+    cRender->add_option("--target", ren.target, "Point looked at x,y,z");
+    cRender->add_option("--up", ren.up, "Up vector x,y,z (default 0,1,0)");
     ren.fovFlag = cRender->add_option("--fov", ren.fov, "Field of view along the shorter image axis, degrees (default: the camera's)");
     cRender->add_option("--width", ro.render.width, "Image width")->capture_default_str();
     cRender->add_option("--height", ro.render.height, "Image height")->capture_default_str();
@@ -428,7 +438,7 @@ int main(int argc, char** argv) {
                            ->needs(sl);
     cIns->add_flag("--log", so.style.log, "--slice: logarithmic scale")->needs(sl);
     cIns->add_option("--range", ins.range, "--slice: MIN,MAX mapped to the colour map ends (default: the slice's)")
-        ->delimiter(',')->expected(2)->needs(sl);
+        ->needs(sl);
     auto* ppv = cIns->add_option("--pixels-per-voxel", so.style.pixelsPerVoxel,
                                  "--slice: integer scale (default: longer side >= 512 px)")
                     ->check(intRange(1, 1024))->needs(sl);

@@ -1,3 +1,4 @@
+#include "vdb_bake/inspect/json_text.h"
 #include "vdb_bake/inspect/file_report.h"
 #include "vdb_bake/vdbio/vdb_file.h"
 
@@ -159,7 +160,7 @@ std::string formatReportJson(const FileReport& r) {
         c["memory_bytes"] = r.cacheMemoryBytes;
         j["cache"] = c;
     }
-    return j.dump(2) + "\n";
+    return dumpJsonText(j);
 }
 
 }  // namespace vdb_bake

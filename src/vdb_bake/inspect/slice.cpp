@@ -13,6 +13,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/vdbio/vdb_file.h"
+#include "vdb_bake/util/decimal.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -181,18 +182,22 @@ SlicePlane parseSlicePlane(const std::string& text) {
     if (a < 'x' || a > 'z') throw UsageError(usage);
     p.axis = a - 'x';
     std::string value = text.substr(2);
-    char* end = nullptr;
     if (value[0] == '@') {
         p.byIndex = true;
-        errno = 0;
-        const long long v = std::strtoll(value.c_str() + 1, &end, 10);
-        if (value.size() < 2 || *end != '\0' || errno == ERANGE || v < INT32_MIN || v > INT32_MAX)
+        const std::optional<long long> v = parseDecimalInteger(value.substr(1));
+        if (!v || *v < INT32_MIN || *v > INT32_MAX)
             throw UsageError("--slice " + text + ": '@' must be followed by an integer voxel index");
-        p.index = int(v);
+        p.index = int(*v);
     } else {
-        p.world = std::strtod(value.c_str(), &end);
-        if (*end != '\0' || end == value.c_str()) throw UsageError(usage);
-        if (!std::isfinite(p.world)) throw UsageError("--slice " + text + ": position must be finite");
+        const std::optional<double> v = parseDecimal(value);
+        if (!v) {
+            char* end = nullptr;
+            const double d = std::strtod(value.c_str(), &end);
+            if (*end == '\0' && end != value.c_str() && !std::isfinite(d))
+                throw UsageError("--slice " + text + ": position must be finite");
+            throw UsageError(usage);
+        }
+        p.world = *v;
     }
     return p;
 }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include <glm/geometric.hpp>
 #include <tbb/enumerable_thread_specific.h>
@@ -20,7 +21,17 @@ double automaticRadius(const OctreeCache& cache, uint64_t photons) {
     for (const auto& c : cache.clusters()) area += c.area;
     const double s = cache.voxelSize();
     const double h = std::sqrt(kPhotonsPerKernel * area / (kPi * double(std::max<uint64_t>(photons, 1))));
-    return std::max(h - 0.5 * s, 0.5 * s);
+    return std::min(std::max(h - 0.5 * s, 0.5 * s), maxRadius(s * cache.info.resolution));
+}
+
+void checkRadius(double radius, double gridSide) {
+    if (radius > maxRadius(gridSide)) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf,
+                      "--radius %.6g: wider than the grid (%.6g world units along its longest axis); "
+                      "a kernel that wide blurs all lighting into one value", radius, gridSide);
+        throw UsageError(buf);
+    }
 }
 
 void validate(const PhotonOptions& o) {
@@ -41,6 +52,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                PhotonDump* dump, const Interrupter* interrupter) {
     validate(options);
     const auto t0 = std::chrono::steady_clock::now();
+    checkRadius(options.radius, cache.voxelSize() * cache.info.resolution);
     const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
     const double h = radius + 0.5 * cache.voxelSize();
     const glm::dvec3 total = lights.totalPower();

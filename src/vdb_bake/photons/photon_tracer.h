@@ -45,8 +45,15 @@ inline constexpr uint64_t kMaxPhotons = uint64_t(1) << 40;
 /// Automatic footprint radius (world units): the kernel radius h is chosen so that a disc of
 /// radius h holds kPhotonsPerKernel photons when the emitted photons land evenly over the
 /// scene's surface area A, h = sqrt(kPhotonsPerKernel * A / (pi * photons)); the footprint
-/// radius is h - voxel/2, and at least voxel/2 (so h >= one voxel).
+/// radius is h - voxel/2, at least voxel/2 (so h >= one voxel) and at most the grid's side.
 double automaticRadius(const OctreeCache& cache, uint64_t photons);
+
+/// Largest photon radius for a grid whose longest side is @p gridSide world units: the side
+/// itself. A wider kernel reaches every voxel from every hit (all lighting blurred into one
+/// value, at a cost growing as radius^2), and its reach in voxels must stay a small integer.
+inline double maxRadius(double gridSide) { return gridSide; }
+/// Throws UsageError "--radius R: wider than the grid ..." when @p radius > maxRadius(@p gridSide).
+void checkRadius(double radius, double gridSide);
 
 /// Throws UsageError for out-of-range options, naming the flag.
 void validate(const PhotonOptions& o);

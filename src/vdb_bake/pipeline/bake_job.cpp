@@ -45,12 +45,21 @@ void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
             throw UsageError("--cache-backend " + name +
                              ": --mip-levels applies to the octree backend only");
     } else {
+        if (given.knn)
+            throw UsageError("--knn: applies to the kd-tree backends (--cache-backend kdtree-knn or "
+                             "kdtree-1nn), not octree");
         validate(o.voxelize);
     }
     validate(o.photons);
 }
 
 namespace detail {
+
+namespace {
+// Kernel reach (voxels) beyond which a given --radius gets a warning: 32 voxels is ~3,200
+// voxel updates per hit, ~100x an automatic radius at the default photon count.
+constexpr double kSlowKernelReach = 32.0;
+}  // namespace
 
 OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
                        const BakeJobOptions& o, const JobContext& context,
@@ -83,6 +92,12 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                   scene.sourcePath.c_str(), scene.triangleCount(), cache.voxelCount(),
                   cache.voxelSize(), cache.clusterCount(), (unsigned long long)popt.photons, radius,
                   popt.radius > 0 ? "" : " (automatic)", radius + 0.5 * cache.voxelSize());
+    // Each hit visits the voxels of a disc of radius h: ~pi (h/voxel)^2 of them.
+    const double reach = (radius + 0.5 * cache.voxelSize()) / cache.voxelSize();
+    if (popt.radius > 0 && reach > kSlowKernelReach)
+        report.notice("  --radius %.4g reaches %.0f voxels from each photon hit (~%.3g voxel updates per "
+                      "hit): the bake will be slow, its cost grows as radius^2",
+                      popt.radius, reach, kPi * reach * reach);
     t = std::chrono::steady_clock::now();
     {
         ProgressScope progress(report, "photons", popt.photons);
@@ -126,6 +141,8 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
                       const BakeJobOptions& o, const JobContext& context,
                       const JobReport& report, BakeJobStats& st) {
     const PhotonOptions& popt = o.photons;
+    const glm::dvec3 extent = scene.bounds().extent();
+    checkRadius(popt.radius, std::max(extent.x, std::max(extent.y, extent.z)));
     const char* name = cacheBackendName(o.backend);
     report.notice("baking %s into a %s photon map: %zu triangles, %llu photons, k = %d",
                   scene.sourcePath.c_str(), name, scene.triangleCount(),

@@ -37,7 +37,7 @@ struct BakeJobOptions {
 /// @param optionsGiven  which backend-specific options the caller set (for the "applies only
 /// to" messages); see BakeOptionsGiven.
 struct BakeOptionsGiven {
-    bool grid = false, mipLevels = false, fileStyle = false, dumpLimit = false;
+    bool grid = false, mipLevels = false, fileStyle = false, dumpLimit = false, knn = false;
 };
 void validate(const BakeJobOptions& options, const BakeOptionsGiven& given = {});
 

@@ -109,6 +109,13 @@ void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scen
 uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {
     const uint64_t total = currentRssBytes() + stageBytes;
     checkMemoryBudget(total, limit, what);
+    // Without a limit, a run that cannot fit in the machine would end in swapping or the OOM
+    // killer after the work: refuse it now.
+    const uint64_t machine = physicalMemoryBytes();
+    if (machine && total > machine)
+        throw BudgetError("estimated peak memory " + formatBytes(total) + " (" + what +
+                          ") is more than this machine's memory (" + formatBytes(machine) +
+                          "); nothing was done");
     return total;
 }
 

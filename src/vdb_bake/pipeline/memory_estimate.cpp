@@ -47,7 +47,7 @@ std::string MemoryEstimate::describe() const {
 
 MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels) {
     const Bounds b = scene.bounds();
-    const GridSpec grid = chooseGrid(b, options);
+    const GridSpec grid = chooseGrid(b, options, scene.sourcePath);
     const double s = grid.voxelSize;
     double crossings = 0.0;
     for (size_t t = 0; t < scene.triangleCount(); ++t) {

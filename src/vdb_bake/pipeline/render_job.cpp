@@ -55,6 +55,13 @@ Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
 }
 
 void validate(const RenderJobOptions& a) {
+    if (a.render.width > 0 && a.render.height > 0) {
+        const uint64_t image = imageBytes(a.render.width, a.render.height), machine = physicalMemoryBytes();
+        if (machine && image > machine)
+            throw UsageError("--width/--height " + std::to_string(a.render.width) + "x" +
+                             std::to_string(a.render.height) + ": the image needs " + formatBytes(image) +
+                             ", more than this machine's memory (" + formatBytes(machine) + ")");
+    }
     for (const auto& o : a.outputs) checkImageExtension(o);
     validate(a.render);
     const bool path = a.render.mode == RenderMode::Path;
@@ -78,10 +85,17 @@ void validate(const RenderJobOptions& a) {
     }
     if (a.camera.fovDegrees && !(*a.camera.fovDegrees > 0.0 && *a.camera.fovDegrees < 180.0))
         throw UsageError("--fov: must be in (0, 180) degrees");
-    validateKnn(a.bake.knn);
+    validateKnn(a.knn.value_or(a.bake.knn));
+    if (a.knn && path) throw UsageError("--knn: path mode uses no cache");
     // Flag cameras are checked before the scene is loaded (scene cameras by PinholeCamera).
-    for (const auto* v : {&a.camera.eye, &a.camera.target, &a.camera.up})
-        if (*v) checkCameraVector(**v, "command line");
+    const std::pair<const std::optional<glm::vec3>*, const char*> flagVectors[] = {
+        {&a.camera.eye, "--eye"}, {&a.camera.target, "--target"}, {&a.camera.up, "--up"}};
+    for (const auto& [v, flag] : flagVectors)
+        if (*v)
+            for (int k = 0; k < 3; ++k)
+                if (!std::isfinite((**v)[k]) || std::abs((**v)[k]) > kMaxWorldCoordinate)
+                    throw UsageError(std::string(flag) + ": coordinates must be finite and within " +
+                                     kMaxWorldCoordinateText + " world units");
     if (a.cachePath.empty() && !path) {
         validate(a.bake.voxelize);
         validate(a.bake.photons);
@@ -122,6 +136,9 @@ CacheBackend checkBeforeLoading(const RenderJobOptions& a) {
             throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
                              ": applies to the octree backend only, not " + cacheBackendName(backend));
     }
+    if (a.knn && !isPhotonMap(backend))
+        throw UsageError(std::string("--knn: applies to the kd-tree backends, not ") + cacheBackendName(backend) +
+                         (a.cachePath.empty() ? "" : " (" + a.cachePath + ")"));
     if (a.filter == CacheFilter::Mip && !a.cachePath.empty() && cacheFileMipLevels(a.cachePath) == 0)
         throw UsageError("--filter mip: " + a.cachePath +
                          " has no MIP levels (bake it with --mip-levels K)");
@@ -234,12 +251,13 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     const bool path = a.render.mode == RenderMode::Path;
     BakeJobOptions bakeOptions = a.bake;
     bakeOptions.backend = backend;
+    bakeOptions.knn = a.knn.value_or(a.bake.knn);
     bakeOptions.voxelize.output.clear();
     bakeOptions.dumpPath.clear();
     bakeOptions.statsPath.clear();
     if (a.filter == CacheFilter::Mip && a.cachePath.empty()) {
         // In-memory bake: the levels asked for, else as many as the grid allows.
-        const int resolution = chooseGrid(scene.bounds(), bakeOptions.voxelize.grid).resolution;
+        const int resolution = chooseGrid(scene.bounds(), bakeOptions.voxelize.grid, scene.sourcePath).resolution;
         if (a.mipLevels) validateMipLevels(*a.mipLevels, resolution);
         bakeOptions.voxelize.mipLevels = a.mipLevels.value_or(maxMipLevels(resolution));
     }
@@ -273,7 +291,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     if (!path) {
         const auto t = std::chrono::steady_clock::now();
         if (!a.cachePath.empty()) {
-            bake = loadBake(a.cachePath, backend, scene, a.bake.knn, report);
+            bake = loadBake(a.cachePath, backend, scene, bakeOptions.knn, report);
             // A voxelize output has clusters but no light: it would render black.
             if (bake.cache && bake.cache->info.photons == 0)
                 throw InputError(a.cachePath + ": an unlit cache (voxelized, no photons traced); "
@@ -325,6 +343,7 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
                           const RenderJobOptions& options, const JobContext& context) {
     auto checks = [&] {
         validate(options);
+        if (options.knn) throw UsageError("--knn: the bake is given already");
         for (const auto& o : options.outputs) checkWritable(o);
         if (!options.statsPath.empty()) checkWritable(options.statsPath);
         checkDistinctOutputs(renderOutputs(options));

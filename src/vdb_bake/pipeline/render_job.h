@@ -37,6 +37,9 @@ struct RenderJobOptions {
     CameraSelection camera;
     std::string cachePath;                ///< a bake file; empty = bake in memory with `bake`
     std::optional<CacheBackend> backend;  ///< unset: the file's backend, else octree
+    /// kd-tree backends: photons per k-NN estimate (unset: BakeJobOptions' default). Refused
+    /// with the octree backend and in path mode, which use no k.
+    std::optional<int> knn;
     /// The in-memory bake without cachePath (its output, dump and stats path are not used).
     BakeJobOptions bake;
     /// --filter mip with an in-memory bake: its MIP levels (unset: as many as the grid allows).

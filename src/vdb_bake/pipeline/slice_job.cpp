@@ -1,3 +1,4 @@
+#include "vdb_bake/inspect/json_text.h"
 #include "vdb_bake/pipeline/slice_job.h"
 
 #include <cstdio>
@@ -150,7 +151,7 @@ std::string sliceSummaryJson(const SliceJobResult& r, const SliceJobOptions& a, 
     }
     j["raw"] = a.raw;
     j["output"] = a.output;
-    return j.dump(2) + "\n";
+    return dumpJsonText(j);
 }
 
 }  // namespace vdb_bake

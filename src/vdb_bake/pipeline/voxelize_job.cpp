@@ -29,7 +29,7 @@ void checkOutputs(const VoxelizeJobOptions& o) {
 
 void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene) {
     if (o.mipLevels == 0) return;
-    validateMipLevels(o.mipLevels, chooseGrid(scene.bounds(), o.grid).resolution);
+    validateMipLevels(o.mipLevels, chooseGrid(scene.bounds(), o.grid, scene.sourcePath).resolution);
 }
 
 OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,

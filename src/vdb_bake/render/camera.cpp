@@ -11,9 +11,9 @@ namespace vdb_bake {
 
 void checkCameraVector(const glm::vec3& v, const std::string& name) {
     for (int k = 0; k < 3; ++k)
-        if (!std::isfinite(v[k]) || std::abs(v[k]) > 1e15f)
+        if (!std::isfinite(v[k]) || std::abs(v[k]) > kMaxWorldCoordinate)
             throw UsageError("camera '" + name + "': eye, target and up must be finite "
-                             "coordinates within 1e15 world units");
+                             "coordinates within " + kMaxWorldCoordinateText + " world units");
 }
 
 PinholeCamera::PinholeCamera(const Camera& c, int width, int height)

@@ -13,8 +13,8 @@
 namespace vdb_bake {
 
 /// Throws UsageError naming camera @p name unless @p v (eye, target or up, world space) is
-/// finite and within 1e15 world units (the scene's coordinate limit, scene/import.h), beyond
-/// which a ray's origin is no longer a valid Embree ray.
+/// finite and within kMaxWorldCoordinate (the scene's coordinate limit, scene/scene.h), beyond
+/// which Embree's intersection arithmetic overflows.
 void checkCameraVector(const glm::vec3& v, const std::string& name);
 
 class PinholeCamera {

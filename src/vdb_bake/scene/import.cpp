@@ -28,10 +28,6 @@ namespace vdb_bake {
 
 namespace {
 
-// Coordinates beyond this are rejected: products of two of them must stay finite in float
-// and the voxel index of any point must fit in int32 at any sane voxel size.
-constexpr double kMaxCoordinate = 1e15;
-
 std::string lowerExtension(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -42,6 +38,14 @@ void checkReadable(const std::string& path) {
     std::error_code ec;
     if (!fs::exists(path, ec)) throw InputError(path + ": no such file");
     if (fs::is_directory(path, ec)) throw InputError(path + ": is a directory, not a scene file");
+    // A device has no size to bound the reads by (/dev/zero would be read until memory ran
+    // out). A FIFO is read for a JSON scene only (`bake <(make_scene)`), whose reader streams.
+    const fs::file_status st = fs::status(path, ec);
+    const bool fifo = st.type() == fs::file_type::fifo;
+    if (st.type() != fs::file_type::regular && !(fifo && lowerExtension(path) == ".json"))
+        throw InputError(path + ": not a regular file (a device, FIFO or socket); scene and mesh "
+                                "files must be regular files");
+    if (fifo) return;  // opening it would wait for a writer; the JSON reader does that
     std::ifstream in(path, std::ios::binary);
     if (!in) throw InputError(path + ": cannot open for reading");
     if (fs::file_size(path, ec) == 0) throw InputError(path + ": file is empty");
@@ -159,8 +163,9 @@ void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dv
         for (int k = 0; k < 3; ++k) {
             if (!std::isfinite(v[k]) || !std::isfinite(w[k]))
                 throw InputError(path + ": vertex " + std::to_string(vertexCounter) + " has a non-finite coordinate");
-            if (std::abs(w[k]) > kMaxCoordinate)
-                throw InputError(path + ": vertex " + std::to_string(vertexCounter) + " has a coordinate beyond 1e15");
+            if (std::abs(w[k]) > kMaxWorldCoordinate)
+                throw InputError(path + ": vertex " + std::to_string(vertexCounter) +
+                                 " has a coordinate beyond " + kMaxWorldCoordinateText);
         }
         scene.positions.emplace_back(float(w.x), float(w.y), float(w.z));
     }
@@ -305,6 +310,7 @@ Scene loadScene(const std::string& path) {
                               : "";
         throw InputError(path + ": scene has no triangles" + why);
     }
+    checkSceneLimits(scene);
     return scene;
 }
 

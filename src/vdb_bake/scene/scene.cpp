@@ -1,8 +1,13 @@
 #include "vdb_bake/scene/scene.h"
 
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include <glm/geometric.hpp>
+
+#include "vdb_bake/util/constants.h"
+#include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
 
@@ -74,6 +79,60 @@ void appendScene(Scene& scene, const Scene& other) {
     scene.cameras.insert(scene.cameras.end(), other.cameras.begin(), other.cameras.end());
     scene.skippedDegenerate += other.skippedDegenerate;
     scene.inputFiles.insert(scene.inputFiles.end(), other.inputFiles.begin(), other.inputFiles.end());
+}
+
+namespace {
+std::string num(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", v);
+    return buf;
+}
+}  // namespace
+
+glm::dvec3 totalEmittedPower(const Scene& scene) {
+    glm::dvec3 p(0.0);
+    const double m2 = scene.metersPerUnit * scene.metersPerUnit;
+    for (size_t t = 0; t < scene.triangleCount(); ++t) {
+        const Material& m = scene.materials[scene.triangleMaterial[t]];
+        if (!m.isEmissive()) continue;
+        const double area = 0.5 * glm::length(scene.geometricNormal(t));
+        p += kPi * glm::dvec3(m.emission) * area * m2;
+    }
+    for (const PointLight& l : scene.pointLights) p += glm::dvec3(l.power);
+    return p;
+}
+
+void checkSceneLimits(const Scene& scene) {
+    const std::string& file = scene.sourcePath;
+    if (!(scene.metersPerUnit >= kMinMetersPerUnit && scene.metersPerUnit <= kMaxMetersPerUnit))
+        throw InputError(file + ": meters_per_unit " + num(scene.metersPerUnit) + " is out of range [" +
+                         num(kMinMetersPerUnit) + ", " + num(kMaxMetersPerUnit) + "]");
+    for (const Material& m : scene.materials)
+        for (int k = 0; k < 3; ++k) {
+            const double e = m.emission[k];
+            if (!std::isfinite(e) || e < 0 || e > kMaxEmission)
+                throw InputError(file + ": material '" + m.name + "': emission " + num(e) +
+                                 " is not a radiance in [0, " + num(kMaxEmission) + "] W/(sr m^2)");
+            if (!std::isfinite(m.albedo[k]))
+                throw InputError(file + ": material '" + m.name + "': albedo is not finite");
+        }
+    for (size_t i = 0; i < scene.pointLights.size(); ++i) {
+        const PointLight& l = scene.pointLights[i];
+        const std::string where = file + ": point light " + std::to_string(i) + ": ";
+        for (int k = 0; k < 3; ++k) {
+            if (!std::isfinite(l.position[k]) || std::abs(l.position[k]) > kMaxWorldCoordinate)
+                throw InputError(where + "position must be finite and within " +
+                                 kMaxWorldCoordinateText + " world units");
+            if (!std::isfinite(l.power[k]) || l.power[k] < 0 || l.power[k] > kMaxTotalPower)
+                throw InputError(where + "power " + num(l.power[k]) + " is not in [0, " +
+                                 num(kMaxTotalPower) + "] W");
+        }
+    }
+    const glm::dvec3 p = totalEmittedPower(scene);
+    for (int k = 0; k < 3; ++k)
+        if (!(p[k] <= kMaxTotalPower))
+            throw InputError(file + ": the lights emit " + num(p[k]) + " W in total, more than " +
+                             num(kMaxTotalPower) + " W (lower the emission or the scene's scale)");
 }
 
 }  // namespace vdb_bake

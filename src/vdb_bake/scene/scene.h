@@ -79,4 +79,29 @@ struct Scene {
 /// Appends @p other to @p scene (materials re-indexed).
 void appendScene(Scene& scene, const Scene& other);
 
+// Limits of a loaded scene (checkSceneLimits). Beyond them the float arithmetic downstream
+// overflows silently: Embree's ray-triangle test multiplies three distances (~L^3 must stay
+// below FLT_MAX ~3.4e38, so L < ~6e12 between a ray origin and a vertex; 1e11 per coordinate
+// leaves a factor of ~2000), and the photon and render sums multiply the lights' power by
+// kernel weights and geometry factors.
+
+/// Largest |coordinate| of a vertex, point light or camera, world units.
+inline constexpr double kMaxWorldCoordinate = 1e11;
+inline constexpr const char* kMaxWorldCoordinateText = "1e11";
+/// meters_per_unit range: micrometre to 1000 km units.
+inline constexpr double kMinMetersPerUnit = 1e-6, kMaxMetersPerUnit = 1e6;
+/// Largest emitted radiance of a material, W/(sr m^2), and largest total emitted power of the
+/// scene (emissive triangles and point lights, per channel, summed in double), W.
+inline constexpr double kMaxEmission = 1e30, kMaxTotalPower = 1e30;
+
+/// Throws InputError naming @p scene.sourcePath when the scene breaks a limit above: a point
+/// light beyond kMaxWorldCoordinate, non-finite or negative power or emission, an emission or a
+/// total power beyond the limits (the message names the material or light and the power),
+/// meters_per_unit out of range.
+void checkSceneLimits(const Scene& scene);
+
+/// Total emitted power per channel, W: emissive triangles (pi * emission * area, front faces)
+/// and point lights, in double.
+glm::dvec3 totalEmittedPower(const Scene& scene);
+
 }  // namespace vdb_bake

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <set>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -91,8 +92,54 @@ void applyOverride(const Ctx& c, const json& j, const std::string& where, Materi
         glm::dvec3 e = c.colour(j["emission"], where + ".emission");
         for (int k = 0; k < 3; ++k)
             if (e[k] < 0) c.fail(where + ".emission", "must be >= 0");
+            else if (e[k] > kMaxEmission) c.fail(where + ".emission", "must be at most 1e+30 W/(sr m^2)");
         m.emission = glm::vec3(e);
     }
+}
+
+// A parser callback that refuses a key given twice in one object: nlohmann keeps the last
+// silently, so a scene edited by appending a key would bake with whichever came last.
+json::parser_callback_t duplicateKeyCheck(const Ctx& c) {
+    struct Frame {
+        bool array = false;
+        std::string where, lastKey;
+        std::set<std::string> keys;
+    };
+    auto stack = std::make_shared<std::vector<Frame>>();
+    return [c, stack](int, json::parse_event_t event, json& parsed) {
+        using E = json::parse_event_t;
+        switch (event) {
+            case E::object_start:
+            case E::array_start: {
+                Frame f;
+                f.array = event == E::array_start;
+                if (stack->empty()) {
+                    f.where = "top level";
+                } else {
+                    const Frame& up = stack->back();
+                    f.where = up.array ? up.where + "[]"
+                              : up.where == "top level" ? up.lastKey
+                                                        : up.where + "." + up.lastKey;
+                }
+                stack->push_back(std::move(f));
+                break;
+            }
+            case E::object_end:
+            case E::array_end:
+                if (!stack->empty()) stack->pop_back();
+                break;
+            case E::key: {
+                Frame& f = stack->back();
+                f.lastKey = parsed.get<std::string>();
+                if (!f.keys.insert(f.lastKey).second)
+                    c.fail(f.where, "duplicate key '" + f.lastKey + "' (only one may be given)");
+                break;
+            }
+            default:
+                break;
+        }
+        return true;
+    };
 }
 
 }  // namespace
@@ -104,7 +151,7 @@ Scene loadSceneJson(const std::string& path) {
         std::ifstream in(path);
         if (!in) throw InputError(path + ": cannot open for reading");
         try {
-            root = json::parse(in);
+            root = json::parse(in, duplicateKeyCheck(c));
         } catch (const json::exception& e) {
             // parse_error, and out_of_range for a number beyond double (found by fuzzing: '2e444').
             // nlohmann's message starts with "[json.exception.parse_error.101] "; keep the rest.
@@ -120,7 +167,8 @@ Scene loadSceneJson(const std::string& path) {
     Scene scene;
     if (root.contains("meters_per_unit")) {
         scene.metersPerUnit = c.number(root["meters_per_unit"], "meters_per_unit");
-        if (scene.metersPerUnit <= 0) c.fail("meters_per_unit", "must be > 0");
+        if (!(scene.metersPerUnit >= kMinMetersPerUnit && scene.metersPerUnit <= kMaxMetersPerUnit))
+            c.fail("meters_per_unit", "must be in [1e-06, 1e+06] (micrometre to 1000 km units)");
     }
     if (!root.contains("meshes")) c.fail("top level", "missing key 'meshes'");
     const json& meshes = root["meshes"];
@@ -130,7 +178,11 @@ Scene loadSceneJson(const std::string& path) {
         const json& mj = meshes[i];
         c.allowOnly(mj, where, {"file", "transform", "material", "materials"});
         if (!mj.contains("file") || !mj["file"].is_string()) c.fail(where, "missing string 'file'");
-        fs::path file = mj["file"].get<std::string>();
+        const std::string name = mj["file"].get<std::string>();
+        // A C string ends there: the file opened would not be the one named.
+        if (name.find('\0') != std::string::npos) c.fail(where + ".file", "contains a NUL character");
+        if (name.empty()) c.fail(where + ".file", "is empty");
+        fs::path file = name;
         if (file.is_relative()) file = dir / file;
         glm::dmat4 M(1.0);
         if (mj.contains("transform")) M = parseTransform(c, mj["transform"], where + ".transform");
@@ -164,10 +216,16 @@ Scene loadSceneJson(const std::string& path) {
             if (!lights[i].contains("position") || !lights[i].contains("power"))
                 c.fail(where, "needs 'position' and 'power'");
             PointLight l;
-            l.position = glm::vec3(c.vec3(lights[i]["position"], where + ".position"));
+            const glm::dvec3 pos = c.vec3(lights[i]["position"], where + ".position");
+            for (int k = 0; k < 3; ++k)
+                if (std::abs(pos[k]) > kMaxWorldCoordinate)
+                    c.fail(where + ".position", std::string("must be within ") + kMaxWorldCoordinateText +
+                                                    " world units");
+            l.position = glm::vec3(pos);
             glm::dvec3 p = c.colour(lights[i]["power"], where + ".power");
             for (int k = 0; k < 3; ++k)
                 if (p[k] < 0) c.fail(where + ".power", "must be >= 0");
+                else if (p[k] > kMaxTotalPower) c.fail(where + ".power", "must be at most 1e+30 W");
             l.power = glm::vec3(p);
             scene.pointLights.push_back(l);
         }
@@ -183,6 +241,7 @@ Scene loadSceneJson(const std::string& path) {
                 c.fail(where, "missing string 'name'");
             Camera cam;
             cam.name = cams[i]["name"].get<std::string>();
+            if (cam.name.find('\0') != std::string::npos) c.fail(where + ".name", "contains a NUL character");
             if (scene.findCamera(cam.name)) c.fail(where, "duplicate camera name '" + cam.name + "'");
             if (!cams[i].contains("eye") || !cams[i].contains("target"))
                 c.fail(where, "needs 'eye' and 'target'");

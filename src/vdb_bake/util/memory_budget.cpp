@@ -5,7 +5,14 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include <unistd.h>
+
 namespace vdb_bake {
+
+uint64_t physicalMemoryBytes() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), size = ::sysconf(_SC_PAGESIZE);
+    return pages > 0 && size > 0 ? uint64_t(pages) * uint64_t(size) : 0;
+}
 
 uint64_t parseByteSize(const std::string& text, const std::string& flag) {
     auto bad = [&](const std::string& why) -> UsageError {
@@ -13,7 +20,7 @@ uint64_t parseByteSize(const std::string& text, const std::string& flag) {
     };
     if (text.empty()) throw bad("empty size");
     // strtod would accept "nan", "inf", hex and leading blanks; only digits and one dot here.
-    size_t i = 0;
+    size_t i = text[0] == '+' ? 1 : 0;  // "+5G" like "+5" for every number flag
     bool digits = false, dot = false;
     for (; i < text.size(); ++i) {
         const char c = text[i];
@@ -22,7 +29,7 @@ uint64_t parseByteSize(const std::string& text, const std::string& flag) {
         else break;
     }
     if (!digits) throw bad(text[0] == '-' ? "must be > 0" : "not a number");
-    const double value = std::strtod(text.substr(0, i).c_str(), nullptr);
+    const double value = std::strtod(text.substr(0, i).c_str(), nullptr);  // decimal digits only
     std::string suffix = text.substr(i);
     for (auto& c : suffix) c = char(std::toupper(static_cast<unsigned char>(c)));
     double scale = 1.0;

@@ -23,6 +23,9 @@ public:
 /// @p flag for anything else (empty, negative, zero, non-finite, unknown suffix, > 2^60 bytes).
 uint64_t parseByteSize(const std::string& text, const std::string& flag);
 
+/// The machine's physical memory (sysconf), bytes; 0 when unknown.
+uint64_t physicalMemoryBytes();
+
 /// "1.5 GiB", "512 MiB", "300 KiB", "17 B".
 std::string formatBytes(uint64_t bytes);
 

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
@@ -95,10 +96,26 @@ void GridSpec::voxelBox(const openvdb::Coord& ijk, double lo[3], double hi[3]) c
     }
 }
 
+namespace {
+// OpenVDB refuses a scale transform whose determinant is below 3 x its double tolerance
+// (math::ScaleMap: |det| < 3e-15, "Non-zero scale values required"): a voxel side below
+// ~1.442e-5 world units.
+bool tooSmallForOpenVdb(double voxelSize) { return voxelSize * voxelSize * voxelSize < 3e-15; }
+
+std::string num(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+}
+}  // namespace
+
 void validate(const VoxelizeOptions& options) {
     if (options.voxelSize != 0.0) {
         if (!(options.voxelSize > 0.0) || !std::isfinite(options.voxelSize))
             throw UsageError("--voxel-size: must be a positive finite number");
+        if (tooSmallForOpenVdb(options.voxelSize))
+            throw UsageError("--voxel-size " + num(options.voxelSize) +
+                             ": below OpenVDB's smallest voxel (~1.45e-5 world units)");
     } else if (options.resolution < kMinResolution || options.resolution > kMaxResolution) {
         throw UsageError("--resolution: must be in [" + std::to_string(kMinResolution) + ", " +
                          std::to_string(kMaxResolution) + "], got " +
@@ -106,9 +123,10 @@ void validate(const VoxelizeOptions& options) {
     }
 }
 
-GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options) {
+GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const std::string& scene) {
     GridSpec g;
-    if (bounds.empty()) throw InputError("scene has no geometry to voxelize");
+    const std::string who = scene.empty() ? std::string("the scene") : scene;
+    if (bounds.empty()) throw InputError(who + ": scene has no geometry to voxelize");
     const glm::dvec3 ext = bounds.extent();
     const double longest = std::max(ext.x, std::max(ext.y, ext.z));
     g.origin = bounds.lo;
@@ -117,14 +135,22 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options) {
         g.voxelSize = options.voxelSize;
         const double n = std::floor(longest / g.voxelSize) + 1.0;
         if (n > kMaxResolution)
-            throw UsageError("--voxel-size " + std::to_string(options.voxelSize) + " gives " +
-                             std::to_string(n) + " voxels along the longest axis (max " +
-                             std::to_string(kMaxResolution) + ")");
+            throw UsageError("--voxel-size " + num(options.voxelSize) + " gives " + num(n) +
+                             " voxels along the longest axis (max " + std::to_string(kMaxResolution) + ")");
+        if (n < kMinResolution)
+            throw UsageError("--voxel-size " + num(options.voxelSize) + " gives " + num(n) +
+                             " voxel along the longest axis (min " + std::to_string(kMinResolution) +
+                             "): " + who + " is " + num(longest) + " world units wide");
         g.resolution = int(n);
     } else {
-        if (!(longest > 0.0)) throw InputError("scene bounding box has zero extent");
+        if (!(longest > 0.0)) throw InputError(who + ": scene bounding box has zero extent");
         g.resolution = options.resolution;
         g.voxelSize = longest / double(options.resolution - 1);
+        if (tooSmallForOpenVdb(g.voxelSize))
+            throw InputError(who + ": the scene is " + num(longest) + " world units wide, so at --resolution " +
+                             std::to_string(options.resolution) + " a voxel would be " + num(g.voxelSize) +
+                             ", below OpenVDB's smallest (~1.45e-5): scale the scene up "
+                             "(a JSON transform \"scale\") or lower --resolution");
     }
     return g;
 }
@@ -173,7 +199,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                      std::vector<openvdb::Vec3f>* clusterAlbedo, const ProgressFn& progress,
                      const Interrupter* interrupter) {
     const auto t0 = std::chrono::steady_clock::now();
-    const GridSpec grid = chooseGrid(scene.bounds(), options);
+    const GridSpec grid = chooseGrid(scene.bounds(), options, scene.sourcePath);
     const size_t nt = scene.triangleCount();
 
     // Progress: the triangle pass counts touched voxels against the surface-area estimate

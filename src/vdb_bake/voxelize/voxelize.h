@@ -56,7 +56,8 @@ constexpr int kMaxResolution = 32768;
 void validate(const VoxelizeOptions& options);
 
 /// Throws like validate(), and when the voxel size gives more than kMaxResolution voxels.
-GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options);
+/// Errors name @p scene (the scene file) when given.
+GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const std::string& scene = "");
 
 struct VoxelizeStats {
     size_t triangles = 0;          ///< triangles voxelized
