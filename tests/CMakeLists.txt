@@ -27,6 +27,7 @@ add_executable(vdb_bake_tests
     inspect/slice_test.cpp
     util/progress_test.cpp
     integration/cli_tools_test.cpp
+    integration/flag_sweep_test.cpp
     test_paths.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
