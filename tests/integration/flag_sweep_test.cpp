@@ -610,6 +610,8 @@ bool matches(const FlagSpec& s, Num used, Num given) {
 }
 
 const char* kBudget = "vdb_bake: error: --memory-limit: estimated peak memory ";
+// Without a limit, an estimate beyond the machine's physical memory is refused the same way.
+const char* kMachineBudget = "vdb_bake: error: estimated peak memory ";
 
 CaseResult runCase(const Case& c, const Args& args, const std::string& dir) {
     const FlagSpec& s = *c.spec;
@@ -643,7 +645,9 @@ CaseResult runCase(const Case& c, const Args& args, const std::string& dir) {
         return res;
     }
     if (r.code < 0 || r.code > 2) problem("exit code " + std::to_string(r.code));
-    const bool budget = r.code == 1 && r.err.rfind(kBudget, 0) == 0;
+    const bool budget = r.code == 1 && (r.err.rfind(kBudget, 0) == 0 ||
+                                        (r.err.rfind(kMachineBudget, 0) == 0 &&
+                                         r.err.find("is more than this machine's memory") != std::string::npos));
     if (r.code != 0) {
         if (std::count(r.err.begin(), r.err.end(), '\n') != 1 || r.err.empty() ||
             r.err.back() != '\n')
@@ -1043,13 +1047,13 @@ std::vector<FlagSpec> sweepTable() {
         {"--up", {"0", "0", "1"}, {{"--eye", "0.5,0.003,0.001"}, {"--target", "0.5,0,0.001"}}},
     };
     for (const Vec& v : vecs) {
-        // Camera coordinates: finite, within 1e15 world units (as float).
-        FlagSpec s = spec("RenderCamera", "render", v.flag, Kind::Float, closed(-1e15L, 1e15L),
+        // Camera coordinates: finite, within 1e11 world units (scene/scene.h kMaxWorldCoordinate).
+        FlagSpec s = spec("RenderCamera", "render", v.flag, Kind::Float, closed(-1e11L, 1e11L),
                           "render-cache");
         s.tmpl = "{}";
         for (size_t k = 1; k < v.valid.size(); ++k) s.tmpl += "," + v.valid[k];
         s.set = v.others;
-        s.bounds = boundProbes("-1e15", "-1.000001e15", "1e15", "1.000001e15");
+        s.bounds = boundProbes("-1e11", "-1.000001e11", "1e11", "1.000001e11");
         s.extras = vectorProbes(v.valid, false);
         const std::string name = std::string(v.flag).substr(2);
         s.read = verboseNum(R"(camera 'command line': .*)" + name + R"( \(([^,]+),)");
