@@ -197,32 +197,38 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
     const std::string name = cacheBackendName(o.backend);
     checkOutputsAgainstScene(bakeOutputs(o), scene);
     const LightSet lights(scene);  // fails early on a scene without lights
-    if (isPhotonMap(o.backend)) {
-        const double hits = expectedPhotonHits(scene, o.photons.photons, o.photons.maxDepth);
-        const std::string what =
-            name + " photon map of ~" + std::to_string(uint64_t(hits)) + " photon hits";
-        st.memoryEstimateBytes =
-            checkBudget(context.memoryLimit,
-                        photonMapBakeBytes(hits) + scene.triangleCount() * kBytesPerTriangle, what);
-        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
-    } else {
-        checkMipLevels(o.voxelize, scene);
-        const MemoryEstimate est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels);
-        std::string what = "voxel cache " + est.describe();
-        uint64_t bytes = est.bytes;
-        if (!o.dumpPath.empty()) {
-            bytes += photonDumpBytes(o.dumpLimit);
-            what += ", photon dump of <= " + std::to_string(o.dumpLimit) + " hits " +
-                    formatBytes(photonDumpBytes(o.dumpLimit));
-        }
-        st.memoryEstimateBytes = checkBudget(context.memoryLimit, bytes, what);
-        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
-    }
+    if (!isPhotonMap(o.backend)) checkMipLevels(o.voxelize, scene);
     st.seconds.load = secondsSince(t0);
+    // The BVH before the memory estimate: the estimate traces its pilot photons through it.
     auto t = std::chrono::steady_clock::now();
     const EmbreeScene rt(scene);
     st.seconds.bvh = secondsSince(t);
     report.stage("bvh", st.seconds.bvh);
+    const double hits = expectedPhotonHits(rt, lights, o.photons);
+    if (isPhotonMap(o.backend)) {
+        const std::string what =
+            name + " photon map of ~" + std::to_string(uint64_t(hits)) + " photon hits";
+        const uint64_t bytes = photonMapBakeBytes(hits, o.photons.photons, o.backend,
+                                                  !o.voxelize.output.empty(), jobThreads());
+        st.memoryEstimateBytes = checkBudget(context.memoryLimit, bytes, what);
+        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
+    } else {
+        OctreeWork work;
+        work.photons = o.photons.photons;
+        work.photonHits = hits;
+        work.save = !o.voxelize.output.empty();
+        work.dumpLimit = o.dumpPath.empty() ? 0 : o.dumpLimit;
+        work.maxDepth = o.photons.maxDepth;
+        work.threads = jobThreads();
+        const MemoryEstimate est =
+            estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, work);
+        std::string what = "voxel cache " + est.describe();
+        if (!o.dumpPath.empty())
+            what += ", of which photon dump of <= " + std::to_string(o.dumpLimit) + " hits " +
+                    formatBytes(est.dumpBytes);
+        st.memoryEstimateBytes = checkBudget(context.memoryLimit, est.bytes, what);
+        reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
+    }
 
     const std::string& output = o.voxelize.output;
     if (isPhotonMap(o.backend)) {

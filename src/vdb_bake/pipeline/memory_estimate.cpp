@@ -4,15 +4,20 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <numeric>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include <glm/geometric.hpp>
 #include <openvdb/io/File.h>
 
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/cache.h"
-#include "vdb_bake/vdbio/vdb_file.h"
+#include "vdb_bake/cache/normal_cluster.h"
 #include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/vdbio/vdb_file.h"
 
 namespace vdb_bake {
 
@@ -20,62 +25,614 @@ namespace {
 
 std::string count(uint64_t n) {
     char buf[32];
-    if (n >= 1000000) std::snprintf(buf, sizeof buf, "%.1fM", double(n) / 1e6);
-    else if (n >= 1000) std::snprintf(buf, sizeof buf, "%.0fk", double(n) / 1e3);
-    else std::snprintf(buf, sizeof buf, "%llu", (unsigned long long)n);
+    if (n >= 1000000)
+        std::snprintf(buf, sizeof buf, "%.1fM", double(n) / 1e6);
+    else if (n >= 1000)
+        std::snprintf(buf, sizeof buf, "%.0fk", double(n) / 1e3);
+    else
+        std::snprintf(buf, sizeof buf, "%llu", (unsigned long long)n);
     return buf;
 }
 
-// In-memory cache built by loadCache: index tree + cluster + query record.
-constexpr uint64_t kCacheBytesPerVoxel = 40;
-constexpr uint64_t kCacheBytesPerCluster = sizeof(Cluster) + sizeof(QueryRecord);
-// MIP levels, fitted to the Cornell box (1e6 photons): resolution 256 with 7 levels adds
-// 137,663 voxels (the 1/4-per-level count predicts 138,963) with 1.03 clusters each and 145 MiB
-// of peak RSS; resolution 128 with 6 levels adds 33,718 voxels and 81 MiB. Level voxels cost
-// level 0's rate; each level adds ~10 MiB on its own (its huge-page tables, the trees and file
-// grids of its saveCache pass, allocator arenas of the parallel merge).
-constexpr double kMipClustersPerVoxel = 1.05;
-constexpr double kMipBytesPerLevel = 10.0 * 1048576.0;
+constexpr double kMiB = 1048576.0;
+
+// ---- glibc malloc, as the replay models it (see the header) ----------------------------------
+
+// A request that no free memory of its arena can hold is mapped on its own, and unmapped when
+// freed, when it is at least glibc's mmap threshold. The threshold rises to the size of each
+// mapped block freed, up to DEFAULT_MMAP_THRESHOLD_MAX = 32 MiB on 64-bit; the CLI frees a
+// 16 MiB block while loading the scene (measured), so it starts there.
+constexpr double kInitialMmapThreshold = 16.0 * kMiB;
+constexpr double kMaxMmapThreshold = 32.0 * kMiB;
+// Blocks below this fit the holes freed memory leaves between blocks still in use.
+constexpr double kSmallBlock = 1.0 * kMiB;
+
+// Bytes malloc takes for a request of @p n: an 8-byte header, 16-byte granules, 32 at least.
+double chunk(double n) {
+    return std::max(32.0, std::ceil((n + 8.0) / 16.0) * 16.0);
+}
+
+// The memory a replay holds: per arena (the main thread's, and the worker threads' lumped
+// together) the bytes in use and the freed bytes it keeps, plus the mapped blocks. Freed memory
+// is kept as holes when blocks that stay in use were allocated among it (only small blocks
+// reuse holes), or as open space when a stage frees all it allocated (any block that fits
+// reuses it).
+class Replay {
+public:
+    enum Arena { kMain = 0, kWorkers = 1 };
+    enum Freed { kHoles = 0, kOpen = 1, kTop = 2 };
+    struct Block {
+        Arena arena = kMain;
+        double inArena = 0.0, mapped = 0.0, count = 0.0;
+    };
+
+    /// @p count blocks of @p bytes / @p count bytes each.
+    Block alloc(Arena a, double bytes, double count = 1.0) {
+        Block b;
+        b.arena = a;
+        b.count = count;
+        if (bytes <= 0.0) return b;
+        const double block = bytes / std::max(count, 1.0);
+        double left = bytes;
+        if (block < kSmallBlock) take(mFree[a][kHoles], left);
+        if (block <= mFree[a][kOpen]) take(mFree[a][kOpen], left);
+        if (left > 0.0 && block >= mThreshold) b.mapped = left;
+        b.inArena = bytes - b.mapped;
+        mUsed[a] += b.inArena;
+        mMapped += b.mapped;
+        mPeak = std::max(mPeak, resident());
+        return b;
+    }
+    /// kTop: the last blocks of their arena, freed in a run; glibc returns a free top of more
+    /// than its trim threshold (twice the mmap threshold) to the system.
+    void release(const Block& b, Freed how) {
+        if (b.mapped > 0.0)
+            mThreshold = std::max(mThreshold,
+                                  std::min(kMaxMmapThreshold, b.mapped / std::max(b.count, 1.0)));
+        mUsed[b.arena] -= b.inArena;
+        mMapped -= b.mapped;
+        if (how == kTop && b.inArena > trimThreshold()) return;
+        mFree[b.arena][how == kHoles ? kHoles : kOpen] += b.inArena;
+    }
+    /// Work split over @p threads threads: the main thread's share of @p bytes in @p count
+    /// blocks in its arena, the rest in the workers'.
+    std::pair<Block, Block> allocSplit(int threads, double bytes, double count) {
+        const double w = threads > 1 ? double(threads - 1) / double(threads) : 0.0;
+        return {alloc(kMain, bytes * (1.0 - w), count * (1.0 - w)),
+                alloc(kWorkers, bytes * w, count * w)};
+    }
+    void release(const std::pair<Block, Block>& b, Freed how) {
+        release(b.first, how);
+        release(b.second, how);
+    }
+    /// @p count std::vectors of @p n elements of @p elementBytes grown by push_back (capacity
+    /// doubling from 1), filled by @p threads threads at a time; returns the final buffers. A
+    /// vector frees each outgrown buffer next to the one before it, so together they leave one
+    /// open region below its final buffer; the vectors a thread fills later reuse it.
+    Block grow(Arena a, double n, double elementBytes, double count = 1.0, double threads = 1.0) {
+        Block prev;
+        if (n < 1.0 || count <= 0.0) return prev;
+        const double live = std::min(count, std::max(threads, 1.0));
+        double cap = 1.0;
+        for (;; cap *= 2.0) {
+            const Block b = alloc(a, chunk(cap * elementBytes) * live, live);
+            release(prev, kOpen);
+            prev = b;
+            if (cap >= n) break;
+        }
+        const Block later = alloc(a, chunk(cap * elementBytes) * (count - live), count - live);
+        prev.inArena += later.inArena;
+        prev.mapped += later.mapped;
+        prev.count = count;
+        return prev;
+    }
+    /// Free memory at the top of an arena beyond this is returned to the system (glibc's
+    /// M_TRIM_THRESHOLD, twice the mmap threshold while that adjusts itself).
+    double trimThreshold() const { return 2.0 * mThreshold; }
+    /// The end of the process: destructors unmap the mapped blocks (the arenas keep theirs).
+    void unmapAll() { mMapped = 0.0; }
+    /// Pages the process touches that malloc does not count (code).
+    void addPages(double bytes) {
+        mPages += bytes;
+        mPeak = std::max(mPeak, resident());
+    }
+    double peak() const { return mPeak; }
+
+private:
+    static void take(double& from, double& left) {
+        const double t = std::min(from, left);
+        from -= t;
+        left -= t;
+    }
+    double resident() const {
+        return mUsed[0] + mUsed[1] + mFree[0][0] + mFree[0][1] + mFree[1][0] + mFree[1][1] +
+               mMapped + mPages;
+    }
+    double mUsed[2] = {0.0, 0.0};
+    double mFree[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+    double mMapped = 0.0, mPages = 0.0, mPeak = 0.0;
+    double mThreshold = kInitialMmapThreshold;
+};
+
+// File-backed pages malloc does not see: the code of the stages that first runs after the
+// estimate (measured 2.3-4.5 MiB from the check to the end of the CLI's jobs), and at exit the
+// finalizers of the ~150 shared libraries the CLI loads, each paging in a fault-around window
+// (measured 7.4-7.7 MiB).
+constexpr double kStageCodeBytes = 5.0 * kMiB;
+constexpr double kExitCodeBytes = 8.0 * kMiB;
+
+// ---- OpenVDB node sizes ------------------------------------------------------------------------
+
+// Bytes of one leaf of tree type T: the node and its value buffer, two heap blocks.
+template <typename TreeT>
+double leafBytes() {
+    using Leaf = typename TreeT::LeafNodeType;
+    return chunk(double(sizeof(Leaf))) +
+           chunk(double(Leaf::SIZE * sizeof(typename TreeT::ValueType)));
+}
+// The internal node above the leaves and the one above that (5-4-3 trees), one heap block each.
+template <typename TreeT>
+double node4Bytes() {
+    return chunk(double(sizeof(typename TreeT::RootNodeType::ChildNodeType::ChildNodeType)));
+}
+template <typename TreeT>
+double node5Bytes() {
+    return chunk(double(sizeof(typename TreeT::RootNodeType::ChildNodeType)));
+}
+
+// Where a grid's values are: its leaves and internal nodes (the root's map entries are noise).
+struct Nodes {
+    double leaves = 0.0, n4 = 0.0, n5 = 0.0;
+};
+
+template <typename TreeT>
+double gridBytes(const Nodes& n) {
+    return n.leaves * leafBytes<TreeT>() + n.n4 * node4Bytes<TreeT>() + n.n5 * node5Bytes<TreeT>();
+}
+
+// The cache's own index tree (root -> 32^3 -> 8^3 leaves).
+using IndexTree = OctreeCache::IndexGrid::TreeType;
+double indexTreeBytes(double leaves, double nodes) {
+    return leaves * leafBytes<IndexTree>() +
+           nodes * chunk(double(sizeof(IndexTree::RootNodeType::ChildNodeType)));
+}
+
+// Blocks allocated on 2 MiB boundaries and zeroed (cache.cpp allocHugePages).
+double hugePages(double bytes) {
+    const double huge = 2.0 * kMiB;
+    return std::max(1.0, std::ceil(bytes / huge)) * huge;
+}
+
+// ---- what the scene predicts ---------------------------------------------------------------
+
+// The mesh quantities the counts need, computed once per estimate.
+struct MeshTerms {
+    double areaL1 = 0.0;  // sum over triangles of A |n|_1 (world units^2)
+    double triangles = 0.0;
+    glm::dvec3 extent{0.0};
+    // Creases: mesh edges that are open (one triangle) or shared by triangles whose normals are
+    // more than 45 degrees apart (the clustering rule); their |e|_1 and number.
+    double creaseL1 = 0.0, creaseEdges = 0.0;
+    // Per triangle corner: Morton code of the level-0 voxel holding the vertex, and triangle.
+    std::vector<std::pair<uint64_t, uint32_t>> corners;
+    std::vector<glm::dvec3> normals;  // unit normal per triangle
+};
+
+uint64_t spread3(uint64_t v) {
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffull;
+    v = (v | v << 16) & 0x1f0000ff0000ffull;
+    v = (v | v << 8) & 0x100f00f00f00f00full;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
+    v = (v | v << 2) & 0x1249249249249249ull;
+    return v;
+}
+
+MeshTerms meshTerms(const Scene& scene, const GridSpec& grid) {
+    MeshTerms m;
+    const size_t nt = scene.triangleCount();
+    m.triangles = double(nt);
+    m.extent = scene.bounds().extent();
+    std::vector<glm::dvec3>& unit = m.normals;
+    unit.resize(nt);
+    for (size_t t = 0; t < nt; ++t) {
+        const glm::dvec3 n2 = scene.geometricNormal(t);  // length = 2 * area
+        m.areaL1 += 0.5 * (std::abs(n2.x) + std::abs(n2.y) + std::abs(n2.z));
+        const double len = glm::length(n2);
+        unit[t] = len > 0.0 ? n2 / len : glm::dvec3(0.0);
+    }
+    // Vertices welded by position (meshes often repeat a vertex per face).
+    const auto& P = scene.positions;
+    std::vector<uint32_t> order(P.size());
+    std::iota(order.begin(), order.end(), 0u);
+    auto less = [&](uint32_t a, uint32_t b) {
+        return std::tie(P[a].x, P[a].y, P[a].z) < std::tie(P[b].x, P[b].y, P[b].z);
+    };
+    std::sort(order.begin(), order.end(), less);
+    std::vector<uint32_t> weld(P.size());
+    for (size_t i = 0; i < order.size(); ++i)
+        weld[order[i]] = (i > 0 && !less(order[i - 1], order[i])) ? weld[order[i - 1]] : order[i];
+    struct Edge {
+        uint32_t a, b, tri;
+    };
+    std::vector<Edge> edges;
+    edges.reserve(3 * nt);
+    for (size_t t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t a = weld[scene.triangles[t][k]],
+                           b = weld[scene.triangles[t][(k + 1) % 3]];
+            if (a != b) edges.push_back({std::min(a, b), std::max(a, b), uint32_t(t)});
+        }
+    std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
+        return std::tie(x.a, x.b, x.tri) < std::tie(y.a, y.b, y.tri);
+    });
+    for (size_t i = 0; i < edges.size();) {
+        size_t j = i + 1;
+        while (j < edges.size() && edges[j].a == edges[i].a && edges[j].b == edges[i].b) ++j;
+        const bool crease =
+            j - i != 2 ||
+            std::abs(glm::dot(unit[edges[i].tri], unit[edges[i + 1].tri])) < kClusterCosine;
+        if (crease) {
+            const glm::dvec3 d = glm::dvec3(P[edges[i].b]) - glm::dvec3(P[edges[i].a]);
+            m.creaseL1 += std::abs(d.x) + std::abs(d.y) + std::abs(d.z);
+            m.creaseEdges += 1.0;
+        }
+        i = j;
+    }
+    m.corners.reserve(3 * nt);
+    const double inv = 1.0 / grid.voxelSize;
+    for (size_t t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k) {
+            const glm::dvec3 i = (glm::dvec3(scene.vertex(t, k)) - grid.origin) * inv + 0.5;
+            uint64_t code = 0;
+            for (int a = 0; a < 3; ++a)
+                code |= spread3(uint64_t(std::clamp(std::floor(i[a]), 0.0, double((1 << 21) - 1))))
+                        << a;
+            m.corners.push_back({code, uint32_t(t)});
+        }
+    std::sort(m.corners.begin(), m.corners.end());
+    m.corners.erase(std::unique(m.corners.begin(), m.corners.end()), m.corners.end());
+    return m;
+}
+
+// Predicted counts of one level of the cache (voxels of side s).
+struct LevelCounts {
+    double voxels = 0.0, clusters = 0.0, touches = 0.0;
+    Nodes nodes;                // of a grid over all voxels (default 5-4-3 tree)
+    double indexNodes = 0.0;    // 256^3 internal nodes of the index tree
+    double tableEntries = 0.0;  // leaf table: the blocks of the leaves' bounding box
+    std::vector<Nodes> layers;  // the grids of cluster layer k (layers[0] = nodes)
+};
+
+// Cells of @p cellVoxels^3 voxels of side @p s a surface crosses (area rule, and one cell where
+// each crease or open edge ends: a smooth closed mesh adds none however finely it is
+// tessellated), at most the cells of the bounding box.
+double surfaceCells(const MeshTerms& m, double s, double cellVoxels) {
+    const double b = s * cellVoxels;
+    double box = 1.0;
+    for (int a = 0; a < 3; ++a)
+        box *= std::floor(std::floor(m.extent[a] / s + 0.5) / cellVoxels) + 1.0;
+    return std::min(m.areaL1 / (b * b) + std::max(m.creaseEdges, std::min(m.triangles, 1.0)), box);
+}
+
+LevelCounts levelCounts(const MeshTerms& m, double s, int level) {
+    LevelCounts c;
+    c.voxels = surfaceCells(m, s, 1.0);
+    const double creaseVoxels = std::min(m.creaseL1 / s + m.creaseEdges, c.voxels);
+    c.clusters = c.voxels + creaseVoxels;
+    // Every triangle touches a voxel at least, and both surfaces of a crease touch its voxels.
+    c.touches = c.clusters + creaseVoxels + m.triangles;
+    c.nodes.leaves = std::min(surfaceCells(m, s, 8.0), c.voxels);
+    c.nodes.n4 = std::min(surfaceCells(m, s, 128.0), c.nodes.leaves);
+    c.nodes.n5 = std::min(surfaceCells(m, s, 4096.0), c.nodes.n4);
+    c.indexNodes = std::min(surfaceCells(m, s, 256.0), c.nodes.leaves);
+    c.tableEntries = 1.0;
+    for (int a = 0; a < 3; ++a)
+        c.tableEntries *= std::floor(std::floor(m.extent[a] / s + 0.5) / 8.0) + 1.0;
+    c.layers.push_back(c.nodes);
+    if (creaseVoxels <= 0.0) return c;
+    // Layer 1: the voxels along creases.
+    Nodes crease;
+    crease.leaves = std::min(m.creaseL1 / (8.0 * s) + m.creaseEdges, c.nodes.leaves);
+    crease.n4 = std::min(m.creaseL1 / (128.0 * s) + m.creaseEdges, c.nodes.n4);
+    crease.n5 = c.nodes.n5;
+    c.layers.push_back(crease);
+    // Layers 2 and up: the voxels around vertices where more orientations meet (corners), one
+    // cluster per orientation (the clustering rule). A level-l voxel holds the level-0 voxels
+    // whose Morton codes agree above bit 3l.
+    const int shift = 3 * level;
+    std::vector<double> corners;  // corners[k]: voxels holding more than k + 2 clusters
+    std::vector<WeightedNormal> normals;
+    std::vector<uint32_t> tris;
+    const auto& cs = m.corners;
+    for (size_t i = 0; i < cs.size();) {
+        size_t j = i;
+        tris.clear();
+        while (j < cs.size() && (cs[j].first >> shift) == (cs[i].first >> shift))
+            tris.push_back(cs[j++].second);
+        std::sort(tris.begin(), tris.end());
+        tris.erase(std::unique(tris.begin(), tris.end()), tris.end());
+        i = j;
+        if (tris.size() < 3) continue;
+        normals.clear();
+        for (uint32_t t : tris) normals.push_back({m.normals[t], 1.0});
+        const size_t n = clusterNormals(normals).size();
+        for (size_t k = 3; k <= n; ++k) {
+            if (corners.size() < k - 2) corners.push_back(0.0);
+            corners[k - 3] += 1.0;
+        }
+    }
+    for (double v : corners) {
+        Nodes corner;
+        corner.leaves = std::min(v, crease.leaves);
+        corner.n4 = std::min(v, crease.n4);
+        corner.n5 = c.nodes.n5;
+        c.layers.push_back(corner);
+    }
+    return c;
+}
+
+// ---- the jobs' allocations, in their order --------------------------------------------------
+
+using Arena = Replay::Arena;
+using Block = Replay::Block;
+constexpr Arena kMain = Replay::kMain, kWorkers = Replay::kWorkers;
+constexpr Replay::Freed kHoles = Replay::kHoles, kOpen = Replay::kOpen, kTop = Replay::kTop;
+
+// Sizes of the records the stages keep per voxel, cluster, hit or point (their source files).
+constexpr double kTouchBytes = 20.0;       // voxelize.cpp Touch: voxel, triangle, area
+constexpr double kPendingHitBytes = 56.0;  // photon_tracer.cpp PendingHit: Morton key, 4 vec3
+constexpr double kPendingHits = double(1 << 18);  // photon_tracer.cpp kPendingHits
+constexpr double kAccumulatorBytes = 64.0;        // splat.h PhotonAccumulator: 8 int64 per cluster
+// nanoflann's kd-tree over n points: its index array (4 bytes each) and its nodes (leaves of
+// at most 10 points, ~0.3 nodes of 32 bytes per point; measured 9.5 bytes per point).
+constexpr double kKdIndexBytes = 4.0, kKdNodeBytes = 9.5;
+// A PointIndexGrid and PointDataGrid (vdbio/point_file.cpp) hold the attributes and ~6 bytes
+// per point of index and leaf data (measured: 42.3 bytes per point with 36 of attributes).
+constexpr double kPointGridOverhead = 6.0;
+
+// The OctreeCache assign() builds: the index tree, the cluster array, the leaf table on huge
+// pages and its dense block table.
+void allocCache(Replay& r, const LevelCounts& c) {
+    r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
+            2.0 * c.nodes.leaves + c.indexNodes);
+    r.alloc(kMain, chunk(c.clusters * double(sizeof(Cluster))));
+    r.alloc(kMain, hugePages(c.nodes.leaves * double(sizeof(QueryLeaf))));
+    r.alloc(kMain, chunk(8.0 * c.tableEntries));
+}
+
+// voxelize(): touches per chunk of 1024 triangles, merged and sorted; per voxel its clusters
+// (and their albedo); the voxel, offset and cluster arrays assign() reads; the cache. The
+// cache's nodes are allocated among the temporaries, so these leave holes.
+void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albedo, int threads) {
+    const double V = c.voxels, C = c.clusters, T = c.touches;
+    const double chunks = std::max(1.0, std::ceil(triangles / 1024.0));
+    const double w = chunks > 1.0 && threads > 1 ? double(threads - 1) / double(threads) : 0.0;
+    const Block cm = r.grow(kMain, T / chunks, kTouchBytes, chunks * (1.0 - w));
+    const Block cw = r.grow(kWorkers, T / chunks, kTouchBytes, chunks * w, threads - 1.0);
+    const Block touches = r.alloc(kMain, chunk(T * kTouchBytes));
+    r.release(cm, kHoles);
+    r.release(cw, kHoles);
+    const Block groupStart = r.grow(kMain, V, 8.0);
+    // voxelClusters: a vector per voxel, NormalCluster (32 bytes) per cluster; the albedo.
+    const Block vc = r.alloc(kMain, chunk(24.0 * V));
+    const auto vcItems = r.allocSplit(threads, V * chunk(32.0) + (C - V) * 32.0, V);
+    Block va;
+    std::pair<Block, Block> vaItems;
+    if (albedo) {
+        va = r.alloc(kMain, chunk(24.0 * V));
+        vaItems = r.allocSplit(threads, V * chunk(12.0) + (C - V) * 12.0, V);
+    }
+    const Block voxels = r.alloc(kMain, chunk(12.0 * V));
+    const Block offsets = r.alloc(kMain, chunk(8.0 * (V + 1.0)));
+    const Block clusters = r.grow(kMain, C, double(sizeof(Cluster)));
+    allocCache(r, c);
+    if (albedo) r.alloc(kMain, chunk(12.0 * C));
+    for (const Block& b : {touches, groupStart, vc, va, voxels, offsets, clusters})
+        r.release(b, kHoles);
+    r.release(vcItems, kHoles);
+    r.release(vaItems, kHoles);
+}
+
+// tracePhotons(): the splat table; per splat thread an accumulator and a pending-hit buffer
+// (reserved for kPendingHits, touched as far as it fills); the dump's kept hits (they stay
+// until the dump is written: returned); the merged accumulator, freed after writeTo().
+Block replayPhotons(Replay& r, double C, double hits, double photons, int threads,
+                    double dumpPoints) {
+    const double t =
+        std::max(1.0, std::min(double(threads), std::ceil(photons / double(kBatchSize))));
+    const double acc = chunk(C * kAccumulatorBytes);
+    const double pending = chunk(std::min(kPendingHits, hits / t) * kPendingHitBytes);
+    const Block table = r.alloc(kMain, chunk(C * double(sizeof(SplatRecord))));
+    const Block accMain = r.alloc(kMain, acc), pendingMain = r.alloc(kMain, pending);
+    const Block accWorkers = r.alloc(kWorkers, acc * (t - 1.0), t - 1.0);
+    const Block pendingWorkers = r.alloc(kWorkers, pending * (t - 1.0), t - 1.0);
+    Block kept;
+    if (dumpPoints > 0.0) kept = r.grow(kMain, dumpPoints, double(sizeof(DumpedHit)));
+    const Block merged = r.alloc(kMain, acc);
+    for (const Block& b : {accWorkers, pendingWorkers, accMain, pendingMain, table, merged})
+        r.release(b, kOpen);
+    return kept;
+}
+
+// downsample() of @p f into @p c: the parent slots and child lists, the merged clusters per
+// parent, the arrays for assign(), the level's cache (allocated among them: holes).
+void replayMipLevel(Replay& r, const LevelCounts& f, const LevelCounts& c, int threads) {
+    const double Vf = f.voxels, V = c.voxels, C = c.clusters;
+    const Block entries = r.alloc(kMain, chunk(8.0 * Vf));
+    const Block slots = r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
+                                2.0 * c.nodes.leaves + c.indexNodes);
+    const Block parents = r.grow(kMain, V, 12.0);
+    r.release(slots, kHoles);
+    const Block start = r.alloc(kMain, chunk(8.0 * (V + 1.0)));
+    const Block firstCluster = r.alloc(kMain, chunk(4.0 * Vf));
+    r.release(r.alloc(kMain, chunk(8.0 * V)), kHoles);
+    const Block merged = r.alloc(kMain, chunk(24.0 * V));
+    const auto mergedItems = r.allocSplit(
+        threads, V * chunk(double(sizeof(Cluster))) + (C - V) * double(sizeof(Cluster)), V);
+    const Block offsets = r.alloc(kMain, chunk(8.0 * (V + 1.0)));
+    const Block clusters = r.grow(kMain, C, double(sizeof(Cluster)));
+    allocCache(r, c);
+    for (const Block& b : {entries, parents, start, firstCluster, merged, offsets, clusters})
+        r.release(b, kHoles);
+    r.release(mergedItems, kHoles);
+}
+
+// saveCache(): every level's cluster_count grid and per cluster layer 3 vec3 and 3 float grids,
+// level 0's display grids (density; colour and albedo when the albedo is known), all built
+// before the file is written and freed after.
+void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) {
+    std::vector<Block> grids;
+    auto add = [&](double bytes, const Nodes& n) {
+        grids.push_back(r.alloc(kMain, bytes, 2.0 * n.leaves + n.n4 + n.n5));
+    };
+    for (const LevelCounts& c : levels) {
+        add(gridBytes<openvdb::Int32Tree>(c.nodes), c.nodes);
+        for (const Nodes& n : c.layers) {
+            add(3.0 * gridBytes<openvdb::Vec3fTree>(n), n);
+            add(3.0 * gridBytes<openvdb::FloatTree>(n), n);
+        }
+    }
+    add(gridBytes<openvdb::FloatTree>(levels[0].nodes), levels[0].nodes);
+    if (albedo) add(2.0 * gridBytes<openvdb::Vec3fTree>(levels[0].nodes), levels[0].nodes);
+    for (const Block& b : grids) r.release(b, kOpen);
+}
+
+// savePhotonDump(): the sorted copy of the kept hits, the attribute arrays, the point grids.
+void replayDumpSave(Replay& r, double points, const Block& kept) {
+    std::vector<Block> b;
+    b.push_back(r.alloc(kMain, chunk(points * double(sizeof(DumpedHit)))));
+    for (int k = 0; k < 3; ++k) b.push_back(r.alloc(kMain, chunk(points * 12.0)));
+    b.push_back(r.alloc(kMain, chunk(points * 4.0)));
+    b.push_back(r.alloc(kMain, points * (40.0 + kPointGridOverhead), points / 64.0));
+    for (const Block& x : b) r.release(x, kOpen);
+    r.release(kept, kOpen);
+}
+
+// The query tables a render builds (cache.cpp queryTable), one per level it reads.
+void replayQuery(Replay& r, const std::vector<double>& clusters) {
+    for (double c : clusters) r.alloc(kMain, hugePages(c * double(sizeof(QueryRecord))));
+}
+
+// The end of the process: the cache's destructor unmaps its mapped blocks (the arenas keep
+// theirs), then the libraries' finalizers run.
+void replayExit(Replay& r) {
+    r.unmapAll();
+    r.addPages(kExitCodeBytes);
+}
+
+// A kd-tree photon map of @p hits hits: the hits per batch of 1024 photons, the merged array,
+// the kd-tree, the 1-NN points and their tree (the k-NN map is dropped then), and with @p save
+// the point copy, attribute arrays and point grids savePhotonMap writes.
+void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backend, bool save,
+                     int threads) {
+    const double batches = std::max(1.0, std::ceil(photons / double(kBatchSize)));
+    const double point = double(sizeof(StoredPhoton));
+    const double w = threads > 1 ? double(threads - 1) / double(threads) : 0.0;
+    const Block bm = r.grow(kMain, hits / batches, point, batches * (1.0 - w));
+    const Block bw = r.grow(kWorkers, hits / batches, point, batches * w, threads - 1.0);
+    // The merged array fills as the batch buffers are freed in photon order; glibc returns
+    // those only once they form a free top above its trim threshold, which they may not before
+    // the merge ends (measured: the merge's peak varies from the batches + 40 % of the array to
+    // the batches + all of it): count them all.
+    const Block all = r.alloc(kMain, chunk(hits * point));
+    r.release(bm, kTop);
+    r.release(bw, kTop);
+    auto tree = [&](double n) {
+        return std::make_pair(r.alloc(kMain, chunk(n * kKdIndexBytes)),
+                              r.alloc(kMain, n * kKdNodeBytes, n / 256.0));
+    };
+    const auto knn = tree(hits);
+    double points = hits;
+    if (backend == CacheBackend::KdTree1nn) {
+        points = std::ceil(hits / 4.0);  // PrecomputedIrradianceMap stride 4
+        r.alloc(kMain, chunk(points * point));
+        tree(points);
+        r.release(all, kOpen);
+        r.release(knn.first, kOpen);
+        r.release(knn.second, kOpen);
+    }
+    if (save) {
+        std::vector<Block> b;
+        b.push_back(r.alloc(kMain, chunk(points * point)));
+        for (int k = 0; k < 3; ++k) b.push_back(r.alloc(kMain, chunk(points * 12.0)));
+        b.push_back(r.alloc(kMain, points * (36.0 + kPointGridOverhead), points / 64.0));
+        for (const Block& x : b) r.release(x, kOpen);
+    }
+}
+
+struct OctreePlan {
+    std::vector<LevelCounts> levels;
+    double triangles = 0.0;
+};
+
+double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) {
+    Replay r;
+    r.addPages(kStageCodeBytes);
+    replayVoxelize(r, p.levels[0], p.triangles, work.save, work.threads);
+    double dumpPoints = 0.0;
+    Block kept;
+    if (work.photons > 0) {
+        // The dump keeps up to its limit, and never more than the photons can hit (max depth
+        // hits each): the estimate holds it at that bound.
+        if (withDump)
+            dumpPoints = std::min(double(work.dumpLimit),
+                                  double(work.photons) * double(std::max(work.maxDepth, 1)));
+        kept = replayPhotons(r, p.levels[0].clusters, work.photonHits, double(work.photons),
+                             work.threads, dumpPoints);
+    }
+    for (size_t l = 1; l < p.levels.size(); ++l)
+        replayMipLevel(r, p.levels[l - 1], p.levels[l], work.threads);
+    if (work.save) replaySave(r, p.levels, work.save);
+    if (dumpPoints > 0.0) replayDumpSave(r, dumpPoints, kept);
+    if (work.query) {
+        std::vector<double> clusters{p.levels[0].clusters};
+        if (work.queryMips)
+            for (size_t l = 1; l < p.levels.size(); ++l) clusters.push_back(p.levels[l].clusters);
+        replayQuery(r, clusters);
+    }
+    r.alloc(kMain, double(work.imageBytes));
+    replayExit(r);
+    return r.peak();
+}
+
+uint64_t toBytes(double b) {
+    return b > 1e18 ? uint64_t(1e18) : uint64_t(std::ceil(std::max(b, 0.0)));
+}
+
 // Measured: the compressed Cornell cache file expands ~16x when its grids are read.
 constexpr uint64_t kFileExpansion = 16;
 
 }  // namespace
 
 std::string MemoryEstimate::describe() const {
-    return "~" + count(voxels) + " voxels, ~" + count(clusters) + " clusters: " + formatBytes(bytes);
+    return "~" + count(voxels) + " voxels, ~" + count(clusters) +
+           " clusters: " + formatBytes(bytes);
 }
 
-MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels) {
-    const Bounds b = scene.bounds();
-    const GridSpec grid = chooseGrid(b, options);
-    const double s = grid.voxelSize;
-    double crossings = 0.0;
-    for (size_t t = 0; t < scene.triangleCount(); ++t) {
-        const glm::dvec3 n2 = scene.geometricNormal(t);  // length = 2 * area
-        crossings += 0.5 * (std::abs(n2.x) + std::abs(n2.y) + std::abs(n2.z)) / (s * s) + 1.0;
-    }
-    const glm::dvec3 e = b.extent();
-    const double boxVoxels = (std::floor(e.x / s) + 2) * (std::floor(e.y / s) + 2) * (std::floor(e.z / s) + 2);
+MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels,
+                                  const OctreeWork& work) {
+    const GridSpec grid = chooseGrid(scene.bounds(), options);
+    const MeshTerms mesh = meshTerms(scene, grid);
+    OctreePlan plan;
+    plan.triangles = mesh.triangles;
     MemoryEstimate m;
-    const double v = std::min(crossings, boxVoxels);
-    m.voxels = v > 1e18 ? uint64_t(1e18) : uint64_t(std::ceil(v));
-    m.clusters = m.voxels + m.voxels / 20;  // a few voxels on edges and corners hold two or more
-    // MIP levels: a surface crosses ~1/4 as many voxels per level up (~1/3 of level 0 for all
-    // levels), with about as many clusters per voxel.
-    double mipVoxels = 0.0;
-    for (int l = 1; l <= mipLevels; ++l) mipVoxels += std::max(1.0, v / std::pow(4.0, l));
-    const double mipClusters = mipVoxels * kMipClustersPerVoxel;
-    const double bytes = double(m.voxels) * kPeakBytesPerVoxel + double(m.clusters) * kPeakBytesPerCluster +
-                         mipVoxels * kPeakBytesPerVoxel + mipClusters * kPeakBytesPerCluster +
-                         double(mipLevels) * kMipBytesPerLevel +
-                         double(scene.triangleCount()) * kBytesPerTriangle;
-    m.voxels += uint64_t(mipVoxels);
-    m.clusters += uint64_t(mipClusters);
-    m.bytes = bytes > 1e18 ? uint64_t(1e18) : uint64_t(bytes);
+    for (int l = 0; l <= std::max(mipLevels, 0); ++l) {
+        plan.levels.push_back(levelCounts(mesh, grid.voxelSize * double(int64_t(1) << l), l));
+        m.voxels += toBytes(plan.levels.back().voxels);
+        m.clusters += toBytes(plan.levels.back().clusters);
+        m.leaves += toBytes(plan.levels.back().nodes.leaves);
+    }
+    m.bytes = toBytes(replayOctree(plan, work, true));
+    if (work.photons > 0 && work.dumpLimit > 0) {
+        const uint64_t without = toBytes(replayOctree(plan, work, false));
+        m.dumpBytes = m.bytes > without ? m.bytes - without : 0;
+    }
     return m;
 }
 
-MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
+MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool queryMips,
+                                       uint64_t image) {
     initOpenVdb();
     MemoryEstimate m;
     std::error_code ec;
@@ -84,60 +641,167 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path) {
     try {
         CheckedVdbFile file(path);
         const openvdb::GridPtrVecPtr grids = file.gridMetadata();
-        uint64_t gridBytes = 0;
+        double gridBytes = 0.0;
         bool complete = true;
+        struct Level {
+            double voxels = 0.0, clusters = 0.0, countBytes = 0.0, leaves = 0.0, entries = 1.0;
+        };
+        std::vector<Level> levels;
+        auto levelOf = [&](const std::string& name) {
+            const size_t at = name.find("_mip");
+            const size_t l =
+                at == std::string::npos ? 0 : size_t(std::max(0, std::atoi(name.c_str() + at + 4)));
+            if (levels.size() <= l) levels.resize(l + 1);
+            return l;
+        };
         for (const auto& g : *grids) {
-            auto mem = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
-            auto vox = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
+            auto mem =
+                g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
+            auto vox =
+                g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
             if (!mem || !vox) {
                 complete = false;
                 continue;
             }
-            gridBytes += uint64_t(std::max<int64_t>(mem->value(), 0));
+            const double bytes = double(std::max<int64_t>(mem->value(), 0));
+            const double voxels = double(std::max<int64_t>(vox->value(), 0));
+            gridBytes += bytes;
             const std::string& name = g->getName();
-            if (name.rfind("cluster_count", 0) == 0)  // level 0 and the MIP levels
-                m.voxels += uint64_t(std::max<int64_t>(vox->value(), 0));
-            if (name.rfind("normal", 0) == 0) m.clusters += uint64_t(std::max<int64_t>(vox->value(), 0));
+            if (name.rfind("cluster_count", 0) == 0) {  // level 0 and the MIP levels
+                Level& l = levels[levelOf(name)];
+                l.voxels += voxels;
+                l.countBytes = bytes;
+                l.leaves = std::ceil(bytes / leafBytes<openvdb::Int32Tree>());
+                auto lo =
+                    g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
+                auto hi =
+                    g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
+                if (lo && hi)
+                    for (int a = 0; a < 3; ++a)
+                        l.entries *= double(((hi->value()[a] >> 3) - (lo->value()[a] >> 3)) + 1);
+            }
+            if (name.rfind("normal", 0) == 0) levels[levelOf(name)].clusters += voxels;
         }
-        if (!complete) gridBytes = std::max<uint64_t>(gridBytes, uint64_t(fileSize) * kFileExpansion);
-        m.bytes = gridBytes + m.voxels * kCacheBytesPerVoxel + m.clusters * kCacheBytesPerCluster;
+        for (const Level& l : levels) {
+            m.voxels += toBytes(l.voxels);
+            m.clusters += toBytes(l.clusters);
+            m.leaves += toBytes(l.leaves);
+        }
+        if (!complete) gridBytes = std::max(gridBytes, double(fileSize) * double(kFileExpansion));
+        // loadCache: every grid of the file, then per level the voxel, offset and cluster
+        // arrays and the level's cache (allocated among them: holes); the grids go last.
+        Replay r;
+        r.addPages(kStageCodeBytes);
+        const Block fileGrids = r.alloc(kMain, gridBytes, gridBytes / 4096.0);
+        for (const Level& l : levels) {
+            const Block voxels = r.grow(kMain, l.voxels, 12.0);
+            const Block offsets = r.grow(kMain, l.voxels + 1.0, 8.0);
+            const Block clusters = r.grow(kMain, l.clusters, double(sizeof(Cluster)));
+            r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
+            r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
+            r.alloc(kMain, hugePages(l.leaves * double(sizeof(QueryLeaf))));
+            r.alloc(kMain, chunk(8.0 * l.entries));
+            for (const Block& b : {voxels, offsets, clusters}) r.release(b, kHoles);
+        }
+        r.release(fileGrids, kOpen);
+        if (query) {
+            std::vector<double> clusters;
+            for (size_t l = 0; l < levels.size() && (l == 0 || queryMips); ++l)
+                clusters.push_back(levels[l].clusters);
+            replayQuery(r, clusters);
+        }
+        r.alloc(kMain, double(image));
+        replayExit(r);
+        m.bytes = toBytes(r.peak());
     } catch (const std::exception&) {
         m.bytes = 0;  // not a readable VDB: loadCache reports it
     }
     return m;
 }
 
-double meanPhotonHits(const Scene& scene, int maxDepth) {
-    double area = 0.0, q = 0.0;
-    for (size_t i = 0; i < scene.triangleCount(); ++i) {
-        const double ai = 0.5 * glm::length(scene.geometricNormal(i));
-        const glm::vec3& al = scene.materials[scene.triangleMaterial[i]].albedo;
-        area += ai;
-        q += ai * double(std::max(al.x, std::max(al.y, al.z)));
+double expectedPhotonHits(const EmbreeScene& rt, const LightSet& lights,
+                          const PhotonOptions& options) {
+    const uint64_t first = options.first, last = options.last ? options.last : options.photons;
+    if (last <= first) return 0.0;
+    const uint64_t n = std::min<uint64_t>(last - first, kPilotPhotons);
+    double sum = 0.0, sum2 = 0.0;
+    for (uint64_t p = first; p < first + n; ++p) {
+        double hits = 0.0;
+        tracePhotonPath(rt, lights, options, p,
+                        [&](const glm::vec3&, const glm::vec3&, const glm::vec3&,
+                            const glm::vec3&) { hits += 1.0; });
+        sum += hits;
+        sum2 += hits * hits;
     }
-    const double mean = area > 0 ? q / area : 0.0;
-    return std::min(double(maxDepth), 1.0 / std::max(1.0 - mean, 1e-3));
+    if (n == last - first) return sum;
+    const double mean = sum / double(n);
+    const double var = std::max(0.0, sum2 / double(n) - mean * mean);
+    return double(last - first) * (mean + 2.0 * std::sqrt(var / double(n)));
 }
 
-double expectedPhotonHits(const Scene& scene, uint64_t photons, int maxDepth) {
-    return double(photons) * meanPhotonHits(scene, maxDepth);
+uint64_t photonMapBakeBytes(double hits, uint64_t photons, CacheBackend backend, bool save,
+                            int threads) {
+    Replay r;
+    r.addPages(kStageCodeBytes);
+    replayPhotonMap(r, hits, double(photons), backend, save, threads);
+    replayExit(r);
+    return toBytes(r.peak());
 }
 
-uint64_t photonMapBakeBytes(double hits) {
-    return uint64_t(hits * double(sizeof(StoredPhoton) * 4 + 16));
+uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backend, int threads,
+                              uint64_t image) {
+    Replay r;
+    r.addPages(kStageCodeBytes);
+    replayPhotonMap(r, hits, double(photons), backend, false, threads);
+    r.alloc(kMain, double(image));
+    replayExit(r);
+    return toBytes(r.peak());
 }
 
-uint64_t photonMapRenderBytes(double hits) {
-    return uint64_t(hits * double(sizeof(StoredPhoton) * 2 + 16));
+uint64_t pathRenderBytes(uint64_t image) {
+    Replay r;
+    r.addPages(kStageCodeBytes);
+    r.alloc(kMain, double(image));
+    replayExit(r);
+    return toBytes(r.peak());
 }
 
-uint64_t photonMapLoadBytes(const std::string& path) {
+uint64_t photonMapLoadBytes(const std::string& path, uint64_t image) {
     std::error_code ec;
     const auto size = std::filesystem::file_size(path, ec);
-    return ec ? 0 : uint64_t(size) * 2;
+    if (ec) return 0;
+    double gridBytes = double(size) * 2.0, points = double(size) / 40.0;
+    try {
+        CheckedVdbFile file(path);
+        const openvdb::GridPtrVecPtr grids = file.gridMetadata();
+        double bytes = 0.0;
+        bool complete = true;
+        for (const auto& g : *grids) {
+            auto mem =
+                g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
+            if (!mem)
+                complete = false;
+            else
+                bytes += double(std::max<int64_t>(mem->value(), 0));
+        }
+        if (complete) gridBytes = bytes;
+        if (auto stored = file.metadataPtr()->getMetadata<openvdb::Int64Metadata>("stored_points"))
+            points = double(std::max<int64_t>(stored->value(), 0));
+    } catch (const std::exception&) {
+        return 0;  // not a readable VDB: the load reports it
+    }
+    // loadPhotonMap: the file's point grid, the points read from it; then their kd-tree.
+    Replay r;
+    r.addPages(kStageCodeBytes);
+    const Block file = r.alloc(kMain, gridBytes, gridBytes / 4096.0);
+    r.alloc(kMain, chunk(points * double(sizeof(StoredPhoton))));
+    r.release(file, kOpen);
+    r.alloc(kMain, chunk(points * kKdIndexBytes));
+    r.alloc(kMain, points * kKdNodeBytes, points / 256.0);
+    r.alloc(kMain, double(image));
+    replayExit(r);
+    return toBytes(r.peak());
 }
-
-uint64_t photonDumpBytes(uint64_t limit) { return limit * (2 * sizeof(DumpedHit) + 40 + 40); }
 
 uint64_t imageBytes(int width, int height) {
     const uint64_t px = uint64_t(width) * uint64_t(height);

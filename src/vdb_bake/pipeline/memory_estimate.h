@@ -1,75 +1,126 @@
 // Peak-memory estimates made before any large allocation, for `--memory-limit`: one place for
-// every backend and stage (octree bake, kd-tree photon maps, photon dump, cache load, image).
+// every backend and stage (voxelize, octree bake, photon dump, MIP levels, kd-tree photon maps,
+// cache load, render).
 //
-// Pipeline position: uses the scene, the voxel grid choice (voxelize), the photon pass's mean
-// path length and the cache file format; called by the jobs between loading the scene and the
-// first large allocation.
+// Pipeline position: uses the scene, the voxel grid choice (voxelize), a short pilot trace of
+// the photon pass and the cache file format; called by the jobs after loading the scene and
+// building its BVH, before the first allocation that scales with voxels, photons or pixels.
 //
-// The voxel count is estimated from the surface area: a plane of area A with unit normal n
-// crosses about A (|nx| + |ny| + |nz|) / s^2 voxels of side s; each triangle adds one voxel for
-// its border, and the total is capped by the voxels of the bounding box. Bytes per voxel and
-// per cluster are measured peaks (voxelization, photon accumulator and the file grids built by
-// saveCache, which dominate) on the Cornell box at resolutions 256-1024 (~570 B per voxel with
-// ~1.0 cluster per voxel), whose walls fill OpenVDB leaves sparsely — dense geometry costs
-// less per voxel. The estimates are expected within ~25% for surface-like scenes. Planes lying
-// exactly on voxel faces or through voxel edges touch more voxels (closed-box tie rule, up to
-// 2x for a wall on a face plane); the Cornell walls lie on voxel centres and are not affected.
+// How the estimate is made. The jobs check RSS now + the bytes estimated here, so the process's
+// baseline (OpenVDB, Embree, TBB, OIIO and their static data, ~130 MiB on the CLI), the scene
+// and its BVH are measured, not estimated. The bytes here replay the allocations the job will
+// make, in the job's order, with counts predicted from the scene:
+//  * voxels: a plane of area A with unit normal n crosses about A |n|_1 / s^2 voxels of side s,
+//    plus one where each crease or open edge ends, at most the voxels of the bounding box.
+//    Creases are mesh edges (vertices welded by position) that are open or bend by more than
+//    the clustering angle (45 degrees); the voxels along them hold two clusters (an edge e
+//    crosses |e|_1 / s of them). The third and further cluster layers are the voxels around
+//    vertices where that many orientations meet.
+//  * OpenVDB nodes: the same area rule at the side of an 8^3 leaf and of the 128^3, 256^3 and
+//    4096^3 internal nodes, with the sizes of the node types themselves. A leaf holds 512
+//    values whatever its fill, so a wall costs ~650 bytes per voxel in the file grids.
+//  * per thread: every splat thread holds a 64-byte-per-cluster accumulator and a hit buffer
+//    (cache/splat.h, photons/photon_tracer.cpp).
+//  * photon hits: the first kPilotPhotons photons of the bake are traced (the same paths the
+//    bake traces); their mean hit count plus two standard errors scales to the bake.
+// The replay models glibc malloc as it behaves in these jobs: a request that no freed memory of
+// its arena holds is mapped on its own when it is above the mmap threshold (which rises with
+// the mapped blocks freed, to 32 MiB) and returned when freed; smaller ones grow the arena of
+// the allocating thread (the main thread's or a worker's), whose freed memory stays resident;
+// small blocks (tree nodes, per-voxel vectors) reuse it, larger arrays only when a stage freed
+// everything it allocated (no block that stays was allocated among it). Measured against the
+// Cornell box at resolutions 32-512 and 1e4-3e6 photons, every backend and stage
+// (docs/BENCHMARKS.md, "Memory estimate accuracy"): the process's peak is 0-6 % below the
+// estimate (at most 0.5 % above it), except where it is knowingly high: the kd-tree backends'
+// merge of their hit buffers, whose peak varies from run to run (the estimate takes the
+// higher; the lower is up to 15 % below), image-dominated renders (the image is counted at 27
+// bytes per pixel, about twice what the render and OIIO take), a --dump-limit above the bake's
+// hits (the dump is counted at its limit). Planes lying exactly on voxel faces or through voxel
+// edges touch more voxels (closed-box tie rule, up to 2x for a wall on a face plane); the
+// Cornell walls lie on voxel centres and are not affected.
 #pragma once
 
 #include <cstdint>
 #include <string>
 
+#include "vdb_bake/cache/backend.h"
+#include "vdb_bake/photons/photon_tracer.h"
+#include "vdb_bake/scene/embree_scene.h"
+#include "vdb_bake/scene/lights.h"
 #include "vdb_bake/scene/scene.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
 namespace vdb_bake {
 
 struct MemoryEstimate {
-    uint64_t voxels = 0;    ///< estimated active voxels
-    uint64_t clusters = 0;  ///< estimated normal clusters
-    uint64_t bytes = 0;     ///< estimated peak bytes the stage adds to the process
+    uint64_t voxels = 0;     ///< estimated active voxels (all levels)
+    uint64_t clusters = 0;   ///< estimated normal clusters (all levels)
+    uint64_t leaves = 0;     ///< estimated 8^3 leaf nodes of a grid over the voxels (all levels)
+    uint64_t bytes = 0;      ///< estimated peak bytes the stages add to the process (all *Bytes
+                             ///< and estimate* functions include the ~13 MiB of code it pages in)
+    uint64_t dumpBytes = 0;  ///< of which the photon dump (estimateBakeMemory with a dump)
     /// e.g. "~1.7M voxels, ~1.7M clusters: 950 MiB"
     std::string describe() const;
 };
 
-/// Peak bytes per active voxel and per cluster of voxelize + bake + saveCache (see above).
-inline constexpr uint64_t kPeakBytesPerVoxel = 120;
-inline constexpr uint64_t kPeakBytesPerCluster = 450;
-/// Scene arrays plus Embree's BVH, per triangle.
-inline constexpr uint64_t kBytesPerTriangle = 300;
+/// What an octree job does after the estimate, for estimateBakeMemory.
+struct OctreeWork {
+    uint64_t photons = 0;     ///< photons traced into the cache; 0 = voxelize only
+    double photonHits = 0.0;  ///< surface hits they make in total (expectedPhotonHits)
+    bool save = true;         ///< written with saveCache (cluster grids and display grids)
+    uint64_t dumpLimit = 0;   ///< --dump-photons limit; 0 = no dump
+    int maxDepth = 100;       ///< hits per photon at most (the dump is bounded by photons x this)
+    bool query = false;       ///< rendered: the query table of level 0 is built
+    bool queryMips = false;   ///< rendered with --filter mip: the MIP levels' tables too
+    int threads = 1;          ///< threads of the job (one accumulator and hit buffer each)
+    uint64_t imageBytes = 0;  ///< rendered: the image (imageBytes), allocated last
+};
 
-/// Estimated counts and peak bytes of voxelizing (and baking and saving) @p scene with
-/// @p options, and building @p mipLevels MIP levels (mip.h). Throws UsageError for invalid
-/// options, like voxelize().
-MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels = 0);
+/// Photons traced by expectedPhotonHits to measure the mean hits per photon.
+inline constexpr uint64_t kPilotPhotons = 4096;
 
-/// Estimated peak bytes of loadCache(@p path), from the grid statistics OpenVDB stores in the
-/// file header (nothing else is read). Files without them are estimated from the file size; a
-/// file that cannot be read gets estimate 0 and is reported by loadCache.
-MemoryEstimate estimateCacheLoadMemory(const std::string& path);
+/// Estimated counts and peak bytes of voxelizing @p scene with @p options, building
+/// @p mipLevels MIP levels (mip.h) and doing @p work with the cache. Throws UsageError for
+/// invalid options, like voxelize().
+MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options,
+                                  int mipLevels = 0, const OctreeWork& work = {});
 
-/// Mean number of surface hits per photon under Russian roulette on the (area-weighted) albedo
-/// of @p scene, capped by @p maxDepth.
-double meanPhotonHits(const Scene& scene, int maxDepth);
+/// Estimated peak bytes of loadCache(@p path) and, when @p query, of the query tables a
+/// render builds (@p queryMips: of every MIP level too) and its @p image bytes, from the grid
+/// statistics OpenVDB stores in the file header (nothing else is read). Files without them are
+/// estimated from the file size; a file that cannot be read gets estimate 0 and is reported by
+/// loadCache.
+MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query = false,
+                                       bool queryMips = false, uint64_t image = 0);
 
-/// Photon hits a bake of @p photons photons is expected to store (meanPhotonHits each).
-double expectedPhotonHits(const Scene& scene, uint64_t photons, int maxDepth);
+/// Surface hits a bake of @p options is expected to make in total: the first kPilotPhotons
+/// photons of the range are traced through @p rt (each photon's path depends only on its index)
+/// and their mean hit count plus two standard errors is scaled to the range; exact for ranges
+/// of at most kPilotPhotons photons.
+double expectedPhotonHits(const EmbreeScene& rt, const LightSet& lights,
+                          const PhotonOptions& options);
 
-/// Peak bytes a kd-tree photon-map bake adds: the stored hits in the per-batch buffers and the
-/// merged array, the kd-tree index, the 1-NN points and the file writer's point arrays.
-uint64_t photonMapBakeBytes(double hits);
-/// Peak bytes of a kd-tree photon map built in memory for a render (hits, index, 1-NN points).
-uint64_t photonMapRenderBytes(double hits);
-/// Peak bytes of a saved photon map loaded for a render: its points (the file's size, roughly)
-/// plus their kd-tree index; 0 when the file cannot be read (the load reports it).
-uint64_t photonMapLoadBytes(const std::string& path);
+/// Peak bytes a kd-tree photon-map bake of @p photons photons making @p hits hits adds: the
+/// per-batch hit buffers and the merged array, the kd-tree index, the 1-NN points, and with
+/// @p save the copies and point grids savePhotonMap builds.
+uint64_t photonMapBakeBytes(double hits, uint64_t photons, CacheBackend backend, bool save,
+                            int threads);
+/// Peak bytes of a kd-tree photon map built in memory for a render, and its @p image bytes.
+uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backend, int threads,
+                              uint64_t image);
+/// Peak bytes of a saved photon map loaded for a render: the file's point grid (its stored
+/// size), the points read from it and their kd-tree index, and the @p image bytes; 0 when the
+/// file cannot be read (the load reports it).
+uint64_t photonMapLoadBytes(const std::string& path, uint64_t image);
+/// Peak bytes of a path-traced render (no cache): its @p image bytes.
+uint64_t pathRenderBytes(uint64_t image);
 
-/// Bytes a photon dump of @p limit hits can hold at its peak: the kept hits, their sorted copy,
-/// the attribute arrays and the point grid (measured ~40 bytes per point).
-uint64_t photonDumpBytes(uint64_t limit);
-
-/// Bytes of a rendered image of @p width x @p height: the float film, an 8-bit copy per PNG and
-/// OIIO's scanline buffers.
+/// Bytes counted for a rendered image of @p width x @p height: 27 per pixel (the float film, a
+/// float copy, an 8-bit copy). About twice what the render and OIIO take (measured ~15 per pixel
+/// writing a PNG, ~14 an EXR), so image-dominated renders are overestimated.
 uint64_t imageBytes(int width, int height);
+
+/// The BVH and the per-triangle arrays of the ray tracer (scene/embree_scene.h), per triangle.
+inline constexpr uint64_t kBytesPerTriangle = 300;
 
 }  // namespace vdb_bake

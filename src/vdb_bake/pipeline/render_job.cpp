@@ -128,24 +128,40 @@ CacheBackend checkBeforeLoading(const RenderJobOptions& a) {
     return backend;
 }
 
-// Estimated bytes the render adds (cache or photon map, BVH, image), and what they are.
+// Estimated bytes the render adds (cache or photon map, image), and what they are; @p rt and
+// @p lights trace the pilot photons of an in-memory bake.
 std::pair<uint64_t, std::string> renderMemory(const RenderJobOptions& a, CacheBackend backend,
-                                              const BakeJobOptions& bake, const Scene& scene) {
+                                              const BakeJobOptions& bake, const Scene& scene,
+                                              const EmbreeScene& rt, const LightSet& lights) {
     const uint64_t image = imageBytes(a.render.width, a.render.height);
-    const uint64_t bvh = scene.triangleCount() * kBytesPerTriangle;
     std::string what = "image " + formatBytes(image);
-    if (a.render.mode == RenderMode::Path) return {image + bvh, what};
+    if (a.render.mode == RenderMode::Path) return {pathRenderBytes(image), what};
+    const int threads = jobThreads();
     if (isPhotonMap(backend)) {
-        const uint64_t map =
+        const uint64_t bytes =
             a.cachePath.empty()
-                ? photonMapRenderBytes(expectedPhotonHits(scene, bake.photons.photons, bake.photons.maxDepth))
-                : photonMapLoadBytes(a.cachePath);
-        return {map + image + bvh, what + ", " + cacheBackendName(backend) + " photon map " + formatBytes(map)};
+                ? photonMapRenderBytes(expectedPhotonHits(rt, lights, bake.photons),
+                                       bake.photons.photons, backend, threads, image)
+                : photonMapLoadBytes(a.cachePath, image);
+        return {bytes, what + ", " + cacheBackendName(backend) + " photon map " +
+                           formatBytes(bytes > image ? bytes - image : 0)};
     }
-    const MemoryEstimate est =
-        a.cachePath.empty() ? estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels)
-                            : estimateCacheLoadMemory(a.cachePath);
-    return {est.bytes + image + bvh,
+    const bool mips = a.filter == CacheFilter::Mip;
+    MemoryEstimate est;
+    if (a.cachePath.empty()) {
+        OctreeWork work;
+        work.photons = bake.photons.photons;
+        work.photonHits = expectedPhotonHits(rt, lights, bake.photons);
+        work.save = false;
+        work.query = true;
+        work.queryMips = mips;
+        work.threads = threads;
+        work.imageBytes = image;
+        est = estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels, work);
+    } else {
+        est = estimateCacheLoadMemory(a.cachePath, true, mips, image);
+    }
+    return {est.bytes,
             what + ", " + (a.cachePath.empty() ? "in-memory bake " : a.cachePath + " ") + est.describe()};
 }
 
@@ -248,12 +264,13 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     st.backend = backend;
     st.cacheFile = path ? "" : a.cachePath;
     st.memoryLimitBytes = context.memoryLimit;
-    const auto [stageBytes, what] = renderMemory(a, backend, bakeOptions, scene);
-    st.memoryEstimateBytes = checkBudget(context.memoryLimit, stageBytes, what);
-    reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
+    // The BVH before the memory estimate: an in-memory bake's pilot photons trace through it.
     const auto tBvh = std::chrono::steady_clock::now();
     const EmbreeScene rt(scene);
     report.stage("bvh", secondsSince(tBvh));
+    const auto [stageBytes, what] = renderMemory(a, backend, bakeOptions, scene, rt, lights);
+    st.memoryEstimateBytes = checkBudget(context.memoryLimit, stageBytes, what);
+    reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
     st.seconds.load = secondsSince(t0);
     reportCamera(report, r.camera);
     report.detail("render: mode %s, %dx%d, %d spp, %d gather rays, %d light samples, path depth %d, "

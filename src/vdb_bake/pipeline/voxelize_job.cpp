@@ -119,7 +119,10 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     using namespace detail;
     checkOutputsAgainstScene(voxelizeOutputs(options), scene);
     checkMipLevels(options, scene);
-    const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels);
+    OctreeWork work;
+    work.save = !options.output.empty();
+    work.threads = jobThreads();
+    const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels, work);
     VoxelizeJobStats st;
     st.memoryLimitBytes = context.memoryLimit;
     st.memoryEstimateBytes =
