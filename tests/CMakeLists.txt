@@ -22,6 +22,7 @@ add_executable(vdb_bake_tests
     integration/cli_test.cpp
     integration/interrupt_test.cpp
     integration/determinism_test.cpp
+    integration/memory_limit_test.cpp
     inspect/bitmap_font_test.cpp
     inspect/colormap_test.cpp
     inspect/slice_test.cpp
@@ -37,6 +38,11 @@ set_source_files_properties(test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
 target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_cli vdb_bake_lib vdb_bake_warnings GTest::gtest_main
     nlohmann_json::nlohmann_json)
 add_dependencies(vdb_bake_tests vdb_bake)
+# The probe integration/memory_limit_test.cpp runs the CLI under (that file's VDB_BAKE_RSS_PROBE
+# part): a process small enough not to show in the CLI's peak RSS.
+add_executable(vdb_bake_rss_probe integration/memory_limit_test.cpp)
+target_compile_definitions(vdb_bake_rss_probe PRIVATE VDB_BAKE_RSS_PROBE)
+add_dependencies(vdb_bake_tests vdb_bake_rss_probe)
 
 include(GoogleTest)
 gtest_discover_tests(vdb_bake_tests DISCOVERY_TIMEOUT 60)

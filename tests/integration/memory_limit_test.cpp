@@ -1,0 +1,221 @@
+// --memory-limit end to end (issue #16): the CLI's measured peak memory (wait4's ru_maxrss of the
+// child process, the whole process from exec to exit) is within 10 % of the
+// `memory_estimate_bytes` its --stats report, a run under a limit 5 % above that estimate is
+// accepted and stays under the limit, and a limit 5 % below it is refused before anything is
+// written (exit 1, the documented one-line message, no output or temporary file).
+//
+// The CLI runs under a probe (this file built with VDB_BAKE_RSS_PROBE, a separate executable of
+// a few MiB) that forks it and reports its wait4 rusage: Linux carries the high-water RSS of the
+// address space a process leaves across exec(), so a child spawned straight from this test
+// process (hundreds of MiB after the other tests) would report at least that.
+//
+// Under AddressSanitizer or ThreadSanitizer the process's RSS is mostly shadow memory and
+// quarantine, which says nothing about the estimate: the tests skip themselves there.
+#ifdef VDB_BAKE_RSS_PROBE
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+
+// vdb_bake_rss_probe RESULT CMD [ARGS...]: runs CMD and writes "EXIT_CODE MAXRSS_KIB" to RESULT.
+int main(int argc, char** argv) {
+    if (argc < 3) return 2;
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+        ::execv(argv[2], argv + 2);
+        ::_exit(127);
+    }
+    int status = 0;
+    struct rusage usage {};
+    if (pid < 0 || ::wait4(pid, &status, 0, &usage) != pid) return 2;
+    std::FILE* f = std::fopen(argv[1], "w");
+    if (!f) return 2;
+    std::fprintf(f, "%d %ld\n", WIFEXITED(status) ? WEXITSTATUS(status) : -1,
+                 long(usage.ru_maxrss));
+    return std::fclose(f) == 0 ? 0 : 2;
+}
+
+#else
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+extern char** environ;
+
+namespace vdb_bake {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
+#define SKIP_IF_SANITIZED()                                                                      \
+    if (kSanitized)                                                                              \
+    GTEST_SKIP() << "peak RSS under a sanitizer (shadow memory, quarantine) says nothing about " \
+                    "the memory estimate"
+
+struct Run {
+    int code = -1;
+    uint64_t peakBytes = 0;  ///< the child's peak RSS (wait4 ru_maxrss)
+    std::string err;
+};
+
+std::string readAll(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Runs `vdb_bake ARGS` under the probe (see the file comment), stdout and stderr into @p logs.
+Run runCli(const std::vector<std::string>& args, const test::TempDir& logs) {
+    const std::string probe =
+        (std::filesystem::read_symlink("/proc/self/exe").parent_path() / "vdb_bake_rss_probe")
+            .string();
+    const std::string result = logs.path("rusage.txt");
+    std::vector<std::string> argv{probe, result, test::vdbBakeExe()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::vector<char*> cargv;
+    for (std::string& a : argv) cargv.push_back(a.data());
+    cargv.push_back(nullptr);
+    const std::string out = logs.path("stdout.txt"), err = logs.path("stderr.txt");
+    posix_spawn_file_actions_t files;
+    posix_spawn_file_actions_init(&files);
+    posix_spawn_file_actions_addopen(&files, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&files, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    Run r;
+    std::filesystem::remove(result);
+    pid_t pid = -1;
+    const int spawned = ::posix_spawn(&pid, cargv[0], &files, nullptr, cargv.data(), environ);
+    posix_spawn_file_actions_destroy(&files);
+    int status = 0;
+    if (spawned != 0 || ::waitpid(pid, &status, 0) != pid || !WIFEXITED(status) ||
+        WEXITSTATUS(status) != 0) {
+        r.err = "the probe " + probe + " failed";
+        return r;
+    }
+    std::ifstream in(result);
+    long maxRssKib = 0;
+    in >> r.code >> maxRssKib;
+    r.peakBytes = uint64_t(maxRssKib) * 1024u;  // Linux: KiB
+    r.err = readAll(err);
+    return r;
+}
+
+std::vector<std::string> withDir(std::vector<std::string> args, const test::TempDir& dir) {
+    for (std::string& a : args)
+        for (size_t pos; (pos = a.find('@')) != std::string::npos;) a.replace(pos, 1, dir.path(""));
+    return args;
+}
+
+// The three runs of one command (see the file comment). @p outputs are the files it writes
+// (with @ for its directory).
+void checkUnderLimit(const std::vector<std::string>& command,
+                     const std::vector<std::string>& outputs) {
+    test::TempDir logs;
+    const double mib = 1048576.0;
+
+    // (b) The measured peak against the estimate the run reports.
+    uint64_t estimate = 0;
+    {
+        test::TempDir dir;
+        std::vector<std::string> args = withDir(command, dir);
+        args.insert(args.end(), {"--stats", dir.path("s.json"), "--quiet"});
+        const Run r = runCli(args, logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+        const auto stats = nlohmann::json::parse(readAll(dir.path("s.json")));
+        estimate = stats["memory_estimate_bytes"].get<uint64_t>();
+        ASSERT_GT(estimate, 0u);
+        EXPECT_NEAR(double(r.peakBytes), double(estimate), 0.10 * double(estimate))
+            << "measured peak " << double(r.peakBytes) / mib << " MiB, estimate "
+            << double(estimate) / mib << " MiB";
+    }
+
+    // (a) A limit 5 % above the estimate: accepted, and the peak stays under it.
+    {
+        test::TempDir dir;
+        const uint64_t limit = estimate + estimate / 20;
+        std::vector<std::string> args = withDir(command, dir);
+        args.insert(args.end(), {"--memory-limit", std::to_string(limit), "--quiet"});
+        const Run r = runCli(args, logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+        EXPECT_LT(r.peakBytes, limit) << "measured peak " << double(r.peakBytes) / mib
+                                      << " MiB, limit " << double(limit) / mib << " MiB";
+        for (const std::string& o : withDir(outputs, dir)) EXPECT_TRUE(test::fileExists(o)) << o;
+    }
+
+    // (c) A limit 5 % below it: refused before anything is written.
+    {
+        test::TempDir dir;
+        const uint64_t limit = estimate - estimate / 20;
+        std::vector<std::string> args = withDir(command, dir);
+        args.insert(args.end(), {"--memory-limit", std::to_string(limit)});
+        const Run r = runCli(args, logs);
+        EXPECT_EQ(r.code, 1) << r.err;
+        EXPECT_EQ(r.err.rfind("vdb_bake: error: --memory-limit: estimated peak memory ", 0), 0u)
+            << r.err;
+        EXPECT_NE(r.err.find(" exceeds the limit of "), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find("; nothing was done\n"), std::string::npos) << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        for (const std::string& o : withDir(outputs, dir)) EXPECT_FALSE(test::fileExists(o)) << o;
+        for (const auto& e : std::filesystem::directory_iterator(dir.path("")))
+            ADD_FAILURE() << "left behind: " << e.path();
+    }
+}
+
+TEST(MemoryLimit, VoxelizeStaysNearItsEstimate) {
+    SKIP_IF_SANITIZED();
+    checkUnderLimit({"voxelize", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "128"},
+                    {"@c.vdb"});
+}
+
+// The dump is counted at its limit (memory_estimate.cpp): a limit below the bake's ~1.9e5 hits,
+// so that the dump fills it (with a limit above the hits the estimate is high by the difference).
+TEST(MemoryLimit, OctreeBakeWithMipLevelsAndDumpStaysNearItsEstimate) {
+    SKIP_IF_SANITIZED();
+    checkUnderLimit(
+        {"bake", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "96", "--photons", "1e5",
+         "--mip-levels", "3", "--dump-photons", "@p.vdb", "--dump-limit", "5e4"},
+        {"@c.vdb", "@p.vdb"});
+}
+
+TEST(MemoryLimit, KdTreeBakeStaysNearItsEstimate) {
+    SKIP_IF_SANITIZED();
+    checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@k.vdb", "--cache-backend",
+                     "kdtree-knn", "--photons", "3e5"},
+                    {"@k.vdb"});
+}
+
+TEST(MemoryLimit, RenderWithInMemoryBakeStaysNearItsEstimate) {
+    SKIP_IF_SANITIZED();
+    checkUnderLimit(
+        {"render", test::cornellScenePath(), "-o", "@r.png", "--resolution", "64", "--photons",
+         "5e4", "--width", "96", "--height", "96", "--spp", "1", "--gather-rays", "8"},
+        {"@r.png"});
+}
+
+}  // namespace
+}  // namespace vdb_bake
+
+#endif  // VDB_BAKE_RSS_PROBE
