@@ -27,7 +27,9 @@ run_asan() {
   export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:exitcode=86"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
   export LSAN_OPTIONS="suppressions=$PWD/tests/sanitize/lsan.supp"
-  (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy)
+  # The flag sweep (FlagSweep.*: ~1,350 CLI runs, each ~0.2 s of dynamic loading natively and
+  # several times that instrumented) runs natively in README command 2 only.
+  (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy -E '^FlagSweep[.]')
 }
 
 run_tsan() {
