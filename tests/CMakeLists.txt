@@ -13,6 +13,7 @@ add_executable(vdb_bake_tests
     photons/photon_physics_test.cpp
     photons/photon_dump_test.cpp
     render/render_test.cpp
+    render/pixel_sampler_test.cpp
     baseline/photon_map_test.cpp
     vdbio/photon_map_io_test.cpp
     util/interrupt_test.cpp

@@ -3,6 +3,8 @@
 #include "vdb_bake/cache/octree_source.h"
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -209,6 +211,99 @@ TEST(Render, MipImageIdenticalAtOneAndTwoThreads) {
         return renderImage(rt, lights, &source, camera, o).rgb;
     };
     EXPECT_EQ(run(1), run(2));
+}
+
+// Fraction of the pixel [x, x+1] x [y, y+1] (film pixels, y down) below the film line
+// py = A + B px, by clipping the square with the half-plane.
+double coverageBelow(int x, int y, double A, double B) {
+    std::vector<std::pair<double, double>> poly{{x, y}, {x + 1, y}, {x + 1, y + 1}, {x, y + 1}}, out;
+    auto f = [&](const std::pair<double, double>& p) { return p.second - (A + B * p.first); };  // >= 0: lit
+    for (size_t i = 0; i < poly.size(); ++i) {
+        const auto& p = poly[i];
+        const auto& q = poly[(i + 1) % poly.size()];
+        const double fp = f(p), fq = f(q);
+        if (fp >= 0) out.push_back(p);
+        if ((fp >= 0) != (fq >= 0)) {
+            const double t = fp / (fp - fq);
+            out.push_back({p.first + t * (q.first - p.first), p.second + t * (q.second - p.second)});
+        }
+    }
+    double area = 0;
+    for (size_t i = 0; i < out.size(); ++i)
+        area += out[i].first * out[(i + 1) % out.size()].second - out[(i + 1) % out.size()].first * out[i].second;
+    return std::abs(area) / 2;
+}
+
+TEST(Render, EmitterEdgeConvergesToTheCoveredFractionForEverySampleCount) {
+    // An emitter (Le = 1, albedo 0) filling the film below a straight line py = A + B px, seen
+    // head-on by a 90-degree camera at distance 1: film maps affinely onto the plane, so pixel
+    // (x, y)'s exact value is the fraction of its square below the line. Path mode needs no
+    // cache and, with albedo 0, sees Le on the emitter and 0 elsewhere, so every sample is 0 or 1.
+    // For n = 1..64 the mean error over the pixels the edge crosses must be within 4.5 standard
+    // errors (bounded by independent sampling's); the old stratified grid put 2 of 32 samples in
+    // the bottom sixth of every pixel, so the horizontal edge at a 5/6 offset read 0.0625
+    // instead of 1/6 at n = 32.
+    const int W = 32;
+    for (const auto& [A, B] : {std::pair<double, double>{10.0 + 5.0 / 6.0, 0.0}, {9.3, 0.37}}) {
+        Scene s;
+        s.materials.push_back(Material{"light", glm::vec3(0.f), glm::vec3(1.f)});
+        // Film (px, py) -> plane z = 0: X = 2 px / W - 1, Y = 1 - 2 py / W.
+        auto lineY = [&](double X) { return float(1.0 - 2.0 * (A + B * (X + 1.0) * W / 2.0) / W); };
+        addQuad(s, {-3.f, -9.f, 0.f}, {3.f, -9.f, 0.f}, {3.f, lineY(3.0), 0.f}, {-3.f, lineY(-3.0), 0.f}, 0);
+        s.sourcePath = "edge";
+        EmbreeScene rt(s);
+        LightSet lights(s);
+        Camera cam;
+        cam.eye = glm::vec3(0.f, 0.f, 1.f);
+        cam.target = glm::vec3(0.f);
+        cam.fovDegrees = 90.f;
+        PinholeCamera camera(cam, W, W);
+        for (int n = 1; n <= 64; ++n) {
+            RenderOptions o;
+            o.mode = RenderMode::Path;
+            o.width = o.height = W;
+            o.spp = n;
+            const Image img = renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o);
+            double sum = 0, var = 0;
+            int edge = 0;
+            for (int y = 0; y < W; ++y)
+                for (int x = 0; x < W; ++x) {
+                    const double c = coverageBelow(x, y, A, B);
+                    const double v = img.rgb[(size_t(y) * W + x) * 3];
+                    if (c == 0 || c == 1) {
+                        ASSERT_EQ(v, c) << "pixel " << x << "," << y << " away from the edge";
+                        continue;
+                    }
+                    sum += v - c;
+                    var += c * (1 - c) / n;
+                    ++edge;
+                }
+            ASSERT_GT(edge, W / 2);
+            const double bias = sum / edge, se = std::sqrt(var) / edge;
+            EXPECT_LT(std::abs(bias), 4.5 * se) << "edge py = " << A << " + " << B << " px, spp " << n;
+        }
+    }
+}
+
+TEST(Render, ConstantRadianceStaysExactAtEverySampleCount) {
+    // A closed box of Le = 0.7 and albedo 0 seen from inside: every sample is Le, so every pixel
+    // is Le to rounding whatever the number of samples (the box filter's weights sum to one).
+    Scene s = furnace(0.f, 0.7f);
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    Camera cam;
+    cam.eye = glm::vec3(0.5f, 0.45f, 0.55f);
+    cam.target = glm::vec3(0.9f, 0.3f, 0.1f);
+    cam.fovDegrees = 100.f;
+    PinholeCamera camera(cam, 16, 16);
+    for (int n : {1, 2, 3, 5, 7, 16, 31, 32, 33, 64}) {
+        RenderOptions o;
+        o.mode = RenderMode::Path;
+        o.width = o.height = 16;
+        o.spp = n;
+        const Image img = renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o);
+        for (float v : img.rgb) ASSERT_NEAR(v, 0.7f, 1e-6f) << "spp " << n;
+    }
 }
 
 TEST(Camera, PixelAngle) {

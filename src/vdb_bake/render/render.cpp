@@ -1,4 +1,5 @@
 #include "vdb_bake/render/render.h"
+#include "vdb_bake/render/pixel_sampler.h"
 #include "vdb_bake/cache/octree_source.h"
 #include "vdb_bake/util/constants.h"
 
@@ -256,8 +257,6 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
     img.width = o.width;
     img.height = o.height;
     img.rgb.assign(size_t(o.width) * o.height * 3, 0.f);
-    const int sx = int(std::ceil(std::sqrt(double(o.spp))));
-    const int sy = (o.spp + sx - 1) / sx;
     std::vector<Counters> rowCounters(size_t(o.height));
     std::atomic<uint64_t> rowsDone{0};
     tbb::parallel_for(0, o.height, [&](int y) {
@@ -267,11 +266,11 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
             checkInterrupt(interrupter);
             const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);
             Rng rng(o.seed, pixel);
+            const PixelSampler film(o.seed, pixel);
             glm::vec3 sum(0.f);
             for (int s = 0; s < o.spp; ++s) {
-                const float jx = (float(s % sx) + rng.uniform()) / float(sx);
-                const float jy = (float(s / sx) + rng.uniform()) / float(sy);
-                sum += shader.radiance(camera.eye(), camera.direction(x + jx, y + jy), rng);
+                const glm::vec2 u = film.sample(uint32_t(s));
+                sum += shader.radiance(camera.eye(), camera.direction(float(x) + u.x, float(y) + u.y), rng);
             }
             sum /= float(o.spp);
             for (int k = 0; k < 3; ++k) img.rgb[pixel * 3 + size_t(k)] = sum[k];

@@ -9,7 +9,9 @@
 //            cosine-distributed gather rays (E_cache(y) already holds all light reaching y, so
 //            neither emission nor direct light is counted twice)
 //  * path:   unidirectional path tracing with next-event estimation and Russian roulette
-// Determinism: pixel p's samples draw from Rng(seed, p); the image is identical at any thread
+// Film: a box filter over each pixel, its spp points from an Owen-scrambled Sobol sequence
+// (pixel_sampler.h): unbiased for every spp. Determinism: pixel p's points come from
+// PixelSampler(seed, p) and its shading from Rng(seed, p); the image is identical at any thread
 // count.
 #pragma once
 
@@ -37,7 +39,7 @@ const char* renderModeName(RenderMode m);
 struct RenderOptions {
     RenderMode mode = RenderMode::Gather;
     int width = 512, height = 512;
-    int spp = 4;            ///< stratified samples per pixel (box filter)
+    int spp = 4;            ///< primary samples per pixel (box filter, pixel_sampler.h)
     int gatherRays = 64;    ///< gather mode: cosine-distributed rays per primary hit
     int lightSamples = 4;   ///< gather mode: shadow rays per primary hit (path mode: 1 per vertex)
     int maxDepth = 64;      ///< path mode: bounce cap (Russian roulette ends most paths)
