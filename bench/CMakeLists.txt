@@ -13,7 +13,19 @@ endforeach()
 add_executable(vdb_bake_compare compare.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
 target_link_libraries(vdb_bake_compare PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11
     nlohmann_json::nlohmann_json)
+# bench/gather_study: the equal-time split of primary samples, gather rays and light samples
+# (issue #17). Not a Google Benchmark program either; its --quick run is a test.
+add_executable(vdb_bake_gather_study gather_study.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
+target_link_libraries(vdb_bake_gather_study PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11
+    nlohmann_json::nlohmann_json)
 if(VDB_BAKE_BUILD_TESTS)
+    add_test(NAME bench.gather_study_quick
+        COMMAND vdb_bake_gather_study --quick --reference-dir ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(bench.gather_study_quick PROPERTIES
+        PASS_REGULAR_EXPRESSION "render budget 0.02 s.*path tracing given bake \\+ render")
+    add_test(NAME bench.gather_study_bad_split COMMAND vdb_bake_gather_study --evaluate 16x32x8x1)
+    set_tests_properties(bench.gather_study_bad_split PROPERTIES PASS_REGULAR_EXPRESSION
+        "vdb_bake_gather_study: error: --evaluate: expected SPPxSHADExGATHERxLIGHT with SHADE <= SPP \\(e.g. 64x16x4x1\\), got '16x32x8x1'")
     add_test(NAME bench.compare_quick
         COMMAND vdb_bake_compare --quick --json ${CMAKE_CURRENT_BINARY_DIR}/compare_quick.json)
     set_tests_properties(bench.compare_quick PROPERTIES

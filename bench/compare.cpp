@@ -31,6 +31,7 @@
 #include <tbb/global_control.h>
 
 #include "bench_paths.h"
+#include "image_metrics.h"
 #include "procedural.h"
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/pipeline/bake_job.h"
@@ -233,50 +234,6 @@ Frame render(const EmbreeScene& rt, const LightSet& lights, const IrradianceSour
     f.image = renderImage(rt, lights, src, cam, o, &f.stats);
     f.seconds = since(t);
     return f;
-}
-
-// Pixels any of whose 4x4 sub-pixel rays sees an emitter, and their neighbours: their radiance is the light's own
-// (hundreds of times the walls') and differs between renders only by anti-aliasing, which
-// would swamp the error of the illumination being compared.
-std::vector<bool> emitterPixels(const EmbreeScene& rt, const PinholeCamera& cam, int size) {
-    std::vector<bool> mask(size_t(size) * size_t(size), false);
-    const Scene& s = rt.scene();
-    for (int y = 0; y < size; ++y)
-        for (int x = 0; x < size; ++x)
-            for (int j = 0; j < 16 && !mask[size_t(y) * size + x]; ++j) {
-                const glm::vec3 d = cam.direction(x + (j % 4 + 0.5f) / 4.f, y + (j / 4 + 0.5f) / 4.f);
-                const Hit h = rt.intersect(cam.eye(), d);
-                if (h.valid() && glm::length(s.materials[s.triangleMaterial[h.triangle]].emission) > 0.f)
-                    mask[size_t(y) * size + x] = true;
-            }
-    // Grown by one pixel: a light edge can clip a pixel between its 4x4 probe points, and the
-    // pixel across that edge is then fully covered.
-    std::vector<bool> grown = mask;
-    for (int y = 0; y < size; ++y)
-        for (int x = 0; x < size; ++x)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int u = x + dx, v = y + dy;
-                    if (u >= 0 && v >= 0 && u < size && v < size && mask[size_t(v) * size + u])
-                        grown[size_t(y) * size + x] = true;
-                }
-    return grown;
-}
-
-// sqrt(mean (x - ref)^2) / mean(ref) over the RGB values of the unmasked pixels.
-double relativeRmse(const Image& x, const Image& ref, const std::vector<bool>& masked) {
-    double se = 0.0, mean = 0.0;
-    size_t n = 0;
-    for (size_t i = 0; i < ref.rgb.size(); ++i) {
-        if (masked[i / 3]) continue;
-        const double d = double(x.rgb[i]) - double(ref.rgb[i]);
-        se += d * d;
-        mean += ref.rgb[i];
-        ++n;
-    }
-    if (n == 0 || !(mean > 0.0)) return 0.0;
-    mean /= double(n);
-    return std::sqrt(se / double(n)) / mean;
 }
 
 // Raw rtcIntersect1 on recorded gather rays vs the same rays with the octree's batched lookups
@@ -597,7 +554,7 @@ int main(int argc, char** argv) {
             q.spp = a.refSpp;
             q.seed = 1000;  // independent of the compared renders
             const Frame ref = render(rt, lights, nullptr, qc, q);
-            const std::vector<bool> mask = emitterPixels(rt, qc, a.refSize);
+            const std::vector<bool> mask = emitterPixels(rt, qc, a.refSize, a.refSize);
             q.seed = 1;
             q.mode = RenderMode::Gather;
             q.spp = a.qualitySpp;

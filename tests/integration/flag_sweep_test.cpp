@@ -1085,6 +1085,14 @@ std::vector<FlagSpec> sweepTable() {
     image("--gather-rays", 65536, stat({"gather_rays"}), false,
           {{"--width", "1"}, {"--height", "1"}});
     image("--light-samples", 1024, verboseNum(R"((\d+) light samples)"), true);
+    // --shade-spp: 0 (shade all) .. --spp, here 64 (its bound is the --spp given).
+    FlagSpec shade = spec("RenderImage", "render", "--shade-spp", Kind::Int, closed(0, 64),
+                          "render-cache");
+    shade.bounds = boundProbes("0", "-1", "64", "65");
+    shade.set = {{"--spp", "64"}, {"--width", "1"}, {"--height", "1"}};
+    shade.read = stat({"shade_spp"});
+    shade.zeroIsAuto = true;
+    t.push_back(shade);
     FlagSpec pd = spec("RenderImage", "render", "--path-depth", Kind::Int, closed(1, kInt32Max),
                        "render-path");
     pd.bounds = boundProbes("1", "0", "2147483647", "2147483648");

@@ -2,6 +2,7 @@
 #include "vdb_bake/render/render.h"
 #include "vdb_bake/cache/octree_source.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -72,17 +73,20 @@ TEST(Render, FurnaceRadianceIsLeOverOneMinusAlbedoInEveryMode) {
     cam.target = glm::vec3(0.9f, 0.3f, 0.1f);
     cam.fovDegrees = 100.f;
     PinholeCamera camera(cam, 48, 48);
-    for (RenderMode mode : {RenderMode::Path, RenderMode::Direct, RenderMode::Gather}) {
-        RenderOptions o;
-        o.mode = mode;
-        o.width = o.height = 48;
-        o.spp = mode == RenderMode::Path ? 32 : 4;
-        o.gatherRays = 16;
-        Image img = renderImage(rt, lights, &cache, camera, o);
-        std::printf("furnace %s: mean %.4f, expected %.4f\n", renderModeName(mode), meanChannel(img, 0), double(expected));
-        for (int c = 0; c < 3; ++c)
-            EXPECT_NEAR(meanChannel(img, c), expected, 0.02 * expected) << renderModeName(mode);
-    }
+    for (RenderMode mode : {RenderMode::Path, RenderMode::Direct, RenderMode::Gather})
+        for (int shade : {0, 2}) {  // every camera ray shaded, or 2 of them (--shade-spp)
+            RenderOptions o;
+            o.mode = mode;
+            o.width = o.height = 48;
+            o.spp = mode == RenderMode::Path ? 32 : 4;
+            o.shadeSpp = mode == RenderMode::Path && shade ? 8 : shade;
+            o.gatherRays = 16;
+            Image img = renderImage(rt, lights, &cache, camera, o);
+            std::printf("furnace %s, %d of %d shaded: mean %.4f, expected %.4f\n", renderModeName(mode),
+                        o.shadeSpp ? o.shadeSpp : o.spp, o.spp, meanChannel(img, 0), double(expected));
+            for (int c = 0; c < 3; ++c)
+                EXPECT_NEAR(meanChannel(img, c), expected, 0.02 * expected) << renderModeName(mode) << " " << shade;
+        }
 }
 
 Image renderCornell(RenderMode mode, int size, int spp, const OctreeCache* cache, const Scene& s) {
@@ -258,11 +262,14 @@ TEST(Render, EmitterEdgeConvergesToTheCoveredFractionForEverySampleCount) {
         cam.target = glm::vec3(0.f);
         cam.fovDegrees = 90.f;
         PinholeCamera camera(cam, W, W);
-        for (int n = 1; n <= 64; ++n) {
+        for (int n = 1; n <= 128; ++n) {
             RenderOptions o;
             o.mode = RenderMode::Path;
             o.width = o.height = W;
-            o.spp = n;
+            // n > 64: spp n - 64 with a quarter of them shaded (--shade-spp): the edge is
+            // emission, estimated over all camera rays, so it must converge the same way.
+            o.spp = n <= 64 ? n : n - 64;
+            if (n > 64) o.shadeSpp = std::max(1, o.spp / 4);
             const Image img = renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o);
             double sum = 0, var = 0;
             int edge = 0;
@@ -275,12 +282,13 @@ TEST(Render, EmitterEdgeConvergesToTheCoveredFractionForEverySampleCount) {
                         continue;
                     }
                     sum += v - c;
-                    var += c * (1 - c) / n;
+                    var += c * (1 - c) / o.spp;
                     ++edge;
                 }
             ASSERT_GT(edge, W / 2);
             const double bias = sum / edge, se = std::sqrt(var) / edge;
-            EXPECT_LT(std::abs(bias), 4.5 * se) << "edge py = " << A << " + " << B << " px, spp " << n;
+            EXPECT_LT(std::abs(bias), 4.5 * se)
+                << "edge py = " << A << " + " << B << " px, spp " << o.spp << ", shaded " << o.shadeSpp;
         }
     }
 }
@@ -357,6 +365,12 @@ TEST(RenderOptionsTest, BadValues) {
     o = RenderOptions();
     o.spp = 0;
     EXPECT_EQ(msg(o), "--spp: must be in [1, 1048576]");
+    o = RenderOptions();
+    o.spp = 8;
+    o.shadeSpp = 9;
+    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got 9 with --spp 8), or 0 to shade every sample");
+    o.shadeSpp = -1;
+    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got -1 with --spp 8), or 0 to shade every sample");
     o = RenderOptions();
     o.gatherRays = 0;
     EXPECT_EQ(msg(o), "--gather-rays: must be in [1, 65536]");

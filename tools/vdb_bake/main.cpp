@@ -390,7 +390,10 @@ int main(int argc, char** argv) {
     ren.fovFlag = cRender->add_option("--fov", ren.fov, "Field of view along the shorter image axis, degrees (default: the camera's)");
     cRender->add_option("--width", ro.render.width, "Image width")->capture_default_str();
     cRender->add_option("--height", ro.render.height, "Image height")->capture_default_str();
-    cRender->add_option("--spp", ro.render.spp, "Stratified samples per pixel")->capture_default_str();
+    cRender->add_option("--spp", ro.render.spp, "Camera rays per pixel (box filter; Owen-scrambled Sobol)")->capture_default_str();
+    cRender->add_option("--shade-spp", ro.render.shadeSpp,
+                        "Of those, rays per pixel that are shaded (gather, light samples); the rest "
+                        "see emission only, for clean light edges (0 = all)")->capture_default_str();
     cRender->add_option("--gather-rays", ro.render.gatherRays, "Gather rays per primary hit")->capture_default_str();
     cRender->add_option("--light-samples", ro.render.lightSamples, "Shadow rays per primary hit in gather mode")->capture_default_str();
     cRender->add_option("--path-depth", ro.render.maxDepth, "Path mode bounce cap")->capture_default_str();

@@ -195,6 +195,8 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
                        renderModeName(a.render.mode) + ", camera '" + cam.name + "', " +
                        std::to_string(a.render.width) + "x" + std::to_string(a.render.height) +
                        ", " + std::to_string(a.render.spp) + " spp";
+    if (a.render.shadeSpp > 0 && a.render.shadeSpp < a.render.spp)
+        line += " (" + std::to_string(a.render.shadeSpp) + " shaded)";
     if (a.render.mode == RenderMode::Gather)
         line += ", " + std::to_string(a.render.gatherRays) + " gather rays";
     if (a.filter != CacheFilter::Nearest) line += std::string(", ") + cacheFilterName(a.filter) + " filter";
@@ -230,6 +232,7 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
     st.width = a.render.width;
     st.height = a.render.height;
     st.spp = a.render.spp;
+    st.shadeSpp = a.render.shadeSpp > 0 ? a.render.shadeSpp : a.render.spp;
     st.gatherRays = a.render.gatherRays;
     st.filter = a.filter;
     st.mipLevels = mipLevels;
@@ -295,9 +298,10 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
     st.seconds.load = secondsSince(t0);
     reportCamera(report, r.camera);
-    report.detail("render: mode %s, %dx%d, %d spp, %d gather rays, %d light samples, path depth %d, "
-                  "seed %llu, cache %s (%s)",
+    report.detail("render: mode %s, %dx%d, %d spp (%d shaded), %d gather rays, %d light samples, "
+                  "path depth %d, seed %llu, cache %s (%s)",
                   renderModeName(a.render.mode), a.render.width, a.render.height, a.render.spp,
+                  a.render.shadeSpp > 0 ? a.render.shadeSpp : a.render.spp,
                   a.render.gatherRays, a.render.lightSamples, a.render.maxDepth,
                   (unsigned long long)a.render.seed,
                   path                  ? "none (path mode)"

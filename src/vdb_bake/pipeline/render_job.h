@@ -62,6 +62,7 @@ struct RenderJobStats {
     std::string cacheFile;      ///< empty: baked in memory (or path mode)
     std::string camera;
     int width = 0, height = 0, spp = 0, gatherRays = 0;
+    int shadeSpp = 0;           ///< camera rays per pixel that were shaded (resolved: <= spp)
     CacheFilter filter = CacheFilter::Nearest;
     int mipLevels = 0;
     double mipBias = 0.0;

@@ -101,6 +101,7 @@ std::string statsJson(const RenderJobStats& s) {
     st["width"] = s.width;
     st["height"] = s.height;
     st["spp"] = s.spp;
+    st["shade_spp"] = s.shadeSpp;
     st["gather_rays"] = s.gatherRays;
     st["filter"] = cacheFilterName(s.filter);
     st["mip_levels"] = s.mipLevels;

@@ -44,6 +44,9 @@ void validate(const RenderOptions& o) {
         throw UsageError("--width/--height: must be in [1, 65536], got " + std::to_string(o.width) +
                          "x" + std::to_string(o.height));
     if (o.spp < 1 || o.spp > 1 << 20) throw UsageError("--spp: must be in [1, 1048576]");
+    if (o.shadeSpp < 0 || o.shadeSpp > o.spp)
+        throw UsageError("--shade-spp: must be in [1, --spp] (got " + std::to_string(o.shadeSpp) + " with --spp " +
+                         std::to_string(o.spp) + "), or 0 to shade every sample");
     if (o.gatherRays < 1 || o.gatherRays > 1 << 16) throw UsageError("--gather-rays: must be in [1, 65536]");
     if (o.lightSamples < 1 || o.lightSamples > 1024) throw UsageError("--light-samples: must be in [1, 1024]");
     if (o.maxDepth < 1) throw UsageError("--path-depth: must be >= 1");
@@ -75,33 +78,48 @@ public:
         if (mQuery) mQuery->addMipLevelStats(mC.mipLevelSum, mC.mipLookups);
     }
 
-    glm::vec3 radiance(const glm::vec3& org, const glm::vec3& dir, Rng& rng) {
+    // What a camera ray sees, split into the emission it meets (Le) and the light the surface
+    // reflects (Lr): the film averages Le over all of a pixel's rays and Lr over its shaded ones.
+    struct Radiance {
+        glm::vec3 emitted{0.f}, reflected{0.f};
+    };
+
+    Radiance radiance(const glm::vec3& org, const glm::vec3& dir, Rng& rng) {
         ++mC.primary;
+        Radiance r;
         const Hit h = mRt.intersect(org, dir);
-        if (!h.valid()) return glm::vec3(0.f);
+        if (!h.valid()) return r;
         const Material& m = material(h.triangle);
         const glm::vec3 ng = mRt.normal(h.triangle);
         const bool front = glm::dot(ng, dir) < 0.f;
         const glm::vec3 n = front ? ng : -ng;  // normal on the viewer's side
         const glm::vec3 x = org + h.t * dir;
-        glm::vec3 L = front ? m.emission : glm::vec3(0.f);
+        if (front) r.emitted = m.emission;
         switch (mOpt.mode) {
             case RenderMode::Direct: {
-                L += m.albedo * kInvPiF * query(x, n, h.t * mPixelAngle);
+                r.reflected = m.albedo * kInvPiF * query(x, n, h.t * mPixelAngle);
                 break;
             }
             case RenderMode::Gather: {
                 glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamples);
                 E += gatherIrradiance(x, n, rng);
-                L += m.albedo * kInvPiF * E;
+                r.reflected = m.albedo * kInvPiF * E;
                 break;
             }
             case RenderMode::Path: {
-                L += pathFrom(x, n, m.albedo, rng);
+                r.reflected = pathFrom(x, n, m.albedo, rng);
                 break;
             }
         }
-        return L;
+        return r;
+    }
+
+    // Emission seen along a camera ray, nothing else (the film's unshaded rays).
+    glm::vec3 emission(const glm::vec3& org, const glm::vec3& dir) {
+        ++mC.primary;
+        const Hit h = mRt.intersect(org, dir);
+        if (!h.valid() || glm::dot(mRt.normal(h.triangle), dir) >= 0.f) return glm::vec3(0.f);
+        return material(h.triangle).emission;
     }
 
 private:
@@ -257,6 +275,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
     img.width = o.width;
     img.height = o.height;
     img.rgb.assign(size_t(o.width) * o.height * 3, 0.f);
+    const int shaded = o.shadeSpp > 0 ? o.shadeSpp : o.spp;
     std::vector<Counters> rowCounters(size_t(o.height));
     std::atomic<uint64_t> rowsDone{0};
     tbb::parallel_for(0, o.height, [&](int y) {
@@ -267,12 +286,21 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
             const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);
             Rng rng(o.seed, pixel);
             const PixelSampler film(o.seed, pixel);
-            glm::vec3 sum(0.f);
+            // Two unbiased box-filter estimates added: emission over all spp rays, reflected
+            // light over the first `shaded` (a prefix of the sequence, itself well spread).
+            glm::vec3 emitted(0.f), reflected(0.f);
             for (int s = 0; s < o.spp; ++s) {
                 const glm::vec2 u = film.sample(uint32_t(s));
-                sum += shader.radiance(camera.eye(), camera.direction(float(x) + u.x, float(y) + u.y), rng);
+                const glm::vec3 d = camera.direction(float(x) + u.x, float(y) + u.y);
+                if (s < shaded) {
+                    const Shader::Radiance r = shader.radiance(camera.eye(), d, rng);
+                    emitted += r.emitted;
+                    reflected += r.reflected;
+                } else {
+                    emitted += shader.emission(camera.eye(), d);
+                }
             }
-            sum /= float(o.spp);
+            const glm::vec3 sum = emitted / float(o.spp) + reflected / float(shaded);
             for (int k = 0; k < 3; ++k) img.rgb[pixel * 3 + size_t(k)] = sum[k];
         }
         shader.finish();

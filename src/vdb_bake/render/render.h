@@ -10,7 +10,8 @@
 //            neither emission nor direct light is counted twice)
 //  * path:   unidirectional path tracing with next-event estimation and Russian roulette
 // Film: a box filter over each pixel, its spp points from an Owen-scrambled Sobol sequence
-// (pixel_sampler.h): unbiased for every spp. Determinism: pixel p's points come from
+// (pixel_sampler.h): unbiased for every spp. Emission seen directly is averaged over all spp
+// camera rays, reflected light over the first shadeSpp of them (RenderOptions::shadeSpp). Determinism: pixel p's points come from
 // PixelSampler(seed, p) and its shading from Rng(seed, p); the image is identical at any thread
 // count.
 #pragma once
@@ -39,7 +40,12 @@ const char* renderModeName(RenderMode m);
 struct RenderOptions {
     RenderMode mode = RenderMode::Gather;
     int width = 512, height = 512;
-    int spp = 4;            ///< primary samples per pixel (box filter, pixel_sampler.h)
+    int spp = 4;            ///< camera rays per pixel (box filter, pixel_sampler.h)
+    /// Of those, how many are shaded (gather, light samples, path, cache query); the others see
+    /// emission only. 0 = all. Emission is averaged over all spp rays and reflected light over
+    /// the shaded ones: both unbiased, and an emitter's edges get spp rays at the cost of one
+    /// ray each while the costly shading runs shadeSpp times.
+    int shadeSpp = 0;
     int gatherRays = 64;    ///< gather mode: cosine-distributed rays per primary hit
     int lightSamples = 4;   ///< gather mode: shadow rays per primary hit (path mode: 1 per vertex)
     int maxDepth = 64;      ///< path mode: bounce cap (Russian roulette ends most paths)
