@@ -62,9 +62,13 @@ inline uint32_t owenScramble(uint32_t x, uint32_t seed) {
 /// The sample points of one pixel.
 class PixelSampler {
 public:
-    /// Points of pixel @p pixel (row-major index) of a render seeded with @p seed.
-    PixelSampler(uint64_t seed, uint64_t pixel) {
-        const uint64_t h = splitmix64(seed ^ splitmix64(pixel ^ 0x5851F42D4C957F2Dull));
+    /// Points of pixel @p pixel (row-major index) of a render seeded with @p seed. Each
+    /// @p dimension (a pair of the render's sample dimensions: film, light, gather, bounce) gets
+    /// its own scramble, so the pairs are independent while each is stratified ("padded"
+    /// sequences, as pbrt's PaddedSobolSampler).
+    PixelSampler(uint64_t seed, uint64_t pixel, uint32_t dimension = 0) {
+        const uint64_t h = splitmix64((seed ^ splitmix64(pixel ^ 0x5851F42D4C957F2Dull)) +
+                                      uint64_t(dimension) * 0x9E3779B97F4A7C15ull);
         const uint64_t g = splitmix64(h);
         mSeed[0] = uint32_t(h);
         mSeed[1] = uint32_t(h >> 32);

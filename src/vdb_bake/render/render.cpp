@@ -84,7 +84,17 @@ public:
         glm::vec3 emitted{0.f}, reflected{0.f};
     };
 
-    Radiance radiance(const glm::vec3& org, const glm::vec3& dir, Rng& rng) {
+    // The stratified points of the pixel being shaded (each pair of dimensions its own
+    // scrambled sequence), numbered across the pixel's shaded samples: light sample j of
+    // shaded sample s is point s * lightSamples + j, gather ray k is s * gatherRays + k.
+    void beginPixel(uint64_t seed, uint64_t pixel) {
+        mLightPoints = PixelSampler(seed, pixel, kLightDimension);
+        mGatherPoints = PixelSampler(seed, pixel, kGatherDimension);
+        mBouncePoints = PixelSampler(seed, pixel, kBounceDimension);
+    }
+
+    // @p sample: index of this shaded sample in its pixel (beginPixel first).
+    Radiance radiance(const glm::vec3& org, const glm::vec3& dir, Rng& rng, uint32_t sample) {
         ++mC.primary;
         Radiance r;
         const Hit h = mRt.intersect(org, dir);
@@ -101,13 +111,14 @@ public:
                 break;
             }
             case RenderMode::Gather: {
-                glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamples);
-                E += gatherIrradiance(x, n, rng);
+                const uint32_t ls = uint32_t(mOpt.lightSamples), gs = uint32_t(mOpt.gatherRays);
+                glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamples, &mLightPoints, sample * ls);
+                E += gatherIrradiance(x, n, rng, sample * gs);
                 r.reflected = m.albedo * kInvPiF * E;
                 break;
             }
             case RenderMode::Path: {
-                r.reflected = pathFrom(x, n, m.albedo, rng);
+                r.reflected = pathFrom(x, n, m.albedo, rng, sample);
                 break;
             }
         }
@@ -137,12 +148,24 @@ private:
         return {e.x(), e.y(), e.z()};
     }
 
-    // Irradiance (W/m^2) at x on side n from the lights, `samples` shadow rays.
-    glm::vec3 directIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng, int samples) {
+    // Irradiance (W/m^2) at x on side n from the lights, `samples` shadow rays; with @p points,
+    // shadow ray s takes point first + s of them (light choice, then position on the light),
+    // else independent numbers from @p rng.
+    glm::vec3 directIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng, int samples,
+                               const PixelSampler* points = nullptr, uint32_t first = 0) {
         glm::vec3 E(0.f);
         const glm::vec3 o = x + mRt.epsilon() * n;
         for (int s = 0; s < samples; ++s) {
-            const size_t li = mLights.choose(rng.uniform());
+            glm::vec2 u;
+            size_t li;
+            if (points) {
+                u = points->sample(first + uint32_t(s));
+                li = mLights.choose(u.x, u.x);
+            } else {
+                li = mLights.choose(rng.uniform());
+                u.x = rng.uniform();
+                u.y = rng.uniform();
+            }
             const LightSet::Light& l = mLights.lights()[li];
             const float pl = float(mLights.probability(li));
             glm::vec3 y, contrib;
@@ -154,7 +177,7 @@ private:
                 if (cosx <= 0.f) continue;
                 contrib = l.power * float(1.0 / kFourPi) * cosx / (d2 * mM2);
             } else {
-                const glm::vec3 b = sampleTriangleBarycentric(rng.uniform(), rng.uniform());
+                const glm::vec3 b = sampleTriangleBarycentric(u.x, u.y);
                 const auto& t = mScene.triangles[l.triangle];
                 y = b.x * mScene.positions[t[0]] + b.y * mScene.positions[t[1]] + b.z * mScene.positions[t[2]];
                 const glm::vec3 d = y - o;
@@ -180,12 +203,15 @@ private:
     // cache record as it comes), then queries in one timed loop, so the query share of the
     // frame can be reported; the prefetches are outside that loop, so the honest query share
     // is measured by bench/compare against a frame without a cache.
-    glm::vec3 gatherIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng) {
+    // Gather ray g takes the pixel's gather point first + g.
+    glm::vec3 gatherIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng, uint32_t first) {
+        (void)rng;
         const glm::vec3 o = x + mRt.epsilon() * n;
         mGatherHits.clear();
         mW.clear();
         for (int g = 0; g < mOpt.gatherRays; ++g) {
-            const glm::vec3 d = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
+            const glm::vec2 u = mGatherPoints.sample(first + uint32_t(g));
+            const glm::vec3 d = sampleCosineHemisphere(n, u.x, u.y);
             ++mC.gather;
             const Hit h = mRt.intersect(o, d);
             if (!h.valid()) continue;
@@ -216,16 +242,24 @@ private:
     }
 
     // Reflected radiance at x (albedo a, normal n) by path tracing with NEE; emission reached by
-    // bounce rays is not added (light sampling accounts for it).
-    glm::vec3 pathFrom(glm::vec3 x, glm::vec3 n, glm::vec3 a, Rng& rng) {
+    // bounce rays is not added (light sampling accounts for it). The first vertex's light
+    // sample and bounce take the pixel's stratified points (index @p sample), deeper ones rng.
+    glm::vec3 pathFrom(glm::vec3 x, glm::vec3 n, glm::vec3 a, Rng& rng, uint32_t sample) {
         glm::vec3 L(0.f), T(1.f);
         for (int depth = 0; depth < mOpt.maxDepth; ++depth) {
-            L += T * a * kInvPiF * directIrradiance(x, n, rng, 1);
+            L += T * a * kInvPiF * directIrradiance(x, n, rng, 1, depth == 0 ? &mLightPoints : nullptr, sample);
             const float q = std::max(a.x, std::max(a.y, a.z));
             if (q <= 0.f || rng.uniform() >= q) break;
             T *= a / q;
             const glm::vec3 o = x + mRt.epsilon() * n;
-            const glm::vec3 d = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
+            glm::vec2 u;
+            if (depth == 0) {
+                u = mBouncePoints.sample(sample);
+            } else {
+                u.x = rng.uniform();
+                u.y = rng.uniform();
+            }
+            const glm::vec3 d = sampleCosineHemisphere(n, u.x, u.y);
             ++mC.path;
             const Hit h = mRt.intersect(o, d);
             if (!h.valid()) break;
@@ -249,6 +283,9 @@ private:
     bool mFootprints;   // the source filters by ray footprint: compute and pass them
     float mPixelAngle;  // radians per pixel of the camera (primary-ray footprint per unit distance)
     std::unique_ptr<IrradianceLookup> mQuery;
+    static constexpr uint32_t kLightDimension = 1, kGatherDimension = 2, kBounceDimension = 3;
+    PixelSampler mLightPoints{0, 0, kLightDimension}, mGatherPoints{0, 0, kGatherDimension},
+        mBouncePoints{0, 0, kBounceDimension};
     std::vector<GatherHit> mGatherHits;
     std::vector<openvdb::Vec3f> mP, mN, mE;  // gather-hit batch for the cache
     std::vector<float> mW;                   // its footprints, world units (mFootprints only)
@@ -286,6 +323,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
             const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);
             Rng rng(o.seed, pixel);
             const PixelSampler film(o.seed, pixel);
+            shader.beginPixel(o.seed, pixel);
             // Two unbiased box-filter estimates added: emission over all spp rays, reflected
             // light over the first `shaded` (a prefix of the sequence, itself well spread).
             glm::vec3 emitted(0.f), reflected(0.f);
@@ -293,7 +331,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
                 const glm::vec2 u = film.sample(uint32_t(s));
                 const glm::vec3 d = camera.direction(float(x) + u.x, float(y) + u.y);
                 if (s < shaded) {
-                    const Shader::Radiance r = shader.radiance(camera.eye(), d, rng);
+                    const Shader::Radiance r = shader.radiance(camera.eye(), d, rng, uint32_t(s));
                     emitted += r.emitted;
                     reflected += r.reflected;
                 } else {

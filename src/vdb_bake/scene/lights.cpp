@@ -54,6 +54,14 @@ size_t LightSet::choose(float u) const {
     return std::min(size_t(it - mCdf.begin()), mLights.size() - 1);
 }
 
+size_t LightSet::choose(float u, float& remapped) const {
+    const size_t i = choose(u);
+    const double lo = i ? mCdf[i - 1] : 0.0, width = mCdf[i] - lo;
+    const double r = width > 0.0 ? (double(u) - lo) / width : 0.0;
+    remapped = float(std::clamp(r, 0.0, double(0x1.fffffep-1f)));
+    return i;
+}
+
 LightSet::Emission LightSet::emit(Rng& rng) const {
     const size_t i = choose(rng.uniform());
     const Light& l = mLights[i];

@@ -39,6 +39,10 @@ public:
     double probability(size_t i) const { return mProbability[i]; }
     /// Index of a light chosen with probability(i), from one uniform number.
     size_t choose(float u) const;
+    /// The same choice from @p u in [0, 1), with @p u's position inside the chosen light's
+    /// interval of the CDF rescaled to [0, 1) in @p remapped: a second uniform number from the
+    /// first, so a stratified @p u stays stratified over the chosen light (renderer samplers).
+    size_t choose(float u, float& remapped) const;
 
 private:
     const Scene& mScene;
