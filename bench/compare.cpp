@@ -474,7 +474,7 @@ int main(int argc, char** argv) {
         // Writing the sums into the clusters and building the query tables is part of making
         // the cache usable.
         const double tFinish = timed([&] {
-            acc->writeTo(*cache);
+            writeIrradiance(*acc, po.photons, *cache);
             cache->queryTable();
             acc.reset();
         });
@@ -525,7 +525,7 @@ int main(int argc, char** argv) {
             VoxelizeOptions bvo;
             bvo.resolution = a.resolution;
             OctreeCache bcache = voxelize(big, bvo);
-            tracePhotons(brt, blights, bcache, po).writeTo(bcache);
+            writeIrradiance(tracePhotons(brt, blights, bcache, po), po.photons, bcache);
             PhotonMapBake bknn = bakePhotonMap(brt, blights, po, CacheBackend::KdTreeKnn, a.knn);
             PrecomputedIrradianceMap bnn(*bknn.knn);
             Camera bc;

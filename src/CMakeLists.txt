@@ -23,6 +23,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/cache/filtered_query.cpp
     vdb_bake/voxelize/tri_box.cpp
     vdb_bake/voxelize/voxelize.cpp
+    vdb_bake/photons/photon_rounds.cpp
     vdb_bake/photons/photon_tracer.cpp
     vdb_bake/photons/photon_dump.cpp
     vdb_bake/baseline/photon_map.cpp

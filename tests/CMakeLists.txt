@@ -12,6 +12,7 @@ add_executable(vdb_bake_tests
     cache/mip_test.cpp
     photons/photon_physics_test.cpp
     photons/photon_dump_test.cpp
+    photons/photon_rounds_test.cpp
     render/render_test.cpp
     baseline/photon_map_test.cpp
     vdbio/photon_map_io_test.cpp

@@ -983,6 +983,17 @@ void addPhotonFlags(std::vector<FlagSpec>& t, const std::string& test, const std
     depth.read = verbose ? verboseNum(R"(photons: \d+, max depth (\d+))") : stat({"max_depth"});
     depth.verbose = verbose;
     t.push_back(depth);
+
+    // --target-error: a relative error in (0, 1]; the base bake's photons are one round.
+    FlagSpec target = spec(test, sub, "--target-error", Kind::Float, Range{0, 1, true, false}, base);
+    target.n = "0.05";
+    target.l = "0.5";
+    target.f = "0.25";
+    target.bounds = boundProbes("5e-324", "0", "1", "1.000001");
+    target.read = verbose ? verboseNum(R"(target error (\S+): rounds)") : stat({"target_error", "target"});
+    target.verbose = verbose;
+    if (verbose) target.relTol = 1e-5L;
+    t.push_back(target);
 }
 
 FlagSpec seedFlag(const std::string& test, const std::string& sub, const std::string& base,

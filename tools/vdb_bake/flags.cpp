@@ -9,6 +9,7 @@
 #include <regex>
 
 #include "vdb_bake/cache/backend.h"
+#include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake::cli {
@@ -56,6 +57,17 @@ CLI::Validator positive() {
             return std::isfinite(v) ? "" : "must be a positive finite number";
         },
         "> 0");
+}
+
+CLI::Validator relativeError() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            double v = 0.0;
+            return CLI::detail::lexical_cast(s, v) && v > 0.0 && v <= 1.0
+                       ? ""
+                       : withoutFlag(kTargetErrorRange);
+        },
+        "(0, 1]");
 }
 
 // A flag whose value, when given, must be in [lo, hi] (its field uses 0 for "automatic").

@@ -30,6 +30,8 @@ CLI::Validator intRange(int lo, int hi);
 
 /// An unsigned flag: CLI11 would wrap "-1" around to 2^64 - 1.
 CLI::Validator notNegative();
+/// --target-error: a relative error in (0, 1] (photons/photon_tracer.h kTargetErrorRange).
+CLI::Validator relativeError();
 
 /// Every value flag of every subcommand of @p app: numbers are decimal (CLI11 reads 010 as octal
 /// and 0x10 as hex, and clamps an unsigned overflow), and no flag takes an empty value.

@@ -152,7 +152,11 @@ std::vector<CLI::Option*> addPhotonOptions(CLI::App* c, BakeJobOptions& o, doubl
             c->add_option("--radius", o.photons.radius,
                           p + "Photon footprint radius, world units (default: automatic, ~50 photons per kernel)")
                 ->check(positive()),
-            c->add_option("--max-depth", o.photons.maxDepth, p + "Cap on bounces per photon")->capture_default_str()};
+            c->add_option("--max-depth", o.photons.maxDepth, p + "Cap on bounces per photon")->capture_default_str(),
+            c->add_option("--target-error", o.photons.targetError,
+                          p + "Trace photons in doubling rounds until the estimated relative RMS "
+                              "noise of the cache is <= this, --photons at most (octree)")
+                ->check(relativeError())};
 }
 
 // Options checked after parsing: counts given as numbers, and the rules of the job.

@@ -40,14 +40,15 @@ void PhotonAccumulator::merge(const PhotonAccumulator& other) {
     for (size_t i = 0; i < mClusters * kSlots; ++i) mAcc[i] += other.mAcc[i];
 }
 
-void PhotonAccumulator::writeTo(OctreeCache& cache) const {
+void PhotonAccumulator::writeTo(OctreeCache& cache, double irradianceScale) const {
     VDB_BAKE_CHECK(cache.clusterCount() == mClusters, "accumulator size");
     auto& cl = cache.clusters();
+    const double qE = mQE * irradianceScale;
     for (size_t c = 0; c < mClusters; ++c) {
         const int64_t* a = &mAcc[c * kSlots];
         for (int side = 0; side < 2; ++side) {
             for (int k = 0; k < 3; ++k)
-                cl[c].irradiance[side][k] = float(double(a[3 * side + k]) * mQE);
+                cl[c].irradiance[side][k] = float(double(a[3 * side + k]) * qE);
             cl[c].weight[side] = float(double(a[6 + side]) * mQW);
         }
     }

@@ -60,8 +60,10 @@ public:
     }
     /// Adds @p other's sums (same size and quanta required).
     void merge(const PhotonAccumulator& other);
-    /// Writes irradiance and weight of every cluster (other fields untouched).
-    void writeTo(OctreeCache& cache) const;
+    /// Writes irradiance (the sums times @p irradianceScale) and weight of every cluster (other
+    /// fields untouched). The photon pass splats with a fixed power per photon and scales by the
+    /// photon count here (photons/photon_tracer.h, writeIrradiance).
+    void writeTo(OctreeCache& cache, double irradianceScale) const;
 
     size_t clusters() const { return mClusters; }
     double irradianceQuantum() const { return mQE; }
@@ -69,8 +71,11 @@ public:
     bool operator==(const PhotonAccumulator& o) const;
     size_t memoryBytes() const { return mClusters * kSlots * sizeof(int64_t); }
 
+    static constexpr int kSlots = 8;  ///< irradiance front rgb, back rgb, weight front, back
+    /// The fixed-point sums of @p cluster, kSlots of them (read-only: convergence estimates).
+    const int64_t* sums(size_t cluster) const { return &mAcc[cluster * kSlots]; }
+
 private:
-    static constexpr int kSlots = 8;  // irradiance front rgb, back rgb, weight front, back
     // Round to nearest (ties to even: the default SSE rounding mode, what std::nearbyint does)
     // with one cvtsd2si instead of a libm call; saturates instead of overflowing.
     static int64_t quantize(double units) {

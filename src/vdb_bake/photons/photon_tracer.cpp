@@ -40,6 +40,8 @@ void validate(const PhotonOptions& o) {
     if (!std::isfinite(o.radius) || o.radius < 0.0)
         throw UsageError("--radius: must be a positive number of world units (0 = automatic)");
     if (o.maxDepth < 1) throw UsageError("--max-depth: must be >= 1");
+    if (!(o.targetError >= 0.0 && o.targetError <= 1.0))
+        throw UsageError(kTargetErrorRange);
     const uint64_t last = o.last ? o.last : o.photons;
     if (o.first >= last || last > o.photons)
         throw UsageError("photon range [" + std::to_string(o.first) + ", " + std::to_string(last) +
@@ -138,8 +140,6 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         std::vector<DumpedHit> dumped;  // this batch's hits for the dump
         uint64_t batchHits = 0;
         for (uint64_t p = p0; p < p1; ++p) {
-            const bool keep = dump && dump->wants(p);
-            int32_t bounce = 0;
             tracePhotonPath(rt, lights, options, p,
                             [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
                                 const glm::vec3& power) {
@@ -147,14 +147,20 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                 if (worker.pending.size() == kPendingHits) flush(worker);
                                 worker.pending.push_back({mortonKey(x), x, ng, dir, power});
                                 ++batchHits;
-                                if (keep) {
+                            }, float(kSplatPowerScale));
+            // The dump records power as 1/photons of the light's: its sampled photons are
+            // traced again with that scale (the same random stream, so the same path).
+            if (dump && dump->wants(p)) {
+                int32_t bounce = 0;
+                tracePhotonPath(rt, lights, options, p,
+                                [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
+                                    const glm::vec3& power) {
                                     const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;
-                                    dumped.push_back({p, bounce, openvdb::Vec3f(x.x, x.y, x.z),
+                                    dumped.push_back({p, bounce++, openvdb::Vec3f(x.x, x.y, x.z),
                                                       openvdb::Vec3f(side.x, side.y, side.z),
                                                       openvdb::Vec3f(power.x, power.y, power.z)});
-                                }
-                                ++bounce;
-                            });
+                                });
+            }
         }
         if (dump) {
             dump->countHits(batchHits);
@@ -191,13 +197,17 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     return acc;
 }
 
+void writeIrradiance(const PhotonAccumulator& acc, uint64_t photons, OctreeCache& cache) {
+    acc.writeTo(cache, 1.0 / (kSplatPowerScale * double(std::max<uint64_t>(photons, 1))));
+}
+
 void bakePhotons(const EmbreeScene& rt, const LightSet& lights, OctreeCache& cache,
                  const PhotonOptions& options, PhotonStats* stats, const ProgressFn& progress,
                  PhotonDump* dump, const Interrupter* interrupter) {
     PhotonStats local;
     PhotonAccumulator acc = tracePhotons(rt, lights, cache, options, &local, progress, dump,
                                          interrupter);
-    acc.writeTo(cache);
+    writeIrradiance(acc, options.photons, cache);
     cache.info.photons = options.photons;
     cache.info.radius = local.radius;
     cache.info.seed = options.seed;

@@ -7,11 +7,18 @@
 // Determinism: photon i draws all its random numbers from Rng(seed, i); photons run in fixed
 // batches of kBatchSize by index, and splats accumulate in fixed point (see cache/splat.h). The
 // result is bit-identical at any thread count, and bakes of disjoint photon ranges
-// [first, last) of the same total merge exactly (PhotonAccumulator::merge).
+// [first, last) merge exactly (PhotonAccumulator::merge).
+//
+// Photon power in the splat: a photon splats its light's power times kSplatPowerScale, a
+// constant, not 1/photons; writeIrradiance() divides by the photon count once, at the end. So
+// the fixed-point sums of photons [0, N) do not depend on how many photons the bake will trace
+// in the end, and a bake that stops after N photons (`--target-error`, photons/photon_rounds.h)
+// holds exactly the sums of a bake of N photons.
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <utility>
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/splat.h"
@@ -29,13 +36,23 @@
 namespace vdb_bake {
 
 struct PhotonOptions {
-    uint64_t photons = 1000000;  ///< photons emitted in the whole bake (sets each photon's power)
+    /// Photons emitted in the whole bake (sets each photon's power); with targetError, the cap.
+    uint64_t photons = 1000000;
     double radius = 0.0;         ///< photon footprint radius, world units; 0 = automatic
     int maxDepth = 100;          ///< cap on surface hits per photon; Russian roulette ends most
     uint64_t seed = 1;
     /// Photon index range traced by this call; last == 0 means `photons`.
     uint64_t first = 0, last = 0;
+    /// `--target-error`: > 0 traces photons in rounds until the estimated relative error of the
+    /// cache falls below it, `photons` at most (photons/photon_rounds.h); 0 = exactly `photons`.
+    double targetError = 0.0;
 };
+
+/// Power scale of a photon in the splat (photon_tracer.h header): 2^-20, about 1/(the default
+/// photon count), so the fixed-point sums keep the precision they had with 1/photons near the
+/// default. int64 headroom: sums stay below 2^63 up to ~2^51 / (E / mean E) photons, beyond
+/// kMaxPhotons for any cluster under 2000x the scene's mean irradiance.
+inline constexpr double kSplatPowerScale = 1.0 / 1048576.0;
 
 /// Photons a kernel should expect to collect when the radius is automatic.
 inline constexpr double kPhotonsPerKernel = 50.0;
@@ -55,6 +72,10 @@ inline double maxRadius(double gridSide) { return gridSide; }
 /// Throws UsageError "--radius R: wider than the grid ..." when @p radius > maxRadius(@p gridSide).
 void checkRadius(double radius, double gridSide);
 
+/// The error for a --target-error outside (0, 1] (also the CLI's).
+inline constexpr const char* kTargetErrorRange =
+    "--target-error: must be a relative error in (0, 1], e.g. 0.05";
+
 /// Throws UsageError for out-of-range options, naming the flag.
 void validate(const PhotonOptions& o);
 
@@ -73,13 +94,15 @@ struct PhotonStats {
 /// onHit(x, ng, travel, power) at every surface hit (world-space point, unit geometric normal,
 /// direction of travel, power in W). The one photon path shared by the octree bake and the
 /// kd-tree baseline, so both see exactly the same photons.
+/// Each photon leaves with its light's power times @p powerScale (the kd-tree baseline and the
+/// photon dump: 1/photons; the octree splat: kSplatPowerScale).
 template <typename OnHit>
 void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const PhotonOptions& options,
-                     uint64_t index, OnHit&& onHit) {
+                     uint64_t index, OnHit&& onHit, float powerScale) {
     const Scene& scene = rt.scene();
     Rng rng(options.seed, index);
     LightSet::Emission e = lights.emit(rng);
-    glm::vec3 power = e.power * float(1.0 / double(options.photons));
+    glm::vec3 power = e.power * powerScale;
     glm::vec3 org = e.origin, dir = e.direction;
     for (int depth = 0; depth < options.maxDepth; ++depth) {
         const Hit hit = rt.intersect(org, dir);
@@ -96,6 +119,14 @@ void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const Photon
         dir = sampleCosineHemisphere(side, rng.uniform(), rng.uniform());
         org = x + rt.epsilon() * side;
     }
+}
+
+/// The same with each photon carrying 1/photons of its light's power.
+template <typename OnHit>
+void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const PhotonOptions& options,
+                     uint64_t index, OnHit&& onHit) {
+    tracePhotonPath(rt, lights, options, index, std::forward<OnHit>(onHit),
+                    float(1.0 / double(options.photons)));
 }
 
 /// Number of fixed photon batches the range [first, last) of @p o spans.
@@ -119,13 +150,17 @@ void forEachPhotonBatch(const PhotonOptions& o, Fn&& fn, const Interrupter* inte
 
 class PhotonDump;
 
-/// Traces photons [first, last) and returns their accumulated splats. With @p dump, every hit
-/// is also offered to it (`bake --dump-photons`, photons/photon_dump.h).
+/// Traces photons [first, last) and returns their accumulated splats (each photon's power
+/// scaled by kSplatPowerScale: write them with writeIrradiance). With @p dump, every hit is also
+/// offered to it, with power 1/photons (`bake --dump-photons`, photons/photon_dump.h).
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                const OctreeCache& cache, const PhotonOptions& options,
                                PhotonStats* stats = nullptr, const ProgressFn& progress = {},
                                PhotonDump* dump = nullptr,
                                const Interrupter* interrupter = nullptr);
+
+/// Writes the irradiance and weights of @p acc, the sums of @p photons photons, into @p cache.
+void writeIrradiance(const PhotonAccumulator& acc, uint64_t photons, OctreeCache& cache);
 
 /// Full photon pass into @p cache (the one the bake job and every test run): traces, writes
 /// irradiance and weights, records the photon metadata in cache.info. With @p dump every hit is

@@ -1,7 +1,9 @@
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/util/constants.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "vdb_bake/cache/octree_source.h"
@@ -30,6 +32,12 @@ void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
         throw UsageError("--dump-limit: only with --dump-photons");
     if (o.dumpLimit < 1 || o.dumpLimit > kMaxDumpLimit)
         throw UsageError("--dump-limit: must be a whole number in [1, 1e9]");
+    if (o.photons.targetError > 0.0 && isPhotonMap(o.backend))
+        throw UsageError("--target-error: applies to the octree backend only (a " + name +
+                         " estimate's noise is set by --knn, not by the photon count)");
+    if (o.photons.targetError > 0.0 && !o.dumpPath.empty())
+        throw UsageError("--dump-photons: not with --target-error (the dump's sample and powers "
+                         "are set by a photon count known up front)");
     if (isPhotonMap(o.backend)) {
         if (!o.dumpPath.empty())
             throw UsageError("--dump-photons: only with the octree backend (a " + name +
@@ -59,6 +67,12 @@ namespace {
 // Kernel reach (voxels) beyond which a given --radius gets a warning: 32 voxels is ~3,200
 // voxel updates per hit, ~100x an automatic radius at the default photon count.
 constexpr double kSlowKernelReach = 32.0;
+
+std::string shortNumber(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return buf;
+}
 }  // namespace
 
 OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
@@ -70,7 +84,11 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     VoxelizeStats vst;
     OctreeCache cache = voxelizeReported(scene, o.voxelize.grid, vst, report, context, albedo);
     st.seconds.voxelize = secondsSince(t);
-    const double radius = popt.radius > 0 ? popt.radius : automaticRadius(cache, popt.photons);
+    // Under --target-error the radius is fixed for every round (photon_rounds.h).
+    const bool rounds = popt.targetError > 0.0;
+    const uint64_t radiusPhotons =
+        rounds ? std::min(popt.photons, kTargetErrorRadiusPhotons) : popt.photons;
+    const double radius = popt.radius > 0 ? popt.radius : automaticRadius(cache, radiusPhotons);
     if (report.details()) {
         double area = 0.0;
         for (const auto& c : cache.clusters()) area += c.area;
@@ -82,16 +100,23 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                           "with surface area A = %.6g units^2 and N = %llu photons, radius = "
                           "max(h - voxel/2, voxel/2); kernel h %.6g",
                           radius, kPhotonsPerKernel,
-                          std::sqrt(kPhotonsPerKernel * area / (kPi * double(popt.photons))),
-                          area, (unsigned long long)popt.photons, radius + 0.5 * cache.voxelSize());
+                          std::sqrt(kPhotonsPerKernel * area / (kPi * double(radiusPhotons))),
+                          area, (unsigned long long)radiusPhotons, radius + 0.5 * cache.voxelSize());
         report.detail("photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
                       (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
     }
-    report.notice("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %llu photons, "
+    report.notice("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %s%llu photons, "
                   "radius %.4g%s (kernel h %.4g) world units",
                   scene.sourcePath.c_str(), scene.triangleCount(), cache.voxelCount(),
-                  cache.voxelSize(), cache.clusterCount(), (unsigned long long)popt.photons, radius,
+                  cache.voxelSize(), cache.clusterCount(), rounds ? "at most " : "",
+                  (unsigned long long)popt.photons, radius,
                   popt.radius > 0 ? "" : " (automatic)", radius + 0.5 * cache.voxelSize());
+    if (rounds)
+        report.notice("  target error %.6g: rounds of %llu, %llu, %llu, ... photons until the "
+                      "estimated relative error is <= the target",
+                      popt.targetError, (unsigned long long)roundEnd(0, popt.photons),
+                      (unsigned long long)roundEnd(1, popt.photons),
+                      (unsigned long long)roundEnd(2, popt.photons));
     // Each hit visits the voxels of a disc of radius h: ~pi (h/voxel)^2 of them.
     const double reach = (radius + 0.5 * cache.voxelSize()) / cache.voxelSize();
     if (popt.radius > 0 && reach > kSlowKernelReach)
@@ -102,9 +127,42 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     {
         ProgressScope progress(report, "photons", popt.photons);
         popt.radius = radius;
-        bakePhotons(rt, lights, cache, popt, &st.photons, progress.fn(), dump, context.interrupter);
-        progress.finish();
+        if (rounds) {
+            const PhotonRoundsResult rr = bakePhotonRounds(
+                rt, lights, cache, popt, &st.photons, progress.fn(),
+                [&](const PhotonRound& round) {
+                    if (round.errorEstimate < 0.0)
+                        report.notice("  round %zu: %llu photons, %.2fs (no estimate before the "
+                                      "second round)",
+                                      st.rounds.size() + 1, (unsigned long long)round.photons,
+                                      round.seconds);
+                    else
+                        report.notice("  round %zu: %llu photons, error estimate %.4g, %.2fs",
+                                      st.rounds.size() + 1, (unsigned long long)round.photons,
+                                      round.errorEstimate, round.seconds);
+                    st.rounds.push_back(round);
+                },
+                context.interrupter);
+            st.converged = rr.converged;
+            progress.finish();
+            if (rr.converged)
+                report.notice("  converged after %llu photons: error estimate %.4g <= %.4g",
+                              (unsigned long long)rr.photons, rr.rounds.back().errorEstimate,
+                              popt.targetError);
+            else
+                report.warning("not converged: the --photons cap of " +
+                               std::to_string(rr.photons) + " photons was reached with error " +
+                               "estimate " + (rr.rounds.back().errorEstimate < 0.0
+                                                  ? std::string("none (one round)")
+                                                  : shortNumber(rr.rounds.back().errorEstimate)) +
+                               " above --target-error " + shortNumber(popt.targetError));
+        } else {
+            bakePhotons(rt, lights, cache, popt, &st.photons, progress.fn(), dump,
+                        context.interrupter);
+            progress.finish();
+        }
     }
+    st.targetError = popt.targetError;
     st.seconds.trace = secondsSince(t);
     report.stage("trace+splat", st.seconds.trace);
     const PhotonStats& pst = st.photons;
@@ -141,6 +199,8 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
                       const BakeJobOptions& o, const JobContext& context,
                       const JobReport& report, BakeJobStats& st) {
     const PhotonOptions& popt = o.photons;
+    if (popt.targetError > 0.0)  // validate() refuses it; a library caller may skip validate()
+        throw UsageError("--target-error: applies to the octree backend only");
     const glm::dvec3 extent = scene.bounds().extent();
     checkRadius(popt.radius, std::max(extent.x, std::max(extent.y, extent.z)));
     const char* name = cacheBackendName(o.backend);
@@ -236,6 +296,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
         work.save = !o.voxelize.output.empty();
         work.dumpLimit = o.dumpPath.empty() ? 0 : o.dumpLimit;
         work.maxDepth = o.photons.maxDepth;
+        work.rounds = o.photons.targetError > 0.0;
         work.threads = jobThreads();
         const MemoryEstimate est =
             estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, work);

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/backend.h"
@@ -16,6 +17,7 @@
 #include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/cache/irradiance_source.h"
 #include "vdb_bake/photons/photon_dump.h"
+#include "vdb_bake/photons/photon_rounds.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/pipeline/voxelize_job.h"
 
@@ -72,6 +74,11 @@ struct BakeJobStats {
     };
     bool dumped = false;
     Dump dump;
+    /// --target-error (octree): the target (0 = not set), the rounds, whether the last
+    /// estimate reached the target (else the --photons cap stopped the bake).
+    double targetError = 0.0;
+    std::vector<PhotonRound> rounds;
+    bool converged = false;
     struct Seconds {
         double load = 0, voxelize = 0, bvh = 0, trace = 0, build = 0, precompute = 0, mip = 0,
                write = 0, total = 0;

@@ -578,8 +578,12 @@ double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) 
         if (withDump)
             dumpPoints = std::min(double(work.dumpLimit),
                                   double(work.photons) * double(std::max(work.maxDepth, 1)));
+        // --target-error (photon_rounds.cpp): the sums of the rounds so far beside a round's.
+        Block sums;
+        if (work.rounds) sums = r.alloc(kMain, chunk(p.levels[0].clusters * kAccumulatorBytes));
         kept = replayPhotons(r, p.levels[0].clusters, work.photonHits, double(work.photons),
                              work.threads, dumpPoints);
+        if (work.rounds) r.release(sums, kOpen);
     }
     for (size_t l = 1; l < p.levels.size(); ++l)
         replayMipLevel(r, p.levels[l - 1], p.levels[l], work.threads);

@@ -173,6 +173,7 @@ std::pair<uint64_t, std::string> renderMemory(const RenderJobOptions& a, CacheBa
         work.query = true;
         work.queryMips = mips;
         work.threads = threads;
+        work.rounds = bake.photons.targetError > 0.0;
         work.imageBytes = image;
         est = estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels, work);
     } else {

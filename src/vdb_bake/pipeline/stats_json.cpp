@@ -83,6 +83,19 @@ std::string statsJson(const BakeJobStats& s) {
                      {"bvh", s.seconds.bvh},   {"trace_splat", s.seconds.trace},
                      {"mip", s.seconds.mip},   {"write", s.seconds.write},
                      {"total", s.seconds.total}};
+    if (s.targetError > 0.0) {
+        nlohmann::ordered_json rounds = nlohmann::ordered_json::array();
+        for (const PhotonRound& r : s.rounds)
+            rounds.push_back({{"photons", r.photons},
+                              {"error_estimate", r.errorEstimate < 0.0
+                                                     ? nlohmann::ordered_json(nullptr)
+                                                     : nlohmann::ordered_json(r.errorEstimate)},
+                              {"seconds", r.seconds}});
+        st["target_error"] = {{"target", s.targetError},
+                              {"converged", s.converged},
+                              {"photons", s.photons.emitted},
+                              {"rounds", rounds}};
+    }
     if (s.dumped)
         st["photon_dump"] = {{"file", s.dump.file},           {"limit", s.dump.limit},
                              {"points", s.dump.points},       {"total_hits", s.dump.totalHits},
