@@ -13,6 +13,10 @@ endforeach()
 add_executable(vdb_bake_compare compare.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
 target_link_libraries(vdb_bake_compare PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11
     nlohmann_json::nlohmann_json)
+# bench/target_error.cpp: --target-error's estimate against the measured error (issue #17).
+add_executable(vdb_bake_target_error target_error.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
+target_link_libraries(vdb_bake_target_error PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11)
+
 if(VDB_BAKE_BUILD_TESTS)
     add_test(NAME bench.compare_quick
         COMMAND vdb_bake_compare --quick --json ${CMAKE_CURRENT_BINARY_DIR}/compare_quick.json)

@@ -32,6 +32,7 @@ add_executable(vdb_bake_tests
     util/progress_test.cpp
     integration/cli_tools_test.cpp
     integration/flag_sweep_test.cpp
+    integration/target_error_test.cpp
     test_paths.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -990,9 +990,8 @@ void addPhotonFlags(std::vector<FlagSpec>& t, const std::string& test, const std
     target.l = "0.5";
     target.f = "0.25";
     target.bounds = boundProbes("5e-324", "0", "1", "1.000001");
-    target.read = verbose ? verboseNum(R"(target error (\S+): rounds)") : stat({"target_error", "target"});
+    target.read = verbose ? verboseNum(R"(target error: (\S+) \(rounds)") : stat({"target_error", "target"});
     target.verbose = verbose;
-    if (verbose) target.relTol = 1e-5L;
     t.push_back(target);
 }
 

@@ -40,9 +40,11 @@ double roundErrorEstimate(const OctreeCache& cache, const PhotonAccumulator& bef
         change += a * dc;
         level += a * lc;
     }
-    if (!(level > 0.0)) return std::numeric_limits<double>::infinity();
-    const double m = double(nAfter - nBefore);
-    return std::sqrt(double(nBefore) / m * change / level);
+    // noise = sum a Var(X_k) ~ (nBefore / m) * change; E[level] = sum a mu^2 + noise, so the
+    // squared relative error against the expectation mu is noise / (level - noise).
+    const double noise = double(nBefore) / double(nAfter - nBefore) * change;
+    if (!(level > noise)) return std::numeric_limits<double>::infinity();
+    return std::sqrt(noise / (level - noise));
 }
 
 PhotonRoundsResult bakePhotonRounds(const EmbreeScene& rt, const LightSet& lights,

@@ -13,11 +13,14 @@
 // The error estimate (docs/USER_GUIDE.md, "--target-error"): X_k is the cache after N_k photons.
 // With M = N_k - N_{k-1} new photons, X_k = (N_{k-1} X_{k-1} + M Y) / N_k, Y the estimate of the
 // new photons alone, independent of X_{k-1}. For photons of per-photon variance s^2,
-// Var(X_k - X_{k-1}) = (M / N_{k-1}) Var(X_k), so
-//     e_k = sqrt(N_{k-1} / M) * sqrt( sum_c a_c |X_k - X_{k-1}|^2 / sum_c a_c |X_k|^2 )
-// (sums over every cluster side and colour channel, a_c the cluster's area) estimates the
-// area-weighted relative RMS deviation of X_k from its expectation: the noise, not the
-// kernel's bias. With doubling rounds N_{k-1} = M and the factor is 1.
+// Var(X_k - X_{k-1}) = (M / N_{k-1}) Var(X_k). With sums over every cluster side and colour
+// channel, a_c the cluster's area,
+//     V = (N_{k-1} / M) sum_c a_c |X_k - X_{k-1}|^2    estimates  sum_c a_c Var(X_k),
+//     L = sum_c a_c |X_k|^2                             estimates  sum_c a_c mu_c^2 + V,
+//     e_k = sqrt(V / (L - V))   (infinite when L <= V)
+// estimates the area-weighted relative RMS deviation of X_k from its expectation mu:
+// sqrt(sum a E|X_k - mu|^2 / sum a mu^2) -- the noise, not the kernel's bias. With doubling
+// rounds N_{k-1} = M and the factor is 1.
 #pragma once
 
 #include <cstdint>
@@ -53,7 +56,7 @@ struct PhotonRoundsResult {
 };
 
 /// e_k above for the sums @p before of @p nBefore photons and @p added of the next @p nAfter -
-/// @p nBefore photons (same cache and quanta); infinity when the cache is dark.
+/// @p nBefore photons (same cache and quanta); infinity when the cache is dark or all noise.
 double roundErrorEstimate(const OctreeCache& cache, const PhotonAccumulator& before,
                           uint64_t nBefore, const PhotonAccumulator& added, uint64_t nAfter);
 

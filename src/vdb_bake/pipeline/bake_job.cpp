@@ -104,6 +104,9 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                           area, (unsigned long long)radiusPhotons, radius + 0.5 * cache.voxelSize());
         report.detail("photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
                       (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
+        if (rounds)
+            report.detail("target error: %.17g (rounds of doubling photon counts; --photons is "
+                          "the cap; the radius is fixed for all rounds)", popt.targetError);
     }
     report.notice("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %s%llu photons, "
                   "radius %.4g%s (kernel h %.4g) world units",
