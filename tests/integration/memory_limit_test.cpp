@@ -200,6 +200,16 @@ TEST(MemoryLimit, OctreeBakeWithMipLevelsAndDumpStaysNearItsEstimate) {
         {"@c.vdb", "@p.vdb"});
 }
 
+// --target-error keeps the rounds' sums (one accumulator, 64 bytes per cluster) beside each
+// round's: at resolution 256 that is ~27 MiB of the peak. A target no round reaches: all four
+// rounds up to the cap.
+TEST(MemoryLimit, OctreeBakeWithTargetErrorStaysNearItsEstimate) {
+    SKIP_IF_SANITIZED();
+    checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "256",
+                     "--photons", "3e5", "--target-error", "1e-4"},
+                    {"@c.vdb"});
+}
+
 TEST(MemoryLimit, KdTreeBakeStaysNearItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@k.vdb", "--cache-backend",

@@ -91,6 +91,17 @@ TEST(CliTargetError, CapReachedIsReportedAsNotConverged) {
     EXPECT_EQ(te["rounds"].size(), 2u);
 }
 
+// A cap within the first round: one round, no estimate, said so.
+TEST(CliTargetError, CapOfOneRoundHasNoEstimate) {
+    test::TempDir dir;
+    CmdResult b = run("bake " + test::cornellScenePath() + " -o " + dir.path("t.vdb") +
+                          " --resolution 16 --photons 5000 --target-error 0.5",
+                      dir);
+    ASSERT_EQ(b.code, 0) << b.err;
+    EXPECT_EQ(b.err, "vdb_bake: warning: not converged: the --photons cap of 5000 photons allows "
+                     "one round, so no error estimate (a second round needs 131072 photons)\n");
+}
+
 // render without --cache bakes in memory with the same rounds.
 TEST(CliTargetError, RenderInMemoryBakeRunsTheRounds) {
     test::TempDir dir;

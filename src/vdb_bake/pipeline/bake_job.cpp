@@ -152,12 +152,15 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                 report.notice("  converged after %llu photons: error estimate %.4g <= %.4g",
                               (unsigned long long)rr.photons, rr.rounds.back().errorEstimate,
                               popt.targetError);
+            else if (rr.rounds.back().errorEstimate < 0.0)
+                report.warning("not converged: the --photons cap of " +
+                               std::to_string(rr.photons) + " photons allows one round, so no " +
+                               "error estimate (a second round needs " +
+                               std::to_string(roundEnd(1, kMaxPhotons)) + " photons)");
             else
                 report.warning("not converged: the --photons cap of " +
                                std::to_string(rr.photons) + " photons was reached with error " +
-                               "estimate " + (rr.rounds.back().errorEstimate < 0.0
-                                                  ? std::string("none (one round)")
-                                                  : shortNumber(rr.rounds.back().errorEstimate)) +
+                               "estimate " + shortNumber(rr.rounds.back().errorEstimate) +
                                " above --target-error " + shortNumber(popt.targetError));
         } else {
             bakePhotons(rt, lights, cache, popt, &st.photons, progress.fn(), dump,
