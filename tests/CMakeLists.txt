@@ -12,6 +12,7 @@ add_executable(vdb_bake_tests
     cache/mip_test.cpp
     photons/photon_physics_test.cpp
     photons/photon_dump_test.cpp
+    photons/photon_rounds_test.cpp
     render/render_test.cpp
     render/pixel_sampler_test.cpp
     baseline/photon_map_test.cpp
@@ -32,6 +33,7 @@ add_executable(vdb_bake_tests
     util/progress_test.cpp
     integration/cli_tools_test.cpp
     integration/flag_sweep_test.cpp
+    integration/target_error_test.cpp
     test_paths.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
