@@ -21,6 +21,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/cache/query.cpp
     vdb_bake/cache/mip.cpp
     vdb_bake/cache/filtered_query.cpp
+    vdb_bake/voxelize/pieces.cpp
     vdb_bake/voxelize/tri_box.cpp
     vdb_bake/voxelize/voxelize.cpp
     vdb_bake/photons/photon_tracer.cpp

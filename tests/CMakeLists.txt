@@ -5,6 +5,7 @@ add_executable(vdb_bake_tests
     scene/ply_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
+    voxelize/pieces_test.cpp
     vdbio/cache_io_test.cpp
     vdbio/vdb_file_check_test.cpp
     cache/display_grids_test.cpp
@@ -31,6 +32,7 @@ add_executable(vdb_bake_tests
     util/progress_test.cpp
     integration/cli_tools_test.cpp
     integration/flag_sweep_test.cpp
+    integration/thin_walls_test.cpp
     test_paths.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

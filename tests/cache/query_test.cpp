@@ -27,7 +27,12 @@ TEST(Query, ReturnsTheMatchingClusterAndSide) {
     for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
         const openvdb::Vec3f p(xf.indexToWorld(it.getCoord()));
         for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cache.clusters()[size_t(i)].next) {
-            const Cluster& c = cache.clusters()[size_t(i)];
+            // A split cluster (the lamp under the ceiling, the floor at the blocks' feet) answers
+            // with its piece whose region holds p.
+            int32_t expect = i;
+            const PieceGroup* g = cache.pieces().groupOf(i);
+            if (g && g->count > 1) expect = g->first + cache.pieces().pieceAt(*g, p);
+            const Cluster& c = cache.clusters()[size_t(expect)];
             EXPECT_EQ(q.lookup(p, c.normal), c.irradiance[kFront]);
             EXPECT_EQ(q.lookup(p, -c.normal), c.irradiance[kBack]);
             ++checked;
@@ -141,9 +146,11 @@ TEST(Query, FallsBackToTheTreeWhenTheLeafTableIsOverBudget) {
     std::vector<openvdb::Vec3f> out(P.size());
     q.lookupBatch(P.data(), N.data(), out.data(), P.size());
     for (size_t k = 0; k < P.size(); ++k) {
-        EXPECT_EQ(out[k], cache.clusters()[size_t(cache.indexGrid().tree().getValue(
-                                               cache.transform().worldToIndexCellCentered(P[k])))]
-                              .irradiance[kFront]);
+        // The voxel's first cluster, or for a split one (lamp, block feet) its piece holding P.
+        int32_t c = cache.indexGrid().tree().getValue(cache.transform().worldToIndexCellCentered(P[k]));
+        const PieceGroup* g = cache.pieces().groupOf(c);
+        if (g && g->count > 1) c = g->first + cache.pieces().pieceAt(*g, P[k]);
+        EXPECT_EQ(out[k], cache.clusters()[size_t(c)].irradiance[kFront]);
         EXPECT_GT(out[k][0], 0.f);
     }
 }

@@ -192,7 +192,15 @@ TEST(Clustering, VoxelizedTrianglesAt44And46Degrees) {
         VoxelizeOptions opt;
         opt.voxelSize = 1.0;  // origin (-2,-2,-2): voxel (2,2,2) is world [-0.5, 0.5]^3
         OctreeCache cache = voxelize(s, opt);
-        return cache.clusterCountAt(Coord(2, 2, 2));
+        // Normal clusters: the triangles cross, so at 46 degrees each cuts the other into two
+        // pieces (pieces.h); pieces of one cluster share its normal and count once here.
+        std::vector<openvdb::Vec3f> normals;
+        const auto& cl = cache.clusters();
+        for (int32_t i = cache.indexGrid().tree().getValue(Coord(2, 2, 2)); i != OctreeCache::kNoCluster;
+             i = cl[size_t(i)].next)
+            if (std::find(normals.begin(), normals.end(), cl[size_t(i)].normal) == normals.end())
+                normals.push_back(cl[size_t(i)].normal);
+        return int(normals.size());
     };
     EXPECT_EQ(clustersAt(44.0), 1);
     EXPECT_EQ(clustersAt(46.0), 2);

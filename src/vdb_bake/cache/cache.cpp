@@ -30,6 +30,12 @@ OctreeCache::OctreeCache(double voxelSize, const openvdb::Vec3d& origin) {
 void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
                          const std::vector<size_t>& offsets,
                          const std::vector<Cluster>& clusters) {
+    assign(voxels, offsets, clusters, ClusterPieces());
+}
+
+void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
+                         const std::vector<size_t>& offsets,
+                         const std::vector<Cluster>& clusters, ClusterPieces pieces) {
     VDB_BAKE_CHECK(offsets.size() == voxels.size() + 1, "offsets size");
     VDB_BAKE_CHECK(offsets.back() == clusters.size(), "offsets end");
     mIndex->clear();
@@ -45,15 +51,46 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
     mQueryDirty = true;
     mClusters.clear();
     mClusters.reserve(clusters.size());
+    // Where each voxel's first cluster moves (only needed to renumber pieces).
+    std::vector<int32_t> movedFirst(pieces.empty() ? 0 : voxels.size());
     for (auto it = mIndex->tree().beginValueOn(); it; ++it) {
         const size_t v = static_cast<size_t>(it.getValue());
         const int32_t first = static_cast<int32_t>(mClusters.size());
+        if (!movedFirst.empty()) movedFirst[v] = first;
         for (size_t c = offsets[v]; c < offsets[v + 1]; ++c) {
             Cluster cl = clusters[c];
             cl.next = (c + 1 < offsets[v + 1]) ? int32_t(mClusters.size() + 1) : kNoCluster;
             mClusters.push_back(cl);
         }
         it.setValue(first);
+    }
+    mPieces = ClusterPieces();
+    if (!pieces.empty()) {
+        // Renumber each group's first cluster, then store the groups in the new order.
+        std::vector<std::pair<int32_t, size_t>> order;  // (new first, old group)
+        for (size_t gi = 0; gi < pieces.groups.size(); ++gi) {
+            const PieceGroup& g = pieces.groups[gi];
+            const size_t v = size_t(std::upper_bound(offsets.begin(), offsets.end(), size_t(g.first)) -
+                                    offsets.begin()) - 1;
+            VDB_BAKE_CHECK(v < voxels.size() && size_t(g.first + g.count) <= offsets[v + 1] && g.count >= 1,
+                           "piece group outside its voxel");
+            order.push_back({movedFirst[v] + int32_t(size_t(g.first) - offsets[v]), gi});
+        }
+        std::sort(order.begin(), order.end());
+        for (const auto& [first, gi] : order) {
+            const PieceGroup& g = pieces.groups[gi];
+            PieceGroup n = g;
+            n.first = first;
+            n.planeBegin = int32_t(mPieces.planes.size());
+            n.pieceBegin = int32_t(mPieces.masks.size());
+            for (int k = 0; k < g.planeCount; ++k)
+                mPieces.planes.push_back(pieces.planes[size_t(g.planeBegin + k)]);
+            for (int k = 0; k < g.count; ++k) {
+                mPieces.masks.push_back(pieces.masks[size_t(g.pieceBegin + k)]);
+                mPieces.points.push_back(pieces.points[size_t(g.pieceBegin + k)]);
+            }
+            mPieces.groups.push_back(n);
+        }
     }
     buildLeafTable();
 }
@@ -122,7 +159,7 @@ void OctreeCache::buildLeafTable() {
             for (int32_t c = mClusters[size_t(v.getValue())].next; c != kNoCluster;
                  c = mClusters[size_t(c)].next)
                 ++leafOverflow;
-        if (leafOverflow > 65534) {  // a link is 16 bits
+        if (leafOverflow > 32766) {  // a link is 15 bits (bit 15: kSplitBit)
             mLeafTable = LeafTable();
             return;
         }
@@ -170,6 +207,40 @@ const QueryRecord* OctreeCache::queryTable() const {
             for (size_t i = 0; i < mClusters.size(); ++i)
                 fill(mQueryTable[i], mClusters[i], mClusters[i].next == kNoCluster ? 0 : 1);
         }
+        // Split groups: flag the first piece's record and note every piece's record.
+        mPieceRecords = PieceRecords();
+        if (!mPieces.empty()) {
+            // Record index of each cluster (identity in the cluster-order layout).
+            std::vector<int32_t> recordOf;
+            if (mLeafTable.valid) {
+                recordOf.assign(mClusters.size(), -1);
+                size_t l = 0, voxel = 0;
+                for (auto it = mIndex->tree().cbeginLeaf(); it; ++it, ++l) {
+                    size_t overflow = size_t(mLeafTable.leaves.get()[l].overflowBase);
+                    for (auto v = it->cbeginValueOn(); v; ++v, ++voxel) {
+                        const int32_t first = v.getValue();
+                        recordOf[size_t(first)] = int32_t(voxel);
+                        for (int32_t c = mClusters[size_t(first)].next; c != kNoCluster;
+                             c = mClusters[size_t(c)].next)
+                            recordOf[size_t(c)] = int32_t(overflow++);
+                    }
+                }
+            }
+            auto rec = [&](int32_t c) { return recordOf.empty() ? c : recordOf[size_t(c)]; };
+            std::vector<std::pair<int32_t, int32_t>> split;  // (first record, group)
+            for (size_t gi = 0; gi < mPieces.groups.size(); ++gi)
+                if (mPieces.groups[gi].count > 1)
+                    split.push_back({rec(mPieces.groups[gi].first), int32_t(gi)});
+            std::sort(split.begin(), split.end());
+            for (const auto& [r, gi] : split) {
+                const PieceGroup& g = mPieces.groups[size_t(gi)];
+                mQueryTable[size_t(r)].link |= kSplitBit;
+                mPieceRecords.firstRecord.push_back(r);
+                mPieceRecords.group.push_back(gi);
+                mPieceRecords.recordBegin.push_back(int32_t(mPieceRecords.records.size()));
+                for (int k = 0; k < g.count; ++k) mPieceRecords.records.push_back(rec(g.first + k));
+            }
+        }
         mQueryDirty = false;
     }
     return mQueryTable.get();
@@ -195,7 +266,14 @@ int OctreeCache::maxClustersPerVoxel() const {
 size_t OctreeCache::memoryBytes() const {
     size_t mips = 0;
     for (const OctreeCache& m : mMips) mips += m.memoryBytes();
-    return mips + size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
+    const size_t pieces = mPieces.groups.capacity() * sizeof(PieceGroup) +
+                          mPieces.planes.capacity() * sizeof(openvdb::Vec4f) +
+                          mPieces.masks.capacity() * sizeof(uint32_t) +
+                          mPieces.points.capacity() * sizeof(openvdb::Vec3f) +
+                          (mPieceRecords.firstRecord.capacity() + mPieceRecords.group.capacity() +
+                           mPieceRecords.records.capacity() + mPieceRecords.recordBegin.capacity()) *
+                              sizeof(int32_t);
+    return mips + pieces + size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
            mQueryTableSize * sizeof(QueryRecord) +
            mLeafTable.blocks.capacity() * sizeof(const QueryLeaf*) +
            mLeafTable.leafCount * sizeof(QueryLeaf);
@@ -205,6 +283,7 @@ bool operator==(const OctreeCache& a, const OctreeCache& b) {
     if (!(a.info == b.info)) return false;
     if (a.transform() != b.transform()) return false;
     if (a.clusters() != b.clusters()) return false;
+    if (!(a.pieces() == b.pieces())) return false;
     if (a.voxelCount() != b.voxelCount()) return false;
     if (a.mipLevelCount() != b.mipLevelCount()) return false;
     for (int l = 0; l < a.mipLevelCount(); ++l)

@@ -66,13 +66,88 @@ struct Cluster {
     }
 };
 
+/// Pieces (issue #17): surfaces of one orientation inside one voxel that other geometry
+/// separates — the floor on both sides of a wall thinner than a voxel, a lamp 0.1 mm under the
+/// ceiling, the floor under a block — would share one normal cluster and so one irradiance. The
+/// voxelizer (voxelize.h, "Pieces") splits such a cluster into pieces: clusters of their own
+/// with the same normal, consecutive in the voxel's list, each with its own area and irradiance.
+/// A PieceGroup holds the separator planes that tell the pieces apart and, per piece, its side
+/// mask and a representative point on it. Every cluster of a voxel that holds two or more
+/// clusters gets a group (a single-piece group: no planes, one point), because the splat's
+/// visibility test (splat.h) aims at that point. Voxels with one unsplit cluster have none.
+inline constexpr int kMaxSeparators = 8;
+
+struct PieceGroup {
+    int32_t first = 0;       ///< cluster index of the first piece; pieces are first .. first + count - 1
+    int32_t count = 0;       ///< pieces (>= 1)
+    int32_t planeBegin = 0;  ///< index of the first separator in ClusterPieces::planes
+    int32_t planeCount = 0;  ///< separators (0 when count == 1), at most kMaxSeparators
+    int32_t pieceBegin = 0;  ///< index of the first piece in ClusterPieces::masks / points
+
+    bool operator==(const PieceGroup& o) const {
+        return first == o.first && count == o.count && planeBegin == o.planeBegin &&
+               planeCount == o.planeCount && pieceBegin == o.pieceBegin;
+    }
+};
+
+struct ClusterPieces {
+    std::vector<PieceGroup> groups;      ///< sorted by `first`
+    /// Separator planes, world space: a point p is on the positive side of plane (n, w) when
+    /// dot(n, p) > w, which sets bit k of its side mask for the group's k-th plane.
+    std::vector<openvdb::Vec4f> planes;
+    std::vector<uint32_t> masks;         ///< per piece: the side mask of the piece's region
+    std::vector<openvdb::Vec3f> points;  ///< per piece: a point on the piece, world space
+
+    bool empty() const { return groups.empty(); }
+    /// The group holding cluster @p cluster, or null.
+    const PieceGroup* groupOf(int32_t cluster) const {
+        auto it = std::upper_bound(groups.begin(), groups.end(), cluster,
+                                   [](int32_t c, const PieceGroup& g) { return c < g.first; });
+        if (it == groups.begin()) return nullptr;
+        --it;
+        return cluster < it->first + it->count ? &*it : nullptr;
+    }
+    /// The side mask of world-space @p p against group @p g's separators.
+    uint32_t maskOf(const PieceGroup& g, const openvdb::Vec3f& p) const {
+        uint32_t m = 0;
+        for (int k = 0; k < g.planeCount; ++k) {
+            const openvdb::Vec4f& q = planes[size_t(g.planeBegin + k)];
+            if (q[0] * p[0] + q[1] * p[1] + q[2] * p[2] > q[3]) m |= 1u << k;
+        }
+        return m;
+    }
+    /// Index (0 .. count-1) of group @p g's piece whose region holds world-space @p p: the
+    /// piece with p's side mask, else the one differing from it in the fewest planes (the
+    /// first on a tie).
+    int pieceAt(const PieceGroup& g, const openvdb::Vec3f& p) const {
+        const uint32_t m = maskOf(g, p);
+        int best = 0, bestBits = 64;
+        for (int i = 0; i < g.count; ++i) {
+            const int bits = __builtin_popcount(masks[size_t(g.pieceBegin + i)] ^ m);
+            if (bits < bestBits) {
+                best = i;
+                bestBits = bits;
+            }
+        }
+        return best;
+    }
+    bool operator==(const ClusterPieces& o) const {
+        return groups == o.groups && planes == o.planes && masks == o.masks && points == o.points;
+    }
+};
+
+/// QueryRecord::link bit set on the first piece of a group of two or more pieces: the query
+/// then picks the piece by position (ClusterPieces::pieceAt). The other bits are the link.
+inline constexpr uint16_t kSplitBit = 0x8000;
+inline constexpr uint16_t kLinkMask = 0x7fff;
+
 /// Query-side copy of a Cluster (see the layout notes above).
 struct alignas(32) QueryRecord {
     int16_t normal[3];  ///< unit normal * 32767 (quantizeNormal)
     /// Leaf-table layout, a voxel's first record: 0 when it has one cluster, else 1 + the
     /// offset of its other clusters from its leaf's overflowBase. Overflow records, and every
     /// record of the fallback (cluster-order) layout: 1 when the voxel's next cluster follows
-    /// at the next index, 0 on its last.
+    /// at the next index, 0 on its last. Bit 15 is kSplitBit; read the link as link & kLinkMask.
     uint16_t link;
     float irradiance[2][3];  ///< W/m^2, front and back
 };
@@ -103,7 +178,7 @@ struct LeafTable {
     std::shared_ptr<const QueryLeaf> leaves;  ///< the QueryLeafs, in tree order, on huge pages
     size_t leafCount = 0;
     /// false when the table would exceed its memory budget (a very sparse, very large grid)
-    /// or a leaf has more than 65534 overflow clusters; queries then probe the OpenVDB tree.
+    /// or a leaf has more than 32766 overflow clusters; queries then probe the OpenVDB tree.
     bool valid = false;
     /// Largest table, in entries, built (8 bytes each). Tests lower it to exercise the fallback.
     static size_t maxEntries;
@@ -151,6 +226,11 @@ public:
     /// and rebuilt; the stored order is made canonical.
     void assign(const std::vector<openvdb::Coord>& voxels, const std::vector<size_t>& offsets,
                 const std::vector<Cluster>& clusters);
+    /// The same with the clusters' pieces (see PieceGroup), whose `first` fields index
+    /// @p clusters as given; they are renumbered with the clusters. A group must lie inside one
+    /// voxel's range.
+    void assign(const std::vector<openvdb::Coord>& voxels, const std::vector<size_t>& offsets,
+                const std::vector<Cluster>& clusters, ClusterPieces pieces);
 
     const openvdb::math::Transform& transform() const { return mIndex->transform(); }
     double voxelSize() const { return mIndex->voxelSize()[0]; }
@@ -169,6 +249,18 @@ public:
     /// Flattened upper levels of the index tree, rebuilt by assign(). Its pointers stay valid
     /// while the cache lives (moves included); the index tree must not be modified directly.
     const LeafTable& leafTable() const { return mLeafTable; }
+    /// The pieces of split clusters and the sites of clusters in multi-cluster voxels (empty for
+    /// a cache without them, e.g. MIP levels and caches written before pieces existed).
+    const ClusterPieces& pieces() const { return mPieces; }
+    /// Per group of two or more pieces, in groups order: the query-table record index of each
+    /// piece (valid after queryTable()). Used by CacheQuery to resolve a split cluster.
+    struct PieceRecords {
+        std::vector<int32_t> firstRecord;  ///< sorted: record of each split group's first piece
+        std::vector<int32_t> group;        ///< its index in pieces().groups
+        std::vector<int32_t> records;      ///< per piece of the split groups, their records
+        std::vector<int32_t> recordBegin;  ///< per split group, index into records
+    };
+    const PieceRecords& pieceRecords() const { return mPieceRecords; }
 
     size_t voxelCount() const { return mIndex->activeVoxelCount(); }
     size_t clusterCount() const { return mClusters.size(); }
@@ -194,6 +286,8 @@ private:
 
     IndexGrid::Ptr mIndex;
     std::vector<Cluster> mClusters;
+    ClusterPieces mPieces;
+    mutable PieceRecords mPieceRecords;
     LeafTable mLeafTable;
     struct FreeDeleter {
         void operator()(QueryRecord* p) const;

@@ -28,6 +28,24 @@ openvdb::Vec3f clusterRadiance(const Cluster& c, const openvdb::Vec3f& albedo) {
     return openvdb::Vec3f(albedo[0] * e[0], albedo[1] * e[1], albedo[2] * e[2]) * kInvPiF;
 }
 
+namespace {
+// A piece of a split cluster that no photon reached while another piece of it was reached:
+// geometry hidden by what separates them (the ceiling above the lamp, the floor under a block).
+// Left out of the voxel's colour, which then shows the surfaces that can be seen.
+bool hiddenPiece(const OctreeCache& cache, int32_t i) {
+    const ClusterPieces& pieces = cache.pieces();
+    if (pieces.empty()) return false;
+    const PieceGroup* g = pieces.groupOf(i);
+    if (!g || g->count < 2) return false;
+    const auto& cl = cache.clusters();
+    auto reached = [&](int32_t k) { return cl[size_t(k)].weight[0] > 0.f || cl[size_t(k)].weight[1] > 0.f; };
+    if (reached(i)) return false;
+    for (int32_t k = g->first; k < g->first + g->count; ++k)
+        if (reached(k)) return true;
+    return false;
+}
+}  // namespace
+
 DisplayGrids makeDisplayGrids(const OctreeCache& cache,
                               const std::vector<openvdb::Vec3f>& clusterAlbedo, GridStyle style) {
     const auto& cl = cache.clusters();
@@ -60,6 +78,7 @@ DisplayGrids makeDisplayGrids(const OctreeCache& cache,
         openvdb::Vec3d radiance(0.0), albedo(0.0);
         for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cl[size_t(i)].next) {
             const Cluster& c = cl[size_t(i)];
+            if (hiddenPiece(cache, i)) continue;
             // Zero-area clusters (edge-only touches) count only when the voxel has no area.
             const double w = std::max(double(c.area), 1e-30);
             radiance += w * openvdb::Vec3d(clusterRadiance(c, clusterAlbedo[size_t(i)]));

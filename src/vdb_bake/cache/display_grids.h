@@ -10,7 +10,10 @@
 //  * `color` (Blender style) or `Cd` (Houdini style) (vec3s, class unknown, vector type
 //    invariant): outgoing radiance of the surfaces in the voxel, W/(sr m^2), linear RGB: per
 //    cluster albedo/pi * E, E the irradiance of the cluster's brighter side (a wall lit on one
-//    face shows that face), averaged over the voxel's clusters by their area.
+//    face shows that face), averaged over the voxel's clusters by their area. A piece of a
+//    split cluster (cache.h) that received no photon while another piece of it did — the
+//    ceiling hidden above the lamp, the floor under a block — is left out, so the voxel shows
+//    the surface one can see.
 //  * `albedo` (vec3s, invariant): the clusters' diffuse albedo, area-averaged the same way, so
 //    color / albedo * pi recovers the displayed irradiance.
 // All three are active exactly on the cache's voxels and use its transform (world space: voxel

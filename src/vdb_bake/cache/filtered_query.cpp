@@ -71,7 +71,7 @@ void FilteredQuery::prefetchStencil(int level, const openvdb::Vec3f& p) const {
 }
 
 bool FilteredQuery::trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
-                                openvdb::Vec3f& out) {
+                                const openvdb::Vec3f& p, openvdb::Vec3f& out) {
     // Corner i = (dx << 2) | (dy << 1) | dz. A zero weight (the point on a centre plane) skips
     // that side of the stencil.
     float w[8];
@@ -80,7 +80,7 @@ bool FilteredQuery::trilinearAt(int level, const int base[3], const float frac[3
                     ((corner & 1) ? frac[2] : 1.f - frac[2]);
     openvdb::Vec3f e[8];
     const int found = mLevels[size_t(level)].query->lookupStencil(
-        openvdb::Coord(base[0], base[1], base[2]), w, n, e);
+        openvdb::Coord(base[0], base[1], base[2]), w, n, e, &p);
     openvdb::Vec3f sum(0.f);
     float weightSum = 0.f;
     for (int corner = 0; corner < 8; ++corner)
@@ -101,7 +101,7 @@ bool FilteredQuery::trilinear(int level, const openvdb::Vec3f& p, const openvdb:
     int base[3];
     float frac[3];
     stencil(level, p, base, frac);
-    return trilinearAt(level, base, frac, n, out);
+    return trilinearAt(level, base, frac, n, p, out);
 }
 
 openvdb::Vec3f FilteredQuery::blend(float lod, const openvdb::Vec3f& p, const openvdb::Vec3f& n) {

@@ -84,7 +84,7 @@ private:
     void stencil(int level, const openvdb::Vec3f& p, int base[3], float frac[3]) const;
     void prefetchStencil(int level, const openvdb::Vec3f& p) const;
     bool trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
-                     openvdb::Vec3f& out);
+                     const openvdb::Vec3f& p, openvdb::Vec3f& out);
     openvdb::Vec3f blend(float lod, const openvdb::Vec3f& p, const openvdb::Vec3f& n);
 
     struct Level {

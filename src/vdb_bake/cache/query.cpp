@@ -1,5 +1,7 @@
 #include "vdb_bake/cache/query.h"
 
+#include <algorithm>
+
 namespace vdb_bake {
 
 CacheQuery::CacheQuery(const OctreeCache& cache)
@@ -22,7 +24,7 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
         }
         for (size_t k = 0; k < count; ++k)
             out[k] = mBatchIndex[k] == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f)
-                                                               : evaluateChain(mTable + mBatchIndex[k], n[k]);
+                                                               : evaluateChain(mTable + mBatchIndex[k], n[k], p[k]);
         return;
     }
     // Software pipeline over the batch: every stage issues the loads of all points before any
@@ -48,7 +50,19 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
     }
     for (size_t k = 0; k < count; ++k)
         out[k] = mBatchIndex[k] < 0 ? openvdb::Vec3f(0.f)
-                                    : evaluateFlat(mBatchIndex[k], mBatchLeaf[k], n[k]);
+                                    : evaluateFlat(mBatchIndex[k], mBatchLeaf[k], n[k], p[k]);
+}
+
+openvdb::Vec3f CacheQuery::pieceResult(const Match& m, const openvdb::Vec3f& p) const {
+    const OctreeCache::PieceRecords& pr = mCache.pieceRecords();
+    const int32_t r = int32_t(m.best - mTable);
+    const auto it = std::lower_bound(pr.firstRecord.begin(), pr.firstRecord.end(), r);
+    if (it == pr.firstRecord.end() || *it != r) return m.result();
+    const size_t s = size_t(it - pr.firstRecord.begin());
+    const ClusterPieces& pieces = mCache.pieces();
+    const int k = pieces.pieceAt(pieces.groups[size_t(pr.group[s])], p);
+    const float* e = mTable[pr.records[size_t(pr.recordBegin[s] + k)]].irradiance[m.side];
+    return openvdb::Vec3f(e[0], e[1], e[2]);
 }
 
 openvdb::Vec3f CacheQuery::lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
@@ -56,7 +70,9 @@ openvdb::Vec3f CacheQuery::lookupViaTree(const openvdb::Vec3f& p, const openvdb:
     const auto& clusters = mCache.clusters();
     Match m;
     std::vector<QueryRecord> copies;
+    std::vector<int32_t> index;
     for (int32_t i = first; i != OctreeCache::kNoCluster; i = clusters[size_t(i)].next) {
+        index.push_back(i);
         QueryRecord q{};
         quantizeNormal(clusters[size_t(i)].normal, q.normal);
         for (int k = 0; k < 3; ++k) {
@@ -66,6 +82,15 @@ openvdb::Vec3f CacheQuery::lookupViaTree(const openvdb::Vec3f& p, const openvdb:
         copies.push_back(q);
     }
     for (const QueryRecord& q : copies) m.consider(&q, n.x(), n.y(), n.z());
+    if (!m.best) return m.result();
+    // A split cluster: the piece holding p, from the Cluster array.
+    const int32_t c = index[size_t(m.best - copies.data())];
+    const ClusterPieces& pieces = mCache.pieces();
+    const PieceGroup* g = pieces.groupOf(c);
+    if (g && g->count > 1) {
+        const Cluster& piece = clusters[size_t(g->first + pieces.pieceAt(*g, p))];
+        return piece.irradiance[m.side];
+    }
     return m.result();
 }
 

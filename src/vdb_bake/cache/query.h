@@ -5,7 +5,12 @@
 // tree when the cache is too sparse for the table), walks that voxel's
 // cluster list and takes the cluster whose normal best matches the query normal with
 // |cos| > 0.7; the sign picks the side (front when the query normal agrees with the cluster
-// normal). With no match the answer is black. One CacheQuery per thread (it owns an accessor).
+// normal). With no match the answer is black. A cluster split into pieces (cache.h: surfaces of
+// one orientation in one voxel that other geometry separates) answers with the piece whose
+// region — a cell of its group's separator planes — holds the query point: an exact side test,
+// so a point on either side of a wall thinner than a voxel gets its own side's light. Only
+// split clusters pay for it (a flag bit in the record's link). One CacheQuery per thread (it
+// owns an accessor).
 // Reads the cache's compact QueryRecord table (cache.h), never the full Cluster records.
 #pragma once
 
@@ -28,12 +33,12 @@ public:
         const openvdb::Coord c = voxelOf(p);
         if (!mFlat) {
             const int32_t i = probeTree(c);
-            return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluateChain(mTable + i, n);
+            return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluateChain(mTable + i, n, p);
         }
         uint32_t offset;
         const QueryLeaf* leaf = *blockEntry(c, offset);
         const int32_t r = recordOf(leaf, offset);
-        return r < 0 ? openvdb::Vec3f(0.f) : evaluateFlat(r, leaf, n);
+        return r < 0 ? openvdb::Vec3f(0.f) : evaluateFlat(r, leaf, n, p);
     }
 
     /// The same as lookup() for @p count points at once (world-space positions and unit
@@ -66,9 +71,12 @@ public:
     /// The irradiance of the cluster matching unit @p n (world space) in the voxel at
     /// index-space @p c, by lookup()'s rule, in @p out; false (and @p out untouched) when the
     /// voxel is inactive or no cluster matches. The building block of filtered lookups
-    /// (filtered_query.h), which must tell "no surface here" from "black surface".
+    /// (filtered_query.h), which must tell "no surface here" from "black surface". A split
+    /// cluster (cache.h, pieces) answers with its piece whose region holds world-space @p p;
+    /// without @p p, with its first piece.
     __attribute__((always_inline)) bool lookupVoxel(const openvdb::Coord& c, const openvdb::Vec3f& n,
-                                                    openvdb::Vec3f& out) {
+                                                    openvdb::Vec3f& out,
+                                                    const openvdb::Vec3f* p = nullptr) {
         Match m;
         const QueryRecord* r;
         if (!mFlat) {
@@ -76,7 +84,7 @@ public:
             if (i == OctreeCache::kNoCluster) return false;
             for (r = mTable + i;; ++r) {
                 m.consider(r, n.x(), n.y(), n.z());
-                if (!r->link) break;
+                if (!(r->link & kLinkMask)) break;
             }
         } else {
             uint32_t offset;
@@ -85,23 +93,24 @@ public:
             if (k < 0) return false;
             r = mTable + k;
             m.consider(r, n.x(), n.y(), n.z());
-            if (r->link)
-                for (r = mTable + leaf->overflowBase + (r->link - 1);; ++r) {
+            if (r->link & kLinkMask)
+                for (r = mTable + leaf->overflowBase + ((r->link & kLinkMask) - 1);; ++r) {
                     m.consider(r, n.x(), n.y(), n.z());
-                    if (!r->link) break;
+                    if (!(r->link & kLinkMask)) break;
                 }
         }
         if (!m.best) return false;
-        out = m.result();
+        out = p ? resultAt(m, *p) : m.result();
         return true;
     }
 
     /// lookupVoxel() for the 2x2x2 voxels from index-space @p base (a trilinear stencil):
     /// corner i = (dx << 2) | (dy << 1) | dz is looked up when weight[i] > 0, and its result
     /// written to out[i]. Returns the mask of corners that found a cluster (bit i). Inside one
-    /// 8^3 leaf — most stencils — the leaf is found once for all 8.
+    /// 8^3 leaf — most stencils — the leaf is found once for all 8. Split clusters answer as
+    /// in lookupVoxel() with @p p.
     int lookupStencil(const openvdb::Coord& base, const float weight[8], const openvdb::Vec3f& n,
-                      openvdb::Vec3f out[8]) {
+                      openvdb::Vec3f out[8], const openvdb::Vec3f* p = nullptr) {
         int found = 0;
         if (mFlat && (base.x() & 7) != 7 && (base.y() & 7) != 7 && (base.z() & 7) != 7) {
             uint32_t offset;
@@ -114,20 +123,20 @@ public:
                 Match m;
                 const QueryRecord* r = mTable + k;
                 m.consider(r, n.x(), n.y(), n.z());
-                if (r->link)
-                    for (r = mTable + leaf->overflowBase + (r->link - 1);; ++r) {
+                if (r->link & kLinkMask)
+                    for (r = mTable + leaf->overflowBase + ((r->link & kLinkMask) - 1);; ++r) {
                         m.consider(r, n.x(), n.y(), n.z());
-                        if (!r->link) break;
+                        if (!(r->link & kLinkMask)) break;
                     }
                 if (!m.best) continue;
-                out[i] = m.result();
+                out[i] = p ? resultAt(m, *p) : m.result();
                 found |= 1 << i;
             }
             return found;
         }
         for (int i = 0; i < 8; ++i)
             if (weight[i] > 0.f &&
-                lookupVoxel(base.offsetBy(i >> 2, (i >> 1) & 1, i & 1), n, out[i]))
+                lookupVoxel(base.offsetBy(i >> 2, (i >> 1) & 1, i & 1), n, out[i], p))
                 found |= 1 << i;
         return found;
     }
@@ -190,30 +199,39 @@ private:
             return openvdb::Vec3f(e[0], e[1], e[2]);
         }
     };
+    // The matched record's irradiance; a split cluster's first piece (kSplitBit, rare) is
+    // resolved to the piece holding world-space @p p.
+    openvdb::Vec3f resultAt(const Match& m, const openvdb::Vec3f& p) const {
+        if (m.best && __builtin_expect(m.best->link & kSplitBit, 0)) return pieceResult(m, p);
+        return m.result();
+    }
+    openvdb::Vec3f pieceResult(const Match& m, const openvdb::Vec3f& p) const;
     // Records from @p r on while `link` says another follows.
-    static openvdb::Vec3f evaluateChain(const QueryRecord* r, const openvdb::Vec3f& n) {
+    openvdb::Vec3f evaluateChain(const QueryRecord* r, const openvdb::Vec3f& n,
+                                 const openvdb::Vec3f& p) const {
         Match m;
         for (;; ++r) {
             m.consider(r, n.x(), n.y(), n.z());
-            if (!r->link) break;
+            if (!(r->link & kLinkMask)) break;
         }
-        return m.result();
+        return resultAt(m, p);
     }
     // A voxel's first record @p r (leaf-table layout) and its overflow records.
-    openvdb::Vec3f evaluateFlat(int32_t r, const QueryLeaf* leaf, const openvdb::Vec3f& n) const {
+    openvdb::Vec3f evaluateFlat(int32_t r, const QueryLeaf* leaf, const openvdb::Vec3f& n,
+                                const openvdb::Vec3f& p) const {
         const QueryRecord* first = mTable + r;
-        if (!first->link) {
+        if (!(first->link & kLinkMask)) {
             Match m;
             m.consider(first, n.x(), n.y(), n.z());
-            return m.result();
+            return resultAt(m, p);
         }
         Match m;
         m.consider(first, n.x(), n.y(), n.z());
-        for (const QueryRecord* o = mTable + leaf->overflowBase + (first->link - 1);; ++o) {
+        for (const QueryRecord* o = mTable + leaf->overflowBase + ((first->link & kLinkMask) - 1);; ++o) {
             m.consider(o, n.x(), n.y(), n.z());
-            if (!o->link) break;
+            if (!(o->link & kLinkMask)) break;
         }
-        return m.result();
+        return resultAt(m, p);
     }
 
     const OctreeCache& mCache;

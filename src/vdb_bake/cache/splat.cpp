@@ -1,6 +1,7 @@
 #include "vdb_bake/cache/splat.h"
 #include "vdb_bake/util/constants.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -71,8 +72,10 @@ std::vector<SplatRecord> makeSplatTable(const OctreeCache& cache) {
     return t;
 }
 
-Splatter::Splatter(const OctreeCache& cache, const SplatRecord* table, double h, double metersPerUnit)
-    : mTable(table), mAcc(cache.indexGrid().getConstAccessor()), mH(h),
+Splatter::Splatter(const OctreeCache& cache, const SplatRecord* table, double h, double metersPerUnit,
+                   const SplatVisibility* visibility)
+    : mTable(table), mPieces(&cache.pieces()), mVis(visibility),
+      mAcc(cache.indexGrid().getConstAccessor()), mH(h),
       mInvS(1.0 / cache.voxelSize()), mS(cache.voxelSize()),
       mInvM2(1.0 / (metersPerUnit * metersPerUnit)),
       mOrigin(cache.transform().indexToWorld(openvdb::Vec3d(0.0))) {
@@ -95,7 +98,7 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                        int(std::floor(xi[2] + 0.5))};
     const double kernelNorm = 3.0 / (kPi * mH * mH);  // 1/world^2
     mReceivers.clear();
-    double norm = 0.0;  // sum of w * area, dimensionless
+    mMixed.clear();
     const double minArea = kMinAreaFraction * mS * mS;
     // Walk columns along the hit normal's dominant axis d: for each (u, v) in the disc, only the
     // few voxels around the hit plane can receive (cluster planes are within 45 degrees of it).
@@ -132,25 +135,85 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                 ijk[d] = id;
                 int32_t first;
                 if (!mAcc.probeValue(ijk, first)) continue;
-                // A voxel's clusters are contiguous; the last has its area's sign bit set.
+                // A voxel's clusters are contiguous; the last has its area's sign bit set, so
+                // a first record without it marks a voxel of two or more clusters.
+                const bool mixed = !std::signbit(mTable[size_t(first)].signedArea);
+                if (mixed && mVis) mMixed.push_back(ijk);
                 for (int32_t ci = first;; ++ci) {
                     const SplatRecord& c = mTable[size_t(ci)];
                     const double nx = c.normal[0], ny = c.normal[1], nz = c.normal[2];
                     const double align = nx * n.x + ny * n.y + nz * n.z;
                     if (std::abs(align) > kNormalMatchCosine) {
                         const double facing = -(nx * travel.x + ny * travel.y + nz * travel.z);
-                        mReceivers.push_back({uint32_t(ci), facing >= 0.0 ? kFront : kBack, w});
-                        norm += w * std::max(double(std::abs(c.signedArea)), minArea);
+                        mReceivers.push_back({uint32_t(ci), facing >= 0.0 ? kFront : kBack, w,
+                                              std::max(double(std::abs(c.signedArea)), minArea),
+                                              ijk, mixed});
                     }
                     if (std::signbit(c.signedArea)) break;
                 }
             }
         }
     }
+    if (!mMixed.empty() && !mReceivers.empty()) dropOccluded(xi, n, x, travel);
+    double norm = 0.0;  // sum of w * area, dimensionless
+    for (const Receiver& r : mReceivers) norm += r.w * r.area;
     if (mReceivers.empty() || !(norm > 0.0)) return 0;
     const glm::dvec3 scaled = glm::dvec3(power) * (mInvM2 / norm);  // W/m^2 per unit w
     for (const Receiver& r : mReceivers) acc.add(r.cluster, r.side, scaled * r.w, r.w);
     return int(mReceivers.size());
+}
+
+void Splatter::dropOccluded(const double xi[3], const glm::dvec3& n, const glm::vec3& x,
+                            const glm::vec3& travel) {
+    // Half a voxel's diagonal, index units: a segment passing farther from a voxel's centre
+    // misses the voxel.
+    constexpr double kNear2 = 0.75 + 1e-6;
+    const float eps = mVis->epsilon();
+    const glm::vec3 arrive = glm::dot(glm::vec3(n), travel) < 0.f ? glm::vec3(n) : -glm::vec3(n);
+    const glm::vec3 from = x + eps * arrive;
+    size_t kept = 0;
+    for (size_t i = 0; i < mReceivers.size(); ++i) {
+        const Receiver& r = mReceivers[i];
+        const double c[3] = {double(r.ijk.x()), double(r.ijk.y()), double(r.ijk.z())};
+        bool test = r.mixed;
+        if (!test) {
+            // Does the segment hit -> receiver centre (index space) pass near a mixed voxel?
+            const double s[3] = {c[0] - xi[0], c[1] - xi[1], c[2] - xi[2]};
+            const double ss = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+            for (const openvdb::Coord& m : mMixed) {
+                const double q[3] = {m.x() - xi[0], m.y() - xi[1], m.z() - xi[2]};
+                double t = ss > 0.0 ? (q[0] * s[0] + q[1] * s[1] + q[2] * s[2]) / ss : 0.0;
+                t = std::clamp(t, 0.0, 1.0);
+                const double e[3] = {q[0] - t * s[0], q[1] - t * s[1], q[2] - t * s[2]};
+                if (e[0] * e[0] + e[1] * e[1] + e[2] * e[2] <= kNear2) {
+                    test = true;
+                    break;
+                }
+            }
+        }
+        if (test) {
+            glm::vec3 target;
+            const PieceGroup* g = r.mixed ? mPieces->groupOf(int32_t(r.cluster)) : nullptr;
+            if (g) {
+                const openvdb::Vec3f& q = mPieces->points[size_t(g->pieceBegin + int32_t(r.cluster) - g->first)];
+                target = glm::vec3(q.x(), q.y(), q.z());
+            } else {
+                // The voxel centre moved along n into the hit's tangent plane.
+                const glm::dvec3 w(mOrigin.x() + c[0] * mS, mOrigin.y() + c[1] * mS, mOrigin.z() + c[2] * mS);
+                const glm::dvec3 xd(x);
+                target = glm::vec3(w - glm::dot(w - xd, n) * n);
+            }
+            const float* cn = mTable[r.cluster].normal;
+            const glm::vec3 side = (r.side == kFront ? 1.f : -1.f) * glm::vec3(cn[0], cn[1], cn[2]);
+            ++mTests;
+            if (mVis->occluded(from, target + eps * side)) {
+                ++mOccluded;
+                continue;
+            }
+        }
+        mReceivers[kept++] = r;
+    }
+    mReceivers.resize(kept);
 }
 
 }  // namespace vdb_bake

@@ -93,11 +93,36 @@ struct SplatRecord {
 /// The SplatRecords of @p cache, same indices as its clusters.
 std::vector<SplatRecord> makeSplatTable(const OctreeCache& cache);
 
+/// The occlusion test a splat asks before depositing across geometry (see Splatter). The
+/// photon pass implements it with the scene's ray tracer; cache/ knows no scene.
+class SplatVisibility {
+public:
+    virtual ~SplatVisibility() = default;
+    /// True when geometry blocks the segment between world-space points @p a and @p b.
+    virtual bool occluded(const glm::vec3& a, const glm::vec3& b) const = 0;
+    /// Distance (world units) the segment's ends are lifted off their surfaces.
+    virtual float epsilon() const = 0;
+};
+
+/// Visibility (issue #17). Without it the kernel deposits into every matching cluster within h,
+/// also through a wall thinner than the kernel: the dark side of a wall got light from the lit
+/// floor one voxel away, and pieces of one voxel (cache.h) separated by the wall got the same
+/// share. With a SplatVisibility, a receiver is kept only when the segment from the hit to a
+/// point on the receiver (both lifted by epsilon() to the side the photon arrived on) is free.
+/// Only receivers that other geometry could hide are tested: those in a voxel holding two or
+/// more clusters (a wall, an edge, a split cluster; aimed at the cluster's site point,
+/// ClusterPieces::points), and those whose segment from the hit passes within half a voxel
+/// diagonal of such a voxel (aimed at the voxel centre moved into the hit's tangent plane).
+/// A kernel without such voxels — an open floor — traces nothing and gives the same bits as
+/// without visibility; so does any kernel where no segment is blocked. The weights are
+/// normalised over the receivers kept, so a photon still deposits exactly its power.
 class Splatter {
 public:
     /// @param h  kernel radius, world units (footprint radius + voxel side / 2)
     /// @param table  makeSplatTable(cache), shared by all splatters of a bake
-    Splatter(const OctreeCache& cache, const SplatRecord* table, double h, double metersPerUnit);
+    /// @param visibility  occlusion test (optional, see above); must outlive the splatter
+    Splatter(const OctreeCache& cache, const SplatRecord* table, double h, double metersPerUnit,
+             const SplatVisibility* visibility = nullptr);
 
     /// Splats one photon hit.
     /// @param x         hit point, world space
@@ -109,14 +134,26 @@ public:
               const glm::vec3& power, PhotonAccumulator& acc);
 
     double h() const { return mH; }
+    /// Occlusion tests run so far, and receivers they removed.
+    uint64_t visibilityTests() const { return mTests; }
+    uint64_t occludedReceivers() const { return mOccluded; }
 
 private:
     struct Receiver {
         uint32_t cluster;
         int side;
         double w;
+        double area;           // max(cluster area, floor), world units^2
+        openvdb::Coord ijk;    // its voxel, index space
+        bool mixed;            // the voxel holds two or more clusters
     };
+    void dropOccluded(const double xi[3], const glm::dvec3& n, const glm::vec3& x,
+                      const glm::vec3& travel);
     const SplatRecord* mTable;
+    const ClusterPieces* mPieces;
+    const SplatVisibility* mVis;
+    std::vector<openvdb::Coord> mMixed;
+    uint64_t mTests = 0, mOccluded = 0;
     OctreeCache::IndexGrid::ConstAccessor mAcc;
     double mH, mInvS, mS, mInvM2;
     openvdb::Vec3d mOrigin;

@@ -58,6 +58,20 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     const glm::dvec3 total = lights.totalPower();
     const double totalWatts = total.x + total.y + total.z;
     const std::vector<SplatRecord> table = makeSplatTable(cache);
+    // The splat's occlusion test (cache/splat.h): a segment between two lifted surface points.
+    struct Visibility final : SplatVisibility {
+        explicit Visibility(const EmbreeScene& r) : rt(r) {}
+        bool occluded(const glm::vec3& a, const glm::vec3& b) const override {
+            const glm::vec3 d = b - a;
+            const float dist = glm::length(d);
+            // The same shortening as the renderer's shadow rays: the far end may lie on a surface.
+            const float tfar = dist * (1.f - 1e-4f) - rt.epsilon();
+            if (!(tfar > 0.f)) return false;
+            return rt.occluded(a, d / dist, 0.f, tfar);
+        }
+        float epsilon() const override { return rt.epsilon(); }
+        const EmbreeScene& rt;
+    } visibility(rt);
 
     const uint64_t first = options.first, last = options.last ? options.last : options.photons;
     // Per thread: a splatter, an accumulator (see splat.h on why not shared atomics) and a
@@ -128,7 +142,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         report();
     };
     tbb::enumerable_thread_specific<Worker> workers([&] {
-        Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit),
+        Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit, &visibility),
                  PhotonAccumulator::forCache(cache, totalWatts), {}};
         w.pending.reserve(kPendingHits);
         return w;
@@ -167,11 +181,13 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     std::vector<Worker*> all;
     for (Worker& w : workers) all.push_back(&w);
     tbb::parallel_for(size_t(0), all.size(), [&](size_t i) { flush(*all[i]); });
-    uint64_t hits = 0, lost = 0, receivers = 0;
+    uint64_t hits = 0, lost = 0, receivers = 0, tests = 0, occluded = 0;
     for (Worker& w : workers) {
         hits += w.hits;
         lost += w.lost;
         receivers += w.receivers;
+        tests += w.splatter.visibilityTests();
+        occluded += w.splatter.occludedReceivers();
     }
 
     // Integer sums: the merge order does not change a bit.
@@ -183,6 +199,8 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         stats->hits = hits;
         stats->lostHits = lost;
         stats->receivers = receivers;
+        stats->visibilityTests = tests;
+        stats->occludedReceivers = occluded;
         stats->radius = radius;
         stats->kernelRadius = h;
         stats->splatThreads = all.size();

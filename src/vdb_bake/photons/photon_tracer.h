@@ -63,6 +63,8 @@ struct PhotonStats {
     uint64_t hits = 0;         ///< photon-surface hits splatted
     uint64_t lostHits = 0;     ///< hits that found no receiving cluster (power lost)
     uint64_t receivers = 0;    ///< cluster updates
+    uint64_t visibilityTests = 0;   ///< splat occlusion rays (cache/splat.h, Visibility)
+    uint64_t occludedReceivers = 0; ///< receivers those rays removed
     double radius = 0.0;       ///< footprint radius used, world units
     double kernelRadius = 0.0; ///< h, world units
     size_t splatThreads = 0;   ///< threads that splatted (each holds an accumulator + hit buffer)

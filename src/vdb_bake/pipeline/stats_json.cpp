@@ -62,6 +62,8 @@ std::string statsJson(const BakeJobStats& s) {
     st["hits_splatted"] = s.photons.hits;
     st["hits_without_receiver"] = s.photons.lostHits;
     st["cluster_updates"] = s.photons.receivers;
+    st["visibility_rays"] = s.photons.visibilityTests;
+    st["occluded_receivers"] = s.photons.occludedReceivers;
     st["splat_threads"] = s.photons.splatThreads;
     st["photons_per_second"] = s.photonsPerSecond();
     st["triangles"] = s.triangles;

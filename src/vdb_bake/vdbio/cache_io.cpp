@@ -2,8 +2,11 @@
 #include "vdb_bake/vdbio/vdb_file.h"
 
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <sstream>
 
 #include <openvdb/io/File.h>
 
@@ -25,6 +28,101 @@ struct Layer {
     openvdb::Vec3fGrid::Ptr irr[2], normal;
     openvdb::FloatGrid::Ptr weight[2], area;
 };
+
+// The cache's pieces as the 'cluster_pieces' metadata text (docs/CACHE_FORMAT.md): a header
+// line, then one line per group naming its first piece by voxel and layer.
+constexpr const char* kPiecesHeader = "vdb_bake cluster_pieces 1";
+
+std::string encodePieces(const OctreeCache& cache) {
+    const ClusterPieces& pc = cache.pieces();
+    std::string out = kPiecesHeader;
+    out += "\n";
+    char buf[96];
+    size_t gi = 0;
+    for (auto it = cache.indexGrid().tree().cbeginValueOn(); it && gi < pc.groups.size(); ++it) {
+        const int32_t first = it.getValue();
+        const int n = cache.clusterCountAt(it.getCoord());
+        for (; gi < pc.groups.size() && pc.groups[gi].first < first + n; ++gi) {
+            const PieceGroup& g = pc.groups[gi];
+            const openvdb::Coord c = it.getCoord();
+            std::snprintf(buf, sizeof buf, "%d %d %d %d %d %d", c.x(), c.y(), c.z(), g.first - first,
+                          g.count, g.planeCount);
+            out += buf;
+            for (int k = 0; k < g.planeCount; ++k) {
+                const openvdb::Vec4f& q = pc.planes[size_t(g.planeBegin + k)];
+                std::snprintf(buf, sizeof buf, " %.9g %.9g %.9g %.9g", q[0], q[1], q[2], q[3]);
+                out += buf;
+            }
+            for (int k = 0; k < g.count; ++k) {
+                const openvdb::Vec3f& q = pc.points[size_t(g.pieceBegin + k)];
+                std::snprintf(buf, sizeof buf, " %u %.9g %.9g %.9g", pc.masks[size_t(g.pieceBegin + k)],
+                              q[0], q[1], q[2]);
+                out += buf;
+            }
+            out += "\n";
+        }
+    }
+    return out;
+}
+
+// Parses encodePieces() text into groups whose `first` indexes the clusters as readLevel lists
+// them (voxel v's clusters from offsets[v]); throws InputError naming the file and the line.
+ClusterPieces decodePieces(const std::string& path, const std::string& text,
+                           const std::vector<openvdb::Coord>& voxels, const std::vector<size_t>& offsets) {
+    std::map<openvdb::Coord, size_t> voxelIndex;
+    for (size_t v = 0; v < voxels.size(); ++v) voxelIndex[voxels[v]] = v;
+    ClusterPieces pc;
+    std::istringstream in(text);
+    std::string line;
+    int lineNo = 0;
+    auto bad = [&](const std::string& why) {
+        throw InputError(path + ": metadata 'cluster_pieces' line " + std::to_string(lineNo) + ": " + why);
+    };
+    std::getline(in, line);
+    ++lineNo;
+    if (line != kPiecesHeader) bad("expected '" + std::string(kPiecesHeader) + "'");
+    while (std::getline(in, line)) {
+        ++lineNo;
+        if (line.empty()) continue;
+        std::istringstream ls(line);
+        openvdb::Coord c;
+        int layer, count, planes;
+        if (!(ls >> c[0] >> c[1] >> c[2] >> layer >> count >> planes)) bad("expected voxel, layer, pieces, planes");
+        const auto v = voxelIndex.find(c);
+        if (v == voxelIndex.end()) bad("voxel " + coordStr(c) + " is not a cache voxel");
+        const int n = int(offsets[v->second + 1] - offsets[v->second]);
+        if (layer < 0 || count < 1 || layer + count > n)
+            bad("pieces " + std::to_string(layer) + " .. " + std::to_string(layer + count - 1) +
+                " outside the voxel's " + std::to_string(n) + " clusters");
+        if (planes < 0 || planes > kMaxSeparators || (count == 1) != (planes == 0))
+            bad(std::to_string(planes) + " separator planes for " + std::to_string(count) + " pieces");
+        const int32_t first = int32_t(offsets[v->second]) + layer;
+        if (!pc.groups.empty() && first < pc.groups.back().first + pc.groups.back().count)
+            bad("groups overlap or are out of order");
+        PieceGroup g{first, count, int32_t(pc.planes.size()), planes, int32_t(pc.masks.size())};
+        for (int k = 0; k < planes; ++k) {
+            openvdb::Vec4f q;
+            if (!(ls >> q[0] >> q[1] >> q[2] >> q[3]) || !std::isfinite(q[0]) || !std::isfinite(q[1]) ||
+                !std::isfinite(q[2]) || !std::isfinite(q[3]))
+                bad("separator plane " + std::to_string(k) + " is not 4 finite numbers");
+            pc.planes.push_back(q);
+        }
+        for (int k = 0; k < count; ++k) {
+            uint64_t mask;
+            openvdb::Vec3f q;
+            if (!(ls >> mask >> q[0] >> q[1] >> q[2]) || mask >= (uint64_t(1) << planes) ||
+                !std::isfinite(q[0]) || !std::isfinite(q[1]) || !std::isfinite(q[2]))
+                bad("piece " + std::to_string(k) + " is not a side mask below 2^" + std::to_string(planes) +
+                    " and a finite point");
+            pc.masks.push_back(uint32_t(mask));
+            pc.points.push_back(q);
+        }
+        std::string rest;
+        if (ls >> rest) bad("unexpected '" + conciseMessage(rest, 20) + "' after the pieces");
+        pc.groups.push_back(g);
+    }
+    return pc;
+}
 
 openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheWriteOptions& opt) {
     openvdb::MetaMap m;
@@ -63,6 +161,7 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheW
                                       "radiance albedo/pi * E of the brighter side, W/(sr m^2), "
                                       "linear RGB, area-averaged over the voxel's clusters; "
                                       "albedo: diffuse albedo, area-averaged"));
+    if (!cache.pieces().empty()) m.insertMeta("cluster_pieces", openvdb::StringMetadata(encodePieces(cache)));
     m.insertMeta("half_float", openvdb::BoolMetadata(opt.half));
     m.insertMeta("command_line", openvdb::StringMetadata(opt.commandLine));
     return m;
@@ -231,7 +330,8 @@ typename GridT::Ptr requireGrid(const std::string& path, const openvdb::GridPtrV
 // One level of a cache file (grid names ending in @p level: "" for level 0, "_mipL" for MIP
 // level L) with @p layers cluster layers and voxel size @p voxelSize (metadata @p sizeKey).
 OctreeCache readLevel(const std::string& path, const openvdb::GridPtrVec& grids, const std::string& level,
-                      int layers, double voxelSize, const std::string& sizeKey) {
+                      int layers, double voxelSize, const std::string& sizeKey,
+                      const std::string* piecesText = nullptr) {
     const std::string countName = "cluster_count" + level;
     auto count = requireGrid<openvdb::Int32Grid>(path, grids, countName, "int32");
     const auto& xf = count->transform();
@@ -291,7 +391,8 @@ OctreeCache readLevel(const std::string& path, const openvdb::GridPtrVec& grids,
     }
 
     OctreeCache cache(voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
-    cache.assign(voxels, offsets, clusters);
+    if (piecesText) cache.assign(voxels, offsets, clusters, decodePieces(path, *piecesText, voxels, offsets));
+    else cache.assign(voxels, offsets, clusters);
     return cache;
 }
 
@@ -325,7 +426,12 @@ OctreeCache loadCache(const std::string& path) {
                          " is out of range");
     if (!(info.voxelSize > 0.0)) throw InputError(path + ": metadata 'voxel_size' must be > 0");
 
-    OctreeCache cache = readLevel(path, *grids, "", layers, info.voxelSize, "voxel_size");
+    // Pieces (files written before them have no 'cluster_pieces': none).
+    std::string piecesText;
+    const bool hasPieces = bool((*meta)["cluster_pieces"]);
+    if (hasPieces) piecesText = requireMeta<std::string>(path, *meta, "cluster_pieces");
+    OctreeCache cache = readLevel(path, *grids, "", layers, info.voxelSize, "voxel_size",
+                                  hasPieces ? &piecesText : nullptr);
     cache.info = info;
 
     // MIP levels (files written before them have no 'mip_levels': none).

@@ -14,6 +14,7 @@
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/version.h"
+#include "vdb_bake/voxelize/pieces.h"
 #include "vdb_bake/voxelize/tri_box.h"
 
 namespace vdb_bake {
@@ -289,11 +290,14 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     reportClustered(0);
     std::vector<std::vector<NormalCluster>> voxelClusters(nv);
     std::vector<std::vector<openvdb::Vec3f>> voxelAlbedo(clusterAlbedo ? nv : 0);
+    // Pieces (pieces.h), computed for voxels of two or more triangles; empty elsewhere.
+    std::vector<std::vector<ClusterSplit>> voxelSplits(nv);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
         std::vector<WeightedNormal> normals;
         std::vector<uint32_t> member;
         std::vector<glm::dvec3> sum;
         std::vector<double> weight;
+        std::vector<PieceTriangle> pieceTris;
         for (size_t g = r.begin(); g != r.end(); ++g) {
             checkInterrupt(interrupter);
             normals.clear();
@@ -301,7 +305,22 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));
                 normals.push_back({n, double(touches[i].area)});
             }
-            voxelClusters[g] = clusterNormals(normals, clusterAlbedo ? &member : nullptr);
+            voxelClusters[g] = clusterNormals(normals, &member);
+            if (groupStart[g + 1] - groupStart[g] >= 2) {
+                pieceTris.clear();
+                for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
+                    const uint32_t t = touches[i].tri;
+                    PieceTriangle pt;
+                    for (int k = 0; k < 3; ++k) pt.v[k] = glm::dvec3(scene.vertex(t, k));
+                    pt.normal = normals[i - groupStart[g]].normal;
+                    pt.cluster = member[i - groupStart[g]];
+                    pt.albedo = glm::dvec3(scene.materials[scene.triangleMaterial[t]].albedo);
+                    pieceTris.push_back(pt);
+                }
+                double lo[3], hi[3];
+                grid.voxelBox(touches[groupStart[g]].ijk, lo, hi);
+                voxelSplits[g] = splitVoxelClusters(pieceTris, voxelClusters[g].size(), lo, hi);
+            }
             if (!clusterAlbedo) continue;
             const size_t nc = voxelClusters[g].size();
             sum.assign(nc, glm::dvec3(0.0));
@@ -326,20 +345,62 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     std::vector<openvdb::Coord> voxels(nv);
     std::vector<size_t> offsets(nv + 1, 0);
     std::vector<Cluster> clusters;
+    ClusterPieces pieces;
+    std::vector<size_t> albedoStart(clusterAlbedo ? nv + 1 : 0, 0);  // per voxel, into flatAlbedo
+    std::vector<openvdb::Vec3f> flatAlbedo;
+    auto vec3f = [](const glm::dvec3& v) { return openvdb::Vec3f(float(v.x), float(v.y), float(v.z)); };
     for (size_t g = 0; g < nv; ++g) {
         voxels[g] = touches[groupStart[g]].ijk;
-        for (const auto& nc : voxelClusters[g]) {
+        if (clusterAlbedo) albedoStart[g] = flatAlbedo.size();
+        const bool many = voxelClusters[g].size() >= 2;
+        for (size_t k = 0; k < voxelClusters[g].size(); ++k) {
+            const NormalCluster& nc = voxelClusters[g][k];
             Cluster c;
-            const glm::dvec3& n = nc.normal;
-            c.normal = openvdb::Vec3f(float(n.x), float(n.y), float(n.z));
+            c.normal = vec3f(nc.normal);
             c.area = float(nc.weight);
+            const ClusterSplit* split = voxelSplits[g].empty() ? nullptr : &voxelSplits[g][k];
+            if (split && split->pieces.size() >= 2) {
+                // A split cluster: one cluster per piece, same normal, its own area.
+                PieceGroup pg;
+                pg.first = int32_t(clusters.size());
+                pg.count = int32_t(split->pieces.size());
+                pg.planeBegin = int32_t(pieces.planes.size());
+                pg.planeCount = int32_t(split->planes.size());
+                pg.pieceBegin = int32_t(pieces.masks.size());
+                for (const glm::dvec4& q : split->planes)
+                    pieces.planes.push_back(openvdb::Vec4f(float(q.x), float(q.y), float(q.z), float(q.w)));
+                for (const VoxelPiece& vp : split->pieces) {
+                    Cluster pc = c;
+                    pc.area = float(vp.area);
+                    clusters.push_back(pc);
+                    pieces.masks.push_back(vp.mask);
+                    pieces.points.push_back(vec3f(vp.point));
+                    if (clusterAlbedo) flatAlbedo.push_back(vec3f(vp.albedo));
+                }
+                pieces.groups.push_back(pg);
+                continue;
+            }
+            if (many) {
+                // One piece: its site, where the splat's visibility test aims (splat.h).
+                PieceGroup pg;
+                pg.first = int32_t(clusters.size());
+                pg.count = 1;
+                pg.planeBegin = int32_t(pieces.planes.size());
+                pg.pieceBegin = int32_t(pieces.masks.size());
+                pieces.masks.push_back(0);
+                pieces.points.push_back(split ? vec3f(split->pieces[0].point)
+                                              : vec3f(glm::dvec3(scene.vertex(touches[groupStart[g]].tri, 0))));
+                pieces.groups.push_back(pg);
+            }
             clusters.push_back(c);
+            if (clusterAlbedo) flatAlbedo.push_back(voxelAlbedo[g][k]);
         }
         offsets[g + 1] = clusters.size();
     }
+    if (clusterAlbedo) albedoStart[nv] = flatAlbedo.size();
 
     OctreeCache cache(grid.voxelSize, openvdb::Vec3d(grid.origin.x, grid.origin.y, grid.origin.z));
-    cache.assign(voxels, offsets, clusters);
+    cache.assign(voxels, offsets, clusters, std::move(pieces));
     if (clusterAlbedo) {
         // assign() renumbers clusters in tree order; voxels[] is sorted, so find each voxel's
         // group by binary search and copy its clusters' albedo to their new place.
@@ -348,7 +409,8 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
             const size_t g = size_t(std::lower_bound(voxels.begin(), voxels.end(), it.getCoord()) -
                                     voxels.begin());
             VDB_BAKE_CHECK(g < nv && voxels[g] == it.getCoord(), "voxel lost by assign");
-            std::copy(voxelAlbedo[g].begin(), voxelAlbedo[g].end(),
+            std::copy(flatAlbedo.begin() + ptrdiff_t(albedoStart[g]),
+                      flatAlbedo.begin() + ptrdiff_t(albedoStart[g + 1]),
                       clusterAlbedo->begin() + it.getValue());
         }
     }
