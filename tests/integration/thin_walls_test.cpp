@@ -154,6 +154,15 @@ TEST(ThinWalls, SplitClustersSurviveTheCacheFile) {
     std::filesystem::remove(path);
     EXPECT_TRUE(back.pieces() == b.cache.pieces());
     EXPECT_TRUE(back == b.cache);
+    // The Cornell box (lamp, block feet): the file's grid order is not the in-memory tree's.
+    const Scene cornell = loadScene(test::cornellScenePath());
+    const Bake c = bake(cornell, 96, 20000);
+    ASSERT_FALSE(c.cache.pieces().empty());
+    saveCache(c.cache, path);
+    const OctreeCache cback = loadCache(path);
+    std::filesystem::remove(path);
+    EXPECT_TRUE(cback.pieces() == c.cache.pieces());
+    EXPECT_TRUE(cback == c.cache);
 }
 
 TEST(ThinWalls, CornellLampVoxelsReadTheCeilingAroundThem) {

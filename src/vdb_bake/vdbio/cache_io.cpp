@@ -1,6 +1,7 @@
 #include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/vdbio/vdb_file.h"
 
+#include <algorithm>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -66,7 +67,8 @@ std::string encodePieces(const OctreeCache& cache) {
 }
 
 // Parses encodePieces() text into groups whose `first` indexes the clusters as readLevel lists
-// them (voxel v's clusters from offsets[v]); throws InputError naming the file and the line.
+// them (voxel v's clusters from offsets[v]), in the file's order; throws InputError naming the
+// file and the line.
 ClusterPieces decodePieces(const std::string& path, const std::string& text,
                            const std::vector<openvdb::Coord>& voxels, const std::vector<size_t>& offsets) {
     std::map<openvdb::Coord, size_t> voxelIndex;
@@ -97,8 +99,6 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
         if (planes < 0 || planes > kMaxSeparators || (count == 1) != (planes == 0))
             bad(std::to_string(planes) + " separator planes for " + std::to_string(count) + " pieces");
         const int32_t first = int32_t(offsets[v->second]) + layer;
-        if (!pc.groups.empty() && first < pc.groups.back().first + pc.groups.back().count)
-            bad("groups overlap or are out of order");
         PieceGroup g{first, count, int32_t(pc.planes.size()), planes, int32_t(pc.masks.size())};
         for (int k = 0; k < planes; ++k) {
             openvdb::Vec4f q;
@@ -121,6 +121,14 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
         if (ls >> rest) bad("unexpected '" + conciseMessage(rest, 20) + "' after the pieces");
         pc.groups.push_back(g);
     }
+    // Lines follow the writer's tree order, which need not be this reader's; assign() sorts.
+    std::vector<std::pair<int32_t, int32_t>> spans;
+    for (const PieceGroup& g : pc.groups) spans.push_back({g.first, g.count});
+    std::sort(spans.begin(), spans.end());
+    for (size_t k = 1; k < spans.size(); ++k)
+        if (spans[k].first < spans[k - 1].first + spans[k - 1].second)
+            throw InputError(path + ": metadata 'cluster_pieces': two groups share cluster " +
+                             std::to_string(spans[k].first));
     return pc;
 }
 
@@ -161,7 +169,6 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheW
                                       "radiance albedo/pi * E of the brighter side, W/(sr m^2), "
                                       "linear RGB, area-averaged over the voxel's clusters; "
                                       "albedo: diffuse albedo, area-averaged"));
-    if (!cache.pieces().empty()) m.insertMeta("cluster_pieces", openvdb::StringMetadata(encodePieces(cache)));
     m.insertMeta("half_float", openvdb::BoolMetadata(opt.half));
     m.insertMeta("command_line", openvdb::StringMetadata(opt.commandLine));
     return m;
@@ -305,6 +312,9 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
         }
     }
     if (opt.half) applyHalf(grids, path);
+    // On the file only: unlike the other keys it is not copied onto every grid (it is ~100
+    // bytes per split cluster).
+    if (!cache.pieces().empty()) meta.insertMeta("cluster_pieces", openvdb::StringMetadata(encodePieces(cache)));
 
     writeOutput(path, opt.interrupter, opt.group, [&](AtomicOutput& out) {
         out.finish(writeVdbFile(out, openvdb::GridCPtrVec(grids.begin(), grids.end()), meta));
