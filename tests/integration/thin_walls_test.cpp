@@ -11,6 +11,7 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
+#include <openvdb/io/File.h>
 
 #include "test_util.h"
 #include "vdb_bake/cache/octree_source.h"
@@ -20,6 +21,7 @@
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/scene/lights.h"
+#include "vdb_bake/util/error.h"
 #include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -163,6 +165,42 @@ TEST(ThinWalls, SplitClustersSurviveTheCacheFile) {
     std::filesystem::remove(path);
     EXPECT_TRUE(cback.pieces() == c.cache.pieces());
     EXPECT_TRUE(cback == c.cache);
+}
+
+TEST(ThinWalls, ABadPiecesLineIsAnErrorNamingTheFileAndLine) {
+    const Scene scene = twoRooms(float((63 + 0.5 + 0.5) * 2.0 / 127));
+    VoxelizeOptions vo;
+    vo.resolution = 64;
+    const OctreeCache cache = voxelize(scene, vo);
+    ASSERT_FALSE(cache.pieces().empty());
+    const std::string path =
+        (std::filesystem::temp_directory_path() / "vdb_bake_thin_walls_bad_pieces.vdb").string();
+    saveCache(cache, path);
+    // Rewrite the file with a second line naming a voxel that is not in the cache.
+    openvdb::GridPtrVecPtr grids;
+    openvdb::MetaMap::Ptr meta;
+    {
+        openvdb::io::File f(path);
+        f.open();
+        grids = f.getGrids();
+        meta = f.getMetadata();
+    }
+    std::string text = meta->metaValue<std::string>("cluster_pieces");
+    const size_t eol = text.find('\n');
+    text.insert(eol + 1, "100000 0 0 0 1 0 0 0 0 0\n");
+    meta->insertMeta("cluster_pieces", openvdb::StringMetadata(text));
+    {
+        openvdb::io::File f(path);
+        f.write(*grids, *meta);
+    }
+    try {
+        loadCache(path);
+        ADD_FAILURE() << "loaded a file with a bad pieces line";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), path + ": metadata 'cluster_pieces' line 2: voxel (100000, 0, 0) "
+                                               "is not a cache voxel");
+    }
+    std::filesystem::remove(path);
 }
 
 TEST(ThinWalls, CornellLampVoxelsReadTheCeilingAroundThem) {
