@@ -186,6 +186,7 @@ Image referenceHalf(const Args& a, const Scene& scene, uint64_t seed) {
     o.render.width = a.width;
     o.render.height = a.height;
     o.render.spp = a.refSpp;
+    o.render.shadeSpp = a.refSpp;
     o.render.seed = seed;
     o.outputs = {path};
     return renderJob(scene, o).image;
@@ -210,7 +211,8 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"wall", "cpu"}));
     app.add_option("--evaluate", a.evaluate,
                    "Instead of the grid: these splits SPPxSHADExGATHERxLIGHT (e.g. 64x16x4x1), each against path "
-                   "tracing given its bake + render time");
+                   "tracing given its bake + render time")
+        ->delimiter(',');
     app.add_option("--json", a.jsonPath, "Also write every point as JSON to this file");
     app.add_flag("--quick", a.quick, "Tiny sizes: checks that everything runs, measures nothing");
     CLI11_PARSE(app, argc, argv);
@@ -296,10 +298,10 @@ int main(int argc, char** argv) {
         out["calibration"] = calib;
 
         // Path tracing at spp filling @p seconds (calibrated at a small spp first).
-        const double pathCost = std::max(study.render(RenderMode::Path, 4, 0, 1, 1).seconds(a.clock) / 4.0, 1e-6);
+        const double pathCost = std::max(study.render(RenderMode::Path, 4, 4, 1, 1).seconds(a.clock) / 4.0, 1e-6);
         auto pathAt = [&](double seconds) {
             const int spp = std::clamp(int(std::lround(seconds / pathCost)), 1, 1 << 20);
-            const Timed f = study.render(RenderMode::Path, spp, 0, 1, 1);
+            const Timed f = study.render(RenderMode::Path, spp, spp, 1, 1);
             return std::make_pair(spp, std::make_pair(f.seconds(a.clock), study.errors(f.image)));
         };
 

@@ -60,7 +60,7 @@ step "bake $SCENE -> $WORK/cornell.vdb"
 # 2. Two renders from the bake, same camera and size.
 step "render --mode gather"
 "$BIN" render "$SCENE" --cache "$WORK/cornell.vdb" --mode gather --width $SIZE --height $SIZE \
-  --spp 4 --gather-rays 64 -o "$WORK/gather.png" --stats "$WORK/cornell_gather.json" --quiet
+  -o "$WORK/gather.png" --stats "$WORK/cornell_gather.json" --quiet  # the sample defaults
 step "render --mode direct"
 "$BIN" render "$SCENE" --cache "$WORK/cornell.vdb" --mode direct --width $SIZE --height $SIZE \
   --spp 4 -o "$WORK/direct.png" --quiet

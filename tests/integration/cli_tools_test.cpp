@@ -341,7 +341,7 @@ TEST(CliVerbosity, VerbosePrintsSettingsAndStageLines) {
           "vdb_bake: stage write: "}},
         {"render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("r.png") +
              " --width 16 --height 16 --spp 1 --gather-rays 4",
-         {"vdb_bake: camera 'main': eye (", "vdb_bake: render: mode gather, 16x16, 1 spp, 4 gather rays",
+         {"vdb_bake: camera 'main': eye (", "vdb_bake: render: mode gather, 16x16, 1 spp (1 shaded), 4 gather rays",
           "vdb_bake: cache " + dir.path("b.vdb") + ": ", "vdb_bake: stage cache: ",
           "vdb_bake: stage render: ", "vdb_bake: rays: 256 primary", "vdb_bake: stage write: "}},
         {"inspect " + dir.path("b.vdb"), {"vdb_bake: stage read: "}},

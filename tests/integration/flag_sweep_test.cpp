@@ -1095,7 +1095,7 @@ std::vector<FlagSpec> sweepTable() {
     image("--gather-rays", 65536, stat({"gather_rays"}), false,
           {{"--width", "1"}, {"--height", "1"}});
     image("--light-samples", 1024, verboseNum(R"((\d+) light samples)"), true);
-    // --shade-spp: 0 (shade all) .. --spp, here 64 (its bound is the --spp given).
+    // --shade-spp: 0 (automatic) .. --spp, here 64 (its bound is the --spp given).
     FlagSpec shade = spec("RenderImage", "render", "--shade-spp", Kind::Int, closed(0, 64),
                           "render-cache");
     shade.bounds = boundProbes("0", "-1", "64", "65");

@@ -79,8 +79,9 @@ TEST(Render, FurnaceRadianceIsLeOverOneMinusAlbedoInEveryMode) {
             o.mode = mode;
             o.width = o.height = 48;
             o.spp = mode == RenderMode::Path ? 32 : 4;
-            o.shadeSpp = mode == RenderMode::Path && shade ? 8 : shade;
+            o.shadeSpp = !shade ? o.spp : mode == RenderMode::Path ? 8 : shade;
             o.gatherRays = 16;
+            o.lightSamples = 4;  // the light samples the tolerance was set for (heavy-tailed near corners)
             Image img = renderImage(rt, lights, &cache, camera, o);
             std::printf("furnace %s, %d of %d shaded: mean %.4f, expected %.4f\n", renderModeName(mode),
                         o.shadeSpp ? o.shadeSpp : o.spp, o.spp, meanChannel(img, 0), double(expected));
@@ -154,6 +155,8 @@ TEST(Render, FurnaceIsAnalyticWithTrilinearAndMipFilters) {
             o.width = o.height = 32;
             o.spp = 2;
             o.gatherRays = 16;
+            o.lightSamples = 4;  // the light samples the tolerance was set for (heavy-tailed near corners)
+            o.shadeSpp = o.spp;  // every camera ray shaded, as designed
             OctreeSource source(cache, f);
             Image img = renderImage(rt, lights, &source, camera, o);
             std::printf("furnace %s %s: mean %.4f, expected %.4f\n", renderModeName(mode), cacheFilterName(f),
@@ -166,6 +169,8 @@ TEST(Render, FurnaceIsAnalyticWithTrilinearAndMipFilters) {
     o.width = o.height = 32;
     o.spp = 1;
     o.gatherRays = 16;
+    o.lightSamples = 4;  // the light samples the tolerance was set for (heavy-tailed near corners)
+    o.shadeSpp = o.spp;  // every camera ray shaded, as designed
     OctreeSource coarse(cache, CacheFilter::Mip, kMaxMipBias);
     EXPECT_NEAR(meanChannel(renderImage(rt, lights, &coarse, camera, o), 0), expected, 0.03 * expected);
 }
@@ -186,6 +191,8 @@ TEST(Render, FilteredGatherKeepsTheMeanOfTheNearestLookup) {
     o.width = o.height = 48;
     o.spp = 2;
     o.gatherRays = 16;
+    o.lightSamples = 4;  // the light samples the tolerance was set for (heavy-tailed near corners)
+    o.shadeSpp = o.spp;  // every camera ray shaded, as designed
     auto render = [&](CacheFilter f) {
         OctreeSource source(cache, f);
         return meanLuminance(renderImage(rt, lights, &source, camera, o));
@@ -269,7 +276,7 @@ TEST(Render, EmitterEdgeConvergesToTheCoveredFractionForEverySampleCount) {
             // n > 64: spp n - 64 with a quarter of them shaded (--shade-spp): the edge is
             // emission, estimated over all camera rays, so it must converge the same way.
             o.spp = n <= 64 ? n : n - 64;
-            if (n > 64) o.shadeSpp = std::max(1, o.spp / 4);
+            o.shadeSpp = n > 64 ? std::max(1, o.spp / 4) : o.spp;
             const Image img = renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o);
             double sum = 0, var = 0;
             int edge = 0;
@@ -368,12 +375,20 @@ TEST(RenderOptionsTest, BadValues) {
     o = RenderOptions();
     o.spp = 8;
     o.shadeSpp = 9;
-    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got 9 with --spp 8), or 0 to shade every sample");
+    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got 9 with --spp 8), or 0 for automatic");
     o.shadeSpp = -1;
-    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got -1 with --spp 8), or 0 to shade every sample");
+    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got -1 with --spp 8), or 0 for automatic");
     o = RenderOptions();
     o.gatherRays = 0;
     EXPECT_EQ(msg(o), "--gather-rays: must be in [1, 65536]");
+    // Automatic shaded samples: a quarter of spp rounded up, all of them in path mode.
+    o = RenderOptions();
+    o.spp = 9;
+    EXPECT_EQ(shadedSamples(o), 3);
+    o.mode = RenderMode::Path;
+    EXPECT_EQ(shadedSamples(o), 9);
+    o.shadeSpp = 2;
+    EXPECT_EQ(shadedSamples(o), 2);
     EXPECT_THROW(parseRenderMode("photon"), UsageError);
     EXPECT_EQ(parseRenderMode("path"), RenderMode::Path);
 }

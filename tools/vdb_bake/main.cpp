@@ -397,7 +397,8 @@ int main(int argc, char** argv) {
     cRender->add_option("--spp", ro.render.spp, "Camera rays per pixel (box filter; Owen-scrambled Sobol)")->capture_default_str();
     cRender->add_option("--shade-spp", ro.render.shadeSpp,
                         "Of those, rays per pixel that are shaded (gather, light samples); the rest "
-                        "see emission only, for clean light edges (0 = all)")->capture_default_str();
+                        "see emission only, for clean light edges (0 = automatic: a quarter of --spp "
+                        "rounded up; all of them in path mode)")->capture_default_str();
     cRender->add_option("--gather-rays", ro.render.gatherRays, "Gather rays per primary hit")->capture_default_str();
     cRender->add_option("--light-samples", ro.render.lightSamples, "Shadow rays per primary hit in gather mode")->capture_default_str();
     cRender->add_option("--path-depth", ro.render.maxDepth, "Path mode bounce cap")->capture_default_str();

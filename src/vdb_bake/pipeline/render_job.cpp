@@ -196,8 +196,8 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
                        renderModeName(a.render.mode) + ", camera '" + cam.name + "', " +
                        std::to_string(a.render.width) + "x" + std::to_string(a.render.height) +
                        ", " + std::to_string(a.render.spp) + " spp";
-    if (a.render.shadeSpp > 0 && a.render.shadeSpp < a.render.spp)
-        line += " (" + std::to_string(a.render.shadeSpp) + " shaded)";
+    if (shadedSamples(a.render) < a.render.spp)
+        line += " (" + std::to_string(shadedSamples(a.render)) + " shaded)";
     if (a.render.mode == RenderMode::Gather)
         line += ", " + std::to_string(a.render.gatherRays) + " gather rays";
     if (a.filter != CacheFilter::Nearest) line += std::string(", ") + cacheFilterName(a.filter) + " filter";
@@ -233,7 +233,7 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
     st.width = a.render.width;
     st.height = a.render.height;
     st.spp = a.render.spp;
-    st.shadeSpp = a.render.shadeSpp > 0 ? a.render.shadeSpp : a.render.spp;
+    st.shadeSpp = shadedSamples(a.render);
     st.gatherRays = a.render.gatherRays;
     st.filter = a.filter;
     st.mipLevels = mipLevels;
@@ -302,7 +302,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     report.detail("render: mode %s, %dx%d, %d spp (%d shaded), %d gather rays, %d light samples, "
                   "path depth %d, seed %llu, cache %s (%s)",
                   renderModeName(a.render.mode), a.render.width, a.render.height, a.render.spp,
-                  a.render.shadeSpp > 0 ? a.render.shadeSpp : a.render.spp,
+                  shadedSamples(a.render),
                   a.render.gatherRays, a.render.lightSamples, a.render.maxDepth,
                   (unsigned long long)a.render.seed,
                   path                  ? "none (path mode)"

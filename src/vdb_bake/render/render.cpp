@@ -46,7 +46,7 @@ void validate(const RenderOptions& o) {
     if (o.spp < 1 || o.spp > 1 << 20) throw UsageError("--spp: must be in [1, 1048576]");
     if (o.shadeSpp < 0 || o.shadeSpp > o.spp)
         throw UsageError("--shade-spp: must be in [1, --spp] (got " + std::to_string(o.shadeSpp) + " with --spp " +
-                         std::to_string(o.spp) + "), or 0 to shade every sample");
+                         std::to_string(o.spp) + "), or 0 for automatic");
     if (o.gatherRays < 1 || o.gatherRays > 1 << 16) throw UsageError("--gather-rays: must be in [1, 65536]");
     if (o.lightSamples < 1 || o.lightSamples > 1024) throw UsageError("--light-samples: must be in [1, 1024]");
     if (o.maxDepth < 1) throw UsageError("--path-depth: must be >= 1");
@@ -312,7 +312,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
     img.width = o.width;
     img.height = o.height;
     img.rgb.assign(size_t(o.width) * o.height * 3, 0.f);
-    const int shaded = o.shadeSpp > 0 ? o.shadeSpp : o.spp;
+    const int shaded = shadedSamples(o);
     std::vector<Counters> rowCounters(size_t(o.height));
     std::atomic<uint64_t> rowsDone{0};
     tbb::parallel_for(0, o.height, [&](int y) {

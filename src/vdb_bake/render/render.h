@@ -40,17 +40,31 @@ const char* renderModeName(RenderMode m);
 struct RenderOptions {
     RenderMode mode = RenderMode::Gather;
     int width = 512, height = 512;
-    int spp = 4;            ///< camera rays per pixel (box filter, pixel_sampler.h)
+    // Defaults from the equal-time study (bench/gather_study, docs/BENCHMARKS.md): many camera
+    // rays for the light's edges, a quarter of them shaded, few gather rays and one light
+    // sample per shaded ray (64 gather and 16 shadow rays per pixel, all stratified).
+    int spp = 64;           ///< camera rays per pixel (box filter, pixel_sampler.h)
     /// Of those, how many are shaded (gather, light samples, path, cache query); the others see
-    /// emission only. 0 = all. Emission is averaged over all spp rays and reflected light over
-    /// the shaded ones: both unbiased, and an emitter's edges get spp rays at the cost of one
-    /// ray each while the costly shading runs shadeSpp times.
+    /// emission only. 0 = automatic (shadedSamples()). Emission is averaged over all spp rays
+    /// and reflected light over the shaded ones: both unbiased, and an emitter's edges get spp
+    /// rays at the cost of one ray each while the costly shading runs shadeSpp times.
     int shadeSpp = 0;
-    int gatherRays = 64;    ///< gather mode: cosine-distributed rays per primary hit
-    int lightSamples = 4;   ///< gather mode: shadow rays per primary hit (path mode: 1 per vertex)
+    int gatherRays = 4;     ///< gather mode: cosine-distributed rays per shaded primary hit
+    int lightSamples = 1;   ///< gather mode: shadow rays per shaded primary hit (path mode: 1 per vertex)
     int maxDepth = 64;      ///< path mode: bounce cap (Russian roulette ends most paths)
     uint64_t seed = 1;
 };
+
+/// Camera rays per shaded ray when RenderOptions::shadeSpp is 0 in direct and gather modes
+/// (chosen by the equal-time study of bench/gather_study, docs/BENCHMARKS.md).
+inline constexpr int kDefaultShadeRatio = 4;
+
+/// The shaded camera rays per pixel @p o asks for: shadeSpp, or when it is 0, all spp in path
+/// mode (a path tracer's spp are whole paths) and ceil(spp / kDefaultShadeRatio) otherwise.
+inline int shadedSamples(const RenderOptions& o) {
+    if (o.shadeSpp > 0) return o.shadeSpp;
+    return o.mode == RenderMode::Path ? o.spp : (o.spp + kDefaultShadeRatio - 1) / kDefaultShadeRatio;
+}
 
 /// Throws UsageError naming the flag for out-of-range values.
 void validate(const RenderOptions& o);
