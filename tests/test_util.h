@@ -3,16 +3,46 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "vdb_bake/scene/scene.h"
 
 namespace vdb_bake::test {
+
+/// Area of the unit square [x0, x0 + 1] x [y0, y0 + 1] where a x + b y + c >= 0: the square
+/// clipped by the half-plane (Sutherland-Hodgman, one plane), then the shoelace formula. Exact
+/// coverage of a pixel by a straight edge, for the sampler and renderer tests.
+inline double squareAreaInHalfPlane(double x0, double y0, double a, double b, double c) {
+    using P = std::pair<double, double>;
+    const std::vector<P> poly{{x0, y0}, {x0 + 1, y0}, {x0 + 1, y0 + 1}, {x0, y0 + 1}};
+    std::vector<P> out;
+    auto f = [&](const P& p) { return a * p.first + b * p.second + c; };
+    for (size_t i = 0; i < poly.size(); ++i) {
+        const P& p = poly[i];
+        const P& q = poly[(i + 1) % poly.size()];
+        const double fp = f(p), fq = f(q);
+        if (fp >= 0) out.push_back(p);
+        if ((fp >= 0) != (fq >= 0)) {
+            const double t = fp / (fp - fq);
+            out.push_back({p.first + t * (q.first - p.first), p.second + t * (q.second - p.second)});
+        }
+    }
+    double area = 0;
+    for (size_t i = 0; i < out.size(); ++i) {
+        const P& p = out[i];
+        const P& q = out[(i + 1) % out.size()];
+        area += p.first * q.second - q.first * p.second;
+    }
+    return std::abs(area) / 2;
+}
 
 /// A fresh directory under the system temp dir, removed with the object.
 class TempDir {

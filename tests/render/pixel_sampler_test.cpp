@@ -10,32 +10,13 @@
 
 #include <gtest/gtest.h>
 
+#include "test_util.h"
+
 namespace vdb_bake {
 namespace {
 
-// Fraction of the unit square below the line y = a x + b (the region a pixel's edge leaves lit),
-// by clipping the square with the half-plane.
-double areaBelowLine(double a, double b) {
-    std::vector<std::pair<double, double>> poly{{0, 0}, {1, 0}, {1, 1}, {0, 1}}, out;
-    auto f = [&](const std::pair<double, double>& p) { return a * p.first + b - p.second; };  // >= 0 inside
-    for (size_t i = 0; i < poly.size(); ++i) {
-        const auto& p = poly[i];
-        const auto& q = poly[(i + 1) % poly.size()];
-        const double fp = f(p), fq = f(q);
-        if (fp >= 0) out.push_back(p);
-        if ((fp >= 0) != (fq >= 0)) {
-            const double t = fp / (fp - fq);
-            out.push_back({p.first + t * (q.first - p.first), p.second + t * (q.second - p.second)});
-        }
-    }
-    double area = 0;
-    for (size_t i = 0; i < out.size(); ++i) {
-        const auto& p = out[i];
-        const auto& q = out[(i + 1) % out.size()];
-        area += p.first * q.second - q.first * p.second;
-    }
-    return std::abs(area) / 2;
-}
+// Fraction of the unit square below the line y = a x + b (the region a pixel's edge leaves lit).
+double areaBelowLine(double a, double b) { return test::squareAreaInHalfPlane(0, 0, a, -1, b); }
 
 TEST(PixelSampler, SobolDimensionsAreTheKnownSequences) {
     // Sobol's first points in natural (not Gray-code) order: dimension 0 is 0, 1/2, 1/4, 3/4,

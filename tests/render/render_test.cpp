@@ -225,25 +225,8 @@ TEST(Render, MipImageIdenticalAtOneAndTwoThreads) {
 }
 
 // Fraction of the pixel [x, x+1] x [y, y+1] (film pixels, y down) below the film line
-// py = A + B px, by clipping the square with the half-plane.
-double coverageBelow(int x, int y, double A, double B) {
-    std::vector<std::pair<double, double>> poly{{x, y}, {x + 1, y}, {x + 1, y + 1}, {x, y + 1}}, out;
-    auto f = [&](const std::pair<double, double>& p) { return p.second - (A + B * p.first); };  // >= 0: lit
-    for (size_t i = 0; i < poly.size(); ++i) {
-        const auto& p = poly[i];
-        const auto& q = poly[(i + 1) % poly.size()];
-        const double fp = f(p), fq = f(q);
-        if (fp >= 0) out.push_back(p);
-        if ((fp >= 0) != (fq >= 0)) {
-            const double t = fp / (fp - fq);
-            out.push_back({p.first + t * (q.first - p.first), p.second + t * (q.second - p.second)});
-        }
-    }
-    double area = 0;
-    for (size_t i = 0; i < out.size(); ++i)
-        area += out[i].first * out[(i + 1) % out.size()].second - out[(i + 1) % out.size()].first * out[i].second;
-    return std::abs(area) / 2;
-}
+// py = A + B px (where py - A - B px >= 0).
+double coverageBelow(int x, int y, double A, double B) { return test::squareAreaInHalfPlane(x, y, -B, 1, -A); }
 
 TEST(Render, EmitterEdgeConvergesToTheCoveredFractionForEverySampleCount) {
     // An emitter (Le = 1, albedo 0) filling the film below a straight line py = A + B px, seen
