@@ -26,6 +26,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/voxelize/voxelize.cpp
     vdb_bake/photons/photon_rounds.cpp
     vdb_bake/photons/photon_tracer.cpp
+    vdb_bake/photons/splat_visibility.cpp
     vdb_bake/photons/photon_dump.cpp
     vdb_bake/baseline/photon_map.cpp
     vdb_bake/vdbio/point_file.cpp

@@ -239,6 +239,37 @@ TEST(ThinWalls, CornellLampVoxelsReadTheCeilingAroundThem) {
     ring /= n;
     std::printf("lamp %.4g W/m^2, ceiling around %.4g (%d pairs), ratio %.4f\n", lamp, ring, n,
                 lamp / ring);
+    // The rim: the ceiling just outside the lamp (0.1-0.5 voxel from its edge, in the voxel
+    // astride the edge or the next) against the mean of the ceiling 2.5 voxels farther out and
+    // the lamp 2.5 voxels farther in (the lamp reads the ceiling's light, above): symmetric
+    // about the rim point, so the ceiling's gradient (~4 % over 2.5 voxels here) cancels to
+    // first order. The rim read ~0.8x while the ceiling hidden above the lamp (reached through
+    // the 0.1 mm gap) took a share of the photons landing beside it, and more than now while
+    // photons landing on the lamp reached the unsplit ceiling voxels beside it
+    // (photons/splat_visibility.h). It reads 1.05-1.08 for seeds 5-8; a 2-D model of the splat
+    // at a lit edge predicts at most +4 % in the voxel astride it, so part of the excess is not
+    // explained (USER_GUIDE, "What is not right yet"): the tolerance is 10 %, not 5 %.
+    double rim = 0.0, around = 0.0;
+    int m = 0;
+    for (int axis = 0; axis < 2; ++axis)
+        for (int side = 0; side < 2; ++side) {
+            const int other = 1 - axis;
+            for (double t = lo[other] + 4 * s; t <= hi[other] - 4 * s; t += 0.5 * s)
+                for (double d : {0.1, 0.2, 0.3, 0.4, 0.5}) {
+                    const double edge = side ? hi[axis] : lo[axis], dir = side ? 1.0 : -1.0;
+                    double at[2], out[2], in[2];
+                    at[axis] = edge + dir * d * s;
+                    out[axis] = edge + dir * (d + 2.5) * s;
+                    in[axis] = edge - dir * (2.5 - d) * s;
+                    at[other] = out[other] = in[other] = t;
+                    rim += lum(q.lookup({float(at[0]), 548.8f, float(at[1])}, {0, -1, 0}));
+                    around += 0.5 * (lum(q.lookup({float(out[0]), 548.8f, float(out[1])}, {0, -1, 0})) +
+                                     lum(q.lookup({float(in[0]), 548.7f, float(in[1])}, {0, -1, 0})));
+                    ++m;
+                }
+        }
+    std::printf("rim %.4g W/m^2, 2.5 voxels either side %.4g (%d points), ratio %.4f\n", rim / m,
+                around / m, m, rim / around);
     // Profile across the lamp (x, z = 280): lamp bottom inside, ceiling outside.
     for (double x = 150.0; x <= 406.0; x += 2 * s) {
         const bool in = x > 213.0 && x < 343.0;
@@ -249,6 +280,8 @@ TEST(ThinWalls, CornellLampVoxelsReadTheCeilingAroundThem) {
     }
     ASSERT_GT(ring, 0.0);
     EXPECT_NEAR(lamp / ring, 1.0, 0.05);
+    ASSERT_GT(around, 0.0);
+    EXPECT_NEAR(rim / around, 1.0, 0.10);
 }
 
 TEST(ThinWalls, DecalAboveALitFloorKeepsTheFloorsIrradiance) {

@@ -72,19 +72,46 @@ TEST(Pieces, AWallAboveTheFloorOrAtItsEdgeSplitsNothing) {
     EXPECT_NEAR(s[0].pieces[0].area, 0.3, 1e-12);
 }
 
-TEST(Pieces, ParallelLayersSplitAtTheirMidPlane) {
-    // A lamp 0.05 voxel under a ceiling, and the ceiling: one cluster, two layers.
+TEST(Pieces, ParallelLayersSplitAtTheirMidPlaneAndAlongTheirOutline) {
+    // A lamp 0.05 voxel under a ceiling, and the ceiling: one cluster, two layers. The lamp
+    // covers the voxel from x = 0.3 on: its edge x = 0.3 (perpendicular to the layers) also cuts
+    // the ceiling into the part the lamp covers and the open part; the lamp's other edges and
+    // its diagonal lie outside the voxel or inside the lamp and cut nothing.
     const std::vector<PieceTriangle> t = {
         tri({-1, 0.6, -1}, {2, 0.6, -1}, {2, 0.6, 2}, 0), tri({-1, 0.6, -1}, {2, 0.6, 2}, {-1, 0.6, 2}, 0),
-        tri({0.2, 0.55, 0.2}, {0.8, 0.55, 0.2}, {0.8, 0.55, 0.8}, 0),
-        tri({0.2, 0.55, 0.2}, {0.8, 0.55, 0.8}, {0.2, 0.55, 0.8}, 0)};
+        tri({0.3, 0.55, -1}, {2, 0.55, -1}, {2, 0.55, 2}, 0),
+        tri({0.3, 0.55, -1}, {2, 0.55, 2}, {0.3, 0.55, 2}, 0)};
     const auto s = splitVoxelClusters(t, 1, kLo, kHi);
-    ASSERT_EQ(s[0].planes.size(), 1u);
+    ASSERT_EQ(s[0].planes.size(), 2u);
     EXPECT_NEAR(std::abs(s[0].planes[0].y), 1.0, 1e-12);
     EXPECT_NEAR(std::abs(s[0].planes[0].w), 0.575, 1e-12);
-    ASSERT_EQ(s[0].pieces.size(), 2u);
-    for (const VoxelPiece& p : s[0].pieces)
-        EXPECT_NEAR(p.area, p.point.y > 0.575 ? 1.0 : 0.36, 1e-12);
+    EXPECT_NEAR(std::abs(s[0].planes[1].x), 1.0, 1e-12);
+    EXPECT_NEAR(std::abs(s[0].planes[1].w), 0.3, 1e-12);
+    ASSERT_EQ(s[0].pieces.size(), 3u);
+    double lamp = 0.0, covered = 0.0, open = 0.0;
+    for (const VoxelPiece& p : s[0].pieces) {
+        if (p.point.y < 0.575) lamp += p.area;
+        else if (p.point.x > 0.3) covered += p.area;
+        else open += p.area;
+    }
+    EXPECT_NEAR(lamp, 0.7, 1e-12);
+    EXPECT_NEAR(covered, 0.7, 1e-12);
+    EXPECT_NEAR(open, 0.3, 1e-12);
+    // A lamp inside the voxel: its four edges cut the ceiling too; the covered ceiling is the
+    // lamp's own square, and all pieces add up to the two layers' areas.
+    const std::vector<PieceTriangle> inner = {
+        t[0], t[1], tri({0.2, 0.55, 0.2}, {0.8, 0.55, 0.2}, {0.8, 0.55, 0.8}, 0),
+        tri({0.2, 0.55, 0.2}, {0.8, 0.55, 0.8}, {0.2, 0.55, 0.8}, 0)};
+    const auto in = splitVoxelClusters(inner, 1, kLo, kHi);
+    EXPECT_EQ(in[0].planes.size(), 5u);
+    double total = 0.0, under = 0.0;
+    for (const VoxelPiece& p : in[0].pieces) {
+        total += p.area;
+        if (p.point.y > 0.575 && p.point.x > 0.2 && p.point.x < 0.8 && p.point.z > 0.2 && p.point.z < 0.8)
+            under += p.area;
+    }
+    EXPECT_NEAR(total, 1.36, 1e-12);
+    EXPECT_NEAR(under, 0.36, 1e-12);
     // Coplanar triangles are one layer.
     const auto flat = splitVoxelClusters({t[0], t[1]}, 1, kLo, kHi);
     EXPECT_EQ(flat[0].pieces.size(), 1u);

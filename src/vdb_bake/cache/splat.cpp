@@ -146,7 +146,26 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                     const double align = nx * n.x + ny * n.y + nz * n.z;
                     if (std::abs(align) > kNormalMatchCosine) {
                         const double facing = -(nx * travel.x + ny * travel.y + nz * travel.z);
-                        mReceivers.push_back({uint32_t(ci), facing >= 0.0 ? kFront : kBack, w,
+                        double wr = w;
+                        // A piece (cache.h) covers part of its voxel: weigh it at its point, so
+                        // the open part of a voxel astride a lit surface's edge (the ceiling
+                        // beside the lamp) is weighed where it lies, not at the voxel centre.
+                        const PieceGroup* g = mixed && !mPieces->empty() ? mPieces->groupOf(ci) : nullptr;
+                        if (g) {
+                            const openvdb::Vec3f& q = mPieces->points[size_t(g->pieceBegin + ci - g->first)];
+                            const double e[3] = {(q.x() - mOrigin.x()) * mInvS - xi[0],
+                                                 (q.y() - mOrigin.y()) * mInvS - xi[1],
+                                                 (q.z() - mOrigin.z()) * mInvS - xi[2]};
+                            const double en = e[0] * n.x + e[1] * n.y + e[2] * n.z;
+                            const double et2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] - en * en;
+                            if (et2 >= h2) {
+                                if (std::signbit(c.signedArea)) break;
+                                continue;
+                            }
+                            const double fp = 1.0 - et2 / h2;
+                            wr = kernelNorm * fp * fp;
+                        }
+                        mReceivers.push_back({uint32_t(ci), facing >= 0.0 ? kFront : kBack, wr,
                                               std::max(double(std::abs(c.signedArea)), minArea),
                                               ijk, mixed});
                     }
@@ -196,8 +215,16 @@ void Splatter::dropOccluded(const double xi[3], const glm::dvec3& n, const glm::
             glm::vec3 target;
             const PieceGroup* g = r.mixed ? mPieces->groupOf(int32_t(r.cluster)) : nullptr;
             if (g) {
-                const openvdb::Vec3f& q = mPieces->points[size_t(g->pieceBegin + int32_t(r.cluster) - g->first)];
+                const size_t piece = size_t(g->pieceBegin + int32_t(r.cluster) - g->first);
+                if (mVis->covered(piece, r.side)) {
+                    ++mOccluded;
+                    continue;
+                }
+                const openvdb::Vec3f& q = mPieces->points[piece];
                 target = glm::vec3(q.x(), q.y(), q.z());
+            } else if (!r.mixed && mVis->surfacePoint(int32_t(r.cluster), target)) {
+                // A point on the receiver's own surface (near pieces: the ceiling beside the
+                // lamp lies 0.1 mm above the lamp's plane).
             } else {
                 // The voxel centre moved along n into the hit's tangent plane.
                 const glm::dvec3 w(mOrigin.x() + c[0] * mS, mOrigin.y() + c[1] * mS, mOrigin.z() + c[2] * mS);

@@ -107,6 +107,23 @@ public:
     virtual bool occluded(const glm::vec3& a, const glm::vec3& b) const = 0;
     /// Distance (world units) the segment's ends are lifted off their surfaces.
     virtual float epsilon() const = 0;
+    /// True when side @p side (kFront: the way the cluster's normal points) of piece
+    /// @p piece (an index into ClusterPieces::masks / points) is covered by other geometry
+    /// close in front of it, so no light reaches it from that side: the ceiling above a lamp
+    /// hanging just under it, the floor under a decal, the inside faces of a thin wall.
+    virtual bool covered(size_t piece, int side) const {
+        (void)piece;
+        (void)side;
+        return false;
+    }
+    /// A point on the surface of @p cluster, a voxel's only cluster, when one is known (near
+    /// voxels split into pieces); false: the splat aims at the voxel centre moved into the
+    /// hit's plane.
+    virtual bool surfacePoint(int32_t cluster, glm::vec3& point) const {
+        (void)cluster;
+        (void)point;
+        return false;
+    }
 };
 
 /// Visibility (issue #17). Without it the kernel deposits into every matching cluster within h,
@@ -119,8 +136,12 @@ public:
 /// ClusterPieces::points), and those whose segment from the hit passes within half a voxel
 /// diagonal of such a voxel (aimed at the voxel centre moved into the hit's tangent plane).
 /// A kernel without such voxels — an open floor — traces nothing and gives the same bits as
-/// without visibility; so does any kernel where no segment is blocked. The weights are
-/// normalised over the receivers kept, so a photon still deposits exactly its power.
+/// without visibility; so does any kernel where no segment is blocked. A piece whose receiving
+/// side is covered (SplatVisibility::covered) is dropped without a ray: through the 0.1 mm gap
+/// between the Cornell lamp and the ceiling a lifted segment reaches the ceiling above the lamp,
+/// which took a share of every photon landing near the lamp and darkened a rim around it. The
+/// weights are normalised over the receivers kept, so a photon still deposits exactly its power
+/// (near the edge of a lit surface the kernel is renormalised over its lit part).
 class Splatter {
 public:
     /// @param h  kernel radius, world units (footprint radius + voxel side / 2)

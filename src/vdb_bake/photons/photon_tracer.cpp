@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include "vdb_bake/photons/photon_dump.h"
+#include "vdb_bake/photons/splat_visibility.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/random.h"
 
@@ -60,20 +61,8 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     const glm::dvec3 total = lights.totalPower();
     const double totalWatts = total.x + total.y + total.z;
     const std::vector<SplatRecord> table = makeSplatTable(cache);
-    // The splat's occlusion test (cache/splat.h): a segment between two lifted surface points.
-    struct Visibility final : SplatVisibility {
-        explicit Visibility(const EmbreeScene& r) : rt(r) {}
-        bool occluded(const glm::vec3& a, const glm::vec3& b) const override {
-            const glm::vec3 d = b - a;
-            const float dist = glm::length(d);
-            // The same shortening as the renderer's shadow rays: the far end may lie on a surface.
-            const float tfar = dist * (1.f - 1e-4f) - rt.epsilon();
-            if (!(tfar > 0.f)) return false;
-            return rt.occluded(a, d / dist, 0.f, tfar);
-        }
-        float epsilon() const override { return rt.epsilon(); }
-        const EmbreeScene& rt;
-    } visibility(rt);
+    // The splat's visibility tests (cache/splat.h), answered by the ray tracer.
+    const SceneSplatVisibility visibility(rt, cache, h);
 
     const uint64_t first = options.first, last = options.last ? options.last : options.photons;
     // Per thread: a splatter, an accumulator (see splat.h on why not shared atomics) and a

@@ -78,6 +78,24 @@ bool samePlane(const glm::dvec4& a, const glm::dvec4& b, double tol) {
     return std::abs(a.w - (c > 0.0 ? b.w : -b.w)) <= tol;
 }
 
+// True when another member triangle, coplanar with triangle @p t, shares the edge p0-p1: a
+// quad's diagonal is not an outline.
+bool interiorEdge(const std::vector<PieceTriangle>& tris, const std::vector<size_t>& members,
+                  size_t t, const glm::dvec3& p0, const glm::dvec3& p1, double tol) {
+    const glm::dvec3& n = tris[t].normal;
+    const double w = glm::dot(n, tris[t].v[0]);
+    auto near = [&](const glm::dvec3& a, const glm::dvec3& b) { return glm::length(a - b) <= tol; };
+    for (size_t q : members) {
+        if (q == t) continue;
+        if (std::abs(glm::dot(n, tris[q].normal)) < 1.0 - 1e-9) continue;
+        if (std::abs(glm::dot(n, tris[q].v[0]) - w) > tol) continue;
+        int shared = 0;
+        for (const glm::dvec3& x : tris[q].v) shared += near(x, p0) || near(x, p1);
+        if (shared >= 2) return true;
+    }
+    return false;
+}
+
 }  // namespace
 
 std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& tris,
@@ -142,6 +160,27 @@ std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& t
                 const double ok = glm::dot(n, tris[k].v[0]);
                 if (std::abs(ok - plane[i].w) <= tol) continue;
                 addPlane(glm::dvec4(n, 0.5 * (ok + plane[i].w)));
+                // Outlines: where one layer ends inside the voxel, the other's area beyond that
+                // edge is open on the side facing the first, the rest covered by it; a plane
+                // through the edge, perpendicular to the layers, keeps the two apart.
+                for (size_t t : {i, k}) {
+                    const glm::dvec3* v = tris[t].v;
+                    for (int e = 0; e < 3; ++e) {
+                        const glm::dvec3 &p0 = v[e], &p1 = v[(e + 1) % 3];
+                        if (interiorEdge(tris, members, t, p0, p1, tol)) continue;
+                        const glm::dvec3 m = glm::cross(n, p1 - p0);
+                        const double len = glm::length(m);
+                        if (!(len > 0.0)) continue;
+                        const glm::dvec4 edgePlane(m / len, glm::dot(m / len, p0));
+                        double ap = 0.0, an = 0.0;
+                        for (size_t q : members) {
+                            cut(frag[q], edgePlane, pos, neg);
+                            ap += area(pos);
+                            an += area(neg);
+                        }
+                        if (ap > minArea && an > minArea) addPlane(edgePlane);
+                    }
+                }
             }
 
         // Cut the cluster's area by the planes; one cell per side mask.

@@ -14,6 +14,11 @@
 //  * Layers: the mid-plane between two parallel triangles of C (normals within 1e-9 of
 //    parallel, either orientation) whose planes lie more than 1e-4 voxel apart: the lamp and
 //    the ceiling, or the two faces of a wall thinner than a voxel.
+//  * Outlines: for such a pair, the plane through an edge of either triangle, perpendicular to
+//    them, when it leaves more than kMinPieceArea of C's area on each side (so only an edge that
+//    ends a layer inside the voxel; an edge shared with a coplanar member, a quad's diagonal,
+//    is skipped): the ceiling beside the lamp is then a piece apart from the ceiling the lamp
+//    covers (the photon pass finds which pieces are covered, cache/splat.h).
 // At most kMaxSeparators planes per cluster, the first found in triangle order. C's area inside
 // the voxel (the triangles clipped to the closed voxel box) is then cut by the planes; each cell
 // of their arrangement holding more than kMinPieceArea is a piece with its side mask (bit k:
