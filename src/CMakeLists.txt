@@ -34,6 +34,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/vdbio/vdb_file.cpp
     vdb_bake/vdbio/photon_dump_io.cpp
     vdb_bake/vdbio/photon_map_io.cpp
+    vdb_bake/vdbio/shard_file.cpp
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp
@@ -52,6 +53,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/pipeline/load_bake_job.cpp
     vdb_bake/pipeline/render_job.cpp
     vdb_bake/pipeline/slice_job.cpp
+    vdb_bake/pipeline/merge_job.cpp
     vdb_bake/pipeline/stats_json.cpp
 )
 target_include_directories(vdb_bake_lib PUBLIC
@@ -64,7 +66,8 @@ target_link_libraries(vdb_bake_lib
     PUBLIC OpenVDB::openvdb TBB::tbb embree
     PRIVATE $<BUILD_INTERFACE:vdb_bake_warnings> $<BUILD_INTERFACE:nanoflann::nanoflann>
             OpenImageIO::OpenImageIO assimp::assimp
-            $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> CGAL::CGAL)
+            $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> CGAL::CGAL
+            Blosc::blosc)
 set_target_properties(vdb_bake_lib PROPERTIES OUTPUT_NAME vdb_bake EXPORT_NAME vdb_bake)
 # A sanitizer build's library needs the sanitizer runtime wherever it is linked.
 if(VDB_BAKE_SANITIZE)

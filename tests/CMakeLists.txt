@@ -36,6 +36,7 @@ add_executable(vdb_bake_tests
     integration/flag_sweep_test.cpp
     integration/target_error_test.cpp
     integration/thin_walls_test.cpp
+    integration/shard_test.cpp
     test_paths.cpp
 )
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

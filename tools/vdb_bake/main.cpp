@@ -13,6 +13,7 @@
 #include "signals.h"
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/pipeline/console_observer.h"
+#include "vdb_bake/pipeline/merge_job.h"
 #include "vdb_bake/pipeline/render_job.h"
 #include "vdb_bake/pipeline/slice_job.h"
 #include "vdb_bake/pipeline/voxelize_job.h"
@@ -143,6 +144,7 @@ struct BakeCommand {
     double dumpLimit = double(kDefaultDumpLimit);
     CLI::Option* dumpLimitFlag = nullptr;
     CLI::Option* knnFlag = nullptr;
+    std::string shardIndex, photonRange;  ///< --shard-index I/K, --photon-range START:COUNT
 };
 
 std::vector<CLI::Option*> addPhotonOptions(CLI::App* c, BakeJobOptions& o, double& photons,
@@ -178,11 +180,32 @@ int runBake(BakeCommand& cmd, const std::string& commandLine) {
     given.fileStyle = cmd.grid.gridStyle->count() || cmd.grid.half->count();
     given.dumpLimit = cmd.dumpLimitFlag->count() > 0;
     given.knn = cmd.knnFlag->count() > 0;
+    if (o.voxelize.output.empty() && o.shardPath.empty())
+        throw UsageError("-o: required (the baked .vdb; or --shard OUT.vdbshard for one shard of "
+                         "a split bake)");
     finishBakeOptions(o, cmd.photons, given);
+    if (!o.shardPath.empty() || !cmd.shardIndex.empty() || !cmd.photonRange.empty()) {
+        const PhotonRange range = resolveShardRange(cmd.shardIndex, cmd.photonRange, o.shardPath,
+                                                    o.photons.photons);
+        o.photons.first = range.first;
+        o.photons.last = range.last;
+        validate(o, given);
+    }
     ConsoleObserver console(cmd.flags.verbosity());
     const BakeJobResult r = bakeJob(cmd.scene, o, runContext(cmd.flags, console, commandLine));
     if (console.quiet()) return 0;
     const BakeJobStats& s = r.stats;
+    if (!s.shard.empty()) {
+        std::printf("  %llu photons [%llu, %llu) of %llu, %llu hits splatted, %.3g photons/s\n",
+                    (unsigned long long)s.photons.emitted, (unsigned long long)s.shardFirst,
+                    (unsigned long long)s.shardLast, (unsigned long long)o.photons.photons,
+                    (unsigned long long)s.photons.hits, s.photonsPerSecond());
+        std::printf("  time: load %.2fs, voxelize %.2fs, bvh %.2fs, trace+splat %.2fs, write %.2fs, "
+                    "total %.2fs\n", s.seconds.load, s.seconds.voxelize, s.seconds.bvh,
+                    s.seconds.trace, s.seconds.write, s.seconds.total);
+        std::printf("  wrote %s (%.1f MiB)\n", s.shard.c_str(), s.shardBytes / 1048576.0);
+        return 0;
+    }
     if (isPhotonMap(s.backend)) {
         std::printf("  time: load %.2fs, bvh %.2fs, trace %.2fs, build %.2fs, precompute %.2fs, "
                     "write %.2fs, total %.2fs\n", s.seconds.load, s.seconds.bvh, s.seconds.trace,
@@ -208,6 +231,33 @@ int runBake(BakeCommand& cmd, const std::string& commandLine) {
                     (unsigned long long)s.dump.totalHits, (unsigned long long)s.dump.stride,
                     s.dump.stride == 1 ? "st" : "th",
                     s.dump.truncated ? "; truncated: one photon path exceeds --dump-limit" : "");
+    return 0;
+}
+
+// ---- merge ----
+
+struct MergeCommand {
+    MergeJobOptions options;
+    CommonFlags flags;
+    GridFlags grid;
+};
+
+int runMerge(MergeCommand& cmd, const std::string& commandLine) {
+    validate(cmd.options, cmd.grid.gridStyle->count() || cmd.grid.half->count());
+    ConsoleObserver console(cmd.flags.verbosity());
+    const MergeJobResult r = mergeJob(cmd.options, runContext(cmd.flags, console, commandLine));
+    if (console.quiet()) return 0;
+    const MergeJobStats& s = r.stats;
+    std::string ranges;
+    for (const PhotonRange& x : s.ranges) ranges += (ranges.empty() ? "" : " ") + formatRange(x);
+    std::printf("  %zu shards, %llu of %llu photons: %s\n", s.shards,
+                (unsigned long long)s.photonsMerged, (unsigned long long)s.photons, ranges.c_str());
+    std::printf("  time: load %.2fs, voxelize %.2fs, read+add %.2fs (%.1f MiB of shards), mip %.2fs, "
+                "write %.2fs, total %.2fs\n", s.seconds.load, s.seconds.voxelize, s.seconds.read,
+                s.shardBytes / 1048576.0, s.seconds.mip, s.seconds.write, s.seconds.total);
+    std::printf("  peak RSS %.1f MiB (estimated %.1f MiB)\n", s.peakRssBytes / 1048576.0,
+                s.memoryEstimateBytes / 1048576.0);
+    std::printf("  wrote %s\n", cmd.options.output.c_str());
     return 0;
 }
 
@@ -351,7 +401,7 @@ int main(int argc, char** argv) {
     BakeJobOptions& bo = bake.options;
     auto* cBake = app.add_subcommand("bake", "Trace photons and splat them into the cache .vdb");
     cBake->add_option("scene", bake.scene, "Scene file (.json, .obj, .ply, .gltf, .glb)")->required();
-    cBake->add_option("-o,--output", bo.voxelize.output, "Output .vdb")->required();
+    cBake->add_option("-o,--output", bo.voxelize.output, "Output .vdb (required unless --shard)");
     bake.grid = addGridOptions(cBake, bo.voxelize);
     addRunFlags(cBake, bake.flags);
     addMipOption(cBake, bo.voxelize, bake.grid);
@@ -370,6 +420,39 @@ int main(int argc, char** argv) {
     bake.dumpLimitFlag = cBake->add_option("--dump-limit", bake.dumpLimit,
                                            "Most photon hits in the dump (unbiased sample)")
                              ->capture_default_str();
+    cBake->add_option("--shard", bo.shardPath,
+                      "Write the photon sums of one shard of the bake to OUT.vdbshard instead of "
+                      "a .vdb (`vdb_bake merge` joins the shards); needs --shard-index or --photon-range");
+    cBake->add_option("--shard-index", bake.shardIndex,
+                      "I/K: with --shard, trace photons [floor(I N/K), floor((I+1) N/K)) of N = --photons");
+    cBake->add_option("--photon-range", bake.photonRange,
+                      "START:COUNT: with --shard, trace photons [START, START+COUNT) of --photons");
+
+    MergeCommand mrg;
+    MergeJobOptions& mo = mrg.options;
+    auto* cMerge = app.add_subcommand(
+        "merge", "Add the exact photon sums of shards (bake --shard) into a cache .vdb, bit-identical "
+                 "to one bake of all photons");
+    cMerge->add_option("shards", mo.shards, "Shard files (.vdbshard) covering photons [0, N) of one bake")
+        ->required();
+    cMerge->add_option("-o,--output", mo.output, "Output .vdb (with --partial: a .vdbshard)")->required();
+    cMerge->add_flag("--partial", mo.partial,
+                     "Write the sum as a shard again (merge trees); its photon ranges may have gaps");
+    cMerge->add_option("--scene", mo.scenePath,
+                       "Scene to voxelize again (default: the shards' scene_file, from the current directory)");
+    cMerge->add_option("--stats", mo.statsPath, "Write statistics as JSON to this file");
+    mrg.grid.mipLevels = cMerge->add_option("--mip-levels", mo.mipLevels,
+                                            "Also write K coarser MIP levels (as bake --mip-levels)")
+                             ->capture_default_str();
+    {
+        mrg.grid.gridStyle = cMerge->add_option_function<std::string>(
+                                     "--grid-style", [&mo](const std::string& s) { mo.file.gridStyle = parseGridStyle(s); },
+                                     "Display colour grid name: blender (`color`) | houdini (`Cd`)")
+                                 ->check(choice({"blender", "houdini"}, [](const std::string& s) { parseGridStyle(s); }))
+                                 ->default_str(gridStyleName(mo.file.gridStyle));
+        mrg.grid.half = cMerge->add_flag("--half", mo.file.half, "Store float and vec3 grids as half (except the weights)");
+    }
+    addRunFlags(cMerge, mrg.flags);
 
     RenderCommand ren;
     RenderJobOptions& ro = ren.options;
@@ -424,8 +507,8 @@ int main(int argc, char** argv) {
 
     InspectCommand ins;
     SliceJobOptions& so = ins.options;
-    auto* cIns = app.add_subcommand("inspect", "Describe a .vdb file (grids, clusters, metadata), or draw a slice of a grid");
-    cIns->add_option("file", ins.path, "A .vdb file")->required();
+    auto* cIns = app.add_subcommand("inspect", "Describe a .vdb file (grids, clusters, metadata) or a .vdbshard (its header), or draw a slice of a grid");
+    cIns->add_option("file", ins.path, "A .vdb file or a .vdbshard")->required();
     cIns->add_flag("--json", ins.json, "Print JSON instead of text");
     addVerbosityFlags(cIns, ins.flags);
     auto* sl = cIns->add_option("--slice", ins.slice,
@@ -481,6 +564,7 @@ int main(int argc, char** argv) {
         checkInterrupt(&gInterrupt);  // a signal during parsing
         if (*cVox) return runVoxelize(vox, commandLine);
         if (*cBake) return runBake(bake, commandLine);
+        if (*cMerge) return runMerge(mrg, commandLine);
         if (*cRender) return runRender(ren, commandLine);
         if (*cIns) return runInspect(ins);
     } catch (const Interrupted& e) {

@@ -41,6 +41,17 @@ void PhotonAccumulator::merge(const PhotonAccumulator& other) {
     for (size_t i = 0; i < mClusters * kSlots; ++i) mAcc[i] += other.mAcc[i];
 }
 
+size_t PhotonAccumulator::addChecked(size_t offset, const int64_t* values, size_t count) {
+    VDB_BAKE_CHECK(offset + count <= mClusters * kSlots, "sums beyond the accumulator");
+    int64_t* a = &mAcc[offset];
+    for (size_t i = 0; i < count; ++i) {
+        int64_t sum;
+        if (__builtin_add_overflow(a[i], values[i], &sum)) return offset + i;
+        a[i] = sum;
+    }
+    return SIZE_MAX;
+}
+
 void PhotonAccumulator::writeTo(OctreeCache& cache, double irradianceScale) const {
     VDB_BAKE_CHECK(cache.clusterCount() == mClusters, "accumulator size");
     auto& cl = cache.clusters();

@@ -60,6 +60,11 @@ public:
     }
     /// Adds @p other's sums (same size and quanta required).
     void merge(const PhotonAccumulator& other);
+    /// Adds @p count raw fixed-point sums to values [offset, offset + count) (value i is slot
+    /// i % kSlots of cluster i / kSlots), checking each add: returns the index of the first value
+    /// whose sum would overflow int64 (that value and the later ones are left unchanged), or
+    /// SIZE_MAX when all were added. For merging photon shards (vdbio/shard_file.h).
+    size_t addChecked(size_t offset, const int64_t* values, size_t count);
     /// Writes irradiance (the sums times @p irradianceScale) and weight of every cluster (other
     /// fields untouched). The photon pass splats with a fixed power per photon and scales by the
     /// photon count here (photons/photon_tracer.h, writeIrradiance).

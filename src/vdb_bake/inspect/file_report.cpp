@@ -13,6 +13,7 @@
 #include <openvdb/io/GridDescriptor.h>
 
 #include "vdb_bake/vdbio/cache_io.h"
+#include "vdb_bake/vdbio/shard_file.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -32,7 +33,51 @@ std::string humanBytes(uint64_t b) {
 }
 }  // namespace
 
+namespace {
+
+FileReport inspectShard(const std::string& path) {
+    ShardReader reader(path);
+    FileReport r;
+    r.path = path;
+    r.isShard = true;
+    r.fileBytes = reader.fileBytes();
+    r.shardHeader = headerJson(reader.header());
+    PhotonAccumulator sums(size_t(reader.header().clusters), reader.header().irradianceQuantum,
+                           reader.header().weightQuantum);
+    reader.addTo(sums);
+    r.clusters = reader.header().clusters;
+    r.voxels = reader.header().voxels;
+    return r;
+}
+
+std::string formatShardText(const FileReport& r) {
+    std::ostringstream o;
+    o << "file: " << r.path << " (vdb_bake photon shard, " << humanBytes(r.fileBytes)
+      << ", sums verified)\n";
+    const nlohmann::json h = nlohmann::json::parse(r.shardHeader);
+    for (const auto& [k, v] : h.items()) {
+        if (k == "photon_ranges") {
+            o << "  photon_ranges:";
+            for (const auto& x : v) o << " [" << x[0].get<uint64_t>() << ", " << x[1].get<uint64_t>() << ")";
+            o << "\n";
+        } else if (k == "merged_from") {
+            o << "  merged_from: " << (v.empty() ? "-" : "") << "\n";
+            for (const auto& x : v) {
+                o << "    " << x["file"].get<std::string>() << ":";
+                for (const auto& y : x["photon_ranges"]) o << " [" << y[0].get<uint64_t>() << ", " << y[1].get<uint64_t>() << ")";
+                o << "\n";
+            }
+        } else {
+            o << "  " << k << ": " << (v.is_string() ? v.get<std::string>() : v.dump()) << "\n";
+        }
+    }
+    return o.str();
+}
+
+}  // namespace
+
 FileReport inspectFile(const std::string& path) {
+    if (isShardFile(path)) return inspectShard(path);
     CheckedVdbFile file(path);
     FileReport r;
     r.path = path;
@@ -93,6 +138,7 @@ FileReport inspectFile(const std::string& path) {
 }
 
 std::string formatReportText(const FileReport& r) {
+    if (r.isShard) return formatShardText(r);
     std::ostringstream o;
     o << "file: " << r.path << "\n";
     o << "metadata:\n";
@@ -134,6 +180,13 @@ std::string formatReportText(const FileReport& r) {
 std::string formatReportJson(const FileReport& r) {
     nlohmann::ordered_json j;
     j["file"] = r.path;
+    if (r.isShard) {
+        j["is_photon_shard"] = true;
+        j["file_bytes"] = r.fileBytes;
+        j["sums_verified"] = true;
+        j["shard"] = nlohmann::ordered_json::parse(r.shardHeader);
+        return dumpJsonText(j);
+    }
     j["metadata"] = r.metadata;
     j["grids"] = nlohmann::ordered_json::array();
     for (const auto& g : r.grids) {

@@ -32,9 +32,15 @@ struct FileReport {
     uint64_t voxels = 0, clusters = 0;
     std::map<int, uint64_t> clusterHistogram;  ///< clusters per voxel -> number of voxels
     uint64_t cacheMemoryBytes = 0;             ///< in-memory OctreeCache size after loading
+    /// A photon shard (vdbio/shard_file.h) instead of a VDB file: its header as JSON, the file
+    /// size, and that every chunk of sums was read and matched its hash.
+    bool isShard = false;
+    std::string shardHeader;
+    uint64_t fileBytes = 0;
 };
 
-/// Throws InputError when the file cannot be read as VDB.
+/// Throws InputError when the file cannot be read as VDB or as a photon shard (a shard's sums
+/// are read whole, so a corrupt or truncated one is an error).
 FileReport inspectFile(const std::string& path);
 std::string formatReportText(const FileReport& r);
 std::string formatReportJson(const FileReport& r);

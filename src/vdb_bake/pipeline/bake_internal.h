@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "vdb_bake/pipeline/job_support.h"
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
+#include "vdb_bake/vdbio/shard_file.h"
 
 namespace vdb_bake::detail {
 
@@ -31,11 +33,18 @@ CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& con
 
 /// Voxelizes and bakes @p scene (@p rt built over it) into a new octree cache, filling the
 /// octree fields and voxelize/trace/mip times of @p st. @p albedo receives the clusters' albedo
-/// (for the display grids), @p dump a sample of the photon hits.
+/// (for the display grids), @p dump a sample of the photon hits. With @p shardSums (a shard
+/// bake) the sums of photons [o.photons.first, o.photons.last) go there, not into the cache.
 OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
                        const BakeJobOptions& o, const JobContext& context,
                        const JobReport& report, BakeJobStats& st,
-                       std::vector<openvdb::Vec3f>* albedo = nullptr, PhotonDump* dump = nullptr);
+                       std::vector<openvdb::Vec3f>* albedo = nullptr, PhotonDump* dump = nullptr,
+                       std::optional<PhotonAccumulator>* shardSums = nullptr);
+
+/// The header of a shard bake's file (pipeline/merge_job.h): @p cache is the voxelized cache,
+/// @p sums the range's sums, @p radius the footprint radius used.
+ShardHeader shardHeaderFor(const Scene& scene, const OctreeCache& cache, const BakeJobOptions& o,
+                           double radius, const PhotonAccumulator& sums);
 
 /// loadBakeJob() for a file whose backend the caller has read already.
 BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene& scene, int knn,

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "vdb_bake/cache/octree_source.h"
 #include "vdb_bake/vdbio/photon_map_io.h"
@@ -32,6 +33,25 @@ void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
         throw UsageError("--dump-limit: only with --dump-photons");
     if (o.dumpLimit < 1 || o.dumpLimit > kMaxDumpLimit)
         throw UsageError("--dump-limit: must be a whole number in [1, 1e9]");
+    if (!o.shardPath.empty()) {
+        if (!o.voxelize.output.empty())
+            throw UsageError("-o: not with --shard (a shard bake writes only the shard; "
+                             "`vdb_bake merge` writes the .vdb)");
+        if (isPhotonMap(o.backend))
+            throw UsageError("--shard: applies to the octree backend only");
+        if (o.photons.targetError > 0.0)
+            throw UsageError("--target-error: not with --shard (rounds stop at a photon count "
+                             "known only after the error estimate, so they cannot be split "
+                             "into shards)");
+        if (!o.dumpPath.empty())
+            throw UsageError("--dump-photons: not with --shard");
+        if (given.mipLevels || o.voxelize.mipLevels)
+            throw UsageError("--mip-levels: not with --shard (give it to `vdb_bake merge`, "
+                             "which writes the .vdb)");
+        if (given.fileStyle)
+            throw UsageError("--grid-style/--half: not with --shard (give them to `vdb_bake "
+                             "merge`, which writes the .vdb)");
+    }
     if (o.photons.targetError > 0.0 && isPhotonMap(o.backend))
         throw UsageError("--target-error: applies to the octree backend only (a " + name +
                          " estimate's noise is set by --knn, not by the photon count)");
@@ -78,7 +98,8 @@ std::string shortNumber(double v) {
 OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
                        const BakeJobOptions& o, const JobContext& context,
                        const JobReport& report, BakeJobStats& st,
-                       std::vector<openvdb::Vec3f>* albedo, PhotonDump* dump) {
+                       std::vector<openvdb::Vec3f>* albedo, PhotonDump* dump,
+                       std::optional<PhotonAccumulator>* shardSums) {
     PhotonOptions popt = o.photons;
     auto t = std::chrono::steady_clock::now();
     VoxelizeStats vst;
@@ -128,7 +149,8 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                       popt.radius, reach, kPi * reach * reach);
     t = std::chrono::steady_clock::now();
     {
-        ProgressScope progress(report, "photons", popt.photons);
+        const uint64_t traced = (popt.last ? popt.last : popt.photons) - popt.first;
+        ProgressScope progress(report, "photons", traced);
         popt.radius = radius;
         if (rounds) {
             const PhotonRoundsResult rr = bakePhotonRounds(
@@ -162,6 +184,14 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                                std::to_string(rr.photons) + " photons was reached with error " +
                                "estimate " + shortNumber(rr.rounds.back().errorEstimate) +
                                " above --target-error " + shortNumber(popt.targetError));
+        } else if (shardSums) {
+            shardSums->emplace(tracePhotons(rt, lights, cache, popt, &st.photons, progress.fn(),
+                                            nullptr, context.interrupter));
+            cache.info.photons = popt.photons;
+            cache.info.radius = st.photons.radius;
+            cache.info.seed = popt.seed;
+            cache.info.maxDepth = popt.maxDepth;
+            progress.finish();
         } else {
             bakePhotons(rt, lights, cache, popt, &st.photons, progress.fn(), dump,
                         context.interrupter);
@@ -252,6 +282,7 @@ std::vector<OutputFile> bakeOutputs(const BakeJobOptions& o) {
     std::vector<OutputFile> out;
     if (!o.voxelize.output.empty()) out.push_back({o.voxelize.output, "-o"});
     if (!o.dumpPath.empty()) out.push_back({o.dumpPath, "--dump-photons"});
+    if (!o.shardPath.empty()) out.push_back({o.shardPath, "--shard"});
     if (!o.statsPath.empty()) out.push_back({o.statsPath, "--stats"});
     return out;
 }
@@ -263,6 +294,7 @@ void checkBeforeLoading(const BakeJobOptions& o) {
     if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output);
     if (!o.statsPath.empty()) checkWritable(o.statsPath);
     if (!o.dumpPath.empty()) checkWritable(o.dumpPath);
+    if (!o.shardPath.empty()) checkWritable(o.shardPath);
     checkDistinctOutputs(bakeOutputs(o));
 }
 
@@ -297,7 +329,9 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
     } else {
         OctreeWork work;
-        work.photons = o.photons.photons;
+        // A shard traces its range only and writes sums, not cache grids (the shard writer's
+        // chunk buffers are a few MiB).
+        work.photons = (o.photons.last ? o.photons.last : o.photons.photons) - o.photons.first;
         work.photonHits = hits;
         work.save = !o.voxelize.output.empty();
         work.dumpLimit = o.dumpPath.empty() ? 0 : o.dumpLimit;
@@ -340,9 +374,19 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
         std::vector<openvdb::Vec3f> albedo;
         std::unique_ptr<PhotonDump> dump;
         if (!o.dumpPath.empty()) dump = std::make_unique<PhotonDump>(o.dumpLimit);
+        std::optional<PhotonAccumulator> shardSums;
         r.cache = std::make_unique<OctreeCache>(bakeOctree(
             scene, rt, lights, o, context, report, st, output.empty() ? nullptr : &albedo,
-            dump.get()));
+            dump.get(), o.shardPath.empty() ? nullptr : &shardSums));
+        if (shardSums) {
+            const ShardHeader header = shardHeaderFor(scene, *r.cache, o, st.radius, *shardSums);
+            st.seconds.write = writeReported(o.shardPath, report, [&] {
+                saveShard(header, *shardSums, o.shardPath, context.interrupter, &outputs);
+            }, outputs, &st.shardBytes);
+            st.shard = o.shardPath;
+            st.shardFirst = header.ranges.front().first;
+            st.shardLast = header.ranges.front().last;
+        }
         if (!output.empty() || dump)
             st.seconds.write = writeReported(output.empty() ? o.dumpPath : output, report, [&] {
                 if (!output.empty())

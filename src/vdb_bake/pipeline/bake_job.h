@@ -32,6 +32,10 @@ struct BakeJobOptions {
     std::string dumpPath;                ///< octree: also write a photon dump here (empty: none)
     uint64_t dumpLimit = kDefaultDumpLimit;  ///< most hits in the dump
     std::string statsPath;               ///< also write the stats JSON here (empty: none)
+    /// Photon shard (issue #18, pipeline/merge_job.h): trace photons [photons.first,
+    /// photons.last) of photons.photons and write their sums here instead of a cache
+    /// (voxelize.output stays empty). Empty: a normal bake.
+    std::string shardPath;
 };
 
 /// Throws UsageError naming the flag: out-of-range values and options that do not apply to
@@ -79,6 +83,9 @@ struct BakeJobStats {
     double targetError = 0.0;
     std::vector<PhotonRound> rounds;
     bool converged = false;
+    /// Shard bakes: the shard file, its photon range and its size.
+    std::string shard;
+    uint64_t shardFirst = 0, shardLast = 0, shardBytes = 0;
     struct Seconds {
         double load = 0, voxelize = 0, bvh = 0, trace = 0, build = 0, precompute = 0, mip = 0,
                write = 0, total = 0;

@@ -98,11 +98,40 @@ std::string statsJson(const BakeJobStats& s) {
                               {"photons", s.photons.emitted},
                               {"rounds", rounds}};
     }
+    if (!s.shard.empty())
+        st["shard"] = {{"file", s.shard}, {"first", s.shardFirst}, {"last", s.shardLast},
+                       {"file_bytes", s.shardBytes}};
     if (s.dumped)
         st["photon_dump"] = {{"file", s.dump.file},           {"limit", s.dump.limit},
                              {"points", s.dump.points},       {"total_hits", s.dump.totalHits},
                              {"dropped", s.dump.totalHits - s.dump.points},
                              {"stride", s.dump.stride},       {"truncated", s.dump.truncated}};
+    return dump(st);
+}
+
+std::string statsJson(const MergeJobStats& s) {
+    nlohmann::ordered_json st;
+    st["output"] = s.output;
+    st["partial"] = s.partial;
+    st["scene"] = s.scene;
+    st["shards"] = s.shards;
+    st["photons"] = s.photons;
+    st["photons_merged"] = s.photonsMerged;
+    nlohmann::ordered_json ranges = nlohmann::ordered_json::array();
+    for (const PhotonRange& r : s.ranges) ranges.push_back({r.first, r.last});
+    st["photon_ranges"] = ranges;
+    st["shard_bytes"] = s.shardBytes;
+    st["file_bytes"] = s.fileBytes;
+    st["voxels"] = s.voxels;
+    st["clusters"] = s.clusters;
+    st["mip_levels"] = s.mipLevels;
+    st["threads"] = s.threads;
+    st["peak_rss_bytes"] = s.peakRssBytes;
+    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
+    st["memory_limit_bytes"] = s.memoryLimitBytes;
+    st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
+                     {"read_add", s.seconds.read}, {"mip", s.seconds.mip},
+                     {"write", s.seconds.write}, {"total", s.seconds.total}};
     return dump(st);
 }
 

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "vdb_bake/pipeline/bake_job.h"
+#include "vdb_bake/pipeline/merge_job.h"
 #include "vdb_bake/pipeline/render_job.h"
 #include "vdb_bake/pipeline/voxelize_job.h"
 
@@ -14,5 +15,6 @@ namespace vdb_bake {
 std::string statsJson(const VoxelizeJobStats& stats);
 std::string statsJson(const BakeJobStats& stats);
 std::string statsJson(const RenderJobStats& stats);
+std::string statsJson(const MergeJobStats& stats);
 
 }  // namespace vdb_bake

@@ -171,6 +171,7 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheW
                                       "albedo: diffuse albedo, area-averaged"));
     m.insertMeta("half_float", openvdb::BoolMetadata(opt.half));
     m.insertMeta("command_line", openvdb::StringMetadata(opt.commandLine));
+    for (const auto& [key, value] : opt.extraMetadata) m.insertMeta(key, openvdb::StringMetadata(value));
     return m;
 }
 

@@ -25,6 +25,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vdb_bake/cache/cache.h"
@@ -45,6 +46,8 @@ struct CacheWriteOptions {
     /// Albedo per cluster in cache order (voxelize()); null: no `color`/`albedo` grids.
     const std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr;
     std::string commandLine;  ///< recorded as metadata `command_line`
+    /// Further string metadata of the file (`vdb_bake merge`: `merged_shards`, the shard list).
+    std::vector<std::pair<std::string, std::string>> extraMetadata;
     /// The write is not committed once this fired (util/interrupt.h); optional.
     const Interrupter* interrupter = nullptr;
     /// When given, the file is left to this group's commit (util/atomic_file.h); optional.
