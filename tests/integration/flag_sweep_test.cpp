@@ -1219,8 +1219,11 @@ TEST(FlagSweep, Inspect) {
 
 // TEXT flags that take no number (paths, names); any other TEXT flag must be classified here or
 // swept. A TEXT flag is numeric when its help documents a number, size or vector.
+// --shard-index I/K and --photon-range START:COUNT hold numbers in a compound form the sweep's
+// kinds do not draw; their bounds and messages are tested in integration/shard_test.cpp.
 const std::set<std::string> kTextFlags = {"--output", "--stats",        "--cache",
-                                          "--camera", "--dump-photons", "--grid"};
+                                          "--camera", "--dump-photons", "--grid",
+                                          "--shard",  "--shard-index",  "--photon-range"};
 const std::regex kNumericText(R"(\bSIZE\b|VALUE|INDEX|x,y,z|MIN,MAX|\bnumber\b)");
 
 struct HelpFlag {

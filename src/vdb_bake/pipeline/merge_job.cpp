@@ -317,12 +317,16 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         checkOutputsAgainstScene({{o.output, "-o"}}, scene);
         checkMipLevels(vo, scene);
         const LightSet lights(scene);
+        // The voxelize job's estimate (voxelization, MIP levels, the cache write) plus the
+        // accumulator and one chunk of one shard, which live beside the voxelized cache (the
+        // accumulator's memory stays in the arena after it is freed). Cornell box at 256:
+        // estimate 555 MB, peak 539 MB.
         OctreeWork work;
-        work.photons = 1;  // one accumulator and its hit buffer: the merge's sums and chunk
         work.save = true;
-        work.threads = 1;
+        work.threads = jobThreads();
         const MemoryEstimate est = estimateBakeMemory(scene, vo.grid, o.mipLevels, work);
-        st.memoryEstimateBytes = checkBudget(context.memoryLimit, est.bytes, "voxel cache " + est.describe());
+        st.memoryEstimateBytes = checkBudget(context.memoryLimit, est.bytes + sumsBytes + kChunkBuffers,
+                                             "voxel cache " + est.describe() + " and photon sums");
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit,
                      "RSS now + voxel cache " + est.describe() + " and the photon sums");
         st.seconds.load = secondsSince(t0);
@@ -343,10 +347,13 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         if (steps.irradianceQuantum() != h.irradianceQuantum || steps.weightQuantum() != h.weightQuantum)
             throw InputError(scenePath + ": its fixed-point steps differ from the shards'");
         t = Clock::now();
-        const PhotonAccumulator acc = sumInputs(in, context.interrupter);
-        st.seconds.read = secondsSince(t);
-        report.stage("read+add", st.seconds.read);
-        writeIrradiance(acc, h.photons, *cache);
+        {
+            // Freed before the MIP levels and the write, as the bake frees its accumulators.
+            const PhotonAccumulator acc = sumInputs(in, context.interrupter);
+            st.seconds.read = secondsSince(t);
+            report.stage("read+add", st.seconds.read);
+            writeIrradiance(acc, h.photons, *cache);
+        }
         cache->info.photons = h.photons;
         cache->info.radius = h.radius;
         cache->info.seed = h.seed;
