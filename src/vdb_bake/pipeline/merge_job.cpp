@@ -320,7 +320,7 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         // The voxelize job's estimate (voxelization, MIP levels, the cache write) plus the
         // accumulator and one chunk of one shard, which live beside the voxelized cache (the
         // accumulator's memory stays in the arena after it is freed). Cornell box at 256:
-        // estimate 555 MB, peak 539 MB.
+        // estimated 557 MB, peak RSS 543 MB; at 1024: 6.41 GB, 6.30 GB.
         OctreeWork work;
         work.save = true;
         work.threads = jobThreads();
