@@ -9,7 +9,10 @@ PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-o
   libgtest-dev libbenchmark-dev libboost-iostreams-dev libassimp-dev nlohmann-json3-dev
   libcli11-dev libnanoflann-dev libspdlog-dev
   clang libclang-rt-14-dev  # clang + libFuzzer runtime for scripts/fuzz.sh
-  curl xz-utils patch)  # scripts/tsan-tbb.sh fetches and patches Debian's oneTBB source
+  curl xz-utils patch  # scripts/tsan-tbb.sh fetches and patches Debian's oneTBB source
+  # A single-node Slurm cluster for the farm test (scripts/slurm/local-cluster.sh): controller,
+  # node daemon, sbatch/squeue/scontrol and munge; the slurm-wlm metapackage adds nothing else.
+  slurmctld slurmd slurm-client munge)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

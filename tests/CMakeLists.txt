@@ -149,6 +149,15 @@ foreach(_style blender houdini)
         SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
 
+# Slurm (issue #18): each test starts its own single-node cluster (scripts/slurm/local-cluster.sh:
+# munged, slurmctld, slurmd on 127.0.0.1, stopped by PID) and is skipped (exit 77) with the
+# harness's reason where Slurm cannot start. slurm.cluster_harness checks the harness and the job
+# mechanics of scripts/farm/slurm with a stand-in for vdb_bake.
+add_test(NAME slurm.cluster_harness
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/cluster_harness_test.sh ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/slurm_cluster_harness)
+set_tests_properties(slurm.cluster_harness PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # Heavy tests (label "heavy": not in CI; scripts/test.sh runs them with VDB_BAKE_HEAVY=1).
 #  docs.images: scripts/docs-images.sh end to end into a scratch directory (bake, renders,
 #    Blender; ~2 min on 2 shared cores).

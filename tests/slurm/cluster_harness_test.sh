@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# Self-test of the single-node Slurm cluster harness and of the farm scripts' job mechanics, with a
+# stand-in for vdb_bake (a shell script: `bake` writes "I/K" into its --shard file, `merge` joins
+# the shards in order), so it needs no build: a 4-task array with a throttle of 2 and --requeue
+# and the dependent merge succeed; a failing shard cancels the merge (DependencyNeverSatisfied, no
+# output); a requeued shard reruns and writes its file again; stop kills exactly the daemons it
+# started. Skipped (exit 77) with the harness's reason where Slurm cannot start.
+# Usage: cluster_harness_test.sh SOURCE_DIR WORK_DIR
+set -euo pipefail
+ROOT=$(cd "$1" && pwd)
+WORK=$2
+rm -rf "$WORK"
+mkdir -p "$WORK"
+WORK=$(cd "$WORK" && pwd)
+# shellcheck source=slurm_test_lib.sh
+. "$ROOT/tests/slurm/slurm_test_lib.sh"
+
+cat >"$WORK/fake_vdb_bake" <<'FAKE'
+#!/usr/bin/env bash
+# Stand-in for vdb_bake: the farm scripts' command lines, without the physics.
+set -euo pipefail
+cmd=$1; shift
+if [ "$cmd" = bake ]; then
+  while [ $# -gt 0 ]; do
+    case "$1" in
+      --shard-index) index=$2; shift 2 ;;
+      --shard) out=$2; shift 2 ;;
+      *) shift ;;
+    esac
+  done
+  if [ "${index%/*}" = "${FAKE_FAIL_SHARD:-none}" ]; then
+    echo "fake_vdb_bake: shard $index fails on purpose" >&2
+    exit 3
+  fi
+  echo "$index" >"$out.tmp" && mv "$out.tmp" "$out"
+elif [ "$cmd" = merge ]; then
+  shards=()
+  while [ $# -gt 0 ]; do
+    case "$1" in -o) out=$2; shift 2 ;; *) shards+=("$1"); shift ;; esac
+  done
+  cat "${shards[@]}" >"$out.tmp" && mv "$out.tmp" "$out"
+fi
+FAKE
+chmod +x "$WORK/fake_vdb_bake"
+echo "scene" >"$WORK/scene.json"
+export VDB_BAKE="$WORK/fake_vdb_bake"
+t0=$SECONDS
+cluster_start
+pids=$(cat "$CLUSTER_DIR"/pids/*.pid)
+
+# 1. Four shards, at most two at once, then the merge.
+ids=$("$SUBMIT_SH" "$WORK/scene.json" "$WORK/ok" --shards 4 --throttle 2 -- --photons 10)
+eval "$ids"
+ok_shards=$shards_job
+[ "$(job_field "$shards_job" ArrayTaskThrottle)" = 2 ] || fail "the array has no throttle of 2"
+[ "$(job_field "$shards_job" Requeue)" = 1 ] || fail "the array is not requeueable"
+states=$(wait_done "$shards_job") || fail "the shards did not finish"
+[ "$(echo "$states" | grep -c ' COMPLETED ')" = 4 ] || fail "not 4 shards completed: $states"
+states=$(wait_done "$merge_job") || fail "the merge did not finish"
+echo "$states" | grep -q ' COMPLETED ' || fail "the merge did not complete: $states"
+printf '0/4\n1/4\n2/4\n3/4\n' | cmp - "$WORK/ok/bake.vdb" || fail "merged output is not shards 0..3 in order"
+echo "ok [$((SECONDS - t0)) s]: 4 shards (throttle 2) and the dependent merge completed"
+
+# 2. Shard 2 fails: the merge is cancelled, never run, and writes nothing.
+ids=$(FAKE_FAIL_SHARD=2 "$SUBMIT_SH" "$WORK/scene.json" "$WORK/bad" --shards 4 -- --photons 10)
+eval "$ids"
+states=$(wait_done "$shards_job") || fail "the shards did not finish"
+echo "$states" | grep -q ' FAILED ' || fail "no shard failed: $states"
+[ "$(job_field "${shards_job}_2" JobState)" = FAILED ] || fail "shard 2 is not FAILED"
+states=$(wait_done "$merge_job") || fail "the merge did not finish"
+echo "$states" | grep -q ' CANCELLED DependencyNeverSatisfied' ||
+  fail "the merge was not cancelled for its dependency: $states"
+[ ! -e "$WORK/bad/bake.vdb" ] || fail "a cancelled merge left $WORK/bad/bake.vdb"
+[ -e "$WORK/bad/shard_1.vdbshard" ] && [ ! -e "$WORK/bad/shard_2.vdbshard" ] ||
+  fail "expected shard 1 written and shard 2 missing"
+echo "ok [$((SECONDS - t0)) s]: a failed shard cancelled the merge ($states)"
+
+# 3. Requeue a finished shard of run 1: it runs again and writes its file again.
+cp "$WORK/ok/shard_1.vdbshard" "$WORK/shard_1.first"
+rm "$WORK/ok/shard_1.vdbshard"
+requeue_and_wait "${ok_shards}_1"
+cmp "$WORK/shard_1.first" "$WORK/ok/shard_1.vdbshard" || fail "the requeued shard wrote another file"
+echo "ok [$((SECONDS - t0)) s]: requeued shard ${ok_shards}_1 ran again and wrote the same file"
+
+# 4. Stop: every daemon the harness started is gone.
+"$CLUSTER_SH" stop "$CLUSTER_DIR"
+for pid in $pids; do
+  if [ -r "/proc/$pid/cmdline" ] && tr '\0' ' ' <"/proc/$pid/cmdline" | grep -qF "$CLUSTER_DIR/"; then
+    fail "daemon $pid still runs after stop"
+  fi
+done
+echo "ok [$((SECONDS - t0)) s]: stop ended the daemons ($(echo $pids))"
+echo "PASS in $((SECONDS - t0)) s"
