@@ -51,6 +51,11 @@ add_dependencies(vdb_bake_tests vdb_bake)
 add_executable(vdb_bake_rss_probe integration/memory_limit_test.cpp)
 target_compile_definitions(vdb_bake_rss_probe PRIVATE VDB_BAKE_RSS_PROBE)
 add_dependencies(vdb_bake_tests vdb_bake_rss_probe)
+# Bit-for-bit grid comparison of two .vdb files for the Slurm farm test (tests/slurm); built with
+# the tests so scripts/sanitize.sh's builds have it too.
+add_executable(vdb_grid_compare slurm/vdb_grid_compare.cpp)
+target_link_libraries(vdb_grid_compare PRIVATE OpenVDB::openvdb vdb_bake_warnings)
+add_dependencies(vdb_bake_tests vdb_grid_compare)
 
 include(GoogleTest)
 gtest_discover_tests(vdb_bake_tests DISCOVERY_TIMEOUT 60)
