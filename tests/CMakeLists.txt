@@ -161,7 +161,9 @@ endforeach()
 add_test(NAME slurm.cluster_harness
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/cluster_harness_test.sh ${PROJECT_SOURCE_DIR}
             ${CMAKE_CURRENT_BINARY_DIR}/slurm_cluster_harness)
-set_tests_properties(slurm.cluster_harness PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300)
+# One cluster at a time (RESOURCE_LOCK): the shards compete for the same cores otherwise.
+set_tests_properties(slurm.cluster_harness PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300
+    RESOURCE_LOCK slurm_cluster)
 
 # Heavy tests (label "heavy": not in CI; scripts/test.sh runs them with VDB_BAKE_HEAVY=1).
 #  docs.images: scripts/docs-images.sh end to end into a scratch directory (bake, renders,

@@ -4,12 +4,17 @@
 
 CLUSTER_SH="$ROOT/scripts/slurm/local-cluster.sh"
 SUBMIT_SH="$ROOT/scripts/farm/slurm/submit.sh"
-JOB_TIMEOUT=${SLURM_TEST_JOB_TIMEOUT:-180}
+JOB_TIMEOUT=${SLURM_TEST_JOB_TIMEOUT:-120}
+# The whole test stops itself (SIGTERM -> the EXIT trap stops the cluster) before ctest's TIMEOUT
+# would kill it without the trap and leave the daemons running.
+TEST_DEADLINE=${SLURM_TEST_DEADLINE:-240}
 
 # The cluster directory is short (the munge socket path is limited) and outside the build tree.
 CLUSTER_DIR=$(mktemp -d /tmp/vdb_bake-slurm.XXXXXX)
 cluster_teardown() {
   local rc=$?
+  pkill -P "$WATCHDOG" 2>/dev/null || true  # its sleep
+  kill "$WATCHDOG" 2>/dev/null || true
   if [ $rc -ne 0 ] && [ $rc -ne 77 ] && [ -d "$CLUSTER_DIR/log" ]; then
     for f in "$CLUSTER_DIR"/log/slurmctld.log "$CLUSTER_DIR"/log/slurmd.log; do
       [ -f "$f" ] || continue
@@ -22,7 +27,9 @@ cluster_teardown() {
   exit $rc
 }
 trap cluster_teardown EXIT
-trap 'exit 130' INT TERM
+trap 'echo "FAIL: interrupted (or over the ${TEST_DEADLINE}s deadline)" >&2; exit 130' INT TERM
+sleep "$TEST_DEADLINE" </dev/null >/dev/null 2>&1 && kill -TERM $$ &
+WATCHDOG=$!
 
 fail() {
   echo "FAIL: $*" >&2
