@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Self-test of the single-node Slurm cluster harness and of the farm scripts' job mechanics, with a
 # stand-in for vdb_bake (a shell script: `bake` writes "I/K" into its --shard file, `merge` joins
-# the shards in order), so it needs no build: a 4-task array with a throttle of 2 and --requeue
+# the shards in order), so it needs no build: submit.sh refuses bad arguments by name; a 4-task array with a throttle of 2 and --requeue
 # and the dependent merge succeed; a failing shard cancels the merge (DependencyNeverSatisfied, no
 # output); a requeued shard reruns and writes its file again; stop kills exactly the daemons it
 # started. Skipped (exit 77) with the harness's reason where Slurm cannot start.
@@ -44,9 +44,28 @@ FAKE
 chmod +x "$WORK/fake_vdb_bake"
 echo "scene" >"$WORK/scene.json"
 export VDB_BAKE="$WORK/fake_vdb_bake"
+
 t0=$SECONDS
 cluster_start
 pids=$(cat "$CLUSTER_DIR"/pids/*.pid)
+
+# submit.sh refuses bad arguments by name, before it submits anything.
+expect_refused() {  # expect_refused PATTERN ARGS...: submit.sh ARGS exits 2 saying PATTERN
+  local pattern=$1 rc=0 err
+  shift
+  err=$("$SUBMIT_SH" "$@" 2>&1 >/dev/null) || rc=$?
+  [ $rc -eq 2 ] && echo "$err" | grep -qF -- "$pattern" ||
+    fail "submit.sh $* gave exit $rc, '$err' (expected 2 and '$pattern')"
+}
+expect_refused "--shards: '0' is not an integer" "$WORK/scene.json" "$WORK/x" --shards 0
+expect_refused "--throttle: 'two'" "$WORK/scene.json" "$WORK/x" --shards 4 --throttle two
+expect_refused "scene file '$WORK/none.json' does not exist" "$WORK/none.json" "$WORK/x" --shards 4
+expect_refused "bake option '-o' is set by submit.sh" "$WORK/scene.json" "$WORK/x" --shards 4 -- -o a.vdb
+expect_refused "unknown option '--photons'" "$WORK/scene.json" "$WORK/x" --shards 4 --photons 5
+VDB_BAKE=/nonexistent/vdb_bake expect_refused "'/nonexistent/vdb_bake' not found" \
+  "$WORK/scene.json" "$WORK/x" --shards 4
+[ ! -e "$WORK/x" ] || fail "a refused submit.sh created $WORK/x"
+echo "ok: submit.sh refuses bad arguments"
 
 # 1. Four shards, at most two at once, then the merge.
 ids=$("$SUBMIT_SH" "$WORK/scene.json" "$WORK/ok" --shards 4 --throttle 2 -- --photons 10)
