@@ -175,6 +175,9 @@ SwitchType=switch/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 SchedulerType=sched/builtin
+# Start a job as soon as it is eligible: ~1 s from submit (or a dependency met) to start instead of
+# ~3 s with the defaults.
+SchedulerParameters=batch_sched_delay=0,sched_min_interval=0
 # The node may advertise more CPUs than the machine has (CPUs=$CPUS).
 SlurmdParameters=config_overrides
 ReturnToService=2
