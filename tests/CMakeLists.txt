@@ -162,9 +162,16 @@ endforeach()
 add_test(NAME slurm.cluster_harness
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/cluster_harness_test.sh ${PROJECT_SOURCE_DIR}
             ${CMAKE_CURRENT_BINARY_DIR}/slurm_cluster_harness)
+# slurm.farm_bake is the farm bake of issue #18 with the real vdb_bake: 4 shards + merge
+# bit-identical to one process, a requeued shard byte-identical, a failed shard cancelling the
+# merge, merge refusing a gap and an overlap (tests/slurm/farm_bake_test.sh).
+add_test(NAME slurm.farm_bake
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/farm_bake_test.sh ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/slurm_farm_bake $<TARGET_FILE:vdb_bake>
+            $<TARGET_FILE:vdb_grid_compare>)
 # One cluster at a time (RESOURCE_LOCK): the shards compete for the same cores otherwise.
-set_tests_properties(slurm.cluster_harness PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300
-    RESOURCE_LOCK slurm_cluster)
+set_tests_properties(slurm.cluster_harness slurm.farm_bake PROPERTIES LABELS slurm
+    SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK slurm_cluster)
 
 # Heavy tests (label "heavy": not in CI; scripts/test.sh runs them with VDB_BAKE_HEAVY=1).
 #  docs.images: scripts/docs-images.sh end to end into a scratch directory (bake, renders,

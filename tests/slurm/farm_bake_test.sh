@@ -101,7 +101,7 @@ rc=0
 "$REAL_VDB_BAKE" merge "$WORK/farm/shard_0.vdbshard" "$WORK/farm/shard_1.vdbshard" \
   "$WORK/farm/shard_3.vdbshard" -o "$WORK/gap.vdb" 2>"$WORK/gap.err" || rc=$?
 [ $rc -ne 0 ] || fail "merge accepted shards 0, 1, 3 of 4"
-grep -q '5000' "$WORK/gap.err" && grep -q '7500' "$WORK/gap.err" ||
+grep -q 'missing' "$WORK/gap.err" && grep -q '5000' "$WORK/gap.err" && grep -q '7500' "$WORK/gap.err" ||
   fail "the gap message does not name the missing photons [5000, 7500): $(cat "$WORK/gap.err")"
 [ ! -e "$WORK/gap.vdb" ] || fail "a refused merge wrote $WORK/gap.vdb"
 echo "ok: merge refuses the gap: $(cat "$WORK/gap.err")"
@@ -111,8 +111,8 @@ rc=0
   "$WORK/farm/shard_2.vdbshard" "$WORK/farm/shard_3.vdbshard" -o "$WORK/overlap.vdb" \
   2>"$WORK/overlap.err" || rc=$?
 [ $rc -ne 0 ] || fail "merge accepted photons [0, 5000) with [2500, 10000)"
-grep -qi 'overlap' "$WORK/overlap.err" ||
-  fail "the overlap message does not say overlap: $(cat "$WORK/overlap.err")"
+grep -qi 'overlap' "$WORK/overlap.err" && grep -q '2500' "$WORK/overlap.err" ||
+  fail "the overlap message does not name the overlap [2500, 5000): $(cat "$WORK/overlap.err")"
 [ ! -e "$WORK/overlap.vdb" ] || fail "a refused merge wrote $WORK/overlap.vdb"
 echo "ok: merge refuses the overlap: $(cat "$WORK/overlap.err")"
 echo "PASS in $((SECONDS - t0)) s"

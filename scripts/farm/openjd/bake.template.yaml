@@ -3,7 +3,8 @@
 # [floor((I-1)*N/K), floor(I*N/K)) into OutDir/shard_(I-1).vdbshard, and step Merge, which depends
 # on every task of Shard, sums them exactly into OutDir/bake.vdb (docs/USER_GUIDE.md, "A farm bake
 # on Slurm"). For a scheduler that runs Open Job Description (e.g. AWS Deadline Cloud).
-# Checked with `openjd check` and run locally with `openjd run` (openjd-cli from PyPI).
+# Checked with `openjd check` and run locally with `openjd run ... --step Merge --run-dependencies`
+# (openjd-cli from PyPI): 3 shards of the Cornell box merged into grids bit-identical to one bake.
 specificationVersion: 'jobtemplate-2023-09'
 name: vdb_bake farm bake
 parameterDefinitions:
