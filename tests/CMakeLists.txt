@@ -52,6 +52,11 @@ add_dependencies(vdb_bake_tests vdb_bake)
 add_executable(vdb_bake_rss_probe integration/memory_limit_test.cpp)
 target_compile_definitions(vdb_bake_rss_probe PRIVATE VDB_BAKE_RSS_PROBE)
 add_dependencies(vdb_bake_tests vdb_bake_rss_probe)
+# Bit-for-bit grid comparison of two .vdb files for the Slurm farm test (tests/slurm); built with
+# the tests so scripts/sanitize.sh's builds have it too.
+add_executable(vdb_grid_compare slurm/vdb_grid_compare.cpp)
+target_link_libraries(vdb_grid_compare PRIVATE OpenVDB::openvdb vdb_bake_warnings)
+add_dependencies(vdb_bake_tests vdb_grid_compare)
 
 include(GoogleTest)
 gtest_discover_tests(vdb_bake_tests DISCOVERY_TIMEOUT 60)
@@ -149,6 +154,24 @@ foreach(_style blender houdini)
     set_tests_properties(clients.blender_${_style} PROPERTIES FIXTURES_REQUIRED ${_fixture}
         SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
+
+# Slurm (issue #18): each test starts its own single-node cluster (scripts/slurm/local-cluster.sh:
+# munged, slurmctld, slurmd on 127.0.0.1, stopped by PID) and is skipped (exit 77) with the
+# harness's reason where Slurm cannot start. slurm.cluster_harness checks the harness and the job
+# mechanics of scripts/farm/slurm with a stand-in for vdb_bake.
+add_test(NAME slurm.cluster_harness
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/cluster_harness_test.sh ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/slurm_cluster_harness)
+# slurm.farm_bake is the farm bake of issue #18 with the real vdb_bake: 4 shards + merge
+# bit-identical to one process, a requeued shard byte-identical, a failed shard cancelling the
+# merge, merge refusing a gap and an overlap (tests/slurm/farm_bake_test.sh).
+add_test(NAME slurm.farm_bake
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/farm_bake_test.sh ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/slurm_farm_bake $<TARGET_FILE:vdb_bake>
+            $<TARGET_FILE:vdb_grid_compare>)
+# One cluster at a time (RESOURCE_LOCK): the shards compete for the same cores otherwise.
+set_tests_properties(slurm.cluster_harness slurm.farm_bake PROPERTIES LABELS slurm
+    SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK slurm_cluster)
 
 # Heavy tests (label "heavy": not in CI; scripts/test.sh runs them with VDB_BAKE_HEAVY=1).
 #  docs.images: scripts/docs-images.sh end to end into a scratch directory (bake, renders,
