@@ -1,4 +1,5 @@
-// Photon pass throughput (trace + splat) on the Cornell box at resolution 256.
+// Photon pass throughput (trace + splat) on the Cornell box at resolution 256, with a copy of the
+// sums per thread (the default) and with one shared accumulator (bake --accumulator shared).
 #include <benchmark/benchmark.h>
 
 #include "bench_paths.h"
@@ -17,6 +18,8 @@ static void BM_TraceSplatCornell(benchmark::State& state) {
     static EmbreeScene rt(scene);
     PhotonOptions po;
     po.photons = uint64_t(state.range(0));
+    po.accumulator = state.range(1) ? AccumulatorMode::Shared : AccumulatorMode::PerThread;
+    state.SetLabel(state.range(1) ? "shared accumulator" : "per-thread accumulators");
     PhotonStats st;
     for (auto _ : state) {
         PhotonAccumulator acc = tracePhotons(rt, lights, cache, po, &st);
@@ -26,5 +29,5 @@ static void BM_TraceSplatCornell(benchmark::State& state) {
                                                          benchmark::Counter::kIsRate);
     state.counters["hits_per_photon"] = double(st.hits) / double(st.emitted);
 }
-BENCHMARK(BM_TraceSplatCornell)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TraceSplatCornell)->Args({1000000, 0})->Args({1000000, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

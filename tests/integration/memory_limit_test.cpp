@@ -210,6 +210,52 @@ TEST(MemoryLimit, OctreeBakeWithTargetErrorStaysNearItsEstimate) {
                     {"@c.vdb"});
 }
 
+// One shared accumulator instead of a copy per splat thread and a merged one (photon_tracer.h,
+// AccumulatorMode): at resolution 256, 2 threads, ~54 MiB less.
+TEST(MemoryLimit, OctreeBakeWithSharedAccumulatorStaysNearItsEstimate) {
+    SKIP_IF_SANITIZED();
+    checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "256",
+                     "--photons", "3e5", "--accumulator", "shared"},
+                    {"@c.vdb"});
+}
+
+// --accumulator auto under a --memory-limit that the per-thread copies exceed and the shared
+// accumulator meets: the bake runs with the shared one and its estimate (how close the peak
+// comes to it: the test above), and the same limit refuses --accumulator per-thread.
+TEST(MemoryLimit, AutomaticAccumulatorIsSharedWhenOnlyThatFitsTheLimit) {
+    SKIP_IF_SANITIZED();
+    test::TempDir logs;
+    auto estimateOf = [&](const char* mode) {
+        test::TempDir dir;
+        const auto r = runCli({"bake", test::cornellScenePath(), "-o", dir.path("c.vdb"), "--resolution",
+                              "256", "--photons", "3e5", "--accumulator", mode, "--stats",
+                              dir.path("s.json"), "--quiet"}, logs);
+        EXPECT_EQ(r.code, 0) << r.err;
+        const auto stats = nlohmann::json::parse(readAll(dir.path("s.json")));
+        EXPECT_EQ(stats["accumulator"].get<std::string>(), mode);
+        return stats["memory_estimate_bytes"].get<uint64_t>();
+    };
+    const uint64_t perThread = estimateOf("per-thread"), shared = estimateOf("shared");
+    if (perThread <= shared) GTEST_SKIP() << "one splat thread here: both modes hold one accumulator";
+    // The copies (27 MiB each) raise the bake's peak by at least most of one.
+    ASSERT_GT(perThread - shared, 20u << 20);
+    const uint64_t limit = shared + (perThread - shared) / 2;
+    test::TempDir dir;
+    const auto r = runCli({"bake", test::cornellScenePath(), "-o", dir.path("c.vdb"), "--resolution", "256",
+                          "--photons", "3e5", "--memory-limit", std::to_string(limit), "--stats",
+                          dir.path("s.json"), "--quiet"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto stats = nlohmann::json::parse(readAll(dir.path("s.json")));
+    EXPECT_EQ(stats["accumulator"].get<std::string>(), "shared");
+    EXPECT_LT(stats["memory_estimate_bytes"].get<uint64_t>(), limit);
+    const auto refused = runCli({"bake", test::cornellScenePath(), "-o", dir.path("d.vdb"), "--resolution",
+                                "256", "--photons", "3e5", "--memory-limit", std::to_string(limit),
+                                "--accumulator", "per-thread"}, logs);
+    EXPECT_EQ(refused.code, 1) << refused.err;
+    EXPECT_NE(refused.err.find(" exceeds the limit of "), std::string::npos) << refused.err;
+    EXPECT_FALSE(test::fileExists(dir.path("d.vdb")));
+}
+
 TEST(MemoryLimit, KdTreeBakeStaysNearItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@k.vdb", "--cache-backend",

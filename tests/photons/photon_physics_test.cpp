@@ -215,6 +215,48 @@ TEST(PhotonDeterminism, DisjointRangesMergeExactlyIntoOneBake) {
     }
 }
 
+// One shared accumulator (atomic adds, for caches too large for a copy per thread) sums to the
+// same bits as per-thread copies merged, at one and two threads; the stats say which was used.
+TEST(PhotonDeterminism, SharedAccumulatorGivesTheBitsOfPerThreadCopies) {
+    Scene s = loadScene(test::cornellScenePath());
+    VoxelizeOptions vo;
+    vo.resolution = 48;
+    OctreeCache cache = voxelize(s, vo);
+    ASSERT_FALSE(cache.pieces().empty());  // visibility rays and pieces take part
+    LightSet lights(s);
+    EmbreeScene rt(s);
+    PhotonOptions po;
+    po.photons = 60000;
+    po.accumulator = AccumulatorMode::PerThread;
+    PhotonStats st;
+    const PhotonAccumulator perThread = tracePhotons(rt, lights, cache, po, &st);
+    EXPECT_FALSE(st.sharedAccumulator);
+    size_t lit = 0;
+    for (size_t c = 0; c < perThread.clusters(); ++c) lit += perThread.sums(c)[0] > 0;
+    EXPECT_GT(lit, perThread.clusters() / 2);
+    po.accumulator = AccumulatorMode::Shared;
+    for (int threads : {1, 2}) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, size_t(threads));
+        const PhotonAccumulator shared = tracePhotons(rt, lights, cache, po, &st);
+        EXPECT_TRUE(st.sharedAccumulator);
+        EXPECT_FALSE(shared.shared());  // handed back as a plain accumulator
+        EXPECT_TRUE(shared == perThread) << threads << " threads";
+    }
+    // Automatic: per-thread copies unless they would take a quarter of the machine's memory.
+    EXPECT_FALSE(useSharedAccumulator(AccumulatorMode::Auto, 1000, 2));
+    EXPECT_FALSE(useSharedAccumulator(AccumulatorMode::Auto, uint64_t(1) << 40, 1));
+    EXPECT_TRUE(useSharedAccumulator(AccumulatorMode::Auto, uint64_t(1) << 40, 2));
+    EXPECT_TRUE(useSharedAccumulator(AccumulatorMode::Shared, 1, 1));
+    EXPECT_FALSE(useSharedAccumulator(AccumulatorMode::PerThread, uint64_t(1) << 40, 8));
+    EXPECT_EQ(parseAccumulatorMode("per-thread"), AccumulatorMode::PerThread);
+    try {
+        parseAccumulatorMode("atomic");
+        FAIL() << "no error";
+    } catch (const UsageError& e) {
+        EXPECT_STREQ(e.what(), "--accumulator: unknown mode 'atomic' (use auto, per-thread or shared)");
+    }
+}
+
 // Progress counts a photon once its hits are splatted (most of the pass), so the last report
 // is the total and comes after the last splat; reporting changes nothing in the result.
 TEST(PhotonProgress, ReachesTheTotalOnlyWhenEverythingIsSplatted) {

@@ -408,6 +408,13 @@ int main(int argc, char** argv) {
     addCacheWriteOptions(cBake, bo.voxelize, bake.grid);
     addPhotonOptions(cBake, bo, bake.photons);
     cBake->add_option("--seed", bo.photons.seed, "Random seed")->capture_default_str()->check(notNegative());
+    cBake->add_option_function<std::string>(
+             "--accumulator", [&bo](const std::string& s) { bo.photons.accumulator = parseAccumulatorMode(s); },
+             "Photon sums: a copy per thread (fastest), one shared copy (the same bits, for caches too "
+             "large for a copy per thread), or auto (shared when the copies would not fit a quarter of "
+             "the machine's memory or --memory-limit)")
+        ->check(choice({"auto", "per-thread", "shared"}, [](const std::string& s) { parseAccumulatorMode(s); }))
+        ->default_str("auto");
     cBake->add_option("--stats", bo.statsPath, "Write statistics as JSON to this file");
     cBake->add_option_function<std::string>(
              "--cache-backend", [&bo](const std::string& s) { bo.backend = parseCacheBackend(s); },

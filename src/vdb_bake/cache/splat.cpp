@@ -25,13 +25,14 @@ PhotonAccumulator::PhotonAccumulator(size_t clusters, double irradianceQuantum, 
     VDB_BAKE_CHECK(mQE > 0 && mQW > 0, "quanta must be positive");
 }
 
-PhotonAccumulator PhotonAccumulator::forCache(const OctreeCache& cache, double totalPowerWatts) {
+PhotonAccumulator PhotonAccumulator::forCache(const OctreeCache& cache, double totalPowerWatts,
+                                              bool sums) {
     double area = 0.0;  // world units^2
     for (const auto& c : cache.clusters()) area += c.area;
     const double m2 = cache.info.metersPerUnit * cache.info.metersPerUnit;
     const double s = cache.voxelSize();
     const double meanIrradiance = totalPowerWatts / std::max(area * m2, 1e-300);
-    return PhotonAccumulator(cache.clusterCount(), std::max(meanIrradiance, 1e-300) / kFixedScale,
+    return PhotonAccumulator(sums ? cache.clusterCount() : 0, std::max(meanIrradiance, 1e-300) / kFixedScale,
                              1.0 / (s * s) / kFixedScale);
 }
 

@@ -20,9 +20,11 @@
 // its own accumulator with plain integer adds, and the thread accumulators are merged at the
 // end. Integer addition is associative and commutative, so the result is bit-identical whatever
 // the thread count or schedule, and accumulators of disjoint photon ranges merge exactly.
-// (Shared atomics gave the same bits but cost a quarter of the bake: a locked add also stops
+// (Shared atomics give the same bits but cost a quarter of the bake: a locked add also stops
 // the loads around it from overlapping.) Memory is one accumulator per thread, 64 bytes per
-// cluster each, independent of the photon count.
+// cluster each, independent of the photon count. For caches too large for a copy per thread
+// (10^8 clusters: 6.4 GB each) the photon pass can use one shared accumulator instead
+// (PhotonAccumulator::setShared, PhotonOptions::accumulator): the same bits, one copy.
 #pragma once
 
 #include <emmintrin.h>
@@ -49,15 +51,27 @@ public:
     /// Quanta derived from the scene only (never from the photon count), so every bake of the
     /// same scene and options uses the same ones and any two can be merged: 2^-32 of the mean
     /// irradiance (total power / cache surface area) and 2^-32 of 1/voxel area.
-    static PhotonAccumulator forCache(const OctreeCache& cache, double totalPowerWatts);
+    /// @p sums false: the same quanta but no sums (zero clusters; a placeholder).
+    static PhotonAccumulator forCache(const OctreeCache& cache, double totalPowerWatts,
+                                      bool sums = true);
 
-    /// Not thread-safe: one accumulator per thread, then merge().
+    /// Not thread-safe unless setShared(true): one accumulator per thread, then merge().
     /// @param irradiance  W/m^2 per channel    @param weight  kernel weight, 1/world unit^2
     void add(uint32_t cluster, int side, const glm::dvec3& irradiance, double weight) {
         int64_t* a = &mAcc[size_t(cluster) * kSlots];
+        if (mShared) {
+            for (int k = 0; k < 3; ++k)
+                __atomic_fetch_add(&a[3 * side + k], quantize(irradiance[k] * mInvQE), __ATOMIC_RELAXED);
+            __atomic_fetch_add(&a[6 + side], quantize(weight * mInvQW), __ATOMIC_RELAXED);
+            return;
+        }
         for (int k = 0; k < 3; ++k) a[3 * side + k] += quantize(irradiance[k] * mInvQE);
         a[6 + side] += quantize(weight * mInvQW);
     }
+    /// Shared: add() may be called from many threads at once (relaxed atomic integer adds, so
+    /// the sums are the same bits as per-thread accumulators merged; slower, see the header).
+    void setShared(bool shared) { mShared = shared; }
+    bool shared() const { return mShared; }
     /// Adds @p other's sums (same size and quanta required).
     void merge(const PhotonAccumulator& other);
     /// Adds @p count raw fixed-point sums to values [offset, offset + count) (value i is slot
@@ -90,6 +104,7 @@ private:
     size_t mClusters;
     double mQE, mQW, mInvQE, mInvQW;
     std::unique_ptr<int64_t[]> mAcc;
+    bool mShared = false;
 };
 
 /// Splat-side copy of a Cluster: only what the receiver test reads, 16 bytes (a third of a

@@ -93,6 +93,7 @@ PhotonRoundsResult bakePhotonRounds(const EmbreeScene& rt, const LightSet& light
         total.radius = st.radius;
         total.kernelRadius = st.kernelRadius;
         total.splatThreads = std::max(total.splatThreads, st.splatThreads);
+        total.sharedAccumulator = total.sharedAccumulator || st.sharedAccumulator;
         if (onRound) onRound(round);
         r.converged = round.errorEstimate >= 0.0 && round.errorEstimate <= options.targetError;
         if (r.converged || last >= cap) break;

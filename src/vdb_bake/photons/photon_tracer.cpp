@@ -9,10 +9,12 @@
 #include <glm/geometric.hpp>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/photons/splat_visibility.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/util/random.h"
 
 namespace vdb_bake {
@@ -49,6 +51,26 @@ void validate(const PhotonOptions& o) {
                          ") is empty or beyond --photons " + std::to_string(o.photons));
 }
 
+const char* accumulatorModeName(AccumulatorMode mode) {
+    switch (mode) {
+        case AccumulatorMode::PerThread: return "per-thread";
+        case AccumulatorMode::Shared: return "shared";
+        default: return "auto";
+    }
+}
+
+AccumulatorMode parseAccumulatorMode(const std::string& name) {
+    for (AccumulatorMode m : {AccumulatorMode::Auto, AccumulatorMode::PerThread, AccumulatorMode::Shared})
+        if (name == accumulatorModeName(m)) return m;
+    throw UsageError("--accumulator: unknown mode '" + name + "' (use auto, per-thread or shared)");
+}
+
+bool useSharedAccumulator(AccumulatorMode mode, uint64_t clusters, int threads) {
+    if (mode != AccumulatorMode::Auto) return mode == AccumulatorMode::Shared;
+    const double copies = double(threads) * double(clusters) * PhotonAccumulator::kSlots * 8.0;
+    return threads > 1 && copies > 0.25 * double(physicalMemoryBytes());
+}
+
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                const OctreeCache& cache, const PhotonOptions& options,
                                PhotonStats* stats, const ProgressFn& progress,
@@ -65,7 +87,12 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     const SceneSplatVisibility visibility(rt, cache, h);
 
     const uint64_t first = options.first, last = options.last ? options.last : options.photons;
-    // Per thread: a splatter, an accumulator (see splat.h on why not shared atomics) and a
+    // One shared accumulator, or one per thread (AccumulatorMode); the same sums either way.
+    const bool shared = useSharedAccumulator(options.accumulator, cache.clusterCount(),
+                                             tbb::this_task_arena::max_concurrency());
+    PhotonAccumulator sharedAcc = PhotonAccumulator::forCache(cache, totalWatts, shared);
+    sharedAcc.setShared(shared);
+    // Per thread: a splatter, an accumulator (unless shared; see splat.h on why not shared) and a
     // buffer of pending hits. Hits land all over the scene, so splatting them as they come
     // touches cold cache lines for every receiver; a buffer sorted along a Morton curve before
     // it is splatted makes consecutive kernels overlap and reuse those lines. The buffer has a
@@ -116,7 +143,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         uint64_t credited = 0;
         for (size_t i = 0; i < w.pending.size(); ++i) {
             const PendingHit& ph = w.pending[i];
-            const int r = w.splatter.splat(ph.x, ph.ng, ph.dir, ph.power, w.acc);
+            const int r = w.splatter.splat(ph.x, ph.ng, ph.dir, ph.power, shared ? sharedAcc : w.acc);
             ++w.hits;
             w.receivers += uint64_t(r);
             if (r == 0) ++w.lost;
@@ -134,7 +161,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     };
     tbb::enumerable_thread_specific<Worker> workers([&] {
         Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit, &visibility),
-                 PhotonAccumulator::forCache(cache, totalWatts), {}};
+                 PhotonAccumulator::forCache(cache, totalWatts, !shared), {}};
         w.pending.reserve(kPendingHits);
         return w;
     });
@@ -186,8 +213,10 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     }
 
     // Integer sums: the merge order does not change a bit.
-    PhotonAccumulator acc = PhotonAccumulator::forCache(cache, totalWatts);
-    for (const Worker& w : workers) acc.merge(w.acc);
+    PhotonAccumulator acc = shared ? std::move(sharedAcc) : PhotonAccumulator::forCache(cache, totalWatts);
+    acc.setShared(false);
+    if (!shared)
+        for (const Worker& w : workers) acc.merge(w.acc);
 
     if (stats) {
         stats->emitted = last - first;
@@ -199,6 +228,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         stats->radius = radius;
         stats->kernelRadius = h;
         stats->splatThreads = all.size();
+        stats->sharedAccumulator = shared;
         stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     return acc;

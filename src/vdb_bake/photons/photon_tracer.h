@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <utility>
 
 #include "vdb_bake/cache/cache.h"
@@ -35,6 +36,12 @@
 
 namespace vdb_bake {
 
+/// How the photon pass sums its splats (cache/splat.h): a copy of the sums per thread, merged at
+/// the end (fastest), or one copy shared by all threads with atomic integer adds (the same bits;
+/// for caches too large for a copy per thread: 64 bytes per cluster and thread). Automatic:
+/// shared when the per-thread copies would take more than a quarter of physical memory.
+enum class AccumulatorMode { Auto, PerThread, Shared };
+
 struct PhotonOptions {
     /// Photons emitted in the whole bake (sets each photon's power); with targetError, the cap.
     uint64_t photons = 1000000;
@@ -46,7 +53,17 @@ struct PhotonOptions {
     /// `--target-error`: > 0 traces photons in rounds until the estimated relative error of the
     /// cache falls below it, `photons` at most (photons/photon_rounds.h); 0 = exactly `photons`.
     double targetError = 0.0;
+    AccumulatorMode accumulator = AccumulatorMode::Auto;
 };
+
+/// "auto" | "per-thread" | "shared" (the `--accumulator` names).
+const char* accumulatorModeName(AccumulatorMode mode);
+/// Throws UsageError naming `--accumulator` for an unknown name.
+AccumulatorMode parseAccumulatorMode(const std::string& name);
+
+/// Whether a photon pass with @p mode over @p clusters clusters on @p threads threads uses one
+/// shared accumulator (Auto resolved as in AccumulatorMode's comment).
+bool useSharedAccumulator(AccumulatorMode mode, uint64_t clusters, int threads);
 
 /// Power scale of a photon in the splat (photon_tracer.h header): 2^-20, about 1/(the default
 /// photon count), so the fixed-point sums keep the precision they had with 1/photons near the
@@ -89,6 +106,7 @@ struct PhotonStats {
     double radius = 0.0;       ///< footprint radius used, world units
     double kernelRadius = 0.0; ///< h, world units
     size_t splatThreads = 0;   ///< threads that splatted (each holds an accumulator + hit buffer)
+    bool sharedAccumulator = false;  ///< one accumulator shared by the threads (AccumulatorMode)
     double seconds = 0.0;
 };
 

@@ -203,9 +203,10 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     report.stage("trace+splat", st.seconds.trace);
     const PhotonStats& pst = st.photons;
     report.detail("photon pass: %llu hits splatted (%llu without receiver), %llu cluster updates, "
-                  "%zu splat threads, %.3g photons/s",
+                  "%zu splat threads (%s accumulator), %.3g photons/s",
                   (unsigned long long)pst.hits, (unsigned long long)pst.lostHits,
                   (unsigned long long)pst.receivers, size_t(pst.splatThreads),
+                  pst.sharedAccumulator ? "shared" : "per-thread",
                   pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0);
     st.seconds.mip = buildMipsReported(cache, o.voxelize.mipLevels, report);
     st.triangles = scene.triangleCount();
@@ -300,8 +301,9 @@ void checkBeforeLoading(const BakeJobOptions& o) {
 
 // The bake after the scene is loaded; @p t0 is the job's start (the `load` seconds of the stats
 // run from it to the BVH build).
-BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobContext& context,
+BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const JobContext& context,
                          const JobReport& report, Clock::time_point t0) {
+    BakeJobOptions o = given;  // the accumulator mode is resolved below
     BakeJobResult r;
     r.backend = o.backend;
     BakeJobStats& st = r.stats;
@@ -338,8 +340,24 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& o, const JobC
         work.maxDepth = o.photons.maxDepth;
         work.rounds = o.photons.targetError > 0.0;
         work.threads = jobThreads();
-        const MemoryEstimate est =
-            estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, work);
+        MemoryEstimate est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, work);
+        // The accumulator (photon_tracer.h, AccumulatorMode): automatic picks the shared one
+        // when the per-thread copies would not fit a quarter of the machine, or --memory-limit
+        // where the shared one does.
+        AccumulatorMode& mode = o.photons.accumulator;
+        bool shared = useSharedAccumulator(mode, est.clusters, work.threads);
+        if (!shared && mode == AccumulatorMode::Auto && context.memoryLimit &&
+            currentRssBytes() + est.bytes > context.memoryLimit && work.threads > 1) {
+            OctreeWork one = work;
+            one.sharedAccumulator = true;
+            const MemoryEstimate alt = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, one);
+            if (currentRssBytes() + alt.bytes <= context.memoryLimit) shared = true;
+        }
+        if (shared && !work.sharedAccumulator) {
+            work.sharedAccumulator = true;
+            est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, work);
+        }
+        mode = shared ? AccumulatorMode::Shared : AccumulatorMode::PerThread;
         std::string what = "voxel cache " + est.describe();
         if (!o.dumpPath.empty())
             what += ", of which photon dump of <= " + std::to_string(o.dumpLimit) + " hits " +

@@ -436,20 +436,22 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
 
 // tracePhotons(): the splat table; per splat thread an accumulator and a pending-hit buffer
 // (reserved for kPendingHits, touched as far as it fills); the dump's kept hits (they stay
-// until the dump is written: returned); the merged accumulator, freed after writeTo().
+// until the dump is written: returned); the merged accumulator, freed after writeTo(). With
+// @p shared one accumulator serves all threads and is the result (no per-thread copies, no
+// merged one).
 Block replayPhotons(Replay& r, double C, double hits, double photons, int threads,
-                    double dumpPoints) {
+                    double dumpPoints, bool shared) {
     const double t =
         std::max(1.0, std::min(double(threads), std::ceil(photons / double(kBatchSize))));
     const double acc = chunk(C * kAccumulatorBytes);
     const double pending = chunk(std::min(kPendingHits, hits / t) * kPendingHitBytes);
     const Block table = r.alloc(kMain, chunk(C * double(sizeof(SplatRecord))));
     const Block accMain = r.alloc(kMain, acc), pendingMain = r.alloc(kMain, pending);
-    const Block accWorkers = r.alloc(kWorkers, acc * (t - 1.0), t - 1.0);
+    const Block accWorkers = r.alloc(kWorkers, shared ? 0.0 : acc * (t - 1.0), shared ? 0.0 : t - 1.0);
     const Block pendingWorkers = r.alloc(kWorkers, pending * (t - 1.0), t - 1.0);
     Block kept;
     if (dumpPoints > 0.0) kept = r.grow(kMain, dumpPoints, double(sizeof(DumpedHit)));
-    const Block merged = r.alloc(kMain, acc);
+    const Block merged = r.alloc(kMain, shared ? 0.0 : acc);
     for (const Block& b : {accWorkers, pendingWorkers, accMain, pendingMain, table, merged})
         r.release(b, kOpen);
     return kept;
@@ -582,7 +584,7 @@ double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) 
         Block sums;
         if (work.rounds) sums = r.alloc(kMain, chunk(p.levels[0].clusters * kAccumulatorBytes));
         kept = replayPhotons(r, p.levels[0].clusters, work.photonHits, double(work.photons),
-                             work.threads, dumpPoints);
+                             work.threads, dumpPoints, work.sharedAccumulator);
         if (work.rounds) r.release(sums, kOpen);
     }
     for (size_t l = 1; l < p.levels.size(); ++l)

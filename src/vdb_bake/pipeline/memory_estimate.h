@@ -73,6 +73,7 @@ struct OctreeWork {
     bool query = false;       ///< rendered: the query table of level 0 is built
     bool queryMips = false;   ///< rendered with --filter mip: the MIP levels' tables too
     int threads = 1;          ///< threads of the job (one accumulator and hit buffer each)
+    bool sharedAccumulator = false;  ///< the photon pass shares one accumulator (AccumulatorMode)
     bool rounds = false;      ///< --target-error: the sums of all rounds are kept besides
     uint64_t imageBytes = 0;  ///< rendered: the image (imageBytes), allocated last
 };

@@ -65,6 +65,7 @@ std::string statsJson(const BakeJobStats& s) {
     st["visibility_rays"] = s.photons.visibilityTests;
     st["occluded_receivers"] = s.photons.occludedReceivers;
     st["splat_threads"] = s.photons.splatThreads;
+    st["accumulator"] = s.photons.sharedAccumulator ? "shared" : "per-thread";
     st["photons_per_second"] = s.photonsPerSecond();
     st["triangles"] = s.triangles;
     st["voxels"] = s.voxels;
