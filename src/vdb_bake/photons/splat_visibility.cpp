@@ -35,8 +35,11 @@ SceneSplatVisibility::SceneSplatVisibility(const EmbreeScene& rt, const OctreeCa
     });
     if (pc.empty()) return;
 
-    // Unsplit voxels within the kernel's reach (index units, as the splat walks) of split ones.
-    const int R = int(std::ceil(kernelH / cache.voxelSize())) + 1;
+    // Unsplit voxels within the kernel's reach (index units, as the splat walks) of split ones,
+    // at most kMaxReach voxels: the neighbourhood is (2R+1)^3 probes per split voxel, and with
+    // the wide kernel of few photons at a fine grid (40 voxels) that took longer than the bake.
+    constexpr int kMaxReach = 3;
+    const int R = std::min(int(std::ceil(kernelH / cache.voxelSize())) + 1, kMaxReach);
     const OctreeCache::IndexGrid& index = cache.indexGrid();
     std::vector<openvdb::Coord> split;
     for (auto it = index.cbeginValueOn(); it; ++it) {

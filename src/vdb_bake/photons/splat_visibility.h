@@ -11,7 +11,8 @@
 //    pieces' points lie on their pieces, and a layer's outline cuts a partly covered surface
 //    into a covered and an open piece (voxelize/pieces.h), so one ray per side decides.
 //  * surface points of unsplit voxels near split ones: a voxel with one cluster within the
-//    kernel's reach of a voxel split into pieces gets a point on its own surface (a ray from the
+//    kernel's reach (at most 3 voxels) of a voxel split into pieces gets a point on its own
+//    surface (a ray from the
 //    voxel centre along the cluster's normal, both ways, inside the voxel). Without it the splat
 //    aimed at the voxel centre moved into the hit's plane, which for a photon landing on the
 //    Cornell lamp runs just under the lamp, not at the ceiling 0.1 mm above it: the lamp's
