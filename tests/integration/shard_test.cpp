@@ -328,6 +328,25 @@ TEST_F(Shards, InspectPrintsTheHeader) {
     EXPECT_EQ(js["shard"]["resolution"].get<int>(), 32);
 }
 
+// --accumulator (the shared accumulator for caches too large for a copy per thread): a bad mode
+// is refused by name, exit 2, nothing written.
+TEST(AccumulatorFlag, BadModesAreRefusedByName) {
+    test::TempDir dir;
+    const std::string base = "bake " + test::cornellScenePath() + " --resolution 16 --photons 1000 -o " +
+                             dir.path("x.vdb");
+    const std::string e = "vdb_bake: error: --accumulator: ";
+    for (const auto& [arg, msg] : std::vector<std::pair<std::string, std::string>>{
+             {"''", "must not be empty"},
+             {"Shared", "unknown mode 'Shared' (use auto, per-thread or shared)"},
+             {"nan", "unknown mode 'nan' (use auto, per-thread or shared)"},
+             {"1", "unknown mode '1' (use auto, per-thread or shared)"}}) {
+        const CmdResult r = run(base + " --accumulator " + arg, dir);
+        EXPECT_EQ(r.code, 2) << arg;
+        EXPECT_EQ(r.err, e + msg + "\n") << arg;
+        EXPECT_FALSE(test::fileExists(dir.path("x.vdb"))) << arg;
+    }
+}
+
 TEST(ShardFlags, BadRangesAndCombinationsAreRefusedByName) {
     test::TempDir dir;
     const std::string scene = test::cornellScenePath();
