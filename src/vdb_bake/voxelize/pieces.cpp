@@ -201,7 +201,9 @@ std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& t
                 }
                 parts.swap(next);
             }
-            for (const auto& [p, m] : parts) {
+            for (const auto& part : parts) {
+                const Poly& p = part.first;
+                const uint32_t m = part.second;  // a named copy: C++17 lambdas cannot capture a structured binding (clang refuses)
                 glm::dvec3 centroid;
                 const double a = area(p, &centroid);
                 auto it = std::find_if(cells.begin(), cells.end(), [&](const Cell& x) { return x.mask == m; });
