@@ -13,10 +13,12 @@ The shader (a Principled Volume on the volume object):
   * Density Attribute `density` (the bake's shell: density_value = 3/voxel_size on surface
     voxels), Density = k, Color and Absorption Color black: a pure absorber, so the shell hides
     what is behind it, with optical depth 3k across one voxel.
-  * Emission Color = Attribute `color` (or `Cd`), Emission Strength = k*density_value.
+  * Emission Color = Attribute `emission` (`color`/`Cd` in files before cache_format 2),
+    Emission Strength = k*density_value.
     Emission proportional to absorption makes the radiance leaving the shell
         L = (emission / extinction) * (1 - exp(-tau)) = color * (1 - exp(-tau)),
     i.e. the baked radiance (1 - exp(-3k) = 99.75 % of it for k = 2), face-on and grazing alike.
+    tools/blender/vdb_bake_addon (the Blender add-on) builds the same material.
     A constant strength (not the density attribute) is used because Cycles interpolates both
     grids trilinearly; color*density_value then tracks density exactly across the shell.
   * The volume's Render > Space stays Object (Blender's default): density and emission are then
@@ -116,9 +118,13 @@ volume = obj.data
 if not volume.grids.load():
     fail(f"{args.vdb}: {volume.grids.error_message}")
 grids = {g.name: g for g in volume.grids}
-color_name = "color" if "color" in grids else "Cd" if "Cd" in grids else None
+# The radiance: `emission` (cache_format 2); files before it held it in `color` or `Cd`, next to
+# an `albedo` grid (docs/CACHE_FORMAT.md).
+color_name = ("emission" if "emission" in grids else
+              "color" if "color" in grids and "albedo" in grids else
+              "Cd" if "Cd" in grids and "albedo" in grids else None)
 if "density" not in grids or color_name is None:
-    fail(f"{args.vdb}: not a vdb_bake bake (needs grids density and color or Cd; has "
+    fail(f"{args.vdb}: not a vdb_bake bake (needs grids density and emission; has "
          f"{', '.join(sorted(grids))})")
 # Voxel size from the grid transform (index -> object space is a uniform scale by it). The shell
 # density is 3/voxel_size by construction (docs/CACHE_FORMAT.md, `density_value`).
@@ -226,4 +232,4 @@ bpy.ops.render.render(write_still=True)
 print(f"blender_render: {args.output} ({args.shader}, {args.width}x{args.height}, "
       f"{args.samples} spp, Blender "
       f"{bpy.app.version_string}; voxel {voxel_size:.4g} scene units, density {density_value:.4g}"
-      f"/unit, {meters_per_unit:g} m/unit, colour grid {color_name})")
+      f"/unit, {meters_per_unit:g} m/unit, radiance grid {color_name})")

@@ -120,7 +120,7 @@ set_tests_properties(clients.bake_cornell_houdini PROPERTIES FIXTURES_SETUP corn
 if(VDB_PRINT)
     add_test(NAME clients.vdb_print_bake COMMAND ${VDB_PRINT} -l -m ${_bake_vdb})
     set_tests_properties(clients.vdb_print_bake PROPERTIES FIXTURES_REQUIRED cornell_bake
-        PASS_REGULAR_EXPRESSION "color_grid: color.*command_line: vdb_bake bake .*Name: albedo.*Name: color.*Name: density.*class: fog volume")
+        PASS_REGULAR_EXPRESSION "cache_format: 2.*color_grid: color.*command_line: vdb_bake bake .*emission_grid: emission.*Name: color.*Name: density.*class: fog volume.*Name: emission")
     add_test(NAME clients.vdb_print_photon_dump COMMAND ${VDB_PRINT} -l -m ${_dump_vdb})
     set_tests_properties(clients.vdb_print_photon_dump PROPERTIES FIXTURES_REQUIRED cornell_bake
         PASS_REGULAR_EXPRESSION "dump_stride: [0-9]+.*dump_total_hits: [0-9]+.*Name: photons.*Tree_ptdataidx32")
@@ -135,6 +135,49 @@ if(SYSTEM_PYTHON3)
         COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_with_pyopenvdb.py
                 ${_houdini_vdb} --lit ${_cornell_mtl} --color-grid Cd --half)
     set_tests_properties(clients.pyopenvdb_houdini_half PROPERTIES FIXTURES_REQUIRED cornell_houdini)
+endif()
+
+# Every other kind of file vdb_bake writes, read whole by pyopenvdb (issue #19): a merged
+# sharded bake with MIP levels, and the point files (photon dump, kd-tree photon maps), which
+# Debian's pyopenvdb cannot read (read_points_with_pyopenvdb.py says why; docs/CACHE_FORMAT.md).
+set(_pyvdb_dir ${CMAKE_CURRENT_BINARY_DIR}/clients_pyopenvdb)
+add_test(NAME clients.bake_merge_and_points
+    COMMAND ${CMAKE_COMMAND} -E chdir ${PROJECT_SOURCE_DIR}/data/cornell sh -c
+        "set -e; mkdir -p '${_pyvdb_dir}'; \
+         for i in 0 1; do '$<TARGET_FILE:vdb_bake>' bake cornell.json --resolution 24 --photons 2e4 \
+           --shard-index $i/2 --shard '${_pyvdb_dir}'/s$i.vdbshard --quiet; done; \
+         '$<TARGET_FILE:vdb_bake>' merge '${_pyvdb_dir}'/s0.vdbshard '${_pyvdb_dir}'/s1.vdbshard \
+           -o '${_pyvdb_dir}'/merged.vdb --mip-levels 2 --grid-style houdini --quiet; \
+         '$<TARGET_FILE:vdb_bake>' bake cornell.json -o '${_pyvdb_dir}'/knn.vdb --photons 2e4 \
+           --cache-backend kdtree-knn --quiet; \
+         '$<TARGET_FILE:vdb_bake>' bake cornell.json -o '${_pyvdb_dir}'/1nn.vdb --photons 2e4 \
+           --cache-backend kdtree-1nn --quiet")
+set_tests_properties(clients.bake_merge_and_points PROPERTIES FIXTURES_SETUP pyopenvdb_files)
+if(SYSTEM_PYTHON3)
+    add_test(NAME clients.pyopenvdb_merged
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_with_pyopenvdb.py
+                ${_pyvdb_dir}/merged.vdb --lit ${_cornell_mtl} --color-grid Cd)
+    add_test(NAME clients.pyopenvdb_merged_mip
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_mips_with_pyopenvdb.py
+                ${_pyvdb_dir}/merged.vdb)
+    add_test(NAME clients.pyopenvdb_kdtree_knn
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_points_with_pyopenvdb.py
+                ${_pyvdb_dir}/knn.vdb cache_backend stored_points vdb_bake_points_fnv1a)
+    add_test(NAME clients.pyopenvdb_kdtree_1nn
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_points_with_pyopenvdb.py
+                ${_pyvdb_dir}/1nn.vdb cache_backend stored_points precompute_stride)
+    set_tests_properties(clients.pyopenvdb_merged clients.pyopenvdb_merged_mip clients.pyopenvdb_kdtree_knn
+        clients.pyopenvdb_kdtree_1nn PROPERTIES FIXTURES_REQUIRED pyopenvdb_files)
+    add_test(NAME clients.pyopenvdb_photon_dump
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_points_with_pyopenvdb.py
+                ${_dump_vdb} dump_points dump_stride dump_power_scale)
+    set_tests_properties(clients.pyopenvdb_photon_dump PROPERTIES FIXTURES_REQUIRED cornell_bake)
+    # The add-on's own metadata reader (no OpenVDB in Blender's python) against pyopenvdb.
+    add_test(NAME clients.addon_vdb_metadata
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/addon_vdb_meta_test.py
+                ${_bake_vdb} ${_houdini_vdb} ${_dump_vdb} ${_pyvdb_dir}/merged.vdb)
+    set_tests_properties(clients.addon_vdb_metadata PROPERTIES
+        FIXTURES_REQUIRED "cornell_bake;cornell_houdini;pyopenvdb_files")
 endif()
 
 # Blender as a python module (scripts/install-bpy.sh): imports both files with
@@ -154,6 +197,14 @@ foreach(_style blender houdini)
     set_tests_properties(clients.blender_${_style} PROPERTIES FIXTURES_REQUIRED ${_fixture}
         SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
+
+# The Blender add-on (tools/blender/vdb_bake_addon, issue #19): installed from its zip into bpy,
+# both operators on a room built in the test, a Cycles frame of the import against vdb_bake's
+# direct render (tests/integration/blender_addon_test.py states the tolerances).
+add_test(NAME clients.blender_addon
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_addon.sh
+            ${CMAKE_CURRENT_BINARY_DIR}/blender_addon $<TARGET_FILE:vdb_bake>)
+set_tests_properties(clients.blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # Slurm (issue #18): each test starts its own single-node cluster (scripts/slurm/local-cluster.sh:
 # munged, slurmctld, slurmd on 127.0.0.1, stopped by PID) and is skipped (exit 77) with the

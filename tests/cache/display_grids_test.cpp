@@ -1,4 +1,4 @@
-// Display grids (density / color / albedo) and the cache file options that write them.
+// Display grids (density / emission / color) and the cache file options that write them.
 #include "vdb_bake/cache/display_grids.h"
 
 #include <cmath>
@@ -73,9 +73,9 @@ struct HandMade {
 TEST(DisplayGrids, ColorIsAlbedoOverPiTimesTheBrighterSideAreaAveraged) {
     HandMade h;
     DisplayGrids d = makeDisplayGrids(h.cache, h.albedo, GridStyle::Blender);
-    ASSERT_TRUE(d.density && d.color && d.albedo);
-    auto c = d.color->getConstAccessor();
-    auto a = d.albedo->getConstAccessor();
+    ASSERT_TRUE(d.density && d.emission && d.color);
+    auto c = d.emission->getConstAccessor();
+    auto a = d.color->getConstAccessor();
     auto near = [](const openvdb::Vec3f& x, const openvdb::Vec3f& y) {
         for (int k = 0; k < 3; ++k)
             if (std::abs(x[k] - y[k]) > 1e-6f * std::max(1.f, std::abs(y[k]))) return false;
@@ -92,20 +92,26 @@ TEST(DisplayGrids, ColorIsAlbedoOverPiTimesTheBrighterSideAreaAveraged) {
     EXPECT_FLOAT_EQ(d.density->tree().getValue({0, 1, 0}), 6.f);
     EXPECT_FLOAT_EQ(d.density->tree().getValue({5, 5, 5}), 0.f);
     for (const openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(d.density.get()),
-                                      static_cast<openvdb::GridBase*>(d.color.get()),
-                                      static_cast<openvdb::GridBase*>(d.albedo.get())}) {
+                                      static_cast<openvdb::GridBase*>(d.emission.get()),
+                                      static_cast<openvdb::GridBase*>(d.color.get())}) {
         EXPECT_EQ(g->activeVoxelCount(), 3u) << g->getName();
         EXPECT_EQ(g->transform(), h.cache.transform()) << g->getName();
     }
     EXPECT_EQ(d.density->getName(), "density");
     EXPECT_EQ(d.density->getGridClass(), openvdb::GRID_FOG_VOLUME);
     EXPECT_EQ(d.color->getName(), "color");
-    EXPECT_EQ(d.color->getVectorType(), openvdb::VEC_INVARIANT);
-    EXPECT_EQ(d.color->getGridClass(), openvdb::GRID_UNKNOWN);
-    EXPECT_EQ(makeDisplayGrids(h.cache, h.albedo, GridStyle::Houdini).color->getName(), "Cd");
+    EXPECT_EQ(d.emission->getName(), "emission");
+    for (const auto& g : {d.emission, d.color}) {
+        EXPECT_EQ(g->getVectorType(), openvdb::VEC_INVARIANT);
+        EXPECT_EQ(g->getGridClass(), openvdb::GRID_UNKNOWN);
+    }
+    // Houdini style renames the albedo grid only: the radiance is `emission` in every style.
+    const DisplayGrids hd = makeDisplayGrids(h.cache, h.albedo, GridStyle::Houdini);
+    EXPECT_EQ(hd.color->getName(), "Cd");
+    EXPECT_EQ(hd.emission->getName(), "emission");
     // Without albedo (a cache loaded from a file) only the density shell can be made.
     DisplayGrids bare = makeDisplayGrids(h.cache, {}, GridStyle::Blender);
-    EXPECT_TRUE(bare.density && !bare.color && !bare.albedo);
+    EXPECT_TRUE(bare.density && !bare.emission && !bare.color);
 }
 
 TEST(DisplayGrids, GridStyleNames) {
@@ -147,8 +153,9 @@ TEST(DisplayGrids, FileColorMatchesTheBakeLookupTimesMaterialAlbedo) {
     saveCache(cache, dir.path("c.vdb"), w);
     openvdb::MetaMap::Ptr meta;
     auto grids = readGrids(dir.path("c.vdb"), &meta);
-    auto color = findGrid<openvdb::Vec3fGrid>(*grids, "color");
-    auto alb = findGrid<openvdb::Vec3fGrid>(*grids, "albedo");
+    auto color = findGrid<openvdb::Vec3fGrid>(*grids, "emission");
+    auto alb = findGrid<openvdb::Vec3fGrid>(*grids, "color");
+    EXPECT_FALSE(findGrid<openvdb::Vec3fGrid>(*grids, "albedo"));  // the cache_format 1 name
     auto density = findGrid<openvdb::FloatGrid>(*grids, "density");
     ASSERT_TRUE(color && alb && density);
     EXPECT_EQ(color->activeVoxelCount(), cache.voxelCount());
@@ -156,6 +163,8 @@ TEST(DisplayGrids, FileColorMatchesTheBakeLookupTimesMaterialAlbedo) {
     EXPECT_EQ(color->transform(), cache.transform());
     EXPECT_EQ(meta->metaValue<std::string>("command_line"), "vdb_bake bake walls -o c.vdb");
     EXPECT_EQ(meta->metaValue<std::string>("color_grid"), "color");
+    EXPECT_EQ(meta->metaValue<std::string>("emission_grid"), "emission");
+    EXPECT_EQ(meta->metaValue<int32_t>("cache_format"), 2);
     EXPECT_EQ(meta->metaValue<std::string>("grid_style"), "blender");
     EXPECT_EQ(meta->metaValue<std::string>("irradiance_units"), "W/m^2");
     EXPECT_FLOAT_EQ(meta->metaValue<float>("density_value"), float(3.0 / cache.voxelSize()));

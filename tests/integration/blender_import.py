@@ -31,8 +31,8 @@ grids = {g.name: g for g in volume.grids}
 print("blender", bpy.app.version_string, "sees", sorted(grids))
 
 for name, data_type, channels in (("density", "FLOAT", 1), (color_name, "VECTOR_FLOAT", 3),
-                                  ("albedo", "VECTOR_FLOAT", 3), ("irradiance", "VECTOR_FLOAT", 3),
-                                  ("cluster_count", "INT", 1)):
+                                  ("emission", "VECTOR_FLOAT", 3), ("irradiance", "VECTOR_FLOAT", 3),
+                                  ("cluster_count", "FLOAT", 1)):
     assert name in grids, (name, sorted(grids))
     g = grids[name]
     assert g.data_type == data_type, (name, g.data_type)

@@ -93,21 +93,25 @@ void writeBadInputs(const test::TempDir& dir) {
     density->setName("density");
     density->tree().setValueOn(openvdb::Coord(1, 2, 3), 0.5f);
     writeVdb(dir.path("plain.vdb"), {density}, openvdb::MetaMap());  // another tool's VDB
-    // vdb_bake's metadata and grids, except cluster_count is missing or a float grid.
+    // vdb_bake's metadata and grids, except cluster_count is missing or an int32 grid (the type
+    // of cache_format 1, refused in a file that says cache_format 2).
     openvdb::io::File f(seedCache());
     f.open();
     openvdb::GridPtrVecPtr grids = f.getGrids();
     openvdb::MetaMap::Ptr meta = f.getMetadata();
     f.close();
-    openvdb::GridPtrVec noCount, floatCount;
+    openvdb::GridPtrVec noCount, intCount;
     for (const auto& g : *grids)
         if (g->getName() != "cluster_count") noCount.push_back(g);
-    floatCount = noCount;
-    openvdb::FloatGrid::Ptr fc = openvdb::FloatGrid::create();
-    fc->setName("cluster_count");
-    floatCount.push_back(fc);
+    intCount = noCount;
+    openvdb::Int32Grid::Ptr ic = openvdb::Int32Grid::create();
+    ic->setName("cluster_count");
+    intCount.push_back(ic);
     writeVdb(dir.path("nocount.vdb"), noCount, *meta);
-    writeVdb(dir.path("floatcount.vdb"), floatCount, *meta);
+    // The seed is a cache_format 1 file (int32 counts, no 'cache_format' key): say format 2.
+    openvdb::MetaMap meta2(*meta);
+    meta2.insertMeta("cache_format", openvdb::Int32Metadata(2));
+    writeVdb(dir.path("intcount.vdb"), intCount, meta2);
 }
 
 // Runs a failing command; checks the exit code, the single stderr line and that no file (nor a
@@ -469,8 +473,8 @@ TEST(CliErrors, CacheMissingGrid) {
                   "@nocount.vdb: grid 'cluster_count' is missing");
 }
 TEST(CliErrors, CacheMistypedGrid) {
-    expectFailure("render " + test::cornellScenePath() + " --cache @floatcount.vdb -o @out.png", 1,
-                  "@floatcount.vdb: grid 'cluster_count' has type float, expected int32");
+    expectFailure("render " + test::cornellScenePath() + " --cache @intcount.vdb -o @out.png", 1,
+                  "@intcount.vdb: grid 'cluster_count' has type int32, expected float (cache_format 2)");
 }
 TEST(CliErrors, DuplicateFlag) {
     expectFailure("voxelize @tri.obj -o @out.vdb --resolution 8 --resolution 16", 2,
@@ -699,8 +703,8 @@ TEST(Cli, BakeWritesDisplayGridsMetadataAndAPhotonDump) {
     auto grids = readVdb(dir.path("b.vdb"), &meta);
     ASSERT_GE(grids->size(), 3u);
     auto density = openvdb::gridPtrCast<openvdb::FloatGrid>(gridNamed(*grids, "density"));
-    auto color = openvdb::gridPtrCast<openvdb::Vec3fGrid>(gridNamed(*grids, "color"));
-    ASSERT_TRUE(density && color);
+    auto color = openvdb::gridPtrCast<openvdb::Vec3fGrid>(gridNamed(*grids, "emission"));
+    ASSERT_TRUE(density && color && gridNamed(*grids, "color"));
     EXPECT_EQ(density->getGridClass(), openvdb::GRID_FOG_VOLUME);
     EXPECT_EQ(color->getVectorType(), openvdb::VEC_INVARIANT);
     EXPECT_EQ(gridNamed(*grids, "Cd"), nullptr);
@@ -736,6 +740,7 @@ TEST(Cli, BakeWritesDisplayGridsMetadataAndAPhotonDump) {
     ASSERT_EQ(h.code, 0) << h.err;
     auto hg = readVdb(dir.path("h.vdb"), &meta);
     EXPECT_NE(gridNamed(*hg, "Cd"), nullptr);
+    EXPECT_NE(gridNamed(*hg, "emission"), nullptr);  // the same radiance grid in every style
     EXPECT_EQ(gridNamed(*hg, "color"), nullptr);
     EXPECT_EQ(meta->metaValue<std::string>("grid_style"), "houdini");
     EXPECT_TRUE(meta->metaValue<bool>("half_float"));

@@ -204,7 +204,7 @@ TEST(CliSlice, OtherGridsAndOptions) {
     const std::string bake = sharedBake();
     CmdResult r = run("inspect " + bake + " --slice y=@1 --grid cluster_count -o " + dir.path("n.png"), dir);
     ASSERT_EQ(r.code, 0) << r.err;
-    EXPECT_NE(r.out.find("grid 'cluster_count' (int32)"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("grid 'cluster_count' (float)"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("values: min 1, max "), std::string::npos) << r.out;
     // The display grids Blender and Houdini read are grids like any other.
     r = run("inspect " + bake + " --slice z=@20 --grid color --component rgb -o " + dir.path("d.png"), dir);

@@ -1,5 +1,5 @@
-"""Reads the MIP levels of a vdb_bake cache with Debian's pyopenvdb (see read_with_pyopenvdb.py
-for why the int32 cluster_count grids are skipped): every level's grids by name, each on its own
+"""Reads a vdb_bake cache with MIP levels whole with Debian's pyopenvdb (readAll; see
+read_with_pyopenvdb.py): every level's grids, cluster_count_mipL included (float), each on its own
 transform — voxel size 2^L voxel_size, voxel (0,0,0) centred at origin + voxel_size (2^L - 1)/2
 — and sum(area) per level equal to level 0's (a coarse voxel's area is its children's)."""
 import sys
@@ -7,11 +7,12 @@ import sys
 import pyopenvdb as vdb
 
 path = sys.argv[1]
-meta = vdb.readMetadata(path)
+all_grids, meta = vdb.readAll(path)
+by_name = {g.name: g for g in all_grids}
 levels = meta["mip_levels"]
 assert levels >= 1, f"no MIP levels in {path}"
 s = meta["voxel_size"]
-area0 = vdb.read(path, "area")
+area0 = by_name["area"]
 origin0 = area0.transform.indexToWorld((0, 0, 0))
 
 
@@ -19,7 +20,7 @@ def total_area(suffix):
     total = 0.0
     for k in range(meta["cluster_layers" if not suffix else f"mip{suffix[4:]}_cluster_layers"]):
         layer = "" if k == 0 else f"_{k}"
-        for item in vdb.read(path, "area" + layer + suffix).citerOnValues():
+        for item in by_name["area" + layer + suffix].citerOnValues():
             assert item.count == 1  # vdb_bake writes voxels, never tiles
             total += item.value
     return total
@@ -31,8 +32,9 @@ for level in range(1, levels + 1):
     assert abs(meta[f"mip{level}_voxel_size"] - s * 2 ** level) < 1e-9 * s
     for name, cls in (("irradiance", vdb.Vec3SGrid), ("irradiance_back", vdb.Vec3SGrid),
                       ("normal", vdb.Vec3SGrid), ("weight", vdb.FloatGrid),
-                      ("weight_back", vdb.FloatGrid), ("area", vdb.FloatGrid)):
-        g = vdb.read(path, name + suffix)
+                      ("weight_back", vdb.FloatGrid), ("area", vdb.FloatGrid),
+                      ("cluster_count", vdb.FloatGrid)):
+        g = by_name[name + suffix]
         assert isinstance(g, cls), (name + suffix, type(g))
         assert g.activeVoxelCount() > 0, name + suffix
         assert abs(g.transform.voxelSize()[0] - s * 2 ** level) < 1e-9 * s, name + suffix
@@ -42,4 +44,4 @@ for level in range(1, levels + 1):
         assert g.metadata["mip_level"] == level, g.metadata.get("mip_level")
     al = total_area(suffix)
     assert abs(al - a0) < 1e-4 * a0, (level, al, a0)
-print(f"pyopenvdb read {levels} MIP levels; transforms and areas ok")
+print(f"pyopenvdb readAll: {len(all_grids)} grids, {levels} MIP levels; transforms and areas ok")

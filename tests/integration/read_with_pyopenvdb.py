@@ -1,15 +1,17 @@
-"""Reads a vdb_bake cache with Debian's pyopenvdb and checks grids, types, metadata and values.
+"""Reads a vdb_bake cache whole with Debian's pyopenvdb (readAll) and checks grids, types,
+metadata and values.
 
 Usage: read_with_pyopenvdb.py FILE.vdb [--lit MATERIALS.mtl] [--color-grid NAME] [--half]
 
-Debian's pyopenvdb is built with FloatGrid, BoolGrid and Vec3SGrid only, so the int32
-`cluster_count` grid cannot be loaded from python (its readAll() refuses the whole file); every
-float and vector grid is read by name, and cluster counts are rebuilt from the layer grids.
+Debian's pyopenvdb is built with FloatGrid, BoolGrid and Vec3SGrid only; its readAll() refuses a
+whole file holding any other grid type. From cache_format 2 on every grid of a cache is float or
+vec3s (`cluster_count` is a float grid: docs/CACHE_FORMAT.md), so readAll must succeed, and the
+cluster counts must equal the number of layer grids active in each voxel.
 
-With --lit (a bake, not an unlit voxelization) the display colour is checked against the bake's
-own cache grids and the scene's materials: on every voxel with one cluster, colour = albedo/pi
-times the irradiance of the brighter side, and the albedo is one of the .mtl file's Kd values
-(or, where two materials share a cluster, an average of them).
+With --lit (a bake, not an unlit voxelization) the display grids are checked against the bake's
+own cache grids and the scene's materials: on every voxel with one cluster, `emission` =
+albedo/pi times the irradiance of the brighter side, the albedo (grid `color`/`Cd`) is one of
+the .mtl file's Kd values (or, where two materials share a cluster, an average of them).
 """
 import argparse
 import math
@@ -26,8 +28,12 @@ path = args.path
 # half floats keep 11 significant bits
 rel = 2e-3 if args.half else 1e-5
 
-meta = vdb.readMetadata(path)
-for key in ("vdb_bake_version", "voxel_size", "resolution", "scene_file", "scene_hash",
+all_grids, meta = vdb.readAll(path)
+by_name = {g.name: g for g in all_grids}
+assert len(by_name) == len(all_grids), "two grids share a name"
+assert meta == vdb.readMetadata(path)
+assert meta["cache_format"] == 2, meta.get("cache_format")
+for key in ("vdb_bake_version", "emission_grid", "voxel_size", "resolution", "scene_file", "scene_hash",
             "meters_per_unit", "units", "irradiance_units", "radiance_units", "length_units",
             "cluster_layers", "photons", "radius", "kernel_h", "seed", "kernel", "grid_style",
             "color_grid", "density_value", "half_float", "command_line"):
@@ -48,7 +54,7 @@ for k in range(layers):
     for name, cls in (("irradiance", vdb.Vec3SGrid), ("irradiance_back", vdb.Vec3SGrid),
                       ("normal", vdb.Vec3SGrid), ("weight", vdb.FloatGrid),
                       ("weight_back", vdb.FloatGrid), ("area", vdb.FloatGrid)):
-        g = vdb.read(path, name + suffix)
+        g = by_name[name + suffix]
         assert isinstance(g, cls), (name + suffix, type(g))
         assert g.activeVoxelCount() > 0, name + suffix
         assert abs(g.transform.voxelSize()[0] - voxel) < 1e-9 * voxel
@@ -71,18 +77,35 @@ for k in range(layers):
     else:
         assert normal.activeVoxelCount() <= first
 
+# cluster_count: a float grid of whole numbers, the count of layers active in each voxel.
+count = by_name["cluster_count"]
+assert isinstance(count, vdb.FloatGrid), type(count)
+assert count.activeVoxelCount() == first, (count.activeVoxelCount(), first)
+layer_acc = [grids["normal" + ("" if k == 0 else f"_{k}")].getConstAccessor() for k in range(layers)]
+histogram = {}
+for item in count.citerOnValues():
+    assert item.count == 1  # voxels, never tiles
+    n = item.value
+    assert n == int(n) and 1 <= n <= layers, (item.min, n)
+    active = sum(1 for acc in layer_acc if acc.isValueOn(item.min))
+    assert active == n, (item.min, n, active)
+    histogram[int(n)] = histogram.get(int(n), 0) + 1
+assert sum(histogram.values()) == first
+
 # Display grids: a fog-volume shell and an invariant colour on exactly the cache's voxels, in
 # the cache's transform (world space).
-density = vdb.read(path, "density")
-color = vdb.read(path, args.color_grid)
-albedo = vdb.read(path, "albedo")
+density = by_name["density"]
+color = by_name["emission"]            # outgoing radiance
+albedo = by_name[args.color_grid]      # color / Cd: the albedo (scattering colour)
+assert "albedo" not in by_name         # the cache_format 1 name of the albedo grid
+assert meta["emission_grid"] == "emission", meta["emission_grid"]
 assert isinstance(density, vdb.FloatGrid) and density.gridClass == vdb.GridClass.FOG_VOLUME
 assert density.name == "density" and density.metadata["name"] == "density"
 for g in (color, albedo):
     assert isinstance(g, vdb.Vec3SGrid), type(g)
     assert g.vectorType == vdb.VectorType.INVARIANT, g.vectorType
     assert g.gridClass == vdb.GridClass.UNKNOWN, g.gridClass
-assert color.name == args.color_grid
+assert albedo.name == args.color_grid
 origin = grids["normal"].transform.indexToWorld((0, 0, 0))
 for g in (density, color, albedo):
     assert g.activeVoxelCount() == first, (g.name, g.activeVoxelCount(), first)
@@ -133,6 +156,7 @@ if args.lit:
     assert single > first // 2, (single, first)
     assert lit > single * 9 // 10, (lit, single)
     assert pure > single * 8 // 10, (pure, single)
-    print(f"pyopenvdb: {single} single-cluster voxels: colour = albedo/pi * E, {pure} of one material")
-print(f"pyopenvdb read {layers} cluster layers, {first} voxels, display grids density + "
-      f"{args.color_grid} + albedo; metadata ok")
+    print(f"pyopenvdb: {single} single-cluster voxels: emission = albedo/pi * E, {pure} of one material")
+print(f"pyopenvdb readAll: {len(all_grids)} grids, {layers} cluster layers, {first} voxels "
+      f"(clusters per voxel {dict(sorted(histogram.items()))}), display grids density + emission + "
+      f"{args.color_grid}; metadata ok")

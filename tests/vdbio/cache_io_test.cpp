@@ -71,8 +71,9 @@ TEST(CacheIo, FileHasNamedGridsAndMetadata) {
     EXPECT_EQ(types["irradiance"], "vec3s");
     EXPECT_EQ(types["normal"], "vec3s");
     EXPECT_EQ(types["weight"], "float");
-    EXPECT_EQ(types["cluster_count"], "int32");
+    EXPECT_EQ(types["cluster_count"], "float");  // cache_format 2
     EXPECT_EQ(types["normal_1"], "vec3s");
+    EXPECT_EQ(r.metadata["cache_format"], "2");
     EXPECT_EQ(r.metadata["resolution"], "32");
     EXPECT_EQ(r.metadata["vdb_bake_version"], a.info.version);
     EXPECT_EQ(r.metadata["scene_file"], test::cornellScenePath());
@@ -177,7 +178,7 @@ TEST(CacheIo, MipLevelGridsAndMetadata) {
     std::map<std::string, std::string> types;
     for (const auto& g : r.grids) types[g.name] = g.valueType;
     for (const char* l : {"_mip1", "_mip2", "_mip3"}) {
-        EXPECT_EQ(types[std::string("cluster_count") + l], "int32") << l;
+        EXPECT_EQ(types[std::string("cluster_count") + l], "float") << l;
         EXPECT_EQ(types[std::string("irradiance") + l], "vec3s") << l;
         EXPECT_EQ(types[std::string("irradiance_back") + l], "vec3s") << l;
         EXPECT_EQ(types[std::string("normal") + l], "vec3s") << l;
@@ -219,6 +220,81 @@ std::string rewriteMips(const test::TempDir& dir, const std::string& drop, openv
     if (editMeta) editMeta(*meta);
     openvdb::io::File(dir.path("bad.vdb")).write(kept, *meta);
     return dir.path("bad.vdb");
+}
+
+// A cache_format 1 file (before the key existed: int32 cluster counts) of the same cache.
+void writeFormat1(const std::string& from, const std::string& to) {
+    openvdb::io::File in(from);
+    in.open(/*delayLoad=*/false);
+    auto meta = in.getMetadata();
+    auto grids = in.getGrids();
+    in.close();
+    meta->removeMeta("cache_format");
+    openvdb::GridPtrVec out;
+    for (auto& g : *grids) {
+        g->removeMeta("cache_format");
+        auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g);
+        if (!f || g->getName().rfind("cluster_count", 0) != 0) {
+            out.push_back(g);
+            continue;
+        }
+        auto i = openvdb::Int32Grid::create(0);
+        i->setName(g->getName());
+        i->setTransform(g->transform().copy());
+        for (auto it = f->cbeginValueOn(); it; ++it) i->tree().setValueOn(it.getCoord(), int32_t(*it));
+        out.push_back(i);
+    }
+    openvdb::io::File(to).write(out, *meta);
+}
+
+TEST(CacheIo, ReadsCacheFormat1FilesWithInt32Counts) {
+    test::TempDir dir;
+    OctreeCache a = cornellWithRandomValues(32);
+    buildMipLevels(a, 2);
+    saveCache(a, dir.path("v2.vdb"));
+    writeFormat1(dir.path("v2.vdb"), dir.path("v1.vdb"));
+    OctreeCache b = loadCache(dir.path("v1.vdb"));
+    EXPECT_TRUE(a == b);
+    ASSERT_EQ(b.mipLevelCount(), 2);
+    EXPECT_TRUE(a.mipLevels()[1] == b.mipLevels()[1]);
+    EXPECT_TRUE(inspectFile(dir.path("v1.vdb")).isCache);
+}
+
+// A file written by vdb_bake 0.1.0 before cache_format existed (the fuzz corpus seed).
+TEST(CacheIo, ReadsARealCacheFormat1File) {
+    const std::string p = test::sourceDir() + "/tests/fuzz/corpus/cache_load/bake4.vdb";
+    OctreeCache c = loadCache(p);
+    EXPECT_EQ(c.voxelCount(), 33u);
+    EXPECT_EQ(c.clusterCount(), 39u);
+    EXPECT_EQ(inspectFile(p).clusterHistogram.at(2), 6u);
+}
+
+TEST(CacheIo, CacheFormatErrors) {
+    test::TempDir dir;
+    // A format 2 file must hold a float count, a format 1 file an int32 one.
+    auto i32 = openvdb::Int32Grid::create(0);
+    i32->setName("cluster_count");
+    std::string p = rewriteWith(dir, "cluster_count", i32);
+    EXPECT_EQ(expectInputError(p), p + ": grid 'cluster_count' has type int32, expected float (cache_format 2)");
+    p = rewriteMips(dir, "", nullptr, [](openvdb::MetaMap& m) { m.removeMeta("cache_format"); });
+    EXPECT_EQ(expectInputError(p), p + ": grid 'cluster_count' has type float, expected int32 (cache_format 1)");
+    p = rewriteMips(dir, "", nullptr, [](openvdb::MetaMap& m) {
+        m.removeMeta("cache_format");
+        m.insertMeta("cache_format", openvdb::Int32Metadata(3));
+    });
+    EXPECT_EQ(expectInputError(p), p + ": metadata 'cache_format' = 3 (this vdb_bake reads 1 to 2)");
+    // A count that is not a whole number.
+    {
+        openvdb::io::File in(dir.path("m.vdb"));
+        in.open(false);
+        auto count = openvdb::gridPtrCast<openvdb::FloatGrid>(in.readGrid("cluster_count")->deepCopyGrid());
+        in.close();
+        const openvdb::Coord c = count->cbeginValueOn().getCoord();
+        count->tree().setValueOn(c, 1.5f);
+        p = rewriteMips(dir, "cluster_count", count);
+        EXPECT_EQ(expectInputError(p), p + ": voxel (" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " +
+                                           std::to_string(c.z()) + ") has cluster_count 1.5, not a whole number");
+    }
 }
 
 TEST(CacheIo, MipLevelErrors) {

@@ -56,11 +56,11 @@ DisplayGrids makeDisplayGrids(const OctreeCache& cache,
     d.density->setName("density");
     d.density->setGridClass(openvdb::GRID_FOG_VOLUME);
     d.density->setTransform(cache.transform().copy());
+    d.emission = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.f));
+    d.emission->setName(kEmissionGridName);
     d.color = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.f));
     d.color->setName(colorGridName(style));
-    d.albedo = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.f));
-    d.albedo->setName("albedo");
-    for (auto& g : {d.color, d.albedo}) {
+    for (auto& g : {d.emission, d.color}) {
         g->setGridClass(openvdb::GRID_UNKNOWN);
         // Colours are not directions: a transform of the grid must not rotate them.
         g->setVectorType(openvdb::VEC_INVARIANT);
@@ -68,8 +68,8 @@ DisplayGrids makeDisplayGrids(const OctreeCache& cache,
     }
     const float density = shellDensity(cache.voxelSize());
     auto dAcc = d.density->getAccessor();
+    auto eAcc = d.emission->getAccessor();
     auto cAcc = d.color->getAccessor();
-    auto aAcc = d.albedo->getAccessor();
     for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
         const openvdb::Coord ijk = it.getCoord();
         dAcc.setValueOn(ijk, density);
@@ -85,10 +85,10 @@ DisplayGrids makeDisplayGrids(const OctreeCache& cache,
             albedo += w * openvdb::Vec3d(clusterAlbedo[size_t(i)]);
             area += w;
         }
-        cAcc.setValueOn(ijk, openvdb::Vec3f(radiance / area));
-        aAcc.setValueOn(ijk, openvdb::Vec3f(albedo / area));
+        eAcc.setValueOn(ijk, openvdb::Vec3f(radiance / area));
+        cAcc.setValueOn(ijk, openvdb::Vec3f(albedo / area));
     }
-    if (!withColor) d.color = d.albedo = nullptr;
+    if (!withColor) d.emission = d.color = nullptr;
     return d;
 }
 

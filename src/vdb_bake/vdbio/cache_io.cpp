@@ -136,6 +136,7 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheW
     openvdb::MetaMap m;
     const CacheInfo& in = cache.info;
     m.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
+    m.insertMeta("cache_format", openvdb::Int32Metadata(kCacheFormat));
     m.insertMeta("voxel_size", openvdb::DoubleMetadata(in.voxelSize));
     m.insertMeta("resolution", openvdb::Int32Metadata(in.resolution));
     m.insertMeta("scene_file", openvdb::StringMetadata(in.sceneFile));
@@ -162,13 +163,15 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheW
                                    "(irradiance = front, along normal; irradiance_back = back)"));
     m.insertMeta("grid_style", openvdb::StringMetadata(gridStyleName(opt.gridStyle)));
     m.insertMeta("color_grid", openvdb::StringMetadata(opt.clusterAlbedo ? colorGridName(opt.gridStyle) : ""));
+    m.insertMeta("emission_grid", openvdb::StringMetadata(opt.clusterAlbedo ? kEmissionGridName : ""));
     m.insertMeta("density_value", openvdb::FloatMetadata(shellDensity(in.voxelSize)));
     m.insertMeta("display_grids", openvdb::StringMetadata(
                                       "density: fog volume, density_value (world units^-1, optical "
-                                      "depth 3 per voxel) on surface voxels; color_grid: outgoing "
+                                      "depth 3 per voxel) on surface voxels; emission_grid: outgoing "
                                       "radiance albedo/pi * E of the brighter side, W/(sr m^2), "
                                       "linear RGB, area-averaged over the voxel's clusters; "
-                                      "albedo: diffuse albedo, area-averaged"));
+                                      "color_grid: diffuse albedo (the scattering colour), "
+                                      "area-averaged"));
     m.insertMeta("half_float", openvdb::BoolMetadata(opt.half));
     m.insertMeta("command_line", openvdb::StringMetadata(opt.commandLine));
     for (const auto& [key, value] : opt.extraMetadata) m.insertMeta(key, openvdb::StringMetadata(value));
@@ -234,7 +237,9 @@ void appendLevelGrids(const OctreeCache& cache, const std::string& level, const 
     const int layers = cache.maxClustersPerVoxel();
     const auto& xf = cache.transform();
 
-    auto count = makeGrid<openvdb::Int32Grid>("cluster_count" + level, xf, meta);
+    // A float grid (cache_format 2): every pyopenvdb build reads float grids, not all read
+    // int32 (docs/CACHE_FORMAT.md); counts up to 1024 are exact in float (and in half).
+    auto count = makeGrid<openvdb::FloatGrid>("cluster_count" + level, xf, meta);
     std::vector<Layer> L(size_t(std::max(layers, 0)));
     grids.push_back(count);
     for (int k = 0; k < layers; ++k) {
@@ -279,7 +284,7 @@ void appendLevelGrids(const OctreeCache& cache, const std::string& level, const 
                 w1[size_t(k)].setValueOn(ijk, c.weight[1]);
                 ar[size_t(k)].setValueOn(ijk, c.area);
             }
-            countAcc.setValueOn(ijk, k);
+            countAcc.setValueOn(ijk, float(k));
         }
     }
 }
@@ -305,8 +310,8 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
         DisplayGrids d = makeDisplayGrids(cache, opt.clusterAlbedo ? *opt.clusterAlbedo : kNoAlbedo,
                                           opt.gridStyle);
         for (const openvdb::GridBase::Ptr& g :
-             {openvdb::GridBase::Ptr(d.density), openvdb::GridBase::Ptr(d.color),
-              openvdb::GridBase::Ptr(d.albedo)}) {
+             {openvdb::GridBase::Ptr(d.density), openvdb::GridBase::Ptr(d.emission),
+              openvdb::GridBase::Ptr(d.color)}) {
             if (!g) continue;
             for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it) g->insertMeta(it->first, *it->second);
             grids.push_back(g);
@@ -338,13 +343,36 @@ typename GridT::Ptr requireGrid(const std::string& path, const openvdb::GridPtrV
     throw InputError(path + ": grid '" + name + "' is missing");
 }
 
+// The cluster counts of one level: an int32 grid in cache_format 1 (files without the key), a
+// float grid of whole numbers from cache_format 2 on. Returned as the int32 grid readLevel walks.
+openvdb::Int32Grid::Ptr readClusterCounts(const std::string& path, const openvdb::GridPtrVec& grids,
+                                          const std::string& countName, int format) {
+    if (format < 2) return requireGrid<openvdb::Int32Grid>(path, grids, countName, "int32 (cache_format 1)");
+    auto f = requireGrid<openvdb::FloatGrid>(path, grids, countName, "float (cache_format 2)");
+    auto count = openvdb::Int32Grid::create(0);
+    count->setName(countName);
+    count->setTransform(f->transform().copy());
+    auto acc = count->getAccessor();
+    for (auto it = f->cbeginValueOn(); it; ++it) {
+        const float v = *it;
+        if (!(v == std::floor(v) && std::abs(v) <= 1e6f)) {
+            char buf[32];
+            std::snprintf(buf, sizeof buf, "%.9g", double(v));
+            throw InputError(path + ": voxel " + coordStr(it.getCoord()) + " has " + countName + " " + buf +
+                             ", not a whole number");
+        }
+        acc.setValueOn(it.getCoord(), int32_t(v));
+    }
+    return count;
+}
+
 // One level of a cache file (grid names ending in @p level: "" for level 0, "_mipL" for MIP
 // level L) with @p layers cluster layers and voxel size @p voxelSize (metadata @p sizeKey).
 OctreeCache readLevel(const std::string& path, const openvdb::GridPtrVec& grids, const std::string& level,
-                      int layers, double voxelSize, const std::string& sizeKey,
+                      int layers, double voxelSize, const std::string& sizeKey, int format,
                       const std::string* piecesText = nullptr) {
     const std::string countName = "cluster_count" + level;
-    auto count = requireGrid<openvdb::Int32Grid>(path, grids, countName, "int32");
+    auto count = readClusterCounts(path, grids, countName, format);
     const auto& xf = count->transform();
     if (!xf.isLinear() || !xf.hasUniformScale())
         throw InputError(path + ": grid '" + countName + "' does not have a uniform linear transform");
@@ -436,12 +464,17 @@ OctreeCache loadCache(const std::string& path) {
         throw InputError(path + ": metadata 'cluster_layers' = " + std::to_string(layers) +
                          " is out of range");
     if (!(info.voxelSize > 0.0)) throw InputError(path + ": metadata 'voxel_size' must be > 0");
+    // Files written before 'cache_format' existed are format 1 (int32 cluster counts).
+    const int format = (*meta)["cache_format"] ? requireMeta<int32_t>(path, *meta, "cache_format") : 1;
+    if (format < 1 || format > kCacheFormat)
+        throw InputError(path + ": metadata 'cache_format' = " + std::to_string(format) + " (this vdb_bake reads 1 to " +
+                         std::to_string(kCacheFormat) + ")");
 
     // Pieces (files written before them have no 'cluster_pieces': none).
     std::string piecesText;
     const bool hasPieces = bool((*meta)["cluster_pieces"]);
     if (hasPieces) piecesText = requireMeta<std::string>(path, *meta, "cluster_pieces");
-    OctreeCache cache = readLevel(path, *grids, "", layers, info.voxelSize, "voxel_size",
+    OctreeCache cache = readLevel(path, *grids, "", layers, info.voxelSize, "voxel_size", format,
                                   hasPieces ? &piecesText : nullptr);
     cache.info = info;
 
@@ -462,7 +495,7 @@ OctreeCache loadCache(const std::string& path) {
         if (levelLayers < 0 || levelLayers > 1024)
             throw InputError(path + ": metadata '" + key + "_cluster_layers' = " +
                              std::to_string(levelLayers) + " is out of range");
-        OctreeCache m = readLevel(path, *grids, "_" + key, levelLayers, expected, key + "_voxel_size");
+        OctreeCache m = readLevel(path, *grids, "_" + key, levelLayers, expected, key + "_voxel_size", format);
         const openvdb::Vec3d origin = m.transform().indexToWorld(openvdb::Vec3d(0.0));
         if (!((origin - mipOrigin(cache, l)).length() <= 1e-9 * expected))
             throw InputError(path + ": grid 'cluster_count_" + key +

@@ -1,14 +1,15 @@
 // Saving and loading the octree texture as a .vdb file.
 //
 // File layout (readable by vdb_print, pyopenvdb, Blender and Houdini):
-//  * `cluster_count` (int32): number of normal clusters in each active voxel.
+//  * `cluster_count` (float, whole numbers; int32 in cache_format 1 files, which loadCache still
+//    reads): number of normal clusters in each active voxel. File metadata `cache_format`.
 //  * Cluster 0 of every voxel: `irradiance` (Vec3f, W/m^2, front side), `irradiance_back`
 //    (Vec3f, back side), `normal` (Vec3f, unit, world space), `weight` and `weight_back` (float),
 //    `area` (float, world units^2 of the cluster's surface inside the voxel).
 //  * Cluster k >= 1 ("extra list channel"): the same six grids with suffix `_k`
 //    (`irradiance_1`, `normal_1`, ...), active only in voxels with more than k clusters.
 //  * Display grids for Blender and Houdini (cache/display_grids.h): `density` (fog volume),
-//    `color` or `Cd` (outgoing radiance) and `albedo`; loadCache ignores them.
+//    `emission` (outgoing radiance) and `color` or `Cd` (albedo); loadCache ignores them.
 //  * MIP levels (mip.h), when built: the same grids for level L with suffix `_mipL` after any
 //    layer suffix (`cluster_count_mip1`, `irradiance_mip1`, `irradiance_1_mip1`, ...), each on
 //    its level's transform (voxel size 2^L voxel_size, voxel (0,0,0) centred at
@@ -19,7 +20,8 @@
 //    the scene bbox minimum) and carry the file metadata: vdb_bake_version, voxel_size,
 //    resolution, scene_file, scene_hash, meters_per_unit, units, irradiance_units,
 //    radiance_units, length_units, cluster_layers, clustering, photons, radius, kernel_h, seed,
-//    max_depth, kernel, grid_style, color_grid, density_value, half_float, command_line.
+//    max_depth, kernel, grid_style, color_grid, emission_grid, density_value, half_float,
+//    command_line, cache_format.
 // Values are stored at full float precision, so load(save(x)) == x exactly; with
 // CacheWriteOptions::half every float and vec3 grid except the weights is stored as half.
 #pragma once
@@ -34,6 +36,10 @@
 #include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
+
+/// Version of the grid layout written (metadata `cache_format`): 1 (files without the key) had
+/// an int32 `cluster_count`; 2 stores it as float. loadCache reads both.
+inline constexpr int kCacheFormat = 2;
 
 /// Largest finite half-float value; a grid stored as half must stay below it.
 inline constexpr float kHalfMax = 65504.f;

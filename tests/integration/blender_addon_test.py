@@ -1,0 +1,278 @@
+"""The Blender add-on (tools/blender/vdb_bake_addon), end to end in bpy (Blender 4.5 as a python
+module): installed from its zip, on a scene built here, both operators, and a Cycles frame of the
+imported bake compared with vdb_bake's own render of the same bake from the same camera.
+
+Usage (the bpy venv's python; tests/integration/run_blender_addon.sh):
+    blender_addon_test.py WORK_DIR VDB_BAKE_EXECUTABLE
+
+The scene: a closed 4 x 4 x 3 m room (red left wall, green right wall, white elsewhere) lit by an
+emissive 1 x 1 m ceiling panel, and a camera looking at the back wall that does not see the
+panel. Lights go in LIGHTS (below) once vdb_bake imports glTF lights: one line each.
+
+The comparison. Blender renders only the imported volume (room meshes hidden, no lights, black
+world, no bounces): what it shows is the add-on's material reading the bake's `emission` grid.
+`vdb_bake render --mode direct --cache` shows albedo/pi x the cached irradiance at each primary
+hit, the same quantity. Both frames are 64 x 64 linear EXR from the same camera. Tolerances
+(the issue's round-trip figures, fixed before this test was first run):
+  * mean luminance within 5 %;
+  * each region of a 4 x 4 grid within 10 %: the documented differences of the volume view are
+    2-5 % darker at grazing angles (a ray stops in the front half of the one-voxel shell) and a
+    voxel-wide blend at the room's edges, where a voxel averages two walls;
+  * the back wall seen face-on (the central 2 x 2 regions) within 3 %: face-on the recipe was
+    measured within 0.1 % of vdb_bake's direct view (docs/USER_GUIDE.md); what is left is the
+    two renderers' own sampling noise at 16 samples per pixel.
+A wrong axis conversion, a missing half-voxel shift of a few voxels, a wrong emission strength
+(a factor of density_value) or the wrong grid (the albedo `color`) fails all three.
+"""
+import math
+import os
+import subprocess
+import sys
+
+import bpy
+import numpy as np
+from mathutils import Vector
+
+work, vdb_bake = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+here = os.path.dirname(os.path.abspath(__file__))
+repo = os.path.dirname(os.path.dirname(here))
+os.makedirs(work, exist_ok=True)
+
+LIGHTS = [
+    # ("POINT", (0.0, 0.0, 2.5), 100.0),  # a point light, once vdb_bake reads glTF lights
+]
+
+
+def check(cond, msg):
+    if not cond:
+        print(f"FAIL: {msg}", file=sys.stderr)
+        sys.exit(1)
+
+
+# --- the add-on, installed from its zip ---------------------------------------------------------
+zip_path = os.path.join(work, "vdb_bake_addon.zip")
+subprocess.run([sys.executable, os.path.join(repo, "tools/blender/make_addon_zip.py"), zip_path],
+               check=True)
+bpy.ops.wm.read_factory_settings(use_empty=True)
+check(bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True) == {"FINISHED"},
+      "addon_install")
+check(bpy.ops.preferences.addon_enable(module="vdb_bake_addon") == {"FINISHED"}, "addon_enable")
+installed = os.path.join(os.environ["BLENDER_USER_SCRIPTS"], "addons", "vdb_bake_addon")
+check(os.path.isfile(os.path.join(installed, "__init__.py")), f"not installed in {installed}")
+check(hasattr(bpy.ops.vdb_bake, "bake") and hasattr(bpy.ops.vdb_bake, "import_bake"), "operators")
+import vdb_bake_addon  # noqa: E402  (installed just above)
+from vdb_bake_addon.bake_process import BakeProcess  # noqa: E402
+from vdb_bake_addon.vdb_meta import read_file_metadata  # noqa: E402
+
+# --- progress parsing, on vdb_bake's own line formats (deterministic, unlike a real bake's) ----
+fake = BakeProcess(["sh", "-c",
+                    "echo 'vdb_bake: stage voxelize: 0.1 s (RSS 1 MiB)' >&2; "
+                    "echo 'photons: 40% (ETA 3.0s)' >&2; echo 'photons: 90% (ETA 0.4s)' >&2; "
+                    "echo 'photons: done in 4.2s' >&2; echo '  wrote x.vdb'"])
+while fake.poll():
+    pass
+check(fake.returncode == 0 and fake.error is None, (fake.returncode, fake.error))
+want = [0.08, 0.08 + 0.87 * 0.4, 0.08 + 0.87 * 0.9, 0.95, 1.0]
+check(len(fake.fractions) == len(want) and all(abs(a - b) < 1e-9 for a, b in zip(fake.fractions, want)),
+      f"progress {fake.fractions}, want {want}")
+check(fake.stdout_lines == ["  wrote x.vdb"], fake.stdout_lines)
+fail = BakeProcess(["sh", "-c", "echo 'photons: 10% (ETA 1s)' >&2; "
+                                "echo 'vdb_bake: error: --photons: must be >= 1' >&2; exit 2"])
+while fail.poll():
+    pass
+check(fail.returncode == 2 and fail.error == "vdb_bake: error: --photons: must be >= 1", fail.error)
+
+# --- the scene ----------------------------------------------------------------------------------
+scene = bpy.context.scene
+
+
+def material(name, rgb, emission=None):
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    bsdf = m.node_tree.nodes["Principled BSDF"]
+    bsdf.inputs["Base Color"].default_value = (*rgb, 1.0)
+    bsdf.inputs["Roughness"].default_value = 1.0
+    if emission:
+        bsdf.inputs["Emission Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        bsdf.inputs["Emission Strength"].default_value = emission
+    return m
+
+
+def quad(name, corners, mat):
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata([Vector(c) for c in corners], [], [(0, 1, 2, 3)])
+    mesh.materials.append(mat)
+    obj = bpy.data.objects.new(name, mesh)
+    scene.collection.objects.link(obj)
+    return obj
+
+
+white, red, green = (material("white", (0.7, 0.7, 0.7)), material("red", (0.7, 0.1, 0.1)),
+                     material("green", (0.1, 0.7, 0.1)))
+X, Y, Z = 2.0, 2.0, 3.0
+room = [
+    quad("floor", [(-X, -Y, 0), (X, -Y, 0), (X, Y, 0), (-X, Y, 0)], white),
+    quad("ceiling", [(-X, -Y, Z), (-X, Y, Z), (X, Y, Z), (X, -Y, Z)], white),
+    quad("back", [(-X, Y, 0), (X, Y, 0), (X, Y, Z), (-X, Y, Z)], white),
+    quad("front", [(-X, -Y, 0), (-X, -Y, Z), (X, -Y, Z), (X, -Y, 0)], white),
+    quad("left", [(-X, -Y, 0), (-X, Y, 0), (-X, Y, Z), (-X, -Y, Z)], red),
+    quad("right", [(X, -Y, 0), (X, -Y, Z), (X, Y, Z), (X, Y, 0)], green),
+    quad("panel", [(-0.5, -0.5, Z - 0.01), (-0.5, 0.5, Z - 0.01), (0.5, 0.5, Z - 0.01),
+                   (0.5, -0.5, Z - 0.01)], material("panel", (0.0, 0.0, 0.0), emission=5.0)),
+]
+for kind, location, watts in LIGHTS:
+    data = bpy.data.lights.new(kind.lower(), kind)
+    data.energy = watts
+    light = bpy.data.objects.new(kind.lower(), data)
+    light.location = location
+    scene.collection.objects.link(light)
+cam_data = bpy.data.cameras.new("camera")
+cam_data.sensor_fit = "VERTICAL"
+cam_data.angle_y = math.radians(60.0)
+cam = bpy.data.objects.new("camera", cam_data)
+cam.location = (0.0, -1.9, 1.2)
+cam.rotation_euler = (math.radians(90.0), 0.0, 0.0)  # looks along +Y, up +Z
+scene.collection.objects.link(cam)
+scene.camera = cam
+
+# --- operator 1: bake (export glb, vdb_bake bake, import) --------------------------------------
+prefs = bpy.context.preferences.addons["vdb_bake_addon"].preferences
+settings = scene.vdb_bake
+settings.resolution, settings.photons, settings.seed = 48, 1000000, 3
+settings.output = os.path.join(work, "bake.vdb")
+prefs.executable = os.path.join(work, "no_such_vdb_bake")
+try:
+    bpy.ops.vdb_bake.bake()
+    check(False, "a missing executable was not refused")
+except RuntimeError as e:
+    check("vdb_bake executable not found: set it in the add-on's preferences" in str(e), str(e))
+prefs.executable = vdb_bake
+settings.extra_args = "--photons-typo 3"
+try:
+    bpy.ops.vdb_bake.bake()
+    check(False, "vdb_bake's refusal was not reported")
+except RuntimeError as e:
+    check("vdb_bake: error: The following argument was not expected: --photons-typo" in str(e)
+          or "--photons-typo" in str(e), str(e))
+check(not os.path.exists(settings.output), "a failed bake left a file")
+settings.extra_args = ""
+# INVOKE_DEFAULT is what the panel's button runs; in background mode (no window, so no timer
+# events for the modal path) invoke runs execute, the synchronous path.
+result = bpy.ops.vdb_bake.bake("INVOKE_DEFAULT")
+check(result == {"FINISHED"}, result)
+check(os.path.isfile(settings.output), "no bake written")
+check(settings.progress == 1.0 and settings.status.startswith("baked "), (settings.progress, settings.status))
+baked = [o for o in scene.objects if o.type == "VOLUME"]
+check(len(baked) == 1, [o.name for o in baked])
+baked = baked[0]
+glb = os.path.join(work, "bake_scene.glb")
+check(os.path.isfile(glb), "no exported glb")
+
+meta = read_file_metadata(settings.output)
+check(meta["cache_format"] == 2 and meta["emission_grid"] == "emission", meta.get("cache_format"))
+check(meta["resolution"] == 48 and meta["photons"] == 1000000 and meta["seed"] == 3, meta["command_line"])
+voxel = meta["voxel_size"]
+check(abs(voxel - 4.0 / 47.0) < 1e-6, voxel)  # longest axis 4 m (glTF is in metres), 48 voxels
+check(abs(meta["meters_per_unit"] - 1.0) < 1e-12, meta["meters_per_unit"])
+check(baked["vdb_bake_radiance_grid"] == "emission", baked["vdb_bake_radiance_grid"])
+
+# --- operator 2: import only (a bake made elsewhere) --------------------------------------------
+try:
+    bpy.ops.vdb_bake.import_bake(filepath=glb)
+    check(False, "a glb was imported as a bake")
+except RuntimeError as e:
+    check(f"{glb}: not an OpenVDB file" in str(e), str(e))
+check(bpy.ops.vdb_bake.import_bake(filepath=settings.output) == {"FINISHED"}, "import")
+imported = [o for o in scene.objects if o.type == "VOLUME" and o != baked]
+check(len(imported) == 1, [o.name for o in imported])
+imported = imported[0]
+check(imported.matrix_world == baked.matrix_world, (imported.matrix_world, baked.matrix_world))
+# The transform: scene (glTF, Y-up) point p -> Blender R_x(90) p, moved back half a voxel.
+vol = imported.data
+vol.grids.load()
+g = {x.name: x for x in vol.grids}
+check({"density", "emission", "color"} <= set(g), sorted(g))
+origin_scene = Vector(g["density"].matrix_object.col[3][:3])  # voxel (0,0,0) centre, glTF space
+h = 0.5 * voxel
+want = Vector((origin_scene.x - h, -(origin_scene.z - h), origin_scene.y - h))
+got = imported.matrix_world @ origin_scene
+check((got - want).length < 1e-5, (got, want))
+# Voxel (0,0,0) is centred on the glTF bbox minimum (-2, 0, -2), the room's corner (-2, +2, 0)
+# in Blender, and drawn half a voxel back along each glTF axis: Blender (-h, +h, -h).
+check((want - Vector((-2.0 - h, 2.0 + h, 0.0 - h))).length < 1e-4, want)
+mat = vol.materials[0]
+pv = next(n for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeVolumePrincipled")
+attr = next(n for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeAttribute")
+check(attr.attribute_name == "emission", attr.attribute_name)
+check(abs(pv.inputs["Emission Strength"].default_value - 2.0 * meta["density_value"]) < 1e-4, "strength")
+
+# --- Cycles frame of the imported bake vs vdb_bake render --mode direct --------------------------
+W = H = 64
+for o in room:
+    o.hide_render = True
+baked.hide_render = True
+world = bpy.data.worlds.new("black")
+world.use_nodes = True
+world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)
+scene.world = world
+scene.render.engine = "CYCLES"
+scene.cycles.device = "CPU"
+scene.cycles.samples = 16
+scene.cycles.use_adaptive_sampling = False
+scene.cycles.use_denoising = False
+scene.cycles.max_bounces = 0
+scene.cycles.volume_step_rate = 0.5
+scene.cycles.volume_max_steps = 4096
+scene.cycles.seed = 1
+scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = W, H, 100
+scene.render.image_settings.file_format = "OPEN_EXR"
+scene.render.image_settings.color_depth = "32"
+scene.view_settings.view_transform = "Standard"
+blender_exr = os.path.join(work, "blender.exr")
+scene.render.filepath = blender_exr
+bpy.ops.render.render(write_still=True)
+
+# The same camera in vdb_bake's scene space (glTF: Blender (x, y, z) -> (x, z, -y)).
+def to_gltf(v):
+    return f"{v[0]:.9g},{v[2]:.9g},{-v[1]:.9g}"
+
+
+eye = cam.location
+target = cam.matrix_world @ Vector((0.0, 0.0, -1.0))
+direct_exr = os.path.join(work, "direct.exr")
+subprocess.run([vdb_bake, "render", glb, "--cache", settings.output, "--mode", "direct",
+                "--eye", to_gltf(eye), "--target", to_gltf(target), "--up", "0,1,0", "--fov", "60",
+                "--width", str(W), "--height", str(H), "--spp", "16", "-o", direct_exr, "--quiet"],
+               check=True)
+
+
+def load(path):
+    img = bpy.data.images.load(path)
+    px = np.array(img.pixels[:], dtype=np.float64).reshape(img.size[1], img.size[0], 4)[::-1]
+    return 0.2126 * px[..., 0] + 0.7152 * px[..., 1] + 0.0722 * px[..., 2]  # row 0 = top
+
+
+a, b = load(blender_exr), load(direct_exr)
+check(a.shape == b.shape == (H, W), (a.shape, b.shape))
+ma, mb = a.mean(), b.mean()
+print(f"mean luminance: Blender {ma:.5g}, vdb_bake direct {mb:.5g} W/(sr m^2), ratio {ma / mb:.4f}")
+check(mb > 0 and abs(ma / mb - 1.0) <= 0.05, f"mean luminance differs by {100 * (ma / mb - 1):.1f} %")
+worst = 0.0
+rows = []
+for r in range(4):
+    row = []
+    for c in range(4):
+        ra = a[r * 16:(r + 1) * 16, c * 16:(c + 1) * 16].mean()
+        rb = b[r * 16:(r + 1) * 16, c * 16:(c + 1) * 16].mean()
+        d = ra / rb - 1.0
+        row.append(d)
+        worst = max(worst, abs(d))
+    rows.append(row)
+    print("regions (Blender/direct - 1, %):", " ".join(f"{100 * d:+6.1f}" for d in row))
+check(worst <= 0.10, f"a region of the 4 x 4 grid differs by {100 * worst:.1f} % (> 10 %)")
+face_on = a[16:48, 16:48].mean() / b[16:48, 16:48].mean() - 1.0
+print(f"back wall face-on (central 32 x 32): {100 * face_on:+.2f} %")
+check(abs(face_on) <= 0.03, f"the face-on back wall differs by {100 * face_on:.2f} % (> 3 %)")
+print(f"blender add-on: installed from its zip, baked and imported, imported again (import only); "
+      f"Cycles vs vdb_bake direct: mean {100 * (ma / mb - 1):+.1f} %, worst of 4 x 4 regions "
+      f"{100 * worst:.1f} %, face-on {100 * face_on:+.2f} %")

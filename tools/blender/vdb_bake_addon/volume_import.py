@@ -1,0 +1,113 @@
+"""Imports a vdb_bake bake as a Blender volume object that shows the baked light.
+
+Transform (docs/USER_GUIDE.md, "Opening a bake in Blender", the manual recipe this automates):
+vdb_bake's scene space is Y-up in scene units (a glTF file: metres, as Blender's glTF exporter
+writes them, converting Blender's Z-up to Y-up); Blender is Z-up in metres. The object gets
+  * rotation +90 deg about X: scene (x, y, z) -> Blender (x, -z, y), the inverse of the
+    exporter's Y-up conversion, as Blender's own glTF importer does;
+  * scale meters_per_unit (file metadata);
+  * location R * S * (-voxel/2, -voxel/2, -voxel/2): Cycles (Blender 4.5) draws a voxel's value
+    at index (i, j, k) + 1/2, half a voxel off OpenVDB's voxel centre (measured:
+    tests/integration/blender_voxel_offset.py, test clients.blender_voxel_offset).
+Material: an absorbing shell (Principled Volume, Density k on the `density` grid, Color and
+Absorption Color black) that emits the radiance grid with Emission Strength k * density_value,
+so emission / extinction = the baked radiance in W/(sr m^2) whatever the scene's scale (Space
+Object: per scene unit, like the grids). The radiance grid is `emission` (cache_format 2, both
+grid styles); files written before it hold it in `color` / `Cd` (metadata `color_grid`).
+"""
+import math
+import os
+
+import bpy
+from mathutils import Matrix, Vector
+
+from .vdb_meta import VdbMetadataError, read_file_metadata
+
+DENSITY_SCALE = 2.0  # k: optical depth 3k = 6 across one voxel, 99.75 % opaque
+
+
+class BakeImportError(Exception):
+    pass
+
+
+def radiance_grid(meta, grid_names):
+    """The name of the grid holding the baked outgoing radiance in this file."""
+    name = meta.get("emission_grid") or ""
+    if name and name in grid_names:
+        return name
+    if "emission_grid" not in meta:  # cache_format 1: the colour grid held the radiance
+        old = meta.get("color_grid") or ""
+        if old and old in grid_names:
+            return old
+    raise BakeImportError("no baked radiance grid (an unlit `vdb_bake voxelize` output?); grids: "
+                          + ", ".join(sorted(grid_names)))
+
+
+def scene_to_blender(meters_per_unit):
+    return Matrix.Rotation(math.radians(90.0), 4, "X") @ Matrix.Scale(meters_per_unit, 4)
+
+
+def make_material(name, grid, density_value, k=DENSITY_SCALE):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.clear()
+    out = nodes.new("ShaderNodeOutputMaterial")
+    pv = nodes.new("ShaderNodeVolumePrincipled")
+    attr = nodes.new("ShaderNodeAttribute")
+    attr.attribute_name = grid
+    attr.location = (-300, 0)
+    out.location = (300, 0)
+    pv.inputs["Density Attribute"].default_value = "density"
+    pv.inputs["Density"].default_value = k
+    pv.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    pv.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    pv.inputs["Emission Strength"].default_value = k * density_value
+    links.new(attr.outputs["Color"], pv.inputs["Emission Color"])
+    links.new(pv.outputs["Volume"], out.inputs["Volume"])
+    mat.cycles.volume_interpolation = "LINEAR"
+    return mat
+
+
+def import_bake(context, path, meters_per_unit=0.0, name=None):
+    """Adds the bake at @path to the active collection; returns the object. meters_per_unit 0:
+    from the file's metadata. Raises BakeImportError with a one-line reason."""
+    path = os.path.abspath(bpy.path.abspath(path))
+    if not os.path.isfile(path):
+        raise BakeImportError(f"{path}: no such file")
+    try:
+        meta = read_file_metadata(path)
+    except (OSError, VdbMetadataError) as e:
+        raise BakeImportError(str(e)) from e
+    if "vdb_bake_version" not in meta:
+        raise BakeImportError(f"{path}: not a vdb_bake bake (no vdb_bake_version metadata)")
+    if "voxel_size" not in meta or "density_value" not in meta:
+        raise BakeImportError(f"{path}: not an octree bake (a kd-tree photon map or a photon dump?)")
+    mpu = float(meters_per_unit) if meters_per_unit > 0 else float(meta.get("meters_per_unit", 1.0))
+    voxel = float(meta["voxel_size"])
+    density_value = float(meta["density_value"])
+
+    name = name or os.path.splitext(os.path.basename(path))[0]
+    volume = bpy.data.volumes.new(name)
+    volume.filepath = path
+    if not volume.grids.load():
+        err = volume.grids.error_message
+        bpy.data.volumes.remove(volume)
+        raise BakeImportError(f"{path}: Blender cannot read it: {err}")
+    grids = {g.name for g in volume.grids}
+    try:
+        grid = radiance_grid(meta, grids)
+    except BakeImportError as e:
+        bpy.data.volumes.remove(volume)
+        raise BakeImportError(f"{path}: {e}") from None
+    obj = bpy.data.objects.new(name, volume)
+    context.collection.objects.link(obj)
+    obj.rotation_euler = (math.radians(90.0), 0.0, 0.0)
+    obj.scale = (mpu, mpu, mpu)
+    obj.location = scene_to_blender(mpu) @ Vector((-0.5 * voxel,) * 3)
+    volume.render.space = "OBJECT"
+    volume.materials.append(make_material(f"{name} baked light", grid, density_value))
+    obj["vdb_bake_radiance_grid"] = grid
+    obj["vdb_bake_meters_per_unit"] = mpu
+    obj["vdb_bake_voxel_size"] = voxel
+    return obj
