@@ -21,8 +21,10 @@ hit, the same quantity. Both frames are 64 x 64 linear EXR from the same camera.
   * the back wall seen face-on (the central 2 x 2 regions) within 3 %: face-on the recipe was
     measured within 0.1 % of vdb_bake's direct view (docs/USER_GUIDE.md); what is left is the
     two renderers' own sampling noise at 16 samples per pixel.
-A wrong axis conversion, a missing half-voxel shift of a few voxels, a wrong emission strength
-(a factor of density_value) or the wrong grid (the albedo `color`) fails all three.
+The transform is checked exactly before that (object matrix against the scene's voxel (0,0,0)):
+the image comparison alone would not catch a missing half-voxel shift (tried: it moves the worst
+region from 4.2 % to 6.8 %, inside 10 %), while a wrong grid (the albedo `color`, also refused
+by name above), a wrong emission strength (a factor k or density_value) or a wrong axis fails it.
 """
 import math
 import os
