@@ -65,6 +65,17 @@ check(hasattr(bpy.ops.vdb_bake, "bake") and hasattr(bpy.ops.vdb_bake, "import_ba
 import vdb_bake_addon  # noqa: E402  (installed just above)
 from vdb_bake_addon.bake_process import BakeProcess  # noqa: E402
 from vdb_bake_addon.vdb_meta import read_file_metadata  # noqa: E402
+from vdb_bake_addon.volume_import import BakeImportError, radiance_grid  # noqa: E402
+
+# --- which grid holds the light: `emission` (cache_format 2), else the old colour grid ---------
+new_grids = {"density", "emission", "color", "irradiance"}
+check(radiance_grid({"emission_grid": "emission", "color_grid": "color"}, new_grids) == "emission", "new")
+check(radiance_grid({"color_grid": "Cd"}, {"density", "Cd", "albedo"}) == "Cd", "cache_format 1")
+try:  # an unlit voxelize output of cache_format 1 has color_grid "" (no colour grids)
+    radiance_grid({"color_grid": ""}, {"density", "irradiance"})
+    check(False, "a file without a radiance grid was accepted")
+except BakeImportError as e:
+    check(str(e).startswith("no baked radiance grid"), str(e))
 
 # --- progress parsing, on vdb_bake's own line formats (deterministic, unlike a real bake's) ----
 fake = BakeProcess(["sh", "-c",
