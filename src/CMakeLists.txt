@@ -13,6 +13,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/scene/scene_json.cpp
     vdb_bake/scene/embree_scene.cpp
     vdb_bake/scene/lights.cpp
+    vdb_bake/scene/texture.cpp
     vdb_bake/cache/cache.cpp
     vdb_bake/cache/normal_cluster.cpp
     vdb_bake/cache/display_grids.cpp

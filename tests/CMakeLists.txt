@@ -3,6 +3,7 @@
 add_executable(vdb_bake_tests
     scene/import_test.cpp
     scene/ply_test.cpp
+    scene/texture_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
     voxelize/pieces_test.cpp
@@ -45,7 +46,7 @@ target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_source_files_properties(test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
     "VDB_BAKE_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";VDB_BAKE_EXE=\"$<TARGET_FILE:vdb_bake>\"")
 target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_cli vdb_bake_lib vdb_bake_warnings GTest::gtest_main
-    nlohmann_json::nlohmann_json)
+    nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO)
 add_dependencies(vdb_bake_tests vdb_bake)
 # The probe integration/memory_limit_test.cpp runs the CLI under (that file's VDB_BAKE_RSS_PROBE
 # part): a process small enough not to show in the CLI's peak RSS.

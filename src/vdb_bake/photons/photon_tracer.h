@@ -25,6 +25,7 @@
 #include "vdb_bake/cache/splat.h"
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
+#include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/progress_fn.h"
 #include "vdb_bake/util/random.h"
@@ -131,7 +132,8 @@ void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const Photon
         const glm::vec3& ng = rt.normal(hit.triangle);
         onHit(x, ng, dir, power);
         // Russian roulette on the albedo; surviving power is rescaled (unbiased).
-        const glm::vec3& albedo = scene.materials[scene.triangleMaterial[hit.triangle]].albedo;
+        // The albedo at the hit (a textured material's texel; the splat above stays irradiance).
+        const glm::vec3 albedo = surfaceAlbedo(scene, hit.triangle, hit.u, hit.v);
         const float q = std::max(albedo.x, std::max(albedo.y, albedo.z));
         if (q <= 0.f || rng.uniform() >= q) break;
         power *= albedo / q;

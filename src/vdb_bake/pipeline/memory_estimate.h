@@ -8,7 +8,9 @@
 //
 // How the estimate is made. The jobs check RSS now + the bytes estimated here, so the process's
 // baseline (OpenVDB, Embree, TBB, OIIO and their static data, ~130 MiB on the CLI), the scene
-// and its BVH are measured, not estimated. The bytes here replay the allocations the job will
+// and its BVH are measured, not estimated. That includes a textured scene's UVs (24 bytes per
+// triangle) and its texture cache: every texel is read while the scene loads, which fills
+// OIIO's cache to its size or its bound (kTextureCacheMB, scene/texture.h), not exceeded later. The bytes here replay the allocations the job will
 // make, in the job's order, with counts predicted from the scene:
 //  * voxels: a plane of area A with unit normal n crosses about A |n|_1 / s^2 voxels of side s,
 //    plus one where each crease or open edge ends, at most the voxels of the bounding box.

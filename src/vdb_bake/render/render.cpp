@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include "vdb_bake/cache/query.h"
+#include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/random.h"
@@ -105,20 +106,21 @@ public:
         const glm::vec3 n = front ? ng : -ng;  // normal on the viewer's side
         const glm::vec3 x = org + h.t * dir;
         if (front) r.emitted = m.emission;
+        const glm::vec3 albedo = surfaceAlbedo(mScene, h.triangle, h.u, h.v);  // textured or not
         switch (mOpt.mode) {
             case RenderMode::Direct: {
-                r.reflected = m.albedo * kInvPiF * query(x, n, h.t * mPixelAngle);
+                r.reflected = albedo * kInvPiF * query(x, n, h.t * mPixelAngle);
                 break;
             }
             case RenderMode::Gather: {
                 const uint32_t ls = uint32_t(mOpt.lightSamples), gs = uint32_t(mOpt.gatherRays);
                 glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamples, &mLightPoints, sample * ls);
                 E += gatherIrradiance(x, n, rng, sample * gs);
-                r.reflected = m.albedo * kInvPiF * E;
+                r.reflected = albedo * kInvPiF * E;
                 break;
             }
             case RenderMode::Path: {
-                r.reflected = pathFrom(x, n, m.albedo, rng, sample);
+                r.reflected = pathFrom(x, n, albedo, rng, sample);
                 break;
             }
         }
@@ -218,7 +220,8 @@ private:
             const glm::vec3 ng = mRt.normal(h.triangle);
             const glm::vec3 y = o + h.t * d;
             mQuery->prefetch(openvdb::Vec3f(y.x, y.y, y.z));  // overlaps the next ray
-            mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng, material(h.triangle).albedo});
+            mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng,
+                                   surfaceAlbedo(mScene, h.triangle, h.u, h.v)});
             if (mFootprints) mW.push_back(gatherFootprint(h.t, glm::dot(d, n), mOpt.gatherRays));
         }
         const size_t count = mGatherHits.size();
@@ -266,7 +269,7 @@ private:
             const glm::vec3 ng = mRt.normal(h.triangle);
             x = o + h.t * d;
             n = glm::dot(ng, d) < 0.f ? ng : -ng;
-            a = material(h.triangle).albedo;
+            a = surfaceAlbedo(mScene, h.triangle, h.u, h.v);
         }
         return L;
     }

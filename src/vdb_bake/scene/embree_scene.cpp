@@ -86,6 +86,8 @@ Hit EmbreeScene::intersect(const glm::vec3& org, const glm::vec3& dir, float tne
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
         h.t = rh.ray.tfar;
         h.triangle = rh.hit.primID;
+        h.u = rh.hit.u;
+        h.v = rh.hit.v;
     }
     return h;
 }

@@ -22,6 +22,8 @@ namespace vdb_bake {
 struct Hit {
     float t = std::numeric_limits<float>::infinity();  ///< ray parameter, world units
     uint32_t triangle = ~0u;                           ///< index into Scene::triangles
+    /// Embree's barycentric coordinates of the hit: x = (1-u-v) v0 + u v1 + v v2.
+    float u = 0.f, v = 0.f;
     bool valid() const { return triangle != ~0u; }
 };
 

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vdb_bake/scene/ply.h"
+#include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/error.h"
 
 namespace fs = std::filesystem;
@@ -49,6 +50,71 @@ void checkReadable(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw InputError(path + ": cannot open for reading");
     if (fs::file_size(path, ec) == 0) throw InputError(path + ": file is empty");
+}
+
+TextureRef::Wrap wrapMode(aiTextureMapMode m) {
+    switch (m) {
+        case aiTextureMapMode_Clamp: return TextureRef::Wrap::Clamp;
+        case aiTextureMapMode_Mirror: return TextureRef::Wrap::Mirror;
+        default: return TextureRef::Wrap::Repeat;
+    }
+}
+
+// The base-colour texture of @p am (glTF baseColorTexture, OBJ/MTL map_Kd), if any, with the
+// UV set it reads (@p uvSet). A file is read now (its content hash, and a missing file fails
+// at import); an embedded image ("*N", a .glb's or a data URI's) is copied from Assimp.
+TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMaterial* am,
+                          const std::string& materialName, bool isGltf, unsigned& uvSet) {
+    TextureRef ref;
+    uvSet = 0;
+    aiTextureType type = aiTextureType_NONE;
+    for (aiTextureType t : {aiTextureType_BASE_COLOR, aiTextureType_DIFFUSE})
+        if (am->GetTextureCount(t) > 0) {
+            type = t;
+            break;
+        }
+    if (type == aiTextureType_NONE) return ref;
+    aiString texPath;
+    aiTextureMapping mapping = aiTextureMapping_UV;
+    unsigned uvIndex = 0;
+    aiTextureMapMode modes[2] = {aiTextureMapMode_Wrap, aiTextureMapMode_Wrap};
+    if (am->GetTexture(type, 0, &texPath, &mapping, &uvIndex, nullptr, nullptr, modes) != AI_SUCCESS)
+        return ref;
+    const std::string where = path + ": material '" + materialName + "': " +
+                              (isGltf ? "baseColorTexture" : "map_Kd") + " '" + texPath.C_Str() + "': ";
+    if (mapping != aiTextureMapping_UV)
+        throw InputError(where + "only UV-mapped textures are supported");
+    aiUVTransform transform;
+    if (am->Get(AI_MATKEY_UVTRANSFORM(type, 0), transform) == AI_SUCCESS)
+        throw InputError(where + "KHR_texture_transform (a UV offset, scale or rotation) is not "
+                                 "supported; bake the transform into the mesh's UVs");
+    uvSet = uvIndex;
+    ref.wrapS = wrapMode(modes[0]);
+    ref.wrapT = wrapMode(modes[1]);
+    const std::string name = texPath.C_Str();
+    if (const aiTexture* tex = as->GetEmbeddedTexture(name.c_str())) {
+        if (tex->mHeight != 0)
+            throw InputError(where + "uncompressed embedded textures are not supported (only "
+                                     "PNG or JPEG bytes)");
+        const auto* bytes = reinterpret_cast<const char*>(tex->pcData);
+        ref.embedded = std::make_shared<const std::string>(bytes, size_t(tex->mWidth));
+        ref.formatHint = tex->achFormatHint;
+        if (ref.formatHint.empty() || ref.formatHint == "jpeg") ref.formatHint = "jpg";
+        // A name for OIIO's cache and for messages; the extension picks OIIO's reader.
+        const int index = as->GetEmbeddedTextureAndIndex(name.c_str()).second;
+        ref.file = path + ":texture" + std::to_string(index) + "." + ref.formatHint;
+        ref.contentHash = hashBytes(ref.embedded->data(), ref.embedded->size());
+        return ref;
+    }
+    if (!name.empty() && name[0] == '*')
+        throw InputError(where + "the file has no embedded texture " + name);
+    // Relative to the mesh file's folder (where Assimp found the .mtl).
+    fs::path file = name;
+    if (file.is_relative()) file = fs::path(path).parent_path() / file;
+    TextureRef fromFile = textureFile(file.lexically_normal().string(), where);
+    fromFile.wrapS = ref.wrapS;
+    fromFile.wrapT = ref.wrapT;
+    return fromFile;
 }
 
 Material convertMaterial(const aiMaterial* am, bool isGltf) {
@@ -153,9 +219,16 @@ void keepOnlyObjAndGltf(Assimp::Importer& importer) {
 }
 
 /// Checks and transforms one mesh's vertices and appends its non-degenerate triangles.
+/// @p uvs: one per vertex (kept per triangle corner in Scene::triangleUV), or null.
 void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dvec3>& vertices,
                 const std::vector<std::array<uint32_t, 3>>& triangles, uint32_t material,
-                const glm::dmat4& transform, size_t& vertexCounter) {
+                const glm::dmat4& transform, size_t& vertexCounter,
+                const std::vector<glm::vec2>* uvs = nullptr) {
+    const bool keepUV = uvs || !scene.triangleUV.empty();
+    if (keepUV) {
+        const float nan = std::nanf("");
+        scene.triangleUV.resize(scene.triangles.size(), {glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)});
+    }
     const uint32_t base = static_cast<uint32_t>(scene.positions.size());
     for (const glm::dvec3& v : vertices) {
         ++vertexCounter;
@@ -178,6 +251,13 @@ void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dv
         }
         scene.triangles.push_back(t);
         scene.triangleMaterial.push_back(material);
+        if (keepUV) {
+            const float nan = std::nanf("");
+            std::array<glm::vec2, 3> uv{glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)};
+            if (uvs)
+                for (int k = 0; k < 3; ++k) uv[size_t(k)] = (*uvs)[tri[size_t(k)]];
+            scene.triangleUV.push_back(uv);
+        }
     }
 }
 
@@ -257,9 +337,13 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     Scene scene;
     scene.sourcePath = path;
     scene.inputFiles.push_back(path);
+    std::vector<unsigned> uvSet;  // per material: the UV set its texture reads
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
         validateMaterial(path, scene.materials.back());
+        uvSet.push_back(0);
+        scene.materials.back().albedoTexture = convertTexture(
+            path, as, as->mMaterials[i], scene.materials.back().name, isGltf, uvSet.back());
     }
     if (isGltf) {
         const std::vector<float> strength = gltfEmissiveStrengths(path);
@@ -289,7 +373,28 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
             triangles.push_back({face.mIndices[0], face.mIndices[1], face.mIndices[2]});
         }
         const uint32_t mat = mesh->mMaterialIndex < scene.materials.size() ? mesh->mMaterialIndex : 0;
-        appendMesh(scene, path, vertices, triangles, mat, transform, vertexCounter);
+        const Material& material = scene.materials[mat];
+        const unsigned set = mat < uvSet.size() ? uvSet[mat] : 0;
+        if (material.isTextured() &&
+            (set >= AI_MAX_NUMBER_OF_TEXTURECOORDS || !mesh->HasTextureCoords(set)))
+            throw InputError(path + ": mesh '" + mesh->mName.C_Str() + "' has no texture coordinates" +
+                             (set ? " (set " + std::to_string(set) + ")" : std::string()) +
+                             " for the texture " + material.albedoTexture.file + " of material '" +
+                             material.name + "'");
+        // UVs are kept when the mesh has them (a JSON override may texture it); loadScene drops
+        // them again when no material is textured.
+        std::vector<glm::vec2> uvs;
+        if (set < AI_MAX_NUMBER_OF_TEXTURECOORDS && mesh->HasTextureCoords(set)) {
+            uvs.resize(mesh->mNumVertices);
+            for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
+                uvs[v] = glm::vec2(mesh->mTextureCoords[set][v].x, mesh->mTextureCoords[set][v].y);
+                if (!std::isfinite(uvs[v].x) || !std::isfinite(uvs[v].y))
+                    throw InputError(path + ": vertex " + std::to_string(vertexCounter + v + 1) +
+                                     " has a non-finite texture coordinate");
+            }
+        }
+        appendMesh(scene, path, vertices, triangles, mat, transform, vertexCounter,
+                   uvs.empty() ? nullptr : &uvs);
     }
     return scene;
 }
@@ -311,6 +416,7 @@ Scene loadScene(const std::string& path) {
         throw InputError(path + ": scene has no triangles" + why);
     }
     checkSceneLimits(scene);
+    openSceneTextures(scene);
     return scene;
 }
 

@@ -49,6 +49,12 @@ struct Fnv {
 };
 }  // namespace
 
+uint64_t hashBytes(const void* data, size_t n) {
+    Fnv f;
+    f.bytes(data, n);
+    return f.h;
+}
+
 uint64_t Scene::contentHash() const {
     Fnv f;
     f.pod(triangles.size());
@@ -57,6 +63,13 @@ uint64_t Scene::contentHash() const {
         const Material& m = materials[triangleMaterial[t]];
         f.pod(m.albedo);
         f.pod(m.emission);
+        // Untextured materials hash as before this field existed (caches stay valid).
+        if (m.isTextured()) {
+            f.pod(m.albedoTexture.contentHash);
+            f.pod(m.albedoTexture.wrapS);
+            f.pod(m.albedoTexture.wrapT);
+            if (t < triangleUV.size()) f.pod(triangleUV[t]);
+        }
     }
     f.pod(pointLights.size());
     for (const auto& l : pointLights) {
@@ -73,6 +86,18 @@ void appendScene(Scene& scene, const Scene& other) {
     scene.positions.insert(scene.positions.end(), other.positions.begin(), other.positions.end());
     for (auto t : other.triangles) scene.triangles.push_back({t[0] + vOff, t[1] + vOff, t[2] + vOff});
     for (auto m : other.triangleMaterial) scene.triangleMaterial.push_back(m + mOff);
+    // UVs: kept for all triangles once either part has them (NaN where a part has none).
+    if (!scene.triangleUV.empty() || !other.triangleUV.empty()) {
+        const float nan = std::nanf("");
+        const std::array<glm::vec2, 3> none{glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)};
+        const size_t before = scene.triangles.size() - other.triangles.size();
+        scene.triangleUV.resize(before, none);
+        if (other.triangleUV.empty())
+            scene.triangleUV.resize(scene.triangles.size(), none);
+        else
+            scene.triangleUV.insert(scene.triangleUV.end(), other.triangleUV.begin(),
+                                    other.triangleUV.end());
+    }
     scene.materials.insert(scene.materials.end(), other.materials.begin(), other.materials.end());
     scene.pointLights.insert(scene.pointLights.end(), other.pointLights.begin(),
                              other.pointLights.end());

@@ -10,23 +10,56 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
 namespace vdb_bake {
 
+class SceneTextures;
+
+/// A base-colour texture of a material (scene/texture.h reads it): an image file, or the
+/// compressed image bytes embedded in a .glb. Its pixels are decoded to linear (sRGB-encoded
+/// integer images, linear float images) and multiply Material::albedo.
+struct TextureRef {
+    /// Wrap modes per axis (glTF sampler / OIIO TextureOpt::Wrap).
+    enum class Wrap : uint8_t { Repeat, Clamp, Mirror };
+    std::string file;  ///< image file path; for an embedded image the name shown in messages
+    /// The compressed image (PNG, JPEG) of an embedded texture, else null.
+    std::shared_ptr<const std::string> embedded;
+    std::string formatHint;  ///< file extension of the embedded image ("png", "jpg")
+    Wrap wrapS = Wrap::Repeat, wrapT = Wrap::Repeat;
+    uint64_t contentHash = 0;  ///< FNV-1a of the image file's bytes (or the embedded bytes)
+
+    bool empty() const { return file.empty(); }
+    bool operator==(const TextureRef& o) const {
+        return file == o.file && contentHash == o.contentHash && wrapS == o.wrapS && wrapT == o.wrapT;
+    }
+};
+
 /// A diffuse material. Every surface is two-sided for shading; an emissive triangle emits only
 /// from its front face (counter-clockwise winding, normal (v1-v0)x(v2-v0)).
 struct Material {
+    Material() = default;
+    explicit Material(std::string n, const glm::vec3& a = glm::vec3(0.8f),
+                      const glm::vec3& e = glm::vec3(0.0f))
+        : name(std::move(n)), albedo(a), emission(e) {}
+
     std::string name;
     glm::vec3 albedo{0.8f};    ///< diffuse reflectance per channel, in [0, 1]
     glm::vec3 emission{0.0f};  ///< emitted radiance, W/(sr m^2)
+    /// Optional base-colour texture; the albedo at a point is albedo x texture(uv).
+    TextureRef albedoTexture;
 
+    bool isTextured() const { return !albedoTexture.empty(); }
     bool isEmissive() const { return emission.x > 0.f || emission.y > 0.f || emission.z > 0.f; }
     bool operator==(const Material& o) const {
-        return name == o.name && albedo == o.albedo && emission == o.emission;
+        return name == o.name && albedo == o.albedo && emission == o.emission &&
+               albedoTexture == o.albedoTexture;
     }
 };
 
@@ -56,6 +89,13 @@ struct Scene {
     std::vector<std::array<uint32_t, 3>> triangles;  ///< indices into positions, CCW = front
     std::vector<uint32_t> triangleMaterial;      ///< index into materials, one per triangle
     std::vector<Material> materials;
+    /// Texture coordinates (u, v; v up, OpenGL/OBJ convention) of each triangle's corners, kept
+    /// only when some material is textured (else empty: no memory for untextured scenes); NaN
+    /// for a triangle whose mesh has none.
+    std::vector<std::array<glm::vec2, 3>> triangleUV;
+    /// The opened textures (scene/texture.h, openSceneTextures); null when no material is
+    /// textured.
+    std::shared_ptr<const SceneTextures> textures;
     std::vector<PointLight> pointLights;
     std::vector<Camera> cameras;
     double metersPerUnit = 1.0;  ///< size of one world unit in metres
@@ -72,9 +112,13 @@ struct Scene {
     Bounds bounds() const;
     const Camera* findCamera(const std::string& name) const;
     /// 64-bit hash (FNV-1a) of geometry, materials and lights: two scenes that light the same
-    /// way hash the same. Cameras and the source path are not included.
+    /// way hash the same. Cameras and the source path are not included. A textured material
+    /// adds its texture's content hash (the image bytes, not its path) and its triangles' UVs.
     uint64_t contentHash() const;
 };
+
+/// 64-bit FNV-1a hash of @p n bytes (the content hash of a texture file).
+uint64_t hashBytes(const void* data, size_t n);
 
 /// Appends @p other to @p scene (materials re-indexed).
 void appendScene(Scene& scene, const Scene& other);

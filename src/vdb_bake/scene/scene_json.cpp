@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vdb_bake/scene/import.h"
+#include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/error.h"
 
 namespace fs = std::filesystem;
@@ -81,7 +82,24 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
 }
 
 void applyOverride(const Ctx& c, const json& j, const std::string& where, Material& m) {
-    c.allowOnly(j, where, {"albedo", "emission"});
+    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture"});
+    if (j.contains("albedo_texture")) {
+        // An image file relative to the scene file, or null to drop the mesh's own texture.
+        const json& t = j["albedo_texture"];
+        if (t.is_null()) {
+            m.albedoTexture = TextureRef{};
+        } else {
+            if (!t.is_string()) c.fail(where + ".albedo_texture", "expected a string (an image file) or null");
+            const std::string name = t.get<std::string>();
+            if (name.empty()) c.fail(where + ".albedo_texture", "is empty");
+            if (name.find('\0') != std::string::npos)
+                c.fail(where + ".albedo_texture", "contains a NUL character");
+            fs::path file = name;
+            if (file.is_relative()) file = fs::path(c.file).parent_path() / file;
+            m.albedoTexture = textureFile(file.lexically_normal().string(),
+                                          c.file + ": " + where + ".albedo_texture: ");
+        }
+    }
     if (j.contains("albedo")) {
         glm::dvec3 a = c.colour(j["albedo"], where + ".albedo");
         for (int k = 0; k < 3; ++k)

@@ -1,5 +1,7 @@
 #include "vdb_bake/voxelize/voxelize.h"
 
+#include "vdb_bake/scene/texture.h"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -314,7 +316,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                     for (int k = 0; k < 3; ++k) pt.v[k] = glm::dvec3(scene.vertex(t, k));
                     pt.normal = normals[i - groupStart[g]].normal;
                     pt.cluster = member[i - groupStart[g]];
-                    pt.albedo = glm::dvec3(scene.materials[scene.triangleMaterial[t]].albedo);
+                    pt.albedo = glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t]));
                     pieceTris.push_back(pt);
                 }
                 double lo[3], hi[3];
@@ -330,7 +332,9 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 // Edge-only touches (zero area) count only when the cluster has no area at all.
                 const double w = std::max(double(t.area), kMinDirectionWeight);
                 const uint32_t c = member[i - groupStart[g]];
-                sum[c] += w * glm::dvec3(scene.materials[scene.triangleMaterial[t.tri]].albedo);
+                // A textured material counts with its texture's mean (over the whole image,
+                // not the part inside this voxel): the display albedo of scene/texture.h.
+                sum[c] += w * glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t.tri]));
                 weight[c] += w;
             }
             voxelAlbedo[g].resize(nc);
