@@ -11,6 +11,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/scene/import.cpp
     vdb_bake/scene/ply.cpp
     vdb_bake/scene/scene_json.cpp
+    vdb_bake/scene/gltf_lights.cpp
     vdb_bake/scene/embree_scene.cpp
     vdb_bake/scene/lights.cpp
     vdb_bake/cache/cache.cpp

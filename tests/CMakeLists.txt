@@ -3,6 +3,7 @@
 add_executable(vdb_bake_tests
     scene/import_test.cpp
     scene/ply_test.cpp
+    scene/light_import_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
     voxelize/pieces_test.cpp
@@ -14,6 +15,7 @@ add_executable(vdb_bake_tests
     photons/photon_physics_test.cpp
     photons/photon_dump_test.cpp
     photons/photon_rounds_test.cpp
+    photons/light_physics_test.cpp
     render/render_test.cpp
     render/pixel_sampler_test.cpp
     baseline/photon_map_test.cpp

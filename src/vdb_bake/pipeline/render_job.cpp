@@ -50,7 +50,10 @@ Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
     } else {
         throw UsageError("no camera: " + scene.sourcePath + " defines none; give --eye and --target");
     }
-    if (a.fovDegrees) cam.fovDegrees = float(*a.fovDegrees);
+    if (a.fovDegrees) {  // --fov is along the shorter axis, whatever the camera's was
+        cam.fovDegrees = float(*a.fovDegrees);
+        cam.fovAxis = FovAxis::Shorter;
+    }
     return cam;
 }
 
@@ -245,9 +248,9 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
 
 void reportCamera(const JobReport& report, const Camera& cam) {
     report.detail("camera '%s': eye (%.6g, %.6g, %.6g), target (%.6g, %.6g, %.6g), up (%.6g, %.6g, "
-                  "%.6g), fov %.4g degrees", cam.name.c_str(), cam.eye.x, cam.eye.y, cam.eye.z,
+                  "%.6g), fov %.4g degrees%s", cam.name.c_str(), cam.eye.x, cam.eye.y, cam.eye.z,
                   cam.target.x, cam.target.y, cam.target.z, cam.up.x, cam.up.y, cam.up.z,
-                  cam.fovDegrees);
+                  cam.fovDegrees, cam.fovAxis == FovAxis::Vertical ? " (vertical, glTF yfov)" : "");
 }
 
 // Writes the stats file and commits every output together (util/atomic_file.h).

@@ -20,6 +20,11 @@ Scene loadSceneJob(const std::string& path, const JobContext& context) {
                   path.c_str(), scene.triangleCount(), scene.materials.size(), emissive,
                   scene.pointLights.size(), scene.cameras.size(), b.lo.x, b.lo.y, b.lo.z, b.hi.x,
                   b.hi.y, b.hi.z, scene.metersPerUnit);
+    if (!scene.spotLights.empty() || !scene.directionalLights.empty() || scene.environment.present())
+        report.detail("scene %s: %zu spot lights, %zu directional lights, %s", path.c_str(),
+                      scene.spotLights.size(), scene.directionalLights.size(),
+                      scene.environment.present() ? "an environment" : "no environment");
+    for (const std::string& note : scene.importNotes) report.warning(note);
     // Degenerate (zero-area) triangles are dropped at import, not fatal; say how many.
     if (scene.skippedDegenerate)
         report.warning(scene.sourcePath + ": " + std::to_string(scene.skippedDegenerate) +

@@ -34,8 +34,13 @@ PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
     mUp = glm::cross(mRight, mForward);
     const float t = std::tan(glm::radians(c.fovDegrees) * 0.5f);
     const float aspect = float(width) / float(height);
-    mTanX = aspect >= 1.f ? t * aspect : t;
-    mTanY = aspect >= 1.f ? t : t / aspect;
+    if (c.fovAxis == FovAxis::Vertical) {  // glTF yfov: the height, portrait or landscape
+        mTanY = t;
+        mTanX = t * aspect;
+    } else {
+        mTanX = aspect >= 1.f ? t * aspect : t;
+        mTanY = aspect >= 1.f ? t : t / aspect;
+    }
 }
 
 glm::vec3 PinholeCamera::direction(float px, float py) const {

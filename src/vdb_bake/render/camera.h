@@ -1,7 +1,7 @@
 // Pinhole camera (glm::lookAt convention): forward = normalize(target - eye),
 // right = forward x up, so with +y up and the camera looking down +z, +x is on the left (the
 // bundled Cornell box shows its red wall, at large x, on the left). The field of view spans the
-// shorter image axis.
+// shorter image axis, or the image height for a camera whose fovAxis is Vertical (glTF yfov).
 //
 // Pipeline position: cache -> **image**.
 #pragma once

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <optional>
 #include <cmath>
+#include <limits>
 
 #include <glm/geometric.hpp>
 #include <tbb/parallel_for.h>
@@ -98,7 +99,10 @@ public:
         ++mC.primary;
         Radiance r;
         const Hit h = mRt.intersect(org, dir);
-        if (!h.valid()) return r;
+        if (!h.valid()) {
+            r.emitted = mLights.environmentRadiance();  // the sky (zero without one)
+            return r;
+        }
         const Material& m = material(h.triangle);
         const glm::vec3 ng = mRt.normal(h.triangle);
         const bool front = glm::dot(ng, dir) < 0.f;
@@ -129,7 +133,8 @@ public:
     glm::vec3 emission(const glm::vec3& org, const glm::vec3& dir) {
         ++mC.primary;
         const Hit h = mRt.intersect(org, dir);
-        if (!h.valid() || glm::dot(mRt.normal(h.triangle), dir) >= 0.f) return glm::vec3(0.f);
+        if (!h.valid()) return mLights.environmentRadiance();
+        if (glm::dot(mRt.normal(h.triangle), dir) >= 0.f) return glm::vec3(0.f);
         return material(h.triangle).emission;
     }
 
@@ -168,8 +173,36 @@ private:
             }
             const LightSet::Light& l = mLights.lights()[li];
             const float pl = float(mLights.probability(li));
+            if (l.atInfinity()) {
+                // Sun: E_perp cos; sky: cosine-distributed directions, L cos / (cos / pi) = pi L.
+                // The shadow ray has no end.
+                glm::vec3 w, contrib;
+                if (l.type == LightSet::Type::Directional) {
+                    w = -l.direction;
+                    const float cosx = glm::dot(n, w);
+                    if (cosx <= 0.f) continue;
+                    contrib = l.irradiance * cosx;
+                } else {
+                    w = sampleCosineHemisphere(n, u.x, u.y);
+                    contrib = float(kPi) * l.radiance;
+                }
+                ++mC.shadow;
+                if (mRt.occluded(o, w, 0.f, std::numeric_limits<float>::infinity())) continue;
+                E += contrib / pl;
+                continue;
+            }
             glm::vec3 y, contrib;
-            if (l.isPoint) {
+            if (l.type == LightSet::Type::Spot) {
+                y = l.position;
+                const glm::vec3 d = y - o;
+                const float d2 = glm::dot(d, d);
+                const float dist = std::sqrt(d2);
+                const float cosx = glm::dot(n, d) / dist;
+                if (cosx <= 0.f) continue;
+                const float f = spotFalloff(-glm::dot(l.direction, d) / dist, l.cosInner, l.cosOuter);
+                if (f <= 0.f) continue;
+                contrib = l.intensity * (f * cosx / (d2 * mM2));
+            } else if (l.isPoint()) {
                 y = l.position;
                 const glm::vec3 d = y - o;
                 const float d2 = glm::dot(d, d);

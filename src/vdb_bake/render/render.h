@@ -9,6 +9,11 @@
 //            cosine-distributed gather rays (E_cache(y) already holds all light reaching y, so
 //            neither emission nor direct light is counted twice)
 //  * path:   unidirectional path tracing with next-event estimation and Russian roulette
+// Light sampling (gather's E_direct, path's next-event estimation) covers every light type: area
+// and point lights as before, spots with their falloff, a sun (E_perp cos theta) and the sky
+// (cosine-distributed directions, pi L per unoccluded sample), their shadow rays unbounded. A
+// camera ray that leaves the scene sees the sky's radiance; a gather or bounce ray that leaves it
+// adds nothing, as light sampling has counted the sky already.
 // Film: a box filter over each pixel, its spp points from an Owen-scrambled Sobol sequence
 // (pixel_sampler.h): unbiased for every spp. Emission seen directly is averaged over all spp
 // camera rays, reflected light over the first shadeSpp of them (RenderOptions::shadeSpp). Determinism: pixel p's points come from

@@ -19,6 +19,7 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "vdb_bake/scene/gltf_lights.h"
 #include "vdb_bake/scene/ply.h"
 #include "vdb_bake/util/error.h"
 
@@ -83,19 +84,7 @@ void validateMaterial(const std::string& path, const Material& m) {
 // (the .gltf file itself or the JSON chunk of a .glb). Index i is glTF material i, which is also
 // Assimp's material i. Returns an empty vector when the file has no such extension.
 std::vector<float> gltfEmissiveStrengths(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    std::string text;
-    if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0) {
-        uint32_t chunkLength = 0, chunkType = 0;
-        std::memcpy(&chunkLength, bytes.data() + 12, 4);
-        std::memcpy(&chunkType, bytes.data() + 16, 4);
-        if (chunkType != 0x4E4F534Au || 20ull + chunkLength > bytes.size())
-            throw InputError(path + ": malformed glb (first chunk is not JSON)");
-        text = bytes.substr(20, chunkLength);
-    } else {
-        text = std::move(bytes);
-    }
+    const std::string text = gltfJsonText(path);
     const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
     std::vector<float> out;
     if (!j.is_object() || !j.contains("materials") || !j["materials"].is_array()) return out;
@@ -238,6 +227,11 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     }
 
     if (fileHead(path, 4) == "glTF") checkGlbContainer(path);
+    // Lights and cameras from the glTF JSON, not from Assimp (gltf_lights.h says why); read
+    // first, as the walk also refuses a node hierarchy with a cycle, which Assimp would recurse
+    // into without end.
+    Scene gltfLights;
+    if (isGltf) readGltfLightsAndCameras(path, transform, gltfLights);
     Assimp::Importer importer;
     keepOnlyObjAndGltf(importer);
     // Keep points and lines out of the mesh list; we only want triangles.
@@ -271,6 +265,21 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         }
     }
     if (scene.materials.empty()) scene.materials.push_back(Material{"default"});
+    if (isGltf) {
+        scene.metersPerUnit = 1.0;  // glTF is in metres
+        scene.pointLights = std::move(gltfLights.pointLights);
+        scene.spotLights = std::move(gltfLights.spotLights);
+        scene.directionalLights = std::move(gltfLights.directionalLights);
+        scene.cameras = std::move(gltfLights.cameras);
+        scene.importNotes = std::move(gltfLights.importNotes);
+    } else if (as->mNumLights > 0) {
+        const aiLight* l = as->mLights[0];
+        const char* type = l->mType == aiLightSource_AREA      ? "area"
+                           : l->mType == aiLightSource_AMBIENT ? "ambient"
+                                                               : "punctual";
+        throw InputError(path + ": light '" + std::string(l->mName.C_Str()) + "' (" + type +
+                         "): vdb_bake reads lights from glTF files and JSON scenes only");
+    }
 
     for (unsigned mi = 0; mi < as->mNumMeshes; ++mi) {
         const aiMesh* mesh = as->mMeshes[mi];

@@ -2,6 +2,7 @@
 #include "vdb_bake/util/constants.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include <glm/geometric.hpp>
 
@@ -24,10 +25,41 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
     for (const auto& p : scene.pointLights) {
         if (p.power.x + p.power.y + p.power.z <= 0.f) continue;
         Light l;
-        l.isPoint = true;
+        l.type = Type::Point;
         l.position = p.position;
         l.power = p.power;
         mLights.push_back(l);
+    }
+    for (const auto& s : scene.spotLights) {
+        Light l;
+        l.type = Type::Spot;
+        l.position = s.position;
+        l.direction = glm::normalize(s.direction);
+        l.intensity = s.intensity;
+        l.cosInner = std::cos(s.innerAngle);
+        l.cosOuter = std::cos(s.outerAngle);
+        l.power = glm::vec3(glm::dvec3(s.intensity) * spotSolidAngle(s.innerAngle, s.outerAngle));
+        if (l.power.x + l.power.y + l.power.z > 0.f) mLights.push_back(l);
+    }
+    if (!scene.directionalLights.empty() || scene.environment.present()) {
+        mSphere = boundingSphere(scene);
+        const double r = mSphere.radius * scene.metersPerUnit;  // metres
+        for (const auto& d : scene.directionalLights) {
+            Light l;
+            l.type = Type::Directional;
+            l.direction = glm::normalize(d.direction);
+            l.irradiance = d.irradiance;
+            l.power = glm::vec3(glm::dvec3(d.irradiance) * (kPi * r * r));
+            if (l.power.x + l.power.y + l.power.z > 0.f) mLights.push_back(l);
+        }
+        if (scene.environment.present()) {
+            Light l;
+            l.type = Type::Environment;
+            l.radiance = scene.environment.radiance;
+            l.power = glm::vec3(glm::dvec3(l.radiance) * (4.0 * kPi * kPi * r * r));
+            mLights.push_back(l);
+            mEnvironment = l.radiance;
+        }
     }
     double sum = 0.0;
     for (const auto& l : mLights) {
@@ -37,8 +69,8 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
     }
     if (mLights.empty() || !(sum > 0.0))
         throw InputError(scene.sourcePath +
-                         ": scene has no lights (no emissive material and no point light with "
-                         "power > 0)");
+                         ": scene has no lights (no emissive material and no point, spot, "
+                         "directional or environment light with power > 0)");
     for (size_t i = 0; i < mLights.size(); ++i) {
         const auto& p = mLights[i].power;
         mProbability.push_back((double(p.x) + p.y + p.z) / sum);
@@ -67,9 +99,49 @@ LightSet::Emission LightSet::emit(Rng& rng) const {
     const Light& l = mLights[i];
     Emission e;
     e.power = l.power / float(mProbability[i]);
-    if (l.isPoint) {
+    if (l.type == Type::Point) {
         e.origin = l.position;
         e.direction = sampleUniformSphere(rng.uniform(), rng.uniform());
+        return e;
+    }
+    if (l.type == Type::Spot) {
+        // The direction's cosine mu to the axis has density falloff(mu) on [cos outer, 1]: the
+        // part [cos inner, 1] has weight 1 - ci and density 1; [co, ci] has weight (ci - co)/3
+        // and density ((mu - co)/(ci - co))^2, whose CDF is t^3: mu = co + (ci - co) u^(1/3).
+        const double ci = l.cosInner, co = l.cosOuter;
+        const double flat = 1.0 - ci, ramp = (ci - co) / 3.0;
+        const double u = rng.uniform(), v = rng.uniform();
+        double mu;
+        if (u * (flat + ramp) < flat) mu = ci + (1.0 - ci) * v;
+        else mu = co + (ci - co) * std::cbrt(v);
+        mu = std::min(1.0, std::max(-1.0, mu));
+        const double sinT = std::sqrt(std::max(0.0, 1.0 - mu * mu));
+        const double phi = 2.0 * kPi * double(rng.uniform());
+        glm::vec3 t, b;
+        orthonormalBasis(l.direction, t, b);
+        e.origin = l.position;
+        e.direction = glm::normalize(float(mu) * l.direction + float(sinT * std::cos(phi)) * t +
+                                     float(sinT * std::sin(phi)) * b);
+        return e;
+    }
+    if (l.atInfinity()) {
+        // A direction (the sun's, or uniform over the sphere for the sky), then a point uniform
+        // on the disc of radius R tangent to the bounding sphere on the side the light comes from.
+        glm::dvec3 d;
+        if (l.type == Type::Directional) {
+            d = glm::dvec3(l.direction);
+        } else {
+            const float u1 = rng.uniform(), u2 = rng.uniform();
+            d = glm::dvec3(sampleUniformSphere(u1, u2));
+        }
+        glm::vec3 t, b;
+        orthonormalBasis(glm::vec3(d), t, b);
+        const double rho = mSphere.radius * std::sqrt(double(rng.uniform()));
+        const double phi = 2.0 * kPi * double(rng.uniform());
+        const glm::dvec3 p = mSphere.centre - mSphere.radius * d +
+                             rho * std::cos(phi) * glm::dvec3(t) + rho * std::sin(phi) * glm::dvec3(b);
+        e.origin = glm::vec3(p);
+        e.direction = glm::vec3(d);
         return e;
     }
     const glm::vec3 b = sampleTriangleBarycentric(rng.uniform(), rng.uniform());

@@ -1,7 +1,15 @@
-// The scene's light sources: emissive triangles (area lights, front face only) and point lights.
+// The scene's light sources: emissive triangles (area lights, front face only), point lights,
+// spot lights, directional (sun) lights and a constant environment (sky).
 //
 // Scene stage. Sampling lights by power drives photon emission; the renderer's next-event
-// estimation samples them too. Powers are in W (area-light power = pi * Le * area, area in m^2).
+// estimation samples them too. Powers are in W: area light pi * Le * area (area in m^2); spot
+// I * spotSolidAngle (scene.h); the directional and environment lights send their photons from
+// a disc of the scene's bounding-sphere radius R (boundingSphere, scene.h) facing the scene, so
+// their power is what crosses that sphere: a sun E_perp * pi R^2, a sky of radiance L
+// L * 4 pi^2 R^2 (each of the 4 pi sr of directions brings L * pi R^2 through its disc; the same
+// as pi L, the irradiance under an open sky, over the sphere's 4 pi R^2). R in metres.
+// Light order (and so the CDF) is area, point, spot, directional, environment: a scene of area
+// and point lights samples exactly as before the other types existed.
 #pragma once
 
 #include <vector>
@@ -16,24 +24,42 @@ namespace vdb_bake {
 class LightSet {
 public:
     /// Throws InputError naming the scene file when it has no light with non-zero power.
+    /// The scene must outlive the set.
     explicit LightSet(const Scene& scene);
 
+    enum class Type { Area, Point, Spot, Directional, Environment };
     struct Light {
-        bool isPoint = false;
+        Type type = Type::Area;
         uint32_t triangle = ~0u;     ///< area light: index into Scene::triangles
-        glm::vec3 position{0.f};     ///< point light: world space
+        glm::vec3 position{0.f};     ///< point and spot light: world space
         glm::vec3 power{0.f};        ///< W per channel
         float area = 0.f;            ///< area light: world units^2
+        /// Spot: unit axis; directional: unit direction of travel.
+        glm::vec3 direction{0.f};
+        glm::vec3 intensity{0.f};    ///< spot: on the axis, W/sr
+        float cosInner = 1.f, cosOuter = 1.f;  ///< spot: cosines of the cone half-angles
+        glm::vec3 irradiance{0.f};   ///< directional: perpendicular to the light, W/m^2
+        glm::vec3 radiance{0.f};     ///< environment: W/(sr m^2)
+        bool isPoint() const { return type == Type::Point; }
+        /// Directional and environment lights are at infinity (shadow rays have no end).
+        bool atInfinity() const { return type == Type::Directional || type == Type::Environment; }
     };
 
     /// A photon leaving a light. `power` is the light's power divided by the probability of
     /// choosing it, so the mean over samples is the total power; divide by the photon count.
+    /// Spot photons leave within the outer cone, distributed exactly as the falloff (so all
+    /// carry the same power); directional and environment photons start on a disc of radius R
+    /// tangent to the bounding sphere on the side they come from (environment: the direction
+    /// uniform over the sphere), uniformly over its area.
     struct Emission {
         glm::vec3 origin, direction, power;
     };
     Emission emit(Rng& rng) const;
 
     const std::vector<Light>& lights() const { return mLights; }
+    /// The environment's radiance, W/(sr m^2) (zero when the scene has none): what a ray that
+    /// leaves the scene sees.
+    glm::vec3 environmentRadiance() const { return mEnvironment; }
     glm::dvec3 totalPower() const { return mTotalPower; }  ///< W per channel
     /// Probability of choosing light @p i (proportional to its summed RGB power).
     double probability(size_t i) const { return mProbability[i]; }
@@ -50,6 +76,8 @@ private:
     std::vector<double> mCdf, mProbability;
     glm::dvec3 mTotalPower{0.0};
     float mEpsilon = 0.f;
+    BoundingSphere mSphere;
+    glm::vec3 mEnvironment{0.f};
 };
 
 }  // namespace vdb_bake

@@ -64,7 +64,50 @@ uint64_t Scene::contentHash() const {
         f.pod(l.power);
     }
     f.pod(metersPerUnit);
+    // The newer light types join the hash only when present, so a scene of area and point
+    // lights hashes (and its cache's metadata reads) as before they existed.
+    if (!spotLights.empty() || !directionalLights.empty() || environment.present()) {
+        f.pod(spotLights.size());
+        for (const auto& l : spotLights) {
+            f.pod(l.position);
+            f.pod(l.direction);
+            f.pod(l.intensity);
+            f.pod(l.innerAngle);
+            f.pod(l.outerAngle);
+        }
+        f.pod(directionalLights.size());
+        for (const auto& l : directionalLights) {
+            f.pod(l.direction);
+            f.pod(l.irradiance);
+        }
+        f.pod(environment.radiance);
+    }
     return f.h;
+}
+
+float spotFalloff(float cosAngle, float cosInner, float cosOuter) {
+    if (cosAngle <= cosOuter) return 0.f;
+    if (cosAngle >= cosInner) return 1.f;
+    const float t = (cosAngle - cosOuter) / (cosInner - cosOuter);  // cosInner > cosOuter here
+    return t * t;
+}
+
+double spotSolidAngle(float innerAngle, float outerAngle) {
+    // Integral of falloff over the sphere, in mu = cos(angle): 2 pi [ int_{ci}^{1} 1 dmu +
+    // int_{co}^{ci} ((mu - co) / (ci - co))^2 dmu ] = 2 pi [(1 - ci) + (ci - co) / 3].
+    const double ci = std::cos(double(innerAngle)), co = std::cos(double(outerAngle));
+    return 2.0 * kPi * ((1.0 - ci) + (ci - co) / 3.0);
+}
+
+BoundingSphere boundingSphere(const Scene& scene) {
+    const Bounds b = scene.bounds();
+    BoundingSphere s;
+    if (b.empty()) return s;
+    s.centre = 0.5 * (b.lo + b.hi);
+    // 0.1% larger than the box's half-diagonal, so a photon disc tangent to the sphere starts
+    // clear of every triangle.
+    s.radius = 0.5 * glm::length(b.hi - b.lo) * 1.001;
+    return s;
 }
 
 void appendScene(Scene& scene, const Scene& other) {
@@ -76,8 +119,13 @@ void appendScene(Scene& scene, const Scene& other) {
     scene.materials.insert(scene.materials.end(), other.materials.begin(), other.materials.end());
     scene.pointLights.insert(scene.pointLights.end(), other.pointLights.begin(),
                              other.pointLights.end());
+    scene.spotLights.insert(scene.spotLights.end(), other.spotLights.begin(), other.spotLights.end());
+    scene.directionalLights.insert(scene.directionalLights.end(), other.directionalLights.begin(),
+                                   other.directionalLights.end());
+    scene.environment.radiance += other.environment.radiance;
     scene.cameras.insert(scene.cameras.end(), other.cameras.begin(), other.cameras.end());
     scene.skippedDegenerate += other.skippedDegenerate;
+    scene.importNotes.insert(scene.importNotes.end(), other.importNotes.begin(), other.importNotes.end());
     scene.inputFiles.insert(scene.inputFiles.end(), other.inputFiles.begin(), other.inputFiles.end());
 }
 
@@ -99,6 +147,14 @@ glm::dvec3 totalEmittedPower(const Scene& scene) {
         p += kPi * glm::dvec3(m.emission) * area * m2;
     }
     for (const PointLight& l : scene.pointLights) p += glm::dvec3(l.power);
+    for (const SpotLight& l : scene.spotLights)
+        p += glm::dvec3(l.intensity) * spotSolidAngle(l.innerAngle, l.outerAngle);
+    if (!scene.directionalLights.empty() || scene.environment.present()) {
+        const double r = boundingSphere(scene).radius * scene.metersPerUnit;  // metres
+        for (const DirectionalLight& l : scene.directionalLights)
+            p += glm::dvec3(l.irradiance) * (kPi * r * r);
+        p += glm::dvec3(scene.environment.radiance) * (4.0 * kPi * kPi * r * r);
+    }
     return p;
 }
 
@@ -118,7 +174,8 @@ void checkSceneLimits(const Scene& scene) {
         }
     for (size_t i = 0; i < scene.pointLights.size(); ++i) {
         const PointLight& l = scene.pointLights[i];
-        const std::string where = file + ": point light " + std::to_string(i) + ": ";
+        const std::string where =
+            file + ": point light " + std::to_string(i) + (l.name.empty() ? "" : " '" + l.name + "'") + ": ";
         for (int k = 0; k < 3; ++k) {
             if (!std::isfinite(l.position[k]) || std::abs(l.position[k]) > kMaxWorldCoordinate)
                 throw InputError(where + "position must be finite and within " +
@@ -128,6 +185,46 @@ void checkSceneLimits(const Scene& scene) {
                                  num(kMaxTotalPower) + "] W");
         }
     }
+    auto lightName = [](const char* kind, size_t i, const std::string& name) {
+        return std::string(kind) + " " + std::to_string(i) + (name.empty() ? "" : " '" + name + "'") + ": ";
+    };
+    auto checkPosition = [&](const glm::vec3& v, const std::string& where) {
+        for (int k = 0; k < 3; ++k)
+            if (!std::isfinite(v[k]) || std::abs(v[k]) > kMaxWorldCoordinate)
+                throw InputError(where + "position must be finite and within " +
+                                 kMaxWorldCoordinateText + " world units");
+    };
+    auto checkDirection = [&](const glm::vec3& v, const std::string& where) {
+        for (int k = 0; k < 3; ++k)
+            if (!std::isfinite(v[k])) throw InputError(where + "direction is not finite");
+        if (!(glm::length(glm::dvec3(v)) > 0.0)) throw InputError(where + "direction is zero");
+    };
+    auto checkAmount = [&](const glm::vec3& v, double limit, const std::string& where,
+                           const char* what, const char* unit) {
+        for (int k = 0; k < 3; ++k)
+            if (!std::isfinite(v[k]) || v[k] < 0 || v[k] > limit)
+                throw InputError(where + what + " " + num(v[k]) + " is not in [0, " + num(limit) +
+                                 "] " + unit);
+    };
+    for (size_t i = 0; i < scene.spotLights.size(); ++i) {
+        const SpotLight& l = scene.spotLights[i];
+        const std::string where = file + ": " + lightName("spot light", i, l.name);
+        checkPosition(l.position, where);
+        checkDirection(l.direction, where);
+        checkAmount(l.intensity, kMaxIntensity, where, "intensity", "W/sr");
+        if (!(l.outerAngle > 0.f && l.outerAngle <= float(0.5 * kPi) && l.innerAngle >= 0.f &&
+              l.innerAngle <= l.outerAngle))
+            throw InputError(where + "cone angles inner " + num(l.innerAngle) + ", outer " +
+                             num(l.outerAngle) + " rad are not 0 <= inner <= outer <= pi/2, outer > 0");
+    }
+    for (size_t i = 0; i < scene.directionalLights.size(); ++i) {
+        const DirectionalLight& l = scene.directionalLights[i];
+        const std::string where = file + ": " + lightName("directional light", i, l.name);
+        checkDirection(l.direction, where);
+        checkAmount(l.irradiance, kMaxIrradiance, where, "irradiance", "W/m^2");
+    }
+    checkAmount(scene.environment.radiance, kMaxRadiance, file + ": environment: ", "radiance",
+                "W/(sr m^2)");
     const glm::dvec3 p = totalEmittedPower(scene);
     for (int k = 0; k < 3; ++k)
         if (!(p[k] <= kMaxTotalPower))

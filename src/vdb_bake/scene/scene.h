@@ -1,11 +1,13 @@
-// The scene: world-space triangles with diffuse materials, point lights and named cameras.
+// The scene: world-space triangles with diffuse materials, lights (emissive triangles, point,
+// spot, directional and a constant environment) and named cameras.
 //
 // First stage of the pipeline (scene -> voxels -> photons -> cache -> image). Everything
 // downstream reads this struct; nothing here knows about voxels or photons.
 //
 // Units: positions are in the scene's world units; `metersPerUnit` converts them to metres
 // (the bundled Cornell box is in millimetres, metersPerUnit = 0.001). Emission is radiance in
-// W/(sr m^2); point-light power is in W.
+// W/(sr m^2); point-light power is in W; spot intensity in W/sr; directional irradiance in W/m^2
+// (perpendicular to the light); environment radiance in W/(sr m^2). Directions are world space.
 #pragma once
 
 #include <array>
@@ -34,13 +36,54 @@ struct Material {
 struct PointLight {
     glm::vec3 position{0.0f};  ///< world space
     glm::vec3 power{0.0f};     ///< emitted power per channel, W
+    std::string name;          ///< for messages (glTF node name); may be empty
+};
+
+/// A spot light: a point light masked by a cone, with the smooth falloff of glTF's
+/// KHR_lights_punctual between the inner and outer cone (spotFalloff below).
+struct SpotLight {
+    std::string name;                          ///< for messages; may be empty
+    glm::vec3 position{0.0f};                  ///< world space
+    glm::vec3 direction{0.0f, 0.0f, -1.0f};    ///< unit, world space: the cone's axis
+    glm::vec3 intensity{0.0f};                 ///< on the axis, W/sr per channel
+    float innerAngle = 0.0f;                   ///< half-angle of full intensity, radians
+    float outerAngle = 0.7853981634f;          ///< half-angle beyond which it is dark, radians
+};
+
+/// A directional (sun) light: parallel light from infinitely far away.
+struct DirectionalLight {
+    std::string name;                          ///< for messages; may be empty
+    glm::vec3 direction{0.0f, -1.0f, 0.0f};    ///< unit, world space: the way the light travels
+    glm::vec3 irradiance{0.0f};                ///< on a surface facing the light, W/m^2 per channel
+};
+
+/// A constant-colour environment (sky): radiance arriving from every direction at infinity.
+struct EnvironmentLight {
+    glm::vec3 radiance{0.0f};  ///< W/(sr m^2) per channel; zero = no environment
+    bool present() const { return radiance.x > 0.f || radiance.y > 0.f || radiance.z > 0.f; }
+};
+
+/// Angular falloff of a spot light (glTF KHR_lights_punctual, "Inner and Outer Cone Angles":
+/// the recommended smooth attenuation), for @p cosAngle the cosine of the angle to the axis:
+/// t = clamp((cosAngle - cos outer) / (cos inner - cos outer), 0, 1), falloff = t^2; a step
+/// at the outer cone when the two cones coincide.
+float spotFalloff(float cosAngle, float cosInner, float cosOuter);
+
+/// Which image axis Camera::fovDegrees spans.
+enum class FovAxis {
+    Shorter,   ///< the shorter image axis (JSON scenes, --fov)
+    Vertical,  ///< the image height, whatever the aspect (glTF `yfov`)
 };
 
 /// A pinhole camera (glm::lookAt convention).
 struct Camera {
     std::string name;
     glm::vec3 eye{0.0f}, target{0.0f, 0.0f, -1.0f}, up{0.0f, 1.0f, 0.0f};
-    float fovDegrees = 40.0f;  ///< field of view along the shorter image axis
+    float fovDegrees = 40.0f;  ///< full field of view along fovAxis
+    FovAxis fovAxis = FovAxis::Shorter;
+    /// Width / height the camera was made for (glTF `aspectRatio`); 0 = not given. Reported
+    /// only: the image's aspect is --width / --height, and the fov keeps its axis.
+    float aspectRatio = 0.0f;
 };
 
 /// Axis-aligned bounding box, world space.
@@ -57,6 +100,9 @@ struct Scene {
     std::vector<uint32_t> triangleMaterial;      ///< index into materials, one per triangle
     std::vector<Material> materials;
     std::vector<PointLight> pointLights;
+    std::vector<SpotLight> spotLights;
+    std::vector<DirectionalLight> directionalLights;
+    EnvironmentLight environment;
     std::vector<Camera> cameras;
     double metersPerUnit = 1.0;  ///< size of one world unit in metres
     std::string sourcePath;      ///< the file the scene was loaded from
@@ -64,6 +110,9 @@ struct Scene {
     /// job can refuse to write over one of them.
     std::vector<std::string> inputFiles;
     size_t skippedDegenerate = 0;  ///< zero-area triangles dropped at import
+    /// What the import left out on purpose, one line each naming the file (an orthographic
+    /// glTF camera, a light's range): the scene job reports them as warnings.
+    std::vector<std::string> importNotes;
 
     size_t triangleCount() const { return triangles.size(); }
     glm::vec3 vertex(size_t tri, int corner) const { return positions[triangles[tri][corner]]; }
@@ -76,7 +125,7 @@ struct Scene {
     uint64_t contentHash() const;
 };
 
-/// Appends @p other to @p scene (materials re-indexed).
+/// Appends @p other to @p scene (materials re-indexed; environment radiances add).
 void appendScene(Scene& scene, const Scene& other);
 
 // Limits of a loaded scene (checkSceneLimits). Beyond them the float arithmetic downstream
@@ -85,7 +134,7 @@ void appendScene(Scene& scene, const Scene& other);
 // leaves a factor of ~2000), and the photon and render sums multiply the lights' power by
 // kernel weights and geometry factors.
 
-/// Largest |coordinate| of a vertex, point light or camera, world units.
+/// Largest |coordinate| of a vertex, point or spot light or camera, world units.
 inline constexpr double kMaxWorldCoordinate = 1e11;
 inline constexpr const char* kMaxWorldCoordinateText = "1e11";
 /// meters_per_unit range: micrometre to 1000 km units.
@@ -94,14 +143,35 @@ inline constexpr double kMinMetersPerUnit = 1e-6, kMaxMetersPerUnit = 1e6;
 /// scene (emissive triangles and point lights, per channel, summed in double), W.
 inline constexpr double kMaxEmission = 1e30, kMaxTotalPower = 1e30;
 
+/// Largest spot intensity, W/sr, directional irradiance, W/m^2, environment radiance,
+/// W/(sr m^2).
+inline constexpr double kMaxIntensity = 1e30, kMaxIrradiance = 1e30, kMaxRadiance = 1e30;
+
 /// Throws InputError naming @p scene.sourcePath when the scene breaks a limit above: a point
-/// light beyond kMaxWorldCoordinate, non-finite or negative power or emission, an emission or a
-/// total power beyond the limits (the message names the material or light and the power),
-/// meters_per_unit out of range.
+/// or spot light beyond kMaxWorldCoordinate, non-finite or negative power, intensity,
+/// irradiance, radiance or emission, a direction that is not finite and non-zero, spot cone
+/// angles outside 0 <= inner <= outer <= pi/2 (outer > 0), an emission or a total power beyond
+/// the limits (the message names the material or light and the value), meters_per_unit out of
+/// range.
 void checkSceneLimits(const Scene& scene);
 
-/// Total emitted power per channel, W: emissive triangles (pi * emission * area, front faces)
-/// and point lights, in double.
+/// The scene's bounding sphere (of its triangles), world units: centre and radius, the radius
+/// slightly enlarged so every triangle lies strictly inside. The directional and environment
+/// lights send their photons from discs of this radius (scene/lights.h).
+struct BoundingSphere {
+    glm::dvec3 centre{0.0};
+    double radius = 0.0;
+};
+BoundingSphere boundingSphere(const Scene& scene);
+
+/// Power a spot light of unit intensity emits, W per W/sr: the solid-angle integral of its
+/// falloff, 2 pi [(1 - cos inner) + (cos inner - cos outer) / 3].
+double spotSolidAngle(float innerAngle, float outerAngle);
+
+/// Total emitted power per channel, W: emissive triangles (pi * emission * area, front faces),
+/// point lights, spot lights (intensity * spotSolidAngle), and the power the directional and
+/// environment lights send through the bounding sphere (E * pi R^2 and L * 4 pi^2 R^2, R in
+/// metres), in double.
 glm::dvec3 totalEmittedPower(const Scene& scene);
 
 }  // namespace vdb_bake

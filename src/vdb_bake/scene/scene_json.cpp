@@ -142,6 +142,100 @@ json::parser_callback_t duplicateKeyCheck(const Ctx& c) {
     };
 }
 
+// The optional "name" of a light (for messages).
+std::string lightName(const Ctx& c, const json& light, const std::string& where) {
+    if (!light.contains("name")) return {};
+    if (!light["name"].is_string()) c.fail(where + ".name", "expected a string");
+    std::string name = light["name"].get<std::string>();
+    if (name.find('\0') != std::string::npos) c.fail(where + ".name", "contains a NUL character");
+    return name;
+}
+
+glm::vec3 position(const Ctx& c, const json& j, const std::string& where) {
+    const glm::dvec3 pos = c.vec3(j, where);
+    for (int k = 0; k < 3; ++k)
+        if (std::abs(pos[k]) > kMaxWorldCoordinate)
+            c.fail(where, std::string("must be within ") + kMaxWorldCoordinateText + " world units");
+    return glm::vec3(pos);
+}
+
+glm::vec3 direction(const Ctx& c, const json& j, const std::string& where) {
+    const glm::dvec3 d = c.vec3(j, where);
+    const double len = glm::length(d);
+    if (!(len > 0.0) || !std::isfinite(len)) c.fail(where, "must be a non-zero vector");
+    return glm::vec3(d / len);
+}
+
+/// A non-negative colour (one number or three) at most @p limit, @p unit for the message.
+glm::vec3 amount(const Ctx& c, const json& j, const std::string& where, double limit, const char* unit) {
+    const glm::dvec3 v = c.colour(j, where);
+    for (int k = 0; k < 3; ++k)
+        if (v[k] < 0) c.fail(where, "must be >= 0");
+        else if (v[k] > limit) c.fail(where, std::string("must be at most 1e+30 ") + unit);
+    return glm::vec3(v);
+}
+
+double angleDeg(const Ctx& c, const json& j, const std::string& where) {
+    const double a = c.number(j, where);
+    if (!(a >= 0.0 && a <= 90.0)) c.fail(where, "must be in [0, 90] degrees");
+    return a;
+}
+
+// spot_lights, directional_lights and environment (docs/SCENE_FORMAT.md).
+void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
+    if (root.contains("spot_lights")) {
+        const json& lights = root["spot_lights"];
+        if (!lights.is_array()) c.fail("spot_lights", "expected an array");
+        for (size_t i = 0; i < lights.size(); ++i) {
+            const std::string where = "spot_lights[" + std::to_string(i) + "]";
+            const json& j = lights[i];
+            c.allowOnly(j, where, {"name", "position", "direction", "intensity", "inner_angle_deg",
+                                   "outer_angle_deg"});
+            if (!j.contains("position") || !j.contains("direction") || !j.contains("intensity"))
+                c.fail(where, "needs 'position', 'direction' and 'intensity'");
+            SpotLight l;
+            l.name = lightName(c, j, where);
+            l.position = position(c, j["position"], where + ".position");
+            l.direction = direction(c, j["direction"], where + ".direction");
+            l.intensity = amount(c, j["intensity"], where + ".intensity", kMaxIntensity, "W/sr");
+            // glTF's defaults: inner 0, outer pi/4.
+            double inner = 0.0, outer = 45.0;
+            if (j.contains("outer_angle_deg")) outer = angleDeg(c, j["outer_angle_deg"], where + ".outer_angle_deg");
+            if (j.contains("inner_angle_deg")) inner = angleDeg(c, j["inner_angle_deg"], where + ".inner_angle_deg");
+            if (!(outer > 0.0)) c.fail(where + ".outer_angle_deg", "must be > 0 degrees");
+            if (inner > outer)
+                c.fail(where + ".inner_angle_deg", "must be at most outer_angle_deg (" + std::to_string(outer) + ")");
+            l.innerAngle = float(glm::radians(inner));
+            l.outerAngle = float(glm::radians(outer));
+            if (l.innerAngle > l.outerAngle) l.innerAngle = l.outerAngle;  // float rounding only
+            scene.spotLights.push_back(l);
+        }
+    }
+    if (root.contains("directional_lights")) {
+        const json& lights = root["directional_lights"];
+        if (!lights.is_array()) c.fail("directional_lights", "expected an array");
+        for (size_t i = 0; i < lights.size(); ++i) {
+            const std::string where = "directional_lights[" + std::to_string(i) + "]";
+            const json& j = lights[i];
+            c.allowOnly(j, where, {"name", "direction", "irradiance"});
+            if (!j.contains("direction") || !j.contains("irradiance"))
+                c.fail(where, "needs 'direction' and 'irradiance'");
+            DirectionalLight l;
+            l.name = lightName(c, j, where);
+            l.direction = direction(c, j["direction"], where + ".direction");
+            l.irradiance = amount(c, j["irradiance"], where + ".irradiance", kMaxIrradiance, "W/m^2");
+            scene.directionalLights.push_back(l);
+        }
+    }
+    if (root.contains("environment")) {
+        const json& j = root["environment"];
+        c.allowOnly(j, "environment", {"radiance"});
+        if (!j.contains("radiance")) c.fail("environment", "needs 'radiance'");
+        scene.environment.radiance =
+            amount(c, j["radiance"], "environment.radiance", kMaxRadiance, "W/(sr m^2)");
+    }
+}
+
 }  // namespace
 
 Scene loadSceneJson(const std::string& path) {
@@ -161,7 +255,8 @@ Scene loadSceneJson(const std::string& path) {
                              (pos == std::string::npos ? what : what.substr(pos + 2)));
         }
     }
-    c.allowOnly(root, "top level", {"meshes", "point_lights", "cameras", "meters_per_unit"});
+    c.allowOnly(root, "top level", {"meshes", "point_lights", "spot_lights", "directional_lights",
+                                    "environment", "cameras", "meters_per_unit"});
     const fs::path dir = fs::path(path).parent_path();
 
     Scene scene;
@@ -212,7 +307,7 @@ Scene loadSceneJson(const std::string& path) {
         if (!lights.is_array()) c.fail("point_lights", "expected an array");
         for (size_t i = 0; i < lights.size(); ++i) {
             const std::string where = "point_lights[" + std::to_string(i) + "]";
-            c.allowOnly(lights[i], where, {"position", "power"});
+            c.allowOnly(lights[i], where, {"name", "position", "power"});
             if (!lights[i].contains("position") || !lights[i].contains("power"))
                 c.fail(where, "needs 'position' and 'power'");
             PointLight l;
@@ -227,9 +322,11 @@ Scene loadSceneJson(const std::string& path) {
                 if (p[k] < 0) c.fail(where + ".power", "must be >= 0");
                 else if (p[k] > kMaxTotalPower) c.fail(where + ".power", "must be at most 1e+30 W");
             l.power = glm::vec3(p);
+            l.name = lightName(c, lights[i], where);
             scene.pointLights.push_back(l);
         }
     }
+    parseOtherLights(c, root, scene);
 
     if (root.contains("cameras")) {
         const json& cams = root["cameras"];
