@@ -36,7 +36,7 @@ struct Material {
 struct PointLight {
     glm::vec3 position{0.0f};  ///< world space
     glm::vec3 power{0.0f};     ///< emitted power per channel, W
-    std::string name;          ///< for messages (glTF node name); may be empty
+    std::string name = {};     ///< for messages (glTF light or node name); may be empty
 };
 
 /// A spot light: a point light masked by a cone, with the smooth falloff of glTF's
@@ -81,8 +81,8 @@ struct Camera {
     glm::vec3 eye{0.0f}, target{0.0f, 0.0f, -1.0f}, up{0.0f, 1.0f, 0.0f};
     float fovDegrees = 40.0f;  ///< full field of view along fovAxis
     FovAxis fovAxis = FovAxis::Shorter;
-    /// Width / height the camera was made for (glTF `aspectRatio`); 0 = not given. Reported
-    /// only: the image's aspect is --width / --height, and the fov keeps its axis.
+    /// Width / height the camera was made for (glTF `aspectRatio`); 0 = not given. Kept, not
+    /// enforced: the image's aspect is --width / --height, and the fov keeps its axis.
     float aspectRatio = 0.0f;
 };
 
