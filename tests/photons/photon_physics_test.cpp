@@ -2,6 +2,7 @@
 // states its tolerance and the photon count it relies on.
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
@@ -112,6 +113,40 @@ TEST(PhotonPhysics, PlaneLitFromOneSideIsBlackFromTheOther) {
     }
     // A normal that matches no cluster (edge-on to the plane) reads black as well.
     EXPECT_EQ(q.lookup(openvdb::Vec3f(0, 0, 0), openvdb::Vec3f(1, 0, 0)), openvdb::Vec3f(0.f));
+}
+
+TEST(PhotonPhysics, PlaneOnAVoxelFaceReadsTheSameOnBothSidesOfTheFace) {
+    // The plane z = 0 lies exactly on a voxel face (index z = 2.5: voxel 0 is centred at the
+    // bounding box's minimum, z = -2.5 voxels, set by a small quad below the plane), so it is in
+    // two voxels, and only the upper one has its centre on the lit side. A hit point rounds to
+    // either side of the face; both must read the lit side's irradiance. Before the query
+    // stepped along the normal (CacheQuery::voxelOf(p, n)) the lower voxel read black: the
+    // room of clients.gltf_roundtrip, whose ceiling lies on a face at resolution 96, rendered
+    // 23 % dark in final gather.
+    const int res = 65;
+    const float L = 2.f, voxel = 2.f * L / float(res - 1);
+    Scene s = blackPlaneWithPointLight(L, 1.f, 100.f);
+    const float zb = -2.5f * voxel;
+    addQuad(s, {-0.1f, -0.1f, zb}, {-0.1f, 0.1f, zb}, {0.1f, 0.1f, zb}, {0.1f, -0.1f, zb}, 0);
+    OctreeCache cache = bake(s, res, 400000, 0.0);
+    ASSERT_NEAR(cache.voxelSize(), voxel, 1e-6 * voxel);
+    CacheQuery q(cache);
+    const openvdb::Vec3f up(0, 0, 1), down(0, 0, -1);
+    std::vector<openvdb::Vec3f> pts, ns, out;
+    for (float x : {-1.f, -0.3f, 0.05f, 0.4f, 1.2f})
+        for (float z : {-1e-6f, 0.f, 1e-6f}) {
+            const openvdb::Vec3f p(x, 0.2f, z);
+            const openvdb::Vec3f above = q.lookup(openvdb::Vec3f(x, 0.2f, 1e-6f), up);
+            const openvdb::Vec3f lit = q.lookup(p, up);
+            EXPECT_GT(lit[0], 0.5f) << x << " " << z;
+            EXPECT_EQ(lit, above) << x << " " << z;  // one voxel answers, wherever p rounds
+            EXPECT_EQ(q.lookup(p, down), openvdb::Vec3f(0.f)) << x << " " << z;
+            pts.push_back(p);
+            ns.push_back(up);
+        }
+    out.resize(pts.size());
+    q.lookupBatch(pts.data(), ns.data(), out.data(), pts.size());
+    for (size_t k = 0; k < pts.size(); ++k) EXPECT_EQ(out[k], q.lookup(pts[k], ns[k])) << k;
 }
 
 TEST(PhotonPhysics, ClosedBlackBoxAbsorbsEmittedPower) {

@@ -18,7 +18,8 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
     mBatchIndex.resize(count);
     if (!mFlat) {
         for (size_t k = 0; k < count; ++k) {
-            const int32_t i = probeTree(voxelOf(p[k]));
+            int32_t i = probeTree(voxelOf(p[k], n[k]));
+            if (i == OctreeCache::kNoCluster) i = probeTree(voxelOf(p[k]));  // see voxelOf(p, n)
             if (i != OctreeCache::kNoCluster) __builtin_prefetch(mTable + i);
             mBatchIndex[k] = i;
         }
@@ -34,7 +35,7 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
     mBatchOffset.resize(count);
     mBatchLeaf.resize(count);
     for (size_t k = 0; k < count; ++k) {
-        mBatchEntry[k] = blockEntry(voxelOf(p[k]), mBatchOffset[k]);
+        mBatchEntry[k] = blockEntry(voxelOf(p[k], n[k]), mBatchOffset[k]);
         __builtin_prefetch(mBatchEntry[k]);
     }
     for (size_t k = 0; k < count; ++k) {
@@ -44,7 +45,11 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
         __builtin_prefetch(&leaf->base);
     }
     for (size_t k = 0; k < count; ++k) {
-        const int32_t r = recordOf(mBatchLeaf[k], mBatchOffset[k]);
+        int32_t r = recordOf(mBatchLeaf[k], mBatchOffset[k]);
+        if (r < 0) {  // the stepped voxel is inactive: the voxel holding p (see voxelOf(p, n))
+            mBatchLeaf[k] = *blockEntry(voxelOf(p[k]), mBatchOffset[k]);
+            r = recordOf(mBatchLeaf[k], mBatchOffset[k]);
+        }
         if (r >= 0) __builtin_prefetch(mTable + r);
         mBatchIndex[k] = r;
     }
@@ -66,7 +71,8 @@ openvdb::Vec3f CacheQuery::pieceResult(const Match& m, const openvdb::Vec3f& p) 
 }
 
 openvdb::Vec3f CacheQuery::lookupViaTree(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
-    const int32_t first = probeTree(voxelOf(p));
+    int32_t first = probeTree(voxelOf(p, n));
+    if (first == OctreeCache::kNoCluster) first = probeTree(voxelOf(p));
     const auto& clusters = mCache.clusters();
     Match m;
     std::vector<QueryRecord> copies;

@@ -30,14 +30,19 @@ public:
     /// Irradiance in W/m^2 at world-space @p p on the side of the surface that unit @p n
     /// (world space) points to; black when no cluster matches.
     openvdb::Vec3f lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
-        const openvdb::Coord c = voxelOf(p);
+        const openvdb::Coord c = voxelOf(p, n);
         if (!mFlat) {
-            const int32_t i = probeTree(c);
+            int32_t i = probeTree(c);
+            if (i == OctreeCache::kNoCluster) i = probeTree(voxelOf(p));
             return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluateChain(mTable + i, n, p);
         }
         uint32_t offset;
         const QueryLeaf* leaf = *blockEntry(c, offset);
-        const int32_t r = recordOf(leaf, offset);
+        int32_t r = recordOf(leaf, offset);
+        if (r < 0) {
+            leaf = *blockEntry(voxelOf(p), offset);
+            r = recordOf(leaf, offset);
+        }
         return r < 0 ? openvdb::Vec3f(0.f) : evaluateFlat(r, leaf, n, p);
     }
 
@@ -178,6 +183,19 @@ private:
         return openvdb::Coord(fastFloor((p.x() - mOrigin.x()) * mInvS + 0.5f),
                               fastFloor((p.y() - mOrigin.y()) * mInvS + 0.5f),
                               fastFloor((p.z() - mOrigin.z()) * mInvS + 0.5f));
+    }
+    // The voxel holding @p p after a step of kSideNudge voxels along the query normal @p n: a
+    // surface lying on a voxel face (an axis-aligned wall at a half-integer index coordinate) is
+    // in both voxels, but only the one on the viewer's side has its centre there, and the splat
+    // reaches a receiver through its centre: the voxel across the face holds that surface's
+    // light from the other side only (black for a one-sided room's ceiling). Without the step,
+    // float rounding of the hit point picked either voxel, pixel by pixel. Callers fall back to
+    // voxelOf(p) when this voxel is inactive (a surface just inside the face).
+    static constexpr float kSideNudge = 1.f / 256.f;
+    openvdb::Coord voxelOf(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const {
+        return openvdb::Coord(fastFloor((p.x() - mOrigin.x()) * mInvS + 0.5f + kSideNudge * n.x()),
+                              fastFloor((p.y() - mOrigin.y()) * mInvS + 0.5f + kSideNudge * n.y()),
+                              fastFloor((p.z() - mOrigin.z()) * mInvS + 0.5f + kSideNudge * n.z()));
     }
 
     // The best-matching record so far (see the header comment for the rule).
