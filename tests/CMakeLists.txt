@@ -209,6 +209,15 @@ add_test(NAME clients.blender_addon
             ${CMAKE_CURRENT_BINARY_DIR}/blender_addon $<TARGET_FILE:vdb_bake>)
 set_tests_properties(clients.blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
+# The round trip of issue #19: a room with a point light, a spot, a sun through a window, a
+# textured floor and a camera built in Blender (bpy), exported with Blender's glTF exporter,
+# rendered by Cycles and by vdb_bake from the .glb's own camera and lights; mean luminance within
+# 5 % and each region of a 4 x 4 grid within 10 % (tests/integration/gltf_roundtrip.py).
+add_test(NAME clients.gltf_roundtrip
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_gltf_roundtrip.sh
+            $<TARGET_FILE:vdb_bake> ${CMAKE_CURRENT_BINARY_DIR}/gltf_roundtrip)
+set_tests_properties(clients.gltf_roundtrip PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # Slurm (issue #18): each test starts its own single-node cluster (scripts/slurm/local-cluster.sh:
 # munged, slurmctld, slurmd on 127.0.0.1, stopped by PID) and is skipped (exit 77) with the
 # harness's reason where Slurm cannot start. slurm.cluster_harness checks the harness and the job
