@@ -4,13 +4,5 @@
 # installed on this machine; a venv that is simply missing is a failure.
 # Usage: run_blender_import.sh FILE.vdb SCENE.obj COLOR_GRID
 set -euo pipefail
-VENV=${VDB_BAKE_BPY_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/vdb_bake/bpy-venv}
-if [ ! -x "$VENV/bin/python" ] || ! ls "$VENV"/.vdb_bake-bpy-* >/dev/null 2>&1; then
-  if [ -f "$VENV.unavailable" ]; then
-    echo "SKIP: Blender (bpy) cannot be installed here: $(cat "$VENV.unavailable")"
-    exit 77
-  fi
-  echo "FAIL: no bpy venv at $VENV; run scripts/install-bpy.sh (scripts/install-deps.sh calls it)" >&2
-  exit 1
-fi
-exec "$VENV/bin/python" "$(dirname "$0")/blender_import.py" "$@"
+. "$(dirname "$0")/bpy_venv.sh"  # BPY_PYTHON, or exit 77 / 1
+exec "$BPY_PYTHON" "$(dirname "$0")/blender_import.py" "$@"

@@ -1,0 +1,14 @@
+# Sourced by the ctest wrappers of the Blender tests (run_blender_*.sh, run_gltf_roundtrip.sh):
+# sets BPY_PYTHON to the python of the bpy venv that scripts/install-bpy.sh made. Exits 77
+# (ctest SKIP_RETURN_CODE) only when install-bpy.sh recorded that bpy cannot be installed on this
+# machine; a venv that is simply missing is a failure (exit 1).
+VENV=${VDB_BAKE_BPY_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/vdb_bake/bpy-venv}
+if [ ! -x "$VENV/bin/python" ] || ! ls "$VENV"/.vdb_bake-bpy-* >/dev/null 2>&1; then
+  if [ -f "$VENV.unavailable" ]; then
+    echo "SKIP: Blender (bpy) cannot be installed here: $(cat "$VENV.unavailable")"
+    exit 77
+  fi
+  echo "FAIL: no bpy venv at $VENV; run scripts/install-bpy.sh (scripts/install-deps.sh calls it)" >&2
+  exit 1
+fi
+BPY_PYTHON=$VENV/bin/python
