@@ -6,8 +6,9 @@ Usage (the bpy venv's python; tests/integration/run_blender_addon.sh):
     blender_addon_test.py WORK_DIR VDB_BAKE_EXECUTABLE
 
 The scene: a closed 4 x 4 x 3 m room (red left wall, green right wall, white elsewhere) lit by an
-emissive 1 x 1 m ceiling panel, and a camera looking at the back wall that does not see the
-panel. Lights go in LIGHTS (below) once vdb_bake imports glTF lights: one line each.
+emissive 1 x 1 m ceiling panel and a point light (LIGHTS, below: one line per light, exported
+by the add-on as glTF KHR_lights_punctual lights), and a camera looking at the back wall that
+does not see the panel.
 
 The comparison. Blender renders only the imported volume (room meshes hidden, no lights, black
 world, no bounces): what it shows is the add-on's material reading the bake's `emission` grid.
@@ -41,7 +42,7 @@ repo = os.path.dirname(os.path.dirname(here))
 os.makedirs(work, exist_ok=True)
 
 LIGHTS = [
-    # ("POINT", (0.0, 0.0, 2.5), 100.0),  # a point light, once vdb_bake reads glTF lights
+    ("POINT", (0.8, -0.6, 2.2), 100.0),  # exported as a KHR_lights_punctual light
 ]
 
 
