@@ -24,12 +24,19 @@ configure_and_build() {  # dir sanitizer
 run_asan() {
   configure_and_build build-asan address,undefined
   # detect_leaks stays on: the suite is leak-clean with Debian's OpenVDB/TBB/Embree.
-  export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:exitcode=86"
+  # new_delete_type_mismatch=0: Debian's OpenImageIO 2.4 frees its TextureSystem with a sized
+  # delete of the wrong size inside the library (TextureSystem::destroy; scene/texture.cpp calls
+  # it), and ASan cannot scope that check to one library.
+  export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:exitcode=86:new_delete_type_mismatch=0"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
   export LSAN_OPTIONS="suppressions=$PWD/tests/sanitize/lsan.supp"
   # The flag sweep (FlagSweep.*: ~1,350 CLI runs, each ~0.2 s of dynamic loading natively and
   # several times that instrumented) runs natively in README command 2 only.
-  (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy -E '^FlagSweep[.]')
+  # Texture.TruncatedPngIsRefusedAtLoad also: OpenImageIO 2.4's PNG reader leaks its error string
+  # when libpng longjmps out of a truncated file (PNGInput::PngReadCallback -> geterror), and the
+  # fast unwinder stops in libstdc++, so an LSan suppression cannot name it.
+  (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy \
+     -E '^(FlagSweep[.]|Texture[.]TruncatedPngIsRefusedAtLoad$)')
 }
 
 run_tsan() {
