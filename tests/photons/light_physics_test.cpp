@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "test_util.h"
+#include "test_bake.h"
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
@@ -30,17 +31,7 @@ Scene plane(float L, float albedo) {
     return s;
 }
 
-OctreeCache bake(const Scene& s, int resolution, uint64_t photons, double radius) {
-    VoxelizeOptions vo;
-    vo.resolution = resolution;
-    OctreeCache cache = voxelize(s, vo);
-    PhotonOptions po;
-    po.photons = photons;
-    po.radius = radius;
-    po.seed = 7;
-    bakePhotons(s, cache, po);
-    return cache;
-}
+using test::bake;
 
 // Cache irradiance on the plane's top side at (x, y), and the voxel centre it stands for.
 glm::dvec3 cacheAt(const OctreeCache& cache, float x, float y, glm::dvec3& centre) {

@@ -9,6 +9,7 @@
 #include <tbb/global_control.h>
 
 #include "test_util.h"
+#include "test_bake.h"
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/scene/import.h"
@@ -46,17 +47,7 @@ Scene closedBox(float albedo, float watts) {
     return s;
 }
 
-OctreeCache bake(const Scene& s, int resolution, uint64_t photons, double radius) {
-    VoxelizeOptions vo;
-    vo.resolution = resolution;
-    OctreeCache cache = voxelize(s, vo);
-    PhotonOptions po;
-    po.photons = photons;
-    po.radius = radius;
-    po.seed = 7;
-    bakePhotons(s, cache, po);
-    return cache;
-}
+using test::bake;
 
 // Sum over clusters of (front + back irradiance) * area, W (mean over channels).
 double depositedPower(const OctreeCache& c) {
