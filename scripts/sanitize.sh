@@ -45,7 +45,12 @@ run_tsan() {
   configure_and_build build-tsan thread
   # libopenvdb and libembree3 load the same libtbb.so.12, so all of TBB is the instrumented one.
   export LD_LIBRARY_PATH="$tbb_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-  if ! ldd build-tsan/tests/vdb_bake_tests | grep -q "$tbb_lib/libtbb.so"; then
+  # ldd's output is captured before the grep: with pipefail, `ldd | grep -q` fails whenever grep
+  # exits at its match while ldd is still writing (SIGPIPE; ~260 lines since OpenImageIO's texture
+  # dependencies, libtbb on line 6), which is how CI failed on stop 25.
+  local libs
+  libs=$(ldd build-tsan/tests/vdb_bake_tests)
+  if ! grep -q "$tbb_lib/libtbb.so" <<<"$libs"; then
     echo "sanitize: the TSan build of libtbb in $tbb_lib is not picked up" >&2
     exit 1
   fi

@@ -145,7 +145,7 @@ start() {
   # A free port can be taken by another process before a daemon binds it: then try new ports.
   # (A foreign listener on the port would hold scontrol ping for 2 x MessageTimeout: timeout 5.)
   port_taken() {  # port_taken DAEMON: could DAEMON not bind its port? Then stop it and slurmctld.
-    cat "$DIR/log/$1.log" "$DIR/log/$1.out" 2>/dev/null | grep -q 'Address already in use' || return 1
+    grep -qs 'Address already in use' "$DIR/log/$1.log" "$DIR/log/$1.out" || return 1
     [ "$attempt" -lt 3 ] || return 1
     echo "local-cluster: $1's port was taken, trying other ports" >&2
     stop_one slurmd
