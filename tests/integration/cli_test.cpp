@@ -422,7 +422,7 @@ TEST(CliErrors, TruncatedPly) {
     expectFailure("bake @cut.ply -o @out.vdb", 1, "@cut.ply: malformed PLY data: the header announces ");
 }
 TEST(CliErrors, TruncatedGltf) {
-    expectFailure("render @cut.gltf -o @out.png --eye 0,0,-3 --target 0,0,0", 1, "@cut.gltf: cannot import: ");
+    expectFailure("render @cut.gltf -o @out.png --eye 0,0,-3 --target 0,0,0", 1, "@cut.gltf: invalid glTF JSON: parse error at line ");
 }
 TEST(CliErrors, TruncatedJson) {
     expectFailure("voxelize @cut.json -o @out.vdb", 1,

@@ -182,6 +182,14 @@ TEST(LightImport, GltfErrorsNameTheLight) {
               p + ": light 'N': cone angles innerConeAngle 0.000000, outerConeAngle 2.000000 are not "
                   "0 <= inner <= outer <= pi/2");
     EXPECT_EQ(err(R"({"type": "point", "color": [1, "red", 1]})"), p + ": light 'N'.color is not a number");
+    // Hostile magnitudes: beyond a double (refused by the JSON reader itself, before Assimp,
+    // whose message was "No suitable reader found"), and beyond a float once converted to watts.
+    EXPECT_EQ(err(R"({"type": "point", "intensity": 1e400})"),
+              p + ": invalid glTF JSON: number overflow parsing '1e400'");
+    EXPECT_EQ(err(R"({"type": "point", "intensity": 1e300})"),
+              p + ": point light 0 'N': power inf is not in [0, 1e+30] W");
+    EXPECT_EQ(err(R"({"type": "directional", "intensity": 1e35})"),
+              p + ": directional light 0 'N': irradiance 1.46e+32 is not in [0, 1e+30] W/m^2");
     EXPECT_EQ(err(R"({"type": "point"})", R"({"type": "perspective", "perspective": {"yfov": 4}})"),
               p + ": camera 'N': yfov 4.000000 rad is not in (0, pi)");
     // An orthographic camera is skipped, and said so (the scene job prints the note).

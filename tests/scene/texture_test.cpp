@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
+#include "integration/cli_run.h"
 #include "test_util.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
@@ -151,6 +152,40 @@ TEST(Texture, ObjMapKdIsUprightAndRelativeToTheObj) {
     ASSERT_TRUE(s.materials[s.triangleMaterial[0]].isTextured());  // Assimp's OBJ material 0 is its default
     ASSERT_EQ(s.triangleUV.size(), s.triangleCount());
     expectCorners(s, "obj");
+}
+
+// The texture is read while the job runs (tiles on demand), so an output over it is refused
+// before any work, as one over the scene or a mesh file, and the image is left as it was.
+TEST(Texture, OutputOverATextureIsRefused) {
+    TempDir dir;
+    writeCornerPng(dir.path("corners.png"));
+    writeQuadObj(dir, "corners.png");
+    dir.write("s.json", R"({"meshes": [{"file": "quad.obj", "material": {"albedo_texture": "corners.png"}}],
+                           "point_lights": [{"position": [0.5, 0.5, 1], "power": 10}]})");
+    const std::string png = readBytes(dir.path("corners.png"));
+    const std::string view = " --eye 0.5,0.5,3 --target 0.5,0.5,0 --width 8 --height 8 --spp 1";
+    struct Case {
+        std::string args, message;
+    };
+    const std::vector<Case> cases = {
+        {"render @quad.obj --mode path" + view + " -o @corners.png",
+         "-o: @corners.png is also the texture of material 'tex'"},
+        {"render @s.json --mode path" + view + " -o @o.exr -o @corners.png",
+         "-o: @corners.png is also the texture of material 'DefaultMaterial'"},
+        {"bake @s.json --photons 1000 -o @b.vdb --stats @corners.png",
+         "--stats: @corners.png is also the texture of material 'DefaultMaterial'"},
+    };
+    for (const auto& c : cases) {
+        std::string a = c.args, m = c.message;
+        for (size_t pos; (pos = a.find("@")) != std::string::npos;) a.replace(pos, 1, dir.path(""));
+        for (size_t pos; (pos = m.find("@")) != std::string::npos;) m.replace(pos, 1, dir.path(""));
+        const test::CmdResult r = test::run(a, dir);
+        EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
+        EXPECT_NE(r.err.find(m), std::string::npos) << a << "\nstderr: " << r.err << "\nexpected: " << m;
+        EXPECT_EQ(readBytes(dir.path("corners.png")), png) << a;
+        EXPECT_FALSE(test::fileExists(dir.path("o.exr"))) << a;
+        EXPECT_FALSE(test::fileExists(dir.path("b.vdb"))) << a;
+    }
 }
 
 TEST(Texture, GlbEmbeddedPngIsUprightAndReadFromMemory) {

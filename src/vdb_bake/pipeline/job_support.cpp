@@ -104,6 +104,13 @@ void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scen
         for (const auto& in : scene.inputFiles)
             checkNotOverwriting(o.path, o.flag, in,
                                 in == scene.sourcePath ? "the scene file" : "a mesh file of the scene");
+    // Image textures are read while the bake or render runs (OIIO's TextureSystem loads tiles on
+    // demand), so an output must not replace one either (render -o albedo.png of its own texture).
+    for (const auto& m : scene.materials)
+        if (!m.albedoTexture.empty() && !m.albedoTexture.embedded)
+            for (const auto& o : outputs)
+                checkNotOverwriting(o.path, o.flag, m.albedoTexture.file,
+                                    "the texture of material '" + m.name + "'");
 }
 
 uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {

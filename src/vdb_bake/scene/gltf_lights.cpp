@@ -257,8 +257,19 @@ struct Walker {
 }  // namespace
 
 void readGltfLightsAndCameras(const std::string& path, const glm::dmat4& transform, Scene& scene) {
-    const json root = json::parse(gltfJsonText(path), nullptr, /*allow_exceptions=*/false);
-    if (!root.is_object()) return;  // Assimp has read the file; it reports malformed JSON itself
+    json root;
+    try {
+        root = json::parse(gltfJsonText(path));
+    } catch (const json::exception& e) {
+        // Read before Assimp, whose message for malformed JSON is "No suitable reader found for
+        // the file format" (a number beyond double, '1e400', included). nlohmann's message starts
+        // with "[json.exception.parse_error.101] "; keep the rest, as scene_json.cpp does.
+        const std::string what = e.what();
+        const auto pos = what.find("] ");
+        throw InputError(path + ": invalid glTF JSON: " +
+                         (pos == std::string::npos ? what : what.substr(pos + 2)));
+    }
+    if (!root.is_object()) throw InputError(path + ": invalid glTF JSON: the top level is not an object");
     const Reader r{path};
     if (!root.contains("nodes") || !root["nodes"].is_array()) return;
     const json& nodes = root["nodes"];
