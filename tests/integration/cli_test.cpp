@@ -844,9 +844,10 @@ TEST(CliErrors, OutputOverAnInputIsRefused) {
         std::string args, message;
     };
     const std::vector<Case> cases = {
-        {"voxelize @tri.obj -o @tri.obj", "-o: @tri.obj is also the scene file"},
-        {"bake @s.json -o @s.json", "-o: @s.json is also the scene file"},
-        {"bake @s.json -o @tri.obj", "-o: @tri.obj is also a mesh file of the scene"},
+        // (-o over the scene or a mesh is refused by its extension first: CliErrors.OutputExtensionsAreChecked.)
+        {"voxelize @tri.obj -o @tri.obj", "-o: @tri.obj must end in .vdb"},
+        {"voxelize @tri.obj -o @v.vdb --stats @tri.obj", "--stats: @tri.obj is also the scene file"},
+        {"bake @s.json -o @b.vdb --stats @s.json", "--stats: @s.json is also the scene file"},
         {"bake @s.json -o @b.vdb --stats @tri.obj", "--stats: @tri.obj is also a mesh file of the scene"},
         {"bake @s.json -o @b.vdb --stats @b.vdb", "--stats: @b.vdb is also the -o output"},
         {"render " + test::cornellScenePath() + " --cache @c.vdb -o @o.png --stats @c.vdb",
@@ -869,6 +870,44 @@ TEST(CliErrors, OutputOverAnInputIsRefused) {
     CmdResult r = run("inspect " + dir.path("c.exr") + " --slice z=@0 --raw -o " + dir.path("c.exr"), dir);
     EXPECT_EQ(r.code, 2);
     EXPECT_NE(r.err.find("-o: " + dir.path("c.exr") + " is also the inspected file"), std::string::npos) << r.err;
+}
+
+// A cache, dump or shard written under another extension is a file no client opens as what it is
+// (`bake -o out.png` wrote a VDB named out.png): refused by flag before any work, no file.
+TEST(CliErrors, OutputExtensionsAreChecked) {
+    test::TempDir dir;
+    dir.write("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    dir.write("s.json", "{\"meshes\": [{\"file\": \"tri.obj\"}], "
+                        "\"point_lights\": [{\"position\": [0.2, 0.2, 1], \"power\": 10}]}\n");
+    auto at = [&](std::string t) {
+        for (size_t pos; (pos = t.find("@")) != std::string::npos;) t.replace(pos, 1, dir.path(""));
+        return t;
+    };
+    ASSERT_EQ(run(at("bake @s.json --resolution 16 --photons 2000 --shard-index 0/1 --shard @a.vdbshard"), dir).code, 0);
+    struct Case {
+        std::string args, message;
+    };
+    const std::vector<Case> cases = {
+        {"voxelize @tri.obj -o @c.png", "-o: @c.png must end in .vdb (the cache is an OpenVDB file)"},
+        {"bake @s.json --photons 1000 -o @c.exr", "-o: @c.exr must end in .vdb (the cache is an OpenVDB file)"},
+        {"bake @s.json --photons 1000 -o @c.vdb --dump-photons @d.ply",
+         "--dump-photons: @d.ply must end in .vdb (the dump is an OpenVDB points file)"},
+        {"bake @s.json --photons 1000 --shard-index 0/2 --shard @c.vdb",
+         "--shard: @c.vdb must end in .vdbshard (a photon shard, read by `vdb_bake merge`)"},
+        {"merge @a.vdbshard -o @c.vdbshard", "-o: @c.vdbshard must end in .vdb (the merged cache is an OpenVDB file)"},
+        {"merge @a.vdbshard --partial -o @c.vdb",
+         "-o: @c.vdb must end in .vdbshard (with --partial the merge writes a photon shard)"},
+    };
+    for (const auto& c : cases) {
+        const std::string a = at(c.args), m = at(c.message);
+        CmdResult r = run(a, dir);
+        EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
+        EXPECT_EQ(r.err, "vdb_bake: error: " + m + "\n") << a;
+        for (const char* f : {"c.png", "c.exr", "c.vdb", "c.vdbshard", "d.ply"})
+            EXPECT_FALSE(test::fileExists(dir.path(f))) << a << ": " << f;
+    }
+    // Any letter case of the extension is accepted.
+    EXPECT_EQ(run(at("voxelize @tri.obj --resolution 8 -o @c.VDB"), dir).code, 0);
 }
 
 // voxelize --stats: the same writer as bake and render; the counts match the printed summary.

@@ -41,7 +41,7 @@ struct FullDiskRun {
     int code = -1;
     std::string err;
     std::string listing;  ///< `ls -A` of the full directory after the run (inside the namespace)
-    std::string kept;     ///< contents of DIR/kept after the run
+    std::string kept;     ///< contents of DIR/kept.vdb after the run
 };
 
 // Mounts a 256 KiB tmpfs on @p full (a private mount, gone when the command ends), runs @p setup
@@ -58,7 +58,7 @@ FullDiskRun runOnFullDisk(const test::TempDir& dir, const std::string& args, siz
         " && cd - >/dev/null && head -c $((256*1024 - " + std::to_string(freeBytes) + ")) /dev/zero > " +
         full + "/.fill 2>/dev/null; " + test::vdbBakeExe() + " " + a + " >/dev/null 2>" +
         dir.path("err.txt") + "; echo $? > " + dir.path("rc.txt") + "; rm -f " + full + "/.fill; ls -A " +
-        full + " > " + dir.path("ls.txt") + "; cat " + full + "/kept > " + dir.path("kept.txt") + " 2>/dev/null; true";
+        full + " > " + dir.path("ls.txt") + "; cat " + full + "/kept.vdb > " + dir.path("kept.txt") + " 2>/dev/null; true";
     const int status = std::system(("unshare -m sh -c " + quoted(script)).c_str());
     EXPECT_EQ(status, 0) << script;
     FullDiskRun r;
@@ -109,10 +109,10 @@ TEST(FullDisk, AnExistingOutputKeepsItsBytes) {
     REQUIRE_TMPFS();
     test::TempDir dir;
     const FullDiskRun r = runOnFullDisk(
-        dir, "bake " + test::cornellScenePath() + " -o FULL/kept --resolution 32 --photons 1e4", 0,
-        "echo the-previous-bake > kept");
+        dir, "bake " + test::cornellScenePath() + " -o FULL/kept.vdb --resolution 32 --photons 1e4", 0,
+        "echo the-previous-bake > kept.vdb");
     EXPECT_EQ(r.code, 1) << r.err;
-    EXPECT_EQ(r.listing, "kept\n");
+    EXPECT_EQ(r.listing, "kept.vdb\n");
     EXPECT_EQ(r.kept, "the-previous-bake\n");
 }
 

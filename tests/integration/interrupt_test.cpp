@@ -214,11 +214,12 @@ TEST(CliInterrupt, SecondSignalDuringTheWriteLeavesNoTemporaryFile) {
     test::TempDir dir;
     test::TempDir logDir;
     const std::string errFile = logDir.path("stderr.txt");
-    // Resolution 400: a write of 1-3 s on this machine. Few photons and a small radius (3 world
-    // units, ~2 voxels) so the bake before it is short: the automatic radius for 1e4 photons is 39
-    // voxels, whose 84 M cluster updates took 21 s natively and, under TSan on a loaded machine,
-    // pushed the write past kStartTimeout (116 s, then 120 s: the test failed).
-    Child child({"bake", test::cornellScenePath(), "-o", dir.path("out.vdb"), "--resolution", "400",
+    // Resolution 300: a write of ~1 s on this machine (2.4-3.6 s at 400). Few photons and a small
+    // radius (3 world units, ~2 voxels) so the bake before it is short: the automatic radius for
+    // 1e4 photons at 400 is 39 voxels, whose 84 M cluster updates took 21 s natively and, under
+    // TSan on a loaded machine, pushed the write past kStartTimeout (116 s, then 120 s: the test
+    // failed; with --radius 3 voxelizing at 400 alone then took 78 s under TSan with load 7).
+    Child child({"bake", test::cornellScenePath(), "-o", dir.path("out.vdb"), "--resolution", "300",
                  "--photons", "1e4", "--radius", "3"},
                 errFile);
     const auto end = Clock::now() + kStartTimeout;

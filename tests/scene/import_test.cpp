@@ -44,6 +44,44 @@ TEST(Import, ObjWithMtlMaterials) {
     EXPECT_GT(s.geometricNormal(1).z, 0.0);
 }
 
+// What Assimp 5.2 would do silently with an OBJ's materials is refused by name (a missing
+// .mtl, an undefined usemtl, a map_Kd option it drops) or said in a note (its fallback .mtl, a
+// usemtl in a file with no .mtl at all).
+TEST(ImportErrors, ObjMaterialsAssimpWouldDropSilently) {
+    test::TempDir dir;
+    const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    const std::string missing = dir.write("a.obj", "mtllib gone.mtl\n" + tri + "usemtl red\nf 1 2 3\n");
+    EXPECT_EQ(loadError(missing), missing + ":1: mtllib 'gone.mtl': no such file (nor " + dir.path("a.mtl") +
+                                      ", Assimp's fallback); its materials would all be grey");
+    // The fallback: the .obj's own name with .mtl.
+    dir.write("a.mtl", "newmtl red\nKd 0.5 0 0\n");
+    const Scene fb = loadScene(missing);
+    EXPECT_EQ(fb.materials[fb.triangleMaterial[0]].albedo, glm::vec3(0.5f, 0.f, 0.f));
+    ASSERT_EQ(fb.importNotes.size(), 1u);
+    EXPECT_EQ(fb.importNotes[0], missing + ":1: mtllib 'gone.mtl': no such file; read " + dir.path("a.mtl") +
+                                     " instead (Assimp's fallback)");
+    // A usemtl the .mtl does not define (Assimp makes it grey).
+    dir.write("m.mtl", "newmtl wall\nKd 0.5 0.5 0.5\n");
+    const std::string typo = dir.write("t.obj", "mtllib m.mtl\n" + tri + "usemtl wal\nf 1 2 3\n");
+    EXPECT_EQ(loadError(typo), typo + ":5: usemtl 'wal': no material of that name in " + dir.path("m.mtl"));
+    // Without any .mtl the faces are grey, and a note says so.
+    const std::string bare = dir.write("b.obj", tri + "usemtl wall\nf 1 2 3\n");
+    const Scene b = loadScene(bare);
+    ASSERT_EQ(b.importNotes.size(), 1u);
+    EXPECT_EQ(b.importNotes[0], bare + ":4: usemtl 'wall': the file names no .mtl, so its faces get the "
+                                       "default grey material");
+    // map_Kd options: -clamp (and -blendu/-blendv) are read; a scale, offset or tone option is not.
+    dir.write("s.mtl", "newmtl tex\nKd 1 1 1\nmap_Kd -clamp on -s 2 2 1 tex.png\n");
+    const std::string scaled = dir.write("s.obj", "mtllib s.mtl\n" + tri + "usemtl tex\nf 1 2 3\n");
+    EXPECT_EQ(loadError(scaled), dir.path("s.mtl") + ":3: map_Kd option '-s' is not supported (vdb_bake "
+                                 "reads -clamp, -blendu and -blendv); put a scale or offset into the "
+                                 "mesh's texture coordinates");
+    dir.write("s.mtl", "newmtl tex\nKd 1 1 1\n  MAP_KD -mm 0 2 tex.png\n");
+    EXPECT_EQ(loadError(scaled), dir.path("s.mtl") + ":3: map_Kd option '-mm' is not supported (vdb_bake "
+                                 "reads -clamp, -blendu and -blendv); put a scale or offset into the "
+                                 "mesh's texture coordinates");
+}
+
 TEST(Import, AsciiPly) {
     test::TempDir dir;
     std::string p = dir.write("s.ply",

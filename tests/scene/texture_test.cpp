@@ -155,14 +155,15 @@ TEST(Texture, ObjMapKdIsUprightAndRelativeToTheObj) {
 }
 
 // The texture is read while the job runs (tiles on demand), so an output over it is refused
-// before any work, as one over the scene or a mesh file, and the image is left as it was.
+// before any work, as one over the scene or a mesh file, and the image is left as it was; the
+// same for the OBJ's .mtl.
 TEST(Texture, OutputOverATextureIsRefused) {
     TempDir dir;
     writeCornerPng(dir.path("corners.png"));
     writeQuadObj(dir, "corners.png");
     dir.write("s.json", R"({"meshes": [{"file": "quad.obj", "material": {"albedo_texture": "corners.png"}}],
                            "point_lights": [{"position": [0.5, 0.5, 1], "power": 10}]})");
-    const std::string png = readBytes(dir.path("corners.png"));
+    const std::string png = readBytes(dir.path("corners.png")), mtl = readBytes(dir.path("quad.mtl"));
     const std::string view = " --eye 0.5,0.5,3 --target 0.5,0.5,0 --width 8 --height 8 --spp 1";
     struct Case {
         std::string args, message;
@@ -174,6 +175,8 @@ TEST(Texture, OutputOverATextureIsRefused) {
          "-o: @corners.png is also the texture of material 'DefaultMaterial'"},
         {"bake @s.json --photons 1000 -o @b.vdb --stats @corners.png",
          "--stats: @corners.png is also the texture of material 'DefaultMaterial'"},
+        {"bake @quad.obj --photons 1000 -o @b.vdb --stats @quad.mtl",
+         "--stats: @quad.mtl is also a material file (.mtl) of the scene"},
     };
     for (const auto& c : cases) {
         std::string a = c.args, m = c.message;
@@ -183,6 +186,7 @@ TEST(Texture, OutputOverATextureIsRefused) {
         EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
         EXPECT_NE(r.err.find(m), std::string::npos) << a << "\nstderr: " << r.err << "\nexpected: " << m;
         EXPECT_EQ(readBytes(dir.path("corners.png")), png) << a;
+        EXPECT_EQ(readBytes(dir.path("quad.mtl")), mtl) << a;
         EXPECT_FALSE(test::fileExists(dir.path("o.exr"))) << a;
         EXPECT_FALSE(test::fileExists(dir.path("b.vdb"))) << a;
     }

@@ -29,6 +29,8 @@ double BakeJobStats::photonsPerSecond() const {
 
 void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
     const std::string name = cacheBackendName(o.backend);
+    detail::checkOutputExtension(o.shardPath, "--shard", ".vdbshard", "a photon shard, read by `vdb_bake merge`");
+    detail::checkOutputExtension(o.dumpPath, "--dump-photons", ".vdb", "the dump is an OpenVDB points file");
     if (given.dumpLimit && o.dumpPath.empty())
         throw UsageError("--dump-limit: only with --dump-photons");
     if (o.dumpLimit < 1 || o.dumpLimit > kMaxDumpLimit)

@@ -1,7 +1,9 @@
 #include "vdb_bake/pipeline/job_support.h"
 
+#include <cctype>
 #include <cstdarg>
 #include <cstdio>
+#include <filesystem>
 
 #include "vdb_bake/pipeline/scene_job.h"
 #include "vdb_bake/util/atomic_file.h"
@@ -99,11 +101,22 @@ void checkDistinctOutputs(const std::vector<OutputFile>& outputs) {
                                     "the " + outputs[j].flag + " output");
 }
 
+void checkOutputExtension(const std::string& path, const std::string& flag, const char* extension,
+                          const char* what) {
+    if (path.empty()) return;
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    if (ext != extension)
+        throw UsageError(flag + ": " + path + " must end in " + extension + " (" + what + ")");
+}
+
 void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scene& scene) {
     for (const auto& o : outputs)
         for (const auto& in : scene.inputFiles)
             checkNotOverwriting(o.path, o.flag, in,
-                                in == scene.sourcePath ? "the scene file" : "a mesh file of the scene");
+                                in == scene.sourcePath                     ? "the scene file"
+                                : std::filesystem::path(in).extension() == ".mtl" ? "a material file (.mtl) of the scene"
+                                                                           : "a mesh file of the scene");
     // Image textures are read while the bake or render runs (OIIO's TextureSystem loads tiles on
     // demand), so an output must not replace one either (render -o albedo.png of its own texture).
     for (const auto& m : scene.materials)

@@ -93,6 +93,11 @@ struct OutputFile {
 void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scene& scene);
 /// Throws UsageError when two of @p outputs name the same file.
 void checkDistinctOutputs(const std::vector<OutputFile>& outputs);
+/// Throws UsageError naming @p flag when @p path (if given) does not end in @p extension (".vdb",
+/// ".vdbshard"; any letter case): Blender, Houdini and `merge` pick their reader by it, so a
+/// cache written as `out.png` would be a file no client opens as what it is. @p what names it.
+void checkOutputExtension(const std::string& path, const std::string& flag, const char* extension,
+                          const char* what);
 
 /// The process's memory now plus @p stageBytes the coming stages are estimated to add; throws
 /// BudgetError naming --memory-limit and @p what when over @p limit (0 = no limit).

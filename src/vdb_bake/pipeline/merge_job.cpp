@@ -199,6 +199,10 @@ PhotonRange resolveShardRange(const std::string& shardIndex, const std::string& 
 void validate(const MergeJobOptions& o, bool fileOptionsGiven) {
     if (o.shards.empty()) throw UsageError("merge: no shard files given");
     if (o.output.empty()) throw UsageError("-o: required (the merged .vdb, or with --partial a .vdbshard)");
+    if (o.partial)
+        detail::checkOutputExtension(o.output, "-o", ".vdbshard", "with --partial the merge writes a photon shard");
+    else
+        detail::checkOutputExtension(o.output, "-o", ".vdb", "the merged cache is an OpenVDB file");
     for (size_t i = 0; i < o.shards.size(); ++i) {
         for (size_t j = 0; j < i; ++j)
             if (o.shards[i] == o.shards[j] || samePath(o.shards[i], o.shards[j]))

@@ -102,6 +102,7 @@ void validate(const VoxelizeJobOptions& o) {
     // A negative count fails before anything is loaded; the grid decides the most.
     if (o.mipLevels < 0) validateMipLevels(o.mipLevels, kMaxResolution);
     validate(o.grid);
+    detail::checkOutputExtension(o.output, "-o", ".vdb", "the cache is an OpenVDB file");
 }
 
 namespace {

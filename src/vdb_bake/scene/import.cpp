@@ -287,6 +287,89 @@ void checkGlbContainer(const std::string& path) {
     }
 }
 
+std::string trimmed(const std::string& s) {
+    const size_t b = s.find_first_not_of(" \t\r");
+    if (b == std::string::npos) return "";
+    return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
+}
+
+// The keyword of an OBJ/MTL line (case-insensitive, as Assimp reads them) and the rest.
+bool keyword(const std::string& line, const char* word, std::string& rest) {
+    const std::string t = trimmed(line);
+    const size_t n = std::strlen(word);
+    if (t.size() <= n || !std::isspace(static_cast<unsigned char>(t[n]))) return false;
+    for (size_t i = 0; i < n; ++i)
+        if (std::tolower(static_cast<unsigned char>(t[i])) != std::tolower(static_cast<unsigned char>(word[i])))
+            return false;
+    rest = trimmed(t.substr(n));
+    return true;
+}
+
+// What Assimp 5.2 does with an OBJ's materials without a word, checked here first:
+// - a `mtllib` it cannot open (nor its fallback, the .obj's name with .mtl) leaves every face
+//   grey; here it is an error naming the line;
+// - `usemtl` of a name no .mtl defines gets a new grey material: an error when the file has
+//   .mtl files (a typo), a note when it has none (a bare mesh with group names);
+// - `map_Kd` options other than -clamp (scale, offset, boost, range...) are parsed and dropped:
+//   an error naming the option, since the texture would be placed or toned differently.
+// Returns the .mtl files read, so that no output may replace them.
+std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<std::string>& notes) {
+    std::ifstream in(path, std::ios::binary);
+    std::vector<std::string> libs;
+    std::set<std::string> defined;
+    std::vector<std::pair<size_t, std::string>> used;  // line, name
+    const fs::path dir = fs::path(path).parent_path();
+    std::string line, rest;
+    for (size_t lineNo = 1; std::getline(in, line); ++lineNo) {
+        if (line.empty() || (line[0] != 'm' && line[0] != 'u' && line[0] != 'M' && line[0] != 'U' &&
+                             line[0] != ' ' && line[0] != '\t'))
+            continue;
+        if (keyword(line, "usemtl", rest)) {
+            used.emplace_back(lineNo, rest);
+            continue;
+        }
+        if (!keyword(line, "mtllib", rest)) continue;
+        const std::string where = path + ":" + std::to_string(lineNo) + ": mtllib '" + rest + "'";
+        std::error_code ec;
+        fs::path lib = fs::path(rest).is_absolute() ? fs::path(rest) : dir / rest;
+        if (!fs::is_regular_file(lib, ec)) {
+            const fs::path fallback = path.substr(0, path.size() - 3) + "mtl";
+            if (!fs::is_regular_file(fallback, ec))
+                throw InputError(where + ": no such file (nor " + fallback.string() +
+                                 ", Assimp's fallback); its materials would all be grey");
+            notes.push_back(where + ": no such file; read " + fallback.string() + " instead (Assimp's fallback)");
+            lib = fallback;
+        }
+        const std::string mtl = lib.lexically_normal().string();
+        libs.push_back(mtl);
+        std::ifstream m(mtl, std::ios::binary);
+        if (!m) throw InputError(mtl + ": cannot open for reading (" + where + ")");
+        std::string mline;
+        for (size_t mNo = 1; std::getline(m, mline); ++mNo) {
+            if (keyword(mline, "newmtl", rest)) defined.insert(rest);
+            if (!keyword(mline, "map_Kd", rest)) continue;
+            std::istringstream tokens(rest);
+            for (std::string tok; tokens >> tok && tok.size() > 1 && tok[0] == '-';) {
+                std::string arg;
+                if ((tok == "-clamp" || tok == "-blendu" || tok == "-blendv") && (tokens >> arg)) continue;
+                throw InputError(mtl + ":" + std::to_string(mNo) + ": map_Kd option '" + tok +
+                                 "' is not supported (vdb_bake reads -clamp, -blendu and -blendv); "
+                                 "put a scale or offset into the mesh's texture coordinates");
+            }
+        }
+    }
+    for (const auto& [lineNo, name] : used)
+        if (!defined.count(name)) {
+            const std::string where = path + ":" + std::to_string(lineNo) + ": usemtl '" + name + "'";
+            if (!libs.empty())
+                throw InputError(where + ": no material of that name in " + libs.front() +
+                                 (libs.size() > 1 ? " or the other .mtl files" : ""));
+            notes.push_back(where + ": the file names no .mtl, so its faces get the default grey material");
+            break;  // one note for the file
+        }
+    return libs;
+}
+
 Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     checkReadable(path);
     if (!isMeshExtension(path))
@@ -312,6 +395,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     // into without end.
     Scene gltfLights;
     if (isGltf) readGltfLightsAndCameras(path, transform, gltfLights);
+    std::vector<std::string> objNotes, mtlFiles;
+    if (!isGltf) mtlFiles = checkObjMaterials(path, objNotes);
     Assimp::Importer importer;
     keepOnlyObjAndGltf(importer);
     // Keep points and lines out of the mesh list; we only want triangles.
@@ -331,6 +416,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     Scene scene;
     scene.sourcePath = path;
     scene.inputFiles.push_back(path);
+    scene.inputFiles.insert(scene.inputFiles.end(), mtlFiles.begin(), mtlFiles.end());
+    scene.importNotes = std::move(objNotes);
     std::vector<unsigned> uvSet;  // per material: the UV set its texture reads
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
