@@ -14,6 +14,11 @@ option(VDB_BAKE_BUILD_BENCH "Build the Google Benchmark programs" ON)
 set(VDB_BAKE_SANITIZE "" CACHE STRING
     "Sanitizers for vdb_bake's own code: address,undefined | thread | empty (none)")
 option(VDB_BAKE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+option(VDB_BAKE_BUILD_PYTHON "Build the Python module (python/, pybind11)" ON)
+# An instrumented module cannot be loaded into an uninstrumented interpreter.
+if(VDB_BAKE_SANITIZE OR VDB_BAKE_FUZZ)
+    set(VDB_BAKE_BUILD_PYTHON OFF)
+endif()
 
 # Sanitizers instrument vdb_bake's code (library, CLI, tests); the Debian libraries are not
 # instrumented. scripts/sanitize.sh builds and runs them.
@@ -74,6 +79,9 @@ target_compile_options(vdb_bake_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
 
 add_subdirectory(src)
 add_subdirectory(tools/vdb_bake)
+if(VDB_BAKE_BUILD_PYTHON)
+    add_subdirectory(python)
+endif()
 
 # Installed CMake package: find_package(vdb_bake) -> vdb_bake::vdb_bake (README "Using the
 # library"). The config finds the dependencies again, OpenVDB through the module directory

@@ -15,6 +15,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/scene/embree_scene.cpp
     vdb_bake/scene/lights.cpp
     vdb_bake/scene/texture.cpp
+    vdb_bake/scene/scene_arrays.cpp
     vdb_bake/cache/cache.cpp
     vdb_bake/cache/normal_cluster.cpp
     vdb_bake/cache/display_grids.cpp
@@ -58,6 +59,8 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/pipeline/slice_job.cpp
     vdb_bake/pipeline/merge_job.cpp
     vdb_bake/pipeline/stats_json.cpp
+    vdb_bake/pipeline/query_job.cpp
+    vdb_bake/pipeline/save_bake_job.cpp
 )
 target_include_directories(vdb_bake_lib PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
@@ -72,6 +75,13 @@ target_link_libraries(vdb_bake_lib
             $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> CGAL::CGAL
             Blosc::blosc)
 set_target_properties(vdb_bake_lib PROPERTIES OUTPUT_NAME vdb_bake EXPORT_NAME vdb_bake)
+# The Python module (python/) links the static library into a shared object, so its code must
+# be position independent. -fno-semantic-interposition keeps GCC inlining and optimising calls
+# between the library's own functions as it does without -fPIC (nothing interposes them).
+if(VDB_BAKE_BUILD_PYTHON)
+    set_target_properties(vdb_bake_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    target_compile_options(vdb_bake_lib PRIVATE -fno-semantic-interposition)
+endif()
 # A sanitizer build's library needs the sanitizer runtime wherever it is linked.
 if(VDB_BAKE_SANITIZE)
     target_link_options(vdb_bake_lib INTERFACE -fsanitize=${VDB_BAKE_SANITIZE})

@@ -5,6 +5,7 @@ add_executable(vdb_bake_tests
     scene/ply_test.cpp
     scene/texture_test.cpp
     scene/light_import_test.cpp
+    scene/scene_arrays_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
     voxelize/pieces_test.cpp
@@ -25,6 +26,7 @@ add_executable(vdb_bake_tests
     util/memory_budget_test.cpp
     pipeline/memory_estimate_test.cpp
     pipeline/jobs_test.cpp
+    pipeline/query_job_test.cpp
     integration/cli_test.cpp
     integration/interrupt_test.cpp
     integration/data_loss_test.cpp
@@ -204,9 +206,14 @@ endforeach()
 # The Blender add-on (tools/blender/vdb_bake_addon, issue #19): installed from its zip into bpy,
 # both operators on a room built in the test, a Cycles frame of the import against vdb_bake's
 # direct render (tests/integration/blender_addon_test.py states the tolerances).
+# With the Python module built, the test also bakes through it (the add-on's module path).
+set(_addon_module_dir "")
+if(VDB_BAKE_BUILD_PYTHON)
+    set(_addon_module_dir ${PROJECT_BINARY_DIR}/python)
+endif()
 add_test(NAME clients.blender_addon
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_addon.sh
-            ${CMAKE_CURRENT_BINARY_DIR}/blender_addon $<TARGET_FILE:vdb_bake>)
+            ${CMAKE_CURRENT_BINARY_DIR}/blender_addon $<TARGET_FILE:vdb_bake> ${_addon_module_dir})
 set_tests_properties(clients.blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # The round trip of issue #19: a room with a point light, a spot, a sun through a window, a
@@ -267,3 +274,21 @@ set_tests_properties(install.find_package PROPERTIES TIMEOUT 600)
 find_program(LAYOUT_PYTHON3 python3 REQUIRED)
 add_test(NAME layout.folder_includes
     COMMAND ${LAYOUT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.py ${PROJECT_SOURCE_DIR})
+
+# The Python module (python/, issue #20): pytest over tests/python with Debian's interpreter
+# (the one the module is built for), the module's directory on PYTHONPATH. The C++ query helper
+# answers the same points with single lookups for test_query.py. python.bpy imports the module
+# into Blender's python (bpy venv; skipped, exit 77, only where bpy cannot be installed).
+if(VDB_BAKE_BUILD_PYTHON)
+    add_executable(vdb_bake_query_points python/query_points.cpp)
+    target_link_libraries(vdb_bake_query_points PRIVATE vdb_bake_lib vdb_bake_warnings)
+    add_dependencies(vdb_bake_tests vdb_bake_query_points vdb_bake_python)
+    add_test(NAME python.pytest
+        COMMAND ${VDB_BAKE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.pytest PROPERTIES TIMEOUT 600
+        ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;VDB_BAKE_SOURCE_DIR=${PROJECT_SOURCE_DIR};VDB_BAKE_EXE=$<TARGET_FILE:vdb_bake>;VDB_BAKE_QUERY_POINTS=$<TARGET_FILE:vdb_bake_query_points>")
+    add_test(NAME python.bpy
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run_bpy_module.sh ${PROJECT_BINARY_DIR}/python)
+    set_tests_properties(python.bpy PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()

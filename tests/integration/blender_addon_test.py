@@ -28,6 +28,7 @@ region from 4.2 % to 6.8 %, inside 10 %), while a wrong grid (the albedo `color`
 by name above), a wrong emission strength (a factor k or density_value) or a wrong axis fails it.
 """
 import math
+import time
 import os
 import subprocess
 import sys
@@ -290,3 +291,43 @@ check(abs(face_on) <= 0.03, f"the face-on back wall differs by {100 * face_on:.2
 print(f"blender add-on: installed from its zip, baked and imported, imported again (import only); "
       f"Cycles vs vdb_bake direct: mean {100 * (ma / mb - 1):+.1f} %, worst of 4 x 4 regions "
       f"{100 * worst:.1f} %, face-on {100 * face_on:+.2f} %")
+
+# --- operator 1 again, through the vdb_bake Python module (issue #20) ---------------------------
+# With the module's folder in the preferences the add-on bakes in Blender's own process (no
+# executable needed) and writes the same bake: every lookup of the two files agrees bit for bit.
+if len(sys.argv) > 3:
+    module_dir = os.path.abspath(sys.argv[3])
+    prefs.module_dir = module_dir
+    prefs.executable = os.path.join(work, "no_such_vdb_bake")  # the module path must not need it
+    cli_output = settings.output
+    settings.output = os.path.join(work, "bake_module.vdb")
+    result = bpy.ops.vdb_bake.bake("INVOKE_DEFAULT")
+    check(result == {"FINISHED"}, result)
+    import vdb_bake as module  # noqa: E402  (the add-on put module_dir on sys.path)
+    check(os.path.dirname(os.path.abspath(module.__file__)) == module_dir, module.__file__)
+    check(settings.progress == 1.0 and settings.status.startswith("baked "), (settings.progress, settings.status))
+    meta_m = read_file_metadata(settings.output)
+    for key in ("scene_hash", "photons", "seed", "resolution", "voxel_size", "radius", "emission_grid"):
+        check(meta_m[key] == meta[key], (key, meta_m[key], meta[key]))
+    check(meta_m["command_line"].startswith("python"), meta_m["command_line"])
+    scene_m = module.Scene.load(os.path.join(work, "bake_module_scene.glb"))
+    a_cache = module.Cache.load(cli_output, scene_m)
+    b_cache = module.Cache.load(settings.output, scene_m)
+    rng = np.random.default_rng(2)
+    lo, hi = (np.asarray(b) for b in scene_m.bounds)
+    pts = (lo + rng.random((100000, 3)) * (hi - lo)).astype(np.float32)
+    nrm = rng.normal(size=(100000, 3))
+    nrm = (nrm / np.linalg.norm(nrm, axis=1, keepdims=True)).astype(np.float32)
+    ea, eb = a_cache.query(pts, nrm), b_cache.query(pts, nrm)
+    check(np.array_equal(ea, eb), "the module's bake differs from the CLI's")
+    check(np.count_nonzero(ea.any(axis=1)) > 1000, "the compared lookups are all black")
+    # Cancelling (Esc) stops the module's bake without a file: ModuleBake.cancel.
+    from vdb_bake_addon.bake_process import ModuleBake  # noqa: E402
+    stopped = os.path.join(work, "bake_cancelled.vdb")
+    mb = ModuleBake(module, os.path.join(work, "bake_module_scene.glb"), stopped, 48, 10**9)
+    while mb.poll() and mb.fraction <= 0.08:  # until photons are being traced
+        time.sleep(0.05)
+    mb.cancel()
+    check(mb.returncode == 130 and not os.path.exists(stopped), (mb.returncode, mb.error))
+    print(f"blender add-on through the python module {module.__file__}: the same bake as the CLI's "
+          f"({np.count_nonzero(ea.any(axis=1))} lit lookups equal), cancel leaves no file")

@@ -3,7 +3,7 @@
 # Exit 77 (ctest SKIP_RETURN_CODE) only when install-bpy.sh recorded that bpy cannot be
 # installed on this machine; a venv that is simply missing is a failure.
 # Blender's user scripts (where the add-on is installed) go to WORK_DIR, not ~/.config.
-# Usage: run_blender_addon.sh WORK_DIR VDB_BAKE_EXECUTABLE
+# Usage: run_blender_addon.sh WORK_DIR VDB_BAKE_EXECUTABLE [PYTHON_MODULE_DIR]
 set -euo pipefail
 . "$(dirname "$0")/bpy_venv.sh"  # BPY_PYTHON, or exit 77 / 1
 rm -rf "$1"

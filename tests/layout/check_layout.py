@@ -36,6 +36,15 @@ def main(root: pathlib.Path) -> int:
             elif ORDER.index(target) > ORDER.index(folder):
                 problems.append(f"{path.relative_to(root)}: {folder}/ includes {target}/, which comes "
                                 f"after it in the data flow")
+    # The Python module (python/) binds the library; like the CLI it is outside it, so it
+    # never includes the CLI and the library never includes it.
+    for path in sorted((root / "python").glob("*.cpp")):
+        if re.search(r'#\s*include\s+"(\.\./)*tools/', path.read_text(encoding="utf-8")):
+            problems.append(f"{path.relative_to(root)} includes the CLI (tools/)")
+    for path in sorted(lib.rglob("*")):
+        if path.suffix in (".h", ".cpp") and re.search(r'#\s*include\s+[<"](\.\./)*python/',
+                                                       path.read_text(encoding="utf-8")):
+            problems.append(f"{path.relative_to(root)} includes the Python module (python/)")
     for p in problems:
         print("layout:", p)
     print(f"layout: {len(folders)} folders checked, {len(problems)} problem(s)")

@@ -336,6 +336,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
         work.photons = (o.photons.last ? o.photons.last : o.photons.photons) - o.photons.first;
         work.photonHits = hits;
         work.save = !o.voxelize.output.empty();
+        work.albedo = o.keepAlbedo;
         work.dumpLimit = o.dumpPath.empty() ? 0 : o.dumpLimit;
         work.maxDepth = o.photons.maxDepth;
         work.rounds = o.photons.targetError > 0.0;
@@ -394,7 +395,8 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
         if (!o.dumpPath.empty()) dump = std::make_unique<PhotonDump>(o.dumpLimit);
         std::optional<PhotonAccumulator> shardSums;
         r.cache = std::make_unique<OctreeCache>(bakeOctree(
-            scene, rt, lights, o, context, report, st, output.empty() ? nullptr : &albedo,
+            scene, rt, lights, o, context, report, st,
+            output.empty() && !o.keepAlbedo ? nullptr : &albedo,
             dump.get(), o.shardPath.empty() ? nullptr : &shardSums));
         if (shardSums) {
             const ShardHeader header = shardHeaderFor(scene, *r.cache, o, st.radius, *shardSums);
@@ -433,6 +435,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
             st.dump.stride = dump->stride();
             st.dump.truncated = dump->truncated();
         }
+        if (o.keepAlbedo) r.clusterAlbedo = std::move(albedo);
     }
     st.threads = jobThreads();
     st.seconds.total = secondsSince(t0);

@@ -36,6 +36,10 @@ struct BakeJobOptions {
     /// photons.last) of photons.photons and write their sums here instead of a cache
     /// (voxelize.output stays empty). Empty: a normal bake.
     std::string shardPath;
+    /// Octree: keep the clusters' albedo in BakeJobResult::clusterAlbedo (12 bytes a cluster),
+    /// so the bake can be saved later with its display grids (pipeline/save_bake_job.h; the
+    /// Python module's Cache.save). Without it the albedo is computed only to write `output`.
+    bool keepAlbedo = false;
 };
 
 /// Throws UsageError naming the flag: out-of-range values and options that do not apply to
@@ -99,6 +103,9 @@ struct BakeJobResult {
     std::unique_ptr<OctreeCache> cache;  ///< octree backend
     PhotonMapBake map;                   ///< kd-tree backends
     BakeJobStats stats;
+    /// Octree with BakeJobOptions::keepAlbedo: each cluster's albedo in cache order (the
+    /// display grids' `color`); else empty.
+    std::vector<openvdb::Vec3f> clusterAlbedo;
 
     /// The irradiance source the renderer queries (the bake must outlive it). @p filter and
     /// @p mipBias apply to the octree cache only.

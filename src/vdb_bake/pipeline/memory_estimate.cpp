@@ -571,7 +571,7 @@ struct OctreePlan {
 double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) {
     Replay r;
     r.addPages(kStageCodeBytes);
-    replayVoxelize(r, p.levels[0], p.triangles, work.save, work.threads);
+    replayVoxelize(r, p.levels[0], p.triangles, work.save || work.albedo, work.threads);
     double dumpPoints = 0.0;
     Block kept;
     if (work.photons > 0) {

@@ -70,6 +70,7 @@ struct OctreeWork {
     uint64_t photons = 0;     ///< photons traced into the cache; 0 = voxelize only
     double photonHits = 0.0;  ///< surface hits they make in total (expectedPhotonHits)
     bool save = true;         ///< written with saveCache (cluster grids and display grids)
+    bool albedo = false;      ///< the cluster albedo is kept without saving (keepAlbedo)
     uint64_t dumpLimit = 0;   ///< --dump-photons limit; 0 = no dump
     int maxDepth = 100;       ///< hits per photon at most (the dump is bounded by photons x this)
     bool query = false;       ///< rendered: the query table of level 0 is built

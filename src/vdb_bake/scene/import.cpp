@@ -136,6 +136,8 @@ Material convertMaterial(const aiMaterial* am, bool isGltf) {
     return m;
 }
 
+}  // namespace
+
 void validateMaterial(const std::string& path, const Material& m) {
     for (int k = 0; k < 3; ++k) {
         if (!std::isfinite(m.albedo[k]) || m.albedo[k] < 0.f || m.albedo[k] > 1.f)
@@ -145,6 +147,8 @@ void validateMaterial(const std::string& path, const Material& m) {
                              "' has negative or non-finite emission");
     }
 }
+
+namespace {
 
 // Assimp 5.2 does not read KHR_materials_emissive_strength, so it is taken from the glTF JSON
 // (the .gltf file itself or the JSON chunk of a .glb). Index i is glTF material i, which is also

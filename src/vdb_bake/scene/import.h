@@ -25,6 +25,10 @@ Scene loadScene(const std::string& path);
 /// Loads a JSON scene file (see docs/SCENE_FORMAT.md). Unknown keys are errors.
 Scene loadSceneJson(const std::string& path);
 
+/// Throws InputError "@p where: material 'NAME' has albedo outside [0, 1]" (or negative or
+/// non-finite emission): the rule every importer applies to a material.
+void validateMaterial(const std::string& where, const Material& m);
+
 /// True when @p path has an extension importMesh understands.
 bool isMeshExtension(const std::string& path);
 

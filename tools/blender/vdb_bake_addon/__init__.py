@@ -7,15 +7,17 @@ legacy add-on). Set the vdb_bake executable in the add-on's preferences. The pan
 3D Viewport's sidebar (N), tab "vdb_bake"; both operators are also in File > Import.
 docs/USER_GUIDE.md, "Opening a bake in Blender", explains what they do.
 """
+import importlib
 import os
 import shutil
+import sys
 import tempfile
 import time
 
 import bpy
 from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
-from .bake_process import BakeProcess, bake_command
+from .bake_process import BakeProcess, ModuleBake, bake_command
 from .volume_import import BakeImportError, import_bake
 
 bl_info = {
@@ -46,10 +48,20 @@ class VDBBAKE_AddonPreferences(bpy.types.AddonPreferences):
         description="Path to the vdb_bake program (empty: `vdb_bake` on the PATH)")
     threads: IntProperty(name="Threads", default=0, min=0, max=65536,
                          description="vdb_bake --threads (0 = all cores)")
+    use_module: BoolProperty(
+        name="Use the Python module", default=True,
+        description="Bake in Blender's process with `import vdb_bake` when it can be imported "
+                    "(no Extra arguments); otherwise run the executable")
+    module_dir: StringProperty(
+        name="Python module folder", subtype="DIR_PATH", default="",
+        description="Folder holding the vdb_bake module (BUILD/python of a vdb_bake build); "
+                    "empty: Blender's own module path")
 
     def draw(self, context):
         self.layout.prop(self, "executable")
         self.layout.prop(self, "threads")
+        self.layout.prop(self, "use_module")
+        self.layout.prop(self, "module_dir")
 
 
 class VDBBAKE_Settings(bpy.types.PropertyGroup):
@@ -81,6 +93,21 @@ def _resolve_executable(context):
     return exe
 
 
+def _import_module(context):
+    """The vdb_bake Python module, or None when it is off or cannot be imported (the CLI is
+    used then)."""
+    prefs = addon_prefs(context)
+    if prefs is not None and not prefs.use_module:
+        return None
+    folder = bpy.path.abspath(prefs.module_dir) if prefs and prefs.module_dir else ""
+    if folder and os.path.isdir(folder) and folder not in sys.path:
+        sys.path.insert(0, folder)
+    try:
+        return importlib.import_module("vdb_bake")
+    except ImportError:
+        return None
+
+
 def _output_path(settings):
     path = settings.output or "//vdb_bake/bake.vdb"
     if path.startswith("//") and not bpy.data.filepath:
@@ -93,7 +120,9 @@ class _BakeJob:
 
     def __init__(self, context):
         s = context.scene.vdb_bake
-        exe = _resolve_executable(context)
+        # Extra arguments are CLI flags: only the executable takes them.
+        module = None if s.extra_args.strip() else _import_module(context)
+        exe = None if module else _resolve_executable(context)
         self.output = _output_path(s)
         os.makedirs(os.path.dirname(self.output), exist_ok=True)
         self.scene_file = os.path.splitext(self.output)[0] + "_scene.glb"
@@ -105,9 +134,16 @@ class _BakeJob:
         if res != {"FINISHED"} or not os.path.isfile(self.scene_file):
             raise RuntimeError(f"glTF export to {self.scene_file} failed")
         prefs = addon_prefs(context)
-        cmd = bake_command(exe, self.scene_file, self.output, s.resolution, s.photons, s.seed,
-                           prefs.threads if prefs else 0, s.extra_args.split())
-        self.process = BakeProcess(cmd)
+        threads = prefs.threads if prefs else 0
+        if module:
+            self.engine = f"python module {module.__file__}"
+            self.process = ModuleBake(module, self.scene_file, self.output, s.resolution,
+                                      s.photons, s.seed, threads)
+        else:
+            self.engine = exe
+            cmd = bake_command(exe, self.scene_file, self.output, s.resolution, s.photons, s.seed,
+                               threads, s.extra_args.split())
+            self.process = BakeProcess(cmd)
 
 
 def _finish(op, context, job):

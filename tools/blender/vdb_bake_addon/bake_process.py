@@ -112,3 +112,92 @@ class BakeProcess:
             self._proc.send_signal(signal.SIGTERM if os.name == "posix" else signal.SIGINT)
         self._proc.wait()
         self.poll()
+
+
+class _Cancelled(Exception):
+    """Raised in the bake's progress callable to stop it (vdb_bake then leaves no file)."""
+
+
+class ModuleBake:
+    """The same interface as BakeProcess for a bake run in Blender's own process by the vdb_bake
+    Python module (``import vdb_bake``, python/ of the vdb_bake build) instead of the CLI:
+    vdb_bake.bake() runs on a thread (it releases the GIL while it works, so Blender stays
+    responsive), its progress(stage, done, total) calls become ``fraction`` and ``status``,
+    cancel() makes the next progress call raise, which stops the bake without leaving a file.
+    ``error`` is vdb_bake's one-line message as the CLI prints it (``vdb_bake: error: ...``)."""
+
+    def __init__(self, module, scene, output, resolution, photons, seed=1, threads=0):
+        self.cmd = ["import vdb_bake", "bake", scene, "-o", output]
+        self.fraction = 0.0
+        self.status = "starting vdb_bake (python module)"
+        self.returncode = None
+        self.error = None
+        self.stdout_lines = []
+        self.stderr_lines = []
+        self.fractions = []
+        self._events = queue.Queue()
+        self._cancel = threading.Event()
+        self._done = None  # (returncode, error) once the thread ends
+        self._thread = threading.Thread(
+            target=self._run, args=(module, scene, output, int(resolution), int(photons), int(seed), int(threads)),
+            daemon=True)
+        self._thread.start()
+
+    def _progress(self, stage, done, total):
+        if self._cancel.is_set():
+            raise _Cancelled()
+        self._events.put((stage, done, total))
+
+    def _run(self, module, scene, output, resolution, photons, seed, threads):
+        try:
+            cache = module.bake(module.Scene.load(scene), photons=photons, resolution=resolution,
+                                seed=seed, threads=threads, output=output, progress=self._progress)
+            info = cache.info
+            self.stdout_lines.append(f"baked {output}: {info['voxels']} voxels, {info['clusters']} clusters, "
+                                     f"{info['photons']} photons")
+            self._done = (0, None)
+        except _Cancelled:
+            self._done = (130, "vdb_bake: interrupted (cancelled)")
+        except module.Error as e:
+            self._done = (2 if isinstance(e, module.UsageError) else 1, f"vdb_bake: error: {e}")
+        except Exception as e:  # an internal failure: still one line
+            self._done = (1, f"vdb_bake: error: {e}")
+
+    def _set(self, fraction, status):
+        if fraction > self.fraction:
+            self.fraction = fraction
+            self.fractions.append(fraction)
+        self.status = status
+
+    def _parse(self, stage, done, total):
+        if stage == "photons" and total:
+            lo, hi = _PHOTONS
+            pct = int(100 * done / total)
+            self._set(lo + (hi - lo) * done / total, f"tracing photons: {pct}%")
+        elif total and done == total and stage in _STAGE_END:
+            self._set(_STAGE_END[stage], f"{stage} done")
+        elif done == total and stage in _STAGE_END:  # a stage without a count has ended
+            self._set(_STAGE_END[stage], f"{stage} done")
+
+    def poll(self):
+        while True:
+            try:
+                self._parse(*self._events.get_nowait())
+            except queue.Empty:
+                break
+        if self.returncode is None and self._done is not None:
+            self._thread.join()
+            while not self._events.empty():
+                self._parse(*self._events.get_nowait())
+            self.returncode, self.error = self._done
+            if self.returncode == 0:
+                self._set(1.0, "bake finished")
+            elif self.error:
+                self.stderr_lines.append(self.error)
+        return self.returncode is None
+
+    def cancel(self):
+        """Stops the bake at its next progress report (within ~0.1 s) and waits for it."""
+        self._cancel.set()
+        self._thread.join()
+        self.poll()

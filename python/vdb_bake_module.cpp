@@ -1,0 +1,688 @@
+// The Python module `vdb_bake` (pybind11): scenes from files or numpy arrays, bakes, caches,
+// queries and renders, each a call of a pipeline job (src/vdb_bake/pipeline/). This file only
+// converts arguments and results and runs the jobs so that Python stays responsive: a long job
+// (bake, cache load, render) runs on a worker thread with the GIL released while the calling
+// thread waits in slices of kPollSeconds, taking the GIL back to deliver progress and warnings
+// to Python and to run PyErr_CheckSignals(); a Ctrl-C (KeyboardInterrupt) or an exception of
+// the progress callable fires the job's Interrupter, so the job stops at its next check and
+// leaves no file (util/interrupt.h, AtomicOutput).
+//
+// Errors: vdb_bake.Error (a RuntimeError) carries the library's one-line message, the one the
+// CLI prints after "vdb_bake: error: "; vdb_bake.InputError (bad files) and
+// vdb_bake.UsageError (bad arguments; also a ValueError) derive from it.
+//
+// Units as in the library: positions in world units, irradiance W/m^2, radiance W/(sr m^2),
+// point-light power W, spot intensity W/sr, directional irradiance W/m^2.
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <csignal>
+#include <deque>
+#include <exception>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vdb_bake/cache/display_grids.h"
+#include "vdb_bake/pipeline/bake_job.h"
+#include "vdb_bake/pipeline/load_bake_job.h"
+#include "vdb_bake/pipeline/query_job.h"
+#include "vdb_bake/pipeline/render_job.h"
+#include "vdb_bake/pipeline/save_bake_job.h"
+#include "vdb_bake/pipeline/scene_job.h"
+#include "vdb_bake/pipeline/stats_json.h"
+#include "vdb_bake/scene/scene_arrays.h"
+#include "vdb_bake/version.h"
+
+namespace py = pybind11;
+using namespace vdb_bake;
+
+namespace {
+
+constexpr double kPollSeconds = 0.05;
+
+PyObject* gError = nullptr;
+PyObject* gInputError = nullptr;
+PyObject* gUsageError = nullptr;
+
+// ---- running a job ---------------------------------------------------------------------------
+
+/// Collects what a job reports (any thread) until the calling thread hands it to Python.
+class QueuedObserver : public JobObserver {
+public:
+    struct Event {
+        enum Kind { Begin, Progress, End, Warning } kind;
+        std::string text;
+        uint64_t done = 0, total = 0;
+    };
+    void warning(const std::string& line) override { push({Event::Warning, line}); }
+    void beginProgress(const std::string& label, uint64_t total) override {
+        std::lock_guard<std::mutex> lock(mMutex);
+        mLabel = label;
+        mTotal = total;
+        mEvents.push_back({Event::Begin, label, 0, total});
+    }
+    void progress(uint64_t done) override {
+        std::lock_guard<std::mutex> lock(mMutex);
+        // Only the latest count of a stage matters: replace a queued one.
+        if (!mEvents.empty() && mEvents.back().kind == Event::Progress)
+            mEvents.back().done = done;
+        else
+            mEvents.push_back({Event::Progress, mLabel, done, mTotal});
+    }
+    void endProgress(bool completed) override {
+        std::lock_guard<std::mutex> lock(mMutex);
+        mEvents.push_back({Event::End, mLabel, completed ? mTotal : 0, mTotal});
+    }
+    std::deque<Event> take() {
+        std::lock_guard<std::mutex> lock(mMutex);
+        std::deque<Event> out;
+        out.swap(mEvents);
+        return out;
+    }
+
+private:
+    void push(Event e) {
+        std::lock_guard<std::mutex> lock(mMutex);
+        mEvents.push_back(std::move(e));
+    }
+    std::mutex mMutex;
+    std::deque<Event> mEvents;
+    std::string mLabel;
+    uint64_t mTotal = 0;
+};
+
+/// Hands queued events to Python (GIL held). Returns false when Python raised (the error is
+/// left set).
+bool deliver(QueuedObserver& observer, const py::object& progress) {
+    for (const auto& e : observer.take()) {
+        if (e.kind == QueuedObserver::Event::Warning) {
+            if (PyErr_WarnEx(PyExc_UserWarning, e.text.c_str(), 1) != 0) return false;
+            continue;
+        }
+        if (progress.is_none()) continue;
+        // progress(stage, done, total): total 0 = a stage that cannot count its work; done ==
+        // total at its end.
+        try {
+            if (e.kind == QueuedObserver::Event::Begin) progress(e.text, 0, e.total);
+            else if (e.kind == QueuedObserver::Event::Progress) progress(e.text, e.done, e.total);
+            else if (e.done == e.total) progress(e.text, e.total, e.total);
+        } catch (py::error_already_set& err) {
+            err.restore();
+            return false;
+        }
+    }
+    return true;
+}
+
+/// Runs job(context) on a worker thread (see the top of the file) and returns its result; a
+/// Python exception raised meanwhile (KeyboardInterrupt, an error of @p progress) interrupts
+/// the job and is re-raised once it has stopped. Call with the GIL held.
+template <typename Job>
+auto runJob(int threads, const py::object& progress, Job&& job) -> decltype(job(JobContext{})) {
+    using Result = decltype(job(JobContext{}));
+    Interrupter interrupter;
+    QueuedObserver observer;
+    JobContext context;
+    context.observer = &observer;
+    context.interrupter = &interrupter;
+    context.threads = threads;
+    context.commandLine = "python: import vdb_bake";
+
+    std::optional<Result> result;
+    std::exception_ptr failure;
+    std::mutex mutex;
+    std::condition_variable finished;
+    bool done = false;
+    PyObject *type = nullptr, *value = nullptr, *trace = nullptr;  // the Python error, if any
+    {
+        py::gil_scoped_release release;
+        std::thread worker([&] {
+            try {
+                result.emplace(job(context));
+            } catch (...) {
+                failure = std::current_exception();
+            }
+            std::lock_guard<std::mutex> lock(mutex);
+            done = true;
+            finished.notify_all();
+        });
+        for (;;) {
+            bool stop;
+            {
+                std::unique_lock<std::mutex> lock(mutex);
+                finished.wait_for(lock, std::chrono::duration<double>(kPollSeconds), [&] { return done; });
+                stop = done;
+            }
+            py::gil_scoped_acquire acquire;
+            if (!type) {
+                if (!deliver(observer, progress) || PyErr_CheckSignals() != 0) {
+                    PyErr_Fetch(&type, &value, &trace);
+                    interrupter.interrupt(SIGINT);
+                }
+            }
+            if (stop) break;
+        }
+        worker.join();
+    }
+    if (type) {
+        PyErr_Restore(type, value, trace);
+        throw py::error_already_set();
+    }
+    if (failure) std::rethrow_exception(failure);
+    if (!deliver(observer, progress)) throw py::error_already_set();
+    return std::move(*result);
+}
+
+// ---- arguments -------------------------------------------------------------------------------
+
+glm::vec3 vec3(const py::handle& h, const std::string& what) {
+    std::vector<float> v;
+    try {
+        v = h.cast<std::vector<float>>();
+    } catch (const py::cast_error&) {
+        throw UsageError(what + ": must be 3 numbers");
+    }
+    if (v.size() != 3) throw UsageError(what + ": must be 3 numbers, got " + std::to_string(v.size()));
+    return {v[0], v[1], v[2]};
+}
+
+/// Reads the keys of @p d, refusing unknown ones (an unknown option is an error, STYLE.md).
+class Keys {
+public:
+    Keys(const py::handle& h, std::string what) : mWhat(std::move(what)) {
+        if (!py::isinstance<py::dict>(h)) throw UsageError(mWhat + ": must be a dict");
+        mDict = h.cast<py::dict>();
+    }
+    bool has(const char* key) {
+        mUsed.push_back(key);
+        return mDict.contains(key);
+    }
+    py::object get(const char* key) { return mDict[key]; }
+    glm::vec3 vec(const char* key, glm::vec3 fallback) {
+        return has(key) ? vec3(get(key), mWhat + "." + key) : fallback;
+    }
+    void finish() const {
+        for (auto item : mDict) {
+            const std::string k = py::str(item.first);
+            if (std::find(mUsed.begin(), mUsed.end(), k) == mUsed.end()) {
+                std::string known;
+                for (const auto& u : mUsed) known += (known.empty() ? "" : ", ") + u;
+                throw UsageError(mWhat + ": unknown key '" + k + "' (known: " + known + ")");
+            }
+        }
+    }
+
+private:
+    std::string mWhat;
+    py::dict mDict;
+    std::vector<std::string> mUsed;
+};
+
+/// A C-contiguous (N, @p columns) array of @p T, or UsageError naming @p what (no copy is made,
+/// so the caller's array is read or written in place).
+template <typename T>
+py::array checkedArray(const py::handle& h, const std::string& what, py::ssize_t columns,
+                       const char* dtypeName) {
+    if (!py::isinstance<py::array>(h))
+        throw UsageError(what + ": must be a numpy array (N, " + std::to_string(columns) + ") of " + dtypeName);
+    py::array a = py::reinterpret_borrow<py::array>(h);
+    const bool shapeOk = columns == 0 ? a.ndim() == 1 : (a.ndim() == 2 && a.shape(1) == columns);
+    if (!a.dtype().is(py::dtype::of<T>()) || !shapeOk || !(a.flags() & py::array::c_style)) {
+        std::string shape;
+        for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+        throw UsageError(what + ": must be a C-contiguous " +
+                         (columns ? "(N, " + std::to_string(columns) + ")" : std::string("(N,)")) + " " +
+                         dtypeName + " array, got " + std::string(py::str(a.dtype())) + " (" + shape + ")" +
+                         (a.flags() & py::array::c_style ? "" : " not C-contiguous") +
+                         " (convert with numpy.ascontiguousarray(a, dtype=numpy." + dtypeName + "))");
+    }
+    return a;
+}
+
+// ---- the classes -----------------------------------------------------------------------------
+
+using ScenePtr = std::shared_ptr<const Scene>;
+
+/// A bake in memory and the scene it lights (the renderer needs both).
+struct PyCache {
+    ScenePtr scene;
+    BakeJobResult bake;
+};
+
+ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object materialIndices,
+                         py::object materials, py::object pointLights, py::object spotLights,
+                         py::object directionalLights, py::object environment, py::object cameras,
+                         double metersPerUnit, const std::string& name) {
+    SceneArrays a;
+    a.name = name;
+    const py::array v = checkedArray<float>(vertices, "vertices", 3, "float32");
+    const py::array t = checkedArray<uint32_t>(triangles, "triangles", 3, "uint32");
+    a.vertices = static_cast<const float*>(v.data());
+    a.vertexCount = size_t(v.shape(0));
+    a.triangles = static_cast<const uint32_t*>(t.data());
+    a.triangleCount = size_t(t.shape(0));
+    py::array m;
+    if (!materialIndices.is_none()) {
+        m = checkedArray<uint32_t>(materialIndices, "material_indices", 0, "uint32");
+        if (size_t(m.shape(0)) != a.triangleCount)
+            throw UsageError("material_indices: " + std::to_string(m.shape(0)) + " rows for " +
+                             std::to_string(a.triangleCount) + " triangles");
+        a.materialIndices = static_cast<const uint32_t*>(m.data());
+    }
+    if (materials.is_none()) {
+        a.materials.emplace_back("default");
+    } else {
+        size_t i = 0;
+        for (const py::handle& h : materials) {
+            Keys k(h, "materials[" + std::to_string(i++) + "]");
+            Material mat(k.has("name") ? k.get("name").cast<std::string>() : "material" + std::to_string(i - 1));
+            mat.albedo = k.vec("albedo", mat.albedo);
+            mat.emission = k.vec("emission", mat.emission);
+            k.finish();
+            a.materials.push_back(mat);
+        }
+    }
+    size_t i = 0;
+    for (const py::handle& h : pointLights) {
+        Keys k(h, "point_lights[" + std::to_string(i++) + "]");
+        PointLight l;
+        if (k.has("name")) l.name = k.get("name").cast<std::string>();
+        l.position = k.vec("position", l.position);
+        l.power = k.vec("power", l.power);
+        k.finish();
+        a.pointLights.push_back(l);
+    }
+    i = 0;
+    for (const py::handle& h : spotLights) {
+        Keys k(h, "spot_lights[" + std::to_string(i++) + "]");
+        SpotLight l;
+        if (k.has("name")) l.name = k.get("name").cast<std::string>();
+        l.position = k.vec("position", l.position);
+        l.direction = k.vec("direction", l.direction);
+        l.intensity = k.vec("intensity", l.intensity);
+        if (k.has("inner_angle")) l.innerAngle = k.get("inner_angle").cast<float>();
+        if (k.has("outer_angle")) l.outerAngle = k.get("outer_angle").cast<float>();
+        k.finish();
+        a.spotLights.push_back(l);
+    }
+    i = 0;
+    for (const py::handle& h : directionalLights) {
+        Keys k(h, "directional_lights[" + std::to_string(i++) + "]");
+        DirectionalLight l;
+        if (k.has("name")) l.name = k.get("name").cast<std::string>();
+        l.direction = k.vec("direction", l.direction);
+        l.irradiance = k.vec("irradiance", l.irradiance);
+        k.finish();
+        a.directionalLights.push_back(l);
+    }
+    if (!environment.is_none()) a.environment.radiance = vec3(environment, "environment");
+    i = 0;
+    for (const py::handle& h : cameras) {
+        Keys k(h, "cameras[" + std::to_string(i) + "]");
+        Camera c;
+        c.name = k.has("name") ? k.get("name").cast<std::string>() : "camera" + std::to_string(i);
+        c.eye = k.vec("eye", c.eye);
+        c.target = k.vec("target", c.target);
+        c.up = k.vec("up", c.up);
+        if (k.has("fov")) c.fovDegrees = k.get("fov").cast<float>();
+        k.finish();
+        a.cameras.push_back(c);
+        ++i;
+    }
+    a.metersPerUnit = metersPerUnit;
+    py::gil_scoped_release release;
+    return std::make_shared<const Scene>(sceneFromArrays(a));
+}
+
+py::dict cacheInfo(const PyCache& c) {
+    py::dict d;
+    d["cache_backend"] = cacheBackendName(c.bake.backend);
+    if (c.bake.cache) {
+        const CacheInfo& i = c.bake.cache->info;
+        d["voxel_size"] = i.voxelSize;
+        d["resolution"] = i.resolution;
+        d["scene_file"] = i.sceneFile;
+        d["scene_hash"] = i.sceneHash;
+        d["meters_per_unit"] = i.metersPerUnit;
+        d["vdb_bake_version"] = i.version;
+        d["photons"] = i.photons;
+        d["radius"] = i.radius;
+        d["seed"] = i.seed;
+        d["max_depth"] = i.maxDepth;
+        d["mip_levels"] = c.bake.cache->mipLevelCount();
+        d["voxels"] = c.bake.cache->voxelCount();
+        d["clusters"] = c.bake.cache->clusters().size();
+    } else {
+        const BakeJobStats& s = c.bake.stats;
+        d["scene_file"] = s.scene;
+        d["photons"] = s.photonsEmitted;
+        d["seed"] = s.seed;
+        d["max_depth"] = s.maxDepth;
+        d["knn"] = s.knn;
+        d["stored_points"] = s.photonsStored;
+    }
+    d["irradiance_units"] = "W/m^2";
+    return d;
+}
+
+CameraSelection cameraSelection(const py::object& camera) {
+    CameraSelection s;
+    if (camera.is_none()) return s;
+    if (py::isinstance<py::str>(camera)) {
+        s.name = camera.cast<std::string>();
+        return s;
+    }
+    Keys k(camera, "camera");
+    if (k.has("eye")) s.eye = vec3(k.get("eye"), "camera.eye");
+    if (k.has("target")) s.target = vec3(k.get("target"), "camera.target");
+    if (k.has("up")) s.up = vec3(k.get("up"), "camera.up");
+    if (k.has("fov")) s.fovDegrees = k.get("fov").cast<double>();
+    k.finish();
+    if (!s.eye || !s.target) throw UsageError("camera: a dict needs both 'eye' and 'target'");
+    return s;
+}
+
+uint64_t count(long long v, const char* flag) {
+    if (v < 0) throw UsageError(std::string(flag) + ": must not be negative");
+    return uint64_t(v);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(vdb_bake, m) {
+    m.doc() = "vdb_bake: diffuse global illumination baked into sparse octree textures on "
+              "OpenVDB trees.\n\nScene.load / Scene.from_arrays -> bake() -> Cache (query, save) "
+              "-> render(). Units: world units for positions, W/m^2 for irradiance, "
+              "W/(sr m^2) for radiance. Errors are vdb_bake.Error with the CLI's one-line "
+              "message; Ctrl-C stops a long call (KeyboardInterrupt) without leaving a file.";
+    m.attr("__version__") = kVersion;
+
+    gError = PyErr_NewExceptionWithDoc("vdb_bake.Error",
+                                       "A vdb_bake error; str(e) is the CLI's one-line message.",
+                                       PyExc_RuntimeError, nullptr);
+    gInputError = PyErr_NewExceptionWithDoc("vdb_bake.InputError",
+                                            "A file that cannot be read or written, or bad contents.",
+                                            gError, nullptr);
+    py::tuple usageBases = py::make_tuple(py::handle(gError), py::handle(PyExc_ValueError));
+    gUsageError = PyErr_NewExceptionWithDoc("vdb_bake.UsageError",
+                                            "An argument out of range or inconsistent with the others.",
+                                            usageBases.ptr(), nullptr);
+    m.add_object("Error", py::handle(gError));
+    m.add_object("InputError", py::handle(gInputError));
+    m.add_object("UsageError", py::handle(gUsageError));
+    py::register_exception_translator([](std::exception_ptr p) {
+        try {
+            if (p) std::rethrow_exception(p);
+        } catch (const Interrupted& e) {
+            // Only reached when the job was interrupted without a Python error (not expected:
+            // runJob re-raises the KeyboardInterrupt itself).
+            PyErr_SetString(PyExc_KeyboardInterrupt, e.what());
+        } catch (const UsageError& e) {
+            PyErr_SetString(gUsageError, e.what());
+        } catch (const InputError& e) {
+            PyErr_SetString(gInputError, e.what());
+        } catch (const Error& e) {
+            PyErr_SetString(gError, e.what());
+        }
+    });
+
+    py::class_<Scene, std::shared_ptr<Scene>>(m, "Scene",
+        "A scene: world-space triangles with diffuse materials, lights and cameras.")
+        .def_static("load", [](const std::string& path) {
+                return runJob(0, py::none(), [&](const JobContext& c) {
+                    return std::make_shared<Scene>(loadSceneJob(path, c));
+                });
+            }, py::arg("path"),
+            "Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb). Raises InputError "
+            "naming the file.")
+        .def_static("from_arrays", [](py::array vertices, py::array triangles, py::object materialIndices,
+                                      py::object materials, py::object pointLights, py::object spotLights,
+                                      py::object directionalLights, py::object environment,
+                                      py::object cameras, double metersPerUnit, const std::string& name) {
+                return std::const_pointer_cast<Scene>(sceneFromPython(
+                    vertices, triangles, materialIndices, materials, pointLights, spotLights,
+                    directionalLights, environment, cameras, metersPerUnit, name));
+            },
+            py::arg("vertices"), py::arg("triangles"), py::arg("material_indices") = py::none(),
+            py::arg("materials") = py::none(), py::arg("point_lights") = py::list(),
+            py::arg("spot_lights") = py::list(), py::arg("directional_lights") = py::list(),
+            py::arg("environment") = py::none(), py::arg("cameras") = py::list(),
+            py::arg("meters_per_unit") = 1.0, py::arg("name") = "<arrays>",
+            "A scene from arrays, copied: vertices (V, 3) float32 world space; triangles (T, 3) "
+            "uint32 vertex indices, counter-clockwise = front; material_indices (T,) uint32 "
+            "(None: all material 0); materials: dicts {name, albedo (0..1 per channel), emission "
+            "(W/(sr m^2))}; point_lights: {name, position, power (W)}; spot_lights: {name, "
+            "position, direction, intensity (W/sr), inner_angle, outer_angle (radians)}; "
+            "directional_lights: {name, direction (of travel), irradiance (W/m^2)}; environment: "
+            "radiance (W/(sr m^2)) or None; cameras: {name, eye, target, up, fov (degrees along "
+            "the shorter image axis)}. Zero-area triangles are dropped (skipped_degenerate). "
+            "Raises InputError naming the array and row.")
+        .def_property_readonly("source", [](const Scene& s) { return s.sourcePath; },
+                               "The file the scene was loaded from (or the from_arrays name).")
+        .def_property_readonly("triangle_count", &Scene::triangleCount)
+        .def_property_readonly("vertex_count", [](const Scene& s) { return s.positions.size(); })
+        .def_property_readonly("skipped_degenerate", [](const Scene& s) { return s.skippedDegenerate; },
+                               "Zero-area triangles dropped at import.")
+        .def_property_readonly("meters_per_unit", [](const Scene& s) { return s.metersPerUnit; })
+        .def_property_readonly("cameras", [](const Scene& s) {
+                std::vector<std::string> names;
+                for (const auto& c : s.cameras) names.push_back(c.name);
+                return names;
+            }, "Names of the scene's cameras, in order (render's default is the first).")
+        .def_property_readonly("bounds", [](const Scene& s) {
+                const Bounds b = s.bounds();
+                return py::make_tuple(py::make_tuple(b.lo.x, b.lo.y, b.lo.z),
+                                      py::make_tuple(b.hi.x, b.hi.y, b.hi.z));
+            }, "((xmin, ymin, zmin), (xmax, ymax, zmax)), world units.")
+        .def_property_readonly("content_hash", &Scene::contentHash,
+                               "64-bit hash of geometry, materials and lights (a cache's scene_hash).")
+        .def("__repr__", [](const Scene& s) {
+            return "<vdb_bake.Scene '" + s.sourcePath + "': " + std::to_string(s.triangleCount()) +
+                   " triangles>";
+        });
+
+    py::class_<PyCache, std::shared_ptr<PyCache>>(m, "Cache",
+        "A bake in memory: the octree cache (or a kd-tree photon map read from a file) and the "
+        "scene it lights.")
+        .def_static("load", [](const std::string& path, std::shared_ptr<Scene> scene, int knn, int threads,
+                               py::object progress) {
+                if (!scene) throw UsageError("scene: a Scene is needed (the cache is checked against it)");
+                auto c = std::make_shared<PyCache>();
+                c->scene = scene;
+                c->bake = runJob(threads, progress, [&](const JobContext& ctx) {
+                    return loadBakeJob(path, *scene, knn, ctx);
+                });
+                return c;
+            }, py::arg("path"), py::arg("scene"), py::arg("knn") = 50, py::arg("threads") = 0,
+            py::arg("progress") = py::none(),
+            "Reads a bake (octree or kd-tree .vdb) of scene; refused (InputError) when it was "
+            "baked from another scene. knn: photons per k-NN estimate of a kdtree-knn bake.")
+        .def("save", [](const PyCache& c, const std::string& path, bool halfFloats, const std::string& gridStyle) {
+                CacheWriteOptions w;
+                w.half = halfFloats;
+                w.gridStyle = parseGridStyle(gridStyle);
+                runJob(0, py::none(), [&](const JobContext& ctx) {
+                    saveBakeJob(c.bake, path, w, ctx);
+                    return 0;
+                });
+            }, py::arg("path"), py::arg("half") = false, py::arg("grid_style") = "blender",
+            "Writes the octree cache as a .vdb (atomically: no file on error or Ctrl-C), with the "
+            "display grids (density, emission, color or Cd: grid_style 'blender' or 'houdini'); "
+            "half stores float grids as 16-bit. A cache read by Cache.load has no albedo, so its "
+            "file has no color and emission grids.")
+        .def_property_readonly("info", [](const PyCache& c) { return cacheInfo(c); },
+            "The cache's metadata as a dict (keys as in the file, docs/CACHE_FORMAT.md): "
+            "cache_backend, voxel_size (world units), resolution, scene_file, scene_hash, "
+            "meters_per_unit, photons, radius (world units), seed, max_depth, mip_levels, voxels, "
+            "clusters.")
+        .def_property_readonly("stats", [](const PyCache& c) {
+                return py::module_::import("json").attr("loads")(statsJson(c.bake.stats));
+            }, "The bake's stats as a dict: the JSON of `vdb_bake bake --stats` (for a loaded "
+               "cache, what the file records and the read time).")
+        .def_property_readonly("backend", [](const PyCache& c) { return cacheBackendName(c.bake.backend); })
+        .def_property_readonly("scene", [](const PyCache& c) { return std::const_pointer_cast<Scene>(c.scene); })
+        .def("query", [](const PyCache& c, py::object points, py::object normals, const std::string& filter,
+                         py::object footprints, float mipBias, int threads, py::object out) {
+                const py::array p = checkedArray<float>(points, "points", 3, "float32");
+                const py::array n = checkedArray<float>(normals, "normals", 3, "float32");
+                const size_t count = size_t(p.shape(0));
+                if (size_t(n.shape(0)) != count)
+                    throw UsageError("normals: " + std::to_string(n.shape(0)) + " rows for " +
+                                     std::to_string(count) + " points");
+                py::array f;
+                if (!footprints.is_none()) {
+                    f = checkedArray<float>(footprints, "footprints", 0, "float32");
+                    if (size_t(f.shape(0)) != count)
+                        throw UsageError("footprints: " + std::to_string(f.shape(0)) + " rows for " +
+                                         std::to_string(count) + " points");
+                }
+                py::array result;
+                if (out.is_none()) {
+                    result = py::array_t<float>({py::ssize_t(count), py::ssize_t(3)});
+                } else {
+                    result = checkedArray<float>(out, "out", 3, "float32");
+                    if (size_t(result.shape(0)) != count)
+                        throw UsageError("out: " + std::to_string(result.shape(0)) + " rows for " +
+                                         std::to_string(count) + " points");
+                    if (!result.writeable()) throw UsageError("out: the array is read-only");
+                }
+                QueryJobOptions o;
+                o.filter = parseCacheFilter(filter);
+                o.mipBias = mipBias;
+                JobContext ctx;
+                ctx.threads = threads;
+                const auto* pp = static_cast<const openvdb::Vec3f*>(p.data());
+                const auto* nn = static_cast<const openvdb::Vec3f*>(n.data());
+                const float* ff = footprints.is_none() ? nullptr : static_cast<const float*>(f.data());
+                auto* oo = static_cast<openvdb::Vec3f*>(result.mutable_data());
+                {
+                    py::gil_scoped_release release;
+                    queryJob(c.bake, pp, nn, ff, oo, count, o, ctx);
+                }
+                return result;
+            },
+            py::arg("points"), py::arg("normals"), py::arg("filter") = "nearest",
+            py::arg("footprints") = py::none(), py::arg("mip_bias") = 0.f, py::arg("threads") = 0,
+            py::arg("out") = py::none(),
+            "Irradiance (W/m^2) at points, world space, on the side of the surface the unit "
+            "normals point to: (N, 3) float32 C-contiguous arrays, read in place (others are "
+            "refused, naming the argument: convert with numpy.ascontiguousarray(a, "
+            "dtype=numpy.float32)). Returns an (N, 3) float32 array (written into out when "
+            "given). filter: 'nearest' (the voxel holding the point, as render's default), "
+            "'trilinear' (level 0) or 'mip' (footprints (N,) float32: the world-space width of "
+            "the ray cone per point; mip_bias levels added). Black where no cluster matches. "
+            "Runs without the GIL on threads threads (0 = all cores); identical at any count.")
+        .def("__repr__", [](const PyCache& c) {
+            std::string s = std::string("<vdb_bake.Cache ") + cacheBackendName(c.bake.backend);
+            if (c.bake.cache)
+                s += ": " + std::to_string(c.bake.cache->voxelCount()) + " voxels, " +
+                     std::to_string(c.bake.cache->clusters().size()) + " clusters";
+            return s + ">";
+        });
+
+    m.def("bake", [](std::shared_ptr<Scene> scene, long long photons, int resolution, double voxelSize,
+                     double radius, int maxDepth, long long seed, int mipLevels, double targetError,
+                     int threads, py::object output, bool halfFloats, const std::string& gridStyle,
+                     py::object stats, py::object progress) {
+            if (!scene) throw UsageError("scene: a Scene is needed");
+            BakeJobOptions o;
+            o.photons.photons = count(photons, "--photons");
+            o.voxelize.grid.resolution = resolution;
+            o.voxelize.grid.voxelSize = voxelSize;
+            o.photons.radius = radius;
+            o.photons.maxDepth = maxDepth;
+            o.photons.seed = count(seed, "--seed");
+            o.photons.targetError = targetError;
+            o.voxelize.mipLevels = mipLevels;
+            o.voxelize.file.half = halfFloats;
+            o.voxelize.file.gridStyle = parseGridStyle(gridStyle);
+            if (!output.is_none()) o.voxelize.output = py::str(output);
+            if (!stats.is_none()) o.statsPath = py::str(stats);
+            o.keepAlbedo = true;  // so Cache.save writes the display grids
+            BakeOptionsGiven given;
+            given.grid = resolution != 256 || voxelSize != 0.0;
+            given.mipLevels = mipLevels != 0;
+            given.fileStyle = halfFloats || gridStyle != "blender";
+            validate(o, given);
+            auto c = std::make_shared<PyCache>();
+            c->scene = scene;
+            c->bake = runJob(threads, progress, [&](const JobContext& ctx) { return bakeJob(*scene, o, ctx); });
+            return c;
+        },
+        py::arg("scene"), py::arg("photons") = 1000000, py::arg("resolution") = 256,
+        py::arg("voxel_size") = 0.0, py::arg("radius") = 0.0, py::arg("max_depth") = 100,
+        py::arg("seed") = 1, py::arg("mip_levels") = 0, py::arg("target_error") = 0.0,
+        py::arg("threads") = 0, py::arg("output") = py::none(), py::arg("half") = false,
+        py::arg("grid_style") = "blender", py::arg("stats") = py::none(),
+        py::arg("progress") = py::none(),
+        "Bakes scene into an octree cache, as `vdb_bake bake`: voxelize at resolution voxels "
+        "along the longest axis (or voxel_size world units), trace photons photons (seed; "
+        "max_depth hits each; radius world units, 0 = automatic; target_error > 0: rounds until "
+        "the estimated relative error is below it, photons at most), build mip_levels MIP "
+        "levels. output: also write the .vdb (atomically; half, grid_style as Cache.save); "
+        "stats: also write the stats JSON. threads: 0 = all cores (the result is identical at "
+        "any count). progress(stage: str, done: int, total: int) is called on the calling "
+        "thread (total 0: a stage that cannot count). Ctrl-C raises KeyboardInterrupt within "
+        "~0.1 s and leaves no file.");
+
+    m.def("render", [](std::shared_ptr<Scene> scene, std::shared_ptr<PyCache> cache, py::object camera,
+                       const std::string& mode, int spp, int width, int height, int shadeSpp,
+                       int gatherRays, int lightSamples, int pathDepth, long long seed,
+                       const std::string& filter, py::object mipBias, int threads, py::object output,
+                       bool halfFloats, py::object progress) {
+            if (!scene) throw UsageError("scene: a Scene is needed");
+            RenderJobOptions o;
+            o.render.mode = parseRenderMode(mode);
+            o.render.spp = spp;
+            o.render.width = width;
+            o.render.height = height;
+            o.render.shadeSpp = shadeSpp;
+            o.render.gatherRays = gatherRays;
+            o.render.lightSamples = lightSamples;
+            o.render.maxDepth = pathDepth;
+            o.render.seed = count(seed, "--seed");
+            o.camera = cameraSelection(camera);
+            o.filter = parseCacheFilter(filter);
+            if (!mipBias.is_none()) o.mipBias = mipBias.cast<double>();
+            if (!output.is_none()) {
+                if (py::isinstance<py::str>(output)) o.outputs.push_back(output.cast<std::string>());
+                else o.outputs = output.cast<std::vector<std::string>>();
+            }
+            o.half = halfFloats;
+            RenderJobResult r = runJob(threads, progress, [&](const JobContext& ctx) {
+                if (cache) {
+                    if (cache->scene.get() != scene.get() &&
+                        cache->scene->contentHash() != scene->contentHash())
+                        throw UsageError("cache: it was baked from another scene");
+                    return renderJob(*scene, cache->bake, o, ctx);
+                }
+                return renderJob(*scene, o, ctx);
+            });
+            auto* image = new std::vector<float>(std::move(r.image.rgb));
+            py::capsule owner(image, [](void* v) { delete static_cast<std::vector<float>*>(v); });
+            return py::array_t<float>({py::ssize_t(r.image.height), py::ssize_t(r.image.width), py::ssize_t(3)},
+                                      image->data(), owner);
+        },
+        py::arg("scene"), py::arg("cache") = nullptr, py::arg("camera") = py::none(),
+        py::arg("mode") = "gather", py::arg("spp") = 64, py::arg("width") = 512, py::arg("height") = 512,
+        py::arg("shade_spp") = 0, py::arg("gather_rays") = 4, py::arg("light_samples") = 1,
+        py::arg("path_depth") = 64, py::arg("seed") = 1, py::arg("filter") = "nearest",
+        py::arg("mip_bias") = py::none(), py::arg("threads") = 0, py::arg("output") = py::none(),
+        py::arg("half") = false, py::arg("progress") = py::none(),
+        "Renders scene from cache, as `vdb_bake render`, and returns the image as an (height, "
+        "width, 3) float32 array of linear radiance, W/(sr m^2), top row first. camera: None "
+        "(the scene's first), a camera name, or a dict {eye, target, up, fov (degrees)}. mode: "
+        "'direct', 'gather' or 'path' (no cache). cache None: bake in memory first with bake()'s "
+        "defaults (or path trace). output: also write these .png/.exr files (half: .exr as "
+        "half). Other options as the CLI's flags. Ctrl-C raises KeyboardInterrupt and leaves "
+        "no file.");
+}

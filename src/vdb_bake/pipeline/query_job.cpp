@@ -1,0 +1,66 @@
+#include "vdb_bake/pipeline/query_job.h"
+
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/util/error.h"
+
+namespace vdb_bake {
+
+void validate(const QueryJobOptions& o, const BakeJobResult& bake, bool haveFootprints) {
+    if (o.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
+        throw UsageError(std::string("--filter ") + cacheFilterName(o.filter) +
+                         ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
+    if (o.mipBias != 0.f && o.filter != CacheFilter::Mip)
+        throw UsageError("--mip-bias: applies to --filter mip only");
+    if (!(std::abs(o.mipBias) <= kMaxMipBias))
+        throw UsageError("--mip-bias: must be in [-16, 16] levels");
+    if (o.filter == CacheFilter::Mip) {
+        if (bake.cache && bake.cache->mipLevelCount() == 0)
+            throw UsageError("--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
+        if (!haveFootprints)
+            throw UsageError("--filter mip: needs a footprint per point (the ray cone's width)");
+    } else if (haveFootprints) {
+        throw UsageError(std::string("footprints: only used with --filter mip, not ") +
+                         cacheFilterName(o.filter));
+    }
+}
+
+void queryJob(const BakeJobResult& bake, const openvdb::Vec3f* p, const openvdb::Vec3f* n,
+              const float* footprint, openvdb::Vec3f* out, size_t count,
+              const QueryJobOptions& options, const JobContext& context) {
+    using namespace detail;
+    runJob(context, [&] { validate(options, bake, footprint != nullptr); },
+           [&](std::chrono::steady_clock::time_point, const JobReport&) {
+               const std::unique_ptr<IrradianceSource> source =
+                   bake.source(options.filter, options.mipBias);
+               // One lookup per worker thread, made on its first chunk (a CacheQuery owns an
+               // accessor and its batch buffers).
+               tbb::enumerable_thread_specific<std::unique_ptr<IrradianceLookup>> lookups(
+                   [&] { return source->makeLookup(); });
+               const size_t chunks = (count + kQueryChunk - 1) / kQueryChunk;
+               tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1),
+                                 [&](const tbb::blocked_range<size_t>& range) {
+                   IrradianceLookup& lookup = *lookups.local();
+                   for (size_t c = range.begin(); c != range.end(); ++c) {
+                       checkInterrupt(context.interrupter);
+                       const size_t first = c * kQueryChunk;
+                       const size_t m = std::min(kQueryChunk, count - first);
+                       if (footprint)
+                           lookup.lookupFiltered(p + first, n + first, footprint + first,
+                                                 out + first, m);
+                       else
+                           lookup.lookupBatch(p + first, n + first, out + first, m);
+                   }
+               });
+               return 0;
+           });
+}
+
+}  // namespace vdb_bake

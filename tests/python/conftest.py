@@ -1,0 +1,39 @@
+"""Shared fixtures of the Python module's tests (tests/python, run by ctest `python.pytest`):
+the source tree, the vdb_bake CLI and the C++ query helper come from the environment ctest
+sets (tests/CMakeLists.txt)."""
+import os
+import pathlib
+
+import pytest
+
+import vdb_bake
+
+SOURCE_DIR = pathlib.Path(os.environ.get("VDB_BAKE_SOURCE_DIR", pathlib.Path(__file__).parents[2]))
+CORNELL = SOURCE_DIR / "data" / "cornell" / "cornell.json"
+
+
+@pytest.fixture(scope="session")
+def cornell_scene():
+    return vdb_bake.Scene.load(str(CORNELL))
+
+
+@pytest.fixture(scope="session")
+def cornell_bake(cornell_scene):
+    """A small Cornell bake with MIP levels, kept for the session."""
+    return vdb_bake.bake(cornell_scene, photons=50000, resolution=48, mip_levels=2, seed=3)
+
+
+@pytest.fixture
+def cli():
+    exe = os.environ.get("VDB_BAKE_EXE")
+    if not exe:
+        pytest.fail("VDB_BAKE_EXE is not set (run through ctest: python.pytest)")
+    return exe
+
+
+@pytest.fixture
+def query_helper():
+    exe = os.environ.get("VDB_BAKE_QUERY_POINTS")
+    if not exe:
+        pytest.fail("VDB_BAKE_QUERY_POINTS is not set (run through ctest: python.pytest)")
+    return exe

@@ -1,0 +1,81 @@
+"""Errors reach Python as vdb_bake.Error subclasses carrying the one-line message the CLI prints
+after "vdb_bake: error: " (checked against the CLI itself for the same input)."""
+import subprocess
+
+import numpy as np
+import pytest
+
+import vdb_bake
+
+
+def cli_error(cli, *args):
+    run = subprocess.run([cli, *args], capture_output=True, text=True)
+    assert run.returncode != 0
+    line = run.stderr.strip().splitlines()[-1]
+    assert line.startswith("vdb_bake: error: "), line
+    return line[len("vdb_bake: error: "):]
+
+
+def test_missing_scene_is_the_cli_message(cli, tmp_path):
+    missing = str(tmp_path / "nope.json")
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.Scene.load(missing)
+    assert str(e.value) == cli_error(cli, "bake", missing, "-o", str(tmp_path / "o.vdb"))
+    assert str(e.value) == missing + ": no such file"
+    assert isinstance(e.value, vdb_bake.Error) and isinstance(e.value, RuntimeError)
+
+
+@pytest.mark.parametrize("kwargs, flags, error", [
+    (dict(resolution=1), ["--resolution", "1"], vdb_bake.UsageError),
+    (dict(threads=-1), ["--threads", "-1"], vdb_bake.UsageError),
+    (dict(max_depth=0), ["--max-depth", "0"], vdb_bake.UsageError),
+    (dict(resolution=16, mip_levels=99), ["--resolution", "16", "--mip-levels", "99"], vdb_bake.UsageError),
+    (dict(stats="/dev/null/x.json"), ["--stats", "/dev/null/x.json"], vdb_bake.InputError),
+])
+def test_bad_options_are_errors_with_the_cli_message(cli, cornell_scene, tmp_path, kwargs, flags, error):
+    out = str(tmp_path / "o.vdb")
+    with pytest.raises(error) as e:
+        vdb_bake.bake(cornell_scene, photons=1000, output=out, **kwargs)
+    assert str(e.value) == cli_error(cli, "bake", cornell_scene.source, "-o", out, "--photons", "1000", *flags)
+    assert isinstance(e.value, ValueError) == (error is vdb_bake.UsageError)
+    assert not list(tmp_path.iterdir())  # no output anywhere
+
+
+def test_values_the_cli_refuses_while_parsing_get_the_librarys_message(cornell_scene):
+    # The CLI's flag parser refuses `--photons 0` itself ("must be a whole number >= 1"); a
+    # Python int reaches the library, whose check names the same flag.
+    with pytest.raises(vdb_bake.UsageError, match=r"^--photons: must be >= 1$"):
+        vdb_bake.bake(cornell_scene, photons=0)
+    with pytest.raises(vdb_bake.UsageError, match=r"^--photons: must not be negative$"):
+        vdb_bake.bake(cornell_scene, photons=-5)
+    with pytest.raises(vdb_bake.UsageError, match=r"^--mode"):
+        vdb_bake.render(cornell_scene, mode="ray")
+    with pytest.raises(vdb_bake.UsageError, match=r"^--camera"):
+        vdb_bake.render(cornell_scene, camera="nope", mode="path", spp=1, width=4, height=4)
+
+
+def test_a_cache_of_another_scene_is_refused(cli, cornell_bake, tmp_path):
+    path = str(tmp_path / "c.vdb")
+    cornell_bake.save(path)
+    v = np.float32([[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    other = vdb_bake.Scene.from_arrays(v, np.uint32([[0, 1, 2]]),
+                                       point_lights=[{"position": (0, 0, 1), "power": (1, 1, 1)}])
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.Cache.load(path, other)
+    assert str(e.value).startswith(path + ": cache was baked from a different scene")
+
+
+def test_bad_arrays_name_the_array_and_row():
+    v = np.float32([[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    light = [{"position": (0, 0, 1), "power": (1, 1, 1)}]
+    with pytest.raises(vdb_bake.InputError, match=r"^<arrays>: triangles: row 0 references vertex 3 of 3$"):
+        vdb_bake.Scene.from_arrays(v, np.uint32([[0, 1, 3]]), point_lights=light)
+    with pytest.raises(vdb_bake.UsageError, match=r"^triangles: must be a C-contiguous \(N, 3\) uint32 array, got int64"):
+        vdb_bake.Scene.from_arrays(v, np.array([[0, 1, 2]]), point_lights=light)
+    with pytest.raises(vdb_bake.UsageError, match=r"^materials\[0\]: unknown key 'colour'"):
+        vdb_bake.Scene.from_arrays(v, np.uint32([[0, 1, 2]]), materials=[{"colour": (1, 0, 0)}])
+    with pytest.raises(vdb_bake.InputError, match=r"^<arrays>: scene has no lights"):
+        s = vdb_bake.Scene.from_arrays(v, np.uint32([[0, 1, 2]]))
+        vdb_bake.bake(s, photons=100, resolution=4)
+    with pytest.raises(vdb_bake.UsageError, match=r"^point_lights\[0\].power: must be 3 numbers, got 2$"):
+        vdb_bake.Scene.from_arrays(v, np.uint32([[0, 1, 2]]), point_lights=[{"power": (1, 2)}])
