@@ -1,7 +1,7 @@
 // The batched query of the Python module (pipeline/query_job.h, Cache.query) against the C++
 // batched lookup it is built on (CacheQuery::lookupBatch), over the same million points: the
 // Cornell box baked with the bake defaults (resolution 256, 1e6 photons), points from real ray
-// hits (primary hits of the main camera at 512x512 jittered pixels, then 4 cosine gather-ray
+// hits (primary hits of the main camera at 1024x1024 jittered pixels, then 4 cosine gather-ray
 // hits each, the first 10^6 of those, shuffled: no coherence between consecutive points).
 //
 // Also writes the cache, the points and the C++ answers to VDB_BAKE_BENCH_QUERY_DIR (default
@@ -47,7 +47,7 @@ struct Fixture {
         const glm::vec3 f = glm::normalize(cam.target - cam.eye);
         const glm::vec3 r = glm::normalize(glm::cross(f, cam.up)), u = glm::cross(r, f);
         const float t = std::tan(glm::radians(cam.fovDegrees) * 0.5f);
-        const int W = 512;
+        const int W = 1024;
         Rng rng(5, 0);
         auto facing = [&](uint32_t tri, const glm::vec3& d) {
             glm::vec3 nn = rt.normal(tri);
@@ -108,8 +108,7 @@ void check(benchmark::State& state, const std::vector<openvdb::Vec3f>& out) {
     for (const auto& e : out) black += (e[0] + e[1] + e[2] == 0.f);
     state.counters["points"] = double(out.size());
     state.counters["black_fraction"] = double(black) / double(out.size());
-    state.counters["ns_per_point"] = benchmark::Counter(
-        double(out.size()) * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+    state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(out.size()));  // points/s
 }
 
 // The C++ batched lookup on one thread, in the query job's chunks.
