@@ -4,6 +4,7 @@
 #include "vdb_bake/cache/mip.h"
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <random>
 
@@ -394,8 +395,28 @@ TEST(Mip, TrilinearAgreesWithTheNearestLookupAtVoxelCentresAndWhereItFindsASurfa
     EXPECT_GT(found, 4900);
 }
 
+// @p c without its pieces: the same voxels and clusters, no split clusters.
+OctreeCache withoutPieces(const OctreeCache& c) {
+    std::vector<Coord> voxels;
+    std::vector<size_t> offsets{0};
+    std::vector<Cluster> clusters;
+    for (auto it = c.indexGrid().tree().cbeginValueOn(); it; ++it) {
+        voxels.push_back(it.getCoord());
+        for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = c.clusters()[size_t(i)].next)
+            clusters.push_back(c.clusters()[size_t(i)]);
+        offsets.push_back(clusters.size());
+    }
+    OctreeCache out(c.voxelSize(), c.transform().indexToWorld(Vec3d(0.0)));
+    out.assign(voxels, offsets, clusters);
+    out.info = c.info;
+    return out;
+}
+
 TEST(Mip, QuadrilinearBlendsTheTwoNearestLevels) {
-    OctreeCache cache = cornellWithRandomValues(64, 4);
+    // Without pieces: the Cornell box's split clusters (lamp, block feet) send lookups whose
+    // coarse stencils cover them to finer levels (filtered_query.h, "Pieces"; checked below).
+    OctreeCache cache = withoutPieces(cornellWithRandomValues(64, 4));
+    ASSERT_TRUE(cache.pieces().empty());
     buildMipLevels(cache, 4);
     FilteredQuery q(cache);
     const float s = float(cache.voxelSize());
@@ -421,6 +442,52 @@ TEST(Mip, QuadrilinearBlendsTheTwoNearestLevels) {
         ++blended;
     }
     EXPECT_GT(blended, 400);
+}
+
+TEST(Mip, CoarseStencilsOverSplitClustersReadAFinerLevel) {
+    // With its pieces, a footprint beyond the coarsest level reads level 4 where its stencil
+    // covers no split voxel, else the coarsest level below whose stencil covers none (level 0
+    // keeps the pieces apart): always one level's trilinear answer, never a blend, and for some
+    // points (those near the lamp and the blocks' feet) not level 4's.
+    // The same in the cluster-order layout (no leaf table), whose voxel ids differ.
+    OctreeCache cache = cornellWithRandomValues(64, 4);
+    ASSERT_FALSE(cache.pieces().empty());
+    buildMipLevels(cache, 4);
+    FilteredQuery q(cache);
+    const size_t saved = LeafTable::maxEntries;
+    LeafTable::maxEntries = 0;
+    OctreeCache fallback = cornellWithRandomValues(64, 4);
+    buildMipLevels(fallback, 4);
+    LeafTable::maxEntries = saved;
+    ASSERT_FALSE(fallback.leafTable().valid);
+    ASSERT_FALSE(fallback.mipLevels()[0].leafTable().valid);
+    FilteredQuery qf(fallback);
+    Scene scene = loadScene(test::cornellScenePath());
+    Rng rng(8, 0);
+    int finer = 0, total = 0;
+    for (int k = 0; k < 500; ++k) {
+        const size_t t = size_t(rng.uniform() * float(scene.triangleCount())) % scene.triangleCount();
+        const glm::vec3 b = sampleTriangleBarycentric(rng.uniform(), rng.uniform());
+        const glm::vec3 x = b.x * scene.vertex(t, 0) + b.y * scene.vertex(t, 1) + b.z * scene.vertex(t, 2);
+        const glm::vec3 n = glm::normalize(glm::vec3(scene.geometricNormal(t)));
+        const Vec3f p(x.x, x.y, x.z), nn(n.x, n.y, n.z);
+        Vec3f e4;
+        if (!q.trilinear(4, p, nn, e4)) continue;
+        const Vec3f e = q.lookup(p, nn, float(cache.voxelSize()) * 1000.f);
+        EXPECT_EQ(qf.lookup(p, nn, float(cache.voxelSize()) * 1000.f), e);
+        int level = -1;
+        for (int l = 4; l >= 0 && level < 0; --l) {
+            Vec3f el;
+            if (q.trilinear(l, p, nn, el) && el == e) level = l;
+        }
+        EXPECT_GE(level, 0) << "not one level's answer at " << p;
+        finer += level >= 0 && level < 4;
+        ++total;
+    }
+    std::printf("%d of %d lookups read a level finer than 4\n", finer, total);
+    EXPECT_GT(total, 400);
+    EXPECT_GT(finer, 0);
+    EXPECT_LT(finer, total);
 }
 
 TEST(Mip, LevelSelectionFollowsTheFootprint) {

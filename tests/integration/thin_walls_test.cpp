@@ -2,6 +2,8 @@
 //  * Two rooms sharing a 1 mm wall, the dark one sealed, one light in the lit one: the dark
 //    room's cache and its final-gather render stay black (<= 1 % of the lit side) for wall
 //    positions swept across a voxel.
+//  * The same with the filtered lookups (--filter trilinear and mip): a neighbour voxel or a
+//    coarser MIP level must not carry the lit room's light through the wall.
 //  * The Cornell lamp 0.1 mm under the ceiling: the lamp voxels read the ceiling's irradiance.
 //  * A decal 0.1 mm above a floor lit by a point light keeps the floor's (analytic) irradiance.
 // Scenes are built here; fixed seeds; each check states its tolerance.
@@ -14,6 +16,8 @@
 #include <openvdb/io/File.h>
 
 #include "test_util.h"
+#include "vdb_bake/cache/filtered_query.h"
+#include "vdb_bake/cache/mip.h"
 #include "vdb_bake/cache/octree_source.h"
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
@@ -142,6 +146,96 @@ TEST(ThinWalls, DarkRoomStaysBlackForWallPositionsAcrossAVoxel) {
         std::printf("        render: lit room %.4g, dark room %.3g\n", litImg, darkImg);
         ASSERT_GT(litImg, 0.0);
         EXPECT_LE(darkImg, 0.01 * litImg);
+    }
+}
+
+TEST(ThinWalls, FilteredLookupsKeepTheDarkRoomBlack) {
+    // The scene and wall positions of DarkRoomStaysBlackForWallPositionsAcrossAVoxel, read through
+    // the filtered lookups: trilinear at level 0 (render --filter trilinear) and quadrilinear over
+    // 4 MIP levels (--filter mip) at footprints selecting levels 0.5 ... 3.5. Trilinear blends the
+    // voxel across the wall (centres a voxel apart), the MIP levels merge the floor on both sides
+    // into one coarse cluster: both carried the lit room's light into the dark one. Dark floor
+    // within 16 voxels of the wall (a level-3 stencil reaches that far) and the dark face: <= 1 %
+    // of the lit side. The lit side must not be darkened by the dark one: its filtered mean over
+    // the strips within 3 voxels of the wall within 3 % of the nearest lookup's at the same points
+    // (the filters average a smooth gradient there; the noise of the 300k-photon bake is shared).
+    // The final-gather renders of both rooms through each filter: dark <= 1 % of lit, lit within
+    // 5 % of the nearest-filter render. Not 3 %: with the wall on a voxel face (f = 0) its two
+    // faces lie in adjacent voxels, and trilinear blends the back of the dark face (the wall's
+    // inside, black) into the lit face: -3 % trilinear, -4 % mip for the lit room; -0.3 % to
+    // -1.2 % at the other positions (USER_GUIDE, "What is not right yet").
+    constexpr int kRes = 128;
+    const double s = 2.0 / (kRes - 1);
+    for (int step = 0; step < 6; ++step) {
+        const double f = step / 6.0;
+        const float a = float((63 + 0.5 + f) * s);
+        SCOPED_TRACE("wall at " + std::to_string(f) + " voxel past a voxel face");
+        const Scene scene = twoRooms(a);
+        Bake b = bake(scene, kRes, 300000);
+        buildMipLevels(b.cache, 4);
+        CacheQuery nearest(b.cache);
+        FilteredQuery fq(b.cache);
+        // filter: 0 trilinear, 1..4 mip at level filter - 0.5.
+        for (int filter = 0; filter < 5; ++filter) {
+            const float footprint = filter ? float(s * std::exp2(filter - 0.5)) : 0.f;
+            SCOPED_TRACE(filter ? "mip, footprint " + std::to_string(footprint / s) + " voxels" : "trilinear");
+            auto filtered = [&](const openvdb::Vec3f& p, const openvdb::Vec3f& n) {
+                openvdb::Vec3f e;
+                if (filter) e = fq.lookup(p, n, footprint);
+                else fq.trilinear(0, p, n, e);
+                return double(lum(e));
+            };
+            double lit = 0.0, litNearest = 0.0, darkMax = 0.0, litFace = 0.0, darkFaceMax = 0.0;
+            for (double d : {1e-4, 0.25 * s, 0.5 * s, 0.75 * s, 1.0 * s, 1.5 * s, 2.0 * s, 3.0 * s, 4.0 * s,
+                             6.0 * s, 8.0 * s, 12.0 * s, 16.0 * s})
+                for (float z = 0.2f; z <= 0.8f; z += 0.05f) {
+                    const float xl = float(a + 0.5 * kWall + d), xd = float(a - 0.5 * kWall - d);
+                    if (d <= 3.0 * s) {
+                        lit += filtered({xl, 0.f, z}, {0, 1, 0});
+                        litNearest += lum(nearest.lookup({xl, 0.f, z}, {0, 1, 0}));
+                    }
+                    darkMax = std::max(darkMax, filtered({xd, 0.f, z}, {0, 1, 0}));
+                }
+            for (float y = 0.1f; y <= 0.9f; y += 0.1f)
+                for (float z = 0.2f; z <= 0.8f; z += 0.1f) {
+                    litFace += filtered({a + 0.5f * kWall, y, z}, {1, 0, 0});
+                    darkFaceMax = std::max(darkFaceMax, filtered({a - 0.5f * kWall, y, z}, {-1, 0, 0}));
+                }
+            std::printf("f %.3f %s: lit floor / nearest %.4f, dark floor max / lit %.3g, dark face max / lit "
+                        "face %.3g\n",
+                        f, filter ? ("mip " + std::to_string(filter - 0.5)).c_str() : "trilinear",
+                        lit / litNearest, darkMax / (lit / 104.0), darkFaceMax / (litFace / 63.0));
+            lit /= 104.0;  // 8 distances x 13 z
+            litNearest /= 104.0;
+            litFace /= 63.0;
+            ASSERT_GT(litNearest, 2.0);
+            EXPECT_NEAR(lit / litNearest, 1.0, 0.03);
+            EXPECT_LE(darkMax, 0.01 * lit);
+            EXPECT_LE(darkFaceMax, 0.01 * litFace);
+        }
+
+        const EmbreeScene rt(scene);
+        const LightSet lights(scene);
+        RenderOptions ro;
+        ro.mode = RenderMode::Gather;
+        ro.width = ro.height = 24;
+        ro.spp = 1;
+        ro.gatherRays = 32;
+        ro.lightSamples = 1;
+        const Camera darkCam{"dark", {0.2f, 0.5f, 0.5f}, {1.f, 0.3f, 0.5f}, {0, 1, 0}, 70.f};
+        const Camera litCam{"lit", {1.8f, 0.5f, 0.5f}, {1.f, 0.3f, 0.5f}, {0, 1, 0}, 70.f};
+        const OctreeSource nearestSource(b.cache);
+        const double litNearest = meanLum(renderImage(rt, lights, &nearestSource, PinholeCamera(litCam, 24, 24), ro));
+        for (CacheFilter filter : {CacheFilter::Trilinear, CacheFilter::Mip}) {
+            const OctreeSource source(b.cache, filter);
+            const double darkImg = meanLum(renderImage(rt, lights, &source, PinholeCamera(darkCam, 24, 24), ro));
+            const double litImg = meanLum(renderImage(rt, lights, &source, PinholeCamera(litCam, 24, 24), ro));
+            std::printf("        render %s: lit room %.4g (nearest %.4g), dark room %.3g\n", cacheFilterName(filter),
+                        litImg, litNearest, darkImg);
+            ASSERT_GT(litImg, 0.0);
+            EXPECT_LE(darkImg, 0.01 * litImg) << cacheFilterName(filter);
+            EXPECT_NEAR(litImg / litNearest, 1.0, 0.05) << cacheFilterName(filter);
+        }
     }
 }
 

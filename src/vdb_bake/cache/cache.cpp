@@ -49,6 +49,7 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
     VDB_BAKE_CHECK(mIndex->activeVoxelCount() == voxels.size(), "duplicate voxel coordinates");
     // Re-number clusters in the tree's iteration order so the layout is canonical.
     mQueryDirty = true;
+    mMipSplitDirty = true;
     mClusters.clear();
     mClusters.reserve(clusters.size());
     // Where each voxel's first cluster moves (only needed to renumber pieces).
@@ -246,6 +247,49 @@ const QueryRecord* OctreeCache::queryTable() const {
     return mQueryTable.get();
 }
 
+const std::vector<std::vector<uint64_t>>& OctreeCache::mipSplitBits() const {
+    std::lock_guard<std::mutex> lock(*mQueryMutex);
+    if (!mMipSplitDirty) return mMipSplitBits;
+    mMipSplitBits.assign(mMips.size(), {});
+    std::vector<char> split(mClusters.size(), 0);
+    bool any = false;
+    for (const PieceGroup& g : mPieces.groups)
+        if (g.count > 1) {
+            any = true;
+            for (int k = 0; k < g.count; ++k) split[size_t(g.first + k)] = 1;
+        }
+    if (any) {
+        // Level-0 voxels holding a split cluster, then their ancestors level by level.
+        std::vector<openvdb::Coord> voxels;
+        for (auto it = mIndex->tree().cbeginValueOn(); it; ++it)
+            for (int32_t c = it.getValue(); c != kNoCluster; c = mClusters[size_t(c)].next)
+                if (split[size_t(c)]) {
+                    voxels.push_back(it.getCoord());
+                    break;
+                }
+        auto floorHalf = [](int v) { return v >= 0 ? v / 2 : -((1 - v) / 2); };  // as mip.cpp
+        for (size_t l = 0; l < mMips.size(); ++l) {
+            for (openvdb::Coord& v : voxels) v = openvdb::Coord(floorHalf(v.x()), floorHalf(v.y()), floorHalf(v.z()));
+            std::sort(voxels.begin(), voxels.end());
+            voxels.erase(std::unique(voxels.begin(), voxels.end()), voxels.end());
+            const OctreeCache& m = mMips[l];
+            std::vector<uint64_t>& bits = mMipSplitBits[l];
+            bits.assign((m.mClusters.size() + 63) / 64, 0);
+            // A voxel's id: its rank in tree order in the leaf-table layout (buildLeafTable),
+            // its first cluster in the cluster-order layout.
+            int32_t rank = 0;
+            for (auto leaf = m.mIndex->tree().cbeginLeaf(); leaf; ++leaf)
+                for (auto v = leaf->cbeginValueOn(); v; ++v, ++rank)
+                    if (std::binary_search(voxels.begin(), voxels.end(), v.getCoord())) {
+                        const int32_t id = m.mLeafTable.valid ? rank : v.getValue();
+                        bits[size_t(id) >> 6] |= uint64_t(1) << (id & 63);
+                    }
+        }
+    }
+    mMipSplitDirty = false;
+    return mMipSplitBits;
+}
+
 int OctreeCache::clusterCountAt(const openvdb::Coord& ijk) const {
     int32_t i = mIndex->tree().getValue(ijk);
     int n = 0;
@@ -266,6 +310,7 @@ int OctreeCache::maxClustersPerVoxel() const {
 size_t OctreeCache::memoryBytes() const {
     size_t mips = 0;
     for (const OctreeCache& m : mMips) mips += m.memoryBytes();
+    for (const auto& bits : mMipSplitBits) mips += bits.capacity() * sizeof(uint64_t);
     const size_t pieces = mPieces.groups.capacity() * sizeof(PieceGroup) +
                           mPieces.planes.capacity() * sizeof(openvdb::Vec4f) +
                           mPieces.masks.capacity() * sizeof(uint32_t) +

@@ -240,6 +240,7 @@ public:
     /// Mutable access; the query table is rebuilt on the next queryTable() call.
     std::vector<Cluster>& clusters() {
         mQueryDirty = true;
+        mMipSplitDirty = true;
         return mClusters;
     }
     /// Compact per-cluster table for queries, in the leaf-table layout when leafTable().valid,
@@ -275,9 +276,21 @@ public:
     /// this cache's. Empty unless built by buildMipLevels or loaded with the cache; not updated
     /// when the clusters change (build them again).
     const std::vector<OctreeCache>& mipLevels() const { return mMips; }
-    std::vector<OctreeCache>& mipLevels() { return mMips; }
+    std::vector<OctreeCache>& mipLevels() {
+        mMipSplitDirty = true;
+        return mMips;
+    }
     int mipLevelCount() const { return int(mMips.size()); }
-    void setMipLevels(std::vector<OctreeCache> levels) { mMips = std::move(levels); }
+    void setMipLevels(std::vector<OctreeCache> levels) {
+        mMips = std::move(levels);
+        mMipSplitDirty = true;
+    }
+    /// Where the MIP levels merge pieces (filtered_query.h): entry l - 1 is level l's bit set,
+    /// bit k (word k / 64) set when that level's voxel whose first query record is k (its id in
+    /// the query table, CacheQuery::matchStencil) covers a voxel of this cache holding a split
+    /// cluster. Empty sets when this cache has no split clusters. Built on first use
+    /// (thread-safe); rebuilt after the levels or the clusters changed.
+    const std::vector<std::vector<uint64_t>>& mipSplitBits() const;
 
     CacheInfo info;
 
@@ -295,6 +308,8 @@ private:
     mutable std::unique_ptr<QueryRecord[], FreeDeleter> mQueryTable;
     mutable size_t mQueryTableSize = 0;
     mutable bool mQueryDirty = true;
+    mutable std::vector<std::vector<uint64_t>> mMipSplitBits;
+    mutable bool mMipSplitDirty = true;
     mutable std::unique_ptr<std::mutex> mQueryMutex = std::make_unique<std::mutex>();
     std::vector<OctreeCache> mMips;
 };

@@ -14,6 +14,23 @@
 // answer is black only where the nearest lookup is too. A linear irradiance over a plane is
 // reproduced exactly between voxel centres.
 //
+// Pieces (issue #17; cache.h): across a wall thinner than a voxel the 8 voxels of a stencil
+// lie on both sides of it, and a coarse MIP voxel merges the pieces of the split clusters it
+// covers. So a filtered lookup never blends light across a separator:
+//  * Level 0, a stencil with a split cluster (kSplitBit on a matched record; other stencils take
+//    the plain path above, unchanged). The query's own voxel (the one the nearest lookup reads)
+//    answers with its piece holding p, as the nearest lookup. Another split voxel answers with
+//    its piece whose side mask is p's against its separators, or not at all. Every sample other
+//    than the own voxel's must then lie on p's side of the own piece's separators, judged at the
+//    piece's representative point, or for an unsplit voxel at its centre moved along n into p's
+//    tangent plane (a neighbour wholly beyond the wall standing in the query's voxel is left
+//    out). The weights are renormalised over the samples left; the own voxel always stays.
+//  * Levels >= 1: a stencil with a coarse voxel covering a split cluster
+//    (OctreeCache::mipSplitBits) is not used; the lookup reads the next finer level instead,
+//    down to level 0 (and does not blend in the coarser of its two levels when that one is such
+//    a stencil). Near split voxels the mip filter is therefore as sharp as the finest clean level.
+// Not handled: a wall on the face between two unsplit voxels (no separator is stored there).
+//
 // Level selection: a footprint of width w (world units) maps to the continuous level
 //     lod = clamp(log2(w / voxel_size_0) + bias, 0, K),
 // so a footprint one level-l voxel wide reads level l. The answer blends the two nearest
@@ -83,12 +100,22 @@ private:
     // Level-@p level index space: the stencil's lower corner and the trilinear fractions.
     void stencil(int level, const openvdb::Vec3f& p, int base[3], float frac[3]) const;
     void prefetchStencil(int level, const openvdb::Vec3f& p) const;
-    bool trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
-                     const openvdb::Vec3f& p, openvdb::Vec3f& out);
+    // What a level's stencil found: no matching cluster, an answer, or an answer from coarse
+    // voxels that merged a split cluster's pieces (see "Pieces" above).
+    enum { kNotFound = 0, kFound = 1, kSplitBelow = 2 };
+    int trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
+                    const openvdb::Vec3f& p, openvdb::Vec3f& out);
+    int trilinearLevel(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n, openvdb::Vec3f& out);
+    // Level 0 with a split cluster in the stencil (see "Pieces" above).
+    int separated(const int base[3], const float frac[3], const float w[8], int found,
+                  const QueryRecord* const rec[8], const int side[8], const openvdb::Vec3f& n,
+                  const openvdb::Vec3f& p, openvdb::Vec3f& out);
     openvdb::Vec3f blend(float lod, const openvdb::Vec3f& p, const openvdb::Vec3f& n);
 
     struct Level {
         std::unique_ptr<CacheQuery> query;
+        /// Levels >= 1 of a cache with split clusters: OctreeCache::mipSplitBits() of the level.
+        const std::vector<uint64_t>* splitBits = nullptr;
         openvdb::Vec3f origin;  ///< world-space centre of the level's voxel (0,0,0)
         float invVoxel;         ///< 1 / voxel size, 1/world units
     };

@@ -58,15 +58,22 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
                                     : evaluateFlat(mBatchIndex[k], mBatchLeaf[k], n[k], p[k]);
 }
 
-openvdb::Vec3f CacheQuery::pieceResult(const Match& m, const openvdb::Vec3f& p) const {
+const PieceGroup* CacheQuery::splitGroup(const QueryRecord* r, const int32_t** pieceRecords) const {
     const OctreeCache::PieceRecords& pr = mCache.pieceRecords();
-    const int32_t r = int32_t(m.best - mTable);
-    const auto it = std::lower_bound(pr.firstRecord.begin(), pr.firstRecord.end(), r);
-    if (it == pr.firstRecord.end() || *it != r) return m.result();
+    const int32_t i = int32_t(r - mTable);
+    const auto it = std::lower_bound(pr.firstRecord.begin(), pr.firstRecord.end(), i);
+    if (it == pr.firstRecord.end() || *it != i) return nullptr;
     const size_t s = size_t(it - pr.firstRecord.begin());
-    const ClusterPieces& pieces = mCache.pieces();
-    const int k = pieces.pieceAt(pieces.groups[size_t(pr.group[s])], p);
-    const float* e = mTable[pr.records[size_t(pr.recordBegin[s] + k)]].irradiance[m.side];
+    *pieceRecords = pr.records.data() + pr.recordBegin[s];
+    return &mCache.pieces().groups[size_t(pr.group[s])];
+}
+
+openvdb::Vec3f CacheQuery::pieceResult(const Match& m, const openvdb::Vec3f& p) const {
+    const int32_t* records;
+    const PieceGroup* g = splitGroup(m.best, &records);
+    if (!g) return m.result();
+    const int k = mCache.pieces().pieceAt(*g, p);
+    const float* e = mTable[records[k]].irradiance[m.side];
     return openvdb::Vec3f(e[0], e[1], e[2]);
 }
 

@@ -83,39 +83,21 @@ public:
                                                     openvdb::Vec3f& out,
                                                     const openvdb::Vec3f* p = nullptr) {
         Match m;
-        const QueryRecord* r;
-        if (!mFlat) {
-            const int32_t i = probeTree(c);
-            if (i == OctreeCache::kNoCluster) return false;
-            for (r = mTable + i;; ++r) {
-                m.consider(r, n.x(), n.y(), n.z());
-                if (!(r->link & kLinkMask)) break;
-            }
-        } else {
-            uint32_t offset;
-            const QueryLeaf* leaf = *blockEntry(c, offset);
-            const int32_t k = recordOf(leaf, offset);
-            if (k < 0) return false;
-            r = mTable + k;
-            m.consider(r, n.x(), n.y(), n.z());
-            if (r->link & kLinkMask)
-                for (r = mTable + leaf->overflowBase + ((r->link & kLinkMask) - 1);; ++r) {
-                    m.consider(r, n.x(), n.y(), n.z());
-                    if (!(r->link & kLinkMask)) break;
-                }
-        }
+        matchVoxel(c, n, m);
         if (!m.best) return false;
         out = p ? resultAt(m, *p) : m.result();
         return true;
     }
 
-    /// lookupVoxel() for the 2x2x2 voxels from index-space @p base (a trilinear stencil):
-    /// corner i = (dx << 2) | (dy << 1) | dz is looked up when weight[i] > 0, and its result
-    /// written to out[i]. Returns the mask of corners that found a cluster (bit i). Inside one
-    /// 8^3 leaf — most stencils — the leaf is found once for all 8. Split clusters answer as
-    /// in lookupVoxel() with @p p.
-    int lookupStencil(const openvdb::Coord& base, const float weight[8], const openvdb::Vec3f& n,
-                      openvdb::Vec3f out[8], const openvdb::Vec3f* p = nullptr) {
+    /// The 2x2x2 voxels from index-space @p base (a trilinear stencil), matched by lookupVoxel()'s
+    /// rule but not resolved: corner i = (dx << 2) | (dy << 1) | dz is looked up when
+    /// weight[i] > 0; when its voxel has a cluster matching unit @p n, rec[i] is that record
+    /// (irradiance rec[i]->irradiance[side[i]]; kSplitBit on a split cluster's first piece, see
+    /// splitGroup()) and voxel[i] the voxel's id: its first record's index in the query table.
+    /// Returns the mask of corners that found a cluster (bit i). Inside one 8^3 leaf — most
+    /// stencils — the leaf is found once for all 8. The building block of filtered lookups.
+    int matchStencil(const openvdb::Coord& base, const float weight[8], const openvdb::Vec3f& n,
+                     const QueryRecord* rec[8], int side[8], int32_t voxel[8]) {
         int found = 0;
         if (mFlat && (base.x() & 7) != 7 && (base.y() & 7) != 7 && (base.z() & 7) != 7) {
             uint32_t offset;
@@ -134,17 +116,36 @@ public:
                         if (!(r->link & kLinkMask)) break;
                     }
                 if (!m.best) continue;
-                out[i] = p ? resultAt(m, *p) : m.result();
+                rec[i] = m.best;
+                side[i] = m.side;
+                voxel[i] = k;
                 found |= 1 << i;
             }
             return found;
         }
-        for (int i = 0; i < 8; ++i)
-            if (weight[i] > 0.f &&
-                lookupVoxel(base.offsetBy(i >> 2, (i >> 1) & 1, i & 1), n, out[i], p))
-                found |= 1 << i;
+        for (int i = 0; i < 8; ++i) {
+            if (!(weight[i] > 0.f)) continue;
+            Match m;
+            const int32_t k = matchVoxel(base.offsetBy(i >> 2, (i >> 1) & 1, i & 1), n, m);
+            if (!m.best) continue;
+            rec[i] = m.best;
+            side[i] = m.side;
+            voxel[i] = k;
+            found |= 1 << i;
+        }
         return found;
     }
+
+    /// For record @p r of this query's table carrying kSplitBit (a split cluster's first piece):
+    /// its group in cache().pieces(), with @p pieceRecords set to the record index of each of the
+    /// group's pieces (group->count of them); null for any other record.
+    const PieceGroup* splitGroup(const QueryRecord* r, const int32_t** pieceRecords) const;
+    const QueryRecord* table() const { return mTable; }
+    const OctreeCache& cache() const { return mCache; }
+
+    /// The step, in voxels, along the query normal that picks the voxel of a point on a voxel
+    /// face (see voxelOf(p, n)).
+    static constexpr float kSideNudge = 1.f / 256.f;
 
     /// lookup() answered from the OpenVDB tree and the cache's Cluster array (with the same
     /// quantised normals), never the query tables: the reference they are tested against.
@@ -191,7 +192,6 @@ private:
     // light from the other side only (black for a one-sided room's ceiling). Without the step,
     // float rounding of the hit point picked either voxel, pixel by pixel. Callers fall back to
     // voxelOf(p) when this voxel is inactive (a surface just inside the face).
-    static constexpr float kSideNudge = 1.f / 256.f;
     openvdb::Coord voxelOf(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const {
         return openvdb::Coord(fastFloor((p.x() - mOrigin.x()) * mInvS + 0.5f + kSideNudge * n.x()),
                               fastFloor((p.y() - mOrigin.y()) * mInvS + 0.5f + kSideNudge * n.y()),
@@ -217,6 +217,31 @@ private:
             return openvdb::Vec3f(e[0], e[1], e[2]);
         }
     };
+    // The voxel at @p c matched into @p m (left empty when inactive); returns its first record.
+    int32_t matchVoxel(const openvdb::Coord& c, const openvdb::Vec3f& n, Match& m) {
+        const QueryRecord* r;
+        if (!mFlat) {
+            const int32_t i = probeTree(c);
+            if (i == OctreeCache::kNoCluster) return i;
+            for (r = mTable + i;; ++r) {
+                m.consider(r, n.x(), n.y(), n.z());
+                if (!(r->link & kLinkMask)) break;
+            }
+            return i;
+        }
+        uint32_t offset;
+        const QueryLeaf* leaf = *blockEntry(c, offset);
+        const int32_t k = recordOf(leaf, offset);
+        if (k < 0) return k;
+        r = mTable + k;
+        m.consider(r, n.x(), n.y(), n.z());
+        if (r->link & kLinkMask)
+            for (r = mTable + leaf->overflowBase + ((r->link & kLinkMask) - 1);; ++r) {
+                m.consider(r, n.x(), n.y(), n.z());
+                if (!(r->link & kLinkMask)) break;
+            }
+        return k;
+    }
     // The matched record's irradiance; a split cluster's first piece (kSplitBit, rare) is
     // resolved to the piece holding world-space @p p.
     openvdb::Vec3f resultAt(const Match& m, const openvdb::Vec3f& p) const {
