@@ -3,7 +3,7 @@
 //
 // Pipeline position: cache -> image. A separate path from CacheQuery::lookup / lookupBatch,
 // which stay the renderer's default (one voxel, no filtering); this one is built on
-// CacheQuery::lookupVoxel, the same per-voxel cluster match.
+// CacheQuery::matchStencil, the same per-voxel cluster match.
 //
 // Trilinear at level l: the 8 level-l voxel centres around p (index space) get the usual
 // trilinear weights; each contributes the irradiance of its cluster matching the query normal
