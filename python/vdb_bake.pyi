@@ -81,9 +81,10 @@ class Cache:
     """A bake in memory (octree cache or kd-tree photon map) and the scene it lights."""
 
     @staticmethod
-    def load(path: str, scene: Scene, knn: int = 50, threads: int = 0,
+    def load(path: str, scene: Optional[Scene] = None, knn: int = 50, threads: int = 0,
              progress: Optional[Progress] = None) -> "Cache":
-        """Reads a bake of scene; InputError when it was baked from another scene."""
+        """Reads a bake of scene; InputError when it was baked from another scene. Without a
+        scene: an octree cache for queries, checked against the scene render() is given."""
 
     def save(self, path: str, half: bool = False, grid_style: str = "blender") -> None:
         """Writes the octree cache as .vdb, atomically (no file on error or Ctrl-C)."""
@@ -99,7 +100,7 @@ class Cache:
     @property
     def backend(self) -> str: ...
     @property
-    def scene(self) -> Scene: ...
+    def scene(self) -> Optional[Scene]: ...
 
     def query(
         self,

@@ -495,17 +495,18 @@ PYBIND11_MODULE(vdb_bake, m) {
         "scene it lights.")
         .def_static("load", [](const std::string& path, std::shared_ptr<Scene> scene, int knn, int threads,
                                py::object progress) {
-                if (!scene) throw UsageError("scene: a Scene is needed (the cache is checked against it)");
                 auto c = std::make_shared<PyCache>();
                 c->scene = scene;
                 c->bake = runJob(threads, progress, [&](const JobContext& ctx) {
-                    return loadBakeJob(path, *scene, knn, ctx);
+                    return scene ? loadBakeJob(path, *scene, knn, ctx) : loadCacheJob(path, ctx);
                 });
                 return c;
-            }, py::arg("path"), py::arg("scene"), py::arg("knn") = 50, py::arg("threads") = 0,
+            }, py::arg("path"), py::arg("scene") = nullptr, py::arg("knn") = 50, py::arg("threads") = 0,
             py::arg("progress") = py::none(),
-            "Reads a bake (octree or kd-tree .vdb) of scene; refused (InputError) when it was "
-            "baked from another scene. knn: photons per k-NN estimate of a kdtree-knn bake.")
+            "Reads a bake (octree or kd-tree .vdb). With scene: refused (InputError) when it was "
+            "baked from another scene. Without (None): an octree cache for queries, checked against "
+            "the scene render() is given (a kd-tree bake needs its scene). knn: photons per k-NN "
+            "estimate of a kdtree-knn bake.")
         .def("save", [](const PyCache& c, const std::string& path, bool halfFloats, const std::string& gridStyle) {
                 CacheWriteOptions w;
                 w.half = halfFloats;
@@ -660,9 +661,12 @@ PYBIND11_MODULE(vdb_bake, m) {
             o.half = halfFloats;
             RenderJobResult r = runJob(threads, progress, [&](const JobContext& ctx) {
                 if (cache) {
-                    if (cache->scene.get() != scene.get() &&
-                        cache->scene->contentHash() != scene->contentHash())
+                    if (!cache->scene) {
+                        checkBakeMatchesScene(cache->bake.stats.output, cache->bake.cache->info.sceneHash, *scene);
+                    } else if (cache->scene.get() != scene.get() &&
+                               cache->scene->contentHash() != scene->contentHash()) {
                         throw UsageError("cache: it was baked from another scene");
+                    }
                     return renderJob(*scene, cache->bake, o, ctx);
                 }
                 return renderJob(*scene, o, ctx);

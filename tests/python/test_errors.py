@@ -63,6 +63,12 @@ def test_a_cache_of_another_scene_is_refused(cli, cornell_bake, tmp_path):
     with pytest.raises(vdb_bake.InputError) as e:
         vdb_bake.Cache.load(path, other)
     assert str(e.value).startswith(path + ": cache was baked from a different scene")
+    # Read without a scene (for queries), it is checked against the scene render() is given.
+    alone = vdb_bake.Cache.load(path)
+    assert alone.scene is None
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.render(other, alone, camera={"eye": (0, 0, 3), "target": (0, 0, 0)}, width=8, height=8, spp=1)
+    assert str(e.value).startswith(path + ": cache was baked from a different scene")
 
 
 def test_bad_arrays_name_the_array_and_row():

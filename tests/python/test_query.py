@@ -42,7 +42,7 @@ def test_query_of_a_whole_array_equals_the_cpp_lookups(cornell_bake, cornell_sce
                           str(tmp_path / "e.f32")], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     expected = np.fromfile(tmp_path / "e.f32", dtype=np.float32).reshape(-1, 3)
-    for cache in (cornell_bake, vdb_bake.Cache.load(str(path), cornell_scene)):
+    for cache in (cornell_bake, vdb_bake.Cache.load(str(path), cornell_scene), vdb_bake.Cache.load(str(path))):
         for threads in (1, 2, 0):
             e = cache.query(p, n, threads=threads)
             assert e.shape == (len(p), 3) and e.dtype == np.float32

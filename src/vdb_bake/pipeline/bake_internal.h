@@ -46,8 +46,9 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
 ShardHeader shardHeaderFor(const Scene& scene, const OctreeCache& cache, const BakeJobOptions& o,
                            double radius, const PhotonAccumulator& sums);
 
-/// loadBakeJob() for a file whose backend the caller has read already.
-BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene& scene, int knn,
+/// loadBakeJob() for a file whose backend the caller has read already; @p scene null: the
+/// octree cache alone, checked against no scene (loadCacheJob), a kd-tree bake refused.
+BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene* scene, int knn,
                        const JobReport& report);
 
 /// Traces photons into a kd-tree photon map (@p o.backend), filling the kd-tree fields and

@@ -21,8 +21,13 @@ void checkBakeMatchesScene(const std::string& bakePath, uint64_t fileHash, const
 
 namespace detail {
 
-BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene& scene, int knn,
+BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene* scenePtr, int knn,
                        const JobReport& report) {
+    if (!scenePtr && isPhotonMap(backend))
+        throw InputError(path + ": a " + std::string(cacheBackendName(backend)) +
+                         " bake is read with its scene (its tree is built in the scene's units)");
+    static const Scene kNoScene;
+    const Scene& scene = scenePtr ? *scenePtr : kNoScene;
     const auto t0 = std::chrono::steady_clock::now();
     BakeJobResult r;
     r.backend = backend;
@@ -53,7 +58,8 @@ BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scen
         r.cache = std::make_unique<OctreeCache>(loadCache(path));
         reading.finish();
         const OctreeCache& c = *r.cache;
-        checkBakeMatchesScene(path, c.info.sceneHash, scene);
+        if (scenePtr) checkBakeMatchesScene(path, c.info.sceneHash, scene);
+        else st.scene = c.info.sceneFile;  // as recorded in the file
         report.detail("cache %s: %zu voxels, %zu clusters, voxel %.6g world units, %llu photons, "
                       "radius %.6g, %s in memory", path.c_str(), c.voxelCount(), c.clusterCount(),
                       c.voxelSize(), (unsigned long long)c.info.photons, c.info.radius,
@@ -79,8 +85,15 @@ BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
     using namespace detail;
     return runJob(context, [&] { validateKnn(knn); },
                   [&](std::chrono::steady_clock::time_point, const JobReport& report) {
-                      return loadBake(path, cacheBackendOfFile(path), scene, knn, report);
+                      return loadBake(path, cacheBackendOfFile(path), &scene, knn, report);
                   });
+}
+
+BakeJobResult loadCacheJob(const std::string& path, const JobContext& context) {
+    using namespace detail;
+    return runJob(context, [] {}, [&](std::chrono::steady_clock::time_point, const JobReport& report) {
+        return loadBake(path, cacheBackendOfFile(path), nullptr, 0, report);
+    });
 }
 
 }  // namespace vdb_bake

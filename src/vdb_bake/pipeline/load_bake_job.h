@@ -23,4 +23,10 @@ void checkBakeMatchesScene(const std::string& bakePath, uint64_t fileSceneHash, 
 BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn = 50,
                           const JobContext& context = {});
 
+/// Reads the octree cache at @p path without its scene, for irradiance queries only (nothing is
+/// checked against a scene; a render checks the file's `scene_hash` against the scene it is
+/// given). A kd-tree bake is refused (InputError naming the file): its tree is built in the
+/// scene's units, so it needs loadBakeJob with the scene.
+BakeJobResult loadCacheJob(const std::string& path, const JobContext& context = {});
+
 }  // namespace vdb_bake

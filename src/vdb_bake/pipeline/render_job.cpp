@@ -316,7 +316,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     if (!path) {
         const auto t = std::chrono::steady_clock::now();
         if (!a.cachePath.empty()) {
-            bake = loadBake(a.cachePath, backend, scene, bakeOptions.knn, report);
+            bake = loadBake(a.cachePath, backend, &scene, bakeOptions.knn, report);
             // A voxelize output has clusters but no light: it would render black.
             if (bake.cache && bake.cache->info.photons == 0)
                 throw InputError(a.cachePath + ": an unlit cache (voxelized, no photons traced); "
