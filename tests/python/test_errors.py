@@ -85,3 +85,16 @@ def test_bad_arrays_name_the_array_and_row():
         vdb_bake.bake(s, photons=100, resolution=4)
     with pytest.raises(vdb_bake.UsageError, match=r"^point_lights\[0\].power: must be 3 numbers, got 2$"):
         vdb_bake.Scene.from_arrays(v, np.uint32([[0, 1, 2]]), point_lights=[{"power": (1, 2)}])
+
+
+def test_a_kdtree_bake_needs_its_scene(cli, cornell_scene, tmp_path):
+    # Cache.load(path) without a scene reads octree caches only: a kd-tree map is built in the
+    # scene's units (pipeline loadCacheJob).
+    path = str(tmp_path / "k.vdb")
+    run = subprocess.run([cli, "bake", cornell_scene.source, "--cache-backend", "kdtree-knn",
+                          "--photons", "20000", "-o", path, "--quiet"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.Cache.load(path)
+    assert str(e.value) == path + ": a kdtree-knn bake is read with its scene (its tree is built in the scene's units)"
+    assert vdb_bake.Cache.load(path, cornell_scene).info is not None
