@@ -19,6 +19,10 @@ add_executable(vdb_bake_gather_study gather_study.cpp $<TARGET_OBJECTS:vdb_bake_
 target_link_libraries(vdb_bake_gather_study PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11
     nlohmann_json::nlohmann_json)
 
+# bench/make_scene.cpp: the procedural scene as OBJ + MTL for CLI runs (bench/scale_bake, issue #21).
+add_executable(vdb_bake_make_scene make_scene.cpp)
+target_link_libraries(vdb_bake_make_scene PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11)
+
 # bench/target_error.cpp: --target-error's estimate against the measured error (issue #17).
 add_executable(vdb_bake_target_error target_error.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
 target_link_libraries(vdb_bake_target_error PRIVATE vdb_bake_lib vdb_bake_warnings CLI11::CLI11)
