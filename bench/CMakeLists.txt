@@ -35,6 +35,20 @@ if(VDB_BAKE_BUILD_TESTS)
     add_test(NAME bench.gather_study_bad_split COMMAND vdb_bake_gather_study --evaluate 16x32x8x1)
     set_tests_properties(bench.gather_study_bad_split PROPERTIES PASS_REGULAR_EXPRESSION
         "vdb_bake_gather_study: error: --evaluate: expected SPPxSHADExGATHERxLIGHT with SHADE <= SPP \\(e.g. 64x16x4x1\\), got '16x32x8x1'")
+    add_test(NAME bench.make_scene
+        COMMAND vdb_bake_make_scene --triangles 2e3 -o ${CMAKE_CURRENT_BINARY_DIR}/make_scene.obj)
+    set_tests_properties(bench.make_scene PROPERTIES PASS_REGULAR_EXPRESSION
+        "wrote .*make_scene.obj \\(3036 triangles, 2040 vertices\\) and .*make_scene.mtl"
+        FIXTURES_SETUP procedural_obj)
+    # The written scene is one the CLI reads: its materials (Assimp adds a default one), the emissive one a light.
+    add_test(NAME bench.make_scene_bakes
+        COMMAND vdb_bake bake ${CMAKE_CURRENT_BINARY_DIR}/make_scene.obj
+            -o ${CMAKE_CURRENT_BINARY_DIR}/make_scene.vdb --resolution 32 --photons 1e4 --verbose)
+    set_tests_properties(bench.make_scene_bakes PROPERTIES FIXTURES_REQUIRED procedural_obj
+        PASS_REGULAR_EXPRESSION "3036 triangles, 4 materials \\(1 emissive\\).*wrote .*make_scene.vdb")
+    add_test(NAME bench.make_scene_bad_output COMMAND vdb_bake_make_scene -o scene.ply)
+    set_tests_properties(bench.make_scene_bad_output PROPERTIES PASS_REGULAR_EXPRESSION
+        "vdb_bake_make_scene: error: -o: scene.ply must end in .obj")
     add_test(NAME bench.compare_quick
         COMMAND vdb_bake_compare --quick --json ${CMAKE_CURRENT_BINARY_DIR}/compare_quick.json)
     set_tests_properties(bench.compare_quick PROPERTIES
