@@ -1,6 +1,10 @@
-// Voxelization of the 200k-triangle procedural scene at resolution 512: vdb_bake's exact CGAL
-// voxelizer + normal clustering next to openvdb::tools::meshToVolume (unsigned distance field,
-// 1-voxel band) on the same mesh and voxel size, in the same binary.
+// Voxelization of the 200k-triangle procedural scene at resolutions 512 and 1024 (issue #21):
+// vdb_bake's exact CGAL voxelizer + normal clustering next to
+// openvdb::tools::meshToUnsignedDistanceField (1-voxel band) on the same mesh, voxel size and
+// transform, in the same binary. The benchmark argument is the resolution; the environment
+// variable VDB_BAKE_BENCH_RESOLUTION, when set, replaces both with one resolution.
+#include <cstdlib>
+
 #include <benchmark/benchmark.h>
 #include <openvdb/tools/MeshToVolume.h>
 
@@ -16,17 +20,17 @@ const Scene& scene() {
     return s;
 }
 
-int resolution() {
-    static int r = [] {
-        const char* e = std::getenv("VDB_BAKE_BENCH_RESOLUTION");
-        return e ? std::atoi(e) : 512;
-    }();
-    return r;
+void resolutions(benchmark::internal::Benchmark* b) {
+    if (const char* e = std::getenv("VDB_BAKE_BENCH_RESOLUTION")) {
+        b->Arg(std::atoi(e));
+        return;
+    }
+    b->Arg(512)->Arg(1024);
 }
 
 void BM_VdbBakeVoxelize(benchmark::State& state) {
     VoxelizeOptions opt;
-    opt.resolution = resolution();
+    opt.resolution = int(state.range(0));
     size_t voxels = 0, clusters = 0;
     for (auto _ : state) {
         VoxelizeStats st;
@@ -40,25 +44,24 @@ void BM_VdbBakeVoxelize(benchmark::State& state) {
     state.counters["clusters"] = double(clusters);
 }
 
-void BM_OpenVdbMeshToVolume(benchmark::State& state) {
+// The transform vdb_bake uses (voxel (0,0,0) centred on the bbox minimum, voxel size from
+// chooseGrid); the mesh in world space, as meshToUnsignedDistanceField takes it.
+void BM_OpenVdbMeshToUnsignedDistanceField(benchmark::State& state) {
     initOpenVdb();
     VoxelizeOptions opt;
-    opt.resolution = resolution();
+    opt.resolution = int(state.range(0));
     const GridSpec g = chooseGrid(scene().bounds(), opt);
     auto xf = openvdb::math::Transform::createLinearTransform(g.voxelSize);
     xf->postTranslate(openvdb::Vec3d(g.origin.x, g.origin.y, g.origin.z));
     std::vector<openvdb::Vec3s> points;
-    for (const auto& p : scene().positions) {
-        const openvdb::Vec3d ip = xf->worldToIndex(openvdb::Vec3d(p.x, p.y, p.z));
-        points.emplace_back(float(ip.x()), float(ip.y()), float(ip.z()));
-    }
+    for (const auto& p : scene().positions) points.emplace_back(float(p.x), float(p.y), float(p.z));
     std::vector<openvdb::Vec3I> tris;
     for (const auto& t : scene().triangles) tris.emplace_back(t[0], t[1], t[2]);
+    const std::vector<openvdb::Vec4I> quads;
     size_t voxels = 0;
     for (auto _ : state) {
-        openvdb::tools::QuadAndTriangleDataAdapter<openvdb::Vec3s, openvdb::Vec3I> mesh(points, tris);
-        auto grid = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
-            mesh, *xf, 1.0f, 1.0f, openvdb::tools::UNSIGNED_DISTANCE_FIELD);
+        auto grid = openvdb::tools::meshToUnsignedDistanceField<openvdb::FloatGrid>(
+            *xf, points, tris, quads, /*bandWidth=*/1.0f);
         voxels = grid->activeVoxelCount();
         benchmark::DoNotOptimize(voxels);
     }
@@ -68,6 +71,10 @@ void BM_OpenVdbMeshToVolume(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_VdbBakeVoxelize)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
-BENCHMARK(BM_OpenVdbMeshToVolume)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_VdbBakeVoxelize)->Apply(resolutions)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_OpenVdbMeshToUnsignedDistanceField)
+    ->Apply(resolutions)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
 BENCHMARK_MAIN();

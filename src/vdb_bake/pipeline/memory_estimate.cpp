@@ -380,7 +380,7 @@ constexpr Arena kMain = Replay::kMain, kWorkers = Replay::kWorkers;
 constexpr Replay::Freed kHoles = Replay::kHoles, kOpen = Replay::kOpen, kTop = Replay::kTop;
 
 // Sizes of the records the stages keep per voxel, cluster, hit or point (their source files).
-constexpr double kTouchBytes = 20.0;       // voxelize.cpp Touch: voxel, triangle, area
+constexpr double kTouchBytes = 16.0;       // voxelize.cpp Touch: voxel key, triangle, area
 constexpr double kPendingHitBytes = 56.0;  // photon_tracer.cpp PendingHit: Morton key, 4 vec3
 constexpr double kPendingHits = double(1 << 18);  // photon_tracer.cpp kPendingHits
 constexpr double kAccumulatorBytes = 64.0;        // splat.h PhotonAccumulator: 8 int64 per cluster
@@ -401,37 +401,46 @@ void allocCache(Replay& r, const LevelCounts& c) {
     r.alloc(kMain, chunk(8.0 * c.tableEntries));
 }
 
-// voxelize(): touches per chunk of 1024 triangles, merged and sorted; per voxel its clusters
-// (and their albedo); the voxel, offset and cluster arrays assign() reads; the cache. The
-// cache's nodes are allocated among the temporaries, so these leave holes.
+// voxelize(): touches per chunk of 1024 triangles, merged and sorted; the voxel and offset
+// arrays; per chunk of 4096 voxels its clusters (and their albedo) grown by push_back; the
+// touches freed; the chunks concatenated into the cluster array assign() reads; the cache;
+// the albedo in the cache's order. The cache's nodes are allocated among the temporaries, so
+// these leave holes.
 void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albedo, int threads) {
     const double V = c.voxels, C = c.clusters, T = c.touches;
+    auto workerShare = [&](double chunks) {
+        return chunks > 1.0 && threads > 1 ? double(threads - 1) / double(threads) : 0.0;
+    };
     const double chunks = std::max(1.0, std::ceil(triangles / 1024.0));
-    const double w = chunks > 1.0 && threads > 1 ? double(threads - 1) / double(threads) : 0.0;
+    const double w = workerShare(chunks);
     const Block cm = r.grow(kMain, T / chunks, kTouchBytes, chunks * (1.0 - w));
     const Block cw = r.grow(kWorkers, T / chunks, kTouchBytes, chunks * w, threads - 1.0);
     const Block touches = r.alloc(kMain, chunk(T * kTouchBytes));
     r.release(cm, kHoles);
     r.release(cw, kHoles);
     const Block groupStart = r.grow(kMain, V, 8.0);
-    // voxelClusters: a vector per voxel, NormalCluster (32 bytes) per cluster; the albedo.
-    const Block vc = r.alloc(kMain, chunk(24.0 * V));
-    const auto vcItems = r.allocSplit(threads, V * chunk(32.0) + (C - V) * 32.0, V);
-    Block va;
-    std::pair<Block, Block> vaItems;
-    if (albedo) {
-        va = r.alloc(kMain, chunk(24.0 * V));
-        vaItems = r.allocSplit(threads, V * chunk(12.0) + (C - V) * 12.0, V);
-    }
     const Block voxels = r.alloc(kMain, chunk(12.0 * V));
     const Block offsets = r.alloc(kMain, chunk(8.0 * (V + 1.0)));
-    const Block clusters = r.grow(kMain, C, double(sizeof(Cluster)));
+    const double vChunks = std::max(1.0, std::ceil(V / 4096.0));
+    const double wv = workerShare(vChunks);
+    auto perChunk = [&](double bytes) {
+        const Block m = r.grow(kMain, C / vChunks, bytes, vChunks * (1.0 - wv));
+        return std::make_pair(m, r.grow(kWorkers, C / vChunks, bytes, vChunks * wv, threads - 1.0));
+    };
+    const auto chunkClusters = perChunk(double(sizeof(Cluster)));
+    std::pair<Block, Block> chunkAlbedo;
+    if (albedo) chunkAlbedo = perChunk(12.0);
+    r.release(touches, kHoles);
+    r.release(groupStart, kHoles);
+    const Block clusters = r.alloc(kMain, chunk(C * double(sizeof(Cluster))));
+    Block flatAlbedo;
+    if (albedo) flatAlbedo = r.alloc(kMain, chunk(12.0 * C));
+    r.release(chunkClusters, kHoles);
+    r.release(chunkAlbedo, kHoles);
     allocCache(r, c);
+    r.release(clusters, kHoles);
     if (albedo) r.alloc(kMain, chunk(12.0 * C));
-    for (const Block& b : {touches, groupStart, vc, va, voxels, offsets, clusters})
-        r.release(b, kHoles);
-    r.release(vcItems, kHoles);
-    r.release(vaItems, kHoles);
+    for (const Block& b : {voxels, offsets, flatAlbedo}) r.release(b, kHoles);
 }
 
 // tracePhotons(): the splat table; per splat thread an accumulator and a pending-hit buffer

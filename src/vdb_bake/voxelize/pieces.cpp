@@ -96,13 +96,36 @@ bool interiorEdge(const std::vector<PieceTriangle>& tris, const std::vector<size
     return false;
 }
 
+// The layer tolerance of splitVoxelClusters: 1e-4 of the voxel side.
+double layerTolerance(const double lo[3], const double hi[3]) { return 1e-4 * (hi[0] - lo[0]); }
+
+// Whether triangles @p i and @p k of one cluster are parallel layers, the test of the layer
+// loop of splitVoxelClusters (the same expressions, so the same doubles); @p wi is the plane
+// offset dot(normal_i, v0_i).
+bool parallelLayers(const PieceTriangle& ti, double wi, const PieceTriangle& tk, double tol) {
+    if (std::abs(glm::dot(ti.normal, tk.normal)) < 1.0 - 1e-9) return false;
+    return !(std::abs(glm::dot(ti.normal, tk.v[0]) - wi) <= tol);
+}
+
 }  // namespace
+
+bool maySplit(const std::vector<PieceTriangle>& tris, size_t clusterCount, const double lo[3],
+              const double hi[3]) {
+    if (clusterCount != 1) return true;
+    const double tol = layerTolerance(lo, hi);
+    for (size_t a = 0; a < tris.size(); ++a) {
+        const double wa = glm::dot(tris[a].normal, tris[a].v[0]);
+        for (size_t b = a + 1; b < tris.size(); ++b)
+            if (parallelLayers(tris[a], wa, tris[b], tol)) return true;
+    }
+    return false;
+}
 
 std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& tris,
                                              size_t clusterCount, const double lo[3],
                                              const double hi[3]) {
     const double s = hi[0] - lo[0];
-    const double tol = 1e-4 * s, minArea = kMinPieceArea * s * s;
+    const double tol = layerTolerance(lo, hi), minArea = kMinPieceArea * s * s;
     std::vector<Poly> frag(tris.size());
     std::vector<double> fragArea(tris.size());
     std::vector<glm::dvec4> plane(tris.size());
@@ -155,10 +178,10 @@ std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& t
             for (size_t b = a + 1; b < members.size(); ++b) {
                 const size_t i = members[a], k = members[b];
                 if (fragArea[i] <= minArea || fragArea[k] <= minArea) continue;
+                // maySplit() skips the voxels where this never holds.
+                if (!parallelLayers(tris[i], plane[i].w, tris[k], tol)) continue;
                 const glm::dvec3 n(plane[i]);
-                if (std::abs(glm::dot(n, tris[k].normal)) < 1.0 - 1e-9) continue;
                 const double ok = glm::dot(n, tris[k].v[0]);
-                if (std::abs(ok - plane[i].w) <= tol) continue;
                 addPlane(glm::dvec4(n, 0.5 * (ok + plane[i].w)));
                 // Outlines: where one layer ends inside the voxel, the other's area beyond that
                 // edge is open on the side facing the first, the rest covered by it; a plane

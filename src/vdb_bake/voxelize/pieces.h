@@ -68,4 +68,11 @@ std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& t
                                              size_t clusterCount, const double lo[3],
                                              const double hi[3]);
 
+/// False only when splitVoxelClusters() is sure to leave each of the @p clusterCount clusters
+/// as one piece: a single cluster (no standing geometry of another cluster) and no two of its
+/// triangles on parallel planes more than the layer tolerance apart (no layer, no outline).
+/// A cheap test on the triangles' planes, without clipping; its caller may skip the split.
+bool maySplit(const std::vector<PieceTriangle>& tris, size_t clusterCount, const double lo[3],
+              const double hi[3]);
+
 }  // namespace vdb_bake

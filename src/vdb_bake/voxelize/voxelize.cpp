@@ -27,16 +27,31 @@ namespace {
 // that rounding in the plane evaluation never drops a voxel; the exact test decides.
 constexpr double kCandidateSlack = 1e-6;
 
+// A voxel coordinate packed into 64 bits (21 bits per axis, offset so that the packed values
+// order like openvdb::Coord's operator<: x, then y, then z), so the sort of the touches compares
+// integers. Coordinates lie in [0, kMaxResolution) along every axis (voxel 0 is centred on the
+// bbox minimum), far inside the 21 bits.
+constexpr int kKeyBits = 21;
+constexpr int32_t kKeyOffset = 1 << (kKeyBits - 1);
+constexpr uint64_t kKeyMask = (uint64_t(1) << kKeyBits) - 1;
+
+uint64_t voxelKey(const openvdb::Coord& c) {
+    for (int a = 0; a < 3; ++a)
+        VDB_BAKE_CHECK(c[a] >= -kKeyOffset && c[a] < kKeyOffset, "voxel coordinate out of key range");
+    auto field = [](int32_t x) { return uint64_t(uint32_t(x + kKeyOffset)) & kKeyMask; };
+    return (field(c.x()) << (2 * kKeyBits)) | (field(c.y()) << kKeyBits) | field(c.z());
+}
+
+openvdb::Coord keyVoxel(uint64_t k) {
+    auto axis = [&](int shift) { return int32_t((k >> shift) & kKeyMask) - kKeyOffset; };
+    return openvdb::Coord(axis(2 * kKeyBits), axis(kKeyBits), axis(0));
+}
+
 struct Touch {
-    openvdb::Coord ijk;
+    uint64_t key;  ///< voxelKey() of the voxel
     uint32_t tri;
     float area;
 };
-
-bool touchLess(const Touch& a, const Touch& b) {
-    if (a.ijk != b.ijk) return a.ijk < b.ijk;
-    return a.tri < b.tri;
-}
 
 // Calls f(ijk) for every voxel the triangle touches; returns the number of exact tests run.
 template <typename F>
@@ -251,7 +266,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 checkInterrupt(interrupter);  // per voxel: one wall can touch millions of them
                 double lo[3], hi[3];
                 grid.voxelBox(ijk, lo, hi);
-                out.push_back({ijk, uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
+                out.push_back({voxelKey(ijk), uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
                 if (++unreported == kProgressStep) {
                     reportTouches(unreported);
                     unreported = 0;
@@ -272,12 +287,14 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         std::vector<Touch>().swap(v);
     }
     // Keys (voxel, triangle) are unique, so even an unstable parallel sort is deterministic.
-    tbb::parallel_sort(touches.begin(), touches.end(), touchLess);
+    tbb::parallel_sort(touches.begin(), touches.end(), [](const Touch& a, const Touch& b) {
+        return a.key != b.key ? a.key < b.key : a.tri < b.tri;
+    });
 
     // Group by voxel.
     std::vector<size_t> groupStart;
     for (size_t i = 0; i < touches.size(); ++i)
-        if (i == 0 || touches[i].ijk != touches[i - 1].ijk) groupStart.push_back(i);
+        if (i == 0 || touches[i].key != touches[i - 1].key) groupStart.push_back(i);
     const size_t nv = groupStart.size();
     groupStart.push_back(touches.size());
 
@@ -290,133 +307,190 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         progress(uint64_t((kSortedAt + (kClusteredAt - kSortedAt) * f) * kUnits), kUnits);
     };
     reportClustered(0);
-    std::vector<std::vector<NormalCluster>> voxelClusters(nv);
-    std::vector<std::vector<openvdb::Vec3f>> voxelAlbedo(clusterAlbedo ? nv : 0);
-    // Pieces (pieces.h), computed for voxels of two or more triangles; empty elsewhere.
-    std::vector<std::vector<ClusterSplit>> voxelSplits(nv);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
+    // Each fixed chunk of voxels writes its clusters, pieces and albedo into flat arrays of its
+    // own (piece indices relative to the chunk); they are concatenated in voxel order below, so
+    // the result does not depend on the thread count.
+    struct VoxelChunk {
+        std::vector<Cluster> clusters;
+        ClusterPieces pieces;
+        std::vector<openvdb::Vec3f> albedo;  // per cluster, when clusterAlbedo is given
+    };
+    constexpr size_t kVoxelChunk = 4096;
+    const size_t nvChunks = (nv + kVoxelChunk - 1) / kVoxelChunk;
+    std::vector<VoxelChunk> voxelChunks(nvChunks);
+    std::vector<openvdb::Coord> voxels(nv);
+    std::vector<size_t> offsets(nv + 1, 0);  // per voxel its cluster count, then prefix sums
+    auto vec3f = [](const glm::dvec3& v) { return openvdb::Vec3f(float(v.x), float(v.y), float(v.z)); };
+    tbb::parallel_for(size_t(0), nvChunks, [&](size_t chunk) {
+        VoxelChunk& out = voxelChunks[chunk];
         std::vector<WeightedNormal> normals;
         std::vector<uint32_t> member;
         std::vector<glm::dvec3> sum;
         std::vector<double> weight;
+        std::vector<openvdb::Vec3f> albedo;
         std::vector<PieceTriangle> pieceTris;
-        for (size_t g = r.begin(); g != r.end(); ++g) {
+        std::vector<ClusterSplit> splits;  // pieces (pieces.h), of voxels of two or more triangles
+        const size_t gEnd = std::min(nv, (chunk + 1) * kVoxelChunk);
+        for (size_t g = chunk * kVoxelChunk; g != gEnd; ++g) {
             checkInterrupt(interrupter);
+            const size_t begin = groupStart[g], end = groupStart[g + 1];
+            voxels[g] = keyVoxel(touches[begin].key);
             normals.clear();
-            for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
+            for (size_t i = begin; i < end; ++i) {
                 const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));
                 normals.push_back({n, double(touches[i].area)});
             }
-            voxelClusters[g] = clusterNormals(normals, &member);
-            if (groupStart[g + 1] - groupStart[g] >= 2) {
+            const std::vector<NormalCluster> voxelClusters = clusterNormals(normals, &member);
+            const size_t nc = voxelClusters.size();
+            splits.clear();
+            if (end - begin >= 2) {
                 pieceTris.clear();
-                for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
+                for (size_t i = begin; i < end; ++i) {
                     const uint32_t t = touches[i].tri;
                     PieceTriangle pt;
                     for (int k = 0; k < 3; ++k) pt.v[k] = glm::dvec3(scene.vertex(t, k));
-                    pt.normal = normals[i - groupStart[g]].normal;
-                    pt.cluster = member[i - groupStart[g]];
+                    pt.normal = normals[i - begin].normal;
+                    pt.cluster = member[i - begin];
                     pt.albedo = glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t]));
                     pieceTris.push_back(pt);
                 }
                 double lo[3], hi[3];
-                grid.voxelBox(touches[groupStart[g]].ijk, lo, hi);
-                voxelSplits[g] = splitVoxelClusters(pieceTris, voxelClusters[g].size(), lo, hi);
+                grid.voxelBox(voxels[g], lo, hi);
+                // A voxel of one cluster uses its split only when it has two pieces or more.
+                if (nc >= 2 || maySplit(pieceTris, nc, lo, hi))
+                    splits = splitVoxelClusters(pieceTris, nc, lo, hi);
             }
-            if (!clusterAlbedo) continue;
-            const size_t nc = voxelClusters[g].size();
-            sum.assign(nc, glm::dvec3(0.0));
-            weight.assign(nc, 0.0);
-            for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
-                const Touch& t = touches[i];
-                // Edge-only touches (zero area) count only when the cluster has no area at all.
-                const double w = std::max(double(t.area), kMinDirectionWeight);
-                const uint32_t c = member[i - groupStart[g]];
-                // A textured material counts with its texture's mean (over the whole image,
-                // not the part inside this voxel): the display albedo of scene/texture.h.
-                sum[c] += w * glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t.tri]));
-                weight[c] += w;
-            }
-            voxelAlbedo[g].resize(nc);
-            for (size_t c = 0; c < nc; ++c) {
-                const glm::dvec3 a = sum[c] / weight[c];
-                voxelAlbedo[g][c] = openvdb::Vec3f(float(a.x), float(a.y), float(a.z));
-            }
-        }
-        reportClustered(r.size());
-    });
-
-    std::vector<openvdb::Coord> voxels(nv);
-    std::vector<size_t> offsets(nv + 1, 0);
-    std::vector<Cluster> clusters;
-    ClusterPieces pieces;
-    std::vector<size_t> albedoStart(clusterAlbedo ? nv + 1 : 0, 0);  // per voxel, into flatAlbedo
-    std::vector<openvdb::Vec3f> flatAlbedo;
-    auto vec3f = [](const glm::dvec3& v) { return openvdb::Vec3f(float(v.x), float(v.y), float(v.z)); };
-    for (size_t g = 0; g < nv; ++g) {
-        voxels[g] = touches[groupStart[g]].ijk;
-        if (clusterAlbedo) albedoStart[g] = flatAlbedo.size();
-        const bool many = voxelClusters[g].size() >= 2;
-        for (size_t k = 0; k < voxelClusters[g].size(); ++k) {
-            const NormalCluster& nc = voxelClusters[g][k];
-            Cluster c;
-            c.normal = vec3f(nc.normal);
-            c.area = float(nc.weight);
-            const ClusterSplit* split = voxelSplits[g].empty() ? nullptr : &voxelSplits[g][k];
-            if (split && split->pieces.size() >= 2) {
-                // A split cluster: one cluster per piece, same normal, its own area.
-                PieceGroup pg;
-                pg.first = int32_t(clusters.size());
-                pg.count = int32_t(split->pieces.size());
-                pg.planeBegin = int32_t(pieces.planes.size());
-                pg.planeCount = int32_t(split->planes.size());
-                pg.pieceBegin = int32_t(pieces.masks.size());
-                for (const glm::dvec4& q : split->planes)
-                    pieces.planes.push_back(openvdb::Vec4f(float(q.x), float(q.y), float(q.z), float(q.w)));
-                for (const VoxelPiece& vp : split->pieces) {
-                    Cluster pc = c;
-                    pc.area = float(vp.area);
-                    clusters.push_back(pc);
-                    pieces.masks.push_back(vp.mask);
-                    pieces.points.push_back(vec3f(vp.point));
-                    if (clusterAlbedo) flatAlbedo.push_back(vec3f(vp.albedo));
+            if (clusterAlbedo) {
+                // Each cluster's albedo, averaged over its triangles by their area in the voxel.
+                sum.assign(nc, glm::dvec3(0.0));
+                weight.assign(nc, 0.0);
+                for (size_t i = begin; i < end; ++i) {
+                    const Touch& t = touches[i];
+                    // Edge-only touches (zero area) count only when the cluster has no area at all.
+                    const double w = std::max(double(t.area), kMinDirectionWeight);
+                    const uint32_t c = member[i - begin];
+                    // A textured material counts with its texture's mean (over the whole image,
+                    // not the part inside this voxel): the display albedo of scene/texture.h.
+                    sum[c] += w * glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t.tri]));
+                    weight[c] += w;
                 }
-                pieces.groups.push_back(pg);
-                continue;
+                albedo.resize(nc);
+                for (size_t c = 0; c < nc; ++c) {
+                    const glm::dvec3 a = sum[c] / weight[c];
+                    albedo[c] = openvdb::Vec3f(float(a.x), float(a.y), float(a.z));
+                }
             }
-            if (many) {
-                // One piece: its site, where the splat's visibility test aims (splat.h).
-                PieceGroup pg;
-                pg.first = int32_t(clusters.size());
-                pg.count = 1;
-                pg.planeBegin = int32_t(pieces.planes.size());
-                pg.pieceBegin = int32_t(pieces.masks.size());
-                pieces.masks.push_back(0);
-                pieces.points.push_back(split ? vec3f(split->pieces[0].point)
-                                              : vec3f(glm::dvec3(scene.vertex(touches[groupStart[g]].tri, 0))));
-                pieces.groups.push_back(pg);
+            const size_t clustersBefore = out.clusters.size();
+            const bool many = nc >= 2;
+            for (size_t k = 0; k < nc; ++k) {
+                const NormalCluster& ncl = voxelClusters[k];
+                Cluster c;
+                c.normal = vec3f(ncl.normal);
+                c.area = float(ncl.weight);
+                const ClusterSplit* split = splits.empty() ? nullptr : &splits[k];
+                if (split && split->pieces.size() >= 2) {
+                    // A split cluster: one cluster per piece, same normal, its own area.
+                    PieceGroup pg;
+                    pg.first = int32_t(out.clusters.size());
+                    pg.count = int32_t(split->pieces.size());
+                    pg.planeBegin = int32_t(out.pieces.planes.size());
+                    pg.planeCount = int32_t(split->planes.size());
+                    pg.pieceBegin = int32_t(out.pieces.masks.size());
+                    for (const glm::dvec4& q : split->planes)
+                        out.pieces.planes.push_back(
+                            openvdb::Vec4f(float(q.x), float(q.y), float(q.z), float(q.w)));
+                    for (const VoxelPiece& vp : split->pieces) {
+                        Cluster pc = c;
+                        pc.area = float(vp.area);
+                        out.clusters.push_back(pc);
+                        out.pieces.masks.push_back(vp.mask);
+                        out.pieces.points.push_back(vec3f(vp.point));
+                        if (clusterAlbedo) out.albedo.push_back(vec3f(vp.albedo));
+                    }
+                    out.pieces.groups.push_back(pg);
+                    continue;
+                }
+                if (many) {
+                    // One piece: its site, where the splat's visibility test aims (splat.h).
+                    PieceGroup pg;
+                    pg.first = int32_t(out.clusters.size());
+                    pg.count = 1;
+                    pg.planeBegin = int32_t(out.pieces.planes.size());
+                    pg.pieceBegin = int32_t(out.pieces.masks.size());
+                    out.pieces.masks.push_back(0);
+                    out.pieces.points.push_back(
+                        split ? vec3f(split->pieces[0].point)
+                              : vec3f(glm::dvec3(scene.vertex(touches[begin].tri, 0))));
+                    out.pieces.groups.push_back(pg);
+                }
+                out.clusters.push_back(c);
+                if (clusterAlbedo) out.albedo.push_back(albedo[k]);
             }
-            clusters.push_back(c);
-            if (clusterAlbedo) flatAlbedo.push_back(voxelAlbedo[g][k]);
+            offsets[g + 1] = out.clusters.size() - clustersBefore;
         }
-        offsets[g + 1] = clusters.size();
+        reportClustered(gEnd - chunk * kVoxelChunk);
+    });
+    const size_t touchCount = touches.size();
+    std::vector<Touch>().swap(touches);
+    std::vector<size_t>().swap(groupStart);
+
+    // Concatenate the chunks in voxel order; each chunk is freed once copied.
+    for (size_t g = 0; g < nv; ++g) offsets[g + 1] += offsets[g];
+    std::vector<Cluster> clusters;
+    clusters.reserve(offsets[nv]);
+    std::vector<openvdb::Vec3f> flatAlbedo;  // per cluster, in the order of clusters
+    if (clusterAlbedo) flatAlbedo.reserve(offsets[nv]);
+    ClusterPieces pieces;
+    {
+        size_t groups = 0, planes = 0, masks = 0;
+        for (const VoxelChunk& ch : voxelChunks) {
+            groups += ch.pieces.groups.size();
+            planes += ch.pieces.planes.size();
+            masks += ch.pieces.masks.size();
+        }
+        pieces.groups.reserve(groups);
+        pieces.planes.reserve(planes);
+        pieces.masks.reserve(masks);
+        pieces.points.reserve(masks);
     }
-    if (clusterAlbedo) albedoStart[nv] = flatAlbedo.size();
+    for (VoxelChunk& ch : voxelChunks) {
+        const int32_t clusterBase = int32_t(clusters.size());
+        const int32_t planeBase = int32_t(pieces.planes.size());
+        const int32_t pieceBase = int32_t(pieces.masks.size());
+        clusters.insert(clusters.end(), ch.clusters.begin(), ch.clusters.end());
+        flatAlbedo.insert(flatAlbedo.end(), ch.albedo.begin(), ch.albedo.end());
+        for (PieceGroup pg : ch.pieces.groups) {
+            pg.first += clusterBase;
+            pg.planeBegin += planeBase;
+            pg.pieceBegin += pieceBase;
+            pieces.groups.push_back(pg);
+        }
+        pieces.planes.insert(pieces.planes.end(), ch.pieces.planes.begin(), ch.pieces.planes.end());
+        pieces.masks.insert(pieces.masks.end(), ch.pieces.masks.begin(), ch.pieces.masks.end());
+        pieces.points.insert(pieces.points.end(), ch.pieces.points.begin(), ch.pieces.points.end());
+        ch = VoxelChunk();
+    }
+    std::vector<VoxelChunk>().swap(voxelChunks);
+    VDB_BAKE_CHECK(clusters.size() == offsets[nv], "cluster count");
 
     OctreeCache cache(grid.voxelSize, openvdb::Vec3d(grid.origin.x, grid.origin.y, grid.origin.z));
     cache.assign(voxels, offsets, clusters, std::move(pieces));
+    std::vector<Cluster>().swap(clusters);
     if (clusterAlbedo) {
-        // assign() renumbers clusters in tree order; voxels[] is sorted, so find each voxel's
-        // group by binary search and copy its clusters' albedo to their new place.
+        // assign() renumbers clusters in tree order, keeping each voxel's clusters together:
+        // copy each voxel's albedo to where its first cluster went.
         clusterAlbedo->assign(cache.clusterCount(), openvdb::Vec3f(0.f));
-        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
-            const size_t g = size_t(std::lower_bound(voxels.begin(), voxels.end(), it.getCoord()) -
-                                    voxels.begin());
-            VDB_BAKE_CHECK(g < nv && voxels[g] == it.getCoord(), "voxel lost by assign");
-            std::copy(flatAlbedo.begin() + ptrdiff_t(albedoStart[g]),
-                      flatAlbedo.begin() + ptrdiff_t(albedoStart[g + 1]),
-                      clusterAlbedo->begin() + it.getValue());
-        }
+        const OctreeCache::IndexGrid::TreeType& tree = cache.indexGrid().tree();
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
+            openvdb::tree::ValueAccessor<const OctreeCache::IndexGrid::TreeType> acc(tree);
+            for (size_t g = r.begin(); g != r.end(); ++g) {
+                const int32_t first = acc.getValue(voxels[g]);
+                VDB_BAKE_CHECK(first >= 0 && acc.isValueOn(voxels[g]), "voxel lost by assign");
+                std::copy(flatAlbedo.begin() + ptrdiff_t(offsets[g]),
+                          flatAlbedo.begin() + ptrdiff_t(offsets[g + 1]),
+                          clusterAlbedo->begin() + first);
+            }
+        });
     }
     cache.info.voxelSize = grid.voxelSize;
     cache.info.resolution = grid.resolution;
@@ -434,7 +508,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
             stats->candidates += chunkTests[c];
         }
         stats->triangles = nt - stats->skippedDegenerate;
-        stats->touches = touches.size();
+        stats->touches = touchCount;
         stats->voxels = cache.voxelCount();
         stats->clusters = cache.clusterCount();
         stats->seconds =
