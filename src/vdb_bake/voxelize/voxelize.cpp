@@ -53,14 +53,68 @@ struct Touch {
     float area;
 };
 
+// One Sutherland-Hodgman step: the convex polygon in[0, n) (n <= 11) clipped to the closed
+// half-space q[axis] >= bound (@p upper false) or q[axis] <= bound (@p upper true), written to
+// out; returns its vertex count, or -1 when every vertex is inside: the step would copy the
+// polygon unchanged, so out is left alone.
+inline int clipHalfSpace(const glm::dvec3* in, int n, int axis, double bound, bool upper,
+                         glm::dvec3* out) {
+    bool inside[12];
+    int count = 0;
+    for (int i = 0; i < n; ++i) {
+        inside[i] = upper ? in[i][axis] <= bound : in[i][axis] >= bound;
+        count += inside[i];
+    }
+    if (count == n) return -1;
+    if (count == 0) return 0;
+    int m = 0;
+    for (int i = 0; i < n; ++i) {
+        const int j = i + 1 == n ? 0 : i + 1;
+        const glm::dvec3& P = in[i];
+        const glm::dvec3& Q = in[j];
+        if (inside[i]) out[m++] = P;
+        if (inside[i] != inside[j]) {
+            const double t = (bound - P[axis]) / (Q[axis] - P[axis]);
+            glm::dvec3 X = P + t * (Q - P);
+            X[axis] = bound;
+            out[m++] = X;
+        }
+    }
+    return m;
+}
+
+// The polygon in[0, n) clipped to the slab lo <= q[axis] <= hi; returns the pointer to the
+// result (in or out) and its vertex count in n.
+inline const glm::dvec3* clipSlab(const glm::dvec3* in, int& n, int axis, double lo, double hi,
+                                  glm::dvec3* out, glm::dvec3* tmp) {
+    const glm::dvec3* cur = in;
+    int m = clipHalfSpace(cur, n, axis, lo, false, tmp);
+    if (m >= 0) {
+        n = m;
+        cur = tmp;
+    }
+    if (n == 0) return cur;
+    m = clipHalfSpace(cur, n, axis, hi, true, out);
+    if (m >= 0) {
+        n = m;
+        cur = out;
+    }
+    return cur;
+}
+
 // Calls f(ijk) for every voxel the triangle touches; returns the number of exact tests run.
+// Candidates: per column along the dominant axis d of the triangle's normal, the voxels whose
+// d-range meets the d-range of the triangle's part inside the column (the triangle clipped to
+// the column's u and v slabs, index space, widened by kCandidateSlack). That part is convex,
+// so every voxel it crosses lies in that range and nearly every candidate is touched; the
+// exact test decides.
 template <typename F>
 size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f) {
     const double inv = 1.0 / grid.voxelSize;
     glm::dvec3 p[3];  // index space (voxel centres at integers)
     for (int k = 0; k < 3; ++k) p[k] = (tri[k] - grid.origin) * inv;
-    glm::dvec3 lo = glm::min(p[0], glm::min(p[1], p[2]));
-    glm::dvec3 hi = glm::max(p[0], glm::max(p[1], p[2]));
+    const glm::dvec3 lo = glm::min(p[0], glm::min(p[1], p[2]));
+    const glm::dvec3 hi = glm::max(p[0], glm::max(p[1], p[2]));
     const glm::dvec3 n = glm::cross(p[1] - p[0], p[2] - p[0]);
     // Dominant axis d: walk columns along the two other axes (u, v).
     int d = 0;
@@ -70,27 +124,32 @@ size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f)
     // Closed voxels: coordinate x lies in voxel i when i-0.5 <= x <= i+0.5.
     auto first = [](double x) { return int(std::ceil(x - 0.5 - kCandidateSlack)); };
     auto last = [](double x) { return int(std::floor(x + 0.5 + kCandidateSlack)); };
-    const double planeD = glm::dot(n, p[0]);
     double tw[3][3];
     for (int k = 0; k < 3; ++k)
         for (int a = 0; a < 3; ++a) tw[k][a] = tri[k][a];
     size_t tests = 0;
     openvdb::Coord ijk;
+    glm::dvec3 stripBuf[2][12], cellBuf[2][12];
     for (int iu = first(lo[u]); iu <= last(hi[u]); ++iu) {
-        const double u0 = std::max(lo[u], iu - 0.5), u1 = std::min(hi[u], iu + 0.5);
-        for (int iv = first(lo[v]); iv <= last(hi[v]); ++iv) {
-            const double v0 = std::max(lo[v], iv - 0.5), v1 = std::min(hi[v], iv + 0.5);
-            // Range of the plane's d-coordinate over the column's footprint (a linear function
-            // is extreme at the rectangle's corners), clamped to the triangle's extent.
-            double dmin = hi[d], dmax = lo[d];
-            for (double uu : {u0, u1})
-                for (double vv : {v0, v1}) {
-                    double x = (planeD - n[u] * uu - n[v] * vv) / n[d];
-                    dmin = std::min(dmin, x);
-                    dmax = std::max(dmax, x);
-                }
-            dmin = std::max(dmin, lo[d]);
-            dmax = std::min(dmax, hi[d]);
+        int ns = 3;
+        const glm::dvec3* strip = clipSlab(p, ns, u, iu - 0.5 - kCandidateSlack,
+                                           iu + 0.5 + kCandidateSlack, stripBuf[0], stripBuf[1]);
+        if (ns == 0) continue;
+        double vlo = strip[0][v], vhi = strip[0][v];
+        for (int k = 1; k < ns; ++k) {
+            vlo = std::min(vlo, strip[k][v]);
+            vhi = std::max(vhi, strip[k][v]);
+        }
+        for (int iv = first(vlo); iv <= last(vhi); ++iv) {
+            int nc = ns;
+            const glm::dvec3* cell = clipSlab(strip, nc, v, iv - 0.5 - kCandidateSlack,
+                                              iv + 0.5 + kCandidateSlack, cellBuf[0], cellBuf[1]);
+            if (nc == 0) continue;
+            double dmin = cell[0][d], dmax = cell[0][d];
+            for (int k = 1; k < nc; ++k) {
+                dmin = std::min(dmin, cell[k][d]);
+                dmax = std::max(dmax, cell[k][d]);
+            }
             for (int id = first(dmin); id <= last(dmax); ++id) {
                 ijk[u] = iu;
                 ijk[v] = iv;
@@ -98,7 +157,7 @@ size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f)
                 double blo[3], bhi[3];
                 grid.voxelBox(ijk, blo, bhi);
                 ++tests;
-                if (triangleIntersectsBox(tw, blo, bhi)) f(ijk);
+                if (triangleIntersectsBox(tw, blo, bhi)) f(ijk, blo, bhi);
             }
         }
     }
@@ -175,7 +234,9 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const 
 
 std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid) {
     std::vector<openvdb::Coord> out;
-    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c) { out.push_back(c); });
+    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c, const double*, const double*) {
+        out.push_back(c);
+    });
     std::sort(out.begin(), out.end());
     return out;
 }
@@ -189,21 +250,8 @@ double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const do
     glm::dvec3* out = b;
     for (int axis = 0; axis < 3 && n > 0; ++axis)
         for (int s = 0; s < 2 && n > 0; ++s) {
-            const double bound = s ? hi[axis] : lo[axis];
-            auto inside = [&](const glm::dvec3& q) { return s ? q[axis] <= bound : q[axis] >= bound; };
-            int m = 0;
-            for (int i = 0; i < n; ++i) {
-                const glm::dvec3& P = in[i];
-                const glm::dvec3& Q = in[(i + 1) % n];
-                const bool pin = inside(P), qin = inside(Q);
-                if (pin) out[m++] = P;
-                if (pin != qin) {
-                    const double t = (bound - P[axis]) / (Q[axis] - P[axis]);
-                    glm::dvec3 X = P + t * (Q - P);
-                    X[axis] = bound;
-                    out[m++] = X;
-                }
-            }
+            const int m = clipHalfSpace(in, n, axis, s ? hi[axis] : lo[axis], s != 0, out);
+            if (m < 0) continue;  // every vertex inside: unchanged
             n = m;
             std::swap(in, out);
         }
@@ -262,10 +310,9 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 ++chunkDegenerate[c];
                 continue;
             }
-            chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk) {
+            chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk,
+                                                                const double* lo, const double* hi) {
                 checkInterrupt(interrupter);  // per voxel: one wall can touch millions of them
-                double lo[3], hi[3];
-                grid.voxelBox(ijk, lo, hi);
                 out.push_back({voxelKey(ijk), uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
                 if (++unreported == kProgressStep) {
                     reportTouches(unreported);
