@@ -62,6 +62,8 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/pipeline/query_job.cpp
     vdb_bake/pipeline/save_bake_job.cpp
 )
+# triangleCrossesBoxCertified's error bounds assume no fused multiply-add (tri_box.h).
+set_source_files_properties(vdb_bake/voxelize/tri_box.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_include_directories(vdb_bake_lib PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -102,7 +102,35 @@ inline const glm::dvec3* clipSlab(const glm::dvec3* in, int& n, int axis, double
     return cur;
 }
 
-// Calls f(ijk) for every voxel the triangle touches; returns the number of exact tests run.
+// The triangle (world space) clipped to the closed box: Sutherland-Hodgman against the six
+// slabs (<= 9 vertices), in one of the two buffers; returns it, its vertex count in n.
+const glm::dvec3* clipTriangleToBox(const glm::dvec3 tri[3], const double lo[3], const double hi[3],
+                                    glm::dvec3 (&a)[12], glm::dvec3 (&b)[12], int& n) {
+    n = 3;
+    for (int k = 0; k < 3; ++k) a[k] = tri[k];
+    glm::dvec3* in = a;
+    glm::dvec3* out = b;
+    for (int axis = 0; axis < 3 && n > 0; ++axis)
+        for (int s = 0; s < 2 && n > 0; ++s) {
+            const int m = clipHalfSpace(in, n, axis, s ? hi[axis] : lo[axis], s != 0, out);
+            if (m < 0) continue;  // every vertex inside: unchanged
+            n = m;
+            std::swap(in, out);
+        }
+    return in;
+}
+
+double polygonArea(const glm::dvec3* poly, int n) {
+    if (n < 3) return 0.0;
+    glm::dvec3 sum(0.0);
+    for (int i = 1; i + 1 < n; ++i) sum += glm::cross(poly[i] - poly[0], poly[i + 1] - poly[0]);
+    return 0.5 * glm::length(sum);
+}
+
+// Calls f(ijk, poly, n) for every voxel the triangle touches, with the triangle clipped to the
+// voxel (clipTriangleToBox); returns the number of exact tests run. A candidate is touched when
+// triangleCrossesBoxCertified proves it from a point of that clipped polygon, else when the
+// exact CGAL test says so: the same answer as CGAL alone (tri_box.h).
 // Candidates: per column along the dominant axis d of the triangle's normal, the voxels whose
 // d-range meets the d-range of the triangle's part inside the column (the triangle clipped to
 // the column's u and v slabs, index space, widened by kCandidateSlack). That part is convex,
@@ -129,7 +157,7 @@ size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f)
         for (int a = 0; a < 3; ++a) tw[k][a] = tri[k][a];
     size_t tests = 0;
     openvdb::Coord ijk;
-    glm::dvec3 stripBuf[2][12], cellBuf[2][12];
+    glm::dvec3 stripBuf[2][12], cellBuf[2][12], boxBuf[2][12];
     for (int iu = first(lo[u]); iu <= last(hi[u]); ++iu) {
         int ns = 3;
         const glm::dvec3* strip = clipSlab(p, ns, u, iu - 0.5 - kCandidateSlack,
@@ -157,7 +185,17 @@ size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f)
                 double blo[3], bhi[3];
                 grid.voxelBox(ijk, blo, bhi);
                 ++tests;
-                if (triangleIntersectsBox(tw, blo, bhi)) f(ijk, blo, bhi);
+                int np = 0;
+                const glm::dvec3* poly = clipTriangleToBox(tri, blo, bhi, boxBuf[0], boxBuf[1], np);
+                bool hit = false;
+                if (np > 0) {
+                    glm::dvec3 mean(0.0);
+                    for (int k = 0; k < np; ++k) mean += poly[k];
+                    mean /= double(np);
+                    const double q[3] = {mean.x, mean.y, mean.z};
+                    hit = triangleCrossesBoxCertified(tw, blo, bhi, q, d);
+                }
+                if (hit || triangleIntersectsBox(tw, blo, bhi)) f(ijk, poly, np);
             }
         }
     }
@@ -234,7 +272,7 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const 
 
 std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid) {
     std::vector<openvdb::Coord> out;
-    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c, const double*, const double*) {
+    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c, const glm::dvec3*, int) {
         out.push_back(c);
     });
     std::sort(out.begin(), out.end());
@@ -242,23 +280,10 @@ std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], con
 }
 
 double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const double hi[3]) {
-    // Sutherland-Hodgman against the six slabs; a triangle clipped by 6 planes has <= 9 vertices.
     glm::dvec3 a[12], b[12];
-    int n = 3;
-    for (int k = 0; k < 3; ++k) a[k] = tri[k];
-    glm::dvec3* in = a;
-    glm::dvec3* out = b;
-    for (int axis = 0; axis < 3 && n > 0; ++axis)
-        for (int s = 0; s < 2 && n > 0; ++s) {
-            const int m = clipHalfSpace(in, n, axis, s ? hi[axis] : lo[axis], s != 0, out);
-            if (m < 0) continue;  // every vertex inside: unchanged
-            n = m;
-            std::swap(in, out);
-        }
-    if (n < 3) return 0.0;
-    glm::dvec3 sum(0.0);
-    for (int i = 1; i + 1 < n; ++i) sum += glm::cross(in[i] - in[0], in[i + 1] - in[0]);
-    return 0.5 * glm::length(sum);
+    int n = 0;
+    const glm::dvec3* poly = clipTriangleToBox(tri, lo, hi, a, b, n);
+    return polygonArea(poly, n);
 }
 
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats,
@@ -311,9 +336,10 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 continue;
             }
             chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk,
-                                                                const double* lo, const double* hi) {
+                                                                const glm::dvec3* poly, int np) {
                 checkInterrupt(interrupter);  // per voxel: one wall can touch millions of them
-                out.push_back({voxelKey(ijk), uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
+                // The area of clippedTriangleArea(tri, voxel box), from the same clipped polygon.
+                out.push_back({voxelKey(ijk), uint32_t(t), float(polygonArea(poly, np))});
                 if (++unreported == kProgressStep) {
                     reportTouches(unreported);
                     unreported = 0;
