@@ -401,7 +401,8 @@ void allocCache(Replay& r, const LevelCounts& c) {
     r.alloc(kMain, chunk(8.0 * c.tableEntries));
 }
 
-// voxelize(): touches per chunk of 1024 triangles, merged and sorted; the voxel and offset
+// voxelize(): touches per chunk of 1024 triangles, merged and sorted (radix, through a second
+// buffer); the voxel and offset
 // arrays; per chunk of 4096 voxels its clusters (and their albedo) grown by push_back; the
 // touches freed; the chunks concatenated into the cluster array assign() reads; the cache;
 // the albedo in the cache's order. The cache's nodes are allocated among the temporaries, so
@@ -418,6 +419,7 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
     const Block touches = r.alloc(kMain, chunk(T * kTouchBytes));
     r.release(cm, kHoles);
     r.release(cw, kHoles);
+    r.release(r.alloc(kMain, chunk(T * kTouchBytes)), kOpen);  // the radix sort's second buffer
     const Block groupStart = r.grow(kMain, V, 8.0);
     const Block voxels = r.alloc(kMain, chunk(12.0 * V));
     const Block offsets = r.alloc(kMain, chunk(8.0 * (V + 1.0)));

@@ -11,7 +11,6 @@
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
@@ -52,6 +51,53 @@ struct Touch {
     uint32_t tri;
     float area;
 };
+
+// Sorts touches that arrive in triangle order (chunk after chunk of pass 1) by (voxel key,
+// triangle): a stable LSD radix sort on the key alone, 11 bits a pass, over the key's fields
+// packed to the bits the scene's coordinate range needs (about 30 bits at resolution 1024: three
+// passes). Keys (voxel, triangle) are unique, so the order is that of sorting by both.
+void sortTouches(std::vector<Touch>& touches) {
+    if (touches.size() < 2) return;
+    uint64_t mn[3] = {kKeyMask, kKeyMask, kKeyMask}, mx[3] = {0, 0, 0};
+    auto field = [](uint64_t key, int a) { return (key >> ((2 - a) * kKeyBits)) & kKeyMask; };
+    for (const Touch& t : touches)
+        for (int a = 0; a < 3; ++a) {
+            mn[a] = std::min(mn[a], field(t.key, a));
+            mx[a] = std::max(mx[a], field(t.key, a));
+        }
+    int bits[3];
+    for (int a = 0; a < 3; ++a) {
+        bits[a] = 0;
+        while ((mx[a] - mn[a]) >> bits[a]) ++bits[a];
+    }
+    // Packed: x above y above z, so the packed order is the key's.
+    auto packed = [&](uint64_t key) {
+        return ((field(key, 0) - mn[0]) << (bits[1] + bits[2])) |
+               ((field(key, 1) - mn[1]) << bits[2]) | (field(key, 2) - mn[2]);
+    };
+    constexpr int kDigitBits = 11;
+    constexpr size_t kBuckets = size_t(1) << kDigitBits;
+    const int totalBits = bits[0] + bits[1] + bits[2];
+    const int passes = (totalBits + kDigitBits - 1) / kDigitBits;
+    if (passes == 0) return;  // one voxel: already in triangle order
+    std::vector<size_t> count(size_t(passes) * kBuckets, 0);
+    for (const Touch& t : touches) {
+        const uint64_t k = packed(t.key);
+        for (int p = 0; p < passes; ++p) ++count[size_t(p) * kBuckets + ((k >> (p * kDigitBits)) & (kBuckets - 1))];
+    }
+    std::vector<Touch> tmp(touches.size());
+    for (int p = 0; p < passes; ++p) {
+        size_t* c = count.data() + size_t(p) * kBuckets;
+        size_t sum = 0;
+        for (size_t b = 0; b < kBuckets; ++b) {
+            const size_t n = c[b];
+            c[b] = sum;
+            sum += n;
+        }
+        for (const Touch& t : touches) tmp[c[(packed(t.key) >> (p * kDigitBits)) & (kBuckets - 1)]++] = t;
+        touches.swap(tmp);
+    }
+}
 
 // One Sutherland-Hodgman step: the convex polygon in[0, n) (n <= 11) clipped to the closed
 // half-space q[axis] >= bound (@p upper false) or q[axis] <= bound (@p upper true), written to
@@ -359,10 +405,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         touches.insert(touches.end(), v.begin(), v.end());
         std::vector<Touch>().swap(v);
     }
-    // Keys (voxel, triangle) are unique, so even an unstable parallel sort is deterministic.
-    tbb::parallel_sort(touches.begin(), touches.end(), [](const Touch& a, const Touch& b) {
-        return a.key != b.key ? a.key < b.key : a.tri < b.tri;
-    });
+    sortTouches(touches);
 
     // Group by voxel.
     std::vector<size_t> groupStart;
