@@ -11,7 +11,6 @@
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
@@ -27,25 +26,169 @@ namespace {
 // that rounding in the plane evaluation never drops a voxel; the exact test decides.
 constexpr double kCandidateSlack = 1e-6;
 
+// A voxel coordinate packed into 64 bits (21 bits per axis, offset so that the packed values
+// order like openvdb::Coord's operator<: x, then y, then z), so the sort of the touches compares
+// integers. Coordinates lie in [0, kMaxResolution) along every axis (voxel 0 is centred on the
+// bbox minimum), far inside the 21 bits.
+constexpr int kKeyBits = 21;
+constexpr int32_t kKeyOffset = 1 << (kKeyBits - 1);
+constexpr uint64_t kKeyMask = (uint64_t(1) << kKeyBits) - 1;
+
+uint64_t voxelKey(const openvdb::Coord& c) {
+    for (int a = 0; a < 3; ++a)
+        VDB_BAKE_CHECK(c[a] >= -kKeyOffset && c[a] < kKeyOffset, "voxel coordinate out of key range");
+    auto field = [](int32_t x) { return uint64_t(uint32_t(x + kKeyOffset)) & kKeyMask; };
+    return (field(c.x()) << (2 * kKeyBits)) | (field(c.y()) << kKeyBits) | field(c.z());
+}
+
+openvdb::Coord keyVoxel(uint64_t k) {
+    auto axis = [&](int shift) { return int32_t((k >> shift) & kKeyMask) - kKeyOffset; };
+    return openvdb::Coord(axis(2 * kKeyBits), axis(kKeyBits), axis(0));
+}
+
 struct Touch {
-    openvdb::Coord ijk;
+    uint64_t key;  ///< voxelKey() of the voxel
     uint32_t tri;
     float area;
 };
 
-bool touchLess(const Touch& a, const Touch& b) {
-    if (a.ijk != b.ijk) return a.ijk < b.ijk;
-    return a.tri < b.tri;
+// Sorts touches that arrive in triangle order (chunk after chunk of pass 1) by (voxel key,
+// triangle): a stable LSD radix sort on the key alone, 11 bits a pass, over the key's fields
+// packed to the bits the scene's coordinate range needs (about 30 bits at resolution 1024: three
+// passes). Keys (voxel, triangle) are unique, so the order is that of sorting by both.
+void sortTouches(std::vector<Touch>& touches) {
+    if (touches.size() < 2) return;
+    uint64_t mn[3] = {kKeyMask, kKeyMask, kKeyMask}, mx[3] = {0, 0, 0};
+    auto field = [](uint64_t key, int a) { return (key >> ((2 - a) * kKeyBits)) & kKeyMask; };
+    for (const Touch& t : touches)
+        for (int a = 0; a < 3; ++a) {
+            mn[a] = std::min(mn[a], field(t.key, a));
+            mx[a] = std::max(mx[a], field(t.key, a));
+        }
+    int bits[3];
+    for (int a = 0; a < 3; ++a) {
+        bits[a] = 0;
+        while ((mx[a] - mn[a]) >> bits[a]) ++bits[a];
+    }
+    // Packed: x above y above z, so the packed order is the key's.
+    auto packed = [&](uint64_t key) {
+        return ((field(key, 0) - mn[0]) << (bits[1] + bits[2])) |
+               ((field(key, 1) - mn[1]) << bits[2]) | (field(key, 2) - mn[2]);
+    };
+    constexpr int kDigitBits = 11;
+    constexpr size_t kBuckets = size_t(1) << kDigitBits;
+    const int totalBits = bits[0] + bits[1] + bits[2];
+    const int passes = (totalBits + kDigitBits - 1) / kDigitBits;
+    if (passes == 0) return;  // one voxel: already in triangle order
+    std::vector<size_t> count(size_t(passes) * kBuckets, 0);
+    for (const Touch& t : touches) {
+        const uint64_t k = packed(t.key);
+        for (int p = 0; p < passes; ++p) ++count[size_t(p) * kBuckets + ((k >> (p * kDigitBits)) & (kBuckets - 1))];
+    }
+    std::vector<Touch> tmp(touches.size());
+    for (int p = 0; p < passes; ++p) {
+        size_t* c = count.data() + size_t(p) * kBuckets;
+        size_t sum = 0;
+        for (size_t b = 0; b < kBuckets; ++b) {
+            const size_t n = c[b];
+            c[b] = sum;
+            sum += n;
+        }
+        for (const Touch& t : touches) tmp[c[(packed(t.key) >> (p * kDigitBits)) & (kBuckets - 1)]++] = t;
+        touches.swap(tmp);
+    }
 }
 
-// Calls f(ijk) for every voxel the triangle touches; returns the number of exact tests run.
+// One Sutherland-Hodgman step: the convex polygon in[0, n) (n <= 11) clipped to the closed
+// half-space q[axis] >= bound (@p upper false) or q[axis] <= bound (@p upper true), written to
+// out; returns its vertex count, or -1 when every vertex is inside: the step would copy the
+// polygon unchanged, so out is left alone.
+inline int clipHalfSpace(const glm::dvec3* in, int n, int axis, double bound, bool upper,
+                         glm::dvec3* out) {
+    bool inside[12];
+    int count = 0;
+    for (int i = 0; i < n; ++i) {
+        inside[i] = upper ? in[i][axis] <= bound : in[i][axis] >= bound;
+        count += inside[i];
+    }
+    if (count == n) return -1;
+    if (count == 0) return 0;
+    int m = 0;
+    for (int i = 0; i < n; ++i) {
+        const int j = i + 1 == n ? 0 : i + 1;
+        const glm::dvec3& P = in[i];
+        const glm::dvec3& Q = in[j];
+        if (inside[i]) out[m++] = P;
+        if (inside[i] != inside[j]) {
+            const double t = (bound - P[axis]) / (Q[axis] - P[axis]);
+            glm::dvec3 X = P + t * (Q - P);
+            X[axis] = bound;
+            out[m++] = X;
+        }
+    }
+    return m;
+}
+
+// The polygon in[0, n) clipped to the slab lo <= q[axis] <= hi; returns the pointer to the
+// result (in or out) and its vertex count in n.
+inline const glm::dvec3* clipSlab(const glm::dvec3* in, int& n, int axis, double lo, double hi,
+                                  glm::dvec3* out, glm::dvec3* tmp) {
+    const glm::dvec3* cur = in;
+    int m = clipHalfSpace(cur, n, axis, lo, false, tmp);
+    if (m >= 0) {
+        n = m;
+        cur = tmp;
+    }
+    if (n == 0) return cur;
+    m = clipHalfSpace(cur, n, axis, hi, true, out);
+    if (m >= 0) {
+        n = m;
+        cur = out;
+    }
+    return cur;
+}
+
+// The triangle (world space) clipped to the closed box: Sutherland-Hodgman against the six
+// slabs (<= 9 vertices), in one of the two buffers; returns it, its vertex count in n.
+const glm::dvec3* clipTriangleToBox(const glm::dvec3 tri[3], const double lo[3], const double hi[3],
+                                    glm::dvec3 (&a)[12], glm::dvec3 (&b)[12], int& n) {
+    n = 3;
+    for (int k = 0; k < 3; ++k) a[k] = tri[k];
+    glm::dvec3* in = a;
+    glm::dvec3* out = b;
+    for (int axis = 0; axis < 3 && n > 0; ++axis)
+        for (int s = 0; s < 2 && n > 0; ++s) {
+            const int m = clipHalfSpace(in, n, axis, s ? hi[axis] : lo[axis], s != 0, out);
+            if (m < 0) continue;  // every vertex inside: unchanged
+            n = m;
+            std::swap(in, out);
+        }
+    return in;
+}
+
+double polygonArea(const glm::dvec3* poly, int n) {
+    if (n < 3) return 0.0;
+    glm::dvec3 sum(0.0);
+    for (int i = 1; i + 1 < n; ++i) sum += glm::cross(poly[i] - poly[0], poly[i + 1] - poly[0]);
+    return 0.5 * glm::length(sum);
+}
+
+// Calls f(ijk, poly, n) for every voxel the triangle touches, with the triangle clipped to the
+// voxel (clipTriangleToBox); returns the number of exact tests run. A candidate is touched when
+// triangleCrossesBoxCertified proves it from a point of that clipped polygon, else when the
+// exact CGAL test says so: the same answer as CGAL alone (tri_box.h).
+// Candidates: per column along the dominant axis d of the triangle's normal, the voxels whose
+// d-range meets the d-range of the triangle's part inside the column (the triangle clipped to
+// the column's u and v slabs, index space, widened by kCandidateSlack). That part is convex,
+// so every voxel it crosses lies in that range and nearly every candidate is touched; the
+// exact test decides.
 template <typename F>
 size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f) {
     const double inv = 1.0 / grid.voxelSize;
     glm::dvec3 p[3];  // index space (voxel centres at integers)
     for (int k = 0; k < 3; ++k) p[k] = (tri[k] - grid.origin) * inv;
-    glm::dvec3 lo = glm::min(p[0], glm::min(p[1], p[2]));
-    glm::dvec3 hi = glm::max(p[0], glm::max(p[1], p[2]));
+    const glm::dvec3 lo = glm::min(p[0], glm::min(p[1], p[2]));
+    const glm::dvec3 hi = glm::max(p[0], glm::max(p[1], p[2]));
     const glm::dvec3 n = glm::cross(p[1] - p[0], p[2] - p[0]);
     // Dominant axis d: walk columns along the two other axes (u, v).
     int d = 0;
@@ -55,27 +198,32 @@ size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f)
     // Closed voxels: coordinate x lies in voxel i when i-0.5 <= x <= i+0.5.
     auto first = [](double x) { return int(std::ceil(x - 0.5 - kCandidateSlack)); };
     auto last = [](double x) { return int(std::floor(x + 0.5 + kCandidateSlack)); };
-    const double planeD = glm::dot(n, p[0]);
     double tw[3][3];
     for (int k = 0; k < 3; ++k)
         for (int a = 0; a < 3; ++a) tw[k][a] = tri[k][a];
     size_t tests = 0;
     openvdb::Coord ijk;
+    glm::dvec3 stripBuf[2][12], cellBuf[2][12], boxBuf[2][12];
     for (int iu = first(lo[u]); iu <= last(hi[u]); ++iu) {
-        const double u0 = std::max(lo[u], iu - 0.5), u1 = std::min(hi[u], iu + 0.5);
-        for (int iv = first(lo[v]); iv <= last(hi[v]); ++iv) {
-            const double v0 = std::max(lo[v], iv - 0.5), v1 = std::min(hi[v], iv + 0.5);
-            // Range of the plane's d-coordinate over the column's footprint (a linear function
-            // is extreme at the rectangle's corners), clamped to the triangle's extent.
-            double dmin = hi[d], dmax = lo[d];
-            for (double uu : {u0, u1})
-                for (double vv : {v0, v1}) {
-                    double x = (planeD - n[u] * uu - n[v] * vv) / n[d];
-                    dmin = std::min(dmin, x);
-                    dmax = std::max(dmax, x);
-                }
-            dmin = std::max(dmin, lo[d]);
-            dmax = std::min(dmax, hi[d]);
+        int ns = 3;
+        const glm::dvec3* strip = clipSlab(p, ns, u, iu - 0.5 - kCandidateSlack,
+                                           iu + 0.5 + kCandidateSlack, stripBuf[0], stripBuf[1]);
+        if (ns == 0) continue;
+        double vlo = strip[0][v], vhi = strip[0][v];
+        for (int k = 1; k < ns; ++k) {
+            vlo = std::min(vlo, strip[k][v]);
+            vhi = std::max(vhi, strip[k][v]);
+        }
+        for (int iv = first(vlo); iv <= last(vhi); ++iv) {
+            int nc = ns;
+            const glm::dvec3* cell = clipSlab(strip, nc, v, iv - 0.5 - kCandidateSlack,
+                                              iv + 0.5 + kCandidateSlack, cellBuf[0], cellBuf[1]);
+            if (nc == 0) continue;
+            double dmin = cell[0][d], dmax = cell[0][d];
+            for (int k = 1; k < nc; ++k) {
+                dmin = std::min(dmin, cell[k][d]);
+                dmax = std::max(dmax, cell[k][d]);
+            }
             for (int id = first(dmin); id <= last(dmax); ++id) {
                 ijk[u] = iu;
                 ijk[v] = iv;
@@ -83,7 +231,17 @@ size_t forEachTouchedVoxel(const glm::dvec3 tri[3], const GridSpec& grid, F&& f)
                 double blo[3], bhi[3];
                 grid.voxelBox(ijk, blo, bhi);
                 ++tests;
-                if (triangleIntersectsBox(tw, blo, bhi)) f(ijk);
+                int np = 0;
+                const glm::dvec3* poly = clipTriangleToBox(tri, blo, bhi, boxBuf[0], boxBuf[1], np);
+                bool hit = false;
+                if (np > 0) {
+                    glm::dvec3 mean(0.0);
+                    for (int k = 0; k < np; ++k) mean += poly[k];
+                    mean /= double(np);
+                    const double q[3] = {mean.x, mean.y, mean.z};
+                    hit = triangleCrossesBoxCertified(tw, blo, bhi, q, d);
+                }
+                if (hit || triangleIntersectsBox(tw, blo, bhi)) f(ijk, poly, np);
             }
         }
     }
@@ -160,42 +318,18 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const 
 
 std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid) {
     std::vector<openvdb::Coord> out;
-    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c) { out.push_back(c); });
+    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c, const glm::dvec3*, int) {
+        out.push_back(c);
+    });
     std::sort(out.begin(), out.end());
     return out;
 }
 
 double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const double hi[3]) {
-    // Sutherland-Hodgman against the six slabs; a triangle clipped by 6 planes has <= 9 vertices.
     glm::dvec3 a[12], b[12];
-    int n = 3;
-    for (int k = 0; k < 3; ++k) a[k] = tri[k];
-    glm::dvec3* in = a;
-    glm::dvec3* out = b;
-    for (int axis = 0; axis < 3 && n > 0; ++axis)
-        for (int s = 0; s < 2 && n > 0; ++s) {
-            const double bound = s ? hi[axis] : lo[axis];
-            auto inside = [&](const glm::dvec3& q) { return s ? q[axis] <= bound : q[axis] >= bound; };
-            int m = 0;
-            for (int i = 0; i < n; ++i) {
-                const glm::dvec3& P = in[i];
-                const glm::dvec3& Q = in[(i + 1) % n];
-                const bool pin = inside(P), qin = inside(Q);
-                if (pin) out[m++] = P;
-                if (pin != qin) {
-                    const double t = (bound - P[axis]) / (Q[axis] - P[axis]);
-                    glm::dvec3 X = P + t * (Q - P);
-                    X[axis] = bound;
-                    out[m++] = X;
-                }
-            }
-            n = m;
-            std::swap(in, out);
-        }
-    if (n < 3) return 0.0;
-    glm::dvec3 sum(0.0);
-    for (int i = 1; i + 1 < n; ++i) sum += glm::cross(in[i] - in[0], in[i + 1] - in[0]);
-    return 0.5 * glm::length(sum);
+    int n = 0;
+    const glm::dvec3* poly = clipTriangleToBox(tri, lo, hi, a, b, n);
+    return polygonArea(poly, n);
 }
 
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, VoxelizeStats* stats,
@@ -247,11 +381,11 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 ++chunkDegenerate[c];
                 continue;
             }
-            chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk) {
+            chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk,
+                                                                const glm::dvec3* poly, int np) {
                 checkInterrupt(interrupter);  // per voxel: one wall can touch millions of them
-                double lo[3], hi[3];
-                grid.voxelBox(ijk, lo, hi);
-                out.push_back({ijk, uint32_t(t), float(clippedTriangleArea(tri, lo, hi))});
+                // The area of clippedTriangleArea(tri, voxel box), from the same clipped polygon.
+                out.push_back({voxelKey(ijk), uint32_t(t), float(polygonArea(poly, np))});
                 if (++unreported == kProgressStep) {
                     reportTouches(unreported);
                     unreported = 0;
@@ -271,13 +405,12 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         touches.insert(touches.end(), v.begin(), v.end());
         std::vector<Touch>().swap(v);
     }
-    // Keys (voxel, triangle) are unique, so even an unstable parallel sort is deterministic.
-    tbb::parallel_sort(touches.begin(), touches.end(), touchLess);
+    sortTouches(touches);
 
     // Group by voxel.
     std::vector<size_t> groupStart;
     for (size_t i = 0; i < touches.size(); ++i)
-        if (i == 0 || touches[i].ijk != touches[i - 1].ijk) groupStart.push_back(i);
+        if (i == 0 || touches[i].key != touches[i - 1].key) groupStart.push_back(i);
     const size_t nv = groupStart.size();
     groupStart.push_back(touches.size());
 
@@ -290,133 +423,190 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         progress(uint64_t((kSortedAt + (kClusteredAt - kSortedAt) * f) * kUnits), kUnits);
     };
     reportClustered(0);
-    std::vector<std::vector<NormalCluster>> voxelClusters(nv);
-    std::vector<std::vector<openvdb::Vec3f>> voxelAlbedo(clusterAlbedo ? nv : 0);
-    // Pieces (pieces.h), computed for voxels of two or more triangles; empty elsewhere.
-    std::vector<std::vector<ClusterSplit>> voxelSplits(nv);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
+    // Each fixed chunk of voxels writes its clusters, pieces and albedo into flat arrays of its
+    // own (piece indices relative to the chunk); they are concatenated in voxel order below, so
+    // the result does not depend on the thread count.
+    struct VoxelChunk {
+        std::vector<Cluster> clusters;
+        ClusterPieces pieces;
+        std::vector<openvdb::Vec3f> albedo;  // per cluster, when clusterAlbedo is given
+    };
+    constexpr size_t kVoxelChunk = 4096;
+    const size_t nvChunks = (nv + kVoxelChunk - 1) / kVoxelChunk;
+    std::vector<VoxelChunk> voxelChunks(nvChunks);
+    std::vector<openvdb::Coord> voxels(nv);
+    std::vector<size_t> offsets(nv + 1, 0);  // per voxel its cluster count, then prefix sums
+    auto vec3f = [](const glm::dvec3& v) { return openvdb::Vec3f(float(v.x), float(v.y), float(v.z)); };
+    tbb::parallel_for(size_t(0), nvChunks, [&](size_t chunk) {
+        VoxelChunk& out = voxelChunks[chunk];
         std::vector<WeightedNormal> normals;
         std::vector<uint32_t> member;
         std::vector<glm::dvec3> sum;
         std::vector<double> weight;
+        std::vector<openvdb::Vec3f> albedo;
         std::vector<PieceTriangle> pieceTris;
-        for (size_t g = r.begin(); g != r.end(); ++g) {
+        std::vector<ClusterSplit> splits;  // pieces (pieces.h), of voxels of two or more triangles
+        const size_t gEnd = std::min(nv, (chunk + 1) * kVoxelChunk);
+        for (size_t g = chunk * kVoxelChunk; g != gEnd; ++g) {
             checkInterrupt(interrupter);
+            const size_t begin = groupStart[g], end = groupStart[g + 1];
+            voxels[g] = keyVoxel(touches[begin].key);
             normals.clear();
-            for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
+            for (size_t i = begin; i < end; ++i) {
                 const glm::dvec3 n = glm::normalize(scene.geometricNormal(touches[i].tri));
                 normals.push_back({n, double(touches[i].area)});
             }
-            voxelClusters[g] = clusterNormals(normals, &member);
-            if (groupStart[g + 1] - groupStart[g] >= 2) {
+            const std::vector<NormalCluster> voxelClusters = clusterNormals(normals, &member);
+            const size_t nc = voxelClusters.size();
+            splits.clear();
+            if (end - begin >= 2) {
                 pieceTris.clear();
-                for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
+                for (size_t i = begin; i < end; ++i) {
                     const uint32_t t = touches[i].tri;
                     PieceTriangle pt;
                     for (int k = 0; k < 3; ++k) pt.v[k] = glm::dvec3(scene.vertex(t, k));
-                    pt.normal = normals[i - groupStart[g]].normal;
-                    pt.cluster = member[i - groupStart[g]];
+                    pt.normal = normals[i - begin].normal;
+                    pt.cluster = member[i - begin];
                     pt.albedo = glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t]));
                     pieceTris.push_back(pt);
                 }
                 double lo[3], hi[3];
-                grid.voxelBox(touches[groupStart[g]].ijk, lo, hi);
-                voxelSplits[g] = splitVoxelClusters(pieceTris, voxelClusters[g].size(), lo, hi);
+                grid.voxelBox(voxels[g], lo, hi);
+                // A voxel of one cluster uses its split only when it has two pieces or more.
+                if (nc >= 2 || maySplit(pieceTris, nc, lo, hi))
+                    splits = splitVoxelClusters(pieceTris, nc, lo, hi);
             }
-            if (!clusterAlbedo) continue;
-            const size_t nc = voxelClusters[g].size();
-            sum.assign(nc, glm::dvec3(0.0));
-            weight.assign(nc, 0.0);
-            for (size_t i = groupStart[g]; i < groupStart[g + 1]; ++i) {
-                const Touch& t = touches[i];
-                // Edge-only touches (zero area) count only when the cluster has no area at all.
-                const double w = std::max(double(t.area), kMinDirectionWeight);
-                const uint32_t c = member[i - groupStart[g]];
-                // A textured material counts with its texture's mean (over the whole image,
-                // not the part inside this voxel): the display albedo of scene/texture.h.
-                sum[c] += w * glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t.tri]));
-                weight[c] += w;
-            }
-            voxelAlbedo[g].resize(nc);
-            for (size_t c = 0; c < nc; ++c) {
-                const glm::dvec3 a = sum[c] / weight[c];
-                voxelAlbedo[g][c] = openvdb::Vec3f(float(a.x), float(a.y), float(a.z));
-            }
-        }
-        reportClustered(r.size());
-    });
-
-    std::vector<openvdb::Coord> voxels(nv);
-    std::vector<size_t> offsets(nv + 1, 0);
-    std::vector<Cluster> clusters;
-    ClusterPieces pieces;
-    std::vector<size_t> albedoStart(clusterAlbedo ? nv + 1 : 0, 0);  // per voxel, into flatAlbedo
-    std::vector<openvdb::Vec3f> flatAlbedo;
-    auto vec3f = [](const glm::dvec3& v) { return openvdb::Vec3f(float(v.x), float(v.y), float(v.z)); };
-    for (size_t g = 0; g < nv; ++g) {
-        voxels[g] = touches[groupStart[g]].ijk;
-        if (clusterAlbedo) albedoStart[g] = flatAlbedo.size();
-        const bool many = voxelClusters[g].size() >= 2;
-        for (size_t k = 0; k < voxelClusters[g].size(); ++k) {
-            const NormalCluster& nc = voxelClusters[g][k];
-            Cluster c;
-            c.normal = vec3f(nc.normal);
-            c.area = float(nc.weight);
-            const ClusterSplit* split = voxelSplits[g].empty() ? nullptr : &voxelSplits[g][k];
-            if (split && split->pieces.size() >= 2) {
-                // A split cluster: one cluster per piece, same normal, its own area.
-                PieceGroup pg;
-                pg.first = int32_t(clusters.size());
-                pg.count = int32_t(split->pieces.size());
-                pg.planeBegin = int32_t(pieces.planes.size());
-                pg.planeCount = int32_t(split->planes.size());
-                pg.pieceBegin = int32_t(pieces.masks.size());
-                for (const glm::dvec4& q : split->planes)
-                    pieces.planes.push_back(openvdb::Vec4f(float(q.x), float(q.y), float(q.z), float(q.w)));
-                for (const VoxelPiece& vp : split->pieces) {
-                    Cluster pc = c;
-                    pc.area = float(vp.area);
-                    clusters.push_back(pc);
-                    pieces.masks.push_back(vp.mask);
-                    pieces.points.push_back(vec3f(vp.point));
-                    if (clusterAlbedo) flatAlbedo.push_back(vec3f(vp.albedo));
+            if (clusterAlbedo) {
+                // Each cluster's albedo, averaged over its triangles by their area in the voxel.
+                sum.assign(nc, glm::dvec3(0.0));
+                weight.assign(nc, 0.0);
+                for (size_t i = begin; i < end; ++i) {
+                    const Touch& t = touches[i];
+                    // Edge-only touches (zero area) count only when the cluster has no area at all.
+                    const double w = std::max(double(t.area), kMinDirectionWeight);
+                    const uint32_t c = member[i - begin];
+                    // A textured material counts with its texture's mean (over the whole image,
+                    // not the part inside this voxel): the display albedo of scene/texture.h.
+                    sum[c] += w * glm::dvec3(meanAlbedo(scene, scene.triangleMaterial[t.tri]));
+                    weight[c] += w;
                 }
-                pieces.groups.push_back(pg);
-                continue;
+                albedo.resize(nc);
+                for (size_t c = 0; c < nc; ++c) {
+                    const glm::dvec3 a = sum[c] / weight[c];
+                    albedo[c] = openvdb::Vec3f(float(a.x), float(a.y), float(a.z));
+                }
             }
-            if (many) {
-                // One piece: its site, where the splat's visibility test aims (splat.h).
-                PieceGroup pg;
-                pg.first = int32_t(clusters.size());
-                pg.count = 1;
-                pg.planeBegin = int32_t(pieces.planes.size());
-                pg.pieceBegin = int32_t(pieces.masks.size());
-                pieces.masks.push_back(0);
-                pieces.points.push_back(split ? vec3f(split->pieces[0].point)
-                                              : vec3f(glm::dvec3(scene.vertex(touches[groupStart[g]].tri, 0))));
-                pieces.groups.push_back(pg);
+            const size_t clustersBefore = out.clusters.size();
+            const bool many = nc >= 2;
+            for (size_t k = 0; k < nc; ++k) {
+                const NormalCluster& ncl = voxelClusters[k];
+                Cluster c;
+                c.normal = vec3f(ncl.normal);
+                c.area = float(ncl.weight);
+                const ClusterSplit* split = splits.empty() ? nullptr : &splits[k];
+                if (split && split->pieces.size() >= 2) {
+                    // A split cluster: one cluster per piece, same normal, its own area.
+                    PieceGroup pg;
+                    pg.first = int32_t(out.clusters.size());
+                    pg.count = int32_t(split->pieces.size());
+                    pg.planeBegin = int32_t(out.pieces.planes.size());
+                    pg.planeCount = int32_t(split->planes.size());
+                    pg.pieceBegin = int32_t(out.pieces.masks.size());
+                    for (const glm::dvec4& q : split->planes)
+                        out.pieces.planes.push_back(
+                            openvdb::Vec4f(float(q.x), float(q.y), float(q.z), float(q.w)));
+                    for (const VoxelPiece& vp : split->pieces) {
+                        Cluster pc = c;
+                        pc.area = float(vp.area);
+                        out.clusters.push_back(pc);
+                        out.pieces.masks.push_back(vp.mask);
+                        out.pieces.points.push_back(vec3f(vp.point));
+                        if (clusterAlbedo) out.albedo.push_back(vec3f(vp.albedo));
+                    }
+                    out.pieces.groups.push_back(pg);
+                    continue;
+                }
+                if (many) {
+                    // One piece: its site, where the splat's visibility test aims (splat.h).
+                    PieceGroup pg;
+                    pg.first = int32_t(out.clusters.size());
+                    pg.count = 1;
+                    pg.planeBegin = int32_t(out.pieces.planes.size());
+                    pg.pieceBegin = int32_t(out.pieces.masks.size());
+                    out.pieces.masks.push_back(0);
+                    out.pieces.points.push_back(
+                        split ? vec3f(split->pieces[0].point)
+                              : vec3f(glm::dvec3(scene.vertex(touches[begin].tri, 0))));
+                    out.pieces.groups.push_back(pg);
+                }
+                out.clusters.push_back(c);
+                if (clusterAlbedo) out.albedo.push_back(albedo[k]);
             }
-            clusters.push_back(c);
-            if (clusterAlbedo) flatAlbedo.push_back(voxelAlbedo[g][k]);
+            offsets[g + 1] = out.clusters.size() - clustersBefore;
         }
-        offsets[g + 1] = clusters.size();
+        reportClustered(gEnd - chunk * kVoxelChunk);
+    });
+    const size_t touchCount = touches.size();
+    std::vector<Touch>().swap(touches);
+    std::vector<size_t>().swap(groupStart);
+
+    // Concatenate the chunks in voxel order; each chunk is freed once copied.
+    for (size_t g = 0; g < nv; ++g) offsets[g + 1] += offsets[g];
+    std::vector<Cluster> clusters;
+    clusters.reserve(offsets[nv]);
+    std::vector<openvdb::Vec3f> flatAlbedo;  // per cluster, in the order of clusters
+    if (clusterAlbedo) flatAlbedo.reserve(offsets[nv]);
+    ClusterPieces pieces;
+    {
+        size_t groups = 0, planes = 0, masks = 0;
+        for (const VoxelChunk& ch : voxelChunks) {
+            groups += ch.pieces.groups.size();
+            planes += ch.pieces.planes.size();
+            masks += ch.pieces.masks.size();
+        }
+        pieces.groups.reserve(groups);
+        pieces.planes.reserve(planes);
+        pieces.masks.reserve(masks);
+        pieces.points.reserve(masks);
     }
-    if (clusterAlbedo) albedoStart[nv] = flatAlbedo.size();
+    for (VoxelChunk& ch : voxelChunks) {
+        const int32_t clusterBase = int32_t(clusters.size());
+        const int32_t planeBase = int32_t(pieces.planes.size());
+        const int32_t pieceBase = int32_t(pieces.masks.size());
+        clusters.insert(clusters.end(), ch.clusters.begin(), ch.clusters.end());
+        flatAlbedo.insert(flatAlbedo.end(), ch.albedo.begin(), ch.albedo.end());
+        for (PieceGroup pg : ch.pieces.groups) {
+            pg.first += clusterBase;
+            pg.planeBegin += planeBase;
+            pg.pieceBegin += pieceBase;
+            pieces.groups.push_back(pg);
+        }
+        pieces.planes.insert(pieces.planes.end(), ch.pieces.planes.begin(), ch.pieces.planes.end());
+        pieces.masks.insert(pieces.masks.end(), ch.pieces.masks.begin(), ch.pieces.masks.end());
+        pieces.points.insert(pieces.points.end(), ch.pieces.points.begin(), ch.pieces.points.end());
+        ch = VoxelChunk();
+    }
+    std::vector<VoxelChunk>().swap(voxelChunks);
+    VDB_BAKE_CHECK(clusters.size() == offsets[nv], "cluster count");
 
     OctreeCache cache(grid.voxelSize, openvdb::Vec3d(grid.origin.x, grid.origin.y, grid.origin.z));
     cache.assign(voxels, offsets, clusters, std::move(pieces));
+    std::vector<Cluster>().swap(clusters);
     if (clusterAlbedo) {
-        // assign() renumbers clusters in tree order; voxels[] is sorted, so find each voxel's
-        // group by binary search and copy its clusters' albedo to their new place.
+        // assign() renumbers clusters in tree order, keeping each voxel's clusters together:
+        // copy each voxel's albedo to where its first cluster went.
         clusterAlbedo->assign(cache.clusterCount(), openvdb::Vec3f(0.f));
-        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
-            const size_t g = size_t(std::lower_bound(voxels.begin(), voxels.end(), it.getCoord()) -
-                                    voxels.begin());
-            VDB_BAKE_CHECK(g < nv && voxels[g] == it.getCoord(), "voxel lost by assign");
-            std::copy(flatAlbedo.begin() + ptrdiff_t(albedoStart[g]),
-                      flatAlbedo.begin() + ptrdiff_t(albedoStart[g + 1]),
-                      clusterAlbedo->begin() + it.getValue());
-        }
+        const OctreeCache::IndexGrid::TreeType& tree = cache.indexGrid().tree();
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
+            openvdb::tree::ValueAccessor<const OctreeCache::IndexGrid::TreeType> acc(tree);
+            for (size_t g = r.begin(); g != r.end(); ++g) {
+                const int32_t first = acc.getValue(voxels[g]);
+                VDB_BAKE_CHECK(first >= 0 && acc.isValueOn(voxels[g]), "voxel lost by assign");
+                std::copy(flatAlbedo.begin() + ptrdiff_t(offsets[g]),
+                          flatAlbedo.begin() + ptrdiff_t(offsets[g + 1]),
+                          clusterAlbedo->begin() + first);
+            }
+        });
     }
     cache.info.voxelSize = grid.voxelSize;
     cache.info.resolution = grid.resolution;
@@ -434,7 +624,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
             stats->candidates += chunkTests[c];
         }
         stats->triangles = nt - stats->skippedDegenerate;
-        stats->touches = touches.size();
+        stats->touches = touchCount;
         stats->voxels = cache.voxelCount();
         stats->clusters = cache.clusterCount();
         stats->seconds =
