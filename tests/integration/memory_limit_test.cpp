@@ -202,11 +202,13 @@ TEST(MemoryLimit, OctreeBakeWithMipLevelsAndDumpStaysNearItsEstimate) {
 
 // --target-error keeps the rounds' sums (one accumulator, 64 bytes per cluster) beside each
 // round's: at resolution 256 that is ~27 MiB of the peak. A target no round reaches: all four
-// rounds up to the cap.
+// rounds up to the cap. Per-thread accumulators: since the write streams its grids (issue #21)
+// the photon pass is the peak, and under --accumulator auto a limit 5 % below the estimate
+// would be met by the shared accumulator (the test after next) instead of refused.
 TEST(MemoryLimit, OctreeBakeWithTargetErrorStaysNearItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "256",
-                     "--photons", "3e5", "--target-error", "1e-4"},
+                     "--photons", "3e5", "--target-error", "1e-4", "--accumulator", "per-thread"},
                     {"@c.vdb"});
 }
 

@@ -46,16 +46,13 @@ bool hiddenPiece(const OctreeCache& cache, int32_t i) {
 }
 }  // namespace
 
-DisplayGrids makeDisplayGrids(const OctreeCache& cache,
-                              const std::vector<openvdb::Vec3f>& clusterAlbedo, GridStyle style) {
-    const auto& cl = cache.clusters();
-    const bool withColor = !clusterAlbedo.empty();
-    VDB_BAKE_CHECK(!withColor || clusterAlbedo.size() == cl.size(), "one albedo per cluster");
+DisplayGrids displayGridHeaders(const OctreeCache& cache, GridStyle style, bool withColor) {
     DisplayGrids d;
     d.density = openvdb::FloatGrid::create(0.f);
     d.density->setName("density");
     d.density->setGridClass(openvdb::GRID_FOG_VOLUME);
     d.density->setTransform(cache.transform().copy());
+    if (!withColor) return d;
     d.emission = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.f));
     d.emission->setName(kEmissionGridName);
     d.color = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.f));
@@ -66,29 +63,44 @@ DisplayGrids makeDisplayGrids(const OctreeCache& cache,
         g->setVectorType(openvdb::VEC_INVARIANT);
         g->setTransform(cache.transform().copy());
     }
+    return d;
+}
+
+void displayVoxel(const OctreeCache& cache, const std::vector<openvdb::Vec3f>& clusterAlbedo, int32_t first,
+                  openvdb::Vec3f& emission, openvdb::Vec3f& color) {
+    const auto& cl = cache.clusters();
+    double area = 0.0;
+    openvdb::Vec3d radiance(0.0), albedo(0.0);
+    for (int32_t i = first; i != OctreeCache::kNoCluster; i = cl[size_t(i)].next) {
+        const Cluster& c = cl[size_t(i)];
+        if (hiddenPiece(cache, i)) continue;
+        // Zero-area clusters (edge-only touches) count only when the voxel has no area.
+        const double w = std::max(double(c.area), 1e-30);
+        radiance += w * openvdb::Vec3d(clusterRadiance(c, clusterAlbedo[size_t(i)]));
+        albedo += w * openvdb::Vec3d(clusterAlbedo[size_t(i)]);
+        area += w;
+    }
+    emission = openvdb::Vec3f(radiance / area);
+    color = openvdb::Vec3f(albedo / area);
+}
+
+DisplayGrids makeDisplayGrids(const OctreeCache& cache,
+                              const std::vector<openvdb::Vec3f>& clusterAlbedo, GridStyle style) {
+    const auto& cl = cache.clusters();
+    const bool withColor = !clusterAlbedo.empty();
+    VDB_BAKE_CHECK(!withColor || clusterAlbedo.size() == cl.size(), "one albedo per cluster");
+    DisplayGrids d = displayGridHeaders(cache, style, withColor);
     const float density = shellDensity(cache.voxelSize());
     auto dAcc = d.density->getAccessor();
-    auto eAcc = d.emission->getAccessor();
-    auto cAcc = d.color->getAccessor();
     for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
         const openvdb::Coord ijk = it.getCoord();
         dAcc.setValueOn(ijk, density);
         if (!withColor) continue;
-        double area = 0.0;
-        openvdb::Vec3d radiance(0.0), albedo(0.0);
-        for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cl[size_t(i)].next) {
-            const Cluster& c = cl[size_t(i)];
-            if (hiddenPiece(cache, i)) continue;
-            // Zero-area clusters (edge-only touches) count only when the voxel has no area.
-            const double w = std::max(double(c.area), 1e-30);
-            radiance += w * openvdb::Vec3d(clusterRadiance(c, clusterAlbedo[size_t(i)]));
-            albedo += w * openvdb::Vec3d(clusterAlbedo[size_t(i)]);
-            area += w;
-        }
-        eAcc.setValueOn(ijk, openvdb::Vec3f(radiance / area));
-        cAcc.setValueOn(ijk, openvdb::Vec3f(albedo / area));
+        openvdb::Vec3f emission, color;
+        displayVoxel(cache, clusterAlbedo, it.getValue(), emission, color);
+        d.emission->tree().setValueOn(ijk, emission);
+        d.color->tree().setValueOn(ijk, color);
     }
-    if (!withColor) d.emission = d.color = nullptr;
     return d;
 }
 

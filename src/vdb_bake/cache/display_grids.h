@@ -61,6 +61,16 @@ struct DisplayGrids {
     openvdb::Vec3fGrid::Ptr color;     ///< albedo, named by colorGridName()
 };
 
+/// The display grids of @p cache without values: names, classes, vector types and transform
+/// as makeDisplayGrids() sets them, empty trees; `emission`/`color` only with @p withColor.
+DisplayGrids displayGridHeaders(const OctreeCache& cache, GridStyle style, bool withColor);
+
+/// What makeDisplayGrids() stores at the voxel whose first cluster is @p first: the
+/// area-averaged outgoing radiance @p emission and albedo @p color (one albedo per cluster in
+/// @p clusterAlbedo, which must not be empty).
+void displayVoxel(const OctreeCache& cache, const std::vector<openvdb::Vec3f>& clusterAlbedo, int32_t first,
+                  openvdb::Vec3f& emission, openvdb::Vec3f& color);
+
 /// Builds the display grids of @p cache (names, classes and vector types set, transform
 /// shared). @p clusterAlbedo holds one albedo per cluster in cache.clusters() order (from
 /// voxelize()); when empty, albedo is unknown and `emission`/`color` are left out (a cache

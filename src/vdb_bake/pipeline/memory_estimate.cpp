@@ -480,24 +480,32 @@ void replayMipLevel(Replay& r, const LevelCounts& f, const LevelCounts& c, int t
     r.release(mergedItems, kHoles);
 }
 
-// saveCache(): every level's cluster_count grid and per cluster layer 3 vec3 and 3 float grids,
-// level 0's display grids (density; colour and albedo when the albedo is known), all built
-// before the file is written and freed after.
+// saveCache() streams the grids (vdbio/cache_io.cpp, VdbGridWriter): per level its index
+// leaves, then per topology (every voxel: counts and display grids; each cluster layer) a
+// float and a vec3 tree of leaves without buffers, and one grid's leaf bytes at a time (mask,
+// a byte, the 8-byte size and the active values per leaf; the leaf and delayed-load lists).
 void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) {
-    std::vector<Block> grids;
-    auto add = [&](double bytes, const Nodes& n) {
-        grids.push_back(r.alloc(kMain, bytes, 2.0 * n.leaves + n.n4 + n.n5));
-    };
+    (void)albedo;  // the display grids share level 0's first topology
+    using FLeaf = openvdb::FloatTree::LeafNodeType;
+    using VLeaf = openvdb::Vec3fTree::LeafNodeType;
     for (const LevelCounts& c : levels) {
-        add(gridBytes<openvdb::Int32Tree>(c.nodes), c.nodes);
-        for (const Nodes& n : c.layers) {
-            add(3.0 * gridBytes<openvdb::Vec3fTree>(n), n);
-            add(3.0 * gridBytes<openvdb::FloatTree>(n), n);
+        const Block leafList = r.alloc(kMain, chunk(16.0 * c.nodes.leaves));
+        std::vector<Nodes> topologies{c.nodes};
+        topologies.insert(topologies.end(), c.layers.begin(), c.layers.end());
+        for (size_t k = 0; k < topologies.size(); ++k) {
+            const Nodes& n = topologies[k];
+            const double trees = n.leaves * (chunk(double(sizeof(FLeaf))) + chunk(double(sizeof(VLeaf)))) +
+                                 n.n4 * (node4Bytes<openvdb::FloatTree>() + node4Bytes<openvdb::Vec3fTree>()) +
+                                 n.n5 * (node5Bytes<openvdb::FloatTree>() + node5Bytes<openvdb::Vec3fTree>());
+            const Block topo = r.alloc(kMain, trees, 2.0 * (n.leaves + n.n4 + n.n5));
+            const Block lists = r.alloc(kMain, chunk(8.0 * n.leaves) * 2.0 + chunk(9.0 * n.leaves) * 2.0, 4.0);
+            const double voxels = k <= 1 ? c.voxels : std::min(n.leaves * 512.0, c.clusters - c.voxels);
+            const double bytes = n.leaves * 73.0 + voxels * double(sizeof(openvdb::Vec3f));
+            const Block file = r.alloc(kMain, bytes, std::max(1.0, n.leaves / 256.0));
+            for (const Block& b : {file, lists, topo}) r.release(b, kOpen);
         }
+        r.release(leafList, kOpen);
     }
-    add(gridBytes<openvdb::FloatTree>(levels[0].nodes), levels[0].nodes);
-    if (albedo) add(2.0 * gridBytes<openvdb::Vec3fTree>(levels[0].nodes), levels[0].nodes);
-    for (const Block& b : grids) r.release(b, kOpen);
 }
 
 // savePhotonDump(): the sorted copy of the kept hits, the attribute arrays, the point grids.
@@ -647,10 +655,10 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
     try {
         CheckedVdbFile file(path);
         const openvdb::GridPtrVecPtr grids = file.gridMetadata();
-        double gridBytes = 0.0;
         bool complete = true;
         struct Level {
             double voxels = 0.0, clusters = 0.0, countBytes = 0.0, leaves = 0.0, entries = 1.0;
+            std::vector<double> grids;  // the level's layer grids, read one at a time
         };
         std::vector<Level> levels;
         auto levelOf = [&](const std::string& name) {
@@ -671,8 +679,13 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
             }
             const double bytes = double(std::max<int64_t>(mem->value(), 0));
             const double voxels = double(std::max<int64_t>(vox->value(), 0));
-            gridBytes += bytes;
             const std::string& name = g->getName();
+            const bool display = name.find("cluster_count") == std::string::npos &&
+                                 name.find("irradiance") == std::string::npos &&
+                                 name.find("normal") == std::string::npos &&
+                                 name.find("weight") == std::string::npos &&
+                                 name.find("area") == std::string::npos;
+            if (!display && name.rfind("cluster_count", 0) != 0) levels[levelOf(name)].grids.push_back(bytes);
             if (name.rfind("cluster_count", 0) == 0) {  // level 0 and the MIP levels
                 Level& l = levels[levelOf(name)];
                 l.voxels += voxels;
@@ -693,23 +706,31 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
             m.clusters += toBytes(l.clusters);
             m.leaves += toBytes(l.leaves);
         }
-        if (!complete) gridBytes = std::max(gridBytes, double(fileSize) * double(kFileExpansion));
-        // loadCache: every grid of the file, then per level the voxel, offset and cluster
-        // arrays and the level's cache (allocated among them: holes); the grids go last.
+        // Without the statistics a grid's size is unknown: the file as one grid, expanded.
+        if (!complete) {
+            if (levels.empty()) levels.resize(1);
+            levels[0].grids.push_back(double(fileSize) * double(kFileExpansion));
+        }
+        // loadCache (vdbio/cache_io.cpp): per level its count grid and their int32 copy, the
+        // voxel and offset arrays, the cluster array, then one layer grid at a time (read,
+        // copied out, freed), then the level's cache (allocated among them: holes).
         Replay r;
         r.addPages(kStageCodeBytes);
-        const Block fileGrids = r.alloc(kMain, gridBytes, gridBytes / 4096.0);
         for (const Level& l : levels) {
+            const Block countGrid = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
+            const Block counts = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
             const Block voxels = r.grow(kMain, l.voxels, 12.0);
             const Block offsets = r.grow(kMain, l.voxels + 1.0, 8.0);
-            const Block clusters = r.grow(kMain, l.clusters, double(sizeof(Cluster)));
+            r.release(countGrid, kOpen);
+            r.release(counts, kOpen);
+            const Block clusters = r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
+            for (double bytes : l.grids) r.release(r.alloc(kMain, bytes, bytes / 4096.0), kOpen);
             r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
             r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
             r.alloc(kMain, hugePages(l.leaves * double(sizeof(QueryLeaf))));
             r.alloc(kMain, chunk(8.0 * l.entries));
             for (const Block& b : {voxels, offsets, clusters}) r.release(b, kHoles);
         }
-        r.release(fileGrids, kOpen);
         if (query) {
             std::vector<double> clusters;
             for (size_t l = 0; l < levels.size() && (l == 0 || queryMips); ++l)

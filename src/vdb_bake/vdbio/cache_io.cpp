@@ -25,11 +25,6 @@ std::string coordStr(const openvdb::Coord& c) {
     return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " + std::to_string(c.z()) + ")";
 }
 
-struct Layer {
-    openvdb::Vec3fGrid::Ptr irr[2], normal;
-    openvdb::FloatGrid::Ptr weight[2], area;
-};
-
 // The cache's pieces as the 'cluster_pieces' metadata text (docs/CACHE_FORMAT.md): a header
 // line, then one line per group naming its first piece by voxel and layer.
 constexpr const char* kPiecesHeader = "vdb_bake cluster_pieces 1";
@@ -189,32 +184,13 @@ typename GridT::Ptr makeGrid(const std::string& name, const openvdb::math::Trans
     return g;
 }
 
-// Largest |component| of a float or vec3 grid's active values.
-float maxAbs(const openvdb::GridBase& g) {
-    float m = 0.f;
-    if (const auto* f = dynamic_cast<const openvdb::FloatGrid*>(&g)) {
-        for (auto it = f->cbeginValueOn(); it; ++it) m = std::max(m, std::abs(*it));
-    } else if (const auto* v = dynamic_cast<const openvdb::Vec3fGrid*>(&g)) {
-        for (auto it = v->cbeginValueOn(); it; ++it)
-            for (int k = 0; k < 3; ++k) m = std::max(m, std::abs((*it)[k]));
-    }
-    return m;
-}
-
-// Marks the grids stored as half, after checking every value fits.
-void applyHalf(const openvdb::GridPtrVec& grids, const std::string& path) {
-    for (const auto& g : grids) {
-        if (g->getName().rfind("weight", 0) == 0) continue;  // see CacheWriteOptions::half
-        if (!g->isType<openvdb::FloatGrid>() && !g->isType<openvdb::Vec3fGrid>()) continue;
-        const float m = maxAbs(*g);
-        if (!(m <= kHalfMax)) {
-            char buf[64];
-            std::snprintf(buf, sizeof buf, "%.4g", double(m));
-            throw InputError(path + ": --half: grid '" + g->getName() + "' holds " + buf +
-                             ", beyond half precision's 65504; write it without --half");
-        }
-        g->setSaveFloatAsHalf(true);
-    }
+// The --half refusal of a grid whose largest |component| @p m is beyond half precision.
+void checkHalf(const std::string& path, const std::string& grid, float m) {
+    if (m <= kHalfMax) return;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.4g", double(m));
+    throw InputError(path + ": --half: grid '" + grid + "' holds " + buf +
+                     ", beyond half precision's 65504; write it without --half");
 }
 
 std::string mipSuffix(int level) { return level == 0 ? std::string() : "_mip" + std::to_string(level); }
@@ -230,62 +206,175 @@ void addMipMetadata(openvdb::MetaMap& m, const OctreeCache& cache) {
     }
 }
 
-// Appends the grids of one level of the cache to @p grids: names end in @p level ("" for level
-// 0, "_mipL" for MIP level L), values and transform from @p cache (that level).
-void appendLevelGrids(const OctreeCache& cache, const std::string& level, const openvdb::MetaMap& meta,
-                      openvdb::GridPtrVec& grids) {
+// The write streams every grid from the cache (VdbGridWriter): a grid's tree holds only
+// topology (leaves without buffers), its values are filled leaf by leaf from the clusters, so
+// the write holds one grid's topology and file bytes, not the grids (issue #21).
+
+using IndexLeaf = openvdb::Int32Tree::LeafNodeType;
+
+// Clusters of the voxel whose first cluster is @p first.
+int clusterCount(const std::vector<Cluster>& cl, int32_t first) {
+    int n = 0;
+    for (int32_t i = first; i != OctreeCache::kNoCluster; i = cl[size_t(i)].next) ++n;
+    return n;
+}
+
+// The index tree's leaves in tree order, each with its voxels' largest cluster count.
+struct IndexLeaves {
+    std::vector<const IndexLeaf*> leaves;
+    std::vector<int> maxCount;
+    explicit IndexLeaves(const OctreeCache& cache) {
+        const auto& cl = cache.clusters();
+        for (auto it = cache.indexGrid().tree().cbeginLeaf(); it; ++it) {
+            int m = 0;
+            for (auto on = it->cbeginValueOn(); on; ++on) m = std::max(m, clusterCount(cl, *on));
+            leaves.push_back(&*it);
+            maxCount.push_back(m);
+        }
+    }
+};
+
+// The topology of the grids active at the voxels with at least @p minCount clusters (0: every
+// cache voxel), as a float and a vec3 tree whose leaves have no buffers: what setValueOn() at
+// those voxels builds, without the values. leafOf[i] is the index leaf of the trees' i-th leaf
+// (the index tree has other node sizes, so another leaf order).
+struct Topology {
+    openvdb::FloatTree::Ptr f = std::make_shared<openvdb::FloatTree>(0.f);
+    openvdb::Vec3fTree::Ptr v = std::make_shared<openvdb::Vec3fTree>(openvdb::Vec3f(0.f));
+    std::vector<const IndexLeaf*> leafOf;
+};
+
+Topology topology(const OctreeCache& cache, const IndexLeaves& il, int minCount) {
+    const auto& cl = cache.clusters();
+    Topology t;
+    for (size_t j = 0; j < il.leaves.size(); ++j) {
+        if (il.maxCount[j] < minCount) continue;
+        const IndexLeaf& leaf = *il.leaves[j];
+        IndexLeaf::NodeMaskType mask = leaf.getValueMask();
+        if (minCount > 0)
+            for (auto on = leaf.cbeginValueOn(); on; ++on)
+                if (clusterCount(cl, *on) < minCount) mask.setOff(on.pos());
+        if (mask.isOff()) continue;
+        auto* f = new openvdb::FloatTree::LeafNodeType(openvdb::PartialCreate(), leaf.origin(), 0.f);
+        auto* v = new openvdb::Vec3fTree::LeafNodeType(openvdb::PartialCreate(), leaf.origin(),
+                                                        openvdb::Vec3f(0.f));
+        f->setValueMask(mask);
+        v->setValueMask(mask);
+        t.f->addLeaf(f);
+        t.v->addLeaf(v);
+    }
+    const auto& index = cache.indexGrid().tree();
+    for (auto it = t.f->cbeginLeaf(); it; ++it) t.leafOf.push_back(index.probeConstLeaf(it->origin()));
+    return t;
+}
+
+// Counts the grids saveCache writes for one level.
+int32_t levelGridCount(const OctreeCache& cache) { return 1 + 6 * std::max(cache.maxClustersPerVoxel(), 0); }
+
+// Writes the grids of one level of the cache: names end in @p level ("" for level 0, "_mipL"
+// for MIP level L), values and transform from @p cache (that level).
+void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, const std::string& level,
+                     const openvdb::MetaMap& meta, const std::string& path, bool half) {
     const int layers = cache.maxClustersPerVoxel();
     const auto& xf = cache.transform();
-
-    // A float grid (cache_format 2): every pyopenvdb build reads float grids, not all read
-    // int32 (docs/CACHE_FORMAT.md); counts up to 1024 are exact in float (and in half).
-    auto count = makeGrid<openvdb::FloatGrid>("cluster_count" + level, xf, meta);
-    std::vector<Layer> L(size_t(std::max(layers, 0)));
-    grids.push_back(count);
-    for (int k = 0; k < layers; ++k) {
-        const std::string s = layerSuffix(k) + level;
-        Layer& l = L[size_t(k)];
-        l.irr[0] = makeGrid<openvdb::Vec3fGrid>("irradiance" + s, xf, meta);
-        l.irr[1] = makeGrid<openvdb::Vec3fGrid>("irradiance_back" + s, xf, meta);
-        l.normal = makeGrid<openvdb::Vec3fGrid>("normal" + s, xf, meta);
-        l.weight[0] = makeGrid<openvdb::FloatGrid>("weight" + s, xf, meta);
-        l.weight[1] = makeGrid<openvdb::FloatGrid>("weight_back" + s, xf, meta);
-        l.area = makeGrid<openvdb::FloatGrid>("area" + s, xf, meta);
-        l.irr[0]->setVectorType(openvdb::VEC_INVARIANT);
-        l.irr[1]->setVectorType(openvdb::VEC_INVARIANT);
-        l.normal->setVectorType(openvdb::VEC_COVARIANT_NORMALIZE);
-        grids.insert(grids.end(), {l.irr[0], l.irr[1], l.normal, l.weight[0], l.weight[1], l.area});
-    }
+    const auto& cl = cache.clusters();
+    const IndexLeaves il(cache);
+    using FLeaf = openvdb::FloatTree::LeafNodeType;
+    using VLeaf = openvdb::Vec3fTree::LeafNodeType;
+    // --half (CacheWriteOptions::half): every grid but the weights, each checked as it is written.
+    auto check = [&](const openvdb::GridBase& g) -> VdbGridWriter::Check {
+        if (!half || g.getName().rfind("weight", 0) == 0) return {};
+        const std::string name = g.getName();
+        return [&path, name](float m) { checkHalf(path, name, m); };
+    };
 
     {
-        auto countAcc = count->getAccessor();
-        using V3Acc = openvdb::Vec3fGrid::Accessor;
-        using FAcc = openvdb::FloatGrid::Accessor;
-        std::vector<V3Acc> irr0, irr1, nrm;
-        std::vector<FAcc> w0, w1, ar;
-        for (auto& l : L) {
-            irr0.push_back(l.irr[0]->getAccessor());
-            irr1.push_back(l.irr[1]->getAccessor());
-            nrm.push_back(l.normal->getAccessor());
-            w0.push_back(l.weight[0]->getAccessor());
-            w1.push_back(l.weight[1]->getAccessor());
-            ar.push_back(l.area->getAccessor());
-        }
-        const auto& cl = cache.clusters();
-        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
-            const openvdb::Coord ijk = it.getCoord();
-            int k = 0;
-            for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cl[size_t(i)].next, ++k) {
-                const Cluster& c = cl[size_t(i)];
-                irr0[size_t(k)].setValueOn(ijk, c.irradiance[0]);
-                irr1[size_t(k)].setValueOn(ijk, c.irradiance[1]);
-                nrm[size_t(k)].setValueOn(ijk, c.normal);
-                w0[size_t(k)].setValueOn(ijk, c.weight[0]);
-                w1[size_t(k)].setValueOn(ijk, c.weight[1]);
-                ar[size_t(k)].setValueOn(ijk, c.area);
+        // A float grid (cache_format 2): every pyopenvdb build reads float grids, not all read
+        // int32 (docs/CACHE_FORMAT.md); counts up to 1024 are exact in float (and in half).
+        const Topology t = topology(cache, il, 0);
+        auto count = makeGrid<openvdb::FloatGrid>("cluster_count" + level, xf, meta);
+        count->setTree(t.f);
+        if (half) count->setSaveFloatAsHalf(true);
+        w.write(*count, [&](size_t i, const FLeaf& leaf, float* v) {
+            const IndexLeaf& idx = *t.leafOf[i];
+            for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                v[on.pos()] = float(clusterCount(cl, idx.getValue(on.pos())));
+        }, check(*count));
+    }
+    for (int k = 0; k < layers; ++k) {
+        const std::string s = layerSuffix(k) + level;
+        const Topology t = topology(cache, il, k + 1);
+        // Cluster k of the voxel at offset @p n of index leaf @p leaf.
+        auto cluster = [&, k](const IndexLeaf* leaf, openvdb::Index n) -> const Cluster& {
+            int32_t c = leaf->getValue(n);
+            for (int m = 0; m < k; ++m) c = cl[size_t(c)].next;
+            return cl[size_t(c)];
+        };
+        auto vec3 = [&](const char* name, openvdb::VecType type, auto field) {
+            auto g = makeGrid<openvdb::Vec3fGrid>(name + s, xf, meta);
+            g->setVectorType(type);
+            g->setTree(t.v);
+            if (half) g->setSaveFloatAsHalf(true);
+            w.write(*g, [&](size_t i, const VLeaf& leaf, openvdb::Vec3f* v) {
+                for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                    v[on.pos()] = field(cluster(t.leafOf[i], on.pos()));
+            }, check(*g));
+        };
+        auto scalar = [&](const char* name, auto field) {
+            auto g = makeGrid<openvdb::FloatGrid>(name + s, xf, meta);
+            g->setTree(t.f);
+            if (half && std::string(name) != "weight" && std::string(name) != "weight_back")
+                g->setSaveFloatAsHalf(true);
+            w.write(*g, [&](size_t i, const FLeaf& leaf, float* v) {
+                for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                    v[on.pos()] = field(cluster(t.leafOf[i], on.pos()));
+            }, check(*g));
+        };
+        vec3("irradiance", openvdb::VEC_INVARIANT, [](const Cluster& c) { return c.irradiance[0]; });
+        vec3("irradiance_back", openvdb::VEC_INVARIANT, [](const Cluster& c) { return c.irradiance[1]; });
+        vec3("normal", openvdb::VEC_COVARIANT_NORMALIZE, [](const Cluster& c) { return c.normal; });
+        scalar("weight", [](const Cluster& c) { return c.weight[0]; });
+        scalar("weight_back", [](const Cluster& c) { return c.weight[1]; });
+        scalar("area", [](const Cluster& c) { return c.area; });
+    }
+}
+
+// Writes level 0's display grids (display_grids.h) with the file metadata @p meta.
+void writeDisplayGrids(VdbGridWriter& w, const OctreeCache& cache, const std::vector<openvdb::Vec3f>& albedo,
+                       GridStyle style, const openvdb::MetaMap& meta, const std::string& path, bool half) {
+    const bool withColor = !albedo.empty();
+    VDB_BAKE_CHECK(!withColor || albedo.size() == cache.clusters().size(), "one albedo per cluster");
+    DisplayGrids d = displayGridHeaders(cache, style, withColor);
+    const IndexLeaves il(cache);
+    const Topology t = topology(cache, il, 0);
+    for (const openvdb::GridBase::Ptr& g :
+         {openvdb::GridBase::Ptr(d.density), openvdb::GridBase::Ptr(d.emission), openvdb::GridBase::Ptr(d.color)}) {
+        if (!g) continue;
+        for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it) g->insertMeta(it->first, *it->second);
+        if (half) g->setSaveFloatAsHalf(true);
+    }
+    auto check = [&](const openvdb::GridBase& g) -> VdbGridWriter::Check {
+        if (!half) return {};
+        const std::string name = g.getName();
+        return [&path, name](float m) { checkHalf(path, name, m); };
+    };
+    const float density = shellDensity(cache.voxelSize());
+    d.density->setTree(t.f);
+    w.write(*d.density, [&](size_t, const openvdb::FloatTree::LeafNodeType& leaf, float* v) {
+        for (auto on = leaf.valueMask().beginOn(); on; ++on) v[on.pos()] = density;
+    }, check(*d.density));
+    if (!withColor) return;
+    for (int which = 0; which < 2; ++which) {
+        openvdb::Vec3fGrid& g = which == 0 ? *d.emission : *d.color;
+        g.setTree(t.v);
+        w.write(g, [&](size_t i, const openvdb::Vec3fTree::LeafNodeType& leaf, openvdb::Vec3f* v) {
+            const IndexLeaf& idx = *t.leafOf[i];
+            openvdb::Vec3f e, c;
+            for (auto on = leaf.valueMask().beginOn(); on; ++on) {
+                displayVoxel(cache, albedo, idx.getValue(on.pos()), e, c);
+                v[on.pos()] = which == 0 ? e : c;
             }
-            countAcc.setValueOn(ijk, float(k));
-        }
+        }, check(g));
     }
 }
 
@@ -294,61 +383,67 @@ void appendLevelGrids(const OctreeCache& cache, const std::string& level, const 
 void saveCache(const OctreeCache& cache, const std::string& path, const CacheWriteOptions& opt) {
     openvdb::MetaMap meta = fileMetadata(cache, cache.maxClustersPerVoxel(), opt);
     addMipMetadata(meta, cache);
-    openvdb::GridPtrVec grids;
-    appendLevelGrids(cache, "", meta, grids);
-    for (int l = 1; l <= cache.mipLevelCount(); ++l) {
-        // A level's grids say which level they are and carry its own voxel size and layers.
-        const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
-        openvdb::MetaMap levelMeta = meta;
-        levelMeta.insertMeta("voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
-        levelMeta.insertMeta("cluster_layers", openvdb::Int32Metadata(level.maxClustersPerVoxel()));
-        levelMeta.insertMeta("mip_level", openvdb::Int32Metadata(l));
-        appendLevelGrids(level, mipSuffix(l), levelMeta, grids);
-    }
-    {
-        static const std::vector<openvdb::Vec3f> kNoAlbedo;
-        DisplayGrids d = makeDisplayGrids(cache, opt.clusterAlbedo ? *opt.clusterAlbedo : kNoAlbedo,
-                                          opt.gridStyle);
-        for (const openvdb::GridBase::Ptr& g :
-             {openvdb::GridBase::Ptr(d.density), openvdb::GridBase::Ptr(d.emission),
-              openvdb::GridBase::Ptr(d.color)}) {
-            if (!g) continue;
-            for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it) g->insertMeta(it->first, *it->second);
-            grids.push_back(g);
-        }
-    }
-    if (opt.half) applyHalf(grids, path);
+    static const std::vector<openvdb::Vec3f> kNoAlbedo;
+    const std::vector<openvdb::Vec3f>& albedo = opt.clusterAlbedo ? *opt.clusterAlbedo : kNoAlbedo;
+    int32_t grids = levelGridCount(cache) + (albedo.empty() ? 1 : 3);
+    for (const OctreeCache& level : cache.mipLevels()) grids += levelGridCount(level);
     // On the file only: unlike the other keys it is not copied onto every grid (it is ~100
     // bytes per split cluster).
-    if (!cache.pieces().empty()) meta.insertMeta("cluster_pieces", openvdb::StringMetadata(encodePieces(cache)));
+    openvdb::MetaMap fileMeta = meta;
+    if (!cache.pieces().empty())
+        fileMeta.insertMeta("cluster_pieces", openvdb::StringMetadata(encodePieces(cache)));
 
+    // Grid after grid, in the order of the file (docs/CACHE_FORMAT.md): level 0, the MIP
+    // levels, the display grids.
     writeOutput(path, opt.interrupter, opt.group, [&](AtomicOutput& out) {
-        out.finish(writeVdbFile(out, openvdb::GridCPtrVec(grids.begin(), grids.end()), meta));
+        VdbGridWriter w(out, fileMeta, grids);
+        writeLevelGrids(w, cache, "", meta, path, opt.half);
+        for (int l = 1; l <= cache.mipLevelCount(); ++l) {
+            // A level's grids say which level they are and carry its own voxel size and layers.
+            const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
+            openvdb::MetaMap levelMeta = meta;
+            levelMeta.insertMeta("voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
+            levelMeta.insertMeta("cluster_layers", openvdb::Int32Metadata(level.maxClustersPerVoxel()));
+            levelMeta.insertMeta("mip_level", openvdb::Int32Metadata(l));
+            writeLevelGrids(w, level, mipSuffix(l), levelMeta, path, opt.half);
+        }
+        writeDisplayGrids(w, cache, albedo, opt.gridStyle, meta, path, opt.half);
+        out.finish(w.finish());
     });
 }
 
 namespace {
 
-template <typename GridT>
-typename GridT::Ptr requireGrid(const std::string& path, const openvdb::GridPtrVec& grids,
-                                const std::string& name, const char* typeName) {
-    for (const auto& g : grids)
-        if (g->getName() == name) {
-            auto typed = openvdb::gridPtrCast<GridT>(g);
-            if (!typed)
-                throw InputError(path + ": grid '" + name + "' has type " + g->valueType() +
-                                 ", expected " + typeName);
-            return typed;
-        }
-    throw InputError(path + ": grid '" + name + "' is missing");
-}
+// The grids of a cache file read one at a time (issue #21): their headers (metadata and
+// transform) up front, a grid's tree only when its values are copied out, then dropped.
+struct GridSource {
+    CheckedVdbFile& file;
+    openvdb::GridPtrVecPtr headers;
+    explicit GridSource(CheckedVdbFile& f) : file(f), headers(f.gridMetadata()) {}
+
+    // Grid @p name of type GridT: its header, or with @p tree the grid with its tree.
+    template <typename GridT>
+    typename GridT::Ptr require(const std::string& name, const char* typeName, bool tree) const {
+        for (const auto& g : *headers)
+            if (g->getName() == name) {
+                if (!openvdb::gridPtrCast<GridT>(g))
+                    throw InputError(file.path() + ": grid '" + name + "' has type " + g->valueType() +
+                                     ", expected " + typeName);
+                if (!tree) return openvdb::gridPtrCast<GridT>(g);
+                auto typed = openvdb::gridPtrCast<GridT>(file.grid(name));
+                VDB_BAKE_CHECK(typed, "grid type as in its header");
+                return typed;
+            }
+        throw InputError(file.path() + ": grid '" + name + "' is missing");
+    }
+};
 
 // The cluster counts of one level: an int32 grid in cache_format 1 (files without the key), a
 // float grid of whole numbers from cache_format 2 on. Returned as the int32 grid readLevel walks.
-openvdb::Int32Grid::Ptr readClusterCounts(const std::string& path, const openvdb::GridPtrVec& grids,
+openvdb::Int32Grid::Ptr readClusterCounts(const std::string& path, const GridSource& grids,
                                           const std::string& countName, int format) {
-    if (format < 2) return requireGrid<openvdb::Int32Grid>(path, grids, countName, "int32 (cache_format 1)");
-    auto f = requireGrid<openvdb::FloatGrid>(path, grids, countName, "float (cache_format 2)");
+    if (format < 2) return grids.require<openvdb::Int32Grid>(countName, "int32 (cache_format 1)", true);
+    auto f = grids.require<openvdb::FloatGrid>(countName, "float (cache_format 2)", true);
     auto count = openvdb::Int32Grid::create(0);
     count->setName(countName);
     count->setTransform(f->transform().copy());
@@ -368,65 +463,67 @@ openvdb::Int32Grid::Ptr readClusterCounts(const std::string& path, const openvdb
 
 // One level of a cache file (grid names ending in @p level: "" for level 0, "_mipL" for MIP
 // level L) with @p layers cluster layers and voxel size @p voxelSize (metadata @p sizeKey).
-OctreeCache readLevel(const std::string& path, const openvdb::GridPtrVec& grids, const std::string& level,
+OctreeCache readLevel(const std::string& path, const GridSource& grids, const std::string& level,
                       int layers, double voxelSize, const std::string& sizeKey, int format,
                       const std::string* piecesText = nullptr) {
     const std::string countName = "cluster_count" + level;
     auto count = readClusterCounts(path, grids, countName, format);
-    const auto& xf = count->transform();
+    const openvdb::math::Transform xf = count->transform();
     if (!xf.isLinear() || !xf.hasUniformScale())
         throw InputError(path + ": grid '" + countName + "' does not have a uniform linear transform");
     if (std::abs(xf.voxelSize()[0] - voxelSize) > 1e-12 * voxelSize)
         throw InputError(path + ": grid " + (level.empty() ? "" : "'" + countName + "' ") +
                          "voxel size differs from metadata '" + sizeKey + "'");
 
-    std::vector<Layer> L{size_t(layers)};
+    // Every layer grid's type and transform, from the headers, before any values.
+    static const char* const kVec3[] = {"irradiance", "irradiance_back", "normal"};
+    static const char* const kFloat[] = {"weight", "weight_back", "area"};
     for (int k = 0; k < layers; ++k) {
         const std::string s = layerSuffix(k) + level;
-        Layer& l = L[size_t(k)];
-        l.irr[0] = requireGrid<openvdb::Vec3fGrid>(path, grids, "irradiance" + s, "vec3s");
-        l.irr[1] = requireGrid<openvdb::Vec3fGrid>(path, grids, "irradiance_back" + s, "vec3s");
-        l.normal = requireGrid<openvdb::Vec3fGrid>(path, grids, "normal" + s, "vec3s");
-        l.weight[0] = requireGrid<openvdb::FloatGrid>(path, grids, "weight" + s, "float");
-        l.weight[1] = requireGrid<openvdb::FloatGrid>(path, grids, "weight_back" + s, "float");
-        l.area = requireGrid<openvdb::FloatGrid>(path, grids, "area" + s, "float");
-        for (const openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(l.irr[0].get()),
-                                          static_cast<openvdb::GridBase*>(l.irr[1].get()),
-                                          static_cast<openvdb::GridBase*>(l.normal.get()),
-                                          static_cast<openvdb::GridBase*>(l.weight[0].get()),
-                                          static_cast<openvdb::GridBase*>(l.weight[1].get()),
-                                          static_cast<openvdb::GridBase*>(l.area.get())})
-            if (g->transform() != xf)
-                throw InputError(path + ": grid '" + g->getName() +
+        std::vector<openvdb::GridBase::Ptr> g;
+        for (const char* n : kVec3) g.push_back(grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", false));
+        for (const char* n : kFloat) g.push_back(grids.require<openvdb::FloatGrid>(n + s, "float", false));
+        for (const auto& h : g)
+            if (h->transform() != xf)
+                throw InputError(path + ": grid '" + h->getName() +
                                  "' has a different transform from '" + countName + "'");
     }
 
     std::vector<openvdb::Coord> voxels;
     std::vector<size_t> offsets{0};
-    std::vector<Cluster> clusters;
     for (auto it = count->tree().cbeginValueOn(); it; ++it) {
         const openvdb::Coord ijk = it.getCoord();
         const int n = it.getValue();
         if (n < 1 || n > layers)
             throw InputError(path + ": voxel " + coordStr(ijk) + " has " + countName + " " +
                              std::to_string(n) + " outside [1, " + std::to_string(layers) + "]");
-        for (int k = 0; k < n; ++k) {
-            const Layer& l = L[size_t(k)];
-            Cluster c;
-            bool ok = l.normal->tree().probeValue(ijk, c.normal) &&
-                      l.irr[0]->tree().probeValue(ijk, c.irradiance[0]) &&
-                      l.irr[1]->tree().probeValue(ijk, c.irradiance[1]) &&
-                      l.weight[0]->tree().probeValue(ijk, c.weight[0]) &&
-                      l.weight[1]->tree().probeValue(ijk, c.weight[1]) &&
-                      l.area->tree().probeValue(ijk, c.area);
-            if (!ok)
-                throw InputError(path + ": voxel " + coordStr(ijk) + " lacks cluster " +
-                                 std::to_string(k) + " in the layer-" + std::to_string(k) +
-                                 (level.empty() ? "" : " " + level.substr(1)) + " grids");
-            clusters.push_back(c);
-        }
         voxels.push_back(ijk);
-        offsets.push_back(clusters.size());
+        offsets.push_back(offsets.back() + size_t(n));
+    }
+    count.reset();
+
+    // Layer by layer, grid by grid: voxel v's cluster k is clusters[offsets[v] + k].
+    std::vector<Cluster> clusters(offsets.back());
+    for (int k = 0; k < layers; ++k) {
+        const std::string s = layerSuffix(k) + level;
+        auto copy = [&](auto grid, auto field) {
+            auto acc = grid->getConstAccessor();
+            for (size_t v = 0; v < voxels.size(); ++v) {
+                if (offsets[v] + size_t(k) >= offsets[v + 1]) continue;
+                if (!acc.probeValue(voxels[v], field(clusters[offsets[v] + size_t(k)])))
+                    throw InputError(path + ": voxel " + coordStr(voxels[v]) + " lacks cluster " +
+                                     std::to_string(k) + " in the layer-" + std::to_string(k) +
+                                     (level.empty() ? "" : " " + level.substr(1)) + " grids");
+            }
+        };
+        auto vec3 = [&](const char* n) { return grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", true); };
+        auto scalar = [&](const char* n) { return grids.require<openvdb::FloatGrid>(n + s, "float", true); };
+        copy(vec3("normal"), [](Cluster& c) -> openvdb::Vec3f& { return c.normal; });
+        copy(vec3("irradiance"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[0]; });
+        copy(vec3("irradiance_back"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[1]; });
+        copy(scalar("weight"), [](Cluster& c) -> float& { return c.weight[0]; });
+        copy(scalar("weight_back"), [](Cluster& c) -> float& { return c.weight[1]; });
+        copy(scalar("area"), [](Cluster& c) -> float& { return c.area; });
     }
 
     OctreeCache cache(voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
@@ -444,7 +541,7 @@ OctreeCache loadCache(const std::string& path) {
             throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " + conciseMessage(g.type, 60) +
                              ", which a vdb_bake cache does not hold");
     const openvdb::MetaMap::Ptr meta = file.metadataPtr();
-    const openvdb::GridPtrVecPtr grids = file.grids();
+    const GridSource grids(file);
     if (!(*meta)["vdb_bake_version"])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
 
@@ -474,7 +571,7 @@ OctreeCache loadCache(const std::string& path) {
     std::string piecesText;
     const bool hasPieces = bool((*meta)["cluster_pieces"]);
     if (hasPieces) piecesText = requireMeta<std::string>(path, *meta, "cluster_pieces");
-    OctreeCache cache = readLevel(path, *grids, "", layers, info.voxelSize, "voxel_size", format,
+    OctreeCache cache = readLevel(path, grids, "", layers, info.voxelSize, "voxel_size", format,
                                   hasPieces ? &piecesText : nullptr);
     cache.info = info;
 
@@ -495,7 +592,7 @@ OctreeCache loadCache(const std::string& path) {
         if (levelLayers < 0 || levelLayers > 1024)
             throw InputError(path + ": metadata '" + key + "_cluster_layers' = " +
                              std::to_string(levelLayers) + " is out of range");
-        OctreeCache m = readLevel(path, *grids, "_" + key, levelLayers, expected, key + "_voxel_size", format);
+        OctreeCache m = readLevel(path, grids, "_" + key, levelLayers, expected, key + "_voxel_size", format);
         const openvdb::Vec3d origin = m.transform().indexToWorld(openvdb::Vec3d(0.0));
         if (!((origin - mipOrigin(cache, l)).length() <= 1e-9 * expected))
             throw InputError(path + ": grid 'cluster_count_" + key +

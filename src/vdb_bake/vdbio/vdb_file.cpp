@@ -7,21 +7,276 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <streambuf>
+
+#include <openvdb/io/Compression.h>
+#include <openvdb/io/DelayedLoadMetadata.h>
+#include <openvdb/io/GridDescriptor.h>
+#include <openvdb/tools/Count.h>
+#include <tbb/parallel_for.h>
 
 #include "vdb_bake/cache/cache.h"
 
 namespace vdb_bake {
 
 namespace {
-// io::File's writer with our own stream: Archive::write is what File::write calls, protected.
+// io::File's writer with our own stream: Archive::write is what File::write calls, protected,
+// and so are the header and per-grid compression VdbGridWriter writes the way it does.
 class CheckedVdbWriter : public openvdb::io::File {
 public:
     explicit CheckedVdbWriter(const std::string& path) : openvdb::io::File(path) {}
     void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) const {
         openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
     }
+    void header(std::ostream& os) const { writeHeader(os, /*seekable=*/true); }
+    void gridCompression(std::ostream& os, const openvdb::GridBase& g) const { setGridCompression(os, g); }
 };
+
+// An ostream appending to a std::string: one chunk of a grid's leaf buffers.
+class StringBuf : public std::streambuf {
+public:
+    std::string data;
+
+protected:
+    std::streamsize xsputn(const char* s, std::streamsize n) override {
+        data.append(s, size_t(n));
+        return n;
+    }
+    int_type overflow(int_type c) override {
+        if (c != traits_type::eof()) data.push_back(char(c));
+        return c;
+    }
+};
+
+// The bytes writeCompressedValues() puts before writeData()'s (the per-leaf metadata byte, the
+// inactive values and the selection mask it keeps): what the delayed-load size leaves out.
+template <typename ValueT>
+size_t compressedHeaderBytes(int8_t maskMeta, bool maskCompress) {
+    namespace io = openvdb::io;
+    if (!maskCompress) return 1;
+    size_t n = 1;
+    if (maskMeta == io::NO_MASK_AND_ONE_INACTIVE_VAL || maskMeta == io::MASK_AND_ONE_INACTIVE_VAL)
+        n += sizeof(ValueT);
+    if (maskMeta == io::MASK_AND_TWO_INACTIVE_VALS) n += 2 * sizeof(ValueT);
+    if (maskMeta == io::MASK_AND_NO_INACTIVE_VALS || maskMeta == io::MASK_AND_ONE_INACTIVE_VAL ||
+        maskMeta == io::MASK_AND_TWO_INACTIVE_VALS)
+        n += openvdb::util::NodeMask<3>::memUsage();
+    return n;
+}
+
+float absMax(float m, float v) { return std::max(m, std::abs(v)); }
+float absMax(float m, const openvdb::Vec3f& v) {
+    for (int k = 0; k < 3; ++k) m = std::max(m, std::abs(v[k]));
+    return m;
+}
 }  // namespace
+
+struct VdbGridWriter::Impl {
+    std::string name;  // the final path, for messages
+    std::ofstream os;
+    CheckedVdbWriter archive;
+    openvdb::io::StreamMetadata::Ptr fileStream;
+    int32_t gridCount = 0, written = 0;
+    std::set<std::string> names;
+
+    Impl(AtomicOutput& out) : name(out.finalPath()), archive(out.tempPath()) {}
+
+    // Archive::writeGrid() for one grid whose leaf values come from @p fill.
+    template <typename GridT>
+    void writeGrid(const GridT& grid, const Fill<GridT>& fill, const Check& check) {
+        namespace io = openvdb::io;
+        using TreeT = typename GridT::TreeType;
+        using LeafT = typename TreeT::LeafNodeType;
+        using ValueT = typename GridT::ValueType;
+        using MaskT = typename LeafT::NodeMaskType;
+        VDB_BAKE_CHECK(written < gridCount, "VdbGridWriter: more grids than announced");
+        const std::string gridName = grid.getName();
+        VDB_BAKE_CHECK(!gridName.empty() && names.insert(gridName).second,
+                       "VdbGridWriter: grid names must be unique and non-empty");
+        const TreeT& tree = grid.constTree();
+        const bool toHalf = grid.saveFloatAsHalf();
+
+        // Per-grid stream state, as Archive::writeGrid sets it (restored on exit).
+        io::StreamMetadata::Ptr gridStream(new io::StreamMetadata(*fileStream));
+        gridStream->setHalfFloat(toHalf);
+        gridStream->gridMetadata() = static_cast<const openvdb::MetaMap&>(grid);
+        io::setStreamMetadataPtr(os, gridStream, /*transfer=*/false);
+        struct Restore {
+            Impl& w;
+            ~Restore() {
+                io::setStreamMetadataPtr(w.os, w.fileStream, /*transfer=*/false);
+                io::setDataCompression(w.os, w.archive.compression());
+            }
+        } restore{*this};
+
+        // The leaf buffers first, into memory (the delayed-load metadata written before them
+        // holds their sizes): chunks of leaves in parallel, each leaf as LeafNode::writeBuffers.
+        std::vector<const LeafT*> leaves;
+        leaves.reserve(tree.leafCount());
+        for (auto it = tree.cbeginLeaf(); it; ++it) leaves.push_back(&*it);
+        const uint32_t fileCompression = archive.compression();
+        const uint32_t compression = [&] {
+            // setGridCompression() drops what does not suit the grid's class; read it back.
+            std::ostringstream probe;
+            archive.gridCompression(probe, grid);
+            return io::getDataCompression(probe);
+        }();
+        const bool sizes = fileCompression & (io::COMPRESS_BLOSC | io::COMPRESS_ZIP);
+        const ValueT background = tree.background();
+        constexpr size_t kChunk = 256;
+        const size_t chunks = (leaves.size() + kChunk - 1) / kChunk;
+        std::vector<std::string> bytes(chunks);
+        std::vector<int8_t> maskMeta(leaves.size());
+        std::vector<int64_t> compressedSize(sizes ? leaves.size() : 0);
+        std::vector<float> chunkMax(chunks, 0.f);
+        tbb::parallel_for(size_t(0), chunks, [&](size_t c) {
+            StringBuf buf;
+            std::ostream cs(&buf);
+            io::setDataCompression(cs, compression);
+            io::setGridBackgroundValuePtr(cs, &background);
+            ValueT values[LeafT::SIZE];
+            float m = 0.f;
+            for (size_t i = c * kChunk; i < std::min(leaves.size(), (c + 1) * kChunk); ++i) {
+                const LeafT& leaf = *leaves[i];
+                std::fill(values, values + LeafT::SIZE, background);
+                fill(i, leaf, values);
+                if (check)
+                    for (auto on = leaf.valueMask().beginOn(); on; ++on) m = absMax(m, values[on.pos()]);
+                const size_t start = buf.data.size();
+                leaf.valueMask().save(cs);
+                io::writeCompressedValues(cs, values, LeafT::SIZE, leaf.valueMask(), MaskT(), toHalf);
+                const io::MaskCompress<ValueT, MaskT> mc(leaf.valueMask(), MaskT(), values, background);
+                maskMeta[i] = mc.metadata;
+                if (!sizes) continue;
+                if (compression == fileCompression) {
+                    compressedSize[i] = int64_t(buf.data.size() - start - MaskT::memUsage() -
+                                                compressedHeaderBytes<ValueT>(
+                                                    mc.metadata, compression & io::COMPRESS_ACTIVE_MASK));
+                } else {  // sized with the file's flags, as populateDelayedLoadMetadata does
+                    compressedSize[i] = int64_t(io::writeCompressedValuesSize(
+                                            values, LeafT::SIZE, leaf.valueMask(), uint8_t(mc.metadata),
+                                            toHalf, fileCompression)) + 8;
+                }
+            }
+            bytes[c] = std::move(buf.data);
+            chunkMax[c] = m;
+        });
+        if (check) {
+            float m = 0.f;
+            for (float v : chunkMax) m = std::max(m, v);
+            check(m);
+        }
+
+        io::GridDescriptor gd(gridName, grid.type(), toHalf);
+        gd.writeHeader(os);
+        const int64_t offsetPos = int64_t(os.tellp());
+        gd.writeStreamPos(os);
+        gd.setGridPos(os.tellp());
+        archive.gridCompression(os, grid);
+
+        // Metadata: the grid's, the delayed-load sizes, the statistics (Grid::addStatsMetadata,
+        // with the memory of the tree as if its leaves held buffers, as the written one would).
+        const openvdb::GridBase::Ptr meta = openvdb::ConstPtrCast<openvdb::GridBase>(grid.copyGrid());
+        meta->insertMeta(openvdb::GridBase::META_FILE_DELAYED_LOAD, io::DelayedLoadMetadata());
+        auto delayed = meta->getMetadata<io::DelayedLoadMetadata>(openvdb::GridBase::META_FILE_DELAYED_LOAD);
+        if (!leaves.empty()) {
+            delayed->resizeMask(leaves.size());
+            if (sizes) delayed->resizeCompressedSize(leaves.size());
+            for (size_t i = 0; i < leaves.size(); ++i) {
+                delayed->setMask(i, maskMeta[i]);
+                if (sizes) delayed->setCompressedSize(i, compressedSize[i]);
+            }
+        }
+        if (io::getWriteGridStatsMetadata(os)) {
+            const openvdb::CoordBBox bbox = grid.evalActiveVoxelBoundingBox();
+            meta->removeMeta(openvdb::GridBase::META_FILE_BBOX_MIN);
+            meta->removeMeta(openvdb::GridBase::META_FILE_BBOX_MAX);
+            meta->removeMeta(openvdb::GridBase::META_FILE_MEM_BYTES);
+            meta->removeMeta(openvdb::GridBase::META_FILE_VOXEL_COUNT);
+            meta->insertMeta(openvdb::GridBase::META_FILE_BBOX_MIN, openvdb::Vec3IMetadata(bbox.min().asVec3i()));
+            meta->insertMeta(openvdb::GridBase::META_FILE_BBOX_MAX, openvdb::Vec3IMetadata(bbox.max().asVec3i()));
+            meta->insertMeta(openvdb::GridBase::META_FILE_MEM_BYTES,
+                             openvdb::Int64Metadata(int64_t(openvdb::tools::memUsageIfLoaded(tree))));
+            meta->insertMeta(openvdb::GridBase::META_FILE_VOXEL_COUNT,
+                             openvdb::Int64Metadata(int64_t(grid.activeVoxelCount())));
+            meta->insertMeta(openvdb::GridBase::META_FILE_COMPRESSION,
+                             openvdb::StringMetadata(io::compressionToString(io::getDataCompression(os))));
+        }
+        meta->writeMeta(os);
+        grid.writeTransform(os);
+        grid.writeTopology(os);
+        gd.setBlockPos(os.tellp());
+        for (std::string& b : bytes) {
+            os.write(b.data(), std::streamsize(b.size()));
+            std::string().swap(b);
+        }
+        gd.setEndPos(os.tellp());
+        os.seekp(offsetPos, std::ios_base::beg);
+        gd.writeStreamPos(os);
+        gd.seekToEnd(os);
+        ++written;
+    }
+};
+
+VdbGridWriter::VdbGridWriter(AtomicOutput& out, const openvdb::MetaMap& fileMeta, int32_t gridCount)
+    : mImpl(std::make_unique<Impl>(out)) {
+    Impl& w = *mImpl;
+    w.gridCount = gridCount;
+    w.os.open(out.tempPath(), std::ios::out | std::ios::binary | std::ios::trunc);
+    if (!w.os) throw InputError(w.name + ": cannot write: cannot open " + out.tempPath());
+    errno = 0;
+    try {
+        // Archive::write's start.
+        namespace io = openvdb::io;
+        w.fileStream.reset(new io::StreamMetadata);
+        io::setStreamMetadataPtr(w.os, w.fileStream, /*transfer=*/false);
+        io::setDataCompression(w.os, w.archive.compression());
+        io::setWriteGridStatsMetadata(w.os, w.archive.isGridStatsMetadataEnabled());
+        w.archive.header(w.os);
+        fileMeta.writeMeta(w.os);
+        w.os.write(reinterpret_cast<const char*>(&gridCount), sizeof(int32_t));
+    } catch (const std::exception& e) {
+        throw InputError(w.name + ": cannot write VDB: " + conciseMessage(e.what()));
+    }
+}
+
+VdbGridWriter::~VdbGridWriter() = default;
+
+namespace {
+template <typename Fn>
+void guardedWrite(const std::string& name, Fn&& fn) {
+    try {
+        fn();
+    } catch (const Error&) {  // a check's InputError, an InternalError: as they are
+        throw;
+    } catch (const std::exception& e) {
+        throw InputError(name + ": cannot write VDB: " + conciseMessage(e.what()));
+    }
+}
+}  // namespace
+
+void VdbGridWriter::write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill, const Check& check) {
+    guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check); });
+}
+
+void VdbGridWriter::write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill, const Check& check) {
+    guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check); });
+}
+
+uint64_t VdbGridWriter::finish() {
+    Impl& w = *mImpl;
+    VDB_BAKE_CHECK(w.written == w.gridCount, "VdbGridWriter: fewer grids than announced");
+    w.os.seekp(0, std::ios::end);
+    const std::streamoff end = w.os.tellp();
+    w.os.close();
+    if (w.os.fail() || end <= 0) {
+        const int err = errno;
+        throw InputError(w.name + ": cannot write: " +
+                         (err ? std::string(std::strerror(err)) : "the write failed (disk full or I/O error)"));
+    }
+    return uint64_t(end);
+}
 
 uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) {
     const std::string& name = out.finalPath();

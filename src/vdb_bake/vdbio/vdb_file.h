@@ -7,6 +7,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -67,6 +69,43 @@ T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::
 /// ignores a failed write or close, so on a full disk it "succeeded" with a truncated file.
 /// Returns the bytes written, for AtomicOutput::finish(). InputError naming out.finalPath().
 uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta);
+
+/// A VDB file written grid after grid, so a writer holds one grid at a time: byte for byte what
+/// openvdb::io::File::write() writes for the same grids in the same order (header, file
+/// metadata, grid count, then per grid its descriptor, metadata with the delayed-load and
+/// statistics entries, transform, topology and leaf buffers; only the header's random UUID
+/// differs), through a stream whose errors are checked (see writeVdbFile). A grid's tree needs
+/// only its topology: leaves may have no buffer (LeafNode's PartialCreate constructor), their
+/// values come from a fill function, leaf by leaf. Grid names must be unique and non-empty (no
+/// instancing: every grid has its own tree bytes). Errors are InputErrors naming
+/// out.finalPath(); an InputError from a check function passes through unchanged.
+class VdbGridWriter {
+public:
+    /// Fills @p values (512 values, all zero on entry: the background) at the active voxels of
+    /// leaf @p leaf, the @p index-th leaf of the grid's tree in tree order. Called in parallel.
+    template <typename GridT>
+    using Fill = std::function<void(size_t index, const typename GridT::TreeType::LeafNodeType& leaf,
+                                    typename GridT::ValueType* values)>;
+    /// Called with the largest |component| of the grid's active values, once they are computed
+    /// and before any byte of the grid is written; may throw to refuse the grid.
+    using Check = std::function<void(float maxAbs)>;
+
+    /// Opens out's temporary file and writes the header, @p fileMeta and the count @p gridCount
+    /// of the grids that follow.
+    VdbGridWriter(AtomicOutput& out, const openvdb::MetaMap& fileMeta, int32_t gridCount);
+    ~VdbGridWriter();
+    VdbGridWriter(const VdbGridWriter&) = delete;
+    VdbGridWriter& operator=(const VdbGridWriter&) = delete;
+
+    void write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill, const Check& check = {});
+    void write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill, const Check& check = {});
+    /// Closes the file after the gridCount-th grid; returns its size, for AtomicOutput::finish().
+    uint64_t finish();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
 
 /// A scene hash as metadata: 16 lower-case hex digits.
 std::string hashHex(uint64_t hash);
