@@ -3,7 +3,7 @@
 # per clone and defeat ccache).
 add_library(vdb_bake_bench_paths OBJECT bench_paths.cpp)
 target_compile_definitions(vdb_bake_bench_paths PRIVATE VDB_BAKE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-foreach(b bench_voxelize bench_query bench_photons bench_gather bench_query_job)
+foreach(b bench_voxelize bench_query bench_photons bench_gather bench_query_job bench_cache_io)
     add_executable(${b} ${b}.cpp $<TARGET_OBJECTS:vdb_bake_bench_paths>)
     target_link_libraries(${b} PRIVATE vdb_bake_lib benchmark::benchmark)
 endforeach()

@@ -269,13 +269,12 @@ Topology topology(const OctreeCache& cache, const IndexLeaves& il, int minCount)
 }
 
 // Counts the grids saveCache writes for one level.
-int32_t levelGridCount(const OctreeCache& cache) { return 1 + 6 * std::max(cache.maxClustersPerVoxel(), 0); }
+int32_t levelGridCount(int layers) { return 1 + 6 * std::max(layers, 0); }
 
 // Writes the grids of one level of the cache: names end in @p level ("" for level 0, "_mipL"
 // for MIP level L), values and transform from @p cache (that level).
-void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, const std::string& level,
+void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers, const std::string& level,
                      const openvdb::MetaMap& meta, const std::string& path, bool half) {
-    const int layers = cache.maxClustersPerVoxel();
     const auto& xf = cache.transform();
     const auto& cl = cache.clusters();
     const IndexLeaves il(cache);
@@ -381,12 +380,15 @@ void writeDisplayGrids(VdbGridWriter& w, const OctreeCache& cache, const std::ve
 }  // namespace
 
 void saveCache(const OctreeCache& cache, const std::string& path, const CacheWriteOptions& opt) {
-    openvdb::MetaMap meta = fileMetadata(cache, cache.maxClustersPerVoxel(), opt);
+    const int layers = cache.maxClustersPerVoxel();
+    openvdb::MetaMap meta = fileMetadata(cache, layers, opt);
     addMipMetadata(meta, cache);
     static const std::vector<openvdb::Vec3f> kNoAlbedo;
     const std::vector<openvdb::Vec3f>& albedo = opt.clusterAlbedo ? *opt.clusterAlbedo : kNoAlbedo;
-    int32_t grids = levelGridCount(cache) + (albedo.empty() ? 1 : 3);
-    for (const OctreeCache& level : cache.mipLevels()) grids += levelGridCount(level);
+    std::vector<int> levelLayers;
+    for (const OctreeCache& level : cache.mipLevels()) levelLayers.push_back(level.maxClustersPerVoxel());
+    int32_t grids = levelGridCount(layers) + (albedo.empty() ? 1 : 3);
+    for (int l : levelLayers) grids += levelGridCount(l);
     // On the file only: unlike the other keys it is not copied onto every grid (it is ~100
     // bytes per split cluster).
     openvdb::MetaMap fileMeta = meta;
@@ -397,15 +399,15 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
     // levels, the display grids.
     writeOutput(path, opt.interrupter, opt.group, [&](AtomicOutput& out) {
         VdbGridWriter w(out, fileMeta, grids);
-        writeLevelGrids(w, cache, "", meta, path, opt.half);
+        writeLevelGrids(w, cache, layers, "", meta, path, opt.half);
         for (int l = 1; l <= cache.mipLevelCount(); ++l) {
             // A level's grids say which level they are and carry its own voxel size and layers.
             const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
             openvdb::MetaMap levelMeta = meta;
             levelMeta.insertMeta("voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
-            levelMeta.insertMeta("cluster_layers", openvdb::Int32Metadata(level.maxClustersPerVoxel()));
+            levelMeta.insertMeta("cluster_layers", openvdb::Int32Metadata(levelLayers[size_t(l - 1)]));
             levelMeta.insertMeta("mip_level", openvdb::Int32Metadata(l));
-            writeLevelGrids(w, level, mipSuffix(l), levelMeta, path, opt.half);
+            writeLevelGrids(w, level, levelLayers[size_t(l - 1)], mipSuffix(l), levelMeta, path, opt.half);
         }
         writeDisplayGrids(w, cache, albedo, opt.gridStyle, meta, path, opt.half);
         out.finish(w.finish());
@@ -504,12 +506,16 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
 
     // Layer by layer, grid by grid: voxel v's cluster k is clusters[offsets[v] + k].
     std::vector<Cluster> clusters(offsets.back());
+    std::vector<size_t> inLayer(voxels.size());  // the voxels with more than k clusters
+    for (size_t v = 0; v < voxels.size(); ++v) inLayer[v] = v;
     for (int k = 0; k < layers; ++k) {
         const std::string s = layerSuffix(k) + level;
+        inLayer.erase(std::remove_if(inLayer.begin(), inLayer.end(),
+                                     [&](size_t v) { return offsets[v] + size_t(k) >= offsets[v + 1]; }),
+                      inLayer.end());
         auto copy = [&](auto grid, auto field) {
             auto acc = grid->getConstAccessor();
-            for (size_t v = 0; v < voxels.size(); ++v) {
-                if (offsets[v] + size_t(k) >= offsets[v + 1]) continue;
+            for (size_t v : inLayer) {
                 if (!acc.probeValue(voxels[v], field(clusters[offsets[v] + size_t(k)])))
                     throw InputError(path + ": voxel " + coordStr(voxels[v]) + " lacks cluster " +
                                      std::to_string(k) + " in the layer-" + std::to_string(k) +

@@ -145,17 +145,33 @@ struct VdbGridWriter::Impl {
                     for (auto on = leaf.valueMask().beginOn(); on; ++on) m = absMax(m, values[on.pos()]);
                 const size_t start = buf.data.size();
                 leaf.valueMask().save(cs);
-                io::writeCompressedValues(cs, values, LeafT::SIZE, leaf.valueMask(), MaskT(), toHalf);
-                const io::MaskCompress<ValueT, MaskT> mc(leaf.valueMask(), MaskT(), values, background);
-                maskMeta[i] = mc.metadata;
+                // The grid's inactive values are the background (whatever fill left there), so
+                // MaskCompress would find NO_MASK_OR_INACTIVE_VALS: writeCompressedValues'
+                // metadata byte and active values, written as it writes them, without its scan
+                // of the inactive ones.
+                const int8_t maskMetadata = io::NO_MASK_OR_INACTIVE_VALS;
+                if (compression & io::COMPRESS_ACTIVE_MASK) {
+                    cs.write(reinterpret_cast<const char*>(&maskMetadata), 1);
+                    ValueT active[LeafT::SIZE];
+                    openvdb::Index n = 0;
+                    for (auto on = leaf.valueMask().beginOn(); on; ++on) active[n++] = values[on.pos()];
+                    if (toHalf)
+                        io::HalfWriter<io::RealToHalf<ValueT>::isReal, ValueT>::write(cs, active, n, compression);
+                    else
+                        io::writeData(cs, active, n, compression);
+                } else {
+                    for (auto off = leaf.valueMask().beginOff(); off; ++off) values[off.pos()] = background;
+                    io::writeCompressedValues(cs, values, LeafT::SIZE, leaf.valueMask(), MaskT(), toHalf);
+                }
+                maskMeta[i] = maskMetadata;
                 if (!sizes) continue;
                 if (compression == fileCompression) {
                     compressedSize[i] = int64_t(buf.data.size() - start - MaskT::memUsage() -
                                                 compressedHeaderBytes<ValueT>(
-                                                    mc.metadata, compression & io::COMPRESS_ACTIVE_MASK));
+                                                    maskMetadata, compression & io::COMPRESS_ACTIVE_MASK));
                 } else {  // sized with the file's flags, as populateDelayedLoadMetadata does
                     compressedSize[i] = int64_t(io::writeCompressedValuesSize(
-                                            values, LeafT::SIZE, leaf.valueMask(), uint8_t(mc.metadata),
+                                            values, LeafT::SIZE, leaf.valueMask(), uint8_t(maskMetadata),
                                             toHalf, fileCompression)) + 8;
                 }
             }
