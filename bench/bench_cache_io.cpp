@@ -3,6 +3,7 @@
 // its albedo (so the display grids are written, as `vdb_bake voxelize` does). Reports the file's
 // bytes per second and the resident memory the call adds at its peak (Linux: the high-water
 // mark is reset through /proc/self/clear_refs before each call), next to the cache's own size.
+// Wall-clock time (UseRealTime): the write serializes leaves on every thread.
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -104,6 +105,6 @@ void BM_LoadCache(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_SaveCache)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_LoadCache)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_SaveCache)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_LoadCache)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 BENCHMARK_MAIN();
