@@ -686,6 +686,25 @@ int main(int argc, char** argv) {
             std::printf("  %-52s %9.3f  goal %-12s %s\n", t["name"].get<std::string>().c_str(),
                         t["value"].get<double>(), t["goal"].get<std::string>().c_str(),
                         t["met"].get<bool>() ? "met" : "MISSED");
+        // The two goals of issue #21, measured above: trace + splat at 1 thread over all threads
+        // (section 5 against section 2), and the bake against the kd-tree 1-NN's.
+        json goals = json::array();
+        auto goal = [&](const char* name, double value, double atLeast) {
+            goals.push_back({{"name", name}, {"value", value}, {"goal", ">= " + std::to_string(atLeast)},
+                             {"met", value >= atLeast}});
+        };
+        char scalingName[96];
+        std::snprintf(scalingName, sizeof scalingName, "octree trace+splat speedup, 1 -> %u threads", hw);
+        goal(scalingName, oneSplat / tSplat, 1.8);
+        goal("bake speedup vs kdtree-1nn (trace+build+precompute)", one.bake / oct.bake, 3.0);
+        out["goals_issue21"] = goals;
+        std::printf("\ngoals (issue #21):\n");
+        for (const auto& g : goals)
+            std::printf("  %-52s %9.3f  goal %-12s %s\n", g["name"].get<std::string>().c_str(),
+                        g["value"].get<double>(), g["goal"].get<std::string>().c_str(),
+                        g["met"].get<bool>() ? "met" : "MISSED");
+        std::printf("  (trace+splat %.4g s at 1 thread, %.4g s at %u; bake %.4g s octree, %.4g s kdtree-1nn)\n",
+                    oneSplat, tSplat, hw, oct.bake, one.bake);
         if (a.quick) std::printf("\n(--quick: tiny sizes; these figures measure nothing)\n");
         if (!a.jsonPath.empty()) writeFileAtomic(a.jsonPath, out.dump(2) + "\n");
     } catch (const std::exception& e) {

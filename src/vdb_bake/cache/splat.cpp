@@ -3,9 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
+#include <new>
 
 #include <glm/geometric.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "vdb_bake/util/error.h"
 
@@ -17,11 +22,23 @@ constexpr double kFixedScale = 4294967296.0;  // 2^32 units per reference value
 // (area -> 0) must not turn one photon into an unbounded irradiance.
 constexpr double kMinAreaFraction = 1e-3;
 
+// Zeroed sums on a cache-line boundary (PhotonAccumulator::mAcc). Not on 2 MiB-aligned huge
+// pages: tried, the kernel's clearing of fresh huge pages took 8 % of bench_photons' samples,
+// where malloc otherwise reuses the sums freed by the previous pass.
+int64_t* allocSums(size_t count) {
+    constexpr size_t kLine = 64;
+    const size_t bytes = (std::max<size_t>(count * sizeof(int64_t), kLine) + kLine - 1) / kLine * kLine;
+    void* mem = nullptr;
+    if (::posix_memalign(&mem, kLine, bytes) != 0) throw std::bad_alloc();
+    std::memset(mem, 0, bytes);
+    return static_cast<int64_t*>(mem);
+}
+
 }  // namespace
 
 PhotonAccumulator::PhotonAccumulator(size_t clusters, double irradianceQuantum, double weightQuantum)
     : mClusters(clusters), mQE(irradianceQuantum), mQW(weightQuantum), mInvQE(1.0 / mQE),
-      mInvQW(1.0 / mQW), mAcc(new int64_t[clusters * kSlots]()) {
+      mInvQW(1.0 / mQW), mAcc(allocSums(clusters * kSlots)) {
     VDB_BAKE_CHECK(mQE > 0 && mQW > 0, "quanta must be positive");
 }
 
@@ -39,7 +56,14 @@ PhotonAccumulator PhotonAccumulator::forCache(const OctreeCache& cache, double t
 void PhotonAccumulator::merge(const PhotonAccumulator& other) {
     VDB_BAKE_CHECK(other.mClusters == mClusters && other.mQE == mQE && other.mQW == mQW,
                    "merging accumulators of different caches");
-    for (size_t i = 0; i < mClusters * kSlots; ++i) mAcc[i] += other.mAcc[i];
+    // In parallel: the last, serial step of a photon pass (27 MB per thread copy on the Cornell
+    // box at 256), and integer adds of disjoint ranges give the same bits in any order.
+    int64_t* a = mAcc.get();
+    const int64_t* b = other.mAcc.get();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, mClusters * kSlots, size_t(1) << 16),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t i = r.begin(); i != r.end(); ++i) a[i] += b[i];
+                      });
 }
 
 size_t PhotonAccumulator::addChecked(size_t offset, const int64_t* values, size_t count) {
@@ -177,9 +201,16 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                             const double fp = 1.0 - et2 / h2;
                             wr = kernelNorm * fp * fp;
                         }
-                        mReceivers.push_back({uint32_t(ci), facing >= 0.0 ? kFront : kBack, wr,
-                                              std::max(double(std::abs(c.signedArea)), minArea),
-                                              ijk, mixed});
+                        // Field by field into the vector: a temporary copied in whole made
+                        // 16-byte loads of its 4-byte stores (a store-forwarding stall, ~8 %
+                        // of the splat's samples).
+                        Receiver& rc = mReceivers.emplace_back();
+                        rc.cluster = uint32_t(ci);
+                        rc.side = facing >= 0.0 ? kFront : kBack;
+                        rc.w = wr;
+                        rc.area = std::max(double(std::abs(c.signedArea)), minArea);
+                        rc.ijk = ijk;
+                        rc.mixed = mixed;
                     }
                     if (std::signbit(c.signedArea)) break;
                 }

@@ -32,6 +32,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -101,9 +102,14 @@ private:
         constexpr double kMax = 9.0e18;
         return _mm_cvtsd_si64(_mm_set_sd(std::min(units, kMax)));
     }
+    struct FreeSums {
+        void operator()(int64_t* p) const { std::free(p); }
+    };
     size_t mClusters;
     double mQE, mQW, mInvQE, mInvQW;
-    std::unique_ptr<int64_t[]> mAcc;
+    // On 64-byte boundaries, so a cluster's kSlots sums are one cache line: malloc's 16-byte
+    // alignment put every cluster across two lines, and each add touched both (issue #21).
+    std::unique_ptr<int64_t[], FreeSums> mAcc;
     bool mShared = false;
 };
 

@@ -125,9 +125,8 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     // Progress counts a photon as done once its hits are splatted: splatting the buffers takes
     // most of the pass (~80% on the Cornell box), and a bar counting traced photons sat at 100%
     // while the last buffers were splatted. Tracing a photon counts kTraceShare of it, its
-    // splat the rest, in 1/1024 photon units, advanced every kSplatStep hits during a flush.
+    // splat the rest, in 1/1024 photon units, advanced after each chunk of a flush.
     constexpr double kTraceShare = 0.2;
-    constexpr size_t kSplatStep = 8192;
     const uint64_t totalPhotons = last - first;
     std::atomic<uint64_t> traced{0}, splattedFx{0};
     auto report = [&] {
@@ -136,35 +135,69 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                             (1.0 - kTraceShare) * double(splattedFx.load()) / 1024.0;
         progress(std::min(uint64_t(done), totalPhotons), totalPhotons);
     };
-    auto flush = [&](Worker& w) {
-        std::sort(w.pending.begin(), w.pending.end(),
-                  [](const PendingHit& a, const PendingHit& b) { return a.key < b.key; });
-        const uint64_t photonsFx = w.photonsPending * 1024, n = w.pending.size();
-        uint64_t credited = 0;
-        for (size_t i = 0; i < w.pending.size(); ++i) {
-            const PendingHit& ph = w.pending[i];
-            const int r = w.splatter.splat(ph.x, ph.ng, ph.dir, ph.power, shared ? sharedAcc : w.acc);
-            ++w.hits;
-            w.receivers += uint64_t(r);
-            if (r == 0) ++w.lost;
-            if (progress && (i + 1) % kSplatStep == 0) {
-                const uint64_t due = photonsFx * (i + 1) / n;
-                splattedFx += due - credited;
-                credited = due;
-                report();
-            }
-        }
-        splattedFx += photonsFx - credited;
-        w.photonsPending = 0;
-        w.pending.clear();
-        report();
-    };
+    // A full buffer is sorted by its thread, then splatted in chunks of kSplatChunk hits that
+    // any thread may take (each into its own accumulator and counters: integer sums, so who
+    // splats which hit does not change a bit). With each thread splatting its own buffer, the
+    // pass ended waiting on the thread with the longer last buffer (up to kPendingHits hits,
+    // ~0.1 s on the Cornell box); now the last buffers are shared out chunk by chunk.
+    // The thread that sorted a buffer waits in an isolated region, so it takes only chunks of
+    // that buffer and never traces photons into the buffer being read.
+    constexpr size_t kSplatChunk = 4096;
     tbb::enumerable_thread_specific<Worker> workers([&] {
         Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit, &visibility),
                  PhotonAccumulator::forCache(cache, totalWatts, !shared), {}};
         w.pending.reserve(kPendingHits);
         return w;
     });
+    auto sortPending = [](Worker& w) {
+        std::sort(w.pending.begin(), w.pending.end(),
+                  [](const PendingHit& a, const PendingHit& b) { return a.key < b.key; });
+    };
+    // Splats hits [i0, i1) of a buffer of @p n hits holding @p photonsFx photons' hits (progress).
+    auto splatChunk = [&](const std::vector<PendingHit>& hits, size_t i0, size_t i1,
+                          uint64_t photonsFx) {
+        Worker& w = workers.local();
+        PhotonAccumulator& into = shared ? sharedAcc : w.acc;
+        for (size_t i = i0; i < i1; ++i) {
+            const PendingHit& ph = hits[i];
+            const int r = w.splatter.splat(ph.x, ph.ng, ph.dir, ph.power, into);
+            ++w.hits;
+            w.receivers += uint64_t(r);
+            if (r == 0) ++w.lost;
+        }
+        if (progress) {
+            const uint64_t n = hits.size();
+            splattedFx += photonsFx * i1 / n - photonsFx * i0 / n;
+            report();
+        }
+    };
+    // Splats every hit of the (sorted) buffers @p bufs, sharing the chunks among the threads.
+    auto splatBuffers = [&](const std::vector<Worker*>& bufs) {
+        std::vector<std::pair<Worker*, size_t>> chunks;  // buffer, first hit
+        for (Worker* w : bufs)
+            for (size_t i = 0; i < w->pending.size(); i += kSplatChunk) chunks.push_back({w, i});
+        tbb::this_task_arena::isolate([&] {
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks.size(), 1),
+                              [&](const tbb::blocked_range<size_t>& r) {
+                for (size_t c = r.begin(); c != r.end(); ++c) {
+                    const Worker& w = *chunks[c].first;
+                    const size_t i0 = chunks[c].second;
+                    splatChunk(w.pending, i0, std::min(i0 + kSplatChunk, w.pending.size()),
+                               w.photonsPending * 1024);
+                }
+            });
+        });
+        for (Worker* w : bufs) {
+            if (progress && w->pending.empty()) splattedFx += w->photonsPending * 1024;
+            w->photonsPending = 0;
+            w->pending.clear();
+        }
+        report();
+    };
+    auto flush = [&](Worker& w) {
+        sortPending(w);
+        splatBuffers({&w});
+    };
     forEachPhotonBatch(options, [&](size_t, uint64_t p0, uint64_t p1) {
         Worker& worker = workers.local();
         std::vector<DumpedHit> dumped;  // this batch's hits for the dump
@@ -200,9 +233,13 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         traced += p1 - p0;
         report();
     }, interrupter);
+    // The last buffers: sorted each by a thread, then splatted together, chunk by chunk.
     std::vector<Worker*> all;
     for (Worker& w : workers) all.push_back(&w);
-    tbb::parallel_for(size_t(0), all.size(), [&](size_t i) { flush(*all[i]); });
+    tbb::parallel_for(size_t(0), all.size(), [&](size_t i) { sortPending(*all[i]); });
+    splatBuffers(all);
+    all.clear();
+    for (Worker& w : workers) all.push_back(&w);  // splatBuffers may have added workers
     uint64_t hits = 0, lost = 0, receivers = 0, tests = 0, occluded = 0;
     for (Worker& w : workers) {
         hits += w.hits;
@@ -213,10 +250,12 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     }
 
     // Integer sums: the merge order does not change a bit.
-    PhotonAccumulator acc = shared ? std::move(sharedAcc) : PhotonAccumulator::forCache(cache, totalWatts);
+    // The first thread's sums take the others' (merge() is parallel); no zeroed copy.
+    VDB_BAKE_CHECK(shared || !all.empty(), "photon pass without a worker");
+    PhotonAccumulator acc = shared ? std::move(sharedAcc) : std::move(all.front()->acc);
     acc.setShared(false);
     if (!shared)
-        for (const Worker& w : workers) acc.merge(w.acc);
+        for (size_t i = 1; i < all.size(); ++i) acc.merge(all[i]->acc);
 
     if (stats) {
         stats->emitted = last - first;
