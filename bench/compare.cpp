@@ -690,8 +690,9 @@ int main(int argc, char** argv) {
         // (section 5 against section 2), and the bake against the kd-tree 1-NN's.
         json goals = json::array();
         auto goal = [&](const char* name, double value, double atLeast) {
-            goals.push_back({{"name", name}, {"value", value}, {"goal", ">= " + std::to_string(atLeast)},
-                             {"met", value >= atLeast}});
+            char g[32];
+            std::snprintf(g, sizeof g, ">= %g", atLeast);
+            goals.push_back({{"name", name}, {"value", value}, {"goal", g}, {"met", value >= atLeast}});
         };
         char scalingName[96];
         std::snprintf(scalingName, sizeof scalingName, "octree trace+splat speedup, 1 -> %u threads", hw);
