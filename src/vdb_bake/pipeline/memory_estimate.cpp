@@ -437,8 +437,13 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
     const Block clusters = r.alloc(kMain, chunk(C * double(sizeof(Cluster))));
     Block flatAlbedo;
     if (albedo) flatAlbedo = r.alloc(kMain, chunk(12.0 * C));
-    r.release(chunkClusters, kHoles);
-    r.release(chunkAlbedo, kHoles);
+    // Each chunk is freed once copied, after the last allocation among them: the main arena's
+    // run of them is a free top glibc trims; the worker arenas keep theirs (measured, issue #21:
+    // counting both as kept overestimated by ~60 bytes per voxel at 256, 512 and 1024).
+    r.release(chunkClusters.first, kTop);
+    r.release(chunkAlbedo.first, kTop);
+    r.release(chunkClusters.second, kHoles);
+    r.release(chunkAlbedo.second, kHoles);
     allocCache(r, c);
     r.release(clusters, kHoles);
     if (albedo) r.alloc(kMain, chunk(12.0 * C));
@@ -447,9 +452,9 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
 
 // tracePhotons(): the splat table; per splat thread an accumulator and a pending-hit buffer
 // (reserved for kPendingHits, touched as far as it fills); the dump's kept hits (they stay
-// until the dump is written: returned); the merged accumulator, freed after writeTo(). With
-// @p shared one accumulator serves all threads and is the result (no per-thread copies, no
-// merged one).
+// until the dump is written: returned). The first thread's accumulator takes the others' sums
+// and is the result (no merged copy since issue #21), freed after writeTo(). With @p shared one
+// accumulator serves all threads and is the result (no per-thread copies).
 Block replayPhotons(Replay& r, double C, double hits, double photons, int threads,
                     double dumpPoints, bool shared) {
     const double t =
@@ -462,8 +467,7 @@ Block replayPhotons(Replay& r, double C, double hits, double photons, int thread
     const Block pendingWorkers = r.alloc(kWorkers, pending * (t - 1.0), t - 1.0);
     Block kept;
     if (dumpPoints > 0.0) kept = r.grow(kMain, dumpPoints, double(sizeof(DumpedHit)));
-    const Block merged = r.alloc(kMain, shared ? 0.0 : acc);
-    for (const Block& b : {accWorkers, pendingWorkers, accMain, pendingMain, table, merged})
+    for (const Block& b : {accWorkers, pendingWorkers, accMain, pendingMain, table})
         r.release(b, kOpen);
     return kept;
 }
