@@ -46,6 +46,9 @@ if(VDB_BAKE_BUILD_TESTS)
             -o ${CMAKE_CURRENT_BINARY_DIR}/make_scene.vdb --resolution 32 --photons 1e4 --verbose)
     set_tests_properties(bench.make_scene_bakes PROPERTIES FIXTURES_REQUIRED procedural_obj
         PASS_REGULAR_EXPRESSION "3036 triangles, 4 materials \\(1 emissive\\).*wrote .*make_scene.vdb")
+    add_test(NAME bench.make_scene_nan_triangles COMMAND vdb_bake_make_scene --triangles nan -o scene.obj)
+    set_tests_properties(bench.make_scene_nan_triangles PROPERTIES PASS_REGULAR_EXPRESSION
+        "vdb_bake_make_scene: error: --triangles: nan is not in \\[1e3, 1e8\\]")
     add_test(NAME bench.make_scene_bad_output COMMAND vdb_bake_make_scene -o scene.ply)
     set_tests_properties(bench.make_scene_bad_output PROPERTIES PASS_REGULAR_EXPRESSION
         "vdb_bake_make_scene: error: -o: scene.ply must end in .obj")

@@ -44,6 +44,9 @@ int main(int argc, char** argv) {
         return app.exit(e);
     }
     try {
+        // CLI11's Range lets NaN through (every comparison with it is false).
+        if (!(triangles >= 1e3 && triangles <= 1e8))
+            throw InputError("--triangles: " + std::to_string(triangles) + " is not in [1e3, 1e8]");
         const std::filesystem::path objPath(output);
         if (objPath.extension() != ".obj") throw InputError("-o: " + output + " must end in .obj");
         std::filesystem::path mtlPath = objPath;
