@@ -191,7 +191,13 @@ TEST(LightImport, GltfErrorsNameTheLight) {
     EXPECT_EQ(err(R"({"type": "directional", "intensity": 1e35})"),
               p + ": directional light 0 'N': irradiance 1.46e+32 is not in [0, 1e+30] W/m^2");
     EXPECT_EQ(err(R"({"type": "point"})", R"({"type": "perspective", "perspective": {"yfov": 4}})"),
-              p + ": camera 'N': yfov 4.000000 rad is not in (0, pi)");
+              p + ": camera 'N': yfov 4 rad (229.183121 degrees) is not in (0, pi) rad, (0, 180) degrees");
+    // In (0, pi) as a double, but 180 and 0 degrees as the float the camera keeps (before, the
+    // render refused them as "--fov: must be in (0, 180)" although no --fov was given).
+    EXPECT_EQ(err(R"({"type": "point"})", R"({"type": "perspective", "perspective": {"yfov": 3.1415926}})"),
+              p + ": camera 'N': yfov 3.1415926000000001 rad (180 degrees) is not in (0, pi) rad, (0, 180) degrees");
+    EXPECT_EQ(err(R"({"type": "point"})", R"({"type": "perspective", "perspective": {"yfov": 1e-300}})"),
+              p + ": camera 'N': yfov 1e-300 rad (0 degrees) is not in (0, pi) rad, (0, 180) degrees");
     // An orthographic camera is skipped, and said so (the scene job prints the note).
     const std::string ortho = dir.write("o.gltf", gltf(R"(, {"name": "Top", "camera": 0})", ", 1",
         R"({"type": "point"})", R"({"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "znear": 0, "zfar": 9}})"));
@@ -386,6 +392,47 @@ TEST(LightImport, BlenderExportedGlb) {
     EXPECT_NEAR(c.fovDegrees, 0.7362615859339549 * 180 / kPi, 1e-4);
     EXPECT_EQ(c.fovAxis, FovAxis::Vertical);
     EXPECT_NEAR(c.aspectRatio, 4.0 / 3.0, 1e-6);
+}
+
+// glTF allows two nodes of one name; Assimp's validation refused a light or camera on them
+// ("aiScene::mLights[0]: there are more than one nodes with L as name"). Lights and cameras are
+// read from the JSON (gltf_lights.h), and Assimp is given the file without them: both load, the
+// cameras named apart for --camera, the mesh as before; as .gltf and as .glb.
+TEST(LightImport, LightAndCameraNodesOfOneNameLoad) {
+    test::TempDir dir;
+    const std::string nodes = R"(,
+      {"name": "L", "translation": [0, 0, 1], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+      {"name": "L", "translation": [0, 0, 2], "extensions": {"KHR_lights_punctual": {"light": 1}}},
+      {"name": "C", "translation": [0, 0, 5], "camera": 0},
+      {"name": "C", "translation": [0, 0, 6], "camera": 0},
+      {"name": "Mesh", "translation": [0, 0, 7], "camera": 0})";
+    const std::string text = gltf(nodes, ", 1, 2, 3, 4, 5", R"({"type": "point"}, {"type": "point", "intensity": 2})",
+                                  R"({"type": "perspective", "perspective": {"yfov": 0.5}})");
+    std::string js = text;
+    while (js.size() % 4) js.push_back(' ');
+    std::string glb = "glTF";
+    auto u32 = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(2);
+    u32(uint32_t(12 + 8 + js.size()));
+    u32(uint32_t(js.size()));
+    u32(0x4E4F534Au);
+    glb += js;
+    const std::string plain = dir.write("plain.gltf", gltf("", "", R"({"type": "point"})", ""));
+    const Scene ref = loadScene(plain);
+    for (const std::string& file : {dir.write("dup.gltf", text), dir.write("dup.glb", glb)}) {
+        const Scene s = loadScene(file);
+        ASSERT_EQ(s.pointLights.size(), 2u) << file;
+        EXPECT_EQ(s.pointLights[0].name, "L");
+        EXPECT_EQ(s.pointLights[1].name, "L");
+        expectNear(s.pointLights[1].position, {0, 0, 2}, 0.f, "second L");
+        ASSERT_EQ(s.cameras.size(), 3u) << file;
+        EXPECT_EQ(s.cameras[0].name, "C");
+        EXPECT_EQ(s.cameras[1].name, "C.2");
+        EXPECT_EQ(s.cameras[2].name, "Mesh");  // a camera node named as the mesh node
+        expectNear(s.cameras[1].eye, {0, 0, 6}, 0.f, "second C");
+        EXPECT_EQ(s.positions, ref.positions) << file;
+        EXPECT_EQ(s.triangles, ref.triangles) << file;
+    }
 }
 
 }  // namespace

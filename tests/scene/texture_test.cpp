@@ -9,15 +9,20 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <string>
+#include <tuple>
 #include <vector>
 
+#include <OpenImageIO/imagecache.h>
 #include <OpenImageIO/imageio.h>
+#include <OpenImageIO/texture.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
 #include "integration/cli_run.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
 #include "test_util.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
@@ -496,6 +501,373 @@ TEST(Texture, CheckerWallReflectsAsItsMeanAlbedo) {
                 100.0 * (checker / flat - 1.0));
     EXPECT_GT(flat, 0.0);
     EXPECT_NEAR(checker, flat, 0.025 * flat);
+}
+
+// ---- decoded in memory (issue #28): OIIO's lookups bit for bit, texel checks, the budget ---
+
+// Writes @p values (rows top to bottom, @p nc channels) as an image of channel type @p type;
+// @p window moves the data window inside a larger display window (an EXR's overscan/crop).
+void writeImage(const std::string& path, int w, int h, int nc, OIIO::TypeDesc type,
+                const std::vector<float>& values, bool window = false) {
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out) << OIIO::geterror();
+    OIIO::ImageSpec spec(w, h, nc, type);
+    if (window) {
+        spec.x = 3;
+        spec.y = -2;
+        spec.full_x = 0;
+        spec.full_y = 0;
+        spec.full_width = w + 5;
+        spec.full_height = h + 1;
+    }
+    ASSERT_TRUE(out->open(path, spec)) << out->geterror();
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::FLOAT, values.data())) << out->geterror();
+    out->close();
+}
+
+// The unit quad textured by @p file through the scene's textures, one material per wrap mode.
+Scene wrapQuad(const std::string& file) {
+    Scene s = texturedQuad(file, 1.f);
+    for (TextureRef::Wrap w : {TextureRef::Wrap::Clamp, TextureRef::Wrap::Mirror}) {
+        Material m = s.materials[0];
+        m.albedoTexture.wrapS = m.albedoTexture.wrapT = w;
+        m.name = "wrap" + std::to_string(int(w));
+        s.materials.push_back(m);
+    }
+    openSceneTextures(s);
+    return s;
+}
+
+// The textures are decoded into memory and looked up there; before, OIIO's TextureSystem looked
+// them up (closest texel, no MIP levels, the material's wrap). Both must give the same bits for
+// any (s, t), each channel type, odd and power-of-two sizes, grey images and a data window that
+// is not the display window; and the mean must be the one OIIO's ImageCache pixels gave.
+TEST(Texture, LookupsAreOiioTextureSystemsBitForBit) {
+    TempDir dir;
+    struct Img {
+        const char* file;
+        int w, h, nc;
+        OIIO::TypeDesc type;
+        bool window;
+    } images[] = {{"u8.png", 5, 3, 3, OIIO::TypeDesc::UINT8, false},
+                  {"u8a.png", 8, 4, 4, OIIO::TypeDesc::UINT8, false},
+                  {"u16grey.png", 4, 4, 1, OIIO::TypeDesc::UINT16, false},
+                  {"u16ga.png", 3, 7, 2, OIIO::TypeDesc::UINT16, false},
+                  {"half.exr", 7, 2, 3, OIIO::TypeDesc::HALF, false},
+                  {"float.exr", 16, 8, 4, OIIO::TypeDesc::FLOAT, false},
+                  {"window.exr", 6, 5, 3, OIIO::TypeDesc::HALF, true},
+                  {"u8.tif", 9, 9, 3, OIIO::TypeDesc::UINT8, false}};
+    uint32_t seed = 12345;
+    auto rnd = [&] {
+        seed = seed * 1664525u + 1013904223u;
+        return float(seed >> 8) / float(1u << 24);
+    };
+    for (const Img& img : images) {
+        std::vector<float> values(size_t(img.w) * size_t(img.h) * size_t(img.nc));
+        for (float& v : values) v = rnd();
+        writeImage(dir.path(img.file), img.w, img.h, img.nc, img.type, values, img.window);
+        const Scene s = wrapQuad(dir.path(img.file));
+
+        // The reference: what texture.cpp did before (its TextureSystem set-up).
+        OIIO::ImageCache* cache = OIIO::ImageCache::create(false);
+        cache->attribute("max_memory_MB", 256.f);
+        cache->attribute("autotile", 64);
+        OIIO::TextureSystem* ts = OIIO::TextureSystem::create(false, cache);
+        const OIIO::ustring name(dir.path(img.file));
+        OIIO::TextureSystem::TextureHandle* handle = ts->get_texture_handle(name);
+        OIIO::TextureSystem::Perthread* thread = ts->create_thread_info();
+        OIIO::ImageSpec spec;
+        ASSERT_TRUE(ts->get_imagespec(handle, nullptr, 0, spec));
+        const bool srgb = img.type != OIIO::TypeDesc::HALF && img.type != OIIO::TypeDesc::FLOAT;
+        const int nc = img.nc < 3 ? 1 : 3;
+        const OIIO::TextureOpt::Wrap wraps[3] = {OIIO::TextureOpt::WrapPeriodic,
+                                                 OIIO::TextureOpt::WrapClamp,
+                                                 OIIO::TextureOpt::WrapMirror};
+        // Coordinates: random in [-3, 4], exact texel edges and centres, and extremes.
+        std::vector<float> coords;
+        for (int i = 0; i < 400; ++i) coords.push_back(-3.f + 7.f * rnd());
+        for (int n : {img.w, img.h, spec.full_width, spec.full_height})
+            for (int k = -2 * n; k <= 3 * n; ++k) {
+                coords.push_back(float(k) / float(n));
+                coords.push_back((float(k) + 0.5f) / float(n));
+            }
+        for (float c : {0.f, -0.f, 1.f, 1e-30f, -1e-30f, 0.99999994f, 1.00000012f, 1e6f, -1e6f})
+            coords.push_back(c);
+        size_t compared = 0;
+        for (uint32_t mat = 0; mat < 3; ++mat) {
+            OIIO::TextureOpt opt;
+            opt.swrap = opt.twrap = wraps[mat];
+            opt.interpmode = OIIO::TextureOpt::InterpClosest;
+            opt.mipmode = OIIO::TextureOpt::MipModeNoMIP;
+            for (size_t a = 0; a < coords.size(); ++a) {
+                const float sc = coords[a], tc = coords[(a * 7919 + 13) % coords.size()];
+                OIIO::TextureOpt o = opt;
+                float ref[3] = {0, 0, 0};
+                ASSERT_TRUE(ts->texture(handle, thread, o, sc, tc, 0, 0, 0, 0, nc, ref));
+                if (nc == 1) ref[1] = ref[2] = ref[0];
+                if (srgb)
+                    for (float& c : ref) c = srgbToLinear(c);
+                const glm::vec3 got = s.textures->lookup(mat, sc, tc);
+                for (int k = 0; k < 3; ++k)
+                    ASSERT_EQ(std::memcmp(&got[k], &ref[k], sizeof(float)), 0)
+                        << img.file << " wrap " << mat << " at (" << sc << ", " << tc << ") channel "
+                        << k << ": " << got[k] << " vs OIIO's " << ref[k];
+                ++compared;
+            }
+        }
+        EXPECT_GT(compared, 3u * 400u);
+        // The mean as texture.cpp computed it before: the cache's float pixels, row by row.
+        std::vector<float> px(size_t(spec.width) * size_t(spec.height) * size_t(nc));
+        ASSERT_TRUE(cache->get_pixels(name, 0, 0, spec.x, spec.x + spec.width, spec.y,
+                                      spec.y + spec.height, 0, 1, 0, nc, OIIO::TypeDesc::FLOAT,
+                                      px.data()));
+        glm::dvec3 sum(0.0);
+        for (size_t i = 0; i < size_t(spec.width) * size_t(spec.height); ++i)
+            for (int k = 0; k < 3; ++k) {
+                const float raw = px[i * size_t(nc) + size_t(std::min(k, nc - 1))];
+                sum[k] += srgb ? srgbToLinear(raw) : raw;
+            }
+        const glm::vec3 mean(sum / (double(spec.width) * double(spec.height)));
+        const glm::vec3 got = s.textures->mean(0);
+        EXPECT_EQ(std::memcmp(&got, &mean, sizeof mean), 0) << img.file << ": mean " << got.x
+                                                            << " vs " << mean.x;
+        ts->destroy_thread_info(thread);
+        OIIO::TextureSystem::destroy(ts);
+        OIIO::ImageCache::destroy(cache);
+    }
+}
+
+// A float image's texels above 1 would give an albedo above 1 (a material's is refused): every
+// photon would bounce to the depth limit. Refused by message naming the file and the texel, as
+// NaN, Inf and negative texels; the albedo factor times the texel is what must be in [0, 1].
+TEST(Texture, FloatTexelsOutOfRangeAreRefusedByName) {
+    TempDir dir;
+    const float inf = std::numeric_limits<float>::infinity();
+    auto quadError = [&](const std::string& file, float texel, float factor) {
+        writeImage(dir.path(file), 2, 2, 3, OIIO::TypeDesc::FLOAT,
+                   {0.5f, 0.5f, 0.5f, 0.2f, texel, 0.2f, 0.f, 0.f, 0.f, 1.f, 1.f, 1.f});
+        dir.write("quad.mtl", "newmtl tex\nKd " + std::to_string(factor) + " " +
+                                  std::to_string(factor) + " " + std::to_string(factor) +
+                                  "\nmap_Kd " + file + "\n");
+        std::string obj = "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
+        obj += "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl tex\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n";
+        return loadError(dir.write("quad.obj", obj));
+    };
+    std::string msg = quadError("two.exr", 2.f, 1.f);
+    EXPECT_NE(msg.find(dir.path("two.exr") + ": texture of material 'tex': largest texel 2 (channel G) "
+                       "times the material's albedo 1 is above 1"),
+              std::string::npos)
+        << msg;
+    msg = quadError("huge.exr", 1e30f, 0.5f);
+    EXPECT_NE(msg.find("huge.exr: texture of material 'tex': largest texel 1e+30 (channel G)"),
+              std::string::npos)
+        << msg;
+    for (const auto& [file, v, text] :
+         {std::tuple<const char*, float, const char*>{"nan.exr", std::nanf(""), "nan"},
+          {"inf.exr", inf, "inf"},
+          {"neg.exr", -0.25f, "-0.25"}}) {
+        msg = quadError(file, v, 1.f);
+        EXPECT_NE(msg.find(std::string(file) + ": texture of material 'tex': texel (1, 0) channel 1 is " +
+                           text + "; texels must be finite and >= 0"),
+                  std::string::npos)
+            << msg;
+    }
+    // A texel of 2 under a factor of 0.5 is an albedo of 1: accepted, looked up as 2 x 0.5.
+    EXPECT_EQ(quadError("ok.exr", 2.f, 0.5f), "(no error)");
+    const Scene s = loadScene(dir.path("quad.obj"));
+    EXPECT_EQ(albedoAt(s, 0.75f, 0.75f), glm::vec3(0.2f * 0.5f, 1.f, 0.2f * 0.5f));
+
+    // The CLI: the same message, exit 1, no output.
+    quadError("two.exr", 2.f, 1.f);
+    const test::CmdResult r = test::run("bake " + dir.path("quad.obj") + " --photons 1000 -o " +
+                                            dir.path("b.vdb"), dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("two.exr: texture of material 'tex': largest texel 2 (channel G)"),
+              std::string::npos)
+        << r.err;
+    EXPECT_FALSE(test::fileExists(dir.path("b.vdb")));
+}
+
+// PNG's chunk CRC (ISO 3309 CRC-32).
+uint32_t crc32(const std::string& bytes) {
+    uint32_t c = 0xffffffffu;
+    for (unsigned char b : bytes) {
+        c ^= b;
+        for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+    }
+    return c ^ 0xffffffffu;
+}
+
+// Writes a PNG header (signature, IHDR) of a w x h 8-bit RGB image with no pixel data after it:
+// its header reads, its pixels cannot be decoded.
+void writePngHeaderOnly(const std::string& path, uint32_t w, uint32_t h) {
+    auto be32 = [](std::string& s, uint32_t v) {
+        for (int k = 3; k >= 0; --k) s.push_back(char((v >> (8 * k)) & 0xff));
+    };
+    std::string ihdr = "IHDR";
+    be32(ihdr, w);
+    be32(ihdr, h);
+    ihdr += std::string("\x08\x02\x00\x00\x00", 5);  // 8-bit, RGB, deflate, filter 0, no interlace
+    std::string png = "\x89PNG\r\n\x1a\n";
+    be32(png, 13);
+    png += ihdr;
+    be32(png, crc32(ihdr));
+    std::ofstream(path, std::ios::binary) << png;
+}
+
+// --memory-limit is checked against the decoded size the image headers give before any pixel is
+// decoded: a 16384^2 PNG header (768 MiB decoded) with a 200M limit is refused by the budget's
+// message, not by the decoder's (which would fail on the missing pixels only after the check).
+TEST(Texture, MemoryLimitIsCheckedFromTheHeadersBeforeDecoding) {
+    TempDir dir;
+    writePngHeaderOnly(dir.path("big.png"), 16384, 16384);
+    const TextureHeader h = readTextureHeaders(texturedQuad(dir.path("big.png"), 1.f)).at(0);
+    EXPECT_EQ(h.width, 16384);
+    EXPECT_EQ(h.keptBytes(), 16384ull * 16384ull * 3ull);
+    const std::string obj = writeQuadObj(dir, "big.png");
+    const test::CmdResult r = test::run("bake " + obj + " --photons 1000 --memory-limit 200M -o " +
+                                            dir.path("b.vdb"), dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("vdb_bake: error: --memory-limit: estimated peak memory "), std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("decoding 1 texture " + dir.path("big.png") + ", 896 MiB"), std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("nothing was done"), std::string::npos) << r.err;
+    EXPECT_FALSE(test::fileExists(dir.path("b.vdb")));
+    // Without the limit, the decoder reports the missing pixels (the header alone was not enough).
+    const test::CmdResult r2 = test::run("bake " + obj + " --photons 1000 -o " + dir.path("b.vdb"), dir);
+    EXPECT_EQ(r2.code, 1) << r2.err;
+    EXPECT_NE(r2.err.find("big.png: texture of material 'tex': cannot read the pixels"), std::string::npos)
+        << r2.err;
+}
+
+// The texture term of the estimate: each image as kept (RGB or grey, its channel type, 8-bit
+// and 16-bit integer, half and float kept as they are) plus the reader's two scanline chunks of
+// the largest image.
+TEST(Texture, DecodeEstimateCountsTheKeptPixelsAndTheReadersChunks) {
+    TextureHeader rgba8;
+    rgba8.width = rgba8.height = 8192;
+    rgba8.channels = 4;
+    rgba8.keptChannels = 3;
+    rgba8.keptChannelBytes = rgba8.fileChannelBytes = 1;
+    TextureHeader greyHalf = rgba8;
+    greyHalf.channels = greyHalf.keptChannels = 1;
+    greyHalf.keptChannelBytes = greyHalf.fileChannelBytes = 2;
+    const uint64_t row = 8192 * 4, chunk = (uint64_t(1) << 26) + row;
+    EXPECT_EQ(textureDecodeBytes({}), 0u);
+    EXPECT_EQ(textureDecodeBytes({rgba8}), 8192ull * 8192 * 3 + 2 * chunk);
+    EXPECT_EQ(textureDecodeBytes({rgba8, greyHalf}), 8192ull * 8192 * 5 + 2 * chunk);
+    TextureHeader small = rgba8;
+    small.width = small.height = 16;
+    EXPECT_EQ(textureDecodeBytes({small}), 16ull * 16 * 3 + 2 * 16 * 16 * 4);  // the whole file
+    small.readsWhole = true;  // an interlaced PNG: decoded whole by the reader first
+    EXPECT_EQ(textureDecodeBytes({small}), 16ull * 16 * 3 + 3 * 16 * 16 * 4);
+}
+
+// ---- glTF image URIs (issue #28) ------------------------------------------------------------
+
+std::string base64(const std::string& in) {
+    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    for (size_t i = 0; i < in.size(); i += 3) {
+        const auto b = [&](size_t j) { return j < in.size() ? uint32_t(static_cast<unsigned char>(in[j])) : 0u; };
+        const uint32_t v = b(i) << 16 | b(i + 1) << 8 | b(i + 2);
+        out += k[(v >> 18) & 63];
+        out += k[(v >> 12) & 63];
+        out += i + 1 < in.size() ? k[(v >> 6) & 63] : '=';
+        out += i + 2 < in.size() ? k[v & 63] : '=';
+    }
+    return out;
+}
+
+// The quad of writeQuadGlb as a .gltf (geometry in a data URI buffer) whose baseColorTexture
+// image has the URI @p uri.
+std::string writeQuadGltf(const TempDir& dir, const std::string& uri) {
+    std::string bin;
+    const float pos[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    const float uv[8] = {0, 1, 1, 1, 1, 0, 0, 0};
+    const uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
+    bin.append(reinterpret_cast<const char*>(pos), sizeof pos);
+    bin.append(reinterpret_cast<const char*>(uv), sizeof uv);
+    bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
+    nlohmann::json j = {
+        {"asset", {{"version", "2.0"}}},
+        {"scene", 0},
+        {"scenes", {{{"nodes", {0}}}}},
+        {"nodes", {{{"mesh", 0}}}},
+        {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
+                                      {"indices", 2}, {"material", 0}}}}}}},
+        {"materials", {{{"name", "tex"},
+                        {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}},
+                                                  {"metallicFactor", 0}}}}}},
+        {"textures", {{{"source", 0}}}},
+        {"images", {{{"uri", uri}}}},
+        {"buffers", {{{"byteLength", bin.size()},
+                      {"uri", "data:application/octet-stream;base64," + base64(bin)}}}},
+        {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
+                         {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
+                         {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 12}}}},
+        {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"},
+                        {"min", {0, 0, 0}}, {"max", {1, 1, 0}}},
+                       {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
+                       {{"bufferView", 2}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
+    };
+    return dir.write("quad.gltf", j.dump());
+}
+
+// glTF URIs are RFC 3986: "%20" in a relative URI is a space (Assimp passed it on undecoded, and
+// the file was missing); a '%' without two hex digits is refused naming the image.
+TEST(Texture, GltfImageUrisArePercentDecoded) {
+    TempDir dir;
+    writeCornerPng(dir.path("my tex \xE2\x82\xAC.png"));
+    const Scene s = loadScene(writeQuadGltf(dir, "my%20tex%20%E2%82%ac.png"));
+    EXPECT_EQ(s.materials[0].albedoTexture.file, dir.path("my tex \xE2\x82\xAC.png"));
+    expectCorners(s, "percent-encoded uri");
+    const std::string p = writeQuadGltf(dir, "my%2tex.png");
+    EXPECT_EQ(loadError(p), p + ": material 0 'tex': baseColorTexture images[0]: malformed URI "
+                                "'my%2tex.png': a '%' not followed by two hex digits");
+}
+
+// Data URIs: base64 (Assimp decodes those itself), percent-encoded bytes without ";base64"
+// (Assimp ignored them: "missing texture file ''"), and malformed ones refused by message naming
+// the material and the image, from the library and the CLI.
+TEST(Texture, GltfDataUrisDecodeOrAreRefusedByName) {
+    TempDir dir;
+    writeCornerPng(dir.path("corners.png"));
+    const std::string png = readBytes(dir.path("corners.png"));
+    const Scene b64 = loadScene(writeQuadGltf(dir, "data:image/png;base64," + base64(png)));
+    EXPECT_TRUE(b64.materials[0].albedoTexture.embedded);
+    expectCorners(b64, "base64 data uri");
+    std::string pct = "data:image/png,";
+    for (unsigned char c : png) {
+        char buf[4];
+        std::snprintf(buf, sizeof buf, "%%%02X", c);
+        pct += buf;
+    }
+    const Scene percent = loadScene(writeQuadGltf(dir, pct));
+    ASSERT_TRUE(percent.materials[0].albedoTexture.embedded);
+    EXPECT_EQ(*percent.materials[0].albedoTexture.embedded, png);
+    expectCorners(percent, "percent-encoded data uri");
+
+    const std::string where = ": material 0 'tex': baseColorTexture images[0]: malformed data URI: ";
+    const std::pair<std::string, std::string> bad[] = {
+        {"data:image/png;base64" + base64(png), "no ',' before the data"},
+        {"data:image/png;base64,iVBO*w==", "base64 data has a character '*' at offset 4 (only A-Z, "
+                                           "a-z, 0-9, +, / and = padding)"},
+        {"data:image/png;base64,iVBORw0", "base64 data of 7 characters is not a whole number of "
+                                          "4-character groups"},
+        {"data:image/png;base64,", "no data"},
+        {"data:image/png,%8", "a '%' not followed by two hex digits"},
+    };
+    for (const auto& [uri, why] : bad) {
+        const std::string p = writeQuadGltf(dir, uri);
+        EXPECT_EQ(loadError(p), p + where + why) << uri;
+    }
+    const std::string p = writeQuadGltf(dir, bad[0].first);
+    const test::CmdResult r = test::run("bake " + p + " --photons 1000 -o " + dir.path("b.vdb"), dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("vdb_bake: error: " + p + where + bad[0].second), std::string::npos) << r.err;
+    EXPECT_FALSE(test::fileExists(dir.path("b.vdb")));
 }
 
 }  // namespace

@@ -850,4 +850,22 @@ uint64_t imageBytes(int width, int height) {
     return px * 3 * (sizeof(float) + sizeof(float) + 1);
 }
 
+// ---- textures (scene/texture.h), checked before any is decoded --------------------------------
+
+uint64_t textureDecodeBytes(const std::vector<TextureHeader>& headers) {
+    // OIIO's ImageInput::read_image reads scanlines in chunks of ~64 MiB (at least one row) and,
+    // when it drops channels or converts the type, through a second buffer of that size; an
+    // interlaced PNG is decoded whole by the reader first. Only the largest image's buffers are
+    // held at once (the images are decoded one after the other).
+    constexpr uint64_t kReadChunk = uint64_t(1) << 26;
+    uint64_t kept = 0, transient = 0;
+    for (const TextureHeader& h : headers) {
+        kept += h.keptBytes();
+        const uint64_t file = h.fileRowBytes() * uint64_t(h.height);
+        const uint64_t chunk = std::min(file, std::max(kReadChunk, h.fileRowBytes()) + h.fileRowBytes());
+        transient = std::max(transient, 2 * chunk + (h.readsWhole ? file : 0));
+    }
+    return kept + transient;
+}
+
 }  // namespace vdb_bake

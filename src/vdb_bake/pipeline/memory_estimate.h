@@ -9,8 +9,8 @@
 // How the estimate is made. The jobs check RSS now + the bytes estimated here, so the process's
 // baseline (OpenVDB, Embree, TBB, OIIO and their static data, ~130 MiB on the CLI), the scene
 // and its BVH are measured, not estimated. That includes a textured scene's UVs (24 bytes per
-// triangle) and its texture cache: every texel is read while the scene loads, which fills
-// OIIO's cache to its size or its bound (kTextureCacheMB, scene/texture.h), not exceeded later. The bytes here replay the allocations the job will
+// triangle) and its decoded textures (scene/texture.h), which are decoded whole while the scene
+// loads, after textureDecodeBytes has been checked against the limit. The bytes here replay the allocations the job will
 // make, in the job's order, with counts predicted from the scene:
 //  * voxels: a plane of area A with unit normal n crosses about A |n|_1 / s^2 voxels of side s,
 //    plus one where each crease or open edge ends, at most the voxels of the bounding box.
@@ -44,12 +44,14 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "vdb_bake/cache/backend.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
 #include "vdb_bake/scene/scene.h"
+#include "vdb_bake/scene/texture.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
 namespace vdb_bake {
@@ -124,6 +126,12 @@ uint64_t pathRenderBytes(uint64_t image);
 /// float copy, an 8-bit copy). About twice what the render and OIIO take (measured ~15 per pixel
 /// writing a PNG, ~14 an EXR), so image-dominated renders are overestimated.
 uint64_t imageBytes(int width, int height);
+
+/// Peak bytes decoding the textures of @p headers adds (scene/texture.h, read from the image
+/// headers before any pixel): every image as it is kept (TextureHeader::keptBytes), plus the
+/// reader's buffers while the largest is decoded (two ~64 MiB scanline chunks; an interlaced
+/// PNG's whole image). 0 for no textures.
+uint64_t textureDecodeBytes(const std::vector<TextureHeader>& headers);
 
 /// The BVH and the per-triangle arrays of the ray tracer (scene/embree_scene.h), per triangle.
 inline constexpr uint64_t kBytesPerTriangle = 300;

@@ -1,7 +1,9 @@
 #include "vdb_bake/pipeline/scene_job.h"
 
 #include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
 #include "vdb_bake/scene/import.h"
+#include "vdb_bake/util/memory_budget.h"
 
 namespace vdb_bake {
 
@@ -9,7 +11,17 @@ Scene loadSceneJob(const std::string& path, const JobContext& context) {
     const detail::JobReport report(context);
     const auto t = std::chrono::steady_clock::now();
     detail::ProgressScope activity(report, "load", 0);
-    Scene scene = loadScene(path);
+    // The textures' decoded size is known from their headers: checked against --memory-limit
+    // (and the machine) before any is decoded.
+    Scene scene = loadScene(path, [&](const std::vector<TextureHeader>& headers) {
+        const uint64_t bytes = textureDecodeBytes(headers);
+        if (!bytes) return;
+        const std::string what = "decoding " + std::to_string(headers.size()) + " texture" +
+                                 (headers.size() == 1 ? " " + headers[0].file : "s") + ", " +
+                                 formatBytes(bytes);
+        const uint64_t total = detail::checkBudget(context.memoryLimit, bytes, what);
+        detail::reportMemory(report, total, context.memoryLimit, "RSS now + " + what);
+    });
     activity.finish();
     report.stage("load", detail::secondsSince(t));
     const Bounds b = scene.bounds();

@@ -1,6 +1,7 @@
 #include "vdb_bake/scene/gltf_lights.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -228,7 +229,14 @@ struct Walker {
         if (!p.is_object()) r.fail(what + ": perspective is not an object");
         if (!p.contains("yfov")) r.fail(what + ": perspective has no yfov");
         const double yfov = r.number(p["yfov"], what + ".perspective.yfov");
-        if (!(yfov > 0.0 && yfov < kPi)) r.fail(what + ": yfov " + std::to_string(yfov) + " rad is not in (0, pi)");
+        // The angle is kept in float degrees: a yfov just below pi rounds to 180 there, and one
+        // of 1e-300 to 0, which a camera cannot have (the render's field of view is in (0, 180)).
+        const float degrees = float(glm::degrees(yfov));
+        if (!(yfov > 0.0 && yfov < kPi) || !(degrees > 0.f && degrees < 180.f)) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.17g rad (%.9g degrees)", yfov, double(degrees));
+            r.fail(what + ": yfov " + buf + " is not in (0, pi) rad, (0, 180) degrees");
+        }
         const double aspect = r.numberOr(p, "aspectRatio", 0.0, what + ".perspective");
         if (aspect < 0.0) r.fail(what + ": aspectRatio must be > 0");
         // Several nodes may show one camera; names stay unique for --camera.
@@ -245,7 +253,7 @@ struct Walker {
         c.eye = glm::vec3(eye);
         c.target = glm::vec3(eye + look / ll);
         c.up = glm::vec3(up / lu);
-        c.fovDegrees = float(glm::degrees(yfov));
+        c.fovDegrees = degrees;
         c.fovAxis = FovAxis::Vertical;
         c.aspectRatio = float(aspect);
         scene.cameras.push_back(c);

@@ -7,11 +7,15 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <sstream>
 #include <vector>
 
+#include <assimp/Base64.hpp>
 #include <assimp/BaseImporter.h>
+#include <assimp/DefaultIOSystem.h>
+#include <assimp/MemoryIOWrapper.h>
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -61,11 +65,210 @@ TextureRef::Wrap wrapMode(aiTextureMapMode m) {
     }
 }
 
+// ---- glTF images (read from the glTF JSON, before Assimp) ----------------------------------
+
+// glTF URIs are RFC 3986 URI references: %XX in a relative URI is the byte XX ("my%20tex.png"
+// is the file "my tex.png"). Assimp 5.2 passes the URI on undecoded. Returns false for a '%'
+// not followed by two hex digits.
+bool percentDecode(const std::string& in, std::string& out) {
+    out.clear();
+    auto hex = [](char c) {
+        if (c >= '0' && c <= '9') return c - '0';
+        if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+        if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+        return -1;
+    };
+    for (size_t i = 0; i < in.size(); ++i) {
+        if (in[i] != '%') {
+            out.push_back(in[i]);
+            continue;
+        }
+        if (i + 2 >= in.size() || hex(in[i + 1]) < 0 || hex(in[i + 2]) < 0) return false;
+        out.push_back(char(hex(in[i + 1]) * 16 + hex(in[i + 2])));
+        i += 2;
+    }
+    return true;
+}
+
+bool startsWithNoCase(const std::string& s, const char* prefix) {
+    const size_t n = std::strlen(prefix);
+    if (s.size() < n) return false;
+    for (size_t i = 0; i < n; ++i)
+        if (std::tolower(static_cast<unsigned char>(s[i])) != prefix[i]) return false;
+    return true;
+}
+
+// A data URI (RFC 2397): data:[<media type>][;base64],<data>. Its bytes in @p bytes and the
+// image type ("png", "jpg") in @p hint; otherwise the reason it is malformed.
+std::string decodeDataUri(const std::string& uri, std::string& bytes, std::string& hint) {
+    const size_t comma = uri.find(',');
+    if (comma == std::string::npos) return "no ',' before the data";
+    std::string header = uri.substr(5, comma - 5);  // after "data:"
+    const std::string data = uri.substr(comma + 1);
+    bool base64 = false;
+    if (header.size() >= 7 && startsWithNoCase(header.substr(header.size() - 7), ";base64")) {
+        base64 = true;
+        header.resize(header.size() - 7);
+    }
+    const std::string type = header.substr(0, header.find(';'));
+    hint = startsWithNoCase(type, "image/") ? type.substr(6) : "";
+    for (char& c : hint) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (hint == "jpeg") hint = "jpg";
+    if (hint.empty()) hint = "png";
+    if (!base64) {
+        if (!percentDecode(data, bytes)) return "a '%' not followed by two hex digits";
+    } else {
+        // Strict RFC 4648 alphabet and padding, then Assimp's decoder (what it does itself).
+        size_t pad = 0;
+        for (size_t i = 0; i < data.size(); ++i) {
+            const char c = data[i];
+            if (c == '=') {
+                ++pad;
+                continue;
+            }
+            if (pad || !(std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/'))
+                return "base64 data has a character '" + std::string(1, c) + "' at offset " +
+                       std::to_string(i) + " (only A-Z, a-z, 0-9, +, / and = padding)";
+        }
+        if (data.size() % 4 != 0 || pad > 2)
+            return "base64 data of " + std::to_string(data.size()) +
+                   " characters is not a whole number of 4-character groups";
+        const std::vector<uint8_t> out = Assimp::Base64::Decode(data);
+        bytes.assign(out.begin(), out.end());
+    }
+    if (bytes.empty()) return "no data";
+    return "";
+}
+
+// What the glTF JSON says of material i's baseColorTexture image.
+struct GltfImage {
+    long image = -1;       // images[] index; -1: none or not found
+    bool hasUri = false;   // the image is a URI (else a bufferView)
+    bool dataUri = false;  // a data: URI, decoded into `bytes`
+    std::string file;      // a relative or absolute file URI, percent-decoded
+    std::string bytes, hint;
+};
+
+// The baseColorTexture image of every material of glTF file @p path, checked before Assimp reads
+// the file: Assimp 5.2 turns a malformed data URI into an empty texture name (reported as
+// "missing texture file ''"), ignores a data URI without ";base64" and does not decode %XX.
+// Throws InputError naming the material and the image for a malformed URI.
+std::vector<GltfImage> gltfBaseColorImages(const std::string& path, const nlohmann::json& j) {
+    std::vector<GltfImage> out;
+    if (!j.is_object() || !j.contains("materials") || !j["materials"].is_array()) return out;
+    const nlohmann::json empty = nlohmann::json::array();
+    auto array = [&](const char* key) -> const nlohmann::json& {
+        return j.contains(key) && j[key].is_array() ? j[key] : empty;
+    };
+    auto index = [](const nlohmann::json& o, const char* key, size_t size) -> long {
+        if (!o.is_object() || !o.contains(key) || !o[key].is_number_integer()) return -1;
+        const long long v = o[key].get<long long>();
+        return v >= 0 && size_t(v) < size ? long(v) : -1;
+    };
+    const nlohmann::json& textures = array("textures");
+    const nlohmann::json& images = array("images");
+    for (size_t mi = 0; mi < j["materials"].size(); ++mi) {
+        GltfImage g;
+        const nlohmann::json& m = j["materials"][mi];
+        if (m.is_object() && m.contains("pbrMetallicRoughness") && m["pbrMetallicRoughness"].is_object()) {
+            const nlohmann::json& pbr = m["pbrMetallicRoughness"];
+            const long ti = pbr.contains("baseColorTexture")
+                                ? index(pbr["baseColorTexture"], "index", textures.size())
+                                : -1;
+            if (ti >= 0) g.image = index(textures[size_t(ti)], "source", images.size());
+        }
+        if (g.image >= 0) {
+            const nlohmann::json& img = images[size_t(g.image)];
+            if (img.is_object() && img.contains("uri") && img["uri"].is_string()) {
+                g.hasUri = true;
+                const std::string uri = img["uri"].get<std::string>();
+                std::string name = "material " + std::to_string(mi);
+                if (m.contains("name") && m["name"].is_string()) name += " '" + m["name"].get<std::string>() + "'";
+                const std::string where = path + ": " + name + ": baseColorTexture images[" +
+                                          std::to_string(g.image) + "]: ";
+                if (startsWithNoCase(uri, "data:")) {
+                    g.dataUri = true;
+                    const std::string why = decodeDataUri(uri, g.bytes, g.hint);
+                    if (!why.empty()) throw InputError(where + "malformed data URI: " + why);
+                } else {
+                    if (!percentDecode(uri, g.file))
+                        throw InputError(where + "malformed URI '" + uri +
+                                         "': a '%' not followed by two hex digits");
+                    if (g.file.empty()) throw InputError(where + "the image's uri is empty");
+                    if (g.file.find('\0') != std::string::npos)
+                        throw InputError(where + "the URI '" + uri + "' decodes to a NUL byte");
+                }
+            }
+        }
+        out.push_back(std::move(g));
+    }
+    return out;
+}
+
+// Assimp reads a glTF's cameras and KHR_lights_punctual lights as well, and its validation
+// refuses legal files with them (two light or camera nodes of one name: "aiScene::mLights[0]:
+// there are more than one nodes with L as name"). vdb_bake reads them from the JSON itself
+// (gltf_lights.h), so Assimp is given the file without them: the JSON with the cameras, lights
+// and their node references removed (a .glb's other chunks as they are). Returns "" when the
+// file has none (Assimp reads the file itself).
+std::string gltfWithoutLightsAndCameras(const std::string& path, nlohmann::json j) {
+    if (!j.is_object()) return "";
+    bool removed = j.erase("cameras") > 0;
+    if (j.contains("extensions") && j["extensions"].is_object())
+        removed = j["extensions"].erase("KHR_lights_punctual") > 0 || removed;
+    if (j.contains("nodes") && j["nodes"].is_array())
+        for (auto& n : j["nodes"]) {
+            if (!n.is_object()) continue;
+            removed = n.erase("camera") > 0 || removed;
+            if (n.contains("extensions") && n["extensions"].is_object())
+                removed = n["extensions"].erase("KHR_lights_punctual") > 0 || removed;
+        }
+    if (!removed) return "";
+    std::string text;
+    try {
+        text = j.dump();
+    } catch (const nlohmann::json::exception&) {
+        return "";  // not valid UTF-8: Assimp gets the file as it is
+    }
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (bytes.compare(0, 4, "glTF") != 0) return text;
+    // .glb: header, the JSON chunk (padded with spaces to 4 bytes), then the other chunks.
+    while (text.size() % 4) text.push_back(' ');
+    uint32_t jsonLength = 0;
+    std::memcpy(&jsonLength, bytes.data() + 12, 4);
+    const std::string rest = bytes.substr(20 + size_t(jsonLength));
+    std::string glb = bytes.substr(0, 12);
+    auto u32 = [](std::string& s, size_t at, uint32_t v) { std::memcpy(s.data() + at, &v, 4); };
+    glb.resize(20);
+    u32(glb, 8, uint32_t(20 + text.size() + rest.size()));
+    u32(glb, 12, uint32_t(text.size()));
+    u32(glb, 16, 0x4E4F534Au);
+    return glb + text + rest;
+}
+
+// Assimp's file system with one file, the glTF being imported, replaced by @p bytes.
+class ReplacedFileIOSystem : public Assimp::DefaultIOSystem {
+public:
+    ReplacedFileIOSystem(std::string path, std::string bytes)
+        : mPath(std::move(path)), mBytes(std::move(bytes)) {}
+    Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+        if (file && mPath == file)
+            return new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(mBytes.data()),
+                                              mBytes.size(), /*own=*/false);
+        return Assimp::DefaultIOSystem::Open(file, mode);
+    }
+
+private:
+    std::string mPath, mBytes;
+};
+
 // The base-colour texture of @p am (glTF baseColorTexture, OBJ/MTL map_Kd), if any, with the
 // UV set it reads (@p uvSet). A file is read now (its content hash, and a missing file fails
 // at import); an embedded image ("*N", a .glb's or a data URI's) is copied from Assimp.
 TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMaterial* am,
-                          const std::string& materialName, bool isGltf, unsigned& uvSet) {
+                          const std::string& materialName, bool isGltf, unsigned& uvSet,
+                          const GltfImage* gltfImage = nullptr) {
     TextureRef ref;
     uvSet = 0;
     aiTextureType type = aiTextureType_NONE;
@@ -92,7 +295,16 @@ TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMa
     uvSet = uvIndex;
     ref.wrapS = wrapMode(modes[0]);
     ref.wrapT = wrapMode(modes[1]);
-    const std::string name = texPath.C_Str();
+    std::string name = texPath.C_Str();
+    if (gltfImage && gltfImage->dataUri && (name.empty() || name[0] != '*')) {
+        // A data URI Assimp did not decode (no ";base64"): its bytes as decoded here.
+        ref.embedded = std::make_shared<const std::string>(gltfImage->bytes);
+        ref.formatHint = gltfImage->hint;
+        ref.file = path + ":image" + std::to_string(gltfImage->image) + "." + ref.formatHint;
+        ref.contentHash = hashBytes(ref.embedded->data(), ref.embedded->size());
+        return ref;
+    }
+    if (gltfImage && gltfImage->hasUri && !gltfImage->dataUri) name = gltfImage->file;  // %XX decoded
     if (const aiTexture* tex = as->GetEmbeddedTexture(name.c_str())) {
         if (tex->mHeight != 0)
             throw InputError(where + "uncompressed embedded textures are not supported (only "
@@ -398,11 +610,19 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     // first, as the walk also refuses a node hierarchy with a cycle, which Assimp would recurse
     // into without end.
     Scene gltfLights;
-    if (isGltf) readGltfLightsAndCameras(path, transform, gltfLights);
+    std::vector<GltfImage> gltfImages;
+    std::string gltfForAssimp;
+    if (isGltf) {
+        readGltfLightsAndCameras(path, transform, gltfLights);  // parses the JSON strictly first
+        const nlohmann::json j = nlohmann::json::parse(gltfJsonText(path), nullptr, false);
+        gltfImages = gltfBaseColorImages(path, j);
+        gltfForAssimp = gltfWithoutLightsAndCameras(path, j);
+    }
     std::vector<std::string> objNotes, mtlFiles;
     if (!isGltf) mtlFiles = checkObjMaterials(path, objNotes);
     Assimp::Importer importer;
     keepOnlyObjAndGltf(importer);
+    if (!gltfForAssimp.empty()) importer.SetIOHandler(new ReplacedFileIOSystem(path, std::move(gltfForAssimp)));
     // Keep points and lines out of the mesh list; we only want triangles.
     importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
     const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
@@ -427,8 +647,9 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
         validateMaterial(path, scene.materials.back());
         uvSet.push_back(0);
-        scene.materials.back().albedoTexture = convertTexture(
-            path, as, as->mMaterials[i], scene.materials.back().name, isGltf, uvSet.back());
+        scene.materials.back().albedoTexture =
+            convertTexture(path, as, as->mMaterials[i], scene.materials.back().name, isGltf,
+                           uvSet.back(), i < gltfImages.size() ? &gltfImages[i] : nullptr);
     }
     if (isGltf) {
         const std::vector<float> strength = gltfEmissiveStrengths(path);
@@ -499,7 +720,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     return scene;
 }
 
-Scene loadScene(const std::string& path) {
+Scene loadScene(const std::string& path, const TextureBudgetCheck& beforeTextures) {
     checkReadable(path);
     Scene scene;
     if (lowerExtension(path) == ".json")
@@ -516,7 +737,7 @@ Scene loadScene(const std::string& path) {
         throw InputError(path + ": scene has no triangles" + why);
     }
     checkSceneLimits(scene);
-    openSceneTextures(scene);
+    openSceneTextures(scene, beforeTextures);
     return scene;
 }
 

@@ -12,15 +12,17 @@
 #include <glm/mat4x4.hpp>
 
 #include "vdb_bake/scene/scene.h"
+#include "vdb_bake/scene/texture.h"
 
 namespace vdb_bake {
 
 /// Imports one mesh file; positions are transformed by @p transform (world = M * local).
 Scene importMesh(const std::string& path, const glm::dmat4& transform = glm::dmat4(1.0));
 
-/// Loads a scene: a `.json` scene file, or a single mesh file used as the whole scene.
-/// Throws InputError when the result has no triangles.
-Scene loadScene(const std::string& path);
+/// Loads a scene: a `.json` scene file, or a single mesh file used as the whole scene, and
+/// decodes its textures (openSceneTextures) after @p beforeTextures has seen their headers (the
+/// job's --memory-limit check). Throws InputError when the result has no triangles.
+Scene loadScene(const std::string& path, const TextureBudgetCheck& beforeTextures = {});
 
 /// Loads a JSON scene file (see docs/SCENE_FORMAT.md). Unknown keys are errors.
 Scene loadSceneJson(const std::string& path);

@@ -1,17 +1,21 @@
 #include "vdb_bake/scene/texture.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imagecache.h>
-#include <OpenImageIO/texture.h>
-#include <tbb/enumerable_thread_specific.h>
+#include <OpenImageIO/fmath.h>
+#include <OpenImageIO/half.h>
+#include <OpenImageIO/imageio.h>
 
 #include "vdb_bake/util/error.h"
 
@@ -41,14 +45,6 @@ float srgbToLinear(float c) {
 
 namespace {
 
-OIIO::TextureOpt::Wrap oiioWrap(TextureRef::Wrap w) {
-    switch (w) {
-        case TextureRef::Wrap::Clamp: return OIIO::TextureOpt::WrapClamp;
-        case TextureRef::Wrap::Mirror: return OIIO::TextureOpt::WrapMirror;
-        default: return OIIO::TextureOpt::WrapPeriodic;
-    }
-}
-
 // OIIO's message without its trailing newline, or a fallback.
 std::string oiioError(const std::string& e) {
     std::string s = e;
@@ -58,118 +54,267 @@ std::string oiioError(const std::string& e) {
     return s.empty() ? "unknown OpenImageIO error" : s;
 }
 
+std::string where(const Material& m) {
+    return m.albedoTexture.file + ": texture of material '" + m.name + "': ";
+}
+
+// The channel type an image is kept in: its own for the types OIIO's ImageCache keeps natively
+// (8-bit, 16-bit, half, float), float for the others (as the cache converts them).
+OIIO::TypeDesc keptType(const OIIO::ImageSpec& spec) {
+    const auto base = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
+    if (base == OIIO::TypeDesc::UINT8 || base == OIIO::TypeDesc::UINT16 || base == OIIO::TypeDesc::HALF)
+        return OIIO::TypeDesc(base);
+    return OIIO::TypeDesc::FLOAT;
+}
+
+// An opened image: the reader and, for an embedded image, the memory it reads from.
+struct OpenImage {
+    std::unique_ptr<OIIO::Filesystem::IOMemReader> proxy;
+    std::unique_ptr<OIIO::ImageInput> in;
+    TextureHeader header;
+    bool srgb = true;
+    // Overscan or crop (data window != display window): OIIO's st remap.
+    bool fullRange = true;
+    float sscale = 1.f, soffset = 0.f, tscale = 1.f, toffset = 0.f;
+    int x = 0, y = 0;
+};
+
+// PNG's IHDR interlace method byte (offset 28): libpng's Adam7 is decoded whole by OIIO.
+bool interlacedPng(const TextureRef& ref) {
+    std::string head;
+    if (ref.embedded) {
+        head = ref.embedded->substr(0, 29);
+    } else {
+        std::ifstream in(ref.file, std::ios::binary);
+        head.assign(29, '\0');
+        in.read(head.data(), 29);
+        head.resize(size_t(in.gcount()));
+    }
+    return head.size() == 29 && head.compare(1, 3, "PNG") == 0 && head[28] != 0;
+}
+
+OpenImage openImage(const Material& m) {
+    const TextureRef& ref = m.albedoTexture;
+    OpenImage im;
+    if (ref.embedded)
+        im.proxy = std::make_unique<OIIO::Filesystem::IOMemReader>(ref.embedded->data(),
+                                                                   ref.embedded->size());
+    im.in = OIIO::ImageInput::open(ref.file, nullptr, im.proxy.get());
+    if (!im.in)
+        throw InputError(where(m) + (ref.embedded ? "cannot read the embedded image: "
+                                                  : "cannot read the image: ") +
+                         oiioError(OIIO::geterror()));
+    const OIIO::ImageSpec& spec = im.in->spec();
+    if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.nchannels < 1)
+        throw InputError(where(m) + "not a 2D image");
+    TextureHeader& h = im.header;
+    h.file = ref.file;
+    h.width = spec.width;
+    h.height = spec.height;
+    h.channels = spec.nchannels;
+    h.keptChannels = spec.nchannels < 3 ? 1 : 3;  // grey (+ alpha): channel 0 for R, G and B
+    h.keptChannelBytes = keptType(spec).size();
+    h.fileChannelBytes = spec.format.size();
+    h.readsWhole = std::string(im.in->format_name()) == "png" && interlacedPng(ref);
+    const auto base = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
+    im.srgb = !(base == OIIO::TypeDesc::FLOAT || base == OIIO::TypeDesc::HALF ||
+                base == OIIO::TypeDesc::DOUBLE);
+    im.x = spec.x;
+    im.y = spec.y;
+    im.fullRange = spec.x == spec.full_x && spec.y == spec.full_y && spec.width == spec.full_width &&
+                   spec.height == spec.full_height;
+    if (!im.fullRange) {
+        im.sscale = float(spec.full_width) / float(spec.width);
+        im.soffset = float(spec.full_x - spec.x) / float(spec.width);
+        im.tscale = float(spec.full_height) / float(spec.height);
+        im.toffset = float(spec.full_y - spec.y) / float(spec.height);
+    }
+    return im;
+}
+
+// Texel value as OIIO's TextureSystem converts it (texturesys.cpp: uchar2float4, ushort2float4).
+inline float channelValue(const unsigned char* p, OIIO::TypeDesc::BASETYPE type) {
+    switch (type) {
+        case OIIO::TypeDesc::UINT8: return float(*p) * (1.0f / 255.0f);
+        case OIIO::TypeDesc::UINT16: {
+            uint16_t v;
+            std::memcpy(&v, p, 2);
+            return float(v) * (1.0f / 65535.0f);
+        }
+        case OIIO::TypeDesc::HALF: {
+            half v;
+            std::memcpy(&v, p, 2);
+            return float(v);
+        }
+        default: {
+            float v;
+            std::memcpy(&v, p, 4);
+            return v;
+        }
+    }
+}
+
+// Texel coordinate along one axis as OIIO 2.4's TextureSystem finds it for closest filtering
+// without MIP levels (texturesys.cpp sample_closest, texture_pvt.h st_to_texel), wrapped into the
+// data window [origin, origin + size) with OIIO's own wrap functions. Coordinates beyond +-1e9
+// texels (which OIIO would overflow an int with) are clamped there first.
+inline int texelIndex(float s, int origin, int size, TextureRef::Wrap wrap) {
+    float f = s * float(size) + float(origin) - 0.5f;
+    if (!(std::abs(f) < 1e9f)) f = std::isnan(f) ? 0.f : std::copysign(1e9f, f);
+    int i = 0;
+    const float frac = OIIO::floorfrac(f, &i);
+    if (frac > 0.5f) ++i;
+    switch (wrap) {
+        case TextureRef::Wrap::Clamp: OIIO::wrap_clamp(i, origin, size); break;
+        case TextureRef::Wrap::Mirror: OIIO::wrap_mirror(i, origin, size); break;
+        default: OIIO::wrap_periodic(i, origin, size); break;
+    }
+    return i;
+}
+
+}  // namespace
+
+uint64_t TextureHeader::keptBytes() const {
+    return uint64_t(width) * uint64_t(height) * uint64_t(keptChannels) * uint64_t(keptChannelBytes);
+}
+
+uint64_t TextureHeader::fileRowBytes() const {
+    return uint64_t(width) * uint64_t(channels) * uint64_t(fileChannelBytes);
+}
+
+std::vector<TextureHeader> readTextureHeaders(const Scene& scene) {
+    std::vector<TextureHeader> out;
+    std::set<std::string> seen;
+    for (const Material& m : scene.materials)
+        if (m.isTextured() && seen.insert(m.albedoTexture.file).second)
+            out.push_back(openImage(m).header);
+    return out;
+}
+
+namespace {
+
+// A decoded image.
+struct TextureEntry {
+    std::vector<unsigned char> pixels;  // rows top to bottom, keptChannels per pixel
+    OIIO::TypeDesc::BASETYPE type = OIIO::TypeDesc::UINT8;
+    size_t channelBytes = 1;
+    int channels = 3;  // kept: 3, or 1 for grey
+    int width = 0, height = 0, x = 0, y = 0;
+    bool srgb = true;
+    bool fullRange = true;
+    float sscale = 1.f, soffset = 0.f, tscale = 1.f, toffset = 0.f;
+    glm::vec3 mean{0.f};
+    glm::vec3 max{0.f};  // largest linear texel per channel
+    std::string file;
+};
+
 }  // namespace
 
 struct SceneTextures::Impl {
-    struct Entry {
-        OIIO::TextureSystem::TextureHandle* handle = nullptr;
-        bool srgb = true;
-        bool grey = false;  // one or two channels (grey, grey + alpha): R = G = B = channel 0
-        glm::vec3 mean{0.f};
-        size_t bytes = 0;
-        std::string file;
-    };
+    using Entry = TextureEntry;
     struct PerMaterial {
         int entry = -1;
-        OIIO::TextureOpt opt;
+        TextureRef::Wrap wrapS = TextureRef::Wrap::Repeat, wrapT = TextureRef::Wrap::Repeat;
     };
-    OIIO::ImageCache* cache = nullptr;
-    OIIO::TextureSystem* ts = nullptr;
-    std::vector<std::unique_ptr<OIIO::Filesystem::IOMemReader>> proxies;  // embedded images
     std::vector<Entry> entries;
     std::vector<PerMaterial> materials;
-    // Each thread's OIIO per-thread state, created here and destroyed with the cache: OIIO's
-    // own thread-local state (get_perthread_info()) outlives a non-shared cache on the pool's
-    // threads and released tiles of a destroyed cache at thread exit (an OIIO assertion).
-    mutable tbb::enumerable_thread_specific<OIIO::TextureSystem::Perthread*> perThread{nullptr};
-
-    OIIO::TextureSystem::Perthread* threadInfo() const {
-        OIIO::TextureSystem::Perthread*& p = perThread.local();
-        if (!p) p = ts->create_thread_info();
-        return p;
-    }
-
-    ~Impl() {
-        for (OIIO::TextureSystem::Perthread* p : perThread)
-            if (p) ts->destroy_thread_info(p);
-        if (ts) OIIO::TextureSystem::destroy(ts);
-        if (cache) OIIO::ImageCache::destroy(cache);
-    }
 };
 
-SceneTextures::SceneTextures(const Scene& scene) : mImpl(std::make_unique<Impl>()) {
+namespace {
+
+// Decodes @p im into @p e and checks its texels (finite, >= 0), with their mean and maximum.
+void decode(OpenImage& im, const Material& m, TextureEntry& e) {
+    const TextureHeader& h = im.header;
+    const OIIO::TypeDesc type = keptType(im.in->spec());
+    e.file = h.file;
+    e.type = OIIO::TypeDesc::BASETYPE(type.basetype);
+    e.channelBytes = type.size();
+    e.channels = h.keptChannels;
+    e.width = h.width;
+    e.height = h.height;
+    e.x = im.x;
+    e.y = im.y;
+    e.srgb = im.srgb;
+    e.fullRange = im.fullRange;
+    e.sscale = im.sscale;
+    e.soffset = im.soffset;
+    e.tscale = im.tscale;
+    e.toffset = im.toffset;
+    e.pixels.resize(size_t(h.keptBytes()));
+    if (!im.in->read_image(0, 0, 0, e.channels, type, e.pixels.data()))
+        throw InputError(where(m) + "cannot read the pixels: " + oiioError(im.in->geterror()));
+    im.in->close();
+    // Every texel once: the mean (every pixel weighs the same), the maximum, and the check.
+    const size_t pixel = e.channelBytes * size_t(e.channels);
+    glm::dvec3 sum(0.0);
+    glm::vec3 max(0.f);
+    for (int yy = 0; yy < e.height; ++yy)
+        for (int xx = 0; xx < e.width; ++xx) {
+            const unsigned char* p = e.pixels.data() + (size_t(yy) * size_t(e.width) + size_t(xx)) * pixel;
+            for (int k = 0; k < 3; ++k) {
+                const int c = std::min(k, e.channels - 1);
+                const float raw = channelValue(p + size_t(c) * e.channelBytes, e.type);
+                if (!std::isfinite(raw) || raw < 0.f) {
+                    std::ostringstream msg;
+                    msg << where(m) << "texel (" << xx << ", " << yy << ") channel " << c << " is " << raw
+                        << "; texels must be finite and >= 0";
+                    throw InputError(msg.str());
+                }
+                const float lin = e.srgb ? srgbToLinear(raw) : raw;
+                sum[k] += lin;
+                max[k] = std::max(max[k], lin);
+            }
+        }
+    e.mean = glm::vec3(sum / (double(e.width) * double(e.height)));
+    e.max = max;
+}
+
+}  // namespace
+
+SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& beforeDecoding)
+    : mImpl(std::make_unique<Impl>()) {
     Impl& im = *mImpl;
-    im.cache = OIIO::ImageCache::create(/*shared=*/false);
-    im.cache->attribute("max_memory_MB", float(kTextureCacheMB));
-    im.cache->attribute("autotile", 64);
-    im.ts = OIIO::TextureSystem::create(/*shared=*/false, im.cache);
+    // Every header first (the budget is checked before any pixel is decoded).
     std::map<std::string, int> byFile;
+    std::vector<OpenImage> images;
+    std::vector<size_t> firstMaterial;
+    for (size_t mi = 0; mi < scene.materials.size(); ++mi) {
+        const Material& m = scene.materials[mi];
+        if (!m.isTextured() || byFile.count(m.albedoTexture.file)) continue;
+        byFile.emplace(m.albedoTexture.file, int(images.size()));
+        images.push_back(openImage(m));
+        firstMaterial.push_back(mi);
+    }
+    if (beforeDecoding) {
+        std::vector<TextureHeader> headers;
+        for (const OpenImage& o : images) headers.push_back(o.header);
+        beforeDecoding(headers);
+    }
+    im.entries.resize(images.size());
+    for (size_t i = 0; i < images.size(); ++i) {
+        decode(images[i], scene.materials[firstMaterial[i]], im.entries[i]);
+        images[i].in.reset();
+        images[i].proxy.reset();
+    }
     im.materials.resize(scene.materials.size());
     for (size_t mi = 0; mi < scene.materials.size(); ++mi) {
         const Material& m = scene.materials[mi];
         if (!m.isTextured()) continue;
-        const TextureRef& ref = m.albedoTexture;
-        const std::string where = ref.file + ": texture of material '" + m.name + "': ";
-        auto found = byFile.find(ref.file);
-        if (found == byFile.end()) {
-            const OIIO::ustring name(ref.file);
-            if (ref.embedded) {
-                im.proxies.push_back(std::make_unique<OIIO::Filesystem::IOMemReader>(
-                    ref.embedded->data(), ref.embedded->size()));
-                OIIO::ImageSpec config;
-                void* proxy = im.proxies.back().get();
-                config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-                if (!im.cache->add_file(name, nullptr, &config))
-                    throw InputError(where + "cannot read the embedded image: " +
-                                     oiioError(im.cache->geterror()));
-            }
-            Impl::Entry e;
-            e.file = ref.file;
-            e.handle = im.ts->get_texture_handle(name);
-            OIIO::ImageSpec spec;
-            if (!e.handle || !im.ts->get_imagespec(e.handle, nullptr, 0, spec))
-                throw InputError(where + "cannot read the image: " + oiioError(im.ts->geterror()));
-            if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.nchannels < 1)
-                throw InputError(where + "not a 2D image");
-            const auto base = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
-            e.srgb = !(base == OIIO::TypeDesc::FLOAT || base == OIIO::TypeDesc::HALF ||
-                       base == OIIO::TypeDesc::DOUBLE);
-            e.bytes = size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels) *
-                      spec.format.size();
-            // Read every pixel once, in bands of rows: the mean, and a check that the whole
-            // file decodes (a truncated PNG has a good header).
-            e.grey = spec.nchannels < 3;
-            const int nc = e.grey ? 1 : 3;
-            const int band = 64;
-            std::vector<float> rows(size_t(spec.width) * size_t(band) * size_t(nc));
-            glm::dvec3 sum(0.0);
-            for (int y0 = spec.y; y0 < spec.y + spec.height; y0 += band) {
-                const int y1 = std::min(y0 + band, spec.y + spec.height);
-                if (!im.cache->get_pixels(name, 0, 0, spec.x, spec.x + spec.width, y0, y1, 0, 1, 0,
-                                          nc, OIIO::TypeDesc::FLOAT, rows.data()))
-                    throw InputError(where + "cannot read the pixels: " +
-                                     oiioError(im.cache->geterror()));
-                for (size_t i = 0; i < size_t(y1 - y0) * size_t(spec.width); ++i)
-                    for (int k = 0; k < 3; ++k) {
-                        const float raw = rows[i * size_t(nc) + size_t(std::min(k, nc - 1))];
-                        sum[k] += e.srgb ? srgbToLinear(raw) : raw;
-                    }
-            }
-            const glm::dvec3 mean = sum / (double(spec.width) * double(spec.height));
-            e.mean = glm::vec3(mean);
-            for (int k = 0; k < 3; ++k)
-                if (!std::isfinite(e.mean[k]) || e.mean[k] < 0.f)
-                    throw InputError(where + "has negative or non-finite texels");
-            found = byFile.emplace(ref.file, int(im.entries.size())).first;
-            im.entries.push_back(std::move(e));
-        }
         Impl::PerMaterial& pm = im.materials[mi];
-        pm.entry = found->second;
-        pm.opt.swrap = oiioWrap(ref.wrapS);
-        pm.opt.twrap = oiioWrap(ref.wrapT);
-        pm.opt.interpmode = OIIO::TextureOpt::InterpClosest;
-        pm.opt.mipmode = OIIO::TextureOpt::MipModeNoMIP;
-        pm.opt.firstchannel = 0;
+        pm.entry = byFile.at(m.albedoTexture.file);
+        pm.wrapS = m.albedoTexture.wrapS;
+        pm.wrapT = m.albedoTexture.wrapT;
+        // The albedo is the material's factor times the texel: in [0, 1] as a material's is.
+        const Impl::Entry& e = im.entries[size_t(pm.entry)];
+        for (int k = 0; k < 3; ++k)
+            if (m.albedo[k] * e.max[k] > 1.f) {
+                std::ostringstream msg;
+                msg << where(m) << "largest texel " << e.max[k] << " (channel " << "RGB"[k]
+                    << ") times the material's albedo " << m.albedo[k]
+                    << " is above 1; an albedo must be in [0, 1] (scale the image, or lower the "
+                       "material's albedo factor)";
+                throw InputError(msg.str());
+            }
     }
 }
 
@@ -179,12 +324,17 @@ glm::vec3 SceneTextures::lookup(uint32_t material, float s, float t) const {
     const Impl::PerMaterial& pm = mImpl->materials[material];
     VDB_BAKE_CHECK(pm.entry >= 0, "texture lookup on an untextured material");
     const Impl::Entry& e = mImpl->entries[size_t(pm.entry)];
-    OIIO::TextureOpt opt = pm.opt;  // texture() may write to it
-    float rgb[3] = {0.f, 0.f, 0.f};
-    if (!mImpl->ts->texture(e.handle, mImpl->threadInfo(), opt, s, t, 0.f, 0.f, 0.f,
-                            0.f, e.grey ? 1 : 3, rgb))
-        throw InputError(e.file + ": cannot read the texture: " + oiioError(mImpl->ts->geterror()));
-    if (e.grey) rgb[1] = rgb[2] = rgb[0];
+    if (!e.fullRange) {  // OIIO's remap for overscan or crop
+        s = s * e.sscale + e.soffset;
+        t = t * e.tscale + e.toffset;
+    }
+    const int i = texelIndex(s, e.x, e.width, pm.wrapS) - e.x;
+    const int j = texelIndex(t, e.y, e.height, pm.wrapT) - e.y;
+    const unsigned char* p =
+        e.pixels.data() + (size_t(j) * size_t(e.width) + size_t(i)) * e.channelBytes * size_t(e.channels);
+    float rgb[3];
+    for (int k = 0; k < e.channels; ++k) rgb[k] = channelValue(p + size_t(k) * e.channelBytes, e.type);
+    if (e.channels == 1) rgb[1] = rgb[2] = rgb[0];
     if (e.srgb)
         for (float& c : rgb) c = srgbToLinear(c);
     return {rgb[0], rgb[1], rgb[2]};
@@ -198,11 +348,11 @@ glm::vec3 SceneTextures::mean(uint32_t material) const {
 
 size_t SceneTextures::decodedBytes() const {
     size_t n = 0;
-    for (const auto& e : mImpl->entries) n += e.bytes;
+    for (const auto& e : mImpl->entries) n += e.pixels.size();
     return n;
 }
 
-void openSceneTextures(Scene& scene) {
+void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding) {
     bool any = false;
     for (const Material& m : scene.materials) any = any || m.isTextured();
     if (!any) {
@@ -219,7 +369,7 @@ void openSceneTextures(Scene& scene) {
                              "' is on a mesh without texture coordinates (UVs)" +
                              (scene.sourcePath.empty() ? "" : " in " + scene.sourcePath));
     }
-    scene.textures = std::make_shared<const SceneTextures>(scene);
+    scene.textures = std::make_shared<const SceneTextures>(scene, beforeDecoding);
 }
 
 glm::vec3 texturedAlbedo(const Scene& scene, uint32_t tri, float u, float v) {

@@ -12,25 +12,36 @@
 // a lookup is a pure function of (material, uv): identical at any thread count. The channels
 // beyond RGB (alpha) are ignored; a grey image is grey in R, G and B.
 //
+// Memory: each image is decoded whole into memory once, in its own channel type (8-bit, 16-bit,
+// half or float; other types as float), RGB or grey only, and looked up there. (Before, OIIO's
+// TextureSystem read 64x64 tiles through a 256 MiB cache: an untiled image larger than the cache
+// re-read its scanlines for nearly every photon, 111 s for a bake that takes 0.3 s untextured.)
+// A lookup gives bit for bit the texel OIIO's TextureSystem gives with closest filtering and no
+// MIP-mapping (tests/scene/texture_test.cpp compares the two). The decoded size is known from
+// the image headers before any pixel is read (readTextureHeaders), so a --memory-limit is
+// checked first (pipeline/memory_estimate.h, textureDecodeBytes).
+//
+// Texel values: a float image's texels must be finite and >= 0, and the material's albedo
+// factor times the largest texel must not exceed 1 in any channel (the rule for a material's
+// albedo, import.h validateMaterial); otherwise the load fails naming the file, the texel and its
+// value. An integer image's texels are in [0, 1] by construction.
+//
 // UVs: Scene::triangleUV is in the OpenGL/OBJ convention (v up; Assimp turns glTF's v-down
 // into it); the image's first row is its top, so t = 1 - v.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <glm/vec3.hpp>
 
 #include "vdb_bake/scene/scene.h"
 
 namespace vdb_bake {
-
-/// Most memory OIIO's texture cache holds (its ImageCache "max_memory_MB"), MiB. Untiled images
-/// are read in 64x64 tiles ("autotile"), so the cache stays within this however large the
-/// textures are.
-inline constexpr int kTextureCacheMB = 256;
 
 /// A texture read from the image file @p file (repeat wrap): checks that it exists and hashes
 /// its bytes (TextureRef::contentHash). Throws InputError "<where>missing texture file <file>".
@@ -39,13 +50,38 @@ TextureRef textureFile(const std::string& file, const std::string& where);
 /// sRGB-encoded value in [0, 1] to linear (IEC 61966-2-1).
 float srgbToLinear(float c);
 
+/// What an image's header says, read before any pixel is decoded (readTextureHeaders).
+struct TextureHeader {
+    std::string file;           ///< TextureRef::file
+    int width = 0, height = 0;  ///< the data window
+    int channels = 0;           ///< channels in the file
+    int keptChannels = 0;       ///< channels kept in memory: 3 (RGB) or 1 (grey)
+    size_t keptChannelBytes = 0;  ///< bytes per kept channel value (1, 2 or 4)
+    size_t fileChannelBytes = 0;  ///< bytes per channel value in the file
+    bool readsWhole = false;    ///< the reader holds the whole image while decoding (interlaced PNG)
+
+    /// Bytes the decoded image is kept in: width x height x keptChannels x keptChannelBytes.
+    uint64_t keptBytes() const;
+    /// Bytes of one row of all the file's channels.
+    uint64_t fileRowBytes() const;
+};
+
+/// The headers of the distinct texture files of @p scene's textured materials, in material
+/// order. Reads only the headers. Throws InputError naming the file for an image that cannot be
+/// opened or is not a 2D image.
+std::vector<TextureHeader> readTextureHeaders(const Scene& scene);
+
+/// Called with the textures' headers before their pixels are decoded; may throw (the job's
+/// memory budget).
+using TextureBudgetCheck = std::function<void(const std::vector<TextureHeader>&)>;
+
 /// The opened textures of a scene. Thread-safe: any number of threads may look up at once.
 class SceneTextures {
 public:
-    /// Opens the texture of every textured material of @p scene and reads all its pixels once
-    /// (their mean, and so a corrupt or truncated file fails here, not mid-bake). Throws
-    /// InputError naming the texture file.
-    explicit SceneTextures(const Scene& scene);
+    /// Decodes the texture of every textured material of @p scene into memory (each file once)
+    /// and checks its texels (see above), after @p beforeDecoding has seen the headers. Throws
+    /// InputError naming the texture file (a corrupt or truncated file fails here, not mid-bake).
+    explicit SceneTextures(const Scene& scene, const TextureBudgetCheck& beforeDecoding = {});
     ~SceneTextures();
     SceneTextures(const SceneTextures&) = delete;
     SceneTextures& operator=(const SceneTextures&) = delete;
@@ -55,8 +91,7 @@ public:
     glm::vec3 lookup(uint32_t material, float s, float t) const;
     /// Mean of the texture's linear texels (every pixel weighs the same).
     glm::vec3 mean(uint32_t material) const;
-    /// Bytes the textures' pixels take decoded (width x height x channels x bytes per channel,
-    /// each image once), before the cache's bound.
+    /// Bytes the decoded textures are kept in (TextureHeader::keptBytes of each image once).
     size_t decodedBytes() const;
 
 private:
@@ -66,8 +101,9 @@ private:
 
 /// Opens @p scene's textures into scene.textures, or drops the UVs when no material is
 /// textured (untextured scenes keep no UV memory). Throws InputError naming the file when a
-/// textured triangle's mesh has no UVs, or a texture cannot be read.
-void openSceneTextures(Scene& scene);
+/// textured triangle's mesh has no UVs, or a texture cannot be read or has texels out of range;
+/// @p beforeDecoding as SceneTextures.
+void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding = {});
 
 /// Albedo of a textured triangle at Embree's barycentric (u, v): Material::albedo x texel.
 glm::vec3 texturedAlbedo(const Scene& scene, uint32_t tri, float u, float v);
