@@ -234,6 +234,13 @@ TEST(Texture, ContentHashFollowsThePixelsNotThePath) {
     TempDir dir;
     const std::string obj = writeQuadObj(dir, "t.png");
     writePng(dir.path("t.png"), 1, 1, {10, 20, 30});
+    // Hashed in pieces: the same FNV-1a as hashBytes over the whole file.
+    const std::string bytes = readBytes(dir.path("t.png"));
+    EXPECT_EQ(textureFile(dir.path("t.png"), "").contentHash, hashBytes(bytes.data(), bytes.size()));
+    std::string big(5 << 19, '\0');  // 2.5 pieces
+    for (size_t i = 0; i < big.size(); ++i) big[i] = char((i * 2654435761u) >> 11);
+    dir.write("big.bin", big);
+    EXPECT_EQ(textureFile(dir.path("big.bin"), "").contentHash, hashBytes(big.data(), big.size()));
     const uint64_t h1 = loadScene(obj).contentHash();
     EXPECT_EQ(loadScene(obj).contentHash(), h1);
     writePng(dir.path("t.png"), 1, 1, {10, 20, 31});

@@ -12,7 +12,6 @@
 #include <sstream>
 #include <vector>
 
-#include <assimp/Base64.hpp>
 #include <assimp/BaseImporter.h>
 #include <assimp/DefaultIOSystem.h>
 #include <assimp/MemoryIOWrapper.h>
@@ -118,7 +117,7 @@ std::string decodeDataUri(const std::string& uri, std::string& bytes, std::strin
     if (!base64) {
         if (!percentDecode(data, bytes)) return "a '%' not followed by two hex digits";
     } else {
-        // Strict RFC 4648 alphabet and padding, then Assimp's decoder (what it does itself).
+        // Strict RFC 4648 alphabet and padding (Assimp 5.2's decoder is not exported).
         size_t pad = 0;
         for (size_t i = 0; i < data.size(); ++i) {
             const char c = data[i];
@@ -133,8 +132,23 @@ std::string decodeDataUri(const std::string& uri, std::string& bytes, std::strin
         if (data.size() % 4 != 0 || pad > 2)
             return "base64 data of " + std::to_string(data.size()) +
                    " characters is not a whole number of 4-character groups";
-        const std::vector<uint8_t> out = Assimp::Base64::Decode(data);
-        bytes.assign(out.begin(), out.end());
+        auto value = [](char c) -> uint32_t {
+            if (c >= 'A' && c <= 'Z') return uint32_t(c - 'A');
+            if (c >= 'a' && c <= 'z') return uint32_t(c - 'a' + 26);
+            if (c >= '0' && c <= '9') return uint32_t(c - '0' + 52);
+            return c == '+' ? 62u : 63u;
+        };
+        bytes.clear();
+        for (size_t i = 0; i < data.size(); i += 4) {
+            uint32_t v = 0;
+            int n = 0;
+            for (size_t k = 0; k < 4; ++k)
+                if (data[i + k] != '=') {
+                    v |= value(data[i + k]) << (18 - 6 * k);
+                    ++n;
+                }
+            for (int k = 0; k < n - 1; ++k) bytes.push_back(char((v >> (16 - 8 * k)) & 0xff));
+        }
     }
     if (bytes.empty()) return "no data";
     return "";

@@ -33,8 +33,21 @@ TextureRef textureFile(const std::string& file, const std::string& where) {
         throw InputError(where + "texture " + file + " is not a regular file");
     std::ifstream in(file, std::ios::binary);
     if (!in) throw InputError(where + "cannot open texture file " + file);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    ref.contentHash = hashBytes(bytes.data(), bytes.size());
+    // hashBytes' FNV-1a (scene.cpp) over the file in 1 MiB pieces: a large image is not held
+    // in memory to be hashed (it was, before the --memory-limit check of the decoded size).
+    uint64_t h = 1469598103934665603ull;
+    std::vector<char> buf(size_t(1) << 20);
+    while (in) {
+        in.read(buf.data(), std::streamsize(buf.size()));
+        const size_t n = size_t(in.gcount());
+        for (size_t i = 0; i < n; ++i) {
+            h ^= static_cast<unsigned char>(buf[i]);
+            h *= 1099511628211ull;
+        }
+        if (n == 0) break;
+    }
+    if (in.bad()) throw InputError(where + "cannot read texture file " + file);
+    ref.contentHash = h;
     return ref;
 }
 
@@ -283,6 +296,8 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
         if (!m.isTextured() || byFile.count(m.albedoTexture.file)) continue;
         byFile.emplace(m.albedoTexture.file, int(images.size()));
         images.push_back(openImage(m));
+        images.back().in.reset();  // one open file at a time, however many textures
+        images.back().proxy.reset();
         firstMaterial.push_back(mi);
     }
     if (beforeDecoding) {
@@ -292,9 +307,8 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
     }
     im.entries.resize(images.size());
     for (size_t i = 0; i < images.size(); ++i) {
-        decode(images[i], scene.materials[firstMaterial[i]], im.entries[i]);
-        images[i].in.reset();
-        images[i].proxy.reset();
+        OpenImage again = openImage(scene.materials[firstMaterial[i]]);  // closed after its header
+        decode(again, scene.materials[firstMaterial[i]], im.entries[i]);
     }
     im.materials.resize(scene.materials.size());
     for (size_t mi = 0; mi < scene.materials.size(); ++mi) {
@@ -332,7 +346,7 @@ glm::vec3 SceneTextures::lookup(uint32_t material, float s, float t) const {
     const int j = texelIndex(t, e.y, e.height, pm.wrapT) - e.y;
     const unsigned char* p =
         e.pixels.data() + (size_t(j) * size_t(e.width) + size_t(i)) * e.channelBytes * size_t(e.channels);
-    float rgb[3];
+    float rgb[3] = {0.f, 0.f, 0.f};
     for (int k = 0; k < e.channels; ++k) rgb[k] = channelValue(p + size_t(k) * e.channelBytes, e.type);
     if (e.channels == 1) rgb[1] = rgb[2] = rgb[0];
     if (e.srgb)
