@@ -6,6 +6,7 @@
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "test_util.h"
 #include "vdb_bake/render/camera.h"
@@ -408,15 +409,22 @@ TEST(LightImport, LightAndCameraNodesOfOneNameLoad) {
       {"name": "Mesh", "translation": [0, 0, 7], "camera": 0})";
     const std::string text = gltf(nodes, ", 1, 2, 3, 4, 5", R"({"type": "point"}, {"type": "point", "intensity": 2})",
                                   R"({"type": "perspective", "perspective": {"yfov": 0.5}})");
-    std::string js = text;
+    // The .glb: the same JSON, its buffer in the BIN chunk.
+    nlohmann::json j = nlohmann::json::parse(text);
+    j["buffers"][0].erase("uri");
+    std::string js = j.dump();
     while (js.size() % 4) js.push_back(' ');
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
     std::string glb = "glTF";
     auto u32 = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
     u32(2);
-    u32(uint32_t(12 + 8 + js.size()));
+    u32(uint32_t(12 + 8 + js.size() + 8 + sizeof pos));
     u32(uint32_t(js.size()));
     u32(0x4E4F534Au);
     glb += js;
+    u32(uint32_t(sizeof pos));
+    u32(0x004E4942u);
+    glb.append(reinterpret_cast<const char*>(pos), sizeof pos);
     const std::string plain = dir.write("plain.gltf", gltf("", "", R"({"type": "point"})", ""));
     const Scene ref = loadScene(plain);
     for (const std::string& file : {dir.write("dup.gltf", text), dir.write("dup.glb", glb)}) {

@@ -705,8 +705,8 @@ uint32_t crc32(const std::string& bytes) {
     return c ^ 0xffffffffu;
 }
 
-// Writes a PNG header (signature, IHDR) of a w x h 8-bit RGB image with no pixel data after it:
-// its header reads, its pixels cannot be decoded.
+// Writes a PNG of a w x h 8-bit RGB image whose pixel data (IDAT) holds its first row only: its
+// header reads, its pixels cannot be decoded.
 void writePngHeaderOnly(const std::string& path, uint32_t w, uint32_t h) {
     auto be32 = [](std::string& s, uint32_t v) {
         for (int k = 3; k >= 0; --k) s.push_back(char((v >> (8 * k)) & 0xff));
@@ -719,25 +719,46 @@ void writePngHeaderOnly(const std::string& path, uint32_t w, uint32_t h) {
     be32(png, 13);
     png += ihdr;
     be32(png, crc32(ihdr));
+    // The first row (filter byte 0, black) as a zlib stream of one stored deflate block.
+    const std::string row(1 + size_t(w) * 3, '\0');
+    ASSERT_LT(row.size(), 65536u);
+    std::string z = "\x78\x01\x01";
+    const uint16_t len = uint16_t(row.size()), nlen = uint16_t(~len);
+    z.append(reinterpret_cast<const char*>(&len), 2);  // little-endian, as deflate wants
+    z.append(reinterpret_cast<const char*>(&nlen), 2);
+    z += row;
+    uint32_t a = 1, b = 0;  // Adler-32
+    for (unsigned char c : row) {
+        a = (a + c) % 65521u;
+        b = (b + a) % 65521u;
+    }
+    be32(z, (b << 16) | a);
+    const std::string idat = "IDAT" + z;
+    be32(png, uint32_t(z.size()));
+    png += idat;
+    be32(png, crc32(idat));
+    be32(png, 0);
+    png += "IEND";
+    be32(png, crc32("IEND"));
     std::ofstream(path, std::ios::binary) << png;
 }
 
 // --memory-limit is checked against the decoded size the image headers give before any pixel is
-// decoded: a 16384^2 PNG header (768 MiB decoded) with a 200M limit is refused by the budget's
+// decoded: an 8192^2 PNG with one row of pixels (192 MiB decoded) with a 200M limit is refused by the budget's
 // message, not by the decoder's (which would fail on the missing pixels only after the check).
 TEST(Texture, MemoryLimitIsCheckedFromTheHeadersBeforeDecoding) {
     TempDir dir;
-    writePngHeaderOnly(dir.path("big.png"), 16384, 16384);
+    writePngHeaderOnly(dir.path("big.png"), 8192, 8192);
     const TextureHeader h = readTextureHeaders(texturedQuad(dir.path("big.png"), 1.f)).at(0);
-    EXPECT_EQ(h.width, 16384);
-    EXPECT_EQ(h.keptBytes(), 16384ull * 16384ull * 3ull);
+    EXPECT_EQ(h.width, 8192);
+    EXPECT_EQ(h.keptBytes(), 8192ull * 8192ull * 3ull);
     const std::string obj = writeQuadObj(dir, "big.png");
     const test::CmdResult r = test::run("bake " + obj + " --photons 1000 --memory-limit 200M -o " +
                                             dir.path("b.vdb"), dir);
     EXPECT_EQ(r.code, 1) << r.err;
     EXPECT_NE(r.err.find("vdb_bake: error: --memory-limit: estimated peak memory "), std::string::npos)
         << r.err;
-    EXPECT_NE(r.err.find("decoding 1 texture " + dir.path("big.png") + ", 896 MiB"), std::string::npos)
+    EXPECT_NE(r.err.find("decoding 1 texture " + dir.path("big.png") + ", 320 MiB"), std::string::npos)
         << r.err;
     EXPECT_NE(r.err.find("nothing was done"), std::string::npos) << r.err;
     EXPECT_FALSE(test::fileExists(dir.path("b.vdb")));
