@@ -43,7 +43,8 @@ std::string gltfJsonText(const std::string& path);
 /// then @p transform, world = transform * node world * local) to @p scene. Throws InputError
 /// naming the file and the light or camera for an unsupported light type, a malformed value
 /// (non-finite, negative intensity, cone angles outside 0 <= inner <= outer <= pi/2, yfov
-/// outside (0, pi)) or a node hierarchy with a cycle. An orthographic camera is skipped with a
+/// outside (0, pi) or, as the float degrees the camera keeps, outside (0, 180)) or a node
+/// hierarchy with a cycle. An orthographic camera is skipped with a
 /// note in Scene::importNotes; a light's `range` is ignored (noted too: vdb_bake's lights fall
 /// off as 1/d^2 to any distance).
 void readGltfLightsAndCameras(const std::string& path, const glm::dmat4& transform, Scene& scene);
