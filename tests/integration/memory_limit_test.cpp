@@ -1,8 +1,10 @@
-// --memory-limit end to end (issue #16): the CLI's measured peak memory (wait4's ru_maxrss of the
-// child process, the whole process from exec to exit) is within 10 % of the
-// `memory_estimate_bytes` its --stats report, a run under a limit 5 % above that estimate is
-// accepted and stays under the limit, and a limit 5 % below it is refused before anything is
-// written (exit 1, the documented one-line message, no output or temporary file).
+// --memory-limit end to end (issues #16, #28): the CLI's measured peak memory (wait4's ru_maxrss
+// of the child process, the whole process from exec to exit) is at most the
+// `memory_estimate_bytes` its --stats report (the promise a limit makes, whatever the load and
+// the thread timing: run these with the machine busy) and not more than kLooseness below it; a
+// run under a limit 1 % above that estimate is accepted and stays under the limit, and a limit
+// 5 % below it is refused before anything is written (exit 1, the documented one-line message,
+// no output or temporary file).
 //
 // The CLI runs under a probe (this file built with VDB_BAKE_RSS_PROBE, a separate executable of
 // a few MiB) that forks it and reports its wait4 rusage: Linux carries the high-water RSS of the
@@ -53,6 +55,7 @@ int main(int argc, char** argv) {
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "../../bench/procedural.h"
 #include "test_util.h"
 
 extern char** environ;
@@ -129,6 +132,13 @@ std::vector<std::string> withDir(std::vector<std::string> args, const test::Temp
     return args;
 }
 
+// How far above the peak the estimate may be (docs/RELIABILITY.md, "Memory budget"): it takes
+// the worst split of the work between the threads' arenas, the RSS at exit at the peak before
+// it, and counts the kd-tree merge's batch buffers all kept and the image at 27 bytes per pixel.
+// First set at 25 %; the dense scene's voxelize measured 31-33 % (its ~200 chunks of touches
+// counted all in the workers' arenas, where they stay), so 40 %.
+constexpr double kLooseness = 1.40;
+
 // The three runs of one command (see the file comment). @p outputs are the files it writes
 // (with @ for its directory).
 void checkUnderLimit(const std::vector<std::string>& command,
@@ -147,15 +157,17 @@ void checkUnderLimit(const std::vector<std::string>& command,
         const auto stats = nlohmann::json::parse(readAll(dir.path("s.json")));
         estimate = stats["memory_estimate_bytes"].get<uint64_t>();
         ASSERT_GT(estimate, 0u);
-        EXPECT_NEAR(double(r.peakBytes), double(estimate), 0.10 * double(estimate))
+        EXPECT_LE(r.peakBytes, estimate) << "measured peak " << double(r.peakBytes) / mib
+                                         << " MiB, estimate " << double(estimate) / mib << " MiB";
+        EXPECT_LE(double(estimate), kLooseness * double(r.peakBytes))
             << "measured peak " << double(r.peakBytes) / mib << " MiB, estimate "
             << double(estimate) / mib << " MiB";
     }
 
-    // (a) A limit 5 % above the estimate: accepted, and the peak stays under it.
+    // (a) A limit 1 % above the estimate: accepted, and the peak stays under it.
     {
         test::TempDir dir;
-        const uint64_t limit = estimate + estimate / 20;
+        const uint64_t limit = estimate + estimate / 100;
         std::vector<std::string> args = withDir(command, dir);
         args.insert(args.end(), {"--memory-limit", std::to_string(limit), "--quiet"});
         const Run r = runCli(args, logs);
@@ -184,7 +196,7 @@ void checkUnderLimit(const std::vector<std::string>& command,
     }
 }
 
-TEST(MemoryLimit, VoxelizeStaysNearItsEstimate) {
+TEST(MemoryLimit, VoxelizeStaysUnderItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit({"voxelize", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "128"},
                     {"@c.vdb"});
@@ -192,7 +204,7 @@ TEST(MemoryLimit, VoxelizeStaysNearItsEstimate) {
 
 // The dump is counted at its limit (memory_estimate.cpp): a limit below the bake's ~1.9e5 hits,
 // so that the dump fills it (with a limit above the hits the estimate is high by the difference).
-TEST(MemoryLimit, OctreeBakeWithMipLevelsAndDumpStaysNearItsEstimate) {
+TEST(MemoryLimit, OctreeBakeWithMipLevelsAndDumpStaysUnderItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit(
         {"bake", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "96", "--photons", "1e5",
@@ -205,7 +217,7 @@ TEST(MemoryLimit, OctreeBakeWithMipLevelsAndDumpStaysNearItsEstimate) {
 // rounds up to the cap. Per-thread accumulators: since the write streams its grids (issue #21)
 // the photon pass is the peak, and under --accumulator auto a limit 5 % below the estimate
 // would be met by the shared accumulator (the test after next) instead of refused.
-TEST(MemoryLimit, OctreeBakeWithTargetErrorStaysNearItsEstimate) {
+TEST(MemoryLimit, OctreeBakeWithTargetErrorStaysUnderItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "256",
                      "--photons", "3e5", "--target-error", "1e-4", "--accumulator", "per-thread"},
@@ -214,7 +226,7 @@ TEST(MemoryLimit, OctreeBakeWithTargetErrorStaysNearItsEstimate) {
 
 // One shared accumulator instead of a copy per splat thread and a merged one (photon_tracer.h,
 // AccumulatorMode): at resolution 256, 2 threads, ~54 MiB less.
-TEST(MemoryLimit, OctreeBakeWithSharedAccumulatorStaysNearItsEstimate) {
+TEST(MemoryLimit, OctreeBakeWithSharedAccumulatorStaysUnderItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@c.vdb", "--resolution", "256",
                      "--photons", "3e5", "--accumulator", "shared"},
@@ -258,19 +270,58 @@ TEST(MemoryLimit, AutomaticAccumulatorIsSharedWhenOnlyThatFitsTheLimit) {
     EXPECT_FALSE(test::fileExists(dir.path("d.vdb")));
 }
 
-TEST(MemoryLimit, KdTreeBakeStaysNearItsEstimate) {
+TEST(MemoryLimit, KdTreeBakeStaysUnderItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit({"bake", test::cornellScenePath(), "-o", "@k.vdb", "--cache-backend",
                      "kdtree-knn", "--photons", "3e5"},
                     {"@k.vdb"});
 }
 
-TEST(MemoryLimit, RenderWithInMemoryBakeStaysNearItsEstimate) {
+TEST(MemoryLimit, RenderWithInMemoryBakeStaysUnderItsEstimate) {
     SKIP_IF_SANITIZED();
     checkUnderLimit(
         {"render", test::cornellScenePath(), "-o", "@r.png", "--resolution", "64", "--photons",
          "5e4", "--width", "96", "--height", "96", "--spp", "1", "--gather-rays", "8"},
         {"@r.png"});
+}
+
+// A larger scene than the Cornell box: bench/procedural.h's displaced spheres, 2e5 triangles (the
+// issue's 1M-triangle PLY took 1 % limits over; this size runs in seconds), written as OBJ + MTL.
+// Voxelize and bake it under a limit 1 % above their estimates (per-thread accumulators: under
+// --accumulator auto a limit 5 % below the estimate is met by the shared one instead of refused).
+// Not rendered: an OBJ has no camera.
+void writeSpheres(const std::string& obj, const std::string& mtl) {
+    const Scene s = bench::displacedSpheres(200000);
+    std::ofstream m(mtl);
+    for (const auto& mat : s.materials)
+        m << "newmtl " << mat.name << "\nKd " << mat.albedo.x << ' ' << mat.albedo.y << ' '
+          << mat.albedo.z << "\nKe " << mat.emission.x << ' ' << mat.emission.y << ' '
+          << mat.emission.z << "\n\n";
+    std::ofstream o(obj);
+    o << "mtllib " << std::filesystem::path(mtl).filename().string() << "\n";
+    o.precision(9);
+    for (const auto& p : s.positions) o << "v " << p.x << ' ' << p.y << ' ' << p.z << "\n";
+    uint32_t current = ~0u;
+    for (size_t i = 0; i < s.triangles.size(); ++i) {
+        if (s.triangleMaterial[i] != current) {
+            current = s.triangleMaterial[i];
+            o << "usemtl " << s.materials[current].name << "\n";
+        }
+        o << "f " << s.triangles[i][0] + 1 << ' ' << s.triangles[i][1] + 1 << ' '
+          << s.triangles[i][2] + 1 << "\n";
+    }
+    ASSERT_TRUE(o.good() && m.good());
+}
+
+TEST(MemoryLimit, DenseSceneStaysUnderItsEstimate) {
+    SKIP_IF_SANITIZED();
+    test::TempDir scene;
+    const std::string obj = scene.path("spheres.obj");
+    writeSpheres(obj, scene.path("spheres.mtl"));
+    checkUnderLimit({"voxelize", obj, "-o", "@c.vdb", "--resolution", "192"}, {"@c.vdb"});
+    checkUnderLimit({"bake", obj, "-o", "@c.vdb", "--resolution", "192", "--photons", "2e4",
+                     "--accumulator", "per-thread"},
+                    {"@c.vdb"});
 }
 
 }  // namespace

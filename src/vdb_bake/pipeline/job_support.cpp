@@ -127,6 +127,10 @@ void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scen
 }
 
 uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {
+    // The estimates replay glibc with its thresholds pinned (util/memory_budget.h); each
+    // estimate pins them before it allocates, and a stage estimated without one (merge's sums)
+    // from here on.
+    pinMallocThresholds();
     const uint64_t total = currentRssBytes() + stageBytes;
     checkMemoryBudget(total, limit, what);
     // Without a limit, a run that cannot fit in the machine would end in swapping or the OOM

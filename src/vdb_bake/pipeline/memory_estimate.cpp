@@ -39,11 +39,12 @@ constexpr double kMiB = 1048576.0;
 // ---- glibc malloc, as the replay models it (see the header) ----------------------------------
 
 // A request that no free memory of its arena can hold is mapped on its own, and unmapped when
-// freed, when it is at least glibc's mmap threshold. The threshold rises to the size of each
-// mapped block freed, up to DEFAULT_MMAP_THRESHOLD_MAX = 32 MiB on 64-bit; the CLI frees a
-// 16 MiB block while loading the scene (measured), so it starts there.
-constexpr double kInitialMmapThreshold = 16.0 * kMiB;
-constexpr double kMaxMmapThreshold = 32.0 * kMiB;
+// freed, when it is at least glibc's mmap threshold; a free top of an arena above the trim
+// threshold is returned. Both are pinned while a job runs (pinMallocThresholds, called by every
+// estimate below before the job allocates): left to glibc the mmap threshold rises to the size
+// of each mapped block freed, so where a 16-32 MiB block went depended on the threads' timing.
+constexpr double kMmapThreshold = double(kPinnedMmapThreshold);
+constexpr double kTrimThreshold = double(kPinnedTrimThreshold);
 // Blocks below this fit the holes freed memory leaves between blocks still in use.
 constexpr double kSmallBlock = 1.0 * kMiB;
 
@@ -76,7 +77,7 @@ public:
         double left = bytes;
         if (block < kSmallBlock) take(mFree[a][kHoles], left);
         if (block <= mFree[a][kOpen]) take(mFree[a][kOpen], left);
-        if (left > 0.0 && block >= mThreshold) b.mapped = left;
+        if (left > 0.0 && block >= kMmapThreshold) b.mapped = left;
         b.inArena = bytes - b.mapped;
         mUsed[a] += b.inArena;
         mMapped += b.mapped;
@@ -84,11 +85,8 @@ public:
         return b;
     }
     /// kTop: the last blocks of their arena, freed in a run; glibc returns a free top of more
-    /// than its trim threshold (twice the mmap threshold) to the system.
+    /// than its trim threshold to the system.
     void release(const Block& b, Freed how) {
-        if (b.mapped > 0.0)
-            mThreshold = std::max(mThreshold,
-                                  std::min(kMaxMmapThreshold, b.mapped / std::max(b.count, 1.0)));
         mUsed[b.arena] -= b.inArena;
         mMapped -= b.mapped;
         if (how == kTop && b.inArena > trimThreshold()) return;
@@ -97,7 +95,7 @@ public:
     /// Work split over @p threads threads: the main thread's share of @p bytes in @p count
     /// blocks in its arena, the rest in the workers'.
     std::pair<Block, Block> allocSplit(int threads, double bytes, double count) {
-        const double w = threads > 1 ? double(threads - 1) / double(threads) : 0.0;
+        const double w = workerShare(threads, count);
         return {alloc(kMain, bytes * (1.0 - w), count * (1.0 - w)),
                 alloc(kWorkers, bytes * w, count * w)};
     }
@@ -127,10 +125,27 @@ public:
         return prev;
     }
     /// Free memory at the top of an arena beyond this is returned to the system (glibc's
-    /// M_TRIM_THRESHOLD, twice the mmap threshold while that adjusts itself).
-    double trimThreshold() const { return 2.0 * mThreshold; }
-    /// The end of the process: destructors unmap the mapped blocks (the arenas keep theirs).
-    void unmapAll() { mMapped = 0.0; }
+    /// M_TRIM_THRESHOLD).
+    double trimThreshold() const { return kTrimThreshold; }
+    /// The share of @p units units of work split over @p threads threads that the worker
+    /// threads take (their allocations go to their arenas, the rest to the main thread's).
+    /// Which thread takes which unit depends on the timing (a loaded machine lets one thread
+    /// take most): the replay is run for every split in kWorkerSplits and the highest peak
+    /// counts (worstOverSplits). Split < 0: the even split, (threads - 1) / threads.
+    double workerShare(int threads, double units) const {
+        if (threads <= 1 || units <= 1.0) return 0.0;
+        return mSplit >= 0.0 ? mSplit : double(threads - 1) / double(threads);
+    }
+    void setSplit(double split) { mSplit = split; }
+    /// The end of the process: what stays resident is counted at the peak so far. glibc gives
+    /// arena memory back only by trimming a free top, so which of the stages' freed blocks are
+    /// still resident at the end depends on their layout, which the replay does not know (it
+    /// undercounted the end of a bake with MIP levels by ~6 MiB, issue #28); the RSS at the end
+    /// is at most the peak before it, whatever the layout.
+    void unmapAll() {
+        mMapped = 0.0;
+        mExitArenas = mPeak - mPages;
+    }
     /// Pages the process touches that malloc does not count (code).
     void addPages(double bytes) {
         mPages += bytes;
@@ -144,15 +159,36 @@ private:
         from -= t;
         left -= t;
     }
-    double resident() const {
-        return mUsed[0] + mUsed[1] + mFree[0][0] + mFree[0][1] + mFree[1][0] + mFree[1][1] +
-               mMapped + mPages;
+    double arenas() const {
+        return mUsed[0] + mUsed[1] + mFree[0][0] + mFree[0][1] + mFree[1][0] + mFree[1][1];
     }
+    double resident() const { return std::max(arenas(), mExitArenas) + mMapped + mPages; }
     double mUsed[2] = {0.0, 0.0};
     double mFree[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
     double mMapped = 0.0, mPages = 0.0, mPeak = 0.0;
-    double mThreshold = kInitialMmapThreshold;
+    double mSplit = -1.0;
+    double mExitArenas = 0.0;
 };
+
+// The worker share of the work a replay splits: the even split, all on the main thread, all on
+// the workers, and steps of 1/8 between. The peak is piecewise linear in the share (each
+// arena's bytes are linear in it, and the reuse of freed memory is a min of them); between two
+// points of the grid it exceeds both only where an arena's freed memory runs out, by at most
+// the bytes 1/8 of the split work allocates.
+constexpr double kWorkerSplits[] = {-1.0, 0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0};
+
+// The highest peak of @p replay (filling a Replay) over the splits of kWorkerSplits.
+template <typename Fn>
+double worstOverSplits(Fn&& replay) {
+    double peak = 0.0;
+    for (double split : kWorkerSplits) {
+        Replay r;
+        r.setSplit(split);
+        replay(r);
+        peak = std::max(peak, r.peak());
+    }
+    return peak;
+}
 
 // File-backed pages malloc does not see: the code of the stages that first runs after the
 // estimate (measured 2.3-4.5 MiB from the check to the end of the CLI's jobs), and at exit the
@@ -409,9 +445,7 @@ void allocCache(Replay& r, const LevelCounts& c) {
 // these leave holes.
 void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albedo, int threads) {
     const double V = c.voxels, C = c.clusters, T = c.touches;
-    auto workerShare = [&](double chunks) {
-        return chunks > 1.0 && threads > 1 ? double(threads - 1) / double(threads) : 0.0;
-    };
+    auto workerShare = [&](double chunks) { return r.workerShare(threads, chunks); };
     const double chunks = std::max(1.0, std::ceil(triangles / 1024.0));
     const double w = workerShare(chunks);
     const Block cm = r.grow(kMain, T / chunks, kTouchBytes, chunks * (1.0 - w));
@@ -539,8 +573,8 @@ void replayQuery(Replay& r, const std::vector<double>& clusters) {
     for (double c : clusters) r.alloc(kMain, hugePages(c * double(sizeof(QueryRecord))));
 }
 
-// The end of the process: the cache's destructor unmaps its mapped blocks (the arenas keep
-// theirs), then the libraries' finalizers run.
+// The end of the process: the RSS is at most the peak so far (Replay::unmapAll), then the
+// libraries' finalizers page in their code.
 void replayExit(Replay& r) {
     r.unmapAll();
     r.addPages(kExitCodeBytes);
@@ -553,7 +587,7 @@ void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backen
                      int threads) {
     const double batches = std::max(1.0, std::ceil(photons / double(kBatchSize)));
     const double point = double(sizeof(StoredPhoton));
-    const double w = threads > 1 ? double(threads - 1) / double(threads) : 0.0;
+    const double w = r.workerShare(threads, batches);
     const Block bm = r.grow(kMain, hits / batches, point, batches * (1.0 - w));
     const Block bw = r.grow(kWorkers, hits / batches, point, batches * w, threads - 1.0);
     // The merged array fills as the batch buffers are freed in photon order; glibc returns
@@ -589,10 +623,15 @@ void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backen
 struct OctreePlan {
     std::vector<LevelCounts> levels;
     double triangles = 0.0;
+    std::vector<double> estimateArrays;  // bytes of the arrays meshTerms holds at once
 };
 
-double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) {
-    Replay r;
+void replayOctree(Replay& r, const OctreePlan& p, const OctreeWork& work, bool withDump) {
+    // The estimate's own arrays (meshTerms), made and freed before the check: a peak before it
+    // that the RSS at the check does not show (they are mapped, and unmapped when freed).
+    std::vector<Block> own;
+    for (double bytes : p.estimateArrays) own.push_back(r.alloc(kMain, chunk(bytes)));
+    for (const Block& b : own) r.release(b, kOpen);
     r.addPages(kStageCodeBytes);
     replayVoxelize(r, p.levels[0], p.triangles, work.save || work.albedo, work.threads);
     double dumpPoints = 0.0;
@@ -622,7 +661,10 @@ double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) 
     }
     r.alloc(kMain, double(work.imageBytes));
     replayExit(r);
-    return r.peak();
+}
+
+double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) {
+    return worstOverSplits([&](Replay& r) { replayOctree(r, p, work, withDump); });
 }
 
 uint64_t toBytes(double b) {
@@ -641,10 +683,15 @@ std::string MemoryEstimate::describe() const {
 
 MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels,
                                   const OctreeWork& work) {
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold), before meshTerms
     const GridSpec grid = chooseGrid(scene.bounds(), options, scene.sourcePath);
     const MeshTerms mesh = meshTerms(scene, grid);
     OctreePlan plan;
     plan.triangles = mesh.triangles;
+    // meshTerms: unit normals, the weld's order and map, the edges, the corners.
+    const double nt = double(scene.triangleCount()), np = double(scene.positions.size());
+    plan.estimateArrays = {nt * sizeof(glm::dvec3), np * 4.0, np * 4.0, 3.0 * nt * 12.0,
+                           3.0 * nt * 16.0};
     MemoryEstimate m;
     for (int l = 0; l <= std::max(mipLevels, 0); ++l) {
         plan.levels.push_back(levelCounts(mesh, grid.voxelSize * double(int64_t(1) << l), l));
@@ -662,6 +709,7 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
 
 MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool queryMips,
                                        uint64_t image) {
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
     initOpenVdb();
     MemoryEstimate m;
     std::error_code ec;
@@ -783,24 +831,27 @@ double expectedPhotonHits(const EmbreeScene& rt, const LightSet& lights,
 
 uint64_t photonMapBakeBytes(double hits, uint64_t photons, CacheBackend backend, bool save,
                             int threads) {
-    Replay r;
-    r.addPages(kStageCodeBytes);
-    replayPhotonMap(r, hits, double(photons), backend, save, threads);
-    replayExit(r);
-    return toBytes(r.peak());
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    return toBytes(worstOverSplits([&](Replay& r) {
+        r.addPages(kStageCodeBytes);
+        replayPhotonMap(r, hits, double(photons), backend, save, threads);
+        replayExit(r);
+    }));
 }
 
 uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backend, int threads,
                               uint64_t image) {
-    Replay r;
-    r.addPages(kStageCodeBytes);
-    replayPhotonMap(r, hits, double(photons), backend, false, threads);
-    r.alloc(kMain, double(image));
-    replayExit(r);
-    return toBytes(r.peak());
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    return toBytes(worstOverSplits([&](Replay& r) {
+        r.addPages(kStageCodeBytes);
+        replayPhotonMap(r, hits, double(photons), backend, false, threads);
+        r.alloc(kMain, double(image));
+        replayExit(r);
+    }));
 }
 
 uint64_t pathRenderBytes(uint64_t image) {
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
     Replay r;
     r.addPages(kStageCodeBytes);
     r.alloc(kMain, double(image));
@@ -809,6 +860,7 @@ uint64_t pathRenderBytes(uint64_t image) {
 }
 
 uint64_t photonMapLoadBytes(const std::string& path, uint64_t image) {
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
     std::error_code ec;
     const auto size = std::filesystem::file_size(path, ec);
     if (ec) return 0;

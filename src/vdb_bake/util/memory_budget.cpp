@@ -7,11 +7,23 @@
 
 #include <unistd.h>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace vdb_bake {
 
 uint64_t physicalMemoryBytes() {
     const long pages = ::sysconf(_SC_PHYS_PAGES), size = ::sysconf(_SC_PAGESIZE);
     return pages > 0 && size > 0 ? uint64_t(pages) * uint64_t(size) : 0;
+}
+
+void pinMallocThresholds() {
+#if defined(__GLIBC__)
+    // Setting either disables glibc's dynamic adjustment of both (mallopt(3)).
+    ::mallopt(M_MMAP_THRESHOLD, int(kPinnedMmapThreshold));
+    ::mallopt(M_TRIM_THRESHOLD, int(kPinnedTrimThreshold));
+#endif
 }
 
 uint64_t parseByteSize(const std::string& text, const std::string& flag) {

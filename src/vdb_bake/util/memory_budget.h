@@ -29,6 +29,21 @@ uint64_t physicalMemoryBytes();
 /// "1.5 GiB", "512 MiB", "300 KiB", "17 B".
 std::string formatBytes(uint64_t bytes);
 
+/// glibc malloc's thresholds while a job runs (pinMallocThresholds): a request of at least
+/// kPinnedMmapThreshold bytes that no freed memory holds is mapped on its own and unmapped when
+/// freed; a free top of an arena above kPinnedTrimThreshold is returned to the system.
+inline constexpr uint64_t kPinnedMmapThreshold = uint64_t(16) << 20;
+inline constexpr uint64_t kPinnedTrimThreshold = uint64_t(32) << 20;
+
+/// Fixes glibc's mmap and trim thresholds at kPinnedMmapThreshold / kPinnedTrimThreshold for
+/// the rest of the process (mallopt; nothing on other C libraries). Left to itself glibc raises
+/// the mmap threshold to the size of each mapped block freed (up to 32 MiB), so whether a block
+/// of 16-32 MiB (an accumulator, a sort buffer) is mapped and returned when freed, or kept in
+/// an arena, depends on which threads freed what first: the peak moved by ~30 MiB from run to
+/// run under load (issue #28). Pinned, the rule the memory estimate replays holds whatever the
+/// thread timing. It changes where memory comes from, never a computed value.
+void pinMallocThresholds();
+
 /// Throws BudgetError when @p estimateBytes > @p limitBytes (limit 0 = no limit), naming
 /// @p flag, both numbers and @p what (the breakdown, e.g. "cache ~4.0 GiB for ~30M voxels").
 void checkMemoryBudget(uint64_t estimateBytes, uint64_t limitBytes, const std::string& what,
