@@ -25,21 +25,23 @@
 //    (cache/splat.h, photons/photon_tracer.cpp).
 //  * photon hits: the first kPilotPhotons photons of the bake are traced (the same paths the
 //    bake traces); their mean hit count plus two standard errors scales to the bake.
-// The replay models glibc malloc as it behaves in these jobs: a request that no freed memory of
-// its arena holds is mapped on its own when it is above the mmap threshold (which rises with
-// the mapped blocks freed, to 32 MiB) and returned when freed; smaller ones grow the arena of
-// the allocating thread (the main thread's or a worker's), whose freed memory stays resident;
-// small blocks (tree nodes, per-voxel vectors) reuse it, larger arrays only when a stage freed
-// everything it allocated (no block that stays was allocated among it). Measured against the
-// Cornell box at resolutions 32-512 and 1e4-3e6 photons, every backend and stage
-// (docs/BENCHMARKS.md, "Memory estimate accuracy"): the process's peak is 0-6 % below the
-// estimate (at most 0.5 % above it), except where it is knowingly high: the kd-tree backends'
-// merge of their hit buffers, whose peak varies from run to run (the estimate takes the
-// higher; the lower is up to 15 % below), image-dominated renders (the image is counted at 27
-// bytes per pixel, about twice what the render and OIIO take), a --dump-limit above the bake's
-// hits (the dump is counted at its limit). Planes lying exactly on voxel faces or through voxel
-// edges touch more voxels (closed-box tie rule, up to 2x for a wall on a face plane); the
-// Cornell walls lie on voxel centres and are not affected.
+// The replay models glibc malloc with its thresholds pinned (pinMallocThresholds,
+// util/memory_budget.h; every estimate here pins them first): a request that no freed memory of
+// its arena holds is mapped on its own when it is at least 16 MiB and returned when freed;
+// smaller ones grow the arena of the allocating thread (the main thread's or a worker's), whose
+// freed memory stays resident; small blocks (tree nodes, per-voxel vectors) reuse it, larger
+// arrays only when a stage freed everything it allocated (no block that stays was allocated
+// among it). It is meant as an upper bound of the peak (issue #28): what depends on the thread
+// timing is taken at its worst (the split of the work between the main thread's arena and the
+// workers', over a grid of splits), the estimate's own arrays are replayed, and the RSS at exit
+// is the peak before it plus the finalizers' pages. Measured under load (docs/RELIABILITY.md,
+// "Memory budget"): 2-33 % above the peak, except a bake with MIP levels at a low resolution,
+// 1-2 % below (the end of the run is undercounted; not found yet). Knowingly high: the kd-tree
+// backends' merge of their hit buffers (counted all kept), image-dominated renders (the image is
+// counted at 27 bytes per pixel, about twice what the render and OIIO take), a --dump-limit above
+// the bake's hits (the dump is counted at its limit). Planes lying exactly on voxel faces or
+// through voxel edges touch more voxels (closed-box tie rule, up to 2x for a wall on a face
+// plane); the Cornell walls lie on voxel centres and are not affected.
 #pragma once
 
 #include <cstdint>
