@@ -2,6 +2,7 @@
 units, irradiance in W/m^2, radiance in W/(sr m^2), point-light power in W, spot intensity in
 W/sr, directional irradiance in W/m^2, angles of spot cones in radians, fields of view in
 degrees."""
+import os
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy
@@ -10,6 +11,8 @@ import numpy.typing
 __version__: str
 
 Vec3 = Sequence[float]
+Path = Union[str, bytes, "os.PathLike[str]", "os.PathLike[bytes]"]
+"""A file path (as os.fsencode takes it); an empty one is refused (UsageError)."""
 Progress = Callable[[str, int, int], Any]
 """progress(stage, done, total): total 0 for a stage that cannot count its work."""
 
@@ -30,8 +33,9 @@ class Scene:
     """World-space triangles with diffuse materials, lights and cameras."""
 
     @staticmethod
-    def load(path: str) -> "Scene":
-        """A .json scene file or a mesh (.obj, .ply, .gltf, .glb). InputError names the file."""
+    def load(path: Path) -> "Scene":
+        """A .json scene file or a mesh (.obj, .ply, .gltf, .glb). InputError names the file.
+        A .json FIFO is read as the CLI reads it; Ctrl-C stops the wait for its writer."""
 
     @staticmethod
     def from_arrays(
@@ -53,7 +57,9 @@ class Scene:
         {name, position, power W}; spot_lights: {name, position, direction, intensity W/sr,
         inner_angle, outer_angle radians}; directional_lights: {name, direction of travel,
         irradiance W/m^2}; environment: radiance W/(sr m^2); cameras: {name, eye, target, up,
-        fov degrees}. Unknown keys are errors; InputError names the array and row."""
+        fov degrees}. Unknown keys and values of the wrong type (a name that is not a str, an
+        angle that is not a number) are UsageErrors naming the key; InputError names the array
+        and row."""
 
     @property
     def source(self) -> str: ...
@@ -81,13 +87,15 @@ class Cache:
     """A bake in memory (octree cache or kd-tree photon map) and the scene it lights."""
 
     @staticmethod
-    def load(path: str, scene: Optional[Scene] = None, knn: int = 50, threads: int = 0,
+    def load(path: Path, scene: Optional[Scene] = None, knn: int = 50, threads: int = 0,
              progress: Optional[Progress] = None) -> "Cache":
         """Reads a bake of scene; InputError when it was baked from another scene. Without a
         scene: an octree cache for queries, checked against the scene render() is given."""
 
-    def save(self, path: str, half: bool = False, grid_style: str = "blender") -> None:
-        """Writes the octree cache as .vdb, atomically (no file on error or Ctrl-C)."""
+    def save(self, path: Path, half: bool = False, grid_style: str = "blender") -> None:
+        """Writes the octree cache as .vdb, atomically (no file on error or Ctrl-C). Refused
+        (UsageError): a path not ending in .vdb, a file of the cache's scene, and for a cache
+        read by Cache.load (no albedo, so no color/emission grids) the file it was read from."""
 
     @property
     def info(self) -> Dict[str, Any]:
@@ -115,28 +123,32 @@ class Cache:
         """Irradiance (W/m^2), (N, 3) float32, at world-space points (N, 3) float32 on the side
         the unit normals (N, 3) float32 point to; C-contiguous arrays are read in place, others
         refused (UsageError naming the argument). filter 'nearest', 'trilinear' or 'mip'
-        (footprints (N,) float32, world units). Runs without the GIL, in parallel."""
+        (footprints (N,) float32, world units). Runs without the GIL, in parallel. A point or
+        normal that is not finite, a zero normal, or a footprint that is negative or not finite
+        is a UsageError naming its row (nothing is written to out)."""
 
 
 def bake(
     scene: Scene,
     photons: int = 1000000,
-    resolution: int = 256,
-    voxel_size: float = 0.0,
+    resolution: Optional[int] = None,
+    voxel_size: Optional[float] = None,
     radius: float = 0.0,
     max_depth: int = 100,
     seed: int = 1,
-    mip_levels: int = 0,
+    mip_levels: Optional[int] = None,
     target_error: float = 0.0,
     threads: int = 0,
-    output: Optional[str] = None,
-    half: bool = False,
-    grid_style: str = "blender",
-    stats: Optional[str] = None,
+    output: Optional[Path] = None,
+    half: Optional[bool] = None,
+    grid_style: Optional[str] = None,
+    stats: Optional[Path] = None,
     progress: Optional[Progress] = None,
 ) -> Cache:
-    """Bakes scene as `vdb_bake bake` (voxel_size, radius in world units; 0 = automatic).
-    Ctrl-C raises KeyboardInterrupt and leaves no file."""
+    """Bakes scene as `vdb_bake bake` (voxel_size, radius in world units; radius 0 =
+    automatic). None = not given, as a flag left out: resolution 256, mip_levels 0; half and
+    grid_style only with output. The rules are the CLI's (the pipeline's validate). Ctrl-C or
+    an exception of progress stops it and leaves no file."""
 
 
 def render(
@@ -148,15 +160,18 @@ def render(
     width: int = 512,
     height: int = 512,
     shade_spp: int = 0,
-    gather_rays: int = 4,
-    light_samples: int = 1,
-    path_depth: int = 64,
+    gather_rays: Optional[int] = None,
+    light_samples: Optional[int] = None,
+    path_depth: Optional[int] = None,
     seed: int = 1,
     filter: str = "nearest",
     mip_bias: Optional[float] = None,
     threads: int = 0,
-    output: Union[None, str, Sequence[str]] = None,
+    output: Union[None, Path, Sequence[Path]] = None,
     half: bool = False,
     progress: Optional[Progress] = None,
 ) -> numpy.typing.NDArray[numpy.float32]:
-    """An (height, width, 3) float32 image of linear radiance, W/(sr m^2), top row first."""
+    """An (height, width, 3) float32 image of linear radiance, W/(sr m^2), top row first.
+    gather_rays, light_samples (gather mode; None: 4, 1) and path_depth (path mode; None: 64)
+    are refused in the other modes; half needs an .exr output; a cache is refused in path mode
+    and when it is unlit (voxelized). Without a cache the in-memory bake uses seed too."""

@@ -20,10 +20,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <climits>
 #include <condition_variable>
 #include <csignal>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -31,7 +33,12 @@
 #include <thread>
 #include <vector>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include "vdb_bake/cache/display_grids.h"
+#include "vdb_bake/inspect/json_text.h"
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/pipeline/load_bake_job.h"
 #include "vdb_bake/pipeline/query_job.h"
@@ -55,7 +62,10 @@ PyObject* gUsageError = nullptr;
 
 // ---- running a job ---------------------------------------------------------------------------
 
-/// Collects what a job reports (any thread) until the calling thread hands it to Python.
+/// Collects what a job reports (any thread) until the calling thread hands it to Python, and
+/// holds the job's commit of its files until everything reported before it has been handed
+/// on (JobObserver::beforeCommit): a progress callable that raises on the last report still
+/// interrupts the job before a file is in place.
 class QueuedObserver : public JobObserver {
 public:
     struct Event {
@@ -82,39 +92,89 @@ public:
         std::lock_guard<std::mutex> lock(mMutex);
         mEvents.push_back({Event::End, mLabel, completed ? mTotal : 0, mTotal});
     }
+    void beforeCommit() override {
+        std::unique_lock<std::mutex> lock(mMutex);
+        mCommitWaiting = true;
+        mWake.notify_all();
+        mWake.wait(lock, [&] { return mAbandoned || (mEvents.empty() && !mDelivering); });
+        mCommitWaiting = false;
+    }
+
+    // The calling thread's side.
+    /// Waits up to @p seconds, less when the job ends or waits to commit; true once it ended.
+    bool wait(double seconds) {
+        std::unique_lock<std::mutex> lock(mMutex);
+        mWake.wait_for(lock, std::chrono::duration<double>(seconds),
+                       [&] { return mFinished || (mCommitWaiting && !mEvents.empty()); });
+        return mFinished;
+    }
+    /// The queued events, to hand on; delivered() when they are.
     std::deque<Event> take() {
         std::lock_guard<std::mutex> lock(mMutex);
+        mDelivering = true;
         std::deque<Event> out;
         out.swap(mEvents);
         return out;
     }
+    void delivered() { set(mDelivering, false); }
+    /// Python raised: no more events are handed on (the job is being interrupted).
+    void abandon() { set(mAbandoned, true); }
+    /// The job's thread: the job returned or threw.
+    void finish() { set(mFinished, true); }
 
 private:
     void push(Event e) {
         std::lock_guard<std::mutex> lock(mMutex);
         mEvents.push_back(std::move(e));
     }
+    void set(bool& flag, bool value) {
+        std::lock_guard<std::mutex> lock(mMutex);
+        flag = value;
+        mWake.notify_all();
+    }
     std::mutex mMutex;
+    std::condition_variable mWake;
     std::deque<Event> mEvents;
     std::string mLabel;
     uint64_t mTotal = 0;
+    bool mCommitWaiting = false, mDelivering = false, mAbandoned = false, mFinished = false;
 };
+
+/// Python text of library bytes: messages, names and metadata are UTF-8 when well formed, but a
+/// Latin-1 file name or a corrupt file's metadata is not, and must not make the text empty (or
+/// raise UnicodeDecodeError). Such a string is read as Latin-1, as `vdb_bake inspect --json`
+/// and the stats JSON read it (inspect/json_text.h): lossless, and most likely what it is.
+py::str text(const std::string& bytes) {
+    const std::string s = asUtf8(bytes);
+    PyObject* o = PyUnicode_DecodeUTF8(s.data(), py::ssize_t(s.size()), "replace");
+    if (!o) throw py::error_already_set();
+    return py::reinterpret_steal<py::str>(o);
+}
+
+/// A file name as Python spells file names (os.fsdecode: invalid bytes as surrogates), so the
+/// text opens the same file again.
+py::str pathText(const std::string& s) {
+    PyObject* o = PyUnicode_DecodeFSDefaultAndSize(s.data(), py::ssize_t(s.size()));
+    if (!o) throw py::error_already_set();
+    return py::reinterpret_steal<py::str>(o);
+}
 
 /// Hands queued events to Python (GIL held). Returns false when Python raised (the error is
 /// left set).
 bool deliver(QueuedObserver& observer, const py::object& progress) {
     for (const auto& e : observer.take()) {
         if (e.kind == QueuedObserver::Event::Warning) {
-            if (PyErr_WarnEx(PyExc_UserWarning, e.text.c_str(), 1) != 0) return false;
+            if (PyErr_WarnEx(PyExc_UserWarning, std::string(text(e.text)).c_str(), 1) != 0) return false;
             continue;
         }
         if (progress.is_none()) continue;
         // progress(stage, done, total): total 0 = a stage that cannot count its work; done ==
         // total at its end.
         try {
-            if (e.kind == QueuedObserver::Event::Begin) progress(e.text, 0, e.total);
-            else if (e.kind == QueuedObserver::Event::Progress) progress(e.text, e.done, e.total);
-            else if (e.done == e.total) progress(e.text, e.total, e.total);
+            const py::str stage = text(e.text);
+            if (e.kind == QueuedObserver::Event::Begin) progress(stage, 0, e.total);
+            else if (e.kind == QueuedObserver::Event::Progress) progress(stage, e.done, e.total);
+            else if (e.done == e.total) progress(stage, e.total, e.total);
         } catch (py::error_already_set& err) {
             err.restore();
             return false;
@@ -125,9 +185,12 @@ bool deliver(QueuedObserver& observer, const py::object& progress) {
 
 /// Runs job(context) on a worker thread (see the top of the file) and returns its result; a
 /// Python exception raised meanwhile (KeyboardInterrupt, an error of @p progress) interrupts
-/// the job and is re-raised once it has stopped. Call with the GIL held.
+/// the job and is re-raised once it has stopped. Until then @p unblock (if any) is called every
+/// poll on the calling thread: for a stage that waits in a system call no interrupt reaches
+/// (a FIFO's open(2), Scene.load). Call with the GIL held.
 template <typename Job>
-auto runJob(int threads, const py::object& progress, Job&& job) -> decltype(job(JobContext{})) {
+auto runJob(int threads, const py::object& progress, Job&& job,
+            const std::function<void()>& unblock = {}) -> decltype(job(JobContext{})) {
     using Result = decltype(job(JobContext{}));
     Interrupter interrupter;
     QueuedObserver observer;
@@ -139,9 +202,6 @@ auto runJob(int threads, const py::object& progress, Job&& job) -> decltype(job(
 
     std::optional<Result> result;
     std::exception_ptr failure;
-    std::mutex mutex;
-    std::condition_variable finished;
-    bool done = false;
     PyObject *type = nullptr, *value = nullptr, *trace = nullptr;  // the Python error, if any
     {
         py::gil_scoped_release release;
@@ -151,25 +211,24 @@ auto runJob(int threads, const py::object& progress, Job&& job) -> decltype(job(
             } catch (...) {
                 failure = std::current_exception();
             }
-            std::lock_guard<std::mutex> lock(mutex);
-            done = true;
-            finished.notify_all();
+            observer.finish();
         });
         for (;;) {
-            bool stop;
+            const bool stop = observer.wait(kPollSeconds);
             {
-                std::unique_lock<std::mutex> lock(mutex);
-                finished.wait_for(lock, std::chrono::duration<double>(kPollSeconds), [&] { return done; });
-                stop = done;
-            }
-            py::gil_scoped_acquire acquire;
-            if (!type) {
-                if (!deliver(observer, progress) || PyErr_CheckSignals() != 0) {
-                    PyErr_Fetch(&type, &value, &trace);
-                    interrupter.interrupt(SIGINT);
+                py::gil_scoped_acquire acquire;
+                if (!type) {
+                    const bool ok = deliver(observer, progress);
+                    observer.delivered();
+                    if (!ok || PyErr_CheckSignals() != 0) {
+                        PyErr_Fetch(&type, &value, &trace);
+                        interrupter.interrupt(SIGINT);
+                        observer.abandon();
+                    }
                 }
             }
             if (stop) break;
+            if (type && unblock) unblock();
         }
         worker.join();
     }
@@ -178,11 +237,58 @@ auto runJob(int threads, const py::object& progress, Job&& job) -> decltype(job(
         throw py::error_already_set();
     }
     if (failure) std::rethrow_exception(failure);
-    if (!deliver(observer, progress)) throw py::error_already_set();
+    const bool ok = deliver(observer, progress);
+    observer.delivered();
+    if (!ok) throw py::error_already_set();
     return std::move(*result);
 }
 
 // ---- arguments -------------------------------------------------------------------------------
+
+std::string typeName(const py::handle& h) { return std::string(py::str(py::type::handle_of(h).attr("__name__"))); }
+
+/// A file path argument: str, bytes or os.PathLike (as os.fsencode takes them, so a name that is
+/// not UTF-8 works too), not empty: the CLI refuses an empty value, and an empty output would
+/// write nothing without a word.
+std::string pathArg(const py::handle& h, const std::string& what) {
+    if (!py::isinstance<py::str>(h) && !py::isinstance<py::bytes>(h) &&
+        !py::hasattr(h, "__fspath__"))
+        throw UsageError(what + ": must be a path (str, bytes or os.PathLike), got " + typeName(h));
+    const std::string path = py::module_::import("os").attr("fsencode")(h).cast<py::bytes>();
+    if (path.empty()) throw UsageError(what + ": must not be empty (a file path)");
+    return path;
+}
+
+/// A str argument (pybind11's own cast error names neither the argument nor the type).
+std::string strArg(const py::handle& h, const std::string& what) {
+    if (!py::isinstance<py::str>(h)) throw UsageError(what + ": must be a str, got " + typeName(h));
+    return h.cast<std::string>();
+}
+
+/// A real number argument (int, float or anything with __float__, not a str or bool).
+double numberArg(const py::handle& h, const std::string& what) {
+    if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || py::isinstance<py::bool_>(h) ||
+        !(py::hasattr(h, "__float__") || py::hasattr(h, "__index__")))
+        throw UsageError(what + ": must be a number, got " + typeName(h));
+    const double v = PyFloat_AsDouble(h.ptr());
+    if (v == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        throw UsageError(what + ": must be a number, got " + typeName(h));
+    }
+    return v;
+}
+
+/// A whole-number argument (an int or anything with __index__, not a float, str or bool).
+int intArg(const py::handle& h, const std::string& what) {
+    if (py::isinstance<py::bool_>(h) || !py::hasattr(h, "__index__"))
+        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
+    const long long v = PyLong_AsLongLong(py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr())).ptr());
+    if (PyErr_Occurred() || v < INT_MIN || v > INT_MAX) {
+        PyErr_Clear();
+        throw UsageError(what + ": out of range");
+    }
+    return int(v);
+}
 
 glm::vec3 vec3(const py::handle& h, const std::string& what) {
     std::vector<float> v;
@@ -207,6 +313,8 @@ public:
         return mDict.contains(key);
     }
     py::object get(const char* key) { return mDict[key]; }
+    std::string str(const char* key) { return strArg(get(key), mWhat + "." + key); }
+    float number(const char* key) { return float(numberArg(get(key), mWhat + "." + key)); }
     glm::vec3 vec(const char* key, glm::vec3 fallback) {
         return has(key) ? vec3(get(key), mWhat + "." + key) : fallback;
     }
@@ -284,7 +392,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
         size_t i = 0;
         for (const py::handle& h : materials) {
             Keys k(h, "materials[" + std::to_string(i++) + "]");
-            Material mat(k.has("name") ? k.get("name").cast<std::string>() : "material" + std::to_string(i - 1));
+            Material mat(k.has("name") ? k.str("name") : "material" + std::to_string(i - 1));
             mat.albedo = k.vec("albedo", mat.albedo);
             mat.emission = k.vec("emission", mat.emission);
             k.finish();
@@ -295,7 +403,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
     for (const py::handle& h : pointLights) {
         Keys k(h, "point_lights[" + std::to_string(i++) + "]");
         PointLight l;
-        if (k.has("name")) l.name = k.get("name").cast<std::string>();
+        if (k.has("name")) l.name = k.str("name");
         l.position = k.vec("position", l.position);
         l.power = k.vec("power", l.power);
         k.finish();
@@ -305,12 +413,12 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
     for (const py::handle& h : spotLights) {
         Keys k(h, "spot_lights[" + std::to_string(i++) + "]");
         SpotLight l;
-        if (k.has("name")) l.name = k.get("name").cast<std::string>();
+        if (k.has("name")) l.name = k.str("name");
         l.position = k.vec("position", l.position);
         l.direction = k.vec("direction", l.direction);
         l.intensity = k.vec("intensity", l.intensity);
-        if (k.has("inner_angle")) l.innerAngle = k.get("inner_angle").cast<float>();
-        if (k.has("outer_angle")) l.outerAngle = k.get("outer_angle").cast<float>();
+        if (k.has("inner_angle")) l.innerAngle = k.number("inner_angle");
+        if (k.has("outer_angle")) l.outerAngle = k.number("outer_angle");
         k.finish();
         a.spotLights.push_back(l);
     }
@@ -318,7 +426,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
     for (const py::handle& h : directionalLights) {
         Keys k(h, "directional_lights[" + std::to_string(i++) + "]");
         DirectionalLight l;
-        if (k.has("name")) l.name = k.get("name").cast<std::string>();
+        if (k.has("name")) l.name = k.str("name");
         l.direction = k.vec("direction", l.direction);
         l.irradiance = k.vec("irradiance", l.irradiance);
         k.finish();
@@ -329,11 +437,11 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
     for (const py::handle& h : cameras) {
         Keys k(h, "cameras[" + std::to_string(i) + "]");
         Camera c;
-        c.name = k.has("name") ? k.get("name").cast<std::string>() : "camera" + std::to_string(i);
+        c.name = k.has("name") ? k.str("name") : "camera" + std::to_string(i);
         c.eye = k.vec("eye", c.eye);
         c.target = k.vec("target", c.target);
         c.up = k.vec("up", c.up);
-        if (k.has("fov")) c.fovDegrees = k.get("fov").cast<float>();
+        if (k.has("fov")) c.fovDegrees = k.number("fov");
         k.finish();
         a.cameras.push_back(c);
         ++i;
@@ -350,10 +458,10 @@ py::dict cacheInfo(const PyCache& c) {
         const CacheInfo& i = c.bake.cache->info;
         d["voxel_size"] = i.voxelSize;
         d["resolution"] = i.resolution;
-        d["scene_file"] = i.sceneFile;
+        d["scene_file"] = text(i.sceneFile);
         d["scene_hash"] = i.sceneHash;
         d["meters_per_unit"] = i.metersPerUnit;
-        d["vdb_bake_version"] = i.version;
+        d["vdb_bake_version"] = text(i.version);
         d["photons"] = i.photons;
         d["radius"] = i.radius;
         d["seed"] = i.seed;
@@ -363,7 +471,7 @@ py::dict cacheInfo(const PyCache& c) {
         d["clusters"] = c.bake.cache->clusters().size();
     } else {
         const BakeJobStats& s = c.bake.stats;
-        d["scene_file"] = s.scene;
+        d["scene_file"] = text(s.scene);
         d["photons"] = s.photonsEmitted;
         d["seed"] = s.seed;
         d["max_depth"] = s.maxDepth;
@@ -381,11 +489,13 @@ CameraSelection cameraSelection(const py::object& camera) {
         s.name = camera.cast<std::string>();
         return s;
     }
+    if (!py::isinstance<py::dict>(camera))
+        throw UsageError("camera: must be None, a camera name (str) or a dict, got " + typeName(camera));
     Keys k(camera, "camera");
     if (k.has("eye")) s.eye = vec3(k.get("eye"), "camera.eye");
     if (k.has("target")) s.target = vec3(k.get("target"), "camera.target");
     if (k.has("up")) s.up = vec3(k.get("up"), "camera.up");
-    if (k.has("fov")) s.fovDegrees = k.get("fov").cast<double>();
+    if (k.has("fov")) s.fovDegrees = numberArg(k.get("fov"), "camera.fov");
     k.finish();
     if (!s.eye || !s.target) throw UsageError("camera: a dict needs both 'eye' and 'target'");
     return s;
@@ -427,30 +537,43 @@ PYBIND11_MODULE(vdb_bake, m) {
             // runJob re-raises the KeyboardInterrupt itself).
             PyErr_SetString(PyExc_KeyboardInterrupt, e.what());
         } catch (const UsageError& e) {
-            PyErr_SetString(gUsageError, e.what());
+            PyErr_SetObject(gUsageError, text(e.what()).ptr());
         } catch (const InputError& e) {
-            PyErr_SetString(gInputError, e.what());
+            PyErr_SetObject(gInputError, text(e.what()).ptr());
         } catch (const Error& e) {
-            PyErr_SetString(gError, e.what());
+            PyErr_SetObject(gError, text(e.what()).ptr());
         }
     });
 
     py::class_<Scene, std::shared_ptr<Scene>>(m, "Scene",
         "A scene: world-space triangles with diffuse materials, lights and cameras.")
-        .def_static("load", [](const std::string& path) {
+        .def_static("load", [](py::object pathObject) {
+                const std::string path = pathArg(pathObject, "path");
+                // A JSON scene may be a FIFO (as `vdb_bake bake <(make_scene)`): its reader waits
+                // in open(2) for a writer, where no interrupt reaches it. On Ctrl-C, connect and
+                // leave as a writer, so the open returns (at end of file) and the job stops.
+                std::function<void()> unblock;
+                struct stat st;
+                if (::stat(path.c_str(), &st) == 0 && S_ISFIFO(st.st_mode))
+                    unblock = [path] {
+                        const int fd = ::open(path.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+                        if (fd >= 0) ::close(fd);
+                    };
                 return runJob(0, py::none(), [&](const JobContext& c) {
                     return std::make_shared<Scene>(loadSceneJob(path, c));
-                });
+                }, unblock);
             }, py::arg("path"),
-            "Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb). Raises InputError "
-            "naming the file.")
+            "Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb); path: str, bytes or "
+            "os.PathLike. Raises InputError naming the file. A .json FIFO is read as the CLI "
+            "reads it; Ctrl-C stops the wait for its writer.")
         .def_static("from_arrays", [](py::array vertices, py::array triangles, py::object materialIndices,
                                       py::object materials, py::object pointLights, py::object spotLights,
                                       py::object directionalLights, py::object environment,
-                                      py::object cameras, double metersPerUnit, const std::string& name) {
+                                      py::object cameras, py::object metersPerUnit, py::object name) {
                 return std::const_pointer_cast<Scene>(sceneFromPython(
                     vertices, triangles, materialIndices, materials, pointLights, spotLights,
-                    directionalLights, environment, cameras, metersPerUnit, name));
+                    directionalLights, environment, cameras, numberArg(metersPerUnit, "meters_per_unit"),
+                    strArg(name, "name")));
             },
             py::arg("vertices"), py::arg("triangles"), py::arg("material_indices") = py::none(),
             py::arg("materials") = py::none(), py::arg("point_lights") = py::list(),
@@ -466,7 +589,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             "radiance (W/(sr m^2)) or None; cameras: {name, eye, target, up, fov (degrees along "
             "the shorter image axis)}. Zero-area triangles are dropped (skipped_degenerate). "
             "Raises InputError naming the array and row.")
-        .def_property_readonly("source", [](const Scene& s) { return s.sourcePath; },
+        .def_property_readonly("source", [](const Scene& s) { return pathText(s.sourcePath); },
                                "The file the scene was loaded from (or the from_arrays name).")
         .def_property_readonly("triangle_count", &Scene::triangleCount)
         .def_property_readonly("vertex_count", [](const Scene& s) { return s.positions.size(); })
@@ -474,8 +597,8 @@ PYBIND11_MODULE(vdb_bake, m) {
                                "Zero-area triangles dropped at import.")
         .def_property_readonly("meters_per_unit", [](const Scene& s) { return s.metersPerUnit; })
         .def_property_readonly("cameras", [](const Scene& s) {
-                std::vector<std::string> names;
-                for (const auto& c : s.cameras) names.push_back(c.name);
+                py::list names;
+                for (const auto& c : s.cameras) names.append(text(c.name));
                 return names;
             }, "Names of the scene's cameras, in order (render's default is the first).")
         .def_property_readonly("bounds", [](const Scene& s) {
@@ -486,15 +609,16 @@ PYBIND11_MODULE(vdb_bake, m) {
         .def_property_readonly("content_hash", &Scene::contentHash,
                                "64-bit hash of geometry, materials and lights (a cache's scene_hash).")
         .def("__repr__", [](const Scene& s) {
-            return "<vdb_bake.Scene '" + s.sourcePath + "': " + std::to_string(s.triangleCount()) +
-                   " triangles>";
+            return text("<vdb_bake.Scene '" + s.sourcePath + "': " + std::to_string(s.triangleCount()) +
+                        " triangles>");
         });
 
     py::class_<PyCache, std::shared_ptr<PyCache>>(m, "Cache",
         "A bake in memory: the octree cache (or a kd-tree photon map read from a file) and the "
         "scene it lights.")
-        .def_static("load", [](const std::string& path, std::shared_ptr<Scene> scene, int knn, int threads,
+        .def_static("load", [](py::object pathObject, std::shared_ptr<Scene> scene, int knn, int threads,
                                py::object progress) {
+                const std::string path = pathArg(pathObject, "path");
                 auto c = std::make_shared<PyCache>();
                 c->scene = scene;
                 c->bake = runJob(threads, progress, [&](const JobContext& ctx) {
@@ -507,26 +631,29 @@ PYBIND11_MODULE(vdb_bake, m) {
             "baked from another scene. Without (None): an octree cache for queries, checked against "
             "the scene render() is given (a kd-tree bake needs its scene). knn: photons per k-NN "
             "estimate of a kdtree-knn bake.")
-        .def("save", [](const PyCache& c, const std::string& path, bool halfFloats, const std::string& gridStyle) {
+        .def("save", [](const PyCache& c, py::object pathObject, bool halfFloats, const std::string& gridStyle) {
+                const std::string path = pathArg(pathObject, "path");
                 CacheWriteOptions w;
                 w.half = halfFloats;
                 w.gridStyle = parseGridStyle(gridStyle);
                 runJob(0, py::none(), [&](const JobContext& ctx) {
-                    saveBakeJob(c.bake, path, w, ctx);
+                    saveBakeJob(c.bake, path, w, ctx, c.scene.get());
                     return 0;
                 });
             }, py::arg("path"), py::arg("half") = false, py::arg("grid_style") = "blender",
             "Writes the octree cache as a .vdb (atomically: no file on error or Ctrl-C), with the "
             "display grids (density, emission, color or Cd: grid_style 'blender' or 'houdini'); "
-            "half stores float grids as 16-bit. A cache read by Cache.load has no albedo, so its "
-            "file has no color and emission grids.")
+            "half stores float grids as 16-bit. Refused (UsageError) as `bake -o` is: a path not "
+            "ending in .vdb or naming a file of the cache's scene. A cache read by Cache.load has "
+            "no albedo, so its file has no color and emission grids, and saving it over the file "
+            "it was read from is refused.")
         .def_property_readonly("info", [](const PyCache& c) { return cacheInfo(c); },
             "The cache's metadata as a dict (keys as in the file, docs/CACHE_FORMAT.md): "
             "cache_backend, voxel_size (world units), resolution, scene_file, scene_hash, "
             "meters_per_unit, photons, radius (world units), seed, max_depth, mip_levels, voxels, "
             "clusters.")
         .def_property_readonly("stats", [](const PyCache& c) {
-                return py::module_::import("json").attr("loads")(statsJson(c.bake.stats));
+                return py::module_::import("json").attr("loads")(text(statsJson(c.bake.stats)));
             }, "The bake's stats as a dict: the JSON of `vdb_bake bake --stats` (for a loaded "
                "cache, what the file records and the read time).")
         .def_property_readonly("backend", [](const PyCache& c) { return cacheBackendName(c.bake.backend); })
@@ -590,56 +717,62 @@ PYBIND11_MODULE(vdb_bake, m) {
             return s + ">";
         });
 
-    m.def("bake", [](std::shared_ptr<Scene> scene, long long photons, int resolution, double voxelSize,
-                     double radius, int maxDepth, long long seed, int mipLevels, double targetError,
-                     int threads, py::object output, bool halfFloats, const std::string& gridStyle,
-                     py::object stats, py::object progress) {
+    m.def("bake", [](std::shared_ptr<Scene> scene, long long photons, py::object resolution,
+                     py::object voxelSize, double radius, int maxDepth, long long seed,
+                     py::object mipLevels, double targetError, int threads, py::object output,
+                     py::object halfFloats, py::object gridStyle, py::object stats,
+                     py::object progress) {
             if (!scene) throw UsageError("scene: a Scene is needed");
             BakeJobOptions o;
+            // What was given is what is not None (the CLI: the flags given), so the pipeline's
+            // rules (validate) see the same facts from both.
+            BakeOptionsGiven given;
             o.photons.photons = count(photons, "--photons");
-            o.voxelize.grid.resolution = resolution;
-            o.voxelize.grid.voxelSize = voxelSize;
+            if (!resolution.is_none()) o.voxelize.grid.resolution = intArg(resolution, "resolution");
+            if (!voxelSize.is_none()) o.voxelize.grid.voxelSize = numberArg(voxelSize, "voxel_size");
+            given.grid = !resolution.is_none() || !voxelSize.is_none();
+            if (!resolution.is_none() && !voxelSize.is_none())
+                throw UsageError("--voxel-size excludes --resolution (give one of voxel_size, resolution)");
             o.photons.radius = radius;
             o.photons.maxDepth = maxDepth;
             o.photons.seed = count(seed, "--seed");
             o.photons.targetError = targetError;
-            o.voxelize.mipLevels = mipLevels;
-            o.voxelize.file.half = halfFloats;
-            o.voxelize.file.gridStyle = parseGridStyle(gridStyle);
-            if (!output.is_none()) o.voxelize.output = py::str(output);
-            if (!stats.is_none()) o.statsPath = py::str(stats);
+            if (!mipLevels.is_none()) o.voxelize.mipLevels = intArg(mipLevels, "mip_levels");
+            given.mipLevels = !mipLevels.is_none();
+            if (!halfFloats.is_none()) o.voxelize.file.half = py::cast<bool>(halfFloats);
+            if (!gridStyle.is_none()) o.voxelize.file.gridStyle = parseGridStyle(strArg(gridStyle, "grid_style"));
+            given.fileStyle = !halfFloats.is_none() || !gridStyle.is_none();
+            if (!output.is_none()) o.voxelize.output = pathArg(output, "output");
+            if (!stats.is_none()) o.statsPath = pathArg(stats, "stats");
             o.keepAlbedo = true;  // so Cache.save writes the display grids
-            BakeOptionsGiven given;
-            given.grid = resolution != 256 || voxelSize != 0.0;
-            given.mipLevels = mipLevels != 0;
-            given.fileStyle = halfFloats || gridStyle != "blender";
             validate(o, given);
             auto c = std::make_shared<PyCache>();
             c->scene = scene;
             c->bake = runJob(threads, progress, [&](const JobContext& ctx) { return bakeJob(*scene, o, ctx); });
             return c;
         },
-        py::arg("scene"), py::arg("photons") = 1000000, py::arg("resolution") = 256,
-        py::arg("voxel_size") = 0.0, py::arg("radius") = 0.0, py::arg("max_depth") = 100,
-        py::arg("seed") = 1, py::arg("mip_levels") = 0, py::arg("target_error") = 0.0,
-        py::arg("threads") = 0, py::arg("output") = py::none(), py::arg("half") = false,
-        py::arg("grid_style") = "blender", py::arg("stats") = py::none(),
+        py::arg("scene"), py::arg("photons") = 1000000, py::arg("resolution") = py::none(),
+        py::arg("voxel_size") = py::none(), py::arg("radius") = 0.0, py::arg("max_depth") = 100,
+        py::arg("seed") = 1, py::arg("mip_levels") = py::none(), py::arg("target_error") = 0.0,
+        py::arg("threads") = 0, py::arg("output") = py::none(), py::arg("half") = py::none(),
+        py::arg("grid_style") = py::none(), py::arg("stats") = py::none(),
         py::arg("progress") = py::none(),
         "Bakes scene into an octree cache, as `vdb_bake bake`: voxelize at resolution voxels "
-        "along the longest axis (or voxel_size world units), trace photons photons (seed; "
-        "max_depth hits each; radius world units, 0 = automatic; target_error > 0: rounds until "
-        "the estimated relative error is below it, photons at most), build mip_levels MIP "
-        "levels. output: also write the .vdb (atomically; half, grid_style as Cache.save); "
-        "stats: also write the stats JSON. threads: 0 = all cores (the result is identical at "
-        "any count). progress(stage: str, done: int, total: int) is called on the calling "
-        "thread (total 0: a stage that cannot count). Ctrl-C raises KeyboardInterrupt within "
+        "along the longest axis (None: 256) or voxel_size world units, trace photons photons "
+        "(seed; max_depth hits each; radius world units, 0 = automatic; target_error > 0: rounds "
+        "until the estimated relative error is below it, photons at most), build mip_levels MIP "
+        "levels (None: 0). output: also write the .vdb (atomically; half, grid_style as "
+        "Cache.save, given only with output); stats: also write the stats JSON. threads: 0 = all "
+        "cores (the result is identical at any count). progress(stage: str, done: int, total: "
+        "int) is called on the calling thread (total 0: a stage that cannot count); an exception "
+        "it raises stops the bake and leaves no file. Ctrl-C raises KeyboardInterrupt within "
         "~0.1 s and leaves no file.");
 
     m.def("render", [](std::shared_ptr<Scene> scene, std::shared_ptr<PyCache> cache, py::object camera,
                        const std::string& mode, int spp, int width, int height, int shadeSpp,
-                       int gatherRays, int lightSamples, int pathDepth, long long seed,
-                       const std::string& filter, py::object mipBias, int threads, py::object output,
-                       bool halfFloats, py::object progress) {
+                       py::object gatherRays, py::object lightSamples, py::object pathDepth,
+                       long long seed, const std::string& filter, py::object mipBias, int threads,
+                       py::object output, bool halfFloats, py::object progress) {
             if (!scene) throw UsageError("scene: a Scene is needed");
             RenderJobOptions o;
             o.render.mode = parseRenderMode(mode);
@@ -647,16 +780,28 @@ PYBIND11_MODULE(vdb_bake, m) {
             o.render.width = width;
             o.render.height = height;
             o.render.shadeSpp = shadeSpp;
-            o.render.gatherRays = gatherRays;
-            o.render.lightSamples = lightSamples;
-            o.render.maxDepth = pathDepth;
-            o.render.seed = count(seed, "--seed");
+            // Given = not None, as the CLI's flags given: validate refuses one the mode ignores.
+            if (!gatherRays.is_none()) o.render.gatherRays = intArg(gatherRays, "gather_rays");
+            if (!lightSamples.is_none()) o.render.lightSamples = intArg(lightSamples, "light_samples");
+            if (!pathDepth.is_none()) o.render.maxDepth = intArg(pathDepth, "path_depth");
+            o.given.gatherRays = !gatherRays.is_none();
+            o.given.lightSamples = !lightSamples.is_none();
+            o.given.pathDepth = !pathDepth.is_none();
+            o.render.seed = count(seed, "--seed");  // also the in-memory bake's (render_job.h)
             o.camera = cameraSelection(camera);
             o.filter = parseCacheFilter(filter);
-            if (!mipBias.is_none()) o.mipBias = mipBias.cast<double>();
+            if (!mipBias.is_none()) o.mipBias = numberArg(mipBias, "mip_bias");
             if (!output.is_none()) {
-                if (py::isinstance<py::str>(output)) o.outputs.push_back(output.cast<std::string>());
-                else o.outputs = output.cast<std::vector<std::string>>();
+                if (py::isinstance<py::str>(output) || py::isinstance<py::bytes>(output) ||
+                    py::hasattr(output, "__fspath__")) {
+                    o.outputs.push_back(pathArg(output, "output"));
+                } else {
+                    if (!py::isinstance<py::sequence>(output))
+                        throw UsageError("output: must be a path or a list of paths, got " + typeName(output));
+                    size_t i = 0;
+                    for (const py::handle& h : output)
+                        o.outputs.push_back(pathArg(h, "output[" + std::to_string(i++) + "]"));
+                }
             }
             o.half = halfFloats;
             RenderJobResult r = runJob(threads, progress, [&](const JobContext& ctx) {
@@ -678,15 +823,17 @@ PYBIND11_MODULE(vdb_bake, m) {
         },
         py::arg("scene"), py::arg("cache") = nullptr, py::arg("camera") = py::none(),
         py::arg("mode") = "gather", py::arg("spp") = 64, py::arg("width") = 512, py::arg("height") = 512,
-        py::arg("shade_spp") = 0, py::arg("gather_rays") = 4, py::arg("light_samples") = 1,
-        py::arg("path_depth") = 64, py::arg("seed") = 1, py::arg("filter") = "nearest",
+        py::arg("shade_spp") = 0, py::arg("gather_rays") = py::none(), py::arg("light_samples") = py::none(),
+        py::arg("path_depth") = py::none(), py::arg("seed") = 1, py::arg("filter") = "nearest",
         py::arg("mip_bias") = py::none(), py::arg("threads") = 0, py::arg("output") = py::none(),
         py::arg("half") = false, py::arg("progress") = py::none(),
         "Renders scene from cache, as `vdb_bake render`, and returns the image as an (height, "
         "width, 3) float32 array of linear radiance, W/(sr m^2), top row first. camera: None "
         "(the scene's first), a camera name, or a dict {eye, target, up, fov (degrees)}. mode: "
-        "'direct', 'gather' or 'path' (no cache). cache None: bake in memory first with bake()'s "
-        "defaults (or path trace). output: also write these .png/.exr files (half: .exr as "
-        "half). Other options as the CLI's flags. Ctrl-C raises KeyboardInterrupt and leaves "
-        "no file.");
+        "'direct', 'gather' or 'path' (no cache: refused with one). cache None: bake in memory "
+        "first with bake()'s defaults and this seed (or path trace); an unlit (voxelized) cache "
+        "is refused. gather_rays, light_samples (gather mode; None: 4, 1), path_depth (path "
+        "mode; None: 64): refused in the other modes. output: also write these .png/.exr files "
+        "(distinct; half: .exr as half, refused without one). Other options as the CLI's flags. "
+        "An exception of progress or Ctrl-C (KeyboardInterrupt) stops it and leaves no file.");
 }

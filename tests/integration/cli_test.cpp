@@ -321,6 +321,39 @@ TEST(CliErrors, RenderBadGatherRays) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --gather-rays 0", 2,
                   "--gather-rays: must be in [1, 65536]");
 }
+// Options that the mode, the output or the backend do not use are refused, not ignored
+// (pipeline validate: the Python module meets the same rule, tests/python/test_rules.py).
+TEST(CliErrors, RenderGatherOptionsOutsideGatherMode) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode direct --gather-rays 8", 2,
+                  "--gather-rays: applies to gather mode only, not direct");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode direct --light-samples 2", 2,
+                  "--light-samples: applies to gather mode only, not direct");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --light-samples 2", 2,
+                  "--light-samples: applies to gather mode only, not path (a path samples one light per vertex)");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --gather-rays 2", 2,
+                  "--gather-rays: applies to gather mode only, not path");
+}
+TEST(CliErrors, RenderPathDepthOutsidePathMode) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --path-depth 3", 2,
+                  "--path-depth: applies to path mode only, not gather");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode direct --path-depth 3", 2,
+                  "--path-depth: applies to path mode only, not direct");
+}
+TEST(CliErrors, RenderHalfWithoutAnExrOutput) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --half", 2,
+                  "--half: applies to .exr outputs only, and none is given");
+}
+TEST(CliErrors, RenderCacheBackendInPathMode) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --cache-backend kdtree-knn", 2,
+                  "--cache-backend kdtree-knn: path mode uses no cache");
+}
+TEST(CliErrors, BakeAccumulatorWithAKdTreeBackend) {
+    for (const char* mode : {"shared", "per-thread"})
+        expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --accumulator " +
+                          mode, 2,
+                      std::string("--accumulator ") + mode +
+                          ": applies to the octree backend only (a kdtree-knn bake stores photons, not sums)");
+}
 
 TEST(CliErrors, RenderUpParallelToView) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0 --target 0,0,1 --up 0,0,2", 2,

@@ -511,7 +511,10 @@ Args baseArgs(const std::string& base, const Fixture& fx) {
         return a;
     }
     if (base == "render-path") {
-        Args a = render;
+        // Gather mode's flags are refused in path mode (render_job.h, RenderOptionsGiven).
+        Args a;
+        for (const Arg& x : render)
+            if (x.flag != "--gather-rays" && x.flag != "--light-samples") a.push_back(x);
         a.push_back({"--mode", "path"});
         return a;
     }

@@ -274,6 +274,7 @@ struct RenderCommand {
     int mipLevels = 0, knn = 0;
     CLI::Option *fovFlag = nullptr, *mipBiasFlag = nullptr, *mipLevelsFlag = nullptr,
                 *backendFlag = nullptr, *knnFlag = nullptr;
+    CLI::Option *gatherRaysFlag = nullptr, *lightSamplesFlag = nullptr, *pathDepthFlag = nullptr;
     std::vector<CLI::Option*> bakeFlags;  ///< the in-memory bake's flags
     std::string backend;
 };
@@ -288,6 +289,9 @@ int runRender(RenderCommand& cmd, const std::string& commandLine) {
     if (cmd.mipLevelsFlag->count()) o.mipLevels = cmd.mipLevels;
     if (cmd.backendFlag->count()) o.backend = parseCacheBackend(cmd.backend);
     if (cmd.knnFlag->count()) o.knn = cmd.knn;
+    o.given.gatherRays = cmd.gatherRaysFlag->count() > 0;
+    o.given.lightSamples = cmd.lightSamplesFlag->count() > 0;
+    o.given.pathDepth = cmd.pathDepthFlag->count() > 0;
     o.render.seed = o.bake.photons.seed;
     // The in-memory bake's flags do nothing with --cache or in path mode: say so.
     for (const CLI::Option* f : cmd.bakeFlags)
@@ -489,10 +493,10 @@ int main(int argc, char** argv) {
                         "Of those, rays per pixel that are shaded (gather, light samples); the rest "
                         "see emission only, for clean light edges (0 = automatic: a quarter of --spp "
                         "rounded up; all of them in path mode)")->capture_default_str();
-    cRender->add_option("--gather-rays", ro.render.gatherRays, "Gather rays per primary hit")->capture_default_str();
-    cRender->add_option("--light-samples", ro.render.lightSamples, "Shadow rays per primary hit in gather mode")->capture_default_str();
-    cRender->add_option("--path-depth", ro.render.maxDepth, "Path mode bounce cap")->capture_default_str();
-    cRender->add_flag("--half", ro.half, "Store .exr as half float");
+    ren.gatherRaysFlag = cRender->add_option("--gather-rays", ro.render.gatherRays, "Gather mode: gather rays per primary hit")->capture_default_str();
+    ren.lightSamplesFlag = cRender->add_option("--light-samples", ro.render.lightSamples, "Gather mode: shadow rays per primary hit")->capture_default_str();
+    ren.pathDepthFlag = cRender->add_option("--path-depth", ro.render.maxDepth, "Path mode: bounce cap")->capture_default_str();
+    cRender->add_flag("--half", ro.half, "Store .exr outputs as half float (needs an .exr output)");
     cRender->add_option("--stats", ro.statsPath, "Write statistics as JSON to this file");
     addRunFlags(cRender, ren.flags);
     cRender->add_option("--seed", ro.bake.photons.seed, "Random seed for the bake and the render")

@@ -54,6 +54,9 @@ void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
             throw UsageError("--grid-style/--half: not with --shard (give them to `vdb_bake "
                              "merge`, which writes the .vdb)");
     }
+    if (given.fileStyle && o.voxelize.output.empty() && o.shardPath.empty())
+        throw UsageError("--grid-style/--half: apply to the written cache, and no output (-o) is "
+                         "given");
     if (o.photons.targetError > 0.0 && isPhotonMap(o.backend))
         throw UsageError("--target-error: applies to the octree backend only (a " + name +
                          " estimate's noise is set by --knn, not by the photon count)");
@@ -68,6 +71,10 @@ void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
             throw UsageError("--cache-backend " + name +
                              ": --grid-style/--half apply to the octree backend only");
         validateKnn(o.knn);
+        if (o.photons.accumulator != AccumulatorMode::Auto)
+            throw UsageError(std::string("--accumulator ") + accumulatorModeName(o.photons.accumulator) +
+                             ": applies to the octree backend only (a " + name +
+                             " bake stores photons, not sums)");
         if (given.grid)
             throw UsageError("--cache-backend " + name +
                              ": --voxel-size/--resolution apply to the octree backend only");
@@ -448,6 +455,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
                       formatBytes(st.memoryEstimateBytes).c_str());
     if (!o.statsPath.empty())
         writeFileAtomic(o.statsPath, statsJson(st), context.interrupter, &outputs);
+    if (context.observer) context.observer->beforeCommit();  // job.h
     outputs.commit();
     return r;
 }

@@ -38,6 +38,11 @@ public:
     virtual void progress(uint64_t done) {}
     /// The stage begun last ended; @p completed false when it is left by an exception.
     virtual void endProgress(bool completed) {}
+    /// The job is about to commit its output files (util/atomic_file.h, OutputGroup): an
+    /// observer that hands the reports on to another thread returns once they are handed on,
+    /// so that an interrupt they cause there (a Python progress callable that raises) still
+    /// leaves no file. From the job's thread.
+    virtual void beforeCommit() {}
 };
 
 struct JobContext {

@@ -1,6 +1,7 @@
 #include "vdb_bake/pipeline/query_job.h"
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -32,11 +33,47 @@ void validate(const QueryJobOptions& o, const BakeJobResult& bake, bool haveFoot
     }
 }
 
+namespace {
+
+std::string row(const char* what, size_t i, const openvdb::Vec3f& v) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%s[%zu]: (%g, %g, %g)", what, i, double(v[0]), double(v[1]),
+                  double(v[2]));
+    return buf;
+}
+
+// The points' values, before any is looked up (so nothing is written for a bad row): a point
+// that is not finite or a normal without a direction has no answer, and a footprint that is
+// negative or not finite no level (NaN compared false everywhere and read the finest).
+void checkValues(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
+                 size_t count) {
+    for (size_t i = 0; i < count; ++i) {
+        if (!std::isfinite(p[i][0]) || !std::isfinite(p[i][1]) || !std::isfinite(p[i][2]))
+            throw UsageError(row("points", i, p[i]) + " is not finite");
+        const openvdb::Vec3f& v = n[i];
+        if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+            throw UsageError(row("normals", i, v) + " is not finite");
+        if (v[0] == 0.f && v[1] == 0.f && v[2] == 0.f)
+            throw UsageError(row("normals", i, v) + " has no direction (a unit normal is needed)");
+        if (footprint && !(footprint[i] >= 0.f && std::isfinite(footprint[i]))) {
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "footprints[%zu]: %g", i, double(footprint[i]));
+            throw UsageError(std::string(buf) + " is not a width (a finite number >= 0 of world units)");
+        }
+    }
+}
+
+}  // namespace
+
 void queryJob(const BakeJobResult& bake, const openvdb::Vec3f* p, const openvdb::Vec3f* n,
               const float* footprint, openvdb::Vec3f* out, size_t count,
               const QueryJobOptions& options, const JobContext& context) {
     using namespace detail;
-    runJob(context, [&] { validate(options, bake, footprint != nullptr); },
+    runJob(context,
+           [&] {
+               validate(options, bake, footprint != nullptr);
+               checkValues(p, n, footprint, count);
+           },
            [&](std::chrono::steady_clock::time_point, const JobReport&) {
                const std::unique_ptr<IrradianceSource> source =
                    bake.source(options.filter, options.mipBias);

@@ -39,6 +39,8 @@ void validate(const QueryJobOptions& options, const BakeJobResult& bake, bool ha
 /// @p footprint (mip only, else null): per point, the world-space width of the ray cone that
 /// found it (render.h, gatherFootprint). Runs on context.threads threads; stops with
 /// Interrupted when context.interrupter fires (between chunks; @p out then partly written).
+/// Throws UsageError naming the row, before any lookup, for a point or normal that is not
+/// finite, a zero normal, or a footprint that is negative or not finite.
 void queryJob(const BakeJobResult& bake, const openvdb::Vec3f* p, const openvdb::Vec3f* n,
               const float* footprint, openvdb::Vec3f* out, size_t count,
               const QueryJobOptions& options = {}, const JobContext& context = {});

@@ -1,6 +1,8 @@
 #include "vdb_bake/pipeline/render_job.h"
 
+#include <cctype>
 #include <cmath>
+#include <filesystem>
 
 #include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/vdbio/cache_io.h"
@@ -69,6 +71,28 @@ void validate(const RenderJobOptions& a) {
     validate(a.render);
     const bool path = a.render.mode == RenderMode::Path;
     if (path && !a.cachePath.empty()) throw UsageError("--cache: path mode does not read a cache");
+    // Options of one mode given in another would be ignored: say so.
+    const std::string mode = renderModeName(a.render.mode);
+    if (a.given.gatherRays && a.render.mode != RenderMode::Gather)
+        throw UsageError("--gather-rays: applies to gather mode only, not " + mode);
+    if (a.given.lightSamples && a.render.mode != RenderMode::Gather)
+        throw UsageError("--light-samples: applies to gather mode only, not " + mode +
+                         (path ? " (a path samples one light per vertex)" : ""));
+    if (a.given.pathDepth && !path)
+        throw UsageError("--path-depth: applies to path mode only, not " + mode);
+    if (path && a.backend)
+        throw UsageError(std::string("--cache-backend ") + cacheBackendName(*a.backend) +
+                         ": path mode uses no cache");
+    if (a.half) {
+        bool exr = false;
+        for (const auto& o : a.outputs) {
+            std::string ext = std::filesystem::path(o).extension().string();
+            for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+            exr = exr || ext == ".exr";  // writeImage: half applies to .exr only
+        }
+        if (!exr)
+            throw UsageError("--half: applies to .exr outputs only, and none is given");
+    }
     if (a.filter != CacheFilter::Nearest && path)
         throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
                          ": path mode does not read the cache");
@@ -108,6 +132,14 @@ void validate(const RenderJobOptions& a) {
 namespace {
 
 using namespace detail;
+
+// A voxelize output has clusters but no light: it would render black.
+void checkLit(const BakeJobResult& bake) {
+    if (bake.cache && bake.cache->info.photons == 0)
+        throw InputError((bake.stats.output.empty() ? std::string("cache") : bake.stats.output) +
+                         ": an unlit cache (voxelized, no photons traced); bake it with "
+                         "`vdb_bake bake`");
+}
 
 // Checks that only need the files the options name: outputs writable, the cache file's backend
 // and MIP levels. Returns the backend the render uses.
@@ -264,6 +296,7 @@ void finish(RenderJobResult& r, const RenderJobOptions& a, const JobContext& con
                   formatBytes(r.stats.memoryEstimateBytes).c_str());
     if (!a.statsPath.empty())
         writeFileAtomic(a.statsPath, statsJson(r.stats), context.interrupter, &outputs);
+    if (context.observer) context.observer->beforeCommit();  // job.h
     outputs.commit();
 }
 
@@ -273,6 +306,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     const RenderJobOptions& a = options;
     const bool path = a.render.mode == RenderMode::Path;
     BakeJobOptions bakeOptions = a.bake;
+    bakeOptions.photons.seed = a.render.seed;  // one seed for the bake and the render
     bakeOptions.backend = backend;
     bakeOptions.knn = a.knn.value_or(a.bake.knn);
     bakeOptions.voxelize.output.clear();
@@ -317,10 +351,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
         const auto t = std::chrono::steady_clock::now();
         if (!a.cachePath.empty()) {
             bake = loadBake(a.cachePath, backend, &scene, bakeOptions.knn, report);
-            // A voxelize output has clusters but no light: it would render black.
-            if (bake.cache && bake.cache->info.photons == 0)
-                throw InputError(a.cachePath + ": an unlit cache (voxelized, no photons traced); "
-                                 "bake it with `vdb_bake bake`");
+            checkLit(bake);
             st.cachePoints = bake.map.storedPhotons;
         } else {
             bake.backend = backend;
@@ -369,6 +400,9 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
     auto checks = [&] {
         validate(options);
         if (options.knn) throw UsageError("--knn: the bake is given already");
+        if (options.render.mode == RenderMode::Path)
+            throw UsageError("--cache: path mode does not read a cache");
+        checkLit(bake);
         for (const auto& o : options.outputs) checkWritable(o);
         if (!options.statsPath.empty()) checkWritable(options.statsPath);
         checkDistinctOutputs(renderOutputs(options));

@@ -32,8 +32,18 @@ struct CameraSelection {
 /// name lists the scene's cameras).
 Camera chooseCamera(const CameraSelection& selection, const Scene& scene);
 
+/// Which of the mode-specific options of RenderOptions the caller set (the CLI: the flags
+/// given; Python: the keywords not None), so that validate() refuses one the mode does not use
+/// instead of ignoring it.
+struct RenderOptionsGiven {
+    bool gatherRays = false;    ///< gather mode only
+    bool lightSamples = false;  ///< gather mode only
+    bool pathDepth = false;     ///< path mode only (RenderOptions::maxDepth)
+};
+
 struct RenderJobOptions {
     RenderOptions render;
+    RenderOptionsGiven given;
     CameraSelection camera;
     std::string cachePath;                ///< a bake file; empty = bake in memory with `bake`
     std::optional<CacheBackend> backend;  ///< unset: the file's backend, else octree
@@ -47,12 +57,14 @@ struct RenderJobOptions {
     CacheFilter filter = CacheFilter::Nearest;
     std::optional<double> mipBias;        ///< --filter mip: levels added to every footprint's
     std::vector<std::string> outputs;     ///< .png / .exr files; none: the image stays in memory
-    bool half = false;                    ///< .exr as half float
+    bool half = false;                    ///< .exr as half float (refused without an .exr output)
     std::string statsPath;                ///< also write the stats JSON here (empty: none)
 };
 
 /// Throws UsageError naming the flag for invalid options and combinations that cannot apply
-/// (a filter in path mode, --mip-bias without --filter mip, ...). Does not read files.
+/// (a filter in path mode, --mip-bias without --filter mip, --gather-rays outside gather mode,
+/// --half without an .exr output, a --cache-backend in path mode, ...). Does not read files.
+/// The in-memory bake's seed is the render's (RenderOptions::seed; BakeJobOptions' is not used).
 void validate(const RenderJobOptions& options);
 
 struct RenderJobStats {
@@ -92,7 +104,8 @@ RenderJobResult renderJob(const Scene& scene, const RenderJobOptions& options,
 RenderJobResult renderJob(const std::string& scenePath, const RenderJobOptions& options,
                           const JobContext& context = {});
 /// Renders @p scene from @p bake, an earlier bakeJob() of the same scene kept in memory
-/// (options.cachePath, backend, bake and mipLevels are not used).
+/// (options.cachePath, backend, bake and mipLevels are not used). Refused as the CLI's
+/// --cache is: in path mode (which reads no cache) and for an unlit (voxelized) cache.
 RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
                           const RenderJobOptions& options, const JobContext& context = {});
 

@@ -19,8 +19,11 @@ namespace vdb_bake {
 /// write is not committed once context.interrupter fired). @p file gives the grid style and
 /// half floats; the job fills in the albedo, the command line and the interrupter. Throws
 /// UsageError for a kd-tree bake (its file is written by the bake itself: BakeJobOptions'
-/// voxelize.output) and InputError when the file cannot be written.
+/// voxelize.output) and InputError when the file cannot be written. Refused (UsageError) as
+/// `bake -o` is: a @p path not ending in .vdb, one of the files of @p scene (the scene the bake
+/// lights; null: not checked), and, for a bake without albedo, the file it was read from.
 void saveBakeJob(const BakeJobResult& bake, const std::string& path,
-                 const CacheWriteOptions& file = {}, const JobContext& context = {});
+                 const CacheWriteOptions& file = {}, const JobContext& context = {},
+                 const Scene* scene = nullptr);
 
 }  // namespace vdb_bake

@@ -161,6 +161,7 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     report.detail("peak RSS %s", formatBytes(st.peakRssBytes).c_str());
     if (!options.statsPath.empty())
         writeFileAtomic(options.statsPath, statsJson(st), context.interrupter, &outputs);
+    if (context.observer) context.observer->beforeCommit();  // job.h
     outputs.commit();
     r.stats = std::move(st);
     return r;
