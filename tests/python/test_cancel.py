@@ -51,13 +51,13 @@ def test_ctrl_c_cancels_a_bake_and_leaves_no_file(cornell_scene, tmp_path):
     assert vdb_bake.bake(cornell_scene, photons=2000, resolution=16).info["photons"] == 2000
 
 
-def test_ctrl_c_cancels_a_render(cornell_scene, cornell_bake, tmp_path):
+def test_ctrl_c_cancels_a_render(cornell_scene, tmp_path):
     out = tmp_path / "frame.exr"
     started = threading.Event()
     sent = []
     t = interrupt_when(started, sent, delay=0.2)
     with pytest.raises(KeyboardInterrupt):
-        vdb_bake.render(cornell_scene, cornell_bake, mode="path", spp=4096, width=256, height=256,
+        vdb_bake.render(cornell_scene, mode="path", spp=4096, width=256, height=256,
                         output=str(out), progress=lambda stage, done, total: started.set())
     stopped = time.monotonic()
     t.join()

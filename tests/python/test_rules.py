@@ -155,7 +155,9 @@ def test_without_a_cache_the_in_memory_bake_uses_the_renders_seed():
     v = np.float32([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]])
     scene = vdb_bake.Scene.from_arrays(v, np.uint32([[0, 2, 1], [0, 3, 2]]),
                                        point_lights=[{"position": (0.2, 1, 0.1), "power": (10, 10, 10)}])
-    view = dict(camera={"eye": (0, 2, 2), "target": (0, 0, 0)}, width=12, height=12, spp=4, seed=5)
+    # Direct mode shows the cache itself (gather rays from a lone floor would hit nothing).
+    view = dict(camera={"eye": (0, 2, 2), "target": (0, 0, 0)}, mode="direct", width=12, height=12, spp=4,
+                seed=5)
     in_memory = vdb_bake.render(scene, **view)
     assert np.array_equal(in_memory, vdb_bake.render(scene, vdb_bake.bake(scene, seed=5), **view))
     assert not np.array_equal(in_memory, vdb_bake.render(scene, vdb_bake.bake(scene, seed=1), **view))

@@ -14,11 +14,12 @@ void saveBakeJob(const BakeJobResult& bake, const std::string& path, const Cache
                          " bake is written by the bake itself (its output), not saved afterwards");
     VDB_BAKE_CHECK(bake.cache != nullptr, "octree bake without a cache");
     if (path.empty()) throw UsageError("save: no output path");
-    // The checks of `bake -o`: a cache named so its readers know it, and no input destroyed.
+    // The checks of `bake -o`: no input destroyed (first: the more telling message for
+    // save('cornell_box.obj')), and a cache named so its readers know it.
+    if (scene) detail::checkOutputsAgainstScene({{path, "save"}}, *scene);
     detail::checkOutputExtension(path, "save", ".vdb",
                                  "a cache file: Blender, Houdini and `vdb_bake render --cache` "
                                  "read it by its extension");
-    if (scene) detail::checkOutputsAgainstScene({{path, "save"}}, *scene);
     // Without the albedo the file gets no display grids: written over the file the bake came
     // from, it would lose that file's `color` and `emission` grids.
     if (bake.clusterAlbedo.empty())
