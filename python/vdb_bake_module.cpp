@@ -218,13 +218,13 @@ auto runJob(int threads, const py::object& progress, Job&& job,
             {
                 py::gil_scoped_acquire acquire;
                 if (!type) {
-                    const bool ok = deliver(observer, progress);
-                    observer.delivered();
-                    if (!ok || PyErr_CheckSignals() != 0) {
+                    // The interrupter fires before delivered() lets a waiting commit go on.
+                    if (!deliver(observer, progress) || PyErr_CheckSignals() != 0) {
                         PyErr_Fetch(&type, &value, &trace);
                         interrupter.interrupt(SIGINT);
                         observer.abandon();
                     }
+                    observer.delivered();
                 }
             }
             if (stop) break;
