@@ -414,7 +414,7 @@ int main(int argc, char** argv) {
     cBake->add_option("--seed", bo.photons.seed, "Random seed")->capture_default_str()->check(notNegative());
     cBake->add_option_function<std::string>(
              "--accumulator", [&bo](const std::string& s) { bo.photons.accumulator = parseAccumulatorMode(s); },
-             "Photon sums: a copy per thread (fastest), one shared copy (the same bits, for caches too "
+             "Octree photon sums: a copy per thread (fastest), one shared copy (the same bits, for caches too "
              "large for a copy per thread), or auto (shared when the copies would not fit a quarter of "
              "the machine's memory or --memory-limit)")
         ->check(choice({"auto", "per-thread", "shared"}, [](const std::string& s) { parseAccumulatorMode(s); }))
