@@ -1,6 +1,7 @@
 // Data loss (issue #16): a full file system, a target that is not a regular file, several
-// outputs of which a later one fails, the longest legal file name. Checked by the files' state:
-// no output, no temporary file, an existing file's bytes unchanged.
+// outputs of which a later one fails, the longest legal file name; (issue #28) merge --stats
+// over its inputs, a glTF's buffer and texture files as inputs, two names of one output.
+// Checked by the files' state: no output, no temporary file, an existing file's bytes unchanged.
 //
 // The full disk is a small tmpfs mounted in a private mount namespace (`unshare -m`, root only:
 // CI runs as root); without that the full-disk tests skip and say why.
@@ -8,11 +9,18 @@
 #include <sys/sysmacros.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <OpenImageIO/imageio.h>
+#include <openvdb/io/File.h>
+#include <openvdb/openvdb.h>
 
 #include "cli_run.h"
 #include "test_util.h"
@@ -199,5 +207,216 @@ TEST(DataLoss, TheLongestLegalOutputNameIsWritten) {
     EXPECT_EQ(n, 2u);
 }
 
+// ---- outputs over inputs (issue #28) ----
+
+// Replaces every '@' in @p s with the directory @p dir.
+std::string at(const test::TempDir& dir, std::string s) {
+    for (size_t pos; (pos = s.find('@')) != std::string::npos;) s.replace(pos, 1, dir.path(""));
+    return s;
+}
+
+// Every input file of the directory keeps its bytes: `snapshot` before, `unchanged` after.
+std::vector<std::pair<std::string, std::string>> snapshot(const test::TempDir& dir) {
+    std::vector<std::pair<std::string, std::string>> files;
+    for (const auto& e : std::filesystem::directory_iterator(dir.path("")))
+        if (e.is_regular_file()) files.push_back({e.path().string(), readAll(e.path().string())});
+    return files;
+}
+
+void expectUnchanged(const std::vector<std::pair<std::string, std::string>>& before, const std::string& args) {
+    for (const auto& [path, bytes] : before) EXPECT_EQ(readAll(path), bytes) << path << " changed by " << args;
+}
+
+// `merge --stats` naming a shard, the shards' scene (.json) or one of its meshes (.obj)
+// replaced that file with the stats JSON (exit 0), with --partial too.
+TEST(DataLoss, MergeStatsOverAnInputIsRefused) {
+    test::TempDir dir;
+    dir.write("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    dir.write("s.json", R"({"meshes": [{"file": "tri.obj"}], "point_lights": [{"position": [0.2, 0.2, 1], "power": 10}]})");
+    for (int i = 0; i < 2; ++i) {
+        const CmdResult r = run(at(dir, "bake @s.json --resolution 16 --photons 2000 --shard-index " +
+                                            std::to_string(i) + "/2 --shard @s" + std::to_string(i) +
+                                            ".vdbshard --quiet"),
+                                dir);
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
+    const auto before = snapshot(dir);
+    struct Case {
+        std::string args, message;
+    };
+    const std::vector<Case> cases = {
+        {"merge @s0.vdbshard @s1.vdbshard -o @m.vdb --stats @s1.vdbshard", "--stats: @s1.vdbshard is also an input shard"},
+        {"merge @s0.vdbshard @s1.vdbshard -o @m.vdb --stats @s.json", "--stats: @s.json is also the shards' scene file"},
+        {"merge @s0.vdbshard @s1.vdbshard -o @m.vdb --stats @tri.obj", "--stats: @tri.obj is also a mesh file of the scene"},
+        {"merge @s0.vdbshard @s1.vdbshard -o @m.vdb --scene @s.json --stats @s.json", "--stats: @s.json is also the --scene file"},
+        {"merge --partial @s0.vdbshard @s1.vdbshard -o @p.vdbshard --stats @s0.vdbshard",
+         "--stats: @s0.vdbshard is also an input shard"},
+        {"merge --partial @s0.vdbshard @s1.vdbshard -o @p.vdbshard --stats @s.json",
+         "--stats: @s.json is also the shards' scene file"},
+        {"merge --partial @s0.vdbshard @s1.vdbshard -o @p.vdbshard --stats @tri.obj",
+         "--stats: @tri.obj exists and is a .obj file, not a stats file (a partial merge reads no scene"},
+    };
+    for (const Case& c : cases) {
+        const std::string a = at(dir, c.args), m = at(dir, c.message);
+        const CmdResult r = run(a, dir);
+        EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
+        EXPECT_EQ(r.err.rfind("vdb_bake: error: " + m, 0), 0u) << a << "\nstderr: " << r.err << "\nexpected: " << m;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        expectUnchanged(before, a);
+        EXPECT_FALSE(test::fileExists(dir.path("m.vdb"))) << a;
+        EXPECT_FALSE(test::fileExists(dir.path("p.vdbshard"))) << a;
+    }
+    // The checks have teeth: the same merges with a new stats file run.
+    EXPECT_EQ(run(at(dir, "merge @s0.vdbshard @s1.vdbshard -o @m.vdb --stats @m.json --quiet"), dir).code, 0);
+    EXPECT_EQ(run(at(dir, "merge --partial @s0.vdbshard @s1.vdbshard -o @p.vdbshard --stats @p.json --quiet"), dir).code, 0);
+    EXPECT_TRUE(test::fileExists(dir.path("m.json")));
+    EXPECT_TRUE(test::fileExists(dir.path("p.json")));
+}
+
+// A triangle glTF whose positions and texture coordinates are in the external buffer @p bin,
+// lit by a point light; with @p texture, its material's base colour is that image file.
+void writeGltf(const test::TempDir& dir, const std::string& name, const std::string& bin,
+               const std::string& texture = "") {
+    const float data[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, /* uv */ 0, 0, 1, 0, 0, 1};
+    std::string bytes(sizeof data, '\0');
+    std::memcpy(bytes.data(), data, sizeof data);
+    dir.write(bin, bytes);
+    std::string material, attributes = R"("POSITION": 0)";
+    if (!texture.empty()) {
+        material = R"(, "materials": [{"name": "m", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+            "textures": [{"source": 0}], "images": [{"uri": ")" + texture + R"("}])";
+        attributes += R"(, "TEXCOORD_0": 1)";
+    }
+    dir.write(name, R"({"asset": {"version": "2.0"},
+        "buffers": [{"uri": ")" + bin + R"(", "byteLength": 60}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 24}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
+                      {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}],
+        "meshes": [{"primitives": [{"attributes": {)" + attributes + R"(})" + (texture.empty() ? "" : R"(, "material": 0)") + R"(}]}],
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 500}]}},
+        "nodes": [{"mesh": 0}, {"extensions": {"KHR_lights_punctual": {"light": 0}}, "translation": [0.2, 0.2, 1]}],
+        "scenes": [{"nodes": [0, 1]}], "scene": 0)" + material + "}\n");
+}
+
+// A glTF's external buffer (.bin) is a file the scene is read from: `--stats scene.bin`
+// replaced the geometry, `-o data.vdb` a buffer named data.vdb. A texture image is one too.
+TEST(DataLoss, GltfBuffersAndTexturesAreInputs) {
+    test::TempDir dir;
+    writeGltf(dir, "t.gltf", "t.bin");
+    writeGltf(dir, "d.gltf", "data.vdb");
+    writeGltf(dir, "x.gltf", "x.bin", "tex.png");
+    {
+        auto out = OIIO::ImageOutput::create(dir.path("tex.png"));
+        ASSERT_TRUE(out);
+        const unsigned char rgb[12] = {200, 200, 200, 200, 200, 200, 200, 200, 200, 200, 200, 200};
+        ASSERT_TRUE(out->open(dir.path("tex.png"), OIIO::ImageSpec(2, 2, 3, OIIO::TypeDesc::UINT8)));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, rgb));
+        out->close();
+    }
+    dir.write("s.json", R"({"meshes": [{"file": "t.gltf"}]})");
+    const auto before = snapshot(dir);
+    const std::string view = " --eye 0.3,0.3,3 --target 0.3,0.3,0 --width 8 --height 8 --spp 1";
+    struct Case {
+        std::string args, message;
+    };
+    const std::vector<Case> cases = {
+        {"voxelize @t.gltf -o @v.vdb --resolution 16 --stats @t.bin", "--stats: @t.bin is also a buffer file of the scene's glTF"},
+        {"bake @t.gltf -o @v.vdb --resolution 16 --photons 1000 --stats @t.bin",
+         "--stats: @t.bin is also a buffer file of the scene's glTF"},
+        {"bake @s.json -o @v.vdb --resolution 16 --photons 1000 --stats @t.bin",
+         "--stats: @t.bin is also a buffer file of the scene's glTF"},
+        {"render @t.gltf --mode path" + view + " -o @i.png --stats @t.bin",
+         "--stats: @t.bin is also a buffer file of the scene's glTF"},
+        {"bake @d.gltf -o @data.vdb --resolution 16 --photons 1000", "-o: @data.vdb is also a buffer file of the scene's glTF"},
+        {"render @x.gltf --mode path" + view + " -o @tex.png", "-o: @tex.png is also the texture of material 'm'"},
+        {"bake @x.gltf -o @v.vdb --resolution 16 --photons 1000 --stats @x.bin",
+         "--stats: @x.bin is also a buffer file of the scene's glTF"},
+    };
+    for (const Case& c : cases) {
+        const std::string a = at(dir, c.args), m = at(dir, c.message);
+        const CmdResult r = run(a, dir);
+        EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
+        EXPECT_EQ(lastLine(r.err), "vdb_bake: error: " + m) << a;
+        expectUnchanged(before, a);
+        EXPECT_FALSE(test::fileExists(dir.path("v.vdb"))) << a;
+        EXPECT_FALSE(test::fileExists(dir.path("i.png"))) << a;
+    }
+    // The scenes are valid: the same commands with other outputs run.
+    EXPECT_EQ(run(at(dir, "voxelize @t.gltf -o @v.vdb --resolution 16 --stats @v.json"), dir).code, 0);
+    EXPECT_EQ(run(at(dir, "render @x.gltf --mode path" + view + " -o @i.png"), dir).code, 0);
+}
+
+// Two outputs that are one file were written twice, the second rename replacing the first:
+// `render -o a.png -o ./a.png`, a symlink or a hard link to the other output.
+TEST(DataLoss, TwoNamesOfOneOutputAreRefused) {
+    test::TempDir dir;
+    dir.write("old.png", "the previous image");
+    ASSERT_EQ(::symlink(dir.path("old.png").c_str(), dir.path("link.png").c_str()), 0);
+    ASSERT_EQ(::link(dir.path("old.png").c_str(), dir.path("hard.png").c_str()), 0);
+    ASSERT_TRUE(std::filesystem::create_directory(dir.path("sub")));
+    const std::string render = "render " + test::cornellScenePath() +
+                               " --mode path --width 8 --height 8 --spp 1";
+    struct Case {
+        std::string args, message;
+    };
+    const std::vector<Case> cases = {
+        {" -o @a.png -o @a.png", "-o: @a.png is also the -o output"},
+        {" -o @a.png -o @./a.png", "-o: @./a.png is also the -o output @a.png"},
+        {" -o @a.png -o @sub/../a.png", "-o: @sub/../a.png is also the -o output @a.png"},
+        {" -o @old.png -o @hard.png", "-o: @hard.png is also the -o output @old.png"},
+        {" -o @link.png -o @old.png", "-o: @old.png is also the -o output @link.png"},
+        {" -o @a.exr --stats @./a.exr", "--stats: @./a.exr is also the -o output @a.exr"},
+    };
+    for (const Case& c : cases) {
+        const std::string a = at(dir, render + c.args), m = at(dir, c.message);
+        const CmdResult r = run(a, dir);
+        EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
+        EXPECT_EQ(r.err, "vdb_bake: error: " + m + "\n") << a;
+        EXPECT_FALSE(test::fileExists(dir.path("a.png"))) << a;
+        EXPECT_FALSE(test::fileExists(dir.path("a.exr"))) << a;
+        EXPECT_EQ(readAll(dir.path("old.png")), "the previous image") << a;
+    }
+    // Two different files still work.
+    const CmdResult r = run(at(dir, render + " -o @a.png -o @sub/a.png --quiet"), dir);
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(test::fileExists(dir.path("a.png")));
+    EXPECT_TRUE(test::fileExists(dir.path("sub/a.png")));
+}
+
+
+// A cache holding NaN irradiance rendered NaN pixels with exit 0: the load refuses it by one line
+// naming the file, the grid and the voxel (tests/vdbio/cache_io_test.cpp has every value).
+TEST(DataLoss, RenderRefusesACacheWithNaN) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    ASSERT_EQ(run("bake " + scene + " -o " + dir.path("c.vdb") + " --resolution 16 --photons 2000 --quiet", dir).code, 0);
+    openvdb::initialize();
+    openvdb::io::File in(dir.path("c.vdb"));
+    in.open(false);
+    auto meta = in.getMetadata();
+    auto grids = in.getGrids();
+    in.close();
+    openvdb::Coord at;
+    for (auto& g : *grids)
+        if (g->getName() == "irradiance") {
+            auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g);
+            ASSERT_TRUE(v);
+            at = v->cbeginValueOn().getCoord();
+            v->tree().setValueOn(at, openvdb::Vec3f(std::nanf(""), 0.f, 0.f));
+        }
+    openvdb::io::File(dir.path("bad.vdb")).write(*grids, *meta);
+    const CmdResult r = run("render " + scene + " --cache " + dir.path("bad.vdb") + " -o " + dir.path("i.png") +
+                                " --width 8 --height 8 --spp 1",
+                            dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_EQ(lastLine(r.err), "vdb_bake: error: " + dir.path("bad.vdb") + ": grid 'irradiance' holds (nan, 0, 0) at voxel (" +
+                                   std::to_string(at.x()) + ", " + std::to_string(at.y()) + ", " +
+                                   std::to_string(at.z()) + ") (expected finite numbers >= 0)");
+    EXPECT_FALSE(test::fileExists(dir.path("i.png")));
+    // The unmodified cache renders.
+    EXPECT_EQ(run("render " + scene + " --cache " + dir.path("c.vdb") + " -o " + dir.path("i.png") +
+                      " --width 8 --height 8 --spp 1 --quiet", dir).code, 0);
+}
 }  // namespace
 }  // namespace vdb_bake

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -263,6 +264,44 @@ TEST(CliInterrupt, SignalDuringStartupEndsLikeOneDuringTheJob) {
         EXPECT_EQ(readFile(errFile), "vdb_bake: interrupted by SIGTERM\n");
         EXPECT_TRUE(entries(dir).empty());
     }
+}
+
+// SIGKILL runs no handler: the temporary file of the write it stops stays (".out.tmpPID-N.vdb",
+// named with the writer's process id). The next write of the same output removes it, as its
+// process is gone; a temporary file of a live process, and one of another output, are kept.
+TEST(CliInterrupt, TheTemporaryFileOfAKilledWriteIsRemovedByTheNextWrite) {
+    test::TempDir dir;
+    test::TempDir logDir;
+    const std::string errFile = logDir.path("stderr.txt");
+    // Resolution 300: a write of ~1 s (SecondSignalDuringTheWriteLeavesNoTemporaryFile).
+    Child child({"voxelize", test::cornellScenePath(), "-o", dir.path("out.vdb"), "--resolution", "300"}, errFile);
+    const pid_t pid = child.pid();
+    const auto end = Clock::now() + kStartTimeout;
+    while (entries(dir).empty() && Clock::now() < end)
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    const std::vector<std::string> seen = entries(dir);
+    ASSERT_EQ(seen.size(), 1u) << "no temporary file appeared; stderr: " << readFile(errFile);
+    EXPECT_EQ(seen.front().rfind(".out.tmp" + std::to_string(pid) + "-", 0), 0u) << seen.front();
+    child.signal(SIGKILL);
+    const int st = child.waitUntil(Clock::now() + kStopDeadline);
+    ASSERT_NE(st, -1) << "still running after SIGKILL";
+    ASSERT_TRUE(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL);
+    ASSERT_EQ(entries(dir), seen) << "SIGKILL should have left the temporary file";
+    // The test's own process is alive; `pid` is dead (reaped above).
+    const std::string live = ".out.tmp" + std::to_string(::getpid()) + "-0.vdb";
+    const std::string other = ".other.tmp" + std::to_string(pid) + "-0.vdb";
+    std::ofstream(dir.path(live)) << "a write in progress";
+    std::ofstream(dir.path(other)) << "another output's";
+    test::TempDir log2;
+    Child again({"voxelize", test::cornellScenePath(), "-o", dir.path("out.vdb"), "--resolution", "16"},
+                log2.path("stderr.txt"));
+    const int st2 = again.waitUntil(Clock::now() + kStartTimeout);
+    ASSERT_TRUE(WIFEXITED(st2) && WEXITSTATUS(st2) == 0) << readFile(log2.path("stderr.txt"));
+    std::vector<std::string> left = entries(dir);
+    std::sort(left.begin(), left.end());
+    std::vector<std::string> expected{live, other, "out.vdb"};
+    std::sort(expected.begin(), expected.end());
+    EXPECT_EQ(left, expected);
 }
 
 }  // namespace

@@ -269,5 +269,50 @@ TEST(Limits, ASceneNearTheCoordinateLimitRendersLikeTheSmallOne) {
     EXPECT_NEAR(sb / sa, 1.0, 0.05);  // different float rounding, different photon paths
 }
 
+
+// ---- issue #28 ----
+
+// A value exactly at a documented limit was refused as "1e+30 is not in [0, 1e+30]": the JSON
+// reader checked the double 1e30, checkSceneLimits the float it became (1.0000000150e30).
+TEST(Limits, AValueAtTheLimitIsAccepted) {
+    test::TempDir dir;
+    dir.write("m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    dir.write("p.json", R"({"meshes": [{"file": "m.obj"}], "meters_per_unit": 10,
+                           "point_lights": [{"position": [0.2, 0.2, 0.5], "power": 1e30}]})");
+    dir.write("e.json", R"({"meshes": [{"file": "m.obj", "material": {"emission": [1e30, 1e30, 1e30]}}], "meters_per_unit": 0.1})");
+    for (const char* s : {"p.json", "e.json"}) {
+        const CmdResult r = run("voxelize " + dir.path(s) + " -o " + dir.path("v.vdb") + " --resolution 16", dir);
+        EXPECT_EQ(r.code, 0) << s << ": " << r.err;
+    }
+    // Beyond it, the value is printed with the digits that tell it from the limit.
+    expectRefused("voxelize @hot.obj -o @out.vdb --resolution 16", 1,
+                  "@hot.obj: material 'hot': emission 1.00009998e+30 is not a radiance in [0, 1e+30] W/(sr m^2)",
+                  {{"hot.obj", "mtllib hot.mtl\nusemtl hot\nv 0 0 0\nv 1e-3 0 0\nv 0 1e-3 0\nf 1 2 3\n"},
+                   {"hot.mtl", "newmtl hot\nKd 0.5 0.5 0.5\nKe 1.0001e30 1 1\n"}});
+}
+
+// A 1e27 W light in a sub-micron scene baked Inf irradiance with exit 0: the cluster sums are
+// exact (fixed point relative to the mean irradiance), their conversion to the cache's float
+// overflowed. The mean irradiance is bounded (1e32 W/m^2); below it the bake is finite.
+TEST(Limits, MeanIrradianceBeyondFloatIsRefused) {
+    const std::string mesh = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";  // 0.5 units^2: 5e-13 m^2 at 1e-6 m per unit
+    auto scene = [](const char* power) {
+        return std::string(R"({"meshes": [{"file": "m.obj"}], "meters_per_unit": 1e-6,
+                               "point_lights": [{"position": [0.2, 0.2, 0.5], "power": )") + power + "}]}";
+    };
+    expectRefused("bake @s.json -o @out.vdb --resolution 16 --photons 1000", 1,
+                  "@s.json: the lights' 1e+27 W over the scene's 5e-13 m^2 of surface is a mean irradiance of "
+                  "2e+39 W/m^2, more than 1e+32 (irradiance is stored as float; lower the power or enlarge the scene)",
+                  {{"m.obj", mesh}, {"s.json", scene("1e27")}});
+    // 1e19 W there is a mean of 2e31 W/m^2: baked, and the cache loads (a load refuses Inf).
+    test::TempDir dir;
+    dir.write("m.obj", mesh);
+    dir.write("s.json", scene("1e19"));
+    const CmdResult b = run("bake " + dir.path("s.json") + " -o " + dir.path("c.vdb") + " --resolution 16 --photons 1000", dir);
+    ASSERT_EQ(b.code, 0) << b.err;
+    const CmdResult r = run("render " + dir.path("s.json") + " --cache " + dir.path("c.vdb") + " -o " + dir.path("i.exr") +
+                                " --eye 0.3,0.3,2 --target 0.3,0.3,0 --width 8 --height 8 --spp 1 --quiet", dir);
+    EXPECT_EQ(r.code, 0) << r.err;
+}
 }  // namespace
 }  // namespace vdb_bake

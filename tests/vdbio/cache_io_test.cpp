@@ -1,6 +1,9 @@
 #include "vdb_bake/vdbio/cache_io.h"
 
+#include <fstream>
 #include <functional>
+#include <iterator>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -11,6 +14,7 @@
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/vdbio/vdb_file_check.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
 namespace vdb_bake {
@@ -351,5 +355,143 @@ TEST(CacheIo, UnwritableOutput) {
     }
 }
 
+
+// ---- values a load refuses (issue #28: NaN, Inf, negative irradiance, zero or NaN normals,
+// an infinite voxel size and two grids of one name loaded, and rendered NaN or black) ----
+
+std::string coordText(const openvdb::Coord& c) {
+    return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " + std::to_string(c.z()) + ")";
+}
+
+// Rewrites the cache with MIP levels (rewriteMips) with the first active voxel of grid @p name
+// set to @p value; returns the file and the voxel.
+template <typename GridT>
+std::pair<std::string, openvdb::Coord> withValue(const test::TempDir& dir, const std::string& name,
+                                                 const typename GridT::ValueType& value) {
+    OctreeCache a = cornellWithRandomValues(32);
+    buildMipLevels(a, 2);
+    saveCache(a, dir.path("m.vdb"));
+    openvdb::io::File in(dir.path("m.vdb"));
+    in.open(false);
+    auto meta = in.getMetadata();
+    auto grids = in.getGrids();
+    in.close();
+    openvdb::Coord at;
+    for (auto& g : *grids)
+        if (g->getName() == name) {
+            auto typed = openvdb::gridPtrCast<GridT>(g);
+            EXPECT_TRUE(typed) << name;
+            auto it = typed->cbeginValueOn();
+            EXPECT_TRUE(bool(it)) << name;
+            at = it.getCoord();
+            typed->tree().setValueOn(at, value);
+        }
+    openvdb::io::File(dir.path("bad.vdb")).write(*grids, *meta);
+    return {dir.path("bad.vdb"), at};
+}
+
+TEST(CacheIo, ValuesNoBakeWritesAreRefusedNamingTheGridAndVoxel) {
+    test::TempDir dir;
+    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+    struct Vec3Case {
+        std::string grid;
+        openvdb::Vec3f value;
+        std::string text, expected;
+    };
+    const std::string amounts = "expected finite numbers >= 0";
+    const std::vector<Vec3Case> vec3 = {
+        {"irradiance", {nan, 1.f, 1.f}, "(nan, 1, 1)", amounts},
+        {"irradiance", {1.f, inf, 1.f}, "(1, inf, 1)", amounts},
+        {"irradiance_back", {1.f, 1.f, -0.5f}, "(1, 1, -0.5)", amounts},
+        {"irradiance_1", {-inf, 0.f, 0.f}, "(-inf, 0, 0)", amounts},
+        {"irradiance_mip2", {nan, nan, nan}, "(nan, nan, nan)", amounts},
+        {"normal", {0.f, 0.f, 0.f}, "(0, 0, 0)", "expected a unit normal"},
+        {"normal_1", {nan, 0.f, 1.f}, "(nan, 0, 1)", "expected a unit normal"},
+        {"normal_mip1", {0.f, 0.5f, 0.f}, "(0, 0.5, 0)", "expected a unit normal"},
+    };
+    for (const Vec3Case& c : vec3) {
+        const auto [p, at] = withValue<openvdb::Vec3fGrid>(dir, c.grid, c.value);
+        EXPECT_EQ(expectInputError(p), p + ": grid '" + c.grid + "' holds " + c.text + " at voxel " +
+                                           coordText(at) + " (" + c.expected + ")");
+    }
+    struct FloatCase {
+        std::string grid;
+        float value;
+        std::string text;
+    };
+    const std::vector<FloatCase> scalars = {
+        {"weight", -1.f, "-1"}, {"weight_back", nan, "nan"}, {"area", inf, "inf"}, {"area_mip1", -2.f, "-2"}};
+    for (const FloatCase& c : scalars) {
+        const auto [p, at] = withValue<openvdb::FloatGrid>(dir, c.grid, c.value);
+        EXPECT_EQ(expectInputError(p), p + ": grid '" + c.grid + "' holds " + c.text + " at voxel " +
+                                           coordText(at) + " (expected a finite number >= 0)");
+    }
+    // What a bake writes loads: zeros, and a normal rounded to half precision.
+    const auto [zero, at0] = withValue<openvdb::Vec3fGrid>(dir, "irradiance", openvdb::Vec3f(0.f));
+    EXPECT_NO_THROW(loadCache(zero));
+    const auto [half, at1] = withValue<openvdb::Vec3fGrid>(dir, "normal", openvdb::Vec3f(0.5774f, 0.5774f, 0.5774f));
+    EXPECT_NO_THROW(loadCache(half));
+}
+
+TEST(CacheIo, MetadataValuesOutOfRangeAreRefused) {
+    test::TempDir dir;
+    const double inf = std::numeric_limits<double>::infinity();
+    std::string p = rewriteMips(dir, "", nullptr, [&](openvdb::MetaMap& m) {
+        m.removeMeta("voxel_size");
+        m.insertMeta("voxel_size", openvdb::DoubleMetadata(inf));
+    });
+    EXPECT_EQ(expectInputError(p), p + ": metadata 'voxel_size' = inf (must be finite and > 0)");
+    p = rewriteMips(dir, "", nullptr, [&](openvdb::MetaMap& m) {
+        m.removeMeta("meters_per_unit");
+        m.insertMeta("meters_per_unit", openvdb::DoubleMetadata(std::nan("")));
+    });
+    EXPECT_EQ(expectInputError(p), p + ": metadata 'meters_per_unit' = nan (must be finite and > 0)");
+    p = rewriteMips(dir, "", nullptr, [&](openvdb::MetaMap& m) {
+        m.removeMeta("radius");
+        m.insertMeta("radius", openvdb::DoubleMetadata(-1.0));
+    });
+    EXPECT_EQ(expectInputError(p), p + ": metadata 'radius' = -1 (must be finite and >= 0)");
+}
+
+// OpenVDB reads the first of two grids of one name; the second was silently ignored.
+TEST(CacheIo, TwoGridsOfOneNameAreRefused) {
+    test::TempDir dir;
+    auto extra = openvdb::Vec3fGrid::create();
+    extra->setName("irradiance");
+    const std::string p = rewriteWith(dir, "", extra);
+    EXPECT_EQ(expectInputError(p), p + ": two grids are named 'irradiance' (a cache holds each grid once)");
+}
+
+// A flipped byte inside a compressed block passes the structure check (which reads the
+// chunks' headers, not their payload) and failed in OpenVDB with "Expected to decompress N
+// bytes, got -1 bytes": the message names the file and the grid.
+TEST(CacheIo, ACompressedBlockThatDoesNotDecompressNamesTheGrid) {
+    test::TempDir dir;
+    saveCache(cornellWithRandomValues(32), dir.path("a.vdb"));
+    const auto entries = checkVdbFileStructure(dir.path("a.vdb"));
+    const VdbGridEntry* g = findVdbGrid(entries, "irradiance");
+    ASSERT_TRUE(g);
+    std::string bytes;
+    {
+        std::ifstream in(dir.path("a.vdb"), std::ios::binary);
+        bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    // Flip bytes from the grid's end backwards (its last leaves' compressed values) until a
+    // load fails to decompress; every load must fail with an InputError or succeed.
+    const std::string p = dir.path("flipped.vdb");
+    std::string found;
+    for (uint64_t at = g->end - 1; at > g->begin && at + 400 > g->end && found.empty(); --at) {
+        std::string b = bytes;
+        b[at] = char(b[at] ^ 0xff);
+        std::ofstream(p, std::ios::binary) << b;
+        try {
+            loadCache(p);
+        } catch (const InputError& e) {
+            if (std::string(e.what()).find("decompress") != std::string::npos) found = e.what();
+        }
+    }
+    ASSERT_FALSE(found.empty()) << "no flipped byte in the last 400 of grid 'irradiance' failed to decompress";
+    EXPECT_EQ(found, p + ": grid 'irradiance' is corrupt (a compressed block does not decompress)");
+}
 }  // namespace
 }  // namespace vdb_bake

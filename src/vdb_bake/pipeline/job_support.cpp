@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "vdb_bake/pipeline/scene_job.h"
+#include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/memory_budget.h"
@@ -32,6 +33,16 @@ std::string vformat(const char* format, va_list args) {
     if (n > 0) std::vsnprintf(line.data(), line.size() + 1, format, again);
     va_end(again);
     return line;
+}
+
+// What input file @p in is to @p scene, for the message of an output that would replace it.
+std::string inputFileRole(const Scene& scene, const std::string& in) {
+    if (in == scene.sourcePath) return "the scene file";
+    std::string ext = std::filesystem::path(in).extension().string();
+    for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    if (ext == ".mtl") return "a material file (.mtl) of the scene";
+    if (isMeshExtension(in)) return "a mesh file of the scene";
+    return "a buffer file of the scene's glTF";  // buffers[].uri (gltf_lights.h), any name
 }
 
 }  // namespace
@@ -94,11 +105,14 @@ int jobThreads() {
 }
 
 void checkDistinctOutputs(const std::vector<OutputFile>& outputs) {
+    // Every pair, two of the same flag too (render -o a.png -o ./a.png): as resolved files
+    // (samePath), so a second name for the same file (./a.png, a symlink, a hard link) is caught.
     for (size_t i = 0; i < outputs.size(); ++i)
         for (size_t j = 0; j < i; ++j)
-            if (outputs[i].flag != outputs[j].flag)
-                checkNotOverwriting(outputs[i].path, outputs[i].flag, outputs[j].path,
-                                    "the " + outputs[j].flag + " output");
+            checkNotOverwriting(outputs[i].path, outputs[i].flag, outputs[j].path,
+                                "the " + outputs[j].flag + " output" +
+                                    (outputs[i].path == outputs[j].path ? std::string()
+                                                                        : " " + outputs[j].path));
 }
 
 void checkOutputExtension(const std::string& path, const std::string& flag, const char* extension,
@@ -113,10 +127,7 @@ void checkOutputExtension(const std::string& path, const std::string& flag, cons
 void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scene& scene) {
     for (const auto& o : outputs)
         for (const auto& in : scene.inputFiles)
-            checkNotOverwriting(o.path, o.flag, in,
-                                in == scene.sourcePath                     ? "the scene file"
-                                : std::filesystem::path(in).extension() == ".mtl" ? "a material file (.mtl) of the scene"
-                                                                           : "a mesh file of the scene");
+            checkNotOverwriting(o.path, o.flag, in, inputFileRole(scene, in));
     // Image textures are read while the bake or render runs (OIIO's TextureSystem loads tiles on
     // demand), so an output must not replace one either (render -o albedo.png of its own texture).
     for (const auto& m : scene.materials)

@@ -1,6 +1,7 @@
 #include "vdb_bake/pipeline/merge_job.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cinttypes>
 #include <cstdlib>
@@ -209,8 +210,13 @@ void validate(const MergeJobOptions& o, bool fileOptionsGiven) {
                 throw UsageError("merge: " + o.shards[i] + " is given twice" +
                                  (o.shards[i] == o.shards[j] ? "" : " (as " + o.shards[j] + ")"));
         checkNotOverwriting(o.output, "-o", o.shards[i], "an input shard");
+        checkNotOverwriting(o.statsPath, "--stats", o.shards[i], "an input shard");
     }
     if (!o.statsPath.empty()) checkNotOverwriting(o.statsPath, "--stats", o.output, "the -o output");
+    if (!o.scenePath.empty()) {
+        checkNotOverwriting(o.output, "-o", o.scenePath, "the --scene file");
+        checkNotOverwriting(o.statsPath, "--stats", o.scenePath, "the --scene file");
+    }
     if (o.partial) {
         if (o.mipLevels != 0)
             throw UsageError("--mip-levels: not with --partial (a partial merge writes a shard)");
@@ -255,6 +261,25 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// --stats over the scene the shards were baked from: refused by its path (as the shards name it,
+// from the current directory). With --partial the merge reads no scene, so it cannot know the
+// scene's meshes, material and buffer files: an existing --stats file with the extension of one
+// of them is refused as well (the full merge checks them against the loaded scene).
+void checkStatsAgainstShardScene(const MergeJobOptions& o, const ShardHeader& h) {
+    if (o.statsPath.empty()) return;
+    if (o.scenePath.empty()) checkNotOverwriting(o.statsPath, "--stats", h.sceneFile, "the shards' scene file");
+    if (!o.partial) return;
+    std::string ext = std::filesystem::path(o.statsPath).extension().string();
+    for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    static const char* const kSceneFiles[] = {".obj", ".mtl", ".ply", ".gltf", ".glb", ".bin", ".vdb", ".vdbshard"};
+    std::error_code ec;
+    if (std::find(std::begin(kSceneFiles), std::end(kSceneFiles), ext) != std::end(kSceneFiles) &&
+        std::filesystem::exists(o.statsPath, ec))
+        throw UsageError("--stats: " + o.statsPath + " exists and is a " + ext +
+                         " file, not a stats file (a partial merge reads no scene, so it cannot tell "
+                         "whether it is one of the scene's files); name the stats .json");
+}
+
 MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
                            const JobReport& report, Clock::time_point t0) {
     MergeJobResult res;
@@ -265,6 +290,7 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
     auto t = Clock::now();
     const std::vector<Input> in = checkInputs(o);
     const ShardHeader& h = in.front().header;
+    checkStatsAgainstShardScene(o, h);
     st.shards = in.size();
     st.photons = h.photons;
     for (const Input& x : in) {
@@ -318,7 +344,7 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         vo.mipLevels = o.mipLevels;
         vo.file = o.file;
         vo.output = o.output;
-        checkOutputsAgainstScene({{o.output, "-o"}}, scene);
+        checkOutputsAgainstScene({{o.output, "-o"}, {o.statsPath, "--stats"}}, scene);
         checkMipLevels(vo, scene);
         const LightSet lights(scene);
         // The voxelize job's estimate (voxelization, MIP levels, the cache write) plus the

@@ -1,7 +1,10 @@
 #include "vdb_bake/scene/gltf_lights.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <vector>
@@ -254,6 +257,40 @@ struct Walker {
     const std::string& path() const { return r.path; }
 };
 
+// %XX escapes decoded (a URI's reserved characters, RFC 3986); the text as it is when one is
+// malformed.
+std::string percentDecoded(const std::string& s) {
+    std::string out;
+    for (size_t i = 0; i < s.size(); ++i) {
+        if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+            std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+            out += char(std::stoi(s.substr(i + 1, 2), nullptr, 16));
+            i += 2;
+        } else {
+            out += s[i];
+        }
+    }
+    return out;
+}
+
+// The external buffers (`buffers[].uri` that is not a data URI) as files of the scene
+// (Scene::inputFiles): Assimp reads them, so no output may replace one. The URI as written and
+// percent-decoded, relative to the glTF file's directory.
+void addExternalBuffers(const std::string& path, const json& root, Scene& scene) {
+    if (!root.contains("buffers") || !root["buffers"].is_array()) return;
+    const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+    for (const json& b : root["buffers"]) {
+        if (!b.is_object() || !b.contains("uri") || !b["uri"].is_string()) continue;
+        const std::string uri = b["uri"].get<std::string>();
+        if (uri.empty() || uri.rfind("data:", 0) == 0) continue;
+        for (const std::string& u : {uri, percentDecoded(uri)}) {
+            const std::string file = (dir / u).string();
+            if (std::find(scene.inputFiles.begin(), scene.inputFiles.end(), file) == scene.inputFiles.end())
+                scene.inputFiles.push_back(file);
+        }
+    }
+}
+
 }  // namespace
 
 void readGltfLightsAndCameras(const std::string& path, const glm::dmat4& transform, Scene& scene) {
@@ -271,6 +308,7 @@ void readGltfLightsAndCameras(const std::string& path, const glm::dmat4& transfo
     }
     if (!root.is_object()) throw InputError(path + ": invalid glTF JSON: the top level is not an object");
     const Reader r{path};
+    addExternalBuffers(path, root, scene);
     if (!root.contains("nodes") || !root["nodes"].is_array()) return;
     const json& nodes = root["nodes"];
     std::vector<size_t> roots;

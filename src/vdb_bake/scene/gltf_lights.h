@@ -46,6 +46,9 @@ std::string gltfJsonText(const std::string& path);
 /// outside (0, pi)) or a node hierarchy with a cycle. An orthographic camera is skipped with a
 /// note in Scene::importNotes; a light's `range` is ignored (noted too: vdb_bake's lights fall
 /// off as 1/d^2 to any distance).
+/// Also appends the files of the glTF's external buffers (`buffers[].uri`, as written and
+/// percent-decoded, relative to @p path's directory) to Scene::inputFiles, so that no output
+/// replaces one.
 void readGltfLightsAndCameras(const std::string& path, const glm::dmat4& transform, Scene& scene);
 
 }  // namespace vdb_bake

@@ -421,6 +421,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     scene.sourcePath = path;
     scene.inputFiles.push_back(path);
     scene.inputFiles.insert(scene.inputFiles.end(), mtlFiles.begin(), mtlFiles.end());
+    // A glTF's external buffers (.bin), found by readGltfLightsAndCameras.
+    scene.inputFiles.insert(scene.inputFiles.end(), gltfLights.inputFiles.begin(), gltfLights.inputFiles.end());
     scene.importNotes = std::move(objNotes);
     std::vector<unsigned> uvSet;  // per material: the UV set its texture reads
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {

@@ -1,5 +1,6 @@
 #include "vdb_bake/scene/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -160,6 +161,27 @@ std::string num(double v) {
     std::snprintf(buf, sizeof buf, "%.3g", v);
     return buf;
 }
+
+// A limit as the scene holds its values: a float, so a value given as exactly the limit (1e30,
+// read as a double and checked against it by the scene readers) is within it after rounding
+// to float (1e30f is 1.0000000150e30).
+/// Largest mean irradiance (the largest channel of the total emitted power over the surface
+/// area), W/m^2. An emitter at the largest radiance, kMaxEmission, has an exitance of pi * 1e30
+/// W/m^2, so a scene of such emitters passes; float's 3.4e38 then leaves a cluster 3e6 times
+/// brighter than the mean (a kernel-limited peak is at most ~ area / (pi h^2) times the mean).
+/// Beyond that the cache write refuses the irradiance grid (vdbio/cache_io.cpp).
+constexpr double kMaxMeanIrradiance = 1e32;
+
+double floatLimit(double limit) { return double(float(limit)); }
+
+// @p v for a message saying it is beyond @p limit: with the digits that tell it from the
+// limit (1.0001e30 is not printed as the limit's "1e+30").
+std::string beyond(double v, double limit) {
+    if (num(v) != num(limit)) return num(v);
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
 }  // namespace
 
 glm::dvec3 totalEmittedPower(const Scene& scene) {
@@ -191,8 +213,8 @@ void checkSceneLimits(const Scene& scene) {
     for (const Material& m : scene.materials)
         for (int k = 0; k < 3; ++k) {
             const double e = m.emission[k];
-            if (!std::isfinite(e) || e < 0 || e > kMaxEmission)
-                throw InputError(file + ": material '" + m.name + "': emission " + num(e) +
+            if (!std::isfinite(e) || e < 0 || e > floatLimit(kMaxEmission))
+                throw InputError(file + ": material '" + m.name + "': emission " + beyond(e, kMaxEmission) +
                                  " is not a radiance in [0, " + num(kMaxEmission) + "] W/(sr m^2)");
             if (!std::isfinite(m.albedo[k]))
                 throw InputError(file + ": material '" + m.name + "': albedo is not finite");
@@ -205,8 +227,8 @@ void checkSceneLimits(const Scene& scene) {
             if (!std::isfinite(l.position[k]) || std::abs(l.position[k]) > kMaxWorldCoordinate)
                 throw InputError(where + "position must be finite and within " +
                                  kMaxWorldCoordinateText + " world units");
-            if (!std::isfinite(l.power[k]) || l.power[k] < 0 || l.power[k] > kMaxTotalPower)
-                throw InputError(where + "power " + num(l.power[k]) + " is not in [0, " +
+            if (!std::isfinite(l.power[k]) || l.power[k] < 0 || l.power[k] > floatLimit(kMaxTotalPower))
+                throw InputError(where + "power " + beyond(l.power[k], kMaxTotalPower) + " is not in [0, " +
                                  num(kMaxTotalPower) + "] W");
         }
     }
@@ -227,8 +249,8 @@ void checkSceneLimits(const Scene& scene) {
     auto checkAmount = [&](const glm::vec3& v, double limit, const std::string& where,
                            const char* what, const char* unit) {
         for (int k = 0; k < 3; ++k)
-            if (!std::isfinite(v[k]) || v[k] < 0 || v[k] > limit)
-                throw InputError(where + what + " " + num(v[k]) + " is not in [0, " + num(limit) +
+            if (!std::isfinite(v[k]) || v[k] < 0 || v[k] > floatLimit(limit))
+                throw InputError(where + what + " " + beyond(v[k], limit) + " is not in [0, " + num(limit) +
                                  "] " + unit);
     };
     for (size_t i = 0; i < scene.spotLights.size(); ++i) {
@@ -252,9 +274,21 @@ void checkSceneLimits(const Scene& scene) {
                 "W/(sr m^2)");
     const glm::dvec3 p = totalEmittedPower(scene);
     for (int k = 0; k < 3; ++k)
-        if (!(p[k] <= kMaxTotalPower))
-            throw InputError(file + ": the lights emit " + num(p[k]) + " W in total, more than " +
+        if (!(p[k] <= floatLimit(kMaxTotalPower)))
+            throw InputError(file + ": the lights emit " + beyond(p[k], kMaxTotalPower) + " W in total, more than " +
                              num(kMaxTotalPower) + " W (lower the emission or the scene's scale)");
+    // The cache holds irradiance as float (at most 3.4e38 W/m^2): the mean irradiance, the total
+    // power over the surface area, is bounded (kMaxMeanIrradiance) so that a cluster far
+    // brighter than the mean still fits (a 1e27 W light in a sub-micron scene baked Inf).
+    double area = 0.0;  // m^2
+    for (size_t t = 0; t < scene.triangleCount(); ++t) area += 0.5 * glm::length(scene.geometricNormal(t));
+    area *= scene.metersPerUnit * scene.metersPerUnit;
+    const double power = std::max({p.x, p.y, p.z});
+    if (area > 0.0 && !(power / area <= kMaxMeanIrradiance))
+        throw InputError(file + ": the lights' " + num(power) + " W over the scene's " + num(area) +
+                         " m^2 of surface is a mean irradiance of " + num(power / area) + " W/m^2, more than " +
+                         num(kMaxMeanIrradiance) + " (irradiance is stored as float; lower the power or "
+                         "enlarge the scene)");
 }
 
 }  // namespace vdb_bake

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <limits.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -93,10 +94,28 @@ void checkWritable(const std::string& path) {
         throw InputError(path + ": directory '" + dir.string() + "' is not writable");
 }
 
-bool samePath(const std::string& a, const std::string& b) {
+namespace {
+
+// @p p resolved as far as it exists (symlinks, "..", "."), the rest lexically normalised; the
+// lexically normalised absolute path when even that fails.
+fs::path resolvedPath(const std::string& p) {
     std::error_code ec;
-    if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
-    return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec) && !ec;
+    // Absolute first: weakly_canonical leaves a relative path none of whose parts exists as it
+    // is ("a.png"), while "./a.png" becomes /cwd/a.png.
+    const fs::path abs = fs::absolute(p, ec);
+    if (ec) return fs::path(p).lexically_normal();
+    fs::path r = fs::weakly_canonical(abs, ec);
+    return ec ? abs.lexically_normal() : r;
+}
+
+}  // namespace
+
+bool samePath(const std::string& a, const std::string& b) {
+    if (a == b) return true;
+    struct stat sa, sb;
+    if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)
+        return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;  // hard links, symlinks too
+    return resolvedPath(a) == resolvedPath(b);
 }
 
 void checkNotOverwriting(const std::string& output, const std::string& flag,
@@ -105,11 +124,52 @@ void checkNotOverwriting(const std::string& output, const std::string& flag,
         throw UsageError(flag + ": " + output + " is also " + what);
 }
 
+std::optional<long> staleTempPid(const std::string& finalName, const std::string& name, size_t maxName) {
+    const fs::path p(finalName);
+    const std::string stem = p.stem().string(), ext = p.extension().string();
+    if (name.size() < 1 + 4 + 3 + ext.size() || name[0] != '.' ||
+        name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+        return std::nullopt;
+    const std::string body = name.substr(1, name.size() - 1 - ext.size());  // NAME.tmpPID-N
+    const size_t tmp = body.rfind(".tmp");
+    if (tmp == std::string::npos) return std::nullopt;
+    const std::string head = body.substr(0, tmp), tail = body.substr(tmp + 4);
+    const size_t dash = tail.find('-');
+    if (dash == std::string::npos || dash == 0 || dash + 1 == tail.size() || dash > 9 ||
+        tail.find_first_not_of("0123456789-") != std::string::npos ||
+        tail.find('-', dash + 1) != std::string::npos)
+        return std::nullopt;
+    // NAME is the output's stem, or (in a name of the longest length) a shortened stem.
+    if (head != stem && !(name.size() == maxName && stem.compare(0, head.size(), head) == 0))
+        return std::nullopt;
+    return std::stol(tail.substr(0, dash));
+}
+
+void removeStaleTempFiles(const std::string& finalPath) {
+    const fs::path p(finalPath);
+    const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+    const std::string finalName = p.filename().string();
+    const size_t maxName = maxNameLength(dir);
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        const std::optional<long> pid = staleTempPid(finalName, name, maxName);
+        if (!pid || *pid <= 0 || *pid == long(::getpid())) continue;
+        // kill(pid, 0): ESRCH = no such process. EPERM (alive, another user's) keeps the file.
+        if (::kill(pid_t(*pid), 0) == 0 || errno != ESRCH) continue;
+        struct stat st;
+        if (::lstat(it->path().c_str(), &st) == 0 && S_ISREG(st.st_mode)) ::unlink(it->path().c_str());
+    }
+}
+
 AtomicOutput::AtomicOutput(std::string finalPath, const Interrupter* interrupter)
     : mFinalPath(std::move(finalPath)), mInterrupter(interrupter) {
     checkWritable(mFinalPath);
     const fs::path p(mFinalPath);
     const fs::path dir = p.parent_path();
+    // A run killed while it wrote this output (SIGKILL, a power cut: no handler ran) left its
+    // temporary file; it is removed now, if the process that wrote it is gone.
+    removeStaleTempFiles(mFinalPath);
     // ".NAME.tmpPID-N.EXT": hidden, unique within the process, extension last (image writers
     // pick the format from it). NAME is shortened so a legal final name of NAME_MAX bytes
     // still gets a legal temporary name.

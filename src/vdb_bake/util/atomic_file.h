@@ -94,6 +94,18 @@ void writeOutput(const std::string& path, const Interrupter* interrupter, Output
     out.commit();
 }
 
+/// When @p name (a file name in the directory of output @p finalName) is an AtomicOutput's
+/// temporary file for that output, ".STEM.tmpPID-N.EXT", the PID of the process that made it.
+/// @p maxName: the directory's longest file name (a shortened STEM is matched only in names of
+/// that length).
+std::optional<long> staleTempPid(const std::string& finalName, const std::string& name, size_t maxName);
+
+/// Removes the temporary files of output @p finalPath (staleTempPid) whose process no longer
+/// exists on this machine: what a run killed by SIGKILL (or a crash) left. The AtomicOutput
+/// constructor calls it, so the next write of the same output cleans up. A temporary file of
+/// a live process (or one whose PID was reused) is kept.
+void removeStaleTempFiles(const std::string& finalPath);
+
 /// Deletes the temporary file of every AtomicOutput that is neither committed nor destroyed.
 /// Async-signal-safe (one unlink() per pending file, no locks, no allocation): for the CLI's
 /// signal handler and interrupt watchdog (tools/vdb_bake/signals.h), which exit without
@@ -113,8 +125,10 @@ void writeFileAtomic(const std::string& path, std::string_view contents,
 /// permission, it names a directory, or it exists and is not a regular file).
 void checkWritable(const std::string& path);
 
-/// True when @p a and @p b name the same file (the same inode if both exist, else the same
-/// canonical path), so an output would overwrite an input.
+/// True when @p a and @p b name the same file: the same device and inode when both exist (so
+/// symlinks and hard links too), else the same path once resolved (symlinks of the part that
+/// exists followed, the rest lexically normalised, absolute), so an output would overwrite an
+/// input or another output.
 bool samePath(const std::string& a, const std::string& b);
 
 /// Throws UsageError "@p flag: @p output is also @p what" when @p output names the same file as

@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <openvdb/io/File.h>
@@ -281,10 +283,18 @@ void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers, con
     using FLeaf = openvdb::FloatTree::LeafNodeType;
     using VLeaf = openvdb::Vec3fTree::LeafNodeType;
     // --half (CacheWriteOptions::half): every grid but the weights, each checked as it is written.
+    // Irradiance beyond float (a light too strong for the scene's size: the sums are exact, their
+    // conversion to float is not) is refused as it is written, whatever the precision.
     auto check = [&](const openvdb::GridBase& g) -> VdbGridWriter::Check {
-        if (!half || g.getName().rfind("weight", 0) == 0) return {};
         const std::string name = g.getName();
-        return [&path, name](float m) { checkHalf(path, name, m); };
+        const bool irradiance = name.rfind("irradiance", 0) == 0;
+        if (!irradiance && (!half || name.rfind("weight", 0) == 0)) return {};
+        return [&path, name, irradiance, half](float m) {
+            if (irradiance && !(m <= std::numeric_limits<float>::max()))
+                throw InputError(path + ": cannot write: grid '" + name + "' holds irradiance beyond float's "
+                                 "3.4e38 W/m^2 (lower the lights' power or enlarge the scene)");
+            if (half) checkHalf(path, name, m);
+        };
     };
 
     {
@@ -421,7 +431,15 @@ namespace {
 struct GridSource {
     CheckedVdbFile& file;
     openvdb::GridPtrVecPtr headers;
-    explicit GridSource(CheckedVdbFile& f) : file(f), headers(f.gridMetadata()) {}
+    explicit GridSource(CheckedVdbFile& f) : file(f), headers(f.gridMetadata()) {
+        // OpenVDB reads the first of two grids of one name (readGrid): the other would be
+        // silently ignored, so a file holding two is not a cache vdb_bake wrote.
+        std::set<std::string> names;
+        for (const auto& g : *headers)
+            if (!names.insert(g->getName()).second)
+                throw InputError(file.path() + ": two grids are named '" + conciseMessage(g->getName(), 60) +
+                                 "' (a cache holds each grid once)");
+    }
 
     // Grid @p name of type GridT: its header, or with @p tree the grid with its tree.
     template <typename GridT>
@@ -439,6 +457,34 @@ struct GridSource {
         throw InputError(file.path() + ": grid '" + name + "' is missing");
     }
 };
+
+// The values a cache's layer grids may hold (docs/CACHE_FORMAT.md, "What a load refuses"):
+// irradiance, weights and areas finite and >= 0, normals of unit length. A written normal is a
+// float (or with --half a half) rounding of a unit vector, within 1e-3 of length 1: 1e-2 is the
+// tolerance.
+bool nonNegative(float v) { return v >= 0.f && v <= std::numeric_limits<float>::max(); }
+bool nonNegative3(const openvdb::Vec3f& v) { return nonNegative(v[0]) && nonNegative(v[1]) && nonNegative(v[2]); }
+bool unitNormal(const openvdb::Vec3f& n) {
+    const float l2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    return l2 >= 0.98f && l2 <= 1.02f;  // NaN fails both
+}
+
+std::string valueText(float v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", double(v));
+    return buf;
+}
+std::string valueText(const openvdb::Vec3f& v) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "(%.9g, %.9g, %.9g)", double(v[0]), double(v[1]), double(v[2]));
+    return buf;
+}
+
+std::string metaText(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
 
 // The cluster counts of one level: an int32 grid in cache_format 1 (files without the key), a
 // float grid of whole numbers from cache_format 2 on. Returned as the int32 grid readLevel walks.
@@ -513,23 +559,34 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
         inLayer.erase(std::remove_if(inLayer.begin(), inLayer.end(),
                                      [&](size_t v) { return offsets[v] + size_t(k) >= offsets[v + 1]; }),
                       inLayer.end());
-        auto copy = [&](auto grid, auto field) {
+        // Copies a grid's values into the clusters, checking each as it is copied (no second
+        // pass over the data): @p valid says whether a value is one vdb_bake writes.
+        auto copy = [&](auto grid, auto field, auto valid, const char* expected) {
             auto acc = grid->getConstAccessor();
             for (size_t v : inLayer) {
-                if (!acc.probeValue(voxels[v], field(clusters[offsets[v] + size_t(k)])))
+                auto& value = field(clusters[offsets[v] + size_t(k)]);
+                if (!acc.probeValue(voxels[v], value))
                     throw InputError(path + ": voxel " + coordStr(voxels[v]) + " lacks cluster " +
                                      std::to_string(k) + " in the layer-" + std::to_string(k) +
                                      (level.empty() ? "" : " " + level.substr(1)) + " grids");
+                if (!valid(value))
+                    throw InputError(path + ": grid '" + grid->getName() + "' holds " + valueText(value) +
+                                     " at voxel " + coordStr(voxels[v]) + " (" + expected + ")");
             }
         };
         auto vec3 = [&](const char* n) { return grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", true); };
         auto scalar = [&](const char* n) { return grids.require<openvdb::FloatGrid>(n + s, "float", true); };
-        copy(vec3("normal"), [](Cluster& c) -> openvdb::Vec3f& { return c.normal; });
-        copy(vec3("irradiance"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[0]; });
-        copy(vec3("irradiance_back"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[1]; });
-        copy(scalar("weight"), [](Cluster& c) -> float& { return c.weight[0]; });
-        copy(scalar("weight_back"), [](Cluster& c) -> float& { return c.weight[1]; });
-        copy(scalar("area"), [](Cluster& c) -> float& { return c.area; });
+        constexpr const char* kAmount = "expected a finite number >= 0";
+        constexpr const char* kAmounts = "expected finite numbers >= 0";
+        copy(vec3("normal"), [](Cluster& c) -> openvdb::Vec3f& { return c.normal; }, unitNormal,
+             "expected a unit normal");
+        copy(vec3("irradiance"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[0]; },
+             nonNegative3, kAmounts);
+        copy(vec3("irradiance_back"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[1]; },
+             nonNegative3, kAmounts);
+        copy(scalar("weight"), [](Cluster& c) -> float& { return c.weight[0]; }, nonNegative, kAmount);
+        copy(scalar("weight_back"), [](Cluster& c) -> float& { return c.weight[1]; }, nonNegative, kAmount);
+        copy(scalar("area"), [](Cluster& c) -> float& { return c.area; }, nonNegative, kAmount);
     }
 
     OctreeCache cache(voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
@@ -566,7 +623,15 @@ OctreeCache loadCache(const std::string& path) {
     if (layers < 0 || layers > 1024)
         throw InputError(path + ": metadata 'cluster_layers' = " + std::to_string(layers) +
                          " is out of range");
-    if (!(info.voxelSize > 0.0)) throw InputError(path + ": metadata 'voxel_size' must be > 0");
+    if (!(info.voxelSize > 0.0 && std::isfinite(info.voxelSize)))
+        throw InputError(path + ": metadata 'voxel_size' = " + metaText(info.voxelSize) +
+                         " (must be finite and > 0)");
+    if (!(info.metersPerUnit > 0.0 && std::isfinite(info.metersPerUnit)))
+        throw InputError(path + ": metadata 'meters_per_unit' = " + metaText(info.metersPerUnit) +
+                         " (must be finite and > 0)");
+    if (!(info.radius >= 0.0 && std::isfinite(info.radius)))
+        throw InputError(path + ": metadata 'radius' = " + metaText(info.radius) +
+                         " (must be finite and >= 0)");
     // Files written before 'cache_format' existed are format 1 (int32 cluster counts).
     const int format = (*meta)["cache_format"] ? requireMeta<int32_t>(path, *meta, "cache_format") : 1;
     if (format < 1 || format > kCacheFormat)

@@ -1,5 +1,6 @@
 #include "vdb_bake/vdbio/vdb_file.h"
 
+#include <cctype>
 #include <cerrno>
 #include <cinttypes>
 #include <cstring>
@@ -7,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <set>
 #include <streambuf>
 
@@ -316,6 +318,19 @@ uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, cons
     return uint64_t(end);
 }
 
+namespace {
+
+// OpenVDB's message for a compressed chunk that does not decompress (io/Compression.cc: Blosc's
+// "expected to decompress N bytes, got -1 bytes", zlib's "failed to decompress data"): the
+// structure check (vdb_file_check.h) checks a volume grid's chunk headers, not its payload.
+bool isDecompressFailure(const std::string& what) {
+    std::string w = what;
+    for (char& ch : w) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    return w.find("decompress") != std::string::npos;
+}
+
+}  // namespace
+
 template <typename Fn>
 auto CheckedVdbFile::guarded(Fn&& fn) {
     try {
@@ -348,7 +363,16 @@ CheckedVdbFile::~CheckedVdbFile() {
 }
 
 openvdb::GridPtrVecPtr CheckedVdbFile::grids() {
-    return guarded([&] { return mFile.getGrids(); });
+    try {
+        return mFile.getGrids();
+    } catch (const std::exception& e) {
+        if (!isDecompressFailure(e.what()))
+            throw InputError(mPath + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
+    }
+    // Which grid: read them one by one (grid() names the one that fails).
+    auto all = std::make_shared<openvdb::GridPtrVec>();
+    for (const VdbGridEntry& g : mEntries) all->push_back(grid(g.name));
+    return all;
 }
 
 openvdb::GridPtrVecPtr CheckedVdbFile::gridMetadata() {
@@ -359,6 +383,9 @@ openvdb::GridBase::Ptr CheckedVdbFile::grid(const std::string& name) {
     try {
         return mFile.readGrid(name);
     } catch (const std::exception& e) {
+        if (isDecompressFailure(e.what()))
+            throw InputError(mPath + ": grid '" + conciseMessage(name, 60) +
+                             "' is corrupt (a compressed block does not decompress)");
         throw InputError(mPath + ": cannot read grid '" + name + "' (" + conciseMessage(e.what()) + ")");
     }
 }

@@ -1,0 +1,83 @@
+"""Outputs over inputs and values read from caches (issue #28), from Python: the same refusal,
+with the same one-line message, as the CLI for the same input (the module goes through the
+same jobs)."""
+import math
+import os
+import struct
+import subprocess
+
+import pytest
+
+import vdb_bake
+
+
+def cli_error(cli, *args):
+    run = subprocess.run([cli, *args], capture_output=True, text=True)
+    assert run.returncode != 0
+    line = run.stderr.strip().splitlines()[-1]
+    assert line.startswith("vdb_bake: error: "), line
+    return line[len("vdb_bake: error: "):]
+
+
+def write_gltf(directory, name, bin_name):
+    """A lit triangle whose positions are in the external buffer bin_name."""
+    (directory / bin_name).write_bytes(struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0))
+    (directory / name).write_text(
+        '{"asset": {"version": "2.0"},'
+        ' "buffers": [{"uri": "%s", "byteLength": 36}],'
+        ' "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],'
+        ' "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",'
+        '   "min": [0, 0, 0], "max": [1, 1, 0]}],'
+        ' "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],'
+        ' "extensionsUsed": ["KHR_lights_punctual"],'
+        ' "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 500}]}},'
+        ' "nodes": [{"mesh": 0}, {"extensions": {"KHR_lights_punctual": {"light": 0}},'
+        '   "translation": [0.2, 0.2, 1]}],'
+        ' "scenes": [{"nodes": [0, 1]}], "scene": 0}' % bin_name)
+    return str(directory / name)
+
+
+def test_a_gltf_buffer_is_an_input(cli, tmp_path):
+    gltf = write_gltf(tmp_path, "t.gltf", "data.vdb")
+    buffer = str(tmp_path / "data.vdb")
+    before = open(buffer, "rb").read()
+    scene = vdb_bake.Scene.load(gltf)
+    with pytest.raises(vdb_bake.UsageError) as e:
+        vdb_bake.bake(scene, photons=1000, resolution=16, output=buffer)
+    assert str(e.value) == cli_error(cli, "bake", gltf, "-o", buffer, "--photons", "1000", "--resolution", "16")
+    assert str(e.value) == "-o: " + buffer + " is also a buffer file of the scene's glTF"
+    with pytest.raises(vdb_bake.UsageError) as e:
+        vdb_bake.bake(scene, photons=1000, resolution=16, stats=buffer)
+    assert str(e.value) == "--stats: " + buffer + " is also a buffer file of the scene's glTF"
+    assert open(buffer, "rb").read() == before
+    assert sorted(os.listdir(tmp_path)) == ["data.vdb", "t.gltf"]
+
+
+def test_two_names_of_one_output_are_refused(cli, cornell_scene, tmp_path):
+    a, again = str(tmp_path / "a.png"), str(tmp_path / "." / "a.png")
+    with pytest.raises(vdb_bake.UsageError) as e:
+        vdb_bake.render(cornell_scene, mode="path", spp=1, width=8, height=8, output=[a, again])
+    assert str(e.value) == cli_error(cli, "render", cornell_scene.source, "--mode", "path", "--spp", "1",
+                                     "--width", "8", "--height", "8", "-o", a, "-o", again)
+    assert str(e.value) == "-o: " + again + " is also the -o output " + a
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_cache_with_nan_irradiance_is_refused(cli, cornell_scene, tmp_path):
+    openvdb = pytest.importorskip("pyopenvdb")
+    good = str(tmp_path / "c.vdb")
+    vdb_bake.bake(cornell_scene, photons=2000, resolution=16, output=good)
+    grids, meta = openvdb.readAll(good)
+    for g in grids:
+        if g.name == "irradiance":
+            ijk = next(g.citerOnValues())["min"]
+            g.getAccessor().setValueOn(ijk, (math.nan, 0.0, 0.0))
+    bad = str(tmp_path / "bad.vdb")
+    openvdb.write(bad, grids=grids, metadata=meta)
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.Cache.load(bad)
+    assert str(e.value) == cli_error(cli, "render", cornell_scene.source, "--cache", bad, "-o",
+                                     str(tmp_path / "i.png"), "--width", "8", "--height", "8")
+    assert str(e.value) == "%s: grid 'irradiance' holds (nan, 0, 0) at voxel (%d, %d, %d) " \
+                           "(expected finite numbers >= 0)" % ((bad,) + tuple(ijk))
+    vdb_bake.Cache.load(good)  # the unmodified cache loads
