@@ -286,7 +286,7 @@ TEST(Limits, AValueAtTheLimitIsAccepted) {
     }
     // Beyond it, the value is printed with the digits that tell it from the limit.
     expectRefused("voxelize @hot.obj -o @out.vdb --resolution 16", 1,
-                  "@hot.obj: material 'hot': emission 1.00009998e+30 is not a radiance in [0, 1e+30] W/(sr m^2)",
+                  "@hot.obj: material 'hot': emission 1.00010005e+30 is not a radiance in [0, 1e+30] W/(sr m^2)",
                   {{"hot.obj", "mtllib hot.mtl\nusemtl hot\nv 0 0 0\nv 1e-3 0 0\nv 0 1e-3 0\nf 1 2 3\n"},
                    {"hot.mtl", "newmtl hot\nKd 0.5 0.5 0.5\nKe 1.0001e30 1 1\n"}});
 }

@@ -54,7 +54,7 @@ def test_a_gltf_buffer_is_an_input(cli, tmp_path):
 
 
 def test_two_names_of_one_output_are_refused(cli, cornell_scene, tmp_path):
-    a, again = str(tmp_path / "a.png"), str(tmp_path / "." / "a.png")
+    a, again = str(tmp_path / "a.png"), str(tmp_path) + "/./a.png"  # pathlib would drop the "."
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.render(cornell_scene, mode="path", spp=1, width=8, height=8, output=[a, again])
     assert str(e.value) == cli_error(cli, "render", cornell_scene.source, "--mode", "path", "--spp", "1",
@@ -68,6 +68,9 @@ def test_a_cache_with_nan_irradiance_is_refused(cli, cornell_scene, tmp_path):
     good = str(tmp_path / "c.vdb")
     vdb_bake.bake(cornell_scene, photons=2000, resolution=16, output=good)
     grids, meta = openvdb.readAll(good)
+    # pyopenvdb writes a Python int as int32 metadata unless it needs 64 bits, and the cache's
+    # photons and seed are int64: values beyond 2^31 keep their type (the load does not use them).
+    meta["photons"], meta["seed"] = 2**40, 2**40 + 1
     for g in grids:
         if g.name == "irradiance":
             ijk = next(g.citerOnValues())["min"]
