@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (clang, ASan+UBSan, build-fuzz/) and runs each for a bounded time.
+# Builds the libFuzzer targets (clang, ASan+UBSan, in build-asan/: scripts/asan-build.sh) and runs
+# each for a bounded time.
 # Usage: scripts/fuzz.sh [TARGET...]   (default: scene_json mesh_import cache_load)
 #   FUZZ_SECONDS=60   seconds per target (run longer for a real campaign: FUZZ_SECONDS=3600)
 #   FUZZ_JOBS=1       parallel fuzzing processes per target (libFuzzer -fork)
@@ -15,15 +16,10 @@ SECONDS_PER_TARGET=${FUZZ_SECONDS:-60}
 JOBS=${FUZZ_JOBS:-1}
 TARGETS=("$@")
 [ ${#TARGETS[@]} -eq 0 ] && TARGETS=(scene_json mesh_import cache_load)
-export CCACHE_BASEDIR="$PWD"
-export CCACHE_NOHASHDIR=true
-# The UBSan ignore list is passed by a relative path ccache does not read: hash its contents.
-export CCACHE_EXTRAFILES="$PWD/tests/sanitize/ubsan_ignore.txt"
-
-cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_FUZZ=ON -DVDB_BAKE_BUILD_TESTS=OFF \
-  -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
-cmake --build build-fuzz --parallel "$(nproc)" --target "${TARGETS[@]/#/fuzz_}"
+# The targets link the objects of the ASan+UBSan suite's build (build-asan/, compiled with libFuzzer's
+# coverage instrumentation too): after scripts/sanitize.sh asan only the fuzz targets are built.
+scripts/asan-build.sh "${TARGETS[@]/#/fuzz_}"
+FUZZ_BIN=build-asan/tests/fuzz
 
 export ASAN_OPTIONS="detect_leaks=0:halt_on_error=1"  # leak checks run in scripts/sanitize.sh
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
@@ -39,7 +35,7 @@ for t in "${TARGETS[@]}"; do
   log="build-fuzz/fuzz_$t.log"
   if [ -n "${FUZZ_RUNS:-}" ]; then echo "fuzz: $t for $FUZZ_RUNS inputs"; else echo "fuzz: $t for ${SECONDS_PER_TARGET}s"; fi
   t0=$SECONDS
-  if build-fuzz/tests/fuzz/fuzz_"$t" "build-fuzz/corpus/$t" "tests/fuzz/corpus/$t" \
+  if "$FUZZ_BIN"/fuzz_"$t" "build-fuzz/corpus/$t" "tests/fuzz/corpus/$t" \
        "${LIMIT_ARGS[@]}" -timeout=20 -rss_limit_mb=2048 -max_len=262144 \
        -print_final_stats=1 "${FORK_ARGS[@]}" \
        -artifact_prefix="build-fuzz/artifacts/$t-" >"$log" 2>&1; then

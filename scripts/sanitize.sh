@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Builds vdb_bake under sanitizers (-O1 -g1: line tables for the stack traces, no variable info,
-# which cut the build by a quarter; only the CLI and the test binary) and runs tests:
-#   asan: the whole gtest suite (unit and CLI tests; the CLI is instrumented too) under
-#         AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan/
+# which cut the build by a quarter; only the CLI and the test binary; unity builds) and runs tests:
+#   asan: the whole suite (unit and CLI tests; the CLI is instrumented too) under
+#         AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan/, built by clang through
+#         scripts/asan-build.sh, whose objects the fuzz targets (scripts/fuzz.sh) link too
 #   tsan: the multi-threaded bake/render/voxelize tests and the determinism tests under
-#         ThreadSanitizer, in build-tsan/ (small sizes), with a TSan-built libtbb from Debian's
-#         own oneTBB source (scripts/tsan-tbb.sh) so TBB's fork/join edges are visible
+#         ThreadSanitizer, in build-tsan/ (small sizes; the test binary holds only their files,
+#         tests/CMakeLists.txt), with a TSan-built libtbb from Debian's own oneTBB source
+#         (scripts/tsan-tbb.sh) so TBB's fork/join edges are visible
 # Usage: scripts/sanitize.sh [asan|tsan|all]   (default all). Exit status non-zero on a finding.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,15 +16,8 @@ export CCACHE_BASEDIR="$PWD"
 export CCACHE_NOHASHDIR=true
 JOBS=$(nproc)
 
-configure_and_build() {  # dir sanitizer
-  cmake -S . -B "$1" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_SANITIZE="$2" \
-    -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
-  cmake --build "$1" --parallel "$JOBS" --target vdb_bake vdb_bake_tests
-}
-
 run_asan() {
-  configure_and_build build-asan address,undefined
+  scripts/asan-build.sh vdb_bake vdb_bake_tests
   # detect_leaks stays on: the suite is leak-clean with Debian's OpenVDB/TBB/Embree.
   # new_delete_type_mismatch=0: Debian's OpenImageIO 2.4 frees its TextureSystem with a sized
   # delete of the wrong size inside the library (TextureSystem::destroy; scene/texture.cpp calls
@@ -42,7 +37,10 @@ run_asan() {
 run_tsan() {
   local tbb_lib
   tbb_lib=$(scripts/tsan-tbb.sh | tail -1)
-  configure_and_build build-tsan thread
+  cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_SANITIZE=thread \
+    -DVDB_BAKE_BUILD_BENCH=OFF -DCMAKE_UNITY_BUILD=ON >/dev/null
+  cmake --build build-tsan --parallel "$JOBS" --target vdb_bake vdb_bake_tests
   # libopenvdb and libembree3 load the same libtbb.so.12, so all of TBB is the instrumented one.
   export LD_LIBRARY_PATH="$tbb_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
   # ldd's output is captured before the grep: with pipefail, `ldd | grep -q` fails whenever grep

@@ -1,6 +1,8 @@
 # gtest suite. Unit tests mirror src/; tests/integration runs the vdb_bake executable and real
 # clients of its files (vdb_print, pyopenvdb).
-add_executable(vdb_bake_tests
+# The whole suite. A TSan build (scripts/sanitize.sh tsan) compiles only the files of the tests it
+# runs, the multi-threaded ones (its --gtest_filter), which halves that cold build.
+set(_test_sources
     scene/import_test.cpp
     scene/ply_test.cpp
     scene/texture_test.cpp
@@ -44,7 +46,28 @@ add_executable(vdb_bake_tests
     integration/shard_test.cpp
     test_paths.cpp
 )
+set(_tsan_test_sources
+    voxelize/voxelize_test.cpp
+    pipeline/jobs_test.cpp
+    photons/photon_physics_test.cpp
+    photons/photon_dump_test.cpp
+    photons/photon_rounds_test.cpp
+    render/render_test.cpp
+    baseline/photon_map_test.cpp
+    vdbio/photon_map_io_test.cpp
+    integration/cli_test.cpp
+    integration/interrupt_test.cpp
+    test_paths.cpp
+)
+if(VDB_BAKE_SANITIZE STREQUAL "thread")
+    add_executable(vdb_bake_tests ${_tsan_test_sources})
+else()
+    add_executable(vdb_bake_tests ${_test_sources})
+endif()
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Never a unity build (the sanitizer scripts build the library as one): the test files keep their
+# own helpers of one name in anonymous namespaces (readAll, smallBake, ...), which would clash.
+set_target_properties(vdb_bake_tests PROPERTIES UNITY_BUILD OFF)
 # The paths go into test_paths.cpp alone: as definitions of every test file they would differ per
 # clone and defeat ccache on each fresh CI checkout.
 set_source_files_properties(test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -56,12 +79,16 @@ add_dependencies(vdb_bake_tests vdb_bake)
 # part): a process small enough not to show in the CLI's peak RSS.
 add_executable(vdb_bake_rss_probe integration/memory_limit_test.cpp)
 target_compile_definitions(vdb_bake_rss_probe PRIVATE VDB_BAKE_RSS_PROBE)
-add_dependencies(vdb_bake_tests vdb_bake_rss_probe)
+if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")  # no test of the TSan subset runs them
+    add_dependencies(vdb_bake_tests vdb_bake_rss_probe)
+endif()
 # Bit-for-bit grid comparison of two .vdb files for the Slurm farm test (tests/slurm); built with
 # the tests so scripts/sanitize.sh's builds have it too.
 add_executable(vdb_grid_compare slurm/vdb_grid_compare.cpp)
 target_link_libraries(vdb_grid_compare PRIVATE OpenVDB::openvdb vdb_bake_warnings)
-add_dependencies(vdb_bake_tests vdb_grid_compare)
+if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")
+    add_dependencies(vdb_bake_tests vdb_grid_compare)
+endif()
 
 include(GoogleTest)
 gtest_discover_tests(vdb_bake_tests DISCOVERY_TIMEOUT 60)

@@ -25,8 +25,9 @@ constexpr int kClevel = 1;
 constexpr const char* kCodec = "zstd";
 constexpr size_t kMaxHeaderBytes = size_t(64) << 20;
 
-// FNV-1a over 64-bit words (then the tail bytes): fast enough for hundreds of MiB of sums.
-uint64_t hashBytes(const void* data, size_t n) {
+// FNV-1a over 64-bit words (then the tail bytes): fast enough for hundreds of MiB of sums. Not
+// scene.h's hashBytes (FNV-1a byte by byte): the shard format fixes this one.
+uint64_t hashWords(const void* data, size_t n) {
     const auto* p = static_cast<const unsigned char*>(data);
     uint64_t h = 14695981039346656037ull;
     size_t i = 0;
@@ -318,7 +319,7 @@ uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums, con
         putU32(head, kShardFormatVersion);
         putU32(head, uint32_t(text.size()));
         head += text;
-        putU64(head, hashBytes(text.data(), text.size()));
+        putU64(head, hashWords(text.data(), text.size()));
         const uint64_t values = header.clusters * PhotonAccumulator::kSlots;
         const uint64_t chunks = (values + kChunkValues - 1) / kChunkValues;
         putU64(head, values);
@@ -338,7 +339,7 @@ uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums, con
             chunk.clear();
             putU32(chunk, uint32_t(n * 8));
             putU32(chunk, uint32_t(stored));
-            putU64(chunk, hashBytes(src, n * 8));
+            putU64(chunk, hashWords(src, n * 8));
             chunk.append(packed.data(), size_t(stored));
             put(chunk);
         }
@@ -384,7 +385,7 @@ ShardReader::ShardReader(const std::string& path) : mPath(path) {
     unsigned char tail[20];
     if (std::fread(text.data(), 1, len, f) != len || std::fread(tail, 1, 20, f) != 20)
         fail("truncated shard file (header)");
-    if (getU64(tail) != hashBytes(text.data(), text.size())) fail("corrupt shard header (hash mismatch)");
+    if (getU64(tail) != hashWords(text.data(), text.size())) fail("corrupt shard header (hash mismatch)");
     try {
         mHeader = headerFromJson(text, path);
     } catch (...) {
@@ -428,7 +429,7 @@ void ShardReader::addTo(PhotonAccumulator& acc, const Interrupter* interrupter) 
         blosc_cbuffer_sizes(packed.data(), &nbytes, &cbytes, &blocksize);
         if (nbytes != rawBytes || cbytes != stored ||
             blosc_decompress_ctx(packed.data(), raw.data(), n * 8, 1) != int(n * 8) ||
-            hashBytes(raw.data(), n * 8) != getU64(head + 8))
+            hashWords(raw.data(), n * 8) != getU64(head + 8))
             throw InputError(mPath + ": corrupt shard file" + where + ": its sums do not match their hash");
         const size_t bad = acc.addChecked(size_t(c * kChunkValues), raw.data(), n);
         if (bad != SIZE_MAX)
