@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -157,6 +158,12 @@ void checkUnderLimit(const std::vector<std::string>& command,
         const auto stats = nlohmann::json::parse(readAll(dir.path("s.json")));
         estimate = stats["memory_estimate_bytes"].get<uint64_t>();
         ASSERT_GT(estimate, 0u);
+        // The figures docs/RELIABILITY.md quotes, in the test's output and its XML report.
+        std::printf("[ memory   ] peak %.1f MiB, estimate %.1f MiB, peak/estimate %.3f\n",
+                    double(r.peakBytes) / mib, double(estimate) / mib,
+                    double(r.peakBytes) / double(estimate));
+        ::testing::Test::RecordProperty("peak_bytes", std::to_string(r.peakBytes));
+        ::testing::Test::RecordProperty("estimate_bytes", std::to_string(estimate));
         EXPECT_LE(r.peakBytes, estimate) << "measured peak " << double(r.peakBytes) / mib
                                          << " MiB, estimate " << double(estimate) / mib << " MiB";
         EXPECT_LE(double(estimate), kLooseness * double(r.peakBytes))

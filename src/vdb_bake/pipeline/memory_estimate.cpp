@@ -57,7 +57,11 @@ double chunk(double n) {
 // together) the bytes in use and the freed bytes it keeps, plus the mapped blocks. Freed memory
 // is kept as holes when blocks that stay in use were allocated among it (only small blocks
 // reuse holes), or as open space when a stage frees all it allocated (any block that fits
-// reuses it).
+// reuses it). A block reserved larger than it is filled (reserve) leaves, when freed, free
+// space whose pages were never touched: not resident, but where later blocks may be placed,
+// faulting their pages in (issue #28: the photon pass's pending-hit buffers, reserved for
+// kPendingHits, held the MIP levels' leaf tables and the write's buffers, ~6 MiB the replay
+// had counted as reusing resident memory).
 class Replay {
 public:
     enum Arena { kMain = 0, kWorkers = 1 };
@@ -65,6 +69,7 @@ public:
     struct Block {
         Arena arena = kMain;
         double inArena = 0.0, mapped = 0.0, count = 0.0;
+        double untouched = 0.0;  // reserved beyond inArena, never touched (reserve)
     };
 
     /// @p count blocks of @p bytes / @p count bytes each.
@@ -75,6 +80,10 @@ public:
         if (bytes <= 0.0) return b;
         const double block = bytes / std::max(count, 1.0);
         double left = bytes;
+        // Which free space glibc picks depends on the layout: the never-touched part is taken
+        // first, the placement that faults in the most pages.
+        if (block < kSmallBlock || block <= mUntouched[a] + mFree[a][kOpen])
+            take(mUntouched[a], left);
         if (block < kSmallBlock) take(mFree[a][kHoles], left);
         if (block <= mFree[a][kOpen]) take(mFree[a][kOpen], left);
         if (left > 0.0 && block >= kMmapThreshold) b.mapped = left;
@@ -89,8 +98,28 @@ public:
     void release(const Block& b, Freed how) {
         mUsed[b.arena] -= b.inArena;
         mMapped -= b.mapped;
-        if (how == kTop && b.inArena > trimThreshold()) return;
+        if (how == kTop && b.inArena + b.untouched > trimThreshold()) return;
         mFree[b.arena][how == kHoles ? kHoles : kOpen] += b.inArena;
+        mUntouched[b.arena] += b.untouched;
+    }
+    /// @p count blocks reserved for @p reserved bytes together, of which only the first
+    /// @p touched are written (a std::vector reserved ahead and filled part way). Only the
+    /// touched pages are resident; a reservation mapped on its own (at least the mmap
+    /// threshold) leaves nothing when freed, one carved from the arena leaves the rest as
+    /// untouched free space (see the class comment).
+    Block reserve(Arena a, double touched, double reserved, double count = 1.0) {
+        if (reserved / std::max(count, 1.0) >= kMmapThreshold) {
+            Block b;
+            b.arena = a;
+            b.count = count;
+            b.mapped = touched;
+            mMapped += touched;
+            mPeak = std::max(mPeak, resident());
+            return b;
+        }
+        Block b = alloc(a, touched, count);
+        b.untouched = std::max(0.0, reserved - touched);
+        return b;
     }
     /// Work split over @p threads threads: the main thread's share of @p bytes in @p count
     /// blocks in its arena, the rest in the workers'.
@@ -132,16 +161,20 @@ public:
     /// Which thread takes which unit depends on the timing (a loaded machine lets one thread
     /// take most): the replay is run for every split in kWorkerSplits and the highest peak
     /// counts (worstOverSplits). Split < 0: the even split, (threads - 1) / threads.
-    double workerShare(int threads, double units) const {
-        if (threads <= 1 || units <= 1.0) return 0.0;
-        return mSplit >= 0.0 ? mSplit : double(threads - 1) / double(threads);
+    double workerShare(int threads, double units) const { return share(mSplit, threads, units); }
+    /// The same for the photon batches the threads trace (which thread's pending-hit buffer
+    /// fills how far): timing of another stage, so a split of its own.
+    double traceShare(int threads, double units) const { return share(mTraceSplit, threads, units); }
+    void setSplit(double split, double traceSplit) {
+        mSplit = split;
+        mTraceSplit = traceSplit;
     }
-    void setSplit(double split) { mSplit = split; }
     /// The end of the process: what stays resident is counted at the peak so far. glibc gives
     /// arena memory back only by trimming a free top, so which of the stages' freed blocks are
-    /// still resident at the end depends on their layout, which the replay does not know (it
-    /// undercounted the end of a bake with MIP levels by ~6 MiB, issue #28); the RSS at the end
-    /// is at most the peak before it, whatever the layout.
+    /// still resident at the end depends on their layout, which the replay does not know; the
+    /// RSS at the end is at most the peak before it, whatever the layout. (The ~6 MiB a bake
+    /// with MIP levels once ended above its replay were the pending-hit buffers' untouched
+    /// pages, issue #28: see reserve.)
     void unmapAll() {
         mMapped = 0.0;
         mExitArenas = mPeak - mPages;
@@ -154,6 +187,10 @@ public:
     double peak() const { return mPeak; }
 
 private:
+    static double share(double split, int threads, double units) {
+        if (threads <= 1 || units <= 1.0) return 0.0;
+        return split >= 0.0 ? split : double(threads - 1) / double(threads);
+    }
     static void take(double& from, double& left) {
         const double t = std::min(from, left);
         from -= t;
@@ -165,8 +202,9 @@ private:
     double resident() const { return std::max(arenas(), mExitArenas) + mMapped + mPages; }
     double mUsed[2] = {0.0, 0.0};
     double mFree[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+    double mUntouched[2] = {0.0, 0.0};  // free space never touched, per arena
     double mMapped = 0.0, mPages = 0.0, mPeak = 0.0;
-    double mSplit = -1.0;
+    double mSplit = -1.0, mTraceSplit = -1.0;
     double mExitArenas = 0.0;
 };
 
@@ -177,16 +215,18 @@ private:
 // the bytes 1/8 of the split work allocates.
 constexpr double kWorkerSplits[] = {-1.0, 0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0};
 
-// The highest peak of @p replay (filling a Replay) over the splits of kWorkerSplits.
+// The highest peak of @p replay (filling a Replay) over the splits of kWorkerSplits, for the
+// stages' work and, independently, the photon batches (Replay::traceShare).
 template <typename Fn>
 double worstOverSplits(Fn&& replay) {
     double peak = 0.0;
-    for (double split : kWorkerSplits) {
-        Replay r;
-        r.setSplit(split);
-        replay(r);
-        peak = std::max(peak, r.peak());
-    }
+    for (double split : kWorkerSplits)
+        for (double traceSplit : kWorkerSplits) {
+            Replay r;
+            r.setSplit(split, traceSplit);
+            replay(r);
+            peak = std::max(peak, r.peak());
+        }
     return peak;
 }
 
@@ -494,11 +534,21 @@ Block replayPhotons(Replay& r, double C, double hits, double photons, int thread
     const double t =
         std::max(1.0, std::min(double(threads), std::ceil(photons / double(kBatchSize))));
     const double acc = chunk(C * kAccumulatorBytes);
-    const double pending = chunk(std::min(kPendingHits, hits / t) * kPendingHitBytes);
+    // Each pending-hit buffer is reserved for kPendingHits and touched as far as it fills (it
+    // is cleared after each flush): the hits of the batches its thread traces, up to
+    // kPendingHits. Which thread traces which batch is timing (the worker share).
+    const double w = r.traceShare(int(t), std::ceil(photons / double(kBatchSize)));
+    const double pendingReserved = chunk(kPendingHits * kPendingHitBytes);
+    const double touchedMain = chunk(std::min(kPendingHits, hits * (1.0 - w)) * kPendingHitBytes);
+    const double touchedWorkers =
+        t > 1.0 ? chunk(std::min(kPendingHits, hits * w / (t - 1.0)) * kPendingHitBytes) * (t - 1.0)
+                : 0.0;
     const Block table = r.alloc(kMain, chunk(C * double(sizeof(SplatRecord))));
-    const Block accMain = r.alloc(kMain, acc), pendingMain = r.alloc(kMain, pending);
+    const Block accMain = r.alloc(kMain, acc);
+    const Block pendingMain = r.reserve(kMain, touchedMain, pendingReserved);
     const Block accWorkers = r.alloc(kWorkers, shared ? 0.0 : acc * (t - 1.0), shared ? 0.0 : t - 1.0);
-    const Block pendingWorkers = r.alloc(kWorkers, pending * (t - 1.0), t - 1.0);
+    const Block pendingWorkers =
+        r.reserve(kWorkers, touchedWorkers, pendingReserved * (t - 1.0), t - 1.0);
     Block kept;
     if (dumpPoints > 0.0) kept = r.grow(kMain, dumpPoints, double(sizeof(DumpedHit)));
     for (const Block& b : {accWorkers, pendingWorkers, accMain, pendingMain, table})
