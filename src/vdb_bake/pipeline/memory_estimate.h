@@ -35,7 +35,7 @@
 // timing is taken at its worst (the split of the work between the main thread's arena and the
 // workers', over a grid of splits), the estimate's own arrays are replayed, and the RSS at exit
 // is the peak before it plus the finalizers' pages. Measured under load (docs/RELIABILITY.md,
-// "Memory budget"): 2-33 % above the peak. Freed space that was reserved but never written
+// "Memory budget"): 3-33 % above the peak. Freed space that was reserved but never written
 // (the photon pass's pending-hit buffers, reserved for 2^18 hits) is not resident, and the
 // replay places later blocks there first, faulting their pages in. Knowingly high: the kd-tree
 // backends' merge of their hit buffers (counted all kept), image-dominated renders (the image is
