@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds vdb_bake under sanitizers (-O1 -g1: line tables for the stack traces, no variable info,
-# which cut the build by a quarter; only the CLI and the test binary; unity builds) and runs tests:
+# which cut the build by a quarter; only the CLI and the test binary) and runs tests:
 #   asan: the whole suite (unit and CLI tests; the CLI is instrumented too) under
 #         AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan/, built by clang through
 #         scripts/asan-build.sh, whose objects the fuzz targets (scripts/fuzz.sh) link too
@@ -39,7 +39,7 @@ run_tsan() {
   tbb_lib=$(scripts/tsan-tbb.sh | tail -1)
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_SANITIZE=thread \
-    -DVDB_BAKE_BUILD_BENCH=OFF -DCMAKE_UNITY_BUILD=ON >/dev/null
+    -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
   cmake --build build-tsan --parallel "$JOBS" --target vdb_bake vdb_bake_tests
   # libopenvdb and libembree3 load the same libtbb.so.12, so all of TBB is the instrumented one.
   export LD_LIBRARY_PATH="$tbb_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"

@@ -238,7 +238,9 @@ TEST(Render, EmitterEdgeConvergesToTheCoveredFractionForEverySampleCount) {
     // the bottom sixth of every pixel, so the horizontal edge at a 5/6 offset read 0.0625
     // instead of 1/6 at n = 32.
     const int W = 32;
-    for (const auto& [A, B] : {std::pair<double, double>{10.0 + 5.0 / 6.0, 0.0}, {9.3, 0.37}}) {
+    for (const auto& ab : {std::pair<double, double>{10.0 + 5.0 / 6.0, 0.0}, {9.3, 0.37}}) {
+        // Not a structured binding: clang 14 (the ASan build) cannot capture one in a lambda.
+        const double A = ab.first, B = ab.second;
         Scene s;
         s.materials.push_back(Material{"light", glm::vec3(0.f), glm::vec3(1.f)});
         // Film (px, py) -> plane z = 0: X = 2 px / W - 1, Y = 1 - 2 py / W.
