@@ -24,6 +24,7 @@
 
 #include "cli_run.h"
 #include "test_util.h"
+#include "vdb_edit.h"
 
 namespace vdb_bake {
 namespace {
@@ -391,21 +392,8 @@ TEST(DataLoss, RenderRefusesACacheWithNaN) {
     test::TempDir dir;
     const std::string scene = test::cornellScenePath();
     ASSERT_EQ(run("bake " + scene + " -o " + dir.path("c.vdb") + " --resolution 16 --photons 2000 --quiet", dir).code, 0);
-    openvdb::initialize();
-    openvdb::io::File in(dir.path("c.vdb"));
-    in.open(false);
-    auto meta = in.getMetadata();
-    auto grids = in.getGrids();
-    in.close();
-    openvdb::Coord at;
-    for (auto& g : *grids)
-        if (g->getName() == "irradiance") {
-            auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g);
-            ASSERT_TRUE(v);
-            at = v->cbeginValueOn().getCoord();
-            v->tree().setValueOn(at, openvdb::Vec3f(std::nanf(""), 0.f, 0.f));
-        }
-    openvdb::io::File(dir.path("bad.vdb")).write(*grids, *meta);
+    const openvdb::Coord at = test::withFirstVoxelSet<openvdb::Vec3fGrid>(
+        dir.path("c.vdb"), dir.path("bad.vdb"), "irradiance", openvdb::Vec3f(std::nanf(""), 0.f, 0.f));
     const CmdResult r = run("render " + scene + " --cache " + dir.path("bad.vdb") + " -o " + dir.path("i.png") +
                                 " --width 8 --height 8 --spp 1",
                             dir);

@@ -966,14 +966,19 @@ void addPhotonFlags(std::vector<FlagSpec>& t, const std::string& test, const std
     ph.verbose = verbose;
     t.push_back(ph);
 
-    // --radius: > 0. Up to half the scene it is a normal kernel; a larger one is undocumented
-    // (a radius larger than the grid is to be refused).
-    FlagSpec rad = spec(test, sub, "--radius", Kind::Float, Range{0, 0.5L, true, false}, base);
-    rad.may = Range{0, kInf, true, false};
+    // --radius: at least half a voxel (below it a hit can miss every voxel around it: refused).
+    // Both bases bake the 1-unit Cornell box at --resolution 16, a voxel of 1/15 (voxelize.cpp,
+    // chooseGrid: longest / (resolution - 1)). Up to half the scene it is a normal kernel; a
+    // larger one is undocumented (a radius larger than the grid is to be refused).
+    const Num halfVoxel = Num(0.5 * (1.0 / 15.0));
+    FlagSpec rad = spec(test, sub, "--radius", Kind::Float, Range{halfVoxel, 0.5L, false, false}, base);
+    rad.may = Range{halfVoxel, kInf, false, false};
     rad.n = "0.05";
     rad.l = "0.25";
     rad.f = "0.125";
-    rad.bounds = boundProbes("5e-324", "0", "0.5", "");
+    rad.bounds = boundProbes("0.03333333333333334", "0.0333333333333333", "0.5", "");
+    rad.bounds.push_back(number("smallest positive", "5e-324", 5e-324L));
+    rad.bounds.push_back(number("zero", "0", 0.0L));
     rad.bounds.push_back(number("larger than the grid", "1e15", 1e15L));
     rad.extras = {number("huge", "1e300", 1e300L)};
     rad.read = verbose ? verboseNum(R"(radius: (\S+) world units \(--radius\))") : stat({"radius"});

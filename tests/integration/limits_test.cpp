@@ -180,6 +180,39 @@ TEST(Limits, APhotonRadiusWiderThanTheGridIsRefused) {
     EXPECT_GT(st["cluster_updates"].get<uint64_t>(), 0u) << st.dump();
 }
 
+TEST(Limits, APhotonRadiusUnderHalfAVoxelIsRefused) {
+    // The kernel h = radius + voxel/2; under one voxel a hit can fall between the voxel records
+    // around it (issue #28: 21 % of the hits reached none, the cache 12.5 % dark, exit 0). At
+    // --resolution 16 the 1-unit scene's voxel is 1/15, so the least radius is 1/30.
+    const std::string msg =
+        "--radius 0.03: narrower than half a voxel (voxel 0.0666667 world units), so a photon hit can "
+        "miss every voxel around it; give at least 0.0333334, or no radius (automatic)";
+    expectRefused("bake @t.obj -o @out.vdb --resolution 16 --radius 0.03", 2, msg);
+    expectRefused("render @t.obj -o @out.png --eye 0.3,0.3,2 --target 0.3,0.3,0 --resolution 16 --radius 0.03",
+                  2, msg);
+    expectRefused("bake @t.obj -o @out.vdb --resolution 16 --radius 5e-324 --target-error 0.5", 2,
+                  "--radius 4.94066e-324: narrower than half a voxel (voxel 0.0666667 world units), so a "
+                  "photon hit can miss every voxel around it; give at least 0.0333334, or no radius "
+                  "(automatic)");
+    // The value the message gives is accepted, and every hit reaches a receiver.
+    test::TempDir dir;
+    dir.write("t.obj", kLitObj);
+    dir.write("l.mtl", kLitMtl);
+    const CmdResult ok = run("bake " + dir.path("t.obj") + " -o " + dir.path("b.vdb") +
+                                 " --resolution 16 --photons 1e4 --radius 0.0333334 --stats " +
+                                 dir.path("s.json"),
+                             dir);
+    ASSERT_EQ(ok.code, 0) << ok.err;
+    std::ifstream in(dir.path("s.json"));
+    const auto st = nlohmann::json::parse(in);
+    EXPECT_GT(st["hits_splatted"].get<uint64_t>(), 0u) << st.dump();
+    EXPECT_EQ(st["hits_without_receiver"].get<uint64_t>(), 0u) << st.dump();
+    // A photon map has no voxels: a small k-NN radius cap stays allowed.
+    const CmdResult knn = run("bake " + dir.path("t.obj") + " -o " + dir.path("k.vdb") +
+                                  " --cache-backend kdtree-knn --photons 1e3 --radius 1e-3", dir);
+    EXPECT_EQ(knn.code, 0) << knn.err;
+}
+
 TEST(Limits, FlagsThatDoNotApplyAreRefused) {
     expectRefused("bake @t.obj -o @out.vdb --resolution 16 --knn 5", 2,
                   "--knn: applies to the kd-tree backends (--cache-backend kdtree-knn or kdtree-1nn), not octree");

@@ -3,6 +3,7 @@ the source tree, the vdb_bake CLI and the C++ query helper come from the environ
 sets (tests/CMakeLists.txt)."""
 import os
 import pathlib
+import subprocess
 
 import pytest
 
@@ -10,6 +11,23 @@ import vdb_bake
 
 SOURCE_DIR = pathlib.Path(os.environ.get("VDB_BAKE_SOURCE_DIR", pathlib.Path(__file__).parents[2]))
 CORNELL = SOURCE_DIR / "data" / "cornell" / "cornell.json"
+
+
+def as_text(b):
+    """Bytes as the module reads library text: UTF-8, else Latin-1 (inspect/json_text.h)."""
+    try:
+        return b.decode("utf-8")
+    except UnicodeDecodeError:
+        return b.decode("latin-1")
+
+
+def cli_error(cli, *args):
+    """The message the CLI `cli` prints after "vdb_bake: error: " for `args` (it must fail)."""
+    run = subprocess.run([cli, *args], capture_output=True)
+    assert run.returncode != 0
+    line = as_text(run.stderr).strip().splitlines()[-1]
+    assert line.startswith("vdb_bake: error: "), line
+    return line[len("vdb_bake: error: "):]
 
 
 @pytest.fixture(scope="session")

@@ -6,14 +6,7 @@ import numpy as np
 import pytest
 
 import vdb_bake
-
-
-def cli_error(cli, *args):
-    run = subprocess.run([cli, *args], capture_output=True, text=True)
-    assert run.returncode != 0
-    line = run.stderr.strip().splitlines()[-1]
-    assert line.startswith("vdb_bake: error: "), line
-    return line[len("vdb_bake: error: "):]
+from conftest import cli_error
 
 
 def test_missing_scene_is_the_cli_message(cli, tmp_path):

@@ -4,19 +4,11 @@ same jobs)."""
 import math
 import os
 import struct
-import subprocess
 
 import pytest
 
 import vdb_bake
-
-
-def cli_error(cli, *args):
-    run = subprocess.run([cli, *args], capture_output=True, text=True)
-    assert run.returncode != 0
-    line = run.stderr.strip().splitlines()[-1]
-    assert line.startswith("vdb_bake: error: "), line
-    return line[len("vdb_bake: error: "):]
+from conftest import cli_error
 
 
 def write_gltf(directory, name, bin_name):

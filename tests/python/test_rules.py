@@ -12,23 +12,7 @@ import numpy as np
 import pytest
 
 import vdb_bake
-from conftest import CORNELL
-
-
-def as_text(b):
-    """Bytes as the module reads library text: UTF-8, else Latin-1 (inspect/json_text.h)."""
-    try:
-        return b.decode("utf-8")
-    except UnicodeDecodeError:
-        return b.decode("latin-1")
-
-
-def cli_error(cli, *args):
-    run = subprocess.run([cli, *args], capture_output=True)
-    assert run.returncode != 0
-    line = as_text(run.stderr).strip().splitlines()[-1]
-    assert line.startswith("vdb_bake: error: "), line
-    return line[len("vdb_bake: error: "):]
+from conftest import CORNELL, as_text, cli_error
 
 
 @pytest.fixture(scope="module")
@@ -114,6 +98,16 @@ def test_an_empty_output_is_refused(cornell_scene, tmp_path):
 def test_resolution_and_voxel_size_together_are_refused(cornell_scene):
     with pytest.raises(vdb_bake.UsageError, match="^--voxel-size excludes --resolution"):
         vdb_bake.bake(cornell_scene, photons=1000, resolution=8, voxel_size=0.1)
+
+
+def test_a_radius_under_half_a_voxel_is_refused_as_by_the_cli(cli, cornell_scene, tmp_path):
+    # Through photons' checkRadius, as `bake --radius`: the kernel would be under one voxel.
+    with pytest.raises(vdb_bake.UsageError) as e:
+        vdb_bake.bake(cornell_scene, photons=1000, resolution=16, radius=5.0)
+    assert str(e.value).startswith("--radius 5: narrower than half a voxel ("), str(e.value)
+    assert str(e.value) == cli_error(cli, "bake", str(CORNELL), "-o", str(tmp_path / "c.vdb"),
+                                     "--resolution", "16", "--photons", "1000", "--radius", "5")
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_same_output_twice_is_refused(cornell_scene, tmp_path):

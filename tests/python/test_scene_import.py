@@ -6,19 +6,11 @@ import base64
 import re
 import json
 import struct
-import subprocess
 
 import pytest
 
 import vdb_bake
-
-
-def cli_error(cli, *args):
-    run = subprocess.run([cli, *args], capture_output=True, text=True)
-    assert run.returncode != 0
-    line = run.stderr.strip().splitlines()[-1]
-    assert line.startswith("vdb_bake: error: "), line
-    return line[len("vdb_bake: error: "):]
+from conftest import cli_error
 
 
 def write_pfm(path, rows):

@@ -68,10 +68,8 @@ std::string writeQuadObj(const TempDir& dir, const std::string& mapKd, bool with
     return dir.write("quad.obj", obj);
 }
 
-// The same quad as a .glb with @p png embedded as its baseColorTexture; glTF's UVs run down the
-// image, so (u, v_gltf) = (x, 1 - y). @p extraTextureInfo is merged into baseColorTexture.
-std::string writeQuadGlb(const TempDir& dir, const std::string& png,
-                         const nlohmann::json& extraTextureInfo = nlohmann::json::object()) {
+// The quad's positions, glTF UVs and indices (three buffer views: 48, 32 and 12 bytes).
+std::string quadGeometry() {
     std::string bin;
     auto put = [&](const void* p, size_t n) { bin.append(static_cast<const char*>(p), n); };
     const float pos[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
@@ -80,12 +78,19 @@ std::string writeQuadGlb(const TempDir& dir, const std::string& png,
     put(pos, sizeof pos);
     put(uv, sizeof uv);
     put(idx, sizeof idx);
-    const size_t imageAt = bin.size();
-    bin += png;
-    while (bin.size() % 4) bin.push_back('\0');
-    nlohmann::json tex = {{"index", 0}};
-    tex.update(extraTextureInfo);
-    nlohmann::json j = {
+    return bin;
+}
+
+// The quad's glTF document: material "tex" with @p texInfo as its baseColorTexture, @p image its
+// one image, @p buffer its one buffer (holding quadGeometry() first) and, unless null,
+// @p imageView a fourth buffer view.
+nlohmann::json quadGltfJson(const nlohmann::json& texInfo, const nlohmann::json& image,
+                            const nlohmann::json& buffer, const nlohmann::json& imageView = nullptr) {
+    nlohmann::json views = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
+                            {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
+                            {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 12}}};
+    if (!imageView.is_null()) views.push_back(imageView);
+    return {
         {"asset", {{"version", "2.0"}}},
         {"scene", 0},
         {"scenes", {{{"nodes", {0}}}}},
@@ -93,21 +98,33 @@ std::string writeQuadGlb(const TempDir& dir, const std::string& png,
         {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
                                       {"indices", 2}, {"material", 0}}}}}}},
         {"materials", {{{"name", "tex"},
-                        {"pbrMetallicRoughness", {{"baseColorTexture", tex},
+                        {"pbrMetallicRoughness", {{"baseColorTexture", texInfo},
                                                   {"baseColorFactor", {1, 1, 1, 1}},
                                                   {"metallicFactor", 0}}}}}},
         {"textures", {{{"source", 0}}}},
-        {"images", {{{"bufferView", 3}, {"mimeType", "image/png"}}}},
-        {"buffers", {{{"byteLength", bin.size()}}}},
-        {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
-                         {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
-                         {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 12}},
-                         {{"buffer", 0}, {"byteOffset", imageAt}, {"byteLength", png.size()}}}},
+        {"images", {image}},
+        {"buffers", {buffer}},
+        {"bufferViews", views},
         {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"},
                         {"min", {0, 0, 0}}, {"max", {1, 1, 0}}},
                        {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
                        {{"bufferView", 2}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
     };
+}
+
+// The same quad as a .glb with @p png embedded as its baseColorTexture; glTF's UVs run down the
+// image, so (u, v_gltf) = (x, 1 - y). @p extraTextureInfo is merged into baseColorTexture.
+std::string writeQuadGlb(const TempDir& dir, const std::string& png,
+                         const nlohmann::json& extraTextureInfo = nlohmann::json::object()) {
+    std::string bin = quadGeometry();
+    const size_t imageAt = bin.size();
+    bin += png;
+    while (bin.size() % 4) bin.push_back('\0');
+    nlohmann::json tex = {{"index", 0}};
+    tex.update(extraTextureInfo);
+    nlohmann::json j = quadGltfJson(tex, {{"bufferView", 3}, {"mimeType", "image/png"}},
+                                    {{"byteLength", bin.size()}},
+                                    {{"buffer", 0}, {"byteOffset", imageAt}, {"byteLength", png.size()}});
     if (extraTextureInfo.contains("extensions")) j["extensionsUsed"] = {"KHR_texture_transform"};
     std::string js = j.dump();
     while (js.size() % 4) js.push_back(' ');
@@ -811,35 +828,10 @@ std::string base64(const std::string& in) {
 // The quad of writeQuadGlb as a .gltf (geometry in a data URI buffer) whose baseColorTexture
 // image has the URI @p uri.
 std::string writeQuadGltf(const TempDir& dir, const std::string& uri) {
-    std::string bin;
-    const float pos[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
-    const float uv[8] = {0, 1, 1, 1, 1, 0, 0, 0};
-    const uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
-    bin.append(reinterpret_cast<const char*>(pos), sizeof pos);
-    bin.append(reinterpret_cast<const char*>(uv), sizeof uv);
-    bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
-    nlohmann::json j = {
-        {"asset", {{"version", "2.0"}}},
-        {"scene", 0},
-        {"scenes", {{{"nodes", {0}}}}},
-        {"nodes", {{{"mesh", 0}}}},
-        {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
-                                      {"indices", 2}, {"material", 0}}}}}}},
-        {"materials", {{{"name", "tex"},
-                        {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}},
-                                                  {"metallicFactor", 0}}}}}},
-        {"textures", {{{"source", 0}}}},
-        {"images", {{{"uri", uri}}}},
-        {"buffers", {{{"byteLength", bin.size()},
-                      {"uri", "data:application/octet-stream;base64," + base64(bin)}}}},
-        {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
-                         {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
-                         {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 12}}}},
-        {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"},
-                        {"min", {0, 0, 0}}, {"max", {1, 1, 0}}},
-                       {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
-                       {{"bufferView", 2}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
-    };
+    const std::string bin = quadGeometry();
+    const nlohmann::json j = quadGltfJson({{"index", 0}}, {{"uri", uri}},
+                                          {{"byteLength", bin.size()},
+                                           {"uri", "data:application/octet-stream;base64," + base64(bin)}});
     return dir.write("quad.gltf", j.dump());
 }
 

@@ -10,6 +10,7 @@
 #include <openvdb/io/File.h>
 
 #include "test_util.h"
+#include "vdb_edit.h"
 #include "vdb_bake/inspect/file_report.h"
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/scene/import.h"
@@ -371,23 +372,8 @@ std::pair<std::string, openvdb::Coord> withValue(const test::TempDir& dir, const
     OctreeCache a = cornellWithRandomValues(32);
     buildMipLevels(a, 2);
     saveCache(a, dir.path("m.vdb"));
-    openvdb::io::File in(dir.path("m.vdb"));
-    in.open(false);
-    auto meta = in.getMetadata();
-    auto grids = in.getGrids();
-    in.close();
-    openvdb::Coord at;
-    for (auto& g : *grids)
-        if (g->getName() == name) {
-            auto typed = openvdb::gridPtrCast<GridT>(g);
-            EXPECT_TRUE(typed) << name;
-            auto it = typed->cbeginValueOn();
-            EXPECT_TRUE(bool(it)) << name;
-            at = it.getCoord();
-            typed->tree().setValueOn(at, value);
-        }
-    openvdb::io::File(dir.path("bad.vdb")).write(*grids, *meta);
-    return {dir.path("bad.vdb"), at};
+    return {dir.path("bad.vdb"),
+            test::withFirstVoxelSet<GridT>(dir.path("m.vdb"), dir.path("bad.vdb"), name, value)};
 }
 
 TEST(CacheIo, ValuesNoBakeWritesAreRefusedNamingTheGridAndVoxel) {

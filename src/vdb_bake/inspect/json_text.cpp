@@ -42,23 +42,7 @@ std::string asUtf8(const std::string& s) {
     return out;
 }
 
-namespace {
-nlohmann::json utf8Copy(const nlohmann::json& j) {
-    if (j.is_string()) return asUtf8(j.get<std::string>());
-    if (j.is_array()) {
-        nlohmann::json a = nlohmann::json::array();
-        for (const auto& e : j) a.push_back(utf8Copy(e));
-        return a;
-    }
-    if (j.is_object()) {
-        nlohmann::json o = nlohmann::json::object();
-        for (auto it = j.begin(); it != j.end(); ++it) o[asUtf8(it.key())] = utf8Copy(it.value());
-        return o;
-    }
-    return j;
-}
-}  // namespace
-
 std::string dumpJsonText(const nlohmann::json& j) { return utf8Copy(j).dump(2) + "\n"; }
+std::string dumpJsonText(const nlohmann::ordered_json& j) { return utf8Copy(j).dump(2) + "\n"; }
 
 }  // namespace vdb_bake

@@ -15,7 +15,25 @@ namespace vdb_bake {
 bool isUtf8(const std::string& s);
 /// @p s as UTF-8: unchanged when it is UTF-8 already, else each byte as the Latin-1 code point.
 std::string asUtf8(const std::string& s);
+/// A copy of @p j with every string and key made UTF-8 (asUtf8); for nlohmann::json and
+/// nlohmann::ordered_json (the stats files keep their keys' order).
+template <class Json>
+Json utf8Copy(const Json& j) {
+    if (j.is_string()) return Json(asUtf8(j.template get<std::string>()));
+    if (j.is_array()) {
+        Json a = Json::array();
+        for (const auto& e : j) a.push_back(utf8Copy(e));
+        return a;
+    }
+    if (j.is_object()) {
+        Json o = Json::object();
+        for (auto it = j.begin(); it != j.end(); ++it) o[asUtf8(it.key())] = utf8Copy(it.value());
+        return o;
+    }
+    return j;
+}
 /// @p j dumped with 2-space indent and a final newline, every string and key made UTF-8.
 std::string dumpJsonText(const nlohmann::json& j);
+std::string dumpJsonText(const nlohmann::ordered_json& j);
 
 }  // namespace vdb_bake

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include <glm/geometric.hpp>
 #include <tbb/enumerable_thread_specific.h>
@@ -27,12 +28,26 @@ double automaticRadius(const OctreeCache& cache, uint64_t photons) {
     return std::min(std::max(h - 0.5 * s, 0.5 * s), maxRadius(s * cache.info.resolution));
 }
 
-void checkRadius(double radius, double gridSide) {
+void checkRadius(double radius, double gridSide, double voxelSize) {
     if (radius > maxRadius(gridSide)) {
         char buf[160];
         std::snprintf(buf, sizeof buf,
                       "--radius %.6g: wider than the grid (%.6g world units along its longest axis); "
                       "a kernel that wide blurs all lighting into one value", radius, gridSide);
+        throw UsageError(buf);
+    }
+    const double least = 0.5 * voxelSize;
+    if (radius > 0.0 && radius < least) {
+        // The least radius rounded up at 6 digits (%.6g may round it down to a refused value).
+        const double scale = std::pow(10.0, 5.0 - std::floor(std::log10(least)));
+        char min[32];
+        std::snprintf(min, sizeof min, "%.6g", std::ceil(least * scale) / scale);
+        if (!(std::strtod(min, nullptr) >= least)) std::snprintf(min, sizeof min, "%.17g", least);
+        char buf[224];
+        std::snprintf(buf, sizeof buf,
+                      "--radius %.6g: narrower than half a voxel (voxel %.6g world units), so a photon "
+                      "hit can miss every voxel around it; give at least %s, or no radius (automatic)",
+                      radius, voxelSize, min);
         throw UsageError(buf);
     }
 }
@@ -77,7 +92,7 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                PhotonDump* dump, const Interrupter* interrupter) {
     validate(options);
     const auto t0 = std::chrono::steady_clock::now();
-    checkRadius(options.radius, cache.voxelSize() * cache.info.resolution);
+    checkRadius(options.radius, cache.voxelSize() * cache.info.resolution, cache.voxelSize());
     const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
     const double h = radius + 0.5 * cache.voxelSize();
     const glm::dvec3 total = lights.totalPower();

@@ -87,8 +87,12 @@ double automaticRadius(const OctreeCache& cache, uint64_t photons);
 /// itself. A wider kernel reaches every voxel from every hit (all lighting blurred into one
 /// value, at a cost growing as radius^2), and its reach in voxels must stay a small integer.
 inline double maxRadius(double gridSide) { return gridSide; }
-/// Throws UsageError "--radius R: wider than the grid ..." when @p radius > maxRadius(@p gridSide).
-void checkRadius(double radius, double gridSide);
+/// Throws UsageError "--radius R: wider than the grid ..." when @p radius > maxRadius(@p gridSide),
+/// and "--radius R: narrower than half a voxel ..." when 0 < @p radius < @p voxelSize / 2 (then the
+/// kernel h = radius + voxel/2 is under one voxel and a hit can fall between the voxel records
+/// around it: about a fifth of the hits reached none and the cache came out darker; the automatic
+/// radius is never below voxel/2). @p voxelSize 0 (a photon map, which has no voxels) skips that.
+void checkRadius(double radius, double gridSide, double voxelSize);
 
 /// The error for a --target-error outside (0, 1] (also the CLI's).
 inline constexpr const char* kTargetErrorRange =

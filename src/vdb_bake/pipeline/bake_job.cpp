@@ -248,7 +248,7 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
     if (popt.targetError > 0.0)  // validate() refuses it; a library caller may skip validate()
         throw UsageError("--target-error: applies to the octree backend only");
     const glm::dvec3 extent = scene.bounds().extent();
-    checkRadius(popt.radius, std::max(extent.x, std::max(extent.y, extent.z)));
+    checkRadius(popt.radius, std::max(extent.x, std::max(extent.y, extent.z)), 0.0);
     const char* name = cacheBackendName(o.backend);
     report.notice("baking %s into a %s photon map: %zu triangles, %llu photons, k = %d",
                   scene.sourcePath.c_str(), name, scene.triangleCount(),

@@ -7,26 +7,9 @@
 namespace vdb_bake {
 
 namespace {
-
 // Every string made UTF-8 (a Latin-1 scene file name would make nlohmann's dump throw after
 // the work is done): read as Latin-1 where it is not UTF-8, as `inspect --json` does.
-nlohmann::ordered_json utf8Copy(const nlohmann::ordered_json& j) {
-    if (j.is_string()) return asUtf8(j.get<std::string>());
-    if (j.is_array()) {
-        nlohmann::ordered_json a = nlohmann::ordered_json::array();
-        for (const auto& e : j) a.push_back(utf8Copy(e));
-        return a;
-    }
-    if (j.is_object()) {
-        nlohmann::ordered_json o = nlohmann::ordered_json::object();
-        for (auto it = j.begin(); it != j.end(); ++it) o[asUtf8(it.key())] = utf8Copy(it.value());
-        return o;
-    }
-    return j;
-}
-
-std::string dump(const nlohmann::ordered_json& j) { return utf8Copy(j).dump(2) + "\n"; }
-
+std::string dump(const nlohmann::ordered_json& j) { return dumpJsonText(j); }
 }  // namespace
 
 std::string statsJson(const VoxelizeJobStats& s) {
