@@ -12,7 +12,7 @@ __version__: str
 
 Vec3 = Sequence[float]
 Path = Union[str, bytes, "os.PathLike[str]", "os.PathLike[bytes]"]
-"""A file path (as os.fsencode takes it); an empty one is refused (UsageError)."""
+"""A file path (as os.fsencode takes it); an empty one, or one holding a NUL, is refused (UsageError)."""
 Progress = Callable[[str, int, int], Any]
 """progress(stage, done, total): total 0 for a stage that cannot count its work."""
 
@@ -26,7 +26,9 @@ class InputError(Error):
 
 
 class UsageError(Error, ValueError):
-    """An argument out of range or inconsistent with the others."""
+    """An argument out of range, of a wrong type (named: "spp: must be a whole number (int), got
+    bool"; a bool is no number, and None only where the signature says Optional) or inconsistent
+    with the others."""
 
 
 class Scene:
@@ -124,8 +126,8 @@ class Cache:
         the unit normals (N, 3) float32 point to; C-contiguous arrays are read in place, others
         refused (UsageError naming the argument). filter 'nearest', 'trilinear' or 'mip'
         (footprints (N,) float32, world units). Runs without the GIL, in parallel. A point or
-        normal that is not finite, a zero normal, or a footprint that is negative or not finite
-        is a UsageError naming its row (nothing is written to out)."""
+        normal that is not finite or not unit (length more than 1e-3 from 1), or a footprint that is
+        negative or not finite is a UsageError naming its row (nothing is written to out)."""
 
 
 def bake(

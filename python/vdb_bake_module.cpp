@@ -256,13 +256,22 @@ std::string pathArg(const py::handle& h, const std::string& what) {
         throw UsageError(what + ": must be a path (str, bytes or os.PathLike), got " + typeName(h));
     const std::string path = py::module_::import("os").attr("fsencode")(h).cast<py::bytes>();
     if (path.empty()) throw UsageError(what + ": must not be empty (a file path)");
+    // The library's paths are C strings: one with a NUL named another file (Scene.load said
+    // "a"; bake(output='a\0.vdb') wrote 'a').
+    if (path.find('\0') != std::string::npos) throw UsageError(what + ": contains a NUL byte");
     return path;
 }
 
 /// A str argument (pybind11's own cast error names neither the argument nor the type).
 std::string strArg(const py::handle& h, const std::string& what) {
     if (!py::isinstance<py::str>(h)) throw UsageError(what + ": must be a str, got " + typeName(h));
-    return h.cast<std::string>();
+    Py_ssize_t size = 0;
+    const char* utf8 = PyUnicode_AsUTF8AndSize(h.ptr(), &size);
+    if (!utf8) {  // a lone surrogate (os.fsdecode of a name that is not UTF-8) has no UTF-8
+        PyErr_Clear();
+        throw UsageError(what + ": not valid text (it holds a lone surrogate)");
+    }
+    return std::string(utf8, size_t(size));
 }
 
 /// A real number argument (int, float or anything with __float__, not a str or bool).
@@ -290,12 +299,47 @@ int intArg(const py::handle& h, const std::string& what) {
     return int(v);
 }
 
+/// A whole number as a 64-bit count (photons, seed): as intArg, in [0, 2^63).
+long long longArg(const py::handle& h, const std::string& what) {
+    if (py::isinstance<py::bool_>(h) || !py::hasattr(h, "__index__"))
+        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
+    const long long v = PyLong_AsLongLong(py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr())).ptr());
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        throw UsageError(what + ": out of range");
+    }
+    return v;
+}
+
+/// True or False (or numpy.bool_): an int, None or a str is a mistake, not a truth value.
+bool boolArg(const py::handle& h, const std::string& what) {
+    if (py::isinstance<py::bool_>(h)) return h.cast<bool>();
+    if (std::string(Py_TYPE(h.ptr())->tp_name) == "numpy.bool_") return PyObject_IsTrue(h.ptr()) == 1;
+    throw UsageError(what + ": must be True or False, got " + typeName(h));
+}
+
+/// None or progress(stage, done, total): checked before the job starts, not at its first report.
+py::object progressArg(const py::object& h) {
+    if (!h.is_none() && !PyCallable_Check(h.ptr()))
+        throw UsageError("progress: must be None or callable as progress(stage, done, total), got " + typeName(h));
+    return h;
+}
+
+/// A list (or other iterable) of dicts; a str, bytes, a dict or None is refused by name.
+py::iterable listArg(const py::handle& h, const std::string& what) {
+    if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || py::isinstance<py::dict>(h) ||
+        !py::isinstance<py::iterable>(h))
+        throw UsageError(what + ": must be a list of dicts, got " + typeName(h));
+    return py::reinterpret_borrow<py::iterable>(h);
+}
+
 glm::vec3 vec3(const py::handle& h, const std::string& what) {
+    if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || !py::isinstance<py::iterable>(h))
+        throw UsageError(what + ": must be 3 numbers, got " + typeName(h));
     std::vector<float> v;
-    try {
-        v = h.cast<std::vector<float>>();
-    } catch (const py::cast_error&) {
-        throw UsageError(what + ": must be 3 numbers");
+    for (const py::handle& x : py::reinterpret_borrow<py::iterable>(h)) {
+        if (v.size() == 3) throw UsageError(what + ": must be 3 numbers, got more");
+        v.push_back(float(numberArg(x, what + "[" + std::to_string(v.size()) + "]")));
     }
     if (v.size() != 3) throw UsageError(what + ": must be 3 numbers, got " + std::to_string(v.size()));
     return {v[0], v[1], v[2]};
@@ -366,7 +410,7 @@ struct PyCache {
     BakeJobResult bake;
 };
 
-ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object materialIndices,
+ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object materialIndices,
                          py::object materials, py::object pointLights, py::object spotLights,
                          py::object directionalLights, py::object environment, py::object cameras,
                          double metersPerUnit, const std::string& name) {
@@ -390,7 +434,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
         a.materials.emplace_back("default");
     } else {
         size_t i = 0;
-        for (const py::handle& h : materials) {
+        for (const py::handle& h : listArg(materials, "materials")) {
             Keys k(h, "materials[" + std::to_string(i++) + "]");
             Material mat(k.has("name") ? k.str("name") : "material" + std::to_string(i - 1));
             mat.albedo = k.vec("albedo", mat.albedo);
@@ -400,7 +444,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
         }
     }
     size_t i = 0;
-    for (const py::handle& h : pointLights) {
+    for (const py::handle& h : listArg(pointLights, "point_lights")) {
         Keys k(h, "point_lights[" + std::to_string(i++) + "]");
         PointLight l;
         if (k.has("name")) l.name = k.str("name");
@@ -410,7 +454,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
         a.pointLights.push_back(l);
     }
     i = 0;
-    for (const py::handle& h : spotLights) {
+    for (const py::handle& h : listArg(spotLights, "spot_lights")) {
         Keys k(h, "spot_lights[" + std::to_string(i++) + "]");
         SpotLight l;
         if (k.has("name")) l.name = k.str("name");
@@ -423,7 +467,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
         a.spotLights.push_back(l);
     }
     i = 0;
-    for (const py::handle& h : directionalLights) {
+    for (const py::handle& h : listArg(directionalLights, "directional_lights")) {
         Keys k(h, "directional_lights[" + std::to_string(i++) + "]");
         DirectionalLight l;
         if (k.has("name")) l.name = k.str("name");
@@ -434,7 +478,7 @@ ScenePtr sceneFromPython(py::array vertices, py::array triangles, py::object mat
     }
     if (!environment.is_none()) a.environment.radiance = vec3(environment, "environment");
     i = 0;
-    for (const py::handle& h : cameras) {
+    for (const py::handle& h : listArg(cameras, "cameras")) {
         Keys k(h, "cameras[" + std::to_string(i) + "]");
         Camera c;
         c.name = k.has("name") ? k.str("name") : "camera" + std::to_string(i);
@@ -486,7 +530,9 @@ CameraSelection cameraSelection(const py::object& camera) {
     CameraSelection s;
     if (camera.is_none()) return s;
     if (py::isinstance<py::str>(camera)) {
-        s.name = camera.cast<std::string>();
+        s.name = strArg(camera, "camera");
+        // The library's empty name is "not given" (the first camera): '' is a mistake.
+        if (s.name.empty()) throw UsageError("camera: must not be empty (a camera name, or None for the scene's first)");
         return s;
     }
     if (!py::isinstance<py::dict>(camera))
@@ -499,6 +545,16 @@ CameraSelection cameraSelection(const py::object& camera) {
     k.finish();
     if (!s.eye || !s.target) throw UsageError("camera: a dict needs both 'eye' and 'target'");
     return s;
+}
+
+/// A Scene argument (None refused by the caller's message).
+std::shared_ptr<Scene> sceneArg(const py::handle& h, const std::string& what, bool noneOk) {
+    if (h.is_none()) {
+        if (noneOk) return nullptr;
+        throw UsageError(what + ": a Scene is needed");
+    }
+    if (!py::isinstance<Scene>(h)) throw UsageError(what + ": must be a vdb_bake.Scene, got " + typeName(h));
+    return h.cast<std::shared_ptr<Scene>>();
 }
 
 uint64_t count(long long v, const char* flag) {
@@ -566,7 +622,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             "Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb); path: str, bytes or "
             "os.PathLike. Raises InputError naming the file. A .json FIFO is read as the CLI "
             "reads it; Ctrl-C stops the wait for its writer.")
-        .def_static("from_arrays", [](py::array vertices, py::array triangles, py::object materialIndices,
+        .def_static("from_arrays", [](py::object vertices, py::object triangles, py::object materialIndices,
                                       py::object materials, py::object pointLights, py::object spotLights,
                                       py::object directionalLights, py::object environment,
                                       py::object cameras, py::object metersPerUnit, py::object name) {
@@ -616,31 +672,35 @@ PYBIND11_MODULE(vdb_bake, m) {
     py::class_<PyCache, std::shared_ptr<PyCache>>(m, "Cache",
         "A bake in memory: the octree cache (or a kd-tree photon map read from a file) and the "
         "scene it lights.")
-        .def_static("load", [](py::object pathObject, std::shared_ptr<Scene> scene, int knn, int threads,
-                               py::object progress) {
+        .def_static("load", [](py::object pathObject, py::object sceneObject, py::object knnObject,
+                               py::object threadsObject, py::object progressObject) {
                 const std::string path = pathArg(pathObject, "path");
+                const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", true);
+                const int knn = intArg(knnObject, "knn");
+                const int threads = intArg(threadsObject, "threads");
+                const py::object progress = progressArg(progressObject);
                 auto c = std::make_shared<PyCache>();
                 c->scene = scene;
                 c->bake = runJob(threads, progress, [&](const JobContext& ctx) {
                     return scene ? loadBakeJob(path, *scene, knn, ctx) : loadCacheJob(path, ctx);
                 });
                 return c;
-            }, py::arg("path"), py::arg("scene") = nullptr, py::arg("knn") = 50, py::arg("threads") = 0,
+            }, py::arg("path"), py::arg("scene") = py::none(), py::arg("knn") = 50, py::arg("threads") = 0,
             py::arg("progress") = py::none(),
             "Reads a bake (octree or kd-tree .vdb). With scene: refused (InputError) when it was "
             "baked from another scene. Without (None): an octree cache for queries, checked against "
             "the scene render() is given (a kd-tree bake needs its scene). knn: photons per k-NN "
             "estimate of a kdtree-knn bake.")
-        .def("save", [](const PyCache& c, py::object pathObject, bool halfFloats, const std::string& gridStyle) {
+        .def("save", [](const PyCache& c, py::object pathObject, py::object halfFloats, py::object gridStyle) {
                 const std::string path = pathArg(pathObject, "path");
                 CacheWriteOptions w;
-                w.half = halfFloats;
-                w.gridStyle = parseGridStyle(gridStyle);
+                w.half = boolArg(halfFloats, "half");
+                w.gridStyle = parseGridStyle(strArg(gridStyle, "grid_style"));
                 runJob(0, py::none(), [&](const JobContext& ctx) {
                     saveBakeJob(c.bake, path, w, ctx, c.scene.get());
                     return 0;
                 });
-            }, py::arg("path"), py::arg("half") = false, py::arg("grid_style") = "blender",
+            }, py::arg("path"), py::arg("half") = false, py::arg("grid_style") = py::str("blender"),
             "Writes the octree cache as a .vdb (atomically: no file on error or Ctrl-C), with the "
             "display grids (density, emission, color or Cd: grid_style 'blender' or 'houdini'); "
             "half stores float grids as 16-bit. Refused (UsageError) as `bake -o` is: a path not "
@@ -658,8 +718,9 @@ PYBIND11_MODULE(vdb_bake, m) {
                "cache, what the file records and the read time).")
         .def_property_readonly("backend", [](const PyCache& c) { return cacheBackendName(c.bake.backend); })
         .def_property_readonly("scene", [](const PyCache& c) { return std::const_pointer_cast<Scene>(c.scene); })
-        .def("query", [](const PyCache& c, py::object points, py::object normals, const std::string& filter,
-                         py::object footprints, float mipBias, int threads, py::object out) {
+        .def("query", [](const PyCache& c, py::object points, py::object normals, py::object filter,
+                         py::object footprints, py::object mipBias, py::object threadsObject, py::object out) {
+                const int threads = intArg(threadsObject, "threads");
                 const py::array p = checkedArray<float>(points, "points", 3, "float32");
                 const py::array n = checkedArray<float>(normals, "normals", 3, "float32");
                 const size_t count = size_t(p.shape(0));
@@ -684,8 +745,8 @@ PYBIND11_MODULE(vdb_bake, m) {
                     if (!result.writeable()) throw UsageError("out: the array is read-only");
                 }
                 QueryJobOptions o;
-                o.filter = parseCacheFilter(filter);
-                o.mipBias = mipBias;
+                o.filter = parseCacheFilter(strArg(filter, "filter"));
+                o.mipBias = float(numberArg(mipBias, "mip_bias"));
                 JobContext ctx;
                 ctx.threads = threads;
                 const auto* pp = static_cast<const openvdb::Vec3f*>(p.data());
@@ -699,7 +760,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                 return result;
             },
             py::arg("points"), py::arg("normals"), py::arg("filter") = "nearest",
-            py::arg("footprints") = py::none(), py::arg("mip_bias") = 0.f, py::arg("threads") = 0,
+            py::arg("footprints") = py::none(), py::arg("mip_bias") = 0.0, py::arg("threads") = 0,
             py::arg("out") = py::none(),
             "Irradiance (W/m^2) at points, world space, on the side of the surface the unit "
             "normals point to: (N, 3) float32 C-contiguous arrays, read in place (others are "
@@ -717,29 +778,32 @@ PYBIND11_MODULE(vdb_bake, m) {
             return s + ">";
         });
 
-    m.def("bake", [](std::shared_ptr<Scene> scene, long long photons, py::object resolution,
-                     py::object voxelSize, double radius, int maxDepth, long long seed,
-                     py::object mipLevels, double targetError, int threads, py::object output,
+    m.def("bake", [](py::object sceneObject, py::object photons, py::object resolution,
+                     py::object voxelSize, py::object radius, py::object maxDepth, py::object seed,
+                     py::object mipLevels, py::object targetError, py::object threadsObject, py::object output,
                      py::object halfFloats, py::object gridStyle, py::object stats,
-                     py::object progress) {
-            if (!scene) throw UsageError("scene: a Scene is needed");
+                     py::object progressObject) {
+            const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
+            const int threads = intArg(threadsObject, "threads");
+            const py::object progress = progressArg(progressObject);
             BakeJobOptions o;
             // What was given is what is not None (the CLI: the flags given), so the pipeline's
             // rules (validate) see the same facts from both.
             BakeOptionsGiven given;
-            o.photons.photons = count(photons, "--photons");
+            o.photons.photons = count(longArg(photons, "photons"), "--photons");
             if (!resolution.is_none()) o.voxelize.grid.resolution = intArg(resolution, "resolution");
             if (!voxelSize.is_none()) o.voxelize.grid.voxelSize = numberArg(voxelSize, "voxel_size");
             given.grid = !resolution.is_none() || !voxelSize.is_none();
+            given.voxelSize = !voxelSize.is_none();
             if (!resolution.is_none() && !voxelSize.is_none())
                 throw UsageError("--voxel-size excludes --resolution (give one of voxel_size, resolution)");
-            o.photons.radius = radius;
-            o.photons.maxDepth = maxDepth;
-            o.photons.seed = count(seed, "--seed");
-            o.photons.targetError = targetError;
+            o.photons.radius = numberArg(radius, "radius");
+            o.photons.maxDepth = intArg(maxDepth, "max_depth");
+            o.photons.seed = count(longArg(seed, "seed"), "--seed");
+            o.photons.targetError = numberArg(targetError, "target_error");
             if (!mipLevels.is_none()) o.voxelize.mipLevels = intArg(mipLevels, "mip_levels");
             given.mipLevels = !mipLevels.is_none();
-            if (!halfFloats.is_none()) o.voxelize.file.half = py::cast<bool>(halfFloats);
+            if (!halfFloats.is_none()) o.voxelize.file.half = boolArg(halfFloats, "half");
             if (!gridStyle.is_none()) o.voxelize.file.gridStyle = parseGridStyle(strArg(gridStyle, "grid_style"));
             given.fileStyle = !halfFloats.is_none() || !gridStyle.is_none();
             if (!output.is_none()) o.voxelize.output = pathArg(output, "output");
@@ -768,18 +832,26 @@ PYBIND11_MODULE(vdb_bake, m) {
         "it raises stops the bake and leaves no file. Ctrl-C raises KeyboardInterrupt within "
         "~0.1 s and leaves no file.");
 
-    m.def("render", [](std::shared_ptr<Scene> scene, std::shared_ptr<PyCache> cache, py::object camera,
-                       const std::string& mode, int spp, int width, int height, int shadeSpp,
+    m.def("render", [](py::object sceneObject, py::object cacheObject, py::object camera,
+                       py::object mode, py::object spp, py::object width, py::object height, py::object shadeSpp,
                        py::object gatherRays, py::object lightSamples, py::object pathDepth,
-                       long long seed, const std::string& filter, py::object mipBias, int threads,
-                       py::object output, bool halfFloats, py::object progress) {
-            if (!scene) throw UsageError("scene: a Scene is needed");
+                       py::object seed, py::object filter, py::object mipBias, py::object threadsObject,
+                       py::object output, py::object halfFloats, py::object progressObject) {
+            const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
+            std::shared_ptr<PyCache> cache;
+            if (!cacheObject.is_none()) {
+                if (!py::isinstance<PyCache>(cacheObject))
+                    throw UsageError("cache: must be a vdb_bake.Cache or None, got " + typeName(cacheObject));
+                cache = cacheObject.cast<std::shared_ptr<PyCache>>();
+            }
+            const int threads = intArg(threadsObject, "threads");
+            const py::object progress = progressArg(progressObject);
             RenderJobOptions o;
-            o.render.mode = parseRenderMode(mode);
-            o.render.spp = spp;
-            o.render.width = width;
-            o.render.height = height;
-            o.render.shadeSpp = shadeSpp;
+            o.render.mode = parseRenderMode(strArg(mode, "mode"));
+            o.render.spp = intArg(spp, "spp");
+            o.render.width = intArg(width, "width");
+            o.render.height = intArg(height, "height");
+            o.render.shadeSpp = intArg(shadeSpp, "shade_spp");
             // Given = not None, as the CLI's flags given: validate refuses one the mode ignores.
             if (!gatherRays.is_none()) o.render.gatherRays = intArg(gatherRays, "gather_rays");
             if (!lightSamples.is_none()) o.render.lightSamples = intArg(lightSamples, "light_samples");
@@ -787,9 +859,9 @@ PYBIND11_MODULE(vdb_bake, m) {
             o.given.gatherRays = !gatherRays.is_none();
             o.given.lightSamples = !lightSamples.is_none();
             o.given.pathDepth = !pathDepth.is_none();
-            o.render.seed = count(seed, "--seed");  // also the in-memory bake's (render_job.h)
+            o.render.seed = count(longArg(seed, "seed"), "--seed");  // also the in-memory bake's (render_job.h)
             o.camera = cameraSelection(camera);
-            o.filter = parseCacheFilter(filter);
+            o.filter = parseCacheFilter(strArg(filter, "filter"));
             if (!mipBias.is_none()) o.mipBias = numberArg(mipBias, "mip_bias");
             if (!output.is_none()) {
                 if (py::isinstance<py::str>(output) || py::isinstance<py::bytes>(output) ||
@@ -803,7 +875,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                         o.outputs.push_back(pathArg(h, "output[" + std::to_string(i++) + "]"));
                 }
             }
-            o.half = halfFloats;
+            o.half = boolArg(halfFloats, "half");
             RenderJobResult r = runJob(threads, progress, [&](const JobContext& ctx) {
                 if (cache) {
                     if (!cache->scene) {
@@ -821,10 +893,10 @@ PYBIND11_MODULE(vdb_bake, m) {
             return py::array_t<float>({py::ssize_t(r.image.height), py::ssize_t(r.image.width), py::ssize_t(3)},
                                       image->data(), owner);
         },
-        py::arg("scene"), py::arg("cache") = nullptr, py::arg("camera") = py::none(),
-        py::arg("mode") = "gather", py::arg("spp") = 64, py::arg("width") = 512, py::arg("height") = 512,
+        py::arg("scene"), py::arg("cache") = py::none(), py::arg("camera") = py::none(),
+        py::arg("mode") = py::str("gather"), py::arg("spp") = 64, py::arg("width") = 512, py::arg("height") = 512,
         py::arg("shade_spp") = 0, py::arg("gather_rays") = py::none(), py::arg("light_samples") = py::none(),
-        py::arg("path_depth") = py::none(), py::arg("seed") = 1, py::arg("filter") = "nearest",
+        py::arg("path_depth") = py::none(), py::arg("seed") = 1, py::arg("filter") = py::str("nearest"),
         py::arg("mip_bias") = py::none(), py::arg("threads") = 0, py::arg("output") = py::none(),
         py::arg("half") = false, py::arg("progress") = py::none(),
         "Renders scene from cache, as `vdb_bake render`, and returns the image as an (height, "

@@ -170,7 +170,46 @@ except RuntimeError as e:
     check("vdb_bake: error: The following argument was not expected: --photons-typo" in str(e)
           or "--photons-typo" in str(e), str(e))
 check(not os.path.exists(settings.output), "a failed bake left a file")
+# Nor its scene export (issue #28's closing sweep: every refusal left NAME_scene.glb).
+scene_export = os.path.join(work, "bake_scene.glb")
+check(not os.path.exists(scene_export), "a failed bake left its scene export")
 settings.extra_args = ""
+
+
+def refused(message):
+    """The bake's one-line report (bpy raises it as "Error: ..." in background mode), no file."""
+    before = sorted(os.listdir(work))
+    try:
+        bpy.ops.vdb_bake.bake()
+        check(False, f"not refused: {message}")
+    except RuntimeError as e:
+        lines = [l for l in str(e).strip().splitlines() if l.strip()]
+        check(len(lines) == 1 and lines[0] == "Error: " + message, str(e))
+    check(sorted(os.listdir(work)) == before, f"a refusal left {set(os.listdir(work)) - set(before)}")
+
+
+# Refused before anything is exported, one line each (the export stayed behind, a folder under a
+# file gave a Python traceback, a cleared field baked to the default path, and the export replaced
+# a file of that name that was the user's).
+settings.output = ""
+refused("Bake file: empty (give a .vdb path; // = next to the .blend)")
+settings.output = os.path.join(work, "bake.png")
+refused(f"Bake file: {settings.output} must end in .vdb (the bake is an OpenVDB file)")
+with open(os.path.join(work, "afile"), "w") as f:
+    f.write("x")
+settings.output = os.path.join(work, "afile", "b.vdb")
+refused(f"Bake file: {os.path.join(work, 'afile')} is a file, not a folder")
+settings.output = os.path.join(work, "afile", "sub", "b.vdb")
+refused(f"Bake file: cannot create the folder {os.path.join(work, 'afile', 'sub')}: Not a directory")
+with open(os.path.join(work, "mine_scene.glb"), "w") as f:
+    f.write("the user's own file")
+settings.output = os.path.join(work, "mine.vdb")
+refused(f"{os.path.join(work, 'mine_scene.glb')}: exists and is not the scene export of mine.vdb; the add-on "
+        "exports the scene there: move it or choose another bake file")
+check(open(os.path.join(work, "mine_scene.glb")).read() == "the user's own file", "the user's file was replaced")
+os.remove(os.path.join(work, "afile"))
+os.remove(os.path.join(work, "mine_scene.glb"))
+settings.output = os.path.join(work, "bake.vdb")
 # INVOKE_DEFAULT is what the panel's button runs; in background mode (no window, so no timer
 # events for the modal path) invoke runs execute, the synchronous path.
 result = bpy.ops.vdb_bake.bake("INVOKE_DEFAULT")
@@ -197,6 +236,15 @@ try:
     check(False, "a glb was imported as a bake")
 except RuntimeError as e:
     check(f"{glb}: not an OpenVDB file" in str(e), str(e))
+# A NaN scale was read as "from the file" and a directory as "no such file" (issue #28's sweep).
+for kwargs, message in [(dict(filepath=settings.output, meters_per_unit=float("nan")),
+                         "Error: Metres per unit: nan is no scale (0: from the file's metadata)"),
+                        (dict(filepath=work), f"Error: {work}: not a regular file (a directory, device or FIFO)")]:
+    try:
+        bpy.ops.vdb_bake.import_bake(**kwargs)
+        check(False, f"import_bake{kwargs} was accepted")
+    except RuntimeError as e:
+        check(str(e).strip() == message, str(e))
 check(bpy.ops.vdb_bake.import_bake(filepath=settings.output) == {"FINISHED"}, "import")
 imported = [o for o in scene.objects if o.type == "VOLUME" and o != baked]
 check(len(imported) == 1, [o.name for o in imported])

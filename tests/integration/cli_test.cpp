@@ -377,7 +377,13 @@ TEST(CliErrors, RenderUnwritableOutput) {
                   "@nodir/out.png: directory '@nodir' does not exist");
 }
 TEST(CliErrors, RenderUnknownImageFormat) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.xyz", 2, "@out.xyz: no image writer for '.xyz'");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.xyz", 2, "@out.xyz: output images are .png (8-bit sRGB) or .exr (linear float), not '.xyz'");
+    // Formats OIIO writes were given the PNG's 8-bit sRGB pixels: an .hdr of clamped sRGB
+    // values, silently not the radiance it is read as (issue #28's sweep).
+    for (const char* ext : {"hdr", "HDR", "tif", "jpg"})
+        expectFailure("render " + test::cornellScenePath() + " -o @out.png -o @out." + ext, 2,
+                      std::string("@out.") + ext + ": output images are .png (8-bit sRGB) or .exr (linear float), not '." +
+                          ext + "'");
 }
 TEST(CliErrors, RenderUnknownCamera) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera top --mode path", 2,

@@ -9,6 +9,8 @@
 #include <map>
 #include <string>
 
+#include <sys/stat.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <openvdb/io/File.h>
@@ -136,6 +138,29 @@ TEST(Limits, InputsMustBeRegularFiles) {
                          ": not a regular file (a device, FIFO or socket); scene and mesh files must be "
                          "regular files\n");
     EXPECT_EQ(entryCount(dir), 1u);
+}
+
+// A cache read from a FIFO (inspect, render --cache, and Python's Cache.load) waited in open(2)
+// for a writer that never came: no error, and Python's Ctrl-C could not stop it (issue #28's
+// sweep). Caches, dumps and shards are refused unless they are regular files.
+TEST(Limits, ACacheThatIsAFifoIsRefusedAtOnce) {
+    test::TempDir dir;
+    const std::string fifo = dir.path("c.vdb");
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    const std::string message = "vdb_bake: error: " + fifo +
+                                ": not a regular file (a device, FIFO or socket); .vdb files must be regular files";
+    for (const auto& args : std::vector<std::vector<std::string>>{
+             {"inspect", fifo},
+             {"inspect", fifo, "--json"},
+             {"inspect", fifo, "--slice", "y=@1", "-o", dir.path("s.png")},
+             {"render", test::cornellScenePath(), "--cache", fifo, "-o", dir.path("r.png"), "--width", "4",
+              "--height", "4"}}) {
+        const CmdResult r = test::runArgs(args, dir.path(""), 20.0);
+        EXPECT_FALSE(r.timedOut) << args[0] << ": still waiting for a writer after 20 s";
+        EXPECT_EQ(r.code, 1) << args[0] << ": " << r.err;
+        EXPECT_EQ(r.err, message + "\n") << args[0];
+    }
+    EXPECT_EQ(entryCount(dir), 1u);  // the FIFO only
 }
 
 // ---- voxels and photons ----

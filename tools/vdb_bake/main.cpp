@@ -176,6 +176,7 @@ int runBake(BakeCommand& cmd, const std::string& commandLine) {
                                  "--dump-limit: must be a whole number in [1, 1e9]");
     BakeOptionsGiven given;
     given.grid = cmd.grid.voxelSize->count() || cmd.grid.resolution->count();
+    given.voxelSize = cmd.grid.voxelSize->count() > 0;
     given.mipLevels = cmd.grid.mipLevels->count() > 0;
     given.fileStyle = cmd.grid.gridStyle->count() || cmd.grid.half->count();
     given.dumpLimit = cmd.dumpLimitFlag->count() > 0;
@@ -304,6 +305,7 @@ int runRender(RenderCommand& cmd, const std::string& commandLine) {
         // The in-memory bake follows bake's rules, for the backend the render bakes.
         BakeOptionsGiven given;
         given.grid = cmd.grid.voxelSize->count() || cmd.grid.resolution->count();
+        given.voxelSize = cmd.grid.voxelSize->count() > 0;
         o.bake.backend = o.backend.value_or(o.bake.backend);
         finishBakeOptions(o.bake, cmd.photons, given);
     }

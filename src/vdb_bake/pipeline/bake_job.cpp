@@ -85,6 +85,9 @@ void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
         if (given.knn)
             throw UsageError("--knn: applies to the kd-tree backends (--cache-backend kdtree-knn or "
                              "kdtree-1nn), not octree");
+        // voxelSize 0 means "from --resolution": one that was given must not become that.
+        if (given.voxelSize && o.voxelize.grid.voxelSize == 0.0)
+            throw UsageError("--voxel-size: must be a positive finite number");
         validate(o.voxelize);
     }
     validate(o.photons);

@@ -48,6 +48,8 @@ struct BakeJobOptions {
 /// to" messages); see BakeOptionsGiven.
 struct BakeOptionsGiven {
     bool grid = false, mipLevels = false, fileStyle = false, dumpLimit = false, knn = false;
+    /// A voxel size was given (its 0 is then a value to refuse, not "from the resolution").
+    bool voxelSize = false;
 };
 void validate(const BakeJobOptions& options, const BakeOptionsGiven& given = {});
 

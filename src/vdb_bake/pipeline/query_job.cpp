@@ -45,6 +45,10 @@ std::string row(const char* what, size_t i, const openvdb::Vec3f& v) {
 // The points' values, before any is looked up (so nothing is written for a bad row): a point
 // that is not finite or a normal without a direction has no answer, and a footprint that is
 // negative or not finite no level (NaN compared false everywhere and read the finest).
+// How far from 1 a normal's length may be: a float normalization is within ~1e-7, one stored
+// with 4 significant digits within ~1e-4; the lookup's 16-bit quantization resolves 3e-5.
+constexpr double kUnitTolerance = 1e-3;
+
 void checkValues(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
                  size_t count) {
     for (size_t i = 0; i < count; ++i) {
@@ -55,6 +59,15 @@ void checkValues(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* 
             throw UsageError(row("normals", i, v) + " is not finite");
         if (v[0] == 0.f && v[1] == 0.f && v[2] == 0.f)
             throw UsageError(row("normals", i, v) + " has no direction (a unit normal is needed)");
+        // The lookup clamps each component to [-1, 1] and does not normalize: (5, 1, 0) was read
+        // as (1, 1, 0), 34 degrees off, and (0, 1e-30, 0) as no direction (black), silently.
+        const double length = std::sqrt(double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2]);
+        if (std::abs(length - 1.0) > kUnitTolerance) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%g", length);
+            throw UsageError(row("normals", i, v) + " is not a unit vector (length " + buf +
+                             "; normalize the normals)");
+        }
         if (footprint && !(footprint[i] >= 0.f && std::isfinite(footprint[i]))) {
             char buf[96];
             std::snprintf(buf, sizeof buf, "footprints[%zu]: %g", i, double(footprint[i]));

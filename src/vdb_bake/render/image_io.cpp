@@ -27,10 +27,15 @@ bool isExr(const std::string& path) {
 }  // namespace
 
 void checkImageExtension(const std::string& path) {
-    const std::string ext = std::filesystem::path(path).extension().string();
+    std::string ext = std::filesystem::path(path).extension().string();
     if (ext.empty()) throw UsageError(path + ": output image needs an extension (.exr or .png)");
-    auto out = OIIO::ImageOutput::create(path);
-    if (!out) throw UsageError(path + ": no image writer for '" + ext + "' (use .exr or .png)");
+    // Only these two are written as what they are: every other format OIIO writes got the PNG's
+    // 8-bit sRGB pixels, which for a linear float format (.hdr, .pfm, a float .tif) is silently
+    // the wrong image, clamped at 1.
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (ext != ".exr" && ext != ".png")
+        throw UsageError(path + ": output images are .png (8-bit sRGB) or .exr (linear float), not '" +
+                         std::filesystem::path(path).extension().string() + "'");
 }
 
 void writeOiioImage(const std::string& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc pixelType,

@@ -30,7 +30,7 @@ void writeOiioImage(const std::string& path, const OIIO::ImageSpec& spec, OIIO::
                     OutputGroup* group = nullptr);
 /// Reads any OIIO image as float RGB (linearised when it is sRGB 8-bit). Throws InputError.
 Image readImage(const std::string& path);
-/// Throws UsageError when OIIO has no writer for the path's extension.
+/// Throws UsageError unless the path ends in .png or .exr (any letter case).
 void checkImageExtension(const std::string& path);
 
 /// 8-bit sRGB encoding of a linear value (clamped to [0, 1]).

@@ -351,6 +351,8 @@ uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums, con
 }
 
 bool isShardFile(const std::string& path) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;  // a FIFO's fopen would block
     std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
     char magic[8];
     return f && std::fread(magic, 1, 8, f.get()) == 8 && std::memcmp(magic, kShardMagic, 8) == 0;

@@ -347,6 +347,11 @@ CheckedVdbFile::CheckedVdbFile(const std::string& path) : mPath(path), mFile(pat
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory");
+    // A FIFO would block the open below until a writer came (no interrupt reaches open(2)), and
+    // a device has no size to bound the reads by: caches, dumps and maps are regular files.
+    if (std::filesystem::status(path, ec).type() != std::filesystem::file_type::regular)
+        throw InputError(path + ": not a regular file (a device, FIFO or socket); .vdb files "
+                                "must be regular files");
     mEntries = checkVdbFileStructure(path);
     guarded([&] {
         mFile.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now

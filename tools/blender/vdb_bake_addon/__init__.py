@@ -18,6 +18,7 @@ import bpy
 from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from .bake_process import BakeProcess, ModuleBake, bake_command
+from .vdb_meta import read_file_metadata
 from .volume_import import BakeImportError, import_bake
 
 bl_info = {
@@ -109,10 +110,44 @@ def _import_module(context):
 
 
 def _output_path(settings):
-    path = settings.output or "//vdb_bake/bake.vdb"
+    path = settings.output
+    if not path.strip():  # not the default, silently: the field was cleared
+        raise RuntimeError("Bake file: empty (give a .vdb path; // = next to the .blend)")
     if path.startswith("//") and not bpy.data.filepath:
         path = os.path.join(tempfile.gettempdir(), "vdb_bake", path[2:])
     return os.path.abspath(bpy.path.abspath(path))
+
+
+def _exported_by_a_bake(scene_file, output):
+    """True when scene_file is the scene export of the bake at output (so a new bake replaces
+    it); a file of that name the add-on did not write is the user's."""
+    try:
+        meta = read_file_metadata(output)
+    except Exception:  # noqa: BLE001 -- unreadable or not ours: the file is kept
+        return False
+    recorded = meta.get("scene_file", "")
+    return bool(recorded) and os.path.abspath(recorded) == os.path.abspath(scene_file)
+
+
+def _check_output(output, scene_file):
+    """Refuses, before anything is exported, what vdb_bake would refuse after the export (which
+    then stayed behind) and what the export itself would replace: one line naming the file."""
+    if not output.lower().endswith(".vdb"):
+        raise RuntimeError(f"Bake file: {output} must end in .vdb (the bake is an OpenVDB file)")
+    if os.path.isdir(output):
+        raise RuntimeError(f"Bake file: {output} is a directory")
+    if bpy.data.filepath and os.path.abspath(bpy.data.filepath) in (output, scene_file):
+        raise RuntimeError(f"Bake file: {output} would replace the open .blend")
+    if os.path.lexists(scene_file) and not _exported_by_a_bake(scene_file, output):
+        raise RuntimeError(f"{scene_file}: exists and is not the scene export of {os.path.basename(output)}; "
+                           "the add-on exports the scene there: move it or choose another bake file")
+    folder = os.path.dirname(output)
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise RuntimeError(f"Bake file: {folder} is a file, not a folder")
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as e:
+        raise RuntimeError(f"Bake file: cannot create the folder {folder}: {e.strerror or e}") from e
 
 
 class _BakeJob:
@@ -124,14 +159,20 @@ class _BakeJob:
         module = None if s.extra_args.strip() else _import_module(context)
         exe = None if module else _resolve_executable(context)
         self.output = _output_path(s)
-        os.makedirs(os.path.dirname(self.output), exist_ok=True)
         self.scene_file = os.path.splitext(self.output)[0] + "_scene.glb"
+        _check_output(self.output, self.scene_file)
+        # The export is this job's to remove when the bake fails (discard): no file is left.
+        self._new_scene_file = not os.path.lexists(self.scene_file)
         # Blender's glTF exporter: Y-up (export_yup, its default), metres, lights included
         # (KHR_lights_punctual) and cameras; emissive materials as emissive factor/strength.
-        res = bpy.ops.export_scene.gltf(filepath=self.scene_file, export_format="GLB",
-                                        export_lights=True, export_cameras=True,
-                                        export_yup=True, export_apply=True, use_selection=False)
+        try:
+            res = bpy.ops.export_scene.gltf(filepath=self.scene_file, export_format="GLB",
+                                            export_lights=True, export_cameras=True,
+                                            export_yup=True, export_apply=True, use_selection=False)
+        except RuntimeError:
+            res = None
         if res != {"FINISHED"} or not os.path.isfile(self.scene_file):
+            self.discard()
             raise RuntimeError(f"glTF export to {self.scene_file} failed")
         prefs = addon_prefs(context)
         threads = prefs.threads if prefs else 0
@@ -143,14 +184,28 @@ class _BakeJob:
             self.engine = exe
             cmd = bake_command(exe, self.scene_file, self.output, s.resolution, s.photons, s.seed,
                                threads, s.extra_args.split())
-            self.process = BakeProcess(cmd)
+            try:
+                self.process = BakeProcess(cmd)
+            except RuntimeError:
+                self.discard()
+                raise
+
+    def discard(self):
+        """Removes the scene export this job made (the bake failed or was cancelled)."""
+        if self._new_scene_file:
+            try:
+                os.remove(self.scene_file)
+            except FileNotFoundError:
+                pass
 
 
 def _finish(op, context, job):
     s = context.scene.vdb_bake
     if job.process.returncode != 0:
+        job.discard()
         s.status = f"failed: {job.process.error}"
-        op.report({"ERROR"}, f"vdb_bake: {job.process.error}")
+        # error is vdb_bake's own line ("vdb_bake: error: ..."): not prefixed twice.
+        op.report({"ERROR"}, job.process.error)
         return {"CANCELLED"}
     try:
         obj = import_bake(context, job.output)
@@ -224,6 +279,7 @@ class VDBBAKE_OT_bake(bpy.types.Operator):
         p = self._job.process
         if event.type == "ESC":
             p.cancel()
+            self._job.discard()
             self._end(context)
             s.status = "cancelled"
             self.report({"WARNING"}, "vdb_bake: bake cancelled")

@@ -73,8 +73,10 @@ def import_bake(context, path, meters_per_unit=0.0, name=None):
     """Adds the bake at @path to the active collection; returns the object. meters_per_unit 0:
     from the file's metadata. Raises BakeImportError with a one-line reason."""
     path = os.path.abspath(bpy.path.abspath(path))
-    if not os.path.isfile(path):
+    if not os.path.exists(path):
         raise BakeImportError(f"{path}: no such file")
+    if not os.path.isfile(path):  # a directory, or a FIFO that would block the read
+        raise BakeImportError(f"{path}: not a regular file (a directory, device or FIFO)")
     try:
         meta = read_file_metadata(path)
     except (OSError, VdbMetadataError) as e:
@@ -83,9 +85,14 @@ def import_bake(context, path, meters_per_unit=0.0, name=None):
         raise BakeImportError(f"{path}: not a vdb_bake bake (no vdb_bake_version metadata)")
     if "voxel_size" not in meta or "density_value" not in meta:
         raise BakeImportError(f"{path}: not an octree bake (a kd-tree photon map or a photon dump?)")
+    if not (math.isfinite(meters_per_unit) and meters_per_unit >= 0):  # NaN read as "from the file"
+        raise BakeImportError(f"Metres per unit: {meters_per_unit} is no scale (0: from the file's metadata)")
     mpu = float(meters_per_unit) if meters_per_unit > 0 else float(meta.get("meters_per_unit", 1.0))
     voxel = float(meta["voxel_size"])
     density_value = float(meta["density_value"])
+    for key, value in (("meters_per_unit", mpu), ("voxel_size", voxel)):
+        if not (math.isfinite(value) and value > 0):  # a corrupt file's NaN scaled the volume to NaN
+            raise BakeImportError(f"{path}: metadata {key} = {value} is not a positive finite number")
 
     name = name or os.path.splitext(os.path.basename(path))[0]
     volume = bpy.data.volumes.new(name)
