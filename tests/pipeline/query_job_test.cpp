@@ -9,6 +9,8 @@
 #include <fstream>
 #include <iterator>
 #include <random>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "test_util.h"
@@ -154,6 +156,31 @@ TEST(QueryJob, StopsWhenInterrupted) {
     c.interrupter = &stop;
     EXPECT_THROW(queryJob(bake, pts.p.data(), pts.n.data(), nullptr, out.data(), 1000, {}, c),
                  Interrupted);
+}
+
+// The lookup clamps a normal's components to [-1, 1] and does not normalize: a normal that is
+// not unit is refused by name, before anything is written (issue #28's closing sweep).
+TEST(QueryJob, RefusesNormalsThatAreNotUnit) {
+    const Scene scene = loadSceneJob(test::cornellScenePath());
+    const BakeJobResult bake = bakeJob(scene, smallBake());
+    const openvdb::Vec3f p(278.f, 1.f, 278.f);
+    const openvdb::Vec3f unset(-7.f);
+    for (const auto& [n, message] : std::vector<std::pair<openvdb::Vec3f, std::string>>{
+             {{0.f, 5.f, 1.f}, "normals[0]: (0, 5, 1) is not a unit vector (length 5.09902; normalize the normals)"},
+             {{0.f, 1e-30f, 0.f}, "normals[0]: (0, 1e-30, 0) is not a unit vector (length 1e-30; normalize the normals)"}}) {
+        openvdb::Vec3f out = unset;
+        try {
+            queryJob(bake, &p, &n, nullptr, &out, 1);
+            ADD_FAILURE() << "accepted " << n;
+        } catch (const UsageError& e) {
+            EXPECT_EQ(std::string(e.what()), message);
+        }
+        EXPECT_EQ(out, unset);
+    }
+    // Within the tolerance: a float normalization.
+    openvdb::Vec3f n(0.3f, 0.9f, 0.1f), out;
+    n.normalize();
+    EXPECT_NO_THROW(queryJob(bake, &p, &n, nullptr, &out, 1));
 }
 
 std::string bytesOf(const std::string& path) {
