@@ -16,6 +16,8 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/scene/lights.cpp
     vdb_bake/scene/texture.cpp
     vdb_bake/scene/scene_arrays.cpp
+    vdb_bake/materials/microfacet.cpp
+    vdb_bake/materials/bsdf.cpp
     vdb_bake/cache/cache.cpp
     vdb_bake/cache/normal_cluster.cpp
     vdb_bake/cache/display_grids.cpp

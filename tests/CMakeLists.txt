@@ -8,6 +8,7 @@ set(_test_sources
     scene/texture_test.cpp
     scene/light_import_test.cpp
     scene/scene_arrays_test.cpp
+    materials/bsdf_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
     voxelize/pieces_test.cpp

@@ -372,6 +372,25 @@ void validateMaterial(const std::string& path, const Material& m) {
             throw InputError(path + ": material '" + m.name +
                              "' has negative or non-finite emission");
     }
+    // The BSDF's parameters (materials/bsdf.h): NaN fails every comparison, so each test is
+    // written to fail for it too.
+    const auto value = [](float v) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%g", double(v));
+        return std::string(buf);
+    };
+    const auto unit = [&](const char* what, float v) {
+        if (!(v >= 0.f && v <= 1.f))
+            throw InputError(path + ": material '" + m.name + "': " + what + " " + value(v) +
+                             " is not in [0, 1]");
+    };
+    unit("metallic", m.metallic);
+    unit("roughness", m.roughness);
+    unit("specular", m.specular);
+    unit("transmission", m.transmission);
+    if (!(m.ior >= 1.f) || !std::isfinite(m.ior))
+        throw InputError(path + ": material '" + m.name + "': ior " + value(m.ior) +
+                         " is not a finite number >= 1");
 }
 
 namespace {

@@ -28,7 +28,9 @@ Scene loadScene(const std::string& path, const TextureBudgetCheck& beforeTexture
 Scene loadSceneJson(const std::string& path);
 
 /// Throws InputError "@p where: material 'NAME' has albedo outside [0, 1]" (or negative or
-/// non-finite emission): the rule every importer applies to a material.
+/// non-finite emission), or "@p where: material 'NAME': roughness -0.1 is not in [0, 1]" (the
+/// same for metallic, specular and transmission; "ior 0.5 is not a finite number >= 1"): the
+/// rule every importer applies to a material.
 void validateMaterial(const std::string& where, const Material& m);
 
 /// True when @p path has an extension importMesh understands.

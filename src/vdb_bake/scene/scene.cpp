@@ -71,6 +71,14 @@ uint64_t Scene::contentHash() const {
             f.pod(m.albedoTexture.wrapT);
             if (t < triangleUV.size()) f.pod(triangleUV[t]);
         }
+        // Lambert materials hash as before the specular, metal and glass parameters existed.
+        if (!m.isLambert()) {
+            f.pod(m.metallic);
+            f.pod(m.roughness);
+            f.pod(m.specular);
+            f.pod(m.ior);
+            f.pod(m.transmission);
+        }
     }
     f.pod(pointLights.size());
     for (const auto& l : pointLights) {

@@ -1,5 +1,5 @@
-// The scene: world-space triangles with diffuse materials, lights (emissive triangles, point,
-// spot, directional and a constant environment) and named cameras.
+// The scene: world-space triangles with materials (Material below), lights (emissive triangles,
+// point, spot, directional and a constant environment) and named cameras.
 //
 // First stage of the pipeline (scene -> voxels -> photons -> cache -> image). Everything
 // downstream reads this struct; nothing here knows about voxels or photons.
@@ -43,7 +43,11 @@ struct TextureRef {
     }
 };
 
-/// A diffuse material. Every surface is two-sided for shading; an emissive triangle emits only
+/// A surface material: a Principled-style model (materials/bsdf.h evaluates it) of a diffuse
+/// (Lambert) base, a GGX specular layer (dielectric, F0 from the IOR), a metal lobe tinted by the
+/// base colour and a smooth-glass transmission lobe. The defaults (metallic 0, specular 0,
+/// transmission 0) are exactly a Lambert surface of reflectance `albedo`, as before these
+/// parameters existed. Every surface is two-sided for shading; an emissive triangle emits only
 /// from its front face (counter-clockwise winding, normal (v1-v0)x(v2-v0)).
 struct Material {
     Material() = default;
@@ -52,16 +56,32 @@ struct Material {
         : name(std::move(n)), albedo(a), emission(e) {}
 
     std::string name;
-    glm::vec3 albedo{0.8f};    ///< diffuse reflectance per channel, in [0, 1]
+    /// Base colour per channel, in [0, 1]: the diffuse reflectance of the Lambert base (the
+    /// whole material when isLambert()), the metal's F0 tint, the glass's transmission tint.
+    glm::vec3 albedo{0.8f};
     glm::vec3 emission{0.0f};  ///< emitted radiance, W/(sr m^2)
     /// Optional base-colour texture; the albedo at a point is albedo x texture(uv).
     TextureRef albedoTexture;
+    float metallic = 0.0f;      ///< [0, 1]: weight of the metal lobe (glTF metallicFactor)
+    /// Perceptual roughness in [0, 1] of the specular, metal lobes; GGX alpha = roughness^2.
+    float roughness = 0.5f;
+    /// Specular level in [0, 1] (Blender's "Specular IOR Level"): the dielectric specular
+    /// layer's F0 is 2 x specular x ((ior-1)/(ior+1))^2 (capped at 1); 0.5 gives the IOR's own
+    /// F0; 0 = no specular layer (Lambert base only).
+    float specular = 0.0f;
+    float ior = 1.5f;           ///< index of refraction, >= 1 (specular F0 and the glass)
+    float transmission = 0.0f;  ///< [0, 1]: weight of the smooth-glass lobe
 
     bool isTextured() const { return !albedoTexture.empty(); }
     bool isEmissive() const { return emission.x > 0.f || emission.y > 0.f || emission.z > 0.f; }
+    /// True when the material scatters as a pure Lambert surface (no specular, metal or glass
+    /// lobe): roughness and ior do not matter then.
+    bool isLambert() const { return metallic == 0.f && specular == 0.f && transmission == 0.f; }
     bool operator==(const Material& o) const {
         return name == o.name && albedo == o.albedo && emission == o.emission &&
-               albedoTexture == o.albedoTexture;
+               albedoTexture == o.albedoTexture && metallic == o.metallic &&
+               roughness == o.roughness && specular == o.specular && ior == o.ior &&
+               transmission == o.transmission;
     }
 };
 

@@ -1,0 +1,157 @@
+// The surface scattering model of a Material (scene/scene.h): one Principled-style BSDF of
+// four lobes, evaluated, sampled and given its density in a local shading frame (z = shading
+// normal; the caller builds the frame), in the style of pbrt-v4's BxDFs and Mitsuba's BSDFs.
+//
+// Materials layer (util -> scene -> materials -> cache -> ...). The photon tracer, the gather and
+// path mode are to ask this class and never read roughness or metallic themselves.
+//
+// The lobes, for base colour C, metallic m, transmission t, perceptual roughness r (GGX alpha =
+// r^2), specular level s and index of refraction n:
+//   metal     weight m:              GGX reflection, Schlick Fresnel with F0 = C;
+//   glass     weight (1-m) t:        a smooth dielectric of index n: exact Fresnel reflection
+//                                    (untinted) and refraction (tinted by sqrt(C), as Cycles);
+//   specular  weight (1-m)(1-t):     GGX reflection, Schlick Fresnel with F0 = min(1, 2 s F0(n)),
+//                                    F0(n) = ((n-1)/(n+1))^2; absent when s = 0 or n = 1;
+//   diffuse   weight (1-m)(1-t):     Lambert C / pi, times (1 - E_spec(wo)), E_spec the specular
+//                                    layer's directional albedo at wo (microfacet.h's table): the
+//                                    energy the specular layer reflects is taken out of the
+//                                    diffuse below it, as Cycles' Principled v2 does
+//                                    (closure_layering_weight), so diffuse + specular <= 1.
+// With m = t = s = 0 (every material before these parameters existed) it is exactly Lambert:
+// eval = C / pi * |cos theta_i|.
+//
+// Sides: the reflection lobes are two-sided (every surface is, for shading): wi reflects on wo's
+// side of the surface, whichever it is. The glass is not: z points outside, so wo.z > 0 enters
+// the material (relative index n) and wo.z < 0 leaves it (1/n).
+//
+// Transport mode: wo is the direction the path came from, wi the one it goes to. In Radiance
+// mode (camera paths) wo points towards the eye; in Importance mode (photons) it points back
+// towards the light, and eval is the adjoint f*(wo, wi) = f(wi, wo): the diffuse layer's
+// (1 - E_spec) is taken at wi instead of wo, and refraction does not carry the 1/eta^2 of
+// radiance (Veach 1997, ch. 5; pbrt-v4's TransportMode).
+//
+// Where this differs from Cycles' Principled BSDF (v2, Blender 4.x, kernel/svm/closure.h and
+// closure/bsdf_microfacet.h):
+//   - Fresnel: Schlick's for both GGX lobes. Cycles uses the exact dielectric Fresnel remapped to
+//     [F0, 1] for the specular layer and the F82-tint model (specular tint) for metals.
+//   - No multiple-scattering compensation: the GGX lobes are single-scattering, so a white rough
+//     metal loses energy: it keeps 0.99 at roughness 0.3, 0.91 at 0.5, 0.56 at 0.8 and
+//     1 - ln 2 = 0.31 at roughness 1, at normal incidence (more towards grazing; bsdf_test
+//     measures it). Cycles scales GGX by 1 / E(wo) from its ggx_E tables (plus a Fresnel
+//     darkening term). Left out of this first layer: it is a view-dependent scale of the glossy
+//     part only (the diffuse part, which the cache holds, is unaffected), it is not reciprocal
+//     (Kulla & Conty's reciprocal lobe needs a second, averaged table), and the albedo table it
+//     needs is already here (microfacet.h ggxAlbedo). It is the first thing to add: rough metals
+//     render darker than Cycles' until then.
+//   - Glass is smooth whatever the roughness (Cycles: rough GGX glass) and never thin-walled.
+//   - Not modelled: coat, sheen, subsurface, anisotropy, alpha, specular tint, diffuse roughness
+//     (Oren-Nayar), thin film.
+#pragma once
+
+#include <cstdint>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "vdb_bake/scene/scene.h"
+
+namespace vdb_bake {
+
+/// Which quantity a path carries (pbrt-v4's TransportMode): Radiance from the camera, Importance
+/// (the adjoint) from a light, as photons.
+enum class TransportMode : uint8_t { Radiance, Importance };
+
+/// The kind of lobe a sample came from.
+enum class BsdfLobe : uint8_t {
+    None,     ///< no sample (zero BSDF, or the direction fell below the surface)
+    Diffuse,  ///< the Lambert layer
+    Glossy,   ///< a GGX lobe (metal or specular)
+    Delta,    ///< the smooth glass: a single direction, pdf is a discrete probability
+};
+
+/// One sampled direction (Bsdf::sample).
+struct BsdfSample {
+    glm::vec3 wi{0.f};      ///< local frame, unit
+    glm::vec3 weight{0.f};  ///< f |cos theta_i| / pdf per channel (all lobes' f for a non-delta wi)
+    float pdf = 0.f;        ///< per solid angle (all non-delta lobes); a probability for Delta
+    BsdfLobe lobe = BsdfLobe::None;
+    bool transmitted = false;  ///< wi is on the other side of the surface from wo
+    explicit operator bool() const { return lobe != BsdfLobe::None; }
+};
+
+/// Roughness at and above which a surface is "rough enough for the cache": a glossy path
+/// (issue #29's final gather) that reaches it takes the cache's diffuse answer there instead of
+/// following the BSDF further. At roughness 0.75 (alpha 0.56) the GGX D falls only to 0.42 of its
+/// peak 30 degrees from the normal, so the lobe is wide enough that its reflection is close to
+/// the cache's angle-averaged answer. Chosen by that criterion, not yet tuned against renders.
+inline constexpr float kCacheRoughnessThreshold = 0.75f;
+
+/// The BSDF of one Material at one point.
+class Bsdf {
+public:
+    /// @p baseColour: the material's albedo at the point (Material::albedo x its texture), each
+    /// channel in [0, 1].
+    Bsdf(const Material& material, const glm::vec3& baseColour);
+    explicit Bsdf(const Material& material) : Bsdf(material, material.albedo) {}
+
+    /// f(wo, wi) |cos theta_i| per channel, the non-delta lobes only (the glass contributes 0).
+    /// @p wo, @p wi unit, local frame.
+    glm::vec3 eval(const glm::vec3& wo, const glm::vec3& wi,
+                   TransportMode mode = TransportMode::Radiance) const;
+
+    /// Density per solid angle with which sample() draws @p wi from @p wo (non-delta lobes);
+    /// it integrates to at most 1 over the sphere (less by the glass's share and by the GGX
+    /// directions reflected below the surface).
+    float pdf(const glm::vec3& wo, const glm::vec3& wi,
+              TransportMode mode = TransportMode::Radiance) const;
+
+    /// Draws wi from @p wo: @p uLobe in [0, 1) picks the lobe (with probability close to its
+    /// share of the albedo at wo), @p u in [0, 1)^2 the direction. A non-delta sample's weight is
+    /// eval / pdf of all non-delta lobes (one-sample MIS, balance heuristic).
+    BsdfSample sample(const glm::vec3& wo, float uLobe, const glm::vec2& u,
+                      TransportMode mode = TransportMode::Radiance) const;
+
+    /// Reflectance of the diffuse layer, (1 - m)(1 - t) C: what the cache's radiance is
+    /// multiplied by (exactly Material::albedo for a Lambert material). Its directional albedo
+    /// at wo is this times diffuseLayerFactor(wo).
+    glm::vec3 diffuseAlbedo() const { return mDiffuse; }
+
+    /// 1 - E_spec(|cos theta|): the share of light the specular layer leaves to the diffuse one,
+    /// for the direction to the eye (Radiance mode) or of the scattered photon (Importance mode).
+    /// 1 when there is no specular layer.
+    float diffuseLayerFactor(float cosTheta) const;
+
+    /// Directional albedo of the GGX lobes (metal + specular) at @p cosThetaO, from the table.
+    glm::vec3 glossyAlbedo(float cosThetaO) const;
+
+    /// True when only the Lambert layer scatters (Material::isLambert()).
+    bool isLambert() const { return mLambert; }
+
+    /// True when the surface may be answered by the cache: no glass, and either no GGX lobe or
+    /// roughness >= kCacheRoughnessThreshold.
+    bool roughEnoughForCache() const;
+
+private:
+    struct LobeProbabilities {
+        float diffuse = 0.f, glossy = 0.f, glass = 0.f;
+    };
+    LobeProbabilities lobeProbabilities(const glm::vec3& wo) const;
+    glm::vec3 glossyFresnel(float cosThetaH) const;
+    glm::vec3 evalDiffuse(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode) const;
+    glm::vec3 evalGlossy(const glm::vec3& wo, const glm::vec3& wi) const;
+    BsdfSample sampleGlass(const glm::vec3& wo, float u, float pGlass, TransportMode mode) const;
+
+    glm::vec3 mBase{0.f};
+    glm::vec3 mDiffuse{0.f};     // (1-m)(1-t) C
+    glm::vec3 mGlassTint{0.f};   // sqrt(C)
+    float mMetal = 0.f;          // m
+    float mLayer = 0.f;          // (1-m)(1-t): the specular layer's and the diffuse's weight
+    float mGlass = 0.f;          // (1-m) t
+    float mSpecularF0 = 0.f;     // min(1, 2 s F0(n)); 0 = no specular layer
+    float mRoughness = 0.f;
+    float mAlpha = 0.f;
+    float mIor = 1.f;
+    bool mLambert = true;
+};
+
+}  // namespace vdb_bake
