@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -374,9 +375,14 @@ void validateMaterial(const std::string& path, const Material& m) {
     }
     // The BSDF's parameters (materials/bsdf.h): NaN fails every comparison, so each test is
     // written to fail for it too.
+    // The shortest digits that read back as the float held, so a value just beyond a limit
+    // never prints as the limit ("roughness 1.00000012", not "roughness 1").
     const auto value = [](float v) {
         char buf[32];
-        std::snprintf(buf, sizeof buf, "%g", double(v));
+        for (int digits = 6; digits <= 9; ++digits) {
+            std::snprintf(buf, sizeof buf, "%.*g", digits, double(v));
+            if (!std::isfinite(v) || std::strtof(buf, nullptr) == v) break;
+        }
         return std::string(buf);
     };
     const auto unit = [&](const char* what, float v) {
