@@ -22,6 +22,7 @@
 #include <gtest/gtest.h>
 
 #include "vdb_bake/materials/bsdf.h"
+#include "vdb_bake/materials/frame.h"
 #include "vdb_bake/materials/microfacet.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/scene/scene_arrays.h"
@@ -112,26 +113,30 @@ MonteCarlo sampleWeights(const Bsdf& bsdf, const glm::vec3& wo, int m, unsigned 
     return r;
 }
 
-Material metal(float roughness, const glm::vec3& base = glm::vec3(1.f)) {
-    Material m("metal", base);
-    m.metallic = 1.f;
-    m.roughness = roughness;
+// A material of the given parameters (the rest at their defaults).
+struct Params {
+    float metallic = 0.f, roughness = 0.5f, specular = 0.f, ior = 1.5f, transmission = 0.f;
+};
+Material makeMaterial(const char* name, const glm::vec3& base, const Params& p) {
+    Material m(name, base);
+    m.metallic = p.metallic;
+    m.roughness = p.roughness;
+    m.specular = p.specular;
+    m.ior = p.ior;
+    m.transmission = p.transmission;
     return m;
+}
+
+Material metal(float roughness, const glm::vec3& base = glm::vec3(1.f)) {
+    return makeMaterial("metal", base, Params{1.f, roughness});
 }
 
 Material plastic(float roughness, float specular, float ior, const glm::vec3& base) {
-    Material m("plastic", base);
-    m.roughness = roughness;
-    m.specular = specular;
-    m.ior = ior;
-    return m;
+    return makeMaterial("plastic", base, Params{0.f, roughness, specular, ior});
 }
 
 Material glass(float ior, const glm::vec3& base = glm::vec3(1.f)) {
-    Material m("glass", base);
-    m.transmission = 1.f;
-    m.ior = ior;
-    return m;
+    return makeMaterial("glass", base, Params{0.f, 0.5f, 0.f, ior, 1.f});
 }
 
 // Error bound of the albedo table (ggxAlbedo) at (@p r, @p mu), for any F0 in [0, 1] (the
@@ -236,9 +241,10 @@ TEST(MaterialGgx, HeightCorrelatedMaskingShadowing) {
                 const double g2 = 1.0 / (1.0 + lambda(to) + lambda(ti));
                 EXPECT_NEAR(ggxG2(float(alpha), wo, wi), g2, 1e-5 * g2);
                 EXPECT_NEAR(ggxG1(float(alpha), wo), 1.0 / (1.0 + lambda(to)), 1e-5);
-                if (to > 0.0)
+                if (to > 0.0) {
                     EXPECT_GT(ggxG2(float(alpha), wo, wi),
                               ggxG1(float(alpha), wo) * ggxG1(float(alpha), wi));
+                }
             }
         }
     }
@@ -574,6 +580,30 @@ TEST(MaterialBsdf, GlassTransmissionTint) {
     const BsdfSample r = b.sample(wo, 0.0f, glm::vec2(0.5f));
     ASSERT_FALSE(r.transmitted);
     EXPECT_EQ(r.weight.x, r.weight.z);
+}
+
+// ---- the shading frame -------------------------------------------------------------------------
+
+TEST(MaterialBsdf, ShadingFrameIsOrthonormal) {
+    // Right-handed and orthonormal to float rounding (1e-6) for normals all over the sphere,
+    // including the poles, and toWorld inverts toLocal.
+    std::mt19937 rng(11u);
+    std::vector<glm::vec3> normals = {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {0, -1, 0}};
+    for (int k = 0; k < 500; ++k)
+        normals.push_back(dirFromAngles(180.0 * uniform01(rng), 360.0 * uniform01(rng)));
+    for (const glm::vec3& n : normals) {
+        const ShadingFrame f = ShadingFrame::fromNormal(n);
+        EXPECT_NEAR(glm::length(f.s), 1.f, 1e-6f);
+        EXPECT_NEAR(glm::length(f.t), 1.f, 1e-6f);
+        EXPECT_NEAR(glm::dot(f.s, f.t), 0.f, 1e-6f);
+        EXPECT_NEAR(glm::dot(f.s, f.n), 0.f, 1e-6f);
+        EXPECT_NEAR(glm::dot(f.t, f.n), 0.f, 1e-6f);
+        EXPECT_NEAR(glm::dot(glm::cross(f.s, f.t), f.n), 1.f, 1e-6f);
+        const glm::vec3 v(0.3f, -0.5f, 0.8f);
+        const glm::vec3 back = f.toWorld(f.toLocal(v));
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(back[c], v[c], 1e-6f);
+        EXPECT_NEAR(f.toLocal(n).z, 1.f, 1e-6f);
+    }
 }
 
 // ---- Lambert: exactly today's material ------------------------------------------------------------

@@ -1,6 +1,6 @@
 // The surface scattering model of a Material (scene/scene.h): one Principled-style BSDF of
 // four lobes, evaluated, sampled and given its density in a local shading frame (z = shading
-// normal; the caller builds the frame), in the style of pbrt-v4's BxDFs and Mitsuba's BSDFs.
+// normal; materials/frame.h builds it), in the style of pbrt-v4's BxDFs and Mitsuba's BSDFs.
 //
 // Materials layer (util -> scene -> materials -> cache -> ...). The photon tracer, the gather and
 // path mode are to ask this class and never read roughness or metallic themselves.
