@@ -704,7 +704,7 @@ TEST(MaterialParams, OutOfRangeRefusedByMessage) {
     EXPECT_EQ(validationError(with(base, &Material::roughness, 1.5f)),
               "room.glb: material 'floor': roughness 1.5 is not in [0, 1]");
     EXPECT_EQ(validationError(with(base, &Material::roughness, std::nextafter(1.f, 2.f))),
-              "room.glb: material 'floor': roughness 1.00000012 is not in [0, 1]")
+              "room.glb: material 'floor': roughness 1.0000001 is not in [0, 1]")
         << "a value just beyond the limit does not print as the limit";
     EXPECT_EQ(validationError(with(base, &Material::roughness, nan)),
               "room.glb: material 'floor': roughness nan is not in [0, 1]");

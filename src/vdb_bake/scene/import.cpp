@@ -376,7 +376,7 @@ void validateMaterial(const std::string& path, const Material& m) {
     // The BSDF's parameters (materials/bsdf.h): NaN fails every comparison, so each test is
     // written to fail for it too.
     // The shortest digits that read back as the float held, so a value just beyond a limit
-    // never prints as the limit ("roughness 1.00000012", not "roughness 1").
+    // never prints as the limit ("roughness 1.0000001", not "roughness 1").
     const auto value = [](float v) {
         char buf[32];
         for (int digits = 6; digits <= 9; ++digits) {
