@@ -528,7 +528,8 @@ TEST(MaterialBsdf, SmoothGlassFresnelAndEnergy) {
                     const BsdfSample s = b.sample(wo, ul, glm::vec2(0.5f));
                     ASSERT_TRUE(s);
                     ASSERT_EQ(s.lobe, BsdfLobe::Delta);
-                    const BsdfSample si = b.sample(wo, ul, glm::vec2(0.5f), TransportMode::Importance);
+                    const BsdfSample si =
+                        b.sample(wo, ul, glm::vec2(0.5f), TransportMode::Importance);
                     sumImportance += mean3(si.weight) / kStrata;
                     sumRadiance += mean3(s.weight) / kStrata;
                     if (!s.transmitted) {
@@ -538,7 +539,8 @@ TEST(MaterialBsdf, SmoothGlassFresnelAndEnergy) {
                     } else {
                         // Snell: n1 sin theta_i = n2 sin theta_t, on the other side, opposite phi.
                         const double n1 = side > 0 ? 1.0 : ior, n2 = side > 0 ? ior : 1.0;
-                        const double sinT = std::sqrt(double(s.wi.x) * s.wi.x + double(s.wi.y) * s.wi.y);
+                        const double sinT =
+                            std::sqrt(double(s.wi.x) * s.wi.x + double(s.wi.y) * s.wi.y);
                         EXPECT_NEAR(n2 * sinT, n1 * std::sin(theta), 1e-5);
                         EXPECT_LT(s.wi.z * wo.z, 0.f);
                         EXPECT_LE(s.wi.x * wo.x, 0.f);
@@ -606,7 +608,7 @@ TEST(MaterialBsdf, ShadingFrameIsOrthonormal) {
     }
 }
 
-// ---- Lambert: exactly today's material ------------------------------------------------------------
+// ---- Lambert: exactly today's material --------------------------------------------------------
 
 TEST(MaterialBsdf, LambertIsExactlyTodaysMaterial) {
     const glm::vec3 albedo(0.73f, 0.41f, 0.12f);
@@ -626,7 +628,9 @@ TEST(MaterialBsdf, LambertIsExactlyTodaysMaterial) {
         EXPECT_EQ(b.eval(wo, wi), albedo * kInvPiF * std::abs(wi.z));
         EXPECT_EQ(b.eval(wo, wi, TransportMode::Importance), albedo * kInvPiF * std::abs(wi.z));
         EXPECT_NEAR(b.pdf(wo, wi), wi.z * kInvPiF, 1e-7f);
-        const BsdfSample s = b.sample(wo, uniform01(rng), glm::vec2(uniform01(rng), uniform01(rng)));
+        const float ul = uniform01(rng);
+        const glm::vec2 u(uniform01(rng), uniform01(rng));
+        const BsdfSample s = b.sample(wo, ul, u);
         ASSERT_TRUE(s);
         EXPECT_EQ(s.lobe, BsdfLobe::Diffuse);
         for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(s.weight[ch], albedo[ch], 1e-6f);

@@ -123,7 +123,8 @@ float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi, TransportMode) const {
     float density = 0.f;
     if (p.diffuse > 0.f) density += p.diffuse * std::abs(wi.z) * kInvPiF;
     if (p.glossy > 0.f)
-        density += p.glossy * ggxReflectionPdf(mAlpha, bsdfToUpper(wo, wo.z), bsdfToUpper(wi, wo.z));
+        density += p.glossy *
+                   ggxReflectionPdf(mAlpha, bsdfToUpper(wo, wo.z), bsdfToUpper(wi, wo.z));
     return density;
 }
 

@@ -104,7 +104,8 @@ GgxAlbedo ggxAlbedoIntegral(float roughness, float cosThetaO, int samples) {
     const float g1o = ggxG1(alpha, wo);
     for (int i = 0; i < samples; ++i) {
         for (int j = 0; j < samples; ++j) {
-            const glm::vec2 u((float(i) + 0.5f) / float(samples), (float(j) + 0.5f) / float(samples));
+            const glm::vec2 u((float(i) + 0.5f) / float(samples),
+                              (float(j) + 0.5f) / float(samples));
             const glm::vec3 h = sampleGgxVisibleNormal(alpha, wo, u);
             const float woh = glm::dot(wo, h);
             const glm::vec3 wi = 2.f * woh * h - wo;
