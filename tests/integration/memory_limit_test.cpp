@@ -2,7 +2,7 @@
 // of the child process, the whole process from exec to exit) is at most the
 // `memory_estimate_bytes` its --stats report (the promise a limit makes, whatever the load and
 // the thread timing: run these with the machine busy) and not more than kLooseness below it; a
-// run under a limit 1 % above that estimate is accepted and stays under the limit, and a limit
+// run under a limit 3 % above that estimate is accepted and stays under the limit, and a limit
 // 5 % below it is refused before anything is written (exit 1, the documented one-line message,
 // no output or temporary file).
 //
@@ -171,10 +171,15 @@ void checkUnderLimit(const std::vector<std::string>& command,
             << double(estimate) / mib << " MiB";
     }
 
-    // (a) A limit 1 % above the estimate: accepted, and the peak stays under it.
+    // (a) A limit 3 % above the estimate: accepted, and the peak stays under it. Not 1 %: the
+    // estimate is the RSS at the check plus the work to come, and that RSS (after the scene load
+    // and the BVH build, whose freed memory malloc keeps) differs between runs of one command.
+    // The dense bake's estimate was 390.3-392.2 MiB in four runs and 400 MiB in a fifth at load
+    // ~8 (session 15), so a limit 1 % above one run's estimate was refused by another: a
+    // refusal, which keeps the promise, but not what this part claims.
     {
         test::TempDir dir;
-        const uint64_t limit = estimate + estimate / 100;
+        const uint64_t limit = estimate + 3 * estimate / 100;
         std::vector<std::string> args = withDir(command, dir);
         args.insert(args.end(), {"--memory-limit", std::to_string(limit), "--quiet"});
         const Run r = runCli(args, logs);
@@ -294,7 +299,7 @@ TEST(MemoryLimit, RenderWithInMemoryBakeStaysUnderItsEstimate) {
 
 // A larger scene than the Cornell box: bench/procedural.h's displaced spheres, 2e5 triangles (the
 // issue's 1M-triangle PLY took 1 % limits over; this size runs in seconds), written as OBJ + MTL.
-// Voxelize and bake it under a limit 1 % above their estimates (per-thread accumulators: under
+// Voxelize and bake it under a limit 3 % above their estimates (per-thread accumulators: under
 // --accumulator auto a limit 5 % below the estimate is met by the shared one instead of refused).
 // Not rendered: an OBJ has no camera.
 void writeSpheres(const std::string& obj, const std::string& mtl) {
