@@ -182,6 +182,20 @@ TEST(Limits, VoxelSizesOpenVdbCannotTake) {
     EXPECT_EQ(ok.code, 0) << ok.err;
 }
 
+// The --stats of `bake` of the lit triangle with @p flags (it must succeed; {} when it does not).
+nlohmann::json litBakeStats(const std::string& flags) {
+    test::TempDir dir;
+    dir.write("t.obj", kLitObj);
+    dir.write("l.mtl", kLitMtl);
+    const CmdResult ok = run("bake " + dir.path("t.obj") + " -o " + dir.path("b.vdb") + " " + flags +
+                                 " --stats " + dir.path("s.json"),
+                             dir);
+    EXPECT_EQ(ok.code, 0) << flags << "\n" << ok.err;
+    if (ok.code != 0) return nlohmann::json::object();
+    std::ifstream in(dir.path("s.json"));
+    return nlohmann::json::parse(in);
+}
+
 TEST(Limits, APhotonRadiusWiderThanTheGridIsRefused) {
     expectRefused("bake @t.obj -o @out.vdb --resolution 16 --radius 1e15", 2,
                   "--radius 1e+15: wider than the grid (1.06667 world units along its longest axis); a kernel "
@@ -193,16 +207,8 @@ TEST(Limits, APhotonRadiusWiderThanTheGridIsRefused) {
                   "--radius 5: wider than the grid (1.06667 world units along its longest axis); a kernel that "
                   "wide blurs all lighting into one value");
     // As wide as the grid is allowed: the cache is lit everywhere.
-    test::TempDir dir;
-    dir.write("t.obj", kLitObj);
-    dir.write("l.mtl", kLitMtl);
-    const CmdResult ok = run("bake " + dir.path("t.obj") + " -o " + dir.path("b.vdb") +
-                                 " --resolution 16 --photons 1e3 --radius 1 --stats " + dir.path("s.json"),
-                             dir);
-    ASSERT_EQ(ok.code, 0) << ok.err;
-    std::ifstream in(dir.path("s.json"));
-    const auto st = nlohmann::json::parse(in);
-    EXPECT_GT(st["cluster_updates"].get<uint64_t>(), 0u) << st.dump();
+    const nlohmann::json st = litBakeStats("--resolution 16 --photons 1e3 --radius 1");
+    EXPECT_GT(st.value("cluster_updates", uint64_t(0)), 0u) << st.dump();
 }
 
 TEST(Limits, APhotonRadiusUnderHalfAVoxelIsRefused) {
@@ -220,22 +226,11 @@ TEST(Limits, APhotonRadiusUnderHalfAVoxelIsRefused) {
                   "photon hit can miss every voxel around it; give at least 0.0333334, or no radius "
                   "(automatic)");
     // The value the message gives is accepted, and every hit reaches a receiver.
-    test::TempDir dir;
-    dir.write("t.obj", kLitObj);
-    dir.write("l.mtl", kLitMtl);
-    const CmdResult ok = run("bake " + dir.path("t.obj") + " -o " + dir.path("b.vdb") +
-                                 " --resolution 16 --photons 1e4 --radius 0.0333334 --stats " +
-                                 dir.path("s.json"),
-                             dir);
-    ASSERT_EQ(ok.code, 0) << ok.err;
-    std::ifstream in(dir.path("s.json"));
-    const auto st = nlohmann::json::parse(in);
-    EXPECT_GT(st["hits_splatted"].get<uint64_t>(), 0u) << st.dump();
-    EXPECT_EQ(st["hits_without_receiver"].get<uint64_t>(), 0u) << st.dump();
+    const nlohmann::json st = litBakeStats("--resolution 16 --photons 1e4 --radius 0.0333334");
+    EXPECT_GT(st.value("hits_splatted", uint64_t(0)), 0u) << st.dump();
+    EXPECT_EQ(st.value("hits_without_receiver", ~uint64_t(0)), 0u) << st.dump();
     // A photon map has no voxels: a small k-NN radius cap stays allowed.
-    const CmdResult knn = run("bake " + dir.path("t.obj") + " -o " + dir.path("k.vdb") +
-                                  " --cache-backend kdtree-knn --photons 1e3 --radius 1e-3", dir);
-    EXPECT_EQ(knn.code, 0) << knn.err;
+    litBakeStats("--cache-backend kdtree-knn --photons 1e3 --radius 1e-3");
 }
 
 TEST(Limits, FlagsThatDoNotApplyAreRefused) {
