@@ -26,6 +26,19 @@ std::string loadError(const std::string& path) {
 
 const char* kTriObj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
 
+// A legal glTF with a node but no mesh (Blender's exporter on a scene of lights only) said
+// "file is incomplete or malformed" (Assimp's flag); issue #28's sweep.
+TEST(Import, AGltfWithoutMeshesSaysItHasNoTriangles) {
+    test::TempDir dir;
+    const std::string p = dir.write(
+        "empty.gltf", R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+                          "nodes": [{"name": "Empty"}]})");
+    EXPECT_EQ(loadError(p), p + ": scene has no triangles (the glTF holds no meshes)");
+    // A malformed file keeps its own message.
+    const std::string bad = dir.write("bad.obj", "v 0 0 0\nf 1 2 9\n");
+    EXPECT_NE(loadError(bad).find(bad + ": "), std::string::npos) << loadError(bad);
+}
+
 TEST(Import, ObjWithMtlMaterials) {
     test::TempDir dir;
     dir.write("m.mtl", "newmtl wall\nKd 0.5 0.25 0.125\nnewmtl lamp\nKd 0.1 0.1 0.1\nKe 10 20 30\n");

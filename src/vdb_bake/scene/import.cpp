@@ -673,6 +673,10 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         if (why.empty()) why = "unknown import error";
         throw InputError(path + ": cannot import: " + why);
     }
+    // Assimp flags a scene without meshes incomplete; a glTF's JSON was checked strictly above,
+    // so there that means a legal file with nothing to bake (the add-on on an empty scene).
+    if ((as->mFlags & AI_SCENE_FLAGS_INCOMPLETE) && isGltf && as->mNumMeshes == 0)
+        throw InputError(path + ": scene has no triangles (the glTF holds no meshes)");
     if (as->mFlags & AI_SCENE_FLAGS_INCOMPLETE)
         throw InputError(path + ": file is incomplete or malformed");
 
