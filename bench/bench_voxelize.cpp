@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include <benchmark/benchmark.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/tools/MeshToVolume.h>
 
 #include "procedural.h"

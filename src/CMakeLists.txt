@@ -2,6 +2,9 @@
 # (docs/ARCHITECTURE.md). CGAL is confined to tri_box.cpp.
 add_library(vdb_bake_lib STATIC
     vdb_bake/util/atomic_file.cpp
+    vdb_bake/util/openvdb_instances_a.cpp
+    vdb_bake/util/openvdb_instances_b.cpp
+    vdb_bake/util/openvdb_instances_c.cpp
     vdb_bake/util/decimal.cpp
     vdb_bake/util/interrupt.cpp
     vdb_bake/util/memory_budget.cpp

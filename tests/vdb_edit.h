@@ -5,8 +5,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
-#include <openvdb/openvdb.h>
 
 namespace vdb_bake::test {
 

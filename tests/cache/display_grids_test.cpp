@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "test_util.h"

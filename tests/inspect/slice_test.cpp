@@ -5,8 +5,8 @@
 #include <limits>
 
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
-#include <openvdb/openvdb.h>
 #include <openvdb/points/PointConversion.h>
 
 #include "test_util.h"

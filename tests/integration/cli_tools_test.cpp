@@ -9,8 +9,8 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
-#include <openvdb/openvdb.h>
 
 #include "cli_run.h"
 #include "test_util.h"

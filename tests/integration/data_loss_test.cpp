@@ -19,8 +19,8 @@
 
 #include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
-#include <openvdb/openvdb.h>
 
 #include "cli_run.h"
 #include "test_util.h"

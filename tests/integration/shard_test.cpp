@@ -12,6 +12,7 @@
 #include <string>
 
 #include <nlohmann/json.hpp>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "cli_run.h"

@@ -13,6 +13,7 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "test_util.h"

@@ -45,6 +45,18 @@ def main(root: pathlib.Path) -> int:
         if path.suffix in (".h", ".cpp") and re.search(r'#\s*include\s+[<"](\.\./)*python/',
                                                        path.read_text(encoding="utf-8")):
             problems.append(f"{path.relative_to(root)} includes the Python module (python/)")
+    # OpenVDB comes through util/openvdb.h, whose explicit instantiation declarations must come
+    # before any other OpenVDB header (or the grid types are compiled again in that file).
+    # tests/slurm/vdb_grid_compare.cpp reads grids with OpenVDB alone, as an independent client.
+    openvdb_first = re.compile(r'#\s*include\s+(<openvdb/|"vdb_bake/util/openvdb\.h")')
+    for sub in ("src", "tools", "python", "tests", "bench"):
+        for path in sorted((root / sub).rglob("*")):
+            if path.suffix not in (".h", ".cpp") or path.name == "vdb_grid_compare.cpp":
+                continue
+            first = openvdb_first.search(path.read_text(encoding="utf-8"))
+            if first and first.group(1) == "<openvdb/" and path.name != "openvdb.h":
+                problems.append(f"{path.relative_to(root)} includes <openvdb/...> before "
+                                '"vdb_bake/util/openvdb.h"')
     for p in problems:
         print("layout:", p)
     print(f"layout: {len(folders)} folders checked, {len(problems)} problem(s)")

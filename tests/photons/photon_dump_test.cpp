@@ -8,6 +8,7 @@
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 #include <openvdb/points/PointDataGrid.h>
 #include <tbb/global_control.h>

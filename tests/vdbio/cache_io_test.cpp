@@ -7,6 +7,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "test_util.h"

@@ -7,6 +7,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>
 

@@ -7,8 +7,8 @@
 #include <iterator>
 
 #include <gtest/gtest.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
-#include <openvdb/openvdb.h>
 
 #include "test_util.h"
 #include "vdb_bake/vdbio/cache_io.h"

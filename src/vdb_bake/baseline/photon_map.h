@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/cache/backend.h"
 #include "vdb_bake/cache/irradiance_source.h"

@@ -46,7 +46,7 @@
 #include <string>
 #include <vector>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 namespace vdb_bake {
 

@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/cache/cache.h"
 

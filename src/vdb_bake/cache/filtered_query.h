@@ -42,7 +42,7 @@
 #include <string>
 #include <vector>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/query.h"

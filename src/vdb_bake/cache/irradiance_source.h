@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <memory>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 
 namespace vdb_bake {

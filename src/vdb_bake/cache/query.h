@@ -16,7 +16,7 @@
 
 #include <vector>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/splat.h"

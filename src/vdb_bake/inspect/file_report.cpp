@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 #include <openvdb/io/GridDescriptor.h>
 

@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <limits>
 
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
-#include <openvdb/openvdb.h>
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/vdbio/vdb_file.h"

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <glm/geometric.hpp>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "vdb_bake/baseline/photon_map.h"

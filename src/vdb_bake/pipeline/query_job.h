@@ -11,7 +11,7 @@
 
 #include <cstddef>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/pipeline/bake_job.h"

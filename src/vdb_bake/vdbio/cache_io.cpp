@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "vdb_bake/cache/mip.h"

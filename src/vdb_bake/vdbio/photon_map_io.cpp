@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointCount.h>
 #include <openvdb/points/PointDataGrid.h>

@@ -1,5 +1,6 @@
 #include "vdb_bake/vdbio/point_file.h"
 
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>

@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/interrupt.h"

@@ -12,6 +12,7 @@
 #include <set>
 #include <streambuf>
 
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/Compression.h>
 #include <openvdb/io/DelayedLoadMetadata.h>
 #include <openvdb/io/GridDescriptor.h>

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
-#include <openvdb/openvdb.h>
 
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"

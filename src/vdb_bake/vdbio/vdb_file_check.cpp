@@ -10,9 +10,9 @@
 #include <memory>
 #include <set>
 
+#include "vdb_bake/util/openvdb.h"
 #include <openvdb/Metadata.h>
 #include <openvdb/io/GridDescriptor.h>
-#include <openvdb/openvdb.h>
 #include <openvdb/points/StreamCompression.h>
 
 #include "vdb_bake/util/error.h"

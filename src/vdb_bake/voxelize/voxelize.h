@@ -22,7 +22,7 @@
 #include <vector>
 
 #include <glm/vec3.hpp>
-#include <openvdb/openvdb.h>
+#include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/normal_cluster.h"

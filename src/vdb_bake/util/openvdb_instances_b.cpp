@@ -1,0 +1,7 @@
+// Explicit instantiation definitions of OpenVDB grid types declared extern in openvdb.h (the
+// reason is there). Split over three files so that a 2-core build compiles them in parallel.
+#define VDB_BAKE_OPENVDB_INSTANTIATING
+#include "vdb_bake/util/openvdb.h"
+
+VDB_BAKE_OPENVDB_VEC3F(template)
+VDB_BAKE_OPENVDB_BOOL(template)
