@@ -26,6 +26,7 @@
 #include <deque>
 #include <exception>
 #include <functional>
+#include <initializer_list>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -557,6 +558,27 @@ std::shared_ptr<Scene> sceneArg(const py::handle& h, const std::string& what, bo
     return h.cast<std::shared_ptr<Scene>>();
 }
 
+/// pybind11 answers a call it cannot bind (a keyword it does not know, one positional argument
+/// too many, a required one missing) with a many-line TypeError that lists the C++ signature.
+/// So every function takes what is left over as py::args and py::kwargs and refuses it here, by
+/// name, as vdb_bake.UsageError; required arguments default to None and are refused by their own
+/// checks ("scene: a Scene is needed"). @p names are the function's arguments, in order.
+void refuseExtraArguments(const char* function, std::initializer_list<const char*> names,
+                          const py::args& extra, const py::kwargs& unknown) {
+    const std::string f = std::string(function) + "(): ";
+    if (!extra.empty())
+        throw UsageError(f + "takes at most " + std::to_string(names.size()) +
+                         " positional arguments, got " + std::to_string(names.size() + extra.size()));
+    // (An argument given both by position and by name never reaches here: pybind11 refuses
+    // that call itself, with its TypeError.)
+    for (const auto& item : unknown) {
+        const std::string name = py::str(item.first);
+        std::string all;
+        for (const char* n : names) all += std::string(all.empty() ? "" : ", ") + n;
+        throw UsageError(f + "no argument named '" + name + "' (its arguments: " + all + ")");
+    }
+}
+
 uint64_t count(long long v, const char* flag) {
     if (v < 0) throw UsageError(std::string(flag) + ": must not be negative");
     return uint64_t(v);
@@ -603,7 +625,12 @@ PYBIND11_MODULE(vdb_bake, m) {
 
     py::class_<Scene, std::shared_ptr<Scene>>(m, "Scene",
         "A scene: world-space triangles with diffuse materials, lights and cameras.")
-        .def_static("load", [](py::object pathObject) {
+        .def(py::init([](const py::args&, const py::kwargs&) -> std::shared_ptr<Scene> {
+            throw UsageError("Scene(): a scene is made by Scene.load(path) or "
+                             "Scene.from_arrays(vertices, triangles, ...)");
+        }))
+        .def_static("load", [](py::object pathObject, py::args extra, py::kwargs unknown) {
+                refuseExtraArguments("Scene.load", {"path"}, extra, unknown);
                 const std::string path = pathArg(pathObject, "path");
                 // A JSON scene may be a FIFO (as `vdb_bake bake <(make_scene)`): its reader waits
                 // in open(2) for a writer, where no interrupt reaches it. On Ctrl-C, connect and
@@ -618,20 +645,26 @@ PYBIND11_MODULE(vdb_bake, m) {
                 return runJob(0, py::none(), [&](const JobContext& c) {
                     return std::make_shared<Scene>(loadSceneJob(path, c));
                 }, unblock);
-            }, py::arg("path"),
+            }, py::arg("path") = py::none(),
             "Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb); path: str, bytes or "
             "os.PathLike. Raises InputError naming the file. A .json FIFO is read as the CLI "
             "reads it; Ctrl-C stops the wait for its writer.")
         .def_static("from_arrays", [](py::object vertices, py::object triangles, py::object materialIndices,
                                       py::object materials, py::object pointLights, py::object spotLights,
                                       py::object directionalLights, py::object environment,
-                                      py::object cameras, py::object metersPerUnit, py::object name) {
+                                      py::object cameras, py::object metersPerUnit, py::object name, py::args extra, py::kwargs unknown) {
+                refuseExtraArguments("Scene.from_arrays",
+                                     {"vertices", "triangles", "material_indices", "materials",
+                                      "point_lights", "spot_lights", "directional_lights",
+                                      "environment", "cameras", "meters_per_unit", "name"},
+                                     extra, unknown);
                 return std::const_pointer_cast<Scene>(sceneFromPython(
                     vertices, triangles, materialIndices, materials, pointLights, spotLights,
                     directionalLights, environment, cameras, numberArg(metersPerUnit, "meters_per_unit"),
                     strArg(name, "name")));
             },
-            py::arg("vertices"), py::arg("triangles"), py::arg("material_indices") = py::none(),
+            py::arg("vertices") = py::none(), py::arg("triangles") = py::none(),
+            py::arg("material_indices") = py::none(),
             py::arg("materials") = py::none(), py::arg("point_lights") = py::list(),
             py::arg("spot_lights") = py::list(), py::arg("directional_lights") = py::list(),
             py::arg("environment") = py::none(), py::arg("cameras") = py::list(),
@@ -672,8 +705,13 @@ PYBIND11_MODULE(vdb_bake, m) {
     py::class_<PyCache, std::shared_ptr<PyCache>>(m, "Cache",
         "A bake in memory: the octree cache (or a kd-tree photon map read from a file) and the "
         "scene it lights.")
+        .def(py::init([](const py::args&, const py::kwargs&) -> std::shared_ptr<PyCache> {
+            throw UsageError("Cache(): a cache is made by bake(scene) or Cache.load(path)");
+        }))
         .def_static("load", [](py::object pathObject, py::object sceneObject, py::object knnObject,
-                               py::object threadsObject, py::object progressObject) {
+                               py::object threadsObject, py::object progressObject, py::args extra, py::kwargs unknown) {
+                refuseExtraArguments("Cache.load", {"path", "scene", "knn", "threads", "progress"},
+                                     extra, unknown);
                 const std::string path = pathArg(pathObject, "path");
                 const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", true);
                 const int knn = intArg(knnObject, "knn");
@@ -685,13 +723,15 @@ PYBIND11_MODULE(vdb_bake, m) {
                     return scene ? loadBakeJob(path, *scene, knn, ctx) : loadCacheJob(path, ctx);
                 });
                 return c;
-            }, py::arg("path"), py::arg("scene") = py::none(), py::arg("knn") = 50, py::arg("threads") = 0,
+            }, py::arg("path") = py::none(), py::arg("scene") = py::none(), py::arg("knn") = 50, py::arg("threads") = 0,
             py::arg("progress") = py::none(),
             "Reads a bake (octree or kd-tree .vdb). With scene: refused (InputError) when it was "
             "baked from another scene. Without (None): an octree cache for queries, checked against "
             "the scene render() is given (a kd-tree bake needs its scene). knn: photons per k-NN "
             "estimate of a kdtree-knn bake.")
-        .def("save", [](const PyCache& c, py::object pathObject, py::object halfFloats, py::object gridStyle) {
+        .def("save", [](const PyCache& c, py::object pathObject, py::object halfFloats,
+                        py::object gridStyle, py::args extra, py::kwargs unknown) {
+                refuseExtraArguments("Cache.save", {"path", "half", "grid_style"}, extra, unknown);
                 const std::string path = pathArg(pathObject, "path");
                 CacheWriteOptions w;
                 w.half = boolArg(halfFloats, "half");
@@ -700,7 +740,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                     saveBakeJob(c.bake, path, w, ctx, c.scene.get());
                     return 0;
                 });
-            }, py::arg("path"), py::arg("half") = false, py::arg("grid_style") = py::str("blender"),
+            }, py::arg("path") = py::none(), py::arg("half") = false, py::arg("grid_style") = py::str("blender"),
             "Writes the octree cache as a .vdb (atomically: no file on error or Ctrl-C), with the "
             "display grids (density, emission, color or Cd: grid_style 'blender' or 'houdini'); "
             "half stores float grids as 16-bit. Refused (UsageError) as `bake -o` is: a path not "
@@ -719,7 +759,12 @@ PYBIND11_MODULE(vdb_bake, m) {
         .def_property_readonly("backend", [](const PyCache& c) { return cacheBackendName(c.bake.backend); })
         .def_property_readonly("scene", [](const PyCache& c) { return std::const_pointer_cast<Scene>(c.scene); })
         .def("query", [](const PyCache& c, py::object points, py::object normals, py::object filter,
-                         py::object footprints, py::object mipBias, py::object threadsObject, py::object out) {
+                         py::object footprints, py::object mipBias, py::object threadsObject, py::object out,
+                         py::args extra, py::kwargs unknown) {
+                refuseExtraArguments("Cache.query",
+                                     {"points", "normals", "filter", "footprints", "mip_bias",
+                                      "threads", "out"},
+                                     extra, unknown);
                 const int threads = intArg(threadsObject, "threads");
                 const py::array p = checkedArray<float>(points, "points", 3, "float32");
                 const py::array n = checkedArray<float>(normals, "normals", 3, "float32");
@@ -759,7 +804,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                 }
                 return result;
             },
-            py::arg("points"), py::arg("normals"), py::arg("filter") = "nearest",
+            py::arg("points") = py::none(), py::arg("normals") = py::none(), py::arg("filter") = "nearest",
             py::arg("footprints") = py::none(), py::arg("mip_bias") = 0.0, py::arg("threads") = 0,
             py::arg("out") = py::none(),
             "Irradiance (W/m^2) at points, world space, on the side of the surface the unit "
@@ -782,7 +827,12 @@ PYBIND11_MODULE(vdb_bake, m) {
                      py::object voxelSize, py::object radius, py::object maxDepth, py::object seed,
                      py::object mipLevels, py::object targetError, py::object threadsObject, py::object output,
                      py::object halfFloats, py::object gridStyle, py::object stats,
-                     py::object progressObject) {
+                     py::object progressObject, py::args extra, py::kwargs unknown) {
+            refuseExtraArguments("bake",
+                                 {"scene", "photons", "resolution", "voxel_size", "radius",
+                                  "max_depth", "seed", "mip_levels", "target_error", "threads",
+                                  "output", "half", "grid_style", "stats", "progress"},
+                                 extra, unknown);
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             const int threads = intArg(threadsObject, "threads");
             const py::object progress = progressArg(progressObject);
@@ -815,7 +865,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             c->bake = runJob(threads, progress, [&](const JobContext& ctx) { return bakeJob(*scene, o, ctx); });
             return c;
         },
-        py::arg("scene"), py::arg("photons") = 1000000, py::arg("resolution") = py::none(),
+        py::arg("scene") = py::none(), py::arg("photons") = 1000000, py::arg("resolution") = py::none(),
         py::arg("voxel_size") = py::none(), py::arg("radius") = 0.0, py::arg("max_depth") = 100,
         py::arg("seed") = 1, py::arg("mip_levels") = py::none(), py::arg("target_error") = 0.0,
         py::arg("threads") = 0, py::arg("output") = py::none(), py::arg("half") = py::none(),
@@ -836,7 +886,12 @@ PYBIND11_MODULE(vdb_bake, m) {
                        py::object mode, py::object spp, py::object width, py::object height, py::object shadeSpp,
                        py::object gatherRays, py::object lightSamples, py::object pathDepth,
                        py::object seed, py::object filter, py::object mipBias, py::object threadsObject,
-                       py::object output, py::object halfFloats, py::object progressObject) {
+                       py::object output, py::object halfFloats, py::object progressObject, py::args extra, py::kwargs unknown) {
+            refuseExtraArguments("render",
+                                 {"scene", "cache", "camera", "mode", "spp", "width", "height",
+                                  "shade_spp", "gather_rays", "light_samples", "path_depth", "seed",
+                                  "filter", "mip_bias", "threads", "output", "half", "progress"},
+                                 extra, unknown);
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             std::shared_ptr<PyCache> cache;
             if (!cacheObject.is_none()) {
@@ -893,7 +948,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             return py::array_t<float>({py::ssize_t(r.image.height), py::ssize_t(r.image.width), py::ssize_t(3)},
                                       image->data(), owner);
         },
-        py::arg("scene"), py::arg("cache") = py::none(), py::arg("camera") = py::none(),
+        py::arg("scene") = py::none(), py::arg("cache") = py::none(), py::arg("camera") = py::none(),
         py::arg("mode") = py::str("gather"), py::arg("spp") = 64, py::arg("width") = 512, py::arg("height") = 512,
         py::arg("shade_spp") = 0, py::arg("gather_rays") = py::none(), py::arg("light_samples") = py::none(),
         py::arg("path_depth") = py::none(), py::arg("seed") = 1, py::arg("filter") = py::str("nearest"),

@@ -230,6 +230,28 @@ check(abs(voxel - 4.0 / 47.0) < 1e-6, voxel)  # longest axis 4 m (glTF is in met
 check(abs(meta["meters_per_unit"] - 1.0) < 1e-12, meta["meters_per_unit"])
 check(baked["vdb_bake_radiance_grid"] == "emission", baked["vdb_bake_radiance_grid"])
 
+# A re-bake that fails keeps the last bake and the scene export it was baked from (issue #28's
+# sweep: the new export replaced it, so the old .vdb sat beside another scene).
+def read_bytes(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+before = {name: read_bytes(os.path.join(work, name)) for name in ("bake.vdb", "bake_scene.glb")}
+listing = sorted(os.listdir(work))
+bpy.ops.mesh.primitive_cube_add(size=0.25, location=(0.3, 0.3, 0.3))  # the new export differs
+settings.extra_args = "--photons-typo 3"
+try:
+    bpy.ops.vdb_bake.bake()
+    check(False, "vdb_bake's refusal of a re-bake was not reported")
+except RuntimeError as e:
+    check("--photons-typo" in str(e), str(e))
+settings.extra_args = ""
+check(sorted(os.listdir(work)) == listing, f"a failed re-bake changed {set(os.listdir(work)) ^ set(listing)}")
+for name, data in before.items():
+    check(read_bytes(os.path.join(work, name)) == data, f"a failed re-bake changed {name}")
+bpy.data.objects.remove(bpy.context.active_object)
+
 # --- operator 2: import only (a bake made elsewhere) --------------------------------------------
 try:
     bpy.ops.vdb_bake.import_bake(filepath=glb)

@@ -161,3 +161,63 @@ def test_a_cache_that_is_a_fifo_is_refused_at_once(cli, tmp_path):
     message = str(fifo) + ": not a regular file (a device, FIFO or socket); .vdb files must be regular files"
     assert run.stdout.strip() == message
     assert cli_error(cli, "inspect", str(fifo)) == message
+
+
+# Every function's leftover arguments are refused by name (pybind11 gave a many-line TypeError
+# listing the C++ signature): a keyword it does not know, one too many by position, a required
+# one missing; Scene() and Cache() say how they are made. (One given both by position and by
+# name is still pybind11's TypeError: it refuses that call before vdb_bake sees it.)
+def _calls(scene, cache):
+    return {
+        "Scene.load": (vdb_bake.Scene.load, ("x.json",)),
+        "Scene.from_arrays": (vdb_bake.Scene.from_arrays, (V, T)),
+        "Cache.load": (vdb_bake.Cache.load, ("x.vdb",)),
+        "Cache.save": (cache.save, ("x.vdb",)),
+        "Cache.query": (cache.query, (np.float32([[0, 0, 0]]), np.float32([[0, 0, 1]]))),
+        "bake": (vdb_bake.bake, (scene,)),
+        "render": (vdb_bake.render, (scene, cache)),
+    }
+
+
+ARG_COUNTS = {"Scene.load": 1, "Scene.from_arrays": 11, "Cache.load": 5, "Cache.save": 3,
+              "Cache.query": 7, "bake": 15, "render": 18}
+
+
+@pytest.mark.parametrize("name", sorted(ARG_COUNTS))
+def test_an_unknown_keyword_is_refused_by_name(cornell_scene, cornell_bake, tmp_path, name):
+    f, args = _calls(cornell_scene, cornell_bake)[name]
+    with pytest.raises(vdb_bake.UsageError,
+                       match=rf"^{name}\(\): no argument named 'photonz' \(its arguments: .*\)$"):
+        f(*args, photonz=5)
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("name", sorted(ARG_COUNTS))
+def test_one_positional_argument_too_many_is_refused(cornell_scene, cornell_bake, name):
+    f, args = _calls(cornell_scene, cornell_bake)[name]
+    n = ARG_COUNTS[name]
+    with pytest.raises(vdb_bake.UsageError,
+                       match=rf"^{name}\(\): takes at most {n} positional arguments, got {n + 1}$"):
+        f(*(list(args) + [None] * (n + 1 - len(args))))
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: vdb_bake.bake(), r"^scene: a Scene is needed$"),
+    (lambda: vdb_bake.render(), r"^scene: a Scene is needed$"),
+    (lambda: vdb_bake.Scene.load(), r"^path: must be a path \(str, bytes or os.PathLike\), got NoneType$"),
+    (lambda: vdb_bake.Cache.load(), r"^path: must be a path \(str, bytes or os.PathLike\), got NoneType$"),
+    (lambda: vdb_bake.Scene(), r"^Scene\(\): a scene is made by Scene.load\(path\) or "
+                               r"Scene.from_arrays\(vertices, triangles, ...\)$"),
+    (lambda: vdb_bake.Scene("x.json"), r"^Scene\(\): a scene is made by"),
+    (lambda: vdb_bake.Cache(), r"^Cache\(\): a cache is made by bake\(scene\) or Cache.load\(path\)$"),
+])
+def test_a_missing_argument_or_a_constructor_call_is_named(call, message):
+    with pytest.raises(vdb_bake.UsageError, match=message):
+        call()
+
+
+def test_missing_arrays_and_query_points_are_named(cornell_bake):
+    with pytest.raises(vdb_bake.UsageError, match=r"^vertices: "):
+        vdb_bake.Scene.from_arrays()
+    with pytest.raises(vdb_bake.UsageError, match=r"^points: "):
+        cornell_bake.query()

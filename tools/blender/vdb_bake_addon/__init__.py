@@ -161,8 +161,15 @@ class _BakeJob:
         self.output = _output_path(s)
         self.scene_file = os.path.splitext(self.output)[0] + "_scene.glb"
         _check_output(self.output, self.scene_file)
-        # The export is this job's to remove when the bake fails (discard): no file is left.
+        # The export is this job's to remove when the bake fails (discard): no file is left. A
+        # re-bake's export replaces the last bake's, which is kept aside until the new bake is
+        # written and put back when it fails, so the old .vdb keeps the scene it was baked from.
         self._new_scene_file = not os.path.lexists(self.scene_file)
+        self._previous_scene_file = None
+        if not self._new_scene_file:
+            folder, name = os.path.split(self.scene_file)
+            self._previous_scene_file = os.path.join(folder, f".{name}.previous")
+            os.replace(self.scene_file, self._previous_scene_file)
         # Blender's glTF exporter: Y-up (export_yup, its default), metres, lights included
         # (KHR_lights_punctual) and cameras; emissive materials as emissive factor/strength.
         try:
@@ -191,12 +198,24 @@ class _BakeJob:
                 raise
 
     def discard(self):
-        """Removes the scene export this job made (the bake failed or was cancelled)."""
-        if self._new_scene_file:
+        """Removes the scene export this job made and puts the last bake's back (the bake failed
+        or was cancelled)."""
+        try:
+            os.remove(self.scene_file)
+        except FileNotFoundError:
+            pass
+        if self._previous_scene_file:
+            os.replace(self._previous_scene_file, self.scene_file)
+            self._previous_scene_file = None
+
+    def commit(self):
+        """The bake is written: the last bake's scene export is not needed any more."""
+        if self._previous_scene_file:
             try:
-                os.remove(self.scene_file)
+                os.remove(self._previous_scene_file)
             except FileNotFoundError:
                 pass
+            self._previous_scene_file = None
 
 
 def _finish(op, context, job):
@@ -207,6 +226,7 @@ def _finish(op, context, job):
         # error is vdb_bake's own line ("vdb_bake: error: ..."): not prefixed twice.
         op.report({"ERROR"}, job.process.error)
         return {"CANCELLED"}
+    job.commit()
     try:
         obj = import_bake(context, job.output)
     except BakeImportError as e:
