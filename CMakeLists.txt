@@ -15,6 +15,10 @@ set(VDB_BAKE_SANITIZE "" CACHE STRING
     "Sanitizers for vdb_bake's own code: address,undefined | thread | empty (none)")
 option(VDB_BAKE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
 option(VDB_BAKE_BUILD_PYTHON "Build the Python module (python/, pybind11)" ON)
+# The library as a unity build (8 files a unit): OpenVDB's headers are parsed and its templates
+# instantiated once per unit instead of once per file, which is most of a cold build's time (the
+# CI's budget, docs/RELIABILITY.md "CI"). OFF rebuilds only the file you touched.
+option(VDB_BAKE_UNITY "Build the library as a unity build (8 files a unit)" ON)
 # An instrumented module cannot be loaded into an uninstrumented interpreter.
 if(VDB_BAKE_SANITIZE OR VDB_BAKE_FUZZ)
     set(VDB_BAKE_BUILD_PYTHON OFF)

@@ -3,8 +3,7 @@
 # clang, -O1 -g1, AddressSanitizer + UndefinedBehaviorSanitizer on vdb_bake's own code, and
 # libFuzzer's coverage instrumentation (-fsanitize=fuzzer-no-link), so the fuzz targets link the
 # same objects the suite was tested with and CI compiles the library once for both steps
-# (docs/RELIABILITY.md, "CI"). A unity build (CMAKE_UNITY_BUILD, 8 files a unit) parses and
-# instantiates OpenVDB's templates once per unit instead of once per file.
+# (docs/RELIABILITY.md, "CI"). Its library is a unity build, as every build's is (VDB_BAKE_UNITY).
 # Usage: scripts/asan-build.sh TARGET...   (builds only those targets)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,5 +13,5 @@ export CCACHE_NOHASHDIR=true
 export CCACHE_EXTRAFILES="$PWD/tests/sanitize/ubsan_ignore.txt"
 cmake -S . -B build-asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_SANITIZE=address,undefined \
-  -DVDB_BAKE_FUZZ=ON -DVDB_BAKE_BUILD_BENCH=OFF -DCMAKE_UNITY_BUILD=ON >/dev/null
+  -DVDB_BAKE_FUZZ=ON -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
 cmake --build build-asan --parallel "$(nproc)" --target "$@"

@@ -67,8 +67,16 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/pipeline/query_job.cpp
     vdb_bake/pipeline/save_bake_job.cpp
 )
-# triangleCrossesBoxCertified's error bounds assume no fused multiply-add (tri_box.h).
+# triangleCrossesBoxCertified's error bounds assume no fused multiply-add (tri_box.h). (A file
+# with its own COMPILE_OPTIONS is never put into a unity unit: CMake's rule.)
 set_source_files_properties(vdb_bake/voxelize/tri_box.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+if(VDB_BAKE_UNITY)
+    set_target_properties(vdb_bake_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+endif()
+# The OpenVDB instances (util/openvdb.h) share nothing a unit would save and are the slowest
+# files: each is compiled alone, so the two cores build them side by side.
+set_source_files_properties(vdb_bake/util/openvdb_instances_a.cpp vdb_bake/util/openvdb_instances_b.cpp
+                            vdb_bake/util/openvdb_instances_c.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_include_directories(vdb_bake_lib PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

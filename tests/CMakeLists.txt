@@ -66,7 +66,7 @@ else()
     add_executable(vdb_bake_tests ${_test_sources})
 endif()
 target_include_directories(vdb_bake_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-# Never a unity build (the sanitizer scripts build the library as one): the test files keep their
+# Never a unity build (the library is one, VDB_BAKE_UNITY): the test files keep their
 # own helpers of one name in anonymous namespaces (readAll, smallBake, ...), which would clash.
 set_target_properties(vdb_bake_tests PROPERTIES UNITY_BUILD OFF)
 # The paths go into test_paths.cpp alone: as definitions of every test file they would differ per

@@ -406,5 +406,24 @@ TEST(DataLoss, RenderRefusesACacheWithNaN) {
     EXPECT_EQ(run("render " + scene + " --cache " + dir.path("c.vdb") + " -o " + dir.path("i.png") +
                       " --width 8 --height 8 --spp 1 --quiet", dir).code, 0);
 }
+
+// A value changed after the write, valid but not what was baked (a flipped bit), is refused by the
+// grid's checksum (Python's Cache.load is the same loadCache; tests/vdbio/cache_io_test.cpp has
+// the checksum's cases).
+TEST(DataLoss, RenderRefusesACacheWhoseValueChangedAfterTheBake) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    ASSERT_EQ(run("bake " + scene + " -o " + dir.path("c.vdb") + " --resolution 16 --photons 2000 --quiet", dir).code, 0);
+    test::withFirstVoxelSet<openvdb::FloatGrid>(dir.path("c.vdb"), dir.path("bad.vdb"), "weight", 0.5f,
+                                                /*keepChecksum=*/true);
+    const CmdResult r = run("render " + scene + " --cache " + dir.path("bad.vdb") + " -o " + dir.path("i.png") +
+                                " --width 8 --height 8 --spp 1",
+                            dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_EQ(lastLine(r.err), "vdb_bake: error: " + dir.path("bad.vdb") + ": grid 'weight' does not match its "
+                               "checksum (the file is corrupt: a value or its place in the grid changed after it "
+                               "was written)");
+    EXPECT_FALSE(test::fileExists(dir.path("i.png")));
+}
 }  // namespace
 }  // namespace vdb_bake

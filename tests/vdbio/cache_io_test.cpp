@@ -1,5 +1,6 @@
 #include "vdb_bake/vdbio/cache_io.h"
 
+#include <cmath>
 #include <fstream>
 #include <functional>
 #include <iterator>
@@ -418,6 +419,39 @@ TEST(CacheIo, ValuesNoBakeWritesAreRefusedNamingTheGridAndVoxel) {
     EXPECT_NO_THROW(loadCache(zero));
     const auto [half, at1] = withValue<openvdb::Vec3fGrid>(dir, "normal", openvdb::Vec3f(0.5774f, 0.5774f, 0.5774f));
     EXPECT_NO_THROW(loadCache(half));
+}
+
+// A value changed after the write (a flipped bit that still decompresses; issue #28's sweep: 1 of
+// 150 single-bit flips changed a value by 0.002 W/m^2 unnoticed) is refused by the grid's value
+// checksum, down to one ulp; an unchanged cache, a half one too, loads.
+TEST(CacheIo, AValueChangedAfterTheWriteIsRefusedByItsChecksum) {
+    test::TempDir dir;
+    OctreeCache a = cornellWithRandomValues(32);
+    buildMipLevels(a, 2);
+    saveCache(a, dir.path("m.vdb"));
+    EXPECT_NO_THROW(loadCache(dir.path("m.vdb")));
+    CacheWriteOptions half;
+    half.half = true;
+    saveCache(a, dir.path("h.vdb"), half);
+    EXPECT_NO_THROW(loadCache(dir.path("h.vdb")));
+    const auto firstValue = [&](const std::string& file, const std::string& grid) {
+        openvdb::io::File f(file);
+        f.open(false);
+        auto g = openvdb::gridPtrCast<openvdb::Vec3fGrid>(f.readGrid(grid));
+        f.close();
+        return g->cbeginValueOn().getValue();
+    };
+    for (const std::string grid : {"irradiance", "normal_mip1"}) {
+        openvdb::Vec3f v = firstValue(dir.path("m.vdb"), grid);
+        v[1] = std::nextafter(v[1], 2.f);  // one ulp: still a valid value
+        const std::string p = dir.path("flipped.vdb");
+        test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("m.vdb"), p, grid, v, /*keepChecksum=*/true);
+        EXPECT_EQ(expectInputError(p), p + ": grid '" + grid + "' does not match its checksum (the file is "
+                                           "corrupt: a value or its place in the grid changed after it was "
+                                           "written)");
+    }
+    // Without the checksum (a file written before it) the value checks still apply, and a valid
+    // value loads: ValuesNoBakeWritesAreRefusedNamingTheGridAndVoxel.
 }
 
 TEST(CacheIo, MetadataValuesOutOfRangeAreRefused) {

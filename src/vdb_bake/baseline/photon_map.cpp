@@ -15,7 +15,9 @@
 
 namespace vdb_bake {
 
-namespace {
+// Not in an anonymous namespace: the maps' Index types (declared in photon_map.h) hold these
+// (GCC's -Wsubobject-linkage in a unity build, where this file is included into another).
+namespace photon_map_detail {
 
 // nanoflann dataset adaptor over StoredPhoton positions.
 struct PhotonCloud {
@@ -27,7 +29,6 @@ struct PhotonCloud {
 };
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PhotonCloud>,
                                                    PhotonCloud, 3, uint32_t>;
-}  // namespace
 
 // A kd-tree over the positions of a StoredPhoton array (which must outlive it).
 struct CloudIndex {
@@ -38,6 +39,9 @@ struct CloudIndex {
         tree.buildIndex();
     }
 };
+}  // namespace photon_map_detail
+using photon_map_detail::CloudIndex;
+using photon_map_detail::PhotonCloud;
 
 struct KnnPhotonMap::Index : CloudIndex {
     using CloudIndex::CloudIndex;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <type_traits>
 #include <sstream>
 
 #include "vdb_bake/util/openvdb.h"
@@ -410,6 +411,7 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
     // levels, the display grids.
     writeOutput(path, opt.interrupter, opt.group, [&](AtomicOutput& out) {
         VdbGridWriter w(out, fileMeta, grids);
+        w.addValueChecksums();  // a flipped bit in a value is refused on load (checkValueChecksum)
         writeLevelGrids(w, cache, layers, "", meta, path, opt.half);
         for (int l = 1; l <= cache.mipLevelCount(); ++l) {
             // A level's grids say which level they are and carry its own voxel size and layers.
@@ -453,6 +455,11 @@ struct GridSource {
                 if (!tree) return openvdb::gridPtrCast<GridT>(g);
                 auto typed = openvdb::gridPtrCast<GridT>(file.grid(name));
                 VDB_BAKE_CHECK(typed, "grid type as in its header");
+                // Caches written since the checksums carry one per grid (vdb_file.h); files
+                // written before pass unchecked.
+                if constexpr (std::is_same_v<GridT, openvdb::FloatGrid> ||
+                              std::is_same_v<GridT, openvdb::Vec3fGrid>)
+                    checkValueChecksum(file.path(), *typed);
                 return typed;
             }
         throw InputError(file.path() + ": grid '" + name + "' is missing");

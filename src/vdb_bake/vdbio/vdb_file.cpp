@@ -23,7 +23,9 @@
 
 namespace vdb_bake {
 
-namespace {
+// Not in an anonymous namespace: VdbGridWriter::Impl holds one (GCC's -Wsubobject-linkage in a
+// unity build, where this file is included into another).
+namespace vdb_file_detail {
 // io::File's writer with our own stream: Archive::write is what File::write calls, protected,
 // and so are the header and per-grid compression VdbGridWriter writes the way it does.
 class CheckedVdbWriter : public openvdb::io::File {
@@ -35,6 +37,10 @@ public:
     void header(std::ostream& os) const { writeHeader(os, /*seekable=*/true); }
     void gridCompression(std::ostream& os, const openvdb::GridBase& g) const { setGridCompression(os, g); }
 };
+}  // namespace vdb_file_detail
+using vdb_file_detail::CheckedVdbWriter;
+
+namespace {
 
 // An ostream appending to a std::string: one chunk of a grid's leaf buffers.
 class StringBuf : public std::streambuf {
@@ -75,6 +81,71 @@ float absMax(float m, const openvdb::Vec3f& v) {
 }
 }  // namespace
 
+namespace {
+
+// gridValueChecksum's mixing (a multiply-xorshift, as splitmix64's finalizer).
+uint64_t mixChecksum(uint64_t h, uint64_t v) {
+    h = (h ^ v) * 0x9E3779B97F4A7C15ull;
+    return h ^ (h >> 31);
+}
+
+uint64_t mixValue(uint64_t h, float v) {
+    uint32_t b;
+    std::memcpy(&b, &v, sizeof b);
+    return mixChecksum(h, b);
+}
+uint64_t mixValue(uint64_t h, const openvdb::Vec3f& v) {
+    return mixValue(mixValue(mixValue(h, v[0]), v[1]), v[2]);
+}
+
+// One leaf's checksum: its origin, its value mask and its active values' bits.
+template <typename LeafT, typename ValueT>
+uint64_t leafChecksum(const LeafT& leaf, const ValueT* values) {
+    const openvdb::Coord o = leaf.origin();
+    uint64_t h = mixChecksum(0x5EEDull, uint64_t(uint32_t(o.x())) | (uint64_t(uint32_t(o.y())) << 32));
+    h = mixChecksum(h, uint64_t(uint32_t(o.z())));
+    for (openvdb::Index w = 0; w < LeafT::NodeMaskType::WORD_COUNT; ++w)
+        h = mixChecksum(h, leaf.valueMask().template getWord<uint64_t>(w));
+    for (auto on = leaf.valueMask().beginOn(); on; ++on) h = mixValue(h, values[on.pos()]);
+    return h;
+}
+
+// The leaves' checksums folded in tree order, with their count.
+uint64_t foldChecksums(const std::vector<uint64_t>& leaves) {
+    uint64_t h = mixChecksum(0xC0FFEEull, leaves.size());
+    for (uint64_t l : leaves) h = mixChecksum(h, l);
+    return h;
+}
+
+template <typename GridT>
+uint64_t valueChecksum(const GridT& grid) {
+    std::vector<const typename GridT::TreeType::LeafNodeType*> leaves;
+    for (auto it = grid.constTree().cbeginLeaf(); it; ++it) leaves.push_back(&*it);
+    std::vector<uint64_t> sums(leaves.size());
+    tbb::parallel_for(size_t(0), leaves.size(), [&](size_t i) {
+        sums[i] = leafChecksum(*leaves[i], leaves[i]->buffer().data());
+    });
+    return foldChecksums(sums);
+}
+
+template <typename GridT>
+void checkChecksum(const std::string& path, const GridT& grid) {
+    const auto m = grid[kValueChecksumKey];
+    if (!m) return;
+    const auto typed = openvdb::DynamicPtrCast<const openvdb::StringMetadata>(m);
+    if (!typed || typed->value() != hashHex(valueChecksum(grid)))
+        throw InputError(path + ": grid '" + conciseMessage(grid.getName(), 60) +
+                         "' does not match its checksum (the file is corrupt: a value or its "
+                         "place in the grid changed after it was written)");
+}
+
+}  // namespace
+
+uint64_t gridValueChecksum(const openvdb::FloatGrid& grid) { return valueChecksum(grid); }
+uint64_t gridValueChecksum(const openvdb::Vec3fGrid& grid) { return valueChecksum(grid); }
+void checkValueChecksum(const std::string& path, const openvdb::FloatGrid& grid) { checkChecksum(path, grid); }
+void checkValueChecksum(const std::string& path, const openvdb::Vec3fGrid& grid) { checkChecksum(path, grid); }
+
 struct VdbGridWriter::Impl {
     std::string name;  // the final path, for messages
     std::ofstream os;
@@ -87,7 +158,7 @@ struct VdbGridWriter::Impl {
 
     // Archive::writeGrid() for one grid whose leaf values come from @p fill.
     template <typename GridT>
-    void writeGrid(const GridT& grid, const Fill<GridT>& fill, const Check& check) {
+    void writeGrid(const GridT& grid, const Fill<GridT>& fill, const Check& check, bool checksum) {
         namespace io = openvdb::io;
         using TreeT = typename GridT::TreeType;
         using LeafT = typename TreeT::LeafNodeType;
@@ -133,6 +204,7 @@ struct VdbGridWriter::Impl {
         std::vector<int8_t> maskMeta(leaves.size());
         std::vector<int64_t> compressedSize(sizes ? leaves.size() : 0);
         std::vector<float> chunkMax(chunks, 0.f);
+        std::vector<uint64_t> leafSums(checksum ? leaves.size() : 0);
         tbb::parallel_for(size_t(0), chunks, [&](size_t c) {
             StringBuf buf;
             std::ostream cs(&buf);
@@ -146,6 +218,17 @@ struct VdbGridWriter::Impl {
                 fill(i, leaf, values);
                 if (check)
                     for (auto on = leaf.valueMask().beginOn(); on; ++on) m = absMax(m, values[on.pos()]);
+                if (checksum) {
+                    // The values as a reader holds them: a half grid's rounded to half.
+                    if (toHalf) {
+                        ValueT stored[LeafT::SIZE];
+                        for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                            stored[on.pos()] = ValueT(io::RealToHalf<ValueT>::convert(values[on.pos()]));
+                        leafSums[i] = leafChecksum(leaf, stored);
+                    } else {
+                        leafSums[i] = leafChecksum(leaf, values);
+                    }
+                }
                 const size_t start = buf.data.size();
                 leaf.valueMask().save(cs);
                 // The grid's inactive values are the background (whatever fill left there), so
@@ -222,6 +305,10 @@ struct VdbGridWriter::Impl {
             meta->insertMeta(openvdb::GridBase::META_FILE_COMPRESSION,
                              openvdb::StringMetadata(io::compressionToString(io::getDataCompression(os))));
         }
+        if (checksum) {
+            meta->removeMeta(kValueChecksumKey);
+            meta->insertMeta(kValueChecksumKey, openvdb::StringMetadata(hashHex(foldChecksums(leafSums))));
+        }
         meta->writeMeta(os);
         grid.writeTransform(os);
         grid.writeTopology(os);
@@ -276,11 +363,11 @@ void guardedWrite(const std::string& name, Fn&& fn) {
 }  // namespace
 
 void VdbGridWriter::write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill, const Check& check) {
-    guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check); });
+    guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check, mChecksums); });
 }
 
 void VdbGridWriter::write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill, const Check& check) {
-    guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check); });
+    guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check, mChecksums); });
 }
 
 uint64_t VdbGridWriter::finish() {

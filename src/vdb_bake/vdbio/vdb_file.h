@@ -97,6 +97,11 @@ public:
     VdbGridWriter(const VdbGridWriter&) = delete;
     VdbGridWriter& operator=(const VdbGridWriter&) = delete;
 
+    /// From now on every written grid carries kValueChecksumKey: gridValueChecksum() of its
+    /// values as stored (a half grid's rounded to half), so a reader can tell a corrupted value
+    /// (the file is then no longer what io::File::write writes for the same grids).
+    void addValueChecksums() { mChecksums = true; }
+
     void write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill, const Check& check = {});
     void write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill, const Check& check = {});
     /// Closes the file after the gridCount-th grid; returns its size, for AtomicOutput::finish().
@@ -105,7 +110,22 @@ public:
 private:
     struct Impl;
     std::unique_ptr<Impl> mImpl;
+    bool mChecksums = false;
 };
+
+/// Grid metadata written by VdbGridWriter::addValueChecksums(): 16 hex digits.
+inline constexpr const char* kValueChecksumKey = "vdb_bake_value_checksum";
+
+/// A 64-bit checksum of a grid's leaves in tree order: each leaf's origin, value mask and the
+/// bits of its active values, as they are in memory (a grid read back from a half file holds the
+/// half values). Not cryptographic: it catches corruption (a flipped bit), not tampering.
+uint64_t gridValueChecksum(const openvdb::FloatGrid& grid);
+uint64_t gridValueChecksum(const openvdb::Vec3fGrid& grid);
+
+/// When @p grid carries kValueChecksumKey, InputError naming @p path and the grid unless its
+/// values match it. Grids without the key (files written before it existed) pass.
+void checkValueChecksum(const std::string& path, const openvdb::FloatGrid& grid);
+void checkValueChecksum(const std::string& path, const openvdb::Vec3fGrid& grid);
 
 /// A scene hash as metadata: 16 lower-case hex digits.
 std::string hashHex(uint64_t hash);
