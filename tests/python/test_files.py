@@ -67,7 +67,17 @@ def test_a_cache_with_nan_irradiance_is_refused(cli, cornell_scene, tmp_path):
         if g.name == "irradiance":
             ijk = next(g.citerOnValues())["min"]
             g.getAccessor().setValueOn(ijk, (math.nan, 0.0, 0.0))
+            irradiance = g
     bad = str(tmp_path / "bad.vdb")
+    # With the grid's checksum kept, as when bits of the file flipped: the checksum refuses it.
+    openvdb.write(bad, grids=grids, metadata=meta)
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.Cache.load(bad)
+    assert str(e.value) == "%s: grid 'irradiance' does not match its checksum (the file is corrupt: " \
+                           "a value or its place in the grid changed after it was written)" % bad
+    # Without it, as a tool that rewrites the grid writes it (or a cache older than checksums):
+    # the value check names the voxel.
+    del irradiance["vdb_bake_value_checksum"]
     openvdb.write(bad, grids=grids, metadata=meta)
     with pytest.raises(vdb_bake.InputError) as e:
         vdb_bake.Cache.load(bad)

@@ -17,6 +17,7 @@
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/vdbio/vdb_file.h"
 #include "vdb_bake/vdbio/vdb_file_check.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
@@ -298,6 +299,7 @@ TEST(CacheIo, CacheFormatErrors) {
         in.close();
         const openvdb::Coord c = count->cbeginValueOn().getCoord();
         count->tree().setValueOn(c, 1.5f);
+        count->removeMeta(kValueChecksumKey);  // as a tool rewriting the grid (else: the checksum's error)
         p = rewriteMips(dir, "cluster_count", count);
         EXPECT_EQ(expectInputError(p), p + ": voxel (" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " +
                                            std::to_string(c.z()) + ") has cluster_count 1.5, not a whole number");

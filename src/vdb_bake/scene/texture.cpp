@@ -204,7 +204,9 @@ std::vector<TextureHeader> readTextureHeaders(const Scene& scene) {
     return out;
 }
 
-namespace {
+// Not in an anonymous namespace: SceneTextures::Impl holds these (GCC's -Wsubobject-linkage in a
+// unity build, where this file is included into another).
+namespace texture_detail {
 
 // A decoded image.
 struct TextureEntry {
@@ -221,7 +223,8 @@ struct TextureEntry {
     std::string file;
 };
 
-}  // namespace
+}  // namespace texture_detail
+using texture_detail::TextureEntry;
 
 struct SceneTextures::Impl {
     using Entry = TextureEntry;
