@@ -55,8 +55,8 @@ class Scene:
     ) -> "Scene":
         """A scene from arrays (copied). vertices (V, 3) float32, world units; triangles (T, 3)
         uint32, counter-clockwise = front; material_indices (T,) uint32 (None: material 0).
-        materials: {name, albedo [0, 1] per channel, emission W/(sr m^2)}; point_lights:
-        {name, position, power W}; spot_lights: {name, position, direction, intensity W/sr,
+        materials: {name, albedo [0, 1] per channel, emission W/(sr m^2), metallic, roughness,
+        specular, transmission [0, 1], ior >= 1}; point_lights: {name, position, power W}; spot_lights: {name, position, direction, intensity W/sr,
         inner_angle, outer_angle radians}; directional_lights: {name, direction of travel,
         irradiance W/m^2}; environment: radiance W/(sr m^2); cameras: {name, eye, target, up,
         fov degrees}. Unknown keys and values of the wrong type (a name that is not a str, an

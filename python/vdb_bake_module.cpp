@@ -440,6 +440,13 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
             Material mat(k.has("name") ? k.str("name") : "material" + std::to_string(i - 1));
             mat.albedo = k.vec("albedo", mat.albedo);
             mat.emission = k.vec("emission", mat.emission);
+            // The BSDF's parameters (Material in scene/scene.h); ranges are checked with the
+            // arrays (validateMaterial), as for every importer.
+            if (k.has("metallic")) mat.metallic = k.number("metallic");
+            if (k.has("roughness")) mat.roughness = k.number("roughness");
+            if (k.has("specular")) mat.specular = k.number("specular");
+            if (k.has("ior")) mat.ior = k.number("ior");
+            if (k.has("transmission")) mat.transmission = k.number("transmission");
             k.finish();
             a.materials.push_back(mat);
         }
@@ -672,7 +679,8 @@ PYBIND11_MODULE(vdb_bake, m) {
             "A scene from arrays, copied: vertices (V, 3) float32 world space; triangles (T, 3) "
             "uint32 vertex indices, counter-clockwise = front; material_indices (T,) uint32 "
             "(None: all material 0); materials: dicts {name, albedo (0..1 per channel), emission "
-            "(W/(sr m^2))}; point_lights: {name, position, power (W)}; spot_lights: {name, "
+            "(W/(sr m^2)), metallic, roughness, specular, transmission (each 0..1), ior (>= 1)} "
+            "(bake and render scatter by the albedo alone so far: issue #29); point_lights: {name, position, power (W)}; spot_lights: {name, "
             "position, direction, intensity (W/sr), inner_angle, outer_angle (radians)}; "
             "directional_lights: {name, direction (of travel), irradiance (W/m^2)}; environment: "
             "radiance (W/(sr m^2)) or None; cameras: {name, eye, target, up, fov (degrees along "

@@ -1,5 +1,6 @@
 """Errors reach Python as vdb_bake.Error subclasses carrying the one-line message the CLI prints
 after "vdb_bake: error: " (checked against the CLI itself for the same input)."""
+import re
 import subprocess
 
 import numpy as np
@@ -91,3 +92,34 @@ def test_a_kdtree_bake_needs_its_scene(cli, cornell_scene, tmp_path):
         vdb_bake.Cache.load(path)
     assert str(e.value) == path + ": a kdtree-knn bake is read with its scene (its tree is built in the scene's units)"
     assert vdb_bake.Cache.load(path, cornell_scene).info is not None
+
+
+def test_material_bsdf_parameters_are_read_and_checked():
+    # Issue #29: metallic, roughness, specular, ior and transmission, as the importers read them.
+    v = np.float32([[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    t = np.uint32([[0, 1, 2]])
+
+    def scene(**material):
+        return vdb_bake.Scene.from_arrays(v, t, materials=[{"name": "m", **material}])
+
+    lambert = scene().content_hash
+    assert scene(roughness=0.3).content_hash == lambert  # no lobe but Lambert: roughness unused
+    assert scene(metallic=1.0).content_hash != lambert
+    assert scene(specular=0.5, ior=1.33).content_hash != scene(specular=0.5).content_hash
+    with pytest.raises(vdb_bake.InputError, match=r"^<arrays>: material 'm': roughness 2 is not in \[0, 1\]$"):
+        scene(roughness=2.0)
+    with pytest.raises(vdb_bake.InputError, match=r"^<arrays>: material 'm': ior 0.5 is not a finite number >= 1$"):
+        scene(ior=0.5)
+    with pytest.raises(vdb_bake.UsageError, match=r"^materials\[0\].metallic: must be a number, got bool$"):
+        scene(metallic=True)
+
+
+def test_materials_with_lobes_the_bake_does_not_use_yet_are_said(tmp_path):
+    # Issue #29 in progress: read and checked, not yet scattered by; a warning says so.
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "s.json").write_text('{"meshes": [{"file": "t.obj", "material": {"metallic": 1}}],'
+                                     ' "point_lights": [{"position": [0, 0, 1], "power": 1}]}')
+    path = str(tmp_path / "s.json")
+    with pytest.warns(UserWarning, match=r"^" + re.escape(path) + r": 1 of 1 material has a "
+                      r"specular, metallic or glass part, which bake and render do not use yet"):
+        vdb_bake.Scene.load(path)

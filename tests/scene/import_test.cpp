@@ -4,6 +4,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <map>
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
@@ -438,6 +439,156 @@ TEST(ImportErrors, JsonProblems) {
     // it escaped as a non-vdb_bake exception.
     EXPECT_EQ(err(R"({"meters_per_unit": 2e444})"), p + ": invalid JSON: number overflow parsing '2e444'");
     EXPECT_EQ(err(R"([1, 2])"), p + ": top level: expected an object");
+}
+
+
+// --- The BSDF's parameters (issue #29): glTF metallic-roughness and its extensions, MTL, JSON ---
+
+// A one-triangle glTF whose materials are @p materials (a JSON array): the triangle has the
+// first; the others are read all the same.
+std::string pbrGltf(const std::string& materials) {
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    return R"({
+      "asset": {"version": "2.0"},
+      "scene": 0, "scenes": [{"nodes": [0]}],
+      "nodes": [{"mesh": 0}],
+      "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+      "materials": )" + materials + R"(,
+      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                     "min": [0, 0, 0], "max": [1, 1, 0]}],
+      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
+      "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,)" +
+           base64(pos, sizeof pos) + R"("}]
+    })";
+}
+
+TEST(Import, GltfMetallicRoughnessAndMaterialExtensions) {
+    test::TempDir dir;
+    const Scene s = loadScene(dir.write("s.gltf", pbrGltf(R"([
+      {"name": "given", "pbrMetallicRoughness": {"metallicFactor": 0.25, "roughnessFactor": 0.3},
+       "extensions": {"KHR_materials_ior": {"ior": 1.33},
+                      "KHR_materials_transmission": {"transmissionFactor": 0.5},
+                      "KHR_materials_specular": {"specularFactor": 0.4}}},
+      {"name": "defaults"}])")));
+    ASSERT_EQ(s.materials.size(), 2u);
+    const Material& g = s.materials[0];
+    EXPECT_EQ(g.name, "given");
+    EXPECT_FLOAT_EQ(g.metallic, 0.25f);
+    EXPECT_FLOAT_EQ(g.roughness, 0.3f);
+    EXPECT_FLOAT_EQ(g.ior, 1.33f);
+    EXPECT_FLOAT_EQ(g.transmission, 0.5f);
+    EXPECT_FLOAT_EQ(g.specular, 0.2f);  // specularFactor / 2: glTF's F0 = factor x F0(ior)
+    // glTF's defaults, not Material's: a glTF material without factors is a rough metal.
+    const Material& d = s.materials[1];
+    EXPECT_EQ(d.metallic, 1.f);
+    EXPECT_EQ(d.roughness, 1.f);
+    EXPECT_EQ(d.specular, 0.5f);
+    EXPECT_EQ(d.ior, 1.5f);
+    EXPECT_EQ(d.transmission, 0.f);
+    EXPECT_FALSE(d.isLambert());
+    // Specular factor 0 and metallic 0: glTF's way to say Lambert.
+    const Scene l = loadScene(dir.write("l.gltf", pbrGltf(R"([{"name": "matte",
+        "pbrMetallicRoughness": {"metallicFactor": 0},
+        "extensions": {"KHR_materials_specular": {"specularFactor": 0}}}])")));
+    EXPECT_TRUE(l.materials[0].isLambert());
+}
+
+TEST(Import, GltfMaterialTexturesNotReadAreNoted) {
+    test::TempDir dir;
+    const Scene s = loadScene(dir.write("s.gltf", pbrGltf(R"([{"name": "m",
+        "pbrMetallicRoughness": {"metallicFactor": 0, "metallicRoughnessTexture": {"index": 0}}}])")));
+    ASSERT_EQ(s.importNotes.size(), 1u);
+    EXPECT_EQ(s.importNotes[0], dir.path("s.gltf") +
+                                    ": material 'm': its metallicRoughnessTexture is not read (the factor is used)");
+}
+
+TEST(ImportErrors, GltfMaterialFactorsOutOfRange) {
+    test::TempDir dir;
+    const std::string p = dir.path("s.gltf");
+    const auto err = [&](const std::string& material) {
+        return loadError(dir.write("s.gltf", pbrGltf("[" + material + "]")));
+    };
+    EXPECT_EQ(err(R"({"name": "m", "pbrMetallicRoughness": {"roughnessFactor": 1.5}})"),
+              p + ": material 0 ('m'): roughnessFactor must be a number in [0, 1], got 1.5");
+    EXPECT_EQ(err(R"({"pbrMetallicRoughness": {"metallicFactor": "1"}})"),
+              p + ": material 0: metallicFactor must be a number in [0, 1], got \"1\"");
+    EXPECT_EQ(err(R"({"name": "m", "extensions": {"KHR_materials_ior": {"ior": 0.5}}})"),
+              p + ": material 0 ('m'): ior must be a number in [1, 1e6], got 0.5");
+    EXPECT_EQ(err(R"({"name": "m", "extensions": {"KHR_materials_transmission": {"transmissionFactor": -0.1}}})"),
+              p + ": material 0 ('m'): transmissionFactor must be a number in [0, 1], got -0.1");
+    EXPECT_EQ(err(R"({"name": "m", "extensions": {"KHR_materials_specular": {"specularFactor": null}}})"),
+              p + ": material 0 ('m'): specularFactor must be a number in [0, 1], got null");
+    EXPECT_EQ(err(R"({"name": "m", "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": -1}}})"),
+              p + ": material 0 ('m'): emissiveStrength must be a finite number >= 0, got -1");
+}
+
+TEST(Import, MtlKeysReadAsBlenderWritesThem) {
+    test::TempDir dir;
+    dir.write("m.mtl",
+              "newmtl plastic\nKd 0.5 0.5 0.5\nKs 0.5 0.4 0.3\nNs 250\nNi 1.45\n"
+              "newmtl glass\nKd 1 1 1\nd 0.25\nNi 1.5\n"
+              "newmtl metal\nKd 0.9 0.6 0.3\nPr 0.2\nNs 1000\nPm 0.8\n"
+              "newmtl shiny\nKs 1 1 1\nNs 4000\n"
+              "newmtl matte\nKd 0.7 0.7 0.7\nKe 0 0 0\n");
+    const Scene s = loadScene(dir.write(
+        "t.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 2 0 0\nv 2 1 0\n"
+                 "usemtl plastic\nf 1 2 3\nusemtl glass\nf 2 4 3\nusemtl metal\nf 2 5 4\n"
+                 "usemtl shiny\nf 5 6 4\nusemtl matte\nf 1 3 6\n"));
+    std::map<std::string, Material> byName;
+    for (const Material& m : s.materials) byName[m.name] = m;
+    ASSERT_EQ(byName.count("plastic") + byName.count("glass") + byName.count("metal") +
+                  byName.count("shiny") + byName.count("matte"), 5u);
+    const Material& p = byName["plastic"];
+    EXPECT_FLOAT_EQ(p.specular, 0.5f);          // the largest channel of Ks
+    EXPECT_FLOAT_EQ(p.roughness, 0.5f);         // 1 - sqrt(250 / 1000)
+    EXPECT_FLOAT_EQ(p.ior, 1.45f);
+    EXPECT_EQ(p.metallic, 0.f);
+    EXPECT_FLOAT_EQ(byName["glass"].transmission, 0.75f);  // 1 - d
+    EXPECT_FLOAT_EQ(byName["metal"].roughness, 0.2f);      // Pr wins over a later Ns
+    EXPECT_FLOAT_EQ(byName["metal"].metallic, 0.8f);
+    EXPECT_EQ(byName["shiny"].roughness, 0.f);             // Ns above 1000: a mirror
+    EXPECT_TRUE(byName["matte"].isLambert());              // Kd only: Lambert, as before
+}
+
+TEST(ImportErrors, MtlKeysOutOfRangeNameTheLine) {
+    test::TempDir dir;
+    dir.write("t.obj", std::string("mtllib m.mtl\nusemtl a\n") + kTriObj);
+    const std::string mtl = dir.path("m.mtl");
+    const auto err = [&](const std::string& line) {
+        dir.write("m.mtl", "newmtl a\nKd 0.5 0.5 0.5\n" + line + "\n");
+        return loadError(dir.path("t.obj"));
+    };
+    EXPECT_EQ(err("Ni 0"), mtl + ":3: Ni 0 is not an index of refraction in [1, 1e6]");
+    EXPECT_EQ(err("Ks 0.5 1.5 0.5"), mtl + ":3: Ks 1.5 is not a reflectance in [0, 1]");
+    EXPECT_EQ(err("Pr -0.1"), mtl + ":3: Pr -0.1 is not a roughness in [0, 1]");
+    EXPECT_EQ(err("Pm nan"), mtl + ":3: Pm nan is not a metallic in [0, 1]");
+    EXPECT_EQ(err("Ns -5"), mtl + ":3: Ns -5 is not a specular exponent >= 0");
+    EXPECT_EQ(err("d 2"), mtl + ":3: d 2 is not a dissolve in [0, 1]");
+    EXPECT_EQ(err("Tr x"), mtl + ":3: Tr x is not a transparency in [0, 1]");
+    EXPECT_EQ(err("Ni"), mtl + ":3: Ni has no value");
+}
+
+TEST(Import, JsonMaterialOverridesTakeTheBsdfParameters) {
+    test::TempDir dir;
+    dir.write("t.obj", kTriObj);
+    const Scene s = loadScene(dir.write("s.json", R"({"meshes": [{"file": "t.obj", "material":
+        {"albedo": 0.9, "metallic": 1, "roughness": 0.2, "specular": 0.5, "ior": 1.6,
+         "transmission": 0.1}}]})"));
+    const Material& m = s.materials[s.triangleMaterial[0]];
+    EXPECT_EQ(m.metallic, 1.f);
+    EXPECT_FLOAT_EQ(m.roughness, 0.2f);
+    EXPECT_EQ(m.specular, 0.5f);
+    EXPECT_FLOAT_EQ(m.ior, 1.6f);
+    EXPECT_FLOAT_EQ(m.transmission, 0.1f);
+    const std::string p = dir.path("s.json");
+    const auto err = [&](const std::string& material) {
+        return loadError(dir.write("s.json", R"({"meshes": [{"file": "t.obj", "material": )" +
+                                                 material + "}]}"));
+    };
+    EXPECT_EQ(err(R"({"roughness": 1.5})"), p + ": meshes[0].material.roughness: must be in [0, 1]");
+    EXPECT_EQ(err(R"({"ior": 0.9})"),
+              p + ": meshes[0].material.ior: must be an index of refraction in [1, 1e6]");
+    EXPECT_EQ(err(R"({"metallic": "x"})"), p + ": meshes[0].material.metallic: expected a number");
 }
 
 }  // namespace

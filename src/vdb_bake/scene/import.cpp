@@ -9,6 +9,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
+#include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -401,25 +404,74 @@ void validateMaterial(const std::string& path, const Material& m) {
 
 namespace {
 
-// Assimp 5.2 does not read KHR_materials_emissive_strength, so it is taken from the glTF JSON
-// (the .gltf file itself or the JSON chunk of a .glb). Index i is glTF material i, which is also
-// Assimp's material i. Returns an empty vector when the file has no such extension.
-std::vector<float> gltfEmissiveStrengths(const std::string& path) {
+// The glTF material parameters vdb_bake takes from the glTF JSON (the .gltf file itself or the
+// JSON chunk of a .glb), with glTF's defaults where a value is not given: Assimp 5.2 does not read
+// KHR_materials_emissive_strength, and for the others it does not tell a default from a given
+// value. Index i is glTF material i, which is also Assimp's material i.
+struct GltfMaterialParameters {
+    float emissiveStrength = 1.f;  // KHR_materials_emissive_strength
+    float metallic = 1.f;          // pbrMetallicRoughness.metallicFactor (glTF's default: 1)
+    float roughness = 1.f;         // pbrMetallicRoughness.roughnessFactor (default 1)
+    // KHR_materials_specular's specularFactor (default 1) as Material::specular: glTF's dielectric
+    // F0 is specularFactor x ((ior-1)/(ior+1))^2, Material's 2 x specular x the same, so
+    // specular = specularFactor / 2 (Blender's "Specular IOR Level" 0.5 is glTF's default).
+    // glTF's specularColorFactor and the factor's effect on F90 are not modelled.
+    float specular = 0.5f;
+    float ior = 1.5f;              // KHR_materials_ior (default 1.5)
+    float transmission = 0.f;      // KHR_materials_transmission.transmissionFactor (default 0)
+    std::vector<std::string> unread;  // texture keys whose maps are not read (their factors are)
+};
+
+// Reads one factor of a material: absent keeps @p value; anything but a number in [lo, hi]
+// (@p range says it) is refused naming the material and the key.
+void gltfFactor(const nlohmann::json& object, const char* key, double lo, double hi,
+                const char* range, const std::string& where, float& value) {
+    if (!object.is_object() || !object.contains(key)) return;
+    const nlohmann::json& v = object[key];
+    const double x = v.is_number() ? v.get<double>() : std::nan("");
+    if (!(x >= lo && x <= hi))
+        throw InputError(where + ": " + key + " must be " + range + ", got " +
+                         v.dump());
+    value = float(x);
+}
+
+std::vector<GltfMaterialParameters> gltfMaterialParameters(const std::string& path) {
     const std::string text = gltfJsonText(path);
     const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-    std::vector<float> out;
+    std::vector<GltfMaterialParameters> out;
     if (!j.is_object() || !j.contains("materials") || !j["materials"].is_array()) return out;
     for (const auto& m : j["materials"]) {
-        float s = 1.f;
-        if (m.is_object() && m.contains("extensions")) {
-            const auto& ext = m["extensions"];
-            if (ext.is_object() && ext.contains("KHR_materials_emissive_strength")) {
-                const auto& e = ext["KHR_materials_emissive_strength"];
-                if (e.is_object() && e.contains("emissiveStrength") && e["emissiveStrength"].is_number())
-                    s = e["emissiveStrength"].get<float>();
-            }
+        GltfMaterialParameters p;
+        std::string where = path + ": material " + std::to_string(out.size());
+        if (m.is_object() && m.contains("name") && m["name"].is_string())
+            where += " ('" + m["name"].get<std::string>() + "')";
+        if (m.is_object() && m.contains("pbrMetallicRoughness")) {
+            const auto& pbr = m["pbrMetallicRoughness"];
+            gltfFactor(pbr, "metallicFactor", 0, 1, "a number in [0, 1]", where, p.metallic);
+            gltfFactor(pbr, "roughnessFactor", 0, 1, "a number in [0, 1]", where, p.roughness);
+            if (pbr.is_object() && pbr.contains("metallicRoughnessTexture"))
+                p.unread.push_back("metallicRoughnessTexture");
         }
-        out.push_back(s);
+        const nlohmann::json none = nlohmann::json::object();
+        const auto& ext = m.is_object() && m.contains("extensions") ? m["extensions"] : none;
+        const auto extension = [&](const char* name) -> const nlohmann::json& {
+            return ext.is_object() && ext.contains(name) ? ext[name] : none;
+        };
+        gltfFactor(extension("KHR_materials_emissive_strength"), "emissiveStrength", 0,
+                   std::numeric_limits<double>::max(), "a finite number >= 0", where, p.emissiveStrength);
+        float specularFactor = 1.f;
+        gltfFactor(extension("KHR_materials_specular"), "specularFactor", 0, 1, "a number in [0, 1]", where,
+                   specularFactor);
+        p.specular = 0.5f * specularFactor;
+        gltfFactor(extension("KHR_materials_ior"), "ior", 1, 1e6, "a number in [1, 1e6]", where, p.ior);
+        gltfFactor(extension("KHR_materials_transmission"), "transmissionFactor", 0, 1, "a number in [0, 1]",
+                   where,
+                   p.transmission);
+        for (const char* key : {"specularTexture", "specularColorTexture"})
+            if (extension("KHR_materials_specular").contains(key)) p.unread.push_back(key);
+        if (extension("KHR_materials_transmission").contains("transmissionTexture"))
+            p.unread.push_back("transmissionTexture");
+        out.push_back(std::move(p));
     }
     return out;
 }
@@ -560,6 +612,62 @@ bool keyword(const std::string& line, const char* word, std::string& rest) {
     return true;
 }
 
+// The physically based parameters of one MTL material, read here rather than from Assimp, which
+// gives a default it does not tell from a value (Ni 1 when there is none: no specular layer).
+// Read as Blender's OBJ exporter writes them and its importer reads them: Ks is the specular
+// level (its largest channel; absent or 0: no specular layer, a Lambert material as before), Ns
+// the roughness as Ns = 1000 (1 - roughness)^2 (above 1000: roughness 0) unless the PBR key Pr
+// gives it, Pm the metallic, Ni the IOR; the dissolve d (or 1 - Tr) is read as 1 - transmission,
+// a dissolved surface being vdb_bake's smooth glass (there is no alpha). Each value is checked
+// where it is read, naming the file and line.
+struct MtlParameters {
+    std::optional<float> specular, roughness, metallic, ior, transmission;
+    bool roughnessFromPr = false;  // Pr wins over Ns, in whichever order they come
+};
+
+// Reads the MTL key @p key's value(s) on line @p where; refuses any that is not a number in
+// [lo, hi] (@p range says it) and returns the largest.
+float mtlValue(const std::string& rest, const std::string& where, const char* key, double lo,
+               double hi, const char* range) {
+    std::istringstream in(rest);
+    double largest = -std::numeric_limits<double>::infinity();
+    std::string token;
+    int count = 0;
+    while (in >> token) {
+        char* end = nullptr;
+        const double v = std::strtod(token.c_str(), &end);
+        if (end == token.c_str() || *end != '\0' || !(v >= lo && v <= hi))
+            throw InputError(where + ": " + key + " " + token + " is not " + range);
+        largest = std::max(largest, v);
+        ++count;
+    }
+    if (count == 0) throw InputError(where + ": " + key + " has no value");
+    return float(largest);
+}
+
+void readMtlParameter(const std::string& line, const std::string& where, MtlParameters& p) {
+    std::string rest;
+    if (keyword(line, "Ks", rest)) {
+        p.specular = mtlValue(rest, where, "Ks", 0, 1, "a reflectance in [0, 1]");
+    } else if (keyword(line, "Ns", rest)) {
+        const float ns = mtlValue(rest, where, "Ns", 0, std::numeric_limits<double>::max(),
+                                  "a specular exponent >= 0");
+        if (!p.roughness || !p.roughnessFromPr)
+            p.roughness = 1.f - std::sqrt(std::min(ns, 1000.f) / 1000.f);
+    } else if (keyword(line, "Pr", rest)) {
+        p.roughness = mtlValue(rest, where, "Pr", 0, 1, "a roughness in [0, 1]");
+        p.roughnessFromPr = true;
+    } else if (keyword(line, "Pm", rest)) {
+        p.metallic = mtlValue(rest, where, "Pm", 0, 1, "a metallic in [0, 1]");
+    } else if (keyword(line, "Ni", rest)) {
+        p.ior = mtlValue(rest, where, "Ni", 1, 1e6, "an index of refraction in [1, 1e6]");
+    } else if (keyword(line, "d", rest)) {
+        p.transmission = 1.f - mtlValue(rest, where, "d", 0, 1, "a dissolve in [0, 1]");
+    } else if (keyword(line, "Tr", rest)) {
+        p.transmission = mtlValue(rest, where, "Tr", 0, 1, "a transparency in [0, 1]");
+    }
+}
+
 // What Assimp 5.2 does with an OBJ's materials without a word, checked here first:
 // - a `mtllib` it cannot open (nor its fallback, the .obj's name with .mtl) leaves every face
 //   grey; here it is an error naming the line;
@@ -568,7 +676,8 @@ bool keyword(const std::string& line, const char* word, std::string& rest) {
 // - `map_Kd` options other than -clamp (scale, offset, boost, range...) are parsed and dropped:
 //   an error naming the option, since the texture would be placed or toned differently.
 // Returns the .mtl files read, so that no output may replace them.
-std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<std::string>& notes) {
+std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<std::string>& notes,
+                                           std::map<std::string, MtlParameters>& parameters) {
     std::ifstream in(path, std::ios::binary);
     std::vector<std::string> libs;
     std::set<std::string> defined;
@@ -600,8 +709,14 @@ std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<
         std::ifstream m(mtl, std::ios::binary);
         if (!m) throw InputError(mtl + ": cannot open for reading (" + where + ")");
         std::string mline;
+        MtlParameters* current = nullptr;
         for (size_t mNo = 1; std::getline(m, mline); ++mNo) {
-            if (keyword(mline, "newmtl", rest)) defined.insert(rest);
+            if (keyword(mline, "newmtl", rest)) {
+                defined.insert(rest);
+                current = &parameters[rest];
+                continue;
+            }
+            if (current) readMtlParameter(mline, mtl + ":" + std::to_string(mNo), *current);
             if (!keyword(mline, "map_Kd", rest)) continue;
             std::istringstream tokens(rest);
             for (std::string tok; tokens >> tok && tok.size() > 1 && tok[0] == '-';) {
@@ -658,7 +773,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         gltfForAssimp = gltfWithoutLightsAndCameras(path, j);
     }
     std::vector<std::string> objNotes, mtlFiles;
-    if (!isGltf) mtlFiles = checkObjMaterials(path, objNotes);
+    std::map<std::string, MtlParameters> mtlParameters;
+    if (!isGltf) mtlFiles = checkObjMaterials(path, objNotes, mtlParameters);
     Assimp::Importer importer;
     keepOnlyObjAndGltf(importer);
     if (!gltfForAssimp.empty()) importer.SetIOHandler(new ReplacedFileIOSystem(path, std::move(gltfForAssimp)));
@@ -690,19 +806,38 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     std::vector<unsigned> uvSet;  // per material: the UV set its texture reads
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
+        const auto mtl = mtlParameters.find(scene.materials.back().name);
+        if (mtl != mtlParameters.end()) {
+            Material& m = scene.materials.back();
+            const MtlParameters& p = mtl->second;
+            m.specular = p.specular.value_or(m.specular);
+            m.roughness = p.roughness.value_or(m.roughness);
+            m.metallic = p.metallic.value_or(m.metallic);
+            m.ior = p.ior.value_or(m.ior);
+            m.transmission = p.transmission.value_or(m.transmission);
+        }
         validateMaterial(path, scene.materials.back());
         uvSet.push_back(0);
         scene.materials.back().albedoTexture =
             convertTexture(path, as, as->mMaterials[i], scene.materials.back().name, isGltf,
                            uvSet.back(), i < gltfImages.size() ? &gltfImages[i] : nullptr);
     }
+    std::vector<std::string> materialNotes;
     if (isGltf) {
-        const std::vector<float> strength = gltfEmissiveStrengths(path);
-        for (size_t i = 0; i < strength.size() && i < scene.materials.size(); ++i) {
-            if (!std::isfinite(strength[i]) || strength[i] < 0.f)
-                throw InputError(path + ": material " + std::to_string(i) +
-                                 ": emissiveStrength must be a finite number >= 0");
-            scene.materials[i].emission *= strength[i];
+        const std::vector<GltfMaterialParameters> params = gltfMaterialParameters(path);
+        for (size_t i = 0; i < params.size() && i < scene.materials.size(); ++i) {
+            const GltfMaterialParameters& p = params[i];
+            Material& m = scene.materials[i];
+            m.emission *= p.emissiveStrength;
+            m.metallic = p.metallic;
+            m.roughness = p.roughness;
+            m.specular = p.specular;
+            m.ior = p.ior;
+            m.transmission = p.transmission;
+            validateMaterial(path, m);
+            for (const std::string& key : p.unread)
+                materialNotes.push_back(path + ": material '" + m.name + "': its " + key +
+                                        " is not read (the factor is used)");
         }
     }
     if (scene.materials.empty()) scene.materials.push_back(Material{"default"});
@@ -713,6 +848,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         scene.directionalLights = std::move(gltfLights.directionalLights);
         scene.cameras = std::move(gltfLights.cameras);
         scene.importNotes = std::move(gltfLights.importNotes);
+        scene.importNotes.insert(scene.importNotes.end(), materialNotes.begin(), materialNotes.end());
     } else if (as->mNumLights > 0) {
         const aiLight* l = as->mLights[0];
         const char* type = l->mType == aiLightSource_AREA      ? "area"

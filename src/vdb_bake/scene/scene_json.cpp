@@ -82,7 +82,20 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
 }
 
 void applyOverride(const Ctx& c, const json& j, const std::string& where, Material& m) {
-    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture"});
+    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture", "metallic", "roughness",
+                           "specular", "ior", "transmission"});
+    // The BSDF's parameters (Material in scene/scene.h), each in its range.
+    const auto factor = [&](const char* key, double lo, double hi, const char* range, float& v) {
+        if (!j.contains(key)) return;
+        const double x = c.number(j[key], where + "." + key);
+        if (x < lo || x > hi) c.fail(where + "." + key, std::string("must be ") + range);
+        v = float(x);
+    };
+    factor("metallic", 0, 1, "in [0, 1]", m.metallic);
+    factor("roughness", 0, 1, "in [0, 1]", m.roughness);
+    factor("specular", 0, 1, "in [0, 1]", m.specular);
+    factor("ior", 1, 1e6, "an index of refraction in [1, 1e6]", m.ior);
+    factor("transmission", 0, 1, "in [0, 1]", m.transmission);
     if (j.contains("albedo_texture")) {
         // An image file relative to the scene file, or null to drop the mesh's own texture.
         const json& t = j["albedo_texture"];
