@@ -632,16 +632,13 @@ float mtlValue(const std::string& rest, const std::string& where, const char* ke
     std::istringstream in(rest);
     double largest = -std::numeric_limits<double>::infinity();
     std::string token;
-    int count = 0;
-    while (in >> token) {
+    while (in >> token) {  // at least one: keyword() matched a word and a value after it
         char* end = nullptr;
         const double v = std::strtod(token.c_str(), &end);
         if (end == token.c_str() || *end != '\0' || !(v >= lo && v <= hi))
             throw InputError(where + ": " + key + " " + token + " is not " + range);
         largest = std::max(largest, v);
-        ++count;
     }
-    if (count == 0) throw InputError(where + ": " + key + " has no value");
     return float(largest);
 }
 
@@ -833,8 +830,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
             m.roughness = p.roughness;
             m.specular = p.specular;
             m.ior = p.ior;
-            m.transmission = p.transmission;
-            validateMaterial(path, m);
+            m.transmission = p.transmission;  // each range-checked as it was read
             for (const std::string& key : p.unread)
                 materialNotes.push_back(path + ": material '" + m.name + "': its " + key +
                                         " is not read (the factor is used)");

@@ -38,25 +38,12 @@ using PointData = openvdb::points::PointDataLeafNode<openvdb::PointDataIndex32, 
 using PointIndex = openvdb::tools::PointIndexLeafNode<openvdb::PointIndex32, 3>;
 }  // namespace vdb_bake::openvdb_leaf
 
-// One line per type, in the .cpp that instantiates it.
-#define VDB_BAKE_OPENVDB_FLOAT(KEYWORD) \
-    VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, vdb_bake::openvdb_leaf::Float)
-#define VDB_BAKE_OPENVDB_INT32(KEYWORD) \
-    VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, vdb_bake::openvdb_leaf::Int32)
-#define VDB_BAKE_OPENVDB_VEC3F(KEYWORD) \
-    VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, vdb_bake::openvdb_leaf::Vec3f)
-#define VDB_BAKE_OPENVDB_BOOL(KEYWORD) \
-    VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, vdb_bake::openvdb_leaf::Bool)
-#define VDB_BAKE_OPENVDB_POINT_DATA(KEYWORD) \
-    VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, vdb_bake::openvdb_leaf::PointData)
-#define VDB_BAKE_OPENVDB_POINT_INDEX(KEYWORD) \
-    VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, vdb_bake::openvdb_leaf::PointIndex)
+// The grid types declared here: X(leaf) for each of their leaf types, named in openvdb_leaf.
+#define VDB_BAKE_OPENVDB_LEAVES(X) X(Float) X(Int32) X(Vec3f) X(Bool) X(PointData) X(PointIndex)
 
 #ifndef VDB_BAKE_OPENVDB_INSTANTIATING
-VDB_BAKE_OPENVDB_FLOAT(extern template)
-VDB_BAKE_OPENVDB_INT32(extern template)
-VDB_BAKE_OPENVDB_VEC3F(extern template)
-VDB_BAKE_OPENVDB_BOOL(extern template)
-VDB_BAKE_OPENVDB_POINT_DATA(extern template)
-VDB_BAKE_OPENVDB_POINT_INDEX(extern template)
+#define VDB_BAKE_OPENVDB_EXTERN(Leaf) \
+    VDB_BAKE_OPENVDB_GRID_CLASSES(extern template, vdb_bake::openvdb_leaf::Leaf)
+VDB_BAKE_OPENVDB_LEAVES(VDB_BAKE_OPENVDB_EXTERN)
+#undef VDB_BAKE_OPENVDB_EXTERN
 #endif
