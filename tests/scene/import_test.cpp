@@ -123,25 +123,34 @@ std::string base64(const void* data, size_t n) {
     return out;
 }
 
-TEST(Import, GltfBaseColorAndEmissiveStrength) {
-    test::TempDir dir;
+// A one-triangle glTF whose materials are @p materials (a JSON array): the triangle has the
+// first; the others are read all the same. @p extra: more top-level keys, each followed by a
+// comma; @p node: the mesh's node.
+std::string oneTriangleGltf(const std::string& materials, const std::string& extra = "",
+                            const std::string& node = R"({"mesh": 0})") {
     const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-    std::string gltf = R"({
+    return R"({
       "asset": {"version": "2.0"},
-      "extensionsUsed": ["KHR_materials_emissive_strength"],
       "scene": 0, "scenes": [{"nodes": [0]}],
-      "nodes": [{"mesh": 0, "translation": [0, 0, 5]}],
+      "nodes": [)" + node + R"(],
       "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
-      "materials": [{"name": "glow",
-        "pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.4, 0.6, 1.0]},
-        "emissiveFactor": [1.0, 0.5, 0.25],
-        "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0}}}],
+      "materials": )" + materials + R"(,)" + extra + R"(
       "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
                      "min": [0, 0, 0], "max": [1, 1, 0]}],
       "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
       "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,)" +
-                       base64(pos, sizeof pos) + R"("}]
+           base64(pos, sizeof pos) + R"("}]
     })";
+}
+
+TEST(Import, GltfBaseColorAndEmissiveStrength) {
+    test::TempDir dir;
+    const std::string gltf = oneTriangleGltf(R"([{"name": "glow",
+        "pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.4, 0.6, 1.0]},
+        "emissiveFactor": [1.0, 0.5, 0.25],
+        "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0}}}])",
+        R"("extensionsUsed": ["KHR_materials_emissive_strength"],)",
+        R"({"mesh": 0, "translation": [0, 0, 5]})");
     Scene s = loadScene(dir.write("s.gltf", gltf));
     ASSERT_EQ(s.triangleCount(), 1u);
     const Material& m = s.materials[s.triangleMaterial[0]];
@@ -155,22 +164,12 @@ TEST(Import, GltfBaseColorAndEmissiveStrength) {
 // emissiveFactor x emissiveStrength beyond the radiance limit, and beyond float (inf).
 TEST(ImportErrors, GltfEmissionBeyondTheLimit) {
     test::TempDir dir;
-    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
     for (const char* strength : {"1e31", "1e38"}) {
-        const std::string gltf = std::string(R"({
-          "asset": {"version": "2.0"},
-          "extensionsUsed": ["KHR_materials_emissive_strength"],
-          "scene": 0, "scenes": [{"nodes": [0]}],
-          "nodes": [{"mesh": 0}],
-          "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
-          "materials": [{"name": "sun", "emissiveFactor": [1.0, 100.0, 1.0],
-            "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": )") + strength + R"(}}}],
-          "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-                         "min": [0, 0, 0], "max": [1, 1, 0]}],
-          "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
-          "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,)" +
-                                base64(pos, sizeof pos) + R"("}]
-        })";
+        const std::string gltf = oneTriangleGltf(
+            std::string(R"([{"name": "sun", "emissiveFactor": [1.0, 100.0, 1.0],
+                "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": )") +
+                strength + "}}}]",
+            R"("extensionsUsed": ["KHR_materials_emissive_strength"],)");
         const std::string p = dir.write("s.gltf", gltf);
         EXPECT_EQ(loadError(p), p + ": material 'sun': emission " +
                                     (std::string(strength) == "1e31" ? "1e+31" : "1e+38") +
@@ -444,27 +443,9 @@ TEST(ImportErrors, JsonProblems) {
 
 // --- The BSDF's parameters (issue #29): glTF metallic-roughness and its extensions, MTL, JSON ---
 
-// A one-triangle glTF whose materials are @p materials (a JSON array): the triangle has the
-// first; the others are read all the same.
-std::string pbrGltf(const std::string& materials, const std::string& extra = "") {
-    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-    return R"({
-      "asset": {"version": "2.0"},
-      "scene": 0, "scenes": [{"nodes": [0]}],
-      "nodes": [{"mesh": 0}],
-      "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
-      "materials": )" + materials + R"(,)" + extra + R"(
-      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-                     "min": [0, 0, 0], "max": [1, 1, 0]}],
-      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
-      "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,)" +
-           base64(pos, sizeof pos) + R"("}]
-    })";
-}
-
 TEST(Import, GltfMetallicRoughnessAndMaterialExtensions) {
     test::TempDir dir;
-    const Scene s = loadScene(dir.write("s.gltf", pbrGltf(R"([
+    const Scene s = loadScene(dir.write("s.gltf", oneTriangleGltf(R"([
       {"name": "given", "pbrMetallicRoughness": {"metallicFactor": 0.25, "roughnessFactor": 0.3},
        "extensions": {"KHR_materials_ior": {"ior": 1.33},
                       "KHR_materials_transmission": {"transmissionFactor": 0.5},
@@ -487,7 +468,7 @@ TEST(Import, GltfMetallicRoughnessAndMaterialExtensions) {
     EXPECT_EQ(d.transmission, 0.f);
     EXPECT_FALSE(d.isLambert());
     // Specular factor 0 and metallic 0: glTF's way to say Lambert.
-    const Scene l = loadScene(dir.write("l.gltf", pbrGltf(R"([{"name": "matte",
+    const Scene l = loadScene(dir.write("l.gltf", oneTriangleGltf(R"([{"name": "matte",
         "pbrMetallicRoughness": {"metallicFactor": 0},
         "extensions": {"KHR_materials_specular": {"specularFactor": 0}}}])")));
     EXPECT_TRUE(l.materials[0].isLambert());
@@ -495,7 +476,7 @@ TEST(Import, GltfMetallicRoughnessAndMaterialExtensions) {
 
 TEST(Import, GltfMaterialTexturesNotReadAreNoted) {
     test::TempDir dir;
-    const Scene s = loadScene(dir.write("s.gltf", pbrGltf(R"([{"name": "m",
+    const Scene s = loadScene(dir.write("s.gltf", oneTriangleGltf(R"([{"name": "m",
         "pbrMetallicRoughness": {"metallicFactor": 0, "metallicRoughnessTexture": {"index": 0}}}])",
         R"("textures": [{"source": 0}], "images": [{"uri": "mr.png"}],)")));
     ASSERT_EQ(s.importNotes.size(), 1u);
@@ -507,7 +488,7 @@ TEST(ImportErrors, GltfMaterialFactorsOutOfRange) {
     test::TempDir dir;
     const std::string p = dir.path("s.gltf");
     const auto err = [&](const std::string& material) {
-        return loadError(dir.write("s.gltf", pbrGltf("[" + material + "]")));
+        return loadError(dir.write("s.gltf", oneTriangleGltf("[" + material + "]")));
     };
     EXPECT_EQ(err(R"({"name": "m", "pbrMetallicRoughness": {"roughnessFactor": 1.5}})"),
               p + ": material 0 ('m'): roughnessFactor must be a number in [0, 1], got 1.5");
