@@ -547,6 +547,8 @@ TEST(ImportErrors, MtlKeysOutOfRangeNameTheLine) {
     EXPECT_EQ(err("Ns -5"), mtl + ":3: Ns -5 is not a specular exponent >= 0");
     EXPECT_EQ(err("d 2"), mtl + ":3: d 2 is not a dissolve in [0, 1]");
     EXPECT_EQ(err("Tr x"), mtl + ":3: Tr x is not a transparency in [0, 1]");
+    EXPECT_EQ(err("Pm 0x1"), mtl + ":3: Pm 0x1 is not a metallic in [0, 1]");  // decimal only
+    EXPECT_EQ(err("Ns inf"), mtl + ":3: Ns inf is not a specular exponent >= 0");
 }
 
 TEST(Import, JsonMaterialOverridesTakeTheBsdfParameters) {

@@ -29,6 +29,7 @@
 #include "vdb_bake/scene/gltf_lights.h"
 #include "vdb_bake/scene/ply.h"
 #include "vdb_bake/scene/texture.h"
+#include "vdb_bake/util/decimal.h"
 #include "vdb_bake/util/error.h"
 
 namespace fs = std::filesystem;
@@ -633,10 +634,10 @@ float mtlValue(const std::string& rest, const std::string& where, const char* ke
     double largest = -std::numeric_limits<double>::infinity();
     std::string token;
     while (in >> token) {  // at least one: keyword() matched a word and a value after it
-        char* end = nullptr;
-        const double v = std::strtod(token.c_str(), &end);
-        if (end == token.c_str() || *end != '\0' || !(v >= lo && v <= hi))
-            throw InputError(where + ": " + key + " " + token + " is not " + range);
+        // util/decimal.h: a finite decimal number only (no hex, no "nan" or "inf").
+        const std::optional<double> parsed = parseDecimal(token);
+        const double v = parsed ? *parsed : std::nan("");
+        if (!(v >= lo && v <= hi)) throw InputError(where + ": " + key + " " + token + " is not " + range);
         largest = std::max(largest, v);
     }
     return float(largest);
