@@ -17,6 +17,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -30,6 +32,18 @@ struct CmdResult {
     int signal = 0;         ///< the signal that ended it (runArgs only)
     bool timedOut = false;  ///< runArgs killed it at its deadline
 };
+
+/// @p err without the progress lines a stage prints to a log once it has run a second
+/// (util/progress.cpp: `photons: 40% (ETA 3.0s)`, `photons: done in 1.1s`): how many appear
+/// depends on the machine's speed, so a test of what else is on stderr removes them first.
+inline std::string withoutProgressLines(const std::string& err) {
+    static const std::regex progress(R"(^[A-Za-z][\w +-]*: (\d+% \(ETA [0-9.]+s\)|done in [0-9.]+s|started)$)");
+    std::istringstream in(err);
+    std::string line, kept;
+    while (std::getline(in, line))
+        if (!std::regex_match(line, progress)) kept += line + "\n";
+    return kept;
+}
 
 /// Runs `vdb_bake ARGS` through the shell; stderr goes through a file in @p dir (removed after).
 inline CmdResult run(const std::string& args, const TempDir& dir) {

@@ -96,7 +96,7 @@ TEST(CliSlice, ImageMatchesTheGridVoxelByVoxel) {
         CmdResult r = run("inspect " + bake + " --slice " + c.plane + " -o " + dir.path("s.png") +
                               " --pixels-per-voxel 3 --json", dir);
         ASSERT_EQ(r.code, 0) << c.plane << ": " << r.err;
-        EXPECT_EQ(r.err, "");
+        EXPECT_EQ(test::withoutProgressLines(r.err), "") << r.err;
         const auto j = nlohmann::json::parse(r.out);
         EXPECT_EQ(j["index"].get<int>(), c.index) << c.plane;
         EXPECT_EQ(j["u_min"].get<int>(), bb.min()[c.u]);

@@ -43,7 +43,7 @@ TEST(CliTargetError, ConvergedBakeListsRoundsAndEqualsThePlainBake) {
     EXPECT_NE(b.out.find("round 1: 65536 photons"), std::string::npos) << b.out;
     EXPECT_NE(b.out.find("round 2: 131072 photons, error estimate "), std::string::npos) << b.out;
     EXPECT_NE(b.out.find("converged after 131072 photons"), std::string::npos) << b.out;
-    EXPECT_EQ(b.err, "");
+    EXPECT_EQ(test::withoutProgressLines(b.err), "") << b.err;
     const auto st = readJson(dir.path("t.json"));
     const auto& te = st["target_error"];
     EXPECT_EQ(te["target"].get<double>(), 1.0);
