@@ -56,7 +56,7 @@ class Scene:
         """A scene from arrays (copied). vertices (V, 3) float32, world units; triangles (T, 3)
         uint32, counter-clockwise = front; material_indices (T,) uint32 (None: material 0).
         materials: {name, albedo [0, 1] per channel, emission W/(sr m^2), metallic, roughness,
-        specular, transmission [0, 1], ior >= 1}; point_lights: {name, position, power W}; spot_lights: {name, position, direction, intensity W/sr,
+        specular, transmission [0, 1], ior [1, 1e6]}; point_lights: {name, position, power W}; spot_lights: {name, position, direction, intensity W/sr,
         inner_angle, outer_angle radians}; directional_lights: {name, direction of travel,
         irradiance W/m^2}; environment: radiance W/(sr m^2); cameras: {name, eye, target, up,
         fov degrees}. Unknown keys and values of the wrong type (a name that is not a str, an
@@ -89,10 +89,11 @@ class Cache:
     """A bake in memory (octree cache or kd-tree photon map) and the scene it lights."""
 
     @staticmethod
-    def load(path: Path, scene: Optional[Scene] = None, knn: int = 50, threads: int = 0,
+    def load(path: Path, scene: Optional[Scene] = None, knn: Optional[int] = None, threads: int = 0,
              progress: Optional[Progress] = None) -> "Cache":
         """Reads a bake of scene; InputError when it was baked from another scene. Without a
-        scene: an octree cache for queries, checked against the scene render() is given."""
+        scene: an octree cache for queries, checked against the scene render() is given. knn
+        (None: 50) applies to a kd-tree bake only, in [1, 100000], as --knn."""
 
     def save(self, path: Path, half: bool = False, grid_style: str = "blender") -> None:
         """Writes the octree cache as .vdb, atomically (no file on error or Ctrl-C). Refused
@@ -135,7 +136,7 @@ def bake(
     photons: int = 1000000,
     resolution: Optional[int] = None,
     voxel_size: Optional[float] = None,
-    radius: float = 0.0,
+    radius: Optional[float] = None,
     max_depth: int = 100,
     seed: int = 1,
     mip_levels: Optional[int] = None,
@@ -147,8 +148,8 @@ def bake(
     stats: Optional[Path] = None,
     progress: Optional[Progress] = None,
 ) -> Cache:
-    """Bakes scene as `vdb_bake bake` (voxel_size, radius in world units; radius 0 =
-    automatic). None = not given, as a flag left out: resolution 256, mip_levels 0; half and
+    """Bakes scene as `vdb_bake bake` (voxel_size, radius in world units; radius None =
+    automatic, a radius given must be > 0). None = not given, as a flag left out: resolution 256, mip_levels 0; half and
     grid_style only with output. The rules are the CLI's (the pipeline's validate). Ctrl-C or
     an exception of progress stops it and leaves no file."""
 

@@ -19,6 +19,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <climits>
 #include <condition_variable>
@@ -32,12 +33,15 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "vdb_bake/baseline/photon_map.h"
+#include "vdb_bake/cache/backend.h"
 #include "vdb_bake/cache/display_grids.h"
 #include "vdb_bake/inspect/json_text.h"
 #include "vdb_bake/pipeline/bake_job.h"
@@ -47,7 +51,9 @@
 #include "vdb_bake/pipeline/save_bake_job.h"
 #include "vdb_bake/pipeline/scene_job.h"
 #include "vdb_bake/pipeline/stats_json.h"
+#include "vdb_bake/scene/material_ranges.h"
 #include "vdb_bake/scene/scene_arrays.h"
+#include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/version.h"
 
 namespace py = pybind11;
@@ -248,6 +254,16 @@ auto runJob(int threads, const py::object& progress, Job&& job,
 
 std::string typeName(const py::handle& h) { return std::string(py::str(py::type::handle_of(h).attr("__name__"))); }
 
+/// A dict key or keyword as text for a message: its UTF-8, or its repr when it has none (a str
+/// with a lone surrogate, which std::string(py::str) would raise UnicodeEncodeError for).
+std::string keyText(const py::handle& key) {
+    if (PyUnicode_Check(key.ptr())) {
+        if (const char* u = PyUnicode_AsUTF8(key.ptr())) return u;
+        PyErr_Clear();
+    }
+    return std::string(py::str(py::repr(key)));
+}
+
 /// A file path argument: str, bytes or os.PathLike (as os.fsencode takes them, so a name that is
 /// not UTF-8 works too), not empty: the CLI refuses an empty value, and an empty output would
 /// write nothing without a word.
@@ -255,7 +271,18 @@ std::string pathArg(const py::handle& h, const std::string& what) {
     if (!py::isinstance<py::str>(h) && !py::isinstance<py::bytes>(h) &&
         !py::hasattr(h, "__fspath__"))
         throw UsageError(what + ": must be a path (str, bytes or os.PathLike), got " + typeName(h));
-    const std::string path = py::module_::import("os").attr("fsencode")(h).cast<py::bytes>();
+    std::string path;
+    try {
+        path = py::module_::import("os").attr("fsencode")(h).cast<py::bytes>();
+    } catch (py::error_already_set& e) {
+        // os.fsencode raises UnicodeEncodeError for a lone surrogate it cannot escape
+        // ('\ud800'; '\udcff' is the byte 0xff) and TypeError for an __fspath__ that returns
+        // no str or bytes.
+        if (e.matches(PyExc_UnicodeError))
+            throw UsageError(what + ": not valid text (it holds a lone surrogate)");
+        throw UsageError(what + ": must be a path (str, bytes or os.PathLike), got " + typeName(h) +
+                         " whose __fspath__() gives no str or bytes");
+    }
     if (path.empty()) throw UsageError(what + ": must not be empty (a file path)");
     // The library's paths are C strings: one with a NUL named another file (Scene.load said
     // "a"; bake(output='a\0.vdb') wrote 'a').
@@ -282,7 +309,9 @@ double numberArg(const py::handle& h, const std::string& what) {
         throw UsageError(what + ": must be a number, got " + typeName(h));
     const double v = PyFloat_AsDouble(h.ptr());
     if (v == -1.0 && PyErr_Occurred()) {
+        const bool overflow = PyErr_ExceptionMatches(PyExc_OverflowError);
         PyErr_Clear();
+        if (overflow) throw UsageError(what + ": out of range (beyond a double)");
         throw UsageError(what + ": must be a number, got " + typeName(h));
     }
     return v;
@@ -312,6 +341,25 @@ long long longArg(const py::handle& h, const std::string& what) {
     return v;
 }
 
+/// A whole number in [0, 2^64) (the seed, as the CLI's --seed takes it).
+uint64_t unsignedArg(const py::handle& h, const std::string& what, const char* flag) {
+    if (py::isinstance<py::bool_>(h) || !py::hasattr(h, "__index__"))
+        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
+    const py::object index = py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr()));
+    if (!index) {
+        PyErr_Clear();
+        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
+    }
+    if (PyObject_RichCompareBool(index.ptr(), py::int_(0).ptr(), Py_LT) == 1)
+        throw UsageError(std::string(flag) + ": must not be negative");
+    const unsigned long long v = PyLong_AsUnsignedLongLong(index.ptr());
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        throw UsageError(what + ": out of range (at most 2^64 - 1)");
+    }
+    return uint64_t(v);
+}
+
 /// True or False (or numpy.bool_): an int, None or a str is a mistake, not a truth value.
 bool boolArg(const py::handle& h, const std::string& what) {
     if (py::isinstance<py::bool_>(h)) return h.cast<bool>();
@@ -334,16 +382,32 @@ py::iterable listArg(const py::handle& h, const std::string& what) {
     return py::reinterpret_borrow<py::iterable>(h);
 }
 
-glm::vec3 vec3(const py::handle& h, const std::string& what) {
+/// Three numbers, each in @p range when one is given (checked as given, before the rounding to
+/// float: scene/material_ranges.h, the rule the JSON scenes apply).
+glm::vec3 vec3(const py::handle& h, const std::string& what, const ValueRange* range = nullptr) {
     if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || !py::isinstance<py::iterable>(h))
         throw UsageError(what + ": must be 3 numbers, got " + typeName(h));
     std::vector<float> v;
     for (const py::handle& x : py::reinterpret_borrow<py::iterable>(h)) {
         if (v.size() == 3) throw UsageError(what + ": must be 3 numbers, got more");
-        v.push_back(float(numberArg(x, what + "[" + std::to_string(v.size()) + "]")));
+        const std::string item = what + "[" + std::to_string(v.size()) + "]";
+        const double d = numberArg(x, item);
+        if (range && !range->admits(d))
+            throw UsageError(item + ": must be " + range->text + ", got " + std::string(py::repr(x)));
+        v.push_back(float(d));
     }
     if (v.size() != 3) throw UsageError(what + ": must be 3 numbers, got " + std::to_string(v.size()));
     return {v[0], v[1], v[2]};
+}
+
+/// One number (a grey colour) or three, each in @p range when one is given.
+glm::vec3 colourArg(const py::handle& h, const std::string& what, const ValueRange* range = nullptr) {
+    if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || py::isinstance<py::iterable>(h))
+        return vec3(h, what, range);
+    const double d = numberArg(h, what);
+    if (range && !range->admits(d))
+        throw UsageError(what + ": must be " + range->text + ", got " + std::string(py::repr(h)));
+    return glm::vec3(float(d));
 }
 
 /// Reads the keys of @p d, refusing unknown ones (an unknown option is an error, STYLE.md).
@@ -360,12 +424,39 @@ public:
     py::object get(const char* key) { return mDict[key]; }
     std::string str(const char* key) { return strArg(get(key), mWhat + "." + key); }
     float number(const char* key) { return float(numberArg(get(key), mWhat + "." + key)); }
-    glm::vec3 vec(const char* key, glm::vec3 fallback) {
-        return has(key) ? vec3(get(key), mWhat + "." + key) : fallback;
+    /// A number in @p range, checked before it is rounded to float.
+    float number(const char* key, const ValueRange& range) {
+        const double x = numberArg(get(key), mWhat + "." + key);
+        if (!range.admits(x))
+            throw UsageError(mWhat + "." + key + ": must be " + range.text + ", got " +
+                             std::string(py::repr(get(key))));
+        return float(x);
+    }
+    glm::vec3 vec(const char* key, glm::vec3 fallback, const ValueRange* range = nullptr) {
+        return has(key) ? vec3(get(key), mWhat + "." + key, range) : fallback;
+    }
+    /// A colour or an amount per channel: one number (grey) or three, as a JSON scene takes it.
+    glm::vec3 colour(const char* key, glm::vec3 fallback, const ValueRange* range = nullptr) {
+        return has(key) ? colourArg(get(key), mWhat + "." + key, range) : fallback;
+    }
+    /// Refuses the dict unless it has every key of @p keys (a JSON scene's rule and message:
+    /// "point_lights[0]: needs 'position' and 'power'"); called after the keys given were read,
+    /// so a key of a wrong type is named first.
+    void require(std::initializer_list<const char*> keys) const {
+        bool all = true;
+        for (const char* k : keys) all = all && mDict.contains(k);
+        if (all) return;
+        std::string list;
+        size_t n = 0;
+        for (const char* k : keys) {
+            ++n;
+            list += std::string(n == 1 ? "" : n == keys.size() ? " and " : ", ") + "'" + k + "'";
+        }
+        throw UsageError(mWhat + ": needs " + list);
     }
     void finish() const {
         for (auto item : mDict) {
-            const std::string k = py::str(item.first);
+            const std::string k = keyText(item.first);
             if (std::find(mUsed.begin(), mUsed.end(), k) == mUsed.end()) {
                 std::string known;
                 for (const auto& u : mUsed) known += (known.empty() ? "" : ", ") + u;
@@ -438,15 +529,11 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         for (const py::handle& h : listArg(materials, "materials")) {
             Keys k(h, "materials[" + std::to_string(i++) + "]");
             Material mat(k.has("name") ? k.str("name") : "material" + std::to_string(i - 1));
-            mat.albedo = k.vec("albedo", mat.albedo);
-            mat.emission = k.vec("emission", mat.emission);
-            // The BSDF's parameters (Material in scene/scene.h); ranges are checked with the
-            // arrays (validateMaterial), as for every importer.
-            if (k.has("metallic")) mat.metallic = k.number("metallic");
-            if (k.has("roughness")) mat.roughness = k.number("roughness");
-            if (k.has("specular")) mat.specular = k.number("specular");
-            if (k.has("ior")) mat.ior = k.number("ior");
-            if (k.has("transmission")) mat.transmission = k.number("transmission");
+            // In the ranges a JSON scene's materials have (scene/material_ranges.h), checked as given.
+            mat.albedo = k.colour("albedo", mat.albedo, &kAlbedoRange);
+            mat.emission = k.colour("emission", mat.emission, &kEmissionRange);
+            for (const MaterialParameter& p : kMaterialParameters)
+                if (k.has(p.key)) mat.*p.field = k.number(p.key, p.range);
             k.finish();
             a.materials.push_back(mat);
         }
@@ -457,7 +544,8 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         PointLight l;
         if (k.has("name")) l.name = k.str("name");
         l.position = k.vec("position", l.position);
-        l.power = k.vec("power", l.power);
+        l.power = k.colour("power", l.power);
+        k.require({"position", "power"});
         k.finish();
         a.pointLights.push_back(l);
     }
@@ -468,9 +556,10 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         if (k.has("name")) l.name = k.str("name");
         l.position = k.vec("position", l.position);
         l.direction = k.vec("direction", l.direction);
-        l.intensity = k.vec("intensity", l.intensity);
+        l.intensity = k.colour("intensity", l.intensity);
         if (k.has("inner_angle")) l.innerAngle = k.number("inner_angle");
         if (k.has("outer_angle")) l.outerAngle = k.number("outer_angle");
+        k.require({"position", "direction", "intensity"});
         k.finish();
         a.spotLights.push_back(l);
     }
@@ -480,21 +569,26 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         DirectionalLight l;
         if (k.has("name")) l.name = k.str("name");
         l.direction = k.vec("direction", l.direction);
-        l.irradiance = k.vec("irradiance", l.irradiance);
+        l.irradiance = k.colour("irradiance", l.irradiance);
+        k.require({"direction", "irradiance"});
         k.finish();
         a.directionalLights.push_back(l);
     }
-    if (!environment.is_none()) a.environment.radiance = vec3(environment, "environment");
+    if (!environment.is_none()) a.environment.radiance = colourArg(environment, "environment");
     i = 0;
     for (const py::handle& h : listArg(cameras, "cameras")) {
         Keys k(h, "cameras[" + std::to_string(i) + "]");
         Camera c;
-        c.name = k.has("name") ? k.str("name") : "camera" + std::to_string(i);
+        if (k.has("name")) c.name = k.str("name");
         c.eye = k.vec("eye", c.eye);
         c.target = k.vec("target", c.target);
         c.up = k.vec("up", c.up);
         if (k.has("fov")) c.fovDegrees = k.number("fov");
+        k.require({"name", "eye", "target"});
         k.finish();
+        for (const Camera& o : a.cameras)
+            if (o.name == c.name)
+                throw UsageError("cameras[" + std::to_string(i) + "]: duplicate camera name '" + c.name + "'");
         a.cameras.push_back(c);
         ++i;
     }
@@ -565,25 +659,86 @@ std::shared_ptr<Scene> sceneArg(const py::handle& h, const std::string& what, bo
     return h.cast<std::shared_ptr<Scene>>();
 }
 
-/// pybind11 answers a call it cannot bind (a keyword it does not know, one positional argument
-/// too many, a required one missing) with a many-line TypeError that lists the C++ signature.
-/// So every function takes what is left over as py::args and py::kwargs and refuses it here, by
-/// name, as vdb_bake.UsageError; required arguments default to None and are refused by their own
-/// checks ("scene: a Scene is needed"). @p names are the function's arguments, in order.
-void refuseExtraArguments(const char* function, std::initializer_list<const char*> names,
-                          const py::args& extra, const py::kwargs& unknown) {
-    const std::string f = std::string(function) + "(): ";
-    if (!extra.empty())
-        throw UsageError(f + "takes at most " + std::to_string(names.size()) +
-                         " positional arguments, got " + std::to_string(names.size() + extra.size()));
-    // (An argument given both by position and by name never reaches here: pybind11 refuses
-    // that call itself, with its TypeError.)
-    for (const auto& item : unknown) {
-        const std::string name = py::str(item.first);
-        std::string all;
-        for (const char* n : names) all += std::string(all.empty() ? "" : ", ") + n;
-        throw UsageError(f + "no argument named '" + name + "' (its arguments: " + all + ")");
+/// A Python function's parameters, in order, with their defaults, and the binding of a call's
+/// arguments to them as Python binds a def's (by position, then by name, the rest their
+/// defaults). vdb_bake binds them itself because pybind11's py::arg binding refuses a bad call
+/// with a many-line TypeError listing the C++ signature: here an unknown keyword, one argument
+/// too many and one given both by position and by name are each refused by name, as
+/// vdb_bake.UsageError. A required argument defaults to None and is refused by its own check
+/// ("scene: a Scene is needed"). The parameters are named once, here, for the binding and the
+/// docstring.
+template <size_t N>
+class Signature {
+public:
+    using Param = std::pair<const char*, py::object>;
+    Signature(std::string function, const Param (&params)[N], bool method)
+        : mFunction(std::move(function)), mMethod(method) {
+        std::copy(std::begin(params), std::end(params), mParams.begin());
     }
+
+    std::array<py::object, N> bind(const py::args& args, const py::kwargs& kwargs) const {
+        const std::string f = mFunction + "(): ";
+        if (args.size() > N)
+            throw UsageError(f + "takes at most " + std::to_string(N) + " positional arguments, got " +
+                             std::to_string(args.size()));
+        std::array<py::object, N> bound;
+        for (size_t i = 0; i < args.size(); ++i) bound[i] = args[i];
+        for (const auto& item : kwargs) {
+            const std::string name = keyText(item.first);
+            size_t i = 0;
+            while (i < N && name != mParams[i].first) ++i;
+            if (i == N) throw UsageError(f + "no argument named '" + name + "' (its arguments: " + names() + ")");
+            if (bound[i]) throw UsageError(f + "got '" + name + "' both by position and by name");
+            bound[i] = py::reinterpret_borrow<py::object>(item.second);
+        }
+        for (size_t i = 0; i < N; ++i)
+            if (!bound[i]) bound[i] = mParams[i].second;
+        return bound;
+    }
+
+    /// "name(self, a=None, b=1)", blank line, @p text: pybind11's own line would read
+    /// (*args, **kwargs) (the module turns it off).
+    std::string doc(const char* text) const {
+        std::string sig = mFunction.substr(mFunction.rfind('.') + 1) + "(" + (mMethod ? "self" : "");
+        for (size_t i = 0; i < N; ++i)
+            sig += std::string(i || mMethod ? ", " : "") + mParams[i].first + "=" +
+                   std::string(py::repr(mParams[i].second));
+        return sig + ")\n\n" + text;
+    }
+
+    /// @p f, taking the N parameters as py::objects, as a function of (*args, **kwargs).
+    template <typename F>
+    auto function(F f) const {
+        return [s = *this, f](const py::args& args, const py::kwargs& kwargs) {
+            return std::apply(f, s.bind(args, kwargs));
+        };
+    }
+    /// The same for a method of @p Self.
+    template <typename Self, typename F>
+    auto method(F f) const {
+        return [s = *this, f](Self& self, const py::args& args, const py::kwargs& kwargs) {
+            return std::apply(f, std::tuple_cat(std::forward_as_tuple(self), s.bind(args, kwargs)));
+        };
+    }
+
+private:
+    std::string names() const {
+        std::string all;
+        for (const Param& p : mParams) all += std::string(all.empty() ? "" : ", ") + p.first;
+        return all;
+    }
+    std::string mFunction;
+    std::array<Param, N> mParams;
+    bool mMethod;
+};
+
+template <size_t N>
+Signature<N> functionSignature(std::string function, const std::pair<const char*, py::object> (&params)[N]) {
+    return Signature<N>(std::move(function), params, false);
+}
+template <size_t N>
+Signature<N> methodSignature(std::string function, const std::pair<const char*, py::object> (&params)[N]) {
+    return Signature<N>(std::move(function), params, true);
 }
 
 uint64_t count(long long v, const char* flag) {
@@ -600,6 +755,36 @@ PYBIND11_MODULE(vdb_bake, m) {
               "W/(sr m^2) for radiance. Errors are vdb_bake.Error with the CLI's one-line "
               "message; Ctrl-C stops a long call (KeyboardInterrupt) without leaving a file.";
     m.attr("__version__") = kVersion;
+    // Each function binds its own arguments (Signature) and its docstring starts with its
+    // signature; pybind11's would read (*args, **kwargs).
+    py::options options;
+    options.disable_function_signatures();
+    const py::object none = py::none();
+    const auto sceneLoad = functionSignature("Scene.load", {{"path", none}});
+    const auto fromArrays = functionSignature("Scene.from_arrays", {
+        {"vertices", none}, {"triangles", none}, {"material_indices", none}, {"materials", none},
+        {"point_lights", py::list()}, {"spot_lights", py::list()}, {"directional_lights", py::list()},
+        {"environment", none}, {"cameras", py::list()}, {"meters_per_unit", py::float_(1.0)},
+        {"name", py::str("<arrays>")}});
+    const auto cacheLoad = functionSignature("Cache.load", {
+        {"path", none}, {"scene", none}, {"knn", none}, {"threads", py::int_(0)}, {"progress", none}});
+    const auto cacheSave = methodSignature("Cache.save", {
+        {"path", none}, {"half", py::bool_(false)}, {"grid_style", py::str("blender")}});
+    const auto cacheQuery = methodSignature("Cache.query", {
+        {"points", none}, {"normals", none}, {"filter", py::str("nearest")}, {"footprints", none},
+        {"mip_bias", py::float_(0.0)}, {"threads", py::int_(0)}, {"out", none}});
+    const auto bake = functionSignature("bake", {
+        {"scene", none}, {"photons", py::int_(1000000)}, {"resolution", none}, {"voxel_size", none},
+        {"radius", none}, {"max_depth", py::int_(100)}, {"seed", py::int_(1)},
+        {"mip_levels", none}, {"target_error", py::float_(0.0)}, {"threads", py::int_(0)},
+        {"output", none}, {"half", none}, {"grid_style", none}, {"stats", none}, {"progress", none}});
+    const auto render = functionSignature("render", {
+        {"scene", none}, {"cache", none}, {"camera", none}, {"mode", py::str("gather")},
+        {"spp", py::int_(64)}, {"width", py::int_(512)}, {"height", py::int_(512)},
+        {"shade_spp", py::int_(0)}, {"gather_rays", none}, {"light_samples", none},
+        {"path_depth", none}, {"seed", py::int_(1)}, {"filter", py::str("nearest")},
+        {"mip_bias", none}, {"threads", py::int_(0)}, {"output", none}, {"half", py::bool_(false)},
+        {"progress", none}});
 
     gError = PyErr_NewExceptionWithDoc("vdb_bake.Error",
                                        "A vdb_bake error; str(e) is the CLI's one-line message.",
@@ -636,8 +821,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             throw UsageError("Scene(): a scene is made by Scene.load(path) or "
                              "Scene.from_arrays(vertices, triangles, ...)");
         }))
-        .def_static("load", [](py::object pathObject, py::args extra, py::kwargs unknown) {
-                refuseExtraArguments("Scene.load", {"path"}, extra, unknown);
+        .def_static("load", sceneLoad.function([](py::object pathObject) {
                 const std::string path = pathArg(pathObject, "path");
                 // A JSON scene may be a FIFO (as `vdb_bake bake <(make_scene)`): its reader waits
                 // in open(2) for a writer, where no interrupt reaches it. On Ctrl-C, connect and
@@ -652,40 +836,28 @@ PYBIND11_MODULE(vdb_bake, m) {
                 return runJob(0, py::none(), [&](const JobContext& c) {
                     return std::make_shared<Scene>(loadSceneJob(path, c));
                 }, unblock);
-            }, py::arg("path") = py::none(),
-            "Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb); path: str, bytes or "
+            }), sceneLoad.doc("Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb); path: str, bytes or "
             "os.PathLike. Raises InputError naming the file. A .json FIFO is read as the CLI "
-            "reads it; Ctrl-C stops the wait for its writer.")
-        .def_static("from_arrays", [](py::object vertices, py::object triangles, py::object materialIndices,
+            "reads it; Ctrl-C stops the wait for its writer.").c_str())
+        .def_static("from_arrays", fromArrays.function([](py::object vertices, py::object triangles, py::object materialIndices,
                                       py::object materials, py::object pointLights, py::object spotLights,
                                       py::object directionalLights, py::object environment,
-                                      py::object cameras, py::object metersPerUnit, py::object name, py::args extra, py::kwargs unknown) {
-                refuseExtraArguments("Scene.from_arrays",
-                                     {"vertices", "triangles", "material_indices", "materials",
-                                      "point_lights", "spot_lights", "directional_lights",
-                                      "environment", "cameras", "meters_per_unit", "name"},
-                                     extra, unknown);
+                                      py::object cameras, py::object metersPerUnit, py::object name) {
                 return std::const_pointer_cast<Scene>(sceneFromPython(
                     vertices, triangles, materialIndices, materials, pointLights, spotLights,
                     directionalLights, environment, cameras, numberArg(metersPerUnit, "meters_per_unit"),
                     strArg(name, "name")));
-            },
-            py::arg("vertices") = py::none(), py::arg("triangles") = py::none(),
-            py::arg("material_indices") = py::none(),
-            py::arg("materials") = py::none(), py::arg("point_lights") = py::list(),
-            py::arg("spot_lights") = py::list(), py::arg("directional_lights") = py::list(),
-            py::arg("environment") = py::none(), py::arg("cameras") = py::list(),
-            py::arg("meters_per_unit") = 1.0, py::arg("name") = "<arrays>",
-            "A scene from arrays, copied: vertices (V, 3) float32 world space; triangles (T, 3) "
+            }),
+            fromArrays.doc("A scene from arrays, copied: vertices (V, 3) float32 world space; triangles (T, 3) "
             "uint32 vertex indices, counter-clockwise = front; material_indices (T,) uint32 "
             "(None: all material 0); materials: dicts {name, albedo (0..1 per channel), emission "
-            "(W/(sr m^2)), metallic, roughness, specular, transmission (each 0..1), ior (>= 1)} "
+            "(W/(sr m^2)), metallic, roughness, specular, transmission (each 0..1), ior (1..1e6)} "
             "(bake and render scatter by the albedo alone so far: issue #29); point_lights: {name, position, power (W)}; spot_lights: {name, "
             "position, direction, intensity (W/sr), inner_angle, outer_angle (radians)}; "
             "directional_lights: {name, direction (of travel), irradiance (W/m^2)}; environment: "
             "radiance (W/(sr m^2)) or None; cameras: {name, eye, target, up, fov (degrees along "
             "the shorter image axis)}. Zero-area triangles are dropped (skipped_degenerate). "
-            "Raises InputError naming the array and row.")
+            "Raises InputError naming the array and row.").c_str())
         .def_property_readonly("source", [](const Scene& s) { return pathText(s.sourcePath); },
                                "The file the scene was loaded from (or the from_arrays name).")
         .def_property_readonly("triangle_count", &Scene::triangleCount)
@@ -716,13 +888,18 @@ PYBIND11_MODULE(vdb_bake, m) {
         .def(py::init([](const py::args&, const py::kwargs&) -> std::shared_ptr<PyCache> {
             throw UsageError("Cache(): a cache is made by bake(scene) or Cache.load(path)");
         }))
-        .def_static("load", [](py::object pathObject, py::object sceneObject, py::object knnObject,
-                               py::object threadsObject, py::object progressObject, py::args extra, py::kwargs unknown) {
-                refuseExtraArguments("Cache.load", {"path", "scene", "knn", "threads", "progress"},
-                                     extra, unknown);
+        .def_static("load", cacheLoad.function([](py::object pathObject, py::object sceneObject, py::object knnObject,
+                               py::object threadsObject, py::object progressObject) {
                 const std::string path = pathArg(pathObject, "path");
                 const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", true);
-                const int knn = intArg(knnObject, "knn");
+                // None = 50; given, it is checked as the CLI's --knn is: in range, and only for a
+                // kd-tree bake (which is read with its scene).
+                const int knn = knnObject.is_none() ? 50 : intArg(knnObject, "knn");
+                if (!knnObject.is_none()) {
+                    validateKnn(knn);
+                    if (!scene || !isPhotonMap(cacheBackendOfFile(path)))
+                        throw UsageError("--knn: applies to the kd-tree backends, not octree (" + path + ")");
+                }
                 const int threads = intArg(threadsObject, "threads");
                 const py::object progress = progressArg(progressObject);
                 auto c = std::make_shared<PyCache>();
@@ -731,15 +908,13 @@ PYBIND11_MODULE(vdb_bake, m) {
                     return scene ? loadBakeJob(path, *scene, knn, ctx) : loadCacheJob(path, ctx);
                 });
                 return c;
-            }, py::arg("path") = py::none(), py::arg("scene") = py::none(), py::arg("knn") = 50, py::arg("threads") = 0,
-            py::arg("progress") = py::none(),
-            "Reads a bake (octree or kd-tree .vdb). With scene: refused (InputError) when it was "
+            }), cacheLoad.doc("Reads a bake (octree or kd-tree .vdb). With scene: refused (InputError) when it was "
             "baked from another scene. Without (None): an octree cache for queries, checked against "
             "the scene render() is given (a kd-tree bake needs its scene). knn: photons per k-NN "
-            "estimate of a kdtree-knn bake.")
-        .def("save", [](const PyCache& c, py::object pathObject, py::object halfFloats,
-                        py::object gridStyle, py::args extra, py::kwargs unknown) {
-                refuseExtraArguments("Cache.save", {"path", "half", "grid_style"}, extra, unknown);
+            "estimate of a kd-tree bake (None: 50; given, in [1, 100000] and only for a kd-tree "
+            "bake, as --knn).").c_str())
+        .def("save", cacheSave.method<const PyCache>([](const PyCache& c, py::object pathObject, py::object halfFloats,
+                        py::object gridStyle) {
                 const std::string path = pathArg(pathObject, "path");
                 CacheWriteOptions w;
                 w.half = boolArg(halfFloats, "half");
@@ -748,13 +923,12 @@ PYBIND11_MODULE(vdb_bake, m) {
                     saveBakeJob(c.bake, path, w, ctx, c.scene.get());
                     return 0;
                 });
-            }, py::arg("path") = py::none(), py::arg("half") = false, py::arg("grid_style") = py::str("blender"),
-            "Writes the octree cache as a .vdb (atomically: no file on error or Ctrl-C), with the "
+            }), cacheSave.doc("Writes the octree cache as a .vdb (atomically: no file on error or Ctrl-C), with the "
             "display grids (density, emission, color or Cd: grid_style 'blender' or 'houdini'); "
             "half stores float grids as 16-bit. Refused (UsageError) as `bake -o` is: a path not "
             "ending in .vdb or naming a file of the cache's scene. A cache read by Cache.load has "
             "no albedo, so its file has no color and emission grids, and saving it over the file "
-            "it was read from is refused.")
+            "it was read from is refused.").c_str())
         .def_property_readonly("info", [](const PyCache& c) { return cacheInfo(c); },
             "The cache's metadata as a dict (keys as in the file, docs/CACHE_FORMAT.md): "
             "cache_backend, voxel_size (world units), resolution, scene_file, scene_hash, "
@@ -766,13 +940,8 @@ PYBIND11_MODULE(vdb_bake, m) {
                "cache, what the file records and the read time).")
         .def_property_readonly("backend", [](const PyCache& c) { return cacheBackendName(c.bake.backend); })
         .def_property_readonly("scene", [](const PyCache& c) { return std::const_pointer_cast<Scene>(c.scene); })
-        .def("query", [](const PyCache& c, py::object points, py::object normals, py::object filter,
-                         py::object footprints, py::object mipBias, py::object threadsObject, py::object out,
-                         py::args extra, py::kwargs unknown) {
-                refuseExtraArguments("Cache.query",
-                                     {"points", "normals", "filter", "footprints", "mip_bias",
-                                      "threads", "out"},
-                                     extra, unknown);
+        .def("query", cacheQuery.method<const PyCache>([](const PyCache& c, py::object points, py::object normals, py::object filter,
+                         py::object footprints, py::object mipBias, py::object threadsObject, py::object out) {
                 const int threads = intArg(threadsObject, "threads");
                 const py::array p = checkedArray<float>(points, "points", 3, "float32");
                 const py::array n = checkedArray<float>(normals, "normals", 3, "float32");
@@ -811,18 +980,15 @@ PYBIND11_MODULE(vdb_bake, m) {
                     queryJob(c.bake, pp, nn, ff, oo, count, o, ctx);
                 }
                 return result;
-            },
-            py::arg("points") = py::none(), py::arg("normals") = py::none(), py::arg("filter") = "nearest",
-            py::arg("footprints") = py::none(), py::arg("mip_bias") = 0.0, py::arg("threads") = 0,
-            py::arg("out") = py::none(),
-            "Irradiance (W/m^2) at points, world space, on the side of the surface the unit "
+            }),
+            cacheQuery.doc("Irradiance (W/m^2) at points, world space, on the side of the surface the unit "
             "normals point to: (N, 3) float32 C-contiguous arrays, read in place (others are "
             "refused, naming the argument: convert with numpy.ascontiguousarray(a, "
             "dtype=numpy.float32)). Returns an (N, 3) float32 array (written into out when "
             "given). filter: 'nearest' (the voxel holding the point, as render's default), "
             "'trilinear' (level 0) or 'mip' (footprints (N,) float32: the world-space width of "
             "the ray cone per point; mip_bias levels added). Black where no cluster matches. "
-            "Runs without the GIL on threads threads (0 = all cores); identical at any count.")
+            "Runs without the GIL on threads threads (0 = all cores); identical at any count.").c_str())
         .def("__repr__", [](const PyCache& c) {
             std::string s = std::string("<vdb_bake.Cache ") + cacheBackendName(c.bake.backend);
             if (c.bake.cache)
@@ -831,16 +997,11 @@ PYBIND11_MODULE(vdb_bake, m) {
             return s + ">";
         });
 
-    m.def("bake", [](py::object sceneObject, py::object photons, py::object resolution,
+    m.def("bake", bake.function([](py::object sceneObject, py::object photons, py::object resolution,
                      py::object voxelSize, py::object radius, py::object maxDepth, py::object seed,
                      py::object mipLevels, py::object targetError, py::object threadsObject, py::object output,
                      py::object halfFloats, py::object gridStyle, py::object stats,
-                     py::object progressObject, py::args extra, py::kwargs unknown) {
-            refuseExtraArguments("bake",
-                                 {"scene", "photons", "resolution", "voxel_size", "radius",
-                                  "max_depth", "seed", "mip_levels", "target_error", "threads",
-                                  "output", "half", "grid_style", "stats", "progress"},
-                                 extra, unknown);
+                     py::object progressObject) {
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             const int threads = intArg(threadsObject, "threads");
             const py::object progress = progressArg(progressObject);
@@ -855,9 +1016,14 @@ PYBIND11_MODULE(vdb_bake, m) {
             given.voxelSize = !voxelSize.is_none();
             if (!resolution.is_none() && !voxelSize.is_none())
                 throw UsageError("--voxel-size excludes --resolution (give one of voxel_size, resolution)");
-            o.photons.radius = numberArg(radius, "radius");
+            // None = automatic; a radius given must be > 0, as the CLI's --radius (which has no
+            // value for "automatic": it is the flag not given).
+            if (!radius.is_none()) {
+                o.photons.radius = numberArg(radius, "radius");
+                if (!(o.photons.radius > 0)) throw UsageError("--radius: must be > 0");
+            }
             o.photons.maxDepth = intArg(maxDepth, "max_depth");
-            o.photons.seed = count(longArg(seed, "seed"), "--seed");
+            o.photons.seed = unsignedArg(seed, "seed", "--seed");
             o.photons.targetError = numberArg(targetError, "target_error");
             if (!mipLevels.is_none()) o.voxelize.mipLevels = intArg(mipLevels, "mip_levels");
             given.mipLevels = !mipLevels.is_none();
@@ -872,34 +1038,23 @@ PYBIND11_MODULE(vdb_bake, m) {
             c->scene = scene;
             c->bake = runJob(threads, progress, [&](const JobContext& ctx) { return bakeJob(*scene, o, ctx); });
             return c;
-        },
-        py::arg("scene") = py::none(), py::arg("photons") = 1000000, py::arg("resolution") = py::none(),
-        py::arg("voxel_size") = py::none(), py::arg("radius") = 0.0, py::arg("max_depth") = 100,
-        py::arg("seed") = 1, py::arg("mip_levels") = py::none(), py::arg("target_error") = 0.0,
-        py::arg("threads") = 0, py::arg("output") = py::none(), py::arg("half") = py::none(),
-        py::arg("grid_style") = py::none(), py::arg("stats") = py::none(),
-        py::arg("progress") = py::none(),
-        "Bakes scene into an octree cache, as `vdb_bake bake`: voxelize at resolution voxels "
+        }),
+        bake.doc("Bakes scene into an octree cache, as `vdb_bake bake`: voxelize at resolution voxels "
         "along the longest axis (None: 256) or voxel_size world units, trace photons photons "
-        "(seed; max_depth hits each; radius world units, 0 = automatic; target_error > 0: rounds "
+        "(seed; max_depth hits each; radius world units, None = automatic; target_error > 0: rounds "
         "until the estimated relative error is below it, photons at most), build mip_levels MIP "
         "levels (None: 0). output: also write the .vdb (atomically; half, grid_style as "
         "Cache.save, given only with output); stats: also write the stats JSON. threads: 0 = all "
         "cores (the result is identical at any count). progress(stage: str, done: int, total: "
         "int) is called on the calling thread (total 0: a stage that cannot count); an exception "
         "it raises stops the bake and leaves no file. Ctrl-C raises KeyboardInterrupt within "
-        "~0.1 s and leaves no file.");
+        "~0.1 s and leaves no file.").c_str());
 
-    m.def("render", [](py::object sceneObject, py::object cacheObject, py::object camera,
+    m.def("render", render.function([](py::object sceneObject, py::object cacheObject, py::object camera,
                        py::object mode, py::object spp, py::object width, py::object height, py::object shadeSpp,
                        py::object gatherRays, py::object lightSamples, py::object pathDepth,
                        py::object seed, py::object filter, py::object mipBias, py::object threadsObject,
-                       py::object output, py::object halfFloats, py::object progressObject, py::args extra, py::kwargs unknown) {
-            refuseExtraArguments("render",
-                                 {"scene", "cache", "camera", "mode", "spp", "width", "height",
-                                  "shade_spp", "gather_rays", "light_samples", "path_depth", "seed",
-                                  "filter", "mip_bias", "threads", "output", "half", "progress"},
-                                 extra, unknown);
+                       py::object output, py::object halfFloats, py::object progressObject) {
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             std::shared_ptr<PyCache> cache;
             if (!cacheObject.is_none()) {
@@ -922,7 +1077,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             o.given.gatherRays = !gatherRays.is_none();
             o.given.lightSamples = !lightSamples.is_none();
             o.given.pathDepth = !pathDepth.is_none();
-            o.render.seed = count(longArg(seed, "seed"), "--seed");  // also the in-memory bake's (render_job.h)
+            o.render.seed = unsignedArg(seed, "seed", "--seed");  // also the in-memory bake's (render_job.h)
             o.camera = cameraSelection(camera);
             o.filter = parseCacheFilter(strArg(filter, "filter"));
             if (!mipBias.is_none()) o.mipBias = numberArg(mipBias, "mip_bias");
@@ -955,14 +1110,8 @@ PYBIND11_MODULE(vdb_bake, m) {
             py::capsule owner(image, [](void* v) { delete static_cast<std::vector<float>*>(v); });
             return py::array_t<float>({py::ssize_t(r.image.height), py::ssize_t(r.image.width), py::ssize_t(3)},
                                       image->data(), owner);
-        },
-        py::arg("scene") = py::none(), py::arg("cache") = py::none(), py::arg("camera") = py::none(),
-        py::arg("mode") = py::str("gather"), py::arg("spp") = 64, py::arg("width") = 512, py::arg("height") = 512,
-        py::arg("shade_spp") = 0, py::arg("gather_rays") = py::none(), py::arg("light_samples") = py::none(),
-        py::arg("path_depth") = py::none(), py::arg("seed") = 1, py::arg("filter") = py::str("nearest"),
-        py::arg("mip_bias") = py::none(), py::arg("threads") = 0, py::arg("output") = py::none(),
-        py::arg("half") = false, py::arg("progress") = py::none(),
-        "Renders scene from cache, as `vdb_bake render`, and returns the image as an (height, "
+        }),
+        render.doc("Renders scene from cache, as `vdb_bake render`, and returns the image as an (height, "
         "width, 3) float32 array of linear radiance, W/(sr m^2), top row first. camera: None "
         "(the scene's first), a camera name, or a dict {eye, target, up, fov (degrees)}. mode: "
         "'direct', 'gather' or 'path' (no cache: refused with one). cache None: bake in memory "
@@ -970,5 +1119,5 @@ PYBIND11_MODULE(vdb_bake, m) {
         "is refused. gather_rays, light_samples (gather mode; None: 4, 1), path_depth (path "
         "mode; None: 64): refused in the other modes. output: also write these .png/.exr files "
         "(distinct; half: .exr as half, refused without one). Other options as the CLI's flags. "
-        "An exception of progress or Ctrl-C (KeyboardInterrupt) stops it and leaves no file.");
+        "An exception of progress or Ctrl-C (KeyboardInterrupt) stops it and leaves no file.").c_str());
 }

@@ -83,7 +83,7 @@ TEST(Limits, PointLightsBeyondTheCoordinateLimitOrFloatPower) {
 
 TEST(Limits, EmissionBeyondFloatIsRefusedFromEveryFormat) {
     expectRefused("bake @s.json -o @out.vdb --resolution 16", 1,
-                  "@s.json: meshes[0].materials.l.emission: must be at most 1e+30 W/(sr m^2)",
+                  "@s.json: meshes[0].materials.l.emission: must be a radiance in [0, 1e+30] W/(sr m^2)",
                   {{"s.json", R"({"meshes": [{"file": "t.obj", "materials": {"l": {"emission": [1e39, 1, 1]}}}]})"}});
     expectRefused("bake @big.obj -o @out.vdb --resolution 16", 1,
                   "@big.obj: material 'hot': emission 3e+38 is not a radiance in [0, 1e+30] W/(sr m^2)",

@@ -721,11 +721,11 @@ TEST(MaterialParams, OutOfRangeRefusedByMessage) {
     EXPECT_EQ(validationError(with(base, &Material::specular, 2.f)),
               "room.glb: material 'floor': specular 2 is not in [0, 1]");
     EXPECT_EQ(validationError(with(base, &Material::ior, 0.5f)),
-              "room.glb: material 'floor': ior 0.5 is not a finite number >= 1");
+              "room.glb: material 'floor': ior 0.5 is not an index of refraction in [1, 1e6]");
     EXPECT_EQ(validationError(with(base, &Material::ior, INFINITY)),
-              "room.glb: material 'floor': ior inf is not a finite number >= 1");
+              "room.glb: material 'floor': ior inf is not an index of refraction in [1, 1e6]");
     EXPECT_EQ(validationError(with(base, &Material::ior, nan)),
-              "room.glb: material 'floor': ior nan is not a finite number >= 1");
+              "room.glb: material 'floor': ior nan is not an index of refraction in [1, 1e6]");
 }
 
 TEST(MaterialParams, SceneFromArraysRefusesThem) {
@@ -746,7 +746,7 @@ TEST(MaterialParams, SceneFromArraysRefusesThem) {
         ADD_FAILURE() << "no error";
     } catch (const InputError& e) {
         EXPECT_EQ(std::string(e.what()),
-                  "<arrays>: material 'glass': ior 0.9 is not a finite number >= 1");
+                  "<arrays>: material 'glass': ior 0.9 is not an index of refraction in [1, 1e6]");
     }
 }
 

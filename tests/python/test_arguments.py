@@ -28,7 +28,6 @@ VIEW = dict(width=4, height=4, spp=1)
     (dict(seed=True), r"^seed: must be a whole number \(int\), got bool$"),
     (dict(max_depth=2**31), r"^max_depth: out of range$"),
     (dict(threads="2"), r"^threads: must be a whole number \(int\), got str$"),
-    (dict(radius=None), r"^radius: must be a number, got NoneType$"),
     (dict(radius="1"), r"^radius: must be a number, got str$"),
     (dict(target_error=True), r"^target_error: must be a number, got bool$"),
     (dict(output="o.vdb", half=1), r"^half: must be True or False, got int$"),
@@ -163,10 +162,10 @@ def test_a_cache_that_is_a_fifo_is_refused_at_once(cli, tmp_path):
     assert cli_error(cli, "inspect", str(fifo)) == message
 
 
-# Every function's leftover arguments are refused by name (pybind11 gave a many-line TypeError
-# listing the C++ signature): a keyword it does not know, one too many by position, a required
-# one missing; Scene() and Cache() say how they are made. (One given both by position and by
-# name is still pybind11's TypeError: it refuses that call before vdb_bake sees it.)
+# Every function binds its own arguments and refuses a bad call by name (pybind11 gave a
+# many-line TypeError listing the C++ signature): a keyword it does not know, one too many by
+# position, one given both by position and by name, a required one missing; Scene() and Cache()
+# say how they are made.
 def _calls(scene, cache):
     return {
         "Scene.load": (vdb_bake.Scene.load, ("x.json",)),
@@ -201,6 +200,46 @@ def test_one_positional_argument_too_many_is_refused(cornell_scene, cornell_bake
         f(*(list(args) + [None] * (n + 1 - len(args))))
 
 
+FIRST_ARGUMENT = {"Scene.load": "path", "Scene.from_arrays": "vertices", "Cache.load": "path",
+                  "Cache.save": "path", "Cache.query": "points", "bake": "scene", "render": "scene"}
+
+
+@pytest.mark.parametrize("name", sorted(ARG_COUNTS))
+def test_an_argument_given_by_position_and_by_name_is_refused(cornell_scene, cornell_bake, tmp_path, name):
+    f, args = _calls(cornell_scene, cornell_bake)[name]
+    first = FIRST_ARGUMENT[name]
+    with pytest.raises(vdb_bake.UsageError, match=rf"^{name}\(\): got '{first}' both by position and by name$"):
+        f(*args, **{first: args[0]})
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_keyword_that_is_no_text_is_named_by_its_repr(cornell_scene):
+    # A lone surrogate has no UTF-8: the message shows its repr, not a UnicodeEncodeError.
+    with pytest.raises(vdb_bake.UsageError, match=r"^bake\(\): no argument named ''\\udcff'' \(its arguments: "):
+        vdb_bake.bake(cornell_scene, **{"\udcff": 1})
+    with pytest.raises(vdb_bake.UsageError, match=r"^materials\[0\]: unknown key ''\\udcff'' \(known: "):
+        vdb_bake.Scene.from_arrays(V, T, materials=[{"\udcff": 1}])
+
+
+@pytest.mark.parametrize("name", sorted(ARG_COUNTS))
+def test_the_docstring_starts_with_the_signature(cornell_scene, cornell_bake, name):
+    f, _ = _calls(cornell_scene, cornell_bake)[name]
+    short = name.split(".")[-1]
+    self = "self, " if name in ("Cache.save", "Cache.query") else ""
+    first_line = f.__doc__.splitlines()[0]
+    assert first_line.startswith(f"{short}({self}{FIRST_ARGUMENT[name]}=None"), first_line
+    assert first_line.count("=") == ARG_COUNTS[name], first_line
+
+
+def test_a_call_binds_as_a_python_def_does(cornell_scene):
+    # By position, by name in any order, and the defaults for the rest: the same bake each way.
+    a = vdb_bake.bake(cornell_scene, 2000, 16, seed=3)
+    b = vdb_bake.bake(seed=3, resolution=16, photons=2000, scene=cornell_scene)
+    c = vdb_bake.bake(cornell_scene, 2000, 16, None, None, 100, 3)
+    assert a.info == b.info == c.info
+    assert a.info != vdb_bake.bake(cornell_scene, 2000, 16, seed=4).info  # the seed was bound
+
+
 @pytest.mark.parametrize("call, message", [
     (lambda: vdb_bake.bake(), r"^scene: a Scene is needed$"),
     (lambda: vdb_bake.render(), r"^scene: a Scene is needed$"),
@@ -221,3 +260,79 @@ def test_missing_arrays_and_query_points_are_named(cornell_bake):
         vdb_bake.Scene.from_arrays()
     with pytest.raises(vdb_bake.UsageError, match=r"^points: "):
         cornell_bake.query()
+
+
+# Issue #28, session 17's sweep of the module: what Scene.from_arrays, bake and Cache.load took or
+# refused unlike a JSON scene and the CLI.
+PL = [{"position": (0.2, 0.2, 1), "power": (10, 10, 10)}]
+
+
+def test_a_path_that_is_no_text_or_no_path_is_named(cornell_scene, tmp_path):
+    class NoPath:
+        def __fspath__(self):
+            return 5
+
+    with pytest.raises(vdb_bake.UsageError, match=r"^path: not valid text \(it holds a lone surrogate\)$"):
+        vdb_bake.Scene.load("\ud800.json")
+    with pytest.raises(vdb_bake.UsageError, match=r"^output: not valid text \(it holds a lone surrogate\)$"):
+        vdb_bake.bake(cornell_scene, photons=100, resolution=4, output=str(tmp_path / "\ud800.vdb"))
+    with pytest.raises(vdb_bake.UsageError, match=r"^path: must be a path \(str, bytes or os.PathLike\), "
+                                                  r"got NoPath whose __fspath__\(\) gives no str or bytes$"):
+        vdb_bake.Scene.load(NoPath())
+    assert not list(tmp_path.iterdir())
+
+
+def test_one_number_is_a_grey_colour_as_in_a_json_scene():
+    grey = vdb_bake.Scene.from_arrays(
+        V, T, materials=[{"albedo": 0.5, "emission": 2}], point_lights=[{"position": (0, 0, 1), "power": 10}],
+        spot_lights=[{"position": (0, 0, 1), "direction": (0, 0, -1), "intensity": 3}],
+        directional_lights=[{"direction": (0, 0, -1), "irradiance": 4}], environment=0.25)
+    three = vdb_bake.Scene.from_arrays(
+        V, T, materials=[{"albedo": (0.5,) * 3, "emission": (2,) * 3}],
+        point_lights=[{"position": (0, 0, 1), "power": (10,) * 3}],
+        spot_lights=[{"position": (0, 0, 1), "direction": (0, 0, -1), "intensity": (3,) * 3}],
+        directional_lights=[{"direction": (0, 0, -1), "irradiance": (4,) * 3}], environment=(0.25,) * 3)
+    assert grey.content_hash == three.content_hash
+    with pytest.raises(vdb_bake.UsageError, match=r"^materials\[0\].albedo: must be in \[0, 1\], got 1.5$"):
+        vdb_bake.Scene.from_arrays(V, T, materials=[{"albedo": 1.5}], point_lights=PL)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(point_lights=[{"power": 1}]), r"^point_lights\[0\]: needs 'position' and 'power'$"),
+    (dict(point_lights=[{"position": (0, 0, 1)}]), r"^point_lights\[0\]: needs 'position' and 'power'$"),
+    (dict(spot_lights=[{"position": (0, 0, 1), "intensity": 1}]),
+     r"^spot_lights\[0\]: needs 'position', 'direction' and 'intensity'$"),
+    (dict(directional_lights=[{"irradiance": (1, 1, 1)}]),
+     r"^directional_lights\[0\]: needs 'direction' and 'irradiance'$"),
+    (dict(cameras=[{}]), r"^cameras\[0\]: needs 'name', 'eye' and 'target'$"),
+    (dict(cameras=[{"name": "a", "eye": (0, 0, 1)}]), r"^cameras\[0\]: needs 'name', 'eye' and 'target'$"),
+    (dict(cameras=[{"name": "a", "eye": (0, 0, 1), "target": (0, 0, 0)},
+                   {"name": "a", "eye": (0, 0, 2), "target": (0, 0, 0)}]),
+     r"^cameras\[1\]: duplicate camera name 'a'$"),
+    (dict(meters_per_unit=10 ** 400), r"^meters_per_unit: out of range \(beyond a double\)$"),
+])
+def test_lights_and_cameras_need_what_a_json_scene_needs(kwargs, message):
+    # Before, a missing key took a default silently: a sun with no direction baked a black cache.
+    kwargs.setdefault("point_lights", PL)
+    with pytest.raises(vdb_bake.UsageError, match=message):
+        vdb_bake.Scene.from_arrays(V, T, **kwargs)
+
+
+def test_the_seed_radius_and_knn_are_taken_as_the_cli_takes_them(cli, cornell_scene, cornell_bake, tmp_path):
+    small = dict(photons=500, resolution=8)
+    assert vdb_bake.bake(cornell_scene, seed=2 ** 64 - 1, **small).info["seed"] == 2 ** 64 - 1
+    with pytest.raises(vdb_bake.UsageError, match=r"^seed: out of range \(at most 2\^64 - 1\)$"):
+        vdb_bake.bake(cornell_scene, seed=2 ** 64, **small)
+    with pytest.raises(vdb_bake.UsageError, match=r"^--seed: must not be negative$"):
+        vdb_bake.render(cornell_scene, cornell_bake, seed=-1, width=4, height=4, spp=1)
+    with pytest.raises(vdb_bake.UsageError, match=r"^--radius: must be > 0$"):
+        vdb_bake.bake(cornell_scene, radius=0.0, **small)
+    assert cli_error(cli, "bake", cornell_scene.source, "-o", str(tmp_path / "r.vdb"), "--radius", "0") == \
+        "--radius: must be > 0"
+    octree = str(tmp_path / "o.vdb")
+    cornell_bake.save(octree)
+    with pytest.raises(vdb_bake.UsageError, match=r"^--knn: applies to the kd-tree backends, not octree \("):
+        vdb_bake.Cache.load(octree, knn=5)
+    with pytest.raises(vdb_bake.UsageError, match=r"^--knn: must be in \[1, 100000\]$"):
+        vdb_bake.Cache.load(octree, knn=-1)
+    assert vdb_bake.Cache.load(octree).info["photons"] == cornell_bake.info["photons"]

@@ -1,7 +1,9 @@
 """Errors reach Python as vdb_bake.Error subclasses carrying the one-line message the CLI prints
 after "vdb_bake: error: " (checked against the CLI itself for the same input)."""
+import json
 import re
 import subprocess
+import warnings
 
 import numpy as np
 import pytest
@@ -106,12 +108,52 @@ def test_material_bsdf_parameters_are_read_and_checked():
     assert scene(roughness=0.3).content_hash == lambert  # no lobe but Lambert: roughness unused
     assert scene(metallic=1.0).content_hash != lambert
     assert scene(specular=0.5, ior=1.33).content_hash != scene(specular=0.5).content_hash
-    with pytest.raises(vdb_bake.InputError, match=r"^<arrays>: material 'm': roughness 2 is not in \[0, 1\]$"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^materials\[0\].roughness: must be in \[0, 1\], got 2.0$"):
         scene(roughness=2.0)
-    with pytest.raises(vdb_bake.InputError, match=r"^<arrays>: material 'm': ior 0.5 is not a finite number >= 1$"):
+    with pytest.raises(vdb_bake.UsageError,
+                       match=r"^materials\[0\].ior: must be an index of refraction in \[1, 1e6\], got 0.5$"):
         scene(ior=0.5)
     with pytest.raises(vdb_bake.UsageError, match=r"^materials\[0\].metallic: must be a number, got bool$"):
         scene(metallic=True)
+
+
+# Issue #28: Scene.from_arrays and a JSON scene's material overrides take the same values (one
+# rule, scene/scene.h's ValueRange, on the number as given): before, Python rounded to float
+# first, so -1e-300 was taken as -0 and 1e300 refused as 'inf', and its ior had no upper bound.
+MATERIAL_VALUES = [
+    ("roughness", -1e-300, False), ("roughness", 1e300, False), ("roughness", 1 + 1e-12, False),
+    ("roughness", 0.0, True), ("roughness", 1.0, True), ("metallic", float("nan"), False),
+    ("ior", 1e6, True), ("ior", 1e6 * (1 + 1e-12), False), ("ior", 1.0, True), ("ior", 1 - 1e-12, False),
+    ("albedo", [0.5, 1 + 1e-12, 0.5], False), ("albedo", [0.0, 1.0, 0.5], True),
+    ("emission", [0.0, -1e-300, 0.0], False), ("emission", [1e30, 0.0, 0.0], True),
+    ("emission", [1.0000001e30, 0.0, 0.0], False),
+]
+
+
+@pytest.mark.parametrize("key,value,accepted", MATERIAL_VALUES)
+def test_python_and_json_materials_take_the_same_values(tmp_path, key, value, accepted):
+    # A small triangle, so that an emission at its limit keeps the scene's power under its own.
+    v = np.float32([[0, 0, 0], [1e-3, 0, 0], [0, 1e-3, 0]])
+    t = np.uint32([[0, 1, 2]])
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nf 1 2 3\n")
+    doc = {"meshes": [{"file": "t.obj", "material": {key: value}}],
+           "point_lights": [{"position": [0, 0, 1], "power": 1}]}
+    (tmp_path / "s.json").write_text(json.dumps(doc) if value == value else "")  # JSON has no NaN
+    path = str(tmp_path / "s.json")
+    if accepted:
+        vdb_bake.Scene.from_arrays(v, t, materials=[{key: value}])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a metallic or glass part is said not to be used yet
+            vdb_bake.Scene.load(path)
+        return
+    where = re.escape("materials[0]." + key) + (r"\[\d\]" if isinstance(value, list) else "")
+    with pytest.raises(vdb_bake.UsageError, match="^" + where + ": must be "):
+        vdb_bake.Scene.from_arrays(v, t, materials=[{key: value}])
+    if value != value:
+        return
+    with pytest.raises(vdb_bake.InputError, match=r"^" + re.escape(path) + r": meshes\[0\]\.material\." + key +
+                       r": must be "):
+        vdb_bake.Scene.load(path)
 
 
 def test_materials_with_lobes_the_bake_does_not_use_yet_are_said(tmp_path):

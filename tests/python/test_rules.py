@@ -321,7 +321,8 @@ def test_from_arrays_names_the_argument_of_a_wrong_type():
         with pytest.raises(vdb_bake.UsageError, match=message):
             vdb_bake.Scene.from_arrays(v, t, **kwargs)
     # Numbers of numpy types are numbers.
-    vdb_bake.Scene.from_arrays(v, t, point_lights=light, spot_lights=[{"inner_angle": np.float32(0.1)}],
+    spot = {"position": (0, 0, 1), "direction": (0, 0, -1), "intensity": 1, "inner_angle": np.float32(0.1)}
+    vdb_bake.Scene.from_arrays(v, t, point_lights=light, spot_lights=[spot],
                                meters_per_unit=np.float64(0.01))
 
 

@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vdb_bake/scene/gltf_lights.h"
+#include "vdb_bake/scene/material_ranges.h"
 #include "vdb_bake/scene/ply.h"
 #include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/decimal.h"
@@ -371,7 +372,7 @@ Material convertMaterial(const aiMaterial* am, bool isGltf) {
 
 void validateMaterial(const std::string& path, const Material& m) {
     for (int k = 0; k < 3; ++k) {
-        if (!std::isfinite(m.albedo[k]) || m.albedo[k] < 0.f || m.albedo[k] > 1.f)
+        if (!kAlbedoRange.admits(m.albedo[k]))
             throw InputError(path + ": material '" + m.name + "' has albedo outside [0, 1]");
         if (!std::isfinite(m.emission[k]) || m.emission[k] < 0.f)
             throw InputError(path + ": material '" + m.name +
@@ -389,18 +390,12 @@ void validateMaterial(const std::string& path, const Material& m) {
         }
         return std::string(buf);
     };
-    const auto unit = [&](const char* what, float v) {
-        if (!(v >= 0.f && v <= 1.f))
-            throw InputError(path + ": material '" + m.name + "': " + what + " " + value(v) +
-                             " is not in [0, 1]");
-    };
-    unit("metallic", m.metallic);
-    unit("roughness", m.roughness);
-    unit("specular", m.specular);
-    unit("transmission", m.transmission);
-    if (!(m.ior >= 1.f) || !std::isfinite(m.ior))
-        throw InputError(path + ": material '" + m.name + "': ior " + value(m.ior) +
-                         " is not a finite number >= 1");
+    for (const MaterialParameter& p : kMaterialParameters) {
+        const float v = m.*p.field;
+        if (!p.range.admits(v))
+            throw InputError(path + ": material '" + m.name + "': " + p.key + " " + value(v) + " is not " +
+                             p.range.text);
+    }
 }
 
 namespace {

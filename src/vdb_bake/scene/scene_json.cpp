@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vdb_bake/scene/import.h"
+#include "vdb_bake/scene/material_ranges.h"
 #include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/error.h"
 
@@ -84,18 +85,13 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
 void applyOverride(const Ctx& c, const json& j, const std::string& where, Material& m) {
     c.allowOnly(j, where, {"albedo", "emission", "albedo_texture", "metallic", "roughness",
                            "specular", "ior", "transmission"});
-    // The BSDF's parameters (Material in scene/scene.h), each in its range.
-    const auto factor = [&](const char* key, double lo, double hi, const char* range, float& v) {
-        if (!j.contains(key)) return;
-        const double x = c.number(j[key], where + "." + key);
-        if (x < lo || x > hi) c.fail(where + "." + key, std::string("must be ") + range);
-        v = float(x);
-    };
-    factor("metallic", 0, 1, "in [0, 1]", m.metallic);
-    factor("roughness", 0, 1, "in [0, 1]", m.roughness);
-    factor("specular", 0, 1, "in [0, 1]", m.specular);
-    factor("ior", 1, 1e6, "an index of refraction in [1, 1e6]", m.ior);
-    factor("transmission", 0, 1, "in [0, 1]", m.transmission);
+    // The BSDF's parameters, each in its range (kMaterialParameters, scene/scene.h).
+    for (const MaterialParameter& p : kMaterialParameters) {
+        if (!j.contains(p.key)) continue;
+        const double x = c.number(j[p.key], where + "." + p.key);
+        if (!p.range.admits(x)) c.fail(where + "." + p.key, std::string("must be ") + p.range.text);
+        m.*p.field = float(x);
+    }
     if (j.contains("albedo_texture")) {
         // An image file relative to the scene file, or null to drop the mesh's own texture.
         const json& t = j["albedo_texture"];
@@ -116,14 +112,14 @@ void applyOverride(const Ctx& c, const json& j, const std::string& where, Materi
     if (j.contains("albedo")) {
         glm::dvec3 a = c.colour(j["albedo"], where + ".albedo");
         for (int k = 0; k < 3; ++k)
-            if (a[k] < 0 || a[k] > 1) c.fail(where + ".albedo", "must be in [0, 1]");
+            if (!kAlbedoRange.admits(a[k])) c.fail(where + ".albedo", std::string("must be ") + kAlbedoRange.text);
         m.albedo = glm::vec3(a);
     }
     if (j.contains("emission")) {
         glm::dvec3 e = c.colour(j["emission"], where + ".emission");
         for (int k = 0; k < 3; ++k)
-            if (e[k] < 0) c.fail(where + ".emission", "must be >= 0");
-            else if (e[k] > kMaxEmission) c.fail(where + ".emission", "must be at most 1e+30 W/(sr m^2)");
+            if (!kEmissionRange.admits(e[k]))
+                c.fail(where + ".emission", std::string("must be ") + kEmissionRange.text);
         m.emission = glm::vec3(e);
     }
 }
