@@ -53,6 +53,7 @@
 #include "vdb_bake/pipeline/stats_json.h"
 #include "vdb_bake/scene/material_ranges.h"
 #include "vdb_bake/scene/scene_arrays.h"
+#include "vdb_bake/util/constants.h"
 #include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/version.h"
 
@@ -557,8 +558,12 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         l.position = k.vec("position", l.position);
         l.direction = k.vec("direction", l.direction);
         l.intensity = k.colour("intensity", l.intensity);
-        if (k.has("inner_angle")) l.innerAngle = k.number("inner_angle");
-        if (k.has("outer_angle")) l.outerAngle = k.number("outer_angle");
+        // A JSON scene's cone angles are in [0, 90] degrees, checked in double; here the same
+        // range in radians, checked as given (before the rounding to float, which took
+        // 90.0000001 degrees as pi/2).
+        static constexpr ValueRange kConeAngle{0, 0.5 * kPi, "in [0, pi/2] radians"};
+        if (k.has("inner_angle")) l.innerAngle = k.number("inner_angle", kConeAngle);
+        if (k.has("outer_angle")) l.outerAngle = k.number("outer_angle", kConeAngle);
         k.require({"position", "direction", "intensity"});
         k.finish();
         a.spotLights.push_back(l);

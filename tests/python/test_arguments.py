@@ -3,6 +3,8 @@ bool for a number is a vdb_bake.UsageError naming the argument (pybind11's typed
 a many-line TypeError, or took True as 1), and values the CLI cannot be given (a NUL in a path, a
 voxel size of 0, an empty camera name, a cache that is a FIFO) are refused, not read as another
 file or as the default."""
+import json
+import math
 import os
 import subprocess
 import sys
@@ -336,3 +338,25 @@ def test_the_seed_radius_and_knn_are_taken_as_the_cli_takes_them(cli, cornell_sc
     with pytest.raises(vdb_bake.UsageError, match=r"^--knn: must be in \[1, 100000\]$"):
         vdb_bake.Cache.load(octree, knn=-1)
     assert vdb_bake.Cache.load(octree).info["photons"] == cornell_bake.info["photons"]
+
+
+def test_spot_cone_angles_take_what_a_json_scene_takes(tmp_path):
+    # The JSON scene checks its degrees in double; Python checked the radians after the rounding
+    # to float, so 90.0000001 degrees passed as pi/2.
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    for degrees, accepted in ((90.0, True), (90.0000001, False), (45.0, True), (-1e-300, False)):
+        spot = {"position": (0, 0, 1), "direction": (0, 0, -1), "intensity": 1,
+                "inner_angle": 0.0, "outer_angle": math.radians(degrees)}
+        doc = {"meshes": [{"file": "t.obj"}], "spot_lights": [
+            {"position": [0, 0, 1], "direction": [0, 0, -1], "intensity": 1, "inner_angle_deg": 0,
+             "outer_angle_deg": degrees}]}
+        (tmp_path / "s.json").write_text(json.dumps(doc))
+        if accepted:
+            vdb_bake.Scene.from_arrays(V, T, spot_lights=[spot])
+            vdb_bake.Scene.load(str(tmp_path / "s.json"))
+            continue
+        with pytest.raises(vdb_bake.UsageError,
+                           match=r"^spot_lights\[0\]\.outer_angle: must be in \[0, pi/2\] radians, got "):
+            vdb_bake.Scene.from_arrays(V, T, spot_lights=[spot])
+        with pytest.raises(vdb_bake.InputError, match=r"outer_angle_deg: must be in \[0, 90\] degrees$"):
+            vdb_bake.Scene.load(str(tmp_path / "s.json"))
