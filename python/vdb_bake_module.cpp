@@ -383,19 +383,23 @@ py::iterable listArg(const py::handle& h, const std::string& what) {
     return py::reinterpret_borrow<py::iterable>(h);
 }
 
-/// Three numbers, each in @p range when one is given (checked as given, before the rounding to
-/// float: scene/material_ranges.h, the rule the JSON scenes apply).
+/// A number argument in @p range when one is given, checked as given, before the rounding to
+/// float (scene/material_ranges.h, the rule the JSON scenes apply), as float.
+float rangedArg(const py::handle& h, const std::string& what, const ValueRange* range) {
+    const double d = numberArg(h, what);
+    if (range && !range->admits(d))
+        throw UsageError(what + ": must be " + range->text + ", got " + std::string(py::repr(h)));
+    return float(d);
+}
+
+/// Three numbers, each in @p range when one is given (rangedArg).
 glm::vec3 vec3(const py::handle& h, const std::string& what, const ValueRange* range = nullptr) {
     if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || !py::isinstance<py::iterable>(h))
         throw UsageError(what + ": must be 3 numbers, got " + typeName(h));
     std::vector<float> v;
     for (const py::handle& x : py::reinterpret_borrow<py::iterable>(h)) {
         if (v.size() == 3) throw UsageError(what + ": must be 3 numbers, got more");
-        const std::string item = what + "[" + std::to_string(v.size()) + "]";
-        const double d = numberArg(x, item);
-        if (range && !range->admits(d))
-            throw UsageError(item + ": must be " + range->text + ", got " + std::string(py::repr(x)));
-        v.push_back(float(d));
+        v.push_back(rangedArg(x, what + "[" + std::to_string(v.size()) + "]", range));
     }
     if (v.size() != 3) throw UsageError(what + ": must be 3 numbers, got " + std::to_string(v.size()));
     return {v[0], v[1], v[2]};
@@ -405,10 +409,7 @@ glm::vec3 vec3(const py::handle& h, const std::string& what, const ValueRange* r
 glm::vec3 colourArg(const py::handle& h, const std::string& what, const ValueRange* range = nullptr) {
     if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || py::isinstance<py::iterable>(h))
         return vec3(h, what, range);
-    const double d = numberArg(h, what);
-    if (range && !range->admits(d))
-        throw UsageError(what + ": must be " + range->text + ", got " + std::string(py::repr(h)));
-    return glm::vec3(float(d));
+    return glm::vec3(rangedArg(h, what, range));
 }
 
 /// Reads the keys of @p d, refusing unknown ones (an unknown option is an error, STYLE.md).
@@ -427,11 +428,7 @@ public:
     float number(const char* key) { return float(numberArg(get(key), mWhat + "." + key)); }
     /// A number in @p range, checked before it is rounded to float.
     float number(const char* key, const ValueRange& range) {
-        const double x = numberArg(get(key), mWhat + "." + key);
-        if (!range.admits(x))
-            throw UsageError(mWhat + "." + key + ": must be " + range.text + ", got " +
-                             std::string(py::repr(get(key))));
-        return float(x);
+        return rangedArg(get(key), mWhat + "." + key, &range);
     }
     glm::vec3 vec(const char* key, glm::vec3 fallback, const ValueRange* range = nullptr) {
         return has(key) ? vec3(get(key), mWhat + "." + key, range) : fallback;
