@@ -81,6 +81,13 @@ add_library(vdb_bake_warnings INTERFACE)
 target_compile_options(vdb_bake_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
     -Wno-unused-parameter)
 
+# Where `cmake --install` puts the Python module, relative to the prefix (Debian's directory for
+# site packages of every python3 minor version). Here, not in python/: the library finds the
+# image module relative to it (src/CMakeLists.txt).
+set(VDB_BAKE_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
+    "Where cmake --install puts the Python module, relative to the prefix")
+# Where it puts the image module (src/CMakeLists.txt, util/image_codec.h), relative to the prefix.
+set(VDB_BAKE_IMAGE_MODULE_DIR ${CMAKE_INSTALL_LIBDIR}/vdb_bake)
 add_subdirectory(src)
 add_subdirectory(tools/vdb_bake)
 if(VDB_BAKE_BUILD_PYTHON)
@@ -97,7 +104,7 @@ install(EXPORT vdb_bake-targets NAMESPACE vdb_bake:: DESTINATION ${VDB_BAKE_CMAK
 configure_package_config_file(cmake/vdb_bake-config.cmake.in
     ${CMAKE_CURRENT_BINARY_DIR}/vdb_bake-config.cmake
     INSTALL_DESTINATION ${VDB_BAKE_CMAKE_DIR}
-    PATH_VARS CMAKE_INSTALL_INCLUDEDIR CMAKE_INSTALL_BINDIR)
+    PATH_VARS CMAKE_INSTALL_INCLUDEDIR CMAKE_INSTALL_BINDIR VDB_BAKE_IMAGE_MODULE_DIR)
 # 0.x: a minor release may change the API, so only the same major.minor is compatible.
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vdb_bake-config-version.cmake
     VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)

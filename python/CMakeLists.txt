@@ -27,9 +27,7 @@ add_custom_command(TARGET vdb_bake_python POST_BUILD
             ${PROJECT_BINARY_DIR}/python/vdb_bake.pyi)
 set(VDB_BAKE_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "interpreter the module is built for")
 
-# `cmake --install`: the module and its stubs into PREFIX/lib/python3/dist-packages (Debian's
-# directory for site packages of every python3 minor version).
-set(VDB_BAKE_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
-    "Where cmake --install puts the Python module, relative to the prefix")
+# `cmake --install`: the module and its stubs into PREFIX/VDB_BAKE_PYTHON_INSTALL_DIR (set in the
+# top-level CMakeLists.txt).
 install(TARGETS vdb_bake_python LIBRARY DESTINATION ${VDB_BAKE_PYTHON_INSTALL_DIR})
 install(FILES vdb_bake.pyi DESTINATION ${VDB_BAKE_PYTHON_INSTALL_DIR})

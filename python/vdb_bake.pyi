@@ -15,6 +15,8 @@ Path = Union[str, bytes, "os.PathLike[str]", "os.PathLike[bytes]"]
 """A file path (as os.fsencode takes it); an empty one, or one holding a NUL, is refused (UsageError)."""
 Progress = Callable[[str, int, int], Any]
 """progress(stage, done, total): total 0 for a stage that cannot count its work."""
+MemoryLimit = Union[None, int, str]
+"""A size as the CLI's --memory-limit takes it ("512M", "4G", "1.5G"), or bytes; None: no limit."""
 
 
 class Error(RuntimeError):
@@ -90,10 +92,11 @@ class Cache:
 
     @staticmethod
     def load(path: Path, scene: Optional[Scene] = None, knn: Optional[int] = None, threads: int = 0,
-             progress: Optional[Progress] = None) -> "Cache":
+             memory_limit: MemoryLimit = None, progress: Optional[Progress] = None) -> "Cache":
         """Reads a bake of scene; InputError when it was baked from another scene. Without a
         scene: an octree cache for queries, checked against the scene render() is given. knn
-        (None: 50) applies to a kd-tree bake only, in [1, 100000], as --knn."""
+        (None: 50) applies to a kd-tree bake only, in [1, 100000], as --knn. memory_limit as
+        bake()'s."""
 
     def save(self, path: Path, half: bool = False, grid_style: str = "blender") -> None:
         """Writes the octree cache as .vdb, atomically (no file on error or Ctrl-C). Refused
@@ -142,6 +145,7 @@ def bake(
     mip_levels: Optional[int] = None,
     target_error: float = 0.0,
     threads: int = 0,
+    memory_limit: MemoryLimit = None,
     output: Optional[Path] = None,
     half: Optional[bool] = None,
     grid_style: Optional[str] = None,
@@ -149,9 +153,12 @@ def bake(
     progress: Optional[Progress] = None,
 ) -> Cache:
     """Bakes scene as `vdb_bake bake` (voxel_size, radius in world units; radius None =
-    automatic, a radius given must be > 0). None = not given, as a flag left out: resolution 256, mip_levels 0; half and
-    grid_style only with output. The rules are the CLI's (the pipeline's validate). Ctrl-C or
-    an exception of progress stops it and leaves no file."""
+    automatic, a radius given must be > 0). None = not given, as a flag left out: resolution 256, mip_levels 0; half=True
+    and grid_style only with output (half=False is no --half). The rules are the CLI's (the pipeline's validate). Ctrl-C or
+    an exception of progress stops it and leaves no file. memory_limit: as --memory-limit (a
+    size such as "4G" or "1.5G", or bytes; None: no limit); a job whose estimated peak is over
+    it (or over the machine's memory) is refused before it allocates, with the base
+    vdb_bake.Error (neither a bad file nor a bad argument; the CLI exits 1)."""
 
 
 def render(
@@ -170,6 +177,7 @@ def render(
     filter: str = "nearest",
     mip_bias: Optional[float] = None,
     threads: int = 0,
+    memory_limit: MemoryLimit = None,
     output: Union[None, Path, Sequence[Path]] = None,
     half: bool = False,
     progress: Optional[Progress] = None,
@@ -177,4 +185,5 @@ def render(
     """An (height, width, 3) float32 image of linear radiance, W/(sr m^2), top row first.
     gather_rays, light_samples (gather mode; None: 4, 1) and path_depth (path mode; None: 64)
     are refused in the other modes; half needs an .exr output; a cache is refused in path mode
-    and when it is unlit (voxelized). Without a cache the in-memory bake uses seed too."""
+    and when it is unlit (voxelized). Without a cache the in-memory bake uses seed too.
+    memory_limit as bake()'s."""

@@ -54,6 +54,7 @@
 #include "vdb_bake/scene/material_ranges.h"
 #include "vdb_bake/scene/scene_arrays.h"
 #include "vdb_bake/util/constants.h"
+#include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/version.h"
 
@@ -197,7 +198,7 @@ bool deliver(QueuedObserver& observer, const py::object& progress) {
 /// poll on the calling thread: for a stage that waits in a system call no interrupt reaches
 /// (a FIFO's open(2), Scene.load). Call with the GIL held.
 template <typename Job>
-auto runJob(int threads, const py::object& progress, Job&& job,
+auto runJob(int threads, uint64_t memoryLimit, const py::object& progress, Job&& job,
             const std::function<void()>& unblock = {}) -> decltype(job(JobContext{})) {
     using Result = decltype(job(JobContext{}));
     Interrupter interrupter;
@@ -206,6 +207,7 @@ auto runJob(int threads, const py::object& progress, Job&& job,
     context.observer = &observer;
     context.interrupter = &interrupter;
     context.threads = threads;
+    context.memoryLimit = memoryLimit;
     context.commandLine = "python: import vdb_bake";
 
     std::optional<Result> result;
@@ -303,9 +305,30 @@ std::string strArg(const py::handle& h, const std::string& what) {
     return std::string(utf8, size_t(size));
 }
 
+/// True or False, Python's or numpy's (numpy.bool_, numpy.bool in numpy 2): neither is a number
+/// here, although numpy's has __index__ (so photons=numpy.bool_(True) was 1 photon).
+bool isTruthValue(const py::handle& h) {
+    if (py::isinstance<py::bool_>(h)) return true;
+    const std::string type = Py_TYPE(h.ptr())->tp_name;
+    return type == "numpy.bool_" || type == "numpy.bool";
+}
+
+/// The whole number @p h stands for (its __index__), or a UsageError: not for a bool, a float, a
+/// str, or an object whose __index__ fails (a numpy array of one element: it is no scalar).
+py::object wholeNumber(const py::handle& h, const std::string& what) {
+    if (isTruthValue(h) || !py::hasattr(h, "__index__"))
+        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
+    py::object index = py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr()));
+    if (!index) {
+        PyErr_Clear();
+        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
+    }
+    return index;
+}
+
 /// A real number argument (int, float or anything with __float__, not a str or bool).
 double numberArg(const py::handle& h, const std::string& what) {
-    if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || py::isinstance<py::bool_>(h) ||
+    if (py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || isTruthValue(h) ||
         !(py::hasattr(h, "__float__") || py::hasattr(h, "__index__")))
         throw UsageError(what + ": must be a number, got " + typeName(h));
     const double v = PyFloat_AsDouble(h.ptr());
@@ -320,9 +343,7 @@ double numberArg(const py::handle& h, const std::string& what) {
 
 /// A whole-number argument (an int or anything with __index__, not a float, str or bool).
 int intArg(const py::handle& h, const std::string& what) {
-    if (py::isinstance<py::bool_>(h) || !py::hasattr(h, "__index__"))
-        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
-    const long long v = PyLong_AsLongLong(py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr())).ptr());
+    const long long v = PyLong_AsLongLong(wholeNumber(h, what).ptr());
     if (PyErr_Occurred() || v < INT_MIN || v > INT_MAX) {
         PyErr_Clear();
         throw UsageError(what + ": out of range");
@@ -332,9 +353,7 @@ int intArg(const py::handle& h, const std::string& what) {
 
 /// A whole number as a 64-bit count (photons, seed): as intArg, in [0, 2^63).
 long long longArg(const py::handle& h, const std::string& what) {
-    if (py::isinstance<py::bool_>(h) || !py::hasattr(h, "__index__"))
-        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
-    const long long v = PyLong_AsLongLong(py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr())).ptr());
+    const long long v = PyLong_AsLongLong(wholeNumber(h, what).ptr());
     if (PyErr_Occurred()) {
         PyErr_Clear();
         throw UsageError(what + ": out of range");
@@ -344,13 +363,7 @@ long long longArg(const py::handle& h, const std::string& what) {
 
 /// A whole number in [0, 2^64) (the seed, as the CLI's --seed takes it).
 uint64_t unsignedArg(const py::handle& h, const std::string& what, const char* flag) {
-    if (py::isinstance<py::bool_>(h) || !py::hasattr(h, "__index__"))
-        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
-    const py::object index = py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr()));
-    if (!index) {
-        PyErr_Clear();
-        throw UsageError(what + ": must be a whole number (int), got " + typeName(h));
-    }
+    const py::object index = wholeNumber(h, what);
     if (PyObject_RichCompareBool(index.ptr(), py::int_(0).ptr(), Py_LT) == 1)
         throw UsageError(std::string(flag) + ": must not be negative");
     const unsigned long long v = PyLong_AsUnsignedLongLong(index.ptr());
@@ -364,8 +377,23 @@ uint64_t unsignedArg(const py::handle& h, const std::string& what, const char* f
 /// True or False (or numpy.bool_): an int, None or a str is a mistake, not a truth value.
 bool boolArg(const py::handle& h, const std::string& what) {
     if (py::isinstance<py::bool_>(h)) return h.cast<bool>();
-    if (std::string(Py_TYPE(h.ptr())->tp_name) == "numpy.bool_") return PyObject_IsTrue(h.ptr()) == 1;
+    if (isTruthValue(h)) return PyObject_IsTrue(h.ptr()) == 1;
     throw UsageError(what + ": must be True or False, got " + typeName(h));
+}
+
+/// None (no limit) or the most memory the job may use, as the CLI's --memory-limit takes it: a str
+/// such as "512M", "4G" or "1.5G", or an int of bytes. 0 = no limit.
+uint64_t memoryLimitArg(const py::handle& h) {
+    if (h.is_none()) return 0;
+    if (py::isinstance<py::str>(h)) {
+        const std::string text = strArg(h, "memory_limit");
+        if (text.empty()) throw UsageError("memory_limit: must not be empty");  // as any CLI flag's
+        return parseByteSize(text, "memory_limit");
+    }
+    if (isTruthValue(h) || !py::hasattr(h, "__index__"))
+        throw UsageError("memory_limit: must be None, a size such as '4G' or a whole number of bytes, got " +
+                         typeName(h));
+    return parseByteSize(std::string(py::str(wholeNumber(h, "memory_limit"))), "memory_limit");
 }
 
 /// None or progress(stage, done, total): checked before the job starts, not at its first report.
@@ -769,7 +797,8 @@ PYBIND11_MODULE(vdb_bake, m) {
         {"environment", none}, {"cameras", py::list()}, {"meters_per_unit", py::float_(1.0)},
         {"name", py::str("<arrays>")}});
     const auto cacheLoad = functionSignature("Cache.load", {
-        {"path", none}, {"scene", none}, {"knn", none}, {"threads", py::int_(0)}, {"progress", none}});
+        {"path", none}, {"scene", none}, {"knn", none}, {"threads", py::int_(0)}, {"memory_limit", none},
+        {"progress", none}});
     const auto cacheSave = methodSignature("Cache.save", {
         {"path", none}, {"half", py::bool_(false)}, {"grid_style", py::str("blender")}});
     const auto cacheQuery = methodSignature("Cache.query", {
@@ -779,14 +808,15 @@ PYBIND11_MODULE(vdb_bake, m) {
         {"scene", none}, {"photons", py::int_(1000000)}, {"resolution", none}, {"voxel_size", none},
         {"radius", none}, {"max_depth", py::int_(100)}, {"seed", py::int_(1)},
         {"mip_levels", none}, {"target_error", py::float_(0.0)}, {"threads", py::int_(0)},
-        {"output", none}, {"half", none}, {"grid_style", none}, {"stats", none}, {"progress", none}});
+        {"memory_limit", none}, {"output", none}, {"half", none}, {"grid_style", none}, {"stats", none},
+        {"progress", none}});
     const auto render = functionSignature("render", {
         {"scene", none}, {"cache", none}, {"camera", none}, {"mode", py::str("gather")},
         {"spp", py::int_(64)}, {"width", py::int_(512)}, {"height", py::int_(512)},
         {"shade_spp", py::int_(0)}, {"gather_rays", none}, {"light_samples", none},
         {"path_depth", none}, {"seed", py::int_(1)}, {"filter", py::str("nearest")},
-        {"mip_bias", none}, {"threads", py::int_(0)}, {"output", none}, {"half", py::bool_(false)},
-        {"progress", none}});
+        {"mip_bias", none}, {"threads", py::int_(0)}, {"memory_limit", none}, {"output", none},
+        {"half", py::bool_(false)}, {"progress", none}});
 
     gError = PyErr_NewExceptionWithDoc("vdb_bake.Error",
                                        "A vdb_bake error; str(e) is the CLI's one-line message.",
@@ -835,7 +865,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                         const int fd = ::open(path.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
                         if (fd >= 0) ::close(fd);
                     };
-                return runJob(0, py::none(), [&](const JobContext& c) {
+                return runJob(0, 0, py::none(), [&](const JobContext& c) {
                     return std::make_shared<Scene>(loadSceneJob(path, c));
                 }, unblock);
             }), sceneLoad.doc("Loads a .json scene file or a mesh (.obj, .ply, .gltf, .glb); path: str, bytes or "
@@ -891,7 +921,8 @@ PYBIND11_MODULE(vdb_bake, m) {
             throw UsageError("Cache(): a cache is made by bake(scene) or Cache.load(path)");
         }))
         .def_static("load", cacheLoad.function([](py::object pathObject, py::object sceneObject, py::object knnObject,
-                               py::object threadsObject, py::object progressObject) {
+                               py::object threadsObject, py::object memoryLimitObject,
+                               py::object progressObject) {
                 const std::string path = pathArg(pathObject, "path");
                 const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", true);
                 // None = 50; given, it is checked as the CLI's --knn is: in range, and only for a
@@ -903,10 +934,11 @@ PYBIND11_MODULE(vdb_bake, m) {
                         throw UsageError("--knn: applies to the kd-tree backends, not octree (" + path + ")");
                 }
                 const int threads = intArg(threadsObject, "threads");
+                const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
                 const py::object progress = progressArg(progressObject);
                 auto c = std::make_shared<PyCache>();
                 c->scene = scene;
-                c->bake = runJob(threads, progress, [&](const JobContext& ctx) {
+                c->bake = runJob(threads, memoryLimit, progress, [&](const JobContext& ctx) {
                     return scene ? loadBakeJob(path, *scene, knn, ctx) : loadCacheJob(path, ctx);
                 });
                 return c;
@@ -921,7 +953,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                 CacheWriteOptions w;
                 w.half = boolArg(halfFloats, "half");
                 w.gridStyle = parseGridStyle(strArg(gridStyle, "grid_style"));
-                runJob(0, py::none(), [&](const JobContext& ctx) {
+                runJob(0, 0, py::none(), [&](const JobContext& ctx) {
                     saveBakeJob(c.bake, path, w, ctx, c.scene.get());
                     return 0;
                 });
@@ -1001,11 +1033,12 @@ PYBIND11_MODULE(vdb_bake, m) {
 
     m.def("bake", bake.function([](py::object sceneObject, py::object photons, py::object resolution,
                      py::object voxelSize, py::object radius, py::object maxDepth, py::object seed,
-                     py::object mipLevels, py::object targetError, py::object threadsObject, py::object output,
-                     py::object halfFloats, py::object gridStyle, py::object stats,
-                     py::object progressObject) {
+                     py::object mipLevels, py::object targetError, py::object threadsObject,
+                     py::object memoryLimitObject, py::object output, py::object halfFloats,
+                     py::object gridStyle, py::object stats, py::object progressObject) {
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             const int threads = intArg(threadsObject, "threads");
+            const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
             const py::object progress = progressArg(progressObject);
             BakeJobOptions o;
             // What was given is what is not None (the CLI: the flags given), so the pipeline's
@@ -1031,14 +1064,15 @@ PYBIND11_MODULE(vdb_bake, m) {
             given.mipLevels = !mipLevels.is_none();
             if (!halfFloats.is_none()) o.voxelize.file.half = boolArg(halfFloats, "half");
             if (!gridStyle.is_none()) o.voxelize.file.gridStyle = parseGridStyle(strArg(gridStyle, "grid_style"));
-            given.fileStyle = !halfFloats.is_none() || !gridStyle.is_none();
+            // half=False is the default's value, not a file style asked for (as no --half is).
+            given.fileStyle = o.voxelize.file.half || !gridStyle.is_none();
             if (!output.is_none()) o.voxelize.output = pathArg(output, "output");
             if (!stats.is_none()) o.statsPath = pathArg(stats, "stats");
             o.keepAlbedo = true;  // so Cache.save writes the display grids
             validate(o, given);
             auto c = std::make_shared<PyCache>();
             c->scene = scene;
-            c->bake = runJob(threads, progress, [&](const JobContext& ctx) { return bakeJob(*scene, o, ctx); });
+            c->bake = runJob(threads, memoryLimit, progress, [&](const JobContext& ctx) { return bakeJob(*scene, o, ctx); });
             return c;
         }),
         bake.doc("Bakes scene into an octree cache, as `vdb_bake bake`: voxelize at resolution voxels "
@@ -1056,7 +1090,8 @@ PYBIND11_MODULE(vdb_bake, m) {
                        py::object mode, py::object spp, py::object width, py::object height, py::object shadeSpp,
                        py::object gatherRays, py::object lightSamples, py::object pathDepth,
                        py::object seed, py::object filter, py::object mipBias, py::object threadsObject,
-                       py::object output, py::object halfFloats, py::object progressObject) {
+                       py::object memoryLimitObject, py::object output, py::object halfFloats,
+                       py::object progressObject) {
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             std::shared_ptr<PyCache> cache;
             if (!cacheObject.is_none()) {
@@ -1065,6 +1100,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                 cache = cacheObject.cast<std::shared_ptr<PyCache>>();
             }
             const int threads = intArg(threadsObject, "threads");
+            const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
             const py::object progress = progressArg(progressObject);
             RenderJobOptions o;
             o.render.mode = parseRenderMode(strArg(mode, "mode"));
@@ -1096,7 +1132,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                 }
             }
             o.half = boolArg(halfFloats, "half");
-            RenderJobResult r = runJob(threads, progress, [&](const JobContext& ctx) {
+            RenderJobResult r = runJob(threads, memoryLimit, progress, [&](const JobContext& ctx) {
                 if (cache) {
                     if (!cache->scene) {
                         checkBakeMatchesScene(cache->bake.stats.output, cache->bake.cache->info.sceneHash, *scene);

@@ -17,16 +17,17 @@ export CCACHE_NOHASHDIR=true
 JOBS=$(nproc)
 
 run_asan() {
-  scripts/asan-build.sh vdb_bake vdb_bake_tests
+  scripts/asan-build.sh vdb_bake vdb_bake_tests vdb_bake_image_tests
   # detect_leaks stays on: the suite is leak-clean with Debian's OpenVDB/TBB/Embree.
   # new_delete_type_mismatch=0: Debian's OpenImageIO 2.4 frees its TextureSystem with a sized
-  # delete of the wrong size inside the library (TextureSystem::destroy; scene/texture.cpp calls
-  # it), and ASan cannot scope that check to one library.
+  # delete of the wrong size inside the library (TextureSystem::destroy; tests/scene/texture_test.cpp
+  # calls it, OIIO's lookups being the reference of ours), and ASan cannot scope that check to one
+  # library.
   export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:exitcode=86:new_delete_type_mismatch=0"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
   export LSAN_OPTIONS="suppressions=$PWD/tests/sanitize/lsan.supp"
-  # The flag sweep (FlagSweep.*: ~1,350 CLI runs, each ~0.2 s of dynamic loading natively and
-  # several times that instrumented) runs natively in README command 2 only.
+  # The flag sweep (FlagSweep.*: ~1,350 CLI runs, several times slower instrumented) runs
+  # natively in README command 2 only.
   # Texture.TruncatedPngIsRefusedAtLoad also: OpenImageIO 2.4's PNG reader leaks its error string
   # when libpng longjmps out of a truncated file (PNGInput::PngReadCallback -> geterror), and the
   # fast unwinder stops in libstdc++, so an LSan suppression cannot name it.
@@ -44,8 +45,8 @@ run_tsan() {
   # libopenvdb and libembree3 load the same libtbb.so.12, so all of TBB is the instrumented one.
   export LD_LIBRARY_PATH="$tbb_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
   # ldd's output is captured before the grep: with pipefail, `ldd | grep -q` fails whenever grep
-  # exits at its match while ldd is still writing (SIGPIPE; ~260 lines since OpenImageIO's texture
-  # dependencies, libtbb on line 6), which is how CI failed on stop 25.
+  # exits at its match while ldd is still writing (SIGPIPE; it was ~260 lines when the test binary
+  # linked OpenImageIO), which is how CI failed on stop 25.
   local libs
   libs=$(ldd build-tsan/tests/vdb_bake_tests)
   if ! grep -q "$tbb_lib/libtbb.so" <<<"$libs"; then

@@ -6,6 +6,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/util/openvdb_instances_b.cpp
     vdb_bake/util/openvdb_instances_c.cpp
     vdb_bake/util/decimal.cpp
+    vdb_bake/util/image_codec.cpp
     vdb_bake/util/interrupt.cpp
     vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
@@ -77,6 +78,27 @@ endif()
 # files: each is compiled alone, so the two cores build them side by side.
 set_source_files_properties(vdb_bake/util/openvdb_instances_a.cpp vdb_bake/util/openvdb_instances_b.cpp
                             vdb_bake/util/openvdb_instances_c.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# OpenImageIO is a module of its own, loaded on the first image read or write (util/image_codec.h:
+# linked into every program, Debian's OIIO and the 260 libraries it brings cost each process
+# ~0.35 s of CPU to start). The library finds it beside the installed CLI or Python module
+# (relative paths, so a moved prefix works), through the run path of a program linking the
+# installed library (cmake/vdb_bake-config.cmake.in), or in this build tree.
+add_library(vdb_bake_image MODULE vdb_bake/util/image_codec_oiio.cpp)
+target_include_directories(vdb_bake_image PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vdb_bake_image PRIVATE vdb_bake_warnings OpenImageIO::OpenImageIO)
+set_target_properties(vdb_bake_image PROPERTIES OUTPUT_NAME vdb_bake_image PREFIX lib
+    CXX_VISIBILITY_PRESET hidden LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib/vdb_bake)
+file(RELATIVE_PATH _from_bin ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
+     ${CMAKE_INSTALL_PREFIX}/${VDB_BAKE_IMAGE_MODULE_DIR})
+file(RELATIVE_PATH _from_python ${CMAKE_INSTALL_PREFIX}/${VDB_BAKE_PYTHON_INSTALL_DIR}
+     ${CMAKE_INSTALL_PREFIX}/${VDB_BAKE_IMAGE_MODULE_DIR})
+# Only this file knows the paths (they differ per clone, and would defeat ccache in a unity unit).
+set_source_files_properties(vdb_bake/util/image_codec.cpp PROPERTIES
+    SKIP_UNITY_BUILD_INCLUSION ON
+    COMPILE_DEFINITIONS "VDB_BAKE_IMAGE_MODULE_BUILD=\"$<TARGET_FILE:vdb_bake_image>\";VDB_BAKE_IMAGE_MODULE_FROM_BIN=\"${_from_bin}\";VDB_BAKE_IMAGE_MODULE_FROM_PYTHON=\"${_from_python}\"")
+add_dependencies(vdb_bake_lib vdb_bake_image)
+install(TARGETS vdb_bake_image LIBRARY DESTINATION ${VDB_BAKE_IMAGE_MODULE_DIR})
+
 target_include_directories(vdb_bake_lib PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
@@ -84,9 +106,9 @@ target_include_directories(vdb_bake_lib PUBLIC
 # so they stay out of the installed package (BUILD_INTERFACE); the others are linked by users
 # of the static library and found again by vdb_bake-config.cmake.
 target_link_libraries(vdb_bake_lib
-    PUBLIC OpenVDB::openvdb TBB::tbb embree
+    PUBLIC OpenVDB::openvdb TBB::tbb embree ${CMAKE_DL_LIBS}
     PRIVATE $<BUILD_INTERFACE:vdb_bake_warnings> $<BUILD_INTERFACE:nanoflann::nanoflann>
-            OpenImageIO::OpenImageIO assimp::assimp
+            assimp::assimp
             $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> CGAL::CGAL
             Blosc::blosc)
 set_target_properties(vdb_bake_lib PROPERTIES OUTPUT_NAME vdb_bake EXPORT_NAME vdb_bake)

@@ -5,7 +5,6 @@
 set(_test_sources
     scene/import_test.cpp
     scene/ply_test.cpp
-    scene/texture_test.cpp
     scene/light_import_test.cpp
     scene/scene_arrays_test.cpp
     materials/bsdf_test.cpp
@@ -32,7 +31,6 @@ set(_test_sources
     pipeline/query_job_test.cpp
     integration/cli_test.cpp
     integration/interrupt_test.cpp
-    integration/data_loss_test.cpp
     integration/limits_test.cpp
     integration/determinism_test.cpp
     integration/memory_limit_test.cpp
@@ -40,7 +38,6 @@ set(_test_sources
     inspect/colormap_test.cpp
     inspect/slice_test.cpp
     util/progress_test.cpp
-    integration/cli_tools_test.cpp
     integration/flag_sweep_test.cpp
     integration/target_error_test.cpp
     integration/thin_walls_test.cpp
@@ -74,8 +71,21 @@ set_target_properties(vdb_bake_tests PROPERTIES UNITY_BUILD OFF)
 set_source_files_properties(test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
     "VDB_BAKE_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";VDB_BAKE_EXE=\"$<TARGET_FILE:vdb_bake>\"")
 target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_cli vdb_bake_lib vdb_bake_warnings GTest::gtest_main
-    nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO)
+    nlohmann_json::nlohmann_json)
 add_dependencies(vdb_bake_tests vdb_bake)
+# The tests that read or write images with OpenImageIO itself (an independent reader of what
+# vdb_bake writes; OIIO's TextureSystem as the reference of the texture lookups) are a binary of
+# their own: the library loads OIIO only when it needs an image (util/image_codec.h), and a test
+# process that links OIIO pays its ~0.35 s start-up in each of its tests, as the CLI did.
+if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")  # none of them is in the TSan subset
+    add_executable(vdb_bake_image_tests scene/texture_test.cpp integration/cli_tools_test.cpp
+        integration/data_loss_test.cpp test_paths.cpp)
+    target_include_directories(vdb_bake_image_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    set_target_properties(vdb_bake_image_tests PROPERTIES UNITY_BUILD OFF)
+    target_link_libraries(vdb_bake_image_tests PRIVATE vdb_bake_cli vdb_bake_lib vdb_bake_warnings
+        GTest::gtest_main nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO)
+    add_dependencies(vdb_bake_image_tests vdb_bake)
+endif()
 # The probe integration/memory_limit_test.cpp runs the CLI under (that file's VDB_BAKE_RSS_PROBE
 # part): a process small enough not to show in the CLI's peak RSS.
 add_executable(vdb_bake_rss_probe integration/memory_limit_test.cpp)
@@ -93,6 +103,9 @@ endif()
 
 include(GoogleTest)
 gtest_discover_tests(vdb_bake_tests DISCOVERY_TIMEOUT 60)
+if(TARGET vdb_bake_image_tests)
+    gtest_discover_tests(vdb_bake_image_tests DISCOVERY_TIMEOUT 60)
+endif()
 
 # Real clients read a voxelized Cornell box.
 set(_cornell_vdb ${CMAKE_CURRENT_BINARY_DIR}/cornell_clients.vdb)
@@ -295,6 +308,7 @@ add_test(NAME install.find_package
             -DSCENE_FILE=${PROJECT_SOURCE_DIR}/data/cornell/cornell.json
             -DBUILD_TYPE=${CMAKE_BUILD_TYPE} -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
             -DGENERATOR=${CMAKE_GENERATOR} -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
+            -DPYTHON=$<$<BOOL:${VDB_BAKE_BUILD_PYTHON}>:${VDB_BAKE_PYTHON_EXECUTABLE}>
             -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run.cmake)
 set_tests_properties(install.find_package PROPERTIES TIMEOUT 600)
 

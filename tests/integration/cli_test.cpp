@@ -14,6 +14,7 @@
 #include <openvdb/points/PointDataGrid.h>
 
 #include "cli_run.h"
+#include "vdb_edit.h"
 #include "test_util.h"
 #include "vdb_bake/render/image_io.h"
 
@@ -200,6 +201,58 @@ TEST(Cli, BakeOnceRenderManyCameras) {
     EXPECT_TRUE(test::fileExists(dir.path("b.png")));
 }
 
+// OpenImageIO (and the ~260 libraries Debian's build of it needs) is loaded only by a run that
+// reads or writes an image (util/image_codec.h): the dynamic linker's own log (LD_DEBUG=files)
+// names every library a process opens. The render's log must name it, or the check proves nothing.
+TEST(Cli, OpenImageIOIsLoadedOnlyByARunThatWritesAnImage) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    ::setenv("LD_DEBUG", "files", 1);
+    const CmdResult version = run("--version", dir);
+    const CmdResult bake = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet", dir);
+    const CmdResult inspect = run("inspect " + dir.path("b.vdb"), dir);
+    const CmdResult render = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("a.png") +
+                                     " --width 8 --height 8 --spp 1 --mode direct --quiet",
+                                 dir);
+    ::unsetenv("LD_DEBUG");
+    ASSERT_EQ(version.code, 0) << version.err;
+    ASSERT_EQ(bake.code, 0) << bake.err;
+    ASSERT_EQ(inspect.code, 0) << inspect.err;
+    ASSERT_EQ(render.code, 0) << render.err;
+    for (const CmdResult* r : {&version, &bake, &inspect}) {
+        EXPECT_NE(r->err.find("libtbb"), std::string::npos) << "LD_DEBUG gave no log:\n" << r->err.substr(0, 500);
+        EXPECT_EQ(r->err.find("libOpenImageIO"), std::string::npos);
+        EXPECT_EQ(r->err.find("libvdb_bake_image"), std::string::npos);
+    }
+    EXPECT_NE(render.err.find("libvdb_bake_image.so"), std::string::npos);
+    EXPECT_NE(render.err.find("libOpenImageIO.so"), std::string::npos);
+    EXPECT_TRUE(test::fileExists(dir.path("a.png")));
+}
+
+// inspect holds every grid that carries vdb_bake's checksum to it, the display grids too (no
+// load of the cache reads them; Blender shows them): the add-on checks a file with inspect
+// before it imports it (issue #28's sweep, session 18: flipped bits in 'emission' imported).
+TEST(Cli, InspectRefusesADisplayGridThatDoesNotMatchItsChecksum) {
+    test::TempDir dir;
+    ASSERT_EQ(run("bake " + test::cornellScenePath() + " -o " + dir.path("b.vdb") +
+                      " --resolution 16 --photons 5000 --quiet", dir).code, 0);
+    ASSERT_EQ(run("inspect " + dir.path("b.vdb"), dir).code, 0);
+    const std::string p = dir.path("flipped.vdb");
+    test::withFirstVoxelSet<openvdb::FloatGrid>(dir.path("b.vdb"), p, "density", 1e-3f, /*keepChecksum=*/true);
+    CmdResult r = run("inspect " + p, dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_EQ(r.err, "vdb_bake: error: " + p + ": grid 'density' does not match its checksum (the file is corrupt: "
+                     "a value or its place in the grid changed after it was written)\n");
+    test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("b.vdb"), p, "emission", openvdb::Vec3f(1e-3f),
+                                                /*keepChecksum=*/true);
+    r = run("inspect --json " + p, dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find(p + ": grid 'emission' does not match its checksum"), std::string::npos) << r.err;
+    // Without the checksum (a tool that rewrote the grid) the same value is a valid one.
+    test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("b.vdb"), p, "emission", openvdb::Vec3f(1e-3f));
+    EXPECT_EQ(run("inspect " + p, dir).code, 0);
+}
+
 TEST(Cli, RenderRefusesACacheOfAnotherScene) {
     test::TempDir dir;
     dir.write("m.mtl", "newmtl l\nKd 0.5 0.5 0.5\nKe 1 1 1\n");
@@ -357,7 +410,7 @@ TEST(CliErrors, BakeAccumulatorWithAKdTreeBackend) {
 
 TEST(CliErrors, RenderUpParallelToView) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0 --target 0,0,1 --up 0,0,2", 2,
-                  "camera: up vector is zero or parallel to the view direction");
+                  "camera: up is zero or parallel to the view direction");
 }
 TEST(CliErrors, RenderCameraAndEyeTogether) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera main --eye 0,0,0 --target 0,0,1", 2,
@@ -936,13 +989,17 @@ TEST(CliErrors, OutputExtensionsAreChecked) {
         {"merge @a.vdbshard -o @c.vdbshard", "-o: @c.vdbshard must end in .vdb (the merged cache is an OpenVDB file)"},
         {"merge @a.vdbshard --partial -o @c.vdb",
          "-o: @c.vdb must end in .vdbshard (with --partial the merge writes a photon shard)"},
+        // A name that is only the extension (a hidden file's name, without one).
+        {"voxelize @tri.obj -o @.vdb", "-o: @.vdb has no file name before .vdb (the cache is an OpenVDB file)"},
+        {"bake @s.json --photons 1000 --shard-index 0/2 --shard @.VDBSHARD",
+         "--shard: @.VDBSHARD has no file name before .vdbshard (a photon shard, read by `vdb_bake merge`)"},
     };
     for (const auto& c : cases) {
         const std::string a = at(c.args), m = at(c.message);
         CmdResult r = run(a, dir);
         EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
         EXPECT_EQ(r.err, "vdb_bake: error: " + m + "\n") << a;
-        for (const char* f : {"c.png", "c.exr", "c.vdb", "c.vdbshard", "d.ply"})
+        for (const char* f : {"c.png", "c.exr", "c.vdb", "c.vdbshard", "d.ply", ".vdb", ".VDBSHARD"})
             EXPECT_FALSE(test::fileExists(dir.path(f))) << a << ": " << f;
     }
     // Any letter case of the extension is accepted.

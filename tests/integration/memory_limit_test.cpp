@@ -137,8 +137,12 @@ std::vector<std::string> withDir(std::vector<std::string> args, const test::Temp
 // the worst split of the work between the threads' arenas, the RSS at exit at the peak before
 // it, and counts the kd-tree merge's batch buffers all kept and the image at 27 bytes per pixel.
 // First set at 25 %; the dense scene's voxelize measured 31-33 % (its ~200 chunks of touches
-// counted all in the workers' arenas, where they stay), so 40 %.
-constexpr double kLooseness = 1.40;
+// counted all in the workers' arenas, where they stay), so 40 %. That was a ratio to a peak
+// holding ~90 MiB of OpenImageIO and its libraries, which every CLI process loaded at start;
+// since they are loaded only for images (util/image_codec.h) the same over-estimate in bytes is
+// a larger part of a smaller peak: the dense voxelize +84.3 MiB over a 255.0 MiB peak before,
+// +83.6 MiB over 167.1 MiB after (1.50x), measured back to back on one machine. So 60 %.
+constexpr double kLooseness = 1.60;
 
 // The three runs of one command (see the file comment). @p outputs are the files it writes
 // (with @ for its directory).

@@ -57,6 +57,16 @@ def main(root: pathlib.Path) -> int:
             if first and first.group(1) == "<openvdb/" and path.name != "openvdb.h":
                 problems.append(f"{path.relative_to(root)} includes <openvdb/...> before "
                                 '"vdb_bake/util/openvdb.h"')
+    # OpenImageIO is the image module's alone (util/image_codec.h): the library, CLI and Python
+    # module do not link it, so a run without images never loads it and the ~260 libraries it
+    # brings. Anything else that includes it would not link, or would bring them back.
+    oiio = re.compile(r'#\s*include\s+[<"]OpenImageIO/')
+    for sub in ("src", "tools", "python"):
+        for path in sorted((root / sub).rglob("*")):
+            if path.suffix in (".h", ".cpp") and path.name != "image_codec_oiio.cpp" and \
+                    oiio.search(path.read_text(encoding="utf-8")):
+                problems.append(f"{path.relative_to(root)} includes OpenImageIO; only "
+                                "src/vdb_bake/util/image_codec_oiio.cpp (the image module) may")
     for p in problems:
         print("layout:", p)
     print(f"layout: {len(folders)} folders checked, {len(problems)} problem(s)")

@@ -180,8 +180,8 @@ def _calls(scene, cache):
     }
 
 
-ARG_COUNTS = {"Scene.load": 1, "Scene.from_arrays": 11, "Cache.load": 5, "Cache.save": 3,
-              "Cache.query": 7, "bake": 15, "render": 18}
+ARG_COUNTS = {"Scene.load": 1, "Scene.from_arrays": 11, "Cache.load": 6, "Cache.save": 3,
+              "Cache.query": 7, "bake": 16, "render": 19}
 
 
 @pytest.mark.parametrize("name", sorted(ARG_COUNTS))
@@ -360,3 +360,18 @@ def test_spot_cone_angles_take_what_a_json_scene_takes(tmp_path):
             vdb_bake.Scene.from_arrays(V, T, spot_lights=[spot])
         with pytest.raises(vdb_bake.InputError, match=r"outer_angle_deg: must be in \[0, 90\] degrees$"):
             vdb_bake.Scene.load(str(tmp_path / "s.json"))
+
+
+def test_a_numpy_bool_or_array_is_no_whole_number(cornell_scene, cornell_bake):
+    """numpy.bool_ has __index__ (photons=numpy.bool_(True) baked 1 photon, width=numpy.bool_(True)
+    rendered 1 pixel wide) and a one-element array's __index__ raises ("out of range" was said):
+    both are refused by their type, as True is; numpy's integer scalars are whole numbers."""
+    for value, name in ((np.bool_(True), "bool_?"), (np.array([2000]), "ndarray"), (True, "bool"),
+                        (np.float64(2000), "float64")):
+        with pytest.raises(vdb_bake.UsageError, match=r"^photons: must be a whole number \(int\), got %s$" % name):
+            vdb_bake.bake(cornell_scene, photons=value, resolution=8)
+        with pytest.raises(vdb_bake.UsageError, match=r"^width: must be a whole number \(int\), got %s$" % name):
+            vdb_bake.render(cornell_scene, cornell_bake, **{**VIEW, "width": value})
+    with pytest.raises(vdb_bake.UsageError, match=r"^meters_per_unit: must be a number, got bool_?$"):
+        vdb_bake.Scene.from_arrays(V, T, point_lights=LIGHT, meters_per_unit=np.bool_(True))
+    assert vdb_bake.bake(cornell_scene, photons=np.int64(1000), resolution=8).info["photons"] == 1000

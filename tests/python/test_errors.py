@@ -165,3 +165,57 @@ def test_materials_with_lobes_the_bake_does_not_use_yet_are_said(tmp_path):
     with pytest.warns(UserWarning, match=r"^" + re.escape(path) + r": 1 of 1 material has a "
                       r"specular, metallic or glass part, which bake and render do not use yet"):
         vdb_bake.Scene.load(path)
+
+
+def test_half_refuses_a_render_beyond_half_precision(cli, tmp_path):
+    """render(..., half=True) and `render --half` refuse an image with a pixel beyond 65504 with
+    one message, and write nothing (issue #28's sweep: OIIO stored such pixels as Inf, exit 0)."""
+    from conftest import CORNELL
+    for f in ("cornell_box.obj", "cornell_box.mtl"):
+        (tmp_path / f).write_bytes((CORNELL.parent / f).read_bytes())
+    scene_file = tmp_path / "bright.json"
+    scene_file.write_text(json.dumps({
+        "meters_per_unit": 0.001,
+        "meshes": [{"file": "cornell_box.obj",
+                    "materials": {"light": {"emission": [1e5, 1e5, 1e5]}}}]}))
+    view = ["--eye", "278,273,-800", "--target", "278,273,0", "--fov", "39.3", "--width", "16",
+            "--height", "16", "--spp", "1", "--photons", "5000", "--resolution", "16",
+            "--mode", "direct"]
+    message = cli_error(cli, "render", str(scene_file), "-o", str(tmp_path / "c.exr"), "--half", *view)
+    assert re.fullmatch(re.escape(str(tmp_path / "c.exr")) + r": --half: pixel \(\d+, \d+\) holds "
+                        r"[0-9.e+]+, beyond half precision's 65504; write it without --half", message), message
+    scene = vdb_bake.Scene.load(str(scene_file))
+    cache = vdb_bake.bake(scene, photons=5000, resolution=16)
+    camera = {"eye": [278, 273, -800], "target": [278, 273, 0], "fov": 39.3}
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.render(scene, cache, camera=camera, width=16, height=16, spp=1, mode="direct",
+                        output=str(tmp_path / "p.exr"), half=True)
+    assert str(e.value).startswith(str(tmp_path / "p.exr") + ": --half: pixel ("), str(e.value)
+    assert not (tmp_path / "c.exr").exists() and not (tmp_path / "p.exr").exists()
+
+
+def test_a_broken_png_texture_is_one_message_and_nothing_on_stderr(tmp_path):
+    """Scene.load of an OBJ whose texture is a PNG cut short raises one InputError, and libpng's
+    own "libpng error: ..." line no longer reaches stderr (it is part of the message)."""
+    import struct
+    import sys
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    rows = b"".join(b"\0" + bytes((x * 7 + y * 13) % 256 for x in range(64 * 3)) for y in range(64))
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 64, 64, 8, 2, 0, 0, 0)) +
+           chunk(b"tEXt", b"Software\0test") + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
+    (tmp_path / "q.mtl").write_text("newmtl tex\nKd 1 1 1\nmap_Kd cut.png\n")
+    (tmp_path / "q.obj").write_text("mtllib q.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                                    "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl tex\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")
+    script = ("import sys, vdb_bake\n"
+              "try:\n    vdb_bake.Scene.load(sys.argv[1])\n"
+              "except vdb_bake.InputError as e:\n    print(e)\n")
+    for cut in (45, 200):
+        (tmp_path / "cut.png").write_bytes(png[:cut])
+        run = subprocess.run([sys.executable, "-c", script, str(tmp_path / "q.obj")],
+                             capture_output=True, text=True)
+        assert run.returncode == 0 and run.stderr == "", (cut, run.stderr)
+        assert run.stdout.startswith(str(tmp_path / "cut.png") + ": texture of material 'tex': cannot read"), run.stdout
+        assert "libpng error: " in run.stdout and run.stdout.count("\n") == 1, run.stdout

@@ -86,3 +86,40 @@ def test_a_cache_with_nan_irradiance_is_refused(cli, cornell_scene, tmp_path):
     assert str(e.value) == "%s: grid 'irradiance' holds (nan, 0, 0) at voxel (%d, %d, %d) " \
                            "(expected finite numbers >= 0)" % ((bad,) + tuple(ijk))
     vdb_bake.Cache.load(good)  # the unmodified cache loads
+
+
+def test_openimageio_is_loaded_only_to_write_an_image(tmp_path):
+    """The module loads OpenImageIO (util/image_codec.h) when it first reads or writes an image,
+    not at import: Blender imports it into a process with an OpenImageIO of its own, and a bake
+    without textures should not pay for ~260 libraries. Checked in a fresh interpreter by its
+    own memory map, before and after a render writes a PNG."""
+    import subprocess
+    import sys
+    from conftest import CORNELL
+    script = (
+        "import vdb_bake\n"
+        "def loaded():\n"
+        "    maps = open('/proc/self/maps').read()\n"
+        "    return ('libOpenImageIO' in maps, 'libvdb_bake_image' in maps)\n"
+        "scene = vdb_bake.Scene.load(%r)\n"
+        "cache = vdb_bake.bake(scene, photons=2000, resolution=16)\n"
+        "print(loaded())\n"
+        "vdb_bake.render(scene, cache, output=%r, width=8, height=8, spp=1, mode='direct')\n"
+        "print(loaded())\n" % (str(CORNELL), str(tmp_path / "a.png")))
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         env=dict(os.environ))
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["(False,", "False)", "(True,", "True)"], run.stdout
+    assert (tmp_path / "a.png").stat().st_size > 0
+
+
+def test_a_path_that_is_only_the_extension_is_named_so(cli, cornell_bake, tmp_path):
+    """Cache.save('.vdb') said "'.vdb' must end in .vdb": a name that is only the extension has
+    none (a hidden file's name); the CLI's -o says the same."""
+    with pytest.raises(vdb_bake.UsageError) as e:
+        cornell_bake.save(str(tmp_path / ".vdb"))
+    assert str(e.value).startswith("save: " + str(tmp_path / ".vdb") + " has no file name before .vdb ("), str(e.value)
+    from conftest import CORNELL
+    assert cli_error(cli, "voxelize", str(CORNELL), "-o", str(tmp_path / ".vdb")) == \
+        "-o: " + str(tmp_path / ".vdb") + " has no file name before .vdb (the cache is an OpenVDB file)"
+    assert not list(tmp_path.iterdir())

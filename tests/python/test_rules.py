@@ -76,10 +76,12 @@ def test_half_without_an_exr_output_is_refused(cli, cornell_scene, cornell_file,
 
 def test_bake_file_options_without_an_output_are_refused(cornell_scene):
     message = "--grid-style/--half: apply to the written cache, and no output (-o) is given"
-    for kwargs in (dict(half=True), dict(half=False), dict(grid_style="houdini")):
+    for kwargs in (dict(half=True), dict(grid_style="houdini"), dict(grid_style="blender")):
         with pytest.raises(vdb_bake.UsageError) as e:
             vdb_bake.bake(cornell_scene, photons=1000, resolution=8, **kwargs)
         assert str(e.value) == message, kwargs
+    # half=False asks for nothing (as a left-out --half): accepted, as render's half=False is.
+    vdb_bake.bake(cornell_scene, photons=1000, resolution=8, half=False)
 
 
 def test_an_empty_output_is_refused(cornell_scene, tmp_path):
@@ -363,3 +365,47 @@ def test_a_whole_number_option_of_a_wrong_type_is_named(cornell_scene):
     with pytest.raises(vdb_bake.UsageError, match=r"^path_depth: must be a whole number \(int\), got str$"):
         vdb_bake.render(cornell_scene, mode="path", path_depth="3", **small_view())
     assert vdb_bake.bake(cornell_scene, photons=1000, resolution=np.int64(8)).info["resolution"] == 8
+
+
+def test_memory_limit_is_the_clis(cli, cornell_scene, tmp_path):
+    """memory_limit takes what --memory-limit takes and refuses what it refuses; a job over it is
+    refused before it allocates with the CLI's message, as the base vdb_bake.Error (exit 1 in the
+    CLI), and writes nothing. (The module had no memory limit at all before session 18.)"""
+    import re
+    out = str(tmp_path / "c.vdb")
+    with pytest.raises(vdb_bake.Error) as e:
+        vdb_bake.bake(cornell_scene, resolution=2048, memory_limit="1.5G", output=out)
+    assert type(e.value) is vdb_bake.Error, type(e.value)
+    said = cli_error(cli, "bake", str(CORNELL), "-o", out, "--resolution", "2048", "--memory-limit", "1.5G")
+    # The estimate is measured from the process's RSS, which differs between the two processes.
+    number = r"[0-9.]+ [KMG]iB"
+    assert re.sub(number, "N", str(e.value)) == re.sub(number, "N", said), (str(e.value), said)
+    assert str(e.value).startswith("--memory-limit: estimated peak memory ")
+    assert str(e.value).endswith(" exceeds the limit of 1.50 GiB; nothing was done"), str(e.value)
+    with pytest.raises(vdb_bake.Error, match=r"exceeds the limit of 1\.00 MiB; nothing was done$"):
+        vdb_bake.render(cornell_scene, mode="path", width=64, height=64, spp=1, memory_limit=2**20)
+    with pytest.raises(vdb_bake.Error, match=r"exceeds the limit of 1\.00 MiB; nothing was done$"):
+        vdb_bake.Cache.load(_small_cache(cornell_scene, tmp_path), memory_limit="1M")
+    # The sizes --memory-limit refuses, refused with its message (the argument's name for the flag's).
+    for bad in ("0", "-1G", "4X", "", "nan", str(2**61)):
+        with pytest.raises(vdb_bake.UsageError) as e:
+            vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit=bad)
+        flag = cli_error(cli, "bake", str(CORNELL), "-o", out, "--memory-limit", bad)
+        assert str(e.value) == flag.replace("--memory-limit: ", "memory_limit: ", 1), (bad, str(e.value), flag)
+    with pytest.raises(vdb_bake.UsageError) as e:
+        vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit=0)  # as "0"
+    assert str(e.value).startswith("memory_limit: must be at least 1 byte, got '0'"), str(e.value)
+    for bad in (True, 1.5e9, [4]):
+        with pytest.raises(vdb_bake.UsageError, match=r"^memory_limit: must be None, a size such as '4G' or a whole "
+                                                      r"number of bytes, got (bool|float|list)$"):
+            vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit=bad)
+    assert not (tmp_path / "c.vdb").exists()
+    # A limit the bake fits in: accepted, in bytes or as text.
+    vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit=8 * 2**30)
+    vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit="8G")
+
+
+def _small_cache(scene, tmp_path):
+    path = str(tmp_path / "small.vdb")
+    vdb_bake.bake(scene, photons=1000, resolution=8, output=path)
+    return path

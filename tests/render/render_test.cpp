@@ -316,6 +316,30 @@ TEST(Camera, PixelAngle) {
     EXPECT_NEAR(PinholeCamera(cam, 100, 400).pixelAngle(), 2.f / 100.f, 1e-6f);
 }
 
+// --half refuses a pixel beyond half precision, as `bake --half` refuses such a grid: OIIO
+// would store it as Inf, with success (issue #28's sweep: a bright render, 6 Inf pixels, exit 0).
+// 65504 itself is a half float and is written; the next float above it is not.
+TEST(ImageIo, HalfRefusesAPixelBeyondHalfPrecision) {
+    test::TempDir dir;
+    Image img;
+    img.width = 3;
+    img.height = 2;
+    img.rgb.assign(18, 0.5f);
+    img.rgb[3 * 4 + 1] = 65504.f;  // pixel (1, 1), green
+    writeImage(img, dir.path("ok.exr"), /*half=*/true);
+    EXPECT_EQ(readImage(dir.path("ok.exr")).rgb[3 * 4 + 1], 65504.f);
+    img.rgb[3 * 5 + 2] = std::nextafter(65504.f, 1e30f);  // pixel (2, 1), blue
+    try {
+        writeImage(img, dir.path("h.exr"), /*half=*/true);
+        FAIL() << "accepted";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), dir.path("h.exr") + ": --half: pixel (2, 1) holds 6.55e+04, beyond "
+                                         "half precision's 65504; write it without --half");
+    }
+    EXPECT_FALSE(test::fileExists(dir.path("h.exr")));
+    writeImage(img, dir.path("f.exr"));  // a float .exr holds it
+}
+
 TEST(ImageIo, ExrAndPngRoundTrip) {
     test::TempDir dir;
     Image img;

@@ -161,6 +161,33 @@ TEST(Import, GltfBaseColorAndEmissiveStrength) {
     EXPECT_FLOAT_EQ(s.vertex(0, 0).z, 5.f);  // node transform applied
 }
 
+// A glTF index past the vertices of its mesh: Assimp drops that triangle and only logs it
+// (issue #28's sweep: "2 triangles", exit 0); OBJ and PLY refuse such a face, so does a glTF.
+// In range (index 3 of 4 vertices) the same file loads.
+TEST(ImportErrors, GltfIndexPastTheVerticesIsRefused) {
+    test::TempDir dir;
+    auto gltf = [](uint16_t last) {
+        const float pos[12] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0};
+        const uint16_t idx[6] = {0, 1, 2, 1, 3, last};
+        std::string bin(reinterpret_cast<const char*>(pos), sizeof pos);
+        bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
+        return R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+          "nodes": [{"mesh": 0}],
+          "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+          "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+                         "min": [0, 0, 0], "max": [1, 1, 0]},
+                        {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}],
+          "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48},
+                          {"buffer": 0, "byteOffset": 48, "byteLength": 12}],
+          "buffers": [{"byteLength": 60, "uri": "data:application/octet-stream;base64,)" +
+               base64(bin.data(), bin.size()) + R"("}]})";
+    };
+    EXPECT_EQ(loadScene(dir.write("ok.gltf", gltf(2))).triangleCount(), 2u);
+    const std::string p = dir.write("oob.gltf", gltf(60000));
+    EXPECT_EQ(loadError(p), p + ": a triangle's index is past the vertices of its mesh (Assimp: "
+                                "Some faces had out-of-range indices. Those faces were dropped.)");
+}
+
 // emissiveFactor x emissiveStrength beyond the radiance limit, and beyond float (inf).
 TEST(ImportErrors, GltfEmissionBeyondTheLimit) {
     test::TempDir dir;
@@ -432,6 +459,14 @@ TEST(ImportErrors, JsonProblems) {
               p + ": point_lights[0]: needs 'position' and 'power'");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,0], "fov": 190}]})"),
               p + ": cameras[0].fov: must be in (0, 180) degrees");
+    // The camera rules of scene/camera_rules.h at load (a zero or view-parallel up was refused
+    // only at render, by a message naming neither the file nor the camera).
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,0], "up": [0,0,0]}]})"),
+              p + ": cameras[0]: up is zero or parallel to the view direction");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,0], "up": [0,0,-3]}]})"),
+              p + ": cameras[0]: up is zero or parallel to the view direction");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1e12], "target": [0,0,0]}]})"),
+              p + ": cameras[0]: eye, target and up must be finite coordinates within 1e11 world units");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "meters_per_unit": -1})"), p + ": meters_per_unit: must be in [1e-06, 1e+06] (micrometre to 1000 km units)");
     EXPECT_NE(err(R"({"meshes": [)").find(p + ": invalid JSON: "), std::string::npos);
     // Fuzz-found (session 4): a number beyond double is nlohmann's out_of_range, not a parse_error;

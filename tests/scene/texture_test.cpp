@@ -305,6 +305,29 @@ TEST(Texture, TruncatedPngIsRefusedAtLoad) {
     EXPECT_NE(msg.find("cannot read"), std::string::npos) << msg;
 }
 
+// libpng's own handlers print "libpng error: ..." to stderr before OIIO reports the failure: a
+// broken texture gave two lines where the error is one (issue #28's sweep: a PNG cut after 200
+// bytes, "libpng error: tEXt: Read error: hit end of file", even with --quiet). The image module
+// folds libpng's line into the one error (util/image_codec_oiio.cpp).
+TEST(Texture, ABrokenPngIsOneErrorLine) {
+    TempDir dir;
+    std::vector<unsigned char> noise(64 * 64 * 3);
+    for (size_t i = 0; i < noise.size(); ++i) noise[i] = static_cast<unsigned char>((i * 2654435761u) >> 13);
+    writePng(dir.path("full.png"), 64, 64, noise);
+    const std::string bytes = readBytes(dir.path("full.png"));
+    for (const size_t cut : {size_t(45), size_t(200), bytes.size() / 2}) {
+        dir.write("cut.png", bytes.substr(0, cut));
+        writeQuadObj(dir, "cut.png");
+        const test::CmdResult r = test::run("bake " + dir.path("quad.obj") + " --photons 1000 --quiet -o " +
+                                                dir.path("b.vdb"), dir);
+        EXPECT_EQ(r.code, 1) << r.err;
+        EXPECT_EQ(r.err.rfind("vdb_bake: error: " + dir.path("cut.png") + ": texture of material 'tex': cannot read", 0), 0u)
+            << "cut at " << cut << ": " << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "cut at " << cut << ": " << r.err;
+        EXPECT_FALSE(test::fileExists(dir.path("b.vdb")));
+    }
+}
+
 TEST(Texture, TextureOnAMeshWithoutUVsIsNamed) {
     TempDir dir;
     writeCornerPng(dir.path("corners.png"));

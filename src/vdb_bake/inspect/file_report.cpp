@@ -114,6 +114,11 @@ FileReport inspectFile(const std::string& path) {
             gr.memoryBytes = mem ? uint64_t(std::max<int64_t>(mem->value(), 0)) : 0;
             if (lo && hi) bb = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
         } else {
+            // Every grid that carries vdb_bake's checksum is held to it, the display grids
+            // (density, emission, color) too, which no load of the cache reads: a flipped bit in
+            // them was reported clean while Blender showed it (issue #28's sweep, session 18).
+            if (const auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g)) checkValueChecksum(path, *f);
+            else if (const auto v = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g)) checkValueChecksum(path, *v);
             gr.activeVoxels = g->activeVoxelCount();
             gr.memoryBytes = g->memUsage();
             bb = g->evalActiveVoxelBoundingBox();

@@ -5,8 +5,6 @@
 #include <cstdio>
 #include <filesystem>
 
-#include <OpenImageIO/imageio.h>
-
 #include "vdb_bake/render/image_io.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
@@ -223,44 +221,41 @@ void writeSliceImage(const Canvas& canvas, const std::string& path, const std::s
                      const Interrupter* interrupter) {
     checkSliceOutput(path, false);
     if (lowerExtension(path) == ".png") {
-        OIIO::ImageSpec spec(canvas.width, canvas.height, 4, OIIO::TypeDesc::UINT8);
-        spec.attribute("oiio:ColorSpace", "sRGB");
-        spec.attribute("ImageDescription", description);
-        writeOiioImage(path, spec, OIIO::TypeDesc::UINT8, canvas.rgba.data(), interrupter);
+        ImageEncoding enc{canvas.width, canvas.height, 4, PixelType::UInt8, {}, -1, {}};
+        enc.attributes = {{"oiio:ColorSpace", "sRGB"}, {"ImageDescription", description}};
+        writeEncodedImage(path, enc, PixelType::UInt8, canvas.rgba.data(), interrupter);
         return;
     }
-    OIIO::ImageSpec spec(canvas.width, canvas.height, 4, OIIO::TypeDesc::FLOAT);
-    spec.attribute("ImageDescription", description);
-    spec.attribute("compression", "zip");
+    ImageEncoding enc{canvas.width, canvas.height, 4, PixelType::Float, {}, -1, {}};
+    enc.attributes = {{"ImageDescription", description}, {"compression", "zip"}};
     std::vector<float> px(canvas.rgba.size());
     for (size_t i = 0; i < px.size(); i += 4) {
         for (size_t k = 0; k < 3; ++k) px[i + k] = srgbDecode(canvas.rgba[i + k] / 255.f);
         px[i + 3] = canvas.rgba[i + 3] / 255.f;
     }
-    writeOiioImage(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
+    writeEncodedImage(path, enc, PixelType::Float, px.data(), interrupter);
 }
 
 void writeSliceValues(const Slice& slice, const std::string& path, const Interrupter* interrupter) {
     checkSliceOutput(path, true);
     const int nc = slice.channels + 1;
-    OIIO::ImageSpec spec(slice.width, slice.height, nc, OIIO::TypeDesc::FLOAT);
-    spec.channelnames = slice.channels == 3 ? std::vector<std::string>{"R", "G", "B", "A"}
-                                            : std::vector<std::string>{"Y", "A"};
-    spec.alpha_channel = nc - 1;
-    spec.attribute("compression", "zip");
-    spec.attribute("vdb_bake:file", slice.file);
-    spec.attribute("vdb_bake:grid", slice.grid);
-    spec.attribute("vdb_bake:component", sliceComponentName(slice.component));
-    spec.attribute("vdb_bake:axis", axisName(slice.axis));
-    spec.attribute("vdb_bake:index", slice.index);
-    spec.attribute("vdb_bake:world", float(slice.world));
+    ImageEncoding enc{slice.width, slice.height, nc, PixelType::Float, {}, nc - 1, {}};
+    enc.channelNames = slice.channels == 3 ? std::vector<std::string>{"R", "G", "B", "A"}
+                                           : std::vector<std::string>{"Y", "A"};
     // Pixel (i, j) is index-space voxel (u_min + i, v_max - j) on the plane.
-    spec.attribute("vdb_bake:u_axis", axisName(slice.uAxis));
-    spec.attribute("vdb_bake:v_axis", axisName(slice.vAxis));
-    spec.attribute("vdb_bake:u_min", slice.uMin);
-    spec.attribute("vdb_bake:v_max", slice.vMin + slice.height - 1);
-    const float vs[3] = {float(slice.voxelSize[0]), float(slice.voxelSize[1]), float(slice.voxelSize[2])};
-    spec.attribute("vdb_bake:voxel_size", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), vs);
+    enc.attributes = {{"compression", "zip"},
+                      {"vdb_bake:file", slice.file},
+                      {"vdb_bake:grid", slice.grid},
+                      {"vdb_bake:component", sliceComponentName(slice.component)},
+                      {"vdb_bake:axis", axisName(slice.axis)},
+                      {"vdb_bake:index", slice.index},
+                      {"vdb_bake:world", std::vector<float>{float(slice.world)}},
+                      {"vdb_bake:u_axis", axisName(slice.uAxis)},
+                      {"vdb_bake:v_axis", axisName(slice.vAxis)},
+                      {"vdb_bake:u_min", slice.uMin},
+                      {"vdb_bake:v_max", slice.vMin + slice.height - 1},
+                      {"vdb_bake:voxel_size", std::vector<float>{float(slice.voxelSize[0]), float(slice.voxelSize[1]),
+                                                                 float(slice.voxelSize[2])}}};
     std::vector<float> px(size_t(slice.width) * size_t(slice.height) * size_t(nc), 0.f);
     for (size_t p = 0; p < slice.state.size(); ++p) {
         if (slice.state[p] == Slice::kEmpty) continue;
@@ -268,7 +263,7 @@ void writeSliceValues(const Slice& slice, const std::string& path, const Interru
             px[p * size_t(nc) + size_t(k)] = slice.values[p * size_t(slice.channels) + size_t(k)];
         px[p * size_t(nc) + size_t(nc - 1)] = 1.f;
     }
-    writeOiioImage(path, spec, OIIO::TypeDesc::FLOAT, px.data(), interrupter);
+    writeEncodedImage(path, enc, PixelType::Float, px.data(), interrupter);
 }
 
 }  // namespace vdb_bake

@@ -120,16 +120,22 @@ void checkOutputExtension(const std::string& path, const std::string& flag, cons
     if (path.empty()) return;
     std::string ext = std::filesystem::path(path).extension().string();
     for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
-    if (ext != extension)
+    if (ext != extension) {
+        // ".vdb" alone is a hidden file's name with no extension (std::filesystem): say that.
+        std::string name = std::filesystem::path(path).filename().string();
+        for (char& ch : name) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+        if (name == extension)
+            throw UsageError(flag + ": " + path + " has no file name before " + extension + " (" + what + ")");
         throw UsageError(flag + ": " + path + " must end in " + extension + " (" + what + ")");
+    }
 }
 
 void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scene& scene) {
     for (const auto& o : outputs)
         for (const auto& in : scene.inputFiles)
             checkNotOverwriting(o.path, o.flag, in, inputFileRole(scene, in));
-    // Image textures are read while the bake or render runs (OIIO's TextureSystem loads tiles on
-    // demand), so an output must not replace one either (render -o albedo.png of its own texture).
+    // Image textures are inputs too (decoded when the scene loads, and named by the scene file
+    // for the next run), so an output must not replace one (render -o albedo.png of its own texture).
     for (const auto& m : scene.materials)
         if (!m.albedoTexture.empty() && !m.albedoTexture.embedded)
             for (const auto& o : outputs)

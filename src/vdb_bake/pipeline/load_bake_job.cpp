@@ -5,6 +5,7 @@
 #include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/pipeline/bake_internal.h"
+#include "vdb_bake/pipeline/memory_estimate.h"
 #include "vdb_bake/util/memory_budget.h"
 
 namespace vdb_bake {
@@ -78,6 +79,15 @@ BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scen
     return r;
 }
 
+// The budget of a load (Python's Cache.load, with or without memory_limit): the file's estimate
+// as a render of it makes it (the query tables of every MIP level; no image), checked against
+// the limit and the machine before the file is read.
+void checkLoadBudget(const std::string& path, const JobContext& context, const JobReport& report) {
+    const MemoryEstimate est = estimateCacheLoadMemory(path, true, true, 0);
+    const uint64_t total = checkBudget(context.memoryLimit, est.bytes, path + " " + est.describe());
+    reportMemory(report, total, context.memoryLimit, "RSS now + " + path + " " + est.describe());
+}
+
 }  // namespace detail
 
 BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
@@ -85,14 +95,18 @@ BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
     using namespace detail;
     return runJob(context, [&] { validateKnn(knn); },
                   [&](std::chrono::steady_clock::time_point, const JobReport& report) {
-                      return loadBake(path, cacheBackendOfFile(path), &scene, knn, report);
+                      const CacheBackend backend = cacheBackendOfFile(path);
+                      checkLoadBudget(path, context, report);
+                      return loadBake(path, backend, &scene, knn, report);
                   });
 }
 
 BakeJobResult loadCacheJob(const std::string& path, const JobContext& context) {
     using namespace detail;
     return runJob(context, [] {}, [&](std::chrono::steady_clock::time_point, const JobReport& report) {
-        return loadBake(path, cacheBackendOfFile(path), nullptr, 0, report);
+        const CacheBackend backend = cacheBackendOfFile(path);
+        checkLoadBudget(path, context, report);
+        return loadBake(path, backend, nullptr, 0, report);
     });
 }
 

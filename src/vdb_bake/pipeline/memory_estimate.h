@@ -7,7 +7,9 @@
 // building its BVH, before the first allocation that scales with voxels, photons or pixels.
 //
 // How the estimate is made. The jobs check RSS now + the bytes estimated here, so the process's
-// baseline (OpenVDB, Embree, TBB, OIIO and their static data, ~130 MiB on the CLI), the scene
+// baseline (OpenVDB, Embree, TBB and their static data, ~40 MiB on the CLI; OpenImageIO's module
+// and the libraries it brings, ~90 MiB more, once an image is read or a render will write one:
+// util/image_codec.h, pipeline/render_job.cpp loadImageSupport), the scene
 // and its BVH are measured, not estimated. That includes a textured scene's UVs (24 bytes per
 // triangle) and its decoded textures (scene/texture.h), which are decoded whole while the scene
 // loads, after textureDecodeBytes has been checked against the limit. The bytes here replay the allocations the job will

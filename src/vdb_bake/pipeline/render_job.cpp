@@ -14,6 +14,7 @@
 #include "vdb_bake/pipeline/stats_json.h"
 #include "vdb_bake/render/camera.h"
 #include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/image_codec.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/util/progress.h"
 
@@ -218,6 +219,14 @@ std::pair<uint64_t, std::string> renderMemory(const RenderJobOptions& a, CacheBa
             what + ", " + (a.cachePath.empty() ? "in-memory bake " : a.cachePath + " ") + est.describe()};
 }
 
+// A render that writes images loads the image module (util/image_codec.h) before its memory
+// check, not when it writes: the RSS the estimate starts from then holds OpenImageIO and the
+// libraries it brings (~80 MiB resident on Debian), which the estimate does not model. A module
+// that cannot be loaded fails the job here, before any work.
+void loadImageSupport(const RenderJobOptions& a) {
+    if (!a.outputs.empty()) imageCodec();
+}
+
 // Renders with @p bake (null only in path mode) and writes the outputs; fills the render part of
 // @p st.
 Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
@@ -332,6 +341,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     const EmbreeScene rt(scene);
     report.stage("bvh", secondsSince(tBvh));
     const auto [stageBytes, what] = renderMemory(a, backend, bakeOptions, scene, rt, lights);
+    loadImageSupport(a);
     st.memoryEstimateBytes = checkBudget(context.memoryLimit, stageBytes, what);
     reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
     st.seconds.load = secondsSince(t0);
@@ -422,6 +432,7 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
         r.stats.memoryLimitBytes = context.memoryLimit;
         const uint64_t bytes = imageBytes(options.render.width, options.render.height) +
                                scene.triangleCount() * kBytesPerTriangle;
+        loadImageSupport(options);
         r.stats.memoryEstimateBytes = checkBudget(context.memoryLimit, bytes,
                                                   "image and BVH " + formatBytes(bytes));
         const auto tBvh = std::chrono::steady_clock::now();

@@ -5,6 +5,7 @@
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
+#include "vdb_bake/scene/camera_rules.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -24,13 +25,12 @@ PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
     if (!(c.fovDegrees > 0.f && c.fovDegrees < 180.f))
         throw UsageError("--fov: must be in (0, 180) degrees");
     for (const glm::vec3* v : {&c.eye, &c.target, &c.up}) checkCameraVector(*v, c.name);
-    const glm::vec3 f = c.target - c.eye;
-    if (glm::length(f) == 0.f) throw UsageError("camera: eye and target coincide");
-    mForward = glm::normalize(f);
-    const glm::vec3 r = glm::cross(mForward, c.up);
-    if (glm::length(r) < 1e-6f * glm::length(c.up) || glm::length(c.up) == 0.f)
-        throw UsageError("camera: up vector is zero or parallel to the view direction");
-    mRight = glm::normalize(r);
+    // The scene's camera rules (scene/camera_rules.h): a camera of a file was checked by them
+    // when it loaded; one of --eye/--target/--up meets them here.
+    const std::string problem = cameraProblem(c);
+    if (!problem.empty()) throw UsageError("camera: " + problem);
+    mForward = glm::normalize(c.target - c.eye);
+    mRight = glm::normalize(glm::cross(mForward, c.up));
     mUp = glm::cross(mRight, mForward);
     const float t = std::tan(glm::radians(c.fovDegrees) * 0.5f);
     const float aspect = float(width) / float(height);

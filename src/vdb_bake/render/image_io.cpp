@@ -2,12 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
-
 #include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/constants.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -38,19 +37,12 @@ void checkImageExtension(const std::string& path) {
                          std::filesystem::path(path).extension().string() + "'");
 }
 
-void writeOiioImage(const std::string& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc pixelType,
-                    const void* pixels, const Interrupter* interrupter, OutputGroup* group) {
+void writeEncodedImage(const std::string& path, const ImageEncoding& encoding, PixelType pixelType,
+                       const void* pixels, const Interrupter* interrupter, OutputGroup* group) {
     std::vector<unsigned char> bytes;
-    {
-        OIIO::Filesystem::IOVecOutput proxy(bytes);
-        auto out = OIIO::ImageOutput::create(path, &proxy);
-        if (!out) throw InputError(path + ": cannot create image writer");
-        if (!out->supports("ioproxy"))
-            throw InputError(path + ": the image writer for this format cannot write to memory");
-        bool ok = out->open(path, spec) && out->write_image(pixelType, pixels);
-        ok = out->close() && ok;
-        if (!ok) throw InputError(path + ": cannot write image: " + out->geterror());
-    }
+    std::string error;
+    if (!imageCodec().encode(path, encoding, pixelType, pixels, bytes, error))
+        throw InputError(path + ": " + error);
     writeFileAtomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
                     interrupter, group);
 }
@@ -59,37 +51,53 @@ void writeImage(const Image& image, const std::string& path, bool half,
                 const Interrupter* interrupter, OutputGroup* group) {
     checkImageExtension(path);
     const bool exr = isExr(path);
-    OIIO::ImageSpec spec(image.width, image.height, 3,
-                         exr ? (half ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::FLOAT)
-                             : OIIO::TypeDesc::UINT8);
+    ImageEncoding enc;
+    enc.width = image.width;
+    enc.height = image.height;
+    enc.channels = 3;
+    enc.fileType = exr ? (half ? PixelType::Half : PixelType::Float) : PixelType::UInt8;
+    if (exr && half) {
+        // As `bake --half` refuses a grid beyond half precision (vdbio/cache_io.cpp): OIIO would
+        // write such a pixel as Inf, a silently wrong image.
+        for (size_t i = 0; i < image.rgb.size(); ++i)
+            if (!(std::abs(image.rgb[i]) <= kHalfMax)) {
+                const size_t p = i / 3;
+                char buf[160];
+                std::snprintf(buf, sizeof buf,
+                              ": --half: pixel (%zu, %zu) holds %.4g, beyond half precision's 65504; "
+                              "write it without --half",
+                              p % size_t(image.width), p / size_t(image.width), double(image.rgb[i]));
+                throw InputError(path + buf);
+            }
+    }
     if (exr) {
-        writeOiioImage(path, spec, OIIO::TypeDesc::FLOAT, image.rgb.data(), interrupter, group);
+        writeEncodedImage(path, enc, PixelType::Float, image.rgb.data(), interrupter, group);
         return;
     }
     std::vector<unsigned char> px(image.rgb.size());
     for (size_t i = 0; i < px.size(); ++i) px[i] = linearToSrgb8(image.rgb[i]);
-    writeOiioImage(path, spec, OIIO::TypeDesc::UINT8, px.data(), interrupter, group);
+    writeEncodedImage(path, enc, PixelType::UInt8, px.data(), interrupter, group);
 }
 
 Image readImage(const std::string& path) {
-    auto in = OIIO::ImageInput::open(path);
-    if (!in) throw InputError(path + ": cannot read image: " + OIIO::geterror());
-    const OIIO::ImageSpec& spec = in->spec();
+    std::string error;
+    std::unique_ptr<ImageReader> in = imageCodec().open(path, nullptr, error);
+    if (!in) throw InputError(path + ": cannot read image: " + error);
+    const ImageInfo& info = in->info();
     Image img;
-    img.width = spec.width;
-    img.height = spec.height;
-    std::vector<float> all(size_t(spec.width) * spec.height * spec.nchannels);
-    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, all.data()))
-        throw InputError(path + ": cannot read image: " + in->geterror());
-    const bool srgb = spec.format == OIIO::TypeDesc::UINT8;
-    img.rgb.resize(size_t(spec.width) * spec.height * 3);
-    for (size_t p = 0; p < size_t(spec.width) * spec.height; ++p)
+    img.width = info.width;
+    img.height = info.height;
+    std::vector<float> all(size_t(info.width) * info.height * info.channels);
+    if (!in->read(info.channels, PixelType::Float, all.data()))
+        throw InputError(path + ": cannot read image: " + in->error());
+    const bool srgb = info.type == PixelType::UInt8;
+    img.rgb.resize(size_t(info.width) * info.height * 3);
+    for (size_t p = 0; p < size_t(info.width) * info.height; ++p)
         for (int c = 0; c < 3; ++c) {
-            float v = all[p * spec.nchannels + std::min(c, spec.nchannels - 1)];
+            float v = all[p * info.channels + std::min(c, info.channels - 1)];
             if (srgb) v = v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
             img.rgb[p * 3 + c] = v;
         }
-    in->close();
     return img;
 }
 

@@ -1,5 +1,5 @@
-// Writing and reading images through OpenImageIO. The format follows the extension: `.exr`
-// stores linear float (or half) RGB, `.png` 8-bit sRGB; other OIIO formats get 8-bit sRGB too.
+// Writing and reading images through OpenImageIO (util/image_codec.h, loaded on first use). The
+// format follows the extension: `.exr` stores linear float (or half) RGB, `.png` 8-bit sRGB.
 // Writes are atomic (temporary file + rename): OIIO encodes into memory (an IOProxy) and the
 // bytes are written with every write checked, because OIIO's own file writers do not report a
 // full disk for every format (a PNG came out as an empty file, with success).
@@ -8,9 +8,8 @@
 #include <string>
 #include <vector>
 
-#include <OpenImageIO/imageio.h>
-
 #include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/image_codec.h"
 #include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
@@ -20,14 +19,15 @@ struct Image {
     std::vector<float> rgb;  ///< linear RGB, row-major, top row first
 };
 
-/// Throws InputError when the extension has no OIIO writer or the file cannot be written.
+/// Throws UsageError for an extension other than .png/.exr, InputError when the file cannot be
+/// written or (@p half) a pixel is beyond a half float.
 void writeImage(const Image& image, const std::string& path, bool half = false,
                 const Interrupter* interrupter = nullptr, OutputGroup* group = nullptr);
-/// Encodes @p pixels (of type @p pixelType, laid out as @p spec says) in the format of
+/// Encodes @p pixels (of type @p pixelType, laid out as @p encoding says) in the format of
 /// @p path's extension and writes the file atomically (see the top of this file). InputError.
-void writeOiioImage(const std::string& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc pixelType,
-                    const void* pixels, const Interrupter* interrupter = nullptr,
-                    OutputGroup* group = nullptr);
+void writeEncodedImage(const std::string& path, const ImageEncoding& encoding, PixelType pixelType,
+                       const void* pixels, const Interrupter* interrupter = nullptr,
+                       OutputGroup* group = nullptr);
 /// Reads any OIIO image as float RGB (linearised when it is sRGB 8-bit). Throws InputError.
 Image readImage(const std::string& path);
 /// Throws UsageError unless the path ends in .png or .exr (any letter case).

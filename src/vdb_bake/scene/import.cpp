@@ -11,6 +11,7 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -18,6 +19,8 @@
 
 #include <assimp/BaseImporter.h>
 #include <assimp/DefaultIOSystem.h>
+#include <assimp/DefaultLogger.hpp>
+#include <assimp/LogStream.hpp>
 #include <assimp/MemoryIOWrapper.h>
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
@@ -496,6 +499,59 @@ bool isPlyFile(const std::string& path) {
     return ext == ".ply" || magic == "ply";
 }
 
+// Assimp's warnings during one import. Assimp logs through one process-wide logger
+// (DefaultLogger), so imports that listen are serialised by a mutex, and the logger is created
+// for the import and killed after it (Assimp's own default is the silent NullLogger).
+class AssimpWarnings {
+public:
+    explicit AssimpWarnings(bool listen) {
+        if (!listen) return;
+        mLock = std::unique_lock<std::mutex>(mutex());
+        // A program that set a logger of its own keeps it (and this check is not made).
+        if (!Assimp::DefaultLogger::isNullLogger()) {
+            mLock.unlock();
+            return;
+        }
+        Assimp::DefaultLogger::create("", Assimp::Logger::NORMAL, 0);
+        Assimp::DefaultLogger::get()->attachStream(new Stream(mMessages),
+                                                  Assimp::Logger::Warn | Assimp::Logger::Err);
+    }
+    ~AssimpWarnings() {
+        if (mLock.owns_lock()) Assimp::DefaultLogger::kill();
+    }
+    AssimpWarnings(const AssimpWarnings&) = delete;
+    AssimpWarnings& operator=(const AssimpWarnings&) = delete;
+    bool said(const std::string& part) const { return !first(part).empty(); }
+    std::string first(const std::string& part) const {
+        for (const std::string& m : mMessages)
+            if (m.find(part) != std::string::npos) return conciseMessage(m);
+        return "";
+    }
+
+private:
+    class Stream : public Assimp::LogStream {
+    public:
+        explicit Stream(std::vector<std::string>& out) : mOut(out) {}
+        // Assimp prefixes its severity and thread ("Warn,  T0: "): the message is after it.
+        void write(const char* message) override {
+            std::string m = message ? message : "";
+            const size_t colon = m.find(": ");
+            if ((m.rfind("Warn", 0) == 0 || m.rfind("Error", 0) == 0) && colon != std::string::npos)
+                m.erase(0, colon + 2);
+            mOut.push_back(std::move(m));
+        }
+
+    private:
+        std::vector<std::string>& mOut;
+    };
+    static std::mutex& mutex() {
+        static std::mutex m;
+        return m;
+    }
+    std::unique_lock<std::mutex> mLock;
+    std::vector<std::string> mMessages;
+};
+
 void keepOnlyObjAndGltf(Assimp::Importer& importer) {
     std::vector<Assimp::BaseImporter*> others;
     for (size_t i = 0; i < importer.GetImporterCount(); ++i) {
@@ -775,7 +831,16 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
     const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
                            aiProcess_SortByPType | aiProcess_ValidateDataStructure;
-    const aiScene* as = importer.ReadFile(path, flags);
+    const aiScene* as = nullptr;
+    {
+        AssimpWarnings warnings(isGltf);
+        as = importer.ReadFile(path, flags);
+        // Assimp's glTF importer drops a triangle with an index past its vertices and only logs
+        // it; OBJ and PLY refuse such a face, and so does a glTF here.
+        if (as && warnings.said("out-of-range indices"))
+            throw InputError(path + ": a triangle's index is past the vertices of its mesh (Assimp: " +
+                             warnings.first("out-of-range indices") + ")");
+    }
     if (!as) {
         std::string why = importer.GetErrorString();
         why = conciseMessage(why);

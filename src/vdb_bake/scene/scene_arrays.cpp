@@ -1,4 +1,5 @@
 #include "vdb_bake/scene/scene_arrays.h"
+#include "vdb_bake/scene/camera_rules.h"
 
 #include <cmath>
 
@@ -8,14 +9,6 @@
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
-
-namespace {
-
-bool finite3(const glm::vec3& v) {
-    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-}
-
-}  // namespace
 
 Scene sceneFromArrays(const SceneArrays& a) {
     const std::string& where = a.name;
@@ -81,13 +74,8 @@ Scene sceneFromArrays(const SceneArrays& a) {
     for (size_t i = 0; i < a.cameras.size(); ++i) {
         const Camera& c = a.cameras[i];
         const std::string cam = where + ": camera '" + c.name + "'";
-        if (!finite3(c.eye) || !finite3(c.target) || !finite3(c.up))
-            throw InputError(cam + ": eye, target and up must be finite");
-        if (c.eye == c.target) throw InputError(cam + ": eye and target are the same point");
-        if (glm::length(glm::cross(c.target - c.eye, c.up)) == 0.f)
-            throw InputError(cam + ": up is zero or parallel to the view direction");
-        if (!(c.fovDegrees > 0.f && c.fovDegrees < 180.f))
-            throw InputError(cam + ": fov must be in (0, 180) degrees");
+        const std::string problem = cameraProblem(c);
+        if (!problem.empty()) throw InputError(cam + ": " + problem);
     }
     scene.cameras = a.cameras;
     checkSceneLimits(scene);  // also refuses zero and non-finite light directions

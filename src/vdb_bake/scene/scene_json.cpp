@@ -9,6 +9,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <nlohmann/json.hpp>
 
+#include "vdb_bake/scene/camera_rules.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/scene/material_ranges.h"
 #include "vdb_bake/scene/texture.h"
@@ -378,6 +379,8 @@ Scene loadSceneJson(const std::string& path) {
                     c.fail(where + ".fov", "must be in (0, 180) degrees");
             }
             if (cam.eye == cam.target) c.fail(where, "eye and target coincide");
+            const std::string problem = cameraProblem(cam);  // up, and coordinates beyond 1e11
+            if (!problem.empty()) c.fail(where, problem);
             scene.cameras.push_back(cam);
         }
     }

@@ -12,16 +12,12 @@
 #include <string>
 #include <vector>
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/fmath.h>
-#include <OpenImageIO/half.h>
-#include <OpenImageIO/imageio.h>
+#include <Imath/half.h>
 
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/image_codec.h"
 
 namespace vdb_bake {
-
-namespace OIIO = OIIO_NAMESPACE;
 
 TextureRef textureFile(const std::string& file, const std::string& where) {
     namespace fs = std::filesystem;
@@ -73,17 +69,15 @@ std::string where(const Material& m) {
 
 // The channel type an image is kept in: its own for the types OIIO's ImageCache keeps natively
 // (8-bit, 16-bit, half, float), float for the others (as the cache converts them).
-OIIO::TypeDesc keptType(const OIIO::ImageSpec& spec) {
-    const auto base = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
-    if (base == OIIO::TypeDesc::UINT8 || base == OIIO::TypeDesc::UINT16 || base == OIIO::TypeDesc::HALF)
-        return OIIO::TypeDesc(base);
-    return OIIO::TypeDesc::FLOAT;
+PixelType keptType(const ImageInfo& info) {
+    if (info.type == PixelType::UInt8 || info.type == PixelType::UInt16 || info.type == PixelType::Half)
+        return info.type;
+    return PixelType::Float;
 }
 
-// An opened image: the reader and, for an embedded image, the memory it reads from.
+// An opened image (the reader holds, for an embedded image, the memory it reads from).
 struct OpenImage {
-    std::unique_ptr<OIIO::Filesystem::IOMemReader> proxy;
-    std::unique_ptr<OIIO::ImageInput> in;
+    std::unique_ptr<ImageReader> in;
     TextureHeader header;
     bool srgb = true;
     // Overscan or crop (data window != display window): OIIO's st remap.
@@ -109,53 +103,50 @@ bool interlacedPng(const TextureRef& ref) {
 OpenImage openImage(const Material& m) {
     const TextureRef& ref = m.albedoTexture;
     OpenImage im;
-    if (ref.embedded)
-        im.proxy = std::make_unique<OIIO::Filesystem::IOMemReader>(ref.embedded->data(),
-                                                                   ref.embedded->size());
-    im.in = OIIO::ImageInput::open(ref.file, nullptr, im.proxy.get());
+    std::string error;
+    im.in = imageCodec().open(ref.file, ref.embedded ? &*ref.embedded : nullptr, error);
     if (!im.in)
         throw InputError(where(m) + (ref.embedded ? "cannot read the embedded image: "
                                                   : "cannot read the image: ") +
-                         oiioError(OIIO::geterror()));
-    const OIIO::ImageSpec& spec = im.in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.nchannels < 1)
+                         oiioError(error));
+    const ImageInfo& spec = im.in->info();
+    if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.channels < 1)
         throw InputError(where(m) + "not a 2D image");
     TextureHeader& h = im.header;
     h.file = ref.file;
     h.width = spec.width;
     h.height = spec.height;
-    h.channels = spec.nchannels;
-    h.keptChannels = spec.nchannels < 3 ? 1 : 3;  // grey (+ alpha): channel 0 for R, G and B
-    h.keptChannelBytes = keptType(spec).size();
-    h.fileChannelBytes = spec.format.size();
-    h.readsWhole = std::string(im.in->format_name()) == "png" && interlacedPng(ref);
-    const auto base = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
-    im.srgb = !(base == OIIO::TypeDesc::FLOAT || base == OIIO::TypeDesc::HALF ||
-                base == OIIO::TypeDesc::DOUBLE);
+    h.channels = spec.channels;
+    h.keptChannels = spec.channels < 3 ? 1 : 3;  // grey (+ alpha): channel 0 for R, G and B
+    h.keptChannelBytes = pixelTypeBytes(keptType(spec));
+    h.fileChannelBytes = spec.channelBytes;
+    h.readsWhole = spec.formatName == "png" && interlacedPng(ref);
+    im.srgb = !(spec.type == PixelType::Float || spec.type == PixelType::Half ||
+                spec.type == PixelType::Double);
     im.x = spec.x;
     im.y = spec.y;
-    im.fullRange = spec.x == spec.full_x && spec.y == spec.full_y && spec.width == spec.full_width &&
-                   spec.height == spec.full_height;
+    im.fullRange = spec.x == spec.fullX && spec.y == spec.fullY && spec.width == spec.fullWidth &&
+                   spec.height == spec.fullHeight;
     if (!im.fullRange) {
-        im.sscale = float(spec.full_width) / float(spec.width);
-        im.soffset = float(spec.full_x - spec.x) / float(spec.width);
-        im.tscale = float(spec.full_height) / float(spec.height);
-        im.toffset = float(spec.full_y - spec.y) / float(spec.height);
+        im.sscale = float(spec.fullWidth) / float(spec.width);
+        im.soffset = float(spec.fullX - spec.x) / float(spec.width);
+        im.tscale = float(spec.fullHeight) / float(spec.height);
+        im.toffset = float(spec.fullY - spec.y) / float(spec.height);
     }
     return im;
 }
 
 // Texel value as OIIO's TextureSystem converts it (texturesys.cpp: uchar2float4, ushort2float4).
-inline float channelValue(const unsigned char* p, OIIO::TypeDesc::BASETYPE type) {
+inline float channelValue(const unsigned char* p, PixelType type) {
     switch (type) {
-        case OIIO::TypeDesc::UINT8: return float(*p) * (1.0f / 255.0f);
-        case OIIO::TypeDesc::UINT16: {
+        case PixelType::UInt8: return float(*p) * (1.0f / 255.0f);
+        case PixelType::UInt16: {
             uint16_t v;
             std::memcpy(&v, p, 2);
             return float(v) * (1.0f / 65535.0f);
         }
-        case OIIO::TypeDesc::HALF: {
-            half v;
+        case PixelType::Half: {
+            Imath::half v;
             std::memcpy(&v, p, 2);
             return float(v);
         }
@@ -167,20 +158,43 @@ inline float channelValue(const unsigned char* p, OIIO::TypeDesc::BASETYPE type)
     }
 }
 
+// OpenImageIO 2.4's wrap functions (imageio.h: wrap_clamp, wrap_periodic, wrap_mirror), which
+// put a texel coordinate into [origin, origin + width). They are not inline in OIIO's headers,
+// and the library links no OIIO (util/image_codec.h), so they are written here; texture_test's
+// TextureLookup tests hold every lookup to OIIO's TextureSystem, bit for bit.
+inline void wrapClamp(int& coord, int origin, int width) {
+    if (coord < origin) coord = origin;
+    else if (coord >= origin + width) coord = origin + width - 1;
+}
+inline void wrapPeriodic(int& coord, int origin, int width) {
+    coord -= origin;
+    coord %= width;
+    if (coord < 0) coord += width;
+    coord += origin;
+}
+inline void wrapMirror(int& coord, int origin, int width) {
+    coord -= origin;
+    if (coord < 0) coord = -coord - 1;
+    const int iter = coord / width;  // which repetition of the pattern; odd ones are flipped
+    coord -= iter * width;
+    if (iter & 1) coord = width - 1 - coord;
+    coord += origin;
+}
+
 // Texel coordinate along one axis as OIIO 2.4's TextureSystem finds it for closest filtering
-// without MIP levels (texturesys.cpp sample_closest, texture_pvt.h st_to_texel), wrapped into the
-// data window [origin, origin + size) with OIIO's own wrap functions. Coordinates beyond +-1e9
-// texels (which OIIO would overflow an int with) are clamped there first.
+// without MIP levels (texturesys.cpp sample_closest, texture_pvt.h st_to_texel: fmath.h's
+// floorfrac, then the wrap), in the data window [origin, origin + size). Coordinates beyond
+// +-1e9 texels (which OIIO would overflow an int with) are clamped there first.
 inline int texelIndex(float s, int origin, int size, TextureRef::Wrap wrap) {
     float f = s * float(size) + float(origin) - 0.5f;
     if (!(std::abs(f) < 1e9f)) f = std::isnan(f) ? 0.f : std::copysign(1e9f, f);
-    int i = 0;
-    const float frac = OIIO::floorfrac(f, &i);
-    if (frac > 0.5f) ++i;
+    const float whole = std::floor(f);
+    int i = int(whole);
+    if (f - whole > 0.5f) ++i;
     switch (wrap) {
-        case TextureRef::Wrap::Clamp: OIIO::wrap_clamp(i, origin, size); break;
-        case TextureRef::Wrap::Mirror: OIIO::wrap_mirror(i, origin, size); break;
-        default: OIIO::wrap_periodic(i, origin, size); break;
+        case TextureRef::Wrap::Clamp: wrapClamp(i, origin, size); break;
+        case TextureRef::Wrap::Mirror: wrapMirror(i, origin, size); break;
+        default: wrapPeriodic(i, origin, size); break;
     }
     return i;
 }
@@ -211,7 +225,7 @@ namespace texture_detail {
 // A decoded image.
 struct TextureEntry {
     std::vector<unsigned char> pixels;  // rows top to bottom, keptChannels per pixel
-    OIIO::TypeDesc::BASETYPE type = OIIO::TypeDesc::UINT8;
+    PixelType type = PixelType::UInt8;
     size_t channelBytes = 1;
     int channels = 3;  // kept: 3, or 1 for grey
     int width = 0, height = 0, x = 0, y = 0;
@@ -241,10 +255,10 @@ namespace {
 // Decodes @p im into @p e and checks its texels (finite, >= 0), with their mean and maximum.
 void decode(OpenImage& im, const Material& m, TextureEntry& e) {
     const TextureHeader& h = im.header;
-    const OIIO::TypeDesc type = keptType(im.in->spec());
+    const PixelType type = keptType(im.in->info());
     e.file = h.file;
-    e.type = OIIO::TypeDesc::BASETYPE(type.basetype);
-    e.channelBytes = type.size();
+    e.type = type;
+    e.channelBytes = pixelTypeBytes(type);
     e.channels = h.keptChannels;
     e.width = h.width;
     e.height = h.height;
@@ -257,9 +271,9 @@ void decode(OpenImage& im, const Material& m, TextureEntry& e) {
     e.tscale = im.tscale;
     e.toffset = im.toffset;
     e.pixels.resize(size_t(h.keptBytes()));
-    if (!im.in->read_image(0, 0, 0, e.channels, type, e.pixels.data()))
-        throw InputError(where(m) + "cannot read the pixels: " + oiioError(im.in->geterror()));
-    im.in->close();
+    if (!im.in->read(e.channels, type, e.pixels.data()))
+        throw InputError(where(m) + "cannot read the pixels: " + oiioError(im.in->error()));
+    im.in.reset();
     // Every texel once: the mean (every pixel weighs the same), the maximum, and the check.
     const size_t pixel = e.channelBytes * size_t(e.channels);
     glm::dvec3 sum(0.0);
@@ -300,7 +314,6 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
         byFile.emplace(m.albedoTexture.file, int(images.size()));
         images.push_back(openImage(m));
         images.back().in.reset();  // one open file at a time, however many textures
-        images.back().proxy.reset();
         firstMaterial.push_back(mi);
     }
     if (beforeDecoding) {

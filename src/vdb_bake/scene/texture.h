@@ -1,5 +1,5 @@
-// Base-colour textures: the albedo at a surface point of a textured material, read through
-// OpenImageIO's TextureSystem.
+// Base-colour textures: the albedo at a surface point of a textured material, the images read
+// through OpenImageIO (util/image_codec.h).
 //
 // Part of the scene stage; used where the albedo of a hit is needed (photon bounces, the
 // renderer's primary and gather hits, path bounces, the display grids' albedo). The cache stays

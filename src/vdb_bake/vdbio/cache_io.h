@@ -33,6 +33,7 @@
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/display_grids.h"
 #include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/constants.h"
 #include "vdb_bake/util/interrupt.h"
 
 namespace vdb_bake {
@@ -40,9 +41,6 @@ namespace vdb_bake {
 /// Version of the grid layout written (metadata `cache_format`): 1 (files without the key) had
 /// an int32 `cluster_count`; 2 stores it as float. loadCache reads both.
 inline constexpr int kCacheFormat = 2;
-
-/// Largest finite half-float value; a grid stored as half must stay below it.
-inline constexpr float kHalfMax = 65504.f;
 
 struct CacheWriteOptions {
     GridStyle gridStyle = GridStyle::Blender;  ///< name of the colour grid
