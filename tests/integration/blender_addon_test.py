@@ -26,8 +26,18 @@ The transform is checked exactly before that (object matrix against the scene's 
 the image comparison alone would not catch a missing half-voxel shift (tried: it moves the worst
 region from 4.2 % to 6.8 %, inside 10 %), while a wrong grid (the albedo `color`, also refused
 by name above), a wrong emission strength (a factor k or density_value) or a wrong axis fails it.
+
+Around that, what the operators refuse, each with its one-line message (issue #28's sweeps):
+bake settings (bake file, Extra arguments such as --help, the Python module folder), a process
+that exits 0 without writing the bake (the last bake and its scene export stay as they were, a
+folder the bake made goes), and imports of metadata of the wrong type or out of Blender's float
+range, unlit caches and caches vdb_bake's own check refuses (through the executable and the module).
 """
+import ctypes
+import importlib.machinery
 import math
+import struct
+import tempfile
 import time
 import os
 import subprocess
@@ -177,7 +187,8 @@ settings.extra_args = ""
 
 
 def refused(message):
-    """The bake's one-line report (bpy raises it as "Error: ..." in background mode), no file."""
+    """The bake's one-line report (bpy raises it as "Error: ..." in background mode), no file,
+    and the panel's status says it (it kept the last bake's status when refused up front)."""
     before = sorted(os.listdir(work))
     try:
         bpy.ops.vdb_bake.bake()
@@ -186,6 +197,7 @@ def refused(message):
         lines = [l for l in str(e).strip().splitlines() if l.strip()]
         check(len(lines) == 1 and lines[0] == "Error: " + message, str(e))
     check(sorted(os.listdir(work)) == before, f"a refusal left {set(os.listdir(work)) - set(before)}")
+    check(settings.status in ("refused: " + message, "failed: " + message), f"panel status {settings.status!r}")
 
 
 # Refused before anything is exported, one line each (the export stayed behind, a folder under a
@@ -209,6 +221,68 @@ refused(f"{os.path.join(work, 'mine_scene.glb')}: exists and is not the scene ex
 check(open(os.path.join(work, "mine_scene.glb")).read() == "the user's own file", "the user's file was replaced")
 os.remove(os.path.join(work, "afile"))
 os.remove(os.path.join(work, "mine_scene.glb"))
+settings.output = os.path.join(work, "bake.vdb")
+
+# Extra arguments with which vdb_bake prints and exits 0 without baking (issue #28's sweep 18:
+# `--help` reported "baked bake.vdb" over the last bake's file), and what shlex cannot split.
+for args, message in [
+        ("--help", "Extra arguments: --help makes vdb_bake print its help and exit without baking "
+                   "(the options: `vdb_bake bake --help`)"),
+        ("--seed 2 -h", "Extra arguments: -h makes vdb_bake print its help and exit without baking "
+                        "(the options: `vdb_bake bake --help`)"),
+        ("--version", "Extra arguments: --version is not a bake option (`vdb_bake --version` prints "
+                      "the version and exits)"),
+        ("--stats 'a b.json", "Extra arguments: no closing quotation in: --stats 'a b.json")]:
+    settings.extra_args = args
+    refused(message)
+settings.extra_args = ""
+# The Python module folder is not ignored when it is wrong (the bake ran the executable instead).
+prefs.use_module = True
+with open(os.path.join(work, "afile"), "w") as f:
+    f.write("x")
+for folder, message in [
+        (os.path.join(work, "no_such_folder"), f"Python module folder: {os.path.join(work, 'no_such_folder')} does not exist"),
+        (os.path.join(work, "afile"), f"Python module folder: {os.path.join(work, 'afile')} is a file, not a folder"),
+        (here, f"Python module folder: {here} has no vdb_bake module for Blender's Python "
+               f"{sys.version_info[0]}.{sys.version_info[1]} (vdb_bake{importlib.machinery.EXTENSION_SUFFIXES[0]}; "
+               "BUILD/python of a vdb_bake build)")]:
+    prefs.module_dir = folder
+    refused(message)
+prefs.module_dir = ""
+os.remove(os.path.join(work, "afile"))
+check("vdb_bake" not in sys.modules, "a refused module folder was imported")
+
+# An executable that exits 0 without writing the bake is a failure, not "baked": here /bin/true
+# and a script that logs its arguments; the folders the bake made for a new bake file go too.
+fakes = os.path.join(work, "fakes")  # outside the listings refused() compares
+os.makedirs(fakes)
+
+
+def fake_executable(name, body):
+    path = os.path.join(fakes, name)
+    with open(path, "w") as f:
+        f.write("#!/bin/sh\n" + body + "\n")
+    os.chmod(path, 0o755)
+    return path
+
+
+prefs.executable = fake_executable("args", f'printf "%s\\n" "$@" > "{fakes}/args.txt"')
+settings.output = os.path.join(work, "new_folder", "sub", "fresh.vdb")
+settings.extra_args = "--stats 'a b.json'"  # split as a shell does: one argument "a b.json"
+refused(f"vdb_bake exited without writing {settings.output}")
+check(open(os.path.join(fakes, "args.txt")).read().splitlines()[-2:] == ["--stats", "a b.json"],
+      open(os.path.join(fakes, "args.txt")).read())
+settings.extra_args = ""
+prefs.executable = "/bin/true"
+refused(f"vdb_bake exited without writing {settings.output}")
+# Cancelled (Esc: the modal operator's cancel, then discard): no export, no new folder left.
+prefs.executable = fake_executable("sleeper", "exec sleep 60")
+job = vdb_bake_addon._BakeJob(bpy.context)
+check(os.path.isfile(job.scene_file), "the bake job did not export the scene")
+job.process.cancel()
+job.discard()
+check(not os.path.exists(os.path.join(work, "new_folder")), "a cancelled bake left the folder it made")
+prefs.executable = vdb_bake
 settings.output = os.path.join(work, "bake.vdb")
 # INVOKE_DEFAULT is what the panel's button runs; in background mode (no window, so no timer
 # events for the modal path) invoke runs execute, the synchronous path.
@@ -250,6 +324,17 @@ settings.extra_args = ""
 check(sorted(os.listdir(work)) == listing, f"a failed re-bake changed {set(os.listdir(work)) ^ set(listing)}")
 for name, data in before.items():
     check(read_bytes(os.path.join(work, name)) == data, f"a failed re-bake changed {name}")
+# Nor does a re-bake whose process exits 0 without writing the bake (sweep 18: "baked", the old
+# .vdb kept and the scene export replaced by the new scene's), or one refused up front.
+prefs.executable = "/bin/true"
+refused(f"vdb_bake exited without writing {settings.output}")
+prefs.executable = vdb_bake
+settings.extra_args = "--help"
+refused("Extra arguments: --help makes vdb_bake print its help and exit without baking "
+        "(the options: `vdb_bake bake --help`)")
+settings.extra_args = ""
+for name, data in before.items():
+    check(read_bytes(os.path.join(work, name)) == data, f"a re-bake that wrote nothing changed {name}")
 bpy.data.objects.remove(bpy.context.active_object)
 
 # --- operator 2: import only (a bake made elsewhere) --------------------------------------------
@@ -290,6 +375,224 @@ pv = next(n for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeVolumePrin
 attr = next(n for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeAttribute")
 check(attr.attribute_name == "emission", attr.attribute_name)
 check(abs(pv.inputs["Emission Strength"].default_value - 2.0 * meta["density_value"]) < 1e-4, "strength")
+
+# --- what the import refuses: one line naming the file and the key, no volume left -------------
+def import_refused(path, message):
+    volumes, objects = len(bpy.data.volumes), len(scene.objects)
+    try:
+        bpy.ops.vdb_bake.import_bake(filepath=path)
+        check(False, f"imported, not refused: {message}")
+    except RuntimeError as e:
+        lines = [l for l in str(e).strip().splitlines() if l.strip()]
+        check(len(lines) == 1 and lines[0] == "Error: " + message, str(e))
+    check(len(bpy.data.volumes) == volumes and len(scene.objects) == objects, "a refused import left a volume")
+
+
+def metadata_entries(data):
+    """The file metadata of a .vdb (vdb_meta.py's layout): [(name, type, raw)], and its end."""
+    o = 12 + 8 + 1 + 36
+    (count,) = struct.unpack_from("<i", data, o)
+    o += 4
+    entries = []
+    for _ in range(count):
+        fields = []
+        for _ in range(3):
+            (n,) = struct.unpack_from("<I", data, o)
+            fields.append(data[o + 4:o + 4 + n])
+            o += 4 + n
+        entries.append([fields[0].decode(), fields[1].decode(), fields[2]])
+    return entries, o
+
+
+def with_metadata(name, **changes):
+    """A copy of the bake with file metadata changed (key=(type, raw bytes), or None: removed).
+    The grid descriptors after the metadata hold absolute offsets: command_line is shortened or
+    padded so that the metadata keeps its size."""
+    data = read_bytes(settings.output)
+    entries, end = metadata_entries(data)
+    out = [[n, *changes[n]] if n in changes else [n, t, r] for n, t, r in entries if changes.get(n, 1) is not None]
+    out += [[n, *c] for n, c in changes.items() if c is not None and n not in {e[0] for e in entries}]
+    size = 4 + sum(12 + len(n.encode()) + len(t.encode()) + len(r) for n, t, r in out)
+    delta = size - (end - 57)
+    line = next(e for e in out if e[0] == "command_line")
+    check(len(line[2]) > delta, "command_line too short to keep the layout")
+    line[2] = line[2][:len(line[2]) - delta] if delta > 0 else line[2] + b" " * -delta
+    meta_bytes = struct.pack("<i", len(out)) + b"".join(
+        struct.pack("<I", len(n)) + n.encode() + struct.pack("<I", len(t)) + t.encode() + struct.pack("<I", len(r)) + r
+        for n, t, r in out)
+    path = os.path.join(work, name)
+    with open(path, "wb") as f:
+        f.write(data[:57] + meta_bytes + data[end:])
+    check(len(read_bytes(path)) == len(data), "the layout moved")
+    return path
+
+
+def as_double(v):
+    return ("double", struct.pack("<d", v))
+
+
+def as_float(v):
+    return ("float", struct.pack("<f", v))
+
+
+def as_string(v):
+    return ("string", v.encode())
+
+
+def float32(v):
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
+# Metadata of the wrong type (sweep 18: a Python traceback from float()).
+for key, value, kind in [("voxel_size", as_string("abc"), "string"),
+                         ("voxel_size", ("vec3d", struct.pack("<3d", 0.1, 0.1, 0.1)), "vec3d"),
+                         ("density_value", as_string("x"), "string"),
+                         ("meters_per_unit", as_string("one"), "string"),
+                         ("photons", as_double(5.0), "double")]:
+    p = with_metadata(f"meta_{key}_{kind}.vdb", **{key: value})
+    import_refused(p, f"{p}: metadata {key} has type {kind}, not "
+                      + ("a whole number" if key == "photons" else "a number"))
+    os.remove(p)
+# Values finite in double but not in Blender's float32, or not positive (sweep 18: NaN, -5 and inf
+# emission strengths, a 1e300 scale imported as inf).
+for key, value, shown, why in [
+        ("density_value", as_float(float("nan")), "nan", "is not a positive finite number"),
+        ("density_value", as_float(-5.0), "-5.0", "is not a positive finite number"),
+        ("density_value", as_float(float("inf")), "inf", "is not a positive finite number"),
+        ("density_value", as_float(0.0), "0.0", "is not a positive finite number"),
+        ("meters_per_unit", as_double(1e300), "1e+300", "is outside Blender's float range (1.2e-38 to 3.4e+38)"),
+        ("meters_per_unit", as_double(1e-300), "1e-300", "is outside Blender's float range (1.2e-38 to 3.4e+38)"),
+        ("voxel_size", as_double(1e300), "1e+300", "is outside Blender's float range (1.2e-38 to 3.4e+38)"),
+        ("voxel_size", as_double(float("inf")), "inf", "is not a positive finite number")]:
+    p = with_metadata(f"meta_{key}_{shown}.vdb", **{key: value})
+    import_refused(p, f"{p}: metadata {key} = {shown} {why}")
+    os.remove(p)
+p = with_metadata("meta_far.vdb", voxel_size=as_double(1e38), meters_per_unit=as_double(10.0))
+import_refused(p, f"{p}: metadata voxel_size = 1e+38 at meters_per_unit 10.0 puts the volume outside "
+                  "Blender's float range")
+os.remove(p)
+p = with_metadata("meta_bright.vdb", density_value=as_float(2e38))
+import_refused(p, f"{p}: metadata density_value = {float32(2e38)} makes the emission strength overflow "
+                  "Blender's float range")
+os.remove(p)
+# An unlit `vdb_bake voxelize` output (photons 0; sweep 18: imported as a black volume) is refused
+# as `vdb_bake render --cache` refuses it, in cache_format 2 and as format 1 (no cache_format, no
+# emission_grid: the radiance in the colour grid).
+unlit = os.path.join(work, "unlit.vdb")
+subprocess.run([vdb_bake, "voxelize", glb, "-o", unlit, "--resolution", "8", "--quiet"], check=True)
+check(read_file_metadata(unlit)["photons"] == 0, "voxelize wrote photons")
+unlit_message = "an unlit cache (voxelized, no photons traced); bake it with `vdb_bake bake`"
+import_refused(unlit, f"{unlit}: {unlit_message}")
+os.remove(unlit)
+p = with_metadata("unlit_format1.vdb", photons=("int64", struct.pack("<q", 0)), cache_format=None,
+                  emission_grid=None)
+check("cache_format" not in read_file_metadata(p), "still cache_format 2")
+import_refused(p, f"{p}: {unlit_message}")
+os.remove(p)
+
+
+# Corrupt caches that vdb_bake refuses are refused with vdb_bake's own line (sweep 18: imported).
+def cli_refusal(path, accepted_ok=False):
+    """The last line `vdb_bake inspect` prints refusing @path (None when it accepts it and
+    @accepted_ok)."""
+    r = subprocess.run([vdb_bake, "inspect", path], capture_output=True, text=True)
+    if r.returncode == 0 and accepted_ok:
+        return None
+    check(r.returncode != 0, f"vdb_bake inspect accepted {path}")
+    return [l for l in r.stderr.splitlines() if l.strip()][-1]
+
+
+def grid_blocks(data):
+    """Grid name -> (its block's first byte, its end), from the grid descriptors."""
+    entries, o = metadata_entries(data)
+    (count,) = struct.unpack_from("<I", data, o)
+    o += 4
+    out = {}
+    for _ in range(count):
+        names = []
+        for _ in range(3):
+            (n,) = struct.unpack_from("<I", data, o)
+            names.append(data[o + 4:o + 4 + n].decode())
+            o += 4 + n
+        grid_pos, block_pos, end_pos = struct.unpack_from("<qqq", data, o)
+        out[names[0]] = (block_pos, end_pos)
+        o = end_pos
+    return out
+
+
+def corrupt(name, grid, back, message_end):
+    """A copy of the bake with one bit flipped `back` bytes before the end of grid's block, the
+    first of those offsets that `vdb_bake inspect` refuses with a line ending in message_end."""
+    data = read_bytes(settings.output)
+    block, end = grid_blocks(data)[grid]
+    path = os.path.join(work, name)
+    for k in back:
+        b = bytearray(data)
+        b[end - k] ^= 0x10
+        with open(path, "wb") as f:
+            f.write(b)
+        line = cli_refusal(path, accepted_ok=True)  # a flipped display-grid value passes
+        if line and line.endswith(message_end):
+            return path, line
+    check(False, f"no flip in the last bytes of grid {grid} gives '{message_end}': {line}")
+
+
+prefs.use_module = False  # vdb_bake's check through the executable: `vdb_bake inspect`
+truncated = os.path.join(work, "truncated.vdb")
+with open(truncated, "wb") as f:
+    f.write(read_bytes(settings.output)[:-10])
+message = cli_refusal(truncated)
+check(message.startswith(f"vdb_bake: error: {truncated}: not a readable VDB file (truncated: ")
+      and message.endswith(f"the file has {os.path.getsize(truncated)} bytes)"), message)
+import_refused(truncated, message)
+flipped, message = corrupt("flipped.vdb", "weight", range(4, 400, 4),
+                           "does not match its checksum (the file is corrupt: a value or its place in the grid "
+                           "changed after it was written)")
+check(message == f"vdb_bake: error: {flipped}: grid 'weight' does not match its checksum (the file is corrupt: "
+                 "a value or its place in the grid changed after it was written)", message)
+import_refused(flipped, message)
+undecodable, message = corrupt("undecodable.vdb", "emission", range(4, 400, 4),
+                               "is corrupt (a compressed block does not decompress)")
+check(message == f"vdb_bake: error: {undecodable}: grid 'emission' is corrupt (a compressed block does not "
+                 "decompress)", message)
+import_refused(undecodable, message)
+
+
+def stdout_of(call):
+    """What @call prints on the process's stdout: Blender prints an operator's reports there in
+    background mode (the C library's stdout, so fd 1 is redirected)."""
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 1)
+        try:
+            result = call()
+        finally:
+            sys.stdout.flush()
+            libc.fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+        tmp.seek(0)
+        return result, tmp.read().decode("utf-8", "replace")
+
+
+# Without vdb_bake (no executable, no module) the import goes on and its report says so.
+prefs.executable = os.path.join(work, "no_such_vdb_bake")
+names = {o.name for o in scene.objects}
+result, out = stdout_of(lambda: bpy.ops.vdb_bake.import_bake(filepath=settings.output))
+check(result == {"FINISHED"}, result)
+warning = [l for l in out.splitlines() if l.startswith("Warning: ")]
+added = [o for o in scene.objects if o.name not in names]
+check(len(added) == 1 and added[0].type == "VOLUME", [o.name for o in added])
+unchecked = added[0]
+check(warning == [f"Warning: imported {unchecked.name} (radiance grid emission) without vdb_bake's check of "
+                  f"{settings.output}: vdb_bake executable not found: set it in the add-on's preferences "
+                  f"({prefs.executable} is not an executable file)"], out)
+bpy.data.objects.remove(unchecked)
+prefs.executable = vdb_bake
+prefs.use_module = True
 
 # --- Cycles frame of the imported bake vs vdb_bake render --mode direct --------------------------
 W = H = 64
@@ -373,7 +676,7 @@ if len(sys.argv) > 3:
     settings.output = os.path.join(work, "bake_module.vdb")
     result = bpy.ops.vdb_bake.bake("INVOKE_DEFAULT")
     check(result == {"FINISHED"}, result)
-    import vdb_bake as module  # noqa: E402  (the add-on put module_dir on sys.path)
+    import vdb_bake as module  # noqa: E402  (the add-on imported it from module_dir)
     check(os.path.dirname(os.path.abspath(module.__file__)) == module_dir, module.__file__)
     check(settings.progress == 1.0 and settings.status.startswith("baked "), (settings.progress, settings.status))
     meta_m = read_file_metadata(settings.output)
@@ -399,5 +702,24 @@ if len(sys.argv) > 3:
         time.sleep(0.05)
     mb.cancel()
     check(mb.returncode == 130 and not os.path.exists(stopped), (mb.returncode, mb.error))
+    # The import's check through the module (no executable here): Cache.load's line as the CLI
+    # prints it; a grid Cache.load does not read (the display grids) is read by Blender at import.
+    import_refused(truncated, cli_refusal(truncated))
+    import_refused(flipped, cli_refusal(flipped))
+    import_refused(undecodable, f"{undecodable}: Blender cannot read grid 'emission' (the file is corrupt)")
+    # Another module folder once one is loaded (sweep 18: the first module was used silently).
+    other = os.path.join(work, "other_module")
+    os.makedirs(other)
+    with open(os.path.join(other, "vdb_bake.py"), "w") as f:
+        f.write("raise ImportError('not to be imported')\n")
+    loaded_from = os.path.realpath(module_dir)
+    prefs.module_dir = other
+    refused(f"Python module folder: the vdb_bake module of {loaded_from} is loaded; restart Blender to use "
+            f"the one in {other}")
+    prefs.module_dir = ""
+    refused(f"Python module folder: cleared, but the vdb_bake module of {loaded_from} is loaded; restart "
+            "Blender to use Blender's module path")
+    prefs.module_dir = module_dir
+    check(sys.modules["vdb_bake"] is module, "the module was replaced")
     print(f"blender add-on through the python module {module.__file__}: the same bake as the CLI's "
           f"({np.count_nonzero(ea.any(axis=1))} lit lookups equal), cancel leaves no file")

@@ -8,8 +8,12 @@ legacy add-on). Set the vdb_bake executable in the add-on's preferences. The pan
 docs/USER_GUIDE.md, "Opening a bake in Blender", explains what they do.
 """
 import importlib
+import importlib.machinery
+import importlib.util
 import os
+import shlex
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -56,7 +60,8 @@ class VDBBAKE_AddonPreferences(bpy.types.AddonPreferences):
     module_dir: StringProperty(
         name="Python module folder", subtype="DIR_PATH", default="",
         description="Folder holding the vdb_bake module (BUILD/python of a vdb_bake build); "
-                    "empty: Blender's own module path")
+                    "empty: Blender's own module path. Once the module is loaded, another folder "
+                    "needs a restart of Blender")
 
     def draw(self, context):
         self.layout.prop(self, "executable")
@@ -76,7 +81,8 @@ class VDBBAKE_Settings(bpy.types.PropertyGroup):
         description="Where the bake is written (// = next to the .blend; a temporary folder "
                     "when the file is unsaved)")
     extra_args: StringProperty(name="Extra arguments", default="",
-                               description="Further vdb_bake bake flags, space-separated")
+                               description="Further vdb_bake bake flags, split as a shell does "
+                                           "(quote a path with spaces)")
     import_path: StringProperty(name="Import", subtype="FILE_PATH", default="",
                                 description="A vdb_bake .vdb to import")
     progress: FloatProperty(name="Progress", default=0.0, min=0.0, max=1.0, subtype="FACTOR")
@@ -94,19 +100,146 @@ def _resolve_executable(context):
     return exe
 
 
-def _import_module(context):
-    """The vdb_bake Python module, or None when it is off or cannot be imported (the CLI is
-    used then)."""
+def _one_line(e):
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+def _module_folder(prefs):
+    """The module folder of the preferences as an absolute path ("" when not set), refused
+    naming the setting when it is not a folder holding a vdb_bake module for this Python (the
+    bake silently ran the executable instead)."""
+    if prefs is None or not prefs.module_dir.strip():
+        return ""
+    folder = os.path.abspath(bpy.path.abspath(prefs.module_dir))
+    if not os.path.exists(folder):
+        raise RuntimeError(f"Python module folder: {folder} does not exist")
+    if not os.path.isdir(folder):
+        raise RuntimeError(f"Python module folder: {folder} is a file, not a folder")
+    spec = importlib.machinery.PathFinder.find_spec("vdb_bake", [folder])
+    if spec is None or spec.loader is None or not spec.origin or not os.path.isfile(spec.origin):
+        raise RuntimeError(f"Python module folder: {folder} has no vdb_bake module for Blender's "
+                           f"Python {sys.version_info[0]}.{sys.version_info[1]} "
+                           f"(vdb_bake{importlib.machinery.EXTENSION_SUFFIXES[0]}; BUILD/python of a "
+                           "vdb_bake build)")
+    return folder
+
+
+def _module_dir_of(module):
+    return os.path.realpath(os.path.dirname(os.path.abspath(getattr(module, "__file__", None) or "")))
+
+
+def _import_module(context, load=True):
+    """The vdb_bake Python module, or None when it is off, or no folder is set and Blender's
+    module path has none (the CLI is used then). A module folder that is not one, or another
+    folder than the one the loaded module came from (a module stays loaded: Python cannot load
+    a second copy of an extension), is refused with a one-line RuntimeError. load=False only
+    checks the setting."""
     prefs = addon_prefs(context)
     if prefs is not None and not prefs.use_module:
         return None
-    folder = bpy.path.abspath(prefs.module_dir) if prefs and prefs.module_dir else ""
-    if folder and os.path.isdir(folder) and folder not in sys.path:
-        sys.path.insert(0, folder)
-    try:
-        return importlib.import_module("vdb_bake")
-    except ImportError:
+    folder = _module_folder(prefs)
+    loaded = sys.modules.get("vdb_bake")
+    if loaded is not None:
+        where = _module_dir_of(loaded)
+        if folder and where != os.path.realpath(folder):
+            raise RuntimeError(f"Python module folder: the vdb_bake module of {where} is loaded; "
+                               f"restart Blender to use the one in {folder}")
+        if not folder and where not in {os.path.realpath(os.path.abspath(p or ".")) for p in sys.path}:
+            raise RuntimeError(f"Python module folder: cleared, but the vdb_bake module of {where} "
+                               "is loaded; restart Blender to use Blender's module path")
+        return loaded
+    if not load:
         return None
+    if not folder:
+        try:
+            return importlib.import_module("vdb_bake")
+        except ImportError:
+            return None
+        except Exception as e:  # noqa: BLE001 -- a module that fails as it loads: one line
+            raise RuntimeError(f"cannot import the vdb_bake Python module: {_one_line(e)}") from None
+    # From that folder only, not whatever `import vdb_bake` finds first on sys.path.
+    spec = importlib.machinery.PathFinder.find_spec("vdb_bake", [folder])
+    module = importlib.util.module_from_spec(spec) if spec else None
+    try:
+        if module is None:
+            raise ImportError("no module")
+        sys.modules["vdb_bake"] = module
+        spec.loader.exec_module(module)
+    except Exception as e:  # noqa: BLE001 -- e.g. built for another Python, a missing library
+        sys.modules.pop("vdb_bake", None)
+        raise RuntimeError(f"Python module folder: cannot import vdb_bake from {folder}: "
+                           f"{_one_line(e)}") from None
+    return module
+
+
+def _extra_args(settings):
+    """Extra arguments split as a shell does; refused (one line) when they do not parse or hold
+    an option with which vdb_bake prints and exits without baking (a "baked" report over the
+    last bake's file)."""
+    text = settings.extra_args
+    try:
+        args = shlex.split(text)
+    except ValueError as e:
+        raise RuntimeError(f"Extra arguments: {_one_line(e).lower()} in: {text.strip()}") from None
+    for a in args:
+        if a in ("-h", "--help") or a.startswith("--help=") or (a.startswith("-h") and a[:2] != "--"):
+            raise RuntimeError(f"Extra arguments: {a} makes vdb_bake print its help and exit "
+                               "without baking (the options: `vdb_bake bake --help`)")
+        if a == "--version" or a.startswith("--version="):
+            raise RuntimeError(f"Extra arguments: {a} is not a bake option (`vdb_bake --version` "
+                               "prints the version and exits)")
+    return args
+
+
+def _file_state(path):
+    """What tells a file rewritten by this bake from the one before it (None: no file)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_mtime_ns, st.st_size)
+
+
+def _module_check(module):
+    def check(path):
+        try:  # the cache's structure, metadata, layer values and their checksums
+            module.Cache.load(path)
+        except module.Error as e:
+            raise BakeImportError(f"vdb_bake: error: {_one_line(e)}") from None
+        except Exception as e:  # noqa: BLE001 -- an internal failure: still one line
+            raise BakeImportError(f"vdb_bake: error: {path}: {_one_line(e)}") from None
+    return check
+
+
+def _inspect_check(exe):
+    def check(path):
+        # `vdb_bake inspect` walks the file's structure and reads every grid (a compressed block
+        # that does not decompress) and, for a cache, loads it (metadata, values, checksums).
+        try:
+            r = subprocess.run([exe, "inspect", path], stdin=subprocess.DEVNULL,
+                               capture_output=True, text=True, errors="replace")
+        except OSError as e:
+            raise BakeImportError(f"cannot run {exe}: {e.strerror or e}") from None
+        if r.returncode != 0:
+            tail = [l for l in r.stderr.splitlines() if l.strip()]
+            raise BakeImportError(tail[-1] if tail else
+                                  f"{exe} inspect {path}: exited with code {r.returncode}")
+    return check
+
+
+def _import_check(context):
+    """(check, warning): vdb_bake's own check of a file to import, through the Python module
+    when the bake would use it, else the executable; without either, no check and why (the
+    operator's report says so)."""
+    module = _import_module(context)
+    if module is not None:
+        return _module_check(module), None
+    try:
+        exe = _resolve_executable(context)
+    except RuntimeError as e:
+        return None, str(e)
+    return _inspect_check(exe), None
 
 
 def _output_path(settings):
@@ -131,7 +264,8 @@ def _exported_by_a_bake(scene_file, output):
 
 def _check_output(output, scene_file):
     """Refuses, before anything is exported, what vdb_bake would refuse after the export (which
-    then stayed behind) and what the export itself would replace: one line naming the file."""
+    then stayed behind) and what the export itself would replace: one line naming the file.
+    Returns the folders it created, deepest first (removed again when the bake fails)."""
     if not output.lower().endswith(".vdb"):
         raise RuntimeError(f"Bake file: {output} must end in .vdb (the bake is an OpenVDB file)")
     if os.path.isdir(output):
@@ -144,10 +278,26 @@ def _check_output(output, scene_file):
     folder = os.path.dirname(output)
     if os.path.exists(folder) and not os.path.isdir(folder):
         raise RuntimeError(f"Bake file: {folder} is a file, not a folder")
+    created = []
+    f = folder
+    while f and not os.path.lexists(f) and os.path.dirname(f) != f:
+        created.append(f)
+        f = os.path.dirname(f)
     try:
         os.makedirs(folder, exist_ok=True)
     except OSError as e:
+        _remove_folders(created)
         raise RuntimeError(f"Bake file: cannot create the folder {folder}: {e.strerror or e}") from e
+    return created
+
+
+def _remove_folders(folders):
+    """Removes the folders a failed bake created (deepest first), when they are still empty."""
+    for f in folders:
+        try:
+            os.rmdir(f)
+        except OSError:  # gone, or something was put there: kept
+            return
 
 
 class _BakeJob:
@@ -155,21 +305,33 @@ class _BakeJob:
 
     def __init__(self, context):
         s = context.scene.vdb_bake
+        extra = _extra_args(s)
         # Extra arguments are CLI flags: only the executable takes them.
-        module = None if s.extra_args.strip() else _import_module(context)
+        module = _import_module(context, load=not extra)
+        if extra:
+            module = None
         exe = None if module else _resolve_executable(context)
         self.output = _output_path(s)
         self.scene_file = os.path.splitext(self.output)[0] + "_scene.glb"
-        _check_output(self.output, self.scene_file)
+        self._previous_scene_file = None
+        self._created_folders = _check_output(self.output, self.scene_file)
+        try:
+            self._start(context, s, module, exe, extra)
+        except BaseException as e:
+            self.discard()
+            if isinstance(e, OSError):  # moving the last export aside: one line, no traceback
+                raise RuntimeError(f"{e.filename or self.scene_file}: {e.strerror or e}") from None
+            raise
+
+    def _start(self, context, s, module, exe, extra):
         # The export is this job's to remove when the bake fails (discard): no file is left. A
         # re-bake's export replaces the last bake's, which is kept aside until the new bake is
         # written and put back when it fails, so the old .vdb keeps the scene it was baked from.
-        self._new_scene_file = not os.path.lexists(self.scene_file)
-        self._previous_scene_file = None
-        if not self._new_scene_file:
+        if os.path.lexists(self.scene_file):
             folder, name = os.path.split(self.scene_file)
-            self._previous_scene_file = os.path.join(folder, f".{name}.previous")
-            os.replace(self.scene_file, self._previous_scene_file)
+            previous = os.path.join(folder, f".{name}.previous")
+            os.replace(self.scene_file, previous)
+            self._previous_scene_file = previous
         # Blender's glTF exporter: Y-up (export_yup, its default), metres, lights included
         # (KHR_lights_punctual) and cameras; emissive materials as emissive factor/strength.
         try:
@@ -179,10 +341,11 @@ class _BakeJob:
         except RuntimeError:
             res = None
         if res != {"FINISHED"} or not os.path.isfile(self.scene_file):
-            self.discard()
             raise RuntimeError(f"glTF export to {self.scene_file} failed")
         prefs = addon_prefs(context)
         threads = prefs.threads if prefs else 0
+        # A run that exits 0 must have (re)written the bake: compared in wrote_output().
+        self._output_before = _file_state(self.output)
         if module:
             self.engine = f"python module {module.__file__}"
             self.process = ModuleBake(module, self.scene_file, self.output, s.resolution,
@@ -190,16 +353,18 @@ class _BakeJob:
         else:
             self.engine = exe
             cmd = bake_command(exe, self.scene_file, self.output, s.resolution, s.photons, s.seed,
-                               threads, s.extra_args.split())
-            try:
-                self.process = BakeProcess(cmd)
-            except RuntimeError:
-                self.discard()
-                raise
+                               threads, extra)
+            self.process = BakeProcess(cmd)
+
+    def wrote_output(self):
+        """True when the bake file is there and is not the one that was there before this run
+        (an executable that exits 0 without baking left the last bake, or nothing)."""
+        state = _file_state(self.output)
+        return state is not None and state != self._output_before and os.path.isfile(self.output)
 
     def discard(self):
-        """Removes the scene export this job made and puts the last bake's back (the bake failed
-        or was cancelled)."""
+        """Removes the scene export this job made and puts the last bake's back, and removes
+        the folders it created (the bake failed or was cancelled)."""
         try:
             os.remove(self.scene_file)
         except FileNotFoundError:
@@ -207,6 +372,8 @@ class _BakeJob:
         if self._previous_scene_file:
             os.replace(self._previous_scene_file, self.scene_file)
             self._previous_scene_file = None
+        _remove_folders(self._created_folders)
+        self._created_folders = []
 
     def commit(self):
         """The bake is written: the last bake's scene export is not needed any more."""
@@ -220,11 +387,14 @@ class _BakeJob:
 
 def _finish(op, context, job):
     s = context.scene.vdb_bake
-    if job.process.returncode != 0:
+    error = job.process.error
+    if job.process.returncode == 0 and not job.wrote_output():
+        error = f"vdb_bake exited without writing {job.output}"
+    if job.process.returncode != 0 or not job.wrote_output():
         job.discard()
-        s.status = f"failed: {job.process.error}"
+        s.status = f"failed: {error}"
         # error is vdb_bake's own line ("vdb_bake: error: ..."): not prefixed twice.
-        op.report({"ERROR"}, job.process.error)
+        op.report({"ERROR"}, error)
         return {"CANCELLED"}
     job.commit()
     try:
@@ -255,6 +425,7 @@ class VDBBAKE_OT_bake(bpy.types.Operator):
         try:
             job = _BakeJob(context)
         except RuntimeError as e:
+            s.progress, s.status = 0.0, f"refused: {e}"
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         wm = context.window_manager
@@ -279,6 +450,8 @@ class VDBBAKE_OT_bake(bpy.types.Operator):
         try:
             self._job = _BakeJob(context)
         except RuntimeError as e:
+            s = context.scene.vdb_bake
+            s.progress, s.status = 0.0, f"refused: {e}"
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         wm = context.window_manager
@@ -337,11 +510,17 @@ class VDBBAKE_OT_import(bpy.types.Operator):
             self.report({"ERROR"}, "no .vdb file given")
             return {"CANCELLED"}
         try:
-            obj = import_bake(context, path, self.meters_per_unit)
-        except BakeImportError as e:
+            check, unchecked = _import_check(context)
+            obj = import_bake(context, path, self.meters_per_unit, check=check)
+        except (BakeImportError, RuntimeError) as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
-        self.report({"INFO"}, f"imported {obj.name} (radiance grid {obj['vdb_bake_radiance_grid']})")
+        done = f"imported {obj.name} (radiance grid {obj['vdb_bake_radiance_grid']})"
+        if unchecked:  # said, not silent: vdb_bake's check of the file did not run
+            self.report({"WARNING"}, f"{done} without vdb_bake's check of "
+                                     f"{os.path.abspath(bpy.path.abspath(path))}: {unchecked}")
+        else:
+            self.report({"INFO"}, done)
         return {"FINISHED"}
 
     def invoke(self, context, event):

@@ -24,8 +24,9 @@ class VdbMetadataError(Exception):
     pass
 
 
-def read_file_metadata(path):
+def read_file_metadata(path, types=None):
     """The file's metadata as a dict (name -> str, bool, float, int, or bytes for other types).
+    With @types (a dict), also each entry's OpenVDB type name ("double", "string", "vec3d", ...).
     Raises VdbMetadataError naming the file when it is not an OpenVDB file of version 222+."""
     with open(path, "rb") as f:
         data = f.read(1 << 20)  # the header and metadata; the cluster_pieces text may be long
@@ -56,5 +57,11 @@ def read_file_metadata(path):
             (n,) = struct.unpack("<I", take(4, "metadata"))
             raw = take(n, f"metadata '{name}'")
             decode = _DECODERS.get(type_name)
-            meta[name] = decode(raw) if decode else raw
+            try:
+                meta[name] = decode(raw) if decode else raw
+            except struct.error:  # a size that is not the type's: a corrupt entry
+                raise VdbMetadataError(f"{path}: metadata '{name}' of type {type_name} holds "
+                                       f"{len(raw)} bytes") from None
+            if types is not None:
+                types[name] = type_name
         return meta

@@ -69,16 +69,64 @@ def make_material(name, grid, density_value, k=DENSITY_SCALE):
     return mat
 
 
-def import_bake(context, path, meters_per_unit=0.0, name=None):
+# Blender stores scales, locations and shader values as float32: a double that is finite in the
+# file can be infinite (or 0) there.
+FLOAT32_MAX = 3.4028234663852886e38
+FLOAT32_MIN = 1.1754943508222875e-38  # the smallest normal float32
+
+
+def _number(path, meta, types, key):
+    """Metadata @key as a float; a string, vector or bool there is refused naming the key (it
+    gave a Python traceback from float())."""
+    value = meta[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        kind = types.get(key) or type(value).__name__
+        raise BakeImportError(f"{path}: metadata {key} has type {kind}, not a number")
+    return float(value)
+
+
+def _positive(path, key, value, label=None):
+    """@value, finite, > 0 and within float32's normal range (Blender's), or BakeImportError
+    naming the file and the key (@label for a value that is not the file's)."""
+    where = label or f"{path}: metadata {key}"
+    if not (math.isfinite(value) and value > 0):  # a corrupt file's NaN scaled the volume to NaN
+        raise BakeImportError(f"{where} = {value} is not a positive finite number")
+    if not FLOAT32_MIN <= value <= FLOAT32_MAX:
+        raise BakeImportError(f"{where} = {value} is outside Blender's float range "
+                              "(1.2e-38 to 3.4e+38)")
+    return value
+
+
+def _photon_count(path, meta, types):
+    """The file's photons (None when it has no such key): 0 is an unlit `vdb_bake voxelize`
+    output, refused as `vdb_bake render --cache` refuses it (it showed a black volume)."""
+    if "photons" not in meta:
+        return None
+    photons = meta["photons"]
+    if isinstance(photons, bool) or not isinstance(photons, int):
+        kind = types.get("photons") or type(photons).__name__
+        raise BakeImportError(f"{path}: metadata photons has type {kind}, not a whole number")
+    if photons < 0:
+        raise BakeImportError(f"{path}: metadata photons = {photons} is not a photon count")
+    if photons == 0:
+        raise BakeImportError(f"{path}: an unlit cache (voxelized, no photons traced); bake it "
+                              "with `vdb_bake bake`")
+    return photons
+
+
+def import_bake(context, path, meters_per_unit=0.0, name=None, check=None):
     """Adds the bake at @path to the active collection; returns the object. meters_per_unit 0:
-    from the file's metadata. Raises BakeImportError with a one-line reason."""
+    from the file's metadata. @check(path), when given, is vdb_bake's own check of the file (run
+    after the metadata checks, before Blender reads a grid); it raises BakeImportError. Raises
+    BakeImportError with a one-line reason."""
     path = os.path.abspath(bpy.path.abspath(path))
     if not os.path.exists(path):
         raise BakeImportError(f"{path}: no such file")
     if not os.path.isfile(path):  # a directory, or a FIFO that would block the read
         raise BakeImportError(f"{path}: not a regular file (a directory, device or FIFO)")
+    types = {}
     try:
-        meta = read_file_metadata(path)
+        meta = read_file_metadata(path, types)
     except (OSError, VdbMetadataError) as e:
         raise BakeImportError(str(e)) from e
     if "vdb_bake_version" not in meta:
@@ -87,12 +135,24 @@ def import_bake(context, path, meters_per_unit=0.0, name=None):
         raise BakeImportError(f"{path}: not an octree bake (a kd-tree photon map or a photon dump?)")
     if not (math.isfinite(meters_per_unit) and meters_per_unit >= 0):  # NaN read as "from the file"
         raise BakeImportError(f"Metres per unit: {meters_per_unit} is no scale (0: from the file's metadata)")
-    mpu = float(meters_per_unit) if meters_per_unit > 0 else float(meta.get("meters_per_unit", 1.0))
-    voxel = float(meta["voxel_size"])
-    density_value = float(meta["density_value"])
-    for key, value in (("meters_per_unit", mpu), ("voxel_size", voxel)):
-        if not (math.isfinite(value) and value > 0):  # a corrupt file's NaN scaled the volume to NaN
-            raise BakeImportError(f"{path}: metadata {key} = {value} is not a positive finite number")
+    _photon_count(path, meta, types)
+    if meters_per_unit > 0:
+        mpu = _positive(path, "meters_per_unit", float(meters_per_unit), label="Metres per unit")
+    elif "meters_per_unit" in meta:
+        mpu = _positive(path, "meters_per_unit", _number(path, meta, types, "meters_per_unit"))
+    else:  # files written before the key: metres
+        mpu = 1.0
+    voxel = _positive(path, "voxel_size", _number(path, meta, types, "voxel_size"))
+    # vdb_bake writes density_value = 3 / voxel_size (float, world units^-1): > 0.
+    density_value = _positive(path, "density_value", _number(path, meta, types, "density_value"))
+    if 0.5 * voxel * mpu > FLOAT32_MAX:
+        raise BakeImportError(f"{path}: metadata voxel_size = {voxel} at meters_per_unit {mpu} puts "
+                              "the volume outside Blender's float range")
+    if DENSITY_SCALE * density_value > FLOAT32_MAX:
+        raise BakeImportError(f"{path}: metadata density_value = {density_value} makes the emission "
+                              "strength overflow Blender's float range")
+    if check is not None:
+        check(path)
 
     name = name or os.path.splitext(os.path.basename(path))[0]
     volume = bpy.data.volumes.new(name)
@@ -104,6 +164,14 @@ def import_bake(context, path, meters_per_unit=0.0, name=None):
     grids = {g.name for g in volume.grids}
     try:
         grid = radiance_grid(meta, grids)
+        if "density" not in grids:
+            raise BakeImportError("no density grid; grids: " + ", ".join(sorted(grids)))
+        # The two grids the material reads, read now: a block that does not decompress is
+        # refused here, not drawn as an empty volume (OpenVDB reads trees only when asked).
+        for g in ("density", grid):
+            if not volume.grids[g].load():
+                raise BakeImportError(f"Blender cannot read grid '{g}' (the file is corrupt)")
+            volume.grids[g].unload()
     except BakeImportError as e:
         bpy.data.volumes.remove(volume)
         raise BakeImportError(f"{path}: {e}") from None
