@@ -570,7 +570,7 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         PointLight l;
         if (k.has("name")) l.name = k.str("name");
         l.position = k.vec("position", l.position);
-        l.power = k.colour("power", l.power);
+        l.power = k.colour("power", l.power, &kPowerRange);
         k.require({"position", "power"});
         k.finish();
         a.pointLights.push_back(l);
@@ -582,7 +582,7 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         if (k.has("name")) l.name = k.str("name");
         l.position = k.vec("position", l.position);
         l.direction = k.vec("direction", l.direction);
-        l.intensity = k.colour("intensity", l.intensity);
+        l.intensity = k.colour("intensity", l.intensity, &kIntensityRange);
         // A JSON scene's cone angles are in [0, 90] degrees, checked in double; here the same
         // range in radians, checked as given (before the rounding to float, which took
         // 90.0000001 degrees as pi/2).
@@ -599,12 +599,12 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         DirectionalLight l;
         if (k.has("name")) l.name = k.str("name");
         l.direction = k.vec("direction", l.direction);
-        l.irradiance = k.colour("irradiance", l.irradiance);
+        l.irradiance = k.colour("irradiance", l.irradiance, &kIrradianceRange);
         k.require({"direction", "irradiance"});
         k.finish();
         a.directionalLights.push_back(l);
     }
-    if (!environment.is_none()) a.environment.radiance = colourArg(environment, "environment");
+    if (!environment.is_none()) a.environment.radiance = colourArg(environment, "environment", &kRadianceRange);
     i = 0;
     for (const py::handle& h : listArg(cameras, "cameras")) {
         Keys k(h, "cameras[" + std::to_string(i) + "]");

@@ -28,11 +28,12 @@ run_asan() {
   export LSAN_OPTIONS="suppressions=$PWD/tests/sanitize/lsan.supp"
   # The flag sweep (FlagSweep.*: ~1,350 CLI runs, several times slower instrumented) runs
   # natively in README command 2 only.
-  # Texture.TruncatedPngIsRefusedAtLoad also: OpenImageIO 2.4's PNG reader leaks its error string
-  # when libpng longjmps out of a truncated file (PNGInput::PngReadCallback -> geterror), and the
-  # fast unwinder stops in libstdc++, so an LSan suppression cannot name it.
+  # Texture.TruncatedPngIsRefusedAtLoad and Texture.ABrokenPngIsOneErrorLine also: OpenImageIO
+  # 2.4's PNG reader leaks its error string when libpng longjmps out of a truncated file
+  # (PNGInput::PngReadCallback -> geterror), and the fast unwinder stops in libstdc++, so an LSan
+  # suppression cannot name it.
   (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy \
-     -E '^(FlagSweep[.]|Texture[.]TruncatedPngIsRefusedAtLoad$)')
+     -E '^(FlagSweep[.]|Texture[.](TruncatedPngIsRefusedAtLoad|ABrokenPngIsOneErrorLine)$)')
 }
 
 run_tsan() {

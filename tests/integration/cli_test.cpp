@@ -232,6 +232,33 @@ TEST(Cli, OpenImageIOIsLoadedOnlyByARunThatWritesAnImage) {
 // inspect holds every grid that carries vdb_bake's checksum to it, the display grids too (no
 // load of the cache reads them; Blender shows them): the add-on checks a file with inspect
 // before it imports it (issue #28's sweep, session 18: flipped bits in 'emission' imported).
+// Without its image module (an installation that lost it; VDB_BAKE_IMAGE_MODULE names where
+// to look instead of the usual places) a run that needs an image stops in one line naming what
+// it tried, before it renders, and writes nothing; a run that needs none is not affected.
+TEST(Cli, AMissingImageModuleIsOneLineAndNothingIsWritten) {
+    test::TempDir dir;
+    const std::string scene = test::cornellScenePath();
+    const std::string render = "render " + scene + " -o " + dir.path("a.png") +
+                               " --mode path --path-depth 2 --width 8 --height 8 --spp 1 --quiet";
+    dir.write("fake.so", "not a shared object");
+    ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("none.so").c_str(), 1);
+    const CmdResult missing = run(render, dir);
+    const CmdResult bake = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet", dir);
+    ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("fake.so").c_str(), 1);
+    const CmdResult fake = run(render, dir);
+    ::unsetenv("VDB_BAKE_IMAGE_MODULE");
+    EXPECT_EQ(missing.code, 1);
+    EXPECT_EQ(missing.err, "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
+                               dir.path("none.so") + ", as VDB_BAKE_IMAGE_MODULE says); reinstall vdb_bake\n");
+    EXPECT_EQ(fake.code, 1);
+    EXPECT_EQ(fake.err.rfind("vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
+                                 dir.path("fake.so") + ", as VDB_BAKE_IMAGE_MODULE says): ", 0), 0u) << fake.err;
+    EXPECT_EQ(std::count(fake.err.begin(), fake.err.end(), '\n'), 1) << fake.err;
+    EXPECT_FALSE(test::fileExists(dir.path("a.png")));
+    EXPECT_EQ(bake.code, 0) << bake.err;  // no image, no module needed
+    EXPECT_TRUE(test::fileExists(dir.path("b.vdb")));
+}
+
 TEST(Cli, InspectRefusesADisplayGridThatDoesNotMatchItsChecksum) {
     test::TempDir dir;
     ASSERT_EQ(run("bake " + test::cornellScenePath() + " -o " + dir.path("b.vdb") +

@@ -74,10 +74,10 @@ TEST(Limits, PointLightsBeyondTheCoordinateLimitOrFloatPower) {
                   "@s.json: point_lights[0].position: must be within 1e11 world units",
                   {{"s.json", scene(R"(, "point_lights": [{"position": [0, 2e11, 0], "power": 1}])")}});
     expectRefused("bake @s.json -o @out.vdb --resolution 16", 1,
-                  "@s.json: point_lights[0].power: must be at most 1e+30 W",
+                  "@s.json: point_lights[0].power: must be a power in [0, 1e+30] W",
                   {{"s.json", scene(R"(, "point_lights": [{"position": [0, 1, 0], "power": [1e300, 1, 1]}])")}});
     expectRefused("bake @s.json -o @out.vdb --resolution 16", 1,
-                  "@s.json: point_lights[0].power: must be at most 1e+30 W",
+                  "@s.json: point_lights[0].power: must be a power in [0, 1e+30] W",
                   {{"s.json", scene(R"(, "point_lights": [{"position": [0, 1, 0], "power": 3e38}])")}});
 }
 

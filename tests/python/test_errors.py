@@ -156,6 +156,43 @@ def test_python_and_json_materials_take_the_same_values(tmp_path, key, value, ac
         vdb_bake.Scene.load(path)
 
 
+# Session 18: a light's amount is checked as given on both ways in, with one text per kind
+# (scene/material_ranges.h): a point light of 1e300 W was "power inf" in Python.
+LIGHTS = {
+    "point_lights": ({"position": [0, 0, 1]}, "power", "a power in [0, 1e+30] W"),
+    "spot_lights": ({"position": [0, 0, 1], "direction": [0, 0, -1]}, "intensity",
+                    "an intensity in [0, 1e+30] W/sr"),
+    "directional_lights": ({"direction": [0, 0, -1]}, "irradiance", "an irradiance in [0, 1e+30] W/m^2"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(LIGHTS))
+@pytest.mark.parametrize("value,accepted", [(1e300, False), (-1e-300, False), (1.0000001e30, False),
+                                            (1e30, True), (0.0, True)])
+def test_python_and_json_lights_take_the_same_amounts(tmp_path, kind, value, accepted):
+    v = np.float32([[0, 0, 0], [1e-3, 0, 0], [0, 1e-3, 0]])
+    t = np.uint32([[0, 1, 2]])
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nf 1 2 3\n")
+    light, key, text = LIGHTS[kind]
+    light = {**light, key: [0.0, value, 0.0]}
+    (tmp_path / "s.json").write_text(json.dumps({"meshes": [{"file": "t.obj"}], kind: [light]}))
+    python_light = {**light, "inner_angle": 0.0, "outer_angle": 0.5} if kind == "spot_lights" else light
+    if accepted:
+        for load in (lambda: vdb_bake.Scene.from_arrays(v, t, **{kind: [python_light]}),
+                     lambda: vdb_bake.Scene.load(str(tmp_path / "s.json"))):
+            try:
+                load()
+            except vdb_bake.Error as e:  # only the scene's total power may refuse it, not the range
+                assert "must be " + text not in str(e), str(e)
+        return
+    with pytest.raises(vdb_bake.UsageError) as e:
+        vdb_bake.Scene.from_arrays(v, t, **{kind: [python_light]})
+    assert str(e.value).startswith(f"{kind}[0].{key}[1]: must be {text}, got "), str(e.value)
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.Scene.load(str(tmp_path / "s.json"))
+    assert str(e.value) == f"{tmp_path / 's.json'}: {kind}[0].{key}: must be {text}", str(e.value)
+
+
 def test_materials_with_lobes_the_bake_does_not_use_yet_are_said(tmp_path):
     # Issue #29 in progress: read and checked, not yet scattered by; a warning says so.
     (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")

@@ -257,7 +257,7 @@ TEST(LightImport, JsonLightErrors) {
     EXPECT_EQ(err(R"("spot_lights": [{"position": [0, 0, 1], "direction": [0, 0, 0], "intensity": 1}])"),
               p + ": spot_lights[0].direction: must be a non-zero vector");
     EXPECT_EQ(err(R"("spot_lights": [{"position": [0, 0, 1], "direction": [0, 0, -1], "intensity": -1}])"),
-              p + ": spot_lights[0].intensity: must be >= 0");
+              p + ": spot_lights[0].intensity: must be an intensity in [0, 1e+30] W/sr");
     EXPECT_EQ(err(R"("spot_lights": [{"position": [0, 0, 1], "direction": [0, 0, -1], "intensity": 1, "outer_angle_deg": 100}])"),
               p + ": spot_lights[0].outer_angle_deg: must be in [0, 90] degrees");
     EXPECT_EQ(err(R"("spot_lights": [{"position": [0, 0, 1], "direction": [0, 0, -1], "intensity": 1, "inner_angle_deg": 50}])"),
@@ -267,8 +267,8 @@ TEST(LightImport, JsonLightErrors) {
     EXPECT_EQ(err(R"("directional_lights": [{"direction": [0, -1, 0]}])"),
               p + ": directional_lights[0]: needs 'direction' and 'irradiance'");
     EXPECT_EQ(err(R"("directional_lights": [{"direction": [0, -1, 0], "irradiance": 2e30}])"),
-              p + ": directional_lights[0].irradiance: must be at most 1e+30 W/m^2");
-    EXPECT_EQ(err(R"("environment": {"radiance": [1, -1, 1]})"), p + ": environment.radiance: must be >= 0");
+              p + ": directional_lights[0].irradiance: must be an irradiance in [0, 1e+30] W/m^2");
+    EXPECT_EQ(err(R"("environment": {"radiance": [1, -1, 1]})"), p + ": environment.radiance: must be a radiance in [0, 1e+30] W/(sr m^2)");
     EXPECT_EQ(err(R"("environment": {"colour": 1})"), p + ": environment: unknown key 'colour'");
     EXPECT_EQ(err(R"("environment": 1)"), p + ": environment: expected an object");
 }

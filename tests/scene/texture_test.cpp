@@ -293,12 +293,18 @@ TEST(Texture, CorruptImageIsNamed) {
     EXPECT_NE(msg.find("cannot read"), std::string::npos) << msg;
 }
 
-TEST(Texture, TruncatedPngIsRefusedAtLoad) {
-    TempDir dir;
+// The bytes of a 64x64 PNG of noise (which compresses badly, so its data is long), written as
+// full.png in @p dir.
+std::string noisePngBytes(const TempDir& dir) {
     std::vector<unsigned char> noise(64 * 64 * 3);
     for (size_t i = 0; i < noise.size(); ++i) noise[i] = static_cast<unsigned char>((i * 2654435761u) >> 13);
     writePng(dir.path("full.png"), 64, 64, noise);
-    const std::string bytes = readBytes(dir.path("full.png"));
+    return readBytes(dir.path("full.png"));
+}
+
+TEST(Texture, TruncatedPngIsRefusedAtLoad) {
+    TempDir dir;
+    const std::string bytes = noisePngBytes(dir);
     dir.write("cut.png", bytes.substr(0, bytes.size() / 2));
     const std::string msg = loadError(writeQuadObj(dir, "cut.png"));
     EXPECT_NE(msg.find("cut.png"), std::string::npos) << msg;
@@ -311,10 +317,7 @@ TEST(Texture, TruncatedPngIsRefusedAtLoad) {
 // folds libpng's line into the one error (util/image_codec_oiio.cpp).
 TEST(Texture, ABrokenPngIsOneErrorLine) {
     TempDir dir;
-    std::vector<unsigned char> noise(64 * 64 * 3);
-    for (size_t i = 0; i < noise.size(); ++i) noise[i] = static_cast<unsigned char>((i * 2654435761u) >> 13);
-    writePng(dir.path("full.png"), 64, 64, noise);
-    const std::string bytes = readBytes(dir.path("full.png"));
+    const std::string bytes = noisePngBytes(dir);
     for (const size_t cut : {size_t(45), size_t(200), bytes.size() / 2}) {
         dir.write("cut.png", bytes.substr(0, cut));
         writeQuadObj(dir, "cut.png");

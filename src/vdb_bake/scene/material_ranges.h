@@ -1,6 +1,6 @@
-// The ranges of a material's values: the one rule that a JSON scene's material overrides,
-// Python's Scene.from_arrays and validateMaterial (scene/import.h) apply, so that the same values
-// are accepted on every way in.
+// The ranges of a material's and a light's values: the one rule that a JSON scene's material
+// overrides and lights, Python's Scene.from_arrays and validateMaterial (scene/import.h) apply,
+// so that the same values are accepted on every way in.
 #pragma once
 
 #include <array>
@@ -21,6 +21,12 @@ struct ValueRange {
 /// Per channel.
 inline constexpr ValueRange kAlbedoRange{0, 1, "in [0, 1]"};
 inline constexpr ValueRange kEmissionRange{0, kMaxEmission, "a radiance in [0, 1e+30] W/(sr m^2)"};
+/// A light's amount, per channel (a JSON scene's lights, Scene.from_arrays'). Checked as given:
+/// a point light of 1e300 W is refused as 1e300, not as the "power inf" it rounds to.
+inline constexpr ValueRange kPowerRange{0, kMaxTotalPower, "a power in [0, 1e+30] W"};
+inline constexpr ValueRange kIntensityRange{0, kMaxIntensity, "an intensity in [0, 1e+30] W/sr"};
+inline constexpr ValueRange kIrradianceRange{0, kMaxIrradiance, "an irradiance in [0, 1e+30] W/m^2"};
+inline constexpr ValueRange kRadianceRange{0, kMaxRadiance, "a radiance in [0, 1e+30] W/(sr m^2)"};
 /// One of a material's surface-model parameters (scene/scene.h's Material), by the name JSON scenes,
 /// Python and messages give it.
 struct MaterialParameter {

@@ -195,11 +195,11 @@ glm::vec3 direction(const Ctx& c, const json& j, const std::string& where) {
 }
 
 /// A non-negative colour (one number or three) at most @p limit, @p unit for the message.
-glm::vec3 amount(const Ctx& c, const json& j, const std::string& where, double limit, const char* unit) {
+// A light's amount in @p range (scene/material_ranges.h: Python checks the same), as given.
+glm::vec3 amount(const Ctx& c, const json& j, const std::string& where, const ValueRange& range) {
     const glm::dvec3 v = c.colour(j, where);
     for (int k = 0; k < 3; ++k)
-        if (v[k] < 0) c.fail(where, "must be >= 0");
-        else if (v[k] > limit) c.fail(where, std::string("must be at most 1e+30 ") + unit);
+        if (!range.admits(v[k])) c.fail(where, std::string("must be ") + range.text);
     return glm::vec3(v);
 }
 
@@ -225,7 +225,7 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             l.name = lightName(c, j, where);
             l.position = position(c, j["position"], where + ".position");
             l.direction = direction(c, j["direction"], where + ".direction");
-            l.intensity = amount(c, j["intensity"], where + ".intensity", kMaxIntensity, "W/sr");
+            l.intensity = amount(c, j["intensity"], where + ".intensity", kIntensityRange);
             // glTF's defaults: inner 0, outer pi/4.
             double inner = 0.0, outer = 45.0;
             if (j.contains("outer_angle_deg")) outer = angleDeg(c, j["outer_angle_deg"], where + ".outer_angle_deg");
@@ -251,7 +251,7 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             DirectionalLight l;
             l.name = lightName(c, j, where);
             l.direction = direction(c, j["direction"], where + ".direction");
-            l.irradiance = amount(c, j["irradiance"], where + ".irradiance", kMaxIrradiance, "W/m^2");
+            l.irradiance = amount(c, j["irradiance"], where + ".irradiance", kIrradianceRange);
             scene.directionalLights.push_back(l);
         }
     }
@@ -260,7 +260,7 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
         c.allowOnly(j, "environment", {"radiance"});
         if (!j.contains("radiance")) c.fail("environment", "needs 'radiance'");
         scene.environment.radiance =
-            amount(c, j["radiance"], "environment.radiance", kMaxRadiance, "W/(sr m^2)");
+            amount(c, j["radiance"], "environment.radiance", kRadianceRange);
     }
 }
 
@@ -345,11 +345,7 @@ Scene loadSceneJson(const std::string& path) {
                     c.fail(where + ".position", std::string("must be within ") + kMaxWorldCoordinateText +
                                                     " world units");
             l.position = glm::vec3(pos);
-            glm::dvec3 p = c.colour(lights[i]["power"], where + ".power");
-            for (int k = 0; k < 3; ++k)
-                if (p[k] < 0) c.fail(where + ".power", "must be >= 0");
-                else if (p[k] > kMaxTotalPower) c.fail(where + ".power", "must be at most 1e+30 W");
-            l.power = glm::vec3(p);
+            l.power = amount(c, lights[i]["power"], where + ".power", kPowerRange);
             l.name = lightName(c, lights[i], where);
             scene.pointLights.push_back(l);
         }

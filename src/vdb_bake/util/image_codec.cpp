@@ -8,11 +8,14 @@
 // 2. by its name through the dynamic linker: a program that links the installed static library
 //    has <prefix>/<libdir>/vdb_bake in its run path (cmake/vdb_bake-config.cmake.in);
 // 3. in the build tree, VDB_BAKE_IMAGE_MODULE_BUILD (the CLI, tests and Python module built here).
+// The environment variable VDB_BAKE_IMAGE_MODULE, when set, is the only place looked at (a
+// package that puts the module elsewhere; the tests of a missing module).
 #include "vdb_bake/util/image_codec.h"
 
 #include <dlfcn.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <string>
@@ -57,12 +60,17 @@ std::string gFailure;
 void load() {
     std::vector<std::string> tried;
     std::vector<std::string> candidates;
-    const std::filesystem::path dir = thisObject().parent_path();
-    if (!dir.empty())
-        for (const char* rel : {VDB_BAKE_IMAGE_MODULE_FROM_BIN, VDB_BAKE_IMAGE_MODULE_FROM_PYTHON})
-            candidates.push_back((dir / rel / kModuleName).lexically_normal().string());
-    candidates.push_back(kModuleName);
-    candidates.push_back(VDB_BAKE_IMAGE_MODULE_BUILD);
+    const char* given = std::getenv("VDB_BAKE_IMAGE_MODULE");
+    if (given && given[0]) {
+        candidates.push_back(given);
+    } else {
+        const std::filesystem::path dir = thisObject().parent_path();
+        if (!dir.empty())
+            for (const char* rel : {VDB_BAKE_IMAGE_MODULE_FROM_BIN, VDB_BAKE_IMAGE_MODULE_FROM_PYTHON})
+                candidates.push_back((dir / rel / kModuleName).lexically_normal().string());
+        candidates.push_back(kModuleName);
+        candidates.push_back(VDB_BAKE_IMAGE_MODULE_BUILD);
+    }
     std::string why;
     for (const std::string& c : candidates) {
         std::error_code ec;
@@ -95,7 +103,8 @@ void load() {
     std::string list;
     for (const std::string& t : tried) list += (list.empty() ? "" : ", ") + t;
     gFailure = std::string("image support is missing: cannot load ") + kModuleName + " (tried " + list +
-               ")" + (why.empty() ? "" : ": " + why) + "; reinstall vdb_bake";
+               (given && given[0] ? ", as VDB_BAKE_IMAGE_MODULE says" : "") + ")" +
+               (why.empty() ? "" : ": " + why) + "; reinstall vdb_bake";
 }
 
 }  // namespace
