@@ -1101,6 +1101,9 @@ PYBIND11_MODULE(vdb_bake, m) {
             }
             const int threads = intArg(threadsObject, "threads");
             const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
+            // numpy before the job: the image is returned as an array, and numpy imported then,
+            // after the memory check, put ~20 MiB past a memory_limit (issue #28's sweep).
+            py::module_::import("numpy");
             const py::object progress = progressArg(progressObject);
             RenderJobOptions o;
             o.render.mode = parseRenderMode(strArg(mode, "mode"));

@@ -1,4 +1,5 @@
 // End-to-end tests of the vdb_bake executable: exit codes, one-line messages, no partial output.
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <array>
@@ -246,7 +247,18 @@ TEST(Cli, AMissingImageModuleIsOneLineAndNothingIsWritten) {
     const CmdResult bake = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet", dir);
     ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("fake.so").c_str(), 1);
     const CmdResult fake = run(render, dir);
+    // A FIFO is not opened (dlopen would wait for a writer for ever): the run is killed at 60 s.
+    ASSERT_EQ(::mkfifo(dir.path("fifo.so").c_str(), 0600), 0);
+    ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("fifo.so").c_str(), 1);
+    const CmdResult fifo = test::runArgs({"render", scene, "-o", dir.path("a.png"), "--mode", "path", "--path-depth",
+                                          "2", "--width", "8", "--height", "8", "--spp", "1", "--quiet"},
+                                         dir.path(""), 60.0);
     ::unsetenv("VDB_BAKE_IMAGE_MODULE");
+    EXPECT_FALSE(fifo.timedOut);
+    EXPECT_EQ(fifo.code, 1);
+    EXPECT_EQ(fifo.err, "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
+                            dir.path("fifo.so") + ", as VDB_BAKE_IMAGE_MODULE says): " + dir.path("fifo.so") +
+                            " is not a regular file; reinstall vdb_bake\n");
     EXPECT_EQ(missing.code, 1);
     EXPECT_EQ(missing.err, "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
                                dir.path("none.so") + ", as VDB_BAKE_IMAGE_MODULE says); reinstall vdb_bake\n");
@@ -275,6 +287,25 @@ TEST(Cli, InspectRefusesADisplayGridThatDoesNotMatchItsChecksum) {
     r = run("inspect --json " + p, dir);
     EXPECT_EQ(r.code, 1) << r.err;
     EXPECT_NE(r.err.find(p + ": grid 'emission' does not match its checksum"), std::string::npos) << r.err;
+    // No checksum covers a grid's transform: a display grid placed elsewhere than the cache's
+    // grids is refused by name (a flipped exponent bit doubled the density grid's voxel size).
+    {
+        openvdb::io::File in(dir.path("b.vdb"));
+        in.open(false);
+        auto meta = in.getMetadata();
+        auto grids = in.getGrids();
+        in.close();
+        for (auto& g : *grids)
+            if (g->getName() == "density")
+                g->setTransform(openvdb::math::Transform::createLinearTransform(2.0 * g->voxelSize()[0]));
+        openvdb::io::File out(dir.path("moved.vdb"));
+        out.write(*grids, *meta);
+        out.close();
+    }
+    r = run("inspect " + dir.path("moved.vdb"), dir);
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_EQ(r.err, "vdb_bake: error: " + dir.path("moved.vdb") +
+                         ": grid 'density' has a different transform from 'cluster_count'\n");
     // Without the checksum (a tool that rewrote the grid) the same value is a valid one.
     test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("b.vdb"), p, "emission", openvdb::Vec3f(1e-3f));
     EXPECT_EQ(run("inspect " + p, dir).code, 0);
@@ -438,6 +469,12 @@ TEST(CliErrors, BakeAccumulatorWithAKdTreeBackend) {
 TEST(CliErrors, RenderUpParallelToView) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0 --target 0,0,1 --up 0,0,2", 2,
                   "camera: up is zero or parallel to the view direction");
+}
+TEST(CliErrors, RenderUpWithoutEyeAndTarget) {
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --up 0,0,1", 2,
+                  "--up: applies with --eye and --target (a camera given by them), not to the scene's camera");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera main --up 0,0,1", 2,
+                  "--up: applies with --eye and --target (a camera given by them), not to --camera main");
 }
 TEST(CliErrors, RenderCameraAndEyeTogether) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera main --eye 0,0,0 --target 0,0,1", 2,

@@ -13,6 +13,7 @@
 #include <openvdb/io/File.h>
 #include <openvdb/io/GridDescriptor.h>
 
+#include "vdb_bake/cache/display_grids.h"
 #include "vdb_bake/vdbio/cache_io.h"
 #include "vdb_bake/vdbio/shard_file.h"
 #include "vdb_bake/util/error.h"
@@ -133,6 +134,17 @@ FileReport inspectFile(const std::string& path) {
     }
     if (hasCount && r.metadata.count("vdb_bake_version")) {
         OctreeCache cache = loadCache(path);  // validates the whole layout
+        // The display grids are placed by the cache's transform: a flipped bit in theirs (which
+        // no checksum covers) moved Blender's volume while the cache loaded (issue #28's sweep).
+        openvdb::GridBase::ConstPtr count;
+        for (const auto& g : *grids)
+            if (g->getName() == "cluster_count") count = g;
+        for (const auto& g : *grids)
+            for (const char* name : {"density", kEmissionGridName, colorGridName(GridStyle::Blender),
+                                     colorGridName(GridStyle::Houdini)})
+                if (count && g->getName() == name && g->transform() != count->transform())
+                    throw InputError(path + ": grid '" + g->getName() +
+                                     "' has a different transform from 'cluster_count'");
         r.isCache = true;
         r.voxels = cache.voxelCount();
         r.clusters = cache.clusterCount();

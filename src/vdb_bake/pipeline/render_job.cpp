@@ -32,6 +32,10 @@ double RenderJobStats::cacheQueryShare() const {
 
 Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
     Camera cam;
+    // --up turns a camera given by --eye/--target; alone it was ignored (issue #28's sweep).
+    if (a.up && !a.eye && !a.target)
+        throw UsageError("--up: applies with --eye and --target (a camera given by them), not to " +
+                         std::string(a.name.empty() ? "the scene's camera" : "--camera " + a.name));
     if (a.eye || a.target) {
         if (!a.name.empty()) throw UsageError("--camera cannot be combined with --eye/--target");
         if (!a.eye || !a.target) throw UsageError("--eye and --target must be given together");

@@ -75,7 +75,9 @@ void load() {
     for (const std::string& c : candidates) {
         std::error_code ec;
         const bool byName = c.find('/') == std::string::npos;
-        if (!byName && !std::filesystem::exists(c, ec)) {
+        // Only a regular file is opened: dlopen of a FIFO waits for a writer (for ever).
+        if (!byName && !std::filesystem::is_regular_file(c, ec)) {
+            if (std::filesystem::exists(c, ec)) why = c + " is not a regular file";
             tried.push_back(c);
             continue;
         }
