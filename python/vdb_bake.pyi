@@ -136,7 +136,7 @@ class Cache:
 
 def bake(
     scene: Scene,
-    photons: int = 1000000,
+    photons: Union[int, float] = 1000000,
     resolution: Optional[int] = None,
     voxel_size: Optional[float] = None,
     radius: Optional[float] = None,
@@ -153,7 +153,8 @@ def bake(
     progress: Optional[Progress] = None,
 ) -> Cache:
     """Bakes scene as `vdb_bake bake` (voxel_size, radius in world units; radius None =
-    automatic, a radius given must be > 0). None = not given, as a flag left out: resolution 256, mip_levels 0; half=True
+    automatic, a radius given must be > 0; photons a whole number in [1, 2^40], 1e6 as a float too,
+    as --photons 1e6). None = not given, as a flag left out: resolution 256, mip_levels 0; half=True
     and grid_style only with output (half=False is no --half). The rules are the CLI's (the pipeline's validate). Ctrl-C or
     an exception of progress stops it and leaves no file. memory_limit: as --memory-limit (a
     size such as "4G" or "1.5G", or bytes; None: no limit); a job whose estimated peak is over

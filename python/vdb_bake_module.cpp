@@ -351,14 +351,28 @@ int intArg(const py::handle& h, const std::string& what) {
     return int(v);
 }
 
-/// A whole number as a 64-bit count (photons, seed): as intArg, in [0, 2^63).
-long long longArg(const py::handle& h, const std::string& what) {
-    const long long v = PyLong_AsLongLong(wholeNumber(h, what).ptr());
-    if (PyErr_Occurred()) {
-        PyErr_Clear();
-        throw UsageError(what + ": out of range");
+/// The photon count of bake(): an int, or a float that is a whole number (1e6), as the CLI's
+/// --photons takes "1e6"; the range and its messages are the pipeline's photonCount.
+uint64_t photonsArg(const py::handle& h) {
+    const bool text = py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h);
+    if (!text && !isTruthValue(h) && !py::hasattr(h, "__len__")) {  // no str, bool or array
+        if (py::hasattr(h, "__index__")) {
+            const py::object index = py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr()));
+            if (index) {
+                const double v = PyLong_AsDouble(index.ptr());
+                if (v != -1.0 || !PyErr_Occurred()) return photonCount(v, "photons");
+                PyErr_Clear();  // beyond a double: far beyond 2^40 either way
+                const bool positive = PyObject_RichCompareBool(index.ptr(), py::int_(0).ptr(), Py_GT) == 1;
+                return photonCount(positive ? 1e300 : -1.0, "photons");
+            }
+            PyErr_Clear();
+        } else if (py::hasattr(h, "__float__")) {
+            const double v = PyFloat_AsDouble(h.ptr());
+            if (v != -1.0 || !PyErr_Occurred()) return photonCount(v, "photons");
+            PyErr_Clear();
+        }
     }
-    return v;
+    throw UsageError("photons: must be a whole number, got " + typeName(h));
 }
 
 /// A whole number in [0, 2^64) (the seed, as the CLI's --seed takes it).
@@ -771,11 +785,6 @@ Signature<N> methodSignature(std::string function, const std::pair<const char*, 
     return Signature<N>(std::move(function), params, true);
 }
 
-uint64_t count(long long v, const char* flag) {
-    if (v < 0) throw UsageError(std::string(flag) + ": must not be negative");
-    return uint64_t(v);
-}
-
 }  // namespace
 
 PYBIND11_MODULE(vdb_bake, m) {
@@ -1044,7 +1053,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             // What was given is what is not None (the CLI: the flags given), so the pipeline's
             // rules (validate) see the same facts from both.
             BakeOptionsGiven given;
-            o.photons.photons = count(longArg(photons, "photons"), "--photons");
+            o.photons.photons = photonsArg(photons);
             if (!resolution.is_none()) o.voxelize.grid.resolution = intArg(resolution, "resolution");
             if (!voxelSize.is_none()) o.voxelize.grid.voxelSize = numberArg(voxelSize, "voxel_size");
             given.grid = !resolution.is_none() || !voxelSize.is_none();

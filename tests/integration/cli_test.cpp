@@ -247,6 +247,11 @@ TEST(Cli, AMissingImageModuleIsOneLineAndNothingIsWritten) {
     const CmdResult bake = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet", dir);
     ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("fake.so").c_str(), 1);
     const CmdResult fake = run(render, dir);
+    // A name without a directory is a file in the working directory, not a library name.
+    ::setenv("VDB_BAKE_IMAGE_MODULE", "fake.so", 1);
+    const CmdResult bare = test::runArgs({"render", scene, "-o", dir.path("a.png"), "--mode", "path", "--path-depth",
+                                          "2", "--width", "8", "--height", "8", "--spp", "1", "--quiet"},
+                                         dir.path(""), 60.0);
     // A FIFO is not opened (dlopen would wait for a writer for ever): the run is killed at 60 s.
     ASSERT_EQ(::mkfifo(dir.path("fifo.so").c_str(), 0600), 0);
     ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("fifo.so").c_str(), 1);
@@ -261,11 +266,14 @@ TEST(Cli, AMissingImageModuleIsOneLineAndNothingIsWritten) {
                             " is not a regular file; reinstall vdb_bake\n");
     EXPECT_EQ(missing.code, 1);
     EXPECT_EQ(missing.err, "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
-                               dir.path("none.so") + ", as VDB_BAKE_IMAGE_MODULE says); reinstall vdb_bake\n");
+                               dir.path("none.so") + ", as VDB_BAKE_IMAGE_MODULE says): " + dir.path("none.so") +
+                               ": no such file; reinstall vdb_bake\n");
     EXPECT_EQ(fake.code, 1);
     EXPECT_EQ(fake.err.rfind("vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
                                  dir.path("fake.so") + ", as VDB_BAKE_IMAGE_MODULE says): ", 0), 0u) << fake.err;
     EXPECT_EQ(std::count(fake.err.begin(), fake.err.end(), '\n'), 1) << fake.err;
+    EXPECT_EQ(bare.code, 1);
+    EXPECT_EQ(bare.err.substr(0, bare.err.find("): ")), fake.err.substr(0, fake.err.find("): "))) << bare.err;
     EXPECT_FALSE(test::fileExists(dir.path("a.png")));
     EXPECT_EQ(bake.code, 0) << bake.err;  // no image, no module needed
     EXPECT_TRUE(test::fileExists(dir.path("b.vdb")));

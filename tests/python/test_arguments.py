@@ -23,10 +23,11 @@ VIEW = dict(width=4, height=4, spp=1)
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(photons=True), r"^photons: must be a whole number \(int\), got bool$"),
-    (dict(photons=1.5), r"^photons: must be a whole number \(int\), got float$"),
-    (dict(photons=None), r"^photons: must be a whole number \(int\), got NoneType$"),
-    (dict(photons=2**64), r"^photons: out of range$"),
+    (dict(photons=True), r"^photons: must be a whole number, got bool$"),
+    (dict(photons=1.5), r"^photons: must be a whole number >= 1$"),
+    (dict(photons=None), r"^photons: must be a whole number, got NoneType$"),
+    (dict(photons=2**64), r"^photons: at most 2\^40 photons per bake$"),
+    (dict(photons=-2**70), r"^photons: must be a whole number >= 1$"),
     (dict(seed=True), r"^seed: must be a whole number \(int\), got bool$"),
     (dict(max_depth=2**31), r"^max_depth: out of range$"),
     (dict(threads="2"), r"^threads: must be a whole number \(int\), got str$"),
@@ -368,8 +369,9 @@ def test_a_numpy_bool_or_array_is_no_whole_number(cornell_scene, cornell_bake):
     both are refused by their type, as True is; numpy's integer scalars are whole numbers."""
     for value, name in ((np.bool_(True), "bool_?"), (np.array([2000]), "ndarray"), (True, "bool"),
                         (np.float64(2000), "float64")):
-        with pytest.raises(vdb_bake.UsageError, match=r"^photons: must be a whole number \(int\), got %s$" % name):
-            vdb_bake.bake(cornell_scene, photons=value, resolution=8)
+        if name != "float64":  # photons takes a whole float, as --photons takes 2e3
+            with pytest.raises(vdb_bake.UsageError, match=r"^photons: must be a whole number, got %s$" % name):
+                vdb_bake.bake(cornell_scene, photons=value, resolution=8)
         with pytest.raises(vdb_bake.UsageError, match=r"^width: must be a whole number \(int\), got %s$" % name):
             vdb_bake.render(cornell_scene, cornell_bake, **{**VIEW, "width": value})
     with pytest.raises(vdb_bake.UsageError, match=r"^meters_per_unit: must be a number, got bool_?$"):

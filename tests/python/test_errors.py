@@ -37,13 +37,25 @@ def test_bad_options_are_errors_with_the_cli_message(cli, cornell_scene, tmp_pat
     assert not list(tmp_path.iterdir())  # no output anywhere
 
 
+def test_photons_are_taken_and_refused_as_the_cli_takes_them(cli, cornell_scene, tmp_path):
+    # One rule (the pipeline's photonCount) for `--photons TEXT` and photons=: the CLI takes
+    # "1e3", so photons=1e3 (a float) bakes what photons=1000 bakes; 0, -5, 1.5, nan and 1e30
+    # get the CLI's message (session 18's sweep: Python refused 1e3, and 0 and -5 got two other
+    # texts, "--photons: must be >= 1" and "--photons: must not be negative").
+    assert vdb_bake.bake(cornell_scene, photons=1e3, resolution=8).info == \
+        vdb_bake.bake(cornell_scene, photons=1000, resolution=8).info
+    out = str(tmp_path / "c.vdb")
+    for value, text in ((0, "0"), (-5, "-5"), (1.5, "1.5"), (float("nan"), "nan"), (1e30, "1e30"),
+                        (float("inf"), "inf"),
+                        (2**41, str(2**41))):
+        with pytest.raises(vdb_bake.UsageError) as e:
+            vdb_bake.bake(cornell_scene, photons=value, resolution=8)
+        said = cli_error(cli, "bake", cornell_scene.source, "-o", out, "--resolution", "8", "--photons=" + text)
+        assert str(e.value) == said.replace("--photons: ", "photons: ", 1), (value, str(e.value), said)
+    assert not list(tmp_path.iterdir())
+
+
 def test_values_the_cli_refuses_while_parsing_get_the_librarys_message(cornell_scene):
-    # The CLI's flag parser refuses `--photons 0` itself ("must be a whole number >= 1"); a
-    # Python int reaches the library, whose check names the same flag.
-    with pytest.raises(vdb_bake.UsageError, match=r"^--photons: must be >= 1$"):
-        vdb_bake.bake(cornell_scene, photons=0)
-    with pytest.raises(vdb_bake.UsageError, match=r"^--photons: must not be negative$"):
-        vdb_bake.bake(cornell_scene, photons=-5)
     with pytest.raises(vdb_bake.UsageError, match=r"^--mode"):
         vdb_bake.render(cornell_scene, mode="ray")
     with pytest.raises(vdb_bake.UsageError, match=r"^--camera"):

@@ -405,6 +405,69 @@ def test_memory_limit_is_the_clis(cli, cornell_scene, tmp_path):
     vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit="8G")
 
 
+def _peak_rss_since_reset():
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmHWM:"))
+
+
+def test_an_in_memory_cache_renders_under_its_memory_limit(cornell_scene):
+    """render(scene, cache) with a cache in memory counts the query table the render builds
+    (32 bytes per cluster), as `render --cache FILE` does: session 18's sweep went ~4 MiB over a
+    limit just above the estimate, which counted the image and the BVH only. Measured here: the
+    process's peak RSS (reset through /proc/self/clear_refs) stays under a limit 1 % above the
+    estimate the refusal of a 1 MiB limit reports (one process: the RSS the estimate starts from
+    moves by less than that between the two calls)."""
+    import re
+    cache = vdb_bake.bake(cornell_scene, photons=20000, resolution=320)
+    view = dict(width=32, height=32, spp=1, gather_rays=1)
+    with pytest.raises(vdb_bake.Error) as e:
+        vdb_bake.render(cornell_scene, cache, memory_limit="1M", **view)
+    units = {"KiB": 2**10, "MiB": 2**20, "GiB": 2**30}
+    tables = re.search(r"query tables ([0-9.]+) (KiB|MiB|GiB)", str(e.value))
+    assert tables, str(e.value)
+    assert float(tables.group(1)) * units[tables.group(2)] >= 0.99 * 32 * cache.info["clusters"], str(e.value)
+    estimate = re.match(r"--memory-limit: estimated peak memory ([0-9.]+) (KiB|MiB|GiB) ", str(e.value))
+    assert estimate, str(e.value)
+    limit = int(float(estimate.group(1)) * units[estimate.group(2)] * 1.01)
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")  # the peak RSS starts again from the RSS now
+    vdb_bake.render(cornell_scene, cache, memory_limit=limit, **view)
+    peak = _peak_rss_since_reset()
+    assert peak < limit, (peak / 2**20, limit / 2**20, str(e.value))
+
+
+def test_a_first_render_imports_numpy_before_its_memory_check(tmp_path):
+    """render() returns a numpy array; a process that had not imported numpy imported it after the
+    memory check (~20 MiB past a limit just above the estimate, session 18's sweep). In a fresh
+    process: the estimate a 1 MiB limit's refusal reports, then a render under a limit 1 % above
+    it, whose peak RSS (reset through /proc/self/clear_refs) stays under that limit."""
+    import subprocess, sys
+    script = r"""
+import re, sys
+import vdb_bake
+assert "numpy" not in sys.modules
+scene = vdb_bake.Scene.load(sys.argv[1])
+view = dict(mode="path", path_depth=2, width=32, height=32, spp=1)
+try:
+    vdb_bake.render(scene, memory_limit="1M", **view)
+    raise SystemExit("not refused")
+except vdb_bake.Error as e:
+    m = re.match(r"--memory-limit: estimated peak memory ([0-9.]+) (KiB|MiB|GiB) ", str(e))
+    estimate = float(m.group(1)) * {"KiB": 2**10, "MiB": 2**20, "GiB": 2**30}[m.group(2)]
+limit = int(estimate * 1.01)
+with open("/proc/self/clear_refs", "w") as f:
+    f.write("5")
+vdb_bake.render(scene, memory_limit=limit, **view)
+with open("/proc/self/status") as f:
+    peak = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmHWM:"))
+print(peak, limit)
+"""
+    run = subprocess.run([sys.executable, "-c", script, str(CORNELL)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    peak, limit = map(int, run.stdout.split())
+    assert peak < limit, (peak / 2**20, limit / 2**20)
+
+
 def _small_cache(scene, tmp_path):
     path = str(tmp_path / "small.vdb")
     vdb_bake.bake(scene, photons=1000, resolution=8, output=path)

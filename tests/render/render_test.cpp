@@ -306,6 +306,52 @@ TEST(Render, ConstantRadianceStaysExactAtEverySampleCount) {
     }
 }
 
+// A camera far from the scene (inside the 1e11 coordinate limit) sees what a near one sees.
+// A plane of albedo a under a sun of irradiance E shows a E / pi in every pixel in gather and
+// path modes (the shadow rays and the bounces escape: exact to float rounding, hence 1e-4). Before
+// the camera rays were traced from the scene's box and their hit points taken on the triangle,
+// a camera 1e5 units away got self-shadowing rings, 1e9 black pixels (issue #28's second sweep).
+// Direct mode reads the cache at the same points as from near: the same mean to 0.5%.
+TEST(Render, AFarCameraSeesWhatANearOneSees) {
+    Scene s;
+    s.materials.push_back(Material{"floor", glm::vec3(0.5f), glm::vec3(0.f)});
+    addQuad(s, {-1, 0, -1}, {-1, 0, 1}, {1, 0, 1}, {1, 0, -1}, 0);  // faces +y
+    s.directionalLights.push_back(DirectionalLight{"sun", {0.f, -1.f, 0.f}, glm::vec3(2.f)});
+    s.sourcePath = "plane";
+    const OctreeCache cache = bakeScene(s, 32, 200000);
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    const float expected = 0.5f * 2.f / float(M_PI);
+    double nearDirect = 0.0;
+    for (double d : {10.0, 1e5, 1e7, 1e9, 9e10}) {
+        Camera cam;
+        // Obliquely (an axis-aligned view would make the float arithmetic exact), 28 degrees
+        // off the normal: the frame covers a 1 x 1.14 patch of the 2 x 2 plane around the target.
+        const glm::dvec3 target(0.1, 0.0, 0.2), view = glm::normalize(glm::dvec3(0.3, 1.0, 0.45));
+        cam.eye = glm::vec3(target + d * view);
+        cam.target = glm::vec3(target);
+        cam.up = glm::vec3(0.f, 0.f, 1.f);
+        cam.fovDegrees = float(2.0 * std::atan(0.5 / d) * 180.0 / M_PI);
+        const PinholeCamera camera(cam, 16, 16);
+        for (RenderMode mode : {RenderMode::Gather, RenderMode::Path, RenderMode::Direct}) {
+            RenderOptions o;
+            o.mode = mode;
+            o.width = o.height = 16;
+            o.spp = 4;
+            o.gatherRays = 4;
+            const Image img = renderImage(rt, lights, &cache, camera, o);
+            if (mode == RenderMode::Direct) {
+                if (d == 10.0) nearDirect = meanChannel(img, 0);
+                EXPECT_NEAR(meanChannel(img, 0), nearDirect, 0.005 * nearDirect) << "distance " << d;
+                continue;
+            }
+            for (size_t i = 0; i < img.rgb.size(); ++i)
+                ASSERT_NEAR(img.rgb[i], expected, 1e-4f * expected)
+                    << renderModeName(mode) << ", distance " << d << ", value " << i;
+        }
+    }
+}
+
 TEST(Camera, PixelAngle) {
     Camera cam;
     cam.eye = glm::vec3(0.f);
@@ -318,7 +364,8 @@ TEST(Camera, PixelAngle) {
 
 // --half refuses a pixel beyond half precision, as `bake --half` refuses such a grid: OIIO
 // would store it as Inf, with success (issue #28's sweep: a bright render, 6 Inf pixels, exit 0).
-// 65504 itself is a half float and is written; the next float above it is not.
+// 65504 itself is a half float and is written; the next float above it is not, and the message
+// shows it as a float (9 digits): 4 digits printed it as 6.55e+04, which reads as below 65504.
 TEST(ImageIo, HalfRefusesAPixelBeyondHalfPrecision) {
     test::TempDir dir;
     Image img;
@@ -333,7 +380,7 @@ TEST(ImageIo, HalfRefusesAPixelBeyondHalfPrecision) {
         writeImage(img, dir.path("h.exr"), /*half=*/true);
         FAIL() << "accepted";
     } catch (const InputError& e) {
-        EXPECT_EQ(std::string(e.what()), dir.path("h.exr") + ": --half: pixel (2, 1) holds 6.55e+04, beyond "
+        EXPECT_EQ(std::string(e.what()), dir.path("h.exr") + ": --half: pixel (2, 1) holds 65504.0039, beyond "
                                          "half precision's 65504; write it without --half");
     }
     EXPECT_FALSE(test::fileExists(dir.path("h.exr")));

@@ -462,11 +462,14 @@ TEST(ImportErrors, JsonProblems) {
     // The camera rules of scene/camera_rules.h at load (a zero or view-parallel up was refused
     // only at render, by a message naming neither the file nor the camera).
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,0], "up": [0,0,0]}]})"),
-              p + ": cameras[0]: up is zero or parallel to the view direction");
+              p + ": cameras[0] 'a': up is zero or parallel to the view direction");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,0], "up": [0,0,-3]}]})"),
-              p + ": cameras[0]: up is zero or parallel to the view direction");
+              p + ": cameras[0] 'a': up is zero or parallel to the view direction");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1e12], "target": [0,0,0]}]})"),
-              p + ": cameras[0]: eye, target and up must be finite coordinates within 1e11 world units");
+              p + ": cameras[0] 'a': eye, target and up must be finite coordinates within 1e11 world units");
+    // The texts of Scene.from_arrays (scene_arrays_test), which said "coincide" here before.
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,1]}]})"),
+              p + ": cameras[0] 'a': eye and target are the same point");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "meters_per_unit": -1})"), p + ": meters_per_unit: must be in [1e-06, 1e+06] (micrometre to 1000 km units)");
     EXPECT_NE(err(R"({"meshes": [)").find(p + ": invalid JSON: "), std::string::npos);
     // Fuzz-found (session 4): a number beyond double is nlohmann's out_of_range, not a parse_error;

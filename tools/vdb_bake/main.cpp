@@ -163,9 +163,7 @@ std::vector<CLI::Option*> addPhotonOptions(CLI::App* c, BakeJobOptions& o, doubl
 
 // Options checked after parsing: counts given as numbers, and the rules of the job.
 void finishBakeOptions(BakeJobOptions& o, double photons, const BakeOptionsGiven& given) {
-    if (photons > double(kMaxPhotons) && std::isfinite(photons))
-        throw UsageError("--photons: at most 2^40 photons per bake");
-    o.photons.photons = wholeCount(photons, double(kMaxPhotons), "--photons: must be a whole number >= 1");
+    o.photons.photons = photonCount(photons, "--photons");
     validate(o, given);
 }
 

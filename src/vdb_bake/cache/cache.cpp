@@ -247,6 +247,11 @@ const QueryRecord* OctreeCache::queryTable() const {
     return mQueryTable.get();
 }
 
+bool OctreeCache::hasQueryTable() const {
+    std::lock_guard<std::mutex> lock(*mQueryMutex);
+    return !mQueryDirty;
+}
+
 const std::vector<std::vector<uint64_t>>& OctreeCache::mipSplitBits() const {
     std::lock_guard<std::mutex> lock(*mQueryMutex);
     if (!mMipSplitDirty) return mMipSplitBits;

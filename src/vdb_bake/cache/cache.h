@@ -247,6 +247,8 @@ public:
     /// else in cluster order (same indices as clusters()). Thread-safe; rebuilt lazily after
     /// the clusters changed.
     const QueryRecord* queryTable() const;
+    /// True when queryTable() has its table already (built and the clusters not changed since).
+    bool hasQueryTable() const;
     /// Flattened upper levels of the index tree, rebuilt by assign(). Its pointers stay valid
     /// while the cache lives (moves included); the index tree must not be modified directly.
     const LeafTable& leafTable() const { return mLeafTable; }

@@ -27,6 +27,13 @@ double BakeJobStats::photonsPerSecond() const {
     return photons.seconds > 0 ? double(photons.emitted) / photons.seconds : 0.0;
 }
 
+uint64_t photonCount(double v, const std::string& name) {
+    if (std::isfinite(v) && v > double(kMaxPhotons)) throw UsageError(name + ": at most 2^40 photons per bake");
+    if (!(v >= 1.0 && v <= double(kMaxPhotons)) || v != std::floor(v))  // NaN and inf too
+        throw UsageError(name + ": must be a whole number >= 1");
+    return uint64_t(v);
+}
+
 void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
     const std::string name = cacheBackendName(o.backend);
     detail::checkOutputExtension(o.shardPath, "--shard", ".vdbshard", "a photon shard, read by `vdb_bake merge`");

@@ -53,6 +53,10 @@ struct BakeOptionsGiven {
 };
 void validate(const BakeJobOptions& options, const BakeOptionsGiven& given = {});
 
+/// The photon count given as a number (the CLI's --photons text, "1e6" included; a Python int or
+/// float): a whole number in [1, 2^40], else a UsageError naming @p name ("--photons", "photons").
+uint64_t photonCount(double value, const std::string& name);
+
 struct BakeJobStats {
     std::string scene, output;
     CacheBackend backend = CacheBackend::Octree;

@@ -901,6 +901,28 @@ uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backen
     }));
 }
 
+uint64_t queryTableBytes(const OctreeCache& cache, bool mips) {
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    std::vector<double> clusters;
+    if (!cache.hasQueryTable()) clusters.push_back(double(cache.clusterCount()));
+    if (mips)
+        for (const OctreeCache& level : cache.mipLevels())
+            if (!level.hasQueryTable()) clusters.push_back(double(level.clusterCount()));
+    Replay r;
+    replayQuery(r, clusters);
+    return toBytes(r.peak());
+}
+
+uint64_t bakedRenderBytes(const OctreeCache* cache, bool mips, uint64_t image) {
+    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    Replay r;
+    r.addPages(kStageCodeBytes);
+    if (cache) r.alloc(kMain, double(queryTableBytes(*cache, mips)));
+    r.alloc(kMain, double(image));
+    replayExit(r);
+    return toBytes(r.peak());
+}
+
 uint64_t pathRenderBytes(uint64_t image) {
     pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
     Replay r;

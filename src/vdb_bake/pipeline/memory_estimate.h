@@ -124,6 +124,14 @@ uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backen
 /// size), the points read from it and their kd-tree index, and the @p image bytes; 0 when the
 /// file cannot be read (the load reports it).
 uint64_t photonMapLoadBytes(const std::string& path, uint64_t image);
+/// Bytes the query tables a render of the in-memory @p cache builds add (each level it reads,
+/// @p mips: its MIP levels too, that has no table yet), as estimateCacheLoadMemory counts them
+/// for a cache file.
+uint64_t queryTableBytes(const OctreeCache& cache, bool mips);
+/// Peak bytes a render of a bake in memory adds (renderJob(scene, bake, ...)): the code it pages
+/// in, the query tables (queryTableBytes; none for a photon map, @p cache null) and its @p image
+/// bytes.
+uint64_t bakedRenderBytes(const OctreeCache* cache, bool mips, uint64_t image);
 /// Peak bytes of a path-traced render (no cache): its @p image bytes.
 uint64_t pathRenderBytes(uint64_t image);
 

@@ -434,11 +434,17 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
         const LightSet lights(scene);
         r.stats.backend = bake.backend;
         r.stats.memoryLimitBytes = context.memoryLimit;
-        const uint64_t bytes = imageBytes(options.render.width, options.render.height) +
-                               scene.triangleCount() * kBytesPerTriangle;
+        const uint64_t image = imageBytes(options.render.width, options.render.height);
+        const uint64_t bvh = scene.triangleCount() * kBytesPerTriangle;
+        // The query tables the render builds for the cache in memory (a cache file's are in
+        // estimateCacheLoadMemory).
+        const bool mips = options.filter == CacheFilter::Mip;
+        const OctreeCache* cache = options.render.mode == RenderMode::Path ? nullptr : bake.cache.get();
+        const uint64_t tables = cache ? queryTableBytes(*cache, mips) : 0;
         loadImageSupport(options);
-        r.stats.memoryEstimateBytes = checkBudget(context.memoryLimit, bytes,
-                                                  "image and BVH " + formatBytes(bytes));
+        r.stats.memoryEstimateBytes = checkBudget(
+            context.memoryLimit, bvh + bakedRenderBytes(cache, mips, image),
+            "image " + formatBytes(image) + ", BVH " + formatBytes(bvh) + ", query tables " + formatBytes(tables));
         const auto tBvh = std::chrono::steady_clock::now();
         const EmbreeScene rt(scene);
         report.stage("bvh", secondsSince(tBvh));

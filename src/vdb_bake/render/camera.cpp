@@ -29,23 +29,23 @@ PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
     // when it loaded; one of --eye/--target/--up meets them here.
     const std::string problem = cameraProblem(c);
     if (!problem.empty()) throw UsageError("camera: " + problem);
-    mForward = glm::normalize(c.target - c.eye);
-    mRight = glm::normalize(glm::cross(mForward, c.up));
+    mForward = glm::normalize(glm::dvec3(c.target) - glm::dvec3(c.eye));
+    mRight = glm::normalize(glm::cross(mForward, glm::dvec3(c.up)));
     mUp = glm::cross(mRight, mForward);
-    const float t = std::tan(glm::radians(c.fovDegrees) * 0.5f);
-    const float aspect = float(width) / float(height);
+    const double t = std::tan(glm::radians(double(c.fovDegrees)) * 0.5);
+    const double aspect = double(width) / double(height);
     if (c.fovAxis == FovAxis::Vertical) {  // glTF yfov: the height, portrait or landscape
         mTanY = t;
         mTanX = t * aspect;
     } else {
-        mTanX = aspect >= 1.f ? t * aspect : t;
-        mTanY = aspect >= 1.f ? t : t / aspect;
+        mTanX = aspect >= 1.0 ? t * aspect : t;
+        mTanY = aspect >= 1.0 ? t : t / aspect;
     }
 }
 
-glm::vec3 PinholeCamera::direction(float px, float py) const {
-    const float sx = (2.f * px / float(mWidth) - 1.f) * mTanX;
-    const float sy = (1.f - 2.f * py / float(mHeight)) * mTanY;
+glm::dvec3 PinholeCamera::ray(float px, float py) const {
+    const double sx = (2.0 * double(px) / double(mWidth) - 1.0) * mTanX;
+    const double sy = (1.0 - 2.0 * double(py) / double(mHeight)) * mTanY;
     return glm::normalize(mForward + sx * mRight + sy * mUp);
 }
 

@@ -24,16 +24,20 @@ public:
     PinholeCamera(const Camera& c, int width, int height);
 
     /// Unit world-space direction through film position (px, py) in pixels; (0,0) is the top-left
-    /// corner of the image, x to the right, y down.
-    glm::vec3 direction(float px, float py) const;
+    /// corner of the image, x to the right, y down. Found in double: a narrow field of view far
+    /// from the scene turns pixels into angles below a float direction's resolution (~6e-8).
+    glm::dvec3 ray(float px, float py) const;
+    /// ray() rounded to float.
+    glm::vec3 direction(float px, float py) const { return glm::vec3(ray(px, py)); }
     const glm::vec3& eye() const { return mEye; }
     /// Angle one pixel subtends at the image centre, radians (square pixels): the width of a
     /// primary ray's footprint per unit distance, for MIP lookups.
-    float pixelAngle() const { return 2.f * mTanY / float(mHeight); }
+    float pixelAngle() const { return float(2.0 * mTanY / double(mHeight)); }
 
 private:
-    glm::vec3 mEye, mForward, mRight, mUp;
-    float mTanX, mTanY;
+    glm::vec3 mEye;
+    glm::dvec3 mForward, mRight, mUp;
+    double mTanX, mTanY;
     int mWidth, mHeight;
 };
 

@@ -64,7 +64,7 @@ void writeImage(const Image& image, const std::string& path, bool half,
                 const size_t p = i / 3;
                 char buf[160];
                 std::snprintf(buf, sizeof buf,
-                              ": --half: pixel (%zu, %zu) holds %.4g, beyond half precision's 65504; "
+                              ": --half: pixel (%zu, %zu) holds %.9g, beyond half precision's 65504; "
                               "write it without --half",
                               p % size_t(image.width), p / size_t(image.width), double(image.rgb[i]));
                 throw InputError(path + buf);

@@ -96,10 +96,13 @@ public:
     }
 
     // @p sample: index of this shaded sample in its pixel (beginPixel first).
-    Radiance radiance(const glm::vec3& org, const glm::vec3& dir, Rng& rng, uint32_t sample) {
+    // @p eye, @p ray: the camera ray, in double (PinholeCamera::ray).
+    Radiance radiance(const glm::dvec3& eye, const glm::dvec3& ray, Rng& rng, uint32_t sample) {
         ++mC.primary;
         Radiance r;
-        const Hit h = mRt.intersect(org, dir);
+        double t0 = 0.0;
+        const glm::vec3 dir(ray);
+        const Hit h = cameraHit(eye, ray, &t0);
         if (!h.valid()) {
             r.emitted = mLights.environmentRadiance();  // the sky (zero without one)
             return r;
@@ -108,12 +111,13 @@ public:
         const glm::vec3 ng = mRt.normal(h.triangle);
         const bool front = glm::dot(ng, dir) < 0.f;
         const glm::vec3 n = front ? ng : -ng;  // normal on the viewer's side
-        const glm::vec3 x = org + h.t * dir;
+        // A camera ray may start far from the scene: the hit point from its triangle, not from t.
+        const glm::vec3 x = mRt.surfacePoint(h);
         if (front) r.emitted = m.emission;
         const glm::vec3 albedo = surfaceAlbedo(mScene, h.triangle, h.u, h.v);  // textured or not
         switch (mOpt.mode) {
             case RenderMode::Direct: {
-                r.reflected = albedo * kInvPiF * query(x, n, h.t * mPixelAngle);
+                r.reflected = albedo * kInvPiF * query(x, n, float(t0 + h.t) * mPixelAngle);
                 break;
             }
             case RenderMode::Gather: {
@@ -132,15 +136,27 @@ public:
     }
 
     // Emission seen along a camera ray, nothing else (the film's unshaded rays).
-    glm::vec3 emission(const glm::vec3& org, const glm::vec3& dir) {
+    glm::vec3 emission(const glm::dvec3& eye, const glm::dvec3& ray) {
         ++mC.primary;
-        const Hit h = mRt.intersect(org, dir);
+        double t0 = 0.0;
+        const glm::vec3 dir(ray);
+        const Hit h = cameraHit(eye, ray, &t0);
         if (!h.valid()) return mLights.environmentRadiance();
         if (glm::dot(mRt.normal(h.triangle), dir) >= 0.f) return glm::vec3(0.f);
         return material(h.triangle).emission;
     }
 
 private:
+    // The first hit of a camera ray from @p eye, traced from where it enters the scene's box
+    // (EmbreeScene::entryParameter) when the eye is outside it; *t0 = that start's distance.
+    // That start, in double, keeps a far camera's rays where they were aimed.
+    Hit cameraHit(const glm::dvec3& eye, const glm::dvec3& ray, double* t0) const {
+        *t0 = mRt.entryParameter(eye, ray);
+        if (*t0 == 0.0) return mRt.intersect(glm::vec3(eye), glm::vec3(ray));
+        if (!std::isfinite(*t0)) return Hit{};
+        return mRt.intersect(glm::vec3(eye + *t0 * ray), glm::vec3(ray));
+    }
+
     const Material& material(uint32_t tri) const {
         return mScene.materials[mScene.triangleMaterial[tri]];
     }
@@ -351,6 +367,7 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
     const int shaded = shadedSamples(o);
     std::vector<Counters> rowCounters(size_t(o.height));
     std::atomic<uint64_t> rowsDone{0};
+    const glm::dvec3 eye(camera.eye());
     tbb::parallel_for(0, o.height, [&](int y) {
         Counters& c = rowCounters[size_t(y)];
         Shader shader(rt, lights, cache, o, camera.pixelAngle(), c);
@@ -365,13 +382,13 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
             glm::vec3 emitted(0.f), reflected(0.f);
             for (int s = 0; s < o.spp; ++s) {
                 const glm::vec2 u = film.sample(uint32_t(s));
-                const glm::vec3 d = camera.direction(float(x) + u.x, float(y) + u.y);
+                const glm::dvec3 d = camera.ray(float(x) + u.x, float(y) + u.y);
                 if (s < shaded) {
-                    const Shader::Radiance r = shader.radiance(camera.eye(), d, rng, uint32_t(s));
+                    const Shader::Radiance r = shader.radiance(eye, d, rng, uint32_t(s));
                     emitted += r.emitted;
                     reflected += r.reflected;
                 } else {
-                    emitted += shader.emission(camera.eye(), d);
+                    emitted += shader.emission(eye, d);
                 }
             }
             const glm::vec3 sum = emitted / float(o.spp) + reflected / float(shaded);

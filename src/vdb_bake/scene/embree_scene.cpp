@@ -58,6 +58,27 @@ EmbreeScene::EmbreeScene(const Scene& scene)
     // Large enough to clear float rounding of hit points at the scene's coordinate magnitude,
     // small next to any feature.
     mEpsilon = float(std::max(1e-5 * glm::length(e), 1e-6 * m));
+    // Far above the float rounding of a point at the scene's coordinates (~6e-8 m), so a ray
+    // started on this box is outside every triangle.
+    const double margin = 64.0 * double(mEpsilon);
+    mEntryLo = b.lo - glm::dvec3(margin);
+    mEntryHi = b.hi + glm::dvec3(margin);
+}
+
+double EmbreeScene::entryParameter(const glm::dvec3& org, const glm::dvec3& dir) const {
+    double tIn = 0.0, tOut = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 3; ++k) {
+        const double o = org[k], d = dir[k];
+        if (d == 0.0) {
+            if (o < mEntryLo[k] || o > mEntryHi[k]) return std::numeric_limits<double>::infinity();
+            continue;
+        }
+        double a = (mEntryLo[k] - o) / d, c = (mEntryHi[k] - o) / d;
+        if (a > c) std::swap(a, c);
+        tIn = std::max(tIn, a);
+        tOut = std::min(tOut, c);
+    }
+    return tIn <= tOut ? tIn : std::numeric_limits<double>::infinity();
 }
 
 EmbreeScene::~EmbreeScene() = default;

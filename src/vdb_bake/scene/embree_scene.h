@@ -46,6 +46,20 @@ public:
     float epsilon() const { return mEpsilon; }
     /// Unit geometric normal of triangle @p tri (front = counter-clockwise).
     const glm::vec3& normal(uint32_t tri) const { return mNormals[tri]; }
+    /// Where a ray from @p org (outside the scene) should start so that Embree's float
+    /// arithmetic works at the scene's scale: the ray parameter, found in double, at which
+    /// org + t*dir enters the scene's bounding box grown by a margin; 0 when @p org is inside
+    /// that box, +inf when the ray misses it (it then hits nothing). A camera 1e9 scene sizes
+    /// away hits the wrong triangles when traced from its own position.
+    double entryParameter(const glm::dvec3& org, const glm::dvec3& dir) const;
+    /// The point of the hit on its triangle, from the barycentric coordinates: on the triangle's
+    /// plane to the rounding of the scene's own coordinates however far the ray came from
+    /// (org + t*dir is off the plane by the rounding of |org| + t: from a camera 1e5 scene sizes
+    /// away that is more than epsilon(), and shadow rays start behind the surface).
+    glm::vec3 surfacePoint(const Hit& h) const {
+        const glm::vec3 a = mScene.vertex(h.triangle, 0);
+        return a + h.u * (mScene.vertex(h.triangle, 1) - a) + h.v * (mScene.vertex(h.triangle, 2) - a);
+    }
 
 private:
     const Scene& mScene;
@@ -54,6 +68,7 @@ private:
     std::unique_ptr<RTCSceneTy, void (*)(RTCSceneTy*)> mRtcScene;
     std::vector<glm::vec3> mNormals;
     float mEpsilon = 1e-4f;
+    glm::dvec3 mEntryLo{0.0}, mEntryHi{0.0};  // the bounding box grown by the entry margin
 };
 
 }  // namespace vdb_bake

@@ -374,9 +374,10 @@ Scene loadSceneJson(const std::string& path) {
                 if (cam.fovDegrees <= 0 || cam.fovDegrees >= 180)
                     c.fail(where + ".fov", "must be in (0, 180) degrees");
             }
-            if (cam.eye == cam.target) c.fail(where, "eye and target coincide");
-            const std::string problem = cameraProblem(cam);  // up, and coordinates beyond 1e11
-            if (!problem.empty()) c.fail(where, problem);
+            // The camera rules (eye = target, up, coordinates beyond 1e11), with from_arrays'
+            // texts; the camera named by its place in the file and its name.
+            const std::string problem = cameraProblem(cam);
+            if (!problem.empty()) c.fail(where + " '" + cam.name + "'", problem);
             scene.cameras.push_back(cam);
         }
     }

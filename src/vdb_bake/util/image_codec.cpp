@@ -9,7 +9,8 @@
 //    has <prefix>/<libdir>/vdb_bake in its run path (cmake/vdb_bake-config.cmake.in);
 // 3. in the build tree, VDB_BAKE_IMAGE_MODULE_BUILD (the CLI, tests and Python module built here).
 // The environment variable VDB_BAKE_IMAGE_MODULE, when set, is the only place looked at (a
-// package that puts the module elsewhere; the tests of a missing module).
+// package that puts the module elsewhere; the tests of a missing module): a file, relative to the
+// working directory unless absolute.
 #include "vdb_bake/util/image_codec.h"
 
 #include <dlfcn.h>
@@ -62,7 +63,11 @@ void load() {
     std::vector<std::string> candidates;
     const char* given = std::getenv("VDB_BAKE_IMAGE_MODULE");
     if (given && given[0]) {
-        candidates.push_back(given);
+        // A file, relative to the working directory when not absolute: a bare "mod.so" would be
+        // a library name the dynamic linker looks up elsewhere (session 18's sweep).
+        std::error_code ec;
+        const std::filesystem::path file = std::filesystem::absolute(given, ec);
+        candidates.push_back(ec ? std::string(given) : file.lexically_normal().string());
     } else {
         const std::filesystem::path dir = thisObject().parent_path();
         if (!dir.empty())
@@ -78,6 +83,7 @@ void load() {
         // Only a regular file is opened: dlopen of a FIFO waits for a writer (for ever).
         if (!byName && !std::filesystem::is_regular_file(c, ec)) {
             if (std::filesystem::exists(c, ec)) why = c + " is not a regular file";
+            else if (given && given[0]) why = c + ": no such file";
             tried.push_back(c);
             continue;
         }

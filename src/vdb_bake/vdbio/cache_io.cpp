@@ -192,7 +192,7 @@ typename GridT::Ptr makeGrid(const std::string& name, const openvdb::math::Trans
 void checkHalf(const std::string& path, const std::string& grid, float m) {
     if (m <= kHalfMax) return;
     char buf[64];
-    std::snprintf(buf, sizeof buf, "%.4g", double(m));
+    std::snprintf(buf, sizeof buf, "%.9g", double(m));
     throw InputError(path + ": --half: grid '" + grid + "' holds " + buf +
                      ", beyond half precision's 65504; write it without --half");
 }
