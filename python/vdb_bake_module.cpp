@@ -22,7 +22,9 @@
 #include <array>
 #include <chrono>
 #include <climits>
+#include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <csignal>
 #include <deque>
 #include <exception>
@@ -376,16 +378,34 @@ uint64_t photonsArg(const py::handle& h) {
 }
 
 /// A whole number in [0, 2^64) (the seed, as the CLI's --seed takes it).
-uint64_t unsignedArg(const py::handle& h, const std::string& what, const char* flag) {
+/// The CLI's texts for --seed (flags.cpp), with the argument's name.
+uint64_t unsignedArg(const py::handle& h, const std::string& what) {
     const py::object index = wholeNumber(h, what);
     if (PyObject_RichCompareBool(index.ptr(), py::int_(0).ptr(), Py_LT) == 1)
-        throw UsageError(std::string(flag) + ": must not be negative");
+        throw UsageError(what + ": must be a whole number >= 0");
     const unsigned long long v = PyLong_AsUnsignedLongLong(index.ptr());
     if (PyErr_Occurred()) {
         PyErr_Clear();
-        throw UsageError(what + ": out of range (at most 2^64 - 1)");
+        throw UsageError(what + ": '" + std::string(py::str(index)) + "' is out of range");
     }
     return uint64_t(v);
+}
+
+/// Scene.from_arrays' meters_per_unit: the JSON scene's range and text, a bad argument (it was
+/// an InputError "meters_per_unit 0 is out of range [1e-06, 1e+06]", sweep 19).
+double metersPerUnitArg(const py::handle& h) {
+    const double v = numberArg(h, "meters_per_unit");
+    if (!(v >= kMinMetersPerUnit && v <= kMaxMetersPerUnit))
+        throw UsageError(std::string("meters_per_unit: ") + kMetersPerUnitRange);
+    return v;
+}
+
+/// A choice among names (mode, filter, grid_style): a str, not empty (the CLI's "must not be
+/// empty" for any flag; the parsers said "unknown mode ''").
+std::string choiceArg(const py::handle& h, const std::string& what) {
+    std::string text = strArg(h, what);
+    if (text.empty()) throw UsageError(what + ": must not be empty");
+    return text;
 }
 
 /// True or False (or numpy.bool_): an int, None or a str is a mistake, not a truth value.
@@ -517,7 +537,8 @@ template <typename T>
 py::array checkedArray(const py::handle& h, const std::string& what, py::ssize_t columns,
                        const char* dtypeName) {
     if (!py::isinstance<py::array>(h))
-        throw UsageError(what + ": must be a numpy array (N, " + std::to_string(columns) + ") of " + dtypeName);
+        throw UsageError(what + ": must be a numpy array " +
+                         (columns ? "(N, " + std::to_string(columns) + ")" : std::string("(N,)")) + " of " + dtypeName);
     py::array a = py::reinterpret_borrow<py::array>(h);
     const bool shapeOk = columns == 0 ? a.ndim() == 1 : (a.ndim() == 2 && a.shape(1) == columns);
     if (!a.dtype().is(py::dtype::of<T>()) || !shapeOk || !(a.flags() & py::array::c_style)) {
@@ -816,7 +837,7 @@ PYBIND11_MODULE(vdb_bake, m) {
     const auto bake = functionSignature("bake", {
         {"scene", none}, {"photons", py::int_(1000000)}, {"resolution", none}, {"voxel_size", none},
         {"radius", none}, {"max_depth", py::int_(100)}, {"seed", py::int_(1)},
-        {"mip_levels", none}, {"target_error", py::float_(0.0)}, {"threads", py::int_(0)},
+        {"mip_levels", none}, {"target_error", none}, {"threads", py::int_(0)},
         {"memory_limit", none}, {"output", none}, {"half", none}, {"grid_style", none}, {"stats", none},
         {"progress", none}});
     const auto render = functionSignature("render", {
@@ -886,7 +907,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                                       py::object cameras, py::object metersPerUnit, py::object name) {
                 return std::const_pointer_cast<Scene>(sceneFromPython(
                     vertices, triangles, materialIndices, materials, pointLights, spotLights,
-                    directionalLights, environment, cameras, numberArg(metersPerUnit, "meters_per_unit"),
+                    directionalLights, environment, cameras, metersPerUnitArg(metersPerUnit),
                     strArg(name, "name")));
             }),
             fromArrays.doc("A scene from arrays, copied: vertices (V, 3) float32 world space; triangles (T, 3) "
@@ -961,7 +982,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                 const std::string path = pathArg(pathObject, "path");
                 CacheWriteOptions w;
                 w.half = boolArg(halfFloats, "half");
-                w.gridStyle = parseGridStyle(strArg(gridStyle, "grid_style"));
+                w.gridStyle = parseGridStyle(choiceArg(gridStyle, "grid_style"));
                 runJob(0, 0, py::none(), [&](const JobContext& ctx) {
                     saveBakeJob(c.bake, path, w, ctx, c.scene.get());
                     return 0;
@@ -1010,7 +1031,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                     if (!result.writeable()) throw UsageError("out: the array is read-only");
                 }
                 QueryJobOptions o;
-                o.filter = parseCacheFilter(strArg(filter, "filter"));
+                o.filter = parseCacheFilter(choiceArg(filter, "filter"));
                 o.mipBias = float(numberArg(mipBias, "mip_bias"));
                 JobContext ctx;
                 ctx.threads = threads;
@@ -1055,7 +1076,13 @@ PYBIND11_MODULE(vdb_bake, m) {
             BakeOptionsGiven given;
             o.photons.photons = photonsArg(photons);
             if (!resolution.is_none()) o.voxelize.grid.resolution = intArg(resolution, "resolution");
-            if (!voxelSize.is_none()) o.voxelize.grid.voxelSize = numberArg(voxelSize, "voxel_size");
+            if (!voxelSize.is_none()) {
+                o.voxelize.grid.voxelSize = numberArg(voxelSize, "voxel_size");
+                // The CLI's texts (its flag check, then the library's for inf)
+                if (!(o.voxelize.grid.voxelSize > 0)) throw UsageError("voxel_size: must be > 0");
+                if (!std::isfinite(o.voxelize.grid.voxelSize))
+                    throw UsageError("voxel_size: must be a positive finite number");
+            }
             given.grid = !resolution.is_none() || !voxelSize.is_none();
             given.voxelSize = !voxelSize.is_none();
             if (!resolution.is_none() && !voxelSize.is_none())
@@ -1064,15 +1091,21 @@ PYBIND11_MODULE(vdb_bake, m) {
             // value for "automatic": it is the flag not given).
             if (!radius.is_none()) {
                 o.photons.radius = numberArg(radius, "radius");
-                if (!(o.photons.radius > 0)) throw UsageError("--radius: must be > 0");
+                if (!(o.photons.radius > 0)) throw UsageError("radius: must be > 0");
+                if (!std::isfinite(o.photons.radius)) throw UsageError("radius: must be a positive finite number");
             }
             o.photons.maxDepth = intArg(maxDepth, "max_depth");
-            o.photons.seed = unsignedArg(seed, "seed", "--seed");
-            o.photons.targetError = numberArg(targetError, "target_error");
+            o.photons.seed = unsignedArg(seed, "seed");
+            if (!targetError.is_none()) {  // None: not given, as no --target-error; 0 is refused as there
+                o.photons.targetError = numberArg(targetError, "target_error");
+                if (!(o.photons.targetError > 0.0 && o.photons.targetError <= 1.0))
+                    throw UsageError(std::string("target_error") +
+                                     (kTargetErrorRange + std::strlen("--target-error")));
+            }
             if (!mipLevels.is_none()) o.voxelize.mipLevels = intArg(mipLevels, "mip_levels");
             given.mipLevels = !mipLevels.is_none();
             if (!halfFloats.is_none()) o.voxelize.file.half = boolArg(halfFloats, "half");
-            if (!gridStyle.is_none()) o.voxelize.file.gridStyle = parseGridStyle(strArg(gridStyle, "grid_style"));
+            if (!gridStyle.is_none()) o.voxelize.file.gridStyle = parseGridStyle(choiceArg(gridStyle, "grid_style"));
             // half=False is the default's value, not a file style asked for (as no --half is).
             given.fileStyle = o.voxelize.file.half || !gridStyle.is_none();
             if (!output.is_none()) o.voxelize.output = pathArg(output, "output");
@@ -1115,7 +1148,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             py::module_::import("numpy");
             const py::object progress = progressArg(progressObject);
             RenderJobOptions o;
-            o.render.mode = parseRenderMode(strArg(mode, "mode"));
+            o.render.mode = parseRenderMode(choiceArg(mode, "mode"));
             o.render.spp = intArg(spp, "spp");
             o.render.width = intArg(width, "width");
             o.render.height = intArg(height, "height");
@@ -1127,9 +1160,9 @@ PYBIND11_MODULE(vdb_bake, m) {
             o.given.gatherRays = !gatherRays.is_none();
             o.given.lightSamples = !lightSamples.is_none();
             o.given.pathDepth = !pathDepth.is_none();
-            o.render.seed = unsignedArg(seed, "seed", "--seed");  // also the in-memory bake's (render_job.h)
+            o.render.seed = unsignedArg(seed, "seed");  // also the in-memory bake's (render_job.h)
             o.camera = cameraSelection(camera);
-            o.filter = parseCacheFilter(strArg(filter, "filter"));
+            o.filter = parseCacheFilter(choiceArg(filter, "filter"));
             if (!mipBias.is_none()) o.mipBias = numberArg(mipBias, "mip_bias");
             if (!output.is_none()) {
                 if (py::isinstance<py::str>(output) || py::isinstance<py::bytes>(output) ||

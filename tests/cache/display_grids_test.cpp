@@ -256,5 +256,27 @@ TEST(DisplayGrids, HalfRefusesValuesBeyondItsRange) {
     EXPECT_FALSE(test::fileExists(dir.path("h.vdb")));
 }
 
+// And a grid whose largest value is below half's normal range (sweep 19: a 1e-9 W light baked
+// with --half gave an all-zero cache, exit 0); the same cache in float is written.
+TEST(DisplayGrids, HalfRefusesAGridBelowItsNormalRange) {
+    test::TempDir dir;
+    OctreeCache a = litCornell(1e-8f);  // irradiance up to 6e-7
+    CacheWriteOptions w;
+    w.half = true;
+    try {
+        saveCache(a, dir.path("h.vdb"), w);
+        ADD_FAILURE() << "no InputError";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(dir.path("h.vdb") + ": --half: grid 'irradiance' holds at most "),
+                  std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(", below half precision's smallest normal number 6.1e-05 (it "
+                                             "would be stored with fewer digits, or as 0); write it without --half"),
+                  std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(test::fileExists(dir.path("h.vdb")));
+    saveCache(a, dir.path("f.vdb"));
+    EXPECT_TRUE(test::fileExists(dir.path("f.vdb")));
+}
+
 }  // namespace
 }  // namespace vdb_bake

@@ -228,13 +228,44 @@ settings.output = os.path.join(work, "bake.vdb")
 for args, message in [
         ("--help", "Extra arguments: --help makes vdb_bake print its help and exit without baking "
                    "(the options: `vdb_bake bake --help`)"),
-        ("--seed 2 -h", "Extra arguments: -h makes vdb_bake print its help and exit without baking "
+        ("--max-depth 5 -h", "Extra arguments: -h makes vdb_bake print its help and exit without baking "
                         "(the options: `vdb_bake bake --help`)"),
         ("--version", "Extra arguments: --version is not a bake option (`vdb_bake --version` prints "
                       "the version and exits)"),
         ("--stats 'a b.json", "Extra arguments: no closing quotation in: --stats 'a b.json")]:
     settings.extra_args = args
     refused(message)
+# Options the add-on gives itself, given again (sweep 19: vdb_bake said "--resolution: At Most 1
+# required but received 2", naming no setting), and an output over a file the scene is made of
+# (sweep 19: `--stats scene.blend` replaced the open .blend with JSON, exit 0 and "baked"; the
+# CLI sees only the glTF export, so it cannot know the .blend or the original images).
+for args, message in [
+        ("--resolution 12", "Extra arguments: --resolution is the panel's Resolution"),
+        ("--photons=100", "Extra arguments: --photons is the panel's Photons"),
+        ("--quiet", "Extra arguments: --quiet excludes --verbose, with which the add-on reads the bake's progress"),
+        ("-o x.vdb", "Extra arguments: -o is the panel's Bake file")]:
+    settings.extra_args = args
+    refused(message)
+blend_dir = os.path.join(work, "blend")  # outside the listings refused() compares
+os.makedirs(blend_dir)
+blend = os.path.join(blend_dir, "scene.blend")
+bpy.ops.wm.save_as_mainfile(filepath=blend)
+texture = os.path.join(blend_dir, "tex.png")
+pixels = bpy.data.images.new("tex", 2, 2)
+pixels.filepath_raw = texture
+pixels.file_format = "PNG"
+pixels.save()
+blend_bytes, texture_bytes = open(blend, "rb").read(), open(texture, "rb").read()
+for args, message in [
+        (f"--stats {blend}", f"Extra arguments: --stats {blend} would replace the open .blend"),
+        (f"--dump-photons={texture}", f"Extra arguments: --dump-photons {texture} would replace the image tex"),
+        (f"--stats {os.path.relpath(texture, work)}",  # relative: from the bake file's folder
+         f"Extra arguments: --stats {texture} would replace the image tex")]:
+    settings.extra_args = args
+    refused(message)
+check(open(blend, "rb").read() == blend_bytes and open(texture, "rb").read() == texture_bytes,
+      "a refused bake changed the .blend or the image")
+bpy.data.images.remove(pixels)
 settings.extra_args = ""
 # The Python module folder is not ignored when it is wrong (the bake ran the executable instead).
 prefs.use_module = True
@@ -344,8 +375,16 @@ try:
 except RuntimeError as e:
     check(f"{glb}: not an OpenVDB file" in str(e), str(e))
 # A NaN scale was read as "from the file" and a directory as "no such file" (issue #28's sweep).
+# A scale outside the scene format's range (sweep 19: inf, which Blender keeps as 3.4e38, and 1e30
+# imported, and every later glTF export of the scene failed) is refused too.
 for kwargs, message in [(dict(filepath=settings.output, meters_per_unit=float("nan")),
                          "Error: Metres per unit: nan is no scale (0: from the file's metadata)"),
+                        (dict(filepath=settings.output, meters_per_unit=1e30),
+                         "Error: Metres per unit = 1e+30 is outside [1e-06, 1e+06], the range of "
+                         "meters_per_unit (micrometre to 1000 km units)"),
+                        (dict(filepath=settings.output, meters_per_unit=float("inf")),
+                         "Error: Metres per unit = 3.40282e+38 is outside [1e-06, 1e+06], the range of "
+                         "meters_per_unit (micrometre to 1000 km units)"),
                         (dict(filepath=work), f"Error: {work}: not a regular file (a directory, device or FIFO)")]:
     try:
         bpy.ops.vdb_bake.import_bake(**kwargs)
@@ -467,6 +506,10 @@ for key, value, shown, why in [
     p = with_metadata(f"meta_{key}_{shown}.vdb", **{key: value})
     import_refused(p, f"{p}: metadata {key} = {shown} {why}")
     os.remove(p)
+p = with_metadata("meta_mpu_range.vdb", meters_per_unit=as_double(1e7))
+import_refused(p, f"{p}: metadata meters_per_unit = 1e+07 is outside [1e-06, 1e+06], the range of "
+                  "meters_per_unit (micrometre to 1000 km units)")
+os.remove(p)
 p = with_metadata("meta_far.vdb", voxel_size=as_double(1e38), meters_per_unit=as_double(10.0))
 import_refused(p, f"{p}: metadata voxel_size = 1e+38 at meters_per_unit 10.0 puts the volume outside "
                   "Blender's float range")

@@ -544,6 +544,13 @@ TEST(CliErrors, BakeUnknownFlag) {
 TEST(CliErrors, BakeStatsDirectoryMissing) {
     expectFailure("bake @tri.obj -o @out.vdb --stats @nodir/s.json", 1, "@nodir/s.json: directory '@nodir' does not exist");
 }
+// An output that is a directory names its flag (sweep 19: `--stats .` said ".: is a directory",
+// exit 1), as a bad flag value: exit 2.
+TEST(CliErrors, AnOutputThatIsADirectoryNamesItsFlag) {
+    expectFailure("bake @tri.obj -o @out.vdb --stats @", 2, "vdb_bake: error: --stats: @ is a directory, not a file name");
+    expectFailure("render " + test::cornellScenePath() + " --mode path -o @out.png --stats @", 2,
+                  "vdb_bake: error: --stats: @ is a directory, not a file name");
+}
 
 TEST(CliErrors, BakeOverMemoryLimit) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G", 1,
@@ -1107,7 +1114,14 @@ TEST(CliErrors, NumbersAreDecimalAndValuesAreNeverEmpty) {
     expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0x10", 2, "--resolution: expected a whole decimal number, got '0x10'");
     expectFailure("voxelize @tri.obj -o @out.vdb --threads 1.5", 2, "--threads: expected a whole decimal number, got '1.5'");
     expectFailure("bake @tri.obj -o @out.vdb --seed 18446744073709551616", 2, "--seed: '18446744073709551616' is out of range");
+    // Past an int but within 64 bits (sweep 19: CLI11's "Could not convert: --resolution =
+    // 4294967296 (see --help)", and inspect's "--width: 1 required INT:[1, 16384] missing").
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 4294967296", 2, "vdb_bake: error: --resolution: '4294967296' is out of range");
+    expectFailure("render " + scene + " -o @out.png --spp -2147483649", 2, "vdb_bake: error: --spp: '-2147483649' is out of range");
+    expectFailure("voxelize @tri.obj -o @out.vdb --threads 2147483648", 2, "vdb_bake: error: --threads: '2147483648' is out of range");
     expectFailure("bake @tri.obj -o @out.vdb --seed ''", 2, "--seed: must not be empty");
+    expectFailure("bake @tri.obj -o @out.vdb --grid-style=", 2, "vdb_bake: error: --grid-style: must not be empty");
+    expectFailure("render " + scene + " -o @out.png --mode=", 2, "vdb_bake: error: --mode: must not be empty");
     expectFailure("bake @tri.obj -o @out.vdb --memory-limit ''", 2, "--memory-limit: must not be empty");
     expectFailure("bake @tri.obj -o @out.vdb --stats ''", 2, "--stats: must not be empty");
     expectFailure("render " + scene + " -o @out.png --cache ''", 2, "--cache: must not be empty");

@@ -57,6 +57,9 @@ void expectRefused(const std::string& args, int code, const std::string& message
     const CmdResult r = run(expand(args, dir), dir);
     EXPECT_EQ(r.code, code) << args << "\n" << r.err;
     EXPECT_EQ(r.err, "vdb_bake: error: " + expand(message, dir) + "\n") << args;
+    // Nothing that reads as a start before the refusal (sweep 19: "baking t.obj: ..." on stdout,
+    // then a --radius error).
+    EXPECT_EQ(r.out, "") << args;
     EXPECT_EQ(entryCount(dir), before) << args << ": left a file";
 }
 

@@ -125,8 +125,9 @@ def test_a_voxel_size_of_zero_is_refused_as_by_the_cli(cli, cornell_scene, tmp_p
     # 0 was the library's "from --resolution": bake(voxel_size=0) baked at resolution 256.
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.bake(cornell_scene, photons=1000, voxel_size=0, output=str(tmp_path / "o.vdb"))
-    assert str(e.value) == "--voxel-size: must be a positive finite number"
-    # The CLI's flag parser refuses it before the library does, naming the same flag.
+    # The CLI's text with the argument's name (it was the library's, "--voxel-size: must be a
+    # positive finite number", which the CLI's flag parser never lets through for 0).
+    assert str(e.value) == "voxel_size: must be > 0"
     assert cli_error(cli, "bake", cornell_scene.source, "-o", str(tmp_path / "o.vdb"),
                      "--voxel-size", "0") == "--voxel-size: must be > 0"
     assert not list(tmp_path.iterdir())
@@ -313,6 +314,9 @@ def test_one_number_is_a_grey_colour_as_in_a_json_scene():
                    {"name": "a", "eye": (0, 0, 2), "target": (0, 0, 0)}]),
      r"^cameras\[1\]: duplicate camera name 'a'$"),
     (dict(meters_per_unit=10 ** 400), r"^meters_per_unit: out of range \(beyond a double\)$"),
+    # The JSON scene's text, as a bad argument (sweep 19: an InputError of another text).
+    (dict(meters_per_unit=0), r"^meters_per_unit: must be in \[1e-06, 1e\+06\] \(micrometre to 1000 km units\)$"),
+    (dict(meters_per_unit=2e6), r"^meters_per_unit: must be in \[1e-06, 1e\+06\] \(micrometre to 1000 km units\)$"),
 ])
 def test_lights_and_cameras_need_what_a_json_scene_needs(kwargs, message):
     # Before, a missing key took a default silently: a sun with no direction baked a black cache.
@@ -321,14 +325,20 @@ def test_lights_and_cameras_need_what_a_json_scene_needs(kwargs, message):
         vdb_bake.Scene.from_arrays(V, T, **kwargs)
 
 
+def test_a_list_for_a_one_column_array_names_its_shape():
+    # Sweep 19: "material_indices: must be a numpy array (N, 0) of uint32".
+    with pytest.raises(vdb_bake.UsageError, match=r"^material_indices: must be a numpy array \(N,\) of uint32$"):
+        vdb_bake.Scene.from_arrays(V, T, material_indices=[0], point_lights=LIGHT)
+
+
 def test_the_seed_radius_and_knn_are_taken_as_the_cli_takes_them(cli, cornell_scene, cornell_bake, tmp_path):
     small = dict(photons=500, resolution=8)
     assert vdb_bake.bake(cornell_scene, seed=2 ** 64 - 1, **small).info["seed"] == 2 ** 64 - 1
-    with pytest.raises(vdb_bake.UsageError, match=r"^seed: out of range \(at most 2\^64 - 1\)$"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^seed: '18446744073709551616' is out of range$"):
         vdb_bake.bake(cornell_scene, seed=2 ** 64, **small)
-    with pytest.raises(vdb_bake.UsageError, match=r"^--seed: must not be negative$"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^seed: must be a whole number >= 0$"):
         vdb_bake.render(cornell_scene, cornell_bake, seed=-1, width=4, height=4, spp=1)
-    with pytest.raises(vdb_bake.UsageError, match=r"^--radius: must be > 0$"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^radius: must be > 0$"):
         vdb_bake.bake(cornell_scene, radius=0.0, **small)
     assert cli_error(cli, "bake", cornell_scene.source, "-o", str(tmp_path / "r.vdb"), "--radius", "0") == \
         "--radius: must be > 0"

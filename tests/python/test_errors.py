@@ -55,6 +55,49 @@ def test_photons_are_taken_and_refused_as_the_cli_takes_them(cli, cornell_scene,
     assert not list(tmp_path.iterdir())
 
 
+def test_the_cli_and_python_refuse_these_values_with_one_text(cli, cornell_scene, tmp_path):
+    # Sweep 19 found these said otherwise by the two (Python: "--voxel-size: must be a positive
+    # finite number" for 0, "--seed: must not be negative", "unknown mode ''", target_error=0
+    # accepted); each is compared with the CLI's line, the flag's name turned into the argument's.
+    out = str(tmp_path / "c.vdb")
+    bake_cases = [("voxel_size", "--voxel-size", v) for v in (0.0, -1.0, float("nan"), float("inf"))]
+    bake_cases += [("radius", "--radius", v) for v in (0.0, -1.0, float("inf"))]
+    bake_cases += [("seed", "--seed", v) for v in (-1, 2**64)]
+    bake_cases += [("target_error", "--target-error", v) for v in (0.0, 1.5, float("nan"))]
+    bake_cases += [("grid_style", "--grid-style", "")]
+    for name, flag, value in bake_cases:
+        kwargs = {name: value}
+        if name == "grid_style":
+            kwargs["output"] = out
+        with pytest.raises(vdb_bake.UsageError) as e:
+            vdb_bake.bake(cornell_scene, photons=1000, **kwargs)
+        text = repr(value) if isinstance(value, float) else str(value)
+        said = cli_error(cli, "bake", cornell_scene.source, "-o", out, "--photons", "1000", f"{flag}={text}")
+        assert str(e.value) == said.replace(flag + ": ", name + ": ", 1), (name, value, str(e.value), said)
+    png = str(tmp_path / "r.png")
+    for name, flag in (("mode", "--mode"), ("filter", "--filter")):
+        with pytest.raises(vdb_bake.UsageError) as e:
+            vdb_bake.render(cornell_scene, **{name: ""}, width=4, height=4, spp=1)
+        said = cli_error(cli, "render", cornell_scene.source, "-o", png, f"{flag}=")
+        assert str(e.value) == said.replace(flag + ": ", name + ": ", 1), (name, str(e.value), said)
+    assert not list(tmp_path.iterdir())
+
+
+def test_querying_an_unlit_cache_is_refused_as_rendering_it_is(cli, cornell_scene, tmp_path):
+    # A voxelize output has no light: Cache.query answered zeros everywhere (sweep 19) where
+    # render refuses it.
+    unlit = str(tmp_path / "unlit.vdb")
+    subprocess.run([cli, "voxelize", cornell_scene.source, "-o", unlit, "--resolution", "8", "--quiet"], check=True)
+    cache = vdb_bake.Cache.load(unlit, scene=cornell_scene)
+    p = np.float32([[278, 0, 278]])
+    n = np.float32([[0, 1, 0]])
+    with pytest.raises(vdb_bake.InputError, match=r": an unlit cache \(voxelized, no photons traced\); bake it with "
+                                                  r"`vdb_bake bake`$"):
+        cache.query(p, n)
+    with pytest.raises(vdb_bake.InputError, match=r": an unlit cache \(voxelized, no photons traced\)"):
+        vdb_bake.render(cornell_scene, cache, width=4, height=4, spp=1)
+
+
 def test_values_the_cli_refuses_while_parsing_get_the_librarys_message(cornell_scene):
     with pytest.raises(vdb_bake.UsageError, match=r"^--mode"):
         vdb_bake.render(cornell_scene, mode="ray")

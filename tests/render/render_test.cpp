@@ -384,6 +384,20 @@ TEST(ImageIo, HalfRefusesAPixelBeyondHalfPrecision) {
                                          "half precision's 65504; write it without --half");
     }
     EXPECT_FALSE(test::fileExists(dir.path("h.exr")));
+    // An image whose brightest pixel is below half's normal range would be stored with fewer
+    // digits or as black (sweep 19's all-zero --half cache, here as an image).
+    img.rgb.assign(18, 1e-6f);
+    try {
+        writeImage(img, dir.path("dim.exr"), /*half=*/true);
+        FAIL() << "accepted";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), dir.path("dim.exr") + ": --half: the brightest pixel holds 9.99999997e-07, "
+                                         "below half precision's smallest normal number 6.1e-05 (it would be "
+                                         "stored with fewer digits, or as 0); write it without --half");
+    }
+    EXPECT_FALSE(test::fileExists(dir.path("dim.exr")));
+    img.rgb.assign(18, 0.f);  // black is exact in half
+    writeImage(img, dir.path("black.exr"), /*half=*/true);
     writeImage(img, dir.path("f.exr"));  // a float .exr holds it
 }
 

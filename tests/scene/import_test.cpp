@@ -470,6 +470,19 @@ TEST(ImportErrors, JsonProblems) {
     // The texts of Scene.from_arrays (scene_arrays_test), which said "coincide" here before.
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "cameras": [{"name": "a", "eye": [0,0,1], "target": [0,0,1]}]})"),
               p + ": cameras[0] 'a': eye and target are the same point");
+    // A scene given as a mesh of another scene (sweep 19: "unsupported format '.json' (supported:
+    // ..., .json)", which lists what it refuses).
+    dir.write("inner.json", R"({"meshes": [{"file": "t.obj"}]})");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "inner.json"}]})"),
+              dir.path("inner.json") + ": unsupported format '.json' for a mesh (a .json scene is not a mesh "
+                                       "of another scene; meshes: .obj, .ply, .gltf, .glb)");
+    // A column-major translation: its last row is the translation (sweep 19: dropped silently).
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj", "transform": {"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 5,0,0,1]}}]})"),
+              p + ": meshes[0].transform.matrix: the last row (numbers 13-16) must be 0, 0, 0, 1: an affine "
+                  "matrix, row-major (a column-major matrix has its translation there)");
+    EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj", "transform": {"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,2]}}]})"),
+              p + ": meshes[0].transform.matrix: the last row (numbers 13-16) must be 0, 0, 0, 1: an affine "
+                  "matrix, row-major (a column-major matrix has its translation there)");
     EXPECT_EQ(err(R"({"meshes": [{"file": "t.obj"}], "meters_per_unit": -1})"), p + ": meters_per_unit: must be in [1e-06, 1e+06] (micrometre to 1000 km units)");
     EXPECT_NE(err(R"({"meshes": [)").find(p + ": invalid JSON: "), std::string::npos);
     // Fuzz-found (session 4): a number beyond double is nlohmann's out_of_range, not a parse_error;

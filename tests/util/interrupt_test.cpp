@@ -11,6 +11,8 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -78,6 +80,42 @@ TEST(Interrupter, CommitAfterInterruptLeavesNoFile) {
     EXPECT_FALSE(test::fileExists(path));
     EXPECT_NO_THROW(writeFileAtomic(path, "{}\n"));  // another writer's output is not affected
     EXPECT_TRUE(test::fileExists(path));
+}
+
+// A group's outputs are placed together: an interrupt before the commit places none, one that
+// arrives between two renames places the rest too (issue #28's sweep 19: SIGINT as the bake's
+// .vdb appeared left it without its --stats JSON, exit 130, 8 runs of 8; the render's .png
+// without its .exr).
+TEST(Interrupter, AGroupIsPlacedWholeOrNotAtAll) {
+    test::TempDir dir;
+    const std::vector<std::string> paths = {dir.path("a.vdb"), dir.path("a.json"), dir.path("a.png")};
+    auto write = [&](OutputGroup& g) {
+        for (const std::string& p : paths) writeFileAtomic(p, "x\n", nullptr, &g);
+    };
+    Interrupter before;
+    {
+        OutputGroup g(&before);
+        write(g);
+        before.interrupt();
+        EXPECT_THROW(g.commit(), Interrupted);
+    }
+    for (const std::string& p : paths) EXPECT_FALSE(test::fileExists(p)) << p;
+    Interrupter during;
+    std::vector<std::string> placed;
+    {
+        OutputGroup g(&during);
+        write(g);
+        g.onPlaced([&](const std::string& p) {
+            placed.push_back(p);
+            during.interrupt();  // the signal comes right after the first rename
+        });
+        EXPECT_NO_THROW(g.commit());
+    }
+    EXPECT_EQ(placed, paths);
+    for (const std::string& p : paths) EXPECT_TRUE(test::fileExists(p)) << p;
+    size_t entries = 0;
+    for (const auto& e : std::filesystem::directory_iterator(dir.path(""))) entries += e.is_regular_file();
+    EXPECT_EQ(entries, paths.size()) << "a temporary file was left";
 }
 
 TEST(Interrupter, PhotonBatchLoopRunsNoBatchAfterInterrupt) {

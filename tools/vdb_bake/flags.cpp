@@ -4,6 +4,7 @@
 #include "vdb_bake/util/decimal.h"
 
 #include <cerrno>
+#include <climits>
 #include <cmath>
 #include <cstdlib>
 #include <regex>
@@ -111,9 +112,14 @@ void makeValuesStrict(CLI::App& app) {
                         const size_t digits = s[0] == '+' || s[0] == '-' ? 1 : 0;
                         while (s.size() > digits + 1 && s[digits] == '0') s.erase(digits, 1);
                         errno = 0;
-                        if (type == "UINT") (void)std::strtoull(s.c_str(), nullptr, 10);
-                        else (void)std::strtoll(s.c_str(), nullptr, 10);
-                        if (errno == ERANGE) return "'" + s + "' is out of range";
+                        bool out = false;
+                        if (type == "UINT") {
+                            (void)std::strtoull(s.c_str(), nullptr, 10);
+                        } else {  // every INT flag is an int: CLI11 said "Could not convert" past it
+                            const long long v = std::strtoll(s.c_str(), nullptr, 10);
+                            out = v < INT_MIN || v > INT_MAX;
+                        }
+                        if (errno == ERANGE || out) return "'" + s + "' is out of range";
                     } else if (type == "FLOAT" && !std::regex_match(s, kFloat)) {
                         return "expected a decimal number, got '" + s + "'";
                     }

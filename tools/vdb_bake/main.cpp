@@ -554,8 +554,20 @@ int main(int argc, char** argv) {
     std::string commandLine;
     for (int i = 0; i < argc; ++i)
         commandLine += (i ? " " : "") + quoteArg(i == 0 ? std::string("vdb_bake") : std::string(argv[i]));
+    // "--flag=" is "--flag ''": CLI11 took it as the value missing ("--grid-style: 1 required
+    // TEXT:{blender,houdini} missing", sweep 19); makeValuesStrict then says "must not be empty".
+    std::vector<std::string> args(argv, argv + argc);
+    for (size_t i = 1; i < args.size(); ++i)
+        if (args[i].size() > 3 && args[i].rfind("--", 0) == 0 && args[i].back() == '=' &&
+            args[i].find('=') == args[i].size() - 1) {
+            args[i].pop_back();
+            args.insert(args.begin() + std::ptrdiff_t(i) + 1, std::string());
+            ++i;
+        }
+    std::vector<char*> argp;
+    for (std::string& a : args) argp.push_back(a.data());
     try {
-        app.parse(argc, argv);
+        app.parse(int(argp.size()), argp.data());
     } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {

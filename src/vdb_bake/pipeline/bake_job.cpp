@@ -27,6 +27,13 @@ double BakeJobStats::photonsPerSecond() const {
     return photons.seconds > 0 ? double(photons.emitted) / photons.seconds : 0.0;
 }
 
+void checkLit(const BakeJobResult& bake) {
+    if (bake.cache && bake.cache->info.photons == 0)
+        throw InputError((bake.stats.output.empty() ? std::string("cache") : bake.stats.output) +
+                         ": an unlit cache (voxelized, no photons traced); bake it with "
+                         "`vdb_bake bake`");
+}
+
 uint64_t photonCount(double v, const std::string& name) {
     if (std::isfinite(v) && v > double(kMaxPhotons)) throw UsageError(name + ": at most 2^40 photons per bake");
     if (!(v >= 1.0 && v <= double(kMaxPhotons)) || v != std::floor(v))  // NaN and inf too
@@ -128,6 +135,9 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     const bool rounds = popt.targetError > 0.0;
     const uint64_t radiusPhotons =
         rounds ? std::min(popt.photons, kTargetErrorRadiusPhotons) : popt.photons;
+    // A --radius the photon pass refuses is refused before the "baking ..." line (it read as a
+    // start, then the error came).
+    checkRadius(popt.radius, cache.voxelSize() * cache.info.resolution, cache.voxelSize());
     const double radius = popt.radius > 0 ? popt.radius : automaticRadius(cache, radiusPhotons);
     if (report.details()) {
         double area = 0.0;
@@ -311,10 +321,10 @@ using Clock = std::chrono::steady_clock;
 
 void checkBeforeLoading(const BakeJobOptions& o) {
     validate(o);
-    if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output);
-    if (!o.statsPath.empty()) checkWritable(o.statsPath);
-    if (!o.dumpPath.empty()) checkWritable(o.dumpPath);
-    if (!o.shardPath.empty()) checkWritable(o.shardPath);
+    if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output, "-o");
+    if (!o.statsPath.empty()) checkWritable(o.statsPath, "--stats");
+    if (!o.dumpPath.empty()) checkWritable(o.dumpPath, "--dump-photons");
+    if (!o.shardPath.empty()) checkWritable(o.shardPath, "--shard");
     checkDistinctOutputs(bakeOutputs(o));
 }
 

@@ -124,6 +124,10 @@ struct BakeJobResult {
 };
 
 /// Bakes @p scene (already loaded).
+/// Throws InputError naming the bake's file for an unlit cache (a voxelize output: clusters, no
+/// photons), which would render and be queried as black: render and Cache.query refuse it.
+void checkLit(const BakeJobResult& bake);
+
 BakeJobResult bakeJob(const Scene& scene, const BakeJobOptions& options,
                       const JobContext& context = {});
 /// Loads the scene at @p scenePath (pipeline/scene_job.h) and bakes it.

@@ -418,8 +418,8 @@ MergeJobResult mergeJob(const MergeJobOptions& options, const JobContext& contex
     using namespace detail;
     return runJob(context, [&] {
         validate(options);
-        checkWritable(options.output);
-        if (!options.statsPath.empty()) checkWritable(options.statsPath);
+        checkWritable(options.output, "-o");
+        if (!options.statsPath.empty()) checkWritable(options.statsPath, "--stats");
     }, [&](Clock::time_point t0, const JobReport& report) {
         return mergeLoaded(options, context, report, t0);
     });

@@ -85,6 +85,7 @@ void queryJob(const BakeJobResult& bake, const openvdb::Vec3f* p, const openvdb:
     runJob(context,
            [&] {
                validate(options, bake, footprint != nullptr);
+               checkLit(bake);  // zeros everywhere, as render refuses it
                checkValues(p, n, footprint, count);
            },
            [&](std::chrono::steady_clock::time_point, const JobReport&) {

@@ -138,14 +138,6 @@ namespace {
 
 using namespace detail;
 
-// A voxelize output has clusters but no light: it would render black.
-void checkLit(const BakeJobResult& bake) {
-    if (bake.cache && bake.cache->info.photons == 0)
-        throw InputError((bake.stats.output.empty() ? std::string("cache") : bake.stats.output) +
-                         ": an unlit cache (voxelized, no photons traced); bake it with "
-                         "`vdb_bake bake`");
-}
-
 // Checks that only need the files the options name: outputs writable, the cache file's backend
 // and MIP levels. Returns the backend the render uses.
 std::vector<OutputFile> renderOutputs(const RenderJobOptions& a) {
@@ -159,8 +151,8 @@ using Clock = std::chrono::steady_clock;
 
 CacheBackend checkBeforeLoading(const RenderJobOptions& a) {
     validate(a);
-    for (const auto& o : a.outputs) checkWritable(o);
-    if (!a.statsPath.empty()) checkWritable(a.statsPath);
+    for (const auto& o : a.outputs) checkWritable(o, "-o");
+    if (!a.statsPath.empty()) checkWritable(a.statsPath, "--stats");
     checkDistinctOutputs(renderOutputs(a));
     for (const auto& o : renderOutputs(a))
         checkNotOverwriting(o.path, o.flag, a.cachePath, "the --cache input");
@@ -417,8 +409,8 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
         if (options.render.mode == RenderMode::Path)
             throw UsageError("--cache: path mode does not read a cache");
         checkLit(bake);
-        for (const auto& o : options.outputs) checkWritable(o);
-        if (!options.statsPath.empty()) checkWritable(options.statsPath);
+        for (const auto& o : options.outputs) checkWritable(o, "-o");
+        if (!options.statsPath.empty()) checkWritable(options.statsPath, "--stats");
         checkDistinctOutputs(renderOutputs(options));
         checkOutputsAgainstScene(renderOutputs(options), scene);
         if (options.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))

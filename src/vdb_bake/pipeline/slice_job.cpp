@@ -66,7 +66,7 @@ SliceJobResult sliceJob(const std::string& path, const SliceJobOptions& o, const
     using namespace detail;
     return runJob(context, [&] {
         validate(o);
-        checkWritable(o.output);
+        checkWritable(o.output, "-o");
         checkNotOverwriting(o.output, "-o", path, "the inspected file");
     }, [&](std::chrono::steady_clock::time_point, const JobReport& report) {
         return sliceLoaded(path, o, context, report);

@@ -23,7 +23,7 @@ std::vector<OutputFile> voxelizeOutputs(const VoxelizeJobOptions& o) {
 }
 
 void checkOutputs(const VoxelizeJobOptions& o) {
-    for (const OutputFile& f : voxelizeOutputs(o)) checkWritable(f.path);
+    for (const OutputFile& f : voxelizeOutputs(o)) checkWritable(f.path, f.flag.c_str());
     checkDistinctOutputs(voxelizeOutputs(o));
 }
 

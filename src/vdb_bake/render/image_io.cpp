@@ -69,6 +69,16 @@ void writeImage(const Image& image, const std::string& path, bool half,
                               p % size_t(image.width), p / size_t(image.width), double(image.rgb[i]));
                 throw InputError(path + buf);
             }
+        float m = 0.f;
+        for (float v : image.rgb) m = std::max(m, std::abs(v));
+        if (m > 0.f && m < kHalfMinNormal) {
+            char buf[200];
+            std::snprintf(buf, sizeof buf,
+                          ": --half: the brightest pixel holds %.9g, below half precision's smallest "
+                          "normal number 6.1e-05 (it would be stored with fewer digits, or as 0); "
+                          "write it without --half", double(m));
+            throw InputError(path + buf);
+        }
     }
     if (exr) {
         writeEncodedImage(path, enc, PixelType::Float, image.rgb.data(), interrupter, group);

@@ -793,7 +793,10 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     checkReadable(path);
     if (!isMeshExtension(path))
         throw InputError(path + ": unsupported format '" + lowerExtension(path) +
-                         "' (supported: .obj, .ply, .gltf, .glb, .json)");
+                         (lowerExtension(path) == ".json"
+                              ? "' for a mesh (a .json scene is not a mesh of another scene; meshes: "
+                                ".obj, .ply, .gltf, .glb)"
+                              : "' (supported: .obj, .ply, .gltf, .glb, .json)"));
     const bool isGltf = lowerExtension(path) == ".gltf" || lowerExtension(path) == ".glb";
     size_t vertexCounter = 0;
     if (isPlyFile(path)) {

@@ -203,6 +203,8 @@ inline constexpr double kMaxWorldCoordinate = 1e11;
 inline constexpr const char* kMaxWorldCoordinateText = "1e11";
 /// meters_per_unit range: micrometre to 1000 km units.
 inline constexpr double kMinMetersPerUnit = 1e-6, kMaxMetersPerUnit = 1e6;
+/// What a meters_per_unit outside that range is told (the JSON scene, Scene.from_arrays).
+inline constexpr const char* kMetersPerUnitRange = "must be in [1e-06, 1e+06] (micrometre to 1000 km units)";
 /// Largest emitted radiance of a material, W/(sr m^2), and largest total emitted power of the
 /// scene (emissive triangles and point lights, per channel, summed in double), W.
 inline constexpr double kMaxEmission = 1e30, kMaxTotalPower = 1e30;

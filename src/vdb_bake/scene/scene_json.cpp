@@ -62,6 +62,11 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
         glm::dmat4 M(1.0);
         for (int r = 0; r < 4; ++r)
             for (int col = 0; col < 4; ++col) M[col][r] = c.number(m[r * 4 + col], where + ".matrix");
+        // An affine transform: a bottom row of [0, 0, 0, 1] (the translation read as a bottom row
+        // is a column-major matrix, whose translation was dropped silently: sweep 19).
+        if (!(M[0][3] == 0.0 && M[1][3] == 0.0 && M[2][3] == 0.0 && M[3][3] == 1.0))
+            c.fail(where + ".matrix", "the last row (numbers 13-16) must be 0, 0, 0, 1: an affine matrix, "
+                                      "row-major (a column-major matrix has its translation there)");
         return M;
     }
     c.allowOnly(j, where, {"translate", "rotate_deg", "scale"});
@@ -291,7 +296,7 @@ Scene loadSceneJson(const std::string& path) {
     if (root.contains("meters_per_unit")) {
         scene.metersPerUnit = c.number(root["meters_per_unit"], "meters_per_unit");
         if (!(scene.metersPerUnit >= kMinMetersPerUnit && scene.metersPerUnit <= kMaxMetersPerUnit))
-            c.fail("meters_per_unit", "must be in [1e-06, 1e+06] (micrometre to 1000 km units)");
+            c.fail("meters_per_unit", kMetersPerUnitRange);
     }
     if (!root.contains("meshes")) c.fail("top level", "missing key 'meshes'");
     const json& meshes = root["meshes"];

@@ -77,11 +77,13 @@ void writeAll(int fd, const void* bytes, size_t size, const std::string& name) {
     }
 }
 
-void checkWritable(const std::string& path) {
+void checkWritable(const std::string& path, const char* flag) {
     if (path.empty()) throw UsageError("output path is empty");
     fs::path p(path);
     std::error_code ec;
-    if (fs::is_directory(p, ec)) throw InputError(path + ": is a directory");
+    if (fs::is_directory(p, ec))
+        throw UsageError((flag ? std::string(flag) + ": " : std::string()) + path +
+                         " is a directory, not a file name");
     struct stat st;
     if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
         throw InputError(path + ": exists and is not a regular file (a device, FIFO or socket); "
@@ -227,6 +229,10 @@ void AtomicOutput::commit() {
     finish();
     // The target is checked again: it may have become a device or a directory meanwhile.
     checkWritable(mFinalPath);
+    place();
+}
+
+void AtomicOutput::place() {
     if (std::rename(mTempPath.c_str(), mFinalPath.c_str()) != 0) {
         const int err = errno;
         ::unlink(mTempPath.c_str());
@@ -259,7 +265,12 @@ const AtomicOutput* OutputGroup::find(const std::string& finalPath) const {
 void OutputGroup::commit() {
     checkInterrupt(mInterrupter);
     for (auto& o : mOutputs) o->finish();
-    for (auto& o : mOutputs) o->commit();
+    for (auto& o : mOutputs) checkWritable(o->finalPath());  // may have become a directory meanwhile
+    // The point of no return: a few renames, not stopped by an interrupt between them.
+    for (auto& o : mOutputs) {
+        o->place();
+        if (mOnPlaced) mOnPlaced(o->finalPath());
+    }
 }
 
 void writeFileAtomic(const std::string& path, std::string_view contents,

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -51,6 +52,10 @@ public:
     void commit();
 
 private:
+    friend class OutputGroup;
+    // The rename and the directory's fsync, no interrupt check (commit() and OutputGroup::commit).
+    void place();
+
     std::string mFinalPath;
     std::string mTempPath;
     const Interrupter* mInterrupter;
@@ -68,8 +73,12 @@ public:
     /// A new output for @p path, owned by the group until commit() or destruction.
     AtomicOutput& add(const std::string& path);
     /// finish()es every output, then renames each into place (in the order added). Throws
-    /// Interrupted or InputError before any rename when one output cannot be finished.
+    /// Interrupted or InputError before any rename when one output cannot be finished. An
+    /// interrupt during the renames does not stop them: the outputs are all placed or none is
+    /// (issue #28's sweep 19: a SIGINT between two renames left the .vdb without its --stats).
     void commit();
+    /// Called with each output's final path right after its rename (a test's hook, or a log).
+    void onPlaced(std::function<void(const std::string&)> fn) { mOnPlaced = std::move(fn); }
     bool empty() const { return mOutputs.empty(); }
     /// The output added for @p finalPath, or nullptr.
     const AtomicOutput* find(const std::string& finalPath) const;
@@ -77,6 +86,7 @@ public:
 private:
     const Interrupter* mInterrupter;
     std::vector<std::unique_ptr<AtomicOutput>> mOutputs;
+    std::function<void(const std::string&)> mOnPlaced;
 };
 
 /// Runs @p write(AtomicOutput&) on an output for @p path. Without @p group the output is
@@ -122,8 +132,9 @@ void writeFileAtomic(const std::string& path, std::string_view contents,
                      const Interrupter* interrupter = nullptr, OutputGroup* group = nullptr);
 
 /// Throws InputError naming @p path when it cannot be created (missing directory, no
-/// permission, it names a directory, or it exists and is not a regular file).
-void checkWritable(const std::string& path);
+/// permission, or it exists and is not a regular file), and UsageError naming @p flag (the
+/// option that gave it, e.g. "--stats"; may be null) when it names a directory.
+void checkWritable(const std::string& path, const char* flag = nullptr);
 
 /// True when @p a and @p b name the same file: the same device and inode when both exist (so
 /// symlinks and hard links too), else the same path once resolved (symlinks of the part that

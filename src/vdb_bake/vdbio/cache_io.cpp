@@ -190,11 +190,15 @@ typename GridT::Ptr makeGrid(const std::string& name, const openvdb::math::Trans
 
 // The --half refusal of a grid whose largest |component| @p m is beyond half precision.
 void checkHalf(const std::string& path, const std::string& grid, float m) {
-    if (m <= kHalfMax) return;
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.9g", double(m));
-    throw InputError(path + ": --half: grid '" + grid + "' holds " + buf +
-                     ", beyond half precision's 65504; write it without --half");
+    if (m > kHalfMax)
+        throw InputError(path + ": --half: grid '" + grid + "' holds " + buf +
+                         ", beyond half precision's 65504; write it without --half");
+    if (m > 0.f && m < kHalfMinNormal)
+        throw InputError(path + ": --half: grid '" + grid + "' holds at most " + buf +
+                         ", below half precision's smallest normal number 6.1e-05 (it would be "
+                         "stored with fewer digits, or as 0); write it without --half");
 }
 
 std::string mipSuffix(int level) { return level == 0 ? std::string() : "_mip" + std::to_string(level); }

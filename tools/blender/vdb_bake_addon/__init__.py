@@ -36,6 +36,11 @@ bl_info = {
 }
 
 
+# The paths the add-on resolves with bpy.path.abspath take Blender's "//" (next to the .blend);
+# Blender 4.5 warns for a "//" path of a property that does not say so (4.2-4.4 have no such option).
+_BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
+
+
 def _package():
     return __package__ or __name__
 
@@ -49,7 +54,7 @@ class VDBBAKE_AddonPreferences(bpy.types.AddonPreferences):
     bl_idname = __package__ or __name__
 
     executable: StringProperty(
-        name="vdb_bake executable", subtype="FILE_PATH", default="",
+        name="vdb_bake executable", subtype="FILE_PATH", default="", options=_BLEND_RELATIVE,
         description="Path to the vdb_bake program (empty: `vdb_bake` on the PATH)")
     threads: IntProperty(name="Threads", default=0, min=0, max=65536,
                          description="vdb_bake --threads (0 = all cores)")
@@ -77,13 +82,14 @@ class VDBBAKE_Settings(bpy.types.PropertyGroup):
                          description="Photons emitted (--photons)")
     seed: IntProperty(name="Seed", default=1, min=0, description="Random seed (--seed)")
     output: StringProperty(
-        name="Bake file", subtype="FILE_PATH", default="//vdb_bake/bake.vdb",
+        name="Bake file", subtype="FILE_PATH", default="//vdb_bake/bake.vdb", options=_BLEND_RELATIVE,
         description="Where the bake is written (// = next to the .blend; a temporary folder "
                     "when the file is unsaved)")
     extra_args: StringProperty(name="Extra arguments", default="",
                                description="Further vdb_bake bake flags, split as a shell does "
-                                           "(quote a path with spaces)")
-    import_path: StringProperty(name="Import", subtype="FILE_PATH", default="",
+                                           "(quote a path with spaces); a relative path is taken "
+                                           "from the bake file's folder")
+    import_path: StringProperty(name="Import", subtype="FILE_PATH", default="", options=_BLEND_RELATIVE,
                                 description="A vdb_bake .vdb to import")
     progress: FloatProperty(name="Progress", default=0.0, min=0.0, max=1.0, subtype="FACTOR")
     status: StringProperty(name="Status", default="")
@@ -173,6 +179,74 @@ def _import_module(context, load=True):
     return module
 
 
+# vdb_bake bake's options the add-on gives itself (bake_command), and where to set them instead.
+_PANEL_FLAGS = {
+    "-o": "is the panel's Bake file",
+    "--output": "is the panel's Bake file",
+    "--resolution": "is the panel's Resolution",
+    "--voxel-size": "excludes the panel's Resolution (--resolution), which the add-on always gives",
+    "--photons": "is the panel's Photons",
+    "--seed": "is the panel's Seed",
+    "--threads": "is the Threads setting of the add-on's preferences",
+    "--quiet": "excludes --verbose, with which the add-on reads the bake's progress",
+    "--verbose": "is given by the add-on already (it reads the bake's progress)",
+}
+# Options of vdb_bake bake that name a file it writes.
+_OUTPUT_FLAGS = ("--stats", "--dump-photons", "--shard")
+
+
+def _extra_outputs(args, cwd):
+    """The files the Extra arguments make vdb_bake write, (flag, absolute path), a relative path
+    taken from @cwd (the folder the bake runs in) and // from the .blend's."""
+    found = []
+    for i, a in enumerate(args):
+        flag, _, value = a.partition("=")
+        if flag not in _OUTPUT_FLAGS:
+            continue
+        if not _:
+            value = args[i + 1] if i + 1 < len(args) else ""
+        if value and not value.startswith("-"):
+            found.append((flag, os.path.normpath(os.path.join(cwd, bpy.path.abspath(value)))))
+    return found
+
+
+def _scene_files():
+    """The files the open scene is made of, (what, absolute path): the .blend, its linked
+    libraries and the images its materials and textures use (not packed ones)."""
+    files = []
+    if bpy.data.filepath:
+        files.append(("the open .blend", os.path.abspath(bpy.data.filepath)))
+    for lib in bpy.data.libraries:
+        files.append((f"the linked library {lib.name}", os.path.abspath(bpy.path.abspath(lib.filepath))))
+    for image in bpy.data.images:
+        if image.source in ("FILE", "SEQUENCE", "TILED") and image.filepath and not image.packed_file:
+            path = bpy.path.abspath(image.filepath, library=image.library)
+            files.append((f"the image {image.name}", os.path.abspath(path)))
+    return files
+
+
+def _same_file(a, b):
+    if os.path.abspath(a) == os.path.abspath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _check_extra_outputs(args, cwd):
+    """Refuses Extra arguments that would write over a file the scene is made of (vdb_bake sees
+    only the glTF export, so its own check cannot know the .blend or the original images)."""
+    outputs = _extra_outputs(args, cwd)
+    if not outputs:
+        return
+    scene_files = _scene_files()
+    for flag, path in outputs:
+        for what, file in scene_files:
+            if _same_file(path, file):
+                raise RuntimeError(f"Extra arguments: {flag} {path} would replace {what}")
+
+
 def _extra_args(settings):
     """Extra arguments split as a shell does; refused (one line) when they do not parse or hold
     an option with which vdb_bake prints and exits without baking (a "baked" report over the
@@ -183,6 +257,9 @@ def _extra_args(settings):
     except ValueError as e:
         raise RuntimeError(f"Extra arguments: {_one_line(e).lower()} in: {text.strip()}") from None
     for a in args:
+        flag = a.split("=", 1)[0] if a.startswith("--") else a[:2] if a.startswith("-") else None
+        if flag in _PANEL_FLAGS:  # vdb_bake's own message would be "At Most 1 required but received 2"
+            raise RuntimeError(f"Extra arguments: {flag} {_PANEL_FLAGS[flag]}")
         if a in ("-h", "--help") or a.startswith("--help=") or (a.startswith("-h") and a[:2] != "--"):
             raise RuntimeError(f"Extra arguments: {a} makes vdb_bake print its help and exit "
                                "without baking (the options: `vdb_bake bake --help`)")
@@ -314,6 +391,8 @@ class _BakeJob:
         self.output = _output_path(s)
         self.scene_file = os.path.splitext(self.output)[0] + "_scene.glb"
         self._previous_scene_file = None
+        # The bake runs in the bake file's folder: a relative path in Extra arguments is next to it.
+        _check_extra_outputs(extra, os.path.dirname(self.output))
         self._created_folders = _check_output(self.output, self.scene_file)
         try:
             self._start(context, s, module, exe, extra)
@@ -334,14 +413,17 @@ class _BakeJob:
             self._previous_scene_file = previous
         # Blender's glTF exporter: Y-up (export_yup, its default), metres, lights included
         # (KHR_lights_punctual) and cameras; emissive materials as emissive factor/strength.
+        cause = ""
         try:
             res = bpy.ops.export_scene.gltf(filepath=self.scene_file, export_format="GLB",
                                             export_lights=True, export_cameras=True,
                                             export_yup=True, export_apply=True, use_selection=False)
-        except RuntimeError:
+        except RuntimeError as e:  # the exporter raised: its last line says why
             res = None
+            lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+            cause = f": {lines[-1]}" if lines else ""
         if res != {"FINISHED"} or not os.path.isfile(self.scene_file):
-            raise RuntimeError(f"glTF export to {self.scene_file} failed")
+            raise RuntimeError(f"glTF export to {self.scene_file} failed{cause}")
         prefs = addon_prefs(context)
         threads = prefs.threads if prefs else 0
         # A run that exits 0 must have (re)written the bake: compared in wrote_output().
@@ -354,7 +436,7 @@ class _BakeJob:
             self.engine = exe
             cmd = bake_command(exe, self.scene_file, self.output, s.resolution, s.photons, s.seed,
                                threads, extra)
-            self.process = BakeProcess(cmd)
+            self.process = BakeProcess(cmd, cwd=os.path.dirname(self.output))
 
     def wrote_output(self):
         """True when the bake file is there and is not the one that was there before this run
@@ -498,7 +580,7 @@ class VDBBAKE_OT_import(bpy.types.Operator):
     bl_label = "Import vdb_bake bake"
     bl_options = {"REGISTER", "UNDO"}
 
-    filepath: StringProperty(subtype="FILE_PATH")
+    filepath: StringProperty(subtype="FILE_PATH", options=_BLEND_RELATIVE)
     filter_glob: StringProperty(default="*.vdb", options={"HIDDEN"})
     meters_per_unit: FloatProperty(
         name="Metres per unit", default=0.0, min=0.0,

@@ -97,6 +97,20 @@ def _positive(path, key, value, label=None):
     return value
 
 
+# meters_per_unit's range in vdb_bake's scene format (a bake of any scene is inside it).
+METERS_PER_UNIT_RANGE = (1e-6, 1e6)
+
+
+def _meters_per_unit(where, value):
+    """@value (already _positive) within the scene format's range, or BakeImportError. A scale
+    of 1e30 imported, and Blender's glTF export of the scene failed from then on."""
+    lo, hi = METERS_PER_UNIT_RANGE
+    if not lo <= value <= hi:
+        raise BakeImportError(f"{where} = {value:g} is outside [{lo:g}, {hi:g}], the range of "
+                              "meters_per_unit (micrometre to 1000 km units)")
+    return value
+
+
 def _photon_count(path, meta, types):
     """The file's photons (None when it has no such key): 0 is an unlit `vdb_bake voxelize`
     output, refused as `vdb_bake render --cache` refuses it (it showed a black volume)."""
@@ -137,9 +151,11 @@ def import_bake(context, path, meters_per_unit=0.0, name=None, check=None):
         raise BakeImportError(f"Metres per unit: {meters_per_unit} is no scale (0: from the file's metadata)")
     _photon_count(path, meta, types)
     if meters_per_unit > 0:
-        mpu = _positive(path, "meters_per_unit", float(meters_per_unit), label="Metres per unit")
+        mpu = _meters_per_unit("Metres per unit", _positive(path, "meters_per_unit", float(meters_per_unit),
+                                                           label="Metres per unit"))
     elif "meters_per_unit" in meta:
-        mpu = _positive(path, "meters_per_unit", _number(path, meta, types, "meters_per_unit"))
+        mpu = _meters_per_unit(f"{path}: metadata meters_per_unit",
+                               _positive(path, "meters_per_unit", _number(path, meta, types, "meters_per_unit")))
     else:  # files written before the key: metres
         mpu = 1.0
     voxel = _positive(path, "voxel_size", _number(path, meta, types, "voxel_size"))
