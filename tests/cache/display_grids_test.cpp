@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include <utility>
+
 #include <gtest/gtest.h>
 #include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
@@ -239,41 +241,39 @@ TEST(DisplayGrids, HalfStoresFloatGridsAsHalfAndTheCacheStillLoads) {
     EXPECT_TRUE(meta->metaValue<bool>("half_float"));
 }
 
-TEST(DisplayGrids, HalfRefusesValuesBeyondItsRange) {
-    test::TempDir dir;
-    OctreeCache a = litCornell(1e4f);  // irradiance up to 6e5
+// The InputError saveCache(--half) of @p cache into @p path gives ("" when it writes), and
+// whether it left the file.
+std::pair<std::string, bool> halfSaveError(const OctreeCache& cache, const std::string& path) {
     CacheWriteOptions w;
     w.half = true;
+    std::string message;
     try {
-        saveCache(a, dir.path("h.vdb"), w);
-        ADD_FAILURE() << "no InputError";
+        saveCache(cache, path, w);
     } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find(dir.path("h.vdb") + ": --half: grid 'irradiance' holds "),
-                  std::string::npos) << e.what();
-        EXPECT_NE(std::string(e.what()).find(", beyond half precision's 65504; write it without --half"),
-                  std::string::npos) << e.what();
+        message = e.what();
     }
-    EXPECT_FALSE(test::fileExists(dir.path("h.vdb")));
+    return {message, test::fileExists(path)};
+}
+
+TEST(DisplayGrids, HalfRefusesValuesBeyondItsRange) {
+    test::TempDir dir;
+    const auto [message, written] = halfSaveError(litCornell(1e4f), dir.path("h.vdb"));  // irradiance up to 6e5
+    EXPECT_EQ(message.rfind(dir.path("h.vdb") + ": --half: grid 'irradiance' holds ", 0), 0u) << message;
+    EXPECT_NE(message.find(", beyond half precision's 65504; write it without --half"), std::string::npos) << message;
+    EXPECT_FALSE(written);
 }
 
 // And a grid whose largest value is below half's normal range (sweep 19: a 1e-9 W light baked
 // with --half gave an all-zero cache, exit 0); the same cache in float is written.
 TEST(DisplayGrids, HalfRefusesAGridBelowItsNormalRange) {
     test::TempDir dir;
-    OctreeCache a = litCornell(1e-8f);  // irradiance up to 6e-7
-    CacheWriteOptions w;
-    w.half = true;
-    try {
-        saveCache(a, dir.path("h.vdb"), w);
-        ADD_FAILURE() << "no InputError";
-    } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find(dir.path("h.vdb") + ": --half: grid 'irradiance' holds at most "),
-                  std::string::npos) << e.what();
-        EXPECT_NE(std::string(e.what()).find(", below half precision's smallest normal number 6.1e-05 (it "
-                                             "would be stored with fewer digits, or as 0); write it without --half"),
-                  std::string::npos) << e.what();
-    }
-    EXPECT_FALSE(test::fileExists(dir.path("h.vdb")));
+    const OctreeCache a = litCornell(1e-8f);  // irradiance up to 6e-7
+    const auto [message, written] = halfSaveError(a, dir.path("h.vdb"));
+    EXPECT_EQ(message.rfind(dir.path("h.vdb") + ": --half: grid 'irradiance' holds at most ", 0), 0u) << message;
+    EXPECT_NE(message.find(", below half precision's smallest normal number 6.1e-05 (it would be stored with "
+                           "fewer digits, or as 0); write it without --half"),
+              std::string::npos) << message;
+    EXPECT_FALSE(written);
     saveCache(a, dir.path("f.vdb"));
     EXPECT_TRUE(test::fileExists(dir.path("f.vdb")));
 }
