@@ -266,6 +266,26 @@ for args, message in [
 check(open(blend, "rb").read() == blend_bytes and open(texture, "rb").read() == texture_bytes,
       "a refused bake changed the .blend or the image")
 bpy.data.images.remove(pixels)
+# Any data-block's file (sweep 19's check: a font, a sound, an imported bake's .vdb were replaced):
+# here a text and a volume.
+notes = os.path.join(blend_dir, "notes.txt")
+with open(notes, "w") as f:
+    f.write("the user's notes\n")
+text = bpy.data.texts.load(notes)
+volume_file = os.path.join(blend_dir, "old.vdb")
+with open(volume_file, "wb") as f:
+    f.write(b"an earlier bake")
+volume = bpy.data.volumes.new("old")
+volume.filepath = volume_file
+for args, message in [
+        (f"--stats {notes}", f"Extra arguments: --stats {notes} would replace the text notes.txt"),
+        (f"--dump-photons {volume_file}", f"Extra arguments: --dump-photons {volume_file} would replace the volume old")]:
+    settings.extra_args = args
+    refused(message)
+check(open(notes).read() == "the user's notes\n" and open(volume_file, "rb").read() == b"an earlier bake",
+      "a refused bake changed the text or the volume's file")
+bpy.data.texts.remove(text)
+bpy.data.volumes.remove(volume)
 settings.extra_args = ""
 # The Python module folder is not ignored when it is wrong (the bake ran the executable instead).
 prefs.use_module = True
@@ -391,6 +411,12 @@ for kwargs, message in [(dict(filepath=settings.output, meters_per_unit=float("n
         check(False, f"import_bake{kwargs} was accepted")
     except RuntimeError as e:
         check(str(e).strip() == message, str(e))
+# The range's own bound, as Blender's float32 keeps it (9.99999997e-07; sweep 19: refused).
+objects = set(scene.objects)
+check(bpy.ops.vdb_bake.import_bake(filepath=settings.output, meters_per_unit=1e-6) == {"FINISHED"},
+      "Metres per unit 1e-6 (the bound) refused")
+for o in set(scene.objects) - objects:
+    bpy.data.objects.remove(o)
 check(bpy.ops.vdb_bake.import_bake(filepath=settings.output) == {"FINISHED"}, "import")
 imported = [o for o in scene.objects if o.type == "VOLUME" and o != baked]
 check(len(imported) == 1, [o.name for o in imported])

@@ -210,18 +210,28 @@ def _extra_outputs(args, cwd):
     return found
 
 
+# The data-blocks that name a file of their own, and how a message calls them.
+_FILE_DATA = (("libraries", "the linked library"), ("images", "the image"), ("fonts", "the font"),
+              ("sounds", "the sound"), ("movieclips", "the movie clip"), ("volumes", "the volume"),
+              ("cache_files", "the cache file"), ("texts", "the text"))
+
+
 def _scene_files():
-    """The files the open scene is made of, (what, absolute path): the .blend, its linked
-    libraries and the images its materials and textures use (not packed ones)."""
+    """The files the open scene is made of, (what, absolute path): the .blend and every file a
+    data-block reads (linked libraries, images, fonts, sounds, movie clips, volumes such as an
+    imported bake, Alembic/USD caches, texts), not packed ones."""
     files = []
     if bpy.data.filepath:
         files.append(("the open .blend", os.path.abspath(bpy.data.filepath)))
-    for lib in bpy.data.libraries:
-        files.append((f"the linked library {lib.name}", os.path.abspath(bpy.path.abspath(lib.filepath))))
-    for image in bpy.data.images:
-        if image.source in ("FILE", "SEQUENCE", "TILED") and image.filepath and not image.packed_file:
-            path = bpy.path.abspath(image.filepath, library=image.library)
-            files.append((f"the image {image.name}", os.path.abspath(path)))
+    for collection, what in _FILE_DATA:
+        for block in getattr(bpy.data, collection, ()):
+            path = getattr(block, "filepath", "")
+            if not path or getattr(block, "packed_file", None) or getattr(block, "is_in_memory", False):
+                continue
+            if getattr(block, "source", "FILE") not in ("FILE", "SEQUENCE", "TILED", "MOVIE"):
+                continue  # a generated image, a viewer's result: no file
+            path = bpy.path.abspath(path, library=getattr(block, "library", None))
+            files.append((f"{what} {block.name}", os.path.abspath(path)))
     return files
 
 

@@ -17,6 +17,7 @@ grid styles); files written before it hold it in `color` / `Cd` (metadata `color
 """
 import math
 import os
+import struct
 
 import bpy
 from mathutils import Matrix, Vector
@@ -101,11 +102,16 @@ def _positive(path, key, value, label=None):
 METERS_PER_UNIT_RANGE = (1e-6, 1e6)
 
 
+def _float32(x):
+    return struct.unpack("f", struct.pack("f", x))[0]
+
+
 def _meters_per_unit(where, value):
     """@value (already _positive) within the scene format's range, or BakeImportError. A scale
     of 1e30 imported, and Blender's glTF export of the scene failed from then on."""
     lo, hi = METERS_PER_UNIT_RANGE
-    if not lo <= value <= hi:
+    # Blender keeps the operator's value in float32: 1e-6 typed is 9.99999997e-07.
+    if not min(lo, _float32(lo)) <= value <= max(hi, _float32(hi)):
         raise BakeImportError(f"{where} = {value:g} is outside [{lo:g}, {hi:g}], the range of "
                               "meters_per_unit (micrometre to 1000 km units)")
     return value
