@@ -284,6 +284,31 @@ for args, message in [
     refused(message)
 check(open(notes).read() == "the user's notes\n" and open(volume_file, "rb").read() == b"an earlier bake",
       "a refused bake changed the text or the volume's file")
+# Every frame of a sequence and every UDIM tile, and a path through a folder symlink (the final
+# check of sweep 19: frame 2, tile 1002 and `sym/../scene.blend` were replaced).
+frames = []
+for name in ("seq.0001.png", "seq.0002.png", "tile.1001.png", "tile.1002.png"):
+    frames.append(os.path.join(blend_dir, name))
+    with open(frames[-1], "wb") as f:
+        f.write(texture_bytes)
+seq = bpy.data.images.load(frames[0])
+seq.source = "SEQUENCE"
+tiles = bpy.data.images.load(frames[2])
+tiles.source = "TILED"
+tiles.filepath = os.path.join(blend_dir, "tile.<UDIM>.png")
+os.makedirs(os.path.join(blend_dir, "sub"))
+os.symlink(os.path.join(blend_dir, "sub"), os.path.join(work, "sym"))
+for args, message in [
+        (f"--stats {frames[1]}", f"Extra arguments: --stats {frames[1]} would replace the image seq.0001.png"),
+        (f"--stats={frames[3]}", f"Extra arguments: --stats {frames[3]} would replace the image tile.1001.png"),
+        ("--stats sym/../scene.blend", f"Extra arguments: --stats {blend} would replace the open .blend")]:
+    settings.extra_args = args
+    refused(message)
+os.remove(os.path.join(work, "sym"))
+check(all(open(f, "rb").read() == texture_bytes for f in frames) and open(blend, "rb").read() == blend_bytes,
+      "a refused bake changed a frame, a tile or the .blend")
+bpy.data.images.remove(seq)
+bpy.data.images.remove(tiles)
 bpy.data.texts.remove(text)
 bpy.data.volumes.remove(volume)
 settings.extra_args = ""

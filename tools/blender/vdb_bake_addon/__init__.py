@@ -11,6 +11,7 @@ import importlib
 import importlib.machinery
 import importlib.util
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -206,7 +207,8 @@ def _extra_outputs(args, cwd):
         if not _:
             value = args[i + 1] if i + 1 < len(args) else ""
         if value and not value.startswith("-"):
-            found.append((flag, os.path.normpath(os.path.join(cwd, bpy.path.abspath(value)))))
+            # Not normalised: "sym/.." is where the symlink leads, not the folder sym is in.
+            found.append((flag, os.path.join(cwd, bpy.path.abspath(value))))
     return found
 
 
@@ -216,27 +218,60 @@ _FILE_DATA = (("libraries", "the linked library"), ("images", "the image"), ("fo
               ("cache_files", "the cache file"), ("texts", "the text"))
 
 
+def _numbered(path):
+    """A pattern for every file of a numbered series whose one file is @path: an image sequence
+    or volume sequence (the last run of digits of the name, any number), UDIM/UVTILE tiles (the
+    token, or the digits that stand for it)."""
+    folder, name = os.path.split(path)
+    for token, digits in (("<UDIM>", r"\d{4}"), ("<UVTILE>", r"u\d+_v\d+")):
+        if token in name:
+            head, _, tail = name.partition(token)
+            return folder, re.compile(re.escape(head) + digits + re.escape(tail) + r"\Z")
+    m = list(re.finditer(r"\d+", os.path.splitext(name)[0]))
+    if not m:
+        return None
+    a, b = m[-1].span()
+    return folder, re.compile(re.escape(name[:a]) + r"\d+" + re.escape(name[b:]) + r"\Z")
+
+
 def _scene_files():
-    """The files the open scene is made of, (what, absolute path): the .blend and every file a
-    data-block reads (linked libraries, images, fonts, sounds, movie clips, volumes such as an
-    imported bake, Alembic/USD caches, texts), not packed ones."""
+    """The files the open scene is made of, (what, absolute path, numbered pattern or None): the
+    .blend, every file a data-block reads (linked libraries, images, fonts, sounds, movie clips,
+    volumes such as an imported bake, Alembic/USD caches, texts; not packed ones; every frame of
+    a sequence and every UDIM tile), the sequencer's strips and the modifiers' cache files."""
     files = []
+
+    def add(what, path, library=None, numbered=False):
+        if path:
+            path = os.path.abspath(bpy.path.abspath(path, library=library))
+            files.append((what, path, _numbered(path) if numbered else None))
+
     if bpy.data.filepath:
-        files.append(("the open .blend", os.path.abspath(bpy.data.filepath)))
+        add("the open .blend", bpy.data.filepath)
     for collection, what in _FILE_DATA:
         for block in getattr(bpy.data, collection, ()):
-            path = getattr(block, "filepath", "")
-            if not path or getattr(block, "packed_file", None) or getattr(block, "is_in_memory", False):
+            if getattr(block, "packed_file", None) or getattr(block, "is_in_memory", False):
                 continue
-            if getattr(block, "source", "FILE") not in ("FILE", "SEQUENCE", "TILED", "MOVIE"):
+            source = getattr(block, "source", "FILE")
+            if source not in ("FILE", "SEQUENCE", "TILED", "MOVIE"):
                 continue  # a generated image, a viewer's result: no file
-            path = bpy.path.abspath(path, library=getattr(block, "library", None))
-            files.append((f"{what} {block.name}", os.path.abspath(path)))
+            numbered = source in ("SEQUENCE", "TILED") or getattr(block, "is_sequence", False)
+            add(f"{what} {block.name}", getattr(block, "filepath", ""), getattr(block, "library", None), numbered)
+    for sc in bpy.data.scenes:
+        editor = sc.sequence_editor
+        strips = getattr(editor, "strips_all", None) or getattr(editor, "sequences_all", None) or ()
+        for strip in strips:
+            for element in getattr(strip, "elements", ()) or ():
+                add(f"the strip {strip.name}", os.path.join(getattr(strip, "directory", ""), element.filename))
+            add(f"the strip {strip.name}", getattr(strip, "filepath", ""))
+    for obj in bpy.data.objects:
+        for mod in obj.modifiers:
+            add(f"the modifier {mod.name} of {obj.name}", getattr(mod, "filepath", ""))
     return files
 
 
 def _same_file(a, b):
-    if os.path.abspath(a) == os.path.abspath(b):
+    if os.path.realpath(a) == os.path.realpath(b):
         return True
     try:
         return os.path.samefile(a, b)
@@ -252,9 +287,12 @@ def _check_extra_outputs(args, cwd):
         return
     scene_files = _scene_files()
     for flag, path in outputs:
-        for what, file in scene_files:
-            if _same_file(path, file):
-                raise RuntimeError(f"Extra arguments: {flag} {path} would replace {what}")
+        real = os.path.realpath(path)
+        for what, file, numbered in scene_files:
+            series = numbered and os.path.realpath(numbered[0]) == os.path.dirname(real) and \
+                numbered[1].match(os.path.basename(real))
+            if series or _same_file(path, file):
+                raise RuntimeError(f"Extra arguments: {flag} {real} would replace {what}")
 
 
 def _extra_args(settings):
@@ -608,6 +646,7 @@ class VDBBAKE_OT_import(bpy.types.Operator):
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         done = f"imported {obj.name} (radiance grid {obj['vdb_bake_radiance_grid']})"
+        context.scene.vdb_bake.status = done  # not the last bake's status
         if unchecked:  # said, not silent: vdb_bake's check of the file did not run
             self.report({"WARNING"}, f"{done} without vdb_bake's check of "
                                      f"{os.path.abspath(bpy.path.abspath(path))}: {unchecked}")
