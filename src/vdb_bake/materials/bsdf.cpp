@@ -61,21 +61,26 @@ glm::vec3 Bsdf::glossyAlbedo(float cosThetaO) const {
 
 bool Bsdf::roughEnoughForCache() const {
     if (mGlass > 0.f) return false;
-    const bool glossy = mMetal > 0.f || (mSpecularF0 > 0.f && mLayer > 0.f);
-    return !glossy || mRoughness >= kCacheRoughnessThreshold;
+    return !hasGlossy() || mRoughness >= kCacheRoughnessThreshold;
 }
 
-Bsdf::LobeProbabilities Bsdf::lobeProbabilities(const glm::vec3& wo) const {
+glm::vec3 Bsdf::cacheReflectance(float cosThetaO) const {
+    if (mLambert) return mBase;
+    return mDiffuse * diffuseLayerFactor(cosThetaO) + glossyAlbedo(cosThetaO);
+}
+
+
+Bsdf::LobeProbabilities Bsdf::lobeProbabilities(const glm::vec3& wo, BsdfLobes lobes) const {
     LobeProbabilities p;
     if (mLambert) {
-        p.diffuse = 1.f;
+        if (lobes & kLobeDiffuse) p.diffuse = 1.f;
         return p;
     }
     const float mu = std::abs(wo.z);
-    float d = bsdfChannelMean(mDiffuse) * diffuseLayerFactor(mu);
-    float g = bsdfChannelMean(glossyAlbedo(mu));
+    float d = (lobes & kLobeDiffuse) ? bsdfChannelMean(mDiffuse) * diffuseLayerFactor(mu) : 0.f;
+    float g = (lobes & kLobeGlossy) ? bsdfChannelMean(glossyAlbedo(mu)) : 0.f;
     float t = 0.f;
-    if (mGlass > 0.f) {
+    if (mGlass > 0.f && (lobes & kLobeDelta)) {
         const float f = fresnelDielectric(wo.z, mIor);
         t = mGlass * (f + (1.f - f) * bsdfChannelMean(mGlassTint));
     }
@@ -108,18 +113,19 @@ glm::vec3 Bsdf::evalGlossy(const glm::vec3& wo, const glm::vec3& wi) const {
     return glossyFresnel(glm::dot(wo, h)) * (d * ggxG2(mAlpha, wo, wi) / (4.f * wo.z));
 }
 
-glm::vec3 Bsdf::eval(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode) const {
+glm::vec3 Bsdf::eval(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode,
+                     BsdfLobes lobes) const {
     if (!(wo.z * wi.z > 0.f)) return glm::vec3(0.f);  // only the glass transmits, and it is delta
     glm::vec3 f(0.f);
-    if (mLambert || mLayer > 0.f) f += evalDiffuse(wo, wi, mode);
-    if (mMetal > 0.f || (mSpecularF0 > 0.f && mLayer > 0.f))
+    if ((mLambert || mLayer > 0.f) && (lobes & kLobeDiffuse)) f += evalDiffuse(wo, wi, mode);
+    if (hasGlossy() && (lobes & kLobeGlossy))
         f += evalGlossy(bsdfToUpper(wo, wo.z), bsdfToUpper(wi, wo.z));
     return f;
 }
 
-float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi, TransportMode) const {
+float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi, TransportMode, BsdfLobes lobes) const {
     if (!(wo.z * wi.z > 0.f)) return 0.f;
-    const LobeProbabilities p = lobeProbabilities(wo);
+    const LobeProbabilities p = lobeProbabilities(wo, lobes);
     float density = 0.f;
     if (p.diffuse > 0.f) density += p.diffuse * std::abs(wi.z) * kInvPiF;
     if (p.glossy > 0.f)
@@ -155,10 +161,10 @@ BsdfSample Bsdf::sampleGlass(const glm::vec3& wo, float u, float pGlass, Transpo
 }
 
 BsdfSample Bsdf::sample(const glm::vec3& wo, float uLobe, const glm::vec2& u,
-                        TransportMode mode) const {
+                        TransportMode mode, BsdfLobes lobes) const {
     BsdfSample s;
     if (wo.z == 0.f) return s;
-    const LobeProbabilities p = lobeProbabilities(wo);
+    const LobeProbabilities p = lobeProbabilities(wo, lobes);
     if (uLobe >= p.diffuse + p.glossy) {
         if (!(p.glass > 0.f)) return s;
         // Reuse the lobe variable, rescaled to [0, 1), to pick reflection or refraction.
@@ -182,11 +188,11 @@ BsdfSample Bsdf::sample(const glm::vec3& wo, float uLobe, const glm::vec2& u,
         wi = bsdfToUpper(wiUp, side);
         s.lobe = BsdfLobe::Glossy;
     }
-    const float density = pdf(wo, wi, mode);
+    const float density = pdf(wo, wi, mode, lobes);
     if (!(density > 0.f)) return BsdfSample{};
     s.wi = wi;
     s.pdf = density;
-    s.weight = eval(wo, wi, mode) / density;
+    s.weight = eval(wo, wi, mode, lobes) / density;
     return s;
 }
 

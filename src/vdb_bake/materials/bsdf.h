@@ -69,6 +69,14 @@ enum class BsdfLobe : uint8_t {
     Delta,    ///< the smooth glass: a single direction, pdf is a discrete probability
 };
 
+/// Which lobes a call of Bsdf::eval, pdf or sample takes (a bit set of BsdfLobe kinds). The
+/// final gather answers the diffuse layer from the cache and follows only the others
+/// (kGlossyAndDelta); photons and path mode take them all.
+using BsdfLobes = unsigned;
+inline constexpr BsdfLobes kLobeDiffuse = 1u, kLobeGlossy = 2u, kLobeDelta = 4u;
+inline constexpr BsdfLobes kAllLobes = kLobeDiffuse | kLobeGlossy | kLobeDelta;
+inline constexpr BsdfLobes kGlossyAndDelta = kLobeGlossy | kLobeDelta;
+
 /// One sampled direction (Bsdf::sample).
 struct BsdfSample {
     glm::vec3 wi{0.f};      ///< local frame, unit
@@ -96,20 +104,25 @@ public:
 
     /// f(wo, wi) |cos theta_i| per channel, the non-delta lobes only (the glass contributes 0).
     /// @p wo, @p wi unit, local frame.
+    /// @p lobes: only these lobes' f (the others count as zero).
     glm::vec3 eval(const glm::vec3& wo, const glm::vec3& wi,
-                   TransportMode mode = TransportMode::Radiance) const;
+                   TransportMode mode = TransportMode::Radiance, BsdfLobes lobes = kAllLobes) const;
 
     /// Density per solid angle with which sample() draws @p wi from @p wo (non-delta lobes);
     /// it integrates to at most 1 over the sphere (less by the glass's share and by the GGX
     /// directions reflected below the surface).
+    /// @p lobes: the density of sample() called with the same lobes (the others never drawn;
+    /// the lobe choice renormalised over these).
     float pdf(const glm::vec3& wo, const glm::vec3& wi,
-              TransportMode mode = TransportMode::Radiance) const;
+              TransportMode mode = TransportMode::Radiance, BsdfLobes lobes = kAllLobes) const;
 
     /// Draws wi from @p wo: @p uLobe in [0, 1) picks the lobe (with probability close to its
     /// share of the albedo at wo), @p u in [0, 1)^2 the direction. A non-delta sample's weight is
     /// eval / pdf of all non-delta lobes (one-sample MIS, balance heuristic).
+    /// @p lobes: draw from these lobes only (weight = their eval / their pdf).
     BsdfSample sample(const glm::vec3& wo, float uLobe, const glm::vec2& u,
-                      TransportMode mode = TransportMode::Radiance) const;
+                      TransportMode mode = TransportMode::Radiance,
+                      BsdfLobes lobes = kAllLobes) const;
 
     /// Reflectance of the diffuse layer, (1 - m)(1 - t) C: what the cache's radiance is
     /// multiplied by (exactly Material::albedo for a Lambert material). Its directional albedo
@@ -124,6 +137,22 @@ public:
     /// Directional albedo of the GGX lobes (metal + specular) at @p cosThetaO, from the table.
     glm::vec3 glossyAlbedo(float cosThetaO) const;
 
+    /// Hemispherical-directional reflectance at @p cosThetaO of the reflection lobes (diffuse
+    /// layer x its factor + GGX lobes): what a surface "rough enough for the cache" reflects of
+    /// the cache's irradiance E, as radiance cacheReflectance / pi x E (every reflection lobe
+    /// taken as if it were diffuse). Exactly Material::albedo for a Lambert material.
+    glm::vec3 cacheReflectance(float cosThetaO) const;
+
+    /// True when photons are splatted where they land on this surface: every one but a pure
+    /// glass (metallic 0, transmission 1), whose light the photon carries on, and on which a
+    /// kernel would spill it onto the surfaces nearby. A metal keeps its irradiance for the
+    /// gather rays that meet it (the render answers them by cacheReflectance).
+    bool keepsIrradiance() const { return !(mGlass >= 1.f); }
+
+    /// True when the material has a glass lobe: a gather ray that meets it is followed through
+    /// (render.cpp), not answered by the cache.
+    bool hasGlass() const { return mGlass > 0.f; }
+
     /// True when only the Lambert layer scatters (Material::isLambert()).
     bool isLambert() const { return mLambert; }
 
@@ -135,8 +164,9 @@ private:
     struct LobeProbabilities {
         float diffuse = 0.f, glossy = 0.f, glass = 0.f;
     };
-    LobeProbabilities lobeProbabilities(const glm::vec3& wo) const;
+    LobeProbabilities lobeProbabilities(const glm::vec3& wo, BsdfLobes lobes) const;
     glm::vec3 glossyFresnel(float cosThetaH) const;
+    bool hasGlossy() const { return mMetal > 0.f || (mSpecularF0 > 0.f && mLayer > 0.f); }
     glm::vec3 evalDiffuse(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode) const;
     glm::vec3 evalGlossy(const glm::vec3& wo, const glm::vec3& wi) const;
     BsdfSample sampleGlass(const glm::vec3& wo, float u, float pGlass, TransportMode mode) const;

@@ -23,6 +23,8 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/splat.h"
+#include "vdb_bake/materials/bsdf.h"
+#include "vdb_bake/materials/frame.h"
 #include "vdb_bake/scene/embree_scene.h"
 #include "vdb_bake/scene/lights.h"
 #include "vdb_bake/scene/texture.h"
@@ -116,7 +118,10 @@ struct PhotonStats {
 };
 
 /// Follows photon @p index from its light through the scene and calls
-/// onHit(x, ng, travel, power) at every surface hit (world-space point, unit geometric normal,
+/// onHit(x, ng, travel, power) at every surface hit that keeps irradiance (every Lambert one;
+/// Bsdf::keepsIrradiance). A Lambert hit scatters by a cosine-distributed direction under
+/// Russian roulette on the albedo, exactly as before materials had other lobes; any other by
+/// its BSDF (world-space point, unit geometric normal,
 /// direction of travel, power in W). The one photon path shared by the octree bake and the
 /// kd-tree baseline, so both see exactly the same photons.
 /// Each photon leaves with its light's power times @p powerScale (the kd-tree baseline and the
@@ -134,6 +139,27 @@ void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const Photon
         if (!hit.valid()) break;
         const glm::vec3 x = org + hit.t * dir;
         const glm::vec3& ng = rt.normal(hit.triangle);
+        const Material& material = scene.materials[scene.triangleMaterial[hit.triangle]];
+        if (!material.isLambert()) {
+            // Scattered by the full BSDF (materials/bsdf.h) in Importance mode, so light through
+            // glass and off metal (caustics) reaches the surfaces that keep irradiance.
+            const Bsdf bsdf(material, surfaceAlbedo(scene, hit.triangle, hit.u, hit.v));
+            if (bsdf.keepsIrradiance()) onHit(x, ng, dir, power);
+            const ShadingFrame frame = ShadingFrame::fromNormal(ng);
+            const float uLobe = rng.uniform();
+            const float u1 = rng.uniform();
+            const float u2 = rng.uniform();
+            const BsdfSample s = bsdf.sample(frame.toLocal(-dir), uLobe, glm::vec2(u1, u2),
+                                             TransportMode::Importance);
+            if (!s) break;
+            // Russian roulette on the sample's weight (at most 1 for an energy-keeping BSDF).
+            const float q = std::min(1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)));
+            if (!(q > 0.f) || rng.uniform() >= q) break;
+            power *= s.weight / q;
+            dir = glm::normalize(frame.toWorld(s.wi));
+            org = x + rt.epsilon() * (s.wi.z > 0.f ? ng : -ng);
+            continue;
+        }
         onHit(x, ng, dir, power);
         // Russian roulette on the albedo; surviving power is rescaled (unbiased).
         // The albedo at the hit (a textured material's texel; the splat above stays irradiance).

@@ -13,6 +13,8 @@
 #include <tbb/parallel_for.h>
 
 #include "vdb_bake/cache/query.h"
+#include "vdb_bake/materials/bsdf.h"
+#include "vdb_bake/materials/frame.h"
 #include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
@@ -115,6 +117,15 @@ public:
         const glm::vec3 x = mRt.surfacePoint(h);
         if (front) r.emitted = m.emission;
         const glm::vec3 albedo = surfaceAlbedo(mScene, h.triangle, h.u, h.v);  // textured or not
+        if (mOpt.mode == RenderMode::Path) {
+            r.reflected = pathFrom(h.triangle, h.u, h.v, x, ng, dir, albedo, rng, sample);
+            return r;
+        }
+        if (!m.isLambert()) {
+            r.reflected = reflectedNonLambert(vertex(h.triangle, h.u, h.v, x, ng, dir), rng, sample,
+                                              float(t0 + h.t));
+            return r;
+        }
         switch (mOpt.mode) {
             case RenderMode::Direct: {
                 r.reflected = albedo * kInvPiF * query(x, n, float(t0 + h.t) * mPixelAngle);
@@ -127,10 +138,7 @@ public:
                 r.reflected = albedo * kInvPiF * E;
                 break;
             }
-            case RenderMode::Path: {
-                r.reflected = pathFrom(x, n, albedo, rng, sample);
-                break;
-            }
+            case RenderMode::Path: break;  // above
         }
         return r;
     }
@@ -171,82 +179,278 @@ private:
         return {e.x(), e.y(), e.z()};
     }
 
-    // Irradiance (W/m^2) at x on side n from the lights, `samples` shadow rays; with @p points,
-    // shadow ray s takes point first + s of them (light choice, then position on the light),
-    // else independent numbers from @p rng.
+    // One light sample (sampleLight) for a receiver at o facing n.
+    struct LightSample {
+        glm::vec3 w{0.f};        // unit direction towards the light
+        glm::vec3 contrib{0.f};  // irradiance estimate L cos / pdf (before the light's choice)
+        float cosx = 0.f;        // cos between n and w
+        float pdf = 0.f;         // solid-angle density of w, choice included; 0: a delta light
+    };
+
+    // Draws a point (or direction) on light @p li from @p u for a receiver at the offset point
+    // @p o facing @p n and traces its shadow ray; false when it brings nothing (behind the
+    // receiver or the light, outside a spot's cone, occluded).
+    bool sampleLight(const glm::vec3& o, const glm::vec3& n, size_t li, const glm::vec2& u,
+                     LightSample& out) {
+        const LightSet::Light& l = mLights.lights()[li];
+        const float pl = float(mLights.probability(li));
+        if (l.atInfinity()) {
+            // Sun: E_perp cos; sky: cosine-distributed directions, L cos / (cos / pi) = pi L.
+            // The shadow ray has no end.
+            glm::vec3 w, contrib;
+            float cosx;
+            if (l.type == LightSet::Type::Directional) {
+                w = -l.direction;
+                cosx = glm::dot(n, w);
+                if (cosx <= 0.f) return false;
+                contrib = l.irradiance * cosx;
+                out.pdf = 0.f;
+            } else {
+                w = sampleCosineHemisphere(n, u.x, u.y);
+                cosx = glm::dot(n, w);
+                contrib = float(kPi) * l.radiance;
+                out.pdf = pl * std::max(cosx, 0.f) * kInvPiF;
+            }
+            ++mC.shadow;
+            if (mRt.occluded(o, w, 0.f, std::numeric_limits<float>::infinity())) return false;
+            out.w = w;
+            out.contrib = contrib;
+            out.cosx = cosx;
+            return true;
+        }
+        glm::vec3 y, contrib;
+        float cosx;
+        out.pdf = 0.f;
+        if (l.type == LightSet::Type::Spot) {
+            y = l.position;
+            const glm::vec3 d = y - o;
+            const float d2 = glm::dot(d, d);
+            const float dist = std::sqrt(d2);
+            cosx = glm::dot(n, d) / dist;
+            if (cosx <= 0.f) return false;
+            const float f = spotFalloff(-glm::dot(l.direction, d) / dist, l.cosInner, l.cosOuter);
+            if (f <= 0.f) return false;
+            contrib = l.intensity * (f * cosx / (d2 * mM2));
+        } else if (l.isPoint()) {
+            y = l.position;
+            const glm::vec3 d = y - o;
+            const float d2 = glm::dot(d, d);
+            cosx = glm::dot(n, d) / std::sqrt(d2);
+            if (cosx <= 0.f) return false;
+            contrib = l.power * float(1.0 / kFourPi) * cosx / (d2 * mM2);
+        } else {
+            const glm::vec3 b = sampleTriangleBarycentric(u.x, u.y);
+            const auto& t = mScene.triangles[l.triangle];
+            y = b.x * mScene.positions[t[0]] + b.y * mScene.positions[t[1]] + b.z * mScene.positions[t[2]];
+            const glm::vec3 d = y - o;
+            const float d2 = glm::dot(d, d);
+            const float dist = std::sqrt(d2);
+            cosx = glm::dot(n, d) / dist;
+            const float cosl = -glm::dot(mRt.normal(l.triangle), d) / dist;  // emits from the front
+            if (cosx <= 0.f || cosl <= 0.f) return false;
+            // Le cos cos / d^2 / pdf_area, pdf_area = 1/A (world units cancel).
+            contrib = material(l.triangle).emission * (cosx * cosl * l.area / d2);
+            out.pdf = pl * d2 / (cosl * l.area);
+        }
+        ++mC.shadow;
+        const glm::vec3 d = y - o;
+        const float dist = glm::length(d);
+        if (mRt.occluded(o, d / dist, 0.f, dist * (1.f - 1e-4f) - mRt.epsilon())) return false;
+        out.w = d / dist;
+        out.contrib = contrib;
+        out.cosx = cosx;
+        return true;
+    }
+
+    // The light chosen for shadow ray s, and its point: with @p points, point first + s of them
+    // (light choice, then position on the light), else independent numbers from @p rng.
+    size_t chooseLight(Rng& rng, const PixelSampler* points, uint32_t index, glm::vec2& u) const {
+        if (points) {
+            u = points->sample(index);
+            return mLights.choose(u.x, u.x);
+        }
+        const size_t li = mLights.choose(rng.uniform());
+        u.x = rng.uniform();
+        u.y = rng.uniform();
+        return li;
+    }
+
+    // Irradiance (W/m^2) at x on side n from the lights, `samples` shadow rays (chooseLight).
     glm::vec3 directIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng, int samples,
                                const PixelSampler* points = nullptr, uint32_t first = 0) {
         glm::vec3 E(0.f);
         const glm::vec3 o = x + mRt.epsilon() * n;
         for (int s = 0; s < samples; ++s) {
             glm::vec2 u;
-            size_t li;
-            if (points) {
-                u = points->sample(first + uint32_t(s));
-                li = mLights.choose(u.x, u.x);
-            } else {
-                li = mLights.choose(rng.uniform());
-                u.x = rng.uniform();
-                u.y = rng.uniform();
-            }
-            const LightSet::Light& l = mLights.lights()[li];
+            const size_t li = chooseLight(rng, points, first + uint32_t(s), u);
             const float pl = float(mLights.probability(li));
-            if (l.atInfinity()) {
-                // Sun: E_perp cos; sky: cosine-distributed directions, L cos / (cos / pi) = pi L.
-                // The shadow ray has no end.
-                glm::vec3 w, contrib;
-                if (l.type == LightSet::Type::Directional) {
-                    w = -l.direction;
-                    const float cosx = glm::dot(n, w);
-                    if (cosx <= 0.f) continue;
-                    contrib = l.irradiance * cosx;
-                } else {
-                    w = sampleCosineHemisphere(n, u.x, u.y);
-                    contrib = float(kPi) * l.radiance;
-                }
-                ++mC.shadow;
-                if (mRt.occluded(o, w, 0.f, std::numeric_limits<float>::infinity())) continue;
-                E += contrib / pl;
-                continue;
-            }
-            glm::vec3 y, contrib;
-            if (l.type == LightSet::Type::Spot) {
-                y = l.position;
-                const glm::vec3 d = y - o;
-                const float d2 = glm::dot(d, d);
-                const float dist = std::sqrt(d2);
-                const float cosx = glm::dot(n, d) / dist;
-                if (cosx <= 0.f) continue;
-                const float f = spotFalloff(-glm::dot(l.direction, d) / dist, l.cosInner, l.cosOuter);
-                if (f <= 0.f) continue;
-                contrib = l.intensity * (f * cosx / (d2 * mM2));
-            } else if (l.isPoint()) {
-                y = l.position;
-                const glm::vec3 d = y - o;
-                const float d2 = glm::dot(d, d);
-                const float cosx = glm::dot(n, d) / std::sqrt(d2);
-                if (cosx <= 0.f) continue;
-                contrib = l.power * float(1.0 / kFourPi) * cosx / (d2 * mM2);
-            } else {
-                const glm::vec3 b = sampleTriangleBarycentric(u.x, u.y);
-                const auto& t = mScene.triangles[l.triangle];
-                y = b.x * mScene.positions[t[0]] + b.y * mScene.positions[t[1]] + b.z * mScene.positions[t[2]];
-                const glm::vec3 d = y - o;
-                const float d2 = glm::dot(d, d);
-                const float dist = std::sqrt(d2);
-                const float cosx = glm::dot(n, d) / dist;
-                const float cosl = -glm::dot(mRt.normal(l.triangle), d) / dist;  // emits from the front
-                if (cosx <= 0.f || cosl <= 0.f) continue;
-                // Le cos cos / d^2 / pdf_area, pdf_area = 1/A (world units cancel).
-                contrib = material(l.triangle).emission * (cosx * cosl * l.area / d2);
-            }
-            ++mC.shadow;
-            const glm::vec3 d = y - o;
-            const float dist = glm::length(d);
-            if (mRt.occluded(o, d / dist, 0.f, dist * (1.f - 1e-4f) - mRt.epsilon())) continue;
-            E += contrib / pl;
+            LightSample ls;
+            if (!sampleLight(o, n, li, u, ls)) continue;
+            E += ls.contrib / pl;
         }
         return E / float(samples);
+    }
+
+    // A shading point of a material that is not Lambert: its BSDF in the frame of the geometric
+    // normal (whose side is the glass's outside), wo towards the viewer.
+    struct Vertex {
+        glm::vec3 x, ng, n;  // point; geometric normal; normal on the viewer's side
+        ShadingFrame frame;
+        glm::vec3 wo;
+        Bsdf bsdf;
+    };
+    Vertex vertex(uint32_t tri, float u, float v, const glm::vec3& x, const glm::vec3& ng,
+                  const glm::vec3& dir) const {
+        const ShadingFrame frame = ShadingFrame::fromNormal(ng);
+        return Vertex{x, ng, glm::dot(ng, dir) < 0.f ? ng : -ng, frame, frame.toLocal(-dir),
+                      Bsdf(material(tri), surfaceAlbedo(mScene, tri, u, v))};
+    }
+
+    // Multiple importance sampling, power heuristic: the weight of a sample drawn with density
+    // @p pdf when the other strategy would have drawn it with @p other. A delta strategy
+    // (pdf 0: a point light, the glass) takes the whole weight, as the other never draws it.
+    static float misWeight(float pdf, float other) {
+        if (!(pdf > 0.f) || !(other > 0.f)) return 1.f;
+        const float a = pdf * pdf, b = other * other;
+        return a / (a + b);
+    }
+
+    // Density with which light sampling would have drawn the direction from @p o to the point
+    // y of area light @p tri (0 when it is none), per solid angle.
+    float areaLightPdf(uint32_t tri, const glm::vec3& o, const glm::vec3& y) const {
+        const size_t li = mLights.areaLightIndex(tri);
+        if (li == LightSet::kNoLight) return 0.f;
+        const glm::vec3 d = y - o;
+        const float d2 = glm::dot(d, d);
+        const float cosl = -glm::dot(mRt.normal(tri), d) / std::sqrt(d2);
+        if (!(cosl > 0.f)) return 0.f;
+        return float(mLights.probability(li)) * d2 / (cosl * mLights.lights()[li].area);
+    }
+
+    // The same for the sky and a ray leaving a receiver facing @p n along @p d.
+    float skyPdf(const glm::vec3& n, const glm::vec3& d) const {
+        return float(mLights.environmentProbability()) * std::max(glm::dot(n, d), 0.f) * kInvPiF;
+    }
+
+    // Reflected radiance at @p v from @p samples light samples through its BSDF's @p lobes. The
+    // lobes in @p misLobes are also drawn by BSDF-sampled rays that count the emission they
+    // meet, so theirs is weighted against that strategy (misWeight); the others take it whole.
+    glm::vec3 lightThroughBsdf(const Vertex& v, Rng& rng, int samples, const PixelSampler* points,
+                               uint32_t first, BsdfLobes lobes, BsdfLobes misLobes) {
+        glm::vec3 L(0.f);
+        const glm::vec3 o = v.x + mRt.epsilon() * v.n;
+        for (int s = 0; s < samples; ++s) {
+            glm::vec2 u;
+            const size_t li = chooseLight(rng, points, first + uint32_t(s), u);
+            const float pl = float(mLights.probability(li));
+            LightSample ls;
+            if (!sampleLight(o, v.n, li, u, ls) || !(ls.cosx > 0.f)) continue;
+            const glm::vec3 wi = v.frame.toLocal(ls.w);
+            const glm::vec3 whole = v.bsdf.eval(v.wo, wi, TransportMode::Radiance, lobes & ~misLobes);
+            glm::vec3 weighted = v.bsdf.eval(v.wo, wi, TransportMode::Radiance, lobes & misLobes);
+            if (ls.pdf > 0.f)
+                weighted *= misWeight(ls.pdf, v.bsdf.pdf(v.wo, wi, TransportMode::Radiance, misLobes));
+            L += (whole + weighted) * (ls.contrib / (pl * ls.cosx));
+        }
+        return L / float(samples);
+    }
+
+    // The radiance of the cache at a point of a surface rough enough for it (every Lambert
+    // surface): its reflection lobes taken as diffuse (Bsdf::cacheReflectance) times E / pi.
+    glm::vec3 cacheRadiance(const glm::vec3& reflectance, const glm::vec3& y, const glm::vec3& n,
+                            float footprint) {
+        return reflectance * kInvPiF * query(y, n, footprint);
+    }
+
+    // The radiance a ray from @p v brings back along a direction drawn from its glossy and
+    // glass lobes (@p uLobe, @p u), followed through surfaces too smooth for the cache until
+    // one is rough enough for it (Bsdf::roughEnoughForCache) or kGlossyDepth surfaces, and
+    // answered there by the cache. With @p lightSampling (gather) the smooth surfaces met on the
+    // way add their glossy lobes' direct light, and the emission the rays meet is weighted
+    // against that (MIS); without (direct mode, gather rays) the emission is taken whole. The
+    // cache's footprints: @p distance along the ray so far (to v) times @p spread, the width of
+    // the ray's cone per unit distance (the pixel angle; a gather ray's, gatherFootprint).
+    glm::vec3 followGlossy(const Vertex& first, float uLobe, const glm::vec2& u, Rng& rng,
+                           bool lightSampling, float distance, float spread) {
+        glm::vec3 L(0.f), T(1.f);
+        const Vertex* v = &first;
+        std::optional<Vertex> next;
+        BsdfSample s = v->bsdf.sample(v->wo, uLobe, u, TransportMode::Radiance, kGlossyAndDelta);
+        for (int depth = 0; depth < kGlossyDepth && s; ++depth) {
+            T *= s.weight;
+            if (!(std::max(T.x, std::max(T.y, T.z)) > 0.f)) break;
+            const glm::vec3 d = glm::normalize(v->frame.toWorld(s.wi));
+            const glm::vec3 side = s.wi.z > 0.f ? v->ng : -v->ng;
+            const glm::vec3 o = v->x + mRt.epsilon() * side;
+            // A delta lobe's direction is never drawn by light sampling (pdf 0: whole weight).
+            const float pdf = s.lobe == BsdfLobe::Delta ? 0.f : s.pdf;
+            ++mC.gather;
+            const Hit h = mRt.intersect(o, d);
+            if (!h.valid()) {
+                L += T * mLights.environmentRadiance() *
+                     (lightSampling ? misWeight(pdf, skyPdf(side, d)) : 1.f);
+                break;
+            }
+            const glm::vec3 ng = mRt.normal(h.triangle);
+            const glm::vec3 y = o + h.t * d;
+            distance += h.t;
+            const Material& m = material(h.triangle);
+            const bool front = glm::dot(ng, d) < 0.f;
+            const glm::vec3 n = front ? ng : -ng;
+            if (front && m.isEmissive())
+                L += T * m.emission *
+                     (lightSampling ? misWeight(pdf, areaLightPdf(h.triangle, o, y)) : 1.f);
+            const float footprint = distance * spread;
+            if (m.isLambert()) {
+                L += T * cacheRadiance(surfaceAlbedo(mScene, h.triangle, h.u, h.v), y, n, footprint);
+                break;
+            }
+            next.emplace(vertex(h.triangle, h.u, h.v, y, ng, d));
+            v = &*next;
+            if (v->bsdf.roughEnoughForCache() || depth + 1 == kGlossyDepth) {
+                L += T * cacheRadiance(v->bsdf.cacheReflectance(v->wo.z), y, n, footprint);
+                break;
+            }
+            // Too smooth for the cache: its diffuse layer from the cache, its other lobes by
+            // light sampling and a further ray.
+            const glm::vec3 diffuse = v->bsdf.diffuseAlbedo() * v->bsdf.diffuseLayerFactor(v->wo.z);
+            if (diffuse.x > 0.f || diffuse.y > 0.f || diffuse.z > 0.f)
+                L += T * cacheRadiance(diffuse, y, n, footprint);
+            if (lightSampling)
+                L += T * lightThroughBsdf(*v, rng, 1, nullptr, 0, kLobeGlossy, kLobeGlossy);
+            const float ul = rng.uniform();
+            const float u1 = rng.uniform();
+            const float u2 = rng.uniform();
+            s = v->bsdf.sample(v->wo, ul, glm::vec2(u1, u2), TransportMode::Radiance,
+                               kGlossyAndDelta);
+        }
+        return L;
+    }
+
+    // Reflected radiance at a primary hit whose material is not Lambert, in direct and gather
+    // modes (sample: the shaded sample's index in its pixel).
+    glm::vec3 reflectedNonLambert(const Vertex& v, Rng& rng, uint32_t sample, float distance) {
+        const glm::vec3 diffuse = v.bsdf.diffuseAlbedo() * v.bsdf.diffuseLayerFactor(v.wo.z);
+        const bool hasDiffuse = diffuse.x > 0.f || diffuse.y > 0.f || diffuse.z > 0.f;
+        const float footprint = distance * mPixelAngle;
+        const glm::vec2 u = mBouncePoints.sample(sample);
+        if (mOpt.mode == RenderMode::Direct) {
+            // The cache seen directly, and in what the surface reflects sharply.
+            if (v.bsdf.roughEnoughForCache())
+                return cacheRadiance(v.bsdf.cacheReflectance(v.wo.z), v.x, v.n, footprint);
+            glm::vec3 L = followGlossy(v, rng.uniform(), u, rng, false, distance, mPixelAngle);
+            if (hasDiffuse) L += cacheRadiance(diffuse, v.x, v.n, footprint);
+            return L;
+        }
+        // Gather: light sampling through every lobe (the diffuse ones whole, the others weighted
+        // against the glossy ray), the diffuse layer's indirect light by gather rays into the
+        // cache, and one glossy (or glass) ray followed to the cache.
+        const uint32_t ls = uint32_t(mOpt.lightSamples), gs = uint32_t(mOpt.gatherRays);
+        glm::vec3 L = lightThroughBsdf(v, rng, mOpt.lightSamples, &mLightPoints, sample * ls,
+                                       kAllLobes, kLobeGlossy);
+        if (hasDiffuse) L += diffuse * kInvPiF * gatherIrradiance(v.x, v.n, rng, sample * gs);
+        L += followGlossy(v, rng.uniform(), u, rng, true, distance, mPixelAngle);
+        return L;
     }
 
     // Indirect irradiance at x from gather rays answered by the cache: mean of albedo(y) E(y)
@@ -255,9 +459,10 @@ private:
     // frame can be reported; the prefetches are outside that loop, so the honest query share
     // is measured by bench/compare against a frame without a cache.
     // Gather ray g takes the pixel's gather point first + g.
+    // A hit on a surface that is not Lambert is answered as in the comments below.
     glm::vec3 gatherIrradiance(const glm::vec3& x, const glm::vec3& n, Rng& rng, uint32_t first) {
-        (void)rng;
         const glm::vec3 o = x + mRt.epsilon() * n;
+        glm::vec3 followed(0.f);  // pi L of the gather rays followed past a smooth surface
         mGatherHits.clear();
         mW.clear();
         for (int g = 0; g < mOpt.gatherRays; ++g) {
@@ -269,8 +474,28 @@ private:
             const glm::vec3 ng = mRt.normal(h.triangle);
             const glm::vec3 y = o + h.t * d;
             mQuery->prefetch(openvdb::Vec3f(y.x, y.y, y.z));  // overlaps the next ray
-            mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng,
-                                   surfaceAlbedo(mScene, h.triangle, h.u, h.v)});
+            glm::vec3 reflectance = surfaceAlbedo(mScene, h.triangle, h.u, h.v);
+            if (!material(h.triangle).isLambert()) {
+                // The cache, every reflection lobe taken as diffuse (a gather ray carries the
+                // second bounce, where a glossy lobe's shape matters little, and a glossy ray
+                // followed to the lights here would bring their caustics as fireflies); a glass
+                // is followed through (its diffuse layer, if any, from the cache), the emission
+                // met behind it taken whole (no light sampling covers those paths), as radiance:
+                // E = pi/N sum L.
+                const Vertex v = vertex(h.triangle, h.u, h.v, y, ng, d);
+                if (!v.bsdf.hasGlass()) {
+                    reflectance = v.bsdf.cacheReflectance(v.wo.z);
+                } else {
+                    reflectance = v.bsdf.diffuseAlbedo() * v.bsdf.diffuseLayerFactor(v.wo.z);
+                    const float ul = rng.uniform();
+                    const float u1 = rng.uniform();
+                    const float u2 = rng.uniform();
+                    followed += float(kPi) *
+                                followGlossy(v, ul, glm::vec2(u1, u2), rng, false, h.t,
+                                             gatherFootprint(1.f, glm::dot(d, n), mOpt.gatherRays));
+                }
+            }
+            mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng, reflectance});
             if (mFootprints) mW.push_back(gatherFootprint(h.t, glm::dot(d, n), mOpt.gatherRays));
         }
         const size_t count = mGatherHits.size();
@@ -290,35 +515,83 @@ private:
         glm::vec3 sum(0.f);
         for (size_t k = 0; k < count; ++k)
             sum += mGatherHits[k].albedo * glm::vec3(mE[k].x(), mE[k].y(), mE[k].z());
-        return sum / float(mOpt.gatherRays);
+        return (sum + followed) / float(mOpt.gatherRays);
     }
 
-    // Reflected radiance at x (albedo a, normal n) by path tracing with NEE; emission reached by
-    // bounce rays is not added (light sampling accounts for it). The first vertex's light
-    // sample and bounce take the pixel's stratified points (index @p sample), deeper ones rng.
-    glm::vec3 pathFrom(glm::vec3 x, glm::vec3 n, glm::vec3 a, Rng& rng, uint32_t sample) {
+    // Reflected radiance at x (on triangle tri at barycentrics hu, hv, geometric normal ng,
+    // reached along dir, albedo a) by path tracing with next-event estimation. A Lambert vertex
+    // samples the lights and a cosine-distributed bounce, and the emission its bounce meets is
+    // not added (light sampling counted it), exactly as before materials had other lobes; any
+    // other vertex samples the lights through its BSDF and bounces by it, and the emission (or
+    // sky) its bounce meets is added weighted against light sampling (misWeight). The first
+    // vertex's light sample and bounce take the pixel's stratified points (index @p sample),
+    // deeper ones rng.
+    glm::vec3 pathFrom(uint32_t tri, float hu, float hv, glm::vec3 x, glm::vec3 ng, glm::vec3 dir,
+                       glm::vec3 a, Rng& rng, uint32_t sample) {
         glm::vec3 L(0.f), T(1.f);
         for (int depth = 0; depth < mOpt.maxDepth; ++depth) {
-            L += T * a * kInvPiF * directIrradiance(x, n, rng, 1, depth == 0 ? &mLightPoints : nullptr, sample);
-            const float q = std::max(a.x, std::max(a.y, a.z));
-            if (q <= 0.f || rng.uniform() >= q) break;
-            T *= a / q;
-            const glm::vec3 o = x + mRt.epsilon() * n;
+            const PixelSampler* lightPoints = depth == 0 ? &mLightPoints : nullptr;
             glm::vec2 u;
+            if (material(tri).isLambert()) {
+                const glm::vec3 n = glm::dot(ng, dir) < 0.f ? ng : -ng;
+                L += T * a * kInvPiF * directIrradiance(x, n, rng, 1, lightPoints, sample);
+                const float q = std::max(a.x, std::max(a.y, a.z));
+                if (q <= 0.f || rng.uniform() >= q) break;
+                T *= a / q;
+                const glm::vec3 o = x + mRt.epsilon() * n;
+                if (depth == 0) {
+                    u = mBouncePoints.sample(sample);
+                } else {
+                    u.x = rng.uniform();
+                    u.y = rng.uniform();
+                }
+                const glm::vec3 d = sampleCosineHemisphere(n, u.x, u.y);
+                ++mC.path;
+                const Hit h = mRt.intersect(o, d);
+                if (!h.valid()) break;
+                ng = mRt.normal(h.triangle);
+                x = o + h.t * d;
+                a = surfaceAlbedo(mScene, h.triangle, h.u, h.v);
+                tri = h.triangle;
+                hu = h.u;
+                hv = h.v;
+                dir = d;
+                continue;
+            }
+            const Vertex v = vertex(tri, hu, hv, x, ng, dir);
+            L += T * lightThroughBsdf(v, rng, 1, lightPoints, sample, kAllLobes, kAllLobes);
             if (depth == 0) {
                 u = mBouncePoints.sample(sample);
             } else {
                 u.x = rng.uniform();
                 u.y = rng.uniform();
             }
-            const glm::vec3 d = sampleCosineHemisphere(n, u.x, u.y);
+            const BsdfSample s = v.bsdf.sample(v.wo, rng.uniform(), u, TransportMode::Radiance);
+            if (!s) break;
+            // Russian roulette on the sample's weight (at most 1 for an energy-keeping BSDF).
+            const float q = std::min(1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)));
+            if (!(q > 0.f) || rng.uniform() >= q) break;
+            T *= s.weight / q;
+            const glm::vec3 d = glm::normalize(v.frame.toWorld(s.wi));
+            const glm::vec3 side = s.wi.z > 0.f ? v.ng : -v.ng;
+            const glm::vec3 o = x + mRt.epsilon() * side;
+            const float pdf = s.lobe == BsdfLobe::Delta ? 0.f : s.pdf;
             ++mC.path;
             const Hit h = mRt.intersect(o, d);
-            if (!h.valid()) break;
-            const glm::vec3 ng = mRt.normal(h.triangle);
+            if (!h.valid()) {
+                L += T * mLights.environmentRadiance() * misWeight(pdf, skyPdf(side, d));
+                break;
+            }
+            ng = mRt.normal(h.triangle);
             x = o + h.t * d;
-            n = glm::dot(ng, d) < 0.f ? ng : -ng;
+            const Material& m = material(h.triangle);
+            if (glm::dot(ng, d) < 0.f && m.isEmissive())
+                L += T * m.emission * misWeight(pdf, areaLightPdf(h.triangle, o, x));
             a = surfaceAlbedo(mScene, h.triangle, h.u, h.v);
+            tri = h.triangle;
+            hu = h.u;
+            hv = h.v;
+            dir = d;
         }
         return L;
     }

@@ -74,6 +74,11 @@ inline int shadedSamples(const RenderOptions& o) {
 /// Throws UsageError naming the flag for out-of-range values.
 void validate(const RenderOptions& o);
 
+/// Direct and gather modes: surfaces a glossy (or glass) ray from a primary hit is followed
+/// through before the cache answers wherever it is (materials/bsdf.h kCacheRoughnessThreshold
+/// says where it answers before that).
+inline constexpr int kGlossyDepth = 8;
+
 /// Smallest cosine used for gather footprints (near the horizon the estimate diverges).
 inline constexpr float kMinFootprintCosine = 1.f / 16.f;
 

@@ -22,6 +22,7 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
         l.power = glm::vec3(kPi * glm::dvec3(m.emission) * double(l.area) * m2PerUnit2);
         mLights.push_back(l);
     }
+    mAreaLights = mLights.size();
     for (const auto& p : scene.pointLights) {
         if (p.power.x + p.power.y + p.power.z <= 0.f) continue;
         Light l;
@@ -79,6 +80,17 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
     mCdf.back() = 1.0;
     const Bounds b = scene.bounds();
     mEpsilon = float(1e-5 * glm::length(b.extent()));
+}
+
+size_t LightSet::areaLightIndex(uint32_t triangle) const {
+    const auto end = mLights.begin() + std::ptrdiff_t(mAreaLights);
+    const auto it = std::lower_bound(mLights.begin(), end, triangle,
+                                     [](const Light& l, uint32_t t) { return l.triangle < t; });
+    return it != end && it->triangle == triangle ? size_t(it - mLights.begin()) : kNoLight;
+}
+
+double LightSet::environmentProbability() const {
+    return !mLights.empty() && mLights.back().type == Type::Environment ? mProbability.back() : 0.0;
 }
 
 size_t LightSet::choose(float u) const {

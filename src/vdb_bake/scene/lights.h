@@ -63,6 +63,12 @@ public:
     glm::dvec3 totalPower() const { return mTotalPower; }  ///< W per channel
     /// Probability of choosing light @p i (proportional to its summed RGB power).
     double probability(size_t i) const { return mProbability[i]; }
+    /// Index of the area light of triangle @p triangle, kNoLight when it is none (for multiple
+    /// importance sampling: a BSDF-sampled ray that meets an emitter).
+    static constexpr size_t kNoLight = ~size_t(0);
+    size_t areaLightIndex(uint32_t triangle) const;
+    /// Probability of choosing the environment light, 0 when there is none.
+    double environmentProbability() const;
     /// Index of a light chosen with probability(i), from one uniform number.
     size_t choose(float u) const;
     /// The same choice from @p u in [0, 1), with @p u's position inside the chosen light's
@@ -74,6 +80,7 @@ private:
     const Scene& mScene;
     std::vector<Light> mLights;
     std::vector<double> mCdf, mProbability;
+    size_t mAreaLights = 0;  // the first lights, in increasing triangle order
     glm::dvec3 mTotalPower{0.0};
     float mEpsilon = 0.f;
     BoundingSphere mSphere;
