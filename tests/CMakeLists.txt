@@ -21,6 +21,7 @@ set(_test_sources
     photons/photon_rounds_test.cpp
     photons/light_physics_test.cpp
     render/render_test.cpp
+    render/material_render_test.cpp
     render/pixel_sampler_test.cpp
     baseline/photon_map_test.cpp
     vdbio/photon_map_io_test.cpp

@@ -253,30 +253,27 @@ TEST(MaterialGgx, HeightCorrelatedMaskingShadowing) {
 // ---- the GGX lobe: directional albedo, sampling consistency, white furnace --------------------
 
 TEST(MaterialBsdf, GlossyAlbedoQuadratureMatchesSampleWeights) {
-    // White metal: f = F D G2 / (4 cos_o cos_i) with F = 1 (Schlick of F0 = 1). The directional
-    // albedo by quadrature of eval() must equal the mean of sample()'s weights (which uses
-    // sample's directions, its pdf and eval): a check that the three agree. Also: pdf()
-    // integrates to the share of samples that return a direction (<= 1), and the white furnace:
-    // energy <= 1, decreasing as the roughness grows (single scattering loses the light that
-    // meets a second microfacet), and >= 1 - ln 2. That bound is the exact albedo at normal
-    // incidence and roughness 1 (alpha = 1: D = 1/pi is uniform, h is cosine-distributed, wi at
-    // 2 theta_h is above the horizon for theta_h < 45 deg, G2 = G1(wi) = 2x / (1 + x) with
-    // x = cos 2 theta_h, so E = integral_0^1 x / (1 + x) dx = 1 - ln 2 = 0.3069), the least
-    // albedo of the lobe: it grows as the roughness falls and towards grazing (Kulla & Conty
-    // 2017, "Revisiting physically based shading at Imageworks", fig. 2).
-    const double leastAlbedo = 1.0 - std::log(2.0);
-    constexpr int kSamples = 100000;
+    // White metal: f = F D G2 / (4 cos_o cos_i) with F = 1 (Schlick of F0 = 1), times the
+    // multiple-scattering scale 1 / E(mu_o) (F_ms = 1 for F = 1; bsdf.h). The directional albedo
+    // by quadrature of eval() must equal the mean of sample()'s weights (which uses sample's
+    // directions, its pdf and eval): a check that the three agree. Also: pdf() integrates to the
+    // share of samples that return a direction (<= 1), and the white furnace: the albedo is
+    // E_true / E_table = 1 within the table's error (tableErrorBound / E) and the quadrature's.
+    // The single-scattering lobe alone loses energy: at roughness 1 and normal incidence its
+    // albedo is exactly 1 - ln 2 (alpha = 1: D = 1/pi is uniform, h is cosine-distributed, wi
+    // at 2 theta_h is above the horizon for theta_h < 45 deg, G2 = G1(wi) = 2x / (1 + x) with
+    // x = cos 2 theta_h, so E = integral_0^1 x / (1 + x) dx = 1 - ln 2 = 0.3069; Kulla & Conty
+    // 2017, fig. 2), checked on the integral the table is made of.
     {
-        const Bsdf rough(metal(1.f));
-        const glm::vec3 wo(0.f, 0.f, 1.f);
-        const Quadrature q = integrateWithError(wo, 128, [&](const glm::vec3& wi) {
-            return mean3(rough.eval(wo, wi));
-        });
-        EXPECT_NEAR(q.value, leastAlbedo, q.error + 1e-6) << "1 - ln 2 at normal incidence";
+        const double leastAlbedo = 1.0 - std::log(2.0);
+        const double fine = ggxAlbedoIntegral(1.f, 1.f, 256)(1.f);
+        const double coarse = ggxAlbedoIntegral(1.f, 1.f, 128)(1.f);
+        EXPECT_NEAR(fine, leastAlbedo, 2.0 * std::abs(fine - coarse) + 1e-6)
+            << "1 - ln 2 at normal incidence";
     }
+    constexpr int kSamples = 100000;
     for (double thetaO : {0.0, 20.0, 60.0, 78.0}) {
         const glm::vec3 wo = dirFromAngles(thetaO, 30.0);
-        double previous = 2.0;
         for (float r : {0.3f, 0.5f, 0.8f, 1.0f}) {
             const Bsdf bsdf(metal(r));
             const Quadrature q = integrateWithError(wo, 128, [&](const glm::vec3& wi) {
@@ -286,15 +283,11 @@ TEST(MaterialBsdf, GlossyAlbedoQuadratureMatchesSampleWeights) {
             const std::string what = "roughness " + std::to_string(r) + " theta_o " +
                                      std::to_string(thetaO);
             EXPECT_NEAR(q.value, mc.mean, q.error + 5.0 * mc.sigma) << what;
-            // Energy.
-            EXPECT_LE(q.value, 1.0 + q.error) << what;
-            EXPECT_GE(q.value, leastAlbedo - q.error) << what;
-            EXPECT_LT(q.value, previous + q.error) << what;
-            previous = q.value;
+            // Energy: all of it, within the table's relative error.
+            const double table = tableErrorBound(r, wo.z) / double(ggxAlbedo(r, wo.z)(1.f));
+            EXPECT_NEAR(q.value, 1.0, q.error + table) << what;
             // The table (bsdf.glossyAlbedo) against the quadrature.
-            EXPECT_NEAR(mean3(bsdf.glossyAlbedo(wo.z)), q.value,
-                        q.error + tableErrorBound(r, wo.z))
-                << what;
+            EXPECT_NEAR(mean3(bsdf.glossyAlbedo(wo.z)), q.value, q.error + table) << what;
             // pdf integrates to the share of sample() calls that return a direction.
             const Quadrature p = integrateWithError(wo, 128, [&](const glm::vec3& wi) {
                 return double(bsdf.pdf(wo, wi));
@@ -303,10 +296,32 @@ TEST(MaterialBsdf, GlossyAlbedoQuadratureMatchesSampleWeights) {
             EXPECT_NEAR(p.value, mc.validFraction, p.error + 5.0 * binomial + 1e-9) << what;
             EXPECT_LE(p.value, 1.0 + p.error) << what;
             std::printf("white metal r %.1f theta_o %2.0f: albedo %.5f (quadrature +-%.1e, "
-                        "sampled %.5f +-%.1e), pdf integral %.5f\n",
-                        double(r), thetaO, q.value, q.error, mc.mean, mc.sigma, p.value);
+                        "table +-%.1e, sampled %.5f +-%.1e), pdf integral %.5f\n",
+                        double(r), thetaO, q.value, q.error, table, mc.mean, mc.sigma, p.value);
         }
     }
+}
+
+TEST(MaterialBsdf, MultipleScatteringAverage) {
+    // E_avg = 2 integral E(mu) mu dmu from the table, against the same integral of the direct
+    // quadrature (ggxAlbedoIntegral) by the midpoint rule on 64 nodes, within the table's error
+    // at those nodes and the rule's (|Q_64 - Q_32|, doubled).
+    for (float r : {0.2f, 0.5f, 0.8f, 1.f}) {
+        const auto rule = [&](int n) {
+            double sum = 0.0;
+            for (int j = 0; j < n; ++j) {
+                const float mu = (float(j) + 0.5f) / float(n);
+                sum += double(ggxAlbedoIntegral(r, mu, kGgxAlbedoTableSamples)(1.f)) * mu;
+            }
+            return 2.0 * sum / double(n);
+        };
+        const double q64 = rule(64), q32 = rule(32);
+        double table = 0.0;
+        for (float mu : {0.05f, 0.3f, 0.6f, 0.95f}) table = std::max(table, tableErrorBound(r, mu));
+        EXPECT_NEAR(ggxAlbedoAverage(r), q64, 2.0 * std::abs(q64 - q32) + table) << "r " << r;
+    }
+    // A smooth lobe scatters once: E_avg -> 1, no compensation.
+    EXPECT_NEAR(ggxAlbedoAverage(0.f), 1.0, 1e-3);
 }
 
 TEST(MaterialBsdf, GgxAlbedoTable) {
@@ -326,8 +341,8 @@ TEST(MaterialBsdf, GgxAlbedoTable) {
 TEST(MaterialBsdf, DiffusePlusSpecularKeepsEnergy) {
     // A white base under a dielectric specular layer: the diffuse gets 1 - E_spec(wo) of the
     // light, so the sum is 1 up to the table's error (tableErrorBound) and the quadrature's:
-    // never above 1 beyond that, and not below either (no energy is lost but the GGX lobe's own
-    // single-scattering loss, which E_spec already counts). The quadrature nodes follow the GGX
+    // never above 1 beyond that, and not below either (E_spec includes the multiple-scattering
+    // scale the lobe has). The quadrature nodes follow the GGX
     // lobe; the diffuse part is smooth on them.
     for (float ior : {1.5f, 3.0f}) {
         for (float r : {0.3f, 0.6f, 1.0f}) {
@@ -336,7 +351,9 @@ TEST(MaterialBsdf, DiffusePlusSpecularKeepsEnergy) {
                 const glm::vec3 wo = dirFromAngles(thetaO, -40.0);
                 const Quadrature q = integrateWithError(wo, 128,
                     [&](const glm::vec3& wi) { return mean3(bsdf.eval(wo, wi)); });
-                const double tol = q.error + tableErrorBound(r, wo.z);
+                // The table's error, times the multiple-scattering scale (at most 1 / E).
+                const double tol =
+                    q.error + tableErrorBound(r, wo.z) / double(ggxAlbedo(r, wo.z)(1.f));
                 EXPECT_LE(q.value, 1.0 + tol) << "ior " << ior << " r " << r << " " << thetaO;
                 EXPECT_GE(q.value, 1.0 - tol) << "ior " << ior << " r " << r << " " << thetaO;
                 // And sample() agrees with it (the mixture's one-sample MIS weights).
@@ -457,9 +474,10 @@ TEST(MaterialBsdf, SamplingMatchesPdfChiSquare) {
 // ---- reciprocity ------------------------------------------------------------------------------
 
 TEST(MaterialBsdf, ReflectiveLobesAreReciprocal) {
-    // f(wo, wi) = f(wi, wo) for each reflection lobe alone (eval carries |cos theta_i|, divided
-    // out); the full material is reciprocal with its adjoint: f_radiance(wo, wi) =
-    // f_importance(wi, wo) (its diffuse layer's factor is taken towards the eye).
+    // The Lambert lobe: f(wo, wi) = f(wi, wo) (eval carries |cos theta_i|, divided out). Every
+    // material is reciprocal with its adjoint: f_radiance(wo, wi) = f_importance(wi, wo) (its
+    // diffuse layer's factor and its GGX lobes' multiple-scattering scale are taken towards the
+    // eye, as Cycles does, so the GGX lobes alone are not reciprocal).
     Material mixed = plastic(0.4f, 0.5f, 1.5f, glm::vec3(0.8f, 0.4f, 0.3f));
     mixed.metallic = 0.5f;
     const std::vector<Material> lobes = {metal(0.3f, glm::vec3(0.9f, 0.6f, 0.3f)), metal(0.9f),
@@ -471,9 +489,14 @@ TEST(MaterialBsdf, ReflectiveLobesAreReciprocal) {
         if (wo.z < 1e-3f || wi.z < 1e-3f) continue;
         for (const Material& m : lobes) {
             const Bsdf b(m);
-            const glm::vec3 a = b.eval(wo, wi) / wi.z, c = b.eval(wi, wo) / wo.z;
+            const glm::vec3 a = b.eval(wo, wi, TransportMode::Radiance) / wi.z;
+            const glm::vec3 c = b.eval(wi, wo, TransportMode::Importance) / wo.z;
             for (int ch = 0; ch < 3; ++ch)
                 EXPECT_NEAR(a[ch], c[ch], 1e-5f * std::max(std::abs(a[ch]), 1e-30f)) << m.name;
+            if (m.isLambert()) {
+                const glm::vec3 d = b.eval(wi, wo) / wo.z;
+                for (int ch = 0; ch < 3; ++ch) EXPECT_FLOAT_EQ(a[ch], d[ch]) << m.name;
+            }
         }
         const Bsdf b(mixed);
         const glm::vec3 a = b.eval(wo, wi, TransportMode::Radiance) / wi.z;

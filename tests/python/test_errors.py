@@ -248,17 +248,6 @@ def test_python_and_json_lights_take_the_same_amounts(tmp_path, kind, value, acc
     assert str(e.value) == f"{tmp_path / 's.json'}: {kind}[0].{key}: must be {text}", str(e.value)
 
 
-def test_materials_with_lobes_the_bake_does_not_use_yet_are_said(tmp_path):
-    # Issue #29 in progress: read and checked, not yet scattered by; a warning says so.
-    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    (tmp_path / "s.json").write_text('{"meshes": [{"file": "t.obj", "material": {"metallic": 1}}],'
-                                     ' "point_lights": [{"position": [0, 0, 1], "power": 1}]}')
-    path = str(tmp_path / "s.json")
-    with pytest.warns(UserWarning, match=r"^" + re.escape(path) + r": 1 of 1 material has a "
-                      r"specular, metallic or glass part, which bake and render do not use yet"):
-        vdb_bake.Scene.load(path)
-
-
 def test_half_refuses_a_render_beyond_half_precision(cli, tmp_path):
     """render(..., half=True) and `render --half` refuse an image with a pixel beyond 65504 with
     one message, and write nothing (issue #28's sweep: OIIO stored such pixels as Inf, exit 0)."""

@@ -35,27 +35,58 @@ Bsdf::Bsdf(const Material& material, const glm::vec3& baseColour)
     mRoughness = material.roughness;
     mAlpha = ggxAlpha(material.roughness);
     mIor = material.ior;
+    // Multiple scattering (header): F_ms from the lobes' mean Schlick Fresnel and E_avg.
+    if (!mLambert && (mMetal > 0.f || mSpecularF0 > 0.f)) {
+        const float eAvg = ggxAlbedoAverage(mRoughness);
+        const auto fms = [eAvg](float f0) {
+            const float fAvg = f0 + (1.f - f0) * (1.f / 21.f);
+            return fAvg * eAvg / (1.f - fAvg * (1.f - eAvg));
+        };
+        mMetalFms = glm::vec3(fms(mBase.x), fms(mBase.y), fms(mBase.z));
+        mSpecularFms = fms(mSpecularF0);
+    }
 }
 
-glm::vec3 Bsdf::glossyFresnel(float cosThetaH) const {
+namespace {
+
+// (1 - E) / E of the white single-scattering lobe at mu: the share multiple scattering adds.
+float missingEnergy(float roughness, float mu) {
+    const float e = std::max(ggxAlbedo(roughness, mu)(1.f), 1e-4f);
+    return (1.f - e) / e;
+}
+
+}  // namespace
+
+glm::vec3 Bsdf::metalScale(float mu) const {
+    return glm::vec3(1.f) + mMetalFms * missingEnergy(mRoughness, mu);
+}
+
+float Bsdf::specularScale(float mu) const {
+    return 1.f + mSpecularFms * missingEnergy(mRoughness, mu);
+}
+
+glm::vec3 Bsdf::glossyFresnel(float cosThetaH, float muEye) const {
     glm::vec3 f(0.f);
-    if (mMetal > 0.f) f += mMetal * fresnelSchlick(mBase, cosThetaH);
+    if (mMetal > 0.f) f += mMetal * fresnelSchlick(mBase, cosThetaH) * metalScale(muEye);
     if (mSpecularF0 > 0.f && mLayer > 0.f)
-        f += mLayer * fresnelSchlick(glm::vec3(mSpecularF0), cosThetaH);
+        f += mLayer * fresnelSchlick(glm::vec3(mSpecularF0), cosThetaH) * specularScale(muEye);
     return f;
 }
 
 float Bsdf::diffuseLayerFactor(float cosTheta) const {
     if (!(mSpecularF0 > 0.f)) return 1.f;
-    const float e = ggxAlbedo(mRoughness, std::abs(cosTheta))(mSpecularF0);
+    const float mu = std::abs(cosTheta);
+    const float e = ggxAlbedo(mRoughness, mu)(mSpecularF0) * specularScale(mu);
     return std::clamp(1.f - e, 0.f, 1.f);
 }
 
 glm::vec3 Bsdf::glossyAlbedo(float cosThetaO) const {
-    const GgxAlbedo a = ggxAlbedo(mRoughness, std::abs(cosThetaO));
+    const float mu = std::abs(cosThetaO);
+    const GgxAlbedo a = ggxAlbedo(mRoughness, mu);
     glm::vec3 e(0.f);
-    if (mMetal > 0.f) e += mMetal * a(mBase);
-    if (mSpecularF0 > 0.f && mLayer > 0.f) e += glm::vec3(mLayer * a(mSpecularF0));
+    if (mMetal > 0.f) e += mMetal * a(mBase) * metalScale(mu);
+    if (mSpecularF0 > 0.f && mLayer > 0.f)
+        e += glm::vec3(mLayer * a(mSpecularF0) * specularScale(mu));
     return e;
 }
 
@@ -101,7 +132,7 @@ glm::vec3 Bsdf::evalDiffuse(const glm::vec3& wo, const glm::vec3& wi, TransportM
     return mDiffuse * (kInvPiF * diffuseLayerFactor(towardsEye) * std::abs(wi.z));
 }
 
-glm::vec3 Bsdf::evalGlossy(const glm::vec3& wo, const glm::vec3& wi) const {
+glm::vec3 Bsdf::evalGlossy(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode) const {
     // wo and wi on the upper side. f cos theta_i = F(wo.h) D(h) G2 / (4 cos theta_o).
     if (!(wo.z > 0.f) || !(wi.z > 0.f)) return glm::vec3(0.f);
     const glm::vec3 sum = wo + wi;
@@ -110,7 +141,8 @@ glm::vec3 Bsdf::evalGlossy(const glm::vec3& wo, const glm::vec3& wi) const {
     const glm::vec3 h = sum / len;
     const float d = ggxD(mAlpha, h);
     if (!(d > 0.f)) return glm::vec3(0.f);
-    return glossyFresnel(glm::dot(wo, h)) * (d * ggxG2(mAlpha, wo, wi) / (4.f * wo.z));
+    const float muEye = mode == TransportMode::Radiance ? wo.z : wi.z;
+    return glossyFresnel(glm::dot(wo, h), muEye) * (d * ggxG2(mAlpha, wo, wi) / (4.f * wo.z));
 }
 
 glm::vec3 Bsdf::eval(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode,
@@ -119,7 +151,7 @@ glm::vec3 Bsdf::eval(const glm::vec3& wo, const glm::vec3& wi, TransportMode mod
     glm::vec3 f(0.f);
     if ((mLambert || mLayer > 0.f) && (lobes & kLobeDiffuse)) f += evalDiffuse(wo, wi, mode);
     if (hasGlossy() && (lobes & kLobeGlossy))
-        f += evalGlossy(bsdfToUpper(wo, wo.z), bsdfToUpper(wi, wo.z));
+        f += evalGlossy(bsdfToUpper(wo, wo.z), bsdfToUpper(wi, wo.z), mode);
     return f;
 }
 
@@ -153,6 +185,7 @@ BsdfSample Bsdf::sampleGlass(const glm::vec3& wo, float u, float pGlass, Transpo
     const float side = wo.z > 0.f ? 1.f : -1.f;
     s.wi = glm::normalize(-wo / eta + glm::vec3(0.f, 0.f, side * (cosI / eta - cosT)));
     s.transmitted = true;
+    s.eta = eta;
     s.pdf = pGlass * (1.f - f);
     // Radiance is compressed by eta^2 entering a denser medium (Veach 1997, 5.2); importance not.
     const float scale = mode == TransportMode::Radiance ? 1.f / (eta * eta) : 1.f;

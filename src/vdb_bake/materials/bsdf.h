@@ -34,15 +34,13 @@
 // closure/bsdf_microfacet.h):
 //   - Fresnel: Schlick's for both GGX lobes. Cycles uses the exact dielectric Fresnel remapped to
 //     [F0, 1] for the specular layer and the F82-tint model (specular tint) for metals.
-//   - No multiple-scattering compensation: the GGX lobes are single-scattering, so a white rough
-//     metal loses energy: it keeps 0.99 at roughness 0.3, 0.91 at 0.5, 0.56 at 0.8 and
-//     1 - ln 2 = 0.31 at roughness 1, at normal incidence (more towards grazing; bsdf_test
-//     measures it). Cycles scales GGX by 1 / E(wo) from its ggx_E tables (plus a Fresnel
-//     darkening term). Left out of this first layer: it is a view-dependent scale of the glossy
-//     part only (the diffuse part, which the cache holds, is unaffected), it is not reciprocal
-//     (Kulla & Conty's reciprocal lobe needs a second, averaged table), and the albedo table it
-//     needs is already here (microfacet.h ggxAlbedo). It is the first thing to add: rough metals
-//     render darker than Cycles' until then.
+//   - Multiple scattering: compensated as Cycles' Multiscatter GGX (its Principled default)
+//     does (microfacet_ggx_preserve_energy, Kulla & Conty 2017): each GGX lobe is scaled by
+//     1 + F_ms (1 - E(mu)) / E(mu), E the white lobe's single-scattering albedo at the direction
+//     to the eye, F_ms = F_avg E_avg / (1 - F_avg (1 - E_avg)), F_avg the lobe's mean Fresnel
+//     (Schlick's: F0 + (1 - F0) / 21; Cycles takes F82-tint's for metals). A white rough metal
+//     then reflects all it receives at every angle. Like Cycles' this scale is taken at the
+//     eye's side only, so the lobes are not reciprocal: eval in Importance mode is the adjoint.
 //   - Glass is smooth whatever the roughness (Cycles: rough GGX glass) and never thin-walled.
 //   - Not modelled: coat, sheen, subsurface, anisotropy, alpha, specular tint, diffuse roughness
 //     (Oren-Nayar), thin film.
@@ -84,6 +82,10 @@ struct BsdfSample {
     float pdf = 0.f;        ///< per solid angle (all non-delta lobes); a probability for Delta
     BsdfLobe lobe = BsdfLobe::None;
     bool transmitted = false;  ///< wi is on the other side of the surface from wo
+    /// Refracted: the index of the side wi goes into over wo's side (else 1). Radiance mode's
+    /// weight carries 1 / eta^2; Russian roulette should look past it (pbrt-v4's etaScale), or
+    /// a path entering glass would be cut for a scale its leaving undoes.
+    float eta = 1.f;
     explicit operator bool() const { return lobe != BsdfLobe::None; }
 };
 
@@ -165,10 +167,14 @@ private:
         float diffuse = 0.f, glossy = 0.f, glass = 0.f;
     };
     LobeProbabilities lobeProbabilities(const glm::vec3& wo, BsdfLobes lobes) const;
-    glm::vec3 glossyFresnel(float cosThetaH) const;
+    // The lobes' multiple-scattering scale at |cos theta| = @p mu towards the eye (metal: per
+    // channel; specular layer: one value).
+    glm::vec3 metalScale(float mu) const;
+    float specularScale(float mu) const;
+    glm::vec3 glossyFresnel(float cosThetaH, float muEye) const;
     bool hasGlossy() const { return mMetal > 0.f || (mSpecularF0 > 0.f && mLayer > 0.f); }
     glm::vec3 evalDiffuse(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode) const;
-    glm::vec3 evalGlossy(const glm::vec3& wo, const glm::vec3& wi) const;
+    glm::vec3 evalGlossy(const glm::vec3& wo, const glm::vec3& wi, TransportMode mode) const;
     BsdfSample sampleGlass(const glm::vec3& wo, float u, float pGlass, TransportMode mode) const;
 
     glm::vec3 mBase{0.f};
@@ -178,6 +184,8 @@ private:
     float mLayer = 0.f;          // (1-m)(1-t): the specular layer's and the diffuse's weight
     float mGlass = 0.f;          // (1-m) t
     float mSpecularF0 = 0.f;     // min(1, 2 s F0(n)); 0 = no specular layer
+    glm::vec3 mMetalFms{0.f};    // F_ms of the metal lobe (multiple scattering)
+    float mSpecularFms = 0.f;    // F_ms of the specular layer
     float mRoughness = 0.f;
     float mAlpha = 0.f;
     float mIor = 1.f;

@@ -145,4 +145,24 @@ GgxAlbedo ggxAlbedo(float roughness, float cosThetaO) {
     return GgxAlbedo{lerp2(&GgxAlbedo::scale), lerp2(&GgxAlbedo::bias)};
 }
 
+float ggxAlbedoAverage(float roughness) {
+    constexpr int N = kGgxAlbedoTableSize, kMu = 256;
+    static const std::vector<float> table = [] {
+        std::vector<float> t(static_cast<size_t>(N));
+        for (int i = 0; i < N; ++i) {
+            double sum = 0.0;
+            for (int j = 0; j < kMu; ++j) {
+                const float mu = (float(j) + 0.5f) / float(kMu);
+                sum += double(ggxAlbedo(float(i) / float(N - 1), mu)(1.f)) * double(mu);
+            }
+            t[size_t(i)] = float(2.0 * sum / double(kMu));
+        }
+        return t;
+    }();
+    const float x = std::clamp(roughness, 0.f, 1.f) * float(N - 1);
+    const int i0 = std::min(int(x), N - 2);
+    const float f = x - float(i0);
+    return table[size_t(i0)] * (1.f - f) + table[size_t(i0) + 1] * f;
+}
+
 }  // namespace vdb_bake

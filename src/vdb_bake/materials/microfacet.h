@@ -79,6 +79,12 @@ inline constexpr int kGgxAlbedoTableSamples = 64;
 /// computed once, on first use, by deterministic quadrature: ggxAlbedoIntegral at each node).
 GgxAlbedo ggxAlbedo(float roughness, float cosThetaO);
 
+/// Cosine-weighted mean of the white (F = 1) lobe's albedo over directions,
+/// E_avg(roughness) = 2 * integral over mu of E(roughness, mu) mu (E = ggxAlbedo's scale + bias),
+/// from the same table (256 midpoint nodes in mu, linear in roughness between 32 nodes): the
+/// multiple-scattering compensation's term (Kulla & Conty 2017; Cycles' ggx_Eavg).
+float ggxAlbedoAverage(float roughness);
+
 /// The same integral computed directly with @p samples^2 stratified visible-normal samples (the
 /// table's node values; exposed for the tests).
 GgxAlbedo ggxAlbedoIntegral(float roughness, float cosThetaO, int samples);

@@ -37,16 +37,6 @@ Scene loadSceneJob(const std::string& path, const JobContext& context) {
                       scene.spotLights.size(), scene.directionalLights.size(),
                       scene.environment.present() ? "an environment" : "no environment");
     for (const std::string& note : scene.importNotes) report.warning(note);
-    // Issue #29 in progress: the materials' surface-model parameters are read and checked, and
-    // not yet used by the photon pass, the gather or path mode. Said, not left silent.
-    size_t lobed = 0;
-    for (const auto& m : scene.materials) lobed += !m.isLambert();
-    if (lobed)
-        report.warning(scene.sourcePath + ": " + std::to_string(lobed) + " of " +
-                       std::to_string(scene.materials.size()) + " material" +
-                       (scene.materials.size() == 1 ? " has" : "s have") +
-                       " a specular, metallic or glass part, which bake and render do not use "
-                       "yet: they scatter as Lambert surfaces of their base colour");
     // Degenerate (zero-area) triangles are dropped at import, not fatal; say how many.
     if (scene.skippedDegenerate)
         report.warning(scene.sourcePath + ": " + std::to_string(scene.skippedDegenerate) +

@@ -568,8 +568,10 @@ private:
             }
             const BsdfSample s = v.bsdf.sample(v.wo, rng.uniform(), u, TransportMode::Radiance);
             if (!s) break;
-            // Russian roulette on the sample's weight (at most 1 for an energy-keeping BSDF).
-            const float q = std::min(1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)));
+            // Russian roulette on the sample's weight (at most 1 for an energy-keeping BSDF),
+            // past the 1 / eta^2 of a refraction (BsdfSample::eta).
+            const float q = std::min(1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)) *
+                                              s.eta * s.eta);
             if (!(q > 0.f) || rng.uniform() >= q) break;
             T *= s.weight / q;
             const glm::vec3 d = glm::normalize(v.frame.toWorld(s.wi));

@@ -451,6 +451,8 @@ std::vector<GltfMaterialParameters> gltfMaterialParameters(const std::string& pa
             if (pbr.is_object() && pbr.contains("metallicRoughnessTexture"))
                 p.unread.push_back("metallicRoughnessTexture");
         }
+        // The emission is taken as the factor (x the strength) over the whole surface.
+        if (m.is_object() && m.contains("emissiveTexture")) p.unread.push_back("emissiveTexture");
         const nlohmann::json none = nlohmann::json::object();
         const auto& ext = m.is_object() && m.contains("extensions") ? m["extensions"] : none;
         const auto extension = [&](const char* name) -> const nlohmann::json& {
