@@ -527,12 +527,15 @@ TEST(Import, GltfMetallicRoughnessAndMaterialExtensions) {
 
 TEST(Import, GltfMaterialTexturesNotReadAreNoted) {
     test::TempDir dir;
+    // (metallicRoughnessTexture is read: tests/scene/texture_test.cpp.)
     const Scene s = loadScene(dir.write("s.gltf", oneTriangleGltf(R"([{"name": "m",
-        "pbrMetallicRoughness": {"metallicFactor": 0, "metallicRoughnessTexture": {"index": 0}}}])",
-        R"("textures": [{"source": 0}], "images": [{"uri": "mr.png"}],)")));
+        "pbrMetallicRoughness": {"metallicFactor": 0},
+        "extensions": {"KHR_materials_specular": {"specularTexture": {"index": 0}}}}])",
+        R"("extensionsUsed": ["KHR_materials_specular"], "textures": [{"source": 0}],
+           "images": [{"uri": "s.png"}],)")));
     ASSERT_EQ(s.importNotes.size(), 1u);
     EXPECT_EQ(s.importNotes[0], dir.path("s.gltf") +
-                                    ": material 'm': its metallicRoughnessTexture is not read (the factor is used)");
+                                    ": material 'm': its specularTexture is not read (the factor is used)");
     // An emissive texture: the emission is the factor over the whole surface, and said so.
     const Scene e = loadScene(dir.write("e.gltf", oneTriangleGltf(R"([{"name": "lamp",
         "emissiveFactor": [1, 1, 1], "emissiveTexture": {"index": 0}}])",

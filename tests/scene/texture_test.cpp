@@ -916,5 +916,178 @@ TEST(Texture, GltfDataUrisDecodeOrAreRefusedByName) {
     EXPECT_FALSE(test::fileExists(dir.path("b.vdb")));
 }
 
+
+// ---- metallicRoughnessTexture ---------------------------------------------------------------
+
+// The quad of writeQuadGltf with a baseColorTexture of @p baseUri (none when empty) and a
+// metallicRoughnessTexture of @p mrUri (none when empty) reading UV set @p mrTexCoord; factors
+// metallic 0.5, roughness 0.8. The mesh has TEXCOORD_0 and TEXCOORD_1 (the same UVs).
+std::string writeMrQuadGltf(const TempDir& dir, const std::string& baseUri, const std::string& mrUri,
+                            int mrTexCoord = 0) {
+    const std::string bin = quadGeometry();
+    nlohmann::json j = quadGltfJson({{"index", 0}}, {{"uri", baseUri.empty() ? mrUri : baseUri}},
+                                    {{"byteLength", bin.size()},
+                                     {"uri", "data:application/octet-stream;base64," + base64(bin)}});
+    j["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = 1;
+    nlohmann::json& pbr = j["materials"][0]["pbrMetallicRoughness"];
+    pbr["metallicFactor"] = 0.5;
+    pbr["roughnessFactor"] = 0.8;
+    if (baseUri.empty()) pbr.erase("baseColorTexture");
+    if (!mrUri.empty()) {
+        j["textures"].push_back({{"source", 1}});
+        j["images"].push_back({{"uri", mrUri}});
+        pbr["metallicRoughnessTexture"] = {{"index", 1}, {"texCoord", mrTexCoord}};
+    }
+    return dir.write("mr.gltf", j.dump());
+}
+
+// Embree's hit on the quad at (x, y, 0).
+Hit quadHit(const Scene& s, float x, float y) {
+    EmbreeScene rt(s);
+    const Hit h = rt.intersect(glm::vec3(x, y, 1.f), glm::vec3(0.f, 0.f, -1.f));
+    EXPECT_TRUE(h.valid());
+    return h;
+}
+
+// glTF's metallicRoughnessTexture is linear data: roughness = factor x G, metallic = factor x B
+// at each point (an 8-bit 128 is 128/255, not sRGB-decoded), while the same file as the base
+// colour is sRGB-decoded (decoded once, the colour space by slot).
+TEST(Texture, GltfMetallicRoughnessTextureIsLinearFactorTimesTexel) {
+    TempDir dir;
+    // 2x1: left texel (R, G, B) = (0, 128, 255), right (0, 64, 32); glTF UVs put the left texel
+    // at x < 0.5.
+    writePng(dir.path("mr.png"), 2, 1, {0, 128, 255, 0, 64, 32});
+    const Scene s = loadScene(writeMrQuadGltf(dir, "mr.png", "mr.png"));
+    const Material& m = s.materials[0];
+    ASSERT_FALSE(m.metallicRoughnessTexture.empty());
+    EXPECT_EQ(m.metallicRoughnessTexture.file, dir.path("mr.png"));
+    EXPECT_TRUE(m.hasMetallicRoughnessMap());
+    EXPECT_EQ(m.metallic, 0.5f);
+    EXPECT_EQ(m.roughness, 0.8f);
+    EXPECT_TRUE(s.importNotes.empty()) << s.importNotes[0];
+    EXPECT_EQ(s.textures->decodedBytes(), 2u * 1u * 3u);  // one file, decoded once
+    const struct {
+        float x;
+        int g, b;
+    } cases[] = {{0.25f, 128, 255}, {0.75f, 64, 32}};
+    for (const auto& c : cases) {
+        const Hit h = quadHit(s, c.x, 0.5f);
+        const glm::vec2 mr = surfaceMetallicRoughness(s, h.triangle, h.u, h.v);
+        EXPECT_EQ(mr.x, 0.5f * (float(c.b) * (1.f / 255.f))) << c.x;
+        EXPECT_EQ(mr.y, 0.8f * (float(c.g) * (1.f / 255.f))) << c.x;
+        // The base colour of the same file is sRGB-decoded.
+        EXPECT_EQ(surfaceAlbedo(s, h.triangle, h.u, h.v).y, srgbToLinear(float(c.g) * (1.f / 255.f)))
+            << c.x;
+    }
+    // The BSDF follows the point: the two texels give different reflections.
+    const glm::vec3 wo = glm::normalize(glm::vec3(0.3f, 0.1f, 0.9f));
+    const glm::vec3 wi = glm::normalize(glm::vec3(-0.2f, 0.f, 0.95f));
+    glm::vec3 f[2];
+    for (int k = 0; k < 2; ++k) {
+        const Hit h = quadHit(s, cases[k].x, 0.5f);
+        const glm::vec2 mr = surfaceMetallicRoughness(s, h.triangle, h.u, h.v);
+        f[k] = Bsdf(m, surfaceAlbedo(s, h.triangle, h.u, h.v), mr.x, mr.y).eval(wo, wi);
+    }
+    EXPECT_NE(f[0], f[1]);
+
+    // Without a base-colour texture the map alone keeps the UVs and is read the same.
+    const Scene alone = loadScene(writeMrQuadGltf(dir, "", "mr.png"));
+    ASSERT_FALSE(alone.materials[0].isTextured());
+    const Hit h = quadHit(alone, 0.75f, 0.5f);
+    EXPECT_EQ(surfaceMetallicRoughness(alone, h.triangle, h.u, h.v),
+              glm::vec2(0.5f * (32.f * (1.f / 255.f)), 0.8f * (64.f * (1.f / 255.f))));
+}
+
+// A material without the map: the factors, and the Bsdf the call sites build is today's.
+TEST(Texture, WithoutAMetallicRoughnessTextureTheBsdfIsTodays) {
+    TempDir dir;
+    writeCornerPng(dir.path("corners.png"));
+    const Scene s = loadScene(writeMrQuadGltf(dir, "corners.png", ""));
+    const Material& m = s.materials[0];
+    ASSERT_TRUE(m.metallicRoughnessTexture.empty());
+    ASSERT_FALSE(m.isLambert());
+    for (float x : {0.25f, 0.75f}) {
+        const Hit h = quadHit(s, x, 0.25f);
+        const glm::vec2 mr = surfaceMetallicRoughness(s, h.triangle, h.u, h.v);
+        EXPECT_EQ(mr, glm::vec2(m.metallic, m.roughness));
+        const glm::vec3 a = surfaceAlbedo(s, h.triangle, h.u, h.v);
+        const Bsdf today(m, a), perPoint(m, a, mr.x, mr.y);
+        for (const glm::vec3& wi : {glm::vec3(0.f, 0.f, 1.f), glm::normalize(glm::vec3(0.5f, -0.3f, 0.6f)),
+                                    glm::normalize(glm::vec3(-0.9f, 0.1f, 0.2f))}) {
+            const glm::vec3 wo = glm::normalize(glm::vec3(0.2f, 0.4f, 0.8f));
+            EXPECT_EQ(perPoint.eval(wo, wi), today.eval(wo, wi));
+            EXPECT_EQ(perPoint.pdf(wo, wi), today.pdf(wo, wi));
+        }
+        EXPECT_EQ(perPoint.diffuseAlbedo(), today.diffuseAlbedo());
+        EXPECT_EQ(perPoint.cacheReflectance(0.6f), today.cacheReflectance(0.6f));
+    }
+}
+
+TEST(Texture, MetallicRoughnessTextureOutOfRangeOrOnAnotherUvSetIsRefused) {
+    TempDir dir;
+    // A float texel of 1.5 in G (roughness factor 0.8: 1.2).
+    writeImage(dir.path("mr.exr"), 2, 1, 3, OIIO::TypeDesc::FLOAT, {0.f, 0.5f, 0.5f, 0.f, 1.5f, 0.25f});
+    std::string p = writeMrQuadGltf(dir, "", "mr.exr");
+    EXPECT_EQ(loadError(p), dir.path("mr.exr") +
+                                ": metallicRoughnessTexture of material 'tex': texel (1, 0) channel G is 1.5, "
+                                "which times the material's roughness factor 0.8 is above 1; roughness must "
+                                "be in [0, 1] (scale the image, or lower the factor)");
+    // Non-finite texels, as for the albedo.
+    writeImage(dir.path("mr.exr"), 2, 1, 3, OIIO::TypeDesc::FLOAT,
+               {0.f, 0.5f, 0.5f, 0.f, 0.5f, std::nanf("")});
+    EXPECT_EQ(loadError(p), dir.path("mr.exr") +
+                                ": metallicRoughnessTexture of material 'tex': texel (1, 0) channel 2 is nan; "
+                                "texels must be finite and >= 0");
+    // In range after the factor: read as it is (a float image is linear too).
+    writeImage(dir.path("mr.exr"), 2, 1, 3, OIIO::TypeDesc::FLOAT, {0.f, 0.5f, 0.5f, 0.f, 1.25f, 2.f});
+    const Scene ok = loadScene(p);
+    const Hit h = quadHit(ok, 0.75f, 0.5f);
+    EXPECT_EQ(surfaceMetallicRoughness(ok, h.triangle, h.u, h.v), glm::vec2(0.5f * 2.f, 0.8f * 1.25f));
+
+    // The scene keeps one UV set per material.
+    writePng(dir.path("mr.png"), 2, 1, {0, 128, 255, 0, 64, 32});
+    p = writeMrQuadGltf(dir, "mr.png", "mr.png", 1);
+    EXPECT_EQ(loadError(p), p + ": material 'tex': metallicRoughnessTexture reads texCoord 1 but "
+                                "baseColorTexture reads texCoord 0; vdb_bake keeps one UV set per "
+                                "material, so both must read the same");
+    // A missing file is named with its key.
+    p = writeMrQuadGltf(dir, "", "nowhere.png");
+    EXPECT_EQ(loadError(p), p + ": material 'tex': metallicRoughnessTexture 'nowhere.png': missing texture file " +
+                                dir.path("nowhere.png"));
+}
+
+TEST(Texture, ContentHashFollowsTheMetallicRoughnessPixels) {
+    TempDir dir;
+    writeCornerPng(dir.path("corners.png"));
+    writePng(dir.path("mr.png"), 2, 1, {0, 128, 255, 0, 64, 32});
+    const std::string p = writeMrQuadGltf(dir, "corners.png", "mr.png");
+    const uint64_t h1 = loadScene(p).contentHash();
+    EXPECT_EQ(loadScene(p).contentHash(), h1);
+    writePng(dir.path("mr.png"), 2, 1, {0, 128, 255, 0, 64, 33});
+    EXPECT_NE(loadScene(p).contentHash(), h1);
+    // And without the map the scene hashes as before the map was read.
+    const std::string plain = writeMrQuadGltf(dir, "corners.png", "");
+    EXPECT_NE(loadScene(plain).contentHash(), h1);
+}
+
+
+// A JSON scene's override: metallic_roughness_texture, glTF's convention, on an OBJ with UVs.
+TEST(Texture, JsonMetallicRoughnessTextureOverride) {
+    TempDir dir;
+    writeQuadObj(dir, "");
+    writePng(dir.path("mr.png"), 2, 1, {0, 128, 255, 0, 64, 32});
+    const Scene s = loadScene(dir.write("s.json", R"({"meshes": [{"file": "quad.obj", "material":
+        {"metallic": 1, "roughness": 0.5, "metallic_roughness_texture": "mr.png"}}]})"));
+    const Material& m = s.materials[s.triangleMaterial[0]];
+    EXPECT_EQ(m.metallicRoughnessTexture.file, dir.path("mr.png"));
+    const Hit h = quadHit(s, 0.25f, 0.5f);
+    EXPECT_EQ(surfaceMetallicRoughness(s, h.triangle, h.u, h.v),
+              glm::vec2(255.f * (1.f / 255.f), 0.5f * (128.f * (1.f / 255.f))));
+    const std::string p = dir.write("bad.json", R"({"meshes": [{"file": "quad.obj", "material":
+        {"metallic": 1, "metallic_roughness_texture": 3}}]})");
+    EXPECT_EQ(loadError(p), p + ": meshes[0].material.metallic_roughness_texture: expected a string (an image "
+                                "file) or null");
+}
+
 }  // namespace
 }  // namespace vdb_bake

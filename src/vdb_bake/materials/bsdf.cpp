@@ -22,18 +22,18 @@ glm::vec3 bsdfToUpper(const glm::vec3& w, float side) {
 
 }  // namespace
 
-Bsdf::Bsdf(const Material& material, const glm::vec3& baseColour)
+Bsdf::Bsdf(const Material& material, const glm::vec3& baseColour, float metallic, float roughness)
     : mBase(glm::clamp(baseColour, 0.f, 1.f)) {
     mLambert = material.isLambert();
-    mMetal = material.metallic;
-    mLayer = (1.f - material.metallic) * (1.f - material.transmission);
-    mGlass = (1.f - material.metallic) * material.transmission;
+    mMetal = metallic;
+    mLayer = (1.f - metallic) * (1.f - material.transmission);
+    mGlass = (1.f - metallic) * material.transmission;
     // A Lambert material's diffuse reflectance is its base colour, bit for bit.
     mDiffuse = mLambert ? mBase : mBase * mLayer;
     mGlassTint = glm::sqrt(mBase);
     mSpecularF0 = std::min(1.f, 2.f * material.specular * dielectricF0(material.ior));
-    mRoughness = material.roughness;
-    mAlpha = ggxAlpha(material.roughness);
+    mRoughness = roughness;
+    mAlpha = ggxAlpha(roughness);
     mIor = material.ior;
     // Multiple scattering (header): F_ms from the lobes' mean Schlick Fresnel and E_avg.
     if (!mLambert && (mMetal > 0.f || mSpecularF0 > 0.f)) {

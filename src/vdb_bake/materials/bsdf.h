@@ -101,8 +101,13 @@ class Bsdf {
 public:
     /// @p baseColour: the material's albedo at the point (Material::albedo x its texture), each
     /// channel in [0, 1].
-    Bsdf(const Material& material, const glm::vec3& baseColour);
+    Bsdf(const Material& material, const glm::vec3& baseColour)
+        : Bsdf(material, baseColour, material.metallic, material.roughness) {}
     explicit Bsdf(const Material& material) : Bsdf(material, material.albedo) {}
+    /// At a point of a material with a metallic-roughness map: @p metallic, @p roughness in
+    /// [0, 1] are the point's (surfaceMetallicRoughness, scene/texture.h) in place of the
+    /// material's. The lobes present are the material's: a Lambert material stays Lambert.
+    Bsdf(const Material& material, const glm::vec3& baseColour, float metallic, float roughness);
 
     /// f(wo, wi) |cos theta_i| per channel, the non-delta lobes only (the glass contributes 0).
     /// @p wo, @p wi unit, local frame.

@@ -143,7 +143,8 @@ void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const Photon
         if (!material.isLambert()) {
             // Scattered by the full BSDF (materials/bsdf.h) in Importance mode, so light through
             // glass and off metal (caustics) reaches the surfaces that keep irradiance.
-            const Bsdf bsdf(material, surfaceAlbedo(scene, hit.triangle, hit.u, hit.v));
+            const glm::vec2 mr = surfaceMetallicRoughness(scene, hit.triangle, hit.u, hit.v);
+            const Bsdf bsdf(material, surfaceAlbedo(scene, hit.triangle, hit.u, hit.v), mr.x, mr.y);
             if (bsdf.keepsIrradiance()) onHit(x, ng, dir, power);
             const ShadingFrame frame = ShadingFrame::fromNormal(ng);
             const float uLobe = rng.uniform();

@@ -136,11 +136,16 @@ void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scen
             checkNotOverwriting(o.path, o.flag, in, inputFileRole(scene, in));
     // Image textures are inputs too (decoded when the scene loads, and named by the scene file
     // for the next run), so an output must not replace one (render -o albedo.png of its own texture).
-    for (const auto& m : scene.materials)
+    for (const auto& m : scene.materials) {
         if (!m.albedoTexture.empty() && !m.albedoTexture.embedded)
             for (const auto& o : outputs)
                 checkNotOverwriting(o.path, o.flag, m.albedoTexture.file,
                                     "the texture of material '" + m.name + "'");
+        if (!m.metallicRoughnessTexture.empty() && !m.metallicRoughnessTexture.embedded)
+            for (const auto& o : outputs)
+                checkNotOverwriting(o.path, o.flag, m.metallicRoughnessTexture.file,
+                                    "the metallicRoughnessTexture of material '" + m.name + "'");
+    }
 }
 
 uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& what) {

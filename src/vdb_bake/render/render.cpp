@@ -302,8 +302,9 @@ private:
     Vertex vertex(uint32_t tri, float u, float v, const glm::vec3& x, const glm::vec3& ng,
                   const glm::vec3& dir) const {
         const ShadingFrame frame = ShadingFrame::fromNormal(ng);
+        const glm::vec2 mr = surfaceMetallicRoughness(mScene, tri, u, v);
         return Vertex{x, ng, glm::dot(ng, dir) < 0.f ? ng : -ng, frame, frame.toLocal(-dir),
-                      Bsdf(material(tri), surfaceAlbedo(mScene, tri, u, v))};
+                      Bsdf(material(tri), surfaceAlbedo(mScene, tri, u, v), mr.x, mr.y)};
     }
 
     // Multiple importance sampling, power heuristic: the weight of a sample drawn with density

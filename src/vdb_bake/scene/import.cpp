@@ -163,7 +163,7 @@ std::string decodeDataUri(const std::string& uri, std::string& bytes, std::strin
     return "";
 }
 
-// What the glTF JSON says of material i's baseColorTexture image.
+// What the glTF JSON says of material i's baseColorTexture (or metallicRoughnessTexture) image.
 struct GltfImage {
     long image = -1;       // images[] index; -1: none or not found
     bool hasUri = false;   // the image is a URI (else a bufferView)
@@ -172,11 +172,13 @@ struct GltfImage {
     std::string bytes, hint;
 };
 
-// The baseColorTexture image of every material of glTF file @p path, checked before Assimp reads
-// the file: Assimp 5.2 turns a malformed data URI into an empty texture name (reported as
-// "missing texture file ''"), ignores a data URI without ";base64" and does not decode %XX.
-// Throws InputError naming the material and the image for a malformed URI.
-std::vector<GltfImage> gltfBaseColorImages(const std::string& path, const nlohmann::json& j) {
+// The image of pbrMetallicRoughness's texture @p textureKey (baseColorTexture, metallicRoughnessTexture)
+// of every material of glTF file @p path, checked before Assimp reads the file: Assimp 5.2 turns a
+// malformed data URI into an empty texture name (reported as "missing texture file ''"), ignores
+// a data URI without ";base64" and does not decode %XX. Throws InputError naming the material,
+// the key and the image for a malformed URI.
+std::vector<GltfImage> gltfTextureImages(const std::string& path, const nlohmann::json& j,
+                                         const char* textureKey) {
     std::vector<GltfImage> out;
     if (!j.is_object() || !j.contains("materials") || !j["materials"].is_array()) return out;
     const nlohmann::json empty = nlohmann::json::array();
@@ -195,9 +197,7 @@ std::vector<GltfImage> gltfBaseColorImages(const std::string& path, const nlohma
         const nlohmann::json& m = j["materials"][mi];
         if (m.is_object() && m.contains("pbrMetallicRoughness") && m["pbrMetallicRoughness"].is_object()) {
             const nlohmann::json& pbr = m["pbrMetallicRoughness"];
-            const long ti = pbr.contains("baseColorTexture")
-                                ? index(pbr["baseColorTexture"], "index", textures.size())
-                                : -1;
+            const long ti = pbr.contains(textureKey) ? index(pbr[textureKey], "index", textures.size()) : -1;
             if (ti >= 0) g.image = index(textures[size_t(ti)], "source", images.size());
         }
         if (g.image >= 0) {
@@ -207,7 +207,7 @@ std::vector<GltfImage> gltfBaseColorImages(const std::string& path, const nlohma
                 const std::string uri = img["uri"].get<std::string>();
                 std::string name = "material " + std::to_string(mi);
                 if (m.contains("name") && m["name"].is_string()) name += " '" + m["name"].get<std::string>() + "'";
-                const std::string where = path + ": " + name + ": baseColorTexture images[" +
+                const std::string where = path + ": " + name + ": " + textureKey + " images[" +
                                           std::to_string(g.image) + "]: ";
                 if (startsWithNoCase(uri, "data:")) {
                     g.dataUri = true;
@@ -286,20 +286,26 @@ private:
     std::string mPath, mBytes;
 };
 
-// The base-colour texture of @p am (glTF baseColorTexture, OBJ/MTL map_Kd), if any, with the
-// UV set it reads (@p uvSet). A file is read now (its content hash, and a missing file fails
-// at import); an embedded image ("*N", a .glb's or a data URI's) is copied from Assimp.
+// The base-colour texture of @p am (glTF baseColorTexture, OBJ/MTL map_Kd), or with
+// @p metallicRoughness its glTF metallicRoughnessTexture (Assimp 5.2's glTF2 importer gives it
+// as aiTextureType_UNKNOWN 0: AI_MATKEY_GLTF_PBRMETALLICROUGHNESS_METALLICROUGHNESS_TEXTURE), if
+// any, with the UV set it reads (@p uvSet). A file is read now (its content hash, and a missing
+// file fails at import); an embedded image ("*N", a .glb's or a data URI's) is copied from Assimp.
 TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMaterial* am,
                           const std::string& materialName, bool isGltf, unsigned& uvSet,
-                          const GltfImage* gltfImage = nullptr) {
+                          const GltfImage* gltfImage = nullptr, bool metallicRoughness = false) {
     TextureRef ref;
     uvSet = 0;
     aiTextureType type = aiTextureType_NONE;
-    for (aiTextureType t : {aiTextureType_BASE_COLOR, aiTextureType_DIFFUSE})
-        if (am->GetTextureCount(t) > 0) {
-            type = t;
-            break;
-        }
+    if (metallicRoughness) {
+        if (am->GetTextureCount(aiTextureType_UNKNOWN) > 0) type = aiTextureType_UNKNOWN;
+    } else {
+        for (aiTextureType t : {aiTextureType_BASE_COLOR, aiTextureType_DIFFUSE})
+            if (am->GetTextureCount(t) > 0) {
+                type = t;
+                break;
+            }
+    }
     if (type == aiTextureType_NONE) return ref;
     aiString texPath;
     aiTextureMapping mapping = aiTextureMapping_UV;
@@ -308,7 +314,10 @@ TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMa
     if (am->GetTexture(type, 0, &texPath, &mapping, &uvIndex, nullptr, nullptr, modes) != AI_SUCCESS)
         return ref;
     const std::string where = path + ": material '" + materialName + "': " +
-                              (isGltf ? "baseColorTexture" : "map_Kd") + " '" + texPath.C_Str() + "': ";
+                              (metallicRoughness ? "metallicRoughnessTexture"
+                               : isGltf          ? "baseColorTexture"
+                                                 : "map_Kd") +
+                              " '" + texPath.C_Str() + "': ";
     if (mapping != aiTextureMapping_UV)
         throw InputError(where + "only UV-mapped textures are supported");
     aiUVTransform transform;
@@ -448,8 +457,6 @@ std::vector<GltfMaterialParameters> gltfMaterialParameters(const std::string& pa
             const auto& pbr = m["pbrMetallicRoughness"];
             gltfFactor(pbr, "metallicFactor", 0, 1, "a number in [0, 1]", where, p.metallic);
             gltfFactor(pbr, "roughnessFactor", 0, 1, "a number in [0, 1]", where, p.roughness);
-            if (pbr.is_object() && pbr.contains("metallicRoughnessTexture"))
-                p.unread.push_back("metallicRoughnessTexture");
         }
         // The emission is taken as the factor (x the strength) over the whole surface.
         if (m.is_object() && m.contains("emissiveTexture")) p.unread.push_back("emissiveTexture");
@@ -818,12 +825,13 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     // first, as the walk also refuses a node hierarchy with a cycle, which Assimp would recurse
     // into without end.
     Scene gltfLights;
-    std::vector<GltfImage> gltfImages;
+    std::vector<GltfImage> gltfImages, gltfMrImages;
     std::string gltfForAssimp;
     if (isGltf) {
         readGltfLightsAndCameras(path, transform, gltfLights);  // parses the JSON strictly first
         const nlohmann::json j = nlohmann::json::parse(gltfJsonText(path), nullptr, false);
-        gltfImages = gltfBaseColorImages(path, j);
+        gltfImages = gltfTextureImages(path, j, "baseColorTexture");
+        gltfMrImages = gltfTextureImages(path, j, "metallicRoughnessTexture");
         gltfForAssimp = gltfWithoutLightsAndCameras(path, j);
     }
     std::vector<std::string> objNotes, mtlFiles;
@@ -897,6 +905,19 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
             m.specular = p.specular;
             m.ior = p.ior;
             m.transmission = p.transmission;  // each range-checked as it was read
+            unsigned mrSet = 0;
+            m.metallicRoughnessTexture =
+                convertTexture(path, as, as->mMaterials[i], m.name, isGltf, mrSet,
+                               i < gltfMrImages.size() ? &gltfMrImages[i] : nullptr, /*metallicRoughness=*/true);
+            // The scene keeps one UV set per triangle, so both textures must read the same one.
+            if (m.hasMetallicRoughnessMap()) {
+                if (m.isTextured() && mrSet != uvSet[i])
+                    throw InputError(path + ": material '" + m.name + "': metallicRoughnessTexture reads texCoord " +
+                                     std::to_string(mrSet) + " but baseColorTexture reads texCoord " +
+                                     std::to_string(uvSet[i]) +
+                                     "; vdb_bake keeps one UV set per material, so both must read the same");
+                if (!m.isTextured()) uvSet[i] = mrSet;
+            }
             for (const std::string& key : p.unread)
                 materialNotes.push_back(path + ": material '" + m.name + "': its " + key +
                                         " is not read (the factor is used)");
@@ -939,12 +960,14 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         const uint32_t mat = mesh->mMaterialIndex < scene.materials.size() ? mesh->mMaterialIndex : 0;
         const Material& material = scene.materials[mat];
         const unsigned set = mat < uvSet.size() ? uvSet[mat] : 0;
-        if (material.isTextured() &&
+        if (material.readsUVs() &&
             (set >= AI_MAX_NUMBER_OF_TEXTURECOORDS || !mesh->HasTextureCoords(set)))
             throw InputError(path + ": mesh '" + mesh->mName.C_Str() + "' has no texture coordinates" +
                              (set ? " (set " + std::to_string(set) + ")" : std::string()) +
-                             " for the texture " + material.albedoTexture.file + " of material '" +
-                             material.name + "'");
+                             " for the texture " +
+                             (material.isTextured() ? material.albedoTexture.file
+                                                    : material.metallicRoughnessTexture.file) +
+                             " of material '" + material.name + "'");
         // UVs are kept when the mesh has them (a JSON override may texture it); loadScene drops
         // them again when no material is textured.
         std::vector<glm::vec2> uvs;

@@ -78,6 +78,13 @@ uint64_t Scene::contentHash() const {
             f.pod(m.specular);
             f.pod(m.ior);
             f.pod(m.transmission);
+            // Materials without a metallic-roughness map hash as before it was read.
+            if (m.hasMetallicRoughnessMap()) {
+                f.pod(m.metallicRoughnessTexture.contentHash);
+                f.pod(m.metallicRoughnessTexture.wrapS);
+                f.pod(m.metallicRoughnessTexture.wrapT);
+                if (!m.isTextured() && t < triangleUV.size()) f.pod(triangleUV[t]);
+            }
         }
     }
     f.pod(pointLights.size());

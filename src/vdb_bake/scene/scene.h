@@ -24,9 +24,10 @@ namespace vdb_bake {
 
 class SceneTextures;
 
-/// A base-colour texture of a material (scene/texture.h reads it): an image file, or the
-/// compressed image bytes embedded in a .glb. Its pixels are decoded to linear (sRGB-encoded
-/// integer images, linear float images) and multiply Material::albedo.
+/// A texture of a material (scene/texture.h reads it): an image file, or the compressed image
+/// bytes embedded in a .glb. As a base colour its pixels are decoded to linear (sRGB-encoded
+/// integer images, linear float images) and multiply Material::albedo; as a metallic-roughness
+/// map they are data, never sRGB-decoded (Material::metallicRoughnessTexture).
 struct TextureRef {
     /// Wrap modes per axis (glTF sampler / OIIO TextureOpt::Wrap).
     enum class Wrap : uint8_t { Repeat, Clamp, Mirror };
@@ -62,6 +63,11 @@ struct Material {
     glm::vec3 emission{0.0f};  ///< emitted radiance, W/(sr m^2)
     /// Optional base-colour texture; the albedo at a point is albedo x texture(uv).
     TextureRef albedoTexture;
+    /// Optional metallic-roughness map (glTF's metallicRoughnessTexture, linear data): at a point
+    /// roughness = roughness x G and metallic = metallic x B. It shares the base colour's UVs
+    /// (Scene::triangleUV). Read only when !isLambert(): a Lambert material's metallic factor is
+    /// 0, so B x 0 cannot give it a metal lobe, and its roughness does not matter.
+    TextureRef metallicRoughnessTexture;
     float metallic = 0.0f;      ///< [0, 1]: weight of the metal lobe (glTF metallicFactor)
     /// Perceptual roughness in [0, 1] of the specular, metal lobes; GGX alpha = roughness^2.
     float roughness = 0.5f;
@@ -72,14 +78,20 @@ struct Material {
     float ior = 1.5f;           ///< index of refraction, >= 1 (specular F0 and the glass)
     float transmission = 0.0f;  ///< [0, 1]: weight of the smooth-glass lobe
 
+    /// True when the albedo is textured (albedoTexture).
     bool isTextured() const { return !albedoTexture.empty(); }
+    /// True when the metallic and roughness vary over the surface (see metallicRoughnessTexture).
+    bool hasMetallicRoughnessMap() const { return !metallicRoughnessTexture.empty() && !isLambert(); }
+    /// True when a lookup needs the triangles' UVs (either texture is read).
+    bool readsUVs() const { return isTextured() || hasMetallicRoughnessMap(); }
     bool isEmissive() const { return emission.x > 0.f || emission.y > 0.f || emission.z > 0.f; }
     /// True when the material scatters as a pure Lambert surface (no specular, metal or glass
     /// lobe): roughness and ior do not matter then.
     bool isLambert() const { return metallic == 0.f && specular == 0.f && transmission == 0.f; }
     bool operator==(const Material& o) const {
         return name == o.name && albedo == o.albedo && emission == o.emission &&
-               albedoTexture == o.albedoTexture && metallic == o.metallic &&
+               albedoTexture == o.albedoTexture &&
+               metallicRoughnessTexture == o.metallicRoughnessTexture && metallic == o.metallic &&
                roughness == o.roughness && specular == o.specular && ior == o.ior &&
                transmission == o.transmission;
     }

@@ -89,8 +89,8 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
 }
 
 void applyOverride(const Ctx& c, const json& j, const std::string& where, Material& m) {
-    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture", "metallic", "roughness",
-                           "specular", "ior", "transmission"});
+    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture", "metallic_roughness_texture", "metallic",
+                           "roughness", "specular", "ior", "transmission"});
     // The BSDF's parameters, each in its range (kMaterialParameters, scene/scene.h).
     for (const MaterialParameter& p : kMaterialParameters) {
         if (!j.contains(p.key)) continue;
@@ -98,23 +98,26 @@ void applyOverride(const Ctx& c, const json& j, const std::string& where, Materi
         if (!p.range.admits(x)) c.fail(where + "." + p.key, std::string("must be ") + p.range.text);
         m.*p.field = float(x);
     }
-    if (j.contains("albedo_texture")) {
-        // An image file relative to the scene file, or null to drop the mesh's own texture.
-        const json& t = j["albedo_texture"];
+    // An image file relative to the scene file, or null to drop the mesh's own texture.
+    const auto texture = [&](const char* key, TextureRef& ref) {
+        if (!j.contains(key)) return;
+        const json& t = j[key];
+        const std::string at = where + "." + key;
         if (t.is_null()) {
-            m.albedoTexture = TextureRef{};
-        } else {
-            if (!t.is_string()) c.fail(where + ".albedo_texture", "expected a string (an image file) or null");
-            const std::string name = t.get<std::string>();
-            if (name.empty()) c.fail(where + ".albedo_texture", "is empty");
-            if (name.find('\0') != std::string::npos)
-                c.fail(where + ".albedo_texture", "contains a NUL character");
-            fs::path file = name;
-            if (file.is_relative()) file = fs::path(c.file).parent_path() / file;
-            m.albedoTexture = textureFile(file.lexically_normal().string(),
-                                          c.file + ": " + where + ".albedo_texture: ");
+            ref = TextureRef{};
+            return;
         }
-    }
+        if (!t.is_string()) c.fail(at, "expected a string (an image file) or null");
+        const std::string name = t.get<std::string>();
+        if (name.empty()) c.fail(at, "is empty");
+        if (name.find('\0') != std::string::npos) c.fail(at, "contains a NUL character");
+        fs::path file = name;
+        if (file.is_relative()) file = fs::path(c.file).parent_path() / file;
+        ref = textureFile(file.lexically_normal().string(), c.file + ": " + at + ": ");
+    };
+    texture("albedo_texture", m.albedoTexture);
+    // glTF's convention (scene/scene.h): roughness x G, metallic x B, linear data.
+    texture("metallic_roughness_texture", m.metallicRoughnessTexture);
     if (j.contains("albedo")) {
         glm::dvec3 a = c.colour(j["albedo"], where + ".albedo");
         for (int k = 0; k < 3; ++k)

@@ -1,6 +1,7 @@
 #include "vdb_bake/scene/texture.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -63,8 +64,22 @@ std::string oiioError(const std::string& e) {
     return s.empty() ? "unknown OpenImageIO error" : s;
 }
 
-std::string where(const Material& m) {
-    return m.albedoTexture.file + ": texture of material '" + m.name + "': ";
+const TextureRef& slotRef(const Material& m, TextureSlot slot) {
+    return slot == TextureSlot::BaseColour ? m.albedoTexture : m.metallicRoughnessTexture;
+}
+
+// Whether material @p m reads its texture of @p slot (a Lambert material's metallic-roughness map
+// cannot change how it scatters: Material::metallicRoughnessTexture).
+bool readsSlot(const Material& m, TextureSlot slot) {
+    return slot == TextureSlot::BaseColour ? m.isTextured() : m.hasMetallicRoughnessMap();
+}
+
+constexpr TextureSlot kSlots[] = {TextureSlot::BaseColour, TextureSlot::MetallicRoughness};
+
+std::string where(const Material& m, TextureSlot slot) {
+    return slotRef(m, slot).file +
+           (slot == TextureSlot::BaseColour ? ": texture of material '" : ": metallicRoughnessTexture of material '") +
+           m.name + "': ";
 }
 
 // The channel type an image is kept in: its own for the types OIIO's ImageCache keeps natively
@@ -100,18 +115,19 @@ bool interlacedPng(const TextureRef& ref) {
     return head.size() == 29 && head.compare(1, 3, "PNG") == 0 && head[28] != 0;
 }
 
-OpenImage openImage(const Material& m) {
-    const TextureRef& ref = m.albedoTexture;
+OpenImage openImage(const Material& m, TextureSlot slot) {
+    const TextureRef& ref = slotRef(m, slot);
+    const std::string context = where(m, slot);
     OpenImage im;
     std::string error;
     im.in = imageCodec().open(ref.file, ref.embedded ? &*ref.embedded : nullptr, error);
     if (!im.in)
-        throw InputError(where(m) + (ref.embedded ? "cannot read the embedded image: "
+        throw InputError(context + (ref.embedded ? "cannot read the embedded image: "
                                                   : "cannot read the image: ") +
                          oiioError(error));
     const ImageInfo& spec = im.in->info();
     if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.channels < 1)
-        throw InputError(where(m) + "not a 2D image");
+        throw InputError(context + "not a 2D image");
     TextureHeader& h = im.header;
     h.file = ref.file;
     h.width = spec.width;
@@ -213,8 +229,9 @@ std::vector<TextureHeader> readTextureHeaders(const Scene& scene) {
     std::vector<TextureHeader> out;
     std::set<std::string> seen;
     for (const Material& m : scene.materials)
-        if (m.isTextured() && seen.insert(m.albedoTexture.file).second)
-            out.push_back(openImage(m).header);
+        for (TextureSlot slot : kSlots)
+            if (readsSlot(m, slot) && seen.insert(slotRef(m, slot).file).second)
+                out.push_back(openImage(m, slot).header);
     return out;
 }
 
@@ -234,6 +251,9 @@ struct TextureEntry {
     float sscale = 1.f, soffset = 0.f, tscale = 1.f, toffset = 0.f;
     glm::vec3 mean{0.f};
     glm::vec3 max{0.f};  // largest linear texel per channel
+    // Largest texel per channel as data (no sRGB decode: a metallic-roughness map), and where.
+    glm::vec3 dataMax{0.f};
+    std::array<std::array<int, 2>, 3> dataMaxAt{};
     std::string file;
 };
 
@@ -242,9 +262,13 @@ using texture_detail::TextureEntry;
 
 struct SceneTextures::Impl {
     using Entry = TextureEntry;
-    struct PerMaterial {
+    struct Slot {
         int entry = -1;
         TextureRef::Wrap wrapS = TextureRef::Wrap::Repeat, wrapT = TextureRef::Wrap::Repeat;
+    };
+    // One file is decoded once, whichever slots read it: the sRGB decode is the lookup's, by slot.
+    struct PerMaterial {
+        Slot slots[2];  // by TextureSlot
     };
     std::vector<Entry> entries;
     std::vector<PerMaterial> materials;
@@ -253,7 +277,7 @@ struct SceneTextures::Impl {
 namespace {
 
 // Decodes @p im into @p e and checks its texels (finite, >= 0), with their mean and maximum.
-void decode(OpenImage& im, const Material& m, TextureEntry& e) {
+void decode(OpenImage& im, const std::string& context, TextureEntry& e) {
     const TextureHeader& h = im.header;
     const PixelType type = keptType(im.in->info());
     e.file = h.file;
@@ -272,12 +296,12 @@ void decode(OpenImage& im, const Material& m, TextureEntry& e) {
     e.toffset = im.toffset;
     e.pixels.resize(size_t(h.keptBytes()));
     if (!im.in->read(e.channels, type, e.pixels.data()))
-        throw InputError(where(m) + "cannot read the pixels: " + oiioError(im.in->error()));
+        throw InputError(context + "cannot read the pixels: " + oiioError(im.in->error()));
     im.in.reset();
     // Every texel once: the mean (every pixel weighs the same), the maximum, and the check.
     const size_t pixel = e.channelBytes * size_t(e.channels);
     glm::dvec3 sum(0.0);
-    glm::vec3 max(0.f);
+    glm::vec3 max(0.f), dataMax(0.f);
     for (int yy = 0; yy < e.height; ++yy)
         for (int xx = 0; xx < e.width; ++xx) {
             const unsigned char* p = e.pixels.data() + (size_t(yy) * size_t(e.width) + size_t(xx)) * pixel;
@@ -286,17 +310,22 @@ void decode(OpenImage& im, const Material& m, TextureEntry& e) {
                 const float raw = channelValue(p + size_t(c) * e.channelBytes, e.type);
                 if (!std::isfinite(raw) || raw < 0.f) {
                     std::ostringstream msg;
-                    msg << where(m) << "texel (" << xx << ", " << yy << ") channel " << c << " is " << raw
+                    msg << context << "texel (" << xx << ", " << yy << ") channel " << c << " is " << raw
                         << "; texels must be finite and >= 0";
                     throw InputError(msg.str());
                 }
                 const float lin = e.srgb ? srgbToLinear(raw) : raw;
                 sum[k] += lin;
                 max[k] = std::max(max[k], lin);
+                if (raw > dataMax[k]) {
+                    dataMax[k] = raw;
+                    e.dataMaxAt[size_t(k)] = {xx, yy};
+                }
             }
         }
     e.mean = glm::vec3(sum / (double(e.width) * double(e.height)));
     e.max = max;
+    e.dataMax = dataMax;
 }
 
 }  // namespace
@@ -307,14 +336,16 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
     // Every header first (the budget is checked before any pixel is decoded).
     std::map<std::string, int> byFile;
     std::vector<OpenImage> images;
-    std::vector<size_t> firstMaterial;
+    std::vector<std::pair<size_t, TextureSlot>> firstUse;  // the material and slot that opened it
     for (size_t mi = 0; mi < scene.materials.size(); ++mi) {
         const Material& m = scene.materials[mi];
-        if (!m.isTextured() || byFile.count(m.albedoTexture.file)) continue;
-        byFile.emplace(m.albedoTexture.file, int(images.size()));
-        images.push_back(openImage(m));
-        images.back().in.reset();  // one open file at a time, however many textures
-        firstMaterial.push_back(mi);
+        for (TextureSlot slot : kSlots) {
+            if (!readsSlot(m, slot) || byFile.count(slotRef(m, slot).file)) continue;
+            byFile.emplace(slotRef(m, slot).file, int(images.size()));
+            images.push_back(openImage(m, slot));
+            images.back().in.reset();  // one open file at a time, however many textures
+            firstUse.emplace_back(mi, slot);
+        }
     }
     if (beforeDecoding) {
         std::vector<TextureHeader> headers;
@@ -323,36 +354,68 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
     }
     im.entries.resize(images.size());
     for (size_t i = 0; i < images.size(); ++i) {
-        OpenImage again = openImage(scene.materials[firstMaterial[i]]);  // closed after its header
-        decode(again, scene.materials[firstMaterial[i]], im.entries[i]);
+        const Material& m = scene.materials[firstUse[i].first];
+        OpenImage again = openImage(m, firstUse[i].second);  // closed after its header
+        decode(again, where(m, firstUse[i].second), im.entries[i]);
     }
     im.materials.resize(scene.materials.size());
     for (size_t mi = 0; mi < scene.materials.size(); ++mi) {
         const Material& m = scene.materials[mi];
-        if (!m.isTextured()) continue;
-        Impl::PerMaterial& pm = im.materials[mi];
-        pm.entry = byFile.at(m.albedoTexture.file);
-        pm.wrapS = m.albedoTexture.wrapS;
-        pm.wrapT = m.albedoTexture.wrapT;
-        // The albedo is the material's factor times the texel: in [0, 1] as a material's is.
-        const Impl::Entry& e = im.entries[size_t(pm.entry)];
-        for (int k = 0; k < 3; ++k)
-            if (m.albedo[k] * e.max[k] > 1.f) {
-                std::ostringstream msg;
-                msg << where(m) << "largest texel " << e.max[k] << " (channel " << "RGB"[k]
-                    << ") times the material's albedo " << m.albedo[k]
-                    << " is above 1; an albedo must be in [0, 1] (scale the image, or lower the "
-                       "material's albedo factor)";
-                throw InputError(msg.str());
-            }
+        for (TextureSlot slot : kSlots) {
+            if (!readsSlot(m, slot)) continue;
+            const TextureRef& ref = slotRef(m, slot);
+            Impl::Slot& sl = im.materials[mi].slots[int(slot)];
+            sl.entry = byFile.at(ref.file);
+            sl.wrapS = ref.wrapS;
+            sl.wrapT = ref.wrapT;
+        }
+        if (m.isTextured()) {
+            // The albedo is the material's factor times the texel: in [0, 1] as a material's is.
+            const Impl::Entry& e = im.entries[size_t(im.materials[mi].slots[int(TextureSlot::BaseColour)].entry)];
+            for (int k = 0; k < 3; ++k)
+                if (m.albedo[k] * e.max[k] > 1.f) {
+                    std::ostringstream msg;
+                    msg << where(m, TextureSlot::BaseColour) << "largest texel " << e.max[k] << " (channel "
+                        << "RGB"[k] << ") times the material's albedo " << m.albedo[k]
+                        << " is above 1; an albedo must be in [0, 1] (scale the image, or lower the "
+                           "material's albedo factor)";
+                    throw InputError(msg.str());
+                }
+        }
+        if (m.hasMetallicRoughnessMap()) {
+            // Roughness and metallic are the factors times G and B, in [0, 1] as a material's
+            // are (an integer image's texels are by construction; a float image's may not be).
+            const Impl::Entry& e =
+                im.entries[size_t(im.materials[mi].slots[int(TextureSlot::MetallicRoughness)].entry)];
+            const struct {
+                int channel;
+                float factor;
+                const char* name;
+            } checks[] = {{1, m.roughness, "roughness"}, {2, m.metallic, "metallic"}};
+            for (const auto& c : checks)
+                if (c.factor * e.dataMax[c.channel] > 1.f) {
+                    const auto& at = e.dataMaxAt[size_t(c.channel)];
+                    std::ostringstream msg;
+                    msg << where(m, TextureSlot::MetallicRoughness) << "texel (" << at[0] << ", " << at[1]
+                        << ") channel " << "RGB"[c.channel] << " is " << e.dataMax[c.channel]
+                        << ", which times the material's " << c.name << " factor " << c.factor
+                        << " is above 1; " << c.name << " must be in [0, 1] (scale the image, or lower "
+                        << "the factor)";
+                    throw InputError(msg.str());
+                }
+        }
     }
 }
 
 SceneTextures::~SceneTextures() = default;
 
 glm::vec3 SceneTextures::lookup(uint32_t material, float s, float t) const {
-    const Impl::PerMaterial& pm = mImpl->materials[material];
-    VDB_BAKE_CHECK(pm.entry >= 0, "texture lookup on an untextured material");
+    return lookup(material, TextureSlot::BaseColour, s, t);
+}
+
+glm::vec3 SceneTextures::lookup(uint32_t material, TextureSlot slot, float s, float t) const {
+    const Impl::Slot& pm = mImpl->materials[material].slots[int(slot)];
+    VDB_BAKE_CHECK(pm.entry >= 0, "texture lookup on a material without that texture");
     const Impl::Entry& e = mImpl->entries[size_t(pm.entry)];
     if (!e.fullRange) {  // OIIO's remap for overscan or crop
         s = s * e.sscale + e.soffset;
@@ -365,13 +428,14 @@ glm::vec3 SceneTextures::lookup(uint32_t material, float s, float t) const {
     float rgb[3] = {0.f, 0.f, 0.f};
     for (int k = 0; k < e.channels; ++k) rgb[k] = channelValue(p + size_t(k) * e.channelBytes, e.type);
     if (e.channels == 1) rgb[1] = rgb[2] = rgb[0];
-    if (e.srgb)
+    // A metallic-roughness map is data: glTF stores it linear in any image type.
+    if (e.srgb && slot == TextureSlot::BaseColour)
         for (float& c : rgb) c = srgbToLinear(c);
     return {rgb[0], rgb[1], rgb[2]};
 }
 
 glm::vec3 SceneTextures::mean(uint32_t material) const {
-    const Impl::PerMaterial& pm = mImpl->materials[material];
+    const Impl::Slot& pm = mImpl->materials[material].slots[int(TextureSlot::BaseColour)];
     VDB_BAKE_CHECK(pm.entry >= 0, "texture mean of an untextured material");
     return mImpl->entries[size_t(pm.entry)].mean;
 }
@@ -384,7 +448,7 @@ size_t SceneTextures::decodedBytes() const {
 
 void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding) {
     bool any = false;
-    for (const Material& m : scene.materials) any = any || m.isTextured();
+    for (const Material& m : scene.materials) any = any || m.readsUVs();
     if (!any) {
         scene.triangleUV.clear();
         scene.triangleUV.shrink_to_fit();
@@ -393,24 +457,43 @@ void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding) {
     }
     for (size_t t = 0; t < scene.triangleCount(); ++t) {
         const Material& m = scene.materials[scene.triangleMaterial[t]];
-        if (!m.isTextured()) continue;
+        if (!m.readsUVs()) continue;
         if (t >= scene.triangleUV.size() || std::isnan(scene.triangleUV[t][0].x))
-            throw InputError(m.albedoTexture.file + ": texture of material '" + m.name +
-                             "' is on a mesh without texture coordinates (UVs)" +
+            throw InputError((m.isTextured() ? m.albedoTexture.file + ": texture"
+                                             : m.metallicRoughnessTexture.file + ": metallicRoughnessTexture") +
+                             " of material '" + m.name + "' is on a mesh without texture coordinates (UVs)" +
                              (scene.sourcePath.empty() ? "" : " in " + scene.sourcePath));
     }
     scene.textures = std::make_shared<const SceneTextures>(scene, beforeDecoding);
 }
 
-glm::vec3 texturedAlbedo(const Scene& scene, uint32_t tri, float u, float v) {
+namespace {
+
+// OIIO's (s, t) of triangle @p tri at Embree's barycentric (u, v): t runs down the image.
+glm::vec2 textureST(const Scene& scene, uint32_t tri, float u, float v) {
     VDB_BAKE_CHECK(scene.textures && tri < scene.triangleUV.size(),
                    "textured scene without openSceneTextures");
-    const uint32_t mi = scene.triangleMaterial[tri];
     const std::array<glm::vec2, 3>& uv = scene.triangleUV[tri];
     const float w = 1.f - u - v;
     const float s = w * uv[0].x + u * uv[1].x + v * uv[2].x;
     const float tv = w * uv[0].y + u * uv[1].y + v * uv[2].y;
-    return scene.materials[mi].albedo * scene.textures->lookup(mi, s, 1.f - tv);
+    return {s, 1.f - tv};
+}
+
+}  // namespace
+
+glm::vec3 texturedAlbedo(const Scene& scene, uint32_t tri, float u, float v) {
+    const uint32_t mi = scene.triangleMaterial[tri];
+    const glm::vec2 st = textureST(scene, tri, u, v);
+    return scene.materials[mi].albedo * scene.textures->lookup(mi, st.x, st.y);
+}
+
+glm::vec2 texturedMetallicRoughness(const Scene& scene, uint32_t tri, float u, float v) {
+    const uint32_t mi = scene.triangleMaterial[tri];
+    const glm::vec2 st = textureST(scene, tri, u, v);
+    const glm::vec3 texel = scene.textures->lookup(mi, TextureSlot::MetallicRoughness, st.x, st.y);
+    const Material& m = scene.materials[mi];
+    return {m.metallic * texel.z, m.roughness * texel.y};
 }
 
 glm::vec3 meanAlbedo(const Scene& scene, uint32_t material) {

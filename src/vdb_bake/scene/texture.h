@@ -1,5 +1,6 @@
-// Base-colour textures: the albedo at a surface point of a textured material, the images read
-// through OpenImageIO (util/image_codec.h).
+// Material textures: the albedo at a surface point of a textured material (base colour) and its
+// metallic and roughness (glTF's metallicRoughnessTexture), the images read through OpenImageIO
+// (util/image_codec.h).
 //
 // Part of the scene stage; used where the albedo of a hit is needed (photon bounces, the
 // renderer's primary and gather hits, path bounces, the display grids' albedo). The cache stays
@@ -10,7 +11,10 @@
 // floating-point images (EXR, HDR, float TIFF) are linear. Lookups take the closest texel (no
 // filtering in the encoded space; the renderer's samples per pixel filter in linear space), so
 // a lookup is a pure function of (material, uv): identical at any thread count. The channels
-// beyond RGB (alpha) are ignored; a grey image is grey in R, G and B.
+// beyond RGB (alpha) are ignored; a grey image is grey in R, G and B. A metallic-roughness map is
+// data, linear in every image type (glTF says so): an 8-bit 128 is 128/255, never sRGB-decoded;
+// roughness is the material's roughness x G, metallic its metallic x B (R, glTF's occlusion, is
+// not read). A file used both ways is decoded once; the lookup applies the sRGB decode by slot.
 //
 // Memory: each image is decoded whole into memory once, in its own channel type (8-bit, 16-bit,
 // half or float; other types as float), RGB or grey only, and looked up there. (Before, OIIO's
@@ -24,7 +28,11 @@
 // Texel values: a float image's texels must be finite and >= 0, and the material's albedo
 // factor times the largest texel must not exceed 1 in any channel (the rule for a material's
 // albedo, import.h validateMaterial); otherwise the load fails naming the file, the texel and its
-// value. An integer image's texels are in [0, 1] by construction.
+// value. Likewise a metallic-roughness map's G x roughness and B x metallic must be in [0, 1]
+// (the message names the largest texel). An integer image's texels are in [0, 1] by construction.
+//
+// A Lambert material's metallic-roughness map is not decoded: its metallic factor is 0, so the
+// map cannot give it a metal lobe, and its roughness does not matter (Material::isLambert).
 //
 // UVs: Scene::triangleUV is in the OpenGL/OBJ convention (v up; Assimp turns glTF's v-down
 // into it); the image's first row is its top, so t = 1 - v.
@@ -37,6 +45,7 @@
 #include <string>
 #include <vector>
 
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
 #include "vdb_bake/scene/scene.h"
@@ -49,6 +58,12 @@ TextureRef textureFile(const std::string& file, const std::string& where);
 
 /// sRGB-encoded value in [0, 1] to linear (IEC 61966-2-1).
 float srgbToLinear(float c);
+
+/// Which of a material's textures.
+enum class TextureSlot : uint8_t {
+    BaseColour,         ///< Material::albedoTexture: sRGB for integer images
+    MetallicRoughness,  ///< Material::metallicRoughnessTexture: linear data
+};
 
 /// What an image's header says, read before any pixel is decoded (readTextureHeaders).
 struct TextureHeader {
@@ -66,8 +81,8 @@ struct TextureHeader {
     uint64_t fileRowBytes() const;
 };
 
-/// The headers of the distinct texture files of @p scene's textured materials, in material
-/// order. Reads only the headers. Throws InputError naming the file for an image that cannot be
+/// The headers of the distinct texture files @p scene's materials read (base colour, then
+/// metallic-roughness of each), in material order. Reads only the headers. Throws InputError naming the file for an image that cannot be
 /// opened or is not a 2D image.
 std::vector<TextureHeader> readTextureHeaders(const Scene& scene);
 
@@ -78,7 +93,7 @@ using TextureBudgetCheck = std::function<void(const std::vector<TextureHeader>&)
 /// The opened textures of a scene. Thread-safe: any number of threads may look up at once.
 class SceneTextures {
 public:
-    /// Decodes the texture of every textured material of @p scene into memory (each file once)
+    /// Decodes the textures every material of @p scene reads into memory (each file once)
     /// and checks its texels (see above), after @p beforeDecoding has seen the headers. Throws
     /// InputError naming the texture file (a corrupt or truncated file fails here, not mid-bake).
     explicit SceneTextures(const Scene& scene, const TextureBudgetCheck& beforeDecoding = {});
@@ -89,6 +104,9 @@ public:
     /// Linear RGB texel of material @p material's texture at (s, t): OIIO's convention, s to
     /// the right and t down the image, [0, 1] across it, wrapped as the material says.
     glm::vec3 lookup(uint32_t material, float s, float t) const;
+    /// Texel of material @p material's texture @p slot at (s, t), as lookup(material, s, t): the
+    /// base colour linear RGB, a metallic-roughness map's values as stored (not sRGB-decoded).
+    glm::vec3 lookup(uint32_t material, TextureSlot slot, float s, float t) const;
     /// Mean of the texture's linear texels (every pixel weighs the same).
     glm::vec3 mean(uint32_t material) const;
     /// Bytes the decoded textures are kept in (TextureHeader::keptBytes of each image once).
@@ -99,8 +117,8 @@ private:
     std::unique_ptr<Impl> mImpl;
 };
 
-/// Opens @p scene's textures into scene.textures, or drops the UVs when no material is
-/// textured (untextured scenes keep no UV memory). Throws InputError naming the file when a
+/// Opens @p scene's textures into scene.textures, or drops the UVs when no material reads a
+/// texture (Material::readsUVs) (untextured scenes keep no UV memory). Throws InputError naming the file when a
 /// textured triangle's mesh has no UVs, or a texture cannot be read or has texels out of range;
 /// @p beforeDecoding as SceneTextures.
 void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding = {});
@@ -114,6 +132,19 @@ inline glm::vec3 surfaceAlbedo(const Scene& scene, uint32_t tri, float u, float 
     const Material& m = scene.materials[scene.triangleMaterial[tri]];
     if (!m.isTextured()) return m.albedo;
     return texturedAlbedo(scene, tri, u, v);
+}
+
+/// (metallic, roughness) of a triangle whose material has a metallic-roughness map, at Embree's
+/// barycentric (u, v): the material's factors x the map's B and G.
+glm::vec2 texturedMetallicRoughness(const Scene& scene, uint32_t tri, float u, float v);
+
+/// (metallic, roughness) of triangle @p tri at barycentric (u, v), what Bsdf's per-point
+/// constructor takes. Materials without a map (Material::hasMetallicRoughnessMap) return their
+/// factors (no texture code on their path).
+inline glm::vec2 surfaceMetallicRoughness(const Scene& scene, uint32_t tri, float u, float v) {
+    const Material& m = scene.materials[scene.triangleMaterial[tri]];
+    if (!m.hasMetallicRoughnessMap()) return {m.metallic, m.roughness};
+    return texturedMetallicRoughness(scene, tri, u, v);
 }
 
 /// Mean albedo of material @p material: Material::albedo, times the texture's mean when
