@@ -26,6 +26,9 @@ import sys
 import bpy
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from build_room import emission, principled, setup_cycles  # noqa: E402 (the same scene helpers)
+
 H = 2.0      # light height
 P = 100.0    # W
 ALB = 0.5
@@ -44,26 +47,13 @@ def args_():
 def build():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     sc = bpy.context.scene
-    m = bpy.data.materials.new("Floor")
-    m.use_nodes = True
-    p = m.node_tree.nodes["Principled BSDF"]
-    p.inputs["Base Color"].default_value = (ALB, ALB, ALB, 1)
-    p.inputs["Specular IOR Level"].default_value = 0.0
-    p.inputs["Roughness"].default_value = 1.0
+    m = principled("Floor", (ALB, ALB, ALB), roughness=1.0)
+    m.node_tree.nodes["Principled BSDF"].inputs["Specular IOR Level"].default_value = 0.0
     bpy.ops.mesh.primitive_plane_add(size=20.0)
     bpy.context.active_object.data.materials.append(m)
     bpy.context.active_object.name = "Floor"
 
-    e = bpy.data.materials.new("Emit")
-    e.use_nodes = True
-    nt = e.node_tree
-    for n in list(nt.nodes):
-        nt.nodes.remove(n)
-    o = nt.nodes.new("ShaderNodeOutputMaterial")
-    em = nt.nodes.new("ShaderNodeEmission")
-    em.inputs["Strength"].default_value = 5.0
-    em.inputs["Color"].default_value = (1, 1, 1, 1)
-    nt.links.new(em.outputs[0], o.inputs[0])
+    e = emission("Emit", (1, 1, 1), 5.0)
     bpy.ops.mesh.primitive_plane_add(size=2.0, location=(0, 6, 0.01))
     bpy.context.active_object.data.materials.append(e)
     bpy.context.active_object.name = "Quad"
@@ -101,8 +91,6 @@ def main():
     a = args_()
     os.makedirs(a.out, exist_ok=True)
     sc, sl = build()
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from build_room import setup_cycles
 
     class S:  # the benchmark's Cycles settings
         samples, width, height, time_limit, threads, seed = a.samples, N, N, 0.0, 0, 0

@@ -1,5 +1,5 @@
 // The photon tests' bake: voxelize @p s at @p resolution, then trace @p photons with kernel
-// @p radius (0 = automatic) and seed 7, in memory.
+// @p radius (0 = automatic) and @p seed (7 unless given), in memory.
 #pragma once
 
 #include <cstdint>
@@ -9,14 +9,15 @@
 
 namespace vdb_bake::test {
 
-inline OctreeCache bake(const Scene& s, int resolution, uint64_t photons, double radius) {
+inline OctreeCache bake(const Scene& s, int resolution, uint64_t photons, double radius,
+                        uint64_t seed = 7) {
     VoxelizeOptions vo;
     vo.resolution = resolution;
     OctreeCache cache = voxelize(s, vo);
     PhotonOptions po;
     po.photons = photons;
     po.radius = radius;
-    po.seed = 7;
+    po.seed = seed;
     bakePhotons(s, cache, po);
     return cache;
 }

@@ -13,10 +13,9 @@
 
 #include <gtest/gtest.h>
 
+#include "photons/test_bake.h"
 #include "test_util.h"
 #include "vdb_bake/materials/bsdf.h"
-#include "vdb_bake/photons/photon_tracer.h"
-#include "vdb_bake/voxelize/voxelize.h"
 
 namespace vdb_bake {
 namespace {
@@ -66,14 +65,7 @@ Material metalMaterial(float roughness) {
 }
 
 OctreeCache bake(const Scene& s, int resolution, uint64_t photons, uint64_t seed = 11) {
-    VoxelizeOptions vo;
-    vo.resolution = resolution;
-    OctreeCache cache = voxelize(s, vo);
-    PhotonOptions po;
-    po.photons = photons;
-    po.seed = seed;
-    bakePhotons(s, cache, po);
-    return cache;
+    return test::bake(s, resolution, photons, 0.0, seed);  // the automatic radius
 }
 
 // A sphere of @p m, radius 1 at the origin, under a sky of radiance 1: the scene of a furnace.

@@ -1,6 +1,7 @@
 // The surface scattering model of a Material (scene/scene.h): one Principled-style BSDF of
-// four lobes, evaluated, sampled and given its density in a local shading frame (z = shading
-// normal; materials/frame.h builds it), in the style of pbrt-v4's BxDFs and Mitsuba's BSDFs.
+// four lobes, evaluated, sampled and given its density in a local shading frame (z = the
+// surface's normal: its geometric normal, vdb_bake having no shading normals; materials/frame.h
+// builds it), in the style of pbrt-v4's BxDFs and Mitsuba's BSDFs.
 //
 // Materials layer (util -> scene -> materials -> cache -> ...). The photon tracer, the gather and
 // path mode are to ask this class and never read roughness or metallic themselves.
@@ -78,7 +79,8 @@ inline constexpr BsdfLobes kGlossyAndDelta = kLobeGlossy | kLobeDelta;
 /// One sampled direction (Bsdf::sample).
 struct BsdfSample {
     glm::vec3 wi{0.f};      ///< local frame, unit
-    glm::vec3 weight{0.f};  ///< f |cos theta_i| / pdf per channel (all lobes' f for a non-delta wi)
+    /// f |cos theta_i| / pdf per channel (the requested lobes' f for a non-delta wi)
+    glm::vec3 weight{0.f};
     float pdf = 0.f;        ///< per solid angle (all non-delta lobes); a probability for Delta
     BsdfLobe lobe = BsdfLobe::None;
     bool transmitted = false;  ///< wi is on the other side of the surface from wo

@@ -1,4 +1,4 @@
-// The local shading frame the BSDF (materials/bsdf.h) works in: z is the shading normal, x and
+// The local shading frame the BSDF (materials/bsdf.h) works in: z is the surface normal, x and
 // y any two tangents completing a right-handed orthonormal basis (the model is isotropic).
 //
 // Materials layer (util -> scene -> materials -> cache -> ...). The basis is Duff et al. 2017,

@@ -118,11 +118,11 @@ struct PhotonStats {
 };
 
 /// Follows photon @p index from its light through the scene and calls
-/// onHit(x, ng, travel, power) at every surface hit that keeps irradiance (every Lambert one;
+/// onHit(x, ng, travel, power) (world-space point, unit geometric normal, direction of travel,
+/// power in W) at every surface hit that keeps irradiance (every Lambert one;
 /// Bsdf::keepsIrradiance). A Lambert hit scatters by a cosine-distributed direction under
 /// Russian roulette on the albedo, exactly as before materials had other lobes; any other by
-/// its BSDF (world-space point, unit geometric normal,
-/// direction of travel, power in W). The one photon path shared by the octree bake and the
+/// its BSDF. The one photon path shared by the octree bake and the
 /// kd-tree baseline, so both see exactly the same photons.
 /// Each photon leaves with its light's power times @p powerScale (the kd-tree baseline and the
 /// photon dump: 1/photons; the octree splat: kSplatPowerScale).
@@ -153,7 +153,8 @@ void tracePhotonPath(const EmbreeScene& rt, const LightSet& lights, const Photon
             const BsdfSample s = bsdf.sample(frame.toLocal(-dir), uLobe, glm::vec2(u1, u2),
                                              TransportMode::Importance);
             if (!s) break;
-            // Russian roulette on the sample's weight (at most 1 for an energy-keeping BSDF).
+            // Russian roulette on the sample's weight (about 1 on average for an energy-keeping
+            // BSDF; one sample's may exceed it, and is then kept whole).
             const float q = std::min(1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)));
             if (!(q > 0.f) || rng.uniform() >= q) break;
             power *= s.weight / q;

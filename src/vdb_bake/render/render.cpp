@@ -310,10 +310,13 @@ private:
     // Multiple importance sampling, power heuristic: the weight of a sample drawn with density
     // @p pdf when the other strategy would have drawn it with @p other. A delta strategy
     // (pdf 0: a point light, the glass) takes the whole weight, as the other never draws it.
+    // Written as 1 / (1 + (other/pdf)^2), which stays finite when a density is huge (an area
+    // light seen edge-on: pdf^2 would overflow to inf / inf).
     static float misWeight(float pdf, float other) {
         if (!(pdf > 0.f) || !(other > 0.f)) return 1.f;
-        const float a = pdf * pdf, b = other * other;
-        return a / (a + b);
+        const float r = other / pdf;
+        if (std::isnan(r)) return 0.5f;  // both infinite
+        return 1.f / (1.f + r * r);
     }
 
     // Density with which light sampling would have drawn the direction from @p o to the point
@@ -336,6 +339,8 @@ private:
     // Reflected radiance at @p v from @p samples light samples through its BSDF's @p lobes. The
     // lobes in @p misLobes are also drawn by BSDF-sampled rays that count the emission they
     // meet, so theirs is weighted against that strategy (misWeight); the others take it whole.
+    // Those rays are drawn from misLobes and the glass (kGlossyAndDelta, or every lobe), whose
+    // share of the lobe choice enters their density: the pdf is taken with the glass's too.
     glm::vec3 lightThroughBsdf(const Vertex& v, Rng& rng, int samples, const PixelSampler* points,
                                uint32_t first, BsdfLobes lobes, BsdfLobes misLobes) {
         glm::vec3 L(0.f);
@@ -347,10 +352,12 @@ private:
             LightSample ls;
             if (!sampleLight(o, v.n, li, u, ls) || !(ls.cosx > 0.f)) continue;
             const glm::vec3 wi = v.frame.toLocal(ls.w);
-            const glm::vec3 whole = v.bsdf.eval(v.wo, wi, TransportMode::Radiance, lobes & ~misLobes);
+            const glm::vec3 whole =
+                v.bsdf.eval(v.wo, wi, TransportMode::Radiance, lobes & ~misLobes);
             glm::vec3 weighted = v.bsdf.eval(v.wo, wi, TransportMode::Radiance, lobes & misLobes);
             if (ls.pdf > 0.f)
-                weighted *= misWeight(ls.pdf, v.bsdf.pdf(v.wo, wi, TransportMode::Radiance, misLobes));
+                weighted *= misWeight(ls.pdf, v.bsdf.pdf(v.wo, wi, TransportMode::Radiance,
+                                                         misLobes | kLobeDelta));
             L += (whole + weighted) * (ls.contrib / (pl * ls.cosx));
         }
         return L / float(samples);
@@ -403,7 +410,8 @@ private:
                      (lightSampling ? misWeight(pdf, areaLightPdf(h.triangle, o, y)) : 1.f);
             const float footprint = distance * spread;
             if (m.isLambert()) {
-                L += T * cacheRadiance(surfaceAlbedo(mScene, h.triangle, h.u, h.v), y, n, footprint);
+                const glm::vec3 albedo = surfaceAlbedo(mScene, h.triangle, h.u, h.v);
+                L += T * cacheRadiance(albedo, y, n, footprint);
                 break;
             }
             next.emplace(vertex(h.triangle, h.u, h.v, y, ng, d));
@@ -454,7 +462,8 @@ private:
         return L;
     }
 
-    // Indirect irradiance at x from gather rays answered by the cache: mean of albedo(y) E(y)
+    // Indirect irradiance at x (and the direct light reaching it through glass) from gather
+    // rays answered by the cache: mean of albedo(y) E(y)
     // (cosine sampling cancels the cosine and pi). Traces all rays first (prefetching each hit's
     // cache record as it comes), then queries in one timed loop, so the query share of the
     // frame can be reported; the prefetches are outside that loop, so the honest query share
@@ -569,8 +578,9 @@ private:
             }
             const BsdfSample s = v.bsdf.sample(v.wo, rng.uniform(), u, TransportMode::Radiance);
             if (!s) break;
-            // Russian roulette on the sample's weight (at most 1 for an energy-keeping BSDF),
-            // past the 1 / eta^2 of a refraction (BsdfSample::eta).
+            // Russian roulette on the sample's weight (about 1 on average for an energy-keeping
+            // BSDF; one sample's may exceed it), past the 1 / eta^2 of a refraction
+            // (BsdfSample::eta).
             const float q = std::min(1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)) *
                                               s.eta * s.eta);
             if (!(q > 0.f) || rng.uniform() >= q) break;

@@ -1,8 +1,26 @@
 // Rendering from the cache: the paper's direct visualization, final gather, and a path-traced
 // reference that does not use the cache.
 //
-// Pipeline position: cache -> **image**. All modes shade diffuse surfaces, two-sided; emission
-// is seen only from an emitter's front face. Radiance is in W/(sr m^2).
+// Pipeline position: cache -> **image**. Surfaces are two-sided for shading; emission is seen only
+// from an emitter's front face. Radiance is in W/(sr m^2). A surface whose material is not
+// Lambert shades by its BSDF (materials/bsdf.h):
+//  * direct: if rough enough for the cache, the cache with every lobe taken as diffuse
+//            (Bsdf::cacheReflectance); else its diffuse layer from the cache, and one ray drawn
+//            from its glossy and glass lobes
+//            followed through smooth surfaces to one rough enough for the cache (roughness >=
+//            kCacheRoughnessThreshold, or Lambert; at most kGlossyDepth), answered there by the
+//            cache with every lobe taken as diffuse (Bsdf::cacheReflectance);
+//  * gather: light samples through every lobe (the glossy ones weighted against the glossy ray,
+//            MIS), the diffuse layer's indirect light by gather rays into the cache, and the
+//            glossy ray as in direct mode, light-sampled at the smooth surfaces it meets; a gather
+//            ray that meets a surface that is not Lambert takes its cacheReflectance (through
+//            glass it is followed);
+//  * path:   light samples through the BSDF and bounces by it, the emission and sky a bounce
+//            meets weighted against light sampling (MIS).
+// Light from point, spot and sun lights that reaches a surface through glass is in the cache
+// (photons) but not in what gather and path modes add at the surface seen: a shadow ray stops at
+// the glass, and no ray can meet such a light (Cycles' path tracing misses it too).
+// A Lambert surface (albedo a) renders exactly as before materials had other lobes:
 //  * direct: L = Le + albedo/pi * E_cache(x)                        (one cache query per sample)
 //  * gather: L = Le + albedo/pi * (E_direct(x) + mean_j albedo(y_j) * E_cache(y_j)), where
 //            E_direct comes from light sampling with shadow rays and y_j are the hits of
@@ -12,8 +30,9 @@
 // Light sampling (gather's E_direct, path's next-event estimation) covers every light type: area
 // and point lights as before, spots with their falloff, a sun (E_perp cos theta) and the sky
 // (cosine-distributed directions, pi L per unoccluded sample), their shadow rays unbounded. A
-// camera ray that leaves the scene sees the sky's radiance; a gather or bounce ray that leaves it
-// adds nothing, as light sampling has counted the sky already.
+// camera ray that leaves the scene sees the sky's radiance; a gather ray, or a bounce from a
+// Lambert surface, that leaves it adds nothing, as light sampling has counted the sky already (a
+// bounce from any other surface, or a ray followed through glass, adds it: see above).
 // Film: a box filter over each pixel, its spp points from an Owen-scrambled Sobol sequence
 // (pixel_sampler.h): unbiased for every spp. Emission seen directly is averaged over all spp
 // camera rays, reflected light over the first shadeSpp of them (RenderOptions::shadeSpp). Determinism: pixel p's points come from
