@@ -267,6 +267,17 @@ add_test(NAME clients.gltf_roundtrip
             $<TARGET_FILE:vdb_bake> ${CMAKE_CURRENT_BINARY_DIR}/gltf_roundtrip)
 set_tests_properties(clients.gltf_roundtrip PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
+# Issue #29's "Done when" (physically based materials), the suite-sized run of bench/cycles_interior:
+# its interior (Principled walls, glossy floor, rough gold sphere, emissive panel, point light,
+# soft-edged spot, camera) built in Blender by build_room.py, exported with Blender's glTF
+# exporter, baked and rendered by vdb_bake at its defaults and compared with Cycles (128 x 96,
+# 512 spp): mean luminance within 3 % and each region of a 4 x 4 grid within 10 %; Cycles' own
+# noise at that sample count is about 0.25 % per region (tests/integration/cycles_interior_test.py).
+add_test(NAME clients.cycles_interior
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_cycles_interior.sh
+            $<TARGET_FILE:vdb_bake> ${CMAKE_CURRENT_BINARY_DIR}/cycles_interior)
+set_tests_properties(clients.cycles_interior PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
 # Slurm (issue #18): each test starts its own single-node cluster (scripts/slurm/local-cluster.sh:
 # munged, slurmctld, slurmd on 127.0.0.1, stopped by PID) and is skipped (exit 77) with the
 # harness's reason where Slurm cannot start. slurm.cluster_harness checks the harness and the job

@@ -536,13 +536,14 @@ TEST(Import, GltfMaterialTexturesNotReadAreNoted) {
     ASSERT_EQ(s.importNotes.size(), 1u);
     EXPECT_EQ(s.importNotes[0], dir.path("s.gltf") +
                                     ": material 'm': its specularTexture is not read (the factor is used)");
-    // An emissive texture: the emission is the factor over the whole surface, and said so.
+    // An emissive texture with a zero emissiveFactor (glTF's default) emits nothing: said so.
+    // (One with a factor is read: tests/scene/texture_test.cpp.)
     const Scene e = loadScene(dir.write("e.gltf", oneTriangleGltf(R"([{"name": "lamp",
-        "emissiveFactor": [1, 1, 1], "emissiveTexture": {"index": 0}}])",
+        "emissiveTexture": {"index": 0}}])",
         R"("textures": [{"source": 0}], "images": [{"uri": "e.png"}],)")));
     ASSERT_EQ(e.importNotes.size(), 1u);
-    EXPECT_EQ(e.importNotes[0], dir.path("e.gltf") +
-                                    ": material 'lamp': its emissiveTexture is not read (the factor is used)");
+    EXPECT_EQ(e.importNotes[0], dir.path("e.gltf") + ": material 'lamp': its emissiveTexture is not read: the "
+                                                     "emission factor (emissiveFactor) is 0");
 }
 
 TEST(ImportErrors, GltfMaterialFactorsOutOfRange) {

@@ -1089,5 +1089,298 @@ TEST(Texture, JsonMetallicRoughnessTextureOverride) {
                                 "file) or null");
 }
 
+// ---- emission maps (glTF emissiveTexture, MTL map_Ke, JSON emission_texture) ---------------
+
+// The quad's glTF with emissiveFactor @p factor x @p emissiveUri (no base-colour texture), the
+// emissive texture on texCoord @p texCoord, and KHR_materials_emissive_strength @p strength.
+std::string writeEmissiveQuadGltf(const TempDir& dir, const std::string& emissiveUri, float factor,
+                                  float strength = 1.f, int texCoord = 0) {
+    const std::string bin = quadGeometry();
+    nlohmann::json j = quadGltfJson({{"index", 0}}, {{"uri", emissiveUri}},
+                                    {{"byteLength", bin.size()},
+                                     {"uri", "data:application/octet-stream;base64," + base64(bin)}});
+    j["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = 1;
+    nlohmann::json& m = j["materials"][0];
+    m["pbrMetallicRoughness"].erase("baseColorTexture");
+    m["emissiveFactor"] = {factor, factor, factor};
+    m["emissiveTexture"] = {{"index", 0}, {"texCoord", texCoord}};
+    if (strength != 1.f) {
+        m["extensions"] = {{"KHR_materials_emissive_strength", {{"emissiveStrength", strength}}}};
+        j["extensionsUsed"] = {"KHR_materials_emissive_strength"};
+    }
+    return dir.write("emissive.gltf", j.dump());
+}
+
+// glTF's emissiveTexture is sRGB-encoded like a base colour: the emitted radiance at a point is
+// emissiveFactor x strength x the decoded texel, and the importer no longer notes it as unread.
+TEST(Texture, GltfEmissiveTextureIsFactorTimesTheSrgbDecodedTexel) {
+    TempDir dir;
+    writePng(dir.path("e.png"), 2, 1, {128, 128, 128, 255, 0, 64});
+    const Scene s = loadScene(writeEmissiveQuadGltf(dir, "e.png", 0.5f, 8.f));
+    const Material& m = s.materials[s.triangleMaterial[0]];
+    ASSERT_TRUE(m.hasEmissionMap());
+    EXPECT_EQ(m.emission, glm::vec3(4.f));
+    for (const std::string& note : s.importNotes) EXPECT_EQ(note.find("emissiveTexture"), std::string::npos) << note;
+    const Hit left = quadHit(s, 0.25f, 0.5f), right = quadHit(s, 0.75f, 0.5f);
+    EXPECT_EQ(surfaceEmission(s, left.triangle, left.u, left.v), glm::vec3(4.f * srgbToLinear(128.f / 255.f)));
+    EXPECT_EQ(surfaceEmission(s, right.triangle, right.u, right.v),
+              4.f * glm::vec3(1.f, 0.f, srgbToLinear(64.f / 255.f)));
+    // The albedo is untouched by the emission map.
+    EXPECT_EQ(surfaceAlbedo(s, left.triangle, left.u, left.v), m.albedo);
+    // With emissiveFactor 0 the map emits nothing: not decoded, and said so.
+    const Scene dark = loadScene(writeEmissiveQuadGltf(dir, "e.png", 0.f));
+    EXPECT_FALSE(dark.materials[0].hasEmissionMap());
+    EXPECT_TRUE(readTextureHeaders(dark).empty());
+    bool noted = false;
+    for (const std::string& note : dark.importNotes)
+        noted = noted || note.find("its emissiveTexture is not read: the emission factor (emissiveFactor) is 0") !=
+                             std::string::npos;
+    EXPECT_TRUE(noted);
+    // The hash follows the map's pixels.
+    const std::string p = writeEmissiveQuadGltf(dir, "e.png", 0.5f);
+    const uint64_t h1 = loadScene(p).contentHash();
+    writePng(dir.path("e.png"), 2, 1, {128, 128, 128, 255, 0, 65});
+    EXPECT_NE(loadScene(p).contentHash(), h1);
+}
+
+TEST(Texture, EmissionMapErrorsAreNamed) {
+    TempDir dir;
+    writePng(dir.path("e.png"), 2, 1, {128, 128, 128, 255, 0, 64});
+    // One UV set per material: an emissive map on another than the base colour's is refused.
+    {
+        const std::string bin = quadGeometry();
+        nlohmann::json j = quadGltfJson({{"index", 0}}, {{"uri", "e.png"}},
+                                        {{"byteLength", bin.size()},
+                                         {"uri", "data:application/octet-stream;base64," + base64(bin)}});
+        j["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = 1;
+        j["materials"][0]["emissiveFactor"] = {1, 1, 1};
+        j["materials"][0]["emissiveTexture"] = {{"index", 0}, {"texCoord", 1}};
+        const std::string p = dir.write("two_sets.gltf", j.dump());
+        EXPECT_EQ(loadError(p), p + ": material 'tex': emissiveTexture reads texCoord 1 but baseColorTexture reads "
+                                    "texCoord 0; vdb_bake keeps one UV set per material, so both must read the same");
+    }
+    // A missing file.
+    {
+        const std::string p = writeEmissiveQuadGltf(dir, "gone.png", 1.f);
+        EXPECT_NE(loadError(p).find("missing texture file " + dir.path("gone.png")), std::string::npos)
+            << loadError(p);
+    }
+    // A float texel x the factor beyond the emission range.
+    {
+        writeImage(dir.path("hot.exr"), 1, 1, 3, OIIO::TypeDesc::FLOAT, {1e20f, 1.f, 1.f});
+        const std::string p = writeEmissiveQuadGltf(dir, "hot.exr", 1e12f);
+        EXPECT_EQ(loadError(p), dir.path("hot.exr") + ": emission texture of material 'tex': largest texel 1e+20 "
+                                                      "(channel R) times the material's emission 1e+12 is above "
+                                                      "1e+30 W/(sr m^2) (scale the image, or lower the emission factor)");
+    }
+    // The JSON override's type.
+    {
+        writeQuadObj(dir, "");
+        const std::string p = dir.write("bad.json", R"({"meshes": [{"file": "quad.obj", "material":
+            {"emission": [1, 1, 1], "emission_texture": 3}}]})");
+        EXPECT_EQ(loadError(p), p + ": meshes[0].material.emission_texture: expected a string (an image file) or "
+                                    "null");
+    }
+}
+
+// MTL's map_Ke, and the JSON scene's emission_texture on an OBJ with UVs.
+TEST(Texture, MtlMapKeAndTheJsonEmissionTexture) {
+    TempDir dir;
+    writePng(dir.path("e.png"), 2, 1, {255, 255, 255, 0, 0, 0});
+    dir.write("quad.mtl", "newmtl tex\nKd 0 0 0\nKe 3 3 3\nmap_Ke e.png\n");
+    const std::string obj = dir.write("quad.obj",
+                                      "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\n"
+                                      "vt 1 1\nvt 0 1\nusemtl tex\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n");
+    const Scene s = loadScene(obj);
+    ASSERT_TRUE(s.materials[s.triangleMaterial[0]].hasEmissionMap());
+    Hit h = quadHit(s, 0.25f, 0.5f);
+    EXPECT_EQ(surfaceEmission(s, h.triangle, h.u, h.v), glm::vec3(3.f));
+    h = quadHit(s, 0.75f, 0.5f);
+    EXPECT_EQ(surfaceEmission(s, h.triangle, h.u, h.v), glm::vec3(0.f));
+    // map_Ke options are refused as map_Kd's are.
+    dir.write("quad.mtl", "newmtl tex\nKe 3 3 3\nmap_Ke -s 2 2 1 e.png\n");
+    EXPECT_EQ(loadError(obj), dir.path("quad.mtl") + ":3: map_Ke option '-s' is not supported (vdb_bake reads "
+                                                     "-clamp, -blendu and -blendv); put a scale or offset into the "
+                                                     "mesh's texture coordinates");
+    dir.write("quad.mtl", "newmtl tex\nKe 0 0 0\n");
+    const Scene j = loadScene(dir.write("s.json", R"({"meshes": [{"file": "quad.obj", "material":
+        {"emission": [2, 2, 2], "emission_texture": "e.png"}}]})"));
+    h = quadHit(j, 0.25f, 0.5f);
+    EXPECT_EQ(surfaceEmission(j, h.triangle, h.u, h.v), glm::vec3(2.f));
+    h = quadHit(j, 0.75f, 0.5f);
+    EXPECT_EQ(surfaceEmission(j, h.triangle, h.u, h.v), glm::vec3(0.f));
+}
+
+// Irradiance on a plane parallel to a Lambertian rectangle [x0, x1] x [y0, y1] of radiance L at
+// height h, at the plane's point (x, y): pi L times the form factor, the sum of four signed
+// corner rectangles' (Howell's catalogue, C-11: a differential area below a corner).
+double rectangleIrradiance(double L, double h, double x0, double x1, double y0, double y1, double x, double y) {
+    const auto corner = [&](double a, double b) {
+        const double A = std::abs(a) / h, B = std::abs(b) / h;
+        const double sA = std::sqrt(1.0 + A * A), sB = std::sqrt(1.0 + B * B);
+        const double F = (A / sA * std::atan(B / sA) + B / sB * std::atan(A / sB)) / (2.0 * kPi);
+        return (a < 0) != (b < 0) ? -F : F;
+    };
+    const double F = corner(x1 - x, y1 - y) - corner(x0 - x, y1 - y) - corner(x1 - x, y0 - y) + corner(x0 - x, y0 - y);
+    return kPi * L * F;
+}
+
+// A ceiling emitter z = 1 over [0, 1]^2 facing down, its emission map white on the left half and
+// black on the right, above a floor of albedo 0.5; the reference: the left half alone emitting
+// (untextured), the right half black. Both emitters have albedo 0.
+Scene halfLitCeiling(const std::string& png, bool textured) {
+    Scene s;
+    s.materials.push_back(Material{"floor", glm::vec3(0.5f), glm::vec3(0.f)});
+    test::addQuad(s, {-1, -1, 0}, {2, -1, 0}, {2, 2, 0}, {-1, 2, 0}, 0);  // faces +z
+    const float nan = std::nanf("");
+    const std::array<glm::vec2, 3> none{glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)};
+    s.triangleUV = {none, none};
+    const glm::vec3 L(2.f);
+    if (textured) {
+        Material e{"emitter", glm::vec3(0.f), L};
+        e.emissionTexture = textureFile(png, "test: ");
+        s.materials.push_back(e);
+        test::addQuad(s, {0, 0, 1}, {0, 1, 1}, {1, 1, 1}, {1, 0, 1}, 1);  // faces -z, UV = xy
+        s.triangleUV.push_back({glm::vec2(0, 0), glm::vec2(0, 1), glm::vec2(1, 1)});
+        s.triangleUV.push_back({glm::vec2(0, 0), glm::vec2(1, 1), glm::vec2(1, 0)});
+    } else {
+        s.materials.push_back(Material{"lit half", glm::vec3(0.f), L});
+        s.materials.push_back(Material{"dark half", glm::vec3(0.f), glm::vec3(0.f)});
+        test::addQuad(s, {0, 0, 1}, {0, 1, 1}, {0.5f, 1, 1}, {0.5f, 0, 1}, 1);
+        test::addQuad(s, {0.5f, 0, 1}, {0.5f, 1, 1}, {1, 1, 1}, {1, 0, 1}, 2);
+        s.triangleUV.clear();
+    }
+    s.sourcePath = textured ? "textured ceiling" : "half ceiling";
+    openSceneTextures(s);
+    return s;
+}
+
+// Photons leave the emitter with the emission at their own point: the emitted power is the
+// map's (the white half's, pi L A / 2), none from the black half, however the light's mean was
+// estimated; the floor receives the same power, left and right, as under the half emitter.
+TEST(Texture, AnEmissionMapEmitsPhotonsAsItsTexels) {
+    TempDir dir;
+    writePng(dir.path("half.png"), 2, 1, {255, 255, 255, 0, 0, 0});
+    const Scene s = halfLitCeiling(dir.path("half.png"), true);
+    const Scene ref = halfLitCeiling("", false);
+    const LightSet lights(s);
+    ASSERT_EQ(lights.lights().size(), 2u);  // both triangles are part white
+    Rng rng(3, 0);
+    glm::dvec3 total(0.0), onBlack(0.0);
+    const int n = 200000;
+    for (int i = 0; i < n; ++i) {
+        const LightSet::Emission e = lights.emit(rng);
+        total += glm::dvec3(e.power);
+        if (e.origin.x > 0.5f) onBlack += glm::dvec3(e.power);
+    }
+    // The white half: pi L A = pi x 2 x 0.5 W. A photon carries 0 or pi L A_tri / P(tri), so
+    // the mean is within 1 % (sigma 0.22 %: the photon powers' spread is their mean).
+    const double expected = kPi * 2.0 * 0.5;
+    EXPECT_NEAR(total.x / n, expected, 0.01 * expected);
+    EXPECT_EQ(onBlack, glm::dvec3(0.0));
+    // A map black on a whole triangle makes it no light.
+    writePng(dir.path("diag.png"), 1, 1, {0, 0, 0});
+    Scene black = halfLitCeiling(dir.path("diag.png"), true);
+    black.pointLights.push_back({glm::vec3(0.5f, 0.5f, 0.5f), glm::vec3(1.f)});
+    EXPECT_EQ(LightSet(black).lights().size(), 1u);
+    EXPECT_THROW(LightSet(halfLitCeiling(dir.path("diag.png"), true)), InputError);
+
+    // The floor's power (E x area over its clusters) left and right of x = 0.5.
+    auto floorPower = [&](const Scene& sc) {
+        OctreeCache cache = bake(sc, 16, 400000);
+        glm::dvec2 sum(0.0);
+        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+            const openvdb::Vec3d w = cache.transform().indexToWorld(it.getCoord());
+            if (w.z() > 0.5) continue;
+            for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cache.clusters()[size_t(i)].next) {
+                const Cluster& cl = cache.clusters()[size_t(i)];
+                for (int side = 0; side < 2; ++side)
+                    (w.x() < 0.5 ? sum.x : sum.y) += double(cl.irradiance[side].x()) * cl.area;
+            }
+        }
+        return sum;
+    };
+    const glm::dvec2 a = floorPower(s), b = floorPower(ref);
+    std::printf("floor power left/right: emission map %.5f %.5f, half emitter %.5f %.5f\n", a.x, a.y, b.x, b.y);
+    // Noise: ~1e5 photons land on each side (0.3 % each); the map's zero-power photons double it.
+    EXPECT_NEAR(a.x, b.x, 0.02 * b.x);
+    EXPECT_NEAR(a.y, b.y, 0.02 * b.y);
+}
+
+// The renderer's light samples take the emission at their point: gather-mode radiance of the
+// floor (no indirect light: the emitter's albedo is 0) is albedo / pi x the rectangle's analytic
+// irradiance, the white half's; and the emitter seen by the camera shows its map.
+TEST(Texture, AnEmissionMapLightsTheFloorAsTheWhiteHalfAlone) {
+    TempDir dir;
+    writePng(dir.path("half.png"), 2, 1, {255, 255, 255, 0, 0, 0});
+    const Scene s = halfLitCeiling(dir.path("half.png"), true);
+    const OctreeCache cache = bake(s, 16, 20000);
+    EmbreeScene rt(s);
+    LightSet lights(s);
+    Camera cam;  // below the ceiling, looking down at the floor under it
+    cam.eye = glm::vec3(0.5f, -0.6f, 0.8f);
+    cam.target = glm::vec3(0.5f, 0.5f, 0.f);
+    cam.fovDegrees = 50.f;
+    const int n = 32;
+    PinholeCamera camera(cam, n, n);
+    RenderOptions o;
+    o.mode = RenderMode::Gather;
+    o.width = o.height = n;
+    o.spp = o.shadeSpp = 64;
+    o.lightSamples = 4;
+    o.gatherRays = 1;
+    const Image img = renderImage(rt, lights, &cache, camera, o);
+    // 4x4-pixel blocks: 16 x 64 x 4 light samples, half of them on black (relative sigma ~1.6 %);
+    // tolerance 6 %, pixels compared with the analytic value at their centre (the irradiance
+    // varies over a unit distance; a pixel spans ~0.05).
+    int checked = 0;
+    for (int by = 0; by < n; by += 4)
+        for (int bx = 0; bx < n; bx += 4) {
+            double got = 0.0, want = 0.0;
+            bool floor = true;
+            for (int y = by; y < by + 4; ++y)
+                for (int x = bx; x < bx + 4; ++x) {
+                    const glm::vec3 d = camera.direction(float(x) + 0.5f, float(y) + 0.5f);
+                    if (d.z >= -1e-3f) {
+                        floor = false;
+                        continue;
+                    }
+                    const glm::vec3 p = cam.eye + (cam.eye.z / -d.z) * d;
+                    if (p.x < -0.9f || p.x > 1.9f || p.y < -0.9f || p.y > 1.9f) floor = false;
+                    got += img.rgb[(size_t(y) * n + size_t(x)) * 3];
+                    want += 0.5 / kPi * rectangleIrradiance(2.0, 1.0, 0.0, 0.5, 0.0, 1.0, p.x, p.y);
+                }
+            if (!floor) continue;
+            EXPECT_NEAR(got, want, 0.06 * want) << "block " << bx << "," << by;
+            ++checked;
+        }
+    EXPECT_GT(checked, 20);
+    // Seen from below, the emitter shows its map: L on the white half, 0 on the black.
+    Camera up;
+    up.eye = glm::vec3(0.5f, 0.5f, 0.4f);
+    up.target = glm::vec3(0.5f, 0.5f, 1.f);
+    up.up = glm::vec3(0.f, 1.f, 0.f);
+    up.fovDegrees = 60.f;
+    PinholeCamera upCamera(up, n, n);
+    RenderOptions d;
+    d.mode = RenderMode::Direct;
+    d.width = d.height = n;
+    d.spp = 16;
+    const Image seen = renderImage(rt, lights, &cache, upCamera, d);
+    int lit = 0, dark = 0;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            const glm::vec3 ray = upCamera.direction(float(x) + 0.5f, float(y) + 0.5f);
+            const glm::vec3 p = up.eye + ((1.f - up.eye.z) / ray.z) * ray;
+            if (p.x < 0.05f || p.x > 0.95f || p.y < 0.05f || p.y > 0.95f || std::abs(p.x - 0.5f) < 0.05f) continue;
+            const float want = p.x < 0.5f ? 2.f : 0.f;
+            EXPECT_NEAR(seen.rgb[(size_t(y) * n + size_t(x)) * 3], want, 1e-5f) << "pixel " << x << "," << y;
+            (p.x < 0.5f ? lit : dark)++;
+        }
+    EXPECT_GT(lit, 50);
+    EXPECT_GT(dark, 50);
+}
+
+
 }  // namespace
 }  // namespace vdb_bake

@@ -145,6 +145,10 @@ void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scen
             for (const auto& o : outputs)
                 checkNotOverwriting(o.path, o.flag, m.metallicRoughnessTexture.file,
                                     "the metallicRoughnessTexture of material '" + m.name + "'");
+        if (!m.emissionTexture.empty() && !m.emissionTexture.embedded)
+            for (const auto& o : outputs)
+                checkNotOverwriting(o.path, o.flag, m.emissionTexture.file,
+                                    "the emission texture of material '" + m.name + "'");
     }
 }
 

@@ -115,7 +115,7 @@ public:
         const glm::vec3 n = front ? ng : -ng;  // normal on the viewer's side
         // A camera ray may start far from the scene: the hit point from its triangle, not from t.
         const glm::vec3 x = mRt.surfacePoint(h);
-        if (front) r.emitted = m.emission;
+        if (front) r.emitted = surfaceEmission(mScene, h.triangle, h.u, h.v);
         const glm::vec3 albedo = surfaceAlbedo(mScene, h.triangle, h.u, h.v);  // textured or not
         if (mOpt.mode == RenderMode::Path) {
             r.reflected = pathFrom(h.triangle, h.u, h.v, x, ng, dir, albedo, rng, sample);
@@ -151,7 +151,7 @@ public:
         const Hit h = cameraHit(eye, ray, &t0);
         if (!h.valid()) return mLights.environmentRadiance();
         if (glm::dot(mRt.normal(h.triangle), dir) >= 0.f) return glm::vec3(0.f);
-        return material(h.triangle).emission;
+        return surfaceEmission(mScene, h.triangle, h.u, h.v);
     }
 
 private:
@@ -249,7 +249,7 @@ private:
             const float cosl = -glm::dot(mRt.normal(l.triangle), d) / dist;  // emits from the front
             if (cosx <= 0.f || cosl <= 0.f) return false;
             // Le cos cos / d^2 / pdf_area, pdf_area = 1/A (world units cancel).
-            contrib = material(l.triangle).emission * (cosx * cosl * l.area / d2);
+            contrib = surfaceEmission(mScene, l.triangle, b.y, b.z) * (cosx * cosl * l.area / d2);
             out.pdf = pl * d2 / (cosl * l.area);
         }
         ++mC.shadow;
@@ -406,7 +406,7 @@ private:
             const bool front = glm::dot(ng, d) < 0.f;
             const glm::vec3 n = front ? ng : -ng;
             if (front && m.isEmissive())
-                L += T * m.emission *
+                L += T * surfaceEmission(mScene, h.triangle, h.u, h.v) *
                      (lightSampling ? misWeight(pdf, areaLightPdf(h.triangle, o, y)) : 1.f);
             const float footprint = distance * spread;
             if (m.isLambert()) {
@@ -599,7 +599,8 @@ private:
             x = o + h.t * d;
             const Material& m = material(h.triangle);
             if (glm::dot(ng, d) < 0.f && m.isEmissive())
-                L += T * m.emission * misWeight(pdf, areaLightPdf(h.triangle, o, x));
+                L += T * surfaceEmission(mScene, h.triangle, h.u, h.v) *
+                     misWeight(pdf, areaLightPdf(h.triangle, o, x));
             a = surfaceAlbedo(mScene, h.triangle, h.u, h.v);
             tri = h.triangle;
             hu = h.u;

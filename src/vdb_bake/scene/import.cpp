@@ -163,7 +163,8 @@ std::string decodeDataUri(const std::string& uri, std::string& bytes, std::strin
     return "";
 }
 
-// What the glTF JSON says of material i's baseColorTexture (or metallicRoughnessTexture) image.
+// What the glTF JSON says of material i's baseColorTexture (metallicRoughnessTexture,
+// emissiveTexture) image.
 struct GltfImage {
     long image = -1;       // images[] index; -1: none or not found
     bool hasUri = false;   // the image is a URI (else a bufferView)
@@ -172,8 +173,8 @@ struct GltfImage {
     std::string bytes, hint;
 };
 
-// The image of pbrMetallicRoughness's texture @p textureKey (baseColorTexture, metallicRoughnessTexture)
-// of every material of glTF file @p path, checked before Assimp reads the file: Assimp 5.2 turns a
+// The image of texture @p textureKey (pbrMetallicRoughness's baseColorTexture and
+// metallicRoughnessTexture, the material's own emissiveTexture) of every material of glTF file @p path, checked before Assimp reads the file: Assimp 5.2 turns a
 // malformed data URI into an empty texture name (reported as "missing texture file ''"), ignores
 // a data URI without ";base64" and does not decode %XX. Throws InputError naming the material,
 // the key and the image for a malformed URI.
@@ -195,9 +196,13 @@ std::vector<GltfImage> gltfTextureImages(const std::string& path, const nlohmann
     for (size_t mi = 0; mi < j["materials"].size(); ++mi) {
         GltfImage g;
         const nlohmann::json& m = j["materials"][mi];
-        if (m.is_object() && m.contains("pbrMetallicRoughness") && m["pbrMetallicRoughness"].is_object()) {
-            const nlohmann::json& pbr = m["pbrMetallicRoughness"];
-            const long ti = pbr.contains(textureKey) ? index(pbr[textureKey], "index", textures.size()) : -1;
+        const bool topLevel = std::string(textureKey) == "emissiveTexture";
+        const nlohmann::json* holder = nullptr;
+        if (topLevel && m.is_object()) holder = &m;
+        if (!topLevel && m.is_object() && m.contains("pbrMetallicRoughness") && m["pbrMetallicRoughness"].is_object())
+            holder = &m["pbrMetallicRoughness"];
+        if (holder) {
+            const long ti = holder->contains(textureKey) ? index((*holder)[textureKey], "index", textures.size()) : -1;
             if (ti >= 0) g.image = index(textures[size_t(ti)], "source", images.size());
         }
         if (g.image >= 0) {
@@ -286,19 +291,21 @@ private:
     std::string mPath, mBytes;
 };
 
-// The base-colour texture of @p am (glTF baseColorTexture, OBJ/MTL map_Kd), or with
-// @p metallicRoughness its glTF metallicRoughnessTexture (Assimp 5.2's glTF2 importer gives it
-// as aiTextureType_UNKNOWN 0: AI_MATKEY_GLTF_PBRMETALLICROUGHNESS_METALLICROUGHNESS_TEXTURE), if
-// any, with the UV set it reads (@p uvSet). A file is read now (its content hash, and a missing
+// The texture of @p am in @p slot, if any, with the UV set it reads (@p uvSet): the base colour
+// (glTF baseColorTexture, OBJ/MTL map_Kd), the glTF metallicRoughnessTexture (Assimp 5.2's glTF2
+// importer gives it as aiTextureType_UNKNOWN 0: AI_MATKEY_GLTF_PBRMETALLICROUGHNESS_METALLICROUGHNESS_TEXTURE)
+// or the emission (glTF emissiveTexture, MTL map_Ke: aiTextureType_EMISSIVE). A file is read now (its content hash, and a missing
 // file fails at import); an embedded image ("*N", a .glb's or a data URI's) is copied from Assimp.
 TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMaterial* am,
                           const std::string& materialName, bool isGltf, unsigned& uvSet,
-                          const GltfImage* gltfImage = nullptr, bool metallicRoughness = false) {
+                          const GltfImage* gltfImage = nullptr, TextureSlot slot = TextureSlot::BaseColour) {
     TextureRef ref;
     uvSet = 0;
     aiTextureType type = aiTextureType_NONE;
-    if (metallicRoughness) {
+    if (slot == TextureSlot::MetallicRoughness) {
         if (am->GetTextureCount(aiTextureType_UNKNOWN) > 0) type = aiTextureType_UNKNOWN;
+    } else if (slot == TextureSlot::Emission) {
+        if (am->GetTextureCount(aiTextureType_EMISSIVE) > 0) type = aiTextureType_EMISSIVE;
     } else {
         for (aiTextureType t : {aiTextureType_BASE_COLOR, aiTextureType_DIFFUSE})
             if (am->GetTextureCount(t) > 0) {
@@ -314,9 +321,10 @@ TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMa
     if (am->GetTexture(type, 0, &texPath, &mapping, &uvIndex, nullptr, nullptr, modes) != AI_SUCCESS)
         return ref;
     const std::string where = path + ": material '" + materialName + "': " +
-                              (metallicRoughness ? "metallicRoughnessTexture"
-                               : isGltf          ? "baseColorTexture"
-                                                 : "map_Kd") +
+                              (slot == TextureSlot::MetallicRoughness ? "metallicRoughnessTexture"
+                               : slot == TextureSlot::Emission        ? (isGltf ? "emissiveTexture" : "map_Ke")
+                               : isGltf                               ? "baseColorTexture"
+                                                                      : "map_Kd") +
                               " '" + texPath.C_Str() + "': ";
     if (mapping != aiTextureMapping_UV)
         throw InputError(where + "only UV-mapped textures are supported");
@@ -458,8 +466,6 @@ std::vector<GltfMaterialParameters> gltfMaterialParameters(const std::string& pa
             gltfFactor(pbr, "metallicFactor", 0, 1, "a number in [0, 1]", where, p.metallic);
             gltfFactor(pbr, "roughnessFactor", 0, 1, "a number in [0, 1]", where, p.roughness);
         }
-        // The emission is taken as the factor (x the strength) over the whole surface.
-        if (m.is_object() && m.contains("emissiveTexture")) p.unread.push_back("emissiveTexture");
         const nlohmann::json none = nlohmann::json::object();
         const auto& ext = m.is_object() && m.contains("extensions") ? m["extensions"] : none;
         const auto extension = [&](const char* name) -> const nlohmann::json& {
@@ -731,7 +737,7 @@ void readMtlParameter(const std::string& line, const std::string& where, MtlPara
 //   grey; here it is an error naming the line;
 // - `usemtl` of a name no .mtl defines gets a new grey material: an error when the file has
 //   .mtl files (a typo), a note when it has none (a bare mesh with group names);
-// - `map_Kd` options other than -clamp (scale, offset, boost, range...) are parsed and dropped:
+// - `map_Kd` (`map_Ke`) options other than -clamp (scale, offset, boost, range...) are parsed and dropped:
 //   an error naming the option, since the texture would be placed or toned differently.
 // Returns the .mtl files read, so that no output may replace them.
 std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<std::string>& notes,
@@ -775,12 +781,15 @@ std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<
                 continue;
             }
             if (current) readMtlParameter(mline, mtl + ":" + std::to_string(mNo), *current);
-            if (!keyword(mline, "map_Kd", rest)) continue;
+            const char* mapKey = keyword(mline, "map_Kd", rest)   ? "map_Kd"
+                                 : keyword(mline, "map_Ke", rest) ? "map_Ke"
+                                                                  : nullptr;
+            if (!mapKey) continue;
             std::istringstream tokens(rest);
             for (std::string tok; tokens >> tok && tok.size() > 1 && tok[0] == '-';) {
                 std::string arg;
                 if ((tok == "-clamp" || tok == "-blendu" || tok == "-blendv") && (tokens >> arg)) continue;
-                throw InputError(mtl + ":" + std::to_string(mNo) + ": map_Kd option '" + tok +
+                throw InputError(mtl + ":" + std::to_string(mNo) + ": " + mapKey + " option '" + tok +
                                  "' is not supported (vdb_bake reads -clamp, -blendu and -blendv); "
                                  "put a scale or offset into the mesh's texture coordinates");
             }
@@ -825,13 +834,14 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     // first, as the walk also refuses a node hierarchy with a cycle, which Assimp would recurse
     // into without end.
     Scene gltfLights;
-    std::vector<GltfImage> gltfImages, gltfMrImages;
+    std::vector<GltfImage> gltfImages, gltfMrImages, gltfEmissiveImages;
     std::string gltfForAssimp;
     if (isGltf) {
         readGltfLightsAndCameras(path, transform, gltfLights);  // parses the JSON strictly first
         const nlohmann::json j = nlohmann::json::parse(gltfJsonText(path), nullptr, false);
         gltfImages = gltfTextureImages(path, j, "baseColorTexture");
         gltfMrImages = gltfTextureImages(path, j, "metallicRoughnessTexture");
+        gltfEmissiveImages = gltfTextureImages(path, j, "emissiveTexture");
         gltfForAssimp = gltfWithoutLightsAndCameras(path, j);
     }
     std::vector<std::string> objNotes, mtlFiles;
@@ -875,6 +885,7 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     scene.inputFiles.insert(scene.inputFiles.end(), gltfLights.inputFiles.begin(), gltfLights.inputFiles.end());
     scene.importNotes = std::move(objNotes);
     std::vector<unsigned> uvSet;  // per material: the UV set its texture reads
+    std::set<unsigned> unreadEmissionMap;  // materials whose emission map has a zero factor
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
         const auto mtl = mtlParameters.find(scene.materials.back().name);
@@ -889,11 +900,40 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         }
         validateMaterial(path, scene.materials.back());
         uvSet.push_back(0);
-        scene.materials.back().albedoTexture =
-            convertTexture(path, as, as->mMaterials[i], scene.materials.back().name, isGltf,
-                           uvSet.back(), i < gltfImages.size() ? &gltfImages[i] : nullptr);
+        Material& m = scene.materials.back();
+        m.albedoTexture = convertTexture(path, as, as->mMaterials[i], m.name, isGltf, uvSet.back(),
+                                         i < gltfImages.size() ? &gltfImages[i] : nullptr);
+        // The emission map (glTF emissiveTexture, MTL map_Ke) on the same UV set as the others;
+        // under a zero emission factor it cannot emit, and is not opened (a note says so).
+        unsigned emissionSet = 0;
+        if (!m.isEmissive()) {
+            if (as->mMaterials[i]->GetTextureCount(aiTextureType_EMISSIVE) > 0) unreadEmissionMap.insert(i);
+        } else {
+            m.emissionTexture = convertTexture(path, as, as->mMaterials[i], m.name, isGltf, emissionSet,
+                                               i < gltfEmissiveImages.size() ? &gltfEmissiveImages[i] : nullptr,
+                                               TextureSlot::Emission);
+        }
+        if (m.hasEmissionMap()) {
+            if (m.isTextured() && emissionSet != uvSet.back())
+                throw InputError(path + ": material '" + m.name + "': " + (isGltf ? "emissiveTexture" : "map_Ke") +
+                                 " reads texCoord " + std::to_string(emissionSet) + " but " +
+                                 (isGltf ? "baseColorTexture" : "map_Kd") + " reads texCoord " +
+                                 std::to_string(uvSet.back()) +
+                                 "; vdb_bake keeps one UV set per material, so both must read the same");
+            if (!m.isTextured()) uvSet.back() = emissionSet;
+        }
     }
     std::vector<std::string> materialNotes;
+    const auto noteUnreadEmissionMaps = [&] {  // after KHR_materials_emissive_strength
+        for (size_t i = 0; i < scene.materials.size(); ++i) {
+            const Material& m = scene.materials[i];
+            if ((!m.emissionTexture.empty() || unreadEmissionMap.count(unsigned(i))) && !m.isEmissive())
+                materialNotes.push_back(path + ": material '" + m.name + "': its " +
+                                        (isGltf ? "emissiveTexture" : "map_Ke") +
+                                        " is not read: the emission factor (" +
+                                        (isGltf ? "emissiveFactor" : "Ke") + ") is 0");
+        }
+    };
     if (isGltf) {
         const std::vector<GltfMaterialParameters> params = gltfMaterialParameters(path);
         for (size_t i = 0; i < params.size() && i < scene.materials.size(); ++i) {
@@ -908,21 +948,24 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
             unsigned mrSet = 0;
             m.metallicRoughnessTexture =
                 convertTexture(path, as, as->mMaterials[i], m.name, isGltf, mrSet,
-                               i < gltfMrImages.size() ? &gltfMrImages[i] : nullptr, /*metallicRoughness=*/true);
-            // The scene keeps one UV set per triangle, so both textures must read the same one.
+                               i < gltfMrImages.size() ? &gltfMrImages[i] : nullptr, TextureSlot::MetallicRoughness);
+            // The scene keeps one UV set per triangle, so every texture must read the same one.
             if (m.hasMetallicRoughnessMap()) {
-                if (m.isTextured() && mrSet != uvSet[i])
+                if ((m.isTextured() || m.hasEmissionMap()) && mrSet != uvSet[i])
                     throw InputError(path + ": material '" + m.name + "': metallicRoughnessTexture reads texCoord " +
-                                     std::to_string(mrSet) + " but baseColorTexture reads texCoord " +
+                                     std::to_string(mrSet) + " but " +
+                                     (m.isTextured() ? "baseColorTexture" : "emissiveTexture") + " reads texCoord " +
                                      std::to_string(uvSet[i]) +
                                      "; vdb_bake keeps one UV set per material, so both must read the same");
-                if (!m.isTextured()) uvSet[i] = mrSet;
+                if (!m.isTextured() && !m.hasEmissionMap()) uvSet[i] = mrSet;
             }
             for (const std::string& key : p.unread)
                 materialNotes.push_back(path + ": material '" + m.name + "': its " + key +
                                         " is not read (the factor is used)");
         }
     }
+    noteUnreadEmissionMaps();
+    if (!isGltf) scene.importNotes.insert(scene.importNotes.end(), materialNotes.begin(), materialNotes.end());
     if (scene.materials.empty()) scene.materials.push_back(Material{"default"});
     if (isGltf) {
         scene.metersPerUnit = 1.0;  // glTF is in metres
@@ -965,8 +1008,9 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
             throw InputError(path + ": mesh '" + mesh->mName.C_Str() + "' has no texture coordinates" +
                              (set ? " (set " + std::to_string(set) + ")" : std::string()) +
                              " for the texture " +
-                             (material.isTextured() ? material.albedoTexture.file
-                                                    : material.metallicRoughnessTexture.file) +
+                             (material.isTextured()                ? material.albedoTexture.file
+                              : material.hasMetallicRoughnessMap() ? material.metallicRoughnessTexture.file
+                                                                   : material.emissionTexture.file) +
                              " of material '" + material.name + "'");
         // UVs are kept when the mesh has them (a JSON override may texture it); loadScene drops
         // them again when no material is textured.

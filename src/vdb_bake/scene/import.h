@@ -1,9 +1,9 @@
 // Scene import: triangle meshes through Assimp (OBJ+MTL, PLY, glTF 2.0) and vdb_bake's JSON
 // scene files (meshes with transforms and material overrides, point lights, cameras).
 //
-// First stage of the pipeline. Materials are diffuse: OBJ `Kd` / glTF `baseColorFactor` is the
-// albedo; OBJ `Ke` / glTF `emissiveFactor` (x KHR_materials_emissive_strength) is emitted
-// radiance. Every imported vertex is checked (finite, bounded) and zero-area triangles are
+// First stage of the pipeline. OBJ `Kd` / glTF `baseColorFactor` is the albedo (x map_Kd /
+// baseColorTexture); OBJ `Ke` / glTF `emissiveFactor` (x KHR_materials_emissive_strength, x map_Ke /
+// emissiveTexture) is emitted radiance; the surface model's parameters as docs/SCENE_FORMAT.md says. Every imported vertex is checked (finite, bounded) and zero-area triangles are
 // dropped and counted in Scene::skippedDegenerate. Errors are InputError naming the file.
 #pragma once
 

@@ -6,6 +6,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/error.h"
 
 namespace vdb_bake {
@@ -18,8 +19,11 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
         Light l;
         l.triangle = uint32_t(t);
         l.area = float(0.5 * glm::length(scene.geometricNormal(t)));
-        // Lambertian emitter: exitant power = pi * L * A.
-        l.power = glm::vec3(kPi * glm::dvec3(m.emission) * double(l.area) * m2PerUnit2);
+        // Lambertian emitter: exitant power = pi * L * A (with an emission map, L is the mean
+        // over the triangle: meanTriangleEmission, texture.h).
+        const glm::vec3 L = m.hasEmissionMap() ? meanTriangleEmission(scene, uint32_t(t)) : m.emission;
+        l.power = glm::vec3(kPi * glm::dvec3(L) * double(l.area) * m2PerUnit2);
+        if (m.hasEmissionMap() && !(l.power.x + l.power.y + l.power.z > 0.f)) continue;  // black there
         mLights.push_back(l);
     }
     mAreaLights = mLights.size();
@@ -68,6 +72,13 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
         mCdf.push_back(sum);
         mTotalPower += glm::dvec3(l.power);
     }
+    // An emission map's texels may brighten a light past its factor (a float image): the total
+    // is checked again here with the maps (validateScene checks the factors).
+    for (int k = 0; k < 3; ++k)
+        if (!(mTotalPower[k] <= kMaxTotalPower))
+            throw InputError(scene.sourcePath + ": the lights emit " + std::to_string(mTotalPower[k]) +
+                             " W in total with their emission textures, more than 1e+30 W (lower the "
+                             "emission or the scene's scale)");
     if (mLights.empty() || !(sum > 0.0))
         throw InputError(scene.sourcePath +
                          ": scene has no lights (no emissive material and no point, spot, "
@@ -161,6 +172,13 @@ LightSet::Emission LightSet::emit(Rng& rng) const {
     const glm::vec3 p = b.x * mScene.positions[tri[0]] + b.y * mScene.positions[tri[1]] +
                         b.z * mScene.positions[tri[2]];
     const glm::vec3 n = glm::vec3(glm::normalize(mScene.geometricNormal(l.triangle)));
+    if (mScene.materials[mScene.triangleMaterial[l.triangle]].hasEmissionMap()) {
+        // The photon carries the emission at its own point: pi L(x) A / P(light), whose mean
+        // over the triangle is the light's power / P(light) (however the mean was estimated).
+        const double m2 = mScene.metersPerUnit * mScene.metersPerUnit;
+        const glm::vec3 L = texturedEmission(mScene, l.triangle, b.y, b.z);
+        e.power = glm::vec3(kPi * glm::dvec3(L) * double(l.area) * m2 / mProbability[i]);
+    }
     e.origin = p + mEpsilon * n;
     e.direction = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
     return e;

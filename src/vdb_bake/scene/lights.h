@@ -2,7 +2,9 @@
 // spot lights, directional (sun) lights and a constant environment (sky).
 //
 // Scene stage. Sampling lights by power drives photon emission; the renderer's next-event
-// estimation samples them too. Powers are in W: area light pi * Le * area (area in m^2); spot
+// estimation samples them too. Powers are in W: area light pi * Le * area (area in m^2; with an
+// emission map Le is the triangle's mean, meanTriangleEmission in texture.h, and each photon
+// carries the emission at its own point; a triangle the map leaves black is no light); spot
 // I * spotSolidAngle (scene.h); the directional and environment lights send their photons from
 // a disc of the scene's bounding-sphere radius R (boundingSphere, scene.h) facing the scene, so
 // their power is what crosses that sphere: a sun E_perp * pi R^2, a sky of radiance L

@@ -86,6 +86,13 @@ uint64_t Scene::contentHash() const {
                 if (!m.isTextured() && t < triangleUV.size()) f.pod(triangleUV[t]);
             }
         }
+        // Materials without an emission map hash as before it was read.
+        if (m.hasEmissionMap()) {
+            f.pod(m.emissionTexture.contentHash);
+            f.pod(m.emissionTexture.wrapS);
+            f.pod(m.emissionTexture.wrapT);
+            if (t < triangleUV.size()) f.pod(triangleUV[t]);
+        }
     }
     f.pod(pointLights.size());
     for (const auto& l : pointLights) {

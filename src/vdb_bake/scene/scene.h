@@ -68,6 +68,11 @@ struct Material {
     /// (Scene::triangleUV). Read only when !isLambert(): a Lambert material's metallic factor is
     /// 0, so B x 0 cannot give it a metal lobe, and its roughness does not matter.
     TextureRef metallicRoughnessTexture;
+    /// Optional emission texture (glTF's emissiveTexture, MTL map_Ke; sRGB-encoded for integer
+    /// images, as a base colour): at a point the emitted radiance is emission x texel. It shares
+    /// the base colour's UVs. Read only when isEmissive() (a zero factor emits nothing whatever
+    /// the image).
+    TextureRef emissionTexture;
     float metallic = 0.0f;      ///< [0, 1]: weight of the metal lobe (glTF metallicFactor)
     /// Perceptual roughness in [0, 1] of the specular, metal lobes; GGX alpha = roughness^2.
     float roughness = 0.5f;
@@ -82,16 +87,19 @@ struct Material {
     bool isTextured() const { return !albedoTexture.empty(); }
     /// True when the metallic and roughness vary over the surface (see metallicRoughnessTexture).
     bool hasMetallicRoughnessMap() const { return !metallicRoughnessTexture.empty() && !isLambert(); }
-    /// True when a lookup needs the triangles' UVs (either texture is read).
-    bool readsUVs() const { return isTextured() || hasMetallicRoughnessMap(); }
     bool isEmissive() const { return emission.x > 0.f || emission.y > 0.f || emission.z > 0.f; }
+    /// True when the emission varies over the surface (see emissionTexture).
+    bool hasEmissionMap() const { return !emissionTexture.empty() && isEmissive(); }
+    /// True when a lookup needs the triangles' UVs (some texture is read).
+    bool readsUVs() const { return isTextured() || hasMetallicRoughnessMap() || hasEmissionMap(); }
     /// True when the material scatters as a pure Lambert surface (no specular, metal or glass
     /// lobe): roughness and ior do not matter then.
     bool isLambert() const { return metallic == 0.f && specular == 0.f && transmission == 0.f; }
     bool operator==(const Material& o) const {
         return name == o.name && albedo == o.albedo && emission == o.emission &&
                albedoTexture == o.albedoTexture &&
-               metallicRoughnessTexture == o.metallicRoughnessTexture && metallic == o.metallic &&
+               metallicRoughnessTexture == o.metallicRoughnessTexture &&
+               emissionTexture == o.emissionTexture && metallic == o.metallic &&
                roughness == o.roughness && specular == o.specular && ior == o.ior &&
                transmission == o.transmission;
     }

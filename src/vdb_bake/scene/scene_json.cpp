@@ -89,7 +89,8 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
 }
 
 void applyOverride(const Ctx& c, const json& j, const std::string& where, Material& m) {
-    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture", "metallic_roughness_texture", "metallic",
+    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture", "metallic_roughness_texture",
+                           "emission_texture", "metallic",
                            "roughness", "specular", "ior", "transmission"});
     // The BSDF's parameters, each in its range (kMaterialParameters, scene/scene.h).
     for (const MaterialParameter& p : kMaterialParameters) {
@@ -118,6 +119,8 @@ void applyOverride(const Ctx& c, const json& j, const std::string& where, Materi
     texture("albedo_texture", m.albedoTexture);
     // glTF's convention (scene/scene.h): roughness x G, metallic x B, linear data.
     texture("metallic_roughness_texture", m.metallicRoughnessTexture);
+    // Emitted radiance = emission x texel (sRGB-decoded for integer images).
+    texture("emission_texture", m.emissionTexture);
     if (j.contains("albedo")) {
         glm::dvec3 a = c.colour(j["albedo"], where + ".albedo");
         for (int k = 0; k < 3; ++k)

@@ -65,21 +65,36 @@ std::string oiioError(const std::string& e) {
 }
 
 const TextureRef& slotRef(const Material& m, TextureSlot slot) {
-    return slot == TextureSlot::BaseColour ? m.albedoTexture : m.metallicRoughnessTexture;
+    switch (slot) {
+        case TextureSlot::BaseColour: return m.albedoTexture;
+        case TextureSlot::MetallicRoughness: return m.metallicRoughnessTexture;
+        case TextureSlot::Emission: break;
+    }
+    return m.emissionTexture;
 }
 
 // Whether material @p m reads its texture of @p slot (a Lambert material's metallic-roughness map
 // cannot change how it scatters: Material::metallicRoughnessTexture).
 bool readsSlot(const Material& m, TextureSlot slot) {
-    return slot == TextureSlot::BaseColour ? m.isTextured() : m.hasMetallicRoughnessMap();
+    switch (slot) {
+        case TextureSlot::BaseColour: return m.isTextured();
+        case TextureSlot::MetallicRoughness: return m.hasMetallicRoughnessMap();
+        case TextureSlot::Emission: break;
+    }
+    return m.hasEmissionMap();
 }
 
-constexpr TextureSlot kSlots[] = {TextureSlot::BaseColour, TextureSlot::MetallicRoughness};
+// Whether an integer image in @p slot is sRGB-encoded (a colour), else data.
+bool srgbSlot(TextureSlot slot) { return slot != TextureSlot::MetallicRoughness; }
+
+constexpr TextureSlot kSlots[] = {TextureSlot::BaseColour, TextureSlot::MetallicRoughness,
+                                  TextureSlot::Emission};
 
 std::string where(const Material& m, TextureSlot slot) {
-    return slotRef(m, slot).file +
-           (slot == TextureSlot::BaseColour ? ": texture of material '" : ": metallicRoughnessTexture of material '") +
-           m.name + "': ";
+    const char* what = slot == TextureSlot::BaseColour          ? ": texture of material '"
+                       : slot == TextureSlot::MetallicRoughness ? ": metallicRoughnessTexture of material '"
+                                                                : ": emission texture of material '";
+    return slotRef(m, slot).file + what + m.name + "': ";
 }
 
 // The channel type an image is kept in: its own for the types OIIO's ImageCache keeps natively
@@ -268,7 +283,7 @@ struct SceneTextures::Impl {
     };
     // One file is decoded once, whichever slots read it: the sRGB decode is the lookup's, by slot.
     struct PerMaterial {
-        Slot slots[2];  // by TextureSlot
+        Slot slots[3];  // by TextureSlot
     };
     std::vector<Entry> entries;
     std::vector<PerMaterial> materials;
@@ -404,6 +419,18 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
                     throw InputError(msg.str());
                 }
         }
+        if (m.hasEmissionMap()) {
+            // Emitted radiance is the factor times the texel: within a material's emission range.
+            const Impl::Entry& e = im.entries[size_t(im.materials[mi].slots[int(TextureSlot::Emission)].entry)];
+            for (int k = 0; k < 3; ++k)
+                if (!(double(m.emission[k]) * double(e.max[k]) <= kMaxEmission)) {
+                    std::ostringstream msg;
+                    msg << where(m, TextureSlot::Emission) << "largest texel " << e.max[k] << " (channel "
+                        << "RGB"[k] << ") times the material's emission " << m.emission[k] << " is above "
+                        << kMaxEmission << " W/(sr m^2) (scale the image, or lower the emission factor)";
+                    throw InputError(msg.str());
+                }
+        }
     }
 }
 
@@ -429,7 +456,7 @@ glm::vec3 SceneTextures::lookup(uint32_t material, TextureSlot slot, float s, fl
     for (int k = 0; k < e.channels; ++k) rgb[k] = channelValue(p + size_t(k) * e.channelBytes, e.type);
     if (e.channels == 1) rgb[1] = rgb[2] = rgb[0];
     // A metallic-roughness map is data: glTF stores it linear in any image type.
-    if (e.srgb && slot == TextureSlot::BaseColour)
+    if (e.srgb && srgbSlot(slot))
         for (float& c : rgb) c = srgbToLinear(c);
     return {rgb[0], rgb[1], rgb[2]};
 }
@@ -438,6 +465,13 @@ glm::vec3 SceneTextures::mean(uint32_t material) const {
     const Impl::Slot& pm = mImpl->materials[material].slots[int(TextureSlot::BaseColour)];
     VDB_BAKE_CHECK(pm.entry >= 0, "texture mean of an untextured material");
     return mImpl->entries[size_t(pm.entry)].mean;
+}
+
+glm::ivec2 SceneTextures::size(uint32_t material, TextureSlot slot) const {
+    const Impl::Slot& pm = mImpl->materials[material].slots[int(slot)];
+    VDB_BAKE_CHECK(pm.entry >= 0, "texture size of a material without that texture");
+    const Impl::Entry& e = mImpl->entries[size_t(pm.entry)];
+    return {e.width, e.height};
 }
 
 size_t SceneTextures::decodedBytes() const {
@@ -459,8 +493,9 @@ void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding) {
         const Material& m = scene.materials[scene.triangleMaterial[t]];
         if (!m.readsUVs()) continue;
         if (t >= scene.triangleUV.size() || std::isnan(scene.triangleUV[t][0].x))
-            throw InputError((m.isTextured() ? m.albedoTexture.file + ": texture"
-                                             : m.metallicRoughnessTexture.file + ": metallicRoughnessTexture") +
+            throw InputError((m.isTextured()                ? m.albedoTexture.file + ": texture"
+                              : m.hasMetallicRoughnessMap() ? m.metallicRoughnessTexture.file + ": metallicRoughnessTexture"
+                                                            : m.emissionTexture.file + ": emission texture") +
                              " of material '" + m.name + "' is on a mesh without texture coordinates (UVs)" +
                              (scene.sourcePath.empty() ? "" : " in " + scene.sourcePath));
     }
@@ -494,6 +529,39 @@ glm::vec2 texturedMetallicRoughness(const Scene& scene, uint32_t tri, float u, f
     const glm::vec3 texel = scene.textures->lookup(mi, TextureSlot::MetallicRoughness, st.x, st.y);
     const Material& m = scene.materials[mi];
     return {m.metallic * texel.z, m.roughness * texel.y};
+}
+
+glm::vec3 texturedEmission(const Scene& scene, uint32_t tri, float u, float v) {
+    const uint32_t mi = scene.triangleMaterial[tri];
+    const glm::vec2 st = textureST(scene, tri, u, v);
+    return scene.materials[mi].emission * scene.textures->lookup(mi, TextureSlot::Emission, st.x, st.y);
+}
+
+glm::vec3 meanTriangleEmission(const Scene& scene, uint32_t tri) {
+    const Material& m = scene.materials[scene.triangleMaterial[tri]];
+    if (!m.hasEmissionMap()) return m.emission;
+    VDB_BAKE_CHECK(scene.textures && tri < scene.triangleUV.size(), "textured scene without openSceneTextures");
+    // The triangle's size in texels picks the point count: about four points per texel it
+    // covers, at least 16 and at most 4096 (k x k cells, each split into two triangles).
+    const std::array<glm::vec2, 3>& uv = scene.triangleUV[tri];
+    const glm::vec2 e1 = uv[1] - uv[0], e2 = uv[2] - uv[0];
+    const glm::ivec2 size = scene.textures->size(scene.triangleMaterial[tri], TextureSlot::Emission);
+    const double texels = 0.5 * std::abs(double(e1.x) * e2.y - double(e1.y) * e2.x) * size.x * size.y;
+    const int k = int(std::clamp(std::ceil(2.0 * std::sqrt(std::max(texels, 0.0))), 4.0, 64.0));
+    // The centroids of the k^2 cells of the triangle's regular subdivision (k^2 equal triangles):
+    // (i + 1/3, j + 1/3) / k for i + j < k, (i + 2/3, j + 2/3) / k for i + j < k - 1.
+    glm::dvec3 sum(0.0);
+    int n = 0;
+    for (int i = 0; i < k; ++i)
+        for (int j = 0; i + j < k; ++j)
+            for (int up = 0; up < 2; ++up) {
+                if (up && i + j >= k - 1) continue;
+                const double third = up ? 2.0 / 3.0 : 1.0 / 3.0;
+                const float a = float((i + third) / k), b = float((j + third) / k);
+                sum += glm::dvec3(texturedEmission(scene, tri, a, b));
+                ++n;
+            }
+    return glm::vec3(sum / double(n));
 }
 
 glm::vec3 meanAlbedo(const Scene& scene, uint32_t material) {

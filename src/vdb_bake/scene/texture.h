@@ -1,13 +1,14 @@
-// Material textures: the albedo at a surface point of a textured material (base colour) and its
-// metallic and roughness (glTF's metallicRoughnessTexture), the images read through OpenImageIO
-// (util/image_codec.h).
+// Material textures: the albedo at a surface point of a textured material (base colour), its
+// metallic and roughness (glTF's metallicRoughnessTexture) and its emitted radiance (glTF's
+// emissiveTexture, MTL map_Ke), the images read through OpenImageIO (util/image_codec.h).
 //
 // Part of the scene stage; used where the albedo of a hit is needed (photon bounces, the
 // renderer's primary and gather hits, path bounces, the display grids' albedo). The cache stays
 // irradiance, so a texture sharpens the image without a finer cache.
 //
 // Colour: integer images (8/16-bit PNG, JPEG, TIFF) are sRGB-encoded (glTF says so for
-// baseColorTexture; it is the convention for MTL map_Kd too) and decoded with the sRGB formula;
+// baseColorTexture and emissiveTexture; it is the convention for MTL map_Kd too) and decoded with
+// the sRGB formula;
 // floating-point images (EXR, HDR, float TIFF) are linear. Lookups take the closest texel (no
 // filtering in the encoded space; the renderer's samples per pixel filter in linear space), so
 // a lookup is a pure function of (material, uv): identical at any thread count. The channels
@@ -29,7 +30,8 @@
 // factor times the largest texel must not exceed 1 in any channel (the rule for a material's
 // albedo, import.h validateMaterial); otherwise the load fails naming the file, the texel and its
 // value. Likewise a metallic-roughness map's G x roughness and B x metallic must be in [0, 1]
-// (the message names the largest texel). An integer image's texels are in [0, 1] by construction.
+// (the message names the largest texel), and an emission map's largest texel x the emission factor
+// must not exceed kMaxEmission. An integer image's texels are in [0, 1] by construction.
 //
 // A Lambert material's metallic-roughness map is not decoded: its metallic factor is 0, so the
 // map cannot give it a metal lobe, and its roughness does not matter (Material::isLambert).
@@ -46,6 +48,7 @@
 #include <vector>
 
 #include <glm/vec2.hpp>
+#include <glm/ext/vector_int2.hpp>
 #include <glm/vec3.hpp>
 
 #include "vdb_bake/scene/scene.h"
@@ -63,6 +66,7 @@ float srgbToLinear(float c);
 enum class TextureSlot : uint8_t {
     BaseColour,         ///< Material::albedoTexture: sRGB for integer images
     MetallicRoughness,  ///< Material::metallicRoughnessTexture: linear data
+    Emission,           ///< Material::emissionTexture: sRGB for integer images
 };
 
 /// What an image's header says, read before any pixel is decoded (readTextureHeaders).
@@ -107,6 +111,8 @@ public:
     /// Texel of material @p material's texture @p slot at (s, t), as lookup(material, s, t): the
     /// base colour linear RGB, a metallic-roughness map's values as stored (not sRGB-decoded).
     glm::vec3 lookup(uint32_t material, TextureSlot slot, float s, float t) const;
+    /// Width and height of material @p material's texture @p slot, texels.
+    glm::ivec2 size(uint32_t material, TextureSlot slot) const;
     /// Mean of the texture's linear texels (every pixel weighs the same).
     glm::vec3 mean(uint32_t material) const;
     /// Bytes the decoded textures are kept in (TextureHeader::keptBytes of each image once).
@@ -146,6 +152,27 @@ inline glm::vec2 surfaceMetallicRoughness(const Scene& scene, uint32_t tri, floa
     if (!m.hasMetallicRoughnessMap()) return {m.metallic, m.roughness};
     return texturedMetallicRoughness(scene, tri, u, v);
 }
+
+/// Emitted radiance of a triangle whose material has an emission map (Material::hasEmissionMap)
+/// at Embree's barycentric (u, v): Material::emission x the texel (sRGB-decoded for integer images).
+glm::vec3 texturedEmission(const Scene& scene, uint32_t tri, float u, float v);
+
+/// Emitted radiance of triangle @p tri (front face) at barycentric (u, v). Materials without an
+/// emission map return Material::emission itself (no texture code on their path).
+inline glm::vec3 surfaceEmission(const Scene& scene, uint32_t tri, float u, float v) {
+    const Material& m = scene.materials[scene.triangleMaterial[tri]];
+    if (!m.hasEmissionMap()) return m.emission;
+    return texturedEmission(scene, tri, u, v);
+}
+
+/// Mean emitted radiance over triangle @p tri: Material::emission without an emission map; with
+/// one, the mean of texturedEmission at the centroids of the cells of a regular subdivision of
+/// the triangle (about four per texel the triangle covers, 16 to 4096 of them; deterministic).
+/// An area light's power is pi x this x its area (LightSet): it decides how often the light is
+/// chosen, while each photon and light sample carries the emission at its own point, so the
+/// estimate's error changes noise, not the mean. A triangle whose points all read black is no
+/// light (a texel smaller than a cell may be missed: it is still seen, but casts no light).
+glm::vec3 meanTriangleEmission(const Scene& scene, uint32_t tri);
 
 /// Mean albedo of material @p material: Material::albedo, times the texture's mean when
 /// textured (the display grids' albedo).
