@@ -514,6 +514,7 @@ public:
         }
         throw UsageError(mWhat + ": needs " + list);
     }
+    const std::string& what() const { return mWhat; }
     void finish() const {
         for (auto item : mDict) {
             const std::string k = keyText(item.first);
@@ -624,6 +625,15 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         static constexpr ValueRange kConeAngle{0, 0.5 * kPi, "in [0, pi/2] radians"};
         if (k.has("inner_angle")) l.innerAngle = k.number("inner_angle", kConeAngle);
         if (k.has("outer_angle")) l.outerAngle = k.number("outer_angle", kConeAngle);
+        // Blender's spot blend: Blender's (Cycles') smoothstep edge instead of glTF's curve.
+        if (k.has("blend")) {
+            static constexpr ValueRange kBlend{0, 1, "in [0, 1] (Blender's spot blend)"};
+            if (k.has("inner_angle"))
+                throw UsageError(k.what() + ": give inner_angle (glTF's edge) or blend (Blender's), not both");
+            l.curve = SpotCurve::Blender;
+            l.blend = k.number("blend", kBlend);
+            l.innerAngle = float((1.0 - double(l.blend)) * double(l.outerAngle));  // as a JSON scene
+        }
         k.require({"position", "direction", "intensity"});
         k.finish();
         a.spotLights.push_back(l);
@@ -914,8 +924,9 @@ PYBIND11_MODULE(vdb_bake, m) {
             "uint32 vertex indices, counter-clockwise = front; material_indices (T,) uint32 "
             "(None: all material 0); materials: dicts {name, albedo (0..1 per channel), emission "
             "(W/(sr m^2)), metallic, roughness, specular, transmission (each 0..1), ior (1..1e6)} "
-            "(bake and render scatter by the albedo alone so far: issue #29); point_lights: {name, position, power (W)}; spot_lights: {name, "
-            "position, direction, intensity (W/sr), inner_angle, outer_angle (radians)}; "
+            "(docs/SCENE_FORMAT.md, Materials); point_lights: {name, position, power (W)}; spot_lights: {name, "
+            "position, direction, intensity (W/sr), inner_angle, outer_angle (radians), or blend (0..1, "
+            "Blender's spot blend and edge) instead of inner_angle}; "
             "directional_lights: {name, direction (of travel), irradiance (W/m^2)}; environment: "
             "radiance (W/(sr m^2)) or None; cameras: {name, eye, target, up, fov (degrees along "
             "the shorter image axis)}. Zero-area triangles are dropped (skipped_degenerate). "

@@ -2,6 +2,7 @@
 // baked cache (photons) and in the renderer's light sampling (path and gather modes, whose
 // estimate on a lone plane is exactly albedo / pi * E, as every bounce ray leaves the scene).
 // Statistical checks use fixed seeds and state their tolerance and photon or sample counts.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -187,6 +188,50 @@ TEST(LightPhysics, SpotConeEdgeOnAPlane) {
             EXPECT_NEAR(e.x, expected, 0.06 * expected) << rho;
         }
     }
+}
+
+// Blender's spot edge (Cycles' spot_light_attenuation, written out here from Cycles' formula,
+// not from vdb_bake's): smoothstep((cos - cos outer) / ((1 - cos outer) x blend)).
+double blenderSpotIrradiance(double I, double h, double rho, double outer, double blend) {
+    const double d2 = h * h + rho * rho, c = h / std::sqrt(d2);
+    const double t = std::clamp((c - std::cos(outer)) / ((1 - std::cos(outer)) * blend), 0.0, 1.0);
+    return I * t * t * (3 - 2 * t) * c / d2;
+}
+
+TEST(LightPhysics, BlenderSpotEdgeOnAPlane) {
+    // As SpotConeEdgeOnAPlane with Blender's curve, blend 0.3 (the smoothstep band from 35
+    // degrees in to ~29.3): path mode, each pixel albedo / pi times its mean irradiance, 1 % of
+    // the peak; nothing beyond the outer cone.
+    const double I = 10, h = 1, outer = 35 * kPi / 180, blend = 0.3;
+    Scene s = plane(2.f, 0.5f);
+    SpotLight spot{"spot", glm::vec3(0, 0, float(h)), glm::vec3(0, 0, -1), glm::vec3(float(I)), 0.f, float(outer)};
+    spot.curve = SpotCurve::Blender;
+    spot.blend = float(blend);
+    s.spotLights.push_back(spot);
+    const Camera cam = downCamera(3.f, 40.f);
+    const int size = 48;
+    const Image img = render(s, nullptr, cam, RenderMode::Path, size, 64);
+    const PinholeCamera pc(cam, size, size);
+    const double peak = I / (h * h);
+    const double bandStart = std::acos(std::cos(outer) + (1 - std::cos(outer)) * blend);
+    int flat = 0, band = 0;
+    for (int py = 0; py < size; ++py)
+        for (int px = 0; px < size; ++px) {
+            const double E = pixelMean(pc, cam.eye, px, py, [&](double x, double y) {
+                return blenderSpotIrradiance(I, h, std::hypot(x, y), outer, blend);
+            });
+            const glm::vec3 d = pc.direction(px + 0.5f, py + 0.5f);
+            const double angle = std::atan(std::hypot(3.0 * d.x / -d.z, 3.0 * d.y / -d.z) / h);
+            flat += angle < bandStart - 0.01;
+            band += angle > bandStart + 0.01 && angle < outer - 0.01;
+            const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
+            ASSERT_NEAR(v, 0.5 / kPi * E, 0.01 * 0.5 / kPi * peak) << px << " " << py << " angle " << angle;
+            if (angle > outer + 0.02) {
+                ASSERT_EQ(v, 0.f) << px << " " << py;
+            }
+        }
+    EXPECT_GT(flat, 50);
+    EXPECT_GT(band, 20);
 }
 
 // View factor from a differential area to a parallel rectangle a x b at height c with one

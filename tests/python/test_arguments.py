@@ -387,3 +387,16 @@ def test_a_numpy_bool_or_array_is_no_whole_number(cornell_scene, cornell_bake):
     with pytest.raises(vdb_bake.UsageError, match=r"^meters_per_unit: must be a number, got bool_?$"):
         vdb_bake.Scene.from_arrays(V, T, point_lights=LIGHT, meters_per_unit=np.bool_(True))
     assert vdb_bake.bake(cornell_scene, photons=np.int64(1000), resolution=8).info["photons"] == 1000
+
+
+def test_a_spot_blend_gives_blenders_edge():
+    spot = {"position": (0, 0, 1), "direction": (0, 0, -1), "intensity": 1, "outer_angle": 0.6}
+    gltf_edge = vdb_bake.Scene.from_arrays(V, T, spot_lights=[spot])
+    blender_edge = vdb_bake.Scene.from_arrays(V, T, spot_lights=[dict(spot, blend=0.3)])
+    assert blender_edge.content_hash != gltf_edge.content_hash
+    with pytest.raises(vdb_bake.UsageError,
+                       match=r"^spot_lights\[0\]\.blend: must be in \[0, 1\] \(Blender's spot blend\), got 1.5$"):
+        vdb_bake.Scene.from_arrays(V, T, spot_lights=[dict(spot, blend=1.5)])
+    with pytest.raises(vdb_bake.UsageError,
+                       match=r"^spot_lights\[0\]: give inner_angle \(glTF's edge\) or blend \(Blender's\), not both$"):
+        vdb_bake.Scene.from_arrays(V, T, spot_lights=[dict(spot, blend=0.3, inner_angle=0.1)])

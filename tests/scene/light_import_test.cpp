@@ -333,6 +333,81 @@ TEST(LightImport, SpotPhotonsFollowTheFalloff) {
     EXPECT_NEAR(tSum / rampCount, 0.75, 0.004);
 }
 
+TEST(LightImport, BlenderSpotPhotonsFollowTheSmoothstep) {
+    // Blender's curve (Cycles' spot_light_attenuation): falloff smoothstep((mu - co) / w), w =
+    // (1 - co) x blend. The flat part [co + w, 1] has weight 1 - co - w, the band w / 2 (the
+    // smoothstep's mean is 1/2); within the band t = (mu - co) / w has density 2 (3t^2 - 2t^3),
+    // mean 2 (3/4 - 2/5) = 0.7, sigma 0.208. 200000 photons: 1 sigma of the share ~0.0011, of
+    // the band's mean t ~0.001 (>= 40000 in the band).
+    Scene s = test::makeScene({{glm::vec3(0, 0, 0), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0)}});
+    SpotLight spot{"", glm::vec3(0, 0, 1), glm::vec3(0, 0.6f, -0.8f), glm::vec3(1), 0.f, 0.6f};
+    spot.curve = SpotCurve::Blender;
+    spot.blend = 0.7f;
+    s.spotLights.push_back(spot);
+    const LightSet lights(s);
+    const double co = std::cos(0.6f), w = (1 - co) * 0.7f;
+    const double shareFlat = (1 - co - w) / ((1 - co - w) + w / 2);
+    // Its power: I x 2 pi [(1 - co - w) + w / 2].
+    EXPECT_NEAR(lights.totalPower().x, 2 * kPi * ((1 - co - w) + w / 2), 1e-6);
+    Rng rng(3, 0);
+    const int n = 200000;
+    int flat = 0, band = 0, beyond = 0;
+    double tSum = 0;
+    for (int i = 0; i < n; ++i) {
+        const LightSet::Emission e = lights.emit(rng);
+        const double mu = glm::dot(glm::dvec3(e.direction), glm::dvec3(0, 0.6, -0.8));
+        if (mu >= co + w) ++flat;
+        else if (mu >= co - 1e-6) {
+            ++band;
+            tSum += (mu - co) / w;
+        } else ++beyond;
+    }
+    EXPECT_EQ(beyond, 0);
+    EXPECT_GT(band, 40000);
+    EXPECT_NEAR(double(flat) / n, shareFlat, 0.005);
+    EXPECT_NEAR(tSum / band, 0.7, 0.004);
+}
+
+// A glTF written by Blender's exporter (asset.generator "Khronos glTF Blender I/O ...") gets
+// Blender's spot curve back, blend = 1 - inner / outer; any other keeps glTF's.
+TEST(LightImport, BlenderExportedSpotsGetBlendersCurve) {
+    test::TempDir dir;
+    const std::string lights = R"({"type": "spot", "intensity": 683,
+        "spot": {"innerConeAngle": 0.42, "outerConeAngle": 0.6}})";
+    const std::string nodes = R"(, {"name": "S", "extensions": {"KHR_lights_punctual": {"light": 0}}})";
+    std::string text = gltf(nodes, ", 1", lights, "");
+    const Scene other = loadScene(dir.write("other.gltf", text));
+    ASSERT_EQ(other.spotLights.size(), 1u);
+    EXPECT_EQ(other.spotLights[0].curve, SpotCurve::Gltf);
+    const std::string asset = R"("asset": {"version": "2.0"})";
+    text.replace(text.find(asset), asset.size(),
+                 R"("asset": {"version": "2.0", "generator": "Khronos glTF Blender I/O v4.5.48"})");
+    const Scene blender = loadScene(dir.write("blender.gltf", text));
+    ASSERT_EQ(blender.spotLights.size(), 1u);
+    EXPECT_EQ(blender.spotLights[0].curve, SpotCurve::Blender);
+    EXPECT_NEAR(blender.spotLights[0].blend, 0.3f, 1e-6f);
+    EXPECT_FLOAT_EQ(blender.spotLights[0].outerAngle, 0.6f);
+    EXPECT_NE(blender.contentHash(), other.contentHash());
+}
+
+TEST(LightImport, JsonSpotBlend) {
+    test::TempDir dir;
+    dir.write("t.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const auto scene = [&](const std::string& spot) {
+        return dir.write("s.json", R"({"meshes": [{"file": "t.obj"}], "spot_lights": [{"position": [0, 0, 2],
+            "direction": [0, 0, -1], "intensity": 1, "outer_angle_deg": 40)" + spot + "}]}");
+    };
+    const Scene s = loadScene(scene(R"(, "blend": 0.25)"));
+    EXPECT_EQ(s.spotLights[0].curve, SpotCurve::Blender);
+    EXPECT_FLOAT_EQ(s.spotLights[0].blend, 0.25f);
+    EXPECT_NEAR(s.spotLights[0].innerAngle, 0.75 * 40 * kPi / 180, 1e-6);
+    const std::string p = dir.path("s.json");
+    EXPECT_EQ(loadError(scene(R"(, "blend": 1.5)")), p + ": spot_lights[0].blend: must be in [0, 1] (Blender's spot blend)");
+    EXPECT_EQ(loadError(scene(R"(, "blend": 0.2, "inner_angle_deg": 10)")),
+              p + ": spot_lights[0].blend: give inner_angle_deg (glTF's edge) or blend (Blender's), not both");
+    EXPECT_EQ(loadError(scene(R"(, "blend": "soft")")), p + ": spot_lights[0].blend: expected a number");
+}
+
 TEST(LightImport, EnvironmentAndSunPhotonsStartOnADiscOutsideTheBoundingSphere) {
     Scene s = test::makeScene({{glm::vec3(0, 0, 0), glm::vec3(2, 0, 0), glm::vec3(0, 2, 1)}});
     s.environment.radiance = glm::vec3(1.f);

@@ -228,7 +228,7 @@ private:
             const float dist = std::sqrt(d2);
             cosx = glm::dot(n, d) / dist;
             if (cosx <= 0.f) return false;
-            const float f = spotFalloff(-glm::dot(l.direction, d) / dist, l.cosInner, l.cosOuter);
+            const float f = l.spot.falloff(-glm::dot(l.direction, d) / dist);
             if (f <= 0.f) return false;
             contrib = l.intensity * (f * cosx / (d2 * mM2));
         } else if (l.isPoint()) {

@@ -102,6 +102,15 @@ glm::dmat4 localTransform(const Reader& r, const json& node, const std::string& 
     return M;
 }
 
+// True when Blender's glTF exporter wrote the file (asset.generator "Khronos glTF Blender I/O
+// vX.Y.Z"): its spots are Blender's, innerConeAngle = (1 - blend) x outerConeAngle.
+bool writtenByBlender(const json& root) {
+    if (!root.contains("asset") || !root["asset"].is_object()) return false;
+    const json& a = root["asset"];
+    if (!a.contains("generator") || !a["generator"].is_string()) return false;
+    return a["generator"].get<std::string>().rfind("Khronos glTF Blender I/O", 0) == 0;
+}
+
 struct Walker {
     const Reader& r;
     const json& root;
@@ -204,6 +213,11 @@ struct Walker {
             l.innerAngle = float(inner);
             l.outerAngle = std::min(float(outer), float(0.5 * kPi));
             if (l.innerAngle > l.outerAngle) l.innerAngle = l.outerAngle;
+            if (writtenByBlender(root)) {
+                // Blender's curve back: blend = 1 - inner / outer (what Blender's importer does).
+                l.curve = SpotCurve::Blender;
+                l.blend = float(std::clamp(1.0 - inner / outer, 0.0, 1.0));
+            }
             scene.spotLights.push_back(l);
         } else if (type == "directional") {
             DirectionalLight l;

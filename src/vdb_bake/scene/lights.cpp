@@ -41,9 +41,10 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
         l.position = s.position;
         l.direction = glm::normalize(s.direction);
         l.intensity = s.intensity;
-        l.cosInner = std::cos(s.innerAngle);
-        l.cosOuter = std::cos(s.outerAngle);
-        l.power = glm::vec3(glm::dvec3(s.intensity) * spotSolidAngle(s.innerAngle, s.outerAngle));
+        l.spot = spotProfile(s);
+        l.cosInner = l.spot.cosInner;
+        l.cosOuter = l.spot.cosOuter;
+        l.power = glm::vec3(glm::dvec3(s.intensity) * l.spot.solidAngle());
         if (l.power.x + l.power.y + l.power.z > 0.f) mLights.push_back(l);
     }
     if (!scene.directionalLights.empty() || scene.environment.present()) {
@@ -128,16 +129,9 @@ LightSet::Emission LightSet::emit(Rng& rng) const {
         return e;
     }
     if (l.type == Type::Spot) {
-        // The direction's cosine mu to the axis has density falloff(mu) on [cos outer, 1]: the
-        // part [cos inner, 1] has weight 1 - ci and density 1; [co, ci] has weight (ci - co)/3
-        // and density ((mu - co)/(ci - co))^2, whose CDF is t^3: mu = co + (ci - co) u^(1/3).
-        const double ci = l.cosInner, co = l.cosOuter;
-        const double flat = 1.0 - ci, ramp = (ci - co) / 3.0;
+        // The direction's cosine mu to the axis has density falloff(mu) on [cos outer, 1].
         const double u = rng.uniform(), v = rng.uniform();
-        double mu;
-        if (u * (flat + ramp) < flat) mu = ci + (1.0 - ci) * v;
-        else mu = co + (ci - co) * std::cbrt(v);
-        mu = std::min(1.0, std::max(-1.0, mu));
+        const double mu = l.spot.sampleCosine(u, v);
         const double sinT = std::sqrt(std::max(0.0, 1.0 - mu * mu));
         const double phi = 2.0 * kPi * double(rng.uniform());
         glm::vec3 t, b;

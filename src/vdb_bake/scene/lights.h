@@ -40,6 +40,7 @@ public:
         glm::vec3 direction{0.f};
         glm::vec3 intensity{0.f};    ///< spot: on the axis, W/sr
         float cosInner = 1.f, cosOuter = 1.f;  ///< spot: cosines of the cone half-angles
+        SpotProfile spot;                      ///< spot: the falloff (either curve)
         glm::vec3 irradiance{0.f};   ///< directional: perpendicular to the light, W/m^2
         glm::vec3 radiance{0.f};     ///< environment: W/(sr m^2)
         bool isPoint() const { return type == Type::Point; }

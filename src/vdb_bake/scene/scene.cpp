@@ -110,6 +110,11 @@ uint64_t Scene::contentHash() const {
             f.pod(l.intensity);
             f.pod(l.innerAngle);
             f.pod(l.outerAngle);
+            // glTF-curve spots hash as before Blender's curve existed.
+            if (l.curve == SpotCurve::Blender) {
+                f.pod(l.curve);
+                f.pod(l.blend);
+            }
         }
         f.pod(directionalLights.size());
         for (const auto& l : directionalLights) {
@@ -126,6 +131,61 @@ float spotFalloff(float cosAngle, float cosInner, float cosOuter) {
     if (cosAngle >= cosInner) return 1.f;
     const float t = (cosAngle - cosOuter) / (cosInner - cosOuter);  // cosInner > cosOuter here
     return t * t;
+}
+
+SpotProfile spotProfile(const SpotLight& l) {
+    SpotProfile p;
+    p.curve = l.curve;
+    p.cosOuter = std::cos(l.outerAngle);
+    if (l.curve == SpotCurve::Gltf) {
+        p.cosInner = std::cos(l.innerAngle);
+        p.solid = spotSolidAngle(l.innerAngle, l.outerAngle);
+    } else {
+        // Cycles: spot_smooth = 1 / ((1 - cos_half_spot_angle) x blend).
+        p.band = (1.f - p.cosOuter) * l.blend;
+        p.cosInner = p.cosOuter + p.band;
+        // The smoothstep's mean over its band is 1/2.
+        const double co = p.cosOuter, w = p.band;
+        p.solid = 2.0 * kPi * ((1.0 - co - w) + 0.5 * w);
+    }
+    return p;
+}
+
+float SpotProfile::falloff(float mu) const {
+    if (curve == SpotCurve::Gltf) return spotFalloff(mu, cosInner, cosOuter);
+    if (mu <= cosOuter) return 0.f;
+    const float t = band > 0.f ? (mu - cosOuter) / band : 1.f;
+    if (t >= 1.f) return 1.f;
+    return t * t * (3.f - 2.f * t);
+}
+
+
+double SpotProfile::sampleCosine(double u, double v) const {
+    const double co = cosOuter, ci = cosInner;
+    double mu;
+    if (curve == SpotCurve::Gltf) {
+        // The part [ci, 1] has weight 1 - ci and density 1; [co, ci] has weight (ci - co)/3 and
+        // density ((mu - co)/(ci - co))^2, whose CDF is t^3: mu = co + (ci - co) v^(1/3).
+        const double flat = 1.0 - ci, ramp = (ci - co) / 3.0;
+        if (u * (flat + ramp) < flat) mu = ci + (1.0 - ci) * v;
+        else mu = co + (ci - co) * std::cbrt(v);
+    } else {
+        // [co + w, 1] flat, weight 1 - co - w; the band [co, co + w] weight w/2, density
+        // 3t^2 - 2t^3 in t = (mu - co)/w, whose normalised CDF F(t) = 2t^3 - t^4 is increasing
+        // on [0, 1]: F(t) = v by bisection (deterministic, 48 halvings: below double's step).
+        const double w = double(band), flat = 1.0 - co - w, ramp = 0.5 * w;
+        if (u * (flat + ramp) < flat) {
+            mu = co + w + flat * v;
+        } else {
+            double lo = 0.0, hi = 1.0;
+            for (int i = 0; i < 48; ++i) {
+                const double t = 0.5 * (lo + hi);
+                (2.0 * t * t * t - t * t * t * t < v ? lo : hi) = t;
+            }
+            mu = co + w * 0.5 * (lo + hi);
+        }
+    }
+    return std::min(1.0, std::max(-1.0, mu));
 }
 
 double spotSolidAngle(float innerAngle, float outerAngle) {
@@ -217,7 +277,7 @@ glm::dvec3 totalEmittedPower(const Scene& scene) {
     }
     for (const PointLight& l : scene.pointLights) p += glm::dvec3(l.power);
     for (const SpotLight& l : scene.spotLights)
-        p += glm::dvec3(l.intensity) * spotSolidAngle(l.innerAngle, l.outerAngle);
+        p += glm::dvec3(l.intensity) * spotProfile(l).solidAngle();
     if (!scene.directionalLights.empty() || scene.environment.present()) {
         const double r = boundingSphere(scene).radius * scene.metersPerUnit;  // metres
         for (const DirectionalLight& l : scene.directionalLights)
@@ -285,6 +345,8 @@ void checkSceneLimits(const Scene& scene) {
               l.innerAngle <= l.outerAngle))
             throw InputError(where + "cone angles inner " + num(l.innerAngle) + ", outer " +
                              num(l.outerAngle) + " rad are not 0 <= inner <= outer <= pi/2, outer > 0");
+        if (l.curve == SpotCurve::Blender && !(l.blend >= 0.f && l.blend <= 1.f))
+            throw InputError(where + "blend " + num(l.blend) + " is not in [0, 1]");
     }
     for (size_t i = 0; i < scene.directionalLights.size(); ++i) {
         const DirectionalLight& l = scene.directionalLights[i];

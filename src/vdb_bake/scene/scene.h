@@ -114,13 +114,22 @@ struct PointLight {
 
 /// A spot light: a point light masked by a cone, with the smooth falloff of glTF's
 /// KHR_lights_punctual between the inner and outer cone (spotFalloff below).
+/// The shape of a spot light's edge (SpotProfile::falloff): glTF KHR_lights_punctual's
+/// recommended t^2 between the inner and outer cones, or Blender's (Cycles': a smoothstep over
+/// the band of cosines cos outer .. cos outer + (1 - cos outer) x blend).
+enum class SpotCurve : uint8_t { Gltf, Blender };
+
 struct SpotLight {
     std::string name;                          ///< for messages; may be empty
     glm::vec3 position{0.0f};                  ///< world space
     glm::vec3 direction{0.0f, 0.0f, -1.0f};    ///< unit, world space: the cone's axis
     glm::vec3 intensity{0.0f};                 ///< on the axis, W/sr per channel
-    float innerAngle = 0.0f;                   ///< half-angle of full intensity, radians
+    /// Half-angle of full intensity, radians (SpotCurve::Gltf; with Blender's curve the blend
+    /// says where the edge begins and this is (1 - blend) x outerAngle, for reading only).
+    float innerAngle = 0.0f;
     float outerAngle = 0.7853981634f;          ///< half-angle beyond which it is dark, radians
+    SpotCurve curve = SpotCurve::Gltf;
+    float blend = 0.0f;                        ///< SpotCurve::Blender: Blender's spot blend, [0, 1]
 };
 
 /// A directional (sun) light: parallel light from infinitely far away.
@@ -141,6 +150,26 @@ struct EnvironmentLight {
 /// t = clamp((cosAngle - cos outer) / (cos inner - cos outer), 0, 1), falloff = t^2; a step
 /// at the outer cone when the two cones coincide.
 float spotFalloff(float cosAngle, float cosInner, float cosOuter);
+
+/// A spot light's falloff in the cosine mu of the angle to its axis, either curve (SpotCurve):
+/// falloff(mu), its integral over the sphere (solidAngle) and a cosine drawn with density
+/// proportional to it (sampleCosine: photons leave as the falloff says, all of equal power).
+struct SpotProfile {
+    SpotCurve curve = SpotCurve::Gltf;
+    float cosInner = 1.f, cosOuter = 1.f;  ///< Gltf: the cones' cosines
+    /// Blender: cosOuter and the band's width in mu, (1 - cos outer) x blend (0: a hard edge).
+    float band = 0.f;
+    /// glTF: spotFalloff(mu, cosInner, cosOuter). Blender (Cycles' spot_light_attenuation):
+    /// smoothstep((mu - cos outer) / band), 3 t^2 - 2 t^3 clamped to [0, 1]; a step when band is 0.
+    float falloff(float mu) const;
+    /// Integral of falloff over the sphere, sr: glTF 2 pi [(1 - ci) + (ci - co) / 3], Blender
+    /// 2 pi [(1 - co - band) + band / 2].
+    double solidAngle() const { return solid; }
+    double solid = 0.0;  ///< solidAngle(), computed by spotProfile
+    /// A cosine in [cos outer, 1] with density proportional to falloff, from two uniform numbers.
+    double sampleCosine(double u, double v) const;
+};
+SpotProfile spotProfile(const SpotLight& l);
 
 /// Which image axis Camera::fovDegrees spans.
 enum class FovAxis {
@@ -251,7 +280,8 @@ struct BoundingSphere {
 BoundingSphere boundingSphere(const Scene& scene);
 
 /// Power a spot light of unit intensity emits, W per W/sr: the solid-angle integral of its
-/// falloff, 2 pi [(1 - cos inner) + (cos inner - cos outer) / 3].
+/// falloff, 2 pi [(1 - cos inner) + (cos inner - cos outer) / 3] (glTF's curve;
+/// spotProfile(l).solidAngle() for either).
 double spotSolidAngle(float innerAngle, float outerAngle);
 
 /// Total emitted power per channel, W: emissive triangles (pi * emission * area, front faces),

@@ -229,7 +229,7 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             const std::string where = "spot_lights[" + std::to_string(i) + "]";
             const json& j = lights[i];
             c.allowOnly(j, where, {"name", "position", "direction", "intensity", "inner_angle_deg",
-                                   "outer_angle_deg"});
+                                   "outer_angle_deg", "blend"});
             if (!j.contains("position") || !j.contains("direction") || !j.contains("intensity"))
                 c.fail(where, "needs 'position', 'direction' and 'intensity'");
             SpotLight l;
@@ -247,6 +247,16 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             l.innerAngle = float(glm::radians(inner));
             l.outerAngle = float(glm::radians(outer));
             if (l.innerAngle > l.outerAngle) l.innerAngle = l.outerAngle;  // float rounding only
+            // Blender's spot blend: Blender's (Cycles') smoothstep edge instead of glTF's curve.
+            if (j.contains("blend")) {
+                if (j.contains("inner_angle_deg"))
+                    c.fail(where + ".blend", "give inner_angle_deg (glTF's edge) or blend (Blender's), not both");
+                const double b = c.number(j["blend"], where + ".blend");
+                if (!(b >= 0.0 && b <= 1.0)) c.fail(where + ".blend", "must be in [0, 1] (Blender's spot blend)");
+                l.curve = SpotCurve::Blender;
+                l.blend = float(b);
+                l.innerAngle = float((1.0 - double(l.blend)) * double(l.outerAngle));
+            }
             scene.spotLights.push_back(l);
         }
     }
