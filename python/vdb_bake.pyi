@@ -54,13 +54,16 @@ class Scene:
         cameras: Sequence[Dict[str, Any]] = (),
         meters_per_unit: float = 1.0,
         name: str = "<arrays>",
+        area_lights: Sequence[Dict[str, Any]] = (),
     ) -> "Scene":
         """A scene from arrays (copied). vertices (V, 3) float32, world units; triangles (T, 3)
         uint32, counter-clockwise = front; material_indices (T,) uint32 (None: material 0).
         materials: {name, albedo [0, 1] per channel, emission W/(sr m^2), metallic, roughness,
-        specular, transmission [0, 1], ior [1, 1e6]}; point_lights: {name, position, power W}; spot_lights: {name, position, direction, intensity W/sr,
-        inner_angle, outer_angle radians}; directional_lights: {name, direction of travel,
-        irradiance W/m^2}; environment: radiance W/(sr m^2); cameras: {name, eye, target, up,
+        specular, transmission [0, 1], ior [1, 1e6]}; point_lights: {name, position, power W, radius world units, soft_falloff}; spot_lights:
+        {name, position, direction, intensity W/sr, inner_angle, outer_angle radians or blend,
+        radius, soft_falloff}; directional_lights: {name, direction of travel, irradiance W/m^2,
+        angle radians}; area_lights: {name, position, direction, x_axis, shape, size, size_y,
+        power W}; environment: radiance W/(sr m^2); cameras: {name, eye, target, up,
         fov degrees}. Unknown keys and values of the wrong type (a name that is not a str, an
         angle that is not a number) are UsageErrors naming the key; InputError names the array
         and row."""

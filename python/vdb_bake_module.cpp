@@ -57,6 +57,7 @@
 #include "vdb_bake/scene/scene_arrays.h"
 #include "vdb_bake/util/constants.h"
 #include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/random.h"
 #include "vdb_bake/vdbio/photon_map_io.h"
 #include "vdb_bake/version.h"
 
@@ -532,6 +533,14 @@ private:
     std::vector<std::string> mUsed;
 };
 
+/// A point or spot light's radius and soft falloff, as a JSON scene's (docs/SCENE_FORMAT.md).
+template <typename LightT>
+void lightRadius(Keys& k, LightT& l) {
+    static constexpr ValueRange kRadius{0, kMaxWorldCoordinate, "in [0, 1e11] world units"};
+    if (k.has("radius")) l.radius = k.number("radius", kRadius);
+    if (k.has("soft_falloff")) l.softFalloff = boolArg(k.get("soft_falloff"), k.what() + ".soft_falloff");
+}
+
 /// A C-contiguous (N, @p columns) array of @p T, or UsageError naming @p what (no copy is made,
 /// so the caller's array is read or written in place).
 template <typename T>
@@ -567,7 +576,7 @@ struct PyCache {
 ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object materialIndices,
                          py::object materials, py::object pointLights, py::object spotLights,
                          py::object directionalLights, py::object environment, py::object cameras,
-                         double metersPerUnit, const std::string& name) {
+                         double metersPerUnit, const std::string& name, py::object areaLights) {
     SceneArrays a;
     a.name = name;
     const py::array v = checkedArray<float>(vertices, "vertices", 3, "float32");
@@ -607,6 +616,7 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         if (k.has("name")) l.name = k.str("name");
         l.position = k.vec("position", l.position);
         l.power = k.colour("power", l.power, &kPowerRange);
+        lightRadius(k, l);
         k.require({"position", "power"});
         k.finish();
         a.pointLights.push_back(l);
@@ -634,6 +644,7 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
             l.blend = k.number("blend", kBlend);
             l.innerAngle = float((1.0 - double(l.blend)) * double(l.outerAngle));  // as a JSON scene
         }
+        lightRadius(k, l);
         k.require({"position", "direction", "intensity"});
         k.finish();
         a.spotLights.push_back(l);
@@ -645,9 +656,56 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
         if (k.has("name")) l.name = k.str("name");
         l.direction = k.vec("direction", l.direction);
         l.irradiance = k.colour("irradiance", l.irradiance, &kIrradianceRange);
+        static constexpr ValueRange kSunAngle{0, kPi, "in [0, pi] radians (the sun's angular diameter)"};
+        if (k.has("angle")) l.angle = k.number("angle", kSunAngle);
         k.require({"direction", "irradiance"});
         k.finish();
         a.directionalLights.push_back(l);
+    }
+    i = 0;
+    for (const py::handle& h : listArg(areaLights, "area_lights")) {
+        // As a JSON scene's area_lights (docs/SCENE_FORMAT.md): Blender's shapes, square by default.
+        Keys k(h, "area_lights[" + std::to_string(i++) + "]");
+        AreaLight l;
+        if (k.has("name")) l.name = k.str("name");
+        l.position = k.vec("position", l.position);
+        l.direction = k.vec("direction", l.direction);
+        const std::string shape = k.has("shape") ? k.str("shape") : "square";
+        const bool twoSizes = shape == "rectangle" || shape == "ellipse";
+        const std::string article = shape == "ellipse" ? "an " : "a ";
+        if (!twoSizes && shape != "square" && shape != "disk")
+            throw UsageError(k.what() + ".shape: must be 'square', 'rectangle', 'disk' or 'ellipse' (got '" +
+                             shape + "')");
+        l.shape = shape == "disk" || shape == "ellipse" ? AreaShape::Ellipse : AreaShape::Rectangle;
+        static constexpr ValueRange kSize{0, kMaxWorldCoordinate, "in (0, 1e11] world units"};
+        auto size = [&](const char* key) {
+            const float v = k.number(key, kSize);
+            if (!(v > 0.f)) throw UsageError(k.what() + "." + key + ": must be in (0, 1e11] world units");
+            return v;
+        };
+        if (k.has("size")) l.sizeX = l.sizeY = size("size");
+        if (twoSizes) {
+            if (!k.has("size_y")) throw UsageError(k.what() + ": " + article + shape + " needs 'size_y'");
+            l.sizeY = size("size_y");
+        } else if (k.has("size_y")) {
+            throw UsageError(k.what() + ".size_y: " + article + shape +
+                             " has one size ('size'); size_y is for a rectangle or an ellipse");
+        }
+        if (k.has("x_axis")) {
+            l.xAxis = k.vec("x_axis", l.xAxis);
+        } else if (shape != "disk") {
+            throw UsageError(k.what() + ": " + article + shape +
+                             " needs 'x_axis' (the direction of its local X, perpendicular to 'direction')");
+        } else {
+            glm::vec3 t, b;
+            const float len = glm::length(l.direction);
+            if (len > 0.f && std::isfinite(len)) orthonormalBasis(l.direction / len, t, b);
+            l.xAxis = t;  // a zero direction is refused by the scene's limits
+        }
+        l.power = k.colour("power", l.power, &kPowerRange);
+        k.require({"position", "direction", "size", "power"});
+        k.finish();
+        a.areaLights.push_back(l);
     }
     if (!environment.is_none()) a.environment.radiance = colourArg(environment, "environment", &kRadianceRange);
     i = 0;
@@ -835,7 +893,7 @@ PYBIND11_MODULE(vdb_bake, m) {
         {"vertices", none}, {"triangles", none}, {"material_indices", none}, {"materials", none},
         {"point_lights", py::list()}, {"spot_lights", py::list()}, {"directional_lights", py::list()},
         {"environment", none}, {"cameras", py::list()}, {"meters_per_unit", py::float_(1.0)},
-        {"name", py::str("<arrays>")}});
+        {"name", py::str("<arrays>")}, {"area_lights", py::list()}});
     const auto cacheLoad = functionSignature("Cache.load", {
         {"path", none}, {"scene", none}, {"knn", none}, {"threads", py::int_(0)}, {"memory_limit", none},
         {"progress", none}});
@@ -914,20 +972,26 @@ PYBIND11_MODULE(vdb_bake, m) {
         .def_static("from_arrays", fromArrays.function([](py::object vertices, py::object triangles, py::object materialIndices,
                                       py::object materials, py::object pointLights, py::object spotLights,
                                       py::object directionalLights, py::object environment,
-                                      py::object cameras, py::object metersPerUnit, py::object name) {
+                                      py::object cameras, py::object metersPerUnit, py::object name,
+                                      py::object areaLights) {
                 return std::const_pointer_cast<Scene>(sceneFromPython(
                     vertices, triangles, materialIndices, materials, pointLights, spotLights,
                     directionalLights, environment, cameras, metersPerUnitArg(metersPerUnit),
-                    strArg(name, "name")));
+                    strArg(name, "name"), areaLights));
             }),
             fromArrays.doc("A scene from arrays, copied: vertices (V, 3) float32 world space; triangles (T, 3) "
             "uint32 vertex indices, counter-clockwise = front; material_indices (T,) uint32 "
             "(None: all material 0); materials: dicts {name, albedo (0..1 per channel), emission "
             "(W/(sr m^2)), metallic, roughness, specular, transmission (each 0..1), ior (1..1e6)} "
-            "(docs/SCENE_FORMAT.md, Materials); point_lights: {name, position, power (W)}; spot_lights: {name, "
+            "(docs/SCENE_FORMAT.md, Materials); point_lights: {name, position, power (W), radius (Blender's, "
+            "world units), soft_falloff (True: Blender's default)}; spot_lights: {name, "
             "position, direction, intensity (W/sr), inner_angle, outer_angle (radians), or blend (0..1, "
-            "Blender's spot blend and edge) instead of inner_angle}; "
-            "directional_lights: {name, direction (of travel), irradiance (W/m^2)}; environment: "
+            "Blender's spot blend and edge) instead of inner_angle, radius, soft_falloff}; "
+            "directional_lights: {name, direction (of travel), irradiance (W/m^2), angle (radians: "
+            "Blender's sun angle, the disc's angular diameter)}; area_lights "
+            "(Blender's): {name, position (centre), direction (the side it lights), x_axis (its "
+            "local X; not needed for a disk), shape ('square', 'rectangle', 'disk', 'ellipse'), size, "
+            "size_y (rectangle, ellipse), power (W)}; environment: "
             "radiance (W/(sr m^2)) or None; cameras: {name, eye, target, up, fov (degrees along "
             "the shorter image axis)}. Zero-area triangles are dropped (skipped_degenerate). "
             "Raises InputError naming the array and row.").c_str())

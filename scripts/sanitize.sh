@@ -32,8 +32,11 @@ run_asan() {
   # 2.4's PNG reader leaks its error string when libpng longjmps out of a truncated file
   # (PNGInput::PngReadCallback -> geterror), and the fast unwinder stops in libstdc++, so an LSan
   # suppression cannot name it.
+  # clients.cycles_*: a Cycles reference render (Blender, not sanitized) and a vdb_bake bake and
+  # render at its defaults of a glTF or JSON room, ~5 min under ASan; the same CLI paths on a
+  # Blender-exported room run sanitized in clients.gltf_roundtrip.
   (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy \
-     -E '^(FlagSweep[.]|Texture[.](TruncatedPngIsRefusedAtLoad|ABrokenPngIsOneErrorLine)$)')
+     -E '^(FlagSweep[.]|clients[.]cycles_|Texture[.](TruncatedPngIsRefusedAtLoad|ABrokenPngIsOneErrorLine)$)')
 }
 
 run_tsan() {

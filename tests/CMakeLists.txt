@@ -20,6 +20,7 @@ set(_test_sources
     photons/photon_dump_test.cpp
     photons/photon_rounds_test.cpp
     photons/light_physics_test.cpp
+    photons/area_light_test.cpp
     render/render_test.cpp
     render/material_render_test.cpp
     render/pixel_sampler_test.cpp
@@ -277,6 +278,15 @@ add_test(NAME clients.cycles_interior
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_cycles_interior.sh
             $<TARGET_FILE:vdb_bake> ${CMAKE_CURRENT_BINARY_DIR}/cycles_interior)
 set_tests_properties(clients.cycles_interior PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# Blender's area lights against Cycles: a closed room lit only by a rectangle, a disk and an
+# ellipse area light (one scaled unequally, one uniformly) and a glossy metal box, built in bpy
+# by cycles_area_lights.py and written as a JSON scene; vdb_bake at its defaults and its path
+# tracer against Cycles (128 x 96, 512 spp): mean within 3 %, each 4 x 4 region within 10 %.
+add_test(NAME clients.cycles_area_lights
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_cycles_area_lights.sh
+            $<TARGET_FILE:vdb_bake> ${CMAKE_CURRENT_BINARY_DIR}/cycles_area_lights)
+set_tests_properties(clients.cycles_area_lights PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # Slurm (issue #18): each test starts its own single-node cluster (scripts/slurm/local-cluster.sh:
 # munged, slurmctld, slurmd on 127.0.0.1, stopped by PID) and is skipped (exit 77) with the

@@ -524,7 +524,7 @@ TEST(CliErrors, RenderEyeWithoutTarget) {
 
 TEST(CliErrors, BakeSceneWithoutLights) {
     expectFailure("bake @tri.obj -o @out.vdb", 1,
-                  "@tri.obj: scene has no lights (no emissive material and no point, spot, directional or environment light with power > 0)");
+                  "@tri.obj: scene has no lights (no emissive material and no point, spot, area, directional or environment light with power > 0)");
 }
 TEST(CliErrors, BakeZeroPhotons) {
     expectFailure("bake @tri.obj -o @out.vdb --photons 0", 2, "--photons: must be a whole number >= 1");

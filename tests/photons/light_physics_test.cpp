@@ -10,10 +10,12 @@
 #include <gtest/gtest.h>
 
 #include "test_util.h"
+#include "light_test_views.h"
 #include "test_bake.h"
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/photons/photon_tracer.h"
 #include "vdb_bake/render/render.h"
+#include "vdb_bake/scene/lights.h"
 #include "vdb_bake/voxelize/voxelize.h"
 
 namespace vdb_bake {
@@ -44,43 +46,9 @@ glm::dvec3 cacheAt(const OctreeCache& cache, float x, float y, glm::dvec3& centr
     return {e[0], e[1], e[2]};
 }
 
-// A camera straight above the origin looking down (-z), image +x to the right.
-Camera downCamera(float height, float fovDegrees) {
-    Camera c;
-    c.name = "down";
-    c.eye = glm::vec3(0, 0, height);
-    c.target = glm::vec3(0, 0, 0);
-    c.up = glm::vec3(0, 1, 0);
-    c.fovDegrees = fovDegrees;
-    return c;
-}
-
-Image render(const Scene& s, const OctreeCache* cache, const Camera& cam, RenderMode mode, int size,
-             int spp) {
-    EmbreeScene rt(s);
-    LightSet lights(s);
-    PinholeCamera camera(cam, size, size);
-    RenderOptions o;
-    o.mode = mode;
-    o.width = o.height = size;
-    o.spp = spp;
-    o.shadeSpp = spp;
-    o.gatherRays = 4;
-    return renderImage(rt, lights, cache, camera, o);
-}
-
-// Mean over pixel (px, py) of f at the plane z = 0 points an 8x8 grid of rays through it hits.
-template <typename F>
-double pixelMean(const PinholeCamera& cam, const glm::vec3& eye, int px, int py, F&& f) {
-    double sum = 0;
-    for (int i = 0; i < 8; ++i)
-        for (int j = 0; j < 8; ++j) {
-            const glm::vec3 d = cam.direction(float(px) + (i + 0.5f) / 8, float(py) + (j + 0.5f) / 8);
-            const double t = -double(eye.z) / d.z;
-            sum += f(double(eye.x) + t * d.x, double(eye.y) + t * d.y);
-        }
-    return sum / 64;
-}
+using test::downCamera;
+using test::pixelMean;
+using test::render;
 
 TEST(LightPhysics, SunOnAPlaneIsEPerpCosTheta) {
     // E = E_perp cos(theta), theta = 30 degrees. Bake: 4e6 photons from a disc of radius R =
@@ -111,6 +79,114 @@ TEST(LightPhysics, SunOnAPlaneIsEPerpCosTheta) {
     for (float v : direct.rgb) mean += v;
     mean /= double(direct.rgb.size());
     EXPECT_NEAR(mean, 0.5 / kPi * expected, 0.03 * 0.5 / kPi * expected);
+}
+
+TEST(LightPhysics, ASunOfFiniteAngleOnAPlaneIsStillEPerpCosTheta) {
+    // Blender's sun angle 20 degrees (a disc of half-angle 10 degrees, radiance E / (pi sin^2
+    // 10)), tilted 30 degrees: the whole disc is above the plane's horizon, so E = E_perp cos 30
+    // exactly (the integral of w over the cone is its axis times pi sin^2). Path mode: 64
+    // stratified directions over the disc a pixel, whose cosine spans 0.77 .. 0.94: each pixel
+    // within 1 %. Bake: as SunOnAPlaneIsEPerpCosTheta, 3 %.
+    const float Eperp = 7.f, theta = float(kPi / 6);
+    Scene s = plane(3.f, 0.5f);
+    DirectionalLight sun{"sun", glm::vec3(std::sin(theta), 0.f, -std::cos(theta)), glm::vec3(Eperp)};
+    sun.angle = float(20 * kPi / 180);
+    s.directionalLights.push_back(sun);
+    const double expected = Eperp * std::cos(theta);
+    const Image img = render(s, nullptr, downCamera(2.f, 60.f), RenderMode::Path, 16, 64);
+    for (size_t i = 0; i < img.rgb.size(); ++i)
+        ASSERT_NEAR(img.rgb[i], 0.5 / kPi * expected, 0.01 * 0.5 / kPi * expected) << i;
+    OctreeCache cache = bake(s, 96, 4000000, 0.2 - 0.5 * 6.0 / 95.0);
+    for (float x : {-1.5f, 0.f, 1.8f}) {
+        glm::dvec3 c;
+        const glm::dvec3 e = cacheAt(cache, x, 0.4f, c);
+        EXPECT_NEAR(e.x, expected, 0.03 * expected) << x;
+    }
+    // Its power through the photon disc: E pi R^2 x 2 / (1 + cos 10 degrees).
+    const double R = boundingSphere(s).radius;
+    EXPECT_NEAR(LightSet(s).totalPower().x, Eperp * kPi * R * R * 2 / (1 + std::cos(10 * kPi / 180)),
+                1e-5 * Eperp * kPi * R * R);
+}
+
+TEST(LightPhysics, ASunOfFiniteAngleCastsItsPenumbra) {
+    // A black half-plane (x < 0) 1 above the floor under a sun straight down of angle 16
+    // degrees (half-angle alpha 8): at floor point x the visible part of the disc is the
+    // directions w with x + w_x / w_z > 0; E(x) = L times the integral of w_z over it,
+    // L = E / (pi sin^2 alpha), by quadrature here (400 x 400 cells in the cone's polar
+    // coordinates). Full light beyond x = tan alpha = 0.14, dark before -0.14. Path mode, a
+    // camera between them looking down, 256 spp. In the penumbra each light sample is seen or
+    // not (steps of 1/256 of the full light), and the edge runs through ~16 of the pixel's 256
+    // strata: one sigma ~0.8 % of the full light; tolerance 3 % of it (~4 sigma) per pixel.
+    const float E = 5.f;
+    const double alpha = 8 * kPi / 180;
+    Scene s = plane(3.f, 0.5f);
+    s.materials.push_back(Material{"black", glm::vec3(0.f)});
+    test::addQuad(s, {-5, -5, 1}, {0, -5, 1}, {0, 5, 1}, {-5, 5, 1}, 1);
+    DirectionalLight sun{"sun", glm::vec3(0, 0, -1), glm::vec3(E)};
+    sun.angle = float(2 * alpha);
+    s.directionalLights.push_back(sun);
+    const double L = E / (kPi * std::sin(alpha) * std::sin(alpha));
+    auto irradiance = [&](double x) {
+        const int n = 400;
+        double sum = 0;
+        for (int i = 0; i < n; ++i) {
+            const double t = alpha * (i + 0.5) / n;
+            for (int j = 0; j < n; ++j) {
+                const double phi = 2 * kPi * (j + 0.5) / n;
+                const double wx = std::sin(t) * std::cos(phi), wz = std::cos(t);
+                if (x + wx / wz > 0) sum += wz * std::sin(t);  // dw = sin t dt dphi
+            }
+        }
+        return L * sum * (alpha / n) * (2 * kPi / n);
+    };
+    EXPECT_NEAR(irradiance(0.5), E, 1e-3 * E);  // the quadrature, in full light
+    Camera cam;
+    cam.name = "down";
+    cam.eye = glm::vec3(0, 0, 0.6f);
+    cam.target = glm::vec3(0, 0, 0);
+    cam.up = glm::vec3(0, 1, 0);
+    cam.fovDegrees = 40.f;
+    const int size = 32;
+    const Image img = render(s, nullptr, cam, RenderMode::Path, size, 256);
+    const PinholeCamera pc(cam, size, size);
+    int ramp = 0;
+    for (int px = 0; px < size; ++px) {
+        // The pixel's mean irradiance over its width (E varies along x only).
+        double Em = 0;
+        for (int k = 0; k < 8; ++k) {
+            const glm::vec3 d = pc.direction(float(px) + (k + 0.5f) / 8, size / 2.f);
+            Em += irradiance(0.6 * d.x / -d.z) / 8;
+        }
+        const double x = 0.6 * pc.direction(px + 0.5f, size / 2.f).x / -pc.direction(px + 0.5f, size / 2.f).z;
+        ramp += std::abs(x) < 0.12;
+        for (int py = 0; py < size; py += 5) {
+            const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
+            ASSERT_NEAR(v, 0.5 / kPi * Em, 0.03 * 0.5 / kPi * E) << px << " " << py << " x " << x;
+        }
+    }
+    EXPECT_GT(ramp, 8);  // the penumbra spans pixels
+}
+
+TEST(LightPhysics, AMirrorShowsASunsDisc) {
+    // A smooth metal (F0 0.9) under a sun straight down of angle 20 degrees, seen from above
+    // through a 8-degree field of view: every mirrored ray looks into the disc (at most 4
+    // degrees off its axis, the disc's edge at 10), so every pixel is F L, L = E / (pi sin^2
+    // 10 degrees), in direct mode, which follows the mirror ray alone (1 %).
+    const float E = 3.f;
+    Material metal{"metal", glm::vec3(0.9f)};
+    metal.metallic = 1.f;
+    metal.roughness = 0.f;
+    Scene s;
+    s.materials.push_back(metal);
+    addQuad(s, {-3, -3, 0}, {3, -3, 0}, {3, 3, 0}, {-3, 3, 0}, 0);
+    s.sourcePath = "mirror";
+    DirectionalLight sun{"sun", glm::vec3(0, 0, -1), glm::vec3(E)};
+    sun.angle = float(20 * kPi / 180);
+    s.directionalLights.push_back(sun);
+    const double L = E / (kPi * std::pow(std::sin(10 * kPi / 180), 2));
+    const OctreeCache cache = bake(s, 32, 20000, 0.0);
+    const Image img = render(s, &cache, downCamera(2.f, 8.f), RenderMode::Direct, 8, 4);
+    for (size_t i = 0; i < img.rgb.size(); ++i) ASSERT_NEAR(img.rgb[i], 0.9 * L, 0.01 * 0.9 * L) << i;
 }
 
 TEST(LightPhysics, SunBelowTheHorizonOfASideLeavesItDark) {
@@ -148,7 +224,7 @@ TEST(LightPhysics, SpotConeEdgeOnAPlane) {
     int insideInner = 0, between = 0, outside = 0;
     for (int py = 0; py < size; ++py)
         for (int px = 0; px < size; ++px) {
-            const double E = pixelMean(pc, cam.eye, px, py, [&](double x, double y) {
+            const double E = pixelMean(pc, cam.eye, px, py, 8, [&](double x, double y) {
                 return spotIrradiance(I, h, std::hypot(x, y), inner, outer);
             });
             const glm::vec3 d = pc.direction(px + 0.5f, py + 0.5f);
@@ -217,7 +293,7 @@ TEST(LightPhysics, BlenderSpotEdgeOnAPlane) {
     int flat = 0, band = 0;
     for (int py = 0; py < size; ++py)
         for (int px = 0; px < size; ++px) {
-            const double E = pixelMean(pc, cam.eye, px, py, [&](double x, double y) {
+            const double E = pixelMean(pc, cam.eye, px, py, 8, [&](double x, double y) {
                 return blenderSpotIrradiance(I, h, std::hypot(x, y), outer, blend);
             });
             const glm::vec3 d = pc.direction(px + 0.5f, py + 0.5f);
@@ -284,7 +360,7 @@ TEST(LightPhysics, EnvironmentUnderABlackRoofIsPiLTimesTheOpenSky) {
     double expected = 0;
     for (int py = 0; py < size; ++py)
         for (int px = 0; px < size; ++px)
-            expected += pixelMean(pc, cam.eye, px, py, [&](double x, double y) {
+            expected += pixelMean(pc, cam.eye, px, py, 8, [&](double x, double y) {
                 const double F = cornerViewFactor(1 - x, 1 - y, c) + cornerViewFactor(1 + x, 1 - y, c) +
                                  cornerViewFactor(1 - x, 1 + y, c) + cornerViewFactor(1 + x, 1 + y, c);
                 return 0.5 / kPi * kPi * L * (1 - F);

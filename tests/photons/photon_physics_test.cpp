@@ -339,7 +339,7 @@ TEST(PhotonOptionsTest, SceneWithoutLightsIsAnInputError) {
         FAIL() << "expected InputError";
     } catch (const InputError& e) {
         EXPECT_EQ(std::string(e.what()),
-                  "dark.obj: scene has no lights (no emissive material and no point, spot, directional or environment light with power > 0)");
+                  "dark.obj: scene has no lights (no emissive material and no point, spot, area, directional or environment light with power > 0)");
     }
 }
 

@@ -182,7 +182,7 @@ def _calls(scene, cache):
     }
 
 
-ARG_COUNTS = {"Scene.load": 1, "Scene.from_arrays": 11, "Cache.load": 6, "Cache.save": 3,
+ARG_COUNTS = {"Scene.load": 1, "Scene.from_arrays": 12, "Cache.load": 6, "Cache.save": 3,
               "Cache.query": 7, "bake": 16, "render": 19}
 
 
@@ -400,3 +400,69 @@ def test_a_spot_blend_gives_blenders_edge():
     with pytest.raises(vdb_bake.UsageError,
                        match=r"^spot_lights\[0\]: give inner_angle \(glTF's edge\) or blend \(Blender's\), not both$"):
         vdb_bake.Scene.from_arrays(V, T, spot_lights=[dict(spot, blend=0.3, inner_angle=0.1)])
+
+
+def test_area_lights_are_a_json_scenes(tmp_path):
+    # Scene.from_arrays' area_lights are a JSON scene's area_lights: the same lights hash the
+    # same (a cache baked from one serves the other), and the rules are the same.
+    lights = [
+        {"name": "key", "position": (0.2, 0.3, 1), "direction": (0, 0, -1), "x_axis": (1, 0, 0),
+         "shape": "rectangle", "size": 0.5, "size_y": 0.25, "power": (10, 20, 30)},
+        {"position": (0.1, 0.1, 2), "direction": (0, 0, -1), "shape": "disk", "size": 0.4, "power": 5},
+    ]
+    grey = {"albedo": (0.5, 0.5, 0.5)}  # the same material in both (an OBJ alone gets MTL defaults)
+    arrays = vdb_bake.Scene.from_arrays(V, T, materials=[grey], area_lights=lights)
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "s.json").write_text(json.dumps({"meshes": [{"file": "t.obj", "material": grey}],
+                                                 "area_lights": lights}))
+    assert arrays.content_hash == vdb_bake.Scene.load(tmp_path / "s.json").content_hash
+    assert arrays.content_hash != vdb_bake.Scene.from_arrays(V, T, materials=[grey],
+                                                             area_lights=lights[:1]).content_hash
+    square = {"position": (0, 0, 1), "direction": (0, 0, -1), "size": 1, "power": 1}
+    with pytest.raises(vdb_bake.UsageError, match=r"^area_lights\[0\]: a square needs 'x_axis' "
+                       r"\(the direction of its local X, perpendicular to 'direction'\)$"):
+        vdb_bake.Scene.from_arrays(V, T, area_lights=[square])
+    with pytest.raises(vdb_bake.UsageError, match=r"^area_lights\[0\]\.shape: must be 'square', "
+                       r"'rectangle', 'disk' or 'ellipse' \(got 'star'\)$"):
+        vdb_bake.Scene.from_arrays(V, T, area_lights=[dict(square, shape="star", x_axis=(1, 0, 0))])
+    with pytest.raises(vdb_bake.UsageError, match=r"^area_lights\[0\]: an ellipse needs 'size_y'$"):
+        vdb_bake.Scene.from_arrays(V, T, area_lights=[dict(square, shape="ellipse", x_axis=(1, 0, 0))])
+    with pytest.raises(vdb_bake.UsageError, match=r"^area_lights\[0\]: unknown key 'spread'"):
+        vdb_bake.Scene.from_arrays(V, T, area_lights=[dict(square, x_axis=(1, 0, 0), spread=1.0)])
+    with pytest.raises(vdb_bake.InputError, match=r"area light 0: x axis must be a non-zero vector "
+                       r"perpendicular to the direction$"):
+        vdb_bake.Scene.from_arrays(V, T, area_lights=[dict(square, x_axis=(0, 0, 1))])
+
+
+def test_a_sun_angle_is_blenders():
+    sun = {"direction": (0, 0, -1), "irradiance": 3}
+    parallel = vdb_bake.Scene.from_arrays(V, T, directional_lights=[sun])
+    assert vdb_bake.Scene.from_arrays(V, T, directional_lights=[dict(sun, angle=0.2)]).content_hash != \
+        parallel.content_hash
+    with pytest.raises(vdb_bake.UsageError, match=r"^directional_lights\[0\]\.angle: must be in \[0, pi\] "
+                       r"radians \(the sun's angular diameter\), got 4"):
+        vdb_bake.Scene.from_arrays(V, T, directional_lights=[dict(sun, angle=4)])
+
+
+def test_a_light_radius_is_blenders(tmp_path):
+    # point and spot lights take Blender's radius and soft falloff as a JSON scene's do.
+    grey = {"albedo": (0.5, 0.5, 0.5)}
+    bulb = {"position": (0, 0, 1), "power": 5}
+    spot = {"position": (0, 0, 2), "direction": (0, 0, -1), "intensity": 1}
+    plain = vdb_bake.Scene.from_arrays(V, T, materials=[grey], point_lights=[bulb], spot_lights=[spot])
+    round_ = vdb_bake.Scene.from_arrays(V, T, materials=[grey],
+                                        point_lights=[dict(bulb, radius=0.25, soft_falloff=False)],
+                                        spot_lights=[dict(spot, radius=0.1)])
+    assert plain.content_hash != round_.content_hash
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "s.json").write_text(json.dumps({
+        "meshes": [{"file": "t.obj", "material": grey}],
+        "point_lights": [dict(bulb, radius=0.25, soft_falloff=False)],
+        "spot_lights": [dict(spot, radius=0.1)]}))
+    assert vdb_bake.Scene.load(tmp_path / "s.json").content_hash == round_.content_hash
+    with pytest.raises(vdb_bake.UsageError, match=r"^point_lights\[0\]\.radius: must be in \[0, 1e11\] "
+                       r"world units, got -1"):
+        vdb_bake.Scene.from_arrays(V, T, point_lights=[dict(bulb, radius=-1)])
+    with pytest.raises(vdb_bake.UsageError, match=r"^spot_lights\[0\]\.soft_falloff: must be True or False, "
+                       r"got int$"):
+        vdb_bake.Scene.from_arrays(V, T, spot_lights=[dict(spot, soft_falloff=1)])

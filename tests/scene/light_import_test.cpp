@@ -408,6 +408,141 @@ TEST(LightImport, JsonSpotBlend) {
     EXPECT_EQ(loadError(scene(R"(, "blend": "soft")")), p + ": spot_lights[0].blend: expected a number");
 }
 
+TEST(LightImport, JsonAreaLights) {
+    test::TempDir dir;
+    dir.write("t.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const Scene s = loadScene(dir.write("s.json", R"({"meshes": [{"file": "t.obj"}], "area_lights": [
+      {"name": "key", "position": [0, 0, 2], "direction": [0, 0, -2], "x_axis": [0, 3, 0],
+       "shape": "rectangle", "size": 2, "size_y": 0.5, "power": [10, 20, 30]},
+      {"position": [1, 0, 2], "direction": [0, -1, 0], "x_axis": [1, 0, 0], "size": 0.5, "power": 4},
+      {"position": [0, 1, 2], "direction": [1, 0, 0], "shape": "disk", "size": 1, "power": 1},
+      {"position": [0, 1, 3], "direction": [1, 0, 0], "x_axis": [0, 0, 1], "shape": "ellipse",
+       "size": 1, "size_y": 2, "power": 2}]})"));
+    ASSERT_EQ(s.areaLights.size(), 4u);
+    const AreaLight& a = s.areaLights[0];
+    EXPECT_EQ(a.name, "key");
+    EXPECT_EQ(a.shape, AreaShape::Rectangle);
+    expectNear(a.direction, {0, 0, -1}, 1e-6f, "direction normalised");
+    expectNear(a.xAxis, {0, 1, 0}, 1e-6f, "x axis normalised");
+    EXPECT_EQ(a.sizeX, 2.f);
+    EXPECT_EQ(a.sizeY, 0.5f);
+    expectNear(a.power, {10, 20, 30}, 0.f, "power");
+    // The default shape is Blender's square; a disk's turn about its normal does not matter.
+    EXPECT_EQ(s.areaLights[1].shape, AreaShape::Rectangle);
+    EXPECT_EQ(s.areaLights[1].sizeY, 0.5f);
+    EXPECT_EQ(s.areaLights[2].shape, AreaShape::Ellipse);
+    EXPECT_EQ(s.areaLights[2].sizeY, 1.f);
+    EXPECT_NEAR(glm::dot(s.areaLights[2].xAxis, s.areaLights[2].direction), 0.f, 1e-6f);
+    EXPECT_NEAR(s.areaLights[3].area(), kPi / 4 * 2, 1e-6);
+    // The total power is the lights' own: an area light emits all of it.
+    EXPECT_NEAR(totalEmittedPower(s).x, 10 + 4 + 1 + 2, 1e-9);
+    const LightSet lights(s);
+    EXPECT_NEAR(lights.totalPower().z, 30 + 4 + 1 + 2, 1e-5);
+    // Local Y = Z x X with Z = -direction (Blender's axes): for the first, (0, 0, 1) x (0, 1, 0).
+    expectNear(lights.lights()[0].halfY, {-0.25f, 0, 0}, 1e-6f, "half size along local Y");
+
+    auto err = [&](const std::string& light) {
+        return loadError(dir.write("e.json", R"({"meshes": [{"file": "t.obj"}], "area_lights": [)" + light + "]}"));
+    };
+    const std::string p = dir.path("e.json");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "size": 1})"),
+              p + ": area_lights[0]: needs 'position', 'direction', 'size' and 'power'");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "size": 1, "power": 1})"),
+              p + ": area_lights[0]: a square needs 'x_axis' (the direction of its local X, perpendicular to 'direction')");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "x_axis": [1, 0, 1], "size": 1, "power": 1})"),
+              p + ": area_lights[0].x_axis: must be perpendicular to 'direction'");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "shape": "triangle", "size": 1, "power": 1})"),
+              p + ": area_lights[0].shape: must be \"square\", \"rectangle\", \"disk\" or \"ellipse\" (got \"triangle\")");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "shape": "rectangle", "x_axis": [1, 0, 0], "size": 1, "power": 1})"),
+              p + ": area_lights[0]: a rectangle needs 'size_y'");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "shape": "disk", "size": 1, "size_y": 2, "power": 1})"),
+              p + ": area_lights[0].size_y: a disk has one size ('size'); size_y is for a rectangle or an ellipse");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "shape": "disk", "size": 0, "power": 1})"),
+              p + ": area_lights[0].size: must be in (0, 1e11] world units");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "shape": "disk", "size": 1, "power": -2})"),
+              p + ": area_lights[0].power: must be a power in [0, 1e+30] W");
+    EXPECT_EQ(err(R"({"position": [0, 0, 1], "direction": [0, 0, -1], "shape": "disk", "size": 1, "power": 1, "spread": 90})"),
+              p + ": area_lights[0]: unknown key 'spread'");
+    // From memory (Scene.from_arrays, importers): the scene's limits name the light.
+    Scene m = test::makeScene({{glm::vec3(0, 0, 0), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0)}});
+    m.sourcePath = "mem.json";
+    AreaLight bad;
+    bad.name = "panel";
+    bad.power = glm::vec3(1.f);
+    bad.xAxis = glm::vec3(0, 0, 1);  // along the default direction (0, 0, -1)
+    m.areaLights.push_back(bad);
+    try {
+        checkSceneLimits(m);
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()),
+                  "mem.json: area light 0 'panel': x axis must be a non-zero vector perpendicular to the direction");
+    }
+    m.areaLights[0].xAxis = glm::vec3(1, 0, 0);
+    m.areaLights[0].sizeY = NAN;
+    try {
+        checkSceneLimits(m);
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), "mem.json: area light 0 'panel': size nan is not in (0, 1e11] world units");
+    }
+}
+
+TEST(LightImport, JsonSunAngle) {
+    test::TempDir dir;
+    dir.write("t.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const auto scene = [&](const std::string& angle) {
+        return dir.write("s.json", R"({"meshes": [{"file": "t.obj"}], "directional_lights": [
+            {"direction": [0, 0, -1], "irradiance": 2)" + angle + "}]}");
+    };
+    const Scene parallel = loadScene(scene(""));
+    const Scene disc = loadScene(scene(R"(, "angle_deg": 11.4)"));
+    EXPECT_EQ(parallel.directionalLights[0].angle, 0.f);
+    EXPECT_NEAR(disc.directionalLights[0].angle, 11.4 * kPi / 180, 1e-6);
+    EXPECT_NE(parallel.contentHash(), disc.contentHash());
+    EXPECT_EQ(parallel.contentHash(), loadScene(scene(R"(, "angle_deg": 0)")).contentHash());
+    const std::string p = dir.path("s.json");
+    EXPECT_EQ(loadError(scene(R"(, "angle_deg": 190)")),
+              p + ": directional_lights[0].angle_deg: must be in [0, 180] degrees (the sun's angular diameter)");
+    EXPECT_EQ(loadError(scene(R"(, "angle_deg": "wide")")), p + ": directional_lights[0].angle_deg: expected a number");
+}
+
+TEST(LightImport, JsonLightRadius) {
+    // Blender's radius and soft falloff on point and spot lights; a light without them hashes
+    // as before they existed.
+    test::TempDir dir;
+    dir.write("t.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const auto scene = [&](const std::string& point, const std::string& spot) {
+        return dir.write("s.json", R"({"meshes": [{"file": "t.obj"}], "point_lights": [
+            {"position": [0, 0, 1], "power": 5)" + point + R"(}], "spot_lights": [
+            {"position": [0, 0, 2], "direction": [0, 0, -1], "intensity": 1)" + spot + "}]}");
+    };
+    const Scene plain = loadScene(scene("", ""));
+    EXPECT_EQ(plain.pointLights[0].radius, 0.f);
+    EXPECT_TRUE(plain.pointLights[0].softFalloff);
+    const Scene round = loadScene(scene(R"(, "radius": 0.25, "soft_falloff": false)", R"(, "radius": 0.1)"));
+    EXPECT_EQ(round.pointLights[0].radius, 0.25f);
+    EXPECT_FALSE(round.pointLights[0].softFalloff);
+    EXPECT_EQ(round.spotLights[0].radius, 0.1f);
+    EXPECT_TRUE(round.spotLights[0].softFalloff);
+    EXPECT_NE(plain.contentHash(), round.contentHash());
+    EXPECT_NE(round.contentHash(), loadScene(scene(R"(, "radius": 0.25)", R"(, "radius": 0.1)")).contentHash());
+    EXPECT_EQ(plain.contentHash(), loadScene(scene(R"(, "radius": 0)", "")).contentHash());
+    const std::string p = dir.path("s.json");
+    EXPECT_EQ(loadError(scene(R"(, "radius": -1)", "")),
+              p + ": point_lights[0].radius: must be in [0, 1e11] world units");
+    EXPECT_EQ(loadError(scene("", R"(, "soft_falloff": 1)")),
+              p + ": spot_lights[0].soft_falloff: expected true or false");
+    Scene s = plain;
+    s.spotLights[0].radius = std::nanf("");
+    try {
+        checkSceneLimits(s);
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), p + ": spot light 0: radius nan is not in [0, 1e11] world units");
+    }
+}
+
 TEST(LightImport, EnvironmentAndSunPhotonsStartOnADiscOutsideTheBoundingSphere) {
     Scene s = test::makeScene({{glm::vec3(0, 0, 0), glm::vec3(2, 0, 0), glm::vec3(0, 2, 1)}});
     s.environment.radiance = glm::vec3(1.f);

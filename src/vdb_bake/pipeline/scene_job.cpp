@@ -36,6 +36,8 @@ Scene loadSceneJob(const std::string& path, const JobContext& context) {
         report.detail("scene %s: %zu spot lights, %zu directional lights, %s", path.c_str(),
                       scene.spotLights.size(), scene.directionalLights.size(),
                       scene.environment.present() ? "an environment" : "no environment");
+    if (!scene.areaLights.empty())
+        report.detail("scene %s: %zu area lights", path.c_str(), scene.areaLights.size());
     for (const std::string& note : scene.importNotes) report.warning(note);
     // Degenerate (zero-area) triangles are dropped at import, not fatal; say how many.
     if (scene.skippedDegenerate)

@@ -66,6 +66,8 @@ struct Counters {
     double mipLevelSum = 0.0;
 };
 
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
 class Shader {
 public:
     Shader(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,
@@ -199,7 +201,14 @@ private:
             // The shadow ray has no end.
             glm::vec3 w, contrib;
             float cosx;
-            if (l.type == LightSet::Type::Directional) {
+            if (l.isSunDisc()) {
+                // A direction uniform over the sun's disc: L cos / (1 / solid angle).
+                w = sampleUniformCone(-l.direction, l.sunOneMinusCos, u.x, u.y);
+                cosx = glm::dot(n, w);
+                if (cosx <= 0.f) return false;
+                contrib = l.radiance * (cosx * l.sunSolidAngle);
+                out.pdf = pl / l.sunSolidAngle;
+            } else if (l.type == LightSet::Type::Directional) {
                 w = -l.direction;
                 cosx = glm::dot(n, w);
                 if (cosx <= 0.f) return false;
@@ -221,7 +230,19 @@ private:
         glm::vec3 y, contrib;
         float cosx;
         out.pdf = 0.f;
-        if (l.type == LightSet::Type::Spot) {
+        if (l.isRound()) {
+            // A point of the disc facing o or of the sphere: L f cos / pdf (solid angle).
+            float pdf;
+            if (!LightSet::roundSample(l, o, u.x, u.y, y, pdf)) return false;
+            const glm::vec3 d = y - o;
+            const float dist = std::sqrt(glm::dot(d, d));
+            cosx = glm::dot(n, d) / dist;
+            if (cosx <= 0.f || !(pdf > 0.f)) return false;
+            const float f = LightSet::roundFalloff(l, -d / dist);
+            if (f <= 0.f) return false;
+            contrib = l.radiance * (f * cosx / pdf);
+            out.pdf = pl * pdf;
+        } else if (l.type == LightSet::Type::Spot) {
             y = l.position;
             const glm::vec3 d = y - o;
             const float d2 = glm::dot(d, d);
@@ -238,6 +259,16 @@ private:
             cosx = glm::dot(n, d) / std::sqrt(d2);
             if (cosx <= 0.f) return false;
             contrib = l.power * float(1.0 / kFourPi) * cosx / (d2 * mM2);
+        } else if (l.type == LightSet::Type::Shape) {
+            y = LightSet::shapePoint(l, u.x, u.y);
+            const glm::vec3 d = y - o;
+            const float d2 = glm::dot(d, d);
+            const float dist = std::sqrt(d2);
+            cosx = glm::dot(n, d) / dist;
+            const float cosl = -glm::dot(l.direction, d) / dist;  // it lights its front only
+            if (cosx <= 0.f || cosl <= 0.f) return false;
+            contrib = l.radiance * (cosx * cosl * l.area / d2);
+            out.pdf = pl * d2 / (cosl * l.area);
         } else {
             const glm::vec3 b = sampleTriangleBarycentric(u.x, u.y);
             const auto& t = mScene.triangles[l.triangle];
@@ -331,6 +362,52 @@ private:
         return float(mLights.probability(li)) * d2 / (cosl * mLights.lights()[li].area);
     }
 
+    // The emission of the shape lights (Blender's area lights) and of the point and spot lights
+    // with a radius (none is geometry, so they block no ray) that the ray o + t d crosses from
+    // their lit side before @p tmax, each weighted against light sampling's density for it when
+    // @p mis (BSDF density @p pdf; 0 = a delta lobe, whole weight), else whole.
+    glm::vec3 shapeLightsAlong(const glm::vec3& o, const glm::vec3& d, float tmax, float pdf,
+                               bool mis) const {
+        glm::vec3 L(0.f);
+        // Point and spot lights with a radius, likewise.
+        if (mLights.hasRoundLights())
+            for (size_t i = mLights.roundBegin(); i < mLights.shapeBegin(); ++i) {
+                const LightSet::Light& l = mLights.lights()[i];
+                if (!l.isRound()) continue;
+                float lightPdf;
+                if (!(LightSet::roundHit(l, o, d, tmax, lightPdf) > 0.f)) continue;
+                const float f = LightSet::roundFalloff(l, -d);
+                if (f <= 0.f) continue;
+                L += l.radiance *
+                     (f * (mis ? misWeight(pdf, float(mLights.probability(i)) * lightPdf) : 1.f));
+            }
+        for (size_t i = mLights.shapeBegin(); i < mLights.shapeEnd(); ++i) {
+            const LightSet::Light& l = mLights.lights()[i];
+            const float t = LightSet::shapeHit(l, o, d, tmax);
+            if (!(t > 0.f)) continue;
+            float w = 1.f;
+            if (mis) {
+                const float cosl = -glm::dot(l.direction, d);
+                w = misWeight(pdf, float(mLights.probability(i)) * t * t / (cosl * l.area));
+            }
+            L += l.radiance * w;
+        }
+        return L;
+    }
+
+    // The radiance of the suns with a disc (an angular diameter) that a ray leaving the scene
+    // along @p d looks into, weighted as shapeLightsAlong.
+    glm::vec3 sunDiscsAlong(const glm::vec3& d, float pdf, bool mis) const {
+        glm::vec3 L(0.f);
+        for (size_t i = mLights.shapeEnd(); i < mLights.lights().size(); ++i) {
+            const LightSet::Light& l = mLights.lights()[i];
+            if (!l.isSunDisc() || !(1.0 + double(glm::dot(d, l.direction)) <= l.sunOneMinusCos)) continue;
+            L += l.radiance *
+                 (mis ? misWeight(pdf, float(mLights.probability(i)) / l.sunSolidAngle) : 1.f);
+        }
+        return L;
+    }
+
     // The same for the sky and a ray leaving a receiver facing @p n along @p d.
     float skyPdf(const glm::vec3& n, const glm::vec3& d) const {
         return float(mLights.environmentProbability()) * std::max(glm::dot(n, d), 0.f) * kInvPiF;
@@ -394,9 +471,12 @@ private:
             const float pdf = s.lobe == BsdfLobe::Delta ? 0.f : s.pdf;
             ++mC.gather;
             const Hit h = mRt.intersect(o, d);
+            if (mLights.shapeEnd() > mLights.shapeBegin() || mLights.hasRoundLights())
+                L += T * shapeLightsAlong(o, d, h.valid() ? h.t : kInfinity, pdf, lightSampling);
             if (!h.valid()) {
                 L += T * mLights.environmentRadiance() *
                      (lightSampling ? misWeight(pdf, skyPdf(side, d)) : 1.f);
+                if (mLights.hasSunDiscs()) L += T * sunDiscsAlong(d, pdf, lightSampling);
                 break;
             }
             const glm::vec3 ng = mRt.normal(h.triangle);
@@ -591,8 +671,11 @@ private:
             const float pdf = s.lobe == BsdfLobe::Delta ? 0.f : s.pdf;
             ++mC.path;
             const Hit h = mRt.intersect(o, d);
+            if (mLights.shapeEnd() > mLights.shapeBegin() || mLights.hasRoundLights())
+                L += T * shapeLightsAlong(o, d, h.valid() ? h.t : kInfinity, pdf, true);
             if (!h.valid()) {
                 L += T * mLights.environmentRadiance() * misWeight(pdf, skyPdf(side, d));
+                if (mLights.hasSunDiscs()) L += T * sunDiscsAlong(d, pdf, true);
                 break;
             }
             ng = mRt.normal(h.triangle);

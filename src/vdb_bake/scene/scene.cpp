@@ -120,10 +120,42 @@ uint64_t Scene::contentHash() const {
         for (const auto& l : directionalLights) {
             f.pod(l.direction);
             f.pod(l.irradiance);
+            if (l.angle != 0.f) f.pod(l.angle);  // parallel suns hash as before the angle existed
         }
         f.pod(environment.radiance);
     }
+    // Area lights join the hash only when present (scenes without them hash as before).
+    if (!areaLights.empty()) {
+        f.pod(areaLights.size());
+        for (const auto& l : areaLights) {
+            f.pod(l.position);
+            f.pod(l.direction);
+            f.pod(l.xAxis);
+            f.pod(l.sizeX);
+            f.pod(l.sizeY);
+            f.pod(l.shape);
+            f.pod(l.power);
+        }
+    }
+    // Light radii join the hash only when some light has one (points hash as before).
+    const auto round = [](const auto& l) { return l.radius != 0.f; };
+    if (std::any_of(pointLights.begin(), pointLights.end(), round) ||
+        std::any_of(spotLights.begin(), spotLights.end(), round)) {
+        for (const auto& l : pointLights) {
+            f.pod(l.radius);
+            f.pod(l.softFalloff);
+        }
+        for (const auto& l : spotLights) {
+            f.pod(l.radius);
+            f.pod(l.softFalloff);
+        }
+    }
     return f.h;
+}
+
+double AreaLight::area() const {
+    const double a = double(sizeX) * double(sizeY);
+    return shape == AreaShape::Ellipse ? 0.25 * kPi * a : a;
 }
 
 float spotFalloff(float cosAngle, float cosInner, float cosOuter) {
@@ -188,6 +220,8 @@ double SpotProfile::sampleCosine(double u, double v) const {
     return std::min(1.0, std::max(-1.0, mu));
 }
 
+double sunSpreadFactor(float angle) { return 2.0 / (1.0 + std::cos(0.5 * double(angle))); }
+
 double spotSolidAngle(float innerAngle, float outerAngle) {
     // Integral of falloff over the sphere, in mu = cos(angle): 2 pi [ int_{ci}^{1} 1 dmu +
     // int_{co}^{ci} ((mu - co) / (ci - co))^2 dmu ] = 2 pi [(1 - ci) + (ci - co) / 3].
@@ -230,6 +264,7 @@ void appendScene(Scene& scene, const Scene& other) {
     scene.spotLights.insert(scene.spotLights.end(), other.spotLights.begin(), other.spotLights.end());
     scene.directionalLights.insert(scene.directionalLights.end(), other.directionalLights.begin(),
                                    other.directionalLights.end());
+    scene.areaLights.insert(scene.areaLights.end(), other.areaLights.begin(), other.areaLights.end());
     scene.environment.radiance += other.environment.radiance;
     scene.cameras.insert(scene.cameras.end(), other.cameras.begin(), other.cameras.end());
     scene.skippedDegenerate += other.skippedDegenerate;
@@ -278,10 +313,11 @@ glm::dvec3 totalEmittedPower(const Scene& scene) {
     for (const PointLight& l : scene.pointLights) p += glm::dvec3(l.power);
     for (const SpotLight& l : scene.spotLights)
         p += glm::dvec3(l.intensity) * spotProfile(l).solidAngle();
+    for (const AreaLight& l : scene.areaLights) p += glm::dvec3(l.power);
     if (!scene.directionalLights.empty() || scene.environment.present()) {
         const double r = boundingSphere(scene).radius * scene.metersPerUnit;  // metres
         for (const DirectionalLight& l : scene.directionalLights)
-            p += glm::dvec3(l.irradiance) * (kPi * r * r);
+            p += glm::dvec3(l.irradiance) * (kPi * r * r) * sunSpreadFactor(l.angle);
         p += glm::dvec3(scene.environment.radiance) * (4.0 * kPi * kPi * r * r);
     }
     return p;
@@ -289,6 +325,11 @@ glm::dvec3 totalEmittedPower(const Scene& scene) {
 
 void checkSceneLimits(const Scene& scene) {
     const std::string& file = scene.sourcePath;
+    auto checkRadius = [](float r, const std::string& where) {
+        if (!(r >= 0.f && r <= float(kMaxWorldCoordinate)))
+            throw InputError(where + "radius " + num(r) + " is not in [0, " + kMaxWorldCoordinateText +
+                             "] world units");
+    };
     if (!(scene.metersPerUnit >= kMinMetersPerUnit && scene.metersPerUnit <= kMaxMetersPerUnit))
         throw InputError(file + ": meters_per_unit " + num(scene.metersPerUnit) + " is out of range [" +
                          num(kMinMetersPerUnit) + ", " + num(kMaxMetersPerUnit) + "]");
@@ -313,6 +354,7 @@ void checkSceneLimits(const Scene& scene) {
                 throw InputError(where + "power " + beyond(l.power[k], kMaxTotalPower) + " is not in [0, " +
                                  num(kMaxTotalPower) + "] W");
         }
+        checkRadius(l.radius, where);
     }
     auto lightName = [](const char* kind, size_t i, const std::string& name) {
         return std::string(kind) + " " + std::to_string(i) + (name.empty() ? "" : " '" + name + "'") + ": ";
@@ -347,12 +389,33 @@ void checkSceneLimits(const Scene& scene) {
                              num(l.outerAngle) + " rad are not 0 <= inner <= outer <= pi/2, outer > 0");
         if (l.curve == SpotCurve::Blender && !(l.blend >= 0.f && l.blend <= 1.f))
             throw InputError(where + "blend " + num(l.blend) + " is not in [0, 1]");
+        checkRadius(l.radius, where);
     }
     for (size_t i = 0; i < scene.directionalLights.size(); ++i) {
         const DirectionalLight& l = scene.directionalLights[i];
         const std::string where = file + ": " + lightName("directional light", i, l.name);
         checkDirection(l.direction, where);
         checkAmount(l.irradiance, kMaxIrradiance, where, "irradiance", "W/m^2");
+        if (!(l.angle >= 0.f && l.angle <= float(kPi)))
+            throw InputError(where + "angle " + num(l.angle) + " rad is not in [0, pi]");
+    }
+    for (size_t i = 0; i < scene.areaLights.size(); ++i) {
+        const AreaLight& l = scene.areaLights[i];
+        const std::string where = file + ": " + lightName("area light", i, l.name);
+        checkPosition(l.position, where);
+        checkDirection(l.direction, where);
+        for (int k = 0; k < 3; ++k)
+            if (!std::isfinite(l.xAxis[k])) throw InputError(where + "x axis is not finite");
+        const glm::dvec3 d = glm::normalize(glm::dvec3(l.direction)), x(l.xAxis);
+        const double xl = glm::length(x);
+        // Perpendicular to within ~0.06 degrees (a float-rounded basis passes).
+        if (!(xl > 0.0) || std::abs(glm::dot(d, x / xl)) > 1e-3)
+            throw InputError(where + "x axis must be a non-zero vector perpendicular to the direction");
+        for (const float s : {l.sizeX, l.sizeY})
+            if (!(s > 0.f && s <= float(kMaxWorldCoordinate)))
+                throw InputError(where + "size " + num(s) + " is not in (0, " + kMaxWorldCoordinateText +
+                                 "] world units");
+        checkAmount(l.power, kMaxTotalPower, where, "power", "W");
     }
     checkAmount(scene.environment.radiance, kMaxRadiance, file + ": environment: ", "radiance",
                 "W/(sr m^2)");

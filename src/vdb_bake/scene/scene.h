@@ -1,5 +1,5 @@
 // The scene: world-space triangles with materials (Material below), lights (emissive triangles,
-// point, spot, directional and a constant environment) and named cameras.
+// point, spot, directional, Blender's area lights and a constant environment) and named cameras.
 //
 // First stage of the pipeline (scene -> voxels -> photons -> cache -> image). Everything
 // downstream reads this struct; nothing here knows about voxels or photons.
@@ -7,7 +7,8 @@
 // Units: positions are in the scene's world units; `metersPerUnit` converts them to metres
 // (the bundled Cornell box is in millimetres, metersPerUnit = 0.001). Emission is radiance in
 // W/(sr m^2); point-light power is in W; spot intensity in W/sr; directional irradiance in W/m^2
-// (perpendicular to the light); environment radiance in W/(sr m^2). Directions are world space.
+// (perpendicular to the light); area-light power in W; environment radiance in W/(sr m^2).
+// Directions are world space.
 #pragma once
 
 #include <array>
@@ -110,6 +111,12 @@ struct PointLight {
     glm::vec3 position{0.0f};  ///< world space
     glm::vec3 power{0.0f};     ///< emitted power per channel, W
     std::string name = {};     ///< for messages (glTF light or node name); may be empty
+    /// Blender's radius, world units: 0 a point; more a light of that size (soft shadows,
+    /// LightRadius below).
+    float radius = 0.0f;
+    /// With a radius, Blender's "soft falloff" (its default): the light is a disc of that radius
+    /// facing each receiver; false: a sphere.
+    bool softFalloff = true;
 };
 
 /// A spot light: a point light masked by a cone, with the smooth falloff of glTF's
@@ -130,13 +137,43 @@ struct SpotLight {
     float outerAngle = 0.7853981634f;          ///< half-angle beyond which it is dark, radians
     SpotCurve curve = SpotCurve::Gltf;
     float blend = 0.0f;                        ///< SpotCurve::Blender: Blender's spot blend, [0, 1]
+    float radius = 0.0f;                       ///< as PointLight::radius; the cone masks it
+    bool softFalloff = true;                   ///< as PointLight::softFalloff
 };
 
-/// A directional (sun) light: parallel light from infinitely far away.
+/// A directional (sun) light from infinitely far away: parallel light, or with an angular
+/// diameter (Blender's sun angle) a disc in the sky of uniform radiance E / (pi sin^2(angle/2)),
+/// so that a surface facing it still receives E (its shadows get penumbrae). As in Blender it
+/// is not seen by camera rays; glossy surfaces reflect its disc.
 struct DirectionalLight {
     std::string name;                          ///< for messages; may be empty
     glm::vec3 direction{0.0f, -1.0f, 0.0f};    ///< unit, world space: the way the light travels
     glm::vec3 irradiance{0.0f};                ///< on a surface facing the light, W/m^2 per channel
+    float angle = 0.0f;                        ///< angular diameter, radians, [0, pi]; 0 = parallel
+};
+
+/// The shape of an AreaLight (Blender's square and disk are a rectangle and an ellipse of
+/// equal sides).
+enum class AreaShape : uint8_t { Rectangle, Ellipse };
+
+/// An area light as Blender's (Cycles'): a flat rectangle or ellipse centred on `position`
+/// that emits from one side, along `direction` (Blender's local -Z), as a Lambertian surface
+/// of radiance power / (pi x area) (area in m^2): all of `power` leaves it (Blender's spread of
+/// 180 degrees). As in Blender by default it is not seen by camera rays; the light it sends is
+/// (direct light, its reflections in glossy surfaces, its photons). It casts no shadow and
+/// blocks no ray: it is not geometry.
+struct AreaLight {
+    std::string name;                         ///< for messages; may be empty
+    glm::vec3 position{0.0f};                 ///< the centre, world space
+    glm::vec3 direction{0.0f, 0.0f, -1.0f};   ///< unit, world space: the side it lights
+    /// Unit, perpendicular to direction: the light's local X, along which sizeX is measured
+    /// (its local Y is cross(-direction, xAxis), as Blender's Z x X).
+    glm::vec3 xAxis{1.0f, 0.0f, 0.0f};
+    float sizeX = 1.0f, sizeY = 1.0f;         ///< full extents (an ellipse's diameters), world units
+    AreaShape shape = AreaShape::Rectangle;
+    glm::vec3 power{0.0f};                    ///< emitted power per channel, W (Blender's power x colour)
+    /// The emitting area, world units^2: sizeX sizeY, or pi/4 sizeX sizeY for an ellipse.
+    double area() const;
 };
 
 /// A constant-colour environment (sky): radiance arriving from every direction at infinity.
@@ -211,6 +248,7 @@ struct Scene {
     std::vector<PointLight> pointLights;
     std::vector<SpotLight> spotLights;
     std::vector<DirectionalLight> directionalLights;
+    std::vector<AreaLight> areaLights;  ///< Blender's area lights (not emissive triangles)
     EnvironmentLight environment;
     std::vector<Camera> cameras;
     double metersPerUnit = 1.0;  ///< size of one world unit in metres
@@ -284,10 +322,15 @@ BoundingSphere boundingSphere(const Scene& scene);
 /// spotProfile(l).solidAngle() for either).
 double spotSolidAngle(float innerAngle, float outerAngle);
 
+/// A sun of angular diameter @p angle sends 2 / (1 + cos(angle / 2)) times E_perp pi R^2
+/// through its photon disc (each direction of its cone passes L dw pi R^2, L = E_perp / (pi
+/// sin^2(angle / 2)), over the cone's 2 pi (1 - cos(angle / 2))); 1 for a parallel sun.
+double sunSpreadFactor(float angle);
+
 /// Total emitted power per channel, W: emissive triangles (pi * emission * area, front faces),
-/// point lights, spot lights (intensity * spotSolidAngle), and the power the directional and
+/// point lights, spot lights (intensity * spotSolidAngle), area lights, and the power the directional and
 /// environment lights send through the bounding sphere (E * pi R^2 and L * 4 pi^2 R^2, R in
-/// metres), in double.
+/// metres; a sun's times sunSpreadFactor), in double.
 glm::dvec3 totalEmittedPower(const Scene& scene);
 
 }  // namespace vdb_bake

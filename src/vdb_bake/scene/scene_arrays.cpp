@@ -70,6 +70,7 @@ Scene sceneFromArrays(const SceneArrays& a) {
     scene.pointLights = a.pointLights;
     scene.spotLights = a.spotLights;
     scene.directionalLights = a.directionalLights;
+    scene.areaLights = a.areaLights;
     scene.environment = a.environment;
     for (size_t i = 0; i < a.cameras.size(); ++i) {
         const Camera& c = a.cameras[i];
@@ -81,6 +82,10 @@ Scene sceneFromArrays(const SceneArrays& a) {
     checkSceneLimits(scene);  // also refuses zero and non-finite light directions
     for (SpotLight& l : scene.spotLights) l.direction = glm::normalize(l.direction);
     for (DirectionalLight& l : scene.directionalLights) l.direction = glm::normalize(l.direction);
+    for (AreaLight& l : scene.areaLights) {
+        l.direction = glm::normalize(l.direction);
+        l.xAxis = glm::normalize(l.xAxis);
+    }
     return scene;
 }
 

@@ -31,6 +31,7 @@ struct SceneArrays {
     std::vector<PointLight> pointLights;
     std::vector<SpotLight> spotLights;
     std::vector<DirectionalLight> directionalLights;
+    std::vector<AreaLight> areaLights;
     EnvironmentLight environment;
     std::vector<Camera> cameras;
     double metersPerUnit = 1.0;          ///< size of one world unit in metres

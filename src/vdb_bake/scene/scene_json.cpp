@@ -14,6 +14,7 @@
 #include "vdb_bake/scene/material_ranges.h"
 #include "vdb_bake/scene/texture.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/random.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -53,6 +54,22 @@ struct Ctx {
         return vec3(j, where);
     }
 };
+
+// A point or spot light's Blender radius (world units, >= 0) and soft falloff (a boolean,
+// Blender's default true), when given.
+template <typename LightT>
+void lightRadius(const Ctx& c, const json& j, const std::string& where, LightT& l) {
+    if (j.contains("radius")) {
+        const double r = c.number(j["radius"], where + ".radius");
+        if (!(r >= 0.0 && r <= kMaxWorldCoordinate))
+            c.fail(where + ".radius", std::string("must be in [0, ") + kMaxWorldCoordinateText + "] world units");
+        l.radius = float(r);
+    }
+    if (j.contains("soft_falloff")) {
+        if (!j["soft_falloff"].is_boolean()) c.fail(where + ".soft_falloff", "expected true or false");
+        l.softFalloff = j["soft_falloff"].get<bool>();
+    }
+}
 
 glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where) {
     if (j.contains("matrix")) {
@@ -220,7 +237,7 @@ double angleDeg(const Ctx& c, const json& j, const std::string& where) {
     return a;
 }
 
-// spot_lights, directional_lights and environment (docs/SCENE_FORMAT.md).
+// spot_lights, directional_lights, area_lights and environment (docs/SCENE_FORMAT.md).
 void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
     if (root.contains("spot_lights")) {
         const json& lights = root["spot_lights"];
@@ -229,7 +246,7 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             const std::string where = "spot_lights[" + std::to_string(i) + "]";
             const json& j = lights[i];
             c.allowOnly(j, where, {"name", "position", "direction", "intensity", "inner_angle_deg",
-                                   "outer_angle_deg", "blend"});
+                                   "outer_angle_deg", "blend", "radius", "soft_falloff"});
             if (!j.contains("position") || !j.contains("direction") || !j.contains("intensity"))
                 c.fail(where, "needs 'position', 'direction' and 'intensity'");
             SpotLight l;
@@ -257,6 +274,7 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
                 l.blend = float(b);
                 l.innerAngle = float((1.0 - double(l.blend)) * double(l.outerAngle));
             }
+            lightRadius(c, j, where, l);
             scene.spotLights.push_back(l);
         }
     }
@@ -266,14 +284,77 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
         for (size_t i = 0; i < lights.size(); ++i) {
             const std::string where = "directional_lights[" + std::to_string(i) + "]";
             const json& j = lights[i];
-            c.allowOnly(j, where, {"name", "direction", "irradiance"});
+            c.allowOnly(j, where, {"name", "direction", "irradiance", "angle_deg"});
             if (!j.contains("direction") || !j.contains("irradiance"))
                 c.fail(where, "needs 'direction' and 'irradiance'");
             DirectionalLight l;
             l.name = lightName(c, j, where);
             l.direction = direction(c, j["direction"], where + ".direction");
             l.irradiance = amount(c, j["irradiance"], where + ".irradiance", kIrradianceRange);
+            // Blender's sun angle: the disc's angular diameter.
+            if (j.contains("angle_deg")) {
+                const double a = c.number(j["angle_deg"], where + ".angle_deg");
+                if (!(a >= 0.0 && a <= 180.0)) c.fail(where + ".angle_deg", "must be in [0, 180] degrees (the sun's angular diameter)");
+                l.angle = float(glm::radians(a));
+            }
             scene.directionalLights.push_back(l);
+        }
+    }
+    if (root.contains("area_lights")) {
+        const json& lights = root["area_lights"];
+        if (!lights.is_array()) c.fail("area_lights", "expected an array");
+        for (size_t i = 0; i < lights.size(); ++i) {
+            const std::string where = "area_lights[" + std::to_string(i) + "]";
+            const json& j = lights[i];
+            c.allowOnly(j, where, {"name", "position", "direction", "x_axis", "shape", "size",
+                                   "size_y", "power"});
+            if (!j.contains("position") || !j.contains("direction") || !j.contains("size") ||
+                !j.contains("power"))
+                c.fail(where, "needs 'position', 'direction', 'size' and 'power'");
+            AreaLight l;
+            l.name = lightName(c, j, where);
+            l.position = position(c, j["position"], where + ".position");
+            l.direction = direction(c, j["direction"], where + ".direction");
+            // Blender's shapes; its default is the square.
+            std::string shape = "square";
+            if (j.contains("shape")) {
+                if (!j["shape"].is_string()) c.fail(where + ".shape", "expected a string");
+                shape = j["shape"].get<std::string>();
+            }
+            const bool twoSizes = shape == "rectangle" || shape == "ellipse";
+            if (!twoSizes && shape != "square" && shape != "disk")
+                c.fail(where + ".shape", "must be \"square\", \"rectangle\", \"disk\" or \"ellipse\" (got \"" +
+                                             shape + "\")");
+            l.shape = shape == "disk" || shape == "ellipse" ? AreaShape::Ellipse : AreaShape::Rectangle;
+            auto size = [&](const char* key) {
+                const double v = c.number(j[key], where + "." + key);
+                if (!(v > 0.0 && v <= kMaxWorldCoordinate))
+                    c.fail(where + "." + key, std::string("must be in (0, ") + kMaxWorldCoordinateText +
+                                                  "] world units");
+                return float(v);
+            };
+            l.sizeX = l.sizeY = size("size");
+            if (twoSizes) {
+                if (!j.contains("size_y")) c.fail(where, (shape == "ellipse" ? "an " : "a ") + shape + " needs 'size_y'");
+                l.sizeY = size("size_y");
+            } else if (j.contains("size_y")) {
+                c.fail(where + ".size_y", (shape == "ellipse" ? "an " : "a ") + shape + " has one size ('size'); size_y is for a rectangle or an ellipse");
+            }
+            // The local X fixes the shape's turn about its normal: needed but for a disk.
+            if (j.contains("x_axis")) {
+                const glm::vec3 x = direction(c, j["x_axis"], where + ".x_axis");
+                if (std::abs(glm::dot(glm::dvec3(x), glm::dvec3(l.direction))) > 1e-3)
+                    c.fail(where + ".x_axis", "must be perpendicular to 'direction'");
+                l.xAxis = x;
+            } else if (shape != "disk") {
+                c.fail(where, (shape == "ellipse" ? "an " : "a ") + shape + " needs 'x_axis' (the direction of its local X, perpendicular to 'direction')");
+            } else {
+                glm::vec3 t, b;
+                orthonormalBasis(l.direction, t, b);
+                l.xAxis = t;
+            }
+            l.power = amount(c, j["power"], where + ".power", kPowerRange);
+            scene.areaLights.push_back(l);
         }
     }
     if (root.contains("environment")) {
@@ -305,7 +386,7 @@ Scene loadSceneJson(const std::string& path) {
         }
     }
     c.allowOnly(root, "top level", {"meshes", "point_lights", "spot_lights", "directional_lights",
-                                    "environment", "cameras", "meters_per_unit"});
+                                    "area_lights", "environment", "cameras", "meters_per_unit"});
     const fs::path dir = fs::path(path).parent_path();
 
     Scene scene;
@@ -356,7 +437,7 @@ Scene loadSceneJson(const std::string& path) {
         if (!lights.is_array()) c.fail("point_lights", "expected an array");
         for (size_t i = 0; i < lights.size(); ++i) {
             const std::string where = "point_lights[" + std::to_string(i) + "]";
-            c.allowOnly(lights[i], where, {"name", "position", "power"});
+            c.allowOnly(lights[i], where, {"name", "position", "power", "radius", "soft_falloff"});
             if (!lights[i].contains("position") || !lights[i].contains("power"))
                 c.fail(where, "needs 'position' and 'power'");
             PointLight l;
@@ -368,6 +449,7 @@ Scene loadSceneJson(const std::string& path) {
             l.position = glm::vec3(pos);
             l.power = amount(c, lights[i]["power"], where + ".power", kPowerRange);
             l.name = lightName(c, lights[i], where);
+            lightRadius(c, lights[i], where, l);
             scene.pointLights.push_back(l);
         }
     }

@@ -67,6 +67,34 @@ inline glm::vec3 sampleCosineHemisphere(const glm::vec3& n, float u1, float u2) 
     return glm::normalize(x * t + y * b + z * n);
 }
 
+/// Uniform direction in the cone about unit @p axis of half-angle alpha, given 1 - cos alpha
+/// (pdf 1 / (2 pi (1 - cos alpha))); the complement is passed so a tiny cone keeps its digits.
+inline glm::vec3 sampleUniformCone(const glm::vec3& axis, double oneMinusCos, float u1, float u2) {
+    const double c = 1.0 - double(u1) * oneMinusCos;
+    const double s = std::sqrt(std::max(0.0, double(u1) * oneMinusCos * (2.0 - double(u1) * oneMinusCos)));
+    const double phi = 6.28318530717958647692 * double(u2);
+    glm::vec3 t, b;
+    orthonormalBasis(axis, t, b);
+    return glm::normalize(float(s * std::cos(phi)) * t + float(s * std::sin(phi)) * b + float(c) * axis);
+}
+
+/// A point uniform over the unit disc from two uniform numbers, by Shirley and Chiu's
+/// concentric map of the square (area-preserving, low distortion).
+inline glm::vec2 sampleConcentricDisc(float u1, float u2) {
+    const float a = 2.f * u1 - 1.f, b = 2.f * u2 - 1.f;  // in [-1, 1]^2
+    if (a == 0.f && b == 0.f) return glm::vec2(0.f);
+    constexpr double kQuarterPi = 0.78539816339744830962;
+    float r, phi;
+    if (std::abs(a) > std::abs(b)) {
+        r = a;
+        phi = float(kQuarterPi) * (b / a);
+    } else {
+        r = b;
+        phi = float(2.0 * kQuarterPi) - float(kQuarterPi) * (a / b);
+    }
+    return glm::vec2(r * std::cos(phi), r * std::sin(phi));
+}
+
 /// Uniform direction on the unit sphere.
 inline glm::vec3 sampleUniformSphere(float u1, float u2) {
     const float z = 1.0f - 2.0f * u1;
