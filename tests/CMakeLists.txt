@@ -258,6 +258,13 @@ add_test(NAME clients.blender_addon
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_addon.sh
             ${CMAKE_CURRENT_BINARY_DIR}/blender_addon $<TARGET_FILE:vdb_bake> ${_addon_module_dir})
 set_tests_properties(clients.blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The add-on's scene writer (it reads the open Blender file into a vdb_bake scene file): each
+# light type, the camera's sensor fit, a mirrored object's winding, a texture, and one warning per
+# thing that does not translate, by message; vdb_bake reads what it writes.
+add_test(NAME clients.blender_scene_writer
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_scene_writer.sh
+            ${CMAKE_CURRENT_BINARY_DIR}/blender_scene_writer $<TARGET_FILE:vdb_bake>)
+set_tests_properties(clients.blender_scene_writer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # The round trip of issue #19: a room with a point light, a spot, a sun through a window, a
 # textured floor and a camera built in Blender (bpy), exported with Blender's glTF exporter,
@@ -287,6 +294,23 @@ add_test(NAME clients.cycles_area_lights
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_cycles_area_lights.sh
             $<TARGET_FILE:vdb_bake> ${CMAKE_CURRENT_BINARY_DIR}/cycles_area_lights)
 set_tests_properties(clients.cycles_area_lights PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# Issue #30's interior: the materials issue's room with a window, a rectangular area light, a sun
+# of 4 degrees through the window, a sky colour and light radii, written by the add-on's scene
+# writer from Blender itself; vdb_bake at its defaults and its path tracer against Cycles
+# (128 x 96, 1024 spp): mean within 3 %, each 4 x 4 region within 10 %, no writer warning.
+add_test(NAME clients.cycles_blender_interior
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_cycles_blender_interior.sh
+            $<TARGET_FILE:vdb_bake> ${CMAKE_CURRENT_BINARY_DIR}/cycles_blender_interior)
+set_tests_properties(clients.cycles_blender_interior PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# A Blender spot of blend 0.3 on a plane: Cycles (1024 spp, direct light) against vdb_bake's path
+# tracer on Blender's glTF export of it, ring by ring about the spot's centre, within 2 % of the
+# peak (tests/integration/cycles_spot_edge.py).
+add_test(NAME clients.cycles_spot_edge
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_cycles_spot_edge.sh
+            ${CMAKE_CURRENT_BINARY_DIR}/cycles_spot_edge $<TARGET_FILE:vdb_bake>)
+set_tests_properties(clients.cycles_spot_edge PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # Slurm (issue #18): each test starts its own single-node cluster (scripts/slurm/local-cluster.sh:
 # munged, slurmctld, slurmd on 127.0.0.1, stopped by PID) and is skipped (exit 77) with the

@@ -6,8 +6,8 @@ Usage (the bpy venv's python; tests/integration/run_blender_addon.sh):
     blender_addon_test.py WORK_DIR VDB_BAKE_EXECUTABLE
 
 The scene: a closed 4 x 4 x 3 m room (red left wall, green right wall, white elsewhere) lit by an
-emissive 1 x 1 m ceiling panel and a point light (LIGHTS, below: one line per light, exported
-by the add-on as glTF KHR_lights_punctual lights), and a camera looking at the back wall that
+emissive 1 x 1 m ceiling panel and a point light (LIGHTS, below: one line per light, written
+by the add-on's scene writer into NAME_scene.json), and a camera looking at the back wall that
 does not see the panel.
 
 The comparison. Blender renders only the imported volume (room meshes hidden, no lights, black
@@ -34,6 +34,7 @@ folder the bake made goes), and imports of metadata of the wrong type or out of 
 range, unlit caches and caches vdb_bake's own check refuses (through the executable and the module).
 """
 import ctypes
+import json
 import importlib.machinery
 import math
 import struct
@@ -53,7 +54,7 @@ repo = os.path.dirname(os.path.dirname(here))
 os.makedirs(work, exist_ok=True)
 
 LIGHTS = [
-    ("POINT", (0.8, -0.6, 2.2), 100.0),  # exported as a KHR_lights_punctual light
+    ("POINT", (0.8, -0.6, 2.2), 100.0),  # a point_lights[] entry of the scene file
 ]
 
 
@@ -160,7 +161,7 @@ cam.rotation_euler = (math.radians(90.0), 0.0, 0.0)  # looks along +Y, up +Z
 scene.collection.objects.link(cam)
 scene.camera = cam
 
-# --- operator 1: bake (export glb, vdb_bake bake, import) --------------------------------------
+# --- operator 1: bake (write the scene file, vdb_bake bake, import) ------------------------------
 prefs = bpy.context.preferences.addons["vdb_bake_addon"].preferences
 settings = scene.vdb_bake
 settings.resolution, settings.photons, settings.seed = 48, 1000000, 3
@@ -180,9 +181,10 @@ except RuntimeError as e:
     check("vdb_bake: error: The following argument was not expected: --photons-typo" in str(e)
           or "--photons-typo" in str(e), str(e))
 check(not os.path.exists(settings.output), "a failed bake left a file")
-# Nor its scene export (issue #28's closing sweep: every refusal left NAME_scene.glb).
-scene_export = os.path.join(work, "bake_scene.glb")
-check(not os.path.exists(scene_export), "a failed bake left its scene export")
+# Nor its scene file and folder (issue #28's closing sweep: every refusal left the scene export).
+scene_export = os.path.join(work, "bake_scene.json")
+check(not os.path.exists(scene_export), "a failed bake left its scene file")
+check(not os.path.exists(os.path.join(work, "bake_scene")), "a failed bake left its scene folder")
 settings.extra_args = ""
 
 
@@ -213,14 +215,23 @@ settings.output = os.path.join(work, "afile", "b.vdb")
 refused(f"Bake file: {os.path.join(work, 'afile')} is a file, not a folder")
 settings.output = os.path.join(work, "afile", "sub", "b.vdb")
 refused(f"Bake file: cannot create the folder {os.path.join(work, 'afile', 'sub')}: Not a directory")
-with open(os.path.join(work, "mine_scene.glb"), "w") as f:
+with open(os.path.join(work, "mine_scene.json"), "w") as f:
     f.write("the user's own file")
 settings.output = os.path.join(work, "mine.vdb")
-refused(f"{os.path.join(work, 'mine_scene.glb')}: exists and is not the scene export of mine.vdb; the add-on "
+refused(f"{os.path.join(work, 'mine_scene.json')}: exists and is not the scene export of mine.vdb; the add-on "
         "exports the scene there: move it or choose another bake file")
-check(open(os.path.join(work, "mine_scene.glb")).read() == "the user's own file", "the user's file was replaced")
+check(open(os.path.join(work, "mine_scene.json")).read() == "the user's own file", "the user's file was replaced")
+os.remove(os.path.join(work, "mine_scene.json"))
+# The folder of the scene's meshes likewise: a folder of that name that no bake wrote is the user's.
+os.makedirs(os.path.join(work, "mine_scene"))
+with open(os.path.join(work, "mine_scene", "keep.txt"), "w") as f:
+    f.write("the user's own file")
+refused(f"{os.path.join(work, 'mine_scene')}: exists and is not the scene export of mine.vdb; the add-on "
+        "writes the scene's meshes there: move it or choose another bake file")
+check(open(os.path.join(work, "mine_scene", "keep.txt")).read() == "the user's own file", "the user's folder was touched")
+os.remove(os.path.join(work, "mine_scene", "keep.txt"))
+os.rmdir(os.path.join(work, "mine_scene"))
 os.remove(os.path.join(work, "afile"))
-os.remove(os.path.join(work, "mine_scene.glb"))
 settings.output = os.path.join(work, "bake.vdb")
 
 # Extra arguments with which vdb_bake prints and exits 0 without baking (issue #28's sweep 18:
@@ -238,7 +249,8 @@ for args, message in [
 # Options the add-on gives itself, given again (sweep 19: vdb_bake said "--resolution: At Most 1
 # required but received 2", naming no setting), and an output over a file the scene is made of
 # (sweep 19: `--stats scene.blend` replaced the open .blend with JSON, exit 0 and "baked"; the
-# CLI sees only the glTF export, so it cannot know the .blend or the original images).
+# CLI sees only the scene file the add-on writes, so it cannot know the .blend or the original
+# images).
 for args, message in [
         ("--resolution 12", "Extra arguments: --resolution is the panel's Resolution"),
         ("--photons=100", "Extra arguments: --photons is the panel's Photons"),
@@ -354,9 +366,11 @@ refused(f"vdb_bake exited without writing {settings.output}")
 # Cancelled (Esc: the modal operator's cancel, then discard): no export, no new folder left.
 prefs.executable = fake_executable("sleeper", "exec sleep 60")
 job = vdb_bake_addon._BakeJob(bpy.context)
-check(os.path.isfile(job.scene_file), "the bake job did not export the scene")
+check(os.path.isfile(job.scene_file), "the bake job did not write the scene file")
 job.process.cancel()
 job.discard()
+check(not os.path.exists(job.scene_file) and not os.path.exists(job.scene_folder),
+      "a cancelled bake left its scene file or folder")
 check(not os.path.exists(os.path.join(work, "new_folder")), "a cancelled bake left the folder it made")
 prefs.executable = vdb_bake
 settings.output = os.path.join(work, "bake.vdb")
@@ -369,14 +383,28 @@ check(settings.progress == 1.0 and settings.status.startswith("baked "), (settin
 baked = [o for o in scene.objects if o.type == "VOLUME"]
 check(len(baked) == 1, [o.name for o in baked])
 baked = baked[0]
-glb = os.path.join(work, "bake_scene.glb")
-check(os.path.isfile(glb), "no exported glb")
+glb = os.path.join(work, "bake_scene.json")  # the scene file the add-on wrote and baked
+check(os.path.isfile(glb), "no scene file written")
+check(meta_scene_file := read_file_metadata(settings.output).get("scene_file", ""), "no scene_file metadata")
+check(os.path.abspath(meta_scene_file) == glb, (meta_scene_file, glb))
+# One OBJ per material in the scene folder, each a mesh of the scene file, with the panel's
+# emission and the walls' albedo as Blender's materials have them.
+with open(glb) as f:
+    scene_json = json.load(f)
+check(sorted(os.listdir(os.path.join(work, "bake_scene"))) == ["green.obj", "panel.obj", "red.obj", "white.obj"],
+      os.listdir(os.path.join(work, "bake_scene")))
+by_file = {m["file"]: m["material"] for m in scene_json["meshes"]}
+check(sorted(by_file) == [os.path.join("bake_scene", n) for n in ("green.obj", "panel.obj", "red.obj", "white.obj")],
+      sorted(by_file))
+check(by_file[os.path.join("bake_scene", "panel.obj")]["emission"] == [5.0, 5.0, 5.0], by_file)
+check(abs(by_file[os.path.join("bake_scene", "red.obj")]["albedo"][1] - 0.1) < 1e-6, by_file)
+check([l["power"] for l in scene_json["point_lights"]] == [[w] * 3 for _, _, w in LIGHTS], scene_json["point_lights"])
 
 meta = read_file_metadata(settings.output)
 check(meta["cache_format"] == 2 and meta["emission_grid"] == "emission", meta.get("cache_format"))
 check(meta["resolution"] == 48 and meta["photons"] == 1000000 and meta["seed"] == 3, meta["command_line"])
 voxel = meta["voxel_size"]
-check(abs(voxel - 4.0 / 47.0) < 1e-6, voxel)  # longest axis 4 m (glTF is in metres), 48 voxels
+check(abs(voxel - 4.0 / 47.0) < 1e-6, voxel)  # longest axis 4 m (the scene file is in metres), 48 voxels
 check(abs(meta["meters_per_unit"] - 1.0) < 1e-12, meta["meters_per_unit"])
 check(baked["vdb_bake_radiance_grid"] == "emission", baked["vdb_bake_radiance_grid"])
 
@@ -387,7 +415,9 @@ def read_bytes(path):
         return f.read()
 
 
-before = {name: read_bytes(os.path.join(work, name)) for name in ("bake.vdb", "bake_scene.glb")}
+before = {name: read_bytes(os.path.join(work, name)) for name in
+          ["bake.vdb", "bake_scene.json"] + [os.path.join("bake_scene", n) for n in
+                                             os.listdir(os.path.join(work, "bake_scene"))]}
 listing = sorted(os.listdir(work))
 bpy.ops.mesh.primitive_cube_add(size=0.25, location=(0.3, 0.3, 0.3))  # the new export differs
 settings.extra_args = "--photons-typo 3"
@@ -693,6 +723,7 @@ W = H = 64
 for o in room:
     o.hide_render = True
 baked.hide_render = True
+baked_world = scene.world  # the world the bakes above read (put back for the module's bake)
 world = bpy.data.worlds.new("black")
 world.use_nodes = True
 world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)
@@ -768,6 +799,10 @@ if len(sys.argv) > 3:
     prefs.executable = os.path.join(work, "no_such_vdb_bake")  # the module path must not need it
     cli_output = settings.output
     settings.output = os.path.join(work, "bake_module.vdb")
+    # The scene as the CLI bake saw it: the room rendered again, its world back.
+    for o in room:
+        o.hide_render = False
+    scene.world = baked_world
     result = bpy.ops.vdb_bake.bake("INVOKE_DEFAULT")
     check(result == {"FINISHED"}, result)
     import vdb_bake as module  # noqa: E402  (the add-on imported it from module_dir)
@@ -777,7 +812,7 @@ if len(sys.argv) > 3:
     for key in ("scene_hash", "photons", "seed", "resolution", "voxel_size", "radius", "emission_grid"):
         check(meta_m[key] == meta[key], (key, meta_m[key], meta[key]))
     check(meta_m["command_line"].startswith("python"), meta_m["command_line"])
-    scene_m = module.Scene.load(os.path.join(work, "bake_module_scene.glb"))
+    scene_m = module.Scene.load(os.path.join(work, "bake_module_scene.json"))
     a_cache = module.Cache.load(cli_output, scene_m)
     b_cache = module.Cache.load(settings.output, scene_m)
     rng = np.random.default_rng(2)
@@ -791,7 +826,7 @@ if len(sys.argv) > 3:
     # Cancelling (Esc) stops the module's bake without a file: ModuleBake.cancel.
     from vdb_bake_addon.bake_process import ModuleBake  # noqa: E402
     stopped = os.path.join(work, "bake_cancelled.vdb")
-    mb = ModuleBake(module, os.path.join(work, "bake_module_scene.glb"), stopped, 48, 10**9)
+    mb = ModuleBake(module, os.path.join(work, "bake_module_scene.json"), stopped, 48, 10**9)
     while mb.poll() and mb.fraction <= 0.08:  # until photons are being traced
         time.sleep(0.05)
     mb.cancel()

@@ -6,7 +6,7 @@ the script writes, compared by bench/cycles_interior/compare.py's metrics (Rec.7
 
 Usage (the bpy venv's python, scripts/install-bpy.sh; run_cycles_area_lights.sh makes the images):
     cycles_area_lights_test.py CYCLES.exr VDB_BAKE.exr [--path VDB_BAKE_PATH.exr]
-        [--mean-tol T] [--region-tol R]
+        [--mean-tol T] [--region-tol R] [--tag NAME]
         fails unless, for VDB_BAKE.exr (vdb_bake's defaults: final gather from a bake) and for
         VDB_BAKE_PATH.exr when given (vdb_bake's path tracer, no cache), the mean luminance ratio
         is within T of 1, every region's ratio within R of 1 and every pixel is finite
@@ -31,7 +31,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
                                 "cycles_interior"))
 from compare import compare  # noqa: E402 (the benchmark's metrics, one definition)
 
-TAG = "cycles_area_lights"
+TAG = "cycles_area_lights"  # --tag: the test it serves (cycles_blender_interior uses it too)
 
 
 def load(path):
@@ -70,13 +70,16 @@ def check(label, ours, ref, mean_tol, region_tol):
 
 
 def main():
+    global TAG
     ap = argparse.ArgumentParser()
     ap.add_argument("cycles")
     ap.add_argument("ours", help="vdb_bake render at its defaults (final gather from the bake)")
     ap.add_argument("--path", help="vdb_bake render --mode path (no cache)")
     ap.add_argument("--mean-tol", type=float, default=0.03)
     ap.add_argument("--region-tol", type=float, default=0.10)
+    ap.add_argument("--tag", default=TAG, help="the name its lines start with")
     a = ap.parse_args()
+    TAG = a.tag
     ref = load(a.cycles)
     if not np.isfinite(ref).all():
         sys.exit(f"{TAG}: the Cycles image {a.cycles} has non-finite values")

@@ -23,6 +23,7 @@ import bpy
 from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from .bake_process import BakeProcess, ModuleBake, bake_command
+from .scene_writer import write_scene
 from .vdb_meta import read_file_metadata
 from .volume_import import BakeImportError, import_bake
 
@@ -281,7 +282,8 @@ def _same_file(a, b):
 
 def _check_extra_outputs(args, cwd):
     """Refuses Extra arguments that would write over a file the scene is made of (vdb_bake sees
-    only the glTF export, so its own check cannot know the .blend or the original images)."""
+    only the scene file the add-on writes, so its own check cannot know the .blend or the
+    original images)."""
     outputs = _extra_outputs(args, cwd)
     if not outputs:
         return
@@ -400,6 +402,13 @@ def _check_output(output, scene_file):
     if os.path.lexists(scene_file) and not _exported_by_a_bake(scene_file, output):
         raise RuntimeError(f"{scene_file}: exists and is not the scene export of {os.path.basename(output)}; "
                            "the add-on exports the scene there: move it or choose another bake file")
+    scene_folder = os.path.splitext(scene_file)[0]
+    if os.path.lexists(scene_folder) and not (os.path.lexists(scene_file) and
+                                              os.path.isdir(scene_folder) and
+                                              _exported_by_a_bake(scene_file, output)):
+        raise RuntimeError(f"{scene_folder}: exists and is not the scene export of "
+                           f"{os.path.basename(output)}; the add-on writes the scene's meshes there: "
+                           "move it or choose another bake file")
     folder = os.path.dirname(output)
     if os.path.exists(folder) and not os.path.isdir(folder):
         raise RuntimeError(f"Bake file: {folder} is a file, not a folder")
@@ -426,7 +435,8 @@ def _remove_folders(folders):
 
 
 class _BakeJob:
-    """Export, then the vdb_bake process; shared by the modal and the synchronous paths."""
+    """The scene written (scene_writer.py), then the vdb_bake process; shared by the modal and
+    the synchronous paths."""
 
     def __init__(self, context):
         s = context.scene.vdb_bake
@@ -437,8 +447,11 @@ class _BakeJob:
             module = None
         exe = None if module else _resolve_executable(context)
         self.output = _output_path(s)
-        self.scene_file = os.path.splitext(self.output)[0] + "_scene.glb"
-        self._previous_scene_file = None
+        # The scene file and the folder of its meshes and textures (scene_writer.py).
+        self.scene_file = os.path.splitext(self.output)[0] + "_scene.json"
+        self.scene_folder = os.path.splitext(self.scene_file)[0]
+        self._previous = []  # (kept aside, original) of the last bake's scene file and folder
+        self.warnings = []
         # The bake runs in the bake file's folder: a relative path in Extra arguments is next to it.
         _check_extra_outputs(extra, os.path.dirname(self.output))
         self._created_folders = _check_output(self.output, self.scene_file)
@@ -451,27 +464,24 @@ class _BakeJob:
             raise
 
     def _start(self, context, s, module, exe, extra):
-        # The export is this job's to remove when the bake fails (discard): no file is left. A
-        # re-bake's export replaces the last bake's, which is kept aside until the new bake is
-        # written and put back when it fails, so the old .vdb keeps the scene it was baked from.
-        if os.path.lexists(self.scene_file):
-            folder, name = os.path.split(self.scene_file)
-            previous = os.path.join(folder, f".{name}.previous")
-            os.replace(self.scene_file, previous)
-            self._previous_scene_file = previous
-        # Blender's glTF exporter: Y-up (export_yup, its default), metres, lights included
-        # (KHR_lights_punctual) and cameras; emissive materials as emissive factor/strength.
-        cause = ""
+        # The scene file and its folder are this job's to remove when the bake fails (discard):
+        # nothing is left. A re-bake's replace the last bake's, which are kept aside until the
+        # new bake is written and put back when it fails, so the old .vdb keeps the scene it was
+        # baked from.
+        for path in (self.scene_file, self.scene_folder):
+            if os.path.lexists(path):
+                folder, name = os.path.split(path)
+                previous = os.path.join(folder, f".{name}.previous")
+                if os.path.isdir(previous) and not os.path.islink(previous):
+                    shutil.rmtree(previous)
+                os.replace(path, previous)
+                self._previous.append((previous, path))
+        # Read from Blender itself: evaluated meshes, Principled materials and their textures,
+        # every light type, the world colour and the camera, in Y-up metres (scene_writer.py).
         try:
-            res = bpy.ops.export_scene.gltf(filepath=self.scene_file, export_format="GLB",
-                                            export_lights=True, export_cameras=True,
-                                            export_yup=True, export_apply=True, use_selection=False)
-        except RuntimeError as e:  # the exporter raised: its last line says why
-            res = None
-            lines = [line.strip() for line in str(e).splitlines() if line.strip()]
-            cause = f": {lines[-1]}" if lines else ""
-        if res != {"FINISHED"} or not os.path.isfile(self.scene_file):
-            raise RuntimeError(f"glTF export to {self.scene_file} failed{cause}")
+            self.warnings = write_scene(context, self.scene_file)
+        except OSError as e:
+            raise RuntimeError(f"{e.filename or self.scene_file}: {e.strerror or e}") from None
         prefs = addon_prefs(context)
         threads = prefs.threads if prefs else 0
         # A run that exits 0 must have (re)written the bake: compared in wrote_output().
@@ -493,26 +503,36 @@ class _BakeJob:
         return state is not None and state != self._output_before and os.path.isfile(self.output)
 
     def discard(self):
-        """Removes the scene export this job made and puts the last bake's back, and removes
-        the folders it created (the bake failed or was cancelled)."""
+        """Removes the scene file and folder this job wrote and puts the last bake's back, and
+        removes the folders it created (the bake failed or was cancelled)."""
         try:
             os.remove(self.scene_file)
         except FileNotFoundError:
             pass
-        if self._previous_scene_file:
-            os.replace(self._previous_scene_file, self.scene_file)
-            self._previous_scene_file = None
+        shutil.rmtree(self.scene_folder, ignore_errors=True)
+        for previous, path in self._previous:
+            os.replace(previous, path)
+        self._previous = []
         _remove_folders(self._created_folders)
         self._created_folders = []
 
     def commit(self):
-        """The bake is written: the last bake's scene export is not needed any more."""
-        if self._previous_scene_file:
-            try:
-                os.remove(self._previous_scene_file)
-            except FileNotFoundError:
-                pass
-            self._previous_scene_file = None
+        """The bake is written: the last bake's scene file and folder are not needed any more."""
+        for previous, _ in self._previous:
+            if os.path.isdir(previous) and not os.path.islink(previous):
+                shutil.rmtree(previous, ignore_errors=True)
+            else:
+                try:
+                    os.remove(previous)
+                except FileNotFoundError:
+                    pass
+        self._previous = []
+
+
+def _report_warnings(op, job):
+    """What the scene writer could not translate, one line each in Blender's report."""
+    for w in job.warnings:
+        op.report({"WARNING"}, f"vdb_bake: {w}")
 
 
 def _finish(op, context, job):
@@ -539,8 +559,9 @@ def _finish(op, context, job):
 
 
 class VDBBAKE_OT_bake(bpy.types.Operator):
-    """Export the scene as glTF, bake its global illumination with vdb_bake and import the
-    bake as a volume showing the baked light"""
+    """Write the scene as a vdb_bake scene file (read from Blender: meshes, materials, lights,
+    world, camera), bake its global illumination with vdb_bake and import the bake as a volume
+    showing the baked light"""
     bl_idname = "vdb_bake.bake"
     bl_label = "Bake GI with vdb_bake"
     bl_options = {"REGISTER"}
@@ -558,6 +579,7 @@ class VDBBAKE_OT_bake(bpy.types.Operator):
             s.progress, s.status = 0.0, f"refused: {e}"
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        _report_warnings(self, job)
         wm = context.window_manager
         wm.progress_begin(0, 100)
         last = None
@@ -584,6 +606,7 @@ class VDBBAKE_OT_bake(bpy.types.Operator):
             s.progress, s.status = 0.0, f"refused: {e}"
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        _report_warnings(self, self._job)
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.2, window=context.window)
         wm.progress_begin(0, 100)

@@ -1,7 +1,7 @@
 """Imports a vdb_bake bake as a Blender volume object that shows the baked light.
 
 Transform (docs/USER_GUIDE.md, "Opening a bake in Blender", the manual recipe this automates):
-vdb_bake's scene space is Y-up in scene units (a glTF file: metres, as Blender's glTF exporter
+vdb_bake's scene space is Y-up in scene units (the add-on's scene file and a glTF file: metres, as Blender's glTF exporter
 writes them, converting Blender's Z-up to Y-up); Blender is Z-up in metres. The object gets
   * rotation +90 deg about X: scene (x, y, z) -> Blender (x, -z, y), the inverse of the
     exporter's Y-up conversion, as Blender's own glTF importer does;
