@@ -215,6 +215,36 @@ TEST(AreaLight, PhotonsLeaveItsFrontFromUniformPointsWithCosineDirections) {
     EXPECT_NEAR(r2Sum / n, 0.5, 0.004);
 }
 
+// A mirror's view of a light: the pixels of @p img whose four corner rays all meet the light
+// (@p met) are each within @p tol of @p expected (tol < 0: not checked one by one) and their mean
+// within @p meanTol of it; those whose corners all miss it are black. More than @p minInside and
+// @p minOutside of each.
+template <typename F>
+void expectMirrorShows(const Image& img, int size, F&& met, double expected, double tol,
+                       double meanTol, int minInside, int minOutside, const char* what) {
+    int inside = 0, outside = 0;
+    double sum = 0;
+    for (int py = 0; py < size; ++py)
+        for (int px = 0; px < size; ++px) {
+            const bool all = met(px, py) && met(px + 1, py) && met(px, py + 1) && met(px + 1, py + 1);
+            const bool none = !met(px, py) && !met(px + 1, py) && !met(px, py + 1) && !met(px + 1, py + 1);
+            const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
+            if (all) {
+                ++inside;
+                sum += v;
+                if (tol >= 0) ASSERT_NEAR(v, expected, tol * expected) << what << " " << px << " " << py;
+            } else if (none) {
+                ++outside;
+                ASSERT_NEAR(v, 0.f, 1e-3 * expected) << what << " " << px << " " << py;
+            }
+        }
+    EXPECT_GT(inside, minInside) << what;
+    EXPECT_GT(outside, minOutside) << what;
+    std::printf("%s: mean of the %d pixels that see the light %.5f, expected %.5f\n", what, inside,
+                sum / inside, expected);
+    EXPECT_NEAR(sum / inside, expected, meanTol * expected) << what;
+}
+
 TEST(AreaLight, AMirrorShowsItAtItsRadianceInEveryMode) {
     // A smooth white-ish metal (F0 0.9, roughness 0) under a 1 x 1 light of 30 W at height 1,
     // seen from 3 above: the pixels whose mirrored rays all meet the light show F L, L = P /
@@ -249,29 +279,8 @@ TEST(AreaLight, AMirrorShowsItAtItsRadianceInEveryMode) {
     for (RenderMode mode : {RenderMode::Direct, RenderMode::Gather, RenderMode::Path}) {
         const bool path = mode == RenderMode::Path;
         const Image img = render(s, path ? nullptr : &cache, cam, mode, size, mode == RenderMode::Direct ? 4 : 64);
-        int inside = 0, outside = 0;
-        double sum = 0;
-        for (int py = 0; py < size; ++py)
-            for (int px = 0; px < size; ++px) {
-                const bool all = metAt(px, py) && metAt(px + 1, py) && metAt(px, py + 1) && metAt(px + 1, py + 1);
-                const bool none = !metAt(px, py) && !metAt(px + 1, py) && !metAt(px, py + 1) &&
-                                  !metAt(px + 1, py + 1);
-                const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
-                if (all) {
-                    ++inside;
-                    sum += v;
-                    const double tol = mode == RenderMode::Direct ? 0.01 : path ? 0.25 : 0.1;
-                    ASSERT_NEAR(v, 0.9 * L, tol * 0.9 * L) << renderModeName(mode) << " " << px << " " << py;
-                } else if (none) {
-                    ++outside;
-                    ASSERT_NEAR(v, 0.f, 1e-3 * L) << renderModeName(mode) << " " << px << " " << py;
-                }
-            }
-        EXPECT_GT(inside, 30) << renderModeName(mode);
-        EXPECT_GT(outside, 100) << renderModeName(mode);
-        std::printf("%s: mean of the %d pixels that see the light %.5f, F L %.5f\n", renderModeName(mode),
-                    inside, sum / inside, 0.9 * L);
-        EXPECT_NEAR(sum / inside, 0.9 * L, 0.025 * 0.9 * L) << renderModeName(mode);
+        const double tol = mode == RenderMode::Direct ? 0.01 : path ? 0.25 : 0.1;
+        expectMirrorShows(img, size, metAt, 0.9 * L, tol, 0.025, 30, 100, renderModeName(mode));
     }
 }
 
@@ -432,28 +441,7 @@ TEST(LightRadius, ASphereLightCastsItsPenumbra) {
     };
     const double full = I / (H * H);
     EXPECT_NEAR(irradiance(0.5) / (I * H / std::pow(0.25 + H * H, 1.5)), 1.0, 2e-3);  // the quadrature
-    Camera cam;
-    cam.name = "down";
-    cam.eye = glm::vec3(0, 0, 0.6f);
-    cam.target = glm::vec3(0, 0, 0);
-    cam.up = glm::vec3(0, 1, 0);
-    cam.fovDegrees = 40.f;
-    const int size = 32;
-    const Image img = render(s, nullptr, cam, RenderMode::Path, size, 256);
-    const PinholeCamera pc(cam, size, size);
-    int ramp = 0;
-    for (int px = 0; px < size; ++px) {
-        double Em = 0;
-        for (int k = 0; k < 8; ++k) {
-            const glm::vec3 d = pc.direction(float(px) + (k + 0.5f) / 8, size / 2.f);
-            Em += irradiance(0.6 * d.x / -d.z) / 8;
-        }
-        ramp += Em > 0.05 * full && Em < 0.95 * full;
-        for (int py = 0; py < size; py += 5) {
-            const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
-            ASSERT_NEAR(v, 0.5 / kPi * Em, 0.03 * 0.5 / kPi * full) << px << " " << py;
-        }
-    }
+    const int ramp = test::expectPenumbra(s, 0.5, full, 0.03, irradiance);
     EXPECT_GT(ramp, 12);  // the penumbra spans pixels
 }
 
@@ -530,28 +518,7 @@ TEST(LightRadius, AMirrorShowsItsDisc) {
     for (RenderMode mode : {RenderMode::Direct, RenderMode::Path}) {
         const bool path = mode == RenderMode::Path;
         const Image img = render(s, path ? nullptr : &cache, cam, mode, size, path ? 64 : 4);
-        int inside = 0, outside = 0;
-        double sum = 0;
-        for (int py = 0; py < size; ++py)
-            for (int px = 0; px < size; ++px) {
-                const bool all = metAt(px, py) && metAt(px + 1, py) && metAt(px, py + 1) && metAt(px + 1, py + 1);
-                const bool none = !metAt(px, py) && !metAt(px + 1, py) && !metAt(px, py + 1) &&
-                                  !metAt(px + 1, py + 1);
-                const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
-                if (all) {
-                    ++inside;
-                    sum += v;
-                    if (!path) ASSERT_NEAR(v, 0.9 * L, 0.01 * 0.9 * L) << px << " " << py;
-                } else if (none) {
-                    ++outside;
-                    ASSERT_NEAR(v, 0.f, 1e-3 * L) << renderModeName(mode) << " " << px << " " << py;
-                }
-            }
-        EXPECT_GT(inside, 20) << renderModeName(mode);
-        EXPECT_GT(outside, 100) << renderModeName(mode);
-        std::printf("%s: mean of the %d pixels that see the light %.5f, F L %.5f\n", renderModeName(mode),
-                    inside, sum / inside, 0.9 * L);
-        EXPECT_NEAR(sum / inside, 0.9 * L, 0.025 * 0.9 * L) << renderModeName(mode);
+        expectMirrorShows(img, size, metAt, 0.9 * L, path ? -1.0 : 0.01, 0.025, 20, 100, renderModeName(mode));
     }
 }
 

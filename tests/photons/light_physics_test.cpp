@@ -140,30 +140,7 @@ TEST(LightPhysics, ASunOfFiniteAngleCastsItsPenumbra) {
         return L * sum * (alpha / n) * (2 * kPi / n);
     };
     EXPECT_NEAR(irradiance(0.5), E, 1e-3 * E);  // the quadrature, in full light
-    Camera cam;
-    cam.name = "down";
-    cam.eye = glm::vec3(0, 0, 0.6f);
-    cam.target = glm::vec3(0, 0, 0);
-    cam.up = glm::vec3(0, 1, 0);
-    cam.fovDegrees = 40.f;
-    const int size = 32;
-    const Image img = render(s, nullptr, cam, RenderMode::Path, size, 256);
-    const PinholeCamera pc(cam, size, size);
-    int ramp = 0;
-    for (int px = 0; px < size; ++px) {
-        // The pixel's mean irradiance over its width (E varies along x only).
-        double Em = 0;
-        for (int k = 0; k < 8; ++k) {
-            const glm::vec3 d = pc.direction(float(px) + (k + 0.5f) / 8, size / 2.f);
-            Em += irradiance(0.6 * d.x / -d.z) / 8;
-        }
-        const double x = 0.6 * pc.direction(px + 0.5f, size / 2.f).x / -pc.direction(px + 0.5f, size / 2.f).z;
-        ramp += std::abs(x) < 0.12;
-        for (int py = 0; py < size; py += 5) {
-            const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
-            ASSERT_NEAR(v, 0.5 / kPi * Em, 0.03 * 0.5 / kPi * E) << px << " " << py << " x " << x;
-        }
-    }
+    const int ramp = test::expectPenumbra(s, 0.5, E, 0.03, irradiance);
     EXPECT_GT(ramp, 8);  // the penumbra spans pixels
 }
 

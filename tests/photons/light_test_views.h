@@ -3,6 +3,8 @@
 // z = 0.
 #pragma once
 
+#include <cmath>
+
 #include "test_bake.h"
 #include "vdb_bake/render/render.h"
 #include "vdb_bake/scene/lights.h"
@@ -47,6 +49,35 @@ double pixelMean(const PinholeCamera& cam, const glm::vec3& eye, int px, int py,
             sum += f(double(eye.x) + t * d.x, double(eye.y) + t * d.y);
         }
     return sum / (n * n);
+}
+
+// Renders @p s in path mode (256 spp, 32 x 32) from a camera 0.6 above the plane z = 0 looking
+// down (40 degrees), under an occluder whose shadow edge runs along y, and checks every fifth
+// row of each pixel column against albedo / pi times the column's mean of @p E(x) (E varies
+// along x only; 8 points across the pixel), within @p tol of albedo / pi times @p full.
+// Returns the number of columns in the penumbra (E between 5 % and 95 % of full).
+template <typename F>
+int expectPenumbra(const Scene& s, double albedo, double full, double tol, F&& E) {
+    Camera cam = downCamera(0.6f, 40.f);
+    const int size = 32;
+    const Image img = render(s, nullptr, cam, RenderMode::Path, size, 256);
+    const PinholeCamera pc(cam, size, size);
+    const double k = albedo / 3.14159265358979323846;
+    int ramp = 0;
+    for (int px = 0; px < size; ++px) {
+        double Em = 0;
+        for (int j = 0; j < 8; ++j) {
+            const glm::vec3 d = pc.direction(float(px) + (j + 0.5f) / 8, size / 2.f);
+            Em += E(0.6 * d.x / -d.z) / 8;
+        }
+        ramp += Em > 0.05 * full && Em < 0.95 * full;
+        for (int py = 0; py < size; py += 5) {
+            const float v = img.rgb[(size_t(py) * size + size_t(px)) * 3];
+            EXPECT_NEAR(v, k * Em, tol * k * full) << "pixel " << px << " " << py;
+            if (std::abs(v - k * Em) > tol * k * full) return ramp;  // one failure is enough
+        }
+    }
+    return ramp;
 }
 
 }  // namespace vdb_bake::test

@@ -3,6 +3,7 @@
 #include "vdb_bake/cache/octree_source.h"
 #include "vdb_bake/util/constants.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <optional>
@@ -68,11 +69,74 @@ struct Counters {
 
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
 
+// Which light a shadow ray goes to. By default as the photons: by power (LightSet). A sun's or
+// a sky's power is what crosses the scene's bounding sphere, so in an interior lit through a
+// window they would draw most shadow rays, nearly all occluded. With lights of more than one
+// group (the emissive triangles together, every other light alone), render() reweights the
+// groups once, before the frame (reweight): half by power, half by the light each group brings
+// to a grid of the camera's primary hits, shadows included. Either way every light keeps at
+// least half its power share, so nothing it lights is missed, and the estimate is unbiased
+// (sampling and the MIS weights use the same probabilities).
+class LightChoice {
+public:
+    explicit LightChoice(const LightSet& lights) : mLights(lights) {}
+    size_t choose(float u) const {
+        if (mCdf.empty()) return mLights.choose(u);
+        auto it = std::upper_bound(mCdf.begin(), mCdf.end(), double(u));
+        return std::min(size_t(it - mCdf.begin()), mCdf.size() - 1);
+    }
+    size_t choose(float u, float& remapped) const {
+        if (mCdf.empty()) return mLights.choose(u, remapped);
+        const size_t i = choose(u);
+        const double lo = i ? mCdf[i - 1] : 0.0, width = mCdf[i] - lo;
+        const double r = width > 0.0 ? (double(u) - lo) / width : 0.0;
+        remapped = float(std::clamp(r, 0.0, double(0x1.fffffep-1f)));
+        return i;
+    }
+    double probability(size_t i) const { return mCdf.empty() ? mLights.probability(i) : mProbability[i]; }
+    double environmentProbability() const {
+        if (mCdf.empty()) return mLights.environmentProbability();
+        const auto& l = mLights.lights();
+        return !l.empty() && l.back().type == LightSet::Type::Environment ? mProbability.back() : 0.0;
+    }
+    // The group of light i: 0 for the emissive triangles, 1 + i for any other.
+    size_t group(size_t i) const { return i < mLights.roundBegin() ? 0 : 1 + i; }
+    // New group weights (summing to 1) from each group's measured contribution @p light (any
+    // non-negative scale; all 0: kept by power).
+    void reweight(const std::vector<double>& light) {
+        const size_t n = mLights.lights().size();
+        std::vector<double> power(light.size(), 0.0);
+        for (size_t i = 0; i < n; ++i) power[group(i)] += mLights.probability(i);
+        double sum = 0.0;
+        for (double c : light) sum += c;
+        if (!(sum > 0.0)) return;
+        mProbability.assign(n, 0.0);
+        mCdf.assign(n, 0.0);
+        double acc = 0.0;
+        for (size_t i = 0; i < n; ++i) {
+            const size_t g = group(i);
+            const double weight = 0.5 * power[g] + 0.5 * light[g] / sum;
+            mProbability[i] = weight * mLights.probability(i) / power[g];
+            acc += mProbability[i];
+            mCdf[i] = acc;
+        }
+        for (size_t i = 0; i < n; ++i) {
+            mProbability[i] /= acc;
+            mCdf[i] /= acc;
+        }
+        mCdf.back() = 1.0;
+    }
+
+private:
+    const LightSet& mLights;
+    std::vector<double> mCdf, mProbability;  // empty: the LightSet's own
+};
+
 class Shader {
 public:
-    Shader(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,
-           const RenderOptions& o, float pixelAngle, Counters& c)
-        : mRt(rt), mScene(rt.scene()), mLights(lights), mOpt(o), mC(c),
+    Shader(const EmbreeScene& rt, const LightSet& lights, const LightChoice& choice,
+           const IrradianceSource* source, const RenderOptions& o, float pixelAngle, Counters& c)
+        : mRt(rt), mScene(rt.scene()), mLights(lights), mChoice(choice), mOpt(o), mC(c),
           mM2(float(rt.scene().metersPerUnit * rt.scene().metersPerUnit)),
           mFootprints(source && source->usesFootprint()), mPixelAngle(pixelAngle) {
         if (source) mQuery = source->makeLookup();
@@ -145,6 +209,36 @@ public:
         return r;
     }
 
+    // Adds, for each light group (LightChoice::group), the luminance of the irradiance it
+    // brings to the first hit of the camera ray (four fixed points on each light, shadow rays
+    // traced; an emissive triangle drawn by power within its group) into @p light.
+    void measureLights(const glm::dvec3& eye, const glm::dvec3& ray, std::vector<double>& light) {
+        double t0 = 0.0;
+        const Hit h = cameraHit(eye, ray, &t0);
+        if (!h.valid()) return;
+        const glm::vec3 ng = mRt.normal(h.triangle);
+        const glm::vec3 n = glm::dot(ng, glm::vec3(ray)) < 0.f ? ng : -ng;
+        const glm::vec3 o = mRt.surfacePoint(h) + mRt.epsilon() * n;
+        const size_t triangles = mLights.roundBegin();
+        double triangleShare = 0.0;
+        for (size_t i = 0; i < triangles; ++i) triangleShare += mLights.probability(i);
+        const auto luminance = [](const glm::vec3& c) {
+            return 0.2126 * double(c.x) + 0.7152 * double(c.y) + 0.0722 * double(c.z);
+        };
+        for (const glm::vec2 u : {glm::vec2(0.25f, 0.25f), glm::vec2(0.75f, 0.25f),
+                                  glm::vec2(0.25f, 0.75f), glm::vec2(0.75f, 0.75f)}) {
+            LightSample ls;
+            if (triangles > 0) {
+                float v = 0.f;
+                const size_t i = mLights.choose(float(double(u.x) * triangleShare), v);
+                if (i < triangles && sampleLight(o, n, i, glm::vec2(v, u.y), ls))
+                    light[0] += luminance(ls.contrib) * triangleShare / mLights.probability(i);
+            }
+            for (size_t i = triangles; i < mLights.lights().size(); ++i)
+                if (sampleLight(o, n, i, u, ls)) light[1 + i] += luminance(ls.contrib);
+        }
+    }
+
     // Emission seen along a camera ray, nothing else (the film's unshaded rays).
     glm::vec3 emission(const glm::dvec3& eye, const glm::dvec3& ray) {
         ++mC.primary;
@@ -195,7 +289,7 @@ private:
     bool sampleLight(const glm::vec3& o, const glm::vec3& n, size_t li, const glm::vec2& u,
                      LightSample& out) {
         const LightSet::Light& l = mLights.lights()[li];
-        const float pl = float(mLights.probability(li));
+        const float pl = float(mChoice.probability(li));
         if (l.atInfinity()) {
             // Sun: E_perp cos; sky: cosine-distributed directions, L cos / (cos / pi) = pi L.
             // The shadow ray has no end.
@@ -298,9 +392,9 @@ private:
     size_t chooseLight(Rng& rng, const PixelSampler* points, uint32_t index, glm::vec2& u) const {
         if (points) {
             u = points->sample(index);
-            return mLights.choose(u.x, u.x);
+            return mChoice.choose(u.x, u.x);
         }
-        const size_t li = mLights.choose(rng.uniform());
+        const size_t li = mChoice.choose(rng.uniform());
         u.x = rng.uniform();
         u.y = rng.uniform();
         return li;
@@ -314,7 +408,7 @@ private:
         for (int s = 0; s < samples; ++s) {
             glm::vec2 u;
             const size_t li = chooseLight(rng, points, first + uint32_t(s), u);
-            const float pl = float(mLights.probability(li));
+            const float pl = float(mChoice.probability(li));
             LightSample ls;
             if (!sampleLight(o, n, li, u, ls)) continue;
             E += ls.contrib / pl;
@@ -359,7 +453,7 @@ private:
         const float d2 = glm::dot(d, d);
         const float cosl = -glm::dot(mRt.normal(tri), d) / std::sqrt(d2);
         if (!(cosl > 0.f)) return 0.f;
-        return float(mLights.probability(li)) * d2 / (cosl * mLights.lights()[li].area);
+        return float(mChoice.probability(li)) * d2 / (cosl * mLights.lights()[li].area);
     }
 
     // The emission of the shape lights (Blender's area lights) and of the point and spot lights
@@ -379,7 +473,7 @@ private:
                 const float f = LightSet::roundFalloff(l, -d);
                 if (f <= 0.f) continue;
                 L += l.radiance *
-                     (f * (mis ? misWeight(pdf, float(mLights.probability(i)) * lightPdf) : 1.f));
+                     (f * (mis ? misWeight(pdf, float(mChoice.probability(i)) * lightPdf) : 1.f));
             }
         for (size_t i = mLights.shapeBegin(); i < mLights.shapeEnd(); ++i) {
             const LightSet::Light& l = mLights.lights()[i];
@@ -388,7 +482,7 @@ private:
             float w = 1.f;
             if (mis) {
                 const float cosl = -glm::dot(l.direction, d);
-                w = misWeight(pdf, float(mLights.probability(i)) * t * t / (cosl * l.area));
+                w = misWeight(pdf, float(mChoice.probability(i)) * t * t / (cosl * l.area));
             }
             L += l.radiance * w;
         }
@@ -403,14 +497,14 @@ private:
             const LightSet::Light& l = mLights.lights()[i];
             if (!l.isSunDisc() || !(1.0 + double(glm::dot(d, l.direction)) <= l.sunOneMinusCos)) continue;
             L += l.radiance *
-                 (mis ? misWeight(pdf, float(mLights.probability(i)) / l.sunSolidAngle) : 1.f);
+                 (mis ? misWeight(pdf, float(mChoice.probability(i)) / l.sunSolidAngle) : 1.f);
         }
         return L;
     }
 
     // The same for the sky and a ray leaving a receiver facing @p n along @p d.
     float skyPdf(const glm::vec3& n, const glm::vec3& d) const {
-        return float(mLights.environmentProbability()) * std::max(glm::dot(n, d), 0.f) * kInvPiF;
+        return float(mChoice.environmentProbability()) * std::max(glm::dot(n, d), 0.f) * kInvPiF;
     }
 
     // Reflected radiance at @p v from @p samples light samples through its BSDF's @p lobes. The
@@ -425,7 +519,7 @@ private:
         for (int s = 0; s < samples; ++s) {
             glm::vec2 u;
             const size_t li = chooseLight(rng, points, first + uint32_t(s), u);
-            const float pl = float(mLights.probability(li));
+            const float pl = float(mChoice.probability(li));
             LightSample ls;
             if (!sampleLight(o, v.n, li, u, ls) || !(ls.cosx > 0.f)) continue;
             const glm::vec3 wi = v.frame.toLocal(ls.w);
@@ -699,6 +793,7 @@ private:
     const EmbreeScene& mRt;
     const Scene& mScene;
     const LightSet& mLights;
+    const LightChoice& mChoice;
     const RenderOptions& mOpt;
     Counters& mC;
     float mM2;
@@ -738,9 +833,23 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
     std::vector<Counters> rowCounters(size_t(o.height));
     std::atomic<uint64_t> rowsDone{0};
     const glm::dvec3 eye(camera.eye());
+    LightChoice choice(lights);
+    const size_t groups = (lights.roundBegin() > 0 ? 1 : 0) + lights.lights().size() - lights.roundBegin();
+    if (groups > 1) {
+        // The groups' light on a 32 x 24 grid of the frame's primary hits (deterministic).
+        Counters probeCounters;
+        Shader probe(rt, lights, choice, cache, o, camera.pixelAngle(), probeCounters);
+        std::vector<double> light(1 + lights.lights().size(), 0.0);
+        for (int j = 0; j < 24; ++j)
+            for (int i = 0; i < 32; ++i)
+                probe.measureLights(eye, camera.ray((float(i) + 0.5f) * float(o.width) / 32.f,
+                                                    (float(j) + 0.5f) * float(o.height) / 24.f),
+                                    light);
+        choice.reweight(light);
+    }
     tbb::parallel_for(0, o.height, [&](int y) {
         Counters& c = rowCounters[size_t(y)];
-        Shader shader(rt, lights, cache, o, camera.pixelAngle(), c);
+        Shader shader(rt, lights, choice, cache, o, camera.pixelAngle(), c);
         for (int x = 0; x < o.width; ++x) {
             checkInterrupt(interrupter);
             const uint64_t pixel = uint64_t(y) * uint64_t(o.width) + uint64_t(x);
