@@ -83,6 +83,15 @@ node = tex.node_tree.nodes.new("ShaderNodeTexImage")
 node.image = img
 tex.node_tree.links.new(node.outputs["Color"], tex.node_tree.nodes["Principled BSDF"].inputs["Base Color"])
 quad("Textured", tex, z=2.0)
+# Hidden in the viewport (the eye) but rendered: written. In a collection disabled in renders:
+# left out, silently (as Cycles leaves it out).
+quad("Hidden", principled("hidden"), z=5.0).hide_set(True)
+off = bpy.data.collections.new("Off")
+sc.collection.children.link(off)
+off.hide_render = True
+off_ob = quad("Offstage", principled("offstage"), z=6.0)
+sc.collection.objects.unlink(off_ob)
+off.objects.link(off_ob)
 light("Bulb", "POINT", energy=50.0, color=(1, 0.5, 0.5), shadow_soft_size=0.2)
 spot = light("Spot", "SPOT", energy=80.0, spot_size=math.radians(60), spot_blend=0.25, shadow_soft_size=0.0)
 spot.rotation_euler = (0.0, 0.0, 0.0)  # points down (-Z)
@@ -135,6 +144,8 @@ check(close(fl["albedo"], [0.5, 0.4, 0.3]) and abs(fl["roughness"] - 0.3) < 1e-6
       abs(fl["metallic"] - 0.2) < 1e-6 and abs(fl["ior"] - 1.45) < 1e-6 and
       abs(fl["specular"] - 0.4) < 1e-6 and abs(fl["transmission"] - 0.1) < 1e-6 and
       close(fl["emission"], [2, 1, 0.5]), fl)
+check(os.path.join("whole_scene", "hidden.obj") in meshes, f"a viewport-hidden object was left out: {sorted(meshes)}")
+check(os.path.join("whole_scene", "offstage.obj") not in meshes, f"an object of a collection disabled in renders was written")
 tx = meshes[os.path.join("whole_scene", "textured.obj")]
 check(tx["albedo"] == [1.0, 1.0, 1.0] and tx["albedo_texture"] == os.path.join("whole_scene", "checker.png") and
       os.path.isfile(os.path.join(work, "whole_scene", "checker.png")), tx)
@@ -188,12 +199,17 @@ world.node_tree.links.new(sky.outputs["Color"], world.node_tree.nodes["Backgroun
 vol = bpy.data.volumes.new("Smoke")
 vol_ob = bpy.data.objects.new("Smoke", vol)
 sc.collection.objects.link(vol_ob)
+inst = bpy.data.objects.new("Instance", None)
+inst.instance_type = "COLLECTION"
+inst.instance_collection = off
+sc.collection.objects.link(inst)
 sc.unit_settings.scale_length = 0.01
 cd.shift_x = 0.1
 warnings = scene_writer.write_scene(bpy.context, os.path.join(work, "partial_scene.json"))
 want = [
     "scene 'Scene': Unit Scale 0.01 is ignored, as Cycles ignores it: one Blender unit is one metre",
     "object 'Smoke': a volume object does not translate (only surfaces are baked); left out",
+    "object 'Instance': a collection instance does not translate (its collection's own objects do); left out",
     "material 'coated': its Roughness input is linked; its value 0.5 is used",
     "material 'coated': Coat Weight 0.5 does not translate (vdb_bake's surface is diffuse + GGX specular + glass)",
     "material 'glassy': not a Principled BSDF into the material output; its viewport colour is used as a Lambert albedo",

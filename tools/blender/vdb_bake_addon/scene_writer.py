@@ -7,7 +7,9 @@ Blender's glTF exporter, _yup) and the image textures that are not
 files on disk. It returns the warnings: one line per material, object, light or world setting
 that does not translate, naming it and saying what was done instead. Nothing is dropped silently.
 
-What translates (Cycles' conventions; the add-on's README section in docs/USER_GUIDE.md):
+What translates (Cycles' conventions; docs/USER_GUIDE.md, "What the add-on reads"), of the
+objects a render includes (not Disable in Renders, in a collection the view layer renders;
+hidden in the viewport or not):
   * Principled BSDF materials: Base Color (a value or an Image Texture node), Metallic,
     Roughness, IOR, Specular IOR Level, Transmission Weight, Emission Color x Emission Strength
     (a value or an Image Texture node); an Emission or a Diffuse BSDF node alone. Any other node
@@ -47,10 +49,26 @@ def _safe(name):
     return re.sub(r"[^A-Za-z0-9_.-]", "_", name) or "unnamed"
 
 
+def _rendered_collections(view_layer):
+    """Names of the collections whose objects a render of @p view_layer includes: not excluded
+    from the view layer, not disabled in renders, nor inside one that is."""
+    out = set()
+
+    def walk(lc, off):
+        off = off or lc.exclude or lc.collection.hide_render
+        if not off:
+            out.add(lc.collection.name)
+        for child in lc.children:
+            walk(child, off)
+    walk(view_layer.layer_collection, False)
+    return out
+
+
 class _Writer:
     def __init__(self, context, json_path):
         self.context = context
         self.scene = context.scene
+        self.rendered = _rendered_collections(context.view_layer)
         self.json_path = os.path.abspath(json_path)
         self.folder = os.path.splitext(self.json_path)[0]
         self.rel_folder = os.path.basename(self.folder)
@@ -59,6 +77,11 @@ class _Writer:
 
     def warn(self, what):
         self.warnings.append(what)
+
+    def renders(self, ob):
+        """What a Cycles render (F12) includes: not Disable in Renders, in a rendered collection
+        (hidden in the viewport or not, as Cycles renders it)."""
+        return not ob.hide_render and any(c.name in self.rendered for c in ob.users_collection)
 
     # --- textures -------------------------------------------------------------------------------
     def texture(self, image, where):
@@ -178,7 +201,11 @@ class _Writer:
         dg = self.context.evaluated_depsgraph_get()
         groups = {}  # material key -> [material, list of (3 points, 3 uvs or None)]
         for ob in self.scene.objects:
-            if ob.hide_render or not ob.visible_get():
+            if not self.renders(ob):
+                continue
+            if ob.type == "EMPTY" and ob.instance_type == "COLLECTION" and ob.instance_collection:
+                self.warn(f"object '{ob.name}': a collection instance does not translate (its "
+                          "collection's own objects do); left out")
                 continue
             if ob.type not in _MESH_TYPES:
                 if ob.type == "VOLUME" and "vdb_bake_radiance_grid" in ob:
@@ -251,7 +278,7 @@ class _Writer:
     def lights(self, scene_json):
         points, spots, suns, areas = [], [], [], []
         for ob in self.scene.objects:
-            if ob.type != "LIGHT" or ob.hide_render or not ob.visible_get():
+            if ob.type != "LIGHT" or not self.renders(ob):
                 continue
             ld = ob.data
             where = f"light '{ob.name}'"
