@@ -83,6 +83,16 @@ node = tex.node_tree.nodes.new("ShaderNodeTexImage")
 node.image = img
 tex.node_tree.links.new(node.outputs["Color"], tex.node_tree.nodes["Principled BSDF"].inputs["Base Color"])
 quad("Textured", tex, z=2.0)
+# A roughness map (Non-Color, 2 x 2: 0.2, 0.4, 0.6, 0.8) and a constant metallic 0.3: packed as a
+# metallic-roughness map, G the roughness, B 1 (the metallic factor keeps 0.3).
+rmap = bpy.data.images.new("rough", 2, 2)
+rmap.colorspace_settings.name = "Non-Color"
+rmap.pixels.foreach_set([v for r in (0.2, 0.4, 0.6, 0.8) for v in (r, r, r, 1.0)])
+rough = principled("roughmapped", **{"Metallic": 0.3})
+rnode = rough.node_tree.nodes.new("ShaderNodeTexImage")
+rnode.image = rmap
+rough.node_tree.links.new(rnode.outputs["Color"], rough.node_tree.nodes["Principled BSDF"].inputs["Roughness"])
+quad("RoughMapped", rough, z=7.0)
 # Hidden in the viewport (the eye) but rendered: written. In a collection disabled in renders:
 # left out, silently (as Cycles leaves it out).
 quad("Hidden", principled("hidden"), z=5.0).hide_set(True)
@@ -144,6 +154,14 @@ check(close(fl["albedo"], [0.5, 0.4, 0.3]) and abs(fl["roughness"] - 0.3) < 1e-6
       abs(fl["metallic"] - 0.2) < 1e-6 and abs(fl["ior"] - 1.45) < 1e-6 and
       abs(fl["specular"] - 0.4) < 1e-6 and abs(fl["transmission"] - 0.1) < 1e-6 and
       close(fl["emission"], [2, 1, 0.5]), fl)
+rm = meshes[os.path.join("whole_scene", "roughmapped.obj")]
+check(rm["roughness"] == 1.0 and abs(rm["metallic"] - 0.3) < 1e-6 and
+      rm.get("metallic_roughness_texture") == os.path.join("whole_scene", "roughmapped_metallic_roughness.png"), rm)
+packed = bpy.data.images.load(os.path.join(work, "whole_scene", "roughmapped_metallic_roughness.png"))
+packed.colorspace_settings.name = "Non-Color"
+pp = list(packed.pixels)
+check(all(abs(pp[4 * k + 1] - r) < 1.5 / 255 and abs(pp[4 * k + 2] - 1.0) < 1e-6
+          for k, r in enumerate((0.2, 0.4, 0.6, 0.8))), f"packed map {pp}")
 check(os.path.join("whole_scene", "hidden.obj") in meshes, f"a viewport-hidden object was left out: {sorted(meshes)}")
 check(os.path.join("whole_scene", "offstage.obj") not in meshes, f"an object of a collection disabled in renders was written")
 tx = meshes[os.path.join("whole_scene", "textured.obj")]
@@ -210,7 +228,7 @@ want = [
     "scene 'Scene': Unit Scale 0.01 is ignored, as Cycles ignores it: one Blender unit is one metre",
     "object 'Smoke': a volume object does not translate (only surfaces are baked); left out",
     "object 'Instance': a collection instance does not translate (its collection's own objects do); left out",
-    "material 'coated': its Roughness input is linked; its value 0.5 is used",
+    "material 'coated': its Roughness comes from a 'ShaderNodeTexNoise' node; only an Image Texture node (or a value) translates, its value is used",
     "material 'coated': Coat Weight 0.5 does not translate (vdb_bake's surface is diffuse + GGX specular + glass)",
     "material 'glassy': not a Principled BSDF into the material output; its viewport colour is used as a Lambert albedo",
     "light 'Bulb': it is visible to the camera in Blender; vdb_bake's camera does not see lights",

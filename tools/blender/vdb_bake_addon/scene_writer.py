@@ -10,8 +10,8 @@ that does not translate, naming it and saying what was done instead. Nothing is 
 What translates (Cycles' conventions; docs/USER_GUIDE.md, "What the add-on reads"), of the
 objects a render includes (not Disable in Renders, in a collection the view layer renders;
 hidden in the viewport or not):
-  * Principled BSDF materials: Base Color (a value or an Image Texture node), Metallic,
-    Roughness, IOR, Specular IOR Level, Transmission Weight, Emission Color x Emission Strength
+  * Principled BSDF materials: Base Color (a value or an Image Texture node), Metallic and
+    Roughness (values or Image Texture nodes, packed as a metallic-roughness map), IOR, Specular IOR Level, Transmission Weight, Emission Color x Emission Strength
     (a value or an Image Texture node); an Emission or a Diffuse BSDF node alone. Any other node
     set-up is read as its viewport colour.
   * Lights: point and spot (power in W, colour, Radius, Soft Falloff; a spot's Size and Blend),
@@ -110,6 +110,49 @@ class _Writer:
         self.textures[image.name] = path
         return path
 
+    def metallic_roughness(self, mat, rough, metal, where):
+        """Roughness image @p rough and metallic image @p metal (either may be None: a channel of
+        1) as one PNG, G = roughness, B = metallic, at the larger one's size; its path relative to
+        the JSON file, or None with a warning."""
+        import numpy as np
+
+        def channel(image, size):
+            if image is None:
+                return np.ones(size[0] * size[1], dtype=np.float32)
+            img = image
+            if tuple(image.size) != tuple(size):
+                img = image.copy()
+                img.scale(size[0], size[1])
+            px = np.empty(size[0] * size[1] * 4, dtype=np.float32)
+            img.pixels.foreach_get(px)
+            if img is not image:
+                bpy.data.images.remove(img)
+            v = px[0::4].copy()  # the red channel: a greyscale map's value
+            if image.colorspace_settings.name == "sRGB" and not image.is_float:
+                v = np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)  # as Cycles decodes it
+            return v
+        sizes = [tuple(i.size) for i in (rough, metal) if i is not None]
+        size = max(sizes, key=lambda wh: wh[0] * wh[1])
+        if size[0] == 0 or size[1] == 0:
+            self.warn(f"{where}: its roughness or metallic image has no pixels; the values are used")
+            return None
+        try:
+            g, b = channel(rough, size), channel(metal, size)
+            out = np.ones(size[0] * size[1] * 4, dtype=np.float32)
+            out[0::4], out[1::4], out[2::4] = 0.0, g, b
+            img = bpy.data.images.new(f"{mat.name}_metallic_roughness", size[0], size[1], alpha=False)
+            img.colorspace_settings.name = "Non-Color"
+            img.pixels.foreach_set(out)
+            dst = os.path.join(self.folder, _safe(mat.name) + "_metallic_roughness.png")
+            img.filepath_raw = dst
+            img.file_format = "PNG"
+            img.save()
+            bpy.data.images.remove(img)
+        except RuntimeError as e:
+            self.warn(f"{where}: its roughness/metallic maps could not be packed ({e}); the values are used")
+            return None
+        return os.path.join(self.rel_folder, os.path.basename(dst))
+
     # --- materials ------------------------------------------------------------------------------
     def _image_of(self, socket, where, what):
         """An Image Texture node linked straight into @p socket, else None (a warning for any
@@ -118,6 +161,9 @@ class _Writer:
             return None
         node = socket.links[0].from_node
         if node.type == "TEX_IMAGE" and node.image is not None:
+            if node.inputs["Vector"].is_linked:
+                self.warn(f"{where}: the texture coordinates of its {what} image are linked (a "
+                          "mapping); the mesh's UV map is used as it is")
             return node.image
         self.warn(f"{where}: its {what} comes from a '{node.bl_idname}' node; only an Image "
                   "Texture node (or a value) translates, its value is used")
@@ -170,7 +216,20 @@ class _Writer:
             tex = self.texture(base, where)
             if tex:
                 m["albedo_texture"] = tex
-        for name in ("Metallic", "Roughness", "IOR", "Specular IOR Level", "Transmission Weight"):
+        # Roughness and metallic maps: packed as glTF's metallic-roughness map (G roughness,
+        # B metallic, linear), which the scene format reads; the factors then are 1 for a map,
+        # the value for a constant (its channel 1).
+        rough = self._image_of(p["Roughness"], where, "Roughness") if p["Roughness"].is_linked else None
+        metal = self._image_of(p["Metallic"], where, "Metallic") if p["Metallic"].is_linked else None
+        if rough is not None or metal is not None:
+            tex = self.metallic_roughness(mat, rough, metal, where)
+            if tex:
+                m["metallic_roughness_texture"] = tex
+                if rough is not None:
+                    m["roughness"] = 1.0
+                if metal is not None:
+                    m["metallic"] = 1.0
+        for name in ("IOR", "Specular IOR Level", "Transmission Weight"):
             if p[name].is_linked:
                 self.warn(f"{where}: its {name} input is linked; its value "
                           f"{p[name].default_value:.3g} is used")
@@ -253,7 +312,8 @@ class _Writer:
                 stem += "_"
             used.add(stem)
             jm = self.material(mat)
-            textured = "albedo_texture" in jm or "emission_texture" in jm
+            textured = any(k in jm for k in ("albedo_texture", "emission_texture",
+                                             "metallic_roughness_texture"))
             if textured and any(q is None for _, q in tris):
                 self.warn(f"material '{key}': some of its faces have no UV map; their texture "
                           "coordinates are 0")
