@@ -139,23 +139,33 @@ def build():
     aim(slo, (0.6, 0.4, 0.3))
 
     # Camera inside the room, near the front-left corner, looking towards the back-right.
-    cd = bpy.data.cameras.new(CAMERA_NAME)
-    cd.lens = 20.0  # mm, 36 mm sensor (Blender's default): about 84 deg horizontal
-    cd.sensor_fit = "AUTO"
-    co = bpy.data.objects.new(CAMERA_NAME, cd)
-    co.location = (-1.75, -1.3, 1.55)
-    sc.collection.objects.link(co)
-    aim(co, (0.9, 1.0, 1.25))
-    sc.camera = co
+    add_camera(sc, CAMERA_NAME, (-1.75, -1.3, 1.55), (0.9, 1.0, 1.25))
+    black_world(sc)
+    return sc
 
-    # World: black, no ambient.
+
+def add_camera(sc, name, location, target, lens=20.0):
+    """The scene's camera: @p lens mm on Blender's 36 mm sensor, fit AUTO (20 mm: about 84 deg
+    across the larger image side), at @p location looking at @p target."""
+    cd = bpy.data.cameras.new(name)
+    cd.lens = lens
+    cd.sensor_fit = "AUTO"
+    co = bpy.data.objects.new(name, cd)
+    co.location = location
+    sc.collection.objects.link(co)
+    aim(co, target)
+    sc.camera = co
+    return co
+
+
+def black_world(sc):
+    """World: black, no ambient."""
     world = bpy.data.worlds.new("Black")
     world.use_nodes = True
     bg = world.node_tree.nodes["Background"]
     bg.inputs["Color"].default_value = (0, 0, 0, 1)
     bg.inputs["Strength"].default_value = 0.0
     sc.world = world
-    return sc
 
 
 def aim(ob, target):

@@ -58,8 +58,8 @@ from mathutils import Matrix, Vector
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench",
                                 "cycles_interior"))
-# The interior benchmark's plane primitive, camera aim and Cycles settings (one definition).
-from build_room import aim, plane, setup_cycles  # noqa: E402
+# The interior benchmark's plane primitive, camera, black world and Cycles settings (one definition).
+from build_room import add_camera, black_world, plane, setup_cycles  # noqa: E402
 
 CAMERA_NAME = "AreaCamera"
 
@@ -186,21 +186,8 @@ def build():
     area_light(sc, "EllipseLight", "ELLIPSE", 0.8, 0.3, 30.0, (0.80, 0.90, 1.0),
                (-1.95, -0.4, 1.5), rot([("Z", 25), ("Y", -90)]), (1.0, 1.0, 1.0))
 
-    cd = bpy.data.cameras.new(CAMERA_NAME)
-    cd.lens = 20.0  # mm, 36 mm sensor: about 84 deg across the width
-    cd.sensor_fit = "AUTO"
-    co = bpy.data.objects.new(CAMERA_NAME, cd)
-    co.location = (-1.7, -1.3, 1.6)
-    sc.collection.objects.link(co)
-    aim(co, (0.8, 0.9, 0.8))
-    sc.camera = co
-
-    world = bpy.data.worlds.new("Black")
-    world.use_nodes = True
-    bg = world.node_tree.nodes["Background"]
-    bg.inputs["Color"].default_value = (0, 0, 0, 1)
-    bg.inputs["Strength"].default_value = 0.0
-    sc.world = world
+    add_camera(sc, CAMERA_NAME, (-1.7, -1.3, 1.6), (0.8, 0.9, 0.8))
+    black_world(sc)
     return sc
 
 
