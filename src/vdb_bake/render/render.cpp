@@ -211,8 +211,10 @@ public:
 
     // Adds, for each light group (LightChoice::group), the luminance of the irradiance it
     // brings to the first hit of the camera ray (four fixed points on each light, shadow rays
-    // traced; an emissive triangle drawn by power within its group) into @p light.
-    void measureLights(const glm::dvec3& eye, const glm::dvec3& ray, std::vector<double>& light) {
+    // traced; an emissive triangle drawn by power within its group, whose share of the power
+    // is @p triangleShare) into @p light.
+    void measureLights(const glm::dvec3& eye, const glm::dvec3& ray, double triangleShare,
+                       std::vector<double>& light) {
         double t0 = 0.0;
         const Hit h = cameraHit(eye, ray, &t0);
         if (!h.valid()) return;
@@ -220,8 +222,6 @@ public:
         const glm::vec3 n = glm::dot(ng, glm::vec3(ray)) < 0.f ? ng : -ng;
         const glm::vec3 o = mRt.surfacePoint(h) + mRt.epsilon() * n;
         const size_t triangles = mLights.roundBegin();
-        double triangleShare = 0.0;
-        for (size_t i = 0; i < triangles; ++i) triangleShare += mLights.probability(i);
         const auto luminance = [](const glm::vec3& c) {
             return 0.2126 * double(c.x) + 0.7152 * double(c.y) + 0.0722 * double(c.z);
         };
@@ -840,11 +840,13 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
         Counters probeCounters;
         Shader probe(rt, lights, choice, cache, o, camera.pixelAngle(), probeCounters);
         std::vector<double> light(1 + lights.lights().size(), 0.0);
+        double triangleShare = 0.0;  // once, not per grid point: a mesh may hold many emitters
+        for (size_t i = 0; i < lights.roundBegin(); ++i) triangleShare += lights.probability(i);
         for (int j = 0; j < 24; ++j)
             for (int i = 0; i < 32; ++i)
                 probe.measureLights(eye, camera.ray((float(i) + 0.5f) * float(o.width) / 32.f,
                                                     (float(j) + 0.5f) * float(o.height) / 24.f),
-                                    light);
+                                    triangleShare, light);
         choice.reweight(light);
     }
     tbb::parallel_for(0, o.height, [&](int y) {
