@@ -564,7 +564,7 @@ int main(int argc, char** argv) {
             quality["reference"] = {{"spp", a.refSpp}, {"seconds", ref.seconds},
                                     {"emitter_pixels_excluded", std::count(mask.begin(), mask.end(), true)}};
             quality["budget_seconds"] = budget;
-            quality["octree"] = {{"spp", q.spp}, {"gather_rays", q.gatherRays}, {"seconds", o.seconds},
+            quality["octree"] = {{"spp", q.spp}, {"gather_rays", q.gatherRaysOrDefault()}, {"seconds", o.seconds},
                                  {"rel_rmse", relativeRmse(o.image, ref.image, mask)}};
             // Others: calibrate on a small run, then scale the sample count to the budget.
             auto equalTime = [&](const IrradianceSource* src, RenderMode mode, const char* key) {
@@ -578,10 +578,10 @@ int main(int argc, char** argv) {
                 } else if (scale >= 1.0) {
                     c.spp = std::max(1, int(scale));
                 } else {
-                    c.gatherRays = std::max(1, int(c.gatherRays * scale));
+                    c.gatherRays = std::max(1, int(c.gatherRaysOrDefault() * scale));
                 }
                 const Frame f = render(rt, lights, src, qc, c);
-                quality[key] = {{"spp", c.spp}, {"gather_rays", mode == RenderMode::Path ? 0 : c.gatherRays},
+                quality[key] = {{"spp", c.spp}, {"gather_rays", mode == RenderMode::Path ? 0 : c.gatherRaysOrDefault()},
                                 {"seconds", f.seconds}, {"rel_rmse", relativeRmse(f.image, ref.image, mask)}};
             };
             equalTime(&nnSrc, RenderMode::Gather, "kdtree-1nn");

@@ -142,8 +142,10 @@ public:
         o.render.height = mA.height;
         o.render.spp = spp;
         o.render.shadeSpp = shade;
-        o.render.gatherRays = gather;
-        o.render.lightSamples = light;
+        if (mode == RenderMode::Gather) {  // the render job refuses them in the other modes
+            o.render.gatherRays = gather;
+            o.render.lightSamples = light;
+        }
         o.render.seed = seed;
         Timed t;
         const Timer timer;

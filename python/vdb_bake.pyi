@@ -20,7 +20,9 @@ MemoryLimit = Union[None, int, str]
 
 
 class Error(RuntimeError):
-    """A vdb_bake error; str(e) is the CLI's one-line message (without "vdb_bake: error: ")."""
+    """A vdb_bake error; str(e) is the one-line message the CLI prints (without "vdb_bake:
+    error: "), naming an option by its keyword here ("photons: must be >= 1") where the CLI
+    names its flag ("--photons: must be >= 1")."""
 
 
 class InputError(Error):

@@ -8,7 +8,8 @@
 // leaves no file (util/interrupt.h, AtomicOutput).
 //
 // Errors: vdb_bake.Error (a RuntimeError) carries the library's one-line message, the one the
-// CLI prints after "vdb_bake: error: "; vdb_bake.InputError (bad files) and
+// CLI prints after "vdb_bake: error: " with options named as the keywords are (util/error.h);
+// vdb_bake.InputError (bad files) and
 // vdb_bake.UsageError (bad arguments; also a ValueError) derive from it.
 //
 // Units as in the library: positions in world units, irradiance W/m^2, radiance W/(sr m^2),
@@ -46,6 +47,7 @@
 #include "vdb_bake/cache/backend.h"
 #include "vdb_bake/cache/display_grids.h"
 #include "vdb_bake/inspect/json_text.h"
+#include "vdb_bake/vdbio/metadata_keys.h"
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/pipeline/load_bake_job.h"
 #include "vdb_bake/pipeline/query_job.h"
@@ -363,15 +365,15 @@ uint64_t photonsArg(const py::handle& h) {
             const py::object index = py::reinterpret_steal<py::object>(PyNumber_Index(h.ptr()));
             if (index) {
                 const double v = PyLong_AsDouble(index.ptr());
-                if (v != -1.0 || !PyErr_Occurred()) return photonCount(v, "photons");
+                if (v != -1.0 || !PyErr_Occurred()) return photonCount(v);
                 PyErr_Clear();  // beyond a double: far beyond 2^40 either way
                 const bool positive = PyObject_RichCompareBool(index.ptr(), py::int_(0).ptr(), Py_GT) == 1;
-                return photonCount(positive ? 1e300 : -1.0, "photons");
+                return photonCount(positive ? 1e300 : -1.0);
             }
             PyErr_Clear();
         } else if (py::hasattr(h, "__float__")) {
             const double v = PyFloat_AsDouble(h.ptr());
-            if (v != -1.0 || !PyErr_Occurred()) return photonCount(v, "photons");
+            if (v != -1.0 || !PyErr_Occurred()) return photonCount(v);
             PyErr_Clear();
         }
     }
@@ -393,7 +395,7 @@ uint64_t unsignedArg(const py::handle& h, const std::string& what) {
 }
 
 /// Scene.from_arrays' meters_per_unit: the JSON scene's range and text, a bad argument (it was
-/// an InputError "meters_per_unit 0 is out of range [1e-06, 1e+06]", sweep 19).
+/// an InputError "meters_per_unit 0 is out of range [1e-06, 1e+06]").
 double metersPerUnitArg(const py::handle& h) {
     const double v = numberArg(h, "meters_per_unit");
     if (!(v >= kMinMetersPerUnit && v <= kMaxMetersPerUnit))
@@ -732,32 +734,32 @@ ScenePtr sceneFromPython(py::object vertices, py::object triangles, py::object m
 
 py::dict cacheInfo(const PyCache& c) {
     py::dict d;
-    d["cache_backend"] = cacheBackendName(c.bake.backend);
+    d[metaKey::kCacheBackend] = cacheBackendName(c.bake.backend);
     if (c.bake.cache) {
         const CacheInfo& i = c.bake.cache->info;
-        d["voxel_size"] = i.voxelSize;
-        d["resolution"] = i.resolution;
-        d["scene_file"] = text(i.sceneFile);
-        d["scene_hash"] = i.sceneHash;
-        d["meters_per_unit"] = i.metersPerUnit;
-        d["vdb_bake_version"] = text(i.version);
-        d["photons"] = i.photons;
-        d["radius"] = i.radius;
-        d["seed"] = i.seed;
-        d["max_depth"] = i.maxDepth;
-        d["mip_levels"] = c.bake.cache->mipLevelCount();
+        d[metaKey::kVoxelSize] = i.voxelSize;
+        d[metaKey::kResolution] = i.resolution;
+        d[metaKey::kSceneFile] = text(i.sceneFile);
+        d[metaKey::kSceneHash] = i.sceneHash;
+        d[metaKey::kMetersPerUnit] = i.metersPerUnit;
+        d[metaKey::kVersion] = text(i.version);
+        d[metaKey::kPhotons] = i.photons;
+        d[metaKey::kRadius] = i.radius;
+        d[metaKey::kSeed] = i.seed;
+        d[metaKey::kMaxDepth] = i.maxDepth;
+        d[metaKey::kMipLevels] = c.bake.cache->mipLevelCount();
         d["voxels"] = c.bake.cache->voxelCount();
         d["clusters"] = c.bake.cache->clusters().size();
     } else {
         const BakeJobStats& s = c.bake.stats;
-        d["scene_file"] = text(s.scene);
-        d["photons"] = s.photonsEmitted;
-        d["seed"] = s.seed;
-        d["max_depth"] = s.maxDepth;
-        d["knn"] = s.knn;
-        d["stored_points"] = s.photonsStored;
+        d[metaKey::kSceneFile] = text(s.scene);
+        d[metaKey::kPhotons] = s.photonsEmitted;
+        d[metaKey::kSeed] = s.seed;
+        d[metaKey::kMaxDepth] = s.maxDepth;
+        d[metaKey::kKnn] = s.knn;
+        d[metaKey::kStoredPoints] = s.photonsStored;
     }
-    d["irradiance_units"] = "W/m^2";
+    d[metaKey::kIrradianceUnits] = "W/m^2";
     return d;
 }
 
@@ -881,7 +883,7 @@ PYBIND11_MODULE(vdb_bake, m) {
               "OpenVDB trees.\n\nScene.load / Scene.from_arrays -> bake() -> Cache (query, save) "
               "-> render(). Units: world units for positions, W/m^2 for irradiance, "
               "W/(sr m^2) for radiance. Errors are vdb_bake.Error with the CLI's one-line "
-              "message; Ctrl-C stops a long call (KeyboardInterrupt) without leaving a file.";
+              "message, options named by their keywords; Ctrl-C stops a long call (KeyboardInterrupt) without leaving a file.";
     m.attr("__version__") = kVersion;
     // Each function binds its own arguments (Signature) and its docstring starts with its
     // signature; pybind11's would read (*args, **kwargs).
@@ -897,27 +899,37 @@ PYBIND11_MODULE(vdb_bake, m) {
     const auto cacheLoad = functionSignature("Cache.load", {
         {"path", none}, {"scene", none}, {"knn", none}, {"threads", py::int_(0)}, {"memory_limit", none},
         {"progress", none}});
+    // The defaults are the option structs' (a None is "not given": the job's default).
+    const CacheWriteOptions writeDefaults;
+    const PhotonOptions photonDefaults;
+    const RenderOptions renderDefaults;
+    const QueryJobOptions queryDefaults;
     const auto cacheSave = methodSignature("Cache.save", {
-        {"path", none}, {"half", py::bool_(false)}, {"grid_style", py::str("blender")}});
+        {"path", none}, {"half", py::bool_(writeDefaults.half)},
+        {"grid_style", py::str(gridStyleName(writeDefaults.gridStyle))}});
     const auto cacheQuery = methodSignature("Cache.query", {
-        {"points", none}, {"normals", none}, {"filter", py::str("nearest")}, {"footprints", none},
-        {"mip_bias", py::float_(0.0)}, {"threads", py::int_(0)}, {"out", none}});
+        {"points", none}, {"normals", none}, {"filter", py::str(cacheFilterName(queryDefaults.filter))},
+        {"footprints", none}, {"mip_bias", py::float_(queryDefaults.mipBias)}, {"threads", py::int_(0)},
+        {"out", none}});
     const auto bake = functionSignature("bake", {
-        {"scene", none}, {"photons", py::int_(1000000)}, {"resolution", none}, {"voxel_size", none},
-        {"radius", none}, {"max_depth", py::int_(100)}, {"seed", py::int_(1)},
+        {"scene", none}, {"photons", py::int_(photonDefaults.photons)}, {"resolution", none},
+        {"voxel_size", none}, {"radius", none}, {"max_depth", py::int_(photonDefaults.maxDepth)},
+        {"seed", py::int_(photonDefaults.seed)},
         {"mip_levels", none}, {"target_error", none}, {"threads", py::int_(0)},
         {"memory_limit", none}, {"output", none}, {"half", none}, {"grid_style", none}, {"stats", none},
         {"progress", none}});
     const auto render = functionSignature("render", {
-        {"scene", none}, {"cache", none}, {"camera", none}, {"mode", py::str("gather")},
-        {"spp", py::int_(64)}, {"width", py::int_(512)}, {"height", py::int_(512)},
-        {"shade_spp", py::int_(0)}, {"gather_rays", none}, {"light_samples", none},
-        {"path_depth", none}, {"seed", py::int_(1)}, {"filter", py::str("nearest")},
-        {"mip_bias", none}, {"threads", py::int_(0)}, {"memory_limit", none}, {"output", none},
-        {"half", py::bool_(false)}, {"progress", none}});
+        {"scene", none}, {"cache", none}, {"camera", none},
+        {"mode", py::str(renderModeName(renderDefaults.mode))}, {"spp", py::int_(renderDefaults.spp)},
+        {"width", py::int_(renderDefaults.width)}, {"height", py::int_(renderDefaults.height)},
+        {"shade_spp", py::int_(renderDefaults.shadeSpp)}, {"gather_rays", none}, {"light_samples", none},
+        {"path_depth", none}, {"seed", py::int_(renderDefaults.seed)},
+        {"filter", py::str(cacheFilterName(RenderJobOptions{}.filter))}, {"mip_bias", none},
+        {"threads", py::int_(0)}, {"memory_limit", none}, {"output", none},
+        {"half", py::bool_(RenderJobOptions{}.half)}, {"progress", none}});
 
     gError = PyErr_NewExceptionWithDoc("vdb_bake.Error",
-                                       "A vdb_bake error; str(e) is the CLI's one-line message.",
+                                       "A vdb_bake error; str(e) is the CLI's one-line message, options named by their keywords.",
                                        PyExc_RuntimeError, nullptr);
     gInputError = PyErr_NewExceptionWithDoc("vdb_bake.InputError",
                                             "A file that cannot be read or written, or bad contents.",
@@ -1032,11 +1044,11 @@ PYBIND11_MODULE(vdb_bake, m) {
                 const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", true);
                 // None = 50; given, it is checked as the CLI's --knn is: in range, and only for a
                 // kd-tree bake (which is read with its scene).
-                const int knn = knnObject.is_none() ? 50 : intArg(knnObject, "knn");
+                const int knn = knnObject.is_none() ? kDefaultKnn : intArg(knnObject, "knn");
                 if (!knnObject.is_none()) {
                     validateKnn(knn);
                     if (!scene || !isPhotonMap(cacheBackendOfFile(path)))
-                        throw UsageError("--knn: applies to the kd-tree backends, not octree (" + path + ")");
+                        throw UsageError(VDB_OPT("knn") ": applies to the kd-tree backends, not octree (" + path + ")");
                 }
                 const int threads = intArg(threadsObject, "threads");
                 const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
@@ -1056,7 +1068,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                         py::object gridStyle) {
                 const std::string path = pathArg(pathObject, "path");
                 CacheWriteOptions w;
-                w.half = boolArg(halfFloats, "half");
+                w.half = boolArg(halfFloats, "half");  // the defaults are writeDefaults' (above)
                 w.gridStyle = parseGridStyle(choiceArg(gridStyle, "grid_style"));
                 runJob(0, 0, py::none(), [&](const JobContext& ctx) {
                     saveBakeJob(c.bake, path, w, ctx, c.scene.get());
@@ -1146,22 +1158,10 @@ PYBIND11_MODULE(vdb_bake, m) {
             const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
             const py::object progress = progressArg(progressObject);
             BakeJobOptions o;
-            // What was given is what is not None (the CLI: the flags given), so the pipeline's
-            // rules (validate) see the same facts from both.
-            BakeOptionsGiven given;
+            // Not None is given, as a flag given to the CLI: the job's validate sees the same.
             o.photons.photons = photonsArg(photons);
             if (!resolution.is_none()) o.voxelize.grid.resolution = intArg(resolution, "resolution");
-            if (!voxelSize.is_none()) {
-                o.voxelize.grid.voxelSize = numberArg(voxelSize, "voxel_size");
-                // The CLI's texts (its flag check, then the library's for inf)
-                if (!(o.voxelize.grid.voxelSize > 0)) throw UsageError("voxel_size: must be > 0");
-                if (!std::isfinite(o.voxelize.grid.voxelSize))
-                    throw UsageError("voxel_size: must be a positive finite number");
-            }
-            given.grid = !resolution.is_none() || !voxelSize.is_none();
-            given.voxelSize = !voxelSize.is_none();
-            if (!resolution.is_none() && !voxelSize.is_none())
-                throw UsageError("--voxel-size excludes --resolution (give one of voxel_size, resolution)");
+            if (!voxelSize.is_none()) o.voxelize.grid.voxelSize = numberArg(voxelSize, "voxel_size");
             // None = automatic; a radius given must be > 0, as the CLI's --radius (which has no
             // value for "automatic": it is the flag not given).
             if (!radius.is_none()) {
@@ -1174,19 +1174,16 @@ PYBIND11_MODULE(vdb_bake, m) {
             if (!targetError.is_none()) {  // None: not given, as no --target-error; 0 is refused as there
                 o.photons.targetError = numberArg(targetError, "target_error");
                 if (!(o.photons.targetError > 0.0 && o.photons.targetError <= 1.0))
-                    throw UsageError(std::string("target_error") +
-                                     (kTargetErrorRange + std::strlen("--target-error")));
+                    throw UsageError(kTargetErrorRange);
             }
             if (!mipLevels.is_none()) o.voxelize.mipLevels = intArg(mipLevels, "mip_levels");
-            given.mipLevels = !mipLevels.is_none();
+            // half=False is the default's value, not a file style asked for (as no --half is).
             if (!halfFloats.is_none()) o.voxelize.file.half = boolArg(halfFloats, "half");
             if (!gridStyle.is_none()) o.voxelize.file.gridStyle = parseGridStyle(choiceArg(gridStyle, "grid_style"));
-            // half=False is the default's value, not a file style asked for (as no --half is).
-            given.fileStyle = o.voxelize.file.half || !gridStyle.is_none();
             if (!output.is_none()) o.voxelize.output = pathArg(output, "output");
             if (!stats.is_none()) o.statsPath = pathArg(stats, "stats");
             o.keepAlbedo = true;  // so Cache.save writes the display grids
-            validate(o, given);
+            validate(o);
             auto c = std::make_shared<PyCache>();
             c->scene = scene;
             c->bake = runJob(threads, memoryLimit, progress, [&](const JobContext& ctx) { return bakeJob(*scene, o, ctx); });
@@ -1219,7 +1216,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             const int threads = intArg(threadsObject, "threads");
             const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
             // numpy before the job: the image is returned as an array, and numpy imported then,
-            // after the memory check, put ~20 MiB past a memory_limit (issue #28's sweep).
+            // after the memory check, put ~20 MiB past a memory_limit.
             py::module_::import("numpy");
             const py::object progress = progressArg(progressObject);
             RenderJobOptions o;
@@ -1232,9 +1229,6 @@ PYBIND11_MODULE(vdb_bake, m) {
             if (!gatherRays.is_none()) o.render.gatherRays = intArg(gatherRays, "gather_rays");
             if (!lightSamples.is_none()) o.render.lightSamples = intArg(lightSamples, "light_samples");
             if (!pathDepth.is_none()) o.render.maxDepth = intArg(pathDepth, "path_depth");
-            o.given.gatherRays = !gatherRays.is_none();
-            o.given.lightSamples = !lightSamples.is_none();
-            o.given.pathDepth = !pathDepth.is_none();
             o.render.seed = unsignedArg(seed, "seed");  // also the in-memory bake's (render_job.h)
             o.camera = cameraSelection(camera);
             o.filter = parseCacheFilter(choiceArg(filter, "filter"));
@@ -1253,15 +1247,8 @@ PYBIND11_MODULE(vdb_bake, m) {
             }
             o.half = boolArg(halfFloats, "half");
             RenderJobResult r = runJob(threads, memoryLimit, progress, [&](const JobContext& ctx) {
-                if (cache) {
-                    if (!cache->scene) {
-                        checkBakeMatchesScene(cache->bake.stats.output, cache->bake.cache->info.sceneHash, *scene);
-                    } else if (cache->scene.get() != scene.get() &&
-                               cache->scene->contentHash() != scene->contentHash()) {
-                        throw UsageError("cache: it was baked from another scene");
-                    }
-                    return renderJob(*scene, cache->bake, o, ctx);
-                }
+                // renderJob refuses a bake of another scene.
+                if (cache) return renderJob(*scene, cache->bake, o, ctx);
                 return renderJob(*scene, o, ctx);
             });
             auto* image = new std::vector<float>(std::move(r.image.rgb));

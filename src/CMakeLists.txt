@@ -54,14 +54,15 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/inspect/colormap.cpp
     vdb_bake/inspect/slice.cpp
     vdb_bake/inspect/slice_image.cpp
+    vdb_bake/inspect/slice_report.cpp
     vdb_bake/pipeline/job_support.cpp
-    vdb_bake/pipeline/console_observer.cpp
     vdb_bake/pipeline/memory_estimate.cpp
     vdb_bake/pipeline/scene_job.cpp
     vdb_bake/pipeline/voxelize_job.cpp
     vdb_bake/pipeline/bake_job.cpp
     vdb_bake/pipeline/load_bake_job.cpp
     vdb_bake/pipeline/render_job.cpp
+    vdb_bake/pipeline/inspect_job.cpp
     vdb_bake/pipeline/slice_job.cpp
     vdb_bake/pipeline/merge_job.cpp
     vdb_bake/pipeline/stats_json.cpp

@@ -124,7 +124,7 @@ TEST(DisplayGrids, GridStyleNames) {
         parseGridStyle("maya");
         ADD_FAILURE() << "no UsageError";
     } catch (const UsageError& e) {
-        EXPECT_STREQ(e.what(), "--grid-style: unknown style 'maya' (use blender or houdini)");
+        EXPECT_STREQ(e.what(), "grid_style: unknown style 'maya' (use blender or houdini)");
     }
 }
 
@@ -258,8 +258,8 @@ std::pair<std::string, bool> halfSaveError(const OctreeCache& cache, const std::
 TEST(DisplayGrids, HalfRefusesValuesBeyondItsRange) {
     test::TempDir dir;
     const auto [message, written] = halfSaveError(litCornell(1e4f), dir.path("h.vdb"));  // irradiance up to 6e5
-    EXPECT_EQ(message.rfind(dir.path("h.vdb") + ": --half: grid 'irradiance' holds ", 0), 0u) << message;
-    EXPECT_NE(message.find(", beyond half precision's 65504; write it without --half"), std::string::npos) << message;
+    EXPECT_EQ(message.rfind(dir.path("h.vdb") + ": half: grid 'irradiance' holds ", 0), 0u) << message;
+    EXPECT_NE(message.find(", beyond half precision's 65504; write it without half"), std::string::npos) << message;
     EXPECT_FALSE(written);
 }
 
@@ -269,9 +269,9 @@ TEST(DisplayGrids, HalfRefusesAGridBelowItsNormalRange) {
     test::TempDir dir;
     const OctreeCache a = litCornell(1e-8f);  // irradiance up to 6e-7
     const auto [message, written] = halfSaveError(a, dir.path("h.vdb"));
-    EXPECT_EQ(message.rfind(dir.path("h.vdb") + ": --half: grid 'irradiance' holds at most ", 0), 0u) << message;
+    EXPECT_EQ(message.rfind(dir.path("h.vdb") + ": half: grid 'irradiance' holds at most ", 0), 0u) << message;
     EXPECT_NE(message.find(", below half precision's smallest normal number 6.1e-05 (it would be stored with "
-                           "fewer digits, or as 0); write it without --half"),
+                           "fewer digits, or as 0); write it without half"),
               std::string::npos) << message;
     EXPECT_FALSE(written);
     saveCache(a, dir.path("f.vdb"));

@@ -46,9 +46,9 @@ TEST(Mip, LevelLimits) {
     EXPECT_EQ(maxMipLevels(32768), 14);
     EXPECT_EQ(usageMessage(7, 256), "no error");
     EXPECT_EQ(usageMessage(0, 2), "no error");
-    EXPECT_EQ(usageMessage(-1, 256), "--mip-levels: must be >= 0, got -1");
+    EXPECT_EQ(usageMessage(-1, 256), "mip_levels: must be >= 0, got -1");
     EXPECT_EQ(usageMessage(8, 256),
-              "--mip-levels: at most 7 for a grid of resolution 256 (a level-L voxel is 2^L voxels wide "
+              "mip_levels: at most 7 for a grid of resolution 256 (a level-L voxel is 2^L voxels wide "
               "and the coarsest level must keep 2 across the scene), got 8");
 }
 
@@ -533,7 +533,7 @@ TEST(Mip, FilterNames) {
         parseCacheFilter("bilinear");
         FAIL() << "expected UsageError";
     } catch (const UsageError& e) {
-        EXPECT_EQ(std::string(e.what()), "--filter: unknown filter 'bilinear' (use nearest, trilinear or mip)");
+        EXPECT_EQ(std::string(e.what()), "filter: unknown filter 'bilinear' (use nearest, trilinear or mip)");
     }
     EXPECT_STREQ(cacheFilterName(CacheFilter::Mip), "mip");
 }

@@ -60,7 +60,7 @@ TEST(ColorMap, ClampsAndParses) {
         parseColorMap("jet");
         FAIL();
     } catch (const UsageError& e) {
-        EXPECT_STREQ(e.what(), "--colormap: unknown map 'jet' (use viridis, inferno or gray)");
+        EXPECT_STREQ(e.what(), "colormap: unknown map 'jet' (use viridis, inferno or gray)");
     }
 }
 

@@ -99,15 +99,15 @@ TEST(SlicePlane, ParsesWorldAndIndexForms) {
 }
 
 TEST(SlicePlane, RejectsMalformedText) {
-    const std::string usage = "--slice: expected x|y|z=VALUE (world units) or x|y|z=@INDEX, got '";
+    const std::string usage = "slice: expected x|y|z=VALUE (world units) or x|y|z=@INDEX, got '";
     for (const char* bad : {"q=1", "z", "z=", "z:1", "z=abc", "z=1cm", "zz=1"})
         EXPECT_EQ(errorOf([&] { parseSlicePlane(bad); }), usage + bad + "'") << bad;
-    EXPECT_EQ(errorOf([] { parseSlicePlane("z=@"); }), "--slice z=@: '@' must be followed by an integer voxel index");
-    EXPECT_EQ(errorOf([] { parseSlicePlane("z=@1.5"); }), "--slice z=@1.5: '@' must be followed by an integer voxel index");
+    EXPECT_EQ(errorOf([] { parseSlicePlane("z=@"); }), "slice z=@: '@' must be followed by an integer voxel index");
+    EXPECT_EQ(errorOf([] { parseSlicePlane("z=@1.5"); }), "slice z=@1.5: '@' must be followed by an integer voxel index");
     EXPECT_EQ(errorOf([] { parseSlicePlane("z=@99999999999"); }),
-              "--slice z=@99999999999: '@' must be followed by an integer voxel index");
-    EXPECT_EQ(errorOf([] { parseSlicePlane("z=nan"); }), "--slice z=nan: position must be finite");
-    EXPECT_EQ(errorOf([] { parseSlicePlane("x=inf"); }), "--slice x=inf: position must be finite");
+              "slice z=@99999999999: '@' must be followed by an integer voxel index");
+    EXPECT_EQ(errorOf([] { parseSlicePlane("z=nan"); }), "slice z=nan: position must be finite");
+    EXPECT_EQ(errorOf([] { parseSlicePlane("x=inf"); }), "slice x=inf: position must be finite");
 }
 
 TEST(SliceComponentNames, ParseAndReject) {
@@ -115,7 +115,7 @@ TEST(SliceComponentNames, ParseAndReject) {
     EXPECT_EQ(parseSliceComponent("b"), SliceComponent::Z);
     EXPECT_EQ(parseSliceComponent("rgb"), SliceComponent::Rgb);
     EXPECT_EQ(errorOf([] { parseSliceComponent("alpha"); }),
-              "--component: unknown component 'alpha' (use auto, luminance, x|r, y|g, z|b, length or rgb)");
+              "component: unknown component 'alpha' (use auto, luminance, x|r, y|g, z|b, length or rgb)");
 }
 
 // z slice: u = x to the right, v = y upwards (row 0 = largest y).
@@ -215,13 +215,13 @@ TEST(Slice, Errors) {
     test::TempDir dir;
     const std::string path = writeTestFile(dir);
     EXPECT_EQ(errorOf([&] { sampleSlice(path, request("f", "z=9")); }),
-              "--slice z=9: outside grid 'f' (z from 2.75 to 5.75 world units, voxels z=@0 to z=@5)");
+              "slice z=9: outside grid 'f' (z from 2.75 to 5.75 world units, voxels z=@0 to z=@5)");
     EXPECT_EQ(errorOf([&] { sampleSlice(path, request("f", "x=@-2")); }),
-              "--slice x=@-2: outside grid 'f' (x from 0.25 to 2.75 world units, voxels x=@-1 to x=@3)");
+              "slice x=@-2: outside grid 'f' (x from 0.25 to 2.75 world units, voxels x=@-1 to x=@3)");
     EXPECT_EQ(errorOf([&] { sampleSlice(path, request("g", "z=4")); }),
-              "--grid g: " + path + " has no grid 'g' (it has: b, f, far, n, v)");
+              "grid g: " + path + " has no grid 'g' (it has: b, f, far, n, v)");
     EXPECT_EQ(errorOf([&] { sampleSlice(path, request("f", "z=4", SliceComponent::Rgb)); }),
-              "--component rgb: grid 'f' is a scalar (float) grid");
+              "component rgb: grid 'f' is a scalar (float) grid");
     EXPECT_EQ(errorOf([&] { sampleSlice(dir.path("none.vdb"), request("f", "z=4")); }),
               dir.path("none.vdb") + ": no such file");
     const std::string text = dir.write("text.vdb", "not a vdb");
@@ -245,11 +245,11 @@ TEST(Slice, Errors) {
     f.write({rot, empty, points});
     f.close();
     EXPECT_EQ(errorOf([&] { sampleSlice(other, request("rot", "z=0")); }),
-              other + ": grid 'rot' is rotated or sheared; --slice needs an axis-aligned transform");
+              other + ": grid 'rot' is rotated or sheared; slice needs an axis-aligned transform");
     EXPECT_EQ(errorOf([&] { sampleSlice(other, request("empty", "z=0")); }),
               other + ": grid 'empty' has no active voxels");
     EXPECT_EQ(errorOf([&] { sampleSlice(other, request("photons", "z=0")); }),
-              other + ": grid 'photons' holds points, not voxels; --slice needs a voxel grid");
+              other + ": grid 'photons' holds points, not voxels; slice needs a voxel grid");
 }
 
 // The image: pixel blocks show the slice's voxels through the colour map; empty voxels are
@@ -341,14 +341,14 @@ TEST(SliceImage, ScaleChoices) {
     style.rangeMax = 20;
     EXPECT_FLOAT_EQ(chooseScale(s, style).normalize(15.0), 0.5f);
     style.rangeMin = 20;
-    EXPECT_EQ(errorOf([&] { chooseScale(s, style); }), "--range: expected MIN,MAX with MIN < MAX, got 20,20");
+    EXPECT_EQ(errorOf([&] { chooseScale(s, style); }), "range: expected MIN,MAX with MIN < MAX, got 20,20");
     style.rangeMin = 0;
     style.log = true;
-    EXPECT_EQ(errorOf([&] { chooseScale(s, style); }), "--range: MIN must be > 0 with --log, got 0");
+    EXPECT_EQ(errorOf([&] { chooseScale(s, style); }), "range: MIN must be > 0 with log, got 0");
     style.haveRange = false;
     s.maxValue = 0.0;
     EXPECT_EQ(errorOf([&] { chooseScale(s, style); }),
-              "--log: the slice has no values > 0 (maximum 0); use a linear scale or --range");
+              "log: the slice has no values > 0 (maximum 0); use a linear scale or range");
     // A constant slice maps to the bottom of the map.
     style.log = false;
     EXPECT_EQ(chooseScale(s, style).normalize(0.0), 0.f);
@@ -372,7 +372,7 @@ TEST(SliceImage, Layout) {
     style.pixelsPerVoxel = 100;
     EXPECT_EQ(errorOf([&] { layoutSlice(s, style); }),
               "slice image would be 25700x10000 pixels (at most 16384 per side); lower "
-              "--pixels-per-voxel or --width");
+              "pixels_per_voxel or width");
 }
 
 }  // namespace

@@ -697,7 +697,7 @@ TEST(CliErrors, ResolutionOutOfRange) {
     expectFailure("voxelize @tri.obj -o @out.vdb --resolution 1", 2, "--resolution: must be in [2, 32768], got 1");
 }
 TEST(CliErrors, NegativeVoxelSize) {
-    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size -2", 2, "--voxel-size: must be > 0");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size -2", 2, "--voxel-size: must be a positive finite number");
 }
 TEST(CliErrors, BadThreads) {
     expectFailure("voxelize @tri.obj -o @out.vdb --threads -1", 2, "--threads: must be >= 0");
@@ -940,7 +940,7 @@ TEST(CliErrors, DumpPathUnwritable) {
 }
 TEST(CliErrors, DumpPathIsTheOutput) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @out.vdb", 2,
-                  "--dump-photons: @out.vdb is also the -o output");
+                  "--dump-photons: @out.vdb is also the file given to -o");
 }
 TEST(CliErrors, DumpWithKdTreeBackend) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --dump-photons @p.vdb", 2,
@@ -956,8 +956,8 @@ TEST(CliErrors, DumpOverMemoryLimit) {
 // Issue #15: a flag's "unset" value given on purpose is out of range, never the default.
 TEST(CliErrors, UnsetSentinelValuesGivenExplicitlyAreErrors) {
     expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0", 2, "--resolution: must be in [2, 32768], got 0");
-    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0", 2, "--voxel-size: must be > 0");
-    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size nan", 2, "--voxel-size: must be > 0");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0", 2, "--voxel-size: must be a positive finite number");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size nan", 2, "--voxel-size: must be a positive finite number");
     expectFailure("bake @tri.obj -o @out.vdb --radius 0", 2, "--radius: must be > 0");
     expectFailure("bake @tri.obj -o @out.vdb --radius inf", 2, "--radius: must be a positive finite number");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 0", 2, "--fov: must be in (0, 180) degrees");
@@ -983,9 +983,9 @@ TEST(CliErrors, NonFiniteCameraIsAnError) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye nan,0,0 --target 0,0,0", 2,
                   "--eye: expected x,y,z (3 finite decimal numbers), got 'nan,0,0'");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 1e300,0,0 --target 0,0,0 --mode path", 2,
-                  "--eye: coordinates must be within 1e11 world units, got '1e300,0,0'");
+                  "--eye: coordinates must be finite and within 1e11 world units");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,-800 --target 0,0,0 --up 0,1,1e12", 2,
-                  "--up: coordinates must be within 1e11 world units, got '0,1,1e12'");
+                  "--up: coordinates must be finite and within 1e11 world units");
     // Every component given, nothing after the last.
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 5,,0,1 --target 0,0,0", 2,
                   "--eye: expected x,y,z (3 finite decimal numbers), got '5,,0,1'");
@@ -1020,10 +1020,10 @@ TEST(CliErrors, OutputOverAnInputIsRefused) {
         {"voxelize @tri.obj -o @v.vdb --stats @tri.obj", "--stats: @tri.obj is also the scene file"},
         {"bake @s.json -o @b.vdb --stats @s.json", "--stats: @s.json is also the scene file"},
         {"bake @s.json -o @b.vdb --stats @tri.obj", "--stats: @tri.obj is also a mesh file of the scene"},
-        {"bake @s.json -o @b.vdb --stats @b.vdb", "--stats: @b.vdb is also the -o output"},
+        {"bake @s.json -o @b.vdb --stats @b.vdb", "--stats: @b.vdb is also the file given to -o"},
         {"render " + test::cornellScenePath() + " --cache @c.vdb -o @o.png --stats @c.vdb",
          "--stats: @c.vdb is also the --cache input"},
-        {"render @s.json --eye 0,0,3 --target 0,0,0 --mode path -o @o.exr --stats @o.exr", "--stats: @o.exr is also the -o output"},
+        {"render @s.json --eye 0,0,3 --target 0,0,0 --mode path -o @o.exr --stats @o.exr", "--stats: @o.exr is also the file given to -o"},
     };
     for (const auto& c : cases) {
         std::string a = c.args, m = c.message;
@@ -1103,7 +1103,7 @@ TEST(Cli, VoxelizeWritesStats) {
               std::string::npos)
         << v.out;
     EXPECT_GT(st["seconds"]["total"].get<double>(), 0.0);
-    expectFailure("voxelize @tri.obj -o @out.vdb --stats @out.vdb", 2, "--stats: @out.vdb is also the -o output");
+    expectFailure("voxelize @tri.obj -o @out.vdb --stats @out.vdb", 2, "--stats: @out.vdb is also the file given to -o");
 }
 
 // Issue #16 (the flag class): numbers are decimal whatever their type (CLI11 read 010 as octal

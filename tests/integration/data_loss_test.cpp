@@ -362,12 +362,12 @@ TEST(DataLoss, TwoNamesOfOneOutputAreRefused) {
         std::string args, message;
     };
     const std::vector<Case> cases = {
-        {" -o @a.png -o @a.png", "-o: @a.png is also the -o output"},
-        {" -o @a.png -o @./a.png", "-o: @./a.png is also the -o output @a.png"},
-        {" -o @a.png -o @sub/../a.png", "-o: @sub/../a.png is also the -o output @a.png"},
-        {" -o @old.png -o @hard.png", "-o: @hard.png is also the -o output @old.png"},
-        {" -o @link.png -o @old.png", "-o: @old.png is also the -o output @link.png"},
-        {" -o @a.exr --stats @./a.exr", "--stats: @./a.exr is also the -o output @a.exr"},
+        {" -o @a.png -o @a.png", "-o: @a.png is also the file given to -o"},
+        {" -o @a.png -o @./a.png", "-o: @./a.png is also the file given to -o @a.png"},
+        {" -o @a.png -o @sub/../a.png", "-o: @sub/../a.png is also the file given to -o @a.png"},
+        {" -o @old.png -o @hard.png", "-o: @hard.png is also the file given to -o @old.png"},
+        {" -o @link.png -o @old.png", "-o: @old.png is also the file given to -o @link.png"},
+        {" -o @a.exr --stats @./a.exr", "--stats: @./a.exr is also the file given to -o @a.exr"},
     };
     for (const Case& c : cases) {
         const std::string a = at(dir, render + c.args), m = at(dir, c.message);

@@ -279,7 +279,7 @@ TEST(PhotonDeterminism, SharedAccumulatorGivesTheBitsOfPerThreadCopies) {
         parseAccumulatorMode("atomic");
         FAIL() << "no error";
     } catch (const UsageError& e) {
-        EXPECT_STREQ(e.what(), "--accumulator: unknown mode 'atomic' (use auto, per-thread or shared)");
+        EXPECT_STREQ(e.what(), "accumulator: unknown mode 'atomic' (use auto, per-thread or shared)");
     }
 }
 
@@ -322,13 +322,13 @@ TEST(PhotonOptionsTest, BadValuesAreUsageErrors) {
     };
     PhotonOptions o;
     o.photons = 0;
-    EXPECT_EQ(message(o), "--photons: must be >= 1");
+    EXPECT_EQ(message(o), "photons: must be >= 1");
     o = PhotonOptions();
     o.radius = -1.0;
-    EXPECT_EQ(message(o), "--radius: must be a positive number of world units (0 = automatic)");
+    EXPECT_EQ(message(o), "radius: must be a positive number of world units (0 = automatic)");
     o = PhotonOptions();
     o.maxDepth = 0;
-    EXPECT_EQ(message(o), "--max-depth: must be >= 1");
+    EXPECT_EQ(message(o), "max_depth: must be >= 1");
 }
 
 TEST(PhotonOptionsTest, SceneWithoutLightsIsAnInputError) {

@@ -187,7 +187,7 @@ TEST(PhotonRounds, TargetOutsideTheUnitIntervalIsRefusedByName) {
         }
         return std::string("no error");
     };
-    const std::string want = "--target-error: must be a relative error in (0, 1], e.g. 0.05";
+    const std::string want = "target_error: must be a relative error in (0, 1], e.g. 0.05";
     EXPECT_EQ(message(-0.1), want);
     EXPECT_EQ(message(1.5), want);
     EXPECT_EQ(message(std::nan("")), want);

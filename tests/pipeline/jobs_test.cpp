@@ -86,9 +86,9 @@ TEST(BakeJob, ReportsStagesInOrderAndBalancesProgress) {
 // Options are checked by message before the scene is read (a missing scene is not reached).
 TEST(BakeJob, OptionErrorsComeBeforeLoading) {
     const std::string missing = test::cornellScenePath() + ".missing";
-    auto message = [&](const BakeJobOptions& o, const BakeOptionsGiven& g = {}) -> std::string {
+    auto message = [&](const BakeJobOptions& o) -> std::string {
         try {
-            validate(o, g);
+            validate(o);
             bakeJob(missing, o);
         } catch (const UsageError& e) {
             return e.what();
@@ -99,21 +99,32 @@ TEST(BakeJob, OptionErrorsComeBeforeLoading) {
     };
     BakeJobOptions o = smallBake();
     o.photons.photons = 0;
-    EXPECT_EQ(message(o), "--photons: must be >= 1");
+    // The library names options as its structs and Python do; the CLI spells them as flags.
+    EXPECT_EQ(message(o), "photons: must be >= 1");
     o = smallBake();
+    o.voxelize.grid = {};
     o.voxelize.grid.resolution = 1;
-    EXPECT_EQ(message(o), "--resolution: must be in [2, 32768], got 1");
+    EXPECT_EQ(message(o), "resolution: must be in [2, 32768], got 1");
+    o.voxelize.grid.voxelSize = 0.1;
+    EXPECT_EQ(message(o), "voxel_size excludes resolution (give one of them)");
     o = smallBake();
+    o.voxelize.grid = {};
     o.backend = CacheBackend::KdTreeKnn;
-    BakeOptionsGiven g;
-    g.mipLevels = true;
-    EXPECT_EQ(message(o, g), "--cache-backend kdtree-knn: --mip-levels applies to the octree backend only");
+    o.voxelize.mipLevels = 0;  // given, even as 0
+    EXPECT_EQ(message(o), "cache_backend kdtree-knn: mip_levels applies to the octree backend only");
+    o.voxelize.mipLevels.reset();
     o.knn = 0;
-    EXPECT_EQ(message(o), "--knn: must be in [1, 100000]");
+    EXPECT_EQ(message(o), "knn: must be in [1, 100000]");
+    o = smallBake();
+    o.knn = 5;
+    EXPECT_EQ(message(o), "knn: applies to the kd-tree backends (cache_backend kdtree-knn or kdtree-1nn), not octree");
+    o = smallBake();
+    o.dumpLimit = 10;
+    EXPECT_EQ(message(o), "dump_limit: only with dump_photons");
     o = smallBake();
     o.dumpPath = "/tmp/x.vdb";
     o.voxelize.output = "/tmp/x.vdb";
-    EXPECT_EQ(message(o), "--dump-photons: /tmp/x.vdb is also the -o output");
+    EXPECT_EQ(message(o), "dump_photons: /tmp/x.vdb is also the file given to output");
     EXPECT_EQ(message(smallBake()), "input: " + missing + ": no such file");
     JobContext c;
     c.threads = -2;
@@ -121,7 +132,7 @@ TEST(BakeJob, OptionErrorsComeBeforeLoading) {
         bakeJob(missing, smallBake(), c);
         FAIL() << "no error";
     } catch (const UsageError& e) {
-        EXPECT_STREQ(e.what(), "--threads: must be >= 0 (0 = all cores)");
+        EXPECT_STREQ(e.what(), "threads: must be >= 0 (0 = all cores)");
     }
 }
 
@@ -135,9 +146,10 @@ TEST(RenderJob, FromABakeInMemoryMatchesTheRenderJobsOwnBake) {
     r.render.width = r.render.height = 16;
     r.render.spp = 1;
     r.render.gatherRays = 4;
-    r.bake = bake;
+    RenderJobOptions own = r;  // the in-memory bake's options; a render of a given bake takes none
+    own.bake = bake;
     const RenderJobResult a = renderJob(scene, baked, r);
-    const RenderJobResult b = renderJob(scene, r);
+    const RenderJobResult b = renderJob(scene, own);
     EXPECT_EQ(a.image.rgb, b.image.rgb);
     EXPECT_EQ(a.stats.render.gatherRays, b.stats.render.gatherRays);
     r.camera.name = "nosuch";
@@ -145,7 +157,7 @@ TEST(RenderJob, FromABakeInMemoryMatchesTheRenderJobsOwnBake) {
         renderJob(scene, baked, r);
         FAIL() << "no error";
     } catch (const UsageError& e) {
-        EXPECT_EQ(std::string(e.what()).rfind("--camera: no camera named 'nosuch' in ", 0), 0u) << e.what();
+        EXPECT_EQ(std::string(e.what()).rfind("camera: no camera named 'nosuch' in ", 0), 0u) << e.what();
     }
 }
 

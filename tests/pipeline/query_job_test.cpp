@@ -118,25 +118,26 @@ TEST(QueryJob, OptionErrorsNameTheOption) {
     QueryJobOptions o;
     o.filter = CacheFilter::Mip;
     EXPECT_EQ(usageErrorOf(bake, o, true),
-              "--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
+              "filter mip: the bake has no MIP levels (bake it with mip_levels K)");
     o.filter = CacheFilter::Nearest;
-    EXPECT_EQ(usageErrorOf(bake, o, true), "footprints: only used with --filter mip, not nearest");
+    EXPECT_EQ(usageErrorOf(bake, o, true), "footprints: only used with filter mip, not nearest");
     o.mipBias = 1.f;
-    EXPECT_EQ(usageErrorOf(bake, o, false), "--mip-bias: applies to --filter mip only");
+    EXPECT_EQ(usageErrorOf(bake, o, false), "mip_bias: applies to filter mip only");
     const BakeJobResult mip = bakeJob(scene, smallBake(1));
     o = {};
     o.filter = CacheFilter::Mip;
     EXPECT_EQ(usageErrorOf(mip, o, false),
-              "--filter mip: needs a footprint per point (the ray cone's width)");
+              "filter mip: needs a footprint per point (the ray cone's width)");
     o.mipBias = 17.f;
-    EXPECT_EQ(usageErrorOf(mip, o, true), "--mip-bias: must be in [-16, 16] levels");
+    EXPECT_EQ(usageErrorOf(mip, o, true), "mip_bias: must be in [-16, 16] levels");
     BakeJobOptions knn = smallBake();
     knn.backend = CacheBackend::KdTreeKnn;
+    knn.voxelize.grid = {};  // the grid is the octree's (refused with a kd-tree backend)
     const BakeJobResult map = bakeJob(scene, knn);
     o = {};
     o.filter = CacheFilter::Trilinear;
     EXPECT_EQ(usageErrorOf(map, o, false),
-              "--filter trilinear: applies to the octree backend only, not kdtree-knn");
+              "filter trilinear: applies to the octree backend only, not kdtree-knn");
     // The kd-tree map answers nearest queries as its own lookups do.
     const Points pts(scene, 100);
     std::vector<openvdb::Vec3f> out(100), expected(100);
@@ -218,6 +219,7 @@ TEST(SaveBakeJob, ABakeSavedAfterwardsIsTheFileTheBakeWrites) {
     // A kd-tree bake is written by the bake itself.
     BakeJobOptions knn = smallBake();
     knn.backend = CacheBackend::KdTreeKnn;
+    knn.voxelize.grid = {};  // the grid is the octree's (refused with a kd-tree backend)
     try {
         saveBakeJob(bakeJob(scene, knn), dir.path("map.vdb"));
         ADD_FAILURE() << "no error";

@@ -3,6 +3,7 @@ the source tree, the vdb_bake CLI and the C++ query helper come from the environ
 sets (tests/CMakeLists.txt)."""
 import os
 import pathlib
+import re
 import subprocess
 
 import pytest
@@ -21,13 +22,21 @@ def as_text(b):
         return b.decode("latin-1")
 
 
+def as_keywords(message):
+    """A CLI message with its flags spelled as the module's keywords (--voxel-size -> voxel_size,
+    -o -> output): the library's message, which both give, naming options each its own way."""
+    message = re.sub(r"(?<![\w-])--([a-z][a-z0-9-]*[a-z0-9])", lambda m: m.group(1).replace("-", "_"), message)
+    return re.sub(r"(?<![\w-])-o(?![\w-])", "output", message)
+
+
 def cli_error(cli, *args):
-    """The message the CLI `cli` prints after "vdb_bake: error: " for `args` (it must fail)."""
+    """The message the CLI `cli` prints after "vdb_bake: error: " for `args` (it must fail), with
+    its flags spelled as keywords (as_keywords): what the module says for the same options."""
     run = subprocess.run([cli, *args], capture_output=True)
     assert run.returncode != 0
     line = as_text(run.stderr).strip().splitlines()[-1]
     assert line.startswith("vdb_bake: error: "), line
-    return line[len("vdb_bake: error: "):]
+    return as_keywords(line[len("vdb_bake: error: "):])
 
 
 @pytest.fixture(scope="session")

@@ -122,14 +122,13 @@ def test_a_nul_in_a_path_is_refused_not_cut(cornell_scene, tmp_path):
 
 
 def test_a_voxel_size_of_zero_is_refused_as_by_the_cli(cli, cornell_scene, tmp_path):
-    # 0 was the library's "from --resolution": bake(voxel_size=0) baked at resolution 256.
+    # A voxel size given is a value (unset is "from the resolution"): 0 is refused, by the
+    # library's rule and text in both.
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.bake(cornell_scene, photons=1000, voxel_size=0, output=str(tmp_path / "o.vdb"))
-    # The CLI's text with the argument's name (it was the library's, "--voxel-size: must be a
-    # positive finite number", which the CLI's flag parser never lets through for 0).
-    assert str(e.value) == "voxel_size: must be > 0"
+    assert str(e.value) == "voxel_size: must be a positive finite number"
     assert cli_error(cli, "bake", cornell_scene.source, "-o", str(tmp_path / "o.vdb"),
-                     "--voxel-size", "0") == "--voxel-size: must be > 0"
+                     "--voxel-size", "0") == "voxel_size: must be a positive finite number"
     assert not list(tmp_path.iterdir())
 
 
@@ -341,12 +340,12 @@ def test_the_seed_radius_and_knn_are_taken_as_the_cli_takes_them(cli, cornell_sc
     with pytest.raises(vdb_bake.UsageError, match=r"^radius: must be > 0$"):
         vdb_bake.bake(cornell_scene, radius=0.0, **small)
     assert cli_error(cli, "bake", cornell_scene.source, "-o", str(tmp_path / "r.vdb"), "--radius", "0") == \
-        "--radius: must be > 0"
+        "radius: must be > 0"
     octree = str(tmp_path / "o.vdb")
     cornell_bake.save(octree)
-    with pytest.raises(vdb_bake.UsageError, match=r"^--knn: applies to the kd-tree backends, not octree \("):
+    with pytest.raises(vdb_bake.UsageError, match=r"^knn: applies to the kd-tree backends, not octree \("):
         vdb_bake.Cache.load(octree, knn=5)
-    with pytest.raises(vdb_bake.UsageError, match=r"^--knn: must be in \[1, 100000\]$"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^knn: must be in \[1, 100000\]$"):
         vdb_bake.Cache.load(octree, knn=-1)
     assert vdb_bake.Cache.load(octree).info["photons"] == cornell_bake.info["photons"]
 

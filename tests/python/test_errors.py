@@ -41,7 +41,7 @@ def test_photons_are_taken_and_refused_as_the_cli_takes_them(cli, cornell_scene,
     # One rule (the pipeline's photonCount) for `--photons TEXT` and photons=: the CLI takes
     # "1e3", so photons=1e3 (a float) bakes what photons=1000 bakes; 0, -5, 1.5, nan and 1e30
     # get the CLI's message (session 18's sweep: Python refused 1e3, and 0 and -5 got two other
-    # texts, "--photons: must be >= 1" and "--photons: must not be negative").
+    # texts, "photons: must be >= 1" and "photons: must not be negative").
     assert vdb_bake.bake(cornell_scene, photons=1e3, resolution=8).info == \
         vdb_bake.bake(cornell_scene, photons=1000, resolution=8).info
     out = str(tmp_path / "c.vdb")
@@ -51,13 +51,13 @@ def test_photons_are_taken_and_refused_as_the_cli_takes_them(cli, cornell_scene,
         with pytest.raises(vdb_bake.UsageError) as e:
             vdb_bake.bake(cornell_scene, photons=value, resolution=8)
         said = cli_error(cli, "bake", cornell_scene.source, "-o", out, "--resolution", "8", "--photons=" + text)
-        assert str(e.value) == said.replace("--photons: ", "photons: ", 1), (value, str(e.value), said)
+        assert str(e.value) == said.replace("photons: ", "photons: ", 1), (value, str(e.value), said)
     assert not list(tmp_path.iterdir())
 
 
 def test_the_cli_and_python_refuse_these_values_with_one_text(cli, cornell_scene, tmp_path):
     # Sweep 19 found these said otherwise by the two (Python: "--voxel-size: must be a positive
-    # finite number" for 0, "--seed: must not be negative", "unknown mode ''", target_error=0
+    # finite number" for 0, "seed: must not be negative", "unknown mode ''", target_error=0
     # accepted); each is compared with the CLI's line, the flag's name turned into the argument's.
     out = str(tmp_path / "c.vdb")
     bake_cases = [("voxel_size", "--voxel-size", v) for v in (0.0, -1.0, float("nan"), float("inf"))]
@@ -263,15 +263,15 @@ def test_half_refuses_a_render_beyond_half_precision(cli, tmp_path):
             "--height", "16", "--spp", "1", "--photons", "5000", "--resolution", "16",
             "--mode", "direct"]
     message = cli_error(cli, "render", str(scene_file), "-o", str(tmp_path / "c.exr"), "--half", *view)
-    assert re.fullmatch(re.escape(str(tmp_path / "c.exr")) + r": --half: pixel \(\d+, \d+\) holds "
-                        r"[0-9.e+]+, beyond half precision's 65504; write it without --half", message), message
+    assert re.fullmatch(re.escape(str(tmp_path / "c.exr")) + r": half: pixel \(\d+, \d+\) holds "
+                        r"[0-9.e+]+, beyond half precision's 65504; write it without half", message), message
     scene = vdb_bake.Scene.load(str(scene_file))
     cache = vdb_bake.bake(scene, photons=5000, resolution=16)
     camera = {"eye": [278, 273, -800], "target": [278, 273, 0], "fov": 39.3}
     with pytest.raises(vdb_bake.InputError) as e:
         vdb_bake.render(scene, cache, camera=camera, width=16, height=16, spp=1, mode="direct",
                         output=str(tmp_path / "p.exr"), half=True)
-    assert str(e.value).startswith(str(tmp_path / "p.exr") + ": --half: pixel ("), str(e.value)
+    assert str(e.value).startswith(str(tmp_path / "p.exr") + ": half: pixel ("), str(e.value)
     assert not (tmp_path / "c.exr").exists() and not (tmp_path / "p.exr").exists()
 
 

@@ -37,10 +37,10 @@ def test_a_gltf_buffer_is_an_input(cli, tmp_path):
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.bake(scene, photons=1000, resolution=16, output=buffer)
     assert str(e.value) == cli_error(cli, "bake", gltf, "-o", buffer, "--photons", "1000", "--resolution", "16")
-    assert str(e.value) == "-o: " + buffer + " is also a buffer file of the scene's glTF"
+    assert str(e.value) == "output: " + buffer + " is also a buffer file of the scene's glTF"
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.bake(scene, photons=1000, resolution=16, stats=buffer)
-    assert str(e.value) == "--stats: " + buffer + " is also a buffer file of the scene's glTF"
+    assert str(e.value) == "stats: " + buffer + " is also a buffer file of the scene's glTF"
     assert open(buffer, "rb").read() == before
     assert sorted(os.listdir(tmp_path)) == ["data.vdb", "t.gltf"]
 
@@ -51,7 +51,7 @@ def test_two_names_of_one_output_are_refused(cli, cornell_scene, tmp_path):
         vdb_bake.render(cornell_scene, mode="path", spp=1, width=8, height=8, output=[a, again])
     assert str(e.value) == cli_error(cli, "render", cornell_scene.source, "--mode", "path", "--spp", "1",
                                      "--width", "8", "--height", "8", "-o", a, "-o", again)
-    assert str(e.value) == "-o: " + again + " is also the -o output " + a
+    assert str(e.value) == "output: " + again + " is also the file given to output " + a
     assert not list(tmp_path.iterdir())
 
 
@@ -121,5 +121,5 @@ def test_a_path_that_is_only_the_extension_is_named_so(cli, cornell_bake, tmp_pa
     assert str(e.value).startswith("save: " + str(tmp_path / ".vdb") + " has no file name before .vdb ("), str(e.value)
     from conftest import CORNELL
     assert cli_error(cli, "voxelize", str(CORNELL), "-o", str(tmp_path / ".vdb")) == \
-        "-o: " + str(tmp_path / ".vdb") + " has no file name before .vdb (the cache is an OpenVDB file)"
+        "output: " + str(tmp_path / ".vdb") + " has no file name before .vdb (the cache is an OpenVDB file)"
     assert not list(tmp_path.iterdir())

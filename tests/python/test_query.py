@@ -93,9 +93,9 @@ def test_query_option_errors(cornell_bake):
     p, n = surface_points(cornell_bake, 100)
     with pytest.raises(vdb_bake.UsageError, match=r"^normals: 99 rows for 100 points$"):
         cornell_bake.query(p, n[:99].copy())
-    with pytest.raises(vdb_bake.UsageError, match=r"^--filter mip: needs a footprint per point"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^filter mip: needs a footprint per point"):
         cornell_bake.query(p, n, filter="mip")
-    with pytest.raises(vdb_bake.UsageError, match=r"^footprints: only used with --filter mip, not nearest$"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^footprints: only used with filter mip, not nearest$"):
         cornell_bake.query(p, n, footprints=np.ones(100, np.float32))
     with pytest.raises(vdb_bake.UsageError, match=r"^--filter"):
         cornell_bake.query(p, n, filter="cubic")

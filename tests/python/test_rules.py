@@ -31,10 +31,10 @@ def small_view(**kw):
 
 @pytest.mark.parametrize("kwargs, flags, message", [
     (dict(mode="direct", gather_rays=8), ["--mode", "direct", "--gather-rays", "8"],
-     "--gather-rays: applies to gather mode only, not direct"),
+     "gather_rays: applies to gather mode only, not direct"),
     (dict(mode="direct", light_samples=2), ["--mode", "direct", "--light-samples", "2"],
-     "--light-samples: applies to gather mode only, not direct"),
-    (dict(path_depth=3), ["--path-depth", "3"], "--path-depth: applies to path mode only, not gather"),
+     "light_samples: applies to gather mode only, not direct"),
+    (dict(path_depth=3), ["--path-depth", "3"], "path_depth: applies to path mode only, not gather"),
 ])
 def test_render_options_of_another_mode_are_refused(cli, cornell_scene, cornell_file, tmp_path, kwargs,
                                                      flags, message):
@@ -47,13 +47,13 @@ def test_render_options_of_another_mode_are_refused(cli, cornell_scene, cornell_
 
 
 def test_gather_options_in_path_mode_are_refused(cli, cornell_scene, tmp_path):
-    message = "--light-samples: applies to gather mode only, not path (a path samples one light per vertex)"
+    message = "light_samples: applies to gather mode only, not path (a path samples one light per vertex)"
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.render(cornell_scene, mode="path", light_samples=2, **small_view())
     assert str(e.value) == message
     assert cli_error(cli, "render", cornell_scene.source, "--mode", "path", "--light-samples", "2",
                      "-o", str(tmp_path / "o.png")) == message
-    with pytest.raises(vdb_bake.UsageError, match=r"^--gather-rays: applies to gather mode only, not path$"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^gather_rays: applies to gather mode only, not path$"):
         vdb_bake.render(cornell_scene, mode="path", gather_rays=2, **small_view())
     # Given in their own mode they are used.
     assert vdb_bake.render(cornell_scene, mode="path", path_depth=2, **small_view()).shape == (8, 8, 3)
@@ -62,12 +62,12 @@ def test_gather_options_in_path_mode_are_refused(cli, cornell_scene, tmp_path):
 def test_half_without_an_exr_output_is_refused(cli, cornell_scene, cornell_file, tmp_path):
     cache = vdb_bake.Cache.load(cornell_file, cornell_scene)
     png = str(tmp_path / "o.png")
-    message = "--half: applies to .exr outputs only, and none is given"
+    message = "half: applies to .exr outputs only, and none is given"
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.render(cornell_scene, cache, output=png, half=True, **small_view())
     assert str(e.value) == message
     assert cli_error(cli, "render", cornell_scene.source, "--cache", cornell_file, "-o", png, "--half") == message
-    with pytest.raises(vdb_bake.UsageError, match="^--half: applies to .exr outputs only"):
+    with pytest.raises(vdb_bake.UsageError, match="^half: applies to .exr outputs only"):
         vdb_bake.render(cornell_scene, cache, half=True, **small_view())  # no output at all
     assert not list(tmp_path.iterdir())
     vdb_bake.render(cornell_scene, cache, output=[png, str(tmp_path / "o.exr")], half=True, **small_view())
@@ -75,7 +75,7 @@ def test_half_without_an_exr_output_is_refused(cli, cornell_scene, cornell_file,
 
 
 def test_bake_file_options_without_an_output_are_refused(cornell_scene):
-    message = "--grid-style/--half: apply to the written cache, and no output (-o) is given"
+    message = "grid_style/half: apply to the written cache, and no output (output) is given"
     for kwargs in (dict(half=True), dict(grid_style="houdini"), dict(grid_style="blender")):
         with pytest.raises(vdb_bake.UsageError) as e:
             vdb_bake.bake(cornell_scene, photons=1000, resolution=8, **kwargs)
@@ -98,7 +98,7 @@ def test_an_empty_output_is_refused(cornell_scene, tmp_path):
 
 
 def test_resolution_and_voxel_size_together_are_refused(cornell_scene):
-    with pytest.raises(vdb_bake.UsageError, match="^--voxel-size excludes --resolution"):
+    with pytest.raises(vdb_bake.UsageError, match="^voxel_size excludes resolution"):
         vdb_bake.bake(cornell_scene, photons=1000, resolution=8, voxel_size=0.1)
 
 
@@ -106,7 +106,7 @@ def test_a_radius_under_half_a_voxel_is_refused_as_by_the_cli(cli, cornell_scene
     # Through photons' checkRadius, as `bake --radius`: the kernel would be under one voxel.
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.bake(cornell_scene, photons=1000, resolution=16, radius=5.0)
-    assert str(e.value).startswith("--radius 5: narrower than half a voxel ("), str(e.value)
+    assert str(e.value).startswith("radius 5: narrower than half a voxel ("), str(e.value)
     assert str(e.value) == cli_error(cli, "bake", str(CORNELL), "-o", str(tmp_path / "c.vdb"),
                                      "--resolution", "16", "--photons", "1000", "--radius", "5")
     assert not list(tmp_path.iterdir())
@@ -117,12 +117,12 @@ def test_the_same_output_twice_is_refused(cornell_scene, tmp_path):
     a = str(tmp_path / "a.png")
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.render(cornell_scene, mode="path", output=[a, a], **small_view())
-    assert str(e.value).startswith("-o: " + a + " is also the -o output"), str(e.value)
+    assert str(e.value).startswith("output: " + a + " is also the file given to output"), str(e.value)
     assert not list(tmp_path.iterdir())
 
 
 def test_a_cache_is_refused_in_path_mode(cli, cornell_scene, cornell_file, tmp_path):
-    message = "--cache: path mode does not read a cache"
+    message = "cache: path mode does not read a cache"
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.render(cornell_scene, vdb_bake.Cache.load(cornell_file, cornell_scene), mode="path", **small_view())
     assert str(e.value) == message
@@ -380,7 +380,7 @@ def test_memory_limit_is_the_clis(cli, cornell_scene, tmp_path):
     # The estimate is measured from the process's RSS, which differs between the two processes.
     number = r"[0-9.]+ [KMG]iB"
     assert re.sub(number, "N", str(e.value)) == re.sub(number, "N", said), (str(e.value), said)
-    assert str(e.value).startswith("--memory-limit: estimated peak memory ")
+    assert str(e.value).startswith("memory_limit: estimated peak memory ")
     assert str(e.value).endswith(" exceeds the limit of 1.50 GiB; nothing was done"), str(e.value)
     with pytest.raises(vdb_bake.Error, match=r"exceeds the limit of 1\.00 MiB; nothing was done$"):
         vdb_bake.render(cornell_scene, mode="path", width=64, height=64, spp=1, memory_limit=2**20)
@@ -391,7 +391,7 @@ def test_memory_limit_is_the_clis(cli, cornell_scene, tmp_path):
         with pytest.raises(vdb_bake.UsageError) as e:
             vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit=bad)
         flag = cli_error(cli, "bake", str(CORNELL), "-o", out, "--memory-limit", bad)
-        assert str(e.value) == flag.replace("--memory-limit: ", "memory_limit: ", 1), (bad, str(e.value), flag)
+        assert str(e.value) == flag.replace("memory_limit: ", "memory_limit: ", 1), (bad, str(e.value), flag)
     with pytest.raises(vdb_bake.UsageError) as e:
         vdb_bake.bake(cornell_scene, photons=1000, resolution=8, memory_limit=0)  # as "0"
     assert str(e.value).startswith("memory_limit: must be at least 1 byte, got '0'"), str(e.value)
@@ -426,7 +426,7 @@ def test_an_in_memory_cache_renders_under_its_memory_limit(cornell_scene):
     tables = re.search(r"query tables ([0-9.]+) (KiB|MiB|GiB)", str(e.value))
     assert tables, str(e.value)
     assert float(tables.group(1)) * units[tables.group(2)] >= 0.99 * 32 * cache.info["clusters"], str(e.value)
-    estimate = re.match(r"--memory-limit: estimated peak memory ([0-9.]+) (KiB|MiB|GiB) ", str(e.value))
+    estimate = re.match(r"memory_limit: estimated peak memory ([0-9.]+) (KiB|MiB|GiB) ", str(e.value))
     assert estimate, str(e.value)
     limit = int(float(estimate.group(1)) * units[estimate.group(2)] * 1.01)
     with open("/proc/self/clear_refs", "w") as f:
@@ -452,7 +452,7 @@ try:
     vdb_bake.render(scene, memory_limit="1M", **view)
     raise SystemExit("not refused")
 except vdb_bake.Error as e:
-    m = re.match(r"--memory-limit: estimated peak memory ([0-9.]+) (KiB|MiB|GiB) ", str(e))
+    m = re.match(r"memory_limit: estimated peak memory ([0-9.]+) (KiB|MiB|GiB) ", str(e))
     estimate = float(m.group(1)) * {"KiB": 2**10, "MiB": 2**20, "GiB": 2**30}[m.group(2)]
 limit = int(estimate * 1.01)
 with open("/proc/self/clear_refs", "w") as f:

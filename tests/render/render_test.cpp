@@ -380,8 +380,8 @@ TEST(ImageIo, HalfRefusesAPixelBeyondHalfPrecision) {
         writeImage(img, dir.path("h.exr"), /*half=*/true);
         FAIL() << "accepted";
     } catch (const InputError& e) {
-        EXPECT_EQ(std::string(e.what()), dir.path("h.exr") + ": --half: pixel (2, 1) holds 65504.0039, beyond "
-                                         "half precision's 65504; write it without --half");
+        EXPECT_EQ(std::string(e.what()), dir.path("h.exr") + ": half: pixel (2, 1) holds 65504.0039, beyond "
+                                         "half precision's 65504; write it without half");
     }
     EXPECT_FALSE(test::fileExists(dir.path("h.exr")));
     // An image whose brightest pixel is below half's normal range would be stored with fewer
@@ -391,9 +391,9 @@ TEST(ImageIo, HalfRefusesAPixelBeyondHalfPrecision) {
         writeImage(img, dir.path("dim.exr"), /*half=*/true);
         FAIL() << "accepted";
     } catch (const InputError& e) {
-        EXPECT_EQ(std::string(e.what()), dir.path("dim.exr") + ": --half: the brightest pixel holds 9.99999997e-07, "
+        EXPECT_EQ(std::string(e.what()), dir.path("dim.exr") + ": half: the brightest pixel holds 9.99999997e-07, "
                                          "below half precision's smallest normal number 6.1e-05 (it would be "
-                                         "stored with fewer digits, or as 0); write it without --half");
+                                         "stored with fewer digits, or as 0); write it without half");
     }
     EXPECT_FALSE(test::fileExists(dir.path("dim.exr")));
     img.rgb.assign(18, 0.f);  // black is exact in half
@@ -438,19 +438,19 @@ TEST(RenderOptionsTest, BadValues) {
     };
     RenderOptions o;
     o.width = 0;
-    EXPECT_EQ(msg(o), "--width/--height: must be in [1, 65536], got 0x512");
+    EXPECT_EQ(msg(o), "width/height: must be in [1, 65536], got 0x512");
     o = RenderOptions();
     o.spp = 0;
-    EXPECT_EQ(msg(o), "--spp: must be in [1, 1048576]");
+    EXPECT_EQ(msg(o), "spp: must be in [1, 1048576]");
     o = RenderOptions();
     o.spp = 8;
     o.shadeSpp = 9;
-    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got 9 with --spp 8), or 0 for automatic");
+    EXPECT_EQ(msg(o), "shade_spp: must be in [1, spp] (got 9 with spp 8), or 0 for automatic");
     o.shadeSpp = -1;
-    EXPECT_EQ(msg(o), "--shade-spp: must be in [1, --spp] (got -1 with --spp 8), or 0 for automatic");
+    EXPECT_EQ(msg(o), "shade_spp: must be in [1, spp] (got -1 with spp 8), or 0 for automatic");
     o = RenderOptions();
     o.gatherRays = 0;
-    EXPECT_EQ(msg(o), "--gather-rays: must be in [1, 65536]");
+    EXPECT_EQ(msg(o), "gather_rays: must be in [1, 65536]");
     // Automatic shaded samples: a quarter of spp rounded up, all of them in path mode.
     o = RenderOptions();
     o.spp = 9;

@@ -24,7 +24,7 @@ void expectBad(const std::string& text, const std::string& why) {
         parseByteSize(text, "--memory-limit");
         FAIL() << text << " accepted";
     } catch (const UsageError& e) {
-        EXPECT_EQ(std::string(e.what()), "--memory-limit: " + why + ", got '" + text +
+        EXPECT_EQ(std::string(e.what()), "memory_limit: " + why + ", got '" + text +
                                              "' (expected a size like 512M, 4G or 1.5G)");
     }
 }
@@ -58,7 +58,7 @@ TEST(MemoryBudget, RefusesOverTheLimitOnly) {
         checkMemoryBudget(3ull << 30, 2ull << 30, "cache ~1M voxels");
         FAIL();
     } catch (const BudgetError& e) {
-        EXPECT_STREQ(e.what(), "--memory-limit: estimated peak memory 3.00 GiB (cache ~1M voxels) exceeds "
+        EXPECT_STREQ(e.what(), "memory_limit: estimated peak memory 3.00 GiB (cache ~1M voxels) exceeds "
                                "the limit of 2.00 GiB; nothing was done");
     }
 }

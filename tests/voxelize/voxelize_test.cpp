@@ -235,7 +235,7 @@ TEST(Voxelize, ResolutionRuleAndOptionErrors) {
         chooseGrid(b, opt);
         FAIL() << "expected UsageError";
     } catch (const UsageError& e) {
-        EXPECT_NE(std::string(e.what()).find("--resolution: must be in [2, 32768], got 1"), std::string::npos)
+        EXPECT_NE(std::string(e.what()).find("resolution: must be in [2, 32768], got 1"), std::string::npos)
             << e.what();
     }
     opt.voxelSize = -1.0;

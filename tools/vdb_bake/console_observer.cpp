@@ -1,4 +1,6 @@
-#include "vdb_bake/pipeline/console_observer.h"
+#include "console_observer.h"
+
+#include "flags.h"
 
 #include <cstdio>
 
@@ -49,6 +51,10 @@ void ConsoleObserver::endProgress(bool completed) {
         if (b.progress) b.progress->finish();
         if (b.activity) b.activity->finish();
     }  // b's destructor: an unfinished Activity erases its line
+}
+
+std::string ConsoleObserver::optionSpelling(const std::string& name) const {
+    return cli::flagSpelling(name);
 }
 
 }  // namespace vdb_bake

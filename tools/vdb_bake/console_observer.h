@@ -1,5 +1,4 @@
-// A JobObserver for terminal programs (the vdb_bake CLI; any C++ tool that wants the same
-// output): progress bars with ETA on a terminal, plain lines in a log, nothing with quiet
+// The vdb_bake CLI's JobObserver: progress bars with ETA on a terminal, plain lines in a log, nothing with quiet
 // (util/progress.h); notices on stdout; warnings and, when verbose, details and stage lines on
 // stderr with "vdb_bake: " first (util/run_log.h).
 #pragma once
@@ -27,6 +26,8 @@ public:
     void beginProgress(const std::string& label, uint64_t total) override;
     void progress(uint64_t done) override;
     void endProgress(bool completed) override;
+    /// Options named as flags (flags.h flagSpelling).
+    std::string optionSpelling(const std::string& name) const override;
 
     bool quiet() const { return mLog.quiet(); }
     bool verbose() const { return mLog.verbose(); }

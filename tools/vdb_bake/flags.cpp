@@ -25,11 +25,31 @@ std::string quoteArg(const std::string& a) {
     return q + "'";
 }
 
-// The message of a UsageError without its leading "--flag: " (CLI11 puts the flag name first).
-std::string withoutFlag(const std::string& message) {
+namespace {
+std::string gInMemoryBakeFlags = "--photons";
+}
+
+std::string flagSpelling(const std::string& name) {
+    if (name == "output") return "-o";
+    if (name == "bake") return gInMemoryBakeFlags;
+    std::string flag = "--" + name;
+    for (char& c : flag)
+        if (c == '_') c = '-';
+    return flag;
+}
+
+void setInMemoryBakeFlags(const std::string& flags) { gInMemoryBakeFlags = flags; }
+
+std::string cliMessage(const std::exception& e) {
+    if (const auto* error = dynamic_cast<const Error*>(&e)) return error->text(flagSpelling);
+    return e.what();
+}
+
+std::string withoutFlag(const std::exception& e) {
+    const std::string message = cliMessage(e);
     const size_t colon = message.find(": ");
-    return message.rfind("--", 0) == 0 && colon != std::string::npos ? message.substr(colon + 2)
-                                                                     : message;
+    return message.rfind("-", 0) == 0 && colon != std::string::npos ? message.substr(colon + 2)
+                                                                    : message;
 }
 
 // A choice flag: --help lists @p names, a value is checked by @p parse.
@@ -43,7 +63,7 @@ CLI::Validator choice(const std::vector<std::string>& names,
                 parse(s);
                 return {};
             } catch (const UsageError& e) {
-                return withoutFlag(e.what());
+                return withoutFlag(e);
             }
         },
         desc + "}");
@@ -66,7 +86,7 @@ CLI::Validator relativeError() {
             double v = 0.0;
             return CLI::detail::lexical_cast(s, v) && v > 0.0 && v <= 1.0
                        ? ""
-                       : withoutFlag(kTargetErrorRange);
+                       : withoutFlag(UsageError(kTargetErrorRange));
         },
         "(0, 1]");
 }
@@ -135,19 +155,13 @@ uint64_t wholeCount(double v, double max, const std::string& rangeMessage) {
     return uint64_t(v);
 }
 
+// The range is the camera rules' (scene/camera_rules.h), checked by the render job's validate;
+// a coordinate beyond a float's range becomes inf there and is refused as not finite.
 glm::vec3 vec3Flag(const std::string& text, const char* flag) {
     const std::vector<double> v = parseDecimalList(text, 3, flag, "x,y,z");
-    for (double c : v)
-        if (std::abs(c) > kMaxWorldCoordinate)
-            throw UsageError(std::string(flag) + ": coordinates must be within " + kMaxWorldCoordinateText +
-                             " world units, got '" + text + "'");
     return glm::vec3(float(v[0]), float(v[1]), float(v[2]));
 }
 
-std::vector<std::string> backendNames() {
-    std::vector<std::string> n;
-    for (CacheBackend b : kCacheBackends) n.push_back(cacheBackendName(b));
-    return n;
-}
+
 
 }  // namespace vdb_bake::cli

@@ -15,8 +15,18 @@ namespace vdb_bake::cli {
 /// @p a shell-quoted where needed (the command line recorded in every file's metadata).
 std::string quoteArg(const std::string& a);
 
-/// The message of a UsageError without its leading "--flag: " (CLI11 puts the flag name first).
-std::string withoutFlag(const std::string& message);
+/// The CLI's spelling of the library's option @p name (util/error.h): "--" + the name with '-'
+/// for '_' ("voxel_size" -> "--voxel-size"), "-o" for output; "bake", a render's in-memory bake
+/// options, as the bake flags given (setInMemoryBakeFlags).
+std::string flagSpelling(const std::string& name);
+/// The render's in-memory bake flags given, as flagSpelling("bake") shows them ("--photons").
+void setInMemoryBakeFlags(const std::string& flags);
+
+/// @p e's message with options spelled as flags.
+std::string cliMessage(const std::exception& e);
+
+/// The message of a library error without its leading option name (CLI11 puts the flag first).
+std::string withoutFlag(const std::exception& e);
 
 /// A choice flag: --help lists @p names, a value is checked by @p parse (which throws UsageError).
 CLI::Validator choice(const std::vector<std::string>& names,
@@ -44,7 +54,5 @@ uint64_t wholeCount(double v, double max, const std::string& rangeMessage);
 /// --eye/--target/--up: exactly x,y,z, three decimal numbers (util/decimal.h).
 glm::vec3 vec3Flag(const std::string& text, const char* flag);
 
-/// The --cache-backend choices in --help order.
-std::vector<std::string> backendNames();
 
 }  // namespace vdb_bake::cli

@@ -9,10 +9,11 @@
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include "console_observer.h"
 #include "flags.h"
 #include "signals.h"
 #include "vdb_bake/pipeline/bake_job.h"
-#include "vdb_bake/pipeline/console_observer.h"
+#include "vdb_bake/pipeline/inspect_job.h"
 #include "vdb_bake/pipeline/merge_job.h"
 #include "vdb_bake/pipeline/render_job.h"
 #include "vdb_bake/pipeline/slice_job.h"
@@ -41,6 +42,13 @@ __attribute__((section(".preinit_array"), used)) void (*const kEarlyHandlers)(in
     &installEarlyInterruptHandlers;
 
 // ---- the flags shared by the subcommands ----
+
+// A flag bound to an optional field of an option struct: set when the flag is given.
+template <typename T>
+CLI::Option* addOptional(CLI::App* c, const std::string& name, std::optional<T>& field,
+                         const std::string& help) {
+    return c->add_option_function<T>(name, [&field](const T& v) { field = v; }, help);
+}
 
 struct CommonFlags {
     JobContext context;
@@ -84,26 +92,30 @@ struct GridFlags {
 GridFlags addGridOptions(CLI::App* c, VoxelizeJobOptions& v, const char* prefix = "") {
     GridFlags g;
     const std::string p = prefix;
-    g.voxelSize = c->add_option("--voxel-size", v.grid.voxelSize, p + "Voxel side, world units (default: from --resolution)")
-                      ->check(positive());
-    g.resolution = c->add_option("--resolution", v.grid.resolution, p + "Voxels along the longest bbox axis")
-                       ->capture_default_str()
-                       ->excludes(g.voxelSize);
+    // voxel_size excludes resolution: the library's rule (voxelize/voxelize.h validate).
+    g.voxelSize = c->add_option_function<double>(
+                       "--voxel-size", [&v](double x) { v.grid.voxelSize = x; },
+                       p + "Voxel side, world units (default: from --resolution)");
+    g.resolution = c->add_option_function<int>(
+                        "--resolution", [&v](int n) { v.grid.resolution = n; },
+                        p + "Voxels along the longest bbox axis")
+                       ->default_str(std::to_string(kDefaultResolution));
     return g;
 }
 
 void addMipOption(CLI::App* c, VoxelizeJobOptions& v, GridFlags& g) {
-    g.mipLevels = c->add_option("--mip-levels", v.mipLevels,
-                                "Also write K coarser MIP levels (voxels 2^1 ... 2^K wide) for render --filter mip")
-                      ->capture_default_str();
+    g.mipLevels = c->add_option_function<int>(
+                       "--mip-levels", [&v](int k) { v.mipLevels = k; },
+                       "Also write K coarser MIP levels (voxels 2^1 ... 2^K wide) for render --filter mip")
+                      ->default_str("0");
 }
 
 void addCacheWriteOptions(CLI::App* c, VoxelizeJobOptions& v, GridFlags& g) {
     g.gridStyle = c->add_option_function<std::string>(
                        "--grid-style", [&v](const std::string& s) { v.file.gridStyle = parseGridStyle(s); },
                        "Display colour grid name: blender (`color`) | houdini (`Cd`)")
-                      ->check(choice({"blender", "houdini"}, [](const std::string& s) { parseGridStyle(s); }))
-                      ->default_str(gridStyleName(v.file.gridStyle));
+                      ->check(choice(enumNames(kGridStyleNames), [](const std::string& s) { parseGridStyle(s); }))
+                      ->default_str(gridStyleName(GridStyle::Blender));
     g.half = c->add_flag("--half", v.file.half, "Store float and vec3 grids as half (except the weights)");
 }
 
@@ -141,9 +153,6 @@ struct BakeCommand {
     CommonFlags flags;
     GridFlags grid;
     double photons = double(PhotonOptions{}.photons);  ///< --photons as typed (1e7 notation)
-    double dumpLimit = double(kDefaultDumpLimit);
-    CLI::Option* dumpLimitFlag = nullptr;
-    CLI::Option* knnFlag = nullptr;
     std::string shardIndex, photonRange;  ///< --shard-index I/K, --photon-range START:COUNT
 };
 
@@ -161,34 +170,20 @@ std::vector<CLI::Option*> addPhotonOptions(CLI::App* c, BakeJobOptions& o, doubl
                 ->check(relativeError())};
 }
 
-// Options checked after parsing: counts given as numbers, and the rules of the job.
-void finishBakeOptions(BakeJobOptions& o, double photons, const BakeOptionsGiven& given) {
-    o.photons.photons = photonCount(photons, "--photons");
-    validate(o, given);
-}
-
 int runBake(BakeCommand& cmd, const std::string& commandLine) {
     BakeJobOptions& o = cmd.options;
-    if (cmd.dumpLimitFlag->count())
-        o.dumpLimit = wholeCount(cmd.dumpLimit, double(kMaxDumpLimit),
-                                 "--dump-limit: must be a whole number in [1, 1e9]");
-    BakeOptionsGiven given;
-    given.grid = cmd.grid.voxelSize->count() || cmd.grid.resolution->count();
-    given.voxelSize = cmd.grid.voxelSize->count() > 0;
-    given.mipLevels = cmd.grid.mipLevels->count() > 0;
-    given.fileStyle = cmd.grid.gridStyle->count() || cmd.grid.half->count();
-    given.dumpLimit = cmd.dumpLimitFlag->count() > 0;
-    given.knn = cmd.knnFlag->count() > 0;
+    // The command writes a file (a bake in memory is the library's and Python's).
     if (o.voxelize.output.empty() && o.shardPath.empty())
         throw UsageError("-o: required (the baked .vdb; or --shard OUT.vdbshard for one shard of "
                          "a split bake)");
-    finishBakeOptions(o, cmd.photons, given);
+    o.photons.photons = photonCount(cmd.photons);
+    validate(o);
     if (!o.shardPath.empty() || !cmd.shardIndex.empty() || !cmd.photonRange.empty()) {
         const PhotonRange range = resolveShardRange(cmd.shardIndex, cmd.photonRange, o.shardPath,
                                                     o.photons.photons);
         o.photons.first = range.first;
         o.photons.last = range.last;
-        validate(o, given);
+        validate(o);
     }
     ConsoleObserver console(cmd.flags.verbosity());
     const BakeJobResult r = bakeJob(cmd.scene, o, runContext(cmd.flags, console, commandLine));
@@ -242,7 +237,7 @@ struct MergeCommand {
 };
 
 int runMerge(MergeCommand& cmd, const std::string& commandLine) {
-    validate(cmd.options, cmd.grid.gridStyle->count() || cmd.grid.half->count());
+    validate(cmd.options);
     ConsoleObserver console(cmd.flags.verbosity());
     const MergeJobResult r = mergeJob(cmd.options, runContext(cmd.flags, console, commandLine));
     if (console.quiet()) return 0;
@@ -267,15 +262,10 @@ struct RenderCommand {
     RenderJobOptions options;
     CommonFlags flags;
     GridFlags grid;
+    BakeJobOptions bake;  ///< the in-memory bake's flags, RenderJobOptions::bake when one is given
     double photons = double(PhotonOptions{}.photons);
     std::string eye, target, up;
-    double fov = 0.0, mipBias = 0.0;
-    int mipLevels = 0, knn = 0;
-    CLI::Option *fovFlag = nullptr, *mipBiasFlag = nullptr, *mipLevelsFlag = nullptr,
-                *backendFlag = nullptr, *knnFlag = nullptr;
-    CLI::Option *gatherRaysFlag = nullptr, *lightSamplesFlag = nullptr, *pathDepthFlag = nullptr;
     std::vector<CLI::Option*> bakeFlags;  ///< the in-memory bake's flags
-    std::string backend;
 };
 
 int runRender(RenderCommand& cmd, const std::string& commandLine) {
@@ -283,29 +273,13 @@ int runRender(RenderCommand& cmd, const std::string& commandLine) {
     if (!cmd.eye.empty()) o.camera.eye = vec3Flag(cmd.eye, "--eye");
     if (!cmd.target.empty()) o.camera.target = vec3Flag(cmd.target, "--target");
     if (!cmd.up.empty()) o.camera.up = vec3Flag(cmd.up, "--up");
-    if (cmd.fovFlag->count()) o.camera.fovDegrees = cmd.fov;
-    if (cmd.mipBiasFlag->count()) o.mipBias = cmd.mipBias;
-    if (cmd.mipLevelsFlag->count()) o.mipLevels = cmd.mipLevels;
-    if (cmd.backendFlag->count()) o.backend = parseCacheBackend(cmd.backend);
-    if (cmd.knnFlag->count()) o.knn = cmd.knn;
-    o.given.gatherRays = cmd.gatherRaysFlag->count() > 0;
-    o.given.lightSamples = cmd.lightSamplesFlag->count() > 0;
-    o.given.pathDepth = cmd.pathDepthFlag->count() > 0;
-    o.render.seed = o.bake.photons.seed;
-    // The in-memory bake's flags do nothing with --cache or in path mode: say so.
+    std::string bakeFlags;
     for (const CLI::Option* f : cmd.bakeFlags)
-        if (f->count() && (!o.cachePath.empty() || o.render.mode == RenderMode::Path))
-            throw UsageError(f->get_name() + ": " +
-                             (o.render.mode == RenderMode::Path
-                                  ? std::string("path mode bakes nothing")
-                                  : "applies to the in-memory bake; " + o.cachePath + " is baked already"));
-    if (o.cachePath.empty() && o.render.mode != RenderMode::Path) {
-        // The in-memory bake follows bake's rules, for the backend the render bakes.
-        BakeOptionsGiven given;
-        given.grid = cmd.grid.voxelSize->count() || cmd.grid.resolution->count();
-        given.voxelSize = cmd.grid.voxelSize->count() > 0;
-        o.bake.backend = o.backend.value_or(o.bake.backend);
-        finishBakeOptions(o.bake, cmd.photons, given);
+        if (f->count()) bakeFlags += (bakeFlags.empty() ? "" : "/") + f->get_name();
+    if (!bakeFlags.empty()) {
+        setInMemoryBakeFlags(bakeFlags);  // how the library's "bake" option is named
+        cmd.bake.photons.photons = photonCount(cmd.photons);
+        o.bake = cmd.bake;
     }
     ConsoleObserver console(cmd.flags.verbosity());
     const RenderJobResult r = renderJob(cmd.scene, o, runContext(cmd.flags, console, commandLine));
@@ -343,7 +317,6 @@ struct InspectCommand {
     SliceJobOptions options;
     std::string component = "auto";
     std::string range;
-    CLI::Option* colormapFlag = nullptr;
 };
 
 int runInspect(InspectCommand& cmd) {
@@ -351,10 +324,6 @@ int runInspect(InspectCommand& cmd) {
     JobContext context;
     context.observer = &console;
     context.interrupter = &gInterrupt;
-    const auto t0 = std::chrono::steady_clock::now();
-    auto seconds = [&] {
-        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    };
     if (cmd.slice.empty()) {
         if (!cmd.options.output.empty()) throw UsageError("-o: inspect writes an image only with --slice");
         const FileReport r = inspectJob(cmd.path, context);
@@ -372,11 +341,11 @@ int runInspect(InspectCommand& cmd) {
         o.style.rangeMin = r[0];
         o.style.rangeMax = r[1];
     }
-    validate(o, cmd.colormapFlag->count() > 0);
+    validate(o);
     const SliceJobResult r = sliceJob(cmd.path, o, context);
-    console.stage("total", seconds());
     if (console.quiet()) return 0;
-    std::fputs((cmd.json ? sliceSummaryJson(r, o, cmd.path) : sliceSummaryText(r, o)).c_str(), stdout);
+    const SliceSummary summary = sliceSummary(r, o, cmd.path);
+    std::fputs((cmd.json ? sliceSummaryJson(summary) : sliceSummaryText(summary)).c_str(), stdout);
     return 0;
 }
 
@@ -388,7 +357,7 @@ int main(int argc, char** argv) {
     CLI::App app{"vdb_bake: diffuse global illumination baked into sparse OpenVDB octree textures"};
     app.set_version_flag("--version", std::string("vdb_bake ") + kVersion);
     app.require_subcommand(1);
-    const std::vector<std::string> backends = backendNames();
+    const std::vector<std::string> backends = enumNames(kCacheBackendNames);
     const auto checkBackend = choice(backends, [](const std::string& s) { parseCacheBackend(s); });
 
     VoxelizeCommand vox;
@@ -417,20 +386,26 @@ int main(int argc, char** argv) {
              "Octree photon sums: a copy per thread (fastest), one shared copy (the same bits, for caches too "
              "large for a copy per thread), or auto (shared when the copies would not fit a quarter of "
              "the machine's memory or --memory-limit)")
-        ->check(choice({"auto", "per-thread", "shared"}, [](const std::string& s) { parseAccumulatorMode(s); }))
-        ->default_str("auto");
+        ->check(choice(enumNames(kAccumulatorModeNames), [](const std::string& s) { parseAccumulatorMode(s); }))
+        ->default_str(accumulatorModeName(AccumulatorMode::Auto));
     cBake->add_option("--stats", bo.statsPath, "Write statistics as JSON to this file");
     cBake->add_option_function<std::string>(
              "--cache-backend", [&bo](const std::string& s) { bo.backend = parseCacheBackend(s); },
              "Cache to bake: the octree or a kd-tree baseline (photons as points)")
         ->check(checkBackend)
         ->default_str(cacheBackendName(bo.backend));
-    bake.knnFlag = cBake->add_option("--knn", bo.knn, "kd-tree backends: photons per k-NN estimate")->capture_default_str();
+    addOptional(cBake, "--knn", bo.knn, "kd-tree backends: photons per k-NN estimate")
+        ->default_str(std::to_string(kDefaultKnn));
     cBake->add_option("--dump-photons", bo.dumpPath,
                       "Also write a sample of the photon hits as a PointDataGrid .vdb (P, N, power, bounce)");
-    bake.dumpLimitFlag = cBake->add_option("--dump-limit", bake.dumpLimit,
-                                           "Most photon hits in the dump (unbiased sample)")
-                             ->capture_default_str();
+    // A count as a number (1e6 notation); its range is the job's (validate).
+    cBake->add_option_function<double>(
+             "--dump-limit",
+             [&bo](double n) {
+                 bo.dumpLimit = n >= 1.0 && n <= double(kMaxDumpLimit) && n == std::floor(n) ? uint64_t(n) : 0;
+             },
+             "Most photon hits in the dump (unbiased sample)")
+        ->default_str(std::to_string(kDefaultDumpLimit));
     cBake->add_option("--shard", bo.shardPath,
                       "Write the photon sums of one shard of the bake to OUT.vdbshard instead of "
                       "a .vdb (`vdb_bake merge` joins the shards); needs --shard-index or --photon-range");
@@ -452,15 +427,14 @@ int main(int argc, char** argv) {
     cMerge->add_option("--scene", mo.scenePath,
                        "Scene to voxelize again (default: the shards' scene_file, from the current directory)");
     cMerge->add_option("--stats", mo.statsPath, "Write statistics as JSON to this file");
-    mrg.grid.mipLevels = cMerge->add_option("--mip-levels", mo.mipLevels,
-                                            "Also write K coarser MIP levels (as bake --mip-levels)")
-                             ->capture_default_str();
+    addOptional(cMerge, "--mip-levels", mo.mipLevels, "Also write K coarser MIP levels (as bake --mip-levels)")
+        ->default_str("0");
     {
         mrg.grid.gridStyle = cMerge->add_option_function<std::string>(
                                      "--grid-style", [&mo](const std::string& s) { mo.file.gridStyle = parseGridStyle(s); },
                                      "Display colour grid name: blender (`color`) | houdini (`Cd`)")
-                                 ->check(choice({"blender", "houdini"}, [](const std::string& s) { parseGridStyle(s); }))
-                                 ->default_str(gridStyleName(mo.file.gridStyle));
+                                 ->check(choice(enumNames(kGridStyleNames), [](const std::string& s) { parseGridStyle(s); }))
+                                 ->default_str(gridStyleName(GridStyle::Blender));
         mrg.grid.half = cMerge->add_flag("--half", mo.file.half, "Store float and vec3 grids as half (except the weights)");
     }
     addRunFlags(cMerge, mrg.flags);
@@ -474,18 +448,19 @@ int main(int argc, char** argv) {
     cRender->add_option_function<std::string>(
                "--mode", [&ro](const std::string& s) { ro.render.mode = parseRenderMode(s); },
                "Direct view of the cache, final gather, or the path-traced reference")
-        ->check(choice({"direct", "gather", "path"}, [](const std::string& s) { parseRenderMode(s); }))
+        ->check(choice(enumNames(kRenderModeNames), [](const std::string& s) { parseRenderMode(s); }))
         ->default_str(renderModeName(ro.render.mode));
-    ren.backendFlag = cRender->add_option("--cache-backend", ren.backend,
-                                          "Cache to read (default: the --cache file's, else octree)")
-                          ->check(checkBackend);
-    ren.knnFlag = cRender->add_option("--knn", ren.knn, "kd-tree backends: photons per k-NN estimate")
-                      ->default_str(std::to_string(ro.bake.knn));
+    cRender->add_option_function<std::string>(
+               "--cache-backend", [&ro](const std::string& s) { ro.backend = parseCacheBackend(s); },
+               "Cache to read (default: the --cache file's, else octree)")
+        ->check(checkBackend);
+    addOptional(cRender, "--knn", ro.knn, "kd-tree backends: photons per k-NN estimate")
+        ->default_str(std::to_string(kDefaultKnn));
     cRender->add_option("--camera", ro.camera.name, "Named camera of the scene (default: its first)");
     cRender->add_option("--eye", ren.eye, "Camera position x,y,z");
     cRender->add_option("--target", ren.target, "Point looked at x,y,z");
     cRender->add_option("--up", ren.up, "Up vector x,y,z (default 0,1,0)");
-    ren.fovFlag = cRender->add_option("--fov", ren.fov, "Field of view along the shorter image axis, degrees (default: the camera's)");
+    addOptional(cRender, "--fov", ro.camera.fovDegrees, "Field of view along the shorter image axis, degrees (default: the camera's)");
     cRender->add_option("--width", ro.render.width, "Image width")->capture_default_str();
     cRender->add_option("--height", ro.render.height, "Image height")->capture_default_str();
     cRender->add_option("--spp", ro.render.spp, "Camera rays per pixel (box filter; Owen-scrambled Sobol)")->capture_default_str();
@@ -493,28 +468,31 @@ int main(int argc, char** argv) {
                         "Of those, rays per pixel that are shaded (gather, light samples); the rest "
                         "see emission only, for clean light edges (0 = automatic: a quarter of --spp "
                         "rounded up; all of them in path mode)")->capture_default_str();
-    ren.gatherRaysFlag = cRender->add_option("--gather-rays", ro.render.gatherRays, "Gather mode: gather rays per primary hit")->capture_default_str();
-    ren.lightSamplesFlag = cRender->add_option("--light-samples", ro.render.lightSamples, "Gather mode: shadow rays per primary hit")->capture_default_str();
-    ren.pathDepthFlag = cRender->add_option("--path-depth", ro.render.maxDepth, "Path mode: bounce cap")->capture_default_str();
+    addOptional(cRender, "--gather-rays", ro.render.gatherRays, "Gather mode: gather rays per primary hit")
+        ->default_str(std::to_string(kDefaultGatherRays));
+    addOptional(cRender, "--light-samples", ro.render.lightSamples, "Gather mode: shadow rays per primary hit")
+        ->default_str(std::to_string(kDefaultLightSamples));
+    addOptional(cRender, "--path-depth", ro.render.maxDepth, "Path mode: bounce cap")
+        ->default_str(std::to_string(kDefaultPathDepth));
     cRender->add_flag("--half", ro.half, "Store .exr outputs as half float (needs an .exr output)");
     cRender->add_option("--stats", ro.statsPath, "Write statistics as JSON to this file");
     addRunFlags(cRender, ren.flags);
-    cRender->add_option("--seed", ro.bake.photons.seed, "Random seed for the bake and the render")
+    cRender->add_option("--seed", ro.render.seed, "Random seed for the render and its in-memory bake")
         ->capture_default_str()
         ->check(notNegative());
-    ren.grid = addGridOptions(cRender, ro.bake.voxelize, "In-memory bake: ");
-    ren.bakeFlags = addPhotonOptions(cRender, ro.bake, ren.photons, "In-memory bake: ");
+    ren.grid = addGridOptions(cRender, ren.bake.voxelize, "In-memory bake: ");
+    ren.bakeFlags = addPhotonOptions(cRender, ren.bake, ren.photons, "In-memory bake: ");
     ren.bakeFlags.push_back(ren.grid.voxelSize);
     ren.bakeFlags.push_back(ren.grid.resolution);
     cRender->add_option_function<std::string>(
                "--filter", [&ro](const std::string& s) { ro.filter = parseCacheFilter(s); },
                "Cache lookups: nearest (the voxel hit) | trilinear | mip (by ray footprint, needs MIP levels)")
-        ->check(choice({"nearest", "trilinear", "mip"}, [](const std::string& s) { parseCacheFilter(s); }))
+        ->check(choice(enumNames(kCacheFilterNames), [](const std::string& s) { parseCacheFilter(s); }))
         ->default_str(cacheFilterName(ro.filter));
-    ren.mipBiasFlag = cRender->add_option("--mip-bias", ren.mipBias,
-                                          "--filter mip: levels added to the footprint's level (default 0; < 0 sharper)");
-    ren.mipLevelsFlag = cRender->add_option("--mip-levels", ren.mipLevels,
-                                            "--filter mip, in-memory bake: MIP levels (default: as many as the grid allows)");
+    addOptional(cRender, "--mip-bias", ro.mipBias,
+                "--filter mip: levels added to the footprint's level (default 0; < 0 sharper)");
+    addOptional(cRender, "--mip-levels", ro.mipLevels,
+                "--filter mip, in-memory bake: MIP levels (default: as many as the grid allows)");
 
     InspectCommand ins;
     SliceJobOptions& so = ins.options;
@@ -528,15 +506,15 @@ int main(int argc, char** argv) {
     cIns->add_option("--grid", so.request.grid, "--slice: grid to show")->capture_default_str()->needs(sl);
     cIns->add_option("--component", ins.component,
                      "--slice: auto (luminance of vectors) | luminance | x|r | y|g | z|b | length | rgb (true colour)")
-        ->check(choice({"auto", "luminance", "x", "r", "y", "g", "z", "b", "length", "rgb"},
+        ->check(choice(enumNames(kSliceComponentNames),
                        [](const std::string& s) { parseSliceComponent(s); }))
         ->capture_default_str()
         ->needs(sl);
-    ins.colormapFlag = cIns->add_option_function<std::string>(
+    cIns->add_option_function<std::string>(
                                "--colormap", [&so](const std::string& s) { so.style.map = parseColorMap(s); },
                                "--slice: colour map")
-                           ->check(choice({"viridis", "inferno", "gray"}, [](const std::string& s) { parseColorMap(s); }))
-                           ->default_str(colorMapName(so.style.map))
+                           ->check(choice(enumNames(kColorMapNames), [](const std::string& s) { parseColorMap(s); }))
+                           ->default_str(colorMapName(so.style.mapOrDefault()))
                            ->needs(sl);
     cIns->add_flag("--log", so.style.log, "--slice: logarithmic scale")->needs(sl);
     cIns->add_option("--range", ins.range, "--slice: MIN,MAX mapped to the colour map ends (default: the slice's)")
@@ -555,7 +533,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < argc; ++i)
         commandLine += (i ? " " : "") + quoteArg(i == 0 ? std::string("vdb_bake") : std::string(argv[i]));
     // "--flag=" is "--flag ''": CLI11 took it as the value missing ("--grid-style: 1 required
-    // TEXT:{blender,houdini} missing", sweep 19); makeValuesStrict then says "must not be empty".
+    // TEXT:{blender,houdini} missing"); makeValuesStrict then says "must not be empty".
     std::vector<std::string> args(argv, argv + argc);
     for (size_t i = 1; i < args.size(); ++i)
         if (args[i].size() > 3 && args[i].rfind("--", 0) == 0 && args[i].back() == '=' &&
@@ -593,13 +571,13 @@ int main(int argc, char** argv) {
     } catch (const Interrupted& e) {
         // Temporary files are gone (AtomicOutput destructors ran during unwinding).
         if (!cli::claimInterruptExit()) for (;;) ::pause();  // the watchdog is exiting already
-        std::fprintf(stderr, "vdb_bake: %s\n", e.what());
+        std::fprintf(stderr, "vdb_bake: %s\n", cliMessage(e).c_str());
         return e.exitCode();
     } catch (const UsageError& e) {
-        std::fprintf(stderr, "vdb_bake: error: %s\n", e.what());
+        std::fprintf(stderr, "vdb_bake: error: %s\n", cliMessage(e).c_str());
         return 2;
     } catch (const Error& e) {
-        std::fprintf(stderr, "vdb_bake: error: %s\n", e.what());
+        std::fprintf(stderr, "vdb_bake: error: %s\n", cliMessage(e).c_str());
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "vdb_bake: error: out of memory\n");

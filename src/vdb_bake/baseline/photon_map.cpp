@@ -137,7 +137,7 @@ PrecomputedIrradianceMap::PrecomputedIrradianceMap(std::vector<StoredPhoton> poi
 PrecomputedIrradianceMap::~PrecomputedIrradianceMap() = default;
 
 void validateKnn(int k) {
-    if (k < 1 || k > kMaxKnn) throw UsageError("--knn: must be in [1, 100000]");
+    if (k < 1 || k > kMaxKnn) throw UsageError(VDB_OPT("knn") ": must be in [1, " + std::to_string(kMaxKnn) + "]");
 }
 
 PhotonMapBake bakePhotonMap(const EmbreeScene& rt, const LightSet& lights,

@@ -96,8 +96,10 @@ struct PhotonMapBake {
     std::unique_ptr<IrradianceSource> source() const;
 };
 
-/// Throws UsageError naming --knn unless 1 <= @p k <= kMaxKnn.
+/// Photons per k-NN estimate when none is given, and the most a caller may ask for.
+inline constexpr int kDefaultKnn = 50;
 inline constexpr int kMaxKnn = 100000;
+/// Throws UsageError naming the option `knn` unless 1 <= @p k <= kMaxKnn.
 void validateKnn(int k);
 
 /// @param maxRadius  k-NN radius cap, world units; 0 = defaultMaxRadius()

@@ -4,20 +4,10 @@
 
 namespace vdb_bake {
 
-const char* cacheBackendName(CacheBackend b) {
-    switch (b) {
-        case CacheBackend::Octree: return "octree";
-        case CacheBackend::KdTreeKnn: return "kdtree-knn";
-        case CacheBackend::KdTree1nn: return "kdtree-1nn";
-    }
-    return "?";
-}
+const char* cacheBackendName(CacheBackend b) { return enumName(kCacheBackendNames, b); }
 
 CacheBackend parseCacheBackend(const std::string& name) {
-    for (CacheBackend b : kCacheBackends)
-        if (name == cacheBackendName(b)) return b;
-    throw UsageError("--cache-backend: unknown backend '" + name +
-                     "' (use octree, kdtree-knn or kdtree-1nn)");
+    return parseEnum(kCacheBackendNames, name, "cache_backend", "backend");
 }
 
 }  // namespace vdb_bake

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include "vdb_bake/util/enum_names.h"
 
 namespace vdb_bake {
 
@@ -15,9 +16,9 @@ enum class CacheBackend {
     KdTree1nn   ///< Christensen's precomputed irradiance, one nearest neighbour per lookup
 };
 
-/// The choices in `--help` order.
-inline constexpr CacheBackend kCacheBackends[] = {CacheBackend::Octree, CacheBackend::KdTreeKnn,
-                                                  CacheBackend::KdTree1nn};
+/// The names in files and on the command line, in `--help` order.
+inline constexpr EnumName<CacheBackend> kCacheBackendNames[] = {
+    {CacheBackend::Octree, "octree"}, {CacheBackend::KdTreeKnn, "kdtree-knn"}, {CacheBackend::KdTree1nn, "kdtree-1nn"}};
 
 /// "octree", "kdtree-knn" or "kdtree-1nn" (the names in files and on the command line).
 const char* cacheBackendName(CacheBackend b);

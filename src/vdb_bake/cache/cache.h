@@ -66,7 +66,7 @@ struct Cluster {
     }
 };
 
-/// Pieces (issue #17): surfaces of one orientation inside one voxel that other geometry
+/// Pieces: surfaces of one orientation inside one voxel that other geometry
 /// separates — the floor on both sides of a wall thinner than a voxel, a lamp 0.1 mm under the
 /// ceiling, the floor under a block — would share one normal cluster and so one irradiance. The
 /// voxelizer (voxelize.h, "Pieces") splits such a cluster into pieces: clusters of their own

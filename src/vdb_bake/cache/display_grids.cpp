@@ -12,12 +12,10 @@ float luminance(const openvdb::Vec3f& c) { return 0.2126f * c[0] + 0.7152f * c[1
 }  // namespace
 
 GridStyle parseGridStyle(const std::string& name) {
-    if (name == "blender") return GridStyle::Blender;
-    if (name == "houdini") return GridStyle::Houdini;
-    throw UsageError("--grid-style: unknown style '" + name + "' (use blender or houdini)");
+    return parseEnum(kGridStyleNames, name, "grid_style", "style");
 }
 
-const char* gridStyleName(GridStyle style) { return style == GridStyle::Houdini ? "houdini" : "blender"; }
+const char* gridStyleName(GridStyle style) { return enumName(kGridStyleNames, style); }
 
 const char* colorGridName(GridStyle style) { return style == GridStyle::Houdini ? "Cd" : "color"; }
 

@@ -30,11 +30,13 @@
 #include "vdb_bake/util/openvdb.h"
 
 #include "vdb_bake/cache/cache.h"
+#include "vdb_bake/util/enum_names.h"
 
 namespace vdb_bake {
 
 /// Naming convention of the display colour grid.
 enum class GridStyle { Blender, Houdini };
+inline constexpr EnumName<GridStyle> kGridStyleNames[] = {{GridStyle::Blender, "blender"}, {GridStyle::Houdini, "houdini"}};
 
 /// "blender" or "houdini"; throws UsageError naming --grid-style otherwise.
 GridStyle parseGridStyle(const std::string& name);

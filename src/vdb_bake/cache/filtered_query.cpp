@@ -7,21 +7,15 @@
 
 namespace vdb_bake {
 
-CacheFilter parseCacheFilter(const std::string& s) {
-    if (s == "nearest") return CacheFilter::Nearest;
-    if (s == "trilinear") return CacheFilter::Trilinear;
-    if (s == "mip") return CacheFilter::Mip;
-    throw UsageError("--filter: unknown filter '" + s + "' (use nearest, trilinear or mip)");
+CacheFilter parseCacheFilter(const std::string& s) { return parseEnum(kCacheFilterNames, s, "filter", "filter"); }
+
+void validateMipBias(double bias) {
+    if (!(std::abs(bias) <= double(kMaxMipBias)))
+        throw UsageError(VDB_OPT("mip_bias") ": must be in [-" + std::to_string(int(kMaxMipBias)) + ", " +
+                         std::to_string(int(kMaxMipBias)) + "] levels");
 }
 
-const char* cacheFilterName(CacheFilter f) {
-    switch (f) {
-        case CacheFilter::Nearest: return "nearest";
-        case CacheFilter::Trilinear: return "trilinear";
-        case CacheFilter::Mip: return "mip";
-    }
-    return "?";
-}
+const char* cacheFilterName(CacheFilter f) { return enumName(kCacheFilterNames, f); }
 
 FilteredQuery::FilteredQuery(const OctreeCache& cache, float bias)
     : mInvVoxel0(float(1.0 / cache.voxelSize())), mBias(bias) {

@@ -14,7 +14,7 @@
 // answer is black only where the nearest lookup is too. A linear irradiance over a plane is
 // reproduced exactly between voxel centres.
 //
-// Pieces (issue #17; cache.h): across a wall thinner than a voxel the 8 voxels of a stencil
+// Pieces (cache.h): across a wall thinner than a voxel the 8 voxels of a stencil
 // lie on both sides of it, and a coarse MIP voxel merges the pieces of the split clusters it
 // covers. So a filtered lookup never blends light across a separator:
 //  * Level 0, a stencil with a split cluster (kSplitBit on a matched record; other stencils take
@@ -46,6 +46,7 @@
 
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/query.h"
+#include "vdb_bake/util/enum_names.h"
 
 namespace vdb_bake {
 
@@ -55,13 +56,17 @@ enum class CacheFilter {
     Trilinear,  ///< trilinear over level 0
     Mip         ///< quadrilinear over the MIP levels, by ray footprint
 };
+inline constexpr EnumName<CacheFilter> kCacheFilterNames[] = {
+    {CacheFilter::Nearest, "nearest"}, {CacheFilter::Trilinear, "trilinear"}, {CacheFilter::Mip, "mip"}};
 
 /// Parses "nearest", "trilinear" or "mip"; throws UsageError naming --filter otherwise.
 CacheFilter parseCacheFilter(const std::string& s);
 const char* cacheFilterName(CacheFilter f);
 
-/// Largest |--mip-bias|, in levels.
+/// Largest |mip bias|, in levels.
 inline constexpr float kMaxMipBias = 16.f;
+/// Throws UsageError naming the option `mip_bias` unless |@p bias| <= kMaxMipBias levels.
+void validateMipBias(double bias);
 
 class FilteredQuery {
 public:

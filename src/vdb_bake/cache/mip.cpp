@@ -18,10 +18,10 @@ int maxMipLevels(int resolution) {
 }
 
 void validateMipLevels(int levels, int resolution) {
-    if (levels < 0) throw UsageError("--mip-levels: must be >= 0, got " + std::to_string(levels));
+    if (levels < 0) throw UsageError(VDB_OPT("mip_levels") ": must be >= 0, got " + std::to_string(levels));
     const int most = maxMipLevels(resolution);
     if (levels > most)
-        throw UsageError("--mip-levels: at most " + std::to_string(most) + " for a grid of resolution " +
+        throw UsageError(VDB_OPT("mip_levels") ": at most " + std::to_string(most) + " for a grid of resolution " +
                          std::to_string(resolution) + " (a level-L voxel is 2^L voxels wide and the "
                          "coarsest level must keep 2 across the scene), got " + std::to_string(levels));
 }

@@ -108,7 +108,7 @@ private:
     size_t mClusters;
     double mQE, mQW, mInvQE, mInvQW;
     // On 64-byte boundaries, so a cluster's kSlots sums are one cache line: malloc's 16-byte
-    // alignment put every cluster across two lines, and each add touched both (issue #21).
+    // alignment put every cluster across two lines, and each add touched both.
     std::unique_ptr<int64_t[], FreeSums> mAcc;
     bool mShared = false;
 };
@@ -152,7 +152,7 @@ public:
     }
 };
 
-/// Visibility (issue #17). Without it the kernel deposits into every matching cluster within h,
+/// Visibility. Without it the kernel deposits into every matching cluster within h,
 /// also through a wall thinner than the kernel: the dark side of a wall got light from the lit
 /// floor one voxel away, and pieces of one voxel (cache.h) separated by the wall got the same
 /// share. With a SplatVisibility, a receiver is kept only when the segment from the hit to a

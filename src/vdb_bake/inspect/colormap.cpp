@@ -43,21 +43,9 @@ std::array<float, 3> polynomial(const double (&c)[7][3], double t) {
 
 }  // namespace
 
-ColorMap parseColorMap(const std::string& name) {
-    if (name == "viridis") return ColorMap::Viridis;
-    if (name == "inferno") return ColorMap::Inferno;
-    if (name == "gray" || name == "grey") return ColorMap::Gray;
-    throw UsageError("--colormap: unknown map '" + name + "' (use viridis, inferno or gray)");
-}
+ColorMap parseColorMap(const std::string& name) { return parseEnum(kColorMapNames, name, "colormap", "map"); }
 
-const char* colorMapName(ColorMap map) {
-    switch (map) {
-        case ColorMap::Viridis: return "viridis";
-        case ColorMap::Inferno: return "inferno";
-        case ColorMap::Gray: return "gray";
-    }
-    return "?";
-}
+const char* colorMapName(ColorMap map) { return enumName(kColorMapNames, map); }
 
 std::array<float, 3> colorMapSrgb(ColorMap map, float t) {
     const double x = std::isnan(t) ? 0.0 : std::clamp(double(t), 0.0, 1.0);

@@ -117,7 +117,7 @@ FileReport inspectFile(const std::string& path) {
         } else {
             // Every grid that carries vdb_bake's checksum is held to it, the display grids
             // (density, emission, color) too, which no load of the cache reads: a flipped bit in
-            // them was reported clean while Blender showed it (issue #28's sweep, session 18).
+            // them would be reported clean while Blender shows it.
             if (const auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g)) checkValueChecksum(path, *f);
             else if (const auto v = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g)) checkValueChecksum(path, *v);
             gr.activeVoxels = g->activeVoxelCount();
@@ -135,7 +135,7 @@ FileReport inspectFile(const std::string& path) {
     if (hasCount && r.metadata.count("vdb_bake_version")) {
         OctreeCache cache = loadCache(path);  // validates the whole layout
         // The display grids are placed by the cache's transform: a flipped bit in theirs (which
-        // no checksum covers) moved Blender's volume while the cache loaded (issue #28's sweep).
+        // no checksum covers) moved Blender's volume while the cache loaded.
         openvdb::GridBase::ConstPtr count;
         for (const auto& g : *grids)
             if (g->getName() == "cluster_count") count = g;

@@ -51,7 +51,7 @@ void requireAxisAligned(const std::string& path, const openvdb::GridBase& g) {
     const auto& xf = g.constTransform();
     if (!xf.isLinear())
         throw InputError(path + ": grid '" + g.getName() +
-                         "' has a non-linear (frustum) transform; --slice needs an axis-aligned one");
+                         "' has a non-linear (frustum) transform; " VDB_OPT("slice") " needs an axis-aligned one");
     const openvdb::Vec3d o = xf.indexToWorld(openvdb::Vec3d(0.0));
     for (int a = 0; a < 3; ++a) {
         openvdb::Vec3d e(0.0);
@@ -60,10 +60,10 @@ void requireAxisAligned(const std::string& path, const openvdb::GridBase& g) {
         for (int b = 0; b < 3; ++b)
             if (b != a && std::abs(d[b]) > 1e-9 * std::abs(d[a]))
                 throw InputError(path + ": grid '" + g.getName() +
-                                 "' is rotated or sheared; --slice needs an axis-aligned transform");
+                                 "' is rotated or sheared; " VDB_OPT("slice") " needs an axis-aligned transform");
         if (!(d[a] > 0.0))
             throw InputError(path + ": grid '" + g.getName() +
-                             "' has a flipped or degenerate transform; --slice needs positive voxel sizes");
+                             "' has a flipped or degenerate transform; " VDB_OPT("slice") " needs positive voxel sizes");
     }
 }
 
@@ -160,23 +160,12 @@ void sampleTyped(const openvdb::GridBase& base, Slice& s) {
 
 const char* axisName(int axis) { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
 
-const char* sliceComponentName(SliceComponent c) {
-    switch (c) {
-        case SliceComponent::Auto: return "auto";
-        case SliceComponent::Luminance: return "luminance";
-        case SliceComponent::X: return "x";
-        case SliceComponent::Y: return "y";
-        case SliceComponent::Z: return "z";
-        case SliceComponent::Length: return "length";
-        case SliceComponent::Rgb: return "rgb";
-    }
-    return "?";
-}
+const char* sliceComponentName(SliceComponent c) { return enumName(kSliceComponentNames, c); }
 
 SlicePlane parseSlicePlane(const std::string& text) {
     SlicePlane p;
     p.text = text;
-    const std::string usage = "--slice: expected x|y|z=VALUE (world units) or x|y|z=@INDEX, got '" + text + "'";
+    const std::string usage = VDB_OPT("slice") ": expected x|y|z=VALUE (world units) or x|y|z=@INDEX, got '" + text + "'";
     if (text.size() < 3 || text[1] != '=') throw UsageError(usage);
     const char a = char(std::tolower(static_cast<unsigned char>(text[0])));
     if (a < 'x' || a > 'z') throw UsageError(usage);
@@ -186,7 +175,7 @@ SlicePlane parseSlicePlane(const std::string& text) {
         p.byIndex = true;
         const std::optional<long long> v = parseDecimalInteger(value.substr(1));
         if (!v || *v < INT32_MIN || *v > INT32_MAX)
-            throw UsageError("--slice " + text + ": '@' must be followed by an integer voxel index");
+            throw UsageError(VDB_OPT("slice") " " + text + ": '@' must be followed by an integer voxel index");
         p.index = int(*v);
     } else {
         const std::optional<double> v = parseDecimal(value);
@@ -194,7 +183,7 @@ SlicePlane parseSlicePlane(const std::string& text) {
             char* end = nullptr;
             const double d = std::strtod(value.c_str(), &end);
             if (*end == '\0' && end != value.c_str() && !std::isfinite(d))
-                throw UsageError("--slice " + text + ": position must be finite");
+                throw UsageError(VDB_OPT("slice") " " + text + ": position must be finite");
             throw UsageError(usage);
         }
         p.world = *v;
@@ -203,15 +192,7 @@ SlicePlane parseSlicePlane(const std::string& text) {
 }
 
 SliceComponent parseSliceComponent(const std::string& name) {
-    if (name == "auto") return SliceComponent::Auto;
-    if (name == "luminance") return SliceComponent::Luminance;
-    if (name == "x" || name == "r") return SliceComponent::X;
-    if (name == "y" || name == "g") return SliceComponent::Y;
-    if (name == "z" || name == "b") return SliceComponent::Z;
-    if (name == "length") return SliceComponent::Length;
-    if (name == "rgb") return SliceComponent::Rgb;
-    throw UsageError("--component: unknown component '" + name +
-                     "' (use auto, luminance, x|r, y|g, z|b, length or rgb)");
+    return parseEnum(kSliceComponentNames, name, "component", "component");
 }
 
 Slice sampleSlice(const std::string& path, const SliceRequest& request) {
@@ -228,17 +209,17 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     }
     if (auto backend = (*meta)["cache_backend"]; backend && backend->str().rfind("kdtree", 0) == 0)
         throw InputError(path + ": a " + backend->str() +
-                         " photon-map bake stores points, not voxels; --slice needs an octree cache");
+                         " photon-map bake stores points, not voxels; " VDB_OPT("slice") " needs an octree cache");
     if (!header)
-        throw UsageError("--grid " + request.grid + ": " + path + " has no grid '" + request.grid +
+        throw UsageError(VDB_OPT("grid") " " + request.grid + ": " + path + " has no grid '" + request.grid +
                          "' (it has: " + (names.empty() ? "none" : names) + ")");
     if (isPointGrid(*header))
         throw InputError(path + ": grid '" + request.grid +
-                         "' holds points, not voxels; --slice needs a voxel grid");
+                         "' holds points, not voxels; " VDB_OPT("slice") " needs a voxel grid");
     if (const VdbGridEntry* e = findVdbGrid(entries, request.grid);
         !e || (e->tree != VdbTreeCheck::Walked && e->tree != VdbTreeCheck::Instance))
         throw InputError(path + ": grid '" + request.grid + "' has a tree of type " + (e ? e->type : "?") +
-                         ", which --slice cannot read");
+                         ", which " VDB_OPT("slice") " cannot read");
 
     Slice s;
     s.file = path;
@@ -249,11 +230,11 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
                         s.valueType == "int32" || s.valueType == "int64" || s.valueType == "bool";
     if (!vector && !scalar)
         throw InputError(path + ": grid '" + request.grid + "' has type " + s.valueType +
-                         ", which --slice cannot show (float, double, int32, int64, bool, vec3s, vec3d)");
+                         ", which " VDB_OPT("slice") " cannot show (float, double, int32, int64, bool, vec3s, vec3d)");
     s.integerValued = s.valueType == "int32" || s.valueType == "int64" || s.valueType == "bool";
     s.component = request.component;
     if (scalar && s.component != SliceComponent::Auto)
-        throw UsageError(std::string("--component ") + sliceComponentName(s.component) + ": grid '" +
+        throw UsageError(std::string(VDB_OPT("component") " ") + sliceComponentName(s.component) + ": grid '" +
                          request.grid + "' is a scalar (" + s.valueType + ") grid");
     if (vector && s.component == SliceComponent::Auto) s.component = SliceComponent::Luminance;
     s.channels = s.component == SliceComponent::Rgb ? 3 : 1;
@@ -298,7 +279,7 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
         a[s.axis] = lo - 0.5;
         b[s.axis] = hi + 0.5;
         const std::string ax = axisName(s.axis);
-        throw UsageError("--slice " + request.plane.text + ": outside grid '" + request.grid +
+        throw UsageError(VDB_OPT("slice") " " + request.plane.text + ": outside grid '" + request.grid +
                          "' (" + ax + " from " + fmt(xf.indexToWorld(a)[s.axis]) + " to " +
                          fmt(xf.indexToWorld(b)[s.axis]) + " world units, voxels " + ax + "=@" +
                          std::to_string(lo) + " to " + ax + "=@" + std::to_string(hi) + ")");
@@ -314,7 +295,7 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     const int64_t h = int64_t(frame.max()[s.vAxis]) - s.vMin + 1;
     if (w > kMaxFrameSide || h > kMaxFrameSide)
         throw InputError(path + ": grid '" + request.grid + "' is " + std::to_string(w) + "x" +
-                         std::to_string(h) + " voxels across the slice; --slice handles at most " +
+                         std::to_string(h) + " voxels across the slice; " VDB_OPT("slice") " handles at most " +
                          std::to_string(kMaxFrameSide) + " per side");
     s.width = int(w);
     s.height = int(h);

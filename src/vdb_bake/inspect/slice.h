@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <string>
 #include <vector>
+#include "vdb_bake/util/enum_names.h"
 
 namespace vdb_bake {
 
@@ -41,6 +42,10 @@ enum class SliceComponent {
     Length,     ///< vector length
     Rgb,        ///< the vector itself, shown as true colour
 };
+inline constexpr EnumName<SliceComponent> kSliceComponentNames[] = {
+    {SliceComponent::Auto, "auto"}, {SliceComponent::Luminance, "luminance"}, {SliceComponent::X, "x"},
+    {SliceComponent::X, "r"}, {SliceComponent::Y, "y"}, {SliceComponent::Y, "g"}, {SliceComponent::Z, "z"},
+    {SliceComponent::Z, "b"}, {SliceComponent::Length, "length"}, {SliceComponent::Rgb, "rgb"}};
 
 /// "auto" | "luminance" | "x" | "y" | "z" | "r" | "g" | "b" | "length" | "rgb". Throws
 /// UsageError naming --component.

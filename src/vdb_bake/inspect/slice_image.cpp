@@ -68,10 +68,10 @@ SliceScale chooseScale(const Slice& slice, const SliceStyle& style) {
     if (style.haveRange) {
         if (!std::isfinite(style.rangeMin) || !std::isfinite(style.rangeMax) ||
             !(style.rangeMin < style.rangeMax))
-            throw UsageError("--range: expected MIN,MAX with MIN < MAX, got " + number(style.rangeMin) +
+            throw UsageError(VDB_OPT("range") ": expected MIN,MAX with MIN < MAX, got " + number(style.rangeMin) +
                              "," + number(style.rangeMax));
         if (style.log && !(style.rangeMin > 0.0))
-            throw UsageError("--range: MIN must be > 0 with --log, got " + number(style.rangeMin));
+            throw UsageError(VDB_OPT("range") ": MIN must be > 0 with " VDB_OPT("log") ", got " + number(style.rangeMin));
         s.lo = style.rangeMin;
         s.hi = style.rangeMax;
         return s;
@@ -80,8 +80,8 @@ SliceScale chooseScale(const Slice& slice, const SliceStyle& style) {
     s.hi = slice.maxValue;
     if (style.log) {
         if (!(slice.maxValue > 0.0))
-            throw UsageError("--log: the slice has no values > 0 (maximum " + number(slice.maxValue) +
-                             "); use a linear scale or --range");
+            throw UsageError(VDB_OPT("log") ": the slice has no values > 0 (maximum " + number(slice.maxValue) +
+                             "); use a linear scale or " VDB_OPT("range"));
         s.hi = slice.maxValue;
         s.lo = std::max(slice.minPositive, s.hi * 1e-6);
     }
@@ -91,11 +91,11 @@ SliceScale chooseScale(const Slice& slice, const SliceStyle& style) {
 SliceLayout layoutSlice(const Slice& slice, const SliceStyle& style) {
     SliceLayout l;
     if (style.width != 0 && style.pixelsPerVoxel != 0)
-        throw UsageError("--width and --pixels-per-voxel are mutually exclusive");
+        throw UsageError(VDB_OPT("width") " and " VDB_OPT("pixels_per_voxel") " are mutually exclusive");
     if (style.width < 0 || style.width > kMaxSliceImageSide)
-        throw UsageError("--width: must be in [1, " + std::to_string(kMaxSliceImageSide) + "]");
+        throw UsageError(VDB_OPT("width") ": must be in [1, " + std::to_string(kMaxSliceImageSide) + "]");
     if (style.pixelsPerVoxel < 0 || style.pixelsPerVoxel > 1024)
-        throw UsageError("--pixels-per-voxel: must be in [1, 1024]");
+        throw UsageError(VDB_OPT("pixels_per_voxel") ": must be in [1, 1024]");
     int64_t w, h;
     if (style.width > 0) {
         w = style.width;
@@ -110,7 +110,7 @@ SliceLayout layoutSlice(const Slice& slice, const SliceStyle& style) {
     if (w > kMaxSliceImageSide || h > kMaxSliceImageSide)
         throw UsageError("slice image would be " + std::to_string(w) + "x" + std::to_string(h) +
                          " pixels (at most " + std::to_string(kMaxSliceImageSide) +
-                         " per side); lower --pixels-per-voxel or --width");
+                         " per side); lower " VDB_OPT("pixels_per_voxel") " or " VDB_OPT("width"));
     l.sliceWidth = int(w);
     l.sliceHeight = int(h);
     l.imageWidth = l.sliceWidth;
@@ -137,7 +137,7 @@ SliceLegendText legendText(const Slice& slice, const SliceStyle& style, const Sl
     t.caption = slice.quantity + (slice.unit.empty() ? "" : " (" + slice.unit + ")") + "  " +
                 axisName(slice.axis) + "=" + number(slice.world) + " (@" + std::to_string(slice.index) + ")";
     t.detail = std::string(scale.log ? "log" : "linear") + ", " +
-               (slice.channels == 3 ? "rgb" : colorMapName(style.map)) + "; empty: transparent";
+               (slice.channels == 3 ? "rgb" : colorMapName(style.mapOrDefault())) + "; empty: transparent";
     if (slice.invalidCount) t.detail += ", NaN/Inf: magenta";
     const double mid = scale.log ? std::sqrt(scale.lo * scale.hi) : 0.5 * (scale.lo + scale.hi);
     t.labels[0] = number(scale.lo);
@@ -151,7 +151,7 @@ void sliceColor(const Slice& slice, const SliceStyle& style, const SliceScale& s
     if (slice.channels == 3) {
         for (int k = 0; k < 3; ++k) out[k] = toByte(srgbEncode(scale.normalize(value[k])));
     } else {
-        const auto c = colorMapSrgb(style.map, scale.normalize(value[0]));
+        const auto c = colorMapSrgb(style.mapOrDefault(), scale.normalize(value[0]));
         for (int k = 0; k < 3; ++k) out[k] = toByte(c[size_t(k)]);
     }
     out[3] = 255;
@@ -211,7 +211,7 @@ Canvas renderSliceImage(const Slice& slice, const SliceStyle& style) {
 void checkSliceOutput(const std::string& path, bool raw) {
     const std::string ext = lowerExtension(path);
     if (raw && ext != ".exr")
-        throw UsageError(path + ": --raw writes values as float, use an .exr output");
+        throw UsageError(path + ": " VDB_OPT("raw") " writes values as float, use an .exr output");
     if (ext != ".png" && ext != ".exr")
         throw UsageError(path + ": slice images are .png or .exr, not '" + ext + "'");
 }

@@ -24,6 +24,7 @@
 // the plane and frame in `vdb_bake:*` attributes, for analysis in other tools.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "vdb_bake/inspect/bitmap_font.h"
@@ -34,7 +35,8 @@
 namespace vdb_bake {
 
 struct SliceStyle {
-    ColorMap map = ColorMap::Viridis;
+    std::optional<ColorMap> map;  ///< unset: viridis (a raw slice refuses one given)
+    ColorMap mapOrDefault() const { return map.value_or(ColorMap::Viridis); }
     bool log = false;
     bool haveRange = false;             ///< use rangeMin/rangeMax instead of the slice's range
     double rangeMin = 0.0, rangeMax = 0.0;

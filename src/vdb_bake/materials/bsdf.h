@@ -92,7 +92,7 @@ struct BsdfSample {
 };
 
 /// Roughness at and above which a surface is "rough enough for the cache": a glossy path
-/// (issue #29's final gather) that reaches it takes the cache's diffuse answer there instead of
+/// that reaches it takes the cache's diffuse answer there instead of
 /// following the BSDF further. At roughness 0.75 (alpha 0.56) the GGX D falls only to 0.42 of its
 /// peak 30 degrees from the normal, so the lobe is wide enough that its reflection is close to
 /// the cache's angle-averaged answer. Chosen by that criterion, not yet tuned against renders.

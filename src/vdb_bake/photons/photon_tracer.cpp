@@ -32,7 +32,7 @@ void checkRadius(double radius, double gridSide, double voxelSize) {
     if (radius > maxRadius(gridSide)) {
         char buf[160];
         std::snprintf(buf, sizeof buf,
-                      "--radius %.6g: wider than the grid (%.6g world units along its longest axis); "
+                      VDB_OPT("radius") " %.6g: wider than the grid (%.6g world units along its longest axis); "
                       "a kernel that wide blurs all lighting into one value", radius, gridSide);
         throw UsageError(buf);
     }
@@ -45,7 +45,7 @@ void checkRadius(double radius, double gridSide, double voxelSize) {
         if (!(std::strtod(min, nullptr) >= least)) std::snprintf(min, sizeof min, "%.17g", least);
         char buf[224];
         std::snprintf(buf, sizeof buf,
-                      "--radius %.6g: narrower than half a voxel (voxel %.6g world units), so a photon "
+                      VDB_OPT("radius") " %.6g: narrower than half a voxel (voxel %.6g world units), so a photon "
                       "hit can miss every voxel around it; give at least %s, or no radius (automatic)",
                       radius, voxelSize, min);
         throw UsageError(buf);
@@ -53,31 +53,23 @@ void checkRadius(double radius, double gridSide, double voxelSize) {
 }
 
 void validate(const PhotonOptions& o) {
-    if (o.photons < 1) throw UsageError("--photons: must be >= 1");
-    if (o.photons > kMaxPhotons) throw UsageError("--photons: at most 2^40 photons per bake");
+    if (o.photons < 1) throw UsageError(VDB_OPT("photons") ": must be >= 1");
+    if (o.photons > kMaxPhotons) throw UsageError(VDB_OPT("photons") ": at most 2^40 photons per bake");
     if (!std::isfinite(o.radius) || o.radius < 0.0)
-        throw UsageError("--radius: must be a positive number of world units (0 = automatic)");
-    if (o.maxDepth < 1) throw UsageError("--max-depth: must be >= 1");
+        throw UsageError(VDB_OPT("radius") ": must be a positive number of world units (0 = automatic)");
+    if (o.maxDepth < 1) throw UsageError(VDB_OPT("max_depth") ": must be >= 1");
     if (!(o.targetError >= 0.0 && o.targetError <= 1.0))
         throw UsageError(kTargetErrorRange);
     const uint64_t last = o.last ? o.last : o.photons;
     if (o.first >= last || last > o.photons)
         throw UsageError("photon range [" + std::to_string(o.first) + ", " + std::to_string(last) +
-                         ") is empty or beyond --photons " + std::to_string(o.photons));
+                         ") is empty or beyond " VDB_OPT("photons") " " + std::to_string(o.photons));
 }
 
-const char* accumulatorModeName(AccumulatorMode mode) {
-    switch (mode) {
-        case AccumulatorMode::PerThread: return "per-thread";
-        case AccumulatorMode::Shared: return "shared";
-        default: return "auto";
-    }
-}
+const char* accumulatorModeName(AccumulatorMode mode) { return enumName(kAccumulatorModeNames, mode); }
 
 AccumulatorMode parseAccumulatorMode(const std::string& name) {
-    for (AccumulatorMode m : {AccumulatorMode::Auto, AccumulatorMode::PerThread, AccumulatorMode::Shared})
-        if (name == accumulatorModeName(m)) return m;
-    throw UsageError("--accumulator: unknown mode '" + name + "' (use auto, per-thread or shared)");
+    return parseEnum(kAccumulatorModeNames, name, "accumulator", "mode");
 }
 
 bool useSharedAccumulator(AccumulatorMode mode, uint64_t clusters, int threads) {

@@ -36,6 +36,7 @@
 
 #include <glm/geometric.hpp>
 #include <tbb/parallel_for.h>
+#include "vdb_bake/util/enum_names.h"
 
 namespace vdb_bake {
 
@@ -44,6 +45,8 @@ namespace vdb_bake {
 /// for caches too large for a copy per thread: 64 bytes per cluster and thread). Automatic:
 /// shared when the per-thread copies would take more than a quarter of physical memory.
 enum class AccumulatorMode { Auto, PerThread, Shared };
+inline constexpr EnumName<AccumulatorMode> kAccumulatorModeNames[] = {
+    {AccumulatorMode::Auto, "auto"}, {AccumulatorMode::PerThread, "per-thread"}, {AccumulatorMode::Shared, "shared"}};
 
 struct PhotonOptions {
     /// Photons emitted in the whole bake (sets each photon's power); with targetError, the cap.
@@ -98,7 +101,7 @@ void checkRadius(double radius, double gridSide, double voxelSize);
 
 /// The error for a --target-error outside (0, 1] (also the CLI's).
 inline constexpr const char* kTargetErrorRange =
-    "--target-error: must be a relative error in (0, 1], e.g. 0.05";
+    VDB_OPT("target_error") ": must be a relative error in (0, 1], e.g. 0.05";
 
 /// Throws UsageError for out-of-range options, naming the flag.
 void validate(const PhotonOptions& o);

@@ -34,75 +34,75 @@ void checkLit(const BakeJobResult& bake) {
                          "`vdb_bake bake`");
 }
 
-uint64_t photonCount(double v, const std::string& name) {
-    if (std::isfinite(v) && v > double(kMaxPhotons)) throw UsageError(name + ": at most 2^40 photons per bake");
+uint64_t photonCount(double v) {
+    if (std::isfinite(v) && v > double(kMaxPhotons))
+        throw UsageError(VDB_OPT("photons") ": at most 2^40 photons per bake");
     if (!(v >= 1.0 && v <= double(kMaxPhotons)) || v != std::floor(v))  // NaN and inf too
-        throw UsageError(name + ": must be a whole number >= 1");
+        throw UsageError(VDB_OPT("photons") ": must be a whole number >= 1");
     return uint64_t(v);
 }
 
-void validate(const BakeJobOptions& o, const BakeOptionsGiven& given) {
+void validate(const BakeJobOptions& o) {
     const std::string name = cacheBackendName(o.backend);
-    detail::checkOutputExtension(o.shardPath, "--shard", ".vdbshard", "a photon shard, read by `vdb_bake merge`");
-    detail::checkOutputExtension(o.dumpPath, "--dump-photons", ".vdb", "the dump is an OpenVDB points file");
-    if (given.dumpLimit && o.dumpPath.empty())
-        throw UsageError("--dump-limit: only with --dump-photons");
-    if (o.dumpLimit < 1 || o.dumpLimit > kMaxDumpLimit)
-        throw UsageError("--dump-limit: must be a whole number in [1, 1e9]");
+    const VoxelizeJobOptions& v = o.voxelize;
+    const bool gridGiven = v.grid.voxelSize || v.grid.resolution;
+    detail::checkOutputExtension(o.shardPath, VDB_OPT("shard"), ".vdbshard", "a photon shard, read by `vdb_bake merge`");
+    detail::checkOutputExtension(o.dumpPath, VDB_OPT("dump_photons"), ".vdb", "the dump is an OpenVDB points file");
+    if (o.dumpLimit && o.dumpPath.empty())
+        throw UsageError(VDB_OPT("dump_limit") ": only with " VDB_OPT("dump_photons"));
+    if (o.dumpLimitOrDefault() < 1 || o.dumpLimitOrDefault() > kMaxDumpLimit)
+        throw UsageError(VDB_OPT("dump_limit") ": must be a whole number in [1, 1e9]");
     if (!o.shardPath.empty()) {
-        if (!o.voxelize.output.empty())
-            throw UsageError("-o: not with --shard (a shard bake writes only the shard; "
+        if (!v.output.empty())
+            throw UsageError(VDB_OPT("output") ": not with " VDB_OPT("shard") " (a shard bake writes only the shard; "
                              "`vdb_bake merge` writes the .vdb)");
         if (isPhotonMap(o.backend))
-            throw UsageError("--shard: applies to the octree backend only");
+            throw UsageError(VDB_OPT("shard") ": applies to the octree backend only");
         if (o.photons.targetError > 0.0)
-            throw UsageError("--target-error: not with --shard (rounds stop at a photon count "
+            throw UsageError(VDB_OPT("target_error") ": not with " VDB_OPT("shard") " (rounds stop at a photon count "
                              "known only after the error estimate, so they cannot be split "
                              "into shards)");
         if (!o.dumpPath.empty())
-            throw UsageError("--dump-photons: not with --shard");
-        if (given.mipLevels || o.voxelize.mipLevels)
-            throw UsageError("--mip-levels: not with --shard (give it to `vdb_bake merge`, "
+            throw UsageError(VDB_OPT("dump_photons") ": not with " VDB_OPT("shard"));
+        if (v.mipLevels)
+            throw UsageError(VDB_OPT("mip_levels") ": not with " VDB_OPT("shard") " (give it to `vdb_bake merge`, "
                              "which writes the .vdb)");
-        if (given.fileStyle)
-            throw UsageError("--grid-style/--half: not with --shard (give them to `vdb_bake "
+        if (v.file.given())
+            throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": not with " VDB_OPT("shard") " (give them to `vdb_bake "
                              "merge`, which writes the .vdb)");
     }
-    if (given.fileStyle && o.voxelize.output.empty() && o.shardPath.empty())
-        throw UsageError("--grid-style/--half: apply to the written cache, and no output (-o) is "
+    if (v.file.given() && v.output.empty() && o.shardPath.empty())
+        throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": apply to the written cache, and no output (" VDB_OPT("output") ") is "
                          "given");
     if (o.photons.targetError > 0.0 && isPhotonMap(o.backend))
-        throw UsageError("--target-error: applies to the octree backend only (a " + name +
-                         " estimate's noise is set by --knn, not by the photon count)");
+        throw UsageError(VDB_OPT("target_error") ": applies to the octree backend only (a " + name +
+                         " estimate's noise is set by " VDB_OPT("knn") ", not by the photon count)");
     if (o.photons.targetError > 0.0 && !o.dumpPath.empty())
-        throw UsageError("--dump-photons: not with --target-error (the dump's sample and powers "
+        throw UsageError(VDB_OPT("dump_photons") ": not with " VDB_OPT("target_error") " (the dump's sample and powers "
                          "are set by a photon count known up front)");
     if (isPhotonMap(o.backend)) {
         if (!o.dumpPath.empty())
-            throw UsageError("--dump-photons: only with the octree backend (a " + name +
-                             " bake writes its photons as points to -o already)");
-        if (given.fileStyle)
-            throw UsageError("--cache-backend " + name +
-                             ": --grid-style/--half apply to the octree backend only");
-        validateKnn(o.knn);
+            throw UsageError(VDB_OPT("dump_photons") ": only with the octree backend (a " + name +
+                             " bake writes its photons as points to " VDB_OPT("output") " already)");
+        if (v.file.given())
+            throw UsageError(VDB_OPT("cache_backend") " " + name +
+                             ": " VDB_OPT("grid_style") "/" VDB_OPT("half") " apply to the octree backend only");
+        validateKnn(o.knnOrDefault());
         if (o.photons.accumulator != AccumulatorMode::Auto)
-            throw UsageError(std::string("--accumulator ") + accumulatorModeName(o.photons.accumulator) +
+            throw UsageError(VDB_OPT("accumulator") " " + std::string(accumulatorModeName(o.photons.accumulator)) +
                              ": applies to the octree backend only (a " + name +
                              " bake stores photons, not sums)");
-        if (given.grid)
-            throw UsageError("--cache-backend " + name +
-                             ": --voxel-size/--resolution apply to the octree backend only");
-        if (given.mipLevels)
-            throw UsageError("--cache-backend " + name +
-                             ": --mip-levels applies to the octree backend only");
+        if (gridGiven)
+            throw UsageError(VDB_OPT("cache_backend") " " + name +
+                             ": " VDB_OPT("voxel_size") "/" VDB_OPT("resolution") " apply to the octree backend only");
+        if (v.mipLevels)
+            throw UsageError(VDB_OPT("cache_backend") " " + name +
+                             ": " VDB_OPT("mip_levels") " applies to the octree backend only");
     } else {
-        if (given.knn)
-            throw UsageError("--knn: applies to the kd-tree backends (--cache-backend kdtree-knn or "
+        if (o.knn)
+            throw UsageError(VDB_OPT("knn") ": applies to the kd-tree backends (" VDB_OPT("cache_backend") " kdtree-knn or "
                              "kdtree-1nn), not octree");
-        // voxelSize 0 means "from --resolution": one that was given must not become that.
-        if (given.voxelSize && o.voxelize.grid.voxelSize == 0.0)
-            throw UsageError("--voxel-size: must be a positive finite number");
-        validate(o.voxelize);
+        validate(v);
     }
     validate(o.photons);
 }
@@ -143,7 +143,7 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
         double area = 0.0;
         for (const auto& c : cache.clusters()) area += c.area;
         if (popt.radius > 0)
-            report.detail("radius: %.6g world units (--radius), kernel h = radius + voxel/2 = %.6g",
+            report.detail("radius: %.6g world units (" VDB_OPT("radius") "), kernel h = radius + voxel/2 = %.6g",
                           radius, radius + 0.5 * cache.voxelSize());
         else
             report.detail("radius: %.6g world units, automatic: h = sqrt(%g * A / (pi * N)) = %.6g "
@@ -155,7 +155,7 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
         report.detail("photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
                       (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
         if (rounds)
-            report.detail("target error: %.17g (rounds of doubling photon counts; --photons is "
+            report.detail("target error: %.17g (rounds of doubling photon counts; " VDB_OPT("photons") " is "
                           "the cap; the radius is fixed for all rounds)", popt.targetError);
     }
     report.notice("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %s%llu photons, "
@@ -173,7 +173,7 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     // Each hit visits the voxels of a disc of radius h: ~pi (h/voxel)^2 of them.
     const double reach = (radius + 0.5 * cache.voxelSize()) / cache.voxelSize();
     if (popt.radius > 0 && reach > kSlowKernelReach)
-        report.notice("  --radius %.4g reaches %.0f voxels from each photon hit (~%.3g voxel updates per "
+        report.notice("  " VDB_OPT("radius") " %.4g reaches %.0f voxels from each photon hit (~%.3g voxel updates per "
                       "hit): the bake will be slow, its cost grows as radius^2",
                       popt.radius, reach, kPi * reach * reach);
     t = std::chrono::steady_clock::now();
@@ -204,15 +204,15 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                               (unsigned long long)rr.photons, rr.rounds.back().errorEstimate,
                               popt.targetError);
             else if (rr.rounds.back().errorEstimate < 0.0)
-                report.warning("not converged: the --photons cap of " +
+                report.warning("not converged: the " VDB_OPT("photons") " cap of " +
                                std::to_string(rr.photons) + " photons allows one round, so no " +
                                "error estimate (a second round needs " +
                                std::to_string(roundEnd(1, kMaxPhotons)) + " photons)");
             else
-                report.warning("not converged: the --photons cap of " +
+                report.warning("not converged: the " VDB_OPT("photons") " cap of " +
                                std::to_string(rr.photons) + " photons was reached with error " +
                                "estimate " + shortNumber(rr.rounds.back().errorEstimate) +
-                               " above --target-error " + shortNumber(popt.targetError));
+                               " above " VDB_OPT("target_error") " " + shortNumber(popt.targetError));
         } else if (shardSums) {
             shardSums->emplace(tracePhotons(rt, lights, cache, popt, &st.photons, progress.fn(),
                                             nullptr, context.interrupter));
@@ -237,7 +237,7 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                   (unsigned long long)pst.receivers, size_t(pst.splatThreads),
                   pst.sharedAccumulator ? "shared" : "per-thread",
                   pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0);
-    st.seconds.mip = buildMipsReported(cache, o.voxelize.mipLevels, report);
+    st.seconds.mip = buildMipsReported(cache, o.voxelize.mipLevels.value_or(0), report);
     st.triangles = scene.triangleCount();
     st.photonsEmitted = pst.emitted;
     st.voxels = cache.voxelCount();
@@ -266,15 +266,15 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
                       const JobReport& report, BakeJobStats& st) {
     const PhotonOptions& popt = o.photons;
     if (popt.targetError > 0.0)  // validate() refuses it; a library caller may skip validate()
-        throw UsageError("--target-error: applies to the octree backend only");
+        throw UsageError(VDB_OPT("target_error") ": applies to the octree backend only");
     const glm::dvec3 extent = scene.bounds().extent();
     checkRadius(popt.radius, std::max(extent.x, std::max(extent.y, extent.z)), 0.0);
     const char* name = cacheBackendName(o.backend);
     report.notice("baking %s into a %s photon map: %zu triangles, %llu photons, k = %d",
                   scene.sourcePath.c_str(), name, scene.triangleCount(),
-                  (unsigned long long)popt.photons, o.knn);
+                  (unsigned long long)popt.photons, o.knnOrDefault());
     ProgressScope progress(report, "photons", popt.photons);
-    PhotonMapBake b = bakePhotonMap(rt, lights, popt, o.backend, o.knn, 0.0, progress.fn(),
+    PhotonMapBake b = bakePhotonMap(rt, lights, popt, o.backend, o.knnOrDefault(), 0.0, progress.fn(),
                                     context.interrupter);
     progress.finish();
     report.stage("trace", b.traceSeconds);
@@ -282,7 +282,7 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
     if (b.nn) report.stage("precompute", b.precomputeSeconds);
     report.detail("photon map: %s, %zu photons, max depth %d, seed %llu, k = %d, radius cap %.6g "
                   "world units, %zu hits stored, %s",
-                  name, size_t(popt.photons), popt.maxDepth, (unsigned long long)popt.seed, o.knn,
+                  name, size_t(popt.photons), popt.maxDepth, (unsigned long long)popt.seed, o.knnOrDefault(),
                   b.maxRadius, b.storedPhotons, formatBytes(b.peakMapBytes).c_str());
     char extra[96] = "";
     if (b.nn)
@@ -295,7 +295,7 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
     st.photonsEmitted = popt.photons;
     st.photonsStored = b.storedPhotons;
     st.precomputedPoints = b.nn ? b.nn->size() : 0;
-    st.knn = o.knn;
+    st.knn = o.knnOrDefault();
     st.maxRadius = b.maxRadius;
     st.mapMemoryBytes = b.peakMapBytes;
     st.seed = popt.seed;
@@ -310,10 +310,10 @@ namespace {
 
 std::vector<OutputFile> bakeOutputs(const BakeJobOptions& o) {
     std::vector<OutputFile> out;
-    if (!o.voxelize.output.empty()) out.push_back({o.voxelize.output, "-o"});
-    if (!o.dumpPath.empty()) out.push_back({o.dumpPath, "--dump-photons"});
-    if (!o.shardPath.empty()) out.push_back({o.shardPath, "--shard"});
-    if (!o.statsPath.empty()) out.push_back({o.statsPath, "--stats"});
+    if (!o.voxelize.output.empty()) out.push_back({o.voxelize.output, VDB_OPT("output")});
+    if (!o.dumpPath.empty()) out.push_back({o.dumpPath, VDB_OPT("dump_photons")});
+    if (!o.shardPath.empty()) out.push_back({o.shardPath, VDB_OPT("shard")});
+    if (!o.statsPath.empty()) out.push_back({o.statsPath, VDB_OPT("stats")});
     return out;
 }
 
@@ -321,10 +321,10 @@ using Clock = std::chrono::steady_clock;
 
 void checkBeforeLoading(const BakeJobOptions& o) {
     validate(o);
-    if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output, "-o");
-    if (!o.statsPath.empty()) checkWritable(o.statsPath, "--stats");
-    if (!o.dumpPath.empty()) checkWritable(o.dumpPath, "--dump-photons");
-    if (!o.shardPath.empty()) checkWritable(o.shardPath, "--shard");
+    if (!o.voxelize.output.empty()) checkWritable(o.voxelize.output, VDB_OPT("output"));
+    if (!o.statsPath.empty()) checkWritable(o.statsPath, VDB_OPT("stats"));
+    if (!o.dumpPath.empty()) checkWritable(o.dumpPath, VDB_OPT("dump_photons"));
+    if (!o.shardPath.empty()) checkWritable(o.shardPath, VDB_OPT("shard"));
     checkDistinctOutputs(bakeOutputs(o));
 }
 
@@ -335,6 +335,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
     BakeJobOptions o = given;  // the accumulator mode is resolved below
     BakeJobResult r;
     r.backend = o.backend;
+    r.sceneHash = scene.contentHash();
     BakeJobStats& st = r.stats;
     st.backend = o.backend;
     st.scene = scene.sourcePath;
@@ -366,11 +367,11 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
         work.photonHits = hits;
         work.save = !o.voxelize.output.empty();
         work.albedo = o.keepAlbedo;
-        work.dumpLimit = o.dumpPath.empty() ? 0 : o.dumpLimit;
+        work.dumpLimit = o.dumpPath.empty() ? 0 : o.dumpLimitOrDefault();
         work.maxDepth = o.photons.maxDepth;
         work.rounds = o.photons.targetError > 0.0;
         work.threads = jobThreads();
-        MemoryEstimate est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, work);
+        MemoryEstimate est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), work);
         // The accumulator (photon_tracer.h, AccumulatorMode): automatic picks the shared one
         // when the per-thread copies would not fit a quarter of the machine, or --memory-limit
         // where the shared one does.
@@ -380,17 +381,17 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
             currentRssBytes() + est.bytes > context.memoryLimit && work.threads > 1) {
             OctreeWork one = work;
             one.sharedAccumulator = true;
-            const MemoryEstimate alt = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, one);
+            const MemoryEstimate alt = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), one);
             if (currentRssBytes() + alt.bytes <= context.memoryLimit) shared = true;
         }
         if (shared && !work.sharedAccumulator) {
             work.sharedAccumulator = true;
-            est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels, work);
+            est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), work);
         }
         mode = shared ? AccumulatorMode::Shared : AccumulatorMode::PerThread;
         std::string what = "voxel cache " + est.describe();
         if (!o.dumpPath.empty())
-            what += ", of which photon dump of <= " + std::to_string(o.dumpLimit) + " hits " +
+            what += ", of which photon dump of <= " + std::to_string(o.dumpLimitOrDefault()) + " hits " +
                     formatBytes(est.dumpBytes);
         st.memoryEstimateBytes = checkBudget(context.memoryLimit, est.bytes, what);
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
@@ -407,7 +408,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
             file.info.sceneHash = scene.contentHash();
             file.info.metersPerUnit = scene.metersPerUnit;
             file.info.photons = o.photons.photons;
-            file.info.knn = o.knn;
+            file.info.knn = o.knnOrDefault();
             file.info.maxRadius = r.map.maxRadius;
             file.info.seed = o.photons.seed;
             file.info.maxDepth = o.photons.maxDepth;
@@ -421,7 +422,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
     } else {
         std::vector<openvdb::Vec3f> albedo;
         std::unique_ptr<PhotonDump> dump;
-        if (!o.dumpPath.empty()) dump = std::make_unique<PhotonDump>(o.dumpLimit);
+        if (!o.dumpPath.empty()) dump = std::make_unique<PhotonDump>(o.dumpLimitOrDefault());
         std::optional<PhotonAccumulator> shardSums;
         r.cache = std::make_unique<OctreeCache>(bakeOctree(
             scene, rt, lights, o, context, report, st,

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,11 +29,15 @@ struct BakeJobOptions {
     /// Octree backend: the voxel grid, MIP levels and file options (as voxelizeJob).
     VoxelizeJobOptions voxelize;
     PhotonOptions photons;
-    int knn = 50;                        ///< kd-tree backends: photons per k-NN estimate
+    /// kd-tree backends: photons per k-NN estimate; unset: kDefaultKnn (refused with the octree).
+    std::optional<int> knn;
+    int knnOrDefault() const { return knn.value_or(kDefaultKnn); }
     std::string dumpPath;                ///< octree: also write a photon dump here (empty: none)
-    uint64_t dumpLimit = kDefaultDumpLimit;  ///< most hits in the dump
+    /// Most hits in the dump; unset: kDefaultDumpLimit (refused without dumpPath).
+    std::optional<uint64_t> dumpLimit;
+    uint64_t dumpLimitOrDefault() const { return dumpLimit.value_or(kDefaultDumpLimit); }
     std::string statsPath;               ///< also write the stats JSON here (empty: none)
-    /// Photon shard (issue #18, pipeline/merge_job.h): trace photons [photons.first,
+    /// Photon shard (pipeline/merge_job.h): trace photons [photons.first,
     /// photons.last) of photons.photons and write their sums here instead of a cache
     /// (voxelize.output stays empty). Empty: a normal bake.
     std::string shardPath;
@@ -42,22 +47,15 @@ struct BakeJobOptions {
     bool keepAlbedo = false;
 };
 
-/// Throws UsageError naming the flag: out-of-range values and options that do not apply to
-/// the backend (the grid, MIP levels, grid style and dump are the octree's).
-/// @param optionsGiven  which backend-specific options the caller set (for the "applies only
-/// to" messages); see BakeOptionsGiven.
-struct BakeOptionsGiven {
-    bool grid = false, mipLevels = false, fileStyle = false, dumpLimit = false, knn = false;
-    /// A voxel size was given (its 0 is then a value to refuse, not "from the resolution").
-    bool voxelSize = false;
-};
-void validate(const BakeJobOptions& options, const BakeOptionsGiven& given = {});
+/// Throws UsageError naming the option: out-of-range values and options that do not apply to
+/// the backend (the grid, MIP levels, grid style and dump are the octree's) or to a shard.
+void validate(const BakeJobOptions& options);
 
 /// The photon count given as a number (the CLI's --photons text, "1e6" included; a Python int or
-/// float): a whole number in [1, 2^40], else a UsageError naming @p name ("--photons", "photons").
-uint64_t photonCount(double value, const std::string& name);
+/// float): a whole number in [1, 2^40], else a UsageError naming the option `photons`.
+uint64_t photonCount(double value);
 
-struct BakeJobStats {
+struct BakeJobStats : ResourceStats {
     std::string scene, output;
     CacheBackend backend = CacheBackend::Octree;
     size_t triangles = 0;
@@ -79,8 +77,6 @@ struct BakeJobStats {
     // both
     uint64_t seed = 0;
     int maxDepth = 0;
-    int threads = 0;
-    uint64_t peakRssBytes = 0, memoryEstimateBytes = 0, memoryLimitBytes = 0;
     struct Dump {
         std::string file;
         uint64_t limit = 0, points = 0, totalHits = 0, stride = 0;
@@ -112,6 +108,8 @@ struct BakeJobResult {
     /// Octree with BakeJobOptions::keepAlbedo: each cluster's albedo in cache order (the
     /// display grids' `color`); else empty.
     std::vector<openvdb::Vec3f> clusterAlbedo;
+    /// Scene::contentHash() of the scene it lights (baked or recorded in its file); 0: unknown.
+    uint64_t sceneHash = 0;
 
     /// The irradiance source the renderer queries (the bake must outlive it). @p filter and
     /// @p mipBias apply to the octree cache only.

@@ -43,6 +43,9 @@ public:
     /// so that an interrupt they cause there (a Python progress callable that raises) still
     /// leaves no file. From the job's thread.
     virtual void beforeCommit() {}
+    /// How the front end names option @p name (the library's name, snake_case: "voxel_size") in
+    /// the lines it is given: the CLI gives its flag ("--voxel-size"); by default the name.
+    virtual std::string optionSpelling(const std::string& name) const { return name; }
 };
 
 struct JobContext {
@@ -51,6 +54,13 @@ struct JobContext {
     int threads = 0;                          ///< worker threads; 0 = all cores
     uint64_t memoryLimit = 0;                 ///< bytes; refused before allocating; 0 = none
     std::string commandLine;                  ///< recorded in written files (`command_line`)
+};
+
+/// What a job used of the machine, in every job's stats (stats_json.h writes it the same way for
+/// each): the threads it ran with, its peak RSS, its memory estimate and the limit it met.
+struct ResourceStats {
+    int threads = 0;
+    uint64_t peakRssBytes = 0, memoryEstimateBytes = 0, memoryLimitBytes = 0;
 };
 
 /// Largest thread count a job accepts.

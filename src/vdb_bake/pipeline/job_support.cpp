@@ -15,9 +15,9 @@
 namespace vdb_bake {
 
 void validate(const JobContext& c) {
-    if (c.threads < 0) throw UsageError("--threads: must be >= 0 (0 = all cores)");
+    if (c.threads < 0) throw UsageError(VDB_OPT("threads") ": must be >= 0 (0 = all cores)");
     if (c.threads > kMaxThreads)
-        throw UsageError("--threads: at most " + std::to_string(kMaxThreads) + ", got " +
+        throw UsageError(VDB_OPT("threads") ": at most " + std::to_string(kMaxThreads) + ", got " +
                          std::to_string(c.threads));
 }
 
@@ -55,7 +55,7 @@ void JobReport::detail(const char* format, ...) const {
     va_start(args, format);
     const std::string line = vformat(format, args);
     va_end(args);
-    mObserver->detail(line);
+    mObserver->detail(spelled(line));
 }
 
 void JobReport::notice(const char* format, ...) const {
@@ -64,11 +64,15 @@ void JobReport::notice(const char* format, ...) const {
     va_start(args, format);
     const std::string line = vformat(format, args);
     va_end(args);
-    mObserver->notice(line);
+    mObserver->notice(spelled(line));
 }
 
 void JobReport::warning(const std::string& line) const {
-    if (mObserver) mObserver->warning(line);
+    if (mObserver) mObserver->warning(spelled(line));
+}
+
+std::string JobReport::spelled(const std::string& line) const {
+    return spellOptions(line, [this](const std::string& name) { return mObserver->optionSpelling(name); });
 }
 
 void JobReport::stage(const std::string& name, double seconds) const {
@@ -96,12 +100,12 @@ void ProgressScope::finish() {
 }
 
 Scene loadJobScene(const std::string& path, const JobContext& context, const JobReport& report) {
-    report.detail("threads: %d (%s)", jobThreads(), context.threads ? "--threads" : "all cores");
+    report.detail("threads: %d (%s)", jobThreads(), context.threads ? VDB_OPT("threads") : "all cores");
     return loadSceneJob(path, context);
 }
 
 int jobThreads() {
-    return int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+    return tbb::this_task_arena::max_concurrency();
 }
 
 void checkDistinctOutputs(const std::vector<OutputFile>& outputs) {
@@ -110,7 +114,7 @@ void checkDistinctOutputs(const std::vector<OutputFile>& outputs) {
     for (size_t i = 0; i < outputs.size(); ++i)
         for (size_t j = 0; j < i; ++j)
             checkNotOverwriting(outputs[i].path, outputs[i].flag, outputs[j].path,
-                                "the " + outputs[j].flag + " output" +
+                                "the file given to " + outputs[j].flag +
                                     (outputs[i].path == outputs[j].path ? std::string()
                                                                         : " " + outputs[j].path));
 }
@@ -172,7 +176,7 @@ uint64_t checkBudget(uint64_t limit, uint64_t stageBytes, const std::string& wha
 void reportMemory(const JobReport& report, uint64_t estimate, uint64_t limit,
                   const std::string& what) {
     report.detail("memory estimate: %s peak (%s)%s%s", formatBytes(estimate).c_str(), what.c_str(),
-                  limit ? ", --memory-limit " : ", no --memory-limit",
+                  limit ? ", " VDB_OPT("memory_limit") " " : ", no " VDB_OPT("memory_limit"),
                   limit ? formatBytes(limit).c_str() : "");
 }
 

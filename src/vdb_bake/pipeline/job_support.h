@@ -9,7 +9,7 @@
 
 #include <memory>
 
-#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include "vdb_bake/pipeline/job.h"
 #include "vdb_bake/scene/scene.h"
@@ -30,6 +30,8 @@ public:
     JobObserver* observer() const { return mObserver; }
 
 private:
+    /// @p line with its marked option names (util/error.h) as the observer spells them.
+    std::string spelled(const std::string& line) const;
     JobObserver* mObserver;
 };
 
@@ -54,16 +56,14 @@ inline double secondsSince(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-/// Runs @p fn with TBB's parallelism limited to @p threads (0 = all cores). The limit is
-/// tbb::global_control's, so it holds for the whole process while the job runs (a second job
-/// running at the same time shares it).
+/// Runs @p fn in a TBB arena of @p threads (0 = all cores): every parallel loop of the job
+/// (ours, OpenVDB's, Embree's build) runs in it, so two jobs running at once in one process (two
+/// Python threads) each keep their own count. A process-wide tbb::global_control would make
+/// both take the smaller.
 template <typename Fn>
 auto withThreadLimit(int threads, Fn&& fn) {
-    std::unique_ptr<tbb::global_control> limit;
-    if (threads > 0)
-        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                      size_t(threads));
-    return fn();
+    tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+    return arena.execute([&] { return fn(); });
 }
 
 /// Runs a job: checks @p context, runs @p checks (what can be refused before anything is loaded),

@@ -45,6 +45,7 @@ BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scen
         reading.finish();
         report.stage("read", secondsSince(t));
         checkBakeMatchesScene(path, file.info.sceneHash, scene);
+        r.sceneHash = file.info.sceneHash;
         st.photonsEmitted = file.info.photons;
         st.seed = file.info.seed;
         st.maxDepth = file.info.maxDepth;
@@ -59,6 +60,7 @@ BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scen
         r.cache = std::make_unique<OctreeCache>(loadCache(path));
         reading.finish();
         const OctreeCache& c = *r.cache;
+        r.sceneHash = c.info.sceneHash;
         if (scenePtr) checkBakeMatchesScene(path, c.info.sceneHash, scene);
         else st.scene = c.info.sceneFile;  // as recorded in the file
         report.detail("cache %s: %zu voxels, %zu clusters, voxel %.6g world units, %llu photons, "

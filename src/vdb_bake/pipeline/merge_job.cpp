@@ -121,9 +121,9 @@ std::vector<Input> checkInputs(const MergeJobOptions& o) {
                        (missing.size() > 2 ? "s" : "") + ", " + std::to_string(missingPhotons) +
                        " of " + std::to_string(n) + " photons in all";
             throw InputError("merge: photons " + formatRange(missing.front()) + " are missing" + more +
-                             ": no shard given holds them (bake them with --photon-range " +
+                             ": no shard given holds them (bake them with " VDB_OPT("photon_range") " " +
                              std::to_string(missing.front().first) + ":" +
-                             std::to_string(missing.front().count()) + ", or merge --partial)");
+                             std::to_string(missing.front().count()) + ", or merge " VDB_OPT("partial") ")");
         }
     }
     std::sort(in.begin(), in.end(), [](const Input& a, const Input& b) {
@@ -161,18 +161,18 @@ PhotonRange shardIndexRange(uint64_t index, uint64_t count, uint64_t photons) {
 PhotonRange resolveShardRange(const std::string& shardIndex, const std::string& photonRange,
                               const std::string& shardPath, uint64_t photons) {
     if (!shardIndex.empty() && !photonRange.empty())
-        throw UsageError("--shard-index: not with --photon-range (give one of them)");
+        throw UsageError(VDB_OPT("shard_index") ": not with " VDB_OPT("photon_range") " (give one of them)");
     if (!shardIndex.empty() && shardPath.empty())
-        throw UsageError("--shard-index: needs --shard OUT.vdbshard");
+        throw UsageError(VDB_OPT("shard_index") ": needs " VDB_OPT("shard") " OUT.vdbshard");
     if (!photonRange.empty() && shardPath.empty())
-        throw UsageError("--photon-range: needs --shard OUT.vdbshard");
+        throw UsageError(VDB_OPT("photon_range") ": needs " VDB_OPT("shard") " OUT.vdbshard");
     if (shardIndex.empty() && photonRange.empty()) {
         if (!shardPath.empty())
-            throw UsageError("--shard: needs --shard-index I/K or --photon-range START:COUNT");
+            throw UsageError(VDB_OPT("shard") ": needs " VDB_OPT("shard_index") " I/K or " VDB_OPT("photon_range") " START:COUNT");
         return {0, photons};
     }
     if (!shardIndex.empty()) {
-        const std::string flag = "--shard-index " + shardIndex + ": ";
+        const std::string flag = VDB_OPT("shard_index") " " + shardIndex + ": ";
         const size_t slash = shardIndex.find('/');
         uint64_t i = 0, k = 0;
         if (slash == std::string::npos || !parseCount(shardIndex.substr(0, slash), i) ||
@@ -181,11 +181,11 @@ PhotonRange resolveShardRange(const std::string& shardIndex, const std::string& 
         if (k < 1) throw UsageError(flag + "K must be >= 1");
         if (i >= k) throw UsageError(flag + "I must be in [0, K), shards are numbered from 0");
         if (k > photons)
-            throw UsageError(flag + "K must be <= --photons (" + std::to_string(photons) +
+            throw UsageError(flag + "K must be <= " VDB_OPT("photons") " (" + std::to_string(photons) +
                              "), else a shard would be empty");
         return shardIndexRange(i, k, photons);
     }
-    const std::string flag = "--photon-range " + photonRange + ": ";
+    const std::string flag = VDB_OPT("photon_range") " " + photonRange + ": ";
     const size_t colon = photonRange.find(':');
     uint64_t start = 0, count = 0;
     if (colon == std::string::npos || !parseCount(photonRange.substr(0, colon), start) ||
@@ -193,39 +193,39 @@ PhotonRange resolveShardRange(const std::string& shardIndex, const std::string& 
         throw UsageError(flag + "expected START:COUNT with whole numbers, e.g. 0:250000");
     if (count < 1) throw UsageError(flag + "COUNT must be >= 1");
     if (start >= photons || count > photons - start)
-        throw UsageError(flag + "START+COUNT must be <= --photons (" + std::to_string(photons) + ")");
+        throw UsageError(flag + "START+COUNT must be <= " VDB_OPT("photons") " (" + std::to_string(photons) + ")");
     return {start, start + count};
 }
 
-void validate(const MergeJobOptions& o, bool fileOptionsGiven) {
+void validate(const MergeJobOptions& o) {
     if (o.shards.empty()) throw UsageError("merge: no shard files given");
-    if (o.output.empty()) throw UsageError("-o: required (the merged .vdb, or with --partial a .vdbshard)");
+    if (o.output.empty()) throw UsageError(VDB_OPT("output") ": required (the merged .vdb, or with " VDB_OPT("partial") " a .vdbshard)");
     if (o.partial)
-        detail::checkOutputExtension(o.output, "-o", ".vdbshard", "with --partial the merge writes a photon shard");
+        detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdbshard", "with " VDB_OPT("partial") " the merge writes a photon shard");
     else
-        detail::checkOutputExtension(o.output, "-o", ".vdb", "the merged cache is an OpenVDB file");
+        detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdb", "the merged cache is an OpenVDB file");
     for (size_t i = 0; i < o.shards.size(); ++i) {
         for (size_t j = 0; j < i; ++j)
             if (o.shards[i] == o.shards[j] || samePath(o.shards[i], o.shards[j]))
                 throw UsageError("merge: " + o.shards[i] + " is given twice" +
                                  (o.shards[i] == o.shards[j] ? "" : " (as " + o.shards[j] + ")"));
-        checkNotOverwriting(o.output, "-o", o.shards[i], "an input shard");
-        checkNotOverwriting(o.statsPath, "--stats", o.shards[i], "an input shard");
+        checkNotOverwriting(o.output, VDB_OPT("output"), o.shards[i], "an input shard");
+        checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.shards[i], "an input shard");
     }
-    if (!o.statsPath.empty()) checkNotOverwriting(o.statsPath, "--stats", o.output, "the -o output");
+    if (!o.statsPath.empty()) checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.output, "the file given to " VDB_OPT("output"));
     if (!o.scenePath.empty()) {
-        checkNotOverwriting(o.output, "-o", o.scenePath, "the --scene file");
-        checkNotOverwriting(o.statsPath, "--stats", o.scenePath, "the --scene file");
+        checkNotOverwriting(o.output, VDB_OPT("output"), o.scenePath, "the " VDB_OPT("scene") " file");
+        checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.scenePath, "the " VDB_OPT("scene") " file");
     }
     if (o.partial) {
-        if (o.mipLevels != 0)
-            throw UsageError("--mip-levels: not with --partial (a partial merge writes a shard)");
-        if (fileOptionsGiven)
-            throw UsageError("--grid-style/--half: not with --partial (a partial merge writes a shard)");
+        if (o.mipLevels)
+            throw UsageError(VDB_OPT("mip_levels") ": not with " VDB_OPT("partial") " (a partial merge writes a shard)");
+        if (o.file.given())
+            throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": not with " VDB_OPT("partial") " (a partial merge writes a shard)");
         if (!o.scenePath.empty())
-            throw UsageError("--scene: not with --partial (a partial merge reads no scene)");
-    } else if (o.mipLevels < 0) {
-        validateMipLevels(o.mipLevels, kMaxResolution);
+            throw UsageError(VDB_OPT("scene") ": not with " VDB_OPT("partial") " (a partial merge reads no scene)");
+    } else if (o.mipLevels.value_or(0) < 0) {
+        validateMipLevels(*o.mipLevels, kMaxResolution);
     }
 }
 
@@ -239,8 +239,9 @@ ShardHeader shardHeaderFor(const Scene& scene, const OctreeCache& cache, const B
     h.sceneFile = scene.sourcePath;
     h.sceneHash = scene.contentHash();
     h.metersPerUnit = scene.metersPerUnit;
-    h.gridVoxelSize = o.voxelize.grid.voxelSize;
-    h.gridResolution = o.voxelize.grid.resolution;
+    // The grid as asked for: a voxel size (0: none given) or the resolution.
+    h.gridVoxelSize = o.voxelize.grid.voxelSize.value_or(0.0);
+    h.gridResolution = o.voxelize.grid.resolutionOrDefault();
     h.voxelSize = cache.voxelSize();
     h.resolution = cache.info.resolution;
     h.layoutHash = cacheLayoutHash(cache);
@@ -267,7 +268,7 @@ using Clock = std::chrono::steady_clock;
 // of them is refused as well (the full merge checks them against the loaded scene).
 void checkStatsAgainstShardScene(const MergeJobOptions& o, const ShardHeader& h) {
     if (o.statsPath.empty()) return;
-    if (o.scenePath.empty()) checkNotOverwriting(o.statsPath, "--stats", h.sceneFile, "the shards' scene file");
+    if (o.scenePath.empty()) checkNotOverwriting(o.statsPath, VDB_OPT("stats"), h.sceneFile, "the shards' scene file");
     if (!o.partial) return;
     std::string ext = std::filesystem::path(o.statsPath).extension().string();
     for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
@@ -275,7 +276,7 @@ void checkStatsAgainstShardScene(const MergeJobOptions& o, const ShardHeader& h)
     std::error_code ec;
     if (std::find(std::begin(kSceneFiles), std::end(kSceneFiles), ext) != std::end(kSceneFiles) &&
         std::filesystem::exists(o.statsPath, ec))
-        throw UsageError("--stats: " + o.statsPath + " exists and is a " + ext +
+        throw UsageError(VDB_OPT("stats") ": " + o.statsPath + " exists and is a " + ext +
                          " file, not a stats file (a partial merge reads no scene, so it cannot tell "
                          "whether it is one of the scene's files); name the stats .json");
 }
@@ -333,18 +334,18 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         const std::string scenePath = o.scenePath.empty() ? h.sceneFile : o.scenePath;
         if (o.scenePath.empty() && !std::filesystem::exists(scenePath))
             throw InputError(in.front().path + ": its scene " + scenePath +
-                             " is not found from the current directory; give --scene PATH");
+                             " is not found from the current directory; give " VDB_OPT("scene") " PATH");
         const Scene scene = loadJobScene(scenePath, context, report);
         if (scene.contentHash() != h.sceneHash)
             throw InputError(scenePath + ": not the scene the shards were baked from (scene hash " +
                              hex64(scene.contentHash()) + ", shards " + hex64(h.sceneHash) + ")");
         VoxelizeJobOptions vo;
-        vo.grid.voxelSize = h.gridVoxelSize;
-        vo.grid.resolution = h.gridResolution;
+        if (h.gridVoxelSize != 0.0) vo.grid.voxelSize = h.gridVoxelSize;
+        else vo.grid.resolution = h.gridResolution;
         vo.mipLevels = o.mipLevels;
         vo.file = o.file;
         vo.output = o.output;
-        checkOutputsAgainstScene({{o.output, "-o"}, {o.statsPath, "--stats"}}, scene);
+        checkOutputsAgainstScene({{o.output, VDB_OPT("output")}, {o.statsPath, VDB_OPT("stats")}}, scene);
         checkMipLevels(vo, scene);
         const LightSet lights(scene);
         // The voxelize job's estimate (voxelization, MIP levels, the cache write) plus the
@@ -354,7 +355,7 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         OctreeWork work;
         work.save = true;
         work.threads = jobThreads();
-        const MemoryEstimate est = estimateBakeMemory(scene, vo.grid, o.mipLevels, work);
+        const MemoryEstimate est = estimateBakeMemory(scene, vo.grid, o.mipLevels.value_or(0), work);
         st.memoryEstimateBytes = checkBudget(context.memoryLimit, est.bytes + sumsBytes + kChunkBuffers,
                                              "voxel cache " + est.describe() + " and photon sums");
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit,
@@ -389,7 +390,7 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         cache->info.seed = h.seed;
         cache->info.maxDepth = h.maxDepth;
         cache->info.sceneFile = h.sceneFile;  // as the shards' bakes were given it
-        st.seconds.mip = buildMipsReported(*cache, o.mipLevels, report);
+        st.seconds.mip = buildMipsReported(*cache, o.mipLevels.value_or(0), report);
         CacheWriteOptions w = fileOptions(vo, context, &albedo, outputs);
         w.extraMetadata.push_back({"merged_shards", shardList(in)});
         st.seconds.write = writeReported(o.output, report, [&] { saveCache(*cache, o.output, w); },
@@ -418,8 +419,8 @@ MergeJobResult mergeJob(const MergeJobOptions& options, const JobContext& contex
     using namespace detail;
     return runJob(context, [&] {
         validate(options);
-        checkWritable(options.output, "-o");
-        if (!options.statsPath.empty()) checkWritable(options.statsPath, "--stats");
+        checkWritable(options.output, VDB_OPT("output"));
+        if (!options.statsPath.empty()) checkWritable(options.statsPath, VDB_OPT("stats"));
     }, [&](Clock::time_point t0, const JobReport& report) {
         return mergeLoaded(options, context, report, t0);
     });

@@ -1,4 +1,4 @@
-// Photon shards and their exact merge (issue #18): `vdb_bake bake --shard` traces one photon range
+// Photon shards and their exact merge: `vdb_bake bake --shard` traces one photon range
 // of a bake and writes its fixed-point sums (vdbio/shard_file.h) instead of a cache; `vdb_bake
 // merge` adds the sums of shards covering [0, N) and writes the cache through the bake's writer,
 // bit-identical to one bake of all N photons (`merge --partial` writes a shard again, for merge
@@ -44,17 +44,16 @@ struct MergeJobOptions {
     /// The scene to voxelize again (empty: the shards' scene_file, from the current directory);
     /// must have the shards' scene hash. Not read by a partial merge.
     std::string scenePath;
-    int mipLevels = 0;        ///< MIP levels of the merged cache (as bake --mip-levels)
-    CacheWriteOptions file;   ///< --half, --grid-style (the job fills in the rest)
+    std::optional<int> mipLevels;  ///< MIP levels of the merged cache (as bake's); unset: none
+    CacheFileStyle file;           ///< the merged cache's grid style and half floats
     std::string statsPath;    ///< also write the stats JSON here (empty: none)
 };
 
 /// Throws UsageError naming the flag or file: no shards, a file given twice, an output that is
 /// an input, and options a partial merge does not take.
-/// @param fileOptionsGiven  --half or --grid-style was given
-void validate(const MergeJobOptions& options, bool fileOptionsGiven = false);
+void validate(const MergeJobOptions& options);
 
-struct MergeJobStats {
+struct MergeJobStats : ResourceStats {
     std::string output, scene;
     bool partial = false;
     size_t shards = 0;
@@ -65,8 +64,6 @@ struct MergeJobStats {
     uint64_t fileBytes = 0;        ///< the output's size
     size_t voxels = 0, clusters = 0;
     int mipLevels = 0;
-    int threads = 0;
-    uint64_t peakRssBytes = 0, memoryEstimateBytes = 0, memoryLimitBytes = 0;
     struct Seconds {
         double load = 0, voxelize = 0, read = 0, mip = 0, write = 0, total = 0;
     } seconds;

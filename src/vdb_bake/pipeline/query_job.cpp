@@ -16,19 +16,18 @@ namespace vdb_bake {
 
 void validate(const QueryJobOptions& o, const BakeJobResult& bake, bool haveFootprints) {
     if (o.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
-        throw UsageError(std::string("--filter ") + cacheFilterName(o.filter) +
+        throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(o.filter) +
                          ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
     if (o.mipBias != 0.f && o.filter != CacheFilter::Mip)
-        throw UsageError("--mip-bias: applies to --filter mip only");
-    if (!(std::abs(o.mipBias) <= kMaxMipBias))
-        throw UsageError("--mip-bias: must be in [-16, 16] levels");
+        throw UsageError(VDB_OPT("mip_bias") ": applies to " VDB_OPT("filter") " mip only");
+    validateMipBias(o.mipBias);
     if (o.filter == CacheFilter::Mip) {
         if (bake.cache && bake.cache->mipLevelCount() == 0)
-            throw UsageError("--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
+            throw UsageError(VDB_OPT("filter") " mip: the bake has no MIP levels (bake it with " VDB_OPT("mip_levels") " K)");
         if (!haveFootprints)
-            throw UsageError("--filter mip: needs a footprint per point (the ray cone's width)");
+            throw UsageError(VDB_OPT("filter") " mip: needs a footprint per point (the ray cone's width)");
     } else if (haveFootprints) {
-        throw UsageError(std::string("footprints: only used with --filter mip, not ") +
+        throw UsageError(std::string("footprints: only used with " VDB_OPT("filter") " mip, not ") +
                          cacheFilterName(o.filter));
     }
 }

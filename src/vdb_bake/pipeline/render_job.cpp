@@ -13,6 +13,7 @@
 #include "vdb_bake/pipeline/scene_job.h"
 #include "vdb_bake/pipeline/stats_json.h"
 #include "vdb_bake/render/camera.h"
+#include "vdb_bake/scene/camera_rules.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/image_codec.h"
 #include "vdb_bake/util/memory_budget.h"
@@ -32,13 +33,13 @@ double RenderJobStats::cacheQueryShare() const {
 
 Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
     Camera cam;
-    // --up turns a camera given by --eye/--target; alone it was ignored (issue #28's sweep).
+    // --up turns a camera given by --eye/--target; alone it was ignored.
     if (a.up && !a.eye && !a.target)
-        throw UsageError("--up: applies with --eye and --target (a camera given by them), not to " +
-                         std::string(a.name.empty() ? "the scene's camera" : "--camera " + a.name));
+        throw UsageError(VDB_OPT("up") ": applies with " VDB_OPT("eye") " and " VDB_OPT("target") " (a camera given by them), not to " +
+                         std::string(a.name.empty() ? "the scene's camera" : VDB_OPT("camera") " " + a.name));
     if (a.eye || a.target) {
-        if (!a.name.empty()) throw UsageError("--camera cannot be combined with --eye/--target");
-        if (!a.eye || !a.target) throw UsageError("--eye and --target must be given together");
+        if (!a.name.empty()) throw UsageError(VDB_OPT("camera") " cannot be combined with " VDB_OPT("eye") "/" VDB_OPT("target"));
+        if (!a.eye || !a.target) throw UsageError(VDB_OPT("eye") " and " VDB_OPT("target") " must be given together");
         cam.name = "command line";
         cam.eye = *a.eye;
         cam.target = *a.target;
@@ -48,14 +49,14 @@ Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
         if (!c) {
             std::string names;
             for (const auto& k : scene.cameras) names += (names.empty() ? "" : ", ") + k.name;
-            throw UsageError("--camera: no camera named '" + a.name + "' in " + scene.sourcePath +
+            throw UsageError(VDB_OPT("camera") ": no camera named '" + a.name + "' in " + scene.sourcePath +
                              (names.empty() ? " (it has none)" : " (it has: " + names + ")"));
         }
         cam = *c;
     } else if (!scene.cameras.empty()) {
         cam = scene.cameras.front();
     } else {
-        throw UsageError("no camera: " + scene.sourcePath + " defines none; give --eye and --target");
+        throw UsageError("no camera: " + scene.sourcePath + " defines none; give " VDB_OPT("eye") " and " VDB_OPT("target"));
     }
     if (a.fovDegrees) {  // --fov is along the shorter axis, whatever the camera's was
         cam.fovDegrees = float(*a.fovDegrees);
@@ -68,25 +69,25 @@ void validate(const RenderJobOptions& a) {
     if (a.render.width > 0 && a.render.height > 0) {
         const uint64_t image = imageBytes(a.render.width, a.render.height), machine = physicalMemoryBytes();
         if (machine && image > machine)
-            throw UsageError("--width/--height " + std::to_string(a.render.width) + "x" +
+            throw UsageError(VDB_OPT("width") "/" VDB_OPT("height") " " + std::to_string(a.render.width) + "x" +
                              std::to_string(a.render.height) + ": the image needs " + formatBytes(image) +
                              ", more than this machine's memory (" + formatBytes(machine) + ")");
     }
     for (const auto& o : a.outputs) checkImageExtension(o);
     validate(a.render);
     const bool path = a.render.mode == RenderMode::Path;
-    if (path && !a.cachePath.empty()) throw UsageError("--cache: path mode does not read a cache");
+    if (path && !a.cachePath.empty()) throw UsageError(VDB_OPT("cache") ": path mode does not read a cache");
     // Options of one mode given in another would be ignored: say so.
     const std::string mode = renderModeName(a.render.mode);
-    if (a.given.gatherRays && a.render.mode != RenderMode::Gather)
-        throw UsageError("--gather-rays: applies to gather mode only, not " + mode);
-    if (a.given.lightSamples && a.render.mode != RenderMode::Gather)
-        throw UsageError("--light-samples: applies to gather mode only, not " + mode +
+    if (a.render.gatherRays && a.render.mode != RenderMode::Gather)
+        throw UsageError(VDB_OPT("gather_rays") ": applies to gather mode only, not " + mode);
+    if (a.render.lightSamples && a.render.mode != RenderMode::Gather)
+        throw UsageError(VDB_OPT("light_samples") ": applies to gather mode only, not " + mode +
                          (path ? " (a path samples one light per vertex)" : ""));
-    if (a.given.pathDepth && !path)
-        throw UsageError("--path-depth: applies to path mode only, not " + mode);
+    if (a.render.maxDepth && !path)
+        throw UsageError(VDB_OPT("path_depth") ": applies to path mode only, not " + mode);
     if (path && a.backend)
-        throw UsageError(std::string("--cache-backend ") + cacheBackendName(*a.backend) +
+        throw UsageError(std::string(VDB_OPT("cache_backend") " ") + cacheBackendName(*a.backend) +
                          ": path mode uses no cache");
     if (a.half) {
         bool exr = false;
@@ -96,42 +97,63 @@ void validate(const RenderJobOptions& a) {
             exr = exr || ext == ".exr";  // writeImage: half applies to .exr only
         }
         if (!exr)
-            throw UsageError("--half: applies to .exr outputs only, and none is given");
+            throw UsageError(VDB_OPT("half") ": applies to .exr outputs only, and none is given");
     }
     if (a.filter != CacheFilter::Nearest && path)
-        throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
+        throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(a.filter) +
                          ": path mode does not read the cache");
     if (a.filter != CacheFilter::Nearest && a.backend && isPhotonMap(*a.backend))
-        throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
+        throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(a.filter) +
                          ": applies to the octree backend only, not " + cacheBackendName(*a.backend));
     if (a.mipBias && a.filter != CacheFilter::Mip)
-        throw UsageError("--mip-bias: applies to --filter mip only");
-    if (a.mipBias && !(std::abs(*a.mipBias) <= double(kMaxMipBias)))
-        throw UsageError("--mip-bias: must be in [-16, 16] levels");
+        throw UsageError(VDB_OPT("mip_bias") ": applies to " VDB_OPT("filter") " mip only");
+    if (a.mipBias) validateMipBias(*a.mipBias);
     if (a.mipLevels) {
         if (!a.cachePath.empty())
-            throw UsageError("--mip-levels: applies to the in-memory bake; " + a.cachePath +
+            throw UsageError(VDB_OPT("mip_levels") ": applies to the in-memory bake; " + a.cachePath +
                              " brings its own MIP levels");
-        if (a.filter != CacheFilter::Mip) throw UsageError("--mip-levels: only used with --filter mip");
+        if (a.filter != CacheFilter::Mip) throw UsageError(VDB_OPT("mip_levels") ": only used with " VDB_OPT("filter") " mip");
         if (*a.mipLevels < 0) validateMipLevels(*a.mipLevels, kMaxResolution);
     }
-    if (a.camera.fovDegrees && !(*a.camera.fovDegrees > 0.0 && *a.camera.fovDegrees < 180.0))
-        throw UsageError("--fov: must be in (0, 180) degrees");
-    validateKnn(a.knn.value_or(a.bake.knn));
-    if (a.knn && path) throw UsageError("--knn: path mode uses no cache");
+    if (a.camera.fovDegrees && !fovProblem(*a.camera.fovDegrees).empty())
+        throw UsageError(VDB_OPT("fov") ": " + fovProblem(*a.camera.fovDegrees));
+    validateKnn(a.knn.value_or(kDefaultKnn));
+    if (a.knn && path) throw UsageError(VDB_OPT("knn") ": path mode uses no cache");
     // Flag cameras are checked before the scene is loaded (scene cameras by PinholeCamera).
     const std::pair<const std::optional<glm::vec3>*, const char*> flagVectors[] = {
-        {&a.camera.eye, "--eye"}, {&a.camera.target, "--target"}, {&a.camera.up, "--up"}};
+        {&a.camera.eye, VDB_OPT("eye")}, {&a.camera.target, VDB_OPT("target")}, {&a.camera.up, VDB_OPT("up")}};
     for (const auto& [v, flag] : flagVectors)
-        if (*v)
-            for (int k = 0; k < 3; ++k)
-                if (!std::isfinite((**v)[k]) || std::abs((**v)[k]) > kMaxWorldCoordinate)
-                    throw UsageError(std::string(flag) + ": coordinates must be finite and within " +
-                                     kMaxWorldCoordinateText + " world units");
-    if (a.cachePath.empty() && !path) {
-        validate(a.bake.voxelize);
-        validate(a.bake.photons);
+        if (*v && !coordinatesProblem(**v).empty())
+            throw UsageError(std::string(flag) + ": " + coordinatesProblem(**v));
+    if (a.bake) {
+        // The in-memory bake's options do nothing with a cache or in path mode: say so.
+        if (path) throw UsageError(VDB_OPT("bake") ": path mode bakes nothing");
+        if (!a.cachePath.empty())
+            throw UsageError(VDB_OPT("bake") ": applies to the in-memory bake; " + a.cachePath +
+                             " is baked already");
+        const BakeJobOptions& b = *a.bake;
+        if (b.knn) throw UsageError(VDB_OPT("bake.knn") ": the render's " VDB_OPT("knn") " sets it");
+        if (b.voxelize.mipLevels)
+            throw UsageError(VDB_OPT("bake.mip_levels") ": the render's " VDB_OPT("mip_levels") " sets it");
+        if (!b.voxelize.output.empty() || !b.shardPath.empty() || !b.dumpPath.empty() ||
+            !b.statsPath.empty() || b.voxelize.file.given())
+            throw UsageError(VDB_OPT("bake") ": the in-memory bake writes no file");
     }
+    if (a.cachePath.empty() && !path) {
+        // The bake's rules for its backend; its k is the render's, checked below against the
+        // backend the render reads (a file's or the bake's).
+        BakeJobOptions b = inMemoryBake(a);
+        if (!isPhotonMap(b.backend)) b.knn.reset();
+        validate(b);
+    }
+}
+
+BakeJobOptions inMemoryBake(const RenderJobOptions& a) {
+    BakeJobOptions b = a.bake.value_or(BakeJobOptions{});
+    b.photons.seed = a.render.seed;  // one seed for the bake and the render
+    b.backend = a.backend.value_or(CacheBackend::Octree);
+    b.knn = a.knn;
+    return b;
 }
 
 namespace {
@@ -142,8 +164,8 @@ using namespace detail;
 // and MIP levels. Returns the backend the render uses.
 std::vector<OutputFile> renderOutputs(const RenderJobOptions& a) {
     std::vector<OutputFile> out;
-    for (const auto& o : a.outputs) out.push_back({o, "-o"});
-    if (!a.statsPath.empty()) out.push_back({a.statsPath, "--stats"});
+    for (const auto& o : a.outputs) out.push_back({o, VDB_OPT("output")});
+    if (!a.statsPath.empty()) out.push_back({a.statsPath, VDB_OPT("stats")});
     return out;
 }
 
@@ -151,29 +173,29 @@ using Clock = std::chrono::steady_clock;
 
 CacheBackend checkBeforeLoading(const RenderJobOptions& a) {
     validate(a);
-    for (const auto& o : a.outputs) checkWritable(o, "-o");
-    if (!a.statsPath.empty()) checkWritable(a.statsPath, "--stats");
+    for (const auto& o : a.outputs) checkWritable(o, VDB_OPT("output"));
+    if (!a.statsPath.empty()) checkWritable(a.statsPath, VDB_OPT("stats"));
     checkDistinctOutputs(renderOutputs(a));
     for (const auto& o : renderOutputs(a))
-        checkNotOverwriting(o.path, o.flag, a.cachePath, "the --cache input");
+        checkNotOverwriting(o.path, o.flag, a.cachePath, "the " VDB_OPT("cache") " input");
     CacheBackend backend = a.backend.value_or(CacheBackend::Octree);
     if (!a.cachePath.empty() && a.render.mode != RenderMode::Path) {
         // The file says which backend baked it; an explicit --cache-backend must agree.
         const CacheBackend fileBackend = cacheBackendOfFile(a.cachePath);
         if (a.backend && *a.backend != fileBackend)
-            throw UsageError(std::string("--cache-backend ") + cacheBackendName(*a.backend) + ": " +
+            throw UsageError(std::string(VDB_OPT("cache_backend") " ") + cacheBackendName(*a.backend) + ": " +
                              a.cachePath + " is a " + cacheBackendName(fileBackend) + " bake");
         backend = fileBackend;
         if (a.filter != CacheFilter::Nearest && isPhotonMap(backend))
-            throw UsageError(std::string("--filter ") + cacheFilterName(a.filter) +
+            throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(a.filter) +
                              ": applies to the octree backend only, not " + cacheBackendName(backend));
     }
     if (a.knn && !isPhotonMap(backend))
-        throw UsageError(std::string("--knn: applies to the kd-tree backends, not ") + cacheBackendName(backend) +
+        throw UsageError(std::string(VDB_OPT("knn") ": applies to the kd-tree backends, not ") + cacheBackendName(backend) +
                          (a.cachePath.empty() ? "" : " (" + a.cachePath + ")"));
     if (a.filter == CacheFilter::Mip && !a.cachePath.empty() && cacheFileMipLevels(a.cachePath) == 0)
-        throw UsageError("--filter mip: " + a.cachePath +
-                         " has no MIP levels (bake it with --mip-levels K)");
+        throw UsageError(VDB_OPT("filter") " mip: " + a.cachePath +
+                         " has no MIP levels (bake it with " VDB_OPT("mip_levels") " K)");
     return backend;
 }
 
@@ -207,7 +229,7 @@ std::pair<uint64_t, std::string> renderMemory(const RenderJobOptions& a, CacheBa
         work.threads = threads;
         work.rounds = bake.photons.targetError > 0.0;
         work.imageBytes = image;
-        est = estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels, work);
+        est = estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels.value_or(0), work);
     } else {
         est = estimateCacheLoadMemory(a.cachePath, true, mips, image);
     }
@@ -239,7 +261,7 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
     if (shadedSamples(a.render) < a.render.spp)
         line += " (" + std::to_string(shadedSamples(a.render)) + " shaded)";
     if (a.render.mode == RenderMode::Gather)
-        line += ", " + std::to_string(a.render.gatherRays) + " gather rays";
+        line += ", " + std::to_string(a.render.gatherRaysOrDefault()) + " gather rays";
     if (a.filter != CacheFilter::Nearest) line += std::string(", ") + cacheFilterName(a.filter) + " filter";
     if (a.filter == CacheFilter::Mip) {
         char buf[64];
@@ -274,7 +296,7 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
     st.height = a.render.height;
     st.spp = a.render.spp;
     st.shadeSpp = shadedSamples(a.render);
-    st.gatherRays = a.render.gatherRays;
+    st.gatherRays = a.render.gatherRaysOrDefault();
     st.filter = a.filter;
     st.mipLevels = mipLevels;
     st.mipBias = a.mipBias.value_or(0.0);
@@ -310,13 +332,8 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
                              const JobReport& report, Clock::time_point t0) {
     const RenderJobOptions& a = options;
     const bool path = a.render.mode == RenderMode::Path;
-    BakeJobOptions bakeOptions = a.bake;
-    bakeOptions.photons.seed = a.render.seed;  // one seed for the bake and the render
+    BakeJobOptions bakeOptions = inMemoryBake(a);
     bakeOptions.backend = backend;
-    bakeOptions.knn = a.knn.value_or(a.bake.knn);
-    bakeOptions.voxelize.output.clear();
-    bakeOptions.dumpPath.clear();
-    bakeOptions.statsPath.clear();
     if (a.filter == CacheFilter::Mip && a.cachePath.empty()) {
         // In-memory bake: the levels asked for, else as many as the grid allows.
         const int resolution = chooseGrid(scene.bounds(), bakeOptions.voxelize.grid, scene.sourcePath).resolution;
@@ -346,7 +363,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
                   "path depth %d, seed %llu, cache %s (%s)",
                   renderModeName(a.render.mode), a.render.width, a.render.height, a.render.spp,
                   shadedSamples(a.render),
-                  a.render.gatherRays, a.render.lightSamples, a.render.maxDepth,
+                  a.render.gatherRaysOrDefault(), a.render.lightSamplesOrDefault(), a.render.maxDepthOrDefault(),
                   (unsigned long long)a.render.seed,
                   path                  ? "none (path mode)"
                   : a.cachePath.empty() ? "baked in memory"
@@ -356,7 +373,7 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     if (!path) {
         const auto t = std::chrono::steady_clock::now();
         if (!a.cachePath.empty()) {
-            bake = loadBake(a.cachePath, backend, &scene, bakeOptions.knn, report);
+            bake = loadBake(a.cachePath, backend, &scene, bakeOptions.knnOrDefault(), report);
             checkLit(bake);
             st.cachePoints = bake.map.storedPhotons;
         } else {
@@ -405,19 +422,24 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
                           const RenderJobOptions& options, const JobContext& context) {
     auto checks = [&] {
         validate(options);
-        if (options.knn) throw UsageError("--knn: the bake is given already");
+        if (options.knn) throw UsageError(VDB_OPT("knn") ": the bake is given already");
+        if (options.bake) throw UsageError(VDB_OPT("bake") ": the bake is given already");
+        // The bake must light this scene (a cache read without its scene is checked here).
+        if (bake.sceneHash)
+            checkBakeMatchesScene(bake.stats.output.empty() ? std::string("the bake") : bake.stats.output,
+                                  bake.sceneHash, scene);
         if (options.render.mode == RenderMode::Path)
-            throw UsageError("--cache: path mode does not read a cache");
+            throw UsageError(VDB_OPT("cache") ": path mode does not read a cache");
         checkLit(bake);
-        for (const auto& o : options.outputs) checkWritable(o, "-o");
-        if (!options.statsPath.empty()) checkWritable(options.statsPath, "--stats");
+        for (const auto& o : options.outputs) checkWritable(o, VDB_OPT("output"));
+        if (!options.statsPath.empty()) checkWritable(options.statsPath, VDB_OPT("stats"));
         checkDistinctOutputs(renderOutputs(options));
         checkOutputsAgainstScene(renderOutputs(options), scene);
         if (options.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
-            throw UsageError(std::string("--filter ") + cacheFilterName(options.filter) +
+            throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(options.filter) +
                              ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
         if (options.filter == CacheFilter::Mip && bake.cache && bake.cache->mipLevelCount() == 0)
-            throw UsageError("--filter mip: the bake has no MIP levels (bake it with --mip-levels K)");
+            throw UsageError(VDB_OPT("filter") " mip: the bake has no MIP levels (bake it with " VDB_OPT("mip_levels") " K)");
     };
     return runJob(context, checks, [&](Clock::time_point t0, const JobReport& report) {
         RenderJobResult r;

@@ -32,26 +32,18 @@ struct CameraSelection {
 /// name lists the scene's cameras).
 Camera chooseCamera(const CameraSelection& selection, const Scene& scene);
 
-/// Which of the mode-specific options of RenderOptions the caller set (the CLI: the flags
-/// given; Python: the keywords not None), so that validate() refuses one the mode does not use
-/// instead of ignoring it.
-struct RenderOptionsGiven {
-    bool gatherRays = false;    ///< gather mode only
-    bool lightSamples = false;  ///< gather mode only
-    bool pathDepth = false;     ///< path mode only (RenderOptions::maxDepth)
-};
-
 struct RenderJobOptions {
     RenderOptions render;
-    RenderOptionsGiven given;
     CameraSelection camera;
     std::string cachePath;                ///< a bake file; empty = bake in memory with `bake`
     std::optional<CacheBackend> backend;  ///< unset: the file's backend, else octree
-    /// kd-tree backends: photons per k-NN estimate (unset: BakeJobOptions' default). Refused
-    /// with the octree backend and in path mode, which use no k.
+    /// kd-tree backends: photons per k-NN estimate of the file or the in-memory bake (unset:
+    /// kDefaultKnn). Refused with the octree backend and in path mode, which use no k.
     std::optional<int> knn;
-    /// The in-memory bake without cachePath (its output, dump and stats path are not used).
-    BakeJobOptions bake;
+    /// The in-memory bake's options (without cachePath; unset: BakeJobOptions' defaults). Refused
+    /// with cachePath and in path mode; its seed is render.seed, its backend `backend`, its k
+    /// `knn` and its MIP levels `mipLevels`, so it sets none of them, nor any output.
+    std::optional<BakeJobOptions> bake;
     /// --filter mip with an in-memory bake: its MIP levels (unset: as many as the grid allows).
     std::optional<int> mipLevels;
     CacheFilter filter = CacheFilter::Nearest;
@@ -61,13 +53,17 @@ struct RenderJobOptions {
     std::string statsPath;                ///< also write the stats JSON here (empty: none)
 };
 
-/// Throws UsageError naming the flag for invalid options and combinations that cannot apply
-/// (a filter in path mode, --mip-bias without --filter mip, --gather-rays outside gather mode,
-/// --half without an .exr output, a --cache-backend in path mode, ...). Does not read files.
-/// The in-memory bake's seed is the render's (RenderOptions::seed; BakeJobOptions' is not used).
+/// Throws UsageError naming the option for invalid options and combinations that cannot apply
+/// (a filter in path mode, mip_bias without the mip filter, gather_rays outside gather mode,
+/// half without an .exr output, a backend in path mode, an in-memory bake's options that the
+/// bake refuses for its backend, ...). Does not read files.
 void validate(const RenderJobOptions& options);
 
-struct RenderJobStats {
+/// The options of the bake a render without a cache makes: options.bake (or the defaults) with
+/// the render's seed, backend (octree when unset) and k.
+BakeJobOptions inMemoryBake(const RenderJobOptions& options);
+
+struct RenderJobStats : ResourceStats {
     std::string scene;
     RenderMode mode = RenderMode::Gather;
     CacheBackend backend = CacheBackend::Octree;
@@ -79,8 +75,6 @@ struct RenderJobStats {
     int mipLevels = 0;
     double mipBias = 0.0;
     RenderStats render;
-    int threads = 0;
-    uint64_t peakRssBytes = 0, memoryEstimateBytes = 0, memoryLimitBytes = 0;
     size_t cachePoints = 0;     ///< kd-tree file: points its tree was rebuilt over
     std::vector<std::string> outputs;
     struct Seconds {

@@ -12,6 +12,16 @@ namespace {
 std::string dump(const nlohmann::ordered_json& j) { return dumpJsonText(j); }
 }  // namespace
 
+namespace {
+// What every job's stats hold of the machine (pipeline/job.h ResourceStats), one way for all.
+void resources(nlohmann::ordered_json& st, const ResourceStats& s) {
+    st["threads"] = s.threads;
+    st["peak_rss_bytes"] = s.peakRssBytes;
+    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
+    st["memory_limit_bytes"] = s.memoryLimitBytes;
+}
+}  // namespace
+
 std::string statsJson(const VoxelizeJobStats& s) {
     nlohmann::ordered_json st;
     st["scene"] = s.scene;
@@ -25,12 +35,9 @@ std::string statsJson(const VoxelizeJobStats& s) {
     st["voxel_size"] = s.voxelSize;
     st["resolution"] = s.resolution;
     st["mip_levels"] = s.mipLevels;
-    st["threads"] = s.threads;
+    resources(st, s);
     st["cache_memory_bytes"] = s.cacheMemoryBytes;
     st["file_bytes"] = s.fileBytes;
-    st["peak_rss_bytes"] = s.peakRssBytes;
-    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
-    st["memory_limit_bytes"] = s.memoryLimitBytes;
     st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
                      {"mip", s.seconds.mip}, {"write", s.seconds.write}, {"total", s.seconds.total}};
     return dump(st);
@@ -50,10 +57,8 @@ std::string statsJson(const BakeJobStats& s) {
         st["max_radius"] = s.maxRadius;
         st["seed"] = s.seed;
         st["max_depth"] = s.maxDepth;
-        st["threads"] = s.threads;
+        resources(st, s);
         st["map_memory_bytes"] = s.mapMemoryBytes;
-        st["memory_estimate_bytes"] = s.memoryEstimateBytes;
-        st["peak_rss_bytes"] = s.peakRssBytes;
         st["seconds"] = {{"load", s.seconds.load},          {"bvh", s.seconds.bvh},
                          {"trace", s.seconds.trace},        {"build", s.seconds.build},
                          {"precompute", s.seconds.precompute}, {"write", s.seconds.write},
@@ -79,11 +84,8 @@ std::string statsJson(const BakeJobStats& s) {
     st["max_depth"] = s.maxDepth;
     st["cache_backend"] = "octree";
     st["mip_levels"] = s.mipLevels;
-    st["threads"] = s.threads;
+    resources(st, s);
     st["cache_memory_bytes"] = s.cacheMemoryBytes;
-    st["peak_rss_bytes"] = s.peakRssBytes;
-    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
-    st["memory_limit_bytes"] = s.memoryLimitBytes;
     st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
                      {"bvh", s.seconds.bvh},   {"trace_splat", s.seconds.trace},
                      {"mip", s.seconds.mip},   {"write", s.seconds.write},
@@ -128,10 +130,7 @@ std::string statsJson(const MergeJobStats& s) {
     st["voxels"] = s.voxels;
     st["clusters"] = s.clusters;
     st["mip_levels"] = s.mipLevels;
-    st["threads"] = s.threads;
-    st["peak_rss_bytes"] = s.peakRssBytes;
-    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
-    st["memory_limit_bytes"] = s.memoryLimitBytes;
+    resources(st, s);
     st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
                      {"read_add", s.seconds.read}, {"mip", s.seconds.mip},
                      {"write", s.seconds.write}, {"total", s.seconds.total}};
@@ -159,11 +158,8 @@ std::string statsJson(const RenderJobStats& s) {
     st["rays_per_second"] = s.raysPerSecond();
     st["cache_queries"] = rs.cacheQueries;
     st["cache_query_seconds"] = rs.cacheQuerySeconds;  // summed over threads
-    st["threads"] = s.threads;
+    resources(st, s);
     st["cache_query_share"] = s.cacheQueryShare();
-    st["peak_rss_bytes"] = s.peakRssBytes;
-    st["memory_estimate_bytes"] = s.memoryEstimateBytes;
-    st["memory_limit_bytes"] = s.memoryLimitBytes;
     st["seconds"] = {{"load", s.seconds.load}, {"cache", s.seconds.cache},
                      {"render", s.seconds.render}, {"write", s.seconds.write},
                      {"total", s.seconds.total}};

@@ -17,8 +17,8 @@ namespace detail {
 
 std::vector<OutputFile> voxelizeOutputs(const VoxelizeJobOptions& o) {
     std::vector<OutputFile> out;
-    if (!o.output.empty()) out.push_back({o.output, "-o"});
-    if (!o.statsPath.empty()) out.push_back({o.statsPath, "--stats"});
+    if (!o.output.empty()) out.push_back({o.output, VDB_OPT("output")});
+    if (!o.statsPath.empty()) out.push_back({o.statsPath, VDB_OPT("stats")});
     return out;
 }
 
@@ -28,8 +28,8 @@ void checkOutputs(const VoxelizeJobOptions& o) {
 }
 
 void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene) {
-    if (o.mipLevels == 0) return;
-    validateMipLevels(o.mipLevels, chooseGrid(scene.bounds(), o.grid, scene.sourcePath).resolution);
+    if (o.mipLevels.value_or(0) == 0) return;
+    validateMipLevels(*o.mipLevels, chooseGrid(scene.bounds(), o.grid, scene.sourcePath).resolution);
 }
 
 OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,
@@ -50,7 +50,7 @@ OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, Vox
     const openvdb::Vec3d o = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
     report.detail("grid: voxel size %.6g world units (%s), resolution %d, voxel (0,0,0) centred "
                   "at (%.6g, %.6g, %.6g), index bbox [%d,%d,%d]..[%d,%d,%d]",
-                  cache.voxelSize(), opt.voxelSize > 0 ? "--voxel-size" : "from --resolution",
+                  cache.voxelSize(), opt.voxelSize > 0 ? VDB_OPT("voxel_size") : "from " VDB_OPT("resolution"),
                   cache.info.resolution, o.x(), o.y(), o.z(), bb.min().x(), bb.min().y(),
                   bb.min().z(), bb.max().x(), bb.max().y(), bb.max().z());
     report.detail("voxelize: %zu triangles, %zu exact triangle-box tests, %zu voxel touches, "
@@ -88,7 +88,9 @@ double writeReported(const std::string& path, const JobReport& report,
 
 CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& context,
                               const std::vector<openvdb::Vec3f>* albedo, OutputGroup& outputs) {
-    CacheWriteOptions w = o.file;
+    CacheWriteOptions w;
+    w.gridStyle = o.file.gridStyle.value_or(GridStyle::Blender);
+    w.half = o.file.half;
     w.clusterAlbedo = albedo;
     w.commandLine = context.commandLine;
     w.interrupter = context.interrupter;
@@ -100,9 +102,11 @@ CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& con
 
 void validate(const VoxelizeJobOptions& o) {
     // A negative count fails before anything is loaded; the grid decides the most.
-    if (o.mipLevels < 0) validateMipLevels(o.mipLevels, kMaxResolution);
+    if (o.mipLevels.value_or(0) < 0) validateMipLevels(*o.mipLevels, kMaxResolution);
     validate(o.grid);
-    detail::checkOutputExtension(o.output, "-o", ".vdb", "the cache is an OpenVDB file");
+    detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdb", "the cache is an OpenVDB file");
+    if (o.file.given() && o.output.empty())
+        throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": apply to the written cache, and no output (" VDB_OPT("output") ") is given");
 }
 
 namespace {
@@ -123,7 +127,7 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     OctreeWork work;
     work.save = !options.output.empty();
     work.threads = jobThreads();
-    const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels, work);
+    const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels.value_or(0), work);
     VoxelizeJobStats st;
     st.memoryLimitBytes = context.memoryLimit;
     st.memoryEstimateBytes =
@@ -134,7 +138,7 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     VoxelizeJobResult r{voxelizeReported(scene, options.grid, st.voxelize, report, context,
                                          options.output.empty() ? nullptr : &albedo),
                         {}};
-    st.seconds.mip = buildMipsReported(r.cache, options.mipLevels, report);
+    st.seconds.mip = buildMipsReported(r.cache, options.mipLevels.value_or(0), report);
     OutputGroup outputs(context.interrupter);
     if (!options.output.empty())
         st.seconds.write = writeReported(options.output, report, [&] {

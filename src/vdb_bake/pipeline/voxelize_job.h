@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "vdb_bake/cache/cache.h"
@@ -18,10 +19,10 @@ namespace vdb_bake {
 
 struct VoxelizeJobOptions {
     VoxelizeOptions grid;
-    int mipLevels = 0;  ///< MIP levels built after voxelizing (cache/mip.h)
-    /// Grid style and half floats of the written file; the job fills in the cluster albedo, the
-    /// command line and the interrupter.
-    CacheWriteOptions file;
+    /// MIP levels built after voxelizing (cache/mip.h); unset: none.
+    std::optional<int> mipLevels;
+    /// Grid style and half floats of the written file (refused without one).
+    CacheFileStyle file;
     std::string output;  ///< .vdb written atomically; empty = the cache stays in memory only
     std::string statsPath;  ///< also write the stats JSON here (empty: none)
 };
@@ -29,7 +30,7 @@ struct VoxelizeJobOptions {
 /// Throws UsageError naming the flag for options that are invalid whatever the scene.
 void validate(const VoxelizeJobOptions& options);
 
-struct VoxelizeJobStats {
+struct VoxelizeJobStats : ResourceStats {
     std::string scene, output;
     size_t triangles = 0;
     size_t degenerateSkipped = 0;  ///< at import and in voxelization
@@ -38,9 +39,7 @@ struct VoxelizeJobStats {
     int resolution = 0;
     int mipLevels = 0;
     double mipVoxelMin = 0.0, mipVoxelMax = 0.0;  ///< voxel sizes of MIP levels 1 and K
-    uint64_t cacheMemoryBytes = 0, memoryEstimateBytes = 0, memoryLimitBytes = 0;
-    uint64_t peakRssBytes = 0, fileBytes = 0;
-    int threads = 0;
+    uint64_t cacheMemoryBytes = 0, fileBytes = 0;
     struct Seconds {
         double load = 0, voxelize = 0, mip = 0, write = 0, total = 0;
     } seconds;

@@ -10,23 +10,14 @@
 
 namespace vdb_bake {
 
-void checkCameraVector(const glm::vec3& v, const std::string& name) {
-    for (int k = 0; k < 3; ++k)
-        if (!std::isfinite(v[k]) || std::abs(v[k]) > kMaxWorldCoordinate)
-            throw UsageError("camera '" + name + "': eye, target and up must be finite "
-                             "coordinates within " + kMaxWorldCoordinateText + " world units");
-}
-
 PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
     : mEye(c.eye), mWidth(width), mHeight(height) {
     if (width <= 0 || height <= 0)
-        throw UsageError("--width/--height: image size must be positive, got " +
+        throw UsageError(VDB_OPT("width") "/" VDB_OPT("height") ": image size must be positive, got " +
                          std::to_string(width) + "x" + std::to_string(height));
-    if (!(c.fovDegrees > 0.f && c.fovDegrees < 180.f))
-        throw UsageError("--fov: must be in (0, 180) degrees");
-    for (const glm::vec3* v : {&c.eye, &c.target, &c.up}) checkCameraVector(*v, c.name);
     // The scene's camera rules (scene/camera_rules.h): a camera of a file was checked by them
-    // when it loaded; one of --eye/--target/--up meets them here.
+    // when it loaded, the options of a render job by its validate; a camera made in code meets
+    // them here.
     const std::string problem = cameraProblem(c);
     if (!problem.empty()) throw UsageError("camera: " + problem);
     mForward = glm::normalize(glm::dvec3(c.target) - glm::dvec3(c.eye));

@@ -64,8 +64,8 @@ void writeImage(const Image& image, const std::string& path, bool half,
                 const size_t p = i / 3;
                 char buf[160];
                 std::snprintf(buf, sizeof buf,
-                              ": --half: pixel (%zu, %zu) holds %.9g, beyond half precision's 65504; "
-                              "write it without --half",
+                              ": " VDB_OPT("half") ": pixel (%zu, %zu) holds %.9g, beyond half precision's 65504; "
+                              "write it without " VDB_OPT("half"),
                               p % size_t(image.width), p / size_t(image.width), double(image.rgb[i]));
                 throw InputError(path + buf);
             }
@@ -74,9 +74,9 @@ void writeImage(const Image& image, const std::string& path, bool half,
         if (m > 0.f && m < kHalfMinNormal) {
             char buf[200];
             std::snprintf(buf, sizeof buf,
-                          ": --half: the brightest pixel holds %.9g, below half precision's smallest "
+                          ": " VDB_OPT("half") ": the brightest pixel holds %.9g, below half precision's smallest "
                           "normal number 6.1e-05 (it would be stored with fewer digits, or as 0); "
-                          "write it without --half", double(m));
+                          "write it without " VDB_OPT("half"), double(m));
             throw InputError(path + buf);
         }
     }

@@ -23,21 +23,9 @@
 
 namespace vdb_bake {
 
-RenderMode parseRenderMode(const std::string& s) {
-    if (s == "direct") return RenderMode::Direct;
-    if (s == "gather") return RenderMode::Gather;
-    if (s == "path") return RenderMode::Path;
-    throw UsageError("--mode: unknown mode '" + s + "' (use direct, gather or path)");
-}
+RenderMode parseRenderMode(const std::string& s) { return parseEnum(kRenderModeNames, s, "mode", "mode"); }
 
-const char* renderModeName(RenderMode m) {
-    switch (m) {
-        case RenderMode::Direct: return "direct";
-        case RenderMode::Gather: return "gather";
-        case RenderMode::Path: return "path";
-    }
-    return "?";
-}
+const char* renderModeName(RenderMode m) { return enumName(kRenderModeNames, m); }
 
 float gatherFootprint(float distance, float cosTheta, int gatherRays) {
     const float c = std::max(cosTheta, kMinFootprintCosine);
@@ -46,15 +34,17 @@ float gatherFootprint(float distance, float cosTheta, int gatherRays) {
 
 void validate(const RenderOptions& o) {
     if (o.width <= 0 || o.height <= 0 || o.width > 65536 || o.height > 65536)
-        throw UsageError("--width/--height: must be in [1, 65536], got " + std::to_string(o.width) +
+        throw UsageError(VDB_OPT("width") "/" VDB_OPT("height") ": must be in [1, 65536], got " + std::to_string(o.width) +
                          "x" + std::to_string(o.height));
-    if (o.spp < 1 || o.spp > 1 << 20) throw UsageError("--spp: must be in [1, 1048576]");
+    if (o.spp < 1 || o.spp > 1 << 20) throw UsageError(VDB_OPT("spp") ": must be in [1, 1048576]");
     if (o.shadeSpp < 0 || o.shadeSpp > o.spp)
-        throw UsageError("--shade-spp: must be in [1, --spp] (got " + std::to_string(o.shadeSpp) + " with --spp " +
+        throw UsageError(VDB_OPT("shade_spp") ": must be in [1, " VDB_OPT("spp") "] (got " + std::to_string(o.shadeSpp) + " with " VDB_OPT("spp") " " +
                          std::to_string(o.spp) + "), or 0 for automatic");
-    if (o.gatherRays < 1 || o.gatherRays > 1 << 16) throw UsageError("--gather-rays: must be in [1, 65536]");
-    if (o.lightSamples < 1 || o.lightSamples > 1024) throw UsageError("--light-samples: must be in [1, 1024]");
-    if (o.maxDepth < 1) throw UsageError("--path-depth: must be >= 1");
+    if (o.gatherRaysOrDefault() < 1 || o.gatherRaysOrDefault() > kMaxGatherRays)
+        throw UsageError(VDB_OPT("gather_rays") ": must be in [1, " + std::to_string(kMaxGatherRays) + "]");
+    if (o.lightSamplesOrDefault() < 1 || o.lightSamplesOrDefault() > kMaxLightSamples)
+        throw UsageError(VDB_OPT("light_samples") ": must be in [1, " + std::to_string(kMaxLightSamples) + "]");
+    if (o.maxDepthOrDefault() < 1) throw UsageError(VDB_OPT("path_depth") ": must be >= 1");
 }
 
 namespace {
@@ -140,7 +130,7 @@ public:
           mM2(float(rt.scene().metersPerUnit * rt.scene().metersPerUnit)),
           mFootprints(source && source->usesFootprint()), mPixelAngle(pixelAngle) {
         if (source) mQuery = source->makeLookup();
-        mGatherHits.reserve(size_t(o.gatherRays));
+        mGatherHits.reserve(size_t(o.gatherRaysOrDefault()));
     }
 
     // Adds what the lookup object counted (MIP levels read) to the counters; call once, at the end.
@@ -198,8 +188,8 @@ public:
                 break;
             }
             case RenderMode::Gather: {
-                const uint32_t ls = uint32_t(mOpt.lightSamples), gs = uint32_t(mOpt.gatherRays);
-                glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamples, &mLightPoints, sample * ls);
+                const uint32_t ls = uint32_t(mOpt.lightSamplesOrDefault()), gs = uint32_t(mOpt.gatherRaysOrDefault());
+                glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamplesOrDefault(), &mLightPoints, sample * ls);
                 E += gatherIrradiance(x, n, rng, sample * gs);
                 r.reflected = albedo * kInvPiF * E;
                 break;
@@ -628,8 +618,8 @@ private:
         // Gather: light sampling through every lobe (the diffuse ones whole, the others weighted
         // against the glossy ray), the diffuse layer's indirect light by gather rays into the
         // cache, and one glossy (or glass) ray followed to the cache.
-        const uint32_t ls = uint32_t(mOpt.lightSamples), gs = uint32_t(mOpt.gatherRays);
-        glm::vec3 L = lightThroughBsdf(v, rng, mOpt.lightSamples, &mLightPoints, sample * ls,
+        const uint32_t ls = uint32_t(mOpt.lightSamplesOrDefault()), gs = uint32_t(mOpt.gatherRaysOrDefault());
+        glm::vec3 L = lightThroughBsdf(v, rng, mOpt.lightSamplesOrDefault(), &mLightPoints, sample * ls,
                                        kAllLobes, kLobeGlossy);
         if (hasDiffuse) L += diffuse * kInvPiF * gatherIrradiance(v.x, v.n, rng, sample * gs);
         L += followGlossy(v, rng.uniform(), u, rng, true, distance, mPixelAngle);
@@ -649,7 +639,7 @@ private:
         glm::vec3 followed(0.f);  // pi L of the gather rays followed past a smooth surface
         mGatherHits.clear();
         mW.clear();
-        for (int g = 0; g < mOpt.gatherRays; ++g) {
+        for (int g = 0; g < mOpt.gatherRaysOrDefault(); ++g) {
             const glm::vec2 u = mGatherPoints.sample(first + uint32_t(g));
             const glm::vec3 d = sampleCosineHemisphere(n, u.x, u.y);
             ++mC.gather;
@@ -676,11 +666,11 @@ private:
                     const float u2 = rng.uniform();
                     followed += float(kPi) *
                                 followGlossy(v, ul, glm::vec2(u1, u2), rng, false, h.t,
-                                             gatherFootprint(1.f, glm::dot(d, n), mOpt.gatherRays));
+                                             gatherFootprint(1.f, glm::dot(d, n), mOpt.gatherRaysOrDefault()));
                 }
             }
             mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng, reflectance});
-            if (mFootprints) mW.push_back(gatherFootprint(h.t, glm::dot(d, n), mOpt.gatherRays));
+            if (mFootprints) mW.push_back(gatherFootprint(h.t, glm::dot(d, n), mOpt.gatherRaysOrDefault()));
         }
         const size_t count = mGatherHits.size();
         mP.resize(count);
@@ -699,7 +689,7 @@ private:
         glm::vec3 sum(0.f);
         for (size_t k = 0; k < count; ++k)
             sum += mGatherHits[k].albedo * glm::vec3(mE[k].x(), mE[k].y(), mE[k].z());
-        return (sum + followed) / float(mOpt.gatherRays);
+        return (sum + followed) / float(mOpt.gatherRaysOrDefault());
     }
 
     // Reflected radiance at x (on triangle tri at barycentrics hu, hv, geometric normal ng,
@@ -713,7 +703,7 @@ private:
     glm::vec3 pathFrom(uint32_t tri, float hu, float hv, glm::vec3 x, glm::vec3 ng, glm::vec3 dir,
                        glm::vec3 a, Rng& rng, uint32_t sample) {
         glm::vec3 L(0.f), T(1.f);
-        for (int depth = 0; depth < mOpt.maxDepth; ++depth) {
+        for (int depth = 0; depth < mOpt.maxDepthOrDefault(); ++depth) {
             const PixelSampler* lightPoints = depth == 0 ? &mLightPoints : nullptr;
             glm::vec2 u;
             if (material(tri).isLambert()) {

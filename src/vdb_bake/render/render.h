@@ -41,6 +41,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <functional>
 #include <string>
 
@@ -52,14 +53,20 @@
 #include "vdb_bake/scene/lights.h"
 #include "vdb_bake/util/interrupt.h"
 #include "vdb_bake/util/progress_fn.h"
+#include "vdb_bake/util/enum_names.h"
 
 namespace vdb_bake {
 
 enum class RenderMode { Direct, Gather, Path };
+inline constexpr EnumName<RenderMode> kRenderModeNames[] = {
+    {RenderMode::Direct, "direct"}, {RenderMode::Gather, "gather"}, {RenderMode::Path, "path"}};
 
 /// Parses "direct", "gather" or "path"; throws UsageError naming --mode otherwise.
 RenderMode parseRenderMode(const std::string& s);
 const char* renderModeName(RenderMode m);
+
+inline constexpr int kDefaultGatherRays = 4, kDefaultLightSamples = 1, kDefaultPathDepth = 64;
+inline constexpr int kMaxGatherRays = 1 << 16, kMaxLightSamples = 1024;
 
 struct RenderOptions {
     RenderMode mode = RenderMode::Gather;
@@ -73,10 +80,15 @@ struct RenderOptions {
     /// and reflected light over the shaded ones: both unbiased, and an emitter's edges get spp
     /// rays at the cost of one ray each while the costly shading runs shadeSpp times.
     int shadeSpp = 0;
-    int gatherRays = 4;     ///< gather mode: cosine-distributed rays per shaded primary hit
-    int lightSamples = 1;   ///< gather mode: shadow rays per shaded primary hit (path mode: 1 per vertex)
-    int maxDepth = 64;      ///< path mode: bounce cap (Russian roulette ends most paths)
-    uint64_t seed = 1;
+    // The mode-specific counts: unset is the default; the render job refuses one given to a
+    // mode that does not use it.
+    std::optional<int> gatherRays;    ///< gather mode: cosine-distributed rays per shaded primary hit
+    std::optional<int> lightSamples;  ///< gather mode: shadow rays per shaded primary hit (path mode: 1 per vertex)
+    std::optional<int> maxDepth;      ///< path mode: bounce cap (Russian roulette ends most paths)
+    uint64_t seed = 1;              ///< also the seed of a render job's in-memory bake
+    int gatherRaysOrDefault() const { return gatherRays.value_or(kDefaultGatherRays); }
+    int lightSamplesOrDefault() const { return lightSamples.value_or(kDefaultLightSamples); }
+    int maxDepthOrDefault() const { return maxDepth.value_or(kDefaultPathDepth); }
 };
 
 /// Camera rays per shaded ray when RenderOptions::shadeSpp is 0 in direct and gather modes

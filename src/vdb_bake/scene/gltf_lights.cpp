@@ -15,6 +15,7 @@
 #include <glm/trigonometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "vdb_bake/scene/camera_rules.h"
 #include "vdb_bake/util/constants.h"
 #include "vdb_bake/util/error.h"
 
@@ -249,7 +250,7 @@ struct Walker {
         // The angle is kept in float degrees: a yfov just below pi rounds to 180 there, and one
         // of 1e-300 to 0, which a camera cannot have (the render's field of view is in (0, 180)).
         const float degrees = float(glm::degrees(yfov));
-        if (!(yfov > 0.0 && yfov < kPi) || !(degrees > 0.f && degrees < 180.f)) {
+        if (!(yfov > 0.0 && yfov < kPi) || !fovProblem(degrees).empty()) {
             char buf[64];
             std::snprintf(buf, sizeof buf, "%.17g rad (%.9g degrees)", yfov, double(degrees));
             r.fail(what + ": yfov " + buf + " is not in (0, pi) rad, (0, 180) degrees");

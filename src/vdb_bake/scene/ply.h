@@ -1,7 +1,7 @@
 // PLY reader (ASCII, binary little- and big-endian), vdb_bake's own.
 //
 // Assimp 5.2's PLY reader hung on malformed headers and aborted the whole process (ai_assert in
-// Debian's build) on inconsistent data: four findings of the mesh_import fuzzer in session 4,
+// Debian's build) on inconsistent data: four findings of the mesh_import fuzzer,
 // and binary data could not be checked from outside. This reader replaces it. It takes the
 // positions of element "vertex" (properties x, y, z of any numeric type) and the polygons of
 // element "face" (list property vertex_indices or vertex_index, integer items); every other

@@ -80,7 +80,7 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
         for (int r = 0; r < 4; ++r)
             for (int col = 0; col < 4; ++col) M[col][r] = c.number(m[r * 4 + col], where + ".matrix");
         // An affine transform: a bottom row of [0, 0, 0, 1] (the translation read as a bottom row
-        // is a column-major matrix, whose translation was dropped silently: sweep 19).
+        // is a column-major matrix, whose translation was dropped silently).
         if (!(M[0][3] == 0.0 && M[1][3] == 0.0 && M[2][3] == 0.0 && M[3][3] == 1.0))
             c.fail(where + ".matrix", "the last row (numbers 13-16) must be 0, 0, 0, 1: an affine matrix, "
                                       "row-major (a column-major matrix has its translation there)");
@@ -474,8 +474,7 @@ Scene loadSceneJson(const std::string& path) {
             if (cams[i].contains("up")) cam.up = glm::vec3(c.vec3(cams[i]["up"], where + ".up"));
             if (cams[i].contains("fov")) {
                 cam.fovDegrees = float(c.number(cams[i]["fov"], where + ".fov"));
-                if (cam.fovDegrees <= 0 || cam.fovDegrees >= 180)
-                    c.fail(where + ".fov", "must be in (0, 180) degrees");
+                if (!fovProblem(cam.fovDegrees).empty()) c.fail(where + ".fov", fovProblem(cam.fovDegrees));
             }
             // The camera rules (eye = target, up, coordinates beyond 1e11), with from_arrays'
             // texts; the camera named by its place in the file and its name.

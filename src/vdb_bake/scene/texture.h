@@ -18,9 +18,10 @@
 // not read). A file used both ways is decoded once; the lookup applies the sRGB decode by slot.
 //
 // Memory: each image is decoded whole into memory once, in its own channel type (8-bit, 16-bit,
-// half or float; other types as float), RGB or grey only, and looked up there. (Before, OIIO's
-// TextureSystem read 64x64 tiles through a 256 MiB cache: an untiled image larger than the cache
-// re-read its scanlines for nearly every photon, 111 s for a bake that takes 0.3 s untextured.)
+// half or float; other types as float), RGB or grey only, and looked up there: OIIO's
+// TextureSystem reads 64x64 tiles through a 256 MiB cache, so an untiled image larger than the
+// cache re-reads its scanlines for nearly every photon (111 s for a bake that takes 0.3 s
+// untextured).
 // A lookup gives bit for bit the texel OIIO's TextureSystem gives with closest filtering and no
 // MIP-mapping (tests/scene/texture_test.cpp compares the two). The decoded size is known from
 // the image headers before any pixel is read (readTextureHeaders), so a --memory-limit is

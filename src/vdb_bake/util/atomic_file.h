@@ -75,7 +75,7 @@ public:
     /// finish()es every output, then renames each into place (in the order added). Throws
     /// Interrupted or InputError before any rename when one output cannot be finished. An
     /// interrupt during the renames does not stop them: the outputs are all placed or none is
-    /// (issue #28's sweep 19: a SIGINT between two renames left the .vdb without its --stats).
+    /// (a SIGINT between two renames would leave the .vdb without its --stats).
     void commit();
     /// Called with each output's final path right after its rename (a test's hook, or a log).
     void onPlaced(std::function<void(const std::string&)> fn) { mOnPlaced = std::move(fn); }

@@ -12,7 +12,7 @@ inline constexpr float kInvPiF = 0.318309886183790671538f;
 inline constexpr float kHalfMax = 65504.f;
 /// Smallest normal half float, 2^-14: a grid or image whose largest value is below it (and not
 /// zero) would be stored as subnormals with fewer digits, or as zero below 6e-8 (an all-black
-/// --half cache of a dim scene, sweep 19), and is refused as kHalfMax's excess is.
+/// --half cache of a dim scene), and is refused as kHalfMax's excess is.
 inline constexpr float kHalfMinNormal = 6.103515625e-05f;
 
 }  // namespace vdb_bake

@@ -64,7 +64,7 @@ void load() {
     const char* given = std::getenv("VDB_BAKE_IMAGE_MODULE");
     if (given && given[0]) {
         // A file, relative to the working directory when not absolute: a bare "mod.so" would be
-        // a library name the dynamic linker looks up elsewhere (session 18's sweep).
+        // a library name the dynamic linker looks up elsewhere.
         std::error_code ec;
         const std::filesystem::path file = std::filesystem::absolute(given, ec);
         candidates.push_back(ec ? std::string(given) : file.lexically_normal().string());

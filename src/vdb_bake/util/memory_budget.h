@@ -40,13 +40,13 @@ inline constexpr uint64_t kPinnedTrimThreshold = uint64_t(32) << 20;
 /// the mmap threshold to the size of each mapped block freed (up to 32 MiB), so whether a block
 /// of 16-32 MiB (an accumulator, a sort buffer) is mapped and returned when freed, or kept in
 /// an arena, depends on which threads freed what first: the peak moved by ~30 MiB from run to
-/// run under load (issue #28). Pinned, the rule the memory estimate replays holds whatever the
+/// run under load. Pinned, the rule the memory estimate replays holds whatever the
 /// thread timing. It changes where memory comes from, never a computed value.
 void pinMallocThresholds();
 
 /// Throws BudgetError when @p estimateBytes > @p limitBytes (limit 0 = no limit), naming
 /// @p flag, both numbers and @p what (the breakdown, e.g. "cache ~4.0 GiB for ~30M voxels").
 void checkMemoryBudget(uint64_t estimateBytes, uint64_t limitBytes, const std::string& what,
-                       const std::string& flag = "--memory-limit");
+                       const std::string& flag = VDB_OPT("memory_limit"));
 
 }  // namespace vdb_bake

@@ -18,6 +18,7 @@
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/vdbio/metadata_keys.h"
 
 namespace vdb_bake {
 
@@ -134,25 +135,25 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
 openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheWriteOptions& opt) {
     openvdb::MetaMap m;
     const CacheInfo& in = cache.info;
-    m.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
-    m.insertMeta("cache_format", openvdb::Int32Metadata(kCacheFormat));
-    m.insertMeta("voxel_size", openvdb::DoubleMetadata(in.voxelSize));
-    m.insertMeta("resolution", openvdb::Int32Metadata(in.resolution));
-    m.insertMeta("scene_file", openvdb::StringMetadata(in.sceneFile));
-    m.insertMeta("scene_hash", openvdb::StringMetadata(hashHex(in.sceneHash)));
-    m.insertMeta("meters_per_unit", openvdb::DoubleMetadata(in.metersPerUnit));
+    m.insertMeta(metaKey::kVersion, openvdb::StringMetadata(in.version));
+    m.insertMeta(metaKey::kCacheFormat, openvdb::Int32Metadata(kCacheFormat));
+    m.insertMeta(metaKey::kVoxelSize, openvdb::DoubleMetadata(in.voxelSize));
+    m.insertMeta(metaKey::kResolution, openvdb::Int32Metadata(in.resolution));
+    m.insertMeta(metaKey::kSceneFile, openvdb::StringMetadata(in.sceneFile));
+    m.insertMeta(metaKey::kSceneHash, openvdb::StringMetadata(hashHex(in.sceneHash)));
+    m.insertMeta(metaKey::kMetersPerUnit, openvdb::DoubleMetadata(in.metersPerUnit));
     m.insertMeta("units", openvdb::StringMetadata(
                               "irradiance W/m^2; positions and voxel_size in world units "
                               "(meters_per_unit metres each)"));
-    m.insertMeta("irradiance_units", openvdb::StringMetadata("W/m^2"));
+    m.insertMeta(metaKey::kIrradianceUnits, openvdb::StringMetadata("W/m^2"));
     m.insertMeta("radiance_units", openvdb::StringMetadata("W/(sr m^2)"));
     m.insertMeta("length_units", openvdb::StringMetadata("world units"));
     m.insertMeta("cluster_layers", openvdb::Int32Metadata(layers));
-    m.insertMeta("photons", openvdb::Int64Metadata(int64_t(in.photons)));
-    m.insertMeta("radius", openvdb::DoubleMetadata(in.radius));
+    m.insertMeta(metaKey::kPhotons, openvdb::Int64Metadata(int64_t(in.photons)));
+    m.insertMeta(metaKey::kRadius, openvdb::DoubleMetadata(in.radius));
     m.insertMeta("kernel_h", openvdb::DoubleMetadata(in.radius + 0.5 * in.voxelSize));
-    m.insertMeta("seed", openvdb::Int64Metadata(int64_t(in.seed)));
-    m.insertMeta("max_depth", openvdb::Int32Metadata(in.maxDepth));
+    m.insertMeta(metaKey::kSeed, openvdb::Int64Metadata(int64_t(in.seed)));
+    m.insertMeta(metaKey::kMaxDepth, openvdb::Int32Metadata(in.maxDepth));
     m.insertMeta("kernel", openvdb::StringMetadata(
                                "w = 3/(pi h^2) (1 - d^2/h^2)^2, d in the hit's tangent plane, "
                                "h = radius + voxel_size/2; each photon's weights normalised over "
@@ -193,19 +194,19 @@ void checkHalf(const std::string& path, const std::string& grid, float m) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.9g", double(m));
     if (m > kHalfMax)
-        throw InputError(path + ": --half: grid '" + grid + "' holds " + buf +
-                         ", beyond half precision's 65504; write it without --half");
+        throw InputError(path + ": " VDB_OPT("half") ": grid '" + grid + "' holds " + buf +
+                         ", beyond half precision's 65504; write it without " VDB_OPT("half"));
     if (m > 0.f && m < kHalfMinNormal)
-        throw InputError(path + ": --half: grid '" + grid + "' holds at most " + buf +
+        throw InputError(path + ": " VDB_OPT("half") ": grid '" + grid + "' holds at most " + buf +
                          ", below half precision's smallest normal number 6.1e-05 (it would be "
-                         "stored with fewer digits, or as 0); write it without --half");
+                         "stored with fewer digits, or as 0); write it without " VDB_OPT("half"));
 }
 
 std::string mipSuffix(int level) { return level == 0 ? std::string() : "_mip" + std::to_string(level); }
 
 // MIP levels (mip.h): their number, and per level its voxel size and cluster layers.
 void addMipMetadata(openvdb::MetaMap& m, const OctreeCache& cache) {
-    m.insertMeta("mip_levels", openvdb::Int32Metadata(cache.mipLevelCount()));
+    m.insertMeta(metaKey::kMipLevels, openvdb::Int32Metadata(cache.mipLevelCount()));
     for (int l = 1; l <= cache.mipLevelCount(); ++l) {
         const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
         m.insertMeta("mip" + std::to_string(l) + "_voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
@@ -216,7 +217,7 @@ void addMipMetadata(openvdb::MetaMap& m, const OctreeCache& cache) {
 
 // The write streams every grid from the cache (VdbGridWriter): a grid's tree holds only
 // topology (leaves without buffers), its values are filled leaf by leaf from the clusters, so
-// the write holds one grid's topology and file bytes, not the grids (issue #21).
+// the write holds one grid's topology and file bytes, not the grids.
 
 using IndexLeaf = openvdb::Int32Tree::LeafNodeType;
 
@@ -421,7 +422,7 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
             // A level's grids say which level they are and carry its own voxel size and layers.
             const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
             openvdb::MetaMap levelMeta = meta;
-            levelMeta.insertMeta("voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
+            levelMeta.insertMeta(metaKey::kVoxelSize, openvdb::DoubleMetadata(level.voxelSize()));
             levelMeta.insertMeta("cluster_layers", openvdb::Int32Metadata(levelLayers[size_t(l - 1)]));
             levelMeta.insertMeta("mip_level", openvdb::Int32Metadata(l));
             writeLevelGrids(w, level, levelLayers[size_t(l - 1)], mipSuffix(l), levelMeta, path, opt.half);
@@ -433,7 +434,7 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
 
 namespace {
 
-// The grids of a cache file read one at a time (issue #21): their headers (metadata and
+// The grids of a cache file read one at a time: their headers (metadata and
 // transform) up front, a grid's tree only when its values are copied out, then dropped.
 struct GridSource {
     CheckedVdbFile& file;
@@ -617,21 +618,21 @@ OctreeCache loadCache(const std::string& path) {
                              ", which a vdb_bake cache does not hold");
     const openvdb::MetaMap::Ptr meta = file.metadataPtr();
     const GridSource grids(file);
-    if (!(*meta)["vdb_bake_version"])
+    if (!(*meta)[metaKey::kVersion])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
 
     CacheInfo info;
-    info.version = requireMeta<std::string>(path, *meta, "vdb_bake_version");
-    info.voxelSize = requireMeta<double>(path, *meta, "voxel_size");
-    info.resolution = requireMeta<int32_t>(path, *meta, "resolution");
-    info.sceneFile = requireMeta<std::string>(path, *meta, "scene_file");
-    info.metersPerUnit = requireMeta<double>(path, *meta, "meters_per_unit");
-    info.sceneHash = requireHashMeta(path, *meta, "scene_hash");
+    info.version = requireMeta<std::string>(path, *meta, metaKey::kVersion);
+    info.voxelSize = requireMeta<double>(path, *meta, metaKey::kVoxelSize);
+    info.resolution = requireMeta<int32_t>(path, *meta, metaKey::kResolution);
+    info.sceneFile = requireMeta<std::string>(path, *meta, metaKey::kSceneFile);
+    info.metersPerUnit = requireMeta<double>(path, *meta, metaKey::kMetersPerUnit);
+    info.sceneHash = requireHashMeta(path, *meta, metaKey::kSceneHash);
     const int layers = requireMeta<int32_t>(path, *meta, "cluster_layers");
-    info.photons = uint64_t(requireMeta<int64_t>(path, *meta, "photons"));
-    info.radius = requireMeta<double>(path, *meta, "radius");
-    info.seed = uint64_t(requireMeta<int64_t>(path, *meta, "seed"));
-    info.maxDepth = requireMeta<int32_t>(path, *meta, "max_depth");
+    info.photons = uint64_t(requireMeta<int64_t>(path, *meta, metaKey::kPhotons));
+    info.radius = requireMeta<double>(path, *meta, metaKey::kRadius);
+    info.seed = uint64_t(requireMeta<int64_t>(path, *meta, metaKey::kSeed));
+    info.maxDepth = requireMeta<int32_t>(path, *meta, metaKey::kMaxDepth);
     if (layers < 0 || layers > 1024)
         throw InputError(path + ": metadata 'cluster_layers' = " + std::to_string(layers) +
                          " is out of range");
@@ -645,7 +646,7 @@ OctreeCache loadCache(const std::string& path) {
         throw InputError(path + ": metadata 'radius' = " + metaText(info.radius) +
                          " (must be finite and >= 0)");
     // Files written before 'cache_format' existed are format 1 (int32 cluster counts).
-    const int format = (*meta)["cache_format"] ? requireMeta<int32_t>(path, *meta, "cache_format") : 1;
+    const int format = (*meta)[metaKey::kCacheFormat] ? requireMeta<int32_t>(path, *meta, metaKey::kCacheFormat) : 1;
     if (format < 1 || format > kCacheFormat)
         throw InputError(path + ": metadata 'cache_format' = " + std::to_string(format) + " (this vdb_bake reads 1 to " +
                          std::to_string(kCacheFormat) + ")");
@@ -659,7 +660,7 @@ OctreeCache loadCache(const std::string& path) {
     cache.info = info;
 
     // MIP levels (files written before them have no 'mip_levels': none).
-    const int mips = (*meta)["mip_levels"] ? requireMeta<int32_t>(path, *meta, "mip_levels") : 0;
+    const int mips = (*meta)[metaKey::kMipLevels] ? requireMeta<int32_t>(path, *meta, metaKey::kMipLevels) : 0;
     if (mips < 0 || mips > 30)
         throw InputError(path + ": metadata 'mip_levels' = " + std::to_string(mips) + " is out of range");
     std::vector<OctreeCache> levels;
@@ -693,9 +694,9 @@ OctreeCache loadCache(const std::string& path) {
 int cacheFileMipLevels(const std::string& path) {
     const CheckedVdbFile file(path);
     const openvdb::MetaMap::Ptr meta = file.metadataPtr();
-    if (!(*meta)["vdb_bake_version"])
+    if (!(*meta)[metaKey::kVersion])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
-    return (*meta)["mip_levels"] ? requireMeta<int32_t>(path, *meta, "mip_levels") : 0;
+    return (*meta)[metaKey::kMipLevels] ? requireMeta<int32_t>(path, *meta, metaKey::kMipLevels) : 0;
 }
 
 }  // namespace vdb_bake

@@ -26,6 +26,7 @@
 // CacheWriteOptions::half every float and vec3 grid except the weights is stored as half.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -41,6 +42,14 @@ namespace vdb_bake {
 /// Version of the grid layout written (metadata `cache_format`): 1 (files without the key) had
 /// an int32 `cluster_count`; 2 stores it as float. loadCache reads both.
 inline constexpr int kCacheFormat = 2;
+
+/// How a written cache stores its grids, as a job is asked for it. A job that writes no cache
+/// refuses a style given (given()).
+struct CacheFileStyle {
+    std::optional<GridStyle> gridStyle;  ///< name of the colour grid; unset: GridStyle::Blender
+    bool half = false;                   ///< CacheWriteOptions::half
+    bool given() const { return gridStyle.has_value() || half; }
+};
 
 struct CacheWriteOptions {
     GridStyle gridStyle = GridStyle::Blender;  ///< name of the colour grid

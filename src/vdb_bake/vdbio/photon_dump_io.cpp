@@ -6,6 +6,7 @@
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/vdbio/point_file.h"
 #include "vdb_bake/version.h"
+#include "vdb_bake/vdbio/metadata_keys.h"
 
 namespace vdb_bake {
 
@@ -29,15 +30,15 @@ void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const st
     char hash[17];
     std::snprintf(hash, sizeof hash, "%016" PRIx64, info.sceneHash);
     openvdb::MetaMap meta;
-    meta.insertMeta("vdb_bake_version", openvdb::StringMetadata(kVersion));
+    meta.insertMeta(metaKey::kVersion, openvdb::StringMetadata(kVersion));
     meta.insertMeta("content", openvdb::StringMetadata("photon dump of an octree bake"));
-    meta.insertMeta("scene_file", openvdb::StringMetadata(info.sceneFile));
-    meta.insertMeta("scene_hash", openvdb::StringMetadata(hash));
-    meta.insertMeta("meters_per_unit", openvdb::DoubleMetadata(info.metersPerUnit));
-    meta.insertMeta("photons", openvdb::Int64Metadata(int64_t(info.photons)));
-    meta.insertMeta("seed", openvdb::Int64Metadata(int64_t(info.seed)));
-    meta.insertMeta("max_depth", openvdb::Int32Metadata(info.maxDepth));
-    meta.insertMeta("radius", openvdb::DoubleMetadata(info.radius));
+    meta.insertMeta(metaKey::kSceneFile, openvdb::StringMetadata(info.sceneFile));
+    meta.insertMeta(metaKey::kSceneHash, openvdb::StringMetadata(hash));
+    meta.insertMeta(metaKey::kMetersPerUnit, openvdb::DoubleMetadata(info.metersPerUnit));
+    meta.insertMeta(metaKey::kPhotons, openvdb::Int64Metadata(int64_t(info.photons)));
+    meta.insertMeta(metaKey::kSeed, openvdb::Int64Metadata(int64_t(info.seed)));
+    meta.insertMeta(metaKey::kMaxDepth, openvdb::Int32Metadata(info.maxDepth));
+    meta.insertMeta(metaKey::kRadius, openvdb::DoubleMetadata(info.radius));
     meta.insertMeta("kernel_h", openvdb::DoubleMetadata(info.kernelH));
     meta.insertMeta("dump_limit", openvdb::Int64Metadata(int64_t(dump.limit())));
     meta.insertMeta("dump_total_hits", openvdb::Int64Metadata(int64_t(dump.totalHits())));

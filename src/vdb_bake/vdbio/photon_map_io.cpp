@@ -15,6 +15,7 @@
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/vdbio/point_file.h"
 #include "vdb_bake/version.h"
+#include "vdb_bake/vdbio/metadata_keys.h"
 
 namespace vdb_bake {
 
@@ -62,9 +63,9 @@ namespace {
 
 // The file's `cache_backend` metadata as a backend; InputError naming the file for others.
 CacheBackend backendMeta(const std::string& path, const openvdb::MetaMap& meta) {
-    const std::string name = requireMeta<std::string>(path, meta, "cache_backend");
-    for (CacheBackend b : kCacheBackends)
-        if (name == cacheBackendName(b)) return b;
+    const std::string name = requireMeta<std::string>(path, meta, metaKey::kCacheBackend);
+    for (const auto& b : kCacheBackendNames)
+        if (name == b.name) return b.value;
     throw InputError(path + ": metadata 'cache_backend' = '" + name + "' is not a known backend");
 }
 
@@ -95,18 +96,18 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path,
     const char* valueName = valueAttrName(in.backend);
 
     openvdb::MetaMap meta;
-    meta.insertMeta("vdb_bake_version", openvdb::StringMetadata(in.version));
-    meta.insertMeta("cache_backend", openvdb::StringMetadata(cacheBackendName(in.backend)));
-    meta.insertMeta("scene_file", openvdb::StringMetadata(in.sceneFile));
-    meta.insertMeta("scene_hash", openvdb::StringMetadata(hashHex(in.sceneHash)));
-    meta.insertMeta("meters_per_unit", openvdb::DoubleMetadata(in.metersPerUnit));
-    meta.insertMeta("photons", openvdb::Int64Metadata(int64_t(in.photons)));
-    meta.insertMeta("stored_points", openvdb::Int64Metadata(int64_t(file.points.size())));
-    meta.insertMeta("knn", openvdb::Int32Metadata(in.knn));
+    meta.insertMeta(metaKey::kVersion, openvdb::StringMetadata(in.version));
+    meta.insertMeta(metaKey::kCacheBackend, openvdb::StringMetadata(cacheBackendName(in.backend)));
+    meta.insertMeta(metaKey::kSceneFile, openvdb::StringMetadata(in.sceneFile));
+    meta.insertMeta(metaKey::kSceneHash, openvdb::StringMetadata(hashHex(in.sceneHash)));
+    meta.insertMeta(metaKey::kMetersPerUnit, openvdb::DoubleMetadata(in.metersPerUnit));
+    meta.insertMeta(metaKey::kPhotons, openvdb::Int64Metadata(int64_t(in.photons)));
+    meta.insertMeta(metaKey::kStoredPoints, openvdb::Int64Metadata(int64_t(file.points.size())));
+    meta.insertMeta(metaKey::kKnn, openvdb::Int32Metadata(in.knn));
     meta.insertMeta("max_radius", openvdb::DoubleMetadata(in.maxRadius));
     meta.insertMeta("precompute_stride", openvdb::Int32Metadata(in.precomputeStride));
-    meta.insertMeta("seed", openvdb::Int64Metadata(int64_t(in.seed)));
-    meta.insertMeta("max_depth", openvdb::Int32Metadata(in.maxDepth));
+    meta.insertMeta(metaKey::kSeed, openvdb::Int64Metadata(int64_t(in.seed)));
+    meta.insertMeta(metaKey::kMaxDepth, openvdb::Int32Metadata(in.maxDepth));
     meta.insertMeta("units", openvdb::StringMetadata(
                                  in.backend == CacheBackend::KdTree1nn
                                      ? "P: world units; irradiance: W/m^2"
@@ -125,21 +126,21 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
         throw InputError(path + ": not a photon-map bake (no 'cache_backend' metadata; an octree cache?)");
     PhotonMapFile out;
     PhotonMapInfo& info = out.info;
-    info.version = requireMeta<std::string>(path, *f.meta, "vdb_bake_version");
+    info.version = requireMeta<std::string>(path, *f.meta, metaKey::kVersion);
     info.backend = backendMeta(path, *f.meta);
     if (!isPhotonMap(info.backend))
         throw InputError(path + ": metadata 'cache_backend' = '" +
                          cacheBackendName(info.backend) + "' is not a photon-map backend");
-    info.sceneFile = requireMeta<std::string>(path, *f.meta, "scene_file");
-    info.sceneHash = requireHashMeta(path, *f.meta, "scene_hash");
-    info.metersPerUnit = requireMeta<double>(path, *f.meta, "meters_per_unit");
-    info.photons = uint64_t(requireMeta<int64_t>(path, *f.meta, "photons"));
-    info.knn = requireMeta<int32_t>(path, *f.meta, "knn");
+    info.sceneFile = requireMeta<std::string>(path, *f.meta, metaKey::kSceneFile);
+    info.sceneHash = requireHashMeta(path, *f.meta, metaKey::kSceneHash);
+    info.metersPerUnit = requireMeta<double>(path, *f.meta, metaKey::kMetersPerUnit);
+    info.photons = uint64_t(requireMeta<int64_t>(path, *f.meta, metaKey::kPhotons));
+    info.knn = requireMeta<int32_t>(path, *f.meta, metaKey::kKnn);
     info.maxRadius = requireMeta<double>(path, *f.meta, "max_radius");
     info.precomputeStride = requireMeta<int32_t>(path, *f.meta, "precompute_stride");
-    info.seed = uint64_t(requireMeta<int64_t>(path, *f.meta, "seed"));
-    info.maxDepth = requireMeta<int32_t>(path, *f.meta, "max_depth");
-    const int64_t stored = requireMeta<int64_t>(path, *f.meta, "stored_points");
+    info.seed = uint64_t(requireMeta<int64_t>(path, *f.meta, metaKey::kSeed));
+    info.maxDepth = requireMeta<int32_t>(path, *f.meta, metaKey::kMaxDepth);
+    const int64_t stored = requireMeta<int64_t>(path, *f.meta, metaKey::kStoredPoints);
     if (!(info.metersPerUnit > 0.0) || !(info.maxRadius > 0.0) || info.knn < 1 || stored < 0)
         throw InputError(path + ": metadata out of range (meters_per_unit, max_radius, knn or stored_points)");
 

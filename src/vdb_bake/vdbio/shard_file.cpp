@@ -248,19 +248,19 @@ std::string headerDifference(const ShardHeader& a, const ShardHeader& b) {
     if (a.metersPerUnit != b.metersPerUnit)
         return diff("meters_per_unit", num(a.metersPerUnit), num(b.metersPerUnit));
     if (a.gridVoxelSize != b.gridVoxelSize)
-        return diff("grid_voxel_size (--voxel-size)", num(a.gridVoxelSize), num(b.gridVoxelSize));
+        return diff("grid_voxel_size (" VDB_OPT("voxel_size") ")", num(a.gridVoxelSize), num(b.gridVoxelSize));
     if (a.voxelSize != b.voxelSize || a.resolution != b.resolution)
-        return diff("resolution (--resolution)", std::to_string(a.resolution) + " (voxel " + num(a.voxelSize) + ")",
+        return diff("resolution (" VDB_OPT("resolution") ")", std::to_string(a.resolution) + " (voxel " + num(a.voxelSize) + ")",
                     std::to_string(b.resolution) + " (voxel " + num(b.voxelSize) + ")");
     if (a.layoutHash != b.layoutHash) return diff("layout_hash", hex64(a.layoutHash), hex64(b.layoutHash));
     if (a.clusters != b.clusters || a.voxels != b.voxels)
         return diff("clusters", std::to_string(a.clusters), std::to_string(b.clusters));
     if (a.photons != b.photons)
-        return diff("photons (--photons)", std::to_string(a.photons), std::to_string(b.photons));
-    if (a.seed != b.seed) return diff("seed (--seed)", std::to_string(a.seed), std::to_string(b.seed));
+        return diff("photons (" VDB_OPT("photons") ")", std::to_string(a.photons), std::to_string(b.photons));
+    if (a.seed != b.seed) return diff("seed (" VDB_OPT("seed") ")", std::to_string(a.seed), std::to_string(b.seed));
     if (a.maxDepth != b.maxDepth)
-        return diff("max_depth (--max-depth)", std::to_string(a.maxDepth), std::to_string(b.maxDepth));
-    if (a.radius != b.radius) return diff("radius (--radius)", num(a.radius), num(b.radius));
+        return diff("max_depth (" VDB_OPT("max_depth") ")", std::to_string(a.maxDepth), std::to_string(b.maxDepth));
+    if (a.radius != b.radius) return diff("radius (" VDB_OPT("radius") ")", num(a.radius), num(b.radius));
     if (a.irradianceQuantum != b.irradianceQuantum)
         return diff("irradiance_quantum", num(a.irradianceQuantum), num(b.irradianceQuantum));
     if (a.weightQuantum != b.weightQuantum)

@@ -1,4 +1,4 @@
-// Photon shard files (`.vdbshard`, issue #18): the exact int64 fixed-point sums of the photons of
+// Photon shard files (`.vdbshard`): the exact int64 fixed-point sums of the photons of
 // one photon range of a bake, so bakes of disjoint ranges — on other processes or machines — merge
 // into bits identical to one bake of all photons (`vdb_bake merge`, pipeline/merge_job.h).
 //

@@ -1,5 +1,5 @@
 // Splitting a voxel's normal clusters into pieces: surfaces of one orientation inside one voxel
-// that other geometry separates (issue #17).
+// that other geometry separates.
 //
 // Pipeline position: part of voxelization (scene -> **voxels**), after the normal clustering of
 // a voxel's triangles; the result is stored as the cache's PieceGroups (cache/cache.h).

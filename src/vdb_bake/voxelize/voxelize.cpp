@@ -271,16 +271,20 @@ std::string num(double v) {
 }  // namespace
 
 void validate(const VoxelizeOptions& options) {
-    if (options.voxelSize != 0.0) {
-        if (!(options.voxelSize > 0.0) || !std::isfinite(options.voxelSize))
-            throw UsageError("--voxel-size: must be a positive finite number");
-        if (tooSmallForOpenVdb(options.voxelSize))
-            throw UsageError("--voxel-size " + num(options.voxelSize) +
+    if (options.voxelSize && options.resolution)
+        throw UsageError(VDB_OPT("voxel_size") " excludes " VDB_OPT("resolution") " (give one of them)");
+    if (options.voxelSize) {
+        const double v = *options.voxelSize;
+        if (!(v > 0.0) || !std::isfinite(v))
+            throw UsageError(VDB_OPT("voxel_size") ": must be a positive finite number");
+        if (tooSmallForOpenVdb(v))
+            throw UsageError(VDB_OPT("voxel_size") " " + num(v) +
                              ": below OpenVDB's smallest voxel (~1.45e-5 world units)");
-    } else if (options.resolution < kMinResolution || options.resolution > kMaxResolution) {
-        throw UsageError("--resolution: must be in [" + std::to_string(kMinResolution) + ", " +
-                         std::to_string(kMaxResolution) + "], got " +
-                         std::to_string(options.resolution));
+    } else if (options.resolutionOrDefault() < kMinResolution ||
+               options.resolutionOrDefault() > kMaxResolution) {
+        throw UsageError(VDB_OPT("resolution") ": must be in [" + std::to_string(kMinResolution) +
+                         ", " + std::to_string(kMaxResolution) + "], got " +
+                         std::to_string(options.resolutionOrDefault()));
     }
 }
 
@@ -292,26 +296,26 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const 
     const double longest = std::max(ext.x, std::max(ext.y, ext.z));
     g.origin = bounds.lo;
     validate(options);
-    if (options.voxelSize != 0.0) {
-        g.voxelSize = options.voxelSize;
+    if (options.voxelSize) {
+        g.voxelSize = *options.voxelSize;
         const double n = std::floor(longest / g.voxelSize) + 1.0;
         if (n > kMaxResolution)
-            throw UsageError("--voxel-size " + num(options.voxelSize) + " gives " + num(n) +
+            throw UsageError(VDB_OPT("voxel_size") " " + num(*options.voxelSize) + " gives " + num(n) +
                              " voxels along the longest axis (max " + std::to_string(kMaxResolution) + ")");
         if (n < kMinResolution)
-            throw UsageError("--voxel-size " + num(options.voxelSize) + " gives " + num(n) +
+            throw UsageError(VDB_OPT("voxel_size") " " + num(*options.voxelSize) + " gives " + num(n) +
                              " voxel along the longest axis (min " + std::to_string(kMinResolution) +
                              "): " + who + " is " + num(longest) + " world units wide");
         g.resolution = int(n);
     } else {
         if (!(longest > 0.0)) throw InputError(who + ": scene bounding box has zero extent");
-        g.resolution = options.resolution;
-        g.voxelSize = longest / double(options.resolution - 1);
+        g.resolution = options.resolutionOrDefault();
+        g.voxelSize = longest / double(g.resolution - 1);
         if (tooSmallForOpenVdb(g.voxelSize))
-            throw InputError(who + ": the scene is " + num(longest) + " world units wide, so at --resolution " +
-                             std::to_string(options.resolution) + " a voxel would be " + num(g.voxelSize) +
+            throw InputError(who + ": the scene is " + num(longest) + " world units wide, so at " VDB_OPT("resolution") " " +
+                             std::to_string(g.resolution) + " a voxel would be " + num(g.voxelSize) +
                              ", below OpenVDB's smallest (~1.45e-5): scale the scene up "
-                             "(a JSON transform \"scale\") or lower --resolution");
+                             "(a JSON transform \"scale\") or lower " VDB_OPT("resolution"));
     }
     return g;
 }

@@ -24,6 +24,8 @@
 #include <glm/vec3.hpp>
 #include "vdb_bake/util/openvdb.h"
 
+#include <optional>
+
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/normal_cluster.h"
 #include "vdb_bake/scene/scene.h"
@@ -32,9 +34,15 @@
 
 namespace vdb_bake {
 
+/// Voxels along the longest bounding-box axis when neither a voxel size nor a resolution is given.
+inline constexpr int kDefaultResolution = 256;
+
+/// The voxel grid as asked for: a voxel size or a resolution, at most one of them (unset both:
+/// kDefaultResolution).
 struct VoxelizeOptions {
-    double voxelSize = 0.0;  ///< world units; 0 = derive from resolution
-    int resolution = 256;    ///< voxels along the longest bbox axis (used when voxelSize == 0)
+    std::optional<double> voxelSize;  ///< world units
+    std::optional<int> resolution;    ///< voxels along the longest bbox axis
+    int resolutionOrDefault() const { return resolution.value_or(kDefaultResolution); }
 };
 
 /// Placement of the voxel grid in world space.
@@ -51,8 +59,8 @@ struct GridSpec {
 constexpr int kMinResolution = 2;
 constexpr int kMaxResolution = 32768;
 
-/// Throws UsageError naming the flag for a non-positive/non-finite voxel size or, without a
-/// voxel size, a resolution out of [kMinResolution, kMaxResolution].
+/// Throws UsageError naming the option for a voxel size and a resolution both given, a
+/// non-positive/non-finite voxel size or a resolution out of [kMinResolution, kMaxResolution].
 void validate(const VoxelizeOptions& options);
 
 /// Throws like validate(), and when the voxel size gives more than kMaxResolution voxels.
@@ -76,7 +84,7 @@ std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], con
 double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const double hi[3]);
 
 /// Voxelizes every triangle of @p scene and clusters normals per voxel. Uses the TBB arena of
-/// the caller (limit threads with tbb::global_control); the result does not depend on it.
+/// the caller (a job runs it in a tbb::task_arena of its thread count); the result does not depend on it.
 /// When @p clusterAlbedo is given it receives, per cluster in the cache's cluster order, the
 /// diffuse albedo of the cluster's triangles averaged by their area inside the voxel (the
 /// display grids' `color` and `albedo`, cache/display_grids.h; the cache itself stores none).
