@@ -28,7 +28,7 @@ struct PhotonCloud {
     bool kdtree_get_bbox(BBox&) const { return false; }
 };
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PhotonCloud>,
-                                                   PhotonCloud, 3, uint32_t>;
+                                                   PhotonCloud, 3, KdTreeIndex>;
 
 // A kd-tree over the positions of a StoredPhoton array (which must outlive it).
 struct CloudIndex {

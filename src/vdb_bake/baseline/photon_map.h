@@ -10,6 +10,7 @@
 // Irradiance is in W/m^2, like the octree cache's.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,6 +41,10 @@ std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& 
 /// units.
 double defaultMaxRadius(const Scene& scene, const PhotonOptions& options);
 
+/// The index type of the maps' kd-trees (nanoflann's AccessorType): their index array holds one
+/// per point.
+using KdTreeIndex = uint32_t;
+
 class KnnPhotonMap {
 public:
     /// @param k  photons per estimate    @param maxRadius  search radius cap, world units
@@ -60,10 +65,13 @@ private:
     double mInvM2;
 };
 
+/// PrecomputedIrradianceMap's default: irradiance precomputed at every 4th photon.
+inline constexpr int kPrecomputeStride = 4;
+
 class PrecomputedIrradianceMap {
 public:
     /// Precomputes irradiance at every @p stride-th photon of @p map (in parallel).
-    explicit PrecomputedIrradianceMap(const KnnPhotonMap& map, int stride = 4);
+    explicit PrecomputedIrradianceMap(const KnnPhotonMap& map, int stride = kPrecomputeStride);
     /// From already computed points (a saved bake): `power` holds irradiance in W/m^2.
     explicit PrecomputedIrradianceMap(std::vector<StoredPhoton> points);
     ~PrecomputedIrradianceMap();

@@ -108,7 +108,7 @@ namespace {
 // Zero-initialised memory on 2 MiB boundaries, advised for transparent huge pages: random
 // queries then miss the TLB far less often. Free with std::free.
 void* allocHugePages(size_t bytes) {
-    constexpr size_t kHuge = size_t(2) << 20;
+    constexpr size_t kHuge = kHugePageBytes;
     bytes = std::max<size_t>(1, (bytes + kHuge - 1) / kHuge) * kHuge;
     void* mem = nullptr;
     if (::posix_memalign(&mem, kHuge, bytes) != 0) throw std::bad_alloc();

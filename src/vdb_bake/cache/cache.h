@@ -168,6 +168,10 @@ struct alignas(32) QueryLeaf {
 };
 static_assert(sizeof(QueryLeaf) == 96, "QueryLeaf layout");
 
+/// The QueryLeafs of a LeafTable and the QueryRecord table are allocated on huge pages: zeroed
+/// blocks on boundaries of this many bytes, their size rounded up to it (one at least).
+inline constexpr size_t kHugePageBytes = size_t(2) << 20;
+
 /// The index tree's upper levels as a dense table of QueryLeaf pointers. Index space
 /// throughout. Empty blocks point to a shared QueryLeaf without active voxels, so a descent
 /// inside the table's box never branches on the tree's shape.

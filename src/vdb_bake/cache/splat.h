@@ -89,9 +89,11 @@ public:
     double irradianceQuantum() const { return mQE; }
     double weightQuantum() const { return mQW; }
     bool operator==(const PhotonAccumulator& o) const;
-    size_t memoryBytes() const { return mClusters * kSlots * sizeof(int64_t); }
+    size_t memoryBytes() const { return mClusters * kBytesPerCluster; }
 
     static constexpr int kSlots = 8;  ///< irradiance front rgb, back rgb, weight front, back
+    /// The sums' bytes per cluster (one cache line; see mAcc).
+    static constexpr size_t kBytesPerCluster = kSlots * sizeof(int64_t);
     /// The fixed-point sums of @p cluster, kSlots of them (read-only: convergence estimates).
     const int64_t* sums(size_t cluster) const { return &mAcc[cluster * kSlots]; }
 

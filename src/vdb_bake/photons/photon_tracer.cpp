@@ -82,7 +82,8 @@ AccumulatorMode parseAccumulatorMode(const std::string& name) {
 
 bool useSharedAccumulator(AccumulatorMode mode, uint64_t clusters, int threads) {
     if (mode != AccumulatorMode::Auto) return mode == AccumulatorMode::Shared;
-    const double copies = double(threads) * double(clusters) * PhotonAccumulator::kSlots * 8.0;
+    const double copies =
+        double(threads) * double(clusters) * double(PhotonAccumulator::kBytesPerCluster);
     return threads > 1 && copies > 0.25 * double(physicalMemoryBytes());
 }
 
@@ -108,15 +109,11 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     PhotonAccumulator sharedAcc = PhotonAccumulator::forCache(cache, totalWatts, shared);
     sharedAcc.setShared(shared);
     // Per thread: a splatter, an accumulator (unless shared; see splat.h on why not shared) and a
-    // buffer of pending hits. Hits land all over the scene, so splatting them as they come
-    // touches cold cache lines for every receiver; a buffer sorted along a Morton curve before
-    // it is splatted makes consecutive kernels overlap and reuse those lines. The buffer has a
-    // fixed size, so memory stays independent of the photon count, and the integer sums make
-    // the order irrelevant to the result.
-    struct PendingHit {
-        uint64_t key;
-        glm::vec3 x, ng, dir, power;
-    };
+    // buffer of pending hits (PendingHit, photon_tracer.h). Hits land all over the scene, so
+    // splatting them as they come touches cold cache lines for every receiver; a buffer sorted
+    // along a Morton curve before it is splatted makes consecutive kernels overlap and reuse
+    // those lines. The buffer has a fixed size (kPendingHits), so memory stays independent of
+    // the photon count, and the integer sums make the order irrelevant to the result.
     struct Worker {
         Splatter splatter;
         PhotonAccumulator acc;
@@ -124,7 +121,6 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         uint64_t hits = 0, lost = 0, receivers = 0;
         uint64_t photonsPending = 0;  // traced photons whose hits wait in `pending` (progress)
     };
-    constexpr size_t kPendingHits = size_t(1) << 18;
     const openvdb::Vec3d origin = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
     const double invS = 1.0 / cache.voxelSize();
     // Morton key of the hit's voxel pair (2x2x2 voxels share a key), 21 bits per axis.

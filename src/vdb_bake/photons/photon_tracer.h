@@ -204,6 +204,17 @@ void forEachPhotonBatch(const PhotonOptions& o, Fn&& fn, const Interrupter* inte
 
 class PhotonDump;
 
+/// A surface hit waiting in a splat thread's buffer in tracePhotons(): the Morton key of its
+/// voxel pair, then the hit as tracePhotonPath gives it (world-space point, unit geometric
+/// normal, direction of travel, power). Each splat thread holds one buffer, reserved for
+/// kPendingHits and splatted (sorted by key) whenever it is full: memory independent of the
+/// photon count (the memory estimate counts it: pipeline/memory_estimate.cpp).
+struct PendingHit {
+    uint64_t key;
+    glm::vec3 x, ng, dir, power;
+};
+inline constexpr size_t kPendingHits = size_t(1) << 18;
+
 /// Traces photons [first, last) and returns their accumulated splats (each photon's power
 /// scaled by kSplatPowerScale: write them with writeIrradiance). With @p dump, every hit is also
 /// offered to it, with power 1/photons (`bake --dump-photons`, photons/photon_dump.h).

@@ -274,9 +274,9 @@ double indexTreeBytes(double leaves, double nodes) {
            nodes * chunk(double(sizeof(IndexTree::RootNodeType::ChildNodeType)));
 }
 
-// Blocks allocated on 2 MiB boundaries and zeroed (cache.cpp allocHugePages).
+// Blocks allocated on huge pages and zeroed (cache.h kHugePageBytes).
 double hugePages(double bytes) {
-    const double huge = 2.0 * kMiB;
+    const double huge = double(kHugePageBytes);
     return std::max(1.0, std::ceil(bytes / huge)) * huge;
 }
 
@@ -456,14 +456,16 @@ using Block = Replay::Block;
 constexpr Arena kMain = Replay::kMain, kWorkers = Replay::kWorkers;
 constexpr Replay::Freed kHoles = Replay::kHoles, kOpen = Replay::kOpen, kTop = Replay::kTop;
 
-// Sizes of the records the stages keep per voxel, cluster, hit or point (their source files).
-constexpr double kTouchBytes = 16.0;       // voxelize.cpp Touch: voxel key, triangle, area
-constexpr double kPendingHitBytes = 56.0;  // photon_tracer.cpp PendingHit: Morton key, 4 vec3
-constexpr double kPendingHits = double(1 << 18);  // photon_tracer.cpp kPendingHits
-constexpr double kAccumulatorBytes = 64.0;        // splat.h PhotonAccumulator: 8 int64 per cluster
-// nanoflann's kd-tree over n points: its index array (4 bytes each) and its nodes (leaves of
-// at most 10 points, ~0.3 nodes of 32 bytes per point; measured 9.5 bytes per point).
-constexpr double kKdIndexBytes = 4.0, kKdNodeBytes = 9.5;
+// Sizes of the records the stages keep per voxel, cluster or hit, as their owners export them
+// (voxelize/voxelize.h, photons/photon_tracer.h, cache/splat.h): never copied here.
+constexpr double kTouchBytes = double(sizeof(VoxelTouch));
+constexpr double kPendingHitBytes = double(sizeof(PendingHit));
+constexpr double kPendingBufferHits = double(kPendingHits);  // hits a buffer is reserved for
+constexpr double kAccumulatorBytes = double(PhotonAccumulator::kBytesPerCluster);
+// nanoflann's kd-tree over n points: its index array (one KdTreeIndex each, baseline/photon_map.h)
+// and its nodes (leaves of at most 10 points, ~0.3 nodes of 32 bytes per point; measured 9.5
+// bytes per point).
+constexpr double kKdIndexBytes = double(sizeof(KdTreeIndex)), kKdNodeBytes = 9.5;
 // A PointIndexGrid and PointDataGrid (vdbio/point_file.cpp) hold the attributes and ~6 bytes
 // per point of index and leaf data (measured: 42.3 bytes per point with 36 of attributes).
 constexpr double kPointGridOverhead = 6.0;
@@ -475,19 +477,18 @@ void allocCache(Replay& r, const LevelCounts& c) {
             2.0 * c.nodes.leaves + c.indexNodes);
     r.alloc(kMain, chunk(c.clusters * double(sizeof(Cluster))));
     r.alloc(kMain, hugePages(c.nodes.leaves * double(sizeof(QueryLeaf))));
-    r.alloc(kMain, chunk(8.0 * c.tableEntries));
+    r.alloc(kMain, chunk(double(sizeof(LeafTable::blocks[0])) * c.tableEntries));
 }
 
-// voxelize(): touches per chunk of 1024 triangles, merged and sorted (radix, through a second
-// buffer); the voxel and offset
-// arrays; per chunk of 4096 voxels its clusters (and their albedo) grown by push_back; the
-// touches freed; the chunks concatenated into the cluster array assign() reads; the cache;
-// the albedo in the cache's order. The cache's nodes are allocated among the temporaries, so
-// these leave holes.
+// voxelize(): touches per chunk of kVoxelizeTriangleChunk triangles, merged and sorted (radix,
+// through a second buffer); the voxel and offset arrays; per chunk of kVoxelizeVoxelChunk voxels
+// its clusters (and their albedo) grown by push_back; the touches freed; the chunks concatenated
+// into the cluster array assign() reads; the cache; the albedo in the cache's order. The cache's
+// nodes are allocated among the temporaries, so these leave holes.
 void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albedo, int threads) {
     const double V = c.voxels, C = c.clusters, T = c.touches;
     auto workerShare = [&](double chunks) { return r.workerShare(threads, chunks); };
-    const double chunks = std::max(1.0, std::ceil(triangles / 1024.0));
+    const double chunks = std::max(1.0, std::ceil(triangles / double(kVoxelizeTriangleChunk)));
     const double w = workerShare(chunks);
     const Block cm = r.grow(kMain, T / chunks, kTouchBytes, chunks * (1.0 - w));
     const Block cw = r.grow(kWorkers, T / chunks, kTouchBytes, chunks * w, threads - 1.0);
@@ -498,7 +499,7 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
     const Block groupStart = r.grow(kMain, V, 8.0);
     const Block voxels = r.alloc(kMain, chunk(12.0 * V));
     const Block offsets = r.alloc(kMain, chunk(8.0 * (V + 1.0)));
-    const double vChunks = std::max(1.0, std::ceil(V / 4096.0));
+    const double vChunks = std::max(1.0, std::ceil(V / double(kVoxelizeVoxelChunk)));
     const double wv = workerShare(vChunks);
     auto perChunk = [&](double bytes) {
         const Block m = r.grow(kMain, C / vChunks, bytes, vChunks * (1.0 - wv));
@@ -539,10 +540,12 @@ Block replayPhotons(Replay& r, double C, double hits, double photons, int thread
     // is cleared after each flush): the hits of the batches its thread traces, up to
     // kPendingHits. Which thread traces which batch is timing (the worker share).
     const double w = r.traceShare(int(t), std::ceil(photons / double(kBatchSize)));
-    const double pendingReserved = chunk(kPendingHits * kPendingHitBytes);
-    const double touchedMain = chunk(std::min(kPendingHits, hits * (1.0 - w)) * kPendingHitBytes);
+    const double pendingReserved = chunk(kPendingBufferHits * kPendingHitBytes);
+    const double touchedMain =
+        chunk(std::min(kPendingBufferHits, hits * (1.0 - w)) * kPendingHitBytes);
     const double touchedWorkers =
-        t > 1.0 ? chunk(std::min(kPendingHits, hits * w / (t - 1.0)) * kPendingHitBytes) * (t - 1.0)
+        t > 1.0 ? chunk(std::min(kPendingBufferHits, hits * w / (t - 1.0)) * kPendingHitBytes) *
+                      (t - 1.0)
                 : 0.0;
     const Block table = r.alloc(kMain, chunk(C * double(sizeof(SplatRecord))));
     const Block accMain = r.alloc(kMain, acc);
@@ -601,7 +604,8 @@ void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) 
             const Block lists = r.alloc(kMain, chunk(8.0 * n.leaves) * 2.0 + chunk(9.0 * n.leaves) * 2.0, 4.0);
             const double voxels = k <= 1 ? c.voxels : std::min(n.leaves * 512.0, c.clusters - c.voxels);
             const double bytes = n.leaves * 73.0 + voxels * double(sizeof(openvdb::Vec3f));
-            const Block file = r.alloc(kMain, bytes, std::max(1.0, n.leaves / 256.0));
+            const Block file =
+                r.alloc(kMain, bytes, std::max(1.0, n.leaves / double(VdbGridWriter::kLeafChunk)));
             for (const Block& b : {file, lists, topo}) r.release(b, kOpen);
         }
         r.release(leafList, kOpen);
@@ -631,9 +635,9 @@ void replayExit(Replay& r) {
     r.addPages(kExitCodeBytes);
 }
 
-// A kd-tree photon map of @p hits hits: the hits per batch of 1024 photons, the merged array,
-// the kd-tree, the 1-NN points and their tree (the k-NN map is dropped then), and with @p save
-// the point copy, attribute arrays and point grids savePhotonMap writes.
+// A kd-tree photon map of @p hits hits: the hits per batch of kBatchSize photons, the merged
+// array, the kd-tree, the 1-NN points and their tree (the k-NN map is dropped then), and with
+// @p save the point copy, attribute arrays and point grids savePhotonMap writes.
 void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backend, bool save,
                      int threads) {
     const double batches = std::max(1.0, std::ceil(photons / double(kBatchSize)));
@@ -655,7 +659,7 @@ void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backen
     const auto knn = tree(hits);
     double points = hits;
     if (backend == CacheBackend::KdTree1nn) {
-        points = std::ceil(hits / 4.0);  // PrecomputedIrradianceMap stride 4
+        points = std::ceil(hits / double(kPrecomputeStride));  // PrecomputedIrradianceMap
         r.alloc(kMain, chunk(points * point));
         tree(points);
         r.release(all, kOpen);

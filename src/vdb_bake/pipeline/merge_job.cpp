@@ -303,7 +303,7 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
                   formatBytes(st.shardBytes).c_str());
     OutputGroup outputs(context.interrupter);
     // One accumulator and one chunk of one shard (plus its compressed bytes).
-    const uint64_t sumsBytes = h.clusters * PhotonAccumulator::kSlots * sizeof(int64_t);
+    const uint64_t sumsBytes = h.clusters * PhotonAccumulator::kBytesPerCluster;
     constexpr uint64_t kChunkBuffers = uint64_t(9) << 20;
     if (o.partial) {
         st.memoryEstimateBytes = checkBudget(context.memoryLimit, sumsBytes + kChunkBuffers,

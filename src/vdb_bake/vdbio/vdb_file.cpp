@@ -198,7 +198,7 @@ struct VdbGridWriter::Impl {
         }();
         const bool sizes = fileCompression & (io::COMPRESS_BLOSC | io::COMPRESS_ZIP);
         const ValueT background = tree.background();
-        constexpr size_t kChunk = 256;
+        constexpr size_t kChunk = VdbGridWriter::kLeafChunk;
         const size_t chunks = (leaves.size() + kChunk - 1) / kChunk;
         std::vector<std::string> bytes(chunks);
         std::vector<int8_t> maskMeta(leaves.size());

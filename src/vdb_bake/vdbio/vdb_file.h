@@ -90,6 +90,10 @@ public:
     /// and before any byte of the grid is written; may throw to refuse the grid.
     using Check = std::function<void(float maxAbs)>;
 
+    /// A grid's leaf buffers are written into memory first, in chunks of this many leaves (one
+    /// string each, filled in parallel), then to the file.
+    static constexpr size_t kLeafChunk = 256;
+
     /// Opens out's temporary file and writes the header, @p fileMeta and the count @p gridCount
     /// of the grids that follow.
     VdbGridWriter(AtomicOutput& out, const openvdb::MetaMap& fileMeta, int32_t gridCount);

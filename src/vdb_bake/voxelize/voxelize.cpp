@@ -46,21 +46,15 @@ openvdb::Coord keyVoxel(uint64_t k) {
     return openvdb::Coord(axis(2 * kKeyBits), axis(kKeyBits), axis(0));
 }
 
-struct Touch {
-    uint64_t key;  ///< voxelKey() of the voxel
-    uint32_t tri;
-    float area;
-};
-
 // Sorts touches that arrive in triangle order (chunk after chunk of pass 1) by (voxel key,
 // triangle): a stable LSD radix sort on the key alone, 11 bits a pass, over the key's fields
 // packed to the bits the scene's coordinate range needs (about 30 bits at resolution 1024: three
 // passes). Keys (voxel, triangle) are unique, so the order is that of sorting by both.
-void sortTouches(std::vector<Touch>& touches) {
+void sortTouches(std::vector<VoxelTouch>& touches) {
     if (touches.size() < 2) return;
     uint64_t mn[3] = {kKeyMask, kKeyMask, kKeyMask}, mx[3] = {0, 0, 0};
     auto field = [](uint64_t key, int a) { return (key >> ((2 - a) * kKeyBits)) & kKeyMask; };
-    for (const Touch& t : touches)
+    for (const VoxelTouch& t : touches)
         for (int a = 0; a < 3; ++a) {
             mn[a] = std::min(mn[a], field(t.key, a));
             mx[a] = std::max(mx[a], field(t.key, a));
@@ -81,11 +75,11 @@ void sortTouches(std::vector<Touch>& touches) {
     const int passes = (totalBits + kDigitBits - 1) / kDigitBits;
     if (passes == 0) return;  // one voxel: already in triangle order
     std::vector<size_t> count(size_t(passes) * kBuckets, 0);
-    for (const Touch& t : touches) {
+    for (const VoxelTouch& t : touches) {
         const uint64_t k = packed(t.key);
         for (int p = 0; p < passes; ++p) ++count[size_t(p) * kBuckets + ((k >> (p * kDigitBits)) & (kBuckets - 1))];
     }
-    std::vector<Touch> tmp(touches.size());
+    std::vector<VoxelTouch> tmp(touches.size());
     for (int p = 0; p < passes; ++p) {
         size_t* c = count.data() + size_t(p) * kBuckets;
         size_t sum = 0;
@@ -94,7 +88,8 @@ void sortTouches(std::vector<Touch>& touches) {
             c[b] = sum;
             sum += n;
         }
-        for (const Touch& t : touches) tmp[c[(packed(t.key) >> (p * kDigitBits)) & (kBuckets - 1)]++] = t;
+        for (const VoxelTouch& t : touches)
+            tmp[c[(packed(t.key) >> (p * kDigitBits)) & (kBuckets - 1)]++] = t;
         touches.swap(tmp);
     }
 }
@@ -364,9 +359,9 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     };
 
     // Pass 1, parallel over fixed chunks of triangles: (voxel, triangle, area) touches.
-    constexpr size_t kChunk = 1024;
+    constexpr size_t kChunk = kVoxelizeTriangleChunk;
     const size_t nChunks = (nt + kChunk - 1) / kChunk;
-    std::vector<std::vector<Touch>> chunkTouches(nChunks);
+    std::vector<std::vector<VoxelTouch>> chunkTouches(nChunks);
     std::vector<size_t> chunkTests(nChunks, 0), chunkDegenerate(nChunks, 0);
     tbb::parallel_for(size_t(0), nChunks, [&](size_t c) {
         auto& out = chunkTouches[c];
@@ -399,11 +394,11 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
 
     size_t total = 0;
     for (auto& v : chunkTouches) total += v.size();
-    std::vector<Touch> touches;
+    std::vector<VoxelTouch> touches;
     touches.reserve(total);
     for (auto& v : chunkTouches) {
         touches.insert(touches.end(), v.begin(), v.end());
-        std::vector<Touch>().swap(v);
+        std::vector<VoxelTouch>().swap(v);
     }
     sortTouches(touches);
 
@@ -431,7 +426,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         ClusterPieces pieces;
         std::vector<openvdb::Vec3f> albedo;  // per cluster, when clusterAlbedo is given
     };
-    constexpr size_t kVoxelChunk = 4096;
+    constexpr size_t kVoxelChunk = kVoxelizeVoxelChunk;
     const size_t nvChunks = (nv + kVoxelChunk - 1) / kVoxelChunk;
     std::vector<VoxelChunk> voxelChunks(nvChunks);
     std::vector<openvdb::Coord> voxels(nv);
@@ -481,7 +476,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 sum.assign(nc, glm::dvec3(0.0));
                 weight.assign(nc, 0.0);
                 for (size_t i = begin; i < end; ++i) {
-                    const Touch& t = touches[i];
+                    const VoxelTouch& t = touches[i];
                     // Edge-only touches (zero area) count only when the cluster has no area at all.
                     const double w = std::max(double(t.area), kMinDirectionWeight);
                     const uint32_t c = member[i - begin];
@@ -547,7 +542,7 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         reportClustered(gEnd - chunk * kVoxelChunk);
     });
     const size_t touchCount = touches.size();
-    std::vector<Touch>().swap(touches);
+    std::vector<VoxelTouch>().swap(touches);
     std::vector<size_t>().swap(groupStart);
 
     // Concatenate the chunks in voxel order; each chunk is freed once copied.

@@ -19,6 +19,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -68,6 +69,21 @@ struct VoxelizeStats {
     size_t clusters = 0;
     double seconds = 0.0;
 };
+
+/// One (voxel, triangle) pair of voxelize()'s triangle pass, which holds all of them at once
+/// (the memory estimate counts them: pipeline/memory_estimate.cpp).
+struct VoxelTouch {
+    uint64_t key;  ///< the voxel's key: its index-space coordinate, 21 bits per axis
+    uint32_t tri;  ///< the triangle's index
+    float area;    ///< the triangle's area inside the voxel, world units^2
+};
+
+/// voxelize() works in fixed chunks, so its result does not depend on the thread count: the
+/// triangle pass kVoxelizeTriangleChunk triangles at a time (each chunk's touches in a vector of
+/// its own), the clustering pass kVoxelizeVoxelChunk voxels at a time (each chunk's clusters in
+/// arrays of its own, concatenated in voxel order).
+inline constexpr size_t kVoxelizeTriangleChunk = 1024;
+inline constexpr size_t kVoxelizeVoxelChunk = 4096;
 
 /// Index-space voxels the triangle (world-space vertices) touches, sorted by coordinate.
 std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid);
