@@ -8,6 +8,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/util/decimal.cpp
     vdb_bake/util/image_codec.cpp
     vdb_bake/util/interrupt.cpp
+    vdb_bake/util/malloc_model.cpp
     vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
     vdb_bake/util/run_log.cpp

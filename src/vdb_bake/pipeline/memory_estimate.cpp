@@ -17,6 +17,7 @@
 #include "vdb_bake/cache/cache.h"
 #include "vdb_bake/cache/normal_cluster.h"
 #include "vdb_bake/photons/photon_dump.h"
+#include "vdb_bake/util/malloc_model.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/vdbio/vdb_file.h"
 
@@ -37,199 +38,8 @@ std::string count(uint64_t n) {
 
 constexpr double kMiB = 1048576.0;
 
-// ---- glibc malloc, as the replay models it (see the header) ----------------------------------
-
-// A request that no free memory of its arena can hold is mapped on its own, and unmapped when
-// freed, when it is at least glibc's mmap threshold; a free top of an arena above the trim
-// threshold is returned. Both are pinned while a job runs (pinMallocThresholds, called by every
-// estimate below before the job allocates): left to glibc the mmap threshold rises to the size
-// of each mapped block freed, so where a 16-32 MiB block went depended on the threads' timing.
-constexpr double kMmapThreshold = double(kPinnedMmapThreshold);
-constexpr double kTrimThreshold = double(kPinnedTrimThreshold);
-// Blocks below this fit the holes freed memory leaves between blocks still in use.
-constexpr double kSmallBlock = 1.0 * kMiB;
-
-// Bytes malloc takes for a request of @p n: an 8-byte header, 16-byte granules, 32 at least.
-double chunk(double n) {
-    return std::max(32.0, std::ceil((n + 8.0) / 16.0) * 16.0);
-}
-
-// The memory a replay holds: per arena (the main thread's, and the worker threads' lumped
-// together) the bytes in use and the freed bytes it keeps, plus the mapped blocks. Freed memory
-// is kept as holes when blocks that stay in use were allocated among it (only small blocks
-// reuse holes), or as open space when a stage frees all it allocated (any block that fits
-// reuses it). A block reserved larger than it is filled (reserve) leaves, when freed, free
-// space whose pages were never touched: not resident, but where later blocks may be placed,
-// faulting their pages in (issue #28: the photon pass's pending-hit buffers, reserved for
-// kPendingHits, held the MIP levels' leaf tables and the write's buffers, ~6 MiB the replay
-// had counted as reusing resident memory).
-class Replay {
-public:
-    enum Arena { kMain = 0, kWorkers = 1 };
-    enum Freed { kHoles = 0, kOpen = 1, kTop = 2 };
-    struct Block {
-        Arena arena = kMain;
-        double inArena = 0.0, mapped = 0.0, count = 0.0;
-        double untouched = 0.0;  // reserved beyond inArena, never touched (reserve)
-    };
-
-    /// @p count blocks of @p bytes / @p count bytes each.
-    Block alloc(Arena a, double bytes, double count = 1.0) {
-        Block b;
-        b.arena = a;
-        b.count = count;
-        if (bytes <= 0.0) return b;
-        const double block = bytes / std::max(count, 1.0);
-        double left = bytes;
-        // Which free space glibc picks depends on the layout: the never-touched part is taken
-        // first, the placement that faults in the most pages.
-        if (block < kSmallBlock || block <= mUntouched[a] + mFree[a][kOpen])
-            take(mUntouched[a], left);
-        if (block < kSmallBlock) take(mFree[a][kHoles], left);
-        if (block <= mFree[a][kOpen]) take(mFree[a][kOpen], left);
-        if (left > 0.0 && block >= kMmapThreshold) b.mapped = left;
-        b.inArena = bytes - b.mapped;
-        mUsed[a] += b.inArena;
-        mMapped += b.mapped;
-        mPeak = std::max(mPeak, resident());
-        return b;
-    }
-    /// kTop: the last blocks of their arena, freed in a run; glibc returns a free top of more
-    /// than its trim threshold to the system.
-    void release(const Block& b, Freed how) {
-        mUsed[b.arena] -= b.inArena;
-        mMapped -= b.mapped;
-        if (how == kTop && b.inArena + b.untouched > trimThreshold()) return;
-        mFree[b.arena][how == kHoles ? kHoles : kOpen] += b.inArena;
-        mUntouched[b.arena] += b.untouched;
-    }
-    /// @p count blocks reserved for @p reserved bytes together, of which only the first
-    /// @p touched are written (a std::vector reserved ahead and filled part way). Only the
-    /// touched pages are resident; a reservation mapped on its own (at least the mmap
-    /// threshold) leaves nothing when freed, one carved from the arena leaves the rest as
-    /// untouched free space (see the class comment).
-    Block reserve(Arena a, double touched, double reserved, double count = 1.0) {
-        if (reserved / std::max(count, 1.0) >= kMmapThreshold) {
-            Block b;
-            b.arena = a;
-            b.count = count;
-            b.mapped = touched;
-            mMapped += touched;
-            mPeak = std::max(mPeak, resident());
-            return b;
-        }
-        Block b = alloc(a, touched, count);
-        b.untouched = std::max(0.0, reserved - touched);
-        return b;
-    }
-    /// Work split over @p threads threads: the main thread's share of @p bytes in @p count
-    /// blocks in its arena, the rest in the workers'.
-    std::pair<Block, Block> allocSplit(int threads, double bytes, double count) {
-        const double w = workerShare(threads, count);
-        return {alloc(kMain, bytes * (1.0 - w), count * (1.0 - w)),
-                alloc(kWorkers, bytes * w, count * w)};
-    }
-    void release(const std::pair<Block, Block>& b, Freed how) {
-        release(b.first, how);
-        release(b.second, how);
-    }
-    /// @p count std::vectors of @p n elements of @p elementBytes grown by push_back (capacity
-    /// doubling from 1), filled by @p threads threads at a time; returns the final buffers. A
-    /// vector frees each outgrown buffer next to the one before it, so together they leave one
-    /// open region below its final buffer; the vectors a thread fills later reuse it.
-    Block grow(Arena a, double n, double elementBytes, double count = 1.0, double threads = 1.0) {
-        Block prev;
-        if (n < 1.0 || count <= 0.0) return prev;
-        const double live = std::min(count, std::max(threads, 1.0));
-        double cap = 1.0;
-        for (;; cap *= 2.0) {
-            const Block b = alloc(a, chunk(cap * elementBytes) * live, live);
-            release(prev, kOpen);
-            prev = b;
-            if (cap >= n) break;
-        }
-        const Block later = alloc(a, chunk(cap * elementBytes) * (count - live), count - live);
-        prev.inArena += later.inArena;
-        prev.mapped += later.mapped;
-        prev.count = count;
-        return prev;
-    }
-    /// Free memory at the top of an arena beyond this is returned to the system (glibc's
-    /// M_TRIM_THRESHOLD).
-    double trimThreshold() const { return kTrimThreshold; }
-    /// The share of @p units units of work split over @p threads threads that the worker
-    /// threads take (their allocations go to their arenas, the rest to the main thread's).
-    /// Which thread takes which unit depends on the timing (a loaded machine lets one thread
-    /// take most): the replay is run for every split in kWorkerSplits and the highest peak
-    /// counts (worstOverSplits). Split < 0: the even split, (threads - 1) / threads.
-    double workerShare(int threads, double units) const { return share(mSplit, threads, units); }
-    /// The same for the photon batches the threads trace (which thread's pending-hit buffer
-    /// fills how far): timing of another stage, so a split of its own.
-    double traceShare(int threads, double units) const { return share(mTraceSplit, threads, units); }
-    void setSplit(double split, double traceSplit) {
-        mSplit = split;
-        mTraceSplit = traceSplit;
-    }
-    /// The end of the process: what stays resident is counted at the peak so far. glibc gives
-    /// arena memory back only by trimming a free top, so which of the stages' freed blocks are
-    /// still resident at the end depends on their layout, which the replay does not know; the
-    /// RSS at the end is at most the peak before it, whatever the layout. (The ~6 MiB a bake
-    /// with MIP levels once ended above its replay were the pending-hit buffers' untouched
-    /// pages, issue #28: see reserve.)
-    void unmapAll() {
-        mMapped = 0.0;
-        mExitArenas = mPeak - mPages;
-    }
-    /// Pages the process touches that malloc does not count (code).
-    void addPages(double bytes) {
-        mPages += bytes;
-        mPeak = std::max(mPeak, resident());
-    }
-    double peak() const { return mPeak; }
-
-private:
-    static double share(double split, int threads, double units) {
-        if (threads <= 1 || units <= 1.0) return 0.0;
-        return split >= 0.0 ? split : double(threads - 1) / double(threads);
-    }
-    static void take(double& from, double& left) {
-        const double t = std::min(from, left);
-        from -= t;
-        left -= t;
-    }
-    double arenas() const {
-        return mUsed[0] + mUsed[1] + mFree[0][0] + mFree[0][1] + mFree[1][0] + mFree[1][1];
-    }
-    double resident() const { return std::max(arenas(), mExitArenas) + mMapped + mPages; }
-    double mUsed[2] = {0.0, 0.0};
-    double mFree[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
-    double mUntouched[2] = {0.0, 0.0};  // free space never touched, per arena
-    double mMapped = 0.0, mPages = 0.0, mPeak = 0.0;
-    double mSplit = -1.0, mTraceSplit = -1.0;
-    double mExitArenas = 0.0;
-};
-
-// The worker share of the work a replay splits: the even split, all on the main thread, all on
-// the workers, and steps of 1/8 between. The peak is piecewise linear in the share (each
-// arena's bytes are linear in it, and the reuse of freed memory is a min of them); between two
-// points of the grid it exceeds both only where an arena's freed memory runs out, by at most
-// the bytes 1/8 of the split work allocates.
-constexpr double kWorkerSplits[] = {-1.0, 0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0};
-
-// The highest peak of @p replay (filling a Replay) over the splits of kWorkerSplits, for the
-// stages' work and, independently, the photon batches (Replay::traceShare).
-template <typename Fn>
-double worstOverSplits(Fn&& replay) {
-    double peak = 0.0;
-    for (double split : kWorkerSplits)
-        for (double traceSplit : kWorkerSplits) {
-            Replay r;
-            r.setSplit(split, traceSplit);
-            replay(r);
-            peak = std::max(peak, r.peak());
-        }
-    return peak;
-}
+// Bytes malloc takes for a request of @p n (util/malloc_model.h).
+double chunk(double n) { return mallocChunkBytes(n); }
 
 // File-backed pages malloc does not see: the code of the stages that first runs after the
 // estimate (measured 2.3-4.5 MiB from the check to the end of the CLI's jobs), and at exit the
@@ -261,11 +71,6 @@ double node5Bytes() {
 struct Nodes {
     double leaves = 0.0, n4 = 0.0, n5 = 0.0;
 };
-
-template <typename TreeT>
-double gridBytes(const Nodes& n) {
-    return n.leaves * leafBytes<TreeT>() + n.n4 * node4Bytes<TreeT>() + n.n5 * node5Bytes<TreeT>();
-}
 
 // The cache's own index tree (root -> 32^3 -> 8^3 leaves).
 using IndexTree = OctreeCache::IndexGrid::TreeType;
@@ -451,10 +256,11 @@ LevelCounts levelCounts(const MeshTerms& m, double s, int level) {
 
 // ---- the jobs' allocations, in their order --------------------------------------------------
 
-using Arena = Replay::Arena;
-using Block = Replay::Block;
-constexpr Arena kMain = Replay::kMain, kWorkers = Replay::kWorkers;
-constexpr Replay::Freed kHoles = Replay::kHoles, kOpen = Replay::kOpen, kTop = Replay::kTop;
+using Arena = MallocReplay::Arena;
+using Block = MallocReplay::Block;
+constexpr Arena kMain = MallocReplay::kMain, kWorkers = MallocReplay::kWorkers;
+constexpr MallocReplay::Freed kHoles = MallocReplay::kHoles, kOpen = MallocReplay::kOpen,
+                              kTop = MallocReplay::kTop;
 
 // Sizes of the records the stages keep per voxel, cluster or hit, as their owners export them
 // (voxelize/voxelize.h, photons/photon_tracer.h, cache/splat.h): never copied here.
@@ -472,7 +278,7 @@ constexpr double kPointGridOverhead = 6.0;
 
 // The OctreeCache assign() builds: the index tree, the cluster array, the leaf table on huge
 // pages and its dense block table.
-void allocCache(Replay& r, const LevelCounts& c) {
+void allocCache(MallocReplay& r, const LevelCounts& c) {
     r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
             2.0 * c.nodes.leaves + c.indexNodes);
     r.alloc(kMain, chunk(c.clusters * double(sizeof(Cluster))));
@@ -485,7 +291,8 @@ void allocCache(Replay& r, const LevelCounts& c) {
 // its clusters (and their albedo) grown by push_back; the touches freed; the chunks concatenated
 // into the cluster array assign() reads; the cache; the albedo in the cache's order. The cache's
 // nodes are allocated among the temporaries, so these leave holes.
-void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albedo, int threads) {
+void replayVoxelize(MallocReplay& r, const LevelCounts& c, double triangles, bool albedo,
+                    int threads) {
     const double V = c.voxels, C = c.clusters, T = c.touches;
     auto workerShare = [&](double chunks) { return r.workerShare(threads, chunks); };
     const double chunks = std::max(1.0, std::ceil(triangles / double(kVoxelizeTriangleChunk)));
@@ -531,7 +338,7 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
 // until the dump is written: returned). The first thread's accumulator takes the others' sums
 // and is the result (no merged copy since issue #21), freed after writeTo(). With @p shared one
 // accumulator serves all threads and is the result (no per-thread copies).
-Block replayPhotons(Replay& r, double C, double hits, double photons, int threads,
+Block replayPhotons(MallocReplay& r, double C, double hits, double photons, int threads,
                     double dumpPoints, bool shared) {
     const double t =
         std::max(1.0, std::min(double(threads), std::ceil(photons / double(kBatchSize))));
@@ -562,7 +369,7 @@ Block replayPhotons(Replay& r, double C, double hits, double photons, int thread
 
 // downsample() of @p f into @p c: the parent slots and child lists, the merged clusters per
 // parent, the arrays for assign(), the level's cache (allocated among them: holes).
-void replayMipLevel(Replay& r, const LevelCounts& f, const LevelCounts& c, int threads) {
+void replayMipLevel(MallocReplay& r, const LevelCounts& f, const LevelCounts& c, int threads) {
     const double Vf = f.voxels, V = c.voxels, C = c.clusters;
     const Block entries = r.alloc(kMain, chunk(8.0 * Vf));
     const Block slots = r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
@@ -587,7 +394,7 @@ void replayMipLevel(Replay& r, const LevelCounts& f, const LevelCounts& c, int t
 // leaves, then per topology (every voxel: counts and display grids; each cluster layer) a
 // float and a vec3 tree of leaves without buffers, and one grid's leaf bytes at a time (mask,
 // a byte, the 8-byte size and the active values per leaf; the leaf and delayed-load lists).
-void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) {
+void replaySave(MallocReplay& r, const std::vector<LevelCounts>& levels, bool albedo) {
     (void)albedo;  // the display grids share level 0's first topology
     using FLeaf = openvdb::FloatTree::LeafNodeType;
     using VLeaf = openvdb::Vec3fTree::LeafNodeType;
@@ -613,7 +420,7 @@ void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) 
 }
 
 // savePhotonDump(): the sorted copy of the kept hits, the attribute arrays, the point grids.
-void replayDumpSave(Replay& r, double points, const Block& kept) {
+void replayDumpSave(MallocReplay& r, double points, const Block& kept) {
     std::vector<Block> b;
     b.push_back(r.alloc(kMain, chunk(points * double(sizeof(DumpedHit)))));
     for (int k = 0; k < 3; ++k) b.push_back(r.alloc(kMain, chunk(points * 12.0)));
@@ -624,13 +431,13 @@ void replayDumpSave(Replay& r, double points, const Block& kept) {
 }
 
 // The query tables a render builds (cache.cpp queryTable), one per level it reads.
-void replayQuery(Replay& r, const std::vector<double>& clusters) {
+void replayQuery(MallocReplay& r, const std::vector<double>& clusters) {
     for (double c : clusters) r.alloc(kMain, hugePages(c * double(sizeof(QueryRecord))));
 }
 
-// The end of the process: the RSS is at most the peak so far (Replay::unmapAll), then the
+// The end of the process: the RSS is at most the peak so far (MallocReplay::unmapAll), then the
 // libraries' finalizers page in their code.
-void replayExit(Replay& r) {
+void replayExit(MallocReplay& r) {
     r.unmapAll();
     r.addPages(kExitCodeBytes);
 }
@@ -638,7 +445,7 @@ void replayExit(Replay& r) {
 // A kd-tree photon map of @p hits hits: the hits per batch of kBatchSize photons, the merged
 // array, the kd-tree, the 1-NN points and their tree (the k-NN map is dropped then), and with
 // @p save the point copy, attribute arrays and point grids savePhotonMap writes.
-void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backend, bool save,
+void replayPhotonMap(MallocReplay& r, double hits, double photons, CacheBackend backend, bool save,
                      int threads) {
     const double batches = std::max(1.0, std::ceil(photons / double(kBatchSize)));
     const double point = double(sizeof(StoredPhoton));
@@ -681,7 +488,7 @@ struct OctreePlan {
     std::vector<double> estimateArrays;  // bytes of the arrays meshTerms holds at once
 };
 
-void replayOctree(Replay& r, const OctreePlan& p, const OctreeWork& work, bool withDump) {
+void replayOctree(MallocReplay& r, const OctreePlan& p, const OctreeWork& work, bool withDump) {
     // The estimate's own arrays (meshTerms), made and freed before the check: a peak before it
     // that the RSS at the check does not show (they are mapped, and unmapped when freed).
     std::vector<Block> own;
@@ -719,7 +526,7 @@ void replayOctree(Replay& r, const OctreePlan& p, const OctreeWork& work, bool w
 }
 
 double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) {
-    return worstOverSplits([&](Replay& r) { replayOctree(r, p, work, withDump); });
+    return worstOverSplits([&](MallocReplay& r) { replayOctree(r, p, work, withDump); });
 }
 
 uint64_t toBytes(double b) {
@@ -738,7 +545,7 @@ std::string MemoryEstimate::describe() const {
 
 MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels,
                                   const OctreeWork& work) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold), before meshTerms
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold), before meshTerms
     const GridSpec grid = chooseGrid(scene.bounds(), options, scene.sourcePath);
     const MeshTerms mesh = meshTerms(scene, grid);
     OctreePlan plan;
@@ -764,7 +571,7 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
 
 MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool queryMips,
                                        uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
     initOpenVdb();
     MemoryEstimate m;
     std::error_code ec;
@@ -832,7 +639,7 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
         // loadCache (vdbio/cache_io.cpp): per level its count grid and their int32 copy, the
         // voxel and offset arrays, the cluster array, then one layer grid at a time (read,
         // copied out, freed), then the level's cache (allocated among them: holes).
-        Replay r;
+        MallocReplay r;
         r.addPages(kStageCodeBytes);
         for (const Level& l : levels) {
             const Block countGrid = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
@@ -886,8 +693,8 @@ double expectedPhotonHits(const EmbreeScene& rt, const LightSet& lights,
 
 uint64_t photonMapBakeBytes(double hits, uint64_t photons, CacheBackend backend, bool save,
                             int threads) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    return toBytes(worstOverSplits([&](Replay& r) {
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    return toBytes(worstOverSplits([&](MallocReplay& r) {
         r.addPages(kStageCodeBytes);
         replayPhotonMap(r, hits, double(photons), backend, save, threads);
         replayExit(r);
@@ -896,8 +703,8 @@ uint64_t photonMapBakeBytes(double hits, uint64_t photons, CacheBackend backend,
 
 uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backend, int threads,
                               uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    return toBytes(worstOverSplits([&](Replay& r) {
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    return toBytes(worstOverSplits([&](MallocReplay& r) {
         r.addPages(kStageCodeBytes);
         replayPhotonMap(r, hits, double(photons), backend, false, threads);
         r.alloc(kMain, double(image));
@@ -906,20 +713,20 @@ uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backen
 }
 
 uint64_t queryTableBytes(const OctreeCache& cache, bool mips) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
     std::vector<double> clusters;
     if (!cache.hasQueryTable()) clusters.push_back(double(cache.clusterCount()));
     if (mips)
         for (const OctreeCache& level : cache.mipLevels())
             if (!level.hasQueryTable()) clusters.push_back(double(level.clusterCount()));
-    Replay r;
+    MallocReplay r;
     replayQuery(r, clusters);
     return toBytes(r.peak());
 }
 
 uint64_t bakedRenderBytes(const OctreeCache* cache, bool mips, uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    Replay r;
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    MallocReplay r;
     r.addPages(kStageCodeBytes);
     if (cache) r.alloc(kMain, double(queryTableBytes(*cache, mips)));
     r.alloc(kMain, double(image));
@@ -928,8 +735,8 @@ uint64_t bakedRenderBytes(const OctreeCache* cache, bool mips, uint64_t image) {
 }
 
 uint64_t pathRenderBytes(uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    Replay r;
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    MallocReplay r;
     r.addPages(kStageCodeBytes);
     r.alloc(kMain, double(image));
     replayExit(r);
@@ -937,7 +744,7 @@ uint64_t pathRenderBytes(uint64_t image) {
 }
 
 uint64_t photonMapLoadBytes(const std::string& path, uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
     std::error_code ec;
     const auto size = std::filesystem::file_size(path, ec);
     if (ec) return 0;
@@ -962,7 +769,7 @@ uint64_t photonMapLoadBytes(const std::string& path, uint64_t image) {
         return 0;  // not a readable VDB: the load reports it
     }
     // loadPhotonMap: the file's point grid, the points read from it; then their kd-tree.
-    Replay r;
+    MallocReplay r;
     r.addPages(kStageCodeBytes);
     const Block file = r.alloc(kMain, gridBytes, gridBytes / 4096.0);
     r.alloc(kMain, chunk(points * double(sizeof(StoredPhoton))));

@@ -27,19 +27,15 @@
 //    (cache/splat.h, photons/photon_tracer.cpp).
 //  * photon hits: the first kPilotPhotons photons of the bake are traced (the same paths the
 //    bake traces); their mean hit count plus two standard errors scales to the bake.
-// The replay models glibc malloc with its thresholds pinned (pinMallocThresholds,
-// util/memory_budget.h; every estimate here pins them first): a request that no freed memory of
-// its arena holds is mapped on its own when it is at least 16 MiB and returned when freed;
-// smaller ones grow the arena of the allocating thread (the main thread's or a worker's), whose
-// freed memory stays resident; small blocks (tree nodes, per-voxel vectors) reuse it, larger
-// arrays only when a stage freed everything it allocated (no block that stays was allocated
-// among it). It is meant as an upper bound of the peak (issue #28): what depends on the thread
-// timing is taken at its worst (the split of the work between the main thread's arena and the
-// workers', over a grid of splits), the estimate's own arrays are replayed, and the RSS at exit
-// is the peak before it plus the finalizers' pages. Measured under load (docs/RELIABILITY.md,
-// "Memory budget"): 3-33 % above the peak. Freed space that was reserved but never written
-// (the photon pass's pending-hit buffers, reserved for 2^18 hits) is not resident, and the
-// replay places later blocks there first, faulting their pages in. Knowingly high: the kd-tree
+// The replay runs on the model of glibc malloc in util/malloc_model.h (thresholds pinned by
+// pinMallocThresholds, util/memory_budget.h; every estimate here pins them first). It is meant
+// as an upper bound of the peak (issue #28): what depends on the thread timing is taken at its
+// worst (the split of the work between the main thread's arena and the workers', over a grid of
+// splits), the estimate's own arrays are replayed, and the RSS at exit is the peak before it
+// plus the finalizers' pages. Measured under load (docs/RELIABILITY.md, "Memory budget"): 3-33 %
+// above the peak. Freed space that was reserved but never written (the photon pass's pending-hit
+// buffers, reserved for kPendingHits hits) is not resident, and the replay places later blocks
+// there first, faulting their pages in. Knowingly high: the kd-tree
 // backends' merge of their hit buffers (counted all kept), image-dominated renders (the image is
 // counted at 27 bytes per pixel, about twice what the render and OIIO take), a --dump-limit above
 // the bake's hits (the dump is counted at its limit). Planes lying exactly on voxel faces or
