@@ -34,6 +34,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/voxelize/pieces.cpp
     vdb_bake/voxelize/tri_box.cpp
     vdb_bake/voxelize/voxelize.cpp
+    vdb_bake/voxelize/voxel_prediction.cpp
     vdb_bake/photons/photon_rounds.cpp
     vdb_bake/photons/photon_tracer.cpp
     vdb_bake/photons/splat_visibility.cpp

@@ -10,6 +10,7 @@ set(_test_sources
     materials/bsdf_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
+    voxelize/voxel_prediction_test.cpp
     voxelize/pieces_test.cpp
     vdbio/cache_io_test.cpp
     vdbio/vdb_file_check_test.cpp

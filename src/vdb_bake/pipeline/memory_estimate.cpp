@@ -4,22 +4,19 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numeric>
-#include <tuple>
 #include <utility>
 #include <vector>
 
-#include <glm/geometric.hpp>
 #include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/cache.h"
-#include "vdb_bake/cache/normal_cluster.h"
 #include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/util/malloc_model.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/vdbio/vdb_file.h"
+#include "vdb_bake/voxelize/voxel_prediction.h"
 
 namespace vdb_bake {
 
@@ -67,11 +64,6 @@ double node5Bytes() {
     return chunk(double(sizeof(typename TreeT::RootNodeType::ChildNodeType)));
 }
 
-// Where a grid's values are: its leaves and internal nodes (the root's map entries are noise).
-struct Nodes {
-    double leaves = 0.0, n4 = 0.0, n5 = 0.0;
-};
-
 // The cache's own index tree (root -> 32^3 -> 8^3 leaves).
 using IndexTree = OctreeCache::IndexGrid::TreeType;
 double indexTreeBytes(double leaves, double nodes) {
@@ -83,175 +75,6 @@ double indexTreeBytes(double leaves, double nodes) {
 double hugePages(double bytes) {
     const double huge = double(kHugePageBytes);
     return std::max(1.0, std::ceil(bytes / huge)) * huge;
-}
-
-// ---- what the scene predicts ---------------------------------------------------------------
-
-// The mesh quantities the counts need, computed once per estimate.
-struct MeshTerms {
-    double areaL1 = 0.0;  // sum over triangles of A |n|_1 (world units^2)
-    double triangles = 0.0;
-    glm::dvec3 extent{0.0};
-    // Creases: mesh edges that are open (one triangle) or shared by triangles whose normals are
-    // more than 45 degrees apart (the clustering rule); their |e|_1 and number.
-    double creaseL1 = 0.0, creaseEdges = 0.0;
-    // Per triangle corner: Morton code of the level-0 voxel holding the vertex, and triangle.
-    std::vector<std::pair<uint64_t, uint32_t>> corners;
-    std::vector<glm::dvec3> normals;  // unit normal per triangle
-};
-
-uint64_t spread3(uint64_t v) {
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffull;
-    v = (v | v << 16) & 0x1f0000ff0000ffull;
-    v = (v | v << 8) & 0x100f00f00f00f00full;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
-    v = (v | v << 2) & 0x1249249249249249ull;
-    return v;
-}
-
-MeshTerms meshTerms(const Scene& scene, const GridSpec& grid) {
-    MeshTerms m;
-    const size_t nt = scene.triangleCount();
-    m.triangles = double(nt);
-    m.extent = scene.bounds().extent();
-    std::vector<glm::dvec3>& unit = m.normals;
-    unit.resize(nt);
-    for (size_t t = 0; t < nt; ++t) {
-        const glm::dvec3 n2 = scene.geometricNormal(t);  // length = 2 * area
-        m.areaL1 += 0.5 * (std::abs(n2.x) + std::abs(n2.y) + std::abs(n2.z));
-        const double len = glm::length(n2);
-        unit[t] = len > 0.0 ? n2 / len : glm::dvec3(0.0);
-    }
-    // Vertices welded by position (meshes often repeat a vertex per face).
-    const auto& P = scene.positions;
-    std::vector<uint32_t> order(P.size());
-    std::iota(order.begin(), order.end(), 0u);
-    auto less = [&](uint32_t a, uint32_t b) {
-        return std::tie(P[a].x, P[a].y, P[a].z) < std::tie(P[b].x, P[b].y, P[b].z);
-    };
-    std::sort(order.begin(), order.end(), less);
-    std::vector<uint32_t> weld(P.size());
-    for (size_t i = 0; i < order.size(); ++i)
-        weld[order[i]] = (i > 0 && !less(order[i - 1], order[i])) ? weld[order[i - 1]] : order[i];
-    struct Edge {
-        uint32_t a, b, tri;
-    };
-    std::vector<Edge> edges;
-    edges.reserve(3 * nt);
-    for (size_t t = 0; t < nt; ++t)
-        for (int k = 0; k < 3; ++k) {
-            const uint32_t a = weld[scene.triangles[t][k]],
-                           b = weld[scene.triangles[t][(k + 1) % 3]];
-            if (a != b) edges.push_back({std::min(a, b), std::max(a, b), uint32_t(t)});
-        }
-    std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
-        return std::tie(x.a, x.b, x.tri) < std::tie(y.a, y.b, y.tri);
-    });
-    for (size_t i = 0; i < edges.size();) {
-        size_t j = i + 1;
-        while (j < edges.size() && edges[j].a == edges[i].a && edges[j].b == edges[i].b) ++j;
-        const bool crease =
-            j - i != 2 ||
-            std::abs(glm::dot(unit[edges[i].tri], unit[edges[i + 1].tri])) < kClusterCosine;
-        if (crease) {
-            const glm::dvec3 d = glm::dvec3(P[edges[i].b]) - glm::dvec3(P[edges[i].a]);
-            m.creaseL1 += std::abs(d.x) + std::abs(d.y) + std::abs(d.z);
-            m.creaseEdges += 1.0;
-        }
-        i = j;
-    }
-    m.corners.reserve(3 * nt);
-    const double inv = 1.0 / grid.voxelSize;
-    for (size_t t = 0; t < nt; ++t)
-        for (int k = 0; k < 3; ++k) {
-            const glm::dvec3 i = (glm::dvec3(scene.vertex(t, k)) - grid.origin) * inv + 0.5;
-            uint64_t code = 0;
-            for (int a = 0; a < 3; ++a)
-                code |= spread3(uint64_t(std::clamp(std::floor(i[a]), 0.0, double((1 << 21) - 1))))
-                        << a;
-            m.corners.push_back({code, uint32_t(t)});
-        }
-    std::sort(m.corners.begin(), m.corners.end());
-    m.corners.erase(std::unique(m.corners.begin(), m.corners.end()), m.corners.end());
-    return m;
-}
-
-// Predicted counts of one level of the cache (voxels of side s).
-struct LevelCounts {
-    double voxels = 0.0, clusters = 0.0, touches = 0.0;
-    Nodes nodes;                // of a grid over all voxels (default 5-4-3 tree)
-    double indexNodes = 0.0;    // 256^3 internal nodes of the index tree
-    double tableEntries = 0.0;  // leaf table: the blocks of the leaves' bounding box
-    std::vector<Nodes> layers;  // the grids of cluster layer k (layers[0] = nodes)
-};
-
-// Cells of @p cellVoxels^3 voxels of side @p s a surface crosses (area rule, and one cell where
-// each crease or open edge ends: a smooth closed mesh adds none however finely it is
-// tessellated), at most the cells of the bounding box.
-double surfaceCells(const MeshTerms& m, double s, double cellVoxels) {
-    const double b = s * cellVoxels;
-    double box = 1.0;
-    for (int a = 0; a < 3; ++a)
-        box *= std::floor(std::floor(m.extent[a] / s + 0.5) / cellVoxels) + 1.0;
-    return std::min(m.areaL1 / (b * b) + std::max(m.creaseEdges, std::min(m.triangles, 1.0)), box);
-}
-
-LevelCounts levelCounts(const MeshTerms& m, double s, int level) {
-    LevelCounts c;
-    c.voxels = surfaceCells(m, s, 1.0);
-    const double creaseVoxels = std::min(m.creaseL1 / s + m.creaseEdges, c.voxels);
-    c.clusters = c.voxels + creaseVoxels;
-    // Every triangle touches a voxel at least, and both surfaces of a crease touch its voxels.
-    c.touches = c.clusters + creaseVoxels + m.triangles;
-    c.nodes.leaves = std::min(surfaceCells(m, s, 8.0), c.voxels);
-    c.nodes.n4 = std::min(surfaceCells(m, s, 128.0), c.nodes.leaves);
-    c.nodes.n5 = std::min(surfaceCells(m, s, 4096.0), c.nodes.n4);
-    c.indexNodes = std::min(surfaceCells(m, s, 256.0), c.nodes.leaves);
-    c.tableEntries = 1.0;
-    for (int a = 0; a < 3; ++a)
-        c.tableEntries *= std::floor(std::floor(m.extent[a] / s + 0.5) / 8.0) + 1.0;
-    c.layers.push_back(c.nodes);
-    if (creaseVoxels <= 0.0) return c;
-    // Layer 1: the voxels along creases.
-    Nodes crease;
-    crease.leaves = std::min(m.creaseL1 / (8.0 * s) + m.creaseEdges, c.nodes.leaves);
-    crease.n4 = std::min(m.creaseL1 / (128.0 * s) + m.creaseEdges, c.nodes.n4);
-    crease.n5 = c.nodes.n5;
-    c.layers.push_back(crease);
-    // Layers 2 and up: the voxels around vertices where more orientations meet (corners), one
-    // cluster per orientation (the clustering rule). A level-l voxel holds the level-0 voxels
-    // whose Morton codes agree above bit 3l.
-    const int shift = 3 * level;
-    std::vector<double> corners;  // corners[k]: voxels holding more than k + 2 clusters
-    std::vector<WeightedNormal> normals;
-    std::vector<uint32_t> tris;
-    const auto& cs = m.corners;
-    for (size_t i = 0; i < cs.size();) {
-        size_t j = i;
-        tris.clear();
-        while (j < cs.size() && (cs[j].first >> shift) == (cs[i].first >> shift))
-            tris.push_back(cs[j++].second);
-        std::sort(tris.begin(), tris.end());
-        tris.erase(std::unique(tris.begin(), tris.end()), tris.end());
-        i = j;
-        if (tris.size() < 3) continue;
-        normals.clear();
-        for (uint32_t t : tris) normals.push_back({m.normals[t], 1.0});
-        const size_t n = clusterNormals(normals).size();
-        for (size_t k = 3; k <= n; ++k) {
-            if (corners.size() < k - 2) corners.push_back(0.0);
-            corners[k - 3] += 1.0;
-        }
-    }
-    for (double v : corners) {
-        Nodes corner;
-        corner.leaves = std::min(v, crease.leaves);
-        corner.n4 = std::min(v, crease.n4);
-        corner.n5 = c.nodes.n5;
-        c.layers.push_back(corner);
-    }
-    return c;
 }
 
 // ---- the jobs' allocations, in their order --------------------------------------------------
@@ -278,7 +101,7 @@ constexpr double kPointGridOverhead = 6.0;
 
 // The OctreeCache assign() builds: the index tree, the cluster array, the leaf table on huge
 // pages and its dense block table.
-void allocCache(MallocReplay& r, const LevelCounts& c) {
+void allocCache(MallocReplay& r, const LevelPrediction& c) {
     r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
             2.0 * c.nodes.leaves + c.indexNodes);
     r.alloc(kMain, chunk(c.clusters * double(sizeof(Cluster))));
@@ -291,7 +114,7 @@ void allocCache(MallocReplay& r, const LevelCounts& c) {
 // its clusters (and their albedo) grown by push_back; the touches freed; the chunks concatenated
 // into the cluster array assign() reads; the cache; the albedo in the cache's order. The cache's
 // nodes are allocated among the temporaries, so these leave holes.
-void replayVoxelize(MallocReplay& r, const LevelCounts& c, double triangles, bool albedo,
+void replayVoxelize(MallocReplay& r, const LevelPrediction& c, double triangles, bool albedo,
                     int threads) {
     const double V = c.voxels, C = c.clusters, T = c.touches;
     auto workerShare = [&](double chunks) { return r.workerShare(threads, chunks); };
@@ -369,7 +192,8 @@ Block replayPhotons(MallocReplay& r, double C, double hits, double photons, int 
 
 // downsample() of @p f into @p c: the parent slots and child lists, the merged clusters per
 // parent, the arrays for assign(), the level's cache (allocated among them: holes).
-void replayMipLevel(MallocReplay& r, const LevelCounts& f, const LevelCounts& c, int threads) {
+void replayMipLevel(MallocReplay& r, const LevelPrediction& f, const LevelPrediction& c,
+                    int threads) {
     const double Vf = f.voxels, V = c.voxels, C = c.clusters;
     const Block entries = r.alloc(kMain, chunk(8.0 * Vf));
     const Block slots = r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
@@ -394,16 +218,16 @@ void replayMipLevel(MallocReplay& r, const LevelCounts& f, const LevelCounts& c,
 // leaves, then per topology (every voxel: counts and display grids; each cluster layer) a
 // float and a vec3 tree of leaves without buffers, and one grid's leaf bytes at a time (mask,
 // a byte, the 8-byte size and the active values per leaf; the leaf and delayed-load lists).
-void replaySave(MallocReplay& r, const std::vector<LevelCounts>& levels, bool albedo) {
+void replaySave(MallocReplay& r, const std::vector<LevelPrediction>& levels, bool albedo) {
     (void)albedo;  // the display grids share level 0's first topology
     using FLeaf = openvdb::FloatTree::LeafNodeType;
     using VLeaf = openvdb::Vec3fTree::LeafNodeType;
-    for (const LevelCounts& c : levels) {
+    for (const LevelPrediction& c : levels) {
         const Block leafList = r.alloc(kMain, chunk(16.0 * c.nodes.leaves));
-        std::vector<Nodes> topologies{c.nodes};
+        std::vector<NodeCounts> topologies{c.nodes};
         topologies.insert(topologies.end(), c.layers.begin(), c.layers.end());
         for (size_t k = 0; k < topologies.size(); ++k) {
-            const Nodes& n = topologies[k];
+            const NodeCounts& n = topologies[k];
             const double trees = n.leaves * (chunk(double(sizeof(FLeaf))) + chunk(double(sizeof(VLeaf)))) +
                                  n.n4 * (node4Bytes<openvdb::FloatTree>() + node4Bytes<openvdb::Vec3fTree>()) +
                                  n.n5 * (node5Bytes<openvdb::FloatTree>() + node5Bytes<openvdb::Vec3fTree>());
@@ -483,13 +307,13 @@ void replayPhotonMap(MallocReplay& r, double hits, double photons, CacheBackend 
 }
 
 struct OctreePlan {
-    std::vector<LevelCounts> levels;
+    std::vector<LevelPrediction> levels;
     double triangles = 0.0;
-    std::vector<double> estimateArrays;  // bytes of the arrays meshTerms holds at once
+    std::vector<double> estimateArrays;  // bytes of the arrays surfaceTerms holds at once
 };
 
 void replayOctree(MallocReplay& r, const OctreePlan& p, const OctreeWork& work, bool withDump) {
-    // The estimate's own arrays (meshTerms), made and freed before the check: a peak before it
+    // The estimate's own arrays (surfaceTerms), made and freed before the check: a peak before it
     // that the RSS at the check does not show (they are mapped, and unmapped when freed).
     std::vector<Block> own;
     for (double bytes : p.estimateArrays) own.push_back(r.alloc(kMain, chunk(bytes)));
@@ -545,18 +369,15 @@ std::string MemoryEstimate::describe() const {
 
 MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels,
                                   const OctreeWork& work) {
-    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold), before meshTerms
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold), first
     const GridSpec grid = chooseGrid(scene.bounds(), options, scene.sourcePath);
-    const MeshTerms mesh = meshTerms(scene, grid);
+    const SurfaceTerms mesh = surfaceTerms(scene, grid);
     OctreePlan plan;
     plan.triangles = mesh.triangles;
-    // meshTerms: unit normals, the weld's order and map, the edges, the corners.
-    const double nt = double(scene.triangleCount()), np = double(scene.positions.size());
-    plan.estimateArrays = {nt * sizeof(glm::dvec3), np * 4.0, np * 4.0, 3.0 * nt * 12.0,
-                           3.0 * nt * 16.0};
+    plan.estimateArrays = surfaceTermsArrayBytes(scene);
     MemoryEstimate m;
     for (int l = 0; l <= std::max(mipLevels, 0); ++l) {
-        plan.levels.push_back(levelCounts(mesh, grid.voxelSize * double(int64_t(1) << l), l));
+        plan.levels.push_back(predictLevel(mesh, grid.voxelSize * double(int64_t(1) << l), l));
         m.voxels += toBytes(plan.levels.back().voxels);
         m.clusters += toBytes(plan.levels.back().clusters);
         m.leaves += toBytes(plan.levels.back().nodes.leaves);

@@ -12,19 +12,16 @@
 // util/image_codec.h, pipeline/render_job.cpp loadImageSupport), the scene
 // and its BVH are measured, not estimated. That includes a textured scene's UVs (24 bytes per
 // triangle) and its decoded textures (scene/texture.h), which are decoded whole while the scene
-// loads, after textureDecodeBytes has been checked against the limit. The bytes here replay the allocations the job will
-// make, in the job's order, with counts predicted from the scene:
-//  * voxels: a plane of area A with unit normal n crosses about A |n|_1 / s^2 voxels of side s,
-//    plus one where each crease or open edge ends, at most the voxels of the bounding box.
-//    Creases are mesh edges (vertices welded by position) that are open or bend by more than
-//    the clustering angle (45 degrees); the voxels along them hold two clusters (an edge e
-//    crosses |e|_1 / s of them). The third and further cluster layers are the voxels around
-//    vertices where that many orientations meet.
-//  * OpenVDB nodes: the same area rule at the side of an 8^3 leaf and of the 128^3, 256^3 and
-//    4096^3 internal nodes, with the sizes of the node types themselves. A leaf holds 512
-//    values whatever its fill, so a wall costs ~650 bytes per voxel in the file grids.
+// loads, after textureDecodeBytes has been checked against the limit. The bytes here replay the
+// allocations the job will make, in the job's order, with counts predicted from the scene:
+//  * voxels, clusters and OpenVDB nodes: the surface-area rules of voxelize/voxel_prediction.h,
+//    with the sizes of the node types themselves. A leaf holds 512 values whatever its fill, so
+//    a wall costs ~650 bytes per voxel in the file grids.
+//  * the stages' own records (a voxelize touch, a pending photon hit, an accumulator's sums per
+//    cluster, a kd-tree index, ...) at the sizes their owners export (voxelize/voxelize.h,
+//    photons/photon_tracer.h, cache/splat.h, baseline/photon_map.h, ...).
 //  * per thread: every splat thread holds a 64-byte-per-cluster accumulator and a hit buffer
-//    (cache/splat.h, photons/photon_tracer.cpp).
+//    (cache/splat.h, photons/photon_tracer.h).
 //  * photon hits: the first kPilotPhotons photons of the bake are traced (the same paths the
 //    bake traces); their mean hit count plus two standard errors scales to the bake.
 // The replay runs on the model of glibc malloc in util/malloc_model.h (thresholds pinned by
@@ -35,12 +32,11 @@
 // plus the finalizers' pages. Measured under load (docs/RELIABILITY.md, "Memory budget"): 3-33 %
 // above the peak. Freed space that was reserved but never written (the photon pass's pending-hit
 // buffers, reserved for kPendingHits hits) is not resident, and the replay places later blocks
-// there first, faulting their pages in. Knowingly high: the kd-tree
-// backends' merge of their hit buffers (counted all kept), image-dominated renders (the image is
-// counted at 27 bytes per pixel, about twice what the render and OIIO take), a --dump-limit above
-// the bake's hits (the dump is counted at its limit). Planes lying exactly on voxel faces or
-// through voxel edges touch more voxels (closed-box tie rule, up to 2x for a wall on a face
-// plane); the Cornell walls lie on voxel centres and are not affected.
+// there first, faulting their pages in. Knowingly high: the kd-tree backends' merge of their hit
+// buffers (counted all kept), image-dominated renders (the image is counted at 27 bytes per
+// pixel, about twice what the render and OIIO take), a --dump-limit above the bake's hits (the
+// dump is counted at its limit). Knowingly low: planes lying exactly on voxel faces or through
+// voxel edges (voxel_prediction.h).
 #pragma once
 
 #include <cstdint>

@@ -4,8 +4,8 @@
 //
 // Pipeline position: a utility below everything; it knows bytes, arenas and glibc's thresholds,
 // nothing of the stages. pipeline/memory_estimate.cpp replays each job's allocations on it, with
-// counts predicted from the scene and the sizes of the stages' own records (exported by their
-// headers).
+// counts predicted from the scene (voxelize/voxel_prediction.h) and the sizes of the stages' own
+// records (exported by their headers).
 //
 // The rule it models, glibc with its thresholds pinned (pinMallocThresholds, util/memory_budget.h;
 // every estimate pins them first): a request that no freed memory of its arena holds is mapped on

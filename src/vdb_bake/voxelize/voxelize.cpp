@@ -335,8 +335,9 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     const size_t nt = scene.triangleCount();
 
     // Progress: the triangle pass counts touched voxels against the surface-area estimate
-    // A (|nx| + |ny| + |nz|) / s^2 + 1 per triangle (pipeline/memory_estimate.h), reported every
-    // kProgressStep touches, so one huge wall still moves the bar; clustering counts voxels.
+    // A (|nx| + |ny| + |nz|) / s^2 + 1 per triangle (the area rule of voxel_prediction.h),
+    // reported every kProgressStep touches, so one huge wall still moves the bar; clustering
+    // counts voxels.
     // Shares of the whole, from two runs on the Cornell box at resolution 768 (14-18 s on a
     // loaded 2-core machine): triangle pass ~50%, sort ~10%, clustering ~12%, building the
     // cache (assign, no progress of its own) 22-36%.

@@ -71,7 +71,7 @@ struct VoxelizeStats {
 };
 
 /// One (voxel, triangle) pair of voxelize()'s triangle pass, which holds all of them at once
-/// (the memory estimate counts them: pipeline/memory_estimate.cpp).
+/// (the memory estimate counts them: pipeline/memory_estimate.cpp, voxel_prediction.h).
 struct VoxelTouch {
     uint64_t key;  ///< the voxel's key: its index-space coordinate, 21 bits per axis
     uint32_t tri;  ///< the triangle's index
