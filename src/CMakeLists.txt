@@ -8,6 +8,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/util/decimal.cpp
     vdb_bake/util/image_codec.cpp
     vdb_bake/util/interrupt.cpp
+    vdb_bake/util/malloc_model.cpp
     vdb_bake/util/memory_budget.cpp
     vdb_bake/util/progress.cpp
     vdb_bake/util/run_log.cpp
@@ -33,6 +34,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/voxelize/pieces.cpp
     vdb_bake/voxelize/tri_box.cpp
     vdb_bake/voxelize/voxelize.cpp
+    vdb_bake/voxelize/voxel_prediction.cpp
     vdb_bake/photons/photon_rounds.cpp
     vdb_bake/photons/photon_tracer.cpp
     vdb_bake/photons/splat_visibility.cpp

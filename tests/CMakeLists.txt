@@ -10,6 +10,7 @@ set(_test_sources
     materials/bsdf_test.cpp
     voxelize/tri_box_test.cpp
     voxelize/voxelize_test.cpp
+    voxelize/voxel_prediction_test.cpp
     voxelize/pieces_test.cpp
     vdbio/cache_io_test.cpp
     vdbio/vdb_file_check_test.cpp
@@ -28,6 +29,7 @@ set(_test_sources
     vdbio/photon_map_io_test.cpp
     util/interrupt_test.cpp
     util/memory_budget_test.cpp
+    util/malloc_model_test.cpp
     pipeline/memory_estimate_test.cpp
     pipeline/jobs_test.cpp
     pipeline/query_job_test.cpp

@@ -4,21 +4,19 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numeric>
-#include <tuple>
 #include <utility>
 #include <vector>
 
-#include <glm/geometric.hpp>
 #include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
 
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/cache.h"
-#include "vdb_bake/cache/normal_cluster.h"
 #include "vdb_bake/photons/photon_dump.h"
+#include "vdb_bake/util/malloc_model.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/vdbio/vdb_file.h"
+#include "vdb_bake/voxelize/voxel_prediction.h"
 
 namespace vdb_bake {
 
@@ -37,199 +35,8 @@ std::string count(uint64_t n) {
 
 constexpr double kMiB = 1048576.0;
 
-// ---- glibc malloc, as the replay models it (see the header) ----------------------------------
-
-// A request that no free memory of its arena can hold is mapped on its own, and unmapped when
-// freed, when it is at least glibc's mmap threshold; a free top of an arena above the trim
-// threshold is returned. Both are pinned while a job runs (pinMallocThresholds, called by every
-// estimate below before the job allocates): left to glibc the mmap threshold rises to the size
-// of each mapped block freed, so where a 16-32 MiB block went depended on the threads' timing.
-constexpr double kMmapThreshold = double(kPinnedMmapThreshold);
-constexpr double kTrimThreshold = double(kPinnedTrimThreshold);
-// Blocks below this fit the holes freed memory leaves between blocks still in use.
-constexpr double kSmallBlock = 1.0 * kMiB;
-
-// Bytes malloc takes for a request of @p n: an 8-byte header, 16-byte granules, 32 at least.
-double chunk(double n) {
-    return std::max(32.0, std::ceil((n + 8.0) / 16.0) * 16.0);
-}
-
-// The memory a replay holds: per arena (the main thread's, and the worker threads' lumped
-// together) the bytes in use and the freed bytes it keeps, plus the mapped blocks. Freed memory
-// is kept as holes when blocks that stay in use were allocated among it (only small blocks
-// reuse holes), or as open space when a stage frees all it allocated (any block that fits
-// reuses it). A block reserved larger than it is filled (reserve) leaves, when freed, free
-// space whose pages were never touched: not resident, but where later blocks may be placed,
-// faulting their pages in (issue #28: the photon pass's pending-hit buffers, reserved for
-// kPendingHits, held the MIP levels' leaf tables and the write's buffers, ~6 MiB the replay
-// had counted as reusing resident memory).
-class Replay {
-public:
-    enum Arena { kMain = 0, kWorkers = 1 };
-    enum Freed { kHoles = 0, kOpen = 1, kTop = 2 };
-    struct Block {
-        Arena arena = kMain;
-        double inArena = 0.0, mapped = 0.0, count = 0.0;
-        double untouched = 0.0;  // reserved beyond inArena, never touched (reserve)
-    };
-
-    /// @p count blocks of @p bytes / @p count bytes each.
-    Block alloc(Arena a, double bytes, double count = 1.0) {
-        Block b;
-        b.arena = a;
-        b.count = count;
-        if (bytes <= 0.0) return b;
-        const double block = bytes / std::max(count, 1.0);
-        double left = bytes;
-        // Which free space glibc picks depends on the layout: the never-touched part is taken
-        // first, the placement that faults in the most pages.
-        if (block < kSmallBlock || block <= mUntouched[a] + mFree[a][kOpen])
-            take(mUntouched[a], left);
-        if (block < kSmallBlock) take(mFree[a][kHoles], left);
-        if (block <= mFree[a][kOpen]) take(mFree[a][kOpen], left);
-        if (left > 0.0 && block >= kMmapThreshold) b.mapped = left;
-        b.inArena = bytes - b.mapped;
-        mUsed[a] += b.inArena;
-        mMapped += b.mapped;
-        mPeak = std::max(mPeak, resident());
-        return b;
-    }
-    /// kTop: the last blocks of their arena, freed in a run; glibc returns a free top of more
-    /// than its trim threshold to the system.
-    void release(const Block& b, Freed how) {
-        mUsed[b.arena] -= b.inArena;
-        mMapped -= b.mapped;
-        if (how == kTop && b.inArena + b.untouched > trimThreshold()) return;
-        mFree[b.arena][how == kHoles ? kHoles : kOpen] += b.inArena;
-        mUntouched[b.arena] += b.untouched;
-    }
-    /// @p count blocks reserved for @p reserved bytes together, of which only the first
-    /// @p touched are written (a std::vector reserved ahead and filled part way). Only the
-    /// touched pages are resident; a reservation mapped on its own (at least the mmap
-    /// threshold) leaves nothing when freed, one carved from the arena leaves the rest as
-    /// untouched free space (see the class comment).
-    Block reserve(Arena a, double touched, double reserved, double count = 1.0) {
-        if (reserved / std::max(count, 1.0) >= kMmapThreshold) {
-            Block b;
-            b.arena = a;
-            b.count = count;
-            b.mapped = touched;
-            mMapped += touched;
-            mPeak = std::max(mPeak, resident());
-            return b;
-        }
-        Block b = alloc(a, touched, count);
-        b.untouched = std::max(0.0, reserved - touched);
-        return b;
-    }
-    /// Work split over @p threads threads: the main thread's share of @p bytes in @p count
-    /// blocks in its arena, the rest in the workers'.
-    std::pair<Block, Block> allocSplit(int threads, double bytes, double count) {
-        const double w = workerShare(threads, count);
-        return {alloc(kMain, bytes * (1.0 - w), count * (1.0 - w)),
-                alloc(kWorkers, bytes * w, count * w)};
-    }
-    void release(const std::pair<Block, Block>& b, Freed how) {
-        release(b.first, how);
-        release(b.second, how);
-    }
-    /// @p count std::vectors of @p n elements of @p elementBytes grown by push_back (capacity
-    /// doubling from 1), filled by @p threads threads at a time; returns the final buffers. A
-    /// vector frees each outgrown buffer next to the one before it, so together they leave one
-    /// open region below its final buffer; the vectors a thread fills later reuse it.
-    Block grow(Arena a, double n, double elementBytes, double count = 1.0, double threads = 1.0) {
-        Block prev;
-        if (n < 1.0 || count <= 0.0) return prev;
-        const double live = std::min(count, std::max(threads, 1.0));
-        double cap = 1.0;
-        for (;; cap *= 2.0) {
-            const Block b = alloc(a, chunk(cap * elementBytes) * live, live);
-            release(prev, kOpen);
-            prev = b;
-            if (cap >= n) break;
-        }
-        const Block later = alloc(a, chunk(cap * elementBytes) * (count - live), count - live);
-        prev.inArena += later.inArena;
-        prev.mapped += later.mapped;
-        prev.count = count;
-        return prev;
-    }
-    /// Free memory at the top of an arena beyond this is returned to the system (glibc's
-    /// M_TRIM_THRESHOLD).
-    double trimThreshold() const { return kTrimThreshold; }
-    /// The share of @p units units of work split over @p threads threads that the worker
-    /// threads take (their allocations go to their arenas, the rest to the main thread's).
-    /// Which thread takes which unit depends on the timing (a loaded machine lets one thread
-    /// take most): the replay is run for every split in kWorkerSplits and the highest peak
-    /// counts (worstOverSplits). Split < 0: the even split, (threads - 1) / threads.
-    double workerShare(int threads, double units) const { return share(mSplit, threads, units); }
-    /// The same for the photon batches the threads trace (which thread's pending-hit buffer
-    /// fills how far): timing of another stage, so a split of its own.
-    double traceShare(int threads, double units) const { return share(mTraceSplit, threads, units); }
-    void setSplit(double split, double traceSplit) {
-        mSplit = split;
-        mTraceSplit = traceSplit;
-    }
-    /// The end of the process: what stays resident is counted at the peak so far. glibc gives
-    /// arena memory back only by trimming a free top, so which of the stages' freed blocks are
-    /// still resident at the end depends on their layout, which the replay does not know; the
-    /// RSS at the end is at most the peak before it, whatever the layout. (The ~6 MiB a bake
-    /// with MIP levels once ended above its replay were the pending-hit buffers' untouched
-    /// pages, issue #28: see reserve.)
-    void unmapAll() {
-        mMapped = 0.0;
-        mExitArenas = mPeak - mPages;
-    }
-    /// Pages the process touches that malloc does not count (code).
-    void addPages(double bytes) {
-        mPages += bytes;
-        mPeak = std::max(mPeak, resident());
-    }
-    double peak() const { return mPeak; }
-
-private:
-    static double share(double split, int threads, double units) {
-        if (threads <= 1 || units <= 1.0) return 0.0;
-        return split >= 0.0 ? split : double(threads - 1) / double(threads);
-    }
-    static void take(double& from, double& left) {
-        const double t = std::min(from, left);
-        from -= t;
-        left -= t;
-    }
-    double arenas() const {
-        return mUsed[0] + mUsed[1] + mFree[0][0] + mFree[0][1] + mFree[1][0] + mFree[1][1];
-    }
-    double resident() const { return std::max(arenas(), mExitArenas) + mMapped + mPages; }
-    double mUsed[2] = {0.0, 0.0};
-    double mFree[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
-    double mUntouched[2] = {0.0, 0.0};  // free space never touched, per arena
-    double mMapped = 0.0, mPages = 0.0, mPeak = 0.0;
-    double mSplit = -1.0, mTraceSplit = -1.0;
-    double mExitArenas = 0.0;
-};
-
-// The worker share of the work a replay splits: the even split, all on the main thread, all on
-// the workers, and steps of 1/8 between. The peak is piecewise linear in the share (each
-// arena's bytes are linear in it, and the reuse of freed memory is a min of them); between two
-// points of the grid it exceeds both only where an arena's freed memory runs out, by at most
-// the bytes 1/8 of the split work allocates.
-constexpr double kWorkerSplits[] = {-1.0, 0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0};
-
-// The highest peak of @p replay (filling a Replay) over the splits of kWorkerSplits, for the
-// stages' work and, independently, the photon batches (Replay::traceShare).
-template <typename Fn>
-double worstOverSplits(Fn&& replay) {
-    double peak = 0.0;
-    for (double split : kWorkerSplits)
-        for (double traceSplit : kWorkerSplits) {
-            Replay r;
-            r.setSplit(split, traceSplit);
-            replay(r);
-            peak = std::max(peak, r.peak());
-        }
-    return peak;
-}
+// Bytes malloc takes for a request of @p n (util/malloc_model.h).
+double chunk(double n) { return mallocChunkBytes(n); }
 
 // File-backed pages malloc does not see: the code of the stages that first runs after the
 // estimate (measured 2.3-4.5 MiB from the check to the end of the CLI's jobs), and at exit the
@@ -257,16 +64,6 @@ double node5Bytes() {
     return chunk(double(sizeof(typename TreeT::RootNodeType::ChildNodeType)));
 }
 
-// Where a grid's values are: its leaves and internal nodes (the root's map entries are noise).
-struct Nodes {
-    double leaves = 0.0, n4 = 0.0, n5 = 0.0;
-};
-
-template <typename TreeT>
-double gridBytes(const Nodes& n) {
-    return n.leaves * leafBytes<TreeT>() + n.n4 * node4Bytes<TreeT>() + n.n5 * node5Bytes<TreeT>();
-}
-
 // The cache's own index tree (root -> 32^3 -> 8^3 leaves).
 using IndexTree = OctreeCache::IndexGrid::TreeType;
 double indexTreeBytes(double leaves, double nodes) {
@@ -274,220 +71,54 @@ double indexTreeBytes(double leaves, double nodes) {
            nodes * chunk(double(sizeof(IndexTree::RootNodeType::ChildNodeType)));
 }
 
-// Blocks allocated on 2 MiB boundaries and zeroed (cache.cpp allocHugePages).
+// Blocks allocated on huge pages and zeroed (cache.h kHugePageBytes).
 double hugePages(double bytes) {
-    const double huge = 2.0 * kMiB;
+    const double huge = double(kHugePageBytes);
     return std::max(1.0, std::ceil(bytes / huge)) * huge;
-}
-
-// ---- what the scene predicts ---------------------------------------------------------------
-
-// The mesh quantities the counts need, computed once per estimate.
-struct MeshTerms {
-    double areaL1 = 0.0;  // sum over triangles of A |n|_1 (world units^2)
-    double triangles = 0.0;
-    glm::dvec3 extent{0.0};
-    // Creases: mesh edges that are open (one triangle) or shared by triangles whose normals are
-    // more than 45 degrees apart (the clustering rule); their |e|_1 and number.
-    double creaseL1 = 0.0, creaseEdges = 0.0;
-    // Per triangle corner: Morton code of the level-0 voxel holding the vertex, and triangle.
-    std::vector<std::pair<uint64_t, uint32_t>> corners;
-    std::vector<glm::dvec3> normals;  // unit normal per triangle
-};
-
-uint64_t spread3(uint64_t v) {
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffull;
-    v = (v | v << 16) & 0x1f0000ff0000ffull;
-    v = (v | v << 8) & 0x100f00f00f00f00full;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
-    v = (v | v << 2) & 0x1249249249249249ull;
-    return v;
-}
-
-MeshTerms meshTerms(const Scene& scene, const GridSpec& grid) {
-    MeshTerms m;
-    const size_t nt = scene.triangleCount();
-    m.triangles = double(nt);
-    m.extent = scene.bounds().extent();
-    std::vector<glm::dvec3>& unit = m.normals;
-    unit.resize(nt);
-    for (size_t t = 0; t < nt; ++t) {
-        const glm::dvec3 n2 = scene.geometricNormal(t);  // length = 2 * area
-        m.areaL1 += 0.5 * (std::abs(n2.x) + std::abs(n2.y) + std::abs(n2.z));
-        const double len = glm::length(n2);
-        unit[t] = len > 0.0 ? n2 / len : glm::dvec3(0.0);
-    }
-    // Vertices welded by position (meshes often repeat a vertex per face).
-    const auto& P = scene.positions;
-    std::vector<uint32_t> order(P.size());
-    std::iota(order.begin(), order.end(), 0u);
-    auto less = [&](uint32_t a, uint32_t b) {
-        return std::tie(P[a].x, P[a].y, P[a].z) < std::tie(P[b].x, P[b].y, P[b].z);
-    };
-    std::sort(order.begin(), order.end(), less);
-    std::vector<uint32_t> weld(P.size());
-    for (size_t i = 0; i < order.size(); ++i)
-        weld[order[i]] = (i > 0 && !less(order[i - 1], order[i])) ? weld[order[i - 1]] : order[i];
-    struct Edge {
-        uint32_t a, b, tri;
-    };
-    std::vector<Edge> edges;
-    edges.reserve(3 * nt);
-    for (size_t t = 0; t < nt; ++t)
-        for (int k = 0; k < 3; ++k) {
-            const uint32_t a = weld[scene.triangles[t][k]],
-                           b = weld[scene.triangles[t][(k + 1) % 3]];
-            if (a != b) edges.push_back({std::min(a, b), std::max(a, b), uint32_t(t)});
-        }
-    std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
-        return std::tie(x.a, x.b, x.tri) < std::tie(y.a, y.b, y.tri);
-    });
-    for (size_t i = 0; i < edges.size();) {
-        size_t j = i + 1;
-        while (j < edges.size() && edges[j].a == edges[i].a && edges[j].b == edges[i].b) ++j;
-        const bool crease =
-            j - i != 2 ||
-            std::abs(glm::dot(unit[edges[i].tri], unit[edges[i + 1].tri])) < kClusterCosine;
-        if (crease) {
-            const glm::dvec3 d = glm::dvec3(P[edges[i].b]) - glm::dvec3(P[edges[i].a]);
-            m.creaseL1 += std::abs(d.x) + std::abs(d.y) + std::abs(d.z);
-            m.creaseEdges += 1.0;
-        }
-        i = j;
-    }
-    m.corners.reserve(3 * nt);
-    const double inv = 1.0 / grid.voxelSize;
-    for (size_t t = 0; t < nt; ++t)
-        for (int k = 0; k < 3; ++k) {
-            const glm::dvec3 i = (glm::dvec3(scene.vertex(t, k)) - grid.origin) * inv + 0.5;
-            uint64_t code = 0;
-            for (int a = 0; a < 3; ++a)
-                code |= spread3(uint64_t(std::clamp(std::floor(i[a]), 0.0, double((1 << 21) - 1))))
-                        << a;
-            m.corners.push_back({code, uint32_t(t)});
-        }
-    std::sort(m.corners.begin(), m.corners.end());
-    m.corners.erase(std::unique(m.corners.begin(), m.corners.end()), m.corners.end());
-    return m;
-}
-
-// Predicted counts of one level of the cache (voxels of side s).
-struct LevelCounts {
-    double voxels = 0.0, clusters = 0.0, touches = 0.0;
-    Nodes nodes;                // of a grid over all voxels (default 5-4-3 tree)
-    double indexNodes = 0.0;    // 256^3 internal nodes of the index tree
-    double tableEntries = 0.0;  // leaf table: the blocks of the leaves' bounding box
-    std::vector<Nodes> layers;  // the grids of cluster layer k (layers[0] = nodes)
-};
-
-// Cells of @p cellVoxels^3 voxels of side @p s a surface crosses (area rule, and one cell where
-// each crease or open edge ends: a smooth closed mesh adds none however finely it is
-// tessellated), at most the cells of the bounding box.
-double surfaceCells(const MeshTerms& m, double s, double cellVoxels) {
-    const double b = s * cellVoxels;
-    double box = 1.0;
-    for (int a = 0; a < 3; ++a)
-        box *= std::floor(std::floor(m.extent[a] / s + 0.5) / cellVoxels) + 1.0;
-    return std::min(m.areaL1 / (b * b) + std::max(m.creaseEdges, std::min(m.triangles, 1.0)), box);
-}
-
-LevelCounts levelCounts(const MeshTerms& m, double s, int level) {
-    LevelCounts c;
-    c.voxels = surfaceCells(m, s, 1.0);
-    const double creaseVoxels = std::min(m.creaseL1 / s + m.creaseEdges, c.voxels);
-    c.clusters = c.voxels + creaseVoxels;
-    // Every triangle touches a voxel at least, and both surfaces of a crease touch its voxels.
-    c.touches = c.clusters + creaseVoxels + m.triangles;
-    c.nodes.leaves = std::min(surfaceCells(m, s, 8.0), c.voxels);
-    c.nodes.n4 = std::min(surfaceCells(m, s, 128.0), c.nodes.leaves);
-    c.nodes.n5 = std::min(surfaceCells(m, s, 4096.0), c.nodes.n4);
-    c.indexNodes = std::min(surfaceCells(m, s, 256.0), c.nodes.leaves);
-    c.tableEntries = 1.0;
-    for (int a = 0; a < 3; ++a)
-        c.tableEntries *= std::floor(std::floor(m.extent[a] / s + 0.5) / 8.0) + 1.0;
-    c.layers.push_back(c.nodes);
-    if (creaseVoxels <= 0.0) return c;
-    // Layer 1: the voxels along creases.
-    Nodes crease;
-    crease.leaves = std::min(m.creaseL1 / (8.0 * s) + m.creaseEdges, c.nodes.leaves);
-    crease.n4 = std::min(m.creaseL1 / (128.0 * s) + m.creaseEdges, c.nodes.n4);
-    crease.n5 = c.nodes.n5;
-    c.layers.push_back(crease);
-    // Layers 2 and up: the voxels around vertices where more orientations meet (corners), one
-    // cluster per orientation (the clustering rule). A level-l voxel holds the level-0 voxels
-    // whose Morton codes agree above bit 3l.
-    const int shift = 3 * level;
-    std::vector<double> corners;  // corners[k]: voxels holding more than k + 2 clusters
-    std::vector<WeightedNormal> normals;
-    std::vector<uint32_t> tris;
-    const auto& cs = m.corners;
-    for (size_t i = 0; i < cs.size();) {
-        size_t j = i;
-        tris.clear();
-        while (j < cs.size() && (cs[j].first >> shift) == (cs[i].first >> shift))
-            tris.push_back(cs[j++].second);
-        std::sort(tris.begin(), tris.end());
-        tris.erase(std::unique(tris.begin(), tris.end()), tris.end());
-        i = j;
-        if (tris.size() < 3) continue;
-        normals.clear();
-        for (uint32_t t : tris) normals.push_back({m.normals[t], 1.0});
-        const size_t n = clusterNormals(normals).size();
-        for (size_t k = 3; k <= n; ++k) {
-            if (corners.size() < k - 2) corners.push_back(0.0);
-            corners[k - 3] += 1.0;
-        }
-    }
-    for (double v : corners) {
-        Nodes corner;
-        corner.leaves = std::min(v, crease.leaves);
-        corner.n4 = std::min(v, crease.n4);
-        corner.n5 = c.nodes.n5;
-        c.layers.push_back(corner);
-    }
-    return c;
 }
 
 // ---- the jobs' allocations, in their order --------------------------------------------------
 
-using Arena = Replay::Arena;
-using Block = Replay::Block;
-constexpr Arena kMain = Replay::kMain, kWorkers = Replay::kWorkers;
-constexpr Replay::Freed kHoles = Replay::kHoles, kOpen = Replay::kOpen, kTop = Replay::kTop;
+using Arena = MallocReplay::Arena;
+using Block = MallocReplay::Block;
+constexpr Arena kMain = MallocReplay::kMain, kWorkers = MallocReplay::kWorkers;
+constexpr MallocReplay::Freed kHoles = MallocReplay::kHoles, kOpen = MallocReplay::kOpen,
+                              kTop = MallocReplay::kTop;
 
-// Sizes of the records the stages keep per voxel, cluster, hit or point (their source files).
-constexpr double kTouchBytes = 16.0;       // voxelize.cpp Touch: voxel key, triangle, area
-constexpr double kPendingHitBytes = 56.0;  // photon_tracer.cpp PendingHit: Morton key, 4 vec3
-constexpr double kPendingHits = double(1 << 18);  // photon_tracer.cpp kPendingHits
-constexpr double kAccumulatorBytes = 64.0;        // splat.h PhotonAccumulator: 8 int64 per cluster
-// nanoflann's kd-tree over n points: its index array (4 bytes each) and its nodes (leaves of
-// at most 10 points, ~0.3 nodes of 32 bytes per point; measured 9.5 bytes per point).
-constexpr double kKdIndexBytes = 4.0, kKdNodeBytes = 9.5;
+// Sizes of the records the stages keep per voxel, cluster or hit, as their owners export them
+// (voxelize/voxelize.h, photons/photon_tracer.h, cache/splat.h): never copied here.
+constexpr double kTouchBytes = double(sizeof(VoxelTouch));
+constexpr double kPendingHitBytes = double(sizeof(PendingHit));
+constexpr double kPendingBufferHits = double(kPendingHits);  // hits a buffer is reserved for
+constexpr double kAccumulatorBytes = double(PhotonAccumulator::kBytesPerCluster);
+// nanoflann's kd-tree over n points: its index array (one KdTreeIndex each, baseline/photon_map.h)
+// and its nodes (leaves of at most 10 points, ~0.3 nodes of 32 bytes per point; measured 9.5
+// bytes per point).
+constexpr double kKdIndexBytes = double(sizeof(KdTreeIndex)), kKdNodeBytes = 9.5;
 // A PointIndexGrid and PointDataGrid (vdbio/point_file.cpp) hold the attributes and ~6 bytes
 // per point of index and leaf data (measured: 42.3 bytes per point with 36 of attributes).
 constexpr double kPointGridOverhead = 6.0;
 
 // The OctreeCache assign() builds: the index tree, the cluster array, the leaf table on huge
 // pages and its dense block table.
-void allocCache(Replay& r, const LevelCounts& c) {
+void allocCache(MallocReplay& r, const LevelPrediction& c) {
     r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
             2.0 * c.nodes.leaves + c.indexNodes);
     r.alloc(kMain, chunk(c.clusters * double(sizeof(Cluster))));
     r.alloc(kMain, hugePages(c.nodes.leaves * double(sizeof(QueryLeaf))));
-    r.alloc(kMain, chunk(8.0 * c.tableEntries));
+    r.alloc(kMain, chunk(double(sizeof(LeafTable::blocks[0])) * c.tableEntries));
 }
 
-// voxelize(): touches per chunk of 1024 triangles, merged and sorted (radix, through a second
-// buffer); the voxel and offset
-// arrays; per chunk of 4096 voxels its clusters (and their albedo) grown by push_back; the
-// touches freed; the chunks concatenated into the cluster array assign() reads; the cache;
-// the albedo in the cache's order. The cache's nodes are allocated among the temporaries, so
-// these leave holes.
-void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albedo, int threads) {
+// voxelize(): touches per chunk of kVoxelizeTriangleChunk triangles, merged and sorted (radix,
+// through a second buffer); the voxel and offset arrays; per chunk of kVoxelizeVoxelChunk voxels
+// its clusters (and their albedo) grown by push_back; the touches freed; the chunks concatenated
+// into the cluster array assign() reads; the cache; the albedo in the cache's order. The cache's
+// nodes are allocated among the temporaries, so these leave holes.
+void replayVoxelize(MallocReplay& r, const LevelPrediction& c, double triangles, bool albedo,
+                    int threads) {
     const double V = c.voxels, C = c.clusters, T = c.touches;
     auto workerShare = [&](double chunks) { return r.workerShare(threads, chunks); };
-    const double chunks = std::max(1.0, std::ceil(triangles / 1024.0));
+    const double chunks = std::max(1.0, std::ceil(triangles / double(kVoxelizeTriangleChunk)));
     const double w = workerShare(chunks);
     const Block cm = r.grow(kMain, T / chunks, kTouchBytes, chunks * (1.0 - w));
     const Block cw = r.grow(kWorkers, T / chunks, kTouchBytes, chunks * w, threads - 1.0);
@@ -498,7 +129,7 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
     const Block groupStart = r.grow(kMain, V, 8.0);
     const Block voxels = r.alloc(kMain, chunk(12.0 * V));
     const Block offsets = r.alloc(kMain, chunk(8.0 * (V + 1.0)));
-    const double vChunks = std::max(1.0, std::ceil(V / 4096.0));
+    const double vChunks = std::max(1.0, std::ceil(V / double(kVoxelizeVoxelChunk)));
     const double wv = workerShare(vChunks);
     auto perChunk = [&](double bytes) {
         const Block m = r.grow(kMain, C / vChunks, bytes, vChunks * (1.0 - wv));
@@ -530,7 +161,7 @@ void replayVoxelize(Replay& r, const LevelCounts& c, double triangles, bool albe
 // until the dump is written: returned). The first thread's accumulator takes the others' sums
 // and is the result (no merged copy since issue #21), freed after writeTo(). With @p shared one
 // accumulator serves all threads and is the result (no per-thread copies).
-Block replayPhotons(Replay& r, double C, double hits, double photons, int threads,
+Block replayPhotons(MallocReplay& r, double C, double hits, double photons, int threads,
                     double dumpPoints, bool shared) {
     const double t =
         std::max(1.0, std::min(double(threads), std::ceil(photons / double(kBatchSize))));
@@ -539,10 +170,12 @@ Block replayPhotons(Replay& r, double C, double hits, double photons, int thread
     // is cleared after each flush): the hits of the batches its thread traces, up to
     // kPendingHits. Which thread traces which batch is timing (the worker share).
     const double w = r.traceShare(int(t), std::ceil(photons / double(kBatchSize)));
-    const double pendingReserved = chunk(kPendingHits * kPendingHitBytes);
-    const double touchedMain = chunk(std::min(kPendingHits, hits * (1.0 - w)) * kPendingHitBytes);
+    const double pendingReserved = chunk(kPendingBufferHits * kPendingHitBytes);
+    const double touchedMain =
+        chunk(std::min(kPendingBufferHits, hits * (1.0 - w)) * kPendingHitBytes);
     const double touchedWorkers =
-        t > 1.0 ? chunk(std::min(kPendingHits, hits * w / (t - 1.0)) * kPendingHitBytes) * (t - 1.0)
+        t > 1.0 ? chunk(std::min(kPendingBufferHits, hits * w / (t - 1.0)) * kPendingHitBytes) *
+                      (t - 1.0)
                 : 0.0;
     const Block table = r.alloc(kMain, chunk(C * double(sizeof(SplatRecord))));
     const Block accMain = r.alloc(kMain, acc);
@@ -559,7 +192,8 @@ Block replayPhotons(Replay& r, double C, double hits, double photons, int thread
 
 // downsample() of @p f into @p c: the parent slots and child lists, the merged clusters per
 // parent, the arrays for assign(), the level's cache (allocated among them: holes).
-void replayMipLevel(Replay& r, const LevelCounts& f, const LevelCounts& c, int threads) {
+void replayMipLevel(MallocReplay& r, const LevelPrediction& f, const LevelPrediction& c,
+                    int threads) {
     const double Vf = f.voxels, V = c.voxels, C = c.clusters;
     const Block entries = r.alloc(kMain, chunk(8.0 * Vf));
     const Block slots = r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
@@ -584,16 +218,16 @@ void replayMipLevel(Replay& r, const LevelCounts& f, const LevelCounts& c, int t
 // leaves, then per topology (every voxel: counts and display grids; each cluster layer) a
 // float and a vec3 tree of leaves without buffers, and one grid's leaf bytes at a time (mask,
 // a byte, the 8-byte size and the active values per leaf; the leaf and delayed-load lists).
-void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) {
+void replaySave(MallocReplay& r, const std::vector<LevelPrediction>& levels, bool albedo) {
     (void)albedo;  // the display grids share level 0's first topology
     using FLeaf = openvdb::FloatTree::LeafNodeType;
     using VLeaf = openvdb::Vec3fTree::LeafNodeType;
-    for (const LevelCounts& c : levels) {
+    for (const LevelPrediction& c : levels) {
         const Block leafList = r.alloc(kMain, chunk(16.0 * c.nodes.leaves));
-        std::vector<Nodes> topologies{c.nodes};
+        std::vector<NodeCounts> topologies{c.nodes};
         topologies.insert(topologies.end(), c.layers.begin(), c.layers.end());
         for (size_t k = 0; k < topologies.size(); ++k) {
-            const Nodes& n = topologies[k];
+            const NodeCounts& n = topologies[k];
             const double trees = n.leaves * (chunk(double(sizeof(FLeaf))) + chunk(double(sizeof(VLeaf)))) +
                                  n.n4 * (node4Bytes<openvdb::FloatTree>() + node4Bytes<openvdb::Vec3fTree>()) +
                                  n.n5 * (node5Bytes<openvdb::FloatTree>() + node5Bytes<openvdb::Vec3fTree>());
@@ -601,7 +235,8 @@ void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) 
             const Block lists = r.alloc(kMain, chunk(8.0 * n.leaves) * 2.0 + chunk(9.0 * n.leaves) * 2.0, 4.0);
             const double voxels = k <= 1 ? c.voxels : std::min(n.leaves * 512.0, c.clusters - c.voxels);
             const double bytes = n.leaves * 73.0 + voxels * double(sizeof(openvdb::Vec3f));
-            const Block file = r.alloc(kMain, bytes, std::max(1.0, n.leaves / 256.0));
+            const Block file =
+                r.alloc(kMain, bytes, std::max(1.0, n.leaves / double(VdbGridWriter::kLeafChunk)));
             for (const Block& b : {file, lists, topo}) r.release(b, kOpen);
         }
         r.release(leafList, kOpen);
@@ -609,7 +244,7 @@ void replaySave(Replay& r, const std::vector<LevelCounts>& levels, bool albedo) 
 }
 
 // savePhotonDump(): the sorted copy of the kept hits, the attribute arrays, the point grids.
-void replayDumpSave(Replay& r, double points, const Block& kept) {
+void replayDumpSave(MallocReplay& r, double points, const Block& kept) {
     std::vector<Block> b;
     b.push_back(r.alloc(kMain, chunk(points * double(sizeof(DumpedHit)))));
     for (int k = 0; k < 3; ++k) b.push_back(r.alloc(kMain, chunk(points * 12.0)));
@@ -620,21 +255,21 @@ void replayDumpSave(Replay& r, double points, const Block& kept) {
 }
 
 // The query tables a render builds (cache.cpp queryTable), one per level it reads.
-void replayQuery(Replay& r, const std::vector<double>& clusters) {
+void replayQuery(MallocReplay& r, const std::vector<double>& clusters) {
     for (double c : clusters) r.alloc(kMain, hugePages(c * double(sizeof(QueryRecord))));
 }
 
-// The end of the process: the RSS is at most the peak so far (Replay::unmapAll), then the
+// The end of the process: the RSS is at most the peak so far (MallocReplay::unmapAll), then the
 // libraries' finalizers page in their code.
-void replayExit(Replay& r) {
+void replayExit(MallocReplay& r) {
     r.unmapAll();
     r.addPages(kExitCodeBytes);
 }
 
-// A kd-tree photon map of @p hits hits: the hits per batch of 1024 photons, the merged array,
-// the kd-tree, the 1-NN points and their tree (the k-NN map is dropped then), and with @p save
-// the point copy, attribute arrays and point grids savePhotonMap writes.
-void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backend, bool save,
+// A kd-tree photon map of @p hits hits: the hits per batch of kBatchSize photons, the merged
+// array, the kd-tree, the 1-NN points and their tree (the k-NN map is dropped then), and with
+// @p save the point copy, attribute arrays and point grids savePhotonMap writes.
+void replayPhotonMap(MallocReplay& r, double hits, double photons, CacheBackend backend, bool save,
                      int threads) {
     const double batches = std::max(1.0, std::ceil(photons / double(kBatchSize)));
     const double point = double(sizeof(StoredPhoton));
@@ -655,7 +290,7 @@ void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backen
     const auto knn = tree(hits);
     double points = hits;
     if (backend == CacheBackend::KdTree1nn) {
-        points = std::ceil(hits / 4.0);  // PrecomputedIrradianceMap stride 4
+        points = std::ceil(hits / double(kPrecomputeStride));  // PrecomputedIrradianceMap
         r.alloc(kMain, chunk(points * point));
         tree(points);
         r.release(all, kOpen);
@@ -672,13 +307,13 @@ void replayPhotonMap(Replay& r, double hits, double photons, CacheBackend backen
 }
 
 struct OctreePlan {
-    std::vector<LevelCounts> levels;
+    std::vector<LevelPrediction> levels;
     double triangles = 0.0;
-    std::vector<double> estimateArrays;  // bytes of the arrays meshTerms holds at once
+    std::vector<double> estimateArrays;  // bytes of the arrays surfaceTerms holds at once
 };
 
-void replayOctree(Replay& r, const OctreePlan& p, const OctreeWork& work, bool withDump) {
-    // The estimate's own arrays (meshTerms), made and freed before the check: a peak before it
+void replayOctree(MallocReplay& r, const OctreePlan& p, const OctreeWork& work, bool withDump) {
+    // The estimate's own arrays (surfaceTerms), made and freed before the check: a peak before it
     // that the RSS at the check does not show (they are mapped, and unmapped when freed).
     std::vector<Block> own;
     for (double bytes : p.estimateArrays) own.push_back(r.alloc(kMain, chunk(bytes)));
@@ -715,7 +350,7 @@ void replayOctree(Replay& r, const OctreePlan& p, const OctreeWork& work, bool w
 }
 
 double replayOctree(const OctreePlan& p, const OctreeWork& work, bool withDump) {
-    return worstOverSplits([&](Replay& r) { replayOctree(r, p, work, withDump); });
+    return worstOverSplits([&](MallocReplay& r) { replayOctree(r, p, work, withDump); });
 }
 
 uint64_t toBytes(double b) {
@@ -734,18 +369,15 @@ std::string MemoryEstimate::describe() const {
 
 MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& options, int mipLevels,
                                   const OctreeWork& work) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold), before meshTerms
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold), first
     const GridSpec grid = chooseGrid(scene.bounds(), options, scene.sourcePath);
-    const MeshTerms mesh = meshTerms(scene, grid);
+    const SurfaceTerms mesh = surfaceTerms(scene, grid);
     OctreePlan plan;
     plan.triangles = mesh.triangles;
-    // meshTerms: unit normals, the weld's order and map, the edges, the corners.
-    const double nt = double(scene.triangleCount()), np = double(scene.positions.size());
-    plan.estimateArrays = {nt * sizeof(glm::dvec3), np * 4.0, np * 4.0, 3.0 * nt * 12.0,
-                           3.0 * nt * 16.0};
+    plan.estimateArrays = surfaceTermsArrayBytes(scene);
     MemoryEstimate m;
     for (int l = 0; l <= std::max(mipLevels, 0); ++l) {
-        plan.levels.push_back(levelCounts(mesh, grid.voxelSize * double(int64_t(1) << l), l));
+        plan.levels.push_back(predictLevel(mesh, grid.voxelSize * double(int64_t(1) << l), l));
         m.voxels += toBytes(plan.levels.back().voxels);
         m.clusters += toBytes(plan.levels.back().clusters);
         m.leaves += toBytes(plan.levels.back().nodes.leaves);
@@ -760,7 +392,7 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
 
 MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool queryMips,
                                        uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
     initOpenVdb();
     MemoryEstimate m;
     std::error_code ec;
@@ -828,7 +460,7 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
         // loadCache (vdbio/cache_io.cpp): per level its count grid and their int32 copy, the
         // voxel and offset arrays, the cluster array, then one layer grid at a time (read,
         // copied out, freed), then the level's cache (allocated among them: holes).
-        Replay r;
+        MallocReplay r;
         r.addPages(kStageCodeBytes);
         for (const Level& l : levels) {
             const Block countGrid = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
@@ -882,8 +514,8 @@ double expectedPhotonHits(const EmbreeScene& rt, const LightSet& lights,
 
 uint64_t photonMapBakeBytes(double hits, uint64_t photons, CacheBackend backend, bool save,
                             int threads) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    return toBytes(worstOverSplits([&](Replay& r) {
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    return toBytes(worstOverSplits([&](MallocReplay& r) {
         r.addPages(kStageCodeBytes);
         replayPhotonMap(r, hits, double(photons), backend, save, threads);
         replayExit(r);
@@ -892,8 +524,8 @@ uint64_t photonMapBakeBytes(double hits, uint64_t photons, CacheBackend backend,
 
 uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backend, int threads,
                               uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    return toBytes(worstOverSplits([&](Replay& r) {
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    return toBytes(worstOverSplits([&](MallocReplay& r) {
         r.addPages(kStageCodeBytes);
         replayPhotonMap(r, hits, double(photons), backend, false, threads);
         r.alloc(kMain, double(image));
@@ -902,20 +534,20 @@ uint64_t photonMapRenderBytes(double hits, uint64_t photons, CacheBackend backen
 }
 
 uint64_t queryTableBytes(const OctreeCache& cache, bool mips) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
     std::vector<double> clusters;
     if (!cache.hasQueryTable()) clusters.push_back(double(cache.clusterCount()));
     if (mips)
         for (const OctreeCache& level : cache.mipLevels())
             if (!level.hasQueryTable()) clusters.push_back(double(level.clusterCount()));
-    Replay r;
+    MallocReplay r;
     replayQuery(r, clusters);
     return toBytes(r.peak());
 }
 
 uint64_t bakedRenderBytes(const OctreeCache* cache, bool mips, uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    Replay r;
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    MallocReplay r;
     r.addPages(kStageCodeBytes);
     if (cache) r.alloc(kMain, double(queryTableBytes(*cache, mips)));
     r.alloc(kMain, double(image));
@@ -924,8 +556,8 @@ uint64_t bakedRenderBytes(const OctreeCache* cache, bool mips, uint64_t image) {
 }
 
 uint64_t pathRenderBytes(uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
-    Replay r;
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
+    MallocReplay r;
     r.addPages(kStageCodeBytes);
     r.alloc(kMain, double(image));
     replayExit(r);
@@ -933,7 +565,7 @@ uint64_t pathRenderBytes(uint64_t image) {
 }
 
 uint64_t photonMapLoadBytes(const std::string& path, uint64_t image) {
-    pinMallocThresholds();  // the rule the replay models (kMmapThreshold)
+    pinMallocThresholds();  // the rule the replay models (kPinnedMmapThreshold)
     std::error_code ec;
     const auto size = std::filesystem::file_size(path, ec);
     if (ec) return 0;
@@ -958,7 +590,7 @@ uint64_t photonMapLoadBytes(const std::string& path, uint64_t image) {
         return 0;  // not a readable VDB: the load reports it
     }
     // loadPhotonMap: the file's point grid, the points read from it; then their kd-tree.
-    Replay r;
+    MallocReplay r;
     r.addPages(kStageCodeBytes);
     const Block file = r.alloc(kMain, gridBytes, gridBytes / 4096.0);
     r.alloc(kMain, chunk(points * double(sizeof(StoredPhoton))));
