@@ -16,6 +16,7 @@ set(_test_sources
     cache/display_grids_test.cpp
     cache/query_test.cpp
     cache/mip_test.cpp
+    cache/splat_test.cpp
     photons/photon_physics_test.cpp
     photons/photon_dump_test.cpp
     photons/photon_rounds_test.cpp
