@@ -13,6 +13,7 @@ set(_test_sources
     voxelize/pieces_test.cpp
     vdbio/cache_io_test.cpp
     vdbio/vdb_file_check_test.cpp
+    vdbio/shard_file_test.cpp
     cache/display_grids_test.cpp
     cache/query_test.cpp
     cache/mip_test.cpp

@@ -253,8 +253,9 @@ std::string headerDifference(const ShardHeader& a, const ShardHeader& b) {
         return diff("resolution (--resolution)", std::to_string(a.resolution) + " (voxel " + num(a.voxelSize) + ")",
                     std::to_string(b.resolution) + " (voxel " + num(b.voxelSize) + ")");
     if (a.layoutHash != b.layoutHash) return diff("layout_hash", hex64(a.layoutHash), hex64(b.layoutHash));
-    if (a.clusters != b.clusters || a.voxels != b.voxels)
+    if (a.clusters != b.clusters)
         return diff("clusters", std::to_string(a.clusters), std::to_string(b.clusters));
+    if (a.voxels != b.voxels) return diff("voxels", std::to_string(a.voxels), std::to_string(b.voxels));
     if (a.photons != b.photons)
         return diff("photons (--photons)", std::to_string(a.photons), std::to_string(b.photons));
     if (a.seed != b.seed) return diff("seed (--seed)", std::to_string(a.seed), std::to_string(b.seed));
