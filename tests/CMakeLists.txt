@@ -33,6 +33,7 @@ set(_test_sources
     pipeline/memory_estimate_test.cpp
     pipeline/jobs_test.cpp
     pipeline/query_job_test.cpp
+    pipeline/merge_job_test.cpp
     integration/cli_test.cpp
     integration/interrupt_test.cpp
     integration/limits_test.cpp
