@@ -112,6 +112,18 @@ if(TARGET vdb_bake_image_tests)
     gtest_discover_tests(vdb_bake_image_tests DISCOVERY_TIMEOUT 60)
 endif()
 
+# A client test whose tool is missing is registered all the same and reports SKIPPED with the
+# reason (exit 77, its SKIP_RETURN_CODE), so it shows in `ctest -N` and in the summary's "did
+# not run" list instead of vanishing. (The bpy and Slurm tests decide at run time: their scripts
+# exit 77 themselves.) find_program re-searches a NOTFOUND result, so installing the tool and
+# configuring again registers the real test.
+function(vdb_bake_skipped_tests reason)
+    foreach(_name ${ARGN})
+        add_test(NAME ${_name} COMMAND sh -c "echo \"SKIPPED: \$0\"; exit 77" "${reason}")
+        set_tests_properties(${_name} PROPERTIES SKIP_RETURN_CODE 77)
+    endforeach()
+endfunction()
+
 # Real clients read a voxelized Cornell box.
 set(_cornell_vdb ${CMAKE_CURRENT_BINARY_DIR}/cornell_clients.vdb)
 add_test(NAME clients.voxelize_cornell
@@ -120,10 +132,14 @@ add_test(NAME clients.voxelize_cornell
 set_tests_properties(clients.voxelize_cornell PROPERTIES FIXTURES_SETUP cornell_vdb)
 
 find_program(VDB_PRINT vdb_print)
+string(CONCAT _no_vdb_print "vdb_print not found at configure time (Debian: libopenvdb-tools, "
+              "which scripts/install-deps.sh installs); install it and configure again")
 if(VDB_PRINT)
     add_test(NAME clients.vdb_print COMMAND ${VDB_PRINT} -l -m ${_cornell_vdb})
     set_tests_properties(clients.vdb_print PROPERTIES FIXTURES_REQUIRED cornell_vdb
         PASS_REGULAR_EXPRESSION "vdb_bake_version: ${PROJECT_VERSION}.*Name: normal_1")
+else()
+    vdb_bake_skipped_tests("${_no_vdb_print}" clients.vdb_print)
 endif()
 
 # The same clients on a cache with MIP levels (bake --mip-levels, issue #7 part B).
@@ -136,10 +152,15 @@ if(VDB_PRINT)
     add_test(NAME clients.vdb_print_mip COMMAND ${VDB_PRINT} -l -m ${_cornell_mip_vdb})
     set_tests_properties(clients.vdb_print_mip PROPERTIES FIXTURES_REQUIRED cornell_mip_vdb
         PASS_REGULAR_EXPRESSION "mip_levels: 3.*Name: cluster_count_mip3.*Name: irradiance_mip3")
+else()
+    vdb_bake_skipped_tests("${_no_vdb_print}" clients.vdb_print_mip)
 endif()
 
 # Debian's python3-openvdb is built for the system interpreter, not for pyenv or a venv.
 find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+string(CONCAT _no_system_python3 "/usr/bin/python3 not found at configure time (the pyopenvdb "
+              "clients need Debian's python3 and python3-openvdb, which scripts/install-deps.sh "
+              "installs); install it and configure again")
 if(SYSTEM_PYTHON3)
     add_test(NAME clients.pyopenvdb
         COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_with_pyopenvdb.py
@@ -149,6 +170,8 @@ if(SYSTEM_PYTHON3)
         COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_mips_with_pyopenvdb.py
                 ${_cornell_mip_vdb})
     set_tests_properties(clients.pyopenvdb_mip PROPERTIES FIXTURES_REQUIRED cornell_mip_vdb)
+else()
+    vdb_bake_skipped_tests("${_no_system_python3}" clients.pyopenvdb clients.pyopenvdb_mip)
 endif()
 
 # A lit bake (Blender-style display grids, with a photon dump) and a Houdini-style --half bake,
@@ -175,6 +198,8 @@ if(VDB_PRINT)
     add_test(NAME clients.vdb_print_photon_dump COMMAND ${VDB_PRINT} -l -m ${_dump_vdb})
     set_tests_properties(clients.vdb_print_photon_dump PROPERTIES FIXTURES_REQUIRED cornell_bake
         PASS_REGULAR_EXPRESSION "dump_stride: [0-9]+.*dump_total_hits: [0-9]+.*Name: photons.*Tree_ptdataidx32")
+else()
+    vdb_bake_skipped_tests("${_no_vdb_print}" clients.vdb_print_bake clients.vdb_print_photon_dump)
 endif()
 
 if(SYSTEM_PYTHON3)
@@ -186,6 +211,8 @@ if(SYSTEM_PYTHON3)
         COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/integration/read_with_pyopenvdb.py
                 ${_houdini_vdb} --lit ${_cornell_mtl} --color-grid Cd --half)
     set_tests_properties(clients.pyopenvdb_houdini_half PROPERTIES FIXTURES_REQUIRED cornell_houdini)
+else()
+    vdb_bake_skipped_tests("${_no_system_python3}" clients.pyopenvdb_bake clients.pyopenvdb_houdini_half)
 endif()
 
 # Every other kind of file vdb_bake writes, read whole by pyopenvdb (issue #19): a merged
@@ -229,6 +256,10 @@ if(SYSTEM_PYTHON3)
                 ${_bake_vdb} ${_houdini_vdb} ${_dump_vdb} ${_pyvdb_dir}/merged.vdb)
     set_tests_properties(clients.addon_vdb_metadata PROPERTIES
         FIXTURES_REQUIRED "cornell_bake;cornell_houdini;pyopenvdb_files")
+else()
+    vdb_bake_skipped_tests("${_no_system_python3}" clients.pyopenvdb_merged clients.pyopenvdb_merged_mip
+        clients.pyopenvdb_kdtree_knn clients.pyopenvdb_kdtree_1nn clients.pyopenvdb_photon_dump
+        clients.addon_vdb_metadata)
 endif()
 
 # Blender as a python module (scripts/install-bpy.sh): imports both files with
@@ -382,4 +413,8 @@ if(VDB_BAKE_BUILD_PYTHON)
     add_test(NAME python.bpy
         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run_bpy_module.sh ${PROJECT_BINARY_DIR}/python)
     set_tests_properties(python.bpy PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+else()
+    string(CONCAT _no_module "the Python module is not built (VDB_BAKE_BUILD_PYTHON=OFF: set by "
+                  "sanitizer and fuzz builds, or given at configure time)")
+    vdb_bake_skipped_tests("${_no_module}" python.pytest python.bpy)
 endif()
