@@ -92,6 +92,8 @@ struct Fixture {
     std::string cache16;  ///< lit bake at --resolution 16: render --cache, inspect --slice/--range
     std::string cache2;   ///< at 2: a 1x1-voxel slice for --pixels-per-voxel up to 1024
     std::string cache2048;  ///< at 2048: a 2048x4-voxel slice for inspect --width up to 16384
+    /// Two photon shards (bake --shard-index I/2) at 2048: merge, with --mip-levels up to 10.
+    std::string shard0, shard1;
 };
 
 // The scene files (written at once) and the caches (baked on first need, ~1 s).
@@ -106,6 +108,8 @@ const Fixture& fixture(bool withCaches = false) {
         f.cache16 = dir.path("c16.vdb");
         f.cache2 = dir.path("c2.vdb");
         f.cache2048 = dir.path("c2048.vdb");
+        f.shard0 = dir.path("s0.vdbshard");
+        f.shard1 = dir.path("s1.vdbshard");
         return f;
     }();
     static bool baked = false;
@@ -118,6 +122,13 @@ const Fixture& fixture(bool withCaches = false) {
                 {"bake", fx.scene, "-o", path, "--resolution", res, "--photons", "1e3", "--quiet"},
                 fx.dir, kTimeoutSeconds);
             EXPECT_EQ(r.code, 0) << "baking the sweep's cache " << path << ": " << r.err;
+        }
+        for (const auto& [path, index] : {std::pair{fx.shard0, "0/2"}, std::pair{fx.shard1, "1/2"}}) {
+            const test::CmdResult r = test::runArgs(
+                {"bake", fx.scene, "--resolution", "2048", "--photons", "1e3", "--shard-index",
+                 index, "--shard", path, "--quiet"},
+                fx.dir, kTimeoutSeconds);
+            EXPECT_EQ(r.code, 0) << "baking the sweep's shard " << path << ": " << r.err;
         }
     }
     return fx;
@@ -499,6 +510,9 @@ Args baseArgs(const std::string& base, const Fixture& fx) {
     if (base == "bake")
         return {{"", "bake"},           {"", fx.scene},       {"-o", "@/out.vdb"},
                 {"--resolution", "16"}, {"--photons", "1e3"}, {"--stats", "@/stats.json"}};
+    if (base == "merge")
+        return {{"", "merge"},         {"", fx.shard0}, {"", fx.shard1},
+                {"-o", "@/out.vdb"}, {"--stats", "@/stats.json"}};
     if (base == "render-cache") {
         Args a = render;
         a.insert(a.begin() + 2, {"--cache", fx.cache16});
@@ -753,7 +767,8 @@ void sweep(const std::string& testName, const std::vector<FlagSpec>& table) {
     bool needCaches = false;
     for (const FlagSpec& s : table)
         needCaches |=
-            s.test == testName && (s.base == "render-cache" || s.base.rfind("inspect", 0) == 0);
+            s.test == testName && (s.base == "render-cache" || s.base == "merge" ||
+                                   s.base.rfind("inspect", 0) == 0);
     const Fixture& fx = fixture(needCaches);
     std::vector<Case> cases;
     std::vector<Args> commands;
@@ -890,7 +905,7 @@ FlagSpec spec(const std::string& test, const std::string& sub, const std::string
     s.kind = kind;
     s.accept = accept;
     s.base = base;
-    if (sub == "voxelize" || sub == "bake")
+    if (sub == "voxelize" || sub == "bake" || sub == "merge")
         s.outputs = {"out.vdb", "stats.json"};
     else if (sub == "render")
         s.outputs = {"out.png", "stats.json"};
@@ -1053,6 +1068,22 @@ std::vector<FlagSpec> sweepTable() {
     dump.read = stat({"photon_dump", "limit"});
     t.push_back(dump);
 
+    // merge: the fixture's two shards at --resolution 2048, whose grid takes up to 10 MIP levels
+    // (so 010, 10 decimal and 8 octal, tells the two readings apart, as for bake).
+    FlagSpec mmip = spec("Merge", "merge", "--mip-levels", Kind::Int, closed(0, 10), "merge");
+    mmip.bounds = boundProbes("0", "-1", "10", "11");
+    mmip.read = stat({"mip_levels"});
+    t.push_back(mmip);
+    FlagSpec mthreads = spec("Merge", "merge", "--threads", Kind::Int, closed(0, 65536), "merge");
+    mthreads.bounds = boundProbes("0", "-1", "65536", "65537");
+    mthreads.read = stat({"threads"});
+    mthreads.zeroIsAuto = true;
+    t.push_back(mthreads);
+    FlagSpec mmem = spec("Merge", "merge", "--memory-limit", Kind::Size,
+                         closed(1, 1048576.0L * 1099511627776.0L), "merge");
+    mmem.read = stat({"memory_limit_bytes"});
+    t.push_back(mmem);
+
     // render: the camera (with a cache)
     struct Vec {
         const char* flag;
@@ -1210,6 +1241,9 @@ TEST(FlagSweep, BakeGrid) {
 TEST(FlagSweep, BakePhotons) {
     sweep("BakePhotons", table());
 }
+TEST(FlagSweep, Merge) {
+    sweep("Merge", table());
+}
 TEST(FlagSweep, RenderCamera) {
     sweep("RenderCamera", table());
 }
@@ -1231,7 +1265,8 @@ TEST(FlagSweep, Inspect) {
 // kinds do not draw; their bounds and messages are tested in integration/shard_test.cpp.
 const std::set<std::string> kTextFlags = {"--output", "--stats",        "--cache",
                                           "--camera", "--dump-photons", "--grid",
-                                          "--shard",  "--shard-index",  "--photon-range"};
+                                          "--shard",  "--shard-index",  "--photon-range",
+                                          "--scene"};
 const std::regex kNumericText(R"(\bSIZE\b|VALUE|INDEX|x,y,z|MIN,MAX|\bnumber\b)");
 
 struct HelpFlag {
@@ -1274,7 +1309,7 @@ TEST(FlagSweep, HelpListsNoNumericFlagOutsideTheTable) {
     std::set<std::pair<std::string, std::string>> swept;
     for (const FlagSpec& s : table()) swept.insert({s.sub, s.flag});
     std::set<std::pair<std::string, std::string>> numeric;
-    for (const std::string sub : {"voxelize", "bake", "render", "inspect"}) {
+    for (const std::string sub : {"voxelize", "bake", "merge", "render", "inspect"}) {
         const std::vector<HelpFlag> flags = helpFlags(sub);
         EXPECT_GT(flags.size(), 5u) << sub << " --help lists too few options";
         for (const HelpFlag& f : flags) {
