@@ -21,10 +21,14 @@ set_target_properties(vdb_bake_python PROPERTIES
     OUTPUT_NAME vdb_bake
     LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
 target_link_libraries(vdb_bake_python PRIVATE vdb_bake_lib vdb_bake_warnings)
-# The stubs beside the module, for editors (PEP 561 lookup next to the extension).
-add_custom_command(TARGET vdb_bake_python POST_BUILD
+# The stubs beside the module, for editors (PEP 561 lookup next to the extension); copied again
+# whenever they change, not only when the module is rebuilt.
+add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/python/vdb_bake.pyi
     COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/vdb_bake.pyi
-            ${PROJECT_BINARY_DIR}/python/vdb_bake.pyi)
+            ${PROJECT_BINARY_DIR}/python/vdb_bake.pyi
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vdb_bake.pyi)
+add_custom_target(vdb_bake_python_stubs ALL DEPENDS ${PROJECT_BINARY_DIR}/python/vdb_bake.pyi)
+add_dependencies(vdb_bake_python vdb_bake_python_stubs)
 set(VDB_BAKE_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "interpreter the module is built for")
 
 # `cmake --install`: the module and its stubs into PREFIX/VDB_BAKE_PYTHON_INSTALL_DIR (set in the

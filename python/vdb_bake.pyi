@@ -148,7 +148,7 @@ def bake(
     max_depth: int = 100,
     seed: int = 1,
     mip_levels: Optional[int] = None,
-    target_error: float = 0.0,
+    target_error: Optional[float] = None,
     threads: int = 0,
     memory_limit: MemoryLimit = None,
     output: Optional[Path] = None,
@@ -187,9 +187,12 @@ def render(
     output: Union[None, Path, Sequence[Path]] = None,
     half: bool = False,
     progress: Optional[Progress] = None,
+    stats: Union[None, Path, Dict[str, Any]] = None,
 ) -> numpy.typing.NDArray[numpy.float32]:
     """An (height, width, 3) float32 image of linear radiance, W/(sr m^2), top row first.
     gather_rays, light_samples (gather mode; None: 4, 1) and path_depth (path mode; None: 64)
     are refused in the other modes; half needs an .exr output; a cache is refused in path mode
-    and when it is unlit (voxelized). Without a cache the in-memory bake uses seed too.
+    and when it is unlit (voxelized). Without a cache the in-memory bake uses seed too. stats:
+    a path to write the stats JSON of `render --stats` to, or a dict to fill with it (rays,
+    cache queries, threads, memory, time per stage).
     memory_limit as bake()'s."""

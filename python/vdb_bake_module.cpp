@@ -926,7 +926,7 @@ PYBIND11_MODULE(vdb_bake, m) {
         {"path_depth", none}, {"seed", py::int_(renderDefaults.seed)},
         {"filter", py::str(cacheFilterName(RenderJobOptions{}.filter))}, {"mip_bias", none},
         {"threads", py::int_(0)}, {"memory_limit", none}, {"output", none},
-        {"half", py::bool_(RenderJobOptions{}.half)}, {"progress", none}});
+        {"half", py::bool_(RenderJobOptions{}.half)}, {"progress", none}, {"stats", none}});
 
     gError = PyErr_NewExceptionWithDoc("vdb_bake.Error",
                                        "A vdb_bake error; str(e) is the CLI's one-line message, options named by their keywords.",
@@ -1205,7 +1205,7 @@ PYBIND11_MODULE(vdb_bake, m) {
                        py::object gatherRays, py::object lightSamples, py::object pathDepth,
                        py::object seed, py::object filter, py::object mipBias, py::object threadsObject,
                        py::object memoryLimitObject, py::object output, py::object halfFloats,
-                       py::object progressObject) {
+                       py::object progressObject, py::object statsObject) {
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             std::shared_ptr<PyCache> cache;
             if (!cacheObject.is_none()) {
@@ -1246,11 +1246,18 @@ PYBIND11_MODULE(vdb_bake, m) {
                 }
             }
             o.half = boolArg(halfFloats, "half");
+            // stats: a path gets the JSON `render --stats` writes, a dict the same as a dict.
+            const bool statsDict = py::isinstance<py::dict>(statsObject);
+            if (!statsObject.is_none() && !statsDict) o.statsPath = pathArg(statsObject, "stats");
             RenderJobResult r = runJob(threads, memoryLimit, progress, [&](const JobContext& ctx) {
                 // renderJob refuses a bake of another scene.
                 if (cache) return renderJob(*scene, cache->bake, o, ctx);
                 return renderJob(*scene, o, ctx);
             });
+            if (statsDict) {
+                statsObject.attr("clear")();
+                statsObject.attr("update")(py::module_::import("json").attr("loads")(text(statsJson(r.stats))));
+            }
             auto* image = new std::vector<float>(std::move(r.image.rgb));
             py::capsule owner(image, [](void* v) { delete static_cast<std::vector<float>*>(v); });
             return py::array_t<float>({py::ssize_t(r.image.height), py::ssize_t(r.image.width), py::ssize_t(3)},
@@ -1263,6 +1270,7 @@ PYBIND11_MODULE(vdb_bake, m) {
         "first with bake()'s defaults and this seed (or path trace); an unlit (voxelized) cache "
         "is refused. gather_rays, light_samples (gather mode; None: 4, 1), path_depth (path "
         "mode; None: 64): refused in the other modes. output: also write these .png/.exr files "
-        "(distinct; half: .exr as half, refused without one). Other options as the CLI's flags. "
+        "(distinct; half: .exr as half, refused without one). stats: a path to write the stats JSON "
+        "of `render --stats` to, or a dict to fill with it. Other options as the CLI's flags. "
         "An exception of progress or Ctrl-C (KeyboardInterrupt) stops it and leaves no file.").c_str());
 }

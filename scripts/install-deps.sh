@@ -10,6 +10,7 @@ PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-o
   libcli11-dev libnanoflann-dev libspdlog-dev
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
   clang libclang-rt-14-dev  # clang + libFuzzer runtime for scripts/fuzz.sh
+  clang-format  # layout.clang_format: src/ formatted as .clang-format says
   curl xz-utils patch  # scripts/tsan-tbb.sh fetches and patches Debian's oneTBB source
   # A single-node Slurm cluster for the farm test (scripts/slurm/local-cluster.sh): controller,
   # node daemon, sbatch/squeue/scontrol and munge; the slurm-wlm metapackage adds nothing else.

@@ -398,6 +398,10 @@ set_tests_properties(install.find_package PROPERTIES TIMEOUT 600)
 find_program(LAYOUT_PYTHON3 python3 REQUIRED)
 add_test(NAME layout.folder_includes
     COMMAND ${LAYOUT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.py ${PROJECT_SOURCE_DIR})
+# src/ formatted as .clang-format says (skipped, saying so, where clang-format is missing).
+add_test(NAME layout.clang_format
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_format.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(layout.clang_format PROPERTIES SKIP_RETURN_CODE 77)
 
 # The Python module (python/, issue #20): pytest over tests/python with Debian's interpreter
 # (the one the module is built for), the module's directory on PYTHONPATH. The C++ query helper

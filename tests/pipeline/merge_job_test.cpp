@@ -149,10 +149,10 @@ TEST_F(MergeJobTest, AGapAndAnOverlapAreRefusedByMessage) {
     const std::string out = dir->path("refused.vdb");
     expectError<InputError>([&] { mergeJob(merge({a()}, "refused.vdb")); },
                             "merge: photons [2500, 6000) are missing: no shard given holds them (bake "
-                            "them with --photon-range 2500:3500, or merge --partial)");
+                            "them with photon_range 2500:3500, or merge partial)");
     expectError<InputError>([&] { mergeJob(merge({b()}, "refused.vdb")); },
                             "merge: photons [0, 2500) are missing: no shard given holds them (bake "
-                            "them with --photon-range 0:2500, or merge --partial)");
+                            "them with photon_range 0:2500, or merge partial)");
     expectError<InputError>([&] { mergeJob(merge({b(), overlap(), a()}, "refused.vdb")); },
                             a() + " and " + overlap() +
                                 ": both hold photons [2000, 2500) (overlapping shards would count "
@@ -177,7 +177,7 @@ TEST_F(MergeJobTest, AGapAndAnOverlapAreRefusedByMessage) {
     MergeJobOptions mip = merge({a(), b()}, "refused.vdb");
     mip.mipLevels = 4;
     expectError<UsageError>([&] { mergeJob(mip); },
-                            "--mip-levels: at most 3 for a grid of resolution 16 (a level-L voxel is 2^L "
+                            "mip_levels: at most 3 for a grid of resolution 16 (a level-L voxel is 2^L "
                             "voxels wide and the coarsest level must keep 2 across the scene), got 4");
     EXPECT_FALSE(test::fileExists(out));
 }
@@ -220,19 +220,18 @@ TEST_F(MergeJobTest, ValidateRefusesByMessage) {
     struct Case {
         std::function<void(MergeJobOptions&)> edit;
         std::string message;
-        bool fileOptionsGiven = false;
     };
     const std::string out = dir->path("out.vdb");
     const std::vector<Case> cases = {
         {[](MergeJobOptions& o) { o.shards.clear(); }, "merge: no shard files given"},
         {[](MergeJobOptions& o) { o.output.clear(); },
-         "-o: required (the merged .vdb, or with --partial a .vdbshard)"},
+         "output: required (the merged .vdb, or with partial a .vdbshard)"},
         {[](MergeJobOptions& o) { o.output = "out.png"; },
-         "-o: out.png must end in .vdb (the merged cache is an OpenVDB file)"},
+         "output: out.png must end in .vdb (the merged cache is an OpenVDB file)"},
         {[](MergeJobOptions& o) { o.output = "x/.vdb"; },
-         "-o: x/.vdb has no file name before .vdb (the merged cache is an OpenVDB file)"},
+         "output: x/.vdb has no file name before .vdb (the merged cache is an OpenVDB file)"},
         {[](MergeJobOptions& o) { o.partial = true; },
-         "-o: " + out + " must end in .vdbshard (with --partial the merge writes a photon shard)"},
+         "output: " + out + " must end in .vdbshard (with partial the merge writes a photon shard)"},
         {[](MergeJobOptions& o) { o.shards = {a(), b(), a()}; }, "merge: " + a() + " is given twice"},
         {[](MergeJobOptions& o) { o.shards = {a(), dir->path("./a.vdbshard")}; },
          "merge: " + dir->path("./a.vdbshard") + " is given twice (as " + a() + ")"},
@@ -240,40 +239,41 @@ TEST_F(MergeJobTest, ValidateRefusesByMessage) {
              o.partial = true;
              o.output = b();
          },
-         "-o: " + b() + " is also an input shard"},
-        {[](MergeJobOptions& o) { o.statsPath = a(); }, "--stats: " + a() + " is also an input shard"},
-        {[&](MergeJobOptions& o) { o.statsPath = out; }, "--stats: " + out + " is also the -o output"},
-        {[&](MergeJobOptions& o) { o.scenePath = out; }, "-o: " + out + " is also the --scene file"},
+         "output: " + b() + " is also an input shard"},
+        {[](MergeJobOptions& o) { o.statsPath = a(); }, "stats: " + a() + " is also an input shard"},
+        {[&](MergeJobOptions& o) { o.statsPath = out; }, "stats: " + out + " is also the file given to output"},
+        {[&](MergeJobOptions& o) { o.scenePath = out; }, "output: " + out + " is also the scene file"},
         {[&](MergeJobOptions& o) {
              o.scenePath = *scene;
              o.statsPath = *scene;
          },
-         "--stats: " + *scene + " is also the --scene file"},
-        {[](MergeJobOptions& o) { o.mipLevels = -1; }, "--mip-levels: must be >= 0, got -1"},
+         "stats: " + *scene + " is also the scene file"},
+        {[](MergeJobOptions& o) { o.mipLevels = -1; }, "mip_levels: must be >= 0, got -1"},
         {[](MergeJobOptions& o) {
              o.partial = true;
              o.output = "ab.vdbshard";
              o.mipLevels = 2;
          },
-         "--mip-levels: not with --partial (a partial merge writes a shard)"},
+         "mip_levels: not with partial (a partial merge writes a shard)"},
         {[](MergeJobOptions& o) {
              o.partial = true;
              o.output = "ab.vdbshard";
+             o.file.half = true;
          },
-         "--grid-style/--half: not with --partial (a partial merge writes a shard)", true},
+         "grid_style/half: not with partial (a partial merge writes a shard)"},
         {[&](MergeJobOptions& o) {
              o.partial = true;
              o.output = "ab.vdbshard";
              o.scenePath = *scene;
          },
-         "--scene: not with --partial (a partial merge reads no scene)"},
+         "scene: not with partial (a partial merge reads no scene)"},
     };
     for (const Case& c : cases) {
         MergeJobOptions o = merge({a(), b()}, "out.vdb");
         c.edit(o);
-        expectError<UsageError>([&] { validate(o, c.fileOptionsGiven); }, c.message);
-        // The job checks the same before reading anything (it has no "given" flags).
-        if (!c.fileOptionsGiven) expectError<UsageError>([&] { mergeJob(o); }, c.message);
+        expectError<UsageError>([&] { validate(o); }, c.message);
+        // The job checks the same before reading anything.
+        expectError<UsageError>([&] { mergeJob(o); }, c.message);
     }
     EXPECT_FALSE(test::fileExists(out));
     // What validate accepts: the options of the merges above.
@@ -281,7 +281,8 @@ TEST_F(MergeJobTest, ValidateRefusesByMessage) {
     ok.mipLevels = 2;
     ok.scenePath = *scene;
     ok.statsPath = dir->path("s.json");
-    EXPECT_NO_THROW(validate(ok, true));
+    ok.file.half = true;
+    EXPECT_NO_THROW(validate(ok));
 }
 
 }  // namespace

@@ -28,7 +28,7 @@ namespace {
 BakeJobOptions smallBake(int mipLevels = 0) {
     BakeJobOptions o;
     o.voxelize.grid.resolution = 32;
-    o.voxelize.mipLevels = mipLevels;
+    if (mipLevels) o.voxelize.mipLevels = mipLevels;
     o.photons.photons = 40000;
     return o;
 }
@@ -132,7 +132,7 @@ TEST(QueryJob, OptionErrorsNameTheOption) {
     EXPECT_EQ(usageErrorOf(mip, o, true), "mip_bias: must be in [-16, 16] levels");
     BakeJobOptions knn = smallBake();
     knn.backend = CacheBackend::KdTreeKnn;
-    knn.voxelize.grid = {};  // the grid is the octree's (refused with a kd-tree backend)
+    knn.voxelize = {};  // the grid and MIP levels are the octree's (refused with a kd-tree backend)
     const BakeJobResult map = bakeJob(scene, knn);
     o = {};
     o.filter = CacheFilter::Trilinear;
@@ -219,7 +219,7 @@ TEST(SaveBakeJob, ABakeSavedAfterwardsIsTheFileTheBakeWrites) {
     // A kd-tree bake is written by the bake itself.
     BakeJobOptions knn = smallBake();
     knn.backend = CacheBackend::KdTreeKnn;
-    knn.voxelize.grid = {};  // the grid is the octree's (refused with a kd-tree backend)
+    knn.voxelize = {};  // the grid and MIP levels are the octree's (refused with a kd-tree backend)
     try {
         saveBakeJob(bakeJob(scene, knn), dir.path("map.vdb"));
         ADD_FAILURE() << "no error";

@@ -99,9 +99,9 @@ def test_querying_an_unlit_cache_is_refused_as_rendering_it_is(cli, cornell_scen
 
 
 def test_values_the_cli_refuses_while_parsing_get_the_librarys_message(cornell_scene):
-    with pytest.raises(vdb_bake.UsageError, match=r"^--mode"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^mode"):
         vdb_bake.render(cornell_scene, mode="ray")
-    with pytest.raises(vdb_bake.UsageError, match=r"^--camera"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^camera"):
         vdb_bake.render(cornell_scene, camera="nope", mode="path", spp=1, width=4, height=4)
 
 

@@ -97,7 +97,7 @@ def test_query_option_errors(cornell_bake):
         cornell_bake.query(p, n, filter="mip")
     with pytest.raises(vdb_bake.UsageError, match=r"^footprints: only used with filter mip, not nearest$"):
         cornell_bake.query(p, n, footprints=np.ones(100, np.float32))
-    with pytest.raises(vdb_bake.UsageError, match=r"^--filter"):
+    with pytest.raises(vdb_bake.UsageError, match=r"^filter"):
         cornell_bake.query(p, n, filter="cubic")
 
 

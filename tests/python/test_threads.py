@@ -51,3 +51,15 @@ def test_two_jobs_at_once_keep_their_own_threads(cornell_scene):
     for t in (1, 2):
         assert np.array_equal(results[t].query(p, n), alone[t].query(p, n))
     assert np.array_equal(alone[1].query(p, n), alone[2].query(p, n))
+
+
+def test_render_stats_reach_python(cornell_scene, cornell_bake, tmp_path):
+    stats = {"stale": 1}
+    vdb_bake.render(cornell_scene, cornell_bake, spp=2, width=16, height=16, threads=1, stats=stats)
+    assert "stale" not in stats
+    assert stats["mode"] == "gather" and stats["width"] == 16 and stats["threads"] == 1
+    assert stats["rays"]["primary"] == 16 * 16 * 2 and stats["cache_queries"] > 0
+    path = tmp_path / "r.json"
+    vdb_bake.render(cornell_scene, cornell_bake, spp=2, width=16, height=16, stats=str(path))
+    import json
+    assert json.loads(path.read_text())["rays"]["primary"] == 16 * 16 * 2

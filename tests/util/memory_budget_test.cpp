@@ -24,7 +24,7 @@ void expectBad(const std::string& text, const std::string& why) {
         parseByteSize(text, "--memory-limit");
         FAIL() << text << " accepted";
     } catch (const UsageError& e) {
-        EXPECT_EQ(std::string(e.what()), "memory_limit: " + why + ", got '" + text +
+        EXPECT_EQ(std::string(e.what()), "--memory-limit: " + why + ", got '" + text +
                                              "' (expected a size like 512M, 4G or 1.5G)");
     }
 }

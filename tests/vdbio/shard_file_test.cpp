@@ -358,17 +358,17 @@ TEST(ShardFile, HeaderDifferenceNamesTheFirstFieldThatDiffers) {
         {[](ShardHeader& h) { h.build = "other cc"; }, "build 'other cc' vs '" + buildInfo() + "'"},
         {[](ShardHeader& h) { h.sceneHash = 1; }, "scene_hash 0000000000000001 vs 0123456789abcdef"},
         {[](ShardHeader& h) { h.metersPerUnit = 1.0; }, "meters_per_unit 1 vs 0.001"},
-        {[](ShardHeader& h) { h.gridVoxelSize = 0.5; }, "grid_voxel_size (--voxel-size) 0.5 vs 0"},
+        {[](ShardHeader& h) { h.gridVoxelSize = 0.5; }, "grid_voxel_size (voxel_size) 0.5 vs 0"},
         {[](ShardHeader& h) { h.resolution = 48; },
-         "resolution (--resolution) 48 (voxel 12.5) vs 47 (voxel 12.5)"},
+         "resolution (resolution) 48 (voxel 12.5) vs 47 (voxel 12.5)"},
         {[](ShardHeader& h) { h.layoutHash = 0xfedcba9876543211ull; },
          "layout_hash fedcba9876543211 vs fedcba9876543210"},
         {[](ShardHeader& h) { h.clusters = 501; }, "clusters 501 vs 500"},
         {[](ShardHeader& h) { h.voxels = 1; }, "voxels 1 vs 497"},
-        {[](ShardHeader& h) { h.photons = 2000000; }, "photons (--photons) 2000000 vs 1000000"},
-        {[](ShardHeader& h) { h.seed = 0; }, "seed (--seed) 0 vs 18446744073709551615"},
-        {[](ShardHeader& h) { h.maxDepth = 8; }, "max_depth (--max-depth) 8 vs 7"},
-        {[](ShardHeader& h) { h.radius = 0.5; }, "radius (--radius) 0.5 vs 0.33333333333333331"},
+        {[](ShardHeader& h) { h.photons = 2000000; }, "photons (photons) 2000000 vs 1000000"},
+        {[](ShardHeader& h) { h.seed = 0; }, "seed (seed) 0 vs 18446744073709551615"},
+        {[](ShardHeader& h) { h.maxDepth = 8; }, "max_depth (max_depth) 8 vs 7"},
+        {[](ShardHeader& h) { h.radius = 0.5; }, "radius (radius) 0.5 vs 0.33333333333333331"},
         {[](ShardHeader& h) { h.irradianceQuantum = 0.5; }, "irradiance_quantum 0.5 vs 0.25"},
         {[](ShardHeader& h) { h.weightQuantum = 0.0625; }, "weight_quantum 0.0625 vs 0.125"},
         // Several: the first in the order above.
@@ -381,7 +381,9 @@ TEST(ShardFile, HeaderDifferenceNamesTheFirstFieldThatDiffers) {
     for (const Case& c : cases) {
         ShardHeader b = a;
         c.edit(b);
-        EXPECT_EQ(headerDifference(b, a), c.message);
+        // Options in the text are marked for each front end's spelling (util/error.h); plain
+        // names here, as an error's what() gives them.
+        EXPECT_EQ(spellOptions(headerDifference(b, a), [](const std::string& n) { return n; }), c.message);
     }
     ShardHeader same = a;
     same.sceneFile = "elsewhere/room.json";  // the same scene named from another directory

@@ -245,7 +245,7 @@ TEST(Voxelize, ResolutionRuleAndOptionErrors) {
         chooseGrid(b, opt);
         FAIL() << "expected UsageError";
     } catch (const UsageError& e) {
-        EXPECT_NE(std::string(e.what()).find("--voxel-size"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("voxel_size"), std::string::npos) << e.what();
     }
 }
 

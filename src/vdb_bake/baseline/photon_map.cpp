@@ -25,7 +25,9 @@ struct PhotonCloud {
     size_t kdtree_get_point_count() const { return pts->size(); }
     float kdtree_get_pt(size_t i, size_t dim) const { return (*pts)[i].position[int(dim)]; }
     template <class BBox>
-    bool kdtree_get_bbox(BBox&) const { return false; }
+    bool kdtree_get_bbox(BBox&) const {
+        return false;
+    }
 };
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PhotonCloud>,
                                                    PhotonCloud, 3, KdTreeIndex>;
@@ -57,20 +59,23 @@ std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& 
     std::vector<std::vector<StoredPhoton>> batches(photonBatchCount(options));
     const uint64_t total = (options.last ? options.last : options.photons) - options.first;
     std::atomic<uint64_t> done{0};
-    forEachPhotonBatch(options, [&](size_t slot, uint64_t p0, uint64_t p1) {
-        auto& out = batches[slot];
-        for (uint64_t p = p0; p < p1; ++p)
-            tracePhotonPath(rt, lights, options, p,
-                            [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
-                                const glm::vec3& power) {
-                                const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;
-                                out.push_back({openvdb::Vec3f(x.x, x.y, x.z),
-                                               openvdb::Vec3f(side.x, side.y, side.z),
-                                               openvdb::Vec3f(power.x, power.y, power.z)});
-                            });
-        const uint64_t d = done += (p1 - p0);
-        if (progress) progress(d, total);
-    }, interrupter);
+    forEachPhotonBatch(
+        options,
+        [&](size_t slot, uint64_t p0, uint64_t p1) {
+            auto& out = batches[slot];
+            for (uint64_t p = p0; p < p1; ++p)
+                tracePhotonPath(rt, lights, options, p,
+                                [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
+                                    const glm::vec3& power) {
+                                    const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;
+                                    out.push_back({openvdb::Vec3f(x.x, x.y, x.z),
+                                                   openvdb::Vec3f(side.x, side.y, side.z),
+                                                   openvdb::Vec3f(power.x, power.y, power.z)});
+                                });
+            const uint64_t d = done += (p1 - p0);
+            if (progress) progress(d, total);
+        },
+        interrupter);
     size_t stored = 0;
     for (const auto& b : batches) stored += b.size();
     std::vector<StoredPhoton> all;
@@ -84,7 +89,9 @@ std::vector<StoredPhoton> collectPhotons(const EmbreeScene& rt, const LightSet& 
 
 KnnPhotonMap::KnnPhotonMap(std::vector<StoredPhoton> photons, int k, double maxRadius,
                            double metersPerUnit)
-    : mPhotons(std::move(photons)), mK(k), mMaxRadius2(float(maxRadius * maxRadius)),
+    : mPhotons(std::move(photons)),
+      mK(k),
+      mMaxRadius2(float(maxRadius * maxRadius)),
       mInvM2(1.0 / (metersPerUnit * metersPerUnit)) {
     mIndex = std::make_unique<Index>(mPhotons);
 }
@@ -137,7 +144,8 @@ PrecomputedIrradianceMap::PrecomputedIrradianceMap(std::vector<StoredPhoton> poi
 PrecomputedIrradianceMap::~PrecomputedIrradianceMap() = default;
 
 void validateKnn(int k) {
-    if (k < 1 || k > kMaxKnn) throw UsageError(VDB_OPT("knn") ": must be in [1, " + std::to_string(kMaxKnn) + "]");
+    if (k < 1 || k > kMaxKnn)
+        throw UsageError(VDB_OPT("knn") ": must be in [1, " + std::to_string(kMaxKnn) + "]");
 }
 
 PhotonMapBake bakePhotonMap(const EmbreeScene& rt, const LightSet& lights,
@@ -184,7 +192,8 @@ double defaultMaxRadius(const Scene& scene, const PhotonOptions& options) {
     return 4.0 * std::sqrt(kPhotonsPerKernel * area / (kPi * double(options.photons)));
 }
 
-openvdb::Vec3f PrecomputedIrradianceMap::irradiance(const openvdb::Vec3f& p, const openvdb::Vec3f& n) const {
+openvdb::Vec3f PrecomputedIrradianceMap::irradiance(const openvdb::Vec3f& p,
+                                                    const openvdb::Vec3f& n) const {
     if (mPoints.empty()) return openvdb::Vec3f(0.f);
     constexpr size_t kCandidates = 8;
     uint32_t idx[kCandidates];
@@ -192,7 +201,8 @@ openvdb::Vec3f PrecomputedIrradianceMap::irradiance(const openvdb::Vec3f& p, con
     const float q[3] = {p.x(), p.y(), p.z()};
     // A true 1-NN search first; only when the nearest point is on another surface (normal
     // mismatch, e.g. near a corner) look at the next candidates.
-    if (mIndex->tree.knnSearch(q, 1, idx, d2) == 1 && mPoints[idx[0]].normal.dot(n) > kNormalMatchCosine)
+    if (mIndex->tree.knnSearch(q, 1, idx, d2) == 1 &&
+        mPoints[idx[0]].normal.dot(n) > kNormalMatchCosine)
         return mPoints[idx[0]].power;
     const size_t found = mIndex->tree.knnSearch(q, kCandidates, idx, d2);
     for (size_t i = 0; i < found; ++i)

@@ -93,10 +93,10 @@ private:
 /// photons, build the tree, and (kdtree-1nn) precompute irradiance at every 4th photon.
 struct PhotonMapBake {
     CacheBackend backend = CacheBackend::KdTreeKnn;  ///< a photon-map backend
-    std::unique_ptr<KnnPhotonMap> knn;            ///< kdtree-knn (freed after a 1nn precompute)
-    std::unique_ptr<PrecomputedIrradianceMap> nn; ///< kdtree-1nn
+    std::unique_ptr<KnnPhotonMap> knn;               ///< kdtree-knn (freed after a 1nn precompute)
+    std::unique_ptr<PrecomputedIrradianceMap> nn;    ///< kdtree-1nn
     size_t storedPhotons = 0;
-    double maxRadius = 0.0;                       ///< k-NN radius cap, world units
+    double maxRadius = 0.0;  ///< k-NN radius cap, world units
     double traceSeconds = 0.0, buildSeconds = 0.0, precomputeSeconds = 0.0;
     size_t peakMapBytes = 0;  ///< photons + tree (+ precomputed points) at their largest
 

@@ -4,7 +4,9 @@
 
 namespace vdb_bake {
 
-const char* cacheBackendName(CacheBackend b) { return enumName(kCacheBackendNames, b); }
+const char* cacheBackendName(CacheBackend b) {
+    return enumName(kCacheBackendNames, b);
+}
 
 CacheBackend parseCacheBackend(const std::string& name) {
     return parseEnum(kCacheBackendNames, name, "cache_backend", "backend");

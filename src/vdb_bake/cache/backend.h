@@ -18,7 +18,9 @@ enum class CacheBackend {
 
 /// The names in files and on the command line, in `--help` order.
 inline constexpr EnumName<CacheBackend> kCacheBackendNames[] = {
-    {CacheBackend::Octree, "octree"}, {CacheBackend::KdTreeKnn, "kdtree-knn"}, {CacheBackend::KdTree1nn, "kdtree-1nn"}};
+    {CacheBackend::Octree, "octree"},
+    {CacheBackend::KdTreeKnn, "kdtree-knn"},
+    {CacheBackend::KdTree1nn, "kdtree-1nn"}};
 
 /// "octree", "kdtree-knn" or "kdtree-1nn" (the names in files and on the command line).
 const char* cacheBackendName(CacheBackend b);
@@ -27,6 +29,8 @@ const char* cacheBackendName(CacheBackend b);
 CacheBackend parseCacheBackend(const std::string& name);
 
 /// True for the kd-tree photon-map baselines.
-inline bool isPhotonMap(CacheBackend b) { return b != CacheBackend::Octree; }
+inline bool isPhotonMap(CacheBackend b) {
+    return b != CacheBackend::Octree;
+}
 
 }  // namespace vdb_bake

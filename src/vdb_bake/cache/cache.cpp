@@ -28,14 +28,13 @@ OctreeCache::OctreeCache(double voxelSize, const openvdb::Vec3d& origin) {
 }
 
 void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
-                         const std::vector<size_t>& offsets,
-                         const std::vector<Cluster>& clusters) {
+                         const std::vector<size_t>& offsets, const std::vector<Cluster>& clusters) {
     assign(voxels, offsets, clusters, ClusterPieces());
 }
 
 void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
-                         const std::vector<size_t>& offsets,
-                         const std::vector<Cluster>& clusters, ClusterPieces pieces) {
+                         const std::vector<size_t>& offsets, const std::vector<Cluster>& clusters,
+                         ClusterPieces pieces) {
     VDB_BAKE_CHECK(offsets.size() == voxels.size() + 1, "offsets size");
     VDB_BAKE_CHECK(offsets.back() == clusters.size(), "offsets end");
     mIndex->clear();
@@ -71,10 +70,13 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
         std::vector<std::pair<int32_t, size_t>> order;  // (new first, old group)
         for (size_t gi = 0; gi < pieces.groups.size(); ++gi) {
             const PieceGroup& g = pieces.groups[gi];
-            const size_t v = size_t(std::upper_bound(offsets.begin(), offsets.end(), size_t(g.first)) -
-                                    offsets.begin()) - 1;
-            VDB_BAKE_CHECK(v < voxels.size() && size_t(g.first + g.count) <= offsets[v + 1] && g.count >= 1,
-                           "piece group outside its voxel");
+            const size_t v =
+                size_t(std::upper_bound(offsets.begin(), offsets.end(), size_t(g.first)) -
+                       offsets.begin()) -
+                1;
+            VDB_BAKE_CHECK(
+                v < voxels.size() && size_t(g.first + g.count) <= offsets[v + 1] && g.count >= 1,
+                "piece group outside its voxel");
             order.push_back({movedFirst[v] + int32_t(size_t(g.first) - offsets[v]), gi});
         }
         std::sort(order.begin(), order.end());
@@ -173,14 +175,16 @@ void OctreeCache::buildLeafTable() {
     mLeafTable.valid = true;
 }
 
-void OctreeCache::FreeDeleter::operator()(QueryRecord* p) const { std::free(p); }
+void OctreeCache::FreeDeleter::operator()(QueryRecord* p) const {
+    std::free(p);
+}
 
 const QueryRecord* OctreeCache::queryTable() const {
     std::lock_guard<std::mutex> lock(*mQueryMutex);
     if (mQueryDirty) {
         // On huge pages (the table of a 256^3 bake is ~14 MiB).
-        mQueryTable.reset(static_cast<QueryRecord*>(
-            allocHugePages(mClusters.size() * sizeof(QueryRecord))));
+        mQueryTable.reset(
+            static_cast<QueryRecord*>(allocHugePages(mClusters.size() * sizeof(QueryRecord))));
         mQueryTableSize = mClusters.size();
         auto fill = [&](QueryRecord& r, const Cluster& c, uint16_t link) {
             quantizeNormal(c.normal, r.normal);
@@ -198,7 +202,9 @@ const QueryRecord* OctreeCache::queryTable() const {
                 for (auto v = it->cbeginValueOn(); v; ++v, ++voxel) {
                     const Cluster& first = mClusters[size_t(v.getValue())];
                     fill(mQueryTable[voxel], first,
-                         first.next == kNoCluster ? 0 : uint16_t(overflow - size_t(q.overflowBase) + 1));
+                         first.next == kNoCluster
+                             ? 0
+                             : uint16_t(overflow - size_t(q.overflowBase) + 1));
                     for (int32_t c = first.next; c != kNoCluster; c = mClusters[size_t(c)].next)
                         fill(mQueryTable[overflow++], mClusters[size_t(c)],
                              mClusters[size_t(c)].next == kNoCluster ? 0 : 1);
@@ -274,7 +280,8 @@ const std::vector<std::vector<uint64_t>>& OctreeCache::mipSplitBits() const {
                 }
         auto floorHalf = [](int v) { return v >= 0 ? v / 2 : -((1 - v) / 2); };  // as mip.cpp
         for (size_t l = 0; l < mMips.size(); ++l) {
-            for (openvdb::Coord& v : voxels) v = openvdb::Coord(floorHalf(v.x()), floorHalf(v.y()), floorHalf(v.z()));
+            for (openvdb::Coord& v : voxels)
+                v = openvdb::Coord(floorHalf(v.x()), floorHalf(v.y()), floorHalf(v.z()));
             std::sort(voxels.begin(), voxels.end());
             voxels.erase(std::unique(voxels.begin(), voxels.end()), voxels.end());
             const OctreeCache& m = mMips[l];
@@ -316,13 +323,14 @@ size_t OctreeCache::memoryBytes() const {
     size_t mips = 0;
     for (const OctreeCache& m : mMips) mips += m.memoryBytes();
     for (const auto& bits : mMipSplitBits) mips += bits.capacity() * sizeof(uint64_t);
-    const size_t pieces = mPieces.groups.capacity() * sizeof(PieceGroup) +
-                          mPieces.planes.capacity() * sizeof(openvdb::Vec4f) +
-                          mPieces.masks.capacity() * sizeof(uint32_t) +
-                          mPieces.points.capacity() * sizeof(openvdb::Vec3f) +
-                          (mPieceRecords.firstRecord.capacity() + mPieceRecords.group.capacity() +
-                           mPieceRecords.records.capacity() + mPieceRecords.recordBegin.capacity()) *
-                              sizeof(int32_t);
+    const size_t pieces =
+        mPieces.groups.capacity() * sizeof(PieceGroup) +
+        mPieces.planes.capacity() * sizeof(openvdb::Vec4f) +
+        mPieces.masks.capacity() * sizeof(uint32_t) +
+        mPieces.points.capacity() * sizeof(openvdb::Vec3f) +
+        (mPieceRecords.firstRecord.capacity() + mPieceRecords.group.capacity() +
+         mPieceRecords.records.capacity() + mPieceRecords.recordBegin.capacity()) *
+            sizeof(int32_t);
     return mips + pieces + size_t(mIndex->memUsage()) + mClusters.capacity() * sizeof(Cluster) +
            mQueryTableSize * sizeof(QueryRecord) +
            mLeafTable.blocks.capacity() * sizeof(const QueryLeaf*) +

@@ -53,11 +53,11 @@ namespace vdb_bake {
 enum Side : int { kFront = 0, kBack = 1 };
 
 struct Cluster {
-    openvdb::Vec3f normal{0.f};        ///< unit, world space; the front side is where it points
+    openvdb::Vec3f normal{0.f};  ///< unit, world space; the front side is where it points
     openvdb::Vec3f irradiance[2] = {openvdb::Vec3f(0.f), openvdb::Vec3f(0.f)};  ///< W/m^2, per side
-    float weight[2] = {0.f, 0.f};      ///< accumulated splat kernel weight, per side
-    float area = 0.f;  ///< area of the cluster's triangles inside the voxel, world units^2
-    int32_t next = -1;                 ///< index of this voxel's next cluster; -1 ends the list
+    float weight[2] = {0.f, 0.f};  ///< accumulated splat kernel weight, per side
+    float area = 0.f;   ///< area of the cluster's triangles inside the voxel, world units^2
+    int32_t next = -1;  ///< index of this voxel's next cluster; -1 ends the list
 
     bool operator==(const Cluster& o) const {
         return normal == o.normal && area == o.area && irradiance[0] == o.irradiance[0] &&
@@ -78,8 +78,8 @@ struct Cluster {
 inline constexpr int kMaxSeparators = 8;
 
 struct PieceGroup {
-    int32_t first = 0;       ///< cluster index of the first piece; pieces are first .. first + count - 1
-    int32_t count = 0;       ///< pieces (>= 1)
+    int32_t first = 0;  ///< cluster index of the first piece; pieces are first .. first + count - 1
+    int32_t count = 0;  ///< pieces (>= 1)
     int32_t planeBegin = 0;  ///< index of the first separator in ClusterPieces::planes
     int32_t planeCount = 0;  ///< separators (0 when count == 1), at most kMaxSeparators
     int32_t pieceBegin = 0;  ///< index of the first piece in ClusterPieces::masks / points
@@ -91,7 +91,7 @@ struct PieceGroup {
 };
 
 struct ClusterPieces {
-    std::vector<PieceGroup> groups;      ///< sorted by `first`
+    std::vector<PieceGroup> groups;  ///< sorted by `first`
     /// Separator planes, world space: a point p is on the positive side of plane (n, w) when
     /// dot(n, p) > w, which sets bit k of its side mask for the group's k-th plane.
     std::vector<openvdb::Vec4f> planes;
@@ -161,10 +161,10 @@ inline void quantizeNormal(const openvdb::Vec3f& n, int16_t out[3]) {
 
 /// One OpenVDB index leaf, as the query reads it (see the layout notes above).
 struct alignas(32) QueryLeaf {
-    uint64_t mask[8];    ///< active voxels; bit (o & 63) of word (o >> 6), o = leaf offset
-    int32_t base;        ///< record index of the leaf's first active voxel
-    int32_t overflowBase;///< record index of the leaf's first overflow record
-    uint16_t prefix[8];  ///< active voxels in the mask words before word w
+    uint64_t mask[8];      ///< active voxels; bit (o & 63) of word (o >> 6), o = leaf offset
+    int32_t base;          ///< record index of the leaf's first active voxel
+    int32_t overflowBase;  ///< record index of the leaf's first overflow record
+    uint16_t prefix[8];    ///< active voxels in the mask words before word w
 };
 static_assert(sizeof(QueryLeaf) == 96, "QueryLeaf layout");
 
@@ -176,9 +176,9 @@ inline constexpr size_t kHugePageBytes = size_t(2) << 20;
 /// throughout. Empty blocks point to a shared QueryLeaf without active voxels, so a descent
 /// inside the table's box never branches on the tree's shape.
 struct LeafTable {
-    openvdb::Coord blockMin{0};  ///< block coordinate (voxel >> 3) of entry (0,0,0)
-    uint32_t dim[3] = {0, 0, 0}; ///< blocks per axis
-    std::vector<const QueryLeaf*> blocks;  ///< x-major: (bx * dim[1] + by) * dim[2] + bz
+    openvdb::Coord blockMin{0};               ///< block coordinate (voxel >> 3) of entry (0,0,0)
+    uint32_t dim[3] = {0, 0, 0};              ///< blocks per axis
+    std::vector<const QueryLeaf*> blocks;     ///< x-major: (bx * dim[1] + by) * dim[2] + bz
     std::shared_ptr<const QueryLeaf> leaves;  ///< the QueryLeafs, in tree order, on huge pages
     size_t leafCount = 0;
     /// false when the table would exceed its memory budget (a very sparse, very large grid)
@@ -192,24 +192,23 @@ struct LeafTable {
 
 /// What a cache describes; stored as VDB file metadata.
 struct CacheInfo {
-    double voxelSize = 0.0;     ///< world units
-    int resolution = 0;         ///< voxels along the longest scene-bbox axis
-    std::string sceneFile;      ///< path the scene was loaded from
-    uint64_t sceneHash = 0;     ///< Scene::contentHash() of that scene
-    double metersPerUnit = 1.0; ///< size of one world unit in metres
-    std::string version;        ///< vdb_bake version that wrote it
+    double voxelSize = 0.0;      ///< world units
+    int resolution = 0;          ///< voxels along the longest scene-bbox axis
+    std::string sceneFile;       ///< path the scene was loaded from
+    uint64_t sceneHash = 0;      ///< Scene::contentHash() of that scene
+    double metersPerUnit = 1.0;  ///< size of one world unit in metres
+    std::string version;         ///< vdb_bake version that wrote it
     // Photon pass (zero for an unlit cache from `voxelize`).
-    uint64_t photons = 0;       ///< photons emitted
-    double radius = 0.0;        ///< photon footprint radius, world units
+    uint64_t photons = 0;  ///< photons emitted
+    double radius = 0.0;   ///< photon footprint radius, world units
     uint64_t seed = 0;
-    int maxDepth = 0;           ///< bounce cap
+    int maxDepth = 0;  ///< bounce cap
 
     bool operator==(const CacheInfo& o) const {
-        return voxelSize == o.voxelSize && resolution == o.resolution &&
-               sceneFile == o.sceneFile && sceneHash == o.sceneHash &&
-               metersPerUnit == o.metersPerUnit && version == o.version &&
-               photons == o.photons && radius == o.radius && seed == o.seed &&
-               maxDepth == o.maxDepth;
+        return voxelSize == o.voxelSize && resolution == o.resolution && sceneFile == o.sceneFile &&
+               sceneHash == o.sceneHash && metersPerUnit == o.metersPerUnit &&
+               version == o.version && photons == o.photons && radius == o.radius &&
+               seed == o.seed && maxDepth == o.maxDepth;
     }
 };
 
@@ -323,7 +322,9 @@ private:
 /// Same transform, same active voxels, same cluster lists and same info, and the same MIP
 /// levels.
 bool operator==(const OctreeCache& a, const OctreeCache& b);
-inline bool operator!=(const OctreeCache& a, const OctreeCache& b) { return !(a == b); }
+inline bool operator!=(const OctreeCache& a, const OctreeCache& b) {
+    return !(a == b);
+}
 
 /// Calls openvdb::initialize() once.
 void initOpenVdb();

@@ -8,21 +8,27 @@ namespace vdb_bake {
 namespace {
 
 // Rec. 709 luminance: which side of a cluster is the brighter one.
-float luminance(const openvdb::Vec3f& c) { return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2]; }
+float luminance(const openvdb::Vec3f& c) {
+    return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2];
+}
 }  // namespace
 
 GridStyle parseGridStyle(const std::string& name) {
     return parseEnum(kGridStyleNames, name, "grid_style", "style");
 }
 
-const char* gridStyleName(GridStyle style) { return enumName(kGridStyleNames, style); }
+const char* gridStyleName(GridStyle style) {
+    return enumName(kGridStyleNames, style);
+}
 
-const char* colorGridName(GridStyle style) { return style == GridStyle::Houdini ? "Cd" : "color"; }
+const char* colorGridName(GridStyle style) {
+    return style == GridStyle::Houdini ? "Cd" : "color";
+}
 
 openvdb::Vec3f clusterRadiance(const Cluster& c, const openvdb::Vec3f& albedo) {
-    const openvdb::Vec3f& e =
-        luminance(c.irradiance[kBack]) > luminance(c.irradiance[kFront]) ? c.irradiance[kBack]
-                                                                         : c.irradiance[kFront];
+    const openvdb::Vec3f& e = luminance(c.irradiance[kBack]) > luminance(c.irradiance[kFront])
+                                  ? c.irradiance[kBack]
+                                  : c.irradiance[kFront];
     return openvdb::Vec3f(albedo[0] * e[0], albedo[1] * e[1], albedo[2] * e[2]) * kInvPiF;
 }
 
@@ -36,7 +42,9 @@ bool hiddenPiece(const OctreeCache& cache, int32_t i) {
     const PieceGroup* g = pieces.groupOf(i);
     if (!g || g->count < 2) return false;
     const auto& cl = cache.clusters();
-    auto reached = [&](int32_t k) { return cl[size_t(k)].weight[0] > 0.f || cl[size_t(k)].weight[1] > 0.f; };
+    auto reached = [&](int32_t k) {
+        return cl[size_t(k)].weight[0] > 0.f || cl[size_t(k)].weight[1] > 0.f;
+    };
     if (reached(i)) return false;
     for (int32_t k = g->first; k < g->first + g->count; ++k)
         if (reached(k)) return true;
@@ -64,8 +72,8 @@ DisplayGrids displayGridHeaders(const OctreeCache& cache, GridStyle style, bool 
     return d;
 }
 
-void displayVoxel(const OctreeCache& cache, const std::vector<openvdb::Vec3f>& clusterAlbedo, int32_t first,
-                  openvdb::Vec3f& emission, openvdb::Vec3f& color) {
+void displayVoxel(const OctreeCache& cache, const std::vector<openvdb::Vec3f>& clusterAlbedo,
+                  int32_t first, openvdb::Vec3f& emission, openvdb::Vec3f& color) {
     const auto& cl = cache.clusters();
     double area = 0.0;
     openvdb::Vec3d radiance(0.0), albedo(0.0);

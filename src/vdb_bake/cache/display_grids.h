@@ -36,7 +36,8 @@ namespace vdb_bake {
 
 /// Naming convention of the display colour grid.
 enum class GridStyle { Blender, Houdini };
-inline constexpr EnumName<GridStyle> kGridStyleNames[] = {{GridStyle::Blender, "blender"}, {GridStyle::Houdini, "houdini"}};
+inline constexpr EnumName<GridStyle> kGridStyleNames[] = {{GridStyle::Blender, "blender"},
+                                                          {GridStyle::Houdini, "houdini"}};
 
 /// "blender" or "houdini"; throws UsageError naming --grid-style otherwise.
 GridStyle parseGridStyle(const std::string& name);
@@ -51,7 +52,9 @@ inline constexpr const char* kEmissionGridName = "emission";
 inline constexpr double kShellOpticalDepth = 3.0;
 
 /// The `density` value on surface voxels, world units^-1, for a grid of @p voxelSize world units.
-inline float shellDensity(double voxelSize) { return float(kShellOpticalDepth / voxelSize); }
+inline float shellDensity(double voxelSize) {
+    return float(kShellOpticalDepth / voxelSize);
+}
 
 /// Outgoing radiance, W/(sr m^2), of cluster @p c with albedo @p albedo: albedo/pi times the
 /// irradiance of its brighter side (by luminance, ties to the front).
@@ -70,8 +73,8 @@ DisplayGrids displayGridHeaders(const OctreeCache& cache, GridStyle style, bool 
 /// What makeDisplayGrids() stores at the voxel whose first cluster is @p first: the
 /// area-averaged outgoing radiance @p emission and albedo @p color (one albedo per cluster in
 /// @p clusterAlbedo, which must not be empty).
-void displayVoxel(const OctreeCache& cache, const std::vector<openvdb::Vec3f>& clusterAlbedo, int32_t first,
-                  openvdb::Vec3f& emission, openvdb::Vec3f& color);
+void displayVoxel(const OctreeCache& cache, const std::vector<openvdb::Vec3f>& clusterAlbedo,
+                  int32_t first, openvdb::Vec3f& emission, openvdb::Vec3f& color);
 
 /// Builds the display grids of @p cache (names, classes and vector types set, transform
 /// shared). @p clusterAlbedo holds one albedo per cluster in cache.clusters() order (from

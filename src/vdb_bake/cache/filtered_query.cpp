@@ -7,19 +7,24 @@
 
 namespace vdb_bake {
 
-CacheFilter parseCacheFilter(const std::string& s) { return parseEnum(kCacheFilterNames, s, "filter", "filter"); }
+CacheFilter parseCacheFilter(const std::string& s) {
+    return parseEnum(kCacheFilterNames, s, "filter", "filter");
+}
 
 void validateMipBias(double bias) {
     if (!(std::abs(bias) <= double(kMaxMipBias)))
-        throw UsageError(VDB_OPT("mip_bias") ": must be in [-" + std::to_string(int(kMaxMipBias)) + ", " +
-                         std::to_string(int(kMaxMipBias)) + "] levels");
+        throw UsageError(VDB_OPT("mip_bias") ": must be in [-" + std::to_string(int(kMaxMipBias)) +
+                         ", " + std::to_string(int(kMaxMipBias)) + "] levels");
 }
 
-const char* cacheFilterName(CacheFilter f) { return enumName(kCacheFilterNames, f); }
+const char* cacheFilterName(CacheFilter f) {
+    return enumName(kCacheFilterNames, f);
+}
 
 FilteredQuery::FilteredQuery(const OctreeCache& cache, float bias)
     : mInvVoxel0(float(1.0 / cache.voxelSize())), mBias(bias) {
-    const std::vector<std::vector<uint64_t>>* splitBits = cache.mipLevelCount() ? &cache.mipSplitBits() : nullptr;
+    const std::vector<std::vector<uint64_t>>* splitBits =
+        cache.mipLevelCount() ? &cache.mipSplitBits() : nullptr;
     auto add = [&](const OctreeCache& level) {
         Level l;
         if (!mLevels.empty() && splitBits) {
@@ -52,7 +57,8 @@ inline int fastFloor(float x) {
 void FilteredQuery::stencil(int level, const openvdb::Vec3f& p, int base[3], float frac[3]) const {
     const Level& L = mLevels[size_t(level)];
     for (int k = 0; k < 3; ++k) {
-        const float u = (p[k] - L.origin[k]) * L.invVoxel;  // level index space, centres at integers
+        const float u =
+            (p[k] - L.origin[k]) * L.invVoxel;  // level index space, centres at integers
         base[k] = fastFloor(u);
         frac[k] = u - float(base[k]);
     }
@@ -66,31 +72,37 @@ void FilteredQuery::prefetchStencil(int level, const openvdb::Vec3f& p) const {
     // different cache lines.
     const CacheQuery& q = *mLevels[size_t(level)].query;
     for (int corner = 0; corner < 8; ++corner)
-        q.prefetchVoxel(openvdb::Coord(base[0] + (corner >> 2), base[1] + ((corner >> 1) & 1), base[2] + (corner & 1)));
+        q.prefetchVoxel(openvdb::Coord(base[0] + (corner >> 2), base[1] + ((corner >> 1) & 1),
+                                       base[2] + (corner & 1)));
 }
 
-int FilteredQuery::trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
-                               const openvdb::Vec3f& p, openvdb::Vec3f& out) {
+int FilteredQuery::trilinearAt(int level, const int base[3], const float frac[3],
+                               const openvdb::Vec3f& n, const openvdb::Vec3f& p,
+                               openvdb::Vec3f& out) {
     // Corner i = (dx << 2) | (dy << 1) | dz. A zero weight (the point on a centre plane) skips
     // that side of the stencil.
     float w[8];
     for (int corner = 0; corner < 8; ++corner)
-        w[corner] = ((corner & 4) ? frac[0] : 1.f - frac[0]) * ((corner & 2) ? frac[1] : 1.f - frac[1]) *
+        w[corner] = ((corner & 4) ? frac[0] : 1.f - frac[0]) *
+                    ((corner & 2) ? frac[1] : 1.f - frac[1]) *
                     ((corner & 1) ? frac[2] : 1.f - frac[2]);
     const Level& L = mLevels[size_t(level)];
     const QueryRecord* rec[8];
     int side[8];
     int32_t voxel[8];
-    const int found = L.query->matchStencil(openvdb::Coord(base[0], base[1], base[2]), w, n, rec, side, voxel);
+    const int found =
+        L.query->matchStencil(openvdb::Coord(base[0], base[1], base[2]), w, n, rec, side, voxel);
     int result = kFound;
     if (level == 0) {
         uint16_t links = 0;
         for (int corner = 0; corner < 8; ++corner)
             if (found & (1 << corner)) links |= rec[corner]->link;
-        if (__builtin_expect(links & kSplitBit, 0)) return separated(base, frac, w, found, rec, side, n, p, out);
+        if (__builtin_expect(links & kSplitBit, 0))
+            return separated(base, frac, w, found, rec, side, n, p, out);
     } else if (L.splitBits) {
         for (int corner = 0; corner < 8; ++corner)
-            if ((found & (1 << corner)) && ((*L.splitBits)[size_t(voxel[corner]) >> 6] >> (voxel[corner] & 63) & 1))
+            if ((found & (1 << corner)) &&
+                ((*L.splitBits)[size_t(voxel[corner]) >> 6] >> (voxel[corner] & 63) & 1))
                 result = kSplitBelow;
     }
     openvdb::Vec3f sum(0.f);
@@ -110,8 +122,9 @@ int FilteredQuery::trilinearAt(int level, const int base[3], const float frac[3]
 }
 
 int FilteredQuery::separated(const int base[3], const float frac[3], const float w[8], int found,
-                             const QueryRecord* const rec[8], const int side[8], const openvdb::Vec3f& n,
-                             const openvdb::Vec3f& p, openvdb::Vec3f& out) {
+                             const QueryRecord* const rec[8], const int side[8],
+                             const openvdb::Vec3f& n, const openvdb::Vec3f& p,
+                             openvdb::Vec3f& out) {
     const CacheQuery& q = *mLevels[0].query;
     const ClusterPieces& pieces = q.cache().pieces();
     const QueryRecord* table = q.table();
@@ -136,8 +149,10 @@ int FilteredQuery::separated(const int base[3], const float frac[3], const float
     for (int corner = 0; corner < 8; ++corner) {
         if (!(found & (1 << corner))) continue;
         const float* e;
-        openvdb::Vec3f at;  // where the sample lies, for the test against the own piece's separators
-        const PieceGroup* g = (rec[corner]->link & kSplitBit) ? q.splitGroup(rec[corner], &records) : nullptr;
+        openvdb::Vec3f
+            at;  // where the sample lies, for the test against the own piece's separators
+        const PieceGroup* g =
+            (rec[corner]->link & kSplitBit) ? q.splitGroup(rec[corner], &records) : nullptr;
         if (g) {
             // A split neighbour answers with its piece on p's side of all its separators, or not
             // at all; the own voxel with the piece holding p, as the nearest lookup.
@@ -157,8 +172,9 @@ int FilteredQuery::separated(const int base[3], const float frac[3], const float
             // The voxel centre moved along n into p's tangent plane: a neighbour standing on the
             // surface p is on.
             const openvdb::Vec3f c = L.origin + openvdb::Vec3f(float(base[0] + (corner >> 2)),
-                                                              float(base[1] + ((corner >> 1) & 1)),
-                                                              float(base[2] + (corner & 1))) / L.invVoxel;
+                                                               float(base[1] + ((corner >> 1) & 1)),
+                                                               float(base[2] + (corner & 1))) /
+                                                    L.invVoxel;
             at = c - n * n.dot(c - p);
         }
         if (corner != own && ownGroup && pieces.maskOf(*ownGroup, at) != ownMask) continue;
@@ -210,12 +226,13 @@ openvdb::Vec3f FilteredQuery::blend(float lod, const openvdb::Vec3f& p, const op
     return has0 ? e0 : e1;  // renormalised over the level that has the surface
 }
 
-openvdb::Vec3f FilteredQuery::lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n, float footprint) {
+openvdb::Vec3f FilteredQuery::lookup(const openvdb::Vec3f& p, const openvdb::Vec3f& n,
+                                     float footprint) {
     return blend(levelOf(footprint), p, n);
 }
 
-void FilteredQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
-                                openvdb::Vec3f* out, size_t count) {
+void FilteredQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n,
+                                const float* footprint, openvdb::Vec3f* out, size_t count) {
     if (!footprint) {
         for (size_t k = 0; k < count; ++k) prefetchStencil(0, p[k]);
         for (size_t k = 0; k < count; ++k) trilinear(0, p[k], n[k], out[k]);

@@ -56,8 +56,9 @@ enum class CacheFilter {
     Trilinear,  ///< trilinear over level 0
     Mip         ///< quadrilinear over the MIP levels, by ray footprint
 };
-inline constexpr EnumName<CacheFilter> kCacheFilterNames[] = {
-    {CacheFilter::Nearest, "nearest"}, {CacheFilter::Trilinear, "trilinear"}, {CacheFilter::Mip, "mip"}};
+inline constexpr EnumName<CacheFilter> kCacheFilterNames[] = {{CacheFilter::Nearest, "nearest"},
+                                                              {CacheFilter::Trilinear, "trilinear"},
+                                                              {CacheFilter::Mip, "mip"}};
 
 /// Parses "nearest", "trilinear" or "mip"; throws UsageError naming --filter otherwise.
 CacheFilter parseCacheFilter(const std::string& s);
@@ -84,7 +85,8 @@ public:
     /// Trilinear irradiance (W/m^2) at level @p level (0 ... levels()) at world-space @p p on
     /// the side unit @p n points to. Writes @p out and returns true when one of the 8 voxels
     /// has a matching cluster; returns false with @p out black otherwise.
-    bool trilinear(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n, openvdb::Vec3f& out);
+    bool trilinear(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n,
+                   openvdb::Vec3f& out);
 
     /// Quadrilinear irradiance at world-space @p p, side @p n, for a ray footprint of
     /// @p footprint world units; black where no level has a matching cluster.
@@ -110,7 +112,8 @@ private:
     enum { kNotFound = 0, kFound = 1, kSplitBelow = 2 };
     int trilinearAt(int level, const int base[3], const float frac[3], const openvdb::Vec3f& n,
                     const openvdb::Vec3f& p, openvdb::Vec3f& out);
-    int trilinearLevel(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n, openvdb::Vec3f& out);
+    int trilinearLevel(int level, const openvdb::Vec3f& p, const openvdb::Vec3f& n,
+                       openvdb::Vec3f& out);
     // Level 0 with a split cluster in the stencil (see "Pieces" above).
     int separated(const int base[3], const float frac[3], const float w[8], int found,
                   const QueryRecord* const rec[8], const int side[8], const openvdb::Vec3f& n,

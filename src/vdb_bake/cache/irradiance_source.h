@@ -8,7 +8,6 @@
 
 #include "vdb_bake/util/openvdb.h"
 
-
 namespace vdb_bake {
 
 /// Per-thread query object.
@@ -25,14 +24,16 @@ public:
     /// lookupBatch() with each point's footprint[i]: the world-space width of the ray cone that
     /// found the point (gather rays: gatherFootprint in render.h). Called instead of
     /// lookupBatch() when the source usesFootprint(); the default ignores the footprints.
-    virtual void lookupFiltered(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
-                                openvdb::Vec3f* out, size_t count) {
+    virtual void lookupFiltered(const openvdb::Vec3f* p, const openvdb::Vec3f* n,
+                                const float* footprint, openvdb::Vec3f* out, size_t count) {
         (void)footprint;
         lookupBatch(p, n, out, count);
     }
     /// Adds the sum of the MIP levels read by lookupFiltered() so far, and their number, to
     /// @p levelSum and @p lookups (nothing for sources without levels).
-    virtual void addMipLevelStats(double& levelSum, uint64_t& lookups) const { (void)levelSum, (void)lookups; }
+    virtual void addMipLevelStats(double& levelSum, uint64_t& lookups) const {
+        (void)levelSum, (void)lookups;
+    }
 };
 
 /// A shared, read-only cache; makeLookup() gives each thread its own query object.

@@ -18,12 +18,15 @@ int maxMipLevels(int resolution) {
 }
 
 void validateMipLevels(int levels, int resolution) {
-    if (levels < 0) throw UsageError(VDB_OPT("mip_levels") ": must be >= 0, got " + std::to_string(levels));
+    if (levels < 0)
+        throw UsageError(VDB_OPT("mip_levels") ": must be >= 0, got " + std::to_string(levels));
     const int most = maxMipLevels(resolution);
     if (levels > most)
-        throw UsageError(VDB_OPT("mip_levels") ": at most " + std::to_string(most) + " for a grid of resolution " +
-                         std::to_string(resolution) + " (a level-L voxel is 2^L voxels wide and the "
-                         "coarsest level must keep 2 across the scene), got " + std::to_string(levels));
+        throw UsageError(VDB_OPT("mip_levels") ": at most " + std::to_string(most) +
+                         " for a grid of resolution " + std::to_string(resolution) +
+                         " (a level-L voxel is 2^L voxels wide and the "
+                         "coarsest level must keep 2 across the scene), got " +
+                         std::to_string(levels));
 }
 
 openvdb::Vec3d mipOrigin(const OctreeCache& cache, int level) {
@@ -35,7 +38,9 @@ openvdb::Vec3d mipOrigin(const OctreeCache& cache, int level) {
 namespace {
 
 // floor(v / 2) for negative coordinates too.
-int floorHalf(int v) { return v >= 0 ? v / 2 : -((1 - v) / 2); }
+int floorHalf(int v) {
+    return v >= 0 ? v / 2 : -((1 - v) / 2);
+}
 
 struct Member {
     const Cluster* c;
@@ -53,14 +58,15 @@ struct Merged {
 };
 
 // Merges the clusters of one coarse voxel's children (see mip.h) into @p out.
-void mergeMembers(std::vector<Member>& members, std::vector<Merged>& work, std::vector<Cluster>& out) {
-    std::stable_sort(members.begin(), members.end(), [](const Member& a, const Member& b) {
-        return a.c->area > b.c->area;
-    });
+void mergeMembers(std::vector<Member>& members, std::vector<Merged>& work,
+                  std::vector<Cluster>& out) {
+    std::stable_sort(members.begin(), members.end(),
+                     [](const Member& a, const Member& b) { return a.c->area > b.c->area; });
     work.clear();
     for (const Member& m : members) {
         const openvdb::Vec3d n(m.c->normal);
-        int best = matchCluster(work.size(), [&](size_t k) { return n.dot(work[k].normalSum.unitSafe()); });
+        int best = matchCluster(work.size(),
+                                [&](size_t k) { return n.dot(work[k].normalSum.unitSafe()); });
         if (best < 0) {
             work.emplace_back();
             best = int(work.size() - 1);
@@ -86,9 +92,11 @@ void mergeMembers(std::vector<Member>& members, std::vector<Merged>& work, std::
         c.normal = openvdb::Vec3f(float(n.x()), float(n.y()), float(n.z()));
         c.area = float(g.area);
         for (int side = 0; side < 2; ++side) {
-            const openvdb::Vec3d e = g.area > 0.0 ? g.energy[side] / g.area : g.plainE[side] / double(g.members);
+            const openvdb::Vec3d e =
+                g.area > 0.0 ? g.energy[side] / g.area : g.plainE[side] / double(g.members);
             c.irradiance[side] = openvdb::Vec3f(float(e.x()), float(e.y()), float(e.z()));
-            c.weight[side] = float(g.area > 0.0 ? g.weight[side] / g.area : g.plainW[side] / g.members);
+            c.weight[side] =
+                float(g.area > 0.0 ? g.weight[side] / g.area : g.plainW[side] / g.members);
         }
         out.push_back(c);
     }
@@ -128,17 +136,19 @@ OctreeCache downsample(const OctreeCache& finer) {
     }
 
     std::vector<std::vector<Cluster>> merged(parents.size());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, parents.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-        std::vector<Member> members;
-        std::vector<Merged> work;
-        for (size_t p = r.begin(); p != r.end(); ++p) {
-            members.clear();
-            for (size_t k = start[p]; k < start[p + 1]; ++k)
-                for (int32_t i = firstCluster[k]; i != OctreeCache::kNoCluster; i = cl[size_t(i)].next)
-                    members.push_back({&cl[size_t(i)]});
-            mergeMembers(members, work, merged[p]);
-        }
-    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, parents.size(), 256),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          std::vector<Member> members;
+                          std::vector<Merged> work;
+                          for (size_t p = r.begin(); p != r.end(); ++p) {
+                              members.clear();
+                              for (size_t k = start[p]; k < start[p + 1]; ++k)
+                                  for (int32_t i = firstCluster[k]; i != OctreeCache::kNoCluster;
+                                       i = cl[size_t(i)].next)
+                                      members.push_back({&cl[size_t(i)]});
+                              mergeMembers(members, work, merged[p]);
+                          }
+                      });
 
     std::vector<size_t> offsets{0};
     std::vector<Cluster> clusters;
@@ -148,7 +158,8 @@ OctreeCache downsample(const OctreeCache& finer) {
         offsets.push_back(clusters.size());
     }
     const double s = finer.voxelSize();
-    OctreeCache coarse(2.0 * s, finer.transform().indexToWorld(openvdb::Vec3d(0.0)) + openvdb::Vec3d(0.5 * s));
+    OctreeCache coarse(
+        2.0 * s, finer.transform().indexToWorld(openvdb::Vec3d(0.0)) + openvdb::Vec3d(0.5 * s));
     coarse.assign(parents, offsets, clusters);
     coarse.info = finer.info;
     coarse.info.voxelSize = 2.0 * finer.info.voxelSize;

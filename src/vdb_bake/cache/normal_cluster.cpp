@@ -12,9 +12,8 @@ std::vector<NormalCluster> clusterNormals(const std::vector<WeightedNormal>& nor
     std::vector<double> weights;
     if (member) member->clear();
     for (const auto& wn : normals) {
-        const int best = matchCluster(sums.size(), [&](size_t c) {
-            return glm::dot(wn.normal, glm::normalize(sums[c]));
-        });
+        const int best = matchCluster(
+            sums.size(), [&](size_t c) { return glm::dot(wn.normal, glm::normalize(sums[c])); });
         if (member) member->push_back(best < 0 ? uint32_t(sums.size()) : uint32_t(best));
         if (best < 0) {
             sums.push_back(wn.normal * std::max(wn.weight, kMinDirectionWeight));

@@ -25,12 +25,13 @@ public:
         if (mFilter != CacheFilter::Nearest) {
             struct F : IrradianceLookup {
                 F(const OctreeCache& c, float bias) : q(c, bias), nearest(c) {}
-                void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
-                                 size_t count) override {
+                void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n,
+                                 openvdb::Vec3f* out, size_t count) override {
                     q.lookupBatch(p, n, nullptr, out, count);  // trilinear, level 0
                 }
-                void lookupFiltered(const openvdb::Vec3f* p, const openvdb::Vec3f* n, const float* footprint,
-                                    openvdb::Vec3f* out, size_t count) override {
+                void lookupFiltered(const openvdb::Vec3f* p, const openvdb::Vec3f* n,
+                                    const float* footprint, openvdb::Vec3f* out,
+                                    size_t count) override {
                     q.lookupBatch(p, n, footprint, out, count);
                 }
                 void prefetch(const openvdb::Vec3f& p) override { nearest.prefetch(p); }

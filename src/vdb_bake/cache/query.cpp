@@ -5,9 +5,13 @@
 namespace vdb_bake {
 
 CacheQuery::CacheQuery(const OctreeCache& cache)
-    : mCache(cache), mTable(cache.queryTable()), mFlat(cache.leafTable().valid),
-      mBlocks(cache.leafTable().blocks.data()), mEmpty(LeafTable::emptyLeaf()),
-      mBlockMin(cache.leafTable().blockMin), mAcc(cache.indexGrid().getConstAccessor()),
+    : mCache(cache),
+      mTable(cache.queryTable()),
+      mFlat(cache.leafTable().valid),
+      mBlocks(cache.leafTable().blocks.data()),
+      mEmpty(LeafTable::emptyLeaf()),
+      mBlockMin(cache.leafTable().blockMin),
+      mAcc(cache.indexGrid().getConstAccessor()),
       mOrigin(cache.transform().indexToWorld(openvdb::Vec3d(0.0))),
       mInvS(float(1.0 / cache.voxelSize())) {
     for (int k = 0; k < 3; ++k) mDim[k] = cache.leafTable().dim[k];
@@ -24,8 +28,9 @@ void CacheQuery::lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, o
             mBatchIndex[k] = i;
         }
         for (size_t k = 0; k < count; ++k)
-            out[k] = mBatchIndex[k] == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f)
-                                                               : evaluateChain(mTable + mBatchIndex[k], n[k], p[k]);
+            out[k] = mBatchIndex[k] == OctreeCache::kNoCluster
+                         ? openvdb::Vec3f(0.f)
+                         : evaluateChain(mTable + mBatchIndex[k], n[k], p[k]);
         return;
     }
     // Software pipeline over the batch: every stage issues the loads of all points before any

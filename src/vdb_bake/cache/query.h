@@ -34,7 +34,8 @@ public:
         if (!mFlat) {
             int32_t i = probeTree(c);
             if (i == OctreeCache::kNoCluster) i = probeTree(voxelOf(p));
-            return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f) : evaluateChain(mTable + i, n, p);
+            return i == OctreeCache::kNoCluster ? openvdb::Vec3f(0.f)
+                                                : evaluateChain(mTable + i, n, p);
         }
         uint32_t offset;
         const QueryLeaf* leaf = *blockEntry(c, offset);
@@ -79,8 +80,8 @@ public:
     /// (filtered_query.h), which must tell "no surface here" from "black surface". A split
     /// cluster (cache.h, pieces) answers with its piece whose region holds world-space @p p;
     /// without @p p, with its first piece.
-    __attribute__((always_inline)) bool lookupVoxel(const openvdb::Coord& c, const openvdb::Vec3f& n,
-                                                    openvdb::Vec3f& out,
+    __attribute__((always_inline)) bool lookupVoxel(const openvdb::Coord& c,
+                                                    const openvdb::Vec3f& n, openvdb::Vec3f& out,
                                                     const openvdb::Vec3f* p = nullptr) {
         Match m;
         matchVoxel(c, n, m);
@@ -104,7 +105,8 @@ public:
             const QueryLeaf* leaf = *blockEntry(base, offset);
             for (int i = 0; i < 8; ++i) {
                 if (!(weight[i] > 0.f)) continue;
-                const uint32_t o = offset + uint32_t(((i >> 2) << 6) | (((i >> 1) & 1) << 3) | (i & 1));
+                const uint32_t o =
+                    offset + uint32_t(((i >> 2) << 6) | (((i >> 1) & 1) << 3) | (i & 1));
                 const int32_t k = recordOf(leaf, o);
                 if (k < 0) continue;
                 Match m;
@@ -270,7 +272,8 @@ private:
         }
         Match m;
         m.consider(first, n.x(), n.y(), n.z());
-        for (const QueryRecord* o = mTable + leaf->overflowBase + ((first->link & kLinkMask) - 1);; ++o) {
+        for (const QueryRecord* o = mTable + leaf->overflowBase + ((first->link & kLinkMask) - 1);;
+             ++o) {
             m.consider(o, n.x(), n.y(), n.z());
             if (!(o->link & kLinkMask)) break;
         }

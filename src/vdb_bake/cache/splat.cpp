@@ -27,7 +27,8 @@ constexpr double kMinAreaFraction = 1e-3;
 // where malloc otherwise reuses the sums freed by the previous pass.
 int64_t* allocSums(size_t count) {
     constexpr size_t kLine = 64;
-    const size_t bytes = (std::max<size_t>(count * sizeof(int64_t), kLine) + kLine - 1) / kLine * kLine;
+    const size_t bytes =
+        (std::max<size_t>(count * sizeof(int64_t), kLine) + kLine - 1) / kLine * kLine;
     void* mem = nullptr;
     if (::posix_memalign(&mem, kLine, bytes) != 0) throw std::bad_alloc();
     std::memset(mem, 0, bytes);
@@ -36,9 +37,14 @@ int64_t* allocSums(size_t count) {
 
 }  // namespace
 
-PhotonAccumulator::PhotonAccumulator(size_t clusters, double irradianceQuantum, double weightQuantum)
-    : mClusters(clusters), mQE(irradianceQuantum), mQW(weightQuantum), mInvQE(1.0 / mQE),
-      mInvQW(1.0 / mQW), mAcc(allocSums(clusters * kSlots)) {
+PhotonAccumulator::PhotonAccumulator(size_t clusters, double irradianceQuantum,
+                                     double weightQuantum)
+    : mClusters(clusters),
+      mQE(irradianceQuantum),
+      mQW(weightQuantum),
+      mInvQE(1.0 / mQE),
+      mInvQW(1.0 / mQW),
+      mAcc(allocSums(clusters * kSlots)) {
     VDB_BAKE_CHECK(mQE > 0 && mQW > 0, "quanta must be positive");
 }
 
@@ -49,7 +55,8 @@ PhotonAccumulator PhotonAccumulator::forCache(const OctreeCache& cache, double t
     const double m2 = cache.info.metersPerUnit * cache.info.metersPerUnit;
     const double s = cache.voxelSize();
     const double meanIrradiance = totalPowerWatts / std::max(area * m2, 1e-300);
-    return PhotonAccumulator(sums ? cache.clusterCount() : 0, std::max(meanIrradiance, 1e-300) / kFixedScale,
+    return PhotonAccumulator(sums ? cache.clusterCount() : 0,
+                             std::max(meanIrradiance, 1e-300) / kFixedScale,
                              1.0 / (s * s) / kFixedScale);
 }
 
@@ -103,17 +110,22 @@ std::vector<SplatRecord> makeSplatTable(const OctreeCache& cache) {
     std::vector<SplatRecord> t(cl.size());
     for (size_t i = 0; i < cl.size(); ++i) {
         for (int k = 0; k < 3; ++k) t[i].normal[k] = cl[i].normal[k];
-        t[i].signedArea = cl[i].next == OctreeCache::kNoCluster ? -std::abs(cl[i].area) : std::abs(cl[i].area);
+        t[i].signedArea =
+            cl[i].next == OctreeCache::kNoCluster ? -std::abs(cl[i].area) : std::abs(cl[i].area);
         if (cl[i].next == OctreeCache::kNoCluster && cl[i].area == 0.f) t[i].signedArea = -0.f;
     }
     return t;
 }
 
-Splatter::Splatter(const OctreeCache& cache, const SplatRecord* table, double h, double metersPerUnit,
-                   const SplatVisibility* visibility)
-    : mTable(table), mPieces(&cache.pieces()), mVis(visibility),
-      mAcc(cache.indexGrid().getConstAccessor()), mH(h),
-      mInvS(1.0 / cache.voxelSize()), mS(cache.voxelSize()),
+Splatter::Splatter(const OctreeCache& cache, const SplatRecord* table, double h,
+                   double metersPerUnit, const SplatVisibility* visibility)
+    : mTable(table),
+      mPieces(&cache.pieces()),
+      mVis(visibility),
+      mAcc(cache.indexGrid().getConstAccessor()),
+      mH(h),
+      mInvS(1.0 / cache.voxelSize()),
+      mS(cache.voxelSize()),
       mInvM2(1.0 / (metersPerUnit * metersPerUnit)),
       mOrigin(cache.transform().indexToWorld(openvdb::Vec3d(0.0))) {
     VDB_BAKE_CHECK(h > 0.0, "kernel radius must be positive");
@@ -123,7 +135,7 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                     const glm::vec3& power, PhotonAccumulator& acc) {
     const double xi[3] = {(x.x - mOrigin.x()) * mInvS, (x.y - mOrigin.y()) * mInvS,
                           (x.z - mOrigin.z()) * mInvS};
-    const double hIdx = mH * mInvS;                 // kernel radius, index units
+    const double hIdx = mH * mInvS;  // kernel radius, index units
     const double h2 = hIdx * hIdx;
     const double reach2 = (hIdx + 1.0) * (hIdx + 1.0);
     const glm::dvec3 n(ng);
@@ -186,9 +198,11 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                         // A piece (cache.h) covers part of its voxel: weigh it at its point, so
                         // the open part of a voxel astride a lit surface's edge (the ceiling
                         // beside the lamp) is weighed where it lies, not at the voxel centre.
-                        const PieceGroup* g = mixed && !mPieces->empty() ? mPieces->groupOf(ci) : nullptr;
+                        const PieceGroup* g =
+                            mixed && !mPieces->empty() ? mPieces->groupOf(ci) : nullptr;
                         if (g) {
-                            const openvdb::Vec3f& q = mPieces->points[size_t(g->pieceBegin + ci - g->first)];
+                            const openvdb::Vec3f& q =
+                                mPieces->points[size_t(g->pieceBegin + ci - g->first)];
                             const double e[3] = {(q.x() - mOrigin.x()) * mInvS - xi[0],
                                                  (q.y() - mOrigin.y()) * mInvS - xi[1],
                                                  (q.z() - mOrigin.z()) * mInvS - xi[2]};
@@ -270,7 +284,8 @@ void Splatter::dropOccluded(const double xi[3], const glm::dvec3& n, const glm::
                 // lamp lies 0.1 mm above the lamp's plane).
             } else {
                 // The voxel centre moved along n into the hit's tangent plane.
-                const glm::dvec3 w(mOrigin.x() + c[0] * mS, mOrigin.y() + c[1] * mS, mOrigin.z() + c[2] * mS);
+                const glm::dvec3 w(mOrigin.x() + c[0] * mS, mOrigin.y() + c[1] * mS,
+                                   mOrigin.z() + c[2] * mS);
                 const glm::dvec3 xd(x);
                 target = glm::vec3(w - glm::dot(w - xd, n) * n);
             }

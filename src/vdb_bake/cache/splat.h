@@ -62,7 +62,8 @@ public:
         int64_t* a = &mAcc[size_t(cluster) * kSlots];
         if (mShared) {
             for (int k = 0; k < 3; ++k)
-                __atomic_fetch_add(&a[3 * side + k], quantize(irradiance[k] * mInvQE), __ATOMIC_RELAXED);
+                __atomic_fetch_add(&a[3 * side + k], quantize(irradiance[k] * mInvQE),
+                                   __ATOMIC_RELAXED);
             __atomic_fetch_add(&a[6 + side], quantize(weight * mInvQW), __ATOMIC_RELAXED);
             return;
         }
@@ -197,9 +198,9 @@ private:
         uint32_t cluster;
         int side;
         double w;
-        double area;           // max(cluster area, floor), world units^2
-        openvdb::Coord ijk;    // its voxel, index space
-        bool mixed;            // the voxel holds two or more clusters
+        double area;         // max(cluster area, floor), world units^2
+        openvdb::Coord ijk;  // its voxel, index space
+        bool mixed;          // the voxel holds two or more clusters
     };
     void dropOccluded(const double xi[3], const glm::dvec3& n, const glm::vec3& x,
                       const glm::vec3& travel);

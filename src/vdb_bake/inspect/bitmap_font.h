@@ -28,7 +28,9 @@ struct Canvas {
 
     Canvas() = default;
     Canvas(int w, int h, const uint8_t fill[4]);
-    uint8_t* pixel(int x, int y) { return rgba.data() + (size_t(y) * size_t(width) + size_t(x)) * 4; }
+    uint8_t* pixel(int x, int y) {
+        return rgba.data() + (size_t(y) * size_t(width) + size_t(x)) * 4;
+    }
     const uint8_t* pixel(int x, int y) const {
         return rgba.data() + (size_t(y) * size_t(width) + size_t(x)) * 4;
     }

@@ -43,16 +43,23 @@ std::array<float, 3> polynomial(const double (&c)[7][3], double t) {
 
 }  // namespace
 
-ColorMap parseColorMap(const std::string& name) { return parseEnum(kColorMapNames, name, "colormap", "map"); }
+ColorMap parseColorMap(const std::string& name) {
+    return parseEnum(kColorMapNames, name, "colormap", "map");
+}
 
-const char* colorMapName(ColorMap map) { return enumName(kColorMapNames, map); }
+const char* colorMapName(ColorMap map) {
+    return enumName(kColorMapNames, map);
+}
 
 std::array<float, 3> colorMapSrgb(ColorMap map, float t) {
     const double x = std::isnan(t) ? 0.0 : std::clamp(double(t), 0.0, 1.0);
     switch (map) {
-        case ColorMap::Viridis: return polynomial(kViridis, x);
-        case ColorMap::Inferno: return polynomial(kInferno, x);
-        case ColorMap::Gray: break;
+        case ColorMap::Viridis:
+            return polynomial(kViridis, x);
+        case ColorMap::Inferno:
+            return polynomial(kInferno, x);
+        case ColorMap::Gray:
+            break;
     }
     return {float(x), float(x), float(x)};
 }

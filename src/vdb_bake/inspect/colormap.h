@@ -16,9 +16,10 @@ namespace vdb_bake {
 
 enum class ColorMap { Viridis, Inferno, Gray };
 /// "grey" is read too, not listed.
-inline constexpr EnumName<ColorMap> kColorMapNames[] = {
-    {ColorMap::Viridis, "viridis"}, {ColorMap::Inferno, "inferno"}, {ColorMap::Gray, "gray"},
-    {ColorMap::Gray, "grey", false}};
+inline constexpr EnumName<ColorMap> kColorMapNames[] = {{ColorMap::Viridis, "viridis"},
+                                                        {ColorMap::Inferno, "inferno"},
+                                                        {ColorMap::Gray, "gray"},
+                                                        {ColorMap::Gray, "grey", false}};
 
 /// "viridis" | "inferno" | "gray"; throws UsageError naming --colormap otherwise.
 ColorMap parseColorMap(const std::string& name);

@@ -60,13 +60,15 @@ std::string formatShardText(const FileReport& r) {
     for (const auto& [k, v] : h.items()) {
         if (k == "photon_ranges") {
             o << "  photon_ranges:";
-            for (const auto& x : v) o << " [" << x[0].get<uint64_t>() << ", " << x[1].get<uint64_t>() << ")";
+            for (const auto& x : v)
+                o << " [" << x[0].get<uint64_t>() << ", " << x[1].get<uint64_t>() << ")";
             o << "\n";
         } else if (k == "merged_from") {
             o << "  merged_from: " << (v.empty() ? "-" : "") << "\n";
             for (const auto& x : v) {
                 o << "    " << x["file"].get<std::string>() << ":";
-                for (const auto& y : x["photon_ranges"]) o << " [" << y[0].get<uint64_t>() << ", " << y[1].get<uint64_t>() << ")";
+                for (const auto& y : x["photon_ranges"])
+                    o << " [" << y[0].get<uint64_t>() << ", " << y[1].get<uint64_t>() << ")";
                 o << "\n";
             }
         } else {
@@ -88,7 +90,8 @@ FileReport inspectFile(const std::string& path) {
     // vdb_bake's checksum vouches for their bytes (docs/RELIABILITY.md).
     std::set<std::string> metadataOnly;  // grid names whose trees are not read
     const auto stored = meta->getMetadata<openvdb::StringMetadata>(kPointsChecksumMeta);
-    const bool pointsVouched = pointGridsUnvouched(path, file.entries(), stored ? stored->value() : "").empty();
+    const bool pointsVouched =
+        pointGridsUnvouched(path, file.entries(), stored ? stored->value() : "").empty();
     for (const VdbGridEntry& e : file.entries())
         if (e.tree == VdbTreeCheck::NotWalked || (e.tree == VdbTreeCheck::Points && !pointsVouched))
             metadataOnly.insert(openvdb::io::GridDescriptor::stripSuffix(e.name));
@@ -107,19 +110,24 @@ FileReport inspectFile(const std::string& path) {
         openvdb::CoordBBox bb;
         if (metadataOnly.count(gr.name)) {
             gr.treeRead = false;
-            auto count = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
-            auto mem = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
+            auto count =
+                g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
+            auto mem =
+                g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
             auto lo = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
             auto hi = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
             gr.activeVoxels = count ? uint64_t(std::max<int64_t>(count->value(), 0)) : 0;
             gr.memoryBytes = mem ? uint64_t(std::max<int64_t>(mem->value(), 0)) : 0;
-            if (lo && hi) bb = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
+            if (lo && hi)
+                bb = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
         } else {
             // Every grid that carries vdb_bake's checksum is held to it, the display grids
             // (density, emission, color) too, which no load of the cache reads: a flipped bit in
             // them would be reported clean while Blender shows it.
-            if (const auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g)) checkValueChecksum(path, *f);
-            else if (const auto v = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g)) checkValueChecksum(path, *v);
+            if (const auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g))
+                checkValueChecksum(path, *f);
+            else if (const auto v = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g))
+                checkValueChecksum(path, *v);
             gr.activeVoxels = g->activeVoxelCount();
             gr.memoryBytes = g->memUsage();
             bb = g->evalActiveVoxelBoundingBox();
@@ -140,8 +148,9 @@ FileReport inspectFile(const std::string& path) {
         for (const auto& g : *grids)
             if (g->getName() == "cluster_count") count = g;
         for (const auto& g : *grids)
-            for (const char* name : {"density", kEmissionGridName, colorGridName(GridStyle::Blender),
-                                     colorGridName(GridStyle::Houdini)})
+            for (const char* name :
+                 {"density", kEmissionGridName, colorGridName(GridStyle::Blender),
+                  colorGridName(GridStyle::Houdini)})
                 if (count && g->getName() == name && g->transform() != count->transform())
                     throw InputError(path + ": grid '" + g->getName() +
                                      "' has a different transform from 'cluster_count'");
@@ -181,7 +190,8 @@ std::string formatReportText(const FileReport& r) {
         o << "vdb_bake cache:\n";
         o << "  voxels: " << r.voxels << "\n";
         std::snprintf(line, sizeof line, "  clusters: %llu (%.3f per voxel)\n",
-                      (unsigned long long)r.clusters, r.voxels ? double(r.clusters) / r.voxels : 0.0);
+                      (unsigned long long)r.clusters,
+                      r.voxels ? double(r.clusters) / r.voxels : 0.0);
         o << line;
         o << "  clusters per voxel (histogram):\n";
         for (const auto& [n, count] : r.clusterHistogram) {

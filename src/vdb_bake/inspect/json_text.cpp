@@ -9,11 +9,21 @@ bool isUtf8(const std::string& s) {
         const unsigned c = p[i];
         size_t len;
         unsigned cp;
-        if (c < 0x80) { ++i; continue; }
-        if (c >= 0xC2 && c <= 0xDF) { len = 2; cp = c & 0x1F; }
-        else if (c >= 0xE0 && c <= 0xEF) { len = 3; cp = c & 0x0F; }
-        else if (c >= 0xF0 && c <= 0xF4) { len = 4; cp = c & 0x07; }
-        else return false;
+        if (c < 0x80) {
+            ++i;
+            continue;
+        }
+        if (c >= 0xC2 && c <= 0xDF) {
+            len = 2;
+            cp = c & 0x1F;
+        } else if (c >= 0xE0 && c <= 0xEF) {
+            len = 3;
+            cp = c & 0x0F;
+        } else if (c >= 0xF0 && c <= 0xF4) {
+            len = 4;
+            cp = c & 0x07;
+        } else
+            return false;
         if (i + len > n) return false;
         for (size_t k = 1; k < len; ++k) {
             if ((p[i + k] & 0xC0) != 0x80) return false;
@@ -42,7 +52,11 @@ std::string asUtf8(const std::string& s) {
     return out;
 }
 
-std::string dumpJsonText(const nlohmann::json& j) { return utf8Copy(j).dump(2) + "\n"; }
-std::string dumpJsonText(const nlohmann::ordered_json& j) { return utf8Copy(j).dump(2) + "\n"; }
+std::string dumpJsonText(const nlohmann::json& j) {
+    return utf8Copy(j).dump(2) + "\n";
+}
+std::string dumpJsonText(const nlohmann::ordered_json& j) {
+    return utf8Copy(j).dump(2) + "\n";
+}
 
 }  // namespace vdb_bake

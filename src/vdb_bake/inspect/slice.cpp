@@ -29,7 +29,9 @@ std::string fmt(double v) {
     return buf;
 }
 
-bool isPointGrid(const openvdb::GridBase& g) { return g.valueType().rfind("ptdataidx", 0) == 0; }
+bool isPointGrid(const openvdb::GridBase& g) {
+    return g.valueType().rfind("ptdataidx", 0) == 0;
+}
 
 // The u (horizontal) and v (vertical) axes of a slice normal to @p axis (see slice.h).
 void planeAxes(int axis, int& u, int& v) {
@@ -51,7 +53,8 @@ void requireAxisAligned(const std::string& path, const openvdb::GridBase& g) {
     const auto& xf = g.constTransform();
     if (!xf.isLinear())
         throw InputError(path + ": grid '" + g.getName() +
-                         "' has a non-linear (frustum) transform; " VDB_OPT("slice") " needs an axis-aligned one");
+                         "' has a non-linear (frustum) transform; " VDB_OPT(
+                             "slice") " needs an axis-aligned one");
     const openvdb::Vec3d o = xf.indexToWorld(openvdb::Vec3d(0.0));
     for (int a = 0; a < 3; ++a) {
         openvdb::Vec3d e(0.0);
@@ -60,10 +63,12 @@ void requireAxisAligned(const std::string& path, const openvdb::GridBase& g) {
         for (int b = 0; b < 3; ++b)
             if (b != a && std::abs(d[b]) > 1e-9 * std::abs(d[a]))
                 throw InputError(path + ": grid '" + g.getName() +
-                                 "' is rotated or sheared; " VDB_OPT("slice") " needs an axis-aligned transform");
+                                 "' is rotated or sheared; " VDB_OPT(
+                                     "slice") " needs an axis-aligned transform");
         if (!(d[a] > 0.0))
             throw InputError(path + ": grid '" + g.getName() +
-                             "' has a flipped or degenerate transform; " VDB_OPT("slice") " needs positive voxel sizes");
+                             "' has a flipped or degenerate transform; " VDB_OPT(
+                                 "slice") " needs positive voxel sizes");
     }
 }
 
@@ -114,16 +119,26 @@ void sampleTyped(const openvdb::GridBase& base, Slice& s) {
             if constexpr (kVector) {
                 const float x = float(value[0]), y = float(value[1]), z = float(value[2]);
                 switch (s.component) {
-                    case SliceComponent::X: out[0] = x; break;
-                    case SliceComponent::Y: out[0] = y; break;
-                    case SliceComponent::Z: out[0] = z; break;
-                    case SliceComponent::Length: out[0] = std::sqrt(x * x + y * y + z * z); break;
+                    case SliceComponent::X:
+                        out[0] = x;
+                        break;
+                    case SliceComponent::Y:
+                        out[0] = y;
+                        break;
+                    case SliceComponent::Z:
+                        out[0] = z;
+                        break;
+                    case SliceComponent::Length:
+                        out[0] = std::sqrt(x * x + y * y + z * z);
+                        break;
                     case SliceComponent::Rgb:
                         out[0] = x;
                         out[1] = y;
                         out[2] = z;
                         break;
-                    default: out[0] = 0.2126f * x + 0.7152f * y + 0.0722f * z; break;
+                    default:
+                        out[0] = 0.2126f * x + 0.7152f * y + 0.0722f * z;
+                        break;
                 }
             } else if constexpr (std::is_same_v<ValueT, bool>) {
                 out[0] = value ? 1.f : 0.f;
@@ -158,14 +173,19 @@ void sampleTyped(const openvdb::GridBase& base, Slice& s) {
 
 }  // namespace
 
-const char* axisName(int axis) { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
+const char* axisName(int axis) {
+    return axis == 0 ? "x" : axis == 1 ? "y" : "z";
+}
 
-const char* sliceComponentName(SliceComponent c) { return enumName(kSliceComponentNames, c); }
+const char* sliceComponentName(SliceComponent c) {
+    return enumName(kSliceComponentNames, c);
+}
 
 SlicePlane parseSlicePlane(const std::string& text) {
     SlicePlane p;
     p.text = text;
-    const std::string usage = VDB_OPT("slice") ": expected x|y|z=VALUE (world units) or x|y|z=@INDEX, got '" + text + "'";
+    const std::string usage =
+        VDB_OPT("slice") ": expected x|y|z=VALUE (world units) or x|y|z=@INDEX, got '" + text + "'";
     if (text.size() < 3 || text[1] != '=') throw UsageError(usage);
     const char a = char(std::tolower(static_cast<unsigned char>(text[0])));
     if (a < 'x' || a > 'z') throw UsageError(usage);
@@ -175,7 +195,8 @@ SlicePlane parseSlicePlane(const std::string& text) {
         p.byIndex = true;
         const std::optional<long long> v = parseDecimalInteger(value.substr(1));
         if (!v || *v < INT32_MIN || *v > INT32_MAX)
-            throw UsageError(VDB_OPT("slice") " " + text + ": '@' must be followed by an integer voxel index");
+            throw UsageError(VDB_OPT("slice") " " + text +
+                             ": '@' must be followed by an integer voxel index");
         p.index = int(*v);
     } else {
         const std::optional<double> v = parseDecimal(value);
@@ -209,17 +230,18 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     }
     if (auto backend = (*meta)["cache_backend"]; backend && backend->str().rfind("kdtree", 0) == 0)
         throw InputError(path + ": a " + backend->str() +
-                         " photon-map bake stores points, not voxels; " VDB_OPT("slice") " needs an octree cache");
+                         " photon-map bake stores points, not voxels; " VDB_OPT(
+                             "slice") " needs an octree cache");
     if (!header)
-        throw UsageError(VDB_OPT("grid") " " + request.grid + ": " + path + " has no grid '" + request.grid +
-                         "' (it has: " + (names.empty() ? "none" : names) + ")");
+        throw UsageError(VDB_OPT("grid") " " + request.grid + ": " + path + " has no grid '" +
+                         request.grid + "' (it has: " + (names.empty() ? "none" : names) + ")");
     if (isPointGrid(*header))
         throw InputError(path + ": grid '" + request.grid +
                          "' holds points, not voxels; " VDB_OPT("slice") " needs a voxel grid");
     if (const VdbGridEntry* e = findVdbGrid(entries, request.grid);
         !e || (e->tree != VdbTreeCheck::Walked && e->tree != VdbTreeCheck::Instance))
-        throw InputError(path + ": grid '" + request.grid + "' has a tree of type " + (e ? e->type : "?") +
-                         ", which " VDB_OPT("slice") " cannot read");
+        throw InputError(path + ": grid '" + request.grid + "' has a tree of type " +
+                         (e ? e->type : "?") + ", which " VDB_OPT("slice") " cannot read");
 
     Slice s;
     s.file = path;
@@ -229,13 +251,15 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     const bool scalar = s.valueType == "float" || s.valueType == "double" ||
                         s.valueType == "int32" || s.valueType == "int64" || s.valueType == "bool";
     if (!vector && !scalar)
-        throw InputError(path + ": grid '" + request.grid + "' has type " + s.valueType +
-                         ", which " VDB_OPT("slice") " cannot show (float, double, int32, int64, bool, vec3s, vec3d)");
+        throw InputError(
+            path + ": grid '" + request.grid + "' has type " + s.valueType +
+            ", which " VDB_OPT(
+                "slice") " cannot show (float, double, int32, int64, bool, vec3s, vec3d)");
     s.integerValued = s.valueType == "int32" || s.valueType == "int64" || s.valueType == "bool";
     s.component = request.component;
     if (scalar && s.component != SliceComponent::Auto)
-        throw UsageError(std::string(VDB_OPT("component") " ") + sliceComponentName(s.component) + ": grid '" +
-                         request.grid + "' is a scalar (" + s.valueType + ") grid");
+        throw UsageError(std::string(VDB_OPT("component") " ") + sliceComponentName(s.component) +
+                         ": grid '" + request.grid + "' is a scalar (" + s.valueType + ") grid");
     if (vector && s.component == SliceComponent::Auto) s.component = SliceComponent::Luminance;
     s.channels = s.component == SliceComponent::Rgb ? 3 : 1;
     requireAxisAligned(path, *header);
@@ -271,7 +295,8 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
         openvdb::Vec3d w(0.0);
         w[s.axis] = request.plane.world;
         const double idx = xf.worldToIndex(w)[s.axis];
-        s.index = std::abs(idx) < 2e9 ? int(std::floor(idx + 0.5)) : (idx < 0 ? INT32_MIN : INT32_MAX);
+        s.index =
+            std::abs(idx) < 2e9 ? int(std::floor(idx + 0.5)) : (idx < 0 ? INT32_MIN : INT32_MAX);
     }
     const int lo = frame.min()[s.axis], hi = frame.max()[s.axis];
     if (s.index < lo || s.index > hi) {
@@ -279,10 +304,10 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
         a[s.axis] = lo - 0.5;
         b[s.axis] = hi + 0.5;
         const std::string ax = axisName(s.axis);
-        throw UsageError(VDB_OPT("slice") " " + request.plane.text + ": outside grid '" + request.grid +
-                         "' (" + ax + " from " + fmt(xf.indexToWorld(a)[s.axis]) + " to " +
-                         fmt(xf.indexToWorld(b)[s.axis]) + " world units, voxels " + ax + "=@" +
-                         std::to_string(lo) + " to " + ax + "=@" + std::to_string(hi) + ")");
+        throw UsageError(VDB_OPT("slice") " " + request.plane.text + ": outside grid '" +
+                         request.grid + "' (" + ax + " from " + fmt(xf.indexToWorld(a)[s.axis]) +
+                         " to " + fmt(xf.indexToWorld(b)[s.axis]) + " world units, voxels " + ax +
+                         "=@" + std::to_string(lo) + " to " + ax + "=@" + std::to_string(hi) + ")");
     }
     {
         openvdb::Vec3d c(0.0);
@@ -295,19 +320,26 @@ Slice sampleSlice(const std::string& path, const SliceRequest& request) {
     const int64_t h = int64_t(frame.max()[s.vAxis]) - s.vMin + 1;
     if (w > kMaxFrameSide || h > kMaxFrameSide)
         throw InputError(path + ": grid '" + request.grid + "' is " + std::to_string(w) + "x" +
-                         std::to_string(h) + " voxels across the slice; " VDB_OPT("slice") " handles at most " +
+                         std::to_string(h) +
+                         " voxels across the slice; " VDB_OPT("slice") " handles at most " +
                          std::to_string(kMaxFrameSide) + " per side");
     s.width = int(w);
     s.height = int(h);
 
-
-    if (s.valueType == "float") sampleTyped<openvdb::FloatGrid>(*grid, s);
-    else if (s.valueType == "double") sampleTyped<openvdb::DoubleGrid>(*grid, s);
-    else if (s.valueType == "int32") sampleTyped<openvdb::Int32Grid>(*grid, s);
-    else if (s.valueType == "int64") sampleTyped<openvdb::Int64Grid>(*grid, s);
-    else if (s.valueType == "bool") sampleTyped<openvdb::BoolGrid>(*grid, s);
-    else if (s.valueType == "vec3s") sampleTyped<openvdb::Vec3SGrid>(*grid, s);
-    else sampleTyped<openvdb::Vec3DGrid>(*grid, s);
+    if (s.valueType == "float")
+        sampleTyped<openvdb::FloatGrid>(*grid, s);
+    else if (s.valueType == "double")
+        sampleTyped<openvdb::DoubleGrid>(*grid, s);
+    else if (s.valueType == "int32")
+        sampleTyped<openvdb::Int32Grid>(*grid, s);
+    else if (s.valueType == "int64")
+        sampleTyped<openvdb::Int64Grid>(*grid, s);
+    else if (s.valueType == "bool")
+        sampleTyped<openvdb::BoolGrid>(*grid, s);
+    else if (s.valueType == "vec3s")
+        sampleTyped<openvdb::Vec3SGrid>(*grid, s);
+    else
+        sampleTyped<openvdb::Vec3DGrid>(*grid, s);
 
     s.quantity = s.grid;
     if (vector) s.quantity += std::string(" ") + sliceComponentName(s.component);

@@ -38,14 +38,18 @@ SlicePlane parseSlicePlane(const std::string& text);
 enum class SliceComponent {
     Auto,       ///< the value of a scalar grid; luminance of a vector grid
     Luminance,  ///< Rec. 709 luminance 0.2126 r + 0.7152 g + 0.0722 b of a vector grid
-    X, Y, Z,    ///< one component of a vector grid
-    Length,     ///< vector length
-    Rgb,        ///< the vector itself, shown as true colour
+    X,
+    Y,
+    Z,       ///< one component of a vector grid
+    Length,  ///< vector length
+    Rgb,     ///< the vector itself, shown as true colour
 };
 inline constexpr EnumName<SliceComponent> kSliceComponentNames[] = {
-    {SliceComponent::Auto, "auto"}, {SliceComponent::Luminance, "luminance"}, {SliceComponent::X, "x"},
-    {SliceComponent::X, "r"}, {SliceComponent::Y, "y"}, {SliceComponent::Y, "g"}, {SliceComponent::Z, "z"},
-    {SliceComponent::Z, "b"}, {SliceComponent::Length, "length"}, {SliceComponent::Rgb, "rgb"}};
+    {SliceComponent::Auto, "auto"},     {SliceComponent::Luminance, "luminance"},
+    {SliceComponent::X, "x"},           {SliceComponent::X, "r"},
+    {SliceComponent::Y, "y"},           {SliceComponent::Y, "g"},
+    {SliceComponent::Z, "z"},           {SliceComponent::Z, "b"},
+    {SliceComponent::Length, "length"}, {SliceComponent::Rgb, "rgb"}};
 
 /// "auto" | "luminance" | "x" | "y" | "z" | "r" | "g" | "b" | "length" | "rgb". Throws
 /// UsageError naming --component.
@@ -64,24 +68,24 @@ struct Slice {
     std::string quantity;   ///< what is shown, e.g. "irradiance luminance"
     std::string unit;       ///< of the shown values, e.g. "W/m^2"; empty when unknown
     SliceComponent component = SliceComponent::Auto;  ///< resolved (never Auto)
-    bool integerValued = false;  ///< int/bool grids
+    bool integerValued = false;                       ///< int/bool grids
 
     int axis = 2, uAxis = 0, vAxis = 1;
-    int index = 0;          ///< index-space coordinate of the plane along axis
-    double world = 0.0;     ///< world-space coordinate of those voxel centres along axis
+    int index = 0;                    ///< index-space coordinate of the plane along axis
+    double world = 0.0;               ///< world-space coordinate of those voxel centres along axis
     double voxelSize[3] = {1, 1, 1};  ///< world units per voxel along x, y, z
     int uMin = 0, vMin = 0;  ///< index-space coordinates of the frame's first column / bottom row
     int width = 0, height = 0;  ///< voxels along u and v
-    int channels = 1;        ///< 3 for SliceComponent::Rgb, else 1
+    int channels = 1;           ///< 3 for SliceComponent::Rgb, else 1
 
     std::vector<float> values;   ///< width * height * channels, row-major, top row first
     std::vector<uint8_t> state;  ///< per voxel: kEmpty, kActive or kInvalid (NaN/Inf value)
     static constexpr uint8_t kEmpty = 0, kActive = 1, kInvalid = 2;
 
-    size_t activeCount = 0;   ///< active voxels with finite values
-    size_t invalidCount = 0;  ///< active voxels whose value is NaN or infinite
+    size_t activeCount = 0;                 ///< active voxels with finite values
+    size_t invalidCount = 0;                ///< active voxels whose value is NaN or infinite
     double minValue = 0.0, maxValue = 0.0;  ///< over finite active values (all channels for rgb)
-    double minPositive = 0.0;  ///< smallest value > 0 (0 when there is none)
+    double minPositive = 0.0;               ///< smallest value > 0 (0 when there is none)
 
     /// Index of the voxel at column @p i, row @p j (top row 0) into values / state.
     size_t at(int i, int j) const { return size_t(j) * size_t(width) + size_t(i); }

@@ -25,7 +25,9 @@ std::string lowerExtension(const std::string& path) {
     return ext;
 }
 
-uint8_t toByte(float v) { return uint8_t(std::lround(std::clamp(v, 0.f, 1.f) * 255.f)); }
+uint8_t toByte(float v) {
+    return uint8_t(std::lround(std::clamp(v, 0.f, 1.f) * 255.f));
+}
 
 float srgbEncode(float v) {
     v = std::clamp(v, 0.f, 1.f);
@@ -68,10 +70,11 @@ SliceScale chooseScale(const Slice& slice, const SliceStyle& style) {
     if (style.haveRange) {
         if (!std::isfinite(style.rangeMin) || !std::isfinite(style.rangeMax) ||
             !(style.rangeMin < style.rangeMax))
-            throw UsageError(VDB_OPT("range") ": expected MIN,MAX with MIN < MAX, got " + number(style.rangeMin) +
-                             "," + number(style.rangeMax));
+            throw UsageError(VDB_OPT("range") ": expected MIN,MAX with MIN < MAX, got " +
+                             number(style.rangeMin) + "," + number(style.rangeMax));
         if (style.log && !(style.rangeMin > 0.0))
-            throw UsageError(VDB_OPT("range") ": MIN must be > 0 with " VDB_OPT("log") ", got " + number(style.rangeMin));
+            throw UsageError(VDB_OPT("range") ": MIN must be > 0 with " VDB_OPT("log") ", got " +
+                             number(style.rangeMin));
         s.lo = style.rangeMin;
         s.hi = style.rangeMax;
         return s;
@@ -80,8 +83,8 @@ SliceScale chooseScale(const Slice& slice, const SliceStyle& style) {
     s.hi = slice.maxValue;
     if (style.log) {
         if (!(slice.maxValue > 0.0))
-            throw UsageError(VDB_OPT("log") ": the slice has no values > 0 (maximum " + number(slice.maxValue) +
-                             "); use a linear scale or " VDB_OPT("range"));
+            throw UsageError(VDB_OPT("log") ": the slice has no values > 0 (maximum " +
+                             number(slice.maxValue) + "); use a linear scale or " VDB_OPT("range"));
         s.hi = slice.maxValue;
         s.lo = std::max(slice.minPositive, s.hi * 1e-6);
     }
@@ -91,9 +94,11 @@ SliceScale chooseScale(const Slice& slice, const SliceStyle& style) {
 SliceLayout layoutSlice(const Slice& slice, const SliceStyle& style) {
     SliceLayout l;
     if (style.width != 0 && style.pixelsPerVoxel != 0)
-        throw UsageError(VDB_OPT("width") " and " VDB_OPT("pixels_per_voxel") " are mutually exclusive");
+        throw UsageError(
+            VDB_OPT("width") " and " VDB_OPT("pixels_per_voxel") " are mutually exclusive");
     if (style.width < 0 || style.width > kMaxSliceImageSide)
-        throw UsageError(VDB_OPT("width") ": must be in [1, " + std::to_string(kMaxSliceImageSide) + "]");
+        throw UsageError(VDB_OPT("width") ": must be in [1, " + std::to_string(kMaxSliceImageSide) +
+                         "]");
     if (style.pixelsPerVoxel < 0 || style.pixelsPerVoxel > 1024)
         throw UsageError(VDB_OPT("pixels_per_voxel") ": must be in [1, 1024]");
     int64_t w, h;
@@ -102,8 +107,9 @@ SliceLayout layoutSlice(const Slice& slice, const SliceStyle& style) {
         h = std::max<int64_t>(1, std::llround(double(style.width) * slice.height / slice.width));
     } else {
         const int longer = std::max(slice.width, slice.height);
-        const int ppv = style.pixelsPerVoxel > 0 ? style.pixelsPerVoxel
-                                                 : std::max(1, (kAutoMinPixels + longer - 1) / longer);
+        const int ppv = style.pixelsPerVoxel > 0
+                            ? style.pixelsPerVoxel
+                            : std::max(1, (kAutoMinPixels + longer - 1) / longer);
         w = int64_t(slice.width) * ppv;
         h = int64_t(slice.height) * ppv;
     }
@@ -135,9 +141,11 @@ SliceLayout layoutSlice(const Slice& slice, const SliceStyle& style) {
 SliceLegendText legendText(const Slice& slice, const SliceStyle& style, const SliceScale& scale) {
     SliceLegendText t;
     t.caption = slice.quantity + (slice.unit.empty() ? "" : " (" + slice.unit + ")") + "  " +
-                axisName(slice.axis) + "=" + number(slice.world) + " (@" + std::to_string(slice.index) + ")";
+                axisName(slice.axis) + "=" + number(slice.world) + " (@" +
+                std::to_string(slice.index) + ")";
     t.detail = std::string(scale.log ? "log" : "linear") + ", " +
-               (slice.channels == 3 ? "rgb" : colorMapName(style.mapOrDefault())) + "; empty: transparent";
+               (slice.channels == 3 ? "rgb" : colorMapName(style.mapOrDefault())) +
+               "; empty: transparent";
     if (slice.invalidCount) t.detail += ", NaN/Inf: magenta";
     const double mid = scale.log ? std::sqrt(scale.lo * scale.hi) : 0.5 * (scale.lo + scale.hi);
     t.labels[0] = number(scale.lo);
@@ -200,11 +208,13 @@ Canvas renderSliceImage(const Slice& slice, const SliceStyle& style) {
     const int tickBottom = l.barBottom + 3 * fs;
     const int labelTop = tickBottom + fs;
     const int ticks[3] = {l.barLeft, l.barLeft + barW / 2, l.barRight - fs};
-    for (int k = 0; k < 3; ++k) canvas.fillRect(ticks[k], l.barBottom, ticks[k] + fs, tickBottom, kInk);
+    for (int k = 0; k < 3; ++k)
+        canvas.fillRect(ticks[k], l.barBottom, ticks[k] + fs, tickBottom, kInk);
     drawText(canvas, l.barLeft, labelTop, text.labels[0], fs, kInk);
     const int midW = textWidth(text.labels[1], fs);
     drawText(canvas, l.barLeft + barW / 2 - midW / 2, labelTop, text.labels[1], fs, kInk);
-    drawText(canvas, l.barRight - textWidth(text.labels[2], fs), labelTop, text.labels[2], fs, kInk);
+    drawText(canvas, l.barRight - textWidth(text.labels[2], fs), labelTop, text.labels[2], fs,
+             kInk);
     return canvas;
 }
 
@@ -215,7 +225,6 @@ void checkSliceOutput(const std::string& path, bool raw) {
     if (ext != ".png" && ext != ".exr")
         throw UsageError(path + ": slice images are .png or .exr, not '" + ext + "'");
 }
-
 
 void writeSliceImage(const Canvas& canvas, const std::string& path, const std::string& description,
                      const Interrupter* interrupter) {
@@ -254,8 +263,9 @@ void writeSliceValues(const Slice& slice, const std::string& path, const Interru
                       {"vdb_bake:v_axis", axisName(slice.vAxis)},
                       {"vdb_bake:u_min", slice.uMin},
                       {"vdb_bake:v_max", slice.vMin + slice.height - 1},
-                      {"vdb_bake:voxel_size", std::vector<float>{float(slice.voxelSize[0]), float(slice.voxelSize[1]),
-                                                                 float(slice.voxelSize[2])}}};
+                      {"vdb_bake:voxel_size",
+                       std::vector<float>{float(slice.voxelSize[0]), float(slice.voxelSize[1]),
+                                          float(slice.voxelSize[2])}}};
     std::vector<float> px(size_t(slice.width) * size_t(slice.height) * size_t(nc), 0.f);
     for (size_t p = 0; p < slice.state.size(); ++p) {
         if (slice.state[p] == Slice::kEmpty) continue;

@@ -38,10 +38,11 @@ struct SliceStyle {
     std::optional<ColorMap> map;  ///< unset: viridis (a raw slice refuses one given)
     ColorMap mapOrDefault() const { return map.value_or(ColorMap::Viridis); }
     bool log = false;
-    bool haveRange = false;             ///< use rangeMin/rangeMax instead of the slice's range
+    bool haveRange = false;  ///< use rangeMin/rangeMax instead of the slice's range
     double rangeMin = 0.0, rangeMax = 0.0;
-    int pixelsPerVoxel = 0;  ///< 0 = automatic: the smallest integer giving >= 512 px on the longer side
-    int width = 0;           ///< slice width in pixels (excludes pixelsPerVoxel); 0 = unused
+    int pixelsPerVoxel =
+        0;          ///< 0 = automatic: the smallest integer giving >= 512 px on the longer side
+    int width = 0;  ///< slice width in pixels (excludes pixelsPerVoxel); 0 = unused
     bool legend = true;
 };
 
@@ -64,8 +65,9 @@ struct SliceLayout {
     int sliceWidth = 0, sliceHeight = 0;  ///< pixels of the slice region at the top left
     int imageWidth = 0, imageHeight = 0;
     int fontScale = 1;
-    int legendTop = 0;                    ///< first row of the legend panel (= imageHeight if none)
-    int barLeft = 0, barRight = 0, barTop = 0, barBottom = 0;  ///< colour bar [left, right) x [top, bottom)
+    int legendTop = 0;  ///< first row of the legend panel (= imageHeight if none)
+    int barLeft = 0, barRight = 0, barTop = 0,
+        barBottom = 0;  ///< colour bar [left, right) x [top, bottom)
 };
 
 /// Pixel sizes for @p slice under @p style. Throws UsageError when the image would exceed

@@ -17,28 +17,33 @@ std::string sliceSummaryText(const SliceSummary& a) {
     const std::string unit = s.unit.empty() ? "" : " " + s.unit;
     char buf[1024];
     std::string o;
-    std::snprintf(buf, sizeof buf, "slice %s of %s: grid '%s' (%s%s%s), voxels %s=@%d (world %s = %.6g)\n",
+    std::snprintf(buf, sizeof buf,
+                  "slice %s of %s: grid '%s' (%s%s%s), voxels %s=@%d (world %s = %.6g)\n",
                   a.plane.c_str(), s.file.c_str(), s.grid.c_str(), s.valueType.c_str(),
                   s.channels == 3 || s.valueType.rfind("vec3", 0) == 0 ? ", " : "",
                   s.valueType.rfind("vec3", 0) == 0 ? sliceComponentName(s.component) : "", ax,
                   s.index, ax, s.world);
     o += buf;
-    std::snprintf(buf, sizeof buf, "  frame: %s @%d..@%d (right), %s @%d..@%d (up), %dx%d voxels: %zu active, "
-                  "%zu NaN/Inf, %zu empty\n", u, s.uMin, s.uMin + s.width - 1, v, s.vMin,
-                  s.vMin + s.height - 1, s.width, s.height, s.activeCount, s.invalidCount, empty);
+    std::snprintf(buf, sizeof buf,
+                  "  frame: %s @%d..@%d (right), %s @%d..@%d (up), %dx%d voxels: %zu active, "
+                  "%zu NaN/Inf, %zu empty\n",
+                  u, s.uMin, s.uMin + s.width - 1, v, s.vMin, s.vMin + s.height - 1, s.width,
+                  s.height, s.activeCount, s.invalidCount, empty);
     o += buf;
     if (a.raw) {
-        std::snprintf(buf, sizeof buf, "  values: min %.6g, max %.6g%s; raw values, one pixel per voxel (%dx%d)\n",
+        std::snprintf(buf, sizeof buf,
+                      "  values: min %.6g, max %.6g%s; raw values, one pixel per voxel (%dx%d)\n",
                       s.minValue, s.maxValue, unit.c_str(), s.width, s.height);
         o += buf;
     } else {
-        std::snprintf(buf, sizeof buf, "  values: min %.6g, max %.6g%s; shown %s %.6g .. %.6g, %s\n",
-                      s.minValue, s.maxValue, unit.c_str(), a.scale.log ? "log" : "linear", a.scale.lo,
-                      a.scale.hi, s.channels == 3 ? "true colour" : colorMapName(a.style.mapOrDefault()));
+        std::snprintf(
+            buf, sizeof buf, "  values: min %.6g, max %.6g%s; shown %s %.6g .. %.6g, %s\n",
+            s.minValue, s.maxValue, unit.c_str(), a.scale.log ? "log" : "linear", a.scale.lo,
+            a.scale.hi, s.channels == 3 ? "true colour" : colorMapName(a.style.mapOrDefault()));
         o += buf;
-        std::snprintf(buf, sizeof buf, "  image: %dx%d px (slice %dx%d px%s)\n", a.layout.imageWidth,
-                      a.layout.imageHeight, a.layout.sliceWidth, a.layout.sliceHeight,
-                      a.style.legend ? ", legend below" : "");
+        std::snprintf(buf, sizeof buf, "  image: %dx%d px (slice %dx%d px%s)\n",
+                      a.layout.imageWidth, a.layout.imageHeight, a.layout.sliceWidth,
+                      a.layout.sliceHeight, a.style.legend ? ", legend below" : "");
         o += buf;
     }
     return o + "  wrote " + a.output + "\n";

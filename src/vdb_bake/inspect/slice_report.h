@@ -18,9 +18,9 @@ struct SliceSummary {
     const SliceScale& scale;    ///< not used with raw
     const SliceLayout& layout;  ///< not used with raw
     const SliceStyle& style;
-    std::string plane;          ///< as asked for: "y=0.5", "z=@40"
-    bool raw = false;           ///< the values themselves were written (.exr)
-    std::string output, file;   ///< the image written, the VDB file sliced
+    std::string plane;         ///< as asked for: "y=0.5", "z=@40"
+    bool raw = false;          ///< the values themselves were written (.exr)
+    std::string output, file;  ///< the image written, the VDB file sliced
 };
 
 /// The summary `inspect --slice` prints (several lines, each ending in a newline).

@@ -12,7 +12,9 @@ namespace vdb_bake {
 
 namespace {
 
-float bsdfChannelMean(const glm::vec3& v) { return (v.x + v.y + v.z) * (1.f / 3.f); }
+float bsdfChannelMean(const glm::vec3& v) {
+    return (v.x + v.y + v.z) * (1.f / 3.f);
+}
 
 // Mirror of @p w across the tangent plane when @p side < 0: the reflection lobes are two-sided,
 // so they are evaluated with wo moved to the upper hemisphere.
@@ -100,7 +102,6 @@ glm::vec3 Bsdf::cacheReflectance(float cosThetaO) const {
     return mDiffuse * diffuseLayerFactor(cosThetaO) + glossyAlbedo(cosThetaO);
 }
 
-
 Bsdf::LobeProbabilities Bsdf::lobeProbabilities(const glm::vec3& wo, BsdfLobes lobes) const {
     LobeProbabilities p;
     if (mLambert) {
@@ -161,8 +162,8 @@ float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi, TransportMode, BsdfLob
     float density = 0.f;
     if (p.diffuse > 0.f) density += p.diffuse * std::abs(wi.z) * kInvPiF;
     if (p.glossy > 0.f)
-        density += p.glossy *
-                   ggxReflectionPdf(mAlpha, bsdfToUpper(wo, wo.z), bsdfToUpper(wi, wo.z));
+        density +=
+            p.glossy * ggxReflectionPdf(mAlpha, bsdfToUpper(wo, wo.z), bsdfToUpper(wi, wo.z));
     return density;
 }
 
@@ -193,8 +194,8 @@ BsdfSample Bsdf::sampleGlass(const glm::vec3& wo, float u, float pGlass, Transpo
     return s;
 }
 
-BsdfSample Bsdf::sample(const glm::vec3& wo, float uLobe, const glm::vec2& u,
-                        TransportMode mode, BsdfLobes lobes) const {
+BsdfSample Bsdf::sample(const glm::vec3& wo, float uLobe, const glm::vec2& u, TransportMode mode,
+                        BsdfLobes lobes) const {
     BsdfSample s;
     if (wo.z == 0.f) return s;
     const LobeProbabilities p = lobeProbabilities(wo, lobes);

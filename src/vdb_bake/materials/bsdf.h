@@ -78,10 +78,10 @@ inline constexpr BsdfLobes kGlossyAndDelta = kLobeGlossy | kLobeDelta;
 
 /// One sampled direction (Bsdf::sample).
 struct BsdfSample {
-    glm::vec3 wi{0.f};      ///< local frame, unit
+    glm::vec3 wi{0.f};  ///< local frame, unit
     /// f |cos theta_i| / pdf per channel (the requested lobes' f for a non-delta wi)
     glm::vec3 weight{0.f};
-    float pdf = 0.f;        ///< per solid angle (all non-delta lobes); a probability for Delta
+    float pdf = 0.f;  ///< per solid angle (all non-delta lobes); a probability for Delta
     BsdfLobe lobe = BsdfLobe::None;
     bool transmitted = false;  ///< wi is on the other side of the surface from wo
     /// Refracted: the index of the side wi goes into over wo's side (else 1). Radiance mode's
@@ -185,14 +185,14 @@ private:
     BsdfSample sampleGlass(const glm::vec3& wo, float u, float pGlass, TransportMode mode) const;
 
     glm::vec3 mBase{0.f};
-    glm::vec3 mDiffuse{0.f};     // (1-m)(1-t) C
-    glm::vec3 mGlassTint{0.f};   // sqrt(C)
-    float mMetal = 0.f;          // m
-    float mLayer = 0.f;          // (1-m)(1-t): the specular layer's and the diffuse's weight
-    float mGlass = 0.f;          // (1-m) t
-    float mSpecularF0 = 0.f;     // min(1, 2 s F0(n)); 0 = no specular layer
-    glm::vec3 mMetalFms{0.f};    // F_ms of the metal lobe (multiple scattering)
-    float mSpecularFms = 0.f;    // F_ms of the specular layer
+    glm::vec3 mDiffuse{0.f};    // (1-m)(1-t) C
+    glm::vec3 mGlassTint{0.f};  // sqrt(C)
+    float mMetal = 0.f;         // m
+    float mLayer = 0.f;         // (1-m)(1-t): the specular layer's and the diffuse's weight
+    float mGlass = 0.f;         // (1-m) t
+    float mSpecularF0 = 0.f;    // min(1, 2 s F0(n)); 0 = no specular layer
+    glm::vec3 mMetalFms{0.f};   // F_ms of the metal lobe (multiple scattering)
+    float mSpecularFms = 0.f;   // F_ms of the specular layer
     float mRoughness = 0.f;
     float mAlpha = 0.f;
     float mIor = 1.f;

@@ -18,7 +18,9 @@ constexpr float kGgxAlbedoMinCos = 1e-4f;
 
 }  // namespace
 
-float ggxAlpha(float roughness) { return std::max(roughness * roughness, kMinGgxAlpha); }
+float ggxAlpha(float roughness) {
+    return std::max(roughness * roughness, kMinGgxAlpha);
+}
 
 float ggxD(float alpha, const glm::vec3& h) {
     const float c = h.z;
@@ -37,7 +39,9 @@ float ggxLambda(float alpha, const glm::vec3& w) {
     return 0.5f * (std::sqrt(1.f + alpha * alpha * tan2) - 1.f);
 }
 
-float ggxG1(float alpha, const glm::vec3& w) { return 1.f / (1.f + ggxLambda(alpha, w)); }
+float ggxG1(float alpha, const glm::vec3& w) {
+    return 1.f / (1.f + ggxLambda(alpha, w));
+}
 
 float ggxG2(float alpha, const glm::vec3& wo, const glm::vec3& wi) {
     return 1.f / (1.f + ggxLambda(alpha, wo) + ggxLambda(alpha, wi));
@@ -47,8 +51,8 @@ glm::vec3 sampleGgxVisibleNormal(float alpha, const glm::vec3& wo, const glm::ve
     // Stretch wo into the configuration where the distribution is the unit hemisphere (sec. 3.2).
     const glm::vec3 vh = glm::normalize(glm::vec3(alpha * wo.x, alpha * wo.y, wo.z));
     const float lensq = vh.x * vh.x + vh.y * vh.y;
-    const glm::vec3 t1 = lensq > 1e-12f ? glm::vec3(-vh.y, vh.x, 0.f) / std::sqrt(lensq)
-                                        : glm::vec3(1.f, 0.f, 0.f);
+    const glm::vec3 t1 =
+        lensq > 1e-12f ? glm::vec3(-vh.y, vh.x, 0.f) / std::sqrt(lensq) : glm::vec3(1.f, 0.f, 0.f);
     const glm::vec3 t2 = glm::cross(vh, t1);
     // A point on the projected area of the visible hemisphere (sec. 4.2).
     const float r = std::sqrt(u.x);
@@ -58,8 +62,7 @@ glm::vec3 sampleGgxVisibleNormal(float alpha, const glm::vec3& wo, const glm::ve
     const float s = 0.5f * (1.f + vh.z);
     p2 = (1.f - s) * std::sqrt(std::max(0.f, 1.f - p1 * p1)) + s * p2;
     // Reprojected onto the hemisphere (sec. 4.3) and unstretched (sec. 3.4).
-    const glm::vec3 nh =
-        p1 * t1 + p2 * t2 + std::sqrt(std::max(0.f, 1.f - p1 * p1 - p2 * p2)) * vh;
+    const glm::vec3 nh = p1 * t1 + p2 * t2 + std::sqrt(std::max(0.f, 1.f - p1 * p1 - p2 * p2)) * vh;
     return glm::normalize(glm::vec3(alpha * nh.x, alpha * nh.y, std::max(0.f, nh.z)));
 }
 
@@ -127,9 +130,8 @@ GgxAlbedo ggxAlbedo(float roughness, float cosThetaO) {
         std::vector<GgxAlbedo> t(size_t(N) * N);
         for (int i = 0; i < N; ++i)
             for (int j = 0; j < N; ++j)
-                t[size_t(i) * N + j] = ggxAlbedoIntegral(float(i) / float(N - 1),
-                                                         float(j) / float(N - 1),
-                                                         kGgxAlbedoTableSamples);
+                t[size_t(i) * N + j] = ggxAlbedoIntegral(
+                    float(i) / float(N - 1), float(j) / float(N - 1), kGgxAlbedoTableSamples);
         return t;
     }();
     const float x = std::clamp(roughness, 0.f, 1.f) * float(N - 1);

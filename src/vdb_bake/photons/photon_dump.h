@@ -25,16 +25,15 @@
 
 #include "vdb_bake/util/openvdb.h"
 
-
 namespace vdb_bake {
 
 /// One photon-surface hit as dumped.
 struct DumpedHit {
-    uint64_t photon;         ///< photon index
-    int32_t bounce;          ///< 0 = first hit after leaving the light
-    openvdb::Vec3f position; ///< world space
-    openvdb::Vec3f normal;   ///< unit geometric normal on the side the photon arrived from
-    openvdb::Vec3f power;    ///< W carried by the photon at this hit (not yet scaled by stride)
+    uint64_t photon;          ///< photon index
+    int32_t bounce;           ///< 0 = first hit after leaving the light
+    openvdb::Vec3f position;  ///< world space
+    openvdb::Vec3f normal;    ///< unit geometric normal on the side the photon arrived from
+    openvdb::Vec3f power;     ///< W carried by the photon at this hit (not yet scaled by stride)
 
     bool operator==(const DumpedHit& o) const {
         return photon == o.photon && bounce == o.bounce && position == o.position &&

@@ -70,10 +70,9 @@ PhotonRoundsResult bakePhotonRounds(const EmbreeScene& rt, const LightSet& light
         PhotonStats st;
         const auto tr = std::chrono::steady_clock::now();
         ProgressFn roundProgress;
-        if (progress)
-            roundProgress = [&](uint64_t done, uint64_t) { progress(first + done, cap); };
-        PhotonAccumulator added = tracePhotons(rt, lights, cache, po, &st, roundProgress, nullptr,
-                                               interrupter);
+        if (progress) roundProgress = [&](uint64_t done, uint64_t) { progress(first + done, cap); };
+        PhotonAccumulator added =
+            tracePhotons(rt, lights, cache, po, &st, roundProgress, nullptr, interrupter);
         PhotonRound round;
         round.photons = last;
         if (k == 0) {

@@ -24,7 +24,8 @@ double automaticRadius(const OctreeCache& cache, uint64_t photons) {
     double area = 0.0;
     for (const auto& c : cache.clusters()) area += c.area;
     const double s = cache.voxelSize();
-    const double h = std::sqrt(kPhotonsPerKernel * area / (kPi * double(std::max<uint64_t>(photons, 1))));
+    const double h =
+        std::sqrt(kPhotonsPerKernel * area / (kPi * double(std::max<uint64_t>(photons, 1))));
     return std::min(std::max(h - 0.5 * s, 0.5 * s), maxRadius(s * cache.info.resolution));
 }
 
@@ -54,19 +55,23 @@ void checkRadius(double radius, double gridSide, double voxelSize) {
 
 void validate(const PhotonOptions& o) {
     if (o.photons < 1) throw UsageError(VDB_OPT("photons") ": must be >= 1");
-    if (o.photons > kMaxPhotons) throw UsageError(VDB_OPT("photons") ": at most 2^40 photons per bake");
+    if (o.photons > kMaxPhotons)
+        throw UsageError(VDB_OPT("photons") ": at most 2^40 photons per bake");
     if (!std::isfinite(o.radius) || o.radius < 0.0)
-        throw UsageError(VDB_OPT("radius") ": must be a positive number of world units (0 = automatic)");
+        throw UsageError(
+            VDB_OPT("radius") ": must be a positive number of world units (0 = automatic)");
     if (o.maxDepth < 1) throw UsageError(VDB_OPT("max_depth") ": must be >= 1");
-    if (!(o.targetError >= 0.0 && o.targetError <= 1.0))
-        throw UsageError(kTargetErrorRange);
+    if (!(o.targetError >= 0.0 && o.targetError <= 1.0)) throw UsageError(kTargetErrorRange);
     const uint64_t last = o.last ? o.last : o.photons;
     if (o.first >= last || last > o.photons)
         throw UsageError("photon range [" + std::to_string(o.first) + ", " + std::to_string(last) +
-                         ") is empty or beyond " VDB_OPT("photons") " " + std::to_string(o.photons));
+                         ") is empty or beyond " VDB_OPT("photons") " " +
+                         std::to_string(o.photons));
 }
 
-const char* accumulatorModeName(AccumulatorMode mode) { return enumName(kAccumulatorModeNames, mode); }
+const char* accumulatorModeName(AccumulatorMode mode) {
+    return enumName(kAccumulatorModeNames, mode);
+}
 
 AccumulatorMode parseAccumulatorMode(const std::string& name) {
     return parseEnum(kAccumulatorModeNames, name, "accumulator", "mode");
@@ -81,12 +86,13 @@ bool useSharedAccumulator(AccumulatorMode mode, uint64_t clusters, int threads) 
 
 PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
                                const OctreeCache& cache, const PhotonOptions& options,
-                               PhotonStats* stats, const ProgressFn& progress,
-                               PhotonDump* dump, const Interrupter* interrupter) {
+                               PhotonStats* stats, const ProgressFn& progress, PhotonDump* dump,
+                               const Interrupter* interrupter) {
     validate(options);
     const auto t0 = std::chrono::steady_clock::now();
     checkRadius(options.radius, cache.voxelSize() * cache.info.resolution, cache.voxelSize());
-    const double radius = options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
+    const double radius =
+        options.radius > 0.0 ? options.radius : automaticRadius(cache, options.photons);
     const double h = radius + 0.5 * cache.voxelSize();
     const glm::dvec3 total = lights.totalPower();
     const double totalWatts = total.x + total.y + total.z;
@@ -148,7 +154,8 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     constexpr size_t kSplatChunk = 4096;
     tbb::enumerable_thread_specific<Worker> workers([&] {
         Worker w{Splatter(cache, table.data(), h, rt.scene().metersPerUnit, &visibility),
-                 PhotonAccumulator::forCache(cache, totalWatts, !shared), {}};
+                 PhotonAccumulator::forCache(cache, totalWatts, !shared),
+                 {}};
         w.pending.reserve(kPendingHits);
         return w;
     });
@@ -182,13 +189,14 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         tbb::this_task_arena::isolate([&] {
             tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks.size(), 1),
                               [&](const tbb::blocked_range<size_t>& r) {
-                for (size_t c = r.begin(); c != r.end(); ++c) {
-                    const Worker& w = *chunks[c].first;
-                    const size_t i0 = chunks[c].second;
-                    splatChunk(w.pending, i0, std::min(i0 + kSplatChunk, w.pending.size()),
-                               w.photonsPending * 1024);
-                }
-            });
+                                  for (size_t c = r.begin(); c != r.end(); ++c) {
+                                      const Worker& w = *chunks[c].first;
+                                      const size_t i0 = chunks[c].second;
+                                      splatChunk(w.pending, i0,
+                                                 std::min(i0 + kSplatChunk, w.pending.size()),
+                                                 w.photonsPending * 1024);
+                                  }
+                              });
         });
         for (Worker* w : bufs) {
             if (progress && w->pending.empty()) splattedFx += w->photonsPending * 1024;
@@ -201,41 +209,47 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         sortPending(w);
         splatBuffers({&w});
     };
-    forEachPhotonBatch(options, [&](size_t, uint64_t p0, uint64_t p1) {
-        Worker& worker = workers.local();
-        std::vector<DumpedHit> dumped;  // this batch's hits for the dump
-        uint64_t batchHits = 0;
-        for (uint64_t p = p0; p < p1; ++p) {
-            tracePhotonPath(rt, lights, options, p,
-                            [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
-                                const glm::vec3& power) {
-                                // Flush when full, even mid-batch, so the buffer never grows.
-                                if (worker.pending.size() == kPendingHits) flush(worker);
-                                worker.pending.push_back({mortonKey(x), x, ng, dir, power});
-                                ++batchHits;
-                            }, float(kSplatPowerScale));
-            // The dump records power as 1/photons of the light's: its sampled photons are
-            // traced again with that scale (the same random stream, so the same path).
-            if (dump && dump->wants(p)) {
-                int32_t bounce = 0;
-                tracePhotonPath(rt, lights, options, p,
-                                [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
-                                    const glm::vec3& power) {
-                                    const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;
-                                    dumped.push_back({p, bounce++, openvdb::Vec3f(x.x, x.y, x.z),
-                                                      openvdb::Vec3f(side.x, side.y, side.z),
-                                                      openvdb::Vec3f(power.x, power.y, power.z)});
-                                });
+    forEachPhotonBatch(
+        options,
+        [&](size_t, uint64_t p0, uint64_t p1) {
+            Worker& worker = workers.local();
+            std::vector<DumpedHit> dumped;  // this batch's hits for the dump
+            uint64_t batchHits = 0;
+            for (uint64_t p = p0; p < p1; ++p) {
+                tracePhotonPath(
+                    rt, lights, options, p,
+                    [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
+                        const glm::vec3& power) {
+                        // Flush when full, even mid-batch, so the buffer never grows.
+                        if (worker.pending.size() == kPendingHits) flush(worker);
+                        worker.pending.push_back({mortonKey(x), x, ng, dir, power});
+                        ++batchHits;
+                    },
+                    float(kSplatPowerScale));
+                // The dump records power as 1/photons of the light's: its sampled photons are
+                // traced again with that scale (the same random stream, so the same path).
+                if (dump && dump->wants(p)) {
+                    int32_t bounce = 0;
+                    tracePhotonPath(
+                        rt, lights, options, p,
+                        [&](const glm::vec3& x, const glm::vec3& ng, const glm::vec3& dir,
+                            const glm::vec3& power) {
+                            const glm::vec3 side = glm::dot(ng, dir) < 0.f ? ng : -ng;
+                            dumped.push_back({p, bounce++, openvdb::Vec3f(x.x, x.y, x.z),
+                                              openvdb::Vec3f(side.x, side.y, side.z),
+                                              openvdb::Vec3f(power.x, power.y, power.z)});
+                        });
+                }
             }
-        }
-        if (dump) {
-            dump->countHits(batchHits);
-            dump->add(dumped);
-        }
-        worker.photonsPending += p1 - p0;
-        traced += p1 - p0;
-        report();
-    }, interrupter);
+            if (dump) {
+                dump->countHits(batchHits);
+                dump->add(dumped);
+            }
+            worker.photonsPending += p1 - p0;
+            traced += p1 - p0;
+            report();
+        },
+        interrupter);
     // The last buffers: sorted each by a thread, then splatted together, chunk by chunk.
     std::vector<Worker*> all;
     for (Worker& w : workers) all.push_back(&w);
@@ -271,7 +285,8 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
         stats->kernelRadius = h;
         stats->splatThreads = all.size();
         stats->sharedAccumulator = shared;
-        stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        stats->seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     return acc;
 }
@@ -284,8 +299,8 @@ void bakePhotons(const EmbreeScene& rt, const LightSet& lights, OctreeCache& cac
                  const PhotonOptions& options, PhotonStats* stats, const ProgressFn& progress,
                  PhotonDump* dump, const Interrupter* interrupter) {
     PhotonStats local;
-    PhotonAccumulator acc = tracePhotons(rt, lights, cache, options, &local, progress, dump,
-                                         interrupter);
+    PhotonAccumulator acc =
+        tracePhotons(rt, lights, cache, options, &local, progress, dump, interrupter);
     writeIrradiance(acc, options.photons, cache);
     cache.info.photons = options.photons;
     cache.info.radius = local.radius;

@@ -46,13 +46,15 @@ namespace vdb_bake {
 /// shared when the per-thread copies would take more than a quarter of physical memory.
 enum class AccumulatorMode { Auto, PerThread, Shared };
 inline constexpr EnumName<AccumulatorMode> kAccumulatorModeNames[] = {
-    {AccumulatorMode::Auto, "auto"}, {AccumulatorMode::PerThread, "per-thread"}, {AccumulatorMode::Shared, "shared"}};
+    {AccumulatorMode::Auto, "auto"},
+    {AccumulatorMode::PerThread, "per-thread"},
+    {AccumulatorMode::Shared, "shared"}};
 
 struct PhotonOptions {
     /// Photons emitted in the whole bake (sets each photon's power); with targetError, the cap.
     uint64_t photons = 1000000;
-    double radius = 0.0;         ///< photon footprint radius, world units; 0 = automatic
-    int maxDepth = 100;          ///< cap on surface hits per photon; Russian roulette ends most
+    double radius = 0.0;  ///< photon footprint radius, world units; 0 = automatic
+    int maxDepth = 100;   ///< cap on surface hits per photon; Russian roulette ends most
     uint64_t seed = 1;
     /// Photon index range traced by this call; last == 0 means `photons`.
     uint64_t first = 0, last = 0;
@@ -91,7 +93,9 @@ double automaticRadius(const OctreeCache& cache, uint64_t photons);
 /// Largest photon radius for a grid whose longest side is @p gridSide world units: the side
 /// itself. A wider kernel reaches every voxel from every hit (all lighting blurred into one
 /// value, at a cost growing as radius^2), and its reach in voxels must stay a small integer.
-inline double maxRadius(double gridSide) { return gridSide; }
+inline double maxRadius(double gridSide) {
+    return gridSide;
+}
 /// Throws UsageError "--radius R: wider than the grid ..." when @p radius > maxRadius(@p gridSide),
 /// and "--radius R: narrower than half a voxel ..." when 0 < @p radius < @p voxelSize / 2 (then the
 /// kernel h = radius + voxel/2 is under one voxel and a hit can fall between the voxel records
@@ -108,14 +112,14 @@ void validate(const PhotonOptions& o);
 
 struct PhotonStats {
     uint64_t emitted = 0;
-    uint64_t hits = 0;         ///< photon-surface hits splatted
-    uint64_t lostHits = 0;     ///< hits that found no receiving cluster (power lost)
-    uint64_t receivers = 0;    ///< cluster updates
-    uint64_t visibilityTests = 0;   ///< splat occlusion rays (cache/splat.h, Visibility)
-    uint64_t occludedReceivers = 0; ///< receivers those rays removed
-    double radius = 0.0;       ///< footprint radius used, world units
-    double kernelRadius = 0.0; ///< h, world units
-    size_t splatThreads = 0;   ///< threads that splatted (each holds an accumulator + hit buffer)
+    uint64_t hits = 0;               ///< photon-surface hits splatted
+    uint64_t lostHits = 0;           ///< hits that found no receiving cluster (power lost)
+    uint64_t receivers = 0;          ///< cluster updates
+    uint64_t visibilityTests = 0;    ///< splat occlusion rays (cache/splat.h, Visibility)
+    uint64_t occludedReceivers = 0;  ///< receivers those rays removed
+    double radius = 0.0;             ///< footprint radius used, world units
+    double kernelRadius = 0.0;       ///< h, world units
+    size_t splatThreads = 0;  ///< threads that splatted (each holds an accumulator + hit buffer)
     bool sharedAccumulator = false;  ///< one accumulator shared by the threads (AccumulatorMode)
     double seconds = 0.0;
 };

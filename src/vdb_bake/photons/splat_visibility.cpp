@@ -81,7 +81,8 @@ SceneSplatVisibility::SceneSplatVisibility(const EmbreeScene& rt, const OctreeCa
         const Hit up = rt.intersect(centre, nn, 0.f, tmax);
         const Hit down = rt.intersect(centre, -nn, 0.f, tmax);
         if (!up.valid() && !down.valid()) return;
-        points[i] = up.valid() && (!down.valid() || up.t <= down.t) ? centre + up.t * nn : centre - down.t * nn;
+        points[i] = up.valid() && (!down.valid() || up.t <= down.t) ? centre + up.t * nn
+                                                                    : centre - down.t * nn;
         found[i] = 1;
     });
     for (size_t i = 0; i < near.size(); ++i)

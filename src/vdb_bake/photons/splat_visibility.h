@@ -46,8 +46,8 @@ public:
 
 private:
     const EmbreeScene& mRt;
-    std::vector<uint8_t> mCovered;                          // per piece, bit per Side
-    std::vector<std::pair<int32_t, glm::vec3>> mPoints;     // sorted by cluster
+    std::vector<uint8_t> mCovered;                       // per piece, bit per Side
+    std::vector<std::pair<int32_t, glm::vec3>> mPoints;  // sorted by cluster
 };
 
 }  // namespace vdb_bake

@@ -36,9 +36,9 @@ CacheWriteOptions fileOptions(const VoxelizeJobOptions& o, const JobContext& con
 /// (for the display grids), @p dump a sample of the photon hits. With @p shardSums (a shard
 /// bake) the sums of photons [o.photons.first, o.photons.last) go there, not into the cache.
 OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
-                       const BakeJobOptions& o, const JobContext& context,
-                       const JobReport& report, BakeJobStats& st,
-                       std::vector<openvdb::Vec3f>* albedo = nullptr, PhotonDump* dump = nullptr,
+                       const BakeJobOptions& o, const JobContext& context, const JobReport& report,
+                       BakeJobStats& st, std::vector<openvdb::Vec3f>* albedo = nullptr,
+                       PhotonDump* dump = nullptr,
                        std::optional<PhotonAccumulator>* shardSums = nullptr);
 
 /// The header of a shard bake's file (pipeline/merge_job.h): @p cache is the voxelized cache,
@@ -54,7 +54,7 @@ BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scen
 /// Traces photons into a kd-tree photon map (@p o.backend), filling the kd-tree fields and
 /// trace/build/precompute times of @p st.
 PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
-                      const BakeJobOptions& o, const JobContext& context,
-                      const JobReport& report, BakeJobStats& st);
+                      const BakeJobOptions& o, const JobContext& context, const JobReport& report,
+                      BakeJobStats& st);
 
 }  // namespace vdb_bake::detail

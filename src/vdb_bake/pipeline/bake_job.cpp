@@ -46,62 +46,75 @@ void validate(const BakeJobOptions& o) {
     const std::string name = cacheBackendName(o.backend);
     const VoxelizeJobOptions& v = o.voxelize;
     const bool gridGiven = v.grid.voxelSize || v.grid.resolution;
-    detail::checkOutputExtension(o.shardPath, VDB_OPT("shard"), ".vdbshard", "a photon shard, read by `vdb_bake merge`");
-    detail::checkOutputExtension(o.dumpPath, VDB_OPT("dump_photons"), ".vdb", "the dump is an OpenVDB points file");
+    detail::checkOutputExtension(o.shardPath, VDB_OPT("shard"), ".vdbshard",
+                                 "a photon shard, read by `vdb_bake merge`");
+    detail::checkOutputExtension(o.dumpPath, VDB_OPT("dump_photons"), ".vdb",
+                                 "the dump is an OpenVDB points file");
     if (o.dumpLimit && o.dumpPath.empty())
         throw UsageError(VDB_OPT("dump_limit") ": only with " VDB_OPT("dump_photons"));
     if (o.dumpLimitOrDefault() < 1 || o.dumpLimitOrDefault() > kMaxDumpLimit)
         throw UsageError(VDB_OPT("dump_limit") ": must be a whole number in [1, 1e9]");
     if (!o.shardPath.empty()) {
         if (!v.output.empty())
-            throw UsageError(VDB_OPT("output") ": not with " VDB_OPT("shard") " (a shard bake writes only the shard; "
-                             "`vdb_bake merge` writes the .vdb)");
+            throw UsageError(VDB_OPT("output") ": not with " VDB_OPT(
+                "shard") " (a shard bake writes only the shard; "
+                         "`vdb_bake merge` writes the .vdb)");
         if (isPhotonMap(o.backend))
             throw UsageError(VDB_OPT("shard") ": applies to the octree backend only");
         if (o.photons.targetError > 0.0)
-            throw UsageError(VDB_OPT("target_error") ": not with " VDB_OPT("shard") " (rounds stop at a photon count "
-                             "known only after the error estimate, so they cannot be split "
-                             "into shards)");
+            throw UsageError(VDB_OPT("target_error") ": not with " VDB_OPT(
+                "shard") " (rounds stop at a photon count "
+                         "known only after the error estimate, so they cannot be split "
+                         "into shards)");
         if (!o.dumpPath.empty())
             throw UsageError(VDB_OPT("dump_photons") ": not with " VDB_OPT("shard"));
         if (v.mipLevels)
-            throw UsageError(VDB_OPT("mip_levels") ": not with " VDB_OPT("shard") " (give it to `vdb_bake merge`, "
-                             "which writes the .vdb)");
+            throw UsageError(VDB_OPT("mip_levels") ": not with " VDB_OPT(
+                "shard") " (give it to `vdb_bake merge`, "
+                         "which writes the .vdb)");
         if (v.file.given())
-            throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": not with " VDB_OPT("shard") " (give them to `vdb_bake "
-                             "merge`, which writes the .vdb)");
+            throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": not with " VDB_OPT(
+                "shard") " (give them to `vdb_bake "
+                         "merge`, which writes the .vdb)");
     }
     if (v.file.given() && v.output.empty() && o.shardPath.empty())
         throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": apply to the written cache, and no output (" VDB_OPT("output") ") is "
                          "given");
     if (o.photons.targetError > 0.0 && isPhotonMap(o.backend))
-        throw UsageError(VDB_OPT("target_error") ": applies to the octree backend only (a " + name +
-                         " estimate's noise is set by " VDB_OPT("knn") ", not by the photon count)");
+        throw UsageError(
+            VDB_OPT("target_error") ": applies to the octree backend only (a " + name +
+            " estimate's noise is set by " VDB_OPT("knn") ", not by the photon count)");
     if (o.photons.targetError > 0.0 && !o.dumpPath.empty())
-        throw UsageError(VDB_OPT("dump_photons") ": not with " VDB_OPT("target_error") " (the dump's sample and powers "
-                         "are set by a photon count known up front)");
+        throw UsageError(VDB_OPT("dump_photons") ": not with " VDB_OPT(
+            "target_error") " (the dump's sample and powers "
+                            "are set by a photon count known up front)");
     if (isPhotonMap(o.backend)) {
         if (!o.dumpPath.empty())
-            throw UsageError(VDB_OPT("dump_photons") ": only with the octree backend (a " + name +
-                             " bake writes its photons as points to " VDB_OPT("output") " already)");
+            throw UsageError(
+                VDB_OPT("dump_photons") ": only with the octree backend (a " + name +
+                " bake writes its photons as points to " VDB_OPT("output") " already)");
         if (v.file.given())
-            throw UsageError(VDB_OPT("cache_backend") " " + name +
-                             ": " VDB_OPT("grid_style") "/" VDB_OPT("half") " apply to the octree backend only");
+            throw UsageError(
+                VDB_OPT("cache_backend") " " + name +
+                ": " VDB_OPT("grid_style") "/" VDB_OPT("half") " apply to the octree backend only");
         validateKnn(o.knnOrDefault());
         if (o.photons.accumulator != AccumulatorMode::Auto)
-            throw UsageError(VDB_OPT("accumulator") " " + std::string(accumulatorModeName(o.photons.accumulator)) +
+            throw UsageError(VDB_OPT("accumulator") " " +
+                             std::string(accumulatorModeName(o.photons.accumulator)) +
                              ": applies to the octree backend only (a " + name +
                              " bake stores photons, not sums)");
         if (gridGiven)
             throw UsageError(VDB_OPT("cache_backend") " " + name +
-                             ": " VDB_OPT("voxel_size") "/" VDB_OPT("resolution") " apply to the octree backend only");
+                             ": " VDB_OPT("voxel_size") "/" VDB_OPT(
+                                 "resolution") " apply to the octree backend only");
         if (v.mipLevels)
             throw UsageError(VDB_OPT("cache_backend") " " + name +
                              ": " VDB_OPT("mip_levels") " applies to the octree backend only");
     } else {
         if (o.knn)
-            throw UsageError(VDB_OPT("knn") ": applies to the kd-tree backends (" VDB_OPT("cache_backend") " kdtree-knn or "
-                             "kdtree-1nn), not octree");
+            throw UsageError(VDB_OPT("knn") ": applies to the kd-tree backends (" VDB_OPT(
+                "cache_backend") " kdtree-knn or "
+                                 "kdtree-1nn), not octree");
         validate(v);
     }
     validate(o.photons);
@@ -122,9 +135,8 @@ std::string shortNumber(double v) {
 }  // namespace
 
 OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
-                       const BakeJobOptions& o, const JobContext& context,
-                       const JobReport& report, BakeJobStats& st,
-                       std::vector<openvdb::Vec3f>* albedo, PhotonDump* dump,
+                       const BakeJobOptions& o, const JobContext& context, const JobReport& report,
+                       BakeJobStats& st, std::vector<openvdb::Vec3f>* albedo, PhotonDump* dump,
                        std::optional<PhotonAccumulator>* shardSums) {
     PhotonOptions popt = o.photons;
     auto t = std::chrono::steady_clock::now();
@@ -143,33 +155,37 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
         double area = 0.0;
         for (const auto& c : cache.clusters()) area += c.area;
         if (popt.radius > 0)
-            report.detail("radius: %.6g world units (" VDB_OPT("radius") "), kernel h = radius + voxel/2 = %.6g",
+            report.detail("radius: %.6g world units (" VDB_OPT(
+                              "radius") "), kernel h = radius + voxel/2 = %.6g",
                           radius, radius + 0.5 * cache.voxelSize());
         else
-            report.detail("radius: %.6g world units, automatic: h = sqrt(%g * A / (pi * N)) = %.6g "
-                          "with surface area A = %.6g units^2 and N = %llu photons, radius = "
-                          "max(h - voxel/2, voxel/2); kernel h %.6g",
-                          radius, kPhotonsPerKernel,
-                          std::sqrt(kPhotonsPerKernel * area / (kPi * double(radiusPhotons))),
-                          area, (unsigned long long)radiusPhotons, radius + 0.5 * cache.voxelSize());
-        report.detail("photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
-                      (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
+            report.detail(
+                "radius: %.6g world units, automatic: h = sqrt(%g * A / (pi * N)) = %.6g "
+                "with surface area A = %.6g units^2 and N = %llu photons, radius = "
+                "max(h - voxel/2, voxel/2); kernel h %.6g",
+                radius, kPhotonsPerKernel,
+                std::sqrt(kPhotonsPerKernel * area / (kPi * double(radiusPhotons))), area,
+                (unsigned long long)radiusPhotons, radius + 0.5 * cache.voxelSize());
+        report.detail(
+            "photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
+            (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
         if (rounds)
             report.detail("target error: %.17g (rounds of doubling photon counts; " VDB_OPT("photons") " is "
                           "the cap; the radius is fixed for all rounds)", popt.targetError);
     }
-    report.notice("baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %s%llu photons, "
-                  "radius %.4g%s (kernel h %.4g) world units",
-                  scene.sourcePath.c_str(), scene.triangleCount(), cache.voxelCount(),
-                  cache.voxelSize(), cache.clusterCount(), rounds ? "at most " : "",
-                  (unsigned long long)popt.photons, radius,
-                  popt.radius > 0 ? "" : " (automatic)", radius + 0.5 * cache.voxelSize());
+    report.notice(
+        "baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %s%llu photons, "
+        "radius %.4g%s (kernel h %.4g) world units",
+        scene.sourcePath.c_str(), scene.triangleCount(), cache.voxelCount(), cache.voxelSize(),
+        cache.clusterCount(), rounds ? "at most " : "", (unsigned long long)popt.photons, radius,
+        popt.radius > 0 ? "" : " (automatic)", radius + 0.5 * cache.voxelSize());
     if (rounds)
-        report.notice("  target error %.6g: rounds of %llu, %llu, %llu, ... photons until the "
-                      "estimated relative error is <= the target",
-                      popt.targetError, (unsigned long long)roundEnd(0, popt.photons),
-                      (unsigned long long)roundEnd(1, popt.photons),
-                      (unsigned long long)roundEnd(2, popt.photons));
+        report.notice(
+            "  target error %.6g: rounds of %llu, %llu, %llu, ... photons until the "
+            "estimated relative error is <= the target",
+            popt.targetError, (unsigned long long)roundEnd(0, popt.photons),
+            (unsigned long long)roundEnd(1, popt.photons),
+            (unsigned long long)roundEnd(2, popt.photons));
     // Each hit visits the voxels of a disc of radius h: ~pi (h/voxel)^2 of them.
     const double reach = (radius + 0.5 * cache.voxelSize()) / cache.voxelSize();
     if (popt.radius > 0 && reach > kSlowKernelReach)
@@ -186,10 +202,10 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                 rt, lights, cache, popt, &st.photons, progress.fn(),
                 [&](const PhotonRound& round) {
                     if (round.errorEstimate < 0.0)
-                        report.notice("  round %zu: %llu photons, %.2fs (no estimate before the "
-                                      "second round)",
-                                      st.rounds.size() + 1, (unsigned long long)round.photons,
-                                      round.seconds);
+                        report.notice(
+                            "  round %zu: %llu photons, %.2fs (no estimate before the "
+                            "second round)",
+                            st.rounds.size() + 1, (unsigned long long)round.photons, round.seconds);
                     else
                         report.notice("  round %zu: %llu photons, error estimate %.4g, %.2fs",
                                       st.rounds.size() + 1, (unsigned long long)round.photons,
@@ -212,7 +228,8 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
                 report.warning("not converged: the " VDB_OPT("photons") " cap of " +
                                std::to_string(rr.photons) + " photons was reached with error " +
                                "estimate " + shortNumber(rr.rounds.back().errorEstimate) +
-                               " above " VDB_OPT("target_error") " " + shortNumber(popt.targetError));
+                               " above " VDB_OPT("target_error") " " +
+                               shortNumber(popt.targetError));
         } else if (shardSums) {
             shardSums->emplace(tracePhotons(rt, lights, cache, popt, &st.photons, progress.fn(),
                                             nullptr, context.interrupter));
@@ -231,12 +248,13 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     st.seconds.trace = secondsSince(t);
     report.stage("trace+splat", st.seconds.trace);
     const PhotonStats& pst = st.photons;
-    report.detail("photon pass: %llu hits splatted (%llu without receiver), %llu cluster updates, "
-                  "%zu splat threads (%s accumulator), %.3g photons/s",
-                  (unsigned long long)pst.hits, (unsigned long long)pst.lostHits,
-                  (unsigned long long)pst.receivers, size_t(pst.splatThreads),
-                  pst.sharedAccumulator ? "shared" : "per-thread",
-                  pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0);
+    report.detail(
+        "photon pass: %llu hits splatted (%llu without receiver), %llu cluster updates, "
+        "%zu splat threads (%s accumulator), %.3g photons/s",
+        (unsigned long long)pst.hits, (unsigned long long)pst.lostHits,
+        (unsigned long long)pst.receivers, size_t(pst.splatThreads),
+        pst.sharedAccumulator ? "shared" : "per-thread",
+        pst.seconds > 0 ? double(pst.emitted) / pst.seconds : 0.0);
     st.seconds.mip = buildMipsReported(cache, o.voxelize.mipLevels.value_or(0), report);
     st.triangles = scene.triangleCount();
     st.photonsEmitted = pst.emitted;
@@ -250,10 +268,12 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     if (st.mipLevels) {
         st.mipVoxelMin = cache.mipLevels().front().voxelSize();
         st.mipVoxelMax = cache.mipLevels().back().voxelSize();
-        for (const auto& m : cache.mipLevels()) st.mipVoxels += m.voxelCount(), st.mipClusters += m.clusterCount();
-        report.notice("  %d MIP levels (voxel %.4g ... %.4g world units): %zu voxels, %zu clusters, %.2fs",
-                      st.mipLevels, st.mipVoxelMin, st.mipVoxelMax, st.mipVoxels, st.mipClusters,
-                      st.seconds.mip);
+        for (const auto& m : cache.mipLevels())
+            st.mipVoxels += m.voxelCount(), st.mipClusters += m.clusterCount();
+        report.notice(
+            "  %d MIP levels (voxel %.4g ... %.4g world units): %zu voxels, %zu clusters, %.2fs",
+            st.mipLevels, st.mipVoxelMin, st.mipVoxelMax, st.mipVoxels, st.mipClusters,
+            st.seconds.mip);
     }
     st.cacheMemoryBytes = cache.memoryBytes();
     st.seed = popt.seed;
@@ -262,8 +282,8 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
 }
 
 PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet& lights,
-                      const BakeJobOptions& o, const JobContext& context,
-                      const JobReport& report, BakeJobStats& st) {
+                      const BakeJobOptions& o, const JobContext& context, const JobReport& report,
+                      BakeJobStats& st) {
     const PhotonOptions& popt = o.photons;
     if (popt.targetError > 0.0)  // validate() refuses it; a library caller may skip validate()
         throw UsageError(VDB_OPT("target_error") ": applies to the octree backend only");
@@ -274,23 +294,25 @@ PhotonMapBake bakeMap(const Scene& scene, const EmbreeScene& rt, const LightSet&
                   scene.sourcePath.c_str(), name, scene.triangleCount(),
                   (unsigned long long)popt.photons, o.knnOrDefault());
     ProgressScope progress(report, "photons", popt.photons);
-    PhotonMapBake b = bakePhotonMap(rt, lights, popt, o.backend, o.knnOrDefault(), 0.0, progress.fn(),
-                                    context.interrupter);
+    PhotonMapBake b = bakePhotonMap(rt, lights, popt, o.backend, o.knnOrDefault(), 0.0,
+                                    progress.fn(), context.interrupter);
     progress.finish();
     report.stage("trace", b.traceSeconds);
     report.stage("kd-tree build", b.buildSeconds);
     if (b.nn) report.stage("precompute", b.precomputeSeconds);
-    report.detail("photon map: %s, %zu photons, max depth %d, seed %llu, k = %d, radius cap %.6g "
-                  "world units, %zu hits stored, %s",
-                  name, size_t(popt.photons), popt.maxDepth, (unsigned long long)popt.seed, o.knnOrDefault(),
-                  b.maxRadius, b.storedPhotons, formatBytes(b.peakMapBytes).c_str());
+    report.detail(
+        "photon map: %s, %zu photons, max depth %d, seed %llu, k = %d, radius cap %.6g "
+        "world units, %zu hits stored, %s",
+        name, size_t(popt.photons), popt.maxDepth, (unsigned long long)popt.seed, o.knnOrDefault(),
+        b.maxRadius, b.storedPhotons, formatBytes(b.peakMapBytes).c_str());
     char extra[96] = "";
     if (b.nn)
         std::snprintf(extra, sizeof extra, ", precompute %.2fs (%zu points)", b.precomputeSeconds,
                       b.nn->size());
-    report.notice("  %zu photon hits stored; trace %.2fs, kd-tree build %.2fs%s; radius cap %.4g "
-                  "world units",
-                  b.storedPhotons, b.traceSeconds, b.buildSeconds, extra, b.maxRadius);
+    report.notice(
+        "  %zu photon hits stored; trace %.2fs, kd-tree build %.2fs%s; radius cap %.4g "
+        "world units",
+        b.storedPhotons, b.traceSeconds, b.buildSeconds, extra, b.maxRadius);
     st.triangles = scene.triangleCount();
     st.photonsEmitted = popt.photons;
     st.photonsStored = b.storedPhotons;
@@ -371,7 +393,8 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
         work.maxDepth = o.photons.maxDepth;
         work.rounds = o.photons.targetError > 0.0;
         work.threads = jobThreads();
-        MemoryEstimate est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), work);
+        MemoryEstimate est =
+            estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), work);
         // The accumulator (photon_tracer.h, AccumulatorMode): automatic picks the shared one
         // when the per-thread copies would not fit a quarter of the machine, or --memory-limit
         // where the shared one does.
@@ -381,18 +404,20 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
             currentRssBytes() + est.bytes > context.memoryLimit && work.threads > 1) {
             OctreeWork one = work;
             one.sharedAccumulator = true;
-            const MemoryEstimate alt = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), one);
+            const MemoryEstimate alt =
+                estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), one);
             if (currentRssBytes() + alt.bytes <= context.memoryLimit) shared = true;
         }
         if (shared && !work.sharedAccumulator) {
             work.sharedAccumulator = true;
-            est = estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), work);
+            est =
+                estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), work);
         }
         mode = shared ? AccumulatorMode::Shared : AccumulatorMode::PerThread;
         std::string what = "voxel cache " + est.describe();
         if (!o.dumpPath.empty())
-            what += ", of which photon dump of <= " + std::to_string(o.dumpLimitOrDefault()) + " hits " +
-                    formatBytes(est.dumpBytes);
+            what += ", of which photon dump of <= " + std::to_string(o.dumpLimitOrDefault()) +
+                    " hits " + formatBytes(est.dumpBytes);
         st.memoryEstimateBytes = checkBudget(context.memoryLimit, est.bytes, what);
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
     }
@@ -415,46 +440,51 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
             file.info.version = kVersion;
             file.points = r.map.nn ? r.map.nn->points() : r.map.knn->photons();
             st.pointsWritten = file.points.size();
-            st.seconds.write = writeReported(output, report, [&] {
-                savePhotonMap(file, output, context.interrupter, &outputs);
-            }, outputs);
+            st.seconds.write = writeReported(
+                output, report, [&] { savePhotonMap(file, output, context.interrupter, &outputs); },
+                outputs);
         }
     } else {
         std::vector<openvdb::Vec3f> albedo;
         std::unique_ptr<PhotonDump> dump;
         if (!o.dumpPath.empty()) dump = std::make_unique<PhotonDump>(o.dumpLimitOrDefault());
         std::optional<PhotonAccumulator> shardSums;
-        r.cache = std::make_unique<OctreeCache>(bakeOctree(
-            scene, rt, lights, o, context, report, st,
-            output.empty() && !o.keepAlbedo ? nullptr : &albedo,
-            dump.get(), o.shardPath.empty() ? nullptr : &shardSums));
+        r.cache = std::make_unique<OctreeCache>(
+            bakeOctree(scene, rt, lights, o, context, report, st,
+                       output.empty() && !o.keepAlbedo ? nullptr : &albedo, dump.get(),
+                       o.shardPath.empty() ? nullptr : &shardSums));
         if (shardSums) {
             const ShardHeader header = shardHeaderFor(scene, *r.cache, o, st.radius, *shardSums);
-            st.seconds.write = writeReported(o.shardPath, report, [&] {
-                saveShard(header, *shardSums, o.shardPath, context.interrupter, &outputs);
-            }, outputs, &st.shardBytes);
+            st.seconds.write = writeReported(
+                o.shardPath, report,
+                [&] { saveShard(header, *shardSums, o.shardPath, context.interrupter, &outputs); },
+                outputs, &st.shardBytes);
             st.shard = o.shardPath;
             st.shardFirst = header.ranges.front().first;
             st.shardLast = header.ranges.front().last;
         }
         if (!output.empty() || dump)
-            st.seconds.write = writeReported(output.empty() ? o.dumpPath : output, report, [&] {
-                if (!output.empty())
-                    saveCache(*r.cache, output, fileOptions(o.voxelize, context, &albedo, outputs));
-                if (dump) {
-                    PhotonDumpInfo di;
-                    di.sceneFile = scene.sourcePath;
-                    di.sceneHash = scene.contentHash();
-                    di.metersPerUnit = scene.metersPerUnit;
-                    di.photons = o.photons.photons;
-                    di.seed = o.photons.seed;
-                    di.maxDepth = o.photons.maxDepth;
-                    di.radius = r.cache->info.radius;
-                    di.kernelH = st.photons.kernelRadius;
-                    di.commandLine = context.commandLine;
-                    savePhotonDump(*dump, di, o.dumpPath, context.interrupter, &outputs);
-                }
-            }, outputs);
+            st.seconds.write = writeReported(
+                output.empty() ? o.dumpPath : output, report,
+                [&] {
+                    if (!output.empty())
+                        saveCache(*r.cache, output,
+                                  fileOptions(o.voxelize, context, &albedo, outputs));
+                    if (dump) {
+                        PhotonDumpInfo di;
+                        di.sceneFile = scene.sourcePath;
+                        di.sceneHash = scene.contentHash();
+                        di.metersPerUnit = scene.metersPerUnit;
+                        di.photons = o.photons.photons;
+                        di.seed = o.photons.seed;
+                        di.maxDepth = o.photons.maxDepth;
+                        di.radius = r.cache->info.radius;
+                        di.kernelH = st.photons.kernelRadius;
+                        di.commandLine = context.commandLine;
+                        savePhotonDump(*dump, di, o.dumpPath, context.interrupter, &outputs);
+                    }
+                },
+                outputs);
         if (dump) {
             report.detail("photon dump %s", o.dumpPath.c_str());
             st.dumped = true;
@@ -496,22 +526,25 @@ openvdb::Vec3f BakeJobResult::irradiance(const openvdb::Vec3f& p, const openvdb:
     return e;
 }
 
-BakeJobResult bakeJob(const Scene& scene, const BakeJobOptions& options, const JobContext& context) {
+BakeJobResult bakeJob(const Scene& scene, const BakeJobOptions& options,
+                      const JobContext& context) {
     using namespace detail;
-    return runJob(context, [&] { checkBeforeLoading(options); },
-                  [&](Clock::time_point t0, const JobReport& report) {
-                      return bakeLoaded(scene, options, context, report, t0);
-                  });
+    return runJob(
+        context, [&] { checkBeforeLoading(options); },
+        [&](Clock::time_point t0, const JobReport& report) {
+            return bakeLoaded(scene, options, context, report, t0);
+        });
 }
 
 BakeJobResult bakeJob(const std::string& scenePath, const BakeJobOptions& options,
                       const JobContext& context) {
     using namespace detail;
-    return runJob(context, [&] { checkBeforeLoading(options); },
-                  [&](Clock::time_point t0, const JobReport& report) {
-                      const Scene scene = loadJobScene(scenePath, context, report);
-                      return bakeLoaded(scene, options, context, report, t0);
-                  });
+    return runJob(
+        context, [&] { checkBeforeLoading(options); },
+        [&](Clock::time_point t0, const JobReport& report) {
+            const Scene scene = loadJobScene(scenePath, context, report);
+            return bakeLoaded(scene, options, context, report, t0);
+        });
 }
 
 }  // namespace vdb_bake

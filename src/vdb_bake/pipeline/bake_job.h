@@ -32,11 +32,11 @@ struct BakeJobOptions {
     /// kd-tree backends: photons per k-NN estimate; unset: kDefaultKnn (refused with the octree).
     std::optional<int> knn;
     int knnOrDefault() const { return knn.value_or(kDefaultKnn); }
-    std::string dumpPath;                ///< octree: also write a photon dump here (empty: none)
+    std::string dumpPath;  ///< octree: also write a photon dump here (empty: none)
     /// Most hits in the dump; unset: kDefaultDumpLimit (refused without dumpPath).
     std::optional<uint64_t> dumpLimit;
     uint64_t dumpLimitOrDefault() const { return dumpLimit.value_or(kDefaultDumpLimit); }
-    std::string statsPath;               ///< also write the stats JSON here (empty: none)
+    std::string statsPath;  ///< also write the stats JSON here (empty: none)
     /// Photon shard (pipeline/merge_job.h): trace photons [photons.first,
     /// photons.last) of photons.photons and write their sums here instead of a cache
     /// (voxelize.output stays empty). Empty: a normal bake.
@@ -59,7 +59,7 @@ struct BakeJobStats : ResourceStats {
     std::string scene, output;
     CacheBackend backend = CacheBackend::Octree;
     size_t triangles = 0;
-    PhotonStats photons;            ///< octree: the photon pass
+    PhotonStats photons;  ///< octree: the photon pass
     uint64_t photonsEmitted = 0;
     // octree
     size_t voxels = 0, clusters = 0;

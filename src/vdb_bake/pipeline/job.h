@@ -49,11 +49,11 @@ public:
 };
 
 struct JobContext {
-    JobObserver* observer = nullptr;          ///< null: the job reports nothing
-    const Interrupter* interrupter = nullptr; ///< null: the job cannot be cancelled
-    int threads = 0;                          ///< worker threads; 0 = all cores
-    uint64_t memoryLimit = 0;                 ///< bytes; refused before allocating; 0 = none
-    std::string commandLine;                  ///< recorded in written files (`command_line`)
+    JobObserver* observer = nullptr;           ///< null: the job reports nothing
+    const Interrupter* interrupter = nullptr;  ///< null: the job cannot be cancelled
+    int threads = 0;                           ///< worker threads; 0 = all cores
+    uint64_t memoryLimit = 0;                  ///< bytes; refused before allocating; 0 = none
+    std::string commandLine;                   ///< recorded in written files (`command_line`)
 };
 
 /// What a job used of the machine, in every job's stats (stats_json.h writes it the same way for

@@ -72,7 +72,8 @@ void JobReport::warning(const std::string& line) const {
 }
 
 std::string JobReport::spelled(const std::string& line) const {
-    return spellOptions(line, [this](const std::string& name) { return mObserver->optionSpelling(name); });
+    return spellOptions(
+        line, [this](const std::string& name) { return mObserver->optionSpelling(name); });
 }
 
 void JobReport::stage(const std::string& name, double seconds) const {
@@ -100,7 +101,8 @@ void ProgressScope::finish() {
 }
 
 Scene loadJobScene(const std::string& path, const JobContext& context, const JobReport& report) {
-    report.detail("threads: %d (%s)", jobThreads(), context.threads ? VDB_OPT("threads") : "all cores");
+    report.detail("threads: %d (%s)", jobThreads(),
+                  context.threads ? VDB_OPT("threads") : "all cores");
     return loadSceneJob(path, context);
 }
 
@@ -113,10 +115,10 @@ void checkDistinctOutputs(const std::vector<OutputFile>& outputs) {
     // (samePath), so a second name for the same file (./a.png, a symlink, a hard link) is caught.
     for (size_t i = 0; i < outputs.size(); ++i)
         for (size_t j = 0; j < i; ++j)
-            checkNotOverwriting(outputs[i].path, outputs[i].flag, outputs[j].path,
-                                "the file given to " + outputs[j].flag +
-                                    (outputs[i].path == outputs[j].path ? std::string()
-                                                                        : " " + outputs[j].path));
+            checkNotOverwriting(
+                outputs[i].path, outputs[i].flag, outputs[j].path,
+                "the file given to " + outputs[j].flag +
+                    (outputs[i].path == outputs[j].path ? std::string() : " " + outputs[j].path));
 }
 
 void checkOutputExtension(const std::string& path, const std::string& flag, const char* extension,
@@ -129,7 +131,8 @@ void checkOutputExtension(const std::string& path, const std::string& flag, cons
         std::string name = std::filesystem::path(path).filename().string();
         for (char& ch : name) ch = char(std::tolower(static_cast<unsigned char>(ch)));
         if (name == extension)
-            throw UsageError(flag + ": " + path + " has no file name before " + extension + " (" + what + ")");
+            throw UsageError(flag + ": " + path + " has no file name before " + extension + " (" +
+                             what + ")");
         throw UsageError(flag + ": " + path + " must end in " + extension + " (" + what + ")");
     }
 }
@@ -139,7 +142,8 @@ void checkOutputsAgainstScene(const std::vector<OutputFile>& outputs, const Scen
         for (const auto& in : scene.inputFiles)
             checkNotOverwriting(o.path, o.flag, in, inputFileRole(scene, in));
     // Image textures are inputs too (decoded when the scene loads, and named by the scene file
-    // for the next run), so an output must not replace one (render -o albedo.png of its own texture).
+    // for the next run), so an output must not replace one (render -o albedo.png of its own
+    // texture).
     for (const auto& m : scene.materials) {
         if (!m.albedoTexture.empty() && !m.albedoTexture.embedded)
             for (const auto& o : outputs)

@@ -22,8 +22,8 @@ void checkBakeMatchesScene(const std::string& bakePath, uint64_t fileHash, const
 
 namespace detail {
 
-BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene* scenePtr, int knn,
-                       const JobReport& report) {
+BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scene* scenePtr,
+                       int knn, const JobReport& report) {
     if (!scenePtr && isPhotonMap(backend))
         throw InputError(path + ": a " + std::string(cacheBackendName(backend)) +
                          " bake is read with its scene (its tree is built in the scene's units)");
@@ -61,12 +61,16 @@ BakeJobResult loadBake(const std::string& path, CacheBackend backend, const Scen
         reading.finish();
         const OctreeCache& c = *r.cache;
         r.sceneHash = c.info.sceneHash;
-        if (scenePtr) checkBakeMatchesScene(path, c.info.sceneHash, scene);
-        else st.scene = c.info.sceneFile;  // as recorded in the file
-        report.detail("cache %s: %zu voxels, %zu clusters, voxel %.6g world units, %llu photons, "
-                      "radius %.6g, %s in memory", path.c_str(), c.voxelCount(), c.clusterCount(),
-                      c.voxelSize(), (unsigned long long)c.info.photons, c.info.radius,
-                      formatBytes(c.memoryBytes()).c_str());
+        if (scenePtr)
+            checkBakeMatchesScene(path, c.info.sceneHash, scene);
+        else
+            st.scene = c.info.sceneFile;  // as recorded in the file
+        report.detail(
+            "cache %s: %zu voxels, %zu clusters, voxel %.6g world units, %llu photons, "
+            "radius %.6g, %s in memory",
+            path.c_str(), c.voxelCount(), c.clusterCount(), c.voxelSize(),
+            (unsigned long long)c.info.photons, c.info.radius,
+            formatBytes(c.memoryBytes()).c_str());
         st.photonsEmitted = c.info.photons;
         st.seed = c.info.seed;
         st.maxDepth = c.info.maxDepth;
@@ -95,21 +99,24 @@ void checkLoadBudget(const std::string& path, const JobContext& context, const J
 BakeJobResult loadBakeJob(const std::string& path, const Scene& scene, int knn,
                           const JobContext& context) {
     using namespace detail;
-    return runJob(context, [&] { validateKnn(knn); },
-                  [&](std::chrono::steady_clock::time_point, const JobReport& report) {
-                      const CacheBackend backend = cacheBackendOfFile(path);
-                      checkLoadBudget(path, context, report);
-                      return loadBake(path, backend, &scene, knn, report);
-                  });
+    return runJob(
+        context, [&] { validateKnn(knn); },
+        [&](std::chrono::steady_clock::time_point, const JobReport& report) {
+            const CacheBackend backend = cacheBackendOfFile(path);
+            checkLoadBudget(path, context, report);
+            return loadBake(path, backend, &scene, knn, report);
+        });
 }
 
 BakeJobResult loadCacheJob(const std::string& path, const JobContext& context) {
     using namespace detail;
-    return runJob(context, [] {}, [&](std::chrono::steady_clock::time_point, const JobReport& report) {
-        const CacheBackend backend = cacheBackendOfFile(path);
-        checkLoadBudget(path, context, report);
-        return loadBake(path, backend, nullptr, 0, report);
-    });
+    return runJob(
+        context, [] {},
+        [&](std::chrono::steady_clock::time_point, const JobReport& report) {
+            const CacheBackend backend = cacheBackendOfFile(path);
+            checkLoadBudget(path, context, report);
+            return loadBake(path, backend, nullptr, 0, report);
+        });
 }
 
 }  // namespace vdb_bake

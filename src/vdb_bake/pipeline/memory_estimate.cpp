@@ -36,7 +36,9 @@ std::string count(uint64_t n) {
 constexpr double kMiB = 1048576.0;
 
 // Bytes malloc takes for a request of @p n (util/malloc_model.h).
-double chunk(double n) { return mallocChunkBytes(n); }
+double chunk(double n) {
+    return mallocChunkBytes(n);
+}
 
 // File-backed pages malloc does not see: the code of the stages that first runs after the
 // estimate (measured 2.3-4.5 MiB from the check to the end of the CLI's jobs), and at exit the
@@ -144,7 +146,7 @@ void replayVoxelize(MallocReplay& r, const LevelPrediction& c, double triangles,
     Block flatAlbedo;
     if (albedo) flatAlbedo = r.alloc(kMain, chunk(12.0 * C));
     // Each chunk is freed once copied, after the last allocation among them: the main arena's
-    // run of them is a free top glibc trims; the worker arenas keep theirs (measured, issue #21:
+    // run of them is a free top glibc trims; the worker arenas keep theirs (measured:
     // counting both as kept overestimated by ~60 bytes per voxel at 256, 512 and 1024).
     r.release(chunkClusters.first, kTop);
     r.release(chunkAlbedo.first, kTop);
@@ -159,7 +161,7 @@ void replayVoxelize(MallocReplay& r, const LevelPrediction& c, double triangles,
 // tracePhotons(): the splat table; per splat thread an accumulator and a pending-hit buffer
 // (reserved for kPendingHits, touched as far as it fills); the dump's kept hits (they stay
 // until the dump is written: returned). The first thread's accumulator takes the others' sums
-// and is the result (no merged copy since issue #21), freed after writeTo(). With @p shared one
+// and is the result (no merged copy), freed after writeTo(). With @p shared one
 // accumulator serves all threads and is the result (no per-thread copies).
 Block replayPhotons(MallocReplay& r, double C, double hits, double photons, int threads,
                     double dumpPoints, bool shared) {
@@ -180,7 +182,8 @@ Block replayPhotons(MallocReplay& r, double C, double hits, double photons, int 
     const Block table = r.alloc(kMain, chunk(C * double(sizeof(SplatRecord))));
     const Block accMain = r.alloc(kMain, acc);
     const Block pendingMain = r.reserve(kMain, touchedMain, pendingReserved);
-    const Block accWorkers = r.alloc(kWorkers, shared ? 0.0 : acc * (t - 1.0), shared ? 0.0 : t - 1.0);
+    const Block accWorkers =
+        r.alloc(kWorkers, shared ? 0.0 : acc * (t - 1.0), shared ? 0.0 : t - 1.0);
     const Block pendingWorkers =
         r.reserve(kWorkers, touchedWorkers, pendingReserved * (t - 1.0), t - 1.0);
     Block kept;
@@ -228,12 +231,15 @@ void replaySave(MallocReplay& r, const std::vector<LevelPrediction>& levels, boo
         topologies.insert(topologies.end(), c.layers.begin(), c.layers.end());
         for (size_t k = 0; k < topologies.size(); ++k) {
             const NodeCounts& n = topologies[k];
-            const double trees = n.leaves * (chunk(double(sizeof(FLeaf))) + chunk(double(sizeof(VLeaf)))) +
-                                 n.n4 * (node4Bytes<openvdb::FloatTree>() + node4Bytes<openvdb::Vec3fTree>()) +
-                                 n.n5 * (node5Bytes<openvdb::FloatTree>() + node5Bytes<openvdb::Vec3fTree>());
+            const double trees =
+                n.leaves * (chunk(double(sizeof(FLeaf))) + chunk(double(sizeof(VLeaf)))) +
+                n.n4 * (node4Bytes<openvdb::FloatTree>() + node4Bytes<openvdb::Vec3fTree>()) +
+                n.n5 * (node5Bytes<openvdb::FloatTree>() + node5Bytes<openvdb::Vec3fTree>());
             const Block topo = r.alloc(kMain, trees, 2.0 * (n.leaves + n.n4 + n.n5));
-            const Block lists = r.alloc(kMain, chunk(8.0 * n.leaves) * 2.0 + chunk(9.0 * n.leaves) * 2.0, 4.0);
-            const double voxels = k <= 1 ? c.voxels : std::min(n.leaves * 512.0, c.clusters - c.voxels);
+            const Block lists =
+                r.alloc(kMain, chunk(8.0 * n.leaves) * 2.0 + chunk(9.0 * n.leaves) * 2.0, 4.0);
+            const double voxels =
+                k <= 1 ? c.voxels : std::min(n.leaves * 512.0, c.clusters - c.voxels);
             const double bytes = n.leaves * 73.0 + voxels * double(sizeof(openvdb::Vec3f));
             const Block file =
                 r.alloc(kMain, bytes, std::max(1.0, n.leaves / double(VdbGridWriter::kLeafChunk)));
@@ -431,7 +437,8 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
                                  name.find("normal") == std::string::npos &&
                                  name.find("weight") == std::string::npos &&
                                  name.find("area") == std::string::npos;
-            if (!display && name.rfind("cluster_count", 0) != 0) levels[levelOf(name)].grids.push_back(bytes);
+            if (!display && name.rfind("cluster_count", 0) != 0)
+                levels[levelOf(name)].grids.push_back(bytes);
             if (name.rfind("cluster_count", 0) == 0) {  // level 0 and the MIP levels
                 Level& l = levels[levelOf(name)];
                 l.voxels += voxels;
@@ -619,7 +626,8 @@ uint64_t textureDecodeBytes(const std::vector<TextureHeader>& headers) {
     for (const TextureHeader& h : headers) {
         kept += h.keptBytes();
         const uint64_t file = h.fileRowBytes() * uint64_t(h.height);
-        const uint64_t chunk = std::min(file, std::max(kReadChunk, h.fileRowBytes()) + h.fileRowBytes());
+        const uint64_t chunk =
+            std::min(file, std::max(kReadChunk, h.fileRowBytes()) + h.fileRowBytes());
         transient = std::max(transient, 2 * chunk + (h.readsWhole ? file : 0));
     }
     return kept + transient;

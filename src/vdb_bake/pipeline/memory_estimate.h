@@ -26,7 +26,7 @@
 //    bake traces); their mean hit count plus two standard errors scales to the bake.
 // The replay runs on the model of glibc malloc in util/malloc_model.h (thresholds pinned by
 // pinMallocThresholds, util/memory_budget.h; every estimate here pins them first). It is meant
-// as an upper bound of the peak (issue #28): what depends on the thread timing is taken at its
+// as an upper bound of the peak: what depends on the thread timing is taken at its
 // worst (the split of the work between the main thread's arena and the workers', over a grid of
 // splits), the estimate's own arrays are replayed, and the RSS at exit is the peak before it
 // plus the finalizers' pages. Measured under load (docs/RELIABILITY.md, "Memory budget"): 3-33 %
@@ -76,8 +76,8 @@ struct OctreeWork {
     bool queryMips = false;   ///< rendered with --filter mip: the MIP levels' tables too
     int threads = 1;          ///< threads of the job (one accumulator and hit buffer each)
     bool sharedAccumulator = false;  ///< the photon pass shares one accumulator (AccumulatorMode)
-    bool rounds = false;      ///< --target-error: the sums of all rounds are kept besides
-    uint64_t imageBytes = 0;  ///< rendered: the image (imageBytes), allocated last
+    bool rounds = false;             ///< --target-error: the sums of all rounds are kept besides
+    uint64_t imageBytes = 0;         ///< rendered: the image (imageBytes), allocated last
 };
 
 /// Photons traced by expectedPhotonHits to measure the mean hits per photon.

@@ -49,7 +49,8 @@ std::string hex64(uint64_t v) {
 
 // Sorted, adjacent ranges joined.
 std::vector<PhotonRange> joinRanges(std::vector<PhotonRange> r) {
-    std::sort(r.begin(), r.end(), [](const PhotonRange& a, const PhotonRange& b) { return a.first < b.first; });
+    std::sort(r.begin(), r.end(),
+              [](const PhotonRange& a, const PhotonRange& b) { return a.first < b.first; });
     std::vector<PhotonRange> out;
     for (const PhotonRange& x : r) {
         if (!out.empty() && out.back().last == x.first)
@@ -120,10 +121,11 @@ std::vector<Input> checkInputs(const MergeJobOptions& o) {
                 more = " and " + std::to_string(missing.size() - 1) + " more range" +
                        (missing.size() > 2 ? "s" : "") + ", " + std::to_string(missingPhotons) +
                        " of " + std::to_string(n) + " photons in all";
-            throw InputError("merge: photons " + formatRange(missing.front()) + " are missing" + more +
-                             ": no shard given holds them (bake them with " VDB_OPT("photon_range") " " +
-                             std::to_string(missing.front().first) + ":" +
-                             std::to_string(missing.front().count()) + ", or merge " VDB_OPT("partial") ")");
+            throw InputError(
+                "merge: photons " + formatRange(missing.front()) + " are missing" + more +
+                ": no shard given holds them (bake them with " VDB_OPT("photon_range") " " +
+                std::to_string(missing.front().first) + ":" +
+                std::to_string(missing.front().count()) + ", or merge " VDB_OPT("partial") ")");
         }
     }
     std::sort(in.begin(), in.end(), [](const Input& a, const Input& b) {
@@ -148,7 +150,8 @@ PhotonAccumulator sumInputs(const std::vector<Input>& in, const Interrupter* int
 
 std::string shardList(const std::vector<Input>& in) {
     std::string s;
-    for (const Input& x : in) s += (s.empty() ? "" : "; ") + x.path + " " + rangeList(x.header.ranges);
+    for (const Input& x : in)
+        s += (s.empty() ? "" : "; ") + x.path + " " + rangeList(x.header.ranges);
     return s;
 }
 
@@ -161,14 +164,16 @@ PhotonRange shardIndexRange(uint64_t index, uint64_t count, uint64_t photons) {
 PhotonRange resolveShardRange(const std::string& shardIndex, const std::string& photonRange,
                               const std::string& shardPath, uint64_t photons) {
     if (!shardIndex.empty() && !photonRange.empty())
-        throw UsageError(VDB_OPT("shard_index") ": not with " VDB_OPT("photon_range") " (give one of them)");
+        throw UsageError(
+            VDB_OPT("shard_index") ": not with " VDB_OPT("photon_range") " (give one of them)");
     if (!shardIndex.empty() && shardPath.empty())
         throw UsageError(VDB_OPT("shard_index") ": needs " VDB_OPT("shard") " OUT.vdbshard");
     if (!photonRange.empty() && shardPath.empty())
         throw UsageError(VDB_OPT("photon_range") ": needs " VDB_OPT("shard") " OUT.vdbshard");
     if (shardIndex.empty() && photonRange.empty()) {
         if (!shardPath.empty())
-            throw UsageError(VDB_OPT("shard") ": needs " VDB_OPT("shard_index") " I/K or " VDB_OPT("photon_range") " START:COUNT");
+            throw UsageError(VDB_OPT("shard") ": needs " VDB_OPT("shard_index") " I/K or " VDB_OPT(
+                "photon_range") " START:COUNT");
         return {0, photons};
     }
     if (!shardIndex.empty()) {
@@ -181,8 +186,8 @@ PhotonRange resolveShardRange(const std::string& shardIndex, const std::string& 
         if (k < 1) throw UsageError(flag + "K must be >= 1");
         if (i >= k) throw UsageError(flag + "I must be in [0, K), shards are numbered from 0");
         if (k > photons)
-            throw UsageError(flag + "K must be <= " VDB_OPT("photons") " (" + std::to_string(photons) +
-                             "), else a shard would be empty");
+            throw UsageError(flag + "K must be <= " VDB_OPT("photons") " (" +
+                             std::to_string(photons) + "), else a shard would be empty");
         return shardIndexRange(i, k, photons);
     }
     const std::string flag = VDB_OPT("photon_range") " " + photonRange + ": ";
@@ -193,17 +198,22 @@ PhotonRange resolveShardRange(const std::string& shardIndex, const std::string& 
         throw UsageError(flag + "expected START:COUNT with whole numbers, e.g. 0:250000");
     if (count < 1) throw UsageError(flag + "COUNT must be >= 1");
     if (start >= photons || count > photons - start)
-        throw UsageError(flag + "START+COUNT must be <= " VDB_OPT("photons") " (" + std::to_string(photons) + ")");
+        throw UsageError(flag + "START+COUNT must be <= " VDB_OPT("photons") " (" +
+                         std::to_string(photons) + ")");
     return {start, start + count};
 }
 
 void validate(const MergeJobOptions& o) {
     if (o.shards.empty()) throw UsageError("merge: no shard files given");
-    if (o.output.empty()) throw UsageError(VDB_OPT("output") ": required (the merged .vdb, or with " VDB_OPT("partial") " a .vdbshard)");
+    if (o.output.empty())
+        throw UsageError(VDB_OPT("output") ": required (the merged .vdb, or with " VDB_OPT(
+            "partial") " a .vdbshard)");
     if (o.partial)
-        detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdbshard", "with " VDB_OPT("partial") " the merge writes a photon shard");
+        detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdbshard",
+                                     "with " VDB_OPT("partial") " the merge writes a photon shard");
     else
-        detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdb", "the merged cache is an OpenVDB file");
+        detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdb",
+                                     "the merged cache is an OpenVDB file");
     for (size_t i = 0; i < o.shards.size(); ++i) {
         for (size_t j = 0; j < i; ++j)
             if (o.shards[i] == o.shards[j] || samePath(o.shards[i], o.shards[j]))
@@ -212,18 +222,25 @@ void validate(const MergeJobOptions& o) {
         checkNotOverwriting(o.output, VDB_OPT("output"), o.shards[i], "an input shard");
         checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.shards[i], "an input shard");
     }
-    if (!o.statsPath.empty()) checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.output, "the file given to " VDB_OPT("output"));
+    if (!o.statsPath.empty())
+        checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.output,
+                            "the file given to " VDB_OPT("output"));
     if (!o.scenePath.empty()) {
-        checkNotOverwriting(o.output, VDB_OPT("output"), o.scenePath, "the " VDB_OPT("scene") " file");
-        checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.scenePath, "the " VDB_OPT("scene") " file");
+        checkNotOverwriting(o.output, VDB_OPT("output"), o.scenePath,
+                            "the " VDB_OPT("scene") " file");
+        checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.scenePath,
+                            "the " VDB_OPT("scene") " file");
     }
     if (o.partial) {
         if (o.mipLevels)
-            throw UsageError(VDB_OPT("mip_levels") ": not with " VDB_OPT("partial") " (a partial merge writes a shard)");
+            throw UsageError(VDB_OPT("mip_levels") ": not with " VDB_OPT(
+                "partial") " (a partial merge writes a shard)");
         if (o.file.given())
-            throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": not with " VDB_OPT("partial") " (a partial merge writes a shard)");
+            throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": not with " VDB_OPT(
+                "partial") " (a partial merge writes a shard)");
         if (!o.scenePath.empty())
-            throw UsageError(VDB_OPT("scene") ": not with " VDB_OPT("partial") " (a partial merge reads no scene)");
+            throw UsageError(VDB_OPT("scene") ": not with " VDB_OPT(
+                "partial") " (a partial merge reads no scene)");
     } else if (o.mipLevels.value_or(0) < 0) {
         validateMipLevels(*o.mipLevels, kMaxResolution);
     }
@@ -268,17 +285,20 @@ using Clock = std::chrono::steady_clock;
 // of them is refused as well (the full merge checks them against the loaded scene).
 void checkStatsAgainstShardScene(const MergeJobOptions& o, const ShardHeader& h) {
     if (o.statsPath.empty()) return;
-    if (o.scenePath.empty()) checkNotOverwriting(o.statsPath, VDB_OPT("stats"), h.sceneFile, "the shards' scene file");
+    if (o.scenePath.empty())
+        checkNotOverwriting(o.statsPath, VDB_OPT("stats"), h.sceneFile, "the shards' scene file");
     if (!o.partial) return;
     std::string ext = std::filesystem::path(o.statsPath).extension().string();
     for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
-    static const char* const kSceneFiles[] = {".obj", ".mtl", ".ply", ".gltf", ".glb", ".bin", ".vdb", ".vdbshard"};
+    static const char* const kSceneFiles[] = {".obj", ".mtl", ".ply", ".gltf",
+                                              ".glb", ".bin", ".vdb", ".vdbshard"};
     std::error_code ec;
     if (std::find(std::begin(kSceneFiles), std::end(kSceneFiles), ext) != std::end(kSceneFiles) &&
         std::filesystem::exists(o.statsPath, ec))
-        throw UsageError(VDB_OPT("stats") ": " + o.statsPath + " exists and is a " + ext +
-                         " file, not a stats file (a partial merge reads no scene, so it cannot tell "
-                         "whether it is one of the scene's files); name the stats .json");
+        throw UsageError(
+            VDB_OPT("stats") ": " + o.statsPath + " exists and is a " + ext +
+            " file, not a stats file (a partial merge reads no scene, so it cannot tell "
+            "whether it is one of the scene's files); name the stats .json");
 }
 
 MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
@@ -307,8 +327,9 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
     const uint64_t sumsBytes = h.clusters * PhotonAccumulator::kBytesPerCluster;
     constexpr uint64_t kChunkBuffers = uint64_t(9) << 20;
     if (o.partial) {
-        st.memoryEstimateBytes = checkBudget(context.memoryLimit, sumsBytes + kChunkBuffers,
-                                             "photon sums of " + std::to_string(h.clusters) + " clusters");
+        st.memoryEstimateBytes =
+            checkBudget(context.memoryLimit, sumsBytes + kChunkBuffers,
+                        "photon sums of " + std::to_string(h.clusters) + " clusters");
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + photon sums");
         st.seconds.load = secondsSince(t);
         t = Clock::now();
@@ -323,9 +344,9 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
             out.mergedFrom.push_back({x.path, x.header.ranges});
         }
         out.ranges = joinRanges(out.ranges);
-        st.seconds.write = writeReported(o.output, report, [&] {
-            saveShard(out, acc, o.output, context.interrupter, &outputs);
-        }, outputs, &st.fileBytes);
+        st.seconds.write = writeReported(
+            o.output, report, [&] { saveShard(out, acc, o.output, context.interrupter, &outputs); },
+            outputs, &st.fileBytes);
         st.ranges = out.ranges;
         st.voxels = size_t(h.voxels);
         st.clusters = size_t(h.clusters);
@@ -333,19 +354,23 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
     } else {
         const std::string scenePath = o.scenePath.empty() ? h.sceneFile : o.scenePath;
         if (o.scenePath.empty() && !std::filesystem::exists(scenePath))
-            throw InputError(in.front().path + ": its scene " + scenePath +
-                             " is not found from the current directory; give " VDB_OPT("scene") " PATH");
+            throw InputError(
+                in.front().path + ": its scene " + scenePath +
+                " is not found from the current directory; give " VDB_OPT("scene") " PATH");
         const Scene scene = loadJobScene(scenePath, context, report);
         if (scene.contentHash() != h.sceneHash)
             throw InputError(scenePath + ": not the scene the shards were baked from (scene hash " +
                              hex64(scene.contentHash()) + ", shards " + hex64(h.sceneHash) + ")");
         VoxelizeJobOptions vo;
-        if (h.gridVoxelSize != 0.0) vo.grid.voxelSize = h.gridVoxelSize;
-        else vo.grid.resolution = h.gridResolution;
+        if (h.gridVoxelSize != 0.0)
+            vo.grid.voxelSize = h.gridVoxelSize;
+        else
+            vo.grid.resolution = h.gridResolution;
         vo.mipLevels = o.mipLevels;
         vo.file = o.file;
         vo.output = o.output;
-        checkOutputsAgainstScene({{o.output, VDB_OPT("output")}, {o.statsPath, VDB_OPT("stats")}}, scene);
+        checkOutputsAgainstScene({{o.output, VDB_OPT("output")}, {o.statsPath, VDB_OPT("stats")}},
+                                 scene);
         checkMipLevels(vo, scene);
         const LightSet lights(scene);
         // The voxelize job's estimate (voxelization, MIP levels, the cache write) plus the
@@ -355,27 +380,33 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         OctreeWork work;
         work.save = true;
         work.threads = jobThreads();
-        const MemoryEstimate est = estimateBakeMemory(scene, vo.grid, o.mipLevels.value_or(0), work);
-        st.memoryEstimateBytes = checkBudget(context.memoryLimit, est.bytes + sumsBytes + kChunkBuffers,
-                                             "voxel cache " + est.describe() + " and photon sums");
+        const MemoryEstimate est =
+            estimateBakeMemory(scene, vo.grid, o.mipLevels.value_or(0), work);
+        st.memoryEstimateBytes =
+            checkBudget(context.memoryLimit, est.bytes + sumsBytes + kChunkBuffers,
+                        "voxel cache " + est.describe() + " and photon sums");
         reportMemory(report, st.memoryEstimateBytes, context.memoryLimit,
                      "RSS now + voxel cache " + est.describe() + " and the photon sums");
         st.seconds.load = secondsSince(t0);
         t = Clock::now();
         std::vector<openvdb::Vec3f> albedo;
         VoxelizeStats vst;
-        auto cache = std::make_unique<OctreeCache>(voxelizeReported(scene, vo.grid, vst, report, context, &albedo));
+        auto cache = std::make_unique<OctreeCache>(
+            voxelizeReported(scene, vo.grid, vst, report, context, &albedo));
         st.seconds.voxelize = secondsSince(t);
         // The voxelization, and so the quanta, must be the shards'.
         const uint64_t layout = cacheLayoutHash(*cache);
         const glm::dvec3 power = lights.totalPower();
-        const PhotonAccumulator steps = PhotonAccumulator::forCache(*cache, power.x + power.y + power.z);
+        const PhotonAccumulator steps =
+            PhotonAccumulator::forCache(*cache, power.x + power.y + power.z);
         if (layout != h.layoutHash || cache->clusterCount() != h.clusters)
-            throw InputError(scenePath + ": voxelizes to another layout than the shards' (layout hash " +
+            throw InputError(scenePath +
+                             ": voxelizes to another layout than the shards' (layout hash " +
                              hex64(layout) + ", " + std::to_string(cache->clusterCount()) +
                              " clusters; shards " + hex64(h.layoutHash) + ", " +
                              std::to_string(h.clusters) + ")");
-        if (steps.irradianceQuantum() != h.irradianceQuantum || steps.weightQuantum() != h.weightQuantum)
+        if (steps.irradianceQuantum() != h.irradianceQuantum ||
+            steps.weightQuantum() != h.weightQuantum)
             throw InputError(scenePath + ": its fixed-point steps differ from the shards'");
         t = Clock::now();
         {
@@ -393,8 +424,8 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         st.seconds.mip = buildMipsReported(*cache, o.mipLevels.value_or(0), report);
         CacheWriteOptions w = fileOptions(vo, context, &albedo, outputs);
         w.extraMetadata.push_back({"merged_shards", shardList(in)});
-        st.seconds.write = writeReported(o.output, report, [&] { saveCache(*cache, o.output, w); },
-                                         outputs, &st.fileBytes);
+        st.seconds.write = writeReported(
+            o.output, report, [&] { saveCache(*cache, o.output, w); }, outputs, &st.fileBytes);
         st.scene = scenePath;
         st.ranges = {{0, h.photons}};
         st.voxels = cache->voxelCount();
@@ -407,7 +438,8 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
     st.seconds.total = secondsSince(t0);
     report.stage("total", st.seconds.total);
     st.peakRssBytes = peakRssBytes();
-    if (!o.statsPath.empty()) writeFileAtomic(o.statsPath, statsJson(st), context.interrupter, &outputs);
+    if (!o.statsPath.empty())
+        writeFileAtomic(o.statsPath, statsJson(st), context.interrupter, &outputs);
     outputs.commit();
     return res;
 }
@@ -417,13 +449,16 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
 
 MergeJobResult mergeJob(const MergeJobOptions& options, const JobContext& context) {
     using namespace detail;
-    return runJob(context, [&] {
-        validate(options);
-        checkWritable(options.output, VDB_OPT("output"));
-        if (!options.statsPath.empty()) checkWritable(options.statsPath, VDB_OPT("stats"));
-    }, [&](Clock::time_point t0, const JobReport& report) {
-        return mergeLoaded(options, context, report, t0);
-    });
+    return runJob(
+        context,
+        [&] {
+            validate(options);
+            checkWritable(options.output, VDB_OPT("output"));
+            if (!options.statsPath.empty()) checkWritable(options.statsPath, VDB_OPT("stats"));
+        },
+        [&](Clock::time_point t0, const JobReport& report) {
+            return mergeLoaded(options, context, report, t0);
+        });
 }
 
 }  // namespace vdb_bake

@@ -46,7 +46,7 @@ struct MergeJobOptions {
     std::string scenePath;
     std::optional<int> mipLevels;  ///< MIP levels of the merged cache (as bake's); unset: none
     CacheFileStyle file;           ///< the merged cache's grid style and half floats
-    std::string statsPath;    ///< also write the stats JSON here (empty: none)
+    std::string statsPath;         ///< also write the stats JSON here (empty: none)
 };
 
 /// Throws UsageError naming the flag or file: no shards, a file given twice, an output that is
@@ -57,11 +57,11 @@ struct MergeJobStats : ResourceStats {
     std::string output, scene;
     bool partial = false;
     size_t shards = 0;
-    uint64_t photons = 0;          ///< N of the bake
-    uint64_t photonsMerged = 0;    ///< photons the inputs hold
+    uint64_t photons = 0;             ///< N of the bake
+    uint64_t photonsMerged = 0;       ///< photons the inputs hold
     std::vector<PhotonRange> ranges;  ///< of the output
-    uint64_t shardBytes = 0;       ///< the inputs' file sizes, summed
-    uint64_t fileBytes = 0;        ///< the output's size
+    uint64_t shardBytes = 0;          ///< the inputs' file sizes, summed
+    uint64_t fileBytes = 0;           ///< the output's size
     size_t voxels = 0, clusters = 0;
     int mipLevels = 0;
     struct Seconds {
@@ -71,7 +71,7 @@ struct MergeJobStats : ResourceStats {
 
 struct MergeJobResult {
     std::unique_ptr<OctreeCache> cache;  ///< the merged cache (not for a partial merge)
-    ShardHeader header;                  ///< the header of the output shard (partial) or the inputs'
+    ShardHeader header;  ///< the header of the output shard (partial) or the inputs'
     MergeJobStats stats;
 };
 

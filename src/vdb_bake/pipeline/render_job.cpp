@@ -35,11 +35,16 @@ Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
     Camera cam;
     // --up turns a camera given by --eye/--target; alone it was ignored.
     if (a.up && !a.eye && !a.target)
-        throw UsageError(VDB_OPT("up") ": applies with " VDB_OPT("eye") " and " VDB_OPT("target") " (a camera given by them), not to " +
-                         std::string(a.name.empty() ? "the scene's camera" : VDB_OPT("camera") " " + a.name));
+        throw UsageError(
+            VDB_OPT("up") ": applies with " VDB_OPT("eye") " and " VDB_OPT(
+                "target") " (a camera given by them), not to " +
+            std::string(a.name.empty() ? "the scene's camera" : VDB_OPT("camera") " " + a.name));
     if (a.eye || a.target) {
-        if (!a.name.empty()) throw UsageError(VDB_OPT("camera") " cannot be combined with " VDB_OPT("eye") "/" VDB_OPT("target"));
-        if (!a.eye || !a.target) throw UsageError(VDB_OPT("eye") " and " VDB_OPT("target") " must be given together");
+        if (!a.name.empty())
+            throw UsageError(
+                VDB_OPT("camera") " cannot be combined with " VDB_OPT("eye") "/" VDB_OPT("target"));
+        if (!a.eye || !a.target)
+            throw UsageError(VDB_OPT("eye") " and " VDB_OPT("target") " must be given together");
         cam.name = "command line";
         cam.eye = *a.eye;
         cam.target = *a.target;
@@ -49,14 +54,16 @@ Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
         if (!c) {
             std::string names;
             for (const auto& k : scene.cameras) names += (names.empty() ? "" : ", ") + k.name;
-            throw UsageError(VDB_OPT("camera") ": no camera named '" + a.name + "' in " + scene.sourcePath +
+            throw UsageError(VDB_OPT("camera") ": no camera named '" + a.name + "' in " +
+                             scene.sourcePath +
                              (names.empty() ? " (it has none)" : " (it has: " + names + ")"));
         }
         cam = *c;
     } else if (!scene.cameras.empty()) {
         cam = scene.cameras.front();
     } else {
-        throw UsageError("no camera: " + scene.sourcePath + " defines none; give " VDB_OPT("eye") " and " VDB_OPT("target"));
+        throw UsageError("no camera: " + scene.sourcePath +
+                         " defines none; give " VDB_OPT("eye") " and " VDB_OPT("target"));
     }
     if (a.fovDegrees) {  // --fov is along the shorter axis, whatever the camera's was
         cam.fovDegrees = float(*a.fovDegrees);
@@ -67,16 +74,19 @@ Camera chooseCamera(const CameraSelection& a, const Scene& scene) {
 
 void validate(const RenderJobOptions& a) {
     if (a.render.width > 0 && a.render.height > 0) {
-        const uint64_t image = imageBytes(a.render.width, a.render.height), machine = physicalMemoryBytes();
+        const uint64_t image = imageBytes(a.render.width, a.render.height),
+                       machine = physicalMemoryBytes();
         if (machine && image > machine)
-            throw UsageError(VDB_OPT("width") "/" VDB_OPT("height") " " + std::to_string(a.render.width) + "x" +
-                             std::to_string(a.render.height) + ": the image needs " + formatBytes(image) +
-                             ", more than this machine's memory (" + formatBytes(machine) + ")");
+            throw UsageError(
+                VDB_OPT("width") "/" VDB_OPT("height") " " + std::to_string(a.render.width) + "x" +
+                std::to_string(a.render.height) + ": the image needs " + formatBytes(image) +
+                ", more than this machine's memory (" + formatBytes(machine) + ")");
     }
     for (const auto& o : a.outputs) checkImageExtension(o);
     validate(a.render);
     const bool path = a.render.mode == RenderMode::Path;
-    if (path && !a.cachePath.empty()) throw UsageError(VDB_OPT("cache") ": path mode does not read a cache");
+    if (path && !a.cachePath.empty())
+        throw UsageError(VDB_OPT("cache") ": path mode does not read a cache");
     // Options of one mode given in another would be ignored: say so.
     const std::string mode = renderModeName(a.render.mode);
     if (a.render.gatherRays && a.render.mode != RenderMode::Gather)
@@ -104,15 +114,17 @@ void validate(const RenderJobOptions& a) {
                          ": path mode does not read the cache");
     if (a.filter != CacheFilter::Nearest && a.backend && isPhotonMap(*a.backend))
         throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(a.filter) +
-                         ": applies to the octree backend only, not " + cacheBackendName(*a.backend));
+                         ": applies to the octree backend only, not " +
+                         cacheBackendName(*a.backend));
     if (a.mipBias && a.filter != CacheFilter::Mip)
         throw UsageError(VDB_OPT("mip_bias") ": applies to " VDB_OPT("filter") " mip only");
     if (a.mipBias) validateMipBias(*a.mipBias);
     if (a.mipLevels) {
         if (!a.cachePath.empty())
-            throw UsageError(VDB_OPT("mip_levels") ": applies to the in-memory bake; " + a.cachePath +
-                             " brings its own MIP levels");
-        if (a.filter != CacheFilter::Mip) throw UsageError(VDB_OPT("mip_levels") ": only used with " VDB_OPT("filter") " mip");
+            throw UsageError(VDB_OPT("mip_levels") ": applies to the in-memory bake; " +
+                             a.cachePath + " brings its own MIP levels");
+        if (a.filter != CacheFilter::Mip)
+            throw UsageError(VDB_OPT("mip_levels") ": only used with " VDB_OPT("filter") " mip");
         if (*a.mipLevels < 0) validateMipLevels(*a.mipLevels, kMaxResolution);
     }
     if (a.camera.fovDegrees && !fovProblem(*a.camera.fovDegrees).empty())
@@ -121,7 +133,9 @@ void validate(const RenderJobOptions& a) {
     if (a.knn && path) throw UsageError(VDB_OPT("knn") ": path mode uses no cache");
     // Flag cameras are checked before the scene is loaded (scene cameras by PinholeCamera).
     const std::pair<const std::optional<glm::vec3>*, const char*> flagVectors[] = {
-        {&a.camera.eye, VDB_OPT("eye")}, {&a.camera.target, VDB_OPT("target")}, {&a.camera.up, VDB_OPT("up")}};
+        {&a.camera.eye, VDB_OPT("eye")},
+        {&a.camera.target, VDB_OPT("target")},
+        {&a.camera.up, VDB_OPT("up")}};
     for (const auto& [v, flag] : flagVectors)
         if (*v && !coordinatesProblem(**v).empty())
             throw UsageError(std::string(flag) + ": " + coordinatesProblem(**v));
@@ -132,9 +146,11 @@ void validate(const RenderJobOptions& a) {
             throw UsageError(VDB_OPT("bake") ": applies to the in-memory bake; " + a.cachePath +
                              " is baked already");
         const BakeJobOptions& b = *a.bake;
-        if (b.knn) throw UsageError(VDB_OPT("bake.knn") ": the render's " VDB_OPT("knn") " sets it");
+        if (b.knn)
+            throw UsageError(VDB_OPT("bake.knn") ": the render's " VDB_OPT("knn") " sets it");
         if (b.voxelize.mipLevels)
-            throw UsageError(VDB_OPT("bake.mip_levels") ": the render's " VDB_OPT("mip_levels") " sets it");
+            throw UsageError(
+                VDB_OPT("bake.mip_levels") ": the render's " VDB_OPT("mip_levels") " sets it");
         if (!b.voxelize.output.empty() || !b.shardPath.empty() || !b.dumpPath.empty() ||
             !b.statsPath.empty() || b.voxelize.file.given())
             throw UsageError(VDB_OPT("bake") ": the in-memory bake writes no file");
@@ -183,17 +199,21 @@ CacheBackend checkBeforeLoading(const RenderJobOptions& a) {
         // The file says which backend baked it; an explicit --cache-backend must agree.
         const CacheBackend fileBackend = cacheBackendOfFile(a.cachePath);
         if (a.backend && *a.backend != fileBackend)
-            throw UsageError(std::string(VDB_OPT("cache_backend") " ") + cacheBackendName(*a.backend) + ": " +
-                             a.cachePath + " is a " + cacheBackendName(fileBackend) + " bake");
+            throw UsageError(std::string(VDB_OPT("cache_backend") " ") +
+                             cacheBackendName(*a.backend) + ": " + a.cachePath + " is a " +
+                             cacheBackendName(fileBackend) + " bake");
         backend = fileBackend;
         if (a.filter != CacheFilter::Nearest && isPhotonMap(backend))
             throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(a.filter) +
-                             ": applies to the octree backend only, not " + cacheBackendName(backend));
+                             ": applies to the octree backend only, not " +
+                             cacheBackendName(backend));
     }
     if (a.knn && !isPhotonMap(backend))
-        throw UsageError(std::string(VDB_OPT("knn") ": applies to the kd-tree backends, not ") + cacheBackendName(backend) +
+        throw UsageError(std::string(VDB_OPT("knn") ": applies to the kd-tree backends, not ") +
+                         cacheBackendName(backend) +
                          (a.cachePath.empty() ? "" : " (" + a.cachePath + ")"));
-    if (a.filter == CacheFilter::Mip && !a.cachePath.empty() && cacheFileMipLevels(a.cachePath) == 0)
+    if (a.filter == CacheFilter::Mip && !a.cachePath.empty() &&
+        cacheFileMipLevels(a.cachePath) == 0)
         throw UsageError(VDB_OPT("filter") " mip: " + a.cachePath +
                          " has no MIP levels (bake it with " VDB_OPT("mip_levels") " K)");
     return backend;
@@ -229,12 +249,13 @@ std::pair<uint64_t, std::string> renderMemory(const RenderJobOptions& a, CacheBa
         work.threads = threads;
         work.rounds = bake.photons.targetError > 0.0;
         work.imageBytes = image;
-        est = estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels.value_or(0), work);
+        est = estimateBakeMemory(scene, bake.voxelize.grid, bake.voxelize.mipLevels.value_or(0),
+                                 work);
     } else {
         est = estimateCacheLoadMemory(a.cachePath, true, mips, image);
     }
-    return {est.bytes,
-            what + ", " + (a.cachePath.empty() ? "in-memory bake " : a.cachePath + " ") + est.describe()};
+    return {est.bytes, what + ", " + (a.cachePath.empty() ? "in-memory bake " : a.cachePath + " ") +
+                           est.describe()};
 }
 
 // A render that writes images loads the image module (util/image_codec.h) before its memory
@@ -262,7 +283,8 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
         line += " (" + std::to_string(shadedSamples(a.render)) + " shaded)";
     if (a.render.mode == RenderMode::Gather)
         line += ", " + std::to_string(a.render.gatherRaysOrDefault()) + " gather rays";
-    if (a.filter != CacheFilter::Nearest) line += std::string(", ") + cacheFilterName(a.filter) + " filter";
+    if (a.filter != CacheFilter::Nearest)
+        line += std::string(", ") + cacheFilterName(a.filter) + " filter";
     if (a.filter == CacheFilter::Mip) {
         char buf[64];
         std::snprintf(buf, sizeof buf, " (%d levels, bias %g)", mipLevels, a.mipBias.value_or(0.0));
@@ -280,11 +302,11 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
     st.seconds.render = secondsSince(t);
     report.stage("render", st.seconds.render);
     const RenderStats& rs = st.render;
-    report.detail("rays: %llu primary, %llu shadow, %llu gather, %llu path; %.3g rays/s; %llu cache queries",
-                  (unsigned long long)rs.primaryRays, (unsigned long long)rs.shadowRays,
-                  (unsigned long long)rs.gatherRays, (unsigned long long)rs.pathRays,
-                  rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0,
-                  (unsigned long long)rs.cacheQueries);
+    report.detail(
+        "rays: %llu primary, %llu shadow, %llu gather, %llu path; %.3g rays/s; %llu cache queries",
+        (unsigned long long)rs.primaryRays, (unsigned long long)rs.shadowRays,
+        (unsigned long long)rs.gatherRays, (unsigned long long)rs.pathRays,
+        rs.seconds > 0 ? double(rs.rays()) / rs.seconds : 0.0, (unsigned long long)rs.cacheQueries);
     t = std::chrono::steady_clock::now();
     for (const auto& o : a.outputs) writeImage(img, o, a.half, context.interrupter, &outputs);
     st.seconds.write = secondsSince(t);
@@ -306,10 +328,12 @@ Image renderWith(const Scene& scene, const EmbreeScene& rt, const LightSet& ligh
 }
 
 void reportCamera(const JobReport& report, const Camera& cam) {
-    report.detail("camera '%s': eye (%.6g, %.6g, %.6g), target (%.6g, %.6g, %.6g), up (%.6g, %.6g, "
-                  "%.6g), fov %.4g degrees%s", cam.name.c_str(), cam.eye.x, cam.eye.y, cam.eye.z,
-                  cam.target.x, cam.target.y, cam.target.z, cam.up.x, cam.up.y, cam.up.z,
-                  cam.fovDegrees, cam.fovAxis == FovAxis::Vertical ? " (vertical, glTF yfov)" : "");
+    report.detail(
+        "camera '%s': eye (%.6g, %.6g, %.6g), target (%.6g, %.6g, %.6g), up (%.6g, %.6g, "
+        "%.6g), fov %.4g degrees%s",
+        cam.name.c_str(), cam.eye.x, cam.eye.y, cam.eye.z, cam.target.x, cam.target.y, cam.target.z,
+        cam.up.x, cam.up.y, cam.up.z, cam.fovDegrees,
+        cam.fovAxis == FovAxis::Vertical ? " (vertical, glTF yfov)" : "");
 }
 
 // Writes the stats file and commits every output together (util/atomic_file.h).
@@ -336,7 +360,8 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     bakeOptions.backend = backend;
     if (a.filter == CacheFilter::Mip && a.cachePath.empty()) {
         // In-memory bake: the levels asked for, else as many as the grid allows.
-        const int resolution = chooseGrid(scene.bounds(), bakeOptions.voxelize.grid, scene.sourcePath).resolution;
+        const int resolution =
+            chooseGrid(scene.bounds(), bakeOptions.voxelize.grid, scene.sourcePath).resolution;
         if (a.mipLevels) validateMipLevels(*a.mipLevels, resolution);
         bakeOptions.voxelize.mipLevels = a.mipLevels.value_or(maxMipLevels(resolution));
     }
@@ -359,16 +384,16 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
     reportMemory(report, st.memoryEstimateBytes, context.memoryLimit, "RSS now + " + what);
     st.seconds.load = secondsSince(t0);
     reportCamera(report, r.camera);
-    report.detail("render: mode %s, %dx%d, %d spp (%d shaded), %d gather rays, %d light samples, "
-                  "path depth %d, seed %llu, cache %s (%s)",
-                  renderModeName(a.render.mode), a.render.width, a.render.height, a.render.spp,
-                  shadedSamples(a.render),
-                  a.render.gatherRaysOrDefault(), a.render.lightSamplesOrDefault(), a.render.maxDepthOrDefault(),
-                  (unsigned long long)a.render.seed,
-                  path                  ? "none (path mode)"
-                  : a.cachePath.empty() ? "baked in memory"
-                                        : a.cachePath.c_str(),
-                  cacheBackendName(backend));
+    report.detail(
+        "render: mode %s, %dx%d, %d spp (%d shaded), %d gather rays, %d light samples, "
+        "path depth %d, seed %llu, cache %s (%s)",
+        renderModeName(a.render.mode), a.render.width, a.render.height, a.render.spp,
+        shadedSamples(a.render), a.render.gatherRaysOrDefault(), a.render.lightSamplesOrDefault(),
+        a.render.maxDepthOrDefault(), (unsigned long long)a.render.seed,
+        path                  ? "none (path mode)"
+        : a.cachePath.empty() ? "baked in memory"
+                              : a.cachePath.c_str(),
+        cacheBackendName(backend));
     BakeJobResult bake;
     if (!path) {
         const auto t = std::chrono::steady_clock::now();
@@ -387,8 +412,9 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
         st.seconds.cache = secondsSince(t);
         report.stage("cache", st.seconds.cache);
         if (!a.cachePath.empty() && isPhotonMap(backend))
-            report.notice("loaded %s: %s over %zu points, kd-tree built in %.2fs", a.cachePath.c_str(),
-                          cacheBackendName(backend), bake.map.storedPhotons, st.seconds.cache);
+            report.notice("loaded %s: %s over %zu points, kd-tree built in %.2fs",
+                          a.cachePath.c_str(), cacheBackendName(backend), bake.map.storedPhotons,
+                          st.seconds.cache);
     }
     OutputGroup outputs(context.interrupter);
     r.image = renderWith(scene, rt, lights, camera, r.camera, path ? nullptr : &bake, a, context,
@@ -402,20 +428,22 @@ RenderJobResult renderLoaded(const Scene& scene, const RenderJobOptions& options
 RenderJobResult renderJob(const Scene& scene, const RenderJobOptions& options,
                           const JobContext& context) {
     CacheBackend backend = CacheBackend::Octree;
-    return runJob(context, [&] { backend = checkBeforeLoading(options); },
-                  [&](Clock::time_point t0, const JobReport& report) {
-                      return renderLoaded(scene, options, backend, context, report, t0);
-                  });
+    return runJob(
+        context, [&] { backend = checkBeforeLoading(options); },
+        [&](Clock::time_point t0, const JobReport& report) {
+            return renderLoaded(scene, options, backend, context, report, t0);
+        });
 }
 
 RenderJobResult renderJob(const std::string& scenePath, const RenderJobOptions& options,
                           const JobContext& context) {
     CacheBackend backend = CacheBackend::Octree;
-    return runJob(context, [&] { backend = checkBeforeLoading(options); },
-                  [&](Clock::time_point t0, const JobReport& report) {
-                      const Scene scene = loadJobScene(scenePath, context, report);
-                      return renderLoaded(scene, options, backend, context, report, t0);
-                  });
+    return runJob(
+        context, [&] { backend = checkBeforeLoading(options); },
+        [&](Clock::time_point t0, const JobReport& report) {
+            const Scene scene = loadJobScene(scenePath, context, report);
+            return renderLoaded(scene, options, backend, context, report, t0);
+        });
 }
 
 RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
@@ -426,8 +454,9 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
         if (options.bake) throw UsageError(VDB_OPT("bake") ": the bake is given already");
         // The bake must light this scene (a cache read without its scene is checked here).
         if (bake.sceneHash)
-            checkBakeMatchesScene(bake.stats.output.empty() ? std::string("the bake") : bake.stats.output,
-                                  bake.sceneHash, scene);
+            checkBakeMatchesScene(
+                bake.stats.output.empty() ? std::string("the bake") : bake.stats.output,
+                bake.sceneHash, scene);
         if (options.render.mode == RenderMode::Path)
             throw UsageError(VDB_OPT("cache") ": path mode does not read a cache");
         checkLit(bake);
@@ -437,9 +466,12 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
         checkOutputsAgainstScene(renderOutputs(options), scene);
         if (options.filter != CacheFilter::Nearest && isPhotonMap(bake.backend))
             throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(options.filter) +
-                             ": applies to the octree backend only, not " + cacheBackendName(bake.backend));
+                             ": applies to the octree backend only, not " +
+                             cacheBackendName(bake.backend));
         if (options.filter == CacheFilter::Mip && bake.cache && bake.cache->mipLevelCount() == 0)
-            throw UsageError(VDB_OPT("filter") " mip: the bake has no MIP levels (bake it with " VDB_OPT("mip_levels") " K)");
+            throw UsageError(
+                VDB_OPT("filter") " mip: the bake has no MIP levels (bake it with " VDB_OPT(
+                    "mip_levels") " K)");
     };
     return runJob(context, checks, [&](Clock::time_point t0, const JobReport& report) {
         RenderJobResult r;
@@ -453,12 +485,14 @@ RenderJobResult renderJob(const Scene& scene, const BakeJobResult& bake,
         // The query tables the render builds for the cache in memory (a cache file's are in
         // estimateCacheLoadMemory).
         const bool mips = options.filter == CacheFilter::Mip;
-        const OctreeCache* cache = options.render.mode == RenderMode::Path ? nullptr : bake.cache.get();
+        const OctreeCache* cache =
+            options.render.mode == RenderMode::Path ? nullptr : bake.cache.get();
         const uint64_t tables = cache ? queryTableBytes(*cache, mips) : 0;
         loadImageSupport(options);
-        r.stats.memoryEstimateBytes = checkBudget(
-            context.memoryLimit, bvh + bakedRenderBytes(cache, mips, image),
-            "image " + formatBytes(image) + ", BVH " + formatBytes(bvh) + ", query tables " + formatBytes(tables));
+        r.stats.memoryEstimateBytes =
+            checkBudget(context.memoryLimit, bvh + bakedRenderBytes(cache, mips, image),
+                        "image " + formatBytes(image) + ", BVH " + formatBytes(bvh) +
+                            ", query tables " + formatBytes(tables));
         const auto tBvh = std::chrono::steady_clock::now();
         const EmbreeScene rt(scene);
         report.stage("bvh", secondsSince(tBvh));

@@ -23,9 +23,9 @@ namespace vdb_bake {
 /// Which camera renders: one from the command line (eye and target), a named one of the scene,
 /// or the scene's first.
 struct CameraSelection {
-    std::string name;                         ///< a camera of the scene; empty = its first
-    std::optional<glm::vec3> eye, target, up; ///< world space; eye and target together
-    std::optional<double> fovDegrees;         ///< (0, 180); unset = the camera's
+    std::string name;                          ///< a camera of the scene; empty = its first
+    std::optional<glm::vec3> eye, target, up;  ///< world space; eye and target together
+    std::optional<double> fovDegrees;          ///< (0, 180); unset = the camera's
 };
 
 /// The camera @p selection picks in @p scene; throws UsageError naming the flag (an unknown
@@ -47,10 +47,10 @@ struct RenderJobOptions {
     /// --filter mip with an in-memory bake: its MIP levels (unset: as many as the grid allows).
     std::optional<int> mipLevels;
     CacheFilter filter = CacheFilter::Nearest;
-    std::optional<double> mipBias;        ///< --filter mip: levels added to every footprint's
-    std::vector<std::string> outputs;     ///< .png / .exr files; none: the image stays in memory
-    bool half = false;                    ///< .exr as half float (refused without an .exr output)
-    std::string statsPath;                ///< also write the stats JSON here (empty: none)
+    std::optional<double> mipBias;     ///< --filter mip: levels added to every footprint's
+    std::vector<std::string> outputs;  ///< .png / .exr files; none: the image stays in memory
+    bool half = false;                 ///< .exr as half float (refused without an .exr output)
+    std::string statsPath;             ///< also write the stats JSON here (empty: none)
 };
 
 /// Throws UsageError naming the option for invalid options and combinations that cannot apply
@@ -67,15 +67,15 @@ struct RenderJobStats : ResourceStats {
     std::string scene;
     RenderMode mode = RenderMode::Gather;
     CacheBackend backend = CacheBackend::Octree;
-    std::string cacheFile;      ///< empty: baked in memory (or path mode)
+    std::string cacheFile;  ///< empty: baked in memory (or path mode)
     std::string camera;
     int width = 0, height = 0, spp = 0, gatherRays = 0;
-    int shadeSpp = 0;           ///< camera rays per pixel that were shaded (resolved: <= spp)
+    int shadeSpp = 0;  ///< camera rays per pixel that were shaded (resolved: <= spp)
     CacheFilter filter = CacheFilter::Nearest;
     int mipLevels = 0;
     double mipBias = 0.0;
     RenderStats render;
-    size_t cachePoints = 0;     ///< kd-tree file: points its tree was rebuilt over
+    size_t cachePoints = 0;  ///< kd-tree file: points its tree was rebuilt over
     std::vector<std::string> outputs;
     struct Seconds {
         double load = 0, cache = 0, render = 0, write = 0, total = 0;

@@ -27,12 +27,14 @@ Scene loadSceneJob(const std::string& path, const JobContext& context) {
     const Bounds b = scene.bounds();
     size_t emissive = 0;
     for (const auto& m : scene.materials) emissive += m.isEmissive();
-    report.detail("scene %s: %zu triangles, %zu materials (%zu emissive), %zu point lights, "
-                  "%zu cameras, bbox (%.6g, %.6g, %.6g)..(%.6g, %.6g, %.6g), %.6g m per unit",
-                  path.c_str(), scene.triangleCount(), scene.materials.size(), emissive,
-                  scene.pointLights.size(), scene.cameras.size(), b.lo.x, b.lo.y, b.lo.z, b.hi.x,
-                  b.hi.y, b.hi.z, scene.metersPerUnit);
-    if (!scene.spotLights.empty() || !scene.directionalLights.empty() || scene.environment.present())
+    report.detail(
+        "scene %s: %zu triangles, %zu materials (%zu emissive), %zu point lights, "
+        "%zu cameras, bbox (%.6g, %.6g, %.6g)..(%.6g, %.6g, %.6g), %.6g m per unit",
+        path.c_str(), scene.triangleCount(), scene.materials.size(), emissive,
+        scene.pointLights.size(), scene.cameras.size(), b.lo.x, b.lo.y, b.lo.z, b.hi.x, b.hi.y,
+        b.hi.z, scene.metersPerUnit);
+    if (!scene.spotLights.empty() || !scene.directionalLights.empty() ||
+        scene.environment.present())
         report.detail("scene %s: %zu spot lights, %zu directional lights, %s", path.c_str(),
                       scene.spotLights.size(), scene.directionalLights.size(),
                       scene.environment.present() ? "an environment" : "no environment");

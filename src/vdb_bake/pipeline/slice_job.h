@@ -17,8 +17,8 @@ namespace vdb_bake {
 struct SliceJobOptions {
     SliceRequest request;
     SliceStyle style;
-    bool raw = false;     ///< write the values themselves (.exr, one pixel per voxel)
-    std::string output;   ///< .png or .exr
+    bool raw = false;    ///< write the values themselves (.exr, one pixel per voxel)
+    std::string output;  ///< .png or .exr
 };
 
 /// Throws UsageError naming the option (the output's type, style options that raw excludes).

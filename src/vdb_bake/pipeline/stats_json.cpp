@@ -9,7 +9,9 @@ namespace vdb_bake {
 namespace {
 // Every string made UTF-8 (a Latin-1 scene file name would make nlohmann's dump throw after
 // the work is done): read as Latin-1 where it is not UTF-8, as `inspect --json` does.
-std::string dump(const nlohmann::ordered_json& j) { return dumpJsonText(j); }
+std::string dump(const nlohmann::ordered_json& j) {
+    return dumpJsonText(j);
+}
 }  // namespace
 
 namespace {
@@ -38,8 +40,11 @@ std::string statsJson(const VoxelizeJobStats& s) {
     resources(st, s);
     st["cache_memory_bytes"] = s.cacheMemoryBytes;
     st["file_bytes"] = s.fileBytes;
-    st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
-                     {"mip", s.seconds.mip}, {"write", s.seconds.write}, {"total", s.seconds.total}};
+    st["seconds"] = {{"load", s.seconds.load},
+                     {"voxelize", s.seconds.voxelize},
+                     {"mip", s.seconds.mip},
+                     {"write", s.seconds.write},
+                     {"total", s.seconds.total}};
     return dump(st);
 }
 
@@ -59,9 +64,12 @@ std::string statsJson(const BakeJobStats& s) {
         st["max_depth"] = s.maxDepth;
         resources(st, s);
         st["map_memory_bytes"] = s.mapMemoryBytes;
-        st["seconds"] = {{"load", s.seconds.load},          {"bvh", s.seconds.bvh},
-                         {"trace", s.seconds.trace},        {"build", s.seconds.build},
-                         {"precompute", s.seconds.precompute}, {"write", s.seconds.write},
+        st["seconds"] = {{"load", s.seconds.load},
+                         {"bvh", s.seconds.bvh},
+                         {"trace", s.seconds.trace},
+                         {"build", s.seconds.build},
+                         {"precompute", s.seconds.precompute},
+                         {"write", s.seconds.write},
                          {"total", s.seconds.total}};
         return dump(st);
     }
@@ -86,9 +94,9 @@ std::string statsJson(const BakeJobStats& s) {
     st["mip_levels"] = s.mipLevels;
     resources(st, s);
     st["cache_memory_bytes"] = s.cacheMemoryBytes;
-    st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
-                     {"bvh", s.seconds.bvh},   {"trace_splat", s.seconds.trace},
-                     {"mip", s.seconds.mip},   {"write", s.seconds.write},
+    st["seconds"] = {{"load", s.seconds.load},  {"voxelize", s.seconds.voxelize},
+                     {"bvh", s.seconds.bvh},    {"trace_splat", s.seconds.trace},
+                     {"mip", s.seconds.mip},    {"write", s.seconds.write},
                      {"total", s.seconds.total}};
     if (s.targetError > 0.0) {
         nlohmann::ordered_json rounds = nlohmann::ordered_json::array();
@@ -104,13 +112,18 @@ std::string statsJson(const BakeJobStats& s) {
                               {"rounds", rounds}};
     }
     if (!s.shard.empty())
-        st["shard"] = {{"file", s.shard}, {"first", s.shardFirst}, {"last", s.shardLast},
+        st["shard"] = {{"file", s.shard},
+                       {"first", s.shardFirst},
+                       {"last", s.shardLast},
                        {"file_bytes", s.shardBytes}};
     if (s.dumped)
-        st["photon_dump"] = {{"file", s.dump.file},           {"limit", s.dump.limit},
-                             {"points", s.dump.points},       {"total_hits", s.dump.totalHits},
+        st["photon_dump"] = {{"file", s.dump.file},
+                             {"limit", s.dump.limit},
+                             {"points", s.dump.points},
+                             {"total_hits", s.dump.totalHits},
                              {"dropped", s.dump.totalHits - s.dump.points},
-                             {"stride", s.dump.stride},       {"truncated", s.dump.truncated}};
+                             {"stride", s.dump.stride},
+                             {"truncated", s.dump.truncated}};
     return dump(st);
 }
 
@@ -131,9 +144,9 @@ std::string statsJson(const MergeJobStats& s) {
     st["clusters"] = s.clusters;
     st["mip_levels"] = s.mipLevels;
     resources(st, s);
-    st["seconds"] = {{"load", s.seconds.load}, {"voxelize", s.seconds.voxelize},
+    st["seconds"] = {{"load", s.seconds.load},     {"voxelize", s.seconds.voxelize},
                      {"read_add", s.seconds.read}, {"mip", s.seconds.mip},
-                     {"write", s.seconds.write}, {"total", s.seconds.total}};
+                     {"write", s.seconds.write},   {"total", s.seconds.total}};
     return dump(st);
 }
 
@@ -152,16 +165,22 @@ std::string statsJson(const RenderJobStats& s) {
     st["filter"] = cacheFilterName(s.filter);
     st["mip_levels"] = s.mipLevels;
     st["mip_bias"] = s.mipBias;
-    st["mip_level_mean"] = rs.mipLevelMean();  // mean level read by --filter mip lookups (0 otherwise)
-    st["rays"] = {{"primary", rs.primaryRays}, {"shadow", rs.shadowRays}, {"gather", rs.gatherRays},
-                  {"path", rs.pathRays}, {"total", rs.rays()}};
+    st["mip_level_mean"] =
+        rs.mipLevelMean();  // mean level read by --filter mip lookups (0 otherwise)
+    st["rays"] = {{"primary", rs.primaryRays},
+                  {"shadow", rs.shadowRays},
+                  {"gather", rs.gatherRays},
+                  {"path", rs.pathRays},
+                  {"total", rs.rays()}};
     st["rays_per_second"] = s.raysPerSecond();
     st["cache_queries"] = rs.cacheQueries;
     st["cache_query_seconds"] = rs.cacheQuerySeconds;  // summed over threads
     resources(st, s);
     st["cache_query_share"] = s.cacheQueryShare();
-    st["seconds"] = {{"load", s.seconds.load}, {"cache", s.seconds.cache},
-                     {"render", s.seconds.render}, {"write", s.seconds.write},
+    st["seconds"] = {{"load", s.seconds.load},
+                     {"cache", s.seconds.cache},
+                     {"render", s.seconds.render},
+                     {"write", s.seconds.write},
                      {"total", s.seconds.total}};
     return dump(st);
 }

@@ -29,7 +29,8 @@ void checkOutputs(const VoxelizeJobOptions& o) {
 
 void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene) {
     if (o.mipLevels.value_or(0) == 0) return;
-    validateMipLevels(*o.mipLevels, chooseGrid(scene.bounds(), o.grid, scene.sourcePath).resolution);
+    validateMipLevels(*o.mipLevels,
+                      chooseGrid(scene.bounds(), o.grid, scene.sourcePath).resolution);
 }
 
 OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,
@@ -48,16 +49,19 @@ OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, Vox
     report.stage("voxelize", st.seconds);
     const openvdb::CoordBBox bb = cache.indexGrid().evalActiveVoxelBoundingBox();
     const openvdb::Vec3d o = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
-    report.detail("grid: voxel size %.6g world units (%s), resolution %d, voxel (0,0,0) centred "
-                  "at (%.6g, %.6g, %.6g), index bbox [%d,%d,%d]..[%d,%d,%d]",
-                  cache.voxelSize(), opt.voxelSize > 0 ? VDB_OPT("voxel_size") : "from " VDB_OPT("resolution"),
-                  cache.info.resolution, o.x(), o.y(), o.z(), bb.min().x(), bb.min().y(),
-                  bb.min().z(), bb.max().x(), bb.max().y(), bb.max().z());
-    report.detail("voxelize: %zu triangles, %zu exact triangle-box tests, %zu voxel touches, "
-                  "%zu voxels, %zu clusters (%.3f per voxel), cache %s",
-                  st.triangles, st.candidates, st.touches, st.voxels, st.clusters,
-                  st.voxels ? double(st.clusters) / double(st.voxels) : 0.0,
-                  formatBytes(cache.memoryBytes()).c_str());
+    report.detail(
+        "grid: voxel size %.6g world units (%s), resolution %d, voxel (0,0,0) centred "
+        "at (%.6g, %.6g, %.6g), index bbox [%d,%d,%d]..[%d,%d,%d]",
+        cache.voxelSize(),
+        opt.voxelSize > 0 ? VDB_OPT("voxel_size") : "from " VDB_OPT("resolution"),
+        cache.info.resolution, o.x(), o.y(), o.z(), bb.min().x(), bb.min().y(), bb.min().z(),
+        bb.max().x(), bb.max().y(), bb.max().z());
+    report.detail(
+        "voxelize: %zu triangles, %zu exact triangle-box tests, %zu voxel touches, "
+        "%zu voxels, %zu clusters (%.3f per voxel), cache %s",
+        st.triangles, st.candidates, st.touches, st.voxels, st.clusters,
+        st.voxels ? double(st.clusters) / double(st.voxels) : 0.0,
+        formatBytes(cache.memoryBytes()).c_str());
     return cache;
 }
 
@@ -104,9 +108,11 @@ void validate(const VoxelizeJobOptions& o) {
     // A negative count fails before anything is loaded; the grid decides the most.
     if (o.mipLevels.value_or(0) < 0) validateMipLevels(*o.mipLevels, kMaxResolution);
     validate(o.grid);
-    detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdb", "the cache is an OpenVDB file");
+    detail::checkOutputExtension(o.output, VDB_OPT("output"), ".vdb",
+                                 "the cache is an OpenVDB file");
     if (o.file.given() && o.output.empty())
-        throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": apply to the written cache, and no output (" VDB_OPT("output") ") is given");
+        throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT(
+            "half") ": apply to the written cache, and no output (" VDB_OPT("output") ") is given");
 }
 
 namespace {
@@ -127,7 +133,8 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     OctreeWork work;
     work.save = !options.output.empty();
     work.threads = jobThreads();
-    const MemoryEstimate est = estimateBakeMemory(scene, options.grid, options.mipLevels.value_or(0), work);
+    const MemoryEstimate est =
+        estimateBakeMemory(scene, options.grid, options.mipLevels.value_or(0), work);
     VoxelizeJobStats st;
     st.memoryLimitBytes = context.memoryLimit;
     st.memoryEstimateBytes =
@@ -141,9 +148,12 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
     st.seconds.mip = buildMipsReported(r.cache, options.mipLevels.value_or(0), report);
     OutputGroup outputs(context.interrupter);
     if (!options.output.empty())
-        st.seconds.write = writeReported(options.output, report, [&] {
-            saveCache(r.cache, options.output, fileOptions(options, context, &albedo, outputs));
-        }, outputs, &st.fileBytes);
+        st.seconds.write = writeReported(
+            options.output, report,
+            [&] {
+                saveCache(r.cache, options.output, fileOptions(options, context, &albedo, outputs));
+            },
+            outputs, &st.fileBytes);
     st.scene = scene.sourcePath;
     st.output = options.output;
     st.triangles = st.voxelize.triangles;
@@ -175,20 +185,21 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
 
 VoxelizeJobResult voxelizeJob(const Scene& scene, const VoxelizeJobOptions& options,
                               const JobContext& context) {
-    return detail::runJob(context, [&] { checkBeforeLoading(options); },
-                          [&](Clock::time_point t0, const detail::JobReport& report) {
-                              return voxelizeLoaded(scene, options, context, report, t0, 0.0);
-                          });
+    return detail::runJob(
+        context, [&] { checkBeforeLoading(options); },
+        [&](Clock::time_point t0, const detail::JobReport& report) {
+            return voxelizeLoaded(scene, options, context, report, t0, 0.0);
+        });
 }
 
 VoxelizeJobResult voxelizeJob(const std::string& scenePath, const VoxelizeJobOptions& options,
                               const JobContext& context) {
-    return detail::runJob(context, [&] { checkBeforeLoading(options); },
-                          [&](Clock::time_point t0, const detail::JobReport& report) {
-                              const Scene scene = detail::loadJobScene(scenePath, context, report);
-                              return voxelizeLoaded(scene, options, context, report, t0,
-                                                    detail::secondsSince(t0));
-                          });
+    return detail::runJob(
+        context, [&] { checkBeforeLoading(options); },
+        [&](Clock::time_point t0, const detail::JobReport& report) {
+            const Scene scene = detail::loadJobScene(scenePath, context, report);
+            return voxelizeLoaded(scene, options, context, report, t0, detail::secondsSince(t0));
+        });
 }
 
 }  // namespace vdb_bake

@@ -23,7 +23,7 @@ struct VoxelizeJobOptions {
     std::optional<int> mipLevels;
     /// Grid style and half floats of the written file (refused without one).
     CacheFileStyle file;
-    std::string output;  ///< .vdb written atomically; empty = the cache stays in memory only
+    std::string output;     ///< .vdb written atomically; empty = the cache stays in memory only
     std::string statsPath;  ///< also write the stats JSON here (empty: none)
 };
 
@@ -35,7 +35,7 @@ struct VoxelizeJobStats : ResourceStats {
     size_t triangles = 0;
     size_t degenerateSkipped = 0;  ///< at import and in voxelization
     VoxelizeStats voxelize;
-    double voxelSize = 0.0;        ///< world units
+    double voxelSize = 0.0;  ///< world units
     int resolution = 0;
     int mipLevels = 0;
     double mipVoxelMin = 0.0, mipVoxelMax = 0.0;  ///< voxel sizes of MIP levels 1 and K

@@ -13,8 +13,9 @@ namespace vdb_bake {
 PinholeCamera::PinholeCamera(const Camera& c, int width, int height)
     : mEye(c.eye), mWidth(width), mHeight(height) {
     if (width <= 0 || height <= 0)
-        throw UsageError(VDB_OPT("width") "/" VDB_OPT("height") ": image size must be positive, got " +
-                         std::to_string(width) + "x" + std::to_string(height));
+        throw UsageError(
+            VDB_OPT("width") "/" VDB_OPT("height") ": image size must be positive, got " +
+            std::to_string(width) + "x" + std::to_string(height));
     // The scene's camera rules (scene/camera_rules.h): a camera of a file was checked by them
     // when it loaded, the options of a render job by its validate; a camera made in code meets
     // them here.

@@ -33,7 +33,8 @@ void checkImageExtension(const std::string& path) {
     // the wrong image, clamped at 1.
     std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
     if (ext != ".exr" && ext != ".png")
-        throw UsageError(path + ": output images are .png (8-bit sRGB) or .exr (linear float), not '" +
+        throw UsageError(path +
+                         ": output images are .png (8-bit sRGB) or .exr (linear float), not '" +
                          std::filesystem::path(path).extension().string() + "'");
 }
 
@@ -43,7 +44,8 @@ void writeEncodedImage(const std::string& path, const ImageEncoding& encoding, P
     std::string error;
     if (!imageCodec().encode(path, encoding, pixelType, pixels, bytes, error))
         throw InputError(path + ": " + error);
-    writeFileAtomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
+    writeFileAtomic(path,
+                    std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
                     interrupter, group);
 }
 

@@ -36,7 +36,9 @@ inline uint32_t reverseBits32(uint32_t x) {
 }
 
 /// Sobol dimension 0 (van der Corput in base 2) of point @p i, as a 0.32 fixed-point fraction.
-inline uint32_t sobolDimension0(uint32_t i) { return reverseBits32(i); }
+inline uint32_t sobolDimension0(uint32_t i) {
+    return reverseBits32(i);
+}
 
 /// Sobol dimension 1 of point @p i (generator matrix: Pascal's triangle mod 2), 0.32 fixed point.
 inline uint32_t sobolDimension1(uint32_t i) {

@@ -23,9 +23,13 @@
 
 namespace vdb_bake {
 
-RenderMode parseRenderMode(const std::string& s) { return parseEnum(kRenderModeNames, s, "mode", "mode"); }
+RenderMode parseRenderMode(const std::string& s) {
+    return parseEnum(kRenderModeNames, s, "mode", "mode");
+}
 
-const char* renderModeName(RenderMode m) { return enumName(kRenderModeNames, m); }
+const char* renderModeName(RenderMode m) {
+    return enumName(kRenderModeNames, m);
+}
 
 float gatherFootprint(float distance, float cosTheta, int gatherRays) {
     const float c = std::max(cosTheta, kMinFootprintCosine);
@@ -34,21 +38,23 @@ float gatherFootprint(float distance, float cosTheta, int gatherRays) {
 
 void validate(const RenderOptions& o) {
     if (o.width <= 0 || o.height <= 0 || o.width > 65536 || o.height > 65536)
-        throw UsageError(VDB_OPT("width") "/" VDB_OPT("height") ": must be in [1, 65536], got " + std::to_string(o.width) +
-                         "x" + std::to_string(o.height));
+        throw UsageError(VDB_OPT("width") "/" VDB_OPT("height") ": must be in [1, 65536], got " +
+                         std::to_string(o.width) + "x" + std::to_string(o.height));
     if (o.spp < 1 || o.spp > 1 << 20) throw UsageError(VDB_OPT("spp") ": must be in [1, 1048576]");
     if (o.shadeSpp < 0 || o.shadeSpp > o.spp)
-        throw UsageError(VDB_OPT("shade_spp") ": must be in [1, " VDB_OPT("spp") "] (got " + std::to_string(o.shadeSpp) + " with " VDB_OPT("spp") " " +
+        throw UsageError(VDB_OPT("shade_spp") ": must be in [1, " VDB_OPT("spp") "] (got " +
+                         std::to_string(o.shadeSpp) + " with " VDB_OPT("spp") " " +
                          std::to_string(o.spp) + "), or 0 for automatic");
     if (o.gatherRaysOrDefault() < 1 || o.gatherRaysOrDefault() > kMaxGatherRays)
-        throw UsageError(VDB_OPT("gather_rays") ": must be in [1, " + std::to_string(kMaxGatherRays) + "]");
+        throw UsageError(VDB_OPT("gather_rays") ": must be in [1, " +
+                         std::to_string(kMaxGatherRays) + "]");
     if (o.lightSamplesOrDefault() < 1 || o.lightSamplesOrDefault() > kMaxLightSamples)
-        throw UsageError(VDB_OPT("light_samples") ": must be in [1, " + std::to_string(kMaxLightSamples) + "]");
+        throw UsageError(VDB_OPT("light_samples") ": must be in [1, " +
+                         std::to_string(kMaxLightSamples) + "]");
     if (o.maxDepthOrDefault() < 1) throw UsageError(VDB_OPT("path_depth") ": must be >= 1");
 }
 
 namespace {
-
 
 struct Counters {
     uint64_t primary = 0, shadow = 0, gather = 0, path = 0, queries = 0;
@@ -83,11 +89,14 @@ public:
         remapped = float(std::clamp(r, 0.0, double(0x1.fffffep-1f)));
         return i;
     }
-    double probability(size_t i) const { return mCdf.empty() ? mLights.probability(i) : mProbability[i]; }
+    double probability(size_t i) const {
+        return mCdf.empty() ? mLights.probability(i) : mProbability[i];
+    }
     double environmentProbability() const {
         if (mCdf.empty()) return mLights.environmentProbability();
         const auto& l = mLights.lights();
-        return !l.empty() && l.back().type == LightSet::Type::Environment ? mProbability.back() : 0.0;
+        return !l.empty() && l.back().type == LightSet::Type::Environment ? mProbability.back()
+                                                                          : 0.0;
     }
     // The group of light i: 0 for the emissive triangles, 1 + i for any other.
     size_t group(size_t i) const { return i < mLights.roundBegin() ? 0 : 1 + i; }
@@ -126,9 +135,15 @@ class Shader {
 public:
     Shader(const EmbreeScene& rt, const LightSet& lights, const LightChoice& choice,
            const IrradianceSource* source, const RenderOptions& o, float pixelAngle, Counters& c)
-        : mRt(rt), mScene(rt.scene()), mLights(lights), mChoice(choice), mOpt(o), mC(c),
+        : mRt(rt),
+          mScene(rt.scene()),
+          mLights(lights),
+          mChoice(choice),
+          mOpt(o),
+          mC(c),
           mM2(float(rt.scene().metersPerUnit * rt.scene().metersPerUnit)),
-          mFootprints(source && source->usesFootprint()), mPixelAngle(pixelAngle) {
+          mFootprints(source && source->usesFootprint()),
+          mPixelAngle(pixelAngle) {
         if (source) mQuery = source->makeLookup();
         mGatherHits.reserve(size_t(o.gatherRaysOrDefault()));
     }
@@ -188,13 +203,16 @@ public:
                 break;
             }
             case RenderMode::Gather: {
-                const uint32_t ls = uint32_t(mOpt.lightSamplesOrDefault()), gs = uint32_t(mOpt.gatherRaysOrDefault());
-                glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamplesOrDefault(), &mLightPoints, sample * ls);
+                const uint32_t ls = uint32_t(mOpt.lightSamplesOrDefault()),
+                               gs = uint32_t(mOpt.gatherRaysOrDefault());
+                glm::vec3 E = directIrradiance(x, n, rng, mOpt.lightSamplesOrDefault(),
+                                               &mLightPoints, sample * ls);
                 E += gatherIrradiance(x, n, rng, sample * gs);
                 r.reflected = albedo * kInvPiF * E;
                 break;
             }
-            case RenderMode::Path: break;  // above
+            case RenderMode::Path:
+                break;  // above
         }
         return r;
     }
@@ -260,8 +278,10 @@ private:
         ++mC.queries;
         const openvdb::Vec3f p(x.x, x.y, x.z), nn(n.x, n.y, n.z);
         openvdb::Vec3f e;
-        if (mFootprints) mQuery->lookupFiltered(&p, &nn, &footprint, &e, 1);
-        else mQuery->lookupBatch(&p, &nn, &e, 1);
+        if (mFootprints)
+            mQuery->lookupFiltered(&p, &nn, &footprint, &e, 1);
+        else
+            mQuery->lookupBatch(&p, &nn, &e, 1);
         return {e.x(), e.y(), e.z()};
     }
 
@@ -356,7 +376,8 @@ private:
         } else {
             const glm::vec3 b = sampleTriangleBarycentric(u.x, u.y);
             const auto& t = mScene.triangles[l.triangle];
-            y = b.x * mScene.positions[t[0]] + b.y * mScene.positions[t[1]] + b.z * mScene.positions[t[2]];
+            y = b.x * mScene.positions[t[0]] + b.y * mScene.positions[t[1]] +
+                b.z * mScene.positions[t[2]];
             const glm::vec3 d = y - o;
             const float d2 = glm::dot(d, d);
             const float dist = std::sqrt(d2);
@@ -418,7 +439,11 @@ private:
                   const glm::vec3& dir) const {
         const ShadingFrame frame = ShadingFrame::fromNormal(ng);
         const glm::vec2 mr = surfaceMetallicRoughness(mScene, tri, u, v);
-        return Vertex{x, ng, glm::dot(ng, dir) < 0.f ? ng : -ng, frame, frame.toLocal(-dir),
+        return Vertex{x,
+                      ng,
+                      glm::dot(ng, dir) < 0.f ? ng : -ng,
+                      frame,
+                      frame.toLocal(-dir),
                       Bsdf(material(tri), surfaceAlbedo(mScene, tri, u, v), mr.x, mr.y)};
     }
 
@@ -485,7 +510,8 @@ private:
         glm::vec3 L(0.f);
         for (size_t i = mLights.shapeEnd(); i < mLights.lights().size(); ++i) {
             const LightSet::Light& l = mLights.lights()[i];
-            if (!l.isSunDisc() || !(1.0 + double(glm::dot(d, l.direction)) <= l.sunOneMinusCos)) continue;
+            if (!l.isSunDisc() || !(1.0 + double(glm::dot(d, l.direction)) <= l.sunOneMinusCos))
+                continue;
             L += l.radiance *
                  (mis ? misWeight(pdf, float(mChoice.probability(i)) / l.sunSolidAngle) : 1.f);
         }
@@ -517,8 +543,8 @@ private:
                 v.bsdf.eval(v.wo, wi, TransportMode::Radiance, lobes & ~misLobes);
             glm::vec3 weighted = v.bsdf.eval(v.wo, wi, TransportMode::Radiance, lobes & misLobes);
             if (ls.pdf > 0.f)
-                weighted *= misWeight(ls.pdf, v.bsdf.pdf(v.wo, wi, TransportMode::Radiance,
-                                                         misLobes | kLobeDelta));
+                weighted *= misWeight(
+                    ls.pdf, v.bsdf.pdf(v.wo, wi, TransportMode::Radiance, misLobes | kLobeDelta));
             L += (whole + weighted) * (ls.contrib / (pl * ls.cosx));
         }
         return L / float(samples);
@@ -618,9 +644,10 @@ private:
         // Gather: light sampling through every lobe (the diffuse ones whole, the others weighted
         // against the glossy ray), the diffuse layer's indirect light by gather rays into the
         // cache, and one glossy (or glass) ray followed to the cache.
-        const uint32_t ls = uint32_t(mOpt.lightSamplesOrDefault()), gs = uint32_t(mOpt.gatherRaysOrDefault());
-        glm::vec3 L = lightThroughBsdf(v, rng, mOpt.lightSamplesOrDefault(), &mLightPoints, sample * ls,
-                                       kAllLobes, kLobeGlossy);
+        const uint32_t ls = uint32_t(mOpt.lightSamplesOrDefault()),
+                       gs = uint32_t(mOpt.gatherRaysOrDefault());
+        glm::vec3 L = lightThroughBsdf(v, rng, mOpt.lightSamplesOrDefault(), &mLightPoints,
+                                       sample * ls, kAllLobes, kLobeGlossy);
         if (hasDiffuse) L += diffuse * kInvPiF * gatherIrradiance(v.x, v.n, rng, sample * gs);
         L += followGlossy(v, rng.uniform(), u, rng, true, distance, mPixelAngle);
         return L;
@@ -664,13 +691,15 @@ private:
                     const float ul = rng.uniform();
                     const float u1 = rng.uniform();
                     const float u2 = rng.uniform();
-                    followed += float(kPi) *
-                                followGlossy(v, ul, glm::vec2(u1, u2), rng, false, h.t,
-                                             gatherFootprint(1.f, glm::dot(d, n), mOpt.gatherRaysOrDefault()));
+                    followed +=
+                        float(kPi) * followGlossy(v, ul, glm::vec2(u1, u2), rng, false, h.t,
+                                                  gatherFootprint(1.f, glm::dot(d, n),
+                                                                  mOpt.gatherRaysOrDefault()));
                 }
             }
             mGatherHits.push_back({y, glm::dot(ng, d) < 0.f ? ng : -ng, reflectance});
-            if (mFootprints) mW.push_back(gatherFootprint(h.t, glm::dot(d, n), mOpt.gatherRaysOrDefault()));
+            if (mFootprints)
+                mW.push_back(gatherFootprint(h.t, glm::dot(d, n), mOpt.gatherRaysOrDefault()));
         }
         const size_t count = mGatherHits.size();
         mP.resize(count);
@@ -682,9 +711,12 @@ private:
             mN[k] = openvdb::Vec3f(gh.n.x, gh.n.y, gh.n.z);
         }
         const auto t0 = std::chrono::steady_clock::now();
-        if (mFootprints) mQuery->lookupFiltered(mP.data(), mN.data(), mW.data(), mE.data(), count);
-        else mQuery->lookupBatch(mP.data(), mN.data(), mE.data(), count);
-        mC.querySeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (mFootprints)
+            mQuery->lookupFiltered(mP.data(), mN.data(), mW.data(), mE.data(), count);
+        else
+            mQuery->lookupBatch(mP.data(), mN.data(), mE.data(), count);
+        mC.querySeconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         mC.queries += count;
         glm::vec3 sum(0.f);
         for (size_t k = 0; k < count; ++k)
@@ -745,8 +777,8 @@ private:
             // Russian roulette on the sample's weight (about 1 on average for an energy-keeping
             // BSDF; one sample's may exceed it), past the 1 / eta^2 of a refraction
             // (BsdfSample::eta).
-            const float q = std::min(1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)) *
-                                              s.eta * s.eta);
+            const float q = std::min(
+                1.f, std::max(s.weight.x, std::max(s.weight.y, s.weight.z)) * s.eta * s.eta);
             if (!(q > 0.f) || rng.uniform() >= q) break;
             T *= s.weight / q;
             const glm::vec3 d = glm::normalize(v.frame.toWorld(s.wi));
@@ -803,7 +835,9 @@ private:
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const OctreeCache* cache,
                   const PinholeCamera& camera, const RenderOptions& o, RenderStats* stats,
                   const ProgressFn& progress) {
-    if (!cache) return renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o, stats, progress);
+    if (!cache)
+        return renderImage(rt, lights, static_cast<const IrradianceSource*>(nullptr), camera, o,
+                           stats, progress);
     OctreeSource source(*cache);
     return renderImage(rt, lights, &source, camera, o, stats, progress);
 }
@@ -824,7 +858,8 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
     std::atomic<uint64_t> rowsDone{0};
     const glm::dvec3 eye(camera.eye());
     LightChoice choice(lights);
-    const size_t groups = (lights.roundBegin() > 0 ? 1 : 0) + lights.lights().size() - lights.roundBegin();
+    const size_t groups =
+        (lights.roundBegin() > 0 ? 1 : 0) + lights.lights().size() - lights.roundBegin();
     if (groups > 1) {
         // The groups' light on a 32 x 24 grid of the frame's primary hits (deterministic).
         Counters probeCounters;
@@ -834,8 +869,9 @@ Image renderImage(const EmbreeScene& rt, const LightSet& lights, const Irradianc
         for (size_t i = 0; i < lights.roundBegin(); ++i) triangleShare += lights.probability(i);
         for (int j = 0; j < 24; ++j)
             for (int i = 0; i < 32; ++i)
-                probe.measureLights(eye, camera.ray((float(i) + 0.5f) * float(o.width) / 32.f,
-                                                    (float(j) + 0.5f) * float(o.height) / 24.f),
+                probe.measureLights(eye,
+                                    camera.ray((float(i) + 0.5f) * float(o.width) / 32.f,
+                                               (float(j) + 0.5f) * float(o.height) / 24.f),
                                     triangleShare, light);
         choice.reweight(light);
     }

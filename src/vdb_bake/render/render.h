@@ -35,9 +35,9 @@
 // bounce from any other surface, or a ray followed through glass, adds it: see above).
 // Film: a box filter over each pixel, its spp points from an Owen-scrambled Sobol sequence
 // (pixel_sampler.h): unbiased for every spp. Emission seen directly is averaged over all spp
-// camera rays, reflected light over the first shadeSpp of them (RenderOptions::shadeSpp). Determinism: pixel p's points come from
-// PixelSampler(seed, p) and its shading from Rng(seed, p); the image is identical at any thread
-// count.
+// camera rays, reflected light over the first shadeSpp of them (RenderOptions::shadeSpp).
+// Determinism: pixel p's points come from PixelSampler(seed, p) and its shading from Rng(seed, p);
+// the image is identical at any thread count.
 #pragma once
 
 #include <cstdint>
@@ -74,7 +74,7 @@ struct RenderOptions {
     // Defaults from the equal-time study (bench/gather_study, docs/BENCHMARKS.md): many camera
     // rays for the light's edges, a quarter of them shaded, few gather rays and one light
     // sample per shaded ray (64 gather and 16 shadow rays per pixel, all stratified).
-    int spp = 64;           ///< camera rays per pixel (box filter, pixel_sampler.h)
+    int spp = 64;  ///< camera rays per pixel (box filter, pixel_sampler.h)
     /// Of those, how many are shaded (gather, light samples, path, cache query); the others see
     /// emission only. 0 = automatic (shadedSamples()). Emission is averaged over all spp rays
     /// and reflected light over the shaded ones: both unbiased, and an emitter's edges get spp
@@ -82,10 +82,11 @@ struct RenderOptions {
     int shadeSpp = 0;
     // The mode-specific counts: unset is the default; the render job refuses one given to a
     // mode that does not use it.
-    std::optional<int> gatherRays;    ///< gather mode: cosine-distributed rays per shaded primary hit
-    std::optional<int> lightSamples;  ///< gather mode: shadow rays per shaded primary hit (path mode: 1 per vertex)
+    std::optional<int> gatherRays;  ///< gather mode: cosine-distributed rays per shaded primary hit
+    std::optional<int> lightSamples;  ///< gather mode: shadow rays per shaded primary hit (path
+                                      ///< mode: 1 per vertex)
     std::optional<int> maxDepth;      ///< path mode: bounce cap (Russian roulette ends most paths)
-    uint64_t seed = 1;              ///< also the seed of a render job's in-memory bake
+    uint64_t seed = 1;                ///< also the seed of a render job's in-memory bake
     int gatherRaysOrDefault() const { return gatherRays.value_or(kDefaultGatherRays); }
     int lightSamplesOrDefault() const { return lightSamples.value_or(kDefaultLightSamples); }
     int maxDepthOrDefault() const { return maxDepth.value_or(kDefaultPathDepth); }
@@ -99,7 +100,8 @@ inline constexpr int kDefaultShadeRatio = 4;
 /// mode (a path tracer's spp are whole paths) and ceil(spp / kDefaultShadeRatio) otherwise.
 inline int shadedSamples(const RenderOptions& o) {
     if (o.shadeSpp > 0) return o.shadeSpp;
-    return o.mode == RenderMode::Path ? o.spp : (o.spp + kDefaultShadeRatio - 1) / kDefaultShadeRatio;
+    return o.mode == RenderMode::Path ? o.spp
+                                      : (o.spp + kDefaultShadeRatio - 1) / kDefaultShadeRatio;
 }
 
 /// Throws UsageError naming the flag for out-of-range values.
@@ -128,10 +130,9 @@ struct RenderStats {
     uint64_t mipLookups = 0;
     double mipLevelSum = 0.0;
     double mipLevelMean() const { return mipLookups ? mipLevelSum / double(mipLookups) : 0.0; }
-    double seconds = 0.0;            ///< wall time
+    double seconds = 0.0;  ///< wall time
     uint64_t rays() const { return primaryRays + shadowRays + gatherRays + pathRays; }
 };
-
 
 /// Renders one image. @p source may be null only in path mode; @p progress counts image rows.
 Image renderImage(const EmbreeScene& rt, const LightSet& lights, const IrradianceSource* source,

@@ -18,8 +18,12 @@ void onEmbreeError(void* user, RTCError code, const char* str) {
     if (msg->empty())
         *msg = "Embree error " + std::to_string(int(code)) + ": " + (str ? str : "(no message)");
 }
-void releaseDevice(RTCDeviceTy* d) { rtcReleaseDevice(d); }
-void releaseScene(RTCSceneTy* s) { rtcReleaseScene(s); }
+void releaseDevice(RTCDeviceTy* d) {
+    rtcReleaseDevice(d);
+}
+void releaseScene(RTCSceneTy* s) {
+    rtcReleaseScene(s);
+}
 }  // namespace
 
 EmbreeScene::EmbreeScene(const Scene& scene)
@@ -37,9 +41,9 @@ EmbreeScene::EmbreeScene(const Scene& scene)
                                                           scene.positions.size()));
     for (size_t i = 0; i < scene.positions.size(); ++i)
         for (int k = 0; k < 3; ++k) v[3 * i + k] = scene.positions[i][k];
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
-                                                               RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-                                                               scene.triangles.size()));
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                3 * sizeof(unsigned), scene.triangles.size()));
     for (size_t t = 0; t < scene.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k) idx[3 * t + k] = scene.triangles[t][k];
     rtcCommitGeometry(geom);
@@ -83,7 +87,8 @@ double EmbreeScene::entryParameter(const glm::dvec3& org, const glm::dvec3& dir)
 
 EmbreeScene::~EmbreeScene() = default;
 
-Hit EmbreeScene::intersect(const glm::vec3& org, const glm::vec3& dir, float tnear, float tfar) const {
+Hit EmbreeScene::intersect(const glm::vec3& org, const glm::vec3& dir, float tnear,
+                           float tfar) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     RTCRayHit rh;
@@ -113,7 +118,8 @@ Hit EmbreeScene::intersect(const glm::vec3& org, const glm::vec3& dir, float tne
     return h;
 }
 
-bool EmbreeScene::occluded(const glm::vec3& org, const glm::vec3& dir, float tnear, float tfar) const {
+bool EmbreeScene::occluded(const glm::vec3& org, const glm::vec3& dir, float tnear,
+                           float tfar) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     RTCRay r;

@@ -58,7 +58,8 @@ public:
     /// away that is more than epsilon(), and shadow rays start behind the surface).
     glm::vec3 surfacePoint(const Hit& h) const {
         const glm::vec3 a = mScene.vertex(h.triangle, 0);
-        return a + h.u * (mScene.vertex(h.triangle, 1) - a) + h.v * (mScene.vertex(h.triangle, 2) - a);
+        return a + h.u * (mScene.vertex(h.triangle, 1) - a) +
+               h.v * (mScene.vertex(h.triangle, 2) - a);
     }
 
 private:

@@ -51,8 +51,8 @@ struct Reader {
         return v;
     }
     /// @p n numbers of array @p key of @p obj, or @p fallback when the key is absent.
-    std::vector<double> numbers(const json& obj, const char* key, size_t n, std::vector<double> fallback,
-                                const std::string& where) const {
+    std::vector<double> numbers(const json& obj, const char* key, size_t n,
+                                std::vector<double> fallback, const std::string& where) const {
         if (!obj.contains(key)) return fallback;
         const json& a = obj[key];
         if (!a.is_array() || a.size() != n)
@@ -61,7 +61,8 @@ struct Reader {
         for (size_t i = 0; i < n; ++i) v[i] = number(a[i], where + "." + key);
         return v;
     }
-    double numberOr(const json& obj, const char* key, double fallback, const std::string& where) const {
+    double numberOr(const json& obj, const char* key, double fallback,
+                    const std::string& where) const {
         return obj.contains(key) ? number(obj[key], where + "." + key) : fallback;
     }
     std::string stringOr(const json& obj, const char* key, const std::string& fallback) const {
@@ -141,14 +142,17 @@ struct Walker {
         if (node.contains("extensions") && node["extensions"].is_object() &&
             node["extensions"].contains("KHR_lights_punctual")) {
             const json& ext = node["extensions"]["KHR_lights_punctual"];
-            if (!ext.is_object()) r.fail(where + ".extensions.KHR_lights_punctual is not an object");
+            if (!ext.is_object())
+                r.fail(where + ".extensions.KHR_lights_punctual is not an object");
             const json& lights = lightsArray();
-            const long li = r.index(ext, "light", lights.size(),
-                                    where + ".extensions.KHR_lights_punctual");
+            const long li =
+                r.index(ext, "light", lights.size(), where + ".extensions.KHR_lights_punctual");
             if (li >= 0) addLight(size_t(li), lights[size_t(li)], nodeName, transform * world);
         }
         if (node.contains("camera")) {
-            const json& cams = root.contains("cameras") && root["cameras"].is_array() ? root["cameras"] : json::array();
+            const json& cams = root.contains("cameras") && root["cameras"].is_array()
+                                   ? root["cameras"]
+                                   : json::array();
             const long ci = r.index(node, "camera", cams.size(), where);
             addCamera(size_t(ci), cams[size_t(ci)], nodeName, transform * world);
         }
@@ -157,7 +161,8 @@ struct Walker {
             if (!ch.is_array()) r.fail(where + ".children is not an array");
             onPath[n] = true;
             for (const json& c : ch) {
-                if (!c.is_number_integer() || c.get<long long>() < 0 || size_t(c.get<long long>()) >= nodes.size())
+                if (!c.is_number_integer() || c.get<long long>() < 0 ||
+                    size_t(c.get<long long>()) >= nodes.size())
                     r.fail(where + ".children holds an invalid node index");
                 visit(size_t(c.get<long long>()), world, depth + 1);
             }
@@ -182,11 +187,14 @@ struct Walker {
         const glm::dvec3 axis = glm::dvec3(M * glm::dvec4(0, 0, -1, 0));
         auto unitAxis = [&] {
             const double len = glm::length(axis);
-            if (!(len > 0.0) || !std::isfinite(len)) r.fail(what + ": its node transform has no direction (-Z maps to zero)");
+            if (!(len > 0.0) || !std::isfinite(len))
+                r.fail(what + ": its node transform has no direction (-Z maps to zero)");
             return glm::vec3(axis / len);
         };
         if (light.contains("range"))
-            scene.importNotes.push_back(path() + ": " + what + ": range ignored (vdb_bake's lights fall off as 1/d^2 at any distance)");
+            scene.importNotes.push_back(
+                path() + ": " + what +
+                ": range ignored (vdb_bake's lights fall off as 1/d^2 at any distance)");
         if (type == "point") {
             PointLight l;
             l.name = name;
@@ -199,7 +207,7 @@ struct Walker {
             l.position = glm::vec3(position);
             l.direction = unitAxis();
             l.intensity = glm::vec3(photometric / kLumensPerWatt);  // cd -> W/sr
-            double inner = 0.0, outer = 0.25 * kPi;  // the extension's defaults
+            double inner = 0.0, outer = 0.25 * kPi;                 // the extension's defaults
             if (light.contains("spot")) {
                 const json& s = light["spot"];
                 if (!s.is_object()) r.fail(what + ": spot is not an object");
@@ -209,8 +217,9 @@ struct Walker {
             // glTF asks inner < outer; Blender's exporter writes inner == outer for a spot of
             // blend 0 (a hard edge), so equality is accepted.
             if (!(inner >= 0.0 && inner <= outer && outer > 0.0 && outer <= 0.5 * kPi + 1e-6))
-                r.fail(what + ": cone angles innerConeAngle " + std::to_string(inner) + ", outerConeAngle " +
-                       std::to_string(outer) + " are not 0 <= inner <= outer <= pi/2");
+                r.fail(what + ": cone angles innerConeAngle " + std::to_string(inner) +
+                       ", outerConeAngle " + std::to_string(outer) +
+                       " are not 0 <= inner <= outer <= pi/2");
             l.innerAngle = float(inner);
             l.outerAngle = std::min(float(outer), float(0.5 * kPi));
             if (l.innerAngle > l.outerAngle) l.innerAngle = l.outerAngle;
@@ -228,7 +237,8 @@ struct Walker {
             scene.directionalLights.push_back(l);
         } else {
             r.fail(what + " has type '" + type +
-                   "', which vdb_bake does not support (KHR_lights_punctual: point, spot, directional)");
+                   "', which vdb_bake does not support (KHR_lights_punctual: point, spot, "
+                   "directional)");
         }
     }
 
@@ -237,7 +247,8 @@ struct Walker {
         if (!cam.is_object()) r.fail(cw + " is not an object");
         std::string name = nodeName.empty() ? r.stringOr(cam, "name", cw) : nodeName;
         const std::string what = "camera '" + name + "'";
-        const std::string type = cam.contains("type") && cam["type"].is_string() ? cam["type"].get<std::string>() : "";
+        const std::string type =
+            cam.contains("type") && cam["type"].is_string() ? cam["type"].get<std::string>() : "";
         if (type != "perspective" || !cam.contains("perspective")) {
             scene.importNotes.push_back(path() + ": " + what + " (type '" + type +
                                         "') skipped: vdb_bake renders perspective cameras only");
@@ -259,7 +270,8 @@ struct Walker {
         if (aspect < 0.0) r.fail(what + ": aspectRatio must be > 0");
         // Several nodes may show one camera; names stay unique for --camera.
         for (int k = 2; scene.findCamera(name); ++k)
-            name = (nodeName.empty() ? r.stringOr(cam, "name", cw) : nodeName) + "." + std::to_string(k);
+            name = (nodeName.empty() ? r.stringOr(cam, "name", cw) : nodeName) + "." +
+                   std::to_string(k);
         Camera c;
         c.name = name;
         const glm::dvec3 eye = glm::dvec3(M * glm::dvec4(0, 0, 0, 1));
@@ -285,7 +297,8 @@ struct Walker {
 std::string percentDecoded(const std::string& s) {
     std::string out;
     for (size_t i = 0; i < s.size(); ++i) {
-        if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+        if (s[i] == '%' && i + 2 < s.size() &&
+            std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
             std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
             out += char(std::stoi(s.substr(i + 1, 2), nullptr, 16));
             i += 2;
@@ -308,7 +321,8 @@ void addExternalBuffers(const std::string& path, const json& root, Scene& scene)
         if (uri.empty() || uri.rfind("data:", 0) == 0) continue;
         for (const std::string& u : {uri, percentDecoded(uri)}) {
             const std::string file = (dir / u).string();
-            if (std::find(scene.inputFiles.begin(), scene.inputFiles.end(), file) == scene.inputFiles.end())
+            if (std::find(scene.inputFiles.begin(), scene.inputFiles.end(), file) ==
+                scene.inputFiles.end())
                 scene.inputFiles.push_back(file);
         }
     }
@@ -329,7 +343,8 @@ void readGltfLightsAndCameras(const std::string& path, const glm::dmat4& transfo
         throw InputError(path + ": invalid glTF JSON: " +
                          (pos == std::string::npos ? what : what.substr(pos + 2)));
     }
-    if (!root.is_object()) throw InputError(path + ": invalid glTF JSON: the top level is not an object");
+    if (!root.is_object())
+        throw InputError(path + ": invalid glTF JSON: the top level is not an object");
     const Reader r{path};
     addExternalBuffers(path, root, scene);
     if (!root.contains("nodes") || !root["nodes"].is_array()) return;
@@ -340,9 +355,11 @@ void readGltfLightsAndCameras(const std::string& path, const glm::dmat4& transfo
         if (si < 0) si = 0;  // no default scene: the first, as Assimp imports it
         const json& sc = root["scenes"][size_t(si)];
         if (sc.is_object() && sc.contains("nodes")) {
-            if (!sc["nodes"].is_array()) r.fail("scenes[" + std::to_string(si) + "].nodes is not an array");
+            if (!sc["nodes"].is_array())
+                r.fail("scenes[" + std::to_string(si) + "].nodes is not an array");
             for (const json& n : sc["nodes"]) {
-                if (!n.is_number_integer() || n.get<long long>() < 0 || size_t(n.get<long long>()) >= nodes.size())
+                if (!n.is_number_integer() || n.get<long long>() < 0 ||
+                    size_t(n.get<long long>()) >= nodes.size())
                     r.fail("scenes[" + std::to_string(si) + "].nodes holds an invalid node index");
                 roots.push_back(size_t(n.get<long long>()));
             }

@@ -44,7 +44,8 @@ namespace {
 
 std::string lowerExtension(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
     return ext;
 }
 
@@ -57,8 +58,9 @@ void checkReadable(const std::string& path) {
     const fs::file_status st = fs::status(path, ec);
     const bool fifo = st.type() == fs::file_type::fifo;
     if (st.type() != fs::file_type::regular && !(fifo && lowerExtension(path) == ".json"))
-        throw InputError(path + ": not a regular file (a device, FIFO or socket); scene and mesh "
-                                "files must be regular files");
+        throw InputError(path +
+                         ": not a regular file (a device, FIFO or socket); scene and mesh "
+                         "files must be regular files");
     if (fifo) return;  // opening it would wait for a writer; the JSON reader does that
     std::ifstream in(path, std::ios::binary);
     if (!in) throw InputError(path + ": cannot open for reading");
@@ -67,9 +69,12 @@ void checkReadable(const std::string& path) {
 
 TextureRef::Wrap wrapMode(aiTextureMapMode m) {
     switch (m) {
-        case aiTextureMapMode_Clamp: return TextureRef::Wrap::Clamp;
-        case aiTextureMapMode_Mirror: return TextureRef::Wrap::Mirror;
-        default: return TextureRef::Wrap::Repeat;
+        case aiTextureMapMode_Clamp:
+            return TextureRef::Wrap::Clamp;
+        case aiTextureMapMode_Mirror:
+            return TextureRef::Wrap::Mirror;
+        default:
+            return TextureRef::Wrap::Repeat;
     }
 }
 
@@ -174,10 +179,11 @@ struct GltfImage {
 };
 
 // The image of texture @p textureKey (pbrMetallicRoughness's baseColorTexture and
-// metallicRoughnessTexture, the material's own emissiveTexture) of every material of glTF file @p path, checked before Assimp reads the file: Assimp 5.2 turns a
-// malformed data URI into an empty texture name (reported as "missing texture file ''"), ignores
-// a data URI without ";base64" and does not decode %XX. Throws InputError naming the material,
-// the key and the image for a malformed URI.
+// metallicRoughnessTexture, the material's own emissiveTexture) of every material of glTF file @p
+// path, checked before Assimp reads the file: Assimp 5.2 turns a malformed data URI into an empty
+// texture name (reported as "missing texture file ''"), ignores a data URI without ";base64" and
+// does not decode %XX. Throws InputError naming the material, the key and the image for a malformed
+// URI.
 std::vector<GltfImage> gltfTextureImages(const std::string& path, const nlohmann::json& j,
                                          const char* textureKey) {
     std::vector<GltfImage> out;
@@ -199,10 +205,13 @@ std::vector<GltfImage> gltfTextureImages(const std::string& path, const nlohmann
         const bool topLevel = std::string(textureKey) == "emissiveTexture";
         const nlohmann::json* holder = nullptr;
         if (topLevel && m.is_object()) holder = &m;
-        if (!topLevel && m.is_object() && m.contains("pbrMetallicRoughness") && m["pbrMetallicRoughness"].is_object())
+        if (!topLevel && m.is_object() && m.contains("pbrMetallicRoughness") &&
+            m["pbrMetallicRoughness"].is_object())
             holder = &m["pbrMetallicRoughness"];
         if (holder) {
-            const long ti = holder->contains(textureKey) ? index((*holder)[textureKey], "index", textures.size()) : -1;
+            const long ti = holder->contains(textureKey)
+                                ? index((*holder)[textureKey], "index", textures.size())
+                                : -1;
             if (ti >= 0) g.image = index(textures[size_t(ti)], "source", images.size());
         }
         if (g.image >= 0) {
@@ -211,7 +220,8 @@ std::vector<GltfImage> gltfTextureImages(const std::string& path, const nlohmann
                 g.hasUri = true;
                 const std::string uri = img["uri"].get<std::string>();
                 std::string name = "material " + std::to_string(mi);
-                if (m.contains("name") && m["name"].is_string()) name += " '" + m["name"].get<std::string>() + "'";
+                if (m.contains("name") && m["name"].is_string())
+                    name += " '" + m["name"].get<std::string>() + "'";
                 const std::string where = path + ": " + name + ": " + textureKey + " images[" +
                                           std::to_string(g.image) + "]: ";
                 if (startsWithNoCase(uri, "data:")) {
@@ -293,12 +303,15 @@ private:
 
 // The texture of @p am in @p slot, if any, with the UV set it reads (@p uvSet): the base colour
 // (glTF baseColorTexture, OBJ/MTL map_Kd), the glTF metallicRoughnessTexture (Assimp 5.2's glTF2
-// importer gives it as aiTextureType_UNKNOWN 0: AI_MATKEY_GLTF_PBRMETALLICROUGHNESS_METALLICROUGHNESS_TEXTURE)
-// or the emission (glTF emissiveTexture, MTL map_Ke: aiTextureType_EMISSIVE). A file is read now (its content hash, and a missing
-// file fails at import); an embedded image ("*N", a .glb's or a data URI's) is copied from Assimp.
+// importer gives it as aiTextureType_UNKNOWN 0:
+// AI_MATKEY_GLTF_PBRMETALLICROUGHNESS_METALLICROUGHNESS_TEXTURE) or the emission (glTF
+// emissiveTexture, MTL map_Ke: aiTextureType_EMISSIVE). A file is read now (its content hash, and a
+// missing file fails at import); an embedded image ("*N", a .glb's or a data URI's) is copied from
+// Assimp.
 TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMaterial* am,
                           const std::string& materialName, bool isGltf, unsigned& uvSet,
-                          const GltfImage* gltfImage = nullptr, TextureSlot slot = TextureSlot::BaseColour) {
+                          const GltfImage* gltfImage = nullptr,
+                          TextureSlot slot = TextureSlot::BaseColour) {
     TextureRef ref;
     uvSet = 0;
     aiTextureType type = aiTextureType_NONE;
@@ -318,20 +331,23 @@ TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMa
     aiTextureMapping mapping = aiTextureMapping_UV;
     unsigned uvIndex = 0;
     aiTextureMapMode modes[2] = {aiTextureMapMode_Wrap, aiTextureMapMode_Wrap};
-    if (am->GetTexture(type, 0, &texPath, &mapping, &uvIndex, nullptr, nullptr, modes) != AI_SUCCESS)
+    if (am->GetTexture(type, 0, &texPath, &mapping, &uvIndex, nullptr, nullptr, modes) !=
+        AI_SUCCESS)
         return ref;
-    const std::string where = path + ": material '" + materialName + "': " +
-                              (slot == TextureSlot::MetallicRoughness ? "metallicRoughnessTexture"
-                               : slot == TextureSlot::Emission        ? (isGltf ? "emissiveTexture" : "map_Ke")
-                               : isGltf                               ? "baseColorTexture"
-                                                                      : "map_Kd") +
-                              " '" + texPath.C_Str() + "': ";
+    const std::string where =
+        path + ": material '" + materialName + "': " +
+        (slot == TextureSlot::MetallicRoughness ? "metallicRoughnessTexture"
+         : slot == TextureSlot::Emission        ? (isGltf ? "emissiveTexture" : "map_Ke")
+         : isGltf                               ? "baseColorTexture"
+                                                : "map_Kd") +
+        " '" + texPath.C_Str() + "': ";
     if (mapping != aiTextureMapping_UV)
         throw InputError(where + "only UV-mapped textures are supported");
     aiUVTransform transform;
     if (am->Get(AI_MATKEY_UVTRANSFORM(type, 0), transform) == AI_SUCCESS)
-        throw InputError(where + "KHR_texture_transform (a UV offset, scale or rotation) is not "
-                                 "supported; bake the transform into the mesh's UVs");
+        throw InputError(where +
+                         "KHR_texture_transform (a UV offset, scale or rotation) is not "
+                         "supported; bake the transform into the mesh's UVs");
     uvSet = uvIndex;
     ref.wrapS = wrapMode(modes[0]);
     ref.wrapT = wrapMode(modes[1]);
@@ -344,11 +360,13 @@ TextureRef convertTexture(const std::string& path, const aiScene* as, const aiMa
         ref.contentHash = hashBytes(ref.embedded->data(), ref.embedded->size());
         return ref;
     }
-    if (gltfImage && gltfImage->hasUri && !gltfImage->dataUri) name = gltfImage->file;  // %XX decoded
+    if (gltfImage && gltfImage->hasUri && !gltfImage->dataUri)
+        name = gltfImage->file;  // %XX decoded
     if (const aiTexture* tex = as->GetEmbeddedTexture(name.c_str())) {
         if (tex->mHeight != 0)
-            throw InputError(where + "uncompressed embedded textures are not supported (only "
-                                     "PNG or JPEG bytes)");
+            throw InputError(where +
+                             "uncompressed embedded textures are not supported (only "
+                             "PNG or JPEG bytes)");
         const auto* bytes = reinterpret_cast<const char*>(tex->pcData);
         ref.embedded = std::make_shared<const std::string>(bytes, size_t(tex->mWidth));
         ref.formatHint = tex->achFormatHint;
@@ -413,8 +431,8 @@ void validateMaterial(const std::string& path, const Material& m) {
     for (const MaterialParameter& p : kMaterialParameters) {
         const float v = m.*p.field;
         if (!p.range.admits(v))
-            throw InputError(path + ": material '" + m.name + "': " + p.key + " " + value(v) + " is not " +
-                             p.range.text);
+            throw InputError(path + ": material '" + m.name + "': " + p.key + " " + value(v) +
+                             " is not " + p.range.text);
     }
 }
 
@@ -433,8 +451,8 @@ struct GltfMaterialParameters {
     // specular = specularFactor / 2 (Blender's "Specular IOR Level" 0.5 is glTF's default).
     // glTF's specularColorFactor and the factor's effect on F90 are not modelled.
     float specular = 0.5f;
-    float ior = 1.5f;              // KHR_materials_ior (default 1.5)
-    float transmission = 0.f;      // KHR_materials_transmission.transmissionFactor (default 0)
+    float ior = 1.5f;                 // KHR_materials_ior (default 1.5)
+    float transmission = 0.f;         // KHR_materials_transmission.transmissionFactor (default 0)
     std::vector<std::string> unread;  // texture keys whose maps are not read (their factors are)
 };
 
@@ -446,8 +464,7 @@ void gltfFactor(const nlohmann::json& object, const char* key, double lo, double
     const nlohmann::json& v = object[key];
     const double x = v.is_number() ? v.get<double>() : std::nan("");
     if (!(x >= lo && x <= hi))
-        throw InputError(where + ": " + key + " must be " + range + ", got " +
-                         v.dump());
+        throw InputError(where + ": " + key + " must be " + range + ", got " + v.dump());
     value = float(x);
 }
 
@@ -472,15 +489,16 @@ std::vector<GltfMaterialParameters> gltfMaterialParameters(const std::string& pa
             return ext.is_object() && ext.contains(name) ? ext[name] : none;
         };
         gltfFactor(extension("KHR_materials_emissive_strength"), "emissiveStrength", 0,
-                   std::numeric_limits<double>::max(), "a finite number >= 0", where, p.emissiveStrength);
+                   std::numeric_limits<double>::max(), "a finite number >= 0", where,
+                   p.emissiveStrength);
         float specularFactor = 1.f;
-        gltfFactor(extension("KHR_materials_specular"), "specularFactor", 0, 1, "a number in [0, 1]", where,
-                   specularFactor);
+        gltfFactor(extension("KHR_materials_specular"), "specularFactor", 0, 1,
+                   "a number in [0, 1]", where, specularFactor);
         p.specular = 0.5f * specularFactor;
-        gltfFactor(extension("KHR_materials_ior"), "ior", 1, 1e6, "a number in [1, 1e6]", where, p.ior);
-        gltfFactor(extension("KHR_materials_transmission"), "transmissionFactor", 0, 1, "a number in [0, 1]",
-                   where,
-                   p.transmission);
+        gltfFactor(extension("KHR_materials_ior"), "ior", 1, 1e6, "a number in [1, 1e6]", where,
+                   p.ior);
+        gltfFactor(extension("KHR_materials_transmission"), "transmissionFactor", 0, 1,
+                   "a number in [0, 1]", where, p.transmission);
         for (const char* key : {"specularTexture", "specularColorTexture"})
             if (extension("KHR_materials_specular").contains(key)) p.unread.push_back(key);
         if (extension("KHR_materials_transmission").contains("transmissionTexture"))
@@ -508,7 +526,8 @@ bool isPlyFile(const std::string& path) {
     const std::string ext = lowerExtension(path);
     const std::string head = fileHead(path, 4);
     if (ext == ".glb" && head != "glTF")
-        throw InputError(path + ": not a binary glTF file (it does not start with the 'glTF' magic)");
+        throw InputError(path +
+                         ": not a binary glTF file (it does not start with the 'glTF' magic)");
     std::string magic = head.substr(0, 3);
     for (char& ch : magic) ch = char(std::tolower(static_cast<unsigned char>(ch)));
     return ext == ".ply" || magic == "ply";
@@ -529,7 +548,7 @@ public:
         }
         Assimp::DefaultLogger::create("", Assimp::Logger::NORMAL, 0);
         Assimp::DefaultLogger::get()->attachStream(new Stream(mMessages),
-                                                  Assimp::Logger::Warn | Assimp::Logger::Err);
+                                                   Assimp::Logger::Warn | Assimp::Logger::Err);
     }
     ~AssimpWarnings() {
         if (mLock.owns_lock()) Assimp::DefaultLogger::kill();
@@ -590,7 +609,8 @@ void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dv
     const bool keepUV = uvs || !scene.triangleUV.empty();
     if (keepUV) {
         const float nan = std::nanf("");
-        scene.triangleUV.resize(scene.triangles.size(), {glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)});
+        scene.triangleUV.resize(scene.triangles.size(),
+                                {glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)});
     }
     const uint32_t base = static_cast<uint32_t>(scene.positions.size());
     for (const glm::dvec3& v : vertices) {
@@ -598,7 +618,8 @@ void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dv
         const glm::dvec4 w = transform * glm::dvec4(v, 1.0);
         for (int k = 0; k < 3; ++k) {
             if (!std::isfinite(v[k]) || !std::isfinite(w[k]))
-                throw InputError(path + ": vertex " + std::to_string(vertexCounter) + " has a non-finite coordinate");
+                throw InputError(path + ": vertex " + std::to_string(vertexCounter) +
+                                 " has a non-finite coordinate");
             if (std::abs(w[k]) > kMaxWorldCoordinate)
                 throw InputError(path + ": vertex " + std::to_string(vertexCounter) +
                                  " has a coordinate beyond " + kMaxWorldCoordinateText);
@@ -607,7 +628,8 @@ void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dv
     }
     for (const auto& tri : triangles) {
         const std::array<uint32_t, 3> t{base + tri[0], base + tri[1], base + tri[2]};
-        const glm::dvec3 a(scene.positions[t[0]]), b(scene.positions[t[1]]), c(scene.positions[t[2]]);
+        const glm::dvec3 a(scene.positions[t[0]]), b(scene.positions[t[1]]),
+            c(scene.positions[t[2]]);
         if (glm::length(glm::cross(b - a, c - a)) == 0.0) {
             ++scene.skippedDegenerate;
             continue;
@@ -644,19 +666,23 @@ void checkGlbContainer(const std::string& path) {
     };
     const std::string where = path + ": malformed glb: ";
     if (bytes.size() < 12) throw InputError(where + "the file is shorter than the 12-byte header");
-    if (u32(4) != 2) throw InputError(where + "version " + std::to_string(u32(4)) + ", vdb_bake reads glTF 2.0");
+    if (u32(4) != 2)
+        throw InputError(where + "version " + std::to_string(u32(4)) + ", vdb_bake reads glTF 2.0");
     if (u32(8) != bytes.size())
-        throw InputError(where + "the header says " + std::to_string(u32(8)) + " bytes, the file has " +
-                         std::to_string(bytes.size()));
+        throw InputError(where + "the header says " + std::to_string(u32(8)) +
+                         " bytes, the file has " + std::to_string(bytes.size()));
     size_t at = 12;
     for (int chunk = 0; at < bytes.size(); ++chunk) {
         if (bytes.size() - at < 8)
-            throw InputError(where + "chunk " + std::to_string(chunk) + " is cut off in its 8-byte header");
+            throw InputError(where + "chunk " + std::to_string(chunk) +
+                             " is cut off in its 8-byte header");
         const uint64_t length = u32(at);
         if (length > bytes.size() - at - 8)
-            throw InputError(where + "chunk " + std::to_string(chunk) + " says " + std::to_string(length) +
-                             " bytes, " + std::to_string(bytes.size() - at - 8) + " are left in the file");
-        if (chunk == 0 && u32(at + 4) != 0x4E4F534Au) throw InputError(where + "the first chunk is not JSON");
+            throw InputError(where + "chunk " + std::to_string(chunk) + " says " +
+                             std::to_string(length) + " bytes, " +
+                             std::to_string(bytes.size() - at - 8) + " are left in the file");
+        if (chunk == 0 && u32(at + 4) != 0x4E4F534Au)
+            throw InputError(where + "the first chunk is not JSON");
         at += 8 + size_t(length);
     }
 }
@@ -673,7 +699,8 @@ bool keyword(const std::string& line, const char* word, std::string& rest) {
     const size_t n = std::strlen(word);
     if (t.size() <= n || !std::isspace(static_cast<unsigned char>(t[n]))) return false;
     for (size_t i = 0; i < n; ++i)
-        if (std::tolower(static_cast<unsigned char>(t[i])) != std::tolower(static_cast<unsigned char>(word[i])))
+        if (std::tolower(static_cast<unsigned char>(t[i])) !=
+            std::tolower(static_cast<unsigned char>(word[i])))
             return false;
     rest = trimmed(t.substr(n));
     return true;
@@ -703,7 +730,8 @@ float mtlValue(const std::string& rest, const std::string& where, const char* ke
         // util/decimal.h: a finite decimal number only (no hex, no "nan" or "inf").
         const std::optional<double> parsed = parseDecimal(token);
         const double v = parsed ? *parsed : std::nan("");
-        if (!(v >= lo && v <= hi)) throw InputError(where + ": " + key + " " + token + " is not " + range);
+        if (!(v >= lo && v <= hi))
+            throw InputError(where + ": " + key + " " + token + " is not " + range);
         largest = std::max(largest, v);
     }
     return float(largest);
@@ -737,7 +765,8 @@ void readMtlParameter(const std::string& line, const std::string& where, MtlPara
 //   grey; here it is an error naming the line;
 // - `usemtl` of a name no .mtl defines gets a new grey material: an error when the file has
 //   .mtl files (a typo), a note when it has none (a bare mesh with group names);
-// - `map_Kd` (`map_Ke`) options other than -clamp (scale, offset, boost, range...) are parsed and dropped:
+// - `map_Kd` (`map_Ke`) options other than -clamp (scale, offset, boost, range...) are parsed and
+// dropped:
 //   an error naming the option, since the texture would be placed or toned differently.
 // Returns the .mtl files read, so that no output may replace them.
 std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<std::string>& notes,
@@ -765,7 +794,8 @@ std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<
             if (!fs::is_regular_file(fallback, ec))
                 throw InputError(where + ": no such file (nor " + fallback.string() +
                                  ", Assimp's fallback); its materials would all be grey");
-            notes.push_back(where + ": no such file; read " + fallback.string() + " instead (Assimp's fallback)");
+            notes.push_back(where + ": no such file; read " + fallback.string() +
+                            " instead (Assimp's fallback)");
             lib = fallback;
         }
         const std::string mtl = lib.lexically_normal().string();
@@ -788,8 +818,10 @@ std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<
             std::istringstream tokens(rest);
             for (std::string tok; tokens >> tok && tok.size() > 1 && tok[0] == '-';) {
                 std::string arg;
-                if ((tok == "-clamp" || tok == "-blendu" || tok == "-blendv") && (tokens >> arg)) continue;
-                throw InputError(mtl + ":" + std::to_string(mNo) + ": " + mapKey + " option '" + tok +
+                if ((tok == "-clamp" || tok == "-blendu" || tok == "-blendv") && (tokens >> arg))
+                    continue;
+                throw InputError(mtl + ":" + std::to_string(mNo) + ": " + mapKey + " option '" +
+                                 tok +
                                  "' is not supported (vdb_bake reads -clamp, -blendu and -blendv); "
                                  "put a scale or offset into the mesh's texture coordinates");
             }
@@ -797,11 +829,13 @@ std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<
     }
     for (const auto& [lineNo, name] : used)
         if (!defined.count(name)) {
-            const std::string where = path + ":" + std::to_string(lineNo) + ": usemtl '" + name + "'";
+            const std::string where =
+                path + ":" + std::to_string(lineNo) + ": usemtl '" + name + "'";
             if (!libs.empty())
                 throw InputError(where + ": no material of that name in " + libs.front() +
                                  (libs.size() > 1 ? " or the other .mtl files" : ""));
-            notes.push_back(where + ": the file names no .mtl, so its faces get the default grey material");
+            notes.push_back(where +
+                            ": the file names no .mtl, so its faces get the default grey material");
             break;  // one note for the file
         }
     return libs;
@@ -810,11 +844,12 @@ std::vector<std::string> checkObjMaterials(const std::string& path, std::vector<
 Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     checkReadable(path);
     if (!isMeshExtension(path))
-        throw InputError(path + ": unsupported format '" + lowerExtension(path) +
-                         (lowerExtension(path) == ".json"
-                              ? "' for a mesh (a .json scene is not a mesh of another scene; meshes: "
-                                ".obj, .ply, .gltf, .glb)"
-                              : "' (supported: .obj, .ply, .gltf, .glb, .json)"));
+        throw InputError(
+            path + ": unsupported format '" + lowerExtension(path) +
+            (lowerExtension(path) == ".json"
+                 ? "' for a mesh (a .json scene is not a mesh of another scene; meshes: "
+                   ".obj, .ply, .gltf, .glb)"
+                 : "' (supported: .obj, .ply, .gltf, .glb, .json)"));
     const bool isGltf = lowerExtension(path) == ".gltf" || lowerExtension(path) == ".glb";
     size_t vertexCounter = 0;
     if (isPlyFile(path)) {
@@ -849,9 +884,11 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     if (!isGltf) mtlFiles = checkObjMaterials(path, objNotes, mtlParameters);
     Assimp::Importer importer;
     keepOnlyObjAndGltf(importer);
-    if (!gltfForAssimp.empty()) importer.SetIOHandler(new ReplacedFileIOSystem(path, std::move(gltfForAssimp)));
+    if (!gltfForAssimp.empty())
+        importer.SetIOHandler(new ReplacedFileIOSystem(path, std::move(gltfForAssimp)));
     // Keep points and lines out of the mesh list; we only want triangles.
-    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                                aiPrimitiveType_POINT | aiPrimitiveType_LINE);
     const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
                            aiProcess_SortByPType | aiProcess_ValidateDataStructure;
     const aiScene* as = nullptr;
@@ -861,7 +898,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         // Assimp's glTF importer drops a triangle with an index past its vertices and only logs
         // it; OBJ and PLY refuse such a face, and so does a glTF here.
         if (as && warnings.said("out-of-range indices"))
-            throw InputError(path + ": a triangle's index is past the vertices of its mesh (Assimp: " +
+            throw InputError(path +
+                             ": a triangle's index is past the vertices of its mesh (Assimp: " +
                              warnings.first("out-of-range indices") + ")");
     }
     if (!as) {
@@ -882,9 +920,10 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     scene.inputFiles.push_back(path);
     scene.inputFiles.insert(scene.inputFiles.end(), mtlFiles.begin(), mtlFiles.end());
     // A glTF's external buffers (.bin), found by readGltfLightsAndCameras.
-    scene.inputFiles.insert(scene.inputFiles.end(), gltfLights.inputFiles.begin(), gltfLights.inputFiles.end());
+    scene.inputFiles.insert(scene.inputFiles.end(), gltfLights.inputFiles.begin(),
+                            gltfLights.inputFiles.end());
     scene.importNotes = std::move(objNotes);
-    std::vector<unsigned> uvSet;  // per material: the UV set its texture reads
+    std::vector<unsigned> uvSet;           // per material: the UV set its texture reads
     std::set<unsigned> unreadEmissionMap;  // materials whose emission map has a zero factor
     for (unsigned i = 0; i < as->mNumMaterials; ++i) {
         scene.materials.push_back(convertMaterial(as->mMaterials[i], isGltf));
@@ -907,19 +946,23 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         // under a zero emission factor it cannot emit, and is not opened (a note says so).
         unsigned emissionSet = 0;
         if (!m.isEmissive()) {
-            if (as->mMaterials[i]->GetTextureCount(aiTextureType_EMISSIVE) > 0) unreadEmissionMap.insert(i);
+            if (as->mMaterials[i]->GetTextureCount(aiTextureType_EMISSIVE) > 0)
+                unreadEmissionMap.insert(i);
         } else {
-            m.emissionTexture = convertTexture(path, as, as->mMaterials[i], m.name, isGltf, emissionSet,
-                                               i < gltfEmissiveImages.size() ? &gltfEmissiveImages[i] : nullptr,
-                                               TextureSlot::Emission);
+            m.emissionTexture =
+                convertTexture(path, as, as->mMaterials[i], m.name, isGltf, emissionSet,
+                               i < gltfEmissiveImages.size() ? &gltfEmissiveImages[i] : nullptr,
+                               TextureSlot::Emission);
         }
         if (m.hasEmissionMap()) {
             if (m.isTextured() && emissionSet != uvSet.back())
-                throw InputError(path + ": material '" + m.name + "': " + (isGltf ? "emissiveTexture" : "map_Ke") +
-                                 " reads texCoord " + std::to_string(emissionSet) + " but " +
-                                 (isGltf ? "baseColorTexture" : "map_Kd") + " reads texCoord " +
-                                 std::to_string(uvSet.back()) +
-                                 "; vdb_bake keeps one UV set per material, so both must read the same");
+                throw InputError(
+                    path + ": material '" + m.name +
+                    "': " + (isGltf ? "emissiveTexture" : "map_Ke") + " reads texCoord " +
+                    std::to_string(emissionSet) + " but " +
+                    (isGltf ? "baseColorTexture" : "map_Kd") + " reads texCoord " +
+                    std::to_string(uvSet.back()) +
+                    "; vdb_bake keeps one UV set per material, so both must read the same");
             if (!m.isTextured()) uvSet.back() = emissionSet;
         }
     }
@@ -927,7 +970,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     const auto noteUnreadEmissionMaps = [&] {  // after KHR_materials_emissive_strength
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
-            if ((!m.emissionTexture.empty() || unreadEmissionMap.count(unsigned(i))) && !m.isEmissive())
+            if ((!m.emissionTexture.empty() || unreadEmissionMap.count(unsigned(i))) &&
+                !m.isEmissive())
                 materialNotes.push_back(path + ": material '" + m.name + "': its " +
                                         (isGltf ? "emissiveTexture" : "map_Ke") +
                                         " is not read: the emission factor (" +
@@ -948,15 +992,17 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
             unsigned mrSet = 0;
             m.metallicRoughnessTexture =
                 convertTexture(path, as, as->mMaterials[i], m.name, isGltf, mrSet,
-                               i < gltfMrImages.size() ? &gltfMrImages[i] : nullptr, TextureSlot::MetallicRoughness);
+                               i < gltfMrImages.size() ? &gltfMrImages[i] : nullptr,
+                               TextureSlot::MetallicRoughness);
             // The scene keeps one UV set per triangle, so every texture must read the same one.
             if (m.hasMetallicRoughnessMap()) {
                 if ((m.isTextured() || m.hasEmissionMap()) && mrSet != uvSet[i])
-                    throw InputError(path + ": material '" + m.name + "': metallicRoughnessTexture reads texCoord " +
-                                     std::to_string(mrSet) + " but " +
-                                     (m.isTextured() ? "baseColorTexture" : "emissiveTexture") + " reads texCoord " +
-                                     std::to_string(uvSet[i]) +
-                                     "; vdb_bake keeps one UV set per material, so both must read the same");
+                    throw InputError(
+                        path + ": material '" + m.name +
+                        "': metallicRoughnessTexture reads texCoord " + std::to_string(mrSet) +
+                        " but " + (m.isTextured() ? "baseColorTexture" : "emissiveTexture") +
+                        " reads texCoord " + std::to_string(uvSet[i]) +
+                        "; vdb_bake keeps one UV set per material, so both must read the same");
                 if (!m.isTextured() && !m.hasEmissionMap()) uvSet[i] = mrSet;
             }
             for (const std::string& key : p.unread)
@@ -965,7 +1011,9 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         }
     }
     noteUnreadEmissionMaps();
-    if (!isGltf) scene.importNotes.insert(scene.importNotes.end(), materialNotes.begin(), materialNotes.end());
+    if (!isGltf)
+        scene.importNotes.insert(scene.importNotes.end(), materialNotes.begin(),
+                                 materialNotes.end());
     if (scene.materials.empty()) scene.materials.push_back(Material{"default"});
     if (isGltf) {
         scene.metersPerUnit = 1.0;  // glTF is in metres
@@ -974,7 +1022,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         scene.directionalLights = std::move(gltfLights.directionalLights);
         scene.cameras = std::move(gltfLights.cameras);
         scene.importNotes = std::move(gltfLights.importNotes);
-        scene.importNotes.insert(scene.importNotes.end(), materialNotes.begin(), materialNotes.end());
+        scene.importNotes.insert(scene.importNotes.end(), materialNotes.begin(),
+                                 materialNotes.end());
     } else if (as->mNumLights > 0) {
         const aiLight* l = as->mLights[0];
         const char* type = l->mType == aiLightSource_AREA      ? "area"
@@ -989,29 +1038,32 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
         if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
         std::vector<glm::dvec3> vertices(mesh->mNumVertices);
         for (unsigned v = 0; v < mesh->mNumVertices; ++v)
-            vertices[v] = glm::dvec3(mesh->mVertices[v].x, mesh->mVertices[v].y, mesh->mVertices[v].z);
+            vertices[v] =
+                glm::dvec3(mesh->mVertices[v].x, mesh->mVertices[v].y, mesh->mVertices[v].z);
         std::vector<std::array<uint32_t, 3>> triangles;
         for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
             const aiFace& face = mesh->mFaces[f];
             if (face.mNumIndices != 3) continue;
             for (int k = 0; k < 3; ++k)
                 if (face.mIndices[k] >= mesh->mNumVertices)
-                    throw InputError(path + ": face " + std::to_string(f + 1) + " references vertex " +
-                                     std::to_string(face.mIndices[k] + 1) + " of " + std::to_string(mesh->mNumVertices));
+                    throw InputError(path + ": face " + std::to_string(f + 1) +
+                                     " references vertex " + std::to_string(face.mIndices[k] + 1) +
+                                     " of " + std::to_string(mesh->mNumVertices));
             triangles.push_back({face.mIndices[0], face.mIndices[1], face.mIndices[2]});
         }
-        const uint32_t mat = mesh->mMaterialIndex < scene.materials.size() ? mesh->mMaterialIndex : 0;
+        const uint32_t mat =
+            mesh->mMaterialIndex < scene.materials.size() ? mesh->mMaterialIndex : 0;
         const Material& material = scene.materials[mat];
         const unsigned set = mat < uvSet.size() ? uvSet[mat] : 0;
         if (material.readsUVs() &&
             (set >= AI_MAX_NUMBER_OF_TEXTURECOORDS || !mesh->HasTextureCoords(set)))
-            throw InputError(path + ": mesh '" + mesh->mName.C_Str() + "' has no texture coordinates" +
-                             (set ? " (set " + std::to_string(set) + ")" : std::string()) +
-                             " for the texture " +
-                             (material.isTextured()                ? material.albedoTexture.file
-                              : material.hasMetallicRoughnessMap() ? material.metallicRoughnessTexture.file
-                                                                   : material.emissionTexture.file) +
-                             " of material '" + material.name + "'");
+            throw InputError(
+                path + ": mesh '" + mesh->mName.C_Str() + "' has no texture coordinates" +
+                (set ? " (set " + std::to_string(set) + ")" : std::string()) + " for the texture " +
+                (material.isTextured()                ? material.albedoTexture.file
+                 : material.hasMetallicRoughnessMap() ? material.metallicRoughnessTexture.file
+                                                      : material.emissionTexture.file) +
+                " of material '" + material.name + "'");
         // UVs are kept when the mesh has them (a JSON override may texture it); loadScene drops
         // them again when no material is textured.
         std::vector<glm::vec2> uvs;
@@ -1040,10 +1092,10 @@ Scene loadScene(const std::string& path, const TextureBudgetCheck& beforeTexture
     scene.sourcePath = path;
     if (lowerExtension(path) == ".json") scene.inputFiles.insert(scene.inputFiles.begin(), path);
     if (scene.triangles.empty()) {
-        std::string why = scene.skippedDegenerate
-                              ? " (all " + std::to_string(scene.skippedDegenerate) +
-                                    " triangles are degenerate)"
-                              : "";
+        std::string why =
+            scene.skippedDegenerate
+                ? " (all " + std::to_string(scene.skippedDegenerate) + " triangles are degenerate)"
+                : "";
         throw InputError(path + ": scene has no triangles" + why);
     }
     checkSceneLimits(scene);

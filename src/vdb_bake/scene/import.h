@@ -2,9 +2,10 @@
 // scene files (meshes with transforms and material overrides, point lights, cameras).
 //
 // First stage of the pipeline. OBJ `Kd` / glTF `baseColorFactor` is the albedo (x map_Kd /
-// baseColorTexture); OBJ `Ke` / glTF `emissiveFactor` (x KHR_materials_emissive_strength, x map_Ke /
-// emissiveTexture) is emitted radiance; the surface model's parameters as docs/SCENE_FORMAT.md says. Every imported vertex is checked (finite, bounded) and zero-area triangles are
-// dropped and counted in Scene::skippedDegenerate. Errors are InputError naming the file.
+// baseColorTexture); OBJ `Ke` / glTF `emissiveFactor` (x KHR_materials_emissive_strength, x map_Ke
+// / emissiveTexture) is emitted radiance; the surface model's parameters as docs/SCENE_FORMAT.md
+// says. Every imported vertex is checked (finite, bounded) and zero-area triangles are dropped and
+// counted in Scene::skippedDegenerate. Errors are InputError naming the file.
 #pragma once
 
 #include <string>

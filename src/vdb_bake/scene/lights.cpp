@@ -21,9 +21,11 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
         l.area = float(0.5 * glm::length(scene.geometricNormal(t)));
         // Lambertian emitter: exitant power = pi * L * A (with an emission map, L is the mean
         // over the triangle: meanTriangleEmission, texture.h).
-        const glm::vec3 L = m.hasEmissionMap() ? meanTriangleEmission(scene, uint32_t(t)) : m.emission;
+        const glm::vec3 L =
+            m.hasEmissionMap() ? meanTriangleEmission(scene, uint32_t(t)) : m.emission;
         l.power = glm::vec3(kPi * glm::dvec3(L) * double(l.area) * m2PerUnit2);
-        if (m.hasEmissionMap() && !(l.power.x + l.power.y + l.power.z > 0.f)) continue;  // black there
+        if (m.hasEmissionMap() && !(l.power.x + l.power.y + l.power.z > 0.f))
+            continue;  // black there
         mLights.push_back(l);
     }
     mAreaLights = mLights.size();
@@ -90,7 +92,8 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
             l.type = Type::Directional;
             l.direction = glm::normalize(d.direction);
             l.irradiance = d.irradiance;
-            l.power = glm::vec3(glm::dvec3(d.irradiance) * (kPi * r * r) * sunSpreadFactor(d.angle));
+            l.power =
+                glm::vec3(glm::dvec3(d.irradiance) * (kPi * r * r) * sunSpreadFactor(d.angle));
             if (d.angle > 0.f) {
                 const double half = 0.5 * double(d.angle), s = std::sin(half);
                 l.sunOneMinusCos = 2.0 * std::sin(0.5 * half) * std::sin(0.5 * half);
@@ -119,9 +122,10 @@ LightSet::LightSet(const Scene& scene) : mScene(scene) {
     // is checked again here with the maps (validateScene checks the factors).
     for (int k = 0; k < 3; ++k)
         if (!(mTotalPower[k] <= kMaxTotalPower))
-            throw InputError(scene.sourcePath + ": the lights emit " + std::to_string(mTotalPower[k]) +
-                             " W in total with their emission textures, more than 1e+30 W (lower the "
-                             "emission or the scene's scale)");
+            throw InputError(
+                scene.sourcePath + ": the lights emit " + std::to_string(mTotalPower[k]) +
+                " W in total with their emission textures, more than 1e+30 W (lower the "
+                "emission or the scene's scale)");
     if (mLights.empty() || !(sum > 0.0))
         throw InputError(scene.sourcePath +
                          ": scene has no lights (no emissive material and no point, spot, area, "
@@ -253,8 +257,8 @@ glm::vec3 LightSet::roundOrigin(const Light& l, const glm::vec3& d, Rng& rng) {
     const glm::vec2 q = sampleConcentricDisc(u1, u2) * l.radius;
     const double q2 = double(glm::dot(q, q)), r2 = double(l.radius) * double(l.radius);
     const double rest = std::max(r2 - q2, 0.0);
-    double along = l.softFalloff ? (rest > 0.0 ? q2 / std::sqrt(rest) : kMaxWorldCoordinate)
-                                 : std::sqrt(rest);
+    double along =
+        l.softFalloff ? (rest > 0.0 ? q2 / std::sqrt(rest) : kMaxWorldCoordinate) : std::sqrt(rest);
     along = std::min(along, kMaxWorldCoordinate);
     return l.position + q.x * t + q.y * b + float(along) * d;
 }
@@ -311,7 +315,8 @@ LightSet::Emission LightSet::emit(Rng& rng) const {
         const double rho = mSphere.radius * std::sqrt(double(rng.uniform()));
         const double phi = 2.0 * kPi * double(rng.uniform());
         const glm::dvec3 p = mSphere.centre - mSphere.radius * d +
-                             rho * std::cos(phi) * glm::dvec3(t) + rho * std::sin(phi) * glm::dvec3(b);
+                             rho * std::cos(phi) * glm::dvec3(t) +
+                             rho * std::sin(phi) * glm::dvec3(b);
         e.origin = glm::vec3(p);
         e.direction = glm::vec3(d);
         return e;

@@ -35,22 +35,22 @@ public:
     enum class Type { Area, Point, Spot, Shape, Directional, Environment };
     struct Light {
         Type type = Type::Area;
-        uint32_t triangle = ~0u;     ///< area light: index into Scene::triangles
-        glm::vec3 position{0.f};     ///< point and spot light, shape light's centre: world space
-        glm::vec3 power{0.f};        ///< W per channel
-        float area = 0.f;            ///< area and shape light: world units^2
+        uint32_t triangle = ~0u;  ///< area light: index into Scene::triangles
+        glm::vec3 position{0.f};  ///< point and spot light, shape light's centre: world space
+        glm::vec3 power{0.f};     ///< W per channel
+        float area = 0.f;         ///< area and shape light: world units^2
         /// Spot: unit axis; shape: unit normal of the side it lights; directional: unit
         /// direction of travel.
         glm::vec3 direction{0.f};
-        glm::vec3 intensity{0.f};    ///< spot: on the axis, W/sr
+        glm::vec3 intensity{0.f};              ///< spot: on the axis, W/sr
         float cosInner = 1.f, cosOuter = 1.f;  ///< spot: cosines of the cone half-angles
         SpotProfile spot;                      ///< spot: the falloff (either curve)
-        glm::vec3 irradiance{0.f};   ///< directional: perpendicular to the light, W/m^2
+        glm::vec3 irradiance{0.f};             ///< directional: perpendicular to the light, W/m^2
         /// Directional with an angle: 1 - cos of its half-angle (0: parallel) and the cone's
         /// solid angle 2 pi (1 - cos), sr; its radiance (in `radiance`) E / (pi sin^2).
         double sunOneMinusCos = 0.0;
         float sunSolidAngle = 0.f;
-        glm::vec3 radiance{0.f};     ///< environment, shape light, sun with an angle: W/(sr m^2)
+        glm::vec3 radiance{0.f};  ///< environment, shape light, sun with an angle: W/(sr m^2)
         /// Shape light: its half extents along its local X and Y (world space vectors) and
         /// its outline.
         glm::vec3 halfX{0.f}, halfY{0.f};

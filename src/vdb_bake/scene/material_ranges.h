@@ -9,9 +9,9 @@
 
 namespace vdb_bake {
 
-/// A closed range of a material value and how messages say it. The JSON and Python readers check the number as given, before it
-/// is rounded to float (1e300 is refused there as 1e300, not as the inf it rounds to, and -1e-300
-/// is refused, not taken as -0).
+/// A closed range of a material value and how messages say it. The JSON and Python readers check
+/// the number as given, before it is rounded to float (1e300 is refused there as 1e300, not as the
+/// inf it rounds to, and -1e-300 is refused, not taken as -0).
 struct ValueRange {
     double lo, hi;
     const char* text;  ///< "in [0, 1]"
@@ -25,10 +25,11 @@ inline constexpr ValueRange kEmissionRange{0, kMaxEmission, "a radiance in [0, 1
 /// a point light of 1e300 W is refused as 1e300, not as the "power inf" it rounds to.
 inline constexpr ValueRange kPowerRange{0, kMaxTotalPower, "a power in [0, 1e+30] W"};
 inline constexpr ValueRange kIntensityRange{0, kMaxIntensity, "an intensity in [0, 1e+30] W/sr"};
-inline constexpr ValueRange kIrradianceRange{0, kMaxIrradiance, "an irradiance in [0, 1e+30] W/m^2"};
+inline constexpr ValueRange kIrradianceRange{0, kMaxIrradiance,
+                                             "an irradiance in [0, 1e+30] W/m^2"};
 inline constexpr ValueRange kRadianceRange{0, kMaxRadiance, "a radiance in [0, 1e+30] W/(sr m^2)"};
-/// One of a material's surface-model parameters (scene/scene.h's Material), by the name JSON scenes,
-/// Python and messages give it.
+/// One of a material's surface-model parameters (scene/scene.h's Material), by the name JSON
+/// scenes, Python and messages give it.
 struct MaterialParameter {
     const char* key;
     float Material::*field;

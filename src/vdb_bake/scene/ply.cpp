@@ -65,7 +65,8 @@ Header readHeader(const std::string& path, const std::string& file) {
     constexpr size_t kMaxHeader = 64 * 1024;
     const std::string head = file.substr(0, kMaxHeader);
     auto bad = [&](int line, const std::string& why) {
-        throw InputError(path + ": malformed PLY header: line " + std::to_string(line) + ": " + why);
+        throw InputError(path + ": malformed PLY header: line " + std::to_string(line) + ": " +
+                         why);
     };
     Header h;
     size_t pos = 0;
@@ -74,7 +75,8 @@ Header readHeader(const std::string& path, const std::string& file) {
     for (int line = 1;; ++line) {
         const size_t nl = head.find('\n', pos);
         if (nl == std::string::npos)
-            throw InputError(path + ": malformed PLY header: no end_header line in the first 64 KiB");
+            throw InputError(path +
+                             ": malformed PLY header: no end_header line in the first 64 KiB");
         std::string text = head.substr(pos, nl - pos);
         pos = nl + 1;
         if (!text.empty() && text.back() == '\r') text.pop_back();
@@ -83,8 +85,10 @@ Header readHeader(const std::string& path, const std::string& file) {
         words >> key;
         const bool freeText = key == "comment" || key == "obj_info";  // may hold UTF-8
         for (unsigned char ch : text)
-            if ((ch < 0x20 && ch != '\t') || ch == 0x7f) bad(line, "control character");
-            else if (ch > 0x7f && !freeText) bad(line, "non-ASCII byte");
+            if ((ch < 0x20 && ch != '\t') || ch == 0x7f)
+                bad(line, "control character");
+            else if (ch > 0x7f && !freeText)
+                bad(line, "non-ASCII byte");
         if (line == 1) {
             if (text != "ply") bad(1, "the file must start with a 'ply' line");
             continue;
@@ -98,11 +102,16 @@ Header readHeader(const std::string& path, const std::string& file) {
         if (key == "format") {
             std::string kind, version;
             words >> kind >> version;
-            if (kind == "ascii") h.format = Format::Ascii;
-            else if (kind == "binary_little_endian") h.format = Format::BinaryLittle;
-            else if (kind == "binary_big_endian") h.format = Format::BinaryBig;
-            else bad(line, "unknown format '" + kind.substr(0, 40) + "'");
-            if (version != "1.0") bad(line, "unsupported PLY version '" + version.substr(0, 40) + "'");
+            if (kind == "ascii")
+                h.format = Format::Ascii;
+            else if (kind == "binary_little_endian")
+                h.format = Format::BinaryLittle;
+            else if (kind == "binary_big_endian")
+                h.format = Format::BinaryBig;
+            else
+                bad(line, "unknown format '" + kind.substr(0, 40) + "'");
+            if (version != "1.0")
+                bad(line, "unsupported PLY version '" + version.substr(0, 40) + "'");
             haveFormat = true;
         } else if (key == "element") {
             std::string name, count, extra;
@@ -110,7 +119,8 @@ Header readHeader(const std::string& path, const std::string& file) {
             if (name.empty() || count.empty() || !extra.empty() ||
                 count.find_first_not_of("0123456789") != std::string::npos || count.size() > 12)
                 bad(line, "expected 'element NAME COUNT'");
-            if (!elements.insert(name).second) bad(line, "element '" + name.substr(0, 40) + "' appears twice");
+            if (!elements.insert(name).second)
+                bad(line, "element '" + name.substr(0, 40) + "' appears twice");
             h.elements.push_back({name, std::stoull(count), {}});
             properties.clear();
         } else if (key == "property") {
@@ -129,9 +139,11 @@ Header readHeader(const std::string& path, const std::string& file) {
             } else {
                 words >> name >> extra;
                 p.type = findType(type);
-                if (!p.type || name.empty() || !extra.empty()) bad(line, "expected 'property TYPE NAME'");
+                if (!p.type || name.empty() || !extra.empty())
+                    bad(line, "expected 'property TYPE NAME'");
             }
-            if (!properties.insert(name).second) bad(line, "property '" + name.substr(0, 40) + "' appears twice");
+            if (!properties.insert(name).second)
+                bad(line, "property '" + name.substr(0, 40) + "' appears twice");
             p.name = name;
             h.elements.back().properties.push_back(p);
         } else if (key != "comment" && key != "obj_info") {
@@ -163,14 +175,15 @@ void checkAsciiBody(const std::string& path, const std::string& file, const Head
         if (!ok[ch]) {
             char hex[8];
             std::snprintf(hex, sizeof hex, "0x%02x", unsigned(ch));
-            throw InputError(path + ": malformed PLY data: line " + std::to_string(line) + ": byte " + hex +
-                             " in an ASCII PLY file (numbers only)");
+            throw InputError(path + ": malformed PLY data: line " + std::to_string(line) +
+                             ": byte " + hex + " in an ASCII PLY file (numbers only)");
         }
     }
     dataLines += content;
     if (dataLines != expected)
-        throw InputError(path + ": malformed PLY data: the header announces " + std::to_string(expected) +
-                         " element lines, the file has " + std::to_string(dataLines));
+        throw InputError(path + ": malformed PLY data: the header announces " +
+                         std::to_string(expected) + " element lines, the file has " +
+                         std::to_string(dataLines));
 }
 
 /// Reads values one at a time from the body, ASCII or binary, with every read bounded.
@@ -181,7 +194,8 @@ public:
 
     [[noreturn]] void fail(const std::string& why) const {
         throw InputError(mPath + ": malformed PLY data: " +
-                         (mFormat == Format::Ascii ? "line " + std::to_string(mLine) + ": " : "") + why);
+                         (mFormat == Format::Ascii ? "line " + std::to_string(mLine) + ": " : "") +
+                         why);
     }
 
     /// Starts the next element instance (ASCII: the next non-blank line).
@@ -200,13 +214,15 @@ public:
     }
     /// Ends an instance: an ASCII line must hold nothing more.
     void endInstance(const Element& e) {
-        if (mFormat == Format::Ascii && mLineText.find_first_not_of(" \t\r", mTokenAt) != std::string::npos)
+        if (mFormat == Format::Ascii &&
+            mLineText.find_first_not_of(" \t\r", mTokenAt) != std::string::npos)
             fail("more values than element '" + e.name + "' has properties");
     }
 
     double value(const Type& t, const char* what) {
         if (mFormat == Format::Ascii) return asciiValue(t, what);
-        if (t.bytes > mFile.size() - mPos) fail("the file ends inside element data (" + std::string(what) + ")");
+        if (t.bytes > mFile.size() - mPos)
+            fail("the file ends inside element data (" + std::string(what) + ")");
         unsigned char b[8];
         std::memcpy(b, mFile.data() + mPos, t.bytes);
         mPos += t.bytes;
@@ -218,9 +234,12 @@ public:
         };
         if (!t.isInteger) return t.bytes == 4 ? get(float()) : get(double());
         switch (t.bytes) {
-        case 1: return t.isSigned ? get(int8_t()) : get(uint8_t());
-        case 2: return t.isSigned ? get(int16_t()) : get(uint16_t());
-        default: return t.isSigned ? get(int32_t()) : get(uint32_t());
+            case 1:
+                return t.isSigned ? get(int8_t()) : get(uint8_t());
+            case 2:
+                return t.isSigned ? get(int16_t()) : get(uint16_t());
+            default:
+                return t.isSigned ? get(int32_t()) : get(uint32_t());
         }
     }
     /// Bytes left, for bounding counts before allocating (ASCII: a value takes at least 2).
@@ -229,23 +248,27 @@ public:
     /// After the last element: binary data may be followed by line ends only.
     void end() const {
         if (binary() && mFile.find_first_not_of("\r\n", mPos) != std::string::npos)
-            throw InputError(mPath + ": malformed PLY data: " + std::to_string(mFile.size() - mPos) +
+            throw InputError(mPath +
+                             ": malformed PLY data: " + std::to_string(mFile.size() - mPos) +
                              " bytes after the last element the header announces");
     }
 
 private:
     double asciiValue(const Type& t, const char* what) {
         const size_t start = mLineText.find_first_not_of(" \t\r", mTokenAt);
-        if (start == std::string::npos) fail("fewer values than the header announces (" + std::string(what) + ")");
+        if (start == std::string::npos)
+            fail("fewer values than the header announces (" + std::string(what) + ")");
         size_t stop = mLineText.find_first_of(" \t\r", start);
         if (stop == std::string::npos) stop = mLineText.size();
         const std::string token = mLineText.substr(start, stop - start);
         mTokenAt = stop;
         char* endp = nullptr;
         const double v = std::strtod(token.c_str(), &endp);
-        if (endp != token.c_str() + token.size()) fail("'" + token.substr(0, 40) + "' is not a number");
+        if (endp != token.c_str() + token.size())
+            fail("'" + token.substr(0, 40) + "' is not a number");
         if (t.isInteger && !(std::floor(v) == v))
-            fail("'" + token.substr(0, 40) + "' is not an integer (" + std::string(what) + " has type " + t.name + ")");
+            fail("'" + token.substr(0, 40) + "' is not an integer (" + std::string(what) +
+                 " has type " + t.name + ")");
         return v;
     }
 
@@ -259,7 +282,8 @@ private:
 };
 
 /// Splits a polygon into triangles (see ply.h).
-void triangulate(const std::vector<uint32_t>& poly, const std::vector<glm::dvec3>& p, PlyMesh& out) {
+void triangulate(const std::vector<uint32_t>& poly, const std::vector<glm::dvec3>& p,
+                 PlyMesh& out) {
     const size_t n = poly.size();
     if (n < 3) {
         ++out.skippedFaces;
@@ -268,7 +292,8 @@ void triangulate(const std::vector<uint32_t>& poly, const std::vector<glm::dvec3
     size_t first = 0;
     if (n == 4) {
         const glm::dvec3 a = p[poly[0]], b = p[poly[1]], c = p[poly[2]], d = p[poly[3]];
-        if (glm::dot(glm::cross(b - a, c - a), glm::cross(c - a, d - a)) < 0.0) first = 1;  // diagonal b-d
+        if (glm::dot(glm::cross(b - a, c - a), glm::cross(c - a, d - a)) < 0.0)
+            first = 1;  // diagonal b-d
     }
     for (size_t i = 1; i + 1 < n; ++i)
         out.triangles.push_back({poly[first], poly[(first + i) % n], poly[(first + i + 1) % n]});
@@ -296,11 +321,14 @@ PlyMesh readPly(const std::string& path) {
         } else if (e.name == "face") {
             face = &e;
             for (size_t i = 0; i < e.properties.size(); ++i)
-                if (e.properties[i].name == "vertex_indices" || e.properties[i].name == "vertex_index")
+                if (e.properties[i].name == "vertex_indices" ||
+                    e.properties[i].name == "vertex_index")
                     indices = int(i);
         }
     }
-    auto bad = [&](const std::string& why) { throw InputError(path + ": malformed PLY header: " + why); };
+    auto bad = [&](const std::string& why) {
+        throw InputError(path + ": malformed PLY header: " + why);
+    };
     if (!vertex) bad("no 'vertex' element");
     for (int k = 0; k < 3; ++k)
         if (xyz[k] < 0 || vertex->properties[size_t(xyz[k])].countType)
@@ -309,10 +337,12 @@ PlyMesh readPly(const std::string& path) {
         if (indices < 0) bad("element 'face' has no list property 'vertex_indices'");
         const Property& p = face->properties[size_t(indices)];
         if (!p.countType) bad("property '" + p.name + "' of element 'face' must be a list");
-        if (!p.type->isInteger) bad("property '" + p.name + "' of element 'face' must have integer items");
+        if (!p.type->isInteger)
+            bad("property '" + p.name + "' of element 'face' must have integer items");
     }
     if (vertex->count > std::numeric_limits<uint32_t>::max())
-        bad("element 'vertex' announces " + std::to_string(vertex->count) + " vertices; at most 2^32 - 1");
+        bad("element 'vertex' announces " + std::to_string(vertex->count) +
+            " vertices; at most 2^32 - 1");
     const uint64_t vertexCount = vertex->count;
     if (h.format == Format::Ascii) checkAsciiBody(path, file, h);
 
@@ -320,13 +350,16 @@ PlyMesh readPly(const std::string& path) {
     std::vector<uint32_t> polygons, polygonSizes;  // face index lists, flattened
     Body body(path, file, h);
     for (const Element& e : h.elements) {
-        // Each instance takes at least this many bytes: refuse an impossible count before reserving.
+        // Each instance takes at least this many bytes: refuse an impossible count before
+        // reserving.
         uint64_t minBytes = 0;
-        for (const Property& p : e.properties) minBytes += p.countType ? p.countType->bytes : p.type->bytes;
+        for (const Property& p : e.properties)
+            minBytes += p.countType ? p.countType->bytes : p.type->bytes;
         if (!body.binary()) minBytes = e.properties.empty() ? 1 : 2 * e.properties.size();
         if (minBytes > 0 && e.count > body.bytesLeft() / minBytes)
-            body.fail("element '" + e.name + "' announces " + std::to_string(e.count) + " instances of " +
-                      std::to_string(minBytes) + "+ bytes, the file has " + std::to_string(body.bytesLeft()) + " left");
+            body.fail("element '" + e.name + "' announces " + std::to_string(e.count) +
+                      " instances of " + std::to_string(minBytes) + "+ bytes, the file has " +
+                      std::to_string(body.bytesLeft()) + " left");
         if (&e == vertex) mesh.positions.reserve(size_t(e.count));
         std::vector<uint32_t> poly;
         for (uint64_t n = 0; n < e.count; ++n) {
@@ -342,19 +375,23 @@ PlyMesh readPly(const std::string& path) {
                     continue;
                 }
                 const double count = body.value(*p.countType, "list count");
-                if (count < 0) body.fail("a list of element '" + e.name + "' has the negative count " + std::to_string(int64_t(count)));
+                if (count < 0)
+                    body.fail("a list of element '" + e.name + "' has the negative count " +
+                              std::to_string(int64_t(count)));
                 const uint64_t items = uint64_t(count);
                 if (body.binary() && items > body.bytesLeft() / p.type->bytes)
-                    body.fail("a list of " + std::to_string(items) + " items runs past the end of the file");
+                    body.fail("a list of " + std::to_string(items) +
+                              " items runs past the end of the file");
                 const bool take = &e == face && int(pi) == indices;
                 if (take) poly.clear();
                 for (uint64_t i = 0; i < items; ++i) {
                     const double v = body.value(*p.type, p.name.c_str());
                     if (!take) continue;
                     if (v < 0 || v >= double(vertexCount))
-                        throw InputError(path + ": face " + std::to_string(n + 1) + " references vertex " +
-                                         (v < 0 ? std::to_string(int64_t(v)) : std::to_string(uint64_t(v) + 1)) +
-                                         " of " + std::to_string(vertexCount));
+                        throw InputError(
+                            path + ": face " + std::to_string(n + 1) + " references vertex " +
+                            (v < 0 ? std::to_string(int64_t(v)) : std::to_string(uint64_t(v) + 1)) +
+                            " of " + std::to_string(vertexCount));
                     poly.push_back(uint32_t(v));
                 }
                 if (take) {

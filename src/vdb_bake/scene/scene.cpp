@@ -46,7 +46,9 @@ struct Fnv {
         }
     }
     template <typename T>
-    void pod(const T& v) { bytes(&v, sizeof(T)); }
+    void pod(const T& v) {
+        bytes(&v, sizeof(T));
+    }
 };
 }  // namespace
 
@@ -191,7 +193,6 @@ float SpotProfile::falloff(float mu) const {
     return t * t * (3.f - 2.f * t);
 }
 
-
 double SpotProfile::sampleCosine(double u, double v) const {
     const double co = cosOuter, ci = cosInner;
     double mu;
@@ -199,8 +200,10 @@ double SpotProfile::sampleCosine(double u, double v) const {
         // The part [ci, 1] has weight 1 - ci and density 1; [co, ci] has weight (ci - co)/3 and
         // density ((mu - co)/(ci - co))^2, whose CDF is t^3: mu = co + (ci - co) v^(1/3).
         const double flat = 1.0 - ci, ramp = (ci - co) / 3.0;
-        if (u * (flat + ramp) < flat) mu = ci + (1.0 - ci) * v;
-        else mu = co + (ci - co) * std::cbrt(v);
+        if (u * (flat + ramp) < flat)
+            mu = ci + (1.0 - ci) * v;
+        else
+            mu = co + (ci - co) * std::cbrt(v);
     } else {
         // [co + w, 1] flat, weight 1 - co - w; the band [co, co + w] weight w/2, density
         // 3t^2 - 2t^3 in t = (mu - co)/w, whose normalised CDF F(t) = 2t^3 - t^4 is increasing
@@ -220,7 +223,9 @@ double SpotProfile::sampleCosine(double u, double v) const {
     return std::min(1.0, std::max(-1.0, mu));
 }
 
-double sunSpreadFactor(float angle) { return 2.0 / (1.0 + std::cos(0.5 * double(angle))); }
+double sunSpreadFactor(float angle) {
+    return 2.0 / (1.0 + std::cos(0.5 * double(angle)));
+}
 
 double spotSolidAngle(float innerAngle, float outerAngle) {
     // Integral of falloff over the sphere, in mu = cos(angle): 2 pi [ int_{ci}^{1} 1 dmu +
@@ -244,7 +249,8 @@ void appendScene(Scene& scene, const Scene& other) {
     uint32_t vOff = static_cast<uint32_t>(scene.positions.size());
     uint32_t mOff = static_cast<uint32_t>(scene.materials.size());
     scene.positions.insert(scene.positions.end(), other.positions.begin(), other.positions.end());
-    for (auto t : other.triangles) scene.triangles.push_back({t[0] + vOff, t[1] + vOff, t[2] + vOff});
+    for (auto t : other.triangles)
+        scene.triangles.push_back({t[0] + vOff, t[1] + vOff, t[2] + vOff});
     for (auto m : other.triangleMaterial) scene.triangleMaterial.push_back(m + mOff);
     // UVs: kept for all triangles once either part has them (NaN where a part has none).
     if (!scene.triangleUV.empty() || !other.triangleUV.empty()) {
@@ -261,15 +267,19 @@ void appendScene(Scene& scene, const Scene& other) {
     scene.materials.insert(scene.materials.end(), other.materials.begin(), other.materials.end());
     scene.pointLights.insert(scene.pointLights.end(), other.pointLights.begin(),
                              other.pointLights.end());
-    scene.spotLights.insert(scene.spotLights.end(), other.spotLights.begin(), other.spotLights.end());
+    scene.spotLights.insert(scene.spotLights.end(), other.spotLights.begin(),
+                            other.spotLights.end());
     scene.directionalLights.insert(scene.directionalLights.end(), other.directionalLights.begin(),
                                    other.directionalLights.end());
-    scene.areaLights.insert(scene.areaLights.end(), other.areaLights.begin(), other.areaLights.end());
+    scene.areaLights.insert(scene.areaLights.end(), other.areaLights.begin(),
+                            other.areaLights.end());
     scene.environment.radiance += other.environment.radiance;
     scene.cameras.insert(scene.cameras.end(), other.cameras.begin(), other.cameras.end());
     scene.skippedDegenerate += other.skippedDegenerate;
-    scene.importNotes.insert(scene.importNotes.end(), other.importNotes.begin(), other.importNotes.end());
-    scene.inputFiles.insert(scene.inputFiles.end(), other.inputFiles.begin(), other.inputFiles.end());
+    scene.importNotes.insert(scene.importNotes.end(), other.importNotes.begin(),
+                             other.importNotes.end());
+    scene.inputFiles.insert(scene.inputFiles.end(), other.inputFiles.begin(),
+                            other.inputFiles.end());
 }
 
 namespace {
@@ -289,7 +299,9 @@ std::string num(double v) {
 /// Beyond that the cache write refuses the irradiance grid (vdbio/cache_io.cpp).
 constexpr double kMaxMeanIrradiance = 1e32;
 
-double floatLimit(double limit) { return double(float(limit)); }
+double floatLimit(double limit) {
+    return double(float(limit));
+}
 
 // @p v for a message saying it is beyond @p limit: with the digits that tell it from the
 // limit (1.0001e30 is not printed as the limit's "1e+30").
@@ -327,37 +339,41 @@ void checkSceneLimits(const Scene& scene) {
     const std::string& file = scene.sourcePath;
     auto checkRadius = [](float r, const std::string& where) {
         if (!(r >= 0.f && r <= float(kMaxWorldCoordinate)))
-            throw InputError(where + "radius " + num(r) + " is not in [0, " + kMaxWorldCoordinateText +
-                             "] world units");
+            throw InputError(where + "radius " + num(r) + " is not in [0, " +
+                             kMaxWorldCoordinateText + "] world units");
     };
     if (!(scene.metersPerUnit >= kMinMetersPerUnit && scene.metersPerUnit <= kMaxMetersPerUnit))
-        throw InputError(file + ": meters_per_unit " + num(scene.metersPerUnit) + " is out of range [" +
-                         num(kMinMetersPerUnit) + ", " + num(kMaxMetersPerUnit) + "]");
+        throw InputError(file + ": meters_per_unit " + num(scene.metersPerUnit) +
+                         " is out of range [" + num(kMinMetersPerUnit) + ", " +
+                         num(kMaxMetersPerUnit) + "]");
     for (const Material& m : scene.materials)
         for (int k = 0; k < 3; ++k) {
             const double e = m.emission[k];
             if (!std::isfinite(e) || e < 0 || e > floatLimit(kMaxEmission))
-                throw InputError(file + ": material '" + m.name + "': emission " + beyond(e, kMaxEmission) +
-                                 " is not a radiance in [0, " + num(kMaxEmission) + "] W/(sr m^2)");
+                throw InputError(file + ": material '" + m.name + "': emission " +
+                                 beyond(e, kMaxEmission) + " is not a radiance in [0, " +
+                                 num(kMaxEmission) + "] W/(sr m^2)");
             if (!std::isfinite(m.albedo[k]))
                 throw InputError(file + ": material '" + m.name + "': albedo is not finite");
         }
     for (size_t i = 0; i < scene.pointLights.size(); ++i) {
         const PointLight& l = scene.pointLights[i];
-        const std::string where =
-            file + ": point light " + std::to_string(i) + (l.name.empty() ? "" : " '" + l.name + "'") + ": ";
+        const std::string where = file + ": point light " + std::to_string(i) +
+                                  (l.name.empty() ? "" : " '" + l.name + "'") + ": ";
         for (int k = 0; k < 3; ++k) {
             if (!std::isfinite(l.position[k]) || std::abs(l.position[k]) > kMaxWorldCoordinate)
                 throw InputError(where + "position must be finite and within " +
                                  kMaxWorldCoordinateText + " world units");
-            if (!std::isfinite(l.power[k]) || l.power[k] < 0 || l.power[k] > floatLimit(kMaxTotalPower))
-                throw InputError(where + "power " + beyond(l.power[k], kMaxTotalPower) + " is not in [0, " +
-                                 num(kMaxTotalPower) + "] W");
+            if (!std::isfinite(l.power[k]) || l.power[k] < 0 ||
+                l.power[k] > floatLimit(kMaxTotalPower))
+                throw InputError(where + "power " + beyond(l.power[k], kMaxTotalPower) +
+                                 " is not in [0, " + num(kMaxTotalPower) + "] W");
         }
         checkRadius(l.radius, where);
     }
     auto lightName = [](const char* kind, size_t i, const std::string& name) {
-        return std::string(kind) + " " + std::to_string(i) + (name.empty() ? "" : " '" + name + "'") + ": ";
+        return std::string(kind) + " " + std::to_string(i) +
+               (name.empty() ? "" : " '" + name + "'") + ": ";
     };
     auto checkPosition = [&](const glm::vec3& v, const std::string& where) {
         for (int k = 0; k < 3; ++k)
@@ -374,8 +390,8 @@ void checkSceneLimits(const Scene& scene) {
                            const char* what, const char* unit) {
         for (int k = 0; k < 3; ++k)
             if (!std::isfinite(v[k]) || v[k] < 0 || v[k] > floatLimit(limit))
-                throw InputError(where + what + " " + beyond(v[k], limit) + " is not in [0, " + num(limit) +
-                                 "] " + unit);
+                throw InputError(where + what + " " + beyond(v[k], limit) + " is not in [0, " +
+                                 num(limit) + "] " + unit);
     };
     for (size_t i = 0; i < scene.spotLights.size(); ++i) {
         const SpotLight& l = scene.spotLights[i];
@@ -386,7 +402,8 @@ void checkSceneLimits(const Scene& scene) {
         if (!(l.outerAngle > 0.f && l.outerAngle <= float(0.5 * kPi) && l.innerAngle >= 0.f &&
               l.innerAngle <= l.outerAngle))
             throw InputError(where + "cone angles inner " + num(l.innerAngle) + ", outer " +
-                             num(l.outerAngle) + " rad are not 0 <= inner <= outer <= pi/2, outer > 0");
+                             num(l.outerAngle) +
+                             " rad are not 0 <= inner <= outer <= pi/2, outer > 0");
         if (l.curve == SpotCurve::Blender && !(l.blend >= 0.f && l.blend <= 1.f))
             throw InputError(where + "blend " + num(l.blend) + " is not in [0, 1]");
         checkRadius(l.radius, where);
@@ -410,11 +427,12 @@ void checkSceneLimits(const Scene& scene) {
         const double xl = glm::length(x);
         // Perpendicular to within ~0.06 degrees (a float-rounded basis passes).
         if (!(xl > 0.0) || std::abs(glm::dot(d, x / xl)) > 1e-3)
-            throw InputError(where + "x axis must be a non-zero vector perpendicular to the direction");
+            throw InputError(where +
+                             "x axis must be a non-zero vector perpendicular to the direction");
         for (const float s : {l.sizeX, l.sizeY})
             if (!(s > 0.f && s <= float(kMaxWorldCoordinate)))
-                throw InputError(where + "size " + num(s) + " is not in (0, " + kMaxWorldCoordinateText +
-                                 "] world units");
+                throw InputError(where + "size " + num(s) + " is not in (0, " +
+                                 kMaxWorldCoordinateText + "] world units");
         checkAmount(l.power, kMaxTotalPower, where, "power", "W");
     }
     checkAmount(scene.environment.radiance, kMaxRadiance, file + ": environment: ", "radiance",
@@ -422,19 +440,22 @@ void checkSceneLimits(const Scene& scene) {
     const glm::dvec3 p = totalEmittedPower(scene);
     for (int k = 0; k < 3; ++k)
         if (!(p[k] <= floatLimit(kMaxTotalPower)))
-            throw InputError(file + ": the lights emit " + beyond(p[k], kMaxTotalPower) + " W in total, more than " +
-                             num(kMaxTotalPower) + " W (lower the emission or the scene's scale)");
+            throw InputError(file + ": the lights emit " + beyond(p[k], kMaxTotalPower) +
+                             " W in total, more than " + num(kMaxTotalPower) +
+                             " W (lower the emission or the scene's scale)");
     // The cache holds irradiance as float (at most 3.4e38 W/m^2): the mean irradiance, the total
     // power over the surface area, is bounded (kMaxMeanIrradiance) so that a cluster far
     // brighter than the mean still fits (a 1e27 W light in a sub-micron scene baked Inf).
     double area = 0.0;  // m^2
-    for (size_t t = 0; t < scene.triangleCount(); ++t) area += 0.5 * glm::length(scene.geometricNormal(t));
+    for (size_t t = 0; t < scene.triangleCount(); ++t)
+        area += 0.5 * glm::length(scene.geometricNormal(t));
     area *= scene.metersPerUnit * scene.metersPerUnit;
     const double power = std::max({p.x, p.y, p.z});
     if (area > 0.0 && !(power / area <= kMaxMeanIrradiance))
         throw InputError(file + ": the lights' " + num(power) + " W over the scene's " + num(area) +
-                         " m^2 of surface is a mean irradiance of " + num(power / area) + " W/m^2, more than " +
-                         num(kMaxMeanIrradiance) + " (irradiance is stored as float; lower the power or "
+                         " m^2 of surface is a mean irradiance of " + num(power / area) +
+                         " W/m^2, more than " + num(kMaxMeanIrradiance) +
+                         " (irradiance is stored as float; lower the power or "
                          "enlarge the scene)");
 }
 

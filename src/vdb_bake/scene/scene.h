@@ -41,7 +41,8 @@ struct TextureRef {
 
     bool empty() const { return file.empty(); }
     bool operator==(const TextureRef& o) const {
-        return file == o.file && contentHash == o.contentHash && wrapS == o.wrapS && wrapT == o.wrapT;
+        return file == o.file && contentHash == o.contentHash && wrapS == o.wrapS &&
+               wrapT == o.wrapT;
     }
 };
 
@@ -74,7 +75,7 @@ struct Material {
     /// the base colour's UVs. Read only when isEmissive() (a zero factor emits nothing whatever
     /// the image).
     TextureRef emissionTexture;
-    float metallic = 0.0f;      ///< [0, 1]: weight of the metal lobe (glTF metallicFactor)
+    float metallic = 0.0f;  ///< [0, 1]: weight of the metal lobe (glTF metallicFactor)
     /// Perceptual roughness in [0, 1] of the specular, metal lobes; GGX alpha = roughness^2.
     float roughness = 0.5f;
     /// Specular level in [0, 1] (Blender's "Specular IOR Level"): the dielectric specular
@@ -87,7 +88,9 @@ struct Material {
     /// True when the albedo is textured (albedoTexture).
     bool isTextured() const { return !albedoTexture.empty(); }
     /// True when the metallic and roughness vary over the surface (see metallicRoughnessTexture).
-    bool hasMetallicRoughnessMap() const { return !metallicRoughnessTexture.empty() && !isLambert(); }
+    bool hasMetallicRoughnessMap() const {
+        return !metallicRoughnessTexture.empty() && !isLambert();
+    }
     bool isEmissive() const { return emission.x > 0.f || emission.y > 0.f || emission.z > 0.f; }
     /// True when the emission varies over the surface (see emissionTexture).
     bool hasEmissionMap() const { return !emissionTexture.empty() && isEmissive(); }
@@ -127,18 +130,18 @@ struct PointLight {
 enum class SpotCurve : uint8_t { Gltf, Blender };
 
 struct SpotLight {
-    std::string name;                          ///< for messages; may be empty
-    glm::vec3 position{0.0f};                  ///< world space
-    glm::vec3 direction{0.0f, 0.0f, -1.0f};    ///< unit, world space: the cone's axis
-    glm::vec3 intensity{0.0f};                 ///< on the axis, W/sr per channel
+    std::string name;                        ///< for messages; may be empty
+    glm::vec3 position{0.0f};                ///< world space
+    glm::vec3 direction{0.0f, 0.0f, -1.0f};  ///< unit, world space: the cone's axis
+    glm::vec3 intensity{0.0f};               ///< on the axis, W/sr per channel
     /// Half-angle of full intensity, radians (SpotCurve::Gltf; with Blender's curve the blend
     /// says where the edge begins and this is (1 - blend) x outerAngle, for reading only).
     float innerAngle = 0.0f;
-    float outerAngle = 0.7853981634f;          ///< half-angle beyond which it is dark, radians
+    float outerAngle = 0.7853981634f;  ///< half-angle beyond which it is dark, radians
     SpotCurve curve = SpotCurve::Gltf;
-    float blend = 0.0f;                        ///< SpotCurve::Blender: Blender's spot blend, [0, 1]
-    float radius = 0.0f;                       ///< as PointLight::radius; the cone masks it
-    bool softFalloff = true;                   ///< as PointLight::softFalloff
+    float blend = 0.0f;       ///< SpotCurve::Blender: Blender's spot blend, [0, 1]
+    float radius = 0.0f;      ///< as PointLight::radius; the cone masks it
+    bool softFalloff = true;  ///< as PointLight::softFalloff
 };
 
 /// A directional (sun) light from infinitely far away: parallel light, or with an angular
@@ -146,10 +149,10 @@ struct SpotLight {
 /// so that a surface facing it still receives E (its shadows get penumbrae). As in Blender it
 /// is not seen by camera rays; glossy surfaces reflect its disc.
 struct DirectionalLight {
-    std::string name;                          ///< for messages; may be empty
-    glm::vec3 direction{0.0f, -1.0f, 0.0f};    ///< unit, world space: the way the light travels
-    glm::vec3 irradiance{0.0f};                ///< on a surface facing the light, W/m^2 per channel
-    float angle = 0.0f;                        ///< angular diameter, radians, [0, pi]; 0 = parallel
+    std::string name;                        ///< for messages; may be empty
+    glm::vec3 direction{0.0f, -1.0f, 0.0f};  ///< unit, world space: the way the light travels
+    glm::vec3 irradiance{0.0f};              ///< on a surface facing the light, W/m^2 per channel
+    float angle = 0.0f;                      ///< angular diameter, radians, [0, pi]; 0 = parallel
 };
 
 /// The shape of an AreaLight (Blender's square and disk are a rectangle and an ellipse of
@@ -163,15 +166,15 @@ enum class AreaShape : uint8_t { Rectangle, Ellipse };
 /// (direct light, its reflections in glossy surfaces, its photons). It casts no shadow and
 /// blocks no ray: it is not geometry.
 struct AreaLight {
-    std::string name;                         ///< for messages; may be empty
-    glm::vec3 position{0.0f};                 ///< the centre, world space
-    glm::vec3 direction{0.0f, 0.0f, -1.0f};   ///< unit, world space: the side it lights
+    std::string name;                        ///< for messages; may be empty
+    glm::vec3 position{0.0f};                ///< the centre, world space
+    glm::vec3 direction{0.0f, 0.0f, -1.0f};  ///< unit, world space: the side it lights
     /// Unit, perpendicular to direction: the light's local X, along which sizeX is measured
     /// (its local Y is cross(-direction, xAxis), as Blender's Z x X).
     glm::vec3 xAxis{1.0f, 0.0f, 0.0f};
-    float sizeX = 1.0f, sizeY = 1.0f;         ///< full extents (an ellipse's diameters), world units
+    float sizeX = 1.0f, sizeY = 1.0f;  ///< full extents (an ellipse's diameters), world units
     AreaShape shape = AreaShape::Rectangle;
-    glm::vec3 power{0.0f};                    ///< emitted power per channel, W (Blender's power x colour)
+    glm::vec3 power{0.0f};  ///< emitted power per channel, W (Blender's power x colour)
     /// The emitting area, world units^2: sizeX sizeY, or pi/4 sizeX sizeY for an ellipse.
     double area() const;
 };
@@ -234,9 +237,9 @@ struct Bounds {
 };
 
 struct Scene {
-    std::vector<glm::vec3> positions;            ///< world space
+    std::vector<glm::vec3> positions;                ///< world space
     std::vector<std::array<uint32_t, 3>> triangles;  ///< indices into positions, CCW = front
-    std::vector<uint32_t> triangleMaterial;      ///< index into materials, one per triangle
+    std::vector<uint32_t> triangleMaterial;          ///< index into materials, one per triangle
     std::vector<Material> materials;
     /// Texture coordinates (u, v; v up, OpenGL/OBJ convention) of each triangle's corners, kept
     /// only when some material is textured (else empty: no memory for untextured scenes); NaN
@@ -291,7 +294,8 @@ inline constexpr const char* kMaxWorldCoordinateText = "1e11";
 /// meters_per_unit range: micrometre to 1000 km units.
 inline constexpr double kMinMetersPerUnit = 1e-6, kMaxMetersPerUnit = 1e6;
 /// What a meters_per_unit outside that range is told (the JSON scene, Scene.from_arrays).
-inline constexpr const char* kMetersPerUnitRange = "must be in [1e-06, 1e+06] (micrometre to 1000 km units)";
+inline constexpr const char* kMetersPerUnitRange =
+    "must be in [1e-06, 1e+06] (micrometre to 1000 km units)";
 /// Largest emitted radiance of a material, W/(sr m^2), and largest total emitted power of the
 /// scene (emissive triangles and point lights, per channel, summed in double), W.
 inline constexpr double kMaxEmission = 1e30, kMaxTotalPower = 1e30;
@@ -328,9 +332,9 @@ double spotSolidAngle(float innerAngle, float outerAngle);
 double sunSpreadFactor(float angle);
 
 /// Total emitted power per channel, W: emissive triangles (pi * emission * area, front faces),
-/// point lights, spot lights (intensity * spotSolidAngle), area lights, and the power the directional and
-/// environment lights send through the bounding sphere (E * pi R^2 and L * 4 pi^2 R^2, R in
-/// metres; a sun's times sunSpreadFactor), in double.
+/// point lights, spot lights (intensity * spotSolidAngle), area lights, and the power the
+/// directional and environment lights send through the bounding sphere (E * pi R^2 and L * 4 pi^2
+/// R^2, R in metres; a sun's times sunSpreadFactor), in double.
 glm::dvec3 totalEmittedPower(const Scene& scene);
 
 }  // namespace vdb_bake

@@ -14,7 +14,8 @@ Scene sceneFromArrays(const SceneArrays& a) {
     const std::string& where = a.name;
     if (a.vertexCount && !a.vertices) throw InputError(where + ": vertices: no data");
     if (a.triangleCount && !a.triangles) throw InputError(where + ": triangles: no data");
-    if (a.materials.empty()) throw InputError(where + ": materials: at least one material is needed");
+    if (a.materials.empty())
+        throw InputError(where + ": materials: at least one material is needed");
     if (a.vertexCount > size_t(UINT32_MAX))
         throw InputError(where + ": vertices: " + std::to_string(a.vertexCount) +
                          " rows, more than 2^32 - 1");
@@ -62,10 +63,11 @@ Scene sceneFromArrays(const SceneArrays& a) {
         scene.triangleMaterial.push_back(material);
     }
     if (scene.triangles.empty())
-        throw InputError(where + ": scene has no triangles" +
-                         (scene.skippedDegenerate ? " (all " + std::to_string(scene.skippedDegenerate) +
-                                                        " triangles are degenerate)"
-                                                  : std::string()));
+        throw InputError(
+            where + ": scene has no triangles" +
+            (scene.skippedDegenerate
+                 ? " (all " + std::to_string(scene.skippedDegenerate) + " triangles are degenerate)"
+                 : std::string()));
 
     scene.pointLights = a.pointLights;
     scene.spotLights = a.spotLights;

@@ -21,20 +21,20 @@ namespace vdb_bake {
 struct SceneArrays {
     /// Name used as the scene's source path in messages and in the files' `scene_file`.
     std::string name = "<arrays>";
-    const float* vertices = nullptr;     ///< vertexCount x 3, world space, row-major
+    const float* vertices = nullptr;  ///< vertexCount x 3, world space, row-major
     size_t vertexCount = 0;
-    const uint32_t* triangles = nullptr; ///< triangleCount x 3 vertex indices, CCW = front
+    const uint32_t* triangles = nullptr;  ///< triangleCount x 3 vertex indices, CCW = front
     size_t triangleCount = 0;
     /// triangleCount material indices into materials; null: every triangle uses material 0.
     const uint32_t* materialIndices = nullptr;
-    std::vector<Material> materials;     ///< at least one
+    std::vector<Material> materials;  ///< at least one
     std::vector<PointLight> pointLights;
     std::vector<SpotLight> spotLights;
     std::vector<DirectionalLight> directionalLights;
     std::vector<AreaLight> areaLights;
     EnvironmentLight environment;
     std::vector<Camera> cameras;
-    double metersPerUnit = 1.0;          ///< size of one world unit in metres
+    double metersPerUnit = 1.0;  ///< size of one world unit in metres
 };
 
 /// The scene @p arrays describe (copied: the arrays may be freed afterwards). Throws InputError

@@ -62,11 +62,13 @@ void lightRadius(const Ctx& c, const json& j, const std::string& where, LightT& 
     if (j.contains("radius")) {
         const double r = c.number(j["radius"], where + ".radius");
         if (!(r >= 0.0 && r <= kMaxWorldCoordinate))
-            c.fail(where + ".radius", std::string("must be in [0, ") + kMaxWorldCoordinateText + "] world units");
+            c.fail(where + ".radius",
+                   std::string("must be in [0, ") + kMaxWorldCoordinateText + "] world units");
         l.radius = float(r);
     }
     if (j.contains("soft_falloff")) {
-        if (!j["soft_falloff"].is_boolean()) c.fail(where + ".soft_falloff", "expected true or false");
+        if (!j["soft_falloff"].is_boolean())
+            c.fail(where + ".soft_falloff", "expected true or false");
         l.softFalloff = j["soft_falloff"].get<bool>();
     }
 }
@@ -75,21 +77,25 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
     if (j.contains("matrix")) {
         c.allowOnly(j, where, {"matrix"});
         const json& m = j["matrix"];
-        if (!m.is_array() || m.size() != 16) c.fail(where + ".matrix", "expected 16 numbers (row-major)");
+        if (!m.is_array() || m.size() != 16)
+            c.fail(where + ".matrix", "expected 16 numbers (row-major)");
         glm::dmat4 M(1.0);
         for (int r = 0; r < 4; ++r)
-            for (int col = 0; col < 4; ++col) M[col][r] = c.number(m[r * 4 + col], where + ".matrix");
+            for (int col = 0; col < 4; ++col)
+                M[col][r] = c.number(m[r * 4 + col], where + ".matrix");
         // An affine transform: a bottom row of [0, 0, 0, 1] (the translation read as a bottom row
         // is a column-major matrix, whose translation was dropped silently).
         if (!(M[0][3] == 0.0 && M[1][3] == 0.0 && M[2][3] == 0.0 && M[3][3] == 1.0))
-            c.fail(where + ".matrix", "the last row (numbers 13-16) must be 0, 0, 0, 1: an affine matrix, "
-                                      "row-major (a column-major matrix has its translation there)");
+            c.fail(where + ".matrix",
+                   "the last row (numbers 13-16) must be 0, 0, 0, 1: an affine matrix, "
+                   "row-major (a column-major matrix has its translation there)");
         return M;
     }
     c.allowOnly(j, where, {"translate", "rotate_deg", "scale"});
     glm::dmat4 M(1.0);
     // world = T * Rz * Ry * Rx * S * local
-    if (j.contains("translate")) M = glm::translate(M, c.vec3(j["translate"], where + ".translate"));
+    if (j.contains("translate"))
+        M = glm::translate(M, c.vec3(j["translate"], where + ".translate"));
     if (j.contains("rotate_deg")) {
         glm::dvec3 r = glm::radians(c.vec3(j["rotate_deg"], where + ".rotate_deg"));
         M = glm::rotate(M, r.z, glm::dvec3(0, 0, 1));
@@ -106,9 +112,9 @@ glm::dmat4 parseTransform(const Ctx& c, const json& j, const std::string& where)
 }
 
 void applyOverride(const Ctx& c, const json& j, const std::string& where, Material& m) {
-    c.allowOnly(j, where, {"albedo", "emission", "albedo_texture", "metallic_roughness_texture",
-                           "emission_texture", "metallic",
-                           "roughness", "specular", "ior", "transmission"});
+    c.allowOnly(j, where,
+                {"albedo", "emission", "albedo_texture", "metallic_roughness_texture",
+                 "emission_texture", "metallic", "roughness", "specular", "ior", "transmission"});
     // The BSDF's parameters, each in its range (kMaterialParameters, scene/scene.h).
     for (const MaterialParameter& p : kMaterialParameters) {
         if (!j.contains(p.key)) continue;
@@ -141,7 +147,8 @@ void applyOverride(const Ctx& c, const json& j, const std::string& where, Materi
     if (j.contains("albedo")) {
         glm::dvec3 a = c.colour(j["albedo"], where + ".albedo");
         for (int k = 0; k < 3; ++k)
-            if (!kAlbedoRange.admits(a[k])) c.fail(where + ".albedo", std::string("must be ") + kAlbedoRange.text);
+            if (!kAlbedoRange.admits(a[k]))
+                c.fail(where + ".albedo", std::string("must be ") + kAlbedoRange.text);
         m.albedo = glm::vec3(a);
     }
     if (j.contains("emission")) {
@@ -173,7 +180,7 @@ json::parser_callback_t duplicateKeyCheck(const Ctx& c) {
                     f.where = "top level";
                 } else {
                     const Frame& up = stack->back();
-                    f.where = up.array ? up.where + "[]"
+                    f.where = up.array                  ? up.where + "[]"
                               : up.where == "top level" ? up.lastKey
                                                         : up.where + "." + up.lastKey;
                 }
@@ -211,7 +218,8 @@ glm::vec3 position(const Ctx& c, const json& j, const std::string& where) {
     const glm::dvec3 pos = c.vec3(j, where);
     for (int k = 0; k < 3; ++k)
         if (std::abs(pos[k]) > kMaxWorldCoordinate)
-            c.fail(where, std::string("must be within ") + kMaxWorldCoordinateText + " world units");
+            c.fail(where,
+                   std::string("must be within ") + kMaxWorldCoordinateText + " world units");
     return glm::vec3(pos);
 }
 
@@ -245,8 +253,9 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
         for (size_t i = 0; i < lights.size(); ++i) {
             const std::string where = "spot_lights[" + std::to_string(i) + "]";
             const json& j = lights[i];
-            c.allowOnly(j, where, {"name", "position", "direction", "intensity", "inner_angle_deg",
-                                   "outer_angle_deg", "blend", "radius", "soft_falloff"});
+            c.allowOnly(j, where,
+                        {"name", "position", "direction", "intensity", "inner_angle_deg",
+                         "outer_angle_deg", "blend", "radius", "soft_falloff"});
             if (!j.contains("position") || !j.contains("direction") || !j.contains("intensity"))
                 c.fail(where, "needs 'position', 'direction' and 'intensity'");
             SpotLight l;
@@ -256,20 +265,25 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             l.intensity = amount(c, j["intensity"], where + ".intensity", kIntensityRange);
             // glTF's defaults: inner 0, outer pi/4.
             double inner = 0.0, outer = 45.0;
-            if (j.contains("outer_angle_deg")) outer = angleDeg(c, j["outer_angle_deg"], where + ".outer_angle_deg");
-            if (j.contains("inner_angle_deg")) inner = angleDeg(c, j["inner_angle_deg"], where + ".inner_angle_deg");
+            if (j.contains("outer_angle_deg"))
+                outer = angleDeg(c, j["outer_angle_deg"], where + ".outer_angle_deg");
+            if (j.contains("inner_angle_deg"))
+                inner = angleDeg(c, j["inner_angle_deg"], where + ".inner_angle_deg");
             if (!(outer > 0.0)) c.fail(where + ".outer_angle_deg", "must be > 0 degrees");
             if (inner > outer)
-                c.fail(where + ".inner_angle_deg", "must be at most outer_angle_deg (" + std::to_string(outer) + ")");
+                c.fail(where + ".inner_angle_deg",
+                       "must be at most outer_angle_deg (" + std::to_string(outer) + ")");
             l.innerAngle = float(glm::radians(inner));
             l.outerAngle = float(glm::radians(outer));
             if (l.innerAngle > l.outerAngle) l.innerAngle = l.outerAngle;  // float rounding only
             // Blender's spot blend: Blender's (Cycles') smoothstep edge instead of glTF's curve.
             if (j.contains("blend")) {
                 if (j.contains("inner_angle_deg"))
-                    c.fail(where + ".blend", "give inner_angle_deg (glTF's edge) or blend (Blender's), not both");
+                    c.fail(where + ".blend",
+                           "give inner_angle_deg (glTF's edge) or blend (Blender's), not both");
                 const double b = c.number(j["blend"], where + ".blend");
-                if (!(b >= 0.0 && b <= 1.0)) c.fail(where + ".blend", "must be in [0, 1] (Blender's spot blend)");
+                if (!(b >= 0.0 && b <= 1.0))
+                    c.fail(where + ".blend", "must be in [0, 1] (Blender's spot blend)");
                 l.curve = SpotCurve::Blender;
                 l.blend = float(b);
                 l.innerAngle = float((1.0 - double(l.blend)) * double(l.outerAngle));
@@ -294,7 +308,9 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             // Blender's sun angle: the disc's angular diameter.
             if (j.contains("angle_deg")) {
                 const double a = c.number(j["angle_deg"], where + ".angle_deg");
-                if (!(a >= 0.0 && a <= 180.0)) c.fail(where + ".angle_deg", "must be in [0, 180] degrees (the sun's angular diameter)");
+                if (!(a >= 0.0 && a <= 180.0))
+                    c.fail(where + ".angle_deg",
+                           "must be in [0, 180] degrees (the sun's angular diameter)");
                 l.angle = float(glm::radians(a));
             }
             scene.directionalLights.push_back(l);
@@ -306,8 +322,9 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
         for (size_t i = 0; i < lights.size(); ++i) {
             const std::string where = "area_lights[" + std::to_string(i) + "]";
             const json& j = lights[i];
-            c.allowOnly(j, where, {"name", "position", "direction", "x_axis", "shape", "size",
-                                   "size_y", "power"});
+            c.allowOnly(
+                j, where,
+                {"name", "position", "direction", "x_axis", "shape", "size", "size_y", "power"});
             if (!j.contains("position") || !j.contains("direction") || !j.contains("size") ||
                 !j.contains("power"))
                 c.fail(where, "needs 'position', 'direction', 'size' and 'power'");
@@ -323,22 +340,27 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
             }
             const bool twoSizes = shape == "rectangle" || shape == "ellipse";
             if (!twoSizes && shape != "square" && shape != "disk")
-                c.fail(where + ".shape", "must be \"square\", \"rectangle\", \"disk\" or \"ellipse\" (got \"" +
-                                             shape + "\")");
-            l.shape = shape == "disk" || shape == "ellipse" ? AreaShape::Ellipse : AreaShape::Rectangle;
+                c.fail(where + ".shape",
+                       "must be \"square\", \"rectangle\", \"disk\" or \"ellipse\" (got \"" +
+                           shape + "\")");
+            l.shape =
+                shape == "disk" || shape == "ellipse" ? AreaShape::Ellipse : AreaShape::Rectangle;
             auto size = [&](const char* key) {
                 const double v = c.number(j[key], where + "." + key);
                 if (!(v > 0.0 && v <= kMaxWorldCoordinate))
-                    c.fail(where + "." + key, std::string("must be in (0, ") + kMaxWorldCoordinateText +
-                                                  "] world units");
+                    c.fail(where + "." + key, std::string("must be in (0, ") +
+                                                  kMaxWorldCoordinateText + "] world units");
                 return float(v);
             };
             l.sizeX = l.sizeY = size("size");
             if (twoSizes) {
-                if (!j.contains("size_y")) c.fail(where, (shape == "ellipse" ? "an " : "a ") + shape + " needs 'size_y'");
+                if (!j.contains("size_y"))
+                    c.fail(where, (shape == "ellipse" ? "an " : "a ") + shape + " needs 'size_y'");
                 l.sizeY = size("size_y");
             } else if (j.contains("size_y")) {
-                c.fail(where + ".size_y", (shape == "ellipse" ? "an " : "a ") + shape + " has one size ('size'); size_y is for a rectangle or an ellipse");
+                c.fail(where + ".size_y",
+                       (shape == "ellipse" ? "an " : "a ") + shape +
+                           " has one size ('size'); size_y is for a rectangle or an ellipse");
             }
             // The local X fixes the shape's turn about its normal: needed but for a disk.
             if (j.contains("x_axis")) {
@@ -347,7 +369,9 @@ void parseOtherLights(const Ctx& c, const json& root, Scene& scene) {
                     c.fail(where + ".x_axis", "must be perpendicular to 'direction'");
                 l.xAxis = x;
             } else if (shape != "disk") {
-                c.fail(where, (shape == "ellipse" ? "an " : "a ") + shape + " needs 'x_axis' (the direction of its local X, perpendicular to 'direction')");
+                c.fail(where, (shape == "ellipse" ? "an " : "a ") + shape +
+                                  " needs 'x_axis' (the direction of its local X, perpendicular to "
+                                  "'direction')");
             } else {
                 glm::vec3 t, b;
                 orthonormalBasis(l.direction, t, b);
@@ -385,8 +409,9 @@ Scene loadSceneJson(const std::string& path) {
                              (pos == std::string::npos ? what : what.substr(pos + 2)));
         }
     }
-    c.allowOnly(root, "top level", {"meshes", "point_lights", "spot_lights", "directional_lights",
-                                    "area_lights", "environment", "cameras", "meters_per_unit"});
+    c.allowOnly(root, "top level",
+                {"meshes", "point_lights", "spot_lights", "directional_lights", "area_lights",
+                 "environment", "cameras", "meters_per_unit"});
     const fs::path dir = fs::path(path).parent_path();
 
     Scene scene;
@@ -405,7 +430,8 @@ Scene loadSceneJson(const std::string& path) {
         if (!mj.contains("file") || !mj["file"].is_string()) c.fail(where, "missing string 'file'");
         const std::string name = mj["file"].get<std::string>();
         // A C string ends there: the file opened would not be the one named.
-        if (name.find('\0') != std::string::npos) c.fail(where + ".file", "contains a NUL character");
+        if (name.find('\0') != std::string::npos)
+            c.fail(where + ".file", "contains a NUL character");
         if (name.empty()) c.fail(where + ".file", "is empty");
         fs::path file = name;
         if (file.is_relative()) file = dir / file;
@@ -425,8 +451,8 @@ Scene loadSceneJson(const std::string& path) {
                         found = true;
                     }
                 if (!found)
-                    c.fail(where + ".materials", "no material named '" + it.key() + "' in " +
-                                                     file.string());
+                    c.fail(where + ".materials",
+                           "no material named '" + it.key() + "' in " + file.string());
             }
         }
         appendScene(scene, part);
@@ -444,8 +470,8 @@ Scene loadSceneJson(const std::string& path) {
             const glm::dvec3 pos = c.vec3(lights[i]["position"], where + ".position");
             for (int k = 0; k < 3; ++k)
                 if (std::abs(pos[k]) > kMaxWorldCoordinate)
-                    c.fail(where + ".position", std::string("must be within ") + kMaxWorldCoordinateText +
-                                                    " world units");
+                    c.fail(where + ".position", std::string("must be within ") +
+                                                    kMaxWorldCoordinateText + " world units");
             l.position = glm::vec3(pos);
             l.power = amount(c, lights[i]["power"], where + ".power", kPowerRange);
             l.name = lightName(c, lights[i], where);
@@ -465,8 +491,10 @@ Scene loadSceneJson(const std::string& path) {
                 c.fail(where, "missing string 'name'");
             Camera cam;
             cam.name = cams[i]["name"].get<std::string>();
-            if (cam.name.find('\0') != std::string::npos) c.fail(where + ".name", "contains a NUL character");
-            if (scene.findCamera(cam.name)) c.fail(where, "duplicate camera name '" + cam.name + "'");
+            if (cam.name.find('\0') != std::string::npos)
+                c.fail(where + ".name", "contains a NUL character");
+            if (scene.findCamera(cam.name))
+                c.fail(where, "duplicate camera name '" + cam.name + "'");
             if (!cams[i].contains("eye") || !cams[i].contains("target"))
                 c.fail(where, "needs 'eye' and 'target'");
             cam.eye = glm::vec3(c.vec3(cams[i]["eye"], where + ".eye"));
@@ -474,7 +502,8 @@ Scene loadSceneJson(const std::string& path) {
             if (cams[i].contains("up")) cam.up = glm::vec3(c.vec3(cams[i]["up"], where + ".up"));
             if (cams[i].contains("fov")) {
                 cam.fovDegrees = float(c.number(cams[i]["fov"], where + ".fov"));
-                if (!fovProblem(cam.fovDegrees).empty()) c.fail(where + ".fov", fovProblem(cam.fovDegrees));
+                if (!fovProblem(cam.fovDegrees).empty())
+                    c.fail(where + ".fov", fovProblem(cam.fovDegrees));
             }
             // The camera rules (eye = target, up, coordinates beyond 1e11), with from_arrays'
             // texts; the camera named by its place in the file and its name.

@@ -66,9 +66,12 @@ std::string oiioError(const std::string& e) {
 
 const TextureRef& slotRef(const Material& m, TextureSlot slot) {
     switch (slot) {
-        case TextureSlot::BaseColour: return m.albedoTexture;
-        case TextureSlot::MetallicRoughness: return m.metallicRoughnessTexture;
-        case TextureSlot::Emission: break;
+        case TextureSlot::BaseColour:
+            return m.albedoTexture;
+        case TextureSlot::MetallicRoughness:
+            return m.metallicRoughnessTexture;
+        case TextureSlot::Emission:
+            break;
     }
     return m.emissionTexture;
 }
@@ -77,30 +80,37 @@ const TextureRef& slotRef(const Material& m, TextureSlot slot) {
 // cannot change how it scatters: Material::metallicRoughnessTexture).
 bool readsSlot(const Material& m, TextureSlot slot) {
     switch (slot) {
-        case TextureSlot::BaseColour: return m.isTextured();
-        case TextureSlot::MetallicRoughness: return m.hasMetallicRoughnessMap();
-        case TextureSlot::Emission: break;
+        case TextureSlot::BaseColour:
+            return m.isTextured();
+        case TextureSlot::MetallicRoughness:
+            return m.hasMetallicRoughnessMap();
+        case TextureSlot::Emission:
+            break;
     }
     return m.hasEmissionMap();
 }
 
 // Whether an integer image in @p slot is sRGB-encoded (a colour), else data.
-bool srgbSlot(TextureSlot slot) { return slot != TextureSlot::MetallicRoughness; }
+bool srgbSlot(TextureSlot slot) {
+    return slot != TextureSlot::MetallicRoughness;
+}
 
 constexpr TextureSlot kSlots[] = {TextureSlot::BaseColour, TextureSlot::MetallicRoughness,
                                   TextureSlot::Emission};
 
 std::string where(const Material& m, TextureSlot slot) {
-    const char* what = slot == TextureSlot::BaseColour          ? ": texture of material '"
-                       : slot == TextureSlot::MetallicRoughness ? ": metallicRoughnessTexture of material '"
-                                                                : ": emission texture of material '";
+    const char* what = slot == TextureSlot::BaseColour ? ": texture of material '"
+                       : slot == TextureSlot::MetallicRoughness
+                           ? ": metallicRoughnessTexture of material '"
+                           : ": emission texture of material '";
     return slotRef(m, slot).file + what + m.name + "': ";
 }
 
 // The channel type an image is kept in: its own for the types OIIO's ImageCache keeps natively
 // (8-bit, 16-bit, half, float), float for the others (as the cache converts them).
 PixelType keptType(const ImageInfo& info) {
-    if (info.type == PixelType::UInt8 || info.type == PixelType::UInt16 || info.type == PixelType::Half)
+    if (info.type == PixelType::UInt8 || info.type == PixelType::UInt16 ||
+        info.type == PixelType::Half)
         return info.type;
     return PixelType::Float;
 }
@@ -137,9 +147,10 @@ OpenImage openImage(const Material& m, TextureSlot slot) {
     std::string error;
     im.in = imageCodec().open(ref.file, ref.embedded ? &*ref.embedded : nullptr, error);
     if (!im.in)
-        throw InputError(context + (ref.embedded ? "cannot read the embedded image: "
-                                                  : "cannot read the image: ") +
-                         oiioError(error));
+        throw InputError(
+            context +
+            (ref.embedded ? "cannot read the embedded image: " : "cannot read the image: ") +
+            oiioError(error));
     const ImageInfo& spec = im.in->info();
     if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.channels < 1)
         throw InputError(context + "not a 2D image");
@@ -170,7 +181,8 @@ OpenImage openImage(const Material& m, TextureSlot slot) {
 // Texel value as OIIO's TextureSystem converts it (texturesys.cpp: uchar2float4, ushort2float4).
 inline float channelValue(const unsigned char* p, PixelType type) {
     switch (type) {
-        case PixelType::UInt8: return float(*p) * (1.0f / 255.0f);
+        case PixelType::UInt8:
+            return float(*p) * (1.0f / 255.0f);
         case PixelType::UInt16: {
             uint16_t v;
             std::memcpy(&v, p, 2);
@@ -194,8 +206,10 @@ inline float channelValue(const unsigned char* p, PixelType type) {
 // and the library links no OIIO (util/image_codec.h), so they are written here; texture_test's
 // TextureLookup tests hold every lookup to OIIO's TextureSystem, bit for bit.
 inline void wrapClamp(int& coord, int origin, int width) {
-    if (coord < origin) coord = origin;
-    else if (coord >= origin + width) coord = origin + width - 1;
+    if (coord < origin)
+        coord = origin;
+    else if (coord >= origin + width)
+        coord = origin + width - 1;
 }
 inline void wrapPeriodic(int& coord, int origin, int width) {
     coord -= origin;
@@ -223,9 +237,15 @@ inline int texelIndex(float s, int origin, int size, TextureRef::Wrap wrap) {
     int i = int(whole);
     if (f - whole > 0.5f) ++i;
     switch (wrap) {
-        case TextureRef::Wrap::Clamp: wrapClamp(i, origin, size); break;
-        case TextureRef::Wrap::Mirror: wrapMirror(i, origin, size); break;
-        default: wrapPeriodic(i, origin, size); break;
+        case TextureRef::Wrap::Clamp:
+            wrapClamp(i, origin, size);
+            break;
+        case TextureRef::Wrap::Mirror:
+            wrapMirror(i, origin, size);
+            break;
+        default:
+            wrapPeriodic(i, origin, size);
+            break;
     }
     return i;
 }
@@ -319,14 +339,15 @@ void decode(OpenImage& im, const std::string& context, TextureEntry& e) {
     glm::vec3 max(0.f), dataMax(0.f);
     for (int yy = 0; yy < e.height; ++yy)
         for (int xx = 0; xx < e.width; ++xx) {
-            const unsigned char* p = e.pixels.data() + (size_t(yy) * size_t(e.width) + size_t(xx)) * pixel;
+            const unsigned char* p =
+                e.pixels.data() + (size_t(yy) * size_t(e.width) + size_t(xx)) * pixel;
             for (int k = 0; k < 3; ++k) {
                 const int c = std::min(k, e.channels - 1);
                 const float raw = channelValue(p + size_t(c) * e.channelBytes, e.type);
                 if (!std::isfinite(raw) || raw < 0.f) {
                     std::ostringstream msg;
-                    msg << context << "texel (" << xx << ", " << yy << ") channel " << c << " is " << raw
-                        << "; texels must be finite and >= 0";
+                    msg << context << "texel (" << xx << ", " << yy << ") channel " << c << " is "
+                        << raw << "; texels must be finite and >= 0";
                     throw InputError(msg.str());
                 }
                 const float lin = e.srgb ? srgbToLinear(raw) : raw;
@@ -386,13 +407,16 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
         }
         if (m.isTextured()) {
             // The albedo is the material's factor times the texel: in [0, 1] as a material's is.
-            const Impl::Entry& e = im.entries[size_t(im.materials[mi].slots[int(TextureSlot::BaseColour)].entry)];
+            const Impl::Entry& e =
+                im.entries[size_t(im.materials[mi].slots[int(TextureSlot::BaseColour)].entry)];
             for (int k = 0; k < 3; ++k)
                 if (m.albedo[k] * e.max[k] > 1.f) {
                     std::ostringstream msg;
-                    msg << where(m, TextureSlot::BaseColour) << "largest texel " << e.max[k] << " (channel "
+                    msg << where(m, TextureSlot::BaseColour) << "largest texel " << e.max[k]
+                        << " (channel "
                         << "RGB"[k] << ") times the material's albedo " << m.albedo[k]
-                        << " is above 1; an albedo must be in [0, 1] (scale the image, or lower the "
+                        << " is above 1; an albedo must be in [0, 1] (scale the image, or lower "
+                           "the "
                            "material's albedo factor)";
                     throw InputError(msg.str());
                 }
@@ -400,8 +424,8 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
         if (m.hasMetallicRoughnessMap()) {
             // Roughness and metallic are the factors times G and B, in [0, 1] as a material's
             // are (an integer image's texels are by construction; a float image's may not be).
-            const Impl::Entry& e =
-                im.entries[size_t(im.materials[mi].slots[int(TextureSlot::MetallicRoughness)].entry)];
+            const Impl::Entry& e = im.entries[size_t(
+                im.materials[mi].slots[int(TextureSlot::MetallicRoughness)].entry)];
             const struct {
                 int channel;
                 float factor;
@@ -411,23 +435,28 @@ SceneTextures::SceneTextures(const Scene& scene, const TextureBudgetCheck& befor
                 if (c.factor * e.dataMax[c.channel] > 1.f) {
                     const auto& at = e.dataMaxAt[size_t(c.channel)];
                     std::ostringstream msg;
-                    msg << where(m, TextureSlot::MetallicRoughness) << "texel (" << at[0] << ", " << at[1]
-                        << ") channel " << "RGB"[c.channel] << " is " << e.dataMax[c.channel]
+                    msg << where(m, TextureSlot::MetallicRoughness) << "texel (" << at[0] << ", "
+                        << at[1] << ") channel "
+                        << "RGB"[c.channel] << " is " << e.dataMax[c.channel]
                         << ", which times the material's " << c.name << " factor " << c.factor
-                        << " is above 1; " << c.name << " must be in [0, 1] (scale the image, or lower "
+                        << " is above 1; " << c.name
+                        << " must be in [0, 1] (scale the image, or lower "
                         << "the factor)";
                     throw InputError(msg.str());
                 }
         }
         if (m.hasEmissionMap()) {
             // Emitted radiance is the factor times the texel: within a material's emission range.
-            const Impl::Entry& e = im.entries[size_t(im.materials[mi].slots[int(TextureSlot::Emission)].entry)];
+            const Impl::Entry& e =
+                im.entries[size_t(im.materials[mi].slots[int(TextureSlot::Emission)].entry)];
             for (int k = 0; k < 3; ++k)
                 if (!(double(m.emission[k]) * double(e.max[k]) <= kMaxEmission)) {
                     std::ostringstream msg;
-                    msg << where(m, TextureSlot::Emission) << "largest texel " << e.max[k] << " (channel "
-                        << "RGB"[k] << ") times the material's emission " << m.emission[k] << " is above "
-                        << kMaxEmission << " W/(sr m^2) (scale the image, or lower the emission factor)";
+                    msg << where(m, TextureSlot::Emission) << "largest texel " << e.max[k]
+                        << " (channel "
+                        << "RGB"[k] << ") times the material's emission " << m.emission[k]
+                        << " is above " << kMaxEmission
+                        << " W/(sr m^2) (scale the image, or lower the emission factor)";
                     throw InputError(msg.str());
                 }
         }
@@ -450,10 +479,11 @@ glm::vec3 SceneTextures::lookup(uint32_t material, TextureSlot slot, float s, fl
     }
     const int i = texelIndex(s, e.x, e.width, pm.wrapS) - e.x;
     const int j = texelIndex(t, e.y, e.height, pm.wrapT) - e.y;
-    const unsigned char* p =
-        e.pixels.data() + (size_t(j) * size_t(e.width) + size_t(i)) * e.channelBytes * size_t(e.channels);
+    const unsigned char* p = e.pixels.data() + (size_t(j) * size_t(e.width) + size_t(i)) *
+                                                   e.channelBytes * size_t(e.channels);
     float rgb[3] = {0.f, 0.f, 0.f};
-    for (int k = 0; k < e.channels; ++k) rgb[k] = channelValue(p + size_t(k) * e.channelBytes, e.type);
+    for (int k = 0; k < e.channels; ++k)
+        rgb[k] = channelValue(p + size_t(k) * e.channelBytes, e.type);
     if (e.channels == 1) rgb[1] = rgb[2] = rgb[0];
     // A metallic-roughness map is data: glTF stores it linear in any image type.
     if (e.srgb && srgbSlot(slot))
@@ -493,10 +523,12 @@ void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding) {
         const Material& m = scene.materials[scene.triangleMaterial[t]];
         if (!m.readsUVs()) continue;
         if (t >= scene.triangleUV.size() || std::isnan(scene.triangleUV[t][0].x))
-            throw InputError((m.isTextured()                ? m.albedoTexture.file + ": texture"
-                              : m.hasMetallicRoughnessMap() ? m.metallicRoughnessTexture.file + ": metallicRoughnessTexture"
-                                                            : m.emissionTexture.file + ": emission texture") +
-                             " of material '" + m.name + "' is on a mesh without texture coordinates (UVs)" +
+            throw InputError((m.isTextured() ? m.albedoTexture.file + ": texture"
+                              : m.hasMetallicRoughnessMap()
+                                  ? m.metallicRoughnessTexture.file + ": metallicRoughnessTexture"
+                                  : m.emissionTexture.file + ": emission texture") +
+                             " of material '" + m.name +
+                             "' is on a mesh without texture coordinates (UVs)" +
                              (scene.sourcePath.empty() ? "" : " in " + scene.sourcePath));
     }
     scene.textures = std::make_shared<const SceneTextures>(scene, beforeDecoding);
@@ -534,19 +566,23 @@ glm::vec2 texturedMetallicRoughness(const Scene& scene, uint32_t tri, float u, f
 glm::vec3 texturedEmission(const Scene& scene, uint32_t tri, float u, float v) {
     const uint32_t mi = scene.triangleMaterial[tri];
     const glm::vec2 st = textureST(scene, tri, u, v);
-    return scene.materials[mi].emission * scene.textures->lookup(mi, TextureSlot::Emission, st.x, st.y);
+    return scene.materials[mi].emission *
+           scene.textures->lookup(mi, TextureSlot::Emission, st.x, st.y);
 }
 
 glm::vec3 meanTriangleEmission(const Scene& scene, uint32_t tri) {
     const Material& m = scene.materials[scene.triangleMaterial[tri]];
     if (!m.hasEmissionMap()) return m.emission;
-    VDB_BAKE_CHECK(scene.textures && tri < scene.triangleUV.size(), "textured scene without openSceneTextures");
+    VDB_BAKE_CHECK(scene.textures && tri < scene.triangleUV.size(),
+                   "textured scene without openSceneTextures");
     // The triangle's size in texels picks the point count: about four points per texel it
     // covers, at least 16 and at most 4096 (k x k cells, each split into two triangles).
     const std::array<glm::vec2, 3>& uv = scene.triangleUV[tri];
     const glm::vec2 e1 = uv[1] - uv[0], e2 = uv[2] - uv[0];
-    const glm::ivec2 size = scene.textures->size(scene.triangleMaterial[tri], TextureSlot::Emission);
-    const double texels = 0.5 * std::abs(double(e1.x) * e2.y - double(e1.y) * e2.x) * size.x * size.y;
+    const glm::ivec2 size =
+        scene.textures->size(scene.triangleMaterial[tri], TextureSlot::Emission);
+    const double texels =
+        0.5 * std::abs(double(e1.x) * e2.y - double(e1.y) * e2.x) * size.x * size.y;
     const int k = int(std::clamp(std::ceil(2.0 * std::sqrt(std::max(texels, 0.0))), 4.0, 64.0));
     // The centroids of the k^2 cells of the triangle's regular subdivision (k^2 equal triangles):
     // (i + 1/3, j + 1/3) / k for i + j < k, (i + 2/3, j + 2/3) / k for i + j < k - 1.

@@ -72,13 +72,13 @@ enum class TextureSlot : uint8_t {
 
 /// What an image's header says, read before any pixel is decoded (readTextureHeaders).
 struct TextureHeader {
-    std::string file;           ///< TextureRef::file
-    int width = 0, height = 0;  ///< the data window
-    int channels = 0;           ///< channels in the file
-    int keptChannels = 0;       ///< channels kept in memory: 3 (RGB) or 1 (grey)
+    std::string file;             ///< TextureRef::file
+    int width = 0, height = 0;    ///< the data window
+    int channels = 0;             ///< channels in the file
+    int keptChannels = 0;         ///< channels kept in memory: 3 (RGB) or 1 (grey)
     size_t keptChannelBytes = 0;  ///< bytes per kept channel value (1, 2 or 4)
     size_t fileChannelBytes = 0;  ///< bytes per channel value in the file
-    bool readsWhole = false;    ///< the reader holds the whole image while decoding (interlaced PNG)
+    bool readsWhole = false;  ///< the reader holds the whole image while decoding (interlaced PNG)
 
     /// Bytes the decoded image is kept in: width x height x keptChannels x keptChannelBytes.
     uint64_t keptBytes() const;
@@ -87,8 +87,8 @@ struct TextureHeader {
 };
 
 /// The headers of the distinct texture files @p scene's materials read (base colour, then
-/// metallic-roughness of each), in material order. Reads only the headers. Throws InputError naming the file for an image that cannot be
-/// opened or is not a 2D image.
+/// metallic-roughness of each), in material order. Reads only the headers. Throws InputError naming
+/// the file for an image that cannot be opened or is not a 2D image.
 std::vector<TextureHeader> readTextureHeaders(const Scene& scene);
 
 /// Called with the textures' headers before their pixels are decoded; may throw (the job's
@@ -125,8 +125,9 @@ private:
 };
 
 /// Opens @p scene's textures into scene.textures, or drops the UVs when no material reads a
-/// texture (Material::readsUVs) (untextured scenes keep no UV memory). Throws InputError naming the file when a
-/// textured triangle's mesh has no UVs, or a texture cannot be read or has texels out of range;
+/// texture (Material::readsUVs) (untextured scenes keep no UV memory). Throws InputError naming the
+/// file when a textured triangle's mesh has no UVs, or a texture cannot be read or has texels out
+/// of range;
 /// @p beforeDecoding as SceneTextures.
 void openSceneTextures(Scene& scene, const TextureBudgetCheck& beforeDecoding = {});
 
@@ -155,7 +156,8 @@ inline glm::vec2 surfaceMetallicRoughness(const Scene& scene, uint32_t tri, floa
 }
 
 /// Emitted radiance of a triangle whose material has an emission map (Material::hasEmissionMap)
-/// at Embree's barycentric (u, v): Material::emission x the texel (sRGB-decoded for integer images).
+/// at Embree's barycentric (u, v): Material::emission x the texel (sRGB-decoded for integer
+/// images).
 glm::vec3 texturedEmission(const Scene& scene, uint32_t tri, float u, float v);
 
 /// Emitted radiance of triangle @p tri (front face) at barycentric (u, v). Materials without an

@@ -49,7 +49,9 @@ void unregisterPending(int slot) {
     if (slot >= 0) gPending[slot].state.store(0, std::memory_order_release);
 }
 
-std::string errnoText(int err) { return std::strerror(err); }
+std::string errnoText(int err) {
+    return std::strerror(err);
+}
 
 // Longest file name the directory takes (NAME_MAX, 255 on Linux file systems).
 size_t maxNameLength(const fs::path& dir) {
@@ -86,8 +88,9 @@ void checkWritable(const std::string& path, const char* flag) {
                          " is a directory, not a file name");
     struct stat st;
     if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
-        throw InputError(path + ": exists and is not a regular file (a device, FIFO or socket); "
-                                "vdb_bake replaces only regular files");
+        throw InputError(path +
+                         ": exists and is not a regular file (a device, FIFO or socket); "
+                         "vdb_bake replaces only regular files");
     fs::path dir = p.parent_path();
     if (dir.empty()) dir = ".";
     if (!fs::is_directory(dir, ec))
@@ -126,7 +129,8 @@ void checkNotOverwriting(const std::string& output, const std::string& flag,
         throw UsageError(flag + ": " + output + " is also " + what);
 }
 
-std::optional<long> staleTempPid(const std::string& finalName, const std::string& name, size_t maxName) {
+std::optional<long> staleTempPid(const std::string& finalName, const std::string& name,
+                                 size_t maxName) {
     const fs::path p(finalName);
     const std::string stem = p.stem().string(), ext = p.extension().string();
     if (name.size() < 1 + 4 + 3 + ext.size() || name[0] != '.' ||
@@ -160,7 +164,8 @@ void removeStaleTempFiles(const std::string& finalPath) {
         // kill(pid, 0): ESRCH = no such process. EPERM (alive, another user's) keeps the file.
         if (::kill(pid_t(*pid), 0) == 0 || errno != ESRCH) continue;
         struct stat st;
-        if (::lstat(it->path().c_str(), &st) == 0 && S_ISREG(st.st_mode)) ::unlink(it->path().c_str());
+        if (::lstat(it->path().c_str(), &st) == 0 && S_ISREG(st.st_mode))
+            ::unlink(it->path().c_str());
     }
 }
 
@@ -214,10 +219,12 @@ void AtomicOutput::finish(std::optional<uint64_t> writtenBytes) {
     ::close(fd);
     if (err) throw InputError(mFinalPath + ": cannot write: " + errnoText(err));
     const uint64_t size = uint64_t(st.st_size);
-    if (size == 0) throw InputError(mFinalPath + ": cannot write: the file came out empty (disk full?)");
+    if (size == 0)
+        throw InputError(mFinalPath + ": cannot write: the file came out empty (disk full?)");
     if (writtenBytes && size != *writtenBytes)
-        throw InputError(mFinalPath + ": cannot write: " + std::to_string(size) + " bytes on disk of " +
-                         std::to_string(*writtenBytes) + " written (disk full?)");
+        throw InputError(mFinalPath + ": cannot write: " + std::to_string(size) +
+                         " bytes on disk of " + std::to_string(*writtenBytes) +
+                         " written (disk full?)");
     mBytes = size;
     mFinished = true;
 }
@@ -265,7 +272,8 @@ const AtomicOutput* OutputGroup::find(const std::string& finalPath) const {
 void OutputGroup::commit() {
     checkInterrupt(mInterrupter);
     for (auto& o : mOutputs) o->finish();
-    for (auto& o : mOutputs) checkWritable(o->finalPath());  // may have become a directory meanwhile
+    for (auto& o : mOutputs)
+        checkWritable(o->finalPath());  // may have become a directory meanwhile
     // The point of no return: a few renames, not stopped by an interrupt between them.
     for (auto& o : mOutputs) {
         o->place();

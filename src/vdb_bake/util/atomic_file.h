@@ -108,7 +108,8 @@ void writeOutput(const std::string& path, const Interrupter* interrupter, Output
 /// temporary file for that output, ".STEM.tmpPID-N.EXT", the PID of the process that made it.
 /// @p maxName: the directory's longest file name (a shortened STEM is matched only in names of
 /// that length).
-std::optional<long> staleTempPid(const std::string& finalName, const std::string& name, size_t maxName);
+std::optional<long> staleTempPid(const std::string& finalName, const std::string& name,
+                                 size_t maxName);
 
 /// Removes the temporary files of output @p finalPath (staleTempPid) whose process no longer
 /// exists on this machine: what a run killed by SIGKILL (or a crash) left. The AtomicOutput

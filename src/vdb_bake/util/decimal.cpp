@@ -36,8 +36,10 @@ std::vector<double> parseDecimalList(const std::string& text, size_t count, cons
     while (ok) {
         const size_t comma = text.find(',', start);
         const std::optional<double> v = parseDecimal(text.substr(start, comma - start));
-        if (!v) ok = false;
-        else out.push_back(*v);
+        if (!v)
+            ok = false;
+        else
+            out.push_back(*v);
         if (comma == std::string::npos) break;
         start = comma + 1;
     }

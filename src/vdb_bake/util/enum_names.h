@@ -41,13 +41,16 @@ E parseEnum(const EnumName<E> (&table)[N], const std::string& text, const char* 
     for (size_t i = 0; i < N; ++i) {
         bool first = true;
         for (size_t j = 0; j < i; ++j) first = first && !(table[j].value == table[i].value);
-        if (first) choices.push_back(table[i].name);
-        else if (table[i].listed) choices.back() += std::string("|") + table[i].name;
+        if (first)
+            choices.push_back(table[i].name);
+        else if (table[i].listed)
+            choices.back() += std::string("|") + table[i].name;
     }
     std::string list;
     for (size_t i = 0; i < choices.size(); ++i)
         list += (i == 0 ? "" : i + 1 == choices.size() ? " or " : ", ") + choices[i];
-    throw UsageError(optionName(option) + ": unknown " + noun + " '" + text + "' (use " + list + ")");
+    throw UsageError(optionName(option) + ": unknown " + noun + " '" + text + "' (use " + list +
+                     ")");
 }
 
 /// Every name of @p table that is listed, in table order (a CLI choice flag's --help).

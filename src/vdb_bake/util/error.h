@@ -21,7 +21,9 @@
 namespace vdb_bake {
 
 /// @p name marked as an option's name inside an error text (VDB_OPT for names known at run time).
-inline std::string optionName(const std::string& name) { return "\x01" + name + "\x02"; }
+inline std::string optionName(const std::string& name) {
+    return "\x01" + name + "\x02";
+}
 
 /// @p text with every marked option name replaced by @p spell(name) (a callable taking and
 /// returning std::string); unmarked text is copied as it is.
@@ -51,7 +53,9 @@ public:
     explicit Error(const char* text) : Error(std::string(text)) {}
     /// The message with each option named by @p spell (the CLI: its flag).
     template <typename Spell>
-    std::string text(Spell&& spell) const { return spellOptions(mText, spell); }
+    std::string text(Spell&& spell) const {
+        return spellOptions(mText, spell);
+    }
 
 private:
     std::string mText;
@@ -99,10 +103,10 @@ inline std::string conciseMessage(const std::string& what, size_t maxChars = 160
 }  // namespace vdb_bake
 
 /// Cheap invariant check that stays on in release builds.
-#define VDB_BAKE_CHECK(cond, msg)                                                          \
-    do {                                                                                   \
-        if (!(cond))                                                                       \
+#define VDB_BAKE_CHECK(cond, msg)                                                            \
+    do {                                                                                     \
+        if (!(cond))                                                                         \
             throw ::vdb_bake::InternalError(std::string("internal check failed: ") + #cond + \
-                                            " (" + (msg) + ") at " + __FILE__ + ":" +      \
-                                            std::to_string(__LINE__));                     \
+                                            " (" + (msg) + ") at " + __FILE__ + ":" +        \
+                                            std::to_string(__LINE__));                       \
     } while (0)

@@ -25,7 +25,8 @@
 #include "vdb_bake/util/error.h"
 
 #ifndef VDB_BAKE_IMAGE_MODULE_BUILD
-#error "VDB_BAKE_IMAGE_MODULE_BUILD (the module's path in the build tree) is set by src/CMakeLists.txt"
+#error \
+    "VDB_BAKE_IMAGE_MODULE_BUILD (the module's path in the build tree) is set by src/CMakeLists.txt"
 #endif
 
 namespace vdb_bake {
@@ -42,7 +43,8 @@ std::filesystem::path thisObject() {
     std::error_code ec;
     const fs::path exe = fs::canonical("/proc/self/exe", ec);
     Dl_info info{};
-    if (dladdr(reinterpret_cast<void*>(&thisObject), &info) && info.dli_fname && info.dli_fname[0]) {
+    if (dladdr(reinterpret_cast<void*>(&thisObject), &info) && info.dli_fname &&
+        info.dli_fname[0]) {
         // The main program's entry is named as it was started (argv[0], maybe relative): an
         // absolute name that is not the program is a shared object (the Python module).
         const fs::path named(info.dli_fname);
@@ -71,7 +73,8 @@ void load() {
     } else {
         const std::filesystem::path dir = thisObject().parent_path();
         if (!dir.empty())
-            for (const char* rel : {VDB_BAKE_IMAGE_MODULE_FROM_BIN, VDB_BAKE_IMAGE_MODULE_FROM_PYTHON})
+            for (const char* rel :
+                 {VDB_BAKE_IMAGE_MODULE_FROM_BIN, VDB_BAKE_IMAGE_MODULE_FROM_PYTHON})
                 candidates.push_back((dir / rel / kModuleName).lexically_normal().string());
         candidates.push_back(kModuleName);
         candidates.push_back(VDB_BAKE_IMAGE_MODULE_BUILD);
@@ -82,8 +85,10 @@ void load() {
         const bool byName = c.find('/') == std::string::npos;
         // Only a regular file is opened: dlopen of a FIFO waits for a writer (for ever).
         if (!byName && !std::filesystem::is_regular_file(c, ec)) {
-            if (std::filesystem::exists(c, ec)) why = c + " is not a regular file";
-            else if (given && given[0]) why = c + ": no such file";
+            if (std::filesystem::exists(c, ec))
+                why = c + " is not a regular file";
+            else if (given && given[0])
+                why = c + ": no such file";
             tried.push_back(c);
             continue;
         }
@@ -92,7 +97,8 @@ void load() {
         void* handle = dlopen(c.c_str(), RTLD_NOW | RTLD_LOCAL);
         if (!handle) {
             const char* e = dlerror();
-            if (!byName || (e && std::string(e).find("cannot open shared object file") == std::string::npos))
+            if (!byName ||
+                (e && std::string(e).find("cannot open shared object file") == std::string::npos))
                 why = conciseMessage(e ? e : "dlopen failed");
             tried.push_back(c);
             continue;
@@ -110,8 +116,8 @@ void load() {
     }
     std::string list;
     for (const std::string& t : tried) list += (list.empty() ? "" : ", ") + t;
-    gFailure = std::string("image support is missing: cannot load ") + kModuleName + " (tried " + list +
-               (given && given[0] ? ", as VDB_BAKE_IMAGE_MODULE says" : "") + ")" +
+    gFailure = std::string("image support is missing: cannot load ") + kModuleName + " (tried " +
+               list + (given && given[0] ? ", as VDB_BAKE_IMAGE_MODULE says" : "") + ")" +
                (why.empty() ? "" : ": " + why) + "; reinstall vdb_bake";
 }
 

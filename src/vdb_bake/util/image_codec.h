@@ -26,12 +26,17 @@ enum class PixelType : int { UInt8, UInt16, Half, Float, Double, Other };
 /// Bytes of one channel of @p type (Other: 0).
 inline size_t pixelTypeBytes(PixelType type) {
     switch (type) {
-        case PixelType::UInt8: return 1;
+        case PixelType::UInt8:
+            return 1;
         case PixelType::UInt16:
-        case PixelType::Half: return 2;
-        case PixelType::Float: return 4;
-        case PixelType::Double: return 8;
-        default: return 0;
+        case PixelType::Half:
+            return 2;
+        case PixelType::Float:
+            return 4;
+        case PixelType::Double:
+            return 8;
+        default:
+            return 0;
     }
 }
 
@@ -71,8 +76,10 @@ struct ImageAttribute {
 
     ImageAttribute(std::string n, std::string value)
         : name(std::move(n)), kind(Kind::Text), text(std::move(value)) {}
-    ImageAttribute(std::string n, const char* value) : ImageAttribute(std::move(n), std::string(value)) {}
-    ImageAttribute(std::string n, int value) : name(std::move(n)), kind(Kind::Int), integer(value) {}
+    ImageAttribute(std::string n, const char* value)
+        : ImageAttribute(std::move(n), std::string(value)) {}
+    ImageAttribute(std::string n, int value)
+        : name(std::move(n)), kind(Kind::Int), integer(value) {}
     ImageAttribute(std::string n, std::vector<float> values)
         : name(std::move(n)), kind(Kind::Floats), floats(std::move(values)) {}
 };
@@ -81,7 +88,8 @@ struct ImageAttribute {
 struct ImageEncoding {
     int width = 0, height = 0, channels = 0;
     PixelType fileType = PixelType::UInt8;
-    /// Channel names (empty: the writer's defaults, R G B A) and the alpha channel (-1: the default).
+    /// Channel names (empty: the writer's defaults, R G B A) and the alpha channel (-1: the
+    /// default).
     std::vector<std::string> channelNames;
     int alphaChannel = -1;
     /// Metadata ("ImageDescription", "oiio:ColorSpace", "compression", ...), set in this order.

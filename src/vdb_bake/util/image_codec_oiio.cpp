@@ -89,28 +89,40 @@ std::string withLibpng(std::string oiio, const std::string& libpng) {
 
 PixelType fromOiio(OIIO::TypeDesc t) {
     switch (OIIO::TypeDesc::BASETYPE(t.basetype)) {
-        case OIIO::TypeDesc::UINT8: return PixelType::UInt8;
-        case OIIO::TypeDesc::UINT16: return PixelType::UInt16;
-        case OIIO::TypeDesc::HALF: return PixelType::Half;
-        case OIIO::TypeDesc::FLOAT: return PixelType::Float;
-        case OIIO::TypeDesc::DOUBLE: return PixelType::Double;
-        default: return PixelType::Other;
+        case OIIO::TypeDesc::UINT8:
+            return PixelType::UInt8;
+        case OIIO::TypeDesc::UINT16:
+            return PixelType::UInt16;
+        case OIIO::TypeDesc::HALF:
+            return PixelType::Half;
+        case OIIO::TypeDesc::FLOAT:
+            return PixelType::Float;
+        case OIIO::TypeDesc::DOUBLE:
+            return PixelType::Double;
+        default:
+            return PixelType::Other;
     }
 }
 
 OIIO::TypeDesc toOiio(PixelType t) {
     switch (t) {
-        case PixelType::UInt8: return OIIO::TypeDesc::UINT8;
-        case PixelType::UInt16: return OIIO::TypeDesc::UINT16;
-        case PixelType::Half: return OIIO::TypeDesc::HALF;
-        case PixelType::Double: return OIIO::TypeDesc::DOUBLE;
-        default: return OIIO::TypeDesc::FLOAT;
+        case PixelType::UInt8:
+            return OIIO::TypeDesc::UINT8;
+        case PixelType::UInt16:
+            return OIIO::TypeDesc::UINT16;
+        case PixelType::Half:
+            return OIIO::TypeDesc::HALF;
+        case PixelType::Double:
+            return OIIO::TypeDesc::DOUBLE;
+        default:
+            return OIIO::TypeDesc::FLOAT;
     }
 }
 
 class OiioReader final : public ImageReader {
 public:
-    OiioReader(std::unique_ptr<OIIO::Filesystem::IOMemReader> proxy, std::unique_ptr<OIIO::ImageInput> in)
+    OiioReader(std::unique_ptr<OIIO::Filesystem::IOMemReader> proxy,
+               std::unique_ptr<OIIO::ImageInput> in)
         : mProxy(std::move(proxy)), mIn(std::move(in)) {
         const OIIO::ImageSpec& s = mIn->spec();
         mInfo.width = s.width;
@@ -165,7 +177,9 @@ public:
         StderrCapture capture;
         try {
             std::unique_ptr<OIIO::Filesystem::IOMemReader> proxy;
-            if (memory) proxy = std::make_unique<OIIO::Filesystem::IOMemReader>(memory->data(), memory->size());
+            if (memory)
+                proxy =
+                    std::make_unique<OIIO::Filesystem::IOMemReader>(memory->data(), memory->size());
             auto in = OIIO::ImageInput::open(path, nullptr, proxy.get());
             const std::string libpng = capture.finish();
             if (!in) {
@@ -180,9 +194,11 @@ public:
     }
 
     bool encode(const std::string& path, const ImageEncoding& encoding, PixelType pixelType,
-                const void* pixels, std::vector<unsigned char>& bytes, std::string& error) const override {
+                const void* pixels, std::vector<unsigned char>& bytes,
+                std::string& error) const override {
         try {
-            OIIO::ImageSpec spec(encoding.width, encoding.height, encoding.channels, toOiio(encoding.fileType));
+            OIIO::ImageSpec spec(encoding.width, encoding.height, encoding.channels,
+                                 toOiio(encoding.fileType));
             if (!encoding.channelNames.empty()) spec.channelnames = encoding.channelNames;
             if (encoding.alphaChannel >= 0) spec.alpha_channel = encoding.alphaChannel;
             for (const ImageAttribute& a : encoding.attributes) {
@@ -193,7 +209,8 @@ public:
                 } else if (a.floats.size() == 1) {
                     spec.attribute(a.name, a.floats[0]);
                 } else {
-                    spec.attribute(a.name, OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, int(a.floats.size())),
+                    spec.attribute(a.name,
+                                   OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, int(a.floats.size())),
                                    a.floats.data());
                 }
             }
@@ -222,7 +239,8 @@ public:
 }  // namespace
 }  // namespace vdb_bake
 
-extern "C" __attribute__((visibility("default"))) const vdb_bake::ImageCodec* VDB_BAKE_IMAGE_CODEC_ENTRY() {
+extern "C" __attribute__((visibility("default"))) const vdb_bake::ImageCodec*
+VDB_BAKE_IMAGE_CODEC_ENTRY() {
     static const vdb_bake::OiioCodec codec;
     return &codec;
 }

@@ -8,18 +8,22 @@ namespace {
 
 std::string signalName(int sig) {
     switch (sig) {
-        case SIGINT: return "SIGINT";
-        case SIGTERM: return "SIGTERM";
-        default: return "signal " + std::to_string(sig);
+        case SIGINT:
+            return "SIGINT";
+        case SIGTERM:
+            return "SIGTERM";
+        default:
+            return "signal " + std::to_string(sig);
     }
 }
 
 }  // namespace
 
 Interrupted::Interrupted(int signalNumber)
-    : Error("interrupted by " + signalName(signalNumber)),
-      mSignal(signalNumber) {}
+    : Error("interrupted by " + signalName(signalNumber)), mSignal(signalNumber) {}
 
-void Interrupter::throwInterrupted() const { throw Interrupted(signalNumber()); }
+void Interrupter::throwInterrupted() const {
+    throw Interrupted(signalNumber());
+}
 
 }  // namespace vdb_bake

@@ -95,6 +95,8 @@ MallocReplay::Block MallocReplay::grow(Arena a, double n, double elementBytes, d
     return prev;
 }
 
-double MallocReplay::trimThreshold() const { return kTrimThreshold; }
+double MallocReplay::trimThreshold() const {
+    return kTrimThreshold;
+}
 
 }  // namespace vdb_bake

@@ -17,7 +17,7 @@
 // share of a stage's work) is taken at its worst: worstOverSplits runs the replay for a grid of
 // splits and keeps the highest peak. Freed space that was reserved but never written (a
 // std::vector reserved ahead and filled part way) is not resident, and later blocks are placed
-// there first, faulting their pages in (issue #28).
+// there first, faulting their pages in.
 #pragma once
 
 #include <algorithm>
@@ -35,7 +35,7 @@ double mallocChunkBytes(double n);
 /// reuse holes), or as open space when a stage frees all it allocated (any block that fits
 /// reuses it). A block reserved larger than it is filled (reserve) leaves, when freed, free
 /// space whose pages were never touched: not resident, but where later blocks may be placed,
-/// faulting their pages in (issue #28: the photon pass's pending-hit buffers, reserved for
+/// faulting their pages in (the photon pass's pending-hit buffers, reserved for
 /// kPendingHits, photons/photon_tracer.h, held the MIP levels' leaf tables and the write's
 /// buffers, ~6 MiB the replay had counted as reusing resident memory). Bytes are doubles: the
 /// counts replayed are predictions, not integers.
@@ -93,9 +93,9 @@ public:
     /// The end of the process: what stays resident is counted at the peak so far. glibc gives
     /// arena memory back only by trimming a free top, so which of the stages' freed blocks are
     /// still resident at the end depends on their layout, which the replay does not know; the
-    /// RSS at the end is at most the peak before it, whatever the layout. (The ~6 MiB a bake
-    /// with MIP levels once ended above its replay were the pending-hit buffers' untouched
-    /// pages, issue #28: see reserve.)
+    /// RSS at the end is at most the peak before it, whatever the layout. (A bake with MIP
+    /// levels can end ~6 MiB above its replay: the pending-hit buffers' untouched pages, see
+    /// reserve.)
     void unmapAll() {
         mMapped = 0.0;
         mExitArenas = mPeak - mPages;

@@ -28,7 +28,8 @@ void pinMallocThresholds() {
 
 uint64_t parseByteSize(const std::string& text, const std::string& flag) {
     auto bad = [&](const std::string& why) -> UsageError {
-        return UsageError(flag + ": " + why + ", got '" + text + "' (expected a size like 512M, 4G or 1.5G)");
+        return UsageError(flag + ": " + why + ", got '" + text +
+                          "' (expected a size like 512M, 4G or 1.5G)");
     };
     if (text.empty()) throw bad("empty size");
     // strtod would accept "nan", "inf", hex and leading blanks; only digits and one dot here.
@@ -36,9 +37,12 @@ uint64_t parseByteSize(const std::string& text, const std::string& flag) {
     bool digits = false, dot = false;
     for (; i < text.size(); ++i) {
         const char c = text[i];
-        if (std::isdigit(static_cast<unsigned char>(c))) digits = true;
-        else if (c == '.' && !dot) dot = true;
-        else break;
+        if (std::isdigit(static_cast<unsigned char>(c)))
+            digits = true;
+        else if (c == '.' && !dot)
+            dot = true;
+        else
+            break;
     }
     if (!digits) throw bad(text[0] == '-' ? "must be > 0" : "not a number");
     const double value = std::strtod(text.substr(0, i).c_str(), nullptr);  // decimal digits only
@@ -48,13 +52,23 @@ uint64_t parseByteSize(const std::string& text, const std::string& flag) {
     if (!suffix.empty() && suffix != "B") {
         const char unit = suffix[0];
         const std::string rest = suffix.substr(1);
-        if (rest != "" && rest != "B" && rest != "IB") throw bad("unknown unit '" + text.substr(i) + "'");
+        if (rest != "" && rest != "B" && rest != "IB")
+            throw bad("unknown unit '" + text.substr(i) + "'");
         switch (unit) {
-            case 'K': scale = 0x1p10; break;
-            case 'M': scale = 0x1p20; break;
-            case 'G': scale = 0x1p30; break;
-            case 'T': scale = 0x1p40; break;
-            default: throw bad("unknown unit '" + text.substr(i) + "'");
+            case 'K':
+                scale = 0x1p10;
+                break;
+            case 'M':
+                scale = 0x1p20;
+                break;
+            case 'G':
+                scale = 0x1p30;
+                break;
+            case 'T':
+                scale = 0x1p40;
+                break;
+            default:
+                throw bad("unknown unit '" + text.substr(i) + "'");
         }
     }
     const double bytes = value * scale;
@@ -72,8 +86,14 @@ std::string formatBytes(uint64_t bytes) {
         ++u;
     }
     char buf[32];
-    if (u == 0) std::snprintf(buf, sizeof buf, "%llu B", (unsigned long long)bytes);
-    else std::snprintf(buf, sizeof buf, v < 10 ? "%.2f %s" : v < 100 ? "%.1f %s" : "%.0f %s", v, units[u]);
+    if (u == 0)
+        std::snprintf(buf, sizeof buf, "%llu B", (unsigned long long)bytes);
+    else
+        std::snprintf(buf, sizeof buf,
+                      v < 10    ? "%.2f %s"
+                      : v < 100 ? "%.1f %s"
+                                : "%.0f %s",
+                      v, units[u]);
     return buf;
 }
 

@@ -20,12 +20,12 @@
 
 /// The tree classes and Grid of a standard 5-4-3 tree over @p LeafT, each preceded by
 /// @p KEYWORD (`extern template` here, `template` in openvdb_instances*.cpp).
-#define VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, LeafT)                                             \
-    KEYWORD class openvdb::tree::InternalNode<LeafT, 4>;                                         \
-    KEYWORD class openvdb::tree::InternalNode<openvdb::tree::InternalNode<LeafT, 4>, 5>;         \
-    KEYWORD class openvdb::tree::Tree<openvdb::tree::RootNode<                                   \
-        openvdb::tree::InternalNode<openvdb::tree::InternalNode<LeafT, 4>, 5>>>;                 \
-    KEYWORD class openvdb::Grid<openvdb::tree::Tree<openvdb::tree::RootNode<                     \
+#define VDB_BAKE_OPENVDB_GRID_CLASSES(KEYWORD, LeafT)                                    \
+    KEYWORD class openvdb::tree::InternalNode<LeafT, 4>;                                 \
+    KEYWORD class openvdb::tree::InternalNode<openvdb::tree::InternalNode<LeafT, 4>, 5>; \
+    KEYWORD class openvdb::tree::Tree<openvdb::tree::RootNode<                           \
+        openvdb::tree::InternalNode<openvdb::tree::InternalNode<LeafT, 4>, 5>>>;         \
+    KEYWORD class openvdb::Grid<openvdb::tree::Tree<openvdb::tree::RootNode<             \
         openvdb::tree::InternalNode<openvdb::tree::InternalNode<LeafT, 4>, 5>>>>;
 
 // The leaf types, named so that a macro argument holds no comma.

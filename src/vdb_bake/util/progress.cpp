@@ -18,8 +18,14 @@ Progress::Progress(std::string label, uint64_t total, bool quiet)
 
 Progress::Progress(std::string label, uint64_t total, bool quiet, std::FILE* out, bool tty,
                    double logDelaySeconds)
-    : mLabel(std::move(label)), mTotal(total ? total : 1), mQuiet(quiet), mTty(tty), mOut(out),
-      mLogDelay(logDelaySeconds), mStart(std::chrono::steady_clock::now()), mLastPrint(mStart) {}
+    : mLabel(std::move(label)),
+      mTotal(total ? total : 1),
+      mQuiet(quiet),
+      mTty(tty),
+      mOut(out),
+      mLogDelay(logDelaySeconds),
+      mStart(std::chrono::steady_clock::now()),
+      mLastPrint(mStart) {}
 
 Progress::~Progress() {
     if (!mFinished && mTty && !mQuiet) std::fputc('\n', mOut);
@@ -61,7 +67,8 @@ void Progress::print(uint64_t done, bool final) {
         if (fill < kWidth) bar += '>';
         bar.resize(kWidth, ' ');
         if (final)
-            std::fprintf(mOut, "\r%s [%s] 100%% %.1fs\033[K\n", mLabel.c_str(), bar.c_str(), elapsed);
+            std::fprintf(mOut, "\r%s [%s] 100%% %.1fs\033[K\n", mLabel.c_str(), bar.c_str(),
+                         elapsed);
         else if (frac > 0)
             std::fprintf(mOut, "\r%s [%s] %3d%% ETA %.1fs\033[K", mLabel.c_str(), bar.c_str(),
                          int(frac * 100), eta);
@@ -83,7 +90,10 @@ Activity::Activity(std::string label, bool quiet)
     : Activity(std::move(label), quiet, stderr, ::isatty(STDERR_FILENO) == 1) {}
 
 Activity::Activity(std::string label, bool quiet, std::FILE* out, bool tty, double keepSeconds)
-    : mLabel(std::move(label)), mActive(tty && !quiet), mOut(out), mKeepSeconds(keepSeconds),
+    : mLabel(std::move(label)),
+      mActive(tty && !quiet),
+      mOut(out),
+      mKeepSeconds(keepSeconds),
       mStart(std::chrono::steady_clock::now()) {
     if (!mActive) return;
     auto draw = [this] {
@@ -99,9 +109,13 @@ Activity::Activity(std::string label, bool quiet, std::FILE* out, bool tty, doub
     });
 }
 
-Activity::~Activity() { stop(false); }
+Activity::~Activity() {
+    stop(false);
+}
 
-void Activity::finish() { stop(true); }
+void Activity::finish() {
+    stop(true);
+}
 
 void Activity::stop(bool done) {
     if (!mActive) return;

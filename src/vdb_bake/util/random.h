@@ -71,11 +71,13 @@ inline glm::vec3 sampleCosineHemisphere(const glm::vec3& n, float u1, float u2) 
 /// (pdf 1 / (2 pi (1 - cos alpha))); the complement is passed so a tiny cone keeps its digits.
 inline glm::vec3 sampleUniformCone(const glm::vec3& axis, double oneMinusCos, float u1, float u2) {
     const double c = 1.0 - double(u1) * oneMinusCos;
-    const double s = std::sqrt(std::max(0.0, double(u1) * oneMinusCos * (2.0 - double(u1) * oneMinusCos)));
+    const double s =
+        std::sqrt(std::max(0.0, double(u1) * oneMinusCos * (2.0 - double(u1) * oneMinusCos)));
     const double phi = 6.28318530717958647692 * double(u2);
     glm::vec3 t, b;
     orthonormalBasis(axis, t, b);
-    return glm::normalize(float(s * std::cos(phi)) * t + float(s * std::sin(phi)) * b + float(c) * axis);
+    return glm::normalize(float(s * std::cos(phi)) * t + float(s * std::sin(phi)) * b +
+                          float(c) * axis);
 }
 
 /// A point uniform over the unit disc from two uniform numbers, by Shirley and Chiu's

@@ -24,10 +24,13 @@ namespace vdb_bake {
 
 namespace {
 
-std::string layerSuffix(int k) { return k == 0 ? std::string() : "_" + std::to_string(k); }
+std::string layerSuffix(int k) {
+    return k == 0 ? std::string() : "_" + std::to_string(k);
+}
 
 std::string coordStr(const openvdb::Coord& c) {
-    return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " + std::to_string(c.z()) + ")";
+    return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " +
+           std::to_string(c.z()) + ")";
 }
 
 // The cache's pieces as the 'cluster_pieces' metadata text (docs/CACHE_FORMAT.md): a header
@@ -46,8 +49,8 @@ std::string encodePieces(const OctreeCache& cache) {
         for (; gi < pc.groups.size() && pc.groups[gi].first < first + n; ++gi) {
             const PieceGroup& g = pc.groups[gi];
             const openvdb::Coord c = it.getCoord();
-            std::snprintf(buf, sizeof buf, "%d %d %d %d %d %d", c.x(), c.y(), c.z(), g.first - first,
-                          g.count, g.planeCount);
+            std::snprintf(buf, sizeof buf, "%d %d %d %d %d %d", c.x(), c.y(), c.z(),
+                          g.first - first, g.count, g.planeCount);
             out += buf;
             for (int k = 0; k < g.planeCount; ++k) {
                 const openvdb::Vec4f& q = pc.planes[size_t(g.planeBegin + k)];
@@ -56,8 +59,8 @@ std::string encodePieces(const OctreeCache& cache) {
             }
             for (int k = 0; k < g.count; ++k) {
                 const openvdb::Vec3f& q = pc.points[size_t(g.pieceBegin + k)];
-                std::snprintf(buf, sizeof buf, " %u %.9g %.9g %.9g", pc.masks[size_t(g.pieceBegin + k)],
-                              q[0], q[1], q[2]);
+                std::snprintf(buf, sizeof buf, " %u %.9g %.9g %.9g",
+                              pc.masks[size_t(g.pieceBegin + k)], q[0], q[1], q[2]);
                 out += buf;
             }
             out += "\n";
@@ -70,7 +73,8 @@ std::string encodePieces(const OctreeCache& cache) {
 // them (voxel v's clusters from offsets[v]), in the file's order; throws InputError naming the
 // file and the line.
 ClusterPieces decodePieces(const std::string& path, const std::string& text,
-                           const std::vector<openvdb::Coord>& voxels, const std::vector<size_t>& offsets) {
+                           const std::vector<openvdb::Coord>& voxels,
+                           const std::vector<size_t>& offsets) {
     std::map<openvdb::Coord, size_t> voxelIndex;
     for (size_t v = 0; v < voxels.size(); ++v) voxelIndex[voxels[v]] = v;
     ClusterPieces pc;
@@ -78,7 +82,8 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
     std::string line;
     int lineNo = 0;
     auto bad = [&](const std::string& why) {
-        throw InputError(path + ": metadata 'cluster_pieces' line " + std::to_string(lineNo) + ": " + why);
+        throw InputError(path + ": metadata 'cluster_pieces' line " + std::to_string(lineNo) +
+                         ": " + why);
     };
     std::getline(in, line);
     ++lineNo;
@@ -89,7 +94,8 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
         std::istringstream ls(line);
         openvdb::Coord c;
         int layer, count, planes;
-        if (!(ls >> c[0] >> c[1] >> c[2] >> layer >> count >> planes)) bad("expected voxel, layer, pieces, planes");
+        if (!(ls >> c[0] >> c[1] >> c[2] >> layer >> count >> planes))
+            bad("expected voxel, layer, pieces, planes");
         const auto v = voxelIndex.find(c);
         if (v == voxelIndex.end()) bad("voxel " + coordStr(c) + " is not a cache voxel");
         const int n = int(offsets[v->second + 1] - offsets[v->second]);
@@ -97,13 +103,14 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
             bad("pieces " + std::to_string(layer) + " .. " + std::to_string(layer + count - 1) +
                 " outside the voxel's " + std::to_string(n) + " clusters");
         if (planes < 0 || planes > kMaxSeparators || (count == 1) != (planes == 0))
-            bad(std::to_string(planes) + " separator planes for " + std::to_string(count) + " pieces");
+            bad(std::to_string(planes) + " separator planes for " + std::to_string(count) +
+                " pieces");
         const int32_t first = int32_t(offsets[v->second]) + layer;
         PieceGroup g{first, count, int32_t(pc.planes.size()), planes, int32_t(pc.masks.size())};
         for (int k = 0; k < planes; ++k) {
             openvdb::Vec4f q;
-            if (!(ls >> q[0] >> q[1] >> q[2] >> q[3]) || !std::isfinite(q[0]) || !std::isfinite(q[1]) ||
-                !std::isfinite(q[2]) || !std::isfinite(q[3]))
+            if (!(ls >> q[0] >> q[1] >> q[2] >> q[3]) || !std::isfinite(q[0]) ||
+                !std::isfinite(q[1]) || !std::isfinite(q[2]) || !std::isfinite(q[3]))
                 bad("separator plane " + std::to_string(k) + " is not 4 finite numbers");
             pc.planes.push_back(q);
         }
@@ -112,8 +119,8 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
             openvdb::Vec3f q;
             if (!(ls >> mask >> q[0] >> q[1] >> q[2]) || mask >= (uint64_t(1) << planes) ||
                 !std::isfinite(q[0]) || !std::isfinite(q[1]) || !std::isfinite(q[2]))
-                bad("piece " + std::to_string(k) + " is not a side mask below 2^" + std::to_string(planes) +
-                    " and a finite point");
+                bad("piece " + std::to_string(k) + " is not a side mask below 2^" +
+                    std::to_string(planes) + " and a finite point");
             pc.masks.push_back(uint32_t(mask));
             pc.points.push_back(q);
         }
@@ -162,19 +169,23 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheW
                                    "unoriented normals, 45 deg; two sides per cluster "
                                    "(irradiance = front, along normal; irradiance_back = back)"));
     m.insertMeta("grid_style", openvdb::StringMetadata(gridStyleName(opt.gridStyle)));
-    m.insertMeta("color_grid", openvdb::StringMetadata(opt.clusterAlbedo ? colorGridName(opt.gridStyle) : ""));
-    m.insertMeta("emission_grid", openvdb::StringMetadata(opt.clusterAlbedo ? kEmissionGridName : ""));
+    m.insertMeta("color_grid",
+                 openvdb::StringMetadata(opt.clusterAlbedo ? colorGridName(opt.gridStyle) : ""));
+    m.insertMeta("emission_grid",
+                 openvdb::StringMetadata(opt.clusterAlbedo ? kEmissionGridName : ""));
     m.insertMeta("density_value", openvdb::FloatMetadata(shellDensity(in.voxelSize)));
-    m.insertMeta("display_grids", openvdb::StringMetadata(
-                                      "density: fog volume, density_value (world units^-1, optical "
-                                      "depth 3 per voxel) on surface voxels; emission_grid: outgoing "
-                                      "radiance albedo/pi * E of the brighter side, W/(sr m^2), "
-                                      "linear RGB, area-averaged over the voxel's clusters; "
-                                      "color_grid: diffuse albedo (the scattering colour), "
-                                      "area-averaged"));
+    m.insertMeta(
+        "display_grids",
+        openvdb::StringMetadata("density: fog volume, density_value (world units^-1, optical "
+                                "depth 3 per voxel) on surface voxels; emission_grid: outgoing "
+                                "radiance albedo/pi * E of the brighter side, W/(sr m^2), "
+                                "linear RGB, area-averaged over the voxel's clusters; "
+                                "color_grid: diffuse albedo (the scattering colour), "
+                                "area-averaged"));
     m.insertMeta("half_float", openvdb::BoolMetadata(opt.half));
     m.insertMeta("command_line", openvdb::StringMetadata(opt.commandLine));
-    for (const auto& [key, value] : opt.extraMetadata) m.insertMeta(key, openvdb::StringMetadata(value));
+    for (const auto& [key, value] : opt.extraMetadata)
+        m.insertMeta(key, openvdb::StringMetadata(value));
     return m;
 }
 
@@ -185,7 +196,8 @@ typename GridT::Ptr makeGrid(const std::string& name, const openvdb::math::Trans
     g->setName(name);
     g->setTransform(xf.copy());
     g->setGridClass(openvdb::GRID_UNKNOWN);
-    for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it) g->insertMeta(it->first, *it->second);
+    for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it)
+        g->insertMeta(it->first, *it->second);
     return g;
 }
 
@@ -202,14 +214,17 @@ void checkHalf(const std::string& path, const std::string& grid, float m) {
                          "stored with fewer digits, or as 0); write it without " VDB_OPT("half"));
 }
 
-std::string mipSuffix(int level) { return level == 0 ? std::string() : "_mip" + std::to_string(level); }
+std::string mipSuffix(int level) {
+    return level == 0 ? std::string() : "_mip" + std::to_string(level);
+}
 
 // MIP levels (mip.h): their number, and per level its voxel size and cluster layers.
 void addMipMetadata(openvdb::MetaMap& m, const OctreeCache& cache) {
     m.insertMeta(metaKey::kMipLevels, openvdb::Int32Metadata(cache.mipLevelCount()));
     for (int l = 1; l <= cache.mipLevelCount(); ++l) {
         const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
-        m.insertMeta("mip" + std::to_string(l) + "_voxel_size", openvdb::DoubleMetadata(level.voxelSize()));
+        m.insertMeta("mip" + std::to_string(l) + "_voxel_size",
+                     openvdb::DoubleMetadata(level.voxelSize()));
         m.insertMeta("mip" + std::to_string(l) + "_cluster_layers",
                      openvdb::Int32Metadata(level.maxClustersPerVoxel()));
     }
@@ -264,26 +279,31 @@ Topology topology(const OctreeCache& cache, const IndexLeaves& il, int minCount)
             for (auto on = leaf.cbeginValueOn(); on; ++on)
                 if (clusterCount(cl, *on) < minCount) mask.setOff(on.pos());
         if (mask.isOff()) continue;
-        auto* f = new openvdb::FloatTree::LeafNodeType(openvdb::PartialCreate(), leaf.origin(), 0.f);
+        auto* f =
+            new openvdb::FloatTree::LeafNodeType(openvdb::PartialCreate(), leaf.origin(), 0.f);
         auto* v = new openvdb::Vec3fTree::LeafNodeType(openvdb::PartialCreate(), leaf.origin(),
-                                                        openvdb::Vec3f(0.f));
+                                                       openvdb::Vec3f(0.f));
         f->setValueMask(mask);
         v->setValueMask(mask);
         t.f->addLeaf(f);
         t.v->addLeaf(v);
     }
     const auto& index = cache.indexGrid().tree();
-    for (auto it = t.f->cbeginLeaf(); it; ++it) t.leafOf.push_back(index.probeConstLeaf(it->origin()));
+    for (auto it = t.f->cbeginLeaf(); it; ++it)
+        t.leafOf.push_back(index.probeConstLeaf(it->origin()));
     return t;
 }
 
 // Counts the grids saveCache writes for one level.
-int32_t levelGridCount(int layers) { return 1 + 6 * std::max(layers, 0); }
+int32_t levelGridCount(int layers) {
+    return 1 + 6 * std::max(layers, 0);
+}
 
 // Writes the grids of one level of the cache: names end in @p level ("" for level 0, "_mipL"
 // for MIP level L), values and transform from @p cache (that level).
-void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers, const std::string& level,
-                     const openvdb::MetaMap& meta, const std::string& path, bool half) {
+void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers,
+                     const std::string& level, const openvdb::MetaMap& meta,
+                     const std::string& path, bool half) {
     const auto& xf = cache.transform();
     const auto& cl = cache.clusters();
     const IndexLeaves il(cache);
@@ -298,7 +318,8 @@ void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers, con
         if (!irradiance && (!half || name.rfind("weight", 0) == 0)) return {};
         return [&path, name, irradiance, half](float m) {
             if (irradiance && !(m <= std::numeric_limits<float>::max()))
-                throw InputError(path + ": cannot write: grid '" + name + "' holds irradiance beyond float's "
+                throw InputError(path + ": cannot write: grid '" + name +
+                                 "' holds irradiance beyond float's "
                                  "3.4e38 W/m^2 (lower the lights' power or enlarge the scene)");
             if (half) checkHalf(path, name, m);
         };
@@ -311,11 +332,14 @@ void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers, con
         auto count = makeGrid<openvdb::FloatGrid>("cluster_count" + level, xf, meta);
         count->setTree(t.f);
         if (half) count->setSaveFloatAsHalf(true);
-        w.write(*count, [&](size_t i, const FLeaf& leaf, float* v) {
-            const IndexLeaf& idx = *t.leafOf[i];
-            for (auto on = leaf.valueMask().beginOn(); on; ++on)
-                v[on.pos()] = float(clusterCount(cl, idx.getValue(on.pos())));
-        }, check(*count));
+        w.write(
+            *count,
+            [&](size_t i, const FLeaf& leaf, float* v) {
+                const IndexLeaf& idx = *t.leafOf[i];
+                for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                    v[on.pos()] = float(clusterCount(cl, idx.getValue(on.pos())));
+            },
+            check(*count));
     }
     for (int k = 0; k < layers; ++k) {
         const std::string s = layerSuffix(k) + level;
@@ -331,23 +355,31 @@ void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers, con
             g->setVectorType(type);
             g->setTree(t.v);
             if (half) g->setSaveFloatAsHalf(true);
-            w.write(*g, [&](size_t i, const VLeaf& leaf, openvdb::Vec3f* v) {
-                for (auto on = leaf.valueMask().beginOn(); on; ++on)
-                    v[on.pos()] = field(cluster(t.leafOf[i], on.pos()));
-            }, check(*g));
+            w.write(
+                *g,
+                [&](size_t i, const VLeaf& leaf, openvdb::Vec3f* v) {
+                    for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                        v[on.pos()] = field(cluster(t.leafOf[i], on.pos()));
+                },
+                check(*g));
         };
         auto scalar = [&](const char* name, auto field) {
             auto g = makeGrid<openvdb::FloatGrid>(name + s, xf, meta);
             g->setTree(t.f);
             if (half && std::string(name) != "weight" && std::string(name) != "weight_back")
                 g->setSaveFloatAsHalf(true);
-            w.write(*g, [&](size_t i, const FLeaf& leaf, float* v) {
-                for (auto on = leaf.valueMask().beginOn(); on; ++on)
-                    v[on.pos()] = field(cluster(t.leafOf[i], on.pos()));
-            }, check(*g));
+            w.write(
+                *g,
+                [&](size_t i, const FLeaf& leaf, float* v) {
+                    for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                        v[on.pos()] = field(cluster(t.leafOf[i], on.pos()));
+                },
+                check(*g));
         };
-        vec3("irradiance", openvdb::VEC_INVARIANT, [](const Cluster& c) { return c.irradiance[0]; });
-        vec3("irradiance_back", openvdb::VEC_INVARIANT, [](const Cluster& c) { return c.irradiance[1]; });
+        vec3("irradiance", openvdb::VEC_INVARIANT,
+             [](const Cluster& c) { return c.irradiance[0]; });
+        vec3("irradiance_back", openvdb::VEC_INVARIANT,
+             [](const Cluster& c) { return c.irradiance[1]; });
         vec3("normal", openvdb::VEC_COVARIANT_NORMALIZE, [](const Cluster& c) { return c.normal; });
         scalar("weight", [](const Cluster& c) { return c.weight[0]; });
         scalar("weight_back", [](const Cluster& c) { return c.weight[1]; });
@@ -356,17 +388,21 @@ void writeLevelGrids(VdbGridWriter& w, const OctreeCache& cache, int layers, con
 }
 
 // Writes level 0's display grids (display_grids.h) with the file metadata @p meta.
-void writeDisplayGrids(VdbGridWriter& w, const OctreeCache& cache, const std::vector<openvdb::Vec3f>& albedo,
-                       GridStyle style, const openvdb::MetaMap& meta, const std::string& path, bool half) {
+void writeDisplayGrids(VdbGridWriter& w, const OctreeCache& cache,
+                       const std::vector<openvdb::Vec3f>& albedo, GridStyle style,
+                       const openvdb::MetaMap& meta, const std::string& path, bool half) {
     const bool withColor = !albedo.empty();
-    VDB_BAKE_CHECK(!withColor || albedo.size() == cache.clusters().size(), "one albedo per cluster");
+    VDB_BAKE_CHECK(!withColor || albedo.size() == cache.clusters().size(),
+                   "one albedo per cluster");
     DisplayGrids d = displayGridHeaders(cache, style, withColor);
     const IndexLeaves il(cache);
     const Topology t = topology(cache, il, 0);
     for (const openvdb::GridBase::Ptr& g :
-         {openvdb::GridBase::Ptr(d.density), openvdb::GridBase::Ptr(d.emission), openvdb::GridBase::Ptr(d.color)}) {
+         {openvdb::GridBase::Ptr(d.density), openvdb::GridBase::Ptr(d.emission),
+          openvdb::GridBase::Ptr(d.color)}) {
         if (!g) continue;
-        for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it) g->insertMeta(it->first, *it->second);
+        for (auto it = meta.beginMeta(); it != meta.endMeta(); ++it)
+            g->insertMeta(it->first, *it->second);
         if (half) g->setSaveFloatAsHalf(true);
     }
     auto check = [&](const openvdb::GridBase& g) -> VdbGridWriter::Check {
@@ -376,21 +412,27 @@ void writeDisplayGrids(VdbGridWriter& w, const OctreeCache& cache, const std::ve
     };
     const float density = shellDensity(cache.voxelSize());
     d.density->setTree(t.f);
-    w.write(*d.density, [&](size_t, const openvdb::FloatTree::LeafNodeType& leaf, float* v) {
-        for (auto on = leaf.valueMask().beginOn(); on; ++on) v[on.pos()] = density;
-    }, check(*d.density));
+    w.write(
+        *d.density,
+        [&](size_t, const openvdb::FloatTree::LeafNodeType& leaf, float* v) {
+            for (auto on = leaf.valueMask().beginOn(); on; ++on) v[on.pos()] = density;
+        },
+        check(*d.density));
     if (!withColor) return;
     for (int which = 0; which < 2; ++which) {
         openvdb::Vec3fGrid& g = which == 0 ? *d.emission : *d.color;
         g.setTree(t.v);
-        w.write(g, [&](size_t i, const openvdb::Vec3fTree::LeafNodeType& leaf, openvdb::Vec3f* v) {
-            const IndexLeaf& idx = *t.leafOf[i];
-            openvdb::Vec3f e, c;
-            for (auto on = leaf.valueMask().beginOn(); on; ++on) {
-                displayVoxel(cache, albedo, idx.getValue(on.pos()), e, c);
-                v[on.pos()] = which == 0 ? e : c;
-            }
-        }, check(g));
+        w.write(
+            g,
+            [&](size_t i, const openvdb::Vec3fTree::LeafNodeType& leaf, openvdb::Vec3f* v) {
+                const IndexLeaf& idx = *t.leafOf[i];
+                openvdb::Vec3f e, c;
+                for (auto on = leaf.valueMask().beginOn(); on; ++on) {
+                    displayVoxel(cache, albedo, idx.getValue(on.pos()), e, c);
+                    v[on.pos()] = which == 0 ? e : c;
+                }
+            },
+            check(g));
     }
 }
 
@@ -403,7 +445,8 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
     static const std::vector<openvdb::Vec3f> kNoAlbedo;
     const std::vector<openvdb::Vec3f>& albedo = opt.clusterAlbedo ? *opt.clusterAlbedo : kNoAlbedo;
     std::vector<int> levelLayers;
-    for (const OctreeCache& level : cache.mipLevels()) levelLayers.push_back(level.maxClustersPerVoxel());
+    for (const OctreeCache& level : cache.mipLevels())
+        levelLayers.push_back(level.maxClustersPerVoxel());
     int32_t grids = levelGridCount(layers) + (albedo.empty() ? 1 : 3);
     for (int l : levelLayers) grids += levelGridCount(l);
     // On the file only: unlike the other keys it is not copied onto every grid (it is ~100
@@ -423,9 +466,11 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
             const OctreeCache& level = cache.mipLevels()[size_t(l - 1)];
             openvdb::MetaMap levelMeta = meta;
             levelMeta.insertMeta(metaKey::kVoxelSize, openvdb::DoubleMetadata(level.voxelSize()));
-            levelMeta.insertMeta("cluster_layers", openvdb::Int32Metadata(levelLayers[size_t(l - 1)]));
+            levelMeta.insertMeta("cluster_layers",
+                                 openvdb::Int32Metadata(levelLayers[size_t(l - 1)]));
             levelMeta.insertMeta("mip_level", openvdb::Int32Metadata(l));
-            writeLevelGrids(w, level, levelLayers[size_t(l - 1)], mipSuffix(l), levelMeta, path, opt.half);
+            writeLevelGrids(w, level, levelLayers[size_t(l - 1)], mipSuffix(l), levelMeta, path,
+                            opt.half);
         }
         writeDisplayGrids(w, cache, albedo, opt.gridStyle, meta, path, opt.half);
         out.finish(w.finish());
@@ -445,7 +490,8 @@ struct GridSource {
         std::set<std::string> names;
         for (const auto& g : *headers)
             if (!names.insert(g->getName()).second)
-                throw InputError(file.path() + ": two grids are named '" + conciseMessage(g->getName(), 60) +
+                throw InputError(file.path() + ": two grids are named '" +
+                                 conciseMessage(g->getName(), 60) +
                                  "' (a cache holds each grid once)");
     }
 
@@ -455,8 +501,8 @@ struct GridSource {
         for (const auto& g : *headers)
             if (g->getName() == name) {
                 if (!openvdb::gridPtrCast<GridT>(g))
-                    throw InputError(file.path() + ": grid '" + name + "' has type " + g->valueType() +
-                                     ", expected " + typeName);
+                    throw InputError(file.path() + ": grid '" + name + "' has type " +
+                                     g->valueType() + ", expected " + typeName);
                 if (!tree) return openvdb::gridPtrCast<GridT>(g);
                 auto typed = openvdb::gridPtrCast<GridT>(file.grid(name));
                 VDB_BAKE_CHECK(typed, "grid type as in its header");
@@ -475,8 +521,12 @@ struct GridSource {
 // irradiance, weights and areas finite and >= 0, normals of unit length. A written normal is a
 // float (or with --half a half) rounding of a unit vector, within 1e-3 of length 1: 1e-2 is the
 // tolerance.
-bool nonNegative(float v) { return v >= 0.f && v <= std::numeric_limits<float>::max(); }
-bool nonNegative3(const openvdb::Vec3f& v) { return nonNegative(v[0]) && nonNegative(v[1]) && nonNegative(v[2]); }
+bool nonNegative(float v) {
+    return v >= 0.f && v <= std::numeric_limits<float>::max();
+}
+bool nonNegative3(const openvdb::Vec3f& v) {
+    return nonNegative(v[0]) && nonNegative(v[1]) && nonNegative(v[2]);
+}
 bool unitNormal(const openvdb::Vec3f& n) {
     const float l2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
     return l2 >= 0.98f && l2 <= 1.02f;  // NaN fails both
@@ -503,7 +553,8 @@ std::string metaText(double v) {
 // float grid of whole numbers from cache_format 2 on. Returned as the int32 grid readLevel walks.
 openvdb::Int32Grid::Ptr readClusterCounts(const std::string& path, const GridSource& grids,
                                           const std::string& countName, int format) {
-    if (format < 2) return grids.require<openvdb::Int32Grid>(countName, "int32 (cache_format 1)", true);
+    if (format < 2)
+        return grids.require<openvdb::Int32Grid>(countName, "int32 (cache_format 1)", true);
     auto f = grids.require<openvdb::FloatGrid>(countName, "float (cache_format 2)", true);
     auto count = openvdb::Int32Grid::create(0);
     count->setName(countName);
@@ -514,8 +565,8 @@ openvdb::Int32Grid::Ptr readClusterCounts(const std::string& path, const GridSou
         if (!(v == std::floor(v) && std::abs(v) <= 1e6f)) {
             char buf[32];
             std::snprintf(buf, sizeof buf, "%.9g", double(v));
-            throw InputError(path + ": voxel " + coordStr(it.getCoord()) + " has " + countName + " " + buf +
-                             ", not a whole number");
+            throw InputError(path + ": voxel " + coordStr(it.getCoord()) + " has " + countName +
+                             " " + buf + ", not a whole number");
         }
         acc.setValueOn(it.getCoord(), int32_t(v));
     }
@@ -531,7 +582,8 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
     auto count = readClusterCounts(path, grids, countName, format);
     const openvdb::math::Transform xf = count->transform();
     if (!xf.isLinear() || !xf.hasUniformScale())
-        throw InputError(path + ": grid '" + countName + "' does not have a uniform linear transform");
+        throw InputError(path + ": grid '" + countName +
+                         "' does not have a uniform linear transform");
     if (std::abs(xf.voxelSize()[0] - voxelSize) > 1e-12 * voxelSize)
         throw InputError(path + ": grid " + (level.empty() ? "" : "'" + countName + "' ") +
                          "voxel size differs from metadata '" + sizeKey + "'");
@@ -542,8 +594,10 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
     for (int k = 0; k < layers; ++k) {
         const std::string s = layerSuffix(k) + level;
         std::vector<openvdb::GridBase::Ptr> g;
-        for (const char* n : kVec3) g.push_back(grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", false));
-        for (const char* n : kFloat) g.push_back(grids.require<openvdb::FloatGrid>(n + s, "float", false));
+        for (const char* n : kVec3)
+            g.push_back(grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", false));
+        for (const char* n : kFloat)
+            g.push_back(grids.require<openvdb::FloatGrid>(n + s, "float", false));
         for (const auto& h : g)
             if (h->transform() != xf)
                 throw InputError(path + ": grid '" + h->getName() +
@@ -569,9 +623,10 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
     for (size_t v = 0; v < voxels.size(); ++v) inLayer[v] = v;
     for (int k = 0; k < layers; ++k) {
         const std::string s = layerSuffix(k) + level;
-        inLayer.erase(std::remove_if(inLayer.begin(), inLayer.end(),
-                                     [&](size_t v) { return offsets[v] + size_t(k) >= offsets[v + 1]; }),
-                      inLayer.end());
+        inLayer.erase(
+            std::remove_if(inLayer.begin(), inLayer.end(),
+                           [&](size_t v) { return offsets[v] + size_t(k) >= offsets[v + 1]; }),
+            inLayer.end());
         // Copies a grid's values into the clusters, checking each as it is copied (no second
         // pass over the data): @p valid says whether a value is one vdb_bake writes.
         auto copy = [&](auto grid, auto field, auto valid, const char* expected) {
@@ -583,28 +638,43 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
                                      std::to_string(k) + " in the layer-" + std::to_string(k) +
                                      (level.empty() ? "" : " " + level.substr(1)) + " grids");
                 if (!valid(value))
-                    throw InputError(path + ": grid '" + grid->getName() + "' holds " + valueText(value) +
-                                     " at voxel " + coordStr(voxels[v]) + " (" + expected + ")");
+                    throw InputError(path + ": grid '" + grid->getName() + "' holds " +
+                                     valueText(value) + " at voxel " + coordStr(voxels[v]) + " (" +
+                                     expected + ")");
             }
         };
-        auto vec3 = [&](const char* n) { return grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", true); };
-        auto scalar = [&](const char* n) { return grids.require<openvdb::FloatGrid>(n + s, "float", true); };
+        auto vec3 = [&](const char* n) {
+            return grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", true);
+        };
+        auto scalar = [&](const char* n) {
+            return grids.require<openvdb::FloatGrid>(n + s, "float", true);
+        };
         constexpr const char* kAmount = "expected a finite number >= 0";
         constexpr const char* kAmounts = "expected finite numbers >= 0";
-        copy(vec3("normal"), [](Cluster& c) -> openvdb::Vec3f& { return c.normal; }, unitNormal,
-             "expected a unit normal");
-        copy(vec3("irradiance"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[0]; },
-             nonNegative3, kAmounts);
-        copy(vec3("irradiance_back"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[1]; },
-             nonNegative3, kAmounts);
-        copy(scalar("weight"), [](Cluster& c) -> float& { return c.weight[0]; }, nonNegative, kAmount);
-        copy(scalar("weight_back"), [](Cluster& c) -> float& { return c.weight[1]; }, nonNegative, kAmount);
-        copy(scalar("area"), [](Cluster& c) -> float& { return c.area; }, nonNegative, kAmount);
+        copy(
+            vec3("normal"), [](Cluster& c) -> openvdb::Vec3f& { return c.normal; }, unitNormal,
+            "expected a unit normal");
+        copy(
+            vec3("irradiance"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[0]; },
+            nonNegative3, kAmounts);
+        copy(
+            vec3("irradiance_back"), [](Cluster& c) -> openvdb::Vec3f& { return c.irradiance[1]; },
+            nonNegative3, kAmounts);
+        copy(
+            scalar("weight"), [](Cluster& c) -> float& { return c.weight[0]; }, nonNegative,
+            kAmount);
+        copy(
+            scalar("weight_back"), [](Cluster& c) -> float& { return c.weight[1]; }, nonNegative,
+            kAmount);
+        copy(
+            scalar("area"), [](Cluster& c) -> float& { return c.area; }, nonNegative, kAmount);
     }
 
     OctreeCache cache(voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
-    if (piecesText) cache.assign(voxels, offsets, clusters, decodePieces(path, *piecesText, voxels, offsets));
-    else cache.assign(voxels, offsets, clusters);
+    if (piecesText)
+        cache.assign(voxels, offsets, clusters, decodePieces(path, *piecesText, voxels, offsets));
+    else
+        cache.assign(voxels, offsets, clusters);
     return cache;
 }
 
@@ -614,8 +684,8 @@ OctreeCache loadCache(const std::string& path) {
     CheckedVdbFile file(path);
     for (const VdbGridEntry& g : file.entries())
         if (g.tree != VdbTreeCheck::Walked && g.tree != VdbTreeCheck::Instance)
-            throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " + conciseMessage(g.type, 60) +
-                             ", which a vdb_bake cache does not hold");
+            throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " +
+                             conciseMessage(g.type, 60) + ", which a vdb_bake cache does not hold");
     const openvdb::MetaMap::Ptr meta = file.metadataPtr();
     const GridSource grids(file);
     if (!(*meta)[metaKey::kVersion])
@@ -646,10 +716,12 @@ OctreeCache loadCache(const std::string& path) {
         throw InputError(path + ": metadata 'radius' = " + metaText(info.radius) +
                          " (must be finite and >= 0)");
     // Files written before 'cache_format' existed are format 1 (int32 cluster counts).
-    const int format = (*meta)[metaKey::kCacheFormat] ? requireMeta<int32_t>(path, *meta, metaKey::kCacheFormat) : 1;
+    const int format = (*meta)[metaKey::kCacheFormat]
+                           ? requireMeta<int32_t>(path, *meta, metaKey::kCacheFormat)
+                           : 1;
     if (format < 1 || format > kCacheFormat)
-        throw InputError(path + ": metadata 'cache_format' = " + std::to_string(format) + " (this vdb_bake reads 1 to " +
-                         std::to_string(kCacheFormat) + ")");
+        throw InputError(path + ": metadata 'cache_format' = " + std::to_string(format) +
+                         " (this vdb_bake reads 1 to " + std::to_string(kCacheFormat) + ")");
 
     // Pieces (files written before them have no 'cluster_pieces': none).
     std::string piecesText;
@@ -660,9 +732,11 @@ OctreeCache loadCache(const std::string& path) {
     cache.info = info;
 
     // MIP levels (files written before them have no 'mip_levels': none).
-    const int mips = (*meta)[metaKey::kMipLevels] ? requireMeta<int32_t>(path, *meta, metaKey::kMipLevels) : 0;
+    const int mips =
+        (*meta)[metaKey::kMipLevels] ? requireMeta<int32_t>(path, *meta, metaKey::kMipLevels) : 0;
     if (mips < 0 || mips > 30)
-        throw InputError(path + ": metadata 'mip_levels' = " + std::to_string(mips) + " is out of range");
+        throw InputError(path + ": metadata 'mip_levels' = " + std::to_string(mips) +
+                         " is out of range");
     std::vector<OctreeCache> levels;
     levels.reserve(size_t(mips));
     for (int l = 1; l <= mips; ++l) {
@@ -670,21 +744,23 @@ OctreeCache loadCache(const std::string& path) {
         const double size = requireMeta<double>(path, *meta, key + "_voxel_size");
         const double expected = info.voxelSize * double(int64_t(1) << l);
         if (!(std::abs(size - expected) <= 1e-12 * expected))
-            throw InputError(path + ": metadata '" + key + "_voxel_size' is not 2^" + std::to_string(l) +
-                             " x 'voxel_size'");
+            throw InputError(path + ": metadata '" + key + "_voxel_size' is not 2^" +
+                             std::to_string(l) + " x 'voxel_size'");
         const int levelLayers = requireMeta<int32_t>(path, *meta, key + "_cluster_layers");
         if (levelLayers < 0 || levelLayers > 1024)
             throw InputError(path + ": metadata '" + key + "_cluster_layers' = " +
                              std::to_string(levelLayers) + " is out of range");
-        OctreeCache m = readLevel(path, grids, "_" + key, levelLayers, expected, key + "_voxel_size", format);
+        OctreeCache m =
+            readLevel(path, grids, "_" + key, levelLayers, expected, key + "_voxel_size", format);
         const openvdb::Vec3d origin = m.transform().indexToWorld(openvdb::Vec3d(0.0));
         if (!((origin - mipOrigin(cache, l)).length() <= 1e-9 * expected))
             throw InputError(path + ": grid 'cluster_count_" + key +
-                             "' is not aligned with level 0 (its voxels must cover 2^" + std::to_string(l) +
-                             " level-0 voxels each)");
+                             "' is not aligned with level 0 (its voxels must cover 2^" +
+                             std::to_string(l) + " level-0 voxels each)");
         m.info = info;
         m.info.voxelSize = expected;
-        for (int k = 1; k <= l; ++k) m.info.resolution = m.info.resolution > 0 ? (m.info.resolution - 1) / 2 + 1 : 0;
+        for (int k = 1; k <= l; ++k)
+            m.info.resolution = m.info.resolution > 0 ? (m.info.resolution - 1) / 2 + 1 : 0;
         levels.push_back(std::move(m));
     }
     cache.setMipLevels(std::move(levels));
@@ -696,7 +772,8 @@ int cacheFileMipLevels(const std::string& path) {
     const openvdb::MetaMap::Ptr meta = file.metadataPtr();
     if (!(*meta)[metaKey::kVersion])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
-    return (*meta)[metaKey::kMipLevels] ? requireMeta<int32_t>(path, *meta, metaKey::kMipLevels) : 0;
+    return (*meta)[metaKey::kMipLevels] ? requireMeta<int32_t>(path, *meta, metaKey::kMipLevels)
+                                        : 0;
 }
 
 }  // namespace vdb_bake

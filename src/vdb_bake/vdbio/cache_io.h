@@ -16,7 +16,8 @@
 //    origin + voxel_size (2^L - 1)/2). File metadata `mip_levels` (0 when none),
 //    `mipL_voxel_size`, `mipL_cluster_layers`; a level's grids also carry `mip_level` = L and
 //    their own `voxel_size` and `cluster_layers`.
-//  * Level-0 and display grids share one linear transform (voxel size in world units, voxel (0,0,0) centred on
+//  * Level-0 and display grids share one linear transform (voxel size in world units, voxel (0,0,0)
+//  centred on
 //    the scene bbox minimum) and carry the file metadata: vdb_bake_version, voxel_size,
 //    resolution, scene_file, scene_hash, meters_per_unit, units, irradiance_units,
 //    radiance_units, length_units, cluster_layers, clustering, photons, radius, kernel_h, seed,

@@ -43,7 +43,8 @@ void savePhotonDump(const PhotonDump& dump, const PhotonDumpInfo& info, const st
     meta.insertMeta("dump_limit", openvdb::Int64Metadata(int64_t(dump.limit())));
     meta.insertMeta("dump_total_hits", openvdb::Int64Metadata(int64_t(dump.totalHits())));
     meta.insertMeta("dump_points", openvdb::Int64Metadata(int64_t(hits.size())));
-    meta.insertMeta("dump_dropped", openvdb::Int64Metadata(int64_t(dump.totalHits() - hits.size())));
+    meta.insertMeta("dump_dropped",
+                    openvdb::Int64Metadata(int64_t(dump.totalHits() - hits.size())));
     meta.insertMeta("dump_stride", openvdb::Int64Metadata(int64_t(stride)));
     meta.insertMeta("dump_power_scale", openvdb::DoubleMetadata(double(stride)));
     meta.insertMeta("dump_truncated", openvdb::BoolMetadata(dump.truncated()));

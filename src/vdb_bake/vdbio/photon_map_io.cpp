@@ -42,10 +42,13 @@ OpenedFile openVdb(const std::string& path, bool readGrids) {
     for (const VdbGridEntry& g : entries)
         if (readGrids && g.tree == VdbTreeCheck::NotWalked) {
             if (g.type.find("ptdataidx") != std::string::npos)
-                throw InputError(path + ": point grid '" + conciseMessage(g.name, 60) + "' holds " + g.unchecked +
-                                 ", which vdb_bake does not read (it reads the point files it writes)");
+                throw InputError(
+                    path + ": point grid '" + conciseMessage(g.name, 60) + "' holds " +
+                    g.unchecked +
+                    ", which vdb_bake does not read (it reads the point files it writes)");
             throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " +
-                             conciseMessage(g.type, 60) + ", which a vdb_bake photon map does not hold");
+                             conciseMessage(g.type, 60) +
+                             ", which a vdb_bake photon map does not hold");
         }
     f.meta = file.metadataPtr();
     if (readGrids) {
@@ -108,10 +111,10 @@ void savePhotonMap(const PhotonMapFile& file, const std::string& path,
     meta.insertMeta("precompute_stride", openvdb::Int32Metadata(in.precomputeStride));
     meta.insertMeta(metaKey::kSeed, openvdb::Int64Metadata(int64_t(in.seed)));
     meta.insertMeta(metaKey::kMaxDepth, openvdb::Int32Metadata(in.maxDepth));
-    meta.insertMeta("units", openvdb::StringMetadata(
-                                 in.backend == CacheBackend::KdTree1nn
-                                     ? "P: world units; irradiance: W/m^2"
-                                     : "P: world units; power: W per stored photon hit"));
+    meta.insertMeta(
+        "units", openvdb::StringMetadata(in.backend == CacheBackend::KdTree1nn
+                                             ? "P: world units; irradiance: W/m^2"
+                                             : "P: world units; power: W per stored photon hit"));
 
     PointAttributes attrs;
     attrs.vec3 = {{"N", &N}, {valueName, &V}};
@@ -123,14 +126,15 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
     if (!(*f.meta)["vdb_bake_version"])
         throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
     if (!(*f.meta)["cache_backend"])
-        throw InputError(path + ": not a photon-map bake (no 'cache_backend' metadata; an octree cache?)");
+        throw InputError(path +
+                         ": not a photon-map bake (no 'cache_backend' metadata; an octree cache?)");
     PhotonMapFile out;
     PhotonMapInfo& info = out.info;
     info.version = requireMeta<std::string>(path, *f.meta, metaKey::kVersion);
     info.backend = backendMeta(path, *f.meta);
     if (!isPhotonMap(info.backend))
-        throw InputError(path + ": metadata 'cache_backend' = '" +
-                         cacheBackendName(info.backend) + "' is not a photon-map backend");
+        throw InputError(path + ": metadata 'cache_backend' = '" + cacheBackendName(info.backend) +
+                         "' is not a photon-map backend");
     info.sceneFile = requireMeta<std::string>(path, *f.meta, metaKey::kSceneFile);
     info.sceneHash = requireHashMeta(path, *f.meta, metaKey::kSceneHash);
     info.metersPerUnit = requireMeta<double>(path, *f.meta, metaKey::kMetersPerUnit);
@@ -142,7 +146,8 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
     info.maxDepth = requireMeta<int32_t>(path, *f.meta, metaKey::kMaxDepth);
     const int64_t stored = requireMeta<int64_t>(path, *f.meta, metaKey::kStoredPoints);
     if (!(info.metersPerUnit > 0.0) || !(info.maxRadius > 0.0) || info.knn < 1 || stored < 0)
-        throw InputError(path + ": metadata out of range (meters_per_unit, max_radius, knn or stored_points)");
+        throw InputError(
+            path + ": metadata out of range (meters_per_unit, max_radius, knn or stored_points)");
 
     const std::string gridName = pointGridName(info.backend);
     pts::PointDataGrid::Ptr grid;
@@ -161,7 +166,8 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
         for (auto leaf = grid->tree().cbeginLeaf(); leaf; ++leaf) {
             for (const std::string& name : {std::string("P"), std::string("N"), valueName})
                 if (leaf->attributeSet().find(name) == pts::AttributeSet::INVALID_POS)
-                    throw InputError(path + ": grid '" + gridName + "' has no attribute '" + name + "'");
+                    throw InputError(path + ": grid '" + gridName + "' has no attribute '" + name +
+                                     "'");
             pts::AttributeHandle<openvdb::Vec3f> hP(leaf->constAttributeArray("P"));
             pts::AttributeHandle<openvdb::Vec3f> hN(leaf->constAttributeArray("N"));
             pts::AttributeHandle<openvdb::Vec3f> hV(leaf->constAttributeArray(valueName));
@@ -183,7 +189,8 @@ PhotonMapFile loadPhotonMap(const std::string& path) {
                          conciseMessage(e.what()) + ")");
     }
     if (int64_t(out.points.size()) != stored)
-        throw InputError(path + ": grid '" + gridName + "' holds " + std::to_string(out.points.size()) +
+        throw InputError(path + ": grid '" + gridName + "' holds " +
+                         std::to_string(out.points.size()) +
                          " points, metadata 'stored_points' says " + std::to_string(stored));
     return out;
 }

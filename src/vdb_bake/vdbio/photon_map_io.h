@@ -10,8 +10,9 @@
 // File metadata: vdb_bake_version, cache_backend, scene_file, scene_hash, meters_per_unit,
 // photons (emitted), stored_points, knn, max_radius (world units), precompute_stride, seed,
 // max_depth, units, and vdb_bake_points_fnv1a (a checksum of the point grid's bytes: a point
-// grid is read back only when it matches; vdbio/vdb_file_check.h). The kd-tree itself is rebuilt when the file is loaded (nanoflann has no
-// portable on-disk form); that build time is what `render --stats` reports as "cache".
+// grid is read back only when it matches; vdbio/vdb_file_check.h). The kd-tree itself is rebuilt
+// when the file is loaded (nanoflann has no portable on-disk form); that build time is what `render
+// --stats` reports as "cache".
 #pragma once
 
 #include <string>
@@ -27,10 +28,10 @@ struct PhotonMapInfo {
     std::string sceneFile;
     uint64_t sceneHash = 0;
     double metersPerUnit = 1.0;
-    uint64_t photons = 0;       ///< photons emitted
-    int knn = 50;               ///< photons per k-NN estimate
-    double maxRadius = 0.0;     ///< k-NN search radius cap, world units
-    int precomputeStride = 4;   ///< kdtree-1nn: every n-th photon carries an estimate
+    uint64_t photons = 0;      ///< photons emitted
+    int knn = 50;              ///< photons per k-NN estimate
+    double maxRadius = 0.0;    ///< k-NN search radius cap, world units
+    int precomputeStride = 4;  ///< kdtree-1nn: every n-th photon carries an estimate
     uint64_t seed = 0;
     int maxDepth = 0;
     std::string version;

@@ -18,8 +18,10 @@ void writePointFile(const std::string& path, const std::string& gridName,
                     OutputGroup* group) {
     namespace pts = openvdb::points;
     openvdb::initialize();
-    for (const auto& a : attrs.vec3) VDB_BAKE_CHECK(a.second->size() == positions.size(), "attribute size");
-    for (const auto& a : attrs.int32) VDB_BAKE_CHECK(a.second->size() == positions.size(), "attribute size");
+    for (const auto& a : attrs.vec3)
+        VDB_BAKE_CHECK(a.second->size() == positions.size(), "attribute size");
+    for (const auto& a : attrs.int32)
+        VDB_BAKE_CHECK(a.second->size() == positions.size(), "attribute size");
     const pts::PointAttributeVector<openvdb::Vec3f> wP(positions);
     // About 8 points per voxel keeps leaves full without making voxels huge; any size works
     // for reading, positions are stored as offsets inside their voxel.

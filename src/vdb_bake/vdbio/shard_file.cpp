@@ -88,11 +88,13 @@ nlohmann::json rangesJson(const std::vector<PhotonRange>& ranges) {
 std::vector<PhotonRange> rangesFromJson(const nlohmann::json& a, const std::string& path) {
     std::vector<PhotonRange> out;
     for (const auto& r : a) {
-        if (!r.is_array() || r.size() != 2 || !r[0].is_number_unsigned() || !r[1].is_number_unsigned())
+        if (!r.is_array() || r.size() != 2 || !r[0].is_number_unsigned() ||
+            !r[1].is_number_unsigned())
             throw InputError(path + ": shard header: a photon range is not [first, last]");
         out.push_back({r[0].get<uint64_t>(), r[1].get<uint64_t>()});
         if (out.back().first >= out.back().last)
-            throw InputError(path + ": shard header: empty photon range " + formatRange(out.back()));
+            throw InputError(path + ": shard header: empty photon range " +
+                             formatRange(out.back()));
         if (out.size() > 1 && out[out.size() - 2].last > out.back().first)
             throw InputError(path + ": shard header: photon ranges overlap or are not sorted");
     }
@@ -135,7 +137,8 @@ ShardHeader headerFromJson(const std::string& text, const std::string& path) {
         h.weightQuantum = field("weight_quantum").get<double>();
         h.ranges = rangesFromJson(field("photon_ranges"), path);
         for (const auto& s : field("merged_from"))
-            h.mergedFrom.push_back({s.at("file").get<std::string>(), rangesFromJson(s.at("photon_ranges"), path)});
+            h.mergedFrom.push_back(
+                {s.at("file").get<std::string>(), rangesFromJson(s.at("photon_ranges"), path)});
     } catch (const InputError&) {
         throw;
     } catch (const std::exception&) {
@@ -145,7 +148,8 @@ ShardHeader headerFromJson(const std::string& text, const std::string& path) {
         throw InputError(path + ": shard header: photon range " + formatRange(h.ranges.back()) +
                          " beyond its " + std::to_string(h.photons) + " photons");
     if (h.clusters > (uint64_t(1) << 40))
-        throw InputError(path + ": shard header: implausible cluster count " + std::to_string(h.clusters));
+        throw InputError(path + ": shard header: implausible cluster count " +
+                         std::to_string(h.clusters));
     return h;
 }
 
@@ -244,24 +248,33 @@ std::string headerDifference(const ShardHeader& a, const ShardHeader& b) {
     };
     if (a.version != b.version) return diff("vdb_bake_version", a.version, b.version);
     if (a.build != b.build) return diff("build", "'" + a.build + "'", "'" + b.build + "'");
-    if (a.sceneHash != b.sceneHash) return diff("scene_hash", hex64(a.sceneHash), hex64(b.sceneHash));
+    if (a.sceneHash != b.sceneHash)
+        return diff("scene_hash", hex64(a.sceneHash), hex64(b.sceneHash));
     if (a.metersPerUnit != b.metersPerUnit)
         return diff("meters_per_unit", num(a.metersPerUnit), num(b.metersPerUnit));
     if (a.gridVoxelSize != b.gridVoxelSize)
-        return diff("grid_voxel_size (" VDB_OPT("voxel_size") ")", num(a.gridVoxelSize), num(b.gridVoxelSize));
+        return diff("grid_voxel_size (" VDB_OPT("voxel_size") ")", num(a.gridVoxelSize),
+                    num(b.gridVoxelSize));
     if (a.voxelSize != b.voxelSize || a.resolution != b.resolution)
-        return diff("resolution (" VDB_OPT("resolution") ")", std::to_string(a.resolution) + " (voxel " + num(a.voxelSize) + ")",
+        return diff("resolution (" VDB_OPT("resolution") ")",
+                    std::to_string(a.resolution) + " (voxel " + num(a.voxelSize) + ")",
                     std::to_string(b.resolution) + " (voxel " + num(b.voxelSize) + ")");
-    if (a.layoutHash != b.layoutHash) return diff("layout_hash", hex64(a.layoutHash), hex64(b.layoutHash));
+    if (a.layoutHash != b.layoutHash)
+        return diff("layout_hash", hex64(a.layoutHash), hex64(b.layoutHash));
     if (a.clusters != b.clusters)
         return diff("clusters", std::to_string(a.clusters), std::to_string(b.clusters));
-    if (a.voxels != b.voxels) return diff("voxels", std::to_string(a.voxels), std::to_string(b.voxels));
+    if (a.voxels != b.voxels)
+        return diff("voxels", std::to_string(a.voxels), std::to_string(b.voxels));
     if (a.photons != b.photons)
-        return diff("photons (" VDB_OPT("photons") ")", std::to_string(a.photons), std::to_string(b.photons));
-    if (a.seed != b.seed) return diff("seed (" VDB_OPT("seed") ")", std::to_string(a.seed), std::to_string(b.seed));
+        return diff("photons (" VDB_OPT("photons") ")", std::to_string(a.photons),
+                    std::to_string(b.photons));
+    if (a.seed != b.seed)
+        return diff("seed (" VDB_OPT("seed") ")", std::to_string(a.seed), std::to_string(b.seed));
     if (a.maxDepth != b.maxDepth)
-        return diff("max_depth (" VDB_OPT("max_depth") ")", std::to_string(a.maxDepth), std::to_string(b.maxDepth));
-    if (a.radius != b.radius) return diff("radius (" VDB_OPT("radius") ")", num(a.radius), num(b.radius));
+        return diff("max_depth (" VDB_OPT("max_depth") ")", std::to_string(a.maxDepth),
+                    std::to_string(b.maxDepth));
+    if (a.radius != b.radius)
+        return diff("radius (" VDB_OPT("radius") ")", num(a.radius), num(b.radius));
     if (a.irradianceQuantum != b.irradianceQuantum)
         return diff("irradiance_quantum", num(a.irradianceQuantum), num(b.irradianceQuantum));
     if (a.weightQuantum != b.weightQuantum)
@@ -297,21 +310,25 @@ std::string headerJson(const ShardHeader& h) {
     for (const ShardSource& s : h.mergedFrom)
         from.push_back({{"file", s.file}, {"photon_ranges", rangesJson(s.ranges)}});
     j["merged_from"] = from;
-    j["sums"] = "int64 per cluster: irradiance front rgb, back rgb, weight front, back; "
-                "blosc " + std::string(kCodec) + " level " + std::to_string(kClevel) +
-                ", byte shuffle, chunks of " + std::to_string(kChunkValues) + " values";
+    j["sums"] =
+        "int64 per cluster: irradiance front rgb, back rgb, weight front, back; "
+        "blosc " +
+        std::string(kCodec) + " level " + std::to_string(kClevel) + ", byte shuffle, chunks of " +
+        std::to_string(kChunkValues) + " values";
     return j.dump();
 }
 
-uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums, const std::string& path,
-                   const Interrupter* interrupter, OutputGroup* group) {
+uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums,
+                   const std::string& path, const Interrupter* interrupter, OutputGroup* group) {
     VDB_BAKE_CHECK(sums.clusters() == header.clusters, "shard header and sums disagree");
     uint64_t written = 0;
     writeOutput(path, interrupter, group, [&](AtomicOutput& out) {
-        std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(out.tempPath().c_str(), "wb"), &std::fclose);
+        std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(out.tempPath().c_str(), "wb"),
+                                                &std::fclose);
         if (!f) throw InputError(path + ": cannot write: " + std::strerror(errno));
         auto put = [&](const std::string& bytes) {
-            if (!bytes.empty() && std::fwrite(bytes.data(), 1, bytes.size(), f.get()) != bytes.size())
+            if (!bytes.empty() &&
+                std::fwrite(bytes.data(), 1, bytes.size(), f.get()) != bytes.size())
                 throw InputError(path + ": cannot write: " + std::strerror(errno));
             written += bytes.size();
         };
@@ -334,8 +351,8 @@ uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums, con
             const size_t n = size_t(std::min<uint64_t>(kChunkValues, values - c * kChunkValues));
             const int64_t* src = data + c * kChunkValues;
             // The raw bytes little-endian, as the reader expects (x86-64 and aarch64 are).
-            const int stored = blosc_compress_ctx(kClevel, BLOSC_SHUFFLE, 8, n * 8, src, packed.data(),
-                                                  packed.size(), kCodec, 0, 1);
+            const int stored = blosc_compress_ctx(kClevel, BLOSC_SHUFFLE, 8, n * 8, src,
+                                                  packed.data(), packed.size(), kCodec, 0, 1);
             if (stored <= 0) throw InputError(path + ": cannot write: Blosc compression failed");
             chunk.clear();
             putU32(chunk, uint32_t(n * 8));
@@ -345,7 +362,8 @@ uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums, con
             put(chunk);
         }
         put(std::string(kEndMagic, 8));
-        if (std::fflush(f.get()) != 0) throw InputError(path + ": cannot write: " + std::strerror(errno));
+        if (std::fflush(f.get()) != 0)
+            throw InputError(path + ": cannot write: " + std::strerror(errno));
         out.finish(written);
     });
     return written;
@@ -353,7 +371,8 @@ uint64_t saveShard(const ShardHeader& header, const PhotonAccumulator& sums, con
 
 bool isShardFile(const std::string& path) {
     struct stat st {};
-    if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;  // a FIFO's fopen would block
+    if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
+        return false;  // a FIFO's fopen would block
     std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
     char magic[8];
     return f && std::fread(magic, 1, 8, f.get()) == 8 && std::memcmp(magic, kShardMagic, 8) == 0;
@@ -361,7 +380,8 @@ bool isShardFile(const std::string& path) {
 
 ShardReader::ShardReader(const std::string& path) : mPath(path) {
     struct stat st {};
-    if (::stat(path.c_str(), &st) != 0) throw InputError(path + ": cannot open: " + std::strerror(errno));
+    if (::stat(path.c_str(), &st) != 0)
+        throw InputError(path + ": cannot open: " + std::strerror(errno));
     if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file");
     mFileBytes = uint64_t(st.st_size);
     FILE* f = std::fopen(path.c_str(), "rb");
@@ -383,12 +403,14 @@ ShardReader::ShardReader(const std::string& path) : mPath(path) {
         fail("shard format version " + std::to_string(version) + ", this vdb_bake reads version " +
              std::to_string(kShardFormatVersion));
     const uint32_t len = getU32(head + 12);
-    if (len > kMaxHeaderBytes || 16 + uint64_t(len) + 20 > mFileBytes) fail("truncated shard file (header)");
+    if (len > kMaxHeaderBytes || 16 + uint64_t(len) + 20 > mFileBytes)
+        fail("truncated shard file (header)");
     std::string text(len, '\0');
     unsigned char tail[20];
     if (std::fread(text.data(), 1, len, f) != len || std::fread(tail, 1, 20, f) != 20)
         fail("truncated shard file (header)");
-    if (getU64(tail) != hashWords(text.data(), text.size())) fail("corrupt shard header (hash mismatch)");
+    if (getU64(tail) != hashWords(text.data(), text.size()))
+        fail("corrupt shard header (hash mismatch)");
     try {
         mHeader = headerFromJson(text, path);
     } catch (...) {
@@ -418,12 +440,15 @@ void ShardReader::addTo(PhotonAccumulator& acc, const Interrupter* interrupter) 
     std::vector<char> packed;
     for (uint64_t c = 0; c < chunks; ++c) {
         checkInterrupt(interrupter);
-        const std::string where = " (chunk " + std::to_string(c + 1) + " of " + std::to_string(chunks) + ")";
+        const std::string where =
+            " (chunk " + std::to_string(c + 1) + " of " + std::to_string(chunks) + ")";
         unsigned char head[16];
-        if (std::fread(head, 1, 16, f) != 16) throw InputError(mPath + ": truncated shard file" + where);
+        if (std::fread(head, 1, 16, f) != 16)
+            throw InputError(mPath + ": truncated shard file" + where);
         const size_t n = size_t(std::min<uint64_t>(kChunkValues, values - c * kChunkValues));
         const uint32_t rawBytes = getU32(head), stored = getU32(head + 4);
-        if (rawBytes != n * 8 || stored > n * 8 + BLOSC_MAX_OVERHEAD || stored < BLOSC_MIN_HEADER_LENGTH)
+        if (rawBytes != n * 8 || stored > n * 8 + BLOSC_MAX_OVERHEAD ||
+            stored < BLOSC_MIN_HEADER_LENGTH)
             throw InputError(mPath + ": corrupt shard file" + where);
         packed.resize(stored);
         if (std::fread(packed.data(), 1, stored, f) != stored)
@@ -433,18 +458,20 @@ void ShardReader::addTo(PhotonAccumulator& acc, const Interrupter* interrupter) 
         if (nbytes != rawBytes || cbytes != stored ||
             blosc_decompress_ctx(packed.data(), raw.data(), n * 8, 1) != int(n * 8) ||
             hashWords(raw.data(), n * 8) != getU64(head + 8))
-            throw InputError(mPath + ": corrupt shard file" + where + ": its sums do not match their hash");
+            throw InputError(mPath + ": corrupt shard file" + where +
+                             ": its sums do not match their hash");
         const size_t bad = acc.addChecked(size_t(c * kChunkValues), raw.data(), n);
         if (bad != SIZE_MAX)
             throw InputError(mPath + ": int64 overflow adding the sums of cluster " +
-                             std::to_string(bad / PhotonAccumulator::kSlots) +
-                             " (slot " + std::to_string(bad % PhotonAccumulator::kSlots) +
+                             std::to_string(bad / PhotonAccumulator::kSlots) + " (slot " +
+                             std::to_string(bad % PhotonAccumulator::kSlots) +
                              "): more photons than the fixed-point sums hold");
     }
     char end[8];
     if (std::fread(end, 1, 8, f) != 8 || std::memcmp(end, kEndMagic, 8) != 0)
         throw InputError(mPath + ": truncated shard file (no SHARDEND after the last chunk)");
-    if (std::fgetc(f) != EOF) throw InputError(mPath + ": corrupt shard file (bytes after SHARDEND)");
+    if (std::fgetc(f) != EOF)
+        throw InputError(mPath + ": corrupt shard file (bytes after SHARDEND)");
     std::fclose(f);
     mFile = nullptr;
 }

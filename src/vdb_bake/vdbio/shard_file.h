@@ -44,10 +44,10 @@ struct ShardSource {
 
 /// What a shard holds and everything that changes its bits (merge compares these field by field).
 struct ShardHeader {
-    std::string version;   ///< vdb_bake version that traced it
-    std::string build;     ///< compiler and target ISA (buildInfo()); the float maths depends on it
-    std::string sceneFile; ///< scene path as given to the bake (the merge loads it)
-    uint64_t sceneHash = 0;///< Scene::contentHash()
+    std::string version;  ///< vdb_bake version that traced it
+    std::string build;    ///< compiler and target ISA (buildInfo()); the float maths depends on it
+    std::string sceneFile;   ///< scene path as given to the bake (the merge loads it)
+    uint64_t sceneHash = 0;  ///< Scene::contentHash()
     double metersPerUnit = 1.0;
     double gridVoxelSize = 0.0;  ///< --voxel-size as given (0: from --resolution)
     int gridResolution = 0;      ///< --resolution as given
@@ -55,10 +55,10 @@ struct ShardHeader {
     int resolution = 0;          ///< resulting voxels along the longest axis
     uint64_t layoutHash = 0;     ///< cacheLayoutHash() of the voxelized cache
     uint64_t voxels = 0, clusters = 0;
-    uint64_t photons = 0;        ///< N of the whole bake (--photons)
+    uint64_t photons = 0;  ///< N of the whole bake (--photons)
     uint64_t seed = 0;
     int maxDepth = 0;
-    double radius = 0.0;         ///< footprint radius used, world units
+    double radius = 0.0;  ///< footprint radius used, world units
     bool radiusAutomatic = false;
     double irradianceQuantum = 0.0, weightQuantum = 0.0;  ///< fixed-point steps (splat.h)
     /// Photon ranges summed, sorted, disjoint, adjacent ones joined (a partial merge of
@@ -77,7 +77,8 @@ std::string buildInfo();
 uint64_t cacheLayoutHash(const OctreeCache& cache);
 
 /// The first field in which @p a and @p b differ among those that must agree for a merge
-/// ("seed 1 vs 2"), or "" when they may be merged. Ranges and mergedFrom are not compared.
+/// ("seed (seed) 1 vs 2", the option that set it marked as util/error.h marks options, for the
+/// error it goes into), or "" when they may be merged. Ranges and mergedFrom are not compared.
 std::string headerDifference(const ShardHeader& a, const ShardHeader& b);
 
 /// The header as the JSON text stored in the file (also `inspect --json`).

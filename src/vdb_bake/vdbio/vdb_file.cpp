@@ -31,11 +31,14 @@ namespace vdb_file_detail {
 class CheckedVdbWriter : public openvdb::io::File {
 public:
     explicit CheckedVdbWriter(const std::string& path) : openvdb::io::File(path) {}
-    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) const {
+    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids,
+                 const openvdb::MetaMap& meta) const {
         openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
     }
     void header(std::ostream& os) const { writeHeader(os, /*seekable=*/true); }
-    void gridCompression(std::ostream& os, const openvdb::GridBase& g) const { setGridCompression(os, g); }
+    void gridCompression(std::ostream& os, const openvdb::GridBase& g) const {
+        setGridCompression(os, g);
+    }
 };
 }  // namespace vdb_file_detail
 using vdb_file_detail::CheckedVdbWriter;
@@ -74,7 +77,9 @@ size_t compressedHeaderBytes(int8_t maskMeta, bool maskCompress) {
     return n;
 }
 
-float absMax(float m, float v) { return std::max(m, std::abs(v)); }
+float absMax(float m, float v) {
+    return std::max(m, std::abs(v));
+}
 float absMax(float m, const openvdb::Vec3f& v) {
     for (int k = 0; k < 3; ++k) m = std::max(m, std::abs(v[k]));
     return m;
@@ -102,7 +107,8 @@ uint64_t mixValue(uint64_t h, const openvdb::Vec3f& v) {
 template <typename LeafT, typename ValueT>
 uint64_t leafChecksum(const LeafT& leaf, const ValueT* values) {
     const openvdb::Coord o = leaf.origin();
-    uint64_t h = mixChecksum(0x5EEDull, uint64_t(uint32_t(o.x())) | (uint64_t(uint32_t(o.y())) << 32));
+    uint64_t h =
+        mixChecksum(0x5EEDull, uint64_t(uint32_t(o.x())) | (uint64_t(uint32_t(o.y())) << 32));
     h = mixChecksum(h, uint64_t(uint32_t(o.z())));
     for (openvdb::Index w = 0; w < LeafT::NodeMaskType::WORD_COUNT; ++w)
         h = mixChecksum(h, leaf.valueMask().template getWord<uint64_t>(w));
@@ -141,10 +147,18 @@ void checkChecksum(const std::string& path, const GridT& grid) {
 
 }  // namespace
 
-uint64_t gridValueChecksum(const openvdb::FloatGrid& grid) { return valueChecksum(grid); }
-uint64_t gridValueChecksum(const openvdb::Vec3fGrid& grid) { return valueChecksum(grid); }
-void checkValueChecksum(const std::string& path, const openvdb::FloatGrid& grid) { checkChecksum(path, grid); }
-void checkValueChecksum(const std::string& path, const openvdb::Vec3fGrid& grid) { checkChecksum(path, grid); }
+uint64_t gridValueChecksum(const openvdb::FloatGrid& grid) {
+    return valueChecksum(grid);
+}
+uint64_t gridValueChecksum(const openvdb::Vec3fGrid& grid) {
+    return valueChecksum(grid);
+}
+void checkValueChecksum(const std::string& path, const openvdb::FloatGrid& grid) {
+    checkChecksum(path, grid);
+}
+void checkValueChecksum(const std::string& path, const openvdb::Vec3fGrid& grid) {
+    checkChecksum(path, grid);
+}
 
 struct VdbGridWriter::Impl {
     std::string name;  // the final path, for messages
@@ -217,13 +231,15 @@ struct VdbGridWriter::Impl {
                 std::fill(values, values + LeafT::SIZE, background);
                 fill(i, leaf, values);
                 if (check)
-                    for (auto on = leaf.valueMask().beginOn(); on; ++on) m = absMax(m, values[on.pos()]);
+                    for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                        m = absMax(m, values[on.pos()]);
                 if (checksum) {
                     // The values as a reader holds them: a half grid's rounded to half.
                     if (toHalf) {
                         ValueT stored[LeafT::SIZE];
                         for (auto on = leaf.valueMask().beginOn(); on; ++on)
-                            stored[on.pos()] = ValueT(io::RealToHalf<ValueT>::convert(values[on.pos()]));
+                            stored[on.pos()] =
+                                ValueT(io::RealToHalf<ValueT>::convert(values[on.pos()]));
                         leafSums[i] = leafChecksum(leaf, stored);
                     } else {
                         leafSums[i] = leafChecksum(leaf, values);
@@ -240,25 +256,31 @@ struct VdbGridWriter::Impl {
                     cs.write(reinterpret_cast<const char*>(&maskMetadata), 1);
                     ValueT active[LeafT::SIZE];
                     openvdb::Index n = 0;
-                    for (auto on = leaf.valueMask().beginOn(); on; ++on) active[n++] = values[on.pos()];
+                    for (auto on = leaf.valueMask().beginOn(); on; ++on)
+                        active[n++] = values[on.pos()];
                     if (toHalf)
-                        io::HalfWriter<io::RealToHalf<ValueT>::isReal, ValueT>::write(cs, active, n, compression);
+                        io::HalfWriter<io::RealToHalf<ValueT>::isReal, ValueT>::write(cs, active, n,
+                                                                                      compression);
                     else
                         io::writeData(cs, active, n, compression);
                 } else {
-                    for (auto off = leaf.valueMask().beginOff(); off; ++off) values[off.pos()] = background;
-                    io::writeCompressedValues(cs, values, LeafT::SIZE, leaf.valueMask(), MaskT(), toHalf);
+                    for (auto off = leaf.valueMask().beginOff(); off; ++off)
+                        values[off.pos()] = background;
+                    io::writeCompressedValues(cs, values, LeafT::SIZE, leaf.valueMask(), MaskT(),
+                                              toHalf);
                 }
                 maskMeta[i] = maskMetadata;
                 if (!sizes) continue;
                 if (compression == fileCompression) {
-                    compressedSize[i] = int64_t(buf.data.size() - start - MaskT::memUsage() -
-                                                compressedHeaderBytes<ValueT>(
-                                                    maskMetadata, compression & io::COMPRESS_ACTIVE_MASK));
+                    compressedSize[i] =
+                        int64_t(buf.data.size() - start - MaskT::memUsage() -
+                                compressedHeaderBytes<ValueT>(
+                                    maskMetadata, compression & io::COMPRESS_ACTIVE_MASK));
                 } else {  // sized with the file's flags, as populateDelayedLoadMetadata does
                     compressedSize[i] = int64_t(io::writeCompressedValuesSize(
-                                            values, LeafT::SIZE, leaf.valueMask(), uint8_t(maskMetadata),
-                                            toHalf, fileCompression)) + 8;
+                                            values, LeafT::SIZE, leaf.valueMask(),
+                                            uint8_t(maskMetadata), toHalf, fileCompression)) +
+                                        8;
                 }
             }
             bytes[c] = std::move(buf.data);
@@ -279,9 +301,11 @@ struct VdbGridWriter::Impl {
 
         // Metadata: the grid's, the delayed-load sizes, the statistics (Grid::addStatsMetadata,
         // with the memory of the tree as if its leaves held buffers, as the written one would).
-        const openvdb::GridBase::Ptr meta = openvdb::ConstPtrCast<openvdb::GridBase>(grid.copyGrid());
+        const openvdb::GridBase::Ptr meta =
+            openvdb::ConstPtrCast<openvdb::GridBase>(grid.copyGrid());
         meta->insertMeta(openvdb::GridBase::META_FILE_DELAYED_LOAD, io::DelayedLoadMetadata());
-        auto delayed = meta->getMetadata<io::DelayedLoadMetadata>(openvdb::GridBase::META_FILE_DELAYED_LOAD);
+        auto delayed =
+            meta->getMetadata<io::DelayedLoadMetadata>(openvdb::GridBase::META_FILE_DELAYED_LOAD);
         if (!leaves.empty()) {
             delayed->resizeMask(leaves.size());
             if (sizes) delayed->resizeCompressedSize(leaves.size());
@@ -296,18 +320,23 @@ struct VdbGridWriter::Impl {
             meta->removeMeta(openvdb::GridBase::META_FILE_BBOX_MAX);
             meta->removeMeta(openvdb::GridBase::META_FILE_MEM_BYTES);
             meta->removeMeta(openvdb::GridBase::META_FILE_VOXEL_COUNT);
-            meta->insertMeta(openvdb::GridBase::META_FILE_BBOX_MIN, openvdb::Vec3IMetadata(bbox.min().asVec3i()));
-            meta->insertMeta(openvdb::GridBase::META_FILE_BBOX_MAX, openvdb::Vec3IMetadata(bbox.max().asVec3i()));
-            meta->insertMeta(openvdb::GridBase::META_FILE_MEM_BYTES,
-                             openvdb::Int64Metadata(int64_t(openvdb::tools::memUsageIfLoaded(tree))));
+            meta->insertMeta(openvdb::GridBase::META_FILE_BBOX_MIN,
+                             openvdb::Vec3IMetadata(bbox.min().asVec3i()));
+            meta->insertMeta(openvdb::GridBase::META_FILE_BBOX_MAX,
+                             openvdb::Vec3IMetadata(bbox.max().asVec3i()));
+            meta->insertMeta(
+                openvdb::GridBase::META_FILE_MEM_BYTES,
+                openvdb::Int64Metadata(int64_t(openvdb::tools::memUsageIfLoaded(tree))));
             meta->insertMeta(openvdb::GridBase::META_FILE_VOXEL_COUNT,
                              openvdb::Int64Metadata(int64_t(grid.activeVoxelCount())));
-            meta->insertMeta(openvdb::GridBase::META_FILE_COMPRESSION,
-                             openvdb::StringMetadata(io::compressionToString(io::getDataCompression(os))));
+            meta->insertMeta(
+                openvdb::GridBase::META_FILE_COMPRESSION,
+                openvdb::StringMetadata(io::compressionToString(io::getDataCompression(os))));
         }
         if (checksum) {
             meta->removeMeta(kValueChecksumKey);
-            meta->insertMeta(kValueChecksumKey, openvdb::StringMetadata(hashHex(foldChecksums(leafSums))));
+            meta->insertMeta(kValueChecksumKey,
+                             openvdb::StringMetadata(hashHex(foldChecksums(leafSums))));
         }
         meta->writeMeta(os);
         grid.writeTransform(os);
@@ -362,11 +391,13 @@ void guardedWrite(const std::string& name, Fn&& fn) {
 }
 }  // namespace
 
-void VdbGridWriter::write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill, const Check& check) {
+void VdbGridWriter::write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill,
+                          const Check& check) {
     guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check, mChecksums); });
 }
 
-void VdbGridWriter::write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill, const Check& check) {
+void VdbGridWriter::write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill,
+                          const Check& check) {
     guardedWrite(mImpl->name, [&] { mImpl->writeGrid(grid, fill, check, mChecksums); });
 }
 
@@ -378,13 +409,15 @@ uint64_t VdbGridWriter::finish() {
     w.os.close();
     if (w.os.fail() || end <= 0) {
         const int err = errno;
-        throw InputError(w.name + ": cannot write: " +
-                         (err ? std::string(std::strerror(err)) : "the write failed (disk full or I/O error)"));
+        throw InputError(
+            w.name + ": cannot write: " +
+            (err ? std::string(std::strerror(err)) : "the write failed (disk full or I/O error)"));
     }
     return uint64_t(end);
 }
 
-uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) {
+uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids,
+                      const openvdb::MetaMap& meta) {
     const std::string& name = out.finalPath();
     std::ofstream os(out.tempPath(), std::ios::out | std::ios::binary | std::ios::trunc);
     if (!os) throw InputError(name + ": cannot write: cannot open " + out.tempPath());
@@ -400,8 +433,9 @@ uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, cons
     if (os.fail() || end <= 0) {
         // The stream keeps no reason; errno still holds the failed write's (ENOSPC, EIO...).
         const int err = errno;
-        throw InputError(name + ": cannot write: " +
-                         (err ? std::string(std::strerror(err)) : "the write failed (disk full or I/O error)"));
+        throw InputError(
+            name + ": cannot write: " +
+            (err ? std::string(std::strerror(err)) : "the write failed (disk full or I/O error)"));
     }
     return uint64_t(end);
 }
@@ -438,8 +472,9 @@ CheckedVdbFile::CheckedVdbFile(const std::string& path) : mPath(path), mFile(pat
     // A FIFO would block the open below until a writer came (no interrupt reaches open(2)), and
     // a device has no size to bound the reads by: caches, dumps and maps are regular files.
     if (std::filesystem::status(path, ec).type() != std::filesystem::file_type::regular)
-        throw InputError(path + ": not a regular file (a device, FIFO or socket); .vdb files "
-                                "must be regular files");
+        throw InputError(path +
+                         ": not a regular file (a device, FIFO or socket); .vdb files "
+                         "must be regular files");
     mEntries = checkVdbFileStructure(path);
     guarded([&] {
         mFile.open(/*delayLoad=*/false);  // the check above walked the bytes OpenVDB reads now
@@ -460,7 +495,8 @@ openvdb::GridPtrVecPtr CheckedVdbFile::grids() {
         return mFile.getGrids();
     } catch (const std::exception& e) {
         if (!isDecompressFailure(e.what()))
-            throw InputError(mPath + ": not a readable VDB file (" + conciseMessage(e.what()) + ")");
+            throw InputError(mPath + ": not a readable VDB file (" + conciseMessage(e.what()) +
+                             ")");
     }
     // Which grid: read them one by one (grid() names the one that fails).
     auto all = std::make_shared<openvdb::GridPtrVec>();
@@ -479,7 +515,8 @@ openvdb::GridBase::Ptr CheckedVdbFile::grid(const std::string& name) {
         if (isDecompressFailure(e.what()))
             throw InputError(mPath + ": grid '" + conciseMessage(name, 60) +
                              "' is corrupt (a compressed block does not decompress)");
-        throw InputError(mPath + ": cannot read grid '" + name + "' (" + conciseMessage(e.what()) + ")");
+        throw InputError(mPath + ": cannot read grid '" + name + "' (" + conciseMessage(e.what()) +
+                         ")");
     }
 }
 
@@ -489,7 +526,8 @@ std::string hashHex(uint64_t h) {
     return buf;
 }
 
-uint64_t requireHashMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key) {
+uint64_t requireHashMeta(const std::string& path, const openvdb::MetaMap& meta,
+                         const std::string& key) {
     const std::string hash = requireMeta<std::string>(path, meta, key);
     char* end = nullptr;
     const uint64_t h = std::strtoull(hash.c_str(), &end, 16);

@@ -68,7 +68,8 @@ T requireMeta(const std::string& path, const openvdb::MetaMap& meta, const std::
 /// openvdb::io::File::write() does, but through a stream whose errors are checked: io::File
 /// ignores a failed write or close, so on a full disk it "succeeded" with a truncated file.
 /// Returns the bytes written, for AtomicOutput::finish(). InputError naming out.finalPath().
-uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta);
+uint64_t writeVdbFile(AtomicOutput& out, const openvdb::GridCPtrVec& grids,
+                      const openvdb::MetaMap& meta);
 
 /// A VDB file written grid after grid, so a writer holds one grid at a time: byte for byte what
 /// openvdb::io::File::write() writes for the same grids in the same order (header, file
@@ -84,8 +85,9 @@ public:
     /// Fills @p values (512 values, all zero on entry: the background) at the active voxels of
     /// leaf @p leaf, the @p index-th leaf of the grid's tree in tree order. Called in parallel.
     template <typename GridT>
-    using Fill = std::function<void(size_t index, const typename GridT::TreeType::LeafNodeType& leaf,
-                                    typename GridT::ValueType* values)>;
+    using Fill =
+        std::function<void(size_t index, const typename GridT::TreeType::LeafNodeType& leaf,
+                           typename GridT::ValueType* values)>;
     /// Called with the largest |component| of the grid's active values, once they are computed
     /// and before any byte of the grid is written; may throw to refuse the grid.
     using Check = std::function<void(float maxAbs)>;
@@ -106,8 +108,10 @@ public:
     /// (the file is then no longer what io::File::write writes for the same grids).
     void addValueChecksums() { mChecksums = true; }
 
-    void write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill, const Check& check = {});
-    void write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill, const Check& check = {});
+    void write(const openvdb::FloatGrid& grid, const Fill<openvdb::FloatGrid>& fill,
+               const Check& check = {});
+    void write(const openvdb::Vec3fGrid& grid, const Fill<openvdb::Vec3fGrid>& fill,
+               const Check& check = {});
     /// Closes the file after the gridCount-th grid; returns its size, for AtomicOutput::finish().
     uint64_t finish();
 
@@ -134,6 +138,7 @@ void checkValueChecksum(const std::string& path, const openvdb::Vec3fGrid& grid)
 /// A scene hash as metadata: 16 lower-case hex digits.
 std::string hashHex(uint64_t hash);
 /// Metadata @p key holding a scene hash written by hashHex(); InputError naming @p path otherwise.
-uint64_t requireHashMeta(const std::string& path, const openvdb::MetaMap& meta, const std::string& key);
+uint64_t requireHashMeta(const std::string& path, const openvdb::MetaMap& meta,
+                         const std::string& key);
 
 }  // namespace vdb_bake

@@ -62,10 +62,12 @@ public:
     void need(uint64_t n, const char* what) {
         if (n > left()) {
             if (mLimit == mSize)
-                fail("truncated: " + mContext + what + " at byte " + std::to_string(mPos) + " needs " +
-                     std::to_string(n) + " bytes, the file has " + std::to_string(left()) + " left");
-            fail("corrupt: " + mContext + what + " at byte " + std::to_string(mPos) + " needs " + std::to_string(n) +
-                 " bytes, " + std::to_string(left()) + " are left before byte " + std::to_string(mLimit));
+                fail("truncated: " + mContext + what + " at byte " + std::to_string(mPos) +
+                     " needs " + std::to_string(n) + " bytes, the file has " +
+                     std::to_string(left()) + " left");
+            fail("corrupt: " + mContext + what + " at byte " + std::to_string(mPos) + " needs " +
+                 std::to_string(n) + " bytes, " + std::to_string(left()) +
+                 " are left before byte " + std::to_string(mLimit));
         }
     }
     void bytes(void* dst, uint64_t n, const char* what) {
@@ -99,8 +101,8 @@ public:
     }
     void seek(uint64_t p, const char* what) {
         if (p > mSize)
-            fail("truncated: " + mContext + what + " at byte " + std::to_string(p) + ", the file has " +
-                 std::to_string(mSize) + " bytes");
+            fail("truncated: " + mContext + what + " at byte " + std::to_string(p) +
+                 ", the file has " + std::to_string(mSize) + " bytes");
         mPos = p;
         mIn.seekg(std::streamoff(p));
     }
@@ -144,10 +146,15 @@ struct AttributeType {
     uint32_t bytes;
 };
 constexpr std::array<AttributeType, 7> kAttributeTypes{{
-    {"vec3s", "null", 12}, {"float", "null", 4}, {"int32", "null", 4}, {"int64", "null", 8},
-    {"double", "null", 8}, {"vec3d", "null", 24}, {"vec3i", "null", 12},
+    {"vec3s", "null", 12},
+    {"float", "null", 4},
+    {"int32", "null", 4},
+    {"int64", "null", 8},
+    {"double", "null", 8},
+    {"vec3d", "null", 24},
+    {"vec3i", "null", 12},
 }};
-constexpr uint8_t kAttrConstantStride = 0x8;                   // AttributeArray::CONSTANTSTRIDE
+constexpr uint8_t kAttrConstantStride = 0x8;  // AttributeArray::CONSTANTSTRIDE
 constexpr uint8_t kWriteStrided = 0x1, kWriteUniform = 0x2, kWritePaged = 0x8;  // SerializationFlag
 constexpr uint32_t kLeafVoxels = 512;
 // OpenVDB allocates a Blosc chunk's decompressed size as its header says (twice over for pages):
@@ -162,10 +169,14 @@ struct NotFollowed {
 };
 
 // Node layout of the standard 5-4-3 tree.
-constexpr uint32_t kLog2[3] = {5, 4, 3};        // internal (upper), internal (lower), leaf
-constexpr uint32_t kTotal[3] = {12, 7, 3};      // log2 of each node's width in voxels
-uint32_t nodeValues(int level) { return 1u << (3 * kLog2[level]); }
-uint32_t maskBytes(int level) { return nodeValues(level) / 8; }
+constexpr uint32_t kLog2[3] = {5, 4, 3};    // internal (upper), internal (lower), leaf
+constexpr uint32_t kTotal[3] = {12, 7, 3};  // log2 of each node's width in voxels
+uint32_t nodeValues(int level) {
+    return 1u << (3 * kLog2[level]);
+}
+uint32_t maskBytes(int level) {
+    return nodeValues(level) / 8;
+}
 
 using Mask = std::vector<uint64_t>;
 using Coord = std::array<int32_t, 3>;
@@ -191,9 +202,10 @@ void bloscSizes(const Reader& r, const std::string& where, const uint8_t* h, uin
         std::memcpy(&cbytes, h + 12, 4);
     }
     if (!h || nbytes != expectBytes || cbytes != chunkBytes)
-        r.fail("corrupt: " + r.context() + where + " is a Blosc chunk of " + std::to_string(chunkBytes) +
-               " bytes whose header says " + std::to_string(cbytes) + " bytes holding " + std::to_string(nbytes) +
-               ", " + std::to_string(expectBytes) + " are expected");
+        r.fail("corrupt: " + r.context() + where + " is a Blosc chunk of " +
+               std::to_string(chunkBytes) + " bytes whose header says " + std::to_string(cbytes) +
+               " bytes holding " + std::to_string(nbytes) + ", " + std::to_string(expectBytes) +
+               " are expected");
 }
 
 void bloscHeader(Reader& r, const std::string& where, uint64_t chunkBytes, uint64_t expectBytes) {
@@ -235,18 +247,22 @@ public:
             r.bytes(c.data(), sizeof c, what);
             const int32_t align = int32_t(1u << kTotal[0]) - 1;
             if ((c[0] & align) || (c[1] & align) || (c[2] & align))
-                r.fail("corrupt: grid '" + mGrid + "' has a " + what + " at (" + std::to_string(c[0]) +
-                       "," + std::to_string(c[1]) + "," + std::to_string(c[2]) + "), not on a root-node boundary");
+                r.fail("corrupt: grid '" + mGrid + "' has a " + what + " at (" +
+                       std::to_string(c[0]) + "," + std::to_string(c[1]) + "," +
+                       std::to_string(c[2]) + "), not on a root-node boundary");
             if (!keys.insert(c).second)
-                r.fail("corrupt: grid '" + mGrid + "' has two root entries at (" + std::to_string(c[0]) +
-                       "," + std::to_string(c[1]) + "," + std::to_string(c[2]) + ")");
+                r.fail("corrupt: grid '" + mGrid + "' has two root entries at (" +
+                       std::to_string(c[0]) + "," + std::to_string(c[1]) + "," +
+                       std::to_string(c[2]) + ")");
             return c;
         };
         for (uint32_t i = 0; i < numTiles; ++i) {
             rootKey("root tile");
             value("root tile value");
             const uint8_t active = r.read<uint8_t>("root tile state");
-            if (active > 1) r.fail("corrupt: grid '" + mGrid + "' has a root tile whose active flag is " + std::to_string(active));
+            if (active > 1)
+                r.fail("corrupt: grid '" + mGrid + "' has a root tile whose active flag is " +
+                       std::to_string(active));
         }
         // RootNode keeps its children in a std::map: buffers are read in coordinate order.
         std::vector<std::pair<Coord, std::vector<Leaf>>> children;
@@ -269,13 +285,13 @@ public:
     uint64_t topologyEnd() const { return mTopologyEnd; }
 
 private:
-
     /// A value stored raw (RootNode reads them with sizeof(ValueType), half or not). A bool is
     /// read into a C++ bool, where anything but 0 or 1 is undefined behaviour.
     void value(const char* what) {
         if (mType->leaf == LeafKind::Values) return r.skip(mType->bytes, what);
         const uint8_t b = r.read<uint8_t>(what);
-        if (b > 1) r.fail("corrupt: grid '" + mGrid + "' has a bool " + what + " of " + std::to_string(b));
+        if (b > 1)
+            r.fail("corrupt: grid '" + mGrid + "' has a bool " + what + " of " + std::to_string(b));
     }
 
     void mapData(const std::string& type, int depth) {
@@ -289,7 +305,8 @@ private:
             r.skip(48 + 16, "frustum transform");  // BBoxd, taper, depth
             return mapData(r.readString("frustum transform's second map type"), depth + 1);
         }
-        r.fail("grid '" + mGrid + "' has a transform of unknown type '" + conciseMessage(type, 60) + "'");
+        r.fail("grid '" + mGrid + "' has a transform of unknown type '" + conciseMessage(type, 60) +
+               "'");
     }
 
     Mask readMask(int level, const char* what) {
@@ -303,7 +320,8 @@ private:
         const Mask valueMask = readMask(level, "node value mask");
         for (size_t w = 0; w < childMask.size(); ++w)
             if (childMask[w] & valueMask[w])
-                r.fail("corrupt: grid '" + mGrid + "' has a node whose child and value masks overlap");
+                r.fail("corrupt: grid '" + mGrid +
+                       "' has a node whose child and value masks overlap");
         compressedValues(nodeValues(level), valueMask, false);
         const uint32_t children = countOn(childMask);
         // Each child needs at least its masks: refuse an impossible count before recursing.
@@ -332,15 +350,17 @@ private:
         // leaves store their origin too (read into the node: it must be where the node is), and
         // bool leaves their values as one more bit mask.
         if (readMask(2, "leaf buffer mask") != leaf.mask)
-            r.fail("corrupt: grid '" + mGrid + "' has a leaf whose buffer mask differs from its topology mask");
-        if (mType->leaf == LeafKind::Values) return compressedValues(nodeValues(2), leaf.mask, true);
+            r.fail("corrupt: grid '" + mGrid +
+                   "' has a leaf whose buffer mask differs from its topology mask");
+        if (mType->leaf == LeafKind::Values)
+            return compressedValues(nodeValues(2), leaf.mask, true);
         Coord origin;
         r.bytes(origin.data(), sizeof origin, "leaf origin");
         if (origin != leaf.origin)
-            r.fail("corrupt: grid '" + mGrid + "' has a leaf stored with origin (" + std::to_string(origin[0]) + "," +
-                   std::to_string(origin[1]) + "," + std::to_string(origin[2]) + ") at (" +
-                   std::to_string(leaf.origin[0]) + "," + std::to_string(leaf.origin[1]) + "," +
-                   std::to_string(leaf.origin[2]) + ")");
+            r.fail("corrupt: grid '" + mGrid + "' has a leaf stored with origin (" +
+                   std::to_string(origin[0]) + "," + std::to_string(origin[1]) + "," +
+                   std::to_string(origin[2]) + ") at (" + std::to_string(leaf.origin[0]) + "," +
+                   std::to_string(leaf.origin[1]) + "," + std::to_string(leaf.origin[2]) + ")");
         if (mType->leaf == LeafKind::Bool) r.skip(maskBytes(2), "leaf values");
     }
 
@@ -372,14 +392,16 @@ private:
             const int32_t c = r.read<int32_t>("attribute page size");
             int64_t u = c > 0 ? r.read<int32_t>("attribute page uncompressed size") : -int64_t(c);
             if (u <= 0 || u > std::numeric_limits<int32_t>::max())
-                r.fail("corrupt: point grid '" + mGrid + "' has an attribute page of " + std::to_string(u) + " bytes");
+                r.fail("corrupt: point grid '" + mGrid + "' has an attribute page of " +
+                       std::to_string(u) + " bytes");
             s.pages.push_back({c, uint32_t(u)});
             s.index = 0;
             s.uncompressed = uint64_t(u);
         }
         if (s.index + a.storedBytes > s.uncompressed)
-            r.fail("corrupt: point grid '" + mGrid + "' has an attribute array of " + std::to_string(a.storedBytes) +
-                   " bytes beyond the end of its " + std::to_string(s.uncompressed) + "-byte page");
+            r.fail("corrupt: point grid '" + mGrid + "' has an attribute array of " +
+                   std::to_string(a.storedBytes) + " bytes beyond the end of its " +
+                   std::to_string(s.uncompressed) + "-byte page");
         s.index += a.storedBytes;
     }
 
@@ -388,7 +410,8 @@ private:
     void pageRead(PageStream& s, size_t& nextPage, const Array& a) {
         if (s.index == s.uncompressed) {
             if (nextPage >= s.pages.size())
-                r.fail("corrupt: point grid '" + mGrid + "' reads more attribute pages than it has");
+                r.fail("corrupt: point grid '" + mGrid +
+                       "' reads more attribute pages than it has");
             const Page& page = s.pages[nextPage++];
             if (page.compressed > 0) {
                 // bloscCompress pads blocks of 48-127 bytes to 128 (BLOSC_PAD_BYTES).
@@ -425,10 +448,11 @@ private:
             if (!haveShared) {
                 const uint8_t header = r.read<uint8_t>("point leaf header");
                 types = descriptor(attributes);
-                if (header & 2) r.skip(r.read<uint64_t>("point leaf skip size"), "point leaf skipped bytes");
+                if (header & 2)
+                    r.skip(r.read<uint64_t>("point leaf skip size"), "point leaf skipped bytes");
                 if (header > 3)
-                    r.fail("corrupt: point grid '" + mGrid + "' has a leaf header with unknown flags " +
-                           std::to_string(header));
+                    r.fail("corrupt: point grid '" + mGrid +
+                           "' has a leaf header with unknown flags " + std::to_string(header));
                 if (header & 1) {
                     shared = types;
                     haveShared = true;
@@ -445,15 +469,17 @@ private:
             // The values pass starts where this one ends: a last page not filled to its end
             // would never be read, and its arrays copied from nothing.
             if (streams[attr].index != streams[attr].uncompressed)
-                r.fail("corrupt: point grid '" + mGrid + "' has an attribute page larger than its arrays");
+                r.fail("corrupt: point grid '" + mGrid +
+                       "' has an attribute page larger than its arrays");
         }
         std::vector<uint32_t> points(leaves.size());
         for (size_t i = 0; i < leaves.size(); ++i) points[i] = voxelOffsets(leaves[i]);
         for (size_t i = 0; i < leaves.size(); ++i)
             for (const Array& a : arrays[i])
                 if (a.size != points[i])
-                    r.fail("corrupt: point grid '" + mGrid + "' has a leaf of " + std::to_string(points[i]) +
-                           " points with an attribute array of " + std::to_string(a.size));
+                    r.fail("corrupt: point grid '" + mGrid + "' has a leaf of " +
+                           std::to_string(points[i]) + " points with an attribute array of " +
+                           std::to_string(a.size));
         for (uint32_t attr = 0; attr < attributes; ++attr) {
             size_t nextPage = 0;
             for (size_t i = 0; i < leaves.size(); ++i) {
@@ -481,8 +507,8 @@ private:
             for (const AttributeType& t : kAttributeTypes)
                 if (type == t.type && codec == t.codec) b = t.bytes;
             if (b == 0)
-                throw NotFollowed{"an attribute of type " + conciseMessage(type, 30) + " with codec " +
-                                  conciseMessage(codec, 30)};
+                throw NotFollowed{"an attribute of type " + conciseMessage(type, 30) +
+                                  " with codec " + conciseMessage(codec, 30)};
             bytes.push_back(b);
         }
         std::set<std::string> names;
@@ -491,8 +517,10 @@ private:
             const std::string name = r.readString("point attribute name");
             const uint64_t pos = r.read<uint64_t>("point attribute position");
             if (pos >= count || !positions.insert(pos).second || !names.insert(name).second)
-                r.fail("corrupt: point grid '" + mGrid + "' has attribute names and positions that do not "
-                       "match its " + std::to_string(count) + " attributes");
+                r.fail("corrupt: point grid '" + mGrid +
+                       "' has attribute names and positions that do not "
+                       "match its " +
+                       std::to_string(count) + " attributes");
         }
         const uint64_t groups = r.read<uint64_t>("point group count");
         if (groups > r.left() / 12)
@@ -513,13 +541,14 @@ private:
         const uint8_t serialization = r.read<uint8_t>("point attribute serialization flags");
         const uint32_t size = r.read<uint32_t>("point attribute length");
         if (serialization >= 0x10)
-            r.fail("corrupt: point grid '" + mGrid + "' has an attribute with unknown serialization flags " +
+            r.fail("corrupt: point grid '" + mGrid +
+                   "' has an attribute with unknown serialization flags " +
                    std::to_string(serialization));
         if ((serialization & kWriteStrided) || !(flags & kAttrConstantStride))
             throw NotFollowed{"strided attribute arrays"};
         if (bytes < 6)
-            r.fail("corrupt: point grid '" + mGrid + "' has an attribute of " + std::to_string(bytes) +
-                   " bytes, fewer than its header");
+            r.fail("corrupt: point grid '" + mGrid + "' has an attribute of " +
+                   std::to_string(bytes) + " bytes, fewer than its header");
         Array a;
         a.bytesPerValue = bytesPerValue;
         a.uniform = serialization & kWriteUniform;
@@ -530,7 +559,8 @@ private:
         // A paged array is copied out of its page whole (PageHandle::read, an int size).
         if (a.paged && a.storedBytes != a.dataBytes)
             r.fail("corrupt: point grid '" + mGrid + "' has a paged attribute array of " +
-                   std::to_string(a.storedBytes) + " bytes where " + std::to_string(a.dataBytes) + " are expected");
+                   std::to_string(a.storedBytes) + " bytes where " + std::to_string(a.dataBytes) +
+                   " are expected");
         return a;
     }
 
@@ -538,7 +568,8 @@ private:
     /// for PointDataIndex32 (a 16-bit chunk size, 0xffff for raw values). Returns the points.
     uint32_t voxelOffsets(const Leaf& leaf) {
         if (readMask(2, "point leaf buffer mask") != leaf.mask)
-            r.fail("corrupt: grid '" + mGrid + "' has a leaf whose buffer mask differs from its topology mask");
+            r.fail("corrupt: grid '" + mGrid +
+                   "' has a leaf whose buffer mask differs from its topology mask");
         constexpr uint32_t raw = kLeafVoxels * 4;
         const uint16_t chunk = r.read<uint16_t>("point voxel offsets size");
         std::vector<uint32_t> offsets(kLeafVoxels);
@@ -557,14 +588,16 @@ private:
     void arrayValues(const Array& a) {
         const uint8_t blosc = a.uniform ? 0 : r.read<uint8_t>("point attribute compression flag");
         if (blosc > 1)
-            r.fail("corrupt: point grid '" + mGrid + "' has an attribute compression flag of " + std::to_string(blosc));
+            r.fail("corrupt: point grid '" + mGrid + "' has an attribute compression flag of " +
+                   std::to_string(blosc));
         if (blosc) {
             bloscChunk(a.storedBytes, "point attribute values", a.dataBytes);
             return;
         }
         if (a.storedBytes != a.dataBytes)
             r.fail("corrupt: point grid '" + mGrid + "' has " + std::to_string(a.storedBytes) +
-                   " bytes of attribute values where " + std::to_string(a.dataBytes) + " are expected");
+                   " bytes of attribute values where " + std::to_string(a.dataBytes) +
+                   " are expected");
         r.skip(a.storedBytes, "point attribute values");
     }
 
@@ -573,34 +606,37 @@ private:
     /// reader (which then leaks the page handles of the arrays it has not read yet).
     std::unique_ptr<char[]> bloscChunk(uint64_t bytes, const char* where, uint64_t expectBytes) {
         if (expectBytes > kMaxBloscBytes)
-            throw NotFollowed{"a Blosc block of " + std::to_string(expectBytes >> 20) + " MiB (more than " +
-                              std::to_string(kMaxBloscBytes >> 20) + " MiB)"};
+            throw NotFollowed{"a Blosc block of " + std::to_string(expectBytes >> 20) +
+                              " MiB (more than " + std::to_string(kMaxBloscBytes >> 20) + " MiB)"};
         r.need(bytes, where);
         std::vector<char> chunk(bytes);
         r.bytes(chunk.data(), bytes, where);
         const bool hasHeader = chunk.size() >= kBloscHeaderBytes;
-        bloscSizes(r, where, hasHeader ? reinterpret_cast<const uint8_t*>(chunk.data()) : nullptr, bytes, expectBytes);
+        bloscSizes(r, where, hasHeader ? reinterpret_cast<const uint8_t*>(chunk.data()) : nullptr,
+                   bytes, expectBytes);
         try {
             return openvdb::compression::bloscDecompress(chunk.data(), expectBytes, false);
         } catch (const std::exception& e) {
-            r.fail("corrupt: point grid '" + mGrid + "' has " + where + " Blosc cannot decompress (" +
-                   conciseMessage(e.what(), 80) + ")");
+            r.fail("corrupt: point grid '" + mGrid + "' has " + where +
+                   " Blosc cannot decompress (" + conciseMessage(e.what(), 80) + ")");
         }
     }
 
     /// io::readCompressedValues.
     void compressedValues(uint32_t count, const Mask& valueMask, bool leaf) {
         const char* what = leaf ? "leaf values" : "node values";
-        const int8_t flag = r.read<int8_t>(leaf ? "leaf values compression flag" : "node values compression flag");
+        const int8_t flag =
+            r.read<int8_t>(leaf ? "leaf values compression flag" : "node values compression flag");
         if (flag < 0 || flag > kNoMaskAndAllVals)
-            r.fail("corrupt: grid '" + mGrid + "' has " + what + " with the unknown compression flag " +
-                   std::to_string(flag));
+            r.fail("corrupt: grid '" + mGrid + "' has " + what +
+                   " with the unknown compression flag " + std::to_string(flag));
         const uint32_t vb = mType->bytes;
         if (flag == 2 || flag == 4 || flag == 5) value("inactive value");
         if (flag == 5) value("second inactive value");
         if (flag == 3 || flag == 4 || flag == 5) r.skip(count / 8, "selection mask");
         uint32_t n = count;
-        if ((mCompression & kCompressActiveMask) && flag != kNoMaskAndAllVals) n = countOn(valueMask);
+        if ((mCompression & kCompressActiveMask) && flag != kNoMaskAndAllVals)
+            n = countOn(valueMask);
         const bool asHalf = mHalf && mType->halfBytes != 0;
         if (asHalf && n < 1) return;  // HalfReader reads nothing for no values
         data(uint64_t(n) * (asHalf ? mType->halfBytes : vb), leaf);
@@ -611,11 +647,13 @@ private:
         const char* what = leaf ? "leaf values" : "node values";
         if (!(mCompression & (kCompressBlosc | kCompressZip))) return r.skip(bytes, what);
         const bool blosc = mCompression & kCompressBlosc;
-        const int64_t n = r.read<int64_t>(leaf ? "leaf values chunk size" : "node values chunk size");
+        const int64_t n =
+            r.read<int64_t>(leaf ? "leaf values chunk size" : "node values chunk size");
         if (n <= 0) {
             if (n == std::numeric_limits<int64_t>::min() || uint64_t(-n) != bytes)
-                r.fail("corrupt: grid '" + mGrid + "' has an uncompressed chunk of " + std::to_string(n) +
-                       " bytes where " + std::to_string(bytes) + " are expected");
+                r.fail("corrupt: grid '" + mGrid + "' has an uncompressed chunk of " +
+                       std::to_string(n) + " bytes where " + std::to_string(bytes) +
+                       " are expected");
             return r.skip(bytes, what);
         }
         r.need(uint64_t(n), leaf ? "leaf values compressed chunk" : "node values compressed chunk");
@@ -653,7 +691,8 @@ void delayedLoadMetadata(Reader& r, const std::string& where, uint32_t numBytes)
     };
     array(r.read<uint32_t>((where + " mask size").c_str()), count, "masks");
     const uint32_t sizes = r.read<uint32_t>((where + " compressed-size size").c_str());
-    if (sizes != std::numeric_limits<uint32_t>::max()) array(sizes, uint64_t(count) * 8, "compressed sizes");
+    if (sizes != std::numeric_limits<uint32_t>::max())
+        array(sizes, uint64_t(count) * 8, "compressed sizes");
     if (r.pos() != end)
         r.fail("corrupt: " + where + " uses " + std::to_string(r.pos() + numBytes - end) +
                " of the " + std::to_string(numBytes) + " bytes its size says");
@@ -666,8 +705,9 @@ void delayedLoadMetadata(Reader& r, const std::string& where, uint32_t numBytes)
 void metaMap(Reader& r, const std::string& owner) {
     const uint32_t count = r.read<uint32_t>((owner + " metadata count").c_str());
     if (uint64_t(count) * 12 > r.left())
-        r.fail("truncated or corrupt: " + std::to_string(count) + " " + owner + " metadata entries need " +
-               std::to_string(uint64_t(count) * 12) + "+ bytes, the file has " + std::to_string(r.left()) + " left");
+        r.fail("truncated or corrupt: " + std::to_string(count) + " " + owner +
+               " metadata entries need " + std::to_string(uint64_t(count) * 12) +
+               "+ bytes, the file has " + std::to_string(r.left()) + " left");
     for (uint32_t i = 0; i < count; ++i) {
         const std::string name = r.readString((owner + " metadata name").c_str());
         const std::string type = r.readString((owner + " metadata type").c_str());
@@ -675,7 +715,8 @@ void metaMap(Reader& r, const std::string& owner) {
         const uint32_t numBytes = r.read<uint32_t>((where + " size").c_str());
         r.need(numBytes, (where + " value").c_str());
         if (!openvdb::Metadata::isRegisteredType(type) || type == "string") {
-            r.skip(numBytes, (where + " value").c_str());  // UnknownMetadata / StringMetadata read numBytes
+            r.skip(numBytes,
+                   (where + " value").c_str());  // UnknownMetadata / StringMetadata read numBytes
             continue;
         }
         if (type == openvdb::io::DelayedLoadMetadata::staticTypeName()) {
@@ -687,7 +728,8 @@ void metaMap(Reader& r, const std::string& owner) {
             r.fail("corrupt: " + where + " of type " + type + " has " + std::to_string(numBytes) +
                    " bytes, the type has " + std::to_string(expect));
         if (type == "bool") {
-            if (r.read<uint8_t>((where + " value").c_str()) > 1) r.fail("corrupt: " + where + " is a bool that is neither 0 nor 1");
+            if (r.read<uint8_t>((where + " value").c_str()) > 1)
+                r.fail("corrupt: " + where + " is a bool that is neither 0 nor 1");
         } else {
             r.skip(numBytes, (where + " value").c_str());
         }
@@ -699,7 +741,8 @@ void metaMap(Reader& r, const std::string& owner) {
 std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
     openvdb::initialize();  // the metadata type registry
     Reader r(path);
-    if (r.size() < sizeof(int64_t)) r.fail(r.size() == 0 ? "file is empty" : "too short to be a VDB file");
+    if (r.size() < sizeof(int64_t))
+        r.fail(r.size() == 0 ? "file is empty" : "too short to be a VDB file");
     if (r.read<int64_t>("magic number") != kMagic) r.fail("no VDB magic number");
     const uint32_t version = r.read<uint32_t>("file format version");
     if (version < kFirstVersion || version > kLastVersion)
@@ -708,7 +751,9 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
                " (OpenVDB 3.0 to 10); re-save the file with a current OpenVDB");
     r.skip(2 * sizeof(uint32_t), "library version");
     if (r.read<char>("header flags") == 0)
-        r.fail("written as a stream, without grid offsets; vdb_bake reads only .vdb files written with io::File");
+        r.fail(
+            "written as a stream, without grid offsets; vdb_bake reads only .vdb files written "
+            "with io::File");
     r.skip(36, "file UUID");
     metaMap(r, "file");
 
@@ -721,11 +766,13 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
         VdbGridEntry g;
         g.name = r.readString("grid name");
         g.type = r.readString("grid type");
-        const std::string name = conciseMessage(openvdb::io::GridDescriptor::stripSuffix(g.name), 60);
+        const std::string name =
+            conciseMessage(openvdb::io::GridDescriptor::stripSuffix(g.name), 60);
         if (g.type.empty()) r.fail("grid '" + name + "' has an empty type name");
         bool asHalf = false;
         const size_t suffix = sizeof(kHalfSuffix) - 1;
-        if (g.type.size() > suffix && g.type.compare(g.type.size() - suffix, suffix, kHalfSuffix) == 0) {
+        if (g.type.size() > suffix &&
+            g.type.compare(g.type.size() - suffix, suffix, kHalfSuffix) == 0) {
             g.type.resize(g.type.size() - suffix);
             asHalf = true;
         }
@@ -736,18 +783,21 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
         const uint64_t next = r.pos();
         g.begin = uint64_t(gridPos);
         g.end = uint64_t(endPos);
-        if (gridPos != int64_t(next) || endPos < gridPos || (!instance && (blockPos < gridPos || endPos < blockPos)))
+        if (gridPos != int64_t(next) || endPos < gridPos ||
+            (!instance && (blockPos < gridPos || endPos < blockPos)))
             r.fail("grid '" + name + "' has inconsistent byte offsets");
         if (uint64_t(endPos) > r.size())
-            r.fail("truncated: grid '" + name + "' ends at byte " + std::to_string(endPos) + ", the file has " +
-                   std::to_string(r.size()) + " bytes");
+            r.fail("truncated: grid '" + name + "' ends at byte " + std::to_string(endPos) +
+                   ", the file has " + std::to_string(r.size()) + " bytes");
 
         const ValueType* vt = nullptr;
         for (const ValueType& t : kValueTypes)
             if (g.type == t.tree) vt = &t;
         const bool pointData = g.type == kPointDataTree;
-        g.tree = instance ? VdbTreeCheck::Instance
-                          : !vt ? VdbTreeCheck::NotWalked : pointData ? VdbTreeCheck::Points : VdbTreeCheck::Walked;
+        g.tree = instance    ? VdbTreeCheck::Instance
+                 : !vt       ? VdbTreeCheck::NotWalked
+                 : pointData ? VdbTreeCheck::Points
+                             : VdbTreeCheck::Walked;
         if (!vt && !instance) g.unchecked = "a tree of type " + conciseMessage(g.type, 60);
         // Before format 224 point leaves were stored in one pass (not walked).
         if (pointData && !instance && version < kLastVersion) {
@@ -772,9 +822,11 @@ std::vector<VdbGridEntry> checkVdbFileStructure(const std::string& path) {
                 g.unchecked = n.why;
             }
         }
-        if ((g.tree == VdbTreeCheck::Walked || g.tree == VdbTreeCheck::Points) && w.topologyEnd() != uint64_t(blockPos))
-            r.fail("corrupt: grid '" + name + "' topology ends at byte " + std::to_string(w.topologyEnd()) +
-                   ", its descriptor says " + std::to_string(blockPos));
+        if ((g.tree == VdbTreeCheck::Walked || g.tree == VdbTreeCheck::Points) &&
+            w.topologyEnd() != uint64_t(blockPos))
+            r.fail("corrupt: grid '" + name + "' topology ends at byte " +
+                   std::to_string(w.topologyEnd()) + ", its descriptor says " +
+                   std::to_string(blockPos));
         if (g.tree != VdbTreeCheck::NotWalked && r.pos() != uint64_t(endPos))
             r.fail("corrupt: grid '" + name + "' ends at byte " + std::to_string(r.pos()) +
                    ", its descriptor says " + std::to_string(endPos));
@@ -817,13 +869,16 @@ std::string pointGridsUnvouched(const std::string& path, const std::vector<VdbGr
     std::string names;
     for (const VdbGridEntry& g : grids)
         if (g.tree == VdbTreeCheck::Points)
-            names += (names.empty() ? "'" : ", '") + conciseMessage(openvdb::io::GridDescriptor::stripSuffix(g.name), 60) + "'";
+            names += (names.empty() ? "'" : ", '") +
+                     conciseMessage(openvdb::io::GridDescriptor::stripSuffix(g.name), 60) + "'";
     if (names.empty()) return "";
     if (storedHex.empty())
-        return "point grid " + names + " has no vdb_bake checksum (another tool's or an older vdb_bake's file), "
+        return "point grid " + names +
+               " has no vdb_bake checksum (another tool's or an older vdb_bake's file), "
                "and vdb_bake reads only the point grids it wrote";
     if (storedHex != hex16(pointGridsChecksum(path, grids)))
-        return "point grid " + names + " does not match its checksum: the file is corrupt or was modified";
+        return "point grid " + names +
+               " does not match its checksum: the file is corrupt or was modified";
     return "";
 }
 

@@ -15,9 +15,9 @@
 // array's metadata, the page headers and pages, every array's values, and each leaf's voxel
 // offsets, which must rise to every array's length. Other point layouts (codecs such as
 // fixed-point positions, strided arrays, older formats) and other tree types are reported
-// NotWalked, with what was not followed; readers then read their metadata only. vdb_bake's own point files also carry a checksum of their point grids' bytes,
-// and vdb_bake reads a point grid only when it matches (docs/RELIABILITY.md, "What the VDB
-// check covers").
+// NotWalked, with what was not followed; readers then read their metadata only. vdb_bake's own
+// point files also carry a checksum of their point grids' bytes, and vdb_bake reads a point grid
+// only when it matches (docs/RELIABILITY.md, "What the VDB check covers").
 #pragma once
 
 #include <string>

@@ -19,7 +19,9 @@ Poly clipToBox(const glm::dvec3 tri[3], const double lo[3], const double hi[3]) 
     for (int axis = 0; axis < 3 && !in.empty(); ++axis)
         for (int s = 0; s < 2 && !in.empty(); ++s) {
             const double bound = s ? hi[axis] : lo[axis];
-            auto inside = [&](const glm::dvec3& q) { return s ? q[axis] <= bound : q[axis] >= bound; };
+            auto inside = [&](const glm::dvec3& q) {
+                return s ? q[axis] <= bound : q[axis] >= bound;
+            };
             out.clear();
             for (size_t i = 0; i < in.size(); ++i) {
                 const glm::dvec3& P = in[i];
@@ -47,8 +49,10 @@ void cut(const Poly& p, const glm::dvec4& plane, Poly& pos, Poly& neg) {
         const glm::dvec3& P = p[i];
         const glm::dvec3& Q = p[(i + 1) % p.size()];
         const double dp = dist(P), dq = dist(Q);
-        if (dp > 0.0) pos.push_back(P);
-        else neg.push_back(P);
+        if (dp > 0.0)
+            pos.push_back(P);
+        else
+            neg.push_back(P);
         if ((dp > 0.0) != (dq > 0.0)) {
             const glm::dvec3 X = P + dp / (dp - dq) * (Q - P);
             pos.push_back(X);
@@ -97,7 +101,9 @@ bool interiorEdge(const std::vector<PieceTriangle>& tris, const std::vector<size
 }
 
 // The layer tolerance of splitVoxelClusters: 1e-4 of the voxel side.
-double layerTolerance(const double lo[3], const double hi[3]) { return 1e-4 * (hi[0] - lo[0]); }
+double layerTolerance(const double lo[3], const double hi[3]) {
+    return 1e-4 * (hi[0] - lo[0]);
+}
 
 // Whether triangles @p i and @p k of one cluster are parallel layers, the test of the layer
 // loop of splitVoxelClusters (the same expressions, so the same doubles); @p wi is the plane
@@ -226,10 +232,12 @@ std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& t
             }
             for (const auto& part : parts) {
                 const Poly& p = part.first;
-                const uint32_t m = part.second;  // a named copy: C++17 lambdas cannot capture a structured binding (clang refuses)
+                const uint32_t m = part.second;  // a named copy: C++17 lambdas cannot capture a
+                                                 // structured binding (clang refuses)
                 glm::dvec3 centroid;
                 const double a = area(p, &centroid);
-                auto it = std::find_if(cells.begin(), cells.end(), [&](const Cell& x) { return x.mask == m; });
+                auto it = std::find_if(cells.begin(), cells.end(),
+                                       [&](const Cell& x) { return x.mask == m; });
                 if (it == cells.end()) {
                     cells.push_back({m, 0.0, -1.0, centroid, glm::dvec3(0.0)});
                     it = cells.end() - 1;
@@ -261,8 +269,10 @@ std::vector<ClusterSplit> splitVoxelClusters(const std::vector<PieceTriangle>& t
                 }
                 if (best < 0.0) one.point = tris[i].v[0];
             }
-            if (one.area > 0.0) one.albedo /= one.area;
-            else if (!members.empty()) one.albedo = tris[members[0]].albedo;
+            if (one.area > 0.0)
+                one.albedo /= one.area;
+            else if (!members.empty())
+                one.albedo = tris[members[0]].albedo;
             pieces.assign(1, one);
             continue;
         }

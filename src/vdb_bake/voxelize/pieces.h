@@ -44,9 +44,9 @@ namespace vdb_bake {
 inline constexpr double kMinPieceArea = 1e-4;
 
 struct PieceTriangle {
-    glm::dvec3 v[3];        ///< world space
-    glm::dvec3 normal;      ///< unit geometric normal
-    uint32_t cluster;       ///< index of the voxel cluster it joined
+    glm::dvec3 v[3];    ///< world space
+    glm::dvec3 normal;  ///< unit geometric normal
+    uint32_t cluster;   ///< index of the voxel cluster it joined
     glm::dvec3 albedo{0.0};
 };
 
@@ -58,8 +58,8 @@ struct VoxelPiece {
 };
 
 struct ClusterSplit {
-    std::vector<glm::dvec4> planes;   ///< separators (n, w): positive side dot(n, p) > w
-    std::vector<VoxelPiece> pieces;   ///< one when the cluster is not split
+    std::vector<glm::dvec4> planes;  ///< separators (n, w): positive side dot(n, p) > w
+    std::vector<VoxelPiece> pieces;  ///< one when the cluster is not split
 };
 
 /// Pieces of each of @p clusterCount clusters of the voxel with closed box [@p lo, @p hi]

@@ -9,7 +9,9 @@ namespace vdb_bake {
 
 namespace {
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
-K::Point_3 point(const double p[3]) { return K::Point_3(p[0], p[1], p[2]); }
+K::Point_3 point(const double p[3]) {
+    return K::Point_3(p[0], p[1], p[2]);
+}
 // Shewchuk, "Adaptive Precision Floating-Point Arithmetic and Fast Robust Geometric
 // Predicates" (1997): epsilon is half an ulp of 1 (2^-53); a computed determinant whose magnitude
 // exceeds errbound * permanent has the sign of the exact one.

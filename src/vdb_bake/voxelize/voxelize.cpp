@@ -36,7 +36,8 @@ constexpr uint64_t kKeyMask = (uint64_t(1) << kKeyBits) - 1;
 
 uint64_t voxelKey(const openvdb::Coord& c) {
     for (int a = 0; a < 3; ++a)
-        VDB_BAKE_CHECK(c[a] >= -kKeyOffset && c[a] < kKeyOffset, "voxel coordinate out of key range");
+        VDB_BAKE_CHECK(c[a] >= -kKeyOffset && c[a] < kKeyOffset,
+                       "voxel coordinate out of key range");
     auto field = [](int32_t x) { return uint64_t(uint32_t(x + kKeyOffset)) & kKeyMask; };
     return (field(c.x()) << (2 * kKeyBits)) | (field(c.y()) << kKeyBits) | field(c.z());
 }
@@ -77,7 +78,8 @@ void sortTouches(std::vector<VoxelTouch>& touches) {
     std::vector<size_t> count(size_t(passes) * kBuckets, 0);
     for (const VoxelTouch& t : touches) {
         const uint64_t k = packed(t.key);
-        for (int p = 0; p < passes; ++p) ++count[size_t(p) * kBuckets + ((k >> (p * kDigitBits)) & (kBuckets - 1))];
+        for (int p = 0; p < passes; ++p)
+            ++count[size_t(p) * kBuckets + ((k >> (p * kDigitBits)) & (kBuckets - 1))];
     }
     std::vector<VoxelTouch> tmp(touches.size());
     for (int p = 0; p < passes; ++p) {
@@ -256,7 +258,9 @@ namespace {
 // OpenVDB refuses a scale transform whose determinant is below 3 x its double tolerance
 // (math::ScaleMap: |det| < 3e-15, "Non-zero scale values required"): a voxel side below
 // ~1.442e-5 world units.
-bool tooSmallForOpenVdb(double voxelSize) { return voxelSize * voxelSize * voxelSize < 3e-15; }
+bool tooSmallForOpenVdb(double voxelSize) {
+    return voxelSize * voxelSize * voxelSize < 3e-15;
+}
 
 std::string num(double v) {
     char buf[32];
@@ -267,7 +271,8 @@ std::string num(double v) {
 
 void validate(const VoxelizeOptions& options) {
     if (options.voxelSize && options.resolution)
-        throw UsageError(VDB_OPT("voxel_size") " excludes " VDB_OPT("resolution") " (give one of them)");
+        throw UsageError(
+            VDB_OPT("voxel_size") " excludes " VDB_OPT("resolution") " (give one of them)");
     if (options.voxelSize) {
         const double v = *options.voxelSize;
         if (!(v > 0.0) || !std::isfinite(v))
@@ -283,7 +288,8 @@ void validate(const VoxelizeOptions& options) {
     }
 }
 
-GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const std::string& scene) {
+GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options,
+                    const std::string& scene) {
     GridSpec g;
     const std::string who = scene.empty() ? std::string("the scene") : scene;
     if (bounds.empty()) throw InputError(who + ": scene has no geometry to voxelize");
@@ -295,20 +301,24 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const 
         g.voxelSize = *options.voxelSize;
         const double n = std::floor(longest / g.voxelSize) + 1.0;
         if (n > kMaxResolution)
-            throw UsageError(VDB_OPT("voxel_size") " " + num(*options.voxelSize) + " gives " + num(n) +
-                             " voxels along the longest axis (max " + std::to_string(kMaxResolution) + ")");
+            throw UsageError(VDB_OPT("voxel_size") " " + num(*options.voxelSize) + " gives " +
+                             num(n) + " voxels along the longest axis (max " +
+                             std::to_string(kMaxResolution) + ")");
         if (n < kMinResolution)
-            throw UsageError(VDB_OPT("voxel_size") " " + num(*options.voxelSize) + " gives " + num(n) +
-                             " voxel along the longest axis (min " + std::to_string(kMinResolution) +
-                             "): " + who + " is " + num(longest) + " world units wide");
+            throw UsageError(VDB_OPT("voxel_size") " " + num(*options.voxelSize) + " gives " +
+                             num(n) + " voxel along the longest axis (min " +
+                             std::to_string(kMinResolution) + "): " + who + " is " + num(longest) +
+                             " world units wide");
         g.resolution = int(n);
     } else {
         if (!(longest > 0.0)) throw InputError(who + ": scene bounding box has zero extent");
         g.resolution = options.resolutionOrDefault();
         g.voxelSize = longest / double(g.resolution - 1);
         if (tooSmallForOpenVdb(g.voxelSize))
-            throw InputError(who + ": the scene is " + num(longest) + " world units wide, so at " VDB_OPT("resolution") " " +
-                             std::to_string(g.resolution) + " a voxel would be " + num(g.voxelSize) +
+            throw InputError(who + ": the scene is " + num(longest) +
+                             " world units wide, so at " VDB_OPT("resolution") " " +
+                             std::to_string(g.resolution) + " a voxel would be " +
+                             num(g.voxelSize) +
                              ", below OpenVDB's smallest (~1.45e-5): scale the scene up "
                              "(a JSON transform \"scale\") or lower " VDB_OPT("resolution"));
     }
@@ -317,9 +327,8 @@ GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const 
 
 std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid) {
     std::vector<openvdb::Coord> out;
-    forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& c, const glm::dvec3*, int) {
-        out.push_back(c);
-    });
+    forEachTouchedVoxel(tri, grid,
+                        [&](const openvdb::Coord& c, const glm::dvec3*, int) { out.push_back(c); });
     std::sort(out.begin(), out.end());
     return out;
 }
@@ -353,13 +362,15 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         for (size_t t = 0; t < nt; ++t) {
             const glm::dvec3 n = glm::dvec3(scene.geometricNormal(t));  // |n| = 2 * area
             expectedTouches += 0.5 * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)) /
-                                   (grid.voxelSize * grid.voxelSize) + 1.0;
+                                   (grid.voxelSize * grid.voxelSize) +
+                               1.0;
         }
     }
     std::atomic<uint64_t> touchedSoFar{0};
     auto reportTouches = [&](size_t count) {
         if (!progress) return;
-        const double f = std::min(double(touchedSoFar += count) / std::max(expectedTouches, 1.0), 0.99);
+        const double f =
+            std::min(double(touchedSoFar += count) / std::max(expectedTouches, 1.0), 0.99);
         progress(uint64_t(kTrianglePassShare * f * kUnits), kUnits);
     };
 
@@ -381,16 +392,17 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
                 ++chunkDegenerate[c];
                 continue;
             }
-            chunkTests[c] += forEachTouchedVoxel(tri, grid, [&](const openvdb::Coord& ijk,
-                                                                const glm::dvec3* poly, int np) {
-                checkInterrupt(interrupter);  // per voxel: one wall can touch millions of them
-                // The area of clippedTriangleArea(tri, voxel box), from the same clipped polygon.
-                out.push_back({voxelKey(ijk), uint32_t(t), float(polygonArea(poly, np))});
-                if (++unreported == kProgressStep) {
-                    reportTouches(unreported);
-                    unreported = 0;
-                }
-            });
+            chunkTests[c] += forEachTouchedVoxel(
+                tri, grid, [&](const openvdb::Coord& ijk, const glm::dvec3* poly, int np) {
+                    checkInterrupt(interrupter);  // per voxel: one wall can touch millions of them
+                    // The area of clippedTriangleArea(tri, voxel box), from the same clipped
+                    // polygon.
+                    out.push_back({voxelKey(ijk), uint32_t(t), float(polygonArea(poly, np))});
+                    if (++unreported == kProgressStep) {
+                        reportTouches(unreported);
+                        unreported = 0;
+                    }
+                });
         }
         reportTouches(unreported);
     });
@@ -436,7 +448,9 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     std::vector<VoxelChunk> voxelChunks(nvChunks);
     std::vector<openvdb::Coord> voxels(nv);
     std::vector<size_t> offsets(nv + 1, 0);  // per voxel its cluster count, then prefix sums
-    auto vec3f = [](const glm::dvec3& v) { return openvdb::Vec3f(float(v.x), float(v.y), float(v.z)); };
+    auto vec3f = [](const glm::dvec3& v) {
+        return openvdb::Vec3f(float(v.x), float(v.y), float(v.z));
+    };
     tbb::parallel_for(size_t(0), nvChunks, [&](size_t chunk) {
         VoxelChunk& out = voxelChunks[chunk];
         std::vector<WeightedNormal> normals;
@@ -597,16 +611,17 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
         // copy each voxel's albedo to where its first cluster went.
         clusterAlbedo->assign(cache.clusterCount(), openvdb::Vec3f(0.f));
         const OctreeCache::IndexGrid::TreeType& tree = cache.indexGrid().tree();
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
-            openvdb::tree::ValueAccessor<const OctreeCache::IndexGrid::TreeType> acc(tree);
-            for (size_t g = r.begin(); g != r.end(); ++g) {
-                const int32_t first = acc.getValue(voxels[g]);
-                VDB_BAKE_CHECK(first >= 0 && acc.isValueOn(voxels[g]), "voxel lost by assign");
-                std::copy(flatAlbedo.begin() + ptrdiff_t(offsets[g]),
-                          flatAlbedo.begin() + ptrdiff_t(offsets[g + 1]),
-                          clusterAlbedo->begin() + first);
-            }
-        });
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
+                openvdb::tree::ValueAccessor<const OctreeCache::IndexGrid::TreeType> acc(tree);
+                for (size_t g = r.begin(); g != r.end(); ++g) {
+                    const int32_t first = acc.getValue(voxels[g]);
+                    VDB_BAKE_CHECK(first >= 0 && acc.isValueOn(voxels[g]), "voxel lost by assign");
+                    std::copy(flatAlbedo.begin() + ptrdiff_t(offsets[g]),
+                              flatAlbedo.begin() + ptrdiff_t(offsets[g + 1]),
+                              clusterAlbedo->begin() + first);
+                }
+            });
     }
     cache.info.voxelSize = grid.voxelSize;
     cache.info.resolution = grid.resolution;

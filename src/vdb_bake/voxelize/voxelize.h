@@ -48,9 +48,9 @@ struct VoxelizeOptions {
 
 /// Placement of the voxel grid in world space.
 struct GridSpec {
-    double voxelSize = 1.0;       ///< world units
-    glm::dvec3 origin{0.0};       ///< world-space centre of index-space voxel (0,0,0)
-    int resolution = 0;           ///< voxels along the longest bbox axis
+    double voxelSize = 1.0;  ///< world units
+    glm::dvec3 origin{0.0};  ///< world-space centre of index-space voxel (0,0,0)
+    int resolution = 0;      ///< voxels along the longest bbox axis
 
     /// World-space closed box of index-space voxel @p ijk.
     void voxelBox(const openvdb::Coord& ijk, double lo[3], double hi[3]) const;
@@ -66,7 +66,8 @@ void validate(const VoxelizeOptions& options);
 
 /// Throws like validate(), and when the voxel size gives more than kMaxResolution voxels.
 /// Errors name @p scene (the scene file) when given.
-GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options, const std::string& scene = "");
+GridSpec chooseGrid(const Bounds& bounds, const VoxelizeOptions& options,
+                    const std::string& scene = "");
 
 struct VoxelizeStats {
     size_t triangles = 0;          ///< triangles voxelized
@@ -100,8 +101,8 @@ std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], con
 double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const double hi[3]);
 
 /// Voxelizes every triangle of @p scene and clusters normals per voxel. Uses the TBB arena of
-/// the caller (a job runs it in a tbb::task_arena of its thread count); the result does not depend on it.
-/// When @p clusterAlbedo is given it receives, per cluster in the cache's cluster order, the
+/// the caller (a job runs it in a tbb::task_arena of its thread count); the result does not depend
+/// on it. When @p clusterAlbedo is given it receives, per cluster in the cache's cluster order, the
 /// diffuse albedo of the cluster's triangles averaged by their area inside the voxel (the
 /// display grids' `color` and `albedo`, cache/display_grids.h; the cache itself stores none).
 /// @p progress (any thread) gets done/total in fixed units: the triangle pass counts touched
@@ -110,7 +111,6 @@ double clippedTriangleArea(const glm::dvec3 tri[3], const double lo[3], const do
 OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options,
                      VoxelizeStats* stats = nullptr,
                      std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr,
-                     const ProgressFn& progress = {},
-                     const Interrupter* interrupter = nullptr);
+                     const ProgressFn& progress = {}, const Interrupter* interrupter = nullptr);
 
 }  // namespace vdb_bake
