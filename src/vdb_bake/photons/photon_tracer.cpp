@@ -33,8 +33,9 @@ void checkRadius(double radius, double gridSide, double voxelSize) {
     if (radius > maxRadius(gridSide)) {
         char buf[160];
         std::snprintf(buf, sizeof buf,
-                      VDB_OPT("radius") " %.6g: wider than the grid (%.6g world units along its longest axis); "
-                      "a kernel that wide blurs all lighting into one value", radius, gridSide);
+                      VDB_OPT("radius") " %.6g: wider than the grid (%.6g world units along its "
+                      "longest axis); a kernel that wide blurs all lighting into one value",
+                      radius, gridSide);
         throw UsageError(buf);
     }
     const double least = 0.5 * voxelSize;
@@ -46,8 +47,9 @@ void checkRadius(double radius, double gridSide, double voxelSize) {
         if (!(std::strtod(min, nullptr) >= least)) std::snprintf(min, sizeof min, "%.17g", least);
         char buf[224];
         std::snprintf(buf, sizeof buf,
-                      VDB_OPT("radius") " %.6g: narrower than half a voxel (voxel %.6g world units), so a photon "
-                      "hit can miss every voxel around it; give at least %s, or no radius (automatic)",
+                      VDB_OPT("radius") " %.6g: narrower than half a voxel (voxel %.6g world "
+                      "units), so a photon hit can miss every voxel around it; give at least %s, "
+                      "or no radius (automatic)",
                       radius, voxelSize, min);
         throw UsageError(buf);
     }

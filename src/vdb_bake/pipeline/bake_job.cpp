@@ -78,8 +78,8 @@ void validate(const BakeJobOptions& o) {
                          "merge`, which writes the .vdb)");
     }
     if (v.file.given() && v.output.empty() && o.shardPath.empty())
-        throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT("half") ": apply to the written cache, and no output (" VDB_OPT("output") ") is "
-                         "given");
+        throw UsageError(VDB_OPT("grid_style") "/" VDB_OPT(
+            "half") ": apply to the written cache, and no output (" VDB_OPT("output") ") is given");
     if (o.photons.targetError > 0.0 && isPhotonMap(o.backend))
         throw UsageError(
             VDB_OPT("target_error") ": applies to the octree backend only (a " + name +
@@ -170,8 +170,9 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
             "photons: %llu, max depth %d, seed %llu, kernel w = 3/(pi h^2) (1 - d^2/h^2)^2",
             (unsigned long long)popt.photons, popt.maxDepth, (unsigned long long)popt.seed);
         if (rounds)
-            report.detail("target error: %.17g (rounds of doubling photon counts; " VDB_OPT("photons") " is "
-                          "the cap; the radius is fixed for all rounds)", popt.targetError);
+            report.detail("target error: %.17g (rounds of doubling photon counts; " VDB_OPT(
+                              "photons") " is the cap; the radius is fixed for all rounds)",
+                          popt.targetError);
     }
     report.notice(
         "baking %s: %zu triangles, %zu voxels (voxel %.4g), %zu clusters, %s%llu photons, "
@@ -189,8 +190,9 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     // Each hit visits the voxels of a disc of radius h: ~pi (h/voxel)^2 of them.
     const double reach = (radius + 0.5 * cache.voxelSize()) / cache.voxelSize();
     if (popt.radius > 0 && reach > kSlowKernelReach)
-        report.notice("  " VDB_OPT("radius") " %.4g reaches %.0f voxels from each photon hit (~%.3g voxel updates per "
-                      "hit): the bake will be slow, its cost grows as radius^2",
+        report.notice("  " VDB_OPT("radius") " %.4g reaches %.0f voxels from each photon hit "
+                      "(~%.3g voxel updates per hit): the bake will be slow, its cost grows as "
+                      "radius^2",
                       popt.radius, reach, kPi * reach * reach);
     t = std::chrono::steady_clock::now();
     {

@@ -18,8 +18,8 @@ void saveBakeJob(const BakeJobResult& bake, const std::string& path, const Cache
     // save('cornell_box.obj')), and a cache named so its readers know it.
     if (scene) detail::checkOutputsAgainstScene({{path, "save"}}, *scene);
     detail::checkOutputExtension(path, "save", ".vdb",
-                                 "a cache file: Blender, Houdini and `vdb_bake render " VDB_OPT("cache") "` "
-                                 "read it by its extension");
+                                 "a cache file: Blender, Houdini and `vdb_bake render " VDB_OPT(
+                                     "cache") "` read it by its extension");
     // Without the albedo the file gets no display grids: written over the file the bake came
     // from, it would lose that file's `color` and `emission` grids.
     if (bake.clusterAlbedo.empty())

@@ -16,8 +16,9 @@ void validate(const SliceJobOptions& o) {
         throw UsageError(VDB_OPT("width") ": must be in [1, " + std::to_string(kMaxSliceImageSide) +
                          "]");
     if (o.raw && (s.log || s.haveRange || !s.legend || s.pixelsPerVoxel || s.width || s.map))
-        throw UsageError(VDB_OPT("raw") ": writes the values themselves; " VDB_OPT("log") ", " VDB_OPT("range") ", " VDB_OPT("colormap") ", "
-                         VDB_OPT("no_legend") ", " VDB_OPT("width") " and " VDB_OPT("pixels_per_voxel") " do not apply");
+        throw UsageError(VDB_OPT("raw") ": writes the values themselves; " VDB_OPT("log") ", "
+                         VDB_OPT("range") ", " VDB_OPT("colormap") ", " VDB_OPT("no_legend") ", "
+                         VDB_OPT("width") " and " VDB_OPT("pixels_per_voxel") " do not apply");
 }
 
 namespace {

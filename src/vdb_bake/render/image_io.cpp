@@ -66,9 +66,10 @@ void writeImage(const Image& image, const std::string& path, bool half,
                 const size_t p = i / 3;
                 char buf[160];
                 std::snprintf(buf, sizeof buf,
-                              ": " VDB_OPT("half") ": pixel (%zu, %zu) holds %.9g, beyond half precision's 65504; "
-                              "write it without " VDB_OPT("half"),
-                              p % size_t(image.width), p / size_t(image.width), double(image.rgb[i]));
+                              ": " VDB_OPT("half") ": pixel (%zu, %zu) holds %.9g, beyond half "
+                              "precision's 65504; write it without " VDB_OPT("half"),
+                              p % size_t(image.width), p / size_t(image.width),
+                              double(image.rgb[i]));
                 throw InputError(path + buf);
             }
         float m = 0.f;
@@ -76,9 +77,10 @@ void writeImage(const Image& image, const std::string& path, bool half,
         if (m > 0.f && m < kHalfMinNormal) {
             char buf[200];
             std::snprintf(buf, sizeof buf,
-                          ": " VDB_OPT("half") ": the brightest pixel holds %.9g, below half precision's smallest "
-                          "normal number 6.1e-05 (it would be stored with fewer digits, or as 0); "
-                          "write it without " VDB_OPT("half"), double(m));
+                          ": " VDB_OPT("half") ": the brightest pixel holds %.9g, below half "
+                          "precision's smallest normal number 6.1e-05 (it would be stored with "
+                          "fewer digits, or as 0); write it without " VDB_OPT("half"),
+                          double(m));
             throw InputError(path + buf);
         }
     }
