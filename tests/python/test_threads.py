@@ -2,6 +2,8 @@
 tbb::task_arena), and give the bits they give alone."""
 import threading
 
+import pytest
+
 import numpy as np
 import vdb_bake
 
@@ -63,3 +65,14 @@ def test_render_stats_reach_python(cornell_scene, cornell_bake, tmp_path):
     vdb_bake.render(cornell_scene, cornell_bake, spp=2, width=16, height=16, stats=str(path))
     import json
     assert json.loads(path.read_text())["rays"]["primary"] == 16 * 16 * 2
+
+
+def test_render_stats_refuses_what_is_no_output(cornell_scene):
+    small = dict(mode="path", spp=1, width=4, height=4)
+    for bad, message in (("", "stats: must not be empty (a file path)"),
+                         (42, "stats: must be a path (str, bytes or os.PathLike), got int"),
+                         ("a\0b.json", "stats: contains a NUL byte"),
+                         (cornell_scene.source, f"stats: {cornell_scene.source} is also the scene file")):
+        with pytest.raises(vdb_bake.UsageError) as e:
+            vdb_bake.render(cornell_scene, stats=bad, **small)
+        assert str(e.value) == message
