@@ -149,11 +149,6 @@ void makeValuesStrict(CLI::App& app) {
         }
 }
 
-// A count given as a number, so 1e7 notation works: whole, >= 1, at most @p max.
-uint64_t wholeCount(double v, double max, const std::string& rangeMessage) {
-    if (!(v >= 1.0) || v != std::floor(v) || v > max) throw UsageError(rangeMessage);
-    return uint64_t(v);
-}
 
 // The range is the camera rules' (scene/camera_rules.h), checked by the render job's validate;
 // a coordinate beyond a float's range becomes inf there and is refused as not finite.

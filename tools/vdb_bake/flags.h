@@ -47,9 +47,6 @@ CLI::Validator relativeError();
 /// and 0x10 as hex, and clamps an unsigned overflow), and no flag takes an empty value.
 void makeValuesStrict(CLI::App& app);
 
-/// A count given as a number, so 1e7 notation works: whole, >= 1, at most @p max; else
-/// UsageError(@p rangeMessage).
-uint64_t wholeCount(double v, double max, const std::string& rangeMessage);
 
 /// --eye/--target/--up: exactly x,y,z, three decimal numbers (util/decimal.h).
 glm::vec3 vec3Flag(const std::string& text, const char* flag);

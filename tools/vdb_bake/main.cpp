@@ -402,7 +402,9 @@ int main(int argc, char** argv) {
     cBake->add_option_function<double>(
              "--dump-limit",
              [&bo](double n) {
-                 bo.dumpLimit = n >= 1.0 && n <= double(kMaxDumpLimit) && n == std::floor(n) ? uint64_t(n) : 0;
+                 // A whole number a uint64 holds is passed on; anything else becomes 0, which
+                 // validate refuses with the range's one text.
+                 bo.dumpLimit = n >= 0.0 && n < 1.8e19 && n == std::floor(n) ? uint64_t(n) : 0;
              },
              "Most photon hits in the dump (unbiased sample)")
         ->default_str(std::to_string(kDefaultDumpLimit));
