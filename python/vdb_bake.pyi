@@ -121,6 +121,23 @@ class Cache:
     @property
     def scene(self) -> Optional[Scene]: ...
 
+    def light_mesh(
+        self,
+        vertices: numpy.typing.NDArray[numpy.float32],
+        triangles: numpy.typing.NDArray[numpy.uint32],
+        tolerance: Optional[float] = None,
+        max_triangles: Optional[int] = None,
+        refine: bool = True,
+        filter: Optional[str] = None,
+        threads: int = 0,
+        progress: Optional[Callable[[str, int, int], None]] = None,
+    ) -> Dict[str, Any]:
+        """The baked light of a triangle mesh (world-space vertices (V, 3) float32, triangles
+        (T, 3) uint32, counter-clockwise front), refined where the light changes faster than
+        the corners hold. Returns vertices, triangles, parent, barycentric (T', 3, 3), light
+        (T', 3, 3): each corner's E/pi in W/(sr m^2), back_side and stats."""
+        ...
+
     def query(
         self,
         points: numpy.typing.NDArray[numpy.float32],

@@ -46,6 +46,7 @@
 #include "vdb_bake/baseline/photon_map.h"
 #include "vdb_bake/cache/backend.h"
 #include "vdb_bake/cache/display_grids.h"
+#include "vdb_bake/pipeline/export_job.h"
 #include "vdb_bake/inspect/json_text.h"
 #include "vdb_bake/vdbio/metadata_keys.h"
 #include "vdb_bake/pipeline/bake_job.h"
@@ -911,6 +912,11 @@ PYBIND11_MODULE(vdb_bake, m) {
         {"points", none}, {"normals", none}, {"filter", py::str(cacheFilterName(queryDefaults.filter))},
         {"footprints", none}, {"mip_bias", py::float_(queryDefaults.mipBias)}, {"threads", py::int_(0)},
         {"out", none}});
+    const MeshLightOptions lightDefaults;
+    const auto cacheLightMesh = methodSignature("Cache.light_mesh", {
+        {"vertices", none}, {"triangles", none}, {"tolerance", none}, {"max_triangles", none},
+        {"refine", py::bool_(lightDefaults.refine)}, {"filter", none}, {"threads", py::int_(0)},
+        {"progress", none}});
     const auto bake = functionSignature("bake", {
         {"scene", none}, {"photons", py::int_(photonDefaults.photons)}, {"resolution", none},
         {"voxel_size", none}, {"radius", none}, {"max_depth", py::int_(photonDefaults.maxDepth)},
@@ -1140,6 +1146,79 @@ PYBIND11_MODULE(vdb_bake, m) {
             "'trilinear' (level 0) or 'mip' (footprints (N,) float32: the world-space width of "
             "the ray cone per point; mip_bias levels added). Black where no cluster matches. "
             "Runs without the GIL on threads threads (0 = all cores); identical at any count.").c_str())
+        .def("light_mesh", cacheLightMesh.method<const PyCache>([](const PyCache& c, py::object vertices,
+                              py::object triangles, py::object tolerance, py::object maxTriangles,
+                              py::object refine, py::object filter, py::object threadsObject,
+                              py::object progressObject) {
+                const py::array v = checkedArray<float>(vertices, "vertices", 3, "float32");
+                const py::array t = checkedArray<uint32_t>(triangles, "triangles", 3, "uint32");
+                std::vector<glm::vec3> positions(size_t(v.shape(0)));
+                std::memcpy(positions.data(), v.data(), positions.size() * sizeof(glm::vec3));
+                std::vector<std::array<uint32_t, 3>> tris(size_t(t.shape(0)));
+                std::memcpy(tris.data(), t.data(), tris.size() * sizeof(tris[0]));
+                MeshLightOptions o;
+                if (!tolerance.is_none()) o.tolerance = float(numberArg(tolerance, "tolerance"));
+                if (!maxTriangles.is_none()) {
+                    const long long n = PyLong_AsLongLong(wholeNumber(maxTriangles, "max_triangles").ptr());
+                    if (PyErr_Occurred()) {
+                        PyErr_Clear();
+                        throw UsageError("max_triangles: out of range");
+                    }
+                    o.maxTriangles = int64_t(n);
+                }
+                o.refine = boolArg(refine, "refine");
+                std::optional<CacheFilter> f;
+                if (!filter.is_none()) f = parseCacheFilter(choiceArg(filter, "filter"));
+                const int threads = intArg(threadsObject, "threads");
+                const py::object progress = progressArg(progressObject);
+                MeshLightStats st;
+                const LitMesh mesh = runJob(threads, 0, progress, [&](const JobContext& ctx) {
+                    return lightMeshJob(c.bake, positions, tris, o, f, &st, ctx);
+                });
+                const py::ssize_t nv = py::ssize_t(mesh.positions.size()),
+                                  nt = py::ssize_t(mesh.triangles.size());
+                py::array_t<float> outV({nv, py::ssize_t(3)});
+                std::memcpy(outV.mutable_data(), mesh.positions.data(), size_t(nv) * 12);
+                py::array_t<uint32_t> outT({nt, py::ssize_t(3)});
+                std::memcpy(outT.mutable_data(), mesh.triangles.data(), size_t(nt) * 12);
+                py::array_t<uint32_t> outP(nt);
+                std::memcpy(outP.mutable_data(), mesh.parent.data(), size_t(nt) * 4);
+                py::array_t<float> outB({nt, py::ssize_t(3), py::ssize_t(3)});
+                std::memcpy(outB.mutable_data(), mesh.barycentric.data(), size_t(nt) * 36);
+                py::array_t<float> outL({nt, py::ssize_t(3), py::ssize_t(3)});
+                std::memcpy(outL.mutable_data(), mesh.light.data(), size_t(nt) * 36);
+                py::array_t<bool> outS(nt);
+                for (py::ssize_t i = 0; i < nt; ++i) outS.mutable_data()[i] = mesh.backSide[size_t(i)] != 0;
+                py::dict stats;
+                stats["input_triangles"] = st.inputTriangles;
+                stats["output_triangles"] = st.outputTriangles;
+                stats["lookups"] = st.lookups;
+                stats["rounds"] = st.rounds;
+                stats["capped"] = st.capped;
+                stats["worst_error"] = st.worstError;
+                stats["back_side_triangles"] = st.backSideTriangles;
+                py::dict r;
+                r["vertices"] = outV;
+                r["triangles"] = outT;
+                r["parent"] = outP;
+                r["barycentric"] = outB;
+                r["light"] = outL;
+                r["back_side"] = outS;
+                r["stats"] = stats;
+                return r;
+            }),
+            cacheLightMesh.doc("The baked light of a triangle mesh, refined where the light changes faster than "
+            "its corners can hold (what `vdb_bake export` writes as vertex colours and the Blender "
+            "add-on as a colour attribute). vertices (V, 3) float32 world space, triangles (T, 3) "
+            "uint32, counter-clockwise front. Returns a dict: vertices (V', 3) and triangles (T', 3) "
+            "of the refined mesh (the input's vertices first), parent (T',) the input triangle of "
+            "each, barycentric (T', 3, 3) each corner's weights of its parent's corners, light "
+            "(T', 3, 3) each corner's diffuse light E/pi in W/(sr m^2) (a white Lambert surface's "
+            "radiance: shade with albedo x light), back_side (T',) where the light is the back "
+            "side's (the front receives none), stats. tolerance (None: 0.05): largest relative "
+            "error of the interpolation at an edge midpoint or triangle centre; max_triangles "
+            "(None: 2000000) caps the refined mesh; refine=False lights the corners only; filter "
+            "'trilinear' (None, octree) or 'nearest'. Edges are not split below the cache's voxel.").c_str())
         .def("__repr__", [](const PyCache& c) {
             std::string s = std::string("<vdb_bake.Cache ") + cacheBackendName(c.bake.backend);
             if (c.bake.cache)

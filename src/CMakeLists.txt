@@ -47,6 +47,8 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/vdbio/photon_dump_io.cpp
     vdb_bake/vdbio/photon_map_io.cpp
     vdb_bake/vdbio/shard_file.cpp
+    vdb_bake/export/mesh_light.cpp
+    vdb_bake/export/gltf_export.cpp
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp
@@ -70,6 +72,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/pipeline/stats_json.cpp
     vdb_bake/pipeline/query_job.cpp
     vdb_bake/pipeline/save_bake_job.cpp
+    vdb_bake/pipeline/export_job.cpp
 )
 # triangleCrossesBoxCertified's error bounds assume no fused multiply-add (tri_box.h). (A file
 # with its own COMPILE_OPTIONS is never put into a unity unit: CMake's rule.)

@@ -13,6 +13,7 @@
 #include "flags.h"
 #include "signals.h"
 #include "vdb_bake/pipeline/bake_job.h"
+#include "vdb_bake/pipeline/export_job.h"
 #include "vdb_bake/pipeline/inspect_job.h"
 #include "vdb_bake/pipeline/merge_job.h"
 #include "vdb_bake/pipeline/render_job.h"
@@ -252,6 +253,37 @@ int runMerge(MergeCommand& cmd, const std::string& commandLine) {
     std::printf("  peak RSS %.1f MiB (estimated %.1f MiB)\n", s.peakRssBytes / 1048576.0,
                 s.memoryEstimateBytes / 1048576.0);
     std::printf("  wrote %s\n", cmd.options.output.c_str());
+    return 0;
+}
+
+// ---- export ----
+
+std::string shortNumber(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
+
+struct ExportCommand {
+    ExportJobOptions options;
+    CommonFlags flags;
+};
+
+int runExport(ExportCommand& cmd, const std::string& commandLine) {
+    validate(cmd.options);
+    ConsoleObserver console(cmd.flags.verbosity());
+    const ExportJobResult r = exportJob(cmd.options, runContext(cmd.flags, console, commandLine));
+    if (console.quiet()) return 0;
+    const ExportJobStats& s = r.stats;
+    std::printf("  light: %zu triangles -> %zu (tolerance %s, %d rounds, worst error left %.3g%s)\n",
+                s.light.inputTriangles, s.light.outputTriangles,
+                shortNumber(cmd.options.light.toleranceOrDefault()).c_str(), s.light.rounds,
+                s.light.worstError, s.light.capped ? ", capped by --max-triangles" : "");
+    std::printf("  glTF: %zu primitives, %zu vertices, %zu textures\n", s.gltf.primitives,
+                s.gltf.vertices, s.gltf.textures);
+    std::printf("  time: load %.2fs, light %.2fs, write %.2fs, total %.2fs\n", s.loadSeconds,
+                s.lightSeconds, s.writeSeconds, s.totalSeconds);
+    std::printf("  wrote %s (%.1f MiB)\n", cmd.options.output.c_str(), s.bytes / 1048576.0);
     return 0;
 }
 
@@ -530,6 +562,31 @@ int main(int argc, char** argv) {
     cIns->add_flag("--raw", so.raw, "--slice: write the values (.exr, one pixel per voxel) instead of colours")
         ->needs(sl);
 
+    ExportCommand exp;
+    ExportJobOptions& eo = exp.options;
+    auto* cExp = app.add_subcommand(
+        "export", "Write a bake where other renderers use it: the scene's meshes with the baked light "
+                  "as vertex colours (.glb)");
+    cExp->add_option("bake", eo.bake, "The baked cache .vdb")->required();
+    cExp->add_option("scene", eo.scene, "The scene it lights (.json, .obj, .ply, .gltf, .glb)")->required();
+    cExp->add_option("-o,--output", eo.output, "Output file; its extension picks the format: .glb")->required();
+    addOptional(cExp, "--tolerance", eo.light.tolerance,
+                "Largest relative error of the interpolated light at an edge midpoint or triangle "
+                "centre before the edge is split")
+        ->default_str(shortNumber(MeshLightOptions::kDefaultTolerance));
+    addOptional(cExp, "--max-triangles", eo.light.maxTriangles, "Cap on the refined meshes' triangles")
+        ->default_str(std::to_string(MeshLightOptions::kDefaultMaxTriangles));
+    cExp->add_flag("--no-refine", [&eo](int64_t) { eo.light.refine = false; },
+                   "Light the scene's own corners only (no subdivision)");
+    cExp->add_option_function<std::string>(
+            "--filter", [&eo](const std::string& s) { eo.filter = parseCacheFilter(s); },
+            "Cache lookups at the corners: trilinear (default; smooth) | nearest (the direct view's voxel)")
+        ->check(choice({"nearest", "trilinear"}, [](const std::string& s) { parseCacheFilter(s); }));
+    cExp->add_option("--knn", eo.knn, "kd-tree bakes: photons per k-NN estimate")->capture_default_str();
+    cExp->add_option("--threads", exp.flags.context.threads, "Worker threads (0 = all cores)")
+        ->capture_default_str();
+    addVerbosityFlags(cExp, exp.flags);
+
     makeValuesStrict(app);
     std::string commandLine;
     for (int i = 0; i < argc; ++i)
@@ -570,6 +627,7 @@ int main(int argc, char** argv) {
         if (*cMerge) return runMerge(mrg, commandLine);
         if (*cRender) return runRender(ren, commandLine);
         if (*cIns) return runInspect(ins);
+        if (*cExp) return runExport(exp, commandLine);
     } catch (const Interrupted& e) {
         // Temporary files are gone (AtomicOutput destructors ran during unwinding).
         if (!cli::claimInterruptExit()) for (;;) ::pause();  // the watchdog is exiting already

@@ -1,0 +1,288 @@
+#include "vdb_bake/export/gltf_export.h"
+
+#include <algorithm>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <unordered_map>
+
+#include <nlohmann/json.hpp>
+
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/version.h"
+
+namespace vdb_bake {
+
+namespace {
+
+using json = nlohmann::json;
+
+// glTF's enums (glTF 2.0 specification, 5.1 accessors, 5.26 samplers).
+constexpr int kFloat = 5126, kUnsignedInt = 5125;
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+constexpr int kLinear = 9729, kLinearMipmapLinear = 9987;
+
+int wrapMode(TextureRef::Wrap w) {
+    switch (w) {
+        case TextureRef::Wrap::Clamp:
+            return 33071;
+        case TextureRef::Wrap::Mirror:
+            return 33648;
+        case TextureRef::Wrap::Repeat:
+            break;
+    }
+    return 10497;
+}
+
+// One vertex of a primitive: corners equal in all of these share it.
+struct Vertex {
+    glm::vec3 position, normal, color;
+    glm::vec2 uv;
+    bool operator==(const Vertex& o) const { return std::memcmp(this, &o, sizeof *this) == 0; }
+};
+struct VertexHash {
+    size_t operator()(const Vertex& v) const {
+        uint64_t h = 1469598103934665603ull;
+        const auto* b = reinterpret_cast<const unsigned char*>(&v);
+        for (size_t i = 0; i < sizeof v; ++i) h = (h ^ b[i]) * 1099511628211ull;
+        return size_t(h);
+    }
+};
+
+class Binary {
+public:
+    /// Appends @p bytes as a new buffer view (4-byte aligned); returns its index.
+    int view(const void* bytes, size_t size, json& views, int target = 0) {
+        while (mData.size() % 4) mData.push_back('\0');
+        json v = {{"buffer", 0}, {"byteOffset", mData.size()}, {"byteLength", size}};
+        if (target) v["target"] = target;
+        views.push_back(v);
+        mData.append(static_cast<const char*>(bytes), size);
+        return int(views.size()) - 1;
+    }
+    const std::string& data() const { return mData; }
+
+private:
+    std::string mData;
+};
+
+std::string readImage(const TextureRef& t, std::string& mime) {
+    std::string ext = t.embedded ? t.formatHint : t.file.substr(t.file.find_last_of('.') + 1);
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
+    if (ext == "png")
+        mime = "image/png";
+    else if (ext == "jpg" || ext == "jpeg")
+        mime = "image/jpeg";
+    else
+        return {};
+    if (t.embedded) return *t.embedded;
+    std::ifstream in(t.file, std::ios::binary);
+    if (!in) throw InputError(t.file + ": cannot read the texture for the glTF export");
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
+              GltfExportStats* stats, const Interrupter* interrupter, OutputGroup* group) {
+    GltfExportStats st;
+    const bool haveUV = !scene.triangleUV.empty();
+    json views = json::array(), accessors = json::array(), primitives = json::array(),
+         materials = json::array(), textures = json::array(), images = json::array(),
+         samplers = json::array();
+    Binary bin;
+
+    // Triangles by the material of their source triangle, in material order.
+    std::map<uint32_t, std::vector<size_t>> byMaterial;
+    for (size_t t = 0; t < mesh.triangles.size(); ++t)
+        byMaterial[scene.triangleMaterial[mesh.parent[t]]].push_back(t);
+
+    // COLOR_0 holds normalized colours (glTF 2.0, 3.7.2.1: float COLOR_n in [0, 1]; the
+    // validator's ACCESSOR_NON_CLAMPED): the light is scaled so the brightest channel of a
+    // corner that does not emit is 1; emitters brighter than that are clipped to white, as a
+    // display would show them. The scale is in the asset's extras, to recover W/(sr m^2).
+    float brightest = 0.f;
+    for (size_t t = 0; t < mesh.triangles.size(); ++t)
+        if (!scene.materials[scene.triangleMaterial[mesh.parent[t]]].isEmissive())
+            for (int k = 0; k < 3; ++k) {
+                const glm::vec3& c = mesh.light[3 * t + k];
+                brightest = std::max(brightest, std::max(c.r, std::max(c.g, c.b)));
+            }
+    const float lightScale = brightest > 0.f ? 1.f / brightest : 1.f;
+    st.lightScale = lightScale;
+
+    std::map<size_t, int> textureOf;  // scene material -> glTF texture
+    for (const auto& [materialIndex, tris] : byMaterial) {
+        checkInterrupt(interrupter);
+        const Material& m = scene.materials[materialIndex];
+        const bool emissive = m.isEmissive();
+        std::vector<Vertex> vertices;
+        std::vector<uint32_t> indices;
+        std::unordered_map<Vertex, uint32_t, VertexHash> seen;
+        glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+        for (size_t t : tris) {
+            const uint32_t parent = mesh.parent[t];
+            glm::dvec3 n = scene.geometricNormal(parent);
+            const double len = glm::length(n);
+            n = len > 0.0 ? n / len : glm::dvec3(0.0, 1.0, 0.0);
+            if (mesh.backSide[t]) n = -n;
+            for (int k = 0; k < 3; ++k) {
+                Vertex v{};
+                v.position = mesh.positions[mesh.triangles[t][k]];
+                v.normal = glm::vec3(n);
+                const glm::vec3& light = mesh.light[3 * t + k];
+                v.color = glm::clamp(
+                    lightScale * (emissive ? m.albedo * light + m.emission : light), 0.f, 1.f);
+                st.clipped +=
+                    v.color != lightScale * (emissive ? m.albedo * light + m.emission : light);
+                if (haveUV) {
+                    const glm::vec3& b = mesh.barycentric[3 * t + k];
+                    const auto& uv = scene.triangleUV[parent];
+                    // glTF's v runs down the image; vdb_bake's (OBJ's) up.
+                    const glm::vec2 p = b.x * uv[0] + b.y * uv[1] + b.z * uv[2];
+                    v.uv = glm::vec2(p.x, 1.f - p.y);
+                }
+                auto [it, added] = seen.emplace(v, uint32_t(vertices.size()));
+                if (added) {
+                    vertices.push_back(v);
+                    lo = glm::min(lo, v.position);
+                    hi = glm::max(hi, v.position);
+                }
+                indices.push_back(it->second);
+            }
+        }
+        const size_t count = vertices.size();
+        std::vector<float> pos(3 * count), nor(3 * count), col(3 * count), uv(2 * count);
+        for (size_t i = 0; i < count; ++i) {
+            for (int c = 0; c < 3; ++c) {
+                pos[3 * i + c] = vertices[i].position[c];
+                nor[3 * i + c] = vertices[i].normal[c];
+                col[3 * i + c] = vertices[i].color[c];
+            }
+            uv[2 * i] = vertices[i].uv.x;
+            uv[2 * i + 1] = vertices[i].uv.y;
+        }
+        auto accessor = [&](const std::vector<float>& data, const char* type, bool bounds) {
+            const int view =
+                bin.view(data.data(), data.size() * sizeof(float), views, kArrayBuffer);
+            json a = {
+                {"bufferView", view}, {"componentType", kFloat}, {"count", count}, {"type", type}};
+            if (bounds) {
+                a["min"] = {lo.x, lo.y, lo.z};
+                a["max"] = {hi.x, hi.y, hi.z};
+            }
+            accessors.push_back(a);
+            return int(accessors.size()) - 1;
+        };
+        json attributes = {{"POSITION", accessor(pos, "VEC3", true)},
+                           {"NORMAL", accessor(nor, "VEC3", false)},
+                           {"COLOR_0", accessor(col, "VEC3", false)}};
+        const bool textured = haveUV && m.isTextured() && !emissive;
+        if (haveUV) attributes["TEXCOORD_0"] = accessor(uv, "VEC2", false);
+        const int indexView =
+            bin.view(indices.data(), indices.size() * sizeof(uint32_t), views, kElementArrayBuffer);
+        accessors.push_back({{"bufferView", indexView},
+                             {"componentType", kUnsignedInt},
+                             {"count", indices.size()},
+                             {"type", "SCALAR"}});
+        const int indexAccessor = int(accessors.size()) - 1;
+
+        // Its material.
+        const glm::vec3 base = emissive ? glm::vec3(1.f) : m.albedo;
+        json pbr = {{"baseColorFactor", {base.x, base.y, base.z, 1.0}},
+                    {"metallicFactor", 0.0},
+                    {"roughnessFactor", 1.0}};
+        if (textured) {
+            auto it = textureOf.find(materialIndex);
+            if (it == textureOf.end()) {
+                std::string mime;
+                const std::string bytes = readImage(m.albedoTexture, mime);
+                int texture = -1;
+                if (bytes.empty()) {
+                    st.warnings.push_back("material " + m.name + ": texture " +
+                                          m.albedoTexture.file +
+                                          " is neither PNG nor JPEG (glTF's image formats); "
+                                          "exported without it");
+                } else {
+                    const int view = bin.view(bytes.data(), bytes.size(), views);
+                    images.push_back({{"bufferView", view}, {"mimeType", mime}});
+                    samplers.push_back({{"magFilter", kLinear},
+                                        {"minFilter", kLinearMipmapLinear},
+                                        {"wrapS", wrapMode(m.albedoTexture.wrapS)},
+                                        {"wrapT", wrapMode(m.albedoTexture.wrapT)}});
+                    textures.push_back({{"source", int(images.size()) - 1},
+                                        {"sampler", int(samplers.size()) - 1}});
+                    texture = int(textures.size()) - 1;
+                    ++st.textures;
+                }
+                it = textureOf.emplace(materialIndex, texture).first;
+            }
+            if (it->second >= 0) pbr["baseColorTexture"] = {{"index", it->second}};
+        }
+        materials.push_back({{"name", m.name},
+                             {"pbrMetallicRoughness", pbr},
+                             {"doubleSided", true},
+                             {"extensions", {{"KHR_materials_unlit", json::object()}}}});
+        primitives.push_back({{"attributes", attributes},
+                              {"indices", indexAccessor},
+                              {"material", int(materials.size()) - 1},
+                              {"mode", 4}});
+        ++st.primitives;
+        st.vertices += count;
+        st.triangles += tris.size();
+    }
+
+    const double scale = scene.metersPerUnit;
+    json node = {{"name", "vdb_bake"}, {"mesh", 0}};
+    if (scale != 1.0) node["scale"] = {scale, scale, scale};
+    json doc = {{"asset",
+                 {{"version", "2.0"},
+                  {"generator", std::string("vdb_bake ") + kVersion},
+                  {"extras",
+                   {{"vdb_bake_light",
+                     "COLOR_0 = baked diffuse light E/pi x vdb_bake_light_scale, linear (E/pi in "
+                     "W/(sr m^2)); shown as base colour x COLOR_0 (KHR_materials_unlit)"},
+                    {"vdb_bake_light_scale", lightScale}}}}},
+                {"extensionsUsed", {"KHR_materials_unlit"}},
+                {"scene", 0},
+                {"scenes", {{{"nodes", {0}}}}},
+                {"nodes", {node}},
+                {"meshes", {{{"name", "vdb_bake_lit"}, {"primitives", primitives}}}},
+                {"materials", materials},
+                {"accessors", accessors},
+                {"bufferViews", views},
+                {"buffers", {{{"byteLength", bin.data().size()}}}}};
+    if (!images.empty()) {
+        doc["images"] = images;
+        doc["samplers"] = samplers;
+        doc["textures"] = textures;
+    }
+    if (primitives.empty()) throw InputError(path + ": the scene has no triangles to export");
+
+    std::string text = doc.dump();
+    while (text.size() % 4) text.push_back(' ');
+    std::string data = bin.data();
+    while (data.size() % 4) data.push_back('\0');
+    auto u32 = [](std::string& s, uint32_t v) { s.append(reinterpret_cast<const char*>(&v), 4); };
+    std::string glb;
+    glb.reserve(12 + 8 + text.size() + 8 + data.size());
+    glb.append("glTF", 4);
+    u32(glb, 2);
+    u32(glb, uint32_t(12 + 8 + text.size() + 8 + data.size()));
+    u32(glb, uint32_t(text.size()));
+    glb.append("JSON", 4);
+    glb += text;
+    u32(glb, uint32_t(data.size()));
+    glb.append("BIN\0", 4);
+    glb += data;
+    if (glb.size() > 0xffffffffull)
+        throw InputError(path + ": the glTF would exceed 4 GiB (a .glb's limit); lower " VDB_OPT(
+                                    "max_triangles"));
+    writeFileAtomic(path, glb, interrupter, group);
+    st.bytes = glb.size();
+    if (stats) *stats = st;
+}
+
+}  // namespace vdb_bake

@@ -1,0 +1,176 @@
+#include "vdb_bake/pipeline/export_job.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "vdb_bake/pipeline/job_support.h"
+#include "vdb_bake/pipeline/load_bake_job.h"
+#include "vdb_bake/util/atomic_file.h"
+#include "vdb_bake/util/error.h"
+#include "vdb_bake/util/progress.h"
+
+namespace vdb_bake {
+
+namespace {
+
+struct FormatName {
+    ExportFormat format;
+    const char* extension;
+    const char* what;
+    bool needsScene;
+};
+constexpr FormatName kFormats[] = {
+    {ExportFormat::Glb, ".glb", "binary glTF: the meshes with the baked light", true},
+};
+
+const FormatName& formatName(ExportFormat f) {
+    for (const FormatName& n : kFormats)
+        if (n.format == f) return n;
+    return kFormats[0];
+}
+
+std::string knownExtensions() {
+    std::string s;
+    for (const FormatName& n : kFormats) {
+        if (!s.empty()) s += ", ";
+        s += std::string(n.extension) + " (" + n.what + ")";
+    }
+    return s;
+}
+
+}  // namespace
+
+namespace {
+
+void checkFilter(std::optional<CacheFilter> filter, CacheBackend backend) {
+    if (filter && *filter != CacheFilter::Nearest && *filter != CacheFilter::Trilinear)
+        throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(*filter) +
+                         ": an export reads the cache nearest or trilinear");
+    if (filter && *filter != CacheFilter::Nearest && isPhotonMap(backend))
+        throw UsageError(std::string(VDB_OPT("filter") " ") + cacheFilterName(*filter) +
+                         ": applies to the octree backend only, not " + cacheBackendName(backend));
+}
+
+// lightMeshJob's work, inside a running job.
+LitMesh lightBakedMesh(const BakeJobResult& bake, const std::vector<glm::vec3>& positions,
+                       const std::vector<std::array<uint32_t, 3>>& triangles,
+                       MeshLightOptions options, std::optional<CacheFilter> filter,
+                       MeshLightStats* stats, const JobContext& context,
+                       const detail::JobReport& report) {
+    const CacheFilter f =
+        filter.value_or(isPhotonMap(bake.backend) ? CacheFilter::Nearest : CacheFilter::Trilinear);
+    const std::unique_ptr<IrradianceSource> source = bake.source(f);
+    if (bake.cache) options.minEdge = float(bake.cache->voxelSize());
+    detail::ProgressScope progress(report, "light", uint64_t(options.maxTrianglesOrDefault()));
+    LitMesh mesh = lightMesh(positions, triangles, *source, options, stats, context.interrupter,
+                             progress.fn());
+    progress.finish();
+    return mesh;
+}
+
+}  // namespace
+
+ExportFormat exportFormatOf(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
+    for (const FormatName& n : kFormats)
+        if (ext == n.extension) return n.format;
+    if (ext == ".gltf")
+        throw UsageError(VDB_OPT("output") " " + path +
+                         ": write binary glTF (.glb), one self-contained file");
+    throw UsageError(VDB_OPT("output") " " + path + ": no export format ends in '" + ext +
+                     "'; known: " + knownExtensions());
+}
+
+void validate(const ExportJobOptions& o) {
+    if (o.bake.empty()) throw UsageError("bake: a baked .vdb file is needed");
+    if (o.output.empty()) throw UsageError(VDB_OPT("output") ": an output file is needed");
+    const ExportFormat format = exportFormatOf(o.output);
+    if (formatName(format).needsScene && o.scene.empty())
+        throw UsageError(std::string("scene: ") + formatName(format).extension +
+                         " exports the scene's meshes: give the scene the bake lights");
+    checkFilter(o.filter, CacheBackend::Octree);
+    validate(o.light);
+    if (o.knn < 1) throw UsageError(VDB_OPT("knn") ": must be >= 1");
+    checkNotOverwriting(o.output, VDB_OPT("output"), o.bake, "the bake");
+}
+
+LitMesh lightMeshJob(const BakeJobResult& bake, const std::vector<glm::vec3>& positions,
+                     const std::vector<std::array<uint32_t, 3>>& triangles,
+                     const MeshLightOptions& options, std::optional<CacheFilter> filter,
+                     MeshLightStats* stats, const JobContext& context) {
+    using namespace detail;
+    return runJob(
+        context,
+        [&] {
+            validate(options);
+            checkFilter(filter, bake.backend);
+            checkLit(bake);
+        },
+        [&](std::chrono::steady_clock::time_point t0, const JobReport& report) {
+            LitMesh mesh =
+                lightBakedMesh(bake, positions, triangles, options, filter, stats, context, report);
+            report.stage("total", secondsSince(t0));
+            return mesh;
+        });
+}
+
+ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) {
+    using namespace detail;
+    return runJob(
+        context,
+        [&] {
+            validate(o);
+            if (context.memoryLimit)
+                throw UsageError(VDB_OPT(
+                    "memory_limit") ": the export has no memory estimate "
+                                    "to check a limit against");
+            checkWritable(o.output, VDB_OPT("output"));
+        },
+        [&](std::chrono::steady_clock::time_point t0, const JobReport& report) {
+            ExportJobResult r;
+            ExportJobStats& st = r.stats;
+            st.format = exportFormatOf(o.output);
+            const Scene scene = loadJobScene(o.scene, context, report);
+            checkOutputsAgainstScene({{o.output, VDB_OPT("output")}}, scene);
+            const BakeJobResult bake = loadBakeJob(o.bake, scene, o.knn, context);
+            checkLit(bake);
+            checkFilter(o.filter, bake.backend);
+            st.loadSeconds = secondsSince(t0);
+            report.stage("load", st.loadSeconds);
+
+            const auto tLight = std::chrono::steady_clock::now();
+            const LitMesh mesh = lightBakedMesh(bake, scene.positions, scene.triangles, o.light,
+                                                o.filter, &st.light, context, report);
+            st.lightSeconds = secondsSince(tLight);
+            report.stage("light", st.lightSeconds);
+            report.detail(
+                "light: %zu triangles refined to %zu in %d rounds, %zu lookups, worst "
+                "error left %.3g%s",
+                st.light.inputTriangles, st.light.outputTriangles, st.light.rounds,
+                st.light.lookups, st.light.worstError,
+                st.light.capped ? " (stopped at " VDB_OPT("max_triangles") ")" : "");
+            if (st.light.capped)
+                report.warning("export: refinement stopped at " VDB_OPT("max_triangles") " " +
+                               std::to_string(o.light.maxTrianglesOrDefault()) +
+                               " with edges left above " VDB_OPT("tolerance"));
+
+            const auto tWrite = std::chrono::steady_clock::now();
+            OutputGroup group(context.interrupter);
+            writeGlb(scene, mesh, o.output, &st.gltf, context.interrupter, &group);
+            for (const std::string& w : st.gltf.warnings) report.warning("export: " + w);
+            st.bytes = st.gltf.bytes;
+            if (context.observer) context.observer->beforeCommit();  // job.h
+            group.commit();
+            st.writeSeconds = secondsSince(tWrite);
+            report.stage("write", st.writeSeconds);
+            st.totalSeconds = secondsSince(t0);
+            report.stage("total", st.totalSeconds);
+            st.threads = jobThreads();
+            st.peakRssBytes = peakRssBytes();
+            return r;
+        });
+}
+
+}  // namespace vdb_bake
