@@ -47,6 +47,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/vdbio/photon_dump_io.cpp
     vdb_bake/vdbio/photon_map_io.cpp
     vdb_bake/vdbio/shard_file.cpp
+    vdb_bake/export/usd_export.cpp
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp

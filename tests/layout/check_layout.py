@@ -9,7 +9,7 @@ import sys
 
 # Data-flow order: each folder may include the ones before it (and itself).
 ORDER = ["util", "scene", "materials", "cache", "voxelize", "photons", "baseline", "vdbio",
-         "render", "inspect", "pipeline"]
+         "export", "render", "inspect", "pipeline"]
 INCLUDE = re.compile(r'^\s*#\s*include\s+[<"]vdb_bake/([a-z_]+)/', re.M)
 
 
