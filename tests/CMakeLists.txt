@@ -93,6 +93,19 @@ if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")  # none of them is in the TSan subse
         GTest::gtest_main nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO)
     add_dependencies(vdb_bake_image_tests vdb_bake)
 endif()
+# The USD writer (export/usd_export.h, issue #32 part 4): its unit tests are a binary of their
+# own so that ctest -R usd selects them (names usd.UsdExport.*), and a driver that writes a stage
+# from a bake and its scene, as `vdb_bake export` will, for the usd-core and Blender tests below.
+if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")  # none of them is in the TSan subset
+    add_executable(vdb_bake_usd_tests export/usd_export_test.cpp test_paths.cpp)
+    target_include_directories(vdb_bake_usd_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    set_target_properties(vdb_bake_usd_tests PROPERTIES UNITY_BUILD OFF)
+    target_link_libraries(vdb_bake_usd_tests PRIVATE vdb_bake_lib vdb_bake_warnings GTest::gtest_main)
+    add_dependencies(vdb_bake_usd_tests vdb_bake)
+    add_executable(vdb_bake_usd_export export/usd_export_driver.cpp)
+    target_link_libraries(vdb_bake_usd_export PRIVATE vdb_bake_lib vdb_bake_warnings)
+    add_dependencies(vdb_bake_tests vdb_bake_usd_tests vdb_bake_usd_export)
+endif()
 # The probe integration/memory_limit_test.cpp runs the CLI under (that file's VDB_BAKE_RSS_PROBE
 # part): a process small enough not to show in the CLI's peak RSS.
 add_executable(vdb_bake_rss_probe integration/memory_limit_test.cpp)
@@ -112,6 +125,9 @@ include(GoogleTest)
 gtest_discover_tests(vdb_bake_tests DISCOVERY_TIMEOUT 60)
 if(TARGET vdb_bake_image_tests)
     gtest_discover_tests(vdb_bake_image_tests DISCOVERY_TIMEOUT 60)
+endif()
+if(TARGET vdb_bake_usd_tests)
+    gtest_discover_tests(vdb_bake_usd_tests DISCOVERY_TIMEOUT 60 TEST_PREFIX "usd.")
 endif()
 
 # A client test whose tool is missing is registered all the same and reports SKIPPED with the
