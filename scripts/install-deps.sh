@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs vdb_bake's build and test dependencies from Debian packages, and Blender's bpy module
-# into a venv (scripts/install-bpy.sh). Idempotent: when everything is installed it does
+# Installs vdb_bake's build and test dependencies from Debian packages, Blender's bpy module
+# into a venv (scripts/install-bpy.sh) and USD's Python bindings into another
+# (scripts/install-usd.sh). Idempotent: when everything is installed it does
 # nothing (no apt-get update, no download).
 set -euo pipefail
 
@@ -34,3 +35,6 @@ fi
 
 # Blender as a python module for the Blender import test (a venv under ~/.cache; idempotent).
 "$(dirname "$0")/install-bpy.sh"
+
+# USD's Python bindings (usd-core) for the USD export test (a venv under ~/.cache; idempotent).
+"$(dirname "$0")/install-usd.sh"

@@ -298,6 +298,26 @@ foreach(_style blender houdini)
         SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
 
+# USD stages (export/usd_export.h, issue #32 part 4) read by real clients: make_usd_stages.sh bakes
+# the Cornell box (Blender and Houdini grid styles) and a small textured scene with awkward
+# material names and writes their stages with the test driver (to become `vdb_bake export`);
+# usd.usd_core opens and validates them with Pixar's USD (usd-core, scripts/install-usd.sh) and
+# checks the mesh, the units and that the volume's fields resolve to grids of the .vdb;
+# usd.blender_import imports them with Blender's USD importer (bpy). Both skip (exit 77) only
+# where their Python package cannot be installed.
+if(TARGET vdb_bake_usd_export)
+    set(_usd_dir ${CMAKE_CURRENT_BINARY_DIR}/usd_stages)
+    add_test(NAME usd.stages
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/make_usd_stages.sh $<TARGET_FILE:vdb_bake>
+                $<TARGET_FILE:vdb_bake_usd_export> ${PROJECT_SOURCE_DIR} ${_usd_dir})
+    set_tests_properties(usd.stages PROPERTIES FIXTURES_SETUP usd_stages TIMEOUT 300)
+    add_test(NAME usd.usd_core COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_usd_core.sh ${_usd_dir})
+    add_test(NAME usd.blender_import
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_blender_usd_import.sh ${_usd_dir})
+    set_tests_properties(usd.usd_core usd.blender_import PROPERTIES FIXTURES_REQUIRED usd_stages
+        SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
+
 # The Blender add-on (tools/blender/vdb_bake_addon, issue #19): installed from its zip into bpy,
 # both operators on a room built in the test, a Cycles frame of the import against vdb_bake's
 # direct render (tests/integration/blender_addon_test.py states the tolerances).
