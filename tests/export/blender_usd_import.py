@@ -90,7 +90,7 @@ def main(work):
                 work / "cornell_houdini.facts", ["green", "light", "red", "white"], "Cd")
     textured = work / "textured"
     check_stage(textured / "textured.usda", textured / "textured.vdb", work / "textured.facts",
-                ["_1st_coat_paint", "odd__name_____m__t", "wood_grain", "wood_grain_2"], "color")
+                ["_1st_coat_paint", "odd__name_____m__t_", "wood_grain", "wood_grain_2"], "color")
     images = [i for i in bpy.data.images if i.source == "FILE"]
     check(len(images) == 1, f"textured: images {[i.filepath for i in images]}")
     if images:

@@ -14,7 +14,7 @@ import zlib
 
 
 # The glTF material's name (tests/export/usd_core_test.py checks it comes back from the stage).
-GLTF_MATERIAL = 'odd "name"\\ \n\tm\u00e4t'
+GLTF_MATERIAL = 'odd "name"\\ \n\tm\u00e4t\x01'
 
 
 def png(width, height, rgb):
@@ -52,7 +52,7 @@ def main(out):
                   "f %d/1 %d/3 %d/4" % (b + 1, b + 3, b + 4)]
     (out / "quads.obj").write_text("\n".join(lines) + "\n")
     # A glTF triangle whose material name needs escaping in a USD string (quote, backslash,
-    # newline, tab, non-ASCII): glTF names may hold anything.
+    # newline, tab, non-ASCII, a control character): glTF names may hold anything.
     positions = struct.pack("<9f", 0.2, 0.5, 0.2, 0.8, 0.5, 0.2, 0.5, 0.5, 0.8)
     gltf = {"asset": {"version": "2.0"},
             "buffers": [{"byteLength": len(positions),

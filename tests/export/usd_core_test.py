@@ -7,7 +7,7 @@ metersPerUnit and upAxis Y, a mesh with the scene's points and triangles and a m
 every face, and a volume whose fields' asset paths resolve to the real .vdb, whose fieldNames are
 grids of that file (read with Debian's pyopenvdb) and whose fieldDataType matches the grid's type.
 The textured stage's texture resolves to its PNG and its sanitized prim names keep the materials'
-names (one with a quote, a backslash, a newline, a tab and a non-ASCII letter) in customData. Usage: usd_core_test.py WORK"""
+names (one with a quote, a backslash, a newline, a tab, a non-ASCII letter and a control character) in customData. Usage: usd_core_test.py WORK"""
 import os
 import pathlib
 import re
@@ -132,7 +132,7 @@ def main(work):
         check(Sdf.Path.IsValidIdentifier(prim.GetName()), f"textured: {prim.GetName()} identifier")
         names[prim.GetCustomDataByKey("vdb_bake:name")] = prim.GetName()
     check(names == {"wood grain": "wood_grain", "1st coat/paint": "_1st_coat_paint",
-                    "wood_grain": "wood_grain_2", GLTF_MATERIAL: "odd__name_____m__t"},
+                    "wood_grain": "wood_grain_2", GLTF_MATERIAL: "odd__name_____m__t_"},
           f"textured: material prims {names}")
     texture = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/wood_grain/BaseColor"))
     check(texture and texture.GetIdAttr().Get() == "UsdUVTexture", "textured: a UsdUVTexture")

@@ -4,9 +4,9 @@
 // its refusals by message, with no file left behind.
 #include <cmath>
 #include <filesystem>
-#include <iterator>
 #include <fstream>
-#include <regex>
+#include <iterator>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -119,6 +119,9 @@ TEST(UsdExport, CornellStageHoldsTheMeshMaterialsAndVolume) {
     }
     EXPECT_NE(text.find("color3f inputs:diffuseColor = (0.725, 0.71, 0.68)"), std::string::npos);
     EXPECT_NE(text.find("color3f inputs:emissiveColor = (17, 12, 4)"), std::string::npos);
+    // Lambert materials: the specular workflow with a black specular colour (no highlight).
+    EXPECT_EQ(count(text, "color3f inputs:specularColor = (0, 0, 0)"), 4u);
+    EXPECT_EQ(count(text, "int inputs:useSpecularWorkflow = 1"), 4u);
     // The volume: three fields, the .vdb relative to the stage's folder.
     EXPECT_NE(text.find("def Volume \"Bake\""), std::string::npos);
     for (const char* g : {"density", "emission", "color"})
@@ -267,6 +270,39 @@ TEST(UsdExport, TexturedMaterialsUvsAndBakedLight) {
     EXPECT_EQ(stats.subsets, 2u);
     EXPECT_EQ(count(text, "int[] indices = [0, 1]"), 1u);
     EXPECT_EQ(count(text, "int[] indices = [2, 3]"), 1u);
+}
+
+TEST(UsdExport, WhatDoesNotTranslateIsNotedNamingTheMaterial) {
+    TempDir dir;
+    Scene s = test::makeScene({{glm::vec3(0), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0)},
+                               {glm::vec3(0, 0, 1), glm::vec3(1, 0, 1), glm::vec3(0, 1, 1)}});
+    s.triangleMaterial[1] = 1;
+    s.materials[0].albedoTexture.file = "scene.glb:texture0.png";
+    s.materials[0].albedoTexture.embedded = std::make_shared<const std::string>("png bytes");
+    Material metal("metal", glm::vec3(0.9f), glm::vec3(2.f));
+    metal.metallic = 1.f;
+    metal.roughness = 0.25f;
+    metal.metallicRoughnessTexture.file = dir.path("mr.png");
+    metal.emissionTexture.file = dir.path("e.png");
+    s.materials.push_back(metal);
+    const UsdExportStats stats = writeUsdStage(dir.path("t.usda"), usdMeshOfScene(s), s.materials,
+                                               fakeVolume(dir.path("t.vdb")), {});
+    const std::vector<std::string> expected{
+        "material 'm': its base-colour texture scene.glb:texture0.png is embedded in the scene "
+        "file; the USD material has its albedo factor only",
+        "material 'metal': its metallic-roughness map is not written (the USD material has the "
+        "factors)",
+        "material 'metal': its emission texture is not written (the USD material has the "
+        "emission factor)"};
+    EXPECT_EQ(stats.notes, expected);
+    EXPECT_EQ(stats.textures, 0u);
+    const std::string text = readText(dir.path("t.usda"));
+    EXPECT_EQ(text.find("UsdUVTexture"), std::string::npos);
+    EXPECT_NE(text.find("color3f inputs:diffuseColor = (0.5, 0.5, 0.5)"), std::string::npos);
+    // A non-Lambert material: the metallic workflow with its factors.
+    EXPECT_NE(text.find("float inputs:metallic = 1\n"), std::string::npos);
+    EXPECT_NE(text.find("float inputs:roughness = 0.25\n"), std::string::npos);
+    EXPECT_NE(text.find("float inputs:ior = 1.5\n"), std::string::npos);
 }
 
 TEST(UsdExport, OneMaterialIsBoundOnTheMeshWithoutSubsets) {
