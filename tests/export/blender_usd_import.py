@@ -5,7 +5,8 @@ materials' prims), in metres and Z-up (Blender applies the stage's metersPerUnit
 Cornell box, 556 mm wide and 549 mm high in its Y-up millimetres, is 0.556 m along Blender's X and
 0.549 m along its Z); the volume object arrives and its grids load from the .vdb the stage names
 (density, emission and the colour grid, `color` or `Cd`); the textured stage's base-colour image
-is the PNG beside it. Usage: blender_usd_import.py WORK"""
+is the PNG beside it; the lit stage's baked-light primvars (vdb_bake:light, displayColor) arrive
+as colour attributes of the face corners. Usage: blender_usd_import.py WORK"""
 import os
 import pathlib
 import re
@@ -71,6 +72,32 @@ def check_stage(usda, vdb, facts, materials, color_grid):
     return meshes, volumes
 
 
+def check_lit(usda):
+    """The baked-light primvars (the driver's --test-light values) arrive as colour attributes
+    on the face corners, in the stage's corner order."""
+    meshes, _ = import_stage(usda)
+    if not meshes:
+        check(False, f"{usda.name}: no mesh")
+        return
+    mesh = meshes[0].data
+    for name in ("vdb_bake:light", "displayColor"):
+        a = mesh.color_attributes.get(name)
+        check(a is not None and a.domain == "CORNER" and a.data_type == "FLOAT_COLOR",
+              f"{usda.name}: colour attribute {name} on the corners "
+              f"({[(c.name, c.domain, c.data_type) for c in mesh.color_attributes]})")
+    light = mesh.color_attributes.get("vdb_bake:light")
+    if light is None:
+        return
+    worst = 0.0
+    for poly in mesh.polygons:
+        for k in range(3):
+            want = (0.1 * k + 0.05, 0.5, poly.index % 4)
+            got = light.data[poly.loop_start + k].color
+            worst = max(worst, max(abs(got[i] - want[i]) for i in range(3)))
+    check(worst < 1e-6, f"{usda.name}: vdb_bake:light differs from the stage's by {worst}")
+    print(f"{usda.name}: vdb_bake:light and displayColor on {len(mesh.loops)} corners")
+
+
 def main(work):
     meshes, volumes = check_stage(work / "cornell.usda", work / "cornell.vdb",
                                   work / "cornell.facts", ["green", "light", "red", "white"],
@@ -86,6 +113,7 @@ def main(work):
                                                        volumes[0].matrix_world)
                    for a, b in zip(ra, rb))
         check(same, "cornell: the mesh and the volume have the same transform")
+    check_lit(work / "lit" / "cornell_lit.usda")
     check_stage(work / "stages" / "cornell_houdini.usda", work / "bakes" / "cornell_houdini.vdb",
                 work / "cornell_houdini.facts", ["green", "light", "red", "white"], "Cd")
     textured = work / "textured"

@@ -3,6 +3,7 @@
 #   cornell.vdb, cornell.usda            the Cornell box (Blender-style grids), stage beside the bake
 #   bakes/cornell_houdini.vdb,           --grid-style houdini --half (colour grid Cd), the stage in
 #     stages/cornell_houdini.usda        another folder (filePath ../bakes/...)
+#   lit/cornell_lit.usda                 the Cornell stage with the driver's --test-light primvars
 #   textured/scene.json ...,             make_textured_scene.py's scene (texture, awkward names),
 #     textured/textured.vdb, .usda       baked, its stage beside it
 # and NAME.facts with the driver's report (points and triangles of the scene as loaded).
@@ -15,6 +16,8 @@ mkdir -p "$work/bakes" "$work/stages"
 cornell=$src/data/cornell/cornell.json
 "$vdb_bake" bake "$cornell" -o "$work/cornell.vdb" --resolution 32 --photons 2e4 --quiet
 "$driver" "$work/cornell.vdb" "$cornell" -o "$work/cornell.usda" | tee "$work/cornell.facts"
+mkdir -p "$work/lit"
+"$driver" "$work/cornell.vdb" "$cornell" -o "$work/lit/cornell_lit.usda" --test-light
 "$vdb_bake" bake "$cornell" -o "$work/bakes/cornell_houdini.vdb" --resolution 32 --photons 2e4 \
   --grid-style houdini --half --quiet
 "$driver" "$work/bakes/cornell_houdini.vdb" "$cornell" -o "$work/stages/cornell_houdini.usda" |

@@ -7,7 +7,9 @@ metersPerUnit and upAxis Y, a mesh with the scene's points and triangles and a m
 every face, and a volume whose fields' asset paths resolve to the real .vdb, whose fieldNames are
 grids of that file (read with Debian's pyopenvdb) and whose fieldDataType matches the grid's type.
 The textured stage's texture resolves to its PNG and its sanitized prim names keep the materials'
-names (one with a quote, a backslash, a newline, a tab, a non-ASCII letter and a control character) in customData. Usage: usd_core_test.py WORK"""
+names (one with a quote, a backslash, a newline, a tab, a non-ASCII letter and a control character) in customData.
+The lit stage (the driver's --test-light) has the baked-light primvars vdb_bake:light and
+displayColor (= albedo x light), face-varying colours. Usage: usd_core_test.py WORK"""
 import os
 import pathlib
 import re
@@ -113,6 +115,42 @@ def check_stage(usda, vdb, meters_per_unit, fact_file, color_grid):
     return stage
 
 
+def check_lit(usda, fact_file):
+    """The baked-light primvars (the driver's --test-light values): vdb_bake:light and
+    displayColor, face-varying colours; displayColor is the face's material albedo x light."""
+    name = usda.name
+    stage = Usd.Stage.Open(str(usda))
+    validate(stage, name)
+    _, triangles = facts(fact_file)
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/World/Scene"))
+    primvars = UsdGeom.PrimvarsAPI(mesh)
+    light = primvars.GetPrimvar("vdb_bake:light")
+    color = primvars.GetPrimvar("displayColor")
+    for pv in (light, color):
+        check(pv and pv.GetInterpolation() == UsdGeom.Tokens.faceVarying and
+              pv.GetTypeName() == Sdf.ValueTypeNames.Color3fArray and
+              len(pv.Get()) == 3 * triangles,
+              f"{name}: {pv.GetName() if pv else '?'} is color3f[] faceVarying, 3 per triangle")
+    if not (light and color):
+        return
+    values, colors = light.Get(), color.Get()
+    for i, v in enumerate(values):
+        want = (0.1 * (i % 3) + 0.05, 0.5, (i // 3) % 4)
+        if max(abs(a - b) for a, b in zip(v, want)) > 1e-6:
+            check(False, f"{name}: light {i} is {tuple(v)}, not {want}")
+            break
+    worst = 0.0
+    for subset in UsdGeom.Subset.GetGeomSubsets(mesh, UsdGeom.Tokens.face, "materialBind"):
+        material, _ = UsdShade.MaterialBindingAPI(subset.GetPrim()).ComputeBoundMaterial()
+        albedo = material.ComputeSurfaceSource()[0].GetInput("diffuseColor").Get()
+        for f in subset.GetIndicesAttr().Get():
+            for i in range(3 * f, 3 * f + 3):
+                worst = max(worst, max(abs(c - a * l) for c, a, l in
+                                       zip(colors[i], albedo, values[i])))
+    check(worst < 1e-6, f"{name}: displayColor differs from albedo x light by {worst}")
+    print(f"{name}: vdb_bake:light and displayColor, {len(values)} corners")
+
+
 def main(work):
     stage = check_stage(work / "cornell.usda", work / "cornell.vdb", 0.001,
                         work / "cornell.facts", "color")
@@ -120,6 +158,7 @@ def main(work):
     shader = light.ComputeSurfaceSource()[0]
     check(tuple(shader.GetInput("emissiveColor").Get()) == (17, 12, 4),
           "cornell: the light's emissiveColor is its Ke")
+    check_lit(work / "lit" / "cornell_lit.usda", work / "cornell.facts")
     check_stage(work / "stages" / "cornell_houdini.usda", work / "bakes" / "cornell_houdini.vdb",
                 0.001, work / "cornell_houdini.facts", "Cd")
 
