@@ -94,6 +94,16 @@ if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")  # none of them is in the TSan subse
         GTest::gtest_main nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO)
     add_dependencies(vdb_bake_image_tests vdb_bake)
 endif()
+# The USD writer (export/usd_export.h, issue #32 part 4): its unit tests are a binary of their
+# own so that ctest -R usd selects them (names usd.UsdExport.*).
+if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")  # none of them is in the TSan subset
+    add_executable(vdb_bake_usd_tests export/usd_export_test.cpp test_paths.cpp)
+    target_include_directories(vdb_bake_usd_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    set_target_properties(vdb_bake_usd_tests PROPERTIES UNITY_BUILD OFF)
+    target_link_libraries(vdb_bake_usd_tests PRIVATE vdb_bake_lib vdb_bake_warnings GTest::gtest_main)
+    add_dependencies(vdb_bake_usd_tests vdb_bake)
+    add_dependencies(vdb_bake_tests vdb_bake_usd_tests)
+endif()
 # The probe integration/memory_limit_test.cpp runs the CLI under (that file's VDB_BAKE_RSS_PROBE
 # part): a process small enough not to show in the CLI's peak RSS.
 add_executable(vdb_bake_rss_probe integration/memory_limit_test.cpp)
@@ -113,6 +123,9 @@ include(GoogleTest)
 gtest_discover_tests(vdb_bake_tests DISCOVERY_TIMEOUT 60)
 if(TARGET vdb_bake_image_tests)
     gtest_discover_tests(vdb_bake_image_tests DISCOVERY_TIMEOUT 60)
+endif()
+if(TARGET vdb_bake_usd_tests)
+    gtest_discover_tests(vdb_bake_usd_tests DISCOVERY_TIMEOUT 60 TEST_PREFIX "usd.")
 endif()
 
 # A client test whose tool is missing is registered all the same and reports SKIPPED with the
@@ -282,6 +295,30 @@ foreach(_style blender houdini)
     set_tests_properties(clients.blender_${_style} PROPERTIES FIXTURES_REQUIRED ${_fixture}
         SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
+
+# USD stages (export/usd_export.h, issue #32 part 4) read by real clients: make_usd_stages.sh bakes
+# the Cornell box (Blender and Houdini grid styles) and a small textured scene with awkward
+# material names and writes their stages with `vdb_bake export` (the scene's own triangles, and
+# one refined and lit by the bake);
+# usd.usd_core opens and validates them with Pixar's USD (usd-core, scripts/install-usd.sh) and
+# checks the mesh, the units and that the volume's fields resolve to grids of the .vdb;
+# usd.blender_import imports them with Blender's USD importer (bpy). Both skip (exit 77) only
+# where their Python package cannot be installed.
+if(TARGET vdb_bake_usd_tests)
+    set(_usd_dir ${CMAKE_CURRENT_BINARY_DIR}/usd_stages)
+    add_test(NAME usd.stages
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/make_usd_stages.sh $<TARGET_FILE:vdb_bake>
+                ${PROJECT_SOURCE_DIR} ${_usd_dir})
+    set_tests_properties(usd.stages PROPERTIES FIXTURES_SETUP usd_stages TIMEOUT 300)
+    add_test(NAME usd.usd_core COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_usd_core.sh ${_usd_dir})
+    add_test(NAME usd.blender_import
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_blender_usd_import.sh ${_usd_dir})
+    set_tests_properties(usd.usd_core usd.blender_import PROPERTIES FIXTURES_REQUIRED usd_stages
+        SKIP_RETURN_CODE 77 TIMEOUT 300)
+    # Blender compares the light it imports with the values usd-core read (lit/light_values.json).
+    set_tests_properties(usd.usd_core PROPERTIES FIXTURES_SETUP usd_light_values)
+    set_tests_properties(usd.blender_import PROPERTIES FIXTURES_REQUIRED "usd_stages;usd_light_values")
+endif()
 
 # The Blender add-on (tools/blender/vdb_bake_addon, issue #19): installed from its zip into bpy,
 # both operators on a room built in the test, a Cycles frame of the import against vdb_bake's

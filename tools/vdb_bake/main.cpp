@@ -279,8 +279,12 @@ int runExport(ExportCommand& cmd, const std::string& commandLine) {
                 s.light.inputTriangles, s.light.outputTriangles,
                 shortNumber(cmd.options.light.toleranceOrDefault()).c_str(), s.light.rounds,
                 s.light.worstError, s.light.capped ? ", capped by --max-triangles" : "");
-    std::printf("  glTF: %zu primitives, %zu vertices, %zu textures\n", s.gltf.primitives,
-                s.gltf.vertices, s.gltf.textures);
+    if (s.format == ExportFormat::Glb)
+        std::printf("  glTF: %zu primitives, %zu vertices, %zu textures\n", s.gltf.primitives,
+                    s.gltf.vertices, s.gltf.textures);
+    else
+        std::printf("  USD: %zu points, %zu triangles, %zu materials, %zu textures, %zu fields\n",
+                    s.usd.points, s.usd.triangles, s.usd.materials, s.usd.textures, s.usd.fields);
     std::printf("  time: load %.2fs, light %.2fs, write %.2fs, total %.2fs\n", s.loadSeconds,
                 s.lightSeconds, s.writeSeconds, s.totalSeconds);
     std::printf("  wrote %s (%.1f MiB)\n", cmd.options.output.c_str(), s.bytes / 1048576.0);
@@ -566,10 +570,10 @@ int main(int argc, char** argv) {
     ExportJobOptions& eo = exp.options;
     auto* cExp = app.add_subcommand(
         "export", "Write a bake where other renderers use it: the scene's meshes with the baked light "
-                  "as vertex colours (.glb)");
+                  "as vertex colours (.glb), or a USD stage of them with a volume of the bake (.usda)");
     cExp->add_option("bake", eo.bake, "The baked cache .vdb")->required();
     cExp->add_option("scene", eo.scene, "The scene it lights (.json, .obj, .ply, .gltf, .glb)")->required();
-    cExp->add_option("-o,--output", eo.output, "Output file; its extension picks the format: .glb")->required();
+    cExp->add_option("-o,--output", eo.output, "Output file; its extension picks the format: .glb (glTF), .usda (USD)")->required();
     addOptional(cExp, "--tolerance", eo.light.tolerance,
                 "Largest relative error of the interpolated light at an edge midpoint or triangle "
                 "centre before the edge is split")

@@ -21,6 +21,8 @@ struct FormatName {
 };
 constexpr FormatName kFormats[] = {
     {ExportFormat::Glb, ".glb", "binary glTF: the meshes with the baked light", true},
+    {ExportFormat::Usda, ".usda",
+     "a USD stage: the meshes with the baked light and a volume of the bake's grids", true},
 };
 
 const FormatName& formatName(ExportFormat f) {
@@ -66,6 +68,41 @@ LitMesh lightBakedMesh(const BakeJobResult& bake, const std::vector<glm::vec3>& 
                              progress.fn());
     progress.finish();
     return mesh;
+}
+
+// The USD stage of the lit mesh: per output triangle its source's material, per corner the
+// source's UVs at its barycentric coordinates and the light.
+void writeUsd(const Scene& scene, const LitMesh& mesh, const ExportJobOptions& o,
+              ExportJobStats& st, const JobContext& context, const detail::JobReport& report,
+              OutputGroup& group) {
+    const UsdVolumeSource volume = usdVolumeOfBake(o.bake);
+    std::vector<uint32_t> material(mesh.triangleCount());
+    std::vector<glm::vec2> uv;
+    for (size_t t = 0; t < mesh.triangleCount(); ++t)
+        material[t] = scene.triangleMaterial[mesh.parent[t]];
+    if (!scene.triangleUV.empty()) {
+        uv.resize(3 * mesh.triangleCount());
+        for (size_t t = 0; t < mesh.triangleCount(); ++t) {
+            const auto& p = scene.triangleUV[mesh.parent[t]];
+            for (int k = 0; k < 3; ++k) {
+                const glm::vec3& b = mesh.barycentric[3 * t + k];
+                uv[3 * t + k] = b.x * p[0] + b.y * p[1] + b.z * p[2];
+            }
+        }
+    }
+    UsdMeshArrays arrays;
+    arrays.positions = mesh.positions;
+    arrays.triangles = mesh.triangles;
+    arrays.triangleMaterial = material;
+    arrays.cornerUV = uv;
+    arrays.cornerLight = mesh.light;
+    UsdExportOptions options;
+    options.metersPerUnit = scene.metersPerUnit;
+    options.sceneFile = o.scene;
+    st.usd = writeUsdStage(o.output, arrays, scene.materials, volume, options, context.interrupter,
+                           &group);
+    for (const std::string& note : st.usd.notes) report.warning("export: " + note);
+    st.bytes = st.usd.bytes;
 }
 
 }  // namespace
@@ -158,9 +195,13 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
 
             const auto tWrite = std::chrono::steady_clock::now();
             OutputGroup group(context.interrupter);
-            writeGlb(scene, mesh, o.output, &st.gltf, context.interrupter, &group);
-            for (const std::string& w : st.gltf.warnings) report.warning("export: " + w);
-            st.bytes = st.gltf.bytes;
+            if (st.format == ExportFormat::Glb) {
+                writeGlb(scene, mesh, o.output, &st.gltf, context.interrupter, &group);
+                for (const std::string& w : st.gltf.warnings) report.warning("export: " + w);
+                st.bytes = st.gltf.bytes;
+            } else {
+                writeUsd(scene, mesh, o, st, context, report, group);
+            }
             if (context.observer) context.observer->beforeCommit();  // job.h
             group.commit();
             st.writeSeconds = secondsSince(tWrite);

@@ -1,7 +1,8 @@
 // The export job (`vdb_bake export BAKE.vdb [SCENE] -o OUT`): a bake made usable where people
-// render, in the format the output's extension names — the scene's meshes with the baked light
+// render, in the format the output's extension names: the scene's meshes with the baked light
 // as vertex colours in binary glTF (`.glb`, export/gltf_export.h, for game engines and
-// viewers).
+// viewers), or a USD stage of the meshes with the light as a primvar and a volume of the bake's
+// display grids (`.usda`, export/usd_export.h, for Solaris, Omniverse, usdview, Blender).
 //
 // Pipeline position: cache file (+ its scene) -> load (load_bake_job.h) -> lit mesh
 // (export/mesh_light.h) -> **exported file**. Options in, stats out (pipeline/job.h for the
@@ -15,17 +16,18 @@
 #include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/export/gltf_export.h"
 #include "vdb_bake/export/mesh_light.h"
+#include "vdb_bake/export/usd_export.h"
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/pipeline/job.h"
 
 namespace vdb_bake {
 
-enum class ExportFormat : uint8_t { Glb };
+enum class ExportFormat : uint8_t { Glb, Usda };
 
 struct ExportJobOptions {
     std::string bake;    ///< the baked cache .vdb (octree or kd-tree bake)
     std::string scene;   ///< the scene it lights (needed by the mesh formats)
-    std::string output;  ///< its extension picks the format: .glb
+    std::string output;  ///< its extension picks the format: .glb, .usda
     /// Refinement of the meshes (tolerance, max_triangles); min_edge is the bake's voxel size.
     MeshLightOptions light;
     /// How the octree cache is read at the corners: trilinear (the default, smooth) or nearest
@@ -46,8 +48,9 @@ void validate(const ExportJobOptions& options);
 struct ExportJobStats : ResourceStats {
     ExportFormat format = ExportFormat::Glb;
     MeshLightStats light;
-    GltfExportStats gltf;
-    uint64_t bytes = 0;  ///< the output's size
+    GltfExportStats gltf;  ///< .glb
+    UsdExportStats usd;    ///< .usda
+    uint64_t bytes = 0;    ///< the output's size
     double loadSeconds = 0.0, lightSeconds = 0.0, writeSeconds = 0.0, totalSeconds = 0.0;
 };
 
