@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs vdb_bake's build and test dependencies from Debian packages, Blender's bpy module
 # into a venv (scripts/install-bpy.sh) and USD's Python bindings into another
-# (scripts/install-usd.sh). Idempotent: when everything is installed it does
+# (scripts/install-usd.sh), and the Khronos glTF validator from npm
+# (scripts/install-gltf-validator.sh). Idempotent: when everything is installed it does
 # nothing (no apt-get update, no download).
 set -euo pipefail
 
@@ -38,3 +39,6 @@ fi
 
 # USD's Python bindings (usd-core) for the USD export test (a venv under ~/.cache; idempotent).
 "$(dirname "$0")/install-usd.sh"
+
+# The Khronos glTF validator (npm) for the glTF export test (under ~/.cache; idempotent).
+"$(dirname "$0")/install-gltf-validator.sh"

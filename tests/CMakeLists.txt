@@ -320,6 +320,25 @@ if(TARGET vdb_bake_usd_tests)
     set_tests_properties(usd.blender_import PROPERTIES FIXTURES_REQUIRED "usd_stages;usd_light_values")
 endif()
 
+# The glTF of `vdb_bake export` (export/gltf_export.h, issue #32 part 2): make_gltf_export.sh
+# builds a room in Blender (textured floor, sun, point, spot, camera), bakes it, exports the lit
+# .glb and renders vdb_bake's direct view; export.gltf_validator runs the Khronos validator on it
+# (no error, no warning); export.gltf_cycles imports it with Blender's glTF importer and renders
+# Cycles with no lights and no bounces: each region of a 4 x 4 grid within 5 % of the direct view
+# (tests/export/gltf_cycles.py). Skipped (exit 77) only where bpy or the validator cannot be
+# installed.
+add_test(NAME export.gltf_files
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/make_gltf_export.sh $<TARGET_FILE:vdb_bake>
+            ${CMAKE_CURRENT_BINARY_DIR}/gltf_export)
+set_tests_properties(export.gltf_files PROPERTIES FIXTURES_SETUP gltf_export SKIP_RETURN_CODE 77
+    TIMEOUT 300)
+add_test(NAME export.gltf_validator
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_validate.sh ${CMAKE_CURRENT_BINARY_DIR}/gltf_export)
+add_test(NAME export.gltf_cycles
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_cycles.sh ${CMAKE_CURRENT_BINARY_DIR}/gltf_export)
+set_tests_properties(export.gltf_validator export.gltf_cycles PROPERTIES
+    FIXTURES_REQUIRED gltf_export SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # The Blender add-on (tools/blender/vdb_bake_addon, issue #19): installed from its zip into bpy,
 # both operators on a room built in the test, a Cycles frame of the import against vdb_bake's
 # direct render (tests/integration/blender_addon_test.py states the tolerances).

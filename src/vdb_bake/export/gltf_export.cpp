@@ -1,12 +1,14 @@
 #include "vdb_bake/export/gltf_export.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <unordered_map>
 
+#include <glm/gtc/quaternion.hpp>
 #include <nlohmann/json.hpp>
 
 #include "vdb_bake/util/error.h"
@@ -21,7 +23,9 @@ using json = nlohmann::json;
 // glTF's enums (glTF 2.0 specification, 5.1 accessors, 5.26 samplers).
 constexpr int kFloat = 5126, kUnsignedInt = 5125;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
-constexpr int kLinear = 9729, kLinearMipmapLinear = 9987;
+// vdb_bake looks up the closest texel (scene/texture.h): so does the file, magnified; minified,
+// mipmaps stand in for the renderer's samples per pixel.
+constexpr int kNearest = 9728, kNearestMipmapLinear = 9986;
 
 int wrapMode(TextureRef::Wrap w) {
     switch (w) {
@@ -113,7 +117,8 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
     const float lightScale = brightest > 0.f ? 1.f / brightest : 1.f;
     st.lightScale = lightScale;
 
-    std::map<size_t, int> textureOf;  // scene material -> glTF texture
+    std::map<size_t, int> textureOf;               // scene material -> glTF texture
+    bool unlit = false, emissiveStrength = false;  // extensions used
     for (const auto& [materialIndex, tris] : byMaterial) {
         checkInterrupt(interrupter);
         const Material& m = scene.materials[materialIndex];
@@ -133,16 +138,16 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
                 v.position = mesh.positions[mesh.triangles[t][k]];
                 v.normal = glm::vec3(n);
                 const glm::vec3& light = mesh.light[3 * t + k];
-                v.color = glm::clamp(
-                    lightScale * (emissive ? m.albedo * light + m.emission : light), 0.f, 1.f);
-                st.clipped +=
-                    v.color != lightScale * (emissive ? m.albedo * light + m.emission : light);
+                v.color = glm::clamp(lightScale * light, 0.f, 1.f);
+                st.clipped += v.color != lightScale * light;
                 if (haveUV) {
                     const glm::vec3& b = mesh.barycentric[3 * t + k];
                     const auto& uv = scene.triangleUV[parent];
                     // glTF's v runs down the image; vdb_bake's (OBJ's) up.
                     const glm::vec2 p = b.x * uv[0] + b.y * uv[1] + b.z * uv[2];
-                    v.uv = glm::vec2(p.x, 1.f - p.y);
+                    // A triangle of a mesh without UVs has NaN ones (Scene::triangleUV): 0.
+                    v.uv = std::isfinite(p.x) && std::isfinite(p.y) ? glm::vec2(p.x, 1.f - p.y)
+                                                                    : glm::vec2(0.f);
                 }
                 auto [it, added] = seen.emplace(v, uint32_t(vertices.size()));
                 if (added) {
@@ -179,8 +184,8 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
         json attributes = {{"POSITION", accessor(pos, "VEC3", true)},
                            {"NORMAL", accessor(nor, "VEC3", false)},
                            {"COLOR_0", accessor(col, "VEC3", false)}};
-        const bool textured = haveUV && m.isTextured() && !emissive;
-        if (haveUV) attributes["TEXCOORD_0"] = accessor(uv, "VEC2", false);
+        const bool textured = haveUV && m.isTextured();
+        if (textured) attributes["TEXCOORD_0"] = accessor(uv, "VEC2", false);
         const int indexView =
             bin.view(indices.data(), indices.size() * sizeof(uint32_t), views, kElementArrayBuffer);
         accessors.push_back({{"bufferView", indexView},
@@ -190,7 +195,7 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
         const int indexAccessor = int(accessors.size()) - 1;
 
         // Its material.
-        const glm::vec3 base = emissive ? glm::vec3(1.f) : m.albedo;
+        const glm::vec3 base = m.albedo;
         json pbr = {{"baseColorFactor", {base.x, base.y, base.z, 1.0}},
                     {"metallicFactor", 0.0},
                     {"roughnessFactor", 1.0}};
@@ -208,8 +213,8 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
                 } else {
                     const int view = bin.view(bytes.data(), bytes.size(), views);
                     images.push_back({{"bufferView", view}, {"mimeType", mime}});
-                    samplers.push_back({{"magFilter", kLinear},
-                                        {"minFilter", kLinearMipmapLinear},
+                    samplers.push_back({{"magFilter", kNearest},
+                                        {"minFilter", kNearestMipmapLinear},
                                         {"wrapS", wrapMode(m.albedoTexture.wrapS)},
                                         {"wrapT", wrapMode(m.albedoTexture.wrapT)}});
                     textures.push_back({{"source", int(images.size()) - 1},
@@ -221,10 +226,28 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
             }
             if (it->second >= 0) pbr["baseColorTexture"] = {{"index", it->second}};
         }
-        materials.push_back({{"name", m.name},
-                             {"pbrMetallicRoughness", pbr},
-                             {"doubleSided", true},
-                             {"extensions", {{"KHR_materials_unlit", json::object()}}}});
+        json material = {{"name", m.name}, {"pbrMetallicRoughness", pbr}, {"doubleSided", true}};
+        if (emissive) {
+            // Its emission at COLOR_0's scale: emissiveFactor in [0, 1] times a strength
+            // (KHR_materials_emissive_strength) when brighter than 1. Not unlit, whose
+            // emission engines ignore: base colour x COLOR_0 under the engine's lights.
+            if (m.hasEmissionMap())
+                st.warnings.push_back("material " + m.name + ": emission texture " +
+                                      m.emissionTexture.file + " not exported (its factor is)");
+            const glm::vec3 e = m.emission * lightScale;
+            const float peak = std::max(e.r, std::max(e.g, e.b));
+            const glm::vec3 factor = peak > 1.f ? e / peak : e;
+            material["emissiveFactor"] = {factor.r, factor.g, factor.b};
+            if (peak > 1.f) {
+                material["extensions"] = {
+                    {"KHR_materials_emissive_strength", {{"emissiveStrength", peak}}}};
+                emissiveStrength = true;
+            }
+        } else {
+            material["extensions"] = {{"KHR_materials_unlit", json::object()}};
+            unlit = true;
+        }
+        materials.push_back(material);
         primitives.push_back({{"attributes", attributes},
                               {"indices", indexAccessor},
                               {"material", int(materials.size()) - 1},
@@ -237,6 +260,30 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
     const double scale = scene.metersPerUnit;
     json node = {{"name", "vdb_bake"}, {"mesh", 0}};
     if (scale != 1.0) node["scale"] = {scale, scale, scale};
+    json nodes = json::array({node}), sceneNodes = json::array({0}), cameras = json::array();
+    // The scene's cameras, in metres as the mesh's node: a glTF camera looks down its -z with
+    // +y up. glTF has only a vertical field of view: a camera whose angle spans the shorter
+    // image axis (JSON scenes) gets it as yfov when its aspect is unknown or landscape (exact
+    // for the landscape images most renders are), converted for a portrait aspect.
+    for (const Camera& c : scene.cameras) {
+        const glm::dvec3 eye(c.eye), f = glm::normalize(glm::dvec3(c.target) - eye);
+        const glm::dvec3 right = glm::normalize(glm::cross(f, glm::dvec3(c.up)));
+        const glm::dvec3 up = glm::cross(right, f);
+        const glm::dquat q = glm::quat_cast(glm::dmat3(right, up, -f));
+        double yfov = glm::radians(double(c.fovDegrees));
+        if (c.fovAxis == FovAxis::Shorter && c.aspectRatio > 0.f && c.aspectRatio < 1.f)
+            yfov = 2.0 * std::atan(std::tan(0.5 * yfov) / double(c.aspectRatio));
+        json perspective = {{"yfov", yfov}, {"znear", 1e-3}};
+        if (c.aspectRatio > 0.f) perspective["aspectRatio"] = c.aspectRatio;
+        cameras.push_back({{"name", c.name.empty() ? std::string("camera") : c.name},
+                           {"type", "perspective"},
+                           {"perspective", perspective}});
+        nodes.push_back({{"name", c.name.empty() ? std::string("camera") : c.name},
+                         {"camera", int(cameras.size()) - 1},
+                         {"translation", {eye.x * scale, eye.y * scale, eye.z * scale}},
+                         {"rotation", {q.x, q.y, q.z, q.w}}});
+        sceneNodes.push_back(int(nodes.size()) - 1);
+    }
     json doc = {{"asset",
                  {{"version", "2.0"},
                   {"generator", std::string("vdb_bake ") + kVersion},
@@ -245,15 +292,19 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
                      "COLOR_0 = baked diffuse light E/pi x vdb_bake_light_scale, linear (E/pi in "
                      "W/(sr m^2)); shown as base colour x COLOR_0 (KHR_materials_unlit)"},
                     {"vdb_bake_light_scale", lightScale}}}}},
-                {"extensionsUsed", {"KHR_materials_unlit"}},
                 {"scene", 0},
-                {"scenes", {{{"nodes", {0}}}}},
-                {"nodes", {node}},
+                {"scenes", {{{"nodes", sceneNodes}}}},
+                {"nodes", nodes},
                 {"meshes", {{{"name", "vdb_bake_lit"}, {"primitives", primitives}}}},
                 {"materials", materials},
                 {"accessors", accessors},
                 {"bufferViews", views},
                 {"buffers", {{{"byteLength", bin.data().size()}}}}};
+    if (!cameras.empty()) doc["cameras"] = cameras;
+    json used = json::array();
+    if (unlit) used.push_back("KHR_materials_unlit");
+    if (emissiveStrength) used.push_back("KHR_materials_emissive_strength");
+    if (!used.empty()) doc["extensionsUsed"] = used;
     if (!images.empty()) {
         doc["images"] = images;
         doc["samplers"] = samplers;

@@ -10,12 +10,14 @@
 // light = COLOR_0 / scale W/(sr m^2)); every material is
 // KHR_materials_unlit with the scene material's base colour (factor and PNG/JPEG texture on
 // TEXCOORD_0), so an engine that reads unlit materials shows base colour x COLOR_0: the baked
-// global illumination, with no light of its own. An emissive material's primitive carries its
-// whole outgoing radiance in COLOR_0 (albedo x light + emission) with a white base colour. An
-// engine without KHR_materials_unlit falls back to the metallic-roughness material the file
-// also holds (base colour x COLOR_0, lit by the engine's lights). Glossy, metal and glass lobes
+// global illumination, with no light of its own. An emissive material is not unlit (engines
+// ignore an unlit material's emission): its emission at COLOR_0's scale is emissiveFactor x
+// KHR_materials_emissive_strength. An engine without KHR_materials_unlit falls back to the
+// metallic-roughness material the file also holds (base colour x COLOR_0, lit by the engine's
+// lights). Glossy, metal and glass lobes
 // are view-dependent and not in the export: only the diffuse layer is. The node scales the
-// scene's units to metres (glTF's unit); vdb_bake's scene space is Y-up, as glTF's.
+// scene's units to metres (glTF's unit); vdb_bake's scene space is Y-up, as glTF's. The
+// scene's cameras come along as glTF cameras (so a viewer opens on the same view).
 #pragma once
 
 #include <string>
