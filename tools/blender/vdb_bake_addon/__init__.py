@@ -22,6 +22,7 @@ import time
 import bpy
 from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+from . import mesh_light
 from .bake_process import BakeProcess, ModuleBake, bake_command
 from .scene_writer import write_scene
 from .vdb_meta import read_file_metadata
@@ -93,6 +94,27 @@ class VDBBAKE_Settings(bpy.types.PropertyGroup):
                                            "from the bake file's folder")
     import_path: StringProperty(name="Import", subtype="FILE_PATH", default="", options=_BLEND_RELATIVE,
                                 description="A vdb_bake .vdb to import")
+    light_path: StringProperty(
+        name="Light from", subtype="FILE_PATH", default="", options=_BLEND_RELATIVE,
+        description="The bake whose light goes onto the meshes (empty: the Bake file above); it "
+                    "must be a bake of this scene as the add-on exports it")
+    light_tolerance: FloatProperty(
+        name="Tolerance", default=0.0, min=0.0, soft_max=1.0, precision=3,
+        description="Meshes are split where the baked light differs from what their corners "
+                    "interpolate by more than this fraction (0: vdb_bake's default, "
+                    "Cache.light_mesh's)")
+    light_max_triangles: IntProperty(
+        name="Triangle cap", default=0, min=0, max=2**31 - 1,
+        description="Most triangles of a refined mesh (0: vdb_bake's default, Cache.light_mesh's)")
+    light_refine: BoolProperty(
+        name="Refine meshes", default=True,
+        description="Split triangles where the light changes faster than their corners hold "
+                    "(off: the triangulated mesh as it is, its corners lit)")
+    light_assign_materials: BoolProperty(
+        name="Assign light materials", default=True,
+        description="Give the objects the variant materials (Emission of light x albedo) that "
+                    "show the baked light without lights or bounces; off: the variants are made "
+                    "and the originals kept")
     progress: FloatProperty(name="Progress", default=0.0, min=0.0, max=1.0, subtype="FACTOR")
     status: StringProperty(name="Status", default="")
 
@@ -137,14 +159,15 @@ def _module_dir_of(module):
     return os.path.realpath(os.path.dirname(os.path.abspath(getattr(module, "__file__", None) or "")))
 
 
-def _import_module(context, load=True):
+def _import_module(context, load=True, required=False):
     """The vdb_bake Python module, or None when it is off, or no folder is set and Blender's
     module path has none (the CLI is used then). A module folder that is not one, or another
     folder than the one the loaded module came from (a module stays loaded: Python cannot load
     a second copy of an extension), is refused with a one-line RuntimeError. load=False only
-    checks the setting."""
+    checks the setting. required=True: for what only the module does (the light on meshes),
+    whatever "Use the Python module" says."""
     prefs = addon_prefs(context)
-    if prefs is not None and not prefs.use_module:
+    if prefs is not None and not prefs.use_module and not required:
         return None
     folder = _module_folder(prefs)
     loaded = sys.modules.get("vdb_bake")
@@ -178,6 +201,21 @@ def _import_module(context, load=True):
         sys.modules.pop("vdb_bake", None)
         raise RuntimeError(f"Python module folder: cannot import vdb_bake from {folder}: "
                            f"{_one_line(e)}") from None
+    return module
+
+
+def _require_module(context):
+    """The vdb_bake Python module for what only it does, or a one-line RuntimeError saying why
+    it is not there and how to get it."""
+    module = _import_module(context, required=True)
+    version = f"{sys.version_info[0]}.{sys.version_info[1]}"
+    if module is None:
+        raise RuntimeError(f"the vdb_bake Python module is not importable in Blender's Python {version}: "
+                           "set the Python module folder in the add-on's preferences to BUILD/python of a "
+                           f"vdb_bake build made for Python {version}")
+    if not hasattr(getattr(module, "Cache", None), "light_mesh"):
+        raise RuntimeError(f"the vdb_bake Python module of {_module_dir_of(module)} has no Cache.light_mesh "
+                           "(built before it): rebuild vdb_bake")
     return module
 
 
@@ -684,6 +722,108 @@ class VDBBAKE_OT_import(bpy.types.Operator):
         return {"RUNNING_MODAL"}
 
 
+def _bake_of_this_scene(context, module, path):
+    """The bake at @path through the module, checked against the open scene as the add-on
+    exports it (written to a temporary folder by scene_writer, as a bake would): a bake of
+    another scene, or of this one before it changed, is refused by Cache.load's own check."""
+    folder = tempfile.mkdtemp(prefix="vdb_bake_light_")
+    try:
+        scene_file = os.path.join(folder, "scene.json")
+        try:
+            write_scene(context, scene_file)
+        except OSError as e:
+            raise RuntimeError(f"{e.filename or scene_file}: {e.strerror or e}") from None
+        try:
+            return module.Cache.load(path, module.Scene.load(scene_file))
+        except module.Error as e:
+            text = _one_line(e)
+            if "baked from a different scene" in text:
+                text = (f"{path}: not a bake of this scene as it is now (baked from another scene, or "
+                        "before the scene changed); bake it again, or pick its bake")
+            raise RuntimeError(f"vdb_bake: error: {text}") from None
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+class VDBBAKE_OT_light_meshes(bpy.types.Operator):
+    """Write the baked light onto the scene's mesh objects as a colour attribute (vdb_bake_light:
+    E/pi per face corner, linear), splitting triangles where the light changes faster than the
+    corners hold, and give them material variants that show it (Emission of light x albedo) in
+    EEVEE and Cycles without lights or bounces. Each object gets a new mesh; its original is
+    kept (fake user) and Restore puts it back"""
+    bl_idname = "vdb_bake.light_meshes"
+    bl_label = "Bake light onto meshes"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="Bake", subtype="FILE_PATH", default="", options=_BLEND_RELATIVE,
+                             description="The bake (empty: the panel's Light from, else its Bake file)")
+    tolerance: FloatProperty(name="Tolerance", default=0.0, min=0.0, precision=3,
+                             description="As the panel's (0: vdb_bake's default)")
+    max_triangles: IntProperty(name="Triangle cap", default=0, min=0, max=2**31 - 1,
+                               description="As the panel's (0: vdb_bake's default)")
+    refine: BoolProperty(name="Refine meshes", default=True)
+    assign_materials: BoolProperty(name="Assign light materials", default=True)
+
+    def _setting(self, name, panel_name, settings):
+        return getattr(self, name) if self.properties.is_property_set(name) else getattr(settings, panel_name)
+
+    def execute(self, context):
+        s = context.scene.vdb_bake
+        tolerance = self._setting("tolerance", "light_tolerance", s)
+        cap = self._setting("max_triangles", "light_max_triangles", s)
+        refine = self._setting("refine", "light_refine", s)
+        assign = self._setting("assign_materials", "light_assign_materials", s)
+        wm = context.window_manager
+        try:
+            module = _require_module(context)
+            path = self.filepath or s.light_path
+            path = os.path.abspath(bpy.path.abspath(path)) if path else _output_path(s)
+            if not os.path.exists(path):
+                raise RuntimeError(f"{path}: no such file (bake the scene first, or pick its bake)")
+            if not os.path.isfile(path):
+                raise RuntimeError(f"{path}: not a regular file")
+            prefs = addon_prefs(context)
+            wm.progress_begin(0, 100)
+
+            def progress(ob, i, n):
+                print(f"vdb_bake: light on {ob.name} ({i + 1}/{n})", flush=True)
+                wm.progress_update(int(100 * i / max(n, 1)))
+            try:
+                objects, tris, variants = mesh_light.bake_onto_meshes(
+                    context, lambda: _bake_of_this_scene(context, module, path), module,
+                    tolerance=tolerance or None, max_triangles=cap or None, refine=refine,
+                    assign_variants=assign, threads=prefs.threads if prefs else 0, progress=progress)
+            finally:
+                wm.progress_end()
+        except (RuntimeError, mesh_light.MeshLightError) as e:
+            s.status = f"light on meshes refused: {e}"
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        except Exception as e:  # noqa: BLE001 -- an internal failure (the scene is as it was): one line
+            s.status = f"light on meshes failed: {type(e).__name__}: {_one_line(e)}"
+            self.report({"ERROR"}, f"vdb_bake: internal error: {type(e).__name__}: {_one_line(e)}")
+            return {"CANCELLED"}
+        done = (f"vdb_bake: the light of {os.path.basename(path)} on {len(objects)} objects "
+                f"({tris} triangles, attribute {mesh_light.LIGHT_ATTRIBUTE}); {len(variants)} light materials"
+                + ("" if assign else " made, the originals kept"))
+        s.status = done
+        self.report({"INFO"}, done)
+        return {"FINISHED"}
+
+
+class VDBBAKE_OT_restore_meshes(bpy.types.Operator):
+    """Put back the original meshes, materials and modifiers of the objects that carry baked
+    light (Bake light onto meshes); the baked meshes go when nothing uses them"""
+    bl_idname = "vdb_bake.restore_meshes"
+    bl_label = "Restore original meshes"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        n = sum(mesh_light.restore(ob) for ob in context.scene.objects)
+        self.report({"INFO"}, f"vdb_bake: {n} objects have their original meshes back")
+        return {"FINISHED"}
+
+
 class VDBBAKE_PT_panel(bpy.types.Panel):
     bl_label = "vdb_bake"
     bl_space_type = "VIEW_3D"
@@ -704,6 +844,15 @@ class VDBBAKE_PT_panel(bpy.types.Panel):
         col.separator()
         col.prop(s, "import_path")
         col.operator(VDBBAKE_OT_import.bl_idname, icon="IMPORT")
+        col.separator()
+        col.label(text="Baked light on meshes")
+        col.prop(s, "light_path")
+        col.prop(s, "light_tolerance")
+        col.prop(s, "light_max_triangles")
+        col.prop(s, "light_refine")
+        col.prop(s, "light_assign_materials")
+        col.operator(VDBBAKE_OT_light_meshes.bl_idname, icon="VPAINT_HLT")
+        col.operator(VDBBAKE_OT_restore_meshes.bl_idname, icon="LOOP_BACK")
 
 
 def _menu_import(self, context):
@@ -711,7 +860,7 @@ def _menu_import(self, context):
 
 
 _classes = (VDBBAKE_AddonPreferences, VDBBAKE_Settings, VDBBAKE_OT_bake, VDBBAKE_OT_import,
-            VDBBAKE_PT_panel)
+            VDBBAKE_OT_light_meshes, VDBBAKE_OT_restore_meshes, VDBBAKE_PT_panel)
 
 
 def register():
