@@ -294,6 +294,20 @@ add_test(NAME clients.blender_addon
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_addon.sh
             ${CMAKE_CURRENT_BINARY_DIR}/blender_addon $<TARGET_FILE:vdb_bake> ${_addon_module_dir})
 set_tests_properties(clients.blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The add-on's "Bake light onto meshes" (issue #32 part 1): the Cornell box built in bpy, baked by
+# the add-on, its light written onto the meshes as a colour attribute through the Python module
+# (Cache.light_mesh), a Cycles frame of the light materials alone against vdb_bake's direct render
+# of the same bake (tests/integration/blender_mesh_light_test.py states the tolerance), and the
+# operator's refusals by message. Needs the Python module (it is the only way the add-on lights
+# meshes).
+if(VDB_BAKE_BUILD_PYTHON)
+    add_test(NAME clients.blender_mesh_light
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_mesh_light.sh
+                ${CMAKE_CURRENT_BINARY_DIR}/blender_mesh_light $<TARGET_FILE:vdb_bake> ${PROJECT_BINARY_DIR}/python)
+    set_tests_properties(clients.blender_mesh_light PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+else()
+    vdb_bake_skipped_tests("the Python module is not built (VDB_BAKE_BUILD_PYTHON=OFF)" clients.blender_mesh_light)
+endif()
 # The add-on's scene writer (it reads the open Blender file into a vdb_bake scene file): each
 # light type, the camera's sensor fit, a mirrored object's winding, a texture, and one warning per
 # thing that does not translate, by message; vdb_bake reads what it writes.
