@@ -290,7 +290,9 @@ class _Writer:
                     if uvl.active_render:
                         uv = uvl
                 verts = [mw @ v.co for v in me.vertices]
-                mats = list(me.materials) if me.materials else [None]
+                # The object's slots, as Cycles renders them: a slot linked to the object holds
+                # its own material, which the mesh's list does not show.
+                mats = [slot.material for slot in ob.material_slots] or list(me.materials) or [None]
                 for t in me.loop_triangles:
                     mat = mats[min(t.material_index, len(mats) - 1)]
                     key = mat.name if mat else ""
