@@ -143,7 +143,8 @@ def light(module, cache, context, tolerance=None, max_triangles=None, refine=Tru
         if progress:
             progress(ob, i, len(objects))
         try:
-            lit = cache.light_mesh(src.scene_vertices(), src.vertex_tri.astype(np.uint32),
+            lit = cache.light_mesh(np.ascontiguousarray(src.scene_vertices()),
+                                   np.ascontiguousarray(src.vertex_tri, dtype=np.uint32),
                                    tolerance=tolerance, max_triangles=max_triangles, refine=refine,
                                    threads=threads)
         except module.Error as e:
