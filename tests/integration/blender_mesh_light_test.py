@@ -179,21 +179,6 @@ for oname, (mname, quads) in objs.items():
 check(len(box) == 8, f"{len(box)} objects from the OBJ")
 input_triangles = {ob.name: sum(len(p.vertices) - 2 for p in ob.data.polygons) for ob in box}
 
-# On the floor near the front right, in the frame (inside the box's bounds, so the voxel size
-# is the box's): a 6 cm mirrored cube (scale -x) with a Subdivision modifier and an
-# object-linked material slot.
-bpy.ops.mesh.primitive_cube_add(size=1.0, location=(0.45, -0.1, 0.031))
-cube = bpy.context.active_object
-cube.name = "mirrored_cube"
-cube.scale = (-0.06, 0.06, 0.06)
-cube.data.materials.append(materials["white"])
-subdiv = cube.modifiers.new("Subdivision", "SUBSURF")
-subdiv.levels = subdiv.render_levels = 1
-cube.material_slots[0].link = "OBJECT"
-cube.material_slots[0].material = materials["red"]
-cube_mesh = cube.data.name
-
-
 def world_triangles(ob, me):
     """(T, 3, 3) world-space triangles of @me under @ob's transform, from its loop triangles."""
     me.calc_loop_triangles()
@@ -210,12 +195,27 @@ def signed_volume(t):
     return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
 
 
-bpy.context.view_layer.update()
-_dg = bpy.context.evaluated_depsgraph_get()
-_ev = cube.evaluated_get(_dg)
-cube_tris = world_triangles(cube, _ev.to_mesh())
-_ev.to_mesh_clear()
-check(len(cube_tris) == 48, f"the subdivided cube has {len(cube_tris)} triangles")
+# On the floor near the front, by the red wall, in the frame (inside the box's bounds, so the
+# voxel size is the box's): a 6 cm mirrored cube (scale -x) with a Subdivision modifier and an
+# object-linked material slot (red over the mesh's white).
+cube = None
+if not picture:  # the docs' picture is the Cornell box alone
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(0.45, -0.1, 0.031))
+    cube = bpy.context.active_object
+    cube.name = "mirrored_cube"
+    cube.scale = (-0.06, 0.06, 0.06)
+    cube.data.materials.append(materials["white"])
+    subdiv = cube.modifiers.new("Subdivision", "SUBSURF")
+    subdiv.levels = subdiv.render_levels = 1
+    cube.material_slots[0].link = "OBJECT"
+    cube.material_slots[0].material = materials["red"]
+    cube_mesh = cube.data.name
+    bpy.context.view_layer.update()
+    _dg = bpy.context.evaluated_depsgraph_get()
+    _ev = cube.evaluated_get(_dg)
+    cube_tris = world_triangles(cube, _ev.to_mesh())
+    _ev.to_mesh_clear()
+    check(len(cube_tris) == 48, f"the subdivided cube has {len(cube_tris)} triangles")
 
 # The camera of data/cornell/cornell.json: eye (278, 273, -800) mm looking along +z (Blender -y),
 # fov 39.3077 degrees (a square frame: both axes).
@@ -290,7 +290,7 @@ refused(f"vdb_bake: error: {other}: not a bake of this scene as it is now (baked
 
 # --- refine=False: the triangulated meshes as they are ---------------------------------------------
 check(bpy.ops.vdb_bake.light_meshes(refine=False) == {"FINISHED"}, settings.status)
-check(len(cube.data.polygons) == 48, f"the cube unrefined: {len(cube.data.polygons)} triangles")
+check(cube is None or len(cube.data.polygons) == 48, f"the cube unrefined: {cube and len(cube.data.polygons)} triangles")
 for ob in box:
     check(len(ob.data.polygons) == input_triangles[ob.name],
           f"{ob.name}: {len(ob.data.polygons)} triangles unrefined, want {input_triangles[ob.name]}")
@@ -322,18 +322,19 @@ check(refined > sum(input_triangles.values()), "nothing refined")
 # The mirrored, subdivided cube: its new mesh is the evaluated one (the modifier turned off, not
 # applied twice), wound as before in world space (same signed volume: outward faces stay
 # outward), the object-linked slot holding the variant, the mesh's slot too.
-cm = cube.data
-check(cm.name == "mirrored_cube (vdb_bake)" and cm.color_attributes.get(mesh_light.LIGHT_ATTRIBUTE),
-      f"the cube's mesh {cm.name}")
-check(not subdiv.show_viewport and not subdiv.show_render, "the cube's modifier is still on")
-new_tris = world_triangles(cube, cm)
-check(abs(signed_volume(new_tris) - signed_volume(cube_tris)) < 1e-3 * abs(signed_volume(cube_tris)),
-      f"the cube's volume {signed_volume(new_tris)} (winding), want {signed_volume(cube_tris)}")
-check(np.abs(new_tris.reshape(-1, 3).min(0) - cube_tris.reshape(-1, 3).min(0)).max() < 1e-5 and
-      np.abs(new_tris.reshape(-1, 3).max(0) - cube_tris.reshape(-1, 3).max(0)).max() < 1e-5,
-      "the cube's new mesh is not where its evaluated mesh was")
-check(cube.material_slots[0].link == "OBJECT" and cube.material_slots[0].material.name == "red (vdb_bake)"
-      and cm.materials[0].name == "white (vdb_bake)", "the cube's material slots")
+if cube is not None:
+    cm = cube.data
+    check(cm.name == "mirrored_cube (vdb_bake)" and cm.color_attributes.get(mesh_light.LIGHT_ATTRIBUTE),
+          f"the cube's mesh {cm.name}")
+    check(not subdiv.show_viewport and not subdiv.show_render, "the cube's modifier is still on")
+    new_tris = world_triangles(cube, cm)
+    check(abs(signed_volume(new_tris) - signed_volume(cube_tris)) < 1e-3 * abs(signed_volume(cube_tris)),
+          f"the cube's volume {signed_volume(new_tris)} (winding), want {signed_volume(cube_tris)}")
+    check(np.abs(new_tris.reshape(-1, 3).min(0) - cube_tris.reshape(-1, 3).min(0)).max() < 1e-5 and
+          np.abs(new_tris.reshape(-1, 3).max(0) - cube_tris.reshape(-1, 3).max(0)).max() < 1e-5,
+          "the cube's new mesh is not where its evaluated mesh was")
+    check(cube.material_slots[0].link == "OBJECT" and cube.material_slots[0].material.name == "red (vdb_bake)"
+          and cm.materials[0].name == "white (vdb_bake)", "the cube's material slots")
 floor = bpy.data.objects["floor"].data
 check("UVMap" in floor.uv_layers, "the floor's UV map was not carried over")
 uvs = np.empty(len(floor.loops) * 2, np.float32)
@@ -416,7 +417,7 @@ check(bpy.ops.vdb_bake.restore_meshes() == {"FINISHED"}, "restore")
 check({ob.name: (ob.data.name, tuple(s.material.name for s in ob.material_slots)) for ob in box} == before[0],
       "restore did not put the original meshes and materials back")
 check(all(mesh_light.ORIGINAL_MESH not in ob for ob in box), "restore left the objects' marks")
-check(cube.data.name == cube_mesh and subdiv.show_viewport and subdiv.show_render and
+check(cube is None or cube.data.name == cube_mesh and subdiv.show_viewport and subdiv.show_render and
       cube.material_slots[0].material.name == "red", "restore: the cube's mesh, modifier or material")
 print(f"blender mesh light: {refined} triangles on {len(box)} objects; Cycles of the light materials vs "
       f"vdb_bake direct: worst of 4 x 4 regions {100 * worst:.2f} %; {time.time() - t_start:.0f} s")
