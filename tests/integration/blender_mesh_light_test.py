@@ -412,6 +412,14 @@ if picture:  # docs/images/cornell_blender_colors.png: the same frame, larger, a
     scene.render.filepath = picture
     bpy.ops.render.render(write_still=True)
     print("wrote", picture)
+# A bake of the scene while it carries the light would bake the light materials as emitters.
+try:
+    bpy.ops.vdb_bake.bake()
+    check(False, "a bake of a scene carrying baked light was not refused")
+except RuntimeError as e:
+    check(str(e).strip().startswith(f"Error: {len(box) + (cube is not None)} objects carry baked light (back_wall, "
+                                     "ceiling, floor, ...): Restore original meshes first"), str(e))
+
 # Restore: the original meshes and materials back, the baked meshes gone with their last user.
 check(bpy.ops.vdb_bake.restore_meshes() == {"FINISHED"}, "restore")
 check({ob.name: (ob.data.name, tuple(s.material.name for s in ob.material_slots)) for ob in box} == before[0],

@@ -4,8 +4,10 @@ bake as a volume that shows the baked light; or import a bake made elsewhere (a 
 Install: Edit > Preferences > Add-ons > Install from Disk, the zip made by
 tools/blender/make_addon_zip.py (an add-on zip with bl_info, which Blender 4.2+ installs as a
 legacy add-on). Set the vdb_bake executable in the add-on's preferences. The panel is in the
-3D Viewport's sidebar (N), tab "vdb_bake"; both operators are also in File > Import.
-docs/USER_GUIDE.md, "Opening a bake in Blender", explains what they do.
+3D Viewport's sidebar (N), tab "vdb_bake"; the import is also in File > Import.
+docs/USER_GUIDE.md, "Opening a bake in Blender", explains what they do; "Baked light on Blender
+meshes (colour attributes)" the panel's Bake light onto meshes and Restore original meshes
+(mesh_light.py).
 """
 import importlib
 import importlib.machinery
@@ -478,6 +480,10 @@ class _BakeJob:
 
     def __init__(self, context):
         s = context.scene.vdb_bake
+        lit = [ob.name for ob in context.scene.objects if mesh_light.ORIGINAL_MESH in ob]
+        if lit:  # their light materials would be baked as emitters, their baked meshes as the scene
+            raise RuntimeError(f"{len(lit)} objects carry baked light ({', '.join(sorted(lit)[:3])}"
+                               f"{', ...' if len(lit) > 3 else ''}): Restore original meshes first")
         extra = _extra_args(s)
         # Extra arguments are CLI flags: only the executable takes them.
         module = _import_module(context, load=not extra)
