@@ -34,7 +34,10 @@ well below 5 %.
 
 Around it: the attribute's name, type and domain on every object, the original meshes kept
 (fake user, named on the object), the refined triangle counts, refine=False keeping the
-triangulated topology, a second run (from the originals again), and the operator's refusals by
+triangulated topology, the panel's triangle cap and the operator's tolerance reaching the module,
+later runs (from the originals again), Restore, Bake GI refused while the scene carries the
+light, the mirrored subdivided cube's new mesh (where, which winding, its modifier off and back,
+its object-linked slot), and the operator's refusals by
 message, each leaving every mesh and material as it was: the module not importable (no
 module folder, a folder without it), a missing file, a bake of another scene.
 """
@@ -295,7 +298,17 @@ for ob in box:
     check(len(ob.data.polygons) == input_triangles[ob.name],
           f"{ob.name}: {len(ob.data.polygons)} triangles unrefined, want {input_triangles[ob.name]}")
 
-# --- the light on the meshes (a second run: from the originals again) -----------------------------
+# --- the settings reach the module: the panel's triangle cap, the operator's tolerance ---------------
+settings.light_max_triangles = 500
+check(bpy.ops.vdb_bake.light_meshes() == {"FINISHED"}, settings.status)
+capped = {ob.name: len(ob.data.polygons) for ob in box}
+check(all(input_triangles[n] <= t <= 500 for n, t in capped.items()) and max(capped.values()) > 250,
+      f"the panel's triangle cap 500: {capped}")
+settings.light_max_triangles = 0
+check(bpy.ops.vdb_bake.light_meshes(tolerance=0.5) == {"FINISHED"}, settings.status)
+coarse = sum(len(ob.data.polygons) for ob in box)
+
+# --- the light on the meshes (a later run: from the originals again) -----------------------------
 t0 = time.time()
 check(bpy.ops.vdb_bake.light_meshes() == {"FINISHED"}, settings.status)
 t_light = time.time() - t0
@@ -319,6 +332,8 @@ for ob in box:
     refined += len(me.polygons)
     print(f"  {ob.name}: {input_triangles[ob.name]} -> {len(me.polygons)} triangles")
 check(refined > sum(input_triangles.values()), "nothing refined")
+check(coarse < refined, f"tolerance 0.5 gave {coarse} triangles, the default {refined}")
+print(f"  triangles: cap 500 {capped}; tolerance 0.5: {coarse}; the default: {refined}")
 # The mirrored, subdivided cube: its new mesh is the evaluated one (the modifier turned off, not
 # applied twice), wound as before in world space (same signed volume: outward faces stay
 # outward), the object-linked slot holding the variant, the mesh's slot too.
