@@ -106,6 +106,12 @@ light("Bulb", "POINT", energy=50.0, color=(1, 0.5, 0.5), shadow_soft_size=0.2)
 spot = light("Spot", "SPOT", energy=80.0, spot_size=math.radians(60), spot_blend=0.25, shadow_soft_size=0.0)
 spot.rotation_euler = (0.0, 0.0, 0.0)  # points down (-Z)
 sun = light("Sun", "SUN", energy=3.0, angle=math.radians(5))
+# A light's node tree as Blender makes it (Emission, white, strength 1) changes nothing: Blender 5
+# gives every light one (use_nodes is always on there), 4.5 when Use Nodes is turned on.
+if not scene_writer.uses_nodes(spot.data):
+    spot.data.use_nodes = True
+check(scene_writer.uses_nodes(spot.data) and scene_writer.uses_nodes(sun.data) == (bpy.app.version >= (5, 0, 0)),
+      "lights' node trees")
 area = light("Panel", "AREA", shape="ELLIPSE", size=0.5, size_y=0.25, energy=40.0)
 area.scale = (2.0, 2.0, 1.0)
 world = bpy.data.worlds.new("W")
@@ -211,6 +217,7 @@ noise = coat.node_tree.nodes.new("ShaderNodeTexNoise")
 coat.node_tree.links.new(noise.outputs["Fac"], coat.node_tree.nodes["Principled BSDF"].inputs["Roughness"])
 quad("Coated", coat, z=4.0)
 area.data.spread = math.radians(90)
+spot.data.node_tree.nodes["Emission"].inputs["Strength"].default_value = 2.0  # scales the light
 bpy.data.objects["Bulb"].visible_camera = True
 sky = world.node_tree.nodes.new("ShaderNodeTexSky")
 world.node_tree.links.new(sky.outputs["Color"], world.node_tree.nodes["Background"].inputs["Color"])
@@ -232,6 +239,7 @@ want = [
     "material 'coated': Coat Weight 0.5 does not translate (vdb_bake's surface is diffuse + GGX specular + glass)",
     "material 'glassy': not a Principled BSDF into the material output; its viewport colour is used as a Lambert albedo",
     "light 'Bulb': it is visible to the camera in Blender; vdb_bake's camera does not see lights",
+    "light 'Spot': its node tree does not translate; its colour and power are used",
     "light 'Panel': spread 90.0 degrees does not translate; 180 (Lambertian) is used",
     "world 'W': its Background colour or strength is linked (a sky texture or an image); only a constant colour translates, no sky is used",
     "camera 'Cam': its lens shift does not translate; it is left out",

@@ -25,6 +25,7 @@ import math
 import os
 import re
 import shutil
+import warnings
 
 import bpy
 
@@ -37,6 +38,33 @@ _IGNORED_INPUTS = [("Coat Weight", 0.0), ("Sheen Weight", 0.0), ("Subsurface Wei
 
 def _vec(v):
     return [float(x) for x in v]
+
+
+def uses_nodes(idblock):
+    """True when Blender shades @p idblock (a material, world or light) by its node tree. In 4.5
+    that is its Use Nodes switch; from 5.0 on every one has a tree that is always used, and
+    use_nodes, still there, is deprecated (always true; reading it warns)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return bool(getattr(idblock, "use_nodes", True)) and idblock.node_tree is not None
+
+
+def _default_light_tree(tree):
+    """True when a light's node tree changes nothing: the Emission node Blender makes (white,
+    strength 1, nothing linked into it) into the active Light Output. Blender 5 gives every
+    light that tree; a colour or strength set in it, or any other node feeding the output,
+    would scale or shape the light, which the scene file cannot say."""
+    out = next((n for n in tree.nodes if n.type == "OUTPUT_LIGHT" and n.is_active_output), None)
+    surf = out.inputs["Surface"] if out else None
+    if surf is None or not surf.is_linked:
+        return False
+    node = surf.links[0].from_node
+    if node.type != "EMISSION":
+        return False
+    colour, strength = node.inputs["Color"], node.inputs["Strength"]
+    return (not colour.is_linked and not strength.is_linked
+            and all(abs(c - 1.0) < 1e-6 for c in colour.default_value[:3])
+            and abs(strength.default_value - 1.0) < 1e-6)
 
 
 def _yup(v):
@@ -175,7 +203,7 @@ class _Writer:
             return {"albedo": [0.8, 0.8, 0.8], "roughness": 0.5, "specular": 0.5, "ior": 1.5}
         where = f"material '{mat.name}'"
         principled = None
-        if mat.use_nodes and mat.node_tree:
+        if uses_nodes(mat):
             out = next((n for n in mat.node_tree.nodes
                         if n.type == "OUTPUT_MATERIAL" and n.is_active_output), None)
             surf = out.inputs["Surface"] if out else None
@@ -345,7 +373,7 @@ class _Writer:
             mw = ob.matrix_world
             cx, cy, cz = (mw.col[k].to_3d() for k in range(3))
             colour = _vec(ld.color)
-            if ld.use_nodes:
+            if uses_nodes(ld) and not _default_light_tree(ld.node_tree):
                 self.warn(f"{where}: its node tree does not translate; its colour and power are used")
             if not getattr(ld, "use_shadow", True):
                 self.warn(f"{where}: Cast Shadow is off in Blender; vdb_bake's lights cast shadows")
@@ -403,7 +431,7 @@ class _Writer:
         w = self.scene.world
         if w is None:
             return
-        if not w.use_nodes or w.node_tree is None:
+        if not uses_nodes(w):
             colour = _vec(w.color)
         else:
             out = next((n for n in w.node_tree.nodes

@@ -22,6 +22,7 @@ import struct
 import bpy
 from mathutils import Matrix, Vector
 
+from .scene_writer import uses_nodes
 from .vdb_meta import VdbMetadataError, read_file_metadata
 
 DENSITY_SCALE = 2.0  # k: optical depth 3k = 6 across one voxel, 99.75 % opaque
@@ -50,7 +51,8 @@ def scene_to_blender(meters_per_unit):
 
 def make_material(name, grid, density_value, k=DENSITY_SCALE):
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    if not uses_nodes(mat):  # Blender 4.5: a new material's Use Nodes is off; 5.x: always on
+        mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")
