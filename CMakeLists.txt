@@ -1,5 +1,13 @@
 cmake_minimum_required(VERSION 3.20)
-project(vdb_bake VERSION 0.1.0 LANGUAGES CXX)
+# The version has one source, src/vdb_bake/version.h (kVersion, written into every file's
+# metadata): the CMake package's version and the wheel's (pyproject.toml) are read from it.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/src/vdb_bake/version.h _version_line
+     REGEX "kVersion = \"[0-9]+\\.[0-9]+\\.[0-9]+\"")
+if(NOT _version_line MATCHES "\"([0-9]+\\.[0-9]+\\.[0-9]+)\"")
+    message(FATAL_ERROR "src/vdb_bake/version.h: no kVersion = \"MAJOR.MINOR.PATCH\" line")
+endif()
+project(vdb_bake VERSION ${CMAKE_MATCH_1} LANGUAGES CXX)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS src/vdb_bake/version.h)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -38,7 +46,13 @@ if(VDB_BAKE_SANITIZE)
 endif()
 
 find_program(CCACHE_PROGRAM ccache)
-if(CCACHE_PROGRAM)
+if(CCACHE_PROGRAM AND SKBUILD)
+    # `pip install .` (scikit-build-core, pyproject.toml): the base directory scripts/build.sh
+    # gives ccache, so the wheel's build reuses the objects of build/ (same flags, a build
+    # directory as deep) instead of compiling the library again.
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR}
+        CCACHE_NOHASHDIR=true ${CCACHE_PROGRAM})
+elseif(CCACHE_PROGRAM)
     set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
@@ -87,7 +101,10 @@ target_compile_options(vdb_bake_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
 set(VDB_BAKE_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
     "Where cmake --install puts the Python module, relative to the prefix")
 # Where it puts the image module (src/CMakeLists.txt, util/image_codec.h), relative to the prefix.
-set(VDB_BAKE_IMAGE_MODULE_DIR ${CMAKE_INSTALL_LIBDIR}/vdb_bake)
+# The wheel (pyproject.toml) sets both: the module at the root of site-packages, the image module
+# in vdb_bake.libs/ beside it.
+set(VDB_BAKE_IMAGE_MODULE_DIR ${CMAKE_INSTALL_LIBDIR}/vdb_bake CACHE STRING
+    "Where cmake --install puts the image module libvdb_bake_image.so, relative to the prefix")
 add_subdirectory(src)
 add_subdirectory(tools/vdb_bake)
 if(VDB_BAKE_BUILD_PYTHON)

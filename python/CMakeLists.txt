@@ -32,6 +32,11 @@ add_dependencies(vdb_bake_python vdb_bake_python_stubs)
 set(VDB_BAKE_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "interpreter the module is built for")
 
 # `cmake --install`: the module and its stubs into PREFIX/VDB_BAKE_PYTHON_INSTALL_DIR (set in the
-# top-level CMakeLists.txt).
-install(TARGETS vdb_bake_python LIBRARY DESTINATION ${VDB_BAKE_PYTHON_INSTALL_DIR})
-install(FILES vdb_bake.pyi DESTINATION ${VDB_BAKE_PYTHON_INSTALL_DIR})
+# top-level CMakeLists.txt), as component "python" (with "image", what the wheel installs:
+# pyproject.toml). The stubs beside the module are what editors (pyright, PyCharm) read; mypy
+# reads stubs of an installed module only from a PEP 561 package, so they go in once more as the
+# stub-only package vdb_bake-stubs (a single-file module cannot carry py.typed).
+install(TARGETS vdb_bake_python LIBRARY DESTINATION ${VDB_BAKE_PYTHON_INSTALL_DIR} COMPONENT python)
+install(FILES vdb_bake.pyi DESTINATION ${VDB_BAKE_PYTHON_INSTALL_DIR} COMPONENT python)
+install(FILES vdb_bake.pyi DESTINATION ${VDB_BAKE_PYTHON_INSTALL_DIR}/vdb_bake-stubs
+        RENAME __init__.pyi COMPONENT python)

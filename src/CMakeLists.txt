@@ -100,7 +100,8 @@ set_source_files_properties(vdb_bake/util/image_codec.cpp PROPERTIES
     SKIP_UNITY_BUILD_INCLUSION ON
     COMPILE_DEFINITIONS "VDB_BAKE_IMAGE_MODULE_BUILD=\"$<TARGET_FILE:vdb_bake_image>\";VDB_BAKE_IMAGE_MODULE_FROM_BIN=\"${_from_bin}\";VDB_BAKE_IMAGE_MODULE_FROM_PYTHON=\"${_from_python}\"")
 add_dependencies(vdb_bake_lib vdb_bake_image)
-install(TARGETS vdb_bake_image LIBRARY DESTINATION ${VDB_BAKE_IMAGE_MODULE_DIR})
+# Component "image": the wheel installs it with the Python module (pyproject.toml).
+install(TARGETS vdb_bake_image LIBRARY DESTINATION ${VDB_BAKE_IMAGE_MODULE_DIR} COMPONENT image)
 
 target_include_directories(vdb_bake_lib PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
