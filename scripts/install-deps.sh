@@ -32,5 +32,7 @@ else
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-# Blender as a python module for the Blender import test (a venv under ~/.cache; idempotent).
-"$(dirname "$0")/install-bpy.sh"
+# Blender as a python module for the Blender tests (venvs under ~/.cache; idempotent): 4.5 LTS,
+# which every Blender test uses, and 5.x, on which the add-on test runs too.
+"$(dirname "$0")/install-bpy.sh" 4.5
+"$(dirname "$0")/install-bpy.sh" 5

@@ -266,41 +266,55 @@ endif()
 
 # Blender as a python module (scripts/install-bpy.sh): imports both files with
 # bpy.ops.object.volume_import. Skipped (exit 77) only when bpy could not be installed.
-foreach(_style blender houdini)
-    if(_style STREQUAL "blender")
-        set(_file ${_bake_vdb})
-        set(_color color)
-        set(_fixture cornell_bake)
+# The add-on's tests run on two Blenders, each its own bpy venv: 4.5 LTS (clients.blender_*, as
+# every Blender test) and the newest 5.x (the same tests with _bpy5: `install-bpy.sh 5`,
+# VDB_BAKE_BPY_SERIES=5 picks its venv in integration/bpy_venv.sh); 5.1 and later run CPython
+# 3.13, for which the Python module is not built, so the add-on bakes with the CLI there.
+foreach(_series 4.5 5)
+    if(_series STREQUAL "5")
+        set(_sfx _bpy5)
     else()
-        set(_file ${_houdini_vdb})
-        set(_color Cd)
-        set(_fixture cornell_houdini)
+        set(_sfx "")
     endif()
-    add_test(NAME clients.blender_${_style}
-        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_import.sh ${_file} ${_cornell_obj} ${_color})
-    set_tests_properties(clients.blender_${_style} PROPERTIES FIXTURES_REQUIRED ${_fixture}
-        SKIP_RETURN_CODE 77 TIMEOUT 120)
-endforeach()
+    foreach(_style blender houdini)
+        if(_style STREQUAL "blender")
+            set(_file ${_bake_vdb})
+            set(_color color)
+            set(_fixture cornell_bake)
+        else()
+            set(_file ${_houdini_vdb})
+            set(_color Cd)
+            set(_fixture cornell_houdini)
+        endif()
+        add_test(NAME clients.blender_${_style}${_sfx}
+            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_import.sh ${_file} ${_cornell_obj} ${_color})
+        set_tests_properties(clients.blender_${_style}${_sfx} PROPERTIES FIXTURES_REQUIRED ${_fixture}
+            SKIP_RETURN_CODE 77 TIMEOUT 120 ENVIRONMENT VDB_BAKE_BPY_SERIES=${_series})
+    endforeach()
 
-# The Blender add-on (tools/blender/vdb_bake_addon, issue #19): installed from its zip into bpy,
-# both operators on a room built in the test, a Cycles frame of the import against vdb_bake's
-# direct render (tests/integration/blender_addon_test.py states the tolerances).
-# With the Python module built, the test also bakes through it (the add-on's module path).
-set(_addon_module_dir "")
-if(VDB_BAKE_BUILD_PYTHON)
-    set(_addon_module_dir ${PROJECT_BINARY_DIR}/python)
-endif()
-add_test(NAME clients.blender_addon
-    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_addon.sh
-            ${CMAKE_CURRENT_BINARY_DIR}/blender_addon $<TARGET_FILE:vdb_bake> ${_addon_module_dir})
-set_tests_properties(clients.blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
-# The add-on's scene writer (it reads the open Blender file into a vdb_bake scene file): each
-# light type, the camera's sensor fit, a mirrored object's winding, a texture, and one warning per
-# thing that does not translate, by message; vdb_bake reads what it writes.
-add_test(NAME clients.blender_scene_writer
-    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_scene_writer.sh
-            ${CMAKE_CURRENT_BINARY_DIR}/blender_scene_writer $<TARGET_FILE:vdb_bake>)
-set_tests_properties(clients.blender_scene_writer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+    # The Blender add-on (tools/blender/vdb_bake_addon, issue #19): installed from its zip into
+    # bpy, both operators on a room built in the test, a Cycles frame of the import against
+    # vdb_bake's direct render (tests/integration/blender_addon_test.py states the tolerances).
+    # With the Python module built, the test also bakes through it (the add-on's module path)
+    # where Blender's Python is the module's, and otherwise checks the add-on refuses the folder.
+    set(_addon_module_dir "")
+    if(VDB_BAKE_BUILD_PYTHON)
+        set(_addon_module_dir ${PROJECT_BINARY_DIR}/python)
+    endif()
+    add_test(NAME clients.blender_addon${_sfx}
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_blender_addon.sh
+                ${CMAKE_CURRENT_BINARY_DIR}/blender_addon${_sfx} $<TARGET_FILE:vdb_bake> ${_addon_module_dir})
+    set_tests_properties(clients.blender_addon${_sfx} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+        ENVIRONMENT VDB_BAKE_BPY_SERIES=${_series})
+    # The add-on's scene writer (it reads the open Blender file into a vdb_bake scene file): each
+    # light type, the camera's sensor fit, a mirrored object's winding, a texture, and one warning
+    # per thing that does not translate, by message; vdb_bake reads what it writes.
+    add_test(NAME clients.blender_scene_writer${_sfx}
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_scene_writer.sh
+                ${CMAKE_CURRENT_BINARY_DIR}/blender_scene_writer${_sfx} $<TARGET_FILE:vdb_bake>)
+    set_tests_properties(clients.blender_scene_writer${_sfx} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+        ENVIRONMENT VDB_BAKE_BPY_SERIES=${_series})
+endforeach()
 
 # The round trip of issue #19: a room with a point light, a spot, a sun through a window, a
 # textured floor and a camera built in Blender (bpy), exported with Blender's glTF exporter,

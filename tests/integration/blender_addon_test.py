@@ -1,9 +1,13 @@
-"""The Blender add-on (tools/blender/vdb_bake_addon), end to end in bpy (Blender 4.5 as a python
-module): installed from its zip, on a scene built here, both operators, and a Cycles frame of the
-imported bake compared with vdb_bake's own render of the same bake from the same camera.
+"""The Blender add-on (tools/blender/vdb_bake_addon), end to end in bpy (Blender as a python
+module: 4.5 LTS, ctest clients.blender_addon, and 5.x, clients.blender_addon_bpy5): installed from
+its zip, on a scene built here, both operators, and a Cycles frame of the imported bake compared
+with vdb_bake's own render of the same bake from the same camera.
 
 Usage (the bpy venv's python; tests/integration/run_blender_addon.sh):
-    blender_addon_test.py WORK_DIR VDB_BAKE_EXECUTABLE
+    blender_addon_test.py WORK_DIR VDB_BAKE_EXECUTABLE [PYTHON_MODULE_DIR]
+With PYTHON_MODULE_DIR (BUILD/python) the add-on also bakes through the Python module, when that
+holds one for Blender's Python; when it does not (the module is built for 3.11, Blender 5.1 and
+later run 3.13), the test checks that the add-on refuses the folder and says it baked with the CLI.
 
 The scene: a closed 4 x 4 x 3 m room (red left wall, green right wall, white elsewhere) lit by an
 emissive 1 x 1 m ceiling panel and a point light (LIGHTS, below: one line per light, written
@@ -402,6 +406,12 @@ check([l["power"] for l in scene_json["point_lights"]] == [[w] * 3 for _, _, w i
 
 meta = read_file_metadata(settings.output)
 check(meta["cache_format"] == 2 and meta["emission_grid"] == "emission", meta.get("cache_format"))
+# "Use the Python module" is on, but no vdb_bake module is importable here: the add-on baked with
+# the executable (the module's bakes record "python ..." as their command line).
+check(prefs.use_module and "vdb_bake" not in sys.modules, "a module was imported for the first bake")
+check(meta["command_line"].startswith("vdb_bake bake "), f"not baked by the CLI: {meta['command_line']}")
+print(f"blender add-on on Blender {bpy.app.version_string} (Python {sys.version.split()[0]}): "
+      f"the first bake ran the executable {vdb_bake} (no module importable)")
 check(meta["resolution"] == 48 and meta["photons"] == 1000000 and meta["seed"] == 3, meta["command_line"])
 voxel = meta["voxel_size"]
 check(abs(voxel - 4.0 / 47.0) < 1e-6, voxel)  # longest axis 4 m (the scene file is in metres), 48 voxels
@@ -793,8 +803,23 @@ print(f"blender add-on: installed from its zip, baked and imported, imported aga
 # --- operator 1 again, through the vdb_bake Python module (issue #20) ---------------------------
 # With the module's folder in the preferences the add-on bakes in Blender's own process (no
 # executable needed) and writes the same bake: every lookup of the two files agrees bit for bit.
-if len(sys.argv) > 3:
-    module_dir = os.path.abspath(sys.argv[3])
+module_dir = os.path.abspath(sys.argv[3]) if len(sys.argv) > 3 else None
+if module_dir and importlib.machinery.PathFinder.find_spec("vdb_bake", [module_dir]) is None:
+    # The module is built for one CPython (the build's, 3.11): Blender 5.1 and later run 3.13.
+    # The add-on refuses that folder naming Blender's Python, and bakes with the executable
+    # when the folder is cleared (the first bake above).
+    built = sorted(f for f in os.listdir(module_dir) if f.startswith("vdb_bake.") and f.endswith(".so"))
+    check(built, f"{module_dir} has no vdb_bake module at all")
+    prefs.module_dir = module_dir
+    refused(f"Python module folder: {module_dir} has no vdb_bake module for Blender's Python "
+            f"{sys.version_info[0]}.{sys.version_info[1]} (vdb_bake{importlib.machinery.EXTENSION_SUFFIXES[0]}; "
+            "BUILD/python of a vdb_bake build)")
+    prefs.module_dir = ""
+    check("vdb_bake" not in sys.modules, "a module of another Python was imported")
+    print(f"blender add-on: the module path is not run on Blender {bpy.app.version_string}: {module_dir} "
+          f"holds {', '.join(built)}, not one for Python {sys.version_info[0]}.{sys.version_info[1]}; "
+          "the add-on refuses that folder and bakes with the executable")
+elif module_dir:
     prefs.module_dir = module_dir
     prefs.executable = os.path.join(work, "no_such_vdb_bake")  # the module path must not need it
     cli_output = settings.output
