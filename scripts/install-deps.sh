@@ -9,6 +9,7 @@ PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-o
   libgtest-dev libbenchmark-dev libboost-iostreams-dev libassimp-dev nlohmann-json3-dev
   libcli11-dev libnanoflann-dev libspdlog-dev
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
+  python3-pip python3-venv  # `pip install .` (pyproject.toml) and its test, python.wheel
   clang libclang-rt-14-dev  # clang + libFuzzer runtime for scripts/fuzz.sh
   clang-format  # layout.clang_format: src/ formatted as .clang-format says
   curl xz-utils patch  # scripts/tsan-tbb.sh fetches and patches Debian's oneTBB source
@@ -30,6 +31,26 @@ else
   echo "install-deps: installing ${missing[*]}"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# The build backend of `pip install .` (pyproject.toml), which Debian 12 does not package: its
+# wheels (scikit-build-core, packaging, pathspec) kept in the wheelhouse of install-bpy.sh, so
+# the test python.wheel installs from there without network. When they cannot be downloaded, the
+# reason is recorded and that test skips, quoting it.
+CACHE=${XDG_CACHE_HOME:-$HOME/.cache}/vdb_bake
+WHEELS=${VDB_BAKE_WHEELS:-$CACHE/wheels}
+SKBUILD=scikit-build-core==${VDB_BAKE_SKBUILD_VERSION:-1.2.1}
+SKBUILD_STAMP="$WHEELS/.vdb_bake-${SKBUILD/==/-}"  # written once the wheel and its dependencies are there
+mkdir -p "$WHEELS" "$CACHE"
+if [ -f "$SKBUILD_STAMP" ]; then
+  echo "install-deps: $SKBUILD present in $WHEELS"
+elif log=$(/usr/bin/python3 -m pip --disable-pip-version-check download -q -d "$WHEELS" "$SKBUILD" 2>&1); then
+  echo "install-deps: $SKBUILD downloaded into $WHEELS"
+  rm -f "$CACHE/scikit-build-core.unavailable"
+  touch "$SKBUILD_STAMP"
+else
+  echo "pip download $SKBUILD failed: $(grep -E ERROR <<<"$log" | tail -1)" >"$CACHE/scikit-build-core.unavailable"
+  echo "install-deps: $(cat "$CACHE/scikit-build-core.unavailable")" >&2
 fi
 
 # Blender as a python module for the Blender tests (venvs under ~/.cache; idempotent): 4.5 LTS,

@@ -433,8 +433,15 @@ if(VDB_BAKE_BUILD_PYTHON)
     add_test(NAME python.bpy
         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run_bpy_module.sh ${PROJECT_BINARY_DIR}/python)
     set_tests_properties(python.bpy PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+    # `pip install .` (pyproject.toml) into a fresh venv of the module's interpreter, then a bake
+    # and a render from that venv, outside the source tree (python/run_wheel.sh). Skipped (exit
+    # 77) only where scikit-build-core could not be downloaded (scripts/install-deps.sh says why).
+    add_test(NAME python.wheel
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run_wheel.sh ${PROJECT_SOURCE_DIR}
+                ${VDB_BAKE_PYTHON_EXECUTABLE})
+    set_tests_properties(python.wheel PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1500 PROCESSORS 2)
 else()
     string(CONCAT _no_module "the Python module is not built (VDB_BAKE_BUILD_PYTHON=OFF: set by "
                   "sanitizer and fuzz builds, or given at configure time)")
-    vdb_bake_skipped_tests("${_no_module}" python.pytest python.bpy)
+    vdb_bake_skipped_tests("${_no_module}" python.pytest python.bpy python.wheel)
 endif()
