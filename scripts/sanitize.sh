@@ -35,8 +35,10 @@ run_asan() {
   # clients.cycles_*: a Cycles reference render (Blender, not sanitized) and a vdb_bake bake and
   # render at its defaults of a glTF or JSON room, ~5 min under ASan; the same CLI paths on a
   # Blender-exported room run sanitized in clients.gltf_roundtrip.
+  # clients.blender_*_bpy5: the Blender tests again on Blender 5; the CLI runs they make are the
+  # 4.5 tests' (sanitized here), Blender is not sanitized.
   (cd build-asan && ctest --output-on-failure -j "$JOBS" -LE heavy \
-     -E '^(FlagSweep[.]|clients[.]cycles_|Texture[.](TruncatedPngIsRefusedAtLoad|ABrokenPngIsOneErrorLine)$)')
+     -E '^(FlagSweep[.]|clients[.]cycles_|clients[.]blender_[a-z_]+_bpy5$|Texture[.](TruncatedPngIsRefusedAtLoad|ABrokenPngIsOneErrorLine)$)')
 }
 
 run_tsan() {
