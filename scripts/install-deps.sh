@@ -9,6 +9,7 @@ PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-o
   libembree-dev libopenimageio-dev openimageio-tools libcgal-dev libglm-dev libtbb-dev
   libgtest-dev libbenchmark-dev libboost-iostreams-dev libassimp-dev nlohmann-json3-dev
   libcli11-dev libnanoflann-dev libspdlog-dev
+  libnanovdb-dev libnanovdb-tools  # export/nanovdb_*: NanoVDB headers; nanovdb_print/_validate in tests
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
   clang libclang-rt-14-dev  # clang + libFuzzer runtime for scripts/fuzz.sh
   clang-format  # layout.clang_format: src/ formatted as .clang-format says

@@ -50,6 +50,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/export/mesh_light.cpp
     vdb_bake/export/gltf_export.cpp
     vdb_bake/export/usd_export.cpp
+    vdb_bake/export/nanovdb_export.cpp
     vdb_bake/render/camera.cpp
     vdb_bake/render/image_io.cpp
     vdb_bake/render/render.cpp
@@ -78,6 +79,14 @@ add_library(vdb_bake_lib STATIC
 # triangleCrossesBoxCertified's error bounds assume no fused multiply-add (tri_box.h). (A file
 # with its own COMPILE_OPTIONS is never put into a unity unit: CMake's rule.)
 set_source_files_properties(vdb_bake/voxelize/tri_box.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# NanoVDB (Debian's libnanovdb-dev, header-only; export/nanovdb_*). Its converter pulls in
+# OpenVDB's point headers, so the file is compiled alone rather than in a unity unit.
+find_path(NANOVDB_INCLUDE_DIR nanovdb/NanoVDB.h)
+if(NOT NANOVDB_INCLUDE_DIR)
+    message(FATAL_ERROR "nanovdb/NanoVDB.h not found (Debian: libnanovdb-dev, which "
+                        "scripts/install-deps.sh installs)")
+endif()
+set_source_files_properties(vdb_bake/export/nanovdb_export.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 if(VDB_BAKE_UNITY)
     set_target_properties(vdb_bake_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 endif()

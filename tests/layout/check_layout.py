@@ -67,6 +67,15 @@ def main(root: pathlib.Path) -> int:
                     oiio.search(path.read_text(encoding="utf-8")):
                 problems.append(f"{path.relative_to(root)} includes OpenImageIO; only "
                                 "src/vdb_bake/util/image_codec_oiio.cpp (the image module) may")
+    # The NanoVDB lookup is compiled by CUDA/HIP code that has neither OpenVDB nor the library:
+    # it includes NanoVDB's headers alone (export/nanovdb_lookup.h).
+    lookup = lib / "export" / "nanovdb_lookup.h"
+    if lookup.exists():
+        for inc in re.findall(r'^\s*#\s*include\s+([<"][^>"]+[>"])', lookup.read_text(encoding="utf-8"),
+                              re.M):
+            if not inc[1:].startswith("nanovdb/"):
+                problems.append(f"{lookup.relative_to(root)} includes {inc}; it may include only "
+                                "<nanovdb/...> headers")
     for p in problems:
         print("layout:", p)
     print(f"layout: {len(folders)} folders checked, {len(problems)} problem(s)")
