@@ -50,6 +50,7 @@ set(_test_sources
     integration/target_error_test.cpp
     integration/thin_walls_test.cpp
     integration/shard_test.cpp
+    export/nanovdb_test.cpp
     test_paths.cpp
 )
 set(_tsan_test_sources
@@ -80,6 +81,14 @@ set_source_files_properties(test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
     "VDB_BAKE_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";VDB_BAKE_EXE=\"$<TARGET_FILE:vdb_bake>\"")
 target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_cli vdb_bake_lib vdb_bake_warnings GTest::gtest_main
     nlohmann_json::nlohmann_json)
+# The .nvdb lookup ported to PNanoVDB.h and compiled as C, as a shader writer would port it
+# (export/nanovdb_test.cpp compares it with the query too).
+enable_language(C)
+add_library(vdb_bake_pnanovdb_lookup STATIC export/pnanovdb_lookup.c)
+set_target_properties(vdb_bake_pnanovdb_lookup PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+    C_EXTENSIONS OFF)
+target_link_libraries(vdb_bake_pnanovdb_lookup PRIVATE vdb_bake_warnings)
+target_link_libraries(vdb_bake_tests PRIVATE vdb_bake_pnanovdb_lookup)
 add_dependencies(vdb_bake_tests vdb_bake)
 # The tests that read or write images with OpenImageIO itself (an independent reader of what
 # vdb_bake writes; OIIO's TextureSystem as the reference of the texture lookups) are a binary of
@@ -229,6 +238,28 @@ if(SYSTEM_PYTHON3)
     set_tests_properties(clients.pyopenvdb_houdini_half PROPERTIES FIXTURES_REQUIRED cornell_houdini)
 else()
     vdb_bake_skipped_tests("${_no_system_python3}" clients.pyopenvdb_bake clients.pyopenvdb_houdini_half)
+endif()
+
+# The NanoVDB export (export/nanovdb_export.h) read by NanoVDB's own tools (Debian's
+# libnanovdb-tools): nanovdb_validate checks every grid and its checksum, nanovdb_print lists the
+# grid names and types (tests/export/nanovdb_tools.sh). The .nvdb comes from a small program of
+# the library (no CLI subcommand needed).
+add_executable(vdb_bake_nanovdb_sample export/nanovdb_sample.cpp)
+target_link_libraries(vdb_bake_nanovdb_sample PRIVATE vdb_bake_lib vdb_bake_warnings)
+if(NOT VDB_BAKE_SANITIZE STREQUAL "thread")
+    add_dependencies(vdb_bake_tests vdb_bake_nanovdb_sample)
+endif()
+find_program(NANOVDB_PRINT nanovdb_print)
+find_program(NANOVDB_VALIDATE nanovdb_validate)
+if(NANOVDB_PRINT AND NANOVDB_VALIDATE)
+    add_test(NAME clients.nanovdb_tools
+        COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/export/nanovdb_tools.sh
+                $<TARGET_FILE:vdb_bake_nanovdb_sample> ${_cornell_json}
+                ${CMAKE_CURRENT_BINARY_DIR}/cornell_clients.nvdb ${NANOVDB_PRINT} ${NANOVDB_VALIDATE})
+    set_tests_properties(clients.nanovdb_tools PROPERTIES SKIP_RETURN_CODE 77)
+else()
+    vdb_bake_skipped_tests("nanovdb_print or nanovdb_validate not found at configure time (Debian: libnanovdb-tools, which scripts/install-deps.sh installs); install it and configure again"
+        clients.nanovdb_tools)
 endif()
 
 # Every other kind of file vdb_bake writes, read whole by pyopenvdb (issue #19): a merged
