@@ -359,6 +359,38 @@ TEST(nanovdb, ExportsALoadedCacheWithTheFilesDisplayGrids) {
     }
 }
 
+// A cache without split clusters (one plane: empty `cluster_pieces`, no blind-data elements)
+// and an empty cache (nothing voxelized: every grid empty) export, validate and look up.
+TEST(nanovdb, ExportsCachesWithoutPiecesAndWithoutVoxels) {
+    const Scene s = test::makeScene({{glm::vec3(0, 0, 0), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0)}});
+    VoxelizeOptions vo;
+    vo.resolution = 16;
+    const OctreeCache plane = voxelize(s, vo);
+    ASSERT_GT(plane.voxelCount(), 0u);
+    ASSERT_TRUE(plane.pieces().empty());
+    const OctreeCache empty(0.5, openvdb::Vec3d(1.0, 2.0, 3.0));
+    test::TempDir dir;
+    for (const OctreeCache* c : {&plane, &empty}) {
+        SCOPED_TRACE(c == &plane ? "plane" : "empty");
+        const std::string path = dir.path("c.nvdb");
+        const NanoVdbExportStats st = writeNanoVdb(*c, path);
+        EXPECT_EQ(st.splitGroups, 0u);
+        EXPECT_FALSE(st.displayColor);
+        NanoFile f(path);
+        for (auto& h : f.handles) {
+            bool ok = false;
+            if (auto* g = h.grid<float>()) ok = nanovdb::isValid(*g, true, true);
+            if (auto* g = h.grid<nanovdb::Vec3f>()) ok = nanovdb::isValid(*g, true, true);
+            if (auto* g = h.grid<int32_t>()) ok = nanovdb::isValid(*g, true, true);
+            EXPECT_TRUE(ok) << h.gridMetaData()->shortGridName();
+        }
+        const Comparison r = compare(*c, f.cache, gatherHits(s, 5000, 3), &f.pnano);
+        EXPECT_EQ(r.mismatches, 0u) << r.firstMismatches;
+        EXPECT_EQ(r.pnanoMismatches, 0u);
+        EXPECT_EQ(r.matched > 0, c == &plane);
+    }
+}
+
 TEST(nanovdb, RefusesWhatItCannotWriteNamingTheFile) {
     const Scene s = twoRooms();
     VoxelizeOptions vo;

@@ -144,7 +144,9 @@ NanoVdbExportStats writeNanoVdb(const OctreeCache& cache, const std::string& pat
         std::vector<uint32_t> masks;
         auto cAcc = count->getAccessor();
         auto pAcc = pieceIndex->getAccessor();
+        size_t visited = 0;
         for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+            if ((++visited & 0xffff) == 0) checkInterrupt(options.interrupter);
             const openvdb::Coord ijk = it.getCoord();
             const int32_t first = it.getValue();
             uint32_t k = 0;
