@@ -195,10 +195,14 @@ NanoVdbExportStats writeNanoVdb(const OctreeCache& cache, const std::string& pat
             finishGrid<float>(nanovdb::openToNanoVDB(*count), cache,
                               {blindArray(nvdb::lookupBlindName(), nanovdb::GridType::Unknown,
                                           std::vector<nvdb::LookupParams>{params})}));
+        // Each OpenVDB grid is dropped once converted: the peak is about the larger of the two
+        // copies (OpenVDB, NanoVDB), not their sum.
         for (uint32_t k = 0; k < layers; ++k)
-            for (auto* g : {&normal[k], &front[k], &back[k]})
+            for (auto* g : {&normal[k], &front[k], &back[k]}) {
                 handles.push_back(
                     finishGrid<nanovdb::Vec3f>(nanovdb::openToNanoVDB(**g), cache, {}));
+                g->reset();
+            }
         handles.push_back(finishGrid<int32_t>(
             nanovdb::openToNanoVDB(*pieceIndex), cache,
             {blindArray(nvdb::groupsBlindName(), nanovdb::GridType::Unknown, groups),
