@@ -10,6 +10,7 @@ PACKAGES=(cmake ninja-build g++ ccache libopenvdb-dev libopenvdb-tools python3-o
   libembree-dev libopenimageio-dev openimageio-tools libcgal-dev libglm-dev libtbb-dev
   libgtest-dev libbenchmark-dev libboost-iostreams-dev libassimp-dev nlohmann-json3-dev
   libcli11-dev libnanoflann-dev libspdlog-dev
+  libnanovdb-dev libnanovdb-tools  # export/nanovdb_*: NanoVDB headers; nanovdb_print/_validate in tests
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
   python3-pip python3-venv  # `pip install .` (pyproject.toml) and its test, python.wheel
   clang libclang-rt-14-dev  # clang + libFuzzer runtime for scripts/fuzz.sh
