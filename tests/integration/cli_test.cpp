@@ -1160,3 +1160,116 @@ TEST(CliErrors, RenderRefusesCachesItCannotUse) {
 
 }  // namespace
 }  // namespace vdb_bake
+
+namespace vdb_bake {
+namespace {
+
+// `vdb_bake export` (pipeline/export_job.h): each format written from one Cornell bake, and the
+// refusals by message with nothing written.
+class CliExport : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        dir = new test::TempDir;
+        const CmdResult r = run("bake " + test::cornellScenePath() + " -o " + dir->path("c.vdb") +
+                                    " --resolution 32 --photons 2e4 --quiet",
+                                *dir);
+        ASSERT_EQ(r.code, 0) << r.err;
+        const CmdResult k = run("bake " + test::cornellScenePath() + " -o " + dir->path("k.vdb") +
+                                    " --cache-backend kdtree-knn --photons 2e4 --quiet",
+                                *dir);
+        ASSERT_EQ(k.code, 0) << k.err;
+    }
+    static void TearDownTestSuite() { delete dir; }
+    static std::string bake() { return dir->path("c.vdb"); }
+    static test::TempDir* dir;
+};
+test::TempDir* CliExport::dir = nullptr;
+
+std::string head(const std::string& path, size_t n) {
+    std::ifstream in(path, std::ios::binary);
+    std::string s(n, '\0');
+    in.read(s.data(), std::streamsize(n));
+    s.resize(size_t(in.gcount()));
+    return s;
+}
+
+TEST_F(CliExport, WritesEachFormatWithStats) {
+    const std::string scene = test::cornellScenePath();
+    const CmdResult g = run("export " + bake() + " " + scene + " -o " + dir->path("lit.glb") +
+                                " --stats " + dir->path("g.json"),
+                            *dir);
+    ASSERT_EQ(g.code, 0) << g.err;
+    EXPECT_EQ(head(dir->path("lit.glb"), 4), "glTF");
+    std::ifstream gs(dir->path("g.json"));
+    const auto st = nlohmann::json::parse(gs);
+    EXPECT_EQ(st["format"], "glb");
+    EXPECT_EQ(st["input_triangles"], 32);
+    EXPECT_GT(st["output_triangles"].get<int>(), 32);  // the light varies across the walls
+    EXPECT_EQ(st["tolerance"], 0.05);
+    EXPECT_EQ(st["filter"], "trilinear");
+    EXPECT_GT(st["gltf"]["light_scale"].get<double>(), 0.0);
+    const CmdResult u = run("export " + bake() + " " + scene + " -o " + dir->path("lit.usda") +
+                                " --no-refine --filter nearest --quiet",
+                            *dir);
+    ASSERT_EQ(u.code, 0) << u.err;
+    EXPECT_EQ(head(dir->path("lit.usda"), 10), "#usda 1.0\n");
+    const CmdResult n =
+        run("export " + bake() + " -o " + dir->path("c.nvdb") + " --stats " + dir->path("n.json"),
+            *dir);
+    ASSERT_EQ(n.code, 0) << n.err;
+    EXPECT_NE(n.out.find("NanoVDB: "), std::string::npos) << n.out;
+    std::ifstream ns(dir->path("n.json"));
+    EXPECT_EQ(nlohmann::json::parse(ns)["nanovdb"]["voxels"].get<int64_t>() > 0, true);
+}
+
+TEST_F(CliExport, RefusesBadRequestsByNameAndWritesNothing) {
+    const std::string scene = test::cornellScenePath();
+    test::TempDir other;
+    other.write("m.mtl", "newmtl l\nKd 0.5 0.5 0.5\nKe 1 1 1\n");
+    other.write("lit.obj", "mtllib m.mtl\nusemtl l\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    struct Case {
+        std::string args;
+        int code;
+        std::string message;
+    };
+    const std::string out = dir->path("refused.glb");
+    const std::vector<Case> cases = {
+        {"export " + bake() + " -o " + out, 2,
+         "scene: .glb exports the scene's meshes: give the scene the bake lights"},
+        {"export " + bake() + " " + scene + " -o " + dir->path("x.obj"), 2,
+         "-o " + dir->path("x.obj") + ": no export format ends in '.obj'; known: .glb"},
+        {"export " + bake() + " " + scene + " -o " + dir->path("x.gltf"), 2,
+         "write binary glTF (.glb), one self-contained file"},
+        {"export " + bake() + " -o " + dir->path("x.nvdb") + " --tolerance 0.1", 2,
+         "--tolerance: applies to the mesh exports (.glb, .usda), not .nvdb"},
+        {"export " + bake() + " " + scene + " -o " + out + " --tolerance 0", 2,
+         "--tolerance 0: must be a finite number > 0"},
+        {"export " + bake() + " " + scene + " -o " + out + " --max-triangles 0", 2,
+         "--max-triangles 0: must be in [1, 2147483648]"},
+        {"export " + bake() + " " + scene + " -o " + out + " --filter mip", 2,
+         "--filter mip: an export reads the cache nearest or trilinear"},
+        {"export " + bake() + " " + other.path("lit.obj") + " -o " + out, 1,
+         bake() + ": cache was baked from a different scene"},
+        {"export " + dir->path("k.vdb") + " -o " + dir->path("x.nvdb"), 1, dir->path("k.vdb")},
+        {"export " + dir->path("missing.vdb") + " " + scene + " -o " + out, 1,
+         dir->path("missing.vdb") + ": no such file"},
+        {"export " + bake() + " " + scene + " -o " + bake(), 2, "-o " + bake()},
+        {"export " + bake() + " " + scene + " -o " + dir->path("no/such/dir.glb"), 1,
+         "does not exist"},
+        {"export " + bake() + " " + scene + " -o " + out + " --stats " + scene, 2,
+         "--stats: " + scene + " is also the scene file"},
+        {"export " + bake() + " " + scene + " -o " + out + " --memory-limit 1G", 2,
+         "--memory-limit"},
+    };
+    for (const Case& c : cases) {
+        const CmdResult r = run(c.args, *dir);
+        EXPECT_EQ(r.code, c.code) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << "\n" << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << c.args << "\n" << r.err;
+        EXPECT_FALSE(test::fileExists(out)) << c.args;
+        EXPECT_FALSE(test::fileExists(dir->path("x.nvdb"))) << c.args;
+    }
+}
+
+}  // namespace
+}  // namespace vdb_bake

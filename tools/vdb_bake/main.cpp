@@ -275,6 +275,15 @@ int runExport(ExportCommand& cmd, const std::string& commandLine) {
     const ExportJobResult r = exportJob(cmd.options, runContext(cmd.flags, console, commandLine));
     if (console.quiet()) return 0;
     const ExportJobStats& s = r.stats;
+    if (s.format == ExportFormat::NanoVdb) {
+        std::printf("  NanoVDB: %u grids (%u cluster layers, %u split groups), %llu voxels\n",
+                    s.nanovdb.grids, s.nanovdb.layers, s.nanovdb.splitGroups,
+                    (unsigned long long)s.nanovdb.voxels);
+        std::printf("  time: load %.2fs, write %.2fs, total %.2fs\n", s.loadSeconds,
+                    s.writeSeconds, s.totalSeconds);
+        std::printf("  wrote %s (%.1f MiB)\n", cmd.options.output.c_str(), s.bytes / 1048576.0);
+        return 0;
+    }
     std::printf("  light: %zu triangles -> %zu (tolerance %s, %d rounds, worst error left %.3g%s)\n",
                 s.light.inputTriangles, s.light.outputTriangles,
                 shortNumber(cmd.options.light.toleranceOrDefault()).c_str(), s.light.rounds,
@@ -570,10 +579,11 @@ int main(int argc, char** argv) {
     ExportJobOptions& eo = exp.options;
     auto* cExp = app.add_subcommand(
         "export", "Write a bake where other renderers use it: the scene's meshes with the baked light "
-                  "as vertex colours (.glb), or a USD stage of them with a volume of the bake (.usda)");
+                  "as vertex colours (.glb), a USD stage of them with a volume of the bake (.usda), or "
+                  "NanoVDB grids for GPU renderers (.nvdb)");
     cExp->add_option("bake", eo.bake, "The baked cache .vdb")->required();
-    cExp->add_option("scene", eo.scene, "The scene it lights (.json, .obj, .ply, .gltf, .glb)")->required();
-    cExp->add_option("-o,--output", eo.output, "Output file; its extension picks the format: .glb (glTF), .usda (USD)")->required();
+    cExp->add_option("scene", eo.scene, "The scene it lights (.json, .obj, .ply, .gltf, .glb; needed for .glb and .usda)");
+    cExp->add_option("-o,--output", eo.output, "Output file; its extension picks the format: .glb (glTF), .usda (USD), .nvdb (NanoVDB)")->required();
     addOptional(cExp, "--tolerance", eo.light.tolerance,
                 "Largest relative error of the interpolated light at an edge midpoint or triangle "
                 "centre before the edge is split")
@@ -586,7 +596,8 @@ int main(int argc, char** argv) {
             "--filter", [&eo](const std::string& s) { eo.filter = parseCacheFilter(s); },
             "Cache lookups at the corners: trilinear (default; smooth) | nearest (the direct view's voxel)")
         ->check(choice({"nearest", "trilinear"}, [](const std::string& s) { parseCacheFilter(s); }));
-    cExp->add_option("--knn", eo.knn, "kd-tree bakes: photons per k-NN estimate")->capture_default_str();
+    addOptional(cExp, "--knn", eo.knn, "kd-tree bakes: photons per k-NN estimate")->default_str(std::to_string(kDefaultKnn));
+    cExp->add_option("--stats", eo.statsPath, "Write statistics as JSON to this file");
     cExp->add_option("--threads", exp.flags.context.threads, "Worker threads (0 = all cores)")
         ->capture_default_str();
     addVerbosityFlags(cExp, exp.flags);

@@ -5,6 +5,8 @@
 
 #include "vdb_bake/pipeline/job_support.h"
 #include "vdb_bake/pipeline/load_bake_job.h"
+#include "vdb_bake/pipeline/stats_json.h"
+#include "vdb_bake/export/nanovdb_export.h"
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/progress.h"
@@ -21,6 +23,8 @@ struct FormatName {
 };
 constexpr FormatName kFormats[] = {
     {ExportFormat::Glb, ".glb", "binary glTF: the meshes with the baked light", true},
+    {ExportFormat::NanoVdb, ".nvdb",
+     "NanoVDB grids of the cache and its display grids, for GPU renderers", false},
     {ExportFormat::Usda, ".usda",
      "a USD stage: the meshes with the baked light and a volume of the bake's grids", true},
 };
@@ -105,6 +109,56 @@ void writeUsd(const Scene& scene, const LitMesh& mesh, const ExportJobOptions& o
     st.bytes = st.usd.bytes;
 }
 
+// The stats (with --stats, in the job's output group), the commit and the last stages.
+void finishExport(const ExportJobOptions& o, ExportJobStats& st, const JobContext& context,
+                  const detail::JobReport& report, std::chrono::steady_clock::time_point t0,
+                  std::chrono::steady_clock::time_point tWrite, OutputGroup& group) {
+    using namespace detail;
+    st.threads = jobThreads();
+    st.peakRssBytes = peakRssBytes();
+    st.writeSeconds = secondsSince(tWrite);
+    st.totalSeconds = secondsSince(t0);
+    if (!o.statsPath.empty())
+        writeFileAtomic(o.statsPath, statsJson(st), context.interrupter, &group);
+    if (context.observer) context.observer->beforeCommit();  // job.h
+    group.commit();
+    report.stage("write", st.writeSeconds);
+    report.stage("total", st.totalSeconds);
+}
+
+// The octree cache as NanoVDB grids (export/nanovdb_export.h), with the file's own display
+// grids; checked against the scene when one is given.
+void exportNanoVdb(const ExportJobOptions& o, ExportJobStats& st, const JobContext& context,
+                   const detail::JobReport& report, std::chrono::steady_clock::time_point t0) {
+    using namespace detail;
+    BakeJobResult bake;
+    if (o.scene.empty()) {
+        bake = loadCacheJob(o.bake, context);  // refuses a kd-tree bake, naming the file
+    } else {
+        const Scene scene = loadJobScene(o.scene, context, report);
+        checkOutputsAgainstScene({{o.output, VDB_OPT("output")}, {o.statsPath, VDB_OPT("stats")}},
+                                 scene);
+        bake = loadBakeJob(o.bake, scene, kDefaultKnn, context);
+    }
+    if (!bake.cache)
+        throw UsageError(o.bake + ": a " + cacheBackendName(bake.backend) +
+                         " photon map has no octree to export as NanoVDB (bake it with the "
+                         "octree backend)");
+    checkLit(bake);
+    const DisplayGrids display = readDisplayGrids(o.bake);
+    st.loadSeconds = secondsSince(t0);
+    report.stage("load", st.loadSeconds);
+    const auto tWrite = std::chrono::steady_clock::now();
+    OutputGroup group(context.interrupter);
+    NanoVdbExportOptions n;
+    n.displayGrids = &display;
+    n.interrupter = context.interrupter;
+    n.group = &group;
+    st.nanovdb = writeNanoVdb(*bake.cache, o.output, n);
+    st.bytes = st.nanovdb.bytes;
+    finishExport(o, st, context, report, t0, tWrite, group);
+}
+
 }  // namespace
 
 ExportFormat exportFormatOf(const std::string& path) {
@@ -129,8 +183,27 @@ void validate(const ExportJobOptions& o) {
                          " exports the scene's meshes: give the scene the bake lights");
     checkFilter(o.filter, CacheBackend::Octree);
     validate(o.light);
-    if (o.knn < 1) throw UsageError(VDB_OPT("knn") ": must be >= 1");
+    if (o.knn && *o.knn < 1) throw UsageError(VDB_OPT("knn") ": must be >= 1");
+    if (!formatName(format).needsScene) {
+        // The NanoVDB grids are the cache itself: nothing is looked up or refined.
+        const char* given = o.light.tolerance      ? VDB_OPT("tolerance")
+                            : o.light.maxTriangles ? VDB_OPT("max_triangles")
+                            : !o.light.refine      ? VDB_OPT("no_refine")
+                            : o.filter             ? VDB_OPT("filter")
+                            : o.knn                ? VDB_OPT("knn")
+                                                   : nullptr;
+        if (given)
+            throw UsageError(std::string(given) +
+                             ": applies to the mesh exports (.glb, .usda), "
+                             "not " +
+                             formatName(format).extension);
+    }
     checkNotOverwriting(o.output, VDB_OPT("output"), o.bake, "the bake");
+    if (!o.statsPath.empty()) {
+        checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.bake, "the bake");
+        detail::checkDistinctOutputs(
+            {{o.output, VDB_OPT("output")}, {o.statsPath, VDB_OPT("stats")}});
+    }
 }
 
 LitMesh lightMeshJob(const BakeJobResult& bake, const std::vector<glm::vec3>& positions,
@@ -164,20 +237,35 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
                     "memory_limit") ": the export has no memory estimate "
                                     "to check a limit against");
             checkWritable(o.output, VDB_OPT("output"));
+            if (!o.statsPath.empty()) checkWritable(o.statsPath, VDB_OPT("stats"));
         },
         [&](std::chrono::steady_clock::time_point t0, const JobReport& report) {
             ExportJobResult r;
             ExportJobStats& st = r.stats;
             st.format = exportFormatOf(o.output);
+            st.bake = o.bake;
+            st.scene = o.scene;
+            st.output = o.output;
+            st.tolerance = o.light.toleranceOrDefault();
+            st.maxTriangles = o.light.maxTrianglesOrDefault();
+            st.refine = o.light.refine;
+            if (st.format == ExportFormat::NanoVdb) {
+                exportNanoVdb(o, st, context, report, t0);
+                return r;
+            }
             const Scene scene = loadJobScene(o.scene, context, report);
-            checkOutputsAgainstScene({{o.output, VDB_OPT("output")}}, scene);
-            const BakeJobResult bake = loadBakeJob(o.bake, scene, o.knn, context);
+            checkOutputsAgainstScene(
+                {{o.output, VDB_OPT("output")}, {o.statsPath, VDB_OPT("stats")}}, scene);
+            const BakeJobResult bake =
+                loadBakeJob(o.bake, scene, o.knn.value_or(kDefaultKnn), context);
             checkLit(bake);
             checkFilter(o.filter, bake.backend);
             st.loadSeconds = secondsSince(t0);
             report.stage("load", st.loadSeconds);
 
             const auto tLight = std::chrono::steady_clock::now();
+            st.filter = o.filter.value_or(isPhotonMap(bake.backend) ? CacheFilter::Nearest
+                                                                    : CacheFilter::Trilinear);
             const LitMesh mesh = lightBakedMesh(bake, scene.positions, scene.triangles, o.light,
                                                 o.filter, &st.light, context, report);
             st.lightSeconds = secondsSince(tLight);
@@ -202,14 +290,7 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
             } else {
                 writeUsd(scene, mesh, o, st, context, report, group);
             }
-            if (context.observer) context.observer->beforeCommit();  // job.h
-            group.commit();
-            st.writeSeconds = secondsSince(tWrite);
-            report.stage("write", st.writeSeconds);
-            st.totalSeconds = secondsSince(t0);
-            report.stage("total", st.totalSeconds);
-            st.threads = jobThreads();
-            st.peakRssBytes = peakRssBytes();
+            finishExport(o, st, context, report, t0, tWrite, group);
             return r;
         });
 }

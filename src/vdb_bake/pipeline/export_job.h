@@ -2,7 +2,9 @@
 // render, in the format the output's extension names: the scene's meshes with the baked light
 // as vertex colours in binary glTF (`.glb`, export/gltf_export.h, for game engines and
 // viewers), or a USD stage of the meshes with the light as a primvar and a volume of the bake's
-// display grids (`.usda`, export/usd_export.h, for Solaris, Omniverse, usdview, Blender).
+// display grids (`.usda`, export/usd_export.h, for Solaris, Omniverse, usdview, Blender), or the
+// octree cache and display grids as NanoVDB grids for GPU renderers (`.nvdb`,
+// export/nanovdb_export.h, with the header-only lookup export/nanovdb_lookup.h).
 //
 // Pipeline position: cache file (+ its scene) -> load (load_bake_job.h) -> lit mesh
 // (export/mesh_light.h) -> **exported file**. Options in, stats out (pipeline/job.h for the
@@ -16,24 +18,26 @@
 #include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/export/gltf_export.h"
 #include "vdb_bake/export/mesh_light.h"
+#include "vdb_bake/export/nanovdb_export.h"
 #include "vdb_bake/export/usd_export.h"
 #include "vdb_bake/pipeline/bake_job.h"
 #include "vdb_bake/pipeline/job.h"
 
 namespace vdb_bake {
 
-enum class ExportFormat : uint8_t { Glb, Usda };
+enum class ExportFormat : uint8_t { Glb, NanoVdb, Usda };
 
 struct ExportJobOptions {
     std::string bake;    ///< the baked cache .vdb (octree or kd-tree bake)
-    std::string scene;   ///< the scene it lights (needed by the mesh formats)
-    std::string output;  ///< its extension picks the format: .glb, .usda
+    std::string scene;   ///< the scene it lights (needed by the mesh formats; checked for .nvdb)
+    std::string output;  ///< its extension picks the format: .glb, .usda, .nvdb
     /// Refinement of the meshes (tolerance, max_triangles); min_edge is the bake's voxel size.
     MeshLightOptions light;
     /// How the octree cache is read at the corners: trilinear (the default, smooth) or nearest
     /// (the direct view's lookup); kd-tree bakes read their estimate.
     std::optional<CacheFilter> filter;
-    int knn = 50;  ///< kdtree-knn bakes: photons per estimate
+    std::optional<int> knn;  ///< kdtree-knn bakes: photons per estimate (unset: 50)
+    std::string statsPath;   ///< stats as JSON (`--stats`); empty: none
 };
 
 /// The format of output @p path by its extension (any letter case); UsageError naming the
@@ -47,10 +51,16 @@ void validate(const ExportJobOptions& options);
 
 struct ExportJobStats : ResourceStats {
     ExportFormat format = ExportFormat::Glb;
+    std::string bake, scene, output;
+    float tolerance = 0.f;  ///< the refinement's, resolved
+    int64_t maxTriangles = 0;
+    bool refine = true;
+    CacheFilter filter = CacheFilter::Trilinear;
     MeshLightStats light;
-    GltfExportStats gltf;  ///< .glb
-    UsdExportStats usd;    ///< .usda
-    uint64_t bytes = 0;    ///< the output's size
+    GltfExportStats gltf;        ///< .glb
+    UsdExportStats usd;          ///< .usda
+    NanoVdbExportStats nanovdb;  ///< .nvdb
+    uint64_t bytes = 0;          ///< the output's size
     double loadSeconds = 0.0, lightSeconds = 0.0, writeSeconds = 0.0, totalSeconds = 0.0;
 };
 

@@ -1,5 +1,8 @@
 #include "vdb_bake/pipeline/stats_json.h"
 
+#include <cstdio>
+#include <string>
+
 #include <nlohmann/json.hpp>
 
 #include "vdb_bake/inspect/json_text.h"
@@ -147,6 +150,52 @@ std::string statsJson(const MergeJobStats& s) {
     st["seconds"] = {{"load", s.seconds.load},     {"voxelize", s.seconds.voxelize},
                      {"read_add", s.seconds.read}, {"mip", s.seconds.mip},
                      {"write", s.seconds.write},   {"total", s.seconds.total}};
+    return dump(st);
+}
+
+std::string statsJson(const ExportJobStats& s) {
+    nlohmann::ordered_json st;
+    static const char* const kFormat[] = {"glb", "nvdb", "usda"};
+    st["format"] = kFormat[int(s.format)];
+    st["bake"] = s.bake;
+    st["scene"] = s.scene;
+    st["output"] = s.output;
+    st["file_bytes"] = s.bytes;
+    if (s.format != ExportFormat::NanoVdb) {
+        char tolerance[32];  // as given (a float shown as a double reads 0.05000000074505806)
+        std::snprintf(tolerance, sizeof tolerance, "%g", double(s.tolerance));
+        st["tolerance"] = std::stod(tolerance);
+        st["max_triangles"] = s.maxTriangles;
+        st["refine"] = s.refine;
+        st["filter"] = cacheFilterName(s.filter);
+        st["input_triangles"] = s.light.inputTriangles;
+        st["output_triangles"] = s.light.outputTriangles;
+        st["refinement_rounds"] = s.light.rounds;
+        st["capped"] = s.light.capped;
+        st["worst_error"] = s.light.worstError;
+        st["back_side_triangles"] = s.light.backSideTriangles;
+        st["lookups"] = s.light.lookups;
+    }
+    if (s.format == ExportFormat::Glb)
+        st["gltf"] = {{"primitives", s.gltf.primitives},
+                      {"vertices", s.gltf.vertices},
+                      {"textures", s.gltf.textures},
+                      {"light_scale", s.gltf.lightScale},
+                      {"clipped_corners", s.gltf.clipped}};
+    if (s.format == ExportFormat::Usda)
+        st["usd"] = {{"points", s.usd.points},       {"triangles", s.usd.triangles},
+                     {"materials", s.usd.materials}, {"subsets", s.usd.subsets},
+                     {"textures", s.usd.textures},   {"fields", s.usd.fields}};
+    if (s.format == ExportFormat::NanoVdb)
+        st["nanovdb"] = {{"grids", s.nanovdb.grids},
+                         {"layers", s.nanovdb.layers},
+                         {"split_groups", s.nanovdb.splitGroups},
+                         {"voxels", s.nanovdb.voxels}};
+    resources(st, s);
+    st["seconds"] = {{"load", s.loadSeconds},
+                     {"light", s.lightSeconds},
+                     {"write", s.writeSeconds},
+                     {"total", s.totalSeconds}};
     return dump(st);
 }
 

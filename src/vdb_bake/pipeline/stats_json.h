@@ -5,6 +5,7 @@
 #include <string>
 
 #include "vdb_bake/pipeline/bake_job.h"
+#include "vdb_bake/pipeline/export_job.h"
 #include "vdb_bake/pipeline/merge_job.h"
 #include "vdb_bake/pipeline/render_job.h"
 #include "vdb_bake/pipeline/voxelize_job.h"
@@ -16,5 +17,6 @@ std::string statsJson(const VoxelizeJobStats& stats);
 std::string statsJson(const BakeJobStats& stats);
 std::string statsJson(const RenderJobStats& stats);
 std::string statsJson(const MergeJobStats& stats);
+std::string statsJson(const ExportJobStats& stats);
 
 }  // namespace vdb_bake
