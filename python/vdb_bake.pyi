@@ -213,3 +213,22 @@ def render(
     a path to write the stats JSON of `render --stats` to, or a dict to fill with it (rays,
     cache queries, threads, memory, time per stage).
     memory_limit as bake()'s."""
+
+
+def export(
+    bake: Union[str, os.PathLike],
+    scene: Optional[Union[str, os.PathLike]] = None,
+    output: Optional[Union[str, os.PathLike]] = None,
+    tolerance: Optional[float] = None,
+    max_triangles: Optional[int] = None,
+    refine: bool = True,
+    filter: Optional[str] = None,
+    knn: Optional[int] = None,
+    threads: int = 0,
+    progress: Optional[Callable[[str, int, int], None]] = None,
+    stats: Optional[Union[str, os.PathLike, Dict[str, Any]]] = None,
+) -> None:
+    """Writes the bake where other renderers use it, as `vdb_bake export`: output's extension
+    picks .glb (meshes with the baked light as COLOR_0), .usda (USD stage with a volume) or
+    .nvdb (NanoVDB grids). scene is needed for .glb and .usda."""
+    ...

@@ -917,6 +917,10 @@ PYBIND11_MODULE(vdb_bake, m) {
         {"vertices", none}, {"triangles", none}, {"tolerance", none}, {"max_triangles", none},
         {"refine", py::bool_(lightDefaults.refine)}, {"filter", none}, {"threads", py::int_(0)},
         {"progress", none}});
+    const auto exportFn = functionSignature("export", {
+        {"bake", none}, {"scene", none}, {"output", none}, {"tolerance", none}, {"max_triangles", none},
+        {"refine", py::bool_(lightDefaults.refine)}, {"filter", none}, {"knn", none},
+        {"threads", py::int_(0)}, {"progress", none}, {"stats", none}});
     const auto bake = functionSignature("bake", {
         {"scene", none}, {"photons", py::int_(photonDefaults.photons)}, {"resolution", none},
         {"voxel_size", none}, {"radius", none}, {"max_depth", py::int_(photonDefaults.maxDepth)},
@@ -1352,4 +1356,45 @@ PYBIND11_MODULE(vdb_bake, m) {
         "(distinct; half: .exr as half, refused without one). stats: a path to write the stats JSON "
         "of `render --stats` to, or a dict to fill with it. Other options as the CLI's flags. "
         "An exception of progress or Ctrl-C (KeyboardInterrupt) stops it and leaves no file.").c_str());
+
+    m.def("export", exportFn.function([](py::object bakeObject, py::object sceneObject, py::object output,
+                                         py::object tolerance, py::object maxTriangles, py::object refine,
+                                         py::object filter, py::object knn, py::object threadsObject,
+                                         py::object progressObject, py::object statsObject) {
+            ExportJobOptions o;
+            o.bake = pathArg(bakeObject, "bake");
+            if (!sceneObject.is_none()) o.scene = pathArg(sceneObject, "scene");
+            o.output = pathArg(output, "output");
+            if (!tolerance.is_none()) o.light.tolerance = float(numberArg(tolerance, "tolerance"));
+            if (!maxTriangles.is_none()) {
+                const long long n = PyLong_AsLongLong(wholeNumber(maxTriangles, "max_triangles").ptr());
+                if (PyErr_Occurred()) {
+                    PyErr_Clear();
+                    throw UsageError("max_triangles: out of range");
+                }
+                o.light.maxTriangles = int64_t(n);
+            }
+            o.light.refine = boolArg(refine, "refine");
+            if (!filter.is_none()) o.filter = parseCacheFilter(choiceArg(filter, "filter"));
+            if (!knn.is_none()) o.knn = intArg(knn, "knn");
+            const int threads = intArg(threadsObject, "threads");
+            const py::object progress = progressArg(progressObject);
+            const bool statsDict = py::isinstance<py::dict>(statsObject);
+            if (!statsObject.is_none() && !statsDict) o.statsPath = pathArg(statsObject, "stats");
+            validate(o);
+            const ExportJobResult r = runJob(threads, 0, progress, [&](const JobContext& ctx) {
+                return exportJob(o, ctx);
+            });
+            if (statsDict) {
+                statsObject.attr("clear")();
+                statsObject.attr("update")(py::module_::import("json").attr("loads")(text(statsJson(r.stats))));
+            }
+        }),
+        exportFn.doc("Writes the bake at path bake where other renderers use it, as `vdb_bake export`: the "
+        "output's extension picks the format: .glb (the scene's meshes with the baked light as "
+        "COLOR_0), .usda (a USD stage of them and a volume of the bake's grids), .nvdb (the cache as "
+        "NanoVDB grids). scene: the scene file it lights (needed for .glb and .usda). tolerance "
+        "(None: 0.05), max_triangles (None: 2000000), refine, filter ('trilinear' or 'nearest'; "
+        "None: trilinear) shape the lit meshes and are refused for .nvdb. stats: a path for the JSON "
+        "of `export --stats`, or a dict to fill with it. Atomic: no file on error or Ctrl-C.").c_str());
 }
