@@ -513,6 +513,9 @@ Args baseArgs(const std::string& base, const Fixture& fx) {
     if (base == "merge")
         return {{"", "merge"},         {"", fx.shard0}, {"", fx.shard1},
                 {"-o", "@/out.vdb"}, {"--stats", "@/stats.json"}};
+    if (base == "export")
+        return {{"", "export"}, {"", fx.cache16}, {"", fx.scene}, {"-o", "@/out.glb"},
+                {"--stats", "@/stats.json"}};
     if (base == "render-cache") {
         Args a = render;
         a.insert(a.begin() + 2, {"--cache", fx.cache16});
@@ -768,7 +771,7 @@ void sweep(const std::string& testName, const std::vector<FlagSpec>& table) {
     for (const FlagSpec& s : table)
         needCaches |=
             s.test == testName && (s.base == "render-cache" || s.base == "merge" ||
-                                   s.base.rfind("inspect", 0) == 0);
+                                   s.base == "export" || s.base.rfind("inspect", 0) == 0);
     const Fixture& fx = fixture(needCaches);
     std::vector<Case> cases;
     std::vector<Args> commands;
@@ -907,6 +910,8 @@ FlagSpec spec(const std::string& test, const std::string& sub, const std::string
     s.base = base;
     if (sub == "voxelize" || sub == "bake" || sub == "merge")
         s.outputs = {"out.vdb", "stats.json"};
+    else if (sub == "export")
+        s.outputs = {"out.glb", "stats.json"};
     else if (sub == "render")
         s.outputs = {"out.png", "stats.json"};
     else
@@ -1084,6 +1089,28 @@ std::vector<FlagSpec> sweepTable() {
     mmem.read = stat({"memory_limit_bytes"});
     t.push_back(mmem);
 
+    // export: the lit mesh of the fixture's --resolution 16 cache.
+    // A float: the documented range is the normal floats > 0; beyond them (a subnormal, a value
+    // that rounds to 0 or to infinity as a float) either answer is allowed.
+    FlagSpec tol = spec("Export", "export", "--tolerance", Kind::Float,
+                        closed(1.17549435e-38L, 3.40282346e38L), "export");
+    tol.may = Range{0, kInf, true, true};
+    tol.read = stat({"tolerance"});
+    tol.relTol = 1e-7L;  // a float, reported as the shortest text that reads back as it
+    tol.f = "0.25";
+    t.push_back(tol);
+    FlagSpec tris = spec("Export", "export", "--max-triangles", Kind::Int,
+                         closed(1, 2147483648.0L), "export");
+    tris.bounds = boundProbes("1", "0", "2147483648", "2147483649");
+    tris.read = stat({"max_triangles"});
+    t.push_back(tris);
+    FlagSpec ethreads = spec("Export", "export", "--threads", Kind::Int, closed(0, 65536), "export");
+    ethreads.bounds = boundProbes("0", "-1", "65536", "65537");
+    ethreads.read = stat({"threads"});
+    ethreads.zeroIsAuto = true;
+    t.push_back(ethreads);
+    t.push_back(knnOctree("Export", "export", "export"));
+
     // render: the camera (with a cache)
     struct Vec {
         const char* flag;
@@ -1253,6 +1280,9 @@ TEST(FlagSweep, RenderImage) {
 TEST(FlagSweep, RenderBake) {
     sweep("RenderBake", table());
 }
+TEST(FlagSweep, Export) {
+    sweep("Export", table());
+}
 TEST(FlagSweep, Inspect) {
     sweep("Inspect", table());
 }
@@ -1309,7 +1339,7 @@ TEST(FlagSweep, HelpListsNoNumericFlagOutsideTheTable) {
     std::set<std::pair<std::string, std::string>> swept;
     for (const FlagSpec& s : table()) swept.insert({s.sub, s.flag});
     std::set<std::pair<std::string, std::string>> numeric;
-    for (const std::string sub : {"voxelize", "bake", "merge", "render", "inspect"}) {
+    for (const std::string sub : {"voxelize", "bake", "merge", "render", "inspect", "export"}) {
         const std::vector<HelpFlag> flags = helpFlags(sub);
         EXPECT_GT(flags.size(), 5u) << sub << " --help lists too few options";
         for (const HelpFlag& f : flags) {

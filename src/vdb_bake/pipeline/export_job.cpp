@@ -260,6 +260,10 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
                 loadBakeJob(o.bake, scene, o.knn.value_or(kDefaultKnn), context);
             checkLit(bake);
             checkFilter(o.filter, bake.backend);
+            if (o.knn && !isPhotonMap(bake.backend))
+                throw UsageError(VDB_OPT("knn") ": applies to the kd-tree backends, not " +
+                                 std::string(cacheBackendName(bake.backend)) + " (" + o.bake +
+                                 ")");
             st.loadSeconds = secondsSince(t0);
             report.stage("load", st.loadSeconds);
 

@@ -1,6 +1,7 @@
 #include "vdb_bake/pipeline/stats_json.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -162,8 +163,12 @@ std::string statsJson(const ExportJobStats& s) {
     st["output"] = s.output;
     st["file_bytes"] = s.bytes;
     if (s.format != ExportFormat::NanoVdb) {
-        char tolerance[32];  // as given (a float shown as a double reads 0.05000000074505806)
-        std::snprintf(tolerance, sizeof tolerance, "%g", double(s.tolerance));
+        // The shortest decimal that reads back as the float (0.05, not 0.05000000074505806).
+        char tolerance[32];
+        for (int digits = 6; digits <= 9; ++digits) {
+            std::snprintf(tolerance, sizeof tolerance, "%.*g", digits, double(s.tolerance));
+            if (std::strtof(tolerance, nullptr) == s.tolerance) break;
+        }
         st["tolerance"] = std::stod(tolerance);
         st["max_triangles"] = s.maxTriangles;
         st["refine"] = s.refine;
