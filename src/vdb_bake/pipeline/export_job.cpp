@@ -262,8 +262,7 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
             checkFilter(o.filter, bake.backend);
             if (o.knn && !isPhotonMap(bake.backend))
                 throw UsageError(VDB_OPT("knn") ": applies to the kd-tree backends, not " +
-                                 std::string(cacheBackendName(bake.backend)) + " (" + o.bake +
-                                 ")");
+                                 std::string(cacheBackendName(bake.backend)) + " (" + o.bake + ")");
             st.loadSeconds = secondsSince(t0);
             report.stage("load", st.loadSeconds);
 
