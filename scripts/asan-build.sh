@@ -11,7 +11,8 @@ export CCACHE_BASEDIR="$PWD"
 export CCACHE_NOHASHDIR=true
 # The UBSan ignore list is passed by a relative path ccache does not read: hash its contents.
 export CCACHE_EXTRAFILES="$PWD/tests/sanitize/ubsan_ignore.txt"
-cmake -S . -B build-asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DVDB_BAKE_SANITIZE=address,undefined \
+cmake -S . -B build-asan -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+  -DVDB_BAKE_SANITIZE=address,undefined \
   -DVDB_BAKE_FUZZ=ON -DVDB_BAKE_BUILD_BENCH=OFF >/dev/null
 cmake --build build-asan --parallel "$(nproc)" --target "$@"
