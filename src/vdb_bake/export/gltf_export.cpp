@@ -105,8 +105,9 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
 
     // COLOR_0 holds normalized colours (glTF 2.0, 3.7.2.1: float COLOR_n in [0, 1]; the
     // validator's ACCESSOR_NON_CLAMPED): the light is scaled so the brightest channel of a
-    // corner that does not emit is 1; emitters brighter than that are clipped to white, as a
-    // display would show them. The scale is in the asset's extras, to recover W/(sr m^2).
+    // corner that does not emit is 1 (an emitter's own corners, clipped if brighter, hold only
+    // the light it reflects: its emission goes to emissiveFactor at the same scale). The scale is
+    // in the asset's extras, to recover W/(sr m^2).
     float brightest = 0.f;
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
         if (!scene.materials[scene.triangleMaterial[mesh.parent[t]]].isEmissive())
