@@ -16,7 +16,9 @@ average out well under 5 % (measured: worst region 2.0 %, 2026-12-25); an error 
 convention (the albedo missing, the scale applied twice, a side picked wrong, a camera off, the
 texture's v flipped or filtered) moves regions by more (a linear-filtered texture: 4.9 %).
 
-Usage (the bpy venv's python): gltf_cycles.py LIT.glb DIRECT.exr OUT_DIR CAMERA_NAME
+Usage (the bpy venv's python): gltf_cycles.py LIT.glb DIRECT.exr OUT_DIR CAMERA_NAME [PICTURE.png]
+PICTURE.png: also write the two frames side by side (Cycles left, direct view right) as sRGB
+(the USER_GUIDE picture: make_gltf_export.sh VDB_BAKE WORK 384 256, then this with the PNG).
 """
 import json
 import math
@@ -63,7 +65,28 @@ def luminance(path):
     return px[:, :, 0] * 0.2126 + px[:, :, 1] * 0.7152 + px[:, :, 2] * 0.0722
 
 
-def main(glb, direct, outdir, camera_name):
+def side_by_side(left, right, path):
+    """The two linear frames as one sRGB PNG, both scaled so the right one's 99.5th percentile
+    is white, 6 white pixels between them."""
+    def rgb(p):
+        img = bpy.data.images.load(p)
+        w, h = img.size
+        a = np.array(img.pixels[:], dtype=np.float64).reshape(h, w, 4)[:, :, :3]
+        bpy.data.images.remove(img)
+        return a
+    a, b = rgb(left), rgb(right)
+    s = np.percentile(b, 99.5)
+    h = a.shape[0]
+    x = np.concatenate([srgb(a / s), np.ones((h, 6, 3)), srgb(b / s)], axis=1)
+    w = x.shape[1]
+    img = bpy.data.images.new("side_by_side", w, h)
+    img.pixels = np.concatenate([x, np.ones((h, w, 1))], axis=2).ravel()
+    img.filepath_raw = path
+    img.file_format = "PNG"
+    img.save()
+
+
+def main(glb, direct, outdir, camera_name, picture=None):
     failures = []
 
     def check(ok, what):
@@ -149,6 +172,8 @@ def main(glb, direct, outdir, camera_name):
     for row in reversed(rows):  # Blender's pixels start at the bottom row
         print("region ratios Cycles / direct: " + " ".join(f"{r:.3f}" for r in row))
     check(worst <= 0.05, f"worst region |ratio - 1| = {worst:.4f} (limit 0.05)")
+    if picture:
+        side_by_side(out, direct, picture)
     if failures:
         print(f"gltf_cycles: {len(failures)} check(s) failed", file=sys.stderr)
         return 1
@@ -157,4 +182,5 @@ def main(glb, direct, outdir, camera_name):
 
 
 if __name__ == "__main__":
-    sys.exit(main(*sys.argv[-4:]))
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    sys.exit(main(*argv))

@@ -6,14 +6,13 @@
 # light as COLOR_0) and rendered by `vdb_bake render --mode direct` from the file's camera
 # (direct.exr), for tests/export/gltf_validate.js (the Khronos validator) and gltf_cycles.py
 # (Blender's importer and Cycles). Exit 77 only when bpy cannot be installed here.
-# Usage: make_gltf_export.sh VDB_BAKE WORK
+# Usage: make_gltf_export.sh VDB_BAKE WORK [WIDTH HEIGHT]   (direct.exr's size; default 96 64)
 set -euo pipefail
-VDB_BAKE=$1 WORK=$2
+VDB_BAKE=$1 WORK=$2 W=${3:-96} H=${4:-64}
 . "$(dirname "$0")/../integration/bpy_venv.sh"  # BPY_PYTHON, or exit 77 / 1
 HERE=$(cd "$(dirname "$0")" && pwd)
 rm -rf "$WORK"
 mkdir -p "$WORK"
-W=96 H=64
 # The build's own Cycles frame is not used here: 1 sample.
 "$BPY_PYTHON" "$HERE/../integration/gltf_roundtrip.py" build "$WORK" --samples 1 --size $W $H
 "$VDB_BAKE" bake "$WORK/room.glb" -o "$WORK/room.vdb" --resolution 96 --photons 2e6 --seed 1 --quiet
