@@ -11,9 +11,10 @@
 # kd-tree backends, in two shards merged (and a tree merge), with a photon dump; rendered in
 # direct, gather (nearest, trilinear, mip) and path modes, from the file and from an in-memory
 # bake with its own seed; inspected (JSON report, a slice image, raw values); the same through
-# the Python module (bake, render, query, save). Each extra scene is baked and rendered too.
-# compare: .vdb by tests/vdb_grid_compare (grids, transforms, values by bytes), .vdbshard and .npy
-# byte for byte, images by `idiff -fail 0`, JSON reports with times, memory and paths removed.
+# the Python module (bake, render, query, save); exported as glTF, USD and NanoVDB (by builds
+# that have `vdb_bake export`). Each extra scene is baked and rendered too.
+# compare: .vdb by tests/vdb_grid_compare (grids, transforms, values by bytes), .vdbshard, .npy,
+# .glb, .usda and .nvdb byte for byte, images by `idiff -fail 0`, JSON reports with times, memory and paths removed.
 set -euo pipefail
 
 locate() {  # locate DIR NAME...: the first of DIR/NAME that exists
@@ -32,7 +33,7 @@ run() {
     [ -d "$build/python" ] && py=$build/python
     local scene=$here/data/cornell/cornell.json
     cd "$out"
-    rm -f ./*.vdb ./*.vdbshard ./*.png ./*.exr ./*.json ./*.npy
+    rm -f ./*.vdb ./*.vdbshard ./*.png ./*.exr ./*.json ./*.npy ./*.glb ./*.usda ./*.nvdb
     local P=(--photons 200000 --quiet)
     "$vb" voxelize "$scene" -o vox.vdb --resolution 96 --mip-levels 2 --stats vox_stats.json --quiet
     "$vb" bake "$scene" -o bake2.vdb --resolution 96 --mip-levels 2 --threads 2 "${P[@]}" \
@@ -61,6 +62,11 @@ run() {
     "$vb" inspect s0.vdbshard --json > inspect_shard.json
     "$vb" inspect bake2.vdb --slice y=100 --grid irradiance -o slice.png --log --quiet
     "$vb" inspect bake2.vdb --slice z=@40 --grid irradiance -o slice_raw.exr --raw --quiet
+    if "$vb" export --help > /dev/null 2>&1; then  # builds before `export` existed have none
+        "$vb" export bake2.vdb "$scene" -o lit.glb --quiet
+        "$vb" export bake2.vdb "$scene" -o lit.usda --no-refine --filter nearest --quiet
+        "$vb" export bake2.vdb -o bake.nvdb --quiet
+    fi
     PYTHONPATH=$py /usr/bin/python3 - "$scene" <<'EOF'
 import sys, numpy as np, vdb_bake
 scene = vdb_bake.Scene.load(sys.argv[1])
