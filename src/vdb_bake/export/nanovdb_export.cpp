@@ -14,6 +14,7 @@
 #include "vdb_bake/cache/query.h"
 #include "vdb_bake/export/nanovdb_lookup.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/vdbio/metadata_keys.h"
 #include "vdb_bake/vdbio/vdb_file.h"
 
 namespace vdb_bake {
@@ -276,10 +277,10 @@ DisplayGrids readDisplayGrids(const std::string& vdbPath) {
     };
     d.density = typed("density", static_cast<openvdb::FloatGrid*>(nullptr));
     const openvdb::MetaMap& meta = file.metadata();
-    if (meta["emission_grid"] && meta["color_grid"]) {
-        d.emission = typed(requireMeta<std::string>(vdbPath, meta, "emission_grid"),
+    if (meta[metaKey::kEmissionGrid] && meta[metaKey::kColorGrid]) {
+        d.emission = typed(requireMeta<std::string>(vdbPath, meta, metaKey::kEmissionGrid),
                            static_cast<openvdb::Vec3fGrid*>(nullptr));
-        d.color = typed(requireMeta<std::string>(vdbPath, meta, "color_grid"),
+        d.color = typed(requireMeta<std::string>(vdbPath, meta, metaKey::kColorGrid),
                         static_cast<openvdb::Vec3fGrid*>(nullptr));
     }
     return d;

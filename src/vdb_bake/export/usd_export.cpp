@@ -20,6 +20,7 @@
 
 #include "vdb_bake/cache/display_grids.h"
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/vdbio/metadata_keys.h"
 #include "vdb_bake/vdbio/vdb_file.h"
 
 namespace vdb_bake {
@@ -28,10 +29,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The file metadata naming the display grids (vdbio/cache_io.cpp writes them; docs/
-// CACHE_FORMAT.md, "Display grids"). The density grid has one name in every style.
-constexpr const char* kColorGridKey = "color_grid";
-constexpr const char* kEmissionGridKey = "emission_grid";
+// The density grid has one name in every style (docs/CACHE_FORMAT.md, "Display grids"); the
+// other two are named by the file's metadata (vdbio/metadata_keys.h).
 constexpr const char* kDensityGrid = "density";
 
 // The prims every stage has (usd_export.h lists the layout).
@@ -327,11 +326,11 @@ UsdVolumeSource usdVolumeOfBake(const std::string& vdbPath) {
         const auto s = openvdb::DynamicPtrCast<const openvdb::StringMetadata>(m);
         return s ? s->value() : std::string();
     };
-    const std::string emission = stringMeta(kEmissionGridKey);
-    const std::string color = stringMeta(kColorGridKey);
+    const std::string emission = stringMeta(metaKey::kEmissionGrid);
+    const std::string color = stringMeta(metaKey::kColorGrid);
     if (color.empty() || emission.empty())
-        throw InputError(vdbPath + ": has no display grids (metadata '" + kColorGridKey +
-                         "' and '" + kEmissionGridKey +
+        throw InputError(vdbPath + ": has no display grids (metadata '" + metaKey::kColorGrid +
+                         "' and '" + metaKey::kEmissionGrid +
                          "' name none: not a vdb_bake cache of cache_format 2, or a kd-tree "
                          "photon map); export a bake of the octree backend");
     const auto grids = file.gridMetadata();

@@ -169,9 +169,9 @@ openvdb::MetaMap fileMetadata(const OctreeCache& cache, int layers, const CacheW
                                    "unoriented normals, 45 deg; two sides per cluster "
                                    "(irradiance = front, along normal; irradiance_back = back)"));
     m.insertMeta("grid_style", openvdb::StringMetadata(gridStyleName(opt.gridStyle)));
-    m.insertMeta("color_grid",
+    m.insertMeta(metaKey::kColorGrid,
                  openvdb::StringMetadata(opt.clusterAlbedo ? colorGridName(opt.gridStyle) : ""));
-    m.insertMeta("emission_grid",
+    m.insertMeta(metaKey::kEmissionGrid,
                  openvdb::StringMetadata(opt.clusterAlbedo ? kEmissionGridName : ""));
     m.insertMeta("density_value", openvdb::FloatMetadata(shellDensity(in.voxelSize)));
     m.insertMeta(

@@ -23,5 +23,9 @@ inline constexpr const char* kMipLevels = "mip_levels";
 inline constexpr const char* kKnn = "knn";
 inline constexpr const char* kStoredPoints = "stored_points";
 inline constexpr const char* kIrradianceUnits = "irradiance_units";
+/// The display grids' names (cache_format 2): the albedo grid (`color` or `Cd`) and the radiance
+/// grid (`emission`).
+inline constexpr const char* kColorGrid = "color_grid";
+inline constexpr const char* kEmissionGrid = "emission_grid";
 
 }  // namespace vdb_bake::metaKey
