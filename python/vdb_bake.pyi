@@ -224,11 +224,14 @@ def export(
     refine: bool = True,
     filter: Optional[str] = None,
     knn: Optional[int] = None,
+    lightmap: bool = True,
+    lightmap_size: Optional[int] = None,
     threads: int = 0,
     progress: Optional[Callable[[str, int, int], None]] = None,
     stats: Optional[Union[str, os.PathLike, Dict[str, Any]]] = None,
 ) -> None:
     """Writes the bake where other renderers use it, as `vdb_bake export`: output's extension
-    picks .glb (meshes with the baked light as COLOR_0), .usda (USD stage with a volume) or
-    .nvdb (NanoVDB grids). scene is needed for .glb and .usda."""
+    picks .glb (meshes with the baked light as COLOR_0, or a lightmap texture for meshes with a
+    second UV set unless lightmap is False), .usda (USD stage with a volume) or .nvdb (NanoVDB
+    grids). scene is needed for .glb and .usda."""
     ...

@@ -920,6 +920,7 @@ PYBIND11_MODULE(vdb_bake, m) {
     const auto exportFn = functionSignature("export", {
         {"bake", none}, {"scene", none}, {"output", none}, {"tolerance", none}, {"max_triangles", none},
         {"refine", py::bool_(lightDefaults.refine)}, {"filter", none}, {"knn", none},
+        {"lightmap", py::bool_(true)}, {"lightmap_size", none},
         {"threads", py::int_(0)}, {"progress", none}, {"stats", none}});
     const auto bake = functionSignature("bake", {
         {"scene", none}, {"photons", py::int_(photonDefaults.photons)}, {"resolution", none},
@@ -1359,7 +1360,8 @@ PYBIND11_MODULE(vdb_bake, m) {
 
     m.def("export", exportFn.function([](py::object bakeObject, py::object sceneObject, py::object output,
                                          py::object tolerance, py::object maxTriangles, py::object refine,
-                                         py::object filter, py::object knn, py::object threadsObject,
+                                         py::object filter, py::object knn, py::object lightmap,
+                                         py::object lightmapSize, py::object threadsObject,
                                          py::object progressObject, py::object statsObject) {
             ExportJobOptions o;
             o.bake = pathArg(bakeObject, "bake");
@@ -1377,6 +1379,8 @@ PYBIND11_MODULE(vdb_bake, m) {
             o.light.refine = boolArg(refine, "refine");
             if (!filter.is_none()) o.filter = parseCacheFilter(choiceArg(filter, "filter"));
             if (!knn.is_none()) o.knn = intArg(knn, "knn");
+            o.lightmaps = boolArg(lightmap, "lightmap");
+            if (!lightmapSize.is_none()) o.lightmap.size = intArg(lightmapSize, "lightmap_size");
             const int threads = intArg(threadsObject, "threads");
             const py::object progress = progressArg(progressObject);
             const bool statsDict = py::isinstance<py::dict>(statsObject);
@@ -1395,6 +1399,8 @@ PYBIND11_MODULE(vdb_bake, m) {
         "COLOR_0), .usda (a USD stage of them and a volume of the bake's grids), .nvdb (the cache as "
         "NanoVDB grids). scene: the scene file it lights (needed for .glb and .usda). tolerance "
         "(None: 0.05), max_triangles (None: 2000000), refine, filter ('trilinear' or 'nearest'; "
-        "None: trilinear) shape the lit meshes and are refused for .nvdb. stats: a path for the JSON "
+        "None: trilinear) shape the lit meshes and are refused for .nvdb. lightmap (.glb): False puts "
+        "vertex colours on meshes with a second UV set too, which otherwise get a lightmap texture; "
+        "lightmap_size: its texels per side (None: half a voxel per texel). stats: a path for the JSON "
         "of `export --stats`, or a dict to fill with it. Atomic: no file on error or Ctrl-C.").c_str());
 }

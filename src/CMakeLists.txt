@@ -49,6 +49,7 @@ add_library(vdb_bake_lib STATIC
     vdb_bake/vdbio/shard_file.cpp
     vdb_bake/export/mesh_light.cpp
     vdb_bake/export/gltf_export.cpp
+    vdb_bake/export/lightmap.cpp
     vdb_bake/export/usd_export.cpp
     vdb_bake/export/nanovdb_export.cpp
     vdb_bake/render/camera.cpp

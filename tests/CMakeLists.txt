@@ -20,6 +20,7 @@ set(_test_sources
     cache/mip_test.cpp
     cache/splat_test.cpp
     export/mesh_light_test.cpp
+    export/lightmap_test.cpp
     photons/photon_physics_test.cpp
     photons/photon_dump_test.cpp
     photons/photon_rounds_test.cpp

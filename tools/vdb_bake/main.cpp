@@ -288,6 +288,10 @@ int runExport(ExportCommand& cmd, const std::string& commandLine) {
                 s.light.inputTriangles, s.light.outputTriangles,
                 shortNumber(cmd.options.light.toleranceOrDefault()).c_str(), s.light.rounds,
                 s.light.worstError, s.light.capped ? ", capped by --max-triangles" : "");
+    if (s.format == ExportFormat::Glb && s.lightmap.objects)
+        std::printf("  lightmaps: %zu objects, %zu triangles, %zu chart texels, largest %d x %d\n",
+                    s.lightmap.objects, s.lightmap.triangles, s.lightmap.chartTexels,
+                    s.lightmap.largestSize, s.lightmap.largestSize);
     if (s.format == ExportFormat::Glb)
         std::printf("  glTF: %zu primitives, %zu vertices, %zu textures\n", s.gltf.primitives,
                     s.gltf.vertices, s.gltf.textures);
@@ -592,6 +596,12 @@ int main(int argc, char** argv) {
         ->default_str(std::to_string(MeshLightOptions::kDefaultMaxTriangles));
     cExp->add_flag("--no-refine", [&eo](int64_t) { eo.light.refine = false; },
                    "Light the scene's own corners only (no subdivision)");
+    cExp->add_flag("--no-lightmap", [&eo](int64_t) { eo.lightmaps = false; },
+                   ".glb: vertex colours for every mesh, also those with a second UV set (TEXCOORD_1), "
+                   "which otherwise get a lightmap texture");
+    addOptional(cExp, "--lightmap-size", eo.lightmap.size,
+                ".glb: texels per side of every lightmap (default: half a voxel per texel, at most " +
+                    std::to_string(LightmapOptions::kMaxAutoSize) + ")");
     cExp->add_option_function<std::string>(
             "--filter", [&eo](const std::string& s) { eo.filter = parseCacheFilter(s); },
             "Cache lookups at the corners: trilinear (default; smooth) | nearest (the direct view's voxel)")

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vdb_bake/util/error.h"
+#include "vdb_bake/util/image_codec.h"
 #include "vdb_bake/version.h"
 
 namespace vdb_bake {
@@ -26,6 +27,8 @@ constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 // vdb_bake looks up the closest texel (scene/texture.h): so does the file, magnified; minified,
 // mipmaps stand in for the renderer's samples per pixel.
 constexpr int kNearest = 9728, kNearestMipmapLinear = 9986;
+// A lightmap is filtered as engines filter lightmaps, and clamped: its charts do not tile.
+constexpr int kLinear = 9729, kLinearMipmapLinear = 9987, kClampToEdge = 33071;
 
 int wrapMode(TextureRef::Wrap w) {
     switch (w) {
@@ -71,6 +74,12 @@ private:
     std::string mData;
 };
 
+// Linear [0, 1] to sRGB-encoded (IEC 61966-2-1), rounded to 8 bits.
+unsigned char srgb8(float c) {
+    const float s = c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1.f / 2.4f) - 0.055f;
+    return static_cast<unsigned char>(std::lround(std::clamp(s, 0.f, 1.f) * 255.f));
+}
+
 std::string readImage(const TextureRef& t, std::string& mime) {
     std::string ext = t.embedded ? t.formatHint : t.file.substr(t.file.find_last_of('.') + 1);
     std::transform(ext.begin(), ext.end(), ext.begin(),
@@ -89,8 +98,9 @@ std::string readImage(const TextureRef& t, std::string& mime) {
 
 }  // namespace
 
-void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
-              GltfExportStats* stats, const Interrupter* interrupter, OutputGroup* group) {
+void writeGlb(const Scene& scene, const LitMesh& mesh, const std::vector<Lightmap>& lightmaps,
+              const std::string& path, GltfExportStats* stats, const Interrupter* interrupter,
+              OutputGroup* group) {
     GltfExportStats st;
     const bool haveUV = !scene.triangleUV.empty();
     json views = json::array(), accessors = json::array(), primitives = json::array(),
@@ -115,6 +125,7 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
                 const glm::vec3& c = mesh.light[3 * t + k];
                 brightest = std::max(brightest, std::max(c.r, std::max(c.g, c.b)));
             }
+    for (const Lightmap& map : lightmaps) brightest = std::max(brightest, map.brightestLight);
     const float lightScale = brightest > 0.f ? 1.f / brightest : 1.f;
     st.lightScale = lightScale;
 
@@ -259,9 +270,143 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
     }
 
     const double scale = scene.metersPerUnit;
-    json node = {{"name", "vdb_bake"}, {"mesh", 0}};
-    if (scale != 1.0) node["scale"] = {scale, scale, scale};
-    json nodes = json::array({node}), sceneNodes = json::array({0}), cameras = json::array();
+    json meshes = json::array(), nodes = json::array(), sceneNodes = json::array();
+    auto addNode = [&](const std::string& name, int meshIndex) {
+        json node = {{"name", name}, {"mesh", meshIndex}};
+        if (scale != 1.0) node["scale"] = {scale, scale, scale};
+        nodes.push_back(node);
+        sceneNodes.push_back(int(nodes.size()) - 1);
+    };
+    if (!primitives.empty()) {
+        meshes.push_back({{"name", "vdb_bake_lit"}, {"primitives", primitives}});
+        addNode("vdb_bake", 0);
+    }
+
+    // The lightmapped objects: a mesh, an image and an unlit material each.
+    for (const Lightmap& map : lightmaps) {
+        checkInterrupt(interrupter);
+        struct LmVertex {
+            glm::vec3 position, normal;
+            glm::vec2 uv;
+            bool operator==(const LmVertex& o) const {
+                return std::memcmp(this, &o, sizeof *this) == 0;
+            }
+        };
+        struct LmHash {
+            size_t operator()(const LmVertex& v) const {
+                uint64_t h = 1469598103934665603ull;
+                const auto* b = reinterpret_cast<const unsigned char*>(&v);
+                for (size_t i = 0; i < sizeof v; ++i) h = (h ^ b[i]) * 1099511628211ull;
+                return size_t(h);
+            }
+        };
+        std::vector<LmVertex> vertices;
+        std::vector<uint32_t> indices;
+        std::unordered_map<LmVertex, uint32_t, LmHash> seen;
+        glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+        const std::vector<uint32_t>& tris = map.triangles;
+        for (size_t i = 0; i < tris.size(); ++i) {
+            const uint32_t t = tris[i];
+            glm::dvec3 n = glm::normalize(scene.geometricNormal(t));
+            if (map.backSide[i]) n = -n;
+            const auto& lm = scene.triangleLightmapUV[t];
+            for (int k = 0; k < 3; ++k) {
+                LmVertex v{};
+                v.position = scene.vertex(t, k);
+                v.normal = glm::vec3(n);
+                // glTF's v runs down the image; vdb_bake's up.
+                v.uv = glm::vec2(lm[size_t(k)].x, 1.f - lm[size_t(k)].y);
+                auto [it, added] = seen.emplace(v, uint32_t(vertices.size()));
+                if (added) {
+                    vertices.push_back(v);
+                    lo = glm::min(lo, v.position);
+                    hi = glm::max(hi, v.position);
+                }
+                indices.push_back(it->second);
+            }
+        }
+        const size_t count = vertices.size();
+        std::vector<float> pos(3 * count), nor(3 * count), uv(2 * count);
+        for (size_t i = 0; i < count; ++i) {
+            for (int c = 0; c < 3; ++c) {
+                pos[3 * i + c] = vertices[i].position[c];
+                nor[3 * i + c] = vertices[i].normal[c];
+            }
+            for (int c = 0; c < 2; ++c) uv[2 * i + c] = vertices[i].uv[c];
+        }
+        auto accessor = [&](const std::vector<float>& data, const char* type, bool bounds) {
+            const int view =
+                bin.view(data.data(), data.size() * sizeof(float), views, kArrayBuffer);
+            json a = {
+                {"bufferView", view}, {"componentType", kFloat}, {"count", count}, {"type", type}};
+            if (bounds) {
+                a["min"] = {lo.x, lo.y, lo.z};
+                a["max"] = {hi.x, hi.y, hi.z};
+            }
+            accessors.push_back(a);
+            return int(accessors.size()) - 1;
+        };
+        json attributes = {{"POSITION", accessor(pos, "VEC3", true)},
+                           {"NORMAL", accessor(nor, "VEC3", false)},
+                           {"TEXCOORD_0", accessor(uv, "VEC2", false)}};
+        const int indexView =
+            bin.view(indices.data(), indices.size() * sizeof(uint32_t), views, kElementArrayBuffer);
+        accessors.push_back({{"bufferView", indexView},
+                             {"componentType", kUnsignedInt},
+                             {"count", indices.size()},
+                             {"type", "SCALAR"}});
+        const int indexAccessor = int(accessors.size()) - 1;
+
+        // The image: the baked shading at COLOR_0's scale, 8-bit sRGB.
+        std::vector<unsigned char> pixels(size_t(map.size) * size_t(map.size) * 3);
+        for (size_t i = 0; i < map.shading.size(); ++i) {
+            const glm::vec3 c = map.shading[i] * lightScale;
+            st.clippedTexels += map.coverage[i] == 1 && (c.r > 1.f || c.g > 1.f || c.b > 1.f);
+            for (int k = 0; k < 3; ++k) pixels[3 * i + size_t(k)] = srgb8(c[k]);
+        }
+        ImageEncoding encoding;
+        encoding.width = encoding.height = map.size;
+        encoding.channels = 3;
+        encoding.fileType = PixelType::UInt8;
+        std::vector<unsigned char> png;
+        std::string error;
+        if (!imageCodec().encode("lightmap.png", encoding, PixelType::UInt8, pixels.data(), png,
+                                 error))
+            throw InputError(path + ": cannot encode the lightmap of '" + map.name +
+                             "' as PNG: " + error);
+        const int imageView = bin.view(png.data(), png.size(), views);
+        images.push_back({{"name", map.name + " lightmap"},
+                          {"bufferView", imageView},
+                          {"mimeType", "image/png"}});
+        samplers.push_back({{"magFilter", kLinear},
+                            {"minFilter", kLinearMipmapLinear},
+                            {"wrapS", kClampToEdge},
+                            {"wrapT", kClampToEdge}});
+        textures.push_back(
+            {{"source", int(images.size()) - 1}, {"sampler", int(samplers.size()) - 1}});
+        ++st.textures;
+        json pbr = {{"baseColorFactor", {1.0, 1.0, 1.0, 1.0}},
+                    {"baseColorTexture", {{"index", int(textures.size()) - 1}}},
+                    {"metallicFactor", 0.0},
+                    {"roughnessFactor", 1.0}};
+        materials.push_back({{"name", map.name + " (vdb_bake lightmap)"},
+                             {"pbrMetallicRoughness", pbr},
+                             {"doubleSided", true},
+                             {"extensions", {{"KHR_materials_unlit", json::object()}}}});
+        unlit = true;
+        meshes.push_back({{"name", map.name},
+                          {"primitives",
+                           {{{"attributes", attributes},
+                             {"indices", indexAccessor},
+                             {"material", int(materials.size()) - 1},
+                             {"mode", 4}}}}});
+        addNode(map.name, int(meshes.size()) - 1);
+        ++st.primitives;
+        ++st.lightmaps;
+        st.vertices += count;
+        st.lightmapTriangles += tris.size();
+    }
+    json cameras = json::array();
     // The scene's cameras, in metres as the mesh's node: a glTF camera looks down its -z with
     // +y up. glTF has only a vertical field of view: a camera whose angle spans the shorter
     // image axis (JSON scenes) gets it as yfov when its aspect is unknown or landscape (exact
@@ -285,18 +430,22 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
                          {"rotation", {q.x, q.y, q.z, q.w}}});
         sceneNodes.push_back(int(nodes.size()) - 1);
     }
+    json extras = {{"vdb_bake_light",
+                    "COLOR_0 = baked diffuse light E/pi x vdb_bake_light_scale, linear (E/pi in "
+                    "W/(sr m^2)); shown as base colour x COLOR_0 (KHR_materials_unlit)"},
+                   {"vdb_bake_light_scale", lightScale}};
+    if (!lightmaps.empty())
+        extras["vdb_bake_lightmap"] =
+            "a lightmapped object's baseColorTexture (sRGB, on TEXCOORD_0: the source's lightmap "
+            "UVs) = albedo x E/pi x vdb_bake_light_scale; shown as it is (KHR_materials_unlit)";
     json doc = {{"asset",
                  {{"version", "2.0"},
                   {"generator", std::string("vdb_bake ") + kVersion},
-                  {"extras",
-                   {{"vdb_bake_light",
-                     "COLOR_0 = baked diffuse light E/pi x vdb_bake_light_scale, linear (E/pi in "
-                     "W/(sr m^2)); shown as base colour x COLOR_0 (KHR_materials_unlit)"},
-                    {"vdb_bake_light_scale", lightScale}}}}},
+                  {"extras", extras}}},
                 {"scene", 0},
                 {"scenes", {{{"nodes", sceneNodes}}}},
                 {"nodes", nodes},
-                {"meshes", {{{"name", "vdb_bake_lit"}, {"primitives", primitives}}}},
+                {"meshes", meshes},
                 {"materials", materials},
                 {"accessors", accessors},
                 {"bufferViews", views},
@@ -311,7 +460,7 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::string& path,
         doc["samplers"] = samplers;
         doc["textures"] = textures;
     }
-    if (primitives.empty()) throw InputError(path + ": the scene has no triangles to export");
+    if (meshes.empty()) throw InputError(path + ": the scene has no triangles to export");
 
     std::string text = doc.dump();
     while (text.size() % 4) text.push_back(' ');

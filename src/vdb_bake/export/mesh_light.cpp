@@ -63,6 +63,25 @@ struct Tri {
     bool evaluated = false;
 };
 
+// Irradiance at @p count (point, normal) pairs, in parallel chunks (each thread its own lookup).
+void lookupIrradiance(const IrradianceSource& source, const openvdb::Vec3f* p,
+                      const openvdb::Vec3f* n, openvdb::Vec3f* out, size_t count,
+                      const Interrupter* interrupter) {
+    tbb::enumerable_thread_specific<std::unique_ptr<IrradianceLookup>> lookups(
+        [&] { return source.makeLookup(); });
+    const size_t chunks = (count + kChunk - 1) / kChunk;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                          IrradianceLookup& lookup = *lookups.local();
+                          for (size_t c = range.begin(); c != range.end(); ++c) {
+                              checkInterrupt(interrupter);
+                              const size_t first = c * kChunk;
+                              const size_t m = std::min(kChunk, count - first);
+                              lookup.lookupBatch(p + first, n + first, out + first, m);
+                          }
+                      });
+}
+
 // Lookups of many (point, normal) pairs at once, in parallel, into given slots.
 class Batch {
 public:
@@ -76,20 +95,7 @@ public:
     void run(const Interrupter* interrupter) {
         const size_t count = mP.size();
         std::vector<openvdb::Vec3f> result(count);
-        tbb::enumerable_thread_specific<std::unique_ptr<IrradianceLookup>> lookups(
-            [&] { return mSource.makeLookup(); });
-        const size_t chunks = (count + kChunk - 1) / kChunk;
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1),
-                          [&](const tbb::blocked_range<size_t>& range) {
-                              IrradianceLookup& lookup = *lookups.local();
-                              for (size_t c = range.begin(); c != range.end(); ++c) {
-                                  checkInterrupt(interrupter);
-                                  const size_t first = c * kChunk;
-                                  const size_t m = std::min(kChunk, count - first);
-                                  lookup.lookupBatch(mP.data() + first, mN.data() + first,
-                                                     result.data() + first, m);
-                              }
-                          });
+        lookupIrradiance(mSource, mP.data(), mN.data(), result.data(), count, interrupter);
         for (size_t i = 0; i < count; ++i)
             *mOut[i] = glm::vec3(result[i][0], result[i][1], result[i][2]) * kInvPiF;
         mP.clear();
@@ -104,6 +110,22 @@ private:
 };
 
 }  // namespace
+
+void lookupLight(const IrradianceSource& source, const std::vector<glm::vec3>& points,
+                 const std::vector<glm::vec3>& normals, std::vector<glm::vec3>& light,
+                 const Interrupter* interrupter) {
+    VDB_BAKE_CHECK(points.size() == normals.size(), "lookupLight: one normal per point");
+    const size_t count = points.size();
+    std::vector<openvdb::Vec3f> p(count), n(count), result(count);
+    for (size_t i = 0; i < count; ++i) {
+        p[i] = openvdb::Vec3f(points[i].x, points[i].y, points[i].z);
+        n[i] = openvdb::Vec3f(normals[i].x, normals[i].y, normals[i].z);
+    }
+    lookupIrradiance(source, p.data(), n.data(), result.data(), count, interrupter);
+    light.resize(count);
+    for (size_t i = 0; i < count; ++i)
+        light[i] = glm::vec3(result[i][0], result[i][1], result[i][2]) * kInvPiF;
+}
 
 LitMesh lightMesh(const std::vector<glm::vec3>& positions,
                   const std::vector<std::array<uint32_t, 3>>& triangles,

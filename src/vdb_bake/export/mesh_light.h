@@ -85,6 +85,13 @@ struct MeshLightStats {
     size_t backSideTriangles = 0;
 };
 
+/// The diffuse light E/pi, W/(sr m^2), at world points @p points on the sides @p normals point
+/// to (unit), looked up from @p source in parallel into @p light (resized). Deterministic.
+/// Throws Interrupted when @p interrupter fires.
+void lookupLight(const IrradianceSource& source, const std::vector<glm::vec3>& points,
+                 const std::vector<glm::vec3>& normals, std::vector<glm::vec3>& light,
+                 const Interrupter* interrupter = nullptr);
+
 /// Lights the mesh (@p positions, @p triangles: world space, counter-clockwise front) from
 /// @p source (the bake it lights must be of the same geometry). Degenerate triangles (no area)
 /// get black corners and are not refined. Deterministic: the result depends on the inputs only,

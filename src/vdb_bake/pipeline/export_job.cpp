@@ -10,6 +10,7 @@
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/progress.h"
+#include "vdb_bake/voxelize/voxelize.h"
 
 namespace vdb_bake {
 
@@ -184,6 +185,13 @@ void validate(const ExportJobOptions& o) {
     checkFilter(o.filter, CacheBackend::Octree);
     validate(o.light);
     if (o.knn && *o.knn < 1) throw UsageError(VDB_OPT("knn") ": must be >= 1");
+    validate(o.lightmap);
+    if (o.lightmap.size && !o.lightmaps)
+        throw UsageError(VDB_OPT("lightmap_size") ": contradicts " VDB_OPT("no_lightmap"));
+    if (format != ExportFormat::Glb && (o.lightmap.size || !o.lightmaps))
+        throw UsageError(
+            std::string(o.lightmap.size ? VDB_OPT("lightmap_size") : VDB_OPT("no_lightmap")) +
+            ": applies to the glTF export (.glb), not " + formatName(format).extension);
     if (!formatName(format).needsScene) {
         // The NanoVDB grids are the cache itself: nothing is looked up or refined.
         const char* given = o.light.tolerance      ? VDB_OPT("tolerance")
@@ -269,8 +277,45 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
             const auto tLight = std::chrono::steady_clock::now();
             st.filter = o.filter.value_or(isPhotonMap(bake.backend) ? CacheFilter::Nearest
                                                                     : CacheFilter::Trilinear);
-            const LitMesh mesh = lightBakedMesh(bake, scene.positions, scene.triangles, o.light,
-                                                o.filter, &st.light, context, report);
+            // .glb: the lightmapped objects' triangles are drawn into lightmaps, the others
+            // refined and vertex-coloured (their parents renumbered to scene triangles).
+            const bool lightmaps = st.format == ExportFormat::Glb && o.lightmaps &&
+                                   !scene.triangleLightmapObject.empty();
+            std::vector<uint32_t> coloured;
+            std::vector<std::array<uint32_t, 3>> colouredTriangles;
+            if (lightmaps)
+                for (size_t t = 0; t < scene.triangles.size(); ++t)
+                    if (!isLightmapped(scene, t)) {
+                        coloured.push_back(uint32_t(t));
+                        colouredTriangles.push_back(scene.triangles[t]);
+                    }
+            LitMesh mesh = lightBakedMesh(bake, scene.positions,
+                                          lightmaps ? colouredTriangles : scene.triangles, o.light,
+                                          o.filter, &st.light, context, report);
+            if (lightmaps)
+                for (uint32_t& p : mesh.parent) p = coloured[p];
+            std::vector<Lightmap> maps;
+            if (lightmaps) {
+                const std::unique_ptr<IrradianceSource> source = bake.source(st.filter);
+                const glm::dvec3 extent = scene.bounds().extent();
+                const float voxel = bake.cache
+                                        ? float(bake.cache->voxelSize())
+                                        : float(std::max(extent.x, std::max(extent.y, extent.z)) /
+                                                kDefaultResolution);
+                maps = bakeLightmaps(scene, *source, voxel, o.lightmap, &st.lightmap,
+                                     context.interrupter);
+                report.detail(
+                    "lightmap: %zu objects, %zu triangles, %zu chart texels, largest "
+                    "%d texels per side, %zu lookups",
+                    st.lightmap.objects, st.lightmap.triangles, st.lightmap.chartTexels,
+                    st.lightmap.largestSize, st.lightmap.lookups);
+                if (st.lightmap.sizeCapped)
+                    report.warning("export: " + std::to_string(st.lightmap.sizeCapped) +
+                                   " lightmap(s) stopped at " +
+                                   std::to_string(LightmapOptions::kMaxAutoSize) +
+                                   " texels per side, coarser than half a voxel (set " VDB_OPT(
+                                       "lightmap_size") ")");
+            }
             st.lightSeconds = secondsSince(tLight);
             report.stage("light", st.lightSeconds);
             report.detail(
@@ -287,7 +332,7 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
             const auto tWrite = std::chrono::steady_clock::now();
             OutputGroup group(context.interrupter);
             if (st.format == ExportFormat::Glb) {
-                writeGlb(scene, mesh, o.output, &st.gltf, context.interrupter, &group);
+                writeGlb(scene, mesh, maps, o.output, &st.gltf, context.interrupter, &group);
                 for (const std::string& w : st.gltf.warnings) report.warning("export: " + w);
                 st.bytes = st.gltf.bytes;
             } else {

@@ -17,6 +17,7 @@
 
 #include "vdb_bake/cache/filtered_query.h"
 #include "vdb_bake/export/gltf_export.h"
+#include "vdb_bake/export/lightmap.h"
 #include "vdb_bake/export/mesh_light.h"
 #include "vdb_bake/export/nanovdb_export.h"
 #include "vdb_bake/export/usd_export.h"
@@ -37,7 +38,14 @@ struct ExportJobOptions {
     /// (the direct view's lookup); kd-tree bakes read their estimate.
     std::optional<CacheFilter> filter;
     std::optional<int> knn;  ///< kdtree-knn bakes: photons per estimate (unset: 50)
-    std::string statsPath;   ///< stats as JSON (`--stats`); empty: none
+    /// .glb: objects with lightmap UVs (Scene::triangleLightmapUV) get a lightmap texture
+    /// (export/lightmap.h) instead of vertex colours; false (`--no-lightmap`): vertex colours
+    /// for every mesh.
+    bool lightmaps = true;
+    /// The lightmaps' size (`--lightmap-size`); a kd-tree bake, which has no voxel, sizes them
+    /// for a voxel of 1/kDefaultResolution of the scene's largest extent.
+    LightmapOptions lightmap;
+    std::string statsPath;  ///< stats as JSON (`--stats`); empty: none
 };
 
 /// The format of output @p path by its extension (any letter case); UsageError naming the
@@ -46,7 +54,8 @@ ExportFormat exportFormatOf(const std::string& path);
 
 /// Throws UsageError naming the option: no bake or output, an output of no known format, a
 /// mesh format without a scene, a filter other than nearest or trilinear, refinement options
-/// out of range (mesh_light.h), an output that is the bake or a scene file.
+/// out of range (mesh_light.h), lightmap options for another format than .glb or with
+/// lightmaps off, an output that is the bake or a scene file.
 void validate(const ExportJobOptions& options);
 
 struct ExportJobStats : ResourceStats {
@@ -57,6 +66,7 @@ struct ExportJobStats : ResourceStats {
     bool refine = true;
     CacheFilter filter = CacheFilter::Trilinear;
     MeshLightStats light;
+    LightmapStats lightmap;      ///< .glb
     GltfExportStats gltf;        ///< .glb
     UsdExportStats usd;          ///< .usda
     NanoVdbExportStats nanovdb;  ///< .nvdb
@@ -79,7 +89,8 @@ LitMesh lightMeshJob(const BakeJobResult& bake, const std::vector<glm::vec3>& po
                      const MeshLightOptions& options, std::optional<CacheFilter> filter,
                      MeshLightStats* stats = nullptr, const JobContext& context = {});
 
-/// Loads the bake (checked against the scene), lights and refines the scene's meshes and writes
+/// Loads the bake (checked against the scene), lights and refines the scene's meshes (.glb: draws
+/// the lightmapped objects' lightmaps instead, unless options.lightmaps is false) and writes
 /// options.output atomically (no file on error or interrupt). Stages `load`, `light`, `write`,
 /// `total` and the export's warnings go to the context's observer.
 ExportJobResult exportJob(const ExportJobOptions& options, const JobContext& context = {});

@@ -186,7 +186,18 @@ std::string statsJson(const ExportJobStats& s) {
                       {"vertices", s.gltf.vertices},
                       {"textures", s.gltf.textures},
                       {"light_scale", s.gltf.lightScale},
-                      {"clipped_corners", s.gltf.clipped}};
+                      {"clipped_corners", s.gltf.clipped},
+                      {"lightmaps",
+                       {{"objects", s.lightmap.objects},
+                        {"triangles", s.lightmap.triangles},
+                        {"texels", s.lightmap.texels},
+                        {"chart_texels", s.lightmap.chartTexels},
+                        {"padding_texels", s.lightmap.paddingTexels},
+                        {"overlapped_texels", s.lightmap.overlappedTexels},
+                        {"largest_size", s.lightmap.largestSize},
+                        {"size_capped", s.lightmap.sizeCapped},
+                        {"clipped_texels", s.gltf.clippedTexels},
+                        {"lookups", s.lightmap.lookups}}}};
     if (s.format == ExportFormat::Usda)
         st["usd"] = {{"points", s.usd.points},       {"triangles", s.usd.triangles},
                      {"materials", s.usd.materials}, {"subsets", s.usd.subsets},

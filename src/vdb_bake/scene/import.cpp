@@ -600,17 +600,30 @@ void keepOnlyObjAndGltf(Assimp::Importer& importer) {
     }
 }
 
+/// A mesh's lightmap UVs and objects (Scene::triangleLightmapUV), one per vertex each.
+struct VertexLightmap {
+    std::vector<glm::vec2> uvs;
+    std::vector<uint32_t> object;  ///< index into Scene::lightmapObjects
+};
+
 /// Checks and transforms one mesh's vertices and appends its non-degenerate triangles.
-/// @p uvs: one per vertex (kept per triangle corner in Scene::triangleUV), or null.
+/// @p uvs: one per vertex (kept per triangle corner in Scene::triangleUV), or null; likewise
+/// @p lightmap (a triangle takes its first corner's object).
 void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dvec3>& vertices,
                 const std::vector<std::array<uint32_t, 3>>& triangles, uint32_t material,
                 const glm::dmat4& transform, size_t& vertexCounter,
-                const std::vector<glm::vec2>* uvs = nullptr) {
+                const std::vector<glm::vec2>* uvs = nullptr,
+                const VertexLightmap* lightmap = nullptr) {
     const bool keepUV = uvs || !scene.triangleUV.empty();
-    if (keepUV) {
-        const float nan = std::nanf("");
+    const float nan = std::nanf("");
+    if (keepUV)
         scene.triangleUV.resize(scene.triangles.size(),
                                 {glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)});
+    const bool keepLightmap = lightmap || !scene.triangleLightmapUV.empty();
+    if (keepLightmap) {
+        scene.triangleLightmapUV.resize(scene.triangles.size(),
+                                        {glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)});
+        scene.triangleLightmapObject.resize(scene.triangles.size(), Scene::kNoLightmap);
     }
     const uint32_t base = static_cast<uint32_t>(scene.positions.size());
     for (const glm::dvec3& v : vertices) {
@@ -637,13 +650,108 @@ void appendMesh(Scene& scene, const std::string& path, const std::vector<glm::dv
         scene.triangles.push_back(t);
         scene.triangleMaterial.push_back(material);
         if (keepUV) {
-            const float nan = std::nanf("");
             std::array<glm::vec2, 3> uv{glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)};
             if (uvs)
                 for (int k = 0; k < 3; ++k) uv[size_t(k)] = (*uvs)[tri[size_t(k)]];
             scene.triangleUV.push_back(uv);
         }
+        if (keepLightmap) {
+            std::array<glm::vec2, 3> uv{glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)};
+            uint32_t object = Scene::kNoLightmap;
+            if (lightmap) {
+                for (int k = 0; k < 3; ++k) uv[size_t(k)] = lightmap->uvs[tri[size_t(k)]];
+                object = lightmap->object[tri[0]];
+            }
+            scene.triangleLightmapUV.push_back(uv);
+            scene.triangleLightmapObject.push_back(object);
+        }
     }
+}
+
+// Lightmap objects through Assimp's PreTransformVertices, which joins the meshes of one
+// material and vertex format into one and so forgets which node (object) a triangle came from:
+// each lightmap UV vertex of the unprocessed scene gets its mesh's number in its unused third
+// component (glTF UVs have two; the step copies all three and compares only which channels
+// exist), and the step's output is read back in its order (its CollectData: materials in
+// order, then a depth-first walk of the nodes, a node's meshes before its children, each
+// reference copying the mesh's vertices in order). The k-th copy of mesh m is then the k-th node
+// of that walk that references m. The step's result is otherwise what ReadFile with the same
+// flags gives (the same steps, in the same order, on the same scene).
+struct LightmapTags {
+    std::vector<unsigned> vertexCount;           // per unprocessed mesh
+    std::vector<std::vector<uint32_t>> nodesOf;  // per unprocessed mesh: the nodes that use it
+    std::vector<std::string> nodeNames;          // per node of the walk
+    bool any = false;
+};
+
+LightmapTags tagLightmapMeshes(aiScene& as) {
+    LightmapTags tags;
+    tags.vertexCount.resize(as.mNumMeshes);
+    tags.nodesOf.resize(as.mNumMeshes);
+    for (unsigned m = 0; m < as.mNumMeshes; ++m) {
+        aiMesh* mesh = as.mMeshes[m];
+        tags.vertexCount[m] = mesh->mNumVertices;
+        if (!mesh->HasTextureCoords(1)) continue;
+        tags.any = true;
+        for (unsigned v = 0; v < mesh->mNumVertices; ++v)
+            mesh->mTextureCoords[1][v].z = float(m + 1);
+    }
+    if (!tags.any || !as.mRootNode) return tags;
+    std::vector<const aiNode*> stack{as.mRootNode};
+    while (!stack.empty()) {
+        const aiNode* node = stack.back();
+        stack.pop_back();
+        const uint32_t id = uint32_t(tags.nodeNames.size());
+        tags.nodeNames.emplace_back(node->mName.C_Str());
+        for (unsigned i = 0; i < node->mNumMeshes; ++i)
+            if (node->mMeshes[i] < as.mNumMeshes) tags.nodesOf[node->mMeshes[i]].push_back(id);
+        for (unsigned c = node->mNumChildren; c-- > 0;) stack.push_back(node->mChildren[c]);
+    }
+    return tags;
+}
+
+// The lightmap UVs and objects of one processed mesh (channel 1, tagged as above), objects
+// numbered in @p scene (added to Scene::lightmapObjects on first use, via @p objectOfNode);
+// @p copiesSeen counts the copies of each unprocessed mesh read so far.
+VertexLightmap readLightmapTags(const aiMesh& mesh, const LightmapTags& tags, Scene& scene,
+                                std::map<uint32_t, uint32_t>& objectOfNode,
+                                std::vector<unsigned>& copiesSeen) {
+    VertexLightmap out;
+    out.uvs.resize(mesh.mNumVertices);
+    out.object.assign(mesh.mNumVertices, Scene::kNoLightmap);
+    unsigned runMesh = ~0u, inCopy = 0;
+    uint32_t object = Scene::kNoLightmap;
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+        const aiVector3D& t = mesh.mTextureCoords[1][v];
+        out.uvs[v] = glm::vec2(t.x, t.y);
+        const float z = t.z;
+        const unsigned m = z >= 1.f && z <= float(tags.vertexCount.size()) ? unsigned(z) - 1 : ~0u;
+        if (m == ~0u || tags.nodesOf[m].empty()) {
+            runMesh = ~0u;
+            continue;
+        }
+        if (m != runMesh || inCopy == tags.vertexCount[m]) {
+            // A new copy of mesh m: the next node that references it (the last one again if
+            // the walk found fewer, which the overlap check of the export then reports).
+            runMesh = m;
+            inCopy = 0;
+            const unsigned k =
+                std::min<unsigned>(copiesSeen[m]++, unsigned(tags.nodesOf[m].size()) - 1);
+            const uint32_t node = tags.nodesOf[m][k];
+            auto it = objectOfNode.find(node);
+            if (it == objectOfNode.end()) {
+                std::string name = tags.nodeNames[node];
+                if (name.empty())
+                    name = "object " + std::to_string(scene.lightmapObjects.size() + 1);
+                scene.lightmapObjects.push_back(name);
+                it = objectOfNode.emplace(node, uint32_t(scene.lightmapObjects.size() - 1)).first;
+            }
+            object = it->second;
+        }
+        ++inCopy;
+        out.object[v] = object;
+    }
+    return out;
 }
 
 }  // namespace
@@ -892,9 +1000,20 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
     const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
                            aiProcess_SortByPType | aiProcess_ValidateDataStructure;
     const aiScene* as = nullptr;
+    LightmapTags lightmapTags;
     {
         AssimpWarnings warnings(isGltf);
-        as = importer.ReadFile(path, flags);
+        if (isGltf) {
+            // ReadFile(path, flags) in two halves, the lightmap meshes tagged between them.
+            as = importer.ReadFile(path, aiProcess_ValidateDataStructure);
+            if (as) {
+                lightmapTags = tagLightmapMeshes(*const_cast<aiScene*>(as));
+                as = importer.ApplyPostProcessing(flags &
+                                                  ~unsigned(aiProcess_ValidateDataStructure));
+            }
+        } else {
+            as = importer.ReadFile(path, flags);
+        }
         // Assimp's glTF importer drops a triangle with an index past its vertices and only logs
         // it; OBJ and PLY refuse such a face, and so does a glTF here.
         if (as && warnings.said("out-of-range indices"))
@@ -1033,6 +1152,8 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
                          "): vdb_bake reads lights from glTF files and JSON scenes only");
     }
 
+    std::map<uint32_t, uint32_t> objectOfNode;  // lightmap tags' node -> Scene::lightmapObjects
+    std::vector<unsigned> copiesSeen(lightmapTags.vertexCount.size(), 0);
     for (unsigned mi = 0; mi < as->mNumMeshes; ++mi) {
         const aiMesh* mesh = as->mMeshes[mi];
         if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
@@ -1076,8 +1197,18 @@ Scene importMesh(const std::string& path, const glm::dmat4& transform) {
                                      " has a non-finite texture coordinate");
             }
         }
+        // The second UV set is a lightmap's unless a texture reads it.
+        std::optional<VertexLightmap> lightmap;
+        if (lightmapTags.any && mesh->HasTextureCoords(1)) {
+            if (material.readsUVs() && set == 1)
+                scene.importNotes.push_back(
+                    path + ": mesh '" + mesh->mName.C_Str() + "': its second UV set is read by " +
+                    "material '" + material.name + "''s texture, so it is not a lightmap's");
+            else
+                lightmap = readLightmapTags(*mesh, lightmapTags, scene, objectOfNode, copiesSeen);
+        }
         appendMesh(scene, path, vertices, triangles, mat, transform, vertexCounter,
-                   uvs.empty() ? nullptr : &uvs);
+                   uvs.empty() ? nullptr : &uvs, lightmap ? &*lightmap : nullptr);
     }
     return scene;
 }

@@ -264,6 +264,27 @@ void appendScene(Scene& scene, const Scene& other) {
             scene.triangleUV.insert(scene.triangleUV.end(), other.triangleUV.begin(),
                                     other.triangleUV.end());
     }
+    // Lightmap UVs and objects: likewise, the other part's objects renumbered after ours.
+    if (!scene.triangleLightmapUV.empty() || !other.triangleLightmapUV.empty()) {
+        const float nan = std::nanf("");
+        const std::array<glm::vec2, 3> none{glm::vec2(nan), glm::vec2(nan), glm::vec2(nan)};
+        const size_t before = scene.triangles.size() - other.triangles.size();
+        scene.triangleLightmapUV.resize(before, none);
+        scene.triangleLightmapObject.resize(before, Scene::kNoLightmap);
+        const uint32_t oOff = static_cast<uint32_t>(scene.lightmapObjects.size());
+        if (other.triangleLightmapUV.empty()) {
+            scene.triangleLightmapUV.resize(scene.triangles.size(), none);
+            scene.triangleLightmapObject.resize(scene.triangles.size(), Scene::kNoLightmap);
+        } else {
+            scene.triangleLightmapUV.insert(scene.triangleLightmapUV.end(),
+                                            other.triangleLightmapUV.begin(),
+                                            other.triangleLightmapUV.end());
+            for (uint32_t o : other.triangleLightmapObject)
+                scene.triangleLightmapObject.push_back(o == Scene::kNoLightmap ? o : o + oOff);
+        }
+        scene.lightmapObjects.insert(scene.lightmapObjects.end(), other.lightmapObjects.begin(),
+                                     other.lightmapObjects.end());
+    }
     scene.materials.insert(scene.materials.end(), other.materials.begin(), other.materials.end());
     scene.pointLights.insert(scene.pointLights.end(), other.pointLights.begin(),
                              other.pointLights.end());

@@ -245,6 +245,18 @@ struct Scene {
     /// only when some material is textured (else empty: no memory for untextured scenes); NaN
     /// for a triangle whose mesh has none.
     std::vector<std::array<glm::vec2, 3>> triangleUV;
+    /// Lightmap UVs (u, v; v up as triangleUV) of each triangle's corners: a glTF mesh's second
+    /// UV set (TEXCOORD_1, what Blender's exporter writes for a second UV map), unless one of
+    /// its material's textures reads that set. Kept only when some mesh has them (else empty);
+    /// NaN for a triangle whose mesh has none. Only the export reads them (export/lightmap.h):
+    /// not in contentHash, as they do not change the light.
+    std::vector<std::array<glm::vec2, 3>> triangleLightmapUV;
+    /// With triangleLightmapUV: per triangle, the object (index into lightmapObjects) whose
+    /// lightmap it is drawn in, or kNoLightmap. An object is one instance of a mesh (a glTF
+    /// node): its triangles share one UV space.
+    std::vector<uint32_t> triangleLightmapObject;
+    std::vector<std::string> lightmapObjects;  ///< the objects' names (the glTF nodes')
+    static constexpr uint32_t kNoLightmap = 0xffffffffu;
     /// The opened textures (scene/texture.h, openSceneTextures); null when no material is
     /// textured.
     std::shared_ptr<const SceneTextures> textures;
