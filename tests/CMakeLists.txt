@@ -403,6 +403,22 @@ add_test(NAME export.gltf_cycles
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_cycles.sh ${CMAKE_CURRENT_BINARY_DIR}/gltf_export)
 set_tests_properties(export.gltf_validator export.gltf_cycles PROPERTIES
     FIXTURES_REQUIRED gltf_export SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The lightmap convention the export writes (a texture on TEXCOORD_1 under an unlit material),
+# on Blender's glTF importer alone, both Blenders: a hand-written one-quad .glb whose texture must
+# be read through the second UV map, decoded as sRGB and rendered by Cycles as its texel values
+# (tests/export/gltf_lightmap_convention.py).
+foreach(_series 4.5 5)
+    if(_series STREQUAL "5")
+        set(_sfx _bpy5)
+    else()
+        set(_sfx "")
+    endif()
+    add_test(NAME export.gltf_lightmap_convention${_sfx}
+        COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_lightmap_convention.sh
+                ${CMAKE_CURRENT_BINARY_DIR}/gltf_lightmap_convention${_sfx})
+    set_tests_properties(export.gltf_lightmap_convention${_sfx} PROPERTIES SKIP_RETURN_CODE 77
+        TIMEOUT 120 ENVIRONMENT VDB_BAKE_BPY_SERIES=${_series})
+endforeach()
 
 # The add-on's "Bake light onto meshes" (issue #32 part 1): the Cornell box built in bpy, baked by
 # the add-on, its light written onto the meshes as a colour attribute through the Python module
