@@ -387,8 +387,9 @@ endif()
 
 # The glTF of `vdb_bake export` (export/gltf_export.h, issue #32 part 2): make_gltf_export.sh
 # builds a room in Blender (textured floor, sun, point, spot, camera), bakes it, exports the lit
-# .glb and renders vdb_bake's direct view; export.gltf_validator runs the Khronos validator on it
-# (no error, no warning); export.gltf_cycles imports it with Blender's glTF importer and renders
+# .glb and renders vdb_bake's direct view (and the same for the lightmap export, below);
+# export.gltf_validator runs the Khronos validator on it (no error, no warning);
+# export.gltf_cycles imports it with Blender's glTF importer and renders
 # Cycles with no lights and no bounces: each region of a 4 x 4 grid within 5 % of the direct view
 # (tests/export/gltf_cycles.py). Skipped (exit 77) only where bpy or the validator cannot be
 # installed.
@@ -402,6 +403,16 @@ add_test(NAME export.gltf_validator
 add_test(NAME export.gltf_cycles
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_cycles.sh ${CMAKE_CURRENT_BINARY_DIR}/gltf_export)
 set_tests_properties(export.gltf_validator export.gltf_cycles PROPERTIES
+    FIXTURES_REQUIRED gltf_export SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The lightmap export of the same fixture (gltf_export/lm: the room with a second UV map on some
+# objects, a box and an emissive panel): the validator on its lit.glb, and Blender's importer
+# and Cycles on lit.glb (the lightmapped objects through their second UV map and PNG, the rest
+# on COLOR_0) and on colors.glb (--no-lightmap), each region within 5 % of the direct view.
+add_test(NAME export.gltf_lightmap_validator
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_validate.sh ${CMAKE_CURRENT_BINARY_DIR}/gltf_export/lm)
+add_test(NAME export.gltf_lightmap_cycles
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_lightmap_cycles.sh ${CMAKE_CURRENT_BINARY_DIR}/gltf_export)
+set_tests_properties(export.gltf_lightmap_validator export.gltf_lightmap_cycles PROPERTIES
     FIXTURES_REQUIRED gltf_export SKIP_RETURN_CODE 77 TIMEOUT 300)
 # The lightmap convention the export writes (a texture on TEXCOORD_1 under an unlit material),
 # on Blender's glTF importer alone, both Blenders: a hand-written one-quad .glb whose texture must

@@ -1,29 +1,54 @@
 """The glTF of `vdb_bake export` brought back by Blender's own glTF importer and rendered by
 Cycles with nothing but what the file holds (no lights, no bounces: the importer turns
-KHR_materials_unlit into an emission of base colour x COLOR_0, and the emitters' emission into
-their Principled emission), against `vdb_bake render --mode direct` of the same bake and camera.
+KHR_materials_unlit into an emission of base colour x COLOR_0, or of its base colour texture,
+and the emitters' emission into their Principled emission), against `vdb_bake render --mode
+direct` of the same bake and camera.
 
-Checks: the mesh arrives with a face-corner colour attribute whose values are the file's COLOR_0
-(read here from the .glb's own buffers); the camera arrives; then the Cycles frame, scaled by
-1 / vdb_bake_light_scale (the file's asset extras: COLOR_0 = light x scale), has each region
-mean of a 4 x 4 grid within 5 % of vdb_bake's direct view (issue #32's bound) and its mean within
-3 %. What differs between the two by design: vdb_bake's direct view reads the nearest voxel per
+The file's meshes are of two kinds, and every one is checked. A COLOR_0 mesh (the lit mesh
+"vdb_bake_lit": every triangle of a mesh without TEXCOORD_1, and every emitter) arrives with a
+face-corner colour attribute whose values are the file's COLOR_0 (read here from the .glb's own
+buffers). A lightmapped mesh (one per scene object with a second UV set, named after it) is
+checked against the file's convention: its primitives have POSITION, NORMAL, TEXCOORD_0 and
+TEXCOORD_1 and no COLOR_0, its material is KHR_materials_unlit with baseColorFactor 1 and a
+baseColorTexture on texCoord 1 (one 8-bit RGB PNG per object, a linear, clamp-to-edge sampler);
+and against what Blender made of it: no colour attribute, the two UV maps holding TEXCOORD_0 and
+TEXCOORD_1, the material's one image texture fed by a UV Map node naming the second map (what
+tests/export/gltf_lightmap_convention.py found the importer does), Linear and EXTEND, feeding
+the Emission colour directly (a factor other than 1 would put a multiply between them), its
+image sRGB and equal, byte for byte, to the file's PNG decoded here. --lightmapped names the
+objects that must be lightmapped (default: none, the plain export) and all the others must be
+in the COLOR_0 mesh.
+
+Then the camera arrives, and the Cycles frame, scaled by 1 / vdb_bake_light_scale (the file's
+asset extras: COLOR_0 and the lightmaps' texels = light x scale), has each region mean of a
+4 x 4 grid within 5 % of vdb_bake's direct view (issue #32's bound) and its mean within 3 %.
+What differs between the two by design: vdb_bake's direct view reads the nearest voxel per
 pixel, the glTF's colours interpolate the trilinear light at refined corners, and Blender keeps
 COLOR_0 as 8-bit sRGB (BYTE_COLOR: a step of ~1 % of the value at mid-grey, ~4 % at 1 % of the
-brightest corner); the texture is sampled closest-texel by both (the file's sampler says so).
-The regions' light is averaged over ~400 pixels, so the interpolation and the quantisation both
-average out well under 5 % (measured: worst region 2.0 %, 2026-12-25); an error in the
-convention (the albedo missing, the scale applied twice, a side picked wrong, a camera off, the
-texture's v flipped or filtered) moves regions by more (a linear-filtered texture: 4.9 %).
+brightest corner); the texture is sampled closest-texel by both (the file's sampler says so). A
+lightmap holds the light x albedo at its texels' centres, 8-bit sRGB, filtered bilinearly by
+Cycles before the sRGB decoding (gltf_lightmap_convention.py: the mean of two bytes, not of two
+decoded values; a few % between texels that differ by 30 %, nothing between equal ones), and a
+textured surface's albedo is averaged over a texel (the floor's checker edges soften over one
+texel). The regions' light is averaged over ~400 pixels, so the interpolation and the
+quantisation both average out well under 5 % (measured, colours: worst region 2.0 %,
+2026-12-25); an error in the convention (the albedo missing, the scale applied twice, a side
+picked wrong, a camera off, the texture's v flipped or filtered, a lightmap read through the
+wrong UV map) moves regions by more (a linear-filtered texture: 4.9 %).
 
-Usage (the bpy venv's python): gltf_cycles.py LIT.glb DIRECT.exr OUT_DIR CAMERA_NAME [PICTURE.png]
-PICTURE.png: also write the two frames side by side (Cycles left, direct view right) as sRGB
-(the USER_GUIDE picture: make_gltf_export.sh VDB_BAKE WORK 384 256, then this with the PNG).
+Usage (the bpy venv's python):
+    gltf_cycles.py LIT.glb DIRECT.exr OUT_DIR CAMERA_NAME [PICTURE.png] [--lightmapped A,B,...]
+writes OUT_DIR/cycles_<LIT>.exr. PICTURE.png: also write the two frames side by side (Cycles
+left, direct view right) as sRGB (the USER_GUIDE picture: make_gltf_export.sh VDB_BAKE WORK 384
+256, then this with the PNG).
 """
+import argparse
 import json
 import math
+import os
 import struct
 import sys
+import zlib
 
 import bpy
 import numpy as np
@@ -37,19 +62,89 @@ def read_glb(path):
     return doc, binary
 
 
-def color0(doc, binary):
-    """Every primitive's COLOR_0 per index (as corners: 3 per triangle), in file order."""
+def accessor(doc, binary, index):
+    """An accessor's elements as an (count, components) array (tightly packed views only)."""
+    a = doc["accessors"][index]
+    v = doc["bufferViews"][a["bufferView"]]
+    comps = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[a["type"]]
+    dtype = {5121: np.uint8, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}[a["componentType"]]
+    assert v.get("byteStride", 0) in (0, comps * np.dtype(dtype).itemsize), v
+    start = v.get("byteOffset", 0) + a.get("byteOffset", 0)
+    return np.frombuffer(binary, dtype, a["count"] * comps, start).reshape(-1, comps)
+
+
+def corners(doc, binary, mesh_index, attribute):
+    """An attribute of every primitive of a mesh per index (as corners: 3 per triangle), in file
+    order: Blender's corners follow the file's primitives and indices (one polygon per
+    triangle)."""
     out = []
-    for prim in doc["meshes"][0]["primitives"]:
-        def view(accessor_index, comps, dtype):
-            a = doc["accessors"][accessor_index]
-            v = doc["bufferViews"][a["bufferView"]]
-            start = v.get("byteOffset", 0) + a.get("byteOffset", 0)
-            return np.frombuffer(binary, dtype, a["count"] * comps, start).reshape(-1, comps)
-        colors = view(prim["attributes"]["COLOR_0"], 3, np.float32)
-        indices = view(prim["indices"], 1, np.uint32)[:, 0]
-        out.append(colors[indices])
+    for prim in doc["meshes"][mesh_index]["primitives"]:
+        values = accessor(doc, binary, prim["attributes"][attribute])
+        out.append(values[accessor(doc, binary, prim["indices"])[:, 0]])
     return np.concatenate(out)
+
+
+def decode_png(data):
+    """An 8-bit RGB or RGBA PNG (non-interlaced) as (rows from the top, columns, channels) uint8
+    and its IHDR (width, height, bit depth, colour type, interlace); the file's own bytes,
+    decoded without Blender."""
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
+    pos, idat, ihdr = 8, b"", None
+    while pos < len(data):
+        n, kind = struct.unpack_from(">I4s", data, pos)
+        body = data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            w, h, depth, ctype, _, _, interlace = struct.unpack(">IIBBBBB", body)
+            ihdr = (w, h, depth, ctype, interlace)
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    w, h, depth, ctype, interlace = ihdr
+    assert depth == 8 and ctype in (2, 6) and interlace == 0, ihdr
+    ch = 3 if ctype == 2 else 4
+    raw = zlib.decompress(idat)
+    stride = w * ch
+    out = np.zeros((h, stride), np.int32)
+    prev = np.zeros(stride, np.int32)
+    for y in range(h):
+        f = raw[y * (stride + 1)]
+        line = np.frombuffer(raw, np.uint8, stride, y * (stride + 1) + 1).astype(np.int32)
+        cur = np.zeros(stride, np.int32)
+        for x in range(stride):
+            a = cur[x - ch] if x >= ch else 0
+            b = prev[x]
+            c = prev[x - ch] if x >= ch else 0
+            if f == 0:
+                pred = 0
+            elif f == 1:
+                pred = a
+            elif f == 2:
+                pred = b
+            elif f == 3:
+                pred = (a + b) // 2
+            else:  # Paeth
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                pred = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
+            cur[x] = (line[x] + pred) & 0xFF
+        out[y] = prev = cur
+    return out.reshape(h, w, ch).astype(np.uint8), ihdr
+
+
+def lightmap_image(doc, binary, material):
+    """The decoded PNG of a lightmap material's baseColorTexture and its sampler."""
+    tex = doc["textures"][material["pbrMetallicRoughness"]["baseColorTexture"]["index"]]
+    image = doc["images"][tex["source"]]
+    v = doc["bufferViews"][image["bufferView"]]
+    start = v.get("byteOffset", 0)
+    return (tex["source"], image, decode_png(binary[start:start + v["byteLength"]]),
+            doc["samplers"][tex["sampler"]] if "sampler" in tex else {})
+
+
+def is_lightmapped(doc, prim):
+    tex = (doc["materials"][prim["material"]].get("pbrMetallicRoughness", {})
+           .get("baseColorTexture") if "material" in prim else None)
+    return "TEXCOORD_1" in prim["attributes"] and tex is not None and tex.get("texCoord", 0) == 1
 
 
 def srgb(x):
@@ -86,7 +181,100 @@ def side_by_side(left, right, path):
     img.save()
 
 
-def main(glb, direct, outdir, camera_name, picture=None):
+def check_color0(doc, binary, node, obj, check):
+    """A COLOR_0 mesh: one face-corner colour attribute holding the file's COLOR_0."""
+    attrs = obj.data.color_attributes
+    check(len(attrs) == 1 and attrs[0].domain == "CORNER",
+          f"{node['name']}: a face-corner colour attribute "
+          f"({[(a.name, a.domain, a.data_type) for a in attrs]})")
+    if not attrs:
+        return
+    want = corners(doc, binary, node["mesh"], "COLOR_0")[:, :3]
+    got = np.array([c.color[:3] for c in attrs[0].data], dtype=np.float64)
+    if attrs[0].data_type == "BYTE_COLOR":
+        # Stored as 8-bit sRGB: compare in sRGB, half a step and float rounding.
+        err = np.abs(srgb(got) - srgb(want)).max() if len(got) == len(want) else math.inf
+        check(err <= 0.5 / 255 + 1e-4, f"{node['name']}: colours are COLOR_0 to 8-bit sRGB "
+              f"({len(got)} corners, worst {err * 255:.2f} steps)")
+    else:
+        err = np.abs(got - want).max() if len(got) == len(want) else math.inf
+        check(err <= 1e-6, f"{node['name']}: colours are COLOR_0 ({len(got)} corners, "
+              f"worst {err:.3g})")
+
+
+def check_lightmap(doc, binary, node, obj, check):
+    """A lightmapped mesh: the file's convention, then what Blender's importer made of it."""
+    name = node["name"]
+    prims = doc["meshes"][node["mesh"]]["primitives"]
+    images = set()
+    for k, prim in enumerate(prims):
+        mat = doc["materials"][prim["material"]]
+        pbr = mat.get("pbrMetallicRoughness", {})
+        source, image, (pixels, ihdr), sampler = lightmap_image(doc, binary, mat)
+        images.add(source)
+        check(set(prim["attributes"]) == {"POSITION", "NORMAL", "TEXCOORD_0", "TEXCOORD_1"}
+              and "KHR_materials_unlit" in mat.get("extensions", {})
+              and pbr.get("baseColorFactor", [1, 1, 1, 1]) == [1, 1, 1, 1],
+              f"{name} primitive {k}: attributes {sorted(prim['attributes'])}, material "
+              f"{mat.get('name')!r} unlit with baseColorFactor "
+              f"{pbr.get('baseColorFactor', '(default 1)')}")
+        check(image.get("mimeType") == "image/png" and ihdr[3] == 2
+              and sampler.get("magFilter") == 9729
+              and sampler.get("wrapS") == 33071 and sampler.get("wrapT") == 33071,
+              f"{name} primitive {k}: image {source} {image.get('mimeType')} {ihdr[0]}x{ihdr[1]} "
+              f"8-bit colour type {ihdr[3]} (2: RGB); sampler {sampler}")
+    check(len(images) == 1, f"{name}: one lightmap image for the object ({sorted(images)})")
+
+    mesh = obj.data
+    check(len(mesh.color_attributes) == 0,
+          f"{name}: no colour attribute ({[a.name for a in mesh.color_attributes]})")
+    maps = [u.name for u in mesh.uv_layers]
+    check(len(maps) == 2, f"{name}: two UV maps ({maps})")
+    for k, attr in enumerate(("TEXCOORD_0", "TEXCOORD_1")):
+        if k >= len(maps):
+            continue
+        want = corners(doc, binary, node["mesh"], attr).astype(np.float64)
+        want[:, 1] = 1.0 - want[:, 1]  # Blender's v runs up, glTF's down
+        got = np.array([d.uv[:] for d in mesh.uv_layers[k].data], dtype=np.float64)
+        err = np.abs(got - want).max() if got.shape == want.shape else math.inf
+        check(err <= 1e-6, f"{name}: UV map {maps[k]} holds {attr} (worst {err:.3g})")
+    for slot in obj.material_slots:
+        m = slot.material
+        nodes = m.node_tree.nodes if m and m.node_tree else []
+        texs = [n for n in nodes if n.type == "TEX_IMAGE"]
+        if len(texs) != 1:
+            check(False, f"{name}: material {m.name if m else None} has one image texture "
+                  f"({len(texs)})")
+            continue
+        tex = texs[0]
+        src = tex.inputs["Vector"].links[0].from_node if tex.inputs["Vector"].links else None
+        while src is not None and src.type != "UVMAP" and src.inputs and src.inputs[0].links:
+            src = src.inputs[0].links[0].from_node  # through a Mapping node, if any
+        uv = src.uv_map if src is not None and src.type == "UVMAP" else None
+        check(len(maps) == 2 and uv == maps[1],
+              f"{name}: material {m.name} samples UV map {uv!r} (the second is {maps[1:]})")
+        emission = [n for n in nodes if n.type == "EMISSION"]
+        fed = bool(emission) and any(link.from_node == tex for e in emission
+                                     for link in e.inputs["Color"].links)
+        check(fed and tex.interpolation == "Linear" and tex.extension == "EXTEND",
+              f"{name}: the texture feeds the Emission colour directly ({fed}), "
+              f"{tex.interpolation}, {tex.extension}")
+        # The image's pixels against the file's PNG (Blender's float view of an 8-bit sRGB
+        # image is the bytes / 255, rows from the bottom).
+        file_mat = next((doc["materials"][p["material"]] for p in prims
+                         if m.name.split(".")[0] == doc["materials"][p["material"]].get("name")),
+                        doc["materials"][prims[0]["material"]])
+        _, _, (pixels, _), _ = lightmap_image(doc, binary, file_mat)
+        img = tex.image
+        w, h = img.size
+        got = np.array(img.pixels[:], np.float64).reshape(h, w, 4)[::-1, :, :3] * 255.0
+        err = np.abs(got - pixels[:, :, :3]).max() if got.shape[:2] == pixels.shape[:2] else math.inf
+        check(img.colorspace_settings.name == "sRGB" and err < 0.01,
+              f"{name}: Blender's image is the file's PNG ({w}x{h}, "
+              f"{img.colorspace_settings.name}, worst {err:.3g} of 255)")
+
+
+def main(glb, direct, outdir, camera_name, picture=None, lightmapped=()):
     failures = []
 
     def check(ok, what):
@@ -98,23 +286,29 @@ def main(glb, direct, outdir, camera_name, picture=None):
     scale = doc["asset"]["extras"]["vdb_bake_light_scale"]
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.import_scene.gltf(filepath=glb)
+    nodes = [n for n in doc["nodes"] if "mesh" in n]
     meshes = [o for o in bpy.data.objects if o.type == "MESH"]
-    check(len(meshes) == 1, f"one mesh object ({[o.name for o in meshes]})")
-    mesh = meshes[0].data
-    attrs = mesh.color_attributes
-    check(len(attrs) == 1 and attrs[0].domain == "CORNER",
-          f"a face-corner colour attribute ({[(a.name, a.domain, a.data_type) for a in attrs]})")
-    # Blender's corners follow the file's primitives and indices (one polygon per triangle).
-    want = color0(doc, binary)
-    got = np.array([c.color[:3] for c in attrs[0].data], dtype=np.float64)
-    if attrs[0].data_type == "BYTE_COLOR":
-        # Stored as 8-bit sRGB: compare in sRGB, half a step and float rounding.
-        err = np.abs(srgb(got) - srgb(want)).max() if len(got) == len(want) else math.inf
-        check(err <= 0.5 / 255 + 1e-4, f"colours are COLOR_0 to 8-bit sRGB ({len(got)} corners, "
-              f"worst {err * 255:.2f} steps)")
-    else:
-        err = np.abs(got - want).max() if len(got) == len(want) else math.inf
-        check(err <= 1e-6, f"colours are COLOR_0 ({len(got)} corners, worst {err:.3g})")
+    check(len(meshes) == len(nodes), f"one mesh object per mesh node ({len(nodes)}: "
+          f"{sorted(o.name for o in meshes)})")
+    kinds = {}
+    for node in nodes:
+        prims = doc["meshes"][node["mesh"]]["primitives"]
+        lm = [is_lightmapped(doc, p) for p in prims]
+        colors = ["COLOR_0" in p["attributes"] for p in prims]
+        kind = "lightmap" if all(lm) else "color" if all(colors) and not any(lm) else "mixed"
+        kinds[node["name"]] = kind
+        check(kind != "mixed", f"{node['name']}: every primitive a lightmap ({sum(lm)}) or "
+              f"COLOR_0 ({sum(colors)}) of {len(prims)}, not both")
+        obj = bpy.data.objects.get(node["name"])
+        if obj is None or obj.type != "MESH":
+            check(False, f"{node['name']}: imported as a mesh object of that name")
+        elif kind == "color":
+            check_color0(doc, binary, node, obj, check)
+        elif kind == "lightmap":
+            check_lightmap(doc, binary, node, obj, check)
+    got = sorted(n for n, k in kinds.items() if k == "lightmap")
+    check(got == sorted(lightmapped), f"lightmapped objects {got} (want {sorted(lightmapped)}); "
+          f"COLOR_0 meshes {sorted(n for n, k in kinds.items() if k == 'color')}")
 
     cams = [o for o in bpy.data.objects if o.type == "CAMERA"]
     check(any(o.name == camera_name for o in cams), f"camera {camera_name} ({[o.name for o in cams]})")
@@ -149,7 +343,7 @@ def main(glb, direct, outdir, camera_name, picture=None):
     scene.view_settings.exposure = 0.0
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
-    out = f"{outdir}/cycles_lit.exr"
+    out = os.path.join(outdir, f"cycles_{os.path.splitext(os.path.basename(glb))[0]}.exr")
     scene.render.filepath = out
     bpy.ops.render.render(write_still=True)
 
@@ -183,4 +377,12 @@ def main(glb, direct, outdir, camera_name, picture=None):
 
 if __name__ == "__main__":
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    sys.exit(main(*argv))
+    ap = argparse.ArgumentParser()
+    for a in ("glb", "direct", "outdir", "camera"):
+        ap.add_argument(a)
+    ap.add_argument("picture", nargs="?")
+    ap.add_argument("--lightmapped", default="",
+                    help="comma-separated objects that must be lightmapped (default: none)")
+    args = ap.parse_args(argv)
+    sys.exit(main(args.glb, args.direct, args.outdir, args.camera, args.picture,
+                  [n for n in args.lightmapped.split(",") if n]))
