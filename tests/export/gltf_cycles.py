@@ -7,17 +7,18 @@ direct` of the same bake and camera.
 The file's meshes are of two kinds, and every one is checked. A COLOR_0 mesh (the lit mesh
 "vdb_bake_lit": every triangle of a mesh without TEXCOORD_1, and every emitter) arrives with a
 face-corner colour attribute whose values are the file's COLOR_0 (read here from the .glb's own
-buffers). A lightmapped mesh (one per scene object with a second UV set, named after it) is
-checked against the file's convention: its primitives have POSITION, NORMAL, TEXCOORD_0 and
-TEXCOORD_1 and no COLOR_0, its material is KHR_materials_unlit with baseColorFactor 1 and a
-baseColorTexture on texCoord 1 (one 8-bit RGB PNG per object, a linear, clamp-to-edge sampler);
-and against what Blender made of it: no colour attribute, the two UV maps holding TEXCOORD_0 and
-TEXCOORD_1, the material's one image texture fed by a UV Map node naming the second map (what
+buffers). A lightmapped mesh (one per scene object with a second UV set, named after it) is told
+from the COLOR_0 ones by having no COLOR_0 and a base colour texture, and checked against the
+file's convention: its primitives have POSITION, NORMAL, TEXCOORD_0 and TEXCOORD_1, its material
+is KHR_materials_unlit with baseColorFactor 1 and a baseColorTexture on texCoord 1 (one 8-bit
+RGB PNG per object, a linear, clamp-to-edge sampler); and against what Blender made of it: no
+colour attribute, the two UV maps holding TEXCOORD_0 and TEXCOORD_1, the material's one image
+texture fed by a UV Map node naming the second map (what
 tests/export/gltf_lightmap_convention.py found the importer does), Linear and EXTEND, feeding
 the Emission colour directly (a factor other than 1 would put a multiply between them), its
 image sRGB and equal, byte for byte, to the file's PNG decoded here. --lightmapped names the
-objects that must be lightmapped (default: none, the plain export) and all the others must be
-in the COLOR_0 mesh.
+objects that must be lightmapped (default: none, the plain export) and all the others must be in
+the COLOR_0 mesh.
 
 Then the camera arrives, and the Cycles frame, scaled by 1 / vdb_bake_light_scale (the file's
 asset extras: COLOR_0 and the lightmaps' texels = light x scale), has each region mean of a
@@ -141,10 +142,17 @@ def lightmap_image(doc, binary, material):
             doc["samplers"][tex["sampler"]] if "sampler" in tex else {})
 
 
+# The UV set a lightmap is on: the source's own lightmap UVs, TEXCOORD_1 (what Blender's exporter
+# writes for a second UV map), with TEXCOORD_0 kept beside it for the source's textures.
+LIGHTMAP_SET = 1
+
+
 def is_lightmapped(doc, prim):
+    """No COLOR_0 and a base colour texture: a lightmap (check_lightmap says if it is one by the
+    convention)."""
     tex = (doc["materials"][prim["material"]].get("pbrMetallicRoughness", {})
            .get("baseColorTexture") if "material" in prim else None)
-    return "TEXCOORD_1" in prim["attributes"] and tex is not None and tex.get("texCoord", 0) == 1
+    return "COLOR_0" not in prim["attributes"] and tex is not None
 
 
 def srgb(x):
@@ -206,18 +214,22 @@ def check_lightmap(doc, binary, node, obj, check):
     """A lightmapped mesh: the file's convention, then what Blender's importer made of it."""
     name = node["name"]
     prims = doc["meshes"][node["mesh"]]["primitives"]
+    uv_sets = [f"TEXCOORD_{k}" for k in range(LIGHTMAP_SET + 1)]
     images = set()
     for k, prim in enumerate(prims):
         mat = doc["materials"][prim["material"]]
         pbr = mat.get("pbrMetallicRoughness", {})
         source, image, (pixels, ihdr), sampler = lightmap_image(doc, binary, mat)
         images.add(source)
-        check(set(prim["attributes"]) == {"POSITION", "NORMAL", "TEXCOORD_0", "TEXCOORD_1"}
+        check(set(prim["attributes"]) == {"POSITION", "NORMAL", *uv_sets}
+              and pbr["baseColorTexture"].get("texCoord", 0) == LIGHTMAP_SET
               and "KHR_materials_unlit" in mat.get("extensions", {})
               and pbr.get("baseColorFactor", [1, 1, 1, 1]) == [1, 1, 1, 1],
-              f"{name} primitive {k}: attributes {sorted(prim['attributes'])}, material "
-              f"{mat.get('name')!r} unlit with baseColorFactor "
-              f"{pbr.get('baseColorFactor', '(default 1)')}")
+              f"{name} primitive {k}: attributes {sorted(prim['attributes'])} (want POSITION, "
+              f"NORMAL, {', '.join(uv_sets)}), texture on texCoord "
+              f"{pbr['baseColorTexture'].get('texCoord', 0)} (want {LIGHTMAP_SET}), material "
+              f"{mat.get('name')!r} unlit ({'KHR_materials_unlit' in mat.get('extensions', {})}) "
+              f"with baseColorFactor {pbr.get('baseColorFactor', '(default 1)')}")
         check(image.get("mimeType") == "image/png" and ihdr[3] == 2
               and sampler.get("magFilter") == 9729
               and sampler.get("wrapS") == 33071 and sampler.get("wrapT") == 33071,
@@ -229,8 +241,8 @@ def check_lightmap(doc, binary, node, obj, check):
     check(len(mesh.color_attributes) == 0,
           f"{name}: no colour attribute ({[a.name for a in mesh.color_attributes]})")
     maps = [u.name for u in mesh.uv_layers]
-    check(len(maps) == 2, f"{name}: two UV maps ({maps})")
-    for k, attr in enumerate(("TEXCOORD_0", "TEXCOORD_1")):
+    check(len(maps) == len(uv_sets), f"{name}: {len(uv_sets)} UV map(s) ({maps})")
+    for k, attr in enumerate(uv_sets):
         if k >= len(maps):
             continue
         want = corners(doc, binary, node["mesh"], attr).astype(np.float64)
@@ -251,8 +263,12 @@ def check_lightmap(doc, binary, node, obj, check):
         while src is not None and src.type != "UVMAP" and src.inputs and src.inputs[0].links:
             src = src.inputs[0].links[0].from_node  # through a Mapping node, if any
         uv = src.uv_map if src is not None and src.type == "UVMAP" else None
-        check(len(maps) == 2 and uv == maps[1],
-              f"{name}: material {m.name} samples UV map {uv!r} (the second is {maps[1:]})")
+        if src is None:  # an unlinked vector reads the active render map
+            uv = next((u.name for u in mesh.uv_layers if u.active_render), None)
+        want = maps[LIGHTMAP_SET] if len(maps) > LIGHTMAP_SET else None
+        check(want is not None and uv == want,
+              f"{name}: material {m.name} samples UV map {uv!r} (want {want!r}, map "
+              f"{LIGHTMAP_SET} of {maps})")
         emission = [n for n in nodes if n.type == "EMISSION"]
         fed = bool(emission) and any(link.from_node == tex for e in emission
                                      for link in e.inputs["Color"].links)
@@ -268,7 +284,8 @@ def check_lightmap(doc, binary, node, obj, check):
         img = tex.image
         w, h = img.size
         got = np.array(img.pixels[:], np.float64).reshape(h, w, 4)[::-1, :, :3] * 255.0
-        err = np.abs(got - pixels[:, :, :3]).max() if got.shape[:2] == pixels.shape[:2] else math.inf
+        same = got.shape[:2] == pixels.shape[:2]
+        err = np.abs(got - pixels[:, :, :3]).max() if same else math.inf
         check(img.colorspace_settings.name == "sRGB" and err < 0.01,
               f"{name}: Blender's image is the file's PNG ({w}x{h}, "
               f"{img.colorspace_settings.name}, worst {err:.3g} of 255)")

@@ -85,7 +85,8 @@ def write_glb(path, image, filter_mode):
         return len(views) - 1
 
     def accessor(arr, kind, ctype, target, minmax=False):
-        a = {"bufferView": add(arr, target), "componentType": ctype, "count": len(arr), "type": kind}
+        a = {"bufferView": add(arr, target), "componentType": ctype, "count": len(arr),
+             "type": kind}
         if minmax:
             a["min"] = arr.min(axis=0).tolist()
             a["max"] = arr.max(axis=0).tolist()
@@ -158,7 +159,8 @@ def render(outdir, name):
     scene.render.filepath = os.path.join(outdir, name)
     bpy.ops.render.render(write_still=True)
     img = bpy.data.images.load(scene.render.filepath, check_existing=False)
-    px = np.array(img.pixels[:], np.float64).reshape(N * PX, N * PX, 4)[::-1, :, :3]  # top row first
+    # Rows from the top, as the PNG's.
+    px = np.array(img.pixels[:], np.float64).reshape(N * PX, N * PX, 4)[::-1, :, :3]
     bpy.data.images.remove(img)
     return px
 
@@ -203,12 +205,14 @@ def run(outdir, filter_mode, check):
     check(tex.interpolation == want_interp and tex.extension == "EXTEND",
           f"interpolation {tex.interpolation} (want {want_interp}), extension {tex.extension}")
     img = tex.image
-    check(img.colorspace_settings.name == "sRGB", f"image colour space {img.colorspace_settings.name}")
+    check(img.colorspace_settings.name == "sRGB",
+          f"image colour space {img.colorspace_settings.name}")
     w, h = img.size
     pix = np.array(img.pixels[:], np.float64).reshape(h, w, 4)[::-1, :, :3]
     # Blender's float view of an 8-bit sRGB image holds the bytes / 255 (undecoded).
-    check((w, h) == (N, N) and np.abs(pix * 255 - image).max() < 1e-3,
-          f"the image is the embedded PNG ({w}x{h}, worst {np.abs(pix * 255 - image).max():.3g} of 255)")
+    worst = np.abs(pix * 255 - image).max()
+    check((w, h) == (N, N) and worst < 1e-3,
+          f"the image is the embedded PNG ({w}x{h}, worst {worst:.3g} of 255)")
 
     px = render(outdir, f"lightmap_{filter_mode}.exr")
     centres = px[PX // 2::PX, PX // 2::PX]  # (N, N, 3), texel (row from top, column)
