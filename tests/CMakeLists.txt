@@ -414,10 +414,10 @@ add_test(NAME export.gltf_lightmap_cycles
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/run_gltf_lightmap_cycles.sh ${CMAKE_CURRENT_BINARY_DIR}/gltf_export)
 set_tests_properties(export.gltf_lightmap_validator export.gltf_lightmap_cycles PROPERTIES
     FIXTURES_REQUIRED gltf_export SKIP_RETURN_CODE 77 TIMEOUT 300)
-# The lightmap convention the export writes (a texture on TEXCOORD_1 under an unlit material),
-# on Blender's glTF importer alone, both Blenders: a hand-written one-quad .glb whose texture must
-# be read through the second UV map, decoded as sRGB and rendered by Cycles as its texel values
-# (tests/export/gltf_lightmap_convention.py).
+# A lightmap on the second UV set (texCoord 1) under an unlit material, on Blender's glTF
+# importer alone, both Blenders: a hand-written one-quad .glb whose texture must be read through
+# the second UV map, decoded as sRGB and rendered by Cycles as its texel values
+# (tests/export/gltf_lightmap_convention.py; the export puts its lightmaps on TEXCOORD_0).
 foreach(_series 4.5 5)
     if(_series STREQUAL "5")
         set(_sfx _bpy5)

@@ -4,21 +4,22 @@ KHR_materials_unlit into an emission of base colour x COLOR_0, or of its base co
 and the emitters' emission into their Principled emission), against `vdb_bake render --mode
 direct` of the same bake and camera.
 
-The file's meshes are of two kinds, and every one is checked. A COLOR_0 mesh (the lit mesh
-"vdb_bake_lit": every triangle of a mesh without TEXCOORD_1, and every emitter) arrives with a
-face-corner colour attribute whose values are the file's COLOR_0 (read here from the .glb's own
-buffers). A lightmapped mesh (one per scene object with a second UV set, named after it) is told
-from the COLOR_0 ones by having no COLOR_0 and a base colour texture, and checked against the
-file's convention: its primitives have POSITION, NORMAL, TEXCOORD_0 and TEXCOORD_1, its material
-is KHR_materials_unlit with baseColorFactor 1 and a baseColorTexture on texCoord 1 (one 8-bit
-RGB PNG per object, a linear, clamp-to-edge sampler); and against what Blender made of it: no
-colour attribute, the two UV maps holding TEXCOORD_0 and TEXCOORD_1, the material's one image
-texture fed by a UV Map node naming the second map (what
-tests/export/gltf_lightmap_convention.py found the importer does), Linear and EXTEND, feeding
+The file's meshes are of two kinds, and every one is checked. A COLOR_0 mesh (the lit mesh:
+every triangle of a mesh without a second UV set, and every emitter) arrives with a face-corner
+colour attribute whose values are the file's COLOR_0 (read here from the .glb's own buffers). A
+lightmapped mesh (one per scene object with a second UV set, named after it) is told from the
+COLOR_0 ones by having no COLOR_0 and a base colour texture, and checked against the file's
+convention: its primitives have POSITION, NORMAL and TEXCOORD_0 only, TEXCOORD_0 holding the
+source's lightmap UVs (its TEXCOORD_1; compared triangle by triangle with --source), its
+material is KHR_materials_unlit with baseColorFactor 1 and a baseColorTexture on texCoord 0 (one
+8-bit RGB PNG per object, a linear, clamp-to-edge sampler; LIGHTMAP_SET below names the UV set
+in one place); and against what Blender made of it: no colour attribute, its UV map holding
+TEXCOORD_0, the material's one image texture reading that map (gltf_lightmap_convention.py shows
+the importer also reads a texCoord 1 right, through a UV Map node), Linear and EXTEND, feeding
 the Emission colour directly (a factor other than 1 would put a multiply between them), its
 image sRGB and equal, byte for byte, to the file's PNG decoded here. --lightmapped names the
-objects that must be lightmapped (default: none, the plain export) and all the others must be in
-the COLOR_0 mesh.
+objects that must be lightmapped (default: none, the plain export) and all the others must be
+in the COLOR_0 mesh.
 
 Then the camera arrives, and the Cycles frame, scaled by 1 / vdb_bake_light_scale (the file's
 asset extras: COLOR_0 and the lightmaps' texels = light x scale), has each region mean of a
@@ -32,13 +33,18 @@ Cycles before the sRGB decoding (gltf_lightmap_convention.py: the mean of two by
 decoded values; a few % between texels that differ by 30 %, nothing between equal ones), and a
 textured surface's albedo is averaged over a texel (the floor's checker edges soften over one
 texel). The regions' light is averaged over ~400 pixels, so the interpolation and the
-quantisation both average out well under 5 % (measured, colours: worst region 2.0 %,
-2026-12-25); an error in the convention (the albedo missing, the scale applied twice, a side
-picked wrong, a camera off, the texture's v flipped or filtered, a lightmap read through the
-wrong UV map) moves regions by more (a linear-filtered texture: 4.9 %).
+quantisation both average out well under 5 % (measured 2026-12-25, worst region: colours 2.0 %;
+the lightmap room at the default lightmap size, half a voxel per texel, 1.1 %, and at
+--lightmap-size 128 2.1 %, 64 6.0 %, 32 11 %: the checker floor's edges, blurred by the texels and
+darkened by the filtering before decoding); an error in the convention (the albedo missing, the
+scale applied twice, a side picked wrong, a camera off, the texture's v flipped or filtered, a
+lightmap read through the wrong UV map) moves regions by more (a linear-filtered texture: 4.9 %;
+on a Python-made lightmap file, the lightmap's v flipped: 110 %, the floor's texture left out of
+its lightmap: 357 %).
 
 Usage (the bpy venv's python):
     gltf_cycles.py LIT.glb DIRECT.exr OUT_DIR CAMERA_NAME [PICTURE.png] [--lightmapped A,B,...]
+                   [--source SCENE.glb]
 writes OUT_DIR/cycles_<LIT>.exr. PICTURE.png: also write the two frames side by side (Cycles
 left, direct view right) as sRGB (the USER_GUIDE picture: make_gltf_export.sh VDB_BAKE WORK 384
 256, then this with the PNG).
@@ -142,9 +148,11 @@ def lightmap_image(doc, binary, material):
             doc["samplers"][tex["sampler"]] if "sampler" in tex else {})
 
 
-# The UV set a lightmap is on: the source's own lightmap UVs, TEXCOORD_1 (what Blender's exporter
-# writes for a second UV map), with TEXCOORD_0 kept beside it for the source's textures.
-LIGHTMAP_SET = 1
+# The UV set a lightmap is on in the export: TEXCOORD_0, holding the source's lightmap UVs (its
+# TEXCOORD_1), alone, since Godot 4's importer samples a base colour texture with TEXCOORD_0
+# whatever its texCoord says (export/gltf_export.h). Blender reads texCoord 1 as well
+# (gltf_lightmap_convention.py), so 1 here checks that layout.
+LIGHTMAP_SET = 0
 
 
 def is_lightmapped(doc, prim):
@@ -210,8 +218,28 @@ def check_color0(doc, binary, node, obj, check):
               f"worst {err:.3g})")
 
 
-def check_lightmap(doc, binary, node, obj, check):
-    """A lightmapped mesh: the file's convention, then what Blender's importer made of it."""
+def source_lightmap_uvs(source, name):
+    """The source scene's lightmap UVs (TEXCOORD_1) of object @p name, per triangle: a dict from
+    the triangle's sorted corner positions (rounded to 1e-5) to {position: uv}."""
+    doc, binary = source
+    node = next((n for n in doc["nodes"] if n.get("name") == name and "mesh" in n), None)
+    out = {}
+    if node is None:
+        return out
+    for prim in doc["meshes"][node["mesh"]]["primitives"]:
+        if "TEXCOORD_1" not in prim["attributes"]:
+            continue
+        pos = accessor(doc, binary, prim["attributes"]["POSITION"])
+        uv = accessor(doc, binary, prim["attributes"]["TEXCOORD_1"])
+        for tri in accessor(doc, binary, prim["indices"])[:, 0].reshape(-1, 3):
+            keys = [tuple(np.round(pos[i], 5)) for i in tri]
+            out[tuple(sorted(keys))] = {k: uv[i] for k, i in zip(keys, tri)}
+    return out
+
+
+def check_lightmap(doc, binary, node, obj, check, source=None):
+    """A lightmapped mesh: the file's convention, then what Blender's importer made of it; with
+    the source scene (read_glb), also that its UVs are the source's lightmap UVs."""
     name = node["name"]
     prims = doc["meshes"][node["mesh"]]["primitives"]
     uv_sets = [f"TEXCOORD_{k}" for k in range(LIGHTMAP_SET + 1)]
@@ -219,8 +247,8 @@ def check_lightmap(doc, binary, node, obj, check):
     for k, prim in enumerate(prims):
         mat = doc["materials"][prim["material"]]
         pbr = mat.get("pbrMetallicRoughness", {})
-        source, image, (pixels, ihdr), sampler = lightmap_image(doc, binary, mat)
-        images.add(source)
+        image_index, image, (pixels, ihdr), sampler = lightmap_image(doc, binary, mat)
+        images.add(image_index)
         check(set(prim["attributes"]) == {"POSITION", "NORMAL", *uv_sets}
               and pbr["baseColorTexture"].get("texCoord", 0) == LIGHTMAP_SET
               and "KHR_materials_unlit" in mat.get("extensions", {})
@@ -233,9 +261,27 @@ def check_lightmap(doc, binary, node, obj, check):
         check(image.get("mimeType") == "image/png" and ihdr[3] == 2
               and sampler.get("magFilter") == 9729
               and sampler.get("wrapS") == 33071 and sampler.get("wrapT") == 33071,
-              f"{name} primitive {k}: image {source} {image.get('mimeType')} {ihdr[0]}x{ihdr[1]} "
+              f"{name} primitive {k}: image {image_index} {image.get('mimeType')} {ihdr[0]}x{ihdr[1]} "
               f"8-bit colour type {ihdr[3]} (2: RGB); sampler {sampler}")
     check(len(images) == 1, f"{name}: one lightmap image for the object ({sorted(images)})")
+    if source is not None:
+        # Node transforms are not applied: both files place the objects' vertices in the world
+        # (Blender's exporter bakes them in; vdb_bake's nodes are metres, as the room is).
+        want = source_lightmap_uvs(source, name)
+        pos = corners(doc, binary, node["mesh"], "POSITION")
+        uv = corners(doc, binary, node["mesh"], f"TEXCOORD_{LIGHTMAP_SET}")
+        err, missing = 0.0, 0
+        for t in range(len(pos) // 3):
+            keys = [tuple(np.round(pos[3 * t + c], 5)) for c in range(3)]
+            tri = want.get(tuple(sorted(keys)))
+            if tri is None:
+                missing += 1
+                continue
+            for c in range(3):
+                err = max(err, float(np.abs(uv[3 * t + c] - tri[keys[c]]).max()))
+        check(want and missing == 0 and err <= 1e-6,
+              f"{name}: TEXCOORD_{LIGHTMAP_SET} is the source's lightmap UVs ({len(pos) // 3} "
+              f"triangles, {missing} not in the source's {len(want)}, worst {err:.3g})")
 
     mesh = obj.data
     check(len(mesh.color_attributes) == 0,
@@ -291,7 +337,7 @@ def check_lightmap(doc, binary, node, obj, check):
               f"{img.colorspace_settings.name}, worst {err:.3g} of 255)")
 
 
-def main(glb, direct, outdir, camera_name, picture=None, lightmapped=()):
+def main(glb, direct, outdir, camera_name, picture=None, lightmapped=(), source=None):
     failures = []
 
     def check(ok, what):
@@ -322,7 +368,8 @@ def main(glb, direct, outdir, camera_name, picture=None, lightmapped=()):
         elif kind == "color":
             check_color0(doc, binary, node, obj, check)
         elif kind == "lightmap":
-            check_lightmap(doc, binary, node, obj, check)
+            check_lightmap(doc, binary, node, obj, check,
+                           read_glb(source) if source else None)
     got = sorted(n for n, k in kinds.items() if k == "lightmap")
     check(got == sorted(lightmapped), f"lightmapped objects {got} (want {sorted(lightmapped)}); "
           f"COLOR_0 meshes {sorted(n for n, k in kinds.items() if k == 'color')}")
@@ -400,6 +447,8 @@ if __name__ == "__main__":
     ap.add_argument("picture", nargs="?")
     ap.add_argument("--lightmapped", default="",
                     help="comma-separated objects that must be lightmapped (default: none)")
+    ap.add_argument("--source", help="the exported scene (.glb): lightmap UVs compared with its "
+                    "TEXCOORD_1")
     args = ap.parse_args(argv)
     sys.exit(main(args.glb, args.direct, args.outdir, args.camera, args.picture,
-                  [n for n in args.lightmapped.split(",") if n]))
+                  [n for n in args.lightmapped.split(",") if n], args.source))

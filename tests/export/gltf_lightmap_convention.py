@@ -1,9 +1,11 @@
-"""The lightmap convention of `vdb_bake export` checked on Blender's own glTF importer, with no
-vdb_bake in the loop: a one-quad .glb written here by hand (TEXCOORD_0 and TEXCOORD_1 differ by a
-quarter turn; a KHR_materials_unlit material whose baseColorTexture has texCoord 1 and points at
-an embedded 8 x 8 sRGB PNG, baseColorFactor [1,1,1,1]; an orthographic camera that frames the quad
-exactly) is imported with bpy.ops.import_scene.gltf and rendered by Cycles with no lights and no
-bounces.
+"""A lightmap on a mesh's second UV set, as an engine-neutral glTF writes it, checked on Blender's
+own glTF importer with no vdb_bake in the loop (the export itself puts its lightmaps on
+TEXCOORD_0 alone, for Godot 4, export/gltf_export.h; this shows Blender reads the texCoord-1
+layout too, and how it samples and decodes a lightmap either way): a one-quad .glb written here
+by hand (TEXCOORD_0 and TEXCOORD_1 differ by a quarter turn; a KHR_materials_unlit material
+whose baseColorTexture has texCoord 1 and points at an embedded 8 x 8 sRGB PNG, baseColorFactor
+[1,1,1,1]; an orthographic camera that frames the quad exactly) is imported with
+bpy.ops.import_scene.gltf and rendered by Cycles with no lights and no bounces.
 
 Checks, once with a nearest and once with a linear, clamp-to-edge sampler:
 - the material's image texture node reads the quad's second UV map (through a UV Map node naming
@@ -13,13 +15,13 @@ Checks, once with a nearest and once with a linear, clamp-to-edge sampler:
 - the unlit material renders as an emission of the texel: at every texel centre (nearest) the
   Cycles pixel equals the texel's sRGB-decoded value within 1e-3 absolute (the render's only
   error is float rounding: 16 samples of one colour, a 0.01 px pixel filter; with the linear
-  sampler 0.5 % of the value more); the texel's own
-  8-bit value read as linear (the decoding forgotten) is off by up to 0.4, and the other UV map
-  moves every texel of the asymmetric gradient.
+  sampler 0.5 % of the value more); the texel's own 8-bit value read as linear (the decoding
+  forgotten) is off by up to 0.29, and the other UV map moves every texel of the asymmetric
+  gradient (by up to 0.88).
 With the linear sampler the pixel halfway between two texels is also printed against the mean of
 the two decoded values and the decoded mean of the two 8-bit values, to show where Blender
-filters (informational: glTF asks for filtering after decoding; the export writes a linear
-sampler, and a lightmap's neighbouring texels differ little).
+filters (informational; measured on 4.5 and 5.3: before decoding, 0.1145 against 0.1181 for
+bytes 80 and 110; glTF asks for filtering after decoding, as GPUs do with sRGB textures).
 
 Usage (a bpy venv's python): gltf_lightmap_convention.py OUT_DIR
 """

@@ -10,5 +10,5 @@ set -euo pipefail
 . "$(dirname "$0")/../integration/bpy_venv.sh"
 LM=$1/lm
 "$BPY_PYTHON" "$(dirname "$0")/gltf_cycles.py" "$LM/lit.glb" "$LM/direct.exr" "$LM" view \
-  --lightmapped floor,ceiling,wall_back,wall_right,box
+  --lightmapped floor,ceiling,wall_back,wall_right,box --source "$LM/room.glb"
 exec "$BPY_PYTHON" "$(dirname "$0")/gltf_cycles.py" "$LM/colors.glb" "$LM/direct.exr" "$LM" view
