@@ -18,6 +18,8 @@
 
 #include "vdb_bake/export/gltf_export.h"
 #include "vdb_bake/export/lightmap.h"
+#include "vdb_bake/pipeline/bake_job.h"
+#include "vdb_bake/pipeline/export_job.h"
 #include "vdb_bake/scene/import.h"
 #include "vdb_bake/util/constants.h"
 #include "vdb_bake/util/error.h"
@@ -323,13 +325,22 @@ std::vector<glm::vec3> quadY(float x0, float z0, float size, float y) {
     return {{x0, y, z0}, {x0, y, z0 + size}, {x0 + size, y, z0 + size}, {x0 + size, y, z0}};
 }
 
-std::string writeTestGltf() {
-    const std::string dir = ::testing::TempDir() + "lightmap_gltf/";
+// @p overlap: the room's wall on the floor's UVs. @p light: a point light above the floor.
+std::string writeTestGltf(bool overlap = false, bool light = false) {
+    const std::string dir =
+        ::testing::TempDir() + "lightmap_gltf" + (overlap ? "_o" : "") + (light ? "_l" : "") + "/";
     std::filesystem::create_directories(dir);
     std::vector<std::vector<Primitive>> meshes = {
         {{quadY(0, 0, 2, 0), {{0.05f, 0.05f}, {0.05f, 0.95f}, {0.45f, 0.95f}, {0.45f, 0.05f}}, 0},
          {{{0, 0, 0}, {0, 2, 0}, {0, 2, 2}, {0, 0, 2}},
-          {{0.55f, 0.05f}, {0.55f, 0.95f}, {0.95f, 0.95f}, {0.95f, 0.05f}},
+          overlap ? std::vector<glm::vec2>{{0.05f, 0.05f},
+                                           {0.05f, 0.95f},
+                                           {0.45f, 0.95f},
+                                           {0.45f, 0.05f}}
+                  : std::vector<glm::vec2>{{0.55f, 0.05f},
+                                           {0.55f, 0.95f},
+                                           {0.95f, 0.95f},
+                                           {0.95f, 0.05f}},
           1}},
         {{quadY(0, 0, 0.25f, 0), {{0.1f, 0.1f}, {0.1f, 0.9f}, {0.9f, 0.9f}, {0.9f, 0.1f}}, 0}},
         {{quadY(0, 0, 0.5f, 3), {}, 0}}};
@@ -373,7 +384,7 @@ std::string writeTestGltf() {
         jmeshes.push_back({{"name", names[m]}, {"primitives", prims}});
     }
     std::ofstream(dir + "scene.bin", std::ios::binary) << bin;
-    const nlohmann::json doc = {
+    nlohmann::json doc = {
         {"asset", {{"version", "2.0"}}},
         {"scene", 0},
         {"scenes", {{{"nodes", {0, 1, 2, 4}}}}},
@@ -390,6 +401,15 @@ std::string writeTestGltf() {
         {"accessors", accessors},
         {"bufferViews", views},
         {"buffers", {{{"uri", "scene.bin"}, {"byteLength", bin.size()}}}}};
+    if (light) {
+        doc["extensionsUsed"] = {"KHR_lights_punctual"};
+        doc["extensions"] = {
+            {"KHR_lights_punctual", {{"lights", {{{"type", "point"}, {"intensity", 200}}}}}}};
+        doc["nodes"].push_back({{"name", "Lamp"},
+                                {"translation", {1.0, 1.5, 1.0}},
+                                {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
+        doc["scenes"][0]["nodes"].push_back(5);
+    }
     std::ofstream(dir + "scene.gltf") << doc.dump(1);
     return dir + "scene.gltf";
 }
@@ -447,6 +467,51 @@ TEST(Lightmap, ImportKeepsEachNodeAsAnObject) {
     const std::vector<Lightmap> maps = bakeLightmaps(scene, source, 0.01f, {}, &st);
     EXPECT_EQ(maps.size(), 3u);
     EXPECT_EQ(st.overlappedTexels, 0u);
+}
+
+// The export job end to end: a bake of the glTF, exported with lightmaps (three objects, the
+// plain mesh on COLOR_0) and with lightmaps off (no lightmap); a scene whose charts overlap is
+// refused by name with no file written.
+TEST(Lightmap, ExportJobDrawsLightmapsOrRefusesOverlaps) {
+    const std::string scene = writeTestGltf(false, true);
+    const std::string dir = std::filesystem::path(scene).parent_path().string() + "/";
+    BakeJobOptions bo;
+    bo.voxelize.grid.resolution = 32;
+    bo.voxelize.output = dir + "bake.vdb";
+    bo.photons.photons = 20000;
+    bakeJob(scene, bo);
+    ExportJobOptions eo;
+    eo.bake = dir + "bake.vdb";
+    eo.scene = scene;
+    eo.output = dir + "lit.glb";
+    const ExportJobResult r = exportJob(eo);
+    EXPECT_EQ(r.stats.lightmap.objects, 3u);
+    EXPECT_EQ(r.stats.lightmap.triangles, 8u);
+    EXPECT_EQ(r.stats.light.inputTriangles, 2u);  // the plain mesh
+    EXPECT_EQ(r.stats.gltf.lightmaps, 3u);
+    EXPECT_GT(r.stats.lightmap.chartTexels, 0u);
+    eo.lightmaps = false;
+    eo.output = dir + "colours.glb";
+    const ExportJobResult c = exportJob(eo);
+    EXPECT_EQ(c.stats.lightmap.objects, 0u);
+    EXPECT_EQ(c.stats.light.inputTriangles, 10u);
+    EXPECT_EQ(c.stats.gltf.lightmaps, 0u);
+
+    // The same room with the wall drawn over the floor's UVs (same geometry: the bake fits).
+    const std::string overlapping = writeTestGltf(true, true);
+    eo.scene = overlapping;
+    eo.lightmaps = true;
+    eo.output = dir + "refused.glb";
+    try {
+        exportJob(eo);
+        ADD_FAILURE() << "overlapping lightmap UVs not refused";
+    } catch (const InputError& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find(overlapping + ": object 'Room': its lightmap UVs (TEXCOORD_1) overlap"),
+                  std::string::npos)
+            << m;
+    }
+    EXPECT_FALSE(std::filesystem::exists(eo.output));
 }
 
 }  // namespace

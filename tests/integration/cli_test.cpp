@@ -25,11 +25,15 @@ namespace {
 using test::CmdResult;
 using test::run;
 
-size_t lineCount(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
+size_t lineCount(const std::string& s) {
+    return size_t(std::count(s.begin(), s.end(), '\n'));
+}
 
 TEST(Cli, VoxelizeCornellThenInspect) {
     test::TempDir dir;
-    CmdResult v = run("voxelize " + test::cornellScenePath() + " -o " + dir.path("c.vdb") + " --resolution 64", dir);
+    CmdResult v = run(
+        "voxelize " + test::cornellScenePath() + " -o " + dir.path("c.vdb") + " --resolution 64",
+        dir);
     ASSERT_EQ(v.code, 0) << v.err;
     EXPECT_NE(v.out.find("wrote " + dir.path("c.vdb")), std::string::npos);
     CmdResult i = run("inspect " + dir.path("c.vdb"), dir);
@@ -46,7 +50,9 @@ TEST(Cli, VoxelizeCornellThenInspect) {
 
 TEST(Cli, QuietPrintsNothing) {
     test::TempDir dir;
-    CmdResult v = run("voxelize " + test::cornellScenePath() + " -o " + dir.path("c.vdb") + " --resolution 16 --quiet", dir);
+    CmdResult v = run("voxelize " + test::cornellScenePath() + " -o " + dir.path("c.vdb") +
+                          " --resolution 16 --quiet",
+                      dir);
     EXPECT_EQ(v.code, 0);
     EXPECT_EQ(v.out, "");
     EXPECT_EQ(v.err, "");
@@ -58,7 +64,9 @@ std::string readAll(const std::string& path) {
 }
 
 // A valid little bake (tests/fuzz/corpus) and files made from it or by plain OpenVDB code.
-std::string seedCache() { return test::sourceDir() + "/tests/fuzz/corpus/cache_load/bake4.vdb"; }
+std::string seedCache() {
+    return test::sourceDir() + "/tests/fuzz/corpus/cache_load/bake4.vdb";
+}
 
 void writeVdb(const std::string& path, openvdb::GridPtrVec grids, const openvdb::MetaMap& meta) {
     openvdb::io::File f(path);
@@ -72,22 +80,26 @@ void writeBadInputs(const test::TempDir& dir) {
     dir.write("empty.obj", "");
     dir.write("empty.json", "");
     dir.write("cutface.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2");
-    dir.write("cut.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
-                         "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
-                         "end_header\n0 0 0\n1 0 0\n");
+    dir.write("cut.ply",
+              "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+              "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+              "end_header\n0 0 0\n1 0 0\n");
     const std::string gltf = readAll(test::sourceDir() + "/tests/fuzz/corpus/mesh_import/tri.gltf");
     dir.write("cut.gltf", gltf.substr(1, 300));  // the corpus' first byte selects the format
     dir.write("cut.json", "{\"meshes\": [{\"file\": \"tri.obj\"");
     dir.write("inf.obj", "v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n");
     dir.write("huge.obj", "v 0 0 0\nv 1e20 0 0\nv 0 1 0\nf 1 2 3\n");
     dir.write("oob.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
-    dir.write("oob.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                         "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                         "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
+    dir.write("oob.ply",
+              "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+              "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+              "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
     dir.write("points.obj", "v 0 0 0\nv 1 0 0\np 1\nl 1 2\n");
     dir.write("nogeo.json", "{\"meshes\": []}\n");
-    dir.write("nanpos.json", "{\"meshes\": [{\"file\": \"tri.obj\", \"transform\": {\"scale\": 1e300}}]}\n");
-    dir.write("badidx.json", "{\"meshes\": [{\"file\": \"tri.obj\"}], \"cameras\": [{\"name\": 3}]}\n");
+    dir.write("nanpos.json",
+              "{\"meshes\": [{\"file\": \"tri.obj\", \"transform\": {\"scale\": 1e300}}]}\n");
+    dir.write("badidx.json",
+              "{\"meshes\": [{\"file\": \"tri.obj\"}], \"cameras\": [{\"name\": 3}]}\n");
     const std::string cache = readAll(seedCache());
     dir.write("cut.vdb", cache.substr(0, 5000));
     dir.write("empty.vdb", "");
@@ -148,7 +160,8 @@ void expectFailure(const std::string& args, int code, const std::string& message
 TEST(Cli, BakeCornellWritesCacheAndStats) {
     test::TempDir dir;
     CmdResult b = run("bake " + test::cornellScenePath() + " -o " + dir.path("b.vdb") +
-                          " --resolution 48 --photons 1e5 --seed 3 --memory-limit 16G --stats " + dir.path("s.json"),
+                          " --resolution 48 --photons 1e5 --seed 3 --memory-limit 16G --stats " +
+                          dir.path("s.json"),
                       dir);
     ASSERT_EQ(b.code, 0) << b.err;
     EXPECT_NE(b.out.find("radius "), std::string::npos) << b.out;
@@ -177,11 +190,16 @@ TEST(Cli, BakeCornellWritesCacheAndStats) {
 TEST(Cli, BakeOnceRenderManyCameras) {
     test::TempDir dir;
     const std::string scene = test::cornellScenePath();
-    ASSERT_EQ(run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 48 --photons 5e4 --quiet", dir).code, 0);
-    CmdResult r = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("a.png") +
-                          " -o " + dir.path("a.exr") + " --width 40 --height 30 --spp 1 --gather-rays 8 --stats " +
-                          dir.path("r.json"),
-                      dir);
+    ASSERT_EQ(
+        run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 48 --photons 5e4 --quiet",
+            dir)
+            .code,
+        0);
+    CmdResult r =
+        run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("a.png") +
+                " -o " + dir.path("a.exr") +
+                " --width 40 --height 30 --spp 1 --gather-rays 8 --stats " + dir.path("r.json"),
+            dir);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_TRUE(test::fileExists(dir.path("a.png")));
     EXPECT_TRUE(test::fileExists(dir.path("a.exr")));
@@ -195,9 +213,11 @@ TEST(Cli, BakeOnceRenderManyCameras) {
     EXPECT_GT(st["cache_queries"].get<uint64_t>(), 0u);
     EXPECT_EQ(st["camera"], "main");
     // A second camera from the same bake, in direct mode.
-    CmdResult r2 = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("b.png") +
-                           " --mode direct --eye 278,273,-400 --target 278,100,300 --fov 60 --width 32 --height 32 --quiet",
-                       dir);
+    CmdResult r2 =
+        run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("b.png") +
+                " --mode direct --eye 278,273,-400 --target 278,100,300 --fov 60 --width 32 "
+                "--height 32 --quiet",
+            dir);
     EXPECT_EQ(r2.code, 0) << r2.err;
     EXPECT_TRUE(test::fileExists(dir.path("b.png")));
 }
@@ -210,18 +230,22 @@ TEST(Cli, OpenImageIOIsLoadedOnlyByARunThatWritesAnImage) {
     const std::string scene = test::cornellScenePath();
     ::setenv("LD_DEBUG", "files", 1);
     const CmdResult version = run("--version", dir);
-    const CmdResult bake = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet", dir);
+    const CmdResult bake = run(
+        "bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet",
+        dir);
     const CmdResult inspect = run("inspect " + dir.path("b.vdb"), dir);
-    const CmdResult render = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("a.png") +
-                                     " --width 8 --height 8 --spp 1 --mode direct --quiet",
-                                 dir);
+    const CmdResult render =
+        run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("a.png") +
+                " --width 8 --height 8 --spp 1 --mode direct --quiet",
+            dir);
     ::unsetenv("LD_DEBUG");
     ASSERT_EQ(version.code, 0) << version.err;
     ASSERT_EQ(bake.code, 0) << bake.err;
     ASSERT_EQ(inspect.code, 0) << inspect.err;
     ASSERT_EQ(render.code, 0) << render.err;
     for (const CmdResult* r : {&version, &bake, &inspect}) {
-        EXPECT_NE(r->err.find("libtbb"), std::string::npos) << "LD_DEBUG gave no log:\n" << r->err.substr(0, 500);
+        EXPECT_NE(r->err.find("libtbb"), std::string::npos) << "LD_DEBUG gave no log:\n"
+                                                            << r->err.substr(0, 500);
         EXPECT_EQ(r->err.find("libOpenImageIO"), std::string::npos);
         EXPECT_EQ(r->err.find("libvdb_bake_image"), std::string::npos);
     }
@@ -244,36 +268,50 @@ TEST(Cli, AMissingImageModuleIsOneLineAndNothingIsWritten) {
     dir.write("fake.so", "not a shared object");
     ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("none.so").c_str(), 1);
     const CmdResult missing = run(render, dir);
-    const CmdResult bake = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet", dir);
+    const CmdResult bake = run(
+        "bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --quiet",
+        dir);
     ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("fake.so").c_str(), 1);
     const CmdResult fake = run(render, dir);
     // A name without a directory is a file in the working directory, not a library name.
     ::setenv("VDB_BAKE_IMAGE_MODULE", "fake.so", 1);
-    const CmdResult bare = test::runArgs({"render", scene, "-o", dir.path("a.png"), "--mode", "path", "--path-depth",
-                                          "2", "--width", "8", "--height", "8", "--spp", "1", "--quiet"},
-                                         dir.path(""), 60.0);
+    const CmdResult bare =
+        test::runArgs({"render", scene, "-o", dir.path("a.png"), "--mode", "path", "--path-depth",
+                       "2", "--width", "8", "--height", "8", "--spp", "1", "--quiet"},
+                      dir.path(""), 60.0);
     // A FIFO is not opened (dlopen would wait for a writer for ever): the run is killed at 60 s.
     ASSERT_EQ(::mkfifo(dir.path("fifo.so").c_str(), 0600), 0);
     ::setenv("VDB_BAKE_IMAGE_MODULE", dir.path("fifo.so").c_str(), 1);
-    const CmdResult fifo = test::runArgs({"render", scene, "-o", dir.path("a.png"), "--mode", "path", "--path-depth",
-                                          "2", "--width", "8", "--height", "8", "--spp", "1", "--quiet"},
-                                         dir.path(""), 60.0);
+    const CmdResult fifo =
+        test::runArgs({"render", scene, "-o", dir.path("a.png"), "--mode", "path", "--path-depth",
+                       "2", "--width", "8", "--height", "8", "--spp", "1", "--quiet"},
+                      dir.path(""), 60.0);
     ::unsetenv("VDB_BAKE_IMAGE_MODULE");
     EXPECT_FALSE(fifo.timedOut);
     EXPECT_EQ(fifo.code, 1);
-    EXPECT_EQ(fifo.err, "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
-                            dir.path("fifo.so") + ", as VDB_BAKE_IMAGE_MODULE says): " + dir.path("fifo.so") +
-                            " is not a regular file; reinstall vdb_bake\n");
+    EXPECT_EQ(
+        fifo.err,
+        "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
+            dir.path("fifo.so") + ", as VDB_BAKE_IMAGE_MODULE says): " + dir.path("fifo.so") +
+            " is not a regular file; reinstall vdb_bake\n");
     EXPECT_EQ(missing.code, 1);
-    EXPECT_EQ(missing.err, "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
-                               dir.path("none.so") + ", as VDB_BAKE_IMAGE_MODULE says): " + dir.path("none.so") +
-                               ": no such file; reinstall vdb_bake\n");
+    EXPECT_EQ(
+        missing.err,
+        "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
+            dir.path("none.so") + ", as VDB_BAKE_IMAGE_MODULE says): " + dir.path("none.so") +
+            ": no such file; reinstall vdb_bake\n");
     EXPECT_EQ(fake.code, 1);
-    EXPECT_EQ(fake.err.rfind("vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
-                                 dir.path("fake.so") + ", as VDB_BAKE_IMAGE_MODULE says): ", 0), 0u) << fake.err;
+    EXPECT_EQ(
+        fake.err.rfind(
+            "vdb_bake: error: image support is missing: cannot load libvdb_bake_image.so (tried " +
+                dir.path("fake.so") + ", as VDB_BAKE_IMAGE_MODULE says): ",
+            0),
+        0u)
+        << fake.err;
     EXPECT_EQ(std::count(fake.err.begin(), fake.err.end(), '\n'), 1) << fake.err;
     EXPECT_EQ(bare.code, 1);
-    EXPECT_EQ(bare.err.substr(0, bare.err.find("): ")), fake.err.substr(0, fake.err.find("): "))) << bare.err;
+    EXPECT_EQ(bare.err.substr(0, bare.err.find("): ")), fake.err.substr(0, fake.err.find("): ")))
+        << bare.err;
     EXPECT_FALSE(test::fileExists(dir.path("a.png")));
     EXPECT_EQ(bake.code, 0) << bake.err;  // no image, no module needed
     EXPECT_TRUE(test::fileExists(dir.path("b.vdb")));
@@ -282,19 +320,26 @@ TEST(Cli, AMissingImageModuleIsOneLineAndNothingIsWritten) {
 TEST(Cli, InspectRefusesADisplayGridThatDoesNotMatchItsChecksum) {
     test::TempDir dir;
     ASSERT_EQ(run("bake " + test::cornellScenePath() + " -o " + dir.path("b.vdb") +
-                      " --resolution 16 --photons 5000 --quiet", dir).code, 0);
+                      " --resolution 16 --photons 5000 --quiet",
+                  dir)
+                  .code,
+              0);
     ASSERT_EQ(run("inspect " + dir.path("b.vdb"), dir).code, 0);
     const std::string p = dir.path("flipped.vdb");
-    test::withFirstVoxelSet<openvdb::FloatGrid>(dir.path("b.vdb"), p, "density", 1e-3f, /*keepChecksum=*/true);
+    test::withFirstVoxelSet<openvdb::FloatGrid>(dir.path("b.vdb"), p, "density", 1e-3f,
+                                                /*keepChecksum=*/true);
     CmdResult r = run("inspect " + p, dir);
     EXPECT_EQ(r.code, 1) << r.err;
-    EXPECT_EQ(r.err, "vdb_bake: error: " + p + ": grid 'density' does not match its checksum (the file is corrupt: "
-                     "a value or its place in the grid changed after it was written)\n");
-    test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("b.vdb"), p, "emission", openvdb::Vec3f(1e-3f),
+    EXPECT_EQ(r.err, "vdb_bake: error: " + p +
+                         ": grid 'density' does not match its checksum (the file is corrupt: "
+                         "a value or its place in the grid changed after it was written)\n");
+    test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("b.vdb"), p, "emission",
+                                                openvdb::Vec3f(1e-3f),
                                                 /*keepChecksum=*/true);
     r = run("inspect --json " + p, dir);
     EXPECT_EQ(r.code, 1) << r.err;
-    EXPECT_NE(r.err.find(p + ": grid 'emission' does not match its checksum"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(p + ": grid 'emission' does not match its checksum"), std::string::npos)
+        << r.err;
     // No checksum covers a grid's transform: a display grid placed elsewhere than the cache's
     // grids is refused by name (a flipped exponent bit doubled the density grid's voxel size).
     {
@@ -305,7 +350,8 @@ TEST(Cli, InspectRefusesADisplayGridThatDoesNotMatchItsChecksum) {
         in.close();
         for (auto& g : *grids)
             if (g->getName() == "density")
-                g->setTransform(openvdb::math::Transform::createLinearTransform(2.0 * g->voxelSize()[0]));
+                g->setTransform(
+                    openvdb::math::Transform::createLinearTransform(2.0 * g->voxelSize()[0]));
         openvdb::io::File out(dir.path("moved.vdb"));
         out.write(*grids, *meta);
         out.close();
@@ -315,7 +361,8 @@ TEST(Cli, InspectRefusesADisplayGridThatDoesNotMatchItsChecksum) {
     EXPECT_EQ(r.err, "vdb_bake: error: " + dir.path("moved.vdb") +
                          ": grid 'density' has a different transform from 'cluster_count'\n");
     // Without the checksum (a tool that rewrote the grid) the same value is a valid one.
-    test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("b.vdb"), p, "emission", openvdb::Vec3f(1e-3f));
+    test::withFirstVoxelSet<openvdb::Vec3fGrid>(dir.path("b.vdb"), p, "emission",
+                                                openvdb::Vec3f(1e-3f));
     EXPECT_EQ(run("inspect " + p, dir).code, 0);
 }
 
@@ -323,22 +370,33 @@ TEST(Cli, RenderRefusesACacheOfAnotherScene) {
     test::TempDir dir;
     dir.write("m.mtl", "newmtl l\nKd 0.5 0.5 0.5\nKe 1 1 1\n");
     dir.write("lit.obj", "mtllib m.mtl\nusemtl l\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-    ASSERT_EQ(run("bake " + dir.path("lit.obj") + " -o " + dir.path("b.vdb") + " --resolution 8 --photons 1000 --quiet", dir).code, 0);
-    CmdResult r = run("render " + test::cornellScenePath() + " --cache " + dir.path("b.vdb") + " -o " + dir.path("x.png"), dir);
+    ASSERT_EQ(run("bake " + dir.path("lit.obj") + " -o " + dir.path("b.vdb") +
+                      " --resolution 8 --photons 1000 --quiet",
+                  dir)
+                  .code,
+              0);
+    CmdResult r = run("render " + test::cornellScenePath() + " --cache " + dir.path("b.vdb") +
+                          " -o " + dir.path("x.png"),
+                      dir);
     EXPECT_EQ(r.code, 1);
-    EXPECT_NE(r.err.find(dir.path("b.vdb") + ": cache was baked from a different scene"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(dir.path("b.vdb") + ": cache was baked from a different scene"),
+              std::string::npos)
+        << r.err;
     EXPECT_FALSE(test::fileExists(dir.path("x.png")));
 }
 
 TEST(Cli, RenderWithKdTreeBackends) {
     test::TempDir dir;
     for (const char* b : {"kdtree-knn", "kdtree-1nn"}) {
-        CmdResult r = run("render " + test::cornellScenePath() + " --cache-backend " + b + " -o " +
-                              dir.path("k.png") + " --photons 2e4 --width 24 --height 24 --spp 1 --gather-rays 4 --knn 20 --stats " +
-                              dir.path("k.json"),
-                          dir);
+        CmdResult r = run(
+            "render " + test::cornellScenePath() + " --cache-backend " + b + " -o " +
+                dir.path("k.png") +
+                " --photons 2e4 --width 24 --height 24 --spp 1 --gather-rays 4 --knn 20 --stats " +
+                dir.path("k.json"),
+            dir);
         ASSERT_EQ(r.code, 0) << b << ": " << r.err;
-        EXPECT_NE(r.out.find(std::string("into a ") + b + " photon map"), std::string::npos) << r.out;
+        EXPECT_NE(r.out.find(std::string("into a ") + b + " photon map"), std::string::npos)
+            << r.out;
         std::ifstream in(dir.path("k.json"));
         auto st = nlohmann::json::parse(in);
         EXPECT_EQ(st["cache_backend"], b);
@@ -358,7 +416,8 @@ TEST(Cli, BakeKdTreeBackendsThenRenderFromTheFile) {
     const std::string view = " --width 24 --height 24 --spp 1 --gather-rays 4";
     for (const std::string b : {"kdtree-knn", "kdtree-1nn"}) {
         CmdResult r = run("bake " + test::cornellScenePath() + " -o " + dir.path(b + ".vdb") +
-                              " --cache-backend " + b + common + " --stats " + dir.path("s.json"), dir);
+                              " --cache-backend " + b + common + " --stats " + dir.path("s.json"),
+                          dir);
         ASSERT_EQ(r.code, 0) << b << ": " << r.err;
         std::ifstream in(dir.path("s.json"));
         auto st = nlohmann::json::parse(in);
@@ -366,12 +425,15 @@ TEST(Cli, BakeKdTreeBackendsThenRenderFromTheFile) {
         EXPECT_GT(st["photons_stored"].get<uint64_t>(), 20000u);  // ~1.9 hits per photon
         EXPECT_GT(st["peak_rss_bytes"].get<uint64_t>(), 0u);
         r = run("render " + test::cornellScenePath() + " --cache " + dir.path(b + ".vdb") + " -o " +
-                    dir.path("file.exr") + view + " --knn 20 --seed 3 --quiet --stats " + dir.path("r.json"), dir);
+                    dir.path("file.exr") + view + " --knn 20 --seed 3 --quiet --stats " +
+                    dir.path("r.json"),
+                dir);
         ASSERT_EQ(r.code, 0) << b << ": " << r.err;
         std::ifstream rin(dir.path("r.json"));
         EXPECT_EQ(nlohmann::json::parse(rin)["cache_backend"], b);
         r = run("render " + test::cornellScenePath() + " --cache-backend " + b + " -o " +
-                    dir.path("mem.exr") + view + common, dir);
+                    dir.path("mem.exr") + view + common,
+                dir);
         ASSERT_EQ(r.code, 0) << b << ": " << r.err;
         const Image a = readImage(dir.path("file.exr")), m = readImage(dir.path("mem.exr"));
         ASSERT_EQ(a.rgb.size(), m.rgb.size());
@@ -395,23 +457,32 @@ TEST(Cli, BakeKdTreeBackendsThenRenderFromTheFile) {
 TEST(CliErrors, RenderBackendDisagreesWithCacheFile) {
     test::TempDir dir;
     ASSERT_EQ(run("bake " + test::cornellScenePath() + " -o " + dir.path("k.vdb") +
-                      " --cache-backend kdtree-knn --photons 2000 --quiet", dir).code, 0);
+                      " --cache-backend kdtree-knn --photons 2000 --quiet",
+                  dir)
+                  .code,
+              0);
     CmdResult r = run("render " + test::cornellScenePath() + " --cache " + dir.path("k.vdb") +
-                          " --cache-backend octree -o " + dir.path("x.png"), dir);
+                          " --cache-backend octree -o " + dir.path("x.png"),
+                      dir);
     EXPECT_EQ(r.code, 2);
     EXPECT_NE(r.err.find("--cache-backend octree: " + dir.path("k.vdb") + " is a kdtree-knn bake"),
-              std::string::npos) << r.err;
+              std::string::npos)
+        << r.err;
     EXPECT_EQ(lineCount(r.err), 1u) << r.err;
     EXPECT_FALSE(test::fileExists(dir.path("x.png")));
 }
 
 TEST(CliErrors, BakeKdTreeBackendWithResolution) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-1nn --resolution 64", 2,
-                  "--cache-backend kdtree-1nn: --voxel-size/--resolution apply to the octree backend only");
+    expectFailure(
+        "bake " + test::cornellScenePath() +
+            " -o @out.vdb --cache-backend kdtree-1nn --resolution 64",
+        2,
+        "--cache-backend kdtree-1nn: --voxel-size/--resolution apply to the octree backend only");
 }
 TEST(CliErrors, BakeBadKnn) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --knn 0", 2,
-                  "--knn: must be in [1, 100000]");
+    expectFailure(
+        "bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --knn 0", 2,
+        "--knn: must be in [1, 100000]");
 }
 TEST(CliErrors, BakeUnknownBackend) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend grid", 2,
@@ -419,22 +490,25 @@ TEST(CliErrors, BakeUnknownBackend) {
 }
 
 TEST(CliErrors, RenderBadKnn) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend kdtree-knn --knn 0", 2,
-                  "--knn: must be in [1, 100000]");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --cache-backend kdtree-knn --knn 0", 2,
+        "--knn: must be in [1, 100000]");
 }
 TEST(CliErrors, RenderBadFov) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 200", 2, "--fov: must be in (0, 180) degrees");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 200", 2,
+                  "--fov: must be in (0, 180) degrees");
 }
 TEST(CliErrors, RenderBadSpp) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --spp 0", 2, "--spp: must be in [1, 1048576]");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --spp 0", 2,
+                  "--spp: must be in [1, 1048576]");
 }
 TEST(CliErrors, RenderBadLightSamples) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --light-samples 0", 2,
                   "--light-samples: must be in [1, 1024]");
 }
 TEST(CliErrors, RenderBadPathDepth) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --path-depth 0", 2,
-                  "--path-depth: must be >= 1");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --path-depth 0",
+                  2, "--path-depth: must be >= 1");
 }
 TEST(CliErrors, RenderBadGatherRays) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --gather-rays 0", 2,
@@ -443,50 +517,62 @@ TEST(CliErrors, RenderBadGatherRays) {
 // Options that the mode, the output or the backend do not use are refused, not ignored
 // (pipeline validate: the Python module meets the same rule, tests/python/test_rules.py).
 TEST(CliErrors, RenderGatherOptionsOutsideGatherMode) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode direct --gather-rays 8", 2,
-                  "--gather-rays: applies to gather mode only, not direct");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode direct --light-samples 2", 2,
-                  "--light-samples: applies to gather mode only, not direct");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --light-samples 2", 2,
-                  "--light-samples: applies to gather mode only, not path (a path samples one light per vertex)");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --gather-rays 2", 2,
-                  "--gather-rays: applies to gather mode only, not path");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --mode direct --gather-rays 8", 2,
+        "--gather-rays: applies to gather mode only, not direct");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --mode direct --light-samples 2", 2,
+        "--light-samples: applies to gather mode only, not direct");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --mode path --light-samples 2", 2,
+        "--light-samples: applies to gather mode only, not path (a path samples one light per "
+        "vertex)");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --gather-rays 2",
+                  2, "--gather-rays: applies to gather mode only, not path");
 }
 TEST(CliErrors, RenderPathDepthOutsidePathMode) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --path-depth 3", 2,
                   "--path-depth: applies to path mode only, not gather");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode direct --path-depth 3", 2,
-                  "--path-depth: applies to path mode only, not direct");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --mode direct --path-depth 3", 2,
+        "--path-depth: applies to path mode only, not direct");
 }
 TEST(CliErrors, RenderHalfWithoutAnExrOutput) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --half", 2,
                   "--half: applies to .exr outputs only, and none is given");
 }
 TEST(CliErrors, RenderCacheBackendInPathMode) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --cache-backend kdtree-knn", 2,
-                  "--cache-backend kdtree-knn: path mode uses no cache");
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --mode path --cache-backend kdtree-knn",
+                  2, "--cache-backend kdtree-knn: path mode uses no cache");
 }
 TEST(CliErrors, BakeAccumulatorWithAKdTreeBackend) {
     for (const char* mode : {"shared", "per-thread"})
-        expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --accumulator " +
-                          mode, 2,
+        expectFailure("bake " + test::cornellScenePath() +
+                          " -o @out.vdb --cache-backend kdtree-knn --accumulator " + mode,
+                      2,
                       std::string("--accumulator ") + mode +
-                          ": applies to the octree backend only (a kdtree-knn bake stores photons, not sums)");
+                          ": applies to the octree backend only (a kdtree-knn bake stores photons, "
+                          "not sums)");
 }
 
 TEST(CliErrors, RenderUpParallelToView) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0 --target 0,0,1 --up 0,0,2", 2,
-                  "camera: up is zero or parallel to the view direction");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0 --target 0,0,1 --up 0,0,2",
+        2, "camera: up is zero or parallel to the view direction");
 }
 TEST(CliErrors, RenderUpWithoutEyeAndTarget) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --up 0,0,1", 2,
-                  "--up: applies with --eye and --target (a camera given by them), not to the scene's camera");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera main --up 0,0,1", 2,
-                  "--up: applies with --eye and --target (a camera given by them), not to --camera main");
+                  "--up: applies with --eye and --target (a camera given by them), not to the "
+                  "scene's camera");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --camera main --up 0,0,1", 2,
+        "--up: applies with --eye and --target (a camera given by them), not to --camera main");
 }
 TEST(CliErrors, RenderCameraAndEyeTogether) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera main --eye 0,0,0 --target 0,0,1", 2,
-                  "--camera cannot be combined with --eye/--target");
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --camera main --eye 0,0,0 --target 0,0,1",
+                  2, "--camera cannot be combined with --eye/--target");
 }
 
 TEST(CliErrors, RenderUnknownMode) {
@@ -502,20 +588,25 @@ TEST(CliErrors, RenderUnwritableOutput) {
                   "@nodir/out.png: directory '@nodir' does not exist");
 }
 TEST(CliErrors, RenderUnknownImageFormat) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.xyz", 2, "@out.xyz: output images are .png (8-bit sRGB) or .exr (linear float), not '.xyz'");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.xyz", 2,
+        "@out.xyz: output images are .png (8-bit sRGB) or .exr (linear float), not '.xyz'");
     // Formats OIIO writes were given the PNG's 8-bit sRGB pixels: an .hdr of clamped sRGB
     // values, silently not the radiance it is read as (issue #28's sweep).
     for (const char* ext : {"hdr", "HDR", "tif", "jpg"})
         expectFailure("render " + test::cornellScenePath() + " -o @out.png -o @out." + ext, 2,
-                      std::string("@out.") + ext + ": output images are .png (8-bit sRGB) or .exr (linear float), not '." +
+                      std::string("@out.") + ext +
+                          ": output images are .png (8-bit sRGB) or .exr (linear float), not '." +
                           ext + "'");
 }
 TEST(CliErrors, RenderUnknownCamera) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --camera top --mode path", 2,
-                  "--camera: no camera named 'top' in " + test::cornellScenePath() + " (it has: main)");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --camera top --mode path", 2,
+        "--camera: no camera named 'top' in " + test::cornellScenePath() + " (it has: main)");
 }
 TEST(CliErrors, RenderMissingCache) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache @none.vdb", 1, "@none.vdb: no such file");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache @none.vdb", 1,
+                  "@none.vdb: no such file");
 }
 TEST(CliErrors, RenderEyeWithoutTarget) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,0", 2,
@@ -524,13 +615,16 @@ TEST(CliErrors, RenderEyeWithoutTarget) {
 
 TEST(CliErrors, BakeSceneWithoutLights) {
     expectFailure("bake @tri.obj -o @out.vdb", 1,
-                  "@tri.obj: scene has no lights (no emissive material and no point, spot, area, directional or environment light with power > 0)");
+                  "@tri.obj: scene has no lights (no emissive material and no point, spot, area, "
+                  "directional or environment light with power > 0)");
 }
 TEST(CliErrors, BakeZeroPhotons) {
-    expectFailure("bake @tri.obj -o @out.vdb --photons 0", 2, "--photons: must be a whole number >= 1");
+    expectFailure("bake @tri.obj -o @out.vdb --photons 0", 2,
+                  "--photons: must be a whole number >= 1");
 }
 TEST(CliErrors, BakeFractionalPhotons) {
-    expectFailure("bake @tri.obj -o @out.vdb --photons 2.5", 2, "--photons: must be a whole number >= 1");
+    expectFailure("bake @tri.obj -o @out.vdb --photons 2.5", 2,
+                  "--photons: must be a whole number >= 1");
 }
 TEST(CliErrors, BakeNegativeRadius) {
     expectFailure("bake @tri.obj -o @out.vdb --radius -1", 2, "--radius: must be > 0");
@@ -542,46 +636,59 @@ TEST(CliErrors, BakeUnknownFlag) {
     expectFailure("bake @tri.obj -o @out.vdb --photon 10", 2, "vdb_bake: error: ");
 }
 TEST(CliErrors, BakeStatsDirectoryMissing) {
-    expectFailure("bake @tri.obj -o @out.vdb --stats @nodir/s.json", 1, "@nodir/s.json: directory '@nodir' does not exist");
+    expectFailure("bake @tri.obj -o @out.vdb --stats @nodir/s.json", 1,
+                  "@nodir/s.json: directory '@nodir' does not exist");
 }
 // An output that is a directory names its flag (sweep 19: `--stats .` said ".: is a directory",
 // exit 1), as a bad flag value: exit 2.
 TEST(CliErrors, AnOutputThatIsADirectoryNamesItsFlag) {
-    expectFailure("bake @tri.obj -o @out.vdb --stats @", 2, "vdb_bake: error: --stats: @ is a directory, not a file name");
+    expectFailure("bake @tri.obj -o @out.vdb --stats @", 2,
+                  "vdb_bake: error: --stats: @ is a directory, not a file name");
     expectFailure("render " + test::cornellScenePath() + " --mode path -o @out.png --stats @", 2,
                   "vdb_bake: error: --stats: @ is a directory, not a file name");
 }
 
 TEST(CliErrors, BakeOverMemoryLimit) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G", 1,
-                  "vdb_bake: error: --memory-limit: estimated peak memory ");
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G", 1,
-                  "M voxels, ~");
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G", 1,
-                  " exceeds the limit of 1.50 GiB; nothing was done");
+    expectFailure(
+        "bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G",
+        1, "vdb_bake: error: --memory-limit: estimated peak memory ");
+    expectFailure(
+        "bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G",
+        1, "M voxels, ~");
+    expectFailure(
+        "bake " + test::cornellScenePath() + " -o @out.vdb --resolution 2048 --memory-limit 1.5G",
+        1, " exceeds the limit of 1.50 GiB; nothing was done");
 }
 TEST(CliErrors, VoxelizeOverMemoryLimit) {
-    expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 1M", 1, "exceeds the limit of 1.00 MiB");
+    expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 1M", 1,
+                  "exceeds the limit of 1.00 MiB");
 }
 TEST(CliErrors, RenderImageOverMemoryLimit) {
-    // (An image larger than the machine is refused without a limit: Limits.AnImageLargerThanTheMachine*.)
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --width 8192 --height 8192 --memory-limit 1G",
+    // (An image larger than the machine is refused without a limit:
+    // Limits.AnImageLargerThanTheMachine*.)
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --mode path --width 8192 --height 8192 --memory-limit 1G",
                   1, "(image 1.69 GiB) exceeds the limit of 1.00 GiB");
 }
 TEST(CliErrors, RenderCacheOverMemoryLimit) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --resolution 4096 --memory-limit 2G", 1,
-                  "(image 6.75 MiB, in-memory bake ~");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --resolution 4096 --memory-limit 2G",
+        1, "(image 6.75 MiB, in-memory bake ~");
 }
 TEST(CliErrors, BadMemoryLimit) {
     expectFailure("bake @tri.obj -o @out.vdb --memory-limit 4X", 2,
-                  "vdb_bake: error: --memory-limit: unknown unit 'X', got '4X' (expected a size like 512M, 4G or 1.5G)");
-    expectFailure("render @tri.obj -o @out.png --memory-limit -1G", 2, "--memory-limit: must be > 0, got '-1G'");
-    expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 0", 2, "--memory-limit: must be at least 1 byte, got '0'");
+                  "vdb_bake: error: --memory-limit: unknown unit 'X', got '4X' (expected a size "
+                  "like 512M, 4G or 1.5G)");
+    expectFailure("render @tri.obj -o @out.png --memory-limit -1G", 2,
+                  "--memory-limit: must be > 0, got '-1G'");
+    expectFailure("voxelize @tri.obj -o @out.vdb --memory-limit 0", 2,
+                  "--memory-limit: must be at least 1 byte, got '0'");
 }
 
 // The issue's bad-input list, every subcommand that reads the input.
 TEST(CliErrors, EmptyMeshFile) {
-    expectFailure("voxelize @empty.obj -o @out.vdb", 1, "vdb_bake: error: @empty.obj: file is empty");
+    expectFailure("voxelize @empty.obj -o @out.vdb", 1,
+                  "vdb_bake: error: @empty.obj: file is empty");
 }
 TEST(CliErrors, EmptySceneFile) {
     expectFailure("bake @empty.json -o @out.vdb", 1, "vdb_bake: error: @empty.json: file is empty");
@@ -590,50 +697,61 @@ TEST(CliErrors, TruncatedObj) {
     expectFailure("voxelize @cutface.obj -o @out.vdb", 1, "@cutface.obj: cannot import: ");
 }
 TEST(CliErrors, TruncatedPly) {
-    expectFailure("bake @cut.ply -o @out.vdb", 1, "@cut.ply: malformed PLY data: the header announces ");
+    expectFailure("bake @cut.ply -o @out.vdb", 1,
+                  "@cut.ply: malformed PLY data: the header announces ");
 }
 TEST(CliErrors, TruncatedGltf) {
-    expectFailure("render @cut.gltf -o @out.png --eye 0,0,-3 --target 0,0,0", 1, "@cut.gltf: invalid glTF JSON: parse error at line ");
+    expectFailure("render @cut.gltf -o @out.png --eye 0,0,-3 --target 0,0,0", 1,
+                  "@cut.gltf: invalid glTF JSON: parse error at line ");
 }
 TEST(CliErrors, TruncatedJson) {
     expectFailure("voxelize @cut.json -o @out.vdb", 1,
-                  "@cut.json: invalid JSON: parse error at line 1, column 31: syntax error while parsing object");
+                  "@cut.json: invalid JSON: parse error at line 1, column 31: syntax error while "
+                  "parsing object");
 }
 TEST(CliErrors, InfiniteVertex) {
     expectFailure("bake @inf.obj -o @out.vdb", 1, "@inf.obj: vertex 3 has a non-finite coordinate");
 }
 TEST(CliErrors, HugeVertex) {
-    expectFailure("voxelize @huge.obj -o @out.vdb", 1, "@huge.obj: vertex 2 has a coordinate beyond 1e11");
+    expectFailure("voxelize @huge.obj -o @out.vdb", 1,
+                  "@huge.obj: vertex 2 has a coordinate beyond 1e11");
 }
 TEST(CliErrors, TransformMakesHugeVertex) {
-    expectFailure("voxelize @nanpos.json -o @out.vdb", 1, "@tri.obj: vertex 2 has a coordinate beyond 1e11");
+    expectFailure("voxelize @nanpos.json -o @out.vdb", 1,
+                  "@tri.obj: vertex 2 has a coordinate beyond 1e11");
 }
 TEST(CliErrors, ObjIndexOutOfRange) {
-    expectFailure("voxelize @oob.obj -o @out.vdb", 1, "@oob.obj: cannot import: OBJ: vertex index out of range");
+    expectFailure("voxelize @oob.obj -o @out.vdb", 1,
+                  "@oob.obj: cannot import: OBJ: vertex index out of range");
 }
 TEST(CliErrors, PlyIndexOutOfRange) {
     expectFailure("voxelize @oob.ply -o @out.vdb", 1, "@oob.ply: face 1 references vertex 8 of 3");
 }
 TEST(CliErrors, OnlyPointsAndLines) {
-    expectFailure("voxelize @points.obj -o @out.vdb", 1, "@points.obj: cannot import: No meshes remaining");
+    expectFailure("voxelize @points.obj -o @out.vdb", 1,
+                  "@points.obj: cannot import: No meshes remaining");
 }
 TEST(CliErrors, SceneWithoutGeometry) {
     expectFailure("bake @nogeo.json -o @out.vdb", 1, "@nogeo.json: scene has no triangles");
-    expectFailure("render @nogeo.json -o @out.png --mode path", 1, "@nogeo.json: scene has no triangles");
+    expectFailure("render @nogeo.json -o @out.png --mode path", 1,
+                  "@nogeo.json: scene has no triangles");
 }
 TEST(CliErrors, JsonWrongType) {
-    expectFailure("voxelize @badidx.json -o @out.vdb", 1, "@badidx.json: cameras[0]: missing string 'name'");
+    expectFailure("voxelize @badidx.json -o @out.vdb", 1,
+                  "@badidx.json: cameras[0]: missing string 'name'");
 }
 TEST(CliErrors, SceneIsADirectory) {
     expectFailure("voxelize @ -o @out.vdb", 1, "is a directory, not a scene file");
 }
 TEST(CliErrors, TruncatedCache) {
     // OpenVDB's message quotes a string read with a garbage length; it must stay one short line.
-    expectFailure("render " + test::cornellScenePath() + " --cache @cut.vdb -o @out.png", 1, "@cut.vdb: not a readable VDB file (");
+    expectFailure("render " + test::cornellScenePath() + " --cache @cut.vdb -o @out.png", 1,
+                  "@cut.vdb: not a readable VDB file (");
     expectFailure("inspect @cut.vdb", 1, "@cut.vdb: not a readable VDB file (");
 }
 TEST(CliErrors, EmptyCache) {
-    expectFailure("render " + test::cornellScenePath() + " --cache @empty.vdb -o @out.png", 1, "@empty.vdb: not a readable VDB file");
+    expectFailure("render " + test::cornellScenePath() + " --cache @empty.vdb -o @out.png", 1,
+                  "@empty.vdb: not a readable VDB file");
 }
 TEST(CliErrors, CacheFromAnotherTool) {
     expectFailure("render " + test::cornellScenePath() + " --cache @plain.vdb -o @out.png", 1,
@@ -644,33 +762,45 @@ TEST(CliErrors, CacheMissingGrid) {
                   "@nocount.vdb: grid 'cluster_count' is missing");
 }
 TEST(CliErrors, CacheMistypedGrid) {
-    expectFailure("render " + test::cornellScenePath() + " --cache @intcount.vdb -o @out.png", 1,
-                  "@intcount.vdb: grid 'cluster_count' has type int32, expected float (cache_format 2)");
+    expectFailure(
+        "render " + test::cornellScenePath() + " --cache @intcount.vdb -o @out.png", 1,
+        "@intcount.vdb: grid 'cluster_count' has type int32, expected float (cache_format 2)");
 }
 TEST(CliErrors, DuplicateFlag) {
     expectFailure("voxelize @tri.obj -o @out.vdb --resolution 8 --resolution 16", 2,
                   "vdb_bake: error: --resolution: At Most 1 required but received 2");
-    expectFailure("bake @tri.obj -o @out.vdb -o @out2.vdb", 2, "--output: At Most 1 required but received 2");
+    expectFailure("bake @tri.obj -o @out.vdb -o @out2.vdb", 2,
+                  "--output: At Most 1 required but received 2");
 }
 TEST(CliErrors, TooManyPhotons) {
-    expectFailure("bake @tri.obj -o @out.vdb --photons 1e13", 2, "--photons: at most 2^40 photons per bake");
+    expectFailure("bake @tri.obj -o @out.vdb --photons 1e13", 2,
+                  "--photons: at most 2^40 photons per bake");
 }
 
 TEST(Cli, DegenerateTrianglesAreSkippedWithAWarningCount) {
     test::TempDir dir;
     dir.write("m.mtl", "newmtl l\nKd 0.5 0.5 0.5\nKe 1 1 1\n");
-    dir.write("d.obj", "mtllib m.mtl\nusemtl l\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 3 3 1\n");
-    CmdResult v = run("voxelize " + dir.path("d.obj") + " -o " + dir.path("v.vdb") + " --resolution 8", dir);
+    dir.write(
+        "d.obj",
+        "mtllib m.mtl\nusemtl l\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 3 3 1\n");
+    CmdResult v =
+        run("voxelize " + dir.path("d.obj") + " -o " + dir.path("v.vdb") + " --resolution 8", dir);
     EXPECT_EQ(v.code, 0) << v.err;
-    EXPECT_EQ(v.err, "vdb_bake: warning: " + dir.path("d.obj") + ": 2 degenerate (zero-area) triangles skipped\n");
-    CmdResult b = run("bake " + dir.path("d.obj") + " -o " + dir.path("b.vdb") + " --resolution 8 --photons 100", dir);
+    EXPECT_EQ(v.err, "vdb_bake: warning: " + dir.path("d.obj") +
+                         ": 2 degenerate (zero-area) triangles skipped\n");
+    CmdResult b = run(
+        "bake " + dir.path("d.obj") + " -o " + dir.path("b.vdb") + " --resolution 8 --photons 100",
+        dir);
     EXPECT_EQ(b.code, 0) << b.err;
-    EXPECT_NE(b.err.find("vdb_bake: warning: " + dir.path("d.obj") + ": 2 degenerate"), std::string::npos) << b.err;
+    EXPECT_NE(b.err.find("vdb_bake: warning: " + dir.path("d.obj") + ": 2 degenerate"),
+              std::string::npos)
+        << b.err;
     EXPECT_TRUE(test::fileExists(dir.path("b.vdb")));
 }
 
 TEST(CliErrors, MissingScene) {
-    expectFailure("voxelize @missing.obj -o @out.vdb", 1, "vdb_bake: error: @missing.obj: no such file");
+    expectFailure("voxelize @missing.obj -o @out.vdb", 1,
+                  "vdb_bake: error: @missing.obj: no such file");
 }
 TEST(CliErrors, UnsupportedFormat) {
     expectFailure("voxelize @tri.stl -o @out.vdb", 1, "@tri.stl: unsupported format '.stl'");
@@ -679,25 +809,31 @@ TEST(CliErrors, MalformedObj) {
     expectFailure("voxelize @garbage.obj -o @out.vdb", 1, "@garbage.obj: cannot import: ");
 }
 TEST(CliErrors, NanVertex) {
-    expectFailure("voxelize @nan.obj -o @out.vdb", 1, "@nan.obj: vertex 2 has a non-finite coordinate");
+    expectFailure("voxelize @nan.obj -o @out.vdb", 1,
+                  "@nan.obj: vertex 2 has a non-finite coordinate");
 }
 TEST(CliErrors, ZeroTriangles) {
-    expectFailure("voxelize @degenerate.obj -o @out.vdb", 1, "@degenerate.obj: scene has no triangles");
+    expectFailure("voxelize @degenerate.obj -o @out.vdb", 1,
+                  "@degenerate.obj: scene has no triangles");
 }
 TEST(CliErrors, OutputDirectoryMissing) {
-    expectFailure("voxelize @tri.obj -o @nodir/out.vdb", 1, "@nodir/out.vdb: directory '@nodir' does not exist");
+    expectFailure("voxelize @tri.obj -o @nodir/out.vdb", 1,
+                  "@nodir/out.vdb: directory '@nodir' does not exist");
 }
 TEST(CliErrors, UnknownFlag) {
     expectFailure("voxelize @tri.obj -o @out.vdb --resolutoin 8", 2, "vdb_bake: error: ");
 }
 TEST(CliErrors, ConflictingFlags) {
-    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 8 --voxel-size 0.1", 2, "--voxel-size excludes --resolution");
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 8 --voxel-size 0.1", 2,
+                  "--voxel-size excludes --resolution");
 }
 TEST(CliErrors, ResolutionOutOfRange) {
-    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 1", 2, "--resolution: must be in [2, 32768], got 1");
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 1", 2,
+                  "--resolution: must be in [2, 32768], got 1");
 }
 TEST(CliErrors, NegativeVoxelSize) {
-    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size -2", 2, "--voxel-size: must be a positive finite number");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size -2", 2,
+                  "--voxel-size: must be a positive finite number");
 }
 TEST(CliErrors, BadThreads) {
     expectFailure("voxelize @tri.obj -o @out.vdb --threads -1", 2, "--threads: must be >= 0");
@@ -713,8 +849,10 @@ TEST(CliErrors, InspectNotVdb) {
 TEST(Cli, BakeWithMipLevelsThenRenderFiltered) {
     test::TempDir dir;
     const std::string scene = test::cornellScenePath();
-    CmdResult b = run("bake " + scene + " -o " + dir.path("b.vdb") +
-                          " --resolution 32 --photons 2e4 --mip-levels 3 --stats " + dir.path("s.json"), dir);
+    CmdResult b =
+        run("bake " + scene + " -o " + dir.path("b.vdb") +
+                " --resolution 32 --photons 2e4 --mip-levels 3 --stats " + dir.path("s.json"),
+            dir);
     ASSERT_EQ(b.code, 0) << b.err;
     EXPECT_NE(b.out.find("3 MIP levels (voxel "), std::string::npos) << b.out;
     std::ifstream sin(dir.path("s.json"));
@@ -727,12 +865,15 @@ TEST(Cli, BakeWithMipLevelsThenRenderFiltered) {
     EXPECT_EQ(doc["metadata"]["mip_levels"], "3");
     std::set<std::string> names;
     for (const auto& g : doc["grids"]) names.insert(g["name"].get<std::string>());
-    for (const char* g : {"cluster_count_mip1", "irradiance_mip1", "irradiance_back_mip2", "normal_mip3", "area_mip3"})
+    for (const char* g : {"cluster_count_mip1", "irradiance_mip1", "irradiance_back_mip2",
+                          "normal_mip3", "area_mip3"})
         EXPECT_TRUE(names.count(g)) << g;
     for (const std::string f : {"mip", "trilinear"}) {
-        CmdResult r = run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path(f + ".exr") +
-                              " --filter " + f + " --width 24 --height 24 --spp 1 --gather-rays 8 --stats " +
-                              dir.path("r.json"), dir);
+        CmdResult r =
+            run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " +
+                    dir.path(f + ".exr") + " --filter " + f +
+                    " --width 24 --height 24 --spp 1 --gather-rays 8 --stats " + dir.path("r.json"),
+                dir);
         ASSERT_EQ(r.code, 0) << f << ": " << r.err;
         EXPECT_NE(r.out.find(", " + f + " filter"), std::string::npos) << r.out;
         std::ifstream rin(dir.path("r.json"));
@@ -751,14 +892,23 @@ TEST(Cli, BakeWithMipLevelsThenRenderFiltered) {
     EXPECT_NE(readAll(dir.path("mip.exr")), readAll(dir.path("trilinear.exr")));
     // A bias and the direct view; an in-memory bake builds its own levels.
     EXPECT_EQ(run("render " + scene + " --cache " + dir.path("b.vdb") + " -o " + dir.path("d.png") +
-                      " --mode direct --filter mip --mip-bias -0.5 --width 16 --height 16 --quiet", dir).code, 0);
-    CmdResult m = run("render " + scene + " -o " + dir.path("m.png") + " --filter mip --resolution 16 --photons 5000"
-                      " --width 16 --height 16 --spp 1 --gather-rays 4", dir);
+                      " --mode direct --filter mip --mip-bias -0.5 --width 16 --height 16 --quiet",
+                  dir)
+                  .code,
+              0);
+    CmdResult m = run("render " + scene + " -o " + dir.path("m.png") +
+                          " --filter mip --resolution 16 --photons 5000"
+                          " --width 16 --height 16 --spp 1 --gather-rays 4",
+                      dir);
     ASSERT_EQ(m.code, 0) << m.err;
     EXPECT_NE(m.out.find("3 MIP levels"), std::string::npos) << m.out;  // resolution 16: at most 3
     EXPECT_NE(m.out.find("mip filter (3 levels, bias 0)"), std::string::npos) << m.out;
     // voxelize writes levels too (unlit).
-    ASSERT_EQ(run("voxelize " + scene + " -o " + dir.path("v.vdb") + " --resolution 16 --mip-levels 2 --quiet", dir).code, 0);
+    ASSERT_EQ(run("voxelize " + scene + " -o " + dir.path("v.vdb") +
+                      " --resolution 16 --mip-levels 2 --quiet",
+                  dir)
+                  .code,
+              0);
     CmdResult vi = run("inspect " + dir.path("v.vdb"), dir);
     EXPECT_NE(vi.out.find("cluster_count_mip2"), std::string::npos) << vi.out;
     EXPECT_EQ(vi.out.find("cluster_count_mip3"), std::string::npos) << vi.out;
@@ -767,61 +917,78 @@ TEST(Cli, BakeWithMipLevelsThenRenderFiltered) {
 TEST(CliErrors, MipLevelsNegative) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --mip-levels -1", 2,
                   "vdb_bake: error: --mip-levels: must be >= 0, got -1");
-    expectFailure("voxelize @tri.obj -o @out.vdb --mip-levels -3", 2, "--mip-levels: must be >= 0, got -3");
+    expectFailure("voxelize @tri.obj -o @out.vdb --mip-levels -3", 2,
+                  "--mip-levels: must be >= 0, got -3");
 }
 TEST(CliErrors, MipLevelsTooManyForTheGrid) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --resolution 16 --mip-levels 4", 2,
-                  "vdb_bake: error: --mip-levels: at most 3 for a grid of resolution 16 (a level-L voxel is 2^L "
-                  "voxels wide and the coarsest level must keep 2 across the scene), got 4");
+    expectFailure(
+        "bake " + test::cornellScenePath() + " -o @out.vdb --resolution 16 --mip-levels 4", 2,
+        "vdb_bake: error: --mip-levels: at most 3 for a grid of resolution 16 (a level-L voxel is "
+        "2^L "
+        "voxels wide and the coarsest level must keep 2 across the scene), got 4");
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --mip-levels 40", 2,
                   "--mip-levels: at most 7 for a grid of resolution 256 (");  // the default grid
     expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0.25 --mip-levels 3", 2,
                   "--mip-levels: at most 2 for a grid of resolution 5");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --resolution 16 --mip-levels 4", 2,
-                  "--mip-levels: at most 3 for a grid of resolution 16");
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --filter mip --resolution 16 --mip-levels 4",
+                  2, "--mip-levels: at most 3 for a grid of resolution 16");
 }
 TEST(CliErrors, MipLevelsWithAKdTreeBackend) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --mip-levels 2", 2,
-                  "--cache-backend kdtree-knn: --mip-levels applies to the octree backend only");
+    expectFailure("bake " + test::cornellScenePath() +
+                      " -o @out.vdb --cache-backend kdtree-knn --mip-levels 2",
+                  2, "--cache-backend kdtree-knn: --mip-levels applies to the octree backend only");
 }
 TEST(CliErrors, RenderMipFilterOnACacheWithoutLevels) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --cache " + seedCache(), 2,
-                  "vdb_bake: error: --filter mip: " + seedCache() + " has no MIP levels (bake it with --mip-levels K)");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --filter mip --cache " + seedCache(),
+        2,
+        "vdb_bake: error: --filter mip: " + seedCache() +
+            " has no MIP levels (bake it with --mip-levels K)");
 }
 TEST(CliErrors, RenderUnknownFilter) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter box", 2,
                   "--filter: unknown filter 'box' (use nearest, trilinear or mip)");
 }
 TEST(CliErrors, RenderFilterInPathMode) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --filter trilinear", 2,
-                  "--filter trilinear: path mode does not read the cache");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --mode path --filter trilinear", 2,
+        "--filter trilinear: path mode does not read the cache");
 }
 TEST(CliErrors, RenderFilterWithAKdTreeBackend) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache-backend kdtree-1nn --filter mip", 2,
-                  "--filter mip: applies to the octree backend only, not kdtree-1nn");
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --cache-backend kdtree-1nn --filter mip",
+                  2, "--filter mip: applies to the octree backend only, not kdtree-1nn");
 }
 TEST(CliErrors, RenderMipBiasWithoutMip) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --mip-bias 1", 2,
                   "--mip-bias: applies to --filter mip only");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias 17", 2,
-                  "--mip-bias: must be in [-16, 16] levels");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias nan", 2,
-                  "--mip-bias");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias 17",
+                  2, "--mip-bias: must be in [-16, 16] levels");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias nan",
+                  2, "--mip-bias");
 }
 TEST(CliErrors, RenderMipLevelsMisused) {
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --mip-levels 2", 2,
                   "--mip-levels: only used with --filter mip");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-levels 2 --cache " + seedCache(), 2,
-                  "--mip-levels: applies to the in-memory bake; " + seedCache() + " brings its own MIP levels");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-levels -1", 2,
-                  "--mip-levels: must be >= 0, got -1");
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --filter mip --mip-levels 2 --cache " + seedCache(),
+                  2,
+                  "--mip-levels: applies to the in-memory bake; " + seedCache() +
+                      " brings its own MIP levels");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-levels -1", 2,
+        "--mip-levels: must be >= 0, got -1");
 }
 // A cache whose MIP level lost a grid: one line naming file and grid, exit 1, no image.
 TEST(CliErrors, RenderCacheWithABrokenMipLevel) {
     test::TempDir dir;
     const std::string scene = test::cornellScenePath();
-    ASSERT_EQ(run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 16 --photons 2000 --mip-levels 2 --quiet",
-                  dir).code, 0);
+    ASSERT_EQ(run("bake " + scene + " -o " + dir.path("b.vdb") +
+                      " --resolution 16 --photons 2000 --mip-levels 2 --quiet",
+                  dir)
+                  .code,
+              0);
     openvdb::initialize();
     openvdb::io::File f(dir.path("b.vdb"));
     f.open();
@@ -832,10 +999,12 @@ TEST(CliErrors, RenderCacheWithABrokenMipLevel) {
     for (const auto& g : *grids)
         if (g->getName() != "normal_mip2") kept.push_back(g);
     writeVdb(dir.path("broken.vdb"), kept, *meta);
-    CmdResult r = run("render " + scene + " --cache " + dir.path("broken.vdb") + " -o " + dir.path("x.png") +
-                          " --filter mip --width 8 --height 8", dir);
+    CmdResult r = run("render " + scene + " --cache " + dir.path("broken.vdb") + " -o " +
+                          dir.path("x.png") + " --filter mip --width 8 --height 8",
+                      dir);
     EXPECT_EQ(r.code, 1);
-    EXPECT_EQ(r.err, "vdb_bake: error: " + dir.path("broken.vdb") + ": grid 'normal_mip2' is missing\n");
+    EXPECT_EQ(r.err,
+              "vdb_bake: error: " + dir.path("broken.vdb") + ": grid 'normal_mip2' is missing\n");
     EXPECT_FALSE(test::fileExists(dir.path("x.png")));
 }
 
@@ -865,8 +1034,9 @@ openvdb::GridBase::Ptr gridNamed(const openvdb::GridPtrVec& grids, const std::st
 TEST(Cli, BakeWritesDisplayGridsMetadataAndAPhotonDump) {
     test::TempDir dir;
     const std::string scene = test::cornellScenePath();
-    CmdResult b = run("bake " + scene + " -o " + dir.path("b.vdb") + " --resolution 32 --photons 2e4 --seed 4" +
-                          " --dump-photons " + dir.path("p.vdb") + " --dump-limit 10000 --stats " + dir.path("s.json"),
+    CmdResult b = run("bake " + scene + " -o " + dir.path("b.vdb") +
+                          " --resolution 32 --photons 2e4 --seed 4" + " --dump-photons " +
+                          dir.path("p.vdb") + " --dump-limit 10000 --stats " + dir.path("s.json"),
                       dir);
     ASSERT_EQ(b.code, 0) << b.err;
     EXPECT_NE(b.out.find("wrote " + dir.path("p.vdb") + ": "), std::string::npos) << b.out;
@@ -880,7 +1050,9 @@ TEST(Cli, BakeWritesDisplayGridsMetadataAndAPhotonDump) {
     EXPECT_EQ(color->getVectorType(), openvdb::VEC_INVARIANT);
     EXPECT_EQ(gridNamed(*grids, "Cd"), nullptr);
     EXPECT_EQ(color->activeVoxelCount(), gridNamed(*grids, "cluster_count")->activeVoxelCount());
-    EXPECT_EQ(meta->metaValue<std::string>("command_line").rfind("vdb_bake bake " + scene + " -o ", 0), 0u)
+    EXPECT_EQ(
+        meta->metaValue<std::string>("command_line").rfind("vdb_bake bake " + scene + " -o ", 0),
+        0u)
         << meta->metaValue<std::string>("command_line");
     EXPECT_EQ(meta->metaValue<int64_t>("photons"), 20000);
     EXPECT_EQ(meta->metaValue<int64_t>("seed"), 4);
@@ -896,18 +1068,22 @@ TEST(Cli, BakeWritesDisplayGridsMetadataAndAPhotonDump) {
     EXPECT_LE(kept, 10000);
     EXPECT_GT(kept, 10000 / 2);  // the smallest power-of-two stride that fits
     const auto desc = pg->tree().cbeginLeaf()->attributeSet().descriptor();
-    for (const char* a : {"P", "N", "power", "bounce"}) EXPECT_NE(desc.find(a), openvdb::points::AttributeSet::INVALID_POS) << a;
+    for (const char* a : {"P", "N", "power", "bounce"})
+        EXPECT_NE(desc.find(a), openvdb::points::AttributeSet::INVALID_POS) << a;
     std::ifstream in(dir.path("s.json"));
     auto st = nlohmann::json::parse(in);
     EXPECT_EQ(st["photon_dump"]["points"].get<int64_t>(), kept);
     EXPECT_EQ(st["photon_dump"]["total_hits"].get<uint64_t>(), st["hits_splatted"].get<uint64_t>());
     EXPECT_EQ(dm->metaValue<int64_t>("dump_total_hits"), st["hits_splatted"].get<int64_t>());
     EXPECT_EQ(dm->metaValue<int64_t>("dump_dropped"), st["hits_splatted"].get<int64_t>() - kept);
-    EXPECT_EQ(dm->metaValue<double>("dump_power_scale"), double(dm->metaValue<int64_t>("dump_stride")));
+    EXPECT_EQ(dm->metaValue<double>("dump_power_scale"),
+              double(dm->metaValue<int64_t>("dump_stride")));
 
     // Houdini naming and half floats; the result still renders from --cache.
-    CmdResult h = run("bake " + scene + " -o " + dir.path("h.vdb") + " --resolution 32 --photons 2e4 --seed 4" +
-                          " --grid-style houdini --half --quiet", dir);
+    CmdResult h =
+        run("bake " + scene + " -o " + dir.path("h.vdb") +
+                " --resolution 32 --photons 2e4 --seed 4" + " --grid-style houdini --half --quiet",
+            dir);
     ASSERT_EQ(h.code, 0) << h.err;
     auto hg = readVdb(dir.path("h.vdb"), &meta);
     EXPECT_NE(gridNamed(*hg, "Cd"), nullptr);
@@ -915,9 +1091,12 @@ TEST(Cli, BakeWritesDisplayGridsMetadataAndAPhotonDump) {
     EXPECT_EQ(gridNamed(*hg, "color"), nullptr);
     EXPECT_EQ(meta->metaValue<std::string>("grid_style"), "houdini");
     EXPECT_TRUE(meta->metaValue<bool>("half_float"));
-    EXPECT_LT(std::filesystem::file_size(dir.path("h.vdb")), std::filesystem::file_size(dir.path("b.vdb")));
-    CmdResult r = run("render " + scene + " --cache " + dir.path("h.vdb") +
-                          " -o " + dir.path("h.png") + " --mode direct --width 16 --height 16 --spp 1 --quiet", dir);
+    EXPECT_LT(std::filesystem::file_size(dir.path("h.vdb")),
+              std::filesystem::file_size(dir.path("b.vdb")));
+    CmdResult r =
+        run("render " + scene + " --cache " + dir.path("h.vdb") + " -o " + dir.path("h.png") +
+                " --mode direct --width 16 --height 16 --spp 1 --quiet",
+            dir);
     EXPECT_EQ(r.code, 0) << r.err;
 }
 
@@ -929,75 +1108,102 @@ TEST(CliErrors, BadGridStyle) {
 }
 TEST(CliErrors, BadDumpLimit) {
     for (const char* v : {"0", "-5", "2.5", "1e10"})
-        expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @p.vdb --dump-limit " + v, 2,
-                      "vdb_bake: error: --dump-limit: must be a whole number in [1, 1e9]");
+        expectFailure("bake " + test::cornellScenePath() +
+                          " -o @out.vdb --dump-photons @p.vdb --dump-limit " + v,
+                      2, "vdb_bake: error: --dump-limit: must be a whole number in [1, 1e9]");
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-limit 100", 2,
                   "--dump-limit: only with --dump-photons");
 }
 TEST(CliErrors, DumpPathUnwritable) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @nodir/p.vdb", 1,
-                  "@nodir/p.vdb: directory '@nodir' does not exist");
+    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @nodir/p.vdb",
+                  1, "@nodir/p.vdb: directory '@nodir' does not exist");
 }
 TEST(CliErrors, DumpPathIsTheOutput) {
     expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @out.vdb", 2,
                   "--dump-photons: @out.vdb is also the file given to -o");
 }
 TEST(CliErrors, DumpWithKdTreeBackend) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-knn --dump-photons @p.vdb", 2,
-                  "--dump-photons: only with the octree backend (a kdtree-knn bake writes its photons as points to -o already)");
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-1nn --half", 2,
-                  "--cache-backend kdtree-1nn: --grid-style/--half apply to the octree backend only");
+    expectFailure("bake " + test::cornellScenePath() +
+                      " -o @out.vdb --cache-backend kdtree-knn --dump-photons @p.vdb",
+                  2,
+                  "--dump-photons: only with the octree backend (a kdtree-knn bake writes its "
+                  "photons as points to -o already)");
+    expectFailure(
+        "bake " + test::cornellScenePath() + " -o @out.vdb --cache-backend kdtree-1nn --half", 2,
+        "--cache-backend kdtree-1nn: --grid-style/--half apply to the octree backend only");
 }
 TEST(CliErrors, DumpOverMemoryLimit) {
-    expectFailure("bake " + test::cornellScenePath() + " -o @out.vdb --dump-photons @p.vdb --dump-limit 1e9 --memory-limit 2G", 1,
-                  "photon dump of <= 1000000000 hits ");
+    expectFailure("bake " + test::cornellScenePath() +
+                      " -o @out.vdb --dump-photons @p.vdb --dump-limit 1e9 --memory-limit 2G",
+                  1, "photon dump of <= 1000000000 hits ");
 }
 
 // Issue #15: a flag's "unset" value given on purpose is out of range, never the default.
 TEST(CliErrors, UnsetSentinelValuesGivenExplicitlyAreErrors) {
-    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0", 2, "--resolution: must be in [2, 32768], got 0");
-    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0", 2, "--voxel-size: must be a positive finite number");
-    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size nan", 2, "--voxel-size: must be a positive finite number");
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0", 2,
+                  "--resolution: must be in [2, 32768], got 0");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size 0", 2,
+                  "--voxel-size: must be a positive finite number");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size nan", 2,
+                  "--voxel-size: must be a positive finite number");
     expectFailure("bake @tri.obj -o @out.vdb --radius 0", 2, "--radius: must be > 0");
-    expectFailure("bake @tri.obj -o @out.vdb --radius inf", 2, "--radius: must be a positive finite number");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 0", 2, "--fov: must be in (0, 180) degrees");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov nan", 2, "--fov: must be in (0, 180) degrees");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias nan", 2,
-                  "--mip-bias: must be in [-16, 16] levels");
+    expectFailure("bake @tri.obj -o @out.vdb --radius inf", 2,
+                  "--radius: must be a positive finite number");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov 0", 2,
+                  "--fov: must be in (0, 180) degrees");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --fov nan", 2,
+                  "--fov: must be in (0, 180) degrees");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --filter mip --mip-bias nan",
+                  2, "--mip-bias: must be in [-16, 16] levels");
     expectFailure("bake @tri.obj -o @out.vdb --dump-photons @p.vdb --dump-limit 0", 2,
                   "--dump-limit: must be a whole number in [1, 1e9]");
-    expectFailure("inspect @text.vdb --slice z=@0 -o @out.png --width 0", 2, "--width: must be in [1, 16384]");
+    expectFailure("inspect @text.vdb --slice z=@0 -o @out.png --width 0", 2,
+                  "--width: must be in [1, 16384]");
 }
 TEST(CliErrors, NegativeOrHugeCountsAreErrors) {
     expectFailure("bake @tri.obj -o @out.vdb --seed -1", 2, "--seed: must be a whole number >= 0");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --seed -3", 2, "--seed: must be a whole number >= 0");
-    expectFailure("voxelize @tri.obj -o @out.vdb --threads 100000", 2, "--threads: at most 65536, got 100000");
-    expectFailure("bake @tri.obj -o @out.vdb --photons 1e300", 2, "--photons: at most 2^40 photons per bake");
-    expectFailure("bake @tri.obj -o @out.vdb --photons inf", 2, "--photons: must be a whole number >= 1");
-    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size inf", 2, "--voxel-size: must be a positive finite number");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --knn 0", 2, "--knn: must be in [1, 100000]");
-    expectFailure("bake @tri.obj -o @out.vdb --photons nan", 2, "--photons: must be a whole number >= 1");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --seed -3", 2,
+                  "--seed: must be a whole number >= 0");
+    expectFailure("voxelize @tri.obj -o @out.vdb --threads 100000", 2,
+                  "--threads: at most 65536, got 100000");
+    expectFailure("bake @tri.obj -o @out.vdb --photons 1e300", 2,
+                  "--photons: at most 2^40 photons per bake");
+    expectFailure("bake @tri.obj -o @out.vdb --photons inf", 2,
+                  "--photons: must be a whole number >= 1");
+    expectFailure("voxelize @tri.obj -o @out.vdb --voxel-size inf", 2,
+                  "--voxel-size: must be a positive finite number");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --knn 0", 2,
+                  "--knn: must be in [1, 100000]");
+    expectFailure("bake @tri.obj -o @out.vdb --photons nan", 2,
+                  "--photons: must be a whole number >= 1");
 }
 // A camera far outside float range or NaN used to reach Embree, whose assertion aborted.
 TEST(CliErrors, NonFiniteCameraIsAnError) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye nan,0,0 --target 0,0,0", 2,
-                  "--eye: expected x,y,z (3 finite decimal numbers), got 'nan,0,0'");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 1e300,0,0 --target 0,0,0 --mode path", 2,
-                  "--eye: coordinates must be finite and within 1e11 world units");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,-800 --target 0,0,0 --up 0,1,1e12", 2,
-                  "--up: coordinates must be finite and within 1e11 world units");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --eye nan,0,0 --target 0,0,0", 2,
+        "--eye: expected x,y,z (3 finite decimal numbers), got 'nan,0,0'");
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --eye 1e300,0,0 --target 0,0,0 --mode path",
+                  2, "--eye: coordinates must be finite and within 1e11 world units");
+    expectFailure("render " + test::cornellScenePath() +
+                      " -o @out.png --eye 0,0,-800 --target 0,0,0 --up 0,1,1e12",
+                  2, "--up: coordinates must be finite and within 1e11 world units");
     // Every component given, nothing after the last.
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 5,,0,1 --target 0,0,0", 2,
-                  "--eye: expected x,y,z (3 finite decimal numbers), got '5,,0,1'");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 0,0,-800, --target 0,0,0", 2,
-                  "--eye: expected x,y,z (3 finite decimal numbers), got '0,0,-800,'");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --eye 5,,0,1 --target 0,0,0",
+                  2, "--eye: expected x,y,z (3 finite decimal numbers), got '5,,0,1'");
+    expectFailure(
+        "render " + test::cornellScenePath() + " -o @out.png --eye 0,0,-800, --target 0,0,0", 2,
+        "--eye: expected x,y,z (3 finite decimal numbers), got '0,0,-800,'");
 }
 // The in-memory bake's flags do nothing with --cache or in path mode.
 TEST(CliErrors, InMemoryBakeFlagsWithACacheOrInPathMode) {
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache " + seedCache() + " --photons 5", 2,
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache " + seedCache() +
+                      " --photons 5",
+                  2,
                   "--photons: applies to the in-memory bake; " + seedCache() + " is baked already");
-    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache " + seedCache() + " --resolution 32", 2,
-                  "--resolution: applies to the in-memory bake; ");
+    expectFailure("render " + test::cornellScenePath() + " -o @out.png --cache " + seedCache() +
+                      " --resolution 32",
+                  2, "--resolution: applies to the in-memory bake; ");
     expectFailure("render " + test::cornellScenePath() + " -o @out.png --mode path --radius 3", 2,
                   "--radius: path mode bakes nothing");
 }
@@ -1015,15 +1221,19 @@ TEST(CliErrors, OutputOverAnInputIsRefused) {
         std::string args, message;
     };
     const std::vector<Case> cases = {
-        // (-o over the scene or a mesh is refused by its extension first: CliErrors.OutputExtensionsAreChecked.)
+        // (-o over the scene or a mesh is refused by its extension first:
+        // CliErrors.OutputExtensionsAreChecked.)
         {"voxelize @tri.obj -o @tri.obj", "-o: @tri.obj must end in .vdb"},
-        {"voxelize @tri.obj -o @v.vdb --stats @tri.obj", "--stats: @tri.obj is also the scene file"},
+        {"voxelize @tri.obj -o @v.vdb --stats @tri.obj",
+         "--stats: @tri.obj is also the scene file"},
         {"bake @s.json -o @b.vdb --stats @s.json", "--stats: @s.json is also the scene file"},
-        {"bake @s.json -o @b.vdb --stats @tri.obj", "--stats: @tri.obj is also a mesh file of the scene"},
+        {"bake @s.json -o @b.vdb --stats @tri.obj",
+         "--stats: @tri.obj is also a mesh file of the scene"},
         {"bake @s.json -o @b.vdb --stats @b.vdb", "--stats: @b.vdb is also the file given to -o"},
         {"render " + test::cornellScenePath() + " --cache @c.vdb -o @o.png --stats @c.vdb",
          "--stats: @c.vdb is also the --cache input"},
-        {"render @s.json --eye 0,0,3 --target 0,0,0 --mode path -o @o.exr --stats @o.exr", "--stats: @o.exr is also the file given to -o"},
+        {"render @s.json --eye 0,0,3 --target 0,0,0 --mode path -o @o.exr --stats @o.exr",
+         "--stats: @o.exr is also the file given to -o"},
     };
     for (const auto& c : cases) {
         std::string a = c.args, m = c.message;
@@ -1031,16 +1241,20 @@ TEST(CliErrors, OutputOverAnInputIsRefused) {
         for (size_t pos; (pos = m.find("@")) != std::string::npos;) m.replace(pos, 1, dir.path(""));
         CmdResult r = run(a, dir);
         EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
-        EXPECT_NE(r.err.find(m), std::string::npos) << a << "\nstderr: " << r.err << "\nexpected: " << m;
+        EXPECT_NE(r.err.find(m), std::string::npos)
+            << a << "\nstderr: " << r.err << "\nexpected: " << m;
         EXPECT_EQ(readAll(dir.path("tri.obj")), tri) << a;
         EXPECT_EQ(readAll(dir.path("c.vdb")), seed) << a;
         EXPECT_FALSE(test::fileExists(dir.path("b.vdb"))) << a;
     }
     // A slice written over the file it shows.
     dir.write("c.exr", "not read");
-    CmdResult r = run("inspect " + dir.path("c.exr") + " --slice z=@0 --raw -o " + dir.path("c.exr"), dir);
+    CmdResult r =
+        run("inspect " + dir.path("c.exr") + " --slice z=@0 --raw -o " + dir.path("c.exr"), dir);
     EXPECT_EQ(r.code, 2);
-    EXPECT_NE(r.err.find("-o: " + dir.path("c.exr") + " is also the inspected file"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("-o: " + dir.path("c.exr") + " is also the inspected file"),
+              std::string::npos)
+        << r.err;
 }
 
 // A cache, dump or shard written under another extension is a file no client opens as what it is
@@ -1048,37 +1262,48 @@ TEST(CliErrors, OutputOverAnInputIsRefused) {
 TEST(CliErrors, OutputExtensionsAreChecked) {
     test::TempDir dir;
     dir.write("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-    dir.write("s.json", "{\"meshes\": [{\"file\": \"tri.obj\"}], "
-                        "\"point_lights\": [{\"position\": [0.2, 0.2, 1], \"power\": 10}]}\n");
+    dir.write("s.json",
+              "{\"meshes\": [{\"file\": \"tri.obj\"}], "
+              "\"point_lights\": [{\"position\": [0.2, 0.2, 1], \"power\": 10}]}\n");
     auto at = [&](std::string t) {
         for (size_t pos; (pos = t.find("@")) != std::string::npos;) t.replace(pos, 1, dir.path(""));
         return t;
     };
-    ASSERT_EQ(run(at("bake @s.json --resolution 16 --photons 2000 --shard-index 0/1 --shard @a.vdbshard"), dir).code, 0);
+    ASSERT_EQ(
+        run(at("bake @s.json --resolution 16 --photons 2000 --shard-index 0/1 --shard @a.vdbshard"),
+            dir)
+            .code,
+        0);
     struct Case {
         std::string args, message;
     };
     const std::vector<Case> cases = {
-        {"voxelize @tri.obj -o @c.png", "-o: @c.png must end in .vdb (the cache is an OpenVDB file)"},
-        {"bake @s.json --photons 1000 -o @c.exr", "-o: @c.exr must end in .vdb (the cache is an OpenVDB file)"},
+        {"voxelize @tri.obj -o @c.png",
+         "-o: @c.png must end in .vdb (the cache is an OpenVDB file)"},
+        {"bake @s.json --photons 1000 -o @c.exr",
+         "-o: @c.exr must end in .vdb (the cache is an OpenVDB file)"},
         {"bake @s.json --photons 1000 -o @c.vdb --dump-photons @d.ply",
          "--dump-photons: @d.ply must end in .vdb (the dump is an OpenVDB points file)"},
         {"bake @s.json --photons 1000 --shard-index 0/2 --shard @c.vdb",
          "--shard: @c.vdb must end in .vdbshard (a photon shard, read by `vdb_bake merge`)"},
-        {"merge @a.vdbshard -o @c.vdbshard", "-o: @c.vdbshard must end in .vdb (the merged cache is an OpenVDB file)"},
+        {"merge @a.vdbshard -o @c.vdbshard",
+         "-o: @c.vdbshard must end in .vdb (the merged cache is an OpenVDB file)"},
         {"merge @a.vdbshard --partial -o @c.vdb",
          "-o: @c.vdb must end in .vdbshard (with --partial the merge writes a photon shard)"},
         // A name that is only the extension (a hidden file's name, without one).
-        {"voxelize @tri.obj -o @.vdb", "-o: @.vdb has no file name before .vdb (the cache is an OpenVDB file)"},
+        {"voxelize @tri.obj -o @.vdb",
+         "-o: @.vdb has no file name before .vdb (the cache is an OpenVDB file)"},
         {"bake @s.json --photons 1000 --shard-index 0/2 --shard @.VDBSHARD",
-         "--shard: @.VDBSHARD has no file name before .vdbshard (a photon shard, read by `vdb_bake merge`)"},
+         "--shard: @.VDBSHARD has no file name before .vdbshard (a photon shard, read by `vdb_bake "
+         "merge`)"},
     };
     for (const auto& c : cases) {
         const std::string a = at(c.args), m = at(c.message);
         CmdResult r = run(a, dir);
         EXPECT_EQ(r.code, 2) << a << "\n" << r.err;
         EXPECT_EQ(r.err, "vdb_bake: error: " + m + "\n") << a;
-        for (const char* f : {"c.png", "c.exr", "c.vdb", "c.vdbshard", "d.ply", ".vdb", ".VDBSHARD"})
+        for (const char* f :
+             {"c.png", "c.exr", "c.vdb", "c.vdbshard", "d.ply", ".vdb", ".VDBSHARD"})
             EXPECT_FALSE(test::fileExists(dir.path(f))) << a << ": " << f;
     }
     // Any letter case of the extension is accepted.
@@ -1097,13 +1322,15 @@ TEST(Cli, VoxelizeWritesStats) {
     EXPECT_EQ(st["triangles"], 32);
     EXPECT_EQ(st["resolution"], 24);
     EXPECT_EQ(st["mip_levels"], 2);
-    EXPECT_EQ(st["file_bytes"].get<uint64_t>(), uint64_t(std::filesystem::file_size(dir.path("v.vdb"))));
+    EXPECT_EQ(st["file_bytes"].get<uint64_t>(),
+              uint64_t(std::filesystem::file_size(dir.path("v.vdb"))));
     EXPECT_NE(v.out.find("  " + std::to_string(st["voxels"].get<uint64_t>()) + " voxels, " +
                          std::to_string(st["clusters"].get<uint64_t>()) + " clusters"),
               std::string::npos)
         << v.out;
     EXPECT_GT(st["seconds"]["total"].get<double>(), 0.0);
-    expectFailure("voxelize @tri.obj -o @out.vdb --stats @out.vdb", 2, "--stats: @out.vdb is also the file given to -o");
+    expectFailure("voxelize @tri.obj -o @out.vdb --stats @out.vdb", 2,
+                  "--stats: @out.vdb is also the file given to -o");
 }
 
 // Issue #16 (the flag class): numbers are decimal whatever their type (CLI11 read 010 as octal
@@ -1111,28 +1338,39 @@ TEST(Cli, VoxelizeWritesStats) {
 // empty value is an error, never "unset".
 TEST(CliErrors, NumbersAreDecimalAndValuesAreNeverEmpty) {
     const std::string scene = test::cornellScenePath();
-    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0x10", 2, "--resolution: expected a whole decimal number, got '0x10'");
-    expectFailure("voxelize @tri.obj -o @out.vdb --threads 1.5", 2, "--threads: expected a whole decimal number, got '1.5'");
-    expectFailure("bake @tri.obj -o @out.vdb --seed 18446744073709551616", 2, "--seed: '18446744073709551616' is out of range");
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 0x10", 2,
+                  "--resolution: expected a whole decimal number, got '0x10'");
+    expectFailure("voxelize @tri.obj -o @out.vdb --threads 1.5", 2,
+                  "--threads: expected a whole decimal number, got '1.5'");
+    expectFailure("bake @tri.obj -o @out.vdb --seed 18446744073709551616", 2,
+                  "--seed: '18446744073709551616' is out of range");
     // Past an int but within 64 bits (sweep 19: CLI11's "Could not convert: --resolution =
     // 4294967296 (see --help)", and inspect's "--width: 1 required INT:[1, 16384] missing").
-    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 4294967296", 2, "vdb_bake: error: --resolution: '4294967296' is out of range");
-    expectFailure("render " + scene + " -o @out.png --spp -2147483649", 2, "vdb_bake: error: --spp: '-2147483649' is out of range");
-    expectFailure("voxelize @tri.obj -o @out.vdb --threads 2147483648", 2, "vdb_bake: error: --threads: '2147483648' is out of range");
+    expectFailure("voxelize @tri.obj -o @out.vdb --resolution 4294967296", 2,
+                  "vdb_bake: error: --resolution: '4294967296' is out of range");
+    expectFailure("render " + scene + " -o @out.png --spp -2147483649", 2,
+                  "vdb_bake: error: --spp: '-2147483649' is out of range");
+    expectFailure("voxelize @tri.obj -o @out.vdb --threads 2147483648", 2,
+                  "vdb_bake: error: --threads: '2147483648' is out of range");
     expectFailure("bake @tri.obj -o @out.vdb --seed ''", 2, "--seed: must not be empty");
-    expectFailure("bake @tri.obj -o @out.vdb --grid-style=", 2, "vdb_bake: error: --grid-style: must not be empty");
-    expectFailure("render " + scene + " -o @out.png --mode=", 2, "vdb_bake: error: --mode: must not be empty");
-    expectFailure("bake @tri.obj -o @out.vdb --memory-limit ''", 2, "--memory-limit: must not be empty");
+    expectFailure("bake @tri.obj -o @out.vdb --grid-style=", 2,
+                  "vdb_bake: error: --grid-style: must not be empty");
+    expectFailure("render " + scene + " -o @out.png --mode=", 2,
+                  "vdb_bake: error: --mode: must not be empty");
+    expectFailure("bake @tri.obj -o @out.vdb --memory-limit ''", 2,
+                  "--memory-limit: must not be empty");
     expectFailure("bake @tri.obj -o @out.vdb --stats ''", 2, "--stats: must not be empty");
     expectFailure("render " + scene + " -o @out.png --cache ''", 2, "--cache: must not be empty");
     expectFailure("render " + scene + " -o @out.png --camera ''", 2, "--camera: must not be empty");
     expectFailure("render " + scene + " -o @out.png --fov ''", 2, "--fov: must not be empty");
-    expectFailure("render " + scene + " -o @out.png --fov 0x1p3", 2, "--fov: expected a decimal number, got '0x1p3'");
-    expectFailure("render " + scene + " -o @out.png --eye 1,2,x --target 0,0,0", 2, "--eye: expected x,y,z (3 finite decimal numbers), got '1,2,x'");
+    expectFailure("render " + scene + " -o @out.png --fov 0x1p3", 2,
+                  "--fov: expected a decimal number, got '0x1p3'");
+    expectFailure("render " + scene + " -o @out.png --eye 1,2,x --target 0,0,0", 2,
+                  "--eye: expected x,y,z (3 finite decimal numbers), got '1,2,x'");
     // A leading zero is decimal for integers too, as it always was for floats.
     test::TempDir dir;
-    CmdResult v = run("voxelize " + scene + " -o " + dir.path("v.vdb") + " --resolution 010 --threads 01 --stats " +
-                          dir.path("v.json"),
+    CmdResult v = run("voxelize " + scene + " -o " + dir.path("v.vdb") +
+                          " --resolution 010 --threads 01 --stats " + dir.path("v.json"),
                       dir);
     ASSERT_EQ(v.code, 0) << v.err;
     std::ifstream in(dir.path("v.json"));
@@ -1145,13 +1383,15 @@ TEST(CliErrors, RenderRefusesCachesItCannotUse) {
     expectFailure("render " + scene + " -o @out.png --mode path --cache @missing.vdb", 2,
                   "--cache: path mode does not read a cache");
     test::TempDir dir;
-    CmdResult v = run("voxelize " + scene + " -o " + dir.path("unlit.vdb") + " --resolution 16 --quiet", dir);
+    CmdResult v =
+        run("voxelize " + scene + " -o " + dir.path("unlit.vdb") + " --resolution 16 --quiet", dir);
     ASSERT_EQ(v.code, 0) << v.err;
-    CmdResult r = run("render " + scene + " --cache " + dir.path("unlit.vdb") + " -o " + dir.path("r.png") +
-                          " --width 8 --height 8 --spp 1 --gather-rays 2",
+    CmdResult r = run("render " + scene + " --cache " + dir.path("unlit.vdb") + " -o " +
+                          dir.path("r.png") + " --width 8 --height 8 --spp 1 --gather-rays 2",
                       dir);
     EXPECT_EQ(r.code, 1);
-    EXPECT_NE(r.err.find(dir.path("unlit.vdb") + ": an unlit cache (voxelized, no photons traced); bake it with "
+    EXPECT_NE(r.err.find(dir.path("unlit.vdb") +
+                         ": an unlit cache (voxelized, no photons traced); bake it with "
                          "`vdb_bake bake`"),
               std::string::npos)
         << r.err;
@@ -1260,6 +1500,14 @@ TEST_F(CliExport, RefusesBadRequestsByNameAndWritesNothing) {
          "--stats: " + scene + " is also the scene file"},
         {"export " + bake() + " " + scene + " -o " + out + " --memory-limit 1G", 2,
          "--memory-limit"},
+        {"export " + bake() + " " + scene + " -o " + out + " --lightmap-size 2", 2,
+         "--lightmap-size 2: must be in [4, 8192] texels per side"},
+        {"export " + bake() + " " + scene + " -o " + out + " --lightmap-size 64 --no-lightmap", 2,
+         "--lightmap-size: contradicts --no-lightmap"},
+        {"export " + bake() + " " + scene + " -o " + dir->path("x.usda") + " --no-lightmap", 2,
+         "--no-lightmap: applies to the glTF export (.glb), not .usda"},
+        {"export " + bake() + " -o " + dir->path("x.nvdb") + " --lightmap-size 64", 2,
+         "--lightmap-size: applies to the glTF export (.glb), not .nvdb"},
     };
     for (const Case& c : cases) {
         const CmdResult r = run(c.args, *dir);

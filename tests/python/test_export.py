@@ -38,6 +38,9 @@ def test_export_writes_each_format_and_its_stats(saved, tmp_path):
     ({"filter": "mip"}, ["--filter", "mip"]),
     ({"ext": ".obj"}, []),
     ({"scene": False}, []),
+    ({"lightmap_size": 2}, ["--lightmap-size", "2"]),
+    ({"lightmap": False, "ext": ".usda"}, ["--no-lightmap"]),
+    ({"lightmap": False, "lightmap_size": 64}, ["--no-lightmap", "--lightmap-size", "64"]),
 ])
 def test_export_refuses_as_the_cli_does(saved, tmp_path, cli, kwargs, args):
     kwargs = dict(kwargs)
