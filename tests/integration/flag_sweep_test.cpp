@@ -123,11 +123,12 @@ const Fixture& fixture(bool withCaches = false) {
                 fx.dir, kTimeoutSeconds);
             EXPECT_EQ(r.code, 0) << "baking the sweep's cache " << path << ": " << r.err;
         }
-        for (const auto& [path, index] : {std::pair{fx.shard0, "0/2"}, std::pair{fx.shard1, "1/2"}}) {
-            const test::CmdResult r = test::runArgs(
-                {"bake", fx.scene, "--resolution", "2048", "--photons", "1e3", "--shard-index",
-                 index, "--shard", path, "--quiet"},
-                fx.dir, kTimeoutSeconds);
+        for (const auto& [path, index] :
+             {std::pair{fx.shard0, "0/2"}, std::pair{fx.shard1, "1/2"}}) {
+            const test::CmdResult r =
+                test::runArgs({"bake", fx.scene, "--resolution", "2048", "--photons", "1e3",
+                               "--shard-index", index, "--shard", path, "--quiet"},
+                              fx.dir, kTimeoutSeconds);
             EXPECT_EQ(r.code, 0) << "baking the sweep's shard " << path << ": " << r.err;
         }
     }
@@ -511,10 +512,16 @@ Args baseArgs(const std::string& base, const Fixture& fx) {
         return {{"", "bake"},           {"", fx.scene},       {"-o", "@/out.vdb"},
                 {"--resolution", "16"}, {"--photons", "1e3"}, {"--stats", "@/stats.json"}};
     if (base == "merge")
-        return {{"", "merge"},         {"", fx.shard0}, {"", fx.shard1},
-                {"-o", "@/out.vdb"}, {"--stats", "@/stats.json"}};
+        return {{"", "merge"},
+                {"", fx.shard0},
+                {"", fx.shard1},
+                {"-o", "@/out.vdb"},
+                {"--stats", "@/stats.json"}};
     if (base == "export")
-        return {{"", "export"}, {"", fx.cache16}, {"", fx.scene}, {"-o", "@/out.glb"},
+        return {{"", "export"},
+                {"", fx.cache16},
+                {"", fx.scene},
+                {"-o", "@/out.glb"},
                 {"--stats", "@/stats.json"}};
     if (base == "render-cache") {
         Args a = render;
@@ -665,9 +672,10 @@ CaseResult runCase(const Case& c, const Args& args, const std::string& dir) {
         return res;
     }
     if (r.code < 0 || r.code > 2) problem("exit code " + std::to_string(r.code));
-    const bool budget = r.code == 1 && (r.err.rfind(kBudget, 0) == 0 ||
-                                        (r.err.rfind(kMachineBudget, 0) == 0 &&
-                                         r.err.find("is more than this machine's memory") != std::string::npos));
+    const bool budget =
+        r.code == 1 && (r.err.rfind(kBudget, 0) == 0 ||
+                        (r.err.rfind(kMachineBudget, 0) == 0 &&
+                         r.err.find("is more than this machine's memory") != std::string::npos));
     if (r.code != 0) {
         if (std::count(r.err.begin(), r.err.end(), '\n') != 1 || r.err.empty() ||
             r.err.back() != '\n')
@@ -769,9 +777,8 @@ struct Tally {
 void sweep(const std::string& testName, const std::vector<FlagSpec>& table) {
     bool needCaches = false;
     for (const FlagSpec& s : table)
-        needCaches |=
-            s.test == testName && (s.base == "render-cache" || s.base == "merge" ||
-                                   s.base == "export" || s.base.rfind("inspect", 0) == 0);
+        needCaches |= s.test == testName && (s.base == "render-cache" || s.base == "merge" ||
+                                             s.base == "export" || s.base.rfind("inspect", 0) == 0);
     const Fixture& fx = fixture(needCaches);
     std::vector<Case> cases;
     std::vector<Args> commands;
@@ -991,7 +998,8 @@ void addPhotonFlags(std::vector<FlagSpec>& t, const std::string& test, const std
     // chooseGrid: longest / (resolution - 1)). Up to half the scene it is a normal kernel; a
     // larger one is undocumented (a radius larger than the grid is to be refused).
     const Num halfVoxel = Num(0.5 * (1.0 / 15.0));
-    FlagSpec rad = spec(test, sub, "--radius", Kind::Float, Range{halfVoxel, 0.5L, false, false}, base);
+    FlagSpec rad =
+        spec(test, sub, "--radius", Kind::Float, Range{halfVoxel, 0.5L, false, false}, base);
     rad.may = Range{halfVoxel, kInf, false, false};
     rad.n = "0.05";
     rad.l = "0.25";
@@ -1013,12 +1021,14 @@ void addPhotonFlags(std::vector<FlagSpec>& t, const std::string& test, const std
     t.push_back(depth);
 
     // --target-error: a relative error in (0, 1]; the base bake's photons are one round.
-    FlagSpec target = spec(test, sub, "--target-error", Kind::Float, Range{0, 1, true, false}, base);
+    FlagSpec target =
+        spec(test, sub, "--target-error", Kind::Float, Range{0, 1, true, false}, base);
     target.n = "0.05";
     target.l = "0.5";
     target.f = "0.25";
     target.bounds = boundProbes("5e-324", "0", "1", "1.000001");
-    target.read = verbose ? verboseNum(R"(target error: (\S+) \(rounds)") : stat({"target_error", "target"});
+    target.read =
+        verbose ? verboseNum(R"(target error: (\S+) \(rounds)") : stat({"target_error", "target"});
     target.verbose = verbose;
     t.push_back(target);
 }
@@ -1099,16 +1109,22 @@ std::vector<FlagSpec> sweepTable() {
     tol.relTol = 1e-7L;  // a float, reported as the shortest text that reads back as it
     tol.f = "0.25";
     t.push_back(tol);
-    FlagSpec tris = spec("Export", "export", "--max-triangles", Kind::Int,
-                         closed(1, 2147483648.0L), "export");
+    FlagSpec tris =
+        spec("Export", "export", "--max-triangles", Kind::Int, closed(1, 2147483648.0L), "export");
     tris.bounds = boundProbes("1", "0", "2147483648", "2147483649");
     tris.read = stat({"max_triangles"});
     t.push_back(tris);
-    FlagSpec ethreads = spec("Export", "export", "--threads", Kind::Int, closed(0, 65536), "export");
+    FlagSpec ethreads =
+        spec("Export", "export", "--threads", Kind::Int, closed(0, 65536), "export");
     ethreads.bounds = boundProbes("0", "-1", "65536", "65537");
     ethreads.read = stat({"threads"});
     ethreads.zeroIsAuto = true;
     t.push_back(ethreads);
+    FlagSpec lsize =
+        spec("Export", "export", "--lightmap-size", Kind::Int, closed(4, 8192), "export");
+    lsize.bounds = boundProbes("4", "3", "8192", "8193");
+    lsize.read = stat({"lightmap_size"});
+    t.push_back(lsize);
     t.push_back(knnOctree("Export", "export", "export"));
 
     // render: the camera (with a cache)
@@ -1162,8 +1178,8 @@ std::vector<FlagSpec> sweepTable() {
           {{"--width", "1"}, {"--height", "1"}});
     image("--light-samples", 1024, verboseNum(R"((\d+) light samples)"), true);
     // --shade-spp: 0 (automatic) .. --spp, here 64 (its bound is the --spp given).
-    FlagSpec shade = spec("RenderImage", "render", "--shade-spp", Kind::Int, closed(0, 64),
-                          "render-cache");
+    FlagSpec shade =
+        spec("RenderImage", "render", "--shade-spp", Kind::Int, closed(0, 64), "render-cache");
     shade.bounds = boundProbes("0", "-1", "64", "65");
     shade.set = {{"--spp", "64"}, {"--width", "1"}, {"--height", "1"}};
     shade.read = stat({"shade_spp"});
@@ -1293,10 +1309,9 @@ TEST(FlagSweep, Inspect) {
 // swept. A TEXT flag is numeric when its help documents a number, size or vector.
 // --shard-index I/K and --photon-range START:COUNT hold numbers in a compound form the sweep's
 // kinds do not draw; their bounds and messages are tested in integration/shard_test.cpp.
-const std::set<std::string> kTextFlags = {"--output", "--stats",        "--cache",
-                                          "--camera", "--dump-photons", "--grid",
-                                          "--shard",  "--shard-index",  "--photon-range",
-                                          "--scene"};
+const std::set<std::string> kTextFlags = {"--output",       "--stats", "--cache", "--camera",
+                                          "--dump-photons", "--grid",  "--shard", "--shard-index",
+                                          "--photon-range", "--scene", "--voxels"};
 const std::regex kNumericText(R"(\bSIZE\b|VALUE|INDEX|x,y,z|MIN,MAX|\bnumber\b)");
 
 struct HelpFlag {

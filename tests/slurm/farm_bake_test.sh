@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Issue #18, "Test on a real cluster": a farm bake of the bundled Cornell box on a single-node
 # Slurm cluster started here (scripts/slurm/local-cluster.sh), through the farm scripts
-# (scripts/farm/slurm/submit.sh): 4 shards of 10000 photons (2500 each, not a multiple of the
-# 1024-photon batch) at most 2 at once, then the dependent merge. Checks:
+# (scripts/farm/slurm/submit.sh): the voxelization once (voxels.vdb), 4 shards of 10000 photons
+# (2500 each, not a multiple of the 1024-photon batch) at most 2 at once baking into it, then the
+# dependent merge into it (bake --voxels, merge --voxels; issue #33). Checks:
 #   - the merged cache's grids are bit-identical to a single-process bake of the same photons
 #     (tests/slurm/vdb_grid_compare.cpp; the files differ only in file metadata such as the
 #     command line and the shard list), and so is a tree merge (merge --partial of two shards);

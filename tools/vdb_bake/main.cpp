@@ -460,6 +460,9 @@ int main(int argc, char** argv) {
     cBake->add_option("--shard", bo.shardPath,
                       "Write the photon sums of one shard of the bake to OUT.vdbshard instead of "
                       "a .vdb (`vdb_bake merge` joins the shards); needs --shard-index or --photon-range");
+    cBake->add_option("--voxels", bo.voxels,
+                      "The unlit cache of `vdb_bake voxelize` of this scene: bake into it instead of "
+                      "voxelizing (the same bits; its grid unless --resolution/--voxel-size say the same)");
     cBake->add_option("--shard-index", bake.shardIndex,
                       "I/K: with --shard, trace photons [floor(I N/K), floor((I+1) N/K)) of N = --photons");
     cBake->add_option("--photon-range", bake.photonRange,
@@ -477,6 +480,9 @@ int main(int argc, char** argv) {
                      "Write the sum as a shard again (merge trees); its photon ranges may have gaps");
     cMerge->add_option("--scene", mo.scenePath,
                        "Scene to voxelize again (default: the shards' scene_file, from the current directory)");
+    cMerge->add_option("--voxels", mo.voxels,
+                       "The unlit cache of `vdb_bake voxelize` of the scene: merge into it instead of "
+                       "voxelizing the scene again (checked against the shards' layout)");
     cMerge->add_option("--stats", mo.statsPath, "Write statistics as JSON to this file");
     addOptional(cMerge, "--mip-levels", mo.mipLevels, "Also write K coarser MIP levels (as bake --mip-levels)")
         ->default_str("0");

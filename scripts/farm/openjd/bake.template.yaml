@@ -1,10 +1,15 @@
-# Open Job Description template of a vdb_bake farm bake (issue #18): the same shape as
-# scripts/farm/slurm/submit.sh - step Shard runs K tasks, task I (1 ... K) tracing photons
-# [floor((I-1)*N/K), floor(I*N/K)) into OutDir/shard_(I-1).vdbshard, and step Merge, which depends
-# on every task of Shard, sums them exactly into OutDir/bake.vdb (docs/USER_GUIDE.md, "A farm bake
-# on Slurm"). For a scheduler that runs Open Job Description (e.g. AWS Deadline Cloud).
-# Checked with `openjd check` and run locally with `openjd run ... --step Merge --run-dependencies`
-# (openjd-cli from PyPI): 3 shards of the Cornell box merged into grids bit-identical to one bake.
+# Open Job Description template of a vdb_bake farm bake (issues #18, #33): the same shape as
+# scripts/farm/slurm/submit.sh - step Voxelize writes the scene's unlit cache OutDir/voxels.vdb
+# once (with GridArgs), step Shard, after it, runs K tasks, task I (1 ... K) tracing photons
+# [floor((I-1)*N/K), floor(I*N/K)) into OutDir/shard_(I-1).vdbshard baking into those voxels, and
+# step Merge, which depends on every task of Shard, sums them exactly into OutDir/bake.vdb, into
+# the same voxels (docs/USER_GUIDE.md, "A farm bake on Slurm"). For a scheduler that runs Open Job
+# Description (e.g. AWS Deadline Cloud). The grid options go in GridArgs, not BakeArgs (a
+# --resolution in BakeArgs that differs from the voxels' is refused by every shard, by name).
+# Checked with `openjd check` and run locally with `openjd run ... --step Merge
+# --run-dependencies -p "GridArgs=--resolution 24" ...` (openjd-cli 0.8.0 from PyPI, 2026-12-25): the
+# voxelization, 3 shards of the Cornell box and the merge (5 chunks), grids bit-identical to one
+# bake (vdb_grid_compare: 40 grids identical).
 specificationVersion: 'jobtemplate-2023-09'
 name: vdb_bake farm bake
 parameterDefinitions:
@@ -24,6 +29,10 @@ parameterDefinitions:
   maxValue: 100000
   default: 4
   description: Number of shards (tasks of step Shard).
+- name: GridArgs
+  type: STRING
+  default: ""
+  description: The voxel grid of `vdb_bake voxelize` (--resolution R or --voxel-size V; empty = 256).
 - name: BakeArgs
   type: STRING
   default: "--photons 1e6"
@@ -37,7 +46,23 @@ parameterDefinitions:
   default: vdb_bake
   description: The vdb_bake executable (a name on PATH or an absolute path).
 steps:
+- name: Voxelize
+  script:
+    actions:
+      onRun:
+        command: bash
+        args: ["{{Task.File.Run}}"]
+    embeddedFiles:
+    - name: Run
+      type: TEXT
+      data: |
+        set -euo pipefail
+        mkdir -p '{{Param.OutDir}}'
+        exec '{{Param.VdbBake}}' voxelize '{{Param.Scene}}' -o '{{Param.OutDir}}'/voxels.vdb \
+          {{Param.GridArgs}}
 - name: Shard
+  dependencies:
+  - dependsOn: Voxelize
   parameterSpace:
     taskParameterDefinitions:
     - name: Index
@@ -57,7 +82,8 @@ steps:
         i=$(( {{Task.Param.Index}} - 1 ))
         mkdir -p '{{Param.OutDir}}'
         exec '{{Param.VdbBake}}' bake '{{Param.Scene}}' --shard-index "$i/{{Param.Shards}}" \
-          --shard '{{Param.OutDir}}'/shard_$i.vdbshard {{Param.BakeArgs}}
+          --shard '{{Param.OutDir}}'/shard_$i.vdbshard --voxels '{{Param.OutDir}}'/voxels.vdb \
+          {{Param.BakeArgs}}
 - name: Merge
   dependencies:
   - dependsOn: Shard
@@ -75,4 +101,5 @@ steps:
         for ((i = 0; i < {{Param.Shards}}; i++)); do
           shards+=('{{Param.OutDir}}'/shard_$i.vdbshard)
         done
-        exec '{{Param.VdbBake}}' merge "${shards[@]}" -o '{{Param.OutDir}}'/bake.vdb {{Param.MergeArgs}}
+        exec '{{Param.VdbBake}}' merge "${shards[@]}" -o '{{Param.OutDir}}'/bake.vdb \
+          --voxels '{{Param.OutDir}}'/voxels.vdb {{Param.MergeArgs}}

@@ -21,6 +21,20 @@ void checkMipLevels(const VoxelizeJobOptions& o, const Scene& scene);
 OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, VoxelizeStats& st,
                              const JobReport& report, const JobContext& context,
                              std::vector<openvdb::Vec3f>* albedo);
+/// The unlit cache of `vdb_bake voxelize` at @p path in place of voxelizing @p scene on @p opt's
+/// grid (`bake --voxels`, `merge --voxels`), as the `voxelize` stage: the same cache and cluster
+/// albedo voxelize() gives (the file holds every value at full float precision), its MIP levels
+/// dropped. Throws InputError naming the file: not a cache, a bake (photons traced), half
+/// floats, no per-cluster albedo, another scene (scene hash); UsageError naming voxel_size or
+/// resolution when one was given and the file's grid is another.
+OctreeCache loadVoxelsReported(const std::string& path, const Scene& scene,
+                               const VoxelizeOptions& opt, VoxelizeStats& st,
+                               const JobReport& report, std::vector<openvdb::Vec3f>* albedo);
+/// The grid options that voxelize @p scene as the voxels file at @p path was (its resolution when
+/// that gives its voxel size, else its voxel size), from its metadata alone; UsageError as
+/// loadVoxelsReported when @p given names another grid.
+VoxelizeOptions voxelFileGrid(const std::string& path, const Scene& scene,
+                              const VoxelizeOptions& given);
 /// Builds @p levels MIP levels as the `mip` stage; returns its seconds.
 double buildMipsReported(OctreeCache& cache, int levels, const JobReport& report);
 /// Runs @p write as the `write` stage and reports the size of @p path.

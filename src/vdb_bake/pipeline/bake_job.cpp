@@ -110,7 +110,12 @@ void validate(const BakeJobOptions& o) {
         if (v.mipLevels)
             throw UsageError(VDB_OPT("cache_backend") " " + name +
                              ": " VDB_OPT("mip_levels") " applies to the octree backend only");
+        if (!o.voxels.empty())
+            throw UsageError(VDB_OPT("cache_backend") " " + name +
+                             ": " VDB_OPT("voxels") " applies to the octree backend only");
     } else {
+        if (!o.voxels.empty() && !v.output.empty())
+            checkNotOverwriting(v.output, VDB_OPT("output"), o.voxels, "the voxels file");
         if (o.knn)
             throw UsageError(VDB_OPT("knn") ": applies to the kd-tree backends (" VDB_OPT(
                 "cache_backend") " kdtree-knn or "
@@ -141,7 +146,10 @@ OctreeCache bakeOctree(const Scene& scene, const EmbreeScene& rt, const LightSet
     PhotonOptions popt = o.photons;
     auto t = std::chrono::steady_clock::now();
     VoxelizeStats vst;
-    OctreeCache cache = voxelizeReported(scene, o.voxelize.grid, vst, report, context, albedo);
+    OctreeCache cache =
+        o.voxels.empty()
+            ? voxelizeReported(scene, o.voxelize.grid, vst, report, context, albedo)
+            : loadVoxelsReported(o.voxels, scene, o.voxelize.grid, vst, report, albedo);
     st.seconds.voxelize = secondsSince(t);
     // Under --target-error the radius is fixed for every round (photon_rounds.h).
     const bool rounds = popt.targetError > 0.0;
@@ -367,6 +375,9 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
     st.memoryLimitBytes = context.memoryLimit;
     const std::string name = cacheBackendName(o.backend);
     checkOutputsAgainstScene(bakeOutputs(o), scene);
+    // --voxels: the file's grid stands for the grid options (the estimate, the MIP check and a
+    // shard's header see what a voxelization would have been asked for).
+    if (!o.voxels.empty()) o.voxelize.grid = voxelFileGrid(o.voxels, scene, o.voxelize.grid);
     const LightSet lights(scene);  // fails early on a scene without lights
     if (!isPhotonMap(o.backend)) checkMipLevels(o.voxelize, scene);
     st.seconds.load = secondsSince(t0);

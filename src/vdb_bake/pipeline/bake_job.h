@@ -45,10 +45,15 @@ struct BakeJobOptions {
     /// so the bake can be saved later with its display grids (pipeline/save_bake_job.h; the
     /// Python module's Cache.save). Without it the albedo is computed only to write `output`.
     bool keepAlbedo = false;
+    /// Octree: the unlit cache of `vdb_bake voxelize` of this scene to bake into instead of
+    /// voxelizing (`--voxels`; empty: voxelize): the same bits, checked against the scene (its
+    /// hash) and the grid options (which may be left unset: the file's grid is used).
+    std::string voxels;
 };
 
 /// Throws UsageError naming the option: out-of-range values and options that do not apply to
-/// the backend (the grid, MIP levels, grid style and dump are the octree's) or to a shard.
+/// the backend (the grid, MIP levels, grid style, dump and voxels are the octree's) or to a
+/// shard, an output that is the voxels file.
 void validate(const BakeJobOptions& options);
 
 /// The photon count given as a number (the CLI's --photons text, "1e6" included; a Python int or

@@ -257,6 +257,8 @@ ExportJobResult exportJob(const ExportJobOptions& o, const JobContext& context) 
             st.tolerance = o.light.toleranceOrDefault();
             st.maxTriangles = o.light.maxTrianglesOrDefault();
             st.refine = o.light.refine;
+            st.lightmaps = o.lightmaps;
+            st.lightmapSize = o.lightmap.size.value_or(0);
             if (st.format == ExportFormat::NanoVdb) {
                 exportNanoVdb(o, st, context, report, t0);
                 return r;

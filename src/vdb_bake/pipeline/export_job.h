@@ -64,6 +64,8 @@ struct ExportJobStats : ResourceStats {
     float tolerance = 0.f;  ///< the refinement's, resolved
     int64_t maxTriangles = 0;
     bool refine = true;
+    bool lightmaps = true;  ///< .glb: lightmaps drawn (no --no-lightmap)
+    int lightmapSize = 0;   ///< --lightmap-size as given; 0: from the voxel size
     CacheFilter filter = CacheFilter::Trilinear;
     MeshLightStats light;
     LightmapStats lightmap;      ///< .glb

@@ -231,6 +231,8 @@ void validate(const MergeJobOptions& o) {
         checkNotOverwriting(o.statsPath, VDB_OPT("stats"), o.scenePath,
                             "the " VDB_OPT("scene") " file");
     }
+    if (!o.voxels.empty())
+        checkNotOverwriting(o.output, VDB_OPT("output"), o.voxels, "the voxels file");
     if (o.partial) {
         if (o.mipLevels)
             throw UsageError(VDB_OPT("mip_levels") ": not with " VDB_OPT(
@@ -241,6 +243,9 @@ void validate(const MergeJobOptions& o) {
         if (!o.scenePath.empty())
             throw UsageError(VDB_OPT("scene") ": not with " VDB_OPT(
                 "partial") " (a partial merge reads no scene)");
+        if (!o.voxels.empty())
+            throw UsageError(VDB_OPT("voxels") ": not with " VDB_OPT(
+                "partial") " (a partial merge writes a shard, no cache)");
     } else if (o.mipLevels.value_or(0) < 0) {
         validateMipLevels(*o.mipLevels, kMaxResolution);
     }
@@ -391,8 +396,11 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         t = Clock::now();
         std::vector<openvdb::Vec3f> albedo;
         VoxelizeStats vst;
+        // --voxels: the shards' grid is checked below by the layout, not against the options.
         auto cache = std::make_unique<OctreeCache>(
-            voxelizeReported(scene, vo.grid, vst, report, context, &albedo));
+            o.voxels.empty()
+                ? voxelizeReported(scene, vo.grid, vst, report, context, &albedo)
+                : loadVoxelsReported(o.voxels, scene, VoxelizeOptions{}, vst, report, &albedo));
         st.seconds.voxelize = secondsSince(t);
         // The voxelization, and so the quanta, must be the shards'.
         const uint64_t layout = cacheLayoutHash(*cache);
@@ -400,11 +408,11 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         const PhotonAccumulator steps =
             PhotonAccumulator::forCache(*cache, power.x + power.y + power.z);
         if (layout != h.layoutHash || cache->clusterCount() != h.clusters)
-            throw InputError(scenePath +
-                             ": voxelizes to another layout than the shards' (layout hash " +
-                             hex64(layout) + ", " + std::to_string(cache->clusterCount()) +
-                             " clusters; shards " + hex64(h.layoutHash) + ", " +
-                             std::to_string(h.clusters) + ")");
+            throw InputError(
+                (o.voxels.empty() ? scenePath + ": voxelizes to" : o.voxels + ": holds") +
+                " another layout than the shards' (layout hash " + hex64(layout) + ", " +
+                std::to_string(cache->clusterCount()) + " clusters; shards " + hex64(h.layoutHash) +
+                ", " + std::to_string(h.clusters) + ")");
         if (steps.irradianceQuantum() != h.irradianceQuantum ||
             steps.weightQuantum() != h.weightQuantum)
             throw InputError(scenePath + ": its fixed-point steps differ from the shards'");

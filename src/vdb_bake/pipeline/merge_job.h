@@ -47,6 +47,10 @@ struct MergeJobOptions {
     std::optional<int> mipLevels;  ///< MIP levels of the merged cache (as bake's); unset: none
     CacheFileStyle file;           ///< the merged cache's grid style and half floats
     std::string statsPath;         ///< also write the stats JSON here (empty: none)
+    /// The unlit cache of `vdb_bake voxelize` of the scene to merge into instead of voxelizing
+    /// it again (`--voxels`; empty: voxelize); checked against the scene and the shards' layout.
+    /// Not read by a partial merge.
+    std::string voxels;
 };
 
 /// Throws UsageError naming the flag or file: no shards, a file given twice, an output that is

@@ -181,6 +181,10 @@ std::string statsJson(const ExportJobStats& s) {
         st["back_side_triangles"] = s.light.backSideTriangles;
         st["lookups"] = s.light.lookups;
     }
+    if (s.format == ExportFormat::Glb) {
+        st["lightmap"] = s.lightmaps;
+        st["lightmap_size"] = s.lightmapSize;
+    }
     if (s.format == ExportFormat::Glb)
         st["gltf"] = {{"primitives", s.gltf.primitives},
                       {"vertices", s.gltf.vertices},

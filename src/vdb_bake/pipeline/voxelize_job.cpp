@@ -1,5 +1,7 @@
 #include "vdb_bake/pipeline/voxelize_job.h"
 
+#include <cstdio>
+
 #include <filesystem>
 
 #include "vdb_bake/cache/mip.h"
@@ -10,6 +12,7 @@
 #include "vdb_bake/util/atomic_file.h"
 #include "vdb_bake/util/memory_budget.h"
 #include "vdb_bake/util/progress.h"
+#include "vdb_bake/version.h"
 
 namespace vdb_bake {
 
@@ -62,6 +65,79 @@ OctreeCache voxelizeReported(const Scene& scene, const VoxelizeOptions& opt, Vox
         st.triangles, st.candidates, st.touches, st.voxels, st.clusters,
         st.voxels ? double(st.clusters) / double(st.voxels) : 0.0,
         formatBytes(cache.memoryBytes()).c_str());
+    return cache;
+}
+
+namespace {
+// The refusals of a voxels file that need only its metadata @p f: a bake, half floats, another
+// scene; then, when @p given names a grid, another grid (UsageError).
+void checkVoxelsFile(const std::string& path, const CacheFileSummary& f, const Scene& scene,
+                     const VoxelizeOptions& given) {
+    if (f.photons != 0)
+        throw InputError(path + ": " VDB_OPT("voxels") " takes the unlit cache of `vdb_bake "
+                                "voxelize`, not a bake (" +
+                         std::to_string(f.photons) + " photons traced)");
+    if (f.half)
+        throw InputError(path + ": " VDB_OPT("voxels") ": stored as half floats (voxelize " VDB_OPT(
+                                    "half") "), which rounds the clusters' normals and areas; "
+                                            "voxelize it without " VDB_OPT("half"));
+    auto hex64 = [](uint64_t v) {
+        char buf[24];
+        std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+        return std::string(buf);
+    };
+    if (f.sceneHash != scene.contentHash())
+        throw InputError(path + ": voxelized from another scene than " + scene.sourcePath +
+                         " (scene hash " + hex64(f.sceneHash) + ", the scene's " +
+                         hex64(scene.contentHash()) + ")");
+    if (!given.voxelSize && !given.resolution) return;
+    const GridSpec g = chooseGrid(scene.bounds(), given, scene.sourcePath);
+    if (g.voxelSize == f.voxelSize && g.resolution == f.resolution) return;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " (voxel %.9g, resolution %d): the file's is %.9g, %d",
+                  g.voxelSize, g.resolution, f.voxelSize, f.resolution);
+    throw UsageError(std::string(given.voxelSize ? VDB_OPT("voxel_size") : VDB_OPT("resolution")) +
+                     " contradicts " VDB_OPT("voxels") " " + path + buf);
+}
+}  // namespace
+
+VoxelizeOptions voxelFileGrid(const std::string& path, const Scene& scene,
+                              const VoxelizeOptions& given) {
+    const CacheFileSummary f = cacheFileSummary(path);
+    checkVoxelsFile(path, f, scene, given);
+    VoxelizeOptions byResolution;
+    byResolution.resolution = f.resolution;
+    if (f.resolution >= kMinResolution && f.resolution <= kMaxResolution &&
+        chooseGrid(scene.bounds(), byResolution).voxelSize == f.voxelSize)
+        return byResolution;
+    VoxelizeOptions bySize;
+    bySize.voxelSize = f.voxelSize;
+    return bySize;
+}
+
+OctreeCache loadVoxelsReported(const std::string& path, const Scene& scene,
+                               const VoxelizeOptions& opt, VoxelizeStats& st,
+                               const JobReport& report, std::vector<openvdb::Vec3f>* albedo) {
+    const auto t = std::chrono::steady_clock::now();
+    checkVoxelsFile(path, cacheFileSummary(path), scene, opt);
+    OctreeCache cache = loadCache(path);
+    const CacheInfo& info = cache.info;
+    if (albedo) *albedo = loadClusterAlbedo(path, cache);
+    cache.setMipLevels({});
+    // As voxelize() leaves it: the scene as this job was given it.
+    cache.info.sceneFile = scene.sourcePath;
+    cache.info.metersPerUnit = scene.metersPerUnit;
+    cache.info.version = kVersion;
+    st = VoxelizeStats{};
+    st.triangles = scene.triangleCount();
+    st.voxels = cache.voxelCount();
+    st.clusters = cache.clusterCount();
+    st.seconds = secondsSince(t);
+    report.stage("voxelize", st.seconds);
+    report.detail(
+        "voxels: read %s (%zu voxels, %zu clusters, voxel %.6g, resolution %d) instead "
+        "of voxelizing",
+        path.c_str(), st.voxels, st.clusters, cache.voxelSize(), info.resolution);
     return cache;
 }
 
@@ -151,7 +227,11 @@ VoxelizeJobResult voxelizeLoaded(const Scene& scene, const VoxelizeJobOptions& o
         st.seconds.write = writeReported(
             options.output, report,
             [&] {
-                saveCache(r.cache, options.output, fileOptions(options, context, &albedo, outputs));
+                // With each cluster's albedo: the file can stand in for the voxelization
+                // (bake --voxels, merge --voxels).
+                CacheWriteOptions w = fileOptions(options, context, &albedo, outputs);
+                w.storeClusterAlbedo = true;
+                saveCache(r.cache, options.output, w);
             },
             outputs, &st.fileBytes);
     st.scene = scene.sourcePath;

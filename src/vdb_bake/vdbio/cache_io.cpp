@@ -436,6 +436,29 @@ void writeDisplayGrids(VdbGridWriter& w, const OctreeCache& cache,
     }
 }
 
+// Level 0's `cluster_albedo` grids: cluster k of each voxel's albedo, full float.
+void writeClusterAlbedo(VdbGridWriter& w, const OctreeCache& cache,
+                        const std::vector<openvdb::Vec3f>& albedo, int layers,
+                        const openvdb::MetaMap& meta) {
+    VDB_BAKE_CHECK(albedo.size() == cache.clusters().size(), "one albedo per cluster");
+    const IndexLeaves il(cache);
+    const auto& cl = cache.clusters();
+    for (int k = 0; k < layers; ++k) {
+        const Topology t = topology(cache, il, k + 1);
+        auto g = makeGrid<openvdb::Vec3fGrid>("cluster_albedo" + layerSuffix(k), cache.transform(),
+                                              meta);
+        g->setVectorType(openvdb::VEC_INVARIANT);
+        g->setTree(t.v);
+        w.write(*g, [&](size_t i, const openvdb::Vec3fTree::LeafNodeType& leaf, openvdb::Vec3f* v) {
+            for (auto on = leaf.valueMask().beginOn(); on; ++on) {
+                int32_t c = t.leafOf[i]->getValue(on.pos());
+                for (int m = 0; m < k; ++m) c = cl[size_t(c)].next;
+                v[on.pos()] = albedo[size_t(c)];
+            }
+        });
+    }
+}
+
 }  // namespace
 
 void saveCache(const OctreeCache& cache, const std::string& path, const CacheWriteOptions& opt) {
@@ -447,7 +470,8 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
     std::vector<int> levelLayers;
     for (const OctreeCache& level : cache.mipLevels())
         levelLayers.push_back(level.maxClustersPerVoxel());
-    int32_t grids = levelGridCount(layers) + (albedo.empty() ? 1 : 3);
+    const bool storeAlbedo = opt.storeClusterAlbedo && !albedo.empty();
+    int32_t grids = levelGridCount(layers) + (albedo.empty() ? 1 : 3) + (storeAlbedo ? layers : 0);
     for (int l : levelLayers) grids += levelGridCount(l);
     // On the file only: unlike the other keys it is not copied onto every grid (it is ~100
     // bytes per split cluster).
@@ -473,6 +497,7 @@ void saveCache(const OctreeCache& cache, const std::string& path, const CacheWri
                             opt.half);
         }
         writeDisplayGrids(w, cache, albedo, opt.gridStyle, meta, path, opt.half);
+        if (storeAlbedo) writeClusterAlbedo(w, cache, albedo, layers, meta);
         out.finish(w.finish());
     });
 }
@@ -765,6 +790,60 @@ OctreeCache loadCache(const std::string& path) {
     }
     cache.setMipLevels(std::move(levels));
     return cache;
+}
+
+std::vector<openvdb::Vec3f> loadClusterAlbedo(const std::string& path, const OctreeCache& cache) {
+    CheckedVdbFile file(path);
+    const GridSource grids(file);
+    const auto& cl = cache.clusters();
+    std::vector<openvdb::Vec3f> albedo(cl.size(), openvdb::Vec3f(0.f));
+    std::vector<uint8_t> seen(cl.size(), 0);
+    const int layers = cache.maxClustersPerVoxel();
+    for (int k = 0; k < layers; ++k) {
+        const std::string name = "cluster_albedo" + layerSuffix(k);
+        bool present = false;
+        for (const auto& g : *grids.headers) present |= g->getName() == name;
+        if (!present)
+            throw InputError(path + ": no per-cluster albedo (grid '" + name +
+                             "'): not an unlit cache written by `vdb_bake voxelize`");
+        const auto grid = grids.require<openvdb::Vec3fGrid>(name, "vec3s", true);
+        if (grid->transform() != cache.transform())
+            throw InputError(path + ": grid '" + name + "' has another transform than the cache's");
+        auto acc = grid->getConstAccessor();
+        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+            int32_t c = *it;
+            for (int m = 0; m < k && c >= 0; ++m) c = cl[size_t(c)].next;
+            if (c < 0) continue;
+            openvdb::Vec3f a;
+            if (!acc.probeValue(it.getCoord(), a))
+                throw InputError(path + ": voxel " + coordStr(it.getCoord()) + " lacks cluster " +
+                                 std::to_string(k) + " in grid '" + name + "'");
+            if (!(a[0] >= 0.f && a[0] <= 1.f && a[1] >= 0.f && a[1] <= 1.f && a[2] >= 0.f &&
+                  a[2] <= 1.f))
+                throw InputError(path + ": grid '" + name + "' holds " + valueText(a) +
+                                 " at voxel " + coordStr(it.getCoord()) +
+                                 " (expected an albedo in [0, 1])");
+            albedo[size_t(c)] = a;
+            seen[size_t(c)] = 1;
+        }
+    }
+    VDB_BAKE_CHECK(std::all_of(seen.begin(), seen.end(), [](uint8_t s) { return s != 0; }),
+                   "every cluster of a loaded cache is in a layer");
+    return albedo;
+}
+
+CacheFileSummary cacheFileSummary(const std::string& path) {
+    const CheckedVdbFile file(path);
+    const openvdb::MetaMap::Ptr meta = file.metadataPtr();
+    if (!(*meta)[metaKey::kVersion])
+        throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
+    CacheFileSummary s;
+    s.voxelSize = requireMeta<double>(path, *meta, metaKey::kVoxelSize);
+    s.resolution = requireMeta<int32_t>(path, *meta, metaKey::kResolution);
+    s.sceneHash = requireHashMeta(path, *meta, metaKey::kSceneHash);
+    s.photons = uint64_t(requireMeta<int64_t>(path, *meta, metaKey::kPhotons));
+    s.half = (*meta)["half_float"] && requireMeta<bool>(path, *meta, "half_float");
+    return s;
 }
 
 int cacheFileMipLevels(const std::string& path) {

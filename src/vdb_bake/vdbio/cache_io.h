@@ -10,6 +10,10 @@
 //    (`irradiance_1`, `normal_1`, ...), active only in voxels with more than k clusters.
 //  * Display grids for Blender and Houdini (cache/display_grids.h): `density` (fog volume),
 //    `emission` (outgoing radiance) and `color` or `Cd` (albedo); loadCache ignores them.
+//  * With CacheWriteOptions::storeClusterAlbedo (the unlit cache of `vdb_bake voxelize`): each
+//    cluster's albedo, `cluster_albedo` (Vec3f, layer 0) and `cluster_albedo_k`, full float, so
+//    a bake that reads the voxels instead of voxelizing (`bake --voxels`) writes the same display
+//    grids (loadClusterAlbedo); loadCache ignores them.
 //  * MIP levels (mip.h), when built: the same grids for level L with suffix `_mipL` after any
 //    layer suffix (`cluster_count_mip1`, `irradiance_mip1`, `irradiance_1_mip1`, ...), each on
 //    its level's transform (voxel size 2^L voxel_size, voxel (0,0,0) centred at
@@ -59,6 +63,8 @@ struct CacheWriteOptions {
     bool half = false;
     /// Albedo per cluster in cache order (voxelize()); null: no `color`/`albedo` grids.
     const std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr;
+    /// Also store clusterAlbedo itself, per cluster (`cluster_albedo` grids, above).
+    bool storeClusterAlbedo = false;
     std::string commandLine;  ///< recorded as metadata `command_line`
     /// Further string metadata of the file (`vdb_bake merge`: `merged_shards`, the shard list).
     std::vector<std::pair<std::string, std::string>> extraMetadata;
@@ -76,6 +82,24 @@ void saveCache(const OctreeCache& cache, const std::string& path,
 /// Reads a cache written by saveCache, with its MIP levels. Throws InputError naming the file
 /// when it is missing, not a VDB file, not a vdb_bake cache, or has missing or mistyped grids.
 OctreeCache loadCache(const std::string& path);
+
+/// The albedo of each of @p cache's clusters (in cache order) from the `cluster_albedo` grids of
+/// the file at @p path, which @p cache was loaded from (loadCache). Throws InputError naming the
+/// file when the grids are missing (a file not written by `vdb_bake voxelize`), mistyped, lack a
+/// cluster, or hold an albedo outside [0, 1].
+std::vector<openvdb::Vec3f> loadClusterAlbedo(const std::string& path, const OctreeCache& cache);
+
+/// What a cache file's metadata says of its grid and its bake, read without its grids.
+struct CacheFileSummary {
+    double voxelSize = 0.0;
+    int resolution = 0;
+    uint64_t sceneHash = 0;
+    uint64_t photons = 0;
+    bool half = false;  ///< `half_float`
+};
+/// The summary of the cache file at @p path from its metadata alone; InputError like loadCache
+/// for a file that is missing, not a VDB file or not a vdb_bake cache.
+CacheFileSummary cacheFileSummary(const std::string& path);
 
 /// The number of MIP levels in the cache file at @p path ('mip_levels'; 0 for files without),
 /// reading only its metadata. Throws InputError like loadCache for missing or unreadable files.
