@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 #include <new>
+#include <type_traits>
 
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
@@ -128,6 +129,7 @@ Splatter::Splatter(const OctreeCache& cache, const SplatRecord* table, double h,
       mS(cache.voxelSize()),
       mInvM2(1.0 / (metersPerUnit * metersPerUnit)),
       mOrigin(cache.transform().indexToWorld(openvdb::Vec3d(0.0))) {
+    mTiles = cache.indexGrid().tree().hasActiveTiles();
     VDB_BAKE_CHECK(h > 0.0, "kernel radius must be positive");
 }
 
@@ -151,86 +153,112 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
     const double minArea = kMinAreaFraction * mS * mS;
     // Walk columns along the hit normal's dominant axis d: for each (u, v) in the disc, only the
     // few voxels around the hit plane can receive (cluster planes are within 45 degrees of it).
-    int d = 0;
-    if (std::abs(n.y) > std::abs(n[d])) d = 1;
-    if (std::abs(n.z) > std::abs(n[d])) d = 2;
-    const int u = (d + 1) % 3, v = (d + 2) % 3;
-    const double nu = n[u] / n[d], nv = n[v] / n[d];
-    openvdb::Coord ijk;
-    double delta[3];
-    for (int iu = c0[u] - R; iu <= c0[u] + R; ++iu) {
-        delta[u] = iu - xi[u];
-        for (int iv = c0[v] - R; iv <= c0[v] + R; ++iv) {
-            delta[v] = iv - xi[v];
-            if (delta[u] * delta[u] + delta[v] * delta[v] > reach2) continue;
-            // The hit's tangent plane crosses this column at height `plane` (index units, relative
-            // to the hit); the voxels it passes through lie within +-slab/|n_d| of that height.
-            const double plane = -(nu * delta[u] + nv * delta[v]);
-            const double span = slab / std::abs(n[d]);
-            const int k0 = int(std::ceil(xi[d] + plane - span));
-            const int k1 = int(std::floor(xi[d] + plane + span));
-            for (int id = k0; id <= k1; ++id) {
-                delta[d] = id - xi[d];
-                const double dx = delta[0], dy = delta[1], dz = delta[2];
-                const double d2 = dx * dx + dy * dy + dz * dz;
-                const double dn = dx * n.x + dy * n.y + dz * n.z;  // offset from the hit plane
-                if (std::abs(dn) > slab) continue;
-                const double dt2 = d2 - dn * dn;  // distance in the hit plane, index units^2
-                if (dt2 >= h2) continue;
-                const double f = 1.0 - dt2 / h2;
-                const double w = kernelNorm * f * f;
-                ijk[u] = iu;
-                ijk[v] = iv;
-                ijk[d] = id;
-                int32_t first;
-                if (!mAcc.probeValue(ijk, first)) continue;
-                // A voxel's clusters are contiguous; the last has its area's sign bit set, so
-                // a first record without it marks a voxel of two or more clusters.
-                const bool mixed = !std::signbit(mTable[size_t(first)].signedArea);
-                if (mixed && mVis) mMixed.push_back(ijk);
-                for (int32_t ci = first;; ++ci) {
-                    const SplatRecord& c = mTable[size_t(ci)];
-                    const double nx = c.normal[0], ny = c.normal[1], nz = c.normal[2];
-                    const double align = nx * n.x + ny * n.y + nz * n.z;
-                    if (std::abs(align) > kNormalMatchCosine) {
-                        const double facing = -(nx * travel.x + ny * travel.y + nz * travel.z);
-                        double wr = w;
-                        // A piece (cache.h) covers part of its voxel: weigh it at its point, so
-                        // the open part of a voxel astride a lit surface's edge (the ceiling
-                        // beside the lamp) is weighed where it lies, not at the voxel centre.
-                        const PieceGroup* g =
-                            mixed && !mPieces->empty() ? mPieces->groupOf(ci) : nullptr;
-                        if (g) {
-                            const openvdb::Vec3f& q =
-                                mPieces->points[size_t(g->pieceBegin + ci - g->first)];
-                            const double e[3] = {(q.x() - mOrigin.x()) * mInvS - xi[0],
-                                                 (q.y() - mOrigin.y()) * mInvS - xi[1],
-                                                 (q.z() - mOrigin.z()) * mInvS - xi[2]};
-                            const double en = e[0] * n.x + e[1] * n.y + e[2] * n.z;
-                            const double et2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] - en * en;
-                            if (et2 >= h2) {
-                                if (std::signbit(c.signedArea)) break;
-                                continue;
+    int axis = 0;
+    if (std::abs(n.y) > std::abs(n[axis])) axis = 1;
+    if (std::abs(n.z) > std::abs(n[axis])) axis = 2;
+    // One walk per dominant axis, the axes compile-time constants: with run-time indices the
+    // voxel's Coord was written in three 4-byte stores and read back in one 8-byte load (a
+    // store-forwarding stall on every voxel, ~8 % of the splat's samples).
+    auto walk = [&](auto axisConstant) {
+        constexpr int d = decltype(axisConstant)::value;
+        constexpr int u = (d + 1) % 3, v = (d + 2) % 3;
+        const double nu = n[u] / n[d], nv = n[v] / n[d];
+        // Columns that can hold a receiver: a voxel passing both tests below has |dn| <= slab
+        // and d2 - dn^2 < h^2, so its column's du^2 + dv^2 <= d2 < h^2 + slab^2 (with a margin
+        // far above the rounding of those sums). Walking only those columns, row by row, skips
+        // about half of the (2R+1)^2 square at the Cornell defaults; the tests below are
+        // unchanged, so the receivers and their order are the same.
+        const double colReach2 = (h2 + slab * slab) * (1.0 + 1e-9) + 1e-9;
+        const double colReach = std::sqrt(colReach2);
+        openvdb::Coord ijk;
+        double delta[3];
+        const int iu0 = std::max(c0[u] - R, int(std::ceil(xi[u] - colReach)));
+        const int iu1 = std::min(c0[u] + R, int(std::floor(xi[u] + colReach)));
+        for (int iu = iu0; iu <= iu1; ++iu) {
+            delta[u] = iu - xi[u];
+            const double dvReach = std::sqrt(std::max(0.0, colReach2 - delta[u] * delta[u]));
+            const int iv0 = std::max(c0[v] - R, int(std::ceil(xi[v] - dvReach)));
+            const int iv1 = std::min(c0[v] + R, int(std::floor(xi[v] + dvReach)));
+            for (int iv = iv0; iv <= iv1; ++iv) {
+                delta[v] = iv - xi[v];
+                if (delta[u] * delta[u] + delta[v] * delta[v] > reach2) continue;
+                // The hit's tangent plane crosses this column at height `plane` (index units,
+                // relative to the hit); the voxels it passes through lie within +-slab/|n_d| of
+                // that height.
+                const double plane = -(nu * delta[u] + nv * delta[v]);
+                const double span = slab / std::abs(n[d]);
+                const int k0 = int(std::ceil(xi[d] + plane - span));
+                const int k1 = int(std::floor(xi[d] + plane + span));
+                for (int id = k0; id <= k1; ++id) {
+                    delta[d] = id - xi[d];
+                    const double dx = delta[0], dy = delta[1], dz = delta[2];
+                    const double d2 = dx * dx + dy * dy + dz * dz;
+                    const double dn = dx * n.x + dy * n.y + dz * n.z;  // offset from the hit plane
+                    if (std::abs(dn) > slab) continue;
+                    const double dt2 = d2 - dn * dn;  // distance in the hit plane, index units^2
+                    if (dt2 >= h2) continue;
+                    const double f = 1.0 - dt2 / h2;
+                    const double w = kernelNorm * f * f;
+                    ijk[u] = iu;
+                    ijk[v] = iv;
+                    ijk[d] = id;
+                    int32_t first;
+                    if (!probe(ijk, first)) continue;
+                    // A voxel's clusters are contiguous; the last has its area's sign bit set, so
+                    // a first record without it marks a voxel of two or more clusters.
+                    const bool mixed = !std::signbit(mTable[size_t(first)].signedArea);
+                    if (mixed && mVis) mMixed.push_back(ijk);
+                    for (int32_t ci = first;; ++ci) {
+                        const SplatRecord& c = mTable[size_t(ci)];
+                        const double nx = c.normal[0], ny = c.normal[1], nz = c.normal[2];
+                        const double align = nx * n.x + ny * n.y + nz * n.z;
+                        if (std::abs(align) > kNormalMatchCosine) {
+                            const double facing = -(nx * travel.x + ny * travel.y + nz * travel.z);
+                            double wr = w;
+                            // A piece (cache.h) covers part of its voxel: weigh it at its point, so
+                            // the open part of a voxel astride a lit surface's edge (the ceiling
+                            // beside the lamp) is weighed where it lies, not at the voxel centre.
+                            const PieceGroup* g =
+                                mixed && !mPieces->empty() ? mPieces->groupOf(ci) : nullptr;
+                            if (g) {
+                                const openvdb::Vec3f& q =
+                                    mPieces->points[size_t(g->pieceBegin + ci - g->first)];
+                                const double e[3] = {(q.x() - mOrigin.x()) * mInvS - xi[0],
+                                                     (q.y() - mOrigin.y()) * mInvS - xi[1],
+                                                     (q.z() - mOrigin.z()) * mInvS - xi[2]};
+                                const double en = e[0] * n.x + e[1] * n.y + e[2] * n.z;
+                                const double et2 =
+                                    e[0] * e[0] + e[1] * e[1] + e[2] * e[2] - en * en;
+                                if (et2 >= h2) {
+                                    if (std::signbit(c.signedArea)) break;
+                                    continue;
+                                }
+                                const double fp = 1.0 - et2 / h2;
+                                wr = kernelNorm * fp * fp;
                             }
-                            const double fp = 1.0 - et2 / h2;
-                            wr = kernelNorm * fp * fp;
+                            // Field by field into the vector: a temporary copied in whole made
+                            // 16-byte loads of its 4-byte stores (a store-forwarding stall, ~8 %
+                            // of the splat's samples).
+                            Receiver& rc = mReceivers.emplace_back();
+                            rc.cluster = uint32_t(ci);
+                            rc.side = facing >= 0.0 ? kFront : kBack;
+                            rc.w = wr;
+                            rc.area = std::max(double(std::abs(c.signedArea)), minArea);
+                            rc.ijk = ijk;
+                            rc.mixed = mixed;
                         }
-                        // Field by field into the vector: a temporary copied in whole made
-                        // 16-byte loads of its 4-byte stores (a store-forwarding stall, ~8 %
-                        // of the splat's samples).
-                        Receiver& rc = mReceivers.emplace_back();
-                        rc.cluster = uint32_t(ci);
-                        rc.side = facing >= 0.0 ? kFront : kBack;
-                        rc.w = wr;
-                        rc.area = std::max(double(std::abs(c.signedArea)), minArea);
-                        rc.ijk = ijk;
-                        rc.mixed = mixed;
+                        if (std::signbit(c.signedArea)) break;
                     }
-                    if (std::signbit(c.signedArea)) break;
                 }
             }
         }
-    }
+    };
+    if (axis == 0)
+        walk(std::integral_constant<int, 0>{});
+    else if (axis == 1)
+        walk(std::integral_constant<int, 1>{});
+    else
+        walk(std::integral_constant<int, 2>{});
     if (!mMixed.empty() && !mReceivers.empty()) dropOccluded(xi, n, x, travel);
     double norm = 0.0;  // sum of w * area, dimensionless
     for (const Receiver& r : mReceivers) norm += r.w * r.area;

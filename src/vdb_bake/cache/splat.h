@@ -204,6 +204,36 @@ private:
     };
     void dropOccluded(const double xi[3], const glm::dvec3& n, const glm::vec3& x,
                       const glm::vec3& travel);
+    using IndexLeaf = OctreeCache::IndexGrid::TreeType::LeafNodeType;
+    /// The accessor's probeValue, through a small direct-mapped cache of leaves (also of
+    /// absent ones): a kernel's columns cross leaf boundaries every few voxels, and the
+    /// accessor, which remembers one leaf, walked down from the internal node each time.
+    bool probe(const openvdb::Coord& ijk, int32_t& first) {
+        if (mTiles) return mAcc.probeValue(ijk, first);
+        const openvdb::Coord o(ijk.x() & ~7, ijk.y() & ~7, ijk.z() & ~7);
+        const uint32_t key = (uint32_t(o.x() >> 3) * 73856093u) ^
+                             (uint32_t(o.y() >> 3) * 19349663u) ^
+                             (uint32_t(o.z() >> 3) * 83492791u);
+        LeafSlot& s = mLeaves[key & (kLeafSlots - 1)];
+        if (s.origin != o) {
+            s.origin = o;
+            s.leaf = mAcc.probeConstLeaf(o);
+            s.values = s.leaf ? s.leaf->buffer().data() : nullptr;
+        }
+        if (!s.leaf) return false;
+        const openvdb::Index off = IndexLeaf::coordToOffset(ijk);
+        if (!s.leaf->isValueOn(off)) return false;
+        first = s.values[off];
+        return true;
+    }
+    struct LeafSlot {
+        openvdb::Coord origin{1, 1, 1};  // never a leaf's origin: empty slot
+        const IndexLeaf* leaf = nullptr;
+        const int32_t* values = nullptr;
+    };
+    static constexpr uint32_t kLeafSlots = 64;
+    LeafSlot mLeaves[kLeafSlots];
+    bool mTiles;  // the index tree has active tiles: probe through the accessor alone
     const SplatRecord* mTable;
     const ClusterPieces* mPieces;
     const SplatVisibility* mVis;
