@@ -240,6 +240,10 @@ int Splatter::splat(const glm::vec3& x, const glm::vec3& ng, const glm::vec3& tr
                             // 16-byte loads of its 4-byte stores (a store-forwarding stall, ~8 %
                             // of the splat's samples).
                             Receiver& rc = mReceivers.emplace_back();
+                            // Its sums' line, wanted once all receivers are known: fetched now,
+                            // the misses of a kernel's receivers overlap (the adds waited on
+                            // them one after another, the splat's largest stall).
+                            __builtin_prefetch(acc.sums(size_t(ci)), 1);
                             rc.cluster = uint32_t(ci);
                             rc.side = facing >= 0.0 ? kFront : kBack;
                             rc.w = wr;
@@ -276,6 +280,23 @@ void Splatter::dropOccluded(const double xi[3], const glm::dvec3& n, const glm::
     const float eps = mVis->epsilon();
     const glm::vec3 arrive = glm::dot(glm::vec3(n), travel) < 0.f ? glm::vec3(n) : -glm::vec3(n);
     const glm::vec3 from = x + eps * arrive;
+    // The mixed voxels' centres relative to the hit (index space), one array per axis, and each
+    // receiver tested against all of them without an early exit: the same arithmetic for each
+    // pair as a loop that stops at the first near one, so the same answer, but no branch to
+    // mispredict per pair and loops the compiler vectorizes (on the spheres of bench_photons,
+    // curved surfaces make most voxels mixed, and this loop took 13 % of the photon pass).
+    // Per thread (Splatter's members are in the header the whole library includes).
+    thread_local std::vector<double> qs;
+    const size_t nm = mMixed.size();
+    qs.resize(3 * nm);
+    double* const qx = qs.data();
+    double* const qy = qx + nm;
+    double* const qz = qy + nm;
+    for (size_t j = 0; j < nm; ++j) {
+        qx[j] = mMixed[j].x() - xi[0];
+        qy[j] = mMixed[j].y() - xi[1];
+        qz[j] = mMixed[j].z() - xi[2];
+    }
     size_t kept = 0;
     for (size_t i = 0; i < mReceivers.size(); ++i) {
         const Receiver& r = mReceivers[i];
@@ -285,16 +306,25 @@ void Splatter::dropOccluded(const double xi[3], const glm::dvec3& n, const glm::
             // Does the segment hit -> receiver centre (index space) pass near a mixed voxel?
             const double s[3] = {c[0] - xi[0], c[1] - xi[1], c[2] - xi[2]};
             const double ss = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
-            for (const openvdb::Coord& m : mMixed) {
-                const double q[3] = {m.x() - xi[0], m.y() - xi[1], m.z() - xi[2]};
-                double t = ss > 0.0 ? (q[0] * s[0] + q[1] * s[1] + q[2] * s[2]) / ss : 0.0;
-                t = std::clamp(t, 0.0, 1.0);
-                const double e[3] = {q[0] - t * s[0], q[1] - t * s[1], q[2] - t * s[2]};
-                if (e[0] * e[0] + e[1] * e[1] + e[2] * e[2] <= kNear2) {
-                    test = true;
-                    break;
+            int near = 0;
+            if (ss > 0.0) {
+                for (size_t j = 0; j < nm; ++j) {
+                    // std::clamp(t, 0, 1) without its branches (GCC kept them, and they
+                    // mispredicted): maxsd(0, t) is (0 > t ? 0 : t) and minsd(1, t) is
+                    // (1 < t ? 1 : t), exactly std::clamp's answers.
+                    const __m128d t0 =
+                        _mm_set_sd((qx[j] * s[0] + qy[j] * s[1] + qz[j] * s[2]) / ss);
+                    const double t = _mm_cvtsd_f64(
+                        _mm_min_sd(_mm_set_sd(1.0), _mm_max_sd(_mm_setzero_pd(), t0)));
+                    const double e0 = qx[j] - t * s[0], e1 = qy[j] - t * s[1],
+                                 e2 = qz[j] - t * s[2];
+                    near |= int(e0 * e0 + e1 * e1 + e2 * e2 <= kNear2);
                 }
+            } else {
+                for (size_t j = 0; j < nm; ++j)  // t = 0: the hit's own distance
+                    near |= int(qx[j] * qx[j] + qy[j] * qy[j] + qz[j] * qz[j] <= kNear2);
             }
+            test = near != 0;
         }
         if (test) {
             glm::vec3 target;
