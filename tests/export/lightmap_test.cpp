@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <tbb/task_arena.h>
 
+#include "formula_source.h"
 #include "vdb_bake/export/gltf_export.h"
 #include "vdb_bake/export/lightmap.h"
 #include "vdb_bake/pipeline/bake_job.h"
@@ -28,34 +29,9 @@
 namespace vdb_bake {
 namespace {
 
-using Field = std::function<glm::vec3(const glm::vec3&)>;
-
-// Irradiance E(p) on the side whose normal has z > 0, @p back on the other side.
-class FormulaSource : public IrradianceSource {
-public:
-    FormulaSource(Field front, Field back) : mFront(std::move(front)), mBack(std::move(back)) {}
-    std::unique_ptr<IrradianceLookup> makeLookup() const override {
-        return std::make_unique<Lookup>(*this);
-    }
-    const char* name() const override { return "formula"; }
-
-private:
-    struct Lookup : IrradianceLookup {
-        explicit Lookup(const FormulaSource& s) : src(s) {}
-        void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
-                         size_t count) override {
-            for (size_t i = 0; i < count; ++i) {
-                const glm::vec3 q(p[i][0], p[i][1], p[i][2]);
-                const glm::vec3 e = n[i][2] > 0.f ? src.mFront(q) : src.mBack(q);
-                out[i] = openvdb::Vec3f(e.x, e.y, e.z);
-            }
-        }
-        const FormulaSource& src;
-    };
-    Field mFront, mBack;
-};
-
-const Field kBlack = [](const glm::vec3&) { return glm::vec3(0.f); };
+using test::Field;
+using test::FormulaSource;
+using test::kBlack;
 // A linear field, brighter towards +x and +y, a different weight per channel.
 const Field kLinear = [](const glm::vec3& p) {
     return (1.f + p.x + 2.f * p.y) * glm::vec3(1.f, 2.f, 3.f);

@@ -11,6 +11,7 @@
 
 #include <tbb/task_arena.h>
 
+#include "formula_source.h"
 #include "vdb_bake/export/mesh_light.h"
 #include "vdb_bake/util/constants.h"
 #include "vdb_bake/util/error.h"
@@ -18,35 +19,9 @@
 namespace vdb_bake {
 namespace {
 
-using Field = std::function<glm::vec3(const glm::vec3&)>;
-
-// Irradiance E(p) on the side whose normal has z > 0 (front of the test meshes, which lie in
-// z = 0 wound counter-clockwise seen from +z), @p back on the other side.
-class FormulaSource : public IrradianceSource {
-public:
-    FormulaSource(Field front, Field back) : mFront(std::move(front)), mBack(std::move(back)) {}
-    std::unique_ptr<IrradianceLookup> makeLookup() const override {
-        return std::make_unique<Lookup>(*this);
-    }
-    const char* name() const override { return "formula"; }
-
-private:
-    struct Lookup : IrradianceLookup {
-        explicit Lookup(const FormulaSource& s) : src(s) {}
-        void lookupBatch(const openvdb::Vec3f* p, const openvdb::Vec3f* n, openvdb::Vec3f* out,
-                         size_t count) override {
-            for (size_t i = 0; i < count; ++i) {
-                const glm::vec3 q(p[i][0], p[i][1], p[i][2]);
-                const glm::vec3 e = n[i][2] > 0.f ? src.mFront(q) : src.mBack(q);
-                out[i] = openvdb::Vec3f(e.x, e.y, e.z);
-            }
-        }
-        const FormulaSource& src;
-    };
-    Field mFront, mBack;
-};
-
-const Field kBlack = [](const glm::vec3&) { return glm::vec3(0.f); };
+using test::Field;
+using test::FormulaSource;
+using test::kBlack;
 
 // The unit square [0,1]^2 in z = 0 as an n x n grid of quads, two triangles each, CCW from +z.
 void square(int n, std::vector<glm::vec3>& v, std::vector<std::array<uint32_t, 3>>& t) {
@@ -218,7 +193,8 @@ TEST(MeshLight, BackSideOnlyWhenTheFrontIsUnlit) {
 TEST(MeshLight, UnsharedVerticesOfOneEdgeSplitTogether) {
     // Two triangles of the unit square with their own copies of the diagonal's ends (as an
     // importer may leave them): the diagonal must split once, for both.
-    const std::vector<glm::vec3> v = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+    const std::vector<glm::vec3> v = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0},
+                                      {0, 0, 0}, {1, 1, 0}, {0, 1, 0}};
     const std::vector<std::array<uint32_t, 3>> t = {{0, 1, 2}, {3, 4, 5}};
     FormulaSource src(kSpot, kBlack);
     const LitMesh m = lightMesh(v, t, src, MeshLightOptions{});

@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
         o.clusterAlbedo = &albedo;
         const auto t0 = std::chrono::steady_clock::now();
         const vdb_bake::NanoVdbExportStats st = vdb_bake::writeNanoVdb(cache, argv[2], o);
-        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::printf("%s: %llu voxels, %u grids, %u layers, %u split groups, %llu bytes, %.3f s\n",
                     argv[2], static_cast<unsigned long long>(st.voxels), st.grids, st.layers,
                     st.splitGroups, static_cast<unsigned long long>(st.bytes), s);

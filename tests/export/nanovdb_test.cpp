@@ -132,8 +132,9 @@ struct Sample {
 
 // @p count gather hits: rays from random points in the scene's box in uniform directions; the
 // hit point on its triangle with the geometric normal facing the ray (a gather hit), or in one
-// of four either side of it (back faces, and the fallback of a point just inside a voxel face). One in ten samples is instead a random point in
-// the box grown by a tenth, with a random normal (off the surfaces: empty voxels, fallbacks).
+// of four either side of it (back faces, and the fallback of a point just inside a voxel face). One
+// in ten samples is instead a random point in the box grown by a tenth, with a random normal (off
+// the surfaces: empty voxels, fallbacks).
 std::vector<Sample> gatherHits(const Scene& s, size_t count, uint64_t seed) {
     EmbreeScene rt(s);
     const Bounds b = s.bounds();
@@ -179,9 +180,9 @@ Comparison compare(const OctreeCache& cache, const nvdb::NanoCache& nano,
     for (const Sample& s : samples) {
         const openvdb::Vec3f e = q.lookup(s.p, s.n);
         nvdb::LookupTrace t;
-        const nanovdb::Vec3f g = nvdb::lookupIrradiance(
-            nano, nanovdb::Vec3f(s.p[0], s.p[1], s.p[2]), nanovdb::Vec3f(s.n[0], s.n[1], s.n[2]),
-            &t);
+        const nanovdb::Vec3f g =
+            nvdb::lookupIrradiance(nano, nanovdb::Vec3f(s.p[0], s.p[1], s.p[2]),
+                                   nanovdb::Vec3f(s.n[0], s.n[1], s.n[2]), &t);
         for (int k = 0; k < 3; ++k) c.maxDiff = std::max(c.maxDiff, std::abs(g[k] - e[k]));
         if (!(g[0] == e[0] && g[1] == e[1] && g[2] == e[2])) {
             if (++c.mismatches <= 5) {
@@ -239,12 +240,12 @@ void expectSameAnswers(OctreeCache& cache, const std::vector<openvdb::Vec3f>& al
         NanoFile f(path);
         EXPECT_EQ(f.cache.params.layers, st.layers);
         const Comparison c = compare(cache, f.cache, samples, &f.pnano);
-        std::printf("[nanovdb] %s%s: %zu samples, %zu mismatches (PNanoVDB C port: %zu), max "
-                    "|diff| %g W/m^2; %zu matched a cluster, %zu lit, %zu split, %zu fallbacks, "
-                    "%zu within the nudge of a face\n",
-                    name.c_str(), tagged ? " (tagged)" : "", samples.size(), c.mismatches,
-                    c.pnanoMismatches, double(c.maxDiff), c.matched, c.lit, c.split, c.fellBack,
-                    c.onFace);
+        std::printf(
+            "[nanovdb] %s%s: %zu samples, %zu mismatches (PNanoVDB C port: %zu), max "
+            "|diff| %g W/m^2; %zu matched a cluster, %zu lit, %zu split, %zu fallbacks, "
+            "%zu within the nudge of a face\n",
+            name.c_str(), tagged ? " (tagged)" : "", samples.size(), c.mismatches,
+            c.pnanoMismatches, double(c.maxDiff), c.matched, c.lit, c.split, c.fellBack, c.onFace);
         EXPECT_EQ(c.mismatches, 0u) << c.firstMismatches;
         EXPECT_EQ(c.pnanoMismatches, 0u);
         EXPECT_EQ(c.maxDiff, 0.f);
@@ -317,7 +318,8 @@ TEST(nanovdb, GridsHoldTheCacheAndDisplayValues) {
         int k = 0;
         for (int32_t i = it.getValue(); i != OctreeCache::kNoCluster; i = cl[size_t(i)].next, ++k) {
             const openvdb::Vec3f& nn = cl[size_t(i)].normal;
-            ASSERT_EQ(f.cache.layers[3 * k]->tree().getValue(n), nanovdb::Vec3f(nn[0], nn[1], nn[2]));
+            ASSERT_EQ(f.cache.layers[3 * k]->tree().getValue(n),
+                      nanovdb::Vec3f(nn[0], nn[1], nn[2]));
         }
         ASSERT_EQ(count->tree().getValue(n), float(k));
         ++checked;

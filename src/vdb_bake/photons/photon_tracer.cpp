@@ -16,6 +16,7 @@
 #include "vdb_bake/photons/splat_visibility.h"
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/morton.h"
 #include "vdb_bake/util/random.h"
 
 namespace vdb_bake {
@@ -124,23 +125,13 @@ PhotonAccumulator tracePhotons(const EmbreeScene& rt, const LightSet& lights,
     const openvdb::Vec3d origin = cache.transform().indexToWorld(openvdb::Vec3d(0.0));
     const double invS = 1.0 / cache.voxelSize();
     // Morton key of the hit's voxel pair (2x2x2 voxels share a key), 21 bits per axis.
-    // Bit b of axis a goes to bit 3b + a (spread by the usual shift-and-mask steps, not bit by
-    // bit: the same key).
-    auto spread3 = [](uint64_t c) {
-        c &= 0x1fffff;
-        c = (c | c << 32) & 0x1f00000000ffffull;
-        c = (c | c << 16) & 0x1f0000ff0000ffull;
-        c = (c | c << 8) & 0x100f00f00f00f00full;
-        c = (c | c << 4) & 0x10c30c30c30c30c3ull;
-        c = (c | c << 2) & 0x1249249249249249ull;
-        return c;
-    };
+    // Bit b of axis a goes to bit 3b + a (util/morton.h; the key the bit-by-bit loop gave).
     auto mortonKey = [&](const glm::vec3& x) {
         uint64_t key = 0;
         for (int a = 0; a < 3; ++a) {
             const double v = (double(x[a]) - origin[a]) * invS * 0.5 + double(1 << 20);
             const uint64_t c = uint64_t(std::clamp(v, 0.0, double((1 << 21) - 1)));
-            key |= spread3(c) << a;
+            key |= spreadBits3(c) << a;
         }
         return key;
     };

@@ -8,6 +8,7 @@
 #include <glm/geometric.hpp>
 
 #include "vdb_bake/cache/normal_cluster.h"
+#include "vdb_bake/util/morton.h"
 
 namespace vdb_bake {
 
@@ -17,16 +18,6 @@ namespace {
 struct WeldedEdge {
     uint32_t a, b, tri;
 };
-
-uint64_t spread3(uint64_t v) {
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffull;
-    v = (v | v << 16) & 0x1f0000ff0000ffull;
-    v = (v | v << 8) & 0x100f00f00f00f00full;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
-    v = (v | v << 2) & 0x1249249249249249ull;
-    return v;
-}
 
 // Cells of @p cellVoxels^3 voxels of side @p s a surface crosses (area rule, and one cell where
 // each crease or open edge ends: a smooth closed mesh adds none however finely it is
@@ -96,8 +87,9 @@ SurfaceTerms surfaceTerms(const Scene& scene, const GridSpec& grid) {
             const glm::dvec3 i = (glm::dvec3(scene.vertex(t, k)) - grid.origin) * inv + 0.5;
             uint64_t code = 0;
             for (int a = 0; a < 3; ++a)
-                code |= spread3(uint64_t(std::clamp(std::floor(i[a]), 0.0, double((1 << 21) - 1))))
-                        << a;
+                code |=
+                    spreadBits3(uint64_t(std::clamp(std::floor(i[a]), 0.0, double((1 << 21) - 1))))
+                    << a;
             m.corners.push_back({code, uint32_t(t)});
         }
     std::sort(m.corners.begin(), m.corners.end());
