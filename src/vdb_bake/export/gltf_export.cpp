@@ -68,6 +68,29 @@ public:
         mData.append(static_cast<const char*>(bytes), size);
         return int(views.size()) - 1;
     }
+    /// A float accessor of @p count elements of @p type ("VEC3", "VEC2") over @p data in a new
+    /// vertex buffer view, with min and max when @p lo is given (POSITION's); returns its index.
+    int floats(const std::vector<float>& data, const char* type, size_t count, json& views,
+               json& accessors, const glm::vec3* lo = nullptr, const glm::vec3* hi = nullptr) {
+        const int v = view(data.data(), data.size() * sizeof(float), views, kArrayBuffer);
+        json a = {{"bufferView", v}, {"componentType", kFloat}, {"count", count}, {"type", type}};
+        if (lo) {
+            a["min"] = {lo->x, lo->y, lo->z};
+            a["max"] = {hi->x, hi->y, hi->z};
+        }
+        accessors.push_back(a);
+        return int(accessors.size()) - 1;
+    }
+    /// The triangles' index accessor over @p indices in a new index buffer view.
+    int indices(const std::vector<uint32_t>& indices, json& views, json& accessors) {
+        const int v =
+            view(indices.data(), indices.size() * sizeof(uint32_t), views, kElementArrayBuffer);
+        accessors.push_back({{"bufferView", v},
+                             {"componentType", kUnsignedInt},
+                             {"count", indices.size()},
+                             {"type", "SCALAR"}});
+        return int(accessors.size()) - 1;
+    }
     const std::string& data() const { return mData; }
 
 private:
@@ -182,29 +205,14 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::vector<Lightma
             uv[2 * i + 1] = vertices[i].uv.y;
         }
         auto accessor = [&](const std::vector<float>& data, const char* type, bool bounds) {
-            const int view =
-                bin.view(data.data(), data.size() * sizeof(float), views, kArrayBuffer);
-            json a = {
-                {"bufferView", view}, {"componentType", kFloat}, {"count", count}, {"type", type}};
-            if (bounds) {
-                a["min"] = {lo.x, lo.y, lo.z};
-                a["max"] = {hi.x, hi.y, hi.z};
-            }
-            accessors.push_back(a);
-            return int(accessors.size()) - 1;
+            return bin.floats(data, type, count, views, accessors, bounds ? &lo : nullptr, &hi);
         };
         json attributes = {{"POSITION", accessor(pos, "VEC3", true)},
                            {"NORMAL", accessor(nor, "VEC3", false)},
                            {"COLOR_0", accessor(col, "VEC3", false)}};
         const bool textured = haveUV && m.isTextured();
         if (textured) attributes["TEXCOORD_0"] = accessor(uv, "VEC2", false);
-        const int indexView =
-            bin.view(indices.data(), indices.size() * sizeof(uint32_t), views, kElementArrayBuffer);
-        accessors.push_back({{"bufferView", indexView},
-                             {"componentType", kUnsignedInt},
-                             {"count", indices.size()},
-                             {"type", "SCALAR"}});
-        const int indexAccessor = int(accessors.size()) - 1;
+        const int indexAccessor = bin.indices(indices, views, accessors);
 
         // Its material.
         const glm::vec3 base = m.albedo;
@@ -335,27 +343,12 @@ void writeGlb(const Scene& scene, const LitMesh& mesh, const std::vector<Lightma
             for (int c = 0; c < 2; ++c) uv[2 * i + c] = vertices[i].uv[c];
         }
         auto accessor = [&](const std::vector<float>& data, const char* type, bool bounds) {
-            const int view =
-                bin.view(data.data(), data.size() * sizeof(float), views, kArrayBuffer);
-            json a = {
-                {"bufferView", view}, {"componentType", kFloat}, {"count", count}, {"type", type}};
-            if (bounds) {
-                a["min"] = {lo.x, lo.y, lo.z};
-                a["max"] = {hi.x, hi.y, hi.z};
-            }
-            accessors.push_back(a);
-            return int(accessors.size()) - 1;
+            return bin.floats(data, type, count, views, accessors, bounds ? &lo : nullptr, &hi);
         };
         json attributes = {{"POSITION", accessor(pos, "VEC3", true)},
                            {"NORMAL", accessor(nor, "VEC3", false)},
                            {"TEXCOORD_0", accessor(uv, "VEC2", false)}};
-        const int indexView =
-            bin.view(indices.data(), indices.size() * sizeof(uint32_t), views, kElementArrayBuffer);
-        accessors.push_back({{"bufferView", indexView},
-                             {"componentType", kUnsignedInt},
-                             {"count", indices.size()},
-                             {"type", "SCALAR"}});
-        const int indexAccessor = int(accessors.size()) - 1;
+        const int indexAccessor = bin.indices(indices, views, accessors);
 
         // The image: the baked shading at COLOR_0's scale, 8-bit sRGB.
         std::vector<unsigned char> pixels(size_t(map.size) * size_t(map.size) * 3);
