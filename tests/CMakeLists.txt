@@ -34,6 +34,7 @@ set(_test_sources
     util/interrupt_test.cpp
     util/memory_budget_test.cpp
     util/malloc_model_test.cpp
+    util/segmented_buffer_test.cpp
     pipeline/memory_estimate_test.cpp
     pipeline/jobs_test.cpp
     pipeline/query_job_test.cpp

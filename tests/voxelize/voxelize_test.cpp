@@ -37,7 +37,9 @@ std::set<Coord> touchedBySquare(double x0, double x1, double y0, double y1, doub
 }
 
 // Voxel i spans [i-0.5, i+0.5] (closed): an interval [a, b] covers ceil(a-0.5)..floor(b+0.5).
-int analyticCount(double a, double b) { return int(std::floor(b + 0.5) - std::ceil(a - 0.5)) + 1; }
+int analyticCount(double a, double b) {
+    return int(std::floor(b + 0.5) - std::ceil(a - 0.5)) + 1;
+}
 
 TEST(Voxelize, AxisAlignedSquareCoversAnalyticCount) {
     const GridSpec g = unitGrid();
@@ -83,7 +85,8 @@ TEST(Voxelize, TriangleTouchingVoxelAtEdgeAndCorner) {
     EXPECT_TRUE(std::count(e.begin(), e.end(), Coord(0, 1, 0)));
     EXPECT_TRUE(std::count(e.begin(), e.end(), Coord(1, 1, 0)));
     // Moving it a hair away from the edge drops voxel (0,0,0).
-    const glm::dvec3 moved[3] = {{0.5 + 1e-9, 0.5 + 1e-9, 0.1}, {0.5 + 1e-9, 0.5 + 1e-9, 0.4}, {1.2, 1.3, 0.2}};
+    const glm::dvec3 moved[3] = {
+        {0.5 + 1e-9, 0.5 + 1e-9, 0.1}, {0.5 + 1e-9, 0.5 + 1e-9, 0.4}, {1.2, 1.3, 0.2}};
     auto m = voxelsTouchedByTriangle(moved, g);
     EXPECT_FALSE(std::count(m.begin(), m.end(), Coord(0, 0, 0)));
 }
@@ -95,7 +98,8 @@ TEST(Voxelize, ClippedAreasSumToTriangleArea) {
     g.voxelSize = 0.37;
     g.origin = glm::dvec3(0.11, -0.2, 0.05);
     for (int trial = 0; trial < 20; ++trial) {
-        const glm::dvec3 tri[3] = {{u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}};
+        const glm::dvec3 tri[3] = {
+            {u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}};
         const double area = 0.5 * glm::length(glm::cross(tri[1] - tri[0], tri[2] - tri[0]));
         double sum = 0.0;
         for (const auto& c : voxelsTouchedByTriangle(tri, g)) {
@@ -155,7 +159,9 @@ glm::dvec3 rotatedZ(double degrees) {
 }
 
 TEST(Clustering, FortyFiveDegreeBoundary) {
-    auto n = [](double deg) { return clusterNormals({{glm::dvec3(0, 0, 1), 1.0}, {rotatedZ(deg), 1.0}}).size(); };
+    auto n = [](double deg) {
+        return clusterNormals({{glm::dvec3(0, 0, 1), 1.0}, {rotatedZ(deg), 1.0}}).size();
+    };
     EXPECT_EQ(n(0.0), 1u);
     EXPECT_EQ(n(44.9), 1u);
     EXPECT_EQ(n(45.1), 2u);
@@ -184,8 +190,10 @@ TEST(Clustering, VoxelizedTrianglesAt44And46Degrees) {
         const glm::dvec3 t(n2.z, 0, -n2.x);
         const glm::dvec3 c(0.3, 0.3, 0.3);
         Scene s = test::makeScene({
-            {glm::vec3(c + glm::dvec3(-0.2, -0.2, 0)), glm::vec3(c + glm::dvec3(0.2, -0.2, 0)), glm::vec3(c + glm::dvec3(0, 0.2, 0))},
-            {glm::vec3(c - 0.2 * t - glm::dvec3(0, 0.2, 0)), glm::vec3(c + 0.2 * t - glm::dvec3(0, 0.2, 0)), glm::vec3(c + glm::dvec3(0, 0.2, 0))},
+            {glm::vec3(c + glm::dvec3(-0.2, -0.2, 0)), glm::vec3(c + glm::dvec3(0.2, -0.2, 0)),
+             glm::vec3(c + glm::dvec3(0, 0.2, 0))},
+            {glm::vec3(c - 0.2 * t - glm::dvec3(0, 0.2, 0)),
+             glm::vec3(c + 0.2 * t - glm::dvec3(0, 0.2, 0)), glm::vec3(c + glm::dvec3(0, 0.2, 0))},
             // a far-away triangle so the bbox minimum (grid origin) is fixed at (-2,-2,-2)
             {glm::vec3(-2, -2, -2), glm::vec3(-1.5f, -2, -2), glm::vec3(-2, -1.5f, -2)},
         });
@@ -196,8 +204,8 @@ TEST(Clustering, VoxelizedTrianglesAt44And46Degrees) {
         // pieces (pieces.h); pieces of one cluster share its normal and count once here.
         std::vector<openvdb::Vec3f> normals;
         const auto& cl = cache.clusters();
-        for (int32_t i = cache.indexGrid().tree().getValue(Coord(2, 2, 2)); i != OctreeCache::kNoCluster;
-             i = cl[size_t(i)].next)
+        for (int32_t i = cache.indexGrid().tree().getValue(Coord(2, 2, 2));
+             i != OctreeCache::kNoCluster; i = cl[size_t(i)].next)
             if (std::find(normals.begin(), normals.end(), cl[size_t(i)].normal) == normals.end())
                 normals.push_back(cl[size_t(i)].normal);
         return int(normals.size());
@@ -223,6 +231,62 @@ TEST(Voxelize, SameGridAtOneAndTwoThreads) {
     EXPECT_TRUE(*one == *two);
 }
 
+// voxelize() writes its clusters in the index tree's order and hands them to the cache without
+// the canonical renumbering of assign(): the cache is the one assign() builds from the same
+// voxels given in another order (reversed), and assignInTreeOrder refuses that order. The
+// Cornell box's blocks split the floor under them, so pieces are renumbered too.
+TEST(Voxelize, CacheIsTheOneAssignBuildsFromAnyVoxelOrder) {
+    Scene s = loadScene(test::cornellScenePath());
+    VoxelizeOptions opt;
+    opt.resolution = 96;
+    const OctreeCache cache = voxelize(s, opt);
+    ASSERT_GT(cache.pieces().groups.size(), 0u);
+    // Its voxels in tree order with their cluster ranges.
+    std::vector<Coord> voxels;
+    std::vector<size_t> offsets{0};
+    for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
+        voxels.push_back(it.getCoord());
+        size_t n = 0;
+        for (int32_t c = it.getValue(); c != OctreeCache::kNoCluster;
+             c = cache.clusters()[size_t(c)].next)
+            ++n;
+        ASSERT_EQ(size_t(it.getValue()), offsets.back());
+        offsets.push_back(offsets.back() + n);
+    }
+    // The same voxels reversed: clusters moved with their voxel, groups renumbered (their planes
+    // and pieces stay where they are: assign() reads them by index).
+    const size_t nv = voxels.size();
+    std::vector<Coord> rv(voxels.rbegin(), voxels.rend());
+    std::vector<size_t> ro{0};
+    std::vector<Cluster> rc;
+    std::vector<size_t> newFirst(nv);
+    for (size_t i = 0; i < nv; ++i) {
+        const size_t v = nv - 1 - i;
+        newFirst[v] = rc.size();
+        rc.insert(rc.end(), cache.clusters().begin() + ptrdiff_t(offsets[v]),
+                  cache.clusters().begin() + ptrdiff_t(offsets[v + 1]));
+        ro.push_back(rc.size());
+    }
+    ClusterPieces rp = cache.pieces();
+    for (PieceGroup& g : rp.groups) {
+        const size_t v = size_t(std::upper_bound(offsets.begin(), offsets.end(), size_t(g.first)) -
+                                offsets.begin()) -
+                         1;
+        g.first = int32_t(newFirst[v] + (size_t(g.first) - offsets[v]));
+    }
+    OctreeCache reversed(cache.voxelSize(), cache.transform().indexToWorld(openvdb::Vec3d(0.0)));
+    reversed.assign(rv, ro, rc, rp);
+    reversed.info = cache.info;
+    EXPECT_TRUE(reversed == cache);
+    OctreeCache inOrder(cache.voxelSize(), cache.transform().indexToWorld(openvdb::Vec3d(0.0)));
+    inOrder.assignInTreeOrder(voxels, offsets, std::vector<Cluster>(cache.clusters()),
+                              ClusterPieces(cache.pieces()));
+    inOrder.info = cache.info;
+    EXPECT_TRUE(inOrder == cache);
+    OctreeCache refused(cache.voxelSize(), cache.transform().indexToWorld(openvdb::Vec3d(0.0)));
+    EXPECT_THROW(refused.assignInTreeOrder(rv, ro, std::move(rc), std::move(rp)), InternalError);
+}
+
 TEST(Voxelize, ResolutionRuleAndOptionErrors) {
     Bounds b;
     b.extend({0, 0, 0});
@@ -235,7 +299,8 @@ TEST(Voxelize, ResolutionRuleAndOptionErrors) {
         chooseGrid(b, opt);
         FAIL() << "expected UsageError";
     } catch (const UsageError& e) {
-        EXPECT_NE(std::string(e.what()).find("resolution: must be in [2, 32768], got 1"), std::string::npos)
+        EXPECT_NE(std::string(e.what()).find("resolution: must be in [2, 32768], got 1"),
+                  std::string::npos)
             << e.what();
     }
     opt.voxelSize = -1.0;
@@ -266,7 +331,8 @@ TEST(Voxelize, ProgressIsMonotoneAndEndsAtTheTotal) {
     EXPECT_TRUE(std::is_sorted(reports.begin(), reports.end()));
     EXPECT_EQ(reports.back(), total);
     size_t inTrianglePass = 0;
-    for (uint64_t d : reports) inTrianglePass += d > 0 && d < total * 45 / 100;  // pass 1 is the first half
+    for (uint64_t d : reports)
+        inTrianglePass += d > 0 && d < total * 45 / 100;  // pass 1 is the first half
     EXPECT_GT(inTrianglePass, 5u);
     EXPECT_TRUE(withProgress == voxelize(s, opt));
 }

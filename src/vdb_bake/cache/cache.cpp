@@ -98,6 +98,54 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
     buildLeafTable();
 }
 
+void OctreeCache::assignInTreeOrder(const std::vector<openvdb::Coord>& voxels,
+                                    const std::vector<size_t>& offsets,
+                                    std::vector<Cluster>&& clusters, ClusterPieces&& pieces) {
+    VDB_BAKE_CHECK(offsets.size() == voxels.size() + 1, "offsets size");
+    VDB_BAKE_CHECK(offsets.back() == clusters.size(), "offsets end");
+    mIndex->clear();
+    {
+        auto acc = mIndex->getAccessor();
+        for (size_t v = 0; v < voxels.size(); ++v) {
+            VDB_BAKE_CHECK(offsets[v + 1] > offsets[v], "voxel without clusters");
+            acc.setValueOn(voxels[v], static_cast<int32_t>(offsets[v]));
+        }
+    }
+    VDB_BAKE_CHECK(mIndex->activeVoxelCount() == voxels.size(), "duplicate voxel coordinates");
+    {
+        size_t v = 0;
+        for (auto it = mIndex->tree().cbeginValueOn(); it; ++it, ++v)
+            VDB_BAKE_CHECK(it.getValue() == static_cast<int32_t>(offsets[v]),
+                           "voxels not in the index tree's order");
+    }
+    mQueryDirty = true;
+    mMipSplitDirty = true;
+    mClusters = std::move(clusters);
+    for (size_t v = 0; v < voxels.size(); ++v)
+        for (size_t c = offsets[v]; c < offsets[v + 1]; ++c)
+            mClusters[c].next = c + 1 < offsets[v + 1] ? int32_t(c + 1) : kNoCluster;
+    // Groups in cluster order, each inside one voxel, planes and pieces laid out in group order:
+    // what assign() makes of them.
+    size_t planes = 0, piecesSeen = 0, v = 0;
+    int32_t lastFirst = -1;
+    for (const PieceGroup& g : pieces.groups) {
+        VDB_BAKE_CHECK(g.first > lastFirst && g.count >= 1, "piece groups not in cluster order");
+        while (v < voxels.size() && offsets[v + 1] <= size_t(g.first)) ++v;
+        VDB_BAKE_CHECK(v < voxels.size() && size_t(g.first + g.count) <= offsets[v + 1],
+                       "piece group outside its voxel");
+        VDB_BAKE_CHECK(size_t(g.planeBegin) == planes && size_t(g.pieceBegin) == piecesSeen,
+                       "piece planes not in group order");
+        planes += size_t(g.planeCount);
+        piecesSeen += size_t(g.count);
+        lastFirst = g.first;
+    }
+    VDB_BAKE_CHECK(planes == pieces.planes.size() && piecesSeen == pieces.masks.size() &&
+                       piecesSeen == pieces.points.size(),
+                   "piece arrays");
+    mPieces = std::move(pieces);
+    buildLeafTable();
+}
+
 size_t LeafTable::maxEntries = size_t(1) << 24;  // 128 MiB of pointers
 
 const QueryLeaf* LeafTable::emptyLeaf() {

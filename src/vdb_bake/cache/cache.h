@@ -234,6 +234,13 @@ public:
     /// voxel's range.
     void assign(const std::vector<openvdb::Coord>& voxels, const std::vector<size_t>& offsets,
                 const std::vector<Cluster>& clusters, ClusterPieces pieces);
+    /// The same for voxels given in the order the index tree iterates them (the canonical order
+    /// assign() makes), with each group's planes and pieces laid out in group order: the arrays
+    /// are taken as they are, without a copy (the voxelizer builds them so). Throws (an internal
+    /// error) when the order is not the tree's.
+    void assignInTreeOrder(const std::vector<openvdb::Coord>& voxels,
+                           const std::vector<size_t>& offsets, std::vector<Cluster>&& clusters,
+                           ClusterPieces&& pieces);
 
     const openvdb::math::Transform& transform() const { return mIndex->transform(); }
     double voxelSize() const { return mIndex->voxelSize()[0]; }

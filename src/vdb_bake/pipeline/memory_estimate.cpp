@@ -15,6 +15,7 @@
 #include "vdb_bake/photons/photon_dump.h"
 #include "vdb_bake/util/malloc_model.h"
 #include "vdb_bake/util/memory_budget.h"
+#include "vdb_bake/util/segmented_buffer.h"
 #include "vdb_bake/vdbio/vdb_file.h"
 #include "vdb_bake/voxelize/voxel_prediction.h"
 
@@ -101,21 +102,49 @@ constexpr double kKdIndexBytes = double(sizeof(KdTreeIndex)), kKdNodeBytes = 9.5
 // per point of index and leaf data (measured: 42.3 bytes per point with 36 of attributes).
 constexpr double kPointGridOverhead = 6.0;
 
-// The OctreeCache assign() builds: the index tree, the cluster array, the leaf table on huge
-// pages and its dense block table.
-void allocCache(MallocReplay& r, const LevelPrediction& c) {
+// The OctreeCache assign() builds: the index tree, the cluster array (unless the cache takes
+// the caller's: assignInTreeOrder), the leaf table on huge pages and its dense block table.
+void allocCache(MallocReplay& r, const LevelPrediction& c, bool clusterArray = true) {
     r.alloc(kMain, indexTreeBytes(c.nodes.leaves, c.indexNodes),
             2.0 * c.nodes.leaves + c.indexNodes);
-    r.alloc(kMain, chunk(c.clusters * double(sizeof(Cluster))));
+    if (clusterArray) r.alloc(kMain, chunk(c.clusters * double(sizeof(Cluster))));
     r.alloc(kMain, hugePages(c.nodes.leaves * double(sizeof(QueryLeaf))));
     r.alloc(kMain, chunk(double(sizeof(LeafTable::blocks[0])) * c.tableEntries));
 }
 
+// An array of @p n elements of @p elementBytes appended to a SegmentedBuffer (util/
+// segmented_buffer.h: segments mapped on their own, touched as filled), then released into an
+// exact vector, each segment freed as it is copied: the release's peak holds the array and one
+// segment (counted full, or the whole array when it is smaller).
+struct Segments {
+    Block before, last;  // the segments copied before the last one, and the last
+    double bytes = 0.0;
+};
+Segments fillSegments(MallocReplay& r, double n, double elementBytes) {
+    constexpr double kSegment = double(SegmentedBuffer<char>::kSegmentBytes);
+    Segments s;
+    s.bytes = n * elementBytes;
+    if (s.bytes <= 0.0) return s;
+    const double segments = std::ceil(s.bytes / kSegment);
+    const double last = std::min(s.bytes, kSegment);
+    if (segments > 1.0)
+        s.before = r.reserve(kMain, s.bytes - last, (segments - 1.0) * kSegment, segments - 1.0);
+    s.last = r.reserve(kMain, last, kSegment);
+    return s;
+}
+Block releaseSegments(MallocReplay& r, const Segments& s) {
+    if (s.bytes <= 0.0) return Block();
+    r.release(s.before, kOpen);
+    const Block out = r.alloc(kMain, chunk(s.bytes));
+    r.release(s.last, kOpen);
+    return out;
+}
+
 // voxelize(): touches per chunk of kVoxelizeTriangleChunk triangles, merged and sorted (radix,
 // through a second buffer); the voxel and offset arrays; per chunk of kVoxelizeVoxelChunk voxels
-// its clusters (and their albedo) grown by push_back; the touches freed; the chunks concatenated
-// into the cluster array assign() reads; the cache; the albedo in the cache's order. The cache's
-// nodes are allocated among the temporaries, so these leave holes.
+// its clusters (and their albedo) grown by push_back, a few chunks per thread at a time (the
+// pipeline's tokens), each appended to segmented buffers and freed; the touches freed; the
+// buffers released into exact arrays the cache takes (no copy); the cache's tree and tables.
 void replayVoxelize(MallocReplay& r, const LevelPrediction& c, double triangles, bool albedo,
                     int threads) {
     const double V = c.voxels, C = c.clusters, T = c.touches;
@@ -132,30 +161,29 @@ void replayVoxelize(MallocReplay& r, const LevelPrediction& c, double triangles,
     const Block voxels = r.alloc(kMain, chunk(12.0 * V));
     const Block offsets = r.alloc(kMain, chunk(8.0 * (V + 1.0)));
     const double vChunks = std::max(1.0, std::ceil(V / double(kVoxelizeVoxelChunk)));
+    const double inFlight = std::min(vChunks, double(kVoxelizePipelineTokensPerThread) * threads);
     const double wv = workerShare(vChunks);
     auto perChunk = [&](double bytes) {
-        const Block m = r.grow(kMain, C / vChunks, bytes, vChunks * (1.0 - wv));
-        return std::make_pair(m, r.grow(kWorkers, C / vChunks, bytes, vChunks * wv, threads - 1.0));
+        const Block m = r.grow(kMain, C / vChunks, bytes, inFlight * (1.0 - wv));
+        return std::make_pair(m,
+                              r.grow(kWorkers, C / vChunks, bytes, inFlight * wv, threads - 1.0));
     };
     const auto chunkClusters = perChunk(double(sizeof(Cluster)));
     std::pair<Block, Block> chunkAlbedo;
     if (albedo) chunkAlbedo = perChunk(12.0);
+    // The segmented buffers fill while the chunks run (counted at their end: the chunks' blocks
+    // are reused by the chunks after them, so the run holds at most inFlight of them).
+    const Segments segClusters = fillSegments(r, C, double(sizeof(Cluster)));
+    Segments segAlbedo;
+    if (albedo) segAlbedo = fillSegments(r, C, 12.0);
+    r.release(chunkClusters, kOpen);
+    r.release(chunkAlbedo, kOpen);
     r.release(touches, kHoles);
     r.release(groupStart, kHoles);
-    const Block clusters = r.alloc(kMain, chunk(C * double(sizeof(Cluster))));
-    Block flatAlbedo;
-    if (albedo) flatAlbedo = r.alloc(kMain, chunk(12.0 * C));
-    // Each chunk is freed once copied, after the last allocation among them: the main arena's
-    // run of them is a free top glibc trims; the worker arenas keep theirs (measured:
-    // counting both as kept overestimated by ~60 bytes per voxel at 256, 512 and 1024).
-    r.release(chunkClusters.first, kTop);
-    r.release(chunkAlbedo.first, kTop);
-    r.release(chunkClusters.second, kHoles);
-    r.release(chunkAlbedo.second, kHoles);
-    allocCache(r, c);
-    r.release(clusters, kHoles);
-    if (albedo) r.alloc(kMain, chunk(12.0 * C));
-    for (const Block& b : {voxels, offsets, flatAlbedo}) r.release(b, kHoles);
+    releaseSegments(r, segClusters);  // the cluster array the cache takes
+    allocCache(r, c, false);
+    releaseSegments(r, segAlbedo);
+    for (const Block& b : {voxels, offsets}) r.release(b, kHoles);
 }
 
 // tracePhotons(): the splat table; per splat thread an accumulator and a pending-hit buffer

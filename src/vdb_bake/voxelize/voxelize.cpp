@@ -11,9 +11,11 @@
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 
 #include "vdb_bake/util/error.h"
 #include "vdb_bake/util/interrupt.h"
+#include "vdb_bake/util/segmented_buffer.h"
 #include "vdb_bake/version.h"
 #include "vdb_bake/voxelize/pieces.h"
 #include "vdb_bake/voxelize/tri_box.h"
@@ -47,34 +49,49 @@ openvdb::Coord keyVoxel(uint64_t k) {
     return openvdb::Coord(axis(2 * kKeyBits), axis(kKeyBits), axis(0));
 }
 
-// Sorts touches that arrive in triangle order (chunk after chunk of pass 1) by (voxel key,
-// triangle): a stable LSD radix sort on the key alone, 11 bits a pass, over the key's fields
-// packed to the bits the scene's coordinate range needs (about 30 bits at resolution 1024: three
-// passes). Keys (voxel, triangle) are unique, so the order is that of sorting by both.
+// Sorts touches that arrive in triangle order (chunk after chunk of pass 1) by (voxel, triangle)
+// with the voxels in the order OctreeCache's index tree iterates them (its Tree3<int32_t, 5, 3>:
+// 256^3-voxel internal nodes by origin, x then y then z; their 32^3 leaves by offset, x-major;
+// each leaf's 8^3 voxels by offset, x-major), so the clustering pass writes clusters where the
+// cache keeps them and OctreeCache::assignInTreeOrder takes them without a copy. A stable LSD
+// radix sort, 11 bits a pass, of a packed key: the internal node's fields packed to the bits the
+// scene's range needs, then 5 + 5 + 5 leaf bits and 3 + 3 + 3 voxel bits (about 30 bits at
+// resolution 1024: three passes). Keys (voxel, triangle) are unique, so the order is that of
+// sorting by both.
 void sortTouches(std::vector<VoxelTouch>& touches) {
     if (touches.size() < 2) return;
+    // Fields are coordinates + kKeyOffset (a multiple of 256): the same nodes and offsets.
+    constexpr int kNodeShift = 8, kLeafShift = 3;
     uint64_t mn[3] = {kKeyMask, kKeyMask, kKeyMask}, mx[3] = {0, 0, 0};
     auto field = [](uint64_t key, int a) { return (key >> ((2 - a) * kKeyBits)) & kKeyMask; };
     for (const VoxelTouch& t : touches)
         for (int a = 0; a < 3; ++a) {
-            mn[a] = std::min(mn[a], field(t.key, a));
-            mx[a] = std::max(mx[a], field(t.key, a));
+            const uint64_t node = field(t.key, a) >> kNodeShift;
+            mn[a] = std::min(mn[a], node);
+            mx[a] = std::max(mx[a], node);
         }
     int bits[3];
     for (int a = 0; a < 3; ++a) {
         bits[a] = 0;
         while ((mx[a] - mn[a]) >> bits[a]) ++bits[a];
     }
-    // Packed: x above y above z, so the packed order is the key's.
+    constexpr int kInNodeBits = 3 * kNodeShift;  // 15 leaf bits + 9 voxel bits
     auto packed = [&](uint64_t key) {
-        return ((field(key, 0) - mn[0]) << (bits[1] + bits[2])) |
-               ((field(key, 1) - mn[1]) << bits[2]) | (field(key, 2) - mn[2]);
+        const uint64_t x = field(key, 0), y = field(key, 1), z = field(key, 2);
+        const uint64_t node = (((x >> kNodeShift) - mn[0]) << (bits[1] + bits[2])) |
+                              (((y >> kNodeShift) - mn[1]) << bits[2]) |
+                              ((z >> kNodeShift) - mn[2]);
+        constexpr uint64_t kLeafMask = (1u << (kNodeShift - kLeafShift)) - 1, kVoxelMask = 7;
+        const uint64_t leaf = (((x >> kLeafShift) & kLeafMask) << 10) |
+                              (((y >> kLeafShift) & kLeafMask) << 5) |
+                              ((z >> kLeafShift) & kLeafMask);
+        const uint64_t voxel = ((x & kVoxelMask) << 6) | ((y & kVoxelMask) << 3) | (z & kVoxelMask);
+        return (node << kInNodeBits) | (leaf << 9) | voxel;
     };
     constexpr int kDigitBits = 11;
     constexpr size_t kBuckets = size_t(1) << kDigitBits;
-    const int totalBits = bits[0] + bits[1] + bits[2];
+    const int totalBits = bits[0] + bits[1] + bits[2] + kInNodeBits;
     const int passes = (totalBits + kDigitBits - 1) / kDigitBits;
-    if (passes == 0) return;  // one voxel: already in triangle order
     std::vector<size_t> count(size_t(passes) * kBuckets, 0);
     for (const VoxelTouch& t : touches) {
         const uint64_t k = packed(t.key);
@@ -436,8 +453,10 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     };
     reportClustered(0);
     // Each fixed chunk of voxels writes its clusters, pieces and albedo into flat arrays of its
-    // own (piece indices relative to the chunk); they are concatenated in voxel order below, so
-    // the result does not depend on the thread count.
+    // own (piece indices relative to the chunk). The chunks run in a pipeline whose last stage
+    // appends them in voxel order (tree order: sortTouches) to segmented buffers and frees them,
+    // so at most a few chunks per thread are held at once, and the result does not depend on the
+    // thread count.
     struct VoxelChunk {
         std::vector<Cluster> clusters;
         ClusterPieces pieces;
@@ -445,14 +464,12 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
     };
     constexpr size_t kVoxelChunk = kVoxelizeVoxelChunk;
     const size_t nvChunks = (nv + kVoxelChunk - 1) / kVoxelChunk;
-    std::vector<VoxelChunk> voxelChunks(nvChunks);
     std::vector<openvdb::Coord> voxels(nv);
     std::vector<size_t> offsets(nv + 1, 0);  // per voxel its cluster count, then prefix sums
     auto vec3f = [](const glm::dvec3& v) {
         return openvdb::Vec3f(float(v.x), float(v.y), float(v.z));
     };
-    tbb::parallel_for(size_t(0), nvChunks, [&](size_t chunk) {
-        VoxelChunk& out = voxelChunks[chunk];
+    auto clusterChunk = [&](size_t chunk, VoxelChunk& out) {
         std::vector<WeightedNormal> normals;
         std::vector<uint32_t> member;
         std::vector<glm::dvec3> sum;
@@ -559,70 +576,71 @@ OctreeCache voxelize(const Scene& scene, const VoxelizeOptions& options, Voxeliz
             offsets[g + 1] = out.clusters.size() - clustersBefore;
         }
         reportClustered(gEnd - chunk * kVoxelChunk);
-    });
-    const size_t touchCount = touches.size();
-    std::vector<VoxelTouch>().swap(touches);
-    std::vector<size_t>().swap(groupStart);
-
-    // Concatenate the chunks in voxel order; each chunk is freed once copied.
-    for (size_t g = 0; g < nv; ++g) offsets[g + 1] += offsets[g];
-    std::vector<Cluster> clusters;
-    clusters.reserve(offsets[nv]);
-    std::vector<openvdb::Vec3f> flatAlbedo;  // per cluster, in the order of clusters
-    if (clusterAlbedo) flatAlbedo.reserve(offsets[nv]);
-    ClusterPieces pieces;
-    {
-        size_t groups = 0, planes = 0, masks = 0;
-        for (const VoxelChunk& ch : voxelChunks) {
-            groups += ch.pieces.groups.size();
-            planes += ch.pieces.planes.size();
-            masks += ch.pieces.masks.size();
-        }
-        pieces.groups.reserve(groups);
-        pieces.planes.reserve(planes);
-        pieces.masks.reserve(masks);
-        pieces.points.reserve(masks);
-    }
-    for (VoxelChunk& ch : voxelChunks) {
-        const int32_t clusterBase = int32_t(clusters.size());
-        const int32_t planeBase = int32_t(pieces.planes.size());
-        const int32_t pieceBase = int32_t(pieces.masks.size());
-        clusters.insert(clusters.end(), ch.clusters.begin(), ch.clusters.end());
-        flatAlbedo.insert(flatAlbedo.end(), ch.albedo.begin(), ch.albedo.end());
+    };
+    SegmentedBuffer<Cluster> clusterBuf;
+    SegmentedBuffer<openvdb::Vec3f> albedoBuf;  // per cluster, in the order of clusters
+    SegmentedBuffer<PieceGroup> groupBuf;
+    SegmentedBuffer<openvdb::Vec4f> planeBuf;
+    SegmentedBuffer<uint32_t> maskBuf;
+    SegmentedBuffer<openvdb::Vec3f> pointBuf;
+    // Appends a chunk's arrays in voxel order, its piece indices made global.
+    auto appendChunk = [&](const VoxelChunk& ch) {
+        const int32_t clusterBase = int32_t(clusterBuf.size());
+        const int32_t planeBase = int32_t(planeBuf.size());
+        const int32_t pieceBase = int32_t(maskBuf.size());
+        clusterBuf.append(ch.clusters);
+        albedoBuf.append(ch.albedo);
         for (PieceGroup pg : ch.pieces.groups) {
             pg.first += clusterBase;
             pg.planeBegin += planeBase;
             pg.pieceBegin += pieceBase;
-            pieces.groups.push_back(pg);
+            groupBuf.append(&pg, 1);
         }
-        pieces.planes.insert(pieces.planes.end(), ch.pieces.planes.begin(), ch.pieces.planes.end());
-        pieces.masks.insert(pieces.masks.end(), ch.pieces.masks.begin(), ch.pieces.masks.end());
-        pieces.points.insert(pieces.points.end(), ch.pieces.points.begin(), ch.pieces.points.end());
-        ch = VoxelChunk();
+        planeBuf.append(ch.pieces.planes);
+        maskBuf.append(ch.pieces.masks);
+        pointBuf.append(ch.pieces.points);
+    };
+    {
+        const size_t tokens = size_t(kVoxelizePipelineTokensPerThread) *
+                              size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
+        size_t next = 0;
+        tbb::parallel_pipeline(
+            tokens, tbb::make_filter<void, size_t>(tbb::filter_mode::serial_in_order,
+                                                   [&](tbb::flow_control& fc) -> size_t {
+                                                       if (next == nvChunks) {
+                                                           fc.stop();
+                                                           return 0;
+                                                       }
+                                                       return next++;
+                                                   }) &
+                        tbb::make_filter<size_t, std::shared_ptr<VoxelChunk>>(
+                            tbb::filter_mode::parallel,
+                            [&](size_t chunk) {
+                                auto out = std::make_shared<VoxelChunk>();
+                                clusterChunk(chunk, *out);
+                                return out;
+                            }) &
+                        tbb::make_filter<std::shared_ptr<VoxelChunk>, void>(
+                            tbb::filter_mode::serial_in_order,
+                            [&](const std::shared_ptr<VoxelChunk>& ch) { appendChunk(*ch); }));
     }
-    std::vector<VoxelChunk>().swap(voxelChunks);
-    VDB_BAKE_CHECK(clusters.size() == offsets[nv], "cluster count");
+    const size_t touchCount = touches.size();
+    std::vector<VoxelTouch>().swap(touches);
+    std::vector<size_t>().swap(groupStart);
+    for (size_t g = 0; g < nv; ++g) offsets[g + 1] += offsets[g];
+    VDB_BAKE_CHECK(clusterBuf.size() == offsets[nv], "cluster count");
 
+    // The arrays are in the cache's order already: the cache takes them without a copy.
     OctreeCache cache(grid.voxelSize, openvdb::Vec3d(grid.origin.x, grid.origin.y, grid.origin.z));
-    cache.assign(voxels, offsets, clusters, std::move(pieces));
-    std::vector<Cluster>().swap(clusters);
-    if (clusterAlbedo) {
-        // assign() renumbers clusters in tree order, keeping each voxel's clusters together:
-        // copy each voxel's albedo to where its first cluster went.
-        clusterAlbedo->assign(cache.clusterCount(), openvdb::Vec3f(0.f));
-        const OctreeCache::IndexGrid::TreeType& tree = cache.indexGrid().tree();
-        tbb::parallel_for(
-            tbb::blocked_range<size_t>(0, nv), [&](const tbb::blocked_range<size_t>& r) {
-                openvdb::tree::ValueAccessor<const OctreeCache::IndexGrid::TreeType> acc(tree);
-                for (size_t g = r.begin(); g != r.end(); ++g) {
-                    const int32_t first = acc.getValue(voxels[g]);
-                    VDB_BAKE_CHECK(first >= 0 && acc.isValueOn(voxels[g]), "voxel lost by assign");
-                    std::copy(flatAlbedo.begin() + ptrdiff_t(offsets[g]),
-                              flatAlbedo.begin() + ptrdiff_t(offsets[g + 1]),
-                              clusterAlbedo->begin() + first);
-                }
-            });
+    {
+        ClusterPieces pieces;
+        pieces.groups = groupBuf.release();
+        pieces.planes = planeBuf.release();
+        pieces.masks = maskBuf.release();
+        pieces.points = pointBuf.release();
+        cache.assignInTreeOrder(voxels, offsets, clusterBuf.release(), std::move(pieces));
     }
+    if (clusterAlbedo) *clusterAlbedo = albedoBuf.release();
     cache.info.voxelSize = grid.voxelSize;
     cache.info.resolution = grid.resolution;
     cache.info.sceneFile = scene.sourcePath;

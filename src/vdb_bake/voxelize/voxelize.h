@@ -90,9 +90,12 @@ struct VoxelTouch {
 /// voxelize() works in fixed chunks, so its result does not depend on the thread count: the
 /// triangle pass kVoxelizeTriangleChunk triangles at a time (each chunk's touches in a vector of
 /// its own), the clustering pass kVoxelizeVoxelChunk voxels at a time (each chunk's clusters in
-/// arrays of its own, concatenated in voxel order).
+/// arrays of its own, appended in voxel order).
 inline constexpr size_t kVoxelizeTriangleChunk = 1024;
 inline constexpr size_t kVoxelizeVoxelChunk = 4096;
+/// The clustering pass runs its chunks in a pipeline with this many chunks per thread in flight;
+/// its last stage appends them in voxel order and frees them.
+inline constexpr int kVoxelizePipelineTokensPerThread = 4;
 
 /// Index-space voxels the triangle (world-space vertices) touches, sorted by coordinate.
 std::vector<openvdb::Coord> voxelsTouchedByTriangle(const glm::dvec3 tri[3], const GridSpec& grid);
