@@ -173,6 +173,7 @@ def bake(
     grid_style: Optional[str] = None,
     stats: Optional[Path] = None,
     progress: Optional[Progress] = None,
+    voxels: Optional[Path] = None,
 ) -> Cache:
     """Bakes scene as `vdb_bake bake` (voxel_size, radius in world units; radius None =
     automatic, a radius given must be > 0; photons a whole number in [1, 2^40], 1e6 as a float too,
@@ -181,7 +182,9 @@ def bake(
     an exception of progress stops it and leaves no file. memory_limit: as --memory-limit (a
     size such as "4G" or "1.5G", or bytes; None: no limit); a job whose estimated peak is over
     it (or over the machine's memory) is refused before it allocates, with the base
-    vdb_bake.Error (neither a bad file nor a bad argument; the CLI exits 1)."""
+    vdb_bake.Error (neither a bad file nor a bad argument; the CLI exits 1). voxels: as --voxels,
+    the unlit cache `vdb_bake voxelize -o` wrote for this scene, read instead of voxelizing (the
+    same bits; resolution and voxel_size may be None: the file's grid)."""
 
 
 def render(

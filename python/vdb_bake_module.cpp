@@ -928,7 +928,7 @@ PYBIND11_MODULE(vdb_bake, m) {
         {"seed", py::int_(photonDefaults.seed)},
         {"mip_levels", none}, {"target_error", none}, {"threads", py::int_(0)},
         {"memory_limit", none}, {"output", none}, {"half", none}, {"grid_style", none}, {"stats", none},
-        {"progress", none}});
+        {"progress", none}, {"voxels", none}});
     const auto render = functionSignature("render", {
         {"scene", none}, {"cache", none}, {"camera", none},
         {"mode", py::str(renderModeName(renderDefaults.mode))}, {"spp", py::int_(renderDefaults.spp)},
@@ -1236,7 +1236,8 @@ PYBIND11_MODULE(vdb_bake, m) {
                      py::object voxelSize, py::object radius, py::object maxDepth, py::object seed,
                      py::object mipLevels, py::object targetError, py::object threadsObject,
                      py::object memoryLimitObject, py::object output, py::object halfFloats,
-                     py::object gridStyle, py::object stats, py::object progressObject) {
+                     py::object gridStyle, py::object stats, py::object progressObject,
+                     py::object voxels) {
             const std::shared_ptr<Scene> scene = sceneArg(sceneObject, "scene", false);
             const int threads = intArg(threadsObject, "threads");
             const uint64_t memoryLimit = memoryLimitArg(memoryLimitObject);
@@ -1266,6 +1267,7 @@ PYBIND11_MODULE(vdb_bake, m) {
             if (!gridStyle.is_none()) o.voxelize.file.gridStyle = parseGridStyle(choiceArg(gridStyle, "grid_style"));
             if (!output.is_none()) o.voxelize.output = pathArg(output, "output");
             if (!stats.is_none()) o.statsPath = pathArg(stats, "stats");
+            if (!voxels.is_none()) o.voxels = pathArg(voxels, "voxels");
             o.keepAlbedo = true;  // so Cache.save writes the display grids
             validate(o);
             auto c = std::make_shared<PyCache>();
@@ -1278,7 +1280,9 @@ PYBIND11_MODULE(vdb_bake, m) {
         "(seed; max_depth hits each; radius world units, None = automatic; target_error > 0: rounds "
         "until the estimated relative error is below it, photons at most), build mip_levels MIP "
         "levels (None: 0). output: also write the .vdb (atomically; half, grid_style as "
-        "Cache.save, given only with output); stats: also write the stats JSON. threads: 0 = all "
+        "Cache.save, given only with output); stats: also write the stats JSON. voxels: read the unlit "
+        "cache `vdb_bake voxelize -o` wrote for this scene instead of voxelizing (as --voxels: the "
+        "same bits; resolution/voxel_size may be left None). threads: 0 = all "
         "cores (the result is identical at any count). progress(stage: str, done: int, total: "
         "int) is called on the calling thread (total 0: a stage that cannot count); an exception "
         "it raises stops the bake and leaves no file. Ctrl-C raises KeyboardInterrupt within "

@@ -182,7 +182,7 @@ def _calls(scene, cache):
 
 
 ARG_COUNTS = {"Scene.load": 1, "Scene.from_arrays": 12, "Cache.load": 6, "Cache.save": 3,
-              "Cache.query": 7, "bake": 16, "render": 20}
+              "Cache.query": 7, "bake": 17, "render": 20}
 
 
 @pytest.mark.parametrize("name", sorted(ARG_COUNTS))

@@ -4,11 +4,12 @@ same jobs)."""
 import math
 import os
 import struct
+import subprocess
 
 import pytest
 
 import vdb_bake
-from conftest import cli_error
+from conftest import CORNELL, cli_error
 
 
 def write_gltf(directory, name, bin_name):
@@ -123,3 +124,40 @@ def test_a_path_that_is_only_the_extension_is_named_so(cli, cornell_bake, tmp_pa
     assert cli_error(cli, "voxelize", str(CORNELL), "-o", str(tmp_path / ".vdb")) == \
         "output: " + str(tmp_path / ".vdb") + " has no file name before .vdb (the cache is an OpenVDB file)"
     assert not list(tmp_path.iterdir())
+
+
+def test_bake_reads_the_voxels_of_vdb_bake_voxelize_with_the_same_bits(cornell_scene, cli, tmp_path):
+    """bake(voxels=) as --voxels: the unlit cache of `vdb_bake voxelize` read instead of
+    voxelizing gives the voxelizing bake (the same info, the same irradiance everywhere; the
+    C++ test Shards.VoxelizeOnce... compares the grids), with the file's grid when resolution is None;
+    a bake given as voxels is refused with the CLI's message."""
+    vox = tmp_path / "v.vdb"
+    subprocess.run([cli, "voxelize", str(CORNELL), "-o", str(vox), "--resolution", "24", "--quiet"],
+                   check=True)
+    a = vdb_bake.bake(cornell_scene, photons=20000, resolution=24, seed=3, threads=1,
+                      output=str(tmp_path / "a.vdb"))
+    b = vdb_bake.bake(cornell_scene, photons=20000, seed=3, threads=1, voxels=str(vox),
+                      output=str(tmp_path / "b.vdb"))
+    assert a.info == b.info
+    # Irradiance at a grid of points on the floor, the back wall and the ceiling, from the
+    # files: exactly equal (the same clusters and sums, or the lookups would differ somewhere).
+    import numpy
+    u = numpy.linspace(20.0, 530.0, 40, dtype=numpy.float32)
+    uu, vv = [x.ravel() for x in numpy.meshgrid(u, u)]
+    zero, top, back = numpy.zeros_like(uu), numpy.full_like(uu, 548.8), numpy.full_like(uu, 559.2)
+    points = numpy.concatenate([numpy.stack([uu, zero, vv], 1), numpy.stack([uu, vv, back], 1),
+                                numpy.stack([uu, top, vv], 1)]).astype(numpy.float32)
+    n = len(uu)
+    normals = numpy.concatenate([numpy.tile([0, 1, 0], (n, 1)), numpy.tile([0, 0, -1], (n, 1)),
+                                 numpy.tile([0, -1, 0], (n, 1))]).astype(numpy.float32)
+    ea = vdb_bake.Cache.load(str(tmp_path / "a.vdb")).query(points, normals)
+    eb = vdb_bake.Cache.load(str(tmp_path / "b.vdb")).query(points, normals)
+    assert numpy.count_nonzero(ea) > 0.9 * ea.size
+    assert numpy.array_equal(ea, eb)
+    expected = cli_error(cli, "bake", str(CORNELL), "-o", str(tmp_path / "c.vdb"), "--voxels",
+                         str(tmp_path / "a.vdb"))
+    assert "not a bake" in expected
+    with pytest.raises(vdb_bake.InputError) as e:
+        vdb_bake.bake(cornell_scene, photons=1000, voxels=str(tmp_path / "a.vdb"))
+    assert str(e.value) == expected
+    assert not (tmp_path / "c.vdb").exists()
