@@ -52,7 +52,9 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 template <typename F>
 double timed(F&& f) {
@@ -108,13 +110,18 @@ RssResult rssOfBake(const Args& a, const std::string& backend, double photons) {
             // The bake job the CLI runs, without writing a file.
             BakeJobOptions o;
             o.backend = parseCacheBackend(backend);
-            o.voxelize.grid.resolution = a.resolution;
             o.photons.photons = uint64_t(photons);
-            o.knn = a.knn;
+            // Each backend's own options only: the job refuses the others' (the octree's grid
+            // with a kd-tree, k with the octree), and a refused child measured nothing.
+            if (o.backend == CacheBackend::Octree)
+                o.voxelize.grid.resolution = a.resolution;
+            else
+                o.knn = a.knn;
             BakeJobResult b = bakeJob(a.scene, o);
             if (b.cache) (void)CacheQuery(*b.cache);  // the query tables a render would build
         } catch (const std::exception& e) {
-            std::fprintf(stderr, "rss child (%s, %g photons): %s\n", backend.c_str(), photons, e.what());
+            std::fprintf(stderr, "rss child (%s, %g photons): %s\n", backend.c_str(), photons,
+                         e.what());
             code = 1;
         }
         std::fflush(nullptr);
@@ -265,26 +272,27 @@ std::pair<double, double> rawVsGatherThroughput(const EmbreeScene& rt, const Pin
     double sum = 0;
     for (int r = 0; r < reps; ++r) {  // best of 3, interleaved, to damp the VM's drift
         raw = std::min(raw, timed([&] {
-            for (size_t i = 0; i < org.size(); ++i) hits += rt.intersect(org[i], dir[i]).valid();
-        }));
+                           for (size_t i = 0; i < org.size(); ++i)
+                               hits += rt.intersect(org[i], dir[i]).valid();
+                       }));
         gather = std::min(gather, timed([&] {
-            for (size_t i = 0; i < org.size(); i += size_t(perHit)) {
-                size_t n = 0;
-                for (size_t g = i; g < i + size_t(perHit); ++g) {
-                    const Hit h = rt.intersect(org[g], dir[g]);
-                    if (!h.valid()) continue;
-                    const glm::vec3 x = org[g] + h.t * dir[g];
-                    glm::vec3 nn = rt.normal(h.triangle);
-                    if (glm::dot(nn, dir[g]) > 0) nn = -nn;
-                    P[n] = openvdb::Vec3f(x.x, x.y, x.z);
-                    N[n] = openvdb::Vec3f(nn.x, nn.y, nn.z);
-                    q.prefetch(P[n]);  // as the renderer does
-                    ++n;
-                }
-                q.lookupBatch(P.data(), N.data(), E.data(), n);
-                for (size_t k = 0; k < n; ++k) sum += E[k][0];
-            }
-        }));
+                              for (size_t i = 0; i < org.size(); i += size_t(perHit)) {
+                                  size_t n = 0;
+                                  for (size_t g = i; g < i + size_t(perHit); ++g) {
+                                      const Hit h = rt.intersect(org[g], dir[g]);
+                                      if (!h.valid()) continue;
+                                      const glm::vec3 x = org[g] + h.t * dir[g];
+                                      glm::vec3 nn = rt.normal(h.triangle);
+                                      if (glm::dot(nn, dir[g]) > 0) nn = -nn;
+                                      P[n] = openvdb::Vec3f(x.x, x.y, x.z);
+                                      N[n] = openvdb::Vec3f(nn.x, nn.y, nn.z);
+                                      q.prefetch(P[n]);  // as the renderer does
+                                      ++n;
+                                  }
+                                  q.lookupBatch(P.data(), N.data(), E.data(), n);
+                                  for (size_t k = 0; k < n; ++k) sum += E[k][0];
+                              }
+                          }));
     }
     if (sum + double(hits) == -1.0) log("impossible\n");
     return {double(org.size()) / raw, double(org.size()) / gather};
@@ -331,15 +339,18 @@ int main(int argc, char** argv) {
     app.add_option("--gather-rays", a.gatherRays, "Gather rays per primary hit (default 64)");
     app.add_option("--knn", a.knn, "k of the k-NN estimates (default 50)");
     app.add_flag("!--no-big-scene", a.bigScene, "Skip the 200k-triangle query scene");
-    app.add_option("--rss-photons", a.rssPhotons, "Photon counts of the RSS sweep (default 1e6,1e7)")
+    app.add_option("--rss-photons", a.rssPhotons,
+                   "Photon counts of the RSS sweep (default 1e6,1e7)")
         ->delimiter(',');
     app.add_option("--ref-size", a.refSize, "Quality test: image side (default 96)");
     app.add_option("--ref-spp", a.refSpp, "Quality test: path reference spp (default 2048)");
-    app.add_option("--quality-spp", a.qualitySpp, "Quality test: octree gather spp that sets the time budget (default 4)");
+    app.add_option("--quality-spp", a.qualitySpp,
+                   "Quality test: octree gather spp that sets the time budget (default 4)");
     app.add_option("--json", a.jsonPath, "Also write the figures as JSON to this file");
     app.add_option("--rss-backend", a.rssBackend, "RSS sweep: octree, kdtree-knn or both (default)")
         ->check(CLI::IsMember({"octree", "kdtree-knn", "both"}));
-    app.add_flag("--rss-only", a.rssOnly, "Only the peak-RSS sweep (e.g. with --rss-photons 1e6,1e8)");
+    app.add_flag("--rss-only", a.rssOnly,
+                 "Only the peak-RSS sweep (e.g. with --rss-photons 1e6,1e8)");
     app.add_flag("--quick", a.quick, "Tiny sizes: checks that everything runs, measures nothing");
     CLI11_PARSE(app, argc, argv);
     try {
@@ -372,9 +383,12 @@ int main(int argc, char** argv) {
         out["machine"] = machine();
         out["version"] = kVersion;
         out["scene"] = a.scene;
-        out["settings"] = {{"resolution", a.resolution}, {"photons", a.photons},
-                           {"width", a.width},           {"height", a.height},
-                           {"spp", a.spp},               {"gather_rays", a.gatherRays},
+        out["settings"] = {{"resolution", a.resolution},
+                           {"photons", a.photons},
+                           {"width", a.width},
+                           {"height", a.height},
+                           {"spp", a.spp},
+                           {"gather_rays", a.gatherRays},
                            {"knn", a.knn}};
 
         // 1. Peak RSS vs photon count, first: forking is only safe before TBB starts threads.
@@ -384,8 +398,11 @@ int main(int argc, char** argv) {
                 if (a.rssBackend != "both" && a.rssBackend != b) continue;
                 log("rss: %s bake of %.3g photons ...\n", b.c_str(), n);
                 const RssResult r = rssOfBake(a, b, n);
-                rss.push_back({{"backend", b}, {"photons", n}, {"ok", r.ok},
-                               {"peak_rss_bytes", r.peakRssBytes}, {"seconds", r.seconds}});
+                rss.push_back({{"backend", b},
+                               {"photons", n},
+                               {"ok", r.ok},
+                               {"peak_rss_bytes", r.peakRssBytes},
+                               {"seconds", r.seconds}});
             }
         out["rss"] = rss;
         if (a.rssOnly) {
@@ -414,8 +431,9 @@ int main(int argc, char** argv) {
             forEachPhotonBatch(po, [&](size_t, uint64_t p0, uint64_t p1) {
                 uint64_t local = 0;
                 for (uint64_t p = p0; p < p1; ++p)
-                    tracePhotonPath(rt, lights, po, p, [&](const glm::vec3&, const glm::vec3&,
-                                                           const glm::vec3&, const glm::vec3&) { ++local; });
+                    tracePhotonPath(rt, lights, po, p,
+                                    [&](const glm::vec3&, const glm::vec3&, const glm::vec3&,
+                                        const glm::vec3&) { ++local; });
                 sink += local;
             });
         });
@@ -423,7 +441,8 @@ int main(int argc, char** argv) {
         VoxelizeOptions vo;
         vo.resolution = a.resolution;
         std::unique_ptr<OctreeCache> cache;
-        const double tVox = timed([&] { cache = std::make_unique<OctreeCache>(voxelize(scene, vo)); });
+        const double tVox =
+            timed([&] { cache = std::make_unique<OctreeCache>(voxelize(scene, vo)); });
         std::unique_ptr<PhotonAccumulator> acc;
         const double tSplat = timed([&] {
             acc = std::make_unique<PhotonAccumulator>(tracePhotons(rt, lights, *cache, po));
@@ -438,7 +457,8 @@ int main(int argc, char** argv) {
         log("bake: kd-tree k-NN and precomputed 1-NN ...\n");
         PhotonMapBake knn = bakePhotonMap(rt, lights, po, CacheBackend::KdTreeKnn, a.knn);
         std::unique_ptr<PrecomputedIrradianceMap> nn;
-        const double tPre = timed([&] { nn = std::make_unique<PrecomputedIrradianceMap>(*knn.knn); });
+        const double tPre =
+            timed([&] { nn = std::make_unique<PrecomputedIrradianceMap>(*knn.knn); });
         OctreeSource octSrc(*cache);
         PhotonMapSource<KnnPhotonMap> knnSrc(*knn.knn, "kdtree-knn");
         PhotonMapSource<PrecomputedIrradianceMap> nnSrc(*nn, "kdtree-1nn");
@@ -497,8 +517,10 @@ int main(int argc, char** argv) {
             oct.queryNsBig = nsPerOctreeQuery(bcache, q, minQuerySeconds);
             one.queryNsBig = nsPerQuery(b1, q, 1, q.p.size(), minQuerySeconds);
             k.queryNsBig = nsPerQuery(bk, q, 1, 20000, minQuerySeconds);
-            out["big_scene"] = {{"triangles", big.triangleCount()}, {"query_points", q.p.size()},
-                                {"octree_batch64_ns", nsPerQuery(bo, q, 64, q.p.size(), minQuerySeconds)}};
+            out["big_scene"] = {
+                {"triangles", big.triangleCount()},
+                {"query_points", q.p.size()},
+                {"octree_batch64_ns", nsPerQuery(bo, q, 64, q.p.size(), minQuerySeconds)}};
         }
 
         // 4. Frames: direct visualization and final gather, all threads, same rays per backend.
@@ -521,8 +543,8 @@ int main(int argc, char** argv) {
         const double tGatherNoCache = render(rt, lights, &none, cam, ro).seconds;
 
         log("throughput: raw Embree vs gather with lookups ...\n");
-        const auto [rawRays, gatherRays] =
-            rawVsGatherThroughput(rt, PinholeCamera(cam0, 128, 128), *cache, a.quick ? 16 : 128, 64);
+        const auto [rawRays, gatherRays] = rawVsGatherThroughput(rt, PinholeCamera(cam0, 128, 128),
+                                                                 *cache, a.quick ? 16 : 128, 64);
 
         // 5. Thread scaling 1 -> all: octree trace+splat, kd-tree bake, octree gather frame.
         log("threads: 1 thread ...\n");
@@ -537,11 +559,10 @@ int main(int argc, char** argv) {
             ro.mode = RenderMode::Gather;
             oneGather = render(rt, lights, &octSrc, cam, ro).seconds;
         }
-        out["threads"] = {
-            {"threads", hw},
-            {"octree_trace_splat_s", {{"1", oneSplat}, {"all", tSplat}}},
-            {"kdtree_1nn_bake_s", {{"1", oneKd}, {"all", one.bake}}},
-            {"octree_gather_s", {{"1", oneGather}, {"all", oct.gather}}}};
+        out["threads"] = {{"threads", hw},
+                          {"octree_trace_splat_s", {{"1", oneSplat}, {"all", tSplat}}},
+                          {"kdtree_1nn_bake_s", {{"1", oneKd}, {"all", one.bake}}},
+                          {"octree_gather_s", {{"1", oneGather}, {"all", oct.gather}}}};
 
         // 6. Quality at equal time: relative RMSE against a long path-traced reference.
         log("quality: path reference %dx%d at %d spp ...\n", a.refSize, a.refSize, a.refSpp);
@@ -561,10 +582,14 @@ int main(int argc, char** argv) {
             q.gatherRays = a.gatherRays;
             const Frame o = render(rt, lights, &octSrc, qc, q);
             const double budget = o.seconds;
-            quality["reference"] = {{"spp", a.refSpp}, {"seconds", ref.seconds},
-                                    {"emitter_pixels_excluded", std::count(mask.begin(), mask.end(), true)}};
+            quality["reference"] = {
+                {"spp", a.refSpp},
+                {"seconds", ref.seconds},
+                {"emitter_pixels_excluded", std::count(mask.begin(), mask.end(), true)}};
             quality["budget_seconds"] = budget;
-            quality["octree"] = {{"spp", q.spp}, {"gather_rays", q.gatherRaysOrDefault()}, {"seconds", o.seconds},
+            quality["octree"] = {{"spp", q.spp},
+                                 {"gather_rays", q.gatherRaysOrDefault()},
+                                 {"seconds", o.seconds},
                                  {"rel_rmse", relativeRmse(o.image, ref.image, mask)}};
             // Others: calibrate on a small run, then scale the sample count to the budget.
             auto equalTime = [&](const IrradianceSource* src, RenderMode mode, const char* key) {
@@ -581,8 +606,11 @@ int main(int argc, char** argv) {
                     c.gatherRays = std::max(1, int(c.gatherRaysOrDefault() * scale));
                 }
                 const Frame f = render(rt, lights, src, qc, c);
-                quality[key] = {{"spp", c.spp}, {"gather_rays", mode == RenderMode::Path ? 0 : c.gatherRaysOrDefault()},
-                                {"seconds", f.seconds}, {"rel_rmse", relativeRmse(f.image, ref.image, mask)}};
+                quality[key] = {
+                    {"spp", c.spp},
+                    {"gather_rays", mode == RenderMode::Path ? 0 : c.gatherRaysOrDefault()},
+                    {"seconds", f.seconds},
+                    {"rel_rmse", relativeRmse(f.image, ref.image, mask)}};
             };
             equalTime(&nnSrc, RenderMode::Gather, "kdtree-1nn");
             equalTime(&knnSrc, RenderMode::Gather, "kdtree-knn");
@@ -616,11 +644,13 @@ int main(int argc, char** argv) {
         out["raw_embree_rays_per_s"] = rawRays;
         out["gather_with_lookups_rays_per_s"] = gatherRays;
 
-        std::printf("vdb_bake %s compare — %s\n", kVersion, out["machine"].get<std::string>().c_str());
-        std::printf("scene %s, octree resolution %d, %.3g photons (%zu hits stored by the kd-trees), "
-                    "frames %dx%d x %d spp, %d gather rays\n\n",
-                    a.scene.c_str(), a.resolution, a.photons, knn.storedPhotons, a.width, a.height,
-                    a.spp, a.gatherRays);
+        std::printf("vdb_bake %s compare — %s\n", kVersion,
+                    out["machine"].get<std::string>().c_str());
+        std::printf(
+            "scene %s, octree resolution %d, %.3g photons (%zu hits stored by the kd-trees), "
+            "frames %dx%d x %d spp, %d gather rays\n\n",
+            a.scene.c_str(), a.resolution, a.photons, knn.storedPhotons, a.width, a.height, a.spp,
+            a.gatherRays);
         std::printf("%-34s %12s %12s %12s %11s\n", "stage (seconds unless noted)", "octree",
                     "kdtree-1nn", "kdtree-knn", "1nn/octree");
         auto row = [](const char* name, double o, double n1, double kn, bool ratio = true) {
@@ -637,22 +667,28 @@ int main(int argc, char** argv) {
         row("final gather", oct.gather, one.gather, k.gather);
         row("query ns, Cornell, single", oct.queryNs, one.queryNs, k.queryNs);
         row("query ns, Cornell, batch of 64", oct.queryBatchNs, one.queryBatchNs, k.queryBatchNs);
-        if (a.bigScene) row("query ns, 200k tris, single", oct.queryNsBig, one.queryNsBig, k.queryNsBig);
+        if (a.bigScene)
+            row("query ns, 200k tris, single", oct.queryNsBig, one.queryNsBig, k.queryNsBig);
         std::printf("\ngather frame without cache lookups (rays only): %.4g s\n", tGatherNoCache);
-        std::printf("raw Embree on gather rays %.3g rays/s; with octree lookups %.3g rays/s (1 thread)\n",
-                    rawRays, gatherRays);
+        std::printf(
+            "raw Embree on gather rays %.3g rays/s; with octree lookups %.3g rays/s (1 thread)\n",
+            rawRays, gatherRays);
 
         std::printf("\npeak RSS of a bake (forked child, cache in memory, no file written):\n");
         for (const auto& r : rss)
-            std::printf("  %-11s %10.3g photons  %9.1f MiB%s\n", r["backend"].get<std::string>().c_str(),
-                        r["photons"].get<double>(), double(r["peak_rss_bytes"].get<uint64_t>()) / 1048576.0,
+            std::printf("  %-11s %10.3g photons  %9.1f MiB%s\n",
+                        r["backend"].get<std::string>().c_str(), r["photons"].get<double>(),
+                        double(r["peak_rss_bytes"].get<uint64_t>()) / 1048576.0,
                         r["ok"].get<bool>() ? "" : "  (failed)");
-        std::printf("\nthread scaling 1 -> %u: octree trace+splat %.2fx, kdtree-1nn bake %.2fx, "
-                    "octree gather %.2fx\n",
-                    hw, oneSplat / tSplat, oneKd / one.bake, oneGather / oct.gather);
-        std::printf("\nquality at equal time (%dx%d, budget %.3g s = octree gather at %d spp), "
-                    "relative RMSE vs path at %d spp\n(pixels showing the light, and their neighbours, excluded):\n",
-                    a.refSize, a.refSize, quality["budget_seconds"].get<double>(), a.qualitySpp, a.refSpp);
+        std::printf(
+            "\nthread scaling 1 -> %u: octree trace+splat %.2fx, kdtree-1nn bake %.2fx, "
+            "octree gather %.2fx\n",
+            hw, oneSplat / tSplat, oneKd / one.bake, oneGather / oct.gather);
+        std::printf(
+            "\nquality at equal time (%dx%d, budget %.3g s = octree gather at %d spp), "
+            "relative RMSE vs path at %d spp\n(pixels showing the light, and their neighbours, "
+            "excluded):\n",
+            a.refSize, a.refSize, quality["budget_seconds"].get<double>(), a.qualitySpp, a.refSpp);
         for (const char* key : {"octree", "kdtree-1nn", "kdtree-knn", "path"}) {
             const json& qk = quality[key];
             std::printf("  %-11s spp %5d  gather rays %3d  %7.3g s  rel. RMSE %.4f\n", key,
@@ -664,11 +700,14 @@ int main(int argc, char** argv) {
         const bool octreeSwept = a.rssBackend != "kdtree-knn";
         const double rssLow = octreeSwept ? double(rss[0]["peak_rss_bytes"].get<uint64_t>()) : 0;
         const double rssHigh =
-            octreeSwept ? double(rss[a.rssPhotons.size() - 1]["peak_rss_bytes"].get<uint64_t>()) : 0;
+            octreeSwept ? double(rss[a.rssPhotons.size() - 1]["peak_rss_bytes"].get<uint64_t>())
+                        : 0;
         json targets = json::array();
         auto target = [&](const char* name, double value, const char* op, double goal) {
             const bool met = std::string(op) == ">=" ? value >= goal : value <= goal;
-            targets.push_back({{"name", name}, {"value", value}, {"goal", std::string(op) + " " + std::to_string(goal)},
+            targets.push_back({{"name", name},
+                               {"value", value},
+                               {"goal", std::string(op) + " " + std::to_string(goal)},
                                {"met", met}});
         };
         target("query speedup vs kdtree-1nn, batched", one.queryNs / oct.queryBatchNs, ">=", 20);
@@ -676,10 +715,12 @@ int main(int argc, char** argv) {
         target("octree query ns, batched", oct.queryBatchNs, "<=", 20);
         target("octree query ns, single", oct.queryNs, "<=", 20);
         target("gather frame speedup vs kdtree-1nn", one.gather / oct.gather, ">=", 4);
-        target("cache query share of gather time", (oct.gather - tGatherNoCache) / oct.gather, "<=", 0.10);
+        target("cache query share of gather time", (oct.gather - tGatherNoCache) / oct.gather,
+               "<=", 0.10);
         target("gather rays / raw Embree rays", gatherRays / rawRays, ">=", 0.80);
         target("bake speedup vs kdtree-1nn (trace+build+precompute)", one.bake / oct.bake, ">=", 3);
-        target("octree RSS at max / min photons of the sweep", rssLow > 0 ? rssHigh / rssLow : 0, "<=", 1.1);
+        target("octree RSS at max / min photons of the sweep", rssLow > 0 ? rssHigh / rssLow : 0,
+               "<=", 1.1);
         out["targets"] = targets;
         std::printf("\ntargets (issue #5):\n");
         for (const auto& t : targets)
@@ -692,10 +733,12 @@ int main(int argc, char** argv) {
         auto goal = [&](const char* name, double value, double atLeast) {
             char g[32];
             std::snprintf(g, sizeof g, ">= %g", atLeast);
-            goals.push_back({{"name", name}, {"value", value}, {"goal", g}, {"met", value >= atLeast}});
+            goals.push_back(
+                {{"name", name}, {"value", value}, {"goal", g}, {"met", value >= atLeast}});
         };
         char scalingName[96];
-        std::snprintf(scalingName, sizeof scalingName, "octree trace+splat speedup, 1 -> %u threads", hw);
+        std::snprintf(scalingName, sizeof scalingName,
+                      "octree trace+splat speedup, 1 -> %u threads", hw);
         goal(scalingName, oneSplat / tSplat, 1.8);
         goal("bake speedup vs kdtree-1nn (trace+build+precompute)", one.bake / oct.bake, 3.0);
         out["goals_issue21"] = goals;
@@ -704,8 +747,10 @@ int main(int argc, char** argv) {
             std::printf("  %-52s %9.3f  goal %-12s %s\n", g["name"].get<std::string>().c_str(),
                         g["value"].get<double>(), g["goal"].get<std::string>().c_str(),
                         g["met"].get<bool>() ? "met" : "MISSED");
-        std::printf("  (trace+splat %.4g s at 1 thread, %.4g s at %u; bake %.4g s octree, %.4g s kdtree-1nn)\n",
-                    oneSplat, tSplat, hw, oct.bake, one.bake);
+        std::printf(
+            "  (trace+splat %.4g s at 1 thread, %.4g s at %u; bake %.4g s octree, %.4g s "
+            "kdtree-1nn)\n",
+            oneSplat, tSplat, hw, oct.bake, one.bake);
         if (a.quick) std::printf("\n(--quick: tiny sizes; these figures measure nothing)\n");
         if (!a.jsonPath.empty()) writeFileAtomic(a.jsonPath, out.dump(2) + "\n");
     } catch (const std::exception& e) {
