@@ -423,6 +423,116 @@ TEST(CacheIo, ValuesNoBakeWritesAreRefusedNamingTheGridAndVoxel) {
     EXPECT_NO_THROW(loadCache(half));
 }
 
+// Of several bad voxels a load reports the first in the count grid's order, whatever the
+// threads copying the grids leaf by leaf: a missing value ("lacks") and a refused one ("holds")
+// alike, in the layer grids and in the cluster albedo.
+TEST(CacheIo, OfSeveralBadVoxelsTheFirstIsReported) {
+    test::TempDir dir;
+    OctreeCache a = cornellWithRandomValues(32);
+    std::vector<openvdb::Vec3f> albedo(a.clusters().size(), openvdb::Vec3f(0.5f));
+    CacheWriteOptions opt;
+    opt.clusterAlbedo = &albedo;
+    opt.storeClusterAlbedo = true;
+    saveCache(a, dir.path("a.vdb"), opt);
+    std::vector<openvdb::Coord> order;  // the count grid's order
+    for (auto it = a.indexGrid().tree().cbeginValueOn(); it; ++it) order.push_back(it.getCoord());
+    ASSERT_GT(order.size(), 100u);
+    const openvdb::Coord first = order[7], last = order[order.size() - 3];
+    // Rewrites grid @p name with @p bad set at @p at and the voxel @p off switched off.
+    const auto edit = [&](const std::string& name, const openvdb::Coord& at,
+                          const openvdb::Vec3f& bad, const openvdb::Coord& off) {
+        openvdb::io::File in(dir.path("a.vdb"));
+        in.open(false);
+        auto meta = in.getMetadata();
+        auto grids = in.getGrids();
+        in.close();
+        for (auto& g : *grids)
+            if (g->getName() == name) {
+                auto typed = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g);
+                typed->tree().setValueOn(at, bad);
+                typed->tree().setValueOff(off);
+                typed->removeMeta(kValueChecksumKey);
+            }
+        const std::string p = dir.path("bad.vdb");
+        openvdb::io::File(p).write(*grids, *meta);
+        return p;
+    };
+    const openvdb::Vec3f nan(std::numeric_limits<float>::quiet_NaN());
+    std::string p = edit("irradiance", last, nan, first);
+    EXPECT_EQ(expectInputError(p),
+              p + ": voxel " + coordText(first) + " lacks cluster 0 in the layer-0 grids");
+    p = edit("irradiance", first, nan, last);
+    EXPECT_EQ(expectInputError(p), p + ": grid 'irradiance' holds (nan, nan, nan) at voxel " +
+                                       coordText(first) + " (expected finite numbers >= 0)");
+    p = edit("cluster_albedo", last, openvdb::Vec3f(2.f), first);
+    const std::string lacks =
+        p + ": voxel " + coordText(first) + " lacks cluster 0 in grid 'cluster_albedo'";
+    std::vector<openvdb::Vec3f> loaded;
+    CacheLoadOptions withAlbedo;
+    withAlbedo.clusterAlbedo = &loaded;
+    for (int way = 0; way < 2; ++way) try {
+            if (way == 0) loadClusterAlbedo(p, loadCache(p));
+            if (way == 1) loadCache(p, withAlbedo);
+            ADD_FAILURE() << "no error";
+        } catch (const InputError& e) {
+            EXPECT_EQ(std::string(e.what()), lacks);
+        }
+    p = edit("cluster_albedo", first, openvdb::Vec3f(2.f), last);
+    try {
+        loadCache(p, withAlbedo);
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), p + ": grid 'cluster_albedo' holds (2, 2, 2) at voxel " +
+                                             coordText(first) + " (expected an albedo in [0, 1])");
+    }
+}
+
+// loadCache with its options is cacheFileSummary, loadCache and loadClusterAlbedo in one open.
+TEST(CacheIo, LoadWithOptionsIsTheThreeCallsInOne) {
+    test::TempDir dir;
+    OctreeCache a = cornellWithRandomValues(32);
+    buildMipLevels(a, 2);
+    std::vector<openvdb::Vec3f> albedo(a.clusters().size());
+    for (size_t c = 0; c < albedo.size(); ++c)
+        albedo[c] = openvdb::Vec3f(float(c % 7) / 7.f, float(c % 5) / 5.f, float(c % 3) / 3.f);
+    CacheWriteOptions opt;
+    opt.clusterAlbedo = &albedo;
+    opt.storeClusterAlbedo = true;
+    const std::string p = dir.path("a.vdb");
+    saveCache(a, p, opt);
+    std::vector<openvdb::Vec3f> loaded;
+    CacheLoadOptions o;
+    bool checked = false;
+    const CacheFileSummary expected = cacheFileSummary(p);
+    o.checkSummary = [&](const CacheFileSummary& s) {
+        checked = true;
+        EXPECT_EQ(s.voxelSize, expected.voxelSize);
+        EXPECT_EQ(s.resolution, expected.resolution);
+        EXPECT_EQ(s.sceneHash, expected.sceneHash);
+    };
+    o.clusterAlbedo = &loaded;
+    const OctreeCache b = loadCache(p, o);
+    EXPECT_TRUE(checked);
+    EXPECT_TRUE(a == b);
+    EXPECT_TRUE(b == loadCache(p));
+    EXPECT_EQ(loaded, loadClusterAlbedo(p, b));
+    EXPECT_EQ(loaded, albedo);  // saveCache kept the clusters' order
+    // A refusal of the summary comes before any grid is read.
+    o.checkSummary = [](const CacheFileSummary&) { throw InputError("refused"); };
+    EXPECT_THROW(loadCache(p, o), InputError);
+    // Without the albedo grids, the albedo's error comes after the cache loaded.
+    saveCache(a, dir.path("lit.vdb"));
+    o.checkSummary = nullptr;
+    try {
+        loadCache(dir.path("lit.vdb"), o);
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), dir.path("lit.vdb") +
+                                             ": no per-cluster albedo (grid 'cluster_albedo'): not "
+                                             "an unlit cache written by `vdb_bake voxelize`");
+    }
+}
+
 // A value changed after the write (a flipped bit that still decompresses; issue #28's sweep: 1 of
 // 150 single-bit flips changed a value by 0.002 W/m^2 unnoticed) is refused by the grid's value
 // checksum, down to one ulp; an unchanged cache, a half one too, loads.

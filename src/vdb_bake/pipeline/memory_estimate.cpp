@@ -464,18 +464,16 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
             if (levels.empty()) levels.resize(1);
             levels[0].grids.push_back(double(fileSize) * double(kFileExpansion));
         }
-        // loadCache (vdbio/cache_io.cpp): per level its count grid and their int32 copy, the
-        // voxel and offset arrays, the cluster array, then one layer grid at a time (read,
-        // copied out, freed), then the level's cache (allocated among them: holes).
+        // loadCache (vdbio/cache_io.cpp): per level its count grid, the voxel and offset
+        // arrays read from it, the cluster array, then one layer grid at a time (read, copied
+        // out, freed), then the level's cache (allocated among them: holes).
         MallocReplay r;
         r.addPages(kStageCodeBytes);
         for (const Level& l : levels) {
             const Block countGrid = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
-            const Block counts = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
             const Block voxels = r.grow(kMain, l.voxels, 12.0);
             const Block offsets = r.grow(kMain, l.voxels + 1.0, 8.0);
             r.release(countGrid, kOpen);
-            r.release(counts, kOpen);
             const Block clusters = r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
             for (double bytes : l.grids) r.release(r.alloc(kMain, bytes, bytes / 4096.0), kOpen);
             r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);

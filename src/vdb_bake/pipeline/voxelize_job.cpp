@@ -119,10 +119,13 @@ OctreeCache loadVoxelsReported(const std::string& path, const Scene& scene,
                                const VoxelizeOptions& opt, VoxelizeStats& st,
                                const JobReport& report, std::vector<openvdb::Vec3f>* albedo) {
     const auto t = std::chrono::steady_clock::now();
-    checkVoxelsFile(path, cacheFileSummary(path), scene, opt);
-    OctreeCache cache = loadCache(path);
+    // One open of the file (its structure check walks every byte) for the check, the cache and
+    // the albedo.
+    CacheLoadOptions load;
+    load.checkSummary = [&](const CacheFileSummary& f) { checkVoxelsFile(path, f, scene, opt); };
+    load.clusterAlbedo = albedo;
+    OctreeCache cache = loadCache(path, load);
     const CacheInfo& info = cache.info;
-    if (albedo) *albedo = loadClusterAlbedo(path, cache);
     cache.setMipLevels({});
     // As voxelize() leaves it: the scene as this job was given it.
     cache.info.sceneFile = scene.sourcePath;

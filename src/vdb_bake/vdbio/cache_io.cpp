@@ -2,18 +2,20 @@
 #include "vdb_bake/vdbio/vdb_file.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
-#include <map>
 #include <set>
 #include <type_traits>
 #include <sstream>
 
 #include "vdb_bake/util/openvdb.h"
 #include <openvdb/io/File.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "vdb_bake/cache/mip.h"
 #include "vdb_bake/util/atomic_file.h"
@@ -69,14 +71,64 @@ std::string encodePieces(const OctreeCache& cache) {
     return out;
 }
 
+// The active voxels of one level's `cluster_count` grid in its tree order (index space), with
+// their clusters: voxel v's are offsets[v] .. offsets[v + 1] - 1. The voxels of one leaf follow
+// each other: a run, which readLevel copies from the layer grids' leaf at the same origin. An
+// active tile (which vdb_bake never writes) stands for one voxel, at its origin, as a run of
+// its own that is looked up through an accessor.
+struct LevelVoxels {
+    struct Run {
+        openvdb::Coord origin;      ///< the leaf's origin, index space
+        size_t begin = 0, end = 0;  ///< voxels [begin, end)
+        bool leaf = true;           ///< false: an active tile's voxel
+    };
+    std::vector<openvdb::Coord> voxels;
+    std::vector<size_t> offsets{0};
+    std::vector<Run> runs;
+    std::vector<std::pair<openvdb::Coord, size_t>> sortedLeaves;  ///< (origin, run), sorted
+
+    static openvdb::Coord leafOrigin(const openvdb::Coord& c) {
+        constexpr int32_t kMask = ~int32_t(openvdb::FloatTree::LeafNodeType::DIM - 1);
+        return openvdb::Coord(c.x() & kMask, c.y() & kMask, c.z() & kMask);
+    }
+    void index() {
+        sortedLeaves.clear();
+        for (size_t r = 0; r < runs.size(); ++r) sortedLeaves.push_back({runs[r].origin, r});
+        std::sort(sortedLeaves.begin(), sortedLeaves.end());
+    }
+    /// The index of voxel @p c, or voxels.size() when @p c is not one (needs index()).
+    size_t find(const openvdb::Coord& c) const {
+        // A tile's run has the tile's origin, which is its voxel's: a leaf origin's
+        // lookup finds it too (a tile and a leaf never share a region).
+        for (const openvdb::Coord& o : {leafOrigin(c), c}) {
+            auto it = std::lower_bound(sortedLeaves.begin(), sortedLeaves.end(),
+                                       std::make_pair(o, size_t(0)));
+            for (; it != sortedLeaves.end() && it->first == o; ++it) {
+                const Run& r = runs[it->second];
+                // A leaf's voxels are in offset order, which is the order of this comparison.
+                const auto key = [](const openvdb::Coord& v) {
+                    return openvdb::FloatTree::LeafNodeType::coordToOffset(v);
+                };
+                const auto v =
+                    std::lower_bound(voxels.begin() + std::ptrdiff_t(r.begin),
+                                     voxels.begin() + std::ptrdiff_t(r.end), c,
+                                     [&](const openvdb::Coord& a, const openvdb::Coord& b) {
+                                         return r.leaf ? key(a) < key(b) : false;
+                                     });
+                if (v != voxels.begin() + std::ptrdiff_t(r.end) && *v == c)
+                    return size_t(v - voxels.begin());
+            }
+        }
+        return voxels.size();
+    }
+};
+
 // Parses encodePieces() text into groups whose `first` indexes the clusters as readLevel lists
 // them (voxel v's clusters from offsets[v]), in the file's order; throws InputError naming the
 // file and the line.
 ClusterPieces decodePieces(const std::string& path, const std::string& text,
-                           const std::vector<openvdb::Coord>& voxels,
-                           const std::vector<size_t>& offsets) {
-    std::map<openvdb::Coord, size_t> voxelIndex;
-    for (size_t v = 0; v < voxels.size(); ++v) voxelIndex[voxels[v]] = v;
+                           const LevelVoxels& level) {
+    const std::vector<size_t>& offsets = level.offsets;
     ClusterPieces pc;
     std::istringstream in(text);
     std::string line;
@@ -96,16 +148,16 @@ ClusterPieces decodePieces(const std::string& path, const std::string& text,
         int layer, count, planes;
         if (!(ls >> c[0] >> c[1] >> c[2] >> layer >> count >> planes))
             bad("expected voxel, layer, pieces, planes");
-        const auto v = voxelIndex.find(c);
-        if (v == voxelIndex.end()) bad("voxel " + coordStr(c) + " is not a cache voxel");
-        const int n = int(offsets[v->second + 1] - offsets[v->second]);
+        const size_t v = level.find(c);
+        if (v == level.voxels.size()) bad("voxel " + coordStr(c) + " is not a cache voxel");
+        const int n = int(offsets[v + 1] - offsets[v]);
         if (layer < 0 || count < 1 || layer + count > n)
             bad("pieces " + std::to_string(layer) + " .. " + std::to_string(layer + count - 1) +
                 " outside the voxel's " + std::to_string(n) + " clusters");
         if (planes < 0 || planes > kMaxSeparators || (count == 1) != (planes == 0))
             bad(std::to_string(planes) + " separator planes for " + std::to_string(count) +
                 " pieces");
-        const int32_t first = int32_t(offsets[v->second]) + layer;
+        const int32_t first = int32_t(offsets[v]) + layer;
         PieceGroup g{first, count, int32_t(pc.planes.size()), planes, int32_t(pc.masks.size())};
         for (int k = 0; k < planes; ++k) {
             openvdb::Vec4f q;
@@ -574,28 +626,140 @@ std::string metaText(double v) {
     return buf;
 }
 
-// The cluster counts of one level: an int32 grid in cache_format 1 (files without the key), a
-// float grid of whole numbers from cache_format 2 on. Returned as the int32 grid readLevel walks.
-openvdb::Int32Grid::Ptr readClusterCounts(const std::string& path, const GridSource& grids,
-                                          const std::string& countName, int format) {
-    if (format < 2)
-        return grids.require<openvdb::Int32Grid>(countName, "int32 (cache_format 1)", true);
-    auto f = grids.require<openvdb::FloatGrid>(countName, "float (cache_format 2)", true);
-    auto count = openvdb::Int32Grid::create(0);
-    count->setName(countName);
-    count->setTransform(f->transform().copy());
-    auto acc = count->getAccessor();
-    for (auto it = f->cbeginValueOn(); it; ++it) {
-        const float v = *it;
-        if (!(v == std::floor(v) && std::abs(v) <= 1e6f)) {
-            char buf[32];
-            std::snprintf(buf, sizeof buf, "%.9g", double(v));
-            throw InputError(path + ": voxel " + coordStr(it.getCoord()) + " has " + countName +
-                             " " + buf + ", not a whole number");
+// The voxels of one level from its cluster counts, @p countName: an int32 grid in cache_format 1
+// (files without the key), a float grid of whole numbers from cache_format 2 on (@p whole). The
+// first voxel in the grid's order whose count is not a whole number is refused, then the first
+// whose count is outside [1, @p layers].
+template <typename TreeT>
+LevelVoxels levelVoxels(const std::string& path, const TreeT& tree, const std::string& countName,
+                        int layers, bool whole) {
+    LevelVoxels lv;
+    // A tile stands for one voxel here (and may stand for 2^60 in activeVoxelCount()).
+    lv.voxels.reserve(size_t(tree.activeLeafVoxelCount() + tree.activeTileCount()));
+    lv.offsets.reserve(lv.voxels.capacity() + 1);
+    lv.runs.reserve(tree.leafCount());
+    size_t notWhole = SIZE_MAX, outside = SIZE_MAX;
+    auto countAt = [&](size_t v, const typename TreeT::ValueType& value) {
+        int32_t n;
+        if constexpr (std::is_floating_point_v<typename TreeT::ValueType>) {
+            if (whole && !(value == std::floor(value) && std::abs(value) <= 1e6f)) {
+                if (notWhole == SIZE_MAX) notWhole = v;
+                return int32_t(1);
+            }
+            n = int32_t(value);
+        } else {
+            n = int32_t(value);
         }
-        acc.setValueOn(it.getCoord(), int32_t(v));
+        if ((n < 1 || n > layers) && outside == SIZE_MAX) outside = v;
+        return n;
+    };
+    for (auto it = tree.cbeginValueOn(); it; ++it) {
+        const openvdb::Coord ijk = it.getCoord();
+        const size_t v = lv.voxels.size();
+        const bool leaf = it.isVoxelValue();
+        const openvdb::Coord origin = leaf ? LevelVoxels::leafOrigin(ijk) : ijk;
+        if (!leaf || lv.runs.empty() || !lv.runs.back().leaf || lv.runs.back().origin != origin)
+            lv.runs.push_back({origin, v, v, leaf});
+        ++lv.runs.back().end;
+        const int32_t n = countAt(v, *it);
+        lv.voxels.push_back(ijk);
+        lv.offsets.push_back(lv.offsets.back() + size_t(std::max(n, 0)));
     }
-    return count;
+    auto valueAt = [&](size_t v) { return tree.getValue(lv.voxels[v]); };
+    if (notWhole != SIZE_MAX)
+        throw InputError(path + ": voxel " + coordStr(lv.voxels[notWhole]) + " has " + countName +
+                         " " + valueText(float(valueAt(notWhole))) + ", not a whole number");
+    if (outside != SIZE_MAX)
+        throw InputError(path + ": voxel " + coordStr(lv.voxels[outside]) + " has " + countName +
+                         " " + std::to_string(int32_t(valueAt(outside))) + " outside [1, " +
+                         std::to_string(layers) + "]");
+    return lv;
+}
+
+// The voxels with more than k clusters (indices into LevelVoxels::voxels, rising), in spans of
+// one run each: what layer k's grids are read at.
+struct LayerVoxels {
+    struct Span {
+        size_t run, begin, end;  ///< LevelVoxels::runs[run]; voxels[begin, end)
+    };
+    std::vector<size_t> voxels;
+    std::vector<Span> spans;
+
+    /// Layer 0: every voxel.
+    explicit LayerVoxels(const LevelVoxels& lv) {
+        voxels.resize(lv.voxels.size());
+        for (size_t v = 0; v < voxels.size(); ++v) voxels[v] = v;
+        for (size_t r = 0; r < lv.runs.size(); ++r)
+            spans.push_back({r, lv.runs[r].begin, lv.runs[r].end});
+    }
+    /// From layer k - 1's: those with more than @p k clusters.
+    void keep(const LevelVoxels& lv, int k) {
+        size_t n = 0;
+        std::vector<Span> kept;
+        for (const Span& sp : spans) {
+            const size_t begin = n;
+            for (size_t i = sp.begin; i < sp.end; ++i)
+                if (lv.offsets[voxels[i]] + size_t(k) < lv.offsets[voxels[i] + 1])
+                    voxels[n++] = voxels[i];
+            if (n > begin) kept.push_back({sp.run, begin, n});
+        }
+        voxels.resize(n);
+        spans = std::move(kept);
+    }
+};
+
+// Copies layer @p k of grid @p grid into @p clusters (field @p field of cluster k of the voxels
+// @p in), checking each value as it is copied: @p valid says whether it is one vdb_bake writes.
+// Leaf by leaf in parallel; of several bad voxels the first in the count grid's order is
+// reported, as a copy voxel after voxel reports it, whatever the threads.
+template <typename GridT, typename Field, typename Valid>
+void copyLayer(const std::string& path, const GridT& grid, const LevelVoxels& lv,
+               const LayerVoxels& in, int k, const std::string& level,
+               std::vector<Cluster>& clusters, Field field, Valid valid, const char* expected) {
+    using LeafT = typename GridT::TreeType::LeafNodeType;
+    using ValueT = typename GridT::ValueType;
+    static_assert(LeafT::DIM == openvdb::FloatTree::LeafNodeType::DIM, "one leaf, one run");
+    const auto& tree = grid.constTree();
+    const size_t kNone = lv.voxels.size();
+    std::atomic<size_t> firstBad{kNone};
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, in.spans.size(), 16),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          auto acc = grid.getConstAccessor();  // for voxels in no leaf
+                          for (size_t i = r.begin(); i != r.end(); ++i) {
+                              const LayerVoxels::Span& sp = in.spans[i];
+                              const LevelVoxels::Run& run = lv.runs[sp.run];
+                              if (in.voxels[sp.begin] >= firstBad.load(std::memory_order_relaxed))
+                                  return;
+                              const LeafT* leaf =
+                                  run.leaf ? tree.probeConstLeaf(run.origin) : nullptr;
+                              for (size_t j = sp.begin; j < sp.end; ++j) {
+                                  const size_t v = in.voxels[j];
+                                  ValueT& value = field(clusters[lv.offsets[v] + size_t(k)]);
+                                  bool on;
+                                  if (leaf) {
+                                      const openvdb::Index n = LeafT::coordToOffset(lv.voxels[v]);
+                                      on = leaf->isValueOn(n);
+                                      value = leaf->getValue(n);
+                                  } else {
+                                      on = acc.probeValue(lv.voxels[v], value);
+                                  }
+                                  if (on && valid(value)) continue;
+                                  size_t seen = firstBad.load();
+                                  while (v < seen && !firstBad.compare_exchange_weak(seen, v)) {
+                                  }
+                                  break;
+                              }
+                          }
+                      });
+    const size_t v = firstBad.load();
+    if (v == kNone) return;
+    ValueT value;
+    if (!grid.getConstAccessor().probeValue(lv.voxels[v], value))
+        throw InputError(path + ": voxel " + coordStr(lv.voxels[v]) + " lacks cluster " +
+                         std::to_string(k) + " in the layer-" + std::to_string(k) +
+                         (level.empty() ? "" : " " + level.substr(1)) + " grids");
+    throw InputError(path + ": grid '" + grid.getName() + "' holds " + valueText(value) +
+                     " at voxel " + coordStr(lv.voxels[v]) + " (" + expected + ")");
 }
 
 // One level of a cache file (grid names ending in @p level: "" for level 0, "_mipL" for MIP
@@ -604,8 +768,19 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
                       int layers, double voxelSize, const std::string& sizeKey, int format,
                       const std::string* piecesText = nullptr) {
     const std::string countName = "cluster_count" + level;
-    auto count = readClusterCounts(path, grids, countName, format);
-    const openvdb::math::Transform xf = count->transform();
+    LevelVoxels lv;
+    openvdb::math::Transform xf;
+    if (format < 2) {
+        const auto count =
+            grids.require<openvdb::Int32Grid>(countName, "int32 (cache_format 1)", true);
+        xf = count->transform();
+        lv = levelVoxels(path, count->constTree(), countName, layers, false);
+    } else {
+        const auto count =
+            grids.require<openvdb::FloatGrid>(countName, "float (cache_format 2)", true);
+        xf = count->transform();
+        lv = levelVoxels(path, count->constTree(), countName, layers, true);
+    }
     if (!xf.isLinear() || !xf.hasUniformScale())
         throw InputError(path + ": grid '" + countName +
                          "' does not have a uniform linear transform");
@@ -629,50 +804,21 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
                                  "' has a different transform from '" + countName + "'");
     }
 
-    std::vector<openvdb::Coord> voxels;
-    std::vector<size_t> offsets{0};
-    for (auto it = count->tree().cbeginValueOn(); it; ++it) {
-        const openvdb::Coord ijk = it.getCoord();
-        const int n = it.getValue();
-        if (n < 1 || n > layers)
-            throw InputError(path + ": voxel " + coordStr(ijk) + " has " + countName + " " +
-                             std::to_string(n) + " outside [1, " + std::to_string(layers) + "]");
-        voxels.push_back(ijk);
-        offsets.push_back(offsets.back() + size_t(n));
-    }
-    count.reset();
-
-    // Layer by layer, grid by grid: voxel v's cluster k is clusters[offsets[v] + k].
-    std::vector<Cluster> clusters(offsets.back());
-    std::vector<size_t> inLayer(voxels.size());  // the voxels with more than k clusters
-    for (size_t v = 0; v < voxels.size(); ++v) inLayer[v] = v;
+    // Layer by layer, grid by grid (each read, checked and freed before the next): voxel v's
+    // cluster k is clusters[offsets[v] + k].
+    std::vector<Cluster> clusters(lv.offsets.back());
+    LayerVoxels in(lv);
     for (int k = 0; k < layers; ++k) {
         const std::string s = layerSuffix(k) + level;
-        inLayer.erase(
-            std::remove_if(inLayer.begin(), inLayer.end(),
-                           [&](size_t v) { return offsets[v] + size_t(k) >= offsets[v + 1]; }),
-            inLayer.end());
-        // Copies a grid's values into the clusters, checking each as it is copied (no second
-        // pass over the data): @p valid says whether a value is one vdb_bake writes.
-        auto copy = [&](auto grid, auto field, auto valid, const char* expected) {
-            auto acc = grid->getConstAccessor();
-            for (size_t v : inLayer) {
-                auto& value = field(clusters[offsets[v] + size_t(k)]);
-                if (!acc.probeValue(voxels[v], value))
-                    throw InputError(path + ": voxel " + coordStr(voxels[v]) + " lacks cluster " +
-                                     std::to_string(k) + " in the layer-" + std::to_string(k) +
-                                     (level.empty() ? "" : " " + level.substr(1)) + " grids");
-                if (!valid(value))
-                    throw InputError(path + ": grid '" + grid->getName() + "' holds " +
-                                     valueText(value) + " at voxel " + coordStr(voxels[v]) + " (" +
-                                     expected + ")");
-            }
-        };
+        if (k > 0) in.keep(lv, k);
         auto vec3 = [&](const char* n) {
             return grids.require<openvdb::Vec3fGrid>(n + s, "vec3s", true);
         };
         auto scalar = [&](const char* n) {
             return grids.require<openvdb::FloatGrid>(n + s, "float", true);
+        };
+        auto copy = [&](const auto& grid, auto field, auto valid, const char* expected) {
+            copyLayer(path, *grid, lv, in, k, level, clusters, field, valid, expected);
         };
         constexpr const char* kAmount = "expected a finite number >= 0";
         constexpr const char* kAmounts = "expected finite numbers >= 0";
@@ -696,17 +842,129 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
     }
 
     OctreeCache cache(voxelSize, xf.indexToWorld(openvdb::Vec3d(0.0)));
-    if (piecesText)
-        cache.assign(voxels, offsets, clusters, decodePieces(path, *piecesText, voxels, offsets));
-    else
-        cache.assign(voxels, offsets, clusters);
+    if (piecesText) {
+        lv.index();
+        cache.assign(lv.voxels, lv.offsets, clusters, decodePieces(path, *piecesText, lv));
+    } else {
+        cache.assign(lv.voxels, lv.offsets, clusters);
+    }
     return cache;
+}
+
+// loadClusterAlbedo's work on an open file: layer by layer, index leaf by index leaf in parallel;
+// of several bad voxels of a layer the first in the index grid's order is reported.
+std::vector<openvdb::Vec3f> clusterAlbedo(const std::string& path, const GridSource& grids,
+                                          const OctreeCache& cache) {
+    using IndexTree = OctreeCache::IndexGrid::TreeType;
+    static_assert(std::is_same_v<IndexTree::LeafNodeType, IndexLeaf>, "the index's leaves");
+    using AlbedoLeaf = openvdb::Vec3fTree::LeafNodeType;
+    static_assert(IndexLeaf::DIM == AlbedoLeaf::DIM, "index and albedo leaves cover one region");
+    const auto& cl = cache.clusters();
+    std::vector<openvdb::Vec3f> albedo(cl.size(), openvdb::Vec3f(0.f));
+    std::vector<uint8_t> seen(cl.size(), 0);
+    const int layers = cache.maxClustersPerVoxel();
+    const IndexTree& index = cache.indexGrid().tree();
+    // assign() sets the index voxel by voxel: every active value is in a leaf.
+    VDB_BAKE_CHECK(index.activeTileCount() == 0, "a loaded cache's index has no tiles");
+    std::vector<const IndexLeaf*> leaves;
+    leaves.reserve(index.leafCount());
+    for (auto it = index.cbeginLeaf(); it; ++it) leaves.push_back(&*it);
+    // The leaves that hold a voxel with more than k clusters, for layer k (from k - 1's).
+    std::vector<int> depth(leaves.size(), 0);
+    tbb::parallel_for(size_t(0), leaves.size(), [&](size_t i) {
+        for (auto on = leaves[i]->cbeginValueOn(); on; ++on) {
+            int n = 0;
+            for (int32_t c = *on; c >= 0; c = cl[size_t(c)].next) ++n;
+            depth[i] = std::max(depth[i], n);
+        }
+    });
+    std::vector<size_t> inLayer(leaves.size());
+    for (size_t i = 0; i < leaves.size(); ++i) inLayer[i] = i;
+    const auto valid = [](const openvdb::Vec3f& a) {
+        return a[0] >= 0.f && a[0] <= 1.f && a[1] >= 0.f && a[1] <= 1.f && a[2] >= 0.f &&
+               a[2] <= 1.f;
+    };
+    for (int k = 0; k < layers; ++k) {
+        const std::string name = "cluster_albedo" + layerSuffix(k);
+        bool present = false;
+        for (const auto& g : *grids.headers) present |= g->getName() == name;
+        if (!present)
+            throw InputError(path + ": no per-cluster albedo (grid '" + name +
+                             "'): not an unlit cache written by `vdb_bake voxelize`");
+        const auto grid = grids.require<openvdb::Vec3fGrid>(name, "vec3s", true);
+        if (grid->transform() != cache.transform())
+            throw InputError(path + ": grid '" + name + "' has another transform than the cache's");
+        const auto& tree = grid->constTree();
+        inLayer.erase(
+            std::remove_if(inLayer.begin(), inLayer.end(), [&](size_t i) { return depth[i] <= k; }),
+            inLayer.end());
+        // The first bad voxel as leaf * SIZE + offset: the index grid's order.
+        const uint64_t kNone = std::numeric_limits<uint64_t>::max();
+        std::atomic<uint64_t> firstBad{kNone};
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, inLayer.size(), 16),
+            [&](const tbb::blocked_range<size_t>& r) {
+                auto acc = grid->getConstAccessor();  // where the albedo grid has no leaf
+                for (size_t j = r.begin(); j != r.end(); ++j) {
+                    const size_t i = inLayer[j];
+                    if (uint64_t(i) * IndexLeaf::SIZE >= firstBad.load(std::memory_order_relaxed))
+                        return;
+                    const IndexLeaf& idx = *leaves[i];
+                    const AlbedoLeaf* leaf = tree.probeConstLeaf(idx.origin());
+                    for (auto on = idx.cbeginValueOn(); on; ++on) {
+                        int32_t c = *on;
+                        for (int m = 0; m < k && c >= 0; ++m) c = cl[size_t(c)].next;
+                        if (c < 0) continue;
+                        openvdb::Vec3f a;
+                        const bool active =
+                            leaf ? leaf->isValueOn(on.pos()) : acc.probeValue(on.getCoord(), a);
+                        if (leaf) a = leaf->getValue(on.pos());
+                        if (active && valid(a)) {
+                            albedo[size_t(c)] = a;
+                            seen[size_t(c)] = 1;
+                            continue;
+                        }
+                        const uint64_t at = uint64_t(i) * IndexLeaf::SIZE + on.pos();
+                        uint64_t was = firstBad.load();
+                        while (at < was && !firstBad.compare_exchange_weak(was, at)) {
+                        }
+                        break;
+                    }
+                }
+            });
+        const uint64_t bad = firstBad.load();
+        if (bad == kNone) continue;
+        const openvdb::Coord ijk = leaves[size_t(bad / IndexLeaf::SIZE)]->offsetToGlobalCoord(
+            openvdb::Index(bad % IndexLeaf::SIZE));
+        openvdb::Vec3f a;
+        if (!grid->getConstAccessor().probeValue(ijk, a))
+            throw InputError(path + ": voxel " + coordStr(ijk) + " lacks cluster " +
+                             std::to_string(k) + " in grid '" + name + "'");
+        throw InputError(path + ": grid '" + name + "' holds " + valueText(a) + " at voxel " +
+                         coordStr(ijk) + " (expected an albedo in [0, 1])");
+    }
+    VDB_BAKE_CHECK(std::all_of(seen.begin(), seen.end(), [](uint8_t s) { return s != 0; }),
+                   "every cluster of a loaded cache is in a layer");
+    return albedo;
+}
+
+CacheFileSummary summaryOf(const std::string& path, const openvdb::MetaMap& meta) {
+    if (!meta[metaKey::kVersion])
+        throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
+    CacheFileSummary s;
+    s.voxelSize = requireMeta<double>(path, meta, metaKey::kVoxelSize);
+    s.resolution = requireMeta<int32_t>(path, meta, metaKey::kResolution);
+    s.sceneHash = requireHashMeta(path, meta, metaKey::kSceneHash);
+    s.photons = uint64_t(requireMeta<int64_t>(path, meta, metaKey::kPhotons));
+    s.half = meta["half_float"] && requireMeta<bool>(path, meta, "half_float");
+    return s;
 }
 
 }  // namespace
 
-OctreeCache loadCache(const std::string& path) {
+OctreeCache loadCache(const std::string& path, const CacheLoadOptions& options) {
     CheckedVdbFile file(path);
+    if (options.checkSummary) options.checkSummary(summaryOf(path, file.metadata()));
     for (const VdbGridEntry& g : file.entries())
         if (g.tree != VdbTreeCheck::Walked && g.tree != VdbTreeCheck::Instance)
             throw InputError(path + ": grid '" + conciseMessage(g.name, 60) + "' has type " +
@@ -789,61 +1047,23 @@ OctreeCache loadCache(const std::string& path) {
         levels.push_back(std::move(m));
     }
     cache.setMipLevels(std::move(levels));
+    if (options.clusterAlbedo) *options.clusterAlbedo = clusterAlbedo(path, grids, cache);
     return cache;
+}
+
+OctreeCache loadCache(const std::string& path) {
+    return loadCache(path, CacheLoadOptions{});
 }
 
 std::vector<openvdb::Vec3f> loadClusterAlbedo(const std::string& path, const OctreeCache& cache) {
     CheckedVdbFile file(path);
     const GridSource grids(file);
-    const auto& cl = cache.clusters();
-    std::vector<openvdb::Vec3f> albedo(cl.size(), openvdb::Vec3f(0.f));
-    std::vector<uint8_t> seen(cl.size(), 0);
-    const int layers = cache.maxClustersPerVoxel();
-    for (int k = 0; k < layers; ++k) {
-        const std::string name = "cluster_albedo" + layerSuffix(k);
-        bool present = false;
-        for (const auto& g : *grids.headers) present |= g->getName() == name;
-        if (!present)
-            throw InputError(path + ": no per-cluster albedo (grid '" + name +
-                             "'): not an unlit cache written by `vdb_bake voxelize`");
-        const auto grid = grids.require<openvdb::Vec3fGrid>(name, "vec3s", true);
-        if (grid->transform() != cache.transform())
-            throw InputError(path + ": grid '" + name + "' has another transform than the cache's");
-        auto acc = grid->getConstAccessor();
-        for (auto it = cache.indexGrid().tree().cbeginValueOn(); it; ++it) {
-            int32_t c = *it;
-            for (int m = 0; m < k && c >= 0; ++m) c = cl[size_t(c)].next;
-            if (c < 0) continue;
-            openvdb::Vec3f a;
-            if (!acc.probeValue(it.getCoord(), a))
-                throw InputError(path + ": voxel " + coordStr(it.getCoord()) + " lacks cluster " +
-                                 std::to_string(k) + " in grid '" + name + "'");
-            if (!(a[0] >= 0.f && a[0] <= 1.f && a[1] >= 0.f && a[1] <= 1.f && a[2] >= 0.f &&
-                  a[2] <= 1.f))
-                throw InputError(path + ": grid '" + name + "' holds " + valueText(a) +
-                                 " at voxel " + coordStr(it.getCoord()) +
-                                 " (expected an albedo in [0, 1])");
-            albedo[size_t(c)] = a;
-            seen[size_t(c)] = 1;
-        }
-    }
-    VDB_BAKE_CHECK(std::all_of(seen.begin(), seen.end(), [](uint8_t s) { return s != 0; }),
-                   "every cluster of a loaded cache is in a layer");
-    return albedo;
+    return clusterAlbedo(path, grids, cache);
 }
 
 CacheFileSummary cacheFileSummary(const std::string& path) {
     const CheckedVdbFile file(path);
-    const openvdb::MetaMap::Ptr meta = file.metadataPtr();
-    if (!(*meta)[metaKey::kVersion])
-        throw InputError(path + ": not a vdb_bake cache (no 'vdb_bake_version' metadata)");
-    CacheFileSummary s;
-    s.voxelSize = requireMeta<double>(path, *meta, metaKey::kVoxelSize);
-    s.resolution = requireMeta<int32_t>(path, *meta, metaKey::kResolution);
-    s.sceneHash = requireHashMeta(path, *meta, metaKey::kSceneHash);
-    s.photons = uint64_t(requireMeta<int64_t>(path, *meta, metaKey::kPhotons));
-    s.half = (*meta)["half_float"] && requireMeta<bool>(path, *meta, "half_float");
-    return s;
+    return summaryOf(path, file.metadata());
 }
 
 int cacheFileMipLevels(const std::string& path) {

@@ -31,6 +31,7 @@
 // CacheWriteOptions::half every float and vec3 grid except the weights is stored as half.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -100,6 +101,19 @@ struct CacheFileSummary {
 /// The summary of the cache file at @p path from its metadata alone; InputError like loadCache
 /// for a file that is missing, not a VDB file or not a vdb_bake cache.
 CacheFileSummary cacheFileSummary(const std::string& path);
+
+/// What a load checks and reads besides the cache, from its one open of the file (`bake
+/// --voxels`: the file's summary checked against the scene, the cluster albedo).
+struct CacheLoadOptions {
+    /// Called with cacheFileSummary(path) before any grid is read; may throw to refuse the file.
+    std::function<void(const CacheFileSummary&)> checkSummary;
+    /// When given: set to loadClusterAlbedo(path, cache) once the cache and its MIP levels loaded
+    /// (its errors come after every error of the cache's).
+    std::vector<openvdb::Vec3f>* clusterAlbedo = nullptr;
+};
+/// loadCache(path), and what @p options ask for, with the same errors in the same order as
+/// cacheFileSummary, loadCache and loadClusterAlbedo called one after the other.
+OctreeCache loadCache(const std::string& path, const CacheLoadOptions& options);
 
 /// The number of MIP levels in the cache file at @p path ('mip_levels'; 0 for files without),
 /// reading only its metadata. Throws InputError like loadCache for missing or unreadable files.
