@@ -487,6 +487,39 @@ TEST(CacheIo, OfSeveralBadVoxelsTheFirstIsReported) {
     }
 }
 
+// A count outside [1, layers] is refused after the layer grids' headers are checked, as when the
+// counts were read into voxel lists after those checks: a missing grid is named first.
+TEST(CacheIo, ACountOutOfRangeIsRefusedAfterTheLayerGridHeaders) {
+    test::TempDir dir;
+    rewriteMips(dir, "", nullptr);  // writes m.vdb
+    openvdb::io::File in(dir.path("m.vdb"));
+    in.open(false);
+    auto meta = in.getMetadata();
+    auto grids = in.getGrids();
+    in.close();
+    openvdb::Coord at;
+    int layers = 0;
+    for (auto& g : *grids)
+        if (g->getName() == "cluster_count") {
+            auto count = openvdb::gridPtrCast<openvdb::FloatGrid>(g);
+            at = count->cbeginValueOn().getCoord();
+            count->tree().setValueOn(at, 0.f);
+            count->removeMeta(kValueChecksumKey);
+            layers = g->metaValue<int32_t>("cluster_layers");
+        }
+    ASSERT_GE(layers, 2);
+    const std::string zero = dir.path("zero.vdb"), missing = dir.path("missing.vdb");
+    openvdb::io::File(zero).write(*grids, *meta);
+    openvdb::GridPtrVec kept;
+    for (auto& g : *grids)
+        if (g->getName() != "area_1") kept.push_back(g);
+    openvdb::io::File(missing).write(kept, *meta);
+    EXPECT_EQ(expectInputError(zero), zero + ": voxel " + coordText(at) +
+                                          " has cluster_count 0 outside [1, " +
+                                          std::to_string(layers) + "]");
+    EXPECT_EQ(expectInputError(missing), missing + ": grid 'area_1' is missing");
+}
+
 // loadCache with its options is cacheFileSummary, loadCache and loadClusterAlbedo in one open.
 TEST(CacheIo, LoadWithOptionsIsTheThreeCallsInOne) {
     test::TempDir dir;

@@ -86,6 +86,10 @@ struct LevelVoxels {
     std::vector<size_t> offsets{0};
     std::vector<Run> runs;
     std::vector<std::pair<openvdb::Coord, size_t>> sortedLeaves;  ///< (origin, run), sorted
+    /// The first voxel whose count is outside [1, layers] (voxels.size(): none) and its count,
+    /// refused once the layer grids' headers are checked (refusals in the order of the checks).
+    size_t outside = 0;
+    int32_t outsideCount = 0;
 
     static openvdb::Coord leafOrigin(const openvdb::Coord& c) {
         constexpr int32_t kMask = ~int32_t(openvdb::FloatTree::LeafNodeType::DIM - 1);
@@ -628,8 +632,8 @@ std::string metaText(double v) {
 
 // The voxels of one level from its cluster counts, @p countName: an int32 grid in cache_format 1
 // (files without the key), a float grid of whole numbers from cache_format 2 on (@p whole). The
-// first voxel in the grid's order whose count is not a whole number is refused, then the first
-// whose count is outside [1, @p layers].
+// first voxel in the grid's order whose count is not a whole number is refused; the first whose
+// count is outside [1, @p layers] is noted (LevelVoxels::outside).
 template <typename TreeT>
 LevelVoxels levelVoxels(const std::string& path, const TreeT& tree, const std::string& countName,
                         int layers, bool whole) {
@@ -669,10 +673,8 @@ LevelVoxels levelVoxels(const std::string& path, const TreeT& tree, const std::s
     if (notWhole != SIZE_MAX)
         throw InputError(path + ": voxel " + coordStr(lv.voxels[notWhole]) + " has " + countName +
                          " " + valueText(float(valueAt(notWhole))) + ", not a whole number");
-    if (outside != SIZE_MAX)
-        throw InputError(path + ": voxel " + coordStr(lv.voxels[outside]) + " has " + countName +
-                         " " + std::to_string(int32_t(valueAt(outside))) + " outside [1, " +
-                         std::to_string(layers) + "]");
+    lv.outside = outside == SIZE_MAX ? lv.voxels.size() : outside;
+    if (outside != SIZE_MAX) lv.outsideCount = int32_t(valueAt(outside));
     return lv;
 }
 
@@ -803,6 +805,11 @@ OctreeCache readLevel(const std::string& path, const GridSource& grids, const st
                 throw InputError(path + ": grid '" + h->getName() +
                                  "' has a different transform from '" + countName + "'");
     }
+
+    if (lv.outside < lv.voxels.size())
+        throw InputError(path + ": voxel " + coordStr(lv.voxels[lv.outside]) + " has " + countName +
+                         " " + std::to_string(lv.outsideCount) + " outside [1, " +
+                         std::to_string(layers) + "]");
 
     // Layer by layer, grid by grid (each read, checked and freed before the next): voxel v's
     // cluster k is clusters[offsets[v] + k].
