@@ -257,30 +257,34 @@ TEST(MemoryLimit, AutomaticAccumulatorIsSharedWhenOnlyThatFitsTheLimit) {
     test::TempDir logs;
     auto estimateOf = [&](const char* mode) {
         test::TempDir dir;
-        const auto r = runCli({"bake", test::cornellScenePath(), "-o", dir.path("c.vdb"), "--resolution",
-                              "256", "--photons", "3e5", "--accumulator", mode, "--stats",
-                              dir.path("s.json"), "--quiet"}, logs);
+        const auto r = runCli(
+            {"bake", test::cornellScenePath(), "-o", dir.path("c.vdb"), "--resolution", "256",
+             "--photons", "3e5", "--accumulator", mode, "--stats", dir.path("s.json"), "--quiet"},
+            logs);
         EXPECT_EQ(r.code, 0) << r.err;
         const auto stats = nlohmann::json::parse(readAll(dir.path("s.json")));
         EXPECT_EQ(stats["accumulator"].get<std::string>(), mode);
         return stats["memory_estimate_bytes"].get<uint64_t>();
     };
     const uint64_t perThread = estimateOf("per-thread"), shared = estimateOf("shared");
-    if (perThread <= shared) GTEST_SKIP() << "one splat thread here: both modes hold one accumulator";
+    if (perThread <= shared)
+        GTEST_SKIP() << "one splat thread here: both modes hold one accumulator";
     // The copies (27 MiB each) raise the bake's peak by at least most of one.
     ASSERT_GT(perThread - shared, 20u << 20);
     const uint64_t limit = shared + (perThread - shared) / 2;
     test::TempDir dir;
-    const auto r = runCli({"bake", test::cornellScenePath(), "-o", dir.path("c.vdb"), "--resolution", "256",
-                          "--photons", "3e5", "--memory-limit", std::to_string(limit), "--stats",
-                          dir.path("s.json"), "--quiet"}, logs);
+    const auto r = runCli({"bake", test::cornellScenePath(), "-o", dir.path("c.vdb"),
+                           "--resolution", "256", "--photons", "3e5", "--memory-limit",
+                           std::to_string(limit), "--stats", dir.path("s.json"), "--quiet"},
+                          logs);
     ASSERT_EQ(r.code, 0) << r.err;
     const auto stats = nlohmann::json::parse(readAll(dir.path("s.json")));
     EXPECT_EQ(stats["accumulator"].get<std::string>(), "shared");
     EXPECT_LT(stats["memory_estimate_bytes"].get<uint64_t>(), limit);
-    const auto refused = runCli({"bake", test::cornellScenePath(), "-o", dir.path("d.vdb"), "--resolution",
-                                "256", "--photons", "3e5", "--memory-limit", std::to_string(limit),
-                                "--accumulator", "per-thread"}, logs);
+    const auto refused = runCli({"bake", test::cornellScenePath(), "-o", dir.path("d.vdb"),
+                                 "--resolution", "256", "--photons", "3e5", "--memory-limit",
+                                 std::to_string(limit), "--accumulator", "per-thread"},
+                                logs);
     EXPECT_EQ(refused.code, 1) << refused.err;
     EXPECT_NE(refused.err.find(" exceeds the limit of "), std::string::npos) << refused.err;
     EXPECT_FALSE(test::fileExists(dir.path("d.vdb")));
@@ -337,6 +341,22 @@ TEST(MemoryLimit, DenseSceneStaysUnderItsEstimate) {
     checkUnderLimit({"voxelize", obj, "-o", "@c.vdb", "--resolution", "192"}, {"@c.vdb"});
     checkUnderLimit({"bake", obj, "-o", "@c.vdb", "--resolution", "192", "--photons", "2e4",
                      "--accumulator", "per-thread"},
+                    {"@c.vdb"});
+}
+
+// bake --voxels reads the unlit cache instead of voxelizing: its estimate replays that load
+// (from the file's grid statistics) in place of the voxelization, whose peak is now below the
+// load's (the load copies the clusters into the tree's order). At resolution 256 with the
+// cluster albedo read for the display grids; merge --voxels takes the same replay.
+TEST(MemoryLimit, BakeWithVoxelsStaysUnderItsEstimate) {
+    SKIP_IF_SANITIZED();
+    test::TempDir voxels;
+    const std::string v = voxels.path("v.vdb");
+    const auto made = runCli(
+        {"voxelize", test::cornellScenePath(), "-o", v, "--resolution", "256", "--quiet"}, voxels);
+    ASSERT_EQ(made.code, 0) << made.err;
+    checkUnderLimit({"bake", test::cornellScenePath(), "--voxels", v, "-o", "@c.vdb", "--photons",
+                     "1e5", "--accumulator", "per-thread"},
                     {"@c.vdb"});
 }
 

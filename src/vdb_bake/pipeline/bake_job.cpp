@@ -406,6 +406,7 @@ BakeJobResult bakeLoaded(const Scene& scene, const BakeJobOptions& given, const 
         work.maxDepth = o.photons.maxDepth;
         work.rounds = o.photons.targetError > 0.0;
         work.threads = jobThreads();
+        work.voxels = o.voxels;
         MemoryEstimate est =
             estimateBakeMemory(scene, o.voxelize.grid, o.voxelize.mipLevels.value_or(0), work);
         // The accumulator (photon_tracer.h, AccumulatorMode): automatic picks the shared one

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -340,9 +341,111 @@ void replayPhotonMap(MallocReplay& r, double hits, double photons, CacheBackend 
     }
 }
 
+// What estimateCacheLoadMemory and a bake with --voxels know of a cache file before reading
+// it: per level its voxel and cluster counts, its count grid's bytes and leaves, its leaf-table
+// entries and the bytes of its layer grids; and the bytes of the cluster_albedo grids. From the
+// grid statistics OpenVDB stores in the file header (nothing else is read); a file without
+// them counts as one grid of its size expanded. Throws for a file that cannot be read.
+struct FileLevel {
+    double voxels = 0.0, clusters = 0.0, countBytes = 0.0, leaves = 0.0, entries = 1.0;
+    std::vector<double> grids;  // the level's layer grids, read one at a time
+};
+struct FileLevels {
+    std::vector<FileLevel> levels;
+    std::vector<double> albedoGrids;  // cluster_albedo, cluster_albedo_k
+};
+
+// Measured: the compressed Cornell cache file expands ~16x when its grids are read.
+constexpr uint64_t kFileExpansion = 16;
+
+FileLevels fileLevels(const std::string& path) {
+    const auto fileSize = std::filesystem::file_size(path);
+    CheckedVdbFile file(path);
+    const openvdb::GridPtrVecPtr grids = file.gridMetadata();
+    bool complete = true;
+    FileLevels f;
+    std::vector<FileLevel>& levels = f.levels;
+    auto levelOf = [&](const std::string& name) {
+        const size_t at = name.find("_mip");
+        const size_t l =
+            at == std::string::npos ? 0 : size_t(std::max(0, std::atoi(name.c_str() + at + 4)));
+        if (levels.size() <= l) levels.resize(l + 1);
+        return l;
+    };
+    for (const auto& g : *grids) {
+        auto mem = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
+        auto vox = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
+        if (!mem || !vox) {
+            complete = false;
+            continue;
+        }
+        const double bytes = double(std::max<int64_t>(mem->value(), 0));
+        const double voxels = double(std::max<int64_t>(vox->value(), 0));
+        const std::string& name = g->getName();
+        if (name.rfind("cluster_albedo", 0) == 0) {
+            f.albedoGrids.push_back(bytes);
+            continue;
+        }
+        const bool display = name.find("cluster_count") == std::string::npos &&
+                             name.find("irradiance") == std::string::npos &&
+                             name.find("normal") == std::string::npos &&
+                             name.find("weight") == std::string::npos &&
+                             name.find("area") == std::string::npos;
+        if (!display && name.rfind("cluster_count", 0) != 0)
+            levels[levelOf(name)].grids.push_back(bytes);
+        if (name.rfind("cluster_count", 0) == 0) {  // level 0 and the MIP levels
+            FileLevel& l = levels[levelOf(name)];
+            l.voxels += voxels;
+            l.countBytes = bytes;
+            l.leaves = std::ceil(bytes / leafBytes<openvdb::Int32Tree>());
+            auto lo = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
+            auto hi = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
+            if (lo && hi)
+                for (int a = 0; a < 3; ++a)
+                    l.entries *= double(((hi->value()[a] >> 3) - (lo->value()[a] >> 3)) + 1);
+        }
+        if (name.rfind("normal", 0) == 0) levels[levelOf(name)].clusters += voxels;
+    }
+    if (!complete) {
+        if (levels.empty()) levels.resize(1);
+        levels[0].grids.push_back(double(fileSize) * double(kFileExpansion));
+    }
+    return f;
+}
+
+// loadCache (vdbio/cache_io.cpp): per level its count grid, the voxel and offset arrays read
+// from it, the cluster array, then one layer grid at a time (read, copied out, freed), then the
+// level's cache (allocated among them: holes).
+void replayLoad(MallocReplay& r, const std::vector<FileLevel>& levels) {
+    for (const FileLevel& l : levels) {
+        const Block countGrid = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
+        const Block voxels = r.grow(kMain, l.voxels, 12.0);
+        const Block offsets = r.grow(kMain, l.voxels + 1.0, 8.0);
+        r.release(countGrid, kOpen);
+        const Block clusters = r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
+        for (double bytes : l.grids) r.release(r.alloc(kMain, bytes, bytes / 4096.0), kOpen);
+        r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
+        r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
+        r.alloc(kMain, hugePages(l.leaves * double(sizeof(QueryLeaf))));
+        r.alloc(kMain, chunk(8.0 * l.entries));
+        for (const Block& b : {voxels, offsets, clusters}) r.release(b, kHoles);
+    }
+}
+
+// The cluster albedo read from the same file (loadCache's CacheLoadOptions::clusterAlbedo):
+// the albedo array (kept), a byte per cluster of bookkeeping, one albedo grid at a time.
+void replayLoadAlbedo(MallocReplay& r, const FileLevels& f) {
+    const double C = f.levels.empty() ? 0.0 : f.levels[0].clusters;
+    r.alloc(kMain, chunk(12.0 * C));
+    const Block seen = r.alloc(kMain, chunk(C));
+    for (double bytes : f.albedoGrids) r.release(r.alloc(kMain, bytes, bytes / 4096.0), kOpen);
+    r.release(seen, kOpen);
+}
+
 struct OctreePlan {
     std::vector<LevelPrediction> levels;
     double triangles = 0.0;
+    std::optional<FileLevels> voxels;    // --voxels: the file read instead of voxelizing
     std::vector<double> estimateArrays;  // bytes of the arrays surfaceTerms holds at once
 };
 
@@ -353,7 +456,12 @@ void replayOctree(MallocReplay& r, const OctreePlan& p, const OctreeWork& work, 
     for (double bytes : p.estimateArrays) own.push_back(r.alloc(kMain, chunk(bytes)));
     for (const Block& b : own) r.release(b, kOpen);
     r.addPages(kStageCodeBytes);
-    replayVoxelize(r, p.levels[0], p.triangles, work.save || work.albedo, work.threads);
+    if (p.voxels) {
+        replayLoad(r, p.voxels->levels);
+        if (work.save || work.albedo) replayLoadAlbedo(r, *p.voxels);
+    } else {
+        replayVoxelize(r, p.levels[0], p.triangles, work.save || work.albedo, work.threads);
+    }
     double dumpPoints = 0.0;
     Block kept;
     if (work.photons > 0) {
@@ -391,9 +499,6 @@ uint64_t toBytes(double b) {
     return b > 1e18 ? uint64_t(1e18) : uint64_t(std::ceil(std::max(b, 0.0)));
 }
 
-// Measured: the compressed Cornell cache file expands ~16x when its grids are read.
-constexpr uint64_t kFileExpansion = 16;
-
 }  // namespace
 
 std::string MemoryEstimate::describe() const {
@@ -416,6 +521,7 @@ MemoryEstimate estimateBakeMemory(const Scene& scene, const VoxelizeOptions& opt
         m.clusters += toBytes(plan.levels.back().clusters);
         m.leaves += toBytes(plan.levels.back().nodes.leaves);
     }
+    if (!work.voxels.empty()) plan.voxels = fileLevels(work.voxels);
     m.bytes = toBytes(replayOctree(plan, work, true));
     if (work.photons > 0 && work.dumpLimit > 0) {
         const uint64_t without = toBytes(replayOctree(plan, work, false));
@@ -430,86 +536,19 @@ MemoryEstimate estimateCacheLoadMemory(const std::string& path, bool query, bool
     initOpenVdb();
     MemoryEstimate m;
     std::error_code ec;
-    const auto fileSize = std::filesystem::file_size(path, ec);
+    (void)std::filesystem::file_size(path, ec);
     if (ec) return m;
     try {
-        CheckedVdbFile file(path);
-        const openvdb::GridPtrVecPtr grids = file.gridMetadata();
-        bool complete = true;
-        struct Level {
-            double voxels = 0.0, clusters = 0.0, countBytes = 0.0, leaves = 0.0, entries = 1.0;
-            std::vector<double> grids;  // the level's layer grids, read one at a time
-        };
-        std::vector<Level> levels;
-        auto levelOf = [&](const std::string& name) {
-            const size_t at = name.find("_mip");
-            const size_t l =
-                at == std::string::npos ? 0 : size_t(std::max(0, std::atoi(name.c_str() + at + 4)));
-            if (levels.size() <= l) levels.resize(l + 1);
-            return l;
-        };
-        for (const auto& g : *grids) {
-            auto mem =
-                g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
-            auto vox =
-                g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
-            if (!mem || !vox) {
-                complete = false;
-                continue;
-            }
-            const double bytes = double(std::max<int64_t>(mem->value(), 0));
-            const double voxels = double(std::max<int64_t>(vox->value(), 0));
-            const std::string& name = g->getName();
-            const bool display = name.find("cluster_count") == std::string::npos &&
-                                 name.find("irradiance") == std::string::npos &&
-                                 name.find("normal") == std::string::npos &&
-                                 name.find("weight") == std::string::npos &&
-                                 name.find("area") == std::string::npos;
-            if (!display && name.rfind("cluster_count", 0) != 0)
-                levels[levelOf(name)].grids.push_back(bytes);
-            if (name.rfind("cluster_count", 0) == 0) {  // level 0 and the MIP levels
-                Level& l = levels[levelOf(name)];
-                l.voxels += voxels;
-                l.countBytes = bytes;
-                l.leaves = std::ceil(bytes / leafBytes<openvdb::Int32Tree>());
-                auto lo =
-                    g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
-                auto hi =
-                    g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
-                if (lo && hi)
-                    for (int a = 0; a < 3; ++a)
-                        l.entries *= double(((hi->value()[a] >> 3) - (lo->value()[a] >> 3)) + 1);
-            }
-            if (name.rfind("normal", 0) == 0) levels[levelOf(name)].clusters += voxels;
-        }
-        for (const Level& l : levels) {
+        const FileLevels f = fileLevels(path);
+        for (const FileLevel& l : f.levels) {
             m.voxels += toBytes(l.voxels);
             m.clusters += toBytes(l.clusters);
             m.leaves += toBytes(l.leaves);
         }
-        // Without the statistics a grid's size is unknown: the file as one grid, expanded.
-        if (!complete) {
-            if (levels.empty()) levels.resize(1);
-            levels[0].grids.push_back(double(fileSize) * double(kFileExpansion));
-        }
-        // loadCache (vdbio/cache_io.cpp): per level its count grid, the voxel and offset
-        // arrays read from it, the cluster array, then one layer grid at a time (read, copied
-        // out, freed), then the level's cache (allocated among them: holes).
         MallocReplay r;
         r.addPages(kStageCodeBytes);
-        for (const Level& l : levels) {
-            const Block countGrid = r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
-            const Block voxels = r.grow(kMain, l.voxels, 12.0);
-            const Block offsets = r.grow(kMain, l.voxels + 1.0, 8.0);
-            r.release(countGrid, kOpen);
-            const Block clusters = r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
-            for (double bytes : l.grids) r.release(r.alloc(kMain, bytes, bytes / 4096.0), kOpen);
-            r.alloc(kMain, l.countBytes, 2.0 * l.leaves + 1.0);
-            r.alloc(kMain, chunk(l.clusters * double(sizeof(Cluster))));
-            r.alloc(kMain, hugePages(l.leaves * double(sizeof(QueryLeaf))));
-            r.alloc(kMain, chunk(8.0 * l.entries));
-            for (const Block& b : {voxels, offsets, clusters}) r.release(b, kHoles);
-        }
+        replayLoad(r, f.levels);
+        const std::vector<FileLevel>& levels = f.levels;
         if (query) {
             std::vector<double> clusters;
             for (size_t l = 0; l < levels.size() && (l == 0 || queryMips); ++l)

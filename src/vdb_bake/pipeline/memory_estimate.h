@@ -78,6 +78,9 @@ struct OctreeWork {
     bool sharedAccumulator = false;  ///< the photon pass shares one accumulator (AccumulatorMode)
     bool rounds = false;             ///< --target-error: the sums of all rounds are kept besides
     uint64_t imageBytes = 0;         ///< rendered: the image (imageBytes), allocated last
+    /// `--voxels`: the unlit cache read instead of voxelizing (its load is replayed from the
+    /// file's grid statistics, in place of the voxelization); empty: voxelize.
+    std::string voxels;
 };
 
 /// Photons traced by expectedPhotonHits to measure the mean hits per photon.

@@ -385,6 +385,7 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         OctreeWork work;
         work.save = true;
         work.threads = jobThreads();
+        work.voxels = o.voxels;
         const MemoryEstimate est =
             estimateBakeMemory(scene, vo.grid, o.mipLevels.value_or(0), work);
         st.memoryEstimateBytes =
