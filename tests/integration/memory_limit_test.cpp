@@ -360,6 +360,26 @@ TEST(MemoryLimit, BakeWithVoxelsStaysUnderItsEstimate) {
                     {"@c.vdb"});
 }
 
+// merge adds the shards into one accumulator beside the voxelized cache, then writes it: the
+// estimate (the voxelize job's plus the sums and a chunk) must hold over the read+add phase,
+// where the merge also held a second, zeroed accumulator for the fixed-point steps until
+// session 27 (Cornell at 1024: 1562 MiB against an estimate of 1353 MiB; this test, at 512:
+// 437.6 MiB against 392.1 MiB).
+TEST(MemoryLimit, MergeStaysUnderItsEstimate) {
+    SKIP_IF_SANITIZED();
+    test::TempDir shards;
+    for (const char* i : {"0/2", "1/2"}) {
+        const auto made = runCli({"bake", test::cornellScenePath(), "--resolution", "512",
+                                  "--photons", "4e4", "--shard-index", i, "--shard",
+                                  shards.path(std::string("s") + i[0] + ".vdbshard"), "--quiet"},
+                                 shards);
+        ASSERT_EQ(made.code, 0) << made.err;
+    }
+    checkUnderLimit(
+        {"merge", shards.path("s0.vdbshard"), shards.path("s1.vdbshard"), "-o", "@m.vdb"},
+        {"@m.vdb"});
+}
+
 }  // namespace
 }  // namespace vdb_bake
 

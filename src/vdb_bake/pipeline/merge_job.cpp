@@ -406,8 +406,10 @@ MergeJobResult mergeLoaded(const MergeJobOptions& o, const JobContext& context,
         // The voxelization, and so the quanta, must be the shards'.
         const uint64_t layout = cacheLayoutHash(*cache);
         const glm::dvec3 power = lights.totalPower();
+        // The quanta only (no sums: a second accumulator of 64 bytes per cluster, zeroed, was
+        // held beside the one the shards are added into).
         const PhotonAccumulator steps =
-            PhotonAccumulator::forCache(*cache, power.x + power.y + power.z);
+            PhotonAccumulator::forCache(*cache, power.x + power.y + power.z, false);
         if (layout != h.layoutHash || cache->clusterCount() != h.clusters)
             throw InputError(
                 (o.voxels.empty() ? scenePath + ": voxelizes to" : o.voxels + ": holds") +
