@@ -27,6 +27,22 @@ OctreeCache::OctreeCache(double voxelSize, const openvdb::Vec3d& origin) {
     mIndex->setName("cluster_index");
 }
 
+void OctreeCache::setIndexVoxels(const std::vector<openvdb::Coord>& voxels,
+                                 const std::vector<size_t>& offsets, size_t clusters,
+                                 bool firstCluster) {
+    VDB_BAKE_CHECK(offsets.size() == voxels.size() + 1, "offsets size");
+    VDB_BAKE_CHECK(offsets.back() == clusters, "offsets end");
+    mIndex->clear();
+    {
+        auto acc = mIndex->getAccessor();
+        for (size_t v = 0; v < voxels.size(); ++v) {
+            VDB_BAKE_CHECK(offsets[v + 1] > offsets[v], "voxel without clusters");
+            acc.setValueOn(voxels[v], static_cast<int32_t>(firstCluster ? offsets[v] : v));
+        }
+    }
+    VDB_BAKE_CHECK(mIndex->activeVoxelCount() == voxels.size(), "duplicate voxel coordinates");
+}
+
 void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
                          const std::vector<size_t>& offsets, const std::vector<Cluster>& clusters) {
     assign(voxels, offsets, clusters, ClusterPieces());
@@ -35,17 +51,7 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
 void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
                          const std::vector<size_t>& offsets, const std::vector<Cluster>& clusters,
                          ClusterPieces pieces) {
-    VDB_BAKE_CHECK(offsets.size() == voxels.size() + 1, "offsets size");
-    VDB_BAKE_CHECK(offsets.back() == clusters.size(), "offsets end");
-    mIndex->clear();
-    {
-        auto acc = mIndex->getAccessor();
-        for (size_t v = 0; v < voxels.size(); ++v) {
-            VDB_BAKE_CHECK(offsets[v + 1] > offsets[v], "voxel without clusters");
-            acc.setValueOn(voxels[v], static_cast<int32_t>(v));
-        }
-    }
-    VDB_BAKE_CHECK(mIndex->activeVoxelCount() == voxels.size(), "duplicate voxel coordinates");
+    setIndexVoxels(voxels, offsets, clusters.size(), false);
     // Re-number clusters in the tree's iteration order so the layout is canonical.
     mQueryDirty = true;
     mMipSplitDirty = true;
@@ -101,17 +107,7 @@ void OctreeCache::assign(const std::vector<openvdb::Coord>& voxels,
 void OctreeCache::assignInTreeOrder(const std::vector<openvdb::Coord>& voxels,
                                     const std::vector<size_t>& offsets,
                                     std::vector<Cluster>&& clusters, ClusterPieces&& pieces) {
-    VDB_BAKE_CHECK(offsets.size() == voxels.size() + 1, "offsets size");
-    VDB_BAKE_CHECK(offsets.back() == clusters.size(), "offsets end");
-    mIndex->clear();
-    {
-        auto acc = mIndex->getAccessor();
-        for (size_t v = 0; v < voxels.size(); ++v) {
-            VDB_BAKE_CHECK(offsets[v + 1] > offsets[v], "voxel without clusters");
-            acc.setValueOn(voxels[v], static_cast<int32_t>(offsets[v]));
-        }
-    }
-    VDB_BAKE_CHECK(mIndex->activeVoxelCount() == voxels.size(), "duplicate voxel coordinates");
+    setIndexVoxels(voxels, offsets, clusters.size(), true);
     {
         size_t v = 0;
         for (auto it = mIndex->tree().cbeginValueOn(); it; ++it, ++v)

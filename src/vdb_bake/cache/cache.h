@@ -307,6 +307,10 @@ public:
     CacheInfo info;
 
 private:
+    /// The index tree of assign() and assignInTreeOrder(): voxel v set to v, or with
+    /// @p firstCluster to its first cluster offsets[v]; checks the arrays (@p clusters of them).
+    void setIndexVoxels(const std::vector<openvdb::Coord>& voxels,
+                        const std::vector<size_t>& offsets, size_t clusters, bool firstCluster);
     void buildLeafTable();
 
     IndexGrid::Ptr mIndex;
